@@ -1,0 +1,7 @@
+"""``python -m pendhil`` is the ``pendhil`` command."""
+
+import sys
+
+from .cli import main
+
+sys.exit(main())
