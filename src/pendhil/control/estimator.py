@@ -1,0 +1,196 @@
+"""Discrete state estimator: the six states from the measured y = [x, θ, F] (eq. 25).
+
+Current-form observer on the ZOH discretisation (Ad, Bd) of the linear model (eq. 24)::
+
+    x̂⁻_k = Ad x̂_{k−1} + Bd u_{k−1}              (prediction with the applied input)
+    x̂_k  = x̂⁻_k + M (y_k − C x̂⁻_k)              (correction with this period's y)
+
+so the estimate used by the controller at step k already contains y_k. The error obeys
+e_k = (I − M C) Ad e_{k−1}. The gain M comes from
+
+* :meth:`Estimator.kalman` — the steady-state Kalman filter (discrete Riccati equation,
+  scipy): process noise as a force on the slider (friction the linear model leaves out,
+  disturbances) and on the pendulum, measurement noise from the sensors' quantisation
+  steps (q²/12) and noise levels;
+* :meth:`Estimator.luenberger` — placement of the eigenvalues of (I − M C) Ad, given as
+  continuous poles p (z = e^{p·Ts}).
+
+The design uses numpy/scipy once; :meth:`Estimator.update` runs on plain floats with
+precomputed Φ = (I − M C) Ad, Γ = (I − M C) Bd: x̂_k = Φ x̂_{k−1} + Γ u_{k−1} + M y_k.
+An invalid measurement (``m.valid`` False) or a non-finite y gives the prediction only.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.linalg import expm, solve_discrete_are
+from scipy.signal import place_poles
+
+from ..loop import Measurement
+from ..plant import PendulumParams, linear_model
+from .blocks import ControlConfigError
+
+#: Default sensor resolutions of the rig (quantisation steps), SI: a 10 µm linear
+#: encoder on the slider, a 2^14-count rotary encoder on the pendulum (2π/16384 rad), and
+#: the cylinder force from two 12-bit pressure sensors over 10 bar, A_p·(10 bar/4096)·√2.
+DEFAULT_RESOLUTION = (1e-5, 2.0 * math.pi / 16384, 1.8e-4 * 10e5 / 4096 * math.sqrt(2.0))
+
+
+def discretize(A: ArrayLike, B: ArrayLike, ts: float
+               ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Zero-order-hold (Ad, Bd) of ẋ = A x + B u at period ts (matrix exponential)."""
+    A = np.asarray(A, dtype=float)
+    B = np.asarray(B, dtype=float).reshape(A.shape[0], -1)
+    n, m = B.shape
+    big = np.zeros((n + m, n + m))
+    big[:n, :n] = A
+    big[:n, n:] = B
+    e = expm(big * ts)
+    return e[:n, :n], e[:n, n:]
+
+
+class Estimator:
+    """Current-form linear observer x̂_k = Φ x̂_{k−1} + Γ u_{k−1} + M y_k (implements
+    :class:`pendhil.loop.Estimator`).
+
+    ``Ad`` (n×n), ``Bd`` (n×1), ``C`` (p×n) and the gain ``M`` (n×p) define it; use the
+    :meth:`kalman` or :meth:`luenberger` constructors for the pendulum. With
+    ``init_from_first`` the first valid measurement sets the measured states directly
+    (x̂ = C⁺ y) instead of correcting from x̂ = x0.
+    """
+
+    def __init__(self, Ad: ArrayLike, Bd: ArrayLike, C: ArrayLike, M: ArrayLike, *,
+                 x0: Sequence[float] | None = None, init_from_first: bool = True) -> None:
+        Ad = np.asarray(Ad, dtype=float)
+        n = Ad.shape[0]
+        Bd = np.asarray(Bd, dtype=float).reshape(n)
+        C = np.asarray(C, dtype=float)
+        M = np.asarray(M, dtype=float).reshape(n, C.shape[0])
+        if Ad.shape != (n, n) or C.shape[1] != n:
+            raise ControlConfigError(f"estimator matrices do not fit: Ad {Ad.shape}, C {C.shape}")
+        imc = np.eye(n) - M @ C
+        self.Ad, self.Bd, self.C, self.M = Ad, Bd, C, M
+        #: eigenvalues of the error dynamics (I − M C) Ad (all inside the unit circle)
+        self.error_poles = np.linalg.eigvals(imc @ Ad)
+        if not np.all(np.abs(self.error_poles) < 1.0):
+            raise ControlConfigError(
+                f"estimator error dynamics are unstable: |z| up to "
+                f"{np.max(np.abs(self.error_poles)):.4g}")
+        self.n = n
+        #: process / measurement noise covariances of a Kalman design (None otherwise)
+        self.Q: NDArray[np.float64] | None = None
+        self.R: NDArray[np.float64] | None = None
+        self._phi = tuple(tuple(float(v) for v in row) for row in imc @ Ad)
+        self._gam = tuple(float(v) for v in imc @ Bd)
+        self._m = tuple(tuple(float(v) for v in row) for row in M)
+        self._adr = tuple(tuple(float(v) for v in row) for row in Ad)
+        self._bd = tuple(float(v) for v in Bd)
+        self._cpinv = np.linalg.pinv(C)
+        self.init_from_first = init_from_first
+        self._x0 = [0.0] * n if x0 is None else [float(v) for v in x0]
+        self.xhat: list[float] = list(self._x0)
+        self._new: list[float] = [0.0] * n
+        self._started = False
+
+    # ---- constructors for the pendulum -----------------------------------------------
+    @classmethod
+    def kalman(cls, params: PendulumParams | None = None, ts: float = 1e-3, *,
+               force_noise: float = 20.0, torque_noise: float = 0.05,
+               state_noise: float = 1e-9,
+               resolution: Sequence[float] = DEFAULT_RESOLUTION,
+               noise: Sequence[float] = (0.0, 0.0, 0.0),
+               x0: Sequence[float] | None = None) -> Estimator:
+        """Steady-state Kalman filter for the linear pendulum at period ts.
+
+        Process noise: white force on the slider with intensity ``force_noise`` N (the
+        unmodelled stick-slip friction is tens of N), white torque on the pendulum
+        ``torque_noise`` N·m, both spread over one period (Q = G G^T σ² Ts), plus
+        ``state_noise`` on every state for numerical definiteness. Measurement noise:
+        R = diag(q²/12 + σ²) from the quantisation steps ``resolution`` and the noise
+        standard deviations ``noise`` of [x, θ, F].
+        """
+        p = params if params is not None else PendulumParams()
+        A, B, C = linear_model(p)
+        Ad, Bd = discretize(A, B, ts)
+        den = 4.0 * p.m_s + p.m_p
+        g_force = np.array([0, 4.0 / den, 0, -3.0 / (p.L * den), 0, 0])
+        # torque τ on the pendulum (linearised Lagrange equations of the uniform rod on
+        # the free slider): ẍ gains −3τ/(L (4 m_s + m_p)), θ̈ gains
+        # 3τ (m_s + m_p) / (m_p L² (4 m_s + m_p)).
+        g_torque = np.array([0, -3.0 / (p.L * den), 0,
+                             3.0 * (p.m_s + p.m_p) / (p.m_p * p.L**2 * den), 0, 0])
+        Q = (np.outer(g_force, g_force) * force_noise**2
+             + np.outer(g_torque, g_torque) * torque_noise**2) * ts
+        Q += np.eye(6) * state_noise
+        res = [float(v) for v in resolution]
+        sig = [float(v) for v in noise]
+        if len(res) != 3 or len(sig) != 3 or min(res) < 0 or min(sig) < 0:
+            raise ControlConfigError("resolution and noise need 3 non-negative values "
+                                     "(x, theta, F)")
+        R = np.diag([q * q / 12.0 + s * s + 1e-18 for q, s in zip(res, sig, strict=True)])
+        P = solve_discrete_are(Ad.T, C.T, Q, R)  # a-priori covariance
+        M = P @ C.T @ np.linalg.inv(C @ P @ C.T + R)
+        est = cls(Ad, Bd, C, M, x0=x0)
+        est.Q, est.R = Q, R
+        return est
+
+    @classmethod
+    def luenberger(cls, params: PendulumParams | None = None, ts: float = 1e-3, *,
+                   poles: Sequence[complex] = (-40, -45, -50, -55, -60, -65),
+                   x0: Sequence[float] | None = None) -> Estimator:
+        """Observer with the eigenvalues of (I − M C) Ad at z = e^{p·Ts} for the given
+        continuous poles p (rad/s; six distinct values, complex ones in conjugate pairs).
+        """
+        p = params if params is not None else PendulumParams()
+        A, B, C = linear_model(p)
+        Ad, Bd = discretize(A, B, ts)
+        zp = np.exp(np.asarray(poles, dtype=complex) * ts)
+        # eig((I − M C) Ad) = eig(Ad − M (C Ad)) = eig(Ad^T − (C Ad)^T M^T)
+        res = place_poles(Ad.T, (C @ Ad).T, zp)
+        M = res.gain_matrix.T
+        return cls(Ad, Bd, C, M, x0=x0)
+
+    # ---- per step ---------------------------------------------------------------------
+    def reset(self, x0: Sequence[float] | None = None) -> None:
+        """Back to the initial estimate (or ``x0``); the next valid y re-initialises."""
+        if x0 is not None:
+            self._x0 = [float(v) for v in x0]
+        self.xhat[:] = self._x0
+        self._started = False
+
+    def update(self, m: Measurement, u_prev: float) -> Sequence[float]:
+        """x̂_k from y_k = (m.x, m.theta, m.F) and the input u_{k−1} applied since the last
+        update. The returned list is the estimator's own (overwritten next call).
+        """
+        y0 = m.x
+        y1 = m.theta
+        y2 = m.F
+        xh = self.xhat
+        new = self._new
+        valid = m.valid and math.isfinite(y0 + y1 + y2)
+        if valid and not self._started and self.init_from_first:
+            self._started = True
+            xs = self._cpinv @ np.array([y0, y1, y2])
+            for j in range(self.n):
+                xh[j] = float(xs[j])
+            return xh
+        if valid:
+            self._started = True
+            for i, (row, g, mi) in enumerate(zip(self._phi, self._gam, self._m, strict=True)):
+                s = g * u_prev + mi[0] * y0 + mi[1] * y1 + mi[2] * y2
+                for a, xj in zip(row, xh, strict=True):
+                    s += a * xj
+                new[i] = s
+        else:
+            for i, (row, g) in enumerate(zip(self._adr, self._bd, strict=True)):
+                s = g * u_prev
+                for a, xj in zip(row, xh, strict=True):
+                    s += a * xj
+                new[i] = s
+        self._new = xh
+        self.xhat = new
+        return new
