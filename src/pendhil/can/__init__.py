@@ -1,0 +1,14 @@
+"""The CAN driver layer: wire contract (DBC), fast codec, E2E, CanRig, VirtualRig, faults.
+
+The loop side is :class:`~pendhil.can.rig.CanRig` (a ``loop.Rig`` over any
+``can.BusABC``); the rig side in simulation is :class:`~pendhil.can.virtual_rig.VirtualRig`
+(the plant FMU behind the bus). The bus interface is configuration only: a profile from
+``drivers/profiles/`` (:mod:`pendhil.can.profiles`).
+"""
+
+from .codec import DbcLayoutError, FrameCodec
+from .contract import VALVE_NEUTRAL, WireContract, load_contract
+from .e2e import FrameClass
+
+__all__ = ["VALVE_NEUTRAL", "DbcLayoutError", "FrameClass", "FrameCodec", "WireContract",
+           "load_contract"]

@@ -1,0 +1,145 @@
+"""The wire contract: ``drivers/pendulum.dbc`` loaded with cantools, codecs per frame.
+
+:func:`load_contract` is the one place the DBC is read. The four frames have fixed roles
+(looked up by message name in the DBC): ``ValveCmd`` (controller → rig), ``Encoder``,
+``Pressure`` and ``RigStatus`` (rig → controller). Their IDs, lengths, cycle times
+(``GenMsgCycleTime``), E2E data IDs (``E2EDataIDList``) and counter tolerance
+(``E2EMaxDeltaCounter``) all come from the DBC.
+
+Valve voltage convention: the frame carries the absolute valve voltage 0 … 10 V with the
+neutral at 5 V (:data:`VALVE_NEUTRAL`); pendhil's u is relative to the neutral, so
+``voltage = 5 V + u`` (clamped to the valve range).
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from ..errors import PendhilError
+from .codec import DbcLayoutError, FrameCodec
+
+#: Valve neutral (V): the valve is closed in its centre position, no net flow.
+VALVE_NEUTRAL = 5.0
+#: Valve input range (V).
+VALVE_RANGE = (0.0, 10.0)
+
+ROLES = {"valve": "ValveCmd", "encoder": "Encoder", "pressure": "Pressure",
+         "status": "RigStatus"}
+
+#: Bits of RigStatus' faults, by signal name (also the order of :attr:`RigFaults`).
+FAULT_SIGNALS = ("EndStopNeg", "EndStopPos", "OverPressure", "CmdTimeout", "CmdE2EError",
+                 "SensorFault")
+#: RigStatus.State values.
+STATE_INIT, STATE_SAFE, STATE_ACTIVE, STATE_FAULT = 0, 1, 2, 3
+
+
+def drivers_dir() -> Path:
+    """The ``drivers/`` directory: ``$PENDHIL_DRIVERS``, else the one shipped next to this
+    module (a link into the repository's ``drivers/`` in a source tree), else the source
+    tree's ``drivers/``."""
+    env = os.environ.get("PENDHIL_DRIVERS")
+    if env:
+        return Path(env)
+    here = Path(__file__).resolve().parent
+    for cand in (Path(__file__).parent / "drivers", here.parents[2] / "drivers"):
+        if (cand / "pendulum.dbc").is_file():
+            return cand
+    raise PendhilError("cannot find drivers/pendulum.dbc; set PENDHIL_DRIVERS to the "
+                       "directory that holds it")
+
+
+def dbc_path() -> Path:
+    """Path of the DBC (``$PENDHIL_DBC`` overrides)."""
+    env = os.environ.get("PENDHIL_DBC")
+    return Path(env) if env else drivers_dir() / "pendulum.dbc"
+
+
+@dataclass(frozen=True)
+class WireContract:
+    """Codecs of the four frames and the DBC they came from."""
+
+    db: Any  # cantools.database.can.Database
+    path: Path
+    valve: FrameCodec
+    encoder: FrameCodec
+    pressure: FrameCodec
+    status: FrameCodec
+
+    @property
+    def frames(self) -> dict[str, FrameCodec]:
+        """Role → codec (``valve``, ``encoder``, ``pressure``, ``status``)."""
+        return {"valve": self.valve, "encoder": self.encoder, "pressure": self.pressure,
+                "status": self.status}
+
+    @property
+    def by_id(self) -> dict[int, FrameCodec]:
+        """Arbitration ID → codec."""
+        return {c.frame_id: c for c in self.frames.values()}
+
+    def role_of(self, frame_id: int) -> str | None:
+        """The role name of an arbitration ID, None for an ID not in the contract."""
+        for role, c in self.frames.items():
+            if c.frame_id == frame_id:
+                return role
+        return None
+
+
+def _attr(msg: Any, db: Any, name: str) -> Any:
+    a = msg.dbc.attributes.get(name) if msg.dbc is not None else None
+    if a is not None:
+        return a.value
+    d = db.dbc.attribute_definitions.get(name) if db.dbc is not None else None
+    return None if d is None else d.default_value
+
+
+def _codec(db: Any, name: str) -> FrameCodec:
+    try:
+        msg = db.get_message_by_name(name)
+    except KeyError:
+        raise DbcLayoutError(f"the DBC has no message {name!r}") from None
+    ids_text = _attr(msg, db, "E2EDataIDList") or ""
+    try:
+        data_ids = [int(v, 0) for v in str(ids_text).replace(",", " ").split()]
+    except ValueError:
+        raise DbcLayoutError(f"{name}: E2EDataIDList {ids_text!r} is not a list of "
+                             "integers") from None
+    if len(data_ids) != 16 or not all(0 <= d <= 255 for d in data_ids):
+        raise DbcLayoutError(f"{name}: E2EDataIDList must hold 16 bytes, got {ids_text!r}")
+    if (_attr(msg, db, "E2EProfile") or "") != "P02":
+        raise DbcLayoutError(f"{name}: E2EProfile must be P02")
+    names = [s.name for s in msg.signals]
+    if names[:2] != ["CRC", "Counter"] or msg.get_signal_by_name("CRC").start != 0 or \
+            msg.get_signal_by_name("Counter").start != 8 or \
+            msg.get_signal_by_name("Counter").length != 4:
+        raise DbcLayoutError(f"{name}: profile 2 needs CRC at bit 0 and Counter at bits 8-11")
+    cycle = msg.cycle_time
+    if not cycle:
+        raise DbcLayoutError(f"{name}: no GenMsgCycleTime")
+    max_delta = int(_attr(msg, db, "E2EMaxDeltaCounter") or 3)
+    return FrameCodec(msg, data_ids, max_delta, cycle / 1000.0)
+
+
+@functools.lru_cache(maxsize=4)
+def load_contract(path: str | os.PathLike[str] | None = None) -> WireContract:
+    """Load and check the DBC (cached per path); raises :class:`DbcLayoutError`."""
+    import cantools
+
+    p = Path(path) if path is not None else dbc_path()
+    if not p.is_file():
+        raise PendhilError(f"DBC not found: {p}")
+    try:
+        db = cantools.database.load_file(str(p), strict=True)
+    except Exception as exc:  # cantools raises many types on a bad file
+        raise DbcLayoutError(f"cannot load {p}: {exc}") from exc
+    return WireContract(db, p, *(_codec(db, ROLES[r]) for r in ROLES))
+
+
+def u_to_voltage(u: float) -> float:
+    """Absolute valve voltage for a command u relative to neutral, clamped to 0 … 10 V."""
+    v = VALVE_NEUTRAL + u
+    lo, hi = VALVE_RANGE
+    return lo if v < lo else hi if v > hi else v

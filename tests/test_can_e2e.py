@@ -1,0 +1,108 @@
+"""E2E profile 2 protection checked against cantools' reference and the CRC8H2F check value."""
+
+from __future__ import annotations
+
+import random
+
+import crccheck
+import pytest
+from cantools.autosar.end_to_end import check_profile2_crc, compute_profile2_crc
+from cantools.database.can.formats.arxml.end_to_end_properties import AutosarEnd2EndProperties
+from cantools.database.can.formats.arxml.message_specifics import AutosarMessageSpecifics
+
+from pendhil.can import e2e
+from pendhil.can.contract import load_contract
+from pendhil.can.e2e import E2EReceiver, FrameClass
+
+CONTRACT = load_contract()
+
+
+def test_crc8h2f_check_value():
+    # AUTOSAR SWS CRC Library: CRC8H2F check value of "123456789" is 0xDF
+    assert e2e.crc8h2f(b"123456789") == 0xDF
+    data = bytes(range(40))
+    assert e2e.crc8h2f(data) == crccheck.crc.Crc8Autosar().calc(data)
+
+
+@pytest.mark.parametrize("role", list(CONTRACT.frames))
+def test_profile2_matches_cantools_reference(role):
+    codec = CONTRACT.frames[role]
+    msg = CONTRACT.db.get_message_by_frame_id(codec.frame_id)
+    # give the cantools message the AUTOSAR E2E properties the DBC attribute describes
+    spec = AutosarMessageSpecifics()
+    props = AutosarEnd2EndProperties()
+    props.data_ids = list(codec.data_ids)
+    props.payload_length = codec.length
+    props.category = "Profile2"
+    spec._e2e = props
+    msg.autosar = spec
+    try:
+        rng = random.Random(3)
+        for counter in range(16):
+            for _ in range(50):
+                payload = bytearray(rng.randbytes(codec.length))
+                e2e.protect(payload, counter, codec.data_ids)
+                assert payload[1] & 0x0F == counter
+                assert payload[0] == compute_profile2_crc(bytes(payload), msg)
+                assert check_profile2_crc(bytes(payload), msg) is True
+                assert e2e.check(payload, codec.data_ids)
+    finally:
+        msg.autosar = None
+
+
+def test_every_frame_has_its_own_data_ids():
+    all_ids = [d for c in CONTRACT.frames.values() for d in c.data_ids]
+    assert len(set(all_ids)) == len(all_ids)
+
+
+def test_masquerading_frame_fails_the_check():
+    enc, pres = CONTRACT.encoder, CONTRACT.pressure
+    payload = enc.pack_values(5, 1, 1, 0.01, 0.02, 0.0)
+    assert e2e.check(payload, enc.data_ids)
+    assert not e2e.check(payload, pres.data_ids)  # same bytes under another frame's ID
+
+
+def test_every_single_byte_corruption_is_detected():
+    codec = CONTRACT.pressure
+    payload = codec.pack_values(7, 1, 1, 1, 3e5, 2e5, 1e6)
+    for i in range(codec.length):
+        for mask in range(1, 256):
+            bad = bytearray(payload)
+            bad[i] ^= mask
+            assert not e2e.check(bad, codec.data_ids), (i, mask)
+
+
+def _frames(codec, counters):
+    return [codec.pack_values(c, 1, 0, 5.0) for c in counters]
+
+
+def test_receiver_classifies_counter_deltas():
+    v = CONTRACT.valve
+    rx = E2EReceiver(v.data_ids, v.length, max_delta=3)
+    seq = [0, 1, 1, 3, 2, 4, 12, 13, 14]
+    got = [rx.classify(f) for f in _frames(v, seq)]
+    assert got == [
+        (FrameClass.OK, True),  # first frame
+        (FrameClass.OK, True),
+        (FrameClass.REPEATED, False),
+        (FrameClass.WRONG_SEQUENCE, True),  # one lost, newer data used
+        (FrameClass.WRONG_SEQUENCE, False),  # stepped back (reordered): old data
+        (FrameClass.OK, True),
+        (FrameClass.WRONG_SEQUENCE, False),  # 8 ahead: beyond max_delta
+        (FrameClass.OK, True),  # 13 follows 12: resynchronised
+        (FrameClass.OK, True),
+    ]
+    assert rx.lost == 1
+    assert rx.counts[FrameClass.WRONG_SEQUENCE] == 3
+
+
+def test_receiver_length_and_crc():
+    v = CONTRACT.valve
+    rx = E2EReceiver(v.data_ids, v.length)
+    good = v.pack_values(0, 1, 0, 5.0)
+    assert rx.classify(good[:3]) == (FrameClass.WRONG_LENGTH, False)
+    assert rx.classify(bytes(good) + b"\0") == (FrameClass.WRONG_LENGTH, False)
+    bad = bytearray(good)
+    bad[2] ^= 0x10
+    assert rx.classify(bad) == (FrameClass.CRC_ERROR, False)
+    assert rx.classify(good) == (FrameClass.OK, True)

@@ -1,0 +1,106 @@
+"""The fast struct codec against cantools, over the full range of every signal of the DBC."""
+
+from __future__ import annotations
+
+import random
+
+import cantools
+import pytest
+
+from pendhil.can.codec import DbcLayoutError, FrameCodec
+from pendhil.can.contract import load_contract
+
+CONTRACT = load_contract()
+ROLES = list(CONTRACT.frames)
+
+
+def _raw_range(sig) -> range:
+    if sig.is_signed:
+        return range(-(1 << (sig.length - 1)), 1 << (sig.length - 1))
+    return range(0, 1 << sig.length)
+
+
+def test_dbc_has_the_contracted_frames():
+    db = CONTRACT.db
+    names = {m.name for m in db.messages}
+    assert names == {"ValveCmd", "Encoder", "Pressure", "RigStatus"}
+    valve = db.get_message_by_name("ValveCmd")
+    assert valve.senders == ["Controller"] and valve.cycle_time == 1
+    v = valve.get_signal_by_name("Voltage")
+    assert (v.minimum, v.maximum, v.unit) == (0, 10, "V")
+    # neutral 5 V is exactly representable
+    assert v.scale * round(5.0 / v.scale) == pytest.approx(5.0, abs=0)
+    assert db.get_message_by_name("RigStatus").cycle_time == 10
+    for m in db.messages:
+        assert m.cycle_time, m.name
+        assert m.signals[0].name == "CRC" and m.signals[1].name == "Counter"
+    # the encoder resolutions the comments document
+    enc = db.get_message_by_name("Encoder")
+    assert enc.get_signal_by_name("Position").scale == 1e-5
+    assert enc.get_signal_by_name("Angle").scale == pytest.approx(2 * 3.141592653589793 / 40000)
+
+
+@pytest.mark.parametrize("role", ROLES)
+def test_decode_matches_cantools_over_every_signal_range(role):
+    codec = CONTRACT.frames[role]
+    msg = CONTRACT.db.get_message_by_frame_id(codec.frame_id)
+    rng = random.Random(1)
+    for k, sig in enumerate(msg.signals):
+        full = _raw_range(sig)
+        # every raw value of 1..8-bit signals, every 3rd (plus both ends) of 16-bit ones
+        values = list(full) if sig.length <= 8 else list(full[::3]) + [full[-1]]
+        for raw in values:
+            raws = [rng.choice(_raw_range(s)) for s in msg.signals]
+            raws[k] = raw
+            data = codec.pack_raw(raws)
+            assert list(codec.unpack_raw(data)) == raws
+            ref = msg.decode(bytes(data), decode_choices=False, scaling=False)
+            assert [ref[s.name] for s in msg.signals] == raws
+            if raw % 97 == 0 or raw in (full[0], full[-1]):
+                phys = msg.decode(bytes(data), decode_choices=False)
+                ours = codec.decode(data)
+                for s, mine in zip(msg.signals, ours, strict=True):
+                    assert mine == pytest.approx(phys[s.name], rel=1e-12, abs=1e-12)
+
+
+@pytest.mark.parametrize("role", ROLES)
+def test_encode_matches_cantools(role):
+    codec = CONTRACT.frames[role]
+    msg = CONTRACT.db.get_message_by_frame_id(codec.frame_id)
+    rng = random.Random(2)
+    for _ in range(400):
+        phys = {}
+        for s in msg.signals:
+            raw = rng.choice(_raw_range(s))
+            value = raw * s.scale + s.offset
+            if s.minimum is not None and s.maximum is not None:
+                value = min(max(value, s.minimum), s.maximum)
+            # an off-grid value: both must round to the same raw
+            if s.scale != 1:
+                value = min(max(value + rng.uniform(-0.45, 0.45) * s.scale, s.minimum),
+                            s.maximum)
+            phys[s.name] = value
+        ref = msg.encode(phys, strict=True)
+        assert bytes(codec.encode(phys)) == ref
+        # the positional hot-path packer gives the same bytes once CRC/counter are applied
+        counter = int(phys["Counter"])
+        fast = codec.pack_values(counter, *[phys[s.name] for s in msg.signals[2:]])
+        assert bytes(fast[1:]) == ref[1:]
+
+
+def test_encode_saturates_instead_of_wrapping():
+    v = CONTRACT.valve
+    hi = v.decode(v.pack_values(0, 1, 0, 1e6))[v.index["Voltage"]]
+    lo = v.decode(v.pack_values(0, 1, 0, -3.0))[v.index["Voltage"]]
+    assert lo == 0.0 and hi == pytest.approx(65535 * 0.0002)
+
+
+def test_codec_refuses_layouts_it_cannot_express(tmp_path):
+    dbc = tmp_path / "bad.dbc"
+    dbc.write_text('VERSION ""\nNS_ :\nBS_:\nBU_: A\n'
+                   'BO_ 1 Bad: 4 A\n SG_ CRC : 0|8@1+ (1,0) [0|255] "" A\n'
+                   ' SG_ Counter : 8|4@1+ (1,0) [0|15] "" A\n'
+                   ' SG_ Odd : 12|12@1+ (1,0) [0|4095] "" A\n')
+    db = cantools.database.load_file(str(dbc))
+    with pytest.raises(DbcLayoutError, match="Odd"):
+        FrameCodec(db.get_message_by_name("Bad"), list(range(16)), 3, 0.001)
