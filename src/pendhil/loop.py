@@ -80,3 +80,119 @@ class Estimator(Protocol):
     def update(self, m: Measurement, u_prev: float) -> Sequence[float]:
         """x̂ for this period (the estimate the controller uses now)."""
         ...
+
+
+class _Recorder(Protocol):
+    """The part of ``pendhil.log.Recorder`` the loop writes to (see interfaces §3)."""
+
+    def measurement(self, t: float, x: float, theta: float, F: float, valid: bool) -> None: ...
+
+    def estimate(self, t: float, x1: float, x2: float, x3: float, x4: float, x5: float,
+                 x6: float) -> None: ...
+
+    def controller(self, t: float, u_req: float, u_applied: float, w: float,
+                   flags: int) -> None: ...
+
+
+class ControlLoop:
+    """read → estimate → control → write, once per :meth:`tick` (the same code in
+    co-simulation and HIL).
+
+    ``rig`` gives measurements and takes the command; ``controller`` is a block such as
+    ``pendhil.control.StatePI``; ``estimator`` (optional) reconstructs the state from
+    y = [x, θ, F] — without one the loop uses the rig's true state ``Measurement.state``
+    (the paper's full-state assumption) and holds when there is none. ``ref`` is the
+    state set-point handed to the controller (None: the origin). ``recorder`` (optional)
+    receives the measurement, the estimate and the controller's output every tick.
+
+    Per tick: an invalid measurement (``valid`` False) or a missing state holds the
+    controller (``Controller.hold``: hold-last or safe output, FLAG_HELD) while the
+    estimator keeps predicting with the applied input. If the rig has a method
+    ``applied() -> float`` (the actuator value really applied for the last command, V),
+    the loop hands it to the controller's ``track`` (tracking anti-windup) and records it
+    as ``u_applied``; otherwise ``u_applied`` is the command written. :meth:`enter_safe`
+    puts the rig in its safe state and keeps it there: later ticks still read and record
+    (FLAG_SAFE) but write nothing until :meth:`leave_safe`.
+    """
+
+    def __init__(self, rig: Rig, controller: Controller, estimator: Estimator | None = None,
+                 recorder: _Recorder | None = None, *,
+                 ref: Sequence[float] | None = None) -> None:
+        self.rig = rig
+        self.controller = controller
+        self.estimator = estimator
+        self.recorder = recorder
+        self.ref = None if ref is None else tuple(float(v) for v in ref)
+        applied = getattr(rig, "applied", None)
+        self._applied = applied if callable(applied) else None
+        track = getattr(controller, "track", None)
+        self._track = track if callable(track) else None
+        #: the last command written to the rig (V); the estimator's u_{k−1}
+        self.u = 0.0
+        #: the state the controller used in the last tick (None when it held)
+        self.x: Sequence[float] | None = None
+        #: the last measurement read
+        self.measurement: Measurement | None = None
+        self.in_safe = False
+        self.ticks = 0
+        self.held_ticks = 0
+
+    def tick(self, t: float) -> float:
+        """One period at loop time t (s): returns the command written (V).
+
+        Guarantees exactly one ``rig.read()`` and, outside the safe state, exactly one
+        ``rig.write(u)``; never raises for bad data (non-finite values hold the output).
+        """
+        m = self.rig.read()
+        self.measurement = m
+        ctrl = self.controller
+        rec = self.recorder
+        self.ticks += 1
+        est = self.estimator
+        if est is not None:
+            x: Sequence[float] | None = est.update(m, self.u)
+        else:
+            x = m.state
+        if self.in_safe:
+            self.x = None
+            if rec is not None:
+                rec.measurement(t, m.x, m.theta, m.F, m.valid)
+                rec.controller(t, math.nan, self.u, getattr(ctrl, "w", 0.0), FLAG_SAFE)
+            return self.u
+        if m.valid and x is not None:
+            u = ctrl.step(x, self.ref)
+        else:
+            u = ctrl.hold()
+        if ctrl.flags & FLAG_HELD:
+            self.held_ticks += 1
+            self.x = None
+        else:
+            self.x = x
+        self.rig.write(u)
+        self.u = u
+        if self._applied is not None:
+            u_applied = self._applied()
+            if self._track is not None:
+                self._track(u_applied)
+        else:
+            u_applied = u
+        if rec is not None:
+            rec.measurement(t, m.x, m.theta, m.F, m.valid)
+            if est is not None and x is not None:
+                rec.estimate(t, x[0], x[1], x[2], x[3], x[4], x[5])
+            rec.controller(t, getattr(ctrl, "u_req", u), u_applied,
+                           getattr(ctrl, "w", 0.0), ctrl.flags)
+        return u
+
+    def enter_safe(self) -> None:
+        """Valve to neutral through ``rig.safe()`` and stay there (ticks write nothing)."""
+        self.rig.safe()
+        self.in_safe = True
+        self.u = 0.0
+
+    def leave_safe(self) -> None:
+        """Resume control: the controller is reset (w = 0, output from neutral)."""
+        reset = getattr(self.controller, "reset", None)
+        if callable(reset):
+            reset()
+        self.in_safe = False

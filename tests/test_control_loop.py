@@ -1,0 +1,145 @@
+"""ControlLoop (read → estimate → control → write) against a linear rig written here."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from pendhil.control import Estimator, StatePI, discretize
+from pendhil.loop import FLAG_HELD, FLAG_SAFE, ControlLoop, Measurement
+from pendhil.plant import linear_model
+
+TS = 1e-3
+
+
+class LinearRig:
+    """ZOH linear pendulum: read() gives y and the true state, write(u) then advance()."""
+
+    def __init__(self, x0, invalid_at=()):
+        A, B, _ = linear_model()
+        self.Ad, self.Bd = discretize(A, B, TS)
+        self.x = np.array(x0, dtype=float)
+        self.u = 0.0
+        self.k = 0
+        self.invalid_at = set(invalid_at)
+        self.writes: list[float] = []
+        self.safe_calls = 0
+
+    def read(self):
+        x = self.x
+        return Measurement(self.k * TS, x[0], x[2], x[4], self.k not in self.invalid_at,
+                           tuple(float(v) for v in x))
+
+    def write(self, u):
+        self.u = u
+        self.writes.append(u)
+
+    def safe(self):
+        self.u = 0.0
+        self.safe_calls += 1
+
+    def advance(self):
+        self.x = self.Ad @ self.x + self.Bd[:, 0] * self.u
+        self.k += 1
+
+
+class ListRecorder:
+    def __init__(self):
+        self.calls = {"measurement": [], "estimate": [], "controller": []}
+
+    def measurement(self, *a):
+        self.calls["measurement"].append(a)
+
+    def estimate(self, *a):
+        self.calls["estimate"].append(a)
+
+    def controller(self, *a):
+        self.calls["controller"].append(a)
+
+
+KP = [0.5, 3.2, -0.12, -0.18, -0.1, 0.001]
+KI = [0.01, 0.1, -1.0, -0.3, -0.05, -0.001]
+X0 = [0.0, 0.0, 0.01, 0.0, 0.0, 0.0]
+
+
+def test_loop_equals_block_driven_by_hand_and_records_everything():
+    rig = LinearRig(X0)
+    rec = ListRecorder()
+    loop = ControlLoop(rig, StatePI(KP, KI, TS), recorder=rec)
+    ref_block = StatePI(KP, KI, TS)
+    x = np.array(X0)
+    Ad, Bd = rig.Ad, rig.Bd
+    for k in range(200):
+        u = loop.tick(k * TS)
+        rig.advance()
+        u_ref = ref_block.step(tuple(x))
+        x = Ad @ x + Bd[:, 0] * u_ref
+        assert u == u_ref
+    assert len(rec.calls["measurement"]) == 200 and len(rec.calls["controller"]) == 200
+    assert rec.calls["estimate"] == []  # no estimator: the rig's true state
+    t, u_req, u_applied, w, flags = rec.calls["controller"][-1]
+    assert t == pytest.approx(199 * TS) and u_applied == rig.writes[-1]
+    assert w == loop.controller.w and flags == 0
+
+
+def test_invalid_measurement_holds_output_and_still_writes():
+    rig = LinearRig(X0, invalid_at={5, 6})
+    rec = ListRecorder()
+    loop = ControlLoop(rig, StatePI(KP, KI, TS), recorder=rec)
+    for k in range(10):
+        loop.tick(k * TS)
+        rig.advance()
+    assert len(rig.writes) == 10
+    assert rig.writes[5] == rig.writes[6] == rig.writes[4]
+    assert rec.calls["controller"][5][4] == FLAG_HELD
+    assert loop.held_ticks == 2
+    assert rec.calls["measurement"][5][4] is False
+
+
+def test_safe_state_writes_nothing_until_left():
+    rig = LinearRig(X0)
+    rec = ListRecorder()
+    loop = ControlLoop(rig, StatePI(KP, KI, TS), recorder=rec)
+    loop.tick(0.0)
+    loop.enter_safe()
+    for k in range(1, 5):
+        assert loop.tick(k * TS) == 0.0
+    assert rig.safe_calls == 1 and len(rig.writes) == 1
+    assert rec.calls["controller"][-1][4] == FLAG_SAFE
+    loop.leave_safe()
+    loop.tick(5 * TS)
+    assert len(rig.writes) == 2 and loop.controller.w == pytest.approx(
+        TS * float(np.dot(KI, rig.x)))
+
+
+def test_loop_with_estimator_records_estimate_and_converges():
+    rig = LinearRig([0.0, 0.0, 0.01, 0.0, 0.0, 0.0])
+    rec = ListRecorder()
+    est = Estimator.kalman(ts=TS)
+    loop = ControlLoop(rig, StatePI(KP, KI, TS, u_min=-1e9, u_max=1e9), est, rec)
+    for k in range(300):
+        loop.tick(k * TS)
+        rig.advance()
+    assert len(rec.calls["estimate"]) == 300
+    xhat = np.array(rec.calls["estimate"][-1][1:])
+    # the estimate of step k is for the state read at step k (before the advance)
+    x_read = np.array(rig.read().state)  # after 300 advances
+    prev = np.linalg.solve(rig.Ad, x_read - rig.Bd[:, 0] * rig.u)
+    assert np.allclose(xhat, prev, rtol=1e-3, atol=1e-6)
+
+
+def test_applied_value_is_tracked_and_recorded():
+    class ForceLimitedRig(LinearRig):
+        def applied(self):
+            return max(-0.002, min(0.002, self.u))
+
+    rig = ForceLimitedRig([0.0, 0.0, 0.05, 0.0, 0.0, 0.0])
+    rec = ListRecorder()
+    blk = StatePI(KP, KI, TS, antiwindup="tracking")
+    loop = ControlLoop(rig, blk, recorder=rec)
+    loop.tick(0.0)
+    _, u_req, u_applied, w, _ = rec.calls["controller"][0]
+    assert abs(u_req) > 0.002 and u_applied == pytest.approx(math.copysign(0.002, u_req))
+    assert w == pytest.approx(TS * np.dot(KI, rig.x) + TS * blk.Kb * (u_applied - u_req))
