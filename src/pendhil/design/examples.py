@@ -1,0 +1,55 @@
+"""The plants of the paper, by name: its two numerical examples and the pendulum.
+
+Each entry gives (A, B) and the default requested poles (the paper's choice). Example 2's
+text says the added pole is −100, but its printed Δ_d(s) = 200000 + 34000 s + 2600 s² +
+90 s³ + s⁴ is (s² + 20 s + 200)(s + 20)(s + 50): the added pole is −50 (a text typo).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..plant import PendulumParams, linear_model
+
+#: The paper's six pendulum poles (Section V) before the added integrator pole.
+PENDULUM_POLES = (-3 + 2j, -3 - 2j, -1 + 1.5j, -1 - 1.5j, -5.0, -5.0)
+
+
+@dataclass(frozen=True)
+class Plant:
+    """A named single-input plant with its default requested state-PI poles (n + 1)."""
+
+    name: str
+    A: NDArray[np.float64]
+    B: NDArray[np.float64]
+    poles: tuple[complex, ...]
+    description: str
+
+
+def example1() -> Plant:
+    """Example 1: poles 0 and −2; closed loop −4.1002 ± 3.8486j plus the added −20."""
+    A = np.array([[-2.0, 0.0], [1.0, 0.0]])
+    B = np.array([[1.0], [0.0]])
+    return Plant("example1", A, B, (-4.1002 + 3.8486j, -4.1002 - 3.8486j, -20.0),
+                 "paper Example 1 (2 states)")
+
+
+def example2() -> Plant:
+    """Example 2: poles ±31.305 and −100; closed loop −10 ± 10j, −20 plus the added −50."""
+    A = np.array([[0.0, 1.0, 0.0], [980.0, 0.0, -2.8], [0.0, 0.0, -100.0]])
+    B = np.array([[0.0], [0.0], [100.0]])
+    return Plant("example2", A, B, (-10 + 10j, -10 - 10j, -20.0, -50.0),
+                 "paper Example 2 (3 states; added pole −50, see module doc)")
+
+
+def pendulum(params: PendulumParams | None = None, added_pole: float = -20.0) -> Plant:
+    """The linear pendulum of eq. (24) from the appendix parameters, six paper poles + one."""
+    A, B, _ = linear_model(params)
+    return Plant("pendulum", A, B, (*PENDULUM_POLES, complex(added_pole)),
+                 f"pneumatic inverted pendulum, eq. (24); added pole {added_pole:g}")
+
+
+PLANTS = {"pendulum": pendulum, "example1": example1, "example2": example2}

@@ -1,0 +1,88 @@
+"""Requested poles: validation and the desired characteristic polynomial (eq. 7)."""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Iterable
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .errors import (
+    DesignError,
+    PoleConjugateError,
+    PoleCountError,
+    UnstablePoleError,
+    UnstablePoleWarning,
+)
+
+#: Relative tolerance used to pair a complex pole with its conjugate.
+CONJUGATE_RTOL = 1e-9
+
+
+def parse_poles(text: str) -> NDArray[np.complex128]:
+    """Poles from a comma-separated string such as ``"-3+2j,-3-2j,-5"`` (Python syntax).
+
+    Spaces are ignored; ``i`` is accepted for ``j``. Raises :class:`DesignError` naming
+    the item that is not a number.
+    """
+    items = [s.strip().replace(" ", "") for s in text.split(",")]
+    if not items or items == [""]:
+        raise DesignError("no poles given (expected a comma-separated list like '-3+2j,-3-2j')")
+    out = []
+    for item in items:
+        try:
+            out.append(complex(item.replace("i", "j")))
+        except ValueError:
+            raise DesignError(f"pole {item!r} is not a number (use e.g. -3+2j)") from None
+    return np.array(out, dtype=complex)
+
+
+def check_poles(
+    poles: Iterable[complex] | NDArray[np.complex128],
+    count: int,
+    *,
+    allow_unstable: bool = False,
+    what: str = "closed-loop",
+) -> NDArray[np.complex128]:
+    """Validated poles as a complex array (the caller's order kept).
+
+    Guarantees: exactly ``count`` finite poles; every complex pole has its conjugate
+    (within :data:`CONJUGATE_RTOL`); every real part < 0, unless ``allow_unstable`` (then
+    an :class:`UnstablePoleWarning` is issued). Raises the named errors otherwise.
+    """
+    p = np.atleast_1d(np.asarray(list(poles) if not isinstance(poles, np.ndarray) else poles,
+                                 dtype=complex)).ravel()
+    if p.size != count:
+        raise PoleCountError(
+            f"{p.size} {what} poles given, {count} needed")
+    if not np.all(np.isfinite(p)):
+        raise DesignError(f"requested poles must be finite, got {p.tolist()}")
+    scale = max(1.0, float(np.max(np.abs(p))))
+    tol = CONJUGATE_RTOL * scale
+    unpaired = list(p[np.abs(p.imag) > tol])
+    while unpaired:
+        z = unpaired.pop(0)
+        j = int(np.argmin(np.abs(np.array(unpaired + [np.inf]) - np.conj(z))))
+        if j >= len(unpaired) or abs(unpaired[j] - np.conj(z)) > tol:
+            raise PoleConjugateError(
+                f"complex pole {z:.6g} has no conjugate {np.conj(z):.6g} among the requested "
+                "poles (a real system needs conjugate pairs)")
+        unpaired.pop(j)
+    bad = p[p.real >= 0.0]
+    if bad.size:
+        msg = (f"requested pole(s) {', '.join(f'{z:.6g}' for z in bad)} not in the open left "
+               "half plane: the closed loop would be unstable")
+        if not allow_unstable:
+            raise UnstablePoleError(msg + " (pass allow_unstable=True to design anyway)")
+        warnings.warn(msg, UnstablePoleWarning, stacklevel=3)
+    return p
+
+
+def desired_polynomial(poles: NDArray[np.complex128]) -> NDArray[np.float64]:
+    """Coefficients α = [α0, α1, …, αm] (ascending, αm = 1) of ∏(s − p), eq. (7).
+
+    The poles must be conjugate-closed (see :func:`check_poles`); the tiny imaginary
+    parts of the product are dropped.
+    """
+    return np.real(np.poly(poles))[::-1].copy()

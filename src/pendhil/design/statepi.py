@@ -1,0 +1,367 @@
+"""State-PI pole placement, Theorem 1 (eqs. 14–21), and its whole solution family.
+
+Convention (the paper's positive-feedback form, eq. 3): u = Kp x + KI ∫x. The integral is
+ONE scalar state w with w' = KI·x and u = Kp x + w, so the closed loop
+
+    d/dt [x; w] = [[A + B Kp, B], [KI, 0]] [x; w]                      (order n + 1)
+
+has the characteristic polynomial Δ_PI(s) = s·a(s) − (s Kp + KI) adj(sI − A) B, linear in
+the gains. In Frobenius coordinates (k̃ = Kp T⁻¹, k̄ = KI T⁻¹) this is eq. (20), and
+matching it to Δ_d(s) gives eq. (21): n + 1 equations in 2n unknowns,
+
+    −k̄1 = α0,   a(j−1) − k̃j − k̄(j+1) = αj  (j = 1…n−1),   a(n−1) − k̃n = αn.
+
+So there is an (n − 1)-parameter family of gains that all place the same n + 1 poles:
+
+* ``"paper"`` — eq. (19): k̃ = [a0 … a(n−2), a(n−1) − αn], k̄ = −[α0 … α(n−1)]. The
+  P-only loop A + B Kp then has n − 1 poles at 0 (not stabilised when the integrator is
+  frozen, e.g. by anti-windup).
+* ``"integrate:N"`` — KI ∝ e_N (0-based state index; ``"integrate:0"`` integrates only the
+  cart position). Needs the transfer function u → x_N to have no zero at s = 0.
+* ``"min-norm"`` — the member with the smallest Euclidean norm of [Kp, KI] in SI units.
+
+Discrete design (``ts`` given): the same equations on the delta model (see
+:mod:`.discrete`), so the block w[k+1] = w[k] + ts·KI·x[k], u[k] = Kp x[k] + w[k] on the
+ZOH plant has z-poles e^(p·ts).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import scipy.linalg as sla
+from numpy.typing import ArrayLike, NDArray
+from scipy.optimize import linear_sum_assignment
+
+from .canonical import (
+    CONTROLLABILITY_MARGIN,
+    as_system,
+    characteristic_polynomial,
+    check_controllable,
+    controllability_matrix,
+    frobenius_inverse_basis,
+    time_scale,
+)
+from .discrete import delta_model, delta_poles, zoh
+from .errors import DesignError
+from .poles import check_poles, desired_polynomial
+
+FloatArray = NDArray[np.float64]
+ComplexArray = NDArray[np.complex128]
+
+MEMBERS_HELP = '"paper" (eq. 19), "integrate:N" (KI ∝ e_N, 0-based state index), "min-norm"'
+
+
+@dataclass(frozen=True)
+class StatePIResult:
+    """Gains of Theorem 1 (u = Kp x + KI ∫x) and what they achieve.
+
+    Poles are s-plane values; for a discrete design (``ts`` set) ``poles_achieved`` is the
+    s-equivalent log(z)/ts of the achieved z-poles, which are in ``z_poles_achieved``
+    (requested ones in ``z_poles_requested`` = e^(p·ts)).
+
+    Diagnostics: ``polynomial_error`` max relative coefficient error of the achieved
+    closed-loop polynomial (δ-domain when discrete); ``pole_errors`` |achieved − requested|
+    per requested pole (paired by assignment; repeated poles split like √ε, compare the
+    polynomial instead); ``eq21_residual`` max relative residual of eq. (21); ``cond_wc``
+    cond(Wc) of the unscaled model and ``controllability_ratio`` the scale-free margin;
+    ``p_only_poles`` / ``p_only_stable`` the loop A + B Kp with the integrator frozen;
+    ``sensitivity`` pole movement when the gains are rounded or perturbed.
+    """
+
+    Kp: FloatArray
+    KI: FloatArray
+    member: str
+    poles_requested: ComplexArray
+    poles_achieved: ComplexArray
+    ts: float | None
+    desired_polynomial: FloatArray
+    achieved_polynomial: FloatArray
+    polynomial_error: float
+    pole_errors: FloatArray
+    eq21_residual: float
+    kp_norm: float
+    ki_norm: float
+    cond_wc: float
+    controllability_ratio: float
+    time_scale: float
+    p_only_poles: ComplexArray
+    p_only_stable: bool
+    sensitivity: list[dict[str, Any]] = field(default_factory=list)
+    z_poles_requested: ComplexArray | None = None
+    z_poles_achieved: ComplexArray | None = None
+
+    @property
+    def gains(self) -> tuple[FloatArray, FloatArray]:
+        """(Kp, KI)."""
+        return self.Kp, self.KI
+
+    def to_dict(self) -> dict[str, Any]:
+        """Every field by name (for :func:`pendhil.jsonout.dumps`)."""
+        return {k: getattr(self, k) for k in self.__dataclass_fields__}
+
+
+def augmented_matrix(A: ArrayLike, B: ArrayLike, Kp: ArrayLike, KI: ArrayLike) -> FloatArray:
+    """[[A + B Kp, B], [KI, 0]]: the state-PI loop with its scalar integrator w' = KI·x."""
+    A_, b = as_system(A, B)
+    n = b.size
+    M = np.zeros((n + 1, n + 1))
+    M[:n, :n] = A_ + np.outer(b, np.asarray(Kp, dtype=float))
+    M[:n, n] = b
+    M[n, :n] = np.asarray(KI, dtype=float)
+    return M
+
+
+def discrete_augmented_matrix(
+    A: ArrayLike, B: ArrayLike, Kp: ArrayLike, KI: ArrayLike, ts: float
+) -> FloatArray:
+    """z-domain loop of the block w[k+1] = w[k] + ts·KI·x[k], u = Kp x + w on the ZOH plant."""
+    A_, b = as_system(A, B)
+    Ad, bd = zoh(A_, b, ts)
+    n = b.size
+    M = np.zeros((n + 1, n + 1))
+    M[:n, :n] = Ad + np.outer(bd, np.asarray(Kp, dtype=float))
+    M[:n, n] = bd
+    M[n, :n] = ts * np.asarray(KI, dtype=float)
+    M[n, n] = 1.0
+    return M
+
+
+def _eig(M: FloatArray) -> ComplexArray:
+    """Eigenvalues as a complex array (numpy returns float when they are all real)."""
+    return np.asarray(np.linalg.eigvals(M), dtype=complex)
+
+
+def parse_member(member: str, n: int) -> tuple[str, int | None]:
+    """("paper"|"integrate"|"min-norm", state index or None); DesignError if unknown."""
+    m = member.strip().lower()
+    if m in ("paper", "min-norm"):
+        return m, None
+    if m.startswith("integrate:"):
+        try:
+            idx = int(m.split(":", 1)[1])
+        except ValueError:
+            idx = -1
+        if not 0 <= idx < n:
+            raise DesignError(
+                f"member {member!r}: the state index must be an integer 0…{n - 1}")
+        return "integrate", idx
+    raise DesignError(f"unknown family member {member!r}; choose {MEMBERS_HELP}")
+
+
+def _solve_linear(
+    kind: str, idx: int | None, G: FloatArray, w: float, rhs: FloatArray, kt_fixed: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """(Kp_s, KI_s) with L(K) = rhs for the member ``kind`` (scaled model, basis G = T⁻¹).
+
+    L is the linear part of eq. (21): L0 = −k̄1, Lj = −k̃j − k̄(j+1), Ln = −k̃n, with
+    k̃ = Kp_s G and k̄ = KI_s G. ``kt_fixed`` are the paper member's k̃1…k̃(n−1).
+    """
+    n = G.shape[0]
+    if kind == "paper":  # eq. (19): k̃j fixed, the rest follows
+        kt = np.r_[kt_fixed, -rhs[n]]
+        kb = np.r_[-rhs[0], -rhs[1:n] - kt_fixed]
+        lu = sla.lu_factor(G.T)
+        return sla.lu_solve(lu, kt), sla.lu_solve(lu, kb)
+    if kind == "integrate":
+        assert idx is not None
+        c = -rhs[0] / G[idx, 0]
+        KI_s = np.zeros(n)
+        KI_s[idx] = c
+        kb = c * G[idx, :]
+        kt = np.r_[-rhs[1:n] - kb[1:n], -rhs[n]]
+        return sla.solve(G.T, kt), KI_s
+    # min-norm in SI units: y = [Kp, KI] = [Kp_s, w KI_s]; row scaling keeps the solution
+    M = np.zeros((n + 1, 2 * n))
+    M[0, n:] = -G[:, 0] / w
+    for j in range(1, n):
+        M[j, :n] = -G[:, j - 1]
+        M[j, n:] = -G[:, j] / w
+    M[n, :n] = -G[:, n - 1]
+    s = np.linalg.norm(M, axis=1)
+    y = sla.lstsq(M / s[:, None], rhs / s)[0]
+    return y[:n], y[n:] / w
+
+
+def _scaled_polynomial(As: FloatArray, bs: FloatArray, Kp: FloatArray, KI: FloatArray
+                       ) -> FloatArray:
+    """Ascending coefficients of the loop's characteristic polynomial, from eigenvalues."""
+    return np.real(np.poly(_eig(augmented_matrix(As, bs, Kp, KI))))[::-1]
+
+
+def _member_gains(
+    A: FloatArray, b: FloatArray, mu: ComplexArray, member: str, refine: int = 2
+) -> tuple[FloatArray, FloatArray, float]:
+    """(Kp, KI, eq. 21 residual) for poles mu of the loop built on (A, b) (any domain).
+
+    Solved on the time-scaled model, then ``refine`` steps of iterative refinement: the
+    achieved polynomial is measured from the loop's eigenvalues (backward stable, ~1e-13
+    relative here, far better than the ~1e-9 of the ill-conditioned solve) and the
+    member-preserving correction L(dK) = α − c(K) is added; the best iterate is kept.
+    """
+    n = b.size
+    kind, idx = parse_member(member, n)
+    w = time_scale(A, mu)
+    As, bs = A / w, b / w
+    a = characteristic_polynomial(As)
+    al = desired_polynomial(mu / w)
+    G = frobenius_inverse_basis(As, bs, a)  # x = G ξ, G = T⁻¹
+    if kind == "integrate":
+        assert idx is not None
+        if abs(G[idx, 0]) <= 1e-12 * max(np.linalg.norm(G[:, 0]), np.finfo(float).tiny):
+            raise DesignError(
+                f"member integrate:{idx}: state x{idx + 1} cannot carry the integral alone — "
+                f"the numerator of the transfer function u → x{idx + 1}, row {idx} of "
+                "adj(sI − A)·B, vanishes at s = 0, so KI ∝ e_N cannot place the pole product "
+                "α0; integrate another state")
+    const = np.r_[0.0, a[:n]]
+    Kp_s, KI_s = _solve_linear(kind, idx, G, w, al[: n + 1] - const, a[: n - 1])
+    best = (_poly_error(_scaled_polynomial(As, bs, Kp_s, KI_s), al), Kp_s, KI_s)
+    for _ in range(refine):
+        d = (al - _scaled_polynomial(As, bs, Kp_s, KI_s))[: n + 1]
+        dKp, dKI = _solve_linear(kind, idx, G, w, d, np.zeros(n - 1))
+        Kp_s, KI_s = Kp_s + dKp, KI_s + dKI
+        err = _poly_error(_scaled_polynomial(As, bs, Kp_s, KI_s), al)
+        if err < best[0]:
+            best = (err, Kp_s, KI_s)
+    _, Kp_s, KI_s = best
+    # eq. (21) residual, each equation relative to the size of its terms
+    kt_a, kb_a = Kp_s @ G, KI_s @ G
+    res = np.empty(n + 1)
+    scale = np.empty(n + 1)
+    res[0], scale[0] = -kb_a[0] - al[0], abs(kb_a[0]) + abs(al[0])
+    for j in range(1, n):
+        res[j] = a[j - 1] - kt_a[j - 1] - kb_a[j] - al[j]
+        scale[j] = abs(a[j - 1]) + abs(kt_a[j - 1]) + abs(kb_a[j]) + abs(al[j])
+    res[n] = a[n - 1] - kt_a[n - 1] - al[n]
+    scale[n] = abs(a[n - 1]) + abs(kt_a[n - 1]) + abs(al[n])
+    residual = float(np.max(np.abs(res) / np.maximum(scale, np.finfo(float).tiny)))
+    return Kp_s, w * KI_s, residual
+
+
+def match_poles(achieved: ComplexArray, requested: ComplexArray) -> FloatArray:
+    """|achieved − requested| for each requested pole, paired by minimum total distance."""
+    cost = np.abs(np.subtract.outer(np.asarray(requested), np.asarray(achieved)))
+    rows, cols = linear_sum_assignment(cost)
+    out = np.empty(len(requested))
+    out[rows] = cost[rows, cols]
+    return out
+
+
+def _poly_error(achieved: FloatArray, desired: FloatArray) -> float:
+    floor = 1e-300 + 1e-14 * float(np.max(np.abs(desired)))
+    return float(np.max(np.abs(achieved - desired) / np.maximum(np.abs(desired), floor)))
+
+
+def _loop_poles(A: FloatArray, b: FloatArray, Kp: FloatArray, KI: FloatArray,
+                ts: float | None) -> ComplexArray:
+    """s-plane (or s-equivalent log(z)/ts) poles of the augmented loop."""
+    if ts is None:
+        return _eig(augmented_matrix(A, b, Kp, KI))
+    z = _eig(discrete_augmented_matrix(A, b, Kp, KI, ts))
+    return _s_equivalent(z, ts)
+
+
+def _s_equivalent(z: ComplexArray, ts: float) -> ComplexArray:
+    return np.log(np.maximum(np.abs(z), 1e-300)) / ts + 1j * np.angle(z) / ts
+
+
+def sensitivity_report(
+    A: FloatArray, b: FloatArray, Kp: FloatArray, KI: FloatArray, ts: float | None,
+    *, decimals: tuple[int, ...] = (3, 4, 6), perturbations: tuple[float, ...] = (1e-6, 1e-3),
+    trials: int = 16,
+) -> list[dict[str, Any]]:
+    """How far the loop poles move when the gains are rounded or perturbed.
+
+    For each k in ``decimals``: Kp and KI rounded to k decimals (as a paper prints them).
+    For each ε in ``perturbations``: every gain multiplied by (1 ± ε), worst of ``trials``
+    seeded random sign patterns. Each entry gives ``max_pole_shift`` (rad/s),
+    ``max_real_part`` of the perturbed loop and whether it is still ``stable``.
+    """
+    base = _loop_poles(A, b, Kp, KI, ts)
+    out: list[dict[str, Any]] = []
+
+    def entry(kp: FloatArray, ki: FloatArray) -> tuple[float, float]:
+        p = _loop_poles(A, b, kp, ki, ts)
+        return float(np.max(match_poles(p, base))), float(np.max(p.real))
+
+    for k in decimals:
+        shift, re = entry(np.round(Kp, k), np.round(KI, k))
+        out.append({"kind": "round", "decimals": k, "max_pole_shift": shift,
+                    "max_real_part": re, "stable": re < 0.0})
+    rng = np.random.default_rng(0)
+    for eps in perturbations:
+        worst_shift, worst_re = 0.0, -np.inf
+        for _ in range(trials):
+            sp, si = rng.choice([-1.0, 1.0], Kp.size), rng.choice([-1.0, 1.0], KI.size)
+            shift, re = entry(Kp * (1 + eps * sp), KI * (1 + eps * si))
+            worst_shift, worst_re = max(worst_shift, shift), max(worst_re, re)
+        out.append({"kind": "relative", "perturbation": eps, "max_pole_shift": worst_shift,
+                    "max_real_part": worst_re, "stable": worst_re < 0.0})
+    return out
+
+
+def statepi_gains(
+    A: ArrayLike,
+    B: ArrayLike,
+    poles: ArrayLike,
+    *,
+    member: str = "paper",
+    ts: float | None = None,
+    margin: float = CONTROLLABILITY_MARGIN,
+    allow_unstable: bool = False,
+    decimals: tuple[int, ...] = (3, 4, 6),
+    perturbations: tuple[float, ...] = (1e-6, 1e-3),
+) -> StatePIResult:
+    """State-PI gains (Theorem 1 family) placing the n + 1 ``poles`` of the loop.
+
+    Returns Kp, KI (1-D, u = Kp x + KI ∫x, integral as one scalar w' = KI·x) with
+    diagnostics (see :class:`StatePIResult`). With ``ts`` (s): discrete ZOH design in delta
+    form; the block w[k+1] = w[k] + ts·KI·x[k], u[k] = Kp x[k] + w[k] has z-poles e^(p·ts).
+
+    Raises (all :class:`DesignError`): ShapeError, NotSingleInputError, PoleCountError
+    (not n + 1 poles), PoleConjugateError, UnstablePoleError (Re p ≥ 0, unless
+    ``allow_unstable``: then UnstablePoleWarning), UncontrollableError (margin test of
+    :func:`.canonical.check_controllable`), DesignError for an unknown member.
+    """
+    A_, b = as_system(A, B)
+    n = b.size
+    p = check_poles(np.asarray(poles), n + 1, allow_unstable=allow_unstable)
+    parse_member(member, n)
+    if ts is None:
+        Ao, bo, mu = A_, b, p
+    else:
+        Ao, bo = delta_model(A_, b, ts)
+        mu = delta_poles(p, ts)
+    ratio = check_controllable(Ao, bo, margin)
+    Kp, KI, residual = _member_gains(Ao, bo, mu, member)
+    desired = desired_polynomial(mu)
+    delta_loop = _eig(augmented_matrix(Ao, bo, Kp, KI))
+    achieved_poly = np.real(np.poly(delta_loop))[::-1].copy()
+    achieved = _loop_poles(A_, b, Kp, KI, ts)
+    if ts is None:
+        p_only = _eig(A_ + np.outer(b, Kp))
+        p_stable = bool(np.max(p_only.real) < -1e-9 * max(1.0, float(np.max(np.abs(p_only)))))
+        z_req = z_ach = None
+    else:
+        Ad, bd = zoh(A_, b, ts)
+        zp = _eig(Ad + np.outer(bd, Kp))
+        p_only = _s_equivalent(zp, ts)
+        p_stable = bool(np.max(np.abs(zp)) < 1.0 - 1e-12)
+        z_req = np.exp(p * ts)
+        z_ach = _eig(discrete_augmented_matrix(A_, b, Kp, KI, ts))
+    return StatePIResult(
+        Kp=Kp, KI=KI, member=member, poles_requested=p, poles_achieved=achieved, ts=ts,
+        desired_polynomial=desired, achieved_polynomial=achieved_poly,
+        polynomial_error=_poly_error(achieved_poly, desired),
+        pole_errors=match_poles(achieved, p), eq21_residual=residual,
+        kp_norm=float(np.linalg.norm(Kp)), ki_norm=float(np.linalg.norm(KI)),
+        cond_wc=float(np.linalg.cond(controllability_matrix(A_, b))),
+        controllability_ratio=ratio, time_scale=time_scale(Ao, mu),
+        p_only_poles=p_only, p_only_stable=p_stable,
+        sensitivity=sensitivity_report(A_, b, Kp, KI, ts, decimals=decimals,
+                                       perturbations=perturbations),
+        z_poles_requested=z_req, z_poles_achieved=z_ach,
+    )
