@@ -100,7 +100,7 @@ class Estimator:
     @classmethod
     def kalman(cls, params: PendulumParams | None = None, ts: float = 1e-3, *,
                force_noise: float = 20.0, torque_noise: float = 0.05,
-               state_noise: float = 1e-9,
+               actuator_noise: float = 2000.0, state_noise: float = 1e-9,
                resolution: Sequence[float] = DEFAULT_RESOLUTION,
                noise: Sequence[float] = (0.0, 0.0, 0.0),
                x0: Sequence[float] | None = None) -> Estimator:
@@ -108,7 +108,9 @@ class Estimator:
 
         Process noise: white force on the slider with intensity ``force_noise`` N (the
         unmodelled stick-slip friction is tens of N), white torque on the pendulum
-        ``torque_noise`` N·m, both spread over one period (Q = G G^T σ² Ts), plus
+        ``torque_noise`` N·m and white error ``actuator_noise`` N/s² of the force model
+        on Ḟ (the FMU's pressure dynamics and force limit are not the second-order
+        model of eq. 24), each spread over one period (Q = G G^T σ² Ts), plus
         ``state_noise`` on every state for numerical definiteness. Measurement noise:
         R = diag(q²/12 + σ²) from the quantisation steps ``resolution`` and the noise
         standard deviations ``noise`` of [x, θ, F].
@@ -123,8 +125,10 @@ class Estimator:
         # 3τ (m_s + m_p) / (m_p L² (4 m_s + m_p)).
         g_torque = np.array([0, -3.0 / (p.L * den), 0,
                              3.0 * (p.m_s + p.m_p) / (p.m_p * p.L**2 * den), 0, 0])
+        g_act = np.array([0, 0, 0, 0, 0, 1.0])
         Q = (np.outer(g_force, g_force) * force_noise**2
-             + np.outer(g_torque, g_torque) * torque_noise**2) * ts
+             + np.outer(g_torque, g_torque) * torque_noise**2
+             + np.outer(g_act, g_act) * actuator_noise**2) * ts
         Q += np.eye(6) * state_noise
         res = [float(v) for v in resolution]
         sig = [float(v) for v in noise]
