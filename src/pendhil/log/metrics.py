@@ -1,0 +1,231 @@
+"""Response metrics on arrays: the ONE implementation used by ``pendhil sim`` and ``analyze``.
+
+Signals are sampled (not continuous): ``t`` strictly increasing seconds, ``X`` an N×6 array
+in the state order of eq. (22), ``X = [x, ẋ, θ, θ̇, F, Ḟ]`` (m, m/s, rad, rad/s, N, N/s), and
+``u`` the valve command in volts relative to neutral (u = Kp x + KI ∫x). Integrals use the
+trapezoidal rule; times at which a sample-and-hold signal is in a state (saturation) use the
+zero-order hold: sample k holds for ``t[k+1] − t[k]`` (the last sample for the period before).
+
+Segments
+    The run is cut into *segments* at ``t[0]`` and at each disturbance time (times outside
+    the run are ignored): the response to the initial condition, then the response to each
+    disturbance, each ending where the next begins (or at the end of the run).
+
+Settling criterion (precisely)
+    For a signal s on a segment [t0, t1], the *final value* s_f is the mean of s over the
+    last 5 % of the segment's duration (at least one sample); e = s − s_f. The peak deviation
+    e_pk is the sample of e with the largest |e|, D = |e_pk|. The band is
+    ``max(SETTLE_FRACTION · D, tol)`` with ``SETTLE_FRACTION`` = 2 % and an absolute floor
+    ``tol`` (``THETA_TOL`` = 1e-4 rad for θ, ``X_TOL`` = 1e-4 m for x) so that a quiet signal
+    counts as settled rather than measuring noise. The settling time is ``t_s − t0`` where
+    t_s is the time of the first sample after the last sample with ``|e| > band`` (0 when
+    the signal never leaves the band). If that last violation lies inside the final 5 %
+    window (the one defining s_f) the signal has not settled within the segment and the
+    settling time is NaN (JSON null).
+
+Overshoot
+    After the peak deviation, the largest excursion to the *other* side of the final value,
+    as a fraction of the peak: ``max(0, max_{t ≥ t_pk} −sign(e_pk)·e(t)) / D`` (0 when
+    D = 0). For an initial-condition response this is the classic undershoot ratio; e.g. a
+    damped oscillation e^{−σt}cos ωt has overshoot e^{−σπ/ω}.
+
+Falling
+    The pendulum *fell* at the first sample with ``|θ| > theta_fall`` (rad), or
+    ``|x| > x_stroke`` (m, when given: the slider reached its end stop), or a non-finite
+    state. Everything is still computed over the whole run; the settling times and
+    overshoots of a run that fell are NaN because no final value exists.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from ..errors import PendhilError
+
+SETTLE_FRACTION = 0.02
+FINAL_WINDOW = 0.05
+THETA_TOL = 1e-4
+X_TOL = 1e-4
+
+
+class MetricsInputError(PendhilError, ValueError):
+    """The arrays handed to a metric do not have the shapes or values it needs."""
+
+
+def _trapz(y: np.ndarray, t: np.ndarray) -> float:
+    if len(t) < 2:
+        return 0.0
+    return float(np.sum(0.5 * (y[1:] + y[:-1]) * np.diff(t)))
+
+
+def _hold_dt(t: np.ndarray) -> np.ndarray:
+    """Zero-order-hold duration of each sample (the last one repeats the previous step)."""
+    if len(t) < 2:
+        return np.zeros(len(t))
+    d = np.diff(t)
+    return np.append(d, d[-1])
+
+
+def settling(t: np.ndarray, s: np.ndarray, tol: float) -> dict[str, float]:
+    """Settling time, overshoot, peak and final value of ``s`` on one segment.
+
+    Implements the criterion of the module docstring; ``t[0]`` is the segment start.
+    Returns ``settling_time`` (s, NaN if not settled), ``overshoot`` (fraction),
+    ``peak`` (the signed peak deviation e_pk), ``final`` (s_f).
+    """
+    n = len(t)
+    if n == 0:
+        return {"settling_time": math.nan, "overshoot": math.nan, "peak": math.nan,
+                "final": math.nan}
+    t0, t1 = float(t[0]), float(t[-1])
+    tail = t >= t1 - FINAL_WINDOW * (t1 - t0)
+    if not tail.any():
+        tail[-1] = True
+    s_f = float(np.mean(s[tail]))
+    e = s - s_f
+    k_pk = int(np.argmax(np.abs(e)))
+    e_pk = float(e[k_pk])
+    d = abs(e_pk)
+    band = max(SETTLE_FRACTION * d, tol)
+    out = np.flatnonzero(np.abs(e) > band)
+    if len(out) == 0:
+        ts = 0.0
+    else:
+        last = int(out[-1])
+        first_tail = int(np.argmax(tail))
+        if last >= first_tail or last + 1 >= n:
+            ts = math.nan
+        else:
+            ts = float(t[last + 1]) - t0
+    if d > 0.0:
+        beyond = -math.copysign(1.0, e_pk) * e[k_pk:]
+        overshoot = max(0.0, float(np.max(beyond))) / d
+    else:
+        overshoot = 0.0
+    return {"settling_time": ts, "overshoot": overshoot, "peak": e_pk, "final": s_f}
+
+
+def _nanmax(values: Sequence[float]) -> float:
+    vals = [v for v in values]
+    if not vals:
+        return math.nan
+    if any(math.isnan(v) for v in vals):
+        return math.nan
+    return max(vals)
+
+
+def response_metrics(
+    t: Any,
+    X: Any,
+    u: Any,
+    *,
+    u_limit: float | None = None,
+    disturbance_times: Sequence[float] = (),
+    theta_fall: float = 0.5,
+    x_stroke: float | None = None,
+) -> dict[str, Any]:
+    """Metrics of one closed-loop response (see the module docstring for every definition).
+
+    Stable keys (names never change; values are floats, NaN where undefined, or bool):
+
+    - ``balanced`` (bool): never fell; ``fell_at`` (s, NaN when balanced)
+    - ``max_abs_theta`` (rad), ``max_abs_x`` (m), ``max_abs_u`` (V)
+    - ``settling_time`` / ``overshoot``: θ, worst (largest) over all segments
+    - ``settling_time_x`` / ``overshoot_x``: the same for x
+    - ``residual_x`` (m): mean x over the last 5 % of the run (signed; the reference is 0)
+    - ``iae_theta`` = ∫|θ|dt (rad·s), ``ise_theta`` = ∫θ²dt (rad²·s), ``iae_x``, ``ise_x``
+    - ``control_effort`` = ∫u²dt (V²·s), ``rms_u`` (V)
+    - ``time_saturated`` (s): zero-order-hold time with ``|u| ≥ u_limit`` (0 without limit)
+    - ``duration`` (s), ``samples``
+    - ``segments``: one dict per segment with ``start``, ``end``, ``theta`` and ``x``
+      (each the :func:`settling` result)
+    """
+    t = np.asarray(t, dtype=float).reshape(-1)
+    X = np.asarray(X, dtype=float)
+    u = np.asarray(u, dtype=float).reshape(-1)
+    n = len(t)
+    if X.ndim != 2 or X.shape[1] < 3 or X.shape[0] != n:
+        raise MetricsInputError(
+            f"X must be N×6 in the state order of eq. (22) with N = len(t) = {n}; "
+            f"got shape {X.shape}")
+    if len(u) != n:
+        raise MetricsInputError(f"u has {len(u)} samples, t has {n}")
+    if n == 0:
+        raise MetricsInputError("no samples: the response is empty")
+    if n > 1 and not np.all(np.diff(t) > 0):
+        raise MetricsInputError("t must be strictly increasing")
+    x, theta = X[:, 0], X[:, 2]
+
+    bad = np.abs(theta) > theta_fall
+    if x_stroke is not None:
+        bad |= np.abs(x) > x_stroke
+    bad |= ~np.all(np.isfinite(X[:, :6] if X.shape[1] >= 6 else X), axis=1)
+    fell = bool(bad.any())
+    fell_at = float(t[int(np.argmax(bad))]) if fell else math.nan
+
+    starts = [float(t[0])] + sorted(
+        float(d) for d in disturbance_times if t[0] < float(d) <= t[-1])
+    segments: list[dict[str, Any]] = []
+    for k, s0 in enumerate(starts):
+        s1 = starts[k + 1] if k + 1 < len(starts) else math.inf
+        sel = (t >= s0) & (t < s1) if math.isfinite(s1) else (t >= s0)
+        if not sel.any():
+            continue
+        ts_ = t[sel]
+        seg: dict[str, Any] = {"start": s0, "end": float(ts_[-1]),
+               "theta": settling(ts_, theta[sel], THETA_TOL),
+               "x": settling(ts_, x[sel], X_TOL)}
+        if fell:
+            for key in ("theta", "x"):
+                seg[key]["settling_time"] = math.nan
+                seg[key]["overshoot"] = math.nan
+        segments.append(seg)
+
+    finite = np.isfinite(u)
+    hold = _hold_dt(t)
+    if u_limit is not None:
+        sat = finite & (np.abs(u) >= abs(u_limit) * (1.0 - 1e-9))
+        time_sat = float(np.sum(hold[sat]))
+    else:
+        time_sat = 0.0
+    tail = t >= t[-1] - FINAL_WINDOW * (t[-1] - t[0])
+    duration = float(t[-1] - t[0])
+    effort = _trapz(u * u, t)
+    return {
+        "balanced": not fell,
+        "fell_at": fell_at,
+        "max_abs_theta": float(np.nanmax(np.abs(theta))),
+        "max_abs_x": float(np.nanmax(np.abs(x))),
+        "max_abs_u": float(np.nanmax(np.abs(u))) if finite.any() else math.nan,
+        "settling_time": _nanmax([s["theta"]["settling_time"] for s in segments]),
+        "overshoot": _nanmax([s["theta"]["overshoot"] for s in segments]),
+        "settling_time_x": _nanmax([s["x"]["settling_time"] for s in segments]),
+        "overshoot_x": _nanmax([s["x"]["overshoot"] for s in segments]),
+        "residual_x": float(np.mean(x[tail])),
+        "iae_theta": _trapz(np.abs(theta), t),
+        "ise_theta": _trapz(theta * theta, t),
+        "iae_x": _trapz(np.abs(x), t),
+        "ise_x": _trapz(x * x, t),
+        "control_effort": effort,
+        "rms_u": math.sqrt(effort / duration) if duration > 0 else math.nan,
+        "time_saturated": time_sat,
+        "duration": duration,
+        "samples": n,
+        "segments": segments,
+    }
+
+
+def percentiles(values: Any, qs: Sequence[float] = (50, 99, 99.9)) -> dict[str, float]:
+    """``{"p50": …, "p99": …, "max": …}`` of finite ``values`` (NaN when empty)."""
+    v = np.asarray(values, dtype=float)
+    v = v[np.isfinite(v)]
+    out: dict[str, float] = {}
+    for q in qs:
+        key = "p" + (f"{q:g}".replace(".", "_"))
+        out[key] = float(np.percentile(v, q)) if len(v) else math.nan
+    out["max"] = float(np.max(v)) if len(v) else math.nan
+    return out

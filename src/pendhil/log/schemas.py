@@ -1,0 +1,173 @@
+"""The topics of a pendhil session and their wire formats (MCAP channels and schemas).
+
+Encoding, and why
+    Every numeric topic is a *fixed-size* ``cdr`` message (little-endian CDR, the ROS 2
+    wire format) described by a ``ros2msg`` schema. Foxglove decodes cdr/ros2msg natively
+    and plots every numeric field; mcap-ros2-support decodes it independently (our tests);
+    and because each topic's payload has one fixed size and layout, the reader gathers all
+    messages of a topic through the chunk's message index straight into a numpy structured
+    array (no per-message Python decoding). json would cost 2× on the writer and needs a
+    parse per message; protobuf is variable-length. Fields are ordered float64 first, then
+    uint32, then 8-bit types, so CDR's natural alignment (relative to the byte after the
+    4-byte encapsulation header) inserts no padding and the struct layout below is exact.
+    ROS 2 field names must be lower-case, so F, Ḟ, p_A, p_B, F_fr, F_dist are stored as
+    ``force``, ``force_dot``, ``p_a``, ``p_b``, ``friction``, ``f_dist``.
+
+Time
+    Every message carries its sample time twice: the field ``t`` (float64 seconds on the
+    session clock, exactly as the caller passed it) and the MCAP ``log_time``
+    (= ``publish_time``) = ``start_ns + round(t·1e9)``, where ``start_ns`` is the wall
+    clock (Unix ns) when the session started, stored in the ``session`` metadata record.
+    With the virtual clock (co-simulation) ``t`` is simulated time, so Foxglove shows the
+    simulated run as if it had started at the real start time and run in real time.
+
+Events
+    Events use the well-known Foxglove log schema in JSON: schema name ``foxglove.Log``
+    (the exact name Foxglove requires for JSON), encoding ``jsonschema``, message encoding
+    ``json``; fields ``timestamp {sec, nsec}``, ``level`` (foxglove.LogLevel: 0 UNKNOWN,
+    1 DEBUG, 2 INFO, 3 WARNING, 4 ERROR, 5 FATAL), ``message``, ``name``, ``file``,
+    ``line``. The Foxglove Log panel shows them.
+"""
+
+from __future__ import annotations
+
+import json
+import struct
+from dataclasses import dataclass, field
+
+import numpy as np
+
+#: ros2msg primitive → (struct code, numpy dtype, size)
+_PRIMS: dict[str, tuple[str, str, int]] = {
+    "float64": ("d", "<f8", 8),
+    "uint32": ("I", "<u4", 4),
+    "int32": ("i", "<i4", 4),
+    "uint8": ("B", "u1", 1),
+    "bool": ("?", "?", 1),
+}
+
+CDR_HEADER = b"\x00\x01\x00\x00"  # CDR_LE encapsulation, options 0
+
+
+@dataclass(frozen=True)
+class TopicSpec:
+    """One fixed-size numeric topic: MCAP topic name, ros2msg schema, field layout."""
+
+    key: str  # the Recorder method that writes it
+    topic: str
+    schema_name: str
+    fields: tuple[tuple[str, str], ...]  # (name, ros2 type); "uint8[8]" for fixed arrays
+    doc: str
+    units: dict[str, str] = field(default_factory=dict)
+
+    @property
+    def struct_fmt(self) -> str:
+        """struct format of the CDR body (after the 4-byte header), no '<'."""
+        out = []
+        for _name, typ in self.fields:
+            base, n = _split(typ)
+            out.append(f"{n}s" if base == "uint8" and n > 1 else _PRIMS[base][0] * n)
+        return "".join(out)
+
+    @property
+    def size(self) -> int:
+        """Size of the CDR body in bytes (the payload is 4 bytes longer)."""
+        return struct.calcsize("<" + self.struct_fmt)
+
+    @property
+    def dtype(self) -> np.dtype:
+        """numpy dtype of the CDR body (packed, little-endian)."""
+        parts: list[tuple[str, str] | tuple[str, str, tuple[int, ...]]] = []
+        for name, typ in self.fields:
+            base, n = _split(typ)
+            parts.append((name, _PRIMS[base][1], (n,)) if n > 1 else (name, _PRIMS[base][1]))
+        return np.dtype(parts)
+
+    @property
+    def ros2msg(self) -> str:
+        """The ros2msg schema text (with the field comments)."""
+        lines = [f"# {self.schema_name}: {self.doc}"]
+        for name, typ in self.fields:
+            unit = self.units.get(name)
+            lines.append(f"{typ} {name}" + (f"  # {unit}" if unit else ""))
+        return "\n".join(lines) + "\n"
+
+
+def _split(typ: str) -> tuple[str, int]:
+    if typ.endswith("]"):
+        base, n = typ[:-1].split("[")
+        return base, int(n)
+    return typ, 1
+
+
+_F = "float64"
+TOPICS: tuple[TopicSpec, ...] = (
+    TopicSpec("plant", "/plant/state", "pendhil_msgs/msg/PlantState",
+              (("t", _F), ("x", _F), ("x_dot", _F), ("theta", _F), ("theta_dot", _F),
+               ("force", _F), ("force_dot", _F), ("p_a", _F), ("p_b", _F), ("friction", _F)),
+              "true plant state (co-simulation / virtual rig); force F, friction F_fr",
+              {"t": "s", "x": "m", "x_dot": "m/s", "theta": "rad", "theta_dot": "rad/s",
+               "force": "N", "force_dot": "N/s", "p_a": "Pa", "p_b": "Pa",
+               "friction": "N"}),
+    TopicSpec("measurement", "/measurement", "pendhil_msgs/msg/Measurement",
+              (("t", _F), ("x", _F), ("theta", _F), ("force", _F), ("valid", "bool")),
+              "measured outputs y = [x, theta, F] of eq. (25)",
+              {"t": "s", "x": "m", "theta": "rad", "force": "N"}),
+    TopicSpec("estimate", "/estimate", "pendhil_msgs/msg/StateEstimate",
+              (("t", _F), ("x1", _F), ("x2", _F), ("x3", _F), ("x4", _F), ("x5", _F),
+               ("x6", _F)),
+              "state estimate in the order of eq. (22): x, x_dot, theta, theta_dot, F, F_dot",
+              {"t": "s"}),
+    TopicSpec("controller", "/controller", "pendhil_msgs/msg/ControllerOutput",
+              (("t", _F), ("u_req", _F), ("u_applied", _F), ("w", _F), ("flags", "uint32")),
+              "u = Kp x + w (V rel. neutral); w the integrator; flags pendhil.loop.FLAG_*",
+              {"t": "s", "u_req": "V", "u_applied": "V", "w": "V"}),
+    TopicSpec("disturbance", "/disturbance", "pendhil_msgs/msg/Disturbance",
+              (("t", _F), ("f_dist", _F), ("tau_dist", _F)),
+              "external disturbance inputs: force F_dist and torque tau_dist",
+              {"t": "s", "f_dist": "N", "tau_dist": "N*m"}),
+    TopicSpec("can", "/can/frames", "pendhil_msgs/msg/CanFrame",
+              (("t", _F), ("can_id", "uint32"), ("dlc", "uint8"), ("rx", "bool"),
+               ("cls", "uint8"), ("data", "uint8[8]")),
+              "raw CAN frame; rx true = received, false = sent; cls: classification",
+              {"t": "s"}),
+    TopicSpec("timing", "/loop/timing", "pendhil_msgs/msg/LoopTiming",
+              (("t", _F), ("lateness", _F), ("cycle", _F), ("latency", _F),
+               ("overrun", "bool")),
+              "loop timing: lateness of the tick, cycle period, sensor-to-actuator latency",
+              {"t": "s", "lateness": "s", "cycle": "s", "latency": "s"}),
+)
+TOPIC_BY_KEY: dict[str, TopicSpec] = {s.key: s for s in TOPICS}
+TOPIC_BY_NAME: dict[str, TopicSpec] = {s.topic: s for s in TOPICS}
+
+EVENTS_TOPIC = "/events"
+LOG_SCHEMA_NAME = "foxglove.Log"
+LOG_LEVELS = {"unknown": 0, "debug": 1, "info": 2, "warning": 3, "error": 4, "fatal": 5}
+LOG_LEVEL_NAMES = {v: k for k, v in LOG_LEVELS.items()}
+
+LOG_JSONSCHEMA: dict = {
+    "title": "foxglove.Log",
+    "description": "A log message",
+    "type": "object",
+    "properties": {
+        "timestamp": {
+            "type": "object", "title": "time",
+            "properties": {"sec": {"type": "integer", "minimum": 0},
+                           "nsec": {"type": "integer", "minimum": 0, "maximum": 999999999}},
+            "description": "Timestamp of log message",
+        },
+        "level": {
+            "title": "foxglove.LogLevel", "description": "Log level",
+            "oneOf": [{"title": k.upper(), "const": v} for k, v in LOG_LEVELS.items()],
+        },
+        "message": {"type": "string", "description": "Log message"},
+        "name": {"type": "string", "description": "Process or node name"},
+        "file": {"type": "string", "description": "Filename"},
+        "line": {"type": "integer", "minimum": 0, "description": "Line number in the file"},
+    },
+    "required": ["timestamp", "level", "message", "name", "file", "line"],
+}
+LOG_SCHEMA_BYTES = json.dumps(LOG_JSONSCHEMA, indent=None).encode()
+
+#: largest CDR body of a fixed topic (the ring's slot payload must hold it)
+MAX_BODY = max(s.size for s in TOPICS)
