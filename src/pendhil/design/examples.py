@@ -53,3 +53,56 @@ def pendulum(params: PendulumParams | None = None, added_pole: float = -20.0) ->
 
 
 PLANTS = {"pendulum": pendulum, "example1": example1, "example2": example2}
+
+
+def load_plant(name_or_path: str) -> Plant:
+    """A plant by name (``pendulum``, ``example1``, ``example2``) or from a file.
+
+    Files: ``.json`` or ``.toml`` with keys ``A`` (list of rows) and ``B`` (list of rows,
+    or a flat list for the single column), optional ``poles`` (numbers or strings like
+    "-3+2j"); ``.npz`` with arrays ``A``, ``B`` and optional ``poles``. Raises
+    :class:`DesignError` naming the file and the problem.
+    """
+    import json
+    import tomllib
+    from pathlib import Path
+
+    from .canonical import as_system
+    from .errors import DesignError
+    from .poles import parse_poles
+
+    if name_or_path in PLANTS:
+        return PLANTS[name_or_path]()
+    path = Path(name_or_path)
+    suffix = path.suffix.lower()
+    if suffix not in (".json", ".toml", ".npz"):
+        raise DesignError(
+            f"unknown plant {name_or_path!r}: use one of {', '.join(PLANTS)} or a .json, "
+            ".toml or .npz file with matrices A and B")
+    if not path.is_file():
+        raise DesignError(f"plant file {path} does not exist")
+    try:
+        if suffix == ".npz":
+            with np.load(path, allow_pickle=False) as data:
+                raw = {k: data[k] for k in data.files}
+        elif suffix == ".json":
+            raw = json.loads(path.read_text(encoding="utf-8"))
+        else:
+            raw = tomllib.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:
+        raise DesignError(f"cannot read plant file {path}: {exc}") from None
+    if not isinstance(raw, dict) or "A" not in raw or "B" not in raw:
+        raise DesignError(f"plant file {path} must define matrices 'A' and 'B'")
+    try:
+        A_, b = as_system(np.asarray(raw["A"], dtype=float), np.asarray(raw["B"], dtype=float))
+    except (TypeError, ValueError) as exc:
+        if isinstance(exc, DesignError):
+            raise DesignError(f"plant file {path}: {exc}") from None
+        raise DesignError(f"plant file {path}: A and B must be numeric matrices ({exc})") from None
+    poles: tuple[complex, ...] = ()
+    if "poles" in raw:
+        p = raw["poles"]
+        items = [p] if isinstance(p, str) else list(np.asarray(p).ravel())
+        poles = tuple(complex(z) for s in items
+                      for z in (parse_poles(s) if isinstance(s, str) else [complex(s)]))
+    return Plant(path.stem, A_, b.reshape(-1, 1), poles, f"matrices from {path}")
