@@ -35,8 +35,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--poles", default=None,
         help='comma-separated poles, e.g. "-3+2j,-3-2j,-1+1.5j,-1-1.5j,-5,-5,-20" (write '
-        '--poles="-1,-2" when the list starts with "-"; n + 1 for state-PI, n for Ackermann; default: the plant's, for the pendulum the paper's six "
-        "plus −20)")
+        '--poles="-1,-2" when the list starts with "-"; n + 1 poles for state-PI, n for '
+        "Ackermann; default: the plant's, for the pendulum the paper's six plus −20)")
     parser.add_argument("--method", choices=("statepi", "ackermann"), default="statepi",
                         help="state-PI u = Kp x + KI ∫x (default) or Ackermann u = −K x")
     parser.add_argument("--member", default="paper", help=f"family member: {MEMBERS_HELP}")
