@@ -120,12 +120,13 @@ class FrameCodec:
             scale = float(sig.scale)
             offset = float(sig.offset)
             mask = (1 << bits) - 1
-            if aligned.get(sig.start // 8) is sig:
-                s, shift, bitfield = byte_slot[sig.start // 8], 0, False
+            start = int(sig.start)
+            if aligned.get(start // 8) is sig:
+                s, shift, bitfield = byte_slot[start // 8], 0, False
             else:
-                s_opt = slot_of_byte[sig.start // 8]
+                s_opt = slot_of_byte[start // 8]
                 assert s_opt is not None
-                s, shift, bitfield = s_opt, sig.start % 8, True
+                s, shift, bitfield = s_opt, start % 8, True
             plans.append(SignalPlan(sig.name, s, shift, mask, bool(sig.is_signed), scale,
                                     offset, raw_min, raw_max, sig.unit or "", bitfield))
         self.signals: tuple[SignalPlan, ...] = tuple(plans)

@@ -1,0 +1,258 @@
+"""A fault-injection bus: a ``can.BusABC`` that wraps another and misbehaves on purpose.
+
+Put it at the controller's end: :meth:`FaultBus.send` applies the faults meant for
+frames the controller sends (``valve``), :meth:`FaultBus.recv` those for frames it
+receives (``encoder``, ``pressure``, ``status``, or all of them). Every fault acts only
+on its frame ID (all IDs when ``frame_id`` is None) and inside its time window
+``[start, end)`` on the session clock handed to the wrapper. Randomness (``drop``,
+``corrupt`` byte choice) comes from one seeded ``random.Random``: the same seed and the
+same traffic give the same faults.
+
+Kinds (see :data:`KINDS`):
+
+=================  ==========================================================  ==========
+kind               what it does                                                keys
+=================  ==========================================================  ==========
+``drop``           drop each frame with probability p                           p (0.5)
+``burst``          drop n frames in a row (again after every frames passed)     n (5), every
+``delay``          deliver each frame d seconds late                            d (0.002)
+``duplicate``      deliver each frame twice                                     —
+``reorder``        swap each pair of consecutive frames                         —
+``corrupt``        XOR one byte (index byte, random when absent) with mask      byte, mask (0x5A)
+``dlc``            cut the payload by one byte (``extend``: add one)            extend (0)
+``stuck-counter``  freeze the alive counter at its value on entry, valid CRC    —
+``flood``          n frames of an unknown ID with each frame                    n (4), id (0x7FF)
+``silence``        drop every frame                                             —
+``send-error``     ``send`` raises ``can.CanOperationError``                    —
+=================  ==========================================================  ==========
+"""
+
+from __future__ import annotations
+
+import heapq
+import random
+from collections import deque
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
+from typing import Any
+
+import can
+
+from . import e2e
+from .contract import WireContract, load_contract
+
+KINDS = ("drop", "burst", "delay", "duplicate", "reorder", "corrupt", "dlc", "stuck-counter",
+         "flood", "silence", "send-error")
+
+
+@dataclass
+class Fault:
+    """One fault: ``kind`` on ``frame`` (a role name, None = every frame) in
+    ``[start, end)`` seconds of the session clock (``end`` None: until the end)."""
+
+    kind: str
+    frame: str | None = None
+    start: float = 0.0
+    end: float | None = None
+    params: dict[str, float] = field(default_factory=dict)
+    hits: int = 0  # frames this fault acted on
+
+    def active(self, t: float) -> bool:
+        return t >= self.start and (self.end is None or t < self.end)
+
+    def get(self, key: str, default: float) -> float:
+        return float(self.params.get(key, default))
+
+    def describe(self) -> str:
+        win = f"{self.start:g}-" + ("" if self.end is None else f"{self.end:g}")
+        extra = "".join(f",{k}={v:g}" for k, v in self.params.items())
+        return f"{self.kind}{':' + self.frame if self.frame else ''}@{win}{extra}"
+
+
+class FaultBus(can.BusABC):
+    """Wraps ``inner``; applies ``faults`` to what passes. Timing of the wrapper itself
+    is negligible against a 1 ms cycle (no threads; delayed frames wait in a heap and are
+    released by a later ``recv``)."""
+
+    def __init__(self, inner: can.BusABC, faults: Iterable[Fault], *,
+                 clock: Callable[[], float], seed: int = 0,
+                 contract: WireContract | None = None, **kwargs: Any) -> None:
+        self.inner = inner
+        self.faults = list(faults)
+        self.clock = clock
+        self.rng = random.Random(seed)
+        self.contract = contract or load_contract()
+        self._ids = {r: c.frame_id for r, c in self.contract.frames.items()}
+        self._codec_by_id = self.contract.by_id
+        self._ready: deque[can.Message] = deque()
+        self._delayed: list[tuple[float, int, can.Message]] = []  # received, held back
+        self._delayed_tx: list[tuple[float, int, can.Message]] = []  # sent, held back
+        self._seq = 0
+        self._held: dict[int, can.Message] = {}  # reorder: one frame held per fault
+        self._burst: dict[int, int] = {}  # burst: frames left to drop per fault
+        self._burst_gap: dict[int, int] = {}
+        self._stuck: dict[tuple[int, int], int] = {}  # stuck counter value per (fault, id)
+        self.channel_info = f"faults({getattr(inner, 'channel_info', '?')})"
+        for f in self.faults:
+            if f.kind not in KINDS:
+                raise ValueError(f"unknown fault kind {f.kind!r}")
+            if f.frame is not None and f.frame not in self._ids:
+                raise ValueError(f"unknown frame {f.frame!r}")
+        super().__init__(channel=getattr(inner, "channel", "faults") or "faults", **kwargs)
+
+    # ---- selection ---------------------------------------------------------------
+    def _applicable(self, msg: can.Message, t: float, direction: str) -> list[Fault]:
+        fid = msg.arbitration_id
+        out = []
+        for f in self.faults:
+            if not f.active(t):
+                continue
+            if f.frame is None:
+                tx = fid == self._ids["valve"]
+                if (direction == "tx") != tx:
+                    continue
+            elif self._ids[f.frame] != fid:
+                continue
+            out.append(f)
+        return out
+
+    # ---- the fault actions ----------------------------------------------------------
+    def _mangle(self, msg: can.Message, faults: list[Fault], t: float) -> list[tuple[float,
+                                                                                   can.Message]]:
+        """Apply faults to one frame: a list of (release time, frame) to deliver."""
+        out = [(t, msg)]
+        for f in faults:
+            k = f.kind
+            key = id(f)
+            new: list[tuple[float, can.Message]] = []
+            for rel, m in out:
+                if k == "silence":
+                    f.hits += 1
+                    continue
+                if k == "drop":
+                    if self.rng.random() < f.get("p", 0.5):
+                        f.hits += 1
+                        continue
+                elif k == "burst":
+                    left = self._burst.get(key)
+                    if left is None:
+                        left = int(f.get("n", 5))
+                    if left > 0:
+                        self._burst[key] = left - 1
+                        f.hits += 1
+                        continue
+                    every = int(f.get("every", 0))
+                    if every > 0:
+                        gap = self._burst_gap.get(key, 0) + 1
+                        if gap >= every:
+                            self._burst[key] = int(f.get("n", 5))
+                            gap = 0
+                        self._burst_gap[key] = gap
+                elif k == "delay":
+                    f.hits += 1
+                    rel = rel + f.get("d", 0.002)
+                elif k == "duplicate":
+                    f.hits += 1
+                    new.append((rel, _copy(m)))
+                elif k == "reorder":
+                    held = self._held.pop(key, None)
+                    if held is None:
+                        self._held[key] = m
+                        f.hits += 1
+                        continue
+                    new.append((rel, m))
+                    m = held
+                elif k == "corrupt":
+                    m = _copy(m)
+                    data = bytearray(m.data)
+                    if data:
+                        i = int(f.params["byte"]) if "byte" in f.params else \
+                            self.rng.randrange(len(data))
+                        data[i % len(data)] ^= (int(f.get("mask", 0x5A)) & 0xFF) or 0x5A
+                        m.data = data
+                        f.hits += 1
+                elif k == "dlc":
+                    m = _copy(m)
+                    data = bytearray(m.data)
+                    m.data = data + b"\0" if f.get("extend", 0) else data[:-1]
+                    m.dlc = len(m.data)
+                    f.hits += 1
+                elif k == "stuck-counter":
+                    codec = self._codec_by_id.get(m.arbitration_id)
+                    if codec is not None and len(m.data) == codec.length:
+                        sk = (key, m.arbitration_id)
+                        if sk not in self._stuck:
+                            self._stuck[sk] = m.data[1] & 0x0F
+                        m = _copy(m)
+                        data = bytearray(m.data)
+                        e2e.protect(data, self._stuck[sk], codec.data_ids)
+                        m.data = data
+                        f.hits += 1
+                elif k == "flood":
+                    n = int(f.get("n", 4))
+                    fid = int(f.get("id", 0x7FF))
+                    for _ in range(n):
+                        new.append((rel, can.Message(arbitration_id=fid, data=bytes(8),
+                                                     is_extended_id=False)))
+                    f.hits += n
+                new.append((rel, m))
+            out = new
+        return out
+
+    # ---- BusABC ---------------------------------------------------------------------
+    def send(self, msg: can.Message, timeout: float | None = None) -> None:
+        t = self.clock()
+        faults = self._applicable(msg, t, "tx")
+        if any(f.kind == "send-error" for f in faults):
+            for f in faults:
+                if f.kind == "send-error":
+                    f.hits += 1
+            raise can.CanOperationError("injected send error")
+        for rel, m in self._mangle(msg, faults, t):
+            if rel > t:  # a delayed command: handed over by a later send or recv
+                heapq.heappush(self._delayed_tx, (rel, self._seq, m))
+                self._seq += 1
+            else:
+                self.inner.send(m, timeout)
+        self._release(t)
+
+    def _recv_internal(self, timeout: float | None) -> tuple[can.Message | None, bool]:
+        t = self.clock()
+        self._release(t)
+        if self._ready:
+            return self._ready.popleft(), False
+        msg = self.inner.recv(timeout)
+        t = self.clock()
+        if msg is not None:
+            for rel, m in self._mangle(msg, self._applicable(msg, t, "rx"), t):
+                if rel > t:
+                    heapq.heappush(self._delayed, (rel, self._seq, m))
+                    self._seq += 1
+                else:
+                    self._ready.append(m)
+        self._release(t)
+        if self._ready:
+            return self._ready.popleft(), False
+        return None, False
+
+    def _release(self, t: float) -> None:
+        """Deliver what the delay fault held back and is due at t."""
+        while self._delayed and self._delayed[0][0] <= t:
+            self._ready.append(heapq.heappop(self._delayed)[2])
+        while self._delayed_tx and self._delayed_tx[0][0] <= t:
+            try:
+                self.inner.send(heapq.heappop(self._delayed_tx)[2])
+            except can.CanError:
+                pass  # a late frame that cannot go out is simply lost
+
+    def summary(self) -> list[dict[str, Any]]:
+        """Each fault with the number of frames it acted on."""
+        return [{"fault": f.describe(), "hits": f.hits} for f in self.faults]
+
+
+def _copy(m: can.Message) -> can.Message:
+    return can.Message(timestamp=m.timestamp, arbitration_id=m.arbitration_id,
+                       data=bytearray(m.data), is_extended_id=m.is_extended_id,
+                       is_remote_frame=m.is_remote_frame, dlc=len(m.data),
+                       channel=m.channel)
+

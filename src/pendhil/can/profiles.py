@@ -1,0 +1,90 @@
+"""Bus profiles (``drivers/profiles/*.toml``): which python-can interface, channel and bit
+rate, and whether the rig is the in-process VirtualRig or a real node on the wire.
+
+A profile file holds ``name``, ``interface`` (a python-can interface name), ``channel``,
+``bitrate`` (bit/s, > 0), ``rig`` (``"virtual"`` or ``"external"``) and an optional
+``[options]`` table passed to ``can.Bus`` unchanged.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import can
+
+from ..errors import PendhilError
+from .contract import drivers_dir
+
+
+class ProfileError(PendhilError):
+    """A bus profile is missing, unreadable or has a bad value."""
+
+
+@dataclass(frozen=True)
+class BusProfile:
+    """One bus configuration (see the module doc)."""
+
+    name: str
+    interface: str
+    channel: str
+    bitrate: int
+    rig: str = "virtual"
+    options: dict[str, Any] = field(default_factory=dict)
+    path: Path | None = None
+
+    def open(self, channel: str | None = None) -> can.BusABC:
+        """A new bus on this profile (``channel`` overrides, e.g. a per-session virtual
+        channel). Raises :class:`ProfileError` naming the interface when it fails."""
+        kwargs = dict(self.options)
+        if self.interface != "virtual":
+            kwargs.setdefault("bitrate", self.bitrate)
+        try:
+            return can.Bus(interface=self.interface, channel=channel or self.channel,
+                           **kwargs)
+        except (can.CanError, OSError, ImportError, ValueError) as exc:
+            raise ProfileError(f"cannot open bus {self.interface}:{channel or self.channel}"
+                               f" of profile {self.name!r}: {exc}") from exc
+
+
+def available_profiles() -> list[str]:
+    """Names of the profiles shipped in ``drivers/profiles``."""
+    return sorted(p.stem for p in (drivers_dir() / "profiles").glob("*.toml"))
+
+
+def load_profile(name_or_path: str | Path) -> BusProfile:
+    """The profile named ``name_or_path`` (a shipped one) or read from that file."""
+    p = Path(name_or_path)
+    if not (p.suffix == ".toml" or p.is_file()):
+        p = drivers_dir() / "profiles" / f"{name_or_path}.toml"
+    if not p.is_file():
+        raise ProfileError(f"no bus profile {str(name_or_path)!r}; shipped: "
+                           f"{', '.join(available_profiles())} (or give a .toml file)")
+    try:
+        data = tomllib.loads(p.read_text())
+    except (OSError, tomllib.TOMLDecodeError) as exc:
+        raise ProfileError(f"cannot read bus profile {p}: {exc}") from exc
+    known = {"name", "interface", "channel", "bitrate", "rig", "options"}
+    unknown = set(data) - known
+    if unknown:
+        raise ProfileError(f"{p}: unknown key(s) {', '.join(sorted(unknown))}; "
+                           f"expected {', '.join(sorted(known))}")
+    for key in ("interface", "channel", "bitrate"):
+        if key not in data:
+            raise ProfileError(f"{p}: missing {key!r}")
+    if data["interface"] == "udp_multicast":
+        raise ProfileError(f"{p}: udp_multicast is not allowed (traffic must stay local)")
+    bitrate = data["bitrate"]
+    if not isinstance(bitrate, int) or isinstance(bitrate, bool) or bitrate <= 0:
+        raise ProfileError(f"{p}: bitrate must be a positive integer (bit/s), got "
+                           f"{bitrate!r}")
+    rig = data.get("rig", "virtual")
+    if rig not in ("virtual", "external"):
+        raise ProfileError(f"{p}: rig must be 'virtual' or 'external', got {rig!r}")
+    options = data.get("options", {})
+    if not isinstance(options, dict):
+        raise ProfileError(f"{p}: [options] must be a table")
+    return BusProfile(str(data.get("name", p.stem)), str(data["interface"]),
+                      str(data["channel"]), bitrate, rig, options, p)

@@ -1,0 +1,333 @@
+"""``CanRig``: the control loop's rig over any ``can.BusABC`` (the controller node).
+
+Receive side: a :class:`can.Listener` (:class:`RigListener`) classifies every frame with
+the E2E receiver of its ID (:class:`~pendhil.can.e2e.FrameClass`) and keeps the newest
+accepted sample of each frame in a one-slot mailbox with its receive time. It survives
+bus errors (``on_error`` counts them and returns), so a python-can ``Notifier`` thread
+keeps running. In lock-step mode there is no thread: :meth:`CanRig.read` drains the bus
+itself (``recv(0)`` until empty — one bounded pass per cycle, never a spin).
+
+Send side: :meth:`CanRig.write` sends exactly one valve frame per call and advances the
+alive counter there — the loop is the only source of commands, so when the controller
+dies the frames stop and the rig's own command timeout takes the valve to neutral. No
+``send_periodic`` anywhere.
+
+Units: :meth:`read` returns SI (m, rad, N with F = A_p (p_A − p_B)); commands are volts
+relative to the valve neutral (``voltage = 5 V + u``).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import can
+
+from ..loop import Measurement
+from ..plant import PendulumParams
+from .contract import (
+    FAULT_SIGNALS,
+    STATE_FAULT,
+    VALVE_NEUTRAL,
+    WireContract,
+    load_contract,
+    u_to_voltage,
+)
+from .e2e import E2EReceiver, FrameClass
+
+#: Fault bits of the rig status that put the controller in its safe state (CmdE2EError is
+#: diagnostics: the rig keeps the last valid command until its own timeout).
+SAFETY_FAULTS = ("EndStopNeg", "EndStopPos", "OverPressure", "CmdTimeout", "SensorFault")
+
+
+@dataclass(slots=True)
+class Slot:
+    """The newest accepted sample of one frame: decoded values and receive time (clock)."""
+
+    values: tuple[float, ...]
+    t_rx: float
+    counter: int
+
+
+@dataclass(slots=True)
+class FrameStats:
+    """Counts of one frame ID (or of all unknown IDs) per class, plus frames lost."""
+
+    counts: list[int] = field(default_factory=lambda: [0] * len(FrameClass))
+
+    def as_dict(self) -> dict[str, int]:
+        return {c.name.lower(): self.counts[c] for c in FrameClass}
+
+
+class RigListener(can.Listener):
+    """Classifies every received frame and fills the per-frame mailboxes (thread-safe
+    for one writer thread and one reader thread: each slot is replaced by one assignment).
+    """
+
+    def __init__(self, contract: WireContract, clock: Callable[[], float]) -> None:
+        self.contract = contract
+        self.clock = clock
+        self._codecs = {c.frame_id: c for c in
+                        (contract.encoder, contract.pressure, contract.status)}
+        self.receivers: dict[int, E2EReceiver] = {i: c.receiver()
+                                                  for i, c in self._codecs.items()}
+        self.slots: dict[int, Slot | None] = dict.fromkeys(self._codecs)
+        self.unknown = FrameStats()
+        self.errors = 0
+        self.last_error: BaseException | None = None
+        #: (t, can_id, data, cls) of every frame, drained by the loop thread into the log
+        self.log: deque[tuple[float, int, bytes, int]] = deque(maxlen=100_000)
+        self.keep_log = True
+
+    def on_message_received(self, msg: can.Message) -> None:
+        t = self.clock()
+        fid = msg.arbitration_id
+        data = msg.data
+        codec = self._codecs.get(fid)
+        if codec is None or msg.is_extended_id or msg.is_remote_frame:
+            cls = FrameClass.UNKNOWN_ID
+            self.unknown.counts[cls] += 1
+        else:
+            rx = self.receivers[fid]
+            cls, use = rx.classify(data)
+            if use:
+                self.slots[fid] = Slot(codec.decode(data), t, data[1] & 0x0F)
+        if self.keep_log:
+            self.log.append((t, fid, bytes(data), int(cls)))
+
+    def on_error(self, exc: Exception) -> None:
+        """Count the error and carry on (the Notifier thread keeps receiving)."""
+        self.errors += 1
+        self.last_error = exc
+
+    def stop(self) -> None:
+        pass
+
+    def counts(self) -> dict[str, int]:
+        """Frames per class over all IDs (lower-case class names)."""
+        total = [0] * len(FrameClass)
+        for rx in self.receivers.values():
+            for i, n in enumerate(rx.counts):
+                total[i] += n
+        for i, n in enumerate(self.unknown.counts):
+            total[i] += n
+        return {c.name.lower(): total[c] for c in FrameClass}
+
+    def lost(self) -> int:
+        """Frames lost according to the counters (sum of gaps)."""
+        return sum(rx.lost for rx in self.receivers.values())
+
+
+@dataclass(frozen=True, slots=True)
+class RigStatus:
+    """The decoded RigStatus frame."""
+
+    state: int
+    faults: tuple[str, ...]
+    valve_applied: float  # V, absolute
+    cmd_errors: int
+    t_rx: float
+
+
+class CanRig:
+    """``loop.Rig`` over a python-can bus: valve frames out, sensor frames in.
+
+    ``clock`` is the session clock (s): wall time since start in real time, the virtual
+    time in lock-step; receive times and ages are measured on it. ``max_age`` (s): a
+    sensor frame older than this is stale and the measurement invalid (default 1.5
+    cycles of the encoder frame). ``status_max_age``: a missing heartbeat beyond this is
+    reported by :meth:`rig_fault` as ``"status-timeout"``. ``threaded``: receive in a
+    python-can ``Notifier`` thread (real time) instead of draining in :meth:`read`.
+    """
+
+    def __init__(self, bus: can.BusABC, *, contract: WireContract | None = None,
+                 clock: Callable[[], float] | None = None, max_age: float | None = None,
+                 status_max_age: float | None = None, params: PendulumParams | None = None,
+                 threaded: bool = False) -> None:
+        self.bus = bus
+        self.contract = contract or load_contract()
+        if clock is None:
+            t0 = time.perf_counter()
+
+            def clock() -> float:
+                return time.perf_counter() - t0
+        self.clock = clock
+        c = self.contract
+        self.max_age = max_age if max_age is not None else 1.5 * c.encoder.cycle_time
+        self.status_max_age = (status_max_age if status_max_age is not None
+                               else 3.5 * c.status.cycle_time)
+        self.A_p = (params or PendulumParams()).A_p
+        self.listener = RigListener(c, clock)
+        self._enc_id = c.encoder.frame_id
+        self._pres_id = c.pressure.frame_id
+        self._stat_id = c.status.frame_id
+        e, p, s = c.encoder.index, c.pressure.index, c.status.index
+        self._ix = (e["Position"], e["Angle"], e["PositionValid"], e["AngleValid"])
+        self._ip = (p["PressureA"], p["PressureB"], p["PressureAValid"], p["PressureBValid"])
+        self._is = (s["State"], tuple(s[n] for n in FAULT_SIGNALS), s["ValveApplied"],
+                    s["CmdErrors"])
+        self._valve_id = c.valve.frame_id
+        self._pack_valve = c.valve.pack_values
+        self._vq = c.valve.signals[c.valve.index["Voltage"]].scale
+        self.counter = 0
+        self.safe_latched = False
+        self.sent = 0
+        self.send_errors = 0
+        self.send_error_streak = 0
+        self.last_send_error: BaseException | None = None
+        self.t_send = math.nan
+        self.u_applied = 0.0
+        self.tx_log: deque[tuple[float, int, bytes, int]] = deque(maxlen=100_000)
+        self._reset_next = False
+        self._notifier: can.Notifier | None = None
+        self._threaded = threaded
+        self.t_start = clock()
+        if threaded:
+            self._notifier = can.Notifier(bus, [self.listener], timeout=0.05)
+
+    # ---- receive -------------------------------------------------------------------
+    def poll(self) -> None:
+        """Lock-step: hand every frame waiting on the bus to the listener (non-blocking)."""
+        if self._threaded:
+            return
+        lst = self.listener
+        recv = self.bus.recv
+        for _ in range(10_000):  # bounded: one pass over what is queued
+            try:
+                msg = recv(0.0)
+            except can.CanError as exc:
+                lst.on_error(exc)
+                break
+            if msg is None:
+                break
+            lst.on_message_received(msg)
+
+    def read(self) -> Measurement:
+        """The newest sample in SI units; ``valid`` False when a sensor frame is stale
+        (older than ``max_age``) or a sensor flags itself invalid. Never blocks."""
+        self.poll()
+        now = self.clock()
+        slots = self.listener.slots
+        enc = slots[self._enc_id]
+        pres = slots[self._pres_id]
+        ix, ip = self._ix, self._ip
+        if enc is None or pres is None:
+            return Measurement(now, math.nan, math.nan, math.nan, False, None, math.nan)
+        ev, pv = enc.values, pres.values
+        t_rx = enc.t_rx if enc.t_rx > pres.t_rx else pres.t_rx
+        t_old = enc.t_rx if enc.t_rx < pres.t_rx else pres.t_rx
+        valid = (now - t_old <= self.max_age and ev[ix[2]] == 1.0 and ev[ix[3]] == 1.0
+                 and pv[ip[2]] == 1.0 and pv[ip[3]] == 1.0)
+        F = self.A_p * (pv[ip[0]] - pv[ip[1]])
+        return Measurement(now, ev[ix[0]], ev[ix[1]], F, valid, None, t_rx)
+
+    def status(self) -> RigStatus | None:
+        """The newest rig status frame, None before the first one."""
+        s = self.listener.slots[self._stat_id]
+        if s is None:
+            return None
+        v = s.values
+        i_state, i_faults, i_applied, i_err = self._is
+        faults = tuple(n for n, i in zip(FAULT_SIGNALS, i_faults, strict=True) if v[i])
+        return RigStatus(int(v[i_state]), faults, v[i_applied], int(v[i_err]), s.t_rx)
+
+    def rig_fault(self) -> str | None:
+        """The reason the rig is unsafe to drive, or None: a safety fault bit, state
+        FAULT, or a heartbeat older than ``status_max_age`` (``"status-timeout"``)."""
+        st = self.status()
+        now = self.clock()
+        if st is None:
+            return "status-timeout" if now - self.t_start > self.status_max_age else None
+        if now - st.t_rx > self.status_max_age:
+            return "status-timeout"
+        bad = [f for f in st.faults if f in SAFETY_FAULTS]
+        if bad:
+            return "rig-fault:" + "+".join(bad)
+        if st.state == STATE_FAULT:
+            return "rig-fault:state"
+        return None
+
+    # ---- send ----------------------------------------------------------------------
+    def write(self, u: float) -> None:
+        """Send one valve frame: ENABLE with 5 V + u (clamped to 0 … 10 V), or SAFE
+        (neutral, Enable = 0) after :meth:`safe` or for a non-finite u. Never raises: a
+        send error is counted (``send_errors``, ``send_error_streak``)."""
+        if self.safe_latched or not math.isfinite(u):
+            enable, volts = 0, VALVE_NEUTRAL
+        else:
+            enable, volts = 1, u_to_voltage(u)
+        reset = 1 if (self._reset_next and not enable) else 0
+        self._reset_next = False
+        data = self._pack_valve(self.counter, enable, reset, volts)
+        self.counter = (self.counter + 1) & 0x0F
+        msg = can.Message(arbitration_id=self._valve_id, data=data, is_extended_id=False)
+        try:
+            self.bus.send(msg, timeout=0.0005)
+        except can.CanError as exc:
+            self.send_errors += 1
+            self.send_error_streak += 1
+            self.last_send_error = exc
+            return
+        t = self.clock()
+        self.t_send = t
+        self.sent += 1
+        self.send_error_streak = 0
+        self.u_applied = round(volts / self._vq) * self._vq - VALVE_NEUTRAL if enable else 0.0
+        if self.listener.keep_log:
+            self.tx_log.append((t, self._valve_id, bytes(data), int(FrameClass.OK)))
+
+    def applied(self) -> float:
+        """The command the valve gets for the last frame sent (V relative to neutral,
+        after clamping to the valve range and the frame's 200 µV quantisation)."""
+        return self.u_applied
+
+    def safe(self) -> None:
+        """Latch the safe state: from now on every :meth:`write` sends SAFE (neutral).
+        Sends one SAFE frame at once."""
+        self.safe_latched = True
+        self.write(0.0)
+
+    def restart(self) -> None:
+        """Explicit restart after a fault cleared: one SAFE frame with FaultReset (clears
+        the rig's latched faults), E2E receivers resynchronised; ENABLE resumes with the
+        next :meth:`write`."""
+        self._reset_next = True
+        self.write(0.0)
+        self.safe_latched = False
+        for rx in self.listener.receivers.values():
+            rx.resync()
+
+    # ---- bookkeeping ---------------------------------------------------------------
+    def drain_log(self) -> list[tuple[float, int, bytes, int, bool]]:
+        """Frames since the last call as (t, id, data, cls, rx), in time order."""
+        out: list[tuple[float, int, bytes, int, bool]] = []
+        rx, tx = self.listener.log, self.tx_log
+        while rx:
+            t, i, d, c = rx.popleft()
+            out.append((t, i, d, c, True))
+        while tx:
+            t, i, d, c = tx.popleft()
+            out.append((t, i, d, c, False))
+        out.sort(key=lambda r: r[0])
+        return out
+
+    def frame_counts(self) -> dict[str, Any]:
+        """Frames per class (all received IDs), frames lost, sends and send errors."""
+        d: dict[str, Any] = self.listener.counts()
+        d["lost"] = self.listener.lost()
+        d["sent"] = self.sent
+        d["send_errors"] = self.send_errors
+        d["bus_errors"] = self.listener.errors
+        return d
+
+    def close(self) -> None:
+        """Stop the receive thread (the bus is the caller's to shut down)."""
+        if self._notifier is not None:
+            self._notifier.stop(timeout=1.0)
+            self._notifier = None
+
+
