@@ -1,0 +1,117 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<!-- Keep in step with the ValueReference enum of src/model.h. -->
+<fmiModelDescription fmiVersion="2.0" modelName="PneumaticPendulum"
+  guid="{6f3c9a52-2b1e-4c61-9d0e-5e7a1c4b8f21}"
+  description="Pneumatically driven inverted pendulum (Wiboonjaroen and Sujitjorn; Zilic, Pavkovic and Zorc 2009): slider with uniform rod, second-order force model with lead, Stribeck friction with stick-slip, end stops, force limit"
+  generationTool="pendhil fmu/ (hand-written C)" version="0.1.0" variableNamingConvention="structured" numberOfEventIndicators="3">
+  <ModelExchange modelIdentifier="PneumaticPendulum" canGetAndSetFMUstate="true" canSerializeFMUstate="true" completedIntegratorStepNotNeeded="true">
+    <SourceFiles><File name="model.c"/><File name="solver.c"/><File name="fmi2.c"/></SourceFiles>
+  </ModelExchange>
+  <CoSimulation modelIdentifier="PneumaticPendulum" canHandleVariableCommunicationStepSize="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true">
+    <SourceFiles><File name="model.c"/><File name="solver.c"/><File name="fmi2.c"/></SourceFiles>
+  </CoSimulation>
+  <UnitDefinitions>
+    <Unit name="m"><BaseUnit m="1"/></Unit>
+    <Unit name="m/s"><BaseUnit m="1" s="-1"/></Unit>
+    <Unit name="m/s2"><BaseUnit m="1" s="-2"/></Unit>
+    <Unit name="rad"><BaseUnit rad="1"/></Unit>
+    <Unit name="rad/s"><BaseUnit rad="1" s="-1"/></Unit>
+    <Unit name="rad/s2"><BaseUnit rad="1" s="-2"/></Unit>
+    <Unit name="N"><BaseUnit kg="1" m="1" s="-2"/></Unit>
+    <Unit name="N/s"><BaseUnit kg="1" m="1" s="-3"/></Unit>
+    <Unit name="N/s2"><BaseUnit kg="1" m="1" s="-4"/></Unit>
+    <Unit name="V"><BaseUnit kg="1" m="2" s="-3" A="-1"/></Unit>
+    <Unit name="N.m"><BaseUnit kg="1" m="2" s="-2"/></Unit>
+    <Unit name="Pa"><BaseUnit kg="1" m="-1" s="-2"/></Unit>
+    <Unit name="kg"><BaseUnit kg="1"/></Unit>
+    <Unit name="m2"><BaseUnit m="2"/></Unit>
+    <Unit name="m3"><BaseUnit m="3"/></Unit>
+    <Unit name="s"><BaseUnit s="1"/></Unit>
+    <Unit name="N/V"><BaseUnit m="-1" s="1" A="1"/></Unit>
+    <Unit name="N.s/m"><BaseUnit kg="1" s="-1"/></Unit>
+    <Unit name="N.kg.s/V"><BaseUnit kg="1" m="-1" s="2" A="1"/></Unit>
+  </UnitDefinitions>
+  <LogCategories>
+    <Category name="logStatusError" description="errors: bad parameters, bad inputs, wrong calling sequence"/>
+    <Category name="logEvents" description="mode switches: stick, slip, end stops, force limit"/>
+  </LogCategories>
+  <DefaultExperiment startTime="0" stopTime="3" stepSize="0.001"/>
+  <ModelVariables>
+    <!-- 1 --><ScalarVariable name="x" valueReference="0" causality="output" variability="continuous" initial="exact" description="slider position (0 = mid-stroke); its start value is the initial state"><Real unit="m" start="0"/></ScalarVariable>
+    <!-- 2 --><ScalarVariable name="x_dot" valueReference="1" causality="output" variability="continuous" initial="exact" description="slider velocity; its start value is the initial state"><Real unit="m/s" start="0"/></ScalarVariable>
+    <!-- 3 --><ScalarVariable name="theta" valueReference="2" causality="output" variability="continuous" initial="exact" description="pendulum angle from the upright, positive towards +x; its start value is the initial state"><Real unit="rad" start="0"/></ScalarVariable>
+    <!-- 4 --><ScalarVariable name="theta_dot" valueReference="3" causality="output" variability="continuous" initial="exact" description="pendulum angular velocity; its start value is the initial state"><Real unit="rad/s" start="0"/></ScalarVariable>
+    <!-- 5 --><ScalarVariable name="F" valueReference="4" causality="output" variability="continuous" initial="exact" description="cylinder force A_p (p_A - p_B) (model state x5); its start value is the initial state"><Real unit="N" start="0"/></ScalarVariable>
+    <!-- 6 --><ScalarVariable name="F_dot" valueReference="5" causality="output" variability="continuous" initial="exact" description="rate of the cylinder force (model state x6); its start value is the initial state"><Real unit="N/s" start="0"/></ScalarVariable>
+    <!-- 7 --><ScalarVariable name="der(x)" valueReference="6" causality="local" variability="continuous" initial="calculated" description="time derivative of x"><Real unit="m/s" derivative="1"/></ScalarVariable>
+    <!-- 8 --><ScalarVariable name="der(x_dot)" valueReference="7" causality="local" variability="continuous" initial="calculated" description="time derivative of x_dot"><Real unit="m/s2" derivative="2"/></ScalarVariable>
+    <!-- 9 --><ScalarVariable name="der(theta)" valueReference="8" causality="local" variability="continuous" initial="calculated" description="time derivative of theta"><Real unit="rad/s" derivative="3"/></ScalarVariable>
+    <!-- 10 --><ScalarVariable name="der(theta_dot)" valueReference="9" causality="local" variability="continuous" initial="calculated" description="time derivative of theta_dot"><Real unit="rad/s2" derivative="4"/></ScalarVariable>
+    <!-- 11 --><ScalarVariable name="der(F)" valueReference="10" causality="local" variability="continuous" initial="calculated" description="time derivative of F"><Real unit="N/s" derivative="5"/></ScalarVariable>
+    <!-- 12 --><ScalarVariable name="der(F_dot)" valueReference="11" causality="local" variability="continuous" initial="calculated" description="time derivative of F_dot"><Real unit="N/s2" derivative="6"/></ScalarVariable>
+    <!-- 13 --><ScalarVariable name="u" valueReference="12" causality="input" variability="continuous" description="valve command relative to the valve neutral, limited to +-u_max"><Real unit="V" start="0"/></ScalarVariable>
+    <!-- 14 --><ScalarVariable name="F_dist" valueReference="13" causality="input" variability="continuous" description="disturbance force on the slider (+x)"><Real unit="N" start="0"/></ScalarVariable>
+    <!-- 15 --><ScalarVariable name="tau_dist" valueReference="14" causality="input" variability="continuous" description="disturbance torque on the pendulum (positive increases theta)"><Real unit="N.m" start="0"/></ScalarVariable>
+    <!-- 16 --><ScalarVariable name="p_A" valueReference="15" causality="output" variability="continuous" initial="calculated" description="pressure of chamber A (pushes +x), p_0 ... p_s"><Real unit="Pa"/></ScalarVariable>
+    <!-- 17 --><ScalarVariable name="p_B" valueReference="16" causality="output" variability="continuous" initial="calculated" description="pressure of chamber B (pushes -x), p_0 ... p_s"><Real unit="Pa"/></ScalarVariable>
+    <!-- 18 --><ScalarVariable name="F_fr" valueReference="17" causality="output" variability="continuous" initial="calculated" description="friction force on the slider (opposes +x motion)"><Real unit="N"/></ScalarVariable>
+    <!-- 19 --><ScalarVariable name="m_s" valueReference="20" causality="parameter" variability="fixed" initial="exact" description="slider + piston mass"><Real unit="kg" start="0.91"/></ScalarVariable>
+    <!-- 20 --><ScalarVariable name="m_p" valueReference="21" causality="parameter" variability="fixed" initial="exact" description="pendulum (uniform rod) mass"><Real unit="kg" start="0.06"/></ScalarVariable>
+    <!-- 21 --><ScalarVariable name="L" valueReference="22" causality="parameter" variability="fixed" initial="exact" description="pendulum half-length (total length 2L)"><Real unit="m" start="0.2"/></ScalarVariable>
+    <!-- 22 --><ScalarVariable name="A_p" valueReference="23" causality="parameter" variability="fixed" initial="exact" description="piston cross-section"><Real unit="m2" start="1.8e-4"/></ScalarVariable>
+    <!-- 23 --><ScalarVariable name="V_0" valueReference="24" causality="parameter" variability="fixed" initial="exact" description="total air volume (documentary: the force model's K_0, Omega_0, zeta, T_D already contain it)"><Real unit="m3" start="9e-5"/></ScalarVariable>
+    <!-- 24 --><ScalarVariable name="p_s" valueReference="25" causality="parameter" variability="fixed" initial="exact" description="air supply pressure (10 bar)"><Real unit="Pa" start="1e6"/></ScalarVariable>
+    <!-- 25 --><ScalarVariable name="p_0" valueReference="26" causality="parameter" variability="fixed" initial="exact" description="atmospheric pressure (1 bar)"><Real unit="Pa" start="1e5"/></ScalarVariable>
+    <!-- 26 --><ScalarVariable name="K_v" valueReference="27" causality="parameter" variability="fixed" initial="exact" description="proportional valve gain parameter (documentary, printed K_p in the paper)"><Real unit="N.kg.s/V" start="3.9e-6"/></ScalarVariable>
+    <!-- 27 --><ScalarVariable name="K_0" valueReference="28" causality="parameter" variability="fixed" initial="exact" description="applied force model gain"><Real unit="N/V" start="62.1"/></ScalarVariable>
+    <!-- 28 --><ScalarVariable name="Omega_0" valueReference="29" causality="parameter" variability="fixed" initial="exact" description="applied force model natural frequency"><Real unit="rad/s" start="28"/></ScalarVariable>
+    <!-- 29 --><ScalarVariable name="zeta" valueReference="30" causality="parameter" variability="fixed" initial="exact" description="applied force model damping ratio"><Real start="0.68"/></ScalarVariable>
+    <!-- 30 --><ScalarVariable name="T_D" valueReference="31" causality="parameter" variability="fixed" initial="exact" description="applied force model lead time constant"><Real unit="s" start="0.037"/></ScalarVariable>
+    <!-- 31 --><ScalarVariable name="F_s" valueReference="32" causality="parameter" variability="fixed" initial="exact" description="breakaway (static) friction"><Real unit="N" start="31.2"/></ScalarVariable>
+    <!-- 32 --><ScalarVariable name="F_c" valueReference="33" causality="parameter" variability="fixed" initial="exact" description="Coulomb friction"><Real unit="N" start="14.5"/></ScalarVariable>
+    <!-- 33 --><ScalarVariable name="b" valueReference="34" causality="parameter" variability="fixed" initial="exact" description="viscous friction coefficient"><Real unit="N.s/m" start="26"/></ScalarVariable>
+    <!-- 34 --><ScalarVariable name="delta" valueReference="35" causality="parameter" variability="fixed" initial="exact" description="Stribeck exponent"><Real start="1"/></ScalarVariable>
+    <!-- 35 --><ScalarVariable name="v_s" valueReference="36" causality="parameter" variability="fixed" initial="exact" description="Stribeck speed"><Real unit="m/s" start="0.02"/></ScalarVariable>
+    <!-- 36 --><ScalarVariable name="g" valueReference="37" causality="parameter" variability="fixed" initial="exact" description="gravitational acceleration"><Real unit="m/s2" start="9.81"/></ScalarVariable>
+    <!-- 37 --><ScalarVariable name="stroke" valueReference="38" causality="parameter" variability="fixed" initial="exact" description="half-stroke: end stops at +-stroke"><Real unit="m" start="0.25"/></ScalarVariable>
+    <!-- 38 --><ScalarVariable name="u_max" valueReference="39" causality="parameter" variability="fixed" initial="exact" description="valve range about its neutral: |u| not above u_max"><Real unit="V" start="5"/></ScalarVariable>
+    <!-- 39 --><ScalarVariable name="cs_tolerance" valueReference="40" causality="parameter" variability="fixed" initial="exact" description="relative tolerance of the co-simulation solver (Dormand-Prince 5(4) with event location)"><Real start="1e-8"/></ScalarVariable>
+    <!-- 40 --><ScalarVariable name="friction" valueReference="50" causality="parameter" variability="fixed" initial="exact" description="friction model: 0 off, 1 viscous (b x_dot), 2 stribeck (with stick-slip) = index into FRICTION_MODELS"><Integer min="0" max="2" start="2"/></ScalarVariable>
+    <!-- 41 --><ScalarVariable name="td_coupling" valueReference="51" causality="parameter" variability="fixed" initial="exact" description="where F + T_D F_dot acts: 0 cart equation only (paper), 1 cart and pendulum (consistent) = index into TD_COUPLINGS"><Integer min="0" max="1" start="0"/></ScalarVariable>
+    <!-- 42 --><ScalarVariable name="stuck" valueReference="52" causality="local" variability="discrete" initial="calculated" description="1 while the slider is at rest (static friction or end stop)"><Integer /></ScalarVariable>
+    <!-- 43 --><ScalarVariable name="end_stop" valueReference="53" causality="local" variability="discrete" initial="calculated" description="+1 / -1 while resting against the end stop at +stroke / -stroke, else 0"><Integer /></ScalarVariable>
+    <!-- 44 --><ScalarVariable name="force_limited" valueReference="54" causality="local" variability="discrete" initial="calculated" description="+1 / -1 while the force is held at +-A_p (p_s - p_0), else 0"><Integer /></ScalarVariable>
+  </ModelVariables>
+  <ModelStructure>
+    <Outputs>
+      <Unknown index="1"/>
+      <Unknown index="2"/>
+      <Unknown index="3"/>
+      <Unknown index="4"/>
+      <Unknown index="5"/>
+      <Unknown index="6"/>
+      <Unknown index="16"/>
+      <Unknown index="17"/>
+      <Unknown index="18"/>
+    </Outputs>
+    <Derivatives>
+      <Unknown index="7"/>
+      <Unknown index="8"/>
+      <Unknown index="9"/>
+      <Unknown index="10"/>
+      <Unknown index="11"/>
+      <Unknown index="12"/>
+    </Derivatives>
+    <InitialUnknowns>
+      <Unknown index="7"/>
+      <Unknown index="8"/>
+      <Unknown index="9"/>
+      <Unknown index="10"/>
+      <Unknown index="11"/>
+      <Unknown index="12"/>
+      <Unknown index="16"/>
+      <Unknown index="17"/>
+      <Unknown index="18"/>
+    </InitialUnknowns>
+  </ModelStructure>
+</fmiModelDescription>

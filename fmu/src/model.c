@@ -1,0 +1,409 @@
+/* Pneumatic inverted pendulum: physics only (see fmu/README.md for the derivation).
+ *
+ * Slider (mass m_s) on a horizontal rail, uniform rod (mass m_p, total length 2L) on a
+ * pivot on the slider, theta from the upright, positive when the rod's top moves to +x.
+ * Generalised forces: Q_x on the slider, Q_theta = m_p g L sin(theta) + tau_dist.
+ *
+ *   (m_s + m_p) xdd + m_p L cos(th) thdd - m_p L sin(th) thd^2 = F_a - F_fr + F_dist
+ *   m_p L cos(th) xdd + (4/3) m_p L^2 thdd                     = Q_theta
+ *
+ * solved for xdd and thdd in the structure of eq. (23):
+ *
+ *   xdd  = [F_a - F_fr + F_dist + m_p L thd^2 sin - (3/(4L)) cos Q_theta] / m_eff
+ *   m_eff = m_s + m_p (1 - 3/4 cos^2)
+ *   thdd = [3g/(4L) sin + 3 tau/(4 m_p L^2) - 3 cos/(4 L M) Q_p] / (1 - 3/4 m_p/M cos^2)
+ *   Q_p  = F_p - F_fr + F_dist + m_p L thd^2 sin,   M = m_s + m_p
+ *
+ * with F_a = F + T_D F_dot in the slider equation and F_p = F (td_coupling "cart", the
+ * paper) or F_p = F_a ("consistent").
+ */
+#include "model.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+static double clamp(double v, double lo, double hi) { return v < lo ? lo : (v > hi ? hi : v); }
+
+void model_set_defaults(ModelData *m) {
+    memset(m, 0, sizeof(*m));
+    Params *p = &m->p;
+    p->m_s = 0.91;
+    p->m_p = 0.06;
+    p->L = 0.2;
+    p->A_p = 1.8e-4;
+    p->V_0 = 9e-5;
+    p->p_s = 10e5;
+    p->p_0 = 1e5;
+    p->K_v = 3.9e-6;
+    p->K_0 = 62.1;
+    p->Omega_0 = 28.0;
+    p->zeta = 0.68;
+    p->T_D = 0.037;
+    p->F_s = 31.2;
+    p->F_c = 14.5;
+    p->b = 26.0;
+    p->delta = 1.0;
+    p->v_s = 0.02;
+    p->g = 9.81;
+    p->stroke = 0.25;
+    p->u_max = 5.0;
+    p->cs_tolerance = 1e-8;
+    p->friction = FRICTION_STRIBECK;
+    p->td_coupling = TD_CART;
+    m->dir = 1;
+    m->h_last = 1e-3;
+}
+
+double model_force_limit(const Params *p) { return p->A_p * (p->p_s - p->p_0); }
+
+const char *model_check(const ModelData *m, char *buf, size_t len) {
+    const Params *p = &m->p;
+    struct { const char *name; double v; int positive; } c[] = {
+        {"m_s", p->m_s, 1}, {"m_p", p->m_p, 1}, {"L", p->L, 1}, {"A_p", p->A_p, 1},
+        {"V_0", p->V_0, 1}, {"p_0", p->p_0, 1}, {"K_0", p->K_0, 1},
+        {"Omega_0", p->Omega_0, 1}, {"zeta", p->zeta, 1}, {"delta", p->delta, 1},
+        {"v_s", p->v_s, 1}, {"g", p->g, 1}, {"stroke", p->stroke, 1}, {"u_max", p->u_max, 1},
+        {"cs_tolerance", p->cs_tolerance, 1},
+        {"p_s", p->p_s, 1}, {"K_v", p->K_v, 0}, {"T_D", p->T_D, 0}, {"F_s", p->F_s, 0},
+        {"F_c", p->F_c, 0}, {"b", p->b, 0},
+    };
+    size_t i;
+    for (i = 0; i < sizeof(c) / sizeof(c[0]); i++) {
+        if (!isfinite(c[i].v)) {
+            snprintf(buf, len, "parameter %s must be finite, got %g", c[i].name, c[i].v);
+            return buf;
+        }
+        if (c[i].positive ? !(c[i].v > 0.0) : !(c[i].v >= 0.0)) {
+            snprintf(buf, len, "parameter %s must be %s, got %g", c[i].name,
+                     c[i].positive ? "> 0" : ">= 0", c[i].v);
+            return buf;
+        }
+    }
+    if (!(p->cs_tolerance < 0.1)) {
+        snprintf(buf, len, "parameter cs_tolerance must be < 0.1, got %g", p->cs_tolerance);
+        return buf;
+    }
+    if (!(p->p_s > p->p_0)) {
+        snprintf(buf, len, "supply pressure p_s=%g Pa must exceed atmospheric p_0=%g Pa",
+                 p->p_s, p->p_0);
+        return buf;
+    }
+    if (p->F_s < p->F_c) {
+        snprintf(buf, len, "breakaway friction F_s=%g N must be >= Coulomb friction F_c=%g N",
+                 p->F_s, p->F_c);
+        return buf;
+    }
+    if (p->friction < FRICTION_OFF || p->friction > FRICTION_STRIBECK) {
+        snprintf(buf, len, "parameter friction must be 0 (off), 1 (viscous) or 2 (stribeck), "
+                 "got %d", p->friction);
+        return buf;
+    }
+    if (p->td_coupling < TD_CART || p->td_coupling > TD_CONSISTENT) {
+        snprintf(buf, len, "parameter td_coupling must be 0 (cart) or 1 (consistent), got %d",
+                 p->td_coupling);
+        return buf;
+    }
+    {
+        static const char *names[NX] = {"x", "x_dot", "theta", "theta_dot", "F", "F_dot"};
+        for (i = 0; i < NX; i++) {
+            if (!isfinite(m->s[i])) {
+                snprintf(buf, len, "start value of %s must be finite, got %g", names[i],
+                         m->s[i]);
+                return buf;
+            }
+        }
+    }
+    if (fabs(m->s[0]) > p->stroke) {
+        snprintf(buf, len, "start value x=%g m lies outside the stroke +-%g m", m->s[0],
+                 p->stroke);
+        return buf;
+    }
+    if (fabs(m->s[4]) > model_force_limit(p)) {
+        snprintf(buf, len, "start value F=%g N exceeds the force limit A_p (p_s - p_0) = %g N",
+                 m->s[4], model_force_limit(p));
+        return buf;
+    }
+    if (!isfinite(m->u) || !isfinite(m->F_dist) || !isfinite(m->tau_dist)) {
+        snprintf(buf, len, "inputs must be finite (u=%g, F_dist=%g, tau_dist=%g)", m->u,
+                 m->F_dist, m->tau_dist);
+        return buf;
+    }
+    return NULL;
+}
+
+void model_pressures(const ModelData *m, double *p_A, double *p_B) {
+    /* symmetric chambers: mean pressure (p_s + p_0)/2, difference F / A_p */
+    const Params *p = &m->p;
+    double mean = 0.5 * (p->p_s + p->p_0), half = 0.5 * m->s[4] / p->A_p;
+    *p_A = clamp(mean + half, p->p_0, p->p_s);
+    *p_B = clamp(mean - half, p->p_0, p->p_s);
+}
+
+/* Kinetic friction while sliding (Stribeck curve, or viscous, or none). */
+static double slip_friction(const ModelData *m, double v) {
+    const Params *p = &m->p;
+    if (p->friction == FRICTION_STRIBECK) {
+        double sv = m->dir * v, w = 0.0;
+        if (sv > 0.0) w = (p->delta == 1.0) ? sv / p->v_s : pow(sv / p->v_s, p->delta);
+        return m->dir * (p->F_c + (p->F_s - p->F_c) * exp(-w)) + p->b * v;
+    }
+    if (p->friction == FRICTION_VISCOUS) return p->b * v;
+    return 0.0;
+}
+
+/* Range of the rail reaction (friction + end stop) that can hold the slider at rest. */
+static void hold_range(const ModelData *m, double *lo, double *hi) {
+    double fs = (m->p.friction == FRICTION_STRIBECK) ? m->p.F_s : 0.0;
+    *lo = -fs;
+    *hi = fs;
+    if (m->end_stop > 0) *hi = INFINITY;
+    if (m->end_stop < 0) *lo = -INFINITY;
+}
+
+void model_eval(const ModelData *m, const double *s, Eval *e) {
+    const Params *p = &m->p;
+    const double v = s[1], th = s[2], w = s[3], F = s[4], Fd = s[5];
+    const double sn = sin(th), cs = cos(th), M = p->m_s + p->m_p;
+    const double W2 = p->Omega_0 * p->Omega_0;
+    const double ue = clamp(m->u, -p->u_max, p->u_max);
+    double F_a, F_p, cent, Q_th, m_eff, R;
+
+    /* force model: F'' = -W0^2 F - 2 zeta W0 F' + K0 W0^2 u, held at +-F_max */
+    e->a_F = -W2 * F - 2.0 * p->zeta * p->Omega_0 * Fd + p->K_0 * W2 * ue;
+    e->dx[4] = Fd;
+    e->dx[5] = e->a_F;
+    if (m->force_limit > 0) e->dx[5] = fmin(e->a_F, 0.0);
+    if (m->force_limit < 0) e->dx[5] = fmax(e->a_F, 0.0);
+
+    F_a = F + p->T_D * Fd;
+    F_p = (p->td_coupling == TD_CONSISTENT) ? F_a : F;
+    cent = p->m_p * p->L * w * w * sn;
+    Q_th = p->m_p * p->g * p->L * sn + m->tau_dist;
+    e->N_x = F_a + m->F_dist + cent - 0.75 * cs * Q_th / p->L;
+    m_eff = p->m_s + p->m_p * (1.0 - 0.75 * cs * cs);
+
+    if (m->stuck) {
+        double lo, hi;
+        hold_range(m, &lo, &hi);
+        R = clamp(e->N_x, lo, hi);
+        e->F_wall = 0.0;
+        if (m->end_stop > 0 && R > 0.0) e->F_wall = R;
+        if (m->end_stop < 0 && R < 0.0) e->F_wall = R;
+        e->F_fr = R - e->F_wall;
+    } else {
+        e->F_fr = slip_friction(m, v);
+        e->F_wall = 0.0;
+        R = e->F_fr;
+    }
+    e->dx[0] = v;
+    e->dx[1] = (e->N_x - R) / m_eff;
+    e->dx[2] = w;
+    e->dx[3] = (0.75 * p->g / p->L * sn + 0.75 * m->tau_dist / (p->m_p * p->L * p->L)
+                - 0.75 * cs / (p->L * M) * (F_p + m->F_dist + cent - R))
+               / (1.0 - 0.75 * p->m_p / M * cs * cs);
+}
+
+void model_indicators(const ModelData *m, const double *s, double z[NZ]) {
+    const Params *p = &m->p;
+    Eval e;
+    model_eval(m, s, &e);
+    /* z0: slider stick / slip */
+    if (m->stuck) {
+        double lo, hi;
+        hold_range(m, &lo, &hi);
+        z[0] = fmin(e.N_x - lo, hi - e.N_x);
+    } else if (p->friction == FRICTION_STRIBECK) {
+        z[0] = m->dir * s[1];
+    } else {
+        z[0] = 1.0;
+    }
+    /* z1: end stops */
+    z[1] = m->end_stop ? 1.0 : p->stroke - fabs(s[0]);
+    /* z2: force limit */
+    if (m->force_limit) z[2] = m->force_limit * e.a_F;
+    else z[2] = model_force_limit(p) - fabs(s[4]);
+}
+
+void model_init_modes(ModelData *m) {
+    const Params *p = &m->p;
+    double *s = m->s;
+    m->stuck = 0;
+    m->end_stop = 0;
+    m->force_limit = 0;
+    m->dir = s[1] >= 0.0 ? 1 : -1;
+    if (fabs(s[0]) >= p->stroke) { /* starting against a stop */
+        int side = s[0] > 0.0 ? 1 : -1;
+        if (side * s[1] >= 0.0) {
+            s[0] = side * p->stroke;
+            s[1] = 0.0;
+            m->stuck = 1;
+            m->end_stop = side;
+        }
+    } else if (s[1] == 0.0 && p->friction == FRICTION_STRIBECK) {
+        m->stuck = 1;
+    }
+    if (fabs(s[4]) >= model_force_limit(p)) {
+        int side = s[4] > 0.0 ? 1 : -1;
+        s[4] = side * model_force_limit(p);
+        if (side * s[5] > 0.0) s[5] = 0.0;
+        m->force_limit = side;
+    }
+    model_update(m, 0);
+}
+
+int model_update(ModelData *m, unsigned forced) {
+    const Params *p = &m->p;
+    double *s = m->s;
+    const double F_max = model_force_limit(p);
+    int iter, changed_any = 0;
+    for (iter = 0; iter < 10; iter++) {
+        int changed = 0;
+        Eval e;
+        model_eval(m, s, &e);
+        /* end stops: inelastic impact, the rod's momentum about the pivot is kept */
+        if (!m->end_stop && ((forced & EV_STOP) || fabs(s[0]) >= p->stroke)) {
+            int side = s[0] > 0.0 ? 1 : -1;
+            if (side * s[1] >= 0.0 || (forced & EV_STOP)) {
+                s[0] = side * p->stroke;
+                s[3] += 0.75 * cos(s[2]) / p->L * s[1];
+                s[1] = 0.0;
+                m->stuck = 1;
+                m->end_stop = side;
+            } else {
+                s[0] = side * p->stroke * (1.0 - 1e-12); /* already moving back inwards */
+            }
+            changed = 1;
+        } else if (m->stuck) {
+            double lo, hi;
+            hold_range(m, &lo, &hi);
+            if ((forced & EV_SLIDER) || e.N_x > hi || e.N_x < lo) {
+                int d = e.N_x > hi ? 1 : (e.N_x < lo ? -1 : (e.N_x >= 0.0 ? 1 : -1));
+                if (m->end_stop) d = -m->end_stop;
+                m->stuck = 0;
+                m->end_stop = 0;
+                m->dir = d;
+                changed = 1;
+            }
+        } else if (p->friction == FRICTION_STRIBECK &&
+                   ((forced & EV_SLIDER) || m->dir * s[1] <= 0.0)) {
+            /* sliding velocity reached zero: stick, or slide on in the other direction */
+            s[1] = 0.0;
+            if (fabs(e.N_x) <= p->F_s) m->stuck = 1;
+            else m->dir = e.N_x > 0.0 ? 1 : -1;
+            changed = 1;
+        }
+        if (!m->force_limit && ((forced & EV_FORCE) || fabs(s[4]) >= F_max)) {
+            int side = s[4] > 0.0 ? 1 : -1;
+            s[4] = side * F_max;
+            if (side * s[5] > 0.0) s[5] = 0.0;
+            model_eval(m, s, &e);
+            if (side * e.a_F > 0.0) m->force_limit = side;
+            else s[4] = side * F_max * (1.0 - 1e-12);
+            changed = 1;
+        } else if (m->force_limit && ((forced & EV_FORCE) || m->force_limit * e.a_F < 0.0)) {
+            m->force_limit = 0;
+            s[4] *= (1.0 - 1e-12);
+            changed = 1;
+        }
+        forced = 0;
+        if (!changed) break;
+        changed_any = 1;
+    }
+    return changed_any;
+}
+
+int model_get_real(const ModelData *m, unsigned vr, double *value) {
+    const Params *p = &m->p;
+    if (vr <= vr_F_dot) { *value = m->s[vr]; return 0; }
+    if (vr >= vr_der_x && vr <= vr_der_F_dot) {
+        Eval e;
+        model_eval(m, m->s, &e);
+        *value = e.dx[vr - vr_der_x];
+        return 0;
+    }
+    switch (vr) {
+    case vr_u: *value = m->u; return 0;
+    case vr_F_dist: *value = m->F_dist; return 0;
+    case vr_tau_dist: *value = m->tau_dist; return 0;
+    case vr_p_A: { double a, b; model_pressures(m, &a, &b); *value = a; return 0; }
+    case vr_p_B: { double a, b; model_pressures(m, &a, &b); *value = b; return 0; }
+    case vr_F_fr: { Eval e; model_eval(m, m->s, &e); *value = e.F_fr; return 0; }
+    case vr_m_s: *value = p->m_s; return 0;
+    case vr_m_p: *value = p->m_p; return 0;
+    case vr_L: *value = p->L; return 0;
+    case vr_A_p: *value = p->A_p; return 0;
+    case vr_V_0: *value = p->V_0; return 0;
+    case vr_p_s: *value = p->p_s; return 0;
+    case vr_p_0: *value = p->p_0; return 0;
+    case vr_K_v: *value = p->K_v; return 0;
+    case vr_K_0: *value = p->K_0; return 0;
+    case vr_Omega_0: *value = p->Omega_0; return 0;
+    case vr_zeta: *value = p->zeta; return 0;
+    case vr_T_D: *value = p->T_D; return 0;
+    case vr_F_s: *value = p->F_s; return 0;
+    case vr_F_c: *value = p->F_c; return 0;
+    case vr_b: *value = p->b; return 0;
+    case vr_delta: *value = p->delta; return 0;
+    case vr_v_s: *value = p->v_s; return 0;
+    case vr_g: *value = p->g; return 0;
+    case vr_stroke: *value = p->stroke; return 0;
+    case vr_u_max: *value = p->u_max; return 0;
+    case vr_cs_tolerance: *value = p->cs_tolerance; return 0;
+    default: return -1;
+    }
+}
+
+int model_set_real(ModelData *m, unsigned vr, double value) {
+    Params *p = &m->p;
+    if (vr <= vr_F_dot) { m->s[vr] = value; return 0; }
+    switch (vr) {
+    case vr_u: m->u = value; return 0;
+    case vr_F_dist: m->F_dist = value; return 0;
+    case vr_tau_dist: m->tau_dist = value; return 0;
+    case vr_m_s: p->m_s = value; return 0;
+    case vr_m_p: p->m_p = value; return 0;
+    case vr_L: p->L = value; return 0;
+    case vr_A_p: p->A_p = value; return 0;
+    case vr_V_0: p->V_0 = value; return 0;
+    case vr_p_s: p->p_s = value; return 0;
+    case vr_p_0: p->p_0 = value; return 0;
+    case vr_K_v: p->K_v = value; return 0;
+    case vr_K_0: p->K_0 = value; return 0;
+    case vr_Omega_0: p->Omega_0 = value; return 0;
+    case vr_zeta: p->zeta = value; return 0;
+    case vr_T_D: p->T_D = value; return 0;
+    case vr_F_s: p->F_s = value; return 0;
+    case vr_F_c: p->F_c = value; return 0;
+    case vr_b: p->b = value; return 0;
+    case vr_delta: p->delta = value; return 0;
+    case vr_v_s: p->v_s = value; return 0;
+    case vr_g: p->g = value; return 0;
+    case vr_stroke: p->stroke = value; return 0;
+    case vr_u_max: p->u_max = value; return 0;
+    case vr_cs_tolerance: p->cs_tolerance = value; return 0;
+    default: break;
+    }
+    if ((vr >= vr_der_x && vr <= vr_der_F_dot) || (vr >= vr_p_A && vr <= vr_F_fr)) return -2;
+    return -1;
+}
+
+int model_get_integer(const ModelData *m, unsigned vr, int *value) {
+    switch (vr) {
+    case vr_friction: *value = m->p.friction; return 0;
+    case vr_td_coupling: *value = m->p.td_coupling; return 0;
+    case vr_stuck: *value = m->stuck; return 0;
+    case vr_end_stop: *value = m->end_stop; return 0;
+    case vr_force_limited: *value = m->force_limit; return 0;
+    default: return -1;
+    }
+}
+
+int model_set_integer(ModelData *m, unsigned vr, int value) {
+    switch (vr) {
+    case vr_friction: m->p.friction = value; return 0;
+    case vr_td_coupling: m->p.td_coupling = value; return 0;
+    case vr_stuck: case vr_end_stop: case vr_force_limited: return -2;
+    default: return -1;
+    }
+}

@@ -1,0 +1,157 @@
+/* Internal solver of the co-simulation interface.
+ *
+ * Dormand-Prince 5(4) with error control (rtol = cs_tolerance, atol = rtol x nominal) and
+ * state-event location: when an event indicator changes sign in an accepted step, the root
+ * is located on the cubic Hermite interpolant (Illinois method), the step is redone to the
+ * event time, the mode switch is applied (model_update) and integration resumes.  Inputs
+ * are held over the communication step; the modes are re-checked at its start, so an
+ * input change that unsticks the slider or releases the force limit takes effect at once.
+ */
+#include "model.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+static const double nominal[NX] = {0.25, 0.5, 0.1, 1.0, 100.0, 1000.0};
+
+/* one Dormand-Prince step; f0 = f(y0); returns the scaled error norm, fills y1, f1 */
+static double dopri_step(const ModelData *m, const double *y0, const double *f0, double h,
+                         double *y1, double *f1) {
+    static const double a21 = 1.0 / 5, a31 = 3.0 / 40, a32 = 9.0 / 40, a41 = 44.0 / 45,
+                        a42 = -56.0 / 15, a43 = 32.0 / 9, a51 = 19372.0 / 6561,
+                        a52 = -25360.0 / 2187, a53 = 64448.0 / 6561, a54 = -212.0 / 729,
+                        a61 = 9017.0 / 3168, a62 = -355.0 / 33, a63 = 46732.0 / 5247,
+                        a64 = 49.0 / 176, a65 = -5103.0 / 18656, b1 = 35.0 / 384,
+                        b3 = 500.0 / 1113, b4 = 125.0 / 192, b5 = -2187.0 / 6784,
+                        b6 = 11.0 / 84, e1 = 71.0 / 57600, e3 = -71.0 / 16695,
+                        e4 = 71.0 / 1920, e5 = -17253.0 / 339200, e6 = 22.0 / 525,
+                        e7 = -1.0 / 40;
+    double k2[NX], k3[NX], k4[NX], k5[NX], k6[NX], yt[NX], err = 0.0;
+    Eval e;
+    int i;
+    const double rtol = m->p.cs_tolerance;
+    for (i = 0; i < NX; i++) yt[i] = y0[i] + h * a21 * f0[i];
+    model_eval(m, yt, &e); memcpy(k2, e.dx, sizeof k2);
+    for (i = 0; i < NX; i++) yt[i] = y0[i] + h * (a31 * f0[i] + a32 * k2[i]);
+    model_eval(m, yt, &e); memcpy(k3, e.dx, sizeof k3);
+    for (i = 0; i < NX; i++) yt[i] = y0[i] + h * (a41 * f0[i] + a42 * k2[i] + a43 * k3[i]);
+    model_eval(m, yt, &e); memcpy(k4, e.dx, sizeof k4);
+    for (i = 0; i < NX; i++)
+        yt[i] = y0[i] + h * (a51 * f0[i] + a52 * k2[i] + a53 * k3[i] + a54 * k4[i]);
+    model_eval(m, yt, &e); memcpy(k5, e.dx, sizeof k5);
+    for (i = 0; i < NX; i++)
+        yt[i] = y0[i] + h * (a61 * f0[i] + a62 * k2[i] + a63 * k3[i] + a64 * k4[i]
+                             + a65 * k5[i]);
+    model_eval(m, yt, &e); memcpy(k6, e.dx, sizeof k6);
+    for (i = 0; i < NX; i++)
+        y1[i] = y0[i] + h * (b1 * f0[i] + b3 * k3[i] + b4 * k4[i] + b5 * k5[i] + b6 * k6[i]);
+    model_eval(m, y1, &e); memcpy(f1, e.dx, sizeof e.dx);
+    for (i = 0; i < NX; i++) {
+        double d = h * (e1 * f0[i] + e3 * k3[i] + e4 * k4[i] + e5 * k5[i] + e6 * k6[i]
+                        + e7 * f1[i]);
+        double sc = rtol * nominal[i] + rtol * fmax(fabs(y0[i]), fabs(y1[i]));
+        err += (d / sc) * (d / sc);
+    }
+    return sqrt(err / NX);
+}
+
+static void hermite(const double *y0, const double *f0, const double *y1, const double *f1,
+                    double h, double th, double *y) {
+    const double h00 = (1 + 2 * th) * (1 - th) * (1 - th), h10 = th * (1 - th) * (1 - th);
+    const double h01 = th * th * (3 - 2 * th), h11 = th * th * (th - 1);
+    int i;
+    for (i = 0; i < NX; i++) y[i] = h00 * y0[i] + h10 * h * f0[i] + h01 * y1[i] + h11 * h * f1[i];
+}
+
+/* earliest root in (0, 1] of an indicator that went from > 0 to <= 0; returns theta */
+static double locate(const ModelData *m, int k, const double *y0, const double *f0,
+                     const double *y1, const double *f1, double h, double z0, double z1) {
+    double lo = 0.0, hi = 1.0, zlo = z0, zhi = z1, y[NX], z[NZ];
+    int side = 0, it;
+    for (it = 0; it < 60 && hi - lo > 1e-13; it++) {
+        double th = (lo * zhi - hi * zlo) / (zhi - zlo);
+        if (!(th > lo && th < hi)) th = 0.5 * (lo + hi);
+        hermite(y0, f0, y1, f1, h, th, y);
+        model_indicators(m, y, z);
+        if (z[k] > 0.0) {
+            lo = th; zlo = z[k];
+            if (side == -1) zhi *= 0.5;
+            side = -1;
+        } else {
+            hi = th; zhi = z[k];
+            if (side == 1) zlo *= 0.5;
+            side = 1;
+        }
+    }
+    return hi;
+}
+
+int model_do_step(ModelData *m, double H, char *msg, size_t len) {
+    const double t_end = m->time + H;
+    double t = m->time, h = fmin(m->h_last, H);
+    double y[NX], f[NX], y1[NX], f1[NX], z[NZ], z1[NZ];
+    const double h_min = 1e-14 * fmax(1.0, fabs(t_end));
+    Eval e;
+    int steps = 0, i;
+
+    if (model_update(m, 0)) { /* inputs may have changed the valid modes */ }
+    memcpy(y, m->s, sizeof y);
+    model_eval(m, y, &e);
+    memcpy(f, e.dx, sizeof f);
+    model_indicators(m, y, z);
+    while (t_end - t > h_min) {
+        double hs = fmin(h, t_end - t), err;
+        int k = -1;
+        double th_min = 2.0;
+        if (++steps > 1000000) {
+            snprintf(msg, len, "internal solver: too many steps at t=%g s", t);
+            return -1;
+        }
+        err = dopri_step(m, y, f, hs, y1, f1);
+        if (!(err <= 1.0)) {
+            if (!isfinite(err)) err = 1e10;
+            h = hs * fmax(0.1, 0.9 * pow(err, -0.2));
+            if (h < h_min) {
+                snprintf(msg, len, "internal solver: step size underflow at t=%g s", t);
+                return -1;
+            }
+            continue;
+        }
+        model_indicators(m, y1, z1);
+        for (i = 0; i < NZ; i++) {
+            if (z[i] > 0.0 && z1[i] <= 0.0) {
+                double th = locate(m, i, y, f, y1, f1, hs, z[i], z1[i]);
+                if (th < th_min) { th_min = th; k = i; }
+            }
+        }
+        if (k >= 0) {
+            double he = th_min * hs;
+            if (th_min < 1.0) dopri_step(m, y, f, he, y1, f1);
+            t += he;
+            memcpy(m->s, y1, sizeof y);
+            model_update(m, 1u << k);
+            memcpy(y, m->s, sizeof y);
+            model_eval(m, y, &e);
+            memcpy(f, e.dx, sizeof f);
+            model_indicators(m, y, z);
+            continue;
+        }
+        t += hs;
+        memcpy(y, y1, sizeof y);
+        memcpy(f, f1, sizeof f);
+        memcpy(z, z1, sizeof z);
+        if (hs == h) /* adapt only if the step was not cut short by the step end */
+            h = hs * fmin(5.0, fmax(0.2, 0.9 * pow(fmax(err, 1e-10), -0.2)));
+    }
+    memcpy(m->s, y, sizeof y);
+    m->time = t_end;
+    m->h_last = fmax(h, 1e-9);
+    for (i = 0; i < NX; i++) {
+        if (!isfinite(m->s[i])) {
+            snprintf(msg, len, "internal solver: state %d became non-finite at t=%g s", i, t);
+            return -1;
+        }
+    }
+    return 0;
+}
