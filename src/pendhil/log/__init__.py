@@ -4,6 +4,10 @@
 ``from pendhil.log.metrics import response_metrics``.
 """
 
+from .errors import CorruptLogError, LogError, MissingTopicError, NotMcapError
+from .reader import Session, TopicData, open_session
 from .recorder import Recorder, RecorderError
+from .recovery import recover
 
-__all__ = ["Recorder", "RecorderError"]
+__all__ = ["CorruptLogError", "LogError", "MissingTopicError", "NotMcapError", "Recorder",
+           "RecorderError", "Session", "TopicData", "open_session", "recover"]

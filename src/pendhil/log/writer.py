@@ -47,26 +47,31 @@ LIBRARY = "pendhil-recorder"
 _T = struct.Struct("<d")
 
 
-def finalize_name(part: Path) -> Path:
-    """Move ``NAME.mcap.part`` to ``NAME.mcap`` (``NAME-n.mcap`` if taken); never overwrite."""
-    base = part.name[: -len(".part")] if part.name.endswith(".part") else part.name + ".mcap"
-    stem = base[: -len(".mcap")]
+def place_unique(src: Path, dest: Path) -> Path:
+    """Move file ``src`` to ``dest``, or ``<stem>-n.mcap`` if taken; never overwrites."""
+    stem = dest.name[: -len(".mcap")] if dest.name.endswith(".mcap") else dest.name
     n = 0
     while True:
-        dest = part.with_name(base if n == 0 else f"{stem}-{n}.mcap")
+        target = dest if n == 0 else dest.with_name(f"{stem}-{n}.mcap")
         try:
-            os.link(part, dest)  # fails if dest exists: no overwrite, no race
+            os.link(src, target)  # fails if target exists: no overwrite, no race
         except FileExistsError:
             n += 1
             continue
         except OSError:  # filesystem without hard links
-            if dest.exists():
+            if target.exists():
                 n += 1
                 continue
-            os.rename(part, dest)
-            return dest
-        os.unlink(part)
-        return dest
+            os.rename(src, target)
+            return target
+        os.unlink(src)
+        return target
+
+
+def finalize_name(part: Path) -> Path:
+    """Move ``NAME.mcap.part`` to ``NAME.mcap`` (``NAME-n.mcap`` if taken)."""
+    base = part.name[: -len(".part")] if part.name.endswith(".part") else part.name + ".mcap"
+    return place_unique(part, part.with_name(base))
 
 
 class SessionWriter:
@@ -144,6 +149,7 @@ class SessionWriter:
             "last_t": repr(self.last_t),
             "end_ns": str(time.time_ns()),
         }
+        self.mcap.flush()  # the last chunk first, so the end record follows all data
         self.mcap.add_metadata("end", end)
         self.mcap.finish()
         self.stream.flush()

@@ -1,0 +1,280 @@
+"""Walk an MCAP file's data section record by record — complete, truncated or ``.part``.
+
+The mcap library's reader needs the summary at the end of the file, which a crashed
+session never wrote. This module reads the data section from the start instead: every
+complete top-level record (header, metadata, attachments, chunks with their message
+indexes, un-chunked schemas/channels/messages) up to the first truncated one or the
+``DataEnd`` record. Records are parsed with the mcap library's own record classes. What
+it returns (:class:`ScanResult`) is everything the reader and the recovery need: schemas,
+channels, and per chunk its location and per-channel message index (rebuilt by walking the
+chunk when the file lacks it, e.g. the last chunk of a crash).
+"""
+
+from __future__ import annotations
+
+import io
+import struct
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from mcap.data_stream import ReadDataStream
+from mcap.opcode import Opcode
+from mcap.records import (
+    Attachment,
+    Channel,
+    Header,
+    Metadata,
+    Schema,
+)
+
+from .errors import CorruptLogError, NotMcapError
+
+MAGIC = b"\x89MCAP0\r\n"
+_REC = struct.Struct("<BQ")
+#: opcode(1) length(8) channel(2) sequence(4) log_time(8) publish_time(8)
+MESSAGE_HEAD = 31
+
+
+def _stream(data: bytes | memoryview) -> ReadDataStream:
+    return ReadDataStream(io.BytesIO(bytes(data)))
+
+
+@dataclass
+class ChunkInfo:
+    """One chunk: where it is and, per channel id, its messages' (log_time, offset) arrays.
+
+    ``offsets`` are byte offsets of the message records inside the *uncompressed* chunk.
+    """
+
+    offset: int  # of the chunk record in the file
+    length: int  # of the whole record
+    compression: str
+    start_time: int
+    end_time: int
+    uncompressed_size: int
+    data_offset: int  # where the (compressed) records start in the file
+    data_length: int
+    index: dict[int, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
+    indexed: bool = False
+
+
+@dataclass
+class ScanResult:
+    """What a scan of the data section found."""
+
+    path: Path
+    size: int
+    header: Header | None = None
+    schemas: dict[int, Schema] = field(default_factory=dict)
+    channels: dict[int, Channel] = field(default_factory=dict)
+    metadata: list[Metadata] = field(default_factory=list)
+    attachments: list[Attachment] = field(default_factory=list)
+    chunks: list[ChunkInfo] = field(default_factory=list)
+    unchunked: list[tuple[int, int, int]] = field(default_factory=list)  # (ch, time, off)
+    records: list[tuple[int, int, int]] = field(default_factory=list)  # (op, start, end)
+    data_end: int = 0  # offset just past the last complete data-section record
+    complete: bool = False  # DataEnd and footer present
+    truncated: bool = False  # the file ends inside a record
+    problems: list[str] = field(default_factory=list)
+
+
+def decompress(compression: str, data: bytes, size: int) -> bytes:
+    """The uncompressed records of a chunk."""
+    if compression == "":
+        return data
+    if compression == "zstd":
+        import zstandard
+
+        return zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
+    if compression == "lz4":
+        import lz4.frame
+
+        return bytes(lz4.frame.decompress(data))
+    raise CorruptLogError(f"unsupported chunk compression {compression!r}")
+
+
+def chunk_bytes(buf: bytes | memoryview, info: ChunkInfo) -> bytes:
+    """Decompressed records of chunk ``info`` from the file contents ``buf``."""
+    raw = bytes(buf[info.data_offset:info.data_offset + info.data_length])
+    return decompress(info.compression, raw, info.uncompressed_size)
+
+
+def walk_chunk(records: bytes, sr: ScanResult | None = None
+               ) -> dict[int, tuple[np.ndarray, np.ndarray]]:
+    """Message index of an uncompressed chunk by walking its records (schemas and channels
+    found on the way go into ``sr``)."""
+    times: dict[int, list[int]] = {}
+    offs: dict[int, list[int]] = {}
+    n = len(records)
+    off = 0
+    while off + 9 <= n:
+        op, length = _REC.unpack_from(records, off)
+        end = off + 9 + length
+        if end > n:
+            break
+        if op == Opcode.MESSAGE and length >= MESSAGE_HEAD - 9:
+            ch, _seq, lt = struct.unpack_from("<HIQ", records, off + 9)
+            times.setdefault(ch, []).append(lt)
+            offs.setdefault(ch, []).append(off)
+        elif sr is not None and op == Opcode.SCHEMA:
+            s = Schema.read(_stream(records[off + 9:end]))
+            sr.schemas[s.id] = s
+        elif sr is not None and op == Opcode.CHANNEL:
+            c = Channel.read(_stream(records[off + 9:end]))
+            sr.channels[c.id] = c
+        off = end
+    return {ch: (np.asarray(times[ch], dtype=np.uint64), np.asarray(offs[ch], dtype=np.int64))
+            for ch in times}
+
+
+def _chunk_gaps(records: bytes, info: ChunkInfo, sr: ScanResult) -> None:
+    """Parse the schema/channel records of an indexed chunk (the gaps between messages)."""
+    buf = np.frombuffer(records, dtype=np.uint8)
+    if info.index:
+        offs = np.sort(np.concatenate([o for _, o in info.index.values()]))
+    else:
+        offs = np.zeros(0, dtype=np.int64)
+    if len(offs):
+        lens = buf[(offs[:, None] + np.arange(1, 9)).reshape(-1)].view("<u8")
+        ends = offs + 9 + lens.astype(np.int64)
+        starts = np.concatenate([[0], ends])
+        stops = np.concatenate([offs, [len(records)]])
+    else:
+        starts, stops = np.array([0]), np.array([len(records)])
+    for a, b in zip(starts[starts < stops], stops[starts < stops], strict=True):
+        off = int(a)
+        while off + 9 <= b:
+            op, length = _REC.unpack_from(records, off)
+            body = records[off + 9:off + 9 + length]
+            if op == Opcode.SCHEMA:
+                s = Schema.read(_stream(body))
+                sr.schemas[s.id] = s
+            elif op == Opcode.CHANNEL:
+                c = Channel.read(_stream(body))
+                sr.channels[c.id] = c
+            off += 9 + length
+
+
+def scan(path: str | Path, buf: bytes | None = None) -> tuple[ScanResult, bytes]:
+    """Scan ``path`` (or its contents ``buf``); returns the result and the file contents.
+
+    Raises :class:`NotMcapError` if it does not start with the MCAP magic. A truncated file
+    is not an error: ``truncated`` is set and everything complete before the cut is there.
+    """
+    p = Path(path)
+    if buf is None:
+        try:
+            buf = p.read_bytes()
+        except OSError as exc:
+            raise NotMcapError(f"cannot read {p}: {exc}") from exc
+    sr = ScanResult(path=p, size=len(buf))
+    if len(buf) < 8 or buf[:8] != MAGIC:
+        raise NotMcapError(f"{p} is not an MCAP file (no MCAP magic at the start)")
+    off = 8
+    n = len(buf)
+    last_chunk: ChunkInfo | None = None
+    while True:
+        if off + 9 > n:
+            sr.truncated = off != n
+            break
+        op, length = _REC.unpack_from(buf, off)
+        end = off + 9 + length
+        if end > n:
+            sr.truncated = True
+            sr.problems.append(f"the file ends inside a record (opcode 0x{op:02x}) at byte "
+                               f"{off}: cut by a crash or a copy")
+            break
+        body = memoryview(buf)[off + 9:end]
+        sr.records.append((op, off, end))
+        try:
+            if op == Opcode.HEADER:
+                sr.header = Header.read(_stream(body))
+            elif op == Opcode.SCHEMA:
+                s = Schema.read(_stream(body))
+                sr.schemas[s.id] = s
+            elif op == Opcode.CHANNEL:
+                c = Channel.read(_stream(body))
+                sr.channels[c.id] = c
+            elif op == Opcode.METADATA:
+                sr.metadata.append(Metadata.read(_stream(body)))
+            elif op == Opcode.ATTACHMENT:
+                sr.attachments.append(Attachment.read(_stream(body)))
+            elif op == Opcode.CHUNK:
+                st, et, usize, _crc = struct.unpack_from("<QQQI", buf, off + 9)
+                clen = struct.unpack_from("<I", buf, off + 9 + 28)[0]
+                comp = bytes(buf[off + 9 + 32:off + 9 + 32 + clen]).decode()
+                dlen = struct.unpack_from("<Q", buf, off + 9 + 32 + clen)[0]
+                last_chunk = ChunkInfo(off, end - off, comp, st, et, usize,
+                                       off + 9 + 32 + clen + 8, dlen)
+                sr.chunks.append(last_chunk)
+            elif op == Opcode.MESSAGE_INDEX and last_chunk is not None:
+                ch = struct.unpack_from("<H", buf, off + 9)[0]
+                nbytes = struct.unpack_from("<I", buf, off + 11)[0]
+                pairs = np.frombuffer(buf, dtype="<u8", count=nbytes // 8, offset=off + 15)
+                last_chunk.index[ch] = (pairs[0::2].copy(), pairs[1::2].astype(np.int64))
+            elif op == Opcode.MESSAGE:
+                ch, _seq, lt = struct.unpack_from("<HIQ", buf, off + 9)
+                sr.unchunked.append((ch, lt, off))
+            elif op == Opcode.DATA_END:
+                sr.data_end = end
+                sr.complete = n >= end + 8 and buf[-8:] == MAGIC
+                if sr.complete:
+                    _summary_definitions(sr, buf, end)
+                break
+        except Exception as exc:  # a record that does not parse: keep what came before
+            sr.records.pop()
+            sr.problems.append(f"record 0x{op:02x} at byte {off} does not parse: {exc}")
+            break
+        off = end
+        sr.data_end = end
+    _finish_indexes(sr, buf)
+    return sr, buf
+
+
+def _summary_definitions(sr: ScanResult, buf: bytes, off: int) -> None:
+    """Schemas and channels repeated in the summary section of a complete file."""
+    n = len(buf) - 8
+    while off + 9 <= n:
+        op, length = _REC.unpack_from(buf, off)
+        end = off + 9 + length
+        if end > n or op == Opcode.FOOTER:
+            break
+        if op == Opcode.SCHEMA:
+            s = Schema.read(_stream(buf[off + 9:end]))
+            sr.schemas.setdefault(s.id, s)
+        elif op == Opcode.CHANNEL:
+            c = Channel.read(_stream(buf[off + 9:end]))
+            sr.channels.setdefault(c.id, c)
+        off = end
+
+
+def _finish_indexes(sr: ScanResult, buf: bytes) -> None:
+    """Make sure every chunk has a full message index and its schemas/channels are known.
+
+    A complete file whose summary lists the channels needs no decompression here; a
+    ``.part`` or truncated file has every chunk decompressed once to find them.
+    """
+    known = {ch for info in sr.chunks for ch in info.index}
+    if sr.complete and known <= set(sr.channels) and all(c.index for c in sr.chunks):
+        for info in sr.chunks:
+            info.indexed = True
+        return
+    for info in sr.chunks:
+        records = None
+        # a chunk's message indexes are complete when they cover every channel that has
+        # messages in it; we cannot know that without walking, so walk chunks whose index
+        # is missing entirely or that are the last of a truncated file
+        needs_walk = not info.index or (info is sr.chunks[-1] and not sr.complete)
+        try:
+            records = chunk_bytes(buf, info)
+        except Exception as exc:
+            sr.problems.append(f"chunk at byte {info.offset} does not decompress: {exc}")
+            info.index = {}
+            info.indexed = False
+            continue
+        if needs_walk:
+            info.index = walk_chunk(records, sr)
+        else:
+            _chunk_gaps(records, info, sr)
+        info.indexed = True
