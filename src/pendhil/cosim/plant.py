@@ -1,0 +1,282 @@
+"""The plant FMU in co-simulation: fmpy loads it, the step calls the binary directly.
+
+:class:`FmuPlant` lets fmpy read the model description, extract, instantiate and
+initialise the FMU (FMI 2.0 co-simulation), then steps it by calling ``fmi2SetReal``,
+``fmi2DoStep`` and ``fmi2GetReal`` of the loaded shared library through fresh ctypes
+function pointers without ``argtypes``, with value-reference and value arrays built once
+(DESIGN.md §5: 3.6 µs per step against 13.8 µs through fmpy's ``FMU2Slave`` methods).
+Used by the co-simulation master (:mod:`.master`) and by the CAN VirtualRig.
+
+Units are SI as in :class:`pendhil.plant.PendulumParams`; inputs ``u`` (V relative to the
+valve neutral), ``F_dist`` (N on the slider), ``tau_dist`` (N·m on the pendulum).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import shutil
+from collections import deque
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from ..errors import PendhilError
+from ..plant import FRICTION_MODELS, TD_COUPLINGS, PendulumParams
+
+#: Inputs set every step, in this order.
+INPUTS = ("u", "F_dist", "tau_dist")
+#: Outputs read after every step, in this order (the order of :meth:`FmuPlant.outputs`).
+OUTPUTS = ("x", "x_dot", "theta", "theta_dot", "F", "F_dot", "p_A", "p_B", "F_fr")
+#: The six states of eq. (22): their start values are the initial state.
+STATES = OUTPUTS[:6]
+#: Integer parameters given as an index into these name tuples.
+_ENUM_PARAMS: dict[str, tuple[str, ...]] = {"friction": FRICTION_MODELS,
+                                            "td_coupling": TD_COUPLINGS}
+_STATUS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
+
+
+class FmuError(PendhilError):
+    """The plant FMU is missing, lacks a variable we need, or failed during a call."""
+
+
+def _default_fmu() -> Path:
+    try:
+        from ..fmu import fmu_path
+    except ImportError as exc:  # the FMU module is built by the plant-FMU issue
+        raise FmuError(f"no plant FMU available (pendhil.fmu: {exc}); set PENDHIL_FMU "
+                       "to a PneumaticPendulum.fmu") from None
+    return Path(fmu_path())
+
+
+class FmuPlant:
+    """The pendulum FMU, initialised and ready to step.
+
+    ``params`` (default :class:`PendulumParams`) are written to the FMU's parameters of
+    the same names; ``fmu`` is the .fmu path (default ``pendhil.fmu.fmu_path()``);
+    ``start`` maps state names (``x`` … ``F_dot``) to initial values (the FMU's start
+    values otherwise). Raises :class:`FmuError` naming a missing variable before anything
+    runs. After a failed FMI call the plant is unusable (``failed`` is True) and every
+    further :meth:`step` raises; :meth:`outputs` keeps the last good values.
+    """
+
+    def __init__(self, params: PendulumParams | None = None, fmu: str | Path | None = None,
+                 start: Mapping[str, float] | None = None, *, instance_name: str = "plant",
+                 tolerance: float | None = None) -> None:
+        import fmpy
+        from fmpy.fmi2 import (
+            FMU2Slave,
+            fmi2CallbackAllocateMemoryTYPE,
+            fmi2CallbackFreeMemoryTYPE,
+            fmi2CallbackFunctions,
+            fmi2CallbackLoggerTYPE,
+        )
+
+        self.params = params if params is not None else PendulumParams()
+        path = Path(fmu) if fmu is not None else _default_fmu()
+        if not path.is_file():
+            raise FmuError(f"plant FMU not found: {path}")
+        self.path = path
+        try:
+            md = fmpy.read_model_description(str(path))
+        except Exception as exc:
+            raise FmuError(f"cannot read the model description of {path}: {exc}") from None
+        if md.coSimulation is None:
+            raise FmuError(f"{path} does not support co-simulation (FMI 2.0 CS needed)")
+        if md.fmiVersion != "2.0":
+            raise FmuError(f"{path} is FMI {md.fmiVersion}; FMI 2.0 is needed")
+        self.model_description = md
+        self._vars = {v.name: v for v in md.modelVariables}
+        for name in INPUTS + OUTPUTS:
+            self._var(name)
+        start = dict(start or {})
+        for name in start:
+            if name not in STATES:
+                raise FmuError(f"unknown start value {name!r}: the initial state is "
+                               f"given by {STATES}")
+
+        #: messages the FMU logged (newest last), kept for error reports
+        self.log: deque[str] = deque(maxlen=50)
+
+        def _logger(env: Any, instance: bytes, status: int, category: bytes,
+                    message: bytes) -> None:
+            label = _STATUS[status] if 0 <= status < len(_STATUS) else str(status)
+            self.log.append(f"[{label}] {message.decode('utf-8', 'replace')}")
+
+        from fmpy import calloc, free
+
+        callbacks = fmi2CallbackFunctions()
+        callbacks.logger = fmi2CallbackLoggerTYPE(_logger)
+        callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        try:
+            from fmpy.logging import addLoggerProxy
+
+            addLoggerProxy(ctypes.byref(callbacks))
+        except Exception:  # the proxy only formats variadic messages
+            pass
+        self._callbacks = callbacks  # keep the C callbacks alive
+
+        self._unzip = Path(fmpy.extract(str(path)))
+        self.failed = False
+        self._closed = False
+        self._slave: Any = None
+        try:
+            self._slave = FMU2Slave(guid=md.guid, unzipDirectory=str(self._unzip),
+                                    modelIdentifier=md.coSimulation.modelIdentifier,
+                                    instanceName=instance_name)
+            self._slave.instantiate(callbacks=callbacks)
+            self._slave.setupExperiment(tolerance=tolerance, startTime=0.0)
+            self._write_parameters()
+            for name, value in start.items():
+                self._slave.setReal([self._var(name).valueReference], [float(value)])
+            self._slave.enterInitializationMode()
+            self._slave.exitInitializationMode()
+        except FmuError:
+            self._cleanup()
+            raise
+        except Exception as exc:
+            msg = self._last_log()
+            self._cleanup()
+            raise FmuError(f"initialising {path.name} failed: {exc}{msg}") from None
+        self._build_fast_path()
+
+    # ---- set-up helpers ---------------------------------------------------------------
+    def _var(self, name: str) -> Any:
+        v = self._vars.get(name)
+        if v is None:
+            raise FmuError(f"the FMU {self.path.name} has no variable {name!r}")
+        return v
+
+    def _write_parameters(self) -> None:
+        for name, value in self.params.as_dict().items():
+            v = self._var(name)
+            if name in _ENUM_PARAMS:
+                self._slave.setInteger([v.valueReference], [_ENUM_PARAMS[name].index(value)])
+            elif v.type == "Integer":
+                self._slave.setInteger([v.valueReference], [int(value)])
+            else:
+                self._slave.setReal([v.valueReference], [float(value)])
+
+    def _build_fast_path(self) -> None:
+        slave = self._slave
+        lib = ctypes.CDLL(slave.dll._name, handle=slave.dll._handle)  # fresh pointers
+        self._fn_set = lib.fmi2SetReal
+        self._fn_get = lib.fmi2GetReal
+        self._fn_step = lib.fmi2DoStep
+        self._comp = ctypes.c_void_p(slave.component)
+        self._vr_in = (ctypes.c_uint * 3)(*(self._var(n).valueReference for n in INPUTS))
+        self._n_in = ctypes.c_size_t(3)
+        self._in = (ctypes.c_double * 3)(0.0, 0.0, 0.0)
+        self._vr_out = (ctypes.c_uint * 9)(*(self._var(n).valueReference for n in OUTPUTS))
+        self._n_out = ctypes.c_size_t(9)
+        self._out = (ctypes.c_double * 9)()
+        self._t = ctypes.c_double(0.0)
+        self._h = ctypes.c_double(0.0)
+        self._true = ctypes.c_int(1)
+        self._time = 0.0
+        self.steps = 0
+        status = self._fn_get(self._comp, self._vr_out, self._n_out, self._out)
+        if status > 1:
+            raise FmuError(f"fmi2GetReal failed after initialisation ({_STATUS[status]})"
+                           f"{self._last_log()}")
+
+    def _last_log(self) -> str:
+        return f": {self.log[-1]}" if self.log else ""
+
+    # ---- per step ---------------------------------------------------------------------
+    @property
+    def time(self) -> float:
+        """The FMU's time, s (the sum of the steps taken)."""
+        return self._time
+
+    def set_input(self, u: float, F_dist: float = 0.0, tau_dist: float = 0.0) -> None:
+        """Inputs held over the next :meth:`step`: u (V), F_dist (N), tau_dist (N·m)."""
+        inp = self._in
+        inp[0] = u
+        inp[1] = F_dist
+        inp[2] = tau_dist
+
+    def step(self, dt: float) -> None:
+        """Advance the FMU by dt seconds and read its outputs.
+
+        Raises :class:`FmuError` (with the FMU's last log message) if a call returns
+        fmi2Discard or worse; the plant is then ``failed`` and the outputs stay the last
+        good ones.
+        """
+        if self.failed:
+            raise FmuError("the plant FMU failed earlier and cannot step")
+        comp = self._comp
+        status = self._fn_set(comp, self._vr_in, self._n_in, self._in)
+        if status > 1:
+            self._fail("fmi2SetReal", status)
+        self._t.value = self._time
+        self._h.value = dt
+        status = self._fn_step(comp, self._t, self._h, self._true)
+        if status > 1:
+            self._fail("fmi2DoStep", status)
+        self._time += dt
+        self.steps += 1
+        status = self._fn_get(comp, self._vr_out, self._n_out, self._out)
+        if status > 1:
+            self._fail("fmi2GetReal", status)
+
+    def _fail(self, fn: str, status: int) -> None:
+        self.failed = True
+        label = _STATUS[status] if 0 <= status < len(_STATUS) else str(status)
+        raise FmuError(f"{fn} returned {label} at t = {self._time:.6f} s{self._last_log()}")
+
+    def outputs(self) -> tuple[float, ...]:
+        """The 9 outputs of the last step, in the order of :data:`OUTPUTS`."""
+        return tuple(self._out)
+
+    def state(self) -> tuple[float, float, float, float, float, float]:
+        """The six states x, ẋ, θ, θ̇, F, Ḟ of the last step (eq. 22 order)."""
+        o = self._out
+        return (o[0], o[1], o[2], o[3], o[4], o[5])
+
+    # ---- slow path: any variable by name ----------------------------------------------
+    def get(self, name: str) -> float:
+        """Value of any Real or Integer variable by name (through fmpy; not per step)."""
+        v = self._var(name)
+        if v.type == "Real":
+            return float(self._slave.getReal([v.valueReference])[0])
+        return float(self._slave.getInteger([v.valueReference])[0])
+
+    def has(self, name: str) -> bool:
+        """Whether the FMU has a variable of this name."""
+        return name in self._vars
+
+    # ---- life cycle -------------------------------------------------------------------
+    def close(self) -> None:
+        """Terminate and free the instance, remove the extracted files (idempotent)."""
+        if self._closed:
+            return
+        self._closed = True
+        if self._slave is not None and not self.failed:
+            try:
+                self._slave.terminate()
+            except Exception:
+                pass
+        self._cleanup()
+
+    def _cleanup(self) -> None:
+        if self._slave is not None:
+            try:
+                self._slave.freeInstance()
+            except Exception:
+                pass
+            self._slave = None
+        shutil.rmtree(self._unzip, ignore_errors=True)
+
+    def __enter__(self) -> FmuPlant:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def __del__(self) -> None:
+        try:
+            self.close()
+        except Exception:
+            pass
+
