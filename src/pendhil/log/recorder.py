@@ -268,7 +268,7 @@ class Recorder:
         env["PYTHONPATH"] = src + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH")
                                    else "")
         self._proc = subprocess.Popen(
-            [sys.executable, "-m", "pendhil.log.writer"], stdin=subprocess.PIPE,
+            [sys.executable, "-m", "pendhil.log.writer_process"], stdin=subprocess.PIPE,
             stdout=subprocess.PIPE, env=env, start_new_session=False)
         assert self._proc.stdin is not None and self._proc.stdout is not None
         try:

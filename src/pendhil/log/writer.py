@@ -1,7 +1,7 @@
 """The MCAP side of the recorder: drains the ring and writes the session file.
 
 It runs off the control thread, normally as its own process
-(``python -m pendhil.log.writer``, fed through the shared-memory ring of
+(``python -m pendhil.log.writer_process``, fed through the shared-memory ring of
 :mod:`pendhil.log.ring`): the pure-Python mcap writer costs ~9 µs per message and stalls
 20–26 ms when it closes a chunk, and in a thread of the control process it would hold
 the GIL for up to the 5 ms switch interval. In its own process it costs the control
@@ -22,9 +22,7 @@ from __future__ import annotations
 
 import json
 import os
-import pickle
 import struct
-import sys
 import time
 from collections import Counter
 from pathlib import Path
@@ -182,37 +180,3 @@ def run_consumer(writer: SessionWriter, consumer: Consumer, flush_interval: floa
                     pass
                 return "aborted", {"reason": "the recording process ended without close()"}, 0
             time.sleep(poll)
-
-
-def _main() -> int:
-    """Process host: config (pickled) on stdin, 'READY' then the final path on stdout."""
-    from multiprocessing import resource_tracker, shared_memory
-
-    cfg = pickle.load(sys.stdin.buffer)
-    parent = os.getppid()
-    shm = shared_memory.SharedMemory(name=cfg["shm_name"])
-    # the recorder owns (and unlinks) the segment; do not let this process's tracker do it
-    try:
-        resource_tracker.unregister(shm._name, "shared_memory")  # type: ignore[attr-defined]
-    except Exception:  # pragma: no cover - tracker details vary between versions
-        pass
-    try:
-        _serve(cfg, shm.buf, parent)
-    finally:
-        shm.close()
-    return 0
-
-
-def _serve(cfg: dict[str, Any], buf: Any, parent: int) -> None:
-    writer = SessionWriter(cfg)
-    consumer = Consumer(buf, cfg["nslots"], writer.on_message, writer.on_long)
-    print("READY", flush=True)
-    status, counts, dropped = run_consumer(
-        writer, consumer, cfg.get("flush_interval", 0.5), alive=lambda: os.getppid() == parent)
-    path = writer.finish(status, counts, dropped)
-    print(json.dumps({"path": str(path)}), flush=True)
-    consumer.buf = None
-
-
-if __name__ == "__main__":
-    sys.exit(_main())

@@ -1,0 +1,151 @@
+"""``pendhil analyze``: metrics of recorded sessions, side by side, and paper-style plots.
+
+Examples::
+
+    pendhil analyze logs/20261212-120000-paper-fig6.mcap
+    pendhil analyze statepi.mcap --compare ackermann.mcap --plot compare.png
+    pendhil analyze sim.mcap --compare hil.mcap --json
+
+Every metric is defined in :mod:`pendhil.log.metrics` (response) and
+:mod:`pendhil.log.analysis` (session: timing, CAN, events). ``--json`` prints one document
+keyed by session path.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+from typing import Any
+
+from ..jsonout import dumps
+from ..log import LogError, open_session
+from ..log.analysis import session_metrics, state_response
+
+HELP = "metrics, comparison and plots of sessions"
+
+#: (label, group, key, unit, scale): the rows of the summary table
+ROWS: tuple[tuple[str, str, str, str, float], ...] = (
+    ("status", "session", "status", "", 1.0),
+    ("duration", "session", "duration", "s", 1.0),
+    ("balanced", "response", "balanced", "", 1.0),
+    ("fell at", "response", "fell_at", "s", 1.0),
+    ("max |theta|", "response", "max_abs_theta", "mrad", 1e3),
+    ("settling theta", "response", "settling_time", "s", 1.0),
+    ("overshoot theta", "response", "overshoot", "%", 100.0),
+    ("settling x", "response", "settling_time_x", "s", 1.0),
+    ("overshoot x", "response", "overshoot_x", "%", 100.0),
+    ("max |x|", "response", "max_abs_x", "mm", 1e3),
+    ("residual x", "response", "residual_x", "mm", 1e3),
+    ("IAE theta", "response", "iae_theta", "mrad*s", 1e3),
+    ("ISE theta", "response", "ise_theta", "mrad^2*s", 1e6),
+    ("max |u|", "response", "max_abs_u", "V", 1.0),
+    ("control effort", "response", "control_effort", "V^2*s", 1.0),
+    ("time saturated", "response", "time_saturated", "s", 1.0),
+    ("time saturated (flag)", "response", "time_saturated_flag", "s", 1.0),
+    ("lateness p99", "timing", "lateness.p99", "us", 1e6),
+    ("lateness max", "timing", "lateness.max", "us", 1e6),
+    ("latency p99", "timing", "latency.p99", "us", 1e6),
+    ("overruns", "timing", "overruns", "", 1.0),
+    ("CAN rx", "can", "rx", "", 1.0),
+    ("CAN tx", "can", "tx", "", 1.0),
+    ("events", "events", "count", "", 1.0),
+    ("safety/warn events", "events", "safety", "", 1.0),
+)
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("file", help="a session file (.mcap, or .mcap.part)")
+    parser.add_argument("--compare", nargs="+", default=[], metavar="FILE2",
+                        help="more sessions shown side by side (and overlaid in --plot)")
+    parser.add_argument("--plot", default=None, metavar="OUT.png",
+                        help="write a paper-style figure (states and u; disturbances marked)")
+    parser.add_argument("--theta-fall", type=float, default=0.5, metavar="RAD",
+                        help="|theta| above which the pendulum counts as fallen (0.5 rad)")
+    parser.add_argument("--json", action="store_true", help="one JSON document on stdout")
+
+
+def _get(doc: dict[str, Any], group: str, key: str) -> Any:
+    v: Any = doc.get(group)
+    for part in key.split("."):
+        if not isinstance(v, dict):
+            return None
+        v = v.get(part)
+    return v
+
+
+def _cell(v: Any, scale: float) -> str:
+    if v is None:
+        return "-"
+    if isinstance(v, bool):
+        return "yes" if v else "NO"
+    if isinstance(v, list):
+        return str(len(v))
+    if isinstance(v, (int, float)):
+        if isinstance(v, float) and math.isnan(v):
+            return "-"
+        x = v * scale
+        return f"{x:.4g}" if isinstance(v, float) else str(int(x))
+    return str(v)
+
+
+def table(docs: dict[str, dict[str, Any]]) -> str:
+    """The summary table: one column per session."""
+    names = [Path(p).name for p in docs]
+    w0 = max(len(f"{r[0]} [{r[3]}]") for r in ROWS) + 2
+    widths = [max(12, len(n) + 2) for n in names]
+    lines = ["".ljust(w0) + "".join(n.rjust(w) for n, w in zip(names, widths, strict=True))]
+    for label, group, key, unit, scale in ROWS:
+        head = f"{label} [{unit}]" if unit else label
+        cells = [_cell(_get(d, group, key), scale).rjust(w)
+                 for d, w in zip(docs.values(), widths, strict=True)]
+        lines.append(head.ljust(w0) + "".join(cells))
+    return "\n".join(lines)
+
+
+def _plot(paths: list[str], out: str) -> Path:
+    from ..plots import plot_response
+
+    sessions = [open_session(p) for p in paths]
+    main = state_response(sessions[0])
+    overlays = []
+    for p, s in zip(paths[1:], sessions[1:], strict=True):
+        r = state_response(s)
+        overlays.append((Path(p).stem, r["t"], r["X"], r["u"]))
+    events = [(t, "disturbance") for t in main["disturbance_times"]]
+    events += [(e["t"], e["name"]) for e in sessions[0].events()
+               if e["level"] in ("warning", "error", "fatal")]
+    title = f"{Path(paths[0]).name} ({main['source']})"
+    return plot_response(main["t"], main["X"], main["u"], out, title=title, events=events,
+                         overlays=overlays or None, u_limits=main["u_limit"],
+                         label=Path(paths[0]).stem)
+
+
+def run(args: argparse.Namespace) -> int:
+    paths = [args.file, *args.compare]
+    docs: dict[str, dict[str, Any]] = {}
+    for p in paths:
+        s = open_session(p)
+        docs[p] = session_metrics(s, theta_fall=args.theta_fall)
+    plot_path = None
+    if args.plot:
+        try:
+            plot_path = _plot(paths, args.plot)
+        except LogError as exc:
+            raise LogError(f"cannot plot: {exc}") from exc
+    if args.json:
+        print(dumps(docs))
+        if plot_path is not None:
+            print(f"plot: {plot_path}", file=sys.stderr)
+        return 0
+    print(table(docs))
+    for p, d in docs.items():
+        for prob in d["session"]["problems"]:
+            print(f"{Path(p).name}: {prob}", file=sys.stderr)
+        ev = d.get("events") or {}
+        for e in ev.get("safety", [])[:20]:
+            print(f"{Path(p).name}: t={e['t']:.3f} s {e['level']} {e['name']}: {e['message']}")
+    if plot_path is not None:
+        print(f"plot: {plot_path}")
+    return 0

@@ -1,0 +1,132 @@
+"""``pendhil log``: the session files — list, info, recover.
+
+Examples::
+
+    pendhil log list                      # sessions in ./logs: scenario, duration, status
+    pendhil log list --dir runs/ --json
+    pendhil log info logs/20261212-120000-paper-fig6.mcap
+    pendhil log recover logs/20261212-120000-paper-fig6.mcap.part   # after a crash
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+from ..jsonout import dumps
+from ..log import LogError, open_session, recover
+from ..log.reader import Session
+
+HELP = "session logs: list, info, recover"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    sub = parser.add_subparsers(dest="log_command", metavar="ACTION", required=True)
+    p = sub.add_parser("list", help="sessions in a directory (default ./logs)")
+    p.add_argument("--dir", default="logs", help="directory to list (default logs)")
+    p.add_argument("--json", action="store_true", help="one JSON document on stdout")
+    p = sub.add_parser("info", help="topics, metadata, attachments of one session")
+    p.add_argument("file", help="a .mcap (or .mcap.part) session file")
+    p.add_argument("--json", action="store_true", help="one JSON document on stdout")
+    p = sub.add_parser("recover", help="rebuild a readable .mcap from a .part (or cut file)")
+    p.add_argument("file", help="the .mcap.part (or truncated .mcap) file")
+    p.add_argument("--out", default=None, help="output path (default: NAME.mcap next to it)")
+    p.add_argument("--delete", action="store_true",
+                   help="delete the .part once the recovered file verified")
+    p.add_argument("--json", action="store_true", help="one JSON document on stdout")
+
+
+def _summary(s: Session) -> dict[str, Any]:
+    return {"path": str(s.path), "scenario": s.scenario, "status": s.status,
+            "complete": s.complete, "duration": s.duration, "messages": s.message_count,
+            "start_utc": s.metadata.get("session", {}).get("start_utc", ""),
+            "size_bytes": s.path.stat().st_size}
+
+
+def _list(args: argparse.Namespace) -> int:
+    d = Path(args.dir)
+    if not d.is_dir():
+        raise LogError(f"no such directory: {d}")
+    files = sorted(list(d.glob("*.mcap")) + list(d.glob("*.mcap.part")))
+    rows: list[dict[str, Any]] = []
+    for f in files:
+        try:
+            rows.append(_summary(open_session(f)))
+        except LogError as exc:
+            rows.append({"path": str(f), "scenario": "", "status": "unreadable",
+                         "complete": False, "duration": None, "messages": 0,
+                         "error": str(exc)})
+    if args.json:
+        print(dumps({"dir": str(d), "sessions": rows}))
+        return 0
+    if not rows:
+        print(f"no sessions in {d}")
+        return 0
+    w = max(len(Path(r["path"]).name) for r in rows)
+    print(f"{'file':<{w}}  {'scenario':<20} {'duration':>9}  {'status':<11} messages")
+    for r in rows:
+        dur = f"{r['duration']:.2f} s" if r.get("duration") is not None else "-"
+        print(f"{Path(r['path']).name:<{w}}  {r['scenario']:<20} {dur:>9}  "
+              f"{r['status']:<11} {r['messages']}")
+    parts = [r for r in rows if r["path"].endswith(".part")]
+    if parts:
+        print(f"{len(parts)} unfinished session(s): `pendhil log recover FILE` makes them "
+              "complete files", file=sys.stderr)
+    return 0
+
+
+def _info(args: argparse.Namespace) -> int:
+    s = open_session(args.file)
+    doc = _summary(s)
+    doc["topics"] = {n: {"schema": i.schema_name, "encoding": i.message_encoding,
+                         "count": i.count} for n, i in s.topics.items()}
+    doc["metadata"] = s.metadata
+    doc["attachments"] = {n: {"media_type": s.attachment_media.get(n, ""), "bytes": len(b)}
+                          for n, b in s.attachments.items()}
+    doc["problems"] = s.problems
+    if args.json:
+        print(dumps(doc))
+        return 0
+    print(f"{s.path}")
+    print(f"  scenario {doc['scenario'] or '-'}, status {doc['status']}, "
+          f"{doc['duration']:.3f} s, {doc['messages']} messages, {doc['size_bytes']} bytes")
+    for p in s.problems:
+        print(f"  problem: {p}")
+    print("  topics:")
+    for n, i in doc["topics"].items():
+        print(f"    {n:<18} {i['count']:>8}  {i['schema']} ({i['encoding']})")
+    print("  metadata:")
+    for name, rec in s.metadata.items():
+        print(f"    [{name}]")
+        for k, v in rec.items():
+            v = v if len(v) <= 96 else v[:93] + "..."
+            print(f"      {k} = {v}")
+    if s.attachments:
+        print("  attachments:")
+        for n, a in doc["attachments"].items():
+            print(f"    {n} ({a['media_type']}, {a['bytes']} bytes)")
+    return 0
+
+
+def _recover(args: argparse.Namespace) -> int:
+    out, sr = recover(args.file, args.out, keep=not args.delete)
+    s = open_session(out)
+    doc = {"input": args.file, "output": str(out), "messages": s.message_count,
+           "duration": s.duration, "cut": sr.problems, "input_deleted": args.delete}
+    if args.json:
+        print(dumps(doc))
+    else:
+        print(f"recovered {s.message_count} messages ({s.duration:.3f} s) into {out}")
+        for p in sr.problems:
+            print(f"  input: {p}")
+    return 0
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.log_command == "list":
+        return _list(args)
+    if args.log_command == "info":
+        return _info(args)
+    return _recover(args)

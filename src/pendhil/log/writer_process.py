@@ -1,0 +1,53 @@
+"""Entry point of the MCAP writer process: ``python -m pendhil.log.writer_process``.
+
+Started by :class:`pendhil.log.Recorder` (``writer="process"``): reads the session
+configuration (pickled) on stdin, attaches the shared-memory ring, prints ``READY`` once the
+file's header, metadata, attachments and schemas are written, drains the ring into
+:class:`~pendhil.log.writer.SessionWriter` until the close record arrives (or the recording
+process disappears) and prints the final path as one JSON line.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import pickle
+import sys
+from typing import Any
+
+from .ring import Consumer
+from .writer import SessionWriter, run_consumer
+
+
+def main() -> int:
+    """Process host: config (pickled) on stdin, 'READY' then the final path on stdout."""
+    from multiprocessing import resource_tracker, shared_memory
+
+    cfg = pickle.load(sys.stdin.buffer)
+    parent = os.getppid()
+    shm = shared_memory.SharedMemory(name=cfg["shm_name"])
+    # the recorder owns (and unlinks) the segment; do not let this process's tracker do it
+    try:
+        resource_tracker.unregister(shm._name, "shared_memory")  # type: ignore[attr-defined]
+    except Exception:  # pragma: no cover - tracker details vary between versions
+        pass
+    try:
+        _serve(cfg, shm.buf, parent)
+    finally:
+        shm.close()
+    return 0
+
+
+def _serve(cfg: dict[str, Any], buf: Any, parent: int) -> None:
+    writer = SessionWriter(cfg)
+    consumer = Consumer(buf, cfg["nslots"], writer.on_message, writer.on_long)
+    print("READY", flush=True)
+    status, counts, dropped = run_consumer(
+        writer, consumer, cfg.get("flush_interval", 0.5), alive=lambda: os.getppid() == parent)
+    path = writer.finish(status, counts, dropped)
+    print(json.dumps({"path": str(path)}), flush=True)
+    consumer.buf = None
+
+
+if __name__ == "__main__":
+    sys.exit(main())
