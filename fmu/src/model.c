@@ -161,6 +161,19 @@ static void hold_range(const ModelData *m, double *lo, double *hi) {
     if (m->end_stop < 0) *lo = -INFINITY;
 }
 
+/* 0 while the rail can hold the stuck slider against N_x, else the direction it moves.
+ * Mid-stroke the hold band is open (-F_s, F_s); against a stop the pull-away limit is
+ * included only when there is static friction, so an exact equilibrium stays put. */
+static int leave_dir(const ModelData *m, double N_x) {
+    double lo, hi;
+    hold_range(m, &lo, &hi);
+    if (m->end_stop > 0) return (lo < 0.0 ? N_x <= lo : N_x < lo) ? -1 : 0;
+    if (m->end_stop < 0) return (hi > 0.0 ? N_x >= hi : N_x > hi) ? 1 : 0;
+    if (N_x >= hi) return 1;
+    if (N_x <= lo) return -1;
+    return 0;
+}
+
 void model_eval(const ModelData *m, const double *s, Eval *e) {
     const Params *p = &m->p;
     const double v = s[1], th = s[2], w = s[3], F = s[4], Fd = s[5];
@@ -264,21 +277,24 @@ int model_update(ModelData *m, unsigned forced) {
         /* end stops: inelastic impact, the rod's momentum about the pivot is kept */
         if (!m->end_stop && ((forced & EV_STOP) || fabs(s[0]) >= p->stroke)) {
             int side = s[0] > 0.0 ? 1 : -1;
-            if (side * s[1] >= 0.0 || (forced & EV_STOP)) {
+            ModelData at = *m;
+            at.stuck = 1;
+            at.end_stop = side;
+            if (side * s[1] > 0.0 || (forced & EV_STOP) ||
+                (s[1] == 0.0 && leave_dir(&at, e.N_x) == 0)) {
                 s[0] = side * p->stroke;
                 s[3] += 0.75 * cos(s[2]) / p->L * s[1];
                 s[1] = 0.0;
                 m->stuck = 1;
                 m->end_stop = side;
-            } else {
-                s[0] = side * p->stroke * (1.0 - 1e-12); /* already moving back inwards */
+            } else { /* moving (or about to move) back inwards: stay just inside */
+                s[0] = side * p->stroke * (1.0 - 1e-12);
             }
             changed = 1;
         } else if (m->stuck) {
-            double lo, hi;
-            hold_range(m, &lo, &hi);
-            if ((forced & EV_SLIDER) || e.N_x > hi || e.N_x < lo) {
-                int d = e.N_x > hi ? 1 : (e.N_x < lo ? -1 : (e.N_x >= 0.0 ? 1 : -1));
+            int d = leave_dir(m, e.N_x);
+            if (d == 0 && (forced & EV_SLIDER)) d = e.N_x >= 0.0 ? 1 : -1;
+            if (d != 0) {
                 if (m->end_stop) d = -m->end_stop;
                 m->stuck = 0;
                 m->end_stop = 0;
@@ -288,10 +304,16 @@ int model_update(ModelData *m, unsigned forced) {
         } else if (p->friction == FRICTION_STRIBECK &&
                    ((forced & EV_SLIDER) || m->dir * s[1] <= 0.0)) {
             /* sliding velocity reached zero: stick, or slide on in the other direction */
+            int d0 = m->dir;
+            double v0 = s[1];
             s[1] = 0.0;
-            if (fabs(e.N_x) <= p->F_s) m->stuck = 1;
-            else m->dir = e.N_x > 0.0 ? 1 : -1;
-            changed = 1;
+            if (fabs(e.N_x) < p->F_s) { /* held strictly inside the static band */
+                m->stuck = 1;
+                changed = 1;
+            } else {
+                m->dir = e.N_x > 0.0 ? 1 : -1;
+                changed = (m->dir != d0 || v0 != 0.0);
+            }
         }
         if (!m->force_limit && ((forced & EV_FORCE) || fabs(s[4]) >= F_max)) {
             int side = s[4] > 0.0 ? 1 : -1;
@@ -301,7 +323,7 @@ int model_update(ModelData *m, unsigned forced) {
             if (side * e.a_F > 0.0) m->force_limit = side;
             else s[4] = side * F_max * (1.0 - 1e-12);
             changed = 1;
-        } else if (m->force_limit && ((forced & EV_FORCE) || m->force_limit * e.a_F < 0.0)) {
+        } else if (m->force_limit && ((forced & EV_FORCE) || m->force_limit * e.a_F <= 0.0)) {
             m->force_limit = 0;
             s[4] *= (1.0 - 1e-12);
             changed = 1;
