@@ -173,16 +173,16 @@ class Recorder:
         self._proc: subprocess.Popen[bytes] | None = None
         self._thread: threading.Thread | None = None
         self._shm: Any = None
-        cfg = {
-            "part_path": str(part), "start_ns": self.start_ns, "nslots": nslots,
-            "flush_interval": float(flush_interval), "fsync": bool(fsync),
-            "metadata": self._metadata_records(scenario, metadata, clock),
-            "attachments": {
-                name: (_MEDIA.get(Path(name).suffix.lower(), "application/octet-stream"),
-                       data.encode() if isinstance(data, str) else bytes(data))
-                for name, data in attachments.items()},
-        }
         try:
+            cfg = {
+                "part_path": str(part), "start_ns": self.start_ns, "nslots": nslots,
+                "flush_interval": float(flush_interval), "fsync": bool(fsync),
+                "metadata": self._metadata_records(scenario, metadata, clock),
+                "attachments": {
+                    name: (_MEDIA.get(Path(name).suffix.lower(), "application/octet-stream"),
+                           data.encode() if isinstance(data, str) else bytes(data))
+                    for name, data in attachments.items()},
+            }
             if writer == "process":
                 buf = self._start_process(cfg, nslots)
             else:
@@ -217,15 +217,22 @@ class Recorder:
         (so a failure to write shows here, as :class:`RecorderError`). ``flush_interval``
         bounds what a crash can lose; ``fsync`` also forces each flush to the disk.
         """
+        if clock not in ("virtual", "wall"):
+            raise RecorderError(f"clock must be 'virtual' or 'wall', not {clock!r}")
+        if writer not in ("process", "thread"):
+            raise RecorderError(f"writer must be 'process' or 'thread', not {writer!r}")
+        for key in (metadata or {}):
+            if key in RESERVED_RECORDS:
+                raise RecorderError(f"metadata key {key!r} is reserved for the end record")
         d = Path("logs") if out_dir is None else Path(out_dir)
+        if not 0.01 <= flush_interval <= 1.0:
+            raise RecorderError("flush_interval must be between 0.01 and 1 s "
+                                "(a crash may lose up to that much)")
         try:
             d.mkdir(parents=True, exist_ok=True)
             part = reserve_path(d, scenario)
         except OSError as exc:
             raise RecorderError(f"cannot create a session file in {d}: {exc}") from exc
-        if not 0.01 <= flush_interval <= 1.0:
-            raise RecorderError("flush_interval must be between 0.01 and 1 s "
-                                "(a crash may lose up to that much)")
         return cls(part, scenario=scenario, metadata=metadata or {},
                    attachments=attachments or {}, clock=clock, writer=writer,
                    flush_interval=flush_interval, fsync=fsync, nslots=nslots)
