@@ -23,7 +23,7 @@ output, or the safe output u_safe = valve neutral) and leaves the block's state 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from typing import Any, Literal
 
 from ..errors import PendhilError
@@ -162,8 +162,8 @@ class StatePI(_OutputStage):
 
     def __init__(
         self,
-        Kp: Sequence[float],
-        KI: Sequence[float],
+        Kp: Iterable[float],
+        KI: Iterable[float],
         ts: float,
         *,
         u_min: float | None = None,
@@ -307,7 +307,7 @@ class StateP(_OutputStage):
 
     def __init__(
         self,
-        K: Sequence[float],
+        K: Iterable[float],
         ts: float,
         *,
         u_min: float | None = None,

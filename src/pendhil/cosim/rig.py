@@ -1,0 +1,108 @@
+"""FmuRig: the plant FMU as a :class:`pendhil.loop.Rig` (virtual time, no transport).
+
+``read()`` gives the FMU's outputs after the last step as a :class:`Measurement`: the
+measured y = [x, θ, F] through the sensor model (quantisation steps and Gaussian noise,
+seeded) and, with ``full_state``, the true six states (the paper's assumption).
+``write(u)`` sets the FMU's valve input for the next step, together with the disturbance
+inputs set by :meth:`FmuRig.disturb`. ``applied()`` (only with ``track_force``) reports
+the command the actuator really delivers: while the cylinder force sits at its limit
+±A_p(p_s − p_0) and u pushes beyond, that is ±u_force_limit (DESIGN.md §3), else u
+clamped to the valve range.
+"""
+
+from __future__ import annotations
+
+import math
+import random
+from collections.abc import Sequence
+
+from ..loop import Measurement
+from .plant import FmuPlant
+
+
+class SensorModel:
+    """y = q·round((v + n)/q) per channel: q the quantisation step (0: none), n ~ N(0, σ²).
+
+    Plain Python floats and ``random.Random`` (seeded): about a microsecond per read.
+    """
+
+    def __init__(self, resolution: Sequence[float] = (0.0, 0.0, 0.0),
+                 noise: Sequence[float] = (0.0, 0.0, 0.0), seed: int | None = 1) -> None:
+        self.resolution = tuple(float(v) for v in resolution)
+        self.noise = tuple(float(v) for v in noise)
+        if len(self.resolution) != 3 or len(self.noise) != 3:
+            raise ValueError("the sensor model needs 3 resolutions and 3 noise levels "
+                             "(x, theta, F)")
+        self._rng = random.Random(seed)
+        self.active = any(self.resolution) or any(self.noise)
+
+    def _one(self, v: float, q: float, s: float) -> float:
+        if s > 0.0:
+            v += self._rng.gauss(0.0, s)
+        if q > 0.0:
+            v = q * round(v / q)
+        return v
+
+    def measure(self, x: float, theta: float, F: float) -> tuple[float, float, float]:
+        """The measured (x, θ, F)."""
+        q, s = self.resolution, self.noise
+        return (self._one(x, q[0], s[0]), self._one(theta, q[1], s[1]),
+                self._one(F, q[2], s[2]))
+
+
+class FmuRig:
+    """The FMU plant behind the :class:`pendhil.loop.Rig` protocol (see the module doc)."""
+
+    def __init__(self, plant: FmuPlant, *, sensors: SensorModel | None = None,
+                 full_state: bool = True, track_force: bool = False) -> None:
+        self.plant = plant
+        self.sensors = sensors if sensors is not None and sensors.active else None
+        self.full_state = full_state
+        self.u = 0.0
+        self.F_dist = 0.0
+        self.tau_dist = 0.0
+        self.safe_state = False
+        p = plant.params
+        self._f_max = p.force_limit * (1.0 - 1e-9)
+        self._u_force = p.u_force_limit
+        self._u_max = p.u_max
+        if track_force:
+            self.applied = self._applied
+
+    def read(self) -> Measurement:
+        """The outputs after the last FMU step (time = the FMU's time)."""
+        o = self.plant._out
+        x, th, F = o[0], o[2], o[4]
+        state = (x, o[1], th, o[3], F, o[5]) if self.full_state else None
+        if self.sensors is not None:
+            x, th, F = self.sensors.measure(x, th, F)
+        valid = math.isfinite(x + th + F)
+        return Measurement(self.plant.time, x, th, F, valid, state)
+
+    def write(self, u: float) -> None:
+        """Valve command u (V about neutral) for the next step (ignored in the safe state)."""
+        if self.safe_state:
+            return
+        self.u = u
+        self.plant.set_input(u, self.F_dist, self.tau_dist)
+
+    def safe(self) -> None:
+        """Valve to neutral (u = 0) and keep it there."""
+        self.safe_state = True
+        self.u = 0.0
+        self.plant.set_input(0.0, self.F_dist, self.tau_dist)
+
+    def disturb(self, F_dist: float, tau_dist: float) -> None:
+        """Disturbance inputs (N on the slider, N·m on the pendulum) from the next step."""
+        self.F_dist = F_dist
+        self.tau_dist = tau_dist
+        self.plant.set_input(self.u, F_dist, tau_dist)
+
+    def _applied(self) -> float:
+        u = max(-self._u_max, min(self._u_max, self.u))
+        F = self.plant._out[4]
+        if F >= self._f_max and u > self._u_force:
+            return self._u_force
+        if F <= -self._f_max and u < -self._u_force:
+            return -self._u_force
+        return u

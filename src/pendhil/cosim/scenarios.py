@@ -1,0 +1,452 @@
+"""Scenarios: what a co-simulation (or HIL) session runs, as TOML, validated before the run.
+
+A scenario file (the shipped ones are in ``scenarios/*.toml`` next to this module)::
+
+    name = "paper-fig6"            # optional, default: the file stem
+    description = "…"
+    duration = 12.0                # s
+    ts = 0.001                     # s, the controller period (and FMU step)
+
+    [plant]                        # PendulumParams overrides (SI), e.g. friction = "viscous"
+    [initial]
+    x0 = [0, 0, 0.01, 0, 0, 0]     # eq. (22) order: x, ẋ, θ, θ̇, F, Ḟ
+    [controller]
+    type = "state-pi"              # "state-pi" (Theorem 1) | "state-p" (Ackermann)
+    poles = ["-3+2j", "-3-2j", "-1+1.5j", "-1-1.5j", -5, -5, -20]  # n+1 (state-pi) or n
+    member = "paper"               # "paper" | "integrate:N" | "min-norm"
+    design = "discrete"            # "discrete" (ZOH at ts) | "continuous" (gains of the paper)
+    Kp = [...]; KI = [...]; K = [...]   # explicit gains instead of a design (optional)
+    u_limit = "force"              # "valve" (±u_max) | "force" (±u_force_limit) | a number (V)
+    antiwindup = "clamping"        # none | clamping | back-calculation | tracking
+    Kb = 100.0                     # 1/s
+    rate_limit = 1000.0            # V/s (optional)
+    on_fault = "hold"              # hold | safe
+    [estimator]
+    type = "none"                  # none (true FMU state) | kalman | luenberger
+    poles = [...]                  # luenberger only (continuous, rad/s)
+    force_noise = 20.0             # kalman: process noise on the slider, N
+    [sensors]                      # the rig's measurement y = [x, θ, F]
+    resolution = [1e-5, 3.835e-4, 0.0622]   # quantisation steps (m, rad, N); 0 = none
+    noise = [0, 0, 0.3]            # standard deviations
+    seed = 1
+    [[disturbances]]
+    kind = "torque"                # "torque" (tau_dist, N·m) | "force" (F_dist, N)
+    t = 8.0                        # s, start of the pulse
+    duration = 0.05                # s
+    amplitude = 0.01               # N·m or N
+    [[runs]]                       # optional variants; each overrides the tables above
+    label = "no anti-windup"
+    controller = { antiwindup = "none" }
+
+Every key is checked: an unknown key, a wrong type or a value out of range raises
+:class:`ScenarioError` naming the key (``controller.antiwindup`` …) before anything runs.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from ..control import ANTIWINDUP_MODES, DEFAULT_KB, FAULT_OUTPUTS
+from ..errors import PendhilError
+from ..plant import ParameterError, PendulumParams
+
+#: The scenario ``pendhil sim`` runs without ``--scenario``.
+DEFAULT_SCENARIO = "default"
+
+CONTROLLER_TYPES = ("state-pi", "state-p")
+ESTIMATOR_TYPES = ("none", "kalman", "luenberger")
+DISTURBANCE_KINDS = ("torque", "force")
+DESIGNS = ("discrete", "continuous")
+
+
+class ScenarioError(PendhilError, ValueError):
+    """A scenario is missing or has a bad key or value (named in the message)."""
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    """How to build the control block (see the module doc for each key)."""
+
+    type: str = "state-pi"
+    poles: tuple[complex, ...] = (-3 + 2j, -3 - 2j, -1 + 1.5j, -1 - 1.5j, -5, -5, -20)
+    member: str = "paper"
+    design: str = "discrete"
+    Kp: tuple[float, ...] | None = None
+    KI: tuple[float, ...] | None = None
+    K: tuple[float, ...] | None = None
+    u_limit: float | str = "force"
+    antiwindup: str = "clamping"
+    Kb: float = DEFAULT_KB
+    rate_limit: float | None = None
+    on_fault: str = "hold"
+
+
+@dataclass(frozen=True)
+class EstimatorSpec:
+    """The state estimator; ``type = "none"`` runs on the FMU's true state."""
+
+    type: str = "none"
+    poles: tuple[complex, ...] = (-40, -45, -50, -55, -60, -65)
+    force_noise: float = 20.0
+    torque_noise: float = 0.05
+    actuator_noise: float = 2000.0
+
+
+@dataclass(frozen=True)
+class SensorSpec:
+    """Quantisation steps and noise of the measured y = [x, θ, F] (SI)."""
+
+    resolution: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    noise: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    seed: int = 1
+
+
+@dataclass(frozen=True)
+class Disturbance:
+    """A rectangular pulse on the FMU's ``tau_dist`` (torque) or ``F_dist`` (force) input."""
+
+    kind: str
+    t: float
+    duration: float
+    amplitude: float
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One simulation run: the base tables with the run's overrides applied."""
+
+    label: str
+    plant: PendulumParams
+    x0: tuple[float, float, float, float, float, float]
+    controller: ControllerSpec
+    estimator: EstimatorSpec
+    sensors: SensorSpec
+    disturbances: tuple[Disturbance, ...]
+
+    def u_limit(self) -> float:
+        """The controller's symmetric output limit, V."""
+        lim = self.controller.u_limit
+        if lim == "valve":
+            return self.plant.u_max
+        if lim == "force":
+            return self.plant.u_force_limit
+        return float(lim)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario: the common settings and one or more runs."""
+
+    name: str
+    description: str
+    duration: float
+    ts: float
+    runs: tuple[RunSpec, ...]
+    source: str = ""
+    path: Path | None = None
+    raw: Mapping[str, Any] = field(default_factory=dict)
+
+    @property
+    def steps(self) -> int:
+        """Number of controller periods in the run."""
+        return int(round(self.duration / self.ts))
+
+
+# ---- validation helpers ---------------------------------------------------------------
+def _fail(where: str, key: str, msg: str) -> ScenarioError:
+    return ScenarioError(f"scenario {where}: {key}: {msg}")
+
+
+def _number(where: str, key: str, v: Any, *, positive: bool = False,
+            nonneg: bool = False) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise _fail(where, key, f"must be a number, got {type(v).__name__} {v!r}")
+    f = float(v)
+    if not math.isfinite(f):
+        raise _fail(where, key, f"must be finite, got {v!r}")
+    if positive and f <= 0.0:
+        raise _fail(where, key, f"must be > 0, got {v!r}")
+    if nonneg and f < 0.0:
+        raise _fail(where, key, f"must be >= 0, got {v!r}")
+    return f
+
+
+def _choice(where: str, key: str, v: Any, choices: Sequence[str]) -> str:
+    if not isinstance(v, str) or v not in choices:
+        raise _fail(where, key, f"must be one of {list(choices)}, got {v!r}")
+    return v
+
+
+def _numbers(where: str, key: str, v: Any, n: int | None = None,
+             nonneg: bool = False) -> tuple[float, ...]:
+    if not isinstance(v, list):
+        raise _fail(where, key, f"must be a list of numbers, got {type(v).__name__} {v!r}")
+    out = tuple(_number(where, f"{key}[{i}]", e, nonneg=nonneg) for i, e in enumerate(v))
+    if n is not None and len(out) != n:
+        raise _fail(where, key, f"needs {n} values, got {len(out)}")
+    return out
+
+
+def _pole(where: str, key: str, v: Any) -> complex:
+    if isinstance(v, str):
+        try:
+            return complex(v.replace(" ", "").replace("i", "j"))
+        except ValueError:
+            raise _fail(where, key, f"{v!r} is not a number (write e.g. \"-3+2j\")") from None
+    if isinstance(v, list) and len(v) == 2:
+        return complex(_number(where, key, v[0]), _number(where, key, v[1]))
+    return complex(_number(where, key, v))
+
+
+def _poles(where: str, key: str, v: Any) -> tuple[complex, ...]:
+    if not isinstance(v, list) or not v:
+        raise _fail(where, key, f"must be a non-empty list of poles, got {v!r}")
+    return tuple(_pole(where, f"{key}[{i}]", e) for i, e in enumerate(v))
+
+
+def _table(where: str, key: str, v: Any) -> dict[str, Any]:
+    if not isinstance(v, dict):
+        raise _fail(where, key, f"must be a table, got {type(v).__name__} {v!r}")
+    return v
+
+
+def _check_keys(where: str, prefix: str, table: Mapping[str, Any],
+                known: Sequence[str]) -> None:
+    for k in table:
+        if k not in known:
+            raise _fail(where, f"{prefix}{k}",
+                        f"unknown key (known: {', '.join(sorted(known))})")
+
+
+_CONTROLLER_KEYS = tuple(f.name for f in dataclasses.fields(ControllerSpec))
+_ESTIMATOR_KEYS = tuple(f.name for f in dataclasses.fields(EstimatorSpec))
+_SENSOR_KEYS = tuple(f.name for f in dataclasses.fields(SensorSpec))
+_PLANT_KEYS = tuple(f.name for f in dataclasses.fields(PendulumParams))
+_TOP_KEYS = ("name", "description", "duration", "ts", "plant", "initial", "controller",
+             "estimator", "sensors", "disturbances", "runs")
+_RUN_KEYS = ("label", "plant", "initial", "controller", "estimator", "sensors",
+             "disturbances")
+
+
+def _controller(where: str, t: Mapping[str, Any]) -> ControllerSpec:
+    p = "controller."
+    _check_keys(where, p, t, _CONTROLLER_KEYS)
+    kw: dict[str, Any] = {}
+    if "type" in t:
+        kw["type"] = _choice(where, p + "type", t["type"], CONTROLLER_TYPES)
+    if "poles" in t:
+        kw["poles"] = _poles(where, p + "poles", t["poles"])
+    if "member" in t:
+        m = t["member"]
+        if not isinstance(m, str) or not (m in ("paper", "min-norm")
+                                          or (m.startswith("integrate:")
+                                              and m[10:].isdigit())):
+            raise _fail(where, p + "member",
+                        f"must be 'paper', 'min-norm' or 'integrate:N', got {m!r}")
+        kw["member"] = m
+    if "design" in t:
+        kw["design"] = _choice(where, p + "design", t["design"], DESIGNS)
+    for g in ("Kp", "KI", "K"):
+        if g in t:
+            kw[g] = _numbers(where, p + g, t[g], 6)
+    if "u_limit" in t:
+        v = t["u_limit"]
+        kw["u_limit"] = (v if isinstance(v, str) and v in ("valve", "force")
+                         else _number(where, p + "u_limit", v, positive=True)
+                         if not isinstance(v, str) else None)
+        if kw["u_limit"] is None:
+            raise _fail(where, p + "u_limit",
+                        f"must be 'valve', 'force' or a number of volts, got {v!r}")
+    if "antiwindup" in t:
+        kw["antiwindup"] = _choice(where, p + "antiwindup", t["antiwindup"], ANTIWINDUP_MODES)
+    if "Kb" in t:
+        kw["Kb"] = _number(where, p + "Kb", t["Kb"], positive=True)
+    if "rate_limit" in t:
+        kw["rate_limit"] = _number(where, p + "rate_limit", t["rate_limit"], positive=True)
+    if "on_fault" in t:
+        kw["on_fault"] = _choice(where, p + "on_fault", t["on_fault"], FAULT_OUTPUTS)
+    spec = ControllerSpec(**kw)
+    if ("Kp" in kw) != ("KI" in kw):
+        raise _fail(where, p + ("KI" if "Kp" in kw else "Kp"),
+                    "explicit state-PI gains need both Kp and KI")
+    if spec.type == "state-p" and ("Kp" in kw or "KI" in kw):
+        raise _fail(where, p + "Kp", "a state-p controller takes K, not Kp/KI")
+    if spec.type == "state-pi" and "K" in kw:
+        raise _fail(where, p + "K", "a state-pi controller takes Kp and KI, not K")
+    return spec
+
+
+def _estimator(where: str, t: Mapping[str, Any]) -> EstimatorSpec:
+    p = "estimator."
+    _check_keys(where, p, t, _ESTIMATOR_KEYS)
+    kw: dict[str, Any] = {}
+    if "type" in t:
+        kw["type"] = _choice(where, p + "type", t["type"], ESTIMATOR_TYPES)
+    if "poles" in t:
+        kw["poles"] = _poles(where, p + "poles", t["poles"])
+    for k in ("force_noise", "torque_noise", "actuator_noise"):
+        if k in t:
+            kw[k] = _number(where, p + k, t[k], nonneg=True)
+    return EstimatorSpec(**kw)
+
+
+def _sensors(where: str, t: Mapping[str, Any]) -> SensorSpec:
+    p = "sensors."
+    _check_keys(where, p, t, _SENSOR_KEYS)
+    kw: dict[str, Any] = {}
+    if "resolution" in t:
+        kw["resolution"] = _numbers(where, p + "resolution", t["resolution"], 3, nonneg=True)
+    if "noise" in t:
+        kw["noise"] = _numbers(where, p + "noise", t["noise"], 3, nonneg=True)
+    if "seed" in t:
+        s = t["seed"]
+        if isinstance(s, bool) or not isinstance(s, int):
+            raise _fail(where, p + "seed", f"must be an integer, got {s!r}")
+        kw["seed"] = s
+    return SensorSpec(**kw)
+
+
+def _plant(where: str, t: Mapping[str, Any], base: PendulumParams) -> PendulumParams:
+    _check_keys(where, "plant.", t, _PLANT_KEYS)
+    kw: dict[str, Any] = {}
+    for k, v in t.items():
+        if k in ("friction", "td_coupling"):
+            if not isinstance(v, str):
+                raise _fail(where, f"plant.{k}", f"must be a string, got {v!r}")
+            kw[k] = v
+        else:
+            kw[k] = _number(where, f"plant.{k}", v)
+    try:
+        return base.replace(**kw)
+    except ParameterError as exc:
+        raise _fail(where, "plant", str(exc)) from None
+
+
+def _initial(where: str, t: Mapping[str, Any]) -> tuple[float, ...]:
+    _check_keys(where, "initial.", t, ("x0",))
+    if "x0" not in t:
+        return (0.0,) * 6
+    return _numbers(where, "initial.x0", t["x0"], 6)
+
+
+def _disturbances(where: str, v: Any, duration: float) -> tuple[Disturbance, ...]:
+    if not isinstance(v, list):
+        raise _fail(where, "disturbances", "must be an array of tables ([[disturbances]])")
+    out = []
+    for i, d in enumerate(v):
+        p = f"disturbances[{i}]."
+        d = _table(where, f"disturbances[{i}]", d)
+        _check_keys(where, p, d, ("kind", "t", "duration", "amplitude"))
+        for k in ("kind", "t", "amplitude"):
+            if k not in d:
+                raise _fail(where, p + k, "missing")
+        dist = Disturbance(
+            kind=_choice(where, p + "kind", d["kind"], DISTURBANCE_KINDS),
+            t=_number(where, p + "t", d["t"], nonneg=True),
+            duration=_number(where, p + "duration", d.get("duration", 0.05), positive=True),
+            amplitude=_number(where, p + "amplitude", d["amplitude"]))
+        if dist.t >= duration:
+            raise _fail(where, p + "t", f"{dist.t} s is not inside the run (duration "
+                        f"{duration} s)")
+        out.append(dist)
+    return tuple(out)
+
+
+def _merge(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
+    return {**base, **over}
+
+
+def parse_scenario(data: Mapping[str, Any], *, name: str, source: str = "",
+                   path: Path | None = None) -> Scenario:
+    """A validated :class:`Scenario` from the parsed TOML table ``data``."""
+    where = repr(name)
+    _check_keys(where, "", data, _TOP_KEYS)
+    nm = data.get("name", name)
+    if not isinstance(nm, str) or not nm:
+        raise _fail(where, "name", f"must be a non-empty string, got {nm!r}")
+    where = repr(nm)
+    desc = data.get("description", "")
+    if not isinstance(desc, str):
+        raise _fail(where, "description", f"must be a string, got {desc!r}")
+    duration = _number(where, "duration", data.get("duration", 10.0), positive=True)
+    ts = _number(where, "ts", data.get("ts", 1e-3), positive=True)
+    if ts > duration:
+        raise _fail(where, "ts", f"{ts} s is longer than the duration {duration} s")
+    if duration / ts > 5e6:
+        raise _fail(where, "duration", f"{duration / ts:.3g} steps is too many (max 5e6)")
+    tables = {k: _table(where, k, data.get(k, {}))
+              for k in ("plant", "initial", "controller", "estimator", "sensors")}
+    base_dist = data.get("disturbances", [])
+    runs_raw = data.get("runs", [{}])
+    if not isinstance(runs_raw, list) or not runs_raw:
+        raise _fail(where, "runs", "must be a non-empty array of tables ([[runs]])")
+    runs = []
+    labels = set()
+    for i, r in enumerate(runs_raw):
+        r = _table(where, f"runs[{i}]", r)
+        _check_keys(where, f"runs[{i}].", r, _RUN_KEYS)
+        label = r.get("label", nm if len(runs_raw) == 1 else f"run {i + 1}")
+        if not isinstance(label, str) or not label:
+            raise _fail(where, f"runs[{i}].label", f"must be a non-empty string, got {label!r}")
+        if label in labels:
+            raise _fail(where, f"runs[{i}].label", f"duplicate label {label!r}")
+        labels.add(label)
+        t = {k: _merge(tables[k], _table(where, f"runs[{i}].{k}", r.get(k, {})))
+             for k in tables}
+        rwhere = where if len(runs_raw) == 1 else f"{where} run {label!r}"
+        plant = _plant(rwhere, t["plant"], PendulumParams())
+        x0 = _initial(rwhere, t["initial"])
+        runs.append(RunSpec(
+            label=label, plant=plant,
+            x0=(x0[0], x0[1], x0[2], x0[3], x0[4], x0[5]),
+            controller=_controller(rwhere, t["controller"]),
+            estimator=_estimator(rwhere, t["estimator"]),
+            sensors=_sensors(rwhere, t["sensors"]),
+            disturbances=_disturbances(rwhere, r.get("disturbances", base_dist), duration)))
+    return Scenario(name=nm, description=desc, duration=duration, ts=ts, runs=tuple(runs),
+                    source=source, path=path, raw=dict(data))
+
+
+def shipped_scenarios() -> list[str]:
+    """Names of the scenarios shipped with the package (sorted)."""
+    folder = resources.files(__package__).joinpath("scenarios")
+    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
+
+
+def load_scenario(name_or_path: str | Path | None = None) -> Scenario:
+    """The scenario named ``name_or_path`` (shipped) or read from that TOML file.
+
+    A value that names an existing file, or ends in ``.toml``, is a path; otherwise it is
+    the name of a shipped scenario (:func:`shipped_scenarios`). ``None`` gives
+    :data:`DEFAULT_SCENARIO`. Raises :class:`ScenarioError` naming the problem.
+    """
+    ref = DEFAULT_SCENARIO if name_or_path is None else str(name_or_path)
+    path = Path(ref)
+    if path.is_file() or ref.endswith(".toml"):
+        if not path.is_file():
+            raise ScenarioError(f"scenario file not found: {path}")
+        try:
+            text = path.read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as exc:
+            raise ScenarioError(f"cannot read scenario file {path}: {exc}") from None
+        stem, src_path = path.stem, path
+    else:
+        names = shipped_scenarios()
+        if ref not in names:
+            raise ScenarioError(f"unknown scenario {ref!r} (shipped: {', '.join(names)}; "
+                                "or give a path to a .toml file)")
+        res = resources.files(__package__).joinpath("scenarios", f"{ref}.toml")
+        text = res.read_text(encoding="utf-8")
+        stem, src_path = ref, None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"scenario {stem!r} is not valid TOML: {exc}") from None
+    return parse_scenario(data, name=stem, source=text, path=src_path)
