@@ -185,21 +185,33 @@ def _solve_linear(
     return y[:n], y[n:] / w
 
 
-def _scaled_polynomial(As: FloatArray, bs: FloatArray, Kp: FloatArray, KI: FloatArray
-                       ) -> FloatArray:
-    """Ascending coefficients of the loop's characteristic polynomial, from eigenvalues."""
-    return np.real(np.poly(_eig(augmented_matrix(As, bs, Kp, KI))))[::-1]
+def _polynomial_estimate(As: FloatArray, bs: FloatArray, Kp: FloatArray, KI: FloatArray
+                         ) -> tuple[FloatArray, FloatArray]:
+    """(mean, spread) of the loop's characteristic coefficients from three eigensolves.
+
+    The coefficients come from the eigenvalues of M, Mᵀ and PMPᵀ (P the order-reversing
+    permutation; exact similarities that keep M's scaling): backward-stable estimates whose
+    disagreement ``spread`` measures their own rounding noise (large for a strongly
+    non-normal, high-gain loop).
+    """
+    M = augmented_matrix(As, bs, Kp, KI)
+    r = slice(None, None, -1)
+    ests = np.array([np.real(np.poly(_eig(X)))[::-1] for X in (M, M.T, M[r, r])])
+    mean = ests.mean(axis=0)
+    return mean, np.max(np.abs(ests - mean), axis=0)
 
 
 def _member_gains(
-    A: FloatArray, b: FloatArray, mu: ComplexArray, member: str, refine: int = 2
+    A: FloatArray, b: FloatArray, mu: ComplexArray, member: str, refine: int = 3
 ) -> tuple[FloatArray, FloatArray, float]:
     """(Kp, KI, eq. 21 residual) for poles mu of the loop built on (A, b) (any domain).
 
-    Solved on the time-scaled model, then ``refine`` steps of iterative refinement: the
-    achieved polynomial is measured from the loop's eigenvalues (backward stable, ~1e-13
-    relative here, far better than the ~1e-9 of the ill-conditioned solve) and the
-    member-preserving correction L(dK) = α − c(K) is added; the best iterate is kept.
+    Solved on the time-scaled model, then up to ``refine`` steps of iterative refinement:
+    the achieved polynomial is measured from the loop's eigenvalues and the
+    member-preserving correction L(dK) = α − c(K) is added. A step is only taken while
+    the measured error clearly exceeds the measurement's own noise, and kept only if it
+    lowers the error (the ill-conditioned basis limits the plain solve to ~1e-9 for the
+    pendulum; refined, ~1e-12).
     """
     n = b.size
     kind, idx = parse_member(member, n)
@@ -218,15 +230,19 @@ def _member_gains(
                 "α0; integrate another state")
     const = np.r_[0.0, a[:n]]
     Kp_s, KI_s = _solve_linear(kind, idx, G, w, al[: n + 1] - const, a[: n - 1])
-    best = (_poly_error(_scaled_polynomial(As, bs, Kp_s, KI_s), al), Kp_s, KI_s)
+    floor = 1e-300 + 1e-14 * float(np.max(np.abs(al)))
+    denom = np.maximum(np.abs(al), floor)
     for _ in range(refine):
-        d = (al - _scaled_polynomial(As, bs, Kp_s, KI_s))[: n + 1]
-        dKp, dKI = _solve_linear(kind, idx, G, w, d, np.zeros(n - 1))
+        c, spread = _polynomial_estimate(As, bs, Kp_s, KI_s)
+        err = float(np.max(np.abs(c - al) / denom))
+        noise = float(np.max(spread / denom))
+        if err <= 4.0 * noise or err < 1e-14:
+            break
+        dKp, dKI = _solve_linear(kind, idx, G, w, (al - c)[: n + 1], np.zeros(n - 1))
+        c2, _ = _polynomial_estimate(As, bs, Kp_s + dKp, KI_s + dKI)
+        if float(np.max(np.abs(c2 - al) / denom)) >= err:
+            break
         Kp_s, KI_s = Kp_s + dKp, KI_s + dKI
-        err = _poly_error(_scaled_polynomial(As, bs, Kp_s, KI_s), al)
-        if err < best[0]:
-            best = (err, Kp_s, KI_s)
-    _, Kp_s, KI_s = best
     # eq. (21) residual, each equation relative to the size of its terms
     kt_a, kb_a = Kp_s @ G, KI_s @ G
     res = np.empty(n + 1)
