@@ -19,6 +19,7 @@ relative to the valve neutral (``voltage = 5 V + u``).
 from __future__ import annotations
 
 import math
+import os
 import time
 from collections import deque
 from collections.abc import Callable
@@ -82,9 +83,17 @@ class RigListener(can.Listener):
         #: (t, can_id, data, cls) of every frame, drained by the loop thread into the log
         self.log: deque[tuple[float, int, bytes, int]] = deque(maxlen=100_000)
         self.keep_log = True
+        #: > 0: the receiving thread asks for SCHED_FIFO at this priority on its first frame
+        self.rt_priority = 0
 
     def on_message_received(self, msg: can.Message) -> None:
         t = self.clock()
+        if self.rt_priority:  # first frame in the Notifier thread: raise its priority
+            prio, self.rt_priority = self.rt_priority, 0
+            try:
+                os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(prio))
+            except (AttributeError, OSError):
+                pass
         fid = msg.arbitration_id
         data = msg.data
         codec = self._codecs.get(fid)
@@ -141,13 +150,14 @@ class CanRig:
     sensor frame older than this is stale and the measurement invalid (default 1.5
     cycles of the encoder frame). ``status_max_age``: a missing heartbeat beyond this is
     reported by :meth:`rig_fault` as ``"status-timeout"``. ``threaded``: receive in a
-    python-can ``Notifier`` thread (real time) instead of draining in :meth:`read`.
+    python-can ``Notifier`` thread (real time) instead of draining in :meth:`read`;
+    ``rt_priority`` > 0 asks SCHED_FIFO for that thread (ignored when not permitted).
     """
 
     def __init__(self, bus: can.BusABC, *, contract: WireContract | None = None,
                  clock: Callable[[], float] | None = None, max_age: float | None = None,
                  status_max_age: float | None = None, params: PendulumParams | None = None,
-                 threaded: bool = False) -> None:
+                 threaded: bool = False, rt_priority: int = 0) -> None:
         self.bus = bus
         self.contract = contract or load_contract()
         if clock is None:
@@ -162,6 +172,7 @@ class CanRig:
                                else 3.5 * c.status.cycle_time)
         self.A_p = (params or PendulumParams()).A_p
         self.listener = RigListener(c, clock)
+        self.listener.rt_priority = rt_priority if threaded else 0
         self._enc_id = c.encoder.frame_id
         self._pres_id = c.pressure.frame_id
         self._stat_id = c.status.frame_id
@@ -287,7 +298,9 @@ class CanRig:
 
     def safe(self) -> None:
         """Latch the safe state: from now on every :meth:`write` sends SAFE (neutral).
-        Sends one SAFE frame at once."""
+        Sends one SAFE frame at once unless already latched (one frame per cycle)."""
+        if self.safe_latched:
+            return
         self.safe_latched = True
         self.write(0.0)
 

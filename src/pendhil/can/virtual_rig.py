@@ -1,0 +1,289 @@
+"""``VirtualRig``: the rig's microcontroller node in software, the plant FMU behind the bus.
+
+Per rig cycle (1 ms, the encoder frame's cycle time in the DBC) the node does what the
+firmware of a real rig does:
+
+1. take every valve frame waiting on its bus through its own E2E check (CRC, length,
+   counter); keep the newest valid command;
+2. decide the valve: the command's voltage when ENABLE and no fault is latched, else the
+   neutral 5 V. No valid command for ``cmd_timeout`` (default 5 ms) after the first one
+   → valve neutral and the CmdTimeout fault, latched until a FaultReset frame (Enable = 0);
+3. step the plant (:class:`pendhil.cosim.FmuPlant`) one cycle with that input;
+4. sample the sensors as the real ones would — quantised to the resolution on the wire
+   (10 µm, 2π/40000 rad, 20 Pa; :meth:`SensorModel.sample`) — and send Encoder and
+   Pressure; every 10th cycle RigStatus with the faults (end stops, over-pressure,
+   command timeout, E2E errors).
+
+Timing modes: :meth:`step` for **lock-step** (the caller advances the rig once per loop
+tick: deterministic, as fast as the CPU allows) and :meth:`start_realtime` for **real
+time** (a thread on the wall clock, one cycle per period, catching up missed periods).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import threading
+import time
+from collections.abc import Callable
+from typing import Any, Protocol
+
+import can
+
+from ..plant import PendulumParams
+from .contract import (
+    FAULT_SIGNALS,
+    STATE_ACTIVE,
+    STATE_FAULT,
+    STATE_INIT,
+    STATE_SAFE,
+    VALVE_NEUTRAL,
+    WireContract,
+    load_contract,
+)
+from .e2e import FrameClass
+
+
+class Plant(Protocol):
+    """What the rig needs of ``pendhil.cosim.FmuPlant``."""
+
+    def set_input(self, u: float, F_dist: float = 0.0, tau_dist: float = 0.0) -> None: ...
+    def step(self, dt: float) -> None: ...
+    def outputs(self) -> tuple[float, ...]: ...
+
+
+class SensorModel:
+    """Quantisation of the rig's sensors: exactly what arrives after the wire (the value
+    ``decode(encode(v))`` of the DBC signal). ``sample(outputs)`` takes the 9 FMU outputs
+    and returns (x, θ, p_A, p_B, p_supply) as the controller will decode them."""
+
+    def __init__(self, contract: WireContract | None = None,
+                 params: PendulumParams | None = None) -> None:
+        c = contract or load_contract()
+        e, p = c.encoder, c.pressure
+        self.q_x = e.signals[e.index["Position"]].scale
+        self.q_theta = e.signals[e.index["Angle"]].scale
+        self.q_p = p.signals[p.index["PressureA"]].scale
+        self._enc, self._pres = e, p
+        self.p_supply = (params or PendulumParams()).p_s
+
+    def counts(self, outputs: tuple[float, ...]) -> tuple[float, float, float, float, float]:
+        """The sensor values rounded to their resolution and saturated at the signals'
+        ranges, in SI units."""
+        e, p = self._enc, self._pres
+        x = e.to_raw("Position", outputs[0]) * self.q_x
+        th = e.to_raw("Angle", outputs[2]) * self.q_theta
+        pa = p.to_raw("PressureA", outputs[6]) * self.q_p
+        pb = p.to_raw("PressureB", outputs[7]) * self.q_p
+        ps = p.to_raw("Supply", self.p_supply) * self.q_p
+        return x, th, pa, pb, ps
+
+    sample = counts
+
+
+class VirtualRig:
+    """The rig node on ``bus`` driving ``plant``; see the module doc.
+
+    ``p_over`` (Pa): a chamber pressure above it latches OverPressure (default 1.05 p_s).
+    ``end_margin`` (m): EndStopNeg/Pos when |x| ≥ stroke − end_margin.
+    ``disturbance(t) -> (F_dist, tau_dist)``: optional plant disturbance on the rig's time.
+    """
+
+    def __init__(self, bus: can.BusABC, plant: Plant, *, contract: WireContract | None = None,
+                 params: PendulumParams | None = None, cmd_timeout: float = 0.005,
+                 p_over: float | None = None, end_margin: float = 0.002,
+                 disturbance: Callable[[float], tuple[float, float]] | None = None) -> None:
+        self.bus = bus
+        self.plant = plant
+        self.contract = c = contract or load_contract()
+        self.params = params or PendulumParams()
+        self.dt = c.encoder.cycle_time
+        self.status_every = max(1, round(c.status.cycle_time / self.dt))
+        self.cmd_timeout = cmd_timeout
+        self.p_over = p_over if p_over is not None else 1.05 * self.params.p_s
+        self.end_margin = end_margin
+        self.disturbance = disturbance
+        self.sensors = SensorModel(c, self.params)
+        self._rx = c.valve.receiver()
+        self._valve_id = c.valve.frame_id
+        vi = c.valve.index
+        self._iv = (vi["Enable"], vi["FaultReset"], vi["Voltage"])
+        self._dec_valve = c.valve.decode
+        self._pack_enc = c.encoder.pack_values
+        self._pack_pres = c.pressure.pack_values
+        self._pack_stat = c.status.pack_values
+        self._ids = (c.encoder.frame_id, c.pressure.frame_id, c.status.frame_id)
+        self._counters = [0, 0, 0]
+        self.time = 0.0  # rig time, s (advances dt per cycle)
+        self.cycles = 0
+        self.state = STATE_INIT
+        self.latched: set[str] = set()
+        self.conditions: set[str] = set()
+        self.cmd_voltage = VALVE_NEUTRAL
+        self.cmd_enable = False
+        self.t_last_cmd: float | None = None
+        self.cmd_errors = 0
+        self.e2e_error_cycle = False
+        self.valve = VALVE_NEUTRAL  # applied, V absolute
+        self.outputs: tuple[float, ...] = tuple(plant.outputs())
+        self.sent = 0
+        self.send_errors = 0
+        self.rx_counts = self._rx.counts
+        self._thread: threading.Thread | None = None
+        self._stop = threading.Event()
+        self.lateness: list[float] = []
+        self.rt_priority = 0
+
+    # ---- one cycle -------------------------------------------------------------------
+    def _receive(self) -> None:
+        rx = self._rx
+        for _ in range(1000):
+            try:
+                msg = self.bus.recv(0.0)
+            except can.CanError:
+                break
+            if msg is None:
+                break
+            if msg.arbitration_id != self._valve_id:
+                continue  # other nodes' frames (our own sensor frames are not echoed)
+            cls, use = rx.classify(msg.data)
+            if cls in (FrameClass.CRC_ERROR, FrameClass.WRONG_LENGTH):
+                self.cmd_errors += 1
+                self.e2e_error_cycle = True
+            if not use:
+                continue
+            v = self._dec_valve(msg.data)
+            enable, reset, volts = v[self._iv[0]] == 1.0, v[self._iv[1]] == 1.0, v[self._iv[2]]
+            self.t_last_cmd = self.time
+            if reset and not enable:
+                self.latched.clear()
+            self.cmd_enable, self.cmd_voltage = enable, volts
+
+    def _decide_valve(self) -> None:
+        if self.t_last_cmd is not None and self.time - self.t_last_cmd > self.cmd_timeout + 1e-9:
+            self.latched.add("CmdTimeout")
+            self.cmd_enable = False
+        if self.latched:
+            self.state = STATE_FAULT
+        elif self.t_last_cmd is None:
+            self.state = STATE_INIT
+        elif self.cmd_enable:
+            self.state = STATE_ACTIVE
+        else:
+            self.state = STATE_SAFE
+        self.valve = self.cmd_voltage if self.state == STATE_ACTIVE else VALVE_NEUTRAL
+
+    def _sample_and_send(self) -> None:
+        out = self.outputs
+        x, th, pa, pb, ps = self.sensors.counts(out)
+        cond = set()
+        limit = self.params.stroke - self.end_margin
+        if out[0] <= -limit:
+            cond.add("EndStopNeg")
+        if out[0] >= limit:
+            cond.add("EndStopPos")
+        if out[6] > self.p_over or out[7] > self.p_over:
+            self.latched.add("OverPressure")
+        if not all(math.isfinite(v) for v in out[:8]):
+            self.latched.add("SensorFault")
+        self.conditions = cond
+        stamp = (round(self.time * 1e6) % 65536) * 1e-6
+        c = self._counters
+        self._send(0, self._pack_enc(c[0], 1, 1, x, th, stamp))
+        self._send(1, self._pack_pres(c[1], 1, 1, 1, pa, pb, ps))
+        if self.cycles % self.status_every == 0:
+            faults = cond | self.latched
+            if self.e2e_error_cycle:
+                faults.add("CmdE2EError")
+            bits = [1 if n in faults else 0 for n in FAULT_SIGNALS]
+            self._send(2, self._pack_stat(c[2], self.state, *bits, self.valve,
+                                          min(self.cmd_errors, 255),
+                                          (self.time % 655.36)))
+            self.e2e_error_cycle = False
+
+    def _send(self, k: int, data: bytearray) -> None:
+        msg = can.Message(arbitration_id=self._ids[k], data=data, is_extended_id=False)
+        self._counters[k] = (self._counters[k] + 1) & 0x0F
+        try:
+            self.bus.send(msg, timeout=0.0005)
+            self.sent += 1
+        except can.CanError:
+            self.send_errors += 1
+
+    def begin(self) -> None:
+        """Send the first sample (state at rig time 0) before the first command."""
+        self._decide_valve()
+        self._sample_and_send()
+
+    def step(self) -> None:
+        """One rig cycle (lock-step): receive commands, decide the valve, advance the
+        plant by one cycle, sample and send. Guarantees the feedback of the command
+        received in this call is on the bus when it returns."""
+        self._receive()
+        self._decide_valve()
+        self._advance()
+        self._sample_and_send()
+
+    def _advance(self) -> None:
+        u = self.valve - VALVE_NEUTRAL
+        if self.disturbance is not None:
+            fd, td = self.disturbance(self.time)
+            self.plant.set_input(u, fd, td)
+        else:
+            self.plant.set_input(u)
+        self.plant.step(self.dt)
+        self.time = (self.cycles + 1) * self.dt
+        self.cycles += 1
+        self.outputs = tuple(self.plant.outputs())
+
+    # ---- real time -------------------------------------------------------------------
+    def start_realtime(self, t0: float, lead: float = 0.0003, rt_priority: int = 0) -> None:
+        """Run cycles in a thread at wall-clock deadlines ``t0 + k·dt − lead``
+        (``time.perf_counter`` seconds): the samples reach the controller ``lead`` before
+        its own deadlines ``t0 + k·dt``. Missed periods are caught up (the plant advances
+        with wall time; only the newest sample is sent). ``rt_priority`` > 0 asks for
+        SCHED_FIFO for the thread (ignored when not permitted)."""
+        self.rt_priority = rt_priority
+        self._stop.clear()
+        self._thread = threading.Thread(target=self._run, args=(t0, lead), daemon=True,
+                                        name="pendhil-virtual-rig")
+        self._thread.start()
+
+    def _run(self, t0: float, lead: float) -> None:
+        if self.rt_priority:
+            try:  # like the rig's firmware: its cycle is not preempted by ordinary work
+                os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(self.rt_priority))
+            except (AttributeError, OSError):
+                pass
+        dt = self.dt
+        k = 1
+        perf = time.perf_counter
+        while not self._stop.is_set():
+            deadline = t0 + k * dt - lead
+            delay = deadline - perf()
+            if delay > 0:
+                time.sleep(delay)
+            now = perf()
+            self.lateness.append(now - deadline)
+            self._receive()
+            self._decide_valve()
+            behind = int((now - deadline) / dt)  # whole periods missed
+            for _ in range(1 + max(0, behind)):
+                self._advance()
+            k += 1 + max(0, behind)
+            self._sample_and_send()
+
+    def stop(self) -> None:
+        """Stop the real-time thread (no-op in lock-step)."""
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=2.0)
+            self._thread = None
+
+    def summary(self) -> dict[str, Any]:
+        """Rig-side counters: cycles, command classes, state, faults."""
+        return {"cycles": self.cycles, "state": self.state, "faults": sorted(self.latched |
+                                                                              self.conditions),
+                "cmd_frames": {c.name.lower(): self.rx_counts[c] for c in FrameClass},
+                "cmd_errors": self.cmd_errors, "sent": self.sent,
+                "send_errors": self.send_errors}

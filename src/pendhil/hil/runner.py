@@ -1,0 +1,370 @@
+"""The 1 kHz hardware-in-the-loop runner: ControlLoop over a CanRig, watchdog, timing, log.
+
+One cycle (period ``ts``, the valve frame's cycle time in the DBC):
+
+1. wait for the absolute deadline ``t0 + k·ts`` (real time: :func:`~.timing.sleep_until`;
+   lock-step: no wait, the virtual clock is set to ``k·ts``);
+2. ``ControlLoop.tick`` — read (the watchdog checks the measurement and the rig status
+   inside ``read``, before the command is computed, so a trip sends SAFE in this very
+   cycle) → estimate → control → write (exactly one valve frame);
+3. check the estimate and the command for non-finite values, the overrun streak;
+4. record timing (lateness, cycle time, sensor-to-command latency, overrun), the CAN
+   frames with their class, the plant truth (virtual rig) and safety events.
+
+In the safe state the loop still reads and records every cycle and sends one SAFE frame
+(valve neutral, Enable = 0) per cycle; the controller is held. Leaving it is explicit
+(:meth:`HilRunner.restart`), never automatic.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+import uuid
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..can.faults import Fault, FaultBus
+from ..can.profiles import BusProfile
+from ..can.rig import CanRig
+from ..can.virtual_rig import VirtualRig
+from ..loop import ControlLoop, Measurement
+from .timing import RealtimeState, realtime_restore, realtime_setup, sleep_until
+from .watchdog import SafetyEvent, Watchdog, WatchdogConfig
+
+
+class _Clock:
+    """The session clock: virtual (set by the runner) or wall since ``t0``."""
+
+    def __init__(self) -> None:
+        self.t = 0.0
+        self.t0: float | None = None
+        self.perf = time.perf_counter
+
+    def __call__(self) -> float:
+        if self.t0 is None:
+            return self.t
+        return self.perf() - self.t0
+
+
+class GuardedRig:
+    """The CanRig as the loop sees it: :meth:`read` runs the watchdog's checks on each
+    measurement and latches the safe state at once, so the same tick's write is SAFE."""
+
+    def __init__(self, rig: CanRig, watchdog: Watchdog, on_trip: Callable[[SafetyEvent],
+                                                                        None]) -> None:
+        self.rig = rig
+        self.watchdog = watchdog
+        self.on_trip = on_trip
+        self.t = 0.0
+
+    def read(self) -> Measurement:
+        m = self.rig.read()
+        if self.watchdog.tripped is None:
+            ev = self.watchdog.check_measurement(self.t, m, self.rig.rig_fault(),
+                                                 self.rig.send_error_streak)
+            if ev is not None:
+                self.rig.safe_latched = True  # this tick's write sends SAFE
+                self.on_trip(ev)
+        return m
+
+    def write(self, u: float) -> None:
+        self.rig.write(u)
+
+    def safe(self) -> None:
+        if not self.rig.safe_latched:
+            self.rig.safe()
+        self.rig.safe_latched = True
+
+    def applied(self) -> float:
+        return self.rig.applied()
+
+
+@dataclass
+class HilResult:
+    """What ``pendhil hil --json`` prints (stable keys first)."""
+
+    balanced: bool
+    lateness_us: dict[str, float | None]
+    latency_us: dict[str, float | None]
+    overruns: int
+    frames: dict[str, int]
+    safety_events: list[dict[str, object]]
+    safe_state_reached_s: float | None
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        d: dict[str, Any] = {"balanced": self.balanced, "lateness_us": self.lateness_us,
+                             "latency_us": self.latency_us, "overruns": self.overruns,
+                             "frames": self.frames, "safety_events": self.safety_events,
+                             "safe_state_reached_s": self.safe_state_reached_s}
+        d.update(self.extra)
+        return d
+
+
+def _pct(values: Sequence[float], keys: Sequence[str]) -> dict[str, float | None]:
+    a = np.asarray([v for v in values if math.isfinite(v)], dtype=float) * 1e6
+    out: dict[str, float | None] = {}
+    for k in keys:
+        if a.size == 0:
+            out[k] = None
+        elif k == "max":
+            out[k] = float(a.max())
+        else:
+            out[k] = float(np.percentile(a, float(k[1:])))
+    return out
+
+
+class HilRunner:
+    """Owns one HIL session: buses, CanRig, optional VirtualRig, loop, watchdog, log.
+
+    ``make_plant()`` returns a fresh plant (``pendhil.cosim.FmuPlant``) for the virtual
+    rig; ``make_loop(rig)`` the ControlLoop around the guarded rig (controller, estimator,
+    recorder). ``profile.rig == "external"`` runs only the loop.
+    """
+
+    def __init__(self, profile: BusProfile, make_loop: Callable[[GuardedRig], ControlLoop],
+                 *, make_plant: Callable[[], Any] | None = None, lockstep: bool = False,
+                 faults: Sequence[Fault] = (), seed: int = 0, recorder: Any = None,
+                 watchdog: WatchdogConfig | None = None, max_age: float | None = None,
+                 cmd_timeout: float = 0.005, rig_lead: float = 0.0003,
+                 disturbance: Callable[[float], tuple[float, float]] | None = None,
+                 rig_options: dict[str, Any] | None = None, params: Any = None,
+                 spin: float = 5e-5, rt_priority: int = 50) -> None:
+        self.profile = profile
+        self.rt_priority = rt_priority
+        self.spin = spin
+        self.lockstep = lockstep
+        self.clock = _Clock()
+        self.recorder = recorder
+        self.rig_lead = rig_lead
+        channel = None
+        if profile.interface == "virtual":
+            channel = f"{profile.channel}-{uuid.uuid4().hex[:8]}"  # private to this session
+        self._buses: list[Any] = []
+        ctrl_bus = profile.open(channel)
+        self._buses.append(ctrl_bus)
+        self.fault_bus: FaultBus | None = None
+        if faults:
+            self.fault_bus = FaultBus(ctrl_bus, faults, clock=self.clock, seed=seed)
+            ctrl_bus = self.fault_bus
+        self.vrig: VirtualRig | None = None
+        if profile.rig == "virtual":
+            if make_plant is None:
+                raise ValueError("a virtual rig needs make_plant")
+            rig_bus = profile.open(channel)
+            self._buses.append(rig_bus)
+            self.vrig = VirtualRig(rig_bus, make_plant(), cmd_timeout=cmd_timeout,
+                                   disturbance=disturbance, params=params,
+                                   **(rig_options or {}))
+        self.can_rig = CanRig(ctrl_bus, clock=self.clock, max_age=max_age,
+                              threaded=not lockstep, params=params)
+        self.ts = self.can_rig.contract.valve.cycle_time
+        self.watchdog = Watchdog(watchdog or WatchdogConfig())
+        self.events: list[SafetyEvent] = []
+        self.guarded = GuardedRig(self.can_rig, self.watchdog, self._tripped)
+        self.loop = make_loop(self.guarded)
+        self.t_safe: float | None = None
+        self.lateness: list[float] = []
+        self.latency: list[float] = []
+        self.cycle_times: list[float] = []
+        self.overruns = 0
+        self.missed = 0  # deadlines skipped after a stall (real time)
+        self.cycles = 0
+        self.t_hist: list[float] = []
+        self.plant_hist: list[tuple[float, ...]] = []
+        self.u_hist: list[float] = []
+        self.rt: RealtimeState | None = None
+        self.invalid_since: float | None = None  # start of the invalid streak that tripped
+        self.stopped_controller_at: float | None = None
+
+    # ---- events ----------------------------------------------------------------------
+    def _tripped(self, ev: SafetyEvent) -> None:
+        self.events.append(ev)
+        if self.watchdog.first_invalid_t is not None:
+            self.invalid_since = self.watchdog.first_invalid_t
+        if self.recorder is not None:
+            self.recorder.event(ev.t, "error", f"safety.{ev.reason}", ev.message)
+
+    # ---- one cycle -------------------------------------------------------------------
+    def _cycle(self, k: int, t: float, t_start: float) -> None:
+        loop = self.loop
+        rig = self.can_rig
+        self.guarded.t = t
+        was_safe = loop.in_safe
+        if self.vrig is not None:
+            out = self.vrig.outputs
+            self.t_hist.append(t)
+            self.plant_hist.append(out)
+            if self.recorder is not None:
+                self.recorder.plant(t, *out)
+        if self.stopped_controller_at is not None and t >= self.stopped_controller_at:
+            rig.poll()  # the controller died: nothing is sent any more
+            self.u_hist.append(math.nan)
+            return
+        u = loop.tick(t)
+        self.u_hist.append(u if not loop.in_safe else 0.0)
+        if not was_safe:
+            ev = self.watchdog.check_estimate(t, loop.x, u)
+            if ev is not None:
+                self._tripped(ev)
+                rig.safe_latched = True
+            if self.watchdog.tripped is not None:
+                loop.enter_safe()
+        else:
+            rig.write(0.0)  # SAFE keep-alive: one frame per cycle
+        if rig.safe_latched and self.t_safe is None and rig.sent > 0:
+            self.t_safe = rig.t_send
+        m = loop.measurement
+        if m is not None and m.valid and math.isfinite(m.t_rx):
+            self.latency.append(rig.t_send - m.t_rx)
+
+    def _record_frames(self) -> None:
+        rec = self.recorder
+        frames = self.can_rig.drain_log()
+        if rec is not None:
+            for t, i, d, c, rx in frames:
+                rec.can(t, i, d, rx, c)
+
+    # ---- runs ------------------------------------------------------------------------
+    def run(self, duration: float, *, kill_controller_at: float | None = None) -> HilResult:
+        """Run for ``duration`` s; ``kill_controller_at`` (s) simulates a dead controller
+        (the loop stops sending from then on; the rig must time out by itself)."""
+        self.stopped_controller_at = kill_controller_at
+        n = int(round(duration / self.ts))
+        try:
+            if self.lockstep:
+                self._run_lockstep(n)
+            else:
+                self._run_realtime(n)
+        finally:
+            self._stop_threads()
+        return self.result()
+
+    def _run_lockstep(self, n: int) -> None:
+        ts = self.ts
+        vrig = self.vrig
+        if vrig is not None:
+            vrig.begin()
+        for k in range(n):
+            t = k * ts
+            self.clock.t = t
+            self._cycle(k, t, t)
+            if vrig is not None:
+                self.clock.t = t + 0.5 * ts  # the rig answers within the cycle
+                vrig.step()
+            self._record_frames()
+            self.cycles += 1
+
+    def _run_realtime(self, n: int) -> None:
+        ts = self.ts
+        old_switch = sys.getswitchinterval()
+        sys.setswitchinterval(0.0005)
+        self.rt = realtime_setup(self.rt_priority)
+        if self.rt.fifo:  # the receive thread and the rig node one step below the loop
+            self.can_rig.listener.rt_priority = self.rt_priority - 1
+        try:
+            vrig = self.vrig
+            perf = time.perf_counter
+            if vrig is not None:
+                vrig.begin()
+            t0 = perf() + 0.0005
+            self.clock.t0 = t0
+            if vrig is not None:
+                vrig.start_realtime(t0, self.rig_lead,
+                                    self.rt_priority - 1 if self.rt.fifo else 0)
+            prev_start = math.nan
+            wd = self.watchdog
+            spin = self.spin
+            k = 0
+            while k < n:
+                deadline = t0 + k * ts
+                start = sleep_until(deadline, spin)
+                lateness = start - deadline
+                self._cycle(k, k * ts, start - t0)
+                end = perf()
+                overrun = end > deadline + ts
+                cycle = start - prev_start
+                prev_start = start
+                self.lateness.append(lateness)
+                self.cycle_times.append(cycle)
+                lat = self.latency[-1] if self.latency else math.nan
+                if overrun:
+                    self.overruns += 1
+                ev = wd.check_overrun(k * ts, overrun)
+                if ev is not None:
+                    self._tripped(ev)
+                    self.loop.enter_safe()
+                if self.recorder is not None:
+                    self.recorder.timing(k * ts, lateness, cycle if k else 0.0, lat, overrun)
+                if k % 16 == 0:
+                    self._record_frames()
+                self.cycles += 1
+                # deadlines already past are missed, not run back to back on old data
+                missed = int((perf() - t0) / ts) - k
+                k += 1 + max(0, missed)
+                if missed > 0:
+                    self.missed += missed
+            self._record_frames()
+        finally:
+            realtime_restore()
+            sys.setswitchinterval(old_switch)
+
+    def _stop_threads(self) -> None:
+        if self.vrig is not None:
+            self.vrig.stop()
+        self.can_rig.close()
+
+    def restart(self) -> None:
+        """The explicit restart after a fault: rig faults reset, watchdog and controller
+        cleared, control resumes with the next cycle."""
+        self.can_rig.restart()
+        self.watchdog.reset()
+        self.loop.leave_safe()
+
+    def close(self) -> None:
+        """Stop threads and shut the buses down (idempotent)."""
+        self._stop_threads()
+        for b in self._buses:
+            try:
+                b.shutdown()
+            except Exception:  # noqa: BLE001 - a bus that is gone is shut down
+                pass
+        self._buses.clear()
+
+    # ---- result ----------------------------------------------------------------------
+    def result(self) -> HilResult:
+        from ..log.metrics import response_metrics
+
+        balanced = False
+        metrics: dict[str, Any] = {}
+        if self.plant_hist:
+            t = np.asarray(self.t_hist)
+            X = np.asarray(self.plant_hist, dtype=float)[:, :6]
+            u = np.nan_to_num(np.asarray(self.u_hist, dtype=float))
+            try:
+                metrics = response_metrics(t, X, u[: len(t)])
+                balanced = bool(metrics.get("balanced", False)) and self.t_safe is None
+            except Exception as exc:  # noqa: BLE001 - metrics must not lose the run
+                metrics = {"error": str(exc)}
+        frames = self.can_rig.frame_counts()
+        # lock-step has no wall-clock timing to speak of: the keys stay, the values are null
+        lat = _pct(() if self.lockstep else self.lateness, ("p50", "p99", "max"))
+        ltc = _pct(() if self.lockstep else self.latency, ("p50", "p99"))
+        extra: dict[str, Any] = {
+            "mode": "lockstep" if self.lockstep else "realtime",
+            "profile": self.profile.name, "interface": self.profile.interface,
+            "cycles": self.cycles, "missed_deadlines": self.missed, "ts": self.ts,
+            "invalid_since_s": self.invalid_since,
+            "rt": None if self.rt is None else {"fifo": self.rt.fifo,
+                                                "reason": self.rt.reason},
+            "faults": self.fault_bus.summary() if self.fault_bus is not None else [],
+            "rig": self.vrig.summary() if self.vrig is not None else None,
+            "metrics": metrics,
+        }
+        return HilResult(balanced, lat, ltc, self.overruns, frames,
+                         [e.to_dict() for e in self.events], self.t_safe, extra)

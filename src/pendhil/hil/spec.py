@@ -1,0 +1,75 @@
+"""The fault SPEC of ``pendhil hil --fault``: ``KIND[:FRAME]@START[-END][,key=value...]``.
+
+KIND is one of :data:`pendhil.can.faults.KINDS`, FRAME one of ``valve``, ``encoder``,
+``pressure``, ``status`` (every frame of the direction the kind acts on when omitted),
+START and END seconds on the session clock (no END: until the end of the run), and the
+keys are the kind's parameters (numbers; ``0x`` hex allowed). Examples: ``silence@1.0``
+(the whole rig falls silent at t = 1 s), ``drop:encoder@2-4,p=0.3``,
+``corrupt:pressure@1.5-1.6``.
+"""
+
+from __future__ import annotations
+
+import re
+
+from ..can.contract import ROLES
+from ..can.faults import KINDS, Fault
+from ..errors import PendhilError
+
+_KEYS: dict[str, tuple[str, ...]] = {
+    "drop": ("p",), "burst": ("n", "every"), "delay": ("d",), "duplicate": (),
+    "reorder": (), "corrupt": ("byte", "mask"), "dlc": ("extend",), "stuck-counter": (),
+    "flood": ("n", "id"), "silence": (), "send-error": (),
+}
+_RE = re.compile(r"^(?P<kind>[a-z-]+)(?::(?P<frame>[a-z]+))?@(?P<start>[0-9.eE+]+)"
+                 r"(?:-(?P<end>[0-9.eE+]+))?(?P<rest>(?:,[^,]+)*)$")
+
+
+class FaultSpecError(PendhilError):
+    """A --fault SPEC that does not parse; the message names the part that is wrong."""
+
+
+def parse_fault(spec: str) -> Fault:
+    """The :class:`~pendhil.can.faults.Fault` a SPEC describes (see the module doc)."""
+    text = spec.strip()
+    m = _RE.match(text)
+    if m is None:
+        raise FaultSpecError(f"fault {spec!r}: expected KIND[:FRAME]@START[-END][,key=value...]"
+                             f", e.g. drop:encoder@2-4,p=0.3")
+    kind, frame = m["kind"], m["frame"]
+    if kind not in KINDS:
+        raise FaultSpecError(f"fault {spec!r}: unknown kind {kind!r}; one of "
+                             f"{', '.join(KINDS)}")
+    if frame is not None and frame not in ROLES:
+        raise FaultSpecError(f"fault {spec!r}: unknown frame {frame!r}; one of "
+                             f"{', '.join(ROLES)}")
+    if kind == "send-error" and frame not in (None, "valve"):
+        raise FaultSpecError(f"fault {spec!r}: send-error acts on frames the controller "
+                             "sends (valve)")
+    try:
+        start = float(m["start"])
+        end = float(m["end"]) if m["end"] is not None else None
+    except ValueError:
+        raise FaultSpecError(f"fault {spec!r}: START/END must be seconds") from None
+    if end is not None and end <= start:
+        raise FaultSpecError(f"fault {spec!r}: END {end:g} must be after START {start:g}")
+    params: dict[str, float] = {}
+    for item in filter(None, m["rest"].split(",")):
+        key, eq, value = item.partition("=")
+        key = key.strip()
+        if not eq:
+            raise FaultSpecError(f"fault {spec!r}: {item!r} is not key=value")
+        if key not in _KEYS[kind]:
+            allowed = ", ".join(_KEYS[kind]) or "none"
+            raise FaultSpecError(f"fault {spec!r}: {kind} has no key {key!r} (keys: "
+                                 f"{allowed})")
+        try:
+            params[key] = float(int(value, 0)) if value.strip().lower().startswith("0x") \
+                else float(value)
+        except ValueError:
+            raise FaultSpecError(f"fault {spec!r}: {key}={value!r} is not a number") from None
+    if kind == "drop" and not 0.0 <= params.get("p", 0.5) <= 1.0:
+        raise FaultSpecError(f"fault {spec!r}: p must be within 0..1")
+    if kind == "delay" and params.get("d", 0.002) < 0:
+        raise FaultSpecError(f"fault {spec!r}: d must be >= 0 s")
+    return Fault(kind, frame, start, end, params)

@@ -1,0 +1,111 @@
+"""Watchdog and safety of the HIL loop: when to go to the safe state, and why.
+
+Trips (reason strings, also the ``safety_events`` of ``pendhil hil --json``):
+
+* ``stale`` — the measurement was invalid (stale or rejected sensor frames) for
+  ``stale_cycles`` cycles in a row (default 3);
+* ``overrun`` — ``overrun_streak`` deadlines missed in a row (default 5);
+* ``angle`` / ``stroke`` — |θ| > ``theta_limit`` or |x| > ``x_limit`` (measured);
+* ``non-finite`` — the estimate (or the command) is NaN or infinite;
+* ``send-error`` — ``send_error_streak`` valve frames in a row could not be sent;
+* the rig's own report (``rig-fault:…``, ``status-timeout``) from
+  :meth:`pendhil.can.rig.CanRig.rig_fault`.
+
+After a trip the loop stays safe (valve neutral, SAFE frames, controller held) until an
+explicit restart; the watchdog never clears itself.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+from ..loop import Measurement
+
+
+@dataclass
+class WatchdogConfig:
+    stale_cycles: int = 3
+    overrun_streak: int = 5
+    theta_limit: float = 0.5  # rad from upright
+    x_limit: float = 0.24  # m from mid stroke (end stops at 0.25)
+    send_error_streak: int = 3
+
+
+@dataclass
+class SafetyEvent:
+    t: float
+    reason: str
+    message: str
+
+    def to_dict(self) -> dict[str, object]:
+        return {"t": self.t, "reason": self.reason, "message": self.message}
+
+
+@dataclass
+class Watchdog:
+    """Counts the streaks and decides; :attr:`tripped` latches the first reason."""
+
+    config: WatchdogConfig = field(default_factory=WatchdogConfig)
+    invalid_streak: int = 0
+    overruns: int = 0
+    tripped: SafetyEvent | None = None
+    events: list[SafetyEvent] = field(default_factory=list)
+    first_invalid_t: float | None = None  # start of the current invalid streak
+
+    def check_measurement(self, t: float, m: Measurement, rig_fault: str | None,
+                          send_error_streak: int = 0) -> SafetyEvent | None:
+        """Checks before the command is computed; returns the trip (once) or None."""
+        c = self.config
+        if m.valid:
+            self.invalid_streak = 0
+            self.first_invalid_t = None
+        else:
+            if self.invalid_streak == 0:
+                self.first_invalid_t = t
+            self.invalid_streak += 1
+        if self.invalid_streak >= c.stale_cycles:
+            return self._trip(t, "stale", f"no valid sensor data for {self.invalid_streak} "
+                              "cycles")
+        if rig_fault is not None:
+            return self._trip(t, rig_fault.split(":")[0], f"rig reports {rig_fault}")
+        if m.valid and abs(m.theta) > c.theta_limit:
+            return self._trip(t, "angle", f"|theta| = {abs(m.theta):.3f} rad > "
+                              f"{c.theta_limit:g}")
+        if m.valid and abs(m.x) > c.x_limit:
+            return self._trip(t, "stroke", f"|x| = {abs(m.x):.4f} m > {c.x_limit:g}")
+        if send_error_streak >= c.send_error_streak:
+            return self._trip(t, "send-error", f"{send_error_streak} valve frames in a row "
+                              "could not be sent")
+        return None
+
+    def check_estimate(self, t: float, x: Sequence[float] | None, u: float
+                       ) -> SafetyEvent | None:
+        """Checks after the tick: a non-finite estimate or command."""
+        if x is not None and not all(math.isfinite(v) for v in x):
+            return self._trip(t, "non-finite", "the state estimate is not finite")
+        if not math.isfinite(u):
+            return self._trip(t, "non-finite", "the command is not finite")
+        return None
+
+    def check_overrun(self, t: float, overrun: bool) -> SafetyEvent | None:
+        self.overruns = self.overruns + 1 if overrun else 0
+        if self.overruns >= self.config.overrun_streak:
+            return self._trip(t, "overrun", f"{self.overruns} deadlines missed in a row")
+        return None
+
+    def _trip(self, t: float, reason: str, message: str) -> SafetyEvent | None:
+        if self.tripped is not None:
+            return None
+        ev = SafetyEvent(t, reason, message)
+        self.tripped = ev
+        self.events.append(ev)
+        return ev
+
+    def reset(self) -> None:
+        """The explicit restart: clear the latch and the streaks."""
+        self.tripped = None
+        self.invalid_streak = 0
+        self.overruns = 0
+        self.first_invalid_t = None
