@@ -173,6 +173,7 @@ class Recorder:
         self._proc: subprocess.Popen[bytes] | None = None
         self._thread: threading.Thread | None = None
         self._shm: Any = None
+        self._shm_named = True
         try:
             cfg = {
                 "part_path": str(part), "start_ns": self.start_ns, "nslots": nslots,
@@ -285,7 +286,13 @@ class Recorder:
             pass
         self._proc.stdin = None  # closed: communicate() must not flush it
         line = self._proc.stdout.readline()
-        if line.strip() != b"READY":
+        if line.strip() == b"READY":
+            # the writer has unlinked the name (see writer_process): not ours to clean up
+            from multiprocessing import resource_tracker
+
+            resource_tracker.unregister(self._shm._name, "shared_memory")
+            self._shm_named = False
+        else:
             self._proc.wait(timeout=10)
             raise RecorderError(f"the MCAP writer process failed to start writing "
                                 f"{cfg['part_path']} (exit {self._proc.returncode})")
@@ -408,10 +415,11 @@ class Recorder:
                 self._shm.close()
             except BufferError:
                 pass
-            try:
-                self._shm.unlink()
-            except FileNotFoundError:
-                pass
+            if self._shm_named:
+                try:
+                    self._shm.unlink()
+                except FileNotFoundError:
+                    pass
             self._shm = None
 
     def __enter__(self) -> Recorder:

@@ -21,16 +21,14 @@ from .writer import SessionWriter, run_consumer
 
 def main() -> int:
     """Process host: config (pickled) on stdin, 'READY' then the final path on stdout."""
-    from multiprocessing import resource_tracker, shared_memory
+    from multiprocessing import shared_memory
 
     cfg = pickle.load(sys.stdin.buffer)
     parent = os.getppid()
     shm = shared_memory.SharedMemory(name=cfg["shm_name"])
-    # the recorder owns (and unlinks) the segment; do not let this process's tracker do it
-    try:
-        resource_tracker.unregister(shm._name, "shared_memory")  # type: ignore[attr-defined]
-    except Exception:  # pragma: no cover - tracker details vary between versions
-        pass
+    # both ends have it mapped now: remove the name at once, so that no crash of either
+    # process can leak the segment (unlink also balances this process's tracker entry)
+    shm.unlink()
     try:
         _serve(cfg, shm.buf, parent)
     finally:
