@@ -1,0 +1,130 @@
+"""`pendhil design` through pendhil.cli.main, and the linear responses against solve_ivp."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from pendhil.cli import main
+from pendhil.design.response import statep_response, statepi_response
+
+
+def run_json(capsys, *args):
+    assert main(["design", *args, "--json"]) == 0
+    out = capsys.readouterr().out
+    return json.loads(out)
+
+
+def test_design_json_pendulum_default(capsys):
+    doc = run_json(capsys)
+    for key in ("Kp", "KI", "poles_requested", "poles_achieved", "member", "cond_wc",
+                "eq21_residual", "polynomial_error", "p_only_poles", "p_only_stable",
+                "sensitivity", "pole_errors", "kp_norm", "ki_norm"):
+        assert key in doc, key
+    assert len(doc["Kp"]) == 6 and len(doc["KI"]) == 6
+    # default poles: the paper's six plus −20, as [re, im] pairs
+    def key(z):
+        return (z.real, z.imag)
+
+    req = sorted((complex(*p) for p in doc["poles_requested"]), key=key)
+    assert req == sorted([-3 + 2j, -3 - 2j, -1 + 1.5j, -1 - 1.5j, -5, -5, -20], key=key)
+    # full precision: the printed 3.198 / 142.136 are near, not equal
+    assert doc["Kp"][1] == pytest.approx(3.197, abs=2e-3) and doc["Kp"][1] != 3.197
+    assert doc["KI"][1] == pytest.approx(142.1, abs=0.1)
+    assert all(len(p) == 2 for p in doc["poles_achieved"])
+    assert doc["member"] == "paper" and doc["p_only_stable"] is False
+
+
+def test_design_json_example1(capsys):
+    doc = run_json(capsys, "--plant", "example1")
+    assert doc["Kp"] == pytest.approx([-26.2004, 0.0], abs=1e-9)
+    assert doc["KI"] == pytest.approx([-195.631362, -632.46724], abs=1e-5)
+
+
+def test_design_from_files(tmp_path, capsys):
+    A = [[-2.0, 0.0], [1.0, 0.0]]
+    (tmp_path / "p.json").write_text(json.dumps({"A": A, "B": [1, 0], "poles": ["-1", "-2",
+                                                                                 "-3"]}))
+    (tmp_path / "p.toml").write_text('A = [[-2.0, 0.0], [1.0, 0.0]]\nB = [[1.0], [0.0]]\n')
+    np.savez(tmp_path / "p.npz", A=np.array(A), B=np.array([[1.0], [0.0]]))
+    d1 = run_json(capsys, "--plant", str(tmp_path / "p.json"))
+    d2 = run_json(capsys, "--plant", str(tmp_path / "p.toml"), "--poles=-1,-2,-3")
+    d3 = run_json(capsys, "--plant", str(tmp_path / "p.npz"), "--poles", "-3, -2, -1")
+    assert d1["Kp"] == pytest.approx(d2["Kp"]) and d1["Kp"] == pytest.approx(d3["Kp"])
+    # (s+1)(s+2)(s+3) = s³ + 6s² + 11s + 6 on Example 1: Kp1 = 2 − 6, KI = −[11, 6]·T
+    assert d1["Kp"][0] == pytest.approx(-4.0)
+
+
+def test_design_ackermann_and_discrete(capsys):
+    doc = run_json(capsys, "--method", "ackermann")
+    assert doc["K"] == pytest.approx([-5.455e-4, 6.1068, 1.0601, 0.1538, -0.2510, -9.898e-4],
+                                     abs=1e-4)
+    doc = run_json(capsys, "--ts", "0.001")
+    z = np.array([complex(*p) for p in doc["z_poles_achieved"]])
+    assert np.min(np.abs(z - np.exp(-20 * 0.001))) < 1e-9
+
+
+def test_design_table_output(capsys):
+    assert main(["design", "--plant", "example2", "--member", "min-norm"]) == 0
+    out = capsys.readouterr().out
+    assert "Kp = [" in out and "KI = [" in out and "P-only loop" in out and "min-norm" in out
+
+
+@pytest.mark.parametrize("args, text", [
+    (["--plant", "nosuch"], "unknown plant"),
+    (["--plant", "missing.json"], "does not exist"),
+    (["--poles=-1,-2"], "2 closed-loop poles given, 7 needed"),
+    (["--poles=-1+1j,-2,-3,-4,-5,-6,-7"], "no conjugate"),
+    (["--poles", "1,-2,-3,-4,-5,-6,-7"], "left half plane"),
+    (["--poles", "a,b"], "not a number"),
+    (["--member", "best"], "unknown family member"),
+])
+def test_design_bad_input(capsys, args, text):
+    assert main(["design", *args]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("pendhil: error:") and text in err
+
+
+def test_design_bad_file(tmp_path, capsys):
+    (tmp_path / "bad.json").write_text('{"A": [[1, 2, 3]], "B": [1]}')
+    assert main(["design", "--plant", str(tmp_path / "bad.json"), "--poles=-1,-2"]) == 2
+    assert "square" in capsys.readouterr().err
+
+
+# ---- exact responses vs an ODE solver -----------------------------------------------------
+
+def test_statepi_response_matches_ode_solver():
+    A = np.array([[-2.0, 0.0], [1.0, 0.0]])
+    b = np.array([1.0, 0.0])
+    Kp, KI = np.array([-26.2004, 0.0]), np.array([-195.631362, -632.46724])
+
+    def f(t, z):
+        x, w = z[:2], z[2]
+        u = Kp @ x + w
+        return np.r_[A @ x + b * u, KI @ x]
+
+    r = statepi_response(A, b.reshape(-1, 1), Kp, KI, [0.1, 0.0], t_end=2.0, dt=0.01,
+                         jumps=((1.0, 1, 0.5),))
+    # before the jump
+    sol = solve_ivp(f, (0, 1.0), [0.1, 0.0, 0.0], rtol=1e-11, atol=1e-13, dense_output=True)
+    i = np.searchsorted(r.t, 0.5)
+    np.testing.assert_allclose(r.X[i], sol.sol(0.5)[:2], atol=1e-9)
+    # after the jump at 1 s (x2 += 0.5): restart from the solver's state
+    z1 = sol.sol(1.0) + np.array([0.0, 0.5, 0.0])
+    sol2 = solve_ivp(f, (1.0, 2.0), z1, rtol=1e-11, atol=1e-13)
+    np.testing.assert_allclose(r.X[-1], sol2.y[:2, -1], atol=1e-9)
+    np.testing.assert_allclose(r.u[-1], Kp @ sol2.y[:2, -1] + sol2.y[2, -1], atol=1e-8)
+    assert np.count_nonzero(r.t == 1.0) == 2  # the jump is recorded before and after
+
+
+def test_statep_response_with_input_disturbance():
+    A = np.array([[0.0, 1.0], [0.0, 0.0]])
+    b = np.array([[0.0], [1.0]])
+    K = np.array([2.0, 3.0])  # poles −1, −2
+    r = statep_response(A, b, K, [0.0, 0.0], t_end=20.0, dt=0.01,
+                        input_disturbance=(0.0, 1.0))
+    # steady state of x'' + 3x' + 2x = 1: x = 0.5 (the residual a P loop keeps)
+    assert r.X[-1, 0] == pytest.approx(0.5, abs=1e-6)
