@@ -93,9 +93,10 @@ def plot_response(
         ax.grid(True, alpha=0.3)
         ax.legend(loc="upper right", fontsize=7)
     ax_u = axes[-1]
+    u_name = "u (V)" if n == len(STATE_NAMES) else "u"
     for r, (lab, rt, _, ru, ls) in enumerate(runs):
         ax_u.plot(rt, ru, ls, color="k" if r == 0 else "tab:green", lw=1.2 if r == 0 else 1.0,
-                  label="u (V)" if not lab else f"u (V) — {lab}")
+                  label=u_name if not lab else f"{u_name} — {lab}")
     if u_limits is not None:
         lo, hi = ((-abs(u_limits), abs(u_limits)) if isinstance(u_limits, (int, float))
                   else u_limits)
