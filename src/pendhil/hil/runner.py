@@ -152,6 +152,7 @@ class HilRunner:
         if faults:
             self.fault_bus = FaultBus(ctrl_bus, faults, clock=self.clock, seed=seed)
             ctrl_bus = self.fault_bus
+            self._buses.insert(0, self.fault_bus)
         self.vrig: VirtualRig | None = None
         if profile.rig == "virtual":
             if make_plant is None:
@@ -351,7 +352,9 @@ class HilRunner:
                 balanced = bool(metrics.get("balanced", False)) and self.t_safe is None
             except Exception as exc:  # noqa: BLE001 - metrics must not lose the run
                 metrics = {"error": str(exc)}
-        frames = self.can_rig.frame_counts()
+        counts = self.can_rig.frame_counts()
+        frames = {k: counts.pop(k) for k in list(counts) if k not in
+                  ("lost", "sent", "send_errors", "bus_errors")}
         # lock-step has no wall-clock timing to speak of: the keys stay, the values are null
         lat = _pct(() if self.lockstep else self.lateness, ("p50", "p99", "max"))
         ltc = _pct(() if self.lockstep else self.latency, ("p50", "p99"))
@@ -359,6 +362,7 @@ class HilRunner:
             "mode": "lockstep" if self.lockstep else "realtime",
             "profile": self.profile.name, "interface": self.profile.interface,
             "cycles": self.cycles, "missed_deadlines": self.missed, "ts": self.ts,
+            "link": counts,
             "invalid_since_s": self.invalid_since,
             "rt": None if self.rt is None else {"fifo": self.rt.fifo,
                                                 "reason": self.rt.reason},

@@ -1,0 +1,104 @@
+"""``pendhil hil``: the controller over CAN against the (virtual) rig, 1 kHz."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Any
+
+HELP = "the controller over CAN against a (virtual) rig"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--profile", default="virtual", metavar="virtual|vcan0|FILE",
+                        help="bus profile: a shipped one (drivers/profiles) or a .toml file "
+                             "(default: virtual)")
+    parser.add_argument("--lockstep", action="store_true",
+                        help="deterministic lock-step (the rig answers within the cycle; "
+                             "faster than real time); default: real time at 1 kHz")
+    parser.add_argument("--duration", type=float, default=None, metavar="S",
+                        help="seconds to run (default: the scenario's duration)")
+    parser.add_argument("--scenario", default=None, metavar="NAME",
+                        help="scenario name or .toml (as for pendhil sim)")
+    parser.add_argument("--fault", action="append", default=[], metavar="SPEC",
+                        help="inject a fault: KIND[:FRAME]@START[-END][,key=value...], KIND "
+                             "one of drop, burst, delay, duplicate, reorder, corrupt, dlc, "
+                             "stuck-counter, flood, silence, send-error; FRAME one of valve, "
+                             "encoder, pressure, status (all when omitted); repeatable. "
+                             "E.g. silence@1.0, drop:encoder@2-4,p=0.3")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the fault injection")
+    parser.add_argument("--out", default=None, metavar="DIR",
+                        help="directory for the MCAP session (default: logs/)")
+    parser.add_argument("--no-log", action="store_true", help="do not record a session")
+    parser.add_argument("--fmu", default=None, metavar="PATH", help="plant FMU to use")
+    parser.add_argument("--json", action="store_true",
+                        help="print one JSON document on stdout")
+    parser.add_argument("--check", action="store_true",
+                        help="print the bus load estimate for the profile's bit rate and "
+                             "the DBC's frames (worst case with bit stuffing) and exit")
+
+
+def _summary(d: dict[str, Any]) -> str:
+    def us(v: Any) -> str:
+        return "—" if v is None else f"{v:.0f} µs"
+
+    lt, lc = d["lateness_us"], d["latency_us"]
+    lines = [f"hil {d.get('scenario')} on {d.get('profile')} ({d.get('mode')}), "
+             f"{d.get('duration'):g} s, {d.get('cycles')} cycles: "
+             f"{'BALANCED' if d['balanced'] else 'not balanced'}"]
+    if d.get("mode") == "realtime":
+        rt = d.get("rt") or {}
+        lines.append(f"  lateness p50 {us(lt['p50'])}, p99 {us(lt['p99'])}, max "
+                     f"{us(lt['max'])}; sensor-to-command latency p50 {us(lc['p50'])}, p99 "
+                     f"{us(lc['p99'])}; overruns {d['overruns']} "
+                     f"(SCHED_FIFO: {'yes' if rt.get('fifo') else 'no'})")
+    frames = ", ".join(f"{k} {v}" for k, v in d["frames"].items() if v)
+    link = d.get("link", {})
+    lines.append(f"  frames: {frames or 'none'}; lost {link.get('lost', 0)}, sent "
+                 f"{link.get('sent', 0)}, send errors {link.get('send_errors', 0)}")
+    for f in d.get("faults", []):
+        lines.append(f"  fault {f['fault']}: {f['hits']} frames")
+    if d["safety_events"]:
+        for ev in d["safety_events"]:
+            lines.append(f"  SAFETY t = {ev['t']:.3f} s: {ev['reason']} ({ev['message']})")
+        lines.append(f"  safe state (valve neutral, SAFE sent) at "
+                     f"{d['safe_state_reached_s']:.3f} s")
+    rig = d.get("rig")
+    if rig:
+        lines.append(f"  rig: state {rig['state']}, faults {', '.join(rig['faults']) or 'none'}"
+                     f", command errors {rig['cmd_errors']}")
+    if d.get("log"):
+        lines.append(f"  session: {d['log']}")
+    return "\n".join(lines)
+
+
+def run(args: argparse.Namespace) -> int:
+    from .. import jsonout
+    from ..can.busload import bus_load, format_bus_load
+    from ..can.profiles import load_profile
+    from ..hil.session import SessionConfig, run_session
+    from ..hil.spec import parse_fault
+
+    profile = load_profile(args.profile)
+    if args.check:
+        report = bus_load(profile.bitrate)
+        if args.json:
+            report = dict(report, profile=profile.name)
+            print(jsonout.dumps(report))
+        else:
+            print(f"profile {profile.name}: {profile.interface}:{profile.channel}")
+            print(format_bus_load(report))
+        return 0 if report["ok"] else 1
+    faults = [parse_fault(s) for s in args.fault]
+    cfg = SessionConfig(profile=args.profile, scenario=args.scenario, lockstep=args.lockstep,
+                        duration=args.duration, faults=faults, out=args.out,
+                        record=not args.no_log, seed=args.seed, fmu=args.fmu)
+    result, _ = run_session(cfg)
+    d = result.to_dict()
+    if args.json:
+        print(jsonout.dumps(d))
+    else:
+        print(_summary(d))
+    if not args.json:
+        print("", file=sys.stderr, end="")
+    return 0 if result.balanced else 1
