@@ -65,7 +65,10 @@ class StatePIResult:
     Diagnostics: ``polynomial_error`` max relative coefficient error of the achieved
     closed-loop polynomial (δ-domain when discrete); ``pole_errors`` |achieved − requested|
     per requested pole (paired by assignment; repeated poles split like √ε, compare the
-    polynomial instead); ``eq21_residual`` max relative residual of eq. (21); ``cond_wc``
+    polynomial instead); ``eq21_residual`` max relative residual of eq. (21) (each
+    equation relative to the size of its terms) evaluated with the computed Frobenius
+    basis — after the refinement it can exceed ``polynomial_error``, because the
+    refinement corrects the basis' own rounding, measured on the loop itself; ``cond_wc``
     cond(Wc) of the unscaled model and ``controllability_ratio`` the scale-free margin;
     ``p_only_poles`` / ``p_only_stable`` the loop A + B Kp with the integrator frozen;
     ``sensitivity`` pole movement when the gains are rounded or perturbed.

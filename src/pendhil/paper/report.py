@@ -114,7 +114,11 @@ def build_rows(rep: Report) -> None:
         v = r2.desired_polynomial[i]
         rep.add(sec, f"Δd(s) coefficient α{i}", s, v, judge(s, v))
     for i, s in enumerate(P.EX2_KI):
-        rep.add(sec, f"KI[{i + 1}]", s, r2.KI[i], judge(s, r2.KI[i]))
+        v = judge(s, r2.KI[i])
+        if v.verdict != "match":
+            v = Verdict(v.verdict, v.reason + "; close to Theorem 1's KI, but Example 2's "
+                        "printed gains as a set do not give the stated poles (see Kp)")
+        rep.add(sec, f"KI[{i + 1}]", s, r2.KI[i], v)
     kp_p = np.array([float(s) for s in P.EX2_KP])
     ki_p = np.array([float(s) for s in P.EX2_KI])
     poles_p = _sorted_poles(np.linalg.eigvals(augmented_matrix(ex2.A, ex2.B, kp_p, ki_p))
