@@ -2,8 +2,9 @@
 
 Put it at the controller's end: :meth:`FaultBus.send` applies the faults meant for
 frames the controller sends (``valve``), :meth:`FaultBus.recv` those for frames it
-receives (``encoder``, ``pressure``, ``status``, or all of them). Every fault acts only
-on its frame ID (all IDs when ``frame_id`` is None) and inside its time window
+receives (``encoder``, ``pressure``, ``status``). Every fault acts only on its frame
+(``frame`` None: every frame the rig sends — "the whole rig" — and for ``send-error``
+the valve commands) and inside its time window
 ``[start, end)`` on the session clock handed to the wrapper. Randomness (``drop``,
 ``corrupt`` byte choice) comes from one seeded ``random.Random``: the same seed and the
 same traffic give the same faults.
@@ -107,9 +108,8 @@ class FaultBus(can.BusABC):
         for f in self.faults:
             if not f.active(t):
                 continue
-            if f.frame is None:
-                tx = fid == self._ids["valve"]
-                if (direction == "tx") != tx:
+            if f.frame is None:  # "all": every frame of the rig; send-error: our commands
+                if (direction == "tx") != (f.kind == "send-error"):
                     continue
             elif self._ids[f.frame] != fid:
                 continue

@@ -157,7 +157,7 @@ class CanRig:
     def __init__(self, bus: can.BusABC, *, contract: WireContract | None = None,
                  clock: Callable[[], float] | None = None, max_age: float | None = None,
                  status_max_age: float | None = None, params: PendulumParams | None = None,
-                 threaded: bool = False, rt_priority: int = 0) -> None:
+                 threaded: bool = False, rt_priority: int = 0, settle: float = 0.0) -> None:
         self.bus = bus
         self.contract = contract or load_contract()
         if clock is None:
@@ -172,6 +172,7 @@ class CanRig:
                                else 3.5 * c.status.cycle_time)
         self.A_p = (params or PendulumParams()).A_p
         self.listener = RigListener(c, clock)
+        self.settle = settle
         self.listener.rt_priority = rt_priority if threaded else 0
         self._enc_id = c.encoder.frame_id
         self._pres_id = c.pressure.frame_id
@@ -201,26 +202,37 @@ class CanRig:
             self._notifier = can.Notifier(bus, [self.listener], timeout=0.05)
 
     # ---- receive -------------------------------------------------------------------
-    def poll(self) -> None:
-        """Lock-step: hand every frame waiting on the bus to the listener (non-blocking)."""
+    def poll(self, settle: float = 0.0) -> None:
+        """Lock-step: hand every frame waiting on the bus to the listener. With ``settle``
+        > 0 (an interface that delivers asynchronously, e.g. SocketCAN) first wait up to
+        that long for a new Encoder and Pressure frame. Never spins: blocking waits only."""
         if self._threaded:
             return
         lst = self.listener
         recv = self.bus.recv
+        want = {self._enc_id, self._pres_id} if settle > 0 else set()
+        deadline = time.perf_counter() + settle
         for _ in range(10_000):  # bounded: one pass over what is queued
+            timeout = 0.0
+            if want:
+                timeout = max(0.0, deadline - time.perf_counter())
             try:
-                msg = recv(0.0)
+                msg = recv(timeout)
             except can.CanError as exc:
                 lst.on_error(exc)
                 break
             if msg is None:
+                if want and timeout > 0:
+                    continue
                 break
+            want.discard(msg.arbitration_id)
             lst.on_message_received(msg)
 
     def read(self) -> Measurement:
         """The newest sample in SI units; ``valid`` False when a sensor frame is stale
-        (older than ``max_age``) or a sensor flags itself invalid. Never blocks."""
-        self.poll()
+        (older than ``max_age``) or a sensor flags itself invalid. Never blocks longer
+        than ``settle`` (lock-step on an asynchronous interface; 0 by default)."""
+        self.poll(self.settle)
         now = self.clock()
         slots = self.listener.slots
         enc = slots[self._enc_id]

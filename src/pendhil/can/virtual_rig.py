@@ -135,11 +135,13 @@ class VirtualRig:
         self.rt_priority = 0
 
     # ---- one cycle -------------------------------------------------------------------
-    def _receive(self) -> None:
+    def _receive(self, settle: float = 0.0) -> None:
         rx = self._rx
+        timeout = settle  # lock-step on an asynchronous interface: wait for the command
         for _ in range(1000):
             try:
-                msg = self.bus.recv(0.0)
+                msg = self.bus.recv(timeout)
+                timeout = 0.0
             except can.CanError:
                 break
             if msg is None:
@@ -215,11 +217,12 @@ class VirtualRig:
         self._decide_valve()
         self._sample_and_send()
 
-    def step(self) -> None:
-        """One rig cycle (lock-step): receive commands, decide the valve, advance the
+    def step(self, settle: float = 0.0) -> None:
+        """One rig cycle (lock-step): receive commands (waiting up to ``settle`` s for
+        the first frame on an asynchronous interface), decide the valve, advance the
         plant by one cycle, sample and send. Guarantees the feedback of the command
         received in this call is on the bus when it returns."""
-        self._receive()
+        self._receive(settle)
         self._decide_valve()
         self._advance()
         self._sample_and_send()

@@ -24,7 +24,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="inject a fault: KIND[:FRAME]@START[-END][,key=value...], KIND "
                              "one of drop, burst, delay, duplicate, reorder, corrupt, dlc, "
                              "stuck-counter, flood, silence, send-error; FRAME one of valve, "
-                             "encoder, pressure, status (all when omitted); repeatable. "
+                             "encoder, pressure, status (all the rig's frames when omitted); "
+                             "repeatable. "
                              "E.g. silence@1.0, drop:encoder@2-4,p=0.3")
     parser.add_argument("--seed", type=int, default=0, help="seed of the fault injection")
     parser.add_argument("--out", default=None, metavar="DIR",

@@ -162,8 +162,11 @@ class HilRunner:
             self.vrig = VirtualRig(rig_bus, make_plant(), cmd_timeout=cmd_timeout,
                                    disturbance=disturbance, params=params,
                                    **(rig_options or {}))
+        # lock-step over an interface that delivers asynchronously (SocketCAN, adapters):
+        # wait a little for the other side's frames instead of assuming they are there
+        self.settle = 0.0 if profile.interface == "virtual" or not lockstep else 0.005
         self.can_rig = CanRig(ctrl_bus, clock=self.clock, max_age=max_age,
-                              threaded=not lockstep, params=params)
+                              threaded=not lockstep, params=params, settle=self.settle)
         self.ts = self.can_rig.contract.valve.cycle_time
         self.watchdog = Watchdog(watchdog or WatchdogConfig())
         self.events: list[SafetyEvent] = []
@@ -257,7 +260,7 @@ class HilRunner:
             self._cycle(k, t, t)
             if vrig is not None:
                 self.clock.t = t + 0.5 * ts  # the rig answers within the cycle
-                vrig.step()
+                vrig.step(self.settle)
             self._record_frames()
             self.cycles += 1
 

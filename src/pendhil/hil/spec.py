@@ -1,7 +1,8 @@
 """The fault SPEC of ``pendhil hil --fault``: ``KIND[:FRAME]@START[-END][,key=value...]``.
 
 KIND is one of :data:`pendhil.can.faults.KINDS`, FRAME one of ``valve``, ``encoder``,
-``pressure``, ``status`` (every frame of the direction the kind acts on when omitted),
+``pressure``, ``status`` (when omitted: all frames of the rig — encoder, pressure and
+status; ``send-error`` always acts on the valve commands the loop sends),
 START and END seconds on the session clock (no END: until the end of the run), and the
 keys are the kind's parameters (numbers; ``0x`` hex allowed). Examples: ``silence@1.0``
 (the whole rig falls silent at t = 1 s), ``drop:encoder@2-4,p=0.3``,

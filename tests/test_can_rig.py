@@ -1,0 +1,289 @@
+"""CanRig over a real python-can bus: classification, SI values, staleness, valve frames.
+
+Written once, run on every interface: python-can ``virtual`` here, SocketCAN ``vcan0``
+where it exists (skipped with the reason otherwise). The frames the "rig" sends are built
+with cantools from the DBC (an independent encoder), not with our codec.
+"""
+
+from __future__ import annotations
+
+import math
+import socket
+import time
+import uuid
+
+import can
+import cantools
+import pytest
+from cantools.autosar.end_to_end import compute_profile2_crc
+
+from pendhil.can.contract import load_contract
+from pendhil.can.e2e import FrameClass
+from pendhil.can.faults import Fault, FaultBus
+from pendhil.can.rig import CanRig
+from pendhil.plant import PendulumParams
+
+CONTRACT = load_contract()
+DB = cantools.database.load_file(str(CONTRACT.path))
+
+
+def _vcan_reason() -> str | None:
+    if not hasattr(socket, "AF_CAN"):
+        return "this Python has no AF_CAN"
+    try:
+        s = socket.socket(socket.AF_CAN, socket.SOCK_RAW, socket.CAN_RAW)
+    except OSError as exc:
+        return f"the kernel has no SocketCAN ({exc.strerror})"
+    try:
+        s.bind(("vcan0",))
+    except OSError:
+        return "no vcan0 interface (run drivers/setup-vcan.sh as root)"
+    finally:
+        s.close()
+    return None
+
+
+INTERFACES = [
+    pytest.param("virtual", id="virtual"),
+    pytest.param("socketcan", id="socketcan-vcan0", marks=pytest.mark.vcan),
+]
+
+
+class Pair:
+    """Two nodes on one bus: ``ctrl`` (the loop's side) and ``rig`` (test's side)."""
+
+    def __init__(self, interface: str) -> None:
+        if interface == "socketcan":
+            reason = _vcan_reason()
+            if reason:
+                pytest.skip(f"socketcan on vcan0 unavailable: {reason}")
+            self.ctrl = can.Bus(interface="socketcan", channel="vcan0")
+            self.rig = can.Bus(interface="socketcan", channel="vcan0")
+            self.settle = 0.05
+        else:
+            ch = f"test-{uuid.uuid4().hex[:8]}"
+            self.ctrl = can.Bus(interface="virtual", channel=ch)
+            self.rig = can.Bus(interface="virtual", channel=ch)
+            self.settle = 0.0
+
+    def close(self) -> None:
+        self.ctrl.shutdown()
+        self.rig.shutdown()
+
+
+@pytest.fixture(params=INTERFACES)
+def pair(request):
+    p = Pair(request.param)
+    yield p
+    p.close()
+
+
+def _e2e(name: str, values: dict, counter: int) -> bytes:
+    """Encode with cantools and protect with cantools' profile-2 CRC (reference path)."""
+    msg = DB.get_message_by_name(name)
+    codec = CONTRACT.by_id[msg.frame_id]
+    data = bytearray(msg.encode({**{s.name: 0 for s in msg.signals}, **values,
+                                 "Counter": counter, "CRC": 0}))
+    data[0] = compute_profile2_crc(bytes(data), codec.data_ids[counter])
+    return bytes(data)
+
+
+def _send(bus, name, values, counter, *, data=None):
+    msg = DB.get_message_by_name(name)
+    bus.send(can.Message(arbitration_id=msg.frame_id,
+                         data=data if data is not None else _e2e(name, values, counter),
+                         is_extended_id=False))
+
+
+ENC = {"Position": 0.01234, "Angle": -0.0314, "PositionValid": 1, "AngleValid": 1}
+PRES = {"PressureA": 612340, "PressureB": 487660, "Supply": 1_000_000, "PressureAValid": 1,
+        "PressureBValid": 1, "SupplyValid": 1}
+
+
+class Clock:
+    def __init__(self):
+        self.t = 0.0
+
+    def __call__(self):
+        return self.t
+
+
+def _rig(pair, clock, **kw):
+    return CanRig(pair.ctrl, clock=clock, settle=pair.settle, **kw)
+
+
+def test_read_gives_si_values_from_the_frames(pair):
+    clock = Clock()
+    rig = _rig(pair, clock)
+    _send(pair.rig, "Encoder", ENC, 0)
+    _send(pair.rig, "Pressure", PRES, 0)
+    m = rig.read()
+    assert m.valid
+    assert m.x == pytest.approx(0.01234, abs=5e-6)
+    assert m.theta == pytest.approx(-0.0314, abs=2 * math.pi / 40000)
+    A_p = PendulumParams().A_p
+    assert m.F == pytest.approx(A_p * (612340 - 487660), abs=A_p * 40)
+    assert m.state is None and m.t_rx == 0.0
+
+
+def test_every_frame_class_is_counted(pair):
+    clock = Clock()
+    rig = _rig(pair, clock)
+    _send(pair.rig, "Encoder", ENC, 3)          # ok (first)
+    _send(pair.rig, "Encoder", ENC, 4)          # ok
+    _send(pair.rig, "Encoder", ENC, 4)          # repeated
+    _send(pair.rig, "Encoder", ENC, 7)          # wrong sequence (2 lost)
+    bad = bytearray(_e2e("Encoder", ENC, 8))
+    bad[3] ^= 0x01
+    _send(pair.rig, "Encoder", None, 8, data=bytes(bad))        # crc error
+    _send(pair.rig, "Pressure", None, 0, data=_e2e("Pressure", PRES, 0)[:6])  # length
+    pair.rig.send(can.Message(arbitration_id=0x7F0, data=b"\x01", is_extended_id=False))
+    rig.read()
+    time.sleep(pair.settle)
+    rig.read()
+    counts = rig.frame_counts()
+    assert {k: counts[k] for k in ("ok", "repeated", "wrong_sequence", "crc_error",
+                                   "wrong_length", "unknown_id")} == {
+        "ok": 2, "repeated": 1, "wrong_sequence": 1, "crc_error": 1, "wrong_length": 1,
+        "unknown_id": 1}
+    assert counts["lost"] == 2
+    log = rig.drain_log()
+    assert [r[3] for r in log if r[4]] == [FrameClass.OK, FrameClass.OK, FrameClass.REPEATED,
+                                           FrameClass.WRONG_SEQUENCE, FrameClass.CRC_ERROR,
+                                           FrameClass.WRONG_LENGTH, FrameClass.UNKNOWN_ID]
+
+
+def test_stale_after_max_age(pair):
+    clock = Clock()
+    rig = _rig(pair, clock, max_age=0.0015)
+    _send(pair.rig, "Encoder", ENC, 0)
+    _send(pair.rig, "Pressure", PRES, 0)
+    assert rig.read().valid
+    clock.t = 0.0015
+    assert rig.read().valid
+    clock.t = 0.0016
+    m = rig.read()
+    assert not m.valid and m.x == pytest.approx(0.01234, abs=5e-6)  # old data, flagged
+    # a sensor that reports itself invalid makes the measurement invalid too
+    _send(pair.rig, "Encoder", {**ENC, "AngleValid": 0}, 1)
+    _send(pair.rig, "Pressure", PRES, 1)
+    assert not rig.read().valid
+
+
+def test_repeated_frames_do_not_refresh_the_sample(pair):
+    clock = Clock()
+    rig = _rig(pair, clock, max_age=0.0015)
+    _send(pair.rig, "Encoder", ENC, 5)
+    _send(pair.rig, "Pressure", PRES, 5)
+    rig.read()
+    for k in range(1, 4):  # a stuck counter: intact frames, never accepted again
+        clock.t = k * 0.001
+        _send(pair.rig, "Encoder", ENC, 5)
+        _send(pair.rig, "Pressure", PRES, 5 + k)
+        m = rig.read()
+    assert not m.valid
+    assert rig.frame_counts()["repeated"] == 3
+
+
+def _recv_valve(pair):
+    msg = pair.rig.recv(1.0)
+    assert msg is not None and msg.arbitration_id == CONTRACT.valve.frame_id
+    return DB.decode_message(msg.arbitration_id, msg.data, decode_choices=False), msg
+
+
+def test_write_sends_one_protected_frame_per_call(pair):
+    rig = _rig(pair, Clock())
+    for k, u in enumerate([0.0, 1.2345, -6.0, 7.0]):
+        rig.write(u)
+        sig, msg = _recv_valve(pair)
+        assert sig["Counter"] == k
+        assert msg.data[0] == compute_profile2_crc(bytes(msg.data),
+                                                   CONTRACT.valve.data_ids[k])
+        assert sig["Enable"] == 1
+        assert sig["Voltage"] == pytest.approx(min(10.0, max(0.0, 5.0 + u)), abs=1e-4)
+    assert pair.rig.recv(0.01) is None  # nothing else: no periodic task
+    rig.write(math.nan)  # a non-finite command goes out as SAFE
+    sig, _ = _recv_valve(pair)
+    assert (sig["Enable"], sig["Voltage"]) == (0, 5.0)
+
+
+def test_safe_latches_and_restart_is_explicit(pair):
+    rig = _rig(pair, Clock())
+    rig.safe()
+    sig, _ = _recv_valve(pair)
+    assert (sig["Enable"], sig["Voltage"], sig["FaultReset"]) == (0, 5.0, 0)
+    rig.safe()  # idempotent: no second frame
+    rig.write(2.0)
+    sig, _ = _recv_valve(pair)
+    assert (sig["Enable"], sig["Voltage"]) == (0, 5.0)
+    assert rig.applied() == 0.0
+    rig.restart()
+    sig, _ = _recv_valve(pair)
+    assert (sig["Enable"], sig["FaultReset"]) == (0, 1)
+    rig.write(2.0)
+    sig, _ = _recv_valve(pair)
+    assert (sig["Enable"], sig["Voltage"]) == (1, pytest.approx(7.0))
+    assert rig.applied() == pytest.approx(2.0, abs=1e-4)
+
+
+def test_send_errors_are_counted_not_raised(pair):
+    clock = Clock()
+    bus = FaultBus(pair.ctrl, [Fault("send-error", "valve", 0.0, 0.0025)], clock=clock)
+    rig = CanRig(bus, clock=clock, settle=pair.settle)
+    for k in range(4):
+        clock.t = k * 0.001
+        rig.write(0.5)
+    assert (rig.send_errors, rig.sent, rig.send_error_streak) == (3, 1, 0)
+    bus.shutdown()
+
+
+def test_rig_status_faults_and_heartbeat(pair):
+    clock = Clock()
+    rig = _rig(pair, clock)
+    assert rig.rig_fault() is None  # no heartbeat yet, but not overdue
+    _send(pair.rig, "RigStatus", {"State": 2, "ValveApplied": 5.5}, 0)
+    rig.read()
+    assert rig.rig_fault() is None
+    st = rig.status()
+    assert st.state == 2 and st.valve_applied == pytest.approx(5.5)
+    _send(pair.rig, "RigStatus", {"State": 3, "CmdTimeout": 1}, 1)
+    rig.read()
+    assert rig.rig_fault() == "rig-fault:CmdTimeout"
+    clock.t = 1.0
+    assert rig.rig_fault() == "status-timeout"
+
+
+class _FlakyBus(can.BusABC):
+    """A bus whose recv raises every third call (a driver hiccup)."""
+
+    def __init__(self, inner):
+        self.inner = inner
+        self.calls = 0
+        super().__init__(channel="flaky")
+
+    def send(self, msg, timeout=None):
+        self.inner.send(msg, timeout)
+
+    def _recv_internal(self, timeout):
+        self.calls += 1
+        if self.calls % 3 == 0:
+            raise can.CanOperationError("injected driver error")
+        return self.inner.recv(timeout), False
+
+
+def test_listener_thread_survives_bus_errors(pair):
+    flaky = _FlakyBus(pair.ctrl)
+    rig = CanRig(flaky, threaded=True)
+    try:
+        for k in range(20):
+            _send(pair.rig, "Encoder", ENC, k & 15)
+            time.sleep(0.002)
+        deadline = time.monotonic() + 2.0
+        while rig.frame_counts()["ok"] < 20 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        counts = rig.frame_counts()
+        assert counts["bus_errors"] > 0  # errors happened …
+        assert counts["ok"] == 20  # … and every frame still arrived and was classified
+    finally:
+        rig.close()
+        flaky.shutdown()
