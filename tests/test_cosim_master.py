@@ -1,0 +1,154 @@
+"""The co-simulation master: timing against the linear discrete closed loop, recording,
+clean stop on an FMU failure, and a missing FMU variable reported before the run."""
+
+from __future__ import annotations
+
+import tomllib
+import zipfile
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+
+from pendhil.control import discretize
+from pendhil.cosim import master
+from pendhil.cosim.plant import FmuError, FmuPlant
+from pendhil.cosim.scenarios import parse_scenario
+from pendhil.fmu import fmu_path
+from pendhil.loop import FLAG_SATURATED
+from pendhil.plant import linear_model
+
+SMALL = """
+duration = 1.0
+ts = 0.001
+[plant]
+friction = "viscous"
+stroke = 10.0
+[initial]
+x0 = [0.0, 0.0, 0.0005, 0.0, 0.0, 0.0]
+[controller]
+poles = ["-3+2j", "-3-2j", "-1+1.5j", "-1-1.5j", -5, -5, -20]
+member = "integrate:0"
+u_limit = "valve"
+[[disturbances]]
+kind = "torque"
+t = 0.5
+duration = 0.05
+amplitude = 0.0002
+"""
+
+
+def _scenario(text=SMALL, name="small"):
+    return parse_scenario(tomllib.loads(text), name=name)
+
+
+def test_master_equals_linear_discrete_closed_loop_for_small_angles():
+    """Viscous friction, tiny angle, no limit active: the FMU loop must equal the
+    hand-built ZOH closed loop [x; w]_{k+1} = M [x; w]_k + G τ_k with the same gains."""
+    sc = _scenario()
+    run = sc.runs[0]
+    res = master.simulate(sc, run)
+    assert res.status == "ok" and len(res.t) == sc.steps + 1
+    Kp, KI = np.array(res.gains["Kp"]), np.array(res.gains["KI"])
+    A, B, _ = linear_model(run.plant)
+    p = run.plant
+    den = 4 * p.m_s + p.m_p
+    G = np.zeros((6, 1))
+    G[1, 0] = -3.0 / (p.L * den)
+    G[3, 0] = 3.0 * (p.m_s + p.m_p) / (p.m_p * p.L**2 * den)
+    Ad, BG = discretize(A, np.hstack([B, G]), sc.ts)
+    Bd, Gd = BG[:, :1], BG[:, 1]
+    x = np.array(run.x0)
+    w = 0.0
+    X = []
+    for k in range(sc.steps + 1):
+        X.append(x)
+        u = Kp @ x + w
+        tau = 0.0002 if 500 <= k < 550 else 0.0
+        w = w + sc.ts * KI @ x
+        x = Ad @ x + Bd[:, 0] * u + Gd * tau
+    X = np.array(X)
+    scale = np.max(np.abs(X), axis=0)
+    assert np.all(np.max(np.abs(res.X - X), axis=0) <= 0.02 * scale + 1e-12)
+    assert not np.any(res.flags & FLAG_SATURATED)
+    # the torque pulse moved the pendulum (the disturbance reached the FMU)
+    assert np.max(np.abs(res.X[500:700, 2] - res.X[500, 2])) > 3e-5
+
+
+def test_run_scenario_records_a_session(tmp_path):
+    sc = _scenario()
+    (res,) = master.run_scenario(sc, out_dir=tmp_path)
+    assert res.log_path is not None and res.log_path.suffix == ".mcap"
+    assert res.log_path.parent == tmp_path
+    counts: dict[str, int] = {}
+    with open(res.log_path, "rb") as f:
+        reader = make_reader(f)
+        for _, channel, _ in reader.iter_messages():
+            counts[channel.topic] = counts.get(channel.topic, 0) + 1
+        attachments = [a.name for a in reader.iter_attachments()]
+    n = sc.steps + 1
+    assert counts["/plant/state"] == n and counts["/controller"] == n
+    assert counts["/measurement"] == n
+    assert counts["/disturbance"] == 3  # start, pulse on, pulse off
+    assert "scenario.toml" in attachments
+    assert res.metrics["balanced"] is True
+    assert res.metrics["max_abs_u"] == pytest.approx(np.max(np.abs(res.u)))
+
+
+def test_fmu_failure_mid_run_stops_cleanly_and_keeps_the_record(tmp_path, monkeypatch):
+    real_step = FmuPlant.step
+
+    def failing_step(self, dt):
+        if self.steps == 300:
+            self.failed = True
+            raise FmuError("fmi2DoStep returned Error at t = 0.300000 s: injected")
+        real_step(self, dt)
+
+    monkeypatch.setattr(FmuPlant, "step", failing_step)
+    sc = _scenario()
+    (res,) = master.run_scenario(sc, out_dir=tmp_path)
+    assert res.status == "error" and "injected" in res.message
+    assert len(res.t) == 301 and np.all(np.isfinite(res.X))
+    assert res.log_path is not None and res.log_path.exists()
+    with open(res.log_path, "rb") as f:
+        reader = make_reader(f)
+        n_plant = sum(1 for _, ch, _ in reader.iter_messages(topics=["/plant/state"]))
+    assert n_plant == 301
+
+
+def test_missing_fmu_variable_is_named_before_the_run(tmp_path):
+    broken = tmp_path / "broken.fmu"
+    with zipfile.ZipFile(fmu_path()) as src, zipfile.ZipFile(broken, "w") as dst:
+        for item in src.infolist():
+            data = src.read(item.filename)
+            if item.filename == "modelDescription.xml":
+                data = data.replace(b'name="F_fr"', b'name="friction_force"')
+            dst.writestr(item, data)
+    sc = _scenario()
+    with pytest.raises(FmuError, match="scenario 'small'.*no variable 'F_fr'"):
+        master.run_scenario(sc, out_dir=tmp_path, fmu=broken)
+    assert list(tmp_path.glob("*.mcap*")) == []  # nothing started
+
+
+def test_estimator_run_reconstructs_the_state():
+    text = SMALL.replace('[controller]', '[estimator]\ntype = "kalman"\n[sensors]\n'
+                         'resolution = [1e-5, 3.835e-4, 0.0621]\nnoise = [0, 0, 0.3]\n'
+                         '[controller]').replace("0.0005, 0.0", "0.01, 0.0")
+    sc = _scenario(text)
+    res = master.simulate(sc, sc.runs[0])
+    assert res.status == "ok" and res.xhat is not None
+    err = np.abs(res.xhat[200:] - res.X[200:])
+    assert np.max(err[:, 2]) < 1e-3 and np.max(err[:, 0]) < 1e-4
+    assert res.metrics == {}  # metrics are added by run_scenario
+    assert master.run_metrics(sc, sc.runs[0], res)["balanced"] is True
+
+
+def test_paper_fig6_on_the_nonlinear_fmu_reports_why_it_falls():
+    """The paper's poles need metres of cart travel: on the ±0.25 m rail the slider hits
+    the end stop before the pendulum is caught (see the scenario's second run)."""
+    from pendhil.cosim.scenarios import load_scenario
+
+    sc = load_scenario("paper-fig6")
+    res = master.simulate(sc, sc.runs[0])
+    assert res.status == "fell"
+    assert np.max(np.abs(res.X[:, 0])) == pytest.approx(sc.runs[0].plant.stroke, rel=1e-6)
