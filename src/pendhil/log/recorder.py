@@ -268,7 +268,8 @@ class Recorder:
         from multiprocessing import shared_memory
 
         self._shm = shared_memory.SharedMemory(create=True, size=ring_size(nslots))
-        self._shm.buf[:64] = bytes(64)
+        # touch every page now: a first-touch page fault (~µs) must not hit the control thread
+        self._shm.buf[:] = bytes(len(self._shm.buf))
         cfg["shm_name"] = self._shm.name
         cfg["metadata"]["session"]["start_ns"] = str(self.start_ns)
         env = dict(os.environ)
@@ -302,6 +303,7 @@ class Recorder:
         from .writer import SessionWriter, run_consumer
 
         buf = memoryview(bytearray(ring_size(nslots)))
+        buf[:] = bytes(len(buf))  # fault every page in now, not on the control thread
         cfg["metadata"]["session"]["start_ns"] = str(self.start_ns)
         try:
             sw = SessionWriter(cfg)

@@ -158,7 +158,7 @@ class SessionWriter:
 
 
 def run_consumer(writer: SessionWriter, consumer: Consumer, flush_interval: float,
-                 alive: Any = None, poll: float = 0.002) -> tuple[str, dict[str, Any], int]:
+                 alive: Any = None, poll: float = 0.01) -> tuple[str, dict[str, Any], int]:
     """Drain until a close record arrives (or ``alive()`` turns False); flush on schedule.
 
     Returns (status, counts, dropped) from the close record, or ``("aborted", {}, 0)`` when

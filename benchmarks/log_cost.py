@@ -1,0 +1,195 @@
+"""What recording costs: control-thread time per tick, read time, file size.
+
+A 1 kHz loop (sleep to each deadline) records 8 messages per tick — plant state,
+measurement, estimate, controller, disturbance, a received and a sent CAN frame, loop
+timing — for ``--seconds`` (default 60) through :class:`pendhil.log.Recorder`, and times
+the 8 calls of each tick with ``perf_counter_ns``. Then it reads one field
+(``/plant/state`` θ) of the finished session into numpy from scratch (open + scan + gather)
+and reports the file size per minute.
+
+    .venv/bin/python benchmarks/log_cost.py --seconds 10
+    .venv/bin/python benchmarks/log_cost.py --json          # the full 60 s
+
+``--json`` keys: tick_cost_us {p50, p99, p999, max}, empty_tick_us (the timer's own cost,
+same statistics), noop_tick_us (the same 8 calls to no-op Python functions: the
+interpreter's floor after a 1 ms sleep, measured first; ``--baseline 0`` skips it),
+per_call_us_p50, read_field_s, open_s, mb_per_min, messages, dropped,
+loop_lateness_us {p50, p99, max}, writer.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shutil
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from pendhil.jsonout import dumps
+from pendhil.log import Recorder, open_session
+
+CALLS_PER_TICK = 8
+
+
+def _stats(ns: np.ndarray) -> dict[str, float]:
+    us = ns / 1e3
+    return {"p50": float(np.percentile(us, 50)), "p99": float(np.percentile(us, 99)),
+            "p999": float(np.percentile(us, 99.9)), "max": float(us.max())}
+
+
+class _NoOps:
+    """Python functions with the recorder's signatures that do nothing: the call floor."""
+
+    def plant(self, t, x, x_dot, theta, theta_dot, F, F_dot, p_A, p_B, F_fr):  # noqa: N803
+        pass
+
+    def measurement(self, t, x, theta, F, valid):  # noqa: N803
+        pass
+
+    def estimate(self, t, x1, x2, x3, x4, x5, x6):
+        pass
+
+    def controller(self, t, u_req, u_applied, w, flags):
+        pass
+
+    def disturbance(self, t, F_dist, tau_dist):  # noqa: N803
+        pass
+
+    def can(self, t, can_id, data, rx, cls):
+        pass
+
+    def timing(self, t, lateness, cycle, latency, overrun):
+        pass
+
+    def event(self, t, level, name, message):
+        pass
+
+    def now(self):
+        return time.monotonic()
+
+
+def _loop(rec, n: int):
+    """The 1 kHz loop; returns (cost ns, timer-only ns, lateness s) per tick."""
+    pc = time.perf_counter
+    pcn = time.perf_counter_ns
+    cost = np.zeros(n, dtype=np.int64)
+    empty = np.zeros(n, dtype=np.int64)
+    late = np.zeros(n, dtype=np.float64)
+    plant, meas, est, ctrl = rec.plant, rec.measurement, rec.estimate, rec.controller
+    dist, can, timing = rec.disturbance, rec.can, rec.timing
+    frame_rx, frame_tx = b"\x01\x02\x03\x04\x05\x06\x07\x08", b"\x10\x20\x30\x40"
+    period = 1e-3
+    t_next = pc() + period
+    x = 0.0
+    for k in range(n):
+        now = pc()
+        if t_next > now:
+            time.sleep(t_next - now)
+        late[k] = pc() - t_next
+        t = rec.now()
+        x = 0.001 * (k % 1000)
+        e0 = pcn()
+        e1 = pcn()
+        c0 = pcn()
+        plant(t, x, 0.1, -0.01, 0.2, 3.0, 0.0, 2.1e5, 1.9e5, -1.5)
+        meas(t, x, -0.01, 3.0, True)
+        est(t, x, 0.1, -0.01, 0.2, 3.0, 0.0)
+        ctrl(t, 0.5, 0.5, 0.01, 0)
+        dist(t, 0.0, 0.0)
+        can(t, 0x101, frame_rx, True, 0)
+        can(t, 0x201, frame_tx, False, 0)
+        timing(t, late[k], period, 2e-4, False)
+        c1 = pcn()
+        cost[k] = c1 - c0
+        empty[k] = e1 - e0
+        if k % 1000 == 999:
+            rec.event(t, "info", "benchmark", f"{k + 1} ticks")
+        t_next += period
+    return cost, empty, late
+
+
+def floor(seconds: float) -> dict[str, float]:
+    """Per-tick cost of 8 no-op Python calls with the same arguments (same loop)."""
+    cost, _e, _l = _loop(_NoOps(), int(round(seconds * 1000)))
+    return _stats(cost)
+
+
+def run(seconds: float, writer: str, out: Path, nslots: int | None = None) -> dict:
+    n = int(round(seconds * 1000))
+    kw = {"nslots": nslots} if nslots else {}
+    rec = Recorder.create(out, scenario="log-cost", clock="wall", writer=writer,
+                          metadata={"benchmark": "log_cost", "seconds": seconds}, **kw)
+    cost, empty, late = _loop(rec, n)
+    pc = time.perf_counter
+    dropped = rec.dropped
+    path = rec.close("ok", {"ticks": n})
+    size = path.stat().st_size
+    t0 = pc()
+    s = open_session(path)
+    t1 = pc()
+    theta = s.topic("plant")["theta"]
+    t2 = pc()
+    assert len(theta) == n, (len(theta), n)
+    return {
+        "seconds": seconds, "writer": writer, "ticks": n, "calls_per_tick": CALLS_PER_TICK,
+        "tick_cost_us": _stats(cost), "empty_tick_us": _stats(empty),
+        "per_call_us_p50": float(np.percentile(cost, 50)) / 1e3 / CALLS_PER_TICK,
+        "stalls_over_50us": int(np.count_nonzero(cost > 50_000)),
+        "read_field_s": t2 - t0, "open_s": t1 - t0,
+        "mb_per_min": size / 1e6 / (n / 1000.0) * 60.0, "file_bytes": size,
+        "messages": s.message_count, "dropped": dropped,
+        "loop_lateness_us": _stats(late * 1e9),
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--seconds", type=float, default=60.0, help="recording length (60 s)")
+    ap.add_argument("--writer", choices=("process", "thread"), default="process",
+                    help="the Recorder's writer host (default process)")
+    ap.add_argument("--nslots", type=int, default=None,
+                    help="ring slots (power of two; default the Recorder's)")
+    ap.add_argument("--keep", default=None, metavar="DIR",
+                    help="write the session into DIR and keep it (default: a temp dir)")
+    ap.add_argument("--baseline", type=float, default=10.0, metavar="SECONDS",
+                    help="first run the same loop with no-op calls for this long: the "
+                    "Python call floor (0 to skip; default 10 s)")
+    ap.add_argument("--json", action="store_true", help="one JSON document on stdout")
+    args = ap.parse_args(argv)
+    base = floor(args.baseline) if args.baseline > 0 else None
+    tmp = Path(args.keep) if args.keep else Path(tempfile.mkdtemp(prefix="pendhil-logcost-"))
+    try:
+        res = run(args.seconds, args.writer, tmp, args.nslots)
+    finally:
+        if not args.keep:
+            shutil.rmtree(tmp, ignore_errors=True)
+    res["noop_tick_us"] = base
+    if args.json:
+        print(dumps(res))
+        return 0
+    tc, em = res["tick_cost_us"], res["empty_tick_us"]
+    print(f"{res['ticks']} ticks at 1 kHz, {CALLS_PER_TICK} messages per tick, writer "
+          f"{res['writer']}")
+    print(f"control-thread cost per tick: p50 {tc['p50']:.2f} us  p99 {tc['p99']:.2f} us  "
+          f"p99.9 {tc['p999']:.2f} us  max {tc['max']:.1f} us  "
+          f"({res['stalls_over_50us']} ticks > 50 us)")
+    print(f"  (timer alone: p50 {em['p50']:.2f} us, p99 {em['p99']:.2f} us; "
+          f"per call p50 {res['per_call_us_p50']:.2f} us)")
+    print(f"read one field into numpy: {res['read_field_s'] * 1e3:.1f} ms "
+          f"(open + scan {res['open_s'] * 1e3:.1f} ms)")
+    print(f"file: {res['mb_per_min']:.2f} MB per minute; {res['messages']} messages, "
+          f"{res['dropped']} dropped")
+    if base is not None:
+        print(f"  (8 no-op Python calls, same loop: p50 {base['p50']:.2f} us, p99 "
+              f"{base['p99']:.2f} us, max {base['max']:.1f} us: the interpreter's floor)")
+    ll = res["loop_lateness_us"]
+    print(f"loop lateness (sleep-based, informational): p50 {ll['p50']:.0f} us, "
+          f"p99 {ll['p99']:.0f} us, max {ll['max']:.0f} us")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
