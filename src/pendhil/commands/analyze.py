@@ -128,24 +128,21 @@ def run(args: argparse.Namespace) -> int:
     for p in paths:
         s = open_session(p)
         docs[p] = session_metrics(s, theta_fall=args.theta_fall)
-    plot_path = None
-    if args.plot:
+    if args.json:
+        print(dumps(docs))
+    else:
+        print(table(docs))
+        for p, d in docs.items():
+            for prob in d["session"]["problems"]:
+                print(f"{Path(p).name}: {prob}", file=sys.stderr)
+            ev = d.get("events") or {}
+            for e in ev.get("safety", [])[:20]:
+                print(f"{Path(p).name}: t={e['t']:.3f} s {e['level']} {e['name']}: "
+                      f"{e['message']}")
+    if args.plot:  # after the report: a session that cannot be plotted still gets it
         try:
             plot_path = _plot(paths, args.plot)
         except LogError as exc:
-            raise LogError(f"cannot plot: {exc}") from exc
-    if args.json:
-        print(dumps(docs))
-        if plot_path is not None:
-            print(f"plot: {plot_path}", file=sys.stderr)
-        return 0
-    print(table(docs))
-    for p, d in docs.items():
-        for prob in d["session"]["problems"]:
-            print(f"{Path(p).name}: {prob}", file=sys.stderr)
-        ev = d.get("events") or {}
-        for e in ev.get("safety", [])[:20]:
-            print(f"{Path(p).name}: t={e['t']:.3f} s {e['level']} {e['name']}: {e['message']}")
-    if plot_path is not None:
-        print(f"plot: {plot_path}")
+            raise LogError(f"cannot plot {args.plot}: {exc}") from exc
+        print(f"plot: {plot_path}", file=sys.stderr if args.json else sys.stdout)
     return 0

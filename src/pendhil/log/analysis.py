@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 
 from ..loop import FLAG_SATURATED
-from .errors import LogError
+from .errors import LogError, MissingTopicError
 from .metrics import percentiles, response_metrics
 from .reader import Session
 
@@ -75,10 +75,14 @@ def state_response(s: Session) -> dict[str, Any]:
         X = np.column_stack([p["x"], p["x_dot"], p["theta"], p["theta_dot"], p["force"],
                              p["force_dot"]])
         source = "plant"
-    else:
-        p = s.topic("estimate")  # raises MissingTopicError naming what exists
+    elif s.has("estimate"):
+        p = s.topic("estimate")
         X = np.column_stack([p[f"x{k}"] for k in range(1, 7)])
         source = "estimate"
+    else:
+        have = ", ".join(n for n, i in s.topics.items() if i.count) or "none"
+        raise MissingTopicError(f"{s.path.name} has no state: neither /plant/state nor "
+                                f"/estimate has messages (topics with messages: {have})")
     t = np.asarray(p.t, dtype=float)
     # the state must be strictly increasing in time for the metrics: keep first of repeats
     keep = np.ones(len(t), dtype=bool)

@@ -1,0 +1,156 @@
+"""pendhil analyze and pendhil log on sessions with hand-built, known signals."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from pendhil import cli
+from pendhil.log import Recorder
+from pendhil.loop import FLAG_SATURATED
+
+DT = 1e-3
+KICK = 2.0
+
+
+def _session(tmp_path, scenario="known", *, plant=True, slope=1.0):
+    """θ: 0.05 rad falling linearly to 0 over 1/slope s from t = 0; a kick at t = 2 s
+    raises θ to 0.02, falling to 0 over 0.5 s. u = 10 θ, flagged saturated above 0.3 V."""
+    t = np.arange(0, 6, DT)
+    theta = 0.05 * np.clip(1 - slope * t, 0, 1) + np.where(
+        t >= KICK, 0.02 * np.clip(1 - (t - KICK) / 0.5, 0, 1), 0.0)
+    u = 10 * theta
+    lateness = (np.arange(len(t)) % 100) * 1e-6  # 0..99 µs
+    rec = Recorder.create(tmp_path, scenario=scenario, writer="thread",
+                          metadata={"plant": {"u_max": 5.0, "stroke": 0.25}})
+    for k, tk in enumerate(t):
+        tk = float(tk)
+        if plant:
+            rec.plant(tk, 0.0, 0.0, float(theta[k]), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        rec.controller(tk, float(u[k]), float(u[k]), 0.0,
+                       FLAG_SATURATED if u[k] > 0.3 else 0)
+        rec.timing(tk, float(lateness[k]), DT, 2e-4, k % 1000 == 0)
+        rec.can(tk, 0x100, b"\x00" * 8, True, k % 3)
+        if k % 2 == 0:
+            rec.can(tk, 0x200, b"\x00" * 4, False, 0)
+    rec.disturbance(0.0, 0.0, 0.0)
+    rec.disturbance(KICK, 3.0, 0.0)
+    rec.disturbance(KICK + 0.1, 0.0, 0.0)
+    rec.event(1.5, "error", "safety", "valve held")
+    rec.event(1.6, "info", "note", "fine")
+    return rec.close("ok"), t, theta, lateness
+
+
+def _json(capsys, *argv):
+    assert cli.main(list(argv)) == 0
+    return json.loads(capsys.readouterr().out)
+
+
+def test_analyze_json_known_values(tmp_path, capsys):
+    path, t, theta, lateness = _session(tmp_path)
+    doc = _json(capsys, "analyze", str(path), "--json")
+    assert list(doc) == [str(path)]
+    d = doc[str(path)]
+    r = d["response"]
+    assert r["state_source"] == "plant" and r["balanced"] is True
+    assert r["disturbance_times"] == [KICK]
+    seg = r["segments"]
+    # first ramp reaches 2 % of 0.05 at t = 0.98; the kick's at 0.49 s after the kick
+    assert seg[0]["theta"]["settling_time"] == pytest.approx(0.98, abs=1.01 * DT)
+    assert seg[1]["theta"]["settling_time"] == pytest.approx(0.49, abs=1.01 * DT)
+    assert r["overshoot"] == 0.0
+    assert r["max_abs_theta"] == pytest.approx(0.05)
+    # IAE of the two triangles, 0.05·1/2 + 0.02·0.5/2, plus the trapezoid across the step
+    # of the kick (one sample from 0 to 0.02: 0.02·DT/2)
+    assert r["iae_theta"] == pytest.approx(0.025 + 0.005 + 0.01 * DT, rel=1e-6)
+    # u = 10 θ > 0.3 V while θ > 0.03: the first ramp for 0.4 s
+    assert r["time_saturated_flag"] == pytest.approx(0.4, abs=2 * DT)
+    assert r["time_saturated"] == 0.0  # |u| never reaches u_max = 5 V
+    tm = d["timing"]
+    assert tm["lateness"]["p99"] == pytest.approx(np.percentile(lateness, 99))
+    assert tm["lateness"]["max"] == pytest.approx(99e-6)
+    assert tm["overruns"] == 6
+    can = d["can"]
+    assert can["rx"] == len(t) and can["tx"] == len(t) // 2
+    assert can["per_class"]["1"] == {"rx": len(t) // 3, "tx": 0}
+    assert can["per_class"]["0"]["tx"] == len(t) // 2
+    ev = d["events"]
+    assert ev["count"] == 2 and ev["per_level"] == {"error": 1, "info": 1}
+    assert [e["message"] for e in ev["safety"]] == ["valve held"]
+
+
+def test_analyze_compare_table_and_plot(tmp_path, capsys):
+    a, *_ = _session(tmp_path, "fast", slope=2.0)
+    b, *_ = _session(tmp_path, "slow", slope=1.0)
+    png = tmp_path / "cmp.png"
+    assert cli.main(["analyze", str(a), "--compare", str(b), "--plot", str(png)]) == 0
+    out = capsys.readouterr().out
+    head, *rows = out.splitlines()
+    assert a.name in head and b.name in head
+    row = next(r for r in rows if r.startswith("settling theta"))
+    # the first segment settles at 0.49 s (fast) and 0.98 s (slow); the kick's at 0.49 s
+    got = [float(v) for v in row.split()[-2:]]
+    assert got == pytest.approx([0.49, 0.98], abs=1.01 * DT)
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    doc = _json(capsys, "analyze", str(a), "--compare", str(b), "--json")
+    assert list(doc) == [str(a), str(b)]
+
+
+def test_analyze_without_state_still_reports_the_rest(tmp_path, capsys):
+    path, *_ = _session(tmp_path, plant=False)
+    d = _json(capsys, "analyze", str(path), "--json")[str(path)]
+    assert d["response"] is None
+    assert any("/plant/state" in p for p in d["session"]["problems"])
+    assert d["timing"]["overruns"] == 6 and d["can"]["rx"] > 0
+
+
+def test_analyze_bad_input_is_a_named_error(tmp_path, capsys):
+    bad = tmp_path / "x.mcap"
+    bad.write_bytes(b"PK\x03\x04 not a log")
+    assert cli.main(["analyze", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("pendhil: error:") and "not an MCAP file" in err
+    assert cli.main(["analyze", str(tmp_path / "missing.mcap")]) == 2
+    assert "no such session file" in capsys.readouterr().err
+
+
+def test_analyze_a_part_file(tmp_path, capsys):
+    path, t, *_ = _session(tmp_path)
+    data = path.read_bytes()
+    part = tmp_path / "cut.mcap.part"
+    part.write_bytes(data[: len(data) - 200])  # summary gone, data intact
+    d = _json(capsys, "analyze", str(part), "--json")[str(part)]
+    assert d["session"]["status"] in ("ok", "incomplete") and not d["session"]["complete"]
+    assert d["response"]["samples"] == len(t)
+
+
+def test_log_list_info_recover(tmp_path, capsys):
+    path, t, *_ = _session(tmp_path, "listed")
+    data = path.read_bytes()
+    part = tmp_path / "20000101-000000-crashed.mcap.part"
+    part.write_bytes(data[: len(data) // 2])
+    doc = _json(capsys, "log", "list", "--dir", str(tmp_path), "--json")
+    rows = {r["path"]: r for r in doc["sessions"]}
+    assert rows[str(path)]["status"] == "ok" and rows[str(path)]["scenario"] == "listed"
+    assert rows[str(path)]["duration"] == pytest.approx(t[-1])
+    assert rows[str(part)]["complete"] is False
+    info = _json(capsys, "log", "info", str(path), "--json")
+    assert info["topics"]["/plant/state"]["count"] == len(t)
+    assert info["metadata"]["plant"]["stroke"] == "0.25"
+    rec = _json(capsys, "log", "recover", str(part), "--json")
+    assert rec["output"].endswith("20000101-000000-crashed.mcap") and rec["messages"] > 0
+    assert part.exists()  # kept unless --delete
+    assert cli.main(["log", "recover", str(part), "--delete"]) == 0
+    assert not part.exists()
+    assert (tmp_path / "20000101-000000-crashed-1.mcap").exists()  # never overwrites
+    capsys.readouterr()
+    assert cli.main(["log", "list", "--dir", str(tmp_path / "nowhere")]) == 2
+
+
+def test_plot_failure_still_prints_the_report(tmp_path, capsys):
+    path, *_ = _session(tmp_path, plant=False)
+    assert cli.main(["analyze", str(path), "--plot", str(tmp_path / "p.png")]) == 2
+    cap = capsys.readouterr()
+    assert "overruns" in cap.out and "cannot plot" in cap.err
