@@ -127,6 +127,8 @@ class ControlLoop:
         self._applied = applied if callable(applied) else None
         track = getattr(controller, "track", None)
         self._track = track if callable(track) else None
+        # the blocks of pendhil.control expose u_req and w: read them directly per tick
+        self._pi = hasattr(controller, "u_req") and hasattr(controller, "w")
         #: the last command written to the rig (V); the estimator's u_{k−1}
         self.u = 0.0
         #: the state the controller used in the last tick (None when it held)
@@ -163,7 +165,8 @@ class ControlLoop:
             u = ctrl.step(x, self.ref)
         else:
             u = ctrl.hold()
-        if ctrl.flags & FLAG_HELD:
+        flags = ctrl.flags
+        if flags & FLAG_HELD:
             self.held_ticks += 1
             self.x = None
         else:
@@ -174,14 +177,18 @@ class ControlLoop:
             u_applied = self._applied()
             if self._track is not None:
                 self._track(u_applied)
+                flags = ctrl.flags
         else:
             u_applied = u
         if rec is not None:
             rec.measurement(t, m.x, m.theta, m.F, m.valid)
             if est is not None and x is not None:
                 rec.estimate(t, x[0], x[1], x[2], x[3], x[4], x[5])
-            rec.controller(t, getattr(ctrl, "u_req", u), u_applied,
-                           getattr(ctrl, "w", 0.0), ctrl.flags)
+            if self._pi:
+                rec.controller(t, ctrl.u_req, u_applied, ctrl.w, flags)  # type: ignore[attr-defined]
+            else:
+                rec.controller(t, getattr(ctrl, "u_req", u), u_applied,
+                               getattr(ctrl, "w", 0.0), flags)
         return u
 
     def enter_safe(self) -> None:

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import ctypes
 import shutil
+import struct
 from collections import deque
 from collections.abc import Mapping
 from pathlib import Path
@@ -170,6 +171,9 @@ class FmuPlant:
         self._vr_out = (ctypes.c_uint * 9)(*(self._var(n).valueReference for n in OUTPUTS))
         self._n_out = ctypes.c_size_t(9)
         self._out = (ctypes.c_double * 9)()
+        self._unpack = struct.Struct(f"{len(OUTPUTS)}d").unpack_from
+        #: the 9 outputs after the last step (a tuple, in OUTPUTS order)
+        self.last: tuple[float, ...] = (0.0,) * len(OUTPUTS)
         self._t = ctypes.c_double(0.0)
         self._h = ctypes.c_double(0.0)
         self._true = ctypes.c_int(1)
@@ -179,6 +183,7 @@ class FmuPlant:
         if status > 1:
             raise FmuError(f"fmi2GetReal failed after initialisation ({_STATUS[status]})"
                            f"{self._last_log()}")
+        self.last = self._unpack(self._out)
 
     def _last_log(self) -> str:
         return f": {self.log[-1]}" if self.log else ""
@@ -219,6 +224,7 @@ class FmuPlant:
         status = self._fn_get(comp, self._vr_out, self._n_out, self._out)
         if status > 1:
             self._fail("fmi2GetReal", status)
+        self.last = self._unpack(self._out)
 
     def _fail(self, fn: str, status: int) -> None:
         self.failed = True
@@ -227,12 +233,11 @@ class FmuPlant:
 
     def outputs(self) -> tuple[float, ...]:
         """The 9 outputs of the last step, in the order of :data:`OUTPUTS`."""
-        return tuple(self._out)
+        return self.last
 
     def state(self) -> tuple[float, float, float, float, float, float]:
         """The six states x, ẋ, θ, θ̇, F, Ḟ of the last step (eq. 22 order)."""
-        o = self._out
-        return (o[0], o[1], o[2], o[3], o[4], o[5])
+        return self.last[:6]  # type: ignore[return-value]
 
     # ---- slow path: any variable by name ----------------------------------------------
     def get(self, name: str) -> float:

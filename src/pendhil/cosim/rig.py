@@ -71,13 +71,13 @@ class FmuRig:
 
     def read(self) -> Measurement:
         """The outputs after the last FMU step (time = the FMU's time)."""
-        o = self.plant._out
+        o = self.plant.last
         x, th, F = o[0], o[2], o[4]
-        state = (x, o[1], th, o[3], F, o[5]) if self.full_state else None
+        state = o[:6] if self.full_state else None  # type: tuple[float, ...] | None
         if self.sensors is not None:
             x, th, F = self.sensors.measure(x, th, F)
         valid = math.isfinite(x + th + F)
-        return Measurement(self.plant.time, x, th, F, valid, state)
+        return Measurement(self.plant._time, x, th, F, valid, state)  # type: ignore[arg-type]
 
     def write(self, u: float) -> None:
         """Valve command u (V about neutral) for the next step (ignored in the safe state)."""
@@ -100,7 +100,7 @@ class FmuRig:
 
     def _applied(self) -> float:
         u = max(-self._u_max, min(self._u_max, self.u))
-        F = self.plant._out[4]
+        F = self.plant.last[4]
         if F >= self._f_max and u > self._u_force:
             return self._u_force
         if F <= -self._f_max and u < -self._u_force:
