@@ -122,8 +122,14 @@ def test_corrupt_breaks_the_crc(buses):
 
 def test_dlc_changes_the_length(buses):
     assert {len(m.data) for _, m in _through(buses, [Fault("dlc", None, 0.0)], n=3)} == {7}
+    def valve(k):
+        return can.Message(arbitration_id=VALVE.frame_id, data=VALVE.pack_values(k, 1, 0, 5.0),
+                           is_extended_id=False)
+    out = _through(buses, [Fault("dlc", "valve", 0.0, None, {"extend": 1})], n=3, frame=valve)
+    assert {len(m.data) for _, m in out} == {5}
+    # an 8-byte frame cannot grow (classical CAN): it is cut instead
     assert {len(m.data) for _, m in _through(buses, [Fault("dlc", None, 0.0, None,
-                                                           {"extend": 1})], n=3)} == {9}
+                                                           {"extend": 1})], n=3)} == {7}
 
 
 def test_stuck_counter_keeps_a_valid_crc(buses):

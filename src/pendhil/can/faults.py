@@ -20,7 +20,7 @@ kind               what it does                                                k
 ``duplicate``      deliver each frame twice                                     —
 ``reorder``        swap each pair of consecutive frames                         —
 ``corrupt``        XOR one byte (index byte, random when absent) with mask      byte, mask (0x5A)
-``dlc``            cut the payload by one byte (``extend``: add one)            extend (0)
+``dlc``            cut the payload by one byte (``extend``: add one, if < 8)    extend (0)
 ``stuck-counter``  freeze the alive counter at its value on entry, valid CRC    —
 ``flood``          n frames of an unknown ID with each frame                    n (4), id (0x7FF)
 ``silence``        drop every frame                                             —
@@ -174,7 +174,9 @@ class FaultBus(can.BusABC):
                 elif k == "dlc":
                     m = _copy(m)
                     data = bytearray(m.data)
-                    m.data = data + b"\0" if f.get("extend", 0) else data[:-1]
+                    # classical CAN carries at most 8 bytes: an 8-byte frame is cut instead
+                    grow = f.get("extend", 0) and len(data) < 8
+                    m.data = data + b"\0" if grow else data[:-1]
                     m.dlc = len(m.data)
                     f.hits += 1
                 elif k == "stuck-counter":

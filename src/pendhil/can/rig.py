@@ -40,6 +40,10 @@ from .contract import (
 )
 from .e2e import E2EReceiver, FrameClass
 
+#: How fast the sender's and our clocks may drift apart before it looks like delay (s/s).
+DRIFT = 1e-3
+_STAMP_WRAP = 65536e-6  # SampleTime wraps every 65.536 ms
+
 #: Fault bits of the rig status that put the controller in its safe state (CmdE2EError is
 #: diagnostics: the rig keeps the last valid command until its own timeout).
 SAFETY_FAULTS = ("EndStopNeg", "EndStopPos", "OverPressure", "CmdTimeout", "SensorFault")
@@ -47,11 +51,15 @@ SAFETY_FAULTS = ("EndStopNeg", "EndStopPos", "OverPressure", "CmdTimeout", "Sens
 
 @dataclass(slots=True)
 class Slot:
-    """The newest accepted sample of one frame: decoded values and receive time (clock)."""
+    """The newest accepted sample of one frame: decoded values, receive time (clock) and
+    the time the sample was taken as far as the receiver can tell (``t_sample`` ≤
+    ``t_rx``: earlier when the frame's SampleTime shows it spent longer on the way than
+    the link's usual delay)."""
 
     values: tuple[float, ...]
     t_rx: float
     counter: int
+    t_sample: float
 
 
 @dataclass(slots=True)
@@ -85,6 +93,12 @@ class RigListener(can.Listener):
         self.keep_log = True
         #: > 0: the receiving thread asks for SCHED_FIFO at this priority on its first frame
         self.rt_priority = 0
+        #: frames that spent > 0.5 ms longer on the way than the link's baseline
+        self.late = 0
+        self._stamp = {i: c.index["SampleTime"] for i, c in self._codecs.items()
+                       if "SampleTime" in c.index}
+        self._transit_base: dict[int, float] = {}
+        self._transit_t: dict[int, float] = {}
 
     def on_message_received(self, msg: can.Message) -> None:
         t = self.clock()
@@ -104,9 +118,43 @@ class RigListener(can.Listener):
             rx = self.receivers[fid]
             cls, use = rx.classify(data)
             if use:
-                self.slots[fid] = Slot(codec.decode(data), t, data[1] & 0x0F)
-        if self.keep_log:
-            self.log.append((t, fid, bytes(data), int(cls)))
+                values = codec.decode(data)
+                t_sample = t
+                i_stamp = self._stamp.get(fid)
+                if i_stamp is not None:
+                    t_sample = t - self._transit_excess(fid, t, values[i_stamp])
+                self.slots[fid] = Slot(values, t, data[1] & 0x0F, t_sample)
+        if self.keep_log:  # (a frame longer than 8 bytes is logged by its first 8)
+            self.log.append((t, fid, bytes(data[:8]), int(cls)))
+
+    def _transit_excess(self, fid: int, t: float, stamp: float) -> float:
+        """How much longer than usual this frame was on its way (s, ≥ 0).
+
+        The sender's SampleTime (its clock, modulo 65.536 ms) against our receive time:
+        d = (t − stamp) mod 65.536 ms is the transit time plus an unknown clock offset. The
+        baseline is the smallest d seen, allowed to creep up by ``DRIFT`` per second so
+        that clocks drifting apart (100 ppm is common) never look like delay. A frame
+        held back (delay fault, a queue in an adapter) shows as d − baseline > 0."""
+        d = (t - stamp) % _STAMP_WRAP
+        last = self._transit_t.get(fid)
+        base = self._transit_base.get(fid)
+        if base is None or last is None:
+            base = d
+        else:
+            base = base + DRIFT * (t - last)
+            if d < base:
+                base = d
+            # a wrap of the difference (d near 0 against a base near the wrap) resets
+            if base - d > 0.5 * _STAMP_WRAP:
+                base = d
+        self._transit_base[fid] = base
+        self._transit_t[fid] = t
+        excess = d - base
+        if excess > 0.5 * _STAMP_WRAP:
+            excess = 0.0
+        if excess > 0.0005:
+            self.late += 1
+        return excess
 
     def on_error(self, exc: Exception) -> None:
         """Count the error and carry on (the Notifier thread keeps receiving)."""
@@ -230,7 +278,8 @@ class CanRig:
 
     def read(self) -> Measurement:
         """The newest sample in SI units; ``valid`` False when a sensor frame is stale
-        (older than ``max_age``) or a sensor flags itself invalid. Never blocks longer
+        (no valid frame received within ``max_age``, or its SampleTime shows the sample
+        itself is older than that) or a sensor flags itself invalid. Never blocks longer
         than ``settle`` (lock-step on an asynchronous interface; 0 by default)."""
         self.poll(self.settle)
         now = self.clock()
@@ -242,7 +291,7 @@ class CanRig:
             return Measurement(now, math.nan, math.nan, math.nan, False, None, math.nan)
         ev, pv = enc.values, pres.values
         t_rx = enc.t_rx if enc.t_rx > pres.t_rx else pres.t_rx
-        t_old = enc.t_rx if enc.t_rx < pres.t_rx else pres.t_rx
+        t_old = enc.t_sample if enc.t_sample < pres.t_sample else pres.t_sample
         valid = (now - t_old <= self.max_age and ev[ix[2]] == 1.0 and ev[ix[3]] == 1.0
                  and pv[ip[2]] == 1.0 and pv[ip[3]] == 1.0)
         F = self.A_p * (pv[ip[0]] - pv[ip[1]])
@@ -344,6 +393,7 @@ class CanRig:
         """Frames per class (all received IDs), frames lost, sends and send errors."""
         d: dict[str, Any] = self.listener.counts()
         d["lost"] = self.listener.lost()
+        d["late"] = self.listener.late
         d["sent"] = self.sent
         d["send_errors"] = self.send_errors
         d["bus_errors"] = self.listener.errors

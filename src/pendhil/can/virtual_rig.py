@@ -122,6 +122,7 @@ class VirtualRig:
         self.cmd_voltage = VALVE_NEUTRAL
         self.cmd_enable = False
         self.t_last_cmd: float | None = None
+        self.t_timeout: float | None = None  # rig time the command timeout latched
         self.cmd_errors = 0
         self.e2e_error_cycle = False
         self.valve = VALVE_NEUTRAL  # applied, V absolute
@@ -163,6 +164,8 @@ class VirtualRig:
 
     def _decide_valve(self) -> None:
         if self.t_last_cmd is not None and self.time - self.t_last_cmd > self.cmd_timeout + 1e-9:
+            if "CmdTimeout" not in self.latched:
+                self.t_timeout = self.time
             self.latched.add("CmdTimeout")
             self.cmd_enable = False
         if self.latched:
@@ -287,6 +290,8 @@ class VirtualRig:
         """Rig-side counters: cycles, command classes, state, faults."""
         return {"cycles": self.cycles, "state": self.state, "faults": sorted(self.latched |
                                                                               self.conditions),
+                "valve_applied": self.valve, "last_command_s": self.t_last_cmd,
+                "cmd_timeout_s": self.t_timeout,
                 "cmd_frames": {c.name.lower(): self.rx_counts[c] for c in FrameClass},
                 "cmd_errors": self.cmd_errors, "sent": self.sent,
                 "send_errors": self.send_errors}

@@ -357,7 +357,7 @@ class HilRunner:
                 metrics = {"error": str(exc)}
         counts = self.can_rig.frame_counts()
         frames = {k: counts.pop(k) for k in list(counts) if k not in
-                  ("lost", "sent", "send_errors", "bus_errors")}
+                  ("lost", "late", "sent", "send_errors", "bus_errors")}
         # lock-step has no wall-clock timing to speak of: the keys stay, the values are null
         lat = _pct(() if self.lockstep else self.lateness, ("p50", "p99", "max"))
         ltc = _pct(() if self.lockstep else self.latency, ("p50", "p99"))

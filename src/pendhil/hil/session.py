@@ -107,17 +107,26 @@ def run_session(cfg: SessionConfig) -> tuple[HilResult, Path | None]:
     if not duration > 0 or not math.isfinite(duration):
         raise HilError(f"--duration must be > 0 s, got {cfg.duration!r}")
     block, gains = build_controller(run, ts)
-    estimator = build_estimator(run, ts)
     est_info = run.estimator.type
-    if estimator is None:
+    if run.estimator.type == "luenberger" or (run.estimator.type == "kalman"
+                                              and any(run.sensors.resolution)):
+        estimator = build_estimator(run, ts)
+    else:
+        # the Kalman filter for the sensors on the wire (the scenario's 'none' assumes the
+        # full state, which CAN does not carry; a Kalman without a sensor model would
+        # assume perfect sensors)
         from ..control import Estimator
 
         e = run.estimator
         estimator = Estimator.kalman(run.plant, ts, force_noise=e.force_noise,
                                      torque_noise=e.torque_noise,
                                      actuator_noise=e.actuator_noise,
-                                     resolution=wire_resolution(run.plant))
-        est_info = "kalman (the scenario's 'none' needs the full state, CAN carries y)"
+                                     resolution=wire_resolution(run.plant),
+                                     noise=run.sensors.noise)
+        if run.estimator.type == "none":
+            est_info = "kalman (the scenario's 'none' needs the full state; CAN carries y)"
+        else:
+            est_info = "kalman (sensor resolution of the wire)"
     rec = None
     if cfg.record:
         from ..log import Recorder
