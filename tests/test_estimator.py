@@ -97,3 +97,28 @@ def test_unstable_error_dynamics_are_rejected():
     Ad, Bd = discretize(A, B, TS)
     with pytest.raises(ControlConfigError, match="unstable"):
         Estimator(Ad, Bd, C, np.zeros((6, 3)))
+
+
+@pytest.mark.parametrize("n, p", [(6, 3), (2, 1)])
+def test_update_equals_the_matrix_recursion(n, p):
+    """x̂_k = (I − M C)(Ad x̂_{k−1} + Bd u_{k−1}) + M y_k, computed with numpy."""
+    rng = np.random.default_rng(3)
+    if n == 6:
+        est = Estimator.kalman(ts=TS)
+        Ad, Bd, C, M = est.Ad, est.Bd, est.C, est.M
+    else:
+        Ad = np.array([[1.0, 1e-3], [0.0, 0.99]])
+        Bd = np.array([0.0, 1e-3])
+        C = np.array([[1.0, 0.0]])
+        M = np.array([[0.5], [2.0]])
+        est = Estimator(Ad, Bd, C, M, init_from_first=False)
+    est.init_from_first = False
+    xh = np.zeros(n)
+    for k in range(50):
+        y = rng.normal(size=3)
+        u = float(rng.normal())
+        m = Measurement(k * TS, *y)
+        got = np.array(est.update(m, u))
+        pred = Ad @ xh + Bd * u
+        xh = pred + M @ (y[:p] - C @ pred)
+        assert np.allclose(got, xh, rtol=1e-12, atol=1e-12)

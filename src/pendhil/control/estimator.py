@@ -57,7 +57,8 @@ class Estimator:
     """Current-form linear observer x̂_k = Φ x̂_{k−1} + Γ u_{k−1} + M y_k (implements
     :class:`pendhil.loop.Estimator`).
 
-    ``Ad`` (n×n), ``Bd`` (n×1), ``C`` (p×n) and the gain ``M`` (n×p) define it; use the
+    ``Ad`` (n×n), ``Bd`` (n×1), ``C`` (p×n, p ≤ 3: its rows measure the first p of
+    (x, θ, F) of the :class:`Measurement`) and the gain ``M`` (n×p) define it; use the
     :meth:`kalman` or :meth:`luenberger` constructors for the pendulum. With
     ``init_from_first`` the first valid measurement sets the measured states directly
     (x̂ = C⁺ y) instead of correcting from x̂ = x0.
@@ -90,6 +91,10 @@ class Estimator:
         self._adr = tuple(tuple(float(v) for v in row) for row in Ad)
         self._bd = tuple(float(v) for v in Bd)
         self._cpinv = np.linalg.pinv(C)
+        # the pendulum (6 states, 3 outputs): one flat row per state, unrolled in update()
+        self._fast = n == 6 and C.shape[0] == 3
+        self._rows6 = tuple((g, *mi, *row) for g, mi, row in
+                            zip(self._gam, self._m, self._phi, strict=True))
         self.init_from_first = init_from_first
         self._x0 = [0.0] * n if x0 is None else [float(v) for v in x0]
         self.xhat: list[float] = list(self._x0)
@@ -178,14 +183,23 @@ class Estimator:
         valid = m.valid and math.isfinite(y0 + y1 + y2)
         if valid and not self._started and self.init_from_first:
             self._started = True
-            xs = self._cpinv @ np.array([y0, y1, y2])
+            xs = self._cpinv @ np.array([y0, y1, y2][: self.C.shape[0]])
             for j in range(self.n):
                 xh[j] = float(xs[j])
             return xh
-        if valid:
+        if valid and self._fast:
             self._started = True
+            x0, x1, x2, x3, x4, x5 = xh
+            for i, (g, m0, m1, m2, a0, a1, a2, a3, a4, a5) in enumerate(self._rows6):
+                new[i] = (g * u_prev + m0 * y0 + m1 * y1 + m2 * y2 + a0 * x0 + a1 * x1
+                          + a2 * x2 + a3 * x3 + a4 * x4 + a5 * x5)
+        elif valid:
+            self._started = True
+            ys = (y0, y1, y2)
             for i, (row, g, mi) in enumerate(zip(self._phi, self._gam, self._m, strict=True)):
-                s = g * u_prev + mi[0] * y0 + mi[1] * y1 + mi[2] * y2
+                s = g * u_prev
+                for mij, yj in zip(mi, ys, strict=False):  # C's rows measure y0, y1, …
+                    s += mij * yj
                 for a, xj in zip(row, xh, strict=True):
                     s += a * xj
                 new[i] = s
