@@ -323,3 +323,26 @@ def test_step_allocates_nothing_that_survives():
 def test_bad_configuration_names_the_problem(kwargs, word):
     with pytest.raises(ControlConfigError, match=word):
         StatePI(ts=TS, **kwargs)
+
+
+@pytest.mark.parametrize("member", ["paper", "integrate:0"])
+def test_block_with_design_gains_has_the_designed_z_poles(member):
+    """pendhil.design's discrete gains in this block's recursion: the closed loop of the
+    block (simulated, then identified) has z-poles e^(p·Ts) for the requested p."""
+    from pendhil.design import statepi_gains
+
+    A, B, _ = linear_model()
+    poles = np.array([-3 + 2j, -3 - 2j, -1 + 1.5j, -1 - 1.5j, -5, -6, -20])
+    res = statepi_gains(A, B, poles, member=member, ts=TS)
+    # identify the block's closed-loop matrix column by column from unit initial states
+    Ad, Bd = _plant()
+    M = np.zeros((7, 7))
+    for j in range(7):
+        z0 = np.zeros(7)
+        z0[j] = 1.0
+        blk = StatePI(res.Kp, res.KI, TS, antiwindup="none", w0=z0[6], **WIDE)
+        u = blk.step(tuple(z0[:6]))
+        M[:6, j] = Ad @ z0[:6] + Bd[:, 0] * u
+        M[6, j] = blk.w
+    got = np.sort_complex(np.log(np.linalg.eigvals(M)) / TS)
+    assert np.allclose(got, np.sort_complex(poles), atol=1e-3 * np.abs(np.sort_complex(poles)))
