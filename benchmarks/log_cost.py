@@ -13,7 +13,8 @@ and reports the file size per minute.
 ``--json`` keys: tick_cost_us {p50, p99, p999, max}, empty_tick_us (the timer's own cost,
 same statistics), noop_tick_us (the same 8 calls to no-op Python functions: the
 interpreter's floor after a 1 ms sleep, measured first; ``--baseline 0`` skips it),
-per_call_us_p50, read_field_s, open_s, mb_per_min, messages, dropped,
+per_call_us {p50, p99, p999, max} (each call timed alone in a further ``--per-call`` s),
+per_call_us_p50 (tick p50 / 8), read_field_s, open_s, mb_per_min, messages, dropped,
 loop_lateness_us {p50, p99, max}, writer.
 """
 
@@ -88,7 +89,7 @@ def _loop(rec, n: int):
         now = pc()
         if t_next > now:
             time.sleep(t_next - now)
-        late[k] = pc() - t_next
+        late[k] = lk = pc() - t_next
         t = rec.now()
         x = 0.001 * (k % 1000)
         e0 = pcn()
@@ -101,7 +102,7 @@ def _loop(rec, n: int):
         dist(t, 0.0, 0.0)
         can(t, 0x101, frame_rx, True, 0)
         can(t, 0x201, frame_tx, False, 0)
-        timing(t, late[k], period, 2e-4, False)
+        timing(t, lk, period, 2e-4, False)
         c1 = pcn()
         cost[k] = c1 - c0
         empty[k] = e1 - e0
@@ -109,6 +110,38 @@ def _loop(rec, n: int):
             rec.event(t, "info", "benchmark", f"{k + 1} ticks")
         t_next += period
     return cost, empty, late
+
+
+def per_call(seconds: float, writer: str, out: Path) -> dict[str, float]:
+    """Each hot-path call timed on its own (8 per tick at 1 kHz, timer included)."""
+    n = int(round(seconds * 1000))
+    rec = Recorder.create(out, scenario="log-cost-per-call", clock="wall", writer=writer)
+    calls = [
+        (rec.plant, (0.0, 0.1, -0.01, 0.2, 3.0, 0.0, 2.1e5, 1.9e5, -1.5)),
+        (rec.measurement, (0.0, -0.01, 3.0, True)),
+        (rec.estimate, (0.0, 0.1, -0.01, 0.2, 3.0, 0.0)),
+        (rec.controller, (0.5, 0.5, 0.01, 0)),
+        (rec.disturbance, (0.0, 0.0)),
+        (rec.can, (0x101, b"\x01\x02\x03\x04\x05\x06\x07\x08", True, 0)),
+        (rec.can, (0x201, b"\x10\x20\x30\x40", False, 0)),
+        (rec.timing, (1e-5, 1e-3, 2e-4, False)),
+    ]
+    pc, pcn = time.perf_counter, time.perf_counter_ns
+    cost = np.zeros((n, len(calls)), dtype=np.int64)
+    t_next = pc() + 1e-3
+    for k in range(n):
+        now = pc()
+        if t_next > now:
+            time.sleep(t_next - now)
+        t = rec.now()
+        row = cost[k]
+        for j, (fn, args) in enumerate(calls):
+            c0 = pcn()
+            fn(t, *args)
+            row[j] = pcn() - c0
+        t_next += 1e-3
+    rec.close("ok")
+    return _stats(cost.reshape(-1))
 
 
 def floor(seconds: float) -> dict[str, float]:
@@ -157,12 +190,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--baseline", type=float, default=10.0, metavar="SECONDS",
                     help="first run the same loop with no-op calls for this long: the "
                     "Python call floor (0 to skip; default 10 s)")
+    ap.add_argument("--per-call", type=float, default=5.0, metavar="SECONDS",
+                    help="then time each call on its own for this long (0 to skip; 5 s)")
     ap.add_argument("--json", action="store_true", help="one JSON document on stdout")
     args = ap.parse_args(argv)
     base = floor(args.baseline) if args.baseline > 0 else None
     tmp = Path(args.keep) if args.keep else Path(tempfile.mkdtemp(prefix="pendhil-logcost-"))
     try:
         res = run(args.seconds, args.writer, tmp, args.nslots)
+        res["per_call_us"] = (per_call(args.per_call, args.writer, tmp)
+                              if args.per_call > 0 else None)
     finally:
         if not args.keep:
             shutil.rmtree(tmp, ignore_errors=True)
@@ -182,6 +219,10 @@ def main(argv: list[str] | None = None) -> int:
           f"(open + scan {res['open_s'] * 1e3:.1f} ms)")
     print(f"file: {res['mb_per_min']:.2f} MB per minute; {res['messages']} messages, "
           f"{res['dropped']} dropped")
+    if res["per_call_us"] is not None:
+        pcu = res["per_call_us"]
+        print(f"each call timed alone: p50 {pcu['p50']:.2f} us  p99 {pcu['p99']:.2f} us  "
+              f"p99.9 {pcu['p999']:.2f} us  max {pcu['max']:.1f} us (timer included)")
     if base is not None:
         print(f"  (8 no-op Python calls, same loop: p50 {base['p50']:.2f} us, p99 "
               f"{base['p99']:.2f} us, max {base['max']:.1f} us: the interpreter's floor)")

@@ -99,3 +99,19 @@ def test_sigkill_of_the_recorder_only_lets_the_writer_finish(tmp_path):
 
 if sys.platform != "linux":  # pragma: no cover
     pytestmark = pytest.mark.skip("process-group kill semantics of Linux")
+
+
+def test_ctrl_c_of_the_group_does_not_kill_the_writer(tmp_path):
+    """SIGINT reaches the whole process group; the writer ignores it, the recording process
+    closes (here: KeyboardInterrupt ends it without close → the writer finishes 'aborted')."""
+    proc, start_ns = _start(tmp_path)
+    time.sleep(1.0)
+    kill_ns = time.time_ns()
+    os.killpg(proc.pid, signal.SIGINT)
+    proc.wait(timeout=10)
+    deadline = time.monotonic() + 10
+    while not list(tmp_path.glob("*.mcap")) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    (final,) = tmp_path.glob("*.mcap")
+    assert open_session(final).status == "aborted"
+    _check(final, start_ns, kill_ns)

@@ -174,9 +174,10 @@ def run_consumer(writer: SessionWriter, consumer: Consumer, flush_interval: floa
         if now - last_flush >= flush_interval:
             writer.flush()
             last_flush = now
+        if alive is not None and not alive():
+            consumer.drain(limit=consumer.nslots)  # what is there now, once (bounded)
+            if writer.close_request is not None:  # it did close, just before going
+                continue
+            return "aborted", {"reason": "the recording process ended without close()"}, 0
         if n == 0:
-            if alive is not None and not alive():
-                while consumer.drain():
-                    pass
-                return "aborted", {"reason": "the recording process ended without close()"}, 0
             time.sleep(poll)

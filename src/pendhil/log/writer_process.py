@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 import os
 import pickle
+import signal
 import sys
 from typing import Any
 
@@ -23,6 +24,9 @@ def main() -> int:
     """Process host: config (pickled) on stdin, 'READY' then the final path on stdout."""
     from multiprocessing import shared_memory
 
+    # Ctrl-C goes to the whole process group: the recording process decides what happens
+    # (it closes the session); this process must survive it to write the end of the file.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     cfg = pickle.load(sys.stdin.buffer)
     parent = os.getppid()
     shm = shared_memory.SharedMemory(name=cfg["shm_name"])
@@ -37,11 +41,16 @@ def main() -> int:
 
 
 def _serve(cfg: dict[str, Any], buf: Any, parent: int) -> None:
+    terminated: list[int] = []
+    signal.signal(signal.SIGTERM, lambda signum, _frame: terminated.append(signum))
     writer = SessionWriter(cfg)
     consumer = Consumer(buf, cfg["nslots"], writer.on_message, writer.on_long)
     print("READY", flush=True)
     status, counts, dropped = run_consumer(
-        writer, consumer, cfg.get("flush_interval", 0.5), alive=lambda: os.getppid() == parent)
+        writer, consumer, cfg.get("flush_interval", 0.5),
+        alive=lambda: os.getppid() == parent and not terminated)
+    if terminated:
+        counts = {"reason": "the writer process was terminated (SIGTERM)"}
     path = writer.finish(status, counts, dropped)
     print(json.dumps({"path": str(path)}), flush=True)
     consumer.buf = None
