@@ -7,7 +7,8 @@ One cycle (period ``ts``, the valve frame's cycle time in the DBC):
 2. ``ControlLoop.tick`` — read (the watchdog checks the measurement and the rig status
    inside ``read``, before the command is computed, so a trip sends SAFE in this very
    cycle) → estimate → control → write (exactly one valve frame);
-3. check the estimate and the command for non-finite values, the overrun streak;
+   (the estimate is checked for non-finite values before the controller runs, too);
+3. check the command for non-finite values, the overrun streak;
 4. record timing (lateness, cycle time, sensor-to-command latency, overrun), the CAN
    frames with their class, the plant truth (virtual rig) and safety events.
 
@@ -84,6 +85,25 @@ class GuardedRig:
         return self.rig.applied()
 
 
+class GuardedEstimator:
+    """The loop's estimator with the watchdog's non-finite check on every estimate, run
+    before the controller and the write (the loop itself would just hold the output)."""
+
+    def __init__(self, inner: Any, guarded: GuardedRig) -> None:
+        self.inner = inner
+        self.guarded = guarded
+
+    def update(self, m: Measurement, u_prev: float) -> Sequence[float]:
+        x = self.inner.update(m, u_prev)
+        g = self.guarded
+        if g.watchdog.tripped is None:
+            ev = g.watchdog.check_estimate(g.t, x, 0.0)
+            if ev is not None:
+                g.rig.safe_latched = True
+                g.on_trip(ev)
+        return x
+
+
 @dataclass
 class HilResult:
     """What ``pendhil hil --json`` prints (stable keys first)."""
@@ -96,6 +116,8 @@ class HilResult:
     safety_events: list[dict[str, object]]
     safe_state_reached_s: float | None
     extra: dict[str, Any] = field(default_factory=dict)
+    #: arrays of the run (not in the JSON): t (N), X (N×6 plant truth), u (N, V)
+    history: dict[str, Any] = field(default_factory=dict, repr=False)
 
     def to_dict(self) -> dict[str, Any]:
         d: dict[str, Any] = {"balanced": self.balanced, "lateness_us": self.lateness_us,
@@ -172,6 +194,8 @@ class HilRunner:
         self.events: list[SafetyEvent] = []
         self.guarded = GuardedRig(self.can_rig, self.watchdog, self._tripped)
         self.loop = make_loop(self.guarded)
+        if self.loop.estimator is not None:
+            self.loop.estimator = GuardedEstimator(self.loop.estimator, self.guarded)
         self.t_safe: float | None = None
         self.lateness: list[float] = []
         self.latency: list[float] = []
@@ -211,7 +235,6 @@ class HilRunner:
             self.u_hist.append(math.nan)
             return
         u = loop.tick(t)
-        self.u_hist.append(u if not loop.in_safe else 0.0)
         if not was_safe:
             ev = self.watchdog.check_estimate(t, loop.x, u)
             if ev is not None:
@@ -221,8 +244,11 @@ class HilRunner:
                 loop.enter_safe()
         else:
             rig.write(0.0)  # SAFE keep-alive: one frame per cycle
-        if rig.safe_latched and self.t_safe is None and rig.sent > 0:
-            self.t_safe = rig.t_send
+        self.u_hist.append(rig.applied())  # what the valve got (0 when SAFE)
+        if rig.safe_latched and self.t_safe is None:
+            # the cycle the loop commanded SAFE (when that frame could not be sent, the
+            # rig's own command timeout takes the valve to neutral)
+            self.t_safe = rig.t_send if rig.send_error_streak == 0 else self.clock()
         m = loop.measurement
         if m is not None and m.valid and math.isfinite(m.t_rx):
             self.latency.append(rig.t_send - m.t_rx)
@@ -373,5 +399,9 @@ class HilRunner:
             "rig": self.vrig.summary() if self.vrig is not None else None,
             "metrics": metrics,
         }
+        hist: dict[str, Any] = {}
+        if self.plant_hist:
+            hist = {"t": np.asarray(self.t_hist), "X": np.asarray(self.plant_hist)[:, :6],
+                    "u": np.asarray(self.u_hist[: len(self.t_hist)])}
         return HilResult(balanced, lat, ltc, self.overruns, frames,
-                         [e.to_dict() for e in self.events], self.t_safe, extra)
+                         [e.to_dict() for e in self.events], self.t_safe, extra, hist)

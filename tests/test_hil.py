@@ -1,0 +1,309 @@
+"""The HIL loop over the bus: lock-step against the direct co-simulation, every fault
+class, the rig's own timeout, the CLI and its log, a short real-time run.
+
+Lock-step is deterministic, so the assertions are exact about what happened (classes,
+events, cycles); nothing here asserts timing (that is ``benchmarks/hil_timing.py``).
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import math
+from contextlib import redirect_stdout
+from pathlib import Path
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+
+from pendhil import cli
+from pendhil.can.contract import STATE_FAULT, STATE_SAFE, load_contract
+from pendhil.hil.session import SessionConfig, run_session, wire_resolution
+from pendhil.hil.spec import parse_fault
+from pendhil.hil.watchdog import WatchdogConfig
+
+TS = 1e-3
+C = load_contract()
+
+#: A state feedback that balances the FMU without saturating (viscous friction: no
+#: stick-slip, so two runs that differ only by sensor quantisation stay close).
+SCENARIO = """
+name = "hil-test"
+description = "state-P (Ackermann, discrete) that balances the FMU from 5 mrad; HIL tests"
+duration = 2.0
+ts = 0.001
+[plant]
+friction = "viscous"
+[initial]
+x0 = [0.0, 0.0, 0.005, 0.0, 0.0, 0.0]
+[controller]
+type = "state-p"
+poles = [-6, -7, -8, -9, -25, -30]
+design = "discrete"
+u_limit = "force"
+[estimator]
+type = "kalman"
+"""
+
+
+@pytest.fixture(scope="module")
+def scenario(tmp_path_factory) -> Path:
+    q = wire_resolution()
+    p = tmp_path_factory.mktemp("hil") / "hil-test.toml"
+    p.write_text(SCENARIO + f"[sensors]\nresolution = [{q[0]!r}, {q[1]!r}, {q[2]!r}]\n")
+    return p
+
+
+def _run(scenario, **kw):
+    kw.setdefault("lockstep", True)
+    kw.setdefault("record", False)
+    result, path = run_session(SessionConfig(scenario=scenario, **kw))
+    return result, path
+
+
+# ---- closed loop over the bus ------------------------------------------------------------
+def test_lockstep_balances_and_matches_the_direct_cosimulation(scenario):
+    from pendhil.cosim.master import simulate
+    from pendhil.cosim.scenarios import load_scenario
+
+    res, _ = _run(scenario)
+    assert res.balanced, res.extra["metrics"]
+    assert res.safety_events == [] and res.safe_state_reached_s is None
+    n = res.extra["cycles"]
+    assert res.frames["ok"] == n * 2 + n // 10  # encoder + pressure each cycle, status /10
+    assert sum(v for k, v in res.frames.items() if k != "ok") == 0
+
+    sc = load_scenario(scenario)
+    direct = simulate(sc, sc.runs[0], stop_on_fall=False)
+    assert direct.status == "ok"
+    h = res.history
+    k = min(len(direct.t), len(h["t"]))
+    np.testing.assert_allclose(h["t"][:k], direct.t[:k], atol=1e-12)
+    # Same plant, controller, estimator and sensor resolutions; what differs is the force
+    # (two 20 Pa-quantised pressures on the bus, one quantiser in the co-simulation) and
+    # the valve voltage's 200 µV step. Measured: max |Δθ| 0.19 mrad, max |Δx| 2.1 mm
+    # (RMS Δθ 0.05 mrad) over a response of 5 mrad and 95 mm. Tolerance: 0.5 mrad, 5 mm.
+    dtheta = np.abs(h["X"][:k, 2] - direct.X[:k, 2]).max()
+    dx = np.abs(h["X"][:k, 0] - direct.X[:k, 0]).max()
+    assert dtheta < 5e-4, dtheta
+    assert dx < 5e-3, dx
+    assert np.abs(direct.X[:k, 2]).max() > 5 * dtheta  # the comparison is not vacuous
+
+
+def test_controller_death_rig_times_out_to_neutral(scenario):
+    res, _ = _run(scenario, duration=1.2, kill_controller_at=1.0)
+    rig = res.extra["rig"]
+    assert "CmdTimeout" in rig["faults"] and rig["state"] == STATE_FAULT
+    assert rig["valve_applied"] == 5.0  # neutral
+    # the last command came in the cycle before t = 1 s; the rig's own 5 ms timeout fired
+    waited = rig["cmd_timeout_s"] - rig["last_command_s"]
+    assert 0.005 < waited <= 0.005 + 1.5 * TS
+
+
+#: fault → the frame class (or link counter) that shows it → the watchdog reason (None:
+#: tolerated, the loop stays balanced). The fault starts at 0.5 s.
+FAULT_CASES = [
+    ("drop:encoder@0.5,p=0.6", "wrong_sequence", "stale"),
+    ("burst:encoder@0.5,n=5", "wrong_sequence", "stale"),
+    ("delay:encoder@0.5,d=0.0025", "late", "stale"),
+    ("duplicate:encoder@0.5", "repeated", None),
+    ("reorder:pressure@0.5", "wrong_sequence", None),
+    ("corrupt:pressure@0.5", "crc_error", "stale"),
+    ("dlc:encoder@0.5", "wrong_length", "stale"),
+    ("stuck-counter:encoder@0.5", "repeated", "stale"),
+    ("flood@0.5-0.7,n=8", "unknown_id", None),
+    ("silence@0.5", None, "stale"),
+    ("silence:status@0.5", None, "status-timeout"),
+    ("send-error@0.5", "send_errors", "send-error"),
+    ("corrupt:valve@0.5", "rig:crc_error", "rig-fault"),
+    ("silence:valve@0.5", "rig:CmdTimeout", "rig-fault"),
+]
+
+
+@pytest.mark.parametrize("spec, shows, reason", FAULT_CASES, ids=[c[0] for c in FAULT_CASES])
+def test_every_fault_class_is_detected(scenario, spec, shows, reason):
+    fault = parse_fault(spec)
+    res, _ = _run(scenario, duration=0.8, faults=[fault])
+    link = res.extra["link"]
+    rig = res.extra["rig"]
+    if shows is None:
+        pass
+    elif shows.startswith("rig:"):
+        what = shows[4:]
+        assert what in rig["faults"] or rig["cmd_frames"].get(what.lower(), 0) > 0, rig
+    elif shows in res.frames:
+        assert res.frames[shows] > 0, res.frames
+    else:
+        assert link[shows] > 0, link
+    hits = res.extra["faults"][0]["hits"]
+    assert hits > 0
+    if reason is None:
+        assert res.safety_events == [], res.safety_events
+        assert res.balanced
+        return
+    assert [e["reason"] for e in res.safety_events] == [reason]
+    ev = res.safety_events[0]
+    assert ev["t"] >= fault.start
+    t_safe = res.safe_state_reached_s
+    assert t_safe is not None and t_safe >= ev["t"]
+    if reason == "stale":  # safe state within 3 cycles of the loss of valid data
+        assert t_safe - res.extra["invalid_since_s"] <= 3 * TS + 1e-9
+    # it stays safe: SAFE frames to the end, the rig holds the valve neutral
+    assert rig["state"] in (STATE_SAFE, STATE_FAULT)
+    assert rig["valve_applied"] == 5.0
+    assert not res.balanced
+
+
+def test_safe_state_is_not_left_by_itself(scenario):
+    # a short burst: the data comes back after 5 frames, the loop must stay safe
+    res, _ = _run(scenario, duration=1.0, faults=[parse_fault("burst:encoder@0.5,n=5")])
+    assert len(res.safety_events) == 1
+    assert res.extra["rig"]["state"] == STATE_SAFE
+    u = res.history["u"]
+    k_safe = int(round(res.safe_state_reached_s / TS))
+    assert np.all(u[k_safe:] == 0.0)
+
+
+def test_angle_limit_trips(scenario):
+    # no feedback at all (K = 0): the pendulum falls and the angle limit ends the run
+    bad = scenario.with_name("zero-gain.toml")
+    bad.write_text(scenario.read_text().replace(
+        'poles = [-6, -7, -8, -9, -25, -30]\n', "K = [0, 0, 0, 0, 0, 0]\n"))
+    res, _ = _run(bad, duration=0.5, watchdog=WatchdogConfig(theta_limit=0.02))
+    assert [e["reason"] for e in res.safety_events] == ["angle"]
+    k = int(round(res.safety_events[0]["t"] / TS))
+    assert abs(res.history["X"][k, 2]) > 0.02 > abs(res.history["X"][k - 2, 2])
+
+
+def test_non_finite_estimate_trips():
+    from pendhil.can.profiles import load_profile
+    from pendhil.control import Estimator, StateP
+    from pendhil.cosim.plant import FmuPlant
+    from pendhil.design import ackermann
+    from pendhil.hil.runner import HilRunner
+    from pendhil.loop import ControlLoop
+    from pendhil.plant import PendulumParams, linear_model
+
+    p = PendulumParams(friction="viscous")
+    A, B, _ = linear_model(p)
+    K = ackermann(A, B, [-6, -7, -8, -9, -25, -30], ts=TS)
+    kalman = Estimator.kalman(p, TS, resolution=wire_resolution(p))
+
+    class Broken:  # an estimator that fails numerically at t = 0.2 s
+        def update(self, m, u_prev):
+            x = kalman.update(m, u_prev)
+            return [math.nan] * 6 if m.t >= 0.2 else x
+
+    def make_loop(rig):
+        return ControlLoop(rig, StateP(K, TS, u_min=-2.6, u_max=2.6), Broken())
+
+    runner = HilRunner(load_profile("virtual"), make_loop, lockstep=True, params=p,
+                       make_plant=lambda: FmuPlant(p, start={"theta": 0.01}))
+    try:
+        res = runner.run(0.3)
+    finally:
+        runner.close()
+        runner.vrig.plant.close()
+    assert [e["reason"] for e in res.safety_events] == ["non-finite"]
+    assert res.safe_state_reached_s == pytest.approx(0.2)  # the same cycle
+    assert res.extra["rig"]["valve_applied"] == 5.0
+
+
+# ---- CLI and log ---------------------------------------------------------------------
+def _cli(argv):
+    buf = io.StringIO()
+    with redirect_stdout(buf):
+        rc = cli.main(argv)
+    return rc, buf.getvalue()
+
+
+def test_cli_json_keys_and_log(scenario, tmp_path):
+    rc, out = _cli(["hil", "--lockstep", "--duration", "0.7", "--scenario", str(scenario),
+                    "--fault", "corrupt:pressure@0.5-0.6", "--out", str(tmp_path), "--json"])
+    d = json.loads(out)
+    assert rc == 1  # not balanced: the loop went to its safe state
+    for key in ("balanced", "lateness_us", "latency_us", "overruns", "frames",
+                "safety_events", "safe_state_reached_s"):
+        assert key in d
+    assert set(d["lateness_us"]) == {"p50", "p99", "max"}
+    assert set(d["latency_us"]) == {"p50", "p99"}
+    assert set(d["frames"]) == {"ok", "repeated", "wrong_sequence", "crc_error",
+                                "wrong_length", "unknown_id"}
+    assert d["safety_events"][0]["reason"] == "stale"
+    # the first corrupted pressure frame is the one polled at 0.5 s; the sample before it
+    # is 1.0 ms old then (valid, max_age 1.5 ms), stale from 0.501 s; three stale cycles
+    # → SAFE in the cycle at 0.503 s
+    assert d["invalid_since_s"] == pytest.approx(0.501)
+    assert d["safe_state_reached_s"] == pytest.approx(0.503)
+    # the log, read with the mcap library: every frame with its class, the safety event
+    path = Path(d["log"])
+    assert path.suffix == ".mcap" and path.is_file()
+    classes: dict[int, int] = {}
+    tx_after = []
+    events = []
+    with path.open("rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        for _schema, _channel, _message, msg in reader.iter_decoded_messages(
+                topics=["/can/frames"]):
+            if msg.rx:
+                classes[msg.cls] = classes.get(msg.cls, 0) + 1
+            elif msg.t > d["safe_state_reached_s"] - 1e-9:
+                tx_after.append(bytes(msg.data[:msg.dlc]))
+        f.seek(0)
+        for _s, _c, message in make_reader(f).iter_messages(topics=["/events"]):
+            events.append(json.loads(message.data))
+    assert classes.get(3) == d["frames"]["crc_error"] > 0  # FrameClass.CRC_ERROR
+    assert classes.get(0) == d["frames"]["ok"]
+    # after the trip every valve frame is SAFE (Enable bit 4 of byte 1 clear, 5 V)
+    assert tx_after and all(not (b[1] & 0x10) and b[2:4] == (25000).to_bytes(2, "little")
+                            for b in tx_after)
+    assert any(e["name"] == "safety.stale" for e in events)
+
+
+def test_cli_check_bus_load(tmp_path):
+    rc, out = _cli(["hil", "--check", "--json"])
+    d = json.loads(out)
+    assert rc == 0 and d["bitrate"] == 1_000_000
+
+    def bits(n, worst):  # ISO 11898 frame length; stuffing bound of Davis et al. (2007)
+        return 47 + 8 * n + ((34 + 8 * n - 1) // 4 if worst else 0)
+    nominal = sum(bits(c.length, False) / c.cycle_time for c in C.frames.values()) / 1e6
+    worst = sum(bits(c.length, True) / c.cycle_time for c in C.frames.values()) / 1e6
+    assert d["load"] == pytest.approx(nominal) and d["load_worst"] == pytest.approx(worst)
+    assert 0.30 < d["load"] < 0.32 and 0.37 < d["load_worst"] < 0.39  # DESIGN.md §5
+    slow = tmp_path / "slow.toml"
+    slow.write_text('interface = "virtual"\nchannel = "x"\nbitrate = 500000\n')
+    rc, out = _cli(["hil", "--check", "--profile", str(slow)])
+    assert rc == 1 and "EXCEEDS" in out
+
+
+@pytest.mark.parametrize("argv, fragment", [
+    (["hil", "--profile", "nonesuch", "--check"], "no bus profile 'nonesuch'"),
+    (["hil", "--fault", "explode@1", "--lockstep"], "unknown kind 'explode'"),
+    (["hil", "--scenario", "nonesuch", "--lockstep", "--no-log"], "unknown scenario"),
+])
+def test_cli_errors_name_the_problem(argv, fragment, capsys):
+    rc = cli.main(argv)
+    assert rc == 2
+    assert fragment in capsys.readouterr().err
+
+
+def test_udp_multicast_profiles_are_refused(tmp_path):
+    p = tmp_path / "udp.toml"
+    p.write_text('interface = "udp_multicast"\nchannel = "239.0.0.1"\nbitrate = 1000000\n')
+    rc = cli.main(["hil", "--check", "--profile", str(p)])
+    assert rc == 2
+
+
+# ---- real time -----------------------------------------------------------------------
+def test_short_realtime_run_balances(scenario):
+    # Two seconds on the wall clock with the rig in its own thread. The machine is shared:
+    # a stall of a few ms must not end the run here (timing is the benchmark's business),
+    # so the stale limit is relaxed; the assertion is that the loop balances over the bus.
+    res, _ = _run(scenario, lockstep=False, duration=2.0,
+                  watchdog=WatchdogConfig(stale_cycles=50, overrun_streak=50))
+    assert res.extra["mode"] == "realtime"
+    assert res.balanced, (res.safety_events, res.extra["metrics"])
+    assert res.frames["ok"] > 0.9 * 2 * res.extra["cycles"]
