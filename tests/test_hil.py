@@ -56,6 +56,35 @@ def scenario(tmp_path_factory) -> Path:
     return p
 
 
+def _vcan_reason() -> str | None:
+    import socket
+
+    if not hasattr(socket, "AF_CAN"):
+        return "this Python has no AF_CAN"
+    try:
+        s = socket.socket(socket.AF_CAN, socket.SOCK_RAW, socket.CAN_RAW)
+    except OSError as exc:
+        return f"the kernel has no SocketCAN ({exc.strerror})"
+    try:
+        s.bind(("vcan0",))
+    except OSError:
+        return "no vcan0 interface (run drivers/setup-vcan.sh as root)"
+    finally:
+        s.close()
+    return None
+
+
+@pytest.fixture(params=[pytest.param("virtual", id="virtual"),
+                        pytest.param("vcan0", id="socketcan-vcan0", marks=pytest.mark.vcan)])
+def profile(request):
+    """The bus profile the loop and the virtual rig run on."""
+    if request.param == "vcan0":
+        reason = _vcan_reason()
+        if reason:
+            pytest.skip(f"socketcan on vcan0 unavailable: {reason}")
+    return request.param
+
+
 def _run(scenario, **kw):
     kw.setdefault("lockstep", True)
     kw.setdefault("record", False)
@@ -64,11 +93,11 @@ def _run(scenario, **kw):
 
 
 # ---- closed loop over the bus ------------------------------------------------------------
-def test_lockstep_balances_and_matches_the_direct_cosimulation(scenario):
+def test_lockstep_balances_and_matches_the_direct_cosimulation(scenario, profile):
     from pendhil.cosim.master import simulate
     from pendhil.cosim.scenarios import load_scenario
 
-    res, _ = _run(scenario)
+    res, _ = _run(scenario, profile=profile)
     assert res.balanced, res.extra["metrics"]
     assert res.safety_events == [] and res.safe_state_reached_s is None
     n = res.extra["cycles"]
@@ -92,8 +121,8 @@ def test_lockstep_balances_and_matches_the_direct_cosimulation(scenario):
     assert np.abs(direct.X[:k, 2]).max() > 5 * dtheta  # the comparison is not vacuous
 
 
-def test_controller_death_rig_times_out_to_neutral(scenario):
-    res, _ = _run(scenario, duration=1.2, kill_controller_at=1.0)
+def test_controller_death_rig_times_out_to_neutral(scenario, profile):
+    res, _ = _run(scenario, duration=1.2, kill_controller_at=1.0, profile=profile)
     rig = res.extra["rig"]
     assert "CmdTimeout" in rig["faults"] and rig["state"] == STATE_FAULT
     assert rig["valve_applied"] == 5.0  # neutral
@@ -123,9 +152,9 @@ FAULT_CASES = [
 
 
 @pytest.mark.parametrize("spec, shows, reason", FAULT_CASES, ids=[c[0] for c in FAULT_CASES])
-def test_every_fault_class_is_detected(scenario, spec, shows, reason):
+def test_every_fault_class_is_detected(scenario, profile, spec, shows, reason):
     fault = parse_fault(spec)
-    res, _ = _run(scenario, duration=0.8, faults=[fault])
+    res, _ = _run(scenario, duration=0.8, faults=[fault], profile=profile)
     link = res.extra["link"]
     rig = res.extra["rig"]
     if shows is None:
@@ -298,11 +327,11 @@ def test_udp_multicast_profiles_are_refused(tmp_path):
 
 
 # ---- real time -----------------------------------------------------------------------
-def test_short_realtime_run_balances(scenario):
+def test_short_realtime_run_balances(scenario, profile):
     # Two seconds on the wall clock with the rig in its own thread. The machine is shared:
     # a stall of a few ms must not end the run here (timing is the benchmark's business),
     # so the stale limit is relaxed; the assertion is that the loop balances over the bus.
-    res, _ = _run(scenario, lockstep=False, duration=2.0,
+    res, _ = _run(scenario, lockstep=False, duration=2.0, profile=profile,
                   watchdog=WatchdogConfig(stale_cycles=50, overrun_streak=50))
     assert res.extra["mode"] == "realtime"
     assert res.balanced, (res.safety_events, res.extra["metrics"])
