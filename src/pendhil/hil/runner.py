@@ -29,6 +29,7 @@ from typing import Any
 
 import numpy as np
 
+from ..can.e2e import FrameClass
 from ..can.faults import Fault, FaultBus
 from ..can.profiles import BusProfile
 from ..can.rig import CanRig
@@ -202,6 +203,7 @@ class HilRunner:
         self.cycle_times: list[float] = []
         self.overruns = 0
         self.missed = 0  # deadlines skipped after a stall (real time)
+        self.first_class: dict[int, float] = {}  # class → first receive time (non-OK)
         self.cycles = 0
         self.t_hist: list[float] = []
         self.plant_hist: list[tuple[float, ...]] = []
@@ -256,8 +258,11 @@ class HilRunner:
     def _record_frames(self) -> None:
         rec = self.recorder
         frames = self.can_rig.drain_log()
-        if rec is not None:
-            for t, i, d, c, rx in frames:
+        first = self.first_class
+        for t, i, d, c, rx in frames:
+            if rx and c and c not in first:
+                first[c] = t
+            if rec is not None:
                 rec.can(t, i, d, rx, c)
 
     # ---- runs ------------------------------------------------------------------------
@@ -393,6 +398,8 @@ class HilRunner:
             "cycles": self.cycles, "missed_deadlines": self.missed, "ts": self.ts,
             "link": counts,
             "invalid_since_s": self.invalid_since,
+            "first_seen_s": {FrameClass(c).name.lower(): t
+                             for c, t in sorted(self.first_class.items())},
             "rt": None if self.rt is None else {"fifo": self.rt.fifo,
                                                 "reason": self.rt.reason},
             "faults": self.fault_bus.summary() if self.fault_bus is not None else [],

@@ -80,6 +80,7 @@ class SessionConfig:
     max_age: float | None = None
     cmd_timeout: float = 0.005
     rig_options: dict[str, Any] = field(default_factory=dict)
+    rt_priority: int = 50  # SCHED_FIFO priority asked for in real time (0: do not ask)
 
 
 def run_session(cfg: SessionConfig) -> tuple[HilResult, Path | None]:
@@ -161,7 +162,7 @@ def run_session(cfg: SessionConfig) -> tuple[HilResult, Path | None]:
                            watchdog=cfg.watchdog, max_age=cfg.max_age,
                            cmd_timeout=cfg.cmd_timeout,
                            disturbance=disturbance_function(run), params=run.plant,
-                           rig_options=cfg.rig_options)
+                           rig_options=cfg.rig_options, rt_priority=cfg.rt_priority)
         if rec is not None:
             rec.event(0.0, "info", "hil.start",
                       f"{'lock-step' if cfg.lockstep else 'real time'} on {profile.name} "

@@ -40,8 +40,8 @@ class RealtimeState:
 
 
 def realtime_setup(priority: int = 50, slack_ns: int = 1000) -> RealtimeState:
-    """SCHED_FIFO at ``priority`` for the calling thread when permitted, and a timer slack
-    of ``slack_ns``. Never raises: reports what it got."""
+    """SCHED_FIFO at ``priority`` for the calling thread when permitted (``priority`` ≤ 0:
+    not asked for), and a timer slack of ``slack_ns``. Never raises: reports what it got."""
     slack: int | None = None
     try:
         libc = ctypes.CDLL(None, use_errno=True)
@@ -49,6 +49,8 @@ def realtime_setup(priority: int = 50, slack_ns: int = 1000) -> RealtimeState:
             slack = slack_ns
     except (OSError, AttributeError):
         pass
+    if priority <= 0:
+        return RealtimeState(False, 0, slack, "not requested")
     if not hasattr(os, "sched_setscheduler"):
         return RealtimeState(False, 0, slack, "no sched_setscheduler on this platform")
     try:

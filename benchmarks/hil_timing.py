@@ -1,0 +1,103 @@
+"""Timing of the 1 kHz HIL loop: a real-time run on the virtual bus with logging on.
+
+    .venv/bin/python benchmarks/hil_timing.py [--seconds 60] [--scenario NAME|FILE] [--json]
+
+Reports the loop's lateness against its absolute deadlines (p50/p99/max), the
+sensor-to-command latency (newest sensor frame received → valve frame sent, p50/p99),
+overruns, missed deadlines and the CPU use of the process (all its threads: loop,
+python-can receive thread, virtual rig; the MCAP writer is a separate process and not
+included). Targets (issue 5): p99 lateness ≤ 100 µs without real-time priority, latency
+p99 ≤ 300 µs. ``--json`` prints the keys of ``pendhil hil --json`` plus ``cpu_percent``
+and ``load_average`` (the machine's 1-minute load before and after, to judge the run).
+
+The watchdog is relaxed (stale/overrun streaks of 1000 cycles) so a stall on a shared
+machine is measured rather than ending the run; everything else is ``pendhil hil``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+#: A scenario that balances the FMU over the bus without saturating (the shipped
+#: default is used when it exists and --scenario is not given).
+FALLBACK_SCENARIO = """
+name = "hil-benchmark"
+description = "state-P (discrete Ackermann) balancing the FMU from 5 mrad"
+duration = 60.0
+ts = 0.001
+[plant]
+friction = "viscous"
+[initial]
+x0 = [0.0, 0.0, 0.005, 0.0, 0.0, 0.0]
+[controller]
+type = "state-p"
+poles = [-6, -7, -8, -9, -25, -30]
+design = "discrete"
+u_limit = "force"
+[estimator]
+type = "kalman"
+"""
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--seconds", type=float, default=60.0, help="run length (default 60)")
+    ap.add_argument("--scenario", default=None, help="scenario name or .toml")
+    ap.add_argument("--no-fifo", action="store_true",
+                    help="do not ask for SCHED_FIFO (the target's 'without RT priority')")
+    ap.add_argument("--no-log", action="store_true", help="run without the MCAP recorder")
+    ap.add_argument("--json", action="store_true")
+    args = ap.parse_args(argv)
+
+    from pendhil import jsonout
+    from pendhil.hil.session import SessionConfig, run_session
+    from pendhil.hil.watchdog import WatchdogConfig
+
+    with tempfile.TemporaryDirectory() as tmp:
+        scenario = args.scenario
+        if scenario is None:
+            p = Path(tmp) / "hil-benchmark.toml"
+            p.write_text(FALLBACK_SCENARIO)
+            scenario = str(p)
+        load_before = os.getloadavg()[0]
+        cpu0, wall0 = time.process_time(), time.perf_counter()
+        result, _ = run_session(SessionConfig(
+            scenario=scenario, lockstep=False, duration=args.seconds, out=tmp,
+            record=not args.no_log,
+            watchdog=WatchdogConfig(stale_cycles=1000, overrun_streak=1000),
+            rt_priority=0 if args.no_fifo else 50))
+        cpu = (time.process_time() - cpu0) / (time.perf_counter() - wall0) * 100.0
+        load_after = os.getloadavg()[0]
+    d = result.to_dict()
+    d["cpu_percent"] = cpu
+    d["load_average"] = {"before": load_before, "after": load_after,
+                         "cpus": os.cpu_count()}
+    d["seconds"] = args.seconds
+    d.pop("log", None)
+    if args.json:
+        print(jsonout.dumps(d))
+        return 0
+    lt, lc = d["lateness_us"], d["latency_us"]
+    rt = d.get("rt") or {}
+    print(f"HIL timing, {args.seconds:g} s real time on the virtual bus, logging "
+          f"{'off' if args.no_log else 'on'}, SCHED_FIFO {'yes' if rt.get('fifo') else 'no'}"
+          f" ({rt.get('reason') or 'granted'})")
+    print(f"  balanced            {d['balanced']}")
+    print(f"  lateness  p50 {lt['p50']:8.1f} µs   p99 {lt['p99']:8.1f} µs   max "
+          f"{lt['max']:8.1f} µs   (target p99 ≤ 100 µs)")
+    print(f"  latency   p50 {lc['p50']:8.1f} µs   p99 {lc['p99']:8.1f} µs   "
+          f"(target p99 ≤ 300 µs)")
+    print(f"  overruns {d['overruns']}, missed deadlines {d['missed_deadlines']}, cycles "
+          f"{d['cycles']}, safety events {len(d['safety_events'])}")
+    print(f"  CPU {cpu:.1f} % of one core; load average {load_before:.2f} → {load_after:.2f}"
+          f" on {os.cpu_count()} CPUs")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
