@@ -9,6 +9,7 @@ import time
 import numpy as np
 import pytest
 from mcap.reader import make_reader
+from mcap.stream_reader import StreamReader
 from mcap_ros2.decoder import DecoderFactory
 
 from pendhil.log import (
@@ -131,8 +132,12 @@ def test_independent_decoders(recorded):
     """mcap's own reader + mcap-ros2-support decode our cdr messages; events are JSON
     with the exact foxglove.Log fields."""
     path, w = recorded
+    with open(path, "rb") as fh:  # every record parses, chunk and summary CRCs hold
+        kinds = {type(r).__name__ for r in StreamReader(fh, validate_crcs=True).records}
+    assert {"Chunk", "MessageIndex", "ChunkIndex", "Statistics", "Footer"} <= kinds or \
+        {"Message", "MessageIndex", "ChunkIndex", "Statistics", "Footer"} <= kinds
     with open(path, "rb") as fh:
-        r = make_reader(fh, decoder_factories=[DecoderFactory()])
+        r = make_reader(fh, decoder_factories=[DecoderFactory()], validate_crcs=True)
         summary = r.get_summary()
         assert summary is not None and summary.statistics.message_count == 7 * N + 3
         got = {}

@@ -16,11 +16,12 @@
 
 Cost on the control thread
     Each hot-path call is one ``struct.pack_into`` into a shared-memory ring
-    (:mod:`pendhil.log.ring`) — ~0.4 µs, no lock, no system call, never blocking. The MCAP
-    work (~9 µs a message, 20 ms chunk closes) happens in a separate writer *process*
-    (:mod:`pendhil.log.writer`) that shares no GIL with the control loop; that is why a
-    process rather than a thread: a writer thread would hold the GIL for up to the 5 ms
-    switch interval and stall the 1 kHz loop. ``benchmarks/log_cost.py`` measures it.
+    (:mod:`pendhil.log.ring`) — ~0.5 µs in a hot loop, ~1.4 µs right after the loop's
+    sleep (cold caches), no lock, no system call, never blocking in real time. The MCAP
+    work (record building, zstd chunks, file writes) happens in a separate writer
+    *process* (:mod:`pendhil.log.writer`) that shares no GIL with the control loop; that is
+    why a process rather than a thread: a writer thread would hold the GIL for up to the
+    5 ms switch interval and stall the 1 kHz loop. ``benchmarks/log_cost.py`` measures it.
     ``writer="thread"`` runs the same writer in a thread of this process (no process start,
     but GIL stalls), e.g. where starting a process is not possible.
 
@@ -158,7 +159,8 @@ class Recorder:
 
     def __init__(self, part: Path, *, scenario: str, metadata: Mapping[str, Any],
                  attachments: Mapping[str, bytes | str], clock: str, writer: str,
-                 flush_interval: float, fsync: bool, nslots: int) -> None:
+                 flush_interval: float, fsync: bool, nslots: int,
+                 on_full: str | None = None) -> None:
         if clock not in ("virtual", "wall"):
             raise RecorderError(f"clock must be 'virtual' or 'wall', not {clock!r}")
         if writer not in ("process", "thread"):
@@ -195,7 +197,8 @@ class Recorder:
             except OSError:
                 pass
             raise
-        self._producer = Producer(buf, nslots)
+        wait = on_full == "wait" or (on_full is None and clock == "virtual")
+        self._producer = Producer(buf, nslots, wait=wait, alive=self._writer_alive)
         pr = self._producer
         for k, spec in enumerate(TOPICS):
             if spec.key == "can":
@@ -211,13 +214,19 @@ class Recorder:
                metadata: Mapping[str, Any] | None = None,
                attachments: Mapping[str, bytes | str] | None = None, clock: str = "virtual",
                writer: str = "process", flush_interval: float = 0.5, fsync: bool = False,
-               nslots: int = DEFAULT_NSLOTS) -> Recorder:
+               nslots: int = DEFAULT_NSLOTS, on_full: str | None = None) -> Recorder:
         """Start recording a new session into ``out_dir`` (default ``./logs``).
 
         Returns once the writer has written the header, metadata, attachments and schemas
         (so a failure to write shows here, as :class:`RecorderError`). ``flush_interval``
         bounds what a crash can lose; ``fsync`` also forces each flush to the disk.
+        ``on_full`` says what a record does when the ring is full (the writer fell behind):
+        ``"drop"`` (counted in :attr:`dropped`; the default with the wall clock, where the
+        control thread must never block) or ``"wait"`` (the default with the virtual clock:
+        a co-simulation faster than the writer waits rather than losing data).
         """
+        if on_full not in (None, "drop", "wait"):
+            raise RecorderError(f"on_full must be 'drop' or 'wait', not {on_full!r}")
         if clock not in ("virtual", "wall"):
             raise RecorderError(f"clock must be 'virtual' or 'wall', not {clock!r}")
         if writer not in ("process", "thread"):
@@ -236,7 +245,8 @@ class Recorder:
             raise RecorderError(f"cannot create a session file in {d}: {exc}") from exc
         return cls(part, scenario=scenario, metadata=metadata or {},
                    attachments=attachments or {}, clock=clock, writer=writer,
-                   flush_interval=flush_interval, fsync=fsync, nslots=nslots)
+                   flush_interval=flush_interval, fsync=fsync, nslots=nslots,
+                   on_full=on_full)
 
     @staticmethod
     def _metadata_records(scenario: str, metadata: Mapping[str, Any],
@@ -309,7 +319,7 @@ class Recorder:
             sw = SessionWriter(cfg)
         except OSError as exc:
             raise RecorderError(f"cannot write {cfg['part_path']}: {exc}") from exc
-        consumer = Consumer(buf, nslots, sw.on_message, sw.on_long)
+        consumer = Consumer(buf, nslots, sw.on_batch, sw.on_long)
         self._thread_result: list[Any] = []
 
         def work() -> None:

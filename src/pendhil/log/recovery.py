@@ -15,39 +15,15 @@ import json
 import os
 import struct
 import time
-import zlib
 from pathlib import Path
 
-import numpy as np
-from mcap.data_stream import RecordBuilder
 from mcap.opcode import Opcode
-from mcap.records import (
-    AttachmentIndex,
-    ChunkIndex,
-    DataEnd,
-    Footer,
-    Metadata,
-    MetadataIndex,
-    Statistics,
-    SummaryOffset,
-)
+from mcap.records import AttachmentIndex, ChunkIndex, DataEnd, Metadata, MetadataIndex
 
 from .errors import CorruptLogError, LogError
-from .scan import MAGIC, ChunkInfo, ScanResult, scan
+from .mcapfile import MAGIC, SummaryParts, message_index_bytes, record_bytes, summary_bytes
+from .scan import ChunkInfo, ScanResult, scan
 from .writer import place_unique
-
-
-def _message_index_bytes(info: ChunkInfo) -> bytes:
-    out = []
-    for ch in sorted(info.index):
-        lt, offs = info.index[ch]
-        pairs = np.empty((len(lt), 2), dtype="<u8")
-        pairs[:, 0] = lt
-        pairs[:, 1] = offs
-        body = pairs.tobytes()
-        out.append(struct.pack("<BQHI", Opcode.MESSAGE_INDEX, 6 + len(body), ch, len(body)))
-        out.append(body)
-    return b"".join(out)
 
 
 def rebuild(sr: ScanResult, buf: bytes, status: str = "recovered") -> bytes:
@@ -88,7 +64,7 @@ def rebuild(sr: ScanResult, buf: bytes, status: str = "recovered") -> bytes:
                             uncompressed_size=info.uncompressed_size)
             if walked_or_missing or not _has_index_records(sr, start):
                 idx_pos = len(out)
-                out += _message_index_bytes(info)
+                out += message_index_bytes(info.index)
                 skip_index = True
             else:
                 idx_pos = len(out)
@@ -126,9 +102,8 @@ def rebuild(sr: ScanResult, buf: bytes, status: str = "recovered") -> bytes:
             t_max = lt if t_max is None else max(t_max, lt)
 
     if not has_end:
-        rb = RecordBuilder()
         last_t = (t_max - int(_session_start(sr) or t_min or 0)) / 1e9 if t_max else 0.0
-        Metadata(name="end", metadata={
+        data = record_bytes(Metadata(name="end", metadata={
             "status": status,
             "counts": "{}",
             "messages": json.dumps(_topic_counts(sr, counts)),
@@ -137,51 +112,16 @@ def rebuild(sr: ScanResult, buf: bytes, status: str = "recovered") -> bytes:
             "end_ns": str(time.time_ns()),
             "recovered_from": sr.path.name,
             "recovered_problems": json.dumps(sr.problems),
-        }).write(rb)
-        data = rb.end()
+        }))
         meta_indexes.append(MetadataIndex(offset=len(out), length=len(data), name="end"))
         out += data
 
-    rb = RecordBuilder()
-    DataEnd(0).write(rb)
-    out += rb.end()
-    summary_start = len(out)
-    sb = RecordBuilder()
-    offsets: list[SummaryOffset] = []
-
-    def group(opcode: int, records: list) -> None:
-        g0 = sb.count
-        for r in records:
-            r.write(sb)
-        if sb.count > g0:
-            offsets.append(SummaryOffset(group_opcode=opcode, group_start=summary_start + g0,
-                                         group_length=sb.count - g0))
-
-    group(Opcode.SCHEMA, [sr.schemas[k] for k in sorted(sr.schemas)])
-    group(Opcode.CHANNEL, [sr.channels[k] for k in sorted(sr.channels)])
-    stats = Statistics(
-        attachment_count=len(att_indexes), channel_count=len(sr.channels),
-        channel_message_counts=dict(sorted(counts.items())), chunk_count=len(chunk_indexes),
-        message_count=n_msgs, metadata_count=len(meta_indexes),
-        message_start_time=t_min or 0, message_end_time=t_max or 0,
-        schema_count=len(sr.schemas))
-    group(Opcode.STATISTICS, [stats])
-    group(Opcode.CHUNK_INDEX, chunk_indexes)
-    group(Opcode.ATTACHMENT_INDEX, att_indexes)
-    group(Opcode.METADATA_INDEX, meta_indexes)
-    summary_offset_start = summary_start + sb.count
-    for so in offsets:
-        so.write(sb)
-    summary = sb.end()
-    crc = zlib.crc32(summary)
-    crc = zlib.crc32(struct.pack("<BQQQ", Opcode.FOOTER, 20, summary_start,
-                                 summary_offset_start), crc)
-    out += summary
-    rb = RecordBuilder()
-    Footer(summary_start=summary_start, summary_offset_start=summary_offset_start,
-           summary_crc=crc).write(rb)
-    out += rb.end()
-    out += MAGIC
+    out += record_bytes(DataEnd(data_section_crc=0))
+    parts = SummaryParts(schemas=dict(sr.schemas), channels=dict(sr.channels),
+                         chunk_indexes=chunk_indexes, metadata_indexes=meta_indexes,
+                         attachment_indexes=att_indexes, counts=counts, t_min=t_min,
+                         t_max=t_max)
+    out += summary_bytes(len(out), parts)
     return bytes(out)
 
 

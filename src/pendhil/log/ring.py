@@ -20,8 +20,10 @@ Tickets come from ``itertools.count`` (atomic under the GIL), so several threads
 consumer releases slots in ticket order. x86-64 keeps stores in program order (TSO), which
 this relies on; the consumer also only takes a slot whose seq matches exactly.
 
-A full ring (the consumer ~8 s behind: dead or stalled) drops the record and counts it;
-the control thread is never blocked. Long records (events, the close record) are a LONG
+A full ring (the consumer ~8 s of 1 kHz data behind: dead or stalled) drops the record and
+counts it, so a real-time control thread is never blocked; in virtual time (``wait``) the
+producer waits for the consumer instead, so a co-simulation running faster than the writer
+loses nothing. Long records (events, the close record) are a LONG
 slot followed by PART slots tagged with the LONG's ticket; the consumer reassembles them.
 """
 
@@ -29,8 +31,11 @@ from __future__ import annotations
 
 import itertools
 import struct
+import time
 from collections.abc import Callable
 from typing import Any
+
+import numpy as np
 
 from .schemas import TOPICS
 
@@ -62,22 +67,41 @@ def ring_size(nslots: int) -> int:
 class Producer:
     """The writing end: builds one fast closure per topic (see :meth:`writer_for`)."""
 
-    def __init__(self, buf: Any, nslots: int) -> None:
+    def __init__(self, buf: Any, nslots: int, *, wait: bool = False,
+                 alive: Callable[[], bool] | None = None, max_wait: float = 30.0) -> None:
         self.buf = buf
         self.nslots = nslots
         self.mask = nslots - 1
         self.tickets = itertools.count()
         #: [approximate next ticket, limit (consumed + nslots − MARGIN), dropped]
         self.state = [0, nslots - MARGIN, 0]
+        self.wait = wait
+        self.alive = alive
+        self.max_wait = max_wait
 
     def room(self, n: int = 1) -> bool:
-        """Refresh the limit from the consumer's count; True if ``n`` slots are free."""
+        """Refresh the limit from the consumer's count; True if ``n`` slots are free.
+
+        With ``wait`` (virtual time: no deadline to miss, nothing may be lost) a full ring
+        makes the caller sleep until the consumer frees room, unless the consumer is dead
+        (``alive()`` False) or ``max_wait`` s pass; then the record is dropped.
+        """
         st = self.state
         if self.buf is None:  # closed
             st[1] = -1
             return False
         st[1] = _U64.unpack_from(self.buf, 0)[0] + self.nslots - MARGIN
-        return st[0] + n <= st[1]
+        if st[0] + n <= st[1] or not self.wait:
+            return st[0] + n <= st[1]
+        deadline = time.monotonic() + self.max_wait
+        while time.monotonic() < deadline and (self.alive is None or self.alive()):
+            time.sleep(0.0005)
+            if self.buf is None:
+                return False
+            st[1] = _U64.unpack_from(self.buf, 0)[0] + self.nslots - MARGIN
+            if st[0] + n <= st[1]:
+                return True
+        return False
 
     def writer_for(self, index: int, params: str | None = None,
                    values: str | None = None) -> Callable[..., None]:
@@ -136,49 +160,67 @@ class Producer:
 
 
 class Consumer:
-    """The reading end: hands complete records to callbacks in ticket order."""
+    """The reading end: hands complete records to callbacks in ticket order, in batches.
+
+    ``on_batch(kinds, rows)`` gets the fixed-topic records of one drain: ``kinds`` (topic
+    index per record) and ``rows`` (their slots, an (n, SLOT) uint8 copy) — numpy all the
+    way, so the writer can build the MCAP message records in bulk. ``on_long(sub, data)``
+    gets each reassembled long record.
+    """
 
     def __init__(self, buf: Any, nslots: int,
-                 on_message: Callable[[int, bytes], None],
+                 on_batch: Callable[[np.ndarray, np.ndarray], None],
                  on_long: Callable[[int, bytes], None]) -> None:
         self.buf = buf
         self.nslots = nslots
         self.mask = nslots - 1
         self.next = _U64.unpack_from(buf, 0)[0]
-        self.on_message = on_message
+        self.on_batch = on_batch
         self.on_long = on_long
         self._pending: dict[int, list[Any]] = {}
-        self._sizes = [s.size for s in TOPICS]
+        self._slots = np.ndarray((nslots, SLOT), dtype=np.uint8, buffer=buf, offset=HEADER)
+        self._seqs = np.ndarray((nslots,), dtype="<u8", buffer=buf,
+                                offset=HEADER + SEQ_OFFSET, strides=(SLOT,))
 
-    def drain(self, limit: int = 4096) -> int:
+    def close(self) -> None:
+        """Drop the views of the shared buffer (so it can be released)."""
+        self._slots = self._seqs = None  # type: ignore[assignment]
+        self.buf = None
+
+    def drain(self, limit: int = 8192) -> int:
         """Consume up to ``limit`` complete slots; returns how many were consumed."""
-        buf, mask, unpack = self.buf, self.mask, _U64.unpack_from
         i = self.next
-        n = 0
-        sizes = self._sizes
-        while n < limit:
-            off = HEADER + ((i & mask) << SLOT_SHIFT)
-            if unpack(buf, off + SEQ_OFFSET)[0] != i + 1:
-                break
-            kind, aux = struct.unpack_from("<II", buf, off)
-            if 1 <= kind <= len(sizes):
-                self.on_message(kind - 1, bytes(buf[off + 8:off + 8 + sizes[kind - 1]]))
-            elif kind == KIND_LONG:
-                sub, length = struct.unpack_from("<II", buf, off + 8)
-                if aux == 0:
-                    self.on_long(sub, b"")
-                else:
-                    self._pending[i & 0xFFFFFFFF] = [sub, length, aux, []]
-            elif kind == KIND_PART:
-                p = self._pending.get(aux)
-                if p is not None:
-                    p[3].append(bytes(buf[off + 8:off + 8 + PAYLOAD]))
-                    if len(p[3]) == p[2]:
-                        del self._pending[aux]
-                        self.on_long(p[0], b"".join(p[3])[:p[1]])
-            i += 1
-            n += 1
-        if n:
-            self.next = i
-            _U64.pack_into(buf, 0, i)
+        k = np.arange(min(limit, self.nslots), dtype=np.uint64)
+        idx = (k + np.uint64(i)) & np.uint64(self.mask)
+        ready = self._seqs[idx] == k + np.uint64(i + 1)
+        n = len(k) if ready.all() else int(np.argmin(ready))
+        if n == 0:
+            return 0
+        rows = self._slots[idx[:n]]  # a copy: the slots may be reused once released
+        self.next = i + n
+        _U64.pack_into(self.buf, 0, i + n)
+        kinds = rows[:, 0:4].copy().view("<u4").reshape(n)
+        fixed = kinds <= len(TOPICS)
+        if fixed.all():
+            self.on_batch(kinds - 1, rows)
+            return n
+        self.on_batch(kinds[fixed] - 1, rows[fixed])
+        for j in np.flatnonzero(~fixed):
+            self._long_slot(i + int(j), int(kinds[j]), rows[j].tobytes())
         return n
+
+    def _long_slot(self, ticket: int, kind: int, slot: bytes) -> None:
+        aux = struct.unpack_from("<I", slot, 4)[0]
+        if kind == KIND_LONG:
+            sub, length = struct.unpack_from("<II", slot, 8)
+            if aux == 0:
+                self.on_long(sub, b"")
+            else:
+                self._pending[ticket & 0xFFFFFFFF] = [sub, length, aux, []]
+        elif kind == KIND_PART:
+            p = self._pending.get(aux)
+            if p is not None:
+                p[3].append(slot[8:8 + PAYLOAD])
+                if len(p[3]) == p[2]:
+                    del self._pending[aux]
+                    self.on_long(p[0], b"".join(p[3])[:p[1]])

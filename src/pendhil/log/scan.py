@@ -29,11 +29,9 @@ from mcap.records import (
 )
 
 from .errors import CorruptLogError, NotMcapError
+from .mcapfile import MAGIC, MESSAGE_HEAD
 
-MAGIC = b"\x89MCAP0\r\n"
 _REC = struct.Struct("<BQ")
-#: opcode(1) length(8) channel(2) sequence(4) log_time(8) publish_time(8)
-MESSAGE_HEAD = 31
 
 
 def _stream(data: bytes | memoryview) -> ReadDataStream:
@@ -252,20 +250,18 @@ def _summary_definitions(sr: ScanResult, buf: bytes, off: int) -> None:
 def _finish_indexes(sr: ScanResult, buf: bytes) -> None:
     """Make sure every chunk has a full message index and its schemas/channels are known.
 
-    A complete file whose summary lists the channels needs no decompression here; a
-    ``.part`` or truncated file has every chunk decompressed once to find them.
+    A chunk is decompressed here only when it must be: its message indexes are missing,
+    or it is the last chunk of a file that did not finish (its indexes may be cut), or its
+    index names channels defined nowhere outside the chunks (then the schema and channel
+    records inside it are parsed). pendhil's own files define all channels up front.
     """
-    known = {ch for info in sr.chunks for ch in info.index}
-    if sr.complete and known <= set(sr.channels) and all(c.index for c in sr.chunks):
-        for info in sr.chunks:
-            info.indexed = True
-        return
+    last = sr.chunks[-1] if sr.chunks else None
     for info in sr.chunks:
-        records = None
-        # a chunk's message indexes are complete when they cover every channel that has
-        # messages in it; we cannot know that without walking, so walk chunks whose index
-        # is missing entirely or that are the last of a truncated file
-        needs_walk = not info.index or (info is sr.chunks[-1] and not sr.complete)
+        needs_walk = not info.index or (info is last and not sr.complete)
+        needs_defs = not set(info.index) <= set(sr.channels)
+        if not (needs_walk or needs_defs):
+            info.indexed = True
+            continue
         try:
             records = chunk_bytes(buf, info)
         except Exception as exc:

@@ -2,11 +2,17 @@
 
 It runs off the control thread, normally as its own process
 (``python -m pendhil.log.writer_process``, fed through the shared-memory ring of
-:mod:`pendhil.log.ring`): the pure-Python mcap writer costs ~9 µs per message and stalls
-20–26 ms when it closes a chunk, and in a thread of the control process it would hold
-the GIL for up to the 5 ms switch interval. In its own process it costs the control
-thread nothing but the ring write. A thread host (``writer="thread"``) runs the same code
-in-process for environments that cannot start a process.
+:mod:`pendhil.log.ring`): MCAP writing stalls for milliseconds when a chunk is compressed
+and written, and in a thread of the control process it would hold the GIL for up to the
+5 ms switch interval. In its own process it costs the control thread nothing but the ring
+write. A thread host (``writer="thread"``) runs the same code in-process for environments
+that cannot start a process.
+
+Throughput: the mcap library's ``Writer`` costs ~9 µs a message — slower than a
+co-simulation produces messages (4 per 5 µs step), so it would throttle or drop. This
+writer builds the message records of a whole drained batch with numpy (see
+:class:`SessionWriter`): measured here ~1 M messages/s, so the writer keeps up with any
+loop we run.
 
 File life cycle: the file is ``NAME.mcap.part`` while recording; every
 ``flush_interval`` seconds (default 0.5 s) the open chunk is closed and written with its
@@ -24,12 +30,35 @@ import json
 import os
 import struct
 import time
+import zlib
 from collections import Counter
 from pathlib import Path
 from typing import Any
 
-from mcap.writer import CompressionType, Writer
+import numpy as np
+from mcap.opcode import Opcode
+from mcap.records import (
+    Attachment,
+    AttachmentIndex,
+    Channel,
+    ChunkIndex,
+    DataEnd,
+    Header,
+    Metadata,
+    MetadataIndex,
+    Schema,
+)
 
+from .mcapfile import (
+    MAGIC,
+    MESSAGE_HEAD,
+    SummaryParts,
+    message_index_bytes,
+    message_index_lengths,
+    message_records,
+    record_bytes,
+    summary_bytes,
+)
 from .ring import LONG_CLOSE, LONG_EVENT, Consumer
 from .schemas import (
     CDR_HEADER,
@@ -42,7 +71,6 @@ from .schemas import (
 
 PROFILE = "pendhil"
 LIBRARY = "pendhil-recorder"
-_T = struct.Struct("<d")
 
 
 def place_unique(src: Path, dest: Path) -> Path:
@@ -73,7 +101,18 @@ def finalize_name(part: Path) -> Path:
 
 
 class SessionWriter:
-    """Owns the MCAP writer of one session; fed by :class:`~pendhil.log.ring.Consumer`."""
+    """Writes one session file; fed by :class:`~pendhil.log.ring.Consumer`.
+
+    A streaming MCAP writer built for throughput (the mcap library's ``Writer`` costs ~9 µs
+    a message, slower than a co-simulation produces them): the fixed-size messages of a
+    drained batch become MCAP message records in bulk with numpy
+    (:func:`~pendhil.log.mcapfile.message_records`), one array operation per topic, and
+    their message index entries are collected as arrays. Header, metadata, attachments,
+    schemas and channels are top-level records at the start of the data section (so a cut
+    file still has them); each flush writes one zstd chunk and its message indexes; the
+    summary (shared with the recovery, :func:`~pendhil.log.mcapfile.summary_bytes`) is
+    written at :meth:`finish`.
+    """
 
     def __init__(self, cfg: dict[str, Any]) -> None:
         self.cfg = cfg
@@ -82,79 +121,179 @@ class SessionWriter:
         self.fsync: bool = cfg.get("fsync", False)
         self.stream = open(self.part, "r+b")  # noqa: SIM115 (reserved by the recorder)
         self.stream.truncate(0)
-        comp = CompressionType.ZSTD
-        try:
-            import zstandard  # noqa: F401
-        except ImportError:
-            comp = CompressionType.NONE
-        self.mcap = Writer(self.stream, chunk_size=cfg.get("chunk_size", 1 << 26),
-                           compression=comp)
-        self.mcap.start(profile=PROFILE, library=LIBRARY)
+        self.pos = 0
+        self.summary = SummaryParts()
+        self._compressor = _compressor()
+        self._write(MAGIC + record_bytes(Header(profile=PROFILE, library=LIBRARY)))
         for name, record in cfg["metadata"].items():
-            self.mcap.add_metadata(name, record)
+            self._metadata(name, record)
         for name, (media_type, data) in cfg["attachments"].items():
-            self.mcap.add_attachment(self.start_ns, self.start_ns, name, media_type, data)
-        self.channels: list[int] = []
-        for spec in TOPICS:
-            sid = self.mcap.register_schema(spec.schema_name, "ros2msg", spec.ros2msg.encode())
-            self.channels.append(self.mcap.register_channel(spec.topic, "cdr", sid))
-        sid = self.mcap.register_schema(LOG_SCHEMA_NAME, "jsonschema", LOG_SCHEMA_BYTES)
-        self.events_channel = self.mcap.register_channel(EVENTS_TOPIC, "json", sid)
+            off = self.pos
+            self._write(record_bytes(Attachment(
+                log_time=self.start_ns, create_time=self.start_ns, name=name,
+                media_type=media_type, data=data)))
+            self.summary.attachment_indexes.append(AttachmentIndex(
+                offset=off, length=self.pos - off, log_time=self.start_ns,
+                create_time=self.start_ns, data_size=len(data), name=name,
+                media_type=media_type))
+        defs = [(spec.schema_name, "ros2msg", spec.ros2msg.encode(), spec.topic, "cdr")
+                for spec in TOPICS]
+        defs.append((LOG_SCHEMA_NAME, "jsonschema", LOG_SCHEMA_BYTES, EVENTS_TOPIC, "json"))
+        for k, (sname, senc, sdata, topic, menc) in enumerate(defs, start=1):
+            schema = Schema(id=k, name=sname, encoding=senc, data=sdata)
+            channel = Channel(id=k, topic=topic, message_encoding=menc, schema_id=k,
+                              metadata={})
+            self.summary.schemas[k] = schema
+            self.summary.channels[k] = channel
+            self._write(record_bytes(schema) + record_bytes(channel))
+        self.events_channel = len(defs)
+        self._sizes = [spec.size for spec in TOPICS]
+        self._parts: list[bytes] = []
+        self._chunk_len = 0
+        self._index: dict[int, list[tuple[np.ndarray, np.ndarray]]] = {}
         self.counts: Counter[str] = Counter()
         self.last_t = 0.0
         self.close_request: dict[str, Any] | None = None
         self.flush()
 
-    def _log_time(self, t: float) -> int:
-        try:
-            return self.start_ns + round(t * 1e9)
-        except (ValueError, OverflowError):  # NaN/inf sample time: keep the message
-            return self.start_ns
+    # ------------------------------------------------------------------ low level
+    def _write(self, data: bytes) -> None:
+        self.stream.write(data)
+        self.pos += len(data)
 
-    def on_message(self, index: int, body: bytes) -> None:
-        t = _T.unpack_from(body, 0)[0]
-        lt = self._log_time(t)
-        if t > self.last_t:
-            self.last_t = t
-        self.mcap.add_message(self.channels[index], lt, CDR_HEADER + body, lt)
-        self.counts[TOPICS[index].topic] += 1
+    def _metadata(self, name: str, record: dict[str, str]) -> None:
+        off = self.pos
+        self._write(record_bytes(Metadata(name=name, metadata=record)))
+        self.summary.metadata_indexes.append(MetadataIndex(offset=off, length=self.pos - off,
+                                                           name=name))
+
+    def _append(self, channel: int, log_time: np.ndarray, records: bytes, size: int) -> None:
+        n = len(log_time)
+        offs = self._chunk_len + np.arange(n, dtype=np.int64) * size
+        self._index.setdefault(channel, []).append((log_time, offs))
+        self._parts.append(records)
+        self._chunk_len += len(records)
+
+    def _log_times(self, t: np.ndarray) -> np.ndarray:
+        ns = np.round(t * 1e9)
+        ns[~np.isfinite(ns)] = 0.0  # a NaN/inf sample time keeps the message at start
+        return (np.int64(self.start_ns) + ns.astype(np.int64)).clip(0).astype(np.uint64)
+
+    # ------------------------------------------------------------------ feeding
+    def on_batch(self, kinds: np.ndarray, rows: np.ndarray) -> None:
+        """Fixed-topic records: ``kinds`` topic indexes, ``rows`` their ring slots."""
+        if len(kinds) == 0:
+            return
+        present = np.unique(kinds)
+        single = len(present) == 1
+        for k in present:
+            k = int(k)
+            sel = rows if single else rows[kinds == k]
+            size = self._sizes[k]
+            n = len(sel)
+            payload = np.empty((n, 4 + size), dtype=np.uint8)
+            payload[:, :4] = _CDR
+            payload[:, 4:] = sel[:, 8:8 + size]
+            t = payload[:, 4:12].copy().view("<f8").reshape(n)
+            lt = self._log_times(t)
+            tmax = float(np.nanmax(t)) if np.isfinite(t).any() else self.last_t
+            if tmax > self.last_t:
+                self.last_t = tmax
+            self._append(k + 1, lt, message_records(k + 1, lt, payload),
+                         MESSAGE_HEAD + 4 + size)
+            self.counts[TOPICS[k].topic] += n
 
     def on_long(self, sub: int, data: bytes) -> None:
         if sub == LONG_EVENT:
             ev = json.loads(data)
-            lt = self._log_time(ev["t"])
+            lt = int(self._log_times(np.array([float(ev["t"])]))[0])
             msg = {"timestamp": {"sec": lt // 1_000_000_000, "nsec": lt % 1_000_000_000},
                    "level": LOG_LEVELS.get(ev["level"], 0), "message": ev["message"],
                    "name": ev["name"], "file": ev.get("file", ""), "line": ev.get("line", 0)}
-            self.mcap.add_message(self.events_channel, lt, json.dumps(msg).encode(), lt)
+            payload = json.dumps(msg).encode()
+            rec = struct.pack("<BQHIQQ", Opcode.MESSAGE, MESSAGE_HEAD - 9 + len(payload),
+                              self.events_channel, 0, lt, lt) + payload
+            self._append(self.events_channel, np.array([lt], dtype=np.uint64), rec, len(rec))
             self.counts[EVENTS_TOPIC] += 1
         elif sub == LONG_CLOSE:
             self.close_request = json.loads(data)
 
+    # ------------------------------------------------------------------ chunks
     def flush(self) -> None:
-        """Close the open chunk and push everything to the OS (and the disk with fsync)."""
-        self.mcap.flush()
+        """Write the open chunk (if any) with its message indexes; push it to the OS (and
+        the disk with fsync)."""
+        if self._parts:
+            self._write_chunk()
+        self.stream.flush()
         if self.fsync:
             os.fsync(self.stream.fileno())
 
+    def _write_chunk(self) -> None:
+        records = b"".join(self._parts)
+        index: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        for ch, pieces in self._index.items():
+            lt = np.concatenate([p[0] for p in pieces])
+            offs = np.concatenate([p[1] for p in pieces])
+            order = np.argsort(lt, kind="stable")
+            index[ch] = (lt[order], offs[order])
+            self.summary.add_messages(ch, lt)
+        t0 = min(int(v[0][0]) for v in index.values())
+        t1 = max(int(v[0][-1]) for v in index.values())
+        compression, data = self._compressor(records)
+        head = struct.pack("<QQQI", t0, t1, len(records), zlib.crc32(records))
+        comp = compression.encode()
+        body = head + struct.pack("<I", len(comp)) + comp + struct.pack("<Q", len(data))
+        chunk_start = self.pos
+        self._write(struct.pack("<BQ", Opcode.CHUNK, len(body) + len(data)) + body)
+        self._write(data)
+        chunk_len = self.pos - chunk_start
+        idx_start = self.pos
+        lengths = message_index_lengths(index)
+        offsets, at = {}, idx_start
+        for ch, ln in zip(sorted(index), lengths, strict=True):
+            offsets[ch] = at
+            at += ln
+        self._write(message_index_bytes(index))
+        self.summary.chunk_indexes.append(ChunkIndex(
+            message_start_time=t0, message_end_time=t1, chunk_start_offset=chunk_start,
+            chunk_length=chunk_len, message_index_offsets=offsets,
+            message_index_length=self.pos - idx_start, compression=compression,
+            compressed_size=len(data), uncompressed_size=len(records)))
+        self._parts = []
+        self._index = {}
+        self._chunk_len = 0
+
     def finish(self, status: str, counts: dict[str, Any], dropped: int) -> Path:
         """Write the ``end`` record and the summary, rename to ``.mcap``; the final path."""
-        end = {
+        self.flush()  # the last chunk first, so the end record follows all data
+        self._metadata("end", {
             "status": status,
             "counts": json.dumps(counts, default=str),
             "messages": json.dumps(dict(self.counts)),
             "dropped": str(dropped),
             "last_t": repr(self.last_t),
             "end_ns": str(time.time_ns()),
-        }
-        self.mcap.flush()  # the last chunk first, so the end record follows all data
-        self.mcap.add_metadata("end", end)
-        self.mcap.finish()
+        })
+        self._write(record_bytes(DataEnd(data_section_crc=0)))
+        self._write(summary_bytes(self.pos, self.summary))
         self.stream.flush()
         if self.fsync:
             os.fsync(self.stream.fileno())
         self.stream.close()
         return finalize_name(self.part)
+
+
+_CDR = np.frombuffer(CDR_HEADER, dtype=np.uint8)
+
+
+def _compressor() -> Any:
+    """(name, compress) for chunks: zstd when available, else none."""
+    try:
+        import zstandard
+    except ImportError:  # pragma: no cover - zstandard comes with mcap
+        return lambda data: ("", data)
+    z = zstandard.ZstdCompressor(level=3)
+    return lambda data: ("zstd", z.compress(data))
 
 
 def run_consumer(writer: SessionWriter, consumer: Consumer, flush_interval: float,

@@ -44,7 +44,7 @@ def _serve(cfg: dict[str, Any], buf: Any, parent: int) -> None:
     terminated: list[int] = []
     signal.signal(signal.SIGTERM, lambda signum, _frame: terminated.append(signum))
     writer = SessionWriter(cfg)
-    consumer = Consumer(buf, cfg["nslots"], writer.on_message, writer.on_long)
+    consumer = Consumer(buf, cfg["nslots"], writer.on_batch, writer.on_long)
     print("READY", flush=True)
     status, counts, dropped = run_consumer(
         writer, consumer, cfg.get("flush_interval", 0.5),
@@ -53,7 +53,7 @@ def _serve(cfg: dict[str, Any], buf: Any, parent: int) -> None:
         counts = {"reason": "the writer process was terminated (SIGTERM)"}
     path = writer.finish(status, counts, dropped)
     print(json.dumps({"path": str(path)}), flush=True)
-    consumer.buf = None
+    consumer.close()
 
 
 if __name__ == "__main__":
