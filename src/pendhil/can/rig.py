@@ -4,8 +4,10 @@ Receive side: a :class:`can.Listener` (:class:`RigListener`) classifies every fr
 the E2E receiver of its ID (:class:`~pendhil.can.e2e.FrameClass`) and keeps the newest
 accepted sample of each frame in a one-slot mailbox with its receive time. It survives
 bus errors (``on_error`` counts them and returns), so a python-can ``Notifier`` thread
-keeps running. In lock-step mode there is no thread: :meth:`CanRig.read` drains the bus
-itself (``recv(0)`` until empty — one bounded pass per cycle, never a spin).
+keeps running (``threaded=True``). Without the thread (the default, lock-step and the HIL
+runner's real time) :meth:`CanRig.read` hands the bus's queue to the listener itself
+(``recv(0)`` until empty — one bounded pass per cycle, never a spin); in real time the
+receive times then come from the frames' bus timestamps (``bus_timestamps=True``).
 
 Send side: :meth:`CanRig.write` sends exactly one valve frame per call and advances the
 alive counter there — the loop is the only source of commands, so when the controller
@@ -93,6 +95,10 @@ class RigListener(can.Listener):
         self.keep_log = True
         #: > 0: the receiving thread asks for SCHED_FIFO at this priority on its first frame
         self.rt_priority = 0
+        #: take receive times from the frames' timestamps (wall clock, set by the bus or the
+        #: kernel on arrival) instead of the time the listener saw them — for a wall-clock
+        #: session clock when frames are drained once per cycle
+        self.bus_timestamps = False
         #: frames that spent > 0.5 ms longer on the way than the link's baseline
         self.late = 0
         self._stamp = {i: c.index["SampleTime"] for i, c in self._codecs.items()
@@ -102,6 +108,11 @@ class RigListener(can.Listener):
 
     def on_message_received(self, msg: can.Message) -> None:
         t = self.clock()
+        if self.bus_timestamps and msg.timestamp:
+            # the bus's own receive stamp (wall clock): how long the frame waited for us
+            waited = time.time() - msg.timestamp
+            if 0.0 < waited < 1.0:
+                t -= waited
         if self.rt_priority:  # first frame in the Notifier thread: raise its priority
             prio, self.rt_priority = self.rt_priority, 0
             try:
@@ -200,12 +211,15 @@ class CanRig:
     reported by :meth:`rig_fault` as ``"status-timeout"``. ``threaded``: receive in a
     python-can ``Notifier`` thread (real time) instead of draining in :meth:`read`;
     ``rt_priority`` > 0 asks SCHED_FIFO for that thread (ignored when not permitted).
+    ``bus_timestamps``: receive times from the frames' own (wall-clock) timestamps — use
+    it when draining in :meth:`read` on the wall clock, so ages stay true.
     """
 
     def __init__(self, bus: can.BusABC, *, contract: WireContract | None = None,
                  clock: Callable[[], float] | None = None, max_age: float | None = None,
                  status_max_age: float | None = None, params: PendulumParams | None = None,
-                 threaded: bool = False, rt_priority: int = 0, settle: float = 0.0) -> None:
+                 threaded: bool = False, rt_priority: int = 0, settle: float = 0.0,
+                 bus_timestamps: bool = False) -> None:
         self.bus = bus
         self.contract = contract or load_contract()
         if clock is None:
@@ -222,6 +236,7 @@ class CanRig:
         self.listener = RigListener(c, clock)
         self.settle = settle
         self.listener.rt_priority = rt_priority if threaded else 0
+        self.listener.bus_timestamps = bus_timestamps
         self._enc_id = c.encoder.frame_id
         self._pres_id = c.pressure.frame_id
         self._stat_id = c.status.frame_id

@@ -19,6 +19,8 @@ In the safe state the loop still reads and records every cycle and sends one SAF
 
 from __future__ import annotations
 
+import dataclasses
+import gc
 import math
 import sys
 import time
@@ -154,10 +156,11 @@ class HilRunner:
                  *, make_plant: Callable[[], Any] | None = None, lockstep: bool = False,
                  faults: Sequence[Fault] = (), seed: int = 0, recorder: Any = None,
                  watchdog: WatchdogConfig | None = None, max_age: float | None = None,
-                 cmd_timeout: float = 0.005, rig_lead: float = 0.0003,
+                 cmd_timeout: float = 0.005, rig_lead: float = 0.0002,
                  disturbance: Callable[[float], tuple[float, float]] | None = None,
                  rig_options: dict[str, Any] | None = None, params: Any = None,
-                 spin: float = 5e-5, rt_priority: int = 50) -> None:
+                 spin: float = 5e-5, rt_priority: int = 50,
+                 threaded_rx: bool = False) -> None:
         self.profile = profile
         self.rt_priority = rt_priority
         self.spin = spin
@@ -188,10 +191,19 @@ class HilRunner:
         # lock-step over an interface that delivers asynchronously (SocketCAN, adapters):
         # wait a little for the other side's frames instead of assuming they are there
         self.settle = 0.0 if profile.interface == "virtual" or not lockstep else 0.005
+        # real time: drain the bus once per cycle in read() (one bounded pass, receive
+        # times from the frames' bus timestamps) — a separate receive thread costs a GIL
+        # hand-over per frame, which on a loaded machine made a quarter of the samples miss
+        # their cycle; ``threaded_rx`` restores the python-can Notifier thread
         self.can_rig = CanRig(ctrl_bus, clock=self.clock, max_age=max_age,
-                              threaded=not lockstep, params=params, settle=self.settle)
+                              threaded=threaded_rx and not lockstep, params=params,
+                              settle=self.settle, bus_timestamps=not lockstep)
         self.ts = self.can_rig.contract.valve.cycle_time
-        self.watchdog = Watchdog(watchdog or WatchdogConfig())
+        wcfg = dataclasses.replace(watchdog) if watchdog is not None else WatchdogConfig()
+        if wcfg.x_limit is None:
+            stroke = getattr(params, "stroke", 0.25)
+            wcfg.x_limit = stroke - 0.005
+        self.watchdog = Watchdog(wcfg)
         self.events: list[SafetyEvent] = []
         self.guarded = GuardedRig(self.can_rig, self.watchdog, self._tripped)
         self.loop = make_loop(self.guarded)
@@ -299,6 +311,13 @@ class HilRunner:
         ts = self.ts
         old_switch = sys.getswitchinterval()
         sys.setswitchinterval(0.0005)
+        # no cyclic garbage collection during the run: a gen-2 pass over the run's history
+        # stops every thread for milliseconds (reference counting still frees everything
+        # the loop allocates; collected once afterwards)
+        gc_was_enabled = gc.isenabled()
+        gc.collect()
+        gc.freeze()
+        gc.disable()
         self.rt = realtime_setup(self.rt_priority)
         if self.rt.fifo:  # the receive thread and the rig node one step below the loop
             self.can_rig.listener.rt_priority = self.rt_priority - 1
@@ -348,6 +367,9 @@ class HilRunner:
         finally:
             realtime_restore()
             sys.setswitchinterval(old_switch)
+            gc.unfreeze()
+            if gc_was_enabled:
+                gc.enable()
 
     def _stop_threads(self) -> None:
         if self.vrig is not None:

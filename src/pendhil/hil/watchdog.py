@@ -5,7 +5,8 @@ Trips (reason strings, also the ``safety_events`` of ``pendhil hil --json``):
 * ``stale`` — the measurement was invalid (stale or rejected sensor frames) for
   ``stale_cycles`` cycles in a row (default 3);
 * ``overrun`` — ``overrun_streak`` deadlines missed in a row (default 5);
-* ``angle`` / ``stroke`` — |θ| > ``theta_limit`` or |x| > ``x_limit`` (measured);
+* ``angle`` / ``stroke`` — |θ| > ``theta_limit`` or |x| > ``x_limit`` (measured; the
+  HIL runner sets ``x_limit`` 5 mm inside the plant's end stops when not given);
 * ``non-finite`` — the estimate (or the command) is NaN or infinite;
 * ``send-error`` — ``send_error_streak`` valve frames in a row could not be sent;
 * the rig's own report (``rig-fault:…``, ``status-timeout``) from
@@ -29,7 +30,7 @@ class WatchdogConfig:
     stale_cycles: int = 3
     overrun_streak: int = 5
     theta_limit: float = 0.5  # rad from upright
-    x_limit: float = 0.24  # m from mid stroke (end stops at 0.25)
+    x_limit: float | None = None  # m from mid stroke; None: 5 mm inside the end stops
     send_error_streak: int = 3
 
 
@@ -73,7 +74,7 @@ class Watchdog:
         if m.valid and abs(m.theta) > c.theta_limit:
             return self._trip(t, "angle", f"|theta| = {abs(m.theta):.3f} rad > "
                               f"{c.theta_limit:g}")
-        if m.valid and abs(m.x) > c.x_limit:
+        if m.valid and c.x_limit is not None and abs(m.x) > c.x_limit:
             return self._trip(t, "stroke", f"|x| = {abs(m.x):.4f} m > {c.x_limit:g}")
         if send_error_streak >= c.send_error_streak:
             return self._trip(t, "send-error", f"{send_error_streak} valve frames in a row "
