@@ -13,9 +13,12 @@ chunk when the file lacks it, e.g. the last chunk of a crash).
 from __future__ import annotations
 
 import io
+import mmap
+import os
 import struct
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from mcap.data_stream import ReadDataStream
@@ -154,18 +157,28 @@ def _chunk_gaps(records: bytes, info: ChunkInfo, sr: ScanResult) -> None:
             off += 9 + length
 
 
-def scan(path: str | Path, buf: bytes | None = None) -> tuple[ScanResult, bytes]:
-    """Scan ``path`` (or its contents ``buf``); returns the result and the file contents.
+def map_file(p: Path) -> Any:
+    """The file's contents, memory-mapped read-only (pages are read only when touched), or
+    bytes for an empty file."""
+    try:
+        with open(p, "rb") as fh:
+            if os.fstat(fh.fileno()).st_size == 0:
+                return b""
+            return mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ)
+    except (OSError, ValueError) as exc:
+        raise NotMcapError(f"cannot read {p}: {exc}") from exc
+
+
+def scan(path: str | Path, buf: Any = None) -> tuple[ScanResult, Any]:
+    """Scan ``path`` (or its contents ``buf``); returns the result and the file contents
+    (memory-mapped: opening a long session reads only its record headers).
 
     Raises :class:`NotMcapError` if it does not start with the MCAP magic. A truncated file
     is not an error: ``truncated`` is set and everything complete before the cut is there.
     """
     p = Path(path)
     if buf is None:
-        try:
-            buf = p.read_bytes()
-        except OSError as exc:
-            raise NotMcapError(f"cannot read {p}: {exc}") from exc
+        buf = map_file(p)
     sr = ScanResult(path=p, size=len(buf))
     if len(buf) < 8 or buf[:8] != MAGIC:
         raise NotMcapError(f"{p} is not an MCAP file (no MCAP magic at the start)")

@@ -28,6 +28,12 @@ def main() -> int:
     # (it closes the session); this process must survive it to write the end of the file.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     cfg = pickle.load(sys.stdin.buffer)
+    # lower priority than the control loop: on a busy machine the scheduler should rather
+    # delay this (the ring buffers seconds) than preempt the loop when this wakes up
+    try:
+        os.nice(int(cfg.get("nice", 10)))
+    except OSError:  # pragma: no cover
+        pass
     parent = os.getppid()
     shm = shared_memory.SharedMemory(name=cfg["shm_name"])
     # both ends have it mapped now: remove the name at once, so that no crash of either
