@@ -258,3 +258,58 @@ def test_missing_topic_names_what_exists(tmp_path):
         s.topic("plant")
     with pytest.raises(MissingTopicError, match="no field"):
         s.topic("timing")["nonsense"]
+
+
+def test_ring_wraps_many_times_and_long_events_survive(tmp_path):
+    """A small ring (1024 slots) laps ~30 times; with on_full='wait' nothing is lost."""
+    n = 10000
+    text = "Ünïcode ✓ " + "x" * 300  # several ring slots per event
+    rec = Recorder.create(tmp_path, scenario="wrap", nslots=1024, on_full="wait")
+    for k in range(n):
+        t = k * 1e-3
+        rec.controller(t, float(k), -float(k), 0.5, k & 0xFFFF)
+        rec.measurement(t, float(k), 0.0, 0.0, k % 3 == 0)
+        rec.can(t, k & 0x7FF, bytes([k & 0xFF]) * (k % 9), bool(k % 2), 1)
+        if k % 997 == 0:
+            rec.event(t, "info", "wrap", f"{k}: {text}")
+    s = open_session(rec.close())
+    c = s.topic("controller")
+    assert np.array_equal(c["u_req"], np.arange(n, dtype=float))
+    assert np.array_equal(c["flags"], np.arange(n) & 0xFFFF)
+    assert np.array_equal(s.topic("measurement")["valid"], np.arange(n) % 3 == 0)
+    f = s.topic("can")
+    assert [bytes(r[:d]) for r, d in zip(f["data"], f["dlc"], strict=True)] == \
+        [bytes([k & 0xFF]) * (k % 9) for k in range(n)]
+    assert [e["message"] for e in s.events()] == [f"{k}: {text}" for k in range(0, n, 997)]
+    assert s.end["dropped"] == 0
+
+
+def test_full_ring_drops_and_counts_without_blocking():
+    """Ring level: with no consumer, records beyond the free slots are dropped and
+    counted; a consumer then gets exactly the first ones, in order."""
+    from pendhil.log.ring import MARGIN, Consumer, Producer, ring_size
+    from pendhil.log.schemas import TOPICS
+
+    buf = memoryview(bytearray(ring_size(1024)))
+    prod = Producer(buf, 1024)  # drop mode
+    k_timing = next(i for i, s in enumerate(TOPICS) if s.key == "timing")
+    timing = prod.writer_for(k_timing)
+    for k in range(2000):
+        timing(float(k), 0.0, 0.0, 0.0, False)
+    kept = 1024 - MARGIN
+    assert prod.state[2] == 2000 - kept
+    got: list[np.ndarray] = []
+    cons = Consumer(buf, 1024, lambda kinds, rows: got.append(rows[:, 8:16].copy()),
+                    lambda sub, data: None)
+    assert cons.drain() == kept
+    t = np.concatenate(got).view("<f8").reshape(-1)
+    assert np.array_equal(t, np.arange(kept, dtype=float))
+    timing(5000.0, 0.0, 0.0, 0.0, False)  # room again after the consumer released slots
+    assert cons.drain() == 1 and prod.state[2] == 2000 - kept
+
+
+def test_unwritable_directory_is_a_recorder_error(tmp_path):
+    f = tmp_path / "a-file"
+    f.write_text("")
+    with pytest.raises(RecorderError, match="cannot create a session file"):
+        Recorder.create(f / "logs", writer="thread")
