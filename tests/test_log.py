@@ -244,7 +244,9 @@ def test_truncated_file_reads_what_is_there_and_recovers(tmp_path, recorded):
         assert r.complete and r.status in ("ok", "recovered")
         assert np.array_equal(r.topic("plant").data, got)
         with open(out, "rb") as fh:  # the mcap library reads the recovered file too
-            n = sum(1 for _ in make_reader(fh).iter_messages())
+            n = sum(1 for _ in make_reader(fh, validate_crcs=True).iter_messages())
+        with open(out, "rb") as fh:
+            assert sum(1 for _ in StreamReader(fh, validate_crcs=True).records) > 0
         assert n == sum(i.count for i in s.topics.values())
     with pytest.raises(LogError, match="already a complete"):
         recover(path)
