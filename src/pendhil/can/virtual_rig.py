@@ -11,8 +11,8 @@ firmware of a real rig does:
 3. step the plant (:class:`pendhil.cosim.FmuPlant`) one cycle with that input;
 4. sample the sensors as the real ones would — quantised to the resolution on the wire
    (10 µm, 2π/40000 rad, 20 Pa; :meth:`SensorModel.sample`) — and send Encoder and
-   Pressure; every 10th cycle RigStatus with the faults (end stops, over-pressure,
-   command timeout, E2E errors).
+   Pressure; every 10th cycle, and at once when a fault latches, RigStatus with the
+   faults (end stops, over-pressure, command timeout, E2E errors).
 
 Timing modes: :meth:`step` for **lock-step** (the caller advances the rig once per loop
 tick: deterministic, as fast as the CPU allows) and :meth:`start_realtime` for **real
@@ -118,6 +118,7 @@ class VirtualRig:
         self.cycles = 0
         self.state = STATE_INIT
         self.latched: set[str] = set()
+        self._reported: set[str] = set()  # latched faults already sent in a status frame
         self.conditions: set[str] = set()
         self.cmd_voltage = VALVE_NEUTRAL
         self.cmd_enable = False
@@ -196,7 +197,10 @@ class VirtualRig:
         c = self._counters
         self._send(0, self._pack_enc(c[0], 1, 1, x, th, stamp))
         self._send(1, self._pack_pres(c[1], 1, 1, 1, pa, pb, ps))
-        if self.cycles % self.status_every == 0:
+        # cyclic every 10 ms, and at once when a fault latches (cyclic and spontaneous)
+        new_fault = bool(self.latched - self._reported)
+        if self.cycles % self.status_every == 0 or new_fault:
+            self._reported = set(self.latched)
             faults = cond | self.latched
             if self.e2e_error_cycle:
                 faults.add("CmdE2EError")
