@@ -15,7 +15,10 @@
  *   Q_p  = F_p - F_fr + F_dist + m_p L thd^2 sin,   M = m_s + m_p
  *
  * with F_a = F + T_D F_dot in the slider equation and F_p = F (td_coupling "cart", the
- * paper) or F_p = F_a ("consistent").
+ * paper) or F_p = F_a ("consistent").  While the slider is stuck the rail holds xdd = 0
+ * and the rod follows its own equation, thdd = 3 (Q_theta - m_p L cos xdd) / (4 m_p L^2),
+ * whatever the coupling (otherwise the paper's "cart" convention would let the lead term
+ * tip the rod on a slider that does not move).
  */
 #include "model.h"
 
@@ -212,6 +215,10 @@ void model_eval(const ModelData *m, const double *s, Eval *e) {
     e->dx[0] = v;
     e->dx[1] = (e->N_x - R) / m_eff;
     e->dx[2] = w;
+    if (m->stuck) { /* the rod on a (nearly) held pivot: its own Lagrange equation */
+        e->dx[3] = 0.75 * (Q_th - p->m_p * p->L * cs * e->dx[1]) / (p->m_p * p->L * p->L);
+        return;
+    }
     e->dx[3] = (0.75 * p->g / p->L * sn + 0.75 * m->tau_dist / (p->m_p * p->L * p->L)
                 - 0.75 * cs / (p->L * M) * (F_p + m->F_dist + cent - R))
                / (1.0 - 0.75 * p->m_p / M * cs * cs);
@@ -269,7 +276,7 @@ int model_update(ModelData *m, unsigned forced) {
     const Params *p = &m->p;
     double *s = m->s;
     const double F_max = model_force_limit(p);
-    int iter, changed_any = 0;
+    int iter, changed_any = 0, released = 0;
     for (iter = 0; iter < 10; iter++) {
         int changed = 0;
         Eval e;
@@ -281,7 +288,7 @@ int model_update(ModelData *m, unsigned forced) {
             at.stuck = 1;
             at.end_stop = side;
             if (side * s[1] > 0.0 || (forced & EV_STOP) ||
-                (s[1] == 0.0 && leave_dir(&at, e.N_x) == 0)) {
+                (s[1] == 0.0 && !released && leave_dir(&at, e.N_x) == 0)) {
                 s[0] = side * p->stroke;
                 s[3] += 0.75 * cos(s[2]) / p->L * s[1];
                 s[1] = 0.0;
@@ -299,9 +306,10 @@ int model_update(ModelData *m, unsigned forced) {
                 m->stuck = 0;
                 m->end_stop = 0;
                 m->dir = d;
+                released = 1; /* do not re-stick in this event iteration */
                 changed = 1;
             }
-        } else if (p->friction == FRICTION_STRIBECK &&
+        } else if (p->friction == FRICTION_STRIBECK && !released &&
                    ((forced & EV_SLIDER) || m->dir * s[1] <= 0.0)) {
             /* sliding velocity reached zero: stick, or slide on in the other direction */
             int d0 = m->dir;

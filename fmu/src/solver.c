@@ -87,13 +87,55 @@ static double locate(const ModelData *m, int k, const double *y0, const double *
     return hi;
 }
 
+/* Polish the event time with secant steps on full Dormand-Prince re-steps from y0 (the
+ * Hermite root is only third-order accurate, which matters where the Stribeck curve makes
+ * the velocity change fast).  Leaves y1, f1 at the returned step length, on the far side
+ * of the root (z_k <= 0) when that was reached. */
+static double refine(const ModelData *m, int k, const double *y0, const double *f0, double hs,
+                     double th, double *y1, double *f1) {
+    double z[NZ], ha = th * hs, za, hb, zb, best_h = hs;
+    int it, have_after = 0;
+    double ya[NX], fa[NX];
+    dopri_step(m, y0, f0, ha, y1, f1);
+    model_indicators(m, y1, z);
+    za = z[k];
+    if (za <= 0.0) { best_h = ha; have_after = 1; memcpy(ya, y1, sizeof ya); memcpy(fa, f1, sizeof fa); }
+    hb = ha * (1.0 - 1e-7);
+    dopri_step(m, y0, f0, hb, y1, f1);
+    model_indicators(m, y1, z);
+    zb = z[k];
+    for (it = 0; it < 6 && zb != za; it++) {
+        double hn = hb - zb * (hb - ha) / (zb - za);
+        if (!(hn > 0.0) || hn > hs) break;
+        ha = hb; za = zb; hb = hn;
+        dopri_step(m, y0, f0, hb, y1, f1);
+        model_indicators(m, y1, z);
+        zb = z[k];
+        if (zb <= 0.0 && (!have_after || hb < best_h)) {
+            best_h = hb; have_after = 1;
+            memcpy(ya, y1, sizeof ya); memcpy(fa, f1, sizeof fa);
+        }
+        if (fabs(hb - ha) < 1e-15 * fmax(1.0, hs)) break;
+    }
+    if (zb <= 0.0 && hb <= best_h) return hb; /* y1, f1 hold this step */
+    if (have_after) { memcpy(y1, ya, sizeof ya); memcpy(f1, fa, sizeof fa); return best_h; }
+    /* still a hair before the root: creep past it (bounded), else take hb (forced) */
+    for (it = 0; it < 8 && zb > 0.0 && hb < hs; it++) {
+        hb = fmin(hs, hb + fmax(1e-14, 1e-12 * hb) * (double)(1 << (2 * it)));
+        dopri_step(m, y0, f0, hb, y1, f1);
+        model_indicators(m, y1, z);
+        zb = z[k];
+    }
+    return hb;
+}
+
 int model_do_step(ModelData *m, double H, char *msg, size_t len) {
     const double t_end = m->time + H;
     double t = m->time, h = fmin(m->h_last, H);
     double y[NX], f[NX], y1[NX], f1[NX], z[NZ], z1[NZ];
     const double h_min = 1e-14 * fmax(1.0, fabs(t_end));
     Eval e;
-    int steps = 0, i;
+    int steps = 0, i, stalls = 0;
 
     if (model_update(m, 0)) { /* inputs may have changed the valid modes */ }
     memcpy(y, m->s, sizeof y);
@@ -126,8 +168,16 @@ int model_do_step(ModelData *m, double H, char *msg, size_t len) {
             }
         }
         if (k >= 0) {
-            double he = th_min * hs;
-            if (th_min < 1.0) dopri_step(m, y, f, he, y1, f1);
+            double he = refine(m, k, y, f, hs, th_min, y1, f1);
+            if (he <= h_min) {
+                if (++stalls > 100) {
+                    snprintf(msg, len, "internal solver: events chatter at t=%.17g s "
+                             "(indicator %d)", t, k);
+                    return -1;
+                }
+            } else {
+                stalls = 0;
+            }
             t += he;
             memcpy(m->s, y1, sizeof y);
             model_update(m, 1u << k);

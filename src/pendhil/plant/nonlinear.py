@@ -19,9 +19,11 @@ Uniform rod of mass m_p and length 2L on a pivot on the slider (mass m_s); J_piv
     F̈ = −Ω0² F − 2ζΩ0 Ḟ + K0 Ω0² sat(u),  |F| ≤ A_p (p_s − p_0)
 
 with F_a = F + T_D Ḟ and F_p = F (``td_coupling="cart"``, the paper) or F_p = F_a
-(``"consistent"``). Eq. (23) as printed has −m_p L θ̇² sinθ in the cart equation (sign
-slip) and θ̇² sinθ without m_p L in the pendulum equation; the linearisation at the origin
-with F_fr = b ẋ is eq. (24) either way.
+(``"consistent"``). While the slider is stuck (ẍ held at 0 by the rail) the rod follows
+its own equation θ̈ = 3 (m_p g L sinθ + τ − m_p L cosθ ẍ) / (4 m_p L²) in both couplings.
+Eq. (23) as printed has −m_p L θ̇² sinθ in the cart equation (sign slip) and θ̇² sinθ
+without m_p L in the pendulum equation; the linearisation at the origin with F_fr = b ẋ
+is eq. (24) either way.
 """
 
 from __future__ import annotations
@@ -139,6 +141,10 @@ def evaluate(s: Vector, p: PendulumParams, modes: Modes,
         wall = 0.0
         rail = fr
     ddx = (N_x - rail) / m_eff
+    if modes.stuck:  # the rod on a (nearly) held pivot: its own Lagrange equation
+        ddth = 0.75 * (torque - p.m_p * p.L * cs * ddx) / (p.m_p * p.L**2)
+        return Evaluation(dx=np.array([v, ddx, w, ddth, Fd, ddF]), N_x=N_x, F_fr=fr,
+                          F_wall=wall, a_F=a_F)
     ddth = ((0.75 * p.g / p.L) * sn + 0.75 * tau_dist / (p.m_p * p.L**2)
             - 0.75 * cs / (p.L * M) * (F_p + F_dist + centrifugal - rail)) \
         / (1.0 - 0.75 * p.m_p / M * cs * cs)
@@ -183,6 +189,7 @@ def update_modes(state: Vector, p: PendulumParams, modes: Modes, u: float = 0.0,
     s = np.array(state, dtype=float)
     m = modes
     F_max = p.force_limit
+    released = False
     for _ in range(10):
         changed = False
         e = evaluate(s, p, m, u, F_dist, tau_dist)
@@ -190,7 +197,7 @@ def update_modes(state: Vector, p: PendulumParams, modes: Modes, u: float = 0.0,
             side = 1 if s[0] > 0.0 else -1
             at = replace(m, stuck=True, end_stop=side)
             if (side * s[1] > 0.0 or forced & EV_STOP
-                    or (s[1] == 0.0 and _leave_dir(p, at, e.N_x) == 0)):
+                    or (s[1] == 0.0 and not released and _leave_dir(p, at, e.N_x) == 0)):
                 # inelastic impact; the rod's angular momentum about the pivot is kept
                 s[0] = side * p.stroke
                 s[3] += 0.75 * math.cos(s[2]) / p.L * s[1]
@@ -207,8 +214,10 @@ def update_modes(state: Vector, p: PendulumParams, modes: Modes, u: float = 0.0,
                 if m.end_stop:
                     d = -m.end_stop
                 m = replace(m, stuck=False, end_stop=0, direction=d)
+                released = True  # do not re-stick in this event iteration
                 changed = True
-        elif p.friction == "stribeck" and (forced & EV_SLIDER or m.direction * s[1] <= 0.0):
+        elif (p.friction == "stribeck" and not released
+              and (forced & EV_SLIDER or m.direction * s[1] <= 0.0)):
             v0, d0 = s[1], m.direction
             s[1] = 0.0
             if abs(e.N_x) < p.F_s:  # held strictly inside the static band
