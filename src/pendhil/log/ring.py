@@ -1,9 +1,11 @@
 """A lock-free multi-producer / single-consumer ring of fixed slots in shared memory.
 
 This is how a record leaves the control thread: one ``struct.pack_into`` of the message
-(its exact CDR body) into the next slot, ~0.4 µs, no lock, no allocation, no system call,
-never blocking. The consumer (the MCAP writer, normally a separate *process*, so it never
-holds the control process's GIL) polls the ring and writes MCAP.
+(its exact CDR body) into the next slot — ~0.5 µs in a hot loop, ~1.1–1.4 µs (p50) right
+after a 1 ms sleep when the caches are cold — no lock, no allocation, no system call,
+never blocking in real time. The consumer (the MCAP writer, normally a separate *process*,
+so it never holds the control process's GIL) polls the ring every 10 ms and takes all
+complete slots at once with numpy.
 
 Layout (little-endian)::
 
@@ -23,8 +25,8 @@ this relies on; the consumer also only takes a slot whose seq matches exactly.
 A full ring (the consumer ~8 s of 1 kHz data behind: dead or stalled) drops the record and
 counts it, so a real-time control thread is never blocked; in virtual time (``wait``) the
 producer waits for the consumer instead, so a co-simulation running faster than the writer
-loses nothing. Long records (events, the close record) are a LONG
-slot followed by PART slots tagged with the LONG's ticket; the consumer reassembles them.
+loses nothing. Long records (events, the close record) are a LONG slot followed by PART
+slots tagged with the LONG's ticket; the consumer reassembles them.
 """
 
 from __future__ import annotations
