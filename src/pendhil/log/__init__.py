@@ -2,6 +2,39 @@
 
 ``from pendhil.log import Recorder, open_session`` (interfaces.md §3);
 ``from pendhil.log.metrics import response_metrics``.
+
+One session = one MCAP file in ``logs/`` (``YYYYmmdd-HHMMSS-<scenario>[-n].mcap``, written
+as ``.mcap.part`` and renamed at the end). Topics (all cdr/ros2msg, fixed size, every
+message with its sample time ``t`` and log_time = session start + t):
+
+==================  ================================  =====================================
+topic               schema                            fields
+==================  ================================  =====================================
+/plant/state        pendhil_msgs/msg/PlantState       t x x_dot theta theta_dot force
+                                                      force_dot p_a p_b friction
+/measurement        pendhil_msgs/msg/Measurement      t x theta force valid
+/estimate           pendhil_msgs/msg/StateEstimate    t x1 … x6 (eq. 22 order)
+/controller         pendhil_msgs/msg/ControllerOutput t u_req u_applied w flags
+/disturbance        pendhil_msgs/msg/Disturbance      t f_dist tau_dist
+/can/frames         pendhil_msgs/msg/CanFrame         t can_id dlc rx cls data[8]
+/loop/timing        pendhil_msgs/msg/LoopTiming       t lateness cycle latency overrun
+/events             foxglove.Log (json)               timestamp level message name file line
+==================  ================================  =====================================
+
+Metadata records: ``session`` (pendhil version, git revision, scenario, clock, start
+time and whatever scalars the caller passed), one record per dict the caller passed
+(``plant``, ``controller`` gains at full precision, ``hil`` bus profile …) and ``end``
+(status, counts, messages per topic, records dropped). Attachments: the scenario file
+(and whatever else the caller attaches).
+
+Open a file in Foxglove (File → Open local file) to plot any field, or in Python::
+
+    s = open_session("logs/<file>.mcap")      # also a .mcap.part left by a crash
+    s.topic("plant")["theta"]                  # numpy, gathered without a Python loop
+    s.topic("controller", t0=8.0, t1=10.0)     # a time window
+    s.events(); s.metadata; s.attachments
+
+``pendhil log list|info|recover`` and ``pendhil analyze`` work on these files.
 """
 
 from .errors import CorruptLogError, LogError, MissingTopicError, NotMcapError
