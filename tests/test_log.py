@@ -141,10 +141,17 @@ def test_independent_decoders(recorded):
         summary = r.get_summary()
         assert summary is not None and summary.statistics.message_count == 7 * N + 3
         got = {}
-        for schema, channel, _msg, dec in r.iter_decoded_messages(
-                topics=["/plant/state", "/controller", "/can/frames"]):
+        topics = ["/plant/state", "/measurement", "/estimate", "/controller", "/disturbance",
+                  "/can/frames", "/loop/timing"]
+        for schema, channel, _msg, dec in r.iter_decoded_messages(topics=topics):
             got.setdefault(channel.topic, []).append(dec)
             assert schema.encoding == "ros2msg"
+        assert all(len(got[t]) == N for t in topics)
+        assert [m.valid for m in got["/measurement"]] == list(w["valid"])
+        assert [m.x6 for m in got["/estimate"]] == list(w["est"][:, 5])
+        assert [m.tau_dist for m in got["/disturbance"]] == list(w["dist"][:, 1])
+        assert [m.overrun for m in got["/loop/timing"]] == list(w["over"])
+        assert [m.latency for m in got["/loop/timing"]] == list(w["timing"][:, 2])
         p = got["/plant/state"]
         assert [m.theta for m in p] == list(w["plant"][:, 2])
         assert [m.friction for m in p] == list(w["plant"][:, 8])
