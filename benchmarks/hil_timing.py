@@ -10,8 +10,9 @@ included). Targets (issue 5): p99 lateness ≤ 100 µs without real-time priorit
 p99 ≤ 300 µs. ``--json`` prints the keys of ``pendhil hil --json`` plus ``cpu_percent``
 and ``load_average`` (the machine's 1-minute load before and after, to judge the run).
 
-The watchdog is relaxed (stale/overrun streaks of 1000 cycles) so a stall on a shared
-machine is measured rather than ending the run; everything else is ``pendhil hil``.
+The watchdog is relaxed (stale/overrun streaks of 1000 cycles, rig command timeout 50 ms)
+so a stall on a shared machine is measured rather than ending the run; everything else is
+``pendhil hil``. ``stalls`` counts cycles that started more than 1 ms late.
 """
 
 from __future__ import annotations
@@ -51,6 +52,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-fifo", action="store_true",
                     help="do not ask for SCHED_FIFO (the target's 'without RT priority')")
     ap.add_argument("--no-log", action="store_true", help="run without the MCAP recorder")
+    ap.add_argument("--cmd-timeout", type=float, default=0.05,
+                    help="the virtual rig's command timeout, s (default 0.05 here, 0.005 in "
+                         "pendhil hil: a stall of the host is measured, not a rig fault)")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
 
@@ -70,11 +74,14 @@ def main(argv: list[str] | None = None) -> int:
             scenario=scenario, lockstep=False, duration=args.seconds, out=tmp,
             record=not args.no_log,
             watchdog=WatchdogConfig(stale_cycles=1000, overrun_streak=1000),
+            cmd_timeout=args.cmd_timeout,
             rt_priority=0 if args.no_fifo else 50))
         cpu = (time.process_time() - cpu0) / (time.perf_counter() - wall0) * 100.0
         load_after = os.getloadavg()[0]
     d = result.to_dict()
     d["cpu_percent"] = cpu
+    d["stalls"] = {"over_1ms": result.extra.get("stalls_1ms"),
+                   "over_3ms": result.extra.get("stalls_3ms")}
     d["load_average"] = {"before": load_before, "after": load_after,
                          "cpus": os.cpu_count()}
     d["seconds"] = args.seconds
@@ -93,7 +100,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"  latency   p50 {lc['p50']:8.1f} µs   p99 {lc['p99']:8.1f} µs   "
           f"(target p99 ≤ 300 µs)")
     print(f"  overruns {d['overruns']}, missed deadlines {d['missed_deadlines']}, cycles "
-          f"{d['cycles']}, safety events {len(d['safety_events'])}")
+          f"{d['cycles']}, safety events {len(d['safety_events'])}, cycles > 1 ms late "
+          f"{d['stalls']['over_1ms']} (> 3 ms: {d['stalls']['over_3ms']})")
     print(f"  CPU {cpu:.1f} % of one core; load average {load_before:.2f} → {load_after:.2f}"
           f" on {os.cpu_count()} CPUs")
     return 0

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import sys
 from typing import Any
 
 HELP = "the controller over CAN against a (virtual) rig"
@@ -55,8 +54,9 @@ def _summary(d: dict[str, Any]) -> str:
                      f"(SCHED_FIFO: {'yes' if rt.get('fifo') else 'no'})")
     frames = ", ".join(f"{k} {v}" for k, v in d["frames"].items() if v)
     link = d.get("link", {})
-    lines.append(f"  frames: {frames or 'none'}; lost {link.get('lost', 0)}, sent "
-                 f"{link.get('sent', 0)}, send errors {link.get('send_errors', 0)}")
+    lines.append(f"  frames: {frames or 'none'}; lost {link.get('lost', 0)}, late "
+                 f"{link.get('late', 0)}, sent {link.get('sent', 0)}, send errors "
+                 f"{link.get('send_errors', 0)}")
     for f in d.get("faults", []):
         lines.append(f"  fault {f['fault']}: {f['hits']} frames")
     if d["safety_events"]:
@@ -100,6 +100,4 @@ def run(args: argparse.Namespace) -> int:
         print(jsonout.dumps(d))
     else:
         print(_summary(d))
-    if not args.json:
-        print("", file=sys.stderr, end="")
     return 0 if result.balanced else 1

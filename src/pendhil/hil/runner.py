@@ -352,7 +352,9 @@ class HilRunner:
                 ev = wd.check_overrun(k * ts, overrun)
                 if ev is not None:
                     self._tripped(ev)
-                    self.loop.enter_safe()
+                    self.loop.enter_safe()  # sends SAFE now
+                    if self.t_safe is None:
+                        self.t_safe = self.can_rig.t_send
                 if self.recorder is not None:
                     self.recorder.timing(k * ts, lateness, cycle if k else 0.0, lat, overrun)
                 if k % 16 == 0:
@@ -420,6 +422,8 @@ class HilRunner:
             "cycles": self.cycles, "missed_deadlines": self.missed, "ts": self.ts,
             "link": counts,
             "invalid_since_s": self.invalid_since,
+            "stalls_1ms": sum(1 for v in self.lateness if v > 1e-3),
+            "stalls_3ms": sum(1 for v in self.lateness if v > 3e-3),
             "first_seen_s": {FrameClass(c).name.lower(): t
                              for c, t in sorted(self.first_class.items())},
             "rt": None if self.rt is None else {"fifo": self.rt.fifo,

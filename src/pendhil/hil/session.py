@@ -128,42 +128,42 @@ def run_session(cfg: SessionConfig) -> tuple[HilResult, Path | None]:
             est_info = "kalman (the scenario's 'none' needs the full state; CAN carries y)"
         else:
             est_info = "kalman (sensor resolution of the wire)"
-    rec = None
-    if cfg.record:
-        from ..log import Recorder
-
-        attachments: dict[str, bytes | str] = {
-            "scenario.toml": scenario.source or "",
-            "pendulum.dbc": contract.path.read_bytes()}
-        if profile.path is not None:
-            attachments["profile.toml"] = profile.path.read_bytes()
-        rec = Recorder.create(
-            cfg.out, scenario=f"hil-{scenario.name}",
-            metadata={"hil": {"profile": profile.name, "interface": profile.interface,
-                              "channel": profile.channel, "bitrate": profile.bitrate,
-                              "mode": "lockstep" if cfg.lockstep else "realtime",
-                              "duration": duration,
-                              "faults": [f.describe() for f in cfg.faults]},
-                      "scenario": {"name": scenario.name, "run": run.label,
-                                   "x0": list(run.x0)},
-                      "controller": gains, "estimator": {"type": est_info}},
-            attachments=attachments, clock="virtual" if cfg.lockstep else "wall")
-
     def make_loop(rig: GuardedRig) -> ControlLoop:
-        return ControlLoop(rig, block, estimator, rec)
+        return ControlLoop(rig, block, estimator, None)  # the recorder is attached below
 
     def make_plant() -> Any:
         return FmuPlant(run.plant, cfg.fmu, dict(zip(STATES, run.x0, strict=True)))
 
-    runner = None
+    # buses, rig node and plant first: a bus that cannot be opened leaves no empty session
+    runner = HilRunner(profile, make_loop, make_plant=make_plant, lockstep=cfg.lockstep,
+                       faults=cfg.faults, seed=cfg.seed, recorder=None,
+                       watchdog=cfg.watchdog, max_age=cfg.max_age,
+                       cmd_timeout=cfg.cmd_timeout,
+                       disturbance=disturbance_function(run), params=run.plant,
+                       rig_options=cfg.rig_options, rt_priority=cfg.rt_priority)
+    rec = None
     try:
-        runner = HilRunner(profile, make_loop, make_plant=make_plant, lockstep=cfg.lockstep,
-                           faults=cfg.faults, seed=cfg.seed, recorder=rec,
-                           watchdog=cfg.watchdog, max_age=cfg.max_age,
-                           cmd_timeout=cfg.cmd_timeout,
-                           disturbance=disturbance_function(run), params=run.plant,
-                           rig_options=cfg.rig_options, rt_priority=cfg.rt_priority)
-        if rec is not None:
+        if cfg.record:
+            from ..log import Recorder
+
+            attachments: dict[str, bytes | str] = {
+                "scenario.toml": scenario.source or "",
+                "pendulum.dbc": contract.path.read_bytes()}
+            if profile.path is not None:
+                attachments["profile.toml"] = profile.path.read_bytes()
+            rec = Recorder.create(
+                cfg.out, scenario=f"hil-{scenario.name}",
+                metadata={"hil": {"profile": profile.name, "interface": profile.interface,
+                                  "channel": profile.channel, "bitrate": profile.bitrate,
+                                  "mode": "lockstep" if cfg.lockstep else "realtime",
+                                  "duration": duration,
+                                  "faults": [f.describe() for f in cfg.faults]},
+                          "scenario": {"name": scenario.name, "run": run.label,
+                                       "x0": list(run.x0)},
+                          "controller": gains, "estimator": {"type": est_info}},
+                attachments=attachments, clock="virtual" if cfg.lockstep else "wall")
+            runner.recorder = rec
+            runner.loop.recorder = rec
             rec.event(0.0, "info", "hil.start",
                       f"{'lock-step' if cfg.lockstep else 'real time'} on {profile.name} "
                       f"({profile.interface}:{profile.channel}), {duration:g} s, faults: "
@@ -176,12 +176,11 @@ def run_session(cfg: SessionConfig) -> tuple[HilResult, Path | None]:
             rec.close(status="error")
         raise
     finally:
-        if runner is not None:
-            runner.close()
-            if runner.vrig is not None:
-                close = getattr(runner.vrig.plant, "close", None)
-                if callable(close):
-                    close()
+        runner.close()
+        if runner.vrig is not None:
+            close = getattr(runner.vrig.plant, "close", None)
+            if callable(close):
+                close()
     path = None
     if rec is not None:
         if result.safety_events:
