@@ -104,6 +104,32 @@ def table(docs: dict[str, dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
+def _num(v: Any, scale: float = 1.0, fmt: str = ".4g") -> str:
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return "-"
+    return format(v * scale, fmt)
+
+
+def segments_table(docs: dict[str, dict[str, Any]]) -> str:
+    """Settling time and overshoot of θ and x for each segment (start, then each
+    disturbance) of each session."""
+    lines = ["", "per segment (from the start and from each disturbance):",
+             f"{'session':<34} {'from [s]':>9} {'ts theta [s]':>13} {'os theta [%]':>13} "
+             f"{'ts x [s]':>9} {'os x [%]':>9}"]
+    for p, d in docs.items():
+        r = d.get("response")
+        if not r:
+            lines.append(f"{Path(p).name:<34} {'(no state)':>9}")
+            continue
+        for seg in r["segments"]:
+            th, x = seg["theta"], seg["x"]
+            lines.append(
+                f"{Path(p).name:<34} {_num(seg['start'], fmt='.3f'):>9} "
+                f"{_num(th['settling_time']):>13} {_num(th['overshoot'], 100):>13} "
+                f"{_num(x['settling_time']):>9} {_num(x['overshoot'], 100):>9}")
+    return "\n".join(lines)
+
+
 def _plot(paths: list[str], out: str) -> Path:
     from ..plots import plot_response
 
@@ -132,6 +158,7 @@ def run(args: argparse.Namespace) -> int:
         print(dumps(docs))
     else:
         print(table(docs))
+        print(segments_table(docs))
         for p, d in docs.items():
             for prob in d["session"]["problems"]:
                 print(f"{Path(p).name}: {prob}", file=sys.stderr)
