@@ -17,7 +17,7 @@ from pendhil.plant import nonlinear as nl
 STATES = ("x", "x_dot", "theta", "theta_dot", "F", "F_dot")
 #: agreement of the FMU with the reference (max abs error over the run, per state)
 CS_TOL = np.array([1e-8, 1e-6, 1e-7, 1e-6, 1e-5, 1e-3])
-ME_TOL = np.array([1e-6, 1e-4, 1e-5, 1e-4, 1e-3, 1e-1])
+ME_TOL = np.array([1e-7, 2e-6, 1e-6, 5e-6, 2e-5, 5e-4])  # CVode at rtol 1e-9
 
 
 @pytest.mark.parametrize("coupling", TD_COUPLINGS)
@@ -127,7 +127,8 @@ def test_fmu_cs_matches_reference_through_stick_slip(reference, h):
     assert rest.size * h > 0.1
 
 
-def test_fmu_me_matches_reference_through_stick_slip(reference):
+def _me_run(t_out, rtol=1e-9):
+    """The FMU in model exchange through fmpy's CVode; states at t_out (after events)."""
     rows = []
     for b in (0.0, *BREAKS):
         if b > 0:
@@ -137,11 +138,15 @@ def test_fmu_me_matches_reference_through_stick_slip(reference):
     sig = np.array(rows, dtype=[("time", float), ("u", float), ("F_dist", float),
                                 ("tau_dist", float)])
     r = fmpy.simulate_fmu(str(fmu_path()), fmi_type="ModelExchange", stop_time=T_END,
-                          output_interval=1e-3, input=sig, relative_tolerance=1e-9,
+                          output_interval=1e-3, input=sig, relative_tolerance=rtol,
                           start_values={"theta": X0[2]}, output=list(STATES))
     t = r["time"]
     keep = np.r_[t[1:] != t[:-1], True]  # after-event samples only
-    X = np.column_stack([np.interp(reference.t, t[keep], r[n][keep]) for n in STATES])
+    return np.column_stack([np.interp(t_out, t[keep], r[n][keep]) for n in STATES])
+
+
+def test_fmu_me_matches_reference_through_stick_slip(reference):
+    X = _me_run(reference.t)
     err = np.max(np.abs(X - reference.X), axis=0)
     assert np.all(err < ME_TOL), dict(zip(STATES, err, strict=True))
 
@@ -164,6 +169,9 @@ def _print_agreement():  # pragma: no cover - `python tests/test_nonlinear.py` f
         r = nl.simulate(X0, tt, PendulumParams(), _profile, breaks=BREAKS)
         print(f"CS h={h:g}:", dict(zip(STATES, np.max(np.abs(X - r.X), axis=0).round(12),
                                        strict=True)))
+    for rtol in (1e-6, 1e-9):
+        err = np.max(np.abs(_me_run(t, rtol) - ref.X), axis=0)
+        print(f"ME CVode rtol={rtol:g}:", dict(zip(STATES, err.round(12), strict=True)))
     print("reference events:", [(round(a, 6), m.stuck, m.end_stop) for a, m in ref.events])
 
 
