@@ -183,14 +183,12 @@ def test_simulate_fmu_open_loop_pendulum_falls(fmu, fmi_type):
     assert np.all(np.isfinite(r.view(np.float64)))
     assert np.all(np.diff(theta) >= -1e-12)       # falls away from the upright …
     assert theta[-1] > 1.0                         # … and far
-    # small-angle phase: growth rate is the unstable open-loop pole of eq. (24)
-    A, _, _ = linear_model(PendulumParams())
-    # with the slider stuck the pivot is fixed: θ'' = (3g/4L) θ
+    # the slider stays stuck by static friction, so the rod falls about a fixed pivot:
+    # small angles θ'' = (3g/4L) θ, θ = θ0 cosh(λt)
     lam = math.sqrt(0.75 * 9.81 / 0.2)
     i = int(0.3 / 1e-3)
     assert theta[i] == pytest.approx(0.01 * math.cosh(lam * 0.3), rel=2e-3)
-    assert np.max(np.abs(r["x"])) < 1e-12          # stuck by static friction throughout
-    assert lam < max(np.linalg.eigvals(A).real) + 1.0
+    assert np.max(np.abs(r["x"])) < 1e-12
 
 
 def test_cs_and_me_agree(fmu):
@@ -416,3 +414,25 @@ def test_random_drive_never_breaks_the_invariants(md, unzipped, seed):
             assert np.all(np.isfinite(o)) and abs(o[0]) <= 0.25
             assert abs(o[4]) <= PendulumParams().force_limit * (1 + 1e-12)
         inst.free()
+
+
+def test_small_signal_response_follows_eq24(md, unzipped):
+    """Viscous friction, tiny initial tilt and command: the FMU's CS trajectory is the
+    linear model's (eq. 24, integrated exactly with scipy's expm) to second order."""
+    from scipy.linalg import expm
+
+    p = PendulumParams(friction="viscous")
+    x0 = np.array([0.0, 0.0, 1e-4, 0.0, 0.0, 0.0])
+    inst = Instance(md, unzipped, params=params_of(p), start={"theta": 1e-4})
+    inst.init()
+    out = inst.run(300, u=lambda t: 2e-3)
+    A, B, _ = linear_model(p)
+    M = expm(np.block([[A, B], [np.zeros((1, 7))]]) * 1e-3)
+    Ad, Bd = M[:6, :6], M[:6, 6]
+    x, lin = x0, []
+    for _ in range(300):
+        x = Ad @ x + Bd * 2e-3
+        lin.append(x)
+    lin = np.array(lin)
+    scale = np.max(np.abs(lin), axis=0)
+    assert np.max(np.abs(out[:, :6] - lin) / scale) < 1e-6  # measured 2.9e-8

@@ -235,7 +235,6 @@ fmi2Status fmi2GetString(fmi2Component c_, const fmi2ValueReference vr[], size_t
 }
 
 static int is_input(unsigned vr) { return vr == vr_u || vr == vr_F_dist || vr == vr_tau_dist; }
-static int is_start_state(unsigned vr) { return vr <= vr_F_dot; }
 
 fmi2Status fmi2SetReal(fmi2Component c_, const fmi2ValueReference vr[], size_t nvr,
                        const fmi2Real value[]) {
@@ -259,7 +258,6 @@ fmi2Status fmi2SetReal(fmi2Component c_, const fmi2ValueReference vr[], size_t n
                    vr[i]);
             return fmi2Error;
         }
-        (void)is_start_state;
         rc = model_set_real(&c->m, vr[i], value[i]);
         if (rc != 0) {
             logmsg(c, fmi2Error, "logStatusError", "fmi2SetReal: value reference %u %s",
