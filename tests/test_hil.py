@@ -195,6 +195,45 @@ def test_safe_state_is_not_left_by_itself(scenario):
     assert np.all(u[k_safe:] == 0.0)
 
 
+def test_restart_is_explicit_and_clears_the_rig(scenario):
+    from pendhil.can.faults import Fault
+    from pendhil.can.profiles import load_profile
+    from pendhil.control import Estimator
+    from pendhil.cosim.master import build_controller
+    from pendhil.cosim.plant import STATES, FmuPlant
+    from pendhil.cosim.scenarios import load_scenario
+    from pendhil.hil.runner import HilRunner
+    from pendhil.loop import ControlLoop
+
+    run = load_scenario(scenario).runs[0]
+    block, _ = build_controller(run, TS)
+    est = Estimator.kalman(run.plant, TS, resolution=wire_resolution(run.plant))
+    runner = HilRunner(load_profile("virtual"), lambda rig: ControlLoop(rig, block, est),
+                       lockstep=True, params=run.plant,
+                       faults=[Fault("silence", "valve", 0.5, 0.52)],
+                       make_plant=lambda: FmuPlant(run.plant, None,
+                                                   dict(zip(STATES, run.x0, strict=True))))
+    try:
+        res = runner.run(0.6)  # commands lost for 20 ms: the rig times out and latches
+        assert [e["reason"] for e in res.safety_events] == ["rig-fault"]
+        assert res.extra["rig"]["faults"] == ["CmdTimeout"]
+        res = runner.run(0.1)  # the fault window is over: nothing restarts by itself
+        assert res.extra["rig"]["state"] == STATE_FAULT
+        assert np.all(res.history["u"][-100:] == 0.0)
+        runner.restart()
+        res = runner.run(1.5)
+        rig = res.extra["rig"]
+        assert rig["faults"] == [] and rig["state"] == 2, (res.safety_events, rig)  # ACTIVE
+        assert len(res.safety_events) == 1  # the watchdog is armed, nothing new tripped
+        h = res.history
+        assert len(h["t"]) == 2200 and h["t"][-1] == pytest.approx(2.199)
+        assert np.any(h["u"][-1000:] != 0.0)
+        assert np.abs(h["X"][-500:, 2]).max() < 0.01  # balancing again
+    finally:
+        runner.close()
+        runner.vrig.plant.close()
+
+
 def test_angle_limit_trips(scenario):
     # no feedback at all (K = 0): the pendulum falls and the angle limit ends the run
     bad = scenario.with_name("zero-gain.toml")

@@ -258,6 +258,7 @@ class CanRig:
         self.u_applied = 0.0
         self.tx_log: deque[tuple[float, int, bytes, int]] = deque(maxlen=100_000)
         self._reset_next = False
+        self._status_after = -math.inf  # status frames received before this are ignored
         self._notifier: can.Notifier | None = None
         self._threaded = threaded
         self.t_start = clock()
@@ -315,7 +316,7 @@ class CanRig:
     def status(self) -> RigStatus | None:
         """The newest rig status frame, None before the first one."""
         s = self.listener.slots[self._stat_id]
-        if s is None:
+        if s is None or s.t_rx < self._status_after:
             return None
         v = s.values
         i_state, i_faults, i_applied, i_err = self._is
@@ -383,12 +384,18 @@ class CanRig:
     def restart(self) -> None:
         """Explicit restart after a fault cleared: one SAFE frame with FaultReset (clears
         the rig's latched faults), E2E receivers resynchronised; ENABLE resumes with the
-        next :meth:`write`."""
+        next :meth:`write`; the rig status is forgotten until the next heartbeat."""
         self._reset_next = True
         self.write(0.0)
         self.safe_latched = False
         for rx in self.listener.receivers.values():
             rx.resync()
+        # the status seen so far, and any still on its way, predates the reset: take only
+        # a heartbeat received 2 ms after it (the heartbeat timeout counts from now)
+        self.poll()
+        self.listener.slots[self._stat_id] = None
+        self.t_start = self.clock()
+        self._status_after = self.t_start + 0.002
 
     # ---- bookkeeping ---------------------------------------------------------------
     def drain_log(self) -> list[tuple[float, int, bytes, int, bool]]:

@@ -247,26 +247,28 @@ class VirtualRig:
         self.outputs = tuple(self.plant.outputs())
 
     # ---- real time -------------------------------------------------------------------
-    def start_realtime(self, t0: float, lead: float = 0.0003, rt_priority: int = 0) -> None:
+    def start_realtime(self, t0: float, lead: float = 0.0003, rt_priority: int = 0,
+                       k0: int = 1) -> None:
         """Run cycles in a thread at wall-clock deadlines ``t0 + k·dt − lead``
         (``time.perf_counter`` seconds): the samples reach the controller ``lead`` before
         its own deadlines ``t0 + k·dt``. Missed periods are caught up (the plant advances
         with wall time; only the newest sample is sent). ``rt_priority`` > 0 asks for
-        SCHED_FIFO for the thread (ignored when not permitted)."""
+        SCHED_FIFO for the thread (ignored when not permitted); ``k0`` is the first cycle
+        index (a continued session)."""
         self.rt_priority = rt_priority
         self._stop.clear()
-        self._thread = threading.Thread(target=self._run, args=(t0, lead), daemon=True,
+        self._thread = threading.Thread(target=self._run, args=(t0, lead, k0), daemon=True,
                                         name="pendhil-virtual-rig")
         self._thread.start()
 
-    def _run(self, t0: float, lead: float) -> None:
+    def _run(self, t0: float, lead: float, k0: int) -> None:
         if self.rt_priority:
             try:  # like the rig's firmware: its cycle is not preempted by ordinary work
                 os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(self.rt_priority))
             except (AttributeError, OSError):
                 pass
         dt = self.dt
-        k = 1
+        k = k0
         perf = time.perf_counter
         while not self._stop.is_set():
             deadline = t0 + k * dt - lead

@@ -217,6 +217,8 @@ class HilRunner:
         self.missed = 0  # deadlines skipped after a stall (real time)
         self.first_class: dict[int, float] = {}  # class → first receive time (non-OK)
         self.cycles = 0
+        self._k = 0  # next cycle index (runs continue the session clock)
+        self._begun = False
         self.t_hist: list[float] = []
         self.plant_hist: list[tuple[float, ...]] = []
         self.u_hist: list[float] = []
@@ -279,8 +281,10 @@ class HilRunner:
 
     # ---- runs ------------------------------------------------------------------------
     def run(self, duration: float, *, kill_controller_at: float | None = None) -> HilResult:
-        """Run for ``duration`` s; ``kill_controller_at`` (s) simulates a dead controller
-        (the loop stops sending from then on; the rig must time out by itself)."""
+        """Run ``duration`` s more (a second call continues the session clock, e.g. after
+        :meth:`restart`); ``kill_controller_at`` (s) simulates a dead controller (the loop
+        stops sending from then on; the rig must time out by itself). Returns the result
+        of the whole session so far."""
         self.stopped_controller_at = kill_controller_at
         n = int(round(duration / self.ts))
         try:
@@ -289,15 +293,20 @@ class HilRunner:
             else:
                 self._run_realtime(n)
         finally:
-            self._stop_threads()
+            if self.vrig is not None:
+                self.vrig.stop()
         return self.result()
+
+    def _begin(self) -> None:
+        if not self._begun and self.vrig is not None:
+            self.vrig.begin()
+        self._begun = True
 
     def _run_lockstep(self, n: int) -> None:
         ts = self.ts
         vrig = self.vrig
-        if vrig is not None:
-            vrig.begin()
-        for k in range(n):
+        self._begin()
+        for k in range(self._k, self._k + n):
             t = k * ts
             self.clock.t = t
             self._cycle(k, t, t)
@@ -306,6 +315,7 @@ class HilRunner:
                 vrig.step(self.settle)
             self._record_frames()
             self.cycles += 1
+        self._k += n
 
     def _run_realtime(self, n: int) -> None:
         ts = self.ts
@@ -324,18 +334,18 @@ class HilRunner:
         try:
             vrig = self.vrig
             perf = time.perf_counter
-            if vrig is not None:
-                vrig.begin()
-            t0 = perf() + 0.0005
+            self._begin()
+            k = self._k
+            end_k = k + n
+            t0 = perf() + 0.0005 - k * ts  # the session clock continues
             self.clock.t0 = t0
             if vrig is not None:
                 vrig.start_realtime(t0, self.rig_lead,
-                                    self.rt_priority - 1 if self.rt.fifo else 0)
+                                    self.rt_priority - 1 if self.rt.fifo else 0, k0=k + 1)
             prev_start = math.nan
             wd = self.watchdog
             spin = self.spin
-            k = 0
-            while k < n:
+            while k < end_k:
                 deadline = t0 + k * ts
                 start = sleep_until(deadline, spin)
                 lateness = start - deadline
@@ -356,7 +366,8 @@ class HilRunner:
                     if self.t_safe is None:
                         self.t_safe = self.can_rig.t_send
                 if self.recorder is not None:
-                    self.recorder.timing(k * ts, lateness, cycle if k else 0.0, lat, overrun)
+                    self.recorder.timing(k * ts, lateness,
+                                         cycle if math.isfinite(cycle) else 0.0, lat, overrun)
                 if k % 16 == 0:
                     self._record_frames()
                 self.cycles += 1
@@ -366,6 +377,7 @@ class HilRunner:
                 if missed > 0:
                     self.missed += missed
             self._record_frames()
+            self._k = k
         finally:
             realtime_restore()
             sys.setswitchinterval(old_switch)
