@@ -10,7 +10,9 @@ Resolution order of :func:`fmu_path` (the first that applies wins):
 4. None of these: the FMU is built once from the sources into the cache of step 2.
 
 So after editing the C sources, ``pendhil fmu build`` makes the new FMU the one in use;
-``pendhil fmu clean`` removes it again so that the installed one is used.
+``pendhil fmu clean`` removes it again so that the installed one is used. In a source
+checkout (editable install), step 3 warns with :class:`StaleFmuWarning` when the
+installed FMU is older than the C sources.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import warnings
 from pathlib import Path
 
 from . import __version__
@@ -105,6 +108,7 @@ def locate(*, build_if_missing: bool = True) -> tuple[Path, str]:
         return cached, "build"
     packaged = packaged_fmu()
     if packaged is not None:
+        _warn_if_stale(packaged)
         return packaged, "package"
     if not build_if_missing:
         raise FmuError(
@@ -112,6 +116,24 @@ def locate(*, build_if_missing: bool = True) -> tuple[Path, str]:
             "run `pendhil fmu build` (needs CMake and a C compiler)")
     print(f"pendhil: building {FMU_NAME} from source (first use) …", file=sys.stderr)
     return build(), "built-now"
+
+
+class StaleFmuWarning(UserWarning):
+    """The installed FMU is older than the C sources of the checkout it was built from."""
+
+
+def _warn_if_stale(fmu: Path) -> None:
+    """Warn (once per call site) if a source checkout's fmu/ files are newer than ``fmu``
+    — an editable install whose C code changed without ``pendhil fmu build``."""
+    repo = Path(__file__).resolve().parents[2] / "fmu"
+    if source_dir() != repo:
+        return
+    files = [repo / "modelDescription.xml", *sorted((repo / "src").glob("*.[ch]"))]
+    newest = max((f.stat().st_mtime for f in files if f.is_file()), default=0.0)
+    if newest > fmu.stat().st_mtime:
+        warnings.warn(f"{fmu} is older than the sources in {repo}: run `pendhil fmu build` "
+                      "(or `pip install -e . --no-deps`) to use the current model",
+                      StaleFmuWarning, stacklevel=3)
 
 
 def _cmake() -> str:
