@@ -177,7 +177,7 @@ class Recorder:
         self._shm: Any = None
         self._shm_named = True
         try:
-            cfg = {
+            cfg: dict[str, Any] = {
                 "part_path": str(part), "start_ns": self.start_ns, "nslots": nslots,
                 "flush_interval": float(flush_interval), "fsync": bool(fsync),
                 "metadata": self._metadata_records(scenario, metadata, clock),
@@ -186,8 +186,18 @@ class Recorder:
                            data.encode() if isinstance(data, str) else bytes(data))
                     for name, data in attachments.items()},
             }
+            cfg["metadata"]["session"]["writer"] = writer
             if writer == "process":
-                buf = self._start_process(cfg, nslots)
+                try:
+                    buf = self._start_process(cfg, nslots)
+                except (OSError, RecorderError) as exc:
+                    # e.g. no usable interpreter to start: record anyway, in a thread
+                    print(f"pendhil: warning: MCAP writer process unavailable ({exc}); "
+                          "writing from a thread of this process", file=sys.stderr)
+                    self._cleanup_shm()
+                    self._proc = None
+                    cfg["metadata"]["session"]["writer"] = f"thread (process failed: {exc})"
+                    buf = self._start_thread(cfg, nslots)
             else:
                 buf = self._start_thread(cfg, nslots)
         except BaseException:
@@ -430,8 +440,10 @@ class Recorder:
             if self._shm_named:
                 try:
                     self._shm.unlink()
-                except FileNotFoundError:
-                    pass
+                except FileNotFoundError:  # the writer had unlinked it already
+                    from multiprocessing import resource_tracker
+
+                    resource_tracker.unregister(self._shm._name, "shared_memory")
             self._shm = None
 
     def __enter__(self) -> Recorder:
