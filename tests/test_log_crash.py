@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pendhil.commands import log as log_cmd
+from pendhil import cli
 from pendhil.log import open_session
 
 CHILD = textwrap.dedent("""
@@ -67,9 +67,7 @@ def test_sigkill_of_the_whole_session_leaves_a_recoverable_part(tmp_path):
     # the reader opens the .part transparently …
     assert open_session(part).status == "incomplete"
     # … and `pendhil log recover` turns it into a complete file
-    args = log_cmd.argparse.Namespace(log_command="recover", file=str(part), out=None,
-                                      delete=False, json=False)
-    assert log_cmd.run(args) == 0
+    assert cli.main(["log", "recover", str(part)]) == 0
     (final,) = tmp_path.glob("*.mcap")
     s = open_session(final)
     assert s.complete and s.status == "recovered"
