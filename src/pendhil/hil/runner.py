@@ -168,6 +168,8 @@ class HilRunner:
         self.clock = _Clock()
         self.recorder = recorder
         self.rig_lead = rig_lead
+        self.disturbance = disturbance
+        self._last_dist: tuple[float, float] | None = None
         channel = None
         if profile.interface == "virtual":
             channel = f"{profile.channel}-{uuid.uuid4().hex[:8]}"  # private to this session
@@ -246,6 +248,11 @@ class HilRunner:
             self.plant_hist.append(out)
             if self.recorder is not None:
                 self.recorder.plant(t, *out)
+                if self.disturbance is not None:
+                    dist = self.disturbance(t)
+                    if dist != self._last_dist:
+                        self._last_dist = dist
+                        self.recorder.disturbance(t, *dist)
         if self.stopped_controller_at is not None and t >= self.stopped_controller_at:
             rig.poll()  # the controller died: nothing is sent any more
             self.u_hist.append(math.nan)
