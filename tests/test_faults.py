@@ -111,6 +111,11 @@ def test_duplicate_and_reorder(buses):
         [1, 0, 3, 2, 5, 4]
 
 
+def test_reorder_releases_a_held_frame_when_the_window_closes(buses):
+    out = _through(buses, [Fault("reorder", "encoder", 0.0, 0.0025)], n=5)
+    assert _counters(out) == [1, 0, 2, 3, 4]
+
+
 def test_corrupt_breaks_the_crc(buses):
     out = _through(buses, [Fault("corrupt", "encoder", 0.0, None, {"byte": 4})], n=4)
     for _, m in out:

@@ -9,6 +9,11 @@ The loop side is :class:`~pendhil.can.rig.CanRig` (a ``loop.Rig`` over any
 from .codec import DbcLayoutError, FrameCodec
 from .contract import VALVE_NEUTRAL, WireContract, load_contract
 from .e2e import FrameClass
+from .faults import Fault, FaultBus
+from .profiles import BusProfile, ProfileError, load_profile
+from .rig import CanRig
+from .virtual_rig import VirtualRig
 
-__all__ = ["VALVE_NEUTRAL", "DbcLayoutError", "FrameClass", "FrameCodec", "WireContract",
-           "load_contract"]
+__all__ = ["VALVE_NEUTRAL", "BusProfile", "CanRig", "DbcLayoutError", "Fault", "FaultBus",
+           "FrameClass", "FrameCodec", "ProfileError", "VirtualRig", "WireContract",
+           "load_contract", "load_profile"]

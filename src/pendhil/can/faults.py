@@ -220,6 +220,10 @@ class FaultBus(can.BusABC):
 
     def _recv_internal(self, timeout: float | None) -> tuple[can.Message | None, bool]:
         t = self.clock()
+        if self._held:  # a reorder window closed with a frame held back: deliver it late
+            for f in self.faults:
+                if f.kind == "reorder" and not f.active(t) and id(f) in self._held:
+                    self._ready.append(self._held.pop(id(f)))
         self._release(t)
         if self._ready:
             return self._ready.popleft(), False
