@@ -14,10 +14,18 @@
     rec.event(t, level, name, message)
     path = rec.close(status="ok", counts={...})
 
+    # the control loop's path: everything of one tick in ONE call (one ring slot)
+    record = rec.tick_writer("plant", "measurement", "estimate", "controller")
+    record(t, plant9, x, theta, F, valid, xhat6, u_req, u_applied, w, flags)
+
 Cost on the control thread
     Each hot-path call is one ``struct.pack_into`` into a shared-memory ring
     (:mod:`pendhil.log.ring`) — ~0.5 µs in a hot loop, ~1.4 µs right after the loop's
-    sleep (cold caches), no lock, no system call, never blocking in real time. The MCAP
+    sleep (cold caches), no lock, no system call, never blocking in real time. Most of
+    that is per call, not per value, so the fixed-size topics of one control tick go
+    through ONE call of a *tick writer* (:meth:`Recorder.tick_writer`): one slot, one
+    ``pack_into``; the writer splits it into the same topics and messages, byte for byte
+    what the per-topic methods give. :class:`pendhil.loop.ControlLoop` records that way. The MCAP
     work (record building, zstd chunks, file writes) happens in a separate writer
     *process* (:mod:`pendhil.log.writer`) that shares no GIL with the control loop; that is
     why a process rather than a thread: a writer thread would hold the GIL for up to the
@@ -209,6 +217,7 @@ class Recorder:
             raise
         wait = on_full == "wait" or (on_full is None and clock == "virtual")
         self._producer = Producer(buf, nslots, wait=wait, alive=self._writer_alive)
+        self._tick_writers: dict[tuple[str, ...], Any] = {}
         pr = self._producer
         for k, spec in enumerate(TOPICS):
             if spec.key == "can":
@@ -217,6 +226,31 @@ class Recorder:
             else:
                 fn = pr.writer_for(k)
             setattr(self, spec.key, fn)
+
+    def tick_writer(self, *keys: str) -> Any:
+        """A function that records several topics of one tick in ONE call.
+
+        ``keys``: topic keys among plant, measurement, estimate, controller, disturbance,
+        timing (``can`` comes several frames a tick: :meth:`can`). The function's
+        arguments are ``t`` then, in that topic order, the plant state as ONE sequence of
+        its 9 values (x, x_dot, theta, theta_dot, F, F_dot, p_A, p_B, F_fr), the
+        measurement's x, theta, F, valid, the estimate as ONE sequence of 6, the
+        controller's u_req, u_applied, w, flags, the disturbance's F_dist, tau_dist, the
+        timing's lateness, cycle, latency, overrun — for the topics chosen. The session
+        gets exactly the messages the per-topic methods would write with the same ``t``.
+        Writers are cached per set of topics; after :meth:`close` they record nothing.
+        """
+        if self._closed:
+            return _noop
+        key = tuple(sorted(set(keys)))
+        fn = self._tick_writers.get(key)
+        if fn is None:
+            try:
+                fn = self._producer.tick_writer(key)
+            except ValueError as exc:
+                raise RecorderError(str(exc)) from None
+            self._tick_writers[key] = fn
+        return fn
 
     # ------------------------------------------------------------------ construction
     @classmethod

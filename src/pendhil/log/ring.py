@@ -1,20 +1,32 @@
 """A lock-free multi-producer / single-consumer ring of fixed slots in shared memory.
 
 This is how a record leaves the control thread: one ``struct.pack_into`` of the message
-(its exact CDR body) into the next slot — ~0.5 µs in a hot loop, ~1.1–1.4 µs (p50) right
-after a 1 ms sleep when the caches are cold — no lock, no allocation, no system call,
-never blocking in real time. The consumer (the MCAP writer, normally a separate *process*,
+(its exact CDR body) into the next slot — no lock, no allocation, no system call, never
+blocking in real time. The consumer (the MCAP writer, normally a separate *process*,
 so it never holds the control process's GIL) polls the ring every 10 ms and takes all
 complete slots at once with numpy.
+
+Two kinds of fixed records
+    *Topic records* (:meth:`Producer.writer_for`): one message of one topic, its CDR body
+    in the payload. *Tick records* (:meth:`Producer.tick_writer`): everything one control
+    tick produces — any of plant state, measurement, estimate, controller output,
+    disturbance and loop timing at one sample time ``t`` — in ONE slot with ONE
+    ``pack_into``; the consumer demultiplexes it into the same topics, byte for byte the
+    messages the topic records would have given. That is the control loop's path: one
+    call per tick instead of one per topic (the per-call overhead — the Python call, the
+    ticket, the slot's cache lines — is paid once; see ``benchmarks/log_cost.py``).
 
 Layout (little-endian)::
 
     [0:8)    u64 consumed   count of slots the consumer has released (written by it only)
-    [64: )   NSLOTS slots of SLOT bytes:
-             [0:4) u32 kind   1..len(TOPICS): topic index + 1; LONG; PART
-             [4:8) u32 aux    LONG: number of parts; PART: ticket of its LONG (low 32 bits)
-             [8:120)          payload: a topic's CDR body, or LONG/PART bytes
-             [120:128) u64 seq = ticket + 1, written LAST (``pack_into`` writes the fields
+    [64: )   NSLOTS slots of SLOT (256) bytes:
+             [0:4) u32 kind   1..len(TOPICS): topic index + 1; TICK; LONG; PART
+             [4:8) u32 aux    TICK: bit k set = topic TOPICS[k] present;
+                              LONG: number of parts; PART: ticket of its LONG (low 32 bits)
+             [8:248)          payload: a topic's CDR body; a tick (f8 t at [8:16), then
+                              each tick topic's body without its t at TICK_OFFSETS[k]);
+                              or LONG/PART bytes
+             [248:256) u64 seq = ticket + 1, written LAST (``pack_into`` writes the fields
                           in order), so a slot is complete when its seq equals ticket + 1
 
 Tickets come from ``itertools.count`` (atomic under the GIL), so several threads may record
@@ -22,11 +34,11 @@ Tickets come from ``itertools.count`` (atomic under the GIL), so several threads
 consumer releases slots in ticket order. x86-64 keeps stores in program order (TSO), which
 this relies on; the consumer also only takes a slot whose seq matches exactly.
 
-A full ring (the consumer ~8 s of 1 kHz data behind: dead or stalled) drops the record and
-counts it, so a real-time control thread is never blocked; in virtual time (``wait``) the
-producer waits for the consumer instead, so a co-simulation running faster than the writer
-loses nothing. Long records (events, the close record) are a LONG slot followed by PART
-slots tagged with the LONG's ticket; the consumer reassembles them.
+A full ring (the consumer seconds behind: dead or stalled) drops the record and counts it,
+so a real-time control thread is never blocked; in virtual time (``wait``) the producer
+waits for the consumer instead, so a co-simulation running faster than the writer loses
+nothing. Long records (events, the close record) are a LONG slot followed by PART slots
+tagged with the LONG's ticket; the consumer reassembles them.
 """
 
 from __future__ import annotations
@@ -39,20 +51,41 @@ from typing import Any
 
 import numpy as np
 
-from .schemas import TOPICS
+from .schemas import TOPIC_BY_KEY, TOPICS
 
-SLOT = 128
-SLOT_SHIFT = 7
+
+SLOT = 256
+SLOT_SHIFT = 8
 HEADER = 64
-PAYLOAD = 112  # bytes [8:120) of a slot
-SEQ_OFFSET = 120
-DEFAULT_NSLOTS = 1 << 16  # 8 MiB, ~8 s of 8 topics at 1 kHz
+PAYLOAD = 240  # bytes [8:248) of a slot
+SEQ_OFFSET = 248
+DEFAULT_NSLOTS = 1 << 15  # 8 MiB: 32 s of co-simulation ticks, ~8 s of HIL (4 slots/ms)
 MARGIN = 256  # slots kept free so racing producers never overrun the consumer
 
+KIND_TICK = 100
 KIND_LONG = 200
 KIND_PART = 201
 LONG_EVENT = 1
 LONG_CLOSE = 2
+
+#: Topics a tick record can carry (every fixed topic but the CAN frames, which come several
+#: per tick), in the order of their regions in the slot and of a tick writer's arguments.
+TICK_TOPICS: tuple[str, ...] = tuple(s.key for s in TOPICS if s.key != "can")
+#: Tick topics passed to a tick writer as ONE sequence argument (their fields after ``t``).
+TICK_VECTORS: frozenset[str] = frozenset({"plant", "estimate"})
+
+
+def _tick_offsets() -> dict[str, int]:
+    off, out = 16, {}
+    for key in TICK_TOPICS:
+        out[key] = off
+        off += TOPIC_BY_KEY[key].size - 8  # the body without its leading t
+    assert off <= SEQ_OFFSET, "the tick layout must fit in one slot"
+    return out
+
+
+#: Byte offset in the slot of each tick topic's body (without ``t``).
+TICK_OFFSETS: dict[str, int] = _tick_offsets()
 
 _U64 = struct.Struct("<Q")
 _LONG_HEAD = struct.Struct("<II" + "II" + f"{PAYLOAD - 8}x" + "Q")  # kind aux | sub len | seq
@@ -140,6 +173,63 @@ class Producer:
         fn.__doc__ = f"Record one {spec.schema_name} message ({params})."
         return fn
 
+    def tick_writer(self, keys: tuple[str, ...]) -> Callable[..., None]:
+        """A function recording the topics ``keys`` of one tick into ONE slot.
+
+        ``keys`` is a non-empty subset of :data:`TICK_TOPICS` (any order; the function
+        takes them in :data:`TICK_TOPICS` order). Signature: ``(t, <part>, <part>, …)`` where
+        the plant state and the estimate are each ONE sequence of their fields after ``t``
+        (9 and 6 floats: the FMU output tuple, the estimator's list) and every other topic
+        contributes its fields after ``t`` one by one (measurement: x, theta, F, valid;
+        controller: u_req, u_applied, w, flags; disturbance: F_dist, tau_dist; timing:
+        lateness, cycle, latency, overrun). Every message gets the sample time ``t``. Cost:
+        one comparison, one ticket, one ``pack_into``; a full ring drops and counts.
+        """
+        unknown = [k for k in keys if k not in TICK_OFFSETS]
+        if unknown or not keys:
+            raise ValueError(f"tick topics must be a non-empty subset of {TICK_TOPICS}, "
+                             f"not {keys!r}")
+        chosen = [k for k in TICK_TOPICS if k in keys]
+        fmt, params, values = ["<II", "d"], ["t"], ["t"]
+        at, mask = 16, 0
+        for key in chosen:
+            spec = TOPIC_BY_KEY[key]
+            off = TICK_OFFSETS[key]
+            if off > at:
+                fmt.append(f"{off - at}x")
+            body = spec.struct_fmt[1:]  # every tick topic starts with its float64 t
+            fmt.append(body)
+            at = off + spec.size - 8
+            mask |= 1 << TOPICS.index(spec)
+            names = [n for n, _ in spec.fields[1:]]
+            if key in TICK_VECTORS:
+                params.append(key)
+                values.extend(f"{key}[{j}]" for j in range(len(names)))
+            else:
+                fields = [f"{key}_{n}" for n in names]
+                params.extend(fields)
+                values.extend(fields)
+        fmt.append(f"{SEQ_OFFSET - at}x" + "Q")
+        env = {
+            "pack": struct.Struct("".join(fmt)).pack_into,
+            "buf": self.buf, "mask": self.mask, "tickets": self.tickets,
+            "st": self.state, "room": self.room, "next": next,
+        }
+        src = (
+            f"def record_tick({', '.join(params)}):\n"
+            f"    if st[0] >= st[1] and not room():\n"
+            f"        st[2] += 1\n"
+            f"        return\n"
+            f"    i = next(tickets)\n"
+            f"    st[0] = i + 1\n"
+            f"    pack(buf, {HEADER} + ((i & mask) << {SLOT_SHIFT}), {KIND_TICK}, {mask}, "
+            f"{', '.join(values)}, i + 1)\n"
+        )
+        exec(compile(src, f"<pendhil.log.ring:tick:{'+'.join(chosen)}>", "exec"), env)
+        fn: Callable[..., None] = env["record_tick"]
+        fn.__doc__ = f"Record one tick of {', '.join(chosen)} ({', '.join(params)})."
+        return fn
+
     def long(self, sub: int, data: bytes) -> bool:
         """Record a variable-size blob (an event, the close record); False if dropped."""
         nparts = -(-len(data) // PAYLOAD) if data else 0
@@ -164,8 +254,9 @@ class Producer:
 class Consumer:
     """The reading end: hands complete records to callbacks in ticket order, in batches.
 
-    ``on_batch(kinds, rows)`` gets the fixed-topic records of one drain: ``kinds`` (topic
-    index per record) and ``rows`` (their slots, an (n, SLOT) uint8 copy) — numpy all the
+    ``on_batch(kinds, rows)`` gets the fixed records of one drain, topic and tick records,
+    in ticket order: ``kinds`` (the slot's kind per record: topic index + 1, or
+    :data:`KIND_TICK`) and ``rows`` (their slots, an (n, SLOT) uint8 copy) — numpy all the
     way, so the writer can build the MCAP message records in bulk. ``on_long(sub, data)``
     gets each reassembled long record.
     """
@@ -202,11 +293,11 @@ class Consumer:
         self.next = i + n
         _U64.pack_into(self.buf, 0, i + n)
         kinds = rows[:, 0:4].copy().view("<u4").reshape(n)
-        fixed = kinds <= len(TOPICS)
+        fixed = (kinds <= len(TOPICS)) | (kinds == KIND_TICK)
         if fixed.all():
-            self.on_batch(kinds - 1, rows)
+            self.on_batch(kinds, rows)
             return n
-        self.on_batch(kinds[fixed] - 1, rows[fixed])
+        self.on_batch(kinds[fixed], rows[fixed])
         for j in np.flatnonzero(~fixed):
             self._long_slot(i + int(j), int(kinds[j]), rows[j].tobytes())
         return n

@@ -59,7 +59,7 @@ from .mcapfile import (
     record_bytes,
     summary_bytes,
 )
-from .ring import LONG_CLOSE, LONG_EVENT, Consumer
+from .ring import KIND_TICK, LONG_CLOSE, LONG_EVENT, TICK_OFFSETS, Consumer
 from .schemas import (
     CDR_HEADER,
     EVENTS_TOPIC,
@@ -148,6 +148,7 @@ class SessionWriter:
             self._write(record_bytes(schema) + record_bytes(channel))
         self.events_channel = len(defs)
         self._sizes = [spec.size for spec in TOPICS]
+        self._tick_offsets = [TICK_OFFSETS.get(spec.key, 0) for spec in TOPICS]
         self._parts: list[bytes] = []
         self._chunk_len = 0
         self._index: dict[int, list[tuple[np.ndarray, np.ndarray]]] = {}
@@ -181,19 +182,47 @@ class SessionWriter:
 
     # ------------------------------------------------------------------ feeding
     def on_batch(self, kinds: np.ndarray, rows: np.ndarray) -> None:
-        """Fixed-topic records: ``kinds`` topic indexes, ``rows`` their ring slots."""
+        """Fixed records in ticket order: ``kinds`` the slot kinds (topic index + 1, or
+        ``KIND_TICK``), ``rows`` their ring slots.
+
+        A tick record becomes one message on each topic its mask names, with exactly the
+        CDR body a topic record of the same values gives (t from the tick, the fields from
+        the topic's region); a topic's messages keep their ticket order.
+        """
         if len(kinds) == 0:
             return
-        present = np.unique(kinds)
-        single = len(present) == 1
-        for k in present:
-            k = int(k)
-            sel = rows if single else rows[kinds == k]
+        tick = kinds == KIND_TICK
+        masks = rows[:, 4:8].copy().view("<u4").reshape(len(kinds)) if tick.any() else None
+        present = set(int(k) - 1 for k in np.unique(kinds[~tick]))
+        if masks is not None:
+            bits = int(np.bitwise_or.reduce(masks[tick]))
+            present |= {k for k in range(len(TOPICS)) if bits >> k & 1}
+        for k in sorted(present):
             size = self._sizes[k]
+            if masks is None:
+                from_tick = None
+                sel = rows if len(present) == 1 else rows[kinds == k + 1]
+            else:
+                in_tick = tick & ((masks >> k) & 1).astype(bool)
+                chosen = (kinds == k + 1) | in_tick
+                sel = rows[chosen]
+                from_tick = in_tick[chosen]
             n = len(sel)
             payload = np.empty((n, 4 + size), dtype=np.uint8)
             payload[:, :4] = _CDR
-            payload[:, 4:] = sel[:, 8:8 + size]
+            if from_tick is None or not from_tick.any():
+                payload[:, 4:] = sel[:, 8:8 + size]
+            else:
+                off = self._tick_offsets[k]
+                tr = sel[from_tick]
+                body = np.empty((len(tr), size), dtype=np.uint8)
+                body[:, :8] = tr[:, 8:16]
+                body[:, 8:] = tr[:, off:off + size - 8]
+                if from_tick.all():
+                    payload[:, 4:] = body
+                else:
+                    payload[~from_tick, 4:] = sel[~from_tick, 8:8 + size]
+                    payload[from_tick, 4:] = body
             t = payload[:, 4:12].copy().view("<f8").reshape(n)
             lt = self._log_times(t)
             tmax = float(np.nanmax(t)) if np.isfinite(t).any() else self.last_t
