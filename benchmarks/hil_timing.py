@@ -55,6 +55,17 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--cmd-timeout", type=float, default=0.05,
                     help="the virtual rig's command timeout, s (default 0.05 here, 0.005 in "
                          "pendhil hil: a stall of the host is measured, not a rig fault)")
+    ap.add_argument("--slice-us", type=float, default=100.0,
+                    help="scheduler slice asked for by the loop and rig threads, µs (0: the "
+                         "kernel's default; Linux >= 6.12)")
+    ap.add_argument("--margin-us", type=float, default=100.0,
+                    help="wake up this long before the deadline, then poll (µs)")
+    ap.add_argument("--spin-us", type=float, default=20.0,
+                    help="spin on the clock (GIL held) for the last µs before the deadline")
+    ap.add_argument("--rig-lead-us", type=float, default=None,
+                    help="the virtual rig samples this long before the loop's deadline (µs)")
+    ap.add_argument("--record-every", type=int, default=1,
+                    help="hand CAN frames to the recorder every N cycles (default 1)")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
 
@@ -75,7 +86,11 @@ def main(argv: list[str] | None = None) -> int:
             record=not args.no_log,
             watchdog=WatchdogConfig(stale_cycles=1000, overrun_streak=1000),
             cmd_timeout=args.cmd_timeout,
-            rt_priority=0 if args.no_fifo else 50))
+            rt_priority=0 if args.no_fifo else 50,
+            timing={"slice_ns": int(args.slice_us * 1000), "margin": args.margin_us * 1e-6,
+                    "spin": args.spin_us * 1e-6, "record_every": args.record_every,
+                    **({} if args.rig_lead_us is None else
+                       {"rig_lead": args.rig_lead_us * 1e-6})}))
         cpu = (time.process_time() - cpu0) / (time.perf_counter() - wall0) * 100.0
         load_after = os.getloadavg()[0]
     d = result.to_dict()
@@ -85,6 +100,10 @@ def main(argv: list[str] | None = None) -> int:
     d["load_average"] = {"before": load_before, "after": load_after,
                          "cpus": os.cpu_count()}
     d["seconds"] = args.seconds
+    d["settings"] = {"slice_us": args.slice_us, "margin_us": args.margin_us,
+                     "spin_us": args.spin_us, "record_every": args.record_every,
+                     "rig_lead_us": args.rig_lead_us,
+                     "fifo_requested": not args.no_fifo, "log": not args.no_log}
     d.pop("log", None)
     if args.json:
         print(jsonout.dumps(d))

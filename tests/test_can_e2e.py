@@ -64,7 +64,7 @@ def test_masquerading_frame_fails_the_check():
 
 def test_every_single_byte_corruption_is_detected():
     codec = CONTRACT.pressure
-    payload = codec.pack_values(7, 1, 1, 1, 3e5, 2e5, 1e6)
+    payload = codec.pack_values(7, 1, 1, 1, 3e5, 2e5, 1e6, 0.0128)
     for i in range(codec.length):
         for mask in range(1, 256):
             bad = bytearray(payload)

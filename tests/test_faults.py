@@ -90,7 +90,7 @@ def test_burst_drops_n_in_a_row(buses):
 def test_silence_of_one_frame_spares_the_others(buses):
     def both(k):
         return _enc(k) if k % 2 == 0 else can.Message(
-            arbitration_id=PRES.frame_id, data=PRES.pack_values(k, 1, 1, 1, 5e5, 5e5, 1e6),
+            arbitration_id=PRES.frame_id, data=PRES.pack_values(k, 1, 1, 1, 5e5, 5e5, 1e6, 0.0),
             is_extended_id=False)
     out = _through(buses, [Fault("silence", "encoder", 0.0)], frame=both)
     assert {m.arbitration_id for _, m in out} == {PRES.frame_id}

@@ -101,8 +101,9 @@ class RigListener(can.Listener):
         self.bus_timestamps = False
         #: frames that spent > 0.5 ms longer on the way than the link's baseline
         self.late = 0
-        self._stamp = {i: c.index["SampleTime"] for i, c in self._codecs.items()
-                       if "SampleTime" in c.index}
+        #: frame ID → (index of its SampleTime signal, the stamp's resolution in s)
+        self._stamp = {i: (c.index["SampleTime"], c.signals[c.index["SampleTime"]].scale)
+                       for i, c in self._codecs.items() if "SampleTime" in c.index}
         self._transit_base: dict[int, float] = {}
         self._transit_t: dict[int, float] = {}
 
@@ -131,21 +132,25 @@ class RigListener(can.Listener):
             if use:
                 values = codec.decode(data)
                 t_sample = t
-                i_stamp = self._stamp.get(fid)
-                if i_stamp is not None:
-                    t_sample = t - self._transit_excess(fid, t, values[i_stamp])
+                stamp = self._stamp.get(fid)
+                if stamp is not None:
+                    t_sample = t - self._transit_excess(fid, t, values[stamp[0]], stamp[1])
                 self.slots[fid] = Slot(values, t, data[1] & 0x0F, t_sample)
         if self.keep_log:  # (a frame longer than 8 bytes is logged by its first 8)
             self.log.append((t, fid, bytes(data[:8]), int(cls)))
 
-    def _transit_excess(self, fid: int, t: float, stamp: float) -> float:
+    def _transit_excess(self, fid: int, t: float, stamp: float, quantum: float = 0.0
+                        ) -> float:
         """How much longer than usual this frame was on its way (s, ≥ 0).
 
         The sender's SampleTime (its clock, modulo 65.536 ms) against our receive time:
         d = (t − stamp) mod 65.536 ms is the transit time plus an unknown clock offset. The
         baseline is the smallest d seen, allowed to creep up by ``DRIFT`` per second so
         that clocks drifting apart (100 ppm is common) never look like delay. A frame
-        held back (delay fault, a queue in an adapter) shows as d − baseline > 0."""
+        held back (delay fault, a queue in an adapter) shows as d − baseline > 0. A coarse
+        stamp (``quantum``: the Pressure frame's 256 µs) jitters d by up to one quantum, so
+        only the excess beyond one quantum counts (a delay is seen up to one quantum short).
+        """
         d = (t - stamp) % _STAMP_WRAP
         last = self._transit_t.get(fid)
         base = self._transit_base.get(fid)
@@ -160,8 +165,8 @@ class RigListener(can.Listener):
                 base = d
         self._transit_base[fid] = base
         self._transit_t[fid] = t
-        excess = d - base
-        if excess > 0.5 * _STAMP_WRAP:
+        excess = d - base - quantum
+        if excess > 0.5 * _STAMP_WRAP or excess < 0.0:
             excess = 0.0
         if excess > 0.0005:
             self.late += 1
@@ -241,6 +246,11 @@ class CanRig:
         self._pres_id = c.pressure.frame_id
         self._stat_id = c.status.frame_id
         e, p, s = c.encoder.index, c.pressure.index, c.status.index
+        # pairing: the Pressure frame's SampleTime is the high byte of the Encoder's of the
+        # same rig cycle; (encoder index, pressure index, pressure stamp resolution)
+        self._pair = ((e["SampleTime"], p["SampleTime"],
+                       c.pressure.signals[p["SampleTime"]].scale)
+                      if "SampleTime" in e and "SampleTime" in p else None)
         self._ix = (e["Position"], e["Angle"], e["PositionValid"], e["AngleValid"])
         self._ip = (p["PressureA"], p["PressureB"], p["PressureAValid"], p["PressureBValid"])
         self._is = (s["State"], tuple(s[n] for n in FAULT_SIGNALS), s["ValveApplied"],
@@ -307,7 +317,16 @@ class CanRig:
             return Measurement(now, math.nan, math.nan, math.nan, False, None, math.nan)
         ev, pv = enc.values, pres.values
         t_rx = enc.t_rx if enc.t_rx > pres.t_rx else pres.t_rx
-        t_old = enc.t_sample if enc.t_sample < pres.t_sample else pres.t_sample
+        t_pres = pres.t_sample
+        pair = self._pair
+        if pair is not None:
+            # how much older the pressure sample is than the encoder sample (rig clock):
+            # catches a pressure frame held back by a constant delay, which its own
+            # arrival stamps cannot tell from the link's usual transit time
+            lag = (ev[pair[0]] - pv[pair[1]]) % _STAMP_WRAP - pair[2]
+            if 0.0 < lag < 0.5 * _STAMP_WRAP and enc.t_sample - lag < t_pres:
+                t_pres = enc.t_sample - lag
+        t_old = enc.t_sample if enc.t_sample < t_pres else t_pres
         valid = (now - t_old <= self.max_age and ev[ix[2]] == 1.0 and ev[ix[3]] == 1.0
                  and pv[ip[2]] == 1.0 and pv[ip[3]] == 1.0)
         F = self.A_p * (pv[ip[0]] - pv[ip[1]])

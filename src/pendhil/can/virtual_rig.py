@@ -64,6 +64,7 @@ class SensorModel:
         self.q_x = e.signals[e.index["Position"]].scale
         self.q_theta = e.signals[e.index["Angle"]].scale
         self.q_p = p.signals[p.index["PressureA"]].scale
+        self.q_supply = p.signals[p.index["Supply"]].scale
         self._enc, self._pres = e, p
         self.p_supply = (params or PendulumParams()).p_s
 
@@ -75,7 +76,7 @@ class SensorModel:
         th = e.to_raw("Angle", outputs[2]) * self.q_theta
         pa = p.to_raw("PressureA", outputs[6]) * self.q_p
         pb = p.to_raw("PressureB", outputs[7]) * self.q_p
-        ps = p.to_raw("Supply", self.p_supply) * self.q_p
+        ps = p.to_raw("Supply", self.p_supply) * self.q_supply
         return x, th, pa, pb, ps
 
     sample = counts
@@ -112,6 +113,8 @@ class VirtualRig:
         self._pack_enc = c.encoder.pack_values
         self._pack_pres = c.pressure.pack_values
         self._pack_stat = c.status.pack_values
+        # the pressure frame's SampleTime: the high byte of the encoder's µs stamp
+        self._q_pstamp = c.pressure.signals[c.pressure.index["SampleTime"]].scale
         self._ids = (c.encoder.frame_id, c.pressure.frame_id, c.status.frame_id)
         self._counters = [0, 0, 0]
         self.time = 0.0  # rig time, s (advances dt per cycle)
@@ -135,6 +138,10 @@ class VirtualRig:
         self._stop = threading.Event()
         self.lateness: list[float] = []
         self.rt_priority = 0
+        self._thread_init: Callable[[], object] | None = None
+        #: real time: when in the cycle (s after the loop's deadline) the rig receives the
+        #: command and advances the plant; the frames go out ``lead`` before the next one
+        self.compute_at = 0.5 * self.dt
 
     # ---- one cycle -------------------------------------------------------------------
     def _receive(self, settle: float = 0.0) -> None:
@@ -179,7 +186,10 @@ class VirtualRig:
             self.state = STATE_SAFE
         self.valve = self.cmd_voltage if self.state == STATE_ACTIVE else VALVE_NEUTRAL
 
-    def _sample_and_send(self) -> None:
+    def _sample(self) -> list[tuple[int, bytearray]]:
+        """Sample the sensors of the current plant state and pack this cycle's frames:
+        (frame index, payload) for Encoder, Pressure and — every 10th cycle or when a
+        fault latched — RigStatus. Counters advance here, in sending order."""
         out = self.outputs
         x, th, pa, pb, ps = self.sensors.counts(out)
         cond = set()
@@ -193,10 +203,13 @@ class VirtualRig:
         if not all(math.isfinite(v) for v in out[:8]):
             self.latched.add("SensorFault")
         self.conditions = cond
-        stamp = (round(self.time * 1e6) % 65536) * 1e-6
+        stamp_us = round(self.time * 1e6) % 65536
         c = self._counters
-        self._send(0, self._pack_enc(c[0], 1, 1, x, th, stamp))
-        self._send(1, self._pack_pres(c[1], 1, 1, 1, pa, pb, ps))
+        frames = [(0, self._pack_enc(c[0], 1, 1, x, th, stamp_us * 1e-6)),
+                  (1, self._pack_pres(c[1], 1, 1, 1, pa, pb, ps,
+                                      (stamp_us >> 8) * self._q_pstamp))]
+        c[0] = (c[0] + 1) & 0x0F
+        c[1] = (c[1] + 1) & 0x0F
         # cyclic every 10 ms, and at once when a fault latches (cyclic and spontaneous)
         new_fault = bool(self.latched - self._reported)
         if self.cycles % self.status_every == 0 or new_fault:
@@ -205,19 +218,26 @@ class VirtualRig:
             if self.e2e_error_cycle:
                 faults.add("CmdE2EError")
             bits = [1 if n in faults else 0 for n in FAULT_SIGNALS]
-            self._send(2, self._pack_stat(c[2], self.state, *bits, self.valve,
-                                          min(self.cmd_errors, 255),
-                                          (self.time % 655.36)))
+            frames.append((2, self._pack_stat(c[2], self.state, *bits, self.valve,
+                                              min(self.cmd_errors, 255),
+                                              (self.time % 655.36))))
+            c[2] = (c[2] + 1) & 0x0F
             self.e2e_error_cycle = False
+        return frames
 
-    def _send(self, k: int, data: bytearray) -> None:
-        msg = can.Message(arbitration_id=self._ids[k], data=data, is_extended_id=False)
-        self._counters[k] = (self._counters[k] + 1) & 0x0F
-        try:
-            self.bus.send(msg, timeout=0.0005)
-            self.sent += 1
-        except can.CanError:
-            self.send_errors += 1
+    def _send_frames(self, frames: list[tuple[int, bytearray]]) -> None:
+        ids = self._ids
+        send = self.bus.send
+        for k, data in frames:
+            msg = can.Message(arbitration_id=ids[k], data=data, is_extended_id=False)
+            try:
+                send(msg, timeout=0.0005)
+                self.sent += 1
+            except can.CanError:
+                self.send_errors += 1
+
+    def _sample_and_send(self) -> None:
+        self._send_frames(self._sample())
 
     def begin(self) -> None:
         """Send the first sample (state at rig time 0) before the first command."""
@@ -248,20 +268,24 @@ class VirtualRig:
 
     # ---- real time -------------------------------------------------------------------
     def start_realtime(self, t0: float, lead: float = 0.0003, rt_priority: int = 0,
-                       k0: int = 1) -> None:
+                       k0: int = 1, thread_init: Callable[[], object] | None = None) -> None:
         """Run cycles in a thread at wall-clock deadlines ``t0 + k·dt − lead``
         (``time.perf_counter`` seconds): the samples reach the controller ``lead`` before
         its own deadlines ``t0 + k·dt``. Missed periods are caught up (the plant advances
         with wall time; only the newest sample is sent). ``rt_priority`` > 0 asks for
         SCHED_FIFO for the thread (ignored when not permitted); ``k0`` is the first cycle
-        index (a continued session)."""
+        index (a continued session); ``thread_init()`` runs first in the new thread (the HIL
+        runner's timer slack and scheduler slice, :func:`pendhil.hil.timing.thread_setup`)."""
         self.rt_priority = rt_priority
+        self._thread_init = thread_init
         self._stop.clear()
         self._thread = threading.Thread(target=self._run, args=(t0, lead, k0), daemon=True,
                                         name="pendhil-virtual-rig")
         self._thread.start()
 
     def _run(self, t0: float, lead: float, k0: int) -> None:
+        if self._thread_init is not None:
+            self._thread_init()
         if self.rt_priority:
             try:  # like the rig's firmware: its cycle is not preempted by ordinary work
                 os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(self.rt_priority))
@@ -270,20 +294,35 @@ class VirtualRig:
         dt = self.dt
         k = k0
         perf = time.perf_counter
+        sleep = time.sleep
+        compute_at = self.compute_at
+        # Two phases per cycle, so that the rig's Python work never overlaps the loop's
+        # (one GIL: a thread that wakes while the other runs waits for it, and every
+        # hand-over costs a wake-up — 40–60 µs here):
+        # 1. at t0 + (k−1)·dt + compute_at (the loop's command for cycle k−1 is out):
+        #    receive, decide the valve, advance the plant to k·dt, sample and pack —
+        #    what lock-step does at t + 0.5·ts;
+        # 2. at t0 + k·dt − lead: send the packed frames (the sample time of the wire).
         while not self._stop.is_set():
+            t_compute = t0 + (k - 1) * dt + compute_at
+            delay = t_compute - perf()
+            if delay > 0:
+                sleep(delay)
+            now = perf()
+            self._receive()
+            self._decide_valve()
+            behind = int((now - t_compute) / dt)  # whole periods missed: catch the plant up
+            for _ in range(1 + max(0, behind)):
+                self._advance()
+            k += max(0, behind)
+            frames = self._sample()
             deadline = t0 + k * dt - lead
             delay = deadline - perf()
             if delay > 0:
-                time.sleep(delay)
-            now = perf()
-            self.lateness.append(now - deadline)
-            self._receive()
-            self._decide_valve()
-            behind = int((now - deadline) / dt)  # whole periods missed
-            for _ in range(1 + max(0, behind)):
-                self._advance()
-            k += 1 + max(0, behind)
-            self._sample_and_send()
+                sleep(delay)
+            self.lateness.append(perf() - deadline)
+            self._send_frames(frames)
+            k += 1
 
     def stop(self) -> None:
         """Stop the real-time thread (no-op in lock-step)."""

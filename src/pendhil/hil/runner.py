@@ -37,7 +37,13 @@ from ..can.profiles import BusProfile
 from ..can.rig import CanRig
 from ..can.virtual_rig import VirtualRig
 from ..loop import ControlLoop, Measurement
-from .timing import RealtimeState, realtime_restore, realtime_setup, sleep_until
+from .timing import (
+    RealtimeState,
+    realtime_restore,
+    realtime_setup,
+    sleep_until,
+    thread_setup,
+)
 from .watchdog import SafetyEvent, Watchdog, WatchdogConfig
 
 
@@ -156,14 +162,19 @@ class HilRunner:
                  *, make_plant: Callable[[], Any] | None = None, lockstep: bool = False,
                  faults: Sequence[Fault] = (), seed: int = 0, recorder: Any = None,
                  watchdog: WatchdogConfig | None = None, max_age: float | None = None,
-                 cmd_timeout: float = 0.005, rig_lead: float = 0.0002,
+                 cmd_timeout: float = 0.005, rig_lead: float = 0.00015,
                  disturbance: Callable[[float], tuple[float, float]] | None = None,
                  rig_options: dict[str, Any] | None = None, params: Any = None,
-                 spin: float = 5e-5, rt_priority: int = 50,
-                 threaded_rx: bool = False) -> None:
+                 margin: float = 1e-4, spin: float = 2e-5, rt_priority: int = 50,
+                 threaded_rx: bool = False, slice_ns: int = 100_000,
+                 record_every: int = 1) -> None:
         self.profile = profile
         self.rt_priority = rt_priority
+        self.margin = margin
         self.spin = spin
+        self.slice_ns = slice_ns
+        #: hand the CAN frames to the recorder every this many cycles (real time)
+        self.record_every = max(1, int(record_every))
         self.lockstep = lockstep
         self.clock = _Clock()
         self.recorder = recorder
@@ -335,9 +346,13 @@ class HilRunner:
         gc.collect()
         gc.freeze()
         gc.disable()
-        self.rt = realtime_setup(self.rt_priority)
+        self.rt = realtime_setup(self.rt_priority, slice_ns=self.slice_ns)
         if self.rt.fifo:  # the receive thread and the rig node one step below the loop
             self.can_rig.listener.rt_priority = self.rt_priority - 1
+        slice_ns = self.slice_ns
+
+        def rig_thread_init() -> None:  # the rig node's thread: short slack and slice too
+            thread_setup(slice_ns=slice_ns)
         try:
             vrig = self.vrig
             perf = time.perf_counter
@@ -348,13 +363,14 @@ class HilRunner:
             self.clock.t0 = t0
             if vrig is not None:
                 vrig.start_realtime(t0, self.rig_lead,
-                                    self.rt_priority - 1 if self.rt.fifo else 0, k0=k + 1)
+                                    self.rt_priority - 1 if self.rt.fifo else 0, k0=k + 1,
+                                    thread_init=rig_thread_init)
             prev_start = math.nan
             wd = self.watchdog
-            spin = self.spin
+            spin, margin = self.spin, self.margin
             while k < end_k:
                 deadline = t0 + k * ts
-                start = sleep_until(deadline, spin)
+                start = sleep_until(deadline, margin, spin)
                 lateness = start - deadline
                 self._cycle(k, k * ts, start - t0)
                 end = perf()
@@ -375,7 +391,9 @@ class HilRunner:
                 if self.recorder is not None:
                     self.recorder.timing(k * ts, lateness,
                                          cycle if math.isfinite(cycle) else 0.0, lat, overrun)
-                if k % 16 == 0:
+                # every cycle: ~4 frames (≈ 10 µs), after the command is out — in bursts of
+                # 16 cycles (~50 frames) they put 30–50 µs into one cycle
+                if k % self.record_every == 0:
                     self._record_frames()
                 self.cycles += 1
                 # deadlines already past are missed, not run back to back on old data

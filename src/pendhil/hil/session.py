@@ -81,6 +81,9 @@ class SessionConfig:
     cmd_timeout: float = 0.005
     rig_options: dict[str, Any] = field(default_factory=dict)
     rt_priority: int = 50  # SCHED_FIFO priority asked for in real time (0: do not ask)
+    #: timing knobs of :class:`HilRunner` (``margin``, ``spin``, ``slice_ns``,
+    #: ``record_every``, ``rig_lead``): the benchmark's experiments; defaults otherwise
+    timing: dict[str, Any] = field(default_factory=dict)
 
 
 def run_session(cfg: SessionConfig) -> tuple[HilResult, Path | None]:
@@ -140,7 +143,8 @@ def run_session(cfg: SessionConfig) -> tuple[HilResult, Path | None]:
                        watchdog=cfg.watchdog, max_age=cfg.max_age,
                        cmd_timeout=cfg.cmd_timeout,
                        disturbance=disturbance_function(run), params=run.plant,
-                       rig_options=cfg.rig_options, rt_priority=cfg.rt_priority)
+                       rig_options=cfg.rig_options, rt_priority=cfg.rt_priority,
+                       **cfg.timing)
     rec = None
     try:
         if cfg.record:
