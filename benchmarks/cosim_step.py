@@ -1,12 +1,17 @@
 """Median µs per 1 ms co-simulation step: closed loop vs bare FMU (fast path vs fmpy API).
 
 (a) closed loop: FmuPlant + FmuRig + ControlLoop with the state-PI block (no estimator)
-    + MCAP recording of plant, measurement and controller (pendhil.log.Recorder);
+    + MCAP recording of plant, measurement and controller (pendhil.log.Recorder), the
+    per-step calls of the co-simulation master: ``u = loop.tick(t, plant.last)`` (the
+    tick records the plant state too, in one recorder call) then ``plant.step(ts)``;
 (b) the bare FMU through the same fast ctypes path (set inputs, doStep, get 9 outputs),
     replaying the u sequence of (a) so the FMU's solver does the same work;
 (c) the same steps through fmpy's FMU2Slave.setReal/doStep/getReal.
 
-Each figure is the median over blocks of 100 steps (per-step time = block time / 100).
+(a) and (b) run interleaved, block by block (100 closed-loop steps, then the same 100
+steps bare on a second FMU instance), so load from other processes hits both alike; (c)
+runs afterwards. Each figure is the median over blocks of 100 steps (per-step time =
+block time / 100); ``closed_over_fast_blocks`` is the median of the per-block ratios.
 Target: (a) ≤ 1.5 × (b). ``--json`` prints one document with closed_loop_us, fast_fmu_us,
 fmpy_api_us and the ratios.
 
@@ -29,7 +34,8 @@ def _blocks(samples: list[float]) -> float:
     return statistics.median(samples) / BLOCK * 1e6
 
 
-def closed_loop(steps: int, out_dir: str) -> tuple[float, list[float], object]:
+def interleaved(steps: int, out_dir: str) -> tuple[float, float, float, list[float], object]:
+    """(a) and (b) block by block; returns (a µs, b µs, median block ratio, us, run)."""
     from pendhil.cosim.master import build_controller
     from pendhil.cosim.plant import STATES, FmuPlant
     from pendhil.cosim.rig import FmuRig
@@ -43,44 +49,40 @@ def closed_loop(steps: int, out_dir: str) -> tuple[float, list[float], object]:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         block, _ = build_controller(run, ts)
-    plant = FmuPlant(run.plant, start=dict(zip(STATES, run.x0, strict=True)))
+    start = dict(zip(STATES, run.x0, strict=True))
+    plant = FmuPlant(run.plant, start=start)
+    bare = FmuPlant(run.plant, start=start, instance_name="bare")
     rig = FmuRig(plant)
     rec = Recorder.create(out_dir, scenario="bench-cosim", clock="virtual")
     loop = ControlLoop(rig, block, None, rec)
     us: list[float] = []
-    times: list[float] = []
+    ta: list[float] = []
+    tb: list[float] = []
     perf = time.perf_counter
+    tick, step = loop.tick, plant.step
+    bset, bstep = bare.set_input, bare.step
+    add = us.append
     k = 0
     for _ in range(steps // BLOCK):
+        k0 = k
         t0 = perf()
-        for _ in range(BLOCK):
-            t = k * ts
-            o = plant.outputs()
-            rec.plant(t, *o)
-            us.append(loop.tick(t))
-            plant.step(ts)
+        for _ in range(BLOCK):  # (a): the master's per-step calls
+            add(tick(k * ts, plant.last))
+            step(ts)
             k += 1
-        times.append(perf() - t0)
+        t1 = perf()
+        for j in range(k0, k0 + BLOCK):  # (b): the same inputs, bare
+            bset(us[j])
+            bstep(ts)
+        t2 = perf()
+        ta.append(t1 - t0)
+        tb.append(t2 - t1)
+    assert bare.last == plant.last, "the bare replay must follow the closed loop exactly"
     plant.close()
+    bare.close()
     rec.close(counts={"steps": k})
-    return _blocks(times), us, run
-
-
-def fast_fmu(us: list[float], run: object, ts: float) -> float:
-    from pendhil.cosim.plant import STATES, FmuPlant
-
-    plant = FmuPlant(run.plant, start=dict(zip(STATES, run.x0, strict=True)))  # type: ignore[attr-defined]
-    times: list[float] = []
-    perf = time.perf_counter
-    it = iter(us)
-    for _ in range(len(us) // BLOCK):
-        t0 = perf()
-        for _ in range(BLOCK):
-            plant.set_input(next(it))
-            plant.step(ts)
-        times.append(perf() - t0)
-    plant.close()
-    return _blocks(times)
+    ratio = statistics.median(a / b for a, b in zip(ta, tb, strict=True))
+    return _blocks(ta), _blocks(tb), ratio, us, run
 
 
 def fmpy_api(us: list[float], run: object, ts: float) -> float:
@@ -136,12 +138,11 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     steps = max(BLOCK, args.steps // BLOCK * BLOCK)
     with tempfile.TemporaryDirectory() as tmp:
-        a, us, run = closed_loop(steps, tmp)
-    b = fast_fmu(us, run, 1e-3)
+        a, b, ratio, us, run = interleaved(steps, tmp)
     c = fmpy_api(us, run, 1e-3)
     doc = {"steps": steps, "closed_loop_us": a, "fast_fmu_us": b, "fmpy_api_us": c,
-           "closed_loop_over_fast": a / b, "fmpy_over_fast": c / b,
-           "target_closed_loop_over_fast": 1.5}
+           "closed_loop_over_fast": a / b, "closed_over_fast_blocks": ratio,
+           "fmpy_over_fast": c / b, "target_closed_loop_over_fast": 1.5}
     if args.json:
         from pendhil.jsonout import dumps
 
@@ -151,7 +152,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"  (a) closed loop (FMU + state-PI + recording): {a:7.2f} µs")
         print(f"  (b) bare FMU, fast ctypes path:               {b:7.2f} µs")
         print(f"  (c) bare FMU, fmpy FMU2Slave methods:         {c:7.2f} µs")
-        print(f"  (a)/(b) = {a / b:.2f} (target ≤ 1.5)   (c)/(b) = {c / b:.2f}")
+        print(f"  (a)/(b) = {a / b:.2f} (target ≤ 1.5; median of block ratios {ratio:.2f})"
+              f"   (c)/(b) = {c / b:.2f}")
     return 0
 
 

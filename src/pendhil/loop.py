@@ -83,7 +83,13 @@ class Estimator(Protocol):
 
 
 class _Recorder(Protocol):
-    """The part of ``pendhil.log.Recorder`` the loop writes to (see interfaces §3)."""
+    """The part of ``pendhil.log.Recorder`` the loop writes to (see interfaces §3).
+
+    A recorder that also has ``tick_writer(*topics)`` (``pendhil.log.Recorder`` does) is
+    written through it: ONE call per tick for the plant state (when :meth:`ControlLoop.tick`
+    is given it), the measurement, the estimate and the controller output. Others get
+    one call per topic.
+    """
 
     def measurement(self, t: float, x: float, theta: float, F: float, valid: bool) -> None: ...
 
@@ -94,6 +100,9 @@ class _Recorder(Protocol):
                    flags: int) -> None: ...
 
 
+_PMEC = ("plant", "measurement", "estimate", "controller")
+
+
 class ControlLoop:
     """read → estimate → control → write, once per :meth:`tick` (the same code in
     co-simulation and HIL).
@@ -102,8 +111,11 @@ class ControlLoop:
     ``pendhil.control.StatePI``; ``estimator`` (optional) reconstructs the state from
     y = [x, θ, F] — without one the loop uses the rig's true state ``Measurement.state``
     (the paper's full-state assumption) and holds when there is none. ``ref`` is the
-    state set-point handed to the controller (None: the origin). ``recorder`` (optional)
-    receives the measurement, the estimate and the controller's output every tick.
+    state set-point handed to the controller (None: the origin). ``recorder`` (optional,
+    may be attached later: ``loop.recorder = rec``) receives the measurement, the estimate
+    and the controller's output every tick — with ``pendhil.log.Recorder`` in ONE call
+    per tick (its ``tick_writer``), together with the true plant state when the caller
+    passes it to :meth:`tick`.
 
     Per tick: an invalid measurement (``valid`` False) or a missing state holds the
     controller (``Controller.hold``: hold-last or safe output, FLAG_HELD) while the
@@ -113,6 +125,13 @@ class ControlLoop:
     as ``u_applied``; otherwise ``u_applied`` is the command written. :meth:`enter_safe`
     puts the rig in its safe state and keeps it there: later ticks still read and record
     (FLAG_SAFE) but write nothing until :meth:`leave_safe`.
+
+    Attributes after a tick: ``measurement`` (the rig's measurement, as returned by
+    ``read()``), ``x_hat`` (the raw state estimate of the tick — the estimator's output,
+    or the rig's true state without an estimator; None if there was none; NOT checked, so
+    possibly non-finite: what a watchdog should look at), ``x`` (the state the controller
+    used; None when it held or in the safe state), ``u`` (the command written), ``ticks``,
+    ``held_ticks``.
     """
 
     def __init__(self, rig: Rig, controller: Controller, estimator: Estimator | None = None,
@@ -123,55 +142,105 @@ class ControlLoop:
         self.estimator = estimator
         self.recorder = recorder
         self.ref = None if ref is None else tuple(float(v) for v in ref)
-        applied = getattr(rig, "applied", None)
-        self._applied = applied if callable(applied) else None
-        track = getattr(controller, "track", None)
-        self._track = track if callable(track) else None
-        # the blocks of pendhil.control expose u_req and w: read them directly per tick
-        self._pi = hasattr(controller, "u_req") and hasattr(controller, "w")
         #: the last command written to the rig (V); the estimator's u_{k−1}
         self.u = 0.0
         #: the state the controller used in the last tick (None when it held)
         self.x: Sequence[float] | None = None
+        #: the raw estimate of the last tick (unchecked: may be non-finite; None: none)
+        self.x_hat: Sequence[float] | None = None
         #: the last measurement read
         self.measurement: Measurement | None = None
         self.in_safe = False
         self.ticks = 0
         self.held_ticks = 0
 
-    def tick(self, t: float) -> float:
+    # the rig, the controller and the recorder are properties: the tick uses methods bound
+    # once here (not looked up per tick), so re-assigning one rebinds them
+
+    @property
+    def rig(self) -> Rig:
+        """The plant the loop drives (re-assignable)."""
+        return self._rig
+
+    @rig.setter
+    def rig(self, rig: Rig) -> None:
+        self._rig = rig
+        self._read = rig.read
+        self._write = rig.write
+        applied = getattr(rig, "applied", None)
+        self._applied = applied if callable(applied) else None
+
+    @property
+    def controller(self) -> Controller:
+        """The control block (re-assignable)."""
+        return self._ctrl
+
+    @controller.setter
+    def controller(self, controller: Controller) -> None:
+        self._ctrl = controller
+        self._step = controller.step
+        self._hold = controller.hold
+        track = getattr(controller, "track", None)
+        self._track = track if callable(track) else None
+        # the blocks of pendhil.control expose u_req and w: read them directly per tick
+        self._pi = hasattr(controller, "u_req") and hasattr(controller, "w")
+
+    @property
+    def recorder(self) -> _Recorder | None:
+        """Where the ticks are recorded (None: nowhere; re-assignable)."""
+        return self._rec
+
+    @recorder.setter
+    def recorder(self, recorder: _Recorder | None) -> None:
+        self._rec = recorder
+        tw = getattr(recorder, "tick_writer", None)
+        if recorder is not None and callable(tw):
+            # one writer per shape of tick: with/without plant state, with/without estimate
+            self._w_pmec = tw(*_PMEC)
+            self._w_pmc = tw("plant", "measurement", "controller")
+            self._w_mec = tw("measurement", "estimate", "controller")
+            self._w_mc = tw("measurement", "controller")
+            self._per_topic = False
+        else:
+            self._per_topic = recorder is not None
+
+    def tick(self, t: float, truth: Sequence[float] | None = None) -> float:
         """One period at loop time t (s): returns the command written (V).
 
-        Guarantees exactly one ``rig.read()`` and, outside the safe state, exactly one
-        ``rig.write(u)``; never raises for bad data (non-finite values hold the output).
+        ``truth``: the true plant state at t when the caller simulates the plant (the 9
+        values of the ``/plant/state`` topic: x, x_dot, theta, theta_dot, F, F_dot, p_A,
+        p_B, F_fr — ``FmuPlant.outputs()``), recorded in the same call as the rest of the
+        tick; None: no plant record. Guarantees exactly one ``rig.read()`` and, outside the
+        safe state, exactly one ``rig.write(u)``; never raises for bad data (non-finite
+        values hold the output).
         """
-        m = self.rig.read()
+        m = self._read()
         self.measurement = m
-        ctrl = self.controller
-        rec = self.recorder
         self.ticks += 1
         est = self.estimator
         if est is not None:
             x: Sequence[float] | None = est.update(m, self.u)
         else:
             x = m.state
+        self.x_hat = x
+        ctrl = self._ctrl
         if self.in_safe:
             self.x = None
-            if rec is not None:
-                rec.measurement(t, m.x, m.theta, m.F, m.valid)
-                rec.controller(t, math.nan, self.u, getattr(ctrl, "w", 0.0), FLAG_SAFE)
+            if self._rec is not None:
+                self._record(t, truth, m, None, math.nan, self.u, getattr(ctrl, "w", 0.0),
+                             FLAG_SAFE)
             return self.u
         if m.valid and x is not None:
-            u = ctrl.step(x, self.ref)
+            u = self._step(x, self.ref)
         else:
-            u = ctrl.hold()
+            u = self._hold()
         flags = ctrl.flags
         if flags & FLAG_HELD:
             self.held_ticks += 1
             self.x = None
         else:
             self.x = x
-        self.rig.write(u)
+        self._write(u)
         self.u = u
         if self._applied is not None:
             u_applied = self._applied()
@@ -180,26 +249,65 @@ class ControlLoop:
                 flags = ctrl.flags
         else:
             u_applied = u
-        if rec is not None:
-            rec.measurement(t, m.x, m.theta, m.F, m.valid)
-            if est is not None and x is not None:
-                rec.estimate(t, x[0], x[1], x[2], x[3], x[4], x[5])
+        if self._rec is not None:
             if self._pi:
-                rec.controller(t, ctrl.u_req, u_applied, ctrl.w, flags)  # type: ignore[attr-defined]
+                u_req = ctrl.u_req  # type: ignore[attr-defined]
+                w = ctrl.w  # type: ignore[attr-defined]
             else:
-                rec.controller(t, getattr(ctrl, "u_req", u), u_applied,
-                               getattr(ctrl, "w", 0.0), flags)
+                u_req = getattr(ctrl, "u_req", u)
+                w = getattr(ctrl, "w", 0.0)
+            if self._per_topic:
+                self._record(t, truth, m, x if est is not None else None, u_req, u_applied,
+                             w, flags)
+            elif est is None or x is None:  # no estimate to record
+                if truth is None:
+                    self._w_mc(t, m.x, m.theta, m.F, m.valid, u_req, u_applied, w, flags)
+                else:
+                    self._w_pmc(t, truth, m.x, m.theta, m.F, m.valid, u_req, u_applied, w,
+                                flags)
+            elif truth is None:
+                self._w_mec(t, m.x, m.theta, m.F, m.valid, x, u_req, u_applied, w, flags)
+            else:
+                self._w_pmec(t, truth, m.x, m.theta, m.F, m.valid, x, u_req, u_applied, w,
+                             flags)
         return u
+
+    def _record(self, t: float, truth: Sequence[float] | None, m: Measurement,
+                x: Sequence[float] | None, u_req: float, u_applied: float, w: float,
+                flags: int) -> None:
+        """The tick's records: plant (if ``truth``), measurement, estimate (if ``x``),
+        controller — one call with a tick writer, else one per topic."""
+        rec = self._rec
+        if not self._per_topic:
+            if x is not None:
+                if truth is None:
+                    self._w_mec(t, m.x, m.theta, m.F, m.valid, x, u_req, u_applied, w, flags)
+                else:
+                    self._w_pmec(t, truth, m.x, m.theta, m.F, m.valid, x, u_req, u_applied,
+                                 w, flags)
+            elif truth is None:
+                self._w_mc(t, m.x, m.theta, m.F, m.valid, u_req, u_applied, w, flags)
+            else:
+                self._w_pmc(t, truth, m.x, m.theta, m.F, m.valid, u_req, u_applied, w,
+                            flags)
+            return
+        assert rec is not None
+        if truth is not None:
+            rec.plant(t, *truth)  # type: ignore[attr-defined]
+        rec.measurement(t, m.x, m.theta, m.F, m.valid)
+        if x is not None:
+            rec.estimate(t, x[0], x[1], x[2], x[3], x[4], x[5])
+        rec.controller(t, u_req, u_applied, w, flags)
 
     def enter_safe(self) -> None:
         """Valve to neutral through ``rig.safe()`` and stay there (ticks write nothing)."""
-        self.rig.safe()
+        self._rig.safe()
         self.in_safe = True
         self.u = 0.0
 
     def leave_safe(self) -> None:
         """Resume control: the controller is reset (w = 0, output from neutral)."""
-        reset = getattr(self.controller, "reset", None)
+        reset = getattr(self._ctrl, "reset", None)
         if callable(reset):
             reset()
         self.in_safe = False

@@ -1,8 +1,9 @@
 """The co-simulation master: FMU plant + ControlLoop at the controller's period Ts.
 
-Per period k (t_k = k·Ts): the disturbance inputs for [t_k, t_k+1) are set, the plant's
-outputs at t_k are recorded, :meth:`ControlLoop.tick` reads them, estimates, computes u_k
-and writes it, then the FMU advances by Ts with u_k held (zero-order hold, the same
+Per period k (t_k = k·Ts): the disturbance inputs for [t_k, t_k+1) are set,
+:meth:`ControlLoop.tick` reads the plant's outputs at t_k, estimates, computes u_k, writes
+it and records the tick — plant state, measurement, estimate, controller output — in one
+recorder call, then the FMU advances by Ts with u_k held (zero-order hold, the same
 timing as the rig). A failing FMU call stops the run cleanly: what was computed up to
 then is returned and recorded, the session is closed with status "error".
 """
@@ -187,6 +188,10 @@ def simulate(scenario: Scenario, run: RunSpec, *, fmu: str | Path | None = None,
         rec.event(0.0, "info", "start", f"run {run.label!r}: {gains['type']} "
                   f"({gains.get('member', gains.get('source'))}), ts={ts}, "
                   f"{n_steps} steps")
+    # the per-step calls bound once (the loop below runs at ~µs per step)
+    tick, step = loop.tick, plant.step
+    add_row, add_u, add_ureq, add_w, add_fl = (rows.append, us.append, ureq.append,
+                                               ws.append, fl.append)
     try:
         for k in range(n_steps + 1):
             t = k * ts
@@ -200,19 +205,15 @@ def simulate(scenario: Scenario, run: RunSpec, *, fmu: str | Path | None = None,
                                   f"F_dist={F_d:g} N, tau_dist={tau_d:g} N·m")
                 ci += 1
                 next_change = changes[ci][0] if ci < len(changes) else math.inf
-            o = plant.outputs()
-            if rec is not None:
-                rec.plant(t, *o)
-            u = loop.tick(t)
-            rows.append(o)
-            us.append(u)
-            ureq.append(block.u_req)
-            ws.append(block.w)
-            fl.append(block.flags)
-            if xh is not None and loop.x is not None:
-                xh.append(tuple(loop.x))
-            elif xh is not None:
-                xh.append((math.nan,) * 6)
+            o = plant.last  # the outputs at t: recorded as /plant/state by the tick
+            u = tick(t, o)
+            add_row(o)
+            add_u(u)
+            add_ureq(block.u_req)
+            add_w(block.w)
+            add_fl(block.flags)
+            if xh is not None:
+                xh.append(tuple(loop.x) if loop.x is not None else (math.nan,) * 6)
             if stop_on_fall and abs(o[2]) > FALL_STOP:
                 status, message = "fell", f"|theta| > {FALL_STOP} rad at t = {t:.3f} s"
                 if rec is not None:
@@ -220,7 +221,7 @@ def simulate(scenario: Scenario, run: RunSpec, *, fmu: str | Path | None = None,
                 break
             if k == n_steps:
                 break
-            plant.step(ts)
+            step(ts)
             if progress is not None and k % 100 == 99:
                 progress(100)
     except FmuError as exc:

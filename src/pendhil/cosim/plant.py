@@ -168,6 +168,9 @@ class FmuPlant:
         self._vr_in = (ctypes.c_uint * 3)(*(self._var(n).valueReference for n in INPUTS))
         self._n_in = ctypes.c_size_t(3)
         self._in = (ctypes.c_double * 3)(0.0, 0.0, 0.0)
+        #: the input values [u, F_dist, tau_dist] the next step sends (what set_input sets;
+        #: a rig may write one element, e.g. ``inputs[0] = u``)
+        self.inputs = self._in
         self._vr_out = (ctypes.c_uint * 9)(*(self._var(n).valueReference for n in OUTPUTS))
         self._n_out = ctypes.c_size_t(9)
         self._out = (ctypes.c_double * 9)()

@@ -2,12 +2,13 @@
 
 ``read()`` gives the FMU's outputs after the last step as a :class:`Measurement`: the
 measured y = [x, θ, F] through the sensor model (quantisation steps and Gaussian noise,
-seeded) and, with ``full_state``, the true six states (the paper's assumption).
-``write(u)`` sets the FMU's valve input for the next step, together with the disturbance
-inputs set by :meth:`FmuRig.disturb`. ``applied()`` (only with ``track_force``) reports
-the command the actuator really delivers: while the cylinder force sits at its limit
-±A_p(p_s − p_0) and u pushes beyond, that is ±u_force_limit (DESIGN.md §3), else u
-clamped to the valve range.
+seeded) and, with ``full_state``, the true six states (the paper's assumption). The
+Measurement is the rig's own, updated in place by every read (no allocation per step):
+copy it (``dataclasses.replace``) to keep one. ``write(u)`` sets the FMU's valve input for
+the next step; the disturbance inputs set by :meth:`FmuRig.disturb` stay as they are.
+``applied()`` (only with ``track_force``) reports the command the actuator really
+delivers: while the cylinder force sits at its limit ±A_p(p_s − p_0) and u pushes beyond,
+that is ±u_force_limit (DESIGN.md §3), else u clamped to the valve range.
 """
 
 from __future__ import annotations
@@ -18,6 +19,8 @@ from collections.abc import Sequence
 
 from ..loop import Measurement
 from .plant import FmuPlant
+
+_isfinite = math.isfinite
 
 
 class SensorModel:
@@ -68,23 +71,36 @@ class FmuRig:
         self._u_max = p.u_max
         if track_force:
             self.applied = self._applied
+        self._m = Measurement(plant.time, 0.0, 0.0, 0.0, False, None)
+        self._inputs = plant.inputs
 
     def read(self) -> Measurement:
-        """The outputs after the last FMU step (time = the FMU's time)."""
-        o = self.plant.last
-        x, th, F = o[0], o[2], o[4]
-        state = o[:6] if self.full_state else None  # type: tuple[float, ...] | None
-        if self.sensors is not None:
-            x, th, F = self.sensors.measure(x, th, F)
-        valid = math.isfinite(x + th + F)
-        return Measurement(self.plant._time, x, th, F, valid, state)  # type: ignore[arg-type]
+        """The outputs after the last FMU step (time = the FMU's time); the rig's own
+        Measurement, overwritten by the next read."""
+        plant = self.plant
+        o = plant.last
+        m = self._m
+        m.t = plant._time
+        if self.sensors is None:
+            x = m.x = o[0]
+            th = m.theta = o[2]
+            F = m.F = o[4]
+        else:
+            x, th, F = self.sensors.measure(o[0], o[2], o[4])
+            m.x = x
+            m.theta = th
+            m.F = F
+        m.valid = _isfinite(x + th + F)
+        if self.full_state:
+            m.state = o[:6]  # type: ignore[assignment]
+        return m
 
     def write(self, u: float) -> None:
         """Valve command u (V about neutral) for the next step (ignored in the safe state)."""
         if self.safe_state:
             return
         self.u = u
-        self.plant.set_input(u, self.F_dist, self.tau_dist)
+        self._inputs[0] = u  # the FMU's input u; F_dist, tau_dist as disturb() set them
 
     def safe(self) -> None:
         """Valve to neutral (u = 0) and keep it there."""

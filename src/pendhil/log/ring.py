@@ -53,7 +53,6 @@ import numpy as np
 
 from .schemas import TOPIC_BY_KEY, TOPICS
 
-
 SLOT = 256
 SLOT_SHIFT = 8
 HEADER = 64
