@@ -101,6 +101,8 @@ class RigListener(can.Listener):
         self.bus_timestamps = False
         #: frames that spent > 0.5 ms longer on the way than the link's baseline
         self.late = 0
+        #: frame ID → (receive time, class) of the last frame not used (diagnostics)
+        self.last_rejected: dict[int, tuple[float, int]] = {}
         #: frame ID → (index of its SampleTime signal, the stamp's resolution in s)
         self._stamp = {i: (c.index["SampleTime"], c.signals[c.index["SampleTime"]].scale)
                        for i, c in self._codecs.items() if "SampleTime" in c.index}
@@ -129,6 +131,8 @@ class RigListener(can.Listener):
         else:
             rx = self.receivers[fid]
             cls, use = rx.classify(data)
+            if not use:
+                self.last_rejected[fid] = (t, cls)
             if use:
                 values = codec.decode(data)
                 t_sample = t
@@ -271,6 +275,8 @@ class CanRig:
         self._status_after = -math.inf  # status frames received before this are ignored
         self._notifier: can.Notifier | None = None
         self._threaded = threaded
+        #: ages (s) of the encoder and pressure samples at the last :meth:`read`
+        self.sample_ages = (math.nan, math.nan)
         self.t_start = clock()
         if threaded:
             self._notifier = can.Notifier(bus, [self.listener], timeout=0.05)
@@ -327,10 +333,35 @@ class CanRig:
             if 0.0 < lag < 0.5 * _STAMP_WRAP and enc.t_sample - lag < t_pres:
                 t_pres = enc.t_sample - lag
         t_old = enc.t_sample if enc.t_sample < t_pres else t_pres
+        self.sample_ages = (now - enc.t_sample, now - t_pres)
         valid = (now - t_old <= self.max_age and ev[ix[2]] == 1.0 and ev[ix[3]] == 1.0
                  and pv[ip[2]] == 1.0 and pv[ip[3]] == 1.0)
         F = self.A_p * (pv[ip[0]] - pv[ip[1]])
         return Measurement(now, ev[ix[0]], ev[ix[1]], F, valid, None, t_rx)
+
+    def staleness(self) -> str:
+        """Why the measurement is (or is not) stale, in words: the age of each sensor
+        sample at the last :meth:`read` against ``max_age``, whether a frame was held back
+        on the way, and the last frame rejected per sensor frame (diagnostics for a trip).
+        """
+        now = self.clock()
+        parts = []
+        names = (("encoder", self._enc_id), ("pressure", self._pres_id))
+        for (name, fid), age in zip(names, self.sample_ages, strict=True):
+            slot = self.listener.slots[fid]
+            if slot is None:
+                parts.append(f"no valid {name} frame yet")
+                continue
+            txt = f"{name} sample {age * 1e3:.1f} ms old"
+            waited = now - slot.t_rx
+            if age - waited > 2e-4:
+                txt += f" (arrived {waited * 1e3:.1f} ms ago: held back on the way)"
+            rej = self.listener.last_rejected.get(fid)
+            if rej is not None and now - rej[0] < 0.01:
+                txt += (f", last frame rejected as {FrameClass(rej[1]).name.lower()} "
+                        f"{(now - rej[0]) * 1e3:.1f} ms ago")
+            parts.append(txt)
+        return "; ".join(parts) + f" (limit {self.max_age * 1e3:.1f} ms)"
 
     def status(self) -> RigStatus | None:
         """The newest rig status frame, None before the first one."""

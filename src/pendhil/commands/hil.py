@@ -61,9 +61,15 @@ def _summary(d: dict[str, Any]) -> str:
         lines.append(f"  fault {f['fault']}: {f['hits']} frames")
     if d["safety_events"]:
         for ev in d["safety_events"]:
-            lines.append(f"  SAFETY t = {ev['t']:.3f} s: {ev['reason']} ({ev['message']})")
-        lines.append(f"  safe state (valve neutral, SAFE sent) at "
-                     f"{d['safe_state_reached_s']:.3f} s")
+            lines.append(f"  SAFETY at t = {ev['t']:.3f} s, tripped by {ev['reason']}: "
+                         f"{ev['message']}")
+        t_safe = d["safe_state_reached_s"]
+        if t_safe is not None:
+            since = d.get("invalid_since_s")
+            after = (f", {(t_safe - since) * 1e3:.0f} ms after the first cycle without "
+                     f"valid sensor data ({since:.3f} s)" if since is not None else "")
+            lines.append(f"  safe state (valve neutral, SAFE sent) at {t_safe:.3f} s{after}; "
+                         "the controller is held until an explicit restart")
     rig = d.get("rig")
     if rig:
         lines.append(f"  rig: state {rig['state']}, faults {', '.join(rig['faults']) or 'none'}"

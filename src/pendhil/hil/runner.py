@@ -7,8 +7,9 @@ One cycle (period ``ts``, the valve frame's cycle time in the DBC):
 2. ``ControlLoop.tick`` — read (the watchdog checks the measurement and the rig status
    inside ``read``, before the command is computed, so a trip sends SAFE in this very
    cycle) → estimate → control → write (exactly one valve frame);
-   (the estimate is checked for non-finite values before the controller runs, too);
-3. check the command for non-finite values, the overrun streak;
+3. check the tick's raw estimate ``loop.x_hat`` and the command for non-finite values (the
+   controller held its output on them; a trip sends SAFE at once, in the same cycle), the
+   overrun streak;
 4. record timing (lateness, cycle time, sensor-to-command latency, overrun), the CAN
    frames with their class, the plant truth (virtual rig) and safety events.
 
@@ -25,6 +26,7 @@ import math
 import sys
 import time
 import uuid
+from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -92,25 +94,6 @@ class GuardedRig:
 
     def applied(self) -> float:
         return self.rig.applied()
-
-
-class GuardedEstimator:
-    """The loop's estimator with the watchdog's non-finite check on every estimate, run
-    before the controller and the write (the loop itself would just hold the output)."""
-
-    def __init__(self, inner: Any, guarded: GuardedRig) -> None:
-        self.inner = inner
-        self.guarded = guarded
-
-    def update(self, m: Measurement, u_prev: float) -> Sequence[float]:
-        x = self.inner.update(m, u_prev)
-        g = self.guarded
-        if g.watchdog.tripped is None:
-            ev = g.watchdog.check_estimate(g.t, x, 0.0)
-            if ev is not None:
-                g.rig.safe_latched = True
-                g.on_trip(ev)
-        return x
 
 
 @dataclass
@@ -220,8 +203,6 @@ class HilRunner:
         self.events: list[SafetyEvent] = []
         self.guarded = GuardedRig(self.can_rig, self.watchdog, self._tripped)
         self.loop = make_loop(self.guarded)
-        if self.loop.estimator is not None:
-            self.loop.estimator = GuardedEstimator(self.loop.estimator, self.guarded)
         self.t_safe: float | None = None
         self.lateness: list[float] = []
         self.latency: list[float] = []
@@ -237,15 +218,43 @@ class HilRunner:
         self.u_hist: list[float] = []
         self.rt: RealtimeState | None = None
         self.invalid_since: float | None = None  # start of the invalid streak that tripped
+        self.cycle_latency = math.nan  # this cycle's sensor-to-command latency (s) or NaN
+        self._last_t_rx = math.nan
+        self._cycle_lateness = 0.0  # lateness of the cycle being run (real time), s
+        self._missed_recent: deque[int] = deque(maxlen=8)  # deadlines skipped, last cycles
         self.stopped_controller_at: float | None = None
 
     # ---- events ----------------------------------------------------------------------
     def _tripped(self, ev: SafetyEvent) -> None:
+        detail = self._diagnose(ev)
+        if detail:
+            ev.message = f"{ev.message}: {detail}"
         self.events.append(ev)
         if self.watchdog.first_invalid_t is not None:
             self.invalid_since = self.watchdog.first_invalid_t
         if self.recorder is not None:
             self.recorder.event(ev.t, "error", f"safety.{ev.reason}", ev.message)
+
+    def _diagnose(self, ev: SafetyEvent) -> str:
+        """Why the trip happened, in words, for the event's message: the sensor samples'
+        ages for a stale trip and — in real time — whether the host stalled (the loop's
+        cycles started late or were skipped, or the rig thread sent late), which on a
+        loaded machine without SCHED_FIFO is the usual cause."""
+        parts = []
+        if ev.reason == "stale":
+            parts.append(self.can_rig.staleness())
+        if not self.lockstep and self.rt is not None:
+            n = self.watchdog.config.stale_cycles + 1
+            worst = max([*self.lateness[-n:], self._cycle_lateness])
+            skipped = sum(self._missed_recent)
+            rig_late = max(self.vrig.lateness[-n:], default=0.0) if self.vrig else 0.0
+            if worst > 0.5 * self.ts or skipped or rig_late > 0.5 * self.ts:
+                parts.append(
+                    f"the host stalled — the loop's cycles started up to {worst * 1e3:.1f} ms "
+                    f"late ({skipped} deadlines skipped), the rig thread sent up to "
+                    f"{rig_late * 1e3:.1f} ms late (SCHED_FIFO "
+                    f"{'on' if self.rt.fifo else 'off'}; a real rig would go safe too)")
+        return "; ".join(parts)
 
     # ---- one cycle -------------------------------------------------------------------
     def _cycle(self, k: int, t: float, t_start: float) -> None:
@@ -253,29 +262,30 @@ class HilRunner:
         rig = self.can_rig
         self.guarded.t = t
         was_safe = loop.in_safe
+        truth = None
         if self.vrig is not None:
-            out = self.vrig.outputs
+            truth = self.vrig.outputs
             self.t_hist.append(t)
-            self.plant_hist.append(out)
-            if self.recorder is not None:
-                self.recorder.plant(t, *out)
-                if self.disturbance is not None:
-                    dist = self.disturbance(t)
-                    if dist != self._last_dist:
-                        self._last_dist = dist
-                        self.recorder.disturbance(t, *dist)
+            self.plant_hist.append(truth)
+            if self.recorder is not None and self.disturbance is not None:
+                dist = self.disturbance(t)
+                if dist != self._last_dist:
+                    self._last_dist = dist
+                    self.recorder.disturbance(t, *dist)
+        self.cycle_latency = math.nan
         if self.stopped_controller_at is not None and t >= self.stopped_controller_at:
             rig.poll()  # the controller died: nothing is sent any more
+            if truth is not None and self.recorder is not None:
+                self.recorder.plant(t, *truth)
             self.u_hist.append(math.nan)
             return
-        u = loop.tick(t)
+        u = loop.tick(t, truth)  # the plant truth is recorded in the tick's one record
         if not was_safe:
-            ev = self.watchdog.check_estimate(t, loop.x, u)
+            ev = self.watchdog.check_estimate(t, loop.x_hat, u)
             if ev is not None:
                 self._tripped(ev)
-                rig.safe_latched = True
             if self.watchdog.tripped is not None:
-                loop.enter_safe()
+                loop.enter_safe()  # a SAFE frame now unless read() already latched it
         else:
             rig.write(0.0)  # SAFE keep-alive: one frame per cycle
         self.u_hist.append(rig.applied())  # what the valve got (0 when SAFE)
@@ -284,8 +294,13 @@ class HilRunner:
             # rig's own command timeout takes the valve to neutral)
             self.t_safe = rig.t_send if rig.send_error_streak == 0 else self.clock()
         m = loop.measurement
-        if m is not None and m.valid and math.isfinite(m.t_rx):
-            self.latency.append(rig.t_send - m.t_rx)
+        if not was_safe and m is not None and m.valid and math.isfinite(m.t_rx):
+            # sensor-to-command latency only for a command computed from a sample that
+            # is new this cycle (NaN otherwise: a repeated sample's age is not latency)
+            if m.t_rx != self._last_t_rx:
+                self.cycle_latency = rig.t_send - m.t_rx
+                self.latency.append(self.cycle_latency)
+            self._last_t_rx = m.t_rx
 
     def _record_frames(self) -> None:
         rec = self.recorder
@@ -372,6 +387,7 @@ class HilRunner:
                 deadline = t0 + k * ts
                 start = sleep_until(deadline, margin, spin)
                 lateness = start - deadline
+                self._cycle_lateness = lateness
                 self._cycle(k, k * ts, start - t0)
                 end = perf()
                 overrun = end > deadline + ts
@@ -379,7 +395,7 @@ class HilRunner:
                 prev_start = start
                 self.lateness.append(lateness)
                 self.cycle_times.append(cycle)
-                lat = self.latency[-1] if self.latency else math.nan
+                lat = self.cycle_latency
                 if overrun:
                     self.overruns += 1
                 ev = wd.check_overrun(k * ts, overrun)
@@ -399,6 +415,7 @@ class HilRunner:
                 # deadlines already past are missed, not run back to back on old data
                 missed = int((perf() - t0) / ts) - k
                 k += 1 + max(0, missed)
+                self._missed_recent.append(max(0, missed))
                 if missed > 0:
                     self.missed += missed
             self._record_frames()

@@ -67,8 +67,9 @@ class Watchdog:
                 self.first_invalid_t = t
             self.invalid_streak += 1
         if self.invalid_streak >= c.stale_cycles:
+            since = self.first_invalid_t if self.first_invalid_t is not None else t
             return self._trip(t, "stale", f"no valid sensor data for {self.invalid_streak} "
-                              "cycles")
+                              f"cycles (since t = {since:.3f} s)")
         if rig_fault is not None:
             return self._trip(t, rig_fault.split(":")[0], f"rig reports {rig_fault}")
         if m.valid and abs(m.theta) > c.theta_limit:
