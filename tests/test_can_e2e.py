@@ -79,21 +79,39 @@ def _frames(codec, counters):
 def test_receiver_classifies_counter_deltas():
     v = CONTRACT.valve
     rx = E2EReceiver(v.data_ids, v.length, max_delta=3)
-    seq = [0, 1, 1, 3, 2, 4, 12, 13, 14]
+    seq = [0, 1, 1, 3, 2, 4, 1, 12, 13, 14]
     got = [rx.classify(f) for f in _frames(v, seq)]
     assert got == [
         (FrameClass.OK, True),  # first frame
         (FrameClass.OK, True),
         (FrameClass.REPEATED, False),
-        (FrameClass.WRONG_SEQUENCE, True),  # one lost, newer data used
-        (FrameClass.WRONG_SEQUENCE, False),  # stepped back (reordered): old data
+        (FrameClass.WRONG_SEQUENCE, True),  # 2 skipped, newer data used
+        (FrameClass.OUT_OF_ORDER, False),  # the skipped 2 after all: late, old data
         (FrameClass.OK, True),
+        (FrameClass.WRONG_SEQUENCE, False),  # 1 again: a step back to a frame already seen
         (FrameClass.WRONG_SEQUENCE, False),  # 8 ahead: beyond max_delta
         (FrameClass.OK, True),  # 13 follows 12: resynchronised
         (FrameClass.OK, True),
     ]
-    assert rx.lost == 1
+    assert rx.lost == 0  # the frame 2 arrived late: nothing was lost
     assert rx.counts[FrameClass.WRONG_SEQUENCE] == 3
+    assert rx.counts[FrameClass.OUT_OF_ORDER] == 1
+
+
+@pytest.mark.parametrize("seq, lost, late", [
+    ([0, 2, 1, 4, 3, 6, 5], 0, 3),  # pairs swapped: a jump and a late frame each, none lost
+    ([0, 3, 1, 2, 4], 0, 2),  # two skipped, both arrive late
+    ([0, 3, 4, 5, 6, 7, 1], 2, 0),  # a skipped frame 6 frames late: out of the window, lost
+    ([0, 2, 4, 6, 8], 4, 0),  # every other frame dropped
+    ([0, 2, 2, 1], 0, 1),  # a duplicate of the newest, then the late one
+])
+def test_receiver_window_tells_late_from_lost(seq, lost, late):
+    v = CONTRACT.valve
+    rx = E2EReceiver(v.data_ids, v.length, max_delta=3)
+    for f in _frames(v, seq):
+        rx.classify(f)
+    # lost = counters never seen while they were within max_delta of the newest
+    assert (rx.lost, rx.counts[FrameClass.OUT_OF_ORDER]) == (lost, late)
 
 
 def test_receiver_length_and_crc():

@@ -10,6 +10,7 @@ from __future__ import annotations
 import io
 import json
 import math
+import re
 from contextlib import redirect_stdout
 from pathlib import Path
 
@@ -138,7 +139,8 @@ FAULT_CASES = [
     ("burst:encoder@0.5,n=5", "wrong_sequence", "stale"),
     ("delay:encoder@0.5,d=0.0025", "late", "stale"),
     ("duplicate:encoder@0.5", "repeated", None),
-    ("reorder:pressure@0.5", "wrong_sequence", None),
+    ("reorder:pressure@0.5", "out_of_order", None),
+    ("delay:pressure@0.5,d=0.0025", "late", "stale"),
     ("corrupt:pressure@0.5", "crc_error", "stale"),
     ("dlc:encoder@0.5", "wrong_length", "stale"),
     ("stuck-counter:encoder@0.5", "repeated", "stale"),
@@ -183,6 +185,32 @@ def test_every_fault_class_is_detected(scenario, profile, spec, shows, reason):
     assert rig["state"] in (STATE_SAFE, STATE_FAULT)
     assert rig["valve_applied"] == 5.0
     assert not res.balanced
+
+
+def test_reordered_frames_are_late_not_lost(scenario):
+    # every pair of pressure frames swapped for 0.2 s: each pair is one counter jump and one
+    # late frame; the E2E window counts nothing lost (profile 2 alone would count 1 per pair)
+    res, _ = _run(scenario, duration=0.8, faults=[parse_fault("reorder:pressure@0.5-0.7")])
+    n_pairs = res.extra["faults"][0]["hits"]
+    assert n_pairs > 50
+    assert res.frames["out_of_order"] == res.frames["wrong_sequence"] == n_pairs
+    assert res.extra["link"]["lost"] == 0
+    assert res.safety_events == []
+
+
+def test_a_constant_pressure_delay_is_caught_by_pairing(scenario):
+    # delayed from the first frame on: the pressure frame's own arrival times look steady
+    # (the transit baseline absorbs a constant delay: nothing counts as late), but its
+    # SampleTime is two cycles behind the encoder's of the same poll. Without the pairing
+    # the data would be valid from cycle 2 on (the first pressure frame arrives then) and
+    # this relaxed watchdog (10 cycles) would never trip.
+    res, _ = _run(scenario, duration=0.3, faults=[parse_fault("delay:pressure@0,d=0.0015")],
+                  watchdog=WatchdogConfig(stale_cycles=10))
+    assert res.extra["link"]["late"] == 0
+    assert [e["reason"] for e in res.safety_events] == ["stale"]
+    assert res.safe_state_reached_s == pytest.approx(9 * TS)
+    age = re.search(r"pressure sample ([0-9.]+) ms old", res.safety_events[0]["message"])
+    assert age and 1.5 < float(age.group(1)) <= 2.0  # 2 ms, less up to one 256 µs quantum
 
 
 def test_safe_state_is_not_left_by_itself(scenario):
@@ -298,7 +326,7 @@ def test_cli_json_keys_and_log(scenario, tmp_path):
     assert set(d["lateness_us"]) == {"p50", "p99", "max"}
     assert set(d["latency_us"]) == {"p50", "p99"}
     assert set(d["frames"]) == {"ok", "repeated", "wrong_sequence", "crc_error",
-                                "wrong_length", "unknown_id"}
+                                "wrong_length", "unknown_id", "out_of_order"}
     assert d["safety_events"][0]["reason"] == "stale"
     # the first corrupted pressure frame is the one polled at 0.5 s; the sample before it
     # is 1.0 ms old then (valid, max_age 1.5 ms), stale from 0.501 s; three stale cycles
@@ -375,3 +403,50 @@ def test_short_realtime_run_balances(scenario, profile):
     assert res.extra["mode"] == "realtime"
     assert res.balanced, (res.safety_events, res.extra["metrics"])
     assert res.frames["ok"] > 0.9 * 2 * res.extra["cycles"]
+
+
+def test_realtime_latency_is_nan_without_a_fresh_sample():
+    # 0.6 s on the wall clock; the encoder frames stop for 0.2 s (stale, watchdog relaxed):
+    # the timing record of each cycle without fresh valid data carries latency NaN — never
+    # the last latency repeated. No timing values are asserted.
+    from pendhil.can.profiles import load_profile
+    from pendhil.control import Estimator, StateP
+    from pendhil.cosim.plant import FmuPlant
+    from pendhil.design import ackermann
+    from pendhil.hil.runner import HilRunner
+    from pendhil.loop import ControlLoop
+    from pendhil.plant import PendulumParams, linear_model
+
+    class Rec:  # records the timing topic, ignores the rest
+        def __init__(self):
+            self.timing_rows = []
+
+        def timing(self, t, lateness, cycle, latency, overrun):
+            self.timing_rows.append((t, latency))
+
+        def __getattr__(self, name):
+            if name == "tick_writer":
+                raise AttributeError(name)
+            return lambda *a, **k: None
+
+    p = PendulumParams(friction="viscous")
+    A, B, _ = linear_model(p)
+    K = ackermann(A, B, [-6, -7, -8, -9, -25, -30], ts=TS)
+    est = Estimator.kalman(p, TS, resolution=wire_resolution(p))
+    rec = Rec()
+    runner = HilRunner(load_profile("virtual"),
+                       lambda rig: ControlLoop(rig, StateP(K, TS, u_min=-2.6, u_max=2.6), est,
+                                               rec),
+                       lockstep=False, params=p, recorder=rec, rt_priority=0,
+                       faults=[parse_fault("silence:encoder@0.2-0.4")],
+                       watchdog=WatchdogConfig(stale_cycles=10_000, overrun_streak=10_000),
+                       make_plant=lambda: FmuPlant(p, start={"theta": 0.002}))
+    try:
+        runner.run(0.6)
+    finally:
+        runner.close()
+        runner.vrig.plant.close()
+    inside = [lat for t, lat in rec.timing_rows if 0.203 <= t < 0.4]
+    outside = [lat for t, lat in rec.timing_rows if t < 0.19 or t > 0.45]
+    assert len(inside) > 50 and all(math.isnan(v) for v in inside)
+    assert sum(math.isfinite(v) for v in outside) > 0.5 * len(outside)

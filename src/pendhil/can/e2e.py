@@ -12,7 +12,11 @@ The receiver side (:class:`E2EReceiver`) classifies each frame with
 :class:`FrameClass`; the counter delta decides between OK, REPEATED and
 WRONG_SEQUENCE the way profile 2's check does (delta 1 OK, 0 repeated, 2 … max_delta
 "OK, some lost" — reported here as WRONG_SEQUENCE but the data is still used because it is
-newer and intact, delta > max_delta or a step backwards: rejected).
+newer and intact, delta > max_delta or a step backwards: rejected). On top of profile 2
+the receiver keeps a window of the counters a jump skipped (as long as they are within
+``max_delta`` of the newest): a skipped frame that arrives after all is OUT_OF_ORDER — not
+used (its data is older than what was used) and no longer counted as lost — so a pair of
+swapped frames counts as one jump and one late frame, with nothing lost.
 """
 
 from __future__ import annotations
@@ -81,6 +85,7 @@ class FrameClass(IntEnum):
     CRC_ERROR = 3  #: CRC / data ID check failed (corrupted)
     WRONG_LENGTH = 4  #: DLC differs from the DBC
     UNKNOWN_ID = 5  #: arbitration ID not in the DBC
+    OUT_OF_ORDER = 6  #: intact, a frame a counter jump skipped, arriving late (reordered)
 
 
 #: The classes whose data the receiver uses (the newest intact sample).
@@ -97,7 +102,7 @@ class E2EReceiver:
     """
 
     __slots__ = ("data_ids", "length", "max_delta", "last_counter", "last_seen", "counts",
-                 "lost")
+                 "lost", "missing")
 
     def __init__(self, data_ids: Sequence[int], length: int, max_delta: int = 3) -> None:
         if len(data_ids) != 16:
@@ -108,12 +113,23 @@ class E2EReceiver:
         self.last_counter: int | None = None
         self.last_seen: int | None = None  # counter of the last intact frame, used or not
         self.counts = [0] * len(FrameClass)
+        #: frames lost: counters skipped by jumps that did not arrive late after all
         self.lost = 0
+        #: counters a jump skipped that may still arrive (within max_delta of the newest)
+        self.missing: set[int] = set()
 
     def resync(self) -> None:
         """Forget the last counter: the next intact frame is accepted as OK."""
         self.last_counter = None
         self.last_seen = None
+        self.missing.clear()
+
+    def _advance(self, c: int) -> None:
+        """The newest counter is now c: forget skipped counters out of the window."""
+        self.last_counter = c
+        if self.missing:
+            w = self.max_delta
+            self.missing = {m for m in self.missing if ((c - m) & 0x0F) <= w}
 
     def classify(self, data: bytes | bytearray) -> tuple[FrameClass, bool]:
         """(class, use the data?) for one received payload of this frame ID."""
@@ -128,20 +144,31 @@ class E2EReceiver:
             self.last_seen = c
             if last is None or (seen is not None and seen != last and ((c - seen) & 0x0F) == 1):
                 cls = FrameClass.OK
-                self.last_counter = c
+                if last is None:
+                    self.missing.clear()
+                self._advance(c)
             else:
                 delta = (c - last) & 0x0F
                 if delta == 1:
                     cls = FrameClass.OK
-                    self.last_counter = c
+                    self._advance(c)
                 elif delta == 0:
                     cls = FrameClass.REPEATED
                 elif delta <= self.max_delta:
                     cls = FrameClass.WRONG_SEQUENCE
                     self.lost += delta - 1
-                    self.last_counter = c
+                    for i in range(1, delta):
+                        self.missing.add((last + i) & 0x0F)
+                    self._advance(c)
                     self.counts[cls] += 1
                     return cls, True
+                elif c in self.missing:  # a skipped frame after all: late, not lost
+                    self.missing.discard(c)
+                    self.lost -= 1
+                    self.last_seen = seen  # it says nothing about the sender's counter now
+                    cls = FrameClass.OUT_OF_ORDER
+                    self.counts[cls] += 1
+                    return cls, False
                 else:  # too far ahead or a step back: old or out-of-order data
                     cls = FrameClass.WRONG_SEQUENCE
                     self.counts[cls] += 1
