@@ -3,19 +3,31 @@
 A 1 kHz loop (sleep to each deadline) records 8 messages per tick — plant state,
 measurement, estimate, controller, disturbance, a received and a sent CAN frame, loop
 timing — for ``--seconds`` (default 60) through :class:`pendhil.log.Recorder`, and times
-the 8 calls of each tick with ``perf_counter_ns``. Then it reads one field
-(``/plant/state`` θ) of the finished session into numpy from scratch (open + scan + gather)
-and reports the file size per minute.
+the recording calls of each tick with ``perf_counter_ns``. Two paths, alternating tick by
+tick in the same run (so the machine's load hits both alike; the session holds all 8
+topics for every tick either way):
+
+* ``loop`` (``tick_cost_us``, the target): what a control tick really costs — ONE call
+  of the recorder's tick writer for the topics :class:`pendhil.loop.ControlLoop` records
+  (plant state, measurement, estimate, controller: ``pendhil.loop.TICK_TOPICS``), plus
+  the calls the HIL runner makes itself (loop timing, disturbance, 2 CAN frames): 5 calls.
+  ``loop_call_us`` is the ControlLoop's one call alone;
+* ``per-topic`` (``per_topic_tick_us``): the 8 per-topic methods, one call each (the
+  path before tick writers).
+
+Then it reads one field (``/plant/state`` θ) of the finished session into numpy from
+scratch (open + scan + gather) and reports the file size per minute.
 
     .venv/bin/python benchmarks/log_cost.py --seconds 10
     .venv/bin/python benchmarks/log_cost.py --json          # the full 60 s
 
-``--json`` keys: tick_cost_us {p50, p99, p999, max}, empty_tick_us (the timer's own cost,
-same statistics), noop_tick_us (the same 8 calls to no-op Python functions: the
-interpreter's floor after a 1 ms sleep, measured first; ``--baseline 0`` skips it),
-per_call_us {p50, p99, p999, max} (each call timed alone in a further ``--per-call`` s),
-per_call_us_p50 (tick p50 / 8), read_field_s, open_s, mb_per_min, messages, dropped,
-loop_lateness_us {p50, p99, max}, writer.
+``--json`` keys: tick_cost_us {p50, p99, p999, max} (the loop path), loop_call_us,
+per_topic_tick_us, stalls_over_50us (loop path ticks), empty_tick_us (the timer's own
+cost), noop_tick_us (8 no-op Python calls: the interpreter's floor after a 1 ms sleep,
+measured first; ``--baseline 0`` skips it), per_call_us {p50, p99, p999, max} (each
+per-topic call timed alone in a further ``--per-call`` s), read_field_s, open_s,
+mb_per_min, messages, dropped, loop_lateness_us {p50, p99, max}, writer, wait (``--wait``:
+``hil`` the HIL runner's own deadline wait, the default; ``plain`` one time.sleep).
 """
 
 from __future__ import annotations
@@ -31,8 +43,7 @@ import numpy as np
 
 from pendhil.jsonout import dumps
 from pendhil.log import Recorder, open_session
-
-CALLS_PER_TICK = 8
+from pendhil.loop import TICK_TOPICS
 
 
 def _stats(ns: np.ndarray) -> dict[str, float]:
@@ -72,47 +83,79 @@ class _NoOps:
         return time.monotonic()
 
 
-def _loop(rec, n: int):
-    """The 1 kHz loop; returns (cost ns, timer-only ns, lateness s) per tick."""
+def _wait_plain(deadline: float) -> None:
+    now = time.perf_counter()
+    if deadline > now:
+        time.sleep(deadline - now)
+
+
+def _waiter(how: str):
+    """How the loop waits for each deadline: "hil" the HIL runner's own wait
+    (``pendhil.hil.timing.sleep_until(deadline, 5e-5)``: sleep to 50 µs before, poll, spin
+    the last 20 µs), "plain" one ``time.sleep`` (the core idles: the worst case for cold
+    caches)."""
+    if how == "plain":
+        return _wait_plain
+    from pendhil.hil.timing import sleep_until
+
+    return lambda deadline: sleep_until(deadline, 5e-5)
+
+
+def _loop(rec, n: int, wait=_wait_plain):
+    """The 1 kHz loop; returns (cost ns, ControlLoop-call ns, timer-only ns, lateness s)
+    per tick. Even ticks take the loop path, odd ticks the per-topic path."""
     pc = time.perf_counter
     pcn = time.perf_counter_ns
     cost = np.zeros(n, dtype=np.int64)
+    call = np.zeros(n, dtype=np.int64)
     empty = np.zeros(n, dtype=np.int64)
     late = np.zeros(n, dtype=np.float64)
     plant, meas, est, ctrl = rec.plant, rec.measurement, rec.estimate, rec.controller
     dist, can, timing = rec.disturbance, rec.can, rec.timing
+    tick = rec.tick_writer(*TICK_TOPICS) if hasattr(rec, "tick_writer") else None
     frame_rx, frame_tx = b"\x01\x02\x03\x04\x05\x06\x07\x08", b"\x10\x20\x30\x40"
+    xhat = [0.0, 0.1, -0.01, 0.2, 3.0, 0.0]  # the estimator's list, updated in place
     period = 1e-3
     t_next = pc() + period
-    x = 0.0
     for k in range(n):
-        now = pc()
-        if t_next > now:
-            time.sleep(t_next - now)
+        wait(t_next)
         late[k] = lk = pc() - t_next
         t = rec.now()
         x = 0.001 * (k % 1000)
+        xhat[0] = x
+        o = (x, 0.1, -0.01, 0.2, 3.0, 0.0, 2.1e5, 1.9e5, -1.5)  # FmuPlant.outputs()
         e0 = pcn()
         e1 = pcn()
-        c0 = pcn()
-        plant(t, x, 0.1, -0.01, 0.2, 3.0, 0.0, 2.1e5, 1.9e5, -1.5)
-        meas(t, x, -0.01, 3.0, True)
-        est(t, x, 0.1, -0.01, 0.2, 3.0, 0.0)
-        ctrl(t, 0.5, 0.5, 0.01, 0)
-        dist(t, 0.0, 0.0)
-        can(t, 0x101, frame_rx, True, 0)
-        can(t, 0x201, frame_tx, False, 0)
-        timing(t, lk, period, 2e-4, False)
-        c1 = pcn()
-        cost[k] = c1 - c0
+        if tick is not None and k % 2 == 0:
+            c0 = pcn()
+            tick(t, o, x, -0.01, 3.0, True, xhat, 0.5, 0.5, 0.01, 0)
+            c1 = pcn()
+            dist(t, 0.0, 0.0)
+            can(t, 0x101, frame_rx, True, 0)
+            can(t, 0x201, frame_tx, False, 0)
+            timing(t, lk, period, 2e-4, False)
+            c2 = pcn()
+            call[k] = c1 - c0
+        else:
+            c0 = pcn()
+            plant(t, *o)
+            meas(t, x, -0.01, 3.0, True)
+            est(t, *xhat)
+            ctrl(t, 0.5, 0.5, 0.01, 0)
+            dist(t, 0.0, 0.0)
+            can(t, 0x101, frame_rx, True, 0)
+            can(t, 0x201, frame_tx, False, 0)
+            timing(t, lk, period, 2e-4, False)
+            c2 = pcn()
+        cost[k] = c2 - c0
         empty[k] = e1 - e0
         if k % 1000 == 999:
             rec.event(t, "info", "benchmark", f"{k + 1} ticks")
         t_next += period
-    return cost, empty, late
+    return cost, call, empty, late
 
 
-def per_call(seconds: float, writer: str, out: Path) -> dict[str, float]:
+def per_call(seconds: float, writer: str, out: Path, wait=_wait_plain) -> dict[str, float]:
     """Each hot-path call timed on its own (8 per tick at 1 kHz, timer included)."""
     n = int(round(seconds * 1000))
     rec = Recorder.create(out, scenario="log-cost-per-call", clock="wall", writer=writer)
@@ -130,9 +173,7 @@ def per_call(seconds: float, writer: str, out: Path) -> dict[str, float]:
     cost = np.zeros((n, len(calls)), dtype=np.int64)
     t_next = pc() + 1e-3
     for k in range(n):
-        now = pc()
-        if t_next > now:
-            time.sleep(t_next - now)
+        wait(t_next)
         t = rec.now()
         row = cost[k]
         for j, (fn, args) in enumerate(calls):
@@ -144,18 +185,19 @@ def per_call(seconds: float, writer: str, out: Path) -> dict[str, float]:
     return _stats(cost.reshape(-1))
 
 
-def floor(seconds: float) -> dict[str, float]:
+def floor(seconds: float, wait=_wait_plain) -> dict[str, float]:
     """Per-tick cost of 8 no-op Python calls with the same arguments (same loop)."""
-    cost, _e, _l = _loop(_NoOps(), int(round(seconds * 1000)))
+    cost, _c, _e, _l = _loop(_NoOps(), int(round(seconds * 1000)), wait)
     return _stats(cost)
 
 
-def run(seconds: float, writer: str, out: Path, nslots: int | None = None) -> dict:
+def run(seconds: float, writer: str, out: Path, nslots: int | None = None,
+        wait=_wait_plain) -> dict:
     n = int(round(seconds * 1000))
     kw = {"nslots": nslots} if nslots else {}
     rec = Recorder.create(out, scenario="log-cost", clock="wall", writer=writer,
                           metadata={"benchmark": "log_cost", "seconds": seconds}, **kw)
-    cost, empty, late = _loop(rec, n)
+    cost, call, empty, late = _loop(rec, n, wait)
     pc = time.perf_counter
     dropped = rec.dropped
     path = rec.close("ok", {"ticks": n})
@@ -166,11 +208,13 @@ def run(seconds: float, writer: str, out: Path, nslots: int | None = None) -> di
     theta = s.topic("plant")["theta"]
     t2 = pc()
     assert len(theta) == n, (len(theta), n)
+    loop_cost, topic_cost = cost[0::2], cost[1::2]
     return {
-        "seconds": seconds, "writer": writer, "ticks": n, "calls_per_tick": CALLS_PER_TICK,
-        "tick_cost_us": _stats(cost), "empty_tick_us": _stats(empty),
-        "per_call_us_p50": float(np.percentile(cost, 50)) / 1e3 / CALLS_PER_TICK,
-        "stalls_over_50us": int(np.count_nonzero(cost > 50_000)),
+        "seconds": seconds, "writer": writer, "ticks": n, "messages_per_tick": 8,
+        "tick_cost_us": _stats(loop_cost), "loop_call_us": _stats(call[0::2]),
+        "per_topic_tick_us": _stats(topic_cost), "empty_tick_us": _stats(empty),
+        "stalls_over_50us": int(np.count_nonzero(loop_cost > 50_000)),
+        "per_topic_stalls_over_50us": int(np.count_nonzero(topic_cost > 50_000)),
         "read_field_s": t2 - t0, "open_s": t1 - t0,
         "mb_per_min": size / 1e6 / (n / 1000.0) * 60.0, "file_bytes": size,
         "messages": s.message_count, "dropped": dropped,
@@ -192,29 +236,40 @@ def main(argv: list[str] | None = None) -> int:
                     "Python call floor (0 to skip; default 10 s)")
     ap.add_argument("--per-call", type=float, default=5.0, metavar="SECONDS",
                     help="then time each call on its own for this long (0 to skip; 5 s)")
+    ap.add_argument("--wait", choices=("hil", "plain"), default="hil",
+                    help="how the loop waits for each deadline: the HIL runner's sleep_until "
+                    "(default; sleeps, then spins the last 20 us) or one time.sleep")
     ap.add_argument("--json", action="store_true", help="one JSON document on stdout")
     args = ap.parse_args(argv)
-    base = floor(args.baseline) if args.baseline > 0 else None
+    wait = _waiter(args.wait)
+    base = floor(args.baseline, wait) if args.baseline > 0 else None
     tmp = Path(args.keep) if args.keep else Path(tempfile.mkdtemp(prefix="pendhil-logcost-"))
     try:
-        res = run(args.seconds, args.writer, tmp, args.nslots)
-        res["per_call_us"] = (per_call(args.per_call, args.writer, tmp)
+        res = run(args.seconds, args.writer, tmp, args.nslots, wait)
+        res["per_call_us"] = (per_call(args.per_call, args.writer, tmp, wait)
                               if args.per_call > 0 else None)
     finally:
         if not args.keep:
             shutil.rmtree(tmp, ignore_errors=True)
+    res["wait"] = args.wait
     res["noop_tick_us"] = base
     if args.json:
         print(dumps(res))
         return 0
     tc, em = res["tick_cost_us"], res["empty_tick_us"]
-    print(f"{res['ticks']} ticks at 1 kHz, {CALLS_PER_TICK} messages per tick, writer "
-          f"{res['writer']}")
-    print(f"control-thread cost per tick: p50 {tc['p50']:.2f} us  p99 {tc['p99']:.2f} us  "
+    lc, pt = res["loop_call_us"], res["per_topic_tick_us"]
+    print(f"{res['ticks']} ticks at 1 kHz, 8 messages per tick, writer {res['writer']}, "
+          f"wait {res['wait']}; even ticks the loop path, odd ticks the per-topic path")
+    print(f"control-thread cost per tick, loop path (1 tick-writer call + timing, "
+          f"disturbance, 2 CAN = 5 calls): p50 {tc['p50']:.2f} us  p99 {tc['p99']:.2f} us  "
           f"p99.9 {tc['p999']:.2f} us  max {tc['max']:.1f} us  "
           f"({res['stalls_over_50us']} ticks > 50 us)")
-    print(f"  (timer alone: p50 {em['p50']:.2f} us, p99 {em['p99']:.2f} us; "
-          f"per call p50 {res['per_call_us_p50']:.2f} us)")
+    print(f"  the ControlLoop's one call (plant, measurement, estimate, controller): "
+          f"p50 {lc['p50']:.2f} us  p99 {lc['p99']:.2f} us  max {lc['max']:.1f} us")
+    print(f"  per-topic path (8 calls): p50 {pt['p50']:.2f} us  p99 {pt['p99']:.2f} us  "
+          f"p99.9 {pt['p999']:.2f} us  max {pt['max']:.1f} us  "
+          f"({res['per_topic_stalls_over_50us']} ticks > 50 us)")
+    print(f"  (timer alone: p50 {em['p50']:.2f} us, p99 {em['p99']:.2f} us)")
     print(f"read one field into numpy: {res['read_field_s'] * 1e3:.1f} ms "
           f"(open + scan {res['open_s'] * 1e3:.1f} ms)")
     print(f"file: {res['mb_per_min']:.2f} MB per minute; {res['messages']} messages, "

@@ -143,3 +143,93 @@ def test_applied_value_is_tracked_and_recorded():
     _, u_req, u_applied, w, _ = rec.calls["controller"][0]
     assert abs(u_req) > 0.002 and u_applied == pytest.approx(math.copysign(0.002, u_req))
     assert w == pytest.approx(TS * np.dot(KI, rig.x) + TS * blk.Kb * (u_applied - u_req))
+
+
+class AllTopicsRecorder(ListRecorder):
+    """The per-topic recorder interface, plant state included (no tick_writer)."""
+
+    def __init__(self):
+        super().__init__()
+        self.calls["plant"] = []
+
+    def plant(self, *a):
+        self.calls["plant"].append(a)
+
+
+def _drive(loop, rig, n=60, safe_at=40, leave_at=50):
+    """Normal ticks, held ticks (the rig's invalid samples), a safe period; the caller's
+    true plant state handed to every tick (9 values as FmuPlant.outputs gives them)."""
+    for k in range(n):
+        if k == safe_at:
+            loop.enter_safe()
+        if k == leave_at:
+            loop.leave_safe()
+        truth = tuple(float(v) for v in rig.x) + (2e5 + k, 1.9e5 - k, -0.5 * k)
+        loop.tick(k * TS, truth)
+        rig.advance()
+
+
+@pytest.mark.parametrize("with_estimator", [False, True])
+def test_one_call_per_tick_records_what_the_per_topic_calls_record(tmp_path, with_estimator):
+    """The loop's ONE tick record (pendhil.log.Recorder.tick_writer) gives, topic by topic
+    and value by value, what the per-topic calls of the same ticks give; the recorder is
+    attached after construction, as the HIL session does."""
+    from pendhil.log import Recorder, open_session
+
+    def make():
+        est = Estimator.kalman(ts=TS) if with_estimator else None
+        rig = LinearRig(X0, invalid_at={10, 11, 30})
+        return rig, ControlLoop(rig, StatePI(KP, KI, TS), est)
+
+    rig_a, loop_a = make()
+    ref = AllTopicsRecorder()
+    loop_a.recorder = ref
+    _drive(loop_a, rig_a)
+    rig_b, loop_b = make()
+    rec = Recorder.create(tmp_path, scenario="loop", writer="thread")
+    loop_b.recorder = rec
+    _drive(loop_b, rig_b)
+    s = open_session(rec.close())
+    assert rig_a.writes == rig_b.writes
+
+    def same(topic, fields, calls):
+        data = s.topic(topic)
+        got = np.column_stack([data[f] for f in fields]).astype(float)
+        assert np.array_equal(got, np.array(calls, dtype=float), equal_nan=True), topic
+
+    same("plant", ["t", "x", "x_dot", "theta", "theta_dot", "force", "force_dot", "p_a",
+                   "p_b", "friction"], ref.calls["plant"])
+    same("measurement", ["t", "x", "theta", "force", "valid"], ref.calls["measurement"])
+    same("controller", ["t", "u_req", "u_applied", "w", "flags"], ref.calls["controller"])
+    assert len(ref.calls["controller"]) == 60
+    ctrl = s.topic("controller")
+    assert np.all(ctrl["flags"][40:50] == FLAG_SAFE) and np.all(np.isnan(ctrl["u_req"][40:50]))
+    assert ctrl["flags"][10] == FLAG_HELD and not s.topic("measurement")["valid"][10]
+    if with_estimator:  # every tick but the safe ones: 50 estimates
+        same("estimate", ["t"] + [f"x{k}" for k in range(1, 7)], ref.calls["estimate"])
+        assert len(ref.calls["estimate"]) == 50
+    else:
+        assert s.topics["/estimate"].count == 0 and ref.calls["estimate"] == []
+
+
+def test_x_hat_is_the_raw_estimate_even_when_not_finite():
+    class NanEstimator:
+        def __init__(self):
+            self.k = 0
+
+        def update(self, m, u_prev):
+            self.k += 1
+            return [math.nan if self.k == 3 else 0.001] * 6
+
+    rig = LinearRig(X0)
+    loop = ControlLoop(rig, StatePI(KP, KI, TS), NanEstimator())
+    for k in range(3):
+        loop.tick(k * TS)
+        rig.advance()
+    assert loop.x is None  # the controller held on the non-finite estimate
+    assert loop.x_hat is not None and all(math.isnan(v) for v in loop.x_hat)
+    loop.tick(3 * TS)
+    assert loop.x == loop.x_hat == [0.001] * 6
+    loop2 = ControlLoop(rig, StatePI(KP, KI, TS))  # no estimator: the rig's true state
+    loop2.tick(0.0)
+    assert loop2.x_hat == rig.read().state

@@ -93,6 +93,16 @@ def test_run_scenario_records_a_session(tmp_path):
     assert "scenario.toml" in attachments
     assert res.metrics["balanced"] is True
     assert res.metrics["max_abs_u"] == pytest.approx(np.max(np.abs(res.u)))
+    # the loop's one record per tick carries the run's exact values
+    from pendhil.log import open_session
+
+    s = open_session(res.log_path)
+    p = s.topic("plant")
+    assert np.array_equal(np.column_stack([p[f] for f in p.fields[1:]]), res.outputs)
+    assert np.array_equal(p["t"], res.t)
+    c = s.topic("controller")
+    assert np.array_equal(c["u_applied"], res.u) and np.array_equal(c["w"], res.w)
+    assert np.array_equal(s.topic("measurement")["theta"], res.X[:, 2])
 
 
 def test_fmu_failure_mid_run_stops_cleanly_and_keeps_the_record(tmp_path, monkeypatch):

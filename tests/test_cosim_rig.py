@@ -48,6 +48,8 @@ def test_rig_reads_true_state_and_applies_the_command():
         rig.write(2.0)  # ignored in the safe state
         assert rig.u == 0.0
         assert FmuRig(plant, full_state=False).read().state is None
+        # no allocation per step: read() updates the rig's one Measurement in place
+        assert rig.read() is m and m.t == pytest.approx(0.5)
 
 
 def test_applied_reports_the_force_limited_command():

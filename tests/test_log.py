@@ -322,3 +322,87 @@ def test_unwritable_directory_is_a_recorder_error(tmp_path):
     f.write_text("")
     with pytest.raises(RecorderError, match="cannot create a session file"):
         Recorder.create(f / "logs", writer="thread")
+
+
+def test_tick_records_round_trip_and_equal_the_per_topic_records(tmp_path):
+    """ONE tick-writer call per tick (all six tick topics) gives every value written, the
+    same bytes as the per-topic methods, and decodes with mcap-ros2-support; topic and
+    tick records of one topic mixed in a session keep their order."""
+    rng = np.random.default_rng(7)
+    n = 2500
+    plant, meas, est = rng.normal(size=(n, 9)), rng.normal(size=(n, 3)), rng.normal(size=(n, 6))
+    ctrl, dist, tim = rng.normal(size=(n, 3)), rng.normal(size=(n, 2)), rng.random((n, 3))
+    valid, over = rng.random(n) > 0.2, rng.random(n) > 0.7
+    flags = rng.integers(0, 2**32, n, dtype=np.uint64)
+    t = np.arange(n) * 1e-3
+    keys = ("plant", "measurement", "estimate", "controller", "disturbance", "timing")
+    paths = {}
+    for mode in ("tick", "topic", "mixed"):
+        # a small ring that laps: the tick slots wrap like the others
+        rec = Recorder.create(tmp_path, scenario=mode, nslots=1024, flush_interval=0.01)
+        tick = rec.tick_writer(*reversed(keys))  # the order given does not matter
+        for k in range(n):
+            tk = float(t[k])
+            if mode == "tick" or (mode == "mixed" and k % 3 == 0):
+                tick(tk, tuple(plant[k]), *meas[k], bool(valid[k]), list(est[k]), *ctrl[k],
+                     int(flags[k]), *dist[k], *tim[k], bool(over[k]))
+            else:
+                rec.plant(tk, *plant[k])
+                rec.measurement(tk, *meas[k], bool(valid[k]))
+                rec.estimate(tk, *est[k])
+                rec.controller(tk, *ctrl[k], int(flags[k]))
+                rec.disturbance(tk, *dist[k])
+                rec.timing(tk, *tim[k], bool(over[k]))
+        paths[mode] = rec.close("ok")
+    s = open_session(paths["tick"])
+    assert s.end["dropped"] == 0 and s.message_count == 6 * n
+    p = s.topic("plant")
+    assert np.array_equal(p["t"], t)
+    assert np.array_equal(np.column_stack([p[f] for f in p.fields[1:]]), plant)
+    m = s.topic("measurement")
+    assert np.array_equal(np.column_stack([m["x"], m["theta"], m["force"]]), meas)
+    assert np.array_equal(m["valid"], valid)
+    e = s.topic("estimate")
+    assert np.array_equal(np.column_stack([e[f"x{j}"] for j in range(1, 7)]), est)
+    c = s.topic("controller")
+    assert np.array_equal(np.column_stack([c["u_req"], c["u_applied"], c["w"]]), ctrl)
+    assert np.array_equal(c["flags"], flags)
+    d = s.topic("disturbance")
+    assert np.array_equal(np.column_stack([d["f_dist"], d["tau_dist"]]), dist)
+    tm = s.topic("timing")
+    assert np.array_equal(np.column_stack([tm["lateness"], tm["cycle"], tm["latency"]]), tim)
+    assert np.array_equal(tm["overrun"], over) and np.array_equal(tm.log_time, p.log_time)
+    others = {mode: open_session(paths[mode]) for mode in ("topic", "mixed")}
+    for key in keys:
+        a = s.topic(key)
+        for o in others.values():
+            b = o.topic(key)
+            assert a.data.tobytes() == b.data.tobytes()
+            assert np.array_equal(a.log_time - s.start_ns, b.log_time - o.start_ns)
+    with open(paths["mixed"], "rb") as fh:  # the independent decoder, in file order
+        r = make_reader(fh, decoder_factories=[DecoderFactory()], validate_crcs=True)
+        got: dict[str, list] = {}
+        for _s, channel, _m, dec in r.iter_decoded_messages(log_time_order=True):
+            got.setdefault(channel.topic, []).append(dec)
+    assert [x.t for x in got["/plant/state"]] == list(t)
+    assert [x.friction for x in got["/plant/state"]] == list(plant[:, 8])
+    assert [x.valid for x in got["/measurement"]] == list(valid)
+    assert [x.x6 for x in got["/estimate"]] == list(est[:, 5])
+    assert [x.flags for x in got["/controller"]] == [int(f) for f in flags]
+    assert [x.tau_dist for x in got["/disturbance"]] == list(dist[:, 1])
+    assert [x.overrun for x in got["/loop/timing"]] == list(over)
+
+
+def test_tick_writer_names_bad_topics_and_is_silent_after_close(tmp_path):
+    rec = Recorder.create(tmp_path, writer="thread")
+    with pytest.raises(RecorderError, match="subset"):
+        rec.tick_writer("measurement", "can")  # CAN frames come several per tick
+    with pytest.raises(RecorderError, match="subset"):
+        rec.tick_writer("nonsense")
+    tick = rec.tick_writer("measurement", "controller")
+    assert rec.tick_writer("controller", "measurement") is tick
+    tick(0.0, 1.0, 2.0, 3.0, True, 0.1, 0.2, 0.3, 5)
+    s = open_session(rec.close())
+    tick(0.001, 1.0, 2.0, 3.0, True, 0.1, 0.2, 0.3, 5)  # after close: ignored, no error
+    rec.tick_writer("measurement")(0.002, 1.0, 2.0, 3.0, True)
+    assert len(s.topic("measurement")) == 1 and s.topic("controller")["flags"][0] == 5

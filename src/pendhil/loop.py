@@ -100,7 +100,9 @@ class _Recorder(Protocol):
                    flags: int) -> None: ...
 
 
-_PMEC = ("plant", "measurement", "estimate", "controller")
+#: The topics of the loop's ONE record per tick (with a recorder that has ``tick_writer``):
+#: plant state only when ``tick`` gets ``truth``, estimate only with an estimator.
+TICK_TOPICS = ("plant", "measurement", "estimate", "controller")
 
 
 class ControlLoop:
@@ -196,7 +198,7 @@ class ControlLoop:
         tw = getattr(recorder, "tick_writer", None)
         if recorder is not None and callable(tw):
             # one writer per shape of tick: with/without plant state, with/without estimate
-            self._w_pmec = tw(*_PMEC)
+            self._w_pmec = tw(*TICK_TOPICS)
             self._w_pmc = tw("plant", "measurement", "controller")
             self._w_mec = tw("measurement", "estimate", "controller")
             self._w_mc = tw("measurement", "controller")

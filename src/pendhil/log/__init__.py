@@ -21,6 +21,11 @@ topic               schema                            fields
 /events             foxglove.Log (json)               timestamp level message name file line
 ==================  ================================  =====================================
 
+The control loop records the fixed topics of one tick — plant state, measurement,
+estimate, controller — in ONE call, ``Recorder.tick_writer(...)``: one ring slot, split by
+the writer process into the same topics and messages the per-topic methods give
+(``pendhil.loop.ControlLoop`` does this; the per-topic methods remain for everything else).
+
 Metadata records: ``session`` (pendhil version, git revision, scenario, clock, start
 time and whatever scalars the caller passed), one record per dict the caller passed
 (``plant``, ``controller`` gains at full precision, ``hil`` bus profile …) and ``end``
