@@ -15,12 +15,10 @@ from __future__ import annotations
 
 import math
 import random
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 from ..loop import Measurement
 from .plant import FmuPlant
-
-_isfinite = math.isfinite
 
 
 class SensorModel:
@@ -74,7 +72,7 @@ class FmuRig:
         self._m = Measurement(plant.time, 0.0, 0.0, 0.0, False, None)
         self._inputs = plant.inputs
 
-    def read(self) -> Measurement:
+    def read(self, _isfinite: Callable[[float], bool] = math.isfinite) -> Measurement:
         """The outputs after the last FMU step (time = the FMU's time); the rig's own
         Measurement, overwritten by the next read."""
         plant = self.plant
