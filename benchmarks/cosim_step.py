@@ -10,8 +10,11 @@
 
 (a) and (b) run interleaved, block by block (100 closed-loop steps, then the same 100
 steps bare on a second FMU instance), so load from other processes hits both alike; (c)
-runs afterwards. Each figure is the median over blocks of 100 steps (per-step time =
-block time / 100); ``closed_over_fast_blocks`` is the median of the per-block ratios.
+runs afterwards. Two more loops, interleaved the same way, break (a) − (b) down: the
+state-PI block alone on the FMU (no loop, no recording) and the ControlLoop without a
+recorder (``breakdown_us`` in the JSON). Each figure is the median over blocks of 100
+steps (per-step time = block time / 100); ``closed_over_fast_blocks`` is the median of
+the per-block ratios.
 Target: (a) ≤ 1.5 × (b). ``--json`` prints one document with closed_loop_us, fast_fmu_us,
 fmpy_api_us and the ratios.
 
@@ -26,6 +29,7 @@ import sys
 import tempfile
 import time
 import warnings
+from typing import Any
 
 BLOCK = 100
 
@@ -34,8 +38,14 @@ def _blocks(samples: list[float]) -> float:
     return statistics.median(samples) / BLOCK * 1e6
 
 
-def interleaved(steps: int, out_dir: str) -> tuple[float, float, float, list[float], object]:
-    """(a) and (b) block by block; returns (a µs, b µs, median block ratio, us, run)."""
+def interleaved(steps: int, out_dir: str) -> dict[str, Any]:
+    """(a), (b) and the two breakdown loops, block by block, on four FMU instances.
+
+    Returns the medians (µs per step) ``closed``, ``bare``, ``block`` (the state-PI block
+    stepped on the FMU's state and its u set, no loop, no recording), ``norec`` (the
+    ControlLoop without a recorder), the median of the per-block ratios (a)/(b), the u
+    sequence of (a) and the run.
+    """
     from pendhil.cosim.master import build_controller
     from pendhil.cosim.plant import STATES, FmuPlant
     from pendhil.cosim.rig import FmuRig
@@ -46,21 +56,28 @@ def interleaved(steps: int, out_dir: str) -> tuple[float, float, float, list[flo
     sc = load_scenario("default")
     run = sc.runs[0]
     ts = sc.ts
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        block, _ = build_controller(run, ts)
+
+    def block_():  # type: ignore[no-untyped-def]
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            return build_controller(run, ts)[0]
+
     start = dict(zip(STATES, run.x0, strict=True))
     plant = FmuPlant(run.plant, start=start)
     bare = FmuPlant(run.plant, start=start, instance_name="bare")
-    rig = FmuRig(plant)
+    p_blk = FmuPlant(run.plant, start=start, instance_name="block")
+    p_nr = FmuPlant(run.plant, start=start, instance_name="norec")
     rec = Recorder.create(out_dir, scenario="bench-cosim", clock="virtual")
-    loop = ControlLoop(rig, block, None, rec)
+    loop = ControlLoop(FmuRig(plant), block_(), None, rec)
+    loop_nr = ControlLoop(FmuRig(p_nr), block_(), None, None)
+    blk = block_()
     us: list[float] = []
-    ta: list[float] = []
-    tb: list[float] = []
+    times: dict[str, list[float]] = {"closed": [], "bare": [], "block": [], "norec": []}
     perf = time.perf_counter
     tick, step = loop.tick, plant.step
     bset, bstep = bare.set_input, bare.step
+    kstep, kset, kpstep = blk.step, p_blk.set_input, p_blk.step
+    ntick, nstep = loop_nr.tick, p_nr.step
     add = us.append
     k = 0
     for _ in range(steps // BLOCK):
@@ -75,14 +92,27 @@ def interleaved(steps: int, out_dir: str) -> tuple[float, float, float, list[flo
             bset(us[j])
             bstep(ts)
         t2 = perf()
-        ta.append(t1 - t0)
-        tb.append(t2 - t1)
+        for _ in range(BLOCK):  # breakdown: the block alone on the FMU
+            kset(kstep(p_blk.last[:6], None))
+            kpstep(ts)
+        t3 = perf()
+        for j in range(k0, k0 + BLOCK):  # breakdown: the loop without recording
+            ntick(j * ts, p_nr.last)
+            nstep(ts)
+        t4 = perf()
+        for name, dt in (("closed", t1 - t0), ("bare", t2 - t1), ("block", t3 - t2),
+                         ("norec", t4 - t3)):
+            times[name].append(dt)
     assert bare.last == plant.last, "the bare replay must follow the closed loop exactly"
-    plant.close()
-    bare.close()
+    for p in (plant, bare, p_blk, p_nr):
+        p.close()
     rec.close(counts={"steps": k})
-    ratio = statistics.median(a / b for a, b in zip(ta, tb, strict=True))
-    return _blocks(ta), _blocks(tb), ratio, us, run
+    out: dict[str, Any] = {name: _blocks(v) for name, v in times.items()}
+    out["ratio"] = statistics.median(
+        a / b for a, b in zip(times["closed"], times["bare"], strict=True))
+    out["us"] = us
+    out["run"] = run
+    return out
 
 
 def fmpy_api(us: list[float], run: object, ts: float) -> float:
@@ -138,11 +168,14 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     steps = max(BLOCK, args.steps // BLOCK * BLOCK)
     with tempfile.TemporaryDirectory() as tmp:
-        a, b, ratio, us, run = interleaved(steps, tmp)
-    c = fmpy_api(us, run, 1e-3)
+        r = interleaved(steps, tmp)
+    a, b, ratio = r["closed"], r["bare"], r["ratio"]
+    c = fmpy_api(r["us"], r["run"], 1e-3)
     doc = {"steps": steps, "closed_loop_us": a, "fast_fmu_us": b, "fmpy_api_us": c,
            "closed_loop_over_fast": a / b, "closed_over_fast_blocks": ratio,
-           "fmpy_over_fast": c / b, "target_closed_loop_over_fast": 1.5}
+           "fmpy_over_fast": c / b, "target_closed_loop_over_fast": 1.5,
+           "breakdown_us": {"block_on_fmu": r["block"], "loop_without_recording":
+                            r["norec"], "closed_loop": a, "bare_fmu": b}}
     if args.json:
         from pendhil.jsonout import dumps
 
@@ -154,6 +187,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"  (c) bare FMU, fmpy FMU2Slave methods:         {c:7.2f} µs")
         print(f"  (a)/(b) = {a / b:.2f} (target ≤ 1.5; median of block ratios {ratio:.2f})"
               f"   (c)/(b) = {c / b:.2f}")
+        print(f"  where (a) − (b) goes: state-PI block {r['block'] - b:.2f} µs, "
+              f"loop (read, write, bookkeeping) {r['norec'] - r['block']:.2f} µs, "
+              f"recording (one tick record) {a - r['norec']:.2f} µs")
     return 0
 
 
