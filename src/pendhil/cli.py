@@ -31,9 +31,30 @@ def _build_parser(argv: Sequence[str]) -> argparse.ArgumentParser:
     return parser
 
 
+#: options whose value may start with a minus sign (pole lists such as "-3+2j,-3-2j,…"),
+#: which argparse would otherwise take for an option
+_NEGATIVE_VALUE_OPTIONS = ("--poles",)
+
+
+def _join_negative_values(args: list[str]) -> list[str]:
+    """Rewrite ``--poles -3+2j,…`` as ``--poles=-3+2j,…`` so argparse accepts it."""
+    out: list[str] = []
+    i = 0
+    while i < len(args):
+        a = args[i]
+        if a in _NEGATIVE_VALUE_OPTIONS and i + 1 < len(args) and args[i + 1].startswith("-") \
+                and not args[i + 1].startswith("--"):
+            out.append(f"{a}={args[i + 1]}")
+            i += 2
+            continue
+        out.append(a)
+        i += 1
+    return out
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit status (0 ok, 1 failed check, 2 error)."""
-    args_list = list(sys.argv[1:] if argv is None else argv)
+    args_list = _join_negative_values(list(sys.argv[1:] if argv is None else argv))
     parser = _build_parser(args_list)
     args = parser.parse_args(args_list)
     if getattr(args, "_run", None) is None:
