@@ -138,9 +138,9 @@ def _loop(rec, n: int, wait=_wait_plain):
             call[k] = c1 - c0
         else:
             c0 = pcn()
-            plant(t, *o)
+            plant(t, x, 0.1, -0.01, 0.2, 3.0, 0.0, 2.1e5, 1.9e5, -1.5)  # as before
             meas(t, x, -0.01, 3.0, True)
-            est(t, *xhat)
+            est(t, x, 0.1, -0.01, 0.2, 3.0, 0.0)
             ctrl(t, 0.5, 0.5, 0.01, 0)
             dist(t, 0.0, 0.0)
             can(t, 0x101, frame_rx, True, 0)

@@ -9,10 +9,10 @@ write. A thread host (``writer="thread"``) runs the same code in-process for env
 that cannot start a process.
 
 Throughput: the mcap library's ``Writer`` costs ~9 µs a message — slower than a
-co-simulation produces messages (4 per 5 µs step), so it would throttle or drop. This
-writer builds the message records of a whole drained batch with numpy (see
-:class:`SessionWriter`): measured here ~1 M messages/s, so the writer keeps up with any
-loop we run.
+co-simulation produces messages (3–4 per ~4 µs step, from one tick record), so it
+would throttle or drop. This writer builds the message records of a whole drained batch
+with numpy (see :class:`SessionWriter`), tick records split into their topics the same
+way: measured here ~1 M messages/s, so the writer keeps up with any loop we run.
 
 File life cycle: the file is ``NAME.mcap.part`` while recording; every
 ``flush_interval`` seconds (default 0.5 s) the open chunk is closed and written with its
