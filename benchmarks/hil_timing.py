@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import sys
 import tempfile
 import time
@@ -43,6 +44,17 @@ u_limit = "force"
 [estimator]
 type = "kalman"
 """
+
+
+def _steal_ms() -> float | None:
+    """Time the hypervisor ran something else instead of this VM's CPUs (ms, all CPUs;
+    the ``steal`` column of /proc/stat), None where there is none."""
+    try:
+        with open("/proc/stat") as f:
+            fields = f.readline().split()
+        return int(fields[8]) * 1000.0 / os.sysconf("SC_CLK_TCK")
+    except (OSError, IndexError, ValueError):
+        return None
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -80,6 +92,8 @@ def main(argv: list[str] | None = None) -> int:
             p.write_text(FALLBACK_SCENARIO)
             scenario = str(p)
         load_before = os.getloadavg()[0]
+        steal0 = _steal_ms()
+        ru0 = resource.getrusage(resource.RUSAGE_SELF)
         cpu0, wall0 = time.process_time(), time.perf_counter()
         result, _ = run_session(SessionConfig(
             scenario=scenario, lockstep=False, duration=args.seconds, out=tmp,
@@ -93,6 +107,8 @@ def main(argv: list[str] | None = None) -> int:
                        {"rig_lead": args.rig_lead_us * 1e-6})}))
         cpu = (time.process_time() - cpu0) / (time.perf_counter() - wall0) * 100.0
         load_after = os.getloadavg()[0]
+        ru1 = resource.getrusage(resource.RUSAGE_SELF)
+        steal1 = _steal_ms()
     d = result.to_dict()
     d["cpu_percent"] = cpu
     d["stalls"] = {"over_1ms": result.extra.get("stalls_1ms"),
@@ -100,6 +116,11 @@ def main(argv: list[str] | None = None) -> int:
     d["load_average"] = {"before": load_before, "after": load_after,
                          "cpus": os.cpu_count()}
     d["seconds"] = args.seconds
+    # what else happened to the process: page faults that went to disk, preemptions
+    d["process"] = {"major_faults": ru1.ru_majflt - ru0.ru_majflt,
+                    "involuntary_switches": ru1.ru_nivcsw - ru0.ru_nivcsw,
+                    "steal_ms": (None if steal0 is None or steal1 is None
+                                 else steal1 - steal0)}
     d["settings"] = {"slice_us": args.slice_us, "margin_us": args.margin_us,
                      "spin_us": args.spin_us, "record_every": args.record_every,
                      "rig_lead_us": args.rig_lead_us,
@@ -123,6 +144,9 @@ def main(argv: list[str] | None = None) -> int:
           f"{d['stalls']['over_1ms']} (> 3 ms: {d['stalls']['over_3ms']})")
     print(f"  CPU {cpu:.1f} % of one core; load average {load_before:.2f} → {load_after:.2f}"
           f" on {os.cpu_count()} CPUs")
+    pr = d["process"]
+    print(f"  major page faults {pr['major_faults']}, involuntary context switches "
+          f"{pr['involuntary_switches']}, hypervisor steal {pr['steal_ms']} ms")
     return 0
 
 

@@ -320,7 +320,10 @@ class VirtualRig:
             delay = deadline - perf()
             if delay > 0:
                 sleep(delay)
-            self.lateness.append(perf() - deadline)
+            # how late this cycle ran: the later of its two phases (a stall in the first
+            # shows there — the plant catches up and the send deadline moves on)
+            late = perf() - deadline
+            self.lateness.append(late if late > now - t_compute else now - t_compute)
             self._send_frames(frames)
             k += 1
 
