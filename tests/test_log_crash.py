@@ -1,8 +1,9 @@
 """Crash safety: a recording process killed with SIGKILL loses at most ~1 s.
 
 The child records at ~1 kHz on the wall clock; every plant message carries its tick number
-in ``x``, so the test checks there is no gap and that the last message kept is at most 1 s
-older than the kill.
+in ``x`` (odd ticks through a tick record, even ones through the per-topic calls), so the
+test checks there is no gap and that the last message kept is at most 1 s older than the
+kill.
 """
 
 from __future__ import annotations
@@ -25,12 +26,16 @@ CHILD = textwrap.dedent("""
     import sys, time
     from pendhil.log import Recorder
     rec = Recorder.create(sys.argv[1], scenario="crash", clock="wall")
+    tick = rec.tick_writer("plant", "timing")
     print("START", rec.start_ns, flush=True)
     k = 0
-    while True:
+    while True:  # odd ticks: one tick record; even ticks: the per-topic calls
         t = rec.now()
-        rec.plant(t, float(k), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-        rec.timing(t, 0.0, 1e-3, 0.0, False)
+        if k % 2:
+            tick(t, (float(k), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0), 0.0, 1e-3, 0.0, False)
+        else:
+            rec.plant(t, float(k), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+            rec.timing(t, 0.0, 1e-3, 0.0, False)
         k += 1
         time.sleep(0.001)
 """)
