@@ -58,6 +58,8 @@ def test_known_errata(report):
     printed_loop = row(doc, "Pendulum state-PI gains, added pole -20",
                        "closed loop with the gains as printed: max Re(pole)")
     assert printed_loop["recomputed"] > 1.0 and "UNSTABLE" in printed_loop["reason"]
+    # a contradicted claim must read as one to a reader scanning the verdicts (UX 12)
+    assert printed_loop["verdict"] == "inconsistent" and "rounding" in printed_loop["reason"]
 
 
 def test_comparison_numbers(report):

@@ -1,24 +1,56 @@
 """Paper-style response figures (Figs 1, 2, 6–8), written as PNG with matplotlib's Agg.
 
-One function, :func:`plot_response`, shared by ``pendhil paper``, ``pendhil sim`` and
-``pendhil analyze``. It never touches pyplot's global state or a display: it builds a
-:class:`matplotlib.figure.Figure` on an Agg canvas, so it is safe in threads and on CI.
+One pair of functions shared by ``pendhil paper``, ``pendhil sim`` and ``pendhil analyze``:
+:func:`response_figure` builds the :class:`matplotlib.figure.Figure` (tests inspect it),
+:func:`plot_response` builds and writes it. Neither touches pyplot's global state or a
+display (a Figure on an Agg canvas), so both are safe in threads and on CI.
+
+Layout (why): the paper pairs the states per panel (x1,x2 / x3,x4 / x5,x6), but x [m] and
+ẋ [m/s] on one axis make x a flat line, and twin y-axes with several runs leave the reader
+guessing which curve belongs to which scale. So each state gets its OWN axes with the unit
+on the y label, arranged in the paper's pairs (row (a) holds x1 | x2, row (b) x3 | x4 …),
+and u gets the last row. With ``zoom=(t0, t1)`` every quantity gets one row: the whole run
+left, the window t0–t1 (own y scale) right — e.g. the 0–8 s answer to θ0 = 0.01 next to
+the 1 rad jump of Figs 6–8. Runs differ in colour AND line style (readable in grey print);
+one legend, outside the data under the panels, names the runs and the u limits.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .plant import STATE_NAMES, STATE_UNITS
+from .errors import PendhilError
+from .plant import STATE_NAMES
 
 #: (label, t, X, u) of a run drawn over the main one.
 Overlay = tuple[str, ArrayLike, ArrayLike, ArrayLike]
 
-_COLORS = ("tab:blue", "tab:red")
+#: Per run r: colour _COLORS[r % 10], style _STYLES[r % 4] (main run: blue, solid).
+_COLORS = ("tab:blue", "tab:red", "tab:green", "tab:purple", "tab:orange", "tab:brown",
+           "tab:pink", "tab:gray", "tab:olive", "tab:cyan")
+_STYLES = ("-", "--", "-.", ":")
+
+#: y labels of the pendulum's states (eq. 22 order), units in parentheses.
+PENDULUM_LABELS = (r"$x_1 = x$ (m)", r"$x_2 = \dot x$ (m/s)", r"$x_3 = \theta$ (rad)",
+                   r"$x_4 = \dot\theta$ (rad/s)", r"$x_5 = F$ (N)", r"$x_6 = \dot F$ (N/s)")
+
+#: gid of the vertical event lines and of the u-limit lines (tests and tools find them).
+EVENT_GID = "event"
+LIMIT_GID = "u-limit"
+
+
+class FigureError(PendhilError):
+    """A figure could not be written (path not writable …)."""
+
+
+def run_style(r: int) -> tuple[str, str]:
+    """(colour, line style) of run number r (0 = the main run)."""
+    return _COLORS[r % len(_COLORS)], _STYLES[r % len(_STYLES)]
 
 
 def _labels(n: int, state_labels: Sequence[str] | None) -> list[str]:
@@ -27,9 +59,158 @@ def _labels(n: int, state_labels: Sequence[str] | None) -> list[str]:
             raise ValueError(f"state_labels has {len(state_labels)} names for {n} states")
         return list(state_labels)
     if n == len(STATE_NAMES):
-        return [f"x{i + 1} = {nm} ({un})" for i, (nm, un) in
-                enumerate(zip(STATE_NAMES, STATE_UNITS, strict=True))]
-    return [f"x{i + 1}" for i in range(n)]
+        return list(PENDULUM_LABELS)
+    return [f"$x_{{{i + 1}}}$" for i in range(n)]
+
+
+def _ylim(curves: list[tuple[np.ndarray, np.ndarray]], t0: float, t1: float
+          ) -> tuple[float, float] | None:
+    """y range of the curves inside [t0, t1) with 8 % margin (None when empty)."""
+    vals = [y[(t >= t0) & (t < t1)] for t, y in curves]
+    vals = [v[np.isfinite(v)] for v in vals]
+    vals = [v for v in vals if v.size]
+    if not vals:
+        return None
+    lo = min(float(v.min()) for v in vals)
+    hi = max(float(v.max()) for v in vals)
+    pad = 0.08 * (hi - lo) if hi > lo else max(abs(hi), 1e-12) * 0.1 + 1e-12
+    return lo - pad, hi + pad
+
+
+def response_figure(
+    t: ArrayLike,
+    X: ArrayLike,
+    u: ArrayLike,
+    *,
+    title: str = "",
+    events: Sequence[tuple[float, str]] = (),
+    overlays: Sequence[Overlay] | None = None,
+    u_limits: tuple[float, float] | float | None = None,
+    state_labels: Sequence[str] | None = None,
+    label: str = "",
+    zoom: tuple[float, float] | None = None,
+    u_label: str | None = None,
+) -> Any:
+    """The figure of :func:`plot_response` (a matplotlib Figure on an Agg canvas).
+
+    ``X`` is N×n (N = len(t)), ``u`` length N. Every state has its own axes whose y label
+    carries the unit; the last row is u. ``overlays`` (label, t, X, u) are more runs, each
+    with its own colour and line style; ``label`` names the main run. ``events`` (time,
+    label) are vertical dotted lines on every axes (gid ``EVENT_GID``), labelled on the top
+    row. ``u_limits`` (a number means ±) are dashed horizontal lines in the u axes (gid
+    ``LIMIT_GID``) named in the legend. ``zoom`` = (t0, t1) adds a right-hand column with
+    that time window. Raises ValueError on inconsistent shapes.
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    t_ = np.asarray(t, dtype=float).ravel()
+    X_ = np.asarray(X, dtype=float)
+    if X_.ndim == 1:
+        X_ = X_.reshape(-1, 1)
+    u_ = np.asarray(u, dtype=float).ravel()
+    if X_.shape[0] != t_.size or u_.size != t_.size:
+        raise ValueError(f"shapes disagree: t {t_.shape}, X {X_.shape}, u {u_.shape}")
+    n = X_.shape[1]
+    names = _labels(n, state_labels)
+    runs: list[tuple[str, np.ndarray, np.ndarray, np.ndarray]] = [(label, t_, X_, u_)]
+    for lab, ot, oX, ou in overlays or ():
+        ot_ = np.asarray(ot, dtype=float).ravel()
+        oX_ = np.asarray(oX, dtype=float).reshape(ot_.size, -1)
+        ou_ = np.asarray(ou, dtype=float).ravel()
+        if oX_.shape[1] != n:
+            raise ValueError(f"overlay {lab!r} has {oX_.shape[1]} states, main run {n}")
+        if ou_.size != ot_.size:
+            raise ValueError(f"overlay {lab!r}: u has {ou_.size} samples, t {ot_.size}")
+        runs.append((lab, ot_, oX_, ou_))
+    if u_label is None:
+        u_label = "u (V)" if n == len(STATE_NAMES) else "u"
+    limits: tuple[float, float] | None = None
+    if u_limits is not None:
+        limits = ((-abs(float(u_limits)), abs(float(u_limits)))
+                  if isinstance(u_limits, (int, float)) else
+                  (float(u_limits[0]), float(u_limits[1])))
+
+    # the grid: cells[row][col] = quantity index (0..n-1 states, n = u) or None
+    if zoom is None:
+        ncols = 2 if n > 1 else 1
+        cells: list[list[int | None]] = [
+            [i, i + 1 if i + 1 < n else None][:ncols] for i in range(0, n, ncols)]
+        cells.append([n] + [None] * (ncols - 1))
+    else:
+        ncols = 2
+        cells = [[i, i] for i in range(n + 1)]
+    nrows = len(cells)
+    width = 10.0 if ncols == 2 else 7.5
+    fig = Figure(figsize=(width, 1.9 * nrows + 1.0), dpi=100, layout="constrained")
+    FigureCanvasAgg(fig)
+    grid = fig.add_gridspec(nrows, ncols)
+    letters = "abcdefghijklmnopqrstuvwxyz"
+    axes = []
+    top_row = []
+    for row, quantities in enumerate(cells):
+        for col, q in enumerate(quantities):
+            if q is None:
+                continue
+            span = q == n and zoom is None and ncols == 2
+            ax = fig.add_subplot(grid[row, :] if span else grid[row, col])
+            axes.append(ax)
+            if row == 0:
+                top_row.append(ax)
+            window = zoom if (zoom is not None and col == 1) else None
+            curves = []
+            for r, (lab, rt, rX, ru) in enumerate(runs):
+                color, ls = run_style(r)
+                y = ru if q == n else rX[:, q]
+                ax.plot(rt, y, ls, color=color, lw=1.3 if r == 0 else 1.1,
+                        label=lab or "_nolegend_")
+                curves.append((rt, y))
+            if q == n and limits is not None:
+                for k, lim in enumerate(limits):
+                    ax.axhline(lim, color="0.35", ls=(0, (6, 3)), lw=0.9, gid=LIMIT_GID,
+                               label="_nolegend_" if k else
+                               f"u limits {limits[0]:+g} / {limits[1]:+g} V")
+            tag = f"({letters[row]}) " if col == 0 or zoom is not None else ""
+            ax.set_ylabel(tag + (u_label if q == n else names[q]), fontsize=9)
+            if window is not None:
+                ax.set_xlim(*window)
+                lim_y = _ylim(curves, *window)
+                if lim_y is not None:
+                    ax.set_ylim(*lim_y)
+                if row == 0:
+                    ax.set_title(f"zoom {window[0]:g}–{window[1]:g} s", fontsize=9)
+            elif zoom is not None and row == 0:
+                ax.set_title("whole run", fontsize=9)
+            ax.grid(True, alpha=0.3)
+            ax.tick_params(labelsize=8)
+            if row == nrows - 1:
+                ax.set_xlabel("t (s)", fontsize=9)
+    for ax in axes:
+        for te, _lab in events:
+            lo, hi = ax.get_xlim()
+            if lo <= te < hi:
+                ax.axvline(te, color="0.3", ls=":", lw=1.0, gid=EVENT_GID)
+    for ax in top_row:
+        lo, hi = ax.get_xlim()
+        for te, lab in events:
+            if lo <= te < hi:
+                ax.annotate(lab, (te, 1.0), xycoords=("data", "axes fraction"),
+                            xytext=(3, -11), textcoords="offset points", fontsize=7,
+                            color="0.2", bbox={"boxstyle": "square,pad=0.1", "fc": "white",
+                                               "ec": "none", "alpha": 0.8})
+    handles: list[Any] = []
+    seen: set[str] = set()
+    for ax in axes:
+        for h, lab in zip(*ax.get_legend_handles_labels(), strict=True):
+            if lab not in seen:
+                seen.add(lab)
+                handles.append(h)
+    if title:
+        fig.suptitle(title, fontsize=11)
+    if handles:  # outside the data, under the panels (the top holds title and event labels)
+        fig.legend(handles=handles, loc="outside lower center", ncol=min(len(handles), 5),
+                   fontsize=8, frameon=False)
+    return fig
 
 
 def plot_response(
@@ -44,77 +225,20 @@ def plot_response(
     u_limits: tuple[float, float] | float | None = None,
     state_labels: Sequence[str] | None = None,
     label: str = "",
+    zoom: tuple[float, float] | None = None,
 ) -> Path:
-    """Write a PNG of the states and the control signal; return its path.
+    """Write the PNG of :func:`response_figure` to ``path``; return the path.
 
-    Layout like the paper's Figs 6–8: one panel per pair of states (x1,x2 / x3,x4 /
-    x5,x6 for the pendulum; x1,x2 / x3 for three states …) and a last panel with u.
-    ``X`` is N×n (N = len(t)), ``u`` length N. ``events`` are (time, label) pairs drawn
-    as vertical dotted lines on every panel (e.g. the disturbance at 8 s); ``overlays``
-    are other runs (label, t, X, u) drawn dashed over the main run (``label`` names the
-    main run in the legend); ``u_limits`` draws the actuator limits (a number means ±).
-    Parent directories are created. Raises ValueError on inconsistent shapes.
+    Parent directories are created. Raises ValueError on inconsistent shapes and
+    :class:`FigureError` (a PendhilError naming the path) when it cannot be written.
     """
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    t_ = np.asarray(t, dtype=float).ravel()
-    X_ = np.asarray(X, dtype=float)
-    if X_.ndim == 1:
-        X_ = X_.reshape(-1, 1)
-    u_ = np.asarray(u, dtype=float).ravel()
-    if X_.shape[0] != t_.size or u_.size != t_.size:
-        raise ValueError(f"shapes disagree: t {t_.shape}, X {X_.shape}, u {u_.shape}")
-    n = X_.shape[1]
-    names = _labels(n, state_labels)
-    runs: list[tuple[str, np.ndarray, np.ndarray, np.ndarray, str]] = [
-        (label, t_, X_, u_, "-")]
-    for lab, ot, oX, ou in overlays or ():
-        oX_ = np.asarray(oX, dtype=float).reshape(len(np.asarray(ot)), -1)
-        if oX_.shape[1] != n:
-            raise ValueError(f"overlay {lab!r} has {oX_.shape[1]} states, main run {n}")
-        runs.append((lab, np.asarray(ot, dtype=float).ravel(), oX_,
-                     np.asarray(ou, dtype=float).ravel(), "--"))
-
-    pairs = [list(range(i, min(i + 2, n))) for i in range(0, n, 2)]
-    n_panels = len(pairs) + 1
-    fig = Figure(figsize=(7.5, 2.1 * n_panels + 0.6), dpi=110)
-    FigureCanvasAgg(fig)
-    axes = fig.subplots(n_panels, 1, sharex=True)
-    axes = np.atleast_1d(axes)
-    letters = "abcdefghij"
-    for k, (ax, idx) in enumerate(zip(axes[:-1], pairs, strict=True)):
-        for j, i in enumerate(idx):
-            for r, (lab, rt, rX, _, ls) in enumerate(runs):
-                tag = names[i] if not lab else f"{names[i]} — {lab}"
-                ax.plot(rt, rX[:, i], ls, color=_COLORS[j], lw=1.2 if r == 0 else 1.0,
-                        alpha=1.0 if r == 0 else 0.7, label=tag)
-        ax.set_ylabel(f"({letters[k]})")
-        ax.grid(True, alpha=0.3)
-        ax.legend(loc="upper right", fontsize=7)
-    ax_u = axes[-1]
-    u_name = "u (V)" if n == len(STATE_NAMES) else "u"
-    for r, (lab, rt, _, ru, ls) in enumerate(runs):
-        ax_u.plot(rt, ru, ls, color="k" if r == 0 else "tab:green", lw=1.2 if r == 0 else 1.0,
-                  label=u_name if not lab else f"{u_name} — {lab}")
-    if u_limits is not None:
-        lo, hi = ((-abs(u_limits), abs(u_limits)) if isinstance(u_limits, (int, float))
-                  else u_limits)
-        for lim in (lo, hi):
-            ax_u.axhline(lim, color="tab:orange", ls=":", lw=1.0)
-    ax_u.set_ylabel(f"({letters[len(pairs)]}) u")
-    ax_u.set_xlabel("t (s)")
-    ax_u.grid(True, alpha=0.3)
-    ax_u.legend(loc="upper right", fontsize=7)
-    for te, lab in events:
-        for ax in axes:
-            ax.axvline(te, color="0.4", ls=":", lw=1.0)
-        axes[0].annotate(lab, (te, 1.0), xycoords=("data", "axes fraction"),
-                         xytext=(3, -10), textcoords="offset points", fontsize=7)
-    if title:
-        fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
+    fig = response_figure(t, X, u, title=title, events=events, overlays=overlays,
+                          u_limits=u_limits, state_labels=state_labels, label=label,
+                          zoom=zoom)
     out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, format="png")
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        fig.savefig(out, format="png")
+    except OSError as exc:
+        raise FigureError(f"cannot write figure {out}: {exc.strerror or exc}") from None
     return out

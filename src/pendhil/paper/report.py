@@ -175,8 +175,9 @@ def build_rows(rep: Report) -> None:
         note = " (Kp[6] taken as −3.726e−5)" if extra_pole == -50 else ""
         rep.add(sec, "closed loop with the gains as printed: max Re(pole)",
                 "stable (poles " + ", ".join(f"{z:g}" for z in poles) + ")", worst,
-                Verdict("rounding",
+                Verdict("match" if worst < 0 else "inconsistent",
                         ("the 3-decimal gains still give a stable loop" if worst < 0 else
+                         "the printed claim (stable) is contradicted, through rounding: "
                          "the gains as printed (3 decimals) make the loop UNSTABLE: max "
                          f"Re = {worst:+.3g} rad/s on our model, {worst_p:+.3g} on the "
                          "paper's printed A; the design is too sensitive for the printed "
@@ -275,6 +276,7 @@ def pendulum_comparison(out: Path | None, rep: Report) -> None:
     if out is None:
         return
     ev = ((T_JUMP, "x3 += 1"),)
+    zoom = (0.0, T_JUMP)  # the answer to θ0 = 0.01, invisible next to the 1 rad jump
     specs = (("fig6_statepi_-20.png", "statepi-20",
               "Fig. 6 (linear model): state-PI, added pole −20"),
              ("fig7_ackermann.png", "ackermann", "Fig. 7 (linear model): Ackermann state-P"),
@@ -283,12 +285,12 @@ def pendulum_comparison(out: Path | None, rep: Report) -> None:
     for fname, key, title in specs:
         rr = runs[key]
         rep.figures[key] = str(plots.plot_response(rr.t, rr.X, rr.u, out / fname, title=title,
-                                                   events=ev))
+                                                   events=ev, zoom=zoom))
     rr, ra = runs["statepi-20"], runs["ackermann"]
     rep.figures["compare"] = str(plots.plot_response(
         rr.t, rr.X, rr.u, out / "fig6_vs_fig7.png", events=ev, label="state-PI −20",
-        overlays=[("Ackermann", ra.t, ra.X, ra.u)],
-        title="State-PI (−20, solid) vs Ackermann (dashed), linear model"))
+        overlays=[("Ackermann", ra.t, ra.X, ra.u)], zoom=zoom,
+        title="State-PI (−20) vs Ackermann, linear model"))
 
 
 def example_figures(out: Path, rep: Report) -> None:
