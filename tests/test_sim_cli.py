@@ -63,3 +63,95 @@ def test_list_scenarios(capsys):
     assert main(["sim", "--list", "--json"]) == 0
     names = json.loads(capsys.readouterr().out)["scenarios"]
     assert {"default", "paper-fig6", "saturation", "measured-output"} <= set(names)
+
+
+TWO_RUNS = """
+name = "two"
+duration = 0.3
+[plant]
+friction = "viscous"
+[initial]
+x0 = [0, 0, 0.002, 0, 0, 0]
+[controller]
+member = "integrate:0"
+poles = ["-9+6j", "-9-6j", "-3+4.5j", "-3-4.5j", -15, -15, -50]
+[[runs]]
+label = "clamping"
+[[runs]]
+label = "no limit handling"
+controller = { antiwindup = "none" }
+"""
+
+FALLS = """
+name = "falls"
+duration = 0.6
+[plant]
+friction = "viscous"
+[initial]
+x0 = [0, 0, 0.9, 0, 0, 0]
+[controller]
+member = "integrate:0"
+poles = ["-9+6j", "-9-6j", "-3+4.5j", "-3-4.5j", -15, -15, -50]
+"""
+
+
+def test_multi_run_json_lists_every_session_and_one_figure_named_after_the_scenario(
+        tmp_path, capsys):
+    path = tmp_path / "two.toml"
+    path.write_text(TWO_RUNS)
+    out_dir = tmp_path / "o"
+    assert main(["sim", "--scenario", str(path), "--out", str(out_dir), "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    sessions = sorted(str(p) for p in out_dir.glob("*.mcap"))
+    assert len(sessions) == 2
+    assert sorted(r["log"] for r in doc["runs"]) == sessions
+    assert sorted(doc["logs"]) == sessions
+    assert doc["log"] == doc["runs"][0]["log"] and doc["run"] == "clamping"  # run 1 on top
+    pngs = list(out_dir.glob("*.png"))
+    assert [p.name for p in pngs] == [doc["figure"].split("/")[-1]]
+    assert pngs[0].name.endswith("-two.png") and "clamping" not in pngs[0].name
+
+
+def test_a_fall_is_a_result_unless_strict(tmp_path, capsys):
+    path = tmp_path / "falls.toml"
+    path.write_text(FALLS)
+    base = ["sim", "--scenario", str(path), "--out", str(tmp_path), "--no-log", "--no-plot"]
+    assert main(base) == 0
+    assert "fell" in capsys.readouterr().out
+    assert main([*base, "--strict"]) == 1
+    assert "fell" in capsys.readouterr().out
+
+
+def test_unwritable_out_is_a_named_error_before_running(tmp_path, capsys):
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    assert main(["sim", "--out", str(blocker / "sub"), "--no-log"]) == 2
+    out, err = capsys.readouterr()
+    assert "pendhil: error:" in err and str(blocker / "sub") in err and "Traceback" not in err
+
+
+def test_figure_that_cannot_be_written_comes_after_the_summary(tmp_path, capsys):
+    path = tmp_path / "falls.toml"
+    path.write_text(FALLS)
+    (tmp_path / "falls.png").mkdir()  # the figure's path is taken by a directory
+    assert main(["sim", "--scenario", str(path), "--out", str(tmp_path), "--no-log"]) == 2
+    out, err = capsys.readouterr()
+    assert "scenario falls" in out and "max_abs_theta" in out  # nothing lost
+    assert "cannot write figure" in err and "falls.png" in err
+    assert main(["sim", "--scenario", str(path), "--out", str(tmp_path), "--no-log",
+                 "--json"]) == 2
+    out, err = capsys.readouterr()
+    doc = json.loads(out)
+    assert doc["figure"] is None and "falls.png" in doc["figure_error"]
+    assert doc["balanced"] is False
+
+
+def test_list_wraps_descriptions_at_word_boundaries(capsys):
+    from pendhil.cosim.scenarios import load_scenario
+
+    assert main(["sim", "--list"]) == 0
+    out = capsys.readouterr().out
+    desc = " ".join(load_scenario("default").description.split())
+    words = " ".join(out.split())
+    assert desc in words  # the whole description, every word intact
+    assert max(len(line) for line in out.splitlines()) <= 100

@@ -63,6 +63,15 @@ def _labels(n: int, state_labels: Sequence[str] | None) -> list[str]:
     return [f"$x_{{{i + 1}}}$" for i in range(n)]
 
 
+def _limit_label(limits: tuple[float, float], u_label: str) -> str:
+    """'u limits ±2.609 V' (or 'u limits −1 / +2 V'), the unit taken from the u label."""
+    unit = " V" if u_label.endswith("(V)") else ""
+    lo, hi = limits
+    if abs(lo + hi) <= 1e-12 * max(abs(hi), 1.0):
+        return f"u limits ±{hi:.4g}{unit}"
+    return f"u limits {lo:+.4g} / {hi:+.4g}{unit}"
+
+
 def _ylim(curves: list[tuple[np.ndarray, np.ndarray]], t0: float, t1: float
           ) -> tuple[float, float] | None:
     """y range of the curves inside [t0, t1) with 8 % margin (None when empty)."""
@@ -168,8 +177,7 @@ def response_figure(
             if q == n and limits is not None:
                 for k, lim in enumerate(limits):
                     ax.axhline(lim, color="0.35", ls=(0, (6, 3)), lw=0.9, gid=LIMIT_GID,
-                               label="_nolegend_" if k else
-                               f"u limits {limits[0]:+g} / {limits[1]:+g} V")
+                               label="_nolegend_" if k else _limit_label(limits, u_label))
             tag = f"({letters[row]}) " if col == 0 or zoom is not None else ""
             ax.set_ylabel(tag + (u_label if q == n else names[q]), fontsize=9)
             if window is not None:

@@ -1,15 +1,28 @@
 """``pendhil sim``: closed-loop co-simulation of a scenario with the plant FMU.
 
 Runs every run of the scenario (shipped name or TOML file) at the controller's period,
-records each into an MCAP session (``logs/`` or ``--out``), writes a paper-style PNG of
-states and u (runs overlaid), and prints a summary — or with ``--json`` one document with
-the first run's metrics under stable keys plus every run.
+records each into an MCAP session (``logs/`` or ``--out``), prints a summary — or with
+``--json`` one document — and then writes ONE paper-style PNG of states and u with every
+run overlaid (named after the scenario when it has several runs, after the session of its
+only run otherwise).
+
+JSON: the top-level keys (``SUMMARY_KEYS``, ``fell_at``, ``status``, ``run``, ``log``) are
+run 1's, as before; ``runs`` lists every run (label, status, message, metrics, gains, and
+its session path under ``log``); ``logs`` is every session path in run order; ``figure``
+the PNG (null with ``--no-plot``, or when it could not be written: then ``figure_error``
+says why and the command exits 2 after printing the document).
+
+Exit status: 0 when every run completed — a fall is a result, not an error — 1 on an FMU
+error, or with ``--strict`` when any run fell; 2 on bad input.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import re
 import sys
+import textwrap
 from pathlib import Path
 from typing import Any
 
@@ -37,6 +50,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-plot", action="store_true", help="do not write the PNG figure")
     parser.add_argument("--list", action="store_true",
                         help="list the shipped scenarios and exit")
+    parser.add_argument("--strict", action="store_true",
+                        help="exit status 1 when any run fell (default: 0 — a fall is a "
+                        "result, reported in the summary, not an error)")
 
 
 def _fmt(v: Any) -> str:
@@ -47,8 +63,33 @@ def _fmt(v: Any) -> str:
     return str(v)
 
 
+def _list(names: list[str], load: Any) -> None:
+    """Name and description of each shipped scenario, wrapped at word boundaries."""
+    width = max(len(n) for n in names) + 2
+    for name in names:
+        text = " ".join(load(name).description.split())
+        lines = textwrap.wrap(text, width=max(40, 100 - width)) or [""]
+        print(name.ljust(width) + lines[0])
+        for line in lines[1:]:
+            print(" " * width + line)
+
+
+def _check_out_dir(out_dir: Path) -> None:
+    """Make ``out_dir`` or raise a PendhilError naming it — before anything runs."""
+    from ..errors import PendhilError
+
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise PendhilError(f"--out {out_dir}: cannot create the directory: "
+                           f"{exc.strerror or exc}") from None
+    if not os.access(out_dir, os.W_OK | os.X_OK):
+        raise PendhilError(f"--out {out_dir}: the directory is not writable")
+
+
 def run(args: argparse.Namespace) -> int:
-    """Run the scenario; 0 when every run completed (balanced or not), 1 on an FMU error."""
+    """Run the scenario; 0 when every run completed (balanced or not), 1 on an FMU error
+    or (``--strict``) a fall; the summary is printed before the figure is written."""
     from ..cosim.scenarios import load_scenario, shipped_scenarios
     from ..jsonout import dumps
 
@@ -57,8 +98,7 @@ def run(args: argparse.Namespace) -> int:
         if args.json:
             print(dumps({"scenarios": names}))
         else:
-            for name in names:
-                print(f"{name:18s} {load_scenario(name).description.splitlines()[0][:78]}")
+            _list(names, load_scenario)
         return 0
     scenario = load_scenario(args.scenario)
     from tqdm import tqdm
@@ -68,39 +108,74 @@ def run(args: argparse.Namespace) -> int:
     check_fmu(scenario, args.fmu)  # every needed variable, before anything runs
     total = scenario.steps * len(scenario.runs)
     out_dir = Path(args.out) if args.out is not None else Path("logs")
+    if not (args.no_log and args.no_plot):
+        _check_out_dir(out_dir)
     with tqdm(total=total, file=sys.stderr, unit="step", unit_scale=True,
               desc=scenario.name, leave=False, mininterval=0.25) as bar:
         results = run_scenario(scenario, out_dir=out_dir, fmu=args.fmu,
                                record=not args.no_log, progress=bar.update)
-    figure = None
-    if not args.no_plot:
-        figure = _figure(scenario, results, out_dir)
+    status = 1 if any(r.status == "error" for r in results) else 0
+    if args.strict and any(r.status == "fell" for r in results):
+        status = 1
     first = results[0]
     doc: dict[str, Any] = {k: first.metrics.get(k) for k in SUMMARY_KEYS}
     doc.update(fell_at=first.metrics.get("fell_at"), status=first.status,
-               scenario=scenario.name, run=first.label, figure=figure, log=first.log_path,
-               runs=describe(results))
+               scenario=scenario.name, run=first.label, figure=None, log=first.log_path,
+               logs=[r.log_path for r in results], runs=describe(results))
+    if not args.json:  # the summary first: a figure that cannot be written loses nothing
+        _print_summary(scenario, results)
+    from ..errors import PendhilError
+
+    error: PendhilError | None = None
+    if not args.no_plot:
+        try:
+            doc["figure"] = _figure(scenario, results, out_dir)
+        except PendhilError as exc:
+            error = exc
+            doc["figure_error"] = str(exc)
     if args.json:
         print(dumps(doc))
-    else:
-        _print_summary(scenario, results, figure)
-    return 1 if any(r.status == "error" for r in results) else 0
+    elif doc["figure"] is not None:
+        print(f"figure: {doc['figure']}")
+    if error is not None:
+        raise error
+    return status
+
+
+def figure_path(scenario_name: str, results: list[Any], out_dir: Path) -> Path:
+    """Where the scenario's figure goes: next to its sessions, ``<stamp>-<scenario>.png``
+    for several runs (the stamp of run 1's session), ``<session stem>.png`` for one run,
+    ``<scenario>.png`` when nothing was recorded."""
+    first = results[0]
+    slug = re.sub(r"[^A-Za-z0-9_.-]+", "_", scenario_name)
+    if first.log_path is None:
+        return out_dir / f"{slug}.png"
+    stem = first.log_path.name.removesuffix(".mcap")
+    if len(results) == 1:
+        return out_dir / f"{stem}.png"
+    m = re.match(r"\d{8}-\d{6}", stem)
+    return out_dir / (f"{m.group(0)}-{slug}.png" if m else f"{slug}.png")
 
 
 def _figure(scenario: Any, results: list[Any], out_dir: Path) -> Path:
     from ..plots import plot_response
 
     first = results[0]
-    stem = first.log_path.name[:-5] if first.log_path is not None else scenario.name
-    path = out_dir / f"{stem}.png"
-    events = [(d.t, f"{d.kind} pulse") for d in scenario.runs[0].disturbances]
+    events: list[tuple[float, str]] = []
+    for spec in scenario.runs:  # every run's disturbances, each once
+        for d in spec.disturbances:
+            if all(abs(d.t - t) > 1e-9 for t, _ in events):
+                events.append((d.t, f"{d.kind} pulse"))
     overlays = [(r.label, r.t, r.X, r.u) for r in results[1:]]
-    return plot_response(first.t, first.X, first.u, path, title=scenario.name,
+    title = scenario.name + (f" ({len(results)} runs)" if len(results) > 1 else
+                             f": {first.label}")
+    return plot_response(first.t, first.X, first.u,
+                         figure_path(scenario.name, results, out_dir), title=title,
                          events=events, overlays=overlays or None,
                          u_limits=first.u_limit, label=first.label)
 
 
-def _print_summary(scenario: Any, results: list[Any], figure: Path | None) -> None:
+def _print_summary(scenario: Any, results: list[Any]) -> None:
     print(f"scenario {scenario.name}: {scenario.duration:g} s at ts = {scenario.ts:g} s, "
           f"{len(results)} run(s)")
     header = ["run", "status", *SUMMARY_KEYS]
@@ -117,5 +192,3 @@ def _print_summary(scenario: Any, results: list[Any], figure: Path | None) -> No
         if r.log_path is not None:
             print(f"log: {r.log_path}" + (f"  ({r.dropped} records dropped)" if r.dropped
                                           else ""))
-    if figure is not None:
-        print(f"figure: {figure}")
