@@ -104,6 +104,9 @@ def test_receiver_classifies_counter_deltas():
     ([0, 3, 4, 5, 6, 7, 1], 2, 0),  # a skipped frame 6 frames late: out of the window, lost
     ([0, 2, 4, 6, 8], 4, 0),  # every other frame dropped
     ([0, 2, 2, 1], 0, 1),  # a duplicate of the newest, then the late one
+    # 1 skipped, then the counter runs away (rejected jumps) and wraps: the next 1 is a new
+    # frame 15 frames on, not the late one
+    ([0, 2, 7, 9, 11, 13, 15, 1], 1, 0),
 ])
 def test_receiver_window_tells_late_from_lost(seq, lost, late):
     v = CONTRACT.valve

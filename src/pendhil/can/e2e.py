@@ -102,7 +102,7 @@ class E2EReceiver:
     """
 
     __slots__ = ("data_ids", "length", "max_delta", "last_counter", "last_seen", "counts",
-                 "lost", "missing")
+                 "lost", "missing", "_n")
 
     def __init__(self, data_ids: Sequence[int], length: int, max_delta: int = 3) -> None:
         if len(data_ids) != 16:
@@ -115,8 +115,11 @@ class E2EReceiver:
         self.counts = [0] * len(FrameClass)
         #: frames lost: counters skipped by jumps that did not arrive late after all
         self.lost = 0
-        #: counters a jump skipped that may still arrive (within max_delta of the newest)
-        self.missing: set[int] = set()
+        #: counters a jump skipped that may still arrive → the intact-frame count then;
+        #: a skipped counter expires after ``max_delta`` more intact frames (or when it is
+        #: more than ``max_delta`` behind the newest counter)
+        self.missing: dict[int, int] = {}
+        self._n = 0  # intact frames seen
 
     def resync(self) -> None:
         """Forget the last counter: the next intact frame is accepted as OK."""
@@ -129,7 +132,7 @@ class E2EReceiver:
         self.last_counter = c
         if self.missing:
             w = self.max_delta
-            self.missing = {m for m in self.missing if ((c - m) & 0x0F) <= w}
+            self.missing = {m: n for m, n in self.missing.items() if ((c - m) & 0x0F) <= w}
 
     def classify(self, data: bytes | bytearray) -> tuple[FrameClass, bool]:
         """(class, use the data?) for one received payload of this frame ID."""
@@ -139,6 +142,7 @@ class E2EReceiver:
             cls = FrameClass.CRC_ERROR
         else:
             c = data[1] & 0x0F
+            self._n += 1
             last = self.last_counter
             seen = self.last_seen
             self.last_seen = c
@@ -158,12 +162,14 @@ class E2EReceiver:
                     cls = FrameClass.WRONG_SEQUENCE
                     self.lost += delta - 1
                     for i in range(1, delta):
-                        self.missing.add((last + i) & 0x0F)
+                        self.missing[(last + i) & 0x0F] = self._n
                     self._advance(c)
                     self.counts[cls] += 1
                     return cls, True
-                elif c in self.missing:  # a skipped frame after all: late, not lost
-                    self.missing.discard(c)
+                elif self._n - self.missing.get(c, -99) <= self.max_delta:
+                    # a frame a jump skipped, after all (within max_delta frames): late,
+                    # not lost
+                    del self.missing[c]
                     self.lost -= 1
                     self.last_seen = seen  # it says nothing about the sender's counter now
                     cls = FrameClass.OUT_OF_ORDER

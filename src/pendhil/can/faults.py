@@ -227,15 +227,21 @@ class FaultBus(can.BusABC):
         self._release(t)
         if self._ready:
             return self._ready.popleft(), False
-        msg = self.inner.recv(timeout)
-        t = self.clock()
-        if msg is not None:
+        # a frame the faults swallow (drop, silence, delay) must not hide the frames queued
+        # behind it: take the next one at once (bounded), as a bus without it would
+        for i in range(1000):
+            msg = self.inner.recv(timeout if i == 0 else 0.0)
+            t = self.clock()
+            if msg is None:
+                break
             for rel, m in self._mangle(msg, self._applicable(msg, t, "rx"), t):
                 if rel > t:
                     heapq.heappush(self._delayed, (rel, self._seq, m))
                     self._seq += 1
                 else:
                     self._ready.append(m)
+            if self._ready:
+                break
         self._release(t)
         if self._ready:
             return self._ready.popleft(), False
