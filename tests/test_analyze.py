@@ -154,3 +154,49 @@ def test_plot_failure_still_prints_the_report(tmp_path, capsys):
     assert cli.main(["analyze", str(path), "--plot", str(tmp_path / "p.png")]) == 2
     cap = capsys.readouterr()
     assert "overruns" in cap.out and "cannot plot" in cap.err
+
+
+def test_compare_with_an_unreadable_file_reports_the_good_ones(tmp_path, capsys):
+    good, *_ = _session(tmp_path, "good")
+    bad = tmp_path / "bad.mcap"
+    bad.write_bytes(b"not an mcap at all")
+    assert cli.main(["analyze", str(good), "--compare", str(bad)]) == 1
+    cap = capsys.readouterr()
+    head, *rows = cap.out.splitlines()
+    assert good.name in head and bad.name in head
+    status = next(r for r in rows if r.startswith("status")).split()
+    assert status[-2:] == ["ok", "unreadable"]
+    settle = next(r for r in rows if r.startswith("settling theta")).split()
+    assert float(settle[-2]) == pytest.approx(0.98, abs=1.01 * DT) and settle[-1] == "-"
+    assert "bad.mcap" in cap.err and "not an MCAP file" in cap.err
+    assert cli.main(["analyze", str(good), "--compare", str(bad), "--json"]) == 1
+    doc = json.loads(capsys.readouterr().out)
+    assert doc[str(good)]["response"]["balanced"] is True
+    assert doc[str(bad)]["session"]["status"] == "unreadable"
+    assert "not an MCAP file" in doc[str(bad)]["session"]["problems"][0]
+
+
+def test_plot_legend_names_scenarios_and_unwritable_plot_is_named(tmp_path, capsys,
+                                                                  monkeypatch):
+    from pendhil import plots
+
+    a, *_ = _session(tmp_path, "fast", slope=2.0)
+    b, *_ = _session(tmp_path, "slow", slope=1.0)
+    seen = {}
+    real = plots.plot_response
+
+    def spy(*args, **kw):
+        seen.update(kw)
+        return real(*args, **kw)
+
+    monkeypatch.setattr(plots, "plot_response", spy)
+    assert cli.main(["analyze", str(a), "--compare", str(b), "--plot",
+                     str(tmp_path / "c.png")]) == 0
+    assert seen["label"] == "fast" and [o[0] for o in seen["overlays"]] == ["slow"]
+    capsys.readouterr()
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    assert cli.main(["analyze", str(a), "--plot", str(blocker / "p.png")]) == 2
+    cap = capsys.readouterr()
+    assert "overruns" in cap.out  # the report came first
+    assert "cannot write figure" in cap.err and str(blocker / "p.png") in cap.err

@@ -9,6 +9,10 @@ Examples::
 Every metric is defined in :mod:`pendhil.log.metrics` (response) and
 :mod:`pendhil.log.analysis` (session: timing, CAN, events). ``--json`` prints one document
 keyed by session path.
+
+A session that cannot be read (not MCAP, missing …) among several is reported with status
+``unreadable`` and its reason under ``session.problems``; the others are reported as
+usual and the exit status is 1. A single unreadable file is an error (exit 2).
 """
 
 from __future__ import annotations
@@ -19,9 +23,11 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from ..errors import PendhilError
 from ..jsonout import dumps
 from ..log import LogError, open_session
 from ..log.analysis import session_metrics, state_response
+from ..log.reader import Session
 
 HELP = "metrics, comparison and plots of sessions"
 
@@ -130,30 +136,59 @@ def segments_table(docs: dict[str, dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
-def _plot(paths: list[str], out: str) -> Path:
+def run_label(s: Session) -> str:
+    """'scenario / run' from the session's metadata (the file stem when it has neither)."""
+    name = s.meta("scenario", "name") or s.scenario
+    run = s.meta("scenario", "run")
+    if name and run and run != name:
+        return f"{name} / {run}"
+    return str(name or s.path.name.removesuffix(".part").removesuffix(".mcap"))
+
+
+def _plot(sessions: dict[str, Session], out: str) -> Path:
     from ..plots import plot_response
 
-    sessions = [open_session(p) for p in paths]
-    main = state_response(sessions[0])
+    paths = list(sessions)
+    labels: list[str] = []
+    for p in paths:  # scenario/run labels, made unique with the file's time stamp
+        lab = run_label(sessions[p])
+        if lab in labels or any(run_label(sessions[q]) == lab for q in paths if q != p):
+            lab = f"{lab} ({Path(p).name[:15]})"
+        labels.append(lab)
+    main = state_response(sessions[paths[0]])
     overlays = []
-    for p, s in zip(paths[1:], sessions[1:], strict=True):
-        r = state_response(s)
-        overlays.append((Path(p).stem, r["t"], r["X"], r["u"]))
+    for p, lab in zip(paths[1:], labels[1:], strict=True):
+        r = state_response(sessions[p])
+        overlays.append((lab, r["t"], r["X"], r["u"]))
     events = [(t, "disturbance") for t in main["disturbance_times"]]
-    events += [(e["t"], e["name"]) for e in sessions[0].events()
+    events += [(e["t"], e["name"]) for e in sessions[paths[0]].events()
                if e["level"] in ("warning", "error", "fatal")]
-    title = f"{Path(paths[0]).name} ({main['source']})"
+    title = f"{labels[0]} ({main['source']})" if not overlays else \
+        f"{len(paths)} sessions ({main['source']})"
     return plot_response(main["t"], main["X"], main["u"], out, title=title, events=events,
                          overlays=overlays or None, u_limits=main["u_limit"],
-                         label=Path(paths[0]).stem)
+                         label=labels[0])
+
+
+def _unreadable(exc: PendhilError) -> dict[str, Any]:
+    return {"session": {"status": "unreadable", "complete": False, "problems": [str(exc)]},
+            "response": None}
 
 
 def run(args: argparse.Namespace) -> int:
     paths = [args.file, *args.compare]
     docs: dict[str, dict[str, Any]] = {}
-    for p in paths:
-        s = open_session(p)
-        docs[p] = session_metrics(s, theta_fall=args.theta_fall)
+    sessions: dict[str, Session] = {}
+    for p in paths:  # each on its own: one bad file does not hide the others' report
+        try:
+            s = open_session(p)
+            docs[p] = session_metrics(s, theta_fall=args.theta_fall)
+        except PendhilError as exc:
+            if len(paths) == 1:
+                raise
+            docs[p] = _unreadable(exc)
+            continue
+        sessions[p] = s
     if args.json:
         print(dumps(docs))
     else:
@@ -166,10 +201,14 @@ def run(args: argparse.Namespace) -> int:
             for e in ev.get("safety", [])[:20]:
                 print(f"{Path(p).name}: t={e['t']:.3f} s {e['level']} {e['name']}: "
                       f"{e['message']}")
-    if args.plot:  # after the report: a session that cannot be plotted still gets it
+    bad = [p for p in paths if p not in sessions]
+    if bad:
+        print("problems: unreadable session(s), not in the comparison: "
+              + ", ".join(bad), file=sys.stderr)
+    if args.plot and sessions:  # after the report: nothing is lost if the plot fails
         try:
-            plot_path = _plot(paths, args.plot)
+            plot_path = _plot(sessions, args.plot)
         except LogError as exc:
             raise LogError(f"cannot plot {args.plot}: {exc}") from exc
         print(f"plot: {plot_path}", file=sys.stderr if args.json else sys.stdout)
-    return 0
+    return 1 if bad else 0
