@@ -27,7 +27,9 @@ cost), noop_tick_us (8 no-op Python calls: the interpreter's floor after a 1 ms 
 measured first; ``--baseline 0`` skips it), per_call_us {p50, p99, p999, max} (each
 per-topic call timed alone in a further ``--per-call`` s), read_field_s, open_s,
 mb_per_min, messages, dropped, loop_lateness_us {p50, p99, max}, writer, wait (``--wait``:
-``hil`` the HIL runner's own deadline wait, the default; ``plain`` one time.sleep).
+``plain`` one time.sleep, the default; ``hil`` the HIL runner's own deadline wait — on a
+loaded machine its sleep(0) polls hand the core to other processes right before the tick,
+so the caches are colder and the figures worse; on a quiet one it keeps the core busy).
 """
 
 from __future__ import annotations
@@ -236,9 +238,10 @@ def main(argv: list[str] | None = None) -> int:
                     "Python call floor (0 to skip; default 10 s)")
     ap.add_argument("--per-call", type=float, default=5.0, metavar="SECONDS",
                     help="then time each call on its own for this long (0 to skip; 5 s)")
-    ap.add_argument("--wait", choices=("hil", "plain"), default="hil",
-                    help="how the loop waits for each deadline: the HIL runner's sleep_until "
-                    "(default; sleeps, then spins the last 20 us) or one time.sleep")
+    ap.add_argument("--wait", choices=("plain", "hil"), default="plain",
+                    help="how the loop waits for each deadline: one time.sleep (default, as "
+                    "the earlier figures) or the HIL runner's sleep_until (sleeps, polls with "
+                    "sleep(0), spins the last 20 us)")
     ap.add_argument("--json", action="store_true", help="one JSON document on stdout")
     args = ap.parse_args(argv)
     wait = _waiter(args.wait)
