@@ -200,3 +200,45 @@ def test_plot_legend_names_scenarios_and_unwritable_plot_is_named(tmp_path, caps
     cap = capsys.readouterr()
     assert "overruns" in cap.out  # the report came first
     assert "cannot write figure" in cap.err and str(blocker / "p.png") in cap.err
+
+
+def _tiny(tmp_path, scenario, counts, metadata=None):
+    rec = Recorder.create(tmp_path, scenario=scenario, writer="thread", metadata=metadata or {})
+    for k in range(10):
+        rec.plant(k * DT, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    return rec.close("ok", counts=counts)
+
+
+def test_log_list_shows_the_outcome_in_aligned_columns(tmp_path, capsys):
+    fell = _tiny(tmp_path, "paper-fig6-nonlinear FMU with a long name", {"status": "fell"})
+    ok = _tiny(tmp_path, "short", {"status": "ok"})
+    hil = _tiny(tmp_path, "hil", {"balanced": False})
+    doc = _json(capsys, "log", "list", "--dir", str(tmp_path), "--json")
+    got = {r["path"]: r["outcome"] for r in doc["sessions"]}
+    assert got == {str(fell): "fell", str(ok): "balanced", str(hil): "not balanced"}
+    assert cli.main(["log", "list", "--dir", str(tmp_path)]) == 0
+    head, *rows = capsys.readouterr().out.splitlines()
+    col = head.index("outcome")
+    # every column starts where its header does, even past the long scenario name
+    assert {r[col:].split()[0] for r in rows} == {"fell", "balanced", "not"}
+    for name in ("status", "outcome", "messages"):
+        c = head.index(name)
+        assert all(r[c - 2:c] == "  " and r[c] != " " for r in rows), name
+
+
+def test_log_info_shows_full_precision_values_wrapped(tmp_path, capsys):
+    kp = [-6.157727184539e-13, 3.1970403958134, -0.12547023847111, -0.17930519374657,
+          -0.10686034017456, 0.00057901234567891]
+    path = _tiny(tmp_path, "gains", {"status": "ok"},
+                 metadata={"controller": {"Kp": json.dumps(kp)}})
+    assert cli.main(["log", "info", str(path)]) == 0
+    out = capsys.readouterr().out
+    lines = out.splitlines()
+    start = next(i for i, ln in enumerate(lines) if ln.strip().startswith("Kp = "))
+    text = lines[start].split("= ", 1)[1]
+    for ln in lines[start + 1:]:
+        if "=" in ln or ln.strip().startswith("["):
+            break
+        text += " " + ln.strip()
+    assert json.loads(text) == kp  # every digit there
+    assert "..." not in out and max(len(ln) for ln in lines) <= 100

@@ -2,7 +2,8 @@
 
 Examples::
 
-    pendhil log list                      # sessions in ./logs: scenario, duration, status
+    pendhil log list                      # sessions in ./logs: scenario, duration, status,
+                                          # outcome (balanced / fell)
     pendhil log list --dir runs/ --json
     pendhil log info logs/20261212-120000-paper-fig6.mcap
     pendhil log recover logs/20261212-120000-paper-fig6.mcap.part   # after a crash
@@ -12,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import textwrap
 from pathlib import Path
 from typing import Any
 
@@ -38,8 +40,29 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="one JSON document on stdout")
 
 
+def outcome(s: Session) -> str:
+    """'balanced', 'fell', 'not balanced', 'error' or '-' from the session's end record.
+
+    The co-simulation writes the run's status in ``end.counts.status`` ("ok" = did not
+    fall → balanced, "fell", "error"); a HIL session writes ``end.counts.balanced``.
+    """
+    end = s.end
+    counts = end.get("counts") if isinstance(end, dict) else None
+    if not isinstance(counts, dict):
+        return "-"
+    st = counts.get("status")
+    if st in ("fell", "error"):
+        return str(st)
+    if st == "ok":
+        return "balanced"
+    if isinstance(counts.get("balanced"), bool):
+        return "balanced" if counts["balanced"] else "not balanced"
+    return "-"
+
+
 def _summary(s: Session) -> dict[str, Any]:
     return {"path": str(s.path), "scenario": s.scenario, "status": s.status,
+            "outcome": outcome(s),
             "complete": s.complete, "duration": s.duration, "messages": s.message_count,
             "start_utc": s.metadata.get("session", {}).get("start_utc", ""),
             "size_bytes": s.path.stat().st_size}
@@ -56,7 +79,7 @@ def _list(args: argparse.Namespace) -> int:
             rows.append(_summary(open_session(f)))
         except LogError as exc:
             rows.append({"path": str(f), "scenario": "", "status": "unreadable",
-                         "complete": False, "duration": None, "messages": 0,
+                         "outcome": "-", "complete": False, "duration": None, "messages": 0,
                          "error": str(exc)})
     if args.json:
         print(dumps({"dir": str(d), "sessions": rows}))
@@ -65,11 +88,15 @@ def _list(args: argparse.Namespace) -> int:
         print(f"no sessions in {d}")
         return 0
     w = max(len(Path(r["path"]).name) for r in rows)
-    print(f"{'file':<{w}}  {'scenario':<20} {'duration':>9}  {'status':<11} messages")
+    ws = max(8, *(len(r["scenario"]) for r in rows))
+    wst = max(6, *(len(r["status"]) for r in rows))
+    wo = max(7, *(len(r["outcome"]) for r in rows))
+    print(f"{'file':<{w}}  {'scenario':<{ws}}  {'duration':>9}  {'status':<{wst}}  "
+          f"{'outcome':<{wo}}  messages")
     for r in rows:
         dur = f"{r['duration']:.2f} s" if r.get("duration") is not None else "-"
-        print(f"{Path(r['path']).name:<{w}}  {r['scenario']:<20} {dur:>9}  "
-              f"{r['status']:<11} {r['messages']}")
+        print(f"{Path(r['path']).name:<{w}}  {r['scenario']:<{ws}}  {dur:>9}  "
+              f"{r['status']:<{wst}}  {r['outcome']:<{wo}}  {r['messages']}")
     parts = [r for r in rows if r["path"].endswith(".part")]
     if parts:
         print(f"{len(parts)} unfinished session(s): `pendhil log recover FILE` makes them "
@@ -100,9 +127,13 @@ def _info(args: argparse.Namespace) -> int:
     print("  metadata:")
     for name, rec in s.metadata.items():
         print(f"    [{name}]")
-        for k, v in rec.items():
-            v = v if len(v) <= 96 else v[:93] + "..."
-            print(f"      {k} = {v}")
+        for k, v in rec.items():  # the whole value (full-precision gains), wrapped
+            head = f"      {k} = "
+            lines = textwrap.wrap(v, width=max(40, 100 - len(head)), break_on_hyphens=False,
+                                  break_long_words=True) or [""]
+            print(head + lines[0])
+            for line in lines[1:]:
+                print(" " * len(head) + line)
     if s.attachments:
         print("  attachments:")
         for n, a in doc["attachments"].items():
