@@ -302,6 +302,19 @@ class HilRunner:
                 self.latency.append(self.cycle_latency)
             self._last_t_rx = m.t_rx
 
+    def _predict_through(self, missed: int) -> None:
+        """Deadlines skipped after a stall: the valve kept the last command meanwhile, so
+        the estimator predicts through each skipped period with it (no measurement) —
+        otherwise the next tick's estimate would be ``missed`` periods behind the plant.
+        Bounded: beyond 20 periods the stale watchdog has ended control anyway."""
+        loop = self.loop
+        est = loop.estimator
+        if est is None or loop.in_safe:
+            return
+        m = Measurement(math.nan, math.nan, math.nan, math.nan, False)
+        for _ in range(min(missed, 20)):
+            est.update(m, loop.u)
+
     def _record_frames(self) -> None:
         rec = self.recorder
         frames = self.can_rig.drain_log()
@@ -418,6 +431,7 @@ class HilRunner:
                 self._missed_recent.append(max(0, missed))
                 if missed > 0:
                     self.missed += missed
+                    self._predict_through(missed)
             self._record_frames()
             self._k = k
         finally:
