@@ -16,7 +16,8 @@ firmware of a real rig does:
 
 Timing modes: :meth:`step` for **lock-step** (the caller advances the rig once per loop
 tick: deterministic, as fast as the CPU allows) and :meth:`start_realtime` for **real
-time** (a thread on the wall clock, one cycle per period, catching up missed periods).
+time** (a thread on the wall clock, one cycle per period in two phases — compute mid-cycle,
+send ``lead`` before the loop's deadline — catching up missed periods).
 """
 
 from __future__ import annotations
@@ -269,10 +270,12 @@ class VirtualRig:
     # ---- real time -------------------------------------------------------------------
     def start_realtime(self, t0: float, lead: float = 0.0003, rt_priority: int = 0,
                        k0: int = 1, thread_init: Callable[[], object] | None = None) -> None:
-        """Run cycles in a thread at wall-clock deadlines ``t0 + k·dt − lead``
-        (``time.perf_counter`` seconds): the samples reach the controller ``lead`` before
-        its own deadlines ``t0 + k·dt``. Missed periods are caught up (the plant advances
-        with wall time; only the newest sample is sent). ``rt_priority`` > 0 asks for
+        """Run cycles in a thread on the wall clock (``time.perf_counter`` seconds): cycle k
+        receives, advances the plant and packs at ``t0 + (k−1)·dt + compute_at`` and sends
+        at ``t0 + k·dt − lead``, so the samples reach the controller ``lead`` before its
+        own deadline ``t0 + k·dt`` and the rig's work stays out of the loop's. Missed
+        periods are caught up (the plant advances with wall time; only the newest sample is
+        sent). ``rt_priority`` > 0 asks for
         SCHED_FIFO for the thread (ignored when not permitted); ``k0`` is the first cycle
         index (a continued session); ``thread_init()`` runs first in the new thread (the HIL
         runner's timer slack and scheduler slice, :func:`pendhil.hil.timing.thread_setup`)."""

@@ -251,7 +251,7 @@ class HilRunner:
             if worst > 0.5 * self.ts or skipped or rig_late > 0.5 * self.ts:
                 parts.append(
                     f"the host stalled — the loop's cycles started up to {worst * 1e3:.1f} ms "
-                    f"late ({skipped} deadlines skipped), the rig thread sent up to "
+                    f"late ({skipped} deadlines skipped), the rig thread ran up to "
                     f"{rig_late * 1e3:.1f} ms late (SCHED_FIFO "
                     f"{'on' if self.rt.fifo else 'off'}; a real rig would go safe too)")
         return "; ".join(parts)
