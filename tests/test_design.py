@@ -404,3 +404,37 @@ def test_nearly_uncontrollable_reports_margin():
     A = np.diag([-1.0, -1.0 - 1e-13])
     with pytest.raises(UncontrollableError, match=r"margin 1e-11"):
         ackermann(A, np.array([1.0, 1.0]), [-2.0, -3.0])
+
+
+@pytest.mark.parametrize("n", [2, 3, 4, 6, 8])
+def test_paper_member_p_only_loop_has_n_minus_1_poles_at_zero(n):
+    """Eq. (19) cancels the n − 1 lowest coefficients of det(sI − A − B Kp): the P-only loop
+    has an (n − 1)-fold root at 0, found however far rounding scatters it."""
+    from pendhil.design import statepi_gains
+
+    rng = np.random.default_rng(3000 + n)
+    A = rng.standard_normal((n, n))
+    b = rng.standard_normal((n, 1))
+    r = statepi_gains(A, b, random_poles(n + 1, rng))
+    assert r.p_only_zero_poles == n - 1
+    # independent: the n − 1 smallest eigenvalues of A + b Kp are the scattered root
+    ev = np.sort(np.abs(np.linalg.eigvals(A + b @ r.Kp[None, :])))
+    assert r.p_only_zero_radius == pytest.approx(ev[n - 2], rel=1e-3, abs=1e-12)
+    m = statepi_gains(A, b, random_poles(n + 1, np.random.default_rng(n)), member="min-norm")
+    assert m.p_only_zero_poles < n - 1 or n == 2
+
+
+def test_zero_cluster_separates_rounding_from_small_poles():
+    from pendhil.design import zero_cluster
+
+    # a 4-fold root at 0 perturbed by 1e-13 relative: roots on a circle of radius ~6e-4·ω
+    c = np.poly([0, 0, 0, 0, -20.0, -5.0])
+    c[-1] += 1e-13 * 20.0 ** 6
+    roots = np.roots(c)
+    assert np.max(np.sort(np.abs(roots))[:4]) > 1e-3  # not small in absolute terms
+    k, radius = zero_cluster(roots)
+    assert k == 4 and radius == pytest.approx(np.sort(np.abs(roots))[3])
+    # a genuine slow pole is not a rounding artefact
+    assert zero_cluster([-1e-3, -10.0, -10.0]) == (0, 0.0)
+    assert zero_cluster([-2.0, -3.0]) == (0, 0.0)
+    assert zero_cluster([0.0, 0.0]) == (2, 0.0)

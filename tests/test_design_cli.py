@@ -128,3 +128,53 @@ def test_statep_response_with_input_disturbance():
                         input_disturbance=(0.0, 1.0))
     # steady state of x'' + 3x' + 2x = 1: x = 0.5 (the residual a P loop keeps)
     assert r.X[-1, 0] == pytest.approx(0.5, abs=1e-6)
+
+
+@pytest.mark.parametrize("args, want, not_want", [
+    (["--poles=-1,-2,-3,-4,-5,-6,-7"], "poles -1, -2, -3, -4, -5, -6, -7;", "-20"),
+    (["--method", "ackermann"], "poles -3±2j, -1±1.5j, -5, -5 (the plant's default)", "-20"),
+    ([], "poles -3±2j, -1±1.5j, -5, -5, -20 (the plant's default)", None),
+])
+def test_header_names_the_poles_actually_used(capsys, args, want, not_want):
+    assert main(["design", *args]) == 0
+    head = capsys.readouterr().out.splitlines()[0]
+    assert want in head, head
+    assert "added pole" not in head
+    if not_want:
+        assert not_want not in head
+
+
+def test_ackermann_json_carries_diagnostics_checked_against_an_oracle(capsys):
+    control = pytest.importorskip("control")
+    from pendhil.plant import linear_model
+
+    doc = run_json(capsys, "--method", "ackermann")
+    for key in ("poles_requested", "poles_achieved", "pole_errors", "polynomial_error",
+                "cond_wc", "controllability_ratio", "k_norm", "sensitivity"):
+        assert key in doc, key
+    A, B, _ = linear_model()
+    K = np.asarray(doc["K"])
+    oracle = np.linalg.eigvals(A - B @ K[None, :])  # independent of our pairing code
+    got = np.array([complex(*p) for p in doc["poles_achieved"]])
+    assert np.sort_complex(got) == pytest.approx(np.sort_complex(oracle), abs=1e-9)
+    req = [-3 + 2j, -3 - 2j, -1 + 1.5j, -1 - 1.5j, -5, -5]
+    errs = [min(abs(z - p) for z in oracle) for p in req]
+    assert max(doc["pole_errors"]) == pytest.approx(max(errs), rel=0.05)
+    assert max(doc["pole_errors"]) < 1e-3  # the double pole at −5 splits like √ε
+    assert doc["cond_wc"] == pytest.approx(np.linalg.cond(control.ctrb(A, B)), rel=1e-6)
+    r3 = next(s for s in doc["sensitivity"] if s.get("decimals") == 3)
+    rounded = np.round(K, 3)
+    assert r3["max_real_part"] == pytest.approx(
+        np.max(np.linalg.eigvals(A - B @ rounded[None, :]).real), abs=1e-9)
+    doc = run_json(capsys, "--method", "ackermann", "--ts", "0.001")
+    z = np.array([complex(*p) for p in doc["z_poles_achieved"]])
+    assert np.min(np.abs(z - np.exp(-1 * 0.001 + 1.5j * 0.001))) < 1e-9
+
+
+def test_paper_member_p_only_zero_cluster_is_named(capsys):
+    assert main(["design"]) == 0
+    line = next(ln for ln in capsys.readouterr().out.splitlines() if "P-only" in ln)
+    assert "5 poles at 0 (numerically within 0.03" in line and "NOT stable" in line
+    assert main(["design", "--member", "integrate:0"]) == 0
+    line = next(ln for ln in capsys.readouterr().out.splitlines() if "P-only" in ln)
+    assert "at 0" not in line and "stable; poles" in line

@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from ..design import ackermann, parse_poles, statepi_gains
+from ..design import ackermann, parse_poles, statep_diagnostics, statepi_gains
 from ..design.errors import DesignError
 from ..design.examples import PLANTS, load_plant
 from ..design.statepi import MEMBERS_HELP
@@ -52,6 +52,72 @@ def _fmt_c(z: complex) -> str:
         f"{z.real:+.6g}{z.imag:+.6g}j"
 
 
+def poles_text(poles: Any) -> str:
+    """'−3±2j, −1±1.5j, −5, −5, −20': conjugate pairs joined, real poles as they are."""
+    items: list[str] = []
+    rest = [complex(p) for p in poles]
+    while rest:
+        z = rest.pop(0)
+        if abs(z.imag) <= 1e-12 * max(1.0, abs(z)):
+            items.append(f"{z.real:g}")
+            continue
+        j = min(range(len(rest)), key=lambda i: abs(rest[i] - z.conjugate()), default=None)
+        if j is not None and abs(rest[j] - z.conjugate()) <= 1e-9 * max(1.0, abs(z)):
+            rest.pop(j)
+            items.append(f"{z.real:g}±{abs(z.imag):g}j")
+        else:
+            items.append(f"{z.real:g}{z.imag:+g}j")
+    return ", ".join(items)
+
+
+def _header(method: str, plant: Any, poles: Any, default: bool, ts: float | None) -> str:
+    """First line: method, plant, the poles actually requested, convention."""
+    src = " (the plant's default)" if default else ""
+    disc = f"; discrete, ts = {ts:g} s" if ts else ""
+    return f"{method}, {plant.description}; poles {poles_text(poles)}{src}{disc}"
+
+
+def _sensitivity_lines(sens: list[dict[str, Any]]) -> list[str]:
+    out = []
+    for s in sens:
+        what = (f"gains rounded to {s['decimals']} decimals" if s["kind"] == "round"
+                else f"gains perturbed by ±{s['perturbation']:g} (relative)")
+        out.append(f"sensitivity: {what}: poles move ≤ {s['max_pole_shift']:.3g} rad/s, "
+                   f"max Re = {s['max_real_part']:+.3g} "
+                   f"({'stable' if s['stable'] else 'UNSTABLE'})")
+    return out
+
+
+def _pole_table(requested: Any, achieved: Any, errors: Any) -> list[str]:
+    """requested / achieved / |error| rows, paired like the diagnostics' pole_errors."""
+    from scipy.optimize import linear_sum_assignment
+
+    req, ach = np.asarray(requested), np.asarray(achieved)
+    cost = np.abs(np.subtract.outer(req, ach))
+    rows, cols = linear_sum_assignment(cost)
+    pair = dict(zip(rows.tolist(), cols.tolist(), strict=True))
+    out = [f"{'requested':>22}  {'achieved':>22}  {'|error|':>9}"]
+    for i in np.argsort(req.real):
+        out.append(f"{_fmt_c(complex(req[i])):>22}  {_fmt_c(complex(ach[pair[i]])):>22}  "
+                   f"{errors[i]:9.2e}")
+    return out
+
+
+def p_only_text(poles: Any, stable: bool, n_zero: int, radius: float) -> str:
+    """'stable; poles …' or 'NOT stable: 5 poles at 0 (numerically within 0.032 …) and −38'
+    — a multiple root at 0 scattered by rounding is shown as one item."""
+    p = np.sort_complex(np.asarray(poles))
+    head = "stable" if stable else "NOT stable"
+    if n_zero == 0:
+        return f"{head}; poles " + ", ".join(_fmt_c(z) for z in p)
+    keep = np.argsort(np.abs(p))[n_zero:]
+    others = ", ".join(_fmt_c(z) for z in np.sort_complex(p[keep]))
+    zero = (f"a pole at 0 (|p| = {radius:.2g})" if n_zero == 1 else
+            f"{n_zero} poles at 0 (numerically within {radius:.2g}: a {n_zero}-fold root "
+            "scattered by rounding)")
+    return f"{head}: {zero}" + (f" and {others}" if others else "")
+
+
 def run(args: argparse.Namespace) -> int:
     plant = load_plant(args.plant)
     n = plant.A.shape[0]
@@ -61,27 +127,28 @@ def run(args: argparse.Namespace) -> int:
         if not plant.poles:
             raise DesignError(f"plant {plant.name!r} has no default poles: give --poles")
         poles = np.array(plant.poles[:n] if args.method == "ackermann" else plant.poles)
+    default = args.poles is None
     if args.method == "ackermann":
         K = ackermann(plant.A, plant.B, poles, ts=args.ts, allow_unstable=args.allow_unstable)
-        b = plant.B[:, 0]
-        if args.ts is None:
-            achieved = np.linalg.eigvals(plant.A - np.outer(b, K))
-        else:
-            from ..design import zoh
-            Ad, bd = zoh(plant.A, b, args.ts)
-            z = np.linalg.eigvals(Ad - np.outer(bd, K))
-            achieved = np.log(z.astype(complex)) / args.ts
+        diag = statep_diagnostics(plant.A, plant.B, K, poles, ts=args.ts)
         doc: dict[str, Any] = {
             "plant": plant.name, "method": "ackermann", "convention": "u = -K x",
-            "K": K, "ts": args.ts, "poles_requested": poles, "poles_achieved": achieved}
+            "K": K, "ts": args.ts, **diag}
         if args.json:
             print(dumps(doc))
             return 0
-        print(f"Ackermann, {plant.description}; u = −K x"
-              + (f"; discrete, ts = {args.ts:g} s" if args.ts else ""))
+        print(_header("Ackermann", plant, diag["poles_requested"], default, args.ts)
+              + "; u = −K x")
         print("K  = [" + ", ".join(repr(float(v)) for v in K) + "]")
-        print("poles requested: " + ", ".join(_fmt_c(p) for p in poles))
-        print("poles achieved:  " + ", ".join(_fmt_c(p) for p in np.sort_complex(achieved)))
+        for line in _pole_table(diag["poles_requested"], diag["poles_achieved"],
+                                diag["pole_errors"]):
+            print(line)
+        print("closed-loop polynomial: max relative coefficient error "
+              f"{diag['polynomial_error']:.2e}")
+        print(f"|K| = {diag['k_norm']:.6g}, cond(Wc) = {diag['cond_wc']:.3g} "
+              f"(scale-free controllability ratio {diag['controllability_ratio']:.3g})")
+        for line in _sensitivity_lines(diag["sensitivity"]):
+            print(line)
         return 0
 
     r = statepi_gains(plant.A, plant.B, poles, member=args.member, ts=args.ts,
@@ -93,33 +160,19 @@ def run(args: argparse.Namespace) -> int:
         print(dumps(doc))
         return 0
     out = sys.stdout
-    print(f"State-PI (Theorem 1, member {r.member}), {plant.description}; "
-          "u = Kp x + KI ∫x" + (f"; discrete, ts = {r.ts:g} s" if r.ts else ""), file=out)
+    print(_header(f"State-PI (Theorem 1, member {r.member})", plant, r.poles_requested,
+                  default, r.ts) + "; u = Kp x + KI ∫x", file=out)
     print("Kp = [" + ", ".join(repr(float(v)) for v in r.Kp) + "]", file=out)
     print("KI = [" + ", ".join(repr(float(v)) for v in r.KI) + "]", file=out)
-    print(f"{'requested':>22}  {'achieved':>22}  {'|error|':>9}", file=out)
-    from ..design.statepi import match_poles
-    order = np.argsort(r.poles_requested.real)
-    cost = np.abs(np.subtract.outer(r.poles_requested, r.poles_achieved))
-    from scipy.optimize import linear_sum_assignment
-    rows, cols = linear_sum_assignment(cost)
-    pair = dict(zip(rows.tolist(), cols.tolist(), strict=True))
-    errs = match_poles(r.poles_achieved, r.poles_requested)
-    for i in order:
-        print(f"{_fmt_c(complex(r.poles_requested[i])):>22}  "
-              f"{_fmt_c(complex(r.poles_achieved[pair[i]])):>22}  "
-              f"{errs[i]:9.2e}", file=out)
+    for line in _pole_table(r.poles_requested, r.poles_achieved, r.pole_errors):
+        print(line, file=out)
     print(f"closed-loop polynomial: max relative coefficient error {r.polynomial_error:.2e}; "
           f"eq. (21) residual {r.eq21_residual:.2e}", file=out)
     print(f"|Kp| = {r.kp_norm:.6g}, |KI| = {r.ki_norm:.6g}, cond(Wc) = {r.cond_wc:.3g} "
           f"(scale-free controllability ratio {r.controllability_ratio:.3g})", file=out)
     print("P-only loop A + B Kp (integrator frozen): "
-          + ("stable" if r.p_only_stable else "NOT stable") + "; poles "
-          + ", ".join(_fmt_c(p) for p in np.sort_complex(r.p_only_poles)), file=out)
-    for s in r.sensitivity:
-        what = (f"gains rounded to {s['decimals']} decimals" if s["kind"] == "round"
-                else f"gains perturbed by ±{s['perturbation']:g} (relative)")
-        print(f"sensitivity: {what}: poles move ≤ {s['max_pole_shift']:.3g} rad/s, "
-              f"max Re = {s['max_real_part']:+.3g} ({'stable' if s['stable'] else 'UNSTABLE'})",
-              file=out)
+          + p_only_text(r.p_only_poles, r.p_only_stable, r.p_only_zero_poles,
+                        r.p_only_zero_radius), file=out)
+    for line in _sensitivity_lines(r.sensitivity):
+        print(line, file=out)
     return 0

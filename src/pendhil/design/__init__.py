@@ -27,12 +27,13 @@ from .errors import (
     UnstablePoleError,
     UnstablePoleWarning,
 )
-from .poles import check_poles, desired_polynomial, parse_poles
+from .poles import check_poles, desired_polynomial, parse_poles, zero_cluster
 from .statepi import (
     StatePIResult,
     augmented_matrix,
     discrete_augmented_matrix,
     sensitivity_report,
+    statep_diagnostics,
     statepi_gains,
 )
 
@@ -62,6 +63,8 @@ __all__ = [
     "frobenius",
     "parse_poles",
     "sensitivity_report",
+    "statep_diagnostics",
     "statepi_gains",
+    "zero_cluster",
     "zoh",
 ]

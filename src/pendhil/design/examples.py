@@ -42,14 +42,15 @@ def example2() -> Plant:
     A = np.array([[0.0, 1.0, 0.0], [980.0, 0.0, -2.8], [0.0, 0.0, -100.0]])
     B = np.array([[0.0], [0.0], [100.0]])
     return Plant("example2", A, B, (-10 + 10j, -10 - 10j, -20.0, -50.0),
-                 "paper Example 2 (3 states; added pole −50, see module doc)")
+                 "paper Example 2 (3 states; the printed Δd(s) has the added pole at −50, "
+                 "not the text's −100)")
 
 
 def pendulum(params: PendulumParams | None = None, added_pole: float = -20.0) -> Plant:
     """The linear pendulum of eq. (24) from the appendix parameters, six paper poles + one."""
     A, B, _ = linear_model(params)
     return Plant("pendulum", A, B, (*PENDULUM_POLES, complex(added_pole)),
-                 f"pneumatic inverted pendulum, eq. (24); added pole {added_pole:g}")
+                 "pneumatic inverted pendulum, eq. (24)")
 
 
 PLANTS = {"pendulum": pendulum, "example1": example1, "example2": example2}

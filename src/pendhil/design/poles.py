@@ -86,3 +86,37 @@ def desired_polynomial(poles: NDArray[np.complex128]) -> NDArray[np.float64]:
     parts of the product are dropped.
     """
     return np.real(np.poly(poles))[::-1].copy()
+
+
+#: Relative size below which a normalised characteristic coefficient counts as zero
+#: (see :func:`zero_cluster`): rounding gives ~1e-14 on the pendulum, a genuine small
+#: pole (integrate:0 member, −1.3 ± 2.8j …) ≥ 1e-4.
+ZERO_COEFF_RTOL = 1e-9
+
+
+def zero_cluster(
+    poles: Iterable[complex], scale: float | None = None, rtol: float = ZERO_COEFF_RTOL
+) -> tuple[int, float]:
+    """(k, radius): how many of ``poles`` are a k-fold root at 0 scattered by rounding.
+
+    A k-fold root at 0 perturbed by ε splits into k poles on a circle of radius ~ε^(1/k)
+    (0.03 for the paper member's P-only pendulum loop), so the poles themselves cannot be
+    tested against a small threshold. The characteristic polynomial can: its k lowest
+    coefficients c0 … c(k−1) vanish. With ω = ``scale`` (default max |p|) each cj is
+    normalised by ω^(n−j) (the size it has when all poles are of size ω); k counts the
+    leading coefficients below ``rtol``. ``radius`` is the largest |p| among the k poles
+    nearest 0 (0.0 when k = 0). Guarantees 0 ≤ k ≤ n.
+    """
+    p = np.asarray(list(poles), dtype=complex)
+    n = p.size
+    if n == 0:
+        return 0, 0.0
+    w = float(scale) if scale is not None else float(np.max(np.abs(p)))
+    if w <= 0.0:
+        return n, 0.0
+    c = np.real(np.poly(p / w))[::-1]  # c[j] already normalised by w^(n−j)
+    k = 0
+    while k < n and abs(c[k]) < rtol:
+        k += 1
+    radius = float(np.sort(np.abs(p))[k - 1]) if k else 0.0
+    return k, radius

@@ -41,12 +41,13 @@ from .canonical import (
     characteristic_polynomial,
     check_controllable,
     controllability_matrix,
+    controllability_ratio,
     frobenius_inverse_basis,
     time_scale,
 )
 from .discrete import delta_model, delta_poles, zoh
 from .errors import DesignError
-from .poles import check_poles, desired_polynomial
+from .poles import check_poles, desired_polynomial, zero_cluster
 
 FloatArray = NDArray[np.float64]
 ComplexArray = NDArray[np.complex128]
@@ -70,7 +71,9 @@ class StatePIResult:
     basis — after the refinement it can exceed ``polynomial_error``, because the
     refinement corrects the basis' own rounding, measured on the loop itself; ``cond_wc``
     cond(Wc) of the unscaled model and ``controllability_ratio`` the scale-free margin;
-    ``p_only_poles`` / ``p_only_stable`` the loop A + B Kp with the integrator frozen;
+    ``p_only_poles`` / ``p_only_stable`` the loop A + B Kp with the integrator frozen, and
+    ``p_only_zero_poles`` / ``p_only_zero_radius`` how many of them are a multiple root at
+    0 scattered by rounding (:func:`.poles.zero_cluster`; n − 1 for the paper member);
     ``sensitivity`` pole movement when the gains are rounded or perturbed.
     """
 
@@ -95,6 +98,8 @@ class StatePIResult:
     sensitivity: list[dict[str, Any]] = field(default_factory=list)
     z_poles_requested: ComplexArray | None = None
     z_poles_achieved: ComplexArray | None = None
+    p_only_zero_poles: int = 0
+    p_only_zero_radius: float = 0.0
 
     @property
     def gains(self) -> tuple[FloatArray, FloatArray]:
@@ -274,9 +279,15 @@ def _poly_error(achieved: FloatArray, desired: FloatArray) -> float:
     return float(np.max(np.abs(achieved - desired) / np.maximum(np.abs(desired), floor)))
 
 
-def _loop_poles(A: FloatArray, b: FloatArray, Kp: FloatArray, KI: FloatArray,
+def _loop_poles(A: FloatArray, b: FloatArray, Kp: FloatArray, KI: FloatArray | None,
                 ts: float | None) -> ComplexArray:
-    """s-plane (or s-equivalent log(z)/ts) poles of the augmented loop."""
+    """s-plane (or s-equivalent log(z)/ts) poles of the augmented loop; with ``KI`` None
+    of the state-P loop A + B Kp (Ackermann: Kp = −K)."""
+    if KI is None:
+        if ts is None:
+            return _eig(A + np.outer(b, Kp))
+        Ad, bd = zoh(A, b, ts)
+        return _s_equivalent(_eig(Ad + np.outer(bd, Kp)), ts)
     if ts is None:
         return _eig(augmented_matrix(A, b, Kp, KI))
     z = _eig(discrete_augmented_matrix(A, b, Kp, KI, ts))
@@ -288,7 +299,7 @@ def _s_equivalent(z: ComplexArray, ts: float) -> ComplexArray:
 
 
 def sensitivity_report(
-    A: FloatArray, b: FloatArray, Kp: FloatArray, KI: FloatArray, ts: float | None,
+    A: FloatArray, b: FloatArray, Kp: FloatArray, KI: FloatArray | None, ts: float | None,
     *, decimals: tuple[int, ...] = (3, 4, 6), perturbations: tuple[float, ...] = (1e-6, 1e-3),
     trials: int = 16,
 ) -> list[dict[str, Any]]:
@@ -297,25 +308,26 @@ def sensitivity_report(
     For each k in ``decimals``: Kp and KI rounded to k decimals (as a paper prints them).
     For each ε in ``perturbations``: every gain multiplied by (1 ± ε), worst of ``trials``
     seeded random sign patterns. Each entry gives ``max_pole_shift`` (rad/s),
-    ``max_real_part`` of the perturbed loop and whether it is still ``stable``.
+    ``max_real_part`` of the perturbed loop and whether it is still ``stable``. With
+    ``KI`` None the loop is state-P, A + B Kp (Ackermann's u = −K x: pass Kp = −K).
     """
     base = _loop_poles(A, b, Kp, KI, ts)
     out: list[dict[str, Any]] = []
 
-    def entry(kp: FloatArray, ki: FloatArray) -> tuple[float, float]:
+    def entry(kp: FloatArray, ki: FloatArray | None) -> tuple[float, float]:
         p = _loop_poles(A, b, kp, ki, ts)
         return float(np.max(match_poles(p, base))), float(np.max(p.real))
 
     for k in decimals:
-        shift, re = entry(np.round(Kp, k), np.round(KI, k))
+        shift, re = entry(np.round(Kp, k), None if KI is None else np.round(KI, k))
         out.append({"kind": "round", "decimals": k, "max_pole_shift": shift,
                     "max_real_part": re, "stable": re < 0.0})
     rng = np.random.default_rng(0)
     for eps in perturbations:
         worst_shift, worst_re = 0.0, -np.inf
         for _ in range(trials):
-            sp, si = rng.choice([-1.0, 1.0], Kp.size), rng.choice([-1.0, 1.0], KI.size)
-            shift, re = entry(Kp * (1 + eps * sp), KI * (1 + eps * si))
+            sp, si = rng.choice([-1.0, 1.0], Kp.size), rng.choice([-1.0, 1.0], Kp.size)
+            shift, re = entry(Kp * (1 + eps * sp), None if KI is None else KI * (1 + eps * si))
             worst_shift, worst_re = max(worst_shift, shift), max(worst_re, re)
         out.append({"kind": "relative", "perturbation": eps, "max_pole_shift": worst_shift,
                     "max_real_part": worst_re, "stable": worst_re < 0.0})
@@ -371,6 +383,8 @@ def statepi_gains(
         p_stable = bool(np.max(np.abs(zp)) < 1.0 - 1e-12)
         z_req = np.exp(p * ts)
         z_ach = _eig(discrete_augmented_matrix(A_, b, Kp, KI, ts))
+    zeros = zero_cluster(p_only, scale=max(float(np.max(np.abs(p))),
+                                           float(np.max(np.abs(p_only)))))
     return StatePIResult(
         Kp=Kp, KI=KI, member=member, poles_requested=p, poles_achieved=achieved, ts=ts,
         desired_polynomial=desired, achieved_polynomial=achieved_poly,
@@ -383,4 +397,43 @@ def statepi_gains(
         sensitivity=sensitivity_report(A_, b, Kp, KI, ts, decimals=decimals,
                                        perturbations=perturbations),
         z_poles_requested=z_req, z_poles_achieved=z_ach,
+        p_only_zero_poles=zeros[0], p_only_zero_radius=zeros[1],
     )
+
+
+def statep_diagnostics(
+    A: ArrayLike, B: ArrayLike, K: ArrayLike, poles: ArrayLike, *, ts: float | None = None,
+    decimals: tuple[int, ...] = (3, 4, 6), perturbations: tuple[float, ...] = (1e-6, 1e-3),
+) -> dict[str, Any]:
+    """What Ackermann's K (u = −K x) achieves, with the same measures as
+    :class:`StatePIResult`: ``poles_achieved`` (s-equivalent log(z)/ts when discrete, the
+    z-poles in ``z_poles_achieved``), ``pole_errors`` (paired like :func:`match_poles`),
+    ``polynomial_error`` (max relative coefficient error of eig(A − B K) vs the requested
+    polynomial, δ-domain when discrete), ``k_norm``, ``cond_wc``,
+    ``controllability_ratio`` and ``sensitivity`` (:func:`sensitivity_report` on the
+    state-P loop).
+    """
+    A_, b = as_system(A, B)
+    K_ = np.asarray(K, dtype=float).ravel()
+    p = np.asarray(poles, dtype=complex).ravel()
+    achieved = _loop_poles(A_, b, -K_, None, ts)
+    out: dict[str, Any] = {"poles_requested": p, "poles_achieved": achieved}
+    if ts is None:
+        Ao, bo, mu = A_, b, p
+        out["z_poles_requested"] = out["z_poles_achieved"] = None
+    else:
+        Ao, bo = delta_model(A_, b, ts)
+        mu = delta_poles(p, ts)
+        Ad, bd = zoh(A_, b, ts)
+        out["z_poles_requested"] = np.exp(p * ts)
+        out["z_poles_achieved"] = _eig(Ad - np.outer(bd, K_))
+    out.update(
+        pole_errors=match_poles(achieved, p),
+        polynomial_error=_poly_error(
+            np.real(np.poly(_eig(Ao - np.outer(bo, K_))))[::-1].copy(), desired_polynomial(mu)),
+        k_norm=float(np.linalg.norm(K_)),
+        cond_wc=float(np.linalg.cond(controllability_matrix(A_, b))),
+        controllability_ratio=controllability_ratio(Ao, bo),
+        sensitivity=sensitivity_report(A_, b, -K_, None, ts, decimals=decimals,
+                                       perturbations=perturbations))
+    return out
