@@ -157,16 +157,19 @@ def response_figure(
     letters = "abcdefghijklmnopqrstuvwxyz"
     axes = []
     top_row = []
+    share: dict[bool, Any] = {}  # one time axis per column kind (whole run / zoom window)
     for row, quantities in enumerate(cells):
         for col, q in enumerate(quantities):
             if q is None:
                 continue
             span = q == n and zoom is None and ncols == 2
-            ax = fig.add_subplot(grid[row, :] if span else grid[row, col])
+            window = zoom if (zoom is not None and col == 1) else None
+            ax = fig.add_subplot(grid[row, :] if span else grid[row, col],
+                                 sharex=share.get(window is not None))
+            share.setdefault(window is not None, ax)
             axes.append(ax)
             if row == 0:
                 top_row.append(ax)
-            window = zoom if (zoom is not None and col == 1) else None
             curves = []
             for r, (lab, rt, rX, ru) in enumerate(runs):
                 color, ls = run_style(r)

@@ -167,8 +167,11 @@ def _figure(scenario: Any, results: list[Any], out_dir: Path) -> Path:
             if all(abs(d.t - t) > 1e-9 for t, _ in events):
                 events.append((d.t, f"{d.kind} pulse"))
     overlays = [(r.label, r.t, r.X, r.u) for r in results[1:]]
-    title = scenario.name + (f" ({len(results)} runs)" if len(results) > 1 else
-                             f": {first.label}")
+    title = scenario.name
+    if len(results) > 1:
+        title += f" ({len(results)} runs)"
+    elif first.label and first.label != scenario.name:
+        title += f": {first.label}"
     return plot_response(first.t, first.X, first.u,
                          figure_path(scenario.name, results, out_dir), title=title,
                          events=events, overlays=overlays or None,
