@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from pendhil.log.metrics import MetricsInputError, response_metrics, settling
+from pendhil.log.metrics import U_SAT_TOL, MetricsInputError, response_metrics, settling
 
 
 def _X(t: np.ndarray, x: np.ndarray | float = 0.0, theta: np.ndarray | float = 0.0):
@@ -57,7 +57,7 @@ def test_overshoot_measured_against_the_final_value_for_x():
     dt = 1e-3
     t = np.arange(0, 20, dt)
     x = np.where(t < 1, 0.1 - 0.1 * t, np.where(t < 2, 0.01 * (t - 1), 0.01))
-    m = response_metrics(t, _X(t, x=x), np.zeros_like(t))
+    m = response_metrics(t, _X(t, x=x), np.zeros_like(t), reference=None)
     assert m["residual_x"] == pytest.approx(0.01)
     assert m["overshoot_x"] == pytest.approx(0.01 / 0.09, rel=1e-9)
 
@@ -99,8 +99,9 @@ def test_effort_and_time_saturated():
     t = np.arange(0, 2 * np.pi, dt)
     u = 2.0 * np.sin(t)
     m = response_metrics(t, _X(t), u, u_limit=1.0)
-    # |2 sin t| ≥ 1 on [π/6, 5π/6] and [7π/6, 11π/6]: 4π/3 in all
-    assert m["time_saturated"] == pytest.approx(4 * np.pi / 3, abs=4 * dt)
+    # |2 sin t| ≥ 1 − tol on [a, π − a] and [π + a, 2π − a], a = asin((1 − tol)/2)
+    a = math.asin((1.0 - U_SAT_TOL) / 2.0)
+    assert m["time_saturated"] == pytest.approx(2 * (np.pi - 2 * a), abs=4 * dt)
     assert m["control_effort"] == pytest.approx(4 * np.pi, rel=1e-6)  # ∫ 4 sin² = 4π
     assert m["max_abs_u"] == pytest.approx(2.0, rel=1e-6)
     assert response_metrics(t, _X(t), u)["time_saturated"] == 0.0
@@ -126,3 +127,74 @@ def test_bad_input_names_the_problem(bad):
         t, X, u = t[:0], X[:0], u[:0]
     with pytest.raises(MetricsInputError):
         response_metrics(t, X, u)
+
+
+def test_quantised_command_at_the_limit_counts_as_saturated():
+    # the applied command on the wire is a multiple of 0.2 mV: 2.6086 V for a 2.60870 V
+    # limit. It sits at the limit for the second half of the run.
+    t = np.arange(0, 1, 1e-3)
+    lim = 2.608695652173913
+    q = 2e-4
+    u = np.where(t < 0.5, 0.0, q * np.floor(lim / q))
+    assert u[-1] < lim
+    m = response_metrics(t, _X(t), u, u_limit=lim)
+    assert m["time_saturated"] == pytest.approx(0.5, abs=1.01e-3)
+    # the DBC's valve quantum is within the tolerance (sim, HIL and analyze agree)
+    from pendhil.can.contract import load_contract
+    v = load_contract().valve
+    assert v.signals[v.index["Voltage"]].scale <= U_SAT_TOL
+
+
+def test_control_increments_show_chatter():
+    t = np.arange(0, 1, 1e-3)
+    smooth = 0.5 * np.sin(2 * np.pi * t)
+    chatter = smooth + np.where(np.arange(len(t)) % 2 == 0, 0.4, -0.4)
+    ms = response_metrics(t, _X(t), smooth)
+    mc = response_metrics(t, _X(t), chatter)
+    # smooth: Δu ≈ 0.5·2π·1e-3·cos → rms 0.5·2π·1e-3/√2
+    assert ms["rms_du"] == pytest.approx(0.5 * 2 * np.pi * 1e-3 / math.sqrt(2), rel=1e-3)
+    assert mc["rms_du"] == pytest.approx(0.8, rel=0.01)
+    assert mc["max_abs_du"] == pytest.approx(0.8, rel=0.01)
+    assert mc["u_std"] == pytest.approx(math.sqrt(0.125 + 0.16), rel=0.01)
+    assert ms["balanced"] and mc["balanced"]
+
+
+def test_end_stop_counts_as_fallen():
+    # the FMU clamps x to exactly the stroke
+    t = np.arange(0, 2, 1e-3)
+    x = np.minimum(0.25 * t, 0.25)
+    m = response_metrics(t, _X(t, x=x), np.zeros_like(t), x_stroke=0.25)
+    assert not m["balanced"]
+    assert m["fell_at"] == pytest.approx(1.0, abs=1.01e-3)
+
+
+def test_settling_is_to_the_reference_not_to_a_drifting_tail():
+    # x decays then drifts slowly away from 0: not settled to the reference 0
+    t = np.arange(0, 12, 1e-3)
+    x = 0.1 * np.exp(-2 * t) + 0.025 * t
+    m = response_metrics(t, _X(t, x=x), np.zeros_like(t))
+    assert math.isnan(m["settling_time_x"])
+    m_old = response_metrics(t, _X(t, x=x), np.zeros_like(t), reference=None)
+    assert m_old["segments"][0]["x"]["final"] > 0.25
+
+
+@pytest.mark.parametrize("phase", [0.0, 0.7, 1.9, 3.3])
+def test_limit_cycle_reported_independent_of_phase(phase):
+    # a sustained 0.5 s oscillation of 20 mm about −5 mm: amplitude 20 mm, mean −5 mm,
+    # whatever the phase at which the run ends
+    t = np.arange(0, 10, 1e-3)
+    x = -0.005 + 0.02 * np.sin(2 * np.pi * t / 0.5 + phase)
+    theta = 0.05 * np.sin(2 * np.pi * t / 0.5 + phase + 1.0)
+    m = response_metrics(t, _X(t, x=x, theta=theta), np.zeros_like(t))
+    assert m["limit_cycle"] is True
+    assert m["x_amplitude"] == pytest.approx(0.02, rel=1e-3)
+    assert m["theta_amplitude"] == pytest.approx(0.05, rel=1e-3)
+    assert m["residual_x"] == pytest.approx(-0.005, abs=2e-4)
+    assert m["limit_cycle_period"] == pytest.approx(0.5, rel=1e-2)
+
+
+def test_decaying_oscillation_is_not_a_limit_cycle():
+    t = np.arange(0, 10, 1e-3)
+    x = 0.02 * np.exp(-0.5 * t) * np.sin(2 * np.pi * t / 0.5)
+    m = response_metrics(t, _X(t, x=x), np.zeros_like(t))
+    assert m["limit_cycle"] is False

@@ -22,6 +22,10 @@ FLAG_HELD = 4  # output held (fault input or non-finite state): hold-last or saf
 FLAG_RATE_LIMITED = 8  # the rate limit clamped the change of u
 FLAG_SAFE = 16  # the loop is in its safe state (valve neutral, controller held)
 
+#: |θ| (rad from upright) beyond which the pendulum has *fallen*: the ONE threshold used by
+#: the metrics (``fell_at``), the co-simulation's stop and the HIL watchdog.
+THETA_FALL = 0.5
+
 
 @dataclass(slots=True)
 class Measurement:

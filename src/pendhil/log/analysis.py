@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from ..loop import FLAG_SATURATED
+from ..loop import FLAG_SATURATED, THETA_FALL
 from .errors import LogError, MissingTopicError
 from .metrics import percentiles, response_metrics
 from .reader import Session
@@ -106,7 +106,7 @@ def state_response(s: Session) -> dict[str, Any]:
             "u_limit": u_limit, "x_stroke": stroke, "source": source}
 
 
-def session_metrics(s: Session, theta_fall: float = 0.5) -> dict[str, Any]:
+def session_metrics(s: Session, theta_fall: float = THETA_FALL) -> dict[str, Any]:
     """All metrics of one session (see the module docstring for the names)."""
     problems = list(s.problems)
     out: dict[str, Any] = {

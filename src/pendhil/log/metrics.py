@@ -12,8 +12,11 @@ Segments
     disturbance, each ending where the next begins (or at the end of the run).
 
 Settling criterion (precisely)
-    For a signal s on a segment [t0, t1], the *final value* s_f is the mean of s over the
-    last 5 % of the segment's duration (at least one sample); e = s − s_f. The peak deviation
+    For a signal s on a segment [t0, t1], the *final value* s_f is the reference
+    (``reference``, 0 for the regulator: x and θ must return to 0), or, with
+    ``reference=None``, the mean of s over the last 5 % of the segment's duration (at least
+    one sample); e = s − s_f. (Settling to the reference means a run still drifting away
+    from 0 is not settled, however flat its tail.) The peak deviation
     e_pk is the sample of e with the largest |e|, D = |e_pk|. The band is
     ``max(SETTLE_FRACTION · D, tol)`` with ``SETTLE_FRACTION`` = 2 % and an absolute floor
     ``tol`` (``THETA_TOL`` = 1e-4 rad for θ, ``X_TOL`` = 1e-4 m for x) so that a quiet signal
@@ -29,9 +32,33 @@ Overshoot
     D = 0). For an initial-condition response this is the classic undershoot ratio; e.g. a
     damped oscillation e^{−σt}cos ωt has overshoot e^{−σπ/ω}.
 
+Control increments
+    ``rms_du`` = √mean((u[k+1] − u[k])²) (V per sample), ``max_abs_du`` its largest
+    |Δu|, ``u_std`` the standard deviation of u (V), all over the whole run: a loop that
+    "balances" with a chattering valve shows here (a smooth 1 kHz loop has rms_du of a few
+    mV per step; full-scale chatter is ~1 V per step).
+
+Saturation
+    ``time_saturated``: zero-order-hold time with ``|u| ≥ u_limit − U_SAT_TOL``; the
+    tolerance (1 mV) is at least one quantum of the valve command on the wire (0.2 mV in
+    the DBC), so a quantised applied command at the limit counts as saturated in sim, HIL
+    and ``analyze`` alike.
+
+Limit cycle and residual position (the tail)
+    The *tail* is the last ``TAIL_WINDOW`` = 2 s of the run (the whole run if shorter).
+    ``x_amplitude`` / ``theta_amplitude`` are half the peak-to-peak of x / θ over the tail.
+    ``residual_x`` is the mean of x over whole periods of the tail: from the first to the
+    last upward crossing of x through its tail mean (the whole tail when x crosses fewer
+    than twice), so it does not depend on where the window cuts an oscillation.
+    ``limit_cycle`` is True when x or θ oscillates through at least two whole periods in
+    the tail with an amplitude above 10× the settling floor (1 mm, 1 mrad) that does not
+    decay (the second half of the tail keeps ≥ 70 % of the first half's amplitude);
+    ``limit_cycle_period`` (s) is the mean period of x (NaN without a cycle).
+
 Falling
-    The pendulum *fell* at the first sample with ``|θ| > theta_fall`` (rad), or
-    ``|x| > x_stroke`` (m, when given: the slider reached its end stop), or a non-finite
+    The pendulum *fell* at the first sample with ``|θ| > theta_fall`` (rad, default
+    :data:`pendhil.loop.THETA_FALL`), or ``|x| ≥ x_stroke − 1e-6`` (m, when given: the
+    slider reached its end stop; the FMU clamps x to exactly ±stroke), or a non-finite
     state. Everything is still computed over the whole run; the settling times and
     overshoots of a run that fell are NaN because no final value exists.
 """
@@ -45,11 +72,18 @@ from typing import Any
 import numpy as np
 
 from ..errors import PendhilError
+from ..loop import THETA_FALL
 
 SETTLE_FRACTION = 0.02
 FINAL_WINDOW = 0.05
 THETA_TOL = 1e-4
 X_TOL = 1e-4
+#: V: |u| this close to the limit counts as saturated (≥ one wire quantum of u, 0.2 mV)
+U_SAT_TOL = 1e-3
+#: s: the end of the run over which limit cycles and the residual position are measured
+TAIL_WINDOW = 2.0
+#: m: |x| this close to the stroke counts as the end stop
+STROKE_TOL = 1e-6
 
 
 class MetricsInputError(PendhilError, ValueError):
@@ -70,10 +104,12 @@ def _hold_dt(t: np.ndarray) -> np.ndarray:
     return np.append(d, d[-1])
 
 
-def settling(t: np.ndarray, s: np.ndarray, tol: float) -> dict[str, float]:
+def settling(t: np.ndarray, s: np.ndarray, tol: float,
+             reference: float | None = None) -> dict[str, float]:
     """Settling time, overshoot, peak and final value of ``s`` on one segment.
 
-    Implements the criterion of the module docstring; ``t[0]`` is the segment start.
+    Implements the criterion of the module docstring; ``t[0]`` is the segment start;
+    ``reference`` the value s must settle to (None: its own final mean).
     Returns ``settling_time`` (s, NaN if not settled), ``overshoot`` (fraction),
     ``peak`` (the signed peak deviation e_pk), ``final`` (s_f).
     """
@@ -85,7 +121,7 @@ def settling(t: np.ndarray, s: np.ndarray, tol: float) -> dict[str, float]:
     tail = t >= t1 - FINAL_WINDOW * (t1 - t0)
     if not tail.any():
         tail[-1] = True
-    s_f = float(np.mean(s[tail]))
+    s_f = float(np.mean(s[tail])) if reference is None else float(reference)
     e = s - s_f
     k_pk = int(np.argmax(np.abs(e)))
     e_pk = float(e[k_pk])
@@ -125,8 +161,9 @@ def response_metrics(
     *,
     u_limit: float | None = None,
     disturbance_times: Sequence[float] = (),
-    theta_fall: float = 0.5,
+    theta_fall: float = THETA_FALL,
     x_stroke: float | None = None,
+    reference: float | None = 0.0,
 ) -> dict[str, Any]:
     """Metrics of one closed-loop response (see the module docstring for every definition).
 
@@ -134,12 +171,17 @@ def response_metrics(
 
     - ``balanced`` (bool): never fell; ``fell_at`` (s, NaN when balanced)
     - ``max_abs_theta`` (rad), ``max_abs_x`` (m), ``max_abs_u`` (V)
-    - ``settling_time`` / ``overshoot``: θ, worst (largest) over all segments
+    - ``settling_time`` / ``overshoot``: θ, worst (largest) over all segments, settling
+      to ``reference`` (0: the regulator; None: each segment's own final mean)
     - ``settling_time_x`` / ``overshoot_x``: the same for x
-    - ``residual_x`` (m): mean x over the last 5 % of the run (signed; the reference is 0)
+    - ``residual_x`` (m): mean x over whole periods of the last 2 s (signed; the
+      reference is 0); ``x_amplitude``, ``theta_amplitude`` (half peak-to-peak over the
+      last 2 s), ``limit_cycle`` (bool), ``limit_cycle_period`` (s)
+    - ``rms_du`` (V per sample), ``max_abs_du`` (V), ``u_std`` (V): control increments
     - ``iae_theta`` = ∫|θ|dt (rad·s), ``ise_theta`` = ∫θ²dt (rad²·s), ``iae_x``, ``ise_x``
     - ``control_effort`` = ∫u²dt (V²·s), ``rms_u`` (V)
-    - ``time_saturated`` (s): zero-order-hold time with ``|u| ≥ u_limit`` (0 without limit)
+    - ``time_saturated`` (s): zero-order-hold time with ``|u| ≥ u_limit − U_SAT_TOL``
+      (0 without limit)
     - ``duration`` (s), ``samples``
     - ``segments``: one dict per segment with ``start``, ``end``, ``theta`` and ``x``
       (each the :func:`settling` result)
@@ -162,7 +204,7 @@ def response_metrics(
 
     bad = np.abs(theta) > theta_fall
     if x_stroke is not None:
-        bad |= np.abs(x) > x_stroke
+        bad |= np.abs(x) >= x_stroke - STROKE_TOL
     bad |= ~np.all(np.isfinite(X[:, :6] if X.shape[1] >= 6 else X), axis=1)
     fell = bool(bad.any())
     fell_at = float(t[int(np.argmax(bad))]) if fell else math.nan
@@ -177,8 +219,8 @@ def response_metrics(
             continue
         ts_ = t[sel]
         seg: dict[str, Any] = {"start": s0, "end": float(ts_[-1]),
-               "theta": settling(ts_, theta[sel], THETA_TOL),
-               "x": settling(ts_, x[sel], X_TOL)}
+               "theta": settling(ts_, theta[sel], THETA_TOL, reference),
+               "x": settling(ts_, x[sel], X_TOL, reference)}
         if fell:
             for key in ("theta", "x"):
                 seg[key]["settling_time"] = math.nan
@@ -188,13 +230,14 @@ def response_metrics(
     finite = np.isfinite(u)
     hold = _hold_dt(t)
     if u_limit is not None:
-        sat = finite & (np.abs(u) >= abs(u_limit) * (1.0 - 1e-9))
+        sat = finite & (np.abs(u) >= abs(u_limit) - U_SAT_TOL)
         time_sat = float(np.sum(hold[sat]))
     else:
         time_sat = 0.0
-    tail = t >= t[-1] - FINAL_WINDOW * (t[-1] - t[0])
     duration = float(t[-1] - t[0])
     effort = _trapz(u * u, t)
+    du = np.diff(u[finite]) if finite.any() else np.zeros(0)
+    tail_m = tail_metrics(t, x, theta)
     return {
         "balanced": not fell,
         "fell_at": fell_at,
@@ -205,18 +248,63 @@ def response_metrics(
         "overshoot": _nanmax([s["theta"]["overshoot"] for s in segments]),
         "settling_time_x": _nanmax([s["x"]["settling_time"] for s in segments]),
         "overshoot_x": _nanmax([s["x"]["overshoot"] for s in segments]),
-        "residual_x": float(np.mean(x[tail])),
+        "residual_x": tail_m["residual_x"],
+        "x_amplitude": tail_m["x_amplitude"],
+        "theta_amplitude": tail_m["theta_amplitude"],
+        "limit_cycle": tail_m["limit_cycle"],
+        "limit_cycle_period": tail_m["limit_cycle_period"],
         "iae_theta": _trapz(np.abs(theta), t),
         "ise_theta": _trapz(theta * theta, t),
         "iae_x": _trapz(np.abs(x), t),
         "ise_x": _trapz(x * x, t),
         "control_effort": effort,
         "rms_u": math.sqrt(effort / duration) if duration > 0 else math.nan,
+        "rms_du": float(np.sqrt(np.mean(du * du))) if len(du) else math.nan,
+        "max_abs_du": float(np.max(np.abs(du))) if len(du) else math.nan,
+        "u_std": float(np.std(u[finite])) if finite.any() else math.nan,
         "time_saturated": time_sat,
         "duration": duration,
         "samples": n,
         "segments": segments,
     }
+
+
+def _whole_periods(t: np.ndarray, s: np.ndarray) -> tuple[float, float, int]:
+    """(mean over whole periods, mean period, number of periods) of s: between the first
+    and last upward crossing of s through its mean (plain mean, NaN, 0 without two)."""
+    m0 = float(np.mean(s))
+    e = s - m0
+    up = np.flatnonzero((e[:-1] < 0.0) & (e[1:] >= 0.0)) + 1
+    if len(up) < 2:
+        return m0, math.nan, 0
+    a, b = int(up[0]), int(up[-1])
+    return (float(np.mean(s[a:b])), float(t[b] - t[a]) / (len(up) - 1), len(up) - 1)
+
+
+def tail_metrics(t: np.ndarray, x: np.ndarray, theta: np.ndarray,
+                 window: float = TAIL_WINDOW) -> dict[str, Any]:
+    """Residual position and limit cycle over the last ``window`` s (see the module doc)."""
+    tail = t >= t[-1] - window
+    tt, xt, tht = t[tail], x[tail], theta[tail]
+    if len(tt) < 3 or not (np.all(np.isfinite(xt)) and np.all(np.isfinite(tht))):
+        return {"residual_x": float(np.mean(xt)) if len(xt) else math.nan,
+                "x_amplitude": math.nan, "theta_amplitude": math.nan,
+                "limit_cycle": False, "limit_cycle_period": math.nan}
+    res_x, period_x, n_x = _whole_periods(tt, xt)
+    _, _, n_th = _whole_periods(tt, tht)
+    amp_x = 0.5 * float(np.ptp(xt))
+    amp_th = 0.5 * float(np.ptp(tht))
+    half = len(tt) // 2
+
+    def sustained(s: np.ndarray) -> bool:
+        a1, a2 = float(np.ptp(s[:half])), float(np.ptp(s[half:]))
+        return a1 > 0.0 and a2 >= 0.7 * a1
+
+    cycle = ((n_x >= 2 and amp_x > 10 * X_TOL and sustained(xt))
+             or (n_th >= 2 and amp_th > 10 * THETA_TOL and sustained(tht)))
+    return {"residual_x": res_x, "x_amplitude": amp_x, "theta_amplitude": amp_th,
+            "limit_cycle": bool(cycle),
+            "limit_cycle_period": period_x if cycle else math.nan}
 
 
 def percentiles(values: Any, qs: Sequence[float] = (50, 99, 99.9)) -> dict[str, float]:
