@@ -287,3 +287,40 @@ def test_listener_thread_survives_bus_errors(pair):
     finally:
         rig.close()
         flaky.shutdown()
+
+
+def test_virtual_rig_stamps_both_sensor_frames_with_one_clock_reading():
+    # the contract (drivers/README.md, rig rule 4): Pressure.SampleTime is the high byte
+    # of the Encoder's SampleTime of the same cycle; both wrap at 65.536 ms. Decoded here
+    # with cantools, not with our codec.
+    from pendhil.can.virtual_rig import VirtualRig
+    from pendhil.cosim.plant import FmuPlant
+
+    enc_sig = DB.get_message_by_name("Encoder").get_signal_by_name("SampleTime")
+    pres_sig = DB.get_message_by_name("Pressure").get_signal_by_name("SampleTime")
+    assert enc_sig.scale * 2 ** enc_sig.length == pytest.approx(pres_sig.scale
+                                                                 * 2 ** pres_sig.length)
+    ch = f"stamps-{uuid.uuid4().hex[:8]}"
+    rig_bus = can.Bus(interface="virtual", channel=ch)
+    ctrl = can.Bus(interface="virtual", channel=ch)
+    plant = FmuPlant()
+    try:
+        vr = VirtualRig(rig_bus, plant)
+        vr.begin()
+        for _ in range(300):  # 300 ms: the µs stamp wraps 4 times
+            vr.step()
+        frames = []
+        while (m := ctrl.recv(0)) is not None:
+            frames.append(m)
+    finally:
+        plant.close()
+        rig_bus.shutdown()
+        ctrl.shutdown()
+    enc = [DB.decode_message(m.arbitration_id, m.data, scaling=False) for m in frames
+           if m.arbitration_id == 0x110]
+    pres = [DB.decode_message(m.arbitration_id, m.data, scaling=False) for m in frames
+            if m.arbitration_id == 0x111]
+    assert len(enc) == len(pres) == 301
+    for k, (e, p) in enumerate(zip(enc, pres, strict=True)):
+        assert e["SampleTime"] == (k * 1000) % 65536  # rig time k ms in µs, wrapped
+        assert p["SampleTime"] == e["SampleTime"] >> 8
