@@ -15,6 +15,7 @@ from mcap_ros2.decoder import DecoderFactory
 from pendhil.log import (
     LogError,
     MissingTopicError,
+    NothingRecoveredError,
     NotMcapError,
     Recorder,
     RecorderError,
@@ -406,3 +407,64 @@ def test_tick_writer_names_bad_topics_and_is_silent_after_close(tmp_path):
     tick(0.001, 1.0, 2.0, 3.0, True, 0.1, 0.2, 0.3, 5)  # after close: ignored, no error
     rec.tick_writer("measurement")(0.002, 1.0, 2.0, 3.0, True)
     assert len(s.topic("measurement")) == 1 and s.topic("controller")["flags"][0] == 5
+
+
+def test_virtual_clock_session_is_chunked_by_session_time(tmp_path):
+    """12 s of a 1 kHz virtual-clock session written in a fraction of a wall second (the
+    wall-time flush never fires: flush_interval 1 s): chunks every ≤ 1 s of session time
+    or 256 KiB, so a file cut at 60 % still recovers most of the run."""
+    n = 12000
+    with Recorder.create(tmp_path, scenario="virtual", clock="virtual",
+                         flush_interval=1.0) as rec:
+        for k in range(n):
+            tk = k * 1e-3
+            rec.plant(tk, *([0.1 * k] * 9))
+            rec.controller(tk, 0.0, 0.0, 0.0, 0)
+        path = rec.close("ok", {"ticks": n})
+    s = open_session(path)
+    assert s.topic("plant").t[-1] == pytest.approx(11.999)
+    data = path.read_bytes()
+    part = tmp_path / "cut.mcap.part"
+    part.write_bytes(data[: len(data) * 6 // 10])
+    cut = open_session(part)
+    got = cut.topic("plant").t
+    # at most one chunk (≤ 1 s of session time) lost beyond the cut point's share
+    assert len(got) >= 0.6 * n - 1000 - 1
+    out, _ = recover(part)
+    assert len(open_session(out).topic("plant").t) == len(got)
+
+
+def test_recover_with_nothing_readable_raises_and_writes_nothing(tmp_path):
+    with Recorder.create(tmp_path, scenario="empty", clock="virtual") as rec:
+        rec.plant(0.0, *([1.0] * 9))
+        path = rec.close("ok", {})
+    from pendhil.log.scan import scan
+
+    data = path.read_bytes()
+    sr, _ = scan(path)
+    # cut just after the header, metadata and schemas: before the one message chunk
+    cut = min(c.offset for c in sr.chunks)
+    part = tmp_path / "head.mcap.part"
+    part.write_bytes(data[:cut])
+    with pytest.raises(NothingRecoveredError, match="0 messages"):
+        recover(part)
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([path.name, part.name])
+
+
+def test_git_revision_marks_a_dirty_tree(tmp_path):
+    import subprocess
+
+    from pendhil.log.recorder import git_revision
+
+    def git(*a):
+        subprocess.run(["git", *a], cwd=tmp_path, check=True, capture_output=True)
+
+    git("init", "-q")
+    (tmp_path / "f.py").write_text("a = 1\n")
+    git("add", "f.py")
+    git("-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qm", "x")
+    rev = git_revision(tmp_path)
+    assert len(rev) == 40 and not rev.endswith("-dirty")
+    (tmp_path / "f.py").write_text("a = 2\n")
+    assert git_revision(tmp_path) == rev + "-dirty"
+    assert git_revision(tmp_path.parent / "nonexistent-dir") == ""

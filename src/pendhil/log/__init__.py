@@ -45,7 +45,8 @@ Open a file in Foxglove (File → Open local file) to plot any field, or in Pyth
 from .errors import CorruptLogError, LogError, MissingTopicError, NotMcapError
 from .reader import Session, TopicData, open_session
 from .recorder import Recorder, RecorderError
-from .recovery import recover
+from .recovery import NothingRecoveredError, recover
 
-__all__ = ["CorruptLogError", "LogError", "MissingTopicError", "NotMcapError", "Recorder",
-           "RecorderError", "Session", "TopicData", "open_session", "recover"]
+__all__ = ["CorruptLogError", "LogError", "MissingTopicError", "NotMcapError",
+           "NothingRecoveredError", "Recorder", "RecorderError", "Session", "TopicData",
+           "open_session", "recover"]

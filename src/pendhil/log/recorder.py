@@ -87,15 +87,24 @@ class RecorderError(PendhilError):
     """The recorder could not start, or was used wrongly (bad arguments, after close)."""
 
 
-def git_revision() -> str:
-    """The git revision of pendhil's source tree ("" when not a git checkout)."""
-    here = Path(__file__).resolve().parent
+def git_revision(where: str | os.PathLike[str] | None = None) -> str:
+    """The git revision of pendhil's source tree ("" when not a git checkout), with
+    ``-dirty`` appended when files under the package directory (``where``, default the
+    installed ``pendhil`` package) differ from that commit (``git status --porcelain``)."""
+    here = Path(where) if where is not None else Path(__file__).resolve().parent.parent
     try:
         out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=here, capture_output=True,
                              text=True, timeout=2.0)
+        if out.returncode != 0:
+            return ""
+        rev = out.stdout.strip()
+        st = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--",
+                             "."], cwd=here, capture_output=True, text=True, timeout=5.0)
     except (OSError, subprocess.SubprocessError):
         return ""
-    return out.stdout.strip() if out.returncode == 0 else ""
+    if st.returncode == 0 and st.stdout.strip():
+        rev += "-dirty"
+    return rev
 
 
 def _stringify(value: Any) -> str:

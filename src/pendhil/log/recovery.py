@@ -138,6 +138,10 @@ def recovered_name(path: Path) -> Path:
     return path.with_name(f"{stem}-recovered.mcap")
 
 
+class NothingRecoveredError(CorruptLogError):
+    """The truncated file holds no readable message: there is nothing to recover."""
+
+
 def recover(path: str | Path, out: str | Path | None = None, *,
             keep: bool = True) -> tuple[Path, ScanResult]:
     """Write a complete, readable copy of the truncated MCAP file ``path``.
@@ -146,6 +150,9 @@ def recover(path: str | Path, out: str | Path | None = None, *,
     taken). With ``keep=False`` a ``.part`` input is deleted once the copy verified (it
     reopens and holds every message that was readable in the input). Returns the output
     path and the scan of the input (its ``problems`` say what was cut).
+
+    Raises :class:`NothingRecoveredError` (a :class:`CorruptLogError`), writing nothing,
+    when no message is readable (no complete chunk): the CLI exits non-zero then.
     """
     src = Path(path)
     if not src.exists():
@@ -155,12 +162,16 @@ def recover(path: str | Path, out: str | Path | None = None, *,
         raise LogError(f"{src} is already a complete MCAP file: nothing to recover")
     if sr.header is None:
         raise CorruptLogError(f"{src} has no complete MCAP header: nothing is recoverable")
+    n_in = sum(len(c.index[ch][0]) for c in sr.chunks if c.indexed for ch in c.index)
+    if n_in == 0:
+        raise NothingRecoveredError(
+            f"{src}: no complete chunk, 0 messages are recoverable (the header, metadata "
+            "and attachments alone are not a session); nothing written")
     data = rebuild(sr, buf)
     dest = Path(out) if out is not None else recovered_name(src)
     tmp = dest.with_name(dest.name + f".tmp{os.getpid()}")
     tmp.write_bytes(data)
     check, _ = scan(tmp)
-    n_in = sum(len(c.index[ch][0]) for c in sr.chunks if c.indexed for ch in c.index)
     n_out = sum(len(c.index[ch][0]) for c in check.chunks for ch in c.index)
     if not check.complete or n_out != n_in:
         tmp.unlink()

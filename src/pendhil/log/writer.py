@@ -17,7 +17,11 @@ way: measured here ~1 M messages/s, so the writer keeps up with any loop we run.
 File life cycle: the file is ``NAME.mcap.part`` while recording; every
 ``flush_interval`` seconds (default 0.5 s) the open chunk is closed and written with its
 message indexes and the stream flushed (``os.fsync`` too with ``fsync=True``), so a
-crash loses at most that much; :meth:`SessionWriter.finish` writes the ``end`` metadata
+crash loses at most that much. Independently of the wall clock, a chunk is also closed
+once it spans ``SESSION_CHUNK_S`` (1 s) of *session* time or holds ``CHUNK_BYTES``
+(256 KiB) of records, so a virtual-clock co-simulation (12 s of session in < 1 s of wall
+time) is cut into many chunks and a truncated file still recovers all but its last
+chunk; :meth:`SessionWriter.finish` writes the ``end`` metadata
 record, the summary, and renames the file to ``NAME.mcap`` (never over an existing file).
 If the recording process disappears without closing (SIGKILL, crash) the writer process
 notices (its parent changes), drains what was recorded, and finishes the file with status
@@ -154,6 +158,7 @@ class SessionWriter:
         self._index: dict[int, list[tuple[np.ndarray, np.ndarray]]] = {}
         self.counts: Counter[str] = Counter()
         self.last_t = 0.0
+        self._chunk_t0 = 0.0  # session time (s) when the open chunk began
         self.close_request: dict[str, Any] | None = None
         self.flush()
 
@@ -231,6 +236,9 @@ class SessionWriter:
             self._append(k + 1, lt, message_records(k + 1, lt, payload),
                          MESSAGE_HEAD + 4 + size)
             self.counts[TOPICS[k].topic] += n
+        if (self._chunk_len >= CHUNK_BYTES
+                or self.last_t - self._chunk_t0 >= SESSION_CHUNK_S):
+            self.flush()
 
     def on_long(self, sub: int, data: bytes) -> None:
         if sub == LONG_EVENT:
@@ -291,6 +299,7 @@ class SessionWriter:
         self._parts = []
         self._index = {}
         self._chunk_len = 0
+        self._chunk_t0 = self.last_t
 
     def finish(self, status: str, counts: dict[str, Any], dropped: int) -> Path:
         """Write the ``end`` record and the summary, rename to ``.mcap``; the final path."""
@@ -313,6 +322,10 @@ class SessionWriter:
 
 
 _CDR = np.frombuffer(CDR_HEADER, dtype=np.uint8)
+#: a chunk is closed once it spans this much session time (s) …
+SESSION_CHUNK_S = 1.0
+#: … or holds this many bytes of records (before compression)
+CHUNK_BYTES = 256 * 1024
 
 
 def _compressor() -> Any:
