@@ -133,7 +133,8 @@ def main(argv: list[str] | None = None) -> int:
     rt = d.get("rt") or {}
     print(f"HIL timing, {args.seconds:g} s real time on the virtual bus, logging "
           f"{'off' if args.no_log else 'on'}, SCHED_FIFO {'yes' if rt.get('fifo') else 'no'}"
-          f" ({rt.get('reason') or 'granted'})")
+          f" ({rt.get('reason') or 'granted'}), scheduler slice {rt.get('slice_ns')} ns, timer "
+          f"slack {rt.get('timer_slack_ns')} ns")
     print(f"  balanced            {d['balanced']}")
     print(f"  lateness  p50 {lt['p50']:8.1f} µs   p99 {lt['p99']:8.1f} µs   max "
           f"{lt['max']:8.1f} µs   (target p99 ≤ 100 µs)")

@@ -495,7 +495,9 @@ class HilRunner:
             "first_seen_s": {FrameClass(c).name.lower(): t
                              for c, t in sorted(self.first_class.items())},
             "rt": None if self.rt is None else {"fifo": self.rt.fifo,
-                                                "reason": self.rt.reason},
+                                                "reason": self.rt.reason,
+                                                "slice_ns": self.rt.slice_ns,
+                                                "timer_slack_ns": self.rt.timer_slack_ns},
             "faults": self.fault_bus.summary() if self.fault_bus is not None else [],
             "rig": self.vrig.summary() if self.vrig is not None else None,
             "metrics": metrics,
