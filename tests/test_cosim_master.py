@@ -153,12 +153,79 @@ def test_estimator_run_reconstructs_the_state():
     assert master.run_metrics(sc, sc.runs[0], res)["balanced"] is True
 
 
-def test_paper_fig6_on_the_nonlinear_fmu_reports_why_it_falls():
-    """The paper's poles need metres of cart travel: on the ±0.25 m rail the slider hits
-    the end stop before the pendulum is caught (see the scenario's second run)."""
+def test_paper_fig6_falls_for_each_cause_alone():
+    """Why the paper's design falls on the nonlinear FMU, one cause per run: with Stribeck
+    friction the pendulum passes THETA_FALL (0.5 rad) before the slider reaches the end
+    stop (stick-slip alone is enough, also on a ±10 m rail); with viscous friction on the
+    real ±0.25 m stroke it falls because the slider hits the end stop (the paper's poles
+    need metres of travel); with viscous friction on a ±10 m rail it balances."""
     from pendhil.cosim.scenarios import load_scenario
+    from pendhil.loop import THETA_FALL
 
     sc = load_scenario("paper-fig6")
-    res = master.simulate(sc, sc.runs[0])
-    assert res.status == "fell"
-    assert np.max(np.abs(res.X[:, 0])) == pytest.approx(sc.runs[0].plant.stroke, rel=1e-6)
+    runs = {r.label: r for r in sc.runs}
+    out = {}
+    for label, run in runs.items():
+        res = master.simulate(sc, run)
+        m = master.run_metrics(sc, run, res)
+        at_stop = np.flatnonzero(np.abs(res.X[:, 0]) >= run.plant.stroke - 1e-6)
+        out[label] = (res, m, float(res.t[at_stop[0]]) if len(at_stop) else None)
+    for label in ("nonlinear FMU", "Stribeck, long rail"):
+        res, m, t_stop = out[label]
+        assert res.status == "fell" and t_stop is None  # fell, end stop never reached
+        k = int(np.argmax(np.abs(res.X[:, 2]) > THETA_FALL))
+        assert m["fell_at"] == pytest.approx(res.t[k])
+        assert np.max(np.abs(res.X[:, 0])) < 0.25
+    res, m, t_stop = out["viscous, short rail"]
+    assert res.status == "fell" and t_stop is not None
+    assert m["fell_at"] == pytest.approx(t_stop)  # the end stop is the fall
+    res, m, _ = out["viscous, long rail"]
+    assert res.status == "ok" and m["balanced"] and np.max(np.abs(res.X[:, 0])) > 1.0
+
+
+def test_bad_run_override_is_reported_before_any_run(tmp_path):
+    text = SMALL + """
+[[runs]]
+label = "good"
+[[runs]]
+label = "bad"
+controller = { poles = [-1, -2] }
+"""
+    sc = _scenario(text)
+    with pytest.raises(master.ScenarioError, match="run 'bad'.*2 closed-loop poles"):
+        master.run_scenario(sc, out_dir=tmp_path)
+    assert list(tmp_path.iterdir()) == []  # no session of the good run was written
+
+
+def test_end_record_says_balanced_or_fell(tmp_path):
+    from pendhil.log import open_session
+
+    good = master.run_scenario(_scenario(), out_dir=tmp_path / "a")[0]
+    end = open_session(good.log_path).meta("end", "counts")
+    assert end["balanced"] is True and end["fell_at"] is None and end["status"] == "ok"
+    falling = SMALL.replace('friction = "viscous"\nstroke = 10.0',
+                            'friction = "viscous"').replace("0.0005, 0.0", "0.2, 0.0")
+    bad = master.run_scenario(_scenario(falling), out_dir=tmp_path / "b")[0]
+    end = open_session(bad.log_path).meta("end", "counts")
+    assert end["balanced"] is False and end["status"] == "fell"
+    assert end["fell_at"] == pytest.approx(bad.metrics["fell_at"])
+
+
+def test_default_runs_on_wire_sensors_with_a_smooth_valve_and_stroke_margin():
+    """The main job (also what `pendhil hil` runs): measured, wire-quantised y through the
+    Kalman filter; the valve command stays smooth (no chatter), the cart well inside the
+    ±0.25 m stroke, and the torque pulse at 4 s is rejected."""
+    from pendhil.cosim.scenarios import load_scenario
+
+    sc = load_scenario("default")
+    run = sc.runs[0]
+    assert run.sensors.wire and run.estimator.type == "kalman"
+    res = master.simulate(sc, run)
+    m = master.run_metrics(sc, run, res)
+    assert res.xhat is not None and m["balanced"]
+    assert m["max_abs_x"] < 0.15
+    assert m["rms_du"] < 0.02 and m["max_abs_du"] < 0.1  # V per 1 ms step
+    assert m["time_saturated"] == 0.0
+    kick = (res.t > 4.0) & (res.t < 5.0)
+    assert np.max(np.abs(res.X[kick, 2])) > 1e-3  # the pulse is felt …
+    assert np.max(np.abs(res.X[res.t > 7.5, 2])) < 1e-3  # … and rejected

@@ -65,3 +65,36 @@ def test_applied_reports_the_force_limited_command():
         rig.write(1.0)  # within the limit: applied as commanded
         assert rig.applied() == 1.0
     assert not hasattr(FmuRig.__new__(FmuRig), "applied")
+
+
+def test_wire_sensors_decode_like_the_dbc():
+    """The co-simulation's wire sensor model gives what a controller decodes from the DBC
+    frames (cantools encode → decode as the oracle), F = A_p (p_A − p_B) from the two
+    decoded pressures."""
+    import random
+
+    import cantools
+
+    from pendhil.can.contract import dbc_path
+    from pendhil.cosim.rig import WireSensors
+
+    db = cantools.database.load_file(str(dbc_path()))
+    enc, pres = db.get_message_by_name("Encoder"), db.get_message_by_name("Pressure")
+    p = PendulumParams()
+    w = WireSensors(p)
+    rng = random.Random(3)
+    for _ in range(200):
+        x, th = rng.uniform(-0.25, 0.25), rng.uniform(-0.6, 0.6)
+        pa, pb = rng.uniform(p.p_0, p.p_s), rng.uniform(p.p_0, p.p_s)
+        o = (x, 0.0, th, 0.0, p.A_p * (pa - pb), 0.0, pa, pb, 0.0)
+        de = enc.decode(enc.encode({"CRC": 0, "Counter": 0, "PositionValid": 1,
+                                    "AngleValid": 1, "Position": x, "Angle": th,
+                                    "SampleTime": 0}, strict=False))
+        dp = pres.decode(pres.encode({"CRC": 0, "Counter": 0, "PressureAValid": 1,
+                                      "PressureBValid": 1, "SupplyValid": 1,
+                                      "PressureA": pa, "PressureB": pb, "Supply": p.p_s,
+                                      "SampleTime": 0}, strict=False))
+        mx, mth, mF = w.measure_outputs(o)
+        assert mx == pytest.approx(de["Position"], abs=1e-12)
+        assert mth == pytest.approx(de["Angle"], abs=1e-12)
+        assert mF == pytest.approx(p.A_p * (dp["PressureA"] - dp["PressureB"]), abs=1e-9)

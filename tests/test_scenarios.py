@@ -14,7 +14,6 @@ from pendhil.cosim.scenarios import (
     parse_scenario,
     shipped_scenarios,
 )
-from pendhil.plant import PendulumParams
 
 SHIPPED = {"default", "paper-fig6", "paper-fig7", "paper-fig8", "saturation", "friction",
            "measured-output"}
@@ -31,26 +30,84 @@ def test_every_shipped_scenario_validates():
         assert sc.source == text.read_text(encoding="utf-8")
 
 
-def test_paper_scenarios_state_the_paper_setup():
-    for name, ctype, added in (("paper-fig6", "state-pi", -20), ("paper-fig7", "state-p", None),
-                               ("paper-fig8", "state-pi", -50)):
-        sc = load_scenario(name)
-        run = sc.runs[0]
-        assert run.x0 == (0.0, 0.0, 0.01, 0.0, 0.0, 0.0)
-        assert run.controller.type == ctype
-        assert run.controller.poles[:6] == (-3 + 2j, -3 - 2j, -1 + 1.5j, -1 - 1.5j, -5, -5)
-        if added is not None:
-            assert run.controller.poles[6] == added and run.controller.member == "paper"
-        assert run.plant == PendulumParams()  # the nonlinear FMU with its defaults
-        (d,) = run.disturbances
-        assert (d.kind, d.t) == ("torque", 8.0)
-        assert run.u_limit() == pytest.approx(PendulumParams().u_force_limit)
+@pytest.mark.parametrize("name, added", [("paper-fig6", -20), ("paper-fig7", None),
+                                         ("paper-fig8", -50)])
+def test_paper_scenarios_place_the_papers_poles_and_kick_at_8s(name, added):
+    """Behaviour, not the TOML: the controller each paper scenario builds puts the discrete
+    closed loop (numpy eig of the ZOH loop, an independent computation) at z = e^{p·Ts}
+    for the paper's poles (plus the added pole of the state-PI), and the run where the
+    paper's assumptions hold starts at θ = 0.01 rad and is kicked by the torque pulse at
+    8 s."""
+    import numpy as np
+
+    from pendhil.control import discretize
+    from pendhil.cosim.master import build_controller, simulate
+    from pendhil.plant import linear_model
+
+    sc = load_scenario(name)
+    paper = [-3 + 2j, -3 - 2j, -1 + 1.5j, -1 - 1.5j, -5, -5]
+    for run in sc.runs:
+        _, g = build_controller(run, sc.ts)
+        A, B, _ = linear_model(run.plant)
+        Ad, Bd = discretize(A, B, sc.ts)
+        if added is None:
+            M = Ad - Bd @ np.array(g["K"]).reshape(1, 6)
+            poles = paper
+        else:
+            M = np.zeros((7, 7))
+            M[:6, :6] = Ad + Bd @ np.array(g["Kp"]).reshape(1, 6)
+            M[:6, 6] = Bd[:, 0]
+            M[6, :6] = sc.ts * np.array(g["KI"])
+            M[6, 6] = 1.0
+            poles = paper + [added]
+        want = np.sort_complex(np.exp(np.array(poles, dtype=complex) * sc.ts))
+        got = np.sort_complex(np.linalg.eigvals(M))
+        assert np.allclose(got, want, atol=2e-4), (run.label, got, want)
+    ideal = next(r for r in sc.runs if r.label == "viscous, long rail")
+    res = simulate(sc, ideal)
+    assert res.status == "ok"
+    assert res.X[0, 2] == pytest.approx(0.01)
+    before = np.max(np.abs(res.X[(res.t > 7.5) & (res.t < 8.0), 2]))
+    after = np.max(np.abs(res.X[(res.t > 8.0) & (res.t < 9.0), 2]))
+    assert after > 5 * before and after > 5e-3
 
 
 def test_saturation_has_one_run_per_antiwindup_mode():
     sc = load_scenario("saturation")
     assert [r.controller.antiwindup for r in sc.runs] == [
         "none", "clamping", "back-calculation", "tracking"]
+
+
+def test_wire_sensors_take_the_dbc_resolutions(tmp_path):
+    from pendhil.can.contract import load_contract
+
+    sc = load_scenario("default")
+    run = sc.runs[0]
+    assert run.sensors.wire
+    c = load_contract()
+    e, p = c.encoder, c.pressure
+    q_p = p.signals[p.index["PressureA"]].scale
+    assert run.sensors.resolution == pytest.approx(
+        (e.signals[e.index["Position"]].scale, e.signals[e.index["Angle"]].scale,
+         run.plant.A_p * q_p * 2 ** 0.5))
+    bad = tmp_path / "noisy.toml"
+    bad.write_text('[sensors]\nresolution = "wire"\nnoise = [0, 0, 0.3]\n')
+    with pytest.raises(ScenarioError, match="sensors.noise: the wire sensors add no noise"):
+        load_scenario(bad)
+    bad.write_text('[sensors]\nresolution = "fine"\n')
+    with pytest.raises(ScenarioError, match='resolution: must be "wire" or 3 numbers'):
+        load_scenario(bad)
+
+
+def test_errors_name_the_file_as_well_as_the_scenario(tmp_path):
+    f = tmp_path / "bad2.toml"
+    f.write_text('name = "default"\nduration = -1.0\n')
+    with pytest.raises(ScenarioError) as ei:
+        load_scenario(f)
+    assert "'default'" in str(ei.value) and str(f) in str(ei.value)
+    f.write_text("duration = [")
+    with pytest.raises(ScenarioError, match="bad2.*not valid TOML"):
+        load_scenario(f)
 
 
 def test_runs_override_the_base_tables():

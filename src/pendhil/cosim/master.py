@@ -22,14 +22,15 @@ from numpy.typing import NDArray
 
 from ..control import Estimator, StateP, StatePI
 from ..errors import PendhilError
-from ..loop import FLAG_SATURATED, ControlLoop
+from ..loop import FLAG_SATURATED, THETA_FALL, ControlLoop
 from ..plant import FRICTION_MODELS, TD_COUPLINGS, linear_model
 from .plant import INPUTS, OUTPUTS, FmuError, FmuPlant
-from .rig import FmuRig, SensorModel
+from .rig import FmuRig, SensorModel, WireSensors
 from .scenarios import RunSpec, Scenario, ScenarioError
 
-#: The run stops early once |θ| exceeds this (rad): the pendulum has fallen for good.
-FALL_STOP = 1.2
+#: The run stops once |θ| exceeds this (rad): the pendulum has fallen (the one threshold,
+#: :data:`pendhil.loop.THETA_FALL`, also the metrics' ``fell_at`` and the HIL watchdog's).
+FALL_STOP = THETA_FALL
 
 
 @dataclass
@@ -155,21 +156,28 @@ def _pulses(run: RunSpec) -> list[tuple[float, float, float]]:
 
 def simulate(scenario: Scenario, run: RunSpec, *, fmu: str | Path | None = None,
              recorder: Any = None, progress: Callable[[int], None] | None = None,
-             stop_on_fall: bool = True) -> RunResult:
+             stop_on_fall: bool = True,
+             controller: tuple[StatePI | StateP, dict[str, Any]] | None = None) -> RunResult:
     """Run one scenario run on the FMU; never raises for an FMU failure during the run.
 
     ``recorder`` (a ``pendhil.log.Recorder`` or None) receives plant, measurement,
     estimate, controller and disturbance records and events. ``progress(n)`` is called
-    with the number of steps done every 100 steps. Raises :class:`FmuError` /
+    with the number of steps done every 100 steps. ``controller``: the (block, gains) of
+    :func:`build_controller` when the caller built it already. Raises :class:`FmuError` /
     :class:`ScenarioError` only before the first step (bad FMU, bad design).
+
+    The arrays of the result are filled in place per step (pre-sized lists, converted to
+    numpy once at the end; cheaper per step than numpy item assignment).
     """
     ts = scenario.ts
     n_steps = scenario.steps
-    block, gains = build_controller(run, ts)
+    block, gains = controller if controller is not None else build_controller(run, ts)
     est = build_estimator(run, ts)
     start = dict(zip(OUTPUTS[:6], run.x0, strict=True))
     plant = FmuPlant(run.plant, fmu, start)
-    sensors = SensorModel(run.sensors.resolution, run.sensors.noise, run.sensors.seed)
+    sensors: SensorModel | WireSensors = (
+        WireSensors(run.plant) if run.sensors.wire
+        else SensorModel(run.sensors.resolution, run.sensors.noise, run.sensors.seed))
     rig = FmuRig(plant, sensors=sensors, full_state=est is None,
                  track_force=run.controller.antiwindup == "tracking")
     loop = ControlLoop(rig, block, est, recorder)
@@ -177,12 +185,15 @@ def simulate(scenario: Scenario, run: RunSpec, *, fmu: str | Path | None = None,
     changes = _pulses(run)
     ci = 0
     next_change = changes[0][0]
-    rows: list[tuple[float, ...]] = []
-    us: list[float] = []
-    ureq: list[float] = []
-    ws: list[float] = []
-    fl: list[int] = []
-    xh: list[tuple[float, ...]] | None = [] if est is not None else None
+    n_max = n_steps + 1
+    rows: list[Any] = [None] * n_max
+    us = [0.0] * n_max
+    ureq = [0.0] * n_max
+    ws = [0.0] * n_max
+    fl = [0] * n_max
+    xh: list[Any] | None = [None] * n_max if est is not None else None
+    nan6 = (math.nan,) * 6
+    n = 0  # samples filled
     status, message = "ok", ""
     if rec is not None:
         rec.event(0.0, "info", "start", f"run {run.label!r}: {gains['type']} "
@@ -190,10 +201,9 @@ def simulate(scenario: Scenario, run: RunSpec, *, fmu: str | Path | None = None,
                   f"{n_steps} steps")
     # the per-step calls bound once (the loop below runs at ~µs per step)
     tick, step = loop.tick, plant.step
-    add_row, add_u, add_ureq, add_w, add_fl = (rows.append, us.append, ureq.append,
-                                               ws.append, fl.append)
+    fall = FALL_STOP if stop_on_fall else math.inf
     try:
-        for k in range(n_steps + 1):
+        for k in range(n_max):
             t = k * ts
             if t >= next_change - 1e-12:
                 _, F_d, tau_d = changes[ci]
@@ -207,15 +217,18 @@ def simulate(scenario: Scenario, run: RunSpec, *, fmu: str | Path | None = None,
                 next_change = changes[ci][0] if ci < len(changes) else math.inf
             o = plant.last  # the outputs at t: recorded as /plant/state by the tick
             u = tick(t, o)
-            add_row(o)
-            add_u(u)
-            add_ureq(block.u_req)
-            add_w(block.w)
-            add_fl(block.flags)
+            rows[k] = o
+            us[k] = u
+            ureq[k] = block.u_req
+            ws[k] = block.w
+            fl[k] = block.flags
             if xh is not None:
-                xh.append(tuple(loop.x) if loop.x is not None else (math.nan,) * 6)
-            if stop_on_fall and abs(o[2]) > FALL_STOP:
-                status, message = "fell", f"|theta| > {FALL_STOP} rad at t = {t:.3f} s"
+                xv = loop.x
+                xh[k] = nan6 if xv is None else tuple(xv)
+            n = k + 1
+            if abs(o[2]) > fall:
+                status = "fell"
+                message = f"|theta| > {FALL_STOP} rad at t = {t:.3f} s"
                 if rec is not None:
                     rec.event(t, "warning", "fell", message)
                 break
@@ -230,12 +243,13 @@ def simulate(scenario: Scenario, run: RunSpec, *, fmu: str | Path | None = None,
             rec.event(plant.time, "error", "fmu", message)
     finally:
         plant.close()
-    out = np.array(rows, dtype=float).reshape(-1, len(OUTPUTS))
-    t_arr: NDArray[np.float64] = np.arange(len(rows), dtype=np.float64) * ts
+    out = np.array(rows[:n], dtype=float).reshape(-1, len(OUTPUTS))
+    t_arr: NDArray[np.float64] = np.arange(n, dtype=np.float64) * ts
     return RunResult(
-        label=run.label, t=t_arr, X=out[:, :6].copy(), u=np.array(us), u_req=np.array(ureq),
-        w=np.array(ws), flags=np.array(fl, dtype=np.int64), outputs=out,
-        xhat=None if xh is None else np.array(xh, dtype=float).reshape(-1, 6),
+        label=run.label, t=t_arr, X=out[:, :6].copy(), u=np.array(us[:n]),
+        u_req=np.array(ureq[:n]), w=np.array(ws[:n]), flags=np.array(fl[:n], dtype=np.int64),
+        outputs=out,
+        xhat=None if xh is None else np.array(xh[:n], dtype=float).reshape(-1, 6),
         u_limit=run.u_limit(), status=status, message=message, gains=gains)
 
 
@@ -263,8 +277,35 @@ def session_metadata(scenario: Scenario, run: RunSpec, gains: dict[str, Any]
                          "run": run.label, "x0": list(run.x0)},
             "plant": plant, "controller": gains,
             "estimator": {"type": run.estimator.type},
-            "sensors": {"resolution": list(run.sensors.resolution),
+            "sensors": {"model": "wire" if run.sensors.wire else "quantiser",
+                        "resolution": list(run.sensors.resolution),
                         "noise": list(run.sensors.noise), "seed": run.sensors.seed}}
+
+
+def build_all(scenario: Scenario) -> list[tuple[StatePI | StateP, dict[str, Any]]]:
+    """Every run's controller (and estimator) built before any run starts: a bad pole set
+    or member in the last ``[[runs]]`` override is reported before the first run writes
+    anything. Raises :class:`ScenarioError` naming the run."""
+    built = []
+    for run in scenario.runs:
+        built.append(build_controller(run, scenario.ts))
+        try:
+            build_estimator(run, scenario.ts)
+        except PendhilError as exc:
+            raise ScenarioError(f"run {run.label!r}: estimator: {exc}") from None
+    return built
+
+
+def end_record(res: RunResult) -> dict[str, Any]:
+    """The session's end-record counts: steps, status and the outcome (``balanced``,
+    ``fell_at`` in s or None), read by ``pendhil log list``."""
+    m = res.metrics
+    fell_at = m.get("fell_at")
+    balanced = bool(m.get("balanced", False)) and res.status == "ok"
+    if fell_at is None or (isinstance(fell_at, float) and math.isnan(fell_at)):
+        fell_at = None if balanced or res.status != "fell" else float(res.t[-1])
+    return {"steps": len(res.t), "status": res.status, "balanced": balanced,
+            "fell_at": fell_at}
 
 
 def run_scenario(scenario: Scenario, *, out_dir: str | Path | None = None,
@@ -273,20 +314,22 @@ def run_scenario(scenario: Scenario, *, out_dir: str | Path | None = None,
     """Every run of the scenario, each recorded into its own MCAP session in ``out_dir``
     (default ``logs/``). The FMU is checked for every needed variable first."""
     fmu_file = check_fmu(scenario, fmu)
+    built = build_all(scenario)
     results = []
-    for run in scenario.runs:
+    for run, ctrl in zip(scenario.runs, built, strict=True):
         rec = None
+        gains = ctrl[1]
         if record:
             from ..log import Recorder
 
-            _, gains = build_controller(run, scenario.ts)
             name = scenario.name if len(scenario.runs) == 1 else f"{scenario.name}-{run.label}"
             rec = Recorder.create(out_dir, scenario=name,
                                   metadata=session_metadata(scenario, run, gains),
                                   attachments={"scenario.toml": scenario.source or ""},
                                   clock="virtual")
         try:
-            res = simulate(scenario, run, fmu=fmu_file, recorder=rec, progress=progress)
+            res = simulate(scenario, run, fmu=fmu_file, recorder=rec, progress=progress,
+                           controller=ctrl)
         except BaseException:
             if rec is not None:
                 rec.close(status="error")
@@ -295,8 +338,7 @@ def run_scenario(scenario: Scenario, *, out_dir: str | Path | None = None,
         if rec is not None:
             res.dropped = int(rec.dropped)
             res.log_path = rec.close(
-                status="ok" if res.status != "error" else "error",
-                counts={"steps": len(res.t), "status": res.status})
+                status="ok" if res.status != "error" else "error", counts=end_record(res))
         results.append(res)
     return results
 

@@ -1,8 +1,13 @@
 """FmuRig: the plant FMU as a :class:`pendhil.loop.Rig` (virtual time, no transport).
 
 ``read()`` gives the FMU's outputs after the last step as a :class:`Measurement`: the
-measured y = [x, θ, F] through the sensor model (quantisation steps and Gaussian noise,
-seeded) and, with ``full_state``, the true six states (the paper's assumption). The
+measured y = [x, θ, F] through the sensor model and, with ``full_state``, the true six
+states (the paper's assumption). Two sensor models: :class:`WireSensors`, exactly what the
+controller decodes from CAN (the virtual rig's own quantiser,
+:class:`pendhil.can.virtual_rig.SensorModel`, on the DBC's scales: x and θ rounded to the
+encoder counts, F = A_p (p_A − p_B) from the two quantised pressures — the same numbers
+``pendhil hil`` sees), or :class:`SensorModel`, a generic quantiser with Gaussian noise
+for what-if studies (user-given steps on x, θ and F directly). The
 Measurement is the rig's own, updated in place by every read (no allocation per step):
 copy it (``dataclasses.replace``) to keep one. ``write(u)`` sets the FMU's valve input for
 the next step; the disturbance inputs set by :meth:`FmuRig.disturb` stay as they are.
@@ -16,6 +21,7 @@ from __future__ import annotations
 import math
 import random
 from collections.abc import Callable, Sequence
+from typing import Any
 
 from ..loop import Measurement
 from .plant import FmuPlant
@@ -50,11 +56,35 @@ class SensorModel:
         return (self._one(x, q[0], s[0]), self._one(theta, q[1], s[1]),
                 self._one(F, q[2], s[2]))
 
+    def measure_outputs(self, o: Sequence[float]) -> tuple[float, float, float]:
+        """The measured (x, θ, F) from the 9 FMU outputs."""
+        return self.measure(o[0], o[2], o[4])
+
+
+class WireSensors:
+    """y = [x, θ, F] as the controller decodes it from the bus: the virtual rig's sensor
+    quantiser on the DBC (one implementation, :class:`pendhil.can.virtual_rig.SensorModel`)
+    and the force from the two quantised chamber pressures, F = A_p (p_A − p_B), as
+    ``CanRig.read`` computes it. No noise (the virtual rig adds none)."""
+
+    active = True
+
+    def __init__(self, params: Any) -> None:
+        from ..can.virtual_rig import SensorModel as WireQuantiser
+
+        self._q = WireQuantiser(params=params)
+        self._A_p = float(params.A_p)
+
+    def measure_outputs(self, o: Sequence[float]) -> tuple[float, float, float]:
+        """The measured (x, θ, F) from the 9 FMU outputs."""
+        x, th, pa, pb, _ = self._q.counts(o)  # type: ignore[arg-type]
+        return x, th, self._A_p * (pa - pb)
+
 
 class FmuRig:
     """The FMU plant behind the :class:`pendhil.loop.Rig` protocol (see the module doc)."""
 
-    def __init__(self, plant: FmuPlant, *, sensors: SensorModel | None = None,
+    def __init__(self, plant: FmuPlant, *, sensors: SensorModel | WireSensors | None = None,
                  full_state: bool = True, track_force: bool = False) -> None:
         self.plant = plant
         self.sensors = sensors if sensors is not None and sensors.active else None
@@ -84,7 +114,7 @@ class FmuRig:
             th = m.theta = o[2]
             F = m.F = o[4]
         else:
-            x, th, F = self.sensors.measure(o[0], o[2], o[4])
+            x, th, F = self.sensors.measure_outputs(o)
             m.x = x
             m.theta = th
             m.F = F

@@ -26,8 +26,10 @@ A scenario file (the shipped ones are in ``scenarios/*.toml`` next to this modul
     poles = [...]                  # luenberger only (continuous, rad/s)
     force_noise = 20.0             # kalman: process noise on the slider, N
     [sensors]                      # the rig's measurement y = [x, θ, F]
-    resolution = [1e-5, 3.835e-4, 0.0622]   # quantisation steps (m, rad, N); 0 = none
-    noise = [0, 0, 0.3]            # standard deviations
+    resolution = "wire"            # what the controller decodes from CAN (the DBC's scales,
+                                   # F from two quantised pressures), the same as `pendhil hil`
+    # resolution = [1e-5, 3.835e-4, 0.0622]  # or generic quantisation steps (m, rad, N);
+    noise = [0, 0, 0.3]            # 0 = none; standard deviations (not with "wire")
     seed = 1
     [[disturbances]]
     kind = "torque"                # "torque" (tau_dist, N·m) | "force" (F_dist, N)
@@ -101,11 +103,18 @@ class EstimatorSpec:
 
 @dataclass(frozen=True)
 class SensorSpec:
-    """Quantisation steps and noise of the measured y = [x, θ, F] (SI)."""
+    """Quantisation steps and noise of the measured y = [x, θ, F] (SI).
+
+    ``wire``: the sensors are the ones on the CAN wire (``resolution = "wire"``): the
+    co-simulation quantises exactly like the virtual rig (``cosim.rig.WireSensors``) and
+    ``resolution`` holds the wire's steps from the DBC
+    (:func:`pendhil.hil.session.wire_resolution`), for the Kalman filter's R.
+    """
 
     resolution: tuple[float, float, float] = (0.0, 0.0, 0.0)
     noise: tuple[float, float, float] = (0.0, 0.0, 0.0)
     seed: int = 1
+    wire: bool = False
 
 
 @dataclass(frozen=True)
@@ -227,7 +236,7 @@ def _check_keys(where: str, prefix: str, table: Mapping[str, Any],
 
 _CONTROLLER_KEYS = tuple(f.name for f in dataclasses.fields(ControllerSpec))
 _ESTIMATOR_KEYS = tuple(f.name for f in dataclasses.fields(EstimatorSpec))
-_SENSOR_KEYS = tuple(f.name for f in dataclasses.fields(SensorSpec))
+_SENSOR_KEYS = tuple(f.name for f in dataclasses.fields(SensorSpec) if f.name != "wire")
 _PLANT_KEYS = tuple(f.name for f in dataclasses.fields(PendulumParams))
 _TOP_KEYS = ("name", "description", "duration", "ts", "plant", "initial", "controller",
              "estimator", "sensors", "disturbances", "runs")
@@ -297,11 +306,22 @@ def _estimator(where: str, t: Mapping[str, Any]) -> EstimatorSpec:
     return EstimatorSpec(**kw)
 
 
-def _sensors(where: str, t: Mapping[str, Any]) -> SensorSpec:
+def _sensors(where: str, t: Mapping[str, Any], plant: PendulumParams) -> SensorSpec:
     p = "sensors."
     _check_keys(where, p, t, _SENSOR_KEYS)
     kw: dict[str, Any] = {}
-    if "resolution" in t:
+    if t.get("resolution") == "wire":
+        from ..hil.session import wire_resolution  # the DBC: the one source of the steps
+
+        kw["resolution"] = tuple(wire_resolution(plant))
+        kw["wire"] = True
+        if any(t.get("noise", (0.0,))):
+            raise _fail(where, p + "noise", "the wire sensors add no noise (the virtual "
+                        "rig adds none); give numeric resolutions for a noisy model")
+    elif "resolution" in t:
+        if isinstance(t["resolution"], str):
+            raise _fail(where, p + "resolution",
+                        f"must be \"wire\" or 3 numbers, got {t['resolution']!r}")
         kw["resolution"] = _numbers(where, p + "resolution", t["resolution"], 3, nonneg=True)
     if "noise" in t:
         kw["noise"] = _numbers(where, p + "noise", t["noise"], 3, nonneg=True)
@@ -365,13 +385,15 @@ def _merge(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
 
 def parse_scenario(data: Mapping[str, Any], *, name: str, source: str = "",
                    path: Path | None = None) -> Scenario:
-    """A validated :class:`Scenario` from the parsed TOML table ``data``."""
-    where = repr(name)
+    """A validated :class:`Scenario` from the parsed TOML table ``data``; errors name the
+    scenario and, when read from a file, its path."""
+    at = f" ({path})" if path is not None else ""
+    where = repr(name) + at
     _check_keys(where, "", data, _TOP_KEYS)
     nm = data.get("name", name)
     if not isinstance(nm, str) or not nm:
         raise _fail(where, "name", f"must be a non-empty string, got {nm!r}")
-    where = repr(nm)
+    where = repr(nm) + at
     desc = data.get("description", "")
     if not isinstance(desc, str):
         raise _fail(where, "description", f"must be a string, got {desc!r}")
@@ -408,7 +430,7 @@ def parse_scenario(data: Mapping[str, Any], *, name: str, source: str = "",
             x0=(x0[0], x0[1], x0[2], x0[3], x0[4], x0[5]),
             controller=_controller(rwhere, t["controller"]),
             estimator=_estimator(rwhere, t["estimator"]),
-            sensors=_sensors(rwhere, t["sensors"]),
+            sensors=_sensors(rwhere, t["sensors"], plant),
             disturbances=_disturbances(rwhere, r.get("disturbances", base_dist), duration)))
     return Scenario(name=nm, description=desc, duration=duration, ts=ts, runs=tuple(runs),
                     source=source, path=path, raw=dict(data))
@@ -448,5 +470,6 @@ def load_scenario(name_or_path: str | Path | None = None) -> Scenario:
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"scenario {stem!r} is not valid TOML: {exc}") from None
+        where = f"{stem!r}" + (f" ({src_path})" if src_path is not None else "")
+        raise ScenarioError(f"scenario {where} is not valid TOML: {exc}") from None
     return parse_scenario(data, name=stem, source=text, path=src_path)
