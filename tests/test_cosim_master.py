@@ -229,3 +229,37 @@ def test_default_runs_on_wire_sensors_with_a_smooth_valve_and_stroke_margin():
     kick = (res.t > 4.0) & (res.t < 5.0)
     assert np.max(np.abs(res.X[kick, 2])) > 1e-3  # the pulse is felt …
     assert np.max(np.abs(res.X[res.t > 7.5, 2])) < 1e-3  # … and rejected
+
+
+def test_saturation_scenario_exercises_windup():
+    """With the paper's member (a substantial KI) the unprotected integrator winds up while
+    u is at the force limit: it stays saturated several times longer than with clamping
+    and settles later; both recover from 0.05 rad."""
+    from pendhil.cosim.scenarios import load_scenario
+
+    sc = load_scenario("saturation")
+    runs = {r.label: r for r in sc.runs}
+    m = {}
+    for label in ("none", "clamping"):
+        res = master.simulate(sc, runs[label])
+        m[label] = master.run_metrics(sc, runs[label], res)
+        assert res.status == "ok" and m[label]["balanced"]
+    assert m["none"]["time_saturated"] > 3 * m["clamping"]["time_saturated"] > 0.0
+    assert m["none"]["settling_time"] > m["clamping"]["settling_time"] + 0.2
+    assert max(abs(v) for v in master.build_controller(runs["none"], sc.ts)[1]["KI"]) > 100
+
+
+def test_friction_scenario_reports_limit_cycles_not_a_residual():
+    """Stick-slip: both loops limit-cycle about x = 0; the amplitudes are reported and the
+    residual (mean over whole periods) is tiny for both, whatever the phase at the end."""
+    from pendhil.cosim.scenarios import load_scenario
+
+    sc = load_scenario("friction")
+    m = {}
+    for run in sc.runs:
+        res = master.simulate(sc, run)
+        m[run.label] = master.run_metrics(sc, run, res)
+        assert m[run.label]["limit_cycle"] is True
+        assert abs(m[run.label]["residual_x"]) < 1e-3
+        assert m[run.label]["x_amplitude"] > 0.01
+    assert m["ackermann"]["x_amplitude"] > 1.5 * m["state-pi"]["x_amplitude"]
