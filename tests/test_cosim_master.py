@@ -263,3 +263,23 @@ def test_friction_scenario_reports_limit_cycles_not_a_residual():
         assert abs(m[run.label]["residual_x"]) < 1e-3
         assert m[run.label]["x_amplitude"] > 0.01
     assert m["ackermann"]["x_amplitude"] > 1.5 * m["state-pi"]["x_amplitude"]
+
+
+def test_measured_output_estimators_on_wire_sensors():
+    """Both estimators balance the loop on wire-quantised y and track the true state;
+    the paper's member (high gains) does not survive the torque pulse."""
+    from pendhil.cosim.scenarios import load_scenario
+
+    sc = load_scenario("measured-output")
+    runs = {r.label: r for r in sc.runs}
+    for label in ("kalman", "luenberger"):
+        run = runs[label]
+        assert run.sensors.wire
+        res = master.simulate(sc, run)
+        m = master.run_metrics(sc, run, res)
+        assert m["balanced"] and m["rms_du"] < 0.02
+        assert res.xhat is not None
+        err = np.abs(res.xhat[500:] - res.X[500:])
+        assert np.max(err[:, 0]) < 1e-3 and np.max(err[:, 2]) < 2e-3
+    res = master.simulate(sc, runs["kalman, paper member"])
+    assert res.status == "fell"
