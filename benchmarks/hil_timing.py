@@ -4,11 +4,15 @@
 
 Reports the loop's lateness against its absolute deadlines (p50/p99/max), the
 sensor-to-command latency (newest sensor frame received → valve frame sent, p50/p99),
-overruns, missed deadlines and the CPU use of the process (all its threads: loop,
-python-can receive thread, virtual rig; the MCAP writer is a separate process and not
-included). Targets (issue 5): p99 lateness ≤ 100 µs without real-time priority, latency
-p99 ≤ 300 µs. ``--json`` prints the keys of ``pendhil hil --json`` plus ``cpu_percent``
-and ``load_average`` (the machine's 1-minute load before and after, to judge the run).
+overruns, missed deadlines and the CPU use of the process (all its threads: the loop,
+which also drains the bus, and the virtual rig; the MCAP writer is a separate process and
+not included). Targets (issue 5): p99 lateness ≤ 100 µs without real-time priority,
+latency p99 ≤ 300 µs. ``--json`` prints the keys of ``pendhil hil --json`` plus
+``cpu_percent``, ``load_average`` (the machine's 1-minute load before and after),
+``process`` (major page faults, involuntary context switches, hypervisor steal during the
+run) and ``settings`` — what it takes to judge a run on a shared machine. ``--slice-us``,
+``--margin-us``, ``--spin-us``, ``--rig-lead-us`` and ``--record-every`` vary the timing
+measures one at a time (drivers/README.md, "Timing").
 
 The watchdog is relaxed (stale/overrun streaks of 1000 cycles, rig command timeout 50 ms)
 so a stall on a shared machine is measured rather than ending the run; everything else is
