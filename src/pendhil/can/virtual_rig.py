@@ -143,6 +143,8 @@ class VirtualRig:
         #: real time: when in the cycle (s after the loop's deadline) the rig receives the
         #: command and advances the plant; the frames go out ``lead`` before the next one
         self.compute_at = 0.5 * self.dt
+        #: real time: ``time.perf_counter()`` when the thread last sent its frames
+        self.t_sent = math.nan
 
     # ---- one cycle -------------------------------------------------------------------
     def _receive(self, settle: float = 0.0) -> None:
@@ -328,6 +330,7 @@ class VirtualRig:
             late = perf() - deadline
             self.lateness.append(late if late > now - t_compute else now - t_compute)
             self._send_frames(frames)
+            self.t_sent = perf()
             k += 1
 
     def stop(self) -> None:

@@ -248,12 +248,20 @@ class HilRunner:
             worst = max([*self.lateness[-n:], self._cycle_lateness])
             skipped = sum(self._missed_recent)
             rig_late = max(self.vrig.lateness[-n:], default=0.0) if self.vrig else 0.0
-            if worst > 0.5 * self.ts or skipped or rig_late > 0.5 * self.ts:
+            # a rig thread still stalled has not recorded its lateness yet: how long ago
+            # did it last send?
+            silent = (time.perf_counter() - self.vrig.t_sent
+                      if self.vrig is not None and math.isfinite(self.vrig.t_sent) else 0.0)
+            if worst > 0.5 * self.ts or skipped or rig_late > 0.5 * self.ts or \
+                    silent > 1.5 * self.ts:
+                rig_txt = (f"the rig thread ran up to {rig_late * 1e3:.1f} ms late and last "
+                           f"sent {silent * 1e3:.1f} ms ago" if self.vrig is not None else
+                           "")
                 parts.append(
                     f"the host stalled — the loop's cycles started up to {worst * 1e3:.1f} ms "
-                    f"late ({skipped} deadlines skipped), the rig thread ran up to "
-                    f"{rig_late * 1e3:.1f} ms late (SCHED_FIFO "
-                    f"{'on' if self.rt.fifo else 'off'}; a real rig would go safe too)")
+                    f"late ({skipped} deadlines skipped){', ' if rig_txt else ''}{rig_txt} "
+                    f"(SCHED_FIFO {'on' if self.rt.fifo else 'off'}; a real rig would go "
+                    "safe too)")
         return "; ".join(parts)
 
     # ---- one cycle -------------------------------------------------------------------
