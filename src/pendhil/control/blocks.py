@@ -40,6 +40,9 @@ FAULT_OUTPUTS: tuple[str, ...] = ("hold", "safe")
 #: slowest poles (≈ 1 s) and slow enough not to chatter on one saturated sample.
 DEFAULT_KB = 100.0
 
+_isfinite = math.isfinite
+_INF = math.inf
+
 
 class ControlConfigError(PendhilError, ValueError):
     """A control block was configured with a meaningless value (named in the message)."""
@@ -221,11 +224,18 @@ class StatePI(_OutputStage):
                 e = xi - ri
                 p += kp * e
                 i += tki * e
-        if not (math.isfinite(p) and math.isfinite(i)):
+        if not _isfinite(p + i):  # NaN/inf in either (an overflow of the sum holds too)
             return self.hold()
         self._tracked = False
         w = self.w
         u_req = p + w
+        if self._du == _INF and self.u_min < u_req < self.u_max:
+            # the common case inline: inside the limits, no rate limit
+            self.flags = 0
+            self.u_req = self.u = u = u_req
+            self.w = w + i
+            self.k += 1
+            return u
         u = self._shape(u_req)
         mode = self._mode
         if mode == 0 or u == u_req:  # "none", or nothing limited
