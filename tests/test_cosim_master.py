@@ -179,6 +179,7 @@ def test_paper_fig6_falls_for_each_cause_alone():
     res, m, t_stop = out["viscous, short rail"]
     assert res.status == "fell" and t_stop is not None
     assert m["fell_at"] == pytest.approx(t_stop)  # the end stop is the fall
+    assert f"end stop at t = {t_stop:.3f} s" in res.message
     res, m, _ = out["viscous, long rail"]
     assert res.status == "ok" and m["balanced"] and np.max(np.abs(res.X[:, 0])) > 1.0
 

@@ -202,6 +202,8 @@ def simulate(scenario: Scenario, run: RunSpec, *, fmu: str | Path | None = None,
     # the per-step calls bound once (the loop below runs at ~µs per step)
     tick, step = loop.tick, plant.step
     fall = FALL_STOP if stop_on_fall else math.inf
+    stop_x = run.plant.stroke - 1e-6  # the end stop (the metrics count it as the fall)
+    t_stop: float | None = None
     try:
         for k in range(n_max):
             t = k * ts
@@ -226,9 +228,15 @@ def simulate(scenario: Scenario, run: RunSpec, *, fmu: str | Path | None = None,
                 xv = loop.x
                 xh[k] = nan6 if xv is None else tuple(xv)
             n = k + 1
+            if t_stop is None and abs(o[0]) >= stop_x:
+                t_stop = t
+                if rec is not None:
+                    rec.event(t, "warning", "end-stop", f"slider at the end stop, x = {o[0]:g} m")
             if abs(o[2]) > fall:
                 status = "fell"
                 message = f"|theta| > {FALL_STOP} rad at t = {t:.3f} s"
+                if t_stop is not None:
+                    message = f"slider at the end stop at t = {t_stop:.3f} s; " + message
                 if rec is not None:
                     rec.event(t, "warning", "fell", message)
                 break
