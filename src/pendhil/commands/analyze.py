@@ -28,6 +28,7 @@ from ..jsonout import dumps
 from ..log import LogError, open_session
 from ..log.analysis import session_metrics, state_response
 from ..log.reader import Session
+from ..loop import THETA_FALL
 
 HELP = "metrics, comparison and plots of sessions"
 
@@ -47,6 +48,7 @@ ROWS: tuple[tuple[str, str, str, str, float], ...] = (
     ("IAE theta", "response", "iae_theta", "mrad*s", 1e3),
     ("ISE theta", "response", "ise_theta", "mrad^2*s", 1e6),
     ("max |u|", "response", "max_abs_u", "V", 1.0),
+    ("rms du (chatter)", "response", "rms_du", "mV/step", 1e3),
     ("control effort", "response", "control_effort", "V^2*s", 1.0),
     ("time saturated", "response", "time_saturated", "s", 1.0),
     ("time saturated (flag)", "response", "time_saturated_flag", "s", 1.0),
@@ -67,8 +69,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="more sessions shown side by side (and overlaid in --plot)")
     parser.add_argument("--plot", default=None, metavar="OUT.png",
                         help="write a paper-style figure (states and u; disturbances marked)")
-    parser.add_argument("--theta-fall", type=float, default=0.5, metavar="RAD",
-                        help="|theta| above which the pendulum counts as fallen (0.5 rad)")
+    parser.add_argument("--theta-fall", type=float, default=THETA_FALL, metavar="RAD",
+                        help="|theta| above which the pendulum counts as fallen "
+                        f"(default {THETA_FALL:g} rad, pendhil.loop.THETA_FALL)")
     parser.add_argument("--json", action="store_true", help="one JSON document on stdout")
 
 

@@ -29,8 +29,8 @@ from typing import Any
 HELP = "closed-loop co-simulation with the plant FMU"
 
 #: The metrics every summary shows, in this order (keys of response_metrics).
-SUMMARY_KEYS = ("balanced", "max_abs_theta", "settling_time", "overshoot", "residual_x",
-                "max_abs_u", "time_saturated")
+SUMMARY_KEYS = ("balanced", "max_abs_theta", "max_abs_x", "settling_time", "overshoot",
+                "residual_x", "max_abs_u", "rms_du", "time_saturated")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -188,10 +188,16 @@ def _print_summary(scenario: Any, results: list[Any]) -> None:
     print("  ".join(h.ljust(w) for h, w in zip(header, widths, strict=True)))
     for row in rows:
         print("  ".join(c.ljust(w) for c, w in zip(row, widths, strict=True)))
-    print("units: theta rad, settling s (2 %), overshoot fraction, x m, u V, saturated s")
+    print("units: theta rad, x m, settling s (2 %), overshoot fraction, u V, "
+          "rms_du V per step (chatter), saturated s")
     for r in results:
         if r.message:
             print(f"{r.label}: {r.message}")
+        if r.metrics.get("limit_cycle"):
+            m = r.metrics
+            print(f"{r.label}: limit cycle over the last 2 s: x ±{_fmt(m.get('x_amplitude'))} m, "
+                  f"theta ±{_fmt(m.get('theta_amplitude'))} rad, "
+                  f"period {_fmt(m.get('limit_cycle_period'))} s")
         if r.log_path is not None:
             print(f"log: {r.log_path}" + (f"  ({r.dropped} records dropped)" if r.dropped
                                           else ""))
