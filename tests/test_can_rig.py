@@ -126,6 +126,42 @@ def test_read_gives_si_values_from_the_frames(pair):
     assert m.state is None and m.t_rx == 0.0
 
 
+def test_measurement_time_is_the_encoders_sample_time(pair):
+    # loop.Measurement.t is the sample time (the encoder's SampleTime on our clock), t_rx
+    # the arrival. Frames arrive at k ms stamped k ms (1 ms link, the usual transit as the
+    # baseline); each cycle the loop reads 0.4 ms after the arrival: t stays the arrival,
+    # not the read time. Then one encoder frame is held back 2 ms on the way (stamp 4 ms,
+    # arrives at 6 ms): t is its stamp mapped onto our clock (4 ms), t_rx the arrival.
+    clock = Clock()
+    rig = _rig(pair, clock, max_age=0.0015)
+
+    def frames(k, stamp_ms, counter, which=("Encoder", "Pressure")):
+        stamp = stamp_ms * 1e-3
+        if "Encoder" in which:
+            _send(pair.rig, "Encoder", {**ENC, "SampleTime": stamp}, counter)
+        if "Pressure" in which:
+            _send(pair.rig, "Pressure", {**PRES, "SampleTime": (round(stamp * 1e6) >> 8)
+                                         * 256e-6}, counter)
+        time.sleep(pair.settle)
+        clock.t = k * 1e-3
+        rig.poll()  # the frames arrive (drained) at k ms
+
+    for k in range(4):
+        frames(k, k, k)
+        clock.t = k * 1e-3 + 4e-4
+        m = rig.read()
+        assert m.valid
+        assert m.t == pytest.approx(k * 1e-3, abs=1e-9)
+        assert m.t_rx == pytest.approx(k * 1e-3, abs=1e-9)
+    frames(5, 5, 4, ("Pressure",))  # cycle 4's encoder frame is held back ...
+    frames(6, 4, 4, ("Encoder",))  # ... and arrives at 6 ms with its 4 ms stamp
+    m = rig.read()
+    # (the transit baseline may creep 1 ms/s for clock drift: 4 µs over these 4 ms)
+    assert m.t == pytest.approx(4e-3, abs=1e-5)
+    assert m.t_rx == pytest.approx(6e-3, abs=1e-9)
+    assert not m.valid  # the sample is 2 ms old: stale although it just arrived
+
+
 def test_every_frame_class_is_counted(pair):
     clock = Clock()
     rig = _rig(pair, clock)

@@ -127,9 +127,73 @@ def test_controller_death_rig_times_out_to_neutral(scenario, profile):
     rig = res.extra["rig"]
     assert "CmdTimeout" in rig["faults"] and rig["state"] == STATE_FAULT
     assert rig["valve_applied"] == 5.0  # neutral
-    # the last command came in the cycle before t = 1 s; the rig's own 5 ms timeout fired
+    # the last command came in the cycle before t = 1 s; the rig's own 20 ms timeout
+    # (drivers/README.md) fired in the first rig cycle beyond it
     waited = rig["cmd_timeout_s"] - rig["last_command_s"]
-    assert 0.005 < waited <= 0.005 + 1.5 * TS
+    assert 0.020 < waited <= 0.020 + 1.5 * TS
+
+
+def _rig_on_a_bus():
+    """A VirtualRig (viscous FMU at rest) and the controller's end of its virtual bus."""
+    import can
+
+    from pendhil.can.virtual_rig import VirtualRig
+    from pendhil.cosim.plant import FmuPlant
+    from pendhil.plant import PendulumParams
+
+    p = PendulumParams(friction="viscous")
+    name = f"rigtest-{id(p)}"
+    ctrl = can.Bus(interface="virtual", channel=name)
+    node = can.Bus(interface="virtual", channel=name)
+    return VirtualRig(node, FmuPlant(p), params=p), ctrl, node
+
+
+def _command(ctrl, counter, volts=5.1):
+    import can
+
+    data = C.valve.pack_values(counter & 0x0F, 1, 0, volts)
+    ctrl.send(can.Message(arbitration_id=C.valve.frame_id, data=data, is_extended_id=False))
+
+
+def test_rig_timeout_counts_its_own_cycles_not_a_stall_of_its_thread():
+    # The virtual node's thread is descheduled for 8 ms while the controller keeps sending:
+    # the 8 commands wait in the node's queue, and the node's next cycle catches the plant
+    # up 9 periods (what the real-time thread does). The controller never went silent, so
+    # no CmdTimeout. Then the whole process stalls 25 ms (nothing sent, nothing run): the
+    # node catches up 25 periods in one cycle; a wall-time rule (rig time − last command
+    # > 20 ms) would latch CmdTimeout at its next cycle. Then the controller really stops:
+    # 20 node cycles pass, the 21st latches CmdTimeout and the valve goes neutral.
+    from pendhil.can.contract import STATE_ACTIVE
+
+    rig, ctrl, node = _rig_on_a_bus()
+    try:
+        rig.begin()
+        k = 0
+        for _ in range(5):
+            _command(ctrl, k)
+            k += 1
+            rig.step()
+        for _ in range(8):  # the node's thread stalls: commands queue up
+            _command(ctrl, k)
+            k += 1
+        rig.step(periods=9)  # wakes, takes the queue, catches the plant up
+        assert rig.state == STATE_ACTIVE and rig.valve == pytest.approx(5.1)
+        # both threads stalled (host descheduled the process) for 25 ms: no commands
+        # queued, the node catches up 25 periods in one cycle, then the controller is back
+        rig.step(periods=25)
+        _command(ctrl, k)
+        k += 1
+        rig.step()
+        assert "CmdTimeout" not in rig.latched and rig.state == STATE_ACTIVE
+        # now the controller is dead: the node runs its cycles and counts them
+        for n in range(1, 22):
+            rig.step()
+            assert ("CmdTimeout" in rig.latched) == (n > 20), n
+        assert rig.state == STATE_FAULT and rig.valve == 5.0
+    finally:
+        rig.plant.close()
+        ctrl.shutdown()
+        node.shutdown()
 
 
 #: fault → the frame class (or link counter) that shows it → the watchdog reason (None:

@@ -312,7 +312,15 @@ class CanRig:
         """The newest sample in SI units; ``valid`` False when a sensor frame is stale
         (no valid frame received within ``max_age``, or its SampleTime shows the sample
         itself is older than that) or a sensor flags itself invalid. Never blocks longer
-        than ``settle`` (lock-step on an asynchronous interface; 0 by default)."""
+        than ``settle`` (lock-step on an asynchronous interface; 0 by default).
+
+        Times (session clock, s): ``t`` is the time the rig sampled the encoder — its
+        ``SampleTime`` reconstructed onto our clock (:attr:`Slot.t_sample`: the arrival
+        time less how much longer than the link's usual transit the frame was on its way;
+        the usual transit itself cannot be told from a clock offset without clock
+        synchronisation, so it counts as zero) — and ``t_rx`` the arrival of the newest
+        sensor frame used. Before the first encoder and pressure frames: ``t`` is the
+        read time, ``t_rx`` NaN, ``valid`` False."""
         self.poll(self.settle)
         now = self.clock()
         slots = self.listener.slots
@@ -337,7 +345,8 @@ class CanRig:
         valid = (now - t_old <= self.max_age and ev[ix[2]] == 1.0 and ev[ix[3]] == 1.0
                  and pv[ip[2]] == 1.0 and pv[ip[3]] == 1.0)
         F = self.A_p * (pv[ip[0]] - pv[ip[1]])
-        return Measurement(now, ev[ix[0]], ev[ix[1]], F, valid, None, t_rx)
+        # t: when the encoder sampled (its SampleTime on our clock), t_rx: newest arrival
+        return Measurement(enc.t_sample, ev[ix[0]], ev[ix[1]], F, valid, None, t_rx)
 
     def staleness(self) -> str:
         """Why the measurement is (or is not) stale, in words: the age of each sensor

@@ -6,8 +6,13 @@ firmware of a real rig does:
 1. take every valve frame waiting on its bus through its own E2E check (CRC, length,
    counter); keep the newest valid command;
 2. decide the valve: the command's voltage when ENABLE and no fault is latched, else the
-   neutral 5 V. No valid command for ``cmd_timeout`` (default 5 ms) after the first one
-   → valve neutral and the CmdTimeout fault, latched until a FaultReset frame (Enable = 0);
+   neutral 5 V. No valid command in more than ``cmd_timeout`` worth of the rig's own
+   cycles (default :data:`CMD_TIMEOUT`, 20 ms = 20 cycles) after the first one → valve
+   neutral and the CmdTimeout fault, latched until a FaultReset frame (Enable = 0). The
+   timeout counts the cycles the node ran and found no new command, not wall time: a real
+   node's cycle is a timer interrupt, so a gap in the *virtual* node's thread (the host
+   descheduled it; the commands meanwhile wait in its receive queue) is not the
+   controller's silence (drivers/README.md, "What the rig node must do");
 3. step the plant (:class:`pendhil.cosim.FmuPlant`) one cycle with that input;
 4. sample the sensors as the real ones would — quantised to the resolution on the wire
    (10 µm, 2π/40000 rad, 20 Pa; :meth:`SensorModel.sample`) — and send Encoder and
@@ -43,6 +48,11 @@ from .contract import (
     load_contract,
 )
 from .e2e import FrameClass
+
+#: The rig's own command timeout (s): no valid ValveCmd for longer than this → valve
+#: neutral, CmdTimeout latched. Counted in rig cycles (``round(CMD_TIMEOUT / dt)``). Why
+#: 20 ms: drivers/README.md ("Own command timeout").
+CMD_TIMEOUT = 0.020
 
 
 class Plant(Protocol):
@@ -86,13 +96,15 @@ class SensorModel:
 class VirtualRig:
     """The rig node on ``bus`` driving ``plant``; see the module doc.
 
-    ``p_over`` (Pa): a chamber pressure above it latches OverPressure (default 1.05 p_s).
+    ``cmd_timeout`` (s): the rig's own command timeout, counted in its cycles (see the
+    module doc). ``p_over`` (Pa): a chamber pressure above it latches OverPressure
+    (default 1.05 p_s).
     ``end_margin`` (m): EndStopNeg/Pos when |x| ≥ stroke − end_margin.
     ``disturbance(t) -> (F_dist, tau_dist)``: optional plant disturbance on the rig's time.
     """
 
     def __init__(self, bus: can.BusABC, plant: Plant, *, contract: WireContract | None = None,
-                 params: PendulumParams | None = None, cmd_timeout: float = 0.005,
+                 params: PendulumParams | None = None, cmd_timeout: float = CMD_TIMEOUT,
                  p_over: float | None = None, end_margin: float = 0.002,
                  disturbance: Callable[[float], tuple[float, float]] | None = None) -> None:
         self.bus = bus
@@ -102,6 +114,11 @@ class VirtualRig:
         self.dt = c.encoder.cycle_time
         self.status_every = max(1, round(c.status.cycle_time / self.dt))
         self.cmd_timeout = cmd_timeout
+        #: the timeout in rig cycles: CmdTimeout once more cycles than this ran without one
+        self.timeout_cycles = max(1, round(cmd_timeout / self.dt))
+        #: rig cycles run in a row without a new valid command (since the first one)
+        self.missed_cmd_cycles = 0
+        self._got_cmd = False  # a valid command arrived in this cycle's receive
         self.p_over = p_over if p_over is not None else 1.05 * self.params.p_s
         self.end_margin = end_margin
         self.disturbance = disturbance
@@ -169,12 +186,20 @@ class VirtualRig:
             v = self._dec_valve(msg.data)
             enable, reset, volts = v[self._iv[0]] == 1.0, v[self._iv[1]] == 1.0, v[self._iv[2]]
             self.t_last_cmd = self.time
+            self._got_cmd = True
             if reset and not enable:
                 self.latched.clear()
             self.cmd_enable, self.cmd_voltage = enable, volts
 
     def _decide_valve(self) -> None:
-        if self.t_last_cmd is not None and self.time - self.t_last_cmd > self.cmd_timeout + 1e-9:
+        # the timeout counts this node's cycles without a new command (one per receive),
+        # never the periods a stalled thread catches up on afterwards
+        if self._got_cmd:
+            self.missed_cmd_cycles = 0
+        elif self.t_last_cmd is not None:
+            self.missed_cmd_cycles += 1
+        self._got_cmd = False
+        if self.t_last_cmd is not None and self.missed_cmd_cycles > self.timeout_cycles:
             if "CmdTimeout" not in self.latched:
                 self.t_timeout = self.time
             self.latched.add("CmdTimeout")
@@ -247,15 +272,23 @@ class VirtualRig:
         self._decide_valve()
         self._sample_and_send()
 
-    def step(self, settle: float = 0.0) -> None:
+    def step(self, settle: float = 0.0, periods: int = 1) -> None:
         """One rig cycle (lock-step): receive commands (waiting up to ``settle`` s for
         the first frame on an asynchronous interface), decide the valve, advance the
-        plant by one cycle, sample and send. Guarantees the feedback of the command
-        received in this call is on the bus when it returns."""
+        plant by ``periods`` cycles (> 1: what the real-time thread does after it was
+        stalled — the plant catches up with the held valve, the node ran one cycle),
+        sample and send. Guarantees the feedback of the command received in this call is
+        on the bus when it returns."""
+        self._send_frames(self._compute(settle, periods))
+
+    def _compute(self, settle: float = 0.0, periods: int = 1) -> list[tuple[int, bytearray]]:
+        """The work of one node cycle: receive, decide the valve (the command timeout
+        counts this one cycle), advance the plant ``periods`` cycles, sample and pack."""
         self._receive(settle)
         self._decide_valve()
-        self._advance()
-        self._sample_and_send()
+        for _ in range(max(1, periods)):
+            self._advance()
+        return self._sample()
 
     def _advance(self) -> None:
         u = self.valve - VALVE_NEUTRAL
@@ -314,13 +347,9 @@ class VirtualRig:
             if delay > 0:
                 sleep(delay)
             now = perf()
-            self._receive()
-            self._decide_valve()
-            behind = int((now - t_compute) / dt)  # whole periods missed: catch the plant up
-            for _ in range(1 + max(0, behind)):
-                self._advance()
-            k += max(0, behind)
-            frames = self._sample()
+            behind = max(0, int((now - t_compute) / dt))  # periods missed: catch up
+            frames = self._compute(0.0, 1 + behind)
+            k += behind
             deadline = t0 + k * dt - lead
             delay = deadline - perf()
             if delay > 0:

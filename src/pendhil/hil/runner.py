@@ -37,7 +37,7 @@ from ..can.e2e import FrameClass
 from ..can.faults import Fault, FaultBus
 from ..can.profiles import BusProfile
 from ..can.rig import CanRig
-from ..can.virtual_rig import VirtualRig
+from ..can.virtual_rig import CMD_TIMEOUT, VirtualRig
 from ..loop import ControlLoop, Measurement
 from .timing import (
     RealtimeState,
@@ -145,7 +145,7 @@ class HilRunner:
                  *, make_plant: Callable[[], Any] | None = None, lockstep: bool = False,
                  faults: Sequence[Fault] = (), seed: int = 0, recorder: Any = None,
                  watchdog: WatchdogConfig | None = None, max_age: float | None = None,
-                 cmd_timeout: float = 0.005, rig_lead: float = 0.00015,
+                 cmd_timeout: float = CMD_TIMEOUT, rig_lead: float = 0.00015,
                  disturbance: Callable[[float], tuple[float, float]] | None = None,
                  rig_options: dict[str, Any] | None = None, params: Any = None,
                  margin: float = 1e-4, spin: float = 2e-5, rt_priority: int = 50,
@@ -219,7 +219,7 @@ class HilRunner:
         self.rt: RealtimeState | None = None
         self.invalid_since: float | None = None  # start of the invalid streak that tripped
         self.cycle_latency = math.nan  # this cycle's sensor-to-command latency (s) or NaN
-        self._last_t_rx = math.nan
+        self._last_t_sample = math.nan
         self._cycle_lateness = 0.0  # lateness of the cycle being run (real time), s
         self._missed_recent: deque[int] = deque(maxlen=8)  # deadlines skipped, last cycles
         self.stopped_controller_at: float | None = None
@@ -302,13 +302,15 @@ class HilRunner:
             # rig's own command timeout takes the valve to neutral)
             self.t_safe = rig.t_send if rig.send_error_streak == 0 else self.clock()
         m = loop.measurement
-        if not was_safe and m is not None and m.valid and math.isfinite(m.t_rx):
-            # sensor-to-command latency only for a command computed from a sample that
-            # is new this cycle (NaN otherwise: a repeated sample's age is not latency)
-            if m.t_rx != self._last_t_rx:
-                self.cycle_latency = rig.t_send - m.t_rx
+        if not was_safe and m is not None and m.valid and math.isfinite(m.t):
+            # sensor-to-command latency: from the sample's time (``Measurement.t``, the
+            # encoder's SampleTime on the session clock) to the valve frame sent, only for
+            # a command computed from a sample that is new this cycle (NaN otherwise: a
+            # repeated sample's age is not latency)
+            if m.t != self._last_t_sample:
+                self.cycle_latency = rig.t_send - m.t
                 self.latency.append(self.cycle_latency)
-            self._last_t_rx = m.t_rx
+            self._last_t_sample = m.t
 
     def _predict_through(self, missed: int) -> None:
         """Deadlines skipped after a stall: the valve kept the last command meanwhile, so

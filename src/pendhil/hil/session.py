@@ -21,6 +21,7 @@ from typing import Any
 from ..can.contract import load_contract
 from ..can.faults import Fault
 from ..can.profiles import BusProfile, load_profile
+from ..can.virtual_rig import CMD_TIMEOUT
 from ..errors import PendhilError
 from ..loop import ControlLoop
 from .runner import GuardedRig, HilResult, HilRunner
@@ -78,7 +79,7 @@ class SessionConfig:
     kill_controller_at: float | None = None
     watchdog: WatchdogConfig = field(default_factory=WatchdogConfig)
     max_age: float | None = None
-    cmd_timeout: float = 0.005
+    cmd_timeout: float = CMD_TIMEOUT  # the rig's own command timeout, s
     rig_options: dict[str, Any] = field(default_factory=dict)
     rt_priority: int = 50  # SCHED_FIFO priority asked for in real time (0: do not ask)
     #: timing knobs of :class:`HilRunner` (``margin``, ``spin``, ``slice_ns``,
