@@ -422,6 +422,124 @@ def test_cli_json_keys_and_log(scenario, tmp_path):
     assert any(e["name"] == "safety.stale" for e in events)
 
 
+def _metadata_and_attachments(path):
+    """Every metadata record (values JSON-decoded where they are JSON) and attachment of
+    an MCAP file, read with the mcap library."""
+    meta, att = {}, {}
+    with Path(path).open("rb") as f:
+        reader = make_reader(f)
+        for rec in reader.iter_metadata():
+            d = {}
+            for k, v in rec.metadata.items():
+                try:
+                    d[k] = json.loads(v)
+                except ValueError:
+                    d[k] = v
+            meta[rec.name] = d
+        for a in reader.iter_attachments():
+            att[a.name] = a.data
+    return meta, att
+
+
+def test_hil_session_metadata_is_complete(tmp_path):
+    # issue 6: plant parameters, Ts, gains at full precision and the requested poles, the
+    # estimator, the sensor resolutions on the wire, the bus profile, the scenario file
+    import tomllib
+
+    import cantools
+
+    from pendhil.control import Estimator
+    from pendhil.cosim.scenarios import load_scenario
+    from pendhil.design import statepi_gains
+    from pendhil.plant import PendulumParams, linear_model
+
+    rc, out = _cli(["hil", "--lockstep", "--duration", "0.2", "--out", str(tmp_path),
+                    "--json"])
+    d = json.loads(out)
+    assert rc == 0 and d["balanced"]
+    meta, att = _metadata_and_attachments(d["log"])
+    src = (Path(__file__).parents[1] / "src/pendhil/cosim/scenarios/default.toml")
+    toml = tomllib.loads(src.read_text())
+    assert att["scenario.toml"] == src.read_bytes()
+    assert att["pendulum.dbc"] == C.path.read_bytes()
+    # the plant: every appendix parameter and option, as the scenario sets them
+    plant = PendulumParams(**toml["plant"])
+    for name, value in plant.as_dict().items():
+        assert meta["plant"][name] == value, name
+    # Ts, in the scenario record and on the bus (the DBC's cycle time, read by cantools)
+    db = cantools.database.load_file(str(C.path))
+    assert meta["scenario"]["ts"] == toml["ts"] == 0.001
+    assert meta["hil"]["ts"] == db.get_message_by_name("ValveCmd").cycle_time / 1000
+    # gains exactly as the design gives them (full precision: == on every float)
+    A, B, _ = linear_model(plant)
+    ctl = toml["controller"]
+    poles = [complex(p) for p in ctl["poles"]]
+    res = statepi_gains(A, B, np.array(poles), member=ctl["member"], ts=toml["ts"])
+    g = meta["controller"]
+    assert g["Kp"] == [float(v) for v in res.Kp] and g["KI"] == [float(v) for v in res.KI]
+    assert [complex(*p) if isinstance(p, list) else complex(p) for p in g["poles"]] == poles
+    # the sensors on the wire: the DBC's scales (cantools), F from two pressures
+    enc, pres = db.get_message_by_name("Encoder"), db.get_message_by_name("Pressure")
+    scale = {m.name + "." + s.name: s.scale for m in (enc, pres) for s in m.signals}
+    wire = [scale["Encoder.Position"], scale["Encoder.Angle"],
+            plant.A_p * scale["Pressure.PressureA"] * math.sqrt(2.0)]
+    assert meta["sensors"]["model"] == "wire"
+    assert meta["sensors"]["resolution"] == pytest.approx(wire, rel=1e-12)
+    assert meta["sensors"]["pressure_pa_per_count"] == scale["Pressure.PressureA"]
+    # the estimator: the Kalman filter for those resolutions, its gain M at full precision
+    e = meta["estimator"]
+    kal = Estimator.kalman(plant, 0.001, force_noise=toml["estimator"]["force_noise"],
+                           torque_noise=toml["estimator"]["torque_noise"],
+                           resolution=wire)
+    assert e["type"] == "kalman" and e["resolution"] == pytest.approx(wire, rel=1e-12)
+    np.testing.assert_allclose(np.array(e["M"]), kal.M, rtol=1e-9, atol=0)
+    # the bus profile
+    prof = tomllib.loads((Path(__file__).parents[1] / "drivers/profiles/virtual.toml")
+                         .read_text())
+    assert {k: meta["hil"][k] for k in ("profile", "interface", "bitrate", "mode")} == {
+        "profile": prof["name"], "interface": prof["interface"], "bitrate": prof["bitrate"],
+        "mode": "lockstep"}
+    assert meta["scenario"]["name"] == load_scenario("default").name
+
+
+def test_cli_run_label_picks_the_run_and_says_so(tmp_path):
+    rc, out = _cli(["hil", "--lockstep", "--duration", "0.05", "--scenario", "saturation",
+                    "--run", "clamping", "--out", str(tmp_path), "--json"])
+    d = json.loads(out)
+    assert d["run"] == "clamping"
+    meta, _ = _metadata_and_attachments(d["log"])
+    assert meta["scenario"]["run"] == "clamping"
+    assert meta["controller"]["antiwindup"] == "clamping"
+    rc, out = _cli(["hil", "--lockstep", "--duration", "0.05", "--scenario", "saturation",
+                    "--no-log"])
+    assert "run 'none' (1 of 4; --run LABEL picks another" in out
+
+
+def test_cli_unknown_run_label_names_the_runs(capsys):
+    rc = cli.main(["hil", "--lockstep", "--scenario", "saturation", "--run", "nope",
+                   "--no-log"])
+    assert rc == 2
+    err = capsys.readouterr().err
+    assert "no run 'nope'" in err and "'back-calculation'" in err
+
+
+def test_help_lists_every_fault_key_the_parser_takes(capsys):
+    from pendhil.can.faults import KEYS, KINDS
+
+    with pytest.raises(SystemExit):
+        cli.main(["hil", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    for kind in KINDS:
+        assert kind in text
+        for fk in KEYS[kind]:
+            assert f"{fk.key}={fk.meaning}" in text, (kind, fk.key)
+            # and the parser takes that key for that kind (the same table)
+            assert parse_fault(f"{kind}@1,{fk.key}=1").params == {fk.key: 1.0}
+    assert "d=seconds late" in text and "p=probability" in text
+    with pytest.raises(Exception, match="keys: d"):
+        parse_fault("delay@1,ms=5")
+
+
 def test_cli_check_bus_load(tmp_path):
     rc, out = _cli(["hil", "--check", "--json"])
     d = json.loads(out)
@@ -436,7 +554,9 @@ def test_cli_check_bus_load(tmp_path):
     slow = tmp_path / "slow.toml"
     slow.write_text('interface = "virtual"\nchannel = "x"\nbitrate = 500000\n')
     rc, out = _cli(["hil", "--check", "--profile", str(slow)])
-    assert rc == 1 and "EXCEEDS" in out
+    assert rc == 1 and "(EXCEEDS the 70 % guideline)" in out
+    rc, out = _cli(["hil", "--check"])
+    assert rc == 0 and "(within the 70 % guideline)" in out
 
 
 @pytest.mark.parametrize("argv, fragment", [
@@ -514,3 +634,60 @@ def test_realtime_latency_is_nan_without_a_fresh_sample():
     outside = [lat for t, lat in rec.timing_rows if t < 0.19 or t > 0.45]
     assert len(inside) > 50 and all(math.isnan(v) for v in inside)
     assert sum(math.isfinite(v) for v in outside) > 0.5 * len(outside)
+
+
+#: Trips that are the right reaction to a host (or process) that could not keep 1 kHz —
+#: the loop's own watchdog, the issue's rule; tolerated only when the runner found a stall.
+HOST_STALL_TRIPS = ("stale", "overrun")
+RT_SECONDS = 6.0
+BALANCE_SECONDS = 5.0
+
+
+def test_default_scenario_balances_in_real_time_for_five_seconds():
+    """The shipped ``default`` (what ``pendhil hil`` runs: wire sensors, Kalman) for 6 s on
+    the wall clock with the rig in its own thread and the issue's watchdog (3 stale
+    cycles, 5 overruns), as ``pendhil hil`` runs it. It must balance, well inside the
+    stroke (|x| < 50 mm, |θ| < 50 mrad) for at least 5 s.
+
+    Any trip fails the test with its reason and message, except a ``stale``/``overrun``
+    trip the runner attributes to a stall (``host_stall``: the loop's cycles started late
+    or were skipped, or the rig thread ran late or fell silent) while both threads kept
+    cycling. Going safe then is what the issue requires of the loop on any host, and on
+    this 2-core VM shared with other jobs it happens (measured: 5 of 7 attempts in one
+    busy quarter hour, none in 12 another time); failing the suite for it would test the
+    machine. Such a trip still fails the test if the pendulum was not balancing before
+    it; it passes if 5 s of balancing came before it; otherwise the run is repeated once,
+    and if that stalls too the test is *skipped* with both trip messages — reported,
+    never passed without 5 s of balancing. Never excused: the rig's own
+    ``rig-fault:CmdTimeout`` (it must not fire on a stall, review defect 1b), ``stroke``,
+    ``angle``, ``non-finite``, ``status-timeout``, ``send-error``.
+    """
+    stalls = []
+    for _attempt in range(2):
+        res, _ = run_session(SessionConfig(lockstep=False, duration=RT_SECONDS,
+                                           record=False))
+        assert res.extra["mode"] == "realtime"
+        h = res.history
+        ev = res.safety_events[0] if res.safety_events else None
+        t_end = ev["t"] if ev is not None else h["t"][-1]
+        before = h["t"] < (t_end - 0.01 if ev is not None else np.inf)
+        X = h["X"][before]
+        assert len(X) > 0.9 * 1000 * min(t_end, RT_SECONDS) - 20
+        # balancing up to the end (or the trip), well inside the stroke
+        assert np.abs(X[:, 0]).max() < 0.05 and np.abs(X[:, 2]).max() < 0.05, \
+            (ev, np.abs(X[:, 0]).max(), np.abs(X[:, 2]).max())
+        if ev is None:
+            assert res.balanced, res.extra["metrics"]
+            return
+        why = f"{ev['reason']} at {ev['t']:.3f} s: {ev['message']}"
+        rig = res.extra["rig"]
+        n = RT_SECONDS * 1000
+        kept_cycling = (rig["cycles"] > 0.9 * n
+                        and res.extra["cycles"] + res.extra["missed_deadlines"] > 0.9 * n)
+        assert ev["reason"] in HOST_STALL_TRIPS and ev["host_stall"] and kept_cycling, \
+            f"the default scenario tripped in real time: {why} (rig: {rig})"
+        if ev["t"] >= BALANCE_SECONDS:
+            return  # 5 s balanced, then the loop went safe on a stall as it must
+        stalls.append(why)
+    pytest.skip("a stall in both attempts before 5 s (the loop went safe as it must): "
+                + " | ".join(stalls))

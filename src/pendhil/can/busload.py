@@ -66,7 +66,7 @@ def format_bus_load(report: dict[str, object]) -> str:
         lines.append(f"{r.name:<10} {r.frame_id:#6x} {r.dlc:>3} {r.cycle_ms:>6g}ms "
                      f"{r.bits:>5} {r.bits_worst:>5} {100 * r.load:>6.2f}% "
                      f"{100 * r.load_worst:>6.2f}%")
-    verdict = "ok" if report["ok"] else "EXCEEDS"
+    verdict = "within" if report["ok"] else "EXCEEDS"
     lines.append(f"{'total':<40} {100 * float(report['load']):>6.2f}% "  # type: ignore[arg-type]
                  f"{100 * float(report['load_worst']):>6.2f}%  ({verdict} the "  # type: ignore[arg-type]
                  f"{100 * GUIDELINE:.0f} % guideline)")

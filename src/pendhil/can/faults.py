@@ -9,7 +9,7 @@ the valve commands) and inside its time window
 ``corrupt`` byte choice) comes from one seeded ``random.Random``: the same seed and the
 same traffic give the same faults.
 
-Kinds (see :data:`KINDS`):
+Kinds (see :data:`KINDS`; their keys and defaults: :data:`KEYS`):
 
 =================  ==========================================================  ==========
 kind               what it does                                                keys
@@ -46,6 +46,38 @@ KINDS = ("drop", "burst", "delay", "duplicate", "reorder", "corrupt", "dlc", "st
          "flood", "silence", "send-error")
 
 
+@dataclass(frozen=True)
+class FaultKey:
+    """One parameter of a fault kind: its key, what it means with its unit, its default
+    (None: no default, e.g. a random byte)."""
+
+    key: str
+    meaning: str
+    default: float | None
+    hex: bool = False  # shown in hex (masks, CAN IDs)
+
+
+#: The parameters of each kind: the ONE table the injection (its defaults), the SPEC
+#: parser (the keys it accepts) and ``pendhil hil --help`` (the listing) read.
+KEYS: dict[str, tuple[FaultKey, ...]] = {
+    "drop": (FaultKey("p", "probability 0..1 per frame", 0.5),),
+    "burst": (FaultKey("n", "frames dropped in a row", 5),
+              FaultKey("every", "frames passed between bursts (0: one burst only)", 0)),
+    "delay": (FaultKey("d", "seconds late", 0.002),),
+    "duplicate": (),
+    "reorder": (),
+    "corrupt": (FaultKey("byte", "byte index, random when absent", None),
+                FaultKey("mask", "XOR mask", 0x5A, hex=True)),
+    "dlc": (FaultKey("extend", "add a byte instead of cutting one when 1", 0),),
+    "stuck-counter": (),
+    "flood": (FaultKey("n", "unknown-ID frames per frame", 4),
+              FaultKey("id", "their 11-bit CAN ID", 0x7FF, hex=True)),
+    "silence": (),
+    "send-error": (),
+}
+_DEFAULTS = {(k, fk.key): fk.default for k, keys in KEYS.items() for fk in keys}
+
+
 @dataclass
 class Fault:
     """One fault: ``kind`` on ``frame`` (a role name, None = every frame) in
@@ -61,8 +93,14 @@ class Fault:
     def active(self, t: float) -> bool:
         return t >= self.start and (self.end is None or t < self.end)
 
-    def get(self, key: str, default: float) -> float:
-        return float(self.params.get(key, default))
+    def get(self, key: str) -> float:
+        """The parameter ``key`` as given, else its default from :data:`KEYS`."""
+        if key in self.params:
+            return float(self.params[key])
+        default = _DEFAULTS[(self.kind, key)]
+        if default is None:
+            raise KeyError(f"{self.kind}: {key} has no default")
+        return float(default)
 
     def describe(self) -> str:
         win = f"{self.start:g}-" + ("" if self.end is None else f"{self.end:g}")
@@ -130,27 +168,27 @@ class FaultBus(can.BusABC):
                     f.hits += 1
                     continue
                 if k == "drop":
-                    if self.rng.random() < f.get("p", 0.5):
+                    if self.rng.random() < f.get("p"):
                         f.hits += 1
                         continue
                 elif k == "burst":
                     left = self._burst.get(key)
                     if left is None:
-                        left = int(f.get("n", 5))
+                        left = int(f.get("n"))
                     if left > 0:
                         self._burst[key] = left - 1
                         f.hits += 1
                         continue
-                    every = int(f.get("every", 0))
+                    every = int(f.get("every"))
                     if every > 0:
                         gap = self._burst_gap.get(key, 0) + 1
                         if gap >= every:
-                            self._burst[key] = int(f.get("n", 5))
+                            self._burst[key] = int(f.get("n"))
                             gap = 0
                         self._burst_gap[key] = gap
                 elif k == "delay":
                     f.hits += 1
-                    rel = rel + f.get("d", 0.002)
+                    rel = rel + f.get("d")
                 elif k == "duplicate":
                     f.hits += 1
                     new.append((rel, _copy(m)))
@@ -166,16 +204,16 @@ class FaultBus(can.BusABC):
                     m = _copy(m)
                     data = bytearray(m.data)
                     if data:
-                        i = int(f.params["byte"]) if "byte" in f.params else \
+                        i = int(f.get("byte")) if "byte" in f.params else \
                             self.rng.randrange(len(data))
-                        data[i % len(data)] ^= (int(f.get("mask", 0x5A)) & 0xFF) or 0x5A
+                        data[i % len(data)] ^= (int(f.get("mask")) & 0xFF) or 0x5A
                         m.data = data
                         f.hits += 1
                 elif k == "dlc":
                     m = _copy(m)
                     data = bytearray(m.data)
                     # classical CAN carries at most 8 bytes: an 8-byte frame is cut instead
-                    grow = f.get("extend", 0) and len(data) < 8
+                    grow = f.get("extend") and len(data) < 8
                     m.data = data + b"\0" if grow else data[:-1]
                     m.dlc = len(m.data)
                     f.hits += 1
@@ -191,8 +229,8 @@ class FaultBus(can.BusABC):
                         m.data = data
                         f.hits += 1
                 elif k == "flood":
-                    n = int(f.get("n", 4))
-                    fid = int(f.get("id", 0x7FF))
+                    n = int(f.get("n"))
+                    fid = int(f.get("id"))
                     for _ in range(n):
                         new.append((rel, can.Message(arbitration_id=fid, data=bytes(8),
                                                      is_extended_id=False)))

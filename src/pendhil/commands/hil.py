@@ -5,6 +5,9 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+from ..can.contract import ROLES
+from ..hil.spec import keys_help
+
 HELP = "the controller over CAN against a (virtual) rig"
 
 
@@ -19,13 +22,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="seconds to run (default: the scenario's duration)")
     parser.add_argument("--scenario", default=None, metavar="NAME",
                         help="scenario name or .toml (as for pendhil sim)")
+    parser.add_argument("--run", default=None, metavar="LABEL",
+                        help="which of the scenario's runs (its [[runs]] label; default: the "
+                             "first, named in the summary)")
     parser.add_argument("--fault", action="append", default=[], metavar="SPEC",
-                        help="inject a fault: KIND[:FRAME]@START[-END][,key=value...], KIND "
-                             "one of drop, burst, delay, duplicate, reorder, corrupt, dlc, "
-                             "stuck-counter, flood, silence, send-error; FRAME one of valve, "
-                             "encoder, pressure, status (all the rig's frames when omitted); "
-                             "repeatable. "
-                             "E.g. silence@1.0, drop:encoder@2-4,p=0.3")
+                        help="inject a fault: KIND[:FRAME]@START[-END][,key=value...] with "
+                             "START/END in s on the session clock; FRAME one of "
+                             f"{', '.join(ROLES)} (all the rig's frames when omitted); "
+                             "repeatable. KIND [its keys] one of: "
+                             f"{keys_help()}. E.g. silence@1.0, drop:encoder@2-4,p=0.3, "
+                             "delay:pressure@1,d=0.0025")
     parser.add_argument("--seed", type=int, default=0, help="seed of the fault injection")
     parser.add_argument("--out", default=None, metavar="DIR",
                         help="directory for the MCAP session (default: logs/)")
@@ -43,7 +49,12 @@ def _summary(d: dict[str, Any]) -> str:
         return "—" if v is None else f"{v:.0f} µs"
 
     lt, lc = d["lateness_us"], d["latency_us"]
-    lines = [f"hil {d.get('scenario')} on {d.get('profile')} ({d.get('mode')}), "
+    runs = d.get("runs") or [d.get("run")]
+    which = (f", run {d.get('run')!r}" + (f" ({runs.index(d.get('run')) + 1} of {len(runs)}; "
+                                         "--run LABEL picks another: "
+                                         f"{', '.join(map(str, runs))})"
+                                         if len(runs) > 1 else ""))
+    lines = [f"hil {d.get('scenario')}{which} on {d.get('profile')} ({d.get('mode')}), "
              f"{d.get('duration'):g} s, {d.get('cycles')} cycles: "
              f"{'BALANCED' if d['balanced'] else 'not balanced'}"]
     if d.get("mode") == "realtime":
@@ -97,7 +108,8 @@ def run(args: argparse.Namespace) -> int:
             print(format_bus_load(report))
         return 0 if report["ok"] else 1
     faults = [parse_fault(s) for s in args.fault]
-    cfg = SessionConfig(profile=args.profile, scenario=args.scenario, lockstep=args.lockstep,
+    cfg = SessionConfig(profile=args.profile, scenario=args.scenario, run=args.run,
+                        lockstep=args.lockstep,
                         duration=args.duration, faults=faults, out=args.out,
                         record=not args.no_log, seed=args.seed, fmu=args.fmu)
     result, _ = run_session(cfg)

@@ -237,9 +237,9 @@ class HilRunner:
 
     def _diagnose(self, ev: SafetyEvent) -> str:
         """Why the trip happened, in words, for the event's message: the sensor samples'
-        ages for a stale trip and — in real time — whether the host stalled (the loop's
-        cycles started late or were skipped, or the rig thread sent late), which on a
-        loaded machine without SCHED_FIFO is the usual cause."""
+        ages for a stale trip and — in real time — whether the host or the process stalled
+        (the loop's cycles started late or were skipped, or the rig thread sent late or
+        fell silent; sets ``ev.host_stall``), the usual cause on a loaded machine."""
         parts = []
         if ev.reason == "stale":
             parts.append(self.can_rig.staleness())
@@ -254,12 +254,14 @@ class HilRunner:
                       if self.vrig is not None and math.isfinite(self.vrig.t_sent) else 0.0)
             if worst > 0.5 * self.ts or skipped or rig_late > 0.5 * self.ts or \
                     silent > 1.5 * self.ts:
+                ev.host_stall = True
                 rig_txt = (f"the rig thread ran up to {rig_late * 1e3:.1f} ms late and last "
                            f"sent {silent * 1e3:.1f} ms ago" if self.vrig is not None else
                            "")
                 parts.append(
-                    f"the host stalled — the loop's cycles started up to {worst * 1e3:.1f} ms "
-                    f"late ({skipped} deadlines skipped){', ' if rig_txt else ''}{rig_txt} "
+                    f"a stall (host or process) — the loop's cycles started up to "
+                    f"{worst * 1e3:.1f} ms late ({skipped} deadlines skipped)"
+                    f"{', ' if rig_txt else ''}{rig_txt} "
                     f"(SCHED_FIFO {'on' if self.rt.fifo else 'off'}; a real rig would go "
                     "safe too)")
         return "; ".join(parts)

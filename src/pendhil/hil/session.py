@@ -12,7 +12,6 @@ sensors are the ones on the wire (:class:`pendhil.can.virtual_rig.SensorModel`).
 from __future__ import annotations
 
 import math
-import sys
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -45,6 +44,69 @@ def wire_resolution(params: Any = None) -> tuple[float, float, float]:
             p.A_p * q_p * math.sqrt(2.0))
 
 
+def pick_run(scenario: Any, label: str | None) -> Any:
+    """The run of ``scenario`` labelled ``label`` (None: the first). Raises
+    :class:`HilError` naming the labels there are."""
+    runs = scenario.runs
+    if label is None:
+        return runs[0]
+    for r in runs:
+        if r.label == label:
+            return r
+    raise HilError(f"scenario {scenario.name!r} has no run {label!r}; its runs: "
+                   f"{', '.join(repr(r.label) for r in runs)}")
+
+
+def session_metadata(scenario: Any, run: Any, gains: dict[str, Any], *, profile: BusProfile,
+                     lockstep: bool, duration: float, faults: Sequence[Fault] = (),
+                     estimator: Any = None, estimator_note: str = "",
+                     estimator_resolution: Sequence[float] = (),
+                     cmd_timeout: float = CMD_TIMEOUT) -> dict[str, Any]:
+    """The metadata of a HIL session: the co-simulation's records
+    (:func:`pendhil.cosim.master.session_metadata`: scenario with Ts, plant parameters,
+    gains at full precision with the requested poles) — with the ``estimator`` and
+    ``sensors`` records replaced by what runs over CAN (the estimator actually used, with
+    its gain and noise model; the sensors on the wire with the DBC's resolutions) — plus
+    the ``hil`` record (bus profile, mode, duration, faults, rig-side timeout)."""
+    from ..cosim.master import session_metadata as cosim_metadata
+
+    meta = cosim_metadata(scenario, run, gains)
+    c = load_contract()
+    e, p = c.encoder, c.pressure
+    meta["sensors"] = {
+        "model": "wire", "source": c.path.name,
+        "resolution": list(wire_resolution(run.plant)),  # y = [x (m), θ (rad), F (N)]
+        "position_m_per_count": e.signals[e.index["Position"]].scale,
+        "angle_rad_per_count": e.signals[e.index["Angle"]].scale,
+        "pressure_pa_per_count": p.signals[p.index["PressureA"]].scale,
+        "supply_pa_per_count": p.signals[p.index["Supply"]].scale,
+        "valve_v_per_count": c.valve.signals[c.valve.index["Voltage"]].scale,
+        "noise": [0.0, 0.0, 0.0]}
+    est: dict[str, Any] = {"type": run.estimator.type if estimator is None else
+                           ("luenberger" if run.estimator.type == "luenberger" else "kalman"),
+                           "scenario_type": run.estimator.type}
+    if estimator_note:
+        est["note"] = estimator_note
+    if estimator is not None:
+        spec = run.estimator
+        if est["type"] == "kalman":
+            est.update(force_noise=spec.force_noise, torque_noise=spec.torque_noise,
+                       actuator_noise=spec.actuator_noise,
+                       resolution=[float(v) for v in estimator_resolution],
+                       noise=list(run.sensors.noise))
+        else:
+            est["poles"] = list(spec.poles)
+        est["M"] = [[float(v) for v in row] for row in estimator.M]
+        est["error_poles_z"] = [complex(v) for v in estimator.error_poles]
+    meta["estimator"] = est
+    meta["hil"] = {"profile": profile.name, "interface": profile.interface,
+                   "channel": profile.channel, "bitrate": profile.bitrate,
+                   "mode": "lockstep" if lockstep else "realtime", "duration": duration,
+                   "ts": c.valve.cycle_time, "cmd_timeout": cmd_timeout,
+                   "faults": [f.describe() for f in faults]}
+    return meta
+
+
 def disturbance_function(run: Any) -> Callable[[float], tuple[float, float]] | None:
     """(F_dist, tau_dist) at rig time t from the run's rectangular pulses (None: none)."""
     pulses = tuple(run.disturbances)
@@ -69,6 +131,7 @@ class SessionConfig:
 
     profile: str | Path = "virtual"
     scenario: str | Path | None = None
+    run: str | None = None  # the label of the scenario's run (None: the first)
     lockstep: bool = False
     duration: float | None = None  # None: the scenario's
     faults: Sequence[Fault] = ()
@@ -104,18 +167,17 @@ def run_session(cfg: SessionConfig) -> tuple[HilResult, Path | None]:
     if abs(scenario.ts - ts) > 1e-12:
         raise HilError(f"scenario {scenario.name!r} has ts = {scenario.ts:g} s but the bus "
                        f"runs at the DBC's cycle time {ts:g} s")
-    if len(scenario.runs) > 1:
-        print(f"pendhil hil: scenario {scenario.name!r} has {len(scenario.runs)} runs; "
-              f"running the first ({scenario.runs[0].label!r})", file=sys.stderr)
-    run = scenario.runs[0]
+    run = pick_run(scenario, cfg.run)
     duration = scenario.duration if cfg.duration is None else float(cfg.duration)
     if not duration > 0 or not math.isfinite(duration):
         raise HilError(f"--duration must be > 0 s, got {cfg.duration!r}")
     block, gains = build_controller(run, ts)
     est_info = run.estimator.type
+    wire = wire_resolution(run.plant)
     if run.estimator.type == "luenberger" or (run.estimator.type == "kalman"
                                               and any(run.sensors.resolution)):
         estimator = build_estimator(run, ts)
+        est_resolution = tuple(run.sensors.resolution)
     else:
         # the Kalman filter for the sensors on the wire (the scenario's 'none' assumes the
         # full state, which CAN does not carry; a Kalman without a sensor model would
@@ -126,8 +188,8 @@ def run_session(cfg: SessionConfig) -> tuple[HilResult, Path | None]:
         estimator = Estimator.kalman(run.plant, ts, force_noise=e.force_noise,
                                      torque_noise=e.torque_noise,
                                      actuator_noise=e.actuator_noise,
-                                     resolution=wire_resolution(run.plant),
-                                     noise=run.sensors.noise)
+                                     resolution=wire, noise=run.sensors.noise)
+        est_resolution = wire
         if run.estimator.type == "none":
             est_info = "kalman (the scenario's 'none' needs the full state; CAN carries y)"
         else:
@@ -156,16 +218,13 @@ def run_session(cfg: SessionConfig) -> tuple[HilResult, Path | None]:
                 "pendulum.dbc": contract.path.read_bytes()}
             if profile.path is not None:
                 attachments["profile.toml"] = profile.path.read_bytes()
+            meta = session_metadata(
+                scenario, run, gains, profile=profile, lockstep=cfg.lockstep,
+                duration=duration, faults=cfg.faults, estimator=estimator,
+                estimator_note=est_info, estimator_resolution=est_resolution,
+                cmd_timeout=cfg.cmd_timeout)
             rec = Recorder.create(
-                cfg.out, scenario=f"hil-{scenario.name}",
-                metadata={"hil": {"profile": profile.name, "interface": profile.interface,
-                                  "channel": profile.channel, "bitrate": profile.bitrate,
-                                  "mode": "lockstep" if cfg.lockstep else "realtime",
-                                  "duration": duration,
-                                  "faults": [f.describe() for f in cfg.faults]},
-                          "scenario": {"name": scenario.name, "run": run.label,
-                                       "x0": list(run.x0)},
-                          "controller": gains, "estimator": {"type": est_info}},
+                cfg.out, scenario=f"hil-{scenario.name}", metadata=meta,
                 attachments=attachments, clock="virtual" if cfg.lockstep else "wall")
             runner.recorder = rec
             runner.loop.recorder = rec
@@ -174,7 +233,8 @@ def run_session(cfg: SessionConfig) -> tuple[HilResult, Path | None]:
                       f"({profile.interface}:{profile.channel}), {duration:g} s, faults: "
                       f"{', '.join(f.describe() for f in cfg.faults) or 'none'}")
         result = runner.run(duration, kill_controller_at=cfg.kill_controller_at)
-        result.extra.update(scenario=scenario.name, run=run.label, duration=duration,
+        result.extra.update(scenario=scenario.name, run=run.label,
+                            runs=[r.label for r in scenario.runs], duration=duration,
                             estimator=est_info, controller=gains.get("type"))
     except BaseException:
         if rec is not None:  # keep what was recorded

@@ -14,16 +14,28 @@ from __future__ import annotations
 import re
 
 from ..can.contract import ROLES
-from ..can.faults import KINDS, Fault
+from ..can.faults import KEYS, KINDS, Fault
 from ..errors import PendhilError
 
-_KEYS: dict[str, tuple[str, ...]] = {
-    "drop": ("p",), "burst": ("n", "every"), "delay": ("d",), "duplicate": (),
-    "reorder": (), "corrupt": ("byte", "mask"), "dlc": ("extend",), "stuck-counter": (),
-    "flood": ("n", "id"), "silence": (), "send-error": (),
-}
+_KEYS: dict[str, tuple[str, ...]] = {k: tuple(fk.key for fk in KEYS[k]) for k in KINDS}
 _RE = re.compile(r"^(?P<kind>[a-z-]+)(?::(?P<frame>[a-z]+))?@(?P<start>[0-9.eE+]+)"
                  r"(?:-(?P<end>[0-9.eE+]+))?(?P<rest>(?:,[^,]+)*)$")
+
+
+def keys_help() -> str:
+    """Every kind with its keys, their meaning and units and defaults, from
+    :data:`pendhil.can.faults.KEYS` (the table the parser checks against)."""
+    parts = []
+    for kind in KINDS:
+        keys = KEYS[kind]
+        if keys:
+            txt = "; ".join(f"{fk.key}={fk.meaning}" + (
+                "" if fk.default is None else f" (default {int(fk.default):#x})" if fk.hex
+                else f" (default {fk.default:g})") for fk in keys)
+            parts.append(f"{kind} [{txt}]")
+        else:
+            parts.append(kind)
+    return ", ".join(parts)
 
 
 class FaultSpecError(PendhilError):
@@ -69,8 +81,9 @@ def parse_fault(spec: str) -> Fault:
                 else float(value)
         except ValueError:
             raise FaultSpecError(f"fault {spec!r}: {key}={value!r} is not a number") from None
-    if kind == "drop" and not 0.0 <= params.get("p", 0.5) <= 1.0:
+    fault = Fault(kind, frame, start, end, params)
+    if kind == "drop" and not 0.0 <= fault.get("p") <= 1.0:
         raise FaultSpecError(f"fault {spec!r}: p must be within 0..1")
-    if kind == "delay" and params.get("d", 0.002) < 0:
+    if kind == "delay" and fault.get("d") < 0:
         raise FaultSpecError(f"fault {spec!r}: d must be >= 0 s")
-    return Fault(kind, frame, start, end, params)
+    return fault

@@ -36,12 +36,19 @@ class WatchdogConfig:
 
 @dataclass
 class SafetyEvent:
+    """One trip: session time (s), reason (see the module doc), message; ``host_stall``:
+    the HIL runner found the host stalled around the trip (the loop's cycles started
+    late or were skipped, or the rig thread ran late or fell silent) — the trip is then
+    the right reaction to a host that could not keep 1 kHz, not a fault of the link."""
+
     t: float
     reason: str
     message: str
+    host_stall: bool = False
 
     def to_dict(self) -> dict[str, object]:
-        return {"t": self.t, "reason": self.reason, "message": self.message}
+        return {"t": self.t, "reason": self.reason, "message": self.message,
+                "host_stall": self.host_stall}
 
 
 @dataclass
