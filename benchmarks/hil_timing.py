@@ -3,7 +3,8 @@
     .venv/bin/python benchmarks/hil_timing.py [--seconds 60] [--scenario NAME|FILE] [--json]
 
 Reports the loop's lateness against its absolute deadlines (p50/p99/max), the
-sensor-to-command latency (newest sensor frame received → valve frame sent, p50/p99),
+sensor-to-command latency (the encoder's sample time, its SampleTime on the loop clock →
+valve frame sent, p50/p99; before 26c0b17 it was from the frame's arrival),
 overruns, missed deadlines and the CPU use of the process (all its threads: the loop,
 which also drains the bus, and the virtual rig; the MCAP writer is a separate process and
 not included). Targets (issue 5): p99 lateness ≤ 100 µs without real-time priority,
@@ -69,7 +70,7 @@ def main(argv: list[str] | None = None) -> int:
                     help="do not ask for SCHED_FIFO (the target's 'without RT priority')")
     ap.add_argument("--no-log", action="store_true", help="run without the MCAP recorder")
     ap.add_argument("--cmd-timeout", type=float, default=0.05,
-                    help="the virtual rig's command timeout, s (default 0.05 here, 0.005 in "
+                    help="the virtual rig's command timeout, s (default 0.05 here, 0.020 in "
                          "pendhil hil: a stall of the host is measured, not a rig fault)")
     ap.add_argument("--slice-us", type=float, default=100.0,
                     help="scheduler slice asked for by the loop and rig threads, µs (0: the "
