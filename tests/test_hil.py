@@ -643,47 +643,61 @@ RT_SECONDS = 6.0
 BALANCE_SECONDS = 5.0
 
 
-def test_default_scenario_balances_in_real_time_for_five_seconds():
-    """The shipped ``default`` (what ``pendhil hil`` runs: wire sensors, Kalman) for 6 s on
-    the wall clock with the rig in its own thread and the issue's watchdog (3 stale
-    cycles, 5 overruns), as ``pendhil hil`` runs it. It must balance, well inside the
-    stroke (|x| < 50 mm, |θ| < 50 mrad) for at least 5 s.
+def _hil_in_a_fresh_process(out: Path) -> tuple[dict, np.ndarray]:
+    """``pendhil hil --duration 6 --json --out OUT`` exactly as a user runs it, in its own
+    interpreter (not this test process, whose earlier tests leave threads, child
+    processes and a large heap behind); returns the JSON and the recorded plant state."""
+    import subprocess
+    import sys
+
+    from pendhil.log import open_session
+
+    proc = subprocess.run([sys.executable, "-m", "pendhil", "hil", "--duration",
+                           str(RT_SECONDS), "--json", "--out", str(out)],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode in (0, 1), proc.stderr  # 1: not balanced (judged below)
+    d = json.loads(proc.stdout)
+    plant = open_session(d["log"]).topic("/plant/state").data
+    return d, plant
+
+
+def test_default_scenario_balances_in_real_time_for_five_seconds(tmp_path):
+    """The shipped ``default`` (wire sensors, Kalman) for 6 s on the wall clock through
+    ``pendhil hil`` in a fresh process: rig thread, logging on, the issue's watchdog (3
+    stale cycles, 5 overruns). It must balance well inside the stroke (|x| < 50 mm,
+    |θ| < 50 mrad in the recorded plant state) for at least 5 s.
 
     Any trip fails the test with its reason and message, except a ``stale``/``overrun``
     trip the runner attributes to a stall (``host_stall``: the loop's cycles started late
     or were skipped, or the rig thread ran late or fell silent) while both threads kept
     cycling. Going safe then is what the issue requires of the loop on any host, and on
-    this 2-core VM shared with other jobs it happens (measured: 5 of 7 attempts in one
-    busy quarter hour, none in 12 another time); failing the suite for it would test the
-    machine. Such a trip still fails the test if the pendulum was not balancing before
-    it; it passes if 5 s of balancing came before it; otherwise the run is repeated once,
-    and if that stalls too the test is *skipped* with both trip messages — reported,
-    never passed without 5 s of balancing. Never excused: the rig's own
-    ``rig-fault:CmdTimeout`` (it must not fire on a stall, review defect 1b), ``stroke``,
-    ``angle``, ``non-finite``, ``status-timeout``, ``send-error``.
+    this 2-core VM shared with other jobs it happens now and then; failing the suite for
+    it would test the machine. Such a trip still fails the test if the pendulum was not
+    balancing before it; it passes if 5 s of balancing came before it; otherwise the run
+    is repeated once, and if that stalls too the test is *skipped* with both trip
+    messages — reported, never passed without 5 s of balancing. Never excused: the rig's
+    own ``rig-fault:CmdTimeout`` (it must not fire on a stall, review defect 1b),
+    ``stroke``, ``angle``, ``non-finite``, ``status-timeout``, ``send-error``.
     """
     stalls = []
-    for _attempt in range(2):
-        res, _ = run_session(SessionConfig(lockstep=False, duration=RT_SECONDS,
-                                           record=False))
-        assert res.extra["mode"] == "realtime"
-        h = res.history
-        ev = res.safety_events[0] if res.safety_events else None
-        t_end = ev["t"] if ev is not None else h["t"][-1]
-        before = h["t"] < (t_end - 0.01 if ev is not None else np.inf)
-        X = h["X"][before]
-        assert len(X) > 0.9 * 1000 * min(t_end, RT_SECONDS) - 20
+    for attempt in range(2):
+        d, plant = _hil_in_a_fresh_process(tmp_path / str(attempt))
+        assert d["mode"] == "realtime" and d["scenario"] == "default"
+        ev = d["safety_events"][0] if d["safety_events"] else None
+        t_end = ev["t"] - 0.01 if ev is not None else np.inf
+        before = plant[plant["t"] < t_end]
+        assert len(before) > 0.9 * 1000 * min(t_end, RT_SECONDS) - 20
         # balancing up to the end (or the trip), well inside the stroke
-        assert np.abs(X[:, 0]).max() < 0.05 and np.abs(X[:, 2]).max() < 0.05, \
-            (ev, np.abs(X[:, 0]).max(), np.abs(X[:, 2]).max())
+        x_max, th_max = np.abs(before["x"]).max(), np.abs(before["theta"]).max()
+        assert x_max < 0.05 and th_max < 0.05, (ev, x_max, th_max)
         if ev is None:
-            assert res.balanced, res.extra["metrics"]
+            assert d["balanced"], d["metrics"]
             return
         why = f"{ev['reason']} at {ev['t']:.3f} s: {ev['message']}"
-        rig = res.extra["rig"]
+        rig = d["rig"]
         n = RT_SECONDS * 1000
         kept_cycling = (rig["cycles"] > 0.9 * n
-                        and res.extra["cycles"] + res.extra["missed_deadlines"] > 0.9 * n)
+                        and d["cycles"] + d["missed_deadlines"] > 0.9 * n)
         assert ev["reason"] in HOST_STALL_TRIPS and ev["host_stall"] and kept_cycling, \
             f"the default scenario tripped in real time: {why} (rig: {rig})"
         if ev["t"] >= BALANCE_SECONDS:
