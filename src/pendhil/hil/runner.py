@@ -150,8 +150,12 @@ class HilRunner:
                  rig_options: dict[str, Any] | None = None, params: Any = None,
                  margin: float = 1e-4, spin: float = 2e-5, rt_priority: int = 50,
                  threaded_rx: bool = False, slice_ns: int = 100_000,
-                 record_every: int = 1) -> None:
+                 record_every: int = 1,
+                 metrics_options: dict[str, Any] | None = None) -> None:
         self.profile = profile
+        #: keyword arguments of ``response_metrics`` for the result (u_limit,
+        #: disturbance_times, x_stroke), so HIL and co-simulation measure alike
+        self.metrics_options = dict(metrics_options or {})
         self.rt_priority = rt_priority
         self.margin = margin
         self.spin = spin
@@ -486,7 +490,7 @@ class HilRunner:
             X = np.asarray(self.plant_hist, dtype=float)[:, :6]
             u = np.nan_to_num(np.asarray(self.u_hist, dtype=float))
             try:
-                metrics = response_metrics(t, X, u[: len(t)])
+                metrics = response_metrics(t, X, u[: len(t)], **self.metrics_options)
                 balanced = bool(metrics.get("balanced", False)) and self.t_safe is None
             except Exception as exc:  # noqa: BLE001 - metrics must not lose the run
                 metrics = {"error": str(exc)}

@@ -207,6 +207,9 @@ def run_session(cfg: SessionConfig) -> tuple[HilResult, Path | None]:
                        cmd_timeout=cfg.cmd_timeout,
                        disturbance=disturbance_function(run), params=run.plant,
                        rig_options=cfg.rig_options, rt_priority=cfg.rt_priority,
+                       metrics_options={"u_limit": run.u_limit(),
+                                        "disturbance_times": [d.t for d in run.disturbances],
+                                        "x_stroke": run.plant.stroke},
                        **cfg.timing)
     rec = None
     try:

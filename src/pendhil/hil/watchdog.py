@@ -22,14 +22,14 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
-from ..loop import Measurement
+from ..loop import THETA_FALL, Measurement
 
 
 @dataclass
 class WatchdogConfig:
     stale_cycles: int = 3
     overrun_streak: int = 5
-    theta_limit: float = 0.5  # rad from upright
+    theta_limit: float = THETA_FALL  # rad from upright (the one fall threshold)
     x_limit: float | None = None  # m from mid stroke; None: 5 mm inside the end stops
     send_error_streak: int = 3
 
