@@ -11,4 +11,4 @@ add_subdirectory(fmu)
 install(FILES ${PENDHIL_FMU_FILE} DESTINATION pendhil/_fmu)
 install(FILES fmu/CMakeLists.txt fmu/modelDescription.xml fmu/README.md
         DESTINATION pendhil/_fmu/source)
-install(DIRECTORY fmu/src fmu/include fmu/bench DESTINATION pendhil/_fmu/source)
+install(DIRECTORY fmu/src fmu/include fmu/bench fmu/doc DESTINATION pendhil/_fmu/source)

@@ -71,12 +71,15 @@ add_custom_command(OUTPUT ${FMU_FILE}
   COMMAND ${CMAKE_COMMAND} -E copy ${FMU_SOURCES} ${FMU_HEADERS} ${FMU_STAGING}/sources/
   COMMAND ${CMAKE_COMMAND} -E copy ${CMAKE_CURRENT_SOURCE_DIR}/README.md
           ${FMU_STAGING}/documentation/README.md
+  COMMAND ${CMAKE_COMMAND} -E copy ${CMAKE_CURRENT_SOURCE_DIR}/doc/index.html
+          ${FMU_STAGING}/documentation/index.html
   COMMAND ${CMAKE_COMMAND} -E remove -f ${FMU_FILE}
   COMMAND ${CMAKE_COMMAND} -E tar cf ${FMU_FILE} --format=zip
           modelDescription.xml binaries sources documentation
   WORKING_DIRECTORY ${FMU_STAGING}
   DEPENDS ${MODEL_IDENTIFIER} ${CMAKE_CURRENT_SOURCE_DIR}/modelDescription.xml
-          ${CMAKE_CURRENT_SOURCE_DIR}/README.md ${FMU_SOURCES} ${FMU_HEADERS}
+          ${CMAKE_CURRENT_SOURCE_DIR}/README.md ${CMAKE_CURRENT_SOURCE_DIR}/doc/index.html
+          ${FMU_SOURCES} ${FMU_HEADERS}
   COMMENT "Packing ${MODEL_IDENTIFIER}.fmu"
   VERBATIM)
 add_custom_target(${MODEL_IDENTIFIER}_fmu ALL DEPENDS ${FMU_FILE})

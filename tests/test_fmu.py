@@ -436,3 +436,14 @@ def test_small_signal_response_follows_eq24(md, unzipped):
     lin = np.array(lin)
     scale = np.max(np.abs(lin), axis=0)
     assert np.max(np.abs(out[:, :6] - lin) / scale) < 1e-6  # measured 2.9e-8
+
+
+def test_archive_has_the_fmi_documentation_entry_point():
+    """FMI 2.0 §2.3: tools open documentation/index.html; the full README sits beside it."""
+    import zipfile
+
+    from pendhil.fmu import fmu_path
+
+    names = set(zipfile.ZipFile(fmu_path()).namelist())
+    assert {"documentation/index.html", "documentation/README.md",
+            "modelDescription.xml", "sources/model.c"} <= names
