@@ -8,7 +8,6 @@ with cantools from the DBC (an independent encoder), not with our codec.
 from __future__ import annotations
 
 import math
-import socket
 import time
 import uuid
 
@@ -20,6 +19,7 @@ from cantools.autosar.end_to_end import compute_profile2_crc
 from pendhil.can.contract import load_contract
 from pendhil.can.e2e import FrameClass
 from pendhil.can.faults import Fault, FaultBus
+from pendhil.can.profiles import socketcan_unavailable
 from pendhil.can.rig import CanRig
 from pendhil.plant import PendulumParams
 
@@ -27,20 +27,6 @@ CONTRACT = load_contract()
 DB = cantools.database.load_file(str(CONTRACT.path))
 
 
-def _vcan_reason() -> str | None:
-    if not hasattr(socket, "AF_CAN"):
-        return "this Python has no AF_CAN"
-    try:
-        s = socket.socket(socket.AF_CAN, socket.SOCK_RAW, socket.CAN_RAW)
-    except OSError as exc:
-        return f"the kernel has no SocketCAN ({exc.strerror})"
-    try:
-        s.bind(("vcan0",))
-    except OSError:
-        return "no vcan0 interface (run drivers/setup-vcan.sh as root)"
-    finally:
-        s.close()
-    return None
 
 
 INTERFACES = [
@@ -54,7 +40,7 @@ class Pair:
 
     def __init__(self, interface: str) -> None:
         if interface == "socketcan":
-            reason = _vcan_reason()
+            reason = socketcan_unavailable()
             if reason:
                 pytest.skip(f"socketcan on vcan0 unavailable: {reason}")
             self.ctrl = can.Bus(interface="socketcan", channel="vcan0")

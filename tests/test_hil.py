@@ -21,6 +21,7 @@ from mcap_ros2.decoder import DecoderFactory
 
 from pendhil import cli
 from pendhil.can.contract import STATE_FAULT, STATE_SAFE, load_contract
+from pendhil.can.profiles import socketcan_unavailable
 from pendhil.hil.session import SessionConfig, run_session, wire_resolution
 from pendhil.hil.spec import parse_fault
 from pendhil.hil.watchdog import WatchdogConfig
@@ -57,22 +58,6 @@ def scenario(tmp_path_factory) -> Path:
     return p
 
 
-def _vcan_reason() -> str | None:
-    import socket
-
-    if not hasattr(socket, "AF_CAN"):
-        return "this Python has no AF_CAN"
-    try:
-        s = socket.socket(socket.AF_CAN, socket.SOCK_RAW, socket.CAN_RAW)
-    except OSError as exc:
-        return f"the kernel has no SocketCAN ({exc.strerror})"
-    try:
-        s.bind(("vcan0",))
-    except OSError:
-        return "no vcan0 interface (run drivers/setup-vcan.sh as root)"
-    finally:
-        s.close()
-    return None
 
 
 @pytest.fixture(params=[pytest.param("virtual", id="virtual"),
@@ -80,7 +65,7 @@ def _vcan_reason() -> str | None:
 def profile(request):
     """The bus profile the loop and the virtual rig run on."""
     if request.param == "vcan0":
-        reason = _vcan_reason()
+        reason = socketcan_unavailable()
         if reason:
             pytest.skip(f"socketcan on vcan0 unavailable: {reason}")
     return request.param

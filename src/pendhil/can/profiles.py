@@ -88,3 +88,27 @@ def load_profile(name_or_path: str | Path) -> BusProfile:
         raise ProfileError(f"{p}: [options] must be a table")
     return BusProfile(str(data.get("name", p.stem)), str(data["interface"]),
                       str(data["channel"]), bitrate, rig, options, p)
+
+
+def socketcan_unavailable(channel: str = "vcan0") -> str | None:
+    """Why a SocketCAN ``channel`` cannot be used on this host, or None when it can.
+
+    Opens and binds a raw CAN socket (no traffic is sent): a Python without AF_CAN, a
+    kernel without SocketCAN, or a missing interface each get their own reason, so a test
+    or a user sees what to fix (``drivers/setup-vcan.sh`` creates vcan0).
+    """
+    import socket
+
+    if not hasattr(socket, "AF_CAN"):
+        return "this Python has no AF_CAN"
+    try:
+        s = socket.socket(socket.AF_CAN, socket.SOCK_RAW, socket.CAN_RAW)
+    except OSError as exc:
+        return f"the kernel has no SocketCAN ({exc.strerror})"
+    try:
+        s.bind((channel,))
+    except OSError:
+        return f"no {channel} interface (run drivers/setup-vcan.sh as root)"
+    finally:
+        s.close()
+    return None
