@@ -131,3 +131,25 @@ def test_bad_shapes(tmp_path):
     with pytest.raises(ValueError, match="overlay"):
         plot_response(t, np.ones((10, 2)), np.zeros(10), tmp_path / "x.png",
                       overlays=[("o", t, np.ones((10, 3)), np.zeros(10))])
+
+
+def test_far_away_u_limits_do_not_flatten_the_command():
+    """u of ±0.05 V under ±2.6 V limits: the u axes stay on the data, the legend says so."""
+    from pendhil.plots import LIMIT_GID, response_figure
+
+    t = np.linspace(0.0, 1.0, 501)
+    X = np.zeros((t.size, 6))
+    u = 0.05 * np.sin(2 * np.pi * 3 * t)
+    fig = response_figure(t, X, u, u_limits=2.6)
+    u_axes = [ax for ax in fig.axes if any(ln.get_gid() == LIMIT_GID for ln in ax.get_lines())]
+    assert len(u_axes) == 1
+    lo, hi = u_axes[0].get_ylim()
+    assert -0.2 < lo < -0.05 and 0.05 < hi < 0.2
+    texts = [tx.get_text() for lg in fig.legends for tx in lg.get_texts()]
+    assert any("off scale" in s for s in texts)
+    # near the limits they are drawn on scale, without the remark
+    fig = response_figure(t, X, 40 * u, u_limits=2.6)
+    u_axes = [ax for ax in fig.axes if any(ln.get_gid() == LIMIT_GID for ln in ax.get_lines())]
+    assert u_axes[0].get_ylim()[1] > 2.6
+    texts = [tx.get_text() for lg in fig.legends for tx in lg.get_texts()]
+    assert not any("off scale" in s for s in texts)

@@ -178,9 +178,19 @@ def response_figure(
                         label=lab or "_nolegend_")
                 curves.append((rt, y))
             if q == n and limits is not None:
+                # limits far outside the command would flatten u to a line: keep the
+                # axes on the data and say in the legend that the limits are off scale
+                t_lo = min(float(np.nanmin(ct)) for ct, _ in curves)
+                t_hi = max(float(np.nanmax(ct)) for ct, _ in curves)
+                data_y = _ylim(curves, t_lo, np.nextafter(t_hi, np.inf))
+                off = data_y is not None and \
+                    max(abs(data_y[0]), abs(data_y[1])) < 0.25 * min(abs(v) for v in limits)
                 for k, lim in enumerate(limits):
                     ax.axhline(lim, color="0.35", ls=(0, (6, 3)), lw=0.9, gid=LIMIT_GID,
-                               label="_nolegend_" if k else _limit_label(limits, u_label))
+                               label="_nolegend_" if k else _limit_label(limits, u_label)
+                               + (" (off scale)" if off else ""))
+                if off and window is None and data_y is not None:
+                    ax.set_ylim(*data_y)
             tag = f"({letters[row]}) " if col == 0 or zoom is not None else ""
             ax.set_ylabel(tag + (u_label if q == n else names[q]), fontsize=9)
             if window is not None:
