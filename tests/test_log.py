@@ -468,3 +468,40 @@ def test_git_revision_marks_a_dirty_tree(tmp_path):
     (tmp_path / "f.py").write_text("a = 2\n")
     assert git_revision(tmp_path) == rev + "-dirty"
     assert git_revision(tmp_path.parent / "nonexistent-dir") == ""
+
+
+def test_run_consumer_polls_between_partial_drains() -> None:
+    """A drain that finds only a few slots (the HIL loop records every ms) is followed by
+    a ``poll`` sleep: the writer takes batches instead of draining back to back (a busy
+    writer made the real-time rig thread of the recording process wake late); a full batch
+    (a backlog) is drained again at once."""
+    from pendhil.log.writer import run_consumer
+
+    class _Writer:
+        close_request: dict[str, object] | None = None
+
+        def flush(self) -> None:
+            pass
+
+    def run(n_per_drain: int | None) -> tuple[float, int]:
+        w = _Writer()
+        calls = []
+
+        class _Consumer:
+            nslots = 1 << 15
+
+            def drain(self, limit: int = 8192) -> int:
+                calls.append(limit)
+                if len(calls) >= 5:
+                    w.close_request = {"status": "ok"}
+                return limit if n_per_drain is None else n_per_drain
+
+        t = time.monotonic()
+        status, _, _ = run_consumer(w, _Consumer(), 0.5, poll=0.02)  # type: ignore[arg-type]
+        assert status == "ok"
+        return time.monotonic() - t, len(calls)
+
+    elapsed, calls = run(3)
+    assert calls == 5 and elapsed >= 4 * 0.02 * 0.9
+    elapsed, calls = run(None)  # a backlog: no sleeps
+    assert calls == 5 and elapsed < 0.05

@@ -346,8 +346,9 @@ def run_consumer(writer: SessionWriter, consumer: Consumer, flush_interval: floa
     the recording side vanished.
     """
     last_flush = time.monotonic()
+    batch = 8192  # Consumer.drain's default limit: a full batch means a backlog
     while True:
-        n = consumer.drain()
+        n = consumer.drain(batch)
         if writer.close_request is not None:
             req = writer.close_request
             return req.get("status", "ok"), req.get("counts", {}), int(req.get("dropped", 0))
@@ -360,5 +361,10 @@ def run_consumer(writer: SessionWriter, consumer: Consumer, flush_interval: floa
             if writer.close_request is not None:  # it did close, just before going
                 continue
             return "aborted", {"reason": "the recording process ended without close()"}, 0
-        if n == 0:
+        # sleep unless a backlog is waiting: with the loop recording every ms, a drain
+        # nearly always finds a few new slots, and sleeping only on an empty ring kept this
+        # process draining back to back (a third of a CPU in HIL) — its memory and system
+        # traffic made the real-time rig thread of the recording process wake up to 14 ms
+        # late (stale-sensor trips); one pass per ``poll`` takes the same data in batches
+        if n < batch:
             time.sleep(poll)
