@@ -244,6 +244,8 @@ class CanRig:
         self.A_p = (params or PendulumParams()).A_p
         self.listener = RigListener(c, clock)
         self.settle = settle
+        #: frames are received by a python-can Notifier thread (else in read(), by the loop)
+        self.threaded = threaded
         self.listener.rt_priority = rt_priority if threaded else 0
         self.listener.bus_timestamps = bus_timestamps
         self._enc_id = c.encoder.frame_id

@@ -391,7 +391,10 @@ class HilRunner:
         gc.freeze()
         gc.disable()
         self.rt = realtime_setup(self.rt_priority, slice_ns=self.slice_ns)
-        if self.rt.fifo:  # the receive thread and the rig node one step below the loop
+        # a receive thread (threaded_rx only) and the rig node one step below the loop;
+        # without a receive thread the listener runs in the loop's own thread and must
+        # not lower it
+        if self.rt.fifo and self.can_rig.threaded:
             self.can_rig.listener.rt_priority = self.rt_priority - 1
         slice_ns = self.slice_ns
 
