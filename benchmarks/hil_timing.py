@@ -30,8 +30,9 @@ import tempfile
 import time
 from pathlib import Path
 
-#: A scenario that balances the FMU over the bus without saturating (the shipped
-#: default is used when it exists and --scenario is not given).
+#: The scenario timed when --scenario is not given: a state-P loop that balances the FMU
+#: over the bus without saturating for the whole run, so the figures measure timing, not
+#: control (``--scenario default`` times the shipped main job instead).
 FALLBACK_SCENARIO = """
 name = "hil-benchmark"
 description = "state-P (discrete Ackermann) balancing the FMU from 5 mrad"

@@ -11,6 +11,7 @@ paper's example matrices; where the paper evidently computed from its own rounde
 from __future__ import annotations
 
 import json
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -73,18 +74,26 @@ def _pendulum_printed_model() -> tuple[NDArray[np.float64], NDArray[np.float64]]
     return A_, np.array(b).reshape(-1, 1)
 
 
+def _add_open_loop_and_canonical(rep: Report, sec: str, A: np.ndarray, B: np.ndarray,
+                                 printed_poles: tuple[str, ...],
+                                 printed_last_row: Sequence[str]) -> None:
+    """Rows for an example's printed open-loop poles and canonical last row (eq. 13)."""
+    eig = np.linalg.eigvals(A).astype(complex)
+    for s, z in zip(printed_poles, _match_printed_poles(printed_poles, eig), strict=True):
+        rep.add(sec, "open-loop pole", s, z.real, judge(s, z.real))
+    fr = frobenius(A, B)
+    for i, s in enumerate(printed_last_row):
+        rep.add(sec, f"canonical Ac last row [{i + 1}]", s, fr.last_row[i],
+                judge(s, fr.last_row[i]))
+
+
 def build_rows(rep: Report) -> None:
     """Fill ``rep.rows`` with every printed number of the paper."""
     # ---- Example 1
     ex1 = example1()
     sec = "Example 1"
-    eig = np.linalg.eigvals(ex1.A).astype(complex)
-    for s, z in zip(P.EX1_OPEN_LOOP, _match_printed_poles(P.EX1_OPEN_LOOP, eig), strict=True):
-        rep.add(sec, "open-loop pole", s, z.real, judge(s, z.real))
-    fr = frobenius(ex1.A, ex1.B)
-    for i, s in enumerate(P.EX1_CANONICAL_LAST_ROW):
-        rep.add(sec, f"canonical Ac last row [{i + 1}]", s, fr.last_row[i],
-                judge(s, fr.last_row[i]))
+    _add_open_loop_and_canonical(rep, sec, ex1.A, ex1.B, P.EX1_OPEN_LOOP,
+                                 P.EX1_CANONICAL_LAST_ROW)
     r1 = statepi_gains(ex1.A, ex1.B, ex1.poles)
     for i, s in enumerate(P.EX1_DELTA_D):
         v = r1.desired_polynomial[i]
@@ -96,13 +105,8 @@ def build_rows(rep: Report) -> None:
     # ---- Example 2
     ex2 = example2()
     sec = "Example 2"
-    eig = np.linalg.eigvals(ex2.A).astype(complex)
-    for s, z in zip(P.EX2_OPEN_LOOP, _match_printed_poles(P.EX2_OPEN_LOOP, eig), strict=True):
-        rep.add(sec, "open-loop pole", s, z.real, judge(s, z.real))
-    fr = frobenius(ex2.A, ex2.B)
-    for i, s in enumerate(P.EX2_CANONICAL_LAST_ROW):
-        rep.add(sec, f"canonical Ac last row [{i + 1}]", s, fr.last_row[i],
-                judge(s, fr.last_row[i]))
+    _add_open_loop_and_canonical(rep, sec, ex2.A, ex2.B, P.EX2_OPEN_LOOP,
+                                 P.EX2_CANONICAL_LAST_ROW)
     dd = np.array([float(x) for x in P.EX2_DELTA_D] + [1.0])
     roots = np.roots(dd[::-1])
     extra = float(np.real(roots[np.argmin(np.abs(roots + 50))]))
