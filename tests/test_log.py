@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 import json
 import math
 import time
@@ -9,6 +10,7 @@ import time
 import numpy as np
 import pytest
 from mcap.reader import make_reader
+from mcap.records import Message
 from mcap.stream_reader import StreamReader
 from mcap_ros2.decoder import DecoderFactory
 
@@ -412,7 +414,12 @@ def test_tick_writer_names_bad_topics_and_is_silent_after_close(tmp_path):
 def test_virtual_clock_session_is_chunked_by_session_time(tmp_path):
     """12 s of a 1 kHz virtual-clock session written in a fraction of a wall second (the
     wall-time flush never fires: flush_interval 1 s): chunks every ≤ 1 s of session time
-    or 256 KiB, so a file cut at 60 % still recovers most of the run."""
+    or 256 KiB, so a file cut at 60 % still recovers every chunk that lies before the cut.
+
+    The oracle is mcap's own stream reader on the cut bytes (it yields the messages of
+    every complete chunk, then stops at the torn one), and the chunk index of the intact
+    file for the ≤ 1 s span: not a byte-proportional guess, which the summary section and
+    the varying compression ratio make flaky."""
     n = 12000
     with Recorder.create(tmp_path, scenario="virtual", clock="virtual",
                          flush_interval=1.0) as rec:
@@ -423,13 +430,34 @@ def test_virtual_clock_session_is_chunked_by_session_time(tmp_path):
         path = rec.close("ok", {"ticks": n})
     s = open_session(path)
     assert s.topic("plant").t[-1] == pytest.approx(11.999)
+    with path.open("rb") as f:
+        summary = make_reader(f).get_summary()
+    assert summary is not None and len(summary.chunk_indexes) >= 12
+    spans = [(c.message_end_time - c.message_start_time) * 1e-9
+             for c in summary.chunk_indexes]
+    assert max(spans) <= 1.0 + 1e-9
+    plant_ch = next(c.id for c in summary.channels.values() if c.topic == "/plant/state")
+
     data = path.read_bytes()
+    cut_at = len(data) * 6 // 10
     part = tmp_path / "cut.mcap.part"
-    part.write_bytes(data[: len(data) * 6 // 10])
+    part.write_bytes(data[:cut_at])
+    expected = 0
+    try:
+        for record in StreamReader(io.BytesIO(data[:cut_at]), skip_magic=False).records:
+            if isinstance(record, Message) and record.channel_id == plant_ch:
+                expected += 1
+    except Exception:  # noqa: BLE001 - the torn chunk ends mcap's stream, as intended
+        pass
+    complete = [c for c in summary.chunk_indexes
+                if c.chunk_start_offset + c.chunk_length <= cut_at]
+    assert len(complete) >= 5  # the cut really falls in the middle of the data
     cut = open_session(part)
     got = cut.topic("plant").t
-    # at most one chunk (≤ 1 s of session time) lost beyond the cut point's share
-    assert len(got) >= 0.6 * n - 1000 - 1
+    assert len(got) == expected > 0
+    # what is lost is the torn chunk (≤ 1 s) and everything after the cut, nothing more
+    t0_ns = summary.chunk_indexes[0].message_start_time  # the sample at t = 0
+    assert got[-1] >= (complete[-1].message_end_time - t0_ns) * 1e-9 - 1e-9
     out, _ = recover(part)
     assert len(open_session(out).topic("plant").t) == len(got)
 

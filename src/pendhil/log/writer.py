@@ -63,7 +63,7 @@ from .mcapfile import (
     record_bytes,
     summary_bytes,
 )
-from .ring import KIND_TICK, LONG_CLOSE, LONG_EVENT, TICK_OFFSETS, Consumer
+from .ring import KIND_TICK, LONG_CLOSE, LONG_EVENT, SLOT, TICK_OFFSETS, Consumer
 from .schemas import (
     CDR_HEADER,
     EVENTS_TOPIC,
@@ -193,7 +193,24 @@ class SessionWriter:
         A tick record becomes one message on each topic its mask names, with exactly the
         CDR body a topic record of the same values gives (t from the tick, the fields from
         the topic's region); a topic's messages keep their ticket order.
+
+        The chunk bounds hold whatever the batch size: a writer that fell behind drains
+        many seconds of session at once, so the batch is cut where its sample time
+        reaches ``SESSION_CHUNK_S`` past the open chunk's start and into pieces of at most
+        ``CHUNK_BYTES`` of slots, and the chunk is closed between the pieces.
         """
+        start = 0
+        n = len(kinds)
+        while start < n:
+            stop = min(n, start + _CHUNK_ROWS)
+            t = rows[start:stop, 8:16].copy().view("<f8").reshape(stop - start)
+            over = np.flatnonzero(t >= self._chunk_t0 + SESSION_CHUNK_S)
+            if len(over):
+                stop = start + int(over[0]) + 1  # the crossing record closes the chunk
+            self._on_piece(kinds[start:stop], rows[start:stop])
+            start = stop
+
+    def _on_piece(self, kinds: np.ndarray, rows: np.ndarray) -> None:
         if len(kinds) == 0:
             return
         tick = kinds == KIND_TICK
@@ -326,6 +343,9 @@ _CDR = np.frombuffer(CDR_HEADER, dtype=np.uint8)
 SESSION_CHUNK_S = 1.0
 #: … or holds this many bytes of records (before compression)
 CHUNK_BYTES = 256 * 1024
+#: ring slots per piece of a batch (a slot becomes about its SLOT bytes of messages, so a
+#: piece holds about CHUNK_BYTES)
+_CHUNK_ROWS = CHUNK_BYTES // SLOT
 
 
 def _compressor() -> Any:
