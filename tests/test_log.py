@@ -498,12 +498,16 @@ def test_git_revision_marks_a_dirty_tree(tmp_path):
     assert git_revision(tmp_path.parent / "nonexistent-dir") == ""
 
 
-def test_run_consumer_polls_between_partial_drains() -> None:
+def test_run_consumer_polls_between_partial_drains(monkeypatch) -> None:
     """A drain that finds only a few slots (the HIL loop records every ms) is followed by
     a ``poll`` sleep: the writer takes batches instead of draining back to back (a busy
     writer made the real-time rig thread of the recording process wake late); a full batch
-    (a backlog) is drained again at once."""
-    from pendhil.log.writer import run_consumer
+    (a backlog) is drained again at once. The sleeps are counted, not timed (a loaded CI
+    machine makes wall-clock bounds flaky)."""
+    from pendhil.log import writer as writer_mod
+
+    sleeps: list[float] = []
+    monkeypatch.setattr(writer_mod.time, "sleep", sleeps.append)
 
     class _Writer:
         close_request: dict[str, object] | None = None
@@ -511,7 +515,8 @@ def test_run_consumer_polls_between_partial_drains() -> None:
         def flush(self) -> None:
             pass
 
-    def run(n_per_drain: int | None) -> tuple[float, int]:
+    def run(n_per_drain: int | None) -> tuple[list[float], int]:
+        sleeps.clear()
         w = _Writer()
         calls = []
 
@@ -524,12 +529,12 @@ def test_run_consumer_polls_between_partial_drains() -> None:
                     w.close_request = {"status": "ok"}
                 return limit if n_per_drain is None else n_per_drain
 
-        t = time.monotonic()
-        status, _, _ = run_consumer(w, _Consumer(), 0.5, poll=0.02)  # type: ignore[arg-type]
+        status, _, _ = writer_mod.run_consumer(w, _Consumer(), 0.5,  # type: ignore[arg-type]
+                                               poll=0.02)
         assert status == "ok"
-        return time.monotonic() - t, len(calls)
+        return list(sleeps), len(calls)
 
-    elapsed, calls = run(3)
-    assert calls == 5 and elapsed >= 4 * 0.02 * 0.9
-    elapsed, calls = run(None)  # a backlog: no sleeps
-    assert calls == 5 and elapsed < 0.05
+    slept, calls = run(3)
+    assert calls == 5 and slept == [0.02] * 4
+    slept, calls = run(None)  # a backlog: no sleeps
+    assert calls == 5 and slept == []
