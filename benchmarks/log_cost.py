@@ -130,7 +130,7 @@ def _loop(rec, n: int, wait=_wait_plain):
         e1 = pcn()
         if tick is not None and k % 2 == 0:
             c0 = pcn()
-            tick(t, o, x, -0.01, 3.0, True, xhat, 0.5, 0.5, 0.01, 0)
+            tick(t, o, t, x, -0.01, 3.0, True, xhat, 0.5, 0.5, 0.01, 0)
             c1 = pcn()
             dist(t, 0.0, 0.0)
             can(t, 0x101, frame_rx, True, 0)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import types
 
 import numpy as np
 import pytest
@@ -210,6 +211,44 @@ def test_one_call_per_tick_records_what_the_per_topic_calls_record(tmp_path, wit
         assert len(ref.calls["estimate"]) == 50
     else:
         assert s.topics["/estimate"].count == 0 and ref.calls["estimate"] == []
+
+
+class SampledRig(LinearRig):
+    """A HIL-like rig: its samples are 0.4 ms older than the tick that reads them, and one
+    read (k = 7) has no sample time at all (NaN: nothing arrived)."""
+
+    def read(self):
+        m = super().read()
+        m.t = math.nan if self.k == 7 else self.k * TS - 4e-4
+        return m
+
+
+@pytest.mark.parametrize("writer", ["tick", "per-topic"])
+def test_measurement_is_logged_at_its_sample_time(tmp_path, writer):
+    """/measurement carries the rig's sample time (Measurement.t), not the tick's; the
+    other tick topics the tick time; a sample without a time falls back to the tick's —
+    through the tick writer and through the per-topic calls alike."""
+    from pendhil.log import Recorder, open_session
+
+    rig = SampledRig(X0)
+    loop = ControlLoop(rig, StatePI(KP, KI, TS), Estimator.kalman(ts=TS))
+    rec = Recorder.create(tmp_path, scenario="sampled", writer="thread")
+    if writer == "tick":
+        loop.recorder = rec
+    else:  # a recorder without tick_writer: the loop calls the per-topic methods
+        per_topic = types.SimpleNamespace(
+            plant=rec.plant, measurement=rec.measurement, estimate=rec.estimate,
+            controller=rec.controller)
+        loop.recorder = per_topic  # type: ignore[assignment]
+    _drive(loop, rig, n=20, safe_at=12, leave_at=15)
+    s = open_session(rec.close())
+    tick_t = np.arange(20) * TS
+    want = tick_t - 4e-4
+    want[7] = tick_t[7]
+    m = s.topic("measurement")
+    assert np.array_equal(m["t"], want)
+    assert np.array_equal(s.topic("controller")["t"], tick_t)
+    assert np.array_equal(s.topic("estimate")["t"], tick_t[np.r_[0:12, 15:20]])
 
 
 def test_x_hat_is_the_raw_estimate_even_when_not_finite():

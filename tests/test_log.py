@@ -338,6 +338,8 @@ def test_tick_records_round_trip_and_equal_the_per_topic_records(tmp_path):
     valid, over = rng.random(n) > 0.2, rng.random(n) > 0.7
     flags = rng.integers(0, 2**32, n, dtype=np.uint64)
     t = np.arange(n) * 1e-3
+    # the measurement keeps its own sample time: a rig samples 0.1–0.9 ms before the tick
+    ts = t - rng.uniform(1e-4, 9e-4, n)
     keys = ("plant", "measurement", "estimate", "controller", "disturbance", "timing")
     paths = {}
     for mode in ("tick", "topic", "mixed"):
@@ -347,11 +349,11 @@ def test_tick_records_round_trip_and_equal_the_per_topic_records(tmp_path):
         for k in range(n):
             tk = float(t[k])
             if mode == "tick" or (mode == "mixed" and k % 3 == 0):
-                tick(tk, tuple(plant[k]), *meas[k], bool(valid[k]), list(est[k]), *ctrl[k],
-                     int(flags[k]), *dist[k], *tim[k], bool(over[k]))
+                tick(tk, tuple(plant[k]), float(ts[k]), *meas[k], bool(valid[k]),
+                     list(est[k]), *ctrl[k], int(flags[k]), *dist[k], *tim[k], bool(over[k]))
             else:
                 rec.plant(tk, *plant[k])
-                rec.measurement(tk, *meas[k], bool(valid[k]))
+                rec.measurement(float(ts[k]), *meas[k], bool(valid[k]))
                 rec.estimate(tk, *est[k])
                 rec.controller(tk, *ctrl[k], int(flags[k]))
                 rec.disturbance(tk, *dist[k])
@@ -363,6 +365,8 @@ def test_tick_records_round_trip_and_equal_the_per_topic_records(tmp_path):
     assert np.array_equal(p["t"], t)
     assert np.array_equal(np.column_stack([p[f] for f in p.fields[1:]]), plant)
     m = s.topic("measurement")
+    assert np.array_equal(m["t"], ts) and np.array_equal(m.log_time - s.start_ns,
+                                                         np.round(ts * 1e9).astype(np.int64))
     assert np.array_equal(np.column_stack([m["x"], m["theta"], m["force"]]), meas)
     assert np.array_equal(m["valid"], valid)
     e = s.topic("estimate")
@@ -404,10 +408,10 @@ def test_tick_writer_names_bad_topics_and_is_silent_after_close(tmp_path):
         rec.tick_writer("nonsense")
     tick = rec.tick_writer("measurement", "controller")
     assert rec.tick_writer("controller", "measurement") is tick
-    tick(0.0, 1.0, 2.0, 3.0, True, 0.1, 0.2, 0.3, 5)
+    tick(0.0, 0.0, 1.0, 2.0, 3.0, True, 0.1, 0.2, 0.3, 5)
     s = open_session(rec.close())
-    tick(0.001, 1.0, 2.0, 3.0, True, 0.1, 0.2, 0.3, 5)  # after close: ignored, no error
-    rec.tick_writer("measurement")(0.002, 1.0, 2.0, 3.0, True)
+    tick(0.001, 0.001, 1.0, 2.0, 3.0, True, 0.1, 0.2, 0.3, 5)  # after close: ignored
+    rec.tick_writer("measurement")(0.002, 0.002, 1.0, 2.0, 3.0, True)
     assert len(s.topic("measurement")) == 1 and s.topic("controller")["flags"][0] == 5
 
 

@@ -262,19 +262,20 @@ class ControlLoop:
             else:
                 u_req = getattr(ctrl, "u_req", u)
                 w = getattr(ctrl, "w", 0.0)
+            tm = m.t if m.t == m.t else t  # the sample time (the tick's if it has none)
             if self._per_topic:
                 self._record(t, truth, m, x if est is not None else None, u_req, u_applied,
                              w, flags)
             elif est is None or x is None:  # no estimate to record
                 if truth is None:
-                    self._w_mc(t, m.x, m.theta, m.F, m.valid, u_req, u_applied, w, flags)
+                    self._w_mc(t, tm, m.x, m.theta, m.F, m.valid, u_req, u_applied, w, flags)
                 else:
-                    self._w_pmc(t, truth, m.x, m.theta, m.F, m.valid, u_req, u_applied, w,
+                    self._w_pmc(t, truth, tm, m.x, m.theta, m.F, m.valid, u_req, u_applied, w,
                                 flags)
             elif truth is None:
-                self._w_mec(t, m.x, m.theta, m.F, m.valid, x, u_req, u_applied, w, flags)
+                self._w_mec(t, tm, m.x, m.theta, m.F, m.valid, x, u_req, u_applied, w, flags)
             else:
-                self._w_pmec(t, truth, m.x, m.theta, m.F, m.valid, x, u_req, u_applied, w,
+                self._w_pmec(t, truth, tm, m.x, m.theta, m.F, m.valid, x, u_req, u_applied, w,
                              flags)
         return u
 
@@ -282,25 +283,28 @@ class ControlLoop:
                 x: Sequence[float] | None, u_req: float, u_applied: float, w: float,
                 flags: int) -> None:
         """The tick's records: plant (if ``truth``), measurement, estimate (if ``x``),
-        controller — one call with a tick writer, else one per topic."""
+        controller — one call with a tick writer, else one per topic. The measurement
+        carries its own sample time ``m.t`` (a rig samples before the tick reads; NaN —
+        nothing ever arrived — falls back to the tick time ``t``)."""
         rec = self._rec
+        tm = m.t if m.t == m.t else t
         if not self._per_topic:
             if x is not None:
                 if truth is None:
-                    self._w_mec(t, m.x, m.theta, m.F, m.valid, x, u_req, u_applied, w, flags)
+                    self._w_mec(t, tm, m.x, m.theta, m.F, m.valid, x, u_req, u_applied, w, flags)
                 else:
-                    self._w_pmec(t, truth, m.x, m.theta, m.F, m.valid, x, u_req, u_applied,
+                    self._w_pmec(t, truth, tm, m.x, m.theta, m.F, m.valid, x, u_req, u_applied,
                                  w, flags)
             elif truth is None:
-                self._w_mc(t, m.x, m.theta, m.F, m.valid, u_req, u_applied, w, flags)
+                self._w_mc(t, tm, m.x, m.theta, m.F, m.valid, u_req, u_applied, w, flags)
             else:
-                self._w_pmc(t, truth, m.x, m.theta, m.F, m.valid, u_req, u_applied, w,
+                self._w_pmc(t, truth, tm, m.x, m.theta, m.F, m.valid, u_req, u_applied, w,
                             flags)
             return
         assert rec is not None
         if truth is not None:
             rec.plant(t, *truth)  # type: ignore[attr-defined]
-        rec.measurement(t, m.x, m.theta, m.F, m.valid)
+        rec.measurement(tm, m.x, m.theta, m.F, m.valid)
         if x is not None:
             rec.estimate(t, x[0], x[1], x[2], x[3], x[4], x[5])
         rec.controller(t, u_req, u_applied, w, flags)

@@ -16,7 +16,7 @@
 
     # the control loop's path: everything of one tick in ONE call (one ring slot)
     record = rec.tick_writer("plant", "measurement", "estimate", "controller")
-    record(t, plant9, x, theta, F, valid, xhat6, u_req, u_applied, w, flags)
+    record(t, plant9, t_sample, x, theta, F, valid, xhat6, u_req, u_applied, w, flags)
 
 Cost on the control thread
     Each hot-path call is one ``struct.pack_into`` into a shared-memory ring
@@ -243,10 +243,12 @@ class Recorder:
         timing (``can`` comes several frames a tick: :meth:`can`). The function's
         arguments are ``t`` then, in that topic order, the plant state as ONE sequence of
         its 9 values (x, x_dot, theta, theta_dot, F, F_dot, p_A, p_B, F_fr), the
-        measurement's x, theta, F, valid, the estimate as ONE sequence of 6, the
-        controller's u_req, u_applied, w, flags, the disturbance's F_dist, tau_dist, the
-        timing's lateness, cycle, latency, overrun — for the topics chosen. The session
-        gets exactly the messages the per-topic methods would write with the same ``t``.
+        measurement's t_sample, x, theta, F, valid (its own sample time: a rig samples
+        before the tick reads), the estimate as ONE sequence of 6, the controller's u_req,
+        u_applied, w, flags, the disturbance's F_dist, tau_dist, the timing's lateness,
+        cycle, latency, overrun — for the topics chosen. The session gets exactly the
+        messages the per-topic methods would write (the measurement with ``t_sample``, the
+        others with ``t``).
         Writers are cached per set of topics; after :meth:`close` they record nothing.
         """
         if self._closed:

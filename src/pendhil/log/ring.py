@@ -72,13 +72,17 @@ LONG_CLOSE = 2
 TICK_TOPICS: tuple[str, ...] = tuple(s.key for s in TOPICS if s.key != "can")
 #: Tick topics passed to a tick writer as ONE sequence argument (their fields after ``t``).
 TICK_VECTORS: frozenset[str] = frozenset({"plant", "estimate"})
+#: Tick topics that carry their OWN sample time in the tick (first argument of their part):
+#: a HIL measurement was sampled by the rig before the tick that reads it.
+TICK_OWN_TIME: frozenset[str] = frozenset({"measurement"})
 
 
 def _tick_offsets() -> dict[str, int]:
     off, out = 16, {}
     for key in TICK_TOPICS:
         out[key] = off
-        off += TOPIC_BY_KEY[key].size - 8  # the body without its leading t
+        # the body without its leading t, unless the topic keeps its own
+        off += TOPIC_BY_KEY[key].size - (0 if key in TICK_OWN_TIME else 8)
     assert off <= SEQ_OFFSET, "the tick layout must fit in one slot"
     return out
 
@@ -179,10 +183,11 @@ class Producer:
         takes them in :data:`TICK_TOPICS` order). Signature: ``(t, <part>, <part>, …)`` where
         the plant state and the estimate are each ONE sequence of their fields after ``t``
         (9 and 6 floats: the FMU output tuple, the estimator's list) and every other topic
-        contributes its fields after ``t`` one by one (measurement: x, theta, F, valid;
-        controller: u_req, u_applied, w, flags; disturbance: F_dist, tau_dist; timing:
-        lateness, cycle, latency, overrun). Every message gets the sample time ``t``. Cost:
-        one comparison, one ticket, one ``pack_into``; a full ring drops and counts.
+        contributes its fields one by one (measurement: t_sample, x, theta, F, valid — its
+        own sample time first, see :data:`TICK_OWN_TIME`; controller: u_req, u_applied, w,
+        flags; disturbance: F_dist, tau_dist; timing: lateness, cycle, latency, overrun).
+        Every other message gets the tick time ``t``. Cost: one comparison, one ticket, one
+        ``pack_into``; a full ring drops and counts.
         """
         unknown = [k for k in keys if k not in TICK_OFFSETS]
         if unknown or not keys:
@@ -196,11 +201,12 @@ class Producer:
             off = TICK_OFFSETS[key]
             if off > at:
                 fmt.append(f"{off - at}x")
-            body = spec.struct_fmt[1:]  # every tick topic starts with its float64 t
-            fmt.append(body)
-            at = off + spec.size - 8
+            own = key in TICK_OWN_TIME
+            # every tick topic starts with its float64 t: dropped unless it is its own
+            fmt.append(spec.struct_fmt if own else spec.struct_fmt[1:])
+            at = off + spec.size - (0 if own else 8)
             mask |= 1 << TOPICS.index(spec)
-            names = [n for n, _ in spec.fields[1:]]
+            names = [n for n, _ in spec.fields[0 if own else 1:]]
             if key in TICK_VECTORS:
                 params.append(key)
                 values.extend(f"{key}[{j}]" for j in range(len(names)))

@@ -63,7 +63,15 @@ from .mcapfile import (
     record_bytes,
     summary_bytes,
 )
-from .ring import KIND_TICK, LONG_CLOSE, LONG_EVENT, SLOT, TICK_OFFSETS, Consumer
+from .ring import (
+    KIND_TICK,
+    LONG_CLOSE,
+    LONG_EVENT,
+    SLOT,
+    TICK_OFFSETS,
+    TICK_OWN_TIME,
+    Consumer,
+)
 from .schemas import (
     CDR_HEADER,
     EVENTS_TOPIC,
@@ -153,6 +161,7 @@ class SessionWriter:
         self.events_channel = len(defs)
         self._sizes = [spec.size for spec in TOPICS]
         self._tick_offsets = [TICK_OFFSETS.get(spec.key, 0) for spec in TOPICS]
+        self._own_time = [spec.key in TICK_OWN_TIME for spec in TOPICS]
         self._parts: list[bytes] = []
         self._chunk_len = 0
         self._index: dict[int, list[tuple[np.ndarray, np.ndarray]]] = {}
@@ -191,8 +200,9 @@ class SessionWriter:
         ``KIND_TICK``), ``rows`` their ring slots.
 
         A tick record becomes one message on each topic its mask names, with exactly the
-        CDR body a topic record of the same values gives (t from the tick, the fields from
-        the topic's region); a topic's messages keep their ticket order.
+        CDR body a topic record of the same values gives (t from the tick — the topic's own
+        for those of ``TICK_OWN_TIME`` — the fields from the topic's region); a topic's
+        messages keep their ticket order.
 
         The chunk bounds hold whatever the batch size: a writer that fell behind drains
         many seconds of session at once, so the batch is cut where its sample time
@@ -237,9 +247,12 @@ class SessionWriter:
             else:
                 off = self._tick_offsets[k]
                 tr = sel[from_tick]
-                body = np.empty((len(tr), size), dtype=np.uint8)
-                body[:, :8] = tr[:, 8:16]
-                body[:, 8:] = tr[:, off:off + size - 8]
+                if self._own_time[k]:  # the topic's region holds its own t
+                    body = tr[:, off:off + size]
+                else:
+                    body = np.empty((len(tr), size), dtype=np.uint8)
+                    body[:, :8] = tr[:, 8:16]
+                    body[:, 8:] = tr[:, off:off + size - 8]
                 if from_tick.all():
                     payload[:, 4:] = body
                 else:
