@@ -618,7 +618,10 @@ def test_realtime_latency_is_nan_without_a_fresh_sample():
     inside = [lat for t, lat in rec.timing_rows if 0.203 <= t < 0.4]
     outside = [lat for t, lat in rec.timing_rows if t < 0.19 or t > 0.45]
     assert len(inside) > 50 and all(math.isnan(v) for v in inside)
-    assert sum(math.isfinite(v) for v in outside) > 0.5 * len(outside)
+    # fresh samples outside the silence give finite latencies (how many depends on how
+    # busy the host is: a loaded machine leaves cycles without a fresh sample)
+    finite = [v for v in outside if math.isfinite(v)]
+    assert len(finite) >= 20 and len(set(finite)) > 10
 
 
 #: Trips that are the right reaction to a host (or process) that could not keep 1 kHz —

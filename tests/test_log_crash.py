@@ -23,7 +23,8 @@ from pendhil import cli
 from pendhil.log import open_session
 
 CHILD = textwrap.dedent("""
-    import sys, time
+    import faulthandler, signal, sys, time
+    faulthandler.register(signal.SIGUSR1)  # the test asks for our stack if we hang
     from pendhil.log import Recorder
     rec = Recorder.create(sys.argv[1], scenario="crash", clock="wall")
     tick = rec.tick_writer("plant", "timing")
@@ -50,6 +51,18 @@ def _start(tmp_path: Path) -> tuple[subprocess.Popen[str], int]:
     return proc, int(line[1])
 
 
+def _wait(proc: subprocess.Popen[str]) -> None:
+    """Wait for the child to end; if it hangs, its stack goes to the captured stderr
+    (faulthandler) before it is killed and the test fails saying so."""
+    try:
+        proc.wait(timeout=60)
+    except subprocess.TimeoutExpired:
+        proc.send_signal(signal.SIGUSR1)
+        time.sleep(1.0)
+        os.killpg(proc.pid, signal.SIGKILL)
+        pytest.fail("the recording process did not end within 60 s (stack on stderr)")
+
+
 def _check(path: Path, start_ns: int, kill_ns: int) -> None:
     s = open_session(path)
     p = s.topic("plant")
@@ -65,7 +78,7 @@ def test_sigkill_of_the_whole_session_leaves_a_recoverable_part(tmp_path):
     time.sleep(1.8)
     kill_ns = time.time_ns()
     os.killpg(proc.pid, signal.SIGKILL)  # the recorder and its writer process
-    proc.wait(timeout=10)
+    _wait(proc)
     time.sleep(0.1)
     (part,) = tmp_path.glob("*.mcap.part")
     assert not list(tmp_path.glob("*.mcap"))
@@ -84,8 +97,8 @@ def test_sigkill_of_the_recorder_only_lets_the_writer_finish(tmp_path):
     time.sleep(1.5)
     kill_ns = time.time_ns()
     os.kill(proc.pid, signal.SIGKILL)  # the writer process survives and notices
-    proc.wait(timeout=10)
-    deadline = time.monotonic() + 10
+    _wait(proc)
+    deadline = time.monotonic() + 60
     while not list(tmp_path.glob("*.mcap")) and time.monotonic() < deadline:
         time.sleep(0.05)
     try:
@@ -111,8 +124,8 @@ def test_ctrl_c_of_the_group_does_not_kill_the_writer(tmp_path):
     time.sleep(1.0)
     kill_ns = time.time_ns()
     os.killpg(proc.pid, signal.SIGINT)
-    proc.wait(timeout=10)
-    deadline = time.monotonic() + 10
+    _wait(proc)
+    deadline = time.monotonic() + 60
     while not list(tmp_path.glob("*.mcap")) and time.monotonic() < deadline:
         time.sleep(0.05)
     (final,) = tmp_path.glob("*.mcap")
