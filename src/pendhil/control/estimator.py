@@ -34,9 +34,12 @@ from ..loop import Measurement
 from ..plant import PendulumParams, linear_model
 from .blocks import ControlConfigError
 
-#: Default sensor resolutions of the rig (quantisation steps), SI: a 10 µm linear
-#: encoder on the slider, a 2^14-count rotary encoder on the pendulum (2π/16384 rad), and
-#: the cylinder force from two 12-bit pressure sensors over 10 bar, A_p·(10 bar/4096)·√2.
+#: Generic sensor resolutions (quantisation steps, SI) for an estimator built without
+#: any: a 10 µm linear encoder on the slider, a 2^14-count rotary encoder on the pendulum
+#: (2π/16384 rad), the cylinder force from two 12-bit pressure sensors over 10 bar,
+#: A_p·(10 bar/4096)·√2. These are NOT the CAN wire's steps (the DBC's 2π/40000 rad and
+#: 20 Pa counts are finer): the HIL loop and ``resolution = "wire"`` scenarios use
+#: :func:`pendhil.hil.session.wire_resolution`, which reads them from the DBC.
 DEFAULT_RESOLUTION = (1e-5, 2.0 * math.pi / 16384, 1.8e-4 * 10e5 / 4096 * math.sqrt(2.0))
 
 
