@@ -25,6 +25,9 @@ from pendhil.log import open_session
 CHILD = textwrap.dedent("""
     import faulthandler, signal, sys, time
     faulthandler.register(signal.SIGUSR1)  # the test asks for our stack if we hang
+    # Ctrl-C as in a terminal, even when the test runs with SIGINT ignored (a background
+    # job of a non-interactive shell inherits SIG_IGN, and Python then keeps it)
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     from pendhil.log import Recorder
     rec = Recorder.create(sys.argv[1], scenario="crash", clock="wall")
     tick = rec.tick_writer("plant", "timing")
