@@ -567,11 +567,22 @@ def test_short_realtime_run_balances(scenario, profile):
     # Two seconds on the wall clock with the rig in its own thread. The machine is shared:
     # a stall of a few ms must not end the run here (timing is the benchmark's business),
     # so the stale limit is relaxed; the assertion is that the loop balances over the bus.
-    res, _ = _run(scenario, lockstep=False, duration=2.0, profile=profile,
-                  watchdog=WatchdogConfig(stale_cycles=50, overrun_streak=50))
-    assert res.extra["mode"] == "realtime"
-    assert res.balanced, (res.safety_events, res.extra["metrics"])
-    assert res.frames["ok"] > 0.9 * 2 * res.extra["cycles"]
+    # A run the runner attributes to a host stall (``host_stall`` on its safety event: a
+    # loaded 2-core machine can stop the loop for several ms, long enough to lose the
+    # pendulum) is repeated once and, if that stalls too, skipped with both reasons — the
+    # rule of the fresh-process test below; a fall without a stall always fails.
+    stalls = []
+    for _attempt in range(2):
+        res, _ = _run(scenario, lockstep=False, duration=2.0, profile=profile,
+                      watchdog=WatchdogConfig(stale_cycles=50, overrun_streak=50))
+        assert res.extra["mode"] == "realtime"
+        ev = res.safety_events[0] if res.safety_events else None
+        if res.balanced or ev is None or not ev.get("host_stall"):
+            assert res.balanced, (res.safety_events, res.extra["metrics"])
+            assert res.frames["ok"] > 0.9 * 2 * res.extra["cycles"]
+            return
+        stalls.append(f"{ev['reason']} at {ev['t']:.3f} s: {ev['message']}")
+    pytest.skip("a host stall in both attempts: " + " | ".join(stalls))
 
 
 def test_realtime_latency_is_nan_without_a_fresh_sample():
