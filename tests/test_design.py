@@ -242,7 +242,8 @@ def test_random_systems_achieve_requested_poles(n):
         assert np.max(np.abs(ev - np.sort_complex(poles))) <= 1e-5, member
 
 
-@pytest.mark.parametrize("n", range(2, 9))
+# n = 2…12 as the issue asks; python-control's acker works on all of these seeded systems
+@pytest.mark.parametrize("n", range(2, 13))
 def test_random_ackermann_matches_python_control(n):
     control = pytest.importorskip("control")
     rng = np.random.default_rng(2000 + n)
