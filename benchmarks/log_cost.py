@@ -3,9 +3,11 @@
 A 1 kHz loop (sleep to each deadline) records 8 messages per tick — plant state,
 measurement, estimate, controller, disturbance, a received and a sent CAN frame, loop
 timing — for ``--seconds`` (default 60) through :class:`pendhil.log.Recorder`, and times
-the recording calls of each tick with ``perf_counter_ns``. Two paths, alternating tick by
-tick in the same run (so the machine's load hits both alike; the session holds all 8
-topics for every tick either way):
+the recording calls of each tick with ``perf_counter_ns``. That is the issue's "8 topics":
+8 messages a tick on the 7 numeric topics (the received and the sent frame both go to
+``/can/frames``; ``/events`` is not per tick). Two paths, alternating tick by tick in the
+same run (so the machine's load hits both alike; the session holds all 8 messages of
+every tick either way):
 
 * ``loop`` (``tick_cost_us``, the target): what a control tick really costs — ONE call
   of the recorder's tick writer for the topics :class:`pendhil.loop.ControlLoop` records

@@ -74,8 +74,9 @@ def test_analyze_json_known_values(tmp_path, capsys):
     assert tm["overruns"] == 6
     can = d["can"]
     assert can["rx"] == len(t) and can["tx"] == len(t) // 2
-    assert can["per_class"]["1"] == {"rx": len(t) // 3, "tx": 0}
-    assert can["per_class"]["0"]["tx"] == len(t) // 2
+    # classes under the names pendhil hil uses (FrameClass: 0 ok, 1 repeated)
+    assert can["per_class"]["repeated"] == {"rx": len(t) // 3, "tx": 0}
+    assert can["per_class"]["ok"]["tx"] == len(t) // 2
     ev = d["events"]
     assert ev["count"] == 2 and ev["per_level"] == {"error": 1, "info": 1}
     assert [e["message"] for e in ev["safety"]] == ["valve held"]

@@ -364,6 +364,16 @@ def _cli(argv):
     return rc, buf.getvalue()
 
 
+def test_cli_fault_takes_several_specs_and_repeats(scenario):
+    """`--fault SPEC ...` (the issue's form) and a repeated --fault both add faults."""
+    rc, out = _cli(["hil", "--lockstep", "--duration", "0.4", "--scenario", str(scenario),
+                    "--no-log", "--json", "--fault", "duplicate:encoder@0.1-0.2",
+                    "reorder:pressure@0.2-0.3", "--fault", "duplicate:status@0.1"])
+    faults = [f["fault"] for f in json.loads(out)["faults"]]
+    assert faults == ["duplicate:encoder@0.1-0.2", "reorder:pressure@0.2-0.3",
+                      "duplicate:status@0.1-"]
+
+
 def test_cli_json_keys_and_log(scenario, tmp_path):
     rc, out = _cli(["hil", "--lockstep", "--duration", "0.7", "--scenario", str(scenario),
                     "--fault", "corrupt:pressure@0.5-0.6", "--out", str(tmp_path), "--json"])

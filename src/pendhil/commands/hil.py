@@ -25,11 +25,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--run", default=None, metavar="LABEL",
                         help="which of the scenario's runs (its [[runs]] label; default: the "
                              "first, named in the summary)")
-    parser.add_argument("--fault", action="append", default=[], metavar="SPEC",
+    parser.add_argument("--fault", action="extend", nargs="+", default=[], metavar="SPEC",
                         help="inject a fault: KIND[:FRAME]@START[-END][,key=value...] with "
                              "START/END in s on the session clock; FRAME one of "
-                             f"{', '.join(ROLES)} (all the rig's frames when omitted); "
-                             "repeatable. KIND [its keys] one of: "
+                             f"{', '.join(ROLES)} (all the rig's frames — encoder, pressure, "
+                             "status — when omitted: the valve frames are hit only when "
+                             "named); several SPECs after one --fault or --fault repeated. "
+                             "KIND [its keys] one of: "
                              f"{keys_help()}. E.g. silence@1.0, drop:encoder@2-4,p=0.3, "
                              "delay:pressure@1,d=0.0025")
     parser.add_argument("--seed", type=int, default=0, help="seed of the fault injection")

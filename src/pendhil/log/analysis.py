@@ -153,11 +153,14 @@ def session_metrics(s: Session, theta_fall: float = THETA_FALL) -> dict[str, Any
         cf = s.topic("can")
         rx = cf["rx"].astype(bool)
         cls = cf["cls"].astype(int)
+        from ..can.e2e import FrameClass  # the names of the recorded ``cls`` codes
+
+        names = {int(c): c.name.lower() for c in FrameClass}  # as ``pendhil hil`` prints
         per: dict[str, dict[str, int]] = {}
         for k in np.unique(cls):
             sel = cls == k
-            per[str(int(k))] = {"rx": int(np.count_nonzero(sel & rx)),
-                                "tx": int(np.count_nonzero(sel & ~rx))}
+            per[names.get(int(k), str(int(k)))] = {"rx": int(np.count_nonzero(sel & rx)),
+                                                   "tx": int(np.count_nonzero(sel & ~rx))}
         out["can"] = {"rx": int(np.count_nonzero(rx)), "tx": int(np.count_nonzero(~rx)),
                       "per_class": per}
     events = s.events()
