@@ -284,3 +284,11 @@ def test_measured_output_estimators_on_wire_sensors():
         assert np.max(err[:, 0]) < 1e-3 and np.max(err[:, 2]) < 2e-3
     res = master.simulate(sc, runs["kalman, paper member"])
     assert res.status == "fell"
+    # quantised AND noisy sensors (issue 4): the Kalman filter still balances the loop
+    noisy = runs["kalman, noisy sensors"]
+    assert not noisy.sensors.wire and all(v > 0 for v in noisy.sensors.noise)
+    res = master.simulate(sc, noisy)
+    assert master.run_metrics(sc, noisy, res)["balanced"]
+    assert res.xhat is not None
+    err = np.abs(res.xhat[500:] - res.X[500:])  # measured: 36 µm, 0.63 mrad
+    assert np.max(err[:, 0]) < 2e-4 and np.max(err[:, 2]) < 3e-3
