@@ -199,7 +199,7 @@ def test_names_are_unique_and_never_overwrite(tmp_path):
 
 
 def test_context_manager_keeps_data_and_marks_error(tmp_path):
-    with pytest.raises(ZeroDivisionError), \
+    with pytest.raises(ZeroDivisionError) as info, \
             Recorder.create(tmp_path, scenario="boom", writer="thread") as rec:
         rec.timing(0.0, 0.0, 1e-3, 0.0, False)
         rec.timing(0.001, 0.0, 1e-3, 0.0, True)
@@ -207,8 +207,20 @@ def test_context_manager_keeps_data_and_marks_error(tmp_path):
     (path,) = tmp_path.glob("*.mcap")
     s = open_session(path)
     assert s.status == "error" and len(s.topic("timing")) == 2
-    assert "ZeroDivisionError" in s.end["counts"]["exception"]
+    assert "ZeroDivisionError" in s.end["counts"]["reason"]
     assert any(e["level"] == "error" for e in s.events())
+    assert info.value.__notes__ == [f"pendhil: session saved (error): {path}"]
+
+
+def test_context_manager_marks_ctrl_c_interrupted(tmp_path):
+    with pytest.raises(KeyboardInterrupt), \
+            Recorder.create(tmp_path, scenario="ctrl-c", writer="thread") as rec:
+        rec.timing(0.0, 0.0, 1e-3, 0.0, False)
+        raise KeyboardInterrupt
+    (path,) = tmp_path.glob("*.mcap")
+    s = open_session(path)
+    assert s.status == "interrupted" and len(s.topic("timing")) == 1
+    assert "Ctrl-C" in s.end["counts"]["reason"]
 
 
 def test_recorder_rejects_bad_arguments(tmp_path):

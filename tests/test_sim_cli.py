@@ -155,3 +155,33 @@ def test_list_wraps_descriptions_at_word_boundaries(capsys):
     words = " ".join(out.split())
     assert desc in words  # the whole description, every word intact
     assert max(len(line) for line in out.splitlines()) <= 100
+
+
+def test_ctrl_c_keeps_the_recorded_session_and_names_it(tmp_path, capsys, monkeypatch):
+    """Ctrl-C in the middle of a run: exit 130, the session up to the interrupt is saved
+    as a complete file with status "interrupted" and the reason, and stderr names it."""
+    import tqdm
+
+    from pendhil.log import open_session
+
+    calls = {"n": 0}
+    real_update = tqdm.tqdm.update
+
+    def update(self, n=1):
+        calls["n"] += 1
+        if calls["n"] == 20:  # 2000 steps = 2 s of session time
+            raise KeyboardInterrupt
+        return real_update(self, n)
+
+    monkeypatch.setattr(tqdm.tqdm, "update", update)
+    rc = main(["sim", "--out", str(tmp_path), "--no-plot"])
+    assert rc == 130
+    err = capsys.readouterr().err
+    (path,) = tmp_path.glob("*.mcap")
+    assert "pendhil: interrupted" in err and f"session saved (interrupted): {path}" in err
+    s = open_session(path)
+    assert s.complete and s.status == "interrupted"
+    assert "Ctrl-C" in s.end["counts"]["reason"]
+    t = s.topic("plant").t
+    assert t[0] == 0.0 and 1.9 < t[-1] < 2.1  # everything up to the interrupt
+    assert any("ended early" in e["message"] for e in s.events())

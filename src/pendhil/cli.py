@@ -52,6 +52,12 @@ def _join_negative_values(args: list[str]) -> list[str]:
     return out
 
 
+def _print_notes(exc: BaseException) -> None:
+    """The notes a layer added on the way out (``BaseException.add_note``), one a line."""
+    for note in getattr(exc, "__notes__", ()):
+        print(note, file=sys.stderr)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit status (0 ok, 1 failed check, 2 error)."""
     args_list = _join_negative_values(list(sys.argv[1:] if argv is None else argv))
@@ -64,9 +70,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         return int(args._run(args) or 0)
     except PendhilError as exc:
         print(f"pendhil: error: {exc}", file=sys.stderr)
+        _print_notes(exc)
         return 2
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:
         print("pendhil: interrupted", file=sys.stderr)
+        _print_notes(exc)  # e.g. where the session recorded so far was saved
         return 130
     except BrokenPipeError:
         # the reader of stdout went away (`pendhil … | head`): not an error of ours;

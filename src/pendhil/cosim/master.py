@@ -338,9 +338,9 @@ def run_scenario(scenario: Scenario, *, out_dir: str | Path | None = None,
         try:
             res = simulate(scenario, run, fmu=fmu_file, recorder=rec, progress=progress,
                            controller=ctrl)
-        except BaseException:
+        except BaseException as exc:
             if rec is not None:
-                rec.close(status="error")
+                rec.abort(exc)  # keeps what was recorded; the note names the file
             raise
         res.metrics = run_metrics(scenario, run, res)
         if rec is not None:

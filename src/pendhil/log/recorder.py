@@ -443,6 +443,32 @@ class Recorder:
             self._cleanup_shm()
         return self.path
 
+    def abort(self, exc: BaseException) -> Path | None:
+        """Close a session that an exception ended early, keeping all that was recorded.
+
+        Status ``"interrupted"`` for Ctrl-C (KeyboardInterrupt), else ``"error"``; the
+        reason goes into an ``/events`` message and the end record's counts. The saved
+        path is added to ``exc`` as a note (the CLI prints it with its error line). Never
+        raises: a failure to close is noted on ``exc`` instead (the ``.part`` remains for
+        ``pendhil log recover``). Returns the path, or None.
+        """
+        if self._closed:
+            return self.path
+        interrupted = isinstance(exc, KeyboardInterrupt)
+        status = "interrupted" if interrupted else "error"
+        reason = ("interrupted by Ctrl-C (KeyboardInterrupt)" if interrupted
+                  else f"{type(exc).__name__}: {exc}")
+        try:
+            # NaN: now on the wall clock, the session start on the virtual one
+            self.event(math.nan, "error", "recorder", f"session ended early: {reason}")
+            path = self.close(status, {"reason": reason})
+        except Exception as err:  # noqa: BLE001 - the original exception must win
+            exc.add_note(f"pendhil: the session could not be closed ({err}); its data is "
+                         f"in {self.part_path} (pendhil log recover)")
+            return None
+        exc.add_note(f"pendhil: session saved ({status}): {path}")
+        return path
+
     def _writer_alive(self) -> bool:
         if self._proc is not None:
             return self._proc.poll() is None
@@ -497,12 +523,10 @@ class Recorder:
     def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
                  tb: TracebackType | None) -> None:
         if not self._closed:
-            if exc_type is None:
+            if exc is None:
                 self.close("ok")
             else:
-                self.event(self.now() if self.clock == "wall" else 0.0, "error", "recorder",
-                           f"session ended by {exc_type.__name__}: {exc}")
-                self.close("error", {"exception": f"{exc_type.__name__}: {exc}"})
+                self.abort(exc)
 
     def __repr__(self) -> str:
         return f"Recorder({self.path or self.part_path}, scenario={self.scenario!r})"
