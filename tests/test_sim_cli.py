@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import re
+from pathlib import Path
 
 from pendhil.cli import main
 
@@ -130,10 +132,14 @@ def test_unwritable_out_is_a_named_error_before_running(tmp_path, capsys):
     assert "pendhil: error:" in err and str(blocker / "sub") in err and "Traceback" not in err
 
 
-def test_figure_that_cannot_be_written_comes_after_the_summary(tmp_path, capsys):
+def test_figure_that_cannot_be_written_comes_after_the_summary(tmp_path, capsys,
+                                                               monkeypatch):
+    from pendhil.commands import sim
+
     path = tmp_path / "falls.toml"
     path.write_text(FALLS)
     (tmp_path / "falls.png").mkdir()  # the figure's path is taken by a directory
+    monkeypatch.setattr(sim, "figure_path", lambda *_a, **_k: tmp_path / "falls.png")
     assert main(["sim", "--scenario", str(path), "--out", str(tmp_path), "--no-log"]) == 2
     out, err = capsys.readouterr()
     assert "scenario falls" in out and "max_abs_theta" in out  # nothing lost
@@ -185,3 +191,18 @@ def test_ctrl_c_keeps_the_recorded_session_and_names_it(tmp_path, capsys, monkey
     t = s.topic("plant").t
     assert t[0] == 0.0 and 1.9 < t[-1] < 2.1  # everything up to the interrupt
     assert any("ended early" in e["message"] for e in s.events())
+
+
+def test_no_log_figures_never_overwrite(tmp_path, capsys):
+    """Without sessions the figure is <time>-<scenario>.png, and a second run in the
+    same second gets -1 rather than overwriting the first."""
+    sc = tmp_path / "short.toml"
+    sc.write_text('name = "short"\nduration = 0.05\n')
+    figs = []
+    for _ in range(2):
+        assert main(["sim", "--scenario", str(sc), "--out", str(tmp_path), "--no-log",
+                     "--json"]) == 0
+        figs.append(json.loads(capsys.readouterr().out)["figure"])
+    assert figs[0] != figs[1]
+    assert all(re.fullmatch(r"\d{8}-\d{6}-short(-1)?\.png", Path(f).name) for f in figs)
+    assert len(list(tmp_path.glob("*.png"))) == 2

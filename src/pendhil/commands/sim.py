@@ -23,6 +23,7 @@ import os
 import re
 import sys
 import textwrap
+import time
 from pathlib import Path
 from typing import Any
 
@@ -142,19 +143,26 @@ def run(args: argparse.Namespace) -> int:
     return status
 
 
-def figure_path(scenario_name: str, results: list[Any], out_dir: Path) -> Path:
+def figure_path(scenario_name: str, results: list[Any], out_dir: Path,
+                when: float | None = None) -> Path:
     """Where the scenario's figure goes: next to its sessions, ``<stamp>-<scenario>.png``
     for several runs (the stamp of run 1's session), ``<session stem>.png`` for one run,
-    ``<scenario>.png`` when nothing was recorded."""
+    ``<stamp>-<scenario>.png`` (the time now) when nothing was recorded. Never the name of
+    an existing file: ``-1``, ``-2``… is appended as for sessions."""
     first = results[0]
     slug = re.sub(r"[^A-Za-z0-9_.-]+", "_", scenario_name)
     if first.log_path is None:
-        return out_dir / f"{slug}.png"
-    stem = first.log_path.name.removesuffix(".mcap")
-    if len(results) == 1:
-        return out_dir / f"{stem}.png"
-    m = re.match(r"\d{8}-\d{6}", stem)
-    return out_dir / (f"{m.group(0)}-{slug}.png" if m else f"{slug}.png")
+        stem = f"{time.strftime('%Y%m%d-%H%M%S', time.localtime(when))}-{slug}"
+    elif len(results) == 1:
+        stem = first.log_path.name.removesuffix(".mcap")
+    else:
+        m = re.match(r"\d{8}-\d{6}", first.log_path.name)
+        stem = f"{m.group(0)}-{slug}" if m else slug
+    path, n = out_dir / f"{stem}.png", 0
+    while path.exists():
+        n += 1
+        path = out_dir / f"{stem}-{n}.png"
+    return path
 
 
 def _figure(scenario: Any, results: list[Any], out_dir: Path) -> Path:
