@@ -78,7 +78,8 @@ def test_design_table_output(capsys):
     (["--plant", "missing.json"], "does not exist"),
     (["--poles=-1,-2"], "2 closed-loop poles given, 7 needed"),
     (["--poles=-1+1j,-2,-3,-4,-5,-6,-7"], "no conjugate"),
-    (["--poles", "1,-2,-3,-4,-5,-6,-7"], "left half plane"),
+    (["--poles", "1,-2,-3,-4,-5,-6,-7"], "--allow-unstable on `pendhil design`"),
+    (["--ts", "10"], "try a shorter --ts"),
     (["--poles", "a,b"], "not a number"),
     (["--member", "best"], "unknown family member"),
 ])
@@ -86,6 +87,13 @@ def test_design_bad_input(capsys, args, text):
     assert main(["design", *args]) == 2
     err = capsys.readouterr().err
     assert err.startswith("pendhil: error:") and text in err
+
+
+def test_allow_unstable_warns_in_one_line(capsys):
+    assert main(["design", "--poles", "1,-2,-3,-4,-5,-6,-7", "--allow-unstable"]) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["pendhil: warning: requested pole(s) 1+0j not in the open left half "
+                   "plane: the closed loop would be unstable"]
 
 
 def test_design_bad_file(tmp_path, capsys):

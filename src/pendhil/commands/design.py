@@ -14,12 +14,14 @@ from __future__ import annotations
 
 import argparse
 import sys
-from typing import Any
+import warnings
+from collections.abc import Callable
+from typing import Any, TypeVar
 
 import numpy as np
 
 from ..design import ackermann, parse_poles, statep_diagnostics, statepi_gains
-from ..design.errors import DesignError
+from ..design.errors import DesignError, UncontrollableError, UnstablePoleWarning
 from ..design.examples import PLANTS, load_plant
 from ..design.statepi import MEMBERS_HELP
 from ..jsonout import dumps
@@ -118,6 +120,33 @@ def p_only_text(poles: Any, stable: bool, n_zero: int, radius: float) -> str:
     return f"{head}: {zero}" + (f" and {others}" if others else "")
 
 
+_T = TypeVar("_T")
+
+
+def _designed(fn: Callable[..., _T], *args: Any, **kw: Any) -> _T:
+    """``fn(*args, **kw)`` with its UnstablePoleWarning as one ``pendhil: warning:`` line
+    on stderr (not Python's warning with a source line), and a discrete design that is
+    not controllable told that the sampling period may be the cause."""
+    ts = kw.get("ts")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", UnstablePoleWarning)
+        try:
+            out = fn(*args, **kw)
+        except UncontrollableError as exc:
+            if ts is None:
+                raise
+            raise UncontrollableError(
+                f"{exc} The discrete design at --ts {ts:g} s uses the sampled model "
+                "(Ad, Bd): a sampling period this long (or at a multiple of an oscillation's "
+                "half period) can make it uncontrollable — try a shorter --ts.") from None
+    for w in caught:
+        if issubclass(w.category, UnstablePoleWarning):
+            print(f"pendhil: warning: {w.message}", file=sys.stderr)
+        else:
+            warnings.showwarning(w.message, w.category, w.filename, w.lineno)
+    return out
+
+
 def run(args: argparse.Namespace) -> int:
     plant = load_plant(args.plant)
     n = plant.A.shape[0]
@@ -129,7 +158,8 @@ def run(args: argparse.Namespace) -> int:
         poles = np.array(plant.poles[:n] if args.method == "ackermann" else plant.poles)
     default = args.poles is None
     if args.method == "ackermann":
-        K = ackermann(plant.A, plant.B, poles, ts=args.ts, allow_unstable=args.allow_unstable)
+        K = _designed(ackermann, plant.A, plant.B, poles, ts=args.ts,
+                      allow_unstable=args.allow_unstable)
         diag = statep_diagnostics(plant.A, plant.B, K, poles, ts=args.ts)
         doc: dict[str, Any] = {
             "plant": plant.name, "method": "ackermann", "convention": "u = -K x",
@@ -151,8 +181,8 @@ def run(args: argparse.Namespace) -> int:
             print(line)
         return 0
 
-    r = statepi_gains(plant.A, plant.B, poles, member=args.member, ts=args.ts,
-                      allow_unstable=args.allow_unstable)
+    r = _designed(statepi_gains, plant.A, plant.B, poles, member=args.member,
+                  ts=args.ts, allow_unstable=args.allow_unstable)
     if args.json:
         doc = {"plant": plant.name, "method": "statepi",
                "convention": "u = Kp x + KI int(x); w' = KI x, u = Kp x + w"}

@@ -95,7 +95,7 @@ def check_controllable(A: ArrayLike, B: ArrayLike, margin: float = CONTROLLABILI
             f"value of the column-normalised controllability matrix Wc is {ratio:.3g} of the "
             f"largest (margin {margin:.3g}). Some mode cannot be moved by u, or only with "
             "gains so large that rounding destroys the design; check B and the model "
-            "(or pass a smaller margin if you accept fewer correct digits).")
+            "(in Python, a smaller margin= argument accepts fewer correct digits).")
     return ratio
 
 

@@ -74,7 +74,8 @@ def check_poles(
         msg = (f"requested pole(s) {', '.join(f'{z:.6g}' for z in bad)} not in the open left "
                "half plane: the closed loop would be unstable")
         if not allow_unstable:
-            raise UnstablePoleError(msg + " (pass allow_unstable=True to design anyway)")
+            raise UnstablePoleError(msg + " (to design anyway: allow_unstable=True in "
+                                    "Python, --allow-unstable on `pendhil design`)")
         warnings.warn(msg, UnstablePoleWarning, stacklevel=3)
     return p
 
