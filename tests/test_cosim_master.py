@@ -214,8 +214,8 @@ def test_end_record_says_balanced_or_fell(tmp_path):
 
 def test_default_runs_on_wire_sensors_with_a_smooth_valve_and_stroke_margin():
     """The main job (also what `pendhil hil` runs): measured, wire-quantised y through the
-    Kalman filter; the valve command stays smooth (no chatter), the cart well inside the
-    ±0.25 m stroke, and the torque pulse at 4 s is rejected."""
+    Kalman filter; the valve command carries only mV of quantisation noise, the cart well
+    inside the ±0.25 m stroke, and the torque pulse at 4 s is rejected."""
     from pendhil.cosim.scenarios import load_scenario
 
     sc = load_scenario("default")

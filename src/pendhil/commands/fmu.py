@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-HELP = "the plant FMU: path, build"
+HELP = "the plant FMU: path, build, clean"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
