@@ -198,3 +198,48 @@ def test_decaying_oscillation_is_not_a_limit_cycle():
     x = 0.02 * np.exp(-0.5 * t) * np.sin(2 * np.pi * t / 0.5)
     m = response_metrics(t, _X(t, x=x), np.zeros_like(t))
     assert m["limit_cycle"] is False
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_settling_of_a_noisy_settled_response_does_not_grow_with_the_run_length(seed):
+    # θ = D e^{−t/τ} plus stationary white noise whose peaks (≈ 4.5 σ) exceed 2 % of D, like
+    # the quantisation residual of the sim: the same response recorded for 8 s and for
+    # 120 s (the 8 s run is the first 8 s of the 120 s one) has the same settling time.
+    # With a bare 2 % band every later noise peak restarted the clock (120 s → ≈ 119 s).
+    D, tau, sigma, dt = 0.01, 0.3, 6e-5, 1e-3
+    t = np.arange(0, 120 + dt / 2, dt)
+    noise = sigma * np.random.default_rng(seed).standard_normal(len(t))
+    theta = D * np.exp(-t / tau) + noise
+    assert np.max(np.abs(noise)) > 0.02 * D
+    ts = {}
+    for T in (8.0, 120.0):
+        k = t <= T + dt / 2
+        ts[T] = response_metrics(t[k], _X(t[k], theta=theta[k]), np.zeros(int(k.sum())))
+    a, b = ts[8.0]["settling_time"], ts[120.0]["settling_time"]
+    # the noise level is estimated from each run's own final 2 s (±5 % for 2000 samples):
+    # the two estimates differ a little, and so may the last noise peak outside the band
+    assert b == pytest.approx(a, abs=0.04)
+    # the last exit has |D e^{−t/τ} + n| > band ≈ 6 σ, so D e^{−t/τ} lies within max|n| of it
+    nmax = float(np.max(np.abs(noise)))
+    for m in ts.values():
+        assert tau * math.log(D / (6.5 * sigma + nmax)) <= m["settling_time"]
+        assert m["settling_time"] <= tau * math.log(D / (5.5 * sigma - nmax))
+        band = m["segments"][0]["theta"]["band"]
+        assert band == pytest.approx(6 * sigma, rel=0.1)
+
+
+def test_clean_response_band_is_two_percent_of_the_peak():
+    t = np.arange(0, 8, 1e-3)
+    r = settling(t, 0.05 * np.exp(-t / 0.2), 1e-4)
+    assert r["band"] == pytest.approx(0.02 * 0.05)
+    assert r["residual"] < 1e-12
+
+
+def test_sustained_oscillation_after_a_decay_is_not_settled():
+    # a decay into a steady ±1 mrad oscillation (10 % of the 10 mrad peak): the residual is
+    # not small compared with the response, so widening the band to it would call an
+    # undamped oscillation settled: NaN
+    t = np.arange(0, 10, 1e-3)
+    theta = 0.01 * np.exp(-t / 0.2) + 0.001 * np.sin(2 * np.pi * 3 * t)
+    r = settling(t, theta, 1e-4, reference=0.0)
+    assert math.isnan(r["settling_time"])

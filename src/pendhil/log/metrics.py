@@ -12,20 +12,37 @@ Segments
     disturbance, each ending where the next begins (or at the end of the run).
 
 Settling criterion (precisely)
-    For a signal s on a segment [t0, t1], the *final value* s_f is the reference
-    (``reference``, 0 for the regulator: x and θ must return to 0), or, with
-    ``reference=None``, the mean of s over the last 5 % of the segment's duration (at least
-    one sample); e = s − s_f. (Settling to the reference means a run still drifting away
-    from 0 is not settled, however flat its tail.) The peak deviation
-    e_pk is the sample of e with the largest |e|, D = |e_pk|. The band is
-    ``max(SETTLE_FRACTION · D, tol)`` with ``SETTLE_FRACTION`` = 2 % and an absolute floor
-    ``tol`` (``THETA_TOL`` = 1e-4 rad for θ, ``X_TOL`` = 1e-4 m for x) so that a quiet signal
-    counts as settled rather than measuring noise. The settling time is ``t_s − t0`` where
-    t_s is the time of the first sample after the last sample with ``|e| > band`` (0 when
-    the signal never leaves the band). If that last violation lies inside the final 5 %
-    window (the one defining s_f) the signal has not settled within the segment and the
-    settling time is NaN (JSON null).
+    For a signal s on a segment [t0, t1], the *final window* W is the last
+    ``max(FINAL_WINDOW · (t1 − t0), STEADY_WINDOW)`` = max(5 %, 2 s) of the segment, but at
+    most its second half. The *final value* s_f is the reference (``reference``, 0 for the
+    regulator: x and θ must return to 0), or, with ``reference=None``, the mean of s over W
+    (at least one sample); e = s − s_f. (Settling to the reference means a run still
+    drifting away from 0 is not settled, however flat its tail.) The peak deviation e_pk is
+    the sample of e with the largest |e|, D = |e_pk|. The *residual* r is the RMS of e over
+    W: what is left when the response is over (sensor quantisation and noise fed back
+    through the loop, ≈ 0.1 mrad in θ for the default scenario).
 
+    The band is ``max(SETTLE_FRACTION · D, NOISE_K · r, tol)``: 2 % of the peak deviation
+    (the textbook band), widened to ``NOISE_K`` = 6 times the residual when that is wider,
+    with an absolute floor ``tol`` (``THETA_TOL`` = 1e-4 rad for θ, ``X_TOL`` = 1e-4 m for x).
+    Why: a settling time is "the last time outside the band", so a band narrower than the
+    steady residual measures the noise, not the response: every later noise peak restarts
+    the clock and the figure grows with the run's length (8 s → 1.9 s, 120 s → 105 s with a
+    bare 2 % band). Noise of RMS r stays inside ±6 r except about twice in 10⁹ samples if
+    Gaussian (quantisation noise is bounded well inside), so once a response has settled no
+    later sample leaves the band, and the settling time of a settled run does not depend on
+    how long it ran. When the response is clean (r < 2 % of D / 6) this is exactly the 2 %
+    settling time.
+
+    The settling time is ``t_s − t0`` where t_s is the time of the first sample after the
+    last sample with ``|e| > band``; it is
+
+    - 0 when ``D ≤ tol`` (a quiet signal never leaves its absolute tolerance);
+    - NaN (JSON null: not settled) when ``NOISE_K · r > NOISE_CAP · D`` (``NOISE_CAP`` =
+      10 %): the end of the segment is not quiet compared with its peak — a sustained
+      oscillation, a drift, or a response buried in noise — so there is no settling to
+      measure (a wider band would call an undamped oscillation "settled");
+    - NaN when the last sample outside the band lies inside W (still moving at the end).
 Overshoot
     After the peak deviation, the largest excursion to the *other* side of the final value,
     as a fraction of the peak: ``max(0, max_{t ≥ t_pk} −sign(e_pk)·e(t)) / D`` (0 when
@@ -74,8 +91,17 @@ import numpy as np
 from ..errors import PendhilError
 from ..loop import THETA_FALL
 
+#: the textbook settling band: a fraction of the peak deviation
 SETTLE_FRACTION = 0.02
+#: the final window W: this fraction of the segment, at least STEADY_WINDOW s (≤ half of it)
 FINAL_WINDOW = 0.05
+#: s: shortest final window (the residual of the loops here wanders on a ~1 s scale;
+#: the same length as TAIL_WINDOW)
+STEADY_WINDOW = 2.0
+#: the band is at least this many times the RMS residual over the final window
+NOISE_K = 6.0
+#: a residual band wider than this fraction of the peak deviation means "not settled"
+NOISE_CAP = 0.1
 THETA_TOL = 1e-4
 X_TOL = 1e-4
 #: V: |u| this close to the limit counts as saturated (≥ one wire quantum of u, 0.2 mV)
@@ -108,17 +134,22 @@ def settling(t: np.ndarray, s: np.ndarray, tol: float,
              reference: float | None = None) -> dict[str, float]:
     """Settling time, overshoot, peak and final value of ``s`` on one segment.
 
-    Implements the criterion of the module docstring; ``t[0]`` is the segment start;
-    ``reference`` the value s must settle to (None: its own final mean).
-    Returns ``settling_time`` (s, NaN if not settled), ``overshoot`` (fraction),
-    ``peak`` (the signed peak deviation e_pk), ``final`` (s_f).
+    Implements the settling criterion of the module docstring; ``t[0]`` is the segment
+    start; ``reference`` the value s must settle to (None: its mean over the final window).
+    Returns ``settling_time`` (s, NaN if not settled), ``overshoot`` (fraction of the peak
+    deviation), ``peak`` (the signed peak deviation e_pk), ``final`` (s_f), ``band`` (the
+    half-width of the settling band, same unit as s) and ``residual`` (r, the RMS of e over
+    the final window). The settling time of a settled response does not depend on how long
+    the segment runs on after it.
     """
     n = len(t)
     if n == 0:
         return {"settling_time": math.nan, "overshoot": math.nan, "peak": math.nan,
-                "final": math.nan}
+                "final": math.nan, "band": math.nan, "residual": math.nan}
     t0, t1 = float(t[0]), float(t[-1])
-    tail = t >= t1 - FINAL_WINDOW * (t1 - t0)
+    span = t1 - t0
+    w = min(max(FINAL_WINDOW * span, STEADY_WINDOW), 0.5 * span)
+    tail = t >= t1 - w
     if not tail.any():
         tail[-1] = True
     s_f = float(np.mean(s[tail])) if reference is None else float(reference)
@@ -126,12 +157,15 @@ def settling(t: np.ndarray, s: np.ndarray, tol: float,
     k_pk = int(np.argmax(np.abs(e)))
     e_pk = float(e[k_pk])
     d = abs(e_pk)
-    band = max(SETTLE_FRACTION * d, tol)
-    out = np.flatnonzero(np.abs(e) > band)
-    if len(out) == 0:
+    resid = float(np.sqrt(np.mean(e[tail] ** 2)))
+    band = max(SETTLE_FRACTION * d, NOISE_K * resid, tol)
+    if d <= tol:
         ts = 0.0
+    elif NOISE_K * resid > NOISE_CAP * d:
+        ts = math.nan
     else:
-        last = int(out[-1])
+        out = np.flatnonzero(np.abs(e) > band)
+        last = int(out[-1])  # not empty: |e_pk| = d > band, since band ≤ max(0.1 d, tol)
         first_tail = int(np.argmax(tail))
         if last >= first_tail or last + 1 >= n:
             ts = math.nan
@@ -142,7 +176,8 @@ def settling(t: np.ndarray, s: np.ndarray, tol: float,
         overshoot = max(0.0, float(np.max(beyond))) / d
     else:
         overshoot = 0.0
-    return {"settling_time": ts, "overshoot": overshoot, "peak": e_pk, "final": s_f}
+    return {"settling_time": ts, "overshoot": overshoot, "peak": e_pk, "final": s_f,
+            "band": band, "residual": resid}
 
 
 def _nanmax(values: Sequence[float]) -> float:
