@@ -9,13 +9,23 @@
 set -euo pipefail
 IFACE="${IFACE:-vcan0}"
 
+if ! command -v ip >/dev/null 2>&1; then
+    echo "error: needs the ip command (iproute2)" >&2
+    exit 1
+fi
+
 if [[ "${1:-}" == "--down" ]]; then
-    ip link show "$IFACE" >/dev/null 2>&1 && ip link delete "$IFACE"
+    if ! ip link show "$IFACE" >/dev/null 2>&1; then
+        echo "no $IFACE: nothing to remove"
+        exit 0
+    fi
+    ip link delete "$IFACE"
     echo "removed $IFACE"
     exit 0
 fi
 
-if ! modprobe vcan 2>/dev/null && ! lsmod | grep -q '^vcan'; then
+# the module is loaded (or built in) when /sys/module/vcan exists; no lsmod needed
+if ! modprobe vcan 2>/dev/null && [[ ! -d /sys/module/vcan ]]; then
     echo "error: cannot load the vcan kernel module (kernel without CONFIG_CAN_VCAN, or" \
          "no permission: run as root)" >&2
     exit 1

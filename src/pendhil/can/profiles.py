@@ -8,6 +8,7 @@ A profile file holds ``name``, ``interface`` (a python-can interface name), ``ch
 
 from __future__ import annotations
 
+import logging
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -41,12 +42,42 @@ class BusProfile:
         kwargs = dict(self.options)
         if self.interface != "virtual":
             kwargs.setdefault("bitrate", self.bitrate)
+        chan = channel or self.channel
+        # python-can's PCAN module warns on import that it has no ``uptime`` library (its
+        # timestamps are then relative to boot): nothing to act on here — the listener
+        # only uses a bus timestamp that is within 1 s of the wall clock
+        quiet = _DropMessage("uptime library not available")
+        pcan_log = logging.getLogger("can.pcan")
+        if self.interface == "pcan":
+            pcan_log.addFilter(quiet)
         try:
-            return can.Bus(interface=self.interface, channel=channel or self.channel,
-                           **kwargs)
+            return can.Bus(interface=self.interface, channel=chan, **kwargs)
         except (can.CanError, OSError, ImportError, ValueError) as exc:
-            raise ProfileError(f"cannot open bus {self.interface}:{channel or self.channel}"
-                               f" of profile {self.name!r}: {exc}") from exc
+            why = str(exc)
+            if self.interface == "socketcan":
+                reason = socketcan_unavailable(chan)
+                if reason is not None:
+                    why = reason
+                    if not reason.startswith("no "):  # no SocketCAN at all on this host
+                        why += (f"; {chan} needs a Linux host whose kernel has SocketCAN "
+                                "and the vcan module, where `sudo drivers/setup-vcan.sh` "
+                                "creates it (--profile virtual runs the same loop on "
+                                "python-can's in-process bus)")
+            raise ProfileError(f"cannot open bus {self.interface}:{chan} of profile "
+                               f"{self.name!r}: {why}") from exc
+        finally:
+            pcan_log.removeFilter(quiet)
+
+
+class _DropMessage(logging.Filter):
+    """Drops the log records whose message starts with ``prefix``."""
+
+    def __init__(self, prefix: str) -> None:
+        super().__init__()
+        self.prefix = prefix
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return not record.getMessage().startswith(self.prefix)
 
 
 def available_profiles() -> list[str]:
@@ -108,7 +139,8 @@ def socketcan_unavailable(channel: str = "vcan0") -> str | None:
     try:
         s.bind((channel,))
     except OSError:
-        return f"no {channel} interface (run drivers/setup-vcan.sh as root)"
+        how = " (run drivers/setup-vcan.sh as root)" if channel.startswith("vcan") else ""
+        return f"no {channel} interface{how}"
     finally:
         s.close()
     return None
