@@ -346,3 +346,25 @@ def test_virtual_rig_stamps_both_sensor_frames_with_one_clock_reading():
     for k, (e, p) in enumerate(zip(enc, pres, strict=True)):
         assert e["SampleTime"] == (k * 1000) % 65536  # rig time k ms in µs, wrapped
         assert p["SampleTime"] == e["SampleTime"] >> 8
+
+
+def test_a_saturated_position_is_not_a_measurement(pair):
+    # The DBC's Position covers −0.32768 … 0.32767 m (16 bit, 10 µm); a rig whose slider
+    # is beyond that sends the range's end. A position at either end, or one count inside
+    # it, makes the measurement invalid (the stale watchdog takes over); two counts inside
+    # is a reading. The range and the frames come from cantools, not from our codec.
+    sig = DB.get_message_by_name("Encoder").get_signal_by_name("Position")
+    lo, hi, q = sig.minimum, sig.maximum, sig.scale
+    assert (lo, hi) == (-0.32768, 0.32767)
+    clock = Clock()
+    rig = _rig(pair, clock)
+    cases = [(hi, False), (hi - q, False), (hi - 2 * q, True), (0.0, True),
+             (lo + 2 * q, True), (lo + q, False), (lo, False)]
+    for k, (x, valid) in enumerate(cases):  # (all at t = 0: nothing is stale)
+        _send(pair.rig, "Encoder", {**ENC, "Position": x}, k)
+        _send(pair.rig, "Pressure", PRES, k)
+        time.sleep(pair.settle)
+        m = rig.read()
+        assert m.x == pytest.approx(x, abs=q / 2)
+        assert m.valid is valid, (x, rig.staleness())
+        assert ("saturated" in rig.staleness()) is (not valid)

@@ -16,6 +16,7 @@ value; cantools would refuse to encode).
 
 from __future__ import annotations
 
+import math
 import struct
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -47,6 +48,10 @@ class SignalPlan:
     raw_max: int
     unit: str
     bitfield: bool  # shares its byte with other signals: extract with shift and mask
+    #: physical range the wire can carry: the DBC's [minimum|maximum] within what the raw
+    #: bits can hold (a sender saturates beyond it, so a value at a limit is not a reading)
+    minimum: float = -math.inf
+    maximum: float = math.inf
 
 
 class FrameCodec:
@@ -127,8 +132,14 @@ class FrameCodec:
                 s_opt = slot_of_byte[start // 8]
                 assert s_opt is not None
                 s, shift, bitfield = s_opt, start % 8, True
+            lo, hi = sorted((raw_min * scale + offset, raw_max * scale + offset))
+            if sig.minimum is not None:
+                lo = max(lo, float(sig.minimum))
+            if sig.maximum is not None:
+                hi = min(hi, float(sig.maximum))
             plans.append(SignalPlan(sig.name, s, shift, mask, bool(sig.is_signed), scale,
-                                    offset, raw_min, raw_max, sig.unit or "", bitfield))
+                                    offset, raw_min, raw_max, sig.unit or "", bitfield,
+                                    lo, hi))
         self.signals: tuple[SignalPlan, ...] = tuple(plans)
         self.names = tuple(p.name for p in plans)
         self.index = {p.name: i for i, p in enumerate(plans)}

@@ -80,6 +80,22 @@ class WireContract:
         """Arbitration ID → codec."""
         return {c.frame_id: c for c in self.frames.values()}
 
+    def signal_range(self, role: str, signal: str) -> tuple[float, float]:
+        """(minimum, maximum) of a signal in physical units: the DBC's range, within what
+        its raw bits can hold (e.g. ``("encoder", "Position")`` → (−0.32768, 0.32767) m).
+        Raises KeyError for a role or signal not in the contract."""
+        c = self.frames[role]
+        p = c.signals[c.index[signal]]
+        return p.minimum, p.maximum
+
+    def value_name(self, role: str, signal: str, value: float) -> str | None:
+        """The DBC value table's name of a signal's value (``VAL_``, e.g. RigStatus.State
+        2 → ``"ACTIVE"``), None when the table has no entry for it."""
+        msg = self.db.get_message_by_name(ROLES[role])
+        choices = msg.get_signal_by_name(signal).choices or {}
+        name = choices.get(int(value)) if float(value).is_integer() else None
+        return None if name is None else str(name)
+
     def role_of(self, frame_id: int) -> str | None:
         """The role name of an arbitration ID, None for an ID not in the contract."""
         for role, c in self.frames.items():

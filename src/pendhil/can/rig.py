@@ -258,6 +258,12 @@ class CanRig:
                        c.pressure.signals[p["SampleTime"]].scale)
                       if "SampleTime" in e and "SampleTime" in p else None)
         self._ix = (e["Position"], e["Angle"], e["PositionValid"], e["AngleValid"])
+        # a position at (or one count inside) the ends of the signal's range is the encoder
+        # saturated — the slider may be anywhere beyond — not a measurement: x must lie
+        # strictly between these (half a count of margin against float round-off)
+        x_lo, x_hi = c.signal_range("encoder", "Position")
+        q_x = c.encoder.signals[e["Position"]].scale
+        self._x_valid = (x_lo + 1.5 * q_x, x_hi - 1.5 * q_x)
         self._ip = (p["PressureA"], p["PressureB"], p["PressureAValid"], p["PressureBValid"])
         self._is = (s["State"], tuple(s[n] for n in FAULT_SIGNALS), s["ValveApplied"],
                     s["CmdErrors"])
@@ -313,7 +319,9 @@ class CanRig:
     def read(self) -> Measurement:
         """The newest sample in SI units; ``valid`` False when a sensor frame is stale
         (no valid frame received within ``max_age``, or its SampleTime shows the sample
-        itself is older than that) or a sensor flags itself invalid. Never blocks longer
+        itself is older than that), a sensor flags itself invalid, or the encoder position
+        is saturated (at, or within one count of, either end of the DBC's Position range:
+        the slider may be anywhere beyond it). Never blocks longer
         than ``settle`` (lock-step on an asynchronous interface; 0 by default).
 
         Times (session clock, s): ``t`` is the time the rig sampled the encoder — its
@@ -344,11 +352,13 @@ class CanRig:
                 t_pres = enc.t_sample - lag
         t_old = enc.t_sample if enc.t_sample < t_pres else t_pres
         self.sample_ages = (now - enc.t_sample, now - t_pres)
+        x = ev[ix[0]]
+        x_lo, x_hi = self._x_valid
         valid = (now - t_old <= self.max_age and ev[ix[2]] == 1.0 and ev[ix[3]] == 1.0
-                 and pv[ip[2]] == 1.0 and pv[ip[3]] == 1.0)
+                 and pv[ip[2]] == 1.0 and pv[ip[3]] == 1.0 and x_lo < x < x_hi)
         F = self.A_p * (pv[ip[0]] - pv[ip[1]])
         # t: when the encoder sampled (its SampleTime on our clock), t_rx: newest arrival
-        return Measurement(enc.t_sample, ev[ix[0]], ev[ix[1]], F, valid, None, t_rx)
+        return Measurement(enc.t_sample, x, ev[ix[1]], F, valid, None, t_rx)
 
     def staleness(self) -> str:
         """Why the measurement is (or is not) stale, in words: the age of each sensor
@@ -367,12 +377,29 @@ class CanRig:
             waited = now - slot.t_rx
             if age - waited > 2e-4:
                 txt += f" (arrived {waited * 1e3:.1f} ms ago: held back on the way)"
+            txt += self._sensor_flags(name, slot.values)
             rej = self.listener.last_rejected.get(fid)
             if rej is not None and now - rej[0] < 0.01:
                 txt += (f", last frame rejected as {FrameClass(rej[1]).name.lower()} "
                         f"{(now - rej[0]) * 1e3:.1f} ms ago")
             parts.append(txt)
         return "; ".join(parts) + f" (limit {self.max_age * 1e3:.1f} ms)"
+
+    def _sensor_flags(self, name: str, values: tuple[float, ...]) -> str:
+        """What in a sensor sample itself makes it invalid, in words ('' when nothing):
+        a valid bit the rig cleared, or a saturated encoder position."""
+        c = self.contract
+        codec, bits = ((c.encoder, self._ix[2:]) if name == "encoder" else
+                       (c.pressure, self._ip[2:]))
+        out = [f"{codec.names[i]} = 0" for i in bits if values[i] != 1.0]
+        if name == "encoder":
+            x = values[self._ix[0]]
+            lo, hi = self._x_valid
+            if not lo < x < hi:
+                r_lo, r_hi = c.signal_range("encoder", "Position")
+                out.append(f"position {x:+.5f} m at the end of the encoder's range "
+                           f"{r_lo:g} … {r_hi:g} m (saturated: not a measurement)")
+        return "".join(f", {t}" for t in out)
 
     def status(self) -> RigStatus | None:
         """The newest rig status frame, None before the first one."""
@@ -399,6 +426,17 @@ class CanRig:
         if st.state == STATE_FAULT:
             return "rig-fault:state"
         return None
+
+    def status_staleness(self) -> str:
+        """How long ago the last rig status frame (the heartbeat) arrived against
+        ``status_max_age``, in words (diagnostics for a ``status-timeout`` trip)."""
+        st = self.status()
+        now = self.clock()
+        limit = f"(timeout {self.status_max_age * 1e3:.1f} ms)"
+        if st is None:
+            return (f"no RigStatus frame in the {(now - self.t_start) * 1e3:.1f} ms since "
+                    f"the start {limit}")
+        return f"last RigStatus frame {(now - st.t_rx) * 1e3:.1f} ms ago {limit}"
 
     # ---- send ----------------------------------------------------------------------
     def write(self, u: float) -> None:
