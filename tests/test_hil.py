@@ -356,6 +356,43 @@ def test_non_finite_estimate_trips():
     assert res.extra["rig"]["valve_applied"] == 5.0
 
 
+def test_a_saturated_encoder_goes_stale_not_unnoticed():
+    # A plant on a long rail (HilRunner directly: ``pendhil hil`` refuses such a run) with
+    # no feedback, the slider running out at 1 m/s from 0.3 m: past the end of the DBC's
+    # Position range (cantools) the rig sends the range's end. That is not a measurement:
+    # the data goes invalid when the true x passes the last count but one, and the stale
+    # watchdog trips 3 cycles on (the stroke watchdog, 5 mm inside the ±10 m end stops,
+    # never could; the angle limit is out of the way here).
+    import cantools
+
+    from pendhil.can.profiles import load_profile
+    from pendhil.control import StateP
+    from pendhil.cosim.plant import FmuPlant
+    from pendhil.hil.runner import HilRunner
+    from pendhil.loop import ControlLoop
+    from pendhil.plant import PendulumParams
+
+    sig = cantools.database.load_file(str(C.path)).get_message_by_name(
+        "Encoder").get_signal_by_name("Position")
+    p = PendulumParams(friction="viscous", stroke=10.0)
+    runner = HilRunner(load_profile("virtual"),
+                       lambda rig: ControlLoop(rig, StateP(np.zeros(6), TS)),
+                       lockstep=True, params=p, watchdog=WatchdogConfig(theta_limit=10.0),
+                       make_plant=lambda: FmuPlant(p, start={"x": 0.3, "x_dot": 1.0}))
+    try:
+        res = runner.run(0.1)
+    finally:
+        runner.close()
+        runner.vrig.plant.close()
+    x = res.history["X"][:, 0]
+    t_cross = res.history["t"][np.argmax(x > sig.maximum - 1.5 * sig.scale)]
+    assert x.max() > sig.maximum + 0.005  # the slider went beyond the range
+    assert [e["reason"] for e in res.safety_events] == ["stale"]
+    assert "saturated" in res.safety_events[0]["message"]
+    assert t_cross <= res.extra["invalid_since_s"] <= t_cross + TS
+    assert res.safe_state_reached_s == pytest.approx(res.extra["invalid_since_s"] + 2 * TS)
+
+
 # ---- CLI and log ---------------------------------------------------------------------
 def _cli(argv):
     buf = io.StringIO()
@@ -498,16 +535,97 @@ def test_hil_session_metadata_is_complete(tmp_path):
 
 
 def test_cli_run_label_picks_the_run_and_says_so(tmp_path):
-    rc, out = _cli(["hil", "--lockstep", "--duration", "0.05", "--scenario", "saturation",
-                    "--run", "clamping", "--out", str(tmp_path), "--json"])
+    # the file is named <time>-hil-<scenario>[-<run>].mcap like pendhil sim's sessions
+    # (logs/README.md), the label made a file name (", " → "_")
+    rc, out = _cli(["hil", "--lockstep", "--duration", "0.05", "--scenario",
+                    "measured-output", "--run", "kalman, paper member", "--out",
+                    str(tmp_path), "--json"])
     d = json.loads(out)
-    assert d["run"] == "clamping"
+    assert d["run"] == "kalman, paper member"
+    assert re.fullmatch(r"\d{8}-\d{6}-hil-measured-output-kalman_paper_member\.mcap",
+                        Path(d["log"]).name), d["log"]
     meta, _ = _metadata_and_attachments(d["log"])
-    assert meta["scenario"]["run"] == "clamping"
-    assert meta["controller"]["antiwindup"] == "clamping"
-    rc, out = _cli(["hil", "--lockstep", "--duration", "0.05", "--scenario", "saturation",
+    assert meta["scenario"]["run"] == "kalman, paper member"
+    assert meta["controller"]["member"] == "paper"
+    rc, out = _cli(["hil", "--lockstep", "--duration", "0.05", "--scenario",
+                    "measured-output", "--no-log"])
+    assert "run 'kalman' (1 of 5; --run LABEL picks another" in out
+    # a single-run scenario: no run label in the name
+    rc, out = _cli(["hil", "--lockstep", "--duration", "0.05", "--out", str(tmp_path),
+                    "--json"])
+    assert re.fullmatch(r"\d{8}-\d{6}-hil-default\.mcap", Path(json.loads(out)["log"]).name)
+
+
+@pytest.mark.parametrize("scenario_name, run, fits", [
+    ("saturation", "clamping", []),
+    ("paper-fig6", "viscous, long rail", ["nonlinear FMU", "viscous, short rail"]),
+])
+def test_cli_refuses_a_stroke_the_wire_cannot_encode(scenario_name, run, fits, tmp_path,
+                                                     capsys):
+    # the drivers/README example the audit ran (10 m stroke): the encoder's Position only
+    # covers the DBC's range (read here with cantools), so the run is refused up front —
+    # exit 2, no session file — with the run, its stroke, the range and what to do
+    import cantools
+
+    sig = cantools.database.load_file(str(C.path)).get_message_by_name(
+        "Encoder").get_signal_by_name("Position")
+    rc = cli.main(["hil", "--lockstep", "--scenario", scenario_name, "--run", run,
+                   "--duration", "3", "--out", str(tmp_path)])
+    err = capsys.readouterr().err
+    assert rc == 2, err
+    assert err.startswith("pendhil: error: ")
+    for part in (f"run {run!r}", "±10 m stroke", f"{sig.minimum:g} … {sig.maximum:g} m",
+                 f"stroke ≤ {min(-sig.minimum, sig.maximum):g} m", "pendhil sim",
+                 *(repr(f) for f in fits)):
+        assert part in err, (part, err)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_stroke_just_inside_the_wire_runs(scenario, tmp_path):
+    # the limit is the DBC's range, not a number of the scenarios: 1 count beyond it is
+    # refused, the range itself runs
+    from pendhil.hil.session import HilError
+
+    lo, hi = C.signal_range("encoder", "Position")
+    reach = min(-lo, hi)
+    for stroke, ok in ((reach + 1e-5, False), (reach, True)):
+        sc = tmp_path / f"stroke-{ok}.toml"
+        sc.write_text(scenario.read_text().replace('[plant]\n',
+                                                   f"[plant]\nstroke = {stroke!r}\n"))
+        if ok:
+            res, _ = _run(sc, duration=0.05)
+            assert res.extra["cycles"] == 50
+        else:
+            with pytest.raises(HilError, match="stroke"):
+                _run(sc, duration=0.05)
+
+
+@pytest.mark.parametrize("spec", ["silence@5", "silence@1", "drop:encoder@1-2,p=0.5"])
+def test_cli_refuses_a_fault_that_starts_after_the_run(spec, tmp_path, capsys):
+    rc = cli.main(["hil", "--lockstep", "--duration", "1", "--fault", spec, "--out",
+                   str(tmp_path)])
+    err = capsys.readouterr().err
+    assert rc == 2
+    assert parse_fault(spec).describe() in err and "1 s run" in err, err
+    assert list(tmp_path.iterdir()) == []  # refused before a session was started
+
+
+def test_summary_names_the_rig_state_and_a_silent_heartbeat(scenario):
+    # the state's name from the DBC's value table (read with cantools); a status silence
+    # is reported as the missing heartbeat it is, not as something the rig said
+    import cantools
+
+    choices = cantools.database.load_file(str(C.path)).get_message_by_name(
+        "RigStatus").get_signal_by_name("State").choices
+    rc, out = _cli(["hil", "--lockstep", "--duration", "0.1", "--scenario", str(scenario),
                     "--no-log"])
-    assert "run 'none' (1 of 4; --run LABEL picks another" in out
+    assert rc == 0 and f"rig: state {choices[2]}," in out  # ACTIVE
+    rc, out = _cli(["hil", "--lockstep", "--duration", "0.6", "--scenario", str(scenario),
+                    "--no-log", "--fault", "silence:status@0.5"])
+    assert rc == 1 and f"rig: state {choices[STATE_SAFE]}," in out
+    trip = next(line for line in out.splitlines() if "SAFETY" in line)
+    assert "tripped by status-timeout" in trip and "rig reports" not in trip
+    assert "no RigStatus frame" in trip and "timeout 35.0 ms" in trip, trip
 
 
 def test_cli_unknown_run_label_names_the_runs(capsys):

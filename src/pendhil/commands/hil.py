@@ -85,7 +85,10 @@ def _summary(d: dict[str, Any]) -> str:
                          "the controller is held until an explicit restart")
     rig = d.get("rig")
     if rig:
-        lines.append(f"  rig: state {rig['state']}, faults {', '.join(rig['faults']) or 'none'}"
+        from ..can.contract import load_contract
+
+        state = load_contract().value_name("status", "State", rig["state"]) or rig["state"]
+        lines.append(f"  rig: state {state}, faults {', '.join(rig['faults']) or 'none'}"
                      f", command errors {rig['cmd_errors']}")
     if d.get("log"):
         lines.append(f"  session: {d['log']}")

@@ -241,12 +241,15 @@ class HilRunner:
 
     def _diagnose(self, ev: SafetyEvent) -> str:
         """Why the trip happened, in words, for the event's message: the sensor samples'
-        ages for a stale trip and — in real time — whether the host or the process stalled
-        (the loop's cycles started late or were skipped, or the rig thread sent late or
-        fell silent; sets ``ev.host_stall``), the usual cause on a loaded machine."""
+        ages for a stale trip, the heartbeat's for a status timeout and — in real time —
+        whether the host or the process stalled (the loop's cycles started late or were
+        skipped, or the rig thread sent late or fell silent; sets ``ev.host_stall``), the
+        usual cause on a loaded machine."""
         parts = []
         if ev.reason == "stale":
             parts.append(self.can_rig.staleness())
+        elif ev.reason == "status-timeout":
+            parts.append(self.can_rig.status_staleness())
         if not self.lockstep and self.rt is not None:
             n = self.watchdog.config.stale_cycles + 1
             worst = max([*self.lateness[-n:], self._cycle_lateness])

@@ -57,6 +57,40 @@ def pick_run(scenario: Any, label: str | None) -> Any:
                    f"{', '.join(repr(r.label) for r in runs)}")
 
 
+def check_run_fits_wire(scenario: Any, run: Any, contract: Any = None) -> None:
+    """Raise :class:`HilError` when the run's plant stroke (end stops at ±stroke) is
+    beyond what the wire's encoder position can carry (the DBC's ``Encoder.Position``
+    range): beyond it the measured x saturates — the slider could run into a far end stop
+    while the controller sees the range limit, and the stroke watchdog (5 mm inside the
+    end stops) could never trip."""
+    c = contract or load_contract()
+    lo, hi = c.signal_range("encoder", "Position")
+    reach = min(-lo, hi)
+    stroke = float(run.plant.stroke)
+    if stroke <= reach:
+        return
+    fits = [r.label for r in scenario.runs if float(r.plant.stroke) <= reach]
+    which = (f"this scenario's {', '.join(repr(label) for label in fits)}" if fits else
+             "none of this scenario's runs has one; the default, friction and "
+             "measured-output scenarios and the short-rail runs of paper-fig6/7/8 do")
+    raise HilError(
+        f"run {run.label!r} of scenario {scenario.name!r} has a ±{stroke:g} m stroke, but "
+        f"the wire's Encoder.Position ({c.path.name}) covers only {lo:g} … {hi:g} m: "
+        "beyond that the measured x saturates and the stroke watchdog (5 mm inside the end "
+        f"stops) could never trip. Pick a run with stroke ≤ {reach:g} m ({which}), or use "
+        "`pendhil sim` for long-rail studies")
+
+
+def check_faults_in_run(faults: Sequence[Fault], duration: float) -> None:
+    """Raise :class:`HilError` for a fault that starts at or after the end of the run
+    (it would act on no frame), as scenario disturbances outside the run are refused."""
+    for f in faults:
+        if f.start >= duration:
+            raise HilError(f"fault {f.describe()!r} starts at {f.start:g} s, at or after the "
+                           f"end of the {duration:g} s run: it would act on no frame; give "
+                           f"a START before {duration:g} s or a longer --duration")
+
+
 def session_metadata(scenario: Any, run: Any, gains: dict[str, Any], *, profile: BusProfile,
                      lockstep: bool, duration: float, faults: Sequence[Fault] = (),
                      estimator: Any = None, estimator_note: str = "",
@@ -168,9 +202,11 @@ def run_session(cfg: SessionConfig) -> tuple[HilResult, Path | None]:
         raise HilError(f"scenario {scenario.name!r} has ts = {scenario.ts:g} s but the bus "
                        f"runs at the DBC's cycle time {ts:g} s")
     run = pick_run(scenario, cfg.run)
+    check_run_fits_wire(scenario, run, contract)
     duration = scenario.duration if cfg.duration is None else float(cfg.duration)
     if not duration > 0 or not math.isfinite(duration):
         raise HilError(f"--duration must be > 0 s, got {cfg.duration!r}")
+    check_faults_in_run(cfg.faults, duration)
     block, gains = build_controller(run, ts)
     est_info = run.estimator.type
     wire = wire_resolution(run.plant)
@@ -226,8 +262,11 @@ def run_session(cfg: SessionConfig) -> tuple[HilResult, Path | None]:
                 duration=duration, faults=cfg.faults, estimator=estimator,
                 estimator_note=est_info, estimator_resolution=est_resolution,
                 cmd_timeout=cfg.cmd_timeout)
+            # named as pendhil sim names its sessions, <scenario>[-<run>] (the Recorder
+            # makes it a file name), with "hil-" in front
+            name = scenario.name if len(scenario.runs) == 1 else f"{scenario.name}-{run.label}"
             rec = Recorder.create(
-                cfg.out, scenario=f"hil-{scenario.name}", metadata=meta,
+                cfg.out, scenario=f"hil-{name}", metadata=meta,
                 attachments=attachments, clock="virtual" if cfg.lockstep else "wall")
             runner.recorder = rec
             runner.loop.recorder = rec

@@ -9,8 +9,9 @@ Trips (reason strings, also the ``safety_events`` of ``pendhil hil --json``):
   HIL runner sets ``x_limit`` 5 mm inside the plant's end stops when not given);
 * ``non-finite`` — the estimate (or the command) is NaN or infinite;
 * ``send-error`` — ``send_error_streak`` valve frames in a row could not be sent;
-* the rig's own report (``rig-fault:…``, ``status-timeout``) from
-  :meth:`pendhil.can.rig.CanRig.rig_fault`.
+* ``rig-fault`` — the rig's own report (a safety fault bit or state FAULT in its status
+  frame), and ``status-timeout`` — no status frame (the rig's heartbeat) within the
+  timeout, both from :meth:`pendhil.can.rig.CanRig.rig_fault`.
 
 After a trip the loop stays safe (valve neutral, SAFE frames, controller held) until an
 explicit restart; the watchdog never clears itself.
@@ -77,6 +78,9 @@ class Watchdog:
             since = self.first_invalid_t if self.first_invalid_t is not None else t
             return self._trip(t, "stale", f"no valid sensor data for {self.invalid_streak} "
                               f"cycles (since t = {since:.3f} s)")
+        if rig_fault == "status-timeout":  # the rig reported nothing: it went silent
+            return self._trip(t, rig_fault, "no RigStatus frame (the rig's heartbeat) "
+                              "arrived within the status timeout")
         if rig_fault is not None:
             return self._trip(t, rig_fault.split(":")[0], f"rig reports {rig_fault}")
         if m.valid and abs(m.theta) > c.theta_limit:
