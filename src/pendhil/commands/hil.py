@@ -54,7 +54,7 @@ def _summary(d: dict[str, Any]) -> str:
     runs = d.get("runs") or [d.get("run")]
     which = (f", run {d.get('run')!r}" + (f" ({runs.index(d.get('run')) + 1} of {len(runs)}; "
                                          "--run LABEL picks another: "
-                                         f"{', '.join(map(str, runs))})"
+                                         f"{', '.join(map(repr, runs))})"
                                          if len(runs) > 1 else ""))
     lines = [f"hil {d.get('scenario')}{which} on {d.get('profile')} ({d.get('mode')}), "
              f"{d.get('duration'):g} s, {d.get('cycles')} cycles: "
