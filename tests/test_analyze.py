@@ -150,6 +150,23 @@ def test_log_list_info_recover(tmp_path, capsys):
     assert cli.main(["log", "list", "--dir", str(tmp_path / "nowhere")]) == 2
 
 
+def test_log_list_counts_what_it_lists_as_incomplete(tmp_path, capsys):
+    # a .part left by a crash and a cut .mcap: both listed as incomplete, both counted
+    path, *_ = _session(tmp_path, "whole")
+    data = path.read_bytes()
+    (tmp_path / "20000101-000000-crashed.mcap.part").write_bytes(data[: len(data) // 2])
+    (tmp_path / "20000101-000001-cut.mcap").write_bytes(data[: len(data) - 200])
+    assert cli.main(["log", "list", "--dir", str(tmp_path)]) == 0
+    cap = capsys.readouterr()
+    head, *rows = cap.out.splitlines()
+    col = head.index("status")
+    listed = [r for r in rows if r[col:].startswith("incomplete")]
+    assert len(listed) == 2 and not any(path.name in r for r in listed)
+    assert "2 incomplete session(s)" in cap.err
+    doc = _json(capsys, "log", "list", "--dir", str(tmp_path), "--json")
+    assert doc["incomplete"] == 2
+
+
 def test_plot_failure_still_prints_the_report(tmp_path, capsys):
     path, *_ = _session(tmp_path, plant=False)
     assert cli.main(["analyze", str(path), "--plot", str(tmp_path / "p.png")]) == 2
@@ -158,10 +175,12 @@ def test_plot_failure_still_prints_the_report(tmp_path, capsys):
 
 
 def test_compare_with_an_unreadable_file_reports_the_good_ones(tmp_path, capsys):
+    # an unreadable file is bad input: exit 2 with a `pendhil: error:` line naming it, after
+    # the readable sessions' report (text or JSON, the problem recorded in the document)
     good, *_ = _session(tmp_path, "good")
     bad = tmp_path / "bad.mcap"
     bad.write_bytes(b"not an mcap at all")
-    assert cli.main(["analyze", str(good), "--compare", str(bad)]) == 1
+    assert cli.main(["analyze", str(good), "--compare", str(bad)]) == 2
     cap = capsys.readouterr()
     head, *rows = cap.out.splitlines()
     assert good.name in head and bad.name in head
@@ -169,12 +188,99 @@ def test_compare_with_an_unreadable_file_reports_the_good_ones(tmp_path, capsys)
     assert status[-2:] == ["ok", "unreadable"]
     settle = next(r for r in rows if r.startswith("settling theta")).split()
     assert float(settle[-2]) == pytest.approx(0.98, abs=1.01 * DT) and settle[-1] == "-"
-    assert "bad.mcap" in cap.err and "not an MCAP file" in cap.err
-    assert cli.main(["analyze", str(good), "--compare", str(bad), "--json"]) == 1
-    doc = json.loads(capsys.readouterr().out)
+    errs = [ln for ln in cap.err.splitlines() if ln.startswith("pendhil: error:")]
+    assert len(errs) == 1
+    assert errs[0].startswith(f"pendhil: error: cannot read {bad}: ")
+    assert "not an MCAP file" in errs[0]
+    assert cli.main(["analyze", str(good), "--compare", str(bad), "--json"]) == 2
+    cap = capsys.readouterr()
+    doc = json.loads(cap.out)
     assert doc[str(good)]["response"]["balanced"] is True
     assert doc[str(bad)]["session"]["status"] == "unreadable"
     assert "not an MCAP file" in doc[str(bad)]["session"]["problems"][0]
+    assert f"pendhil: error: cannot read {bad}: " in cap.err
+
+
+def test_compare_with_a_missing_file_is_an_error_line_per_file(tmp_path, capsys):
+    good, *_ = _session(tmp_path, "good")
+    gone = [tmp_path / "nosuch.mcap", tmp_path / "other.mcap"]
+    png = tmp_path / "still.png"
+    argv = ["analyze", str(good), "--compare", *map(str, gone), "--plot", str(png)]
+    assert cli.main(argv) == 2
+    cap = capsys.readouterr()
+    assert next(r for r in cap.out.splitlines() if r.startswith("status")).split()[-3:] == \
+        ["ok", "unreadable", "unreadable"]
+    errs = [ln for ln in cap.err.splitlines() if ln.startswith("pendhil: error:")]
+    assert errs == [f"pendhil: error: cannot read {g}: no such session file: {g}"
+                    for g in gone]
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"  # the readable one is still drawn
+    assert cli.main(["analyze", str(gone[0])]) == 2  # alone: the same error, no report
+    cap = capsys.readouterr()
+    assert cap.out == ""
+    assert cap.err.startswith(f"pendhil: error: cannot read {gone[0]}: no such session file")
+
+
+@pytest.mark.parametrize("value", ["-1", "0", "nan", "inf", "4"])
+def test_theta_fall_must_be_a_positive_finite_angle(tmp_path, capsys, value):
+    path, *_ = _session(tmp_path)
+    assert cli.main(["analyze", str(path), "--theta-fall", value, "--json"]) == 2
+    cap = capsys.readouterr()
+    assert cap.out == ""  # rejected before any work
+    assert cap.err.startswith("pendhil: error: --theta-fall") and "(0, pi]" in cap.err
+
+
+def test_theta_fall_is_used(tmp_path, capsys):
+    # θ starts at 0.05 rad and falls linearly: fallen at t = 0 for a 0.04 rad threshold,
+    # balanced for the default 0.5 rad
+    path, *_ = _session(tmp_path)
+    r = _json(capsys, "analyze", str(path), "--theta-fall", "0.04", "--json")[str(path)]
+    assert r["response"]["balanced"] is False and r["response"]["fell_at"] == 0.0
+    r = _json(capsys, "analyze", str(path), "--json")[str(path)]
+    assert r["response"]["balanced"] is True
+
+
+@pytest.mark.parametrize("suffix,magic", [(".pdf", b"%PDF"), (".svg", b"<svg"),
+                                          (".PNG", b"\x89PNG")])
+def test_plot_is_written_in_the_format_its_suffix_names(tmp_path, capsys, suffix, magic):
+    path, *_ = _session(tmp_path)
+    out = tmp_path / "new" / f"fig{suffix}"  # a missing parent is created, as --out DIR is
+    assert cli.main(["analyze", str(path), "--plot", str(out)]) == 0
+    data = out.read_bytes()
+    assert magic in data[:400]
+    if suffix == ".svg":
+        assert b"\x89PNG" not in data[:8]
+
+
+@pytest.mark.parametrize("name", ["fig.jpg", "fig"])
+def test_plot_with_an_unsupported_suffix_is_rejected_before_any_work(tmp_path, capsys,
+                                                                     name):
+    path, *_ = _session(tmp_path)
+    out = tmp_path / name
+    assert cli.main(["analyze", str(path), "--plot", str(out)]) == 2
+    cap = capsys.readouterr()
+    assert cap.out == "" and not out.exists()
+    assert cap.err.startswith(f"pendhil: error: --plot {out}:")
+    assert ".png, .pdf, .svg" in cap.err
+
+
+def test_overshoot_rows_name_the_signal_and_unit(tmp_path, capsys):
+    # θ = 0.05 e^{−σt} cos ωt: the overshoot is the first trough over the peak (0.05 at
+    # t = 0), in % of the peak |θ|
+    sigma, w = 1.5, 9.0
+    rec = Recorder.create(tmp_path, scenario="osc", writer="thread")
+    t = np.arange(0, 6, DT)
+    for tk in t:
+        rec.plant(float(tk), 0.0, 0.0, float(0.05 * np.exp(-sigma * tk) * np.cos(w * tk)),
+                  0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    path = rec.close("ok")
+    assert cli.main(["analyze", str(path)]) == 0
+    out = capsys.readouterr().out
+    row = next(r for r in out.splitlines() if r.startswith("overshoot theta"))
+    assert row.startswith("overshoot theta [% of peak theta]")
+    tt = (np.pi - np.arctan(sigma / w)) / w
+    expected = -np.exp(-sigma * tt) * np.cos(w * tt)  # the first trough, sampled at 1 ms
+    assert float(row.split()[-1]) == pytest.approx(100 * expected, rel=1e-3)
+    assert any(r.startswith("overshoot x [% of peak x]") for r in out.splitlines())
 
 
 def test_plot_legend_names_scenarios_and_unwritable_plot_is_named(tmp_path, capsys,

@@ -1,4 +1,5 @@
-"""Paper-style response figures (Figs 1, 2, 6–8), written as PNG with matplotlib's Agg.
+"""Paper-style response figures (Figs 1, 2, 6–8), written as PNG (or PDF, SVG) with
+matplotlib's Agg.
 
 One pair of functions shared by ``pendhil paper``, ``pendhil sim`` and ``pendhil analyze``:
 :func:`response_figure` builds the :class:`matplotlib.figure.Figure` (tests inspect it),
@@ -45,7 +46,24 @@ LIMIT_GID = "u-limit"
 
 
 class FigureError(PendhilError):
-    """A figure could not be written (path not writable …)."""
+    """A figure could not be written (path not writable, unsupported file type …)."""
+
+
+#: file suffix → matplotlib format: the figure is written in the format its name says
+FIGURE_FORMATS = {".png": "png", ".pdf": "pdf", ".svg": "svg"}
+
+
+def figure_format(path: str | Path) -> str:
+    """The matplotlib format named by ``path``'s suffix (case-insensitive), or
+    :class:`FigureError` naming the path and the supported suffixes."""
+    suffix = Path(path).suffix.lower()
+    fmt = FIGURE_FORMATS.get(suffix)
+    if fmt is None:
+        kinds = ", ".join(FIGURE_FORMATS)
+        got = f"'{suffix}'" if suffix else "no suffix"
+        raise FigureError(f"figure {path}: {got} is not a figure type pendhil writes "
+                          f"(use {kinds})")
+    return fmt
 
 
 def run_style(r: int) -> tuple[str, str]:
@@ -248,18 +266,21 @@ def plot_response(
     label: str = "",
     zoom: tuple[float, float] | None = None,
 ) -> Path:
-    """Write the PNG of :func:`response_figure` to ``path``; return the path.
+    """Write :func:`response_figure` to ``path`` in the format its suffix names (PNG, PDF or
+    SVG: :data:`FIGURE_FORMATS`); return the path.
 
     Parent directories are created. Raises ValueError on inconsistent shapes and
-    :class:`FigureError` (a PendhilError naming the path) when it cannot be written.
+    :class:`FigureError` (a PendhilError naming the path) for another suffix (before the
+    figure is built) or when it cannot be written.
     """
+    fmt = figure_format(path)
     fig = response_figure(t, X, u, title=title, events=events, overlays=overlays,
                           u_limits=u_limits, state_labels=state_labels, label=label,
                           zoom=zoom)
     out = Path(path)
     try:
         out.parent.mkdir(parents=True, exist_ok=True)
-        fig.savefig(out, format="png")
+        fig.savefig(out, format=fmt)
     except OSError as exc:
         raise FigureError(f"cannot write figure {out}: {exc.strerror or exc}") from None
     return out

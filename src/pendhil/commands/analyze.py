@@ -11,8 +11,14 @@ Every metric is defined in :mod:`pendhil.log.metrics` (response) and
 keyed by session path.
 
 A session that cannot be read (not MCAP, missing …) among several is reported with status
-``unreadable`` and its reason under ``session.problems``; the others are reported as
-usual and the exit status is 1. A single unreadable file is an error (exit 2).
+``unreadable`` and its reason under ``session.problems`` (in ``--json`` too); the others
+are reported as usual, then one ``pendhil: error: cannot read FILE: REASON`` line per
+unreadable file goes to stderr and the exit status is 2 (bad input). A single unreadable
+file is the same error, without a report.
+
+Options are checked before any file is read: ``--theta-fall`` must be a finite angle in
+(0, π] rad, and ``--plot`` must name a ``.png``, ``.pdf`` or ``.svg`` file (written in that
+format; a missing parent directory is created, as ``pendhil sim --out DIR`` does).
 """
 
 from __future__ import annotations
@@ -40,9 +46,9 @@ ROWS: tuple[tuple[str, str, str, str, float], ...] = (
     ("fell at", "response", "fell_at", "s", 1.0),
     ("max |theta|", "response", "max_abs_theta", "mrad", 1e3),
     ("settling theta", "response", "settling_time", "s", 1.0),
-    ("overshoot theta", "response", "overshoot", "%", 100.0),
+    ("overshoot theta", "response", "overshoot", "% of peak theta", 100.0),
     ("settling x", "response", "settling_time_x", "s", 1.0),
-    ("overshoot x", "response", "overshoot_x", "%", 100.0),
+    ("overshoot x", "response", "overshoot_x", "% of peak x", 100.0),
     ("max |x|", "response", "max_abs_x", "mm", 1e3),
     ("residual x", "response", "residual_x", "mm", 1e3),
     ("IAE theta", "response", "iae_theta", "mrad*s", 1e3),
@@ -68,9 +74,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--compare", nargs="+", default=[], metavar="FILE2",
                         help="more sessions shown side by side (and overlaid in --plot)")
     parser.add_argument("--plot", default=None, metavar="OUT.png",
-                        help="write a paper-style figure (states and u; disturbances marked)")
+                        help="write a paper-style figure (states and u; disturbances "
+                        "marked) in the format the suffix names: .png, .pdf or .svg; a "
+                        "missing parent directory is created (as sim's --out DIR is)")
     parser.add_argument("--theta-fall", type=float, default=THETA_FALL, metavar="RAD",
-                        help="|theta| above which the pendulum counts as fallen "
+                        help="|theta| above which the pendulum counts as fallen, in (0, pi] "
                         f"(default {THETA_FALL:g} rad, pendhil.loop.THETA_FALL)")
     parser.add_argument("--json", action="store_true", help="one JSON document on stdout")
 
@@ -120,22 +128,28 @@ def _num(v: Any, scale: float = 1.0, fmt: str = ".4g") -> str:
 
 
 def segments_table(docs: dict[str, dict[str, Any]]) -> str:
-    """Settling time and overshoot of θ and x for each segment (start, then each
-    disturbance) of each session."""
-    lines = ["", "per segment (from the start and from each disturbance):",
-             f"{'session':<34} {'from [s]':>9} {'ts theta [s]':>13} {'os theta [%]':>13} "
-             f"{'ts x [s]':>9} {'os x [%]':>9}"]
+    """Settling time, settling band and overshoot of θ and x for each segment (start, then
+    each disturbance) of each session."""
+    lines = ["", "per segment (from the start and from each disturbance): ts = settling time "
+             "into ± band,", "os = overshoot past the final value in % of the peak "
+             "deviation (definitions: pendhil.log.metrics)",
+             f"{'session':<34} {'from [s]':>9} {'ts theta [s]':>13} {'band [mrad]':>12} "
+             f"{'os theta [%]':>13} {'ts x [s]':>9} {'band [mm]':>10} {'os x [%]':>9}"]
     for p, d in docs.items():
         r = d.get("response")
         if not r:
-            lines.append(f"{Path(p).name:<34} {'(no state)':>9}")
+            why = "(unreadable)" if d["session"].get("status") == "unreadable" else \
+                "(no state)"
+            lines.append(f"{Path(p).name:<34} {why:>9}")
             continue
         for seg in r["segments"]:
             th, x = seg["theta"], seg["x"]
             lines.append(
                 f"{Path(p).name:<34} {_num(seg['start'], fmt='.3f'):>9} "
-                f"{_num(th['settling_time']):>13} {_num(th['overshoot'], 100):>13} "
-                f"{_num(x['settling_time']):>9} {_num(x['overshoot'], 100):>9}")
+                f"{_num(th['settling_time']):>13} {_num(th.get('band'), 1e3, '.3g'):>12} "
+                f"{_num(th['overshoot'], 100):>13} "
+                f"{_num(x['settling_time']):>9} {_num(x.get('band'), 1e3, '.3g'):>10} "
+                f"{_num(x['overshoot'], 100):>9}")
     return "\n".join(lines)
 
 
@@ -178,18 +192,44 @@ def _unreadable(exc: PendhilError) -> dict[str, Any]:
             "response": None}
 
 
+class AnalyzeOptionError(PendhilError):
+    """An option of ``pendhil analyze`` has a value it cannot use."""
+
+
+def check_options(args: argparse.Namespace) -> None:
+    """Raise :class:`AnalyzeOptionError` naming the option for a value that cannot be used
+    (before any file is read): ``--theta-fall`` finite in (0, π] rad, ``--plot`` a
+    .png/.pdf/.svg name."""
+    tf = args.theta_fall
+    if not (math.isfinite(tf) and 0.0 < tf <= math.pi):
+        raise AnalyzeOptionError(
+            f"--theta-fall {tf:g}: the fall threshold |theta| must be a finite angle in "
+            f"(0, pi] rad (default {THETA_FALL:g})")
+    if args.plot is not None:
+        from ..plots import FIGURE_FORMATS
+
+        suffix = Path(args.plot).suffix.lower()
+        if suffix not in FIGURE_FORMATS:
+            got = f"'{suffix}' is not a figure type pendhil writes" if suffix else "no suffix"
+            raise AnalyzeOptionError(f"--plot {args.plot}: {got} (use "
+                                     f"{', '.join(FIGURE_FORMATS)}: written in that format)")
+
+
 def run(args: argparse.Namespace) -> int:
+    check_options(args)
     paths = [args.file, *args.compare]
     docs: dict[str, dict[str, Any]] = {}
     sessions: dict[str, Session] = {}
+    errors: dict[str, str] = {}
     for p in paths:  # each on its own: one bad file does not hide the others' report
         try:
             s = open_session(p)
             docs[p] = session_metrics(s, theta_fall=args.theta_fall)
         except PendhilError as exc:
             if len(paths) == 1:
-                raise
+                raise LogError(f"cannot read {p}: {exc}") from exc
             docs[p] = _unreadable(exc)
+            errors[p] = str(exc)
             continue
         sessions[p] = s
     if args.json:
@@ -198,20 +238,20 @@ def run(args: argparse.Namespace) -> int:
         print(table(docs))
         print(segments_table(docs))
         for p, d in docs.items():
+            if p in errors:  # said once, as an error line, below
+                continue
             for prob in d["session"]["problems"]:
                 print(f"{Path(p).name}: {prob}", file=sys.stderr)
             ev = d.get("events") or {}
             for e in ev.get("safety", [])[:20]:
                 print(f"{Path(p).name}: t={e['t']:.3f} s {e['level']} {e['name']}: "
                       f"{e['message']}")
-    bad = [p for p in paths if p not in sessions]
-    if bad:
-        print("problems: unreadable session(s), not in the comparison: "
-              + ", ".join(bad), file=sys.stderr)
+    for p, reason in errors.items():  # bad input: the readable ones are reported above
+        print(f"pendhil: error: cannot read {p}: {reason}", file=sys.stderr)
     if args.plot and sessions:  # after the report: nothing is lost if the plot fails
         try:
             plot_path = _plot(sessions, args.plot)
         except LogError as exc:
             raise LogError(f"cannot plot {args.plot}: {exc}") from exc
         print(f"plot: {plot_path}", file=sys.stderr if args.json else sys.stdout)
-    return 1 if bad else 0
+    return 2 if errors else 0

@@ -26,7 +26,8 @@ HELP = "session logs: list, info, recover"
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     sub = parser.add_subparsers(dest="log_command", metavar="ACTION", required=True)
-    p = sub.add_parser("list", help="sessions in a directory (default ./logs)")
+    p = sub.add_parser("list", help="sessions in a directory (default ./logs); "
+                       "'incomplete' = did not close cleanly (a .part or a cut .mcap)")
     p.add_argument("--dir", default="logs", help="directory to list (default logs)")
     p.add_argument("--json", action="store_true", help="one JSON document on stdout")
     p = sub.add_parser("info", help="topics, metadata, attachments of one session")
@@ -81,27 +82,47 @@ def _list(args: argparse.Namespace) -> int:
             rows.append({"path": str(f), "scenario": "", "status": "unreadable",
                          "outcome": "-", "complete": False, "duration": None, "messages": 0,
                          "error": str(exc)})
+    cut = [r for r in rows if r["status"] != "unreadable" and not r["complete"]]
     if args.json:
-        print(dumps({"dir": str(d), "sessions": rows}))
+        print(dumps({"dir": str(d), "sessions": rows, "incomplete": len(cut)}))
         return 0
     if not rows:
         print(f"no sessions in {d}")
         return 0
     w = max(len(Path(r["path"]).name) for r in rows)
+    shown = [_status_cell(r) for r in rows]
     ws = max(8, *(len(r["scenario"]) for r in rows))
-    wst = max(6, *(len(r["status"]) for r in rows))
+    wst = max(6, *(len(c) for c in shown))
     wo = max(7, *(len(r["outcome"]) for r in rows))
     print(f"{'file':<{w}}  {'scenario':<{ws}}  {'duration':>9}  {'status':<{wst}}  "
           f"{'outcome':<{wo}}  messages")
-    for r in rows:
+    for r, st in zip(rows, shown, strict=True):
         dur = f"{r['duration']:.2f} s" if r.get("duration") is not None else "-"
         print(f"{Path(r['path']).name:<{w}}  {r['scenario']:<{ws}}  {dur:>9}  "
-              f"{r['status']:<{wst}}  {r['outcome']:<{wo}}  {r['messages']}")
-    parts = [r for r in rows if r["path"].endswith(".part")]
-    if parts:
-        print(f"{len(parts)} unfinished session(s): `pendhil log recover FILE` makes them "
-              "complete files", file=sys.stderr)
+              f"{st:<{wst}}  {r['outcome']:<{wo}}  {r['messages']}")
+    if cut:
+        print(f"{len(cut)} incomplete session(s) (did not close cleanly: a .part left by a "
+              "crash or a cut .mcap, read from their data): `pendhil log recover FILE` "
+              "rebuilds a complete file", file=sys.stderr)
+    unreadable = sum(1 for r in rows if r["status"] == "unreadable")
+    if unreadable:
+        print(f"{unreadable} unreadable file(s): not MCAP or damaged beyond reading",
+              file=sys.stderr)
     return 0
+
+
+def _status_cell(r: dict[str, Any]) -> str:
+    """The status column: "incomplete" exactly for the readable files that did not close
+    cleanly (no MCAP summary: what `log recover` rebuilds), with the end record's status in
+    parentheses when the cut came after it; otherwise the end record's status ("no end
+    record" for a complete file without one). So the footer's count of incomplete
+    sessions is the number of rows that say "incomplete"."""
+    st = str(r["status"])
+    if st == "unreadable":
+        return st
+    if r["complete"]:
+        return "no end record" if st == "incomplete" else st
+    return st if st == "incomplete" else f"incomplete ({st})"
 
 
 def _info(args: argparse.Namespace) -> int:
