@@ -832,3 +832,27 @@ def test_default_scenario_balances_in_real_time_for_five_seconds(tmp_path):
         stalls.append(why)
     pytest.skip("a stall in both attempts before 5 s (the loop went safe as it must): "
                 + " | ".join(stalls))
+
+
+def test_ctrl_c_in_hil_keeps_the_session_as_interrupted(scenario, tmp_path, capsys,
+                                                         monkeypatch):
+    """Ctrl-C during `pendhil hil`: exit 130, the session so far saved as 'interrupted'
+    and named on stderr."""
+    from pendhil.hil.runner import HilRunner
+    from pendhil.log import open_session
+
+    real = HilRunner._cycle
+
+    def cycle(self, k, t, t_start):
+        if k == 300:
+            raise KeyboardInterrupt
+        return real(self, k, t, t_start)
+
+    monkeypatch.setattr(HilRunner, "_cycle", cycle)
+    rc = cli.main(["hil", "--lockstep", "--duration", "1", "--scenario", str(scenario),
+                   "--out", str(tmp_path)])
+    assert rc == 130
+    (path,) = tmp_path.glob("*.mcap")
+    assert f"session saved (interrupted): {path}" in capsys.readouterr().err
+    s = open_session(path)
+    assert s.status == "interrupted" and 0.29 < s.topic("controller").t[-1] < 0.31

@@ -330,8 +330,7 @@ def run_scenario(scenario: Scenario, *, out_dir: str | Path | None = None,
         if record:
             from ..log import Recorder
 
-            name = scenario.name if len(scenario.runs) == 1 else f"{scenario.name}-{run.label}"
-            rec = Recorder.create(out_dir, scenario=name,
+            rec = Recorder.create(out_dir, scenario=scenario.session_name(run),
                                   metadata=session_metadata(scenario, run, gains),
                                   attachments={"scenario.toml": scenario.source or ""},
                                   clock="virtual")

@@ -167,6 +167,11 @@ class Scenario:
         """Number of controller periods in the run."""
         return int(round(self.duration / self.ts))
 
+    def session_name(self, run: RunSpec) -> str:
+        """What a session of ``run`` is named after: ``<scenario>`` for a one-run scenario,
+        ``<scenario>-<run label>`` otherwise (the Recorder makes it a file name)."""
+        return self.name if len(self.runs) == 1 else f"{self.name}-{run.label}"
+
 
 # ---- validation helpers ---------------------------------------------------------------
 def _fail(where: str, key: str, msg: str) -> ScenarioError:

@@ -262,11 +262,9 @@ def run_session(cfg: SessionConfig) -> tuple[HilResult, Path | None]:
                 duration=duration, faults=cfg.faults, estimator=estimator,
                 estimator_note=est_info, estimator_resolution=est_resolution,
                 cmd_timeout=cfg.cmd_timeout)
-            # named as pendhil sim names its sessions, <scenario>[-<run>] (the Recorder
-            # makes it a file name), with "hil-" in front
-            name = scenario.name if len(scenario.runs) == 1 else f"{scenario.name}-{run.label}"
+            # named as pendhil sim names its sessions, with "hil-" in front
             rec = Recorder.create(
-                cfg.out, scenario=f"hil-{name}", metadata=meta,
+                cfg.out, scenario=f"hil-{scenario.session_name(run)}", metadata=meta,
                 attachments=attachments, clock="virtual" if cfg.lockstep else "wall")
             runner.recorder = rec
             runner.loop.recorder = rec
@@ -278,9 +276,9 @@ def run_session(cfg: SessionConfig) -> tuple[HilResult, Path | None]:
         result.extra.update(scenario=scenario.name, run=run.label,
                             runs=[r.label for r in scenario.runs], duration=duration,
                             estimator=est_info, controller=gains.get("type"))
-    except BaseException:
-        if rec is not None:  # keep what was recorded
-            rec.close(status="error")
+    except BaseException as exc:
+        if rec is not None:  # keep what was recorded; Ctrl-C → "interrupted", file named
+            rec.abort(exc)
         raise
     finally:
         runner.close()
