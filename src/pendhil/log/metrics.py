@@ -32,7 +32,11 @@ Settling criterion (precisely)
     Gaussian (quantisation noise is bounded well inside), so once a response has settled no
     later sample leaves the band, and the settling time of a settled run does not depend on
     how long it ran. When the response is clean (r < 2 % of D / 6) this is exactly the 2 %
-    settling time.
+    settling time. The residual cannot tell noise from a slow mode still decaying inside W:
+    a clean response that settles only just before W widens its own band (e.g. the paper's
+    poles on a long viscous rail: 12 s runs give 5.58 s instead of the 2 % band's 5.78 s
+    for θ); ``band`` and ``residual`` are reported with every settling time, and a longer
+    run (or one ending later after the disturbance) gives the textbook 2 % figure.
 
     The settling time is ``t_s − t0`` where t_s is the time of the first sample after the
     last sample with ``|e| > band``; it is
