@@ -196,8 +196,9 @@ def _print_summary(scenario: Any, results: list[Any]) -> None:
     print("  ".join(h.ljust(w) for h, w in zip(header, widths, strict=True)))
     for row in rows:
         print("  ".join(c.ljust(w) for c, w in zip(row, widths, strict=True)))
-    print("units: theta rad, x m, settling s (2 %), overshoot fraction, u V, "
-          "rms_du V per step (chatter), saturated s")
+    print("units: theta rad, x m, settling s (band: the larger of 2 % of the peak and 6× "
+          "the residual RMS; pendhil.log.metrics), overshoot fraction of the peak, u V, "
+          "rms_du V per step, saturated s")
     for r in results:
         if r.message:
             print(f"{r.label}: {r.message}")
