@@ -46,12 +46,11 @@ def interleaved(steps: int, out_dir: str) -> dict[str, Any]:
     ControlLoop without a recorder), the median of the per-block ratios (a)/(b), the u
     sequence of (a) and the run.
     """
-    from pendhil.cosim.master import build_controller
     from pendhil.cosim.plant import STATES, FmuPlant
     from pendhil.cosim.rig import FmuRig
-    from pendhil.cosim.scenarios import load_scenario
     from pendhil.log import Recorder
     from pendhil.loop import ControlLoop
+    from pendhil.scenario import build_controller, load_scenario
 
     sc = load_scenario("default")
     run = sc.runs[0]

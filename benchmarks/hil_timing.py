@@ -88,6 +88,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
 
     from pendhil import jsonout
+    from pendhil.hil.runner import RunnerTiming
     from pendhil.hil.session import SessionConfig, run_session
     from pendhil.hil.watchdog import WatchdogConfig
 
@@ -106,11 +107,11 @@ def main(argv: list[str] | None = None) -> int:
             record=not args.no_log,
             watchdog=WatchdogConfig(stale_cycles=1000, overrun_streak=1000),
             cmd_timeout=args.cmd_timeout,
-            rt_priority=0 if args.no_fifo else 50,
-            timing={"slice_ns": int(args.slice_us * 1000), "margin": args.margin_us * 1e-6,
-                    "spin": args.spin_us * 1e-6, "record_every": args.record_every,
-                    **({} if args.rig_lead_us is None else
-                       {"rig_lead": args.rig_lead_us * 1e-6})}))
+            timing=RunnerTiming(
+                rt_priority=0 if args.no_fifo else 50, slice_ns=int(args.slice_us * 1000),
+                margin=args.margin_us * 1e-6, spin=args.spin_us * 1e-6,
+                record_every=args.record_every,
+                **({} if args.rig_lead_us is None else {"rig_lead": args.rig_lead_us * 1e-6}))))
         cpu = (time.process_time() - cpu0) / (time.perf_counter() - wall0) * 100.0
         load_after = os.getloadavg()[0]
         ru1 = resource.getrusage(resource.RUSAGE_SELF)

@@ -11,7 +11,7 @@ every tick either way):
 
 * ``loop`` (``tick_cost_us``, the target): what a control tick really costs — ONE call
   of the recorder's tick writer for the topics :class:`pendhil.loop.ControlLoop` records
-  (plant state, measurement, estimate, controller: ``pendhil.loop.TICK_TOPICS``), plus
+  (plant state, measurement, estimate, controller: ``pendhil.loop.LOOP_TICK_TOPICS``), plus
   the calls the HIL runner makes itself (loop timing, disturbance, 2 CAN frames): 5 calls.
   ``loop_call_us`` is the ControlLoop's one call alone;
 * ``per-topic`` (``per_topic_tick_us``): the 8 per-topic methods, one call each (the
@@ -47,7 +47,7 @@ import numpy as np
 
 from pendhil.jsonout import dumps
 from pendhil.log import Recorder, open_session
-from pendhil.loop import TICK_TOPICS
+from pendhil.loop import LOOP_TICK_TOPICS as TICK_TOPICS
 
 
 def _stats(ns: np.ndarray) -> dict[str, float]:

@@ -12,11 +12,12 @@ from mcap.reader import make_reader
 
 from pendhil.control import discretize
 from pendhil.cosim import master
-from pendhil.cosim.plant import FmuError, FmuPlant
-from pendhil.cosim.scenarios import parse_scenario
-from pendhil.fmu import fmu_path
+from pendhil.cosim.plant import FmuPlant
+from pendhil.cosim.session import simulate
+from pendhil.fmu import FmuError, fmu_path
 from pendhil.loop import FLAG_SATURATED
 from pendhil.plant import linear_model
+from pendhil.scenario import ScenarioError, build_controller, build_run, parse_scenario
 
 SMALL = """
 duration = 1.0
@@ -47,7 +48,7 @@ def test_master_equals_linear_discrete_closed_loop_for_small_angles():
     hand-built ZOH closed loop [x; w]_{k+1} = M [x; w]_k + G τ_k with the same gains."""
     sc = _scenario()
     run = sc.runs[0]
-    res = master.simulate(sc, run)
+    res = simulate(build_run(sc, run))
     assert res.status == "ok" and len(res.t) == sc.steps + 1
     Kp, KI = np.array(res.gains["Kp"]), np.array(res.gains["KI"])
     A, B, _ = linear_model(run.plant)
@@ -145,12 +146,12 @@ def test_estimator_run_reconstructs_the_state():
                          'resolution = [1e-5, 3.835e-4, 0.0621]\nnoise = [0, 0, 0.3]\n'
                          '[controller]').replace("0.0005, 0.0", "0.01, 0.0")
     sc = _scenario(text)
-    res = master.simulate(sc, sc.runs[0])
+    res = simulate(build_run(sc, sc.runs[0]))
     assert res.status == "ok" and res.xhat is not None
     err = np.abs(res.xhat[200:] - res.X[200:])
     assert np.max(err[:, 2]) < 1e-3 and np.max(err[:, 0]) < 1e-4
     assert res.metrics == {}  # metrics are added by run_scenario
-    assert master.run_metrics(sc, sc.runs[0], res)["balanced"] is True
+    assert master.run_metrics(build_run(sc, sc.runs[0]), res)["balanced"] is True
 
 
 def test_paper_fig6_falls_for_each_cause_alone():
@@ -159,15 +160,15 @@ def test_paper_fig6_falls_for_each_cause_alone():
     stop (stick-slip alone is enough, also on a ±10 m rail); with viscous friction on the
     real ±0.25 m stroke it falls because the slider hits the end stop (the paper's poles
     need metres of travel); with viscous friction on a ±10 m rail it balances."""
-    from pendhil.cosim.scenarios import load_scenario
     from pendhil.loop import THETA_FALL
+    from pendhil.scenario import load_scenario
 
     sc = load_scenario("paper-fig6")
     runs = {r.label: r for r in sc.runs}
     out = {}
     for label, run in runs.items():
-        res = master.simulate(sc, run)
-        m = master.run_metrics(sc, run, res)
+        res = simulate(build_run(sc, run))
+        m = master.run_metrics(build_run(sc, run), res)
         at_stop = np.flatnonzero(np.abs(res.X[:, 0]) >= run.plant.stroke - 1e-6)
         out[label] = (res, m, float(res.t[at_stop[0]]) if len(at_stop) else None)
     for label in ("nonlinear FMU", "Stribeck, long rail"):
@@ -193,7 +194,7 @@ label = "bad"
 controller = { poles = [-1, -2] }
 """
     sc = _scenario(text)
-    with pytest.raises(master.ScenarioError, match="run 'bad'.*2 closed-loop poles"):
+    with pytest.raises(ScenarioError, match="run 'bad'.*2 closed-loop poles"):
         master.run_scenario(sc, out_dir=tmp_path)
     assert list(tmp_path.iterdir()) == []  # no session of the good run was written
 
@@ -216,13 +217,13 @@ def test_default_runs_on_wire_sensors_with_a_smooth_valve_and_stroke_margin():
     """The main job (also what `pendhil hil` runs): measured, wire-quantised y through the
     Kalman filter; the valve command carries only mV of quantisation noise, the cart well
     inside the ±0.25 m stroke, and the torque pulse at 4 s is rejected."""
-    from pendhil.cosim.scenarios import load_scenario
+    from pendhil.scenario import load_scenario
 
     sc = load_scenario("default")
     run = sc.runs[0]
     assert run.sensors.wire and run.estimator.type == "kalman"
-    res = master.simulate(sc, run)
-    m = master.run_metrics(sc, run, res)
+    res = simulate(build_run(sc, run))
+    m = master.run_metrics(build_run(sc, run), res)
     assert res.xhat is not None and m["balanced"]
     assert m["max_abs_x"] < 0.15
     assert m["rms_du"] < 0.02 and m["max_abs_du"] < 0.1  # V per 1 ms step
@@ -236,30 +237,30 @@ def test_saturation_scenario_exercises_windup():
     """With the paper's member (a substantial KI) the unprotected integrator winds up while
     u is at the force limit: it stays saturated several times longer than with clamping
     and settles later; both recover from 0.05 rad."""
-    from pendhil.cosim.scenarios import load_scenario
+    from pendhil.scenario import load_scenario
 
     sc = load_scenario("saturation")
     runs = {r.label: r for r in sc.runs}
     m = {}
     for label in ("none", "clamping"):
-        res = master.simulate(sc, runs[label])
-        m[label] = master.run_metrics(sc, runs[label], res)
+        res = simulate(build_run(sc, runs[label]))
+        m[label] = master.run_metrics(build_run(sc, runs[label]), res)
         assert res.status == "ok" and m[label]["balanced"]
     assert m["none"]["time_saturated"] > 3 * m["clamping"]["time_saturated"] > 0.0
     assert m["none"]["settling_time"] > m["clamping"]["settling_time"] + 0.2
-    assert max(abs(v) for v in master.build_controller(runs["none"], sc.ts)[1]["KI"]) > 100
+    assert max(abs(v) for v in build_controller(runs["none"], sc.ts)[1]["KI"]) > 100
 
 
 def test_friction_scenario_reports_limit_cycles_not_a_residual():
     """Stick-slip: both loops limit-cycle about x = 0; the amplitudes are reported and the
     residual (mean over whole periods) is tiny for both, whatever the phase at the end."""
-    from pendhil.cosim.scenarios import load_scenario
+    from pendhil.scenario import load_scenario
 
     sc = load_scenario("friction")
     m = {}
     for run in sc.runs:
-        res = master.simulate(sc, run)
-        m[run.label] = master.run_metrics(sc, run, res)
+        res = simulate(build_run(sc, run))
+        m[run.label] = master.run_metrics(build_run(sc, run), res)
         assert m[run.label]["limit_cycle"] is True
         assert abs(m[run.label]["residual_x"]) < 1e-3
         assert m[run.label]["x_amplitude"] > 0.01
@@ -269,26 +270,26 @@ def test_friction_scenario_reports_limit_cycles_not_a_residual():
 def test_measured_output_estimators_on_wire_sensors():
     """Both estimators balance the loop on wire-quantised y and track the true state;
     the paper's member (high gains) does not survive the torque pulse."""
-    from pendhil.cosim.scenarios import load_scenario
+    from pendhil.scenario import load_scenario
 
     sc = load_scenario("measured-output")
     runs = {r.label: r for r in sc.runs}
     for label in ("kalman", "luenberger"):
         run = runs[label]
         assert run.sensors.wire
-        res = master.simulate(sc, run)
-        m = master.run_metrics(sc, run, res)
+        res = simulate(build_run(sc, run))
+        m = master.run_metrics(build_run(sc, run), res)
         assert m["balanced"] and m["rms_du"] < 0.02
         assert res.xhat is not None
         err = np.abs(res.xhat[500:] - res.X[500:])
         assert np.max(err[:, 0]) < 1e-3 and np.max(err[:, 2]) < 2e-3
-    res = master.simulate(sc, runs["kalman, paper member"])
+    res = simulate(build_run(sc, runs["kalman, paper member"]))
     assert res.status == "fell"
     # quantised AND noisy sensors (issue 4): the Kalman filter still balances the loop
     noisy = runs["kalman, noisy sensors"]
     assert not noisy.sensors.wire and all(v > 0 for v in noisy.sensors.noise)
-    res = master.simulate(sc, noisy)
-    assert master.run_metrics(sc, noisy, res)["balanced"]
+    res = simulate(build_run(sc, noisy))
+    assert master.run_metrics(build_run(sc, noisy), res)["balanced"]
     assert res.xhat is not None
     err = np.abs(res.xhat[500:] - res.X[500:])  # measured: 36 µm, 0.63 mrad
     assert np.max(err[:, 0]) < 2e-4 and np.max(err[:, 2]) < 3e-3

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from pendhil.control import discretize
-from pendhil.cosim.plant import INPUTS, OUTPUTS, FmuError, FmuPlant
-from pendhil.fmu import fmu_path
+from pendhil.cosim.plant import INPUTS, OUTPUTS, FmuPlant
+from pendhil.fmu import FmuError, fmu_path
 from pendhil.plant import PendulumParams, linear_model
 
 TS = 1e-3

@@ -8,12 +8,12 @@ import statistics
 import pytest
 
 from pendhil.cosim.plant import FmuPlant
-from pendhil.cosim.rig import FmuRig, SensorModel
+from pendhil.cosim.rig import FmuRig, QuantisingSensors
 from pendhil.plant import PendulumParams
 
 
 def test_quantisation_is_exact_multiples_of_the_step():
-    s = SensorModel(resolution=(1e-5, 0.001, 0.5))
+    s = QuantisingSensors(resolution=(1e-5, 0.001, 0.5))
     x, th, F = s.measure(0.1234567, -0.0123456, 12.26)
     assert x == pytest.approx(0.12346, abs=1e-15)
     assert th == pytest.approx(-0.012, abs=1e-15)
@@ -21,8 +21,8 @@ def test_quantisation_is_exact_multiples_of_the_step():
 
 
 def test_noise_has_the_stated_standard_deviation_and_is_seeded():
-    a = SensorModel(noise=(0.0, 0.0, 0.3), seed=7)
-    b = SensorModel(noise=(0.0, 0.0, 0.3), seed=7)
+    a = QuantisingSensors(noise=(0.0, 0.0, 0.3), seed=7)
+    b = QuantisingSensors(noise=(0.0, 0.0, 0.3), seed=7)
     ys = [a.measure(0.0, 0.0, 5.0) for _ in range(20000)]
     assert ys[:50] == [b.measure(0.0, 0.0, 5.0) for _ in range(50)]
     F = [y[2] for y in ys]

@@ -21,10 +21,18 @@ from mcap_ros2.decoder import DecoderFactory
 
 from pendhil import cli
 from pendhil.can.contract import STATE_FAULT, STATE_SAFE, load_contract
+from pendhil.can.contract import wire_resolution as _wire_resolution
 from pendhil.can.profiles import socketcan_unavailable
-from pendhil.hil.session import SessionConfig, run_session, wire_resolution
+from pendhil.hil.runner import LinkConfig, RunnerTiming
+from pendhil.hil.session import SessionConfig, run_session
 from pendhil.hil.spec import parse_fault
 from pendhil.hil.watchdog import WatchdogConfig
+from pendhil.plant import PendulumParams
+
+
+def wire_resolution(p=None):
+    """The wire's steps of y = [x, θ, F] for plant parameters p (default: nominal)."""
+    return _wire_resolution((p or PendulumParams()).A_p)
 
 TS = 1e-3
 C = load_contract()
@@ -80,8 +88,8 @@ def _run(scenario, **kw):
 
 # ---- closed loop over the bus ------------------------------------------------------------
 def test_lockstep_balances_and_matches_the_direct_cosimulation(scenario, profile):
-    from pendhil.cosim.master import simulate
-    from pendhil.cosim.scenarios import load_scenario
+    from pendhil.cosim.session import simulate
+    from pendhil.scenario import build_run, load_scenario
 
     res, _ = _run(scenario, profile=profile)
     assert res.balanced, res.extra["metrics"]
@@ -91,7 +99,7 @@ def test_lockstep_balances_and_matches_the_direct_cosimulation(scenario, profile
     assert sum(v for k, v in res.frames.items() if k != "ok") == 0
 
     sc = load_scenario(scenario)
-    direct = simulate(sc, sc.runs[0], stop_on_fall=False)
+    direct = simulate(build_run(sc, sc.runs[0]), stop_on_fall=False)
     assert direct.status == "ok"
     h = res.history
     k = min(len(direct.t), len(h["t"]))
@@ -276,18 +284,18 @@ def test_restart_is_explicit_and_clears_the_rig(scenario):
     from pendhil.can.faults import Fault
     from pendhil.can.profiles import load_profile
     from pendhil.control import Estimator
-    from pendhil.cosim.master import build_controller
     from pendhil.cosim.plant import STATES, FmuPlant
-    from pendhil.cosim.scenarios import load_scenario
     from pendhil.hil.runner import HilRunner
     from pendhil.loop import ControlLoop
+    from pendhil.scenario import build_controller, load_scenario
 
     run = load_scenario(scenario).runs[0]
     block, _ = build_controller(run, TS)
     est = Estimator.kalman(run.plant, TS, resolution=wire_resolution(run.plant))
     runner = HilRunner(load_profile("virtual"), lambda rig: ControlLoop(rig, block, est),
-                       lockstep=True, params=run.plant,
-                       faults=[Fault("silence", "valve", 0.5, 0.52)],
+                       link=LinkConfig(lockstep=True,
+                                       faults=[Fault("silence", "valve", 0.5, 0.52)]),
+                       params=run.plant,
                        make_plant=lambda: FmuPlant(run.plant, None,
                                                    dict(zip(STATES, run.x0, strict=True))))
     try:
@@ -344,7 +352,8 @@ def test_non_finite_estimate_trips():
     def make_loop(rig):
         return ControlLoop(rig, StateP(K, TS, u_min=-2.6, u_max=2.6), Broken())
 
-    runner = HilRunner(load_profile("virtual"), make_loop, lockstep=True, params=p,
+    runner = HilRunner(load_profile("virtual"), make_loop, link=LinkConfig(lockstep=True),
+                       params=p,
                        make_plant=lambda: FmuPlant(p, start={"theta": 0.01}))
     try:
         res = runner.run(0.3)
@@ -377,7 +386,8 @@ def test_a_saturated_encoder_goes_stale_not_unnoticed():
     p = PendulumParams(friction="viscous", stroke=10.0)
     runner = HilRunner(load_profile("virtual"),
                        lambda rig: ControlLoop(rig, StateP(np.zeros(6), TS)),
-                       lockstep=True, params=p, watchdog=WatchdogConfig(theta_limit=10.0),
+                       link=LinkConfig(lockstep=True), params=p,
+                       watchdog=WatchdogConfig(theta_limit=10.0),
                        make_plant=lambda: FmuPlant(p, start={"x": 0.3, "x_dot": 1.0}))
     try:
         res = runner.run(0.1)
@@ -481,16 +491,16 @@ def test_hil_session_metadata_is_complete(tmp_path):
     import cantools
 
     from pendhil.control import Estimator
-    from pendhil.cosim.scenarios import load_scenario
     from pendhil.design import statepi_gains
     from pendhil.plant import PendulumParams, linear_model
+    from pendhil.scenario import load_scenario
 
     rc, out = _cli(["hil", "--lockstep", "--duration", "0.2", "--out", str(tmp_path),
                     "--json"])
     d = json.loads(out)
     assert rc == 0 and d["balanced"]
     meta, att = _metadata_and_attachments(d["log"])
-    src = (Path(__file__).parents[1] / "src/pendhil/cosim/scenarios/default.toml")
+    src = (Path(__file__).parents[1] / "src/pendhil/scenario/scenarios/default.toml")
     toml = tomllib.loads(src.read_text())
     assert att["scenario.toml"] == src.read_bytes()
     assert att["pendulum.dbc"] == C.path.read_bytes()
@@ -745,8 +755,8 @@ def test_realtime_latency_is_nan_without_a_fresh_sample():
     runner = HilRunner(load_profile("virtual"),
                        lambda rig: ControlLoop(rig, StateP(K, TS, u_min=-2.6, u_max=2.6), est,
                                                rec),
-                       lockstep=False, params=p, recorder=rec, rt_priority=0,
-                       faults=[parse_fault("silence:encoder@0.2-0.4")],
+                       link=LinkConfig(faults=[parse_fault("silence:encoder@0.2-0.4")]),
+                       params=p, recorder=rec, timing=RunnerTiming(rt_priority=0),
                        watchdog=WatchdogConfig(stale_cycles=10_000, overrun_streak=10_000),
                        make_plant=lambda: FmuPlant(p, start={"theta": 0.002}))
     try:

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from pendhil.log.metrics import U_SAT_TOL, MetricsInputError, response_metrics, settling
+from pendhil.metrics import U_SAT_TOL, MetricsInputError, response_metrics, settling
 
 
 def _X(t: np.ndarray, x: np.ndarray | float = 0.0, theta: np.ndarray | float = 0.0):

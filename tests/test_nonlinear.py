@@ -1,4 +1,4 @@
-"""The numpy reference of the nonlinear plant (pendhil.plant.nonlinear) against
+"""The numpy reference of the nonlinear plant (tests/nonlinear_reference.py) against
 independent answers (eq. 24, conservation laws), and the FMU against the reference
 (CS at several step sizes, ME through fmpy's CVode), including a stick-slip episode."""
 
@@ -10,9 +10,9 @@ import fmpy
 import numpy as np
 import pytest
 
+import nonlinear_reference as nl
 from pendhil.fmu import fmu_path
 from pendhil.plant import TD_COUPLINGS, PendulumParams, linear_model
-from pendhil.plant import nonlinear as nl
 
 STATES = ("x", "x_dot", "theta", "theta_dot", "F", "F_dot")
 #: agreement of the FMU with the reference (max abs error over the run, per state)

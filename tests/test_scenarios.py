@@ -7,7 +7,7 @@ from importlib import resources
 
 import pytest
 
-from pendhil.cosim.scenarios import (
+from pendhil.scenario import (
     DEFAULT_SCENARIO,
     ScenarioError,
     load_scenario,
@@ -26,7 +26,7 @@ def test_every_shipped_scenario_validates():
         sc = load_scenario(name)
         assert sc.name == name and sc.description and sc.runs
         assert sc.ts == 1e-3
-        text = resources.files("pendhil.cosim").joinpath("scenarios", f"{name}.toml")
+        text = resources.files("pendhil.scenario").joinpath("scenarios", f"{name}.toml")
         assert sc.source == text.read_text(encoding="utf-8")
 
 
@@ -41,8 +41,9 @@ def test_paper_scenarios_place_the_papers_poles_and_kick_at_8s(name, added):
     import numpy as np
 
     from pendhil.control import discretize
-    from pendhil.cosim.master import build_controller, simulate
+    from pendhil.cosim.session import simulate
     from pendhil.plant import linear_model
+    from pendhil.scenario import build_controller, build_run
 
     sc = load_scenario(name)
     paper = [-3 + 2j, -3 - 2j, -1 + 1.5j, -1 - 1.5j, -5, -5]
@@ -64,7 +65,7 @@ def test_paper_scenarios_place_the_papers_poles_and_kick_at_8s(name, added):
         got = np.sort_complex(np.linalg.eigvals(M))
         assert np.allclose(got, want, atol=2e-4), (run.label, got, want)
     ideal = next(r for r in sc.runs if r.label == "viscous, long rail")
-    res = simulate(sc, ideal)
+    res = simulate(build_run(sc, ideal))
     assert res.status == "ok"
     assert res.X[0, 2] == pytest.approx(0.01)
     before = np.max(np.abs(res.X[(res.t > 7.5) & (res.t < 8.0), 2]))

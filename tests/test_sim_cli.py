@@ -153,7 +153,7 @@ def test_figure_that_cannot_be_written_comes_after_the_summary(tmp_path, capsys,
 
 
 def test_list_wraps_descriptions_at_word_boundaries(capsys):
-    from pendhil.cosim.scenarios import load_scenario
+    from pendhil.scenario import load_scenario
 
     assert main(["sim", "--list"]) == 0
     out = capsys.readouterr().out

@@ -35,7 +35,8 @@ MODEL_IDENTIFIER = "PneumaticPendulum"
 
 
 class FmuError(PendhilError):
-    """The plant FMU cannot be found or built."""
+    """The plant FMU cannot be found, built or loaded, lacks a variable, or failed in a
+    call during a run (the one FMU error; ``pendhil.cosim.plant`` raises it too)."""
 
 
 def cache_dir() -> Path:

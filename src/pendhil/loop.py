@@ -1,6 +1,6 @@
 """The control loop, written once for every rig: read → estimate → control → write.
 
-The loop never knows which rig it drives (DESIGN.md §1): :class:`FmuRig` in
+The loop never knows which rig it drives: :class:`FmuRig` in
 co-simulation (virtual time), ``CanRig`` over a python-can bus in hardware-in-the-loop
 (wall time). Who calls :meth:`ControlLoop.tick` decides the timing: the co-simulation
 master between FMU steps, the HIL runner at 1 kHz deadlines.
@@ -11,7 +11,7 @@ Sign convention: u = Kp x + w, u in volts relative to the valve neutral.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -86,14 +86,19 @@ class Estimator(Protocol):
         ...
 
 
-class _Recorder(Protocol):
-    """The part of ``pendhil.log.Recorder`` the loop writes to (see interfaces §3).
+class Recorder(Protocol):
+    """Where a session's records go: what ``pendhil.log.Recorder`` provides (SI units,
+    session time t in s). The loop writes plant, measurement, estimate and controller;
+    the sessions around it the disturbance, CAN frames, cycle timing and events.
 
     A recorder that also has ``tick_writer(*topics)`` (``pendhil.log.Recorder`` does) is
-    written through it: ONE call per tick for the plant state (when :meth:`ControlLoop.tick`
-    is given it), the measurement, the estimate and the controller output. Others get
-    one call per topic.
+    written through it by the loop: ONE call per tick for the plant state (when
+    :meth:`ControlLoop.tick` is given it), the measurement, the estimate and the
+    controller output. Others get one call per topic.
     """
+
+    def plant(self, t: float, x: float, x_dot: float, theta: float, theta_dot: float,
+              F: float, F_dot: float, p_A: float, p_B: float, F_fr: float) -> None: ...
 
     def measurement(self, t: float, x: float, theta: float, F: float, valid: bool) -> None: ...
 
@@ -103,10 +108,64 @@ class _Recorder(Protocol):
     def controller(self, t: float, u_req: float, u_applied: float, w: float,
                    flags: int) -> None: ...
 
+    def disturbance(self, t: float, F_dist: float, tau_dist: float) -> None: ...
+
+    def can(self, t: float, can_id: int, data: bytes, rx: bool, cls: int) -> None: ...
+
+    def timing(self, t: float, lateness: float, cycle: float, latency: float,
+               overrun: bool) -> None: ...
+
+    def event(self, t: float, level: str, name: str, message: str) -> None: ...
+
 
 #: The topics of the loop's ONE record per tick (with a recorder that has ``tick_writer``):
 #: plant state only when ``tick`` gets ``truth``, estimate only with an estimator.
-TICK_TOPICS = ("plant", "measurement", "estimate", "controller")
+LOOP_TICK_TOPICS = ("plant", "measurement", "estimate", "controller")
+
+#: ``emit(t, truth, m, x, u_req, u_applied, w, flags)``: one tick's records
+_Emit = Callable[[float, Sequence[float] | None, Measurement, Sequence[float] | None,
+                  float, float, float, int], None]
+
+
+def _tick_emitter(recorder: Recorder) -> _Emit:
+    """How the loop records a tick with ``recorder``, decided once: through its
+    ``tick_writer`` (one call per tick, one writer per shape of tick) or one call per
+    topic. The measurement carries its own sample time ``m.t`` (NaN — nothing ever
+    arrived — falls back to the tick time)."""
+    tw = getattr(recorder, "tick_writer", None)
+    if callable(tw):
+        w_pmec = tw(*LOOP_TICK_TOPICS)
+        w_pmc = tw("plant", "measurement", "controller")
+        w_mec = tw("measurement", "estimate", "controller")
+        w_mc = tw("measurement", "controller")
+
+        def emit(t: float, truth: Sequence[float] | None, m: Measurement,
+                 x: Sequence[float] | None, u_req: float, u_applied: float, w: float,
+                 flags: int) -> None:
+            tm = m.t if m.t == m.t else t
+            if x is None:
+                if truth is None:
+                    w_mc(t, tm, m.x, m.theta, m.F, m.valid, u_req, u_applied, w, flags)
+                else:
+                    w_pmc(t, truth, tm, m.x, m.theta, m.F, m.valid, u_req, u_applied, w,
+                          flags)
+            elif truth is None:
+                w_mec(t, tm, m.x, m.theta, m.F, m.valid, x, u_req, u_applied, w, flags)
+            else:
+                w_pmec(t, truth, tm, m.x, m.theta, m.F, m.valid, x, u_req, u_applied, w,
+                       flags)
+        return emit
+
+    def per_topic(t: float, truth: Sequence[float] | None, m: Measurement,
+                  x: Sequence[float] | None, u_req: float, u_applied: float, w: float,
+                  flags: int) -> None:
+        if truth is not None:
+            recorder.plant(t, *truth)
+        recorder.measurement(m.t if m.t == m.t else t, m.x, m.theta, m.F, m.valid)
+        if x is not None:
+            recorder.estimate(t, x[0], x[1], x[2], x[3], x[4], x[5])
+        recorder.controller(t, u_req, u_applied, w, flags)
+    return per_topic
 
 
 class ControlLoop:
@@ -141,7 +200,7 @@ class ControlLoop:
     """
 
     def __init__(self, rig: Rig, controller: Controller, estimator: Estimator | None = None,
-                 recorder: _Recorder | None = None, *,
+                 recorder: Recorder | None = None, *,
                  ref: Sequence[float] | None = None) -> None:
         self.rig = rig
         self.controller = controller
@@ -188,27 +247,16 @@ class ControlLoop:
         self._hold = controller.hold
         track = getattr(controller, "track", None)
         self._track = track if callable(track) else None
-        # the blocks of pendhil.control expose u_req and w: read them directly per tick
-        self._pi = hasattr(controller, "u_req") and hasattr(controller, "w")
 
     @property
-    def recorder(self) -> _Recorder | None:
+    def recorder(self) -> Recorder | None:
         """Where the ticks are recorded (None: nowhere; re-assignable)."""
         return self._rec
 
     @recorder.setter
-    def recorder(self, recorder: _Recorder | None) -> None:
+    def recorder(self, recorder: Recorder | None) -> None:
         self._rec = recorder
-        tw = getattr(recorder, "tick_writer", None)
-        if recorder is not None and callable(tw):
-            # one writer per shape of tick: with/without plant state, with/without estimate
-            self._w_pmec = tw(*TICK_TOPICS)
-            self._w_pmc = tw("plant", "measurement", "controller")
-            self._w_mec = tw("measurement", "estimate", "controller")
-            self._w_mc = tw("measurement", "controller")
-            self._per_topic = False
-        else:
-            self._per_topic = recorder is not None
+        self._emit: _Emit | None = None if recorder is None else _tick_emitter(recorder)
 
     def tick(self, t: float, truth: Sequence[float] | None = None) -> float:
         """One period at loop time t (s): returns the command written (V).
@@ -230,11 +278,11 @@ class ControlLoop:
             x = m.state
         self.x_hat = x
         ctrl = self._ctrl
+        emit = self._emit
         if self.in_safe:
             self.x = None
-            if self._rec is not None:
-                self._record(t, truth, m, None, math.nan, self.u, getattr(ctrl, "w", 0.0),
-                             FLAG_SAFE)
+            if emit is not None:
+                emit(t, truth, m, None, math.nan, self.u, getattr(ctrl, "w", 0.0), FLAG_SAFE)
             return self.u
         if m.valid and x is not None:
             u = self._step(x, self.ref)
@@ -255,59 +303,10 @@ class ControlLoop:
                 flags = ctrl.flags
         else:
             u_applied = u
-        if self._rec is not None:
-            if self._pi:
-                u_req = ctrl.u_req  # type: ignore[attr-defined]
-                w = ctrl.w  # type: ignore[attr-defined]
-            else:
-                u_req = getattr(ctrl, "u_req", u)
-                w = getattr(ctrl, "w", 0.0)
-            tm = m.t if m.t == m.t else t  # the sample time (the tick's if it has none)
-            if self._per_topic:
-                self._record(t, truth, m, x if est is not None else None, u_req, u_applied,
-                             w, flags)
-            elif est is None or x is None:  # no estimate to record
-                if truth is None:
-                    self._w_mc(t, tm, m.x, m.theta, m.F, m.valid, u_req, u_applied, w, flags)
-                else:
-                    self._w_pmc(t, truth, tm, m.x, m.theta, m.F, m.valid, u_req, u_applied, w,
-                                flags)
-            elif truth is None:
-                self._w_mec(t, tm, m.x, m.theta, m.F, m.valid, x, u_req, u_applied, w, flags)
-            else:
-                self._w_pmec(t, truth, tm, m.x, m.theta, m.F, m.valid, x, u_req, u_applied, w,
-                             flags)
+        if emit is not None:
+            emit(t, truth, m, x if est is not None else None, getattr(ctrl, "u_req", u),
+                 u_applied, getattr(ctrl, "w", 0.0), flags)
         return u
-
-    def _record(self, t: float, truth: Sequence[float] | None, m: Measurement,
-                x: Sequence[float] | None, u_req: float, u_applied: float, w: float,
-                flags: int) -> None:
-        """The tick's records: plant (if ``truth``), measurement, estimate (if ``x``),
-        controller — one call with a tick writer, else one per topic. The measurement
-        carries its own sample time ``m.t`` (a rig samples before the tick reads; NaN —
-        nothing ever arrived — falls back to the tick time ``t``)."""
-        rec = self._rec
-        tm = m.t if m.t == m.t else t
-        if not self._per_topic:
-            if x is not None:
-                if truth is None:
-                    self._w_mec(t, tm, m.x, m.theta, m.F, m.valid, x, u_req, u_applied, w, flags)
-                else:
-                    self._w_pmec(t, truth, tm, m.x, m.theta, m.F, m.valid, x, u_req, u_applied,
-                                 w, flags)
-            elif truth is None:
-                self._w_mc(t, tm, m.x, m.theta, m.F, m.valid, u_req, u_applied, w, flags)
-            else:
-                self._w_pmc(t, truth, tm, m.x, m.theta, m.F, m.valid, u_req, u_applied, w,
-                            flags)
-            return
-        assert rec is not None
-        if truth is not None:
-            rec.plant(t, *truth)  # type: ignore[attr-defined]
-        rec.measurement(tm, m.x, m.theta, m.F, m.valid)
-        if x is not None:
-            rec.estimate(t, x[0], x[1], x[2], x[3], x[4], x[5])
-        rec.controller(t, u_req, u_applied, w, flags)
 
     def enter_safe(self) -> None:
         """Valve to neutral through ``rig.safe()`` and stay there (ticks write nothing)."""

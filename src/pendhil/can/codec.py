@@ -224,10 +224,6 @@ class FrameCodec:
         decoder; ``len(data)`` must equal the DLC, else ``struct.error``)."""
         return self._fast_decode(data)
 
-    def decode_dict(self, data: bytes | bytearray) -> dict[str, float]:
-        """Like :meth:`decode`, keyed by signal name (diagnostics, not the hot path)."""
-        return dict(zip(self.names, self.decode(data), strict=True))
-
     def encode(self, values: Mapping[str, float]) -> bytearray:
         """Payload from physical values by name (missing signals are raw 0), unprotected."""
         raws = [0] * len(self.signals)

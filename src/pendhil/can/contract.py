@@ -14,6 +14,7 @@ neutral at 5 V (:data:`VALVE_NEUTRAL`); pendhil's u is relative to the neutral, 
 from __future__ import annotations
 
 import functools
+import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -96,13 +97,6 @@ class WireContract:
         name = choices.get(int(value)) if float(value).is_integer() else None
         return None if name is None else str(name)
 
-    def role_of(self, frame_id: int) -> str | None:
-        """The role name of an arbitration ID, None for an ID not in the contract."""
-        for role, c in self.frames.items():
-            if c.frame_id == frame_id:
-                return role
-        return None
-
 
 def _attr(msg: Any, db: Any, name: str) -> Any:
     a = msg.dbc.attributes.get(name) if msg.dbc is not None else None
@@ -159,3 +153,22 @@ def u_to_voltage(u: float) -> float:
     v = VALVE_NEUTRAL + u
     lo, hi = VALVE_RANGE
     return lo if v < lo else hi if v > hi else v
+
+
+def signal_scale(role: str, signal: str, contract: WireContract | None = None) -> float:
+    """The DBC's scale of one signal (physical units per raw count, e.g.
+    ``("encoder", "Position")`` → m per count). Raises KeyError for a role or signal not
+    in the contract."""
+    c = (contract or load_contract()).frames[role]
+    return c.signals[c.index[signal]].scale
+
+
+def wire_resolution(A_p: float, contract: WireContract | None = None
+                    ) -> tuple[float, float, float]:
+    """Quantisation steps of y = [x (m), θ (rad), F (N)] as a controller receives them
+    over CAN: the encoder's Position and Angle scales, and A_p · q_p · √2 for the force
+    F = A_p (p_A − p_B) computed from two pressures quantised at q_p (Pa per count).
+    ``A_p`` is the piston area, m²."""
+    c = contract or load_contract()
+    return (signal_scale("encoder", "Position", c), signal_scale("encoder", "Angle", c),
+            A_p * signal_scale("pressure", "PressureA", c) * math.sqrt(2.0))

@@ -6,7 +6,7 @@ Examples::
     pendhil analyze statepi.mcap --compare ackermann.mcap --plot compare.png
     pendhil analyze sim.mcap --compare hil.mcap --json
 
-Every metric is defined in :mod:`pendhil.log.metrics` (response) and
+Every metric is defined in :mod:`pendhil.metrics` (response) and
 :mod:`pendhil.log.analysis` (session: timing, CAN, events). ``--json`` prints one document
 keyed by session path.
 
@@ -132,7 +132,7 @@ def segments_table(docs: dict[str, dict[str, Any]]) -> str:
     each disturbance) of each session."""
     lines = ["", "per segment (from the start and from each disturbance): ts = settling time "
              "into ± band,", "os = overshoot past the final value in % of the peak "
-             "deviation (definitions: pendhil.log.metrics)",
+             "deviation (definitions: pendhil.metrics)",
              f"{'session':<34} {'from [s]':>9} {'ts theta [s]':>13} {'band [mrad]':>12} "
              f"{'os theta [%]':>13} {'ts x [s]':>9} {'band [mm]':>10} {'os x [%]':>9}"]
     for p, d in docs.items():

@@ -91,8 +91,8 @@ def _check_out_dir(out_dir: Path) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run the scenario; 0 when every run completed (balanced or not), 1 on an FMU error
     or (``--strict``) a fall; the summary is printed before the figure is written."""
-    from ..cosim.scenarios import load_scenario, shipped_scenarios
     from ..jsonout import dumps
+    from ..scenario import load_scenario, shipped_scenarios
 
     if args.list:
         names = shipped_scenarios()
@@ -104,17 +104,17 @@ def run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     from tqdm import tqdm
 
-    from ..cosim.master import check_fmu, describe, run_scenario
+    from ..cosim.master import describe, prepare, run_plan
 
-    check_fmu(scenario, args.fmu)  # every needed variable, before anything runs
+    plan = prepare(scenario, args.fmu)  # every needed variable, every run built, first
     total = scenario.steps * len(scenario.runs)
     out_dir = Path(args.out) if args.out is not None else Path("logs")
     if not (args.no_log and args.no_plot):
         _check_out_dir(out_dir)
     with tqdm(total=total, file=sys.stderr, unit="step", unit_scale=True,
               desc=scenario.name, leave=False, mininterval=0.25) as bar:
-        results = run_scenario(scenario, out_dir=out_dir, fmu=args.fmu,
-                               record=not args.no_log, progress=bar.update)
+        results = run_plan(plan, out_dir=out_dir, record=not args.no_log,
+                           progress=bar.update)
     status = 1 if any(r.status == "error" for r in results) else 0
     if args.strict and any(r.status == "fell" for r in results):
         status = 1
@@ -197,7 +197,7 @@ def _print_summary(scenario: Any, results: list[Any]) -> None:
     for row in rows:
         print("  ".join(c.ljust(w) for c, w in zip(row, widths, strict=True)))
     print("units: theta rad, x m, settling s (band: the larger of 2 % of the peak and 6× "
-          "the residual RMS; pendhil.log.metrics), overshoot fraction of the peak, u V, "
+          "the residual RMS; pendhil.metrics), overshoot fraction of the peak, u V, "
           "rms_du V per step, saturated s")
     for r in results:
         if r.message:

@@ -4,7 +4,8 @@
 initialise the FMU (FMI 2.0 co-simulation), then steps it by calling ``fmi2SetReal``,
 ``fmi2DoStep`` and ``fmi2GetReal`` of the loaded shared library through fresh ctypes
 function pointers without ``argtypes``, with value-reference and value arrays built once
-(DESIGN.md §5: 3.6 µs per step against 13.8 µs through fmpy's ``FMU2Slave`` methods).
+(3.6 µs per step against 13.8 µs through fmpy's ``FMU2Slave`` methods,
+``benchmarks/cosim_step.py``).
 Used by the co-simulation master (:mod:`.master`) and by the CAN VirtualRig.
 
 Units are SI as in :class:`pendhil.plant.PendulumParams`; inputs ``u`` (V relative to the
@@ -14,6 +15,7 @@ valve neutral), ``F_dist`` (N on the slider), ``tau_dist`` (N·m on the pendulum
 from __future__ import annotations
 
 import ctypes
+import functools
 import shutil
 import struct
 from collections import deque
@@ -21,7 +23,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from ..errors import PendhilError
+from ..fmu import FmuError, fmu_path
 from ..plant import FRICTION_MODELS, TD_COUPLINGS, PendulumParams
 
 #: Inputs set every step, in this order.
@@ -36,17 +38,30 @@ _ENUM_PARAMS: dict[str, tuple[str, ...]] = {"friction": FRICTION_MODELS,
 _STATUS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
 
 
-class FmuError(PendhilError):
-    """The plant FMU is missing, lacks a variable we need, or failed during a call."""
-
-
-def _default_fmu() -> Path:
-    try:
-        from ..fmu import fmu_path
-    except ImportError as exc:  # the FMU module is built by the plant-FMU issue
-        raise FmuError(f"no plant FMU available (pendhil.fmu: {exc}); set PENDHIL_FMU "
-                       "to a PneumaticPendulum.fmu") from None
+def default_fmu() -> Path:
+    """The plant FMU in use (:func:`pendhil.fmu.fmu_path`)."""
     return Path(fmu_path())
+
+
+@functools.lru_cache(maxsize=8)
+def _model_description(path: str, mtime_ns: int, size: int) -> Any:
+    import fmpy
+
+    return fmpy.read_model_description(path)
+
+
+def read_model_description(path: Path) -> Any:
+    """The FMU's parsed ``modelDescription.xml`` (fmpy's object), read once per file
+    version (cached on path, modification time and size). Raises :class:`FmuError` for a
+    missing or unreadable FMU."""
+    try:
+        st = path.stat()
+    except OSError:
+        raise FmuError(f"plant FMU not found: {path}") from None
+    try:
+        return _model_description(str(path), st.st_mtime_ns, st.st_size)
+    except Exception as exc:
+        raise FmuError(f"cannot read the model description of {path}: {exc}") from None
 
 
 class FmuPlant:
@@ -73,14 +88,11 @@ class FmuPlant:
         )
 
         self.params = params if params is not None else PendulumParams()
-        path = Path(fmu) if fmu is not None else _default_fmu()
+        path = Path(fmu) if fmu is not None else default_fmu()
         if not path.is_file():
             raise FmuError(f"plant FMU not found: {path}")
         self.path = path
-        try:
-            md = fmpy.read_model_description(str(path))
-        except Exception as exc:
-            raise FmuError(f"cannot read the model description of {path}: {exc}") from None
+        md = read_model_description(path)
         if md.coSimulation is None:
             raise FmuError(f"{path} does not support co-simulation (FMI 2.0 CS needed)")
         if md.fmiVersion != "2.0":

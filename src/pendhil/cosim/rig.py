@@ -6,14 +6,14 @@ states (the paper's assumption). Two sensor models: :class:`WireSensors`, exactl
 controller decodes from CAN (the virtual rig's own quantiser,
 :class:`pendhil.can.virtual_rig.SensorModel`, on the DBC's scales: x and θ rounded to the
 encoder counts, F = A_p (p_A − p_B) from the two quantised pressures — the same numbers
-``pendhil hil`` sees), or :class:`SensorModel`, a generic quantiser with Gaussian noise
+``pendhil hil`` sees), or :class:`QuantisingSensors`, a generic quantiser with Gaussian noise
 for what-if studies (user-given steps on x, θ and F directly). The
 Measurement is the rig's own, updated in place by every read (no allocation per step):
 copy it (``dataclasses.replace``) to keep one. ``write(u)`` sets the FMU's valve input for
 the next step; the disturbance inputs set by :meth:`FmuRig.disturb` stay as they are.
 ``applied()`` (only with ``track_force``) reports the command the actuator really
 delivers: while the cylinder force sits at its limit ±A_p(p_s − p_0) and u pushes beyond,
-that is ±u_force_limit (DESIGN.md §3), else u clamped to the valve range.
+that is ±u_force_limit, else u clamped to the valve range.
 """
 
 from __future__ import annotations
@@ -23,11 +23,12 @@ import random
 from collections.abc import Callable, Sequence
 from typing import Any
 
+from ..can.virtual_rig import SensorModel as WireQuantiser
 from ..loop import Measurement
 from .plant import FmuPlant
 
 
-class SensorModel:
+class QuantisingSensors:
     """y = q·round((v + n)/q) per channel: q the quantisation step (0: none), n ~ N(0, σ²).
 
     Plain Python floats and ``random.Random`` (seeded): about a microsecond per read.
@@ -70,8 +71,6 @@ class WireSensors:
     active = True
 
     def __init__(self, params: Any) -> None:
-        from ..can.virtual_rig import SensorModel as WireQuantiser
-
         self._q = WireQuantiser(params=params)
         self._A_p = float(params.A_p)
 
@@ -84,7 +83,8 @@ class WireSensors:
 class FmuRig:
     """The FMU plant behind the :class:`pendhil.loop.Rig` protocol (see the module doc)."""
 
-    def __init__(self, plant: FmuPlant, *, sensors: SensorModel | WireSensors | None = None,
+    def __init__(self, plant: FmuPlant, *,
+                 sensors: QuantisingSensors | WireSensors | None = None,
                  full_state: bool = True, track_force: bool = False) -> None:
         self.plant = plant
         self.sensors = sensors if sensors is not None and sensors.active else None

@@ -2,14 +2,16 @@
 
 ``run_session(SessionConfig(...))`` is what ``pendhil hil`` runs (scenario + bus profile
 → :class:`HilResult`); :class:`HilRunner` is the loop itself for callers that build their
-own controller; :func:`parse_fault` reads a ``--fault`` SPEC.
+own controller (its options: :class:`LinkConfig`, :class:`RunnerTiming`);
+:func:`parse_fault` reads a ``--fault`` SPEC.
 """
 
-from .runner import HilResult, HilRunner
-from .session import HilError, SessionConfig, run_session, wire_resolution
+from .result import HilResult
+from .runner import HilRunner, LinkConfig, RunnerTiming
+from .session import HilError, SessionConfig, run_session
 from .spec import FaultSpecError, parse_fault
 from .watchdog import SafetyEvent, Watchdog, WatchdogConfig
 
-__all__ = ["FaultSpecError", "HilError", "HilResult", "HilRunner", "SafetyEvent",
-           "SessionConfig", "Watchdog", "WatchdogConfig", "parse_fault", "run_session",
-           "wire_resolution"]
+__all__ = ["FaultSpecError", "HilError", "HilResult", "HilRunner", "LinkConfig",
+           "RunnerTiming", "SafetyEvent", "SessionConfig", "Watchdog", "WatchdogConfig",
+           "parse_fault", "run_session"]

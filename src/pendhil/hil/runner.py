@@ -25,20 +25,23 @@ import gc
 import math
 import sys
 import time
-import uuid
 from collections import deque
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
+from types import TracebackType
 from typing import Any
 
 import numpy as np
 
 from ..can.e2e import FrameClass
-from ..can.faults import Fault, FaultBus
+from ..can.faults import Fault
 from ..can.profiles import BusProfile
 from ..can.rig import CanRig
 from ..can.virtual_rig import CMD_TIMEOUT, VirtualRig
-from ..loop import ControlLoop, Measurement
+from ..loop import ControlLoop, Measurement, Recorder
+from ..metrics import response_metrics
+from .buses import SessionBuses, SessionClock
+from .result import HilResult, StallView, percentiles_us, stall_text
 from .timing import (
     RealtimeState,
     realtime_restore,
@@ -47,20 +50,6 @@ from .timing import (
     thread_setup,
 )
 from .watchdog import SafetyEvent, Watchdog, WatchdogConfig
-
-
-class _Clock:
-    """The session clock: virtual (set by the runner) or wall since ``t0``."""
-
-    def __init__(self) -> None:
-        self.t = 0.0
-        self.t0: float | None = None
-        self.perf = time.perf_counter
-
-    def __call__(self) -> float:
-        if self.t0 is None:
-            return self.t
-        return self.perf() - self.t0
 
 
 class GuardedRig:
@@ -96,113 +85,102 @@ class GuardedRig:
         return self.rig.applied()
 
 
-@dataclass
-class HilResult:
-    """What ``pendhil hil --json`` prints (stable keys first)."""
+@dataclass(frozen=True)
+class RunnerTiming:
+    """How the real-time loop keeps its deadlines (the defaults are what ``pendhil hil``
+    runs; ``benchmarks/hil_timing.py`` varies them). Lock-step ignores all but none.
 
-    balanced: bool
-    lateness_us: dict[str, float | None]
-    latency_us: dict[str, float | None]
-    overruns: int
-    frames: dict[str, int]
-    safety_events: list[dict[str, object]]
-    safe_state_reached_s: float | None
-    extra: dict[str, Any] = field(default_factory=dict)
-    #: arrays of the run (not in the JSON): t (N), X (N×6 plant truth), u (N, V)
-    history: dict[str, Any] = field(default_factory=dict, repr=False)
+    ``margin``/``spin``: :func:`~.timing.sleep_until` sleeps to ``margin`` s before the
+    deadline, then polls, spinning the last ``spin`` s; ``slice_ns``: the fair scheduler
+    slice asked for (ns); ``rt_priority``: SCHED_FIFO priority asked for (0: do not ask);
+    ``record_every``: hand the CAN frames to the recorder every this many cycles;
+    ``rig_lead``: how long (s) before the loop's deadline the virtual rig sends;
+    ``threaded_rx``: a python-can Notifier thread receives instead of the loop's drain.
+    """
 
-    def to_dict(self) -> dict[str, Any]:
-        d: dict[str, Any] = {"balanced": self.balanced, "lateness_us": self.lateness_us,
-                             "latency_us": self.latency_us, "overruns": self.overruns,
-                             "frames": self.frames, "safety_events": self.safety_events,
-                             "safe_state_reached_s": self.safe_state_reached_s}
-        d.update(self.extra)
-        return d
+    margin: float = 1e-4
+    spin: float = 2e-5
+    slice_ns: int = 100_000
+    rt_priority: int = 50
+    record_every: int = 1
+    rig_lead: float = 0.00015
+    threaded_rx: bool = False
 
 
-def _pct(values: Sequence[float], keys: Sequence[str]) -> dict[str, float | None]:
-    a = np.asarray([v for v in values if math.isfinite(v)], dtype=float) * 1e6
-    out: dict[str, float | None] = {}
-    for k in keys:
-        if a.size == 0:
-            out[k] = None
-        elif k == "max":
-            out[k] = float(a.max())
-        else:
-            out[k] = float(np.percentile(a, float(k[1:])))
-    return out
+@dataclass(frozen=True)
+class LinkConfig:
+    """The link between loop and rig: ``lockstep`` (deterministic, the rig answers within
+    the cycle) or real time; injected ``faults`` (seeded by ``seed``); ``max_age`` (s) the
+    oldest sample the CanRig accepts (None: its default); the rig's own command timeout
+    ``cmd_timeout`` (s); ``rig_options``: further keyword arguments of the VirtualRig."""
+
+    lockstep: bool = False
+    faults: Sequence[Fault] = ()
+    seed: int = 0
+    max_age: float | None = None
+    cmd_timeout: float = CMD_TIMEOUT
+    rig_options: Mapping[str, Any] = field(default_factory=dict)
 
 
 class HilRunner:
-    """Owns one HIL session: buses, CanRig, optional VirtualRig, loop, watchdog, log.
+    """Owns one HIL session: buses, CanRig, optional VirtualRig, loop, watchdog, log; a
+    context manager (:meth:`close` on exit).
 
     ``make_plant()`` returns a fresh plant (``pendhil.cosim.FmuPlant``) for the virtual
-    rig; ``make_loop(rig)`` the ControlLoop around the guarded rig (controller, estimator,
-    recorder). ``profile.rig == "external"`` runs only the loop.
+    rig, closed with the runner; ``make_loop(rig)`` the ControlLoop around the guarded rig
+    (controller, estimator). ``profile.rig == "external"`` runs only the loop.
+    ``params`` (``PendulumParams``) sets the rig's plant and the stroke watchdog;
+    ``disturbance(t) -> (F_dist N, tau_dist N·m)`` acts on the virtual rig's plant;
+    ``metrics_options``: keyword arguments of ``response_metrics`` for the result, so HIL
+    and co-simulation measure alike. ``recorder`` is attached to runner and loop at once
+    (:meth:`attach`).
     """
 
     def __init__(self, profile: BusProfile, make_loop: Callable[[GuardedRig], ControlLoop],
-                 *, make_plant: Callable[[], Any] | None = None, lockstep: bool = False,
-                 faults: Sequence[Fault] = (), seed: int = 0, recorder: Any = None,
-                 watchdog: WatchdogConfig | None = None, max_age: float | None = None,
-                 cmd_timeout: float = CMD_TIMEOUT, rig_lead: float = 0.00015,
+                 *, make_plant: Callable[[], Any] | None = None, params: Any = None,
+                 link: LinkConfig = LinkConfig(), timing: RunnerTiming = RunnerTiming(),
+                 watchdog: WatchdogConfig | None = None, recorder: Recorder | None = None,
                  disturbance: Callable[[float], tuple[float, float]] | None = None,
-                 rig_options: dict[str, Any] | None = None, params: Any = None,
-                 margin: float = 1e-4, spin: float = 2e-5, rt_priority: int = 50,
-                 threaded_rx: bool = False, slice_ns: int = 100_000,
-                 record_every: int = 1,
-                 metrics_options: dict[str, Any] | None = None) -> None:
+                 metrics_options: Mapping[str, Any] | None = None) -> None:
         self.profile = profile
-        #: keyword arguments of ``response_metrics`` for the result (u_limit,
-        #: disturbance_times, x_stroke), so HIL and co-simulation measure alike
         self.metrics_options = dict(metrics_options or {})
-        self.rt_priority = rt_priority
-        self.margin = margin
-        self.spin = spin
-        self.slice_ns = slice_ns
-        #: hand the CAN frames to the recorder every this many cycles (real time)
-        self.record_every = max(1, int(record_every))
-        self.lockstep = lockstep
-        self.clock = _Clock()
-        self.recorder = recorder
-        self.rig_lead = rig_lead
+        self.timing = timing
+        self.lockstep = link.lockstep
+        self.clock = SessionClock()
+        self.recorder: Recorder | None = None
         self.disturbance = disturbance
         self._last_dist: tuple[float, float] | None = None
-        channel = None
-        if profile.interface == "virtual":
-            channel = f"{profile.channel}-{uuid.uuid4().hex[:8]}"  # private to this session
-        self._buses: list[Any] = []
-        ctrl_bus = profile.open(channel)
-        self._buses.append(ctrl_bus)
-        self.fault_bus: FaultBus | None = None
-        if faults:
-            self.fault_bus = FaultBus(ctrl_bus, faults, clock=self.clock, seed=seed)
-            ctrl_bus = self.fault_bus
-            self._buses.insert(0, self.fault_bus)
+        if profile.rig == "virtual" and make_plant is None:
+            raise ValueError("a virtual rig needs make_plant")
+        self.buses = SessionBuses(profile, faults=link.faults, clock=self.clock,
+                                  seed=link.seed, rig_side=profile.rig == "virtual")
+        self.fault_bus = self.buses.fault_bus
         self.vrig: VirtualRig | None = None
-        if profile.rig == "virtual":
-            if make_plant is None:
-                raise ValueError("a virtual rig needs make_plant")
-            rig_bus = profile.open(channel)
-            self._buses.append(rig_bus)
-            self.vrig = VirtualRig(rig_bus, make_plant(), cmd_timeout=cmd_timeout,
-                                   disturbance=disturbance, params=params,
-                                   **(rig_options or {}))
-        # lock-step over an interface that delivers asynchronously (SocketCAN, adapters):
-        # wait a little for the other side's frames instead of assuming they are there
-        self.settle = 0.0 if profile.interface == "virtual" or not lockstep else 0.005
-        # real time: drain the bus once per cycle in read() (one bounded pass, receive
-        # times from the frames' bus timestamps) — a separate receive thread costs a GIL
-        # hand-over per frame, which on a loaded machine made a quarter of the samples miss
-        # their cycle; ``threaded_rx`` restores the python-can Notifier thread
-        self.can_rig = CanRig(ctrl_bus, clock=self.clock, max_age=max_age,
-                              threaded=threaded_rx and not lockstep, params=params,
-                              settle=self.settle, bus_timestamps=not lockstep)
+        try:
+            if make_plant is not None and self.buses.rig is not None:
+                self.vrig = VirtualRig(self.buses.rig, make_plant(),
+                                       cmd_timeout=link.cmd_timeout, disturbance=disturbance,
+                                       params=params, **dict(link.rig_options))
+            # lock-step over an interface that delivers asynchronously (SocketCAN,
+            # adapters): wait a little for the other side's frames
+            self.settle = 0.0 if profile.interface == "virtual" or not self.lockstep else 0.005
+            # real time: drain the bus once per cycle in read() (one bounded pass, receive
+            # times from the frames' bus timestamps) — a separate receive thread costs a GIL
+            # hand-over per frame, which on a loaded machine made a quarter of the samples
+            # miss their cycle; ``threaded_rx`` restores the python-can Notifier thread
+            self.can_rig = CanRig(self.buses.control, clock=self.clock,
+                                  max_age=link.max_age,
+                                  threaded=timing.threaded_rx and not self.lockstep,
+                                  params=params, settle=self.settle,
+                                  bus_timestamps=not self.lockstep)
+        except BaseException:
+            self._close_plant()
+            self.buses.close()
+            raise
         self.ts = self.can_rig.contract.valve.cycle_time
         wcfg = dataclasses.replace(watchdog) if watchdog is not None else WatchdogConfig()
         if wcfg.x_limit is None:
-            stroke = getattr(params, "stroke", 0.25)
-            wcfg.x_limit = stroke - 0.005
+            wcfg.x_limit = getattr(params, "stroke", 0.25) - 0.005
         self.watchdog = Watchdog(wcfg)
         self.events: list[SafetyEvent] = []
         self.guarded = GuardedRig(self.can_rig, self.watchdog, self._tripped)
@@ -227,6 +205,22 @@ class HilRunner:
         self._cycle_lateness = 0.0  # lateness of the cycle being run (real time), s
         self._missed_recent: deque[int] = deque(maxlen=8)  # deadlines skipped, last cycles
         self.stopped_controller_at: float | None = None
+        self._closed = False
+        if recorder is not None:
+            self.attach(recorder)
+
+    def attach(self, recorder: Recorder) -> None:
+        """Record the session into ``recorder`` from now on (the runner's timing, frames,
+        disturbances and events, and the loop's ticks)."""
+        self.recorder = recorder
+        self.loop.recorder = recorder
+
+    def __enter__(self) -> HilRunner:
+        return self
+
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None:
+        self.close()
 
     # ---- events ----------------------------------------------------------------------
     def _tripped(self, ev: SafetyEvent) -> None:
@@ -240,11 +234,9 @@ class HilRunner:
             self.recorder.event(ev.t, "error", f"safety.{ev.reason}", ev.message)
 
     def _diagnose(self, ev: SafetyEvent) -> str:
-        """Why the trip happened, in words, for the event's message: the sensor samples'
-        ages for a stale trip, the heartbeat's for a status timeout and — in real time —
-        whether the host or the process stalled (the loop's cycles started late or were
-        skipped, or the rig thread sent late or fell silent; sets ``ev.host_stall``), the
-        usual cause on a loaded machine."""
+        """Why the trip happened, in words: the sensor samples' ages for a stale trip, the
+        heartbeat's for a status timeout and — in real time — whether the host or the
+        process stalled (:func:`~.result.stall_text`)."""
         parts = []
         if ev.reason == "stale":
             parts.append(self.can_rig.staleness())
@@ -252,25 +244,19 @@ class HilRunner:
             parts.append(self.can_rig.status_staleness())
         if not self.lockstep and self.rt is not None:
             n = self.watchdog.config.stale_cycles + 1
-            worst = max([*self.lateness[-n:], self._cycle_lateness])
-            skipped = sum(self._missed_recent)
-            rig_late = max(self.vrig.lateness[-n:], default=0.0) if self.vrig else 0.0
+            vrig = self.vrig
             # a rig thread still stalled has not recorded its lateness yet: how long ago
             # did it last send?
-            silent = (time.perf_counter() - self.vrig.t_sent
-                      if self.vrig is not None and math.isfinite(self.vrig.t_sent) else 0.0)
-            if worst > 0.5 * self.ts or skipped or rig_late > 0.5 * self.ts or \
-                    silent > 1.5 * self.ts:
-                ev.host_stall = True
-                rig_txt = (f"the rig thread ran up to {rig_late * 1e3:.1f} ms late and last "
-                           f"sent {silent * 1e3:.1f} ms ago" if self.vrig is not None else
-                           "")
-                parts.append(
-                    f"a stall (host or process) — the loop's cycles started up to "
-                    f"{worst * 1e3:.1f} ms late ({skipped} deadlines skipped)"
-                    f"{', ' if rig_txt else ''}{rig_txt} "
-                    f"(SCHED_FIFO {'on' if self.rt.fifo else 'off'}; a real rig would go "
-                    "safe too)")
+            stall = StallView(
+                worst_lateness=max([*self.lateness[-n:], self._cycle_lateness]),
+                skipped=sum(self._missed_recent),
+                rig_late=max(vrig.lateness[-n:], default=0.0) if vrig else 0.0,
+                rig_silent=(time.perf_counter() - vrig.t_sent
+                            if vrig is not None and math.isfinite(vrig.t_sent) else 0.0),
+                has_rig=vrig is not None, fifo=self.rt.fifo)
+            text = stall_text(ev, stall, self.ts)
+            if text:
+                parts.append(text)
         return "; ".join(parts)
 
     # ---- one cycle -------------------------------------------------------------------
@@ -393,13 +379,14 @@ class HilRunner:
         gc.collect()
         gc.freeze()
         gc.disable()
-        self.rt = realtime_setup(self.rt_priority, slice_ns=self.slice_ns)
+        tm = self.timing
+        self.rt = realtime_setup(tm.rt_priority, slice_ns=tm.slice_ns)
         # a receive thread (threaded_rx only) and the rig node one step below the loop;
         # without a receive thread the listener runs in the loop's own thread and must
         # not lower it
         if self.rt.fifo and self.can_rig.threaded:
-            self.can_rig.listener.rt_priority = self.rt_priority - 1
-        slice_ns = self.slice_ns
+            self.can_rig.listener.rt_priority = tm.rt_priority - 1
+        slice_ns = tm.slice_ns
 
         def rig_thread_init() -> None:  # the rig node's thread: short slack and slice too
             thread_setup(slice_ns=slice_ns)
@@ -412,12 +399,13 @@ class HilRunner:
             t0 = perf() + 0.0005 - k * ts  # the session clock continues
             self.clock.t0 = t0
             if vrig is not None:
-                vrig.start_realtime(t0, self.rig_lead,
-                                    self.rt_priority - 1 if self.rt.fifo else 0, k0=k + 1,
+                vrig.start_realtime(t0, tm.rig_lead,
+                                    tm.rt_priority - 1 if self.rt.fifo else 0, k0=k + 1,
                                     thread_init=rig_thread_init)
             prev_start = math.nan
             wd = self.watchdog
-            spin, margin = self.spin, self.margin
+            record_every = max(1, int(tm.record_every))
+            spin, margin = tm.spin, tm.margin
             while k < end_k:
                 deadline = t0 + k * ts
                 start = sleep_until(deadline, margin, spin)
@@ -444,7 +432,7 @@ class HilRunner:
                                          cycle if math.isfinite(cycle) else 0.0, lat, overrun)
                 # every cycle: ~4 frames (≈ 10 µs), after the command is out — in bursts of
                 # 16 cycles (~50 frames) they put 30–50 µs into one cycle
-                if k % self.record_every == 0:
+                if k % record_every == 0:
                     self._record_frames()
                 self.cycles += 1
                 # deadlines already past are missed, not run back to back on old data
@@ -463,11 +451,6 @@ class HilRunner:
             if gc_was_enabled:
                 gc.enable()
 
-    def _stop_threads(self) -> None:
-        if self.vrig is not None:
-            self.vrig.stop()
-        self.can_rig.close()
-
     def restart(self) -> None:
         """The explicit restart after a fault: rig faults reset, watchdog and controller
         cleared, control resumes with the next cycle."""
@@ -475,20 +458,28 @@ class HilRunner:
         self.watchdog.reset()
         self.loop.leave_safe()
 
+    def _close_plant(self) -> None:
+        close = getattr(self.vrig.plant, "close", None) if self.vrig is not None else None
+        if callable(close):
+            close()
+
     def close(self) -> None:
-        """Stop threads and shut the buses down (idempotent)."""
-        self._stop_threads()
-        for b in self._buses:
-            try:
-                b.shutdown()
-            except Exception:  # noqa: BLE001 - a bus that is gone is shut down
-                pass
-        self._buses.clear()
+        """Stop the threads, close the rig's plant and shut the buses down, in the
+        reverse order of opening (idempotent)."""
+        if self._closed:
+            return
+        self._closed = True
+        try:
+            if self.vrig is not None:
+                self.vrig.stop()
+            self.can_rig.close()
+            self._close_plant()
+        finally:
+            self.buses.close()
 
     # ---- result ----------------------------------------------------------------------
     def result(self) -> HilResult:
-        from ..log.metrics import response_metrics
-
+        """The result of the whole session so far."""
         balanced = False
         metrics: dict[str, Any] = {}
         if self.plant_hist:
@@ -504,8 +495,8 @@ class HilRunner:
         frames = {k: counts.pop(k) for k in list(counts) if k not in
                   ("lost", "late", "sent", "send_errors", "bus_errors")}
         # lock-step has no wall-clock timing to speak of: the keys stay, the values are null
-        lat = _pct(() if self.lockstep else self.lateness, ("p50", "p99", "max"))
-        ltc = _pct(() if self.lockstep else self.latency, ("p50", "p99"))
+        lat = percentiles_us(() if self.lockstep else self.lateness, ("p50", "p99", "max"))
+        ltc = percentiles_us(() if self.lockstep else self.latency, ("p50", "p99"))
         extra: dict[str, Any] = {
             "mode": "lockstep" if self.lockstep else "realtime",
             "profile": self.profile.name, "interface": self.profile.interface,

@@ -1,29 +1,34 @@
 """One HIL session from a scenario and a bus profile (``pendhil hil``, benchmarks, tests).
 
-The scenario (``pendhil.cosim.scenarios``) gives the plant parameters and initial state
-of the virtual rig, the controller (designed exactly as ``pendhil sim`` does:
-``cosim.master.build_controller``) and the estimator. Over CAN only y = [x, θ, F] is
-measured, so a scenario whose estimator is ``none`` (the co-simulation's full-state
-assumption) runs here with the steady-state Kalman filter for the wire's resolutions
-(:func:`wire_resolution`). The scenario's own sensor model is not used: the rig's
-sensors are the ones on the wire (:class:`pendhil.can.virtual_rig.SensorModel`).
+The scenario (``pendhil.scenario``) gives the plant parameters and initial state of the
+virtual rig; the run is built exactly as ``pendhil sim`` builds it
+(``pendhil.scenario.build_run``): controller, disturbance schedule, metrics options,
+metadata. Over CAN only y = [x, θ, F] is measured, so a scenario whose estimator is
+``none`` (the co-simulation's full-state assumption) runs here with the steady-state
+Kalman filter for the wire's resolutions (``build_run(..., over_can=True)``). The
+scenario's own sensor model is not used: the rig's sensors are the ones on the wire
+(:class:`pendhil.can.virtual_rig.SensorModel`).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..can.contract import load_contract
+from ..can.contract import WireContract, load_contract, signal_scale, wire_resolution
 from ..can.faults import Fault
 from ..can.profiles import BusProfile, load_profile
 from ..can.virtual_rig import CMD_TIMEOUT
+from ..cosim.plant import STATES, FmuPlant
 from ..errors import PendhilError
+from ..log import Recorder
 from ..loop import ControlLoop
-from .runner import GuardedRig, HilResult, HilRunner
+from ..scenario import BuiltRun, RunSpec, Scenario, build_run, load_scenario
+from .result import HilResult
+from .runner import GuardedRig, HilRunner, LinkConfig, RunnerTiming
 from .watchdog import WatchdogConfig
 
 
@@ -31,20 +36,7 @@ class HilError(PendhilError):
     """A HIL session cannot start (bad scenario for HIL, bus, FMU …)."""
 
 
-def wire_resolution(params: Any = None) -> tuple[float, float, float]:
-    """Quantisation steps of y = [x, θ, F] as the controller receives them over CAN: the
-    encoder resolutions of the DBC and A_p · 20 Pa · √2 for the force from two pressures."""
-    from ..plant import PendulumParams
-
-    c = load_contract()
-    p = params or PendulumParams()
-    e, pr = c.encoder, c.pressure
-    q_p = pr.signals[pr.index["PressureA"]].scale
-    return (e.signals[e.index["Position"]].scale, e.signals[e.index["Angle"]].scale,
-            p.A_p * q_p * math.sqrt(2.0))
-
-
-def pick_run(scenario: Any, label: str | None) -> Any:
+def pick_run(scenario: Scenario, label: str | None) -> RunSpec:
     """The run of ``scenario`` labelled ``label`` (None: the first). Raises
     :class:`HilError` naming the labels there are."""
     runs = scenario.runs
@@ -57,7 +49,8 @@ def pick_run(scenario: Any, label: str | None) -> Any:
                    f"{', '.join(repr(r.label) for r in runs)}")
 
 
-def check_run_fits_wire(scenario: Any, run: Any, contract: Any = None) -> None:
+def check_run_fits_wire(scenario: Scenario, run: RunSpec,
+                        contract: WireContract | None = None) -> None:
     """Raise :class:`HilError` when the run's plant stroke (end stops at ±stroke) is
     beyond what the wire's encoder position can carry (the DBC's ``Encoder.Position``
     range): beyond it the measured x saturates — the slider could run into a far end stop
@@ -91,42 +84,39 @@ def check_faults_in_run(faults: Sequence[Fault], duration: float) -> None:
                            f"a START before {duration:g} s or a longer --duration")
 
 
-def session_metadata(scenario: Any, run: Any, gains: dict[str, Any], *, profile: BusProfile,
-                     lockstep: bool, duration: float, faults: Sequence[Fault] = (),
-                     estimator: Any = None, estimator_note: str = "",
-                     estimator_resolution: Sequence[float] = (),
-                     cmd_timeout: float = CMD_TIMEOUT) -> dict[str, Any]:
-    """The metadata of a HIL session: the co-simulation's records
-    (:func:`pendhil.cosim.master.session_metadata`: scenario with Ts, plant parameters,
-    gains at full precision with the requested poles) — with the ``estimator`` and
-    ``sensors`` records replaced by what runs over CAN (the estimator actually used, with
-    its gain and noise model; the sensors on the wire with the DBC's resolutions) — plus
-    the ``hil`` record (bus profile, mode, duration, faults, rig-side timeout)."""
-    from ..cosim.master import session_metadata as cosim_metadata
-
-    meta = cosim_metadata(scenario, run, gains)
+def hil_metadata(built: BuiltRun, *, profile: BusProfile, lockstep: bool, duration: float,
+                 faults: Sequence[Fault] = (), cmd_timeout: float = CMD_TIMEOUT
+                 ) -> dict[str, Any]:
+    """The metadata of a HIL session: the run's records (:meth:`BuiltRun.metadata`:
+    scenario with Ts, plant parameters, gains at full precision with the requested poles)
+    — with the ``estimator`` and ``sensors`` records replaced by what runs over CAN (the
+    estimator actually used, with its gain and noise model; the sensors on the wire with
+    the DBC's resolutions) — plus the ``hil`` record (bus profile, mode, duration, faults,
+    rig-side timeout)."""
+    run, choice = built.run, built.estimation
+    meta = built.metadata()
     c = load_contract()
-    e, p = c.encoder, c.pressure
     meta["sensors"] = {
         "model": "wire", "source": c.path.name,
-        "resolution": list(wire_resolution(run.plant)),  # y = [x (m), θ (rad), F (N)]
-        "position_m_per_count": e.signals[e.index["Position"]].scale,
-        "angle_rad_per_count": e.signals[e.index["Angle"]].scale,
-        "pressure_pa_per_count": p.signals[p.index["PressureA"]].scale,
-        "supply_pa_per_count": p.signals[p.index["Supply"]].scale,
-        "valve_v_per_count": c.valve.signals[c.valve.index["Voltage"]].scale,
+        "resolution": list(wire_resolution(run.plant.A_p)),  # y = [x (m), θ (rad), F (N)]
+        "position_m_per_count": signal_scale("encoder", "Position", c),
+        "angle_rad_per_count": signal_scale("encoder", "Angle", c),
+        "pressure_pa_per_count": signal_scale("pressure", "PressureA", c),
+        "supply_pa_per_count": signal_scale("pressure", "Supply", c),
+        "valve_v_per_count": signal_scale("valve", "Voltage", c),
         "noise": [0.0, 0.0, 0.0]}
+    estimator = choice.estimator
     est: dict[str, Any] = {"type": run.estimator.type if estimator is None else
                            ("luenberger" if run.estimator.type == "luenberger" else "kalman"),
                            "scenario_type": run.estimator.type}
-    if estimator_note:
-        est["note"] = estimator_note
+    if choice.note:
+        est["note"] = choice.note
     if estimator is not None:
         spec = run.estimator
         if est["type"] == "kalman":
             est.update(force_noise=spec.force_noise, torque_noise=spec.torque_noise,
                        actuator_noise=spec.actuator_noise,
-                       resolution=[float(v) for v in estimator_resolution],
+                       resolution=[float(v) for v in choice.resolution],
                        noise=list(run.sensors.noise))
         else:
             est["poles"] = list(spec.poles)
@@ -139,24 +129,6 @@ def session_metadata(scenario: Any, run: Any, gains: dict[str, Any], *, profile:
                    "ts": c.valve.cycle_time, "cmd_timeout": cmd_timeout,
                    "faults": [f.describe() for f in faults]}
     return meta
-
-
-def disturbance_function(run: Any) -> Callable[[float], tuple[float, float]] | None:
-    """(F_dist, tau_dist) at rig time t from the run's rectangular pulses (None: none)."""
-    pulses = tuple(run.disturbances)
-    if not pulses:
-        return None
-
-    def at(t: float) -> tuple[float, float]:
-        F = tau = 0.0
-        for d in pulses:
-            if d.t <= t + 1e-12 < d.t + d.duration:
-                if d.kind == "force":
-                    F += d.amplitude
-                else:
-                    tau += d.amplitude
-        return F, tau
-    return at
 
 
 @dataclass
@@ -178,22 +150,19 @@ class SessionConfig:
     max_age: float | None = None
     cmd_timeout: float = CMD_TIMEOUT  # the rig's own command timeout, s
     rig_options: dict[str, Any] = field(default_factory=dict)
-    rt_priority: int = 50  # SCHED_FIFO priority asked for in real time (0: do not ask)
-    #: timing knobs of :class:`HilRunner` (``margin``, ``spin``, ``slice_ns``,
-    #: ``record_every``, ``rig_lead``): the benchmark's experiments; defaults otherwise
-    timing: dict[str, Any] = field(default_factory=dict)
+    #: how the real-time loop keeps its deadlines (SCHED_FIFO priority, slice, margins):
+    #: the benchmark's experiments; the defaults otherwise
+    timing: RunnerTiming = field(default_factory=RunnerTiming)
+
+    def link(self) -> LinkConfig:
+        """The runner's link configuration from these options."""
+        return LinkConfig(lockstep=self.lockstep, faults=tuple(self.faults), seed=self.seed,
+                          max_age=self.max_age, cmd_timeout=self.cmd_timeout,
+                          rig_options=dict(self.rig_options))
 
 
-def run_session(cfg: SessionConfig) -> tuple[HilResult, Path | None]:
-    """Run one session; returns the result and the MCAP path (None without recording).
-
-    Raises :class:`HilError` / ``ScenarioError`` / ``ProfileError`` / ``FmuError`` before
-    the first cycle; once running, faults end in the safe state, never in an exception
-    that loses the log (the session is closed with status "error" then)."""
-    from ..cosim.master import build_controller, build_estimator
-    from ..cosim.plant import STATES, FmuPlant
-    from ..cosim.scenarios import load_scenario
-
+def _prepare(cfg: SessionConfig) -> tuple[BusProfile, WireContract, BuiltRun, float]:
+    """Profile, contract, the built run and the duration (s), every check done."""
     profile: BusProfile = load_profile(cfg.profile)
     scenario = load_scenario(cfg.scenario)
     contract = load_contract()
@@ -207,91 +176,71 @@ def run_session(cfg: SessionConfig) -> tuple[HilResult, Path | None]:
     if not duration > 0 or not math.isfinite(duration):
         raise HilError(f"--duration must be > 0 s, got {cfg.duration!r}")
     check_faults_in_run(cfg.faults, duration)
-    block, gains = build_controller(run, ts)
-    est_info = run.estimator.type
-    wire = wire_resolution(run.plant)
-    if run.estimator.type == "luenberger" or (run.estimator.type == "kalman"
-                                              and any(run.sensors.resolution)):
-        estimator = build_estimator(run, ts)
-        est_resolution = tuple(run.sensors.resolution)
-    else:
-        # the Kalman filter for the sensors on the wire (the scenario's 'none' assumes the
-        # full state, which CAN does not carry; a Kalman without a sensor model would
-        # assume perfect sensors)
-        from ..control import Estimator
+    return profile, contract, build_run(scenario, run, ts=ts, over_can=True), duration
 
-        e = run.estimator
-        estimator = Estimator.kalman(run.plant, ts, force_noise=e.force_noise,
-                                     torque_noise=e.torque_noise,
-                                     actuator_noise=e.actuator_noise,
-                                     resolution=wire, noise=run.sensors.noise)
-        est_resolution = wire
-        if run.estimator.type == "none":
-            est_info = "kalman (the scenario's 'none' needs the full state; CAN carries y)"
-        else:
-            est_info = "kalman (sensor resolution of the wire)"
+
+def _recorder(cfg: SessionConfig, profile: BusProfile, contract: WireContract,
+              built: BuiltRun, duration: float) -> Recorder:
+    """The session's recorder, named as ``pendhil sim`` names its sessions with "hil-"
+    in front, with the scenario, DBC and profile attached."""
+    scenario = built.scenario
+    attachments: dict[str, bytes | str] = {
+        "scenario.toml": scenario.source or "",
+        "pendulum.dbc": contract.path.read_bytes()}
+    if profile.path is not None:
+        attachments["profile.toml"] = profile.path.read_bytes()
+    meta = hil_metadata(built, profile=profile, lockstep=cfg.lockstep, duration=duration,
+                        faults=cfg.faults, cmd_timeout=cfg.cmd_timeout)
+    rec = Recorder.create(
+        cfg.out, scenario=f"hil-{scenario.session_name(built.run)}", metadata=meta,
+        attachments=attachments, clock="virtual" if cfg.lockstep else "wall")
+    rec.event(0.0, "info", "hil.start",
+              f"{'lock-step' if cfg.lockstep else 'real time'} on {profile.name} "
+              f"({profile.interface}:{profile.channel}), {duration:g} s, faults: "
+              f"{', '.join(f.describe() for f in cfg.faults) or 'none'}")
+    return rec
+
+
+def run_session(cfg: SessionConfig) -> tuple[HilResult, Path | None]:
+    """Run one session; returns the result and the MCAP path (None without recording).
+
+    Raises :class:`HilError` / ``ScenarioError`` / ``ProfileError`` / ``FmuError`` before
+    the first cycle; once running, faults end in the safe state, never in an exception
+    that loses the log (the session is closed with status "error" then)."""
+    profile, contract, built, duration = _prepare(cfg)
+    run = built.run
+
     def make_loop(rig: GuardedRig) -> ControlLoop:
-        return ControlLoop(rig, block, estimator, None)  # the recorder is attached below
+        return ControlLoop(rig, built.block, built.estimator)
 
-    def make_plant() -> Any:
+    def make_plant() -> FmuPlant:
         return FmuPlant(run.plant, cfg.fmu, dict(zip(STATES, run.x0, strict=True)))
 
     # buses, rig node and plant first: a bus that cannot be opened leaves no empty session
-    runner = HilRunner(profile, make_loop, make_plant=make_plant, lockstep=cfg.lockstep,
-                       faults=cfg.faults, seed=cfg.seed, recorder=None,
-                       watchdog=cfg.watchdog, max_age=cfg.max_age,
-                       cmd_timeout=cfg.cmd_timeout,
-                       disturbance=disturbance_function(run), params=run.plant,
-                       rig_options=cfg.rig_options, rt_priority=cfg.rt_priority,
-                       metrics_options={"u_limit": run.u_limit(),
-                                        "disturbance_times": [d.t for d in run.disturbances],
-                                        "x_stroke": run.plant.stroke},
-                       **cfg.timing)
-    rec = None
-    try:
-        if cfg.record:
-            from ..log import Recorder
-
-            attachments: dict[str, bytes | str] = {
-                "scenario.toml": scenario.source or "",
-                "pendulum.dbc": contract.path.read_bytes()}
-            if profile.path is not None:
-                attachments["profile.toml"] = profile.path.read_bytes()
-            meta = session_metadata(
-                scenario, run, gains, profile=profile, lockstep=cfg.lockstep,
-                duration=duration, faults=cfg.faults, estimator=estimator,
-                estimator_note=est_info, estimator_resolution=est_resolution,
-                cmd_timeout=cfg.cmd_timeout)
-            # named as pendhil sim names its sessions, with "hil-" in front
-            rec = Recorder.create(
-                cfg.out, scenario=f"hil-{scenario.session_name(run)}", metadata=meta,
-                attachments=attachments, clock="virtual" if cfg.lockstep else "wall")
-            runner.recorder = rec
-            runner.loop.recorder = rec
-            rec.event(0.0, "info", "hil.start",
-                      f"{'lock-step' if cfg.lockstep else 'real time'} on {profile.name} "
-                      f"({profile.interface}:{profile.channel}), {duration:g} s, faults: "
-                      f"{', '.join(f.describe() for f in cfg.faults) or 'none'}")
-        result = runner.run(duration, kill_controller_at=cfg.kill_controller_at)
-        result.extra.update(scenario=scenario.name, run=run.label,
-                            runs=[r.label for r in scenario.runs], duration=duration,
-                            estimator=est_info, controller=gains.get("type"))
-    except BaseException as exc:
-        if rec is not None:  # keep what was recorded; Ctrl-C → "interrupted", file named
-            rec.abort(exc)
-        raise
-    finally:
-        runner.close()
-        if runner.vrig is not None:
-            close = getattr(runner.vrig.plant, "close", None)
-            if callable(close):
-                close()
+    with HilRunner(profile, make_loop, make_plant=make_plant, params=run.plant,
+                   link=cfg.link(), timing=cfg.timing, watchdog=cfg.watchdog,
+                   disturbance=built.schedule.at if built.schedule else None,
+                   metrics_options=built.metrics) as runner:
+        rec = None
+        try:
+            if cfg.record:
+                rec = _recorder(cfg, profile, contract, built, duration)
+                runner.attach(rec)
+            result = runner.run(duration, kill_controller_at=cfg.kill_controller_at)
+            result.extra.update(scenario=built.scenario.name, run=run.label,
+                                runs=[r.label for r in built.scenario.runs],
+                                duration=duration, estimator=built.estimation.note,
+                                controller=built.gains.get("type"))
+        except BaseException as exc:
+            if rec is not None:  # keep what was recorded; Ctrl-C → "interrupted", file named
+                rec.abort(exc)
+            raise
     path = None
     if rec is not None:
-        if result.safety_events:
-            ev = result.safety_events[0]
-            rec.event(float(ev["t"]), "warning", "hil.safe",  # type: ignore[arg-type]
-                      f"safe state since {result.safe_state_reached_s} s: {ev['reason']}")
+        if runner.events:
+            ev = runner.events[0]
+            rec.event(ev.t, "warning", "hil.safe",
+                      f"safe state since {result.safe_state_reached_s} s: {ev.reason}")
         path = rec.close(status="ok", counts={
             "cycles": result.extra.get("cycles"), "frames": result.frames,
             "safety_events": len(result.safety_events), "balanced": result.balanced})

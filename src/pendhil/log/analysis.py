@@ -30,8 +30,8 @@ from typing import Any
 import numpy as np
 
 from ..loop import FLAG_SATURATED, THETA_FALL
+from ..metrics import percentiles, response_metrics
 from .errors import LogError, MissingTopicError
-from .metrics import percentiles, response_metrics
 from .reader import Session
 
 

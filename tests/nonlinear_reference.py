@@ -36,7 +36,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.integrate import solve_ivp
 
-from .params import PendulumParams
+from pendhil.plant import PendulumParams
 
 Inputs = Callable[[float], tuple[float, float, float]]
 Vector = Sequence[float] | NDArray[np.float64]

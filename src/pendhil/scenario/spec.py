@@ -50,11 +50,12 @@ import dataclasses
 import math
 import tomllib
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal, cast, get_args
 
+from ..can.contract import wire_resolution
 from ..control import ANTIWINDUP_MODES, DEFAULT_KB, FAULT_OUTPUTS
 from ..errors import PendhilError
 from ..plant import ParameterError, PendulumParams
@@ -62,10 +63,19 @@ from ..plant import ParameterError, PendulumParams
 #: The scenario ``pendhil sim`` runs without ``--scenario``.
 DEFAULT_SCENARIO = "default"
 
-CONTROLLER_TYPES = ("state-pi", "state-p")
-ESTIMATOR_TYPES = ("none", "kalman", "luenberger")
-DISTURBANCE_KINDS = ("torque", "force")
-DESIGNS = ("discrete", "continuous")
+ControllerType = Literal["state-pi", "state-p"]
+EstimatorType = Literal["none", "kalman", "luenberger"]
+DisturbanceKind = Literal["torque", "force"]
+DesignKind = Literal["discrete", "continuous"]
+#: the anti-windup modes of :class:`pendhil.control.StatePI` (``ANTIWINDUP_MODES``)
+AntiWindupMode = Literal["none", "clamping", "back-calculation", "tracking"]
+#: what a block outputs on a fault input (``pendhil.control.FAULT_OUTPUTS``)
+FaultOutputMode = Literal["hold", "safe"]
+
+CONTROLLER_TYPES: tuple[str, ...] = get_args(ControllerType)
+ESTIMATOR_TYPES: tuple[str, ...] = get_args(EstimatorType)
+DISTURBANCE_KINDS: tuple[str, ...] = get_args(DisturbanceKind)
+DESIGNS: tuple[str, ...] = get_args(DesignKind)
 
 
 class ScenarioError(PendhilError, ValueError):
@@ -76,25 +86,25 @@ class ScenarioError(PendhilError, ValueError):
 class ControllerSpec:
     """How to build the control block (see the module doc for each key)."""
 
-    type: str = "state-pi"
+    type: ControllerType = "state-pi"
     poles: tuple[complex, ...] = (-3 + 2j, -3 - 2j, -1 + 1.5j, -1 - 1.5j, -5, -5, -20)
     member: str = "paper"
-    design: str = "discrete"
+    design: DesignKind = "discrete"
     Kp: tuple[float, ...] | None = None
     KI: tuple[float, ...] | None = None
     K: tuple[float, ...] | None = None
     u_limit: float | str = "force"
-    antiwindup: str = "clamping"
+    antiwindup: AntiWindupMode = "clamping"
     Kb: float = DEFAULT_KB
     rate_limit: float | None = None
-    on_fault: str = "hold"
+    on_fault: FaultOutputMode = "hold"
 
 
 @dataclass(frozen=True)
 class EstimatorSpec:
     """The state estimator; ``type = "none"`` runs on the FMU's true state."""
 
-    type: str = "none"
+    type: EstimatorType = "none"
     poles: tuple[complex, ...] = (-40, -45, -50, -55, -60, -65)
     force_noise: float = 20.0
     torque_noise: float = 0.05
@@ -108,7 +118,7 @@ class SensorSpec:
     ``wire``: the sensors are the ones on the CAN wire (``resolution = "wire"``): the
     co-simulation quantises exactly like the virtual rig (``cosim.rig.WireSensors``) and
     ``resolution`` holds the wire's steps from the DBC
-    (:func:`pendhil.hil.session.wire_resolution`), for the Kalman filter's R.
+    (:func:`pendhil.can.contract.wire_resolution`), for the Kalman filter's R.
     """
 
     resolution: tuple[float, float, float] = (0.0, 0.0, 0.0)
@@ -121,7 +131,7 @@ class SensorSpec:
 class Disturbance:
     """A rectangular pulse on the FMU's ``tau_dist`` (torque) or ``F_dist`` (force) input."""
 
-    kind: str
+    kind: DisturbanceKind
     t: float
     duration: float
     amplitude: float
@@ -160,7 +170,6 @@ class Scenario:
     runs: tuple[RunSpec, ...]
     source: str = ""
     path: Path | None = None
-    raw: Mapping[str, Any] = field(default_factory=dict)
 
     @property
     def steps(self) -> int:
@@ -316,9 +325,7 @@ def _sensors(where: str, t: Mapping[str, Any], plant: PendulumParams) -> SensorS
     _check_keys(where, p, t, _SENSOR_KEYS)
     kw: dict[str, Any] = {}
     if t.get("resolution") == "wire":
-        from ..hil.session import wire_resolution  # the DBC: the one source of the steps
-
-        kw["resolution"] = tuple(wire_resolution(plant))
+        kw["resolution"] = wire_resolution(plant.A_p)  # the DBC: the one source of the steps
         kw["wire"] = True
         if any(t.get("noise", (0.0,))):
             raise _fail(where, p + "noise", "the wire sensors add no noise (the virtual "
@@ -373,7 +380,8 @@ def _disturbances(where: str, v: Any, duration: float) -> tuple[Disturbance, ...
             if k not in d:
                 raise _fail(where, p + k, "missing")
         dist = Disturbance(
-            kind=_choice(where, p + "kind", d["kind"], DISTURBANCE_KINDS),
+            kind=cast(DisturbanceKind,
+                      _choice(where, p + "kind", d["kind"], DISTURBANCE_KINDS)),
             t=_number(where, p + "t", d["t"], nonneg=True),
             duration=_number(where, p + "duration", d.get("duration", 0.05), positive=True),
             amplitude=_number(where, p + "amplitude", d["amplitude"]))
@@ -438,7 +446,7 @@ def parse_scenario(data: Mapping[str, Any], *, name: str, source: str = "",
             sensors=_sensors(rwhere, t["sensors"], plant),
             disturbances=_disturbances(rwhere, r.get("disturbances", base_dist), duration)))
     return Scenario(name=nm, description=desc, duration=duration, ts=ts, runs=tuple(runs),
-                    source=source, path=path, raw=dict(data))
+                    source=source, path=path)
 
 
 def shipped_scenarios() -> list[str]:

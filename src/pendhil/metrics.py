@@ -92,8 +92,8 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import PendhilError
-from ..loop import THETA_FALL
+from .errors import PendhilError
+from .loop import THETA_FALL
 
 #: the textbook settling band: a fraction of the peak deviation
 SETTLE_FRACTION = 0.02

@@ -1,0 +1,245 @@
+"""What a run is built from, built once per run and used by ``pendhil sim`` and ``pendhil hil``.
+
+:func:`build_run` turns a validated :class:`~.spec.RunSpec` into a :class:`BuiltRun`: the
+control block with a description of its gains, the estimator (for the FMU's outputs or for
+what the CAN wire carries), the disturbance schedule, the metrics options and the session
+metadata. Nothing here knows about FMUs, buses or logs: the co-simulation master and the
+HIL session take a ``BuiltRun`` and drive it.
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any, TypedDict
+
+import numpy as np
+
+from ..can.contract import wire_resolution
+from ..control import Estimator, StateP, StatePI
+from ..design import DesignError, UnstablePoleWarning, ackermann, statepi_gains
+from ..errors import PendhilError
+from ..plant import FRICTION_MODELS, TD_COUPLINGS, linear_model
+from .spec import Disturbance, RunSpec, Scenario, ScenarioError
+
+#: Times closer than this (s) count as the same instant when a disturbance edge is
+#: compared with a sample time k·ts (which carries rounding of k·ts).
+EDGE_TOLERANCE = 1e-12
+
+
+class DisturbanceSchedule:
+    """The run's rectangular pulses as piecewise-constant inputs (F_dist N, tau_dist N·m).
+
+    Change points are 0 and every pulse's start and end; a pulse is on over
+    [t, t + duration). ``at(t)`` is the input at sample time t, ``next_change(t)`` the
+    first change point after t (``math.inf`` when none): both count a change point within
+    :data:`EDGE_TOLERANCE` of t as reached.
+    """
+
+    def __init__(self, pulses: Sequence[Disturbance]) -> None:
+        self.pulses = tuple(pulses)
+        edges = sorted({0.0} | {d.t for d in self.pulses}
+                       | {d.t + d.duration for d in self.pulses})
+        self.edges: tuple[float, ...] = tuple(edges)
+        self.values: tuple[tuple[float, float], ...] = tuple(
+            (sum((d.amplitude for d in self.pulses
+                  if d.kind == "force" and d.t <= e < d.t + d.duration), 0.0),
+             sum((d.amplitude for d in self.pulses
+                  if d.kind == "torque" and d.t <= e < d.t + d.duration), 0.0))
+            for e in edges)
+
+    def __bool__(self) -> bool:
+        """True when the run has any pulse."""
+        return bool(self.pulses)
+
+    def at(self, t: float) -> tuple[float, float]:
+        """(F_dist, tau_dist) at time t ≥ 0 (s)."""
+        i = bisect.bisect_right(self.edges, t + EDGE_TOLERANCE) - 1
+        return self.values[max(i, 0)]
+
+    def next_change(self, t: float) -> float:
+        """The first change point later than t (s); ``math.inf`` after the last."""
+        i = bisect.bisect_right(self.edges, t + EDGE_TOLERANCE)
+        return self.edges[i] if i < len(self.edges) else math.inf
+
+    @property
+    def start_times(self) -> list[float]:
+        """The pulses' start times (s), the metrics' ``disturbance_times``."""
+        return [d.t for d in self.pulses]
+
+
+class MetricsOptions(TypedDict):
+    """Keyword arguments of :func:`pendhil.metrics.response_metrics` for one run."""
+
+    u_limit: float
+    disturbance_times: list[float]
+    x_stroke: float
+
+
+def metrics_options(run: RunSpec) -> MetricsOptions:
+    """How a run's response is measured (the same for co-simulation and HIL): the output
+    limit (V), the pulse start times (s) and the plant's stroke (m)."""
+    return {"u_limit": run.u_limit(), "disturbance_times": [d.t for d in run.disturbances],
+            "x_stroke": run.plant.stroke}
+
+
+def build_controller(run: RunSpec, ts: float) -> tuple[StatePI | StateP, dict[str, Any]]:
+    """The control block of a run and a description of its gains (for logs and JSON).
+
+    Gains come from ``pendhil.design`` on the linear model of the run's plant parameters
+    (eq. 24) unless given explicitly; ``design = "discrete"`` designs at ts (ZOH, delta
+    form) so the block at period ts has the requested poles. Raises :class:`ScenarioError`
+    naming the run for a design that fails or places an unstable pole.
+    """
+    c = run.controller
+    A, B, _ = linear_model(run.plant)
+    lim = run.u_limit()
+    dts = ts if c.design == "discrete" else None
+    info: dict[str, Any] = {"type": c.type, "design": c.design, "u_limit": lim,
+                            "antiwindup": c.antiwindup if c.type == "state-pi" else "none"}
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", UnstablePoleWarning)
+            if c.type == "state-pi":
+                if c.Kp is not None and c.KI is not None:
+                    Kp, KI = np.array(c.Kp), np.array(c.KI)
+                    info["source"] = "explicit"
+                else:
+                    res = statepi_gains(A, B, np.array(c.poles), member=c.member, ts=dts)
+                    Kp, KI = res.Kp, res.KI
+                    info.update(source="design", member=c.member, poles=list(c.poles),
+                                poles_achieved=list(res.poles_achieved),
+                                p_only_stable=bool(res.p_only_stable))
+                info.update(Kp=[float(v) for v in Kp], KI=[float(v) for v in KI])
+                block: StatePI | StateP = StatePI(
+                    Kp, KI, ts, u_min=-lim, u_max=lim, rate_limit=c.rate_limit,
+                    antiwindup=c.antiwindup, Kb=c.Kb, on_fault=c.on_fault)
+            else:
+                if c.K is not None:
+                    K = np.array(c.K)
+                    info["source"] = "explicit"
+                else:
+                    K = ackermann(A, B, np.array(c.poles), ts=dts)
+                    info.update(source="design", poles=list(c.poles))
+                info["K"] = [float(v) for v in K]
+                block = StateP(K, ts, u_min=-lim, u_max=lim, rate_limit=c.rate_limit,
+                               on_fault=c.on_fault)
+    except (DesignError, UnstablePoleWarning) as exc:
+        raise ScenarioError(f"run {run.label!r}: controller: {exc}") from None
+    return block, info
+
+
+@dataclass(frozen=True)
+class EstimatorChoice:
+    """The estimator a run uses, and why.
+
+    ``estimator`` None: the loop runs on the rig's true state (co-simulation only).
+    ``resolution``: the sensor steps of y = [x, θ, F] its noise model assumes (m, rad, N).
+    ``note``: what runs, in words (the scenario's type, or why another one runs).
+    """
+
+    estimator: Estimator | None
+    resolution: tuple[float, ...]
+    note: str
+
+
+def build_estimator(run: RunSpec, ts: float, *, over_can: bool = False) -> EstimatorChoice:
+    """The run's estimator at period ts (s).
+
+    In co-simulation (``over_can`` False) the scenario's own: none, Kalman on its sensor
+    model, or Luenberger. Over CAN only y = [x, θ, F] is measured, so a scenario whose
+    estimator is ``none`` (the full-state assumption) — or a Kalman filter without a
+    sensor model — runs with the steady-state Kalman filter for the wire's resolutions.
+    Raises :class:`ScenarioError` naming the run when the estimator cannot be designed.
+    """
+    e, s = run.estimator, run.sensors
+    try:
+        if over_can and not (e.type == "luenberger"
+                             or (e.type == "kalman" and any(s.resolution))):
+            wire = wire_resolution(run.plant.A_p)
+            kalman = Estimator.kalman(run.plant, ts, force_noise=e.force_noise,
+                                      torque_noise=e.torque_noise,
+                                      actuator_noise=e.actuator_noise,
+                                      resolution=wire, noise=s.noise)
+            note = ("kalman (the scenario's 'none' needs the full state; CAN carries y)"
+                    if e.type == "none" else "kalman (sensor resolution of the wire)")
+            return EstimatorChoice(kalman, wire, note)
+        if e.type == "none":
+            return EstimatorChoice(None, tuple(s.resolution), e.type)
+        if e.type == "kalman":
+            est = Estimator.kalman(run.plant, ts, force_noise=e.force_noise,
+                                   torque_noise=e.torque_noise,
+                                   actuator_noise=e.actuator_noise,
+                                   resolution=s.resolution, noise=s.noise)
+        else:
+            est = Estimator.luenberger(run.plant, ts, poles=e.poles)
+    except ScenarioError:
+        raise
+    except PendhilError as exc:
+        raise ScenarioError(f"run {run.label!r}: estimator: {exc}") from None
+    return EstimatorChoice(est, tuple(s.resolution), e.type)
+
+
+def run_metadata(scenario: Scenario, run: RunSpec, gains: dict[str, Any]) -> dict[str, Any]:
+    """The records of a run's MCAP session metadata shared by co-simulation and HIL:
+    scenario (with ts), plant parameters, gains at full precision, estimator and sensors
+    as the scenario gives them (HIL replaces the last two by what runs over CAN)."""
+    plant = run.plant.as_dict()
+    plant["friction_index"] = FRICTION_MODELS.index(run.plant.friction)
+    plant["td_coupling_index"] = TD_COUPLINGS.index(run.plant.td_coupling)
+    return {"scenario": {"name": scenario.name, "description": scenario.description,
+                         "duration": scenario.duration, "ts": scenario.ts,
+                         "run": run.label, "x0": list(run.x0)},
+            "plant": plant, "controller": gains,
+            "estimator": {"type": run.estimator.type},
+            "sensors": {"model": "wire" if run.sensors.wire else "quantiser",
+                        "resolution": list(run.sensors.resolution),
+                        "noise": list(run.sensors.noise), "seed": run.sensors.seed}}
+
+
+@dataclass
+class BuiltRun:
+    """Everything one run needs, built once (:func:`build_run`).
+
+    ``block`` is stateful: one BuiltRun drives one session.
+    """
+
+    scenario: Scenario
+    run: RunSpec
+    ts: float
+    block: StatePI | StateP
+    gains: dict[str, Any]
+    estimation: EstimatorChoice
+    schedule: DisturbanceSchedule
+    metrics: MetricsOptions
+
+    @property
+    def estimator(self) -> Estimator | None:
+        """The estimator the loop uses (None: the rig's true state)."""
+        return self.estimation.estimator
+
+    def metadata(self) -> dict[str, Any]:
+        """The session metadata records of :func:`run_metadata`."""
+        return run_metadata(self.scenario, self.run, self.gains)
+
+
+def build_run(scenario: Scenario, run: RunSpec, *, ts: float | None = None,
+              over_can: bool = False) -> BuiltRun:
+    """Controller, estimator, disturbance schedule and metrics options of one run at
+    period ``ts`` (default: the scenario's). Raises :class:`ScenarioError` naming the run
+    before anything runs."""
+    period = scenario.ts if ts is None else ts
+    block, gains = build_controller(run, period)
+    return BuiltRun(scenario=scenario, run=run, ts=period, block=block, gains=gains,
+                    estimation=build_estimator(run, period, over_can=over_can),
+                    schedule=DisturbanceSchedule(run.disturbances),
+                    metrics=metrics_options(run))
+
+
+def build_runs(scenario: Scenario) -> list[BuiltRun]:
+    """Every run of the scenario built before any starts: a bad pole set in the last
+    ``[[runs]]`` override is reported before the first run writes anything."""
+    return [build_run(scenario, run) for run in scenario.runs]
