@@ -21,105 +21,30 @@ In the safe state the loop still reads and records every cycle and sends one SAF
 from __future__ import annotations
 
 import dataclasses
-import gc
 import math
-import sys
 import time
 from collections import deque
-from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Callable, Mapping
 from types import TracebackType
 from typing import Any
 
 import numpy as np
 
 from ..can.e2e import FrameClass
-from ..can.faults import Fault
 from ..can.profiles import BusProfile
 from ..can.rig import CanRig
-from ..can.virtual_rig import CMD_TIMEOUT, VirtualRig
+from ..can.virtual_rig import VirtualRig
 from ..loop import ControlLoop, Measurement, Recorder
 from ..metrics import response_metrics
 from .buses import SessionBuses, SessionClock
+from .config import LinkConfig, RunnerTiming
+from .guard import GuardedRig
+from .realtime import run_realtime
 from .result import HilResult, StallView, percentiles_us, stall_text
-from .timing import (
-    RealtimeState,
-    realtime_restore,
-    realtime_setup,
-    sleep_until,
-    thread_setup,
-)
+from .timing import RealtimeState
 from .watchdog import SafetyEvent, Watchdog, WatchdogConfig
 
-
-class GuardedRig:
-    """The CanRig as the loop sees it: :meth:`read` runs the watchdog's checks on each
-    measurement and latches the safe state at once, so the same tick's write is SAFE."""
-
-    def __init__(self, rig: CanRig, watchdog: Watchdog, on_trip: Callable[[SafetyEvent],
-                                                                        None]) -> None:
-        self.rig = rig
-        self.watchdog = watchdog
-        self.on_trip = on_trip
-        self.t = 0.0
-
-    def read(self) -> Measurement:
-        m = self.rig.read()
-        if self.watchdog.tripped is None:
-            ev = self.watchdog.check_measurement(self.t, m, self.rig.rig_fault(),
-                                                 self.rig.send_error_streak)
-            if ev is not None:
-                self.rig.safe_latched = True  # this tick's write sends SAFE
-                self.on_trip(ev)
-        return m
-
-    def write(self, u: float) -> None:
-        self.rig.write(u)
-
-    def safe(self) -> None:
-        if not self.rig.safe_latched:
-            self.rig.safe()
-        self.rig.safe_latched = True
-
-    def applied(self) -> float:
-        return self.rig.applied()
-
-
-@dataclass(frozen=True)
-class RunnerTiming:
-    """How the real-time loop keeps its deadlines (the defaults are what ``pendhil hil``
-    runs; ``benchmarks/hil_timing.py`` varies them). Lock-step ignores all but none.
-
-    ``margin``/``spin``: :func:`~.timing.sleep_until` sleeps to ``margin`` s before the
-    deadline, then polls, spinning the last ``spin`` s; ``slice_ns``: the fair scheduler
-    slice asked for (ns); ``rt_priority``: SCHED_FIFO priority asked for (0: do not ask);
-    ``record_every``: hand the CAN frames to the recorder every this many cycles;
-    ``rig_lead``: how long (s) before the loop's deadline the virtual rig sends;
-    ``threaded_rx``: a python-can Notifier thread receives instead of the loop's drain.
-    """
-
-    margin: float = 1e-4
-    spin: float = 2e-5
-    slice_ns: int = 100_000
-    rt_priority: int = 50
-    record_every: int = 1
-    rig_lead: float = 0.00015
-    threaded_rx: bool = False
-
-
-@dataclass(frozen=True)
-class LinkConfig:
-    """The link between loop and rig: ``lockstep`` (deterministic, the rig answers within
-    the cycle) or real time; injected ``faults`` (seeded by ``seed``); ``max_age`` (s) the
-    oldest sample the CanRig accepts (None: its default); the rig's own command timeout
-    ``cmd_timeout`` (s); ``rig_options``: further keyword arguments of the VirtualRig."""
-
-    lockstep: bool = False
-    faults: Sequence[Fault] = ()
-    seed: int = 0
-    max_age: float | None = None
-    cmd_timeout: float = CMD_TIMEOUT
-    rig_options: Mapping[str, Any] = field(default_factory=dict)
+__all__ = ["GuardedRig", "HilRunner", "LinkConfig", "RunnerTiming"]
 
 
 class HilRunner:
@@ -128,7 +53,9 @@ class HilRunner:
 
     ``make_plant()`` returns a fresh plant (``pendhil.cosim.FmuPlant``) for the virtual
     rig, closed with the runner; ``make_loop(rig)`` the ControlLoop around the guarded rig
-    (controller, estimator). ``profile.rig == "external"`` runs only the loop.
+    (controller, estimator); ``link`` and ``timing``: :class:`~.config.LinkConfig`,
+    :class:`~.config.RunnerTiming` (None: their defaults). ``profile.rig == "external"``
+    runs only the loop.
     ``params`` (``PendulumParams``) sets the rig's plant and the stroke watchdog;
     ``disturbance(t) -> (F_dist N, tau_dist N·m)`` acts on the virtual rig's plant;
     ``metrics_options``: keyword arguments of ``response_metrics`` for the result, so HIL
@@ -138,10 +65,12 @@ class HilRunner:
 
     def __init__(self, profile: BusProfile, make_loop: Callable[[GuardedRig], ControlLoop],
                  *, make_plant: Callable[[], Any] | None = None, params: Any = None,
-                 link: LinkConfig = LinkConfig(), timing: RunnerTiming = RunnerTiming(),
+                 link: LinkConfig | None = None, timing: RunnerTiming | None = None,
                  watchdog: WatchdogConfig | None = None, recorder: Recorder | None = None,
                  disturbance: Callable[[float], tuple[float, float]] | None = None,
                  metrics_options: Mapping[str, Any] | None = None) -> None:
+        link = link if link is not None else LinkConfig()
+        timing = timing if timing is not None else RunnerTiming()
         self.profile = profile
         self.metrics_options = dict(metrics_options or {})
         self.timing = timing
@@ -369,87 +298,7 @@ class HilRunner:
         self._k += n
 
     def _run_realtime(self, n: int) -> None:
-        ts = self.ts
-        old_switch = sys.getswitchinterval()
-        sys.setswitchinterval(0.0005)
-        # no cyclic garbage collection during the run: a gen-2 pass over the run's history
-        # stops every thread for milliseconds (reference counting still frees everything
-        # the loop allocates; collected once afterwards)
-        gc_was_enabled = gc.isenabled()
-        gc.collect()
-        gc.freeze()
-        gc.disable()
-        tm = self.timing
-        self.rt = realtime_setup(tm.rt_priority, slice_ns=tm.slice_ns)
-        # a receive thread (threaded_rx only) and the rig node one step below the loop;
-        # without a receive thread the listener runs in the loop's own thread and must
-        # not lower it
-        if self.rt.fifo and self.can_rig.threaded:
-            self.can_rig.listener.rt_priority = tm.rt_priority - 1
-        slice_ns = tm.slice_ns
-
-        def rig_thread_init() -> None:  # the rig node's thread: short slack and slice too
-            thread_setup(slice_ns=slice_ns)
-        try:
-            vrig = self.vrig
-            perf = time.perf_counter
-            self._begin()
-            k = self._k
-            end_k = k + n
-            t0 = perf() + 0.0005 - k * ts  # the session clock continues
-            self.clock.t0 = t0
-            if vrig is not None:
-                vrig.start_realtime(t0, tm.rig_lead,
-                                    tm.rt_priority - 1 if self.rt.fifo else 0, k0=k + 1,
-                                    thread_init=rig_thread_init)
-            prev_start = math.nan
-            wd = self.watchdog
-            record_every = max(1, int(tm.record_every))
-            spin, margin = tm.spin, tm.margin
-            while k < end_k:
-                deadline = t0 + k * ts
-                start = sleep_until(deadline, margin, spin)
-                lateness = start - deadline
-                self._cycle_lateness = lateness
-                self._cycle(k, k * ts, start - t0)
-                end = perf()
-                overrun = end > deadline + ts
-                cycle = start - prev_start
-                prev_start = start
-                self.lateness.append(lateness)
-                self.cycle_times.append(cycle)
-                lat = self.cycle_latency
-                if overrun:
-                    self.overruns += 1
-                ev = wd.check_overrun(k * ts, overrun)
-                if ev is not None:
-                    self._tripped(ev)
-                    self.loop.enter_safe()  # sends SAFE now
-                    if self.t_safe is None:
-                        self.t_safe = self.can_rig.t_send
-                if self.recorder is not None:
-                    self.recorder.timing(k * ts, lateness,
-                                         cycle if math.isfinite(cycle) else 0.0, lat, overrun)
-                # every cycle: ~4 frames (≈ 10 µs), after the command is out — in bursts of
-                # 16 cycles (~50 frames) they put 30–50 µs into one cycle
-                if k % record_every == 0:
-                    self._record_frames()
-                self.cycles += 1
-                # deadlines already past are missed, not run back to back on old data
-                missed = int((perf() - t0) / ts) - k
-                k += 1 + max(0, missed)
-                self._missed_recent.append(max(0, missed))
-                if missed > 0:
-                    self.missed += missed
-                    self._predict_through(missed)
-            self._record_frames()
-            self._k = k
-        finally:
-            realtime_restore()
-            sys.setswitchinterval(old_switch)
-            gc.unfreeze()
-            if gc_was_enabled:
-                gc.enable()
+        run_realtime(self, n)
 
     def restart(self) -> None:
         """The explicit restart after a fault: rig faults reset, watchdog and controller

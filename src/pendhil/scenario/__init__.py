@@ -1,6 +1,7 @@
 """Scenarios: what a co-simulation or HIL session runs, and the one way a run is built.
 
-:mod:`.spec` reads and validates the TOML (the shipped files are in ``scenarios/``);
+:mod:`.spec` validates a scenario table (:mod:`.checks` the single values), :mod:`.load`
+finds and reads the TOML files (the shipped ones are in ``scenarios/``);
 :mod:`.build` turns a run into its controller, estimator, disturbance schedule, metrics
 options and session metadata, once, for ``pendhil sim`` and ``pendhil hil`` alike.
 """
@@ -16,15 +17,9 @@ from .build import (
     metrics_options,
     run_metadata,
 )
-from .spec import (
-    DEFAULT_SCENARIO,
-    RunSpec,
-    Scenario,
-    ScenarioError,
-    load_scenario,
-    parse_scenario,
-    shipped_scenarios,
-)
+from .checks import ScenarioError
+from .load import DEFAULT_SCENARIO, load_scenario, shipped_scenarios
+from .spec import RunSpec, Scenario, parse_scenario
 
 __all__ = ["DEFAULT_SCENARIO", "BuiltRun", "DisturbanceSchedule", "EstimatorChoice",
            "RunSpec", "Scenario", "ScenarioError", "build_controller", "build_estimator",

@@ -23,7 +23,8 @@ from ..control import Estimator, StateP, StatePI
 from ..design import DesignError, UnstablePoleWarning, ackermann, statepi_gains
 from ..errors import PendhilError
 from ..plant import FRICTION_MODELS, TD_COUPLINGS, linear_model
-from .spec import Disturbance, RunSpec, Scenario, ScenarioError
+from .checks import ScenarioError
+from .spec import Disturbance, RunSpec, Scenario
 
 #: Times closer than this (s) count as the same instant when a disturbance edge is
 #: compared with a sample time k·ts (which carries rounding of k·ts).

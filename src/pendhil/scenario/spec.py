@@ -47,21 +47,23 @@ Every key is checked: an unknown key, a wrong type or a value out of range raise
 from __future__ import annotations
 
 import dataclasses
-import math
-import tomllib
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass
-from importlib import resources
 from pathlib import Path
 from typing import Any, Literal, cast, get_args
 
 from ..can.contract import wire_resolution
 from ..control import ANTIWINDUP_MODES, DEFAULT_KB, FAULT_OUTPUTS
-from ..errors import PendhilError
 from ..plant import ParameterError, PendulumParams
-
-#: The scenario ``pendhil sim`` runs without ``--scenario``.
-DEFAULT_SCENARIO = "default"
+from .checks import (
+    check_keys,
+    choice,
+    fail,
+    number,
+    numbers,
+    poles,
+    table,
+)
 
 ControllerType = Literal["state-pi", "state-p"]
 EstimatorType = Literal["none", "kalman", "luenberger"]
@@ -76,10 +78,6 @@ CONTROLLER_TYPES: tuple[str, ...] = get_args(ControllerType)
 ESTIMATOR_TYPES: tuple[str, ...] = get_args(EstimatorType)
 DISTURBANCE_KINDS: tuple[str, ...] = get_args(DisturbanceKind)
 DESIGNS: tuple[str, ...] = get_args(DesignKind)
-
-
-class ScenarioError(PendhilError, ValueError):
-    """A scenario is missing or has a bad key or value (named in the message)."""
 
 
 @dataclass(frozen=True)
@@ -182,72 +180,6 @@ class Scenario:
         return self.name if len(self.runs) == 1 else f"{self.name}-{run.label}"
 
 
-# ---- validation helpers ---------------------------------------------------------------
-def _fail(where: str, key: str, msg: str) -> ScenarioError:
-    return ScenarioError(f"scenario {where}: {key}: {msg}")
-
-
-def _number(where: str, key: str, v: Any, *, positive: bool = False,
-            nonneg: bool = False) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float)):
-        raise _fail(where, key, f"must be a number, got {type(v).__name__} {v!r}")
-    f = float(v)
-    if not math.isfinite(f):
-        raise _fail(where, key, f"must be finite, got {v!r}")
-    if positive and f <= 0.0:
-        raise _fail(where, key, f"must be > 0, got {v!r}")
-    if nonneg and f < 0.0:
-        raise _fail(where, key, f"must be >= 0, got {v!r}")
-    return f
-
-
-def _choice(where: str, key: str, v: Any, choices: Sequence[str]) -> str:
-    if not isinstance(v, str) or v not in choices:
-        raise _fail(where, key, f"must be one of {list(choices)}, got {v!r}")
-    return v
-
-
-def _numbers(where: str, key: str, v: Any, n: int | None = None,
-             nonneg: bool = False) -> tuple[float, ...]:
-    if not isinstance(v, list):
-        raise _fail(where, key, f"must be a list of numbers, got {type(v).__name__} {v!r}")
-    out = tuple(_number(where, f"{key}[{i}]", e, nonneg=nonneg) for i, e in enumerate(v))
-    if n is not None and len(out) != n:
-        raise _fail(where, key, f"needs {n} values, got {len(out)}")
-    return out
-
-
-def _pole(where: str, key: str, v: Any) -> complex:
-    if isinstance(v, str):
-        try:
-            return complex(v.replace(" ", "").replace("i", "j"))
-        except ValueError:
-            raise _fail(where, key, f"{v!r} is not a number (write e.g. \"-3+2j\")") from None
-    if isinstance(v, list) and len(v) == 2:
-        return complex(_number(where, key, v[0]), _number(where, key, v[1]))
-    return complex(_number(where, key, v))
-
-
-def _poles(where: str, key: str, v: Any) -> tuple[complex, ...]:
-    if not isinstance(v, list) or not v:
-        raise _fail(where, key, f"must be a non-empty list of poles, got {v!r}")
-    return tuple(_pole(where, f"{key}[{i}]", e) for i, e in enumerate(v))
-
-
-def _table(where: str, key: str, v: Any) -> dict[str, Any]:
-    if not isinstance(v, dict):
-        raise _fail(where, key, f"must be a table, got {type(v).__name__} {v!r}")
-    return v
-
-
-def _check_keys(where: str, prefix: str, table: Mapping[str, Any],
-                known: Sequence[str]) -> None:
-    for k in table:
-        if k not in known:
-            raise _fail(where, f"{prefix}{k}",
-                        f"unknown key (known: {', '.join(sorted(known))})")
-
-
 _CONTROLLER_KEYS = tuple(f.name for f in dataclasses.fields(ControllerSpec))
 _ESTIMATOR_KEYS = tuple(f.name for f in dataclasses.fields(EstimatorSpec))
 _SENSOR_KEYS = tuple(f.name for f in dataclasses.fields(SensorSpec) if f.name != "wire")
@@ -260,133 +192,133 @@ _RUN_KEYS = ("label", "plant", "initial", "controller", "estimator", "sensors",
 
 def _controller(where: str, t: Mapping[str, Any]) -> ControllerSpec:
     p = "controller."
-    _check_keys(where, p, t, _CONTROLLER_KEYS)
+    check_keys(where, p, t, _CONTROLLER_KEYS)
     kw: dict[str, Any] = {}
     if "type" in t:
-        kw["type"] = _choice(where, p + "type", t["type"], CONTROLLER_TYPES)
+        kw["type"] = choice(where, p + "type", t["type"], CONTROLLER_TYPES)
     if "poles" in t:
-        kw["poles"] = _poles(where, p + "poles", t["poles"])
+        kw["poles"] = poles(where, p + "poles", t["poles"])
     if "member" in t:
         m = t["member"]
         if not isinstance(m, str) or not (m in ("paper", "min-norm")
                                           or (m.startswith("integrate:")
                                               and m[10:].isdigit())):
-            raise _fail(where, p + "member",
+            raise fail(where, p + "member",
                         f"must be 'paper', 'min-norm' or 'integrate:N', got {m!r}")
         kw["member"] = m
     if "design" in t:
-        kw["design"] = _choice(where, p + "design", t["design"], DESIGNS)
+        kw["design"] = choice(where, p + "design", t["design"], DESIGNS)
     for g in ("Kp", "KI", "K"):
         if g in t:
-            kw[g] = _numbers(where, p + g, t[g], 6)
+            kw[g] = numbers(where, p + g, t[g], 6)
     if "u_limit" in t:
         v = t["u_limit"]
         kw["u_limit"] = (v if isinstance(v, str) and v in ("valve", "force")
-                         else _number(where, p + "u_limit", v, positive=True)
+                         else number(where, p + "u_limit", v, positive=True)
                          if not isinstance(v, str) else None)
         if kw["u_limit"] is None:
-            raise _fail(where, p + "u_limit",
+            raise fail(where, p + "u_limit",
                         f"must be 'valve', 'force' or a number of volts, got {v!r}")
     if "antiwindup" in t:
-        kw["antiwindup"] = _choice(where, p + "antiwindup", t["antiwindup"], ANTIWINDUP_MODES)
+        kw["antiwindup"] = choice(where, p + "antiwindup", t["antiwindup"], ANTIWINDUP_MODES)
     if "Kb" in t:
-        kw["Kb"] = _number(where, p + "Kb", t["Kb"], positive=True)
+        kw["Kb"] = number(where, p + "Kb", t["Kb"], positive=True)
     if "rate_limit" in t:
-        kw["rate_limit"] = _number(where, p + "rate_limit", t["rate_limit"], positive=True)
+        kw["rate_limit"] = number(where, p + "rate_limit", t["rate_limit"], positive=True)
     if "on_fault" in t:
-        kw["on_fault"] = _choice(where, p + "on_fault", t["on_fault"], FAULT_OUTPUTS)
+        kw["on_fault"] = choice(where, p + "on_fault", t["on_fault"], FAULT_OUTPUTS)
     spec = ControllerSpec(**kw)
     if ("Kp" in kw) != ("KI" in kw):
-        raise _fail(where, p + ("KI" if "Kp" in kw else "Kp"),
+        raise fail(where, p + ("KI" if "Kp" in kw else "Kp"),
                     "explicit state-PI gains need both Kp and KI")
     if spec.type == "state-p" and ("Kp" in kw or "KI" in kw):
-        raise _fail(where, p + "Kp", "a state-p controller takes K, not Kp/KI")
+        raise fail(where, p + "Kp", "a state-p controller takes K, not Kp/KI")
     if spec.type == "state-pi" and "K" in kw:
-        raise _fail(where, p + "K", "a state-pi controller takes Kp and KI, not K")
+        raise fail(where, p + "K", "a state-pi controller takes Kp and KI, not K")
     return spec
 
 
 def _estimator(where: str, t: Mapping[str, Any]) -> EstimatorSpec:
     p = "estimator."
-    _check_keys(where, p, t, _ESTIMATOR_KEYS)
+    check_keys(where, p, t, _ESTIMATOR_KEYS)
     kw: dict[str, Any] = {}
     if "type" in t:
-        kw["type"] = _choice(where, p + "type", t["type"], ESTIMATOR_TYPES)
+        kw["type"] = choice(where, p + "type", t["type"], ESTIMATOR_TYPES)
     if "poles" in t:
-        kw["poles"] = _poles(where, p + "poles", t["poles"])
+        kw["poles"] = poles(where, p + "poles", t["poles"])
     for k in ("force_noise", "torque_noise", "actuator_noise"):
         if k in t:
-            kw[k] = _number(where, p + k, t[k], nonneg=True)
+            kw[k] = number(where, p + k, t[k], nonneg=True)
     return EstimatorSpec(**kw)
 
 
 def _sensors(where: str, t: Mapping[str, Any], plant: PendulumParams) -> SensorSpec:
     p = "sensors."
-    _check_keys(where, p, t, _SENSOR_KEYS)
+    check_keys(where, p, t, _SENSOR_KEYS)
     kw: dict[str, Any] = {}
     if t.get("resolution") == "wire":
         kw["resolution"] = wire_resolution(plant.A_p)  # the DBC: the one source of the steps
         kw["wire"] = True
         if any(t.get("noise", (0.0,))):
-            raise _fail(where, p + "noise", "the wire sensors add no noise (the virtual "
+            raise fail(where, p + "noise", "the wire sensors add no noise (the virtual "
                         "rig adds none); give numeric resolutions for a noisy model")
     elif "resolution" in t:
         if isinstance(t["resolution"], str):
-            raise _fail(where, p + "resolution",
+            raise fail(where, p + "resolution",
                         f"must be \"wire\" or 3 numbers, got {t['resolution']!r}")
-        kw["resolution"] = _numbers(where, p + "resolution", t["resolution"], 3, nonneg=True)
+        kw["resolution"] = numbers(where, p + "resolution", t["resolution"], 3, nonneg=True)
     if "noise" in t:
-        kw["noise"] = _numbers(where, p + "noise", t["noise"], 3, nonneg=True)
+        kw["noise"] = numbers(where, p + "noise", t["noise"], 3, nonneg=True)
     if "seed" in t:
         s = t["seed"]
         if isinstance(s, bool) or not isinstance(s, int):
-            raise _fail(where, p + "seed", f"must be an integer, got {s!r}")
+            raise fail(where, p + "seed", f"must be an integer, got {s!r}")
         kw["seed"] = s
     return SensorSpec(**kw)
 
 
 def _plant(where: str, t: Mapping[str, Any], base: PendulumParams) -> PendulumParams:
-    _check_keys(where, "plant.", t, _PLANT_KEYS)
+    check_keys(where, "plant.", t, _PLANT_KEYS)
     kw: dict[str, Any] = {}
     for k, v in t.items():
         if k in ("friction", "td_coupling"):
             if not isinstance(v, str):
-                raise _fail(where, f"plant.{k}", f"must be a string, got {v!r}")
+                raise fail(where, f"plant.{k}", f"must be a string, got {v!r}")
             kw[k] = v
         else:
-            kw[k] = _number(where, f"plant.{k}", v)
+            kw[k] = number(where, f"plant.{k}", v)
     try:
         return base.replace(**kw)
     except ParameterError as exc:
-        raise _fail(where, "plant", str(exc)) from None
+        raise fail(where, "plant", str(exc)) from None
 
 
 def _initial(where: str, t: Mapping[str, Any]) -> tuple[float, ...]:
-    _check_keys(where, "initial.", t, ("x0",))
+    check_keys(where, "initial.", t, ("x0",))
     if "x0" not in t:
         return (0.0,) * 6
-    return _numbers(where, "initial.x0", t["x0"], 6)
+    return numbers(where, "initial.x0", t["x0"], 6)
 
 
 def _disturbances(where: str, v: Any, duration: float) -> tuple[Disturbance, ...]:
     if not isinstance(v, list):
-        raise _fail(where, "disturbances", "must be an array of tables ([[disturbances]])")
+        raise fail(where, "disturbances", "must be an array of tables ([[disturbances]])")
     out = []
     for i, d in enumerate(v):
         p = f"disturbances[{i}]."
-        d = _table(where, f"disturbances[{i}]", d)
-        _check_keys(where, p, d, ("kind", "t", "duration", "amplitude"))
+        d = table(where, f"disturbances[{i}]", d)
+        check_keys(where, p, d, ("kind", "t", "duration", "amplitude"))
         for k in ("kind", "t", "amplitude"):
             if k not in d:
-                raise _fail(where, p + k, "missing")
+                raise fail(where, p + k, "missing")
         dist = Disturbance(
             kind=cast(DisturbanceKind,
-                      _choice(where, p + "kind", d["kind"], DISTURBANCE_KINDS)),
-            t=_number(where, p + "t", d["t"], nonneg=True),
-            duration=_number(where, p + "duration", d.get("duration", 0.05), positive=True),
-            amplitude=_number(where, p + "amplitude", d["amplitude"]))
+                      choice(where, p + "kind", d["kind"], DISTURBANCE_KINDS)),
+            t=number(where, p + "t", d["t"], nonneg=True),
+            duration=number(where, p + "duration", d.get("duration", 0.05), positive=True),
+            amplitude=number(where, p + "amplitude", d["amplitude"]))
         if dist.t >= duration:
-            raise _fail(where, p + "t", f"{dist.t} s is not inside the run (duration "
+            raise fail(where, p + "t", f"{dist.t} s is not inside the run (duration "
                         f"{duration} s)")
         out.append(dist)
     return tuple(out)
@@ -402,38 +334,38 @@ def parse_scenario(data: Mapping[str, Any], *, name: str, source: str = "",
     scenario and, when read from a file, its path."""
     at = f" ({path})" if path is not None else ""
     where = repr(name) + at
-    _check_keys(where, "", data, _TOP_KEYS)
+    check_keys(where, "", data, _TOP_KEYS)
     nm = data.get("name", name)
     if not isinstance(nm, str) or not nm:
-        raise _fail(where, "name", f"must be a non-empty string, got {nm!r}")
+        raise fail(where, "name", f"must be a non-empty string, got {nm!r}")
     where = repr(nm) + at
     desc = data.get("description", "")
     if not isinstance(desc, str):
-        raise _fail(where, "description", f"must be a string, got {desc!r}")
-    duration = _number(where, "duration", data.get("duration", 10.0), positive=True)
-    ts = _number(where, "ts", data.get("ts", 1e-3), positive=True)
+        raise fail(where, "description", f"must be a string, got {desc!r}")
+    duration = number(where, "duration", data.get("duration", 10.0), positive=True)
+    ts = number(where, "ts", data.get("ts", 1e-3), positive=True)
     if ts > duration:
-        raise _fail(where, "ts", f"{ts} s is longer than the duration {duration} s")
+        raise fail(where, "ts", f"{ts} s is longer than the duration {duration} s")
     if duration / ts > 5e6:
-        raise _fail(where, "duration", f"{duration / ts:.3g} steps is too many (max 5e6)")
-    tables = {k: _table(where, k, data.get(k, {}))
+        raise fail(where, "duration", f"{duration / ts:.3g} steps is too many (max 5e6)")
+    tables = {k: table(where, k, data.get(k, {}))
               for k in ("plant", "initial", "controller", "estimator", "sensors")}
     base_dist = data.get("disturbances", [])
     runs_raw = data.get("runs", [{}])
     if not isinstance(runs_raw, list) or not runs_raw:
-        raise _fail(where, "runs", "must be a non-empty array of tables ([[runs]])")
+        raise fail(where, "runs", "must be a non-empty array of tables ([[runs]])")
     runs = []
     labels = set()
     for i, r in enumerate(runs_raw):
-        r = _table(where, f"runs[{i}]", r)
-        _check_keys(where, f"runs[{i}].", r, _RUN_KEYS)
+        r = table(where, f"runs[{i}]", r)
+        check_keys(where, f"runs[{i}].", r, _RUN_KEYS)
         label = r.get("label", nm if len(runs_raw) == 1 else f"run {i + 1}")
         if not isinstance(label, str) or not label:
-            raise _fail(where, f"runs[{i}].label", f"must be a non-empty string, got {label!r}")
+            raise fail(where, f"runs[{i}].label", f"must be a non-empty string, got {label!r}")
         if label in labels:
-            raise _fail(where, f"runs[{i}].label", f"duplicate label {label!r}")
+            raise fail(where, f"runs[{i}].label", f"duplicate label {label!r}")
         labels.add(label)
-        t = {k: _merge(tables[k], _table(where, f"runs[{i}].{k}", r.get(k, {})))
+        t = {k: _merge(tables[k], table(where, f"runs[{i}].{k}", r.get(k, {})))
              for k in tables}
         rwhere = where if len(runs_raw) == 1 else f"{where} run {label!r}"
         plant = _plant(rwhere, t["plant"], PendulumParams())
@@ -447,42 +379,3 @@ def parse_scenario(data: Mapping[str, Any], *, name: str, source: str = "",
             disturbances=_disturbances(rwhere, r.get("disturbances", base_dist), duration)))
     return Scenario(name=nm, description=desc, duration=duration, ts=ts, runs=tuple(runs),
                     source=source, path=path)
-
-
-def shipped_scenarios() -> list[str]:
-    """Names of the scenarios shipped with the package (sorted)."""
-    folder = resources.files(__package__).joinpath("scenarios")
-    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
-
-
-def load_scenario(name_or_path: str | Path | None = None) -> Scenario:
-    """The scenario named ``name_or_path`` (shipped) or read from that TOML file.
-
-    A value that names an existing file, or ends in ``.toml``, is a path; otherwise it is
-    the name of a shipped scenario (:func:`shipped_scenarios`). ``None`` gives
-    :data:`DEFAULT_SCENARIO`. Raises :class:`ScenarioError` naming the problem.
-    """
-    ref = DEFAULT_SCENARIO if name_or_path is None else str(name_or_path)
-    path = Path(ref)
-    if path.is_file() or ref.endswith(".toml"):
-        if not path.is_file():
-            raise ScenarioError(f"scenario file not found: {path}")
-        try:
-            text = path.read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError) as exc:
-            raise ScenarioError(f"cannot read scenario file {path}: {exc}") from None
-        stem, src_path = path.stem, path
-    else:
-        names = shipped_scenarios()
-        if ref not in names:
-            raise ScenarioError(f"unknown scenario {ref!r} (shipped: {', '.join(names)}; "
-                                "or give a path to a .toml file)")
-        res = resources.files(__package__).joinpath("scenarios", f"{ref}.toml")
-        text = res.read_text(encoding="utf-8")
-        stem, src_path = ref, None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        where = f"{stem!r}" + (f" ({src_path})" if src_path is not None else "")
-        raise ScenarioError(f"scenario {where} is not valid TOML: {exc}") from None
-    return parse_scenario(data, name=stem, source=text, path=src_path)
