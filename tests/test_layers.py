@@ -17,7 +17,7 @@ SRC = Path(__file__).resolve().parents[1] / "src" / "pendhil"
 
 #: The allowed order, lowest first. A unit imports only units of a lower rank.
 LAYERS: list[tuple[str, ...]] = [
-    ("errors", "jsonout", "_fmu"),          # leaves
+    ("errors", "jsonout", "names", "_fmu"),  # leaves
     ("loop", "fmu"),                         # the loop protocols; where the FMU is
     ("plant",),                              # plant parameters, the linear model
     ("control", "design", "metrics"),        # blocks and estimators; gains; array metrics

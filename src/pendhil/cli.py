@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import logging
 import os
 import sys
 from collections.abc import Sequence
@@ -20,6 +21,9 @@ def _build_parser(argv: Sequence[str]) -> argparse.ArgumentParser:
         "FMU co-simulation, CAN hardware-in-the-loop, MCAP session logs.",
     )
     parser.add_argument("--version", action="version", version=f"pendhil {__version__}")
+    parser.add_argument("-v", "--verbose", action="count", default=0,
+                        help="more messages on stderr (-v: info, -vv: debug; default: "
+                             "warnings and errors)")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     wanted = next((a for a in argv if not a.startswith("-")), None)
     for name, (module_name, help_text) in COMMANDS.items():
@@ -52,6 +56,36 @@ def _join_negative_values(args: list[str]) -> list[str]:
     return out
 
 
+class _StderrHandler(logging.Handler):
+    """Writes each record to whatever ``sys.stderr`` is at that time (a redirected stderr
+    gets the messages too)."""
+
+    def emit(self, record: logging.LogRecord) -> None:
+        try:
+            sys.stderr.write(self.format(record) + "\n")
+        except Exception:  # noqa: BLE001 - logging must not raise
+            self.handleError(record)
+
+
+class _Formatter(logging.Formatter):
+    def format(self, record: logging.LogRecord) -> str:
+        return f"pendhil: {record.levelname.lower()}: {record.getMessage()}" + (
+            "\n" + self.formatException(record.exc_info) if record.exc_info else "")
+
+
+def _configure_logging(verbosity: int) -> None:
+    """What the library's loggers (``pendhil.*``, ``logging.getLogger(__name__)``) put on
+    stderr: warnings and errors, ``-v`` info, ``-vv`` debug. The library itself never
+    configures logging (python-can's convention); this is the command line's choice."""
+    log = logging.getLogger("pendhil")
+    if not any(isinstance(h, _StderrHandler) for h in log.handlers):
+        handler = _StderrHandler()
+        handler.setFormatter(_Formatter())
+        log.addHandler(handler)
+    log.setLevel(logging.DEBUG if verbosity > 1 else
+                 logging.INFO if verbosity == 1 else logging.WARNING)
+
+
 def _print_notes(exc: BaseException) -> None:
     """The notes a layer added on the way out (``BaseException.add_note``), one a line."""
     for note in getattr(exc, "__notes__", ()):
@@ -66,6 +100,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if getattr(args, "_run", None) is None:
         parser.print_help()
         return 2
+    _configure_logging(args.verbose)
     try:
         return int(args._run(args) or 0)
     except PendhilError as exc:

@@ -1,6 +1,6 @@
 """Sub-commands of the ``pendhil`` command line, one module each.
 
-Each module defines ``HELP`` (one line), ``add_arguments(parser)`` and
+Each module defines ``add_arguments(parser)`` and
 ``run(args) -> int`` (the exit status). :mod:`pendhil.cli` imports a module only when its
 command is used, so a slow import (matplotlib, fmpy) costs only the commands that need it.
 """

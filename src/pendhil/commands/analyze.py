@@ -36,8 +36,6 @@ from ..log.analysis import session_metrics, state_response
 from ..log.reader import Session
 from ..loop import THETA_FALL
 
-HELP = "metrics, comparison and plots of sessions"
-
 #: (label, group, key, unit, scale): the rows of the summary table
 ROWS: tuple[tuple[str, str, str, str, float], ...] = (
     ("status", "session", "status", "", 1.0),

@@ -26,8 +26,6 @@ from ..design.examples import PLANTS, load_plant
 from ..design.statepi import MEMBERS_HELP
 from ..jsonout import dumps
 
-HELP = "state-PI (Theorem 1) and Ackermann gains"
-
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(

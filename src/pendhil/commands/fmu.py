@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import argparse
 
-HELP = "the plant FMU: path, build, clean"
-
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Sub-actions ``path`` (default), ``build`` and ``clean``."""

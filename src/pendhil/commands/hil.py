@@ -8,8 +8,6 @@ from typing import Any
 from ..can.contract import ROLES
 from ..hil.spec import keys_help
 
-HELP = "the controller over CAN against a (virtual) rig"
-
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--profile", default="virtual", metavar="virtual|vcan0|FILE",

@@ -21,8 +21,6 @@ from ..jsonout import dumps
 from ..log import LogError, open_session, recover
 from ..log.reader import Session
 
-HELP = "session logs: list, info, recover"
-
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     sub = parser.add_subparsers(dest="log_command", metavar="ACTION", required=True)

@@ -15,8 +15,6 @@ from pathlib import Path
 from ..errors import PendhilError
 from ..paper import write_report
 
-HELP = "recompute every number and figure of the paper"
-
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", type=Path, default=Path("out/paper"), metavar="DIR",

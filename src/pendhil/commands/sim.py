@@ -27,7 +27,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-HELP = "closed-loop co-simulation with the plant FMU"
+from ..names import free_path, slug
 
 #: The metrics every summary shows, in this order (keys of response_metrics).
 SUMMARY_KEYS = ("balanced", "max_abs_theta", "max_abs_x", "settling_time", "overshoot",
@@ -150,19 +150,15 @@ def figure_path(scenario_name: str, results: list[Any], out_dir: Path,
     ``<stamp>-<scenario>.png`` (the time now) when nothing was recorded. Never the name of
     an existing file: ``-1``, ``-2``… is appended as for sessions."""
     first = results[0]
-    slug = re.sub(r"[^A-Za-z0-9_.-]+", "_", scenario_name)
+    name = slug(scenario_name)
     if first.log_path is None:
-        stem = f"{time.strftime('%Y%m%d-%H%M%S', time.localtime(when))}-{slug}"
+        stem = f"{time.strftime('%Y%m%d-%H%M%S', time.localtime(when))}-{name}"
     elif len(results) == 1:
         stem = first.log_path.name.removesuffix(".mcap")
     else:
         m = re.match(r"\d{8}-\d{6}", first.log_path.name)
-        stem = f"{m.group(0)}-{slug}" if m else slug
-    path, n = out_dir / f"{stem}.png", 0
-    while path.exists():
-        n += 1
-        path = out_dir / f"{stem}-{n}.png"
-    return path
+        stem = f"{m.group(0)}-{name}" if m else name
+    return free_path(out_dir, stem, ".png")
 
 
 def _figure(scenario: Any, results: list[Any], out_dir: Path) -> Path:
