@@ -285,7 +285,7 @@ def test_measured_output_estimators_on_wire_sensors():
         assert np.max(err[:, 0]) < 1e-3 and np.max(err[:, 2]) < 2e-3
     res = simulate(build_run(sc, runs["kalman, paper member"]))
     assert res.status == "fell"
-    # quantised AND noisy sensors (issue 4): the Kalman filter still balances the loop
+    # quantised AND noisy sensors: the Kalman filter still balances the loop
     noisy = runs["kalman, noisy sensors"]
     assert not noisy.sensors.wire and all(v > 0 for v in noisy.sensors.noise)
     res = simulate(build_run(sc, noisy))

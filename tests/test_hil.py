@@ -484,7 +484,7 @@ def _metadata_and_attachments(path):
 
 
 def test_hil_session_metadata_is_complete(tmp_path):
-    # issue 6: plant parameters, Ts, gains at full precision and the requested poles, the
+    # plant parameters, Ts, gains at full precision and the requested poles, the
     # estimator, the sensor resolutions on the wire, the bus profile, the scenario file
     import tomllib
 
@@ -673,7 +673,7 @@ def test_cli_check_bus_load(tmp_path):
     nominal = sum(bits(c.length, False) / c.cycle_time for c in C.frames.values()) / 1e6
     worst = sum(bits(c.length, True) / c.cycle_time for c in C.frames.values()) / 1e6
     assert d["load"] == pytest.approx(nominal) and d["load_worst"] == pytest.approx(worst)
-    assert 0.30 < d["load"] < 0.32 and 0.37 < d["load_worst"] < 0.39  # DESIGN.md §5
+    assert 0.30 < d["load"] < 0.32 and 0.37 < d["load_worst"] < 0.39
     slow = tmp_path / "slow.toml"
     slow.write_text('interface = "virtual"\nchannel = "x"\nbitrate = 500000\n')
     rc, out = _cli(["hil", "--check", "--profile", str(slow)])

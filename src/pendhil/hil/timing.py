@@ -15,8 +15,8 @@ has the table):
   per thread, no privilege);
 * the wake-up itself costs 30–60 µs in this VM, so :func:`sleep_until` sleeps to
   ``margin`` before the deadline, polls with ``time.sleep(0)`` (each poll releases the GIL,
-  so the rig and receive threads keep running: a bare ``recv(0)`` spin would starve them,
-  DESIGN.md §5) and spins on ``perf_counter`` only for the last ``spin`` µs (holding the GIL
+  so the rig and receive threads keep running: a bare ``recv(0)`` spin would starve them)
+  and spins on ``perf_counter`` only for the last ``spin`` µs (holding the GIL
   that long is harmless: every other thread of the session is idle then).
 
 :func:`thread_setup` applies slack and slice to the calling thread (each thread has its

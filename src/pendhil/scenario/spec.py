@@ -91,7 +91,7 @@ class ControllerSpec:
     Kp: tuple[float, ...] | None = None
     KI: tuple[float, ...] | None = None
     K: tuple[float, ...] | None = None
-    u_limit: float | str = "force"
+    u_limit: float | Literal["valve", "force"] = "force"
     antiwindup: AntiWindupMode = "clamping"
     Kb: float = DEFAULT_KB
     rate_limit: float | None = None
