@@ -27,8 +27,10 @@ from ..errors import PendhilError
 from ..log import Recorder
 from ..loop import ControlLoop
 from ..scenario import BuiltRun, RunSpec, Scenario, build_run, load_scenario
+from .config import LinkConfig, RunnerTiming
+from .guard import GuardedRig
 from .result import HilResult
-from .runner import GuardedRig, HilRunner, LinkConfig, RunnerTiming
+from .runner import HilRunner
 from .watchdog import WatchdogConfig
 
 
