@@ -53,6 +53,16 @@ class FigureError(PendhilError):
 FIGURE_FORMATS = {".png": "png", ".pdf": "pdf", ".svg": "svg"}
 
 
+# the fixed layout of :func:`response_figure`, in inches (labels 8–9 pt, title 11 pt)
+_MARGIN_LEFT_IN = 0.85   # y tick numbers and the y label
+_MARGIN_RIGHT_IN = 0.15
+_MARGIN_TOP_IN = 0.3     # event labels sit inside the top axes; zoom titles above them
+_TITLE_IN = 0.3
+_MARGIN_BOTTOM_IN = 0.85  # x tick numbers, "t (s)" and one legend row
+_HSPACE_IN = 0.22
+_WSPACE_IN = 0.75
+
+
 def figure_format(path: str | Path) -> str:
     """The matplotlib format named by ``path``'s suffix (case-insensitive), or
     :class:`FigureError` naming the path and the supported suffixes."""
@@ -169,9 +179,18 @@ def response_figure(
         cells = [[i, i] for i in range(n + 1)]
     nrows = len(cells)
     width = 10.0 if ncols == 2 else 7.5
-    fig = Figure(figsize=(width, 1.9 * nrows + 1.0), dpi=100, layout="constrained")
+    height = 1.9 * nrows + 1.0
+    fig = Figure(figsize=(width, height), dpi=100)
     FigureCanvasAgg(fig)
-    grid = fig.add_gridspec(nrows, ncols)
+    # a fixed layout in inches instead of matplotlib's constrained layout: the label sizes
+    # are known, and the layout solver cost more than drawing the whole figure
+    top_in = _MARGIN_TOP_IN + (_TITLE_IN if title else 0.0) + (_TITLE_IN if zoom else 0.0)
+    axes_h = (height - top_in - _MARGIN_BOTTOM_IN - _HSPACE_IN * (nrows - 1)) / nrows
+    axes_w = (width - _MARGIN_LEFT_IN - _MARGIN_RIGHT_IN - _WSPACE_IN * (ncols - 1)) / ncols
+    grid = fig.add_gridspec(
+        nrows, ncols, left=_MARGIN_LEFT_IN / width, right=1 - _MARGIN_RIGHT_IN / width,
+        top=1 - top_in / height, bottom=_MARGIN_BOTTOM_IN / height,
+        hspace=_HSPACE_IN / axes_h, wspace=_WSPACE_IN / axes_w)
     letters = "abcdefghijklmnopqrstuvwxyz"
     axes = []
     top_row = []
@@ -224,6 +243,8 @@ def response_figure(
             ax.tick_params(labelsize=8)
             if row == nrows - 1:
                 ax.set_xlabel("t (s)", fontsize=9)
+            elif not span:  # the time axis is shared: its numbers under the last row only
+                ax.tick_params(labelbottom=False)
     for ax in axes:
         for te, _lab in events:
             lo, hi = ax.get_xlim()
@@ -247,8 +268,8 @@ def response_figure(
     if title:
         fig.suptitle(title, fontsize=11)
     if handles:  # outside the data, under the panels (the top holds title and event labels)
-        fig.legend(handles=handles, loc="outside lower center", ncol=min(len(handles), 5),
-                   fontsize=8, frameon=False)
+        fig.legend(handles=handles, loc="lower center", bbox_to_anchor=(0.5, 0.0),
+                   ncol=min(len(handles), 5), fontsize=8, frameon=False)
     return fig
 
 

@@ -1,0 +1,86 @@
+"""Wall time of the main job, ``pendhil sim``, as a user starts it from a shell.
+
+One run measures, interleaved so that a change of machine load hits every command alike,
+the median wall time over ``--repeats`` fresh processes of:
+
+(floor)  ``python -c "import numpy"``: the interpreter's start-up with numpy, below which
+         no Python command line can go;
+(bare)   ``pendhil sim --no-log --no-plot``: the co-simulation of the ``default`` scenario;
+(full)   ``pendhil sim``: the same with its MCAP session and its figure (into a temporary
+         directory), the README's main job.
+
+Also the user CPU time of each (``resource.getrusage`` of the children), which a loaded
+machine inflates less than the wall time. ``--json`` prints one document.
+
+    .venv/bin/python benchmarks/cli_wall.py [--repeats 5] [--scenario default] [--json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import resource
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+
+def _pendhil() -> list[str]:
+    exe = Path(sys.executable).with_name("pendhil")
+    return [str(exe)] if exe.is_file() else [sys.executable, "-m", "pendhil"]
+
+
+def _time(cmd: list[str]) -> tuple[float, float]:
+    """(wall s, user+sys CPU s) of one run of cmd, which must exit 0."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.perf_counter()
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return wall, cpu
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--scenario", default="default")
+    ap.add_argument("--json", action="store_true")
+    args = ap.parse_args()
+    out = tempfile.mkdtemp(prefix="pendhil-cli-wall-")
+    cmds = {
+        "floor": [sys.executable, "-c", "import numpy"],
+        "bare": [*_pendhil(), "sim", "--scenario", args.scenario, "--no-log", "--no-plot"],
+        "full": [*_pendhil(), "sim", "--scenario", args.scenario, "--out", out],
+    }
+    try:
+        _time(cmds["bare"])  # warm the page cache and Python's bytecode cache
+        samples: dict[str, list[tuple[float, float]]] = {k: [] for k in cmds}
+        for _ in range(args.repeats):
+            for name, cmd in cmds.items():
+                samples[name].append(_time(cmd))
+    finally:
+        shutil.rmtree(out, ignore_errors=True)
+    doc = {
+        "repeats": args.repeats,
+        "scenario": args.scenario,
+        "cores": os.cpu_count(),
+        "load_1min": os.getloadavg()[0],
+        **{f"{k}_wall_s": statistics.median(w for w, _ in v) for k, v in samples.items()},
+        **{f"{k}_cpu_s": statistics.median(c for _, c in v) for k, v in samples.items()},
+    }
+    if args.json:
+        print(json.dumps(doc, indent=2))
+        return
+    for k in cmds:
+        print(f"{k:6s} wall {doc[f'{k}_wall_s']:.3f} s  cpu {doc[f'{k}_cpu_s']:.3f} s")
+    print(f"(median of {args.repeats}; load {doc['load_1min']:.2f} on {doc['cores']} cores)")
+
+
+if __name__ == "__main__":
+    main()
