@@ -63,10 +63,23 @@ class BusProfile:
                                 "and the vcan module, where `sudo drivers/setup-vcan.sh` "
                                 "creates it (--profile virtual runs the same loop on "
                                 "python-can's in-process bus)")
+            if self.interface == "remote":
+                why += _remote_hint(chan, exc)
             raise ProfileError(f"cannot open bus {self.interface}:{chan} of profile "
                                f"{self.name!r}: {why}") from exc
         finally:
             pcan_log.removeFilter(quiet)
+
+
+def _remote_hint(channel: str, exc: Exception) -> str:
+    """What to do when a python-can-remote bus (``interface = "remote"``) cannot open:
+    install the plugin, or start its server on the channel's loopback port."""
+    if isinstance(exc, can.CanInterfaceNotImplementedError):
+        return ('; the remote interface is the python-can-remote plugin: '
+                'pip install "pendhil[remote]"')
+    port = channel.rstrip("/").rsplit(":", 1)[-1]
+    return ("; is its server running? start it first: python -m can_remote --interface "
+            f"virtual --channel pendhil --host 127.0.0.1 --port {port}")
 
 
 class _DropMessage(logging.Filter):
