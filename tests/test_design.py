@@ -165,7 +165,7 @@ def test_pendulum_gains_from_parameters(extra):
 
 def test_pendulum_diagnostics():
     A, B, _ = linear_model()
-    r = statepi_gains(A, B, PAPER_SIX + [-20])
+    r = statepi_gains(A, B, PAPER_SIX + [-20], sensitivity=True)
     assert 1e11 < r.cond_wc < 1e12  # cond(Wc) ≈ 5e11 (DESIGN.md)
     assert r.polynomial_error <= 1e-9
     assert r.pole_errors.shape == (7,) and np.max(r.pole_errors) < 1e-4  # √ε for the −5 pair

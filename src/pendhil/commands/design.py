@@ -20,9 +20,15 @@ from typing import Any, TypeVar
 
 import numpy as np
 
-from ..design import ackermann, parse_poles, statep_diagnostics, statepi_gains
-from ..design.errors import DesignError, UncontrollableError, UnstablePoleWarning
+from ..design import ackermann_design, parse_poles, statepi_gains
+from ..design.errors import (
+    DesignError,
+    InaccurateDesignWarning,
+    UncontrollableError,
+    UnstablePoleWarning,
+)
 from ..design.examples import PLANTS, load_plant
+from ..design.loops import pairing
 from ..design.statepi import MEMBERS_HELP
 from ..jsonout import dumps
 
@@ -46,6 +52,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="discrete design at this sample period (ZOH, delta form)")
     parser.add_argument("--allow-unstable", action="store_true",
                         help="warn instead of failing on requested poles with Re ≥ 0")
+    parser.add_argument("--allow-inaccurate", action="store_true",
+                        help="warn instead of failing when the achieved poles miss the "
+                        "requested ones beyond the tolerance (an unstable loop always fails)")
     parser.add_argument("--json", action="store_true", help="one JSON document on stdout")
 
 
@@ -92,12 +101,8 @@ def _sensitivity_lines(sens: list[dict[str, Any]]) -> list[str]:
 
 def _pole_table(requested: Any, achieved: Any, errors: Any) -> list[str]:
     """requested / achieved / |error| rows, paired like the diagnostics' pole_errors."""
-    from scipy.optimize import linear_sum_assignment
-
     req, ach = np.asarray(requested), np.asarray(achieved)
-    cost = np.abs(np.subtract.outer(req, ach))
-    rows, cols = linear_sum_assignment(cost)
-    pair = dict(zip(rows.tolist(), cols.tolist(), strict=True))
+    pair = pairing(req, ach)
     out = [f"{'requested':>22}  {'achieved':>22}  {'|error|':>9}"]
     for i in np.argsort(req.real):
         out.append(f"{_fmt_c(complex(req[i])):>22}  {_fmt_c(complex(ach[pair[i]])):>22}  "
@@ -124,12 +129,14 @@ _T = TypeVar("_T")
 
 
 def _designed(fn: Callable[..., _T], *args: Any, **kw: Any) -> _T:
-    """``fn(*args, **kw)`` with its UnstablePoleWarning as one ``pendhil: warning:`` line
-    on stderr (not Python's warning with a source line), and a discrete design that is
-    not controllable told that the sampling period may be the cause."""
+    """``fn(*args, **kw)`` with its UnstablePoleWarning / InaccurateDesignWarning as one
+    ``pendhil: warning:`` line on stderr (not Python's warning with a source line), and a
+    discrete design that is not controllable told that the sampling period may be the
+    cause."""
     ts = kw.get("ts")
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", UnstablePoleWarning)
+        warnings.simplefilter("always", InaccurateDesignWarning)
         try:
             out = fn(*args, **kw)
         except UncontrollableError as exc:
@@ -140,7 +147,7 @@ def _designed(fn: Callable[..., _T], *args: Any, **kw: Any) -> _T:
                 "(Ad, Bd): a sampling period this long (or at a multiple of an oscillation's "
                 "half period) can make it uncontrollable — try a shorter --ts.") from None
     for w in caught:
-        if issubclass(w.category, UnstablePoleWarning):
+        if issubclass(w.category, (UnstablePoleWarning, InaccurateDesignWarning)):
             print(f"pendhil: warning: {w.message}", file=sys.stderr)
         else:
             warnings.showwarning(w.message, w.category, w.filename, w.lineno)
@@ -158,12 +165,13 @@ def run(args: argparse.Namespace) -> int:
         poles = np.array(plant.poles[:n] if args.method == "ackermann" else plant.poles)
     default = args.poles is None
     if args.method == "ackermann":
-        K = _designed(ackermann, plant.A, plant.B, poles, ts=args.ts,
-                      allow_unstable=args.allow_unstable)
-        diag = statep_diagnostics(plant.A, plant.B, K, poles, ts=args.ts)
+        a = _designed(ackermann_design, plant.A, plant.B, poles, ts=args.ts,
+                      allow_unstable=args.allow_unstable,
+                      allow_inaccurate=args.allow_inaccurate, sensitivity=True)
+        K = a.K
+        diag = a.to_dict()
         doc: dict[str, Any] = {
-            "plant": plant.name, "method": "ackermann", "convention": "u = -K x",
-            "K": K, "ts": args.ts, **diag}
+            "plant": plant.name, "method": "ackermann", "convention": "u = -K x", **diag}
         if args.json:
             print(dumps(doc))
             return 0
@@ -177,12 +185,13 @@ def run(args: argparse.Namespace) -> int:
               f"{diag['polynomial_error']:.2e}")
         print(f"|K| = {diag['k_norm']:.6g}, cond(Wc) = {diag['cond_wc']:.3g} "
               f"(scale-free controllability ratio {diag['controllability_ratio']:.3g})")
-        for line in _sensitivity_lines(diag["sensitivity"]):
+        for line in _sensitivity_lines(a.sensitivity or []):
             print(line)
         return 0
 
     r = _designed(statepi_gains, plant.A, plant.B, poles, member=args.member,
-                  ts=args.ts, allow_unstable=args.allow_unstable)
+                  ts=args.ts, allow_unstable=args.allow_unstable,
+                  allow_inaccurate=args.allow_inaccurate, sensitivity=True)
     if args.json:
         doc = {"plant": plant.name, "method": "statepi",
                "convention": "u = Kp x + KI int(x); w' = KI x, u = Kp x + w"}
@@ -203,6 +212,6 @@ def run(args: argparse.Namespace) -> int:
     print("P-only loop A + B Kp (integrator frozen): "
           + p_only_text(r.p_only_poles, r.p_only_stable, r.p_only_zero_poles,
                         r.p_only_zero_radius), file=out)
-    for line in _sensitivity_lines(r.sensitivity):
+    for line in _sensitivity_lines(r.sensitivity or []):
         print(line, file=out)
     return 0

@@ -2,11 +2,13 @@
 
 Sign conventions: state-PI u = Kp x + KI ∫x (paper, eq. 3) with the integral as one
 scalar state w' = KI·x; Ackermann's K is for u = −K x (python-control's convention).
+Every design checks the loop it returns against the requested poles (:mod:`.accuracy`).
 Errors are :class:`DesignError` subclasses (see :mod:`.errors` for the policy on
 unstable requested poles).
 """
 
-from .ackermann import ackermann
+from .accuracy import PoleAccuracy
+from .ackermann import AckermannResult, ackermann, ackermann_design
 from .canonical import (
     CONTROLLABILITY_MARGIN,
     Frobenius,
@@ -19,37 +21,41 @@ from .canonical import (
 from .discrete import delta_model, delta_poles, zoh
 from .errors import (
     DesignError,
+    InaccurateDesignError,
+    InaccurateDesignWarning,
     NotSingleInputError,
     PoleConjugateError,
     PoleCountError,
     ShapeError,
     UncontrollableError,
+    UnstableDesignError,
     UnstablePoleError,
     UnstablePoleWarning,
 )
+from .loops import augmented_matrix, discrete_augmented_matrix, match_poles
 from .poles import check_poles, desired_polynomial, parse_poles, zero_cluster
-from .statepi import (
-    StatePIResult,
-    augmented_matrix,
-    discrete_augmented_matrix,
-    sensitivity_report,
-    statep_diagnostics,
-    statepi_gains,
-)
+from .sensitivity import sensitivity_report
+from .statepi import StatePIResult, statepi_gains
 
 __all__ = [
     "CONTROLLABILITY_MARGIN",
+    "AckermannResult",
     "DesignError",
     "Frobenius",
+    "InaccurateDesignError",
+    "InaccurateDesignWarning",
     "NotSingleInputError",
+    "PoleAccuracy",
     "PoleConjugateError",
     "PoleCountError",
     "ShapeError",
     "StatePIResult",
     "UncontrollableError",
+    "UnstableDesignError",
     "UnstablePoleError",
     "UnstablePoleWarning",
     "ackermann",
+    "ackermann_design",
     "augmented_matrix",
     "characteristic_polynomial",
     "check_controllable",
@@ -61,9 +67,9 @@ __all__ = [
     "desired_polynomial",
     "discrete_augmented_matrix",
     "frobenius",
+    "match_poles",
     "parse_poles",
     "sensitivity_report",
-    "statep_diagnostics",
     "statepi_gains",
     "zero_cluster",
     "zoh",

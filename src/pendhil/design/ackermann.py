@@ -11,20 +11,65 @@ fails the :class:`UncontrollableError` says by how much.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import Any
+
 import numpy as np
 import scipy.linalg as sla
 from numpy.typing import ArrayLike, NDArray
 
+from .accuracy import PoleAccuracy, assess, check_loop
 from .canonical import (
     CONTROLLABILITY_MARGIN,
     as_system,
     characteristic_polynomial,
     check_controllable,
+    controllability_matrix,
     frobenius_inverse_basis,
     time_scale,
 )
-from .discrete import delta_model, delta_poles
-from .poles import check_poles, desired_polynomial
+from .discrete import delta_model, delta_poles, zoh
+from .loops import eig, loop_poles, match_poles
+from .poles import check_poles, desired_polynomial, poly_error
+from .sensitivity import DECIMALS, PERTURBATIONS, sensitivity_report
+
+FloatArray = NDArray[np.float64]
+ComplexArray = NDArray[np.complex128]
+
+
+@dataclass(frozen=True)
+class AckermannResult:
+    """Ackermann's K (u = −K x) and what it achieves, measured like
+    :class:`~.statepi.StatePIResult`.
+
+    ``poles_achieved`` are s-plane values (s-equivalent log(z)/ts when discrete, the
+    z-poles in ``z_poles_achieved``, requested ones e^(p·ts) in ``z_poles_requested``);
+    ``pole_errors`` |achieved − requested| per requested pole (paired by assignment);
+    ``polynomial_error`` max relative coefficient error of eig(A − B K) against the
+    requested polynomial (δ-domain when discrete); ``k_norm`` |K|; ``cond_wc`` cond(Wc)
+    of the unscaled model and ``controllability_ratio`` the scale-free margin;
+    ``accuracy`` the check every design passes (:class:`.accuracy.PoleAccuracy`);
+    ``sensitivity`` the rounding/perturbation report of the state-P loop (None unless
+    asked for).
+    """
+
+    K: FloatArray
+    poles_requested: ComplexArray
+    poles_achieved: ComplexArray
+    ts: float | None
+    pole_errors: FloatArray
+    polynomial_error: float
+    k_norm: float
+    cond_wc: float
+    controllability_ratio: float
+    accuracy: PoleAccuracy
+    z_poles_requested: ComplexArray | None = None
+    z_poles_achieved: ComplexArray | None = None
+    sensitivity: list[dict[str, Any]] | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        """Every field by name (for :func:`pendhil.jsonout.dumps`)."""
+        return {k: getattr(self, k) for k in self.__dataclass_fields__}
 
 
 def ackermann(
@@ -35,12 +80,35 @@ def ackermann(
     ts: float | None = None,
     margin: float = CONTROLLABILITY_MARGIN,
     allow_unstable: bool = False,
-) -> NDArray[np.float64]:
-    """K (1-D, length n) so that A − B K has the n ``poles`` (u = −K x).
+    allow_inaccurate: bool = False,
+) -> FloatArray:
+    """K (1-D, length n) so that A − B K has the n ``poles`` (u = −K x): the ``K`` of
+    :func:`ackermann_design` (same arguments, checks and errors)."""
+    return ackermann_design(A, B, poles, ts=ts, margin=margin, allow_unstable=allow_unstable,
+                            allow_inaccurate=allow_inaccurate).K
+
+
+def ackermann_design(
+    A: ArrayLike,
+    B: ArrayLike,
+    poles: ArrayLike,
+    *,
+    ts: float | None = None,
+    margin: float = CONTROLLABILITY_MARGIN,
+    allow_unstable: bool = False,
+    allow_inaccurate: bool = False,
+    sensitivity: bool = False,
+    decimals: tuple[int, ...] = DECIMALS,
+    perturbations: tuple[float, ...] = PERTURBATIONS,
+) -> AckermannResult:
+    """Ackermann's K for the n ``poles`` with its diagnostics (:class:`AckermannResult`).
 
     With ``ts`` (s): discrete design on the ZOH model, eig(Ad − Bd K) = e^(p·ts) (done in
-    delta form, so it stays well conditioned at 1 kHz). Raises the named
-    :class:`~.errors.DesignError` subclasses like :func:`~.statepi.statepi_gains`.
+    delta form, so it stays well conditioned at 1 kHz). Guarantees, like
+    :func:`~.statepi.statepi_gains`: the loop is stable when the requested poles are, and
+    its poles are within the tolerance of :mod:`.accuracy`. Raises the same named
+    :class:`~.errors.DesignError` subclasses (UnstableDesignError, InaccurateDesignError
+    — a warning with ``allow_inaccurate`` — among them).
     """
     A_, b = as_system(A, B)
     n = b.size
@@ -50,10 +118,28 @@ def ackermann(
     else:
         Ao, bo = delta_model(A_, b, ts)
         mu = delta_poles(p, ts)
-    check_controllable(Ao, bo, margin)
+    ratio = check_controllable(Ao, bo, margin)
     w = time_scale(Ao, mu)
     As, bs = Ao / w, bo / w
     a = characteristic_polynomial(As)
     al = desired_polynomial(mu / w)
     G = frobenius_inverse_basis(As, bs, a)
-    return np.asarray(sla.solve(G.T, al[:n] - a[:n]), dtype=float)
+    K = np.asarray(sla.solve(G.T, al[:n] - a[:n]), dtype=float)
+    achieved = loop_poles(A_, b, -K, None, ts)
+    accuracy = assess(A_, b, -K, None, ts, p, achieved)
+    check_loop(accuracy, what="Ackermann", ts=ts, allow_inaccurate=allow_inaccurate)
+    z_req = z_ach = None
+    if ts is not None:
+        Ad, bd = zoh(A_, b, ts)
+        z_req, z_ach = np.exp(p * ts), eig(Ad - np.outer(bd, K))
+    return AckermannResult(
+        K=K, poles_requested=p, poles_achieved=achieved, ts=ts,
+        pole_errors=match_poles(achieved, p),
+        polynomial_error=poly_error(np.real(np.poly(eig(Ao - np.outer(bo, K))))[::-1].copy(),
+                                    desired_polynomial(mu)),
+        k_norm=float(np.linalg.norm(K)),
+        cond_wc=float(np.linalg.cond(controllability_matrix(A_, b))),
+        controllability_ratio=ratio, accuracy=accuracy,
+        z_poles_requested=z_req, z_poles_achieved=z_ach,
+        sensitivity=sensitivity_report(A_, b, -K, None, ts, decimals=decimals,
+                                       perturbations=perturbations) if sensitivity else None)

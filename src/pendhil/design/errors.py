@@ -41,3 +41,20 @@ class UnstablePoleError(DesignError):
 
 class UnstablePoleWarning(UserWarning):
     """Issued instead of :class:`UnstablePoleError` when ``allow_unstable=True``."""
+
+
+class UnstableDesignError(DesignError):
+    """The loop a design returns is not stable although every requested pole is.
+
+    Continuous: an achieved pole with Re ≥ 0; discrete: an achieved z-pole with |z| ≥ 1.
+    Never downgraded to a warning: such gains must not reach a plant.
+    """
+
+
+class InaccurateDesignError(DesignError):
+    """The achieved closed-loop poles miss the requested ones beyond the tolerance of
+    :mod:`pendhil.design.accuracy` (relative to the floating-point floor of the problem)."""
+
+
+class InaccurateDesignWarning(UserWarning):
+    """Issued instead of :class:`InaccurateDesignError` when ``allow_inaccurate=True``."""

@@ -89,6 +89,12 @@ def desired_polynomial(poles: NDArray[np.complex128]) -> NDArray[np.float64]:
     return np.real(np.poly(poles))[::-1].copy()
 
 
+def poly_error(achieved: NDArray[np.float64], desired: NDArray[np.float64]) -> float:
+    """Max relative coefficient error of ``achieved`` against ``desired`` (ascending)."""
+    floor = 1e-300 + 1e-14 * float(np.max(np.abs(desired)))
+    return float(np.max(np.abs(achieved - desired) / np.maximum(np.abs(desired), floor)))
+
+
 #: Relative size below which a normalised characteristic coefficient counts as zero
 #: (see :func:`zero_cluster`): rounding gives ~1e-14 on the pendulum, a genuine small
 #: pole (integrate:0 member, −1.3 ± 2.8j …) ≥ 1e-4.

@@ -27,27 +27,35 @@ ZOH plant has z-poles e^(p·ts).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import scipy.linalg as sla
 from numpy.typing import ArrayLike, NDArray
-from scipy.optimize import linear_sum_assignment
 
+from .accuracy import PoleAccuracy, assess, check_loop
 from .canonical import (
     CONTROLLABILITY_MARGIN,
     as_system,
     characteristic_polynomial,
     check_controllable,
     controllability_matrix,
-    controllability_ratio,
     frobenius_inverse_basis,
     time_scale,
 )
 from .discrete import delta_model, delta_poles, zoh
 from .errors import DesignError
-from .poles import check_poles, desired_polynomial, zero_cluster
+from .loops import (
+    augmented_matrix,
+    discrete_augmented_matrix,
+    eig,
+    loop_poles,
+    match_poles,
+    s_equivalent,
+)
+from .poles import check_poles, desired_polynomial, poly_error, zero_cluster
+from .sensitivity import DECIMALS, PERTURBATIONS, sensitivity_report
 
 FloatArray = NDArray[np.float64]
 ComplexArray = NDArray[np.complex128]
@@ -74,7 +82,9 @@ class StatePIResult:
     ``p_only_poles`` / ``p_only_stable`` the loop A + B Kp with the integrator frozen, and
     ``p_only_zero_poles`` / ``p_only_zero_radius`` how many of them are a multiple root at
     0 scattered by rounding (:func:`.poles.zero_cluster`; n − 1 for the paper member);
-    ``sensitivity`` pole movement when the gains are rounded or perturbed.
+    ``accuracy`` the check every design passes (:class:`.accuracy.PoleAccuracy`: paired
+    poles, relative errors, floating-point floor, tolerance); ``sensitivity`` pole
+    movement when the gains are rounded or perturbed (None unless asked for).
     """
 
     Kp: FloatArray
@@ -95,11 +105,12 @@ class StatePIResult:
     time_scale: float
     p_only_poles: ComplexArray
     p_only_stable: bool
-    sensitivity: list[dict[str, Any]] = field(default_factory=list)
+    sensitivity: list[dict[str, Any]] | None = None
     z_poles_requested: ComplexArray | None = None
     z_poles_achieved: ComplexArray | None = None
     p_only_zero_poles: int = 0
     p_only_zero_radius: float = 0.0
+    accuracy: PoleAccuracy | None = None
 
     @property
     def gains(self) -> tuple[FloatArray, FloatArray]:
@@ -109,37 +120,6 @@ class StatePIResult:
     def to_dict(self) -> dict[str, Any]:
         """Every field by name (for :func:`pendhil.jsonout.dumps`)."""
         return {k: getattr(self, k) for k in self.__dataclass_fields__}
-
-
-def augmented_matrix(A: ArrayLike, B: ArrayLike, Kp: ArrayLike, KI: ArrayLike) -> FloatArray:
-    """[[A + B Kp, B], [KI, 0]]: the state-PI loop with its scalar integrator w' = KI·x."""
-    A_, b = as_system(A, B)
-    n = b.size
-    M = np.zeros((n + 1, n + 1))
-    M[:n, :n] = A_ + np.outer(b, np.asarray(Kp, dtype=float))
-    M[:n, n] = b
-    M[n, :n] = np.asarray(KI, dtype=float)
-    return M
-
-
-def discrete_augmented_matrix(
-    A: ArrayLike, B: ArrayLike, Kp: ArrayLike, KI: ArrayLike, ts: float
-) -> FloatArray:
-    """z-domain loop of the block w[k+1] = w[k] + ts·KI·x[k], u = Kp x + w on the ZOH plant."""
-    A_, b = as_system(A, B)
-    Ad, bd = zoh(A_, b, ts)
-    n = b.size
-    M = np.zeros((n + 1, n + 1))
-    M[:n, :n] = Ad + np.outer(bd, np.asarray(Kp, dtype=float))
-    M[:n, n] = bd
-    M[n, :n] = ts * np.asarray(KI, dtype=float)
-    M[n, n] = 1.0
-    return M
-
-
-def _eig(M: FloatArray) -> ComplexArray:
-    """Eigenvalues as a complex array (numpy returns float when they are all real)."""
-    return np.asarray(np.linalg.eigvals(M), dtype=complex)
 
 
 def parse_member(member: str, n: int) -> tuple[str, int | None]:
@@ -204,7 +184,7 @@ def _polynomial_estimate(As: FloatArray, bs: FloatArray, Kp: FloatArray, KI: Flo
     """
     M = augmented_matrix(As, bs, Kp, KI)
     r = slice(None, None, -1)
-    ests = np.array([np.real(np.poly(_eig(X)))[::-1] for X in (M, M.T, M[r, r])])
+    ests = np.array([np.real(np.poly(eig(X)))[::-1] for X in (M, M.T, M[r, r])])
     mean = ests.mean(axis=0)
     return mean, np.max(np.abs(ests - mean), axis=0)
 
@@ -265,75 +245,6 @@ def _member_gains(
     return Kp_s, w * KI_s, residual
 
 
-def match_poles(achieved: ComplexArray, requested: ComplexArray) -> FloatArray:
-    """|achieved − requested| for each requested pole, paired by minimum total distance."""
-    cost = np.abs(np.subtract.outer(np.asarray(requested), np.asarray(achieved)))
-    rows, cols = linear_sum_assignment(cost)
-    out = np.empty(len(requested))
-    out[rows] = cost[rows, cols]
-    return out
-
-
-def _poly_error(achieved: FloatArray, desired: FloatArray) -> float:
-    floor = 1e-300 + 1e-14 * float(np.max(np.abs(desired)))
-    return float(np.max(np.abs(achieved - desired) / np.maximum(np.abs(desired), floor)))
-
-
-def _loop_poles(A: FloatArray, b: FloatArray, Kp: FloatArray, KI: FloatArray | None,
-                ts: float | None) -> ComplexArray:
-    """s-plane (or s-equivalent log(z)/ts) poles of the augmented loop; with ``KI`` None
-    of the state-P loop A + B Kp (Ackermann: Kp = −K)."""
-    if KI is None:
-        if ts is None:
-            return _eig(A + np.outer(b, Kp))
-        Ad, bd = zoh(A, b, ts)
-        return _s_equivalent(_eig(Ad + np.outer(bd, Kp)), ts)
-    if ts is None:
-        return _eig(augmented_matrix(A, b, Kp, KI))
-    z = _eig(discrete_augmented_matrix(A, b, Kp, KI, ts))
-    return _s_equivalent(z, ts)
-
-
-def _s_equivalent(z: ComplexArray, ts: float) -> ComplexArray:
-    return np.log(np.maximum(np.abs(z), 1e-300)) / ts + 1j * np.angle(z) / ts
-
-
-def sensitivity_report(
-    A: FloatArray, b: FloatArray, Kp: FloatArray, KI: FloatArray | None, ts: float | None,
-    *, decimals: tuple[int, ...] = (3, 4, 6), perturbations: tuple[float, ...] = (1e-6, 1e-3),
-    trials: int = 16,
-) -> list[dict[str, Any]]:
-    """How far the loop poles move when the gains are rounded or perturbed.
-
-    For each k in ``decimals``: Kp and KI rounded to k decimals (as a paper prints them).
-    For each ε in ``perturbations``: every gain multiplied by (1 ± ε), worst of ``trials``
-    seeded random sign patterns. Each entry gives ``max_pole_shift`` (rad/s),
-    ``max_real_part`` of the perturbed loop and whether it is still ``stable``. With
-    ``KI`` None the loop is state-P, A + B Kp (Ackermann's u = −K x: pass Kp = −K).
-    """
-    base = _loop_poles(A, b, Kp, KI, ts)
-    out: list[dict[str, Any]] = []
-
-    def entry(kp: FloatArray, ki: FloatArray | None) -> tuple[float, float]:
-        p = _loop_poles(A, b, kp, ki, ts)
-        return float(np.max(match_poles(p, base))), float(np.max(p.real))
-
-    for k in decimals:
-        shift, re = entry(np.round(Kp, k), None if KI is None else np.round(KI, k))
-        out.append({"kind": "round", "decimals": k, "max_pole_shift": shift,
-                    "max_real_part": re, "stable": re < 0.0})
-    rng = np.random.default_rng(0)
-    for eps in perturbations:
-        worst_shift, worst_re = 0.0, -np.inf
-        for _ in range(trials):
-            sp, si = rng.choice([-1.0, 1.0], Kp.size), rng.choice([-1.0, 1.0], Kp.size)
-            shift, re = entry(Kp * (1 + eps * sp), None if KI is None else KI * (1 + eps * si))
-            worst_shift, worst_re = max(worst_shift, shift), max(worst_re, re)
-        out.append({"kind": "relative", "perturbation": eps, "max_pole_shift": worst_shift,
-                    "max_real_part": worst_re, "stable": worst_re < 0.0})
-    return out
-
-
 def statepi_gains(
     A: ArrayLike,
     B: ArrayLike,
@@ -343,8 +254,10 @@ def statepi_gains(
     ts: float | None = None,
     margin: float = CONTROLLABILITY_MARGIN,
     allow_unstable: bool = False,
-    decimals: tuple[int, ...] = (3, 4, 6),
-    perturbations: tuple[float, ...] = (1e-6, 1e-3),
+    allow_inaccurate: bool = False,
+    sensitivity: bool = False,
+    decimals: tuple[int, ...] = DECIMALS,
+    perturbations: tuple[float, ...] = PERTURBATIONS,
 ) -> StatePIResult:
     """State-PI gains (Theorem 1 family) placing the n + 1 ``poles`` of the loop.
 
@@ -352,10 +265,17 @@ def statepi_gains(
     diagnostics (see :class:`StatePIResult`). With ``ts`` (s): discrete ZOH design in delta
     form; the block w[k+1] = w[k] + ts·KI·x[k], u[k] = Kp x[k] + w[k] has z-poles e^(p·ts).
 
+    Guarantees: the returned loop is stable when every requested pole is, and its poles
+    are within the tolerance of :mod:`.accuracy` of the requested ones (relative to the
+    problem's floating-point floor); ``sensitivity=True`` adds the rounding/perturbation
+    report (:func:`.sensitivity.sensitivity_report` with ``decimals``, ``perturbations``).
+
     Raises (all :class:`DesignError`): ShapeError, NotSingleInputError, PoleCountError
     (not n + 1 poles), PoleConjugateError, UnstablePoleError (Re p ≥ 0, unless
     ``allow_unstable``: then UnstablePoleWarning), UncontrollableError (margin test of
-    :func:`.canonical.check_controllable`), DesignError for an unknown member.
+    :func:`.canonical.check_controllable`), DesignError for an unknown member,
+    UnstableDesignError (the returned loop is unstable), InaccurateDesignError (the poles
+    are missed; with ``allow_inaccurate`` an InaccurateDesignWarning instead).
     """
     A_, b = as_system(A, B)
     n = b.size
@@ -368,72 +288,37 @@ def statepi_gains(
         mu = delta_poles(p, ts)
     ratio = check_controllable(Ao, bo, margin)
     Kp, KI, residual = _member_gains(Ao, bo, mu, member)
+    achieved = loop_poles(A_, b, Kp, KI, ts)
+    accuracy = assess(A_, b, Kp, KI, ts, p, achieved)
+    check_loop(accuracy, what=f"state-PI (member {member})", ts=ts,
+               allow_inaccurate=allow_inaccurate)
     desired = desired_polynomial(mu)
-    delta_loop = _eig(augmented_matrix(Ao, bo, Kp, KI))
+    delta_loop = eig(augmented_matrix(Ao, bo, Kp, KI))
     achieved_poly = np.real(np.poly(delta_loop))[::-1].copy()
-    achieved = _loop_poles(A_, b, Kp, KI, ts)
     if ts is None:
-        p_only = _eig(A_ + np.outer(b, Kp))
+        p_only = eig(A_ + np.outer(b, Kp))
         p_stable = bool(np.max(p_only.real) < -1e-9 * max(1.0, float(np.max(np.abs(p_only)))))
         z_req = z_ach = None
     else:
         Ad, bd = zoh(A_, b, ts)
-        zp = _eig(Ad + np.outer(bd, Kp))
-        p_only = _s_equivalent(zp, ts)
+        zp = eig(Ad + np.outer(bd, Kp))
+        p_only = s_equivalent(zp, ts)
         p_stable = bool(np.max(np.abs(zp)) < 1.0 - 1e-12)
         z_req = np.exp(p * ts)
-        z_ach = _eig(discrete_augmented_matrix(A_, b, Kp, KI, ts))
+        z_ach = eig(discrete_augmented_matrix(A_, b, Kp, KI, ts))
     zeros = zero_cluster(p_only, scale=max(float(np.max(np.abs(p))),
                                            float(np.max(np.abs(p_only)))))
     return StatePIResult(
         Kp=Kp, KI=KI, member=member, poles_requested=p, poles_achieved=achieved, ts=ts,
         desired_polynomial=desired, achieved_polynomial=achieved_poly,
-        polynomial_error=_poly_error(achieved_poly, desired),
+        polynomial_error=poly_error(achieved_poly, desired),
         pole_errors=match_poles(achieved, p), eq21_residual=residual,
         kp_norm=float(np.linalg.norm(Kp)), ki_norm=float(np.linalg.norm(KI)),
         cond_wc=float(np.linalg.cond(controllability_matrix(A_, b))),
         controllability_ratio=ratio, time_scale=time_scale(Ao, mu),
         p_only_poles=p_only, p_only_stable=p_stable,
         sensitivity=sensitivity_report(A_, b, Kp, KI, ts, decimals=decimals,
-                                       perturbations=perturbations),
+                                       perturbations=perturbations) if sensitivity else None,
         z_poles_requested=z_req, z_poles_achieved=z_ach,
-        p_only_zero_poles=zeros[0], p_only_zero_radius=zeros[1],
+        p_only_zero_poles=zeros[0], p_only_zero_radius=zeros[1], accuracy=accuracy,
     )
-
-
-def statep_diagnostics(
-    A: ArrayLike, B: ArrayLike, K: ArrayLike, poles: ArrayLike, *, ts: float | None = None,
-    decimals: tuple[int, ...] = (3, 4, 6), perturbations: tuple[float, ...] = (1e-6, 1e-3),
-) -> dict[str, Any]:
-    """What Ackermann's K (u = −K x) achieves, with the same measures as
-    :class:`StatePIResult`: ``poles_achieved`` (s-equivalent log(z)/ts when discrete, the
-    z-poles in ``z_poles_achieved``), ``pole_errors`` (paired like :func:`match_poles`),
-    ``polynomial_error`` (max relative coefficient error of eig(A − B K) vs the requested
-    polynomial, δ-domain when discrete), ``k_norm``, ``cond_wc``,
-    ``controllability_ratio`` and ``sensitivity`` (:func:`sensitivity_report` on the
-    state-P loop).
-    """
-    A_, b = as_system(A, B)
-    K_ = np.asarray(K, dtype=float).ravel()
-    p = np.asarray(poles, dtype=complex).ravel()
-    achieved = _loop_poles(A_, b, -K_, None, ts)
-    out: dict[str, Any] = {"poles_requested": p, "poles_achieved": achieved}
-    if ts is None:
-        Ao, bo, mu = A_, b, p
-        out["z_poles_requested"] = out["z_poles_achieved"] = None
-    else:
-        Ao, bo = delta_model(A_, b, ts)
-        mu = delta_poles(p, ts)
-        Ad, bd = zoh(A_, b, ts)
-        out["z_poles_requested"] = np.exp(p * ts)
-        out["z_poles_achieved"] = _eig(Ad - np.outer(bd, K_))
-    out.update(
-        pole_errors=match_poles(achieved, p),
-        polynomial_error=_poly_error(
-            np.real(np.poly(_eig(Ao - np.outer(bo, K_))))[::-1].copy(), desired_polynomial(mu)),
-        k_norm=float(np.linalg.norm(K_)),
-        cond_wc=float(np.linalg.cond(controllability_matrix(A_, b))),
-        controllability_ratio=controllability_ratio(Ao, bo),
-        sensitivity=sensitivity_report(A_, b, -K_, None, ts, decimals=decimals,
-                                       perturbations=perturbations))
-    return out
