@@ -86,7 +86,7 @@ def assess(A: FloatArray, b: FloatArray, Kp: FloatArray, KI: FloatArray | None,
     mag = np.abs(req)
     rel = np.abs(ach - req) / mag
     norm = float(np.linalg.norm(loop_matrix(A, b, Kp, KI, ts)))
-    conv = np.ones_like(mag) if ts is None else ts * np.exp(req.real * ts)
+    conv = np.ones_like(mag) if ts is None else ts * np.exp(np.maximum(req.real * ts, -700.0))
     floor = EPS * norm / (mag * conv)
     measured = not bool(np.all(rel <= np.minimum(FLOOR_FACTOR * floor, MAX_RTOL)))
     if measured:
