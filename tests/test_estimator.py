@@ -122,3 +122,69 @@ def test_update_equals_the_matrix_recursion(n, p):
         pred = Ad @ xh + Bd * u
         xh = pred + M @ (y[:p] - C @ pred)
         assert np.allclose(got, xh, rtol=1e-12, atol=1e-12)
+
+
+# ---- bad estimator inputs: named errors, never a scipy traceback ------------------------
+
+from pendhil.design import (  # noqa: E402
+    DesignError,
+    PoleConjugateError,
+    PoleCountError,
+    UnstablePoleError,
+)
+from pendhil.errors import PendhilError  # noqa: E402
+
+NAN = float("nan")
+
+
+@pytest.mark.parametrize("poles, cls, text", [
+    ((-40, -45), PoleCountError, "2 estimator poles given, 6 needed"),
+    ((-40, -45, -50, -55, -60, -65, -70), PoleCountError, "7 estimator poles"),
+    ((-40, -40, -40, -40, -45, -50), None, "repeated 4 times"),
+    ((-40, -40, -40, -40, -40, -40), None, "repeated 6 times"),
+    ((-40 + 5j, -45, -50, -55, -60, -65), PoleConjugateError, "no conjugate"),
+    ((-40 + 5j, -40 + 5j, -50, -55, -60, -65), PoleConjugateError, "no conjugate"),
+    ((40, -45, -50, -55, -60, -65), UnstablePoleError, "Re < 0"),
+    ((0, -45, -50, -55, -60, -65), UnstablePoleError, "Re < 0"),
+    ((NAN, -45, -50, -55, -60, -65), DesignError, "estimator poles must be finite"),
+    ((float("inf"), -45, -50, -55, -60, -65), DesignError, "must be finite"),
+    (("a", -45), None, "must be numbers"),
+])
+def test_luenberger_bad_poles_are_named_errors(poles, cls, text):
+    from pendhil.control.estimator import EstimatorPoleError
+
+    with pytest.raises(PendhilError, match=text.replace("(", r"\(")) as exc:
+        Estimator.luenberger(ts=TS, poles=poles)
+    assert isinstance(exc.value, cls or EstimatorPoleError)
+    # the old code's failure was scipy's own ValueError from place_poles, for the same input
+    if cls is None and not isinstance(poles[0], str):
+        A, B, C = linear_model()
+        Ad, _ = discretize(A, B, TS)
+        with pytest.raises(ValueError, match="repeated more than rank"):
+            place_poles(Ad.T, (C @ Ad).T, np.exp(np.asarray(poles) * TS))
+
+
+def test_luenberger_allowed_multiplicity_still_places():
+    est = Estimator.luenberger(ts=TS, poles=(-40, -40, -40, -45, -45, -50))
+    want = np.exp(np.array([-40, -40, -40, -45, -45, -50]) * TS)
+    assert np.sort(np.abs(est.error_poles)) == pytest.approx(np.sort(want), rel=1e-6)
+
+
+@pytest.mark.parametrize("kw, text", [
+    ({"force_noise": -1.0}, "force_noise must be finite and >= 0"),
+    ({"torque_noise": NAN}, "torque_noise must be finite"),
+    ({"actuator_noise": float("inf")}, "actuator_noise must be finite"),
+    ({"state_noise": -1e-9}, "state_noise"),
+    ({"force_noise": "20"}, "force_noise must be a number"),
+    ({"force_noise": True}, "force_noise must be a number"),
+    ({"noise": (NAN, 0.0, 0.0)}, r"noise\[0\] must be finite"),
+    ({"noise": (0.0, -1.0, 0.0)}, r"noise\[1\]"),
+    ({"resolution": (1e-5, 1e-3)}, "resolution needs 3 values"),
+    ({"resolution": (1e-5, 1e-3, None)}, r"resolution\[2\] must be a number"),
+    ({"noise": 5.0}, "noise needs 3 values"),
+    ({"ts": -1e-3}, "sample period"),
+    ({"ts": NAN}, "sample period"),
+])
+def test_kalman_bad_noise_is_a_named_error(kw, text):
+    with pytest.raises(ControlConfigError, match=text):
+        Estimator.kalman(**kw)

@@ -28,8 +28,10 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.linalg import expm, solve_discrete_are
-from scipy.signal import place_poles
 
+from ..design.discrete import check_ts
+from ..design.errors import UnstablePoleError
+from ..design.poles import check_poles
 from ..loop import Measurement
 from ..plant import PendulumParams, linear_model
 from .blocks import ControlConfigError
@@ -54,6 +56,65 @@ def discretize(A: ArrayLike, B: ArrayLike, ts: float
     big[:n, n:] = B
     e = expm(big * ts)
     return e[:n, :n], e[:n, n:]
+
+
+class EstimatorPoleError(ControlConfigError):
+    """Luenberger poles that cannot be placed (repeated too often, or placement failed)."""
+
+
+def _ts(ts: float) -> float:
+    try:
+        return check_ts(ts)
+    except (TypeError, ValueError):
+        raise ControlConfigError(
+            f"estimator sample period ts must be a positive number of seconds, got {ts!r}"
+        ) from None
+
+
+def _check_noise(name: str, value: object) -> float:
+    """``value`` as a float; ControlConfigError naming ``name`` unless finite and ≥ 0."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating)):
+        raise ControlConfigError(f"Kalman {name} must be a number, got {value!r}")
+    v = float(value)
+    if not (math.isfinite(v) and v >= 0.0):
+        raise ControlConfigError(f"Kalman {name} must be finite and >= 0, got {value!r}")
+    return v
+
+
+def _noise_triple(name: str, values: Sequence[float]) -> list[float]:
+    try:
+        items = list(values)
+    except TypeError:
+        raise ControlConfigError(
+            f"Kalman {name} needs 3 values (x, theta, F), got {values!r}") from None
+    if len(items) != 3:
+        raise ControlConfigError(
+            f"Kalman {name} needs 3 values (x, theta, F), got {len(items)}")
+    return [_check_noise(f"{name}[{i}]", v) for i, v in enumerate(items)]
+
+
+def _pole_array(poles: Sequence[complex]) -> NDArray[np.complex128]:
+    try:
+        return np.atleast_1d(np.asarray(poles, dtype=complex)).ravel()
+    except (TypeError, ValueError):
+        raise EstimatorPoleError(f"estimator poles must be numbers, got {poles!r}") from None
+
+
+def _poles_text(p: NDArray[np.complex128]) -> str:
+    return "[" + ", ".join(f"{z.real:.6g}" if abs(z.imag) < 1e-12 else f"{z:.6g}"
+                           for z in p) + "]"
+
+
+def _check_multiplicity(p: NDArray[np.complex128], outputs: int) -> None:
+    """EstimatorPoleError if a pole is repeated more than ``outputs`` times (within 1e-9
+    relative): place_poles cannot place a pole more often than rank(C) = outputs."""
+    for z in p:
+        count = int(np.sum(np.abs(p - z) <= 1e-9 * max(1.0, abs(z))))
+        if count > outputs:
+            raise EstimatorPoleError(
+                f"estimator pole {z:.6g} is repeated {count} times; with {outputs} measured "
+                f"outputs a pole can be placed at most {outputs} times — spread them out "
+                f"(poles {_poles_text(p)})")
 
 
 class Estimator:
@@ -123,9 +184,14 @@ class Estimator:
         R = diag(q²/12 + σ²) from the quantisation steps ``resolution`` and the noise
         standard deviations ``noise`` of [x, θ, F].
         """
+        for name, value in (("force_noise", force_noise), ("torque_noise", torque_noise),
+                            ("actuator_noise", actuator_noise), ("state_noise", state_noise)):
+            _check_noise(name, value)
+        res = _noise_triple("resolution", resolution)
+        sig = _noise_triple("noise", noise)
         p = params if params is not None else PendulumParams()
         A, B, C = linear_model(p)
-        Ad, Bd = discretize(A, B, ts)
+        Ad, Bd = discretize(A, B, _ts(ts))
         den = 4.0 * p.m_s + p.m_p
         g_force = np.array([0, 4.0 / den, 0, -3.0 / (p.L * den), 0, 0])
         # torque τ on the pendulum (linearised Lagrange equations of the uniform rod on
@@ -138,11 +204,6 @@ class Estimator:
              + np.outer(g_torque, g_torque) * torque_noise**2
              + np.outer(g_act, g_act) * actuator_noise**2) * ts
         Q += np.eye(6) * state_noise
-        res = [float(v) for v in resolution]
-        sig = [float(v) for v in noise]
-        if len(res) != 3 or len(sig) != 3 or min(res) < 0 or min(sig) < 0:
-            raise ControlConfigError("resolution and noise need 3 non-negative values "
-                                     "(x, theta, F)")
         R = np.diag([q * q / 12.0 + s * s + 1e-18 for q, s in zip(res, sig, strict=True)])
         P = solve_discrete_are(Ad.T, C.T, Q, R)  # a-priori covariance
         M = P @ C.T @ np.linalg.inv(C @ P @ C.T + R)
@@ -155,16 +216,42 @@ class Estimator:
                    poles: Sequence[complex] = (-40, -45, -50, -55, -60, -65),
                    x0: Sequence[float] | None = None) -> Estimator:
         """Observer with the eigenvalues of (I − M C) Ad at z = e^{p·Ts} for the given
-        continuous poles p (rad/s; six distinct values, complex ones in conjugate pairs).
+        continuous poles p (rad/s): six finite values with Re p < 0, complex ones in
+        conjugate pairs, none repeated more often than there are outputs (3: the limit of
+        scipy's ``place_poles``). Raises the named :class:`pendhil.design.DesignError`
+        subclasses for bad poles (PoleCountError, PoleConjugateError, UnstablePoleError)
+        and :class:`EstimatorPoleError` for repeated ones or a failed placement.
         """
+        from scipy.signal import place_poles  # lazy: scipy.signal costs ~0.4 s to import
+
+        t = _ts(ts)
         p = params if params is not None else PendulumParams()
         A, B, C = linear_model(p)
-        Ad, Bd = discretize(A, B, ts)
-        zp = np.exp(np.asarray(poles, dtype=complex) * ts)
+        pl = _pole_array(poles)
+        try:
+            pl = check_poles(pl, A.shape[0], what="estimator")
+        except UnstablePoleError:
+            raise UnstablePoleError(
+                f"estimator poles {_poles_text(pl)} must all have Re < 0: the estimation "
+                "error would grow") from None
+        _check_multiplicity(pl, C.shape[0])
+        Ad, Bd = discretize(A, B, t)
+        zp = np.exp(pl * t)
         # eig((I − M C) Ad) = eig(Ad − M (C Ad)) = eig(Ad^T − (C Ad)^T M^T)
-        res = place_poles(Ad.T, (C @ Ad).T, zp)
+        try:
+            res = place_poles(Ad.T, (C @ Ad).T, zp)
+        except (ValueError, np.linalg.LinAlgError) as exc:
+            raise EstimatorPoleError(
+                f"estimator poles {_poles_text(pl)}: scipy's place_poles failed: {exc}") from None
         M = res.gain_matrix.T
-        return cls(Ad, Bd, C, M, x0=x0)
+        est = cls(Ad, Bd, C, M, x0=x0)
+        got = np.log(est.error_poles.astype(complex)) / t
+        miss = max(float(np.min(np.abs(got - q))) / abs(q) for q in pl)
+        if miss > 1e-3:
+            raise EstimatorPoleError(
+                f"estimator poles {_poles_text(pl)} were placed only to a relative error of "
+                f"{miss:.2g} (achieved {_poles_text(got)}); spread them out")
+        return est
 
     # ---- per step ---------------------------------------------------------------------
     def reset(self, x0: Sequence[float] | None = None) -> None:

@@ -57,7 +57,7 @@ def check_poles(
         raise PoleCountError(
             f"{p.size} {what} poles given, {count} needed")
     if not np.all(np.isfinite(p)):
-        raise DesignError(f"requested poles must be finite, got {p.tolist()}")
+        raise DesignError(f"{what} poles must be finite, got {p.tolist()}")
     scale = max(1.0, float(np.max(np.abs(p))))
     tol = CONJUGATE_RTOL * scale
     unpaired = list(p[np.abs(p.imag) > tol])
