@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.optimize import linear_sum_assignment
 
 from .canonical import as_system
 from .discrete import zoh
@@ -81,6 +80,8 @@ def loop_poles(A: FloatArray, b: FloatArray, Kp: FloatArray, KI: FloatArray | No
 def pairing(requested: ArrayLike, achieved: ArrayLike) -> NDArray[np.intp]:
     """Index into ``achieved`` of the pole paired with each requested one: the assignment
     of least total distance |p_req − p_ach| (Hungarian method), a one-to-one pairing."""
+    from scipy.optimize import linear_sum_assignment  # lazy: scipy.optimize costs ~0.3 s
+
     cost = np.abs(np.subtract.outer(np.asarray(requested), np.asarray(achieved)))
     rows, cols = linear_sum_assignment(cost)
     out = np.empty(len(rows), dtype=np.intp)
