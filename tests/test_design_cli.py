@@ -186,3 +186,70 @@ def test_paper_member_p_only_zero_cluster_is_named(capsys):
     assert main(["design", "--member", "integrate:0"]) == 0
     line = next(ln for ln in capsys.readouterr().out.splitlines() if "P-only" in ln)
     assert "at 0" not in line and "stable; poles" in line
+
+
+# ---- plant files with values that are not numbers: a named error naming the key ----------
+
+BAD_PLANT_FILES = [
+    ("null.json", '{"A": [[0, 1], [null, 0]], "B": [0, 1], "poles": [-1, -2, -3]}',
+     "A[1][0] must be a number, got null"),
+    ("obj.json", '{"A": [[0, 1], [{"x": 1}, 0]], "B": [0, 1]}', "A[1][0] must be a number"),
+    ("str.json", '{"A": [[0, 1], ["2", 0]], "B": [0, 1]}', "A[1][0] must be a number, got a "
+     "string"),
+    ("bool.json", '{"A": [[0, 1], [true, 0]], "B": [0, 1]}', "A[1][0] must be a number, got a "
+     "boolean"),
+    ("nan.json", '{"A": [[0, 1], [NaN, 0]], "B": [0, 1]}', "A[1][0] must be finite"),
+    ("inf.json", '{"A": [[0, 1], [1, 0]], "B": [0, Infinity]}', "B[1] must be finite"),
+    ("bnull.json", '{"A": [[0, 1], [1, 0]], "B": null}', "B must be a non-empty array"),
+    ("aobj.json", '{"A": {"r": 1}, "B": [0, 1]}', "A must be a non-empty array"),
+    ("pnull.json", '{"A": [[0, 1], [1, 0]], "B": [0, 1], "poles": [null, -2, -3]}',
+     "poles[0] must be a number, got null"),
+    ("pobj.json", '{"A": [[0, 1], [1, 0]], "B": [0, 1], "poles": {"a": 1}}',
+     "poles must be an array"),
+    ("pbool.json", '{"A": [[0, 1], [1, 0]], "B": [0, 1], "poles": [-1, true, -3]}',
+     "poles[1] must be a number, got a boolean"),
+    ("list.json", "[1, 2]", "must hold a table/object"),
+    ("extra.json", '{"A": [[0, 1], [1, 0]], "B": [0, 1], "C": 1}', "unknown key(s) C"),
+    ("ponly.json", '{"A": [[0, 1], [1, 0]]}', "both matrices"),
+    ("pobj.toml", 'A = [[0, 1], [1, 0]]\nB = [0, 1]\npoles = [-1, -2, {x = 1}]\n',
+     "poles[2] must be a number"),
+    ("pnan.toml", 'A = [[0, 1], [1, 0]]\nB = [0, 1]\npoles = [-1, -2, nan]\n',
+     "poles[2] must be finite"),
+    ("ragged.toml", "A = [[0, 1], [1]]\nB = [0, 1]\n", "rectangular"),
+    # pendulum parameter files
+    ("negmass.toml", "m_s = -0.5\n", "m_s must be > 0"),
+    ("strmass.toml", 'm_p = "0.06"\n', "m_p must be a number (SI units), got a string"),
+    ("boolL.toml", "L = true\n", "L must be a number (SI units), got a boolean"),
+    ("nanK.toml", "K_0 = nan\n", "K_0 must be finite"),
+    ("infps.toml", "p_s = inf\n", "p_s must be finite"),
+    ("objzeta.toml", "zeta = {a = 1}\n", "zeta must be a number (SI units), got a table"),
+    ("nullms.json", '{"m_s": null}', "m_s must be a number (SI units), got null"),
+    ("arrms.json", '{"m_s": [1]}', "m_s must be a number (SI units), got an array"),
+    ("fric.json", '{"friction": 1}', "friction must be a string"),
+    ("unknown.toml", "g = 9.81\nmass = 1\n", "unknown parameter 'mass'"),
+    ("negb.toml", "b = -1.0\n", "b must be >= 0"),
+]
+
+
+@pytest.mark.parametrize("name, text, message", BAD_PLANT_FILES,
+                         ids=[b[0] for b in BAD_PLANT_FILES])
+def test_bad_plant_file_is_a_named_error_naming_the_key(tmp_path, capsys, name, text, message):
+    path = tmp_path / name
+    path.write_text(text)
+    assert main(["design", "--plant", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"pendhil: error: plant file {path}") and message in err, err
+
+
+def test_pendulum_parameter_file_designs_the_linear_model_of_those_parameters(tmp_path,
+                                                                             capsys):
+    from pendhil.design import statepi_gains
+    from pendhil.plant import PendulumParams, linear_model
+
+    path = tmp_path / "heavy.toml"
+    path.write_text('m_s = 1.2\nfriction = "viscous"\n')
+    doc = run_json(capsys, "--plant", str(path))
+    A, B, _ = linear_model(PendulumParams(m_s=1.2, friction="viscous"))
+    r = statepi_gains(A, B, [-3 + 2j, -3 - 2j, -1 + 1.5j, -1 - 1.5j, -5, -5, -20])
+    assert doc["Kp"] == pytest.approx(list(r.Kp), rel=1e-9, abs=1e-12)
+    assert doc["KI"] == pytest.approx(list(r.KI), rel=1e-9, abs=1e-12)

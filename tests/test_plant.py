@@ -1,5 +1,7 @@
 """Plant parameters and the linear model against the paper's printed eq. (24)."""
 
+import re
+
 import numpy as np
 import pytest
 
@@ -52,6 +54,8 @@ def test_derived_values():
     ({"m_s": -1.0}, "m_s"), ({"m_p": 0.0}, "m_p"), ({"L": 0.0}, "L"),
     ({"p_s": 1e5}, "p_s"), ({"F_c": 40.0}, "F_s"), ({"b": -1.0}, "b"),
     ({"g": float("nan")}, "g"), ({"friction": "sticky"}, "friction"),
+    ({"p_s": float("nan")}, "p_s must be finite"), ({"p_s": float("inf")}, "p_s must be finite"),
+    ({"p_s": "10e5"}, "p_s must be a number"),
 ])
 def test_invalid_parameters_are_named(change, word):
     with pytest.raises(ParameterError, match=word):
@@ -61,3 +65,27 @@ def test_invalid_parameters_are_named(change, word):
 def test_consistent_coupling_adds_pendulum_term():
     A, _, _ = linear_model(PendulumParams(td_coupling="consistent"))
     assert A[3, 5] == pytest.approx(-3 * 0.037 / (0.2 * 3.7))
+
+
+@pytest.mark.parametrize("data, text", [
+    ({"m_s": None}, "m_s must be a number (SI units), got null"),
+    ({"m_s": True}, "m_s must be a number (SI units), got a boolean"),
+    ({"m_s": "0.9"}, "m_s must be a number (SI units), got a string"),
+    ({"m_s": {"v": 1}}, "m_s must be a number (SI units), got a table/object"),
+    ({"m_s": float("inf")}, "m_s must be finite"),
+    ({"m_p": -0.06}, "m_p must be > 0"),
+    ({"td_coupling": None}, "td_coupling must be a string, got null"),
+    ({"mass": 1.0}, "unknown parameter 'mass'"),
+])
+def test_params_from_mapping_names_the_key(data, text):
+    from pendhil.plant import params_from_mapping
+
+    with pytest.raises(ParameterError, match=re.escape(f"cfg.toml: {text}")):
+        params_from_mapping(data, "cfg.toml")
+
+
+def test_params_from_mapping_keeps_the_appendix_defaults():
+    from pendhil.plant import params_from_mapping
+
+    p = params_from_mapping({"m_s": 1.2, "friction": "off"}, "x")
+    assert p == PendulumParams(m_s=1.2, friction="off")

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -85,7 +86,7 @@ class PendulumParams:
     td_coupling: str = "cart"
 
     def __post_init__(self) -> None:
-        positive = ("m_s", "m_p", "L", "A_p", "V_0", "p_0", "K_0", "Omega_0", "zeta",
+        positive = ("m_s", "m_p", "L", "A_p", "V_0", "p_s", "p_0", "K_0", "Omega_0", "zeta",
                     "delta", "v_s", "g", "stroke", "u_max")
         nonnegative = ("K_v", "T_D", "F_s", "F_c", "b")
         for name in positive + nonnegative:
@@ -147,3 +148,59 @@ class PendulumParams:
         """Every parameter by name (the FMU's parameter names), for logs and the FMU."""
         return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)
                 if not f.name.startswith("_")}
+
+
+#: The parameters that hold text (all others are numbers in SI units).
+TEXT_PARAMETERS = ("friction", "td_coupling")
+
+
+def params_from_mapping(data: Mapping[str, Any], where: str = "plant parameters"
+                        ) -> PendulumParams:
+    """:class:`PendulumParams` from a mapping of some parameter names to values (the rest
+    keep the appendix defaults), as read from a TOML/JSON file.
+
+    Guarantees: every key is a parameter name; numbers are int/float (not bool, not
+    null, not text, not a table) and finite; ``friction``/``td_coupling`` are strings;
+    then the physical checks of :class:`PendulumParams`. Raises :class:`ParameterError`
+    naming ``where`` and the key.
+    """
+    names = [f.name for f in dataclasses.fields(PendulumParams)]
+    kw: dict[str, Any] = {}
+    for key, value in data.items():
+        if key not in names:
+            raise ParameterError(
+                f"{where}: unknown parameter {key!r} (known: {', '.join(names)})")
+        if key in TEXT_PARAMETERS:
+            if not isinstance(value, str):
+                raise ParameterError(
+                    f"{where}: {key} must be a string, got {value_kind(value)}")
+        elif isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ParameterError(
+                f"{where}: {key} must be a number (SI units), got {value_kind(value)}")
+        elif not math.isfinite(value):
+            raise ParameterError(f"{where}: {key} must be finite, got {value!r}")
+        kw[key] = value
+    try:
+        return PendulumParams(**kw)
+    except ParameterError as exc:
+        raise ParameterError(f"{where}: {exc}") from None
+
+
+def value_kind(value: Any) -> str:
+    """What a value read from a file is, for messages: 'null', 'a boolean True',
+    'a table/object {…}', 'an array […]', 'a string '…'', 'a number 1.5'."""
+    if value is None:
+        return "null"
+    if isinstance(value, bool):
+        kind = "a boolean"
+    elif isinstance(value, Mapping):
+        kind = "a table/object"
+    elif isinstance(value, (list, tuple)):
+        kind = "an array"
+    elif isinstance(value, str):
+        kind = "a string"
+    elif isinstance(value, (int, float)):
+        kind = "a number"
+    else:
+        kind = f"a value of type {type(value).__name__}"
+    return f"{kind} {value!r}"
