@@ -24,16 +24,18 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Sequence
-from typing import Any, Literal
+from typing import Any, Literal, get_args
 
 from ..errors import PendhilError
 from ..loop import FLAG_ANTIWINDUP, FLAG_HELD, FLAG_RATE_LIMITED, FLAG_SATURATED
 from ..plant import PendulumParams
 
+#: Anti-windup mode of :class:`StatePI` (see its docstring); ANTIWINDUP_MODES lists them.
 AntiWindup = Literal["none", "clamping", "back-calculation", "tracking"]
-ANTIWINDUP_MODES: tuple[str, ...] = ("none", "clamping", "back-calculation", "tracking")
+ANTIWINDUP_MODES: tuple[AntiWindup, ...] = get_args(AntiWindup)
+#: What a block outputs on a fault input: "hold" the last output, or "safe" (u_safe).
 FaultOutput = Literal["hold", "safe"]
-FAULT_OUTPUTS: tuple[str, ...] = ("hold", "safe")
+FAULT_OUTPUTS: tuple[FaultOutput, ...] = get_args(FaultOutput)
 
 #: Default back-calculation / tracking gain Kb, 1/s: the integrator follows the actuator
 #: with a 10 ms time constant (10 periods at 1 kHz), fast against the closed loop's
@@ -70,7 +72,7 @@ class _OutputStage:
         u_min: float | None,
         u_max: float | None,
         rate_limit: float | None,
-        on_fault: str,
+        on_fault: FaultOutput,
         u_safe: float,
     ) -> None:
         if not (isinstance(ts, (int, float)) and math.isfinite(ts) and ts > 0.0):
@@ -172,9 +174,9 @@ class StatePI(_OutputStage):
         u_min: float | None = None,
         u_max: float | None = None,
         rate_limit: float | None = None,
-        antiwindup: str = "clamping",
+        antiwindup: AntiWindup = "clamping",
         Kb: float = DEFAULT_KB,
-        on_fault: str = "hold",
+        on_fault: FaultOutput = "hold",
         u_safe: float = 0.0,
         w0: float = 0.0,
     ) -> None:
@@ -323,7 +325,7 @@ class StateP(_OutputStage):
         u_min: float | None = None,
         u_max: float | None = None,
         rate_limit: float | None = None,
-        on_fault: str = "hold",
+        on_fault: FaultOutput = "hold",
         u_safe: float = 0.0,
     ) -> None:
         k = _as_gains("K", K)
