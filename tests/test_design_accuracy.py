@@ -202,3 +202,19 @@ def test_cli_allow_inaccurate_downgrades_to_one_warning_line(capsys):
     lines = captured.err.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("pendhil: warning: the state-PI")
     assert captured.out.startswith("State-PI")
+
+
+@pytest.mark.parametrize("controller, text", [
+    ('poles = [-300, -310, -320, -330, -340, -350, -360]\n', "misses its requested poles"),
+    ('member = "integrate:0"\ndesign = "continuous"\n'
+     'poles = [-1000, -1100, -1200, -1300, -1400, -1500, -1600]\n', "UNSTABLE loop"),
+])
+def test_sim_refuses_a_scenario_whose_design_misses_its_poles(tmp_path, capsys, controller,
+                                                              text):
+    """The old code ran these (x0 = 0, so nothing moved) and reported them balanced."""
+    path = tmp_path / "bad.toml"
+    path.write_text('name = "bad"\nduration = 0.2\nts = 0.001\n[controller]\n'
+                    'type = "state-pi"\n' + controller)
+    assert main(["sim", "--scenario", str(path), "--no-log"]) == 2
+    err = capsys.readouterr().err
+    assert "pendhil: error: run 'bad': controller:" in err and text in err
