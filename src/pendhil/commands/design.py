@@ -110,6 +110,15 @@ def _pole_table(requested: Any, achieved: Any, errors: Any) -> list[str]:
     return out
 
 
+def accuracy_text(acc: Any) -> str:
+    """'achieved poles within tolerance: max relative error 2.1e-06 (tolerance ≥ 1.0e-03 …)'."""
+    i = int(np.argmax(acc.rel_errors / acc.tolerance))
+    return (f"achieved poles {'within' if acc.accurate else 'OUTSIDE'} tolerance: max relative "
+            f"error {float(np.max(acc.rel_errors)):.2g}; worst pole {acc.rel_errors[i]:.2g} "
+            f"against tolerance {acc.tolerance[i]:.2g} (floating-point floor "
+            f"{acc.floor[i]:.2g}{'' if acc.floor_measured else ', first-order estimate'})")
+
+
 def p_only_text(poles: Any, stable: bool, n_zero: int, radius: float) -> str:
     """'stable; poles …' or 'NOT stable: 5 poles at 0 (numerically within 0.032 …) and −38'
     — a multiple root at 0 scattered by rounding is shown as one item."""
@@ -183,6 +192,7 @@ def run(args: argparse.Namespace) -> int:
             print(line)
         print("closed-loop polynomial: max relative coefficient error "
               f"{diag['polynomial_error']:.2e}")
+        print(accuracy_text(a.accuracy))
         print(f"|K| = {diag['k_norm']:.6g}, cond(Wc) = {diag['cond_wc']:.3g} "
               f"(scale-free controllability ratio {diag['controllability_ratio']:.3g})")
         for line in _sensitivity_lines(a.sensitivity or []):
@@ -207,6 +217,8 @@ def run(args: argparse.Namespace) -> int:
         print(line, file=out)
     print(f"closed-loop polynomial: max relative coefficient error {r.polynomial_error:.2e}; "
           f"eq. (21) residual {r.eq21_residual:.2e}", file=out)
+    if r.accuracy is not None:
+        print(accuracy_text(r.accuracy), file=out)
     print(f"|Kp| = {r.kp_norm:.6g}, |KI| = {r.ki_norm:.6g}, cond(Wc) = {r.cond_wc:.3g} "
           f"(scale-free controllability ratio {r.controllability_ratio:.3g})", file=out)
     print("P-only loop A + B Kp (integrator frozen): "
