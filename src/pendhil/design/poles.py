@@ -57,7 +57,7 @@ def check_poles(
         raise PoleCountError(
             f"{p.size} {what} poles given, {count} needed")
     if not np.all(np.isfinite(p)):
-        raise DesignError(f"requested poles must be finite, got {p.tolist()}")
+        raise DesignError(f"{what} poles must be finite, got {p.tolist()}")
     scale = max(1.0, float(np.max(np.abs(p))))
     tol = CONJUGATE_RTOL * scale
     unpaired = list(p[np.abs(p.imag) > tol])
@@ -87,6 +87,12 @@ def desired_polynomial(poles: NDArray[np.complex128]) -> NDArray[np.float64]:
     parts of the product are dropped.
     """
     return np.real(np.poly(poles))[::-1].copy()
+
+
+def poly_error(achieved: NDArray[np.float64], desired: NDArray[np.float64]) -> float:
+    """Max relative coefficient error of ``achieved`` against ``desired`` (ascending)."""
+    floor = 1e-300 + 1e-14 * float(np.max(np.abs(desired)))
+    return float(np.max(np.abs(achieved - desired) / np.maximum(np.abs(desired), floor)))
 
 
 #: Relative size below which a normalised characteristic coefficient counts as zero
