@@ -20,7 +20,8 @@ LAYERS: list[tuple[str, ...]] = [
     ("errors", "jsonout", "names", "_fmu"),  # leaves
     ("loop", "fmu"),                         # the loop protocols; where the FMU is
     ("plant",),                              # plant parameters, the linear model
-    ("control", "design", "metrics"),        # blocks and estimators; gains; array metrics
+    ("design", "metrics"),                   # gains and pole checks; array metrics
+    ("control",),                            # blocks and estimators (check poles via design)
     ("can", "plots"),                        # the wire contract, codec, rigs; figures
     ("log", "paper"),                        # session logs; the paper's numbers
     ("scenario",),                           # scenario spec and the one way a run is built
