@@ -27,12 +27,15 @@ send ``lead`` before the loop's deadline — catching up missed periods).
 
 from __future__ import annotations
 
+import logging
 import math
 import os
 import threading
 import time
+import traceback
 from collections.abc import Callable
-from typing import Any, Protocol
+from dataclasses import dataclass
+from typing import Any
 
 import can
 
@@ -48,6 +51,10 @@ from .contract import (
     load_contract,
 )
 from .e2e import FrameClass
+from .node import ARM_FRAMES, RESET_FRAMES, CommandGate, frame_type_reject
+from .sensors import Plant, SensorModel
+
+logger = logging.getLogger(__name__)
 
 #: The rig's own command timeout (s): no valid ValveCmd for longer than this → valve
 #: neutral, CmdTimeout latched. Counted in rig cycles (``round(CMD_TIMEOUT / dt)``). Why
@@ -55,42 +62,21 @@ from .e2e import FrameClass
 CMD_TIMEOUT = 0.020
 
 
-class Plant(Protocol):
-    """What the rig needs of ``pendhil.cosim.FmuPlant``."""
+@dataclass(frozen=True)
+class RigFailure:
+    """The real-time thread of the virtual rig died: when (rig time, s), why, and the
+    formatted traceback — a rig failure, not a host stall."""
 
-    def set_input(self, u: float, F_dist: float = 0.0, tau_dist: float = 0.0) -> None: ...
-    def step(self, dt: float) -> None: ...
-    def outputs(self) -> tuple[float, ...]: ...
+    t: float
+    message: str  # "ExceptionType: text"
+    traceback: str
+    exc: BaseException
 
-
-class SensorModel:
-    """Quantisation of the rig's sensors: exactly what arrives after the wire (the value
-    ``decode(encode(v))`` of the DBC signal). ``sample(outputs)`` takes the 9 FMU outputs
-    and returns (x, θ, p_A, p_B, p_supply) as the controller will decode them."""
-
-    def __init__(self, contract: WireContract | None = None,
-                 params: PendulumParams | None = None) -> None:
-        c = contract or load_contract()
-        e, p = c.encoder, c.pressure
-        self.q_x = e.signals[e.index["Position"]].scale
-        self.q_theta = e.signals[e.index["Angle"]].scale
-        self.q_p = p.signals[p.index["PressureA"]].scale
-        self.q_supply = p.signals[p.index["Supply"]].scale
-        self._enc, self._pres = e, p
-        self.p_supply = (params or PendulumParams()).p_s
-
-    def counts(self, outputs: tuple[float, ...]) -> tuple[float, float, float, float, float]:
-        """The sensor values rounded to their resolution and saturated at the signals'
-        ranges, in SI units."""
-        e, p = self._enc, self._pres
-        x = e.to_raw("Position", outputs[0]) * self.q_x
-        th = e.to_raw("Angle", outputs[2]) * self.q_theta
-        pa = p.to_raw("PressureA", outputs[6]) * self.q_p
-        pb = p.to_raw("PressureB", outputs[7]) * self.q_p
-        ps = p.to_raw("Supply", self.p_supply) * self.q_supply
-        return x, th, pa, pb, ps
-
-    sample = counts
+    def event(self) -> dict[str, Any]:
+        """The failure as a session event record (level, name, message with traceback)."""
+        return {"t": self.t, "level": "error", "name": "rig.failure",
+                "message": f"virtual rig thread failed at rig time {self.t:.3f} s: "
+                           f"{self.message}\n{self.traceback}"}
 
 
 class VirtualRig:
@@ -101,12 +87,18 @@ class VirtualRig:
     (default 1.05 p_s).
     ``end_margin`` (m): EndStopNeg/Pos when |x| ≥ stroke − end_margin.
     ``disturbance(t) -> (F_dist, tau_dist)``: optional plant disturbance on the rig's time.
+    ``arm_frames`` / ``reset_frames``: the runs of valid commands that leave SAFE and
+    that must precede a FaultReset edge (:mod:`pendhil.can.node`). ``strict_init``: also
+    the first ENABLE after power-up (INIT) needs ``arm_frames`` (default False: INIT
+    obeys the first valid ENABLE, so a session's first command acts in its first cycle).
     """
 
     def __init__(self, bus: can.BusABC, plant: Plant, *, contract: WireContract | None = None,
                  params: PendulumParams | None = None, cmd_timeout: float = CMD_TIMEOUT,
                  p_over: float | None = None, end_margin: float = 0.002,
-                 disturbance: Callable[[float], tuple[float, float]] | None = None) -> None:
+                 disturbance: Callable[[float], tuple[float, float]] | None = None,
+                 arm_frames: int = ARM_FRAMES, reset_frames: int = RESET_FRAMES,
+                 strict_init: bool = False) -> None:
         self.bus = bus
         self.plant = plant
         self.contract = c = contract or load_contract()
@@ -123,11 +115,11 @@ class VirtualRig:
         self.end_margin = end_margin
         self.disturbance = disturbance
         self.sensors = SensorModel(c, self.params)
-        self._rx = c.valve.receiver()
+        #: the node's command gate: frame types, E2E, DBC ranges, arming and reset runs
+        self.gate = CommandGate(c.valve, arm_frames, reset_frames)
+        self.strict_init = strict_init
+        self._armed = False
         self._valve_id = c.valve.frame_id
-        vi = c.valve.index
-        self._iv = (vi["Enable"], vi["FaultReset"], vi["Voltage"])
-        self._dec_valve = c.valve.decode
         self._pack_enc = c.encoder.pack_values
         self._pack_pres = c.pressure.pack_values
         self._pack_stat = c.status.pack_values
@@ -151,7 +143,13 @@ class VirtualRig:
         self.outputs: tuple[float, ...] = tuple(plant.outputs())
         self.sent = 0
         self.send_errors = 0
-        self.rx_counts = self._rx.counts
+        self.rx_counts = self.gate.receiver.counts
+        self.resets = 0  # FaultReset edges that cleared latched faults
+        self.receive_errors = 0
+        self.last_receive_error: BaseException | None = None
+        self.last_send_error: BaseException | None = None
+        #: set when the real-time thread died of an exception (its traceback within)
+        self.failure: RigFailure | None = None
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
         self.lateness: list[float] = []
@@ -165,33 +163,54 @@ class VirtualRig:
 
     # ---- one cycle -------------------------------------------------------------------
     def _receive(self, settle: float = 0.0) -> None:
-        rx = self._rx
+        """Take every frame waiting on the bus through the command gate
+        (:class:`~pendhil.can.node.CommandGate`); keep the newest valid command. A bus
+        error ends the pass and is counted (``receive_errors``) and logged, never lost."""
+        gate = self.gate
         timeout = settle  # lock-step on an asynchronous interface: wait for the command
         for _ in range(1000):
             try:
                 msg = self.bus.recv(timeout)
                 timeout = 0.0
-            except can.CanError:
+            except can.CanError as exc:
+                self.receive_errors += 1
+                self.last_receive_error = exc
+                log = logger.warning if self.receive_errors == 1 else logger.debug
+                log("virtual rig: receive error %d: %s", self.receive_errors, exc)
                 break
             if msg is None:
                 break
+            kind = frame_type_reject(msg)
+            if kind is not None:  # never a DBC frame, whatever its ID says
+                if msg.arbitration_id == self._valve_id:
+                    gate.refuse(kind)  # and the valve's run of commands is broken
+                else:
+                    gate.rejected[kind] += 1
+                continue
             if msg.arbitration_id != self._valve_id:
                 continue  # other nodes' frames (our own sensor frames are not echoed)
-            cls, use = rx.classify(msg.data)
-            if cls in (FrameClass.CRC_ERROR, FrameClass.WRONG_LENGTH):
-                self.cmd_errors += 1
+            cmd = gate.offer(msg.data)
+            self.cmd_errors = gate.errors
+            if gate.e2e_error:
                 self.e2e_error_cycle = True
-            if not use:
+                gate.e2e_error = False
+            if cmd is None:
                 continue
-            v = self._dec_valve(msg.data)
-            enable, reset, volts = v[self._iv[0]] == 1.0, v[self._iv[1]] == 1.0, v[self._iv[2]]
             self.t_last_cmd = self.time
             self._got_cmd = True
-            if reset and not enable:
+            if gate.reset_edge and self.valve == VALVE_NEUTRAL and \
+                    self.state in (STATE_FAULT, STATE_SAFE):
                 self.latched.clear()
-            self.cmd_enable, self.cmd_voltage = enable, volts
+                self.resets += 1
+            self.cmd_enable, self.cmd_voltage = cmd.enable, cmd.volts
+            self._armed = gate.armed
 
     def _decide_valve(self) -> None:
+        """The node's state machine (drivers/README.md): FAULT while a fault is latched;
+        INIT until the first valid command; ACTIVE from INIT on the first valid ENABLE
+        command (``strict_init`` False) and from SAFE only after :data:`ARM_FRAMES` valid
+        ENABLE commands in a row; SAFE otherwise. The valve gets the command's voltage in
+        ACTIVE only, else the neutral 5 V."""
         # the timeout counts this node's cycles without a new command (one per receive),
         # never the periods a stalled thread catches up on afterwards
         if self._got_cmd:
@@ -204,11 +223,13 @@ class VirtualRig:
                 self.t_timeout = self.time
             self.latched.add("CmdTimeout")
             self.cmd_enable = False
+        prev = self.state
         if self.latched:
             self.state = STATE_FAULT
         elif self.t_last_cmd is None:
             self.state = STATE_INIT
-        elif self.cmd_enable:
+        elif self.cmd_enable and (prev == STATE_ACTIVE or self._armed or
+                                  (prev == STATE_INIT and not self.strict_init)):
             self.state = STATE_ACTIVE
         else:
             self.state = STATE_SAFE
@@ -261,8 +282,11 @@ class VirtualRig:
             try:
                 send(msg, timeout=0.0005)
                 self.sent += 1
-            except can.CanError:
+            except can.CanError as exc:
                 self.send_errors += 1
+                self.last_send_error = exc
+                log = logger.warning if self.send_errors == 1 else logger.debug
+                log("virtual rig: send error %d: %s", self.send_errors, exc)
 
     def _sample_and_send(self) -> None:
         self._send_frames(self._sample())
@@ -322,6 +346,17 @@ class VirtualRig:
         self._thread.start()
 
     def _run(self, t0: float, lead: float, k0: int) -> None:
+        """The thread's body: the cycles of :meth:`_cycles`; an exception ends them and is
+        kept with its traceback in :attr:`failure` (and logged), never lost."""
+        try:
+            self._cycles(t0, lead, k0)
+        except BaseException as exc:  # the thread's last word: keep it for the runner
+            self.failure = RigFailure(self.time, f"{type(exc).__name__}: {exc}",
+                                      traceback.format_exc(), exc)
+            logger.error("virtual rig thread failed at rig time %.3f s: %s\n%s",
+                         self.time, self.failure.message, self.failure.traceback)
+
+    def _cycles(self, t0: float, lead: float, k0: int) -> None:
         if self._thread_init is not None:
             self._thread_init()
         if self.rt_priority:
@@ -362,8 +397,14 @@ class VirtualRig:
             self.t_sent = perf()
             k += 1
 
+    def alive(self) -> bool:
+        """The real-time thread runs (False in lock-step, after :meth:`stop`, and after it
+        died: then :attr:`failure` says why)."""
+        return self._thread is not None and self._thread.is_alive()
+
     def stop(self) -> None:
-        """Stop the real-time thread (no-op in lock-step)."""
+        """Stop the real-time thread (no-op in lock-step); its failure, if any, stays in
+        :attr:`failure`."""
         self._stop.set()
         if self._thread is not None:
             self._thread.join(timeout=2.0)
@@ -376,5 +417,7 @@ class VirtualRig:
                 "valve_applied": self.valve, "last_command_s": self.t_last_cmd,
                 "cmd_timeout_s": self.t_timeout,
                 "cmd_frames": {c.name.lower(): self.rx_counts[c] for c in FrameClass},
-                "cmd_errors": self.cmd_errors, "sent": self.sent,
-                "send_errors": self.send_errors}
+                "cmd_errors": self.cmd_errors, "cmd_rejected": dict(self.gate.rejected),
+                "fault_resets": self.resets, "receive_errors": self.receive_errors,
+                "sent": self.sent, "send_errors": self.send_errors,
+                "failure": None if self.failure is None else self.failure.message}
