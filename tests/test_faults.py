@@ -203,7 +203,7 @@ def test_spec_examples_of_the_issue():
     ("drop:gearbox@1", "unknown frame 'gearbox'"),
     ("drop@4-2", "END 2 must be after START 4"),
     ("drop@1,q=3", "drop has no key 'q'"),
-    ("drop@1,p=2", "p must be within 0..1"),
+    ("drop@1,p=2", "p=2 outside 0..1"),
     ("drop@1,p=x", "p='x' is not a number"),
     ("drop", "expected KIND[:FRAME]@START"),
     ("send-error:encoder@1", "send-error acts on frames the controller sends"),
@@ -213,3 +213,67 @@ def test_spec_errors_name_the_problem(spec, fragment):
     with pytest.raises(FaultSpecError, match=None) as exc:
         parse_fault(spec)
     assert fragment in str(exc.value)
+
+
+#: SPECs that parsed before and then crashed, hung or did nothing: each is a named error
+BAD_VALUES = [
+    ("burst@1,n=nan", "n=nan is not a finite number"),
+    ("burst@1,n=inf", "n=inf is not a finite number"),
+    ("burst@1,n=-5", "n=-5 outside 1..1000000"),
+    ("burst@1,n=2.5", "n=2.5 is not a whole number"),
+    ("corrupt@1,byte=nan", "byte=nan is not a finite number"),
+    ("corrupt@1,mask=1e999", "mask=inf is not a finite number"),
+    ("corrupt@1,byte=99", "byte=99 outside 0..7"),
+    ("corrupt:valve@1,byte=5", "byte=5 is beyond the 4-byte frame"),
+    ("corrupt@1,mask=0", "mask=0x0 outside 0x1..0xff"),
+    ("flood@1,id=nan", "id=nan is not a finite number"),
+    ("flood@1,id=-1", "id=-1 outside 0x0..0x7ff"),
+    ("flood@1,id=0x800", "id=0x800 outside 0x0..0x7ff"),
+    ("flood@1,id=0x110", "id=0x110 is the DBC's Encoder"),
+    ("flood@1,n=-3", "n=-3 outside 1..64"),
+    ("delay@1,d=nan", "d=nan is not a finite number"),
+    ("delay@1,d=-0.001", "d=-0.001 outside 0..60 s"),
+    ("dlc@1,extend=2", "extend=2 outside 0..1"),
+    ("drop@1e999", "the window must be finite"),
+]
+
+
+@pytest.mark.parametrize("spec, fragment", BAD_VALUES)
+def test_values_outside_their_type_or_range_are_named_errors(spec, fragment):
+    with pytest.raises(FaultSpecError) as exc:
+        parse_fault(spec)
+    assert fragment in str(exc.value), str(exc.value)
+
+
+@pytest.mark.parametrize("spec, fragment", BAD_VALUES[::3] + [BAD_VALUES[10]])
+def test_the_cli_refuses_them_before_a_session(spec, fragment, tmp_path, capsys):
+    from pendhil.cli import main
+
+    rc = main(["hil", "--lockstep", "--duration", "0.05", "--fault", spec, "--out",
+               str(tmp_path)])
+    err = capsys.readouterr().err
+    assert rc == 2 and "pendhil: error:" in err and fragment in err, err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_faults_built_in_code_are_checked_too():
+    # the same table guards the programmatic API (FaultBus), not only the SPEC parser
+    from pendhil.can.faults import FaultParamError
+
+    bus = can.Bus(interface="virtual", channel="faults-check")
+    try:
+        with pytest.raises(FaultParamError, match="id=-1 outside"):
+            FaultBus(bus, [Fault("flood", None, 0.0, None, {"id": -1})], clock=lambda: 0.0)
+    finally:
+        bus.shutdown()
+
+
+def test_help_lists_every_key_with_type_range_and_default():
+    from pendhil.can.faults import KEYS
+    from pendhil.hil.spec import keys_help
+
+    text = keys_help()
+    for kind, keys in KEYS.items():
+        assert kind in text
+        for fk in keys:
+            assert f"{fk.key}={fk.meaning}, {fk.type.__name__} {fk.range_text()}" in text

@@ -31,6 +31,8 @@ kind               what it does                                                k
 from __future__ import annotations
 
 import heapq
+import logging
+import math
 import random
 from collections import deque
 from collections.abc import Callable, Iterable
@@ -39,39 +41,73 @@ from typing import Any
 
 import can
 
+from ..errors import PendhilError
 from . import e2e
-from .contract import WireContract, load_contract
+from .contract import ROLES, WireContract, load_contract
 
 KINDS = ("drop", "burst", "delay", "duplicate", "reorder", "corrupt", "dlc", "stuck-counter",
          "flood", "silence", "send-error")
 
 
+class FaultParamError(PendhilError):
+    """A fault parameter outside its type or range (the message names key and range)."""
+
+
 @dataclass(frozen=True)
 class FaultKey:
-    """One parameter of a fault kind: its key, what it means with its unit, its default
+    """One parameter of a fault kind: its key, what it means, its type (``int``: a whole
+    number, ``float``: any finite number), its range ``[lo, hi]`` in ``unit``, its default
     (None: no default, e.g. a random byte)."""
 
     key: str
     meaning: str
     default: float | None
+    type: type = float
+    lo: float = 0.0
+    hi: float = math.inf
+    unit: str = ""
     hex: bool = False  # shown in hex (masks, CAN IDs)
+
+    def check(self, value: float) -> str | None:
+        """Why ``value`` is not allowed ('' reasons in words), None when it is."""
+        if not math.isfinite(value):
+            return f"{self.key}={value!r} is not a finite number"
+        if self.type is int and value != int(value):
+            return f"{self.key}={value:g} is not a whole number"
+        if not self.lo <= value <= self.hi:
+            return f"{self.key}={self._fmt(value)} outside {self.range_text()}"
+        return None
+
+    def _fmt(self, v: float) -> str:
+        if self.hex and v == int(v) and v >= 0:
+            return f"{int(v):#x}"
+        return str(int(v)) if self.type is int and v == int(v) else f"{v:g}"
+
+    def range_text(self) -> str:
+        """``lo..hi unit``, e.g. ``0..0x7ff`` or ``0..60 s``."""
+        hi = "inf" if math.isinf(self.hi) else self._fmt(self.hi)
+        return f"{self._fmt(self.lo)}..{hi}" + (f" {self.unit}" if self.unit else "")
 
 
 #: The parameters of each kind: the ONE table the injection (its defaults), the SPEC
-#: parser (the keys it accepts) and ``pendhil hil --help`` (the listing) read.
+#: parser (the keys it accepts, their types and ranges, checked before a run) and
+#: ``pendhil hil --help`` (the listing) read. ``corrupt byte`` is further checked against
+#: the DLC of the frames it acts on, ``flood id`` against the DBC's IDs.
 KEYS: dict[str, tuple[FaultKey, ...]] = {
-    "drop": (FaultKey("p", "probability 0..1 per frame", 0.5),),
-    "burst": (FaultKey("n", "frames dropped in a row", 5),
-              FaultKey("every", "frames passed between bursts (0: one burst only)", 0)),
-    "delay": (FaultKey("d", "seconds late", 0.002),),
+    "drop": (FaultKey("p", "probability per frame", 0.5, float, 0.0, 1.0),),
+    "burst": (FaultKey("n", "frames dropped in a row", 5, int, 1, 1_000_000),
+              FaultKey("every", "frames passed between bursts (0: one burst only)", 0, int,
+                       0, 1_000_000_000)),
+    "delay": (FaultKey("d", "delay", 0.002, float, 0.0, 60.0, "s"),),
     "duplicate": (),
     "reorder": (),
-    "corrupt": (FaultKey("byte", "byte index, random when absent", None),
-                FaultKey("mask", "XOR mask", 0x5A, hex=True)),
-    "dlc": (FaultKey("extend", "add a byte instead of cutting one when 1", 0),),
+    "corrupt": (FaultKey("byte", "byte index, random when absent", None, int, 0, 7),
+                FaultKey("mask", "XOR mask", 0x5A, int, 1, 0xFF, hex=True)),
+    "dlc": (FaultKey("extend", "add a byte instead of cutting one when 1", 0, int, 0, 1),),
     "stuck-counter": (),
-    "flood": (FaultKey("n", "unknown-ID frames per frame", 4),
-              FaultKey("id", "their 11-bit CAN ID", 0x7FF, hex=True)),
+    "flood": (FaultKey("n", "unknown-ID frames per frame", 4, int, 1, 64),
+              FaultKey("id", "their 11-bit CAN ID, not one of the DBC's", 0x7FF, int, 0,
+                       0x7FF, hex=True)),
     "silence": (),
     "send-error": (),
 }
@@ -101,6 +137,41 @@ class Fault:
         if default is None:
             raise KeyError(f"{self.kind}: {key} has no default")
         return float(default)
+
+    def check(self, contract: WireContract | None = None) -> None:
+        """Raise :class:`FaultParamError` unless kind, frame, window and every parameter
+        are within :data:`KEYS` (types, ranges; ``corrupt byte`` below the DLC of every
+        frame it acts on, ``flood id`` not an ID of the DBC)."""
+        if self.kind not in KINDS:
+            raise FaultParamError(f"unknown fault kind {self.kind!r}; one of "
+                                  f"{', '.join(KINDS)}")
+        if self.frame is not None and self.frame not in ROLES:
+            raise FaultParamError(f"unknown frame {self.frame!r}; one of {', '.join(ROLES)}")
+        if not math.isfinite(self.start) or self.start < 0 or (
+                self.end is not None and not (math.isfinite(self.end) and self.end > self.start)):
+            raise FaultParamError(f"{self.describe()}: the window must be finite seconds, "
+                                  "0 <= START < END")
+        keys = {fk.key: fk for fk in KEYS[self.kind]}
+        for key, value in self.params.items():
+            fk = keys.get(key)
+            if fk is None:
+                raise FaultParamError(f"{self.kind} has no key {key!r} (keys: "
+                                      f"{', '.join(keys) or 'none'})")
+            why = fk.check(float(value))
+            if why is not None:
+                raise FaultParamError(f"{self.kind}: {why}")
+        c = contract or load_contract()
+        if self.kind == "corrupt" and "byte" in self.params:
+            roles = [self.frame] if self.frame else ["encoder", "pressure", "status"]
+            dlc = min(c.frames[r].length for r in roles)
+            if self.params["byte"] >= dlc:
+                raise FaultParamError(f"corrupt: byte={self.params['byte']:g} is beyond "
+                                      f"the {dlc}-byte frame ({'/'.join(roles)}: bytes "
+                                      f"0..{dlc - 1})")
+        if self.kind == "flood" and "id" in self.params and int(self.params["id"]) in c.by_id:
+            raise FaultParamError(f"flood: id={int(self.params['id']):#x} is the DBC's "
+                                  f"{c.by_id[int(self.params['id'])].name}; flood sends "
+                                  "unknown IDs")
 
     def describe(self) -> str:
         win = f"{self.start:g}-" + ("" if self.end is None else f"{self.end:g}")
@@ -133,10 +204,7 @@ class FaultBus(can.BusABC):
         self._stuck: dict[tuple[int, int], int] = {}  # stuck counter value per (fault, id)
         self.channel_info = f"faults({getattr(inner, 'channel_info', '?')})"
         for f in self.faults:
-            if f.kind not in KINDS:
-                raise ValueError(f"unknown fault kind {f.kind!r}")
-            if f.frame is not None and f.frame not in self._ids:
-                raise ValueError(f"unknown frame {f.frame!r}")
+            f.check(self.contract)
         super().__init__(channel=getattr(inner, "channel", "faults") or "faults", **kwargs)
 
     # ---- selection ---------------------------------------------------------------
@@ -206,9 +274,10 @@ class FaultBus(can.BusABC):
                     if data:
                         i = int(f.get("byte")) if "byte" in f.params else \
                             self.rng.randrange(len(data))
-                        data[i % len(data)] ^= (int(f.get("mask")) & 0xFF) or 0x5A
-                        m.data = data
-                        f.hits += 1
+                        if i < len(data):  # (a frame the dlc fault cut short: unharmed)
+                            data[i] ^= int(f.get("mask"))
+                            m.data = data
+                            f.hits += 1
                 elif k == "dlc":
                     m = _copy(m)
                     data = bytearray(m.data)

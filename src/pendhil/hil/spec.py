@@ -4,7 +4,8 @@ KIND is one of :data:`pendhil.can.faults.KINDS`, FRAME one of ``valve``, ``encod
 ``pressure``, ``status`` (when omitted: all frames of the rig — encoder, pressure and
 status; ``send-error`` always acts on the valve commands the loop sends),
 START and END seconds on the session clock (no END: until the end of the run), and the
-keys are the kind's parameters (numbers; ``0x`` hex allowed). Examples: ``silence@1.0``
+keys are the kind's parameters (numbers; ``0x`` hex allowed), each with the type and
+range of :data:`pendhil.can.faults.KEYS` — checked here, before any run. Examples: ``silence@1.0``
 (the whole rig falls silent at t = 1 s), ``drop:encoder@2-4,p=0.3``,
 ``corrupt:pressure@1.5-1.6``.
 """
@@ -14,7 +15,7 @@ from __future__ import annotations
 import re
 
 from ..can.contract import ROLES
-from ..can.faults import KEYS, KINDS, Fault
+from ..can.faults import KEYS, KINDS, Fault, FaultParamError
 from ..errors import PendhilError
 
 _KEYS: dict[str, tuple[str, ...]] = {k: tuple(fk.key for fk in KEYS[k]) for k in KINDS}
@@ -23,15 +24,16 @@ _RE = re.compile(r"^(?P<kind>[a-z-]+)(?::(?P<frame>[a-z]+))?@(?P<start>[0-9.eE+]
 
 
 def keys_help() -> str:
-    """Every kind with its keys, their meaning and units and defaults, from
-    :data:`pendhil.can.faults.KEYS` (the table the parser checks against)."""
+    """Every kind with its keys: meaning, type, range with unit, default — from
+    :data:`pendhil.can.faults.KEYS`, the table the parser checks against."""
     parts = []
     for kind in KINDS:
         keys = KEYS[kind]
         if keys:
-            txt = "; ".join(f"{fk.key}={fk.meaning}" + (
-                "" if fk.default is None else f" (default {int(fk.default):#x})" if fk.hex
-                else f" (default {fk.default:g})") for fk in keys)
+            txt = "; ".join(
+                f"{fk.key}={fk.meaning}, {fk.type.__name__} {fk.range_text()}" + (
+                    "" if fk.default is None else f", default {int(fk.default):#x}"
+                    if fk.hex else f", default {fk.default:g}") for fk in keys)
             parts.append(f"{kind} [{txt}]")
         else:
             parts.append(kind)
@@ -82,8 +84,8 @@ def parse_fault(spec: str) -> Fault:
         except ValueError:
             raise FaultSpecError(f"fault {spec!r}: {key}={value!r} is not a number") from None
     fault = Fault(kind, frame, start, end, params)
-    if kind == "drop" and not 0.0 <= fault.get("p") <= 1.0:
-        raise FaultSpecError(f"fault {spec!r}: p must be within 0..1")
-    if kind == "delay" and fault.get("d") < 0:
-        raise FaultSpecError(f"fault {spec!r}: d must be >= 0 s")
+    try:
+        fault.check()
+    except FaultParamError as exc:
+        raise FaultSpecError(f"fault {spec!r}: {exc}") from None
     return fault
