@@ -45,6 +45,8 @@ from ..errors import PendhilError
 from . import e2e
 from .contract import ROLES, WireContract, load_contract
 
+logger = logging.getLogger(__name__)
+
 KINDS = ("drop", "burst", "delay", "duplicate", "reorder", "corrupt", "dlc", "stuck-counter",
          "flood", "silence", "send-error")
 
@@ -182,7 +184,8 @@ class Fault:
 class FaultBus(can.BusABC):
     """Wraps ``inner``; applies ``faults`` to what passes. Timing of the wrapper itself
     is negligible against a 1 ms cycle (no threads; delayed frames wait in a heap and are
-    released by a later ``recv``)."""
+    released by a later ``recv``). Owns ``inner``: :meth:`shutdown` (also on leaving a
+    ``with`` block — ``can.BusABC`` is a context manager) shuts it down too."""
 
     def __init__(self, inner: can.BusABC, faults: Iterable[Fault], *,
                  clock: Callable[[], float], seed: int = 0,
@@ -203,6 +206,9 @@ class FaultBus(can.BusABC):
         self._burst_gap: dict[int, int] = {}
         self._stuck: dict[tuple[int, int], int] = {}  # stuck counter value per (fault, id)
         self.channel_info = f"faults({getattr(inner, 'channel_info', '?')})"
+        #: delayed frames the inner bus refused when they were due (lost, logged)
+        self.delayed_send_errors = 0
+        self.last_send_error: BaseException | None = None
         for f in self.faults:
             f.check(self.contract)
         super().__init__(channel=getattr(inner, "channel", "faults") or "faults", **kwargs)
@@ -361,8 +367,29 @@ class FaultBus(can.BusABC):
         while self._delayed_tx and self._delayed_tx[0][0] <= t:
             try:
                 self.inner.send(heapq.heappop(self._delayed_tx)[2])
-            except can.CanError:
-                pass  # a late frame that cannot go out is simply lost
+            except can.CanError as exc:  # the late frame is lost: counted and logged
+                self.delayed_send_errors += 1
+                self.last_send_error = exc
+                log = logger.warning if self.delayed_send_errors == 1 else logger.debug
+                log("fault bus: a delayed frame could not be sent (%d so far): %s",
+                    self.delayed_send_errors, exc)
+
+    def stats(self) -> dict[str, Any]:
+        """The wrapper's own counters: delayed frames that could not be sent, frames still
+        held back (delay, reorder)."""
+        return {"delayed_send_errors": self.delayed_send_errors,
+                "held": len(self._delayed) + len(self._delayed_tx) + len(self._held)}
+
+    def shutdown(self) -> None:
+        """Shut down the wrapped bus too (like python-can's own wrappers); idempotent.
+        Frames still held back are dropped (counted in :meth:`stats` as ``held``)."""
+        if self._is_shutdown:
+            return
+        held = self.stats()["held"]
+        if held:
+            logger.debug("fault bus: %d held-back frames dropped at shutdown", held)
+        super().shutdown()
+        self.inner.shutdown()
 
     def summary(self) -> list[dict[str, Any]]:
         """Each fault with the number of frames it acted on."""
