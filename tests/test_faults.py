@@ -47,20 +47,23 @@ def _enc(counter):
 
 
 def _through(buses, faults, n=10, dt=0.001, seed=0, frame=_enc):
-    """Send n frames from the rig side (one per dt) and collect what the wrapper yields."""
-    rig, ctrl = buses
+    """Send n frames from the rig side (one per dt) and collect what the wrapper yields
+    (on a fresh pair of buses each call: the FaultBus shuts down the bus it wraps)."""
+    ch = f"faults-{uuid.uuid4().hex[:8]}"
+    rig = can.Bus(interface="virtual", channel=ch)
     clock = Clock()
-    fb = FaultBus(ctrl, faults, clock=clock, seed=seed)
     out = []
-    for k in range(n):
-        clock.t = k * dt
-        rig.send(frame(k & 15))
+    with FaultBus(can.Bus(interface="virtual", channel=ch), faults, clock=clock,
+                  seed=seed) as fb:
+        for k in range(n):
+            clock.t = k * dt
+            rig.send(frame(k & 15))
+            while (m := fb.recv(0.0)) is not None:
+                out.append((clock.t, m))
+        clock.t = 1.0
         while (m := fb.recv(0.0)) is not None:
             out.append((clock.t, m))
-    clock.t = 1.0
-    while (m := fb.recv(0.0)) is not None:
-        out.append((clock.t, m))
-    fb.shutdown()
+    rig.shutdown()
     return out
 
 

@@ -209,8 +209,12 @@ class FaultBus(can.BusABC):
         #: delayed frames the inner bus refused when they were due (lost, logged)
         self.delayed_send_errors = 0
         self.last_send_error: BaseException | None = None
-        for f in self.faults:
-            f.check(self.contract)
+        try:
+            for f in self.faults:
+                f.check(self.contract)
+        except FaultParamError:
+            self._is_shutdown = True  # never opened: nothing to shut down (inner is the caller's)
+            raise
         super().__init__(channel=getattr(inner, "channel", "faults") or "faults", **kwargs)
 
     # ---- selection ---------------------------------------------------------------
