@@ -104,3 +104,44 @@ def test_codec_refuses_layouts_it_cannot_express(tmp_path):
     db = cantools.database.load_file(str(dbc))
     with pytest.raises(DbcLayoutError, match="Odd"):
         FrameCodec(db.get_message_by_name("Bad"), list(range(16)), 3, 0.001)
+
+
+def test_every_crc_counter_and_valid_bit_is_commented():
+    db = cantools.database.load_file(str(CONTRACT.path), strict=True)
+    for msg in db.messages:
+        for sig in msg.signals:
+            if sig.name in ("CRC", "Counter") or sig.name.endswith("Valid"):
+                assert sig.comment and len(sig.comment) > 30, (msg.name, sig.name)
+    assert "CRC8H2F" in db.get_message_by_name("Encoder").get_signal_by_name("CRC").comment
+
+
+def test_every_range_is_whole_counts():
+    # a range end between two counts is a value no sender can put on the wire
+    db = cantools.database.load_file(str(CONTRACT.path), strict=True)
+    for msg in db.messages:
+        for sig in msg.signals:
+            for end in (sig.minimum, sig.maximum):
+                counts = (end - sig.offset) / sig.scale
+                assert abs(counts - round(counts)) < 1e-6, (msg.name, sig.name, end, counts)
+    angle = CONTRACT.encoder.signals[CONTRACT.encoder.index["Angle"]]
+    assert (angle.minimum / angle.scale, angle.maximum / angle.scale) == \
+        pytest.approx((-32768, 32767), abs=1e-6)
+
+
+def test_cantools_checks_our_crcs_once_given_the_data_ids():
+    # the DBC's E2EDataIDList handed to cantools' own AUTOSAR E2E check
+    from cantools.autosar.end_to_end import check_profile2_crc
+
+    from pendhil.can.e2e import cantools_e2e
+
+    db = cantools.database.load_file(str(CONTRACT.path), strict=True)
+    for codec in CONTRACT.frames.values():
+        msg = db.get_message_by_frame_id(codec.frame_id)
+        assert check_profile2_crc(bytes(codec.length), msg) is None  # not from the DBC
+        cantools_e2e(msg, codec.data_ids, codec.length)
+        for counter in range(16):
+            values = [0.0] * (len(codec.signals) - 2)
+            payload = codec.pack_values(counter, *values)
+            assert check_profile2_crc(bytes(payload), msg) is True
+            payload[2] ^= 1
+            assert check_profile2_crc(bytes(payload), msg) is False

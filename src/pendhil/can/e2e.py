@@ -23,6 +23,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from enum import IntEnum
+from typing import Any
 
 _POLY = 0x2F
 
@@ -181,3 +182,24 @@ class E2EReceiver:
                     return cls, False
         self.counts[cls] += 1
         return cls, cls is FrameClass.OK
+
+
+def cantools_e2e(message: Any, data_ids: Sequence[int], length: int) -> Any:
+    """Give a cantools message (loaded from the DBC) the AUTOSAR E2E properties its
+    ``E2EDataIDList`` attribute describes, so ``cantools.autosar.check_profile2_crc``
+    checks our frames. cantools fills these properties from ARXML only — its DBC loader
+    maps no attribute to them — hence this bridge (drivers/README.md). Returns
+    ``message``; set ``message.autosar = None`` to undo."""
+    from cantools.database.can.formats.arxml import (
+        AutosarEnd2EndProperties,
+        AutosarMessageSpecifics,
+    )
+
+    props = AutosarEnd2EndProperties()
+    props.category = "Profile2"
+    props.data_ids = list(data_ids)
+    props.payload_length = int(length)
+    spec = AutosarMessageSpecifics()
+    spec._e2e = props  # cantools' ARXML loader sets the same private slot
+    message.autosar = spec
+    return message
