@@ -19,6 +19,7 @@ from cantools.autosar.end_to_end import compute_profile2_crc
 from pendhil.can.contract import load_contract
 from pendhil.can.e2e import FrameClass
 from pendhil.can.faults import Fault, FaultBus
+from pendhil.can.node import ARM_FRAMES, RESET_FRAMES
 from pendhil.can.profiles import socketcan_unavailable
 from pendhil.can.rig import CanRig
 from pendhil.plant import PendulumParams
@@ -239,13 +240,18 @@ def test_safe_latches_and_restart_is_explicit(pair):
     sig, _ = _recv_valve(pair)
     assert (sig["Enable"], sig["Voltage"]) == (0, 5.0)
     assert rig.applied() == 0.0
-    rig.restart()
+    rig.restart()  # the rig's reset sequence: RESET_FRAMES SAFE frames, then the edge
+    for _ in range(RESET_FRAMES):
+        sig, _ = _recv_valve(pair)
+        assert (sig["Enable"], sig["Voltage"], sig["FaultReset"]) == (0, 5.0, 0)
     sig, _ = _recv_valve(pair)
     assert (sig["Enable"], sig["FaultReset"]) == (0, 1)
-    rig.write(2.0)
-    sig, _ = _recv_valve(pair)
-    assert (sig["Enable"], sig["Voltage"]) == (1, pytest.approx(7.0))
-    assert rig.applied() == pytest.approx(2.0, abs=1e-4)
+    for k in range(ARM_FRAMES):  # the rig obeys ENABLE from the ARM_FRAMES-th on
+        rig.write(2.0)
+        sig, _ = _recv_valve(pair)
+        assert (sig["Enable"], sig["Voltage"]) == (1, pytest.approx(7.0))
+        assert rig.applied() == (pytest.approx(2.0, abs=1e-4) if k == ARM_FRAMES - 1
+                                 else 0.0), k
 
 
 def test_send_errors_are_counted_not_raised(pair):
@@ -270,7 +276,11 @@ def test_rig_status_faults_and_heartbeat(pair):
     assert st.state == 2 and st.valve_applied == pytest.approx(5.5)
     _send(pair.rig, "RigStatus", {"State": 3, "CmdTimeout": 1}, 1)
     rig.read()
-    assert rig.rig_fault() == "rig-fault:CmdTimeout"
+    assert rig.rig_fault() is None  # one frame: unconfirmed
+    assert "unconfirmed: 1 of 2" in rig.unconfirmed_status()
+    _send(pair.rig, "RigStatus", {"State": 3, "CmdTimeout": 1}, 2)
+    rig.read()
+    assert rig.rig_fault() == "rig-fault:CmdTimeout" and rig.unconfirmed_status() is None
     clock.t = 1.0
     assert rig.rig_fault() == "status-timeout"
 
@@ -368,3 +378,59 @@ def test_a_saturated_position_is_not_a_measurement(pair):
         assert m.x == pytest.approx(x, abs=q / 2)
         assert m.valid is valid, (x, rig.staleness())
         assert ("saturated" in rig.staleness()) is (not valid)
+
+
+def test_one_forged_rig_status_is_no_diagnosis(pair):
+    # a healthy heartbeat, one frame (CRC and counter right) that claims OverPressure,
+    # the healthy heartbeat again: never a rig fault, and said to be unconfirmed
+    clock = Clock()
+    rig = _rig(pair, clock)
+    for k, values in enumerate([{"State": 2}, {"State": 2}, {"State": 3, "OverPressure": 1},
+                                {"State": 2}]):
+        clock.t = 0.01 * k
+        _send(pair.rig, "RigStatus", values, k)
+        rig.read()
+        assert rig.rig_fault() is None, k
+        if k == 2:
+            assert "OverPressure — unconfirmed" in rig.unconfirmed_status()
+    assert rig.unconfirmed_status() is None
+    # a gap in the counters does not make two frames consecutive evidence
+    _send(pair.rig, "RigStatus", {"State": 3, "OverPressure": 1}, 4)
+    _send(pair.rig, "RigStatus", {"State": 3, "OverPressure": 1}, 6)
+    rig.read()
+    assert rig.rig_fault() is None
+
+
+def _enc_at(pair, counter, stamp):
+    _send(pair.rig, "Encoder", {**ENC, "SampleTime": stamp}, counter)
+
+
+def test_one_forged_sample_time_neither_moves_the_baseline_nor_is_held_back(pair):
+    clock = Clock()
+    rig = _rig(pair, clock)
+    k = 0
+
+    def cycle(stamp_offset=0.0):
+        nonlocal k
+        clock.t = 0.001 * k
+        us = round((clock.t + stamp_offset) * 1e6) % 65536
+        _enc_at(pair, k & 15, us * 1e-6)
+        us_p = round(clock.t * 1e6) % 65536  # the pressure frames stay genuine
+        _send(pair.rig, "Pressure", {**PRES, "SampleTime": (us_p >> 8) * 256e-6}, k & 15)
+        rig.read()
+        k += 1
+
+    for _ in range(5):
+        cycle()
+    late0 = rig.listener.late
+    cycle(+0.030)  # a stamp 30 ms "in the future": would lower the baseline by 30 ms
+    for _ in range(5):
+        cycle()  # genuine frames: not late
+    assert rig.listener.late == late0
+    cycle(-0.004)  # one frame whose stamp says it was held back 4 ms
+    assert rig.listener.late == late0 + 1
+    text = rig.staleness()
+    assert "encoder sample 4.0 ms old" in text
+    assert "unconfirmed: 1 late frame" in text and ": held back on the way" not in text
+    cycle(-0.004)  # a second one in a row: now it is evidence
+    assert "(arrived 0.0 ms ago: held back on the way)" in rig.staleness()

@@ -21,17 +21,17 @@ relative to the valve neutral (``voltage = 5 V + u``).
 from __future__ import annotations
 
 import math
-import os
 import time
 from collections import deque
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import can
 
 from ..loop import Measurement
 from ..plant import PendulumParams
+from . import diagnosis
 from .contract import (
     FAULT_SIGNALS,
     STATE_FAULT,
@@ -40,163 +40,20 @@ from .contract import (
     load_contract,
     u_to_voltage,
 )
-from .e2e import E2EReceiver, FrameClass
+from .e2e import FrameClass
+from .listener import (
+    _STAMP_WRAP,
+    CONFIRM_FRAMES,
+    DRIFT,
+    SAFETY_FAULTS,
+    FrameStats,
+    RigListener,
+    Slot,
+)
+from .node import ARM_FRAMES, RESET_FRAMES
 
-#: How fast the sender's and our clocks may drift apart before it looks like delay (s/s).
-DRIFT = 1e-3
-_STAMP_WRAP = 65536e-6  # SampleTime wraps every 65.536 ms
-
-#: Fault bits of the rig status that put the controller in its safe state (CmdE2EError is
-#: diagnostics: the rig keeps the last valid command until its own timeout).
-SAFETY_FAULTS = ("EndStopNeg", "EndStopPos", "OverPressure", "CmdTimeout", "SensorFault")
-
-
-@dataclass(slots=True)
-class Slot:
-    """The newest accepted sample of one frame: decoded values, receive time (clock) and
-    the time the sample was taken as far as the receiver can tell (``t_sample`` ≤
-    ``t_rx``: earlier when the frame's SampleTime shows it spent longer on the way than
-    the link's usual delay)."""
-
-    values: tuple[float, ...]
-    t_rx: float
-    counter: int
-    t_sample: float
-
-
-@dataclass(slots=True)
-class FrameStats:
-    """Counts of one frame ID (or of all unknown IDs) per class, plus frames lost."""
-
-    counts: list[int] = field(default_factory=lambda: [0] * len(FrameClass))
-
-    def as_dict(self) -> dict[str, int]:
-        return {c.name.lower(): self.counts[c] for c in FrameClass}
-
-
-class RigListener(can.Listener):
-    """Classifies every received frame and fills the per-frame mailboxes (thread-safe
-    for one writer thread and one reader thread: each slot is replaced by one assignment).
-    """
-
-    def __init__(self, contract: WireContract, clock: Callable[[], float]) -> None:
-        self.contract = contract
-        self.clock = clock
-        self._codecs = {c.frame_id: c for c in
-                        (contract.encoder, contract.pressure, contract.status)}
-        self.receivers: dict[int, E2EReceiver] = {i: c.receiver()
-                                                  for i, c in self._codecs.items()}
-        self.slots: dict[int, Slot | None] = dict.fromkeys(self._codecs)
-        self.unknown = FrameStats()
-        self.errors = 0
-        self.last_error: BaseException | None = None
-        #: (t, can_id, data, cls) of every frame, drained by the loop thread into the log
-        self.log: deque[tuple[float, int, bytes, int]] = deque(maxlen=100_000)
-        self.keep_log = True
-        #: > 0: the receiving thread asks for SCHED_FIFO at this priority on its first frame
-        self.rt_priority = 0
-        #: take receive times from the frames' timestamps (wall clock, set by the bus or the
-        #: kernel on arrival) instead of the time the listener saw them — for a wall-clock
-        #: session clock when frames are drained once per cycle
-        self.bus_timestamps = False
-        #: frames that spent > 0.5 ms longer on the way than the link's baseline
-        self.late = 0
-        #: frame ID → (receive time, class) of the last frame not used (diagnostics)
-        self.last_rejected: dict[int, tuple[float, int]] = {}
-        #: frame ID → (index of its SampleTime signal, the stamp's resolution in s)
-        self._stamp = {i: (c.index["SampleTime"], c.signals[c.index["SampleTime"]].scale)
-                       for i, c in self._codecs.items() if "SampleTime" in c.index}
-        self._transit_base: dict[int, float] = {}
-        self._transit_t: dict[int, float] = {}
-
-    def on_message_received(self, msg: can.Message) -> None:
-        t = self.clock()
-        if self.bus_timestamps and msg.timestamp:
-            # the bus's own receive stamp (wall clock): how long the frame waited for us
-            waited = time.time() - msg.timestamp
-            if 0.0 < waited < 1.0:
-                t -= waited
-        if self.rt_priority:  # first frame in the Notifier thread: raise its priority
-            prio, self.rt_priority = self.rt_priority, 0
-            try:
-                os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(prio))
-            except (AttributeError, OSError):
-                pass
-        fid = msg.arbitration_id
-        data = msg.data
-        codec = self._codecs.get(fid)
-        if codec is None or msg.is_extended_id or msg.is_remote_frame:
-            cls = FrameClass.UNKNOWN_ID
-            self.unknown.counts[cls] += 1
-        else:
-            rx = self.receivers[fid]
-            cls, use = rx.classify(data)
-            if not use:
-                self.last_rejected[fid] = (t, cls)
-            if use:
-                values = codec.decode(data)
-                t_sample = t
-                stamp = self._stamp.get(fid)
-                if stamp is not None:
-                    t_sample = t - self._transit_excess(fid, t, values[stamp[0]], stamp[1])
-                self.slots[fid] = Slot(values, t, data[1] & 0x0F, t_sample)
-        if self.keep_log:  # (a frame longer than 8 bytes is logged by its first 8)
-            self.log.append((t, fid, bytes(data[:8]), int(cls)))
-
-    def _transit_excess(self, fid: int, t: float, stamp: float, quantum: float = 0.0
-                        ) -> float:
-        """How much longer than usual this frame was on its way (s, ≥ 0).
-
-        The sender's SampleTime (its clock, modulo 65.536 ms) against our receive time:
-        d = (t − stamp) mod 65.536 ms is the transit time plus an unknown clock offset. The
-        baseline is the smallest d seen, allowed to creep up by ``DRIFT`` per second so
-        that clocks drifting apart (100 ppm is common) never look like delay. A frame
-        held back (delay fault, a queue in an adapter) shows as d − baseline > 0. A coarse
-        stamp (``quantum``: the Pressure frame's 256 µs) jitters d by up to one quantum, so
-        only the excess beyond one quantum counts (a delay is seen up to one quantum short).
-        """
-        d = (t - stamp) % _STAMP_WRAP
-        last = self._transit_t.get(fid)
-        base = self._transit_base.get(fid)
-        if base is None or last is None:
-            base = d
-        else:
-            base = base + DRIFT * (t - last)
-            if d < base:
-                base = d
-            # a wrap of the difference (d near 0 against a base near the wrap) resets
-            if base - d > 0.5 * _STAMP_WRAP:
-                base = d
-        self._transit_base[fid] = base
-        self._transit_t[fid] = t
-        excess = d - base - quantum
-        if excess > 0.5 * _STAMP_WRAP or excess < 0.0:
-            excess = 0.0
-        if excess > 0.0005:
-            self.late += 1
-        return excess
-
-    def on_error(self, exc: Exception) -> None:
-        """Count the error and carry on (the Notifier thread keeps receiving)."""
-        self.errors += 1
-        self.last_error = exc
-
-    def stop(self) -> None:
-        pass
-
-    def counts(self) -> dict[str, int]:
-        """Frames per class over all IDs (lower-case class names)."""
-        total = [0] * len(FrameClass)
-        for rx in self.receivers.values():
-            for i, n in enumerate(rx.counts):
-                total[i] += n
-        for i, n in enumerate(self.unknown.counts):
-            total[i] += n
-        return {c.name.lower(): total[c] for c in FrameClass}
-
-    def lost(self) -> int:
-        """Frames lost according to the counters (sum of gaps)."""
-        return sum(rx.lost for rx in self.receivers.values())
+__all__ = ["CONFIRM_FRAMES", "DRIFT", "SAFETY_FAULTS", "CanRig", "FrameStats", "RigListener",
+           "RigStatus", "Slot"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -264,7 +121,11 @@ class CanRig:
         x_lo, x_hi = c.signal_range("encoder", "Position")
         q_x = c.encoder.signals[e["Position"]].scale
         self._x_valid = (x_lo + 1.5 * q_x, x_hi - 1.5 * q_x)
+        #: x strictly inside this is a measurement (m), for the diagnostics
+        self.x_valid = self._x_valid
         self._ip = (p["PressureA"], p["PressureB"], p["PressureAValid"], p["PressureBValid"])
+        #: signal indices (Encoder: x, θ, valid bits; Pressure: p_A, p_B, valid bits)
+        self.sensor_index = (self._ix, self._ip)
         self._is = (s["State"], tuple(s[n] for n in FAULT_SIGNALS), s["ValveApplied"],
                     s["CmdErrors"])
         self._valve_id = c.valve.frame_id
@@ -280,6 +141,10 @@ class CanRig:
         self.u_applied = 0.0
         self.tx_log: deque[tuple[float, int, bytes, int]] = deque(maxlen=100_000)
         self._reset_next = False
+        #: the rig node obeys ENABLE (its first ENABLE after power-up, or ARM_FRAMES in a
+        #: row after a SAFE frame) — what :meth:`applied` reports
+        self._rig_armed = True
+        self._enable_run = 0
         self._status_after = -math.inf  # status frames received before this are ignored
         self._notifier: can.Notifier | None = None
         self._threaded = threaded
@@ -361,45 +226,9 @@ class CanRig:
         return Measurement(enc.t_sample, x, ev[ix[1]], F, valid, None, t_rx)
 
     def staleness(self) -> str:
-        """Why the measurement is (or is not) stale, in words: the age of each sensor
-        sample at the last :meth:`read` against ``max_age``, whether a frame was held back
-        on the way, and the last frame rejected per sensor frame (diagnostics for a trip).
-        """
-        now = self.clock()
-        parts = []
-        names = (("encoder", self._enc_id), ("pressure", self._pres_id))
-        for (name, fid), age in zip(names, self.sample_ages, strict=True):
-            slot = self.listener.slots[fid]
-            if slot is None:
-                parts.append(f"no valid {name} frame yet")
-                continue
-            txt = f"{name} sample {age * 1e3:.1f} ms old"
-            waited = now - slot.t_rx
-            if age - waited > 2e-4:
-                txt += f" (arrived {waited * 1e3:.1f} ms ago: held back on the way)"
-            txt += self._sensor_flags(name, slot.values)
-            rej = self.listener.last_rejected.get(fid)
-            if rej is not None and now - rej[0] < 0.01:
-                txt += (f", last frame rejected as {FrameClass(rej[1]).name.lower()} "
-                        f"{(now - rej[0]) * 1e3:.1f} ms ago")
-            parts.append(txt)
-        return "; ".join(parts) + f" (limit {self.max_age * 1e3:.1f} ms)"
-
-    def _sensor_flags(self, name: str, values: tuple[float, ...]) -> str:
-        """What in a sensor sample itself makes it invalid, in words ('' when nothing):
-        a valid bit the rig cleared, or a saturated encoder position."""
-        c = self.contract
-        codec, bits = ((c.encoder, self._ix[2:]) if name == "encoder" else
-                       (c.pressure, self._ip[2:]))
-        out = [f"{codec.names[i]} = 0" for i in bits if values[i] != 1.0]
-        if name == "encoder":
-            x = values[self._ix[0]]
-            lo, hi = self._x_valid
-            if not lo < x < hi:
-                r_lo, r_hi = c.signal_range("encoder", "Position")
-                out.append(f"position {x:+.5f} m at the end of the encoder's range "
-                           f"{r_lo:g} … {r_hi:g} m (saturated: not a measurement)")
-        return "".join(f", {t}" for t in out)
+        """Why the measurement is (or is not) stale, in words
+        (:func:`pendhil.can.diagnosis.staleness`)."""
+        return diagnosis.staleness(self)
 
     def status(self) -> RigStatus | None:
         """The newest rig status frame, None before the first one."""
@@ -412,14 +241,19 @@ class CanRig:
         return RigStatus(int(v[i_state]), faults, v[i_applied], int(v[i_err]), s.t_rx)
 
     def rig_fault(self) -> str | None:
-        """The reason the rig is unsafe to drive, or None: a safety fault bit, state
-        FAULT, or a heartbeat older than ``status_max_age`` (``"status-timeout"``)."""
+        """The reason the rig is unsafe to drive, or None: a safety fault bit or state
+        FAULT reported by :data:`~pendhil.can.listener.CONFIRM_FRAMES` consecutive
+        RigStatus frames (counters +1; one frame alone proves nothing — see
+        :meth:`unconfirmed_status`), or a heartbeat older than ``status_max_age``
+        (``"status-timeout"``)."""
         st = self.status()
         now = self.clock()
         if st is None:
             return "status-timeout" if now - self.t_start > self.status_max_age else None
         if now - st.t_rx > self.status_max_age:
             return "status-timeout"
+        if self.listener.status_run < CONFIRM_FRAMES:
+            return None  # no fault reported, or by one frame only (unconfirmed_status)
         bad = [f for f in st.faults if f in SAFETY_FAULTS]
         if bad:
             return "rig-fault:" + "+".join(bad)
@@ -428,15 +262,14 @@ class CanRig:
         return None
 
     def status_staleness(self) -> str:
-        """How long ago the last rig status frame (the heartbeat) arrived against
-        ``status_max_age``, in words (diagnostics for a ``status-timeout`` trip)."""
-        st = self.status()
-        now = self.clock()
-        limit = f"(timeout {self.status_max_age * 1e3:.1f} ms)"
-        if st is None:
-            return (f"no RigStatus frame in the {(now - self.t_start) * 1e3:.1f} ms since "
-                    f"the start {limit}")
-        return f"last RigStatus frame {(now - st.t_rx) * 1e3:.1f} ms ago {limit}"
+        """How old the heartbeat is, in words (:func:`pendhil.can.diagnosis.status_staleness`)."""
+        return diagnosis.status_staleness(self)
+
+    def unconfirmed_status(self) -> str | None:
+        """A RigStatus fault not yet confirmed, in words, or None
+        (:func:`pendhil.can.diagnosis.unconfirmed_status`); a runner may log it as a
+        warning — :meth:`rig_fault` does not report it until it is confirmed."""
+        return diagnosis.unconfirmed_status(self)
 
     # ---- send ----------------------------------------------------------------------
     def write(self, u: float) -> None:
@@ -458,18 +291,31 @@ class CanRig:
             self.send_errors += 1
             self.send_error_streak += 1
             self.last_send_error = exc
+            self._enable_run = 0  # the rig sees a counter gap: its run starts again
             return
+        # the rig node's arming rule (drivers/README.md): after a SAFE frame it obeys
+        # ENABLE only from the ARM_FRAMES-th in a row on
+        if enable:
+            self._enable_run += 1
+            if self._enable_run >= ARM_FRAMES:
+                self._rig_armed = True
+        else:
+            self._enable_run = 0
+            self._rig_armed = False
         t = self.clock()
         self.t_send = t
         self.sent += 1
         self.send_error_streak = 0
-        self.u_applied = round(volts / self._vq) * self._vq - VALVE_NEUTRAL if enable else 0.0
+        self.u_applied = (round(volts / self._vq) * self._vq - VALVE_NEUTRAL
+                          if enable and self._rig_armed else 0.0)
         if self.listener.keep_log:
             self.tx_log.append((t, self._valve_id, bytes(data), int(FrameClass.OK)))
 
     def applied(self) -> float:
         """The command the valve gets for the last frame sent (V relative to neutral,
-        after clamping to the valve range and the frame's 200 µV quantisation)."""
+        after clamping to the valve range and the frame's 200 µV quantisation; 0 for the
+        first ARM_FRAMES − 1 ENABLE frames after a SAFE one, which the rig does not obey
+        yet)."""
         return self.u_applied
 
     def safe(self) -> None:
@@ -481,9 +327,14 @@ class CanRig:
         self.write(0.0)
 
     def restart(self) -> None:
-        """Explicit restart after a fault cleared: one SAFE frame with FaultReset (clears
-        the rig's latched faults), E2E receivers resynchronised; ENABLE resumes with the
-        next :meth:`write`; the rig status is forgotten until the next heartbeat."""
+        """Explicit restart after a fault cleared: the rig's FaultReset sequence —
+        RESET_FRAMES SAFE frames, then one with FaultReset (a rising edge: clears the
+        rig's latched faults) — E2E receivers resynchronised; ENABLE resumes with the next
+        :meth:`write` (the rig obeys from the ARM_FRAMES-th on); the rig status is
+        forgotten until the next heartbeat."""
+        self.safe_latched = True
+        for _ in range(RESET_FRAMES):
+            self.write(0.0)
         self._reset_next = True
         self.write(0.0)
         self.safe_latched = False
