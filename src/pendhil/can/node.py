@@ -23,11 +23,14 @@ node's state machine"):
    (:attr:`reset_edge`). One forged frame that passes CRC and counter therefore can at
    most take the valve to neutral (a valid SAFE command), never enable it or clear a
    latched fault.
+
+:class:`RigFailure` is the record of a node that died (the virtual rig's thread).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import can
 
@@ -52,6 +55,23 @@ class Command:
     enable: bool
     reset: bool
     volts: float
+
+
+@dataclass(frozen=True)
+class RigFailure:
+    """The real-time thread of the virtual rig died: when (rig time, s), why, and the
+    formatted traceback — a rig failure, not a host stall."""
+
+    t: float
+    message: str  # "ExceptionType: text"
+    traceback: str
+    exc: BaseException
+
+    def event(self) -> dict[str, Any]:
+        """The failure as a session event record (level, name, message with traceback)."""
+        return {"t": self.t, "level": "error", "name": "rig.failure",
+                "message": f"virtual rig thread failed at rig time {self.t:.3f} s: "
+                           f"{self.message}\n{self.traceback}"}
 
 
 def frame_type_reject(msg: can.Message) -> str | None:

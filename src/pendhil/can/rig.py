@@ -1,18 +1,20 @@
 """``CanRig``: the control loop's rig over any ``can.BusABC`` (the controller node).
 
-Receive side: a :class:`can.Listener` (:class:`RigListener`) classifies every frame with
-the E2E receiver of its ID (:class:`~pendhil.can.e2e.FrameClass`) and keeps the newest
-accepted sample of each frame in a one-slot mailbox with its receive time. It survives
-bus errors (``on_error`` counts them and returns), so a python-can ``Notifier`` thread
-keeps running (``threaded=True``). Without the thread (the default, lock-step and the HIL
-runner's real time) :meth:`CanRig.read` hands the bus's queue to the listener itself
-(``recv(0)`` until empty — one bounded pass per cycle, never a spin); in real time the
-receive times then come from the frames' bus timestamps (``bus_timestamps=True``).
+Receive side: :class:`~pendhil.can.listener.RigListener` (classification, the newest
+sample per frame, its sample time reconstructed from SampleTime, evidence over consecutive
+frames); a python-can ``Notifier`` thread may run it (``threaded=True``). Without the
+thread (the default, lock-step and the HIL runner's real time) :meth:`CanRig.read`
+hands the bus's queue to the listener itself (``recv(0)`` until empty — one bounded pass
+per cycle, never a spin); in real time the receive times then come from the frames' bus
+timestamps (``bus_timestamps=True``).
 
 Send side: :meth:`CanRig.write` sends exactly one valve frame per call and advances the
 alive counter there — the loop is the only source of commands, so when the controller
 dies the frames stop and the rig's own command timeout takes the valve to neutral. No
 ``send_periodic`` anywhere.
+
+Diagnostics in words (why stale, the heartbeat, an unconfirmed status):
+:mod:`pendhil.can.diagnosis`.
 
 Units: :meth:`read` returns SI (m, rad, N with F = A_p (p_A − p_B)); commands are volts
 relative to the valve neutral (``voltage = 5 V + u``).

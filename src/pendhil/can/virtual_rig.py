@@ -3,26 +3,24 @@
 Per rig cycle (1 ms, the encoder frame's cycle time in the DBC) the node does what the
 firmware of a real rig does:
 
-1. take every valve frame waiting on its bus through its own E2E check (CRC, length,
-   counter); keep the newest valid command;
-2. decide the valve: the command's voltage when ENABLE and no fault is latched, else the
-   neutral 5 V. No valid command in more than ``cmd_timeout`` worth of the rig's own
-   cycles (default :data:`CMD_TIMEOUT`, 20 ms = 20 cycles) after the first one → valve
-   neutral and the CmdTimeout fault, latched until a FaultReset frame (Enable = 0). The
-   timeout counts the cycles the node ran and found no new command, not wall time: a real
-   node's cycle is a timer interrupt, so a gap in the *virtual* node's thread (the host
-   descheduled it; the commands meanwhile wait in its receive queue) is not the
-   controller's silence (drivers/README.md, "What the rig node must do");
+1. take every frame waiting on its bus through the command gate
+   (:class:`~pendhil.can.node.CommandGate`: frame type, E2E, DBC ranges, runs of valid
+   commands); keep the newest valid command;
+2. decide the valve by the node's state machine (:meth:`_decide_valve`, drivers/README.md
+   "The rig node's state machine"): the command's voltage in ACTIVE, else neutral 5 V.
+   No valid command for more than ``cmd_timeout`` worth of the node's own cycles
+   (:data:`CMD_TIMEOUT`, 20 ms = 20 cycles; cycles it ran, not wall time) → CmdTimeout
+   latched until the FaultReset sequence;
 3. step the plant (:class:`pendhil.cosim.FmuPlant`) one cycle with that input;
 4. sample the sensors as the real ones would — quantised to the resolution on the wire
    (10 µm, 2π/40000 rad, 20 Pa; :meth:`SensorModel.sample`) — and send Encoder and
    Pressure; every 10th cycle, and at once when a fault latches, RigStatus with the
    faults (end stops, over-pressure, command timeout, E2E errors).
 
-Timing modes: :meth:`step` for **lock-step** (the caller advances the rig once per loop
-tick: deterministic, as fast as the CPU allows) and :meth:`start_realtime` for **real
-time** (a thread on the wall clock, one cycle per period in two phases — compute mid-cycle,
-send ``lead`` before the loop's deadline — catching up missed periods).
+Timing modes: :meth:`step` for **lock-step** (deterministic, the caller advances the rig
+once per loop tick) and :meth:`start_realtime` for **real time** (a thread on the wall
+clock, two phases per cycle, catching up missed periods; an exception ends the thread and
+is kept in :attr:`VirtualRig.failure` with its traceback).
 """
 
 from __future__ import annotations
@@ -34,7 +32,6 @@ import threading
 import time
 import traceback
 from collections.abc import Callable
-from dataclasses import dataclass
 from typing import Any
 
 import can
@@ -51,7 +48,7 @@ from .contract import (
     load_contract,
 )
 from .e2e import FrameClass
-from .node import ARM_FRAMES, RESET_FRAMES, CommandGate, frame_type_reject
+from .node import ARM_FRAMES, RESET_FRAMES, CommandGate, RigFailure, frame_type_reject
 from .sensors import Plant, SensorModel
 
 logger = logging.getLogger(__name__)
@@ -60,23 +57,6 @@ logger = logging.getLogger(__name__)
 #: neutral, CmdTimeout latched. Counted in rig cycles (``round(CMD_TIMEOUT / dt)``). Why
 #: 20 ms: drivers/README.md ("Own command timeout").
 CMD_TIMEOUT = 0.020
-
-
-@dataclass(frozen=True)
-class RigFailure:
-    """The real-time thread of the virtual rig died: when (rig time, s), why, and the
-    formatted traceback — a rig failure, not a host stall."""
-
-    t: float
-    message: str  # "ExceptionType: text"
-    traceback: str
-    exc: BaseException
-
-    def event(self) -> dict[str, Any]:
-        """The failure as a session event record (level, name, message with traceback)."""
-        return {"t": self.t, "level": "error", "name": "rig.failure",
-                "message": f"virtual rig thread failed at rig time {self.t:.3f} s: "
-                           f"{self.message}\n{self.traceback}"}
 
 
 class VirtualRig:
