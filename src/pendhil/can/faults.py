@@ -100,7 +100,7 @@ KEYS: dict[str, tuple[FaultKey, ...]] = {
     "burst": (FaultKey("n", "frames dropped in a row", 5, int, 1, 1_000_000),
               FaultKey("every", "frames passed between bursts (0: one burst only)", 0, int,
                        0, 1_000_000_000)),
-    "delay": (FaultKey("d", "delay", 0.002, float, 0.0, 60.0, "s"),),
+    "delay": (FaultKey("d", "seconds late", 0.002, float, 0.0, 60.0, "s"),),
     "duplicate": (),
     "reorder": (),
     "corrupt": (FaultKey("byte", "byte index, random when absent", None, int, 0, 7),
