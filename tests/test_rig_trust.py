@@ -238,7 +238,7 @@ def _random_frame(rng: random.Random) -> can.Message:
 @pytest.mark.parametrize("case", ["safe", "fault", "active", "strict-init"])
 def test_random_flood_never_enables_clears_or_leaves_the_range(case):
     rng = random.Random(f"flood-{case}")
-    lk = Link(strict_init=case == "strict-init")
+    lk = Link(**({"strict_init": True} if case == "strict-init" else {}))
     try:
         if case == "fault":
             _latch_timeout(lk)
