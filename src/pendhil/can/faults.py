@@ -9,23 +9,13 @@ the valve commands) and inside its time window
 ``corrupt`` byte choice) comes from one seeded ``random.Random``: the same seed and the
 same traffic give the same faults.
 
-Kinds (see :data:`KINDS`; their keys and defaults: :data:`KEYS`):
-
-=================  ==========================================================  ==========
-kind               what it does                                                keys
-=================  ==========================================================  ==========
-``drop``           drop each frame with probability p                           p (0.5)
-``burst``          drop n frames in a row (again after every frames passed)     n (5), every
-``delay``          deliver each frame d seconds late                            d (0.002)
-``duplicate``      deliver each frame twice                                     —
-``reorder``        swap each pair of consecutive frames                         —
-``corrupt``        XOR one byte (index byte, random when absent) with mask      byte, mask (0x5A)
-``dlc``            cut the payload by one byte (``extend``: add one, if < 8)    extend (0)
-``stuck-counter``  freeze the alive counter at its value on entry, valid CRC    —
-``flood``          n frames of an unknown ID with each frame                    n (4), id (0x7FF)
-``silence``        drop every frame                                             —
-``send-error``     ``send`` raises ``can.CanOperationError``                    —
-=================  ==========================================================  ==========
+Kinds (:data:`KINDS`): ``drop`` (each frame with probability p), ``burst`` (n frames in a
+row, again after ``every`` passed), ``delay`` (d seconds late), ``duplicate``, ``reorder``
+(swap pairs), ``corrupt`` (XOR one byte with mask), ``dlc`` (cut or ``extend`` the
+payload by a byte), ``stuck-counter`` (alive counter frozen, CRC valid), ``flood`` (n
+unknown-ID frames with each frame), ``silence``, ``send-error`` (``send`` raises
+``can.CanOperationError``). Their keys — type, range, unit, default — are the one table
+:data:`KEYS`.
 """
 
 from __future__ import annotations
