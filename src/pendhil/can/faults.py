@@ -9,28 +9,20 @@ the valve commands) and inside its time window
 ``corrupt`` byte choice) comes from one seeded ``random.Random``: the same seed and the
 same traffic give the same faults.
 
-Kinds (see :data:`KINDS`; their keys and defaults: :data:`KEYS`):
-
-=================  ==========================================================  ==========
-kind               what it does                                                keys
-=================  ==========================================================  ==========
-``drop``           drop each frame with probability p                           p (0.5)
-``burst``          drop n frames in a row (again after every frames passed)     n (5), every
-``delay``          deliver each frame d seconds late                            d (0.002)
-``duplicate``      deliver each frame twice                                     —
-``reorder``        swap each pair of consecutive frames                         —
-``corrupt``        XOR one byte (index byte, random when absent) with mask      byte, mask (0x5A)
-``dlc``            cut the payload by one byte (``extend``: add one, if < 8)    extend (0)
-``stuck-counter``  freeze the alive counter at its value on entry, valid CRC    —
-``flood``          n frames of an unknown ID with each frame                    n (4), id (0x7FF)
-``silence``        drop every frame                                             —
-``send-error``     ``send`` raises ``can.CanOperationError``                    —
-=================  ==========================================================  ==========
+Kinds (:data:`KINDS`): ``drop`` (each frame with probability p), ``burst`` (n frames in a
+row, again after ``every`` passed), ``delay`` (d seconds late), ``duplicate``, ``reorder``
+(swap pairs), ``corrupt`` (XOR one byte with mask), ``dlc`` (cut or ``extend`` the
+payload by a byte), ``stuck-counter`` (alive counter frozen, CRC valid), ``flood`` (n
+unknown-ID frames with each frame), ``silence``, ``send-error`` (``send`` raises
+``can.CanOperationError``). Their keys — type, range, unit, default — are the one table
+:data:`KEYS`.
 """
 
 from __future__ import annotations
 
 import heapq
+import logging
+import math
 import random
 from collections import deque
 from collections.abc import Callable, Iterable
@@ -39,39 +31,75 @@ from typing import Any
 
 import can
 
+from ..errors import PendhilError
 from . import e2e
-from .contract import WireContract, load_contract
+from .contract import ROLES, WireContract, load_contract
+
+logger = logging.getLogger(__name__)
 
 KINDS = ("drop", "burst", "delay", "duplicate", "reorder", "corrupt", "dlc", "stuck-counter",
          "flood", "silence", "send-error")
 
 
+class FaultParamError(PendhilError):
+    """A fault parameter outside its type or range (the message names key and range)."""
+
+
 @dataclass(frozen=True)
 class FaultKey:
-    """One parameter of a fault kind: its key, what it means with its unit, its default
+    """One parameter of a fault kind: its key, what it means, its type (``int``: a whole
+    number, ``float``: any finite number), its range ``[lo, hi]`` in ``unit``, its default
     (None: no default, e.g. a random byte)."""
 
     key: str
     meaning: str
     default: float | None
+    type: type = float
+    lo: float = 0.0
+    hi: float = math.inf
+    unit: str = ""
     hex: bool = False  # shown in hex (masks, CAN IDs)
+
+    def check(self, value: float) -> str | None:
+        """Why ``value`` is not allowed ('' reasons in words), None when it is."""
+        if not math.isfinite(value):
+            return f"{self.key}={value!r} is not a finite number"
+        if self.type is int and value != int(value):
+            return f"{self.key}={value:g} is not a whole number"
+        if not self.lo <= value <= self.hi:
+            return f"{self.key}={self._fmt(value)} outside {self.range_text()}"
+        return None
+
+    def _fmt(self, v: float) -> str:
+        if self.hex and v == int(v) and v >= 0:
+            return f"{int(v):#x}"
+        return str(int(v)) if self.type is int and v == int(v) else f"{v:g}"
+
+    def range_text(self) -> str:
+        """``lo..hi unit``, e.g. ``0..0x7ff`` or ``0..60 s``."""
+        hi = "inf" if math.isinf(self.hi) else self._fmt(self.hi)
+        return f"{self._fmt(self.lo)}..{hi}" + (f" {self.unit}" if self.unit else "")
 
 
 #: The parameters of each kind: the ONE table the injection (its defaults), the SPEC
-#: parser (the keys it accepts) and ``pendhil hil --help`` (the listing) read.
+#: parser (the keys it accepts, their types and ranges, checked before a run) and
+#: ``pendhil hil --help`` (the listing) read. ``corrupt byte`` is further checked against
+#: the DLC of the frames it acts on, ``flood id`` against the DBC's IDs.
 KEYS: dict[str, tuple[FaultKey, ...]] = {
-    "drop": (FaultKey("p", "probability 0..1 per frame", 0.5),),
-    "burst": (FaultKey("n", "frames dropped in a row", 5),
-              FaultKey("every", "frames passed between bursts (0: one burst only)", 0)),
-    "delay": (FaultKey("d", "seconds late", 0.002),),
+    "drop": (FaultKey("p", "probability per frame", 0.5, float, 0.0, 1.0),),
+    "burst": (FaultKey("n", "frames dropped in a row", 5, int, 1, 1_000_000),
+              FaultKey("every", "frames passed between bursts (0: one burst only)", 0, int,
+                       0, 1_000_000_000)),
+    "delay": (FaultKey("d", "seconds late", 0.002, float, 0.0, 60.0, "s"),),
     "duplicate": (),
     "reorder": (),
-    "corrupt": (FaultKey("byte", "byte index, random when absent", None),
-                FaultKey("mask", "XOR mask", 0x5A, hex=True)),
-    "dlc": (FaultKey("extend", "add a byte instead of cutting one when 1", 0),),
+    "corrupt": (FaultKey("byte", "byte index, random when absent", None, int, 0, 7),
+                FaultKey("mask", "XOR mask", 0x5A, int, 1, 0xFF, hex=True)),
+    "dlc": (FaultKey("extend", "add a byte instead of cutting one when 1", 0, int, 0, 1),),
     "stuck-counter": (),
-    "flood": (FaultKey("n", "unknown-ID frames per frame", 4),
-              FaultKey("id", "their 11-bit CAN ID", 0x7FF, hex=True)),
+    "flood": (FaultKey("n", "unknown-ID frames per frame", 4, int, 1, 64),
+              FaultKey("id", "their 11-bit CAN ID, not one of the DBC's", 0x7FF, int, 0,
+                       0x7FF, hex=True)),
     "silence": (),
     "send-error": (),
 }
@@ -102,6 +130,41 @@ class Fault:
             raise KeyError(f"{self.kind}: {key} has no default")
         return float(default)
 
+    def check(self, contract: WireContract | None = None) -> None:
+        """Raise :class:`FaultParamError` unless kind, frame, window and every parameter
+        are within :data:`KEYS` (types, ranges; ``corrupt byte`` below the DLC of every
+        frame it acts on, ``flood id`` not an ID of the DBC)."""
+        if self.kind not in KINDS:
+            raise FaultParamError(f"unknown fault kind {self.kind!r}; one of "
+                                  f"{', '.join(KINDS)}")
+        if self.frame is not None and self.frame not in ROLES:
+            raise FaultParamError(f"unknown frame {self.frame!r}; one of {', '.join(ROLES)}")
+        if not math.isfinite(self.start) or self.start < 0 or (
+                self.end is not None and not (math.isfinite(self.end) and self.end > self.start)):
+            raise FaultParamError(f"{self.describe()}: the window must be finite seconds, "
+                                  "0 <= START < END")
+        keys = {fk.key: fk for fk in KEYS[self.kind]}
+        for key, value in self.params.items():
+            fk = keys.get(key)
+            if fk is None:
+                raise FaultParamError(f"{self.kind} has no key {key!r} (keys: "
+                                      f"{', '.join(keys) or 'none'})")
+            why = fk.check(float(value))
+            if why is not None:
+                raise FaultParamError(f"{self.kind}: {why}")
+        c = contract or load_contract()
+        if self.kind == "corrupt" and "byte" in self.params:
+            roles = [self.frame] if self.frame else ["encoder", "pressure", "status"]
+            dlc = min(c.frames[r].length for r in roles)
+            if self.params["byte"] >= dlc:
+                raise FaultParamError(f"corrupt: byte={self.params['byte']:g} is beyond "
+                                      f"the {dlc}-byte frame ({'/'.join(roles)}: bytes "
+                                      f"0..{dlc - 1})")
+        if self.kind == "flood" and "id" in self.params and int(self.params["id"]) in c.by_id:
+            raise FaultParamError(f"flood: id={int(self.params['id']):#x} is the DBC's "
+                                  f"{c.by_id[int(self.params['id'])].name}; flood sends "
+                                  "unknown IDs")
+
     def describe(self) -> str:
         win = f"{self.start:g}-" + ("" if self.end is None else f"{self.end:g}")
         extra = "".join(f",{k}={v:g}" for k, v in self.params.items())
@@ -111,7 +174,8 @@ class Fault:
 class FaultBus(can.BusABC):
     """Wraps ``inner``; applies ``faults`` to what passes. Timing of the wrapper itself
     is negligible against a 1 ms cycle (no threads; delayed frames wait in a heap and are
-    released by a later ``recv``)."""
+    released by a later ``recv``). Owns ``inner``: :meth:`shutdown` (also on leaving a
+    ``with`` block — ``can.BusABC`` is a context manager) shuts it down too."""
 
     def __init__(self, inner: can.BusABC, faults: Iterable[Fault], *,
                  clock: Callable[[], float], seed: int = 0,
@@ -132,11 +196,15 @@ class FaultBus(can.BusABC):
         self._burst_gap: dict[int, int] = {}
         self._stuck: dict[tuple[int, int], int] = {}  # stuck counter value per (fault, id)
         self.channel_info = f"faults({getattr(inner, 'channel_info', '?')})"
-        for f in self.faults:
-            if f.kind not in KINDS:
-                raise ValueError(f"unknown fault kind {f.kind!r}")
-            if f.frame is not None and f.frame not in self._ids:
-                raise ValueError(f"unknown frame {f.frame!r}")
+        #: delayed frames the inner bus refused when they were due (lost, logged)
+        self.delayed_send_errors = 0
+        self.last_send_error: BaseException | None = None
+        try:
+            for f in self.faults:
+                f.check(self.contract)
+        except FaultParamError:
+            self._is_shutdown = True  # never opened: nothing to shut down (inner is the caller's)
+            raise
         super().__init__(channel=getattr(inner, "channel", "faults") or "faults", **kwargs)
 
     # ---- selection ---------------------------------------------------------------
@@ -206,9 +274,10 @@ class FaultBus(can.BusABC):
                     if data:
                         i = int(f.get("byte")) if "byte" in f.params else \
                             self.rng.randrange(len(data))
-                        data[i % len(data)] ^= (int(f.get("mask")) & 0xFF) or 0x5A
-                        m.data = data
-                        f.hits += 1
+                        if i < len(data):  # (a frame the dlc fault cut short: unharmed)
+                            data[i] ^= int(f.get("mask"))
+                            m.data = data
+                            f.hits += 1
                 elif k == "dlc":
                     m = _copy(m)
                     data = bytearray(m.data)
@@ -292,8 +361,29 @@ class FaultBus(can.BusABC):
         while self._delayed_tx and self._delayed_tx[0][0] <= t:
             try:
                 self.inner.send(heapq.heappop(self._delayed_tx)[2])
-            except can.CanError:
-                pass  # a late frame that cannot go out is simply lost
+            except can.CanError as exc:  # the late frame is lost: counted and logged
+                self.delayed_send_errors += 1
+                self.last_send_error = exc
+                log = logger.warning if self.delayed_send_errors == 1 else logger.debug
+                log("fault bus: a delayed frame could not be sent (%d so far): %s",
+                    self.delayed_send_errors, exc)
+
+    def stats(self) -> dict[str, Any]:
+        """The wrapper's own counters: delayed frames that could not be sent, frames still
+        held back (delay, reorder)."""
+        return {"delayed_send_errors": self.delayed_send_errors,
+                "held": len(self._delayed) + len(self._delayed_tx) + len(self._held)}
+
+    def shutdown(self) -> None:
+        """Shut down the wrapped bus too (like python-can's own wrappers); idempotent.
+        Frames still held back are dropped (counted in :meth:`stats` as ``held``)."""
+        if self._is_shutdown:
+            return
+        held = self.stats()["held"]
+        if held:
+            logger.debug("fault bus: %d held-back frames dropped at shutdown", held)
+        super().shutdown()
+        self.inner.shutdown()
 
     def summary(self) -> list[dict[str, Any]]:
         """Each fault with the number of frames it acted on."""
