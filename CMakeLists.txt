@@ -1,5 +1,6 @@
-# Top-level build used by `pip install .` (scikit-build-core): builds the plant FMU from
-# fmu/ and installs it into the Python package as pendhil/_fmu/PneumaticPendulum.fmu,
+# Top-level build used by `pip install .` (scikit-build-core): builds the FMUs from fmu/
+# and installs them into the Python package as pendhil/_fmu/PneumaticPendulum.fmu and
+# pendhil/_fmu/StatePIController.fmu,
 # together with a copy of the FMU's sources (pendhil/_fmu/source) so that
 # `pendhil fmu build` can rebuild it from an installed package. fmu/ also builds on its
 # own with plain CMake (see fmu/README.md).
@@ -8,7 +9,10 @@ project(pendhil LANGUAGES C)
 
 add_subdirectory(fmu)
 
-install(FILES ${PENDHIL_FMU_FILE} DESTINATION pendhil/_fmu)
-install(FILES fmu/CMakeLists.txt fmu/modelDescription.xml fmu/README.md
+install(FILES ${PENDHIL_FMU_FILE} ${PENDHIL_CONTROLLER_FMU_FILE} DESTINATION pendhil/_fmu)
+install(FILES fmu/CMakeLists.txt fmu/README.md DESTINATION pendhil/_fmu/source)
+install(DIRECTORY fmu/src fmu/include fmu/bench fmu/doc fmu/PneumaticPendulum
         DESTINATION pendhil/_fmu/source)
-install(DIRECTORY fmu/src fmu/include fmu/bench fmu/doc DESTINATION pendhil/_fmu/source)
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/fmu/StatePIController/model.c)
+  install(DIRECTORY fmu/StatePIController DESTINATION pendhil/_fmu/source)
+endif()

@@ -18,7 +18,8 @@
 
 #include "fmi2Functions.h"
 
-#define GUID "{6f3c9a52-2b1e-4c61-9d0e-5e7a1c4b8f21}"
+#include "fmu_guid.h" /* MODEL_GUID, generated from modelDescription.xml */
+#define GUID MODEL_GUID
 
 static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
                    fmi2String category, fmi2String message, ...) {

@@ -71,7 +71,7 @@ def source_dir() -> Path | None:
     """The FMU's CMake source tree: the repository's ``fmu/`` when running from a source
     checkout, else the copy installed with the package (``pendhil/_fmu/source``)."""
     repo = Path(__file__).resolve().parents[2] / "fmu"
-    if (repo / "CMakeLists.txt").is_file() and (repo / "src" / "model.c").is_file():
+    if (repo / "CMakeLists.txt").is_file() and (repo / "src" / "fmi2.c").is_file():
         return repo
     try:
         import pendhil._fmu as fmu_pkg
@@ -128,7 +128,7 @@ def _warn_if_stale(fmu: Path) -> None:
     repo = Path(__file__).resolve().parents[2] / "fmu"
     if source_dir() != repo:
         return
-    files = [repo / "modelDescription.xml", *sorted((repo / "src").glob("*.[ch]"))]
+    files = [*repo.glob("*/modelDescription.xml"), *repo.glob("*/*.[ch]")]
     newest = max((f.stat().st_mtime for f in files if f.is_file()), default=0.0)
     if newest > fmu.stat().st_mtime:
         warnings.warn(f"{fmu} is older than the sources in {repo}: run `pendhil fmu build` "

@@ -13,8 +13,6 @@
 #include <stdio.h>
 #include <string.h>
 
-static const double nominal[NX] = {0.25, 0.5, 0.1, 1.0, 100.0, 1000.0};
-
 /* one Dormand-Prince step; f0 = f(y0); returns the scaled error norm, fills y1, f1 */
 static double dopri_step(const ModelData *m, const double *y0, const double *f0, double h,
                          double *y1, double *f1) {
@@ -50,7 +48,7 @@ static double dopri_step(const ModelData *m, const double *y0, const double *f0,
     for (i = 0; i < NX; i++) {
         double d = h * (e1 * f0[i] + e3 * k3[i] + e4 * k4[i] + e5 * k5[i] + e6 * k6[i]
                         + e7 * f1[i]);
-        double sc = rtol * nominal[i] + rtol * fmax(fabs(y0[i]), fabs(y1[i]));
+        double sc = rtol * model_nominals[i] + rtol * fmax(fabs(y0[i]), fabs(y1[i]));
         err += (d / sc) * (d / sc);
     }
     return sqrt(err / NX);
@@ -137,7 +135,7 @@ int model_do_step(ModelData *m, double H, char *msg, size_t len) {
     Eval e;
     int steps = 0, i, stalls = 0;
 
-    if (model_update(m, 0)) { /* inputs may have changed the valid modes */ }
+    model_update(m, 0); /* inputs may have changed the valid modes */
     memcpy(y, m->s, sizeof y);
     model_eval(m, y, &e);
     memcpy(f, e.dx, sizeof f);

@@ -1,14 +1,14 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<!-- Keep in step with the ValueReference enum of src/model.h. -->
+<!-- Keep in step with the ValueReference enum of config.h (tests/test_fmu.py checks it); the guid is written only here (CMake generates fmu_guid.h from it). -->
 <fmiModelDescription fmiVersion="2.0" modelName="PneumaticPendulum"
   guid="{6f3c9a52-2b1e-4c61-9d0e-5e7a1c4b8f21}"
   description="Pneumatically driven inverted pendulum (Wiboonjaroen and Sujitjorn; Zilic, Pavkovic and Zorc 2009): slider with uniform rod, second-order force model with lead, Stribeck friction with stick-slip, end stops, force limit"
   generationTool="pendhil fmu/ (hand-written C)" version="0.1.0" variableNamingConvention="structured" numberOfEventIndicators="3">
   <ModelExchange modelIdentifier="PneumaticPendulum" canGetAndSetFMUstate="true" canSerializeFMUstate="true" completedIntegratorStepNotNeeded="true">
-    <SourceFiles><File name="model.c"/><File name="solver.c"/><File name="fmi2.c"/></SourceFiles>
+    <SourceFiles><File name="model.c"/><File name="solver.c"/><File name="variables.c"/><File name="fmi2.c"/><File name="fmi2_modes.c"/></SourceFiles>
   </ModelExchange>
   <CoSimulation modelIdentifier="PneumaticPendulum" canHandleVariableCommunicationStepSize="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true">
-    <SourceFiles><File name="model.c"/><File name="solver.c"/><File name="fmi2.c"/></SourceFiles>
+    <SourceFiles><File name="model.c"/><File name="solver.c"/><File name="variables.c"/><File name="fmi2.c"/><File name="fmi2_modes.c"/></SourceFiles>
   </CoSimulation>
   <UnitDefinitions>
     <Unit name="m"><BaseUnit m="1"/></Unit>

@@ -1,4 +1,4 @@
-/* Pneumatic inverted pendulum: the physics, independent of FMI.
+/* PneumaticPendulum: what the generic FMI glue needs to know of this model.
  *
  * States s = [x, x_dot, theta, theta_dot, F, F_dot] (eq. 22 of Wiboonjaroen & Sujitjorn;
  * model of Zilic, Pavkovic & Zorc 2009).  The equations are derived in fmu/README.md.
@@ -6,11 +6,11 @@
  * The value references below are the valueReference attributes of modelDescription.xml:
  * keep the two in step (tests/test_fmu.py checks every name against its reference).
  */
-#ifndef PENDHIL_MODEL_H
-#define PENDHIL_MODEL_H
+#ifndef PENDHIL_CONFIG_H
+#define PENDHIL_CONFIG_H
 
-#include <stddef.h>
-
+#define MODEL_IDENTIFIER "PneumaticPendulum"
+#define HAS_MODEL_EXCHANGE 1
 #define NX 6 /* continuous states */
 #define NZ 3 /* event indicators */
 
@@ -59,39 +59,5 @@ typedef struct {
     int force_limit;  /* +1 / -1: cylinder force held at +F_max / -F_max */
     double h_last;    /* last internal step of the co-simulation solver, s */
 } ModelData;
-
-/* Everything the right-hand side computes for one state. */
-typedef struct {
-    double dx[NX];
-    double N_x;    /* force on the slider that the rail must supply to hold it (N) */
-    double F_fr;   /* friction force (N, opposes positive motion) */
-    double F_wall; /* end-stop reaction (N) */
-    double a_F;    /* unconstrained d2F/dt2 of the force model (N/s2) */
-} Eval;
-
-void model_set_defaults(ModelData *m);
-/* NULL if the parameters and start state are valid, else a message (into buf). */
-const char *model_check(const ModelData *m, char *buf, size_t len);
-/* Derived quantities */
-double model_force_limit(const Params *p);
-void model_pressures(const ModelData *m, double *p_A, double *p_B);
-/* Right-hand side for state s with the modes of m. */
-void model_eval(const ModelData *m, const double *s, Eval *e);
-/* Event indicators (> 0 while the current modes are valid). */
-void model_indicators(const ModelData *m, const double *s, double z[NZ]);
-/* Set the modes that hold at the current state (initialisation). */
-void model_init_modes(ModelData *m);
-/* Event iteration: switch modes, apply impacts. `forced` names indicators whose root was
- * located just now (their transition is taken even if round-off left the state a hair
- * short of it).  Returns 1 if continuous states were changed. */
-int model_update(ModelData *m, unsigned forced);
-/* Advance m by h seconds with the internal solver (inputs held). 0 on success. */
-int model_do_step(ModelData *m, double h, char *msg, size_t len);
-
-/* Value access for the FMI glue (0 ok, -1 unknown reference, -2 not settable) */
-int model_get_real(const ModelData *m, unsigned vr, double *value);
-int model_set_real(ModelData *m, unsigned vr, double value);
-int model_get_integer(const ModelData *m, unsigned vr, int *value);
-int model_set_integer(ModelData *m, unsigned vr, int value);
 
 #endif
