@@ -1,5 +1,9 @@
 """Where the plant FMU ``PneumaticPendulum.fmu`` is, and how to (re)build it from source.
 
+The same build also gives the controller FMU template ``StatePIController.fmu`` (zero
+gains; ``pendhil export controller`` writes a designed copy): :func:`controller_template`
+finds it by steps 2–4 below.
+
 Resolution order of :func:`fmu_path` (the first that applies wins):
 
 1. ``$PENDHIL_FMU`` — an explicit path; it must name an existing file.
@@ -32,6 +36,7 @@ from .errors import PendhilError
 ENV_VAR = "PENDHIL_FMU"
 FMU_NAME = "PneumaticPendulum.fmu"
 MODEL_IDENTIFIER = "PneumaticPendulum"
+CONTROLLER_FMU_NAME = "StatePIController.fmu"
 
 
 class FmuError(PendhilError):
@@ -44,13 +49,13 @@ def cache_dir() -> Path:
     return Path(base) / "pendhil" / __version__
 
 
-def packaged_fmu() -> Path | None:
-    """The FMU installed inside the package by ``pip install``, or None."""
-    here = Path(__file__).resolve().parent / "_fmu" / FMU_NAME
+def packaged_fmu(name: str = FMU_NAME) -> Path | None:
+    """The FMU ``name`` installed inside the package by ``pip install``, or None."""
+    here = Path(__file__).resolve().parent / "_fmu" / name
     if here.is_file():
         return here
     try:  # editable installs keep CMake-installed files outside src/
-        candidate = importlib.resources.files("pendhil").joinpath("_fmu", FMU_NAME)
+        candidate = importlib.resources.files("pendhil").joinpath("_fmu", name)
         if candidate.is_file():
             return Path(str(candidate))
     except (ModuleNotFoundError, FileNotFoundError, NotADirectoryError, TypeError):
@@ -59,7 +64,7 @@ def packaged_fmu() -> Path | None:
         import pendhil._fmu as fmu_pkg  # namespace package of the installed data files
 
         for entry in getattr(fmu_pkg, "__path__", []):
-            path = Path(entry) / FMU_NAME
+            path = Path(entry) / name
             if path.is_file():
                 return path
     except ImportError:
@@ -116,6 +121,29 @@ def locate(*, build_if_missing: bool = True) -> tuple[Path, str]:
             "run `pendhil fmu build` (needs CMake and a C compiler)")
     print(f"pendhil: building {FMU_NAME} from source (first use) …", file=sys.stderr)
     return build(), "built-now"
+
+
+def controller_template(*, build_if_missing: bool = True) -> Path:
+    """Path of the controller FMU template ``StatePIController.fmu`` (zero gains): the one
+    :func:`build` wrote to :func:`cache_dir`, else the installed one, else built now.
+
+    Raises :class:`FmuError` like :func:`fmu_path` when there is none and none can be built.
+    """
+    cached = cache_dir() / CONTROLLER_FMU_NAME
+    if cached.is_file():
+        return cached
+    packaged = packaged_fmu(CONTROLLER_FMU_NAME)
+    if packaged is not None:
+        _warn_if_stale(packaged)
+        return packaged
+    if not build_if_missing:
+        raise FmuError(f"no {CONTROLLER_FMU_NAME}: not installed with the package and not "
+                       "built; run `pendhil fmu build` (needs CMake and a C compiler)")
+    print(f"pendhil: building {CONTROLLER_FMU_NAME} from source (first use) …", file=sys.stderr)
+    build()
+    if not cached.is_file():
+        raise FmuError(f"the FMU build produced no {CONTROLLER_FMU_NAME}")
+    return cached
 
 
 class StaleFmuWarning(UserWarning):
@@ -183,6 +211,11 @@ def build(
         staging = out / (FMU_NAME + ".tmp")
         shutil.copyfile(built, staging)
         os.replace(staging, target)
+        controller = Path(tmp) / CONTROLLER_FMU_NAME
+        if controller.is_file():
+            staging = out / (CONTROLLER_FMU_NAME + ".tmp")
+            shutil.copyfile(controller, staging)
+            os.replace(staging, out / CONTROLLER_FMU_NAME)
         if bench:
             driver = Path(tmp) / "fmu_bench"
             if driver.is_file():
@@ -193,7 +226,7 @@ def build(
 def clean() -> list[Path]:
     """Remove what :func:`build` wrote to :func:`cache_dir`; returns the removed paths."""
     removed = []
-    for name in (FMU_NAME, "fmu_bench"):
+    for name in (FMU_NAME, CONTROLLER_FMU_NAME, "fmu_bench"):
         path = cache_dir() / name
         if path.is_file():
             path.unlink()
