@@ -119,7 +119,7 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/StatePIController/model.c)
   add_fmu(StatePIController
     SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/StatePIController/model.c
     DOCS ${CMAKE_CURRENT_SOURCE_DIR}/StatePIController/README.md
-         ${CMAKE_CURRENT_SOURCE_DIR}/doc/index.html)
+         ${CMAKE_CURRENT_SOURCE_DIR}/StatePIController/index.html)
 endif()
 
 get_directory_property(_has_parent PARENT_DIRECTORY)

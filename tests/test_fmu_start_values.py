@@ -10,7 +10,8 @@ import fmpy
 import pytest
 from fmpy.fmi2 import FMU2Slave
 
-from pendhil.fmu import fmu_path
+from pendhil.export.controller import design_of, write_controller_fmu
+from pendhil.fmu import controller_template, fmu_path
 
 
 def _start_values_equal_xml(fmu: str) -> None:
@@ -45,6 +46,15 @@ def _start_values_equal_xml(fmu: str) -> None:
 
 def test_plant_fmu_starts_at_its_xml_start_values():
     _start_values_equal_xml(str(fmu_path()))
+
+
+def test_controller_template_starts_at_its_xml_start_values():
+    _start_values_equal_xml(str(controller_template()))
+
+
+def test_exported_controller_starts_at_its_xml_start_values(tmp_path):
+    fmu = write_controller_fmu(design_of("saturation", "back-calculation"), tmp_path)
+    _start_values_equal_xml(str(fmu))
 
 
 if __name__ == "__main__":  # pragma: no cover

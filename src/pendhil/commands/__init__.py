@@ -11,6 +11,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "design": ("pendhil.commands.design", "state-PI (Theorem 1) and Ackermann gains"),
     "paper": ("pendhil.commands.paper", "recompute every number and figure of the paper"),
     "fmu": ("pendhil.commands.fmu", "the plant FMU: path, build, clean"),
+    "export": ("pendhil.commands.export", "the controller as an FMU, the loop as an SSP"),
     "hil": ("pendhil.commands.hil", "the controller over CAN against a (virtual) rig"),
     "analyze": ("pendhil.commands.analyze", "metrics, comparison and plots of sessions"),
     "log": ("pendhil.commands.log", "session logs: list, info, recover"),

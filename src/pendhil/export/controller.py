@@ -1,0 +1,177 @@
+"""``StatePIController.fmu`` with a scenario's design: gains as start values, design in the
+description.
+
+:func:`export_controller` builds the run's control block exactly as ``pendhil sim`` does
+(:func:`controller_parameters` reads every number from that block) and writes a copy of
+the controller FMU template (:func:`pendhil.fmu.controller_template`) whose
+``modelDescription.xml`` start values and ``resources/start_values.txt`` are the block's
+values printed with ``%.17g`` (they parse back to the same doubles), so the FMU runs the
+design whether or not an importer sets start values.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import logging
+import os
+import shutil
+import tempfile
+import xml.etree.ElementTree as ET
+import zipfile
+from pathlib import Path
+from typing import Any
+
+from ..control import StateP, StatePI
+from ..control.blocks import ANTIWINDUP_MODES
+from ..errors import PendhilError
+
+log = logging.getLogger(__name__)
+
+FMU_FILE = "StatePIController.fmu"
+START_VALUES = "resources/start_values.txt"
+
+
+class ExportError(PendhilError):
+    """The requested export cannot be made (the message names the reason)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class ControllerDesign:
+    """What an exported controller FMU holds: its start values and the design's record."""
+
+    #: FMU variable name -> start value (float, int or bool)
+    parameters: dict[str, float | int | bool]
+    #: scenario, run, controller type, design, poles, member, plant … (JSON-able)
+    record: dict[str, Any]
+
+
+def _fmt(value: float | int | bool) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    return f"{value:.17g}"  # printf %.17g: parses back to the same double
+
+
+def controller_parameters(block: StatePI | StateP) -> dict[str, float | int | bool]:
+    """The FMU start values that make the FMU the same block as ``block``.
+
+    A :class:`StateP` (u = −K x) becomes Kp = −K, KI = 0 with anti-windup "none": the
+    same products and sums (the integrator term adds 0), so the outputs are equal.
+    """
+    if isinstance(block, StatePI):
+        kp, ki, aw, kb, w0 = block.Kp, block.KI, block.antiwindup, block.Kb, block.w
+    else:
+        kp, ki, aw, kb, w0 = tuple(-v for v in block.K), (0.0,) * block.n, "none", 100.0, 0.0
+    if len(kp) != 6:
+        raise ExportError(f"the controller FMU feeds back 6 states, the block has {len(kp)}")
+    params: dict[str, float | int | bool] = {}
+    params.update({f"Kp[{i + 1}]": float(v) for i, v in enumerate(kp)})
+    params.update({f"KI[{i + 1}]": float(v) for i, v in enumerate(ki)})
+    params.update(Ts=block.ts, u_min=block.u_min, u_max=block.u_max,
+                  rate_limit=0.0 if block.rate_limit is None else block.rate_limit,
+                  Kb=kb, u_safe=block.u_safe, w0=w0, w_reset=0.0,
+                  antiwindup=ANTIWINDUP_MODES.index(aw),
+                  on_fault=0 if block.on_fault == "hold" else 1, bumpless=False)
+    return params
+
+
+def design_of(scenario_name: str | None, run_label: str | None) -> ControllerDesign:
+    """The controller of one run of a scenario (default: the first run) as FMU values."""
+    # the only lines that know where scenarios are read and a run's controller is built
+    from ..cosim.master import build_controller
+    from ..cosim.scenarios import load_scenario
+
+    scenario = load_scenario(scenario_name)
+    labels = [r.label for r in scenario.runs]
+    if run_label is None:
+        run = scenario.runs[0]
+    else:
+        matches = [r for r in scenario.runs if r.label == run_label]
+        if not matches:
+            raise ExportError(f"scenario {scenario.name!r} has no run {run_label!r} "
+                              f"(runs: {', '.join(labels)})")
+        run = matches[0]
+    block, info = build_controller(run, scenario.ts)
+    record: dict[str, Any] = {"scenario": scenario.name, "run": run.label, **info,
+                              "plant": dataclasses.asdict(run.plant)}
+    if run.estimator.type != "none":
+        log.warning("run %r uses a %s estimator: the exported controller takes the six "
+                    "states as inputs (the estimator is not inside the FMU)", run.label,
+                    run.estimator.type)
+        record["estimator_not_included"] = run.estimator.type
+    return ControllerDesign(controller_parameters(block), record)
+
+
+def _description(record: dict[str, Any]) -> str:
+    parts = [f"pendhil state-PI controller (pendhil.control.StatePI), scenario "
+             f"{record['scenario']!r}, run {record['run']!r}: {record['type']}"]
+    if record.get("source") == "design":
+        parts.append(f"design {record['design']}, poles {record.get('poles')}"
+                     + (f", member {record['member']}" if "member" in record else ""))
+    else:
+        parts.append("explicit gains")
+    parts.append(f"anti-windup {record.get('antiwindup')}, output limit +-{record['u_limit']} V")
+    plant = ", ".join(f"{k}={v}" for k, v in record["plant"].items())
+    parts.append(f"plant PendulumParams({plant})")
+    return "; ".join(parts)
+
+
+def model_description(template_xml: bytes, design: ControllerDesign) -> bytes:
+    """The template's modelDescription.xml with the design's start values and description."""
+    root = ET.fromstring(template_xml)
+    root.set("description", _description(design.record))
+    found = set()
+    for sv in root.iter("ScalarVariable"):
+        name = sv.get("name")
+        if name in design.parameters:
+            typed = next(iter(sv))
+            typed.set("start", _fmt(design.parameters[name]))
+            found.add(name)
+    missing = set(design.parameters) - found
+    if missing:
+        raise ExportError(f"the controller FMU template has no variables {sorted(missing)}")
+    return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+
+
+def write_controller_fmu(design: ControllerDesign, out: str | os.PathLike[str],
+                         template: str | os.PathLike[str] | None = None) -> Path:
+    """Write the designed FMU to ``out`` (a file path, or a directory for
+    ``StatePIController.fmu``); replaced atomically. Returns its path."""
+    from ..fmu import controller_template
+
+    src = Path(template) if template is not None else controller_template()
+    target = Path(out)
+    if target.is_dir() or not target.suffix:
+        target.mkdir(parents=True, exist_ok=True)
+        target = target / FMU_FILE
+    target.parent.mkdir(parents=True, exist_ok=True)
+    lines = ["# start values of the exported design (read by the FMU at fmi2Instantiate)"]
+    lines += [f"{k} {_fmt(v)}" for k, v in design.parameters.items()]
+    fd, tmp = tempfile.mkstemp(prefix=".export-", suffix=".fmu", dir=target.parent)
+    os.close(fd)
+    try:
+        with zipfile.ZipFile(src) as zin, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
+            for item in zin.infolist():
+                data = zin.read(item.filename)
+                if item.filename == "modelDescription.xml":
+                    data = model_description(data, design)
+                elif item.filename.startswith("resources/"):
+                    continue
+                z.writestr(item, data)
+            z.writestr(START_VALUES, "\n".join(lines) + "\n")
+            z.writestr("documentation/design.json",
+                       json.dumps(design.record, indent=2, default=str) + "\n")
+        shutil.move(tmp, target)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    log.info("wrote %s", target)
+    return target
+
+
+def export_controller(scenario: str | None = None, run: str | None = None,
+                      out: str | os.PathLike[str] = ".") -> Path:
+    """Design the run's controller and write ``StatePIController.fmu`` (see module doc)."""
+    return write_controller_fmu(design_of(scenario, run), out)
