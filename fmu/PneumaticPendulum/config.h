@@ -27,12 +27,16 @@ typedef enum {
     vr_m_s = 20, vr_m_p, vr_L, vr_A_p, vr_V_0, vr_p_s, vr_p_0, vr_K_v, vr_K_0, vr_Omega_0,
     vr_zeta, vr_T_D, vr_F_s, vr_F_c, vr_b, vr_delta, vr_v_s, vr_g, vr_stroke, vr_u_max,
     vr_cs_tolerance,
+    /* Real: the initial state as parameters (masters that set only parameters and inputs,
+     * e.g. libcosim from SSP); before initialisation each is the same value as the start
+     * value of its state (setting either sets both) */
+    vr_x_start, vr_x_dot_start, vr_theta_start, vr_theta_dot_start, vr_F_start, vr_F_dot_start,
     /* Integer */
     vr_friction = 50, vr_td_coupling, vr_stuck, vr_end_stop, vr_force_limited
 } ValueReference;
 
 #define VR_FIRST_REAL_PARAM vr_m_s
-#define VR_LAST_REAL_PARAM vr_cs_tolerance
+#define VR_LAST_REAL_PARAM vr_F_dot_start
 
 /* index into FRICTION_MODELS / TD_COUPLINGS of src/pendhil/plant/params.py */
 enum { FRICTION_OFF = 0, FRICTION_VISCOUS = 1, FRICTION_STRIBECK = 2 };
@@ -50,6 +54,7 @@ typedef struct {
 typedef struct {
     Params p;
     double s[NX];              /* continuous state */
+    double s_start[NX];        /* the initial state as given (x_start ... F_dot_start) */
     double u, F_dist, tau_dist; /* inputs */
     double time;
     /* discrete (mode) state */

@@ -42,6 +42,10 @@ int model_set_boolean(ModelData *m, unsigned vr, int value, int running) {
 int model_get_real(const ModelData *m, unsigned vr, double *value) {
     const Params *p = &m->p;
     if (vr <= vr_F_dot) { *value = m->s[vr]; return VR_OK; }
+    if (vr >= vr_x_start && vr <= vr_F_dot_start) {
+        *value = m->s_start[vr - vr_x_start];
+        return VR_OK;
+    }
     if (vr >= vr_der_x && vr <= vr_der_F_dot) {
         Eval e;
         model_eval(m, m->s, &e);
@@ -92,7 +96,11 @@ int model_set_real(ModelData *m, unsigned vr, double value, int running) {
             return VR_FIXED;
         return VR_UNKNOWN;
     }
-    if (vr <= vr_F_dot) { m->s[vr] = value; return VR_OK; }
+    if (vr <= vr_F_dot) { m->s[vr] = m->s_start[vr] = value; return VR_OK; }
+    if (vr >= vr_x_start && vr <= vr_F_dot_start) {
+        m->s[vr - vr_x_start] = m->s_start[vr - vr_x_start] = value;
+        return VR_OK;
+    }
     switch (vr) {
     case vr_u: m->u = value; return VR_OK;
     case vr_F_dist: m->F_dist = value; return VR_OK;

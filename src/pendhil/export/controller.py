@@ -20,11 +20,14 @@ import tempfile
 import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ..control import StateP, StatePI
 from ..control.blocks import ANTIWINDUP_MODES
 from ..errors import PendhilError
+
+if TYPE_CHECKING:
+    from ..cosim.scenarios import RunSpec, Scenario
 
 log = logging.getLogger(__name__)
 
@@ -77,22 +80,26 @@ def controller_parameters(block: StatePI | StateP) -> dict[str, float | int | bo
     return params
 
 
-def design_of(scenario_name: str | None, run_label: str | None) -> ControllerDesign:
-    """The controller of one run of a scenario (default: the first run) as FMU values."""
-    # the only lines that know where scenarios are read and a run's controller is built
-    from ..cosim.master import build_controller
-    from ..cosim.scenarios import load_scenario
+def scenario_run(scenario_name: str | None,
+                 run_label: str | None) -> tuple[Scenario, RunSpec]:
+    """(Scenario, RunSpec): the named run of the scenario (default: its first run)."""
+    from ..cosim.scenarios import load_scenario  # moves with the scenario package
 
     scenario = load_scenario(scenario_name)
-    labels = [r.label for r in scenario.runs]
     if run_label is None:
-        run = scenario.runs[0]
-    else:
-        matches = [r for r in scenario.runs if r.label == run_label]
-        if not matches:
-            raise ExportError(f"scenario {scenario.name!r} has no run {run_label!r} "
-                              f"(runs: {', '.join(labels)})")
-        run = matches[0]
+        return scenario, scenario.runs[0]
+    for run in scenario.runs:
+        if run.label == run_label:
+            return scenario, run
+    raise ExportError(f"scenario {scenario.name!r} has no run {run_label!r} "
+                      f"(runs: {', '.join(r.label for r in scenario.runs)})")
+
+
+def design_of(scenario_name: str | None, run_label: str | None) -> ControllerDesign:
+    """The controller of one run of a scenario (default: the first run) as FMU values."""
+    from ..cosim.master import build_controller  # the one place a run's block is built
+
+    scenario, run = scenario_run(scenario_name, run_label)
     block, info = build_controller(run, scenario.ts)
     record: dict[str, Any] = {"scenario": scenario.name, "run": run.label, **info,
                               "plant": dataclasses.asdict(run.plant)}
