@@ -1,6 +1,7 @@
-"""``pendhil export system``: the SSP archive's structure, and libcosim (libcosimpy, a master
-that is not pendhil) running it against a pure-Python loop of the same system
-(pendhil.control.StatePI + the plant FMU through fmpy).
+"""``pendhil export system``: the SSP archive's structure, and two masters that are not
+pendhil — libcosim (libcosimpy) and Ecos (ecospy, needs Debian's libtbb12) — running it
+against a pure-Python loop of the same system (pendhil.control.StatePI + the plant FMU
+through fmpy).
 
 libcosim's fixed-step algorithm steps all slaves over [t_k, t_k+1] in parallel with the
 inputs transferred at t_k (Jacobi): the controller sees x_k and computes u_k, but the plant
@@ -12,7 +13,8 @@ agree to 1e-9. The Gauss-Seidel loop differs by the effect of that one-step dela
 Not bit-identical: libcosim hands the FMUs t_k = k·Ts converted from integer nanoseconds,
 FmuPlant the running sum of Ts; the plant's adaptive solver ends its last internal step
 at t_k + Ts, so the two differ at round-off level (measured ≤ 1e-12 in θ and x, ≤ 1e-10 in u
-with Stribeck stick-slip).
+with Stribeck stick-slip). Ecos steps in the same Jacobi order and hands the FMUs the
+running sum of its step as time, like FmuPlant: its loop equals the reference exactly.
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ import pytest
 from pendhil.cosim.master import build_controller
 from pendhil.cosim.plant import FmuPlant
 from pendhil.export.controller import scenario_run
-from pendhil.export.ssp import SSD, SSV, STATES, export_system
+from pendhil.export.ssp import PARAMETER_SET, SSD, SSV, STATES, export_system
 from pendhil.fmu import fmu_path
 
 N_STEPS = 3000
@@ -76,6 +78,25 @@ def _libcosim_run(ssp: str, ts: float, n: int) -> list[tuple[float, float, float
     return out
 
 
+def _ecos_run(ssp: str, ts: float, n: int) -> list[tuple[float, float, float]]:
+    try:
+        from ecospy import EcosSimulation
+    except (ImportError, OSError) as exc:  # OSError: libtbb12 missing
+        pytest.skip(f"ecospy unavailable: {exc}")
+    sim = EcosSimulation(ssp_path=ssp, step_size=ts)
+    try:
+        sim.init(parameter_set=PARAMETER_SET)
+        out = []
+        for _ in range(n):
+            sim.step()
+            out.append((sim.get_real("plant::theta"), sim.get_real("plant::x"),
+                        sim.get_real("controller::u")))
+        sim.terminate()
+    finally:
+        sim.free()
+    return out
+
+
 def _python_run(scenario: str, label: str, n: int, *, jacobi: bool):
     sc, run = scenario_run(scenario, label)
     block, _ = build_controller(run, sc.ts)
@@ -98,12 +119,14 @@ def _python_run(scenario: str, label: str, n: int, *, jacobi: bool):
     ("saturation", "back-calculation"),
     ("friction", "state-pi"),  # Stribeck friction, stick-slip events in the plant
 ])
-def test_libcosim_runs_the_ssp_like_the_python_loop(tmp_path, scenario, label):
+@pytest.mark.parametrize("master", ["libcosim", "ecos"])
+def test_master_runs_the_ssp_like_the_python_loop(tmp_path, scenario, label, master):
     path, doc = export_system(scenario, label, tmp_path / "pendulum.ssp")
-    got = _libcosim_run(str(path), doc["ts"], N_STEPS)
+    run = _libcosim_run if master == "libcosim" else _ecos_run
+    got = run(str(path), doc["ts"], N_STEPS)
     ref = _python_run(scenario, label, N_STEPS, jacobi=True)
     worst = [max(abs(g[i] - r[i]) for g, r in zip(got, ref, strict=True)) for i in range(3)]
-    assert max(worst) <= 1e-9, f"max |libcosim - python| (theta, x, u) = {worst}"
+    assert max(worst) <= 1e-9, f"max |{master} - python| (theta, x, u) = {worst}"
     # the loop really moved: not a trivially quiet run
     assert max(abs(r[2]) for r in ref) > 0.01
     # and the sequential order is a different (one period less delayed) loop

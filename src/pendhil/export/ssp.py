@@ -53,7 +53,13 @@ def plant_parameters(params: PendulumParams,
     return values
 
 
-def ssv(name: str, values: dict[str, float | int | bool]) -> bytes:
+#: the name of both parameter sets: Ecos applies a named set to every component at
+#: initialisation (``EcosSimulation.init(parameter_set=PARAMETER_SET)``), libcosim applies
+#: every bound set
+PARAMETER_SET = "initialValues"
+
+
+def ssv(values: dict[str, float | int | bool], name: str = PARAMETER_SET) -> bytes:
     """An SSP 1.0 parameter set (SSV) document of these values."""
     root = ET.Element(f"{{{SSV}}}ParameterSet", version="1.0", name=name)
     params = ET.SubElement(root, f"{{{SSV}}}Parameters")
@@ -133,8 +139,8 @@ def export_system(scenario_name: str | None, run_label: str | None,
                 z.write(ctl, "resources/StatePIController.fmu")
                 z.write(fmu_path(), "resources/PneumaticPendulum.fmu")
                 z.writestr("resources/plant.ssv",
-                           ssv("plant", plant_parameters(run.plant, run.x0)))
-                z.writestr("resources/controller.ssv", ssv("controller", design.parameters))
+                           ssv(plant_parameters(run.plant, run.x0)))
+                z.writestr("resources/controller.ssv", ssv(design.parameters))
             shutil.move(part, target)
         finally:
             if os.path.exists(part):
