@@ -118,6 +118,9 @@ add_fmu(PneumaticPendulum
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/StatePIController/model.c)
   add_fmu(StatePIController
     SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/StatePIController/model.c
+            ${CMAKE_CURRENT_SOURCE_DIR}/StatePIController/estimator.c
+            ${CMAKE_CURRENT_SOURCE_DIR}/StatePIController/resources.c
+    HEADERS ${CMAKE_CURRENT_SOURCE_DIR}/StatePIController/estimator.h
     DOCS ${CMAKE_CURRENT_SOURCE_DIR}/StatePIController/README.md
          ${CMAKE_CURRENT_SOURCE_DIR}/StatePIController/index.html)
 endif()

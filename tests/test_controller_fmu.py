@@ -175,10 +175,18 @@ def test_value_references_match_the_c_enum(template):
         nxt = int(value) if value.strip() else nxt
         enum[name.strip()] = nxt
         nxt += 1
+    cols = {"Phi": 6, "Ad": 6, "M": 3, "Cpinv": 3}
     for v in md.modelVariables:
-        m = re.fullmatch(r"(Kp|KI)\[(\d)\]", v.name)
-        key = f"vr_{m.group(1)}1" if m else f"vr_{v.name}"
-        offset = int(m.group(2)) - 1 if m else 0
+        m = re.fullmatch(r"(\w+)\[(\d)(?:,(\d))?\]", v.name)
+        if m is None:
+            key, offset = f"vr_{v.name}", 0
+        elif m.group(3):  # a matrix: row-major
+            key = f"vr_{m.group(1)}11"
+            offset = (int(m.group(2)) - 1) * cols[m.group(1)] + int(m.group(3)) - 1
+        else:
+            base = m.group(1)
+            key = f"vr_{base}_1" if base[-1].isdigit() else f"vr_{base}1"
+            offset = int(m.group(2)) - 1
         assert enum[key] + offset == v.valueReference, v.name
 
 
@@ -188,7 +196,8 @@ def test_template_validates_and_documents_every_variable(template):
     assert md.coSimulation is not None and md.modelExchange is None
     for v in md.modelVariables:
         assert v.description, v.name
-        if v.type == "Real" and not v.name.startswith(("Kb",)):
+        observer = v.name.split("[")[0] in ("Phi", "Gam", "M", "Ad", "Bd", "Cpinv", "x_hat0")
+        if v.type == "Real" and not observer:  # the observer's entries mix units
             assert v.unit, v.name
     names = {v.name for v in md.modelVariables if v.causality == "output"}
     assert {"u", "u_req", "w", "flags"} <= names

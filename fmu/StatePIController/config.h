@@ -16,6 +16,7 @@
 #define NX 0
 #define NZ 0
 #define NS 6 /* states of the plant the block feeds back */
+#define NY 3 /* measured outputs y = [x, theta, F] when the estimator is inside */
 
 typedef enum {
     /* Real inputs: the plant state x = [x, x_dot, theta, theta_dot, F, F_dot], then the
@@ -29,12 +30,23 @@ typedef enum {
     vr_Ts = 40, vr_u_min, vr_u_max, vr_rate_limit, vr_Kb, vr_u_safe, vr_w0, vr_w_reset,
     /* Boolean inputs */
     vr_fault = 100, vr_reset, vr_track,
-    /* Boolean parameter */
-    vr_bumpless = 110,
+    /* Boolean parameters */
+    vr_bumpless = 110, vr_init_from_first,
     /* Integer outputs */
     vr_flags = 200, vr_steps,
     /* Integer parameters */
-    vr_antiwindup = 210, vr_on_fault
+    vr_antiwindup = 210, vr_on_fault, vr_estimator,
+    /* Real outputs: the state the block used (the estimate with the estimator inside) */
+    vr_x_hat1 = 250, /* x_hat[1..6] = 250..255 */
+    /* Real parameters of the linear observer (pendhil.control.Estimator), row-major:
+     * Phi = (I - M C) Ad, Gam = (I - M C) Bd, M, Ad, Bd, Cpinv = pinv(C), x_hat0 */
+    vr_Phi11 = 300,   /* Phi[i,j]   = 300 + 6 (i-1) + (j-1) */
+    vr_Gam1 = 340,    /* Gam[i]     = 340 + (i-1) */
+    vr_M11 = 350,     /* M[i,j]     = 350 + 3 (i-1) + (j-1) */
+    vr_Ad11 = 370,    /* Ad[i,j]    = 370 + 6 (i-1) + (j-1) */
+    vr_Bd1 = 410,     /* Bd[i]      = 410 + (i-1) */
+    vr_Cpinv11 = 420, /* Cpinv[i,j] = 420 + 3 (i-1) + (j-1) */
+    vr_x_hat0_1 = 440 /* x_hat0[i]  = 440 + (i-1) */
 } ValueReference;
 
 /* anti-windup modes: index into pendhil.control.blocks.ANTIWINDUP_MODES */
@@ -48,6 +60,9 @@ typedef struct {
     /* parameters */
     double Kp[NS], KI[NS], Ts, u_min, u_max, rate_limit, Kb, u_safe, w0, w_reset;
     int antiwindup, on_fault, bumpless;
+    int estimator;       /* 0: the inputs are the states; 1: x, theta, F are y, observed */
+    int init_from_first; /* the first valid y sets x_hat = Cpinv y */
+    double Phi[NS * NS], Gam[NS], M[NS * NY], Ad[NS * NS], Bd[NS], Cpinv[NS * NY], x_hat0[NS];
     /* inputs */
     double x[NS], u_applied;
     int fault, reset, track;
@@ -57,6 +72,9 @@ typedef struct {
     /* derived at initialisation (and when a gain is tuned): Ts.KI, Ts.Kb, Ts.rate_limit */
     double tki[NS], tkb, du;
     int started; /* a step has been taken since initialisation */
+    double x_hat[NS]; /* the state fed back in the last step */
+    int est_started;  /* the estimator has had a valid measurement */
+    double u_prev;    /* the output of the last step (0 before the first): the observer's input */
     double time;
 } ModelData;
 

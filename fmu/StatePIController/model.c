@@ -13,14 +13,13 @@
  *               u_applied), w chosen so that the first output equals u_applied
  *   4. step:    if the `fault` input is true, StatePI.hold(), else StatePI.step(x)
  *
- * Start values may come from resources/start_values.txt ("name value" per line, written
- * by `pendhil export controller` with %.17g), so the binary and the exported XML agree.
+ * Start values may come from resources/start_values.txt (resources.c).
  */
 #include <math.h>
 #include <stdio.h>
-#include <stdlib.h>
 #include <string.h>
 
+#include "estimator.h"
 #include "fmu_model.h"
 
 void model_set_defaults(ModelData *m) {
@@ -33,64 +32,7 @@ void model_set_defaults(ModelData *m) {
     m->Kb = 100.0;
     m->antiwindup = AW_CLAMPING;
     m->on_fault = FAULT_HOLD;
-}
-
-/* ---- start values from resources/ ------------------------------------------------- */
-
-static const struct { const char *name; unsigned vr; char type; } VARIABLES[] = {
-    {"Kp[1]", vr_Kp1, 'R'}, {"Kp[2]", vr_Kp1 + 1, 'R'}, {"Kp[3]", vr_Kp1 + 2, 'R'},
-    {"Kp[4]", vr_Kp1 + 3, 'R'}, {"Kp[5]", vr_Kp1 + 4, 'R'}, {"Kp[6]", vr_Kp1 + 5, 'R'},
-    {"KI[1]", vr_KI1, 'R'}, {"KI[2]", vr_KI1 + 1, 'R'}, {"KI[3]", vr_KI1 + 2, 'R'},
-    {"KI[4]", vr_KI1 + 3, 'R'}, {"KI[5]", vr_KI1 + 4, 'R'}, {"KI[6]", vr_KI1 + 5, 'R'},
-    {"Ts", vr_Ts, 'R'}, {"u_min", vr_u_min, 'R'}, {"u_max", vr_u_max, 'R'},
-    {"rate_limit", vr_rate_limit, 'R'}, {"Kb", vr_Kb, 'R'}, {"u_safe", vr_u_safe, 'R'},
-    {"w0", vr_w0, 'R'}, {"w_reset", vr_w_reset, 'R'}, {"antiwindup", vr_antiwindup, 'I'},
-    {"on_fault", vr_on_fault, 'I'}, {"bumpless", vr_bumpless, 'B'},
-};
-
-int model_load_resources(ModelData *m, const char *resource_dir, char *msg, size_t len) {
-    char path[1200], line[256], name[64], value[128];
-    FILE *f;
-    int lineno = 0;
-    if (!resource_dir) return 0;
-    snprintf(path, sizeof path, "%s/start_values.txt", resource_dir);
-    f = fopen(path, "r");
-    if (!f) return 0; /* no resources: the defaults above */
-    while (fgets(line, sizeof line, f)) {
-        size_t i, n = sizeof VARIABLES / sizeof VARIABLES[0];
-        int rc = VR_UNKNOWN;
-        lineno++;
-        if (line[0] == '#' || line[0] == '\n') continue;
-        if (sscanf(line, "%63s %127s", name, value) != 2) {
-            snprintf(msg, len, "%s line %d: expected 'name value'", path, lineno);
-            fclose(f);
-            return -1;
-        }
-        for (i = 0; i < n; i++) {
-            char *end = NULL;
-            if (strcmp(name, VARIABLES[i].name) != 0) continue;
-            if (VARIABLES[i].type == 'R') {
-                double v = strtod(value, &end);
-                rc = *end ? VR_UNKNOWN : model_set_real(m, VARIABLES[i].vr, v, 0);
-            } else {
-                long v = strtol(value, &end, 10);
-                if (VARIABLES[i].type == 'B' && !strcmp(value, "true")) v = 1, end = value + 4;
-                if (VARIABLES[i].type == 'B' && !strcmp(value, "false")) v = 0, end = value + 5;
-                rc = *end ? VR_UNKNOWN
-                          : (VARIABLES[i].type == 'I'
-                                 ? model_set_integer(m, VARIABLES[i].vr, (int)v, 0)
-                                 : model_set_boolean(m, VARIABLES[i].vr, v != 0, 0));
-            }
-            break;
-        }
-        if (rc != VR_OK) {
-            snprintf(msg, len, "%s line %d: bad entry '%s %s'", path, lineno, name, value);
-            fclose(f);
-            return -1;
-        }
-    }
-    fclose(f);
-    return 0;
+    m->init_from_first = 1;
 }
 
 /* ---- checks and initialisation ---------------------------------------------------- */
@@ -122,6 +64,9 @@ const char *model_check(const ModelData *m, char *buf, size_t len) {
         snprintf(buf, len, "u_safe=%g must lie within [%g, %g]", m->u_safe, m->u_min, m->u_max);
     else if (!isfinite(m->w0) || !isfinite(m->w_reset))
         snprintf(buf, len, "w0=%g and w_reset=%g must be finite", m->w0, m->w_reset);
+    else if (m->estimator != 0 && m->estimator != 1)
+        snprintf(buf, len, "estimator must be 0 (the inputs are the states) or 1 (observer "
+                 "on y = [x, theta, F]), got %d", m->estimator);
     else
         return NULL;
     return buf;
@@ -141,6 +86,8 @@ void model_init_modes(ModelData *m) {
     m->flags = 0;
     m->steps = 0;
     m->started = 0;
+    m->u_prev = 0.0;
+    estimator_reset(m);
 }
 
 /* ---- the block (StatePI) ------------------------------------------------------------ */
@@ -210,8 +157,8 @@ static double shape(ModelData *m, double u_req) {
     return u;
 }
 
-static void step(ModelData *m) {
-    const double *a = m->Kp, *b = m->tki, *x = m->x;
+static void step(ModelData *m, const double *x) {
+    const double *a = m->Kp, *b = m->tki;
     const double p = a[0] * x[0] + a[1] * x[1] + a[2] * x[2] + a[3] * x[3] + a[4] * x[4]
                      + a[5] * x[5];
     const double i = b[0] * x[0] + b[1] * x[1] + b[2] * x[2] + b[3] * x[3] + b[4] * x[4]
@@ -252,10 +199,10 @@ static void track(ModelData *m, double u_applied) {
 }
 
 /* bumpless start: w so that the first output for x equals u_now; 0, or -1 if not finite */
-static int initialize(ModelData *m, double u_now) {
+static int initialize(ModelData *m, const double *x, double u_now) {
     double prod[NS], p, w;
     int i;
-    for (i = 0; i < NS; i++) prod[i] = m->Kp[i] * (m->x[i] - 0.0);
+    for (i = 0; i < NS; i++) prod[i] = m->Kp[i] * (x[i] - 0.0);
     p = fsum(prod, NS);
     w = u_now - p;
     if (!isfinite(w)) return -1;
@@ -277,12 +224,19 @@ int model_do_step(ModelData *m, double h, char *msg, size_t len) {
         m->u = m->u_req = m->u_safe;
         m->flags = 0;
     }
-    if (m->bumpless && !m->started && initialize(m, m->u_applied) != 0) {
+    if (m->estimator) {
+        estimator_update(m, !m->fault);
+    } else {
+        int i;
+        for (i = 0; i < NS; i++) m->x_hat[i] = m->x[i];
+    }
+    if (m->bumpless && !m->started && initialize(m, m->x_hat, m->u_applied) != 0) {
         snprintf(msg, len, "bumpless start needs a finite state and u_applied");
         return -1;
     }
     if (m->fault) hold(m);
-    else step(m);
+    else step(m, m->x_hat);
+    m->u_prev = m->u;
     m->started = 1;
     m->time += h;
     return 0;
@@ -295,6 +249,8 @@ static double *real_ref(ModelData *m, unsigned vr, int *kind) {
     if (vr <= vr_u_applied) { *kind = 0; return vr == vr_u_applied ? &m->u_applied : &m->x[vr]; }
     if (vr >= vr_Kp1 && vr < vr_Kp1 + NS) { *kind = 1; return &m->Kp[vr - vr_Kp1]; }
     if (vr >= vr_KI1 && vr < vr_KI1 + NS) { *kind = 1; return &m->KI[vr - vr_KI1]; }
+    if (vr >= vr_x_hat1 && vr < vr_x_hat1 + NS) { *kind = 3; return &m->x_hat[vr - vr_x_hat1]; }
+    if (estimator_param(m, vr)) { *kind = 2; return estimator_param(m, vr); }
     switch (vr) {
     case vr_u: *kind = 3; return &m->u;
     case vr_u_req: *kind = 3; return &m->u_req;
@@ -337,12 +293,15 @@ int model_get_integer(const ModelData *m, unsigned vr, int *value) {
     case vr_steps: *value = m->steps; return VR_OK;
     case vr_antiwindup: *value = m->antiwindup; return VR_OK;
     case vr_on_fault: *value = m->on_fault; return VR_OK;
+    case vr_estimator: *value = m->estimator; return VR_OK;
     default: return VR_UNKNOWN;
     }
 }
 
 int model_set_integer(ModelData *m, unsigned vr, int value, int running) {
-    int *p = vr == vr_antiwindup ? &m->antiwindup : vr == vr_on_fault ? &m->on_fault : NULL;
+    int *p = vr == vr_antiwindup ? &m->antiwindup
+             : vr == vr_on_fault ? &m->on_fault
+             : vr == vr_estimator ? &m->estimator : NULL;
     if (vr == vr_flags || vr == vr_steps) return VR_CALCULATED;
     if (!p) return VR_UNKNOWN;
     if (running) return VR_FIXED;
@@ -356,6 +315,7 @@ int model_get_boolean(const ModelData *m, unsigned vr, int *value) {
     case vr_reset: *value = m->reset; return VR_OK;
     case vr_track: *value = m->track; return VR_OK;
     case vr_bumpless: *value = m->bumpless; return VR_OK;
+    case vr_init_from_first: *value = m->init_from_first; return VR_OK;
     default: return VR_UNKNOWN;
     }
 }
@@ -368,6 +328,10 @@ int model_set_boolean(ModelData *m, unsigned vr, int value, int running) {
     case vr_bumpless:
         if (running) return VR_FIXED;
         m->bumpless = value;
+        return VR_OK;
+    case vr_init_from_first:
+        if (running) return VR_FIXED;
+        m->init_from_first = value;
         return VR_OK;
     default: return VR_UNKNOWN;
     }

@@ -5,7 +5,7 @@
   description="Discrete state-PI controller of pendhil (pendhil.control.StatePI): u = Kp x + w, w += Ts KI x, output limits, rate limit, anti-windup, fault hold. Template gains 0: export a designed controller with `pendhil export controller`."
   generationTool="pendhil fmu/ (hand-written C)" version="0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="StatePIController" canHandleVariableCommunicationStepSize="false" canGetAndSetFMUstate="true" canSerializeFMUstate="true">
-    <SourceFiles><File name="model.c"/><File name="fmi2.c"/><File name="fmi2_modes.c"/></SourceFiles>
+    <SourceFiles><File name="model.c"/><File name="estimator.c"/><File name="resources.c"/><File name="fmi2.c"/><File name="fmi2_modes.c"/></SourceFiles>
   </CoSimulation>
   <UnitDefinitions>
     <Unit name="m"><BaseUnit m="1"/></Unit>
@@ -67,25 +67,171 @@
     <!-- 32 --><ScalarVariable name="reset" valueReference="101" causality="input" variability="discrete" description="reset before the step: integrator to w_reset, last output to u_safe, flags cleared"><Boolean start="false"/></ScalarVariable>
     <!-- 33 --><ScalarVariable name="track" valueReference="102" causality="input" variability="discrete" description="u_applied holds the actuator value applied for the previous output (tracking anti-windup)"><Boolean start="false"/></ScalarVariable>
     <!-- 34 --><ScalarVariable name="bumpless" valueReference="110" causality="parameter" variability="fixed" initial="exact" description="bumpless start: the first step chooses w so that its output equals u_applied"><Boolean start="false"/></ScalarVariable>
-    <!-- 35 --><ScalarVariable name="flags" valueReference="200" causality="output" variability="discrete" initial="calculated" description="status bits of the step: 1 saturated, 2 anti-windup acted, 4 held, 8 rate limited (pendhil.loop.FLAG_*)"><Integer/></ScalarVariable>
-    <!-- 36 --><ScalarVariable name="steps" valueReference="201" causality="output" variability="discrete" initial="calculated" description="steps taken since initialisation (held steps included)"><Integer/></ScalarVariable>
-    <!-- 37 --><ScalarVariable name="antiwindup" valueReference="210" causality="parameter" variability="fixed" initial="exact" description="anti-windup: 0 none, 1 clamping (conditional integration), 2 back-calculation (w += Ts Kb (u - u_req)), 3 tracking (the same with u_applied)"><Integer start="1" min="0" max="3"/></ScalarVariable>
-    <!-- 38 --><ScalarVariable name="on_fault" valueReference="211" causality="parameter" variability="fixed" initial="exact" description="output while fault: 0 hold the last output, 1 the safe output u_safe"><Integer start="0" min="0" max="1"/></ScalarVariable>
+    <!-- 35 --><ScalarVariable name="init_from_first" valueReference="111" causality="parameter" variability="fixed" initial="exact" description="with the estimator: the first valid measurement sets x_hat = Cpinv y"><Boolean start="true"/></ScalarVariable>
+    <!-- 36 --><ScalarVariable name="x_hat[1]" valueReference="250" causality="output" variability="discrete" initial="calculated" description="the state x the block fed back in the last step: the input x, or its estimate with the estimator inside"><Real unit="m"/></ScalarVariable>
+    <!-- 37 --><ScalarVariable name="x_hat[2]" valueReference="251" causality="output" variability="discrete" initial="calculated" description="the state x_dot the block fed back in the last step: the input x_dot, or its estimate with the estimator inside"><Real unit="m/s"/></ScalarVariable>
+    <!-- 38 --><ScalarVariable name="x_hat[3]" valueReference="252" causality="output" variability="discrete" initial="calculated" description="the state theta the block fed back in the last step: the input theta, or its estimate with the estimator inside"><Real unit="rad"/></ScalarVariable>
+    <!-- 39 --><ScalarVariable name="x_hat[4]" valueReference="253" causality="output" variability="discrete" initial="calculated" description="the state theta_dot the block fed back in the last step: the input theta_dot, or its estimate with the estimator inside"><Real unit="rad/s"/></ScalarVariable>
+    <!-- 40 --><ScalarVariable name="x_hat[5]" valueReference="254" causality="output" variability="discrete" initial="calculated" description="the state F the block fed back in the last step: the input F, or its estimate with the estimator inside"><Real unit="N"/></ScalarVariable>
+    <!-- 41 --><ScalarVariable name="x_hat[6]" valueReference="255" causality="output" variability="discrete" initial="calculated" description="the state F_dot the block fed back in the last step: the input F_dot, or its estimate with the estimator inside"><Real unit="N/s"/></ScalarVariable>
+    <!-- 42 --><ScalarVariable name="flags" valueReference="200" causality="output" variability="discrete" initial="calculated" description="status bits of the step: 1 saturated, 2 anti-windup acted, 4 held, 8 rate limited (pendhil.loop.FLAG_*)"><Integer/></ScalarVariable>
+    <!-- 43 --><ScalarVariable name="steps" valueReference="201" causality="output" variability="discrete" initial="calculated" description="steps taken since initialisation (held steps included)"><Integer/></ScalarVariable>
+    <!-- 44 --><ScalarVariable name="antiwindup" valueReference="210" causality="parameter" variability="fixed" initial="exact" description="anti-windup: 0 none, 1 clamping (conditional integration), 2 back-calculation (w += Ts Kb (u - u_req)), 3 tracking (the same with u_applied)"><Integer start="1" min="0" max="3"/></ScalarVariable>
+    <!-- 45 --><ScalarVariable name="on_fault" valueReference="211" causality="parameter" variability="fixed" initial="exact" description="output while fault: 0 hold the last output, 1 the safe output u_safe"><Integer start="0" min="0" max="1"/></ScalarVariable>
+    <!-- 46 --><ScalarVariable name="estimator" valueReference="212" causality="parameter" variability="fixed" initial="exact" description="0: the inputs x ... F_dot are the state; 1: the linear observer inside (pendhil.control.Estimator), the inputs x, theta, F are the measurements y and x_dot, theta_dot, F_dot are not used"><Integer start="0" min="0" max="1"/></ScalarVariable>
+    <!-- 47 --><ScalarVariable name="Phi[1,1]" valueReference="300" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)"><Real start="0"/></ScalarVariable>
+    <!-- 48 --><ScalarVariable name="Phi[1,2]" valueReference="301" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)"><Real start="0"/></ScalarVariable>
+    <!-- 49 --><ScalarVariable name="Phi[1,3]" valueReference="302" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)"><Real start="0"/></ScalarVariable>
+    <!-- 50 --><ScalarVariable name="Phi[1,4]" valueReference="303" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)"><Real start="0"/></ScalarVariable>
+    <!-- 51 --><ScalarVariable name="Phi[1,5]" valueReference="304" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)"><Real start="0"/></ScalarVariable>
+    <!-- 52 --><ScalarVariable name="Phi[1,6]" valueReference="305" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)"><Real start="0"/></ScalarVariable>
+    <!-- 53 --><ScalarVariable name="Phi[2,1]" valueReference="306" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)"><Real start="0"/></ScalarVariable>
+    <!-- 54 --><ScalarVariable name="Phi[2,2]" valueReference="307" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)"><Real start="0"/></ScalarVariable>
+    <!-- 55 --><ScalarVariable name="Phi[2,3]" valueReference="308" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)"><Real start="0"/></ScalarVariable>
+    <!-- 56 --><ScalarVariable name="Phi[2,4]" valueReference="309" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)"><Real start="0"/></ScalarVariable>
+    <!-- 57 --><ScalarVariable name="Phi[2,5]" valueReference="310" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)"><Real start="0"/></ScalarVariable>
+    <!-- 58 --><ScalarVariable name="Phi[2,6]" valueReference="311" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)"><Real start="0"/></ScalarVariable>
+    <!-- 59 --><ScalarVariable name="Phi[3,1]" valueReference="312" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)"><Real start="0"/></ScalarVariable>
+    <!-- 60 --><ScalarVariable name="Phi[3,2]" valueReference="313" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)"><Real start="0"/></ScalarVariable>
+    <!-- 61 --><ScalarVariable name="Phi[3,3]" valueReference="314" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)"><Real start="0"/></ScalarVariable>
+    <!-- 62 --><ScalarVariable name="Phi[3,4]" valueReference="315" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)"><Real start="0"/></ScalarVariable>
+    <!-- 63 --><ScalarVariable name="Phi[3,5]" valueReference="316" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)"><Real start="0"/></ScalarVariable>
+    <!-- 64 --><ScalarVariable name="Phi[3,6]" valueReference="317" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)"><Real start="0"/></ScalarVariable>
+    <!-- 65 --><ScalarVariable name="Phi[4,1]" valueReference="318" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)"><Real start="0"/></ScalarVariable>
+    <!-- 66 --><ScalarVariable name="Phi[4,2]" valueReference="319" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)"><Real start="0"/></ScalarVariable>
+    <!-- 67 --><ScalarVariable name="Phi[4,3]" valueReference="320" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)"><Real start="0"/></ScalarVariable>
+    <!-- 68 --><ScalarVariable name="Phi[4,4]" valueReference="321" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)"><Real start="0"/></ScalarVariable>
+    <!-- 69 --><ScalarVariable name="Phi[4,5]" valueReference="322" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)"><Real start="0"/></ScalarVariable>
+    <!-- 70 --><ScalarVariable name="Phi[4,6]" valueReference="323" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)"><Real start="0"/></ScalarVariable>
+    <!-- 71 --><ScalarVariable name="Phi[5,1]" valueReference="324" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)"><Real start="0"/></ScalarVariable>
+    <!-- 72 --><ScalarVariable name="Phi[5,2]" valueReference="325" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)"><Real start="0"/></ScalarVariable>
+    <!-- 73 --><ScalarVariable name="Phi[5,3]" valueReference="326" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)"><Real start="0"/></ScalarVariable>
+    <!-- 74 --><ScalarVariable name="Phi[5,4]" valueReference="327" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)"><Real start="0"/></ScalarVariable>
+    <!-- 75 --><ScalarVariable name="Phi[5,5]" valueReference="328" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)"><Real start="0"/></ScalarVariable>
+    <!-- 76 --><ScalarVariable name="Phi[5,6]" valueReference="329" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)"><Real start="0"/></ScalarVariable>
+    <!-- 77 --><ScalarVariable name="Phi[6,1]" valueReference="330" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)"><Real start="0"/></ScalarVariable>
+    <!-- 78 --><ScalarVariable name="Phi[6,2]" valueReference="331" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)"><Real start="0"/></ScalarVariable>
+    <!-- 79 --><ScalarVariable name="Phi[6,3]" valueReference="332" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)"><Real start="0"/></ScalarVariable>
+    <!-- 80 --><ScalarVariable name="Phi[6,4]" valueReference="333" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)"><Real start="0"/></ScalarVariable>
+    <!-- 81 --><ScalarVariable name="Phi[6,5]" valueReference="334" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)"><Real start="0"/></ScalarVariable>
+    <!-- 82 --><ScalarVariable name="Phi[6,6]" valueReference="335" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)"><Real start="0"/></ScalarVariable>
+    <!-- 83 --><ScalarVariable name="Gam[1]" valueReference="340" causality="parameter" variability="fixed" initial="exact" description="observer: Gam = (I - M C) Bd"><Real start="0"/></ScalarVariable>
+    <!-- 84 --><ScalarVariable name="Gam[2]" valueReference="341" causality="parameter" variability="fixed" initial="exact" description="observer: Gam = (I - M C) Bd"><Real start="0"/></ScalarVariable>
+    <!-- 85 --><ScalarVariable name="Gam[3]" valueReference="342" causality="parameter" variability="fixed" initial="exact" description="observer: Gam = (I - M C) Bd"><Real start="0"/></ScalarVariable>
+    <!-- 86 --><ScalarVariable name="Gam[4]" valueReference="343" causality="parameter" variability="fixed" initial="exact" description="observer: Gam = (I - M C) Bd"><Real start="0"/></ScalarVariable>
+    <!-- 87 --><ScalarVariable name="Gam[5]" valueReference="344" causality="parameter" variability="fixed" initial="exact" description="observer: Gam = (I - M C) Bd"><Real start="0"/></ScalarVariable>
+    <!-- 88 --><ScalarVariable name="Gam[6]" valueReference="345" causality="parameter" variability="fixed" initial="exact" description="observer: Gam = (I - M C) Bd"><Real start="0"/></ScalarVariable>
+    <!-- 89 --><ScalarVariable name="M[1,1]" valueReference="350" causality="parameter" variability="fixed" initial="exact" description="observer gain on y = [x, theta, F]"><Real start="0"/></ScalarVariable>
+    <!-- 90 --><ScalarVariable name="M[1,2]" valueReference="351" causality="parameter" variability="fixed" initial="exact" description="observer gain on y = [x, theta, F]"><Real start="0"/></ScalarVariable>
+    <!-- 91 --><ScalarVariable name="M[1,3]" valueReference="352" causality="parameter" variability="fixed" initial="exact" description="observer gain on y = [x, theta, F]"><Real start="0"/></ScalarVariable>
+    <!-- 92 --><ScalarVariable name="M[2,1]" valueReference="353" causality="parameter" variability="fixed" initial="exact" description="observer gain on y = [x, theta, F]"><Real start="0"/></ScalarVariable>
+    <!-- 93 --><ScalarVariable name="M[2,2]" valueReference="354" causality="parameter" variability="fixed" initial="exact" description="observer gain on y = [x, theta, F]"><Real start="0"/></ScalarVariable>
+    <!-- 94 --><ScalarVariable name="M[2,3]" valueReference="355" causality="parameter" variability="fixed" initial="exact" description="observer gain on y = [x, theta, F]"><Real start="0"/></ScalarVariable>
+    <!-- 95 --><ScalarVariable name="M[3,1]" valueReference="356" causality="parameter" variability="fixed" initial="exact" description="observer gain on y = [x, theta, F]"><Real start="0"/></ScalarVariable>
+    <!-- 96 --><ScalarVariable name="M[3,2]" valueReference="357" causality="parameter" variability="fixed" initial="exact" description="observer gain on y = [x, theta, F]"><Real start="0"/></ScalarVariable>
+    <!-- 97 --><ScalarVariable name="M[3,3]" valueReference="358" causality="parameter" variability="fixed" initial="exact" description="observer gain on y = [x, theta, F]"><Real start="0"/></ScalarVariable>
+    <!-- 98 --><ScalarVariable name="M[4,1]" valueReference="359" causality="parameter" variability="fixed" initial="exact" description="observer gain on y = [x, theta, F]"><Real start="0"/></ScalarVariable>
+    <!-- 99 --><ScalarVariable name="M[4,2]" valueReference="360" causality="parameter" variability="fixed" initial="exact" description="observer gain on y = [x, theta, F]"><Real start="0"/></ScalarVariable>
+    <!-- 100 --><ScalarVariable name="M[4,3]" valueReference="361" causality="parameter" variability="fixed" initial="exact" description="observer gain on y = [x, theta, F]"><Real start="0"/></ScalarVariable>
+    <!-- 101 --><ScalarVariable name="M[5,1]" valueReference="362" causality="parameter" variability="fixed" initial="exact" description="observer gain on y = [x, theta, F]"><Real start="0"/></ScalarVariable>
+    <!-- 102 --><ScalarVariable name="M[5,2]" valueReference="363" causality="parameter" variability="fixed" initial="exact" description="observer gain on y = [x, theta, F]"><Real start="0"/></ScalarVariable>
+    <!-- 103 --><ScalarVariable name="M[5,3]" valueReference="364" causality="parameter" variability="fixed" initial="exact" description="observer gain on y = [x, theta, F]"><Real start="0"/></ScalarVariable>
+    <!-- 104 --><ScalarVariable name="M[6,1]" valueReference="365" causality="parameter" variability="fixed" initial="exact" description="observer gain on y = [x, theta, F]"><Real start="0"/></ScalarVariable>
+    <!-- 105 --><ScalarVariable name="M[6,2]" valueReference="366" causality="parameter" variability="fixed" initial="exact" description="observer gain on y = [x, theta, F]"><Real start="0"/></ScalarVariable>
+    <!-- 106 --><ScalarVariable name="M[6,3]" valueReference="367" causality="parameter" variability="fixed" initial="exact" description="observer gain on y = [x, theta, F]"><Real start="0"/></ScalarVariable>
+    <!-- 107 --><ScalarVariable name="Ad[1,1]" valueReference="370" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)"><Real start="0"/></ScalarVariable>
+    <!-- 108 --><ScalarVariable name="Ad[1,2]" valueReference="371" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)"><Real start="0"/></ScalarVariable>
+    <!-- 109 --><ScalarVariable name="Ad[1,3]" valueReference="372" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)"><Real start="0"/></ScalarVariable>
+    <!-- 110 --><ScalarVariable name="Ad[1,4]" valueReference="373" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)"><Real start="0"/></ScalarVariable>
+    <!-- 111 --><ScalarVariable name="Ad[1,5]" valueReference="374" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)"><Real start="0"/></ScalarVariable>
+    <!-- 112 --><ScalarVariable name="Ad[1,6]" valueReference="375" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)"><Real start="0"/></ScalarVariable>
+    <!-- 113 --><ScalarVariable name="Ad[2,1]" valueReference="376" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)"><Real start="0"/></ScalarVariable>
+    <!-- 114 --><ScalarVariable name="Ad[2,2]" valueReference="377" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)"><Real start="0"/></ScalarVariable>
+    <!-- 115 --><ScalarVariable name="Ad[2,3]" valueReference="378" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)"><Real start="0"/></ScalarVariable>
+    <!-- 116 --><ScalarVariable name="Ad[2,4]" valueReference="379" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)"><Real start="0"/></ScalarVariable>
+    <!-- 117 --><ScalarVariable name="Ad[2,5]" valueReference="380" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)"><Real start="0"/></ScalarVariable>
+    <!-- 118 --><ScalarVariable name="Ad[2,6]" valueReference="381" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)"><Real start="0"/></ScalarVariable>
+    <!-- 119 --><ScalarVariable name="Ad[3,1]" valueReference="382" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)"><Real start="0"/></ScalarVariable>
+    <!-- 120 --><ScalarVariable name="Ad[3,2]" valueReference="383" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)"><Real start="0"/></ScalarVariable>
+    <!-- 121 --><ScalarVariable name="Ad[3,3]" valueReference="384" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)"><Real start="0"/></ScalarVariable>
+    <!-- 122 --><ScalarVariable name="Ad[3,4]" valueReference="385" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)"><Real start="0"/></ScalarVariable>
+    <!-- 123 --><ScalarVariable name="Ad[3,5]" valueReference="386" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)"><Real start="0"/></ScalarVariable>
+    <!-- 124 --><ScalarVariable name="Ad[3,6]" valueReference="387" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)"><Real start="0"/></ScalarVariable>
+    <!-- 125 --><ScalarVariable name="Ad[4,1]" valueReference="388" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)"><Real start="0"/></ScalarVariable>
+    <!-- 126 --><ScalarVariable name="Ad[4,2]" valueReference="389" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)"><Real start="0"/></ScalarVariable>
+    <!-- 127 --><ScalarVariable name="Ad[4,3]" valueReference="390" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)"><Real start="0"/></ScalarVariable>
+    <!-- 128 --><ScalarVariable name="Ad[4,4]" valueReference="391" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)"><Real start="0"/></ScalarVariable>
+    <!-- 129 --><ScalarVariable name="Ad[4,5]" valueReference="392" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)"><Real start="0"/></ScalarVariable>
+    <!-- 130 --><ScalarVariable name="Ad[4,6]" valueReference="393" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)"><Real start="0"/></ScalarVariable>
+    <!-- 131 --><ScalarVariable name="Ad[5,1]" valueReference="394" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)"><Real start="0"/></ScalarVariable>
+    <!-- 132 --><ScalarVariable name="Ad[5,2]" valueReference="395" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)"><Real start="0"/></ScalarVariable>
+    <!-- 133 --><ScalarVariable name="Ad[5,3]" valueReference="396" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)"><Real start="0"/></ScalarVariable>
+    <!-- 134 --><ScalarVariable name="Ad[5,4]" valueReference="397" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)"><Real start="0"/></ScalarVariable>
+    <!-- 135 --><ScalarVariable name="Ad[5,5]" valueReference="398" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)"><Real start="0"/></ScalarVariable>
+    <!-- 136 --><ScalarVariable name="Ad[5,6]" valueReference="399" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)"><Real start="0"/></ScalarVariable>
+    <!-- 137 --><ScalarVariable name="Ad[6,1]" valueReference="400" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)"><Real start="0"/></ScalarVariable>
+    <!-- 138 --><ScalarVariable name="Ad[6,2]" valueReference="401" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)"><Real start="0"/></ScalarVariable>
+    <!-- 139 --><ScalarVariable name="Ad[6,3]" valueReference="402" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)"><Real start="0"/></ScalarVariable>
+    <!-- 140 --><ScalarVariable name="Ad[6,4]" valueReference="403" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)"><Real start="0"/></ScalarVariable>
+    <!-- 141 --><ScalarVariable name="Ad[6,5]" valueReference="404" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)"><Real start="0"/></ScalarVariable>
+    <!-- 142 --><ScalarVariable name="Ad[6,6]" valueReference="405" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)"><Real start="0"/></ScalarVariable>
+    <!-- 143 --><ScalarVariable name="Bd[1]" valueReference="410" causality="parameter" variability="fixed" initial="exact" description="observer: discrete input vector"><Real start="0"/></ScalarVariable>
+    <!-- 144 --><ScalarVariable name="Bd[2]" valueReference="411" causality="parameter" variability="fixed" initial="exact" description="observer: discrete input vector"><Real start="0"/></ScalarVariable>
+    <!-- 145 --><ScalarVariable name="Bd[3]" valueReference="412" causality="parameter" variability="fixed" initial="exact" description="observer: discrete input vector"><Real start="0"/></ScalarVariable>
+    <!-- 146 --><ScalarVariable name="Bd[4]" valueReference="413" causality="parameter" variability="fixed" initial="exact" description="observer: discrete input vector"><Real start="0"/></ScalarVariable>
+    <!-- 147 --><ScalarVariable name="Bd[5]" valueReference="414" causality="parameter" variability="fixed" initial="exact" description="observer: discrete input vector"><Real start="0"/></ScalarVariable>
+    <!-- 148 --><ScalarVariable name="Bd[6]" valueReference="415" causality="parameter" variability="fixed" initial="exact" description="observer: discrete input vector"><Real start="0"/></ScalarVariable>
+    <!-- 149 --><ScalarVariable name="Cpinv[1,1]" valueReference="420" causality="parameter" variability="fixed" initial="exact" description="observer: pinv(C), the first estimate from the first valid y"><Real start="0"/></ScalarVariable>
+    <!-- 150 --><ScalarVariable name="Cpinv[1,2]" valueReference="421" causality="parameter" variability="fixed" initial="exact" description="observer: pinv(C), the first estimate from the first valid y"><Real start="0"/></ScalarVariable>
+    <!-- 151 --><ScalarVariable name="Cpinv[1,3]" valueReference="422" causality="parameter" variability="fixed" initial="exact" description="observer: pinv(C), the first estimate from the first valid y"><Real start="0"/></ScalarVariable>
+    <!-- 152 --><ScalarVariable name="Cpinv[2,1]" valueReference="423" causality="parameter" variability="fixed" initial="exact" description="observer: pinv(C), the first estimate from the first valid y"><Real start="0"/></ScalarVariable>
+    <!-- 153 --><ScalarVariable name="Cpinv[2,2]" valueReference="424" causality="parameter" variability="fixed" initial="exact" description="observer: pinv(C), the first estimate from the first valid y"><Real start="0"/></ScalarVariable>
+    <!-- 154 --><ScalarVariable name="Cpinv[2,3]" valueReference="425" causality="parameter" variability="fixed" initial="exact" description="observer: pinv(C), the first estimate from the first valid y"><Real start="0"/></ScalarVariable>
+    <!-- 155 --><ScalarVariable name="Cpinv[3,1]" valueReference="426" causality="parameter" variability="fixed" initial="exact" description="observer: pinv(C), the first estimate from the first valid y"><Real start="0"/></ScalarVariable>
+    <!-- 156 --><ScalarVariable name="Cpinv[3,2]" valueReference="427" causality="parameter" variability="fixed" initial="exact" description="observer: pinv(C), the first estimate from the first valid y"><Real start="0"/></ScalarVariable>
+    <!-- 157 --><ScalarVariable name="Cpinv[3,3]" valueReference="428" causality="parameter" variability="fixed" initial="exact" description="observer: pinv(C), the first estimate from the first valid y"><Real start="0"/></ScalarVariable>
+    <!-- 158 --><ScalarVariable name="Cpinv[4,1]" valueReference="429" causality="parameter" variability="fixed" initial="exact" description="observer: pinv(C), the first estimate from the first valid y"><Real start="0"/></ScalarVariable>
+    <!-- 159 --><ScalarVariable name="Cpinv[4,2]" valueReference="430" causality="parameter" variability="fixed" initial="exact" description="observer: pinv(C), the first estimate from the first valid y"><Real start="0"/></ScalarVariable>
+    <!-- 160 --><ScalarVariable name="Cpinv[4,3]" valueReference="431" causality="parameter" variability="fixed" initial="exact" description="observer: pinv(C), the first estimate from the first valid y"><Real start="0"/></ScalarVariable>
+    <!-- 161 --><ScalarVariable name="Cpinv[5,1]" valueReference="432" causality="parameter" variability="fixed" initial="exact" description="observer: pinv(C), the first estimate from the first valid y"><Real start="0"/></ScalarVariable>
+    <!-- 162 --><ScalarVariable name="Cpinv[5,2]" valueReference="433" causality="parameter" variability="fixed" initial="exact" description="observer: pinv(C), the first estimate from the first valid y"><Real start="0"/></ScalarVariable>
+    <!-- 163 --><ScalarVariable name="Cpinv[5,3]" valueReference="434" causality="parameter" variability="fixed" initial="exact" description="observer: pinv(C), the first estimate from the first valid y"><Real start="0"/></ScalarVariable>
+    <!-- 164 --><ScalarVariable name="Cpinv[6,1]" valueReference="435" causality="parameter" variability="fixed" initial="exact" description="observer: pinv(C), the first estimate from the first valid y"><Real start="0"/></ScalarVariable>
+    <!-- 165 --><ScalarVariable name="Cpinv[6,2]" valueReference="436" causality="parameter" variability="fixed" initial="exact" description="observer: pinv(C), the first estimate from the first valid y"><Real start="0"/></ScalarVariable>
+    <!-- 166 --><ScalarVariable name="Cpinv[6,3]" valueReference="437" causality="parameter" variability="fixed" initial="exact" description="observer: pinv(C), the first estimate from the first valid y"><Real start="0"/></ScalarVariable>
+    <!-- 167 --><ScalarVariable name="x_hat0[1]" valueReference="440" causality="parameter" variability="fixed" initial="exact" description="observer: initial estimate"><Real start="0"/></ScalarVariable>
+    <!-- 168 --><ScalarVariable name="x_hat0[2]" valueReference="441" causality="parameter" variability="fixed" initial="exact" description="observer: initial estimate"><Real start="0"/></ScalarVariable>
+    <!-- 169 --><ScalarVariable name="x_hat0[3]" valueReference="442" causality="parameter" variability="fixed" initial="exact" description="observer: initial estimate"><Real start="0"/></ScalarVariable>
+    <!-- 170 --><ScalarVariable name="x_hat0[4]" valueReference="443" causality="parameter" variability="fixed" initial="exact" description="observer: initial estimate"><Real start="0"/></ScalarVariable>
+    <!-- 171 --><ScalarVariable name="x_hat0[5]" valueReference="444" causality="parameter" variability="fixed" initial="exact" description="observer: initial estimate"><Real start="0"/></ScalarVariable>
+    <!-- 172 --><ScalarVariable name="x_hat0[6]" valueReference="445" causality="parameter" variability="fixed" initial="exact" description="observer: initial estimate"><Real start="0"/></ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
       <Unknown index="8" dependencies=""/>
       <Unknown index="9" dependencies=""/>
       <Unknown index="10" dependencies=""/>
-      <Unknown index="35" dependencies=""/>
+      <Unknown index="42" dependencies=""/>
+      <Unknown index="43" dependencies=""/>
       <Unknown index="36" dependencies=""/>
+      <Unknown index="37" dependencies=""/>
+      <Unknown index="38" dependencies=""/>
+      <Unknown index="39" dependencies=""/>
+      <Unknown index="40" dependencies=""/>
+      <Unknown index="41" dependencies=""/>
     </Outputs>
     <InitialUnknowns>
       <Unknown index="8"/>
       <Unknown index="9"/>
       <Unknown index="10"/>
-      <Unknown index="35"/>
+      <Unknown index="42"/>
+      <Unknown index="43"/>
       <Unknown index="36"/>
+      <Unknown index="37"/>
+      <Unknown index="38"/>
+      <Unknown index="39"/>
+      <Unknown index="40"/>
+      <Unknown index="41"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>
