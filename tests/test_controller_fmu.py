@@ -202,3 +202,37 @@ def test_template_validates_and_documents_every_variable(template):
     names = {v.name for v in md.modelVariables if v.causality == "output"}
     assert {"u", "u_req", "w", "flags"} <= names
     assert math.isfinite(float(next(v.start for v in md.modelVariables if v.name == "Ts")))
+
+
+@pytest.mark.parametrize("kind", ["kalman", "luenberger"])
+def test_estimator_inside_is_bit_identical_to_the_python_loop(tmp_path, kind):
+    """The FMU with the observer inside against ControlLoop's order: x_hat = est.update(y,
+    u_prev) with the block's previous output, then step (or hold without a valid y)."""
+    import dataclasses
+
+    from pendhil.cosim.master import build_controller, build_estimator
+    from pendhil.export.controller import design_of, scenario_run, write_controller_fmu
+    from pendhil.loop import Measurement
+
+    sc, run = scenario_run("saturation", "back-calculation")
+    path = write_controller_fmu(design_of(sc.name, run.label, kind), tmp_path)
+    run_e = dataclasses.replace(run, estimator=dataclasses.replace(run.estimator, type=kind))
+    est = build_estimator(run_e, sc.ts)
+    block, _ = build_controller(run, sc.ts)
+    rng = random.Random(kind)
+    names = [f"x_hat[{i}]" for i in range(1, 7)]
+    u_prev = 0.0
+    held = 0
+    with ControllerFmu(path) as fmu:
+        for k in range(N_STEPS):
+            y = (rng.gauss(0.0, 0.05), rng.gauss(0.0, 0.02), rng.gauss(0.0, 40.0))
+            valid = rng.random() > 0.05
+            xh = list(est.update(Measurement(k * sc.ts, *y, valid=valid), u_prev))
+            u = block.step(xh) if valid else block.hold()
+            u_prev = u
+            got = fmu.period([y[0], 0.0, y[1], 0.0, y[2], 0.0], fault=not valid)
+            assert (_bits(got), _bits(fmu.w), fmu.flags) == (_bits(u), _bits(block.w),
+                                                             block.flags), k
+            assert [_bits(v) for v in fmu.get(names)] == [_bits(v) for v in xh], k
+            held += not valid
+    assert held > 100

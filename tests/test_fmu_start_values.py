@@ -55,6 +55,8 @@ def test_controller_template_starts_at_its_xml_start_values():
 def test_exported_controller_starts_at_its_xml_start_values(tmp_path):
     fmu = write_controller_fmu(design_of("saturation", "back-calculation"), tmp_path)
     _start_values_equal_xml(str(fmu))
+    fmu = write_controller_fmu(design_of("default", None, "kalman"), tmp_path / "k.fmu")
+    _start_values_equal_xml(str(fmu))
 
 
 if __name__ == "__main__":  # pragma: no cover

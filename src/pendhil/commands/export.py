@@ -20,6 +20,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                    help="shipped scenario name or .toml file (default: the default scenario)")
     c.add_argument("--run", default=None, metavar="LABEL",
                    help="the run whose controller to export (default: the first run)")
+    c.add_argument("--estimator", choices=("kalman", "luenberger"), default=None,
+                   help="put the observer inside the FMU (with the run's estimator settings): "
+                   "its inputs x, theta, F are then the measurements y")
     c.add_argument("--out", default=".", metavar="DIR|FILE",
                    help="output directory (for StatePIController.fmu) or .fmu path (default .)")
     c.add_argument("--json", action="store_true", help="one JSON document on stdout")
@@ -40,7 +43,7 @@ def run(args: argparse.Namespace) -> int:
     if args.what == "controller":
         from ..export.controller import design_of, write_controller_fmu
 
-        design = design_of(args.scenario, args.run)
+        design = design_of(args.scenario, args.run, args.estimator)
         path = write_controller_fmu(design, args.out)
         doc = {"path": path, "scenario": design.record["scenario"],
                "run": design.record["run"], "parameters": design.parameters}

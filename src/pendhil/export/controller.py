@@ -22,7 +22,7 @@ import zipfile
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from ..control import StateP, StatePI
+from ..control import Estimator, StateP, StatePI
 from ..control.blocks import ANTIWINDUP_MODES
 from ..errors import PendhilError
 
@@ -95,14 +95,53 @@ def scenario_run(scenario_name: str | None,
                       f"(runs: {', '.join(r.label for r in scenario.runs)})")
 
 
-def design_of(scenario_name: str | None, run_label: str | None) -> ControllerDesign:
-    """The controller of one run of a scenario (default: the first run) as FMU values."""
-    from ..cosim.master import build_controller  # the one place a run's block is built
+ESTIMATORS = ("kalman", "luenberger")
+
+
+def estimator_parameters(est: Estimator) -> dict[str, float | int | bool]:
+    """The FMU start values that put ``est`` inside the controller FMU (estimator = 1).
+
+    The matrices are the very floats the Python observer multiplies with (its premultiplied
+    rows), so the FMU's estimate is bit-identical.
+    """
+    if est.n != 6 or est.C.shape[0] != 3:
+        raise ExportError(f"the FMU's observer has 6 states and y = [x, theta, F]; this one "
+                          f"has {est.n} states and {est.C.shape[0]} outputs")
+    # the observer's own premultiplied tuples: the exact floats its update() multiplies with
+    rows = {"Phi": est._phi, "M": est._m, "Ad": est._adr,
+            "Cpinv": [[float(v) for v in row] for row in est._cpinv]}
+    vecs = {"Gam": est._gam, "Bd": est._bd, "x_hat0": est._x0}
+    params: dict[str, float | int | bool] = {"estimator": 1,
+                                             "init_from_first": bool(est.init_from_first)}
+    for name, mat in rows.items():
+        for i, row in enumerate(mat):
+            params.update({f"{name}[{i + 1},{j + 1}]": float(v) for j, v in enumerate(row)})
+    for name, vec in vecs.items():
+        params.update({f"{name}[{i + 1}]": float(v) for i, v in enumerate(vec)})
+    return params
+
+
+def design_of(scenario_name: str | None, run_label: str | None,
+              estimator: str | None = None) -> ControllerDesign:
+    """The controller of one run of a scenario (default: the first run) as FMU values;
+    with ``estimator`` ("kalman" or "luenberger", the run's estimator settings otherwise)
+    the observer goes inside the FMU and its inputs x, theta, F are the measurements."""
+    # the one place a run's block and estimator are built
+    from ..cosim.master import build_controller, build_estimator
 
     scenario, run = scenario_run(scenario_name, run_label)
     block, info = build_controller(run, scenario.ts)
     record: dict[str, Any] = {"scenario": scenario.name, "run": run.label, **info,
                               "plant": dataclasses.asdict(run.plant)}
+    if estimator is not None:
+        if estimator not in ESTIMATORS:
+            raise ExportError(f"estimator must be one of {ESTIMATORS}, got {estimator!r}")
+        spec = dataclasses.replace(run.estimator, type=estimator)
+        est = build_estimator(dataclasses.replace(run, estimator=spec), scenario.ts)
+        assert est is not None
+        record["estimator"] = dataclasses.asdict(spec)
+        params = {**controller_parameters(block), **estimator_parameters(est)}
+        return ControllerDesign(params, record)
     if run.estimator.type != "none":
         log.warning("run %r uses a %s estimator: the exported controller takes the six "
                     "states as inputs (the estimator is not inside the FMU)", run.label,
@@ -120,6 +159,9 @@ def _description(record: dict[str, Any]) -> str:
     else:
         parts.append("explicit gains")
     parts.append(f"anti-windup {record.get('antiwindup')}, output limit +-{record['u_limit']} V")
+    if "estimator" in record:
+        parts.append(f"{record['estimator']['type']} estimator inside: inputs x, theta, F are "
+                     "the measurements y")
     plant = ", ".join(f"{k}={v}" for k, v in record["plant"].items())
     parts.append(f"plant PendulumParams({plant})")
     return "; ".join(parts)
@@ -179,6 +221,6 @@ def write_controller_fmu(design: ControllerDesign, out: str | os.PathLike[str],
 
 
 def export_controller(scenario: str | None = None, run: str | None = None,
-                      out: str | os.PathLike[str] = ".") -> Path:
+                      out: str | os.PathLike[str] = ".", estimator: str | None = None) -> Path:
     """Design the run's controller and write ``StatePIController.fmu`` (see module doc)."""
-    return write_controller_fmu(design_of(scenario, run), out)
+    return write_controller_fmu(design_of(scenario, run, estimator), out)

@@ -96,6 +96,10 @@ class ControllerFmu:
         else:
             self._f.setBoolean(vr, [bool(value)])
 
+    def get(self, names: Sequence[str]) -> list[float]:
+        """The current values of Real variables by name (e.g. ``"x_hat[3]"``)."""
+        return list(self._f.getReal([self.vr[n] for n in names]))
+
     def period(self, x: Sequence[float], *, u_applied: float = 0.0, fault: bool = False,
                reset: bool = False, track: bool = False) -> float:
         """One fmi2DoStep of Ts with these inputs; returns u (V)."""
