@@ -11,6 +11,8 @@
 
 #define MODEL_IDENTIFIER "PneumaticPendulum"
 #define HAS_MODEL_EXCHANGE 1
+/* the LogCategories of modelDescription.xml */
+#define LOG_CATEGORIES {"logStatusError", "logEvents"}
 #define NX 6 /* continuous states */
 #define NZ 3 /* event indicators */
 

@@ -26,7 +26,7 @@ void logmsg(Instance *c, fmi2Status status, const char *category, const char *fm
     char buf[512], *p;
     va_list ap;
     if (!c || !c->cb.logger) return;
-    if (status == fmi2OK && !c->logging) return;
+    if (status == fmi2OK && !(c->log_mask & log_bit(category))) return;
     va_start(ap, fmt);
     vsnprintf(buf, sizeof buf, fmt, ap);
     va_end(ap);
@@ -57,13 +57,36 @@ int bad(Instance *c, const char *fn, unsigned allowed) {
 const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
 const char *fmi2GetVersion(void) { return fmi2Version; }
 
+static const char *const log_categories[] = LOG_CATEGORIES;
+#define N_LOG_CATEGORIES (sizeof log_categories / sizeof log_categories[0])
+#define ALL_LOG_CATEGORIES ((1u << N_LOG_CATEGORIES) - 1u)
+
+unsigned log_bit(const char *category) {
+    size_t i;
+    for (i = 0; category && i < N_LOG_CATEGORIES; i++)
+        if (strcmp(category, log_categories[i]) == 0) return 1u << i;
+    return 0;
+}
+
+/* loggingOn with no categories: all of them; with categories: exactly those */
 fmi2Status fmi2SetDebugLogging(fmi2Component c_, fmi2Boolean loggingOn, size_t n,
                                const fmi2String categories[]) {
     Instance *c = (Instance *)c_;
-    (void)n;
-    (void)categories;
+    unsigned mask = 0;
+    size_t i;
     if (bad(c, "fmi2SetDebugLogging", ANY)) return fmi2Error;
-    c->logging = loggingOn;
+    if (n > 0 && !categories) return fail(c, "fmi2SetDebugLogging: %s", "NULL categories");
+    for (i = 0; i < n; i++) {
+        unsigned bit = log_bit(categories[i]);
+        if (!bit) {
+            logmsg(c, fmi2Error, "logStatusError",
+                   "fmi2SetDebugLogging: unknown log category %.80s",
+                   categories[i] ? categories[i] : "(null)");
+            return fmi2Error;
+        }
+        mask |= bit;
+    }
+    c->log_mask = !loggingOn ? 0u : (n == 0 ? ALL_LOG_CATEGORIES : mask);
     return fmi2OK;
 }
 
@@ -120,7 +143,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     memset(c, 0, sizeof *c);
     c->cb = *functions;
     c->type = fmuType;
-    c->logging = loggingOn;
+    c->log_mask = loggingOn ? ALL_LOG_CATEGORIES : 0u;
     snprintf(c->name, sizeof c->name, "%s", instanceName ? instanceName : MODEL_IDENTIFIER);
     model_set_defaults(&c->m);
     if (model_load_resources(&c->m, resource_dir(resourceLocation, dir, sizeof dir), msg,
@@ -145,11 +168,13 @@ fmi2Status fmi2SetupExperiment(fmi2Component c_, fmi2Boolean toleranceDefined,
     Instance *c = (Instance *)c_;
     (void)toleranceDefined;
     (void)tolerance;
-    (void)stopTimeDefined;
-    (void)stopTime;
     if (bad(c, "fmi2SetupExperiment", ST_INSTANTIATED)) return fmi2Error;
     if (!isfinite(startTime)) return fail(c, "fmi2SetupExperiment: startTime %s", "not finite");
+    if (stopTimeDefined && !(stopTime >= startTime))
+        return fail(c, "fmi2SetupExperiment: stopTime %s", "before startTime");
     c->m.time = startTime;
+    c->stop_defined = stopTimeDefined ? 1 : 0;
+    c->stop_time = stopTime;
     return fmi2OK;
 }
 
@@ -186,6 +211,7 @@ fmi2Status fmi2Reset(fmi2Component c_) {
     Instance *c = (Instance *)c_;
     if (bad(c, "fmi2Reset", ANY)) return fmi2Error;
     c->m = c->m0;
+    c->stop_defined = 0;
     c->phase = ST_INSTANTIATED;
     return fmi2OK;
 }

@@ -16,16 +16,22 @@ typedef struct {
     fmi2Type type;
     char name[128];
     fmi2CallbackFunctions cb;
-    fmi2Boolean logging;
+    unsigned log_mask; /* bit i: category LOG_CATEGORIES[i] on (debug logging) */
+    int stop_defined;  /* fmi2SetupExperiment gave a stop time: no step beyond it */
+    double stop_time;
     Phase phase;
 } Instance;
+
+/* bit of a log category in Instance.log_mask (LOG_CATEGORIES of config.h) */
+unsigned log_bit(const char *category);
 
 
 #define ANY (ST_INSTANTIATED | ST_INIT | ST_EVENT | ST_CONT | ST_STEP | ST_TERMINATED | ST_ERROR)
 #define RUNNING (ST_EVENT | ST_CONT | ST_STEP)
 
 
-/* log through the importer's callback (fmi2OK messages only with debug logging on) */
+/* log through the importer's callback: errors and warnings always, fmi2OK messages only
+ * while their category is on (fmi2SetDebugLogging) */
 void logmsg(Instance *c, fmi2Status status, const char *category, const char *fmt, ...);
 /* log fmt (with one %s for detail) as an error; returns fmi2Error */
 fmi2Status fail(Instance *c, const char *fmt, const char *detail);

@@ -34,7 +34,7 @@ fmi2Status fmi2NewDiscreteStates(fmi2Component c_, fmi2EventInfo *info) {
     info->valuesOfContinuousStatesChanged = changed ? fmi2True : fmi2False;
     info->nextEventTimeDefined = fmi2False;
     info->nextEventTime = 0.0;
-    if (changed && c->logging) {
+    if (changed && (c->log_mask & log_bit("logEvents"))) {
         ME_CALL(model_describe_modes(&c->m, buf, sizeof buf));
         logmsg(c, fmi2OK, "logEvents", "%s", buf);
     }
@@ -148,6 +148,12 @@ fmi2Status fmi2DoStep(fmi2Component c_, fmi2Real t, fmi2Real h, fmi2Boolean noSe
         logmsg(c, fmi2Error, "logStatusError",
                "fmi2DoStep: communication point %.17g differs from the FMU time %.17g", t,
                c->m.time);
+        return fmi2Error;
+    }
+    if (c->stop_defined && t + h > c->stop_time + 1e-9 * fmax(1.0, fabs(c->stop_time))) {
+        logmsg(c, fmi2Error, "logStatusError",
+               "fmi2DoStep: the step to %.17g s passes the stop time %.17g s of "
+               "fmi2SetupExperiment", t + h, c->stop_time);
         return fmi2Error;
     }
     c->m.time = t;

@@ -1,7 +1,8 @@
 /* The interface between the generic FMI 2.0 glue (fmi2.c) and one model.
  *
  * Every model directory (fmu/<ModelIdentifier>/) holds
- *   config.h              MODEL_IDENTIFIER, NX, NZ, HAS_MODEL_EXCHANGE, the ValueReference
+ *   config.h              MODEL_IDENTIFIER, NX, NZ, HAS_MODEL_EXCHANGE, LOG_CATEGORIES
+ *                         (the XML's LogCategories, an initializer list), the ValueReference
  *                         enum (= the valueReference attributes of its modelDescription.xml)
  *                         and the ModelData struct (which has a `double time` member);
  *   model.c (and helpers) the functions declared below;
