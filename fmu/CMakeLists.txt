@@ -29,7 +29,8 @@ else()
   string(APPEND FMI_PLATFORM 32)
 endif()
 
-set(FMI_GLUE ${CMAKE_CURRENT_SOURCE_DIR}/src/fmi2.c ${CMAKE_CURRENT_SOURCE_DIR}/src/fmi2_modes.c)
+set(FMI_GLUE ${CMAKE_CURRENT_SOURCE_DIR}/src/fmi2.c ${CMAKE_CURRENT_SOURCE_DIR}/src/fmi2_modes.c
+             ${CMAKE_CURRENT_SOURCE_DIR}/src/fmi2_state.c)
 set(FMI_GLUE_HEADERS ${CMAKE_CURRENT_SOURCE_DIR}/src/fmu_model.h
                      ${CMAKE_CURRENT_SOURCE_DIR}/src/fmi2_instance.h
                      ${CMAKE_CURRENT_SOURCE_DIR}/include/fmi2Functions.h

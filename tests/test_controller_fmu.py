@@ -236,3 +236,19 @@ def test_estimator_inside_is_bit_identical_to_the_python_loop(tmp_path, kind):
             assert [_bits(v) for v in fmu.get(names)] == [_bits(v) for v in xh], k
             held += not valid
     assert held > 100
+
+
+def test_fmu_state_restores_the_block_exactly(template):
+    rng = random.Random(3)
+    xs = [[rng.gauss(0.0, s) for s in SCALE] for _ in range(300)]
+    with ControllerFmu(template, _fmu_params({"rate_limit": 300.0}, 1e-3)) as fmu:
+        for x in xs[:100]:
+            fmu.period(x)
+        f = fmu._f
+        state, t = f.getFMUstate(), fmu.t
+        first = [(fmu.period(x), fmu.w, fmu.flags) for x in xs[100:]]
+        f.setFMUstate(state)
+        fmu.t = t
+        again = [(fmu.period(x), fmu.w, fmu.flags) for x in xs[100:]]
+        f.freeFMUstate(state)
+    assert again == first

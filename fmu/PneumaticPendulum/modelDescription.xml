@@ -5,10 +5,10 @@
   description="Pneumatically driven inverted pendulum (Wiboonjaroen and Sujitjorn; Zilic, Pavkovic and Zorc 2009): slider with uniform rod, second-order force model with lead, Stribeck friction with stick-slip, end stops, force limit"
   generationTool="pendhil fmu/ (hand-written C)" version="0.1.0" variableNamingConvention="structured" numberOfEventIndicators="3">
   <ModelExchange modelIdentifier="PneumaticPendulum" canGetAndSetFMUstate="true" canSerializeFMUstate="true" completedIntegratorStepNotNeeded="true">
-    <SourceFiles><File name="model.c"/><File name="solver.c"/><File name="variables.c"/><File name="fmi2.c"/><File name="fmi2_modes.c"/></SourceFiles>
+    <SourceFiles><File name="model.c"/><File name="solver.c"/><File name="variables.c"/><File name="fmi2.c"/><File name="fmi2_modes.c"/><File name="fmi2_state.c"/></SourceFiles>
   </ModelExchange>
   <CoSimulation modelIdentifier="PneumaticPendulum" canHandleVariableCommunicationStepSize="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true">
-    <SourceFiles><File name="model.c"/><File name="solver.c"/><File name="variables.c"/><File name="fmi2.c"/><File name="fmi2_modes.c"/></SourceFiles>
+    <SourceFiles><File name="model.c"/><File name="solver.c"/><File name="variables.c"/><File name="fmi2.c"/><File name="fmi2_modes.c"/><File name="fmi2_state.c"/></SourceFiles>
   </CoSimulation>
   <UnitDefinitions>
     <Unit name="m"><BaseUnit m="1"/></Unit>
