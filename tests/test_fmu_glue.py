@@ -121,10 +121,21 @@ def test_controller_is_co_simulation_only():
     path = str(controller_template())
     md = fmpy.read_model_description(path)
     unzipped = fmpy.extract(path)
+    messages: list[tuple[str, str]] = []
+
+    def log(env, name, status, category, message):
+        messages.append((category.decode(), message.decode()))
+
+    cb = fmi2CallbackFunctions()
+    cb.logger = fmi2CallbackLoggerTYPE(log)
+    cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(_libc.calloc)
+    cb.freeMemory = fmi2CallbackFreeMemoryTYPE(_libc.free)
     try:
         f = FMU2Model(guid=md.guid, unzipDirectory=unzipped,
                       modelIdentifier="StatePIController", instanceName="me")
-        with pytest.raises(Exception):  # noqa: B017 - fmpy raises on the NULL instance
-            f.instantiate()
+        with pytest.raises(Exception, match="Failed to instantiate"):
+            f.instantiate(callbacks=cb)
+        assert any("is a co-simulation FMU" in m for _, m in messages)
+        f.freeLibrary()
     finally:
         shutil.rmtree(unzipped, ignore_errors=True)
