@@ -1,5 +1,9 @@
 """Where the plant FMU ``PneumaticPendulum.fmu`` is, and how to (re)build it from source.
 
+The same build also gives the controller FMU template ``StatePIController.fmu`` (zero
+gains; ``pendhil export controller`` writes a designed copy): :func:`controller_template`
+finds it by steps 2–4 below.
+
 Resolution order of :func:`fmu_path` (the first that applies wins):
 
 1. ``$PENDHIL_FMU`` — an explicit path; it must name an existing file.
@@ -32,6 +36,7 @@ from .errors import PendhilError
 ENV_VAR = "PENDHIL_FMU"
 FMU_NAME = "PneumaticPendulum.fmu"
 MODEL_IDENTIFIER = "PneumaticPendulum"
+CONTROLLER_FMU_NAME = "StatePIController.fmu"
 
 
 class FmuError(PendhilError):
@@ -45,13 +50,13 @@ def cache_dir() -> Path:
     return Path(base) / "pendhil" / __version__
 
 
-def packaged_fmu() -> Path | None:
-    """The FMU installed inside the package by ``pip install``, or None."""
-    here = Path(__file__).resolve().parent / "_fmu" / FMU_NAME
+def packaged_fmu(name: str = FMU_NAME) -> Path | None:
+    """The FMU ``name`` installed inside the package by ``pip install``, or None."""
+    here = Path(__file__).resolve().parent / "_fmu" / name
     if here.is_file():
         return here
     try:  # editable installs keep CMake-installed files outside src/
-        candidate = importlib.resources.files("pendhil").joinpath("_fmu", FMU_NAME)
+        candidate = importlib.resources.files("pendhil").joinpath("_fmu", name)
         if candidate.is_file():
             return Path(str(candidate))
     except (ModuleNotFoundError, FileNotFoundError, NotADirectoryError, TypeError):
@@ -60,7 +65,7 @@ def packaged_fmu() -> Path | None:
         import pendhil._fmu as fmu_pkg  # namespace package of the installed data files
 
         for entry in getattr(fmu_pkg, "__path__", []):
-            path = Path(entry) / FMU_NAME
+            path = Path(entry) / name
             if path.is_file():
                 return path
     except ImportError:
@@ -72,7 +77,7 @@ def source_dir() -> Path | None:
     """The FMU's CMake source tree: the repository's ``fmu/`` when running from a source
     checkout, else the copy installed with the package (``pendhil/_fmu/source``)."""
     repo = Path(__file__).resolve().parents[2] / "fmu"
-    if (repo / "CMakeLists.txt").is_file() and (repo / "src" / "model.c").is_file():
+    if (repo / "CMakeLists.txt").is_file() and (repo / "src" / "fmi2.c").is_file():
         return repo
     try:
         import pendhil._fmu as fmu_pkg
@@ -119,6 +124,29 @@ def locate(*, build_if_missing: bool = True) -> tuple[Path, str]:
     return build(), "built-now"
 
 
+def controller_template(*, build_if_missing: bool = True) -> Path:
+    """Path of the controller FMU template ``StatePIController.fmu`` (zero gains): the one
+    :func:`build` wrote to :func:`cache_dir`, else the installed one, else built now.
+
+    Raises :class:`FmuError` like :func:`fmu_path` when there is none and none can be built.
+    """
+    cached = cache_dir() / CONTROLLER_FMU_NAME
+    if cached.is_file():
+        return cached
+    packaged = packaged_fmu(CONTROLLER_FMU_NAME)
+    if packaged is not None:
+        _warn_if_stale(packaged)
+        return packaged
+    if not build_if_missing:
+        raise FmuError(f"no {CONTROLLER_FMU_NAME}: not installed with the package and not "
+                       "built; run `pendhil fmu build` (needs CMake and a C compiler)")
+    print(f"pendhil: building {CONTROLLER_FMU_NAME} from source (first use) …", file=sys.stderr)
+    build()
+    if not cached.is_file():
+        raise FmuError(f"the FMU build produced no {CONTROLLER_FMU_NAME}")
+    return cached
+
+
 class StaleFmuWarning(UserWarning):
     """The installed FMU is older than the C sources of the checkout it was built from."""
 
@@ -129,7 +157,7 @@ def _warn_if_stale(fmu: Path) -> None:
     repo = Path(__file__).resolve().parents[2] / "fmu"
     if source_dir() != repo:
         return
-    files = [repo / "modelDescription.xml", *sorted((repo / "src").glob("*.[ch]"))]
+    files = [*repo.glob("*/modelDescription.xml"), *repo.glob("*/*.[ch]")]
     newest = max((f.stat().st_mtime for f in files if f.is_file()), default=0.0)
     if newest > fmu.stat().st_mtime:
         warnings.warn(f"{fmu} is older than the sources in {repo}: run `pendhil fmu build` "
@@ -184,6 +212,11 @@ def build(
         staging = out / (FMU_NAME + ".tmp")
         shutil.copyfile(built, staging)
         os.replace(staging, target)
+        controller = Path(tmp) / CONTROLLER_FMU_NAME
+        if controller.is_file():
+            staging = out / (CONTROLLER_FMU_NAME + ".tmp")
+            shutil.copyfile(controller, staging)
+            os.replace(staging, out / CONTROLLER_FMU_NAME)
         if bench:
             driver = Path(tmp) / "fmu_bench"
             if driver.is_file():
@@ -194,7 +227,7 @@ def build(
 def clean() -> list[Path]:
     """Remove what :func:`build` wrote to :func:`cache_dir`; returns the removed paths."""
     removed = []
-    for name in (FMU_NAME, "fmu_bench"):
+    for name in (FMU_NAME, CONTROLLER_FMU_NAME, "fmu_bench"):
         path = cache_dir() / name
         if path.is_file():
             path.unlink()

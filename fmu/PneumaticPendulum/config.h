@@ -1,4 +1,4 @@
-/* Pneumatic inverted pendulum: the physics, independent of FMI.
+/* PneumaticPendulum: what the generic FMI glue needs to know of this model.
  *
  * States s = [x, x_dot, theta, theta_dot, F, F_dot] (eq. 22 of Wiboonjaroen & Sujitjorn;
  * model of Zilic, Pavkovic & Zorc 2009).  The equations are derived in fmu/README.md.
@@ -6,11 +6,13 @@
  * The value references below are the valueReference attributes of modelDescription.xml:
  * keep the two in step (tests/test_fmu.py checks every name against its reference).
  */
-#ifndef PENDHIL_MODEL_H
-#define PENDHIL_MODEL_H
+#ifndef PENDHIL_CONFIG_H
+#define PENDHIL_CONFIG_H
 
-#include <stddef.h>
-
+#define MODEL_IDENTIFIER "PneumaticPendulum"
+#define HAS_MODEL_EXCHANGE 1
+/* the LogCategories of modelDescription.xml */
+#define LOG_CATEGORIES {"logStatusError", "logEvents"}
 #define NX 6 /* continuous states */
 #define NZ 3 /* event indicators */
 
@@ -27,12 +29,16 @@ typedef enum {
     vr_m_s = 20, vr_m_p, vr_L, vr_A_p, vr_V_0, vr_p_s, vr_p_0, vr_K_v, vr_K_0, vr_Omega_0,
     vr_zeta, vr_T_D, vr_F_s, vr_F_c, vr_b, vr_delta, vr_v_s, vr_g, vr_stroke, vr_u_max,
     vr_cs_tolerance,
+    /* Real: the initial state as parameters (masters that set only parameters and inputs,
+     * e.g. libcosim from SSP); before initialisation each is the same value as the start
+     * value of its state (setting either sets both) */
+    vr_x_start, vr_x_dot_start, vr_theta_start, vr_theta_dot_start, vr_F_start, vr_F_dot_start,
     /* Integer */
     vr_friction = 50, vr_td_coupling, vr_stuck, vr_end_stop, vr_force_limited
 } ValueReference;
 
 #define VR_FIRST_REAL_PARAM vr_m_s
-#define VR_LAST_REAL_PARAM vr_cs_tolerance
+#define VR_LAST_REAL_PARAM vr_F_dot_start
 
 /* index into FRICTION_MODELS / TD_COUPLINGS of src/pendhil/plant/params.py */
 enum { FRICTION_OFF = 0, FRICTION_VISCOUS = 1, FRICTION_STRIBECK = 2 };
@@ -50,6 +56,7 @@ typedef struct {
 typedef struct {
     Params p;
     double s[NX];              /* continuous state */
+    double s_start[NX];        /* the initial state as given (x_start ... F_dot_start) */
     double u, F_dist, tau_dist; /* inputs */
     double time;
     /* discrete (mode) state */
@@ -59,39 +66,5 @@ typedef struct {
     int force_limit;  /* +1 / -1: cylinder force held at +F_max / -F_max */
     double h_last;    /* last internal step of the co-simulation solver, s */
 } ModelData;
-
-/* Everything the right-hand side computes for one state. */
-typedef struct {
-    double dx[NX];
-    double N_x;    /* force on the slider that the rail must supply to hold it (N) */
-    double F_fr;   /* friction force (N, opposes positive motion) */
-    double F_wall; /* end-stop reaction (N) */
-    double a_F;    /* unconstrained d2F/dt2 of the force model (N/s2) */
-} Eval;
-
-void model_set_defaults(ModelData *m);
-/* NULL if the parameters and start state are valid, else a message (into buf). */
-const char *model_check(const ModelData *m, char *buf, size_t len);
-/* Derived quantities */
-double model_force_limit(const Params *p);
-void model_pressures(const ModelData *m, double *p_A, double *p_B);
-/* Right-hand side for state s with the modes of m. */
-void model_eval(const ModelData *m, const double *s, Eval *e);
-/* Event indicators (> 0 while the current modes are valid). */
-void model_indicators(const ModelData *m, const double *s, double z[NZ]);
-/* Set the modes that hold at the current state (initialisation). */
-void model_init_modes(ModelData *m);
-/* Event iteration: switch modes, apply impacts. `forced` names indicators whose root was
- * located just now (their transition is taken even if round-off left the state a hair
- * short of it).  Returns 1 if continuous states were changed. */
-int model_update(ModelData *m, unsigned forced);
-/* Advance m by h seconds with the internal solver (inputs held). 0 on success. */
-int model_do_step(ModelData *m, double h, char *msg, size_t len);
-
-/* Value access for the FMI glue (0 ok, -1 unknown reference, -2 not settable) */
-int model_get_real(const ModelData *m, unsigned vr, double *value);
-int model_set_real(ModelData *m, unsigned vr, double value);
-int model_get_integer(const ModelData *m, unsigned vr, int *value);
-int model_set_integer(ModelData *m, unsigned vr, int value);
 
 #endif

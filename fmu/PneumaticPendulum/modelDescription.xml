@@ -1,14 +1,14 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<!-- Keep in step with the ValueReference enum of src/model.h. -->
+<!-- Keep in step with the ValueReference enum of config.h (tests/test_fmu.py checks it); the guid is written only here (CMake generates fmu_guid.h from it). -->
 <fmiModelDescription fmiVersion="2.0" modelName="PneumaticPendulum"
   guid="{6f3c9a52-2b1e-4c61-9d0e-5e7a1c4b8f21}"
   description="Pneumatically driven inverted pendulum (Wiboonjaroen and Sujitjorn; Zilic, Pavkovic and Zorc 2009): slider with uniform rod, second-order force model with lead, Stribeck friction with stick-slip, end stops, force limit"
   generationTool="pendhil fmu/ (hand-written C)" version="0.1.0" variableNamingConvention="structured" numberOfEventIndicators="3">
   <ModelExchange modelIdentifier="PneumaticPendulum" canGetAndSetFMUstate="true" canSerializeFMUstate="true" completedIntegratorStepNotNeeded="true">
-    <SourceFiles><File name="model.c"/><File name="solver.c"/><File name="fmi2.c"/></SourceFiles>
+    <SourceFiles><File name="model.c"/><File name="solver.c"/><File name="variables.c"/><File name="fmi2.c"/><File name="fmi2_modes.c"/><File name="fmi2_state.c"/></SourceFiles>
   </ModelExchange>
   <CoSimulation modelIdentifier="PneumaticPendulum" canHandleVariableCommunicationStepSize="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true">
-    <SourceFiles><File name="model.c"/><File name="solver.c"/><File name="fmi2.c"/></SourceFiles>
+    <SourceFiles><File name="model.c"/><File name="solver.c"/><File name="variables.c"/><File name="fmi2.c"/><File name="fmi2_modes.c"/><File name="fmi2_state.c"/></SourceFiles>
   </CoSimulation>
   <UnitDefinitions>
     <Unit name="m"><BaseUnit m="1"/></Unit>
@@ -37,12 +37,12 @@
   </LogCategories>
   <DefaultExperiment startTime="0" stopTime="3" stepSize="0.001"/>
   <ModelVariables>
-    <!-- 1 --><ScalarVariable name="x" valueReference="0" causality="output" variability="continuous" initial="exact" description="slider position (0 = mid-stroke); its start value is the initial state"><Real unit="m" start="0"/></ScalarVariable>
-    <!-- 2 --><ScalarVariable name="x_dot" valueReference="1" causality="output" variability="continuous" initial="exact" description="slider velocity; its start value is the initial state"><Real unit="m/s" start="0"/></ScalarVariable>
-    <!-- 3 --><ScalarVariable name="theta" valueReference="2" causality="output" variability="continuous" initial="exact" description="pendulum angle from the upright, positive towards +x; its start value is the initial state"><Real unit="rad" start="0"/></ScalarVariable>
-    <!-- 4 --><ScalarVariable name="theta_dot" valueReference="3" causality="output" variability="continuous" initial="exact" description="pendulum angular velocity; its start value is the initial state"><Real unit="rad/s" start="0"/></ScalarVariable>
-    <!-- 5 --><ScalarVariable name="F" valueReference="4" causality="output" variability="continuous" initial="exact" description="cylinder force A_p (p_A - p_B) (model state x5); its start value is the initial state"><Real unit="N" start="0"/></ScalarVariable>
-    <!-- 6 --><ScalarVariable name="F_dot" valueReference="5" causality="output" variability="continuous" initial="exact" description="rate of the cylinder force (model state x6); its start value is the initial state"><Real unit="N/s" start="0"/></ScalarVariable>
+    <!-- 1 --><ScalarVariable name="x" valueReference="0" causality="output" variability="continuous" initial="exact" description="slider position (0 = mid-stroke); its start value is the initial state"><Real unit="m" start="0" nominal="0.25"/></ScalarVariable>
+    <!-- 2 --><ScalarVariable name="x_dot" valueReference="1" causality="output" variability="continuous" initial="exact" description="slider velocity; its start value is the initial state"><Real unit="m/s" start="0" nominal="0.5"/></ScalarVariable>
+    <!-- 3 --><ScalarVariable name="theta" valueReference="2" causality="output" variability="continuous" initial="exact" description="pendulum angle from the upright, positive towards +x; its start value is the initial state"><Real unit="rad" start="0" nominal="0.1"/></ScalarVariable>
+    <!-- 4 --><ScalarVariable name="theta_dot" valueReference="3" causality="output" variability="continuous" initial="exact" description="pendulum angular velocity; its start value is the initial state"><Real unit="rad/s" start="0" nominal="1"/></ScalarVariable>
+    <!-- 5 --><ScalarVariable name="F" valueReference="4" causality="output" variability="continuous" initial="exact" description="cylinder force A_p (p_A - p_B) (model state x5); its start value is the initial state"><Real unit="N" start="0" nominal="100"/></ScalarVariable>
+    <!-- 6 --><ScalarVariable name="F_dot" valueReference="5" causality="output" variability="continuous" initial="exact" description="rate of the cylinder force (model state x6); its start value is the initial state"><Real unit="N/s" start="0" nominal="1000"/></ScalarVariable>
     <!-- 7 --><ScalarVariable name="der(x)" valueReference="6" causality="local" variability="continuous" initial="calculated" description="time derivative of x"><Real unit="m/s" derivative="1"/></ScalarVariable>
     <!-- 8 --><ScalarVariable name="der(x_dot)" valueReference="7" causality="local" variability="continuous" initial="calculated" description="time derivative of x_dot"><Real unit="m/s2" derivative="2"/></ScalarVariable>
     <!-- 9 --><ScalarVariable name="der(theta)" valueReference="8" causality="local" variability="continuous" initial="calculated" description="time derivative of theta"><Real unit="rad/s" derivative="3"/></ScalarVariable>
@@ -76,11 +76,17 @@
     <!-- 37 --><ScalarVariable name="stroke" valueReference="38" causality="parameter" variability="fixed" initial="exact" description="half-stroke: end stops at +-stroke"><Real unit="m" start="0.25"/></ScalarVariable>
     <!-- 38 --><ScalarVariable name="u_max" valueReference="39" causality="parameter" variability="fixed" initial="exact" description="valve range about its neutral: |u| not above u_max"><Real unit="V" start="5"/></ScalarVariable>
     <!-- 39 --><ScalarVariable name="cs_tolerance" valueReference="40" causality="parameter" variability="fixed" initial="exact" description="relative tolerance of the co-simulation solver (Dormand-Prince 5(4) with event location)"><Real start="1e-8"/></ScalarVariable>
-    <!-- 40 --><ScalarVariable name="friction" valueReference="50" causality="parameter" variability="fixed" initial="exact" description="friction model: 0 off, 1 viscous (b x_dot), 2 stribeck (with stick-slip) = index into FRICTION_MODELS"><Integer min="0" max="2" start="2"/></ScalarVariable>
-    <!-- 41 --><ScalarVariable name="td_coupling" valueReference="51" causality="parameter" variability="fixed" initial="exact" description="where F + T_D F_dot acts: 0 cart equation only (paper), 1 cart and pendulum (consistent) = index into TD_COUPLINGS"><Integer min="0" max="1" start="0"/></ScalarVariable>
-    <!-- 42 --><ScalarVariable name="stuck" valueReference="52" causality="local" variability="discrete" initial="calculated" description="1 while the slider is at rest (static friction or end stop)"><Integer /></ScalarVariable>
-    <!-- 43 --><ScalarVariable name="end_stop" valueReference="53" causality="local" variability="discrete" initial="calculated" description="+1 / -1 while resting against the end stop at +stroke / -stroke, else 0"><Integer /></ScalarVariable>
-    <!-- 44 --><ScalarVariable name="force_limited" valueReference="54" causality="local" variability="discrete" initial="calculated" description="+1 / -1 while the force is held at +-A_p (p_s - p_0), else 0"><Integer /></ScalarVariable>
+    <!-- 40 --><ScalarVariable name="x_start" valueReference="41" causality="parameter" variability="fixed" initial="exact" description="initial value of x (the same value as the start value of x: setting either sets both; for masters that set only parameters)"><Real unit="m" start="0"/></ScalarVariable>
+    <!-- 41 --><ScalarVariable name="x_dot_start" valueReference="42" causality="parameter" variability="fixed" initial="exact" description="initial value of x_dot (the same value as the start value of x_dot: setting either sets both; for masters that set only parameters)"><Real unit="m/s" start="0"/></ScalarVariable>
+    <!-- 42 --><ScalarVariable name="theta_start" valueReference="43" causality="parameter" variability="fixed" initial="exact" description="initial value of theta (the same value as the start value of theta: setting either sets both; for masters that set only parameters)"><Real unit="rad" start="0"/></ScalarVariable>
+    <!-- 43 --><ScalarVariable name="theta_dot_start" valueReference="44" causality="parameter" variability="fixed" initial="exact" description="initial value of theta_dot (the same value as the start value of theta_dot: setting either sets both; for masters that set only parameters)"><Real unit="rad/s" start="0"/></ScalarVariable>
+    <!-- 44 --><ScalarVariable name="F_start" valueReference="45" causality="parameter" variability="fixed" initial="exact" description="initial value of F (the same value as the start value of F: setting either sets both; for masters that set only parameters)"><Real unit="N" start="0"/></ScalarVariable>
+    <!-- 45 --><ScalarVariable name="F_dot_start" valueReference="46" causality="parameter" variability="fixed" initial="exact" description="initial value of F_dot (the same value as the start value of F_dot: setting either sets both; for masters that set only parameters)"><Real unit="N/s" start="0"/></ScalarVariable>
+    <!-- 46 --><ScalarVariable name="friction" valueReference="50" causality="parameter" variability="fixed" initial="exact" description="friction model: 0 off, 1 viscous (b x_dot), 2 stribeck (with stick-slip) = index into FRICTION_MODELS"><Integer min="0" max="2" start="2"/></ScalarVariable>
+    <!-- 47 --><ScalarVariable name="td_coupling" valueReference="51" causality="parameter" variability="fixed" initial="exact" description="where F + T_D F_dot acts: 0 cart equation only (paper), 1 cart and pendulum (consistent) = index into TD_COUPLINGS"><Integer min="0" max="1" start="0"/></ScalarVariable>
+    <!-- 48 --><ScalarVariable name="stuck" valueReference="52" causality="local" variability="discrete" initial="calculated" description="1 while the slider is at rest (static friction or end stop)"><Integer /></ScalarVariable>
+    <!-- 49 --><ScalarVariable name="end_stop" valueReference="53" causality="local" variability="discrete" initial="calculated" description="+1 / -1 while resting against the end stop at +stroke / -stroke, else 0"><Integer /></ScalarVariable>
+    <!-- 50 --><ScalarVariable name="force_limited" valueReference="54" causality="local" variability="discrete" initial="calculated" description="+1 / -1 while the force is held at +-A_p (p_s - p_0), else 0"><Integer /></ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
