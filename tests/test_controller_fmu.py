@@ -210,14 +210,14 @@ def test_estimator_inside_is_bit_identical_to_the_python_loop(tmp_path, kind):
     u_prev) with the block's previous output, then step (or hold without a valid y)."""
     import dataclasses
 
-    from pendhil.cosim.master import build_controller, build_estimator
     from pendhil.export.controller import design_of, scenario_run, write_controller_fmu
     from pendhil.loop import Measurement
+    from pendhil.scenario import build_controller, build_estimator
 
     sc, run = scenario_run("saturation", "back-calculation")
     path = write_controller_fmu(design_of(sc.name, run.label, kind), tmp_path)
     run_e = dataclasses.replace(run, estimator=dataclasses.replace(run.estimator, type=kind))
-    est = build_estimator(run_e, sc.ts)
+    est = build_estimator(run_e, sc.ts).estimator
     block, _ = build_controller(run, sc.ts)
     rng = random.Random(kind)
     names = [f"x_hat[{i}]" for i in range(1, 7)]

@@ -15,10 +15,9 @@ import fmpy
 import pytest
 from fmpy.validation import validate_fmu
 
-from pendhil.cosim.master import build_controller
-from pendhil.cosim.scenarios import load_scenario
 from pendhil.export.controller import ExportError, design_of, write_controller_fmu
 from pendhil.export.fmu_block import ControllerFmu
+from pendhil.scenario import build_controller, load_scenario
 
 SCALE = (0.1, 0.4, 0.05, 0.5, 60.0, 2000.0)
 

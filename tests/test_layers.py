@@ -26,6 +26,7 @@ LAYERS: list[tuple[str, ...]] = [
     ("log", "paper"),                        # session logs; the paper's numbers
     ("scenario",),                           # scenario spec and the one way a run is built
     ("cosim",),                              # the FMU plant and co-simulation sessions
+    ("export",),                             # the controller FMU and the SSP system
     ("hil",),                                # the HIL runner and sessions
     ("commands",),                           # one module per sub-command
     ("cli",),                                # the command line

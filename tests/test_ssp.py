@@ -24,11 +24,11 @@ import zipfile
 
 import pytest
 
-from pendhil.cosim.master import build_controller
 from pendhil.cosim.plant import FmuPlant
 from pendhil.export.controller import scenario_run
 from pendhil.export.ssp import PARAMETER_SET, SSD, SSV, STATES, export_system
 from pendhil.fmu import fmu_path
+from pendhil.scenario import build_controller
 
 N_STEPS = 3000
 

@@ -20,14 +20,14 @@ import tempfile
 import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Literal
 
 from ..control import Estimator, StateP, StatePI
 from ..control.blocks import ANTIWINDUP_MODES
 from ..errors import PendhilError
 
 if TYPE_CHECKING:
-    from ..cosim.scenarios import RunSpec, Scenario
+    from ..scenario import RunSpec, Scenario
 
 log = logging.getLogger(__name__)
 
@@ -83,7 +83,7 @@ def controller_parameters(block: StatePI | StateP) -> dict[str, float | int | bo
 def scenario_run(scenario_name: str | None,
                  run_label: str | None) -> tuple[Scenario, RunSpec]:
     """(Scenario, RunSpec): the named run of the scenario (default: its first run)."""
-    from ..cosim.scenarios import load_scenario  # moves with the scenario package
+    from ..scenario import load_scenario
 
     scenario = load_scenario(scenario_name)
     if run_label is None:
@@ -95,7 +95,7 @@ def scenario_run(scenario_name: str | None,
                       f"(runs: {', '.join(r.label for r in scenario.runs)})")
 
 
-ESTIMATORS = ("kalman", "luenberger")
+ESTIMATORS: tuple[Literal["kalman", "luenberger"], ...] = ("kalman", "luenberger")
 
 
 def estimator_parameters(est: Estimator) -> dict[str, float | int | bool]:
@@ -127,7 +127,7 @@ def design_of(scenario_name: str | None, run_label: str | None,
     with ``estimator`` ("kalman" or "luenberger", the run's estimator settings otherwise)
     the observer goes inside the FMU and its inputs x, theta, F are the measurements."""
     # the one place a run's block and estimator are built
-    from ..cosim.master import build_controller, build_estimator
+    from ..scenario import build_controller, build_estimator
 
     scenario, run = scenario_run(scenario_name, run_label)
     block, info = build_controller(run, scenario.ts)
@@ -136,8 +136,9 @@ def design_of(scenario_name: str | None, run_label: str | None,
     if estimator is not None:
         if estimator not in ESTIMATORS:
             raise ExportError(f"estimator must be one of {ESTIMATORS}, got {estimator!r}")
-        spec = dataclasses.replace(run.estimator, type=estimator)
-        est = build_estimator(dataclasses.replace(run, estimator=spec), scenario.ts)
+        kind = next(e for e in ESTIMATORS if e == estimator)  # the Literal of the name
+        spec = dataclasses.replace(run.estimator, type=kind)
+        est = build_estimator(dataclasses.replace(run, estimator=spec), scenario.ts).estimator
         assert est is not None
         record["estimator"] = dataclasses.asdict(spec)
         params = {**controller_parameters(block), **estimator_parameters(est)}
