@@ -47,7 +47,8 @@ import numpy as np
 
 from pendhil.jsonout import dumps
 from pendhil.log import Recorder, open_session
-from pendhil.loop import TICK_TOPICS
+
+TICK_TOPICS = ("plant", "measurement", "estimate", "controller")  # the loop's tick record
 
 
 def _stats(ns: np.ndarray) -> dict[str, float]:

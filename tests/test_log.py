@@ -527,6 +527,8 @@ def test_run_consumer_polls_between_partial_drains(monkeypatch) -> None:
 
     class _Writer:
         close_request: dict[str, object] | None = None
+        persisted_t = 0.0
+        pending = False
 
         def flush(self) -> None:
             pass
@@ -538,6 +540,10 @@ def test_run_consumer_polls_between_partial_drains(monkeypatch) -> None:
 
         class _Consumer:
             nslots = 1 << 15
+            producer_waiting = False
+
+            def publish(self, persisted_t: float, all_on_disk: bool) -> None:
+                pass
 
             def drain(self, limit: int = 8192) -> int:
                 calls.append(limit)

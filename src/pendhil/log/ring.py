@@ -19,6 +19,9 @@ Two kinds of fixed records
 Layout (little-endian)::
 
     [0:8)    u64 consumed   count of slots the consumer has released (written by it only)
+    [8:16)   f8 persisted_t session time (s) of the newest record on disk (consumer)
+    [16:24)  u64 persisted  count of slots whose records are all on disk (consumer)
+    [24:32)  u64 waiting    nonzero while a producer waits for the writer (producer)
     [64: )   NSLOTS slots of SLOT (256) bytes:
              [0:4) u32 kind   1..len(TOPICS): topic index + 1; TICK; LONG; PART
              [4:8) u32 aux    TICK: bit k set = topic TOPICS[k] present;
@@ -37,13 +40,22 @@ this relies on; the consumer also only takes a slot whose seq matches exactly.
 A full ring (the consumer seconds behind: dead or stalled) drops the record and counts it,
 so a real-time control thread is never blocked; in virtual time (``wait``) the producer
 waits for the consumer instead, so a co-simulation running faster than the writer loses
-nothing. Long records (events, the close record) are a LONG slot followed by PART slots
-tagged with the LONG's ticket; the consumer reassembles them.
+nothing. In virtual time the producer is also held back in *session time*: a record whose
+``t`` lies more than ``max_lag`` (0.5 s) past the newest record on disk (``persisted_t``)
+waits until the writer has written more (it sets ``waiting``, so the writer flushes at once
+instead of on its schedule). A co-simulation runs many times faster than real time, so a
+ring sized in slots would hold tens of seconds of session that a SIGKILL of the whole
+process group loses; with the lag bound it loses at most ``max_lag`` of session time (the
+writer cuts a chunk every 0.25 s of session, ``pendhil.log.writer``, so it rarely waits).
+
+Long records (events, the close record) are a LONG slot followed by PART slots tagged
+with the LONG's ticket; the consumer reassembles them.
 """
 
 from __future__ import annotations
 
 import itertools
+import math
 import struct
 import time
 from collections.abc import Callable
@@ -58,7 +70,10 @@ SLOT_SHIFT = 8
 HEADER = 64
 PAYLOAD = 240  # bytes [8:248) of a slot
 SEQ_OFFSET = 248
-DEFAULT_NSLOTS = 1 << 15  # 8 MiB: 32 s of co-simulation ticks, ~8 s of HIL (4 slots/ms)
+DEFAULT_NSLOTS = 1 << 15  # 8 MiB: ~8 s of real-time HIL (4 slots/ms) for a stalled writer
+#: in virtual time a record waits while it is more than this (s of session time) past the
+#: newest record on disk: what a SIGKILL of producer and writer together can lose
+MAX_LAG_S = 0.5
 MARGIN = 256  # slots kept free so racing producers never overrun the consumer
 
 KIND_TICK = 100
@@ -69,7 +84,7 @@ LONG_CLOSE = 2
 
 #: Topics a tick record can carry (every fixed topic but the CAN frames, which come several
 #: per tick), in the order of their regions in the slot and of a tick writer's arguments.
-TICK_TOPICS: tuple[str, ...] = tuple(s.key for s in TOPICS if s.key != "can")
+RING_TICK_TOPICS: tuple[str, ...] = tuple(s.key for s in TOPICS if s.key != "can")
 #: Tick topics passed to a tick writer as ONE sequence argument (their fields after ``t``).
 TICK_VECTORS: frozenset[str] = frozenset({"plant", "estimate"})
 #: Tick topics that carry their OWN sample time in the tick (first argument of their part):
@@ -79,7 +94,7 @@ TICK_OWN_TIME: frozenset[str] = frozenset({"measurement"})
 
 def _tick_offsets() -> dict[str, int]:
     off, out = 16, {}
-    for key in TICK_TOPICS:
+    for key in RING_TICK_TOPICS:
         out[key] = off
         # the body without its leading t, unless the topic keeps its own
         off += TOPIC_BY_KEY[key].size - (0 if key in TICK_OWN_TIME else 8)
@@ -91,6 +106,9 @@ def _tick_offsets() -> dict[str, int]:
 TICK_OFFSETS: dict[str, int] = _tick_offsets()
 
 _U64 = struct.Struct("<Q")
+_PERSISTED = struct.Struct("<dQ")  # persisted_t, persisted at [8:24)
+PERSISTED_OFFSET = 8
+WAITING_OFFSET = 24
 _LONG_HEAD = struct.Struct("<II" + "II" + f"{PAYLOAD - 8}x" + "Q")  # kind aux | sub len | seq
 _PART = struct.Struct("<II" + f"{PAYLOAD}s" + "Q")
 
@@ -106,40 +124,72 @@ class Producer:
     """The writing end: builds one fast closure per topic (see :meth:`writer_for`)."""
 
     def __init__(self, buf: Any, nslots: int, *, wait: bool = False,
-                 alive: Callable[[], bool] | None = None, max_wait: float = 30.0) -> None:
+                 alive: Callable[[], bool] | None = None, max_wait: float = 30.0,
+                 max_lag: float = MAX_LAG_S) -> None:
         self.buf = buf
         self.nslots = nslots
         self.mask = nslots - 1
         self.tickets = itertools.count()
-        #: [approximate next ticket, limit (consumed + nslots − MARGIN), dropped]
-        self.state = [0, nslots - MARGIN, 0]
+        #: [approximate next ticket, limit (consumed + nslots − MARGIN), dropped,
+        #:  session-time limit (s; wait mode: newest t on disk + max_lag)]
+        self.state: list[Any] = [0, nslots - MARGIN, 0, -math.inf if wait else math.inf]
         self.wait = wait
         self.alive = alive
         self.max_wait = max_wait
+        self.max_lag = max_lag
 
-    def room(self, n: int = 1) -> bool:
-        """Refresh the limit from the consumer's count; True if ``n`` slots are free.
+    def _refresh(self, t: float | None) -> bool:
+        """Re-read the consumer's counts into the limits; True if a record at ``t`` (None:
+        no session-time bound) fits in one free slot."""
+        st = self.state
+        st[1] = _U64.unpack_from(self.buf, 0)[0] + self.nslots - MARGIN
+        if self.wait:
+            pt, persisted = _PERSISTED.unpack_from(self.buf, PERSISTED_OFFSET)
+            # all recorded so far is on disk: nothing to lose but what comes now, so the
+            # bound starts at this record (a jump in session time is no loss)
+            base = max(pt, t) if persisted >= st[0] and t is not None else pt
+            st[3] = base + self.max_lag
+        return t is None or not t > st[3]
 
-        With ``wait`` (virtual time: no deadline to miss, nothing may be lost) a full ring
-        makes the caller sleep until the consumer frees room, unless the consumer is dead
-        (``alive()`` False) or ``max_wait`` s pass; then the record is dropped.
+    def room(self, n: int = 1, t: float | None = None) -> bool:
+        """Refresh the limits from the consumer's counts; True if ``n`` slots are free (and,
+        in wait mode, a record at session time ``t`` is within ``max_lag`` of the disk).
+
+        With ``wait`` (virtual time: no deadline to miss, nothing may be lost) the caller
+        sleeps until the consumer frees room and has written enough to disk, unless the
+        consumer is dead (``alive()`` False) or ``max_wait`` s pass; then the record is
+        dropped. Without ``wait`` only free slots count and it never sleeps.
         """
         st = self.state
         if self.buf is None:  # closed
             st[1] = -1
             return False
-        st[1] = _U64.unpack_from(self.buf, 0)[0] + self.nslots - MARGIN
-        if st[0] + n <= st[1] or not self.wait:
+        in_time = self._refresh(t)
+        if st[0] + n <= st[1] and in_time:
+            return True
+        if not self.wait:
             return st[0] + n <= st[1]
         deadline = time.monotonic() + self.max_wait
-        while time.monotonic() < deadline and (self.alive is None or self.alive()):
-            time.sleep(0.0005)
-            if self.buf is None:
-                return False
-            st[1] = _U64.unpack_from(self.buf, 0)[0] + self.nslots - MARGIN
-            if st[0] + n <= st[1]:
-                return True
+        _U64.pack_into(self.buf, WAITING_OFFSET, 1)  # the writer flushes now
+        try:
+            while time.monotonic() < deadline and (self.alive is None or self.alive()):
+                time.sleep(0.0002)
+                if self.buf is None:
+                    return False
+                if self._refresh(t) and st[0] + n <= st[1]:
+                    return True
+        finally:
+            if self.buf is not None:
+                _U64.pack_into(self.buf, WAITING_OFFSET, 0)
         return False
+
+    def _full_test(self) -> str:
+        """The generated closures' test for "drop this record" (``t`` its session time):
+        in wait mode also a ``t`` too far past the disk; without, only a full ring (the
+        real-time path: one comparison)."""
+        if self.wait:
+            return "(st[0] >= st[1] or t > st[3]) and not room(1, t)"
+        return "st[0] >= st[1] and not room()"
 
     def writer_for(self, index: int, params: str | None = None,
                    values: str | None = None) -> Callable[..., None]:
@@ -163,7 +213,7 @@ class Producer:
         }
         src = (
             f"def record({params}):\n"
-            f"    if st[0] >= st[1] and not room():\n"
+            f"    if {self._full_test()}:\n"
             f"        st[2] += 1\n"
             f"        return\n"
             f"    i = next(tickets)\n"
@@ -179,8 +229,8 @@ class Producer:
     def tick_writer(self, keys: tuple[str, ...]) -> Callable[..., None]:
         """A function recording the topics ``keys`` of one tick into ONE slot.
 
-        ``keys`` is a non-empty subset of :data:`TICK_TOPICS` (any order; the function
-        takes them in :data:`TICK_TOPICS` order). Signature: ``(t, <part>, <part>, …)`` where
+        ``keys`` is a non-empty subset of :data:`RING_TICK_TOPICS` (any order; the function
+        takes them in :data:`RING_TICK_TOPICS` order). Signature: ``(t, <part>, <part>, …)`` where
         the plant state and the estimate are each ONE sequence of their fields after ``t``
         (9 and 6 floats: the FMU output tuple, the estimator's list) and every other topic
         contributes its fields one by one (measurement: t_sample, x, theta, F, valid — its
@@ -191,9 +241,9 @@ class Producer:
         """
         unknown = [k for k in keys if k not in TICK_OFFSETS]
         if unknown or not keys:
-            raise ValueError(f"tick topics must be a non-empty subset of {TICK_TOPICS}, "
+            raise ValueError(f"tick topics must be a non-empty subset of {RING_TICK_TOPICS}, "
                              f"not {keys!r}")
-        chosen = [k for k in TICK_TOPICS if k in keys]
+        chosen = [k for k in RING_TICK_TOPICS if k in keys]
         fmt, params, values = ["<II", "d"], ["t"], ["t"]
         at, mask = 16, 0
         for key in chosen:
@@ -222,7 +272,7 @@ class Producer:
         }
         src = (
             f"def record_tick({', '.join(params)}):\n"
-            f"    if st[0] >= st[1] and not room():\n"
+            f"    if {self._full_test()}:\n"
             f"        st[2] += 1\n"
             f"        return\n"
             f"    i = next(tickets)\n"
@@ -279,6 +329,20 @@ class Consumer:
         self._slots = np.ndarray((nslots, SLOT), dtype=np.uint8, buffer=buf, offset=HEADER)
         self._seqs = np.ndarray((nslots,), dtype="<u8", buffer=buf,
                                 offset=HEADER + SEQ_OFFSET, strides=(SLOT,))
+
+    def publish(self, persisted_t: float, all_on_disk: bool) -> None:
+        """Tell the producers what is on disk: the newest session time ``persisted_t`` (s)
+        and, when ``all_on_disk``, that every slot consumed so far is."""
+        if self.buf is None:
+            return
+        count = self.next if all_on_disk else _PERSISTED.unpack_from(
+            self.buf, PERSISTED_OFFSET)[1]
+        _PERSISTED.pack_into(self.buf, PERSISTED_OFFSET, persisted_t, count)
+
+    @property
+    def producer_waiting(self) -> bool:
+        """True while a producer waits for this consumer to write (see :meth:`Producer.room`)."""
+        return self.buf is not None and _U64.unpack_from(self.buf, WAITING_OFFSET)[0] != 0
 
     def close(self) -> None:
         """Drop the views of the shared buffer (so it can be released)."""

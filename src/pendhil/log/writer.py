@@ -169,6 +169,7 @@ class SessionWriter:
         self.last_t = 0.0
         self._chunk_t0 = 0.0  # session time (s) when the open chunk began
         self.close_request: dict[str, Any] | None = None
+        self._persisted_t = 0.0
         self.flush()
 
     # ------------------------------------------------------------------ low level
@@ -294,6 +295,7 @@ class SessionWriter:
         self.stream.flush()
         if self.fsync:
             os.fsync(self.stream.fileno())
+        self._persisted_t = self.last_t
 
     def _write_chunk(self) -> None:
         records = b"".join(self._parts)
@@ -331,6 +333,17 @@ class SessionWriter:
         self._chunk_len = 0
         self._chunk_t0 = self.last_t
 
+    @property
+    def persisted_t(self) -> float:
+        """Session time (s) of the newest record written out (pushed to the OS: a SIGKILL
+        of every process keeps it; a power cut needs ``fsync``)."""
+        return self._persisted_t
+
+    @property
+    def pending(self) -> bool:
+        """True if records are waiting in the open chunk."""
+        return bool(self._parts)
+
     def finish(self, status: str, counts: dict[str, Any], dropped: int) -> Path:
         """Write the ``end`` record and the summary, rename to ``.mcap``; the final path."""
         self.flush()  # the last chunk first, so the end record follows all data
@@ -352,8 +365,9 @@ class SessionWriter:
 
 
 _CDR = np.frombuffer(CDR_HEADER, dtype=np.uint8)
-#: a chunk is closed once it spans this much session time (s) …
-SESSION_CHUNK_S = 1.0
+#: a chunk is closed once it spans this much session time (s) — half the producer's lag
+#: bound (``pendhil.log.ring.MAX_LAG_S``), so a virtual-time producer rarely waits …
+SESSION_CHUNK_S = 0.25
 #: … or holds this many bytes of records (before compression)
 CHUNK_BYTES = 256 * 1024
 #: ring slots per piece of a batch (a slot becomes about its SLOT bytes of messages, so a
@@ -375,8 +389,11 @@ def run_consumer(writer: SessionWriter, consumer: Consumer, flush_interval: floa
                  alive: Any = None, poll: float = 0.01) -> tuple[str, dict[str, Any], int]:
     """Drain until a close record arrives (or ``alive()`` turns False); flush on schedule.
 
-    Returns (status, counts, dropped) from the close record, or ``("aborted", {}, 0)`` when
-    the recording side vanished.
+    After every drain the producers learn what is on disk (:meth:`Consumer.publish`); a
+    producer waiting for that (virtual time, see :meth:`pendhil.log.ring.Producer.room`)
+    gets the open chunk flushed at once and no poll sleep. Returns (status, counts,
+    dropped) from the close record, or ``("aborted", {...}, 0)`` when the recording side
+    vanished.
     """
     last_flush = time.monotonic()
     batch = 8192  # Consumer.drain's default limit: a full batch means a backlog
@@ -386,9 +403,11 @@ def run_consumer(writer: SessionWriter, consumer: Consumer, flush_interval: floa
             req = writer.close_request
             return req.get("status", "ok"), req.get("counts", {}), int(req.get("dropped", 0))
         now = time.monotonic()
-        if now - last_flush >= flush_interval:
+        waiting = consumer.producer_waiting
+        if now - last_flush >= flush_interval or (waiting and n < batch and writer.pending):
             writer.flush()
             last_flush = now
+        consumer.publish(writer.persisted_t, not writer.pending)
         if alive is not None and not alive():
             consumer.drain(limit=consumer.nslots)  # what is there now, once (bounded)
             if writer.close_request is not None:  # it did close, just before going
@@ -398,6 +417,7 @@ def run_consumer(writer: SessionWriter, consumer: Consumer, flush_interval: floa
         # nearly always finds a few new slots, and sleeping only on an empty ring kept this
         # process draining back to back (a third of a CPU in HIL) — its memory and system
         # traffic made the real-time rig thread of the recording process wake up to 14 ms
-        # late (stale-sensor trips); one pass per ``poll`` takes the same data in batches
+        # late (stale-sensor trips); one pass per ``poll`` takes the same data in batches.
+        # A waiting producer (virtual time only) is served at once instead.
         if n < batch:
-            time.sleep(poll)
+            time.sleep(poll if not waiting else 0.0002)
