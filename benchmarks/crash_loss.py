@@ -119,7 +119,7 @@ def kill_once(mode: str, work: Path, delay: float, timeout: float = 120.0) -> di
 
     (final,) = out.glob("*.mcap")
     recovered = float(open_session(final).topic("controller")["t"][-1])
-    return {"mode": mode, "delay_s": delay, "produced_t": produced, "ticks": ticks,
+    return {"mode": mode, "out": str(out), "delay_s": delay, "produced_t": produced, "ticks": ticks,
             "recovered_t": recovered, "loss_s": produced - recovered}
 
 
