@@ -209,7 +209,8 @@ def test_context_manager_keeps_data_and_marks_error(tmp_path):
     assert s.status == "error" and len(s.topic("timing")) == 2
     assert "ZeroDivisionError" in s.end["counts"]["reason"]
     assert any(e["level"] == "error" for e in s.events())
-    assert info.value.__notes__ == [f"pendhil: session saved (error): {path}"]
+    (note,) = info.value.__notes__
+    assert note.startswith(f"pendhil: session saved (error): {path} (")
 
 
 def test_context_manager_marks_ctrl_c_interrupted(tmp_path):
@@ -498,7 +499,7 @@ def test_recover_with_nothing_readable_raises_and_writes_nothing(tmp_path):
 def test_git_revision_marks_a_dirty_tree(tmp_path):
     import subprocess
 
-    from pendhil.log.recorder import git_revision
+    from pendhil.log.metadata import git_revision
 
     def git(*a):
         subprocess.run(["git", *a], cwd=tmp_path, check=True, capture_output=True)
@@ -529,6 +530,7 @@ def test_run_consumer_polls_between_partial_drains(monkeypatch) -> None:
         close_request: dict[str, object] | None = None
         persisted_t = 0.0
         pending = False
+        error = None
 
         def flush(self) -> None:
             pass

@@ -1,7 +1,6 @@
-"""Session logs: the MCAP recorder, the reader, crash recovery and the metrics.
+"""Session logs: the MCAP recorder, the reader, crash recovery.
 
-``from pendhil.log import Recorder, open_session`` (interfaces.md §3);
-``from pendhil.log.metrics import response_metrics``.
+``from pendhil.log import Recorder, open_session``.
 
 One session = one MCAP file in ``logs/`` (``YYYYmmdd-HHMMSS-<scenario>[-n].mcap``, written
 as ``.mcap.part`` and renamed at the end). Topics (all cdr/ros2msg, fixed size, every
@@ -42,11 +41,21 @@ Open a file in Foxglove (File → Open local file) to plot any field, or in Pyth
 ``pendhil log list|info|recover`` and ``pendhil analyze`` work on these files.
 """
 
-from .errors import CorruptLogError, LogError, MissingTopicError, NotMcapError
+from .config import Clock, OnFull, WriterKind
+from .errors import (
+    CorruptLogError,
+    LogError,
+    MissingTopicError,
+    NotMcapError,
+    RecorderError,
+    SessionTerminated,
+    SessionWriteError,
+)
 from .reader import Session, TopicData, open_session
-from .recorder import Recorder, RecorderError
+from .recorder import Recorder
 from .recovery import NothingRecoveredError, recover
 
-__all__ = ["CorruptLogError", "LogError", "MissingTopicError", "NotMcapError",
-           "NothingRecoveredError", "Recorder", "RecorderError", "Session", "TopicData",
+__all__ = ["Clock", "CorruptLogError", "LogError", "MissingTopicError", "NotMcapError",
+           "NothingRecoveredError", "OnFull", "Recorder", "RecorderError", "Session",
+           "SessionTerminated", "SessionWriteError", "TopicData", "WriterKind",
            "open_session", "recover"]

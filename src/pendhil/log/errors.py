@@ -22,3 +22,20 @@ class MissingTopicError(LogError, KeyError):
 
     def __str__(self) -> str:  # KeyError would quote the message
         return str(self.args[0]) if self.args else ""
+
+
+class RecorderError(PendhilError):
+    """The recorder could not start, or was used wrongly (bad arguments, after close)."""
+
+
+class SessionWriteError(RecorderError):
+    """The session file could not be written (disk full, read-only filesystem, I/O error).
+
+    The message names the file and the errno; what was written before the failure stays
+    readable (``pendhil log recover`` on a disk with room, if the file could not be closed).
+    """
+
+
+class SessionTerminated(KeyboardInterrupt):
+    """SIGTERM reached a recording process: the session ends as on Ctrl-C (status
+    ``interrupted``, its reason naming SIGTERM; the command exits 130 like Ctrl-C)."""

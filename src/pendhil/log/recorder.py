@@ -1,9 +1,10 @@
-"""The session recorder: one MCAP file per co-simulation or HIL run (interfaces.md §3).
+"""The session recorder: one MCAP file per co-simulation or HIL run.
 
 ::
 
-    rec = Recorder.create("logs", scenario="paper-fig6", metadata={...},
-                          attachments={"scenario.toml": b"..."}, clock="virtual")
+    with Recorder.create("logs", scenario="paper-fig6", metadata={...},
+                         attachments={"scenario.toml": b"..."}, clock="virtual") as rec:
+        ...  # closed "ok" at the end of the block, "error"/"interrupted" on an exception
     rec.plant(t, x, x_dot, theta, theta_dot, F, F_dot, p_A, p_B, F_fr)
     rec.measurement(t, x, theta, F, valid)
     rec.estimate(t, x1, x2, x3, x4, x5, x6)
@@ -49,102 +50,67 @@ Metadata
 
 Crash safety
     See :mod:`pendhil.log.writer`: ``NAME.mcap.part`` flushed every ``flush_interval``
-    (0.5 s), renamed at close; a killed session loses ≤ ~0.5 s, ``pendhil log recover``
+    (0.5 s) and every 0.25 s of session time, renamed at close; with the virtual clock a
+    record waits while it is more than 0.5 s of session past what is on disk
+    (:mod:`pendhil.log.ring`), so a SIGKILL of the recording process and its writer loses
+    ≤ 0.5 s of session time however fast the co-simulation runs. ``pendhil log recover``
     and :func:`pendhil.log.open_session` read a ``.part``. Names are
-    ``YYYYmmdd-HHMMSS-<scenario>[-n].mcap`` and never overwrite an existing file.
+    ``YYYYmmdd-HHMMSS-<scenario>[-n].mcap`` (:mod:`pendhil.log.naming`) and never
+    overwrite an existing file.
+
+Failures
+    A session file that cannot be written (read-only directory, disk full, I/O error) is a
+    :class:`SessionWriteError` naming the file and the errno: at :meth:`Recorder.create`
+    (nothing is left behind), at the next record with the virtual clock, at
+    :meth:`Recorder.close` with the wall clock (a real-time loop is never stopped by its
+    log); the file is then closed with what was saved (status ``error``) when there is
+    room for its end, else cut back to its last complete chunk. SIGTERM ends a recording
+    like Ctrl-C: :class:`SessionTerminated` (a ``KeyboardInterrupt``) is raised in the main
+    thread while a recorder created there is open, and :meth:`abort` saves the session as
+    ``interrupted``.
 """
 
 from __future__ import annotations
 
 import json
+import logging
 import math
 import os
-import pickle
-import platform
-import re
-import subprocess
-import sys
+import signal
 import threading
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
-from types import TracebackType
+from types import FrameType, TracebackType
 from typing import Any
 
-from .. import __version__
-from ..errors import PendhilError
-from ..jsonout import dumps
-from .ring import DEFAULT_NSLOTS, LONG_CLOSE, LONG_EVENT, Consumer, Producer, ring_size
+from .config import CLOCKS, ON_FULL, WRITER_KINDS, Clock, OnFull, WriterConfig, WriterKind
+from .errors import RecorderError, SessionTerminated, SessionWriteError
+from .host import ProcessHost, ThreadHost, WriterReport
+from .metadata import attachment_records, check_metadata_keys, metadata_records
+from .naming import os_error_text, reserve_path
+from .ring import DEFAULT_NSLOTS, LONG_CLOSE, LONG_EVENT, Producer
 from .schemas import LOG_LEVELS, TOPIC_BY_KEY, TOPICS
 
-_MEDIA = {".toml": "application/toml", ".json": "application/json", ".txt": "text/plain",
-          ".dbc": "text/plain", ".yaml": "application/yaml", ".yml": "application/yaml",
-          ".csv": "text/csv", ".png": "image/png"}
-RESERVED_RECORDS = ("end",)
-
-
-class RecorderError(PendhilError):
-    """The recorder could not start, or was used wrongly (bad arguments, after close)."""
-
-
-def git_revision(where: str | os.PathLike[str] | None = None) -> str:
-    """The git revision of pendhil's source tree ("" when not a git checkout), with
-    ``-dirty`` appended when files under the package directory (``where``, default the
-    installed ``pendhil`` package) differ from that commit (``git status --porcelain``)."""
-    here = Path(where) if where is not None else Path(__file__).resolve().parent.parent
-    try:
-        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=here, capture_output=True,
-                             text=True, timeout=2.0)
-        if out.returncode != 0:
-            return ""
-        rev = out.stdout.strip()
-        st = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--",
-                             "."], cwd=here, capture_output=True, text=True, timeout=5.0)
-    except (OSError, subprocess.SubprocessError):
-        return ""
-    if st.returncode == 0 and st.stdout.strip():
-        rev += "-dirty"
-    return rev
-
-
-def _stringify(value: Any) -> str:
-    return value if isinstance(value, str) else dumps(value, indent=None)
-
-
-def _safe_scenario(scenario: str) -> str:
-    s = re.sub(r"[^A-Za-z0-9_.-]+", "_", scenario).strip("._") or "session"
-    return s[:80]
-
-
-def reserve_path(out_dir: Path, scenario: str, when: float | None = None) -> Path:
-    """Create (exclusively) and return a fresh ``…/YYYYmmdd-HHMMSS-<scenario>[-n].mcap.part``.
-
-    Neither the ``.part`` nor the final ``.mcap`` of the chosen name exists yet.
-    """
-    stamp = time.strftime("%Y%m%d-%H%M%S", time.localtime(when))
-    stem = f"{stamp}-{_safe_scenario(scenario)}"
-    n = 0
-    while True:
-        name = stem if n == 0 else f"{stem}-{n}"
-        final = out_dir / f"{name}.mcap"
-        part = out_dir / f"{name}.mcap.part"
-        if not final.exists():
-            try:
-                fd = os.open(part, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
-            except FileExistsError:
-                pass
-            else:
-                os.close(fd)
-                return part
-        n += 1
+log = logging.getLogger(__name__)
 
 
 def _noop(*_args: Any) -> None:
     return None
 
 
+def _check_options(clock: str, writer: str, on_full: str | None) -> None:
+    if clock not in CLOCKS:
+        raise RecorderError(f"clock must be 'virtual' or 'wall', not {clock!r}")
+    if writer not in WRITER_KINDS:
+        raise RecorderError(f"writer must be 'process' or 'thread', not {writer!r}")
+    if on_full is not None and on_full not in ON_FULL:
+        raise RecorderError(f"on_full must be 'drop' or 'wait', not {on_full!r}")
+
+
 class Recorder:
-    """Records one session; build it with :meth:`create`. Thread-safe hot path."""
+    """Records one session; build it with :meth:`create`. Thread-safe hot path; a context
+    manager (closes ``ok``, or :meth:`abort` with the exception that ended the block)."""
 
     # hot-path methods are replaced per instance by generated closures (see __init__); the
     # definitions below document the signatures and are what runs after close (no-ops).
@@ -175,68 +141,97 @@ class Recorder:
         """Loop timing in seconds; overrun True when the tick missed its deadline."""
 
     def __init__(self, part: Path, *, scenario: str, metadata: Mapping[str, Any],
-                 attachments: Mapping[str, bytes | str], clock: str, writer: str,
+                 attachments: Mapping[str, bytes | str], clock: Clock, writer: WriterKind,
                  flush_interval: float, fsync: bool, nslots: int,
-                 on_full: str | None = None) -> None:
-        if clock not in ("virtual", "wall"):
-            raise RecorderError(f"clock must be 'virtual' or 'wall', not {clock!r}")
-        if writer not in ("process", "thread"):
-            raise RecorderError(f"writer must be 'process' or 'thread', not {writer!r}")
+                 on_full: OnFull | None = None) -> None:
+        _check_options(clock, writer, on_full)
         self.part_path = part
         self.path: Path | None = None
         self.scenario = scenario
         self.clock = clock
         self.start_ns = time.time_ns()
+        #: the writer's report once closed (what was saved, a write failure)
+        self.report: WriterReport | None = None
         self._t0 = time.monotonic()
         self._closed = False
-        self._proc: subprocess.Popen[bytes] | None = None
-        self._thread: threading.Thread | None = None
-        self._shm: Any = None
-        self._shm_named = True
+        self._host: ProcessHost | ThreadHost = ProcessHost() if writer == "process" \
+            else ThreadHost()
+        self._sigterm_prev: Any = None
+        cfg = WriterConfig(
+            part_path=str(part), start_ns=self.start_ns, nslots=nslots,
+            flush_interval=float(flush_interval), fsync=bool(fsync),
+            metadata=metadata_records(scenario, metadata, clock, self.start_ns, writer),
+            attachments=attachment_records(attachments))
         try:
-            cfg: dict[str, Any] = {
-                "part_path": str(part), "start_ns": self.start_ns, "nslots": nslots,
-                "flush_interval": float(flush_interval), "fsync": bool(fsync),
-                "metadata": self._metadata_records(scenario, metadata, clock),
-                "attachments": {
-                    name: (_MEDIA.get(Path(name).suffix.lower(), "application/octet-stream"),
-                           data.encode() if isinstance(data, str) else bytes(data))
-                    for name, data in attachments.items()},
-            }
-            cfg["metadata"]["session"]["writer"] = writer
-            if writer == "process":
-                try:
-                    buf = self._start_process(cfg, nslots)
-                except (OSError, RecorderError) as exc:
-                    # e.g. no usable interpreter to start: record anyway, in a thread
-                    print(f"pendhil: warning: MCAP writer process unavailable ({exc}); "
-                          "writing from a thread of this process", file=sys.stderr)
-                    self._cleanup_shm()
-                    self._proc = None
-                    cfg["metadata"]["session"]["writer"] = f"thread (process failed: {exc})"
-                    buf = self._start_thread(cfg, nslots)
-            else:
-                buf = self._start_thread(cfg, nslots)
+            buf = self._start(cfg)
         except BaseException:
-            self._cleanup_shm()
+            self._host.release()
             try:
                 part.unlink()
             except OSError:
                 pass
             raise
         wait = on_full == "wait" or (on_full is None and clock == "virtual")
-        self._producer = Producer(buf, nslots, wait=wait, alive=self._writer_alive)
+        self._producer = Producer(buf, nslots, wait=wait, alive=self._host.alive,
+                                  on_writer_failed=self._writer_failed)
         self._tick_writers: dict[tuple[str, ...], Any] = {}
-        pr = self._producer
         for k, spec in enumerate(TOPICS):
             if spec.key == "can":
-                fn = pr.writer_for(k, "t, can_id, data, rx, cls",
-                                   "t, can_id, len(data), rx, cls, bytes(data)")
+                fn = self._producer.writer_for(k, "t, can_id, data, rx, cls",
+                                               "t, can_id, len(data), rx, cls, bytes(data)")
             else:
-                fn = pr.writer_for(k)
+                fn = self._producer.writer_for(k)
             setattr(self, spec.key, fn)
+        self._catch_sigterm()
 
-    def tick_writer(self, *keys: str) -> Any:
+    def _start(self, cfg: WriterConfig) -> Any:
+        """Start the writer host; a process that cannot start falls back to a thread."""
+        try:
+            return self._host.start(cfg)
+        except SessionWriteError:
+            raise
+        except (OSError, RecorderError) as exc:
+            if not isinstance(self._host, ProcessHost):
+                raise
+            # e.g. no usable interpreter to start: record anyway, in a thread
+            log.warning("MCAP writer process unavailable (%s); writing from a thread of "
+                        "this process", exc)
+            self._host.release()
+            session = dict(cfg.metadata["session"])
+            session["writer"] = f"thread (process failed: {exc})"
+            cfg = WriterConfig(**{**cfg.__dict__,
+                                  "metadata": {**cfg.metadata, "session": session}})
+            self._host = ThreadHost()
+            return self._host.start(cfg)
+
+    def _writer_failed(self, errno: int) -> None:
+        """The writer could not write (virtual clock: the producer calls this and stops)."""
+        self._restore_sigterm()
+        raise SessionWriteError(
+            f"cannot write {self.part_path}: "
+            f"{os_error_text(OSError(errno, os.strerror(errno)))}")
+
+    def _catch_sigterm(self) -> None:
+        """SIGTERM → :class:`SessionTerminated` in the main thread while recording."""
+        if threading.current_thread() is not threading.main_thread():
+            return
+        try:
+            if signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL:
+                return  # somebody else decides what SIGTERM does
+            self._sigterm_prev = signal.signal(signal.SIGTERM, _on_sigterm)
+        except (ValueError, OSError):  # pragma: no cover - not the main interpreter
+            self._sigterm_prev = None
+
+    def _restore_sigterm(self) -> None:
+        if self._sigterm_prev is not None:
+            try:
+                if signal.getsignal(signal.SIGTERM) is _on_sigterm:
+                    signal.signal(signal.SIGTERM, self._sigterm_prev)
+            except ValueError:  # pragma: no cover - closed from another thread
+                return
+            self._sigterm_prev = None
+
+    def tick_writer(self, *keys: str) -> Callable[..., None]:
         """A function that records several topics of one tick in ONE call.
 
         ``keys``: topic keys among plant, measurement, estimate, controller, disturbance,
@@ -267,28 +262,24 @@ class Recorder:
     @classmethod
     def create(cls, out_dir: str | os.PathLike[str] | None = None, *, scenario: str = "session",
                metadata: Mapping[str, Any] | None = None,
-               attachments: Mapping[str, bytes | str] | None = None, clock: str = "virtual",
-               writer: str = "process", flush_interval: float = 0.5, fsync: bool = False,
-               nslots: int = DEFAULT_NSLOTS, on_full: str | None = None) -> Recorder:
+               attachments: Mapping[str, bytes | str] | None = None, clock: Clock = "virtual",
+               writer: WriterKind = "process", flush_interval: float = 0.5,
+               fsync: bool = False, nslots: int = DEFAULT_NSLOTS,
+               on_full: OnFull | None = None) -> Recorder:
         """Start recording a new session into ``out_dir`` (default ``./logs``).
 
         Returns once the writer has written the header, metadata, attachments and schemas
-        (so a failure to write shows here, as :class:`RecorderError`). ``flush_interval``
-        bounds what a crash can lose; ``fsync`` also forces each flush to the disk.
-        ``on_full`` says what a record does when the ring is full (the writer fell behind):
-        ``"drop"`` (counted in :attr:`dropped`; the default with the wall clock, where the
-        control thread must never block) or ``"wait"`` (the default with the virtual clock:
-        a co-simulation faster than the writer waits rather than losing data).
+        (so a failure to write shows here: :class:`SessionWriteError` naming the path and
+        errno, and nothing is left in ``out_dir``). ``flush_interval`` (s of wall time)
+        bounds what a crash can lose in real time; ``fsync`` also forces each flush to the
+        disk. ``on_full`` says what a record does when the writer is behind: ``"drop"``
+        (counted in :attr:`dropped`; the default with the wall clock, where the control
+        thread must never block) or ``"wait"`` (the default with the virtual clock: the
+        co-simulation waits rather than losing data or running > 0.5 s of session ahead
+        of the disk).
         """
-        if on_full not in (None, "drop", "wait"):
-            raise RecorderError(f"on_full must be 'drop' or 'wait', not {on_full!r}")
-        if clock not in ("virtual", "wall"):
-            raise RecorderError(f"clock must be 'virtual' or 'wall', not {clock!r}")
-        if writer not in ("process", "thread"):
-            raise RecorderError(f"writer must be 'process' or 'thread', not {writer!r}")
-        for key in (metadata or {}):
-            if key in RESERVED_RECORDS:
-                raise RecorderError(f"metadata key {key!r} is reserved for the end record")
+        _check_options(clock, writer, on_full)
+        check_metadata_keys(metadata or {})
         d = Path("logs") if out_dir is None else Path(out_dir)
         if not 0.01 <= flush_interval <= 1.0:
             raise RecorderError("flush_interval must be between 0.01 and 1 s "
@@ -297,95 +288,13 @@ class Recorder:
             d.mkdir(parents=True, exist_ok=True)
             part = reserve_path(d, scenario)
         except OSError as exc:
-            raise RecorderError(f"cannot create a session file in {d}: {exc}") from exc
+            where = exc.filename or d
+            raise SessionWriteError(f"cannot create a session file in {d}: "
+                                    f"{os_error_text(exc)}: {where}") from None
         return cls(part, scenario=scenario, metadata=metadata or {},
                    attachments=attachments or {}, clock=clock, writer=writer,
                    flush_interval=flush_interval, fsync=fsync, nslots=nslots,
                    on_full=on_full)
-
-    @staticmethod
-    def _metadata_records(scenario: str, metadata: Mapping[str, Any],
-                          clock: str) -> dict[str, dict[str, str]]:
-        session: dict[str, str] = {}
-        records: dict[str, dict[str, str]] = {}
-        for key, value in metadata.items():
-            if key in RESERVED_RECORDS:
-                raise RecorderError(f"metadata key {key!r} is reserved for the end record")
-            if isinstance(value, Mapping):
-                records[str(key)] = {str(k): _stringify(v) for k, v in value.items()}
-            else:
-                session[str(key)] = _stringify(value)
-        start = time.time()
-        session.update({
-            "pendhil_version": __version__,
-            "git_revision": git_revision(),
-            "scenario": scenario,
-            "clock": clock,
-            "start_ns": str(time.time_ns()),
-            "start_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime(start)),
-            "host": platform.node(),
-            "python": platform.python_version(),
-            "topics": json.dumps({s.key: s.topic for s in TOPICS}),
-        })
-        return {"session": session, **records}
-
-    def _start_process(self, cfg: dict[str, Any], nslots: int) -> Any:
-        from multiprocessing import shared_memory
-
-        self._shm = shared_memory.SharedMemory(create=True, size=ring_size(nslots))
-        # touch every page now: a first-touch page fault (~µs) must not hit the control thread
-        self._shm.buf[:] = bytes(len(self._shm.buf))
-        cfg["shm_name"] = self._shm.name
-        cfg["metadata"]["session"]["start_ns"] = str(self.start_ns)
-        env = dict(os.environ)
-        src = str(Path(__file__).resolve().parents[2])
-        env["PYTHONPATH"] = src + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH")
-                                   else "")
-        self._proc = subprocess.Popen(
-            [sys.executable, "-m", "pendhil.log.writer_process"], stdin=subprocess.PIPE,
-            stdout=subprocess.PIPE, env=env, start_new_session=False)
-        assert self._proc.stdin is not None and self._proc.stdout is not None
-        try:
-            self._proc.stdin.write(pickle.dumps(cfg))
-            self._proc.stdin.close()
-        except BrokenPipeError:
-            pass
-        self._proc.stdin = None  # closed: communicate() must not flush it
-        line = self._proc.stdout.readline()
-        if line.strip() == b"READY":
-            # the writer has unlinked the name (see writer_process): not ours to clean up
-            from multiprocessing import resource_tracker
-
-            resource_tracker.unregister(self._shm._name, "shared_memory")
-            self._shm_named = False
-        else:
-            self._proc.wait(timeout=10)
-            raise RecorderError(f"the MCAP writer process failed to start writing "
-                                f"{cfg['part_path']} (exit {self._proc.returncode})")
-        return self._shm.buf
-
-    def _start_thread(self, cfg: dict[str, Any], nslots: int) -> Any:
-        from .writer import SessionWriter, run_consumer
-
-        buf = memoryview(bytearray(ring_size(nslots)))
-        buf[:] = bytes(len(buf))  # fault every page in now, not on the control thread
-        cfg["metadata"]["session"]["start_ns"] = str(self.start_ns)
-        try:
-            sw = SessionWriter(cfg)
-        except OSError as exc:
-            raise RecorderError(f"cannot write {cfg['part_path']}: {exc}") from exc
-        consumer = Consumer(buf, nslots, sw.on_batch, sw.on_long)
-        self._thread_result: list[Any] = []
-
-        def work() -> None:
-            status, counts, dropped = run_consumer(
-                sw, consumer, cfg["flush_interval"],
-                alive=lambda: threading.main_thread().is_alive())
-            self._thread_result.append(sw.finish(status, counts, dropped))
-
-        self._thread = threading.Thread(target=work, name="pendhil-mcap-writer", daemon=True)
-        self._thread.start()
-        return buf
 
     # ------------------------------------------------------------------ recording
     def now(self) -> float:
@@ -395,7 +304,7 @@ class Recorder:
     @property
     def dropped(self) -> int:
         """Records dropped because the ring was full (the writer fell ~8 s behind)."""
-        return self._producer.state[2]
+        return int(self._producer.state[2])
 
     def event(self, t: float, level: str, name: str, message: str) -> None:
         """A text event (fault, safety action, disturbance…) as a ``foxglove.Log`` message.
@@ -420,7 +329,10 @@ class Recorder:
         """Finish the session: end record, summary, rename ``.part`` → ``.mcap``.
 
         Waits for the writer to drain everything recorded. Returns the final path (the same
-        on a second call). Recording calls after close are ignored.
+        on a second call). Recording calls after close are ignored. Raises
+        :class:`SessionWriteError` if the file could not be written (its message says
+        what was saved, and where: the ``.mcap`` closed with status ``error``, or the
+        ``.part`` cut to its last complete chunk).
         """
         if self._closed:
             if self.path is None:
@@ -428,94 +340,72 @@ class Recorder:
                                     f"{self.part_path}")
             return self.path
         self._closed = True
+        self._restore_sigterm()
         for spec in TOPICS:
             setattr(self, spec.key, _noop)
+        holes = self._producer.repair()  # records an exception cut in half
+        if holes:
+            log.info("%d record(s) interrupted half-way were skipped", holes)
         req = {"status": str(status), "counts": dict(counts or {}),
                "dropped": self._producer.state[2]}
         data = json.dumps(req, default=str).encode()
         while not self._producer.long(LONG_CLOSE, data):
-            if not self._writer_alive():
+            if not self._host.alive():
                 break
             time.sleep(0.01)
         try:
-            self.path = self._wait(timeout)
+            self.report = self._host.wait(timeout, self.part_path)
         finally:
-            self._cleanup_shm()
+            self._host.release(self._producer)
+        if self.report.complete:
+            self.path = self.report.path
+        if self.report.error:
+            raise SessionWriteError(f"{self.report.error}; saved {self.report.saved()}"
+                                    + ("" if self.report.complete else
+                                       " (pendhil log recover, on a disk with room)"))
+        assert self.path is not None
         return self.path
 
     def abort(self, exc: BaseException) -> Path | None:
         """Close a session that an exception ended early, keeping all that was recorded.
 
-        Status ``"interrupted"`` for Ctrl-C (KeyboardInterrupt), else ``"error"``; the
-        reason goes into an ``/events`` message and the end record's counts. The saved
-        path is added to ``exc`` as a note (the CLI prints it with its error line). Never
-        raises: a failure to close is noted on ``exc`` instead (the ``.part`` remains for
-        ``pendhil log recover``). Returns the path, or None.
+        Status ``"interrupted"`` for Ctrl-C and SIGTERM (KeyboardInterrupt), else
+        ``"error"``; the reason goes into an ``/events`` message and the end record's
+        counts. What was saved and where is added to ``exc`` as a note (the CLI prints it
+        with its error line). Never raises. Returns the final path, or None when the
+        session could not be closed (the ``.part`` remains for ``pendhil log recover``).
         """
         if self._closed:
             return self.path
         interrupted = isinstance(exc, KeyboardInterrupt)
         status = "interrupted" if interrupted else "error"
-        reason = ("interrupted by Ctrl-C (KeyboardInterrupt)" if interrupted
-                  else f"{type(exc).__name__}: {exc}")
+        if isinstance(exc, SessionTerminated):
+            reason = "terminated by SIGTERM"
+        elif interrupted:
+            reason = "interrupted by Ctrl-C (KeyboardInterrupt)"
+        else:
+            reason = f"{type(exc).__name__}: {exc}"
         try:
             # NaN: now on the wall clock, the session start on the virtual one
             self.event(math.nan, "error", "recorder", f"session ended early: {reason}")
             path = self.close(status, {"reason": reason})
+        except SessionWriteError as err:
+            rep = self.report
+            if rep is not None and rep.complete:
+                exc.add_note(f"pendhil: session saved (error): {rep.saved()}")
+            elif rep is not None:
+                exc.add_note(f"pendhil: the session could not be closed; saved "
+                             f"{rep.saved()} (pendhil log recover, on a disk with room)")
+            else:
+                exc.add_note(f"pendhil: {err}")
+            return self.path
         except Exception as err:  # noqa: BLE001 - the original exception must win
             exc.add_note(f"pendhil: the session could not be closed ({err}); its data is "
                          f"in {self.part_path} (pendhil log recover)")
             return None
-        exc.add_note(f"pendhil: session saved ({status}): {path}")
+        saved = self.report.saved() if self.report is not None else str(path)
+        exc.add_note(f"pendhil: session saved ({status}): {saved}")
         return path
-
-    def _writer_alive(self) -> bool:
-        if self._proc is not None:
-            return self._proc.poll() is None
-        return self._thread is not None and self._thread.is_alive()
-
-    def _wait(self, timeout: float) -> Path:
-        if self._proc is not None:
-            assert self._proc.stdout is not None
-            try:
-                out, _ = self._proc.communicate(timeout=timeout)
-            except subprocess.TimeoutExpired as exc:
-                self._proc.kill()
-                self._proc.wait()
-                raise RecorderError(f"the MCAP writer did not finish within {timeout} s; "
-                                    f"the data is in {self.part_path} (pendhil log "
-                                    "recover)") from exc
-            for line in out.decode(errors="replace").splitlines():
-                if line.startswith("{"):
-                    return Path(json.loads(line)["path"])
-            raise RecorderError(f"the MCAP writer failed (exit {self._proc.returncode}); "
-                                f"the data is in {self.part_path} (pendhil log recover)")
-        assert self._thread is not None
-        self._thread.join(timeout)
-        if self._thread.is_alive() or not self._thread_result:
-            raise RecorderError(f"the MCAP writer thread did not finish; the data is in "
-                                f"{self.part_path} (pendhil log recover)")
-        return Path(self._thread_result[0])
-
-    def _cleanup_shm(self) -> None:
-        if self._shm is not None:
-            prod = getattr(self, "_producer", None)
-            if prod is not None:  # closures still held by callers now drop their records
-                prod.buf = None
-                prod.state[1] = -1
-            # the closures hold the buffer too: replaced by no-ops on close
-            try:
-                self._shm.close()
-            except BufferError:
-                pass
-            if self._shm_named:
-                try:
-                    self._shm.unlink()
-                except FileNotFoundError:  # the writer had unlinked it already
-                    from multiprocessing import resource_tracker
-
-                    resource_tracker.unregister(self._shm._name, "shared_memory")
-            self._shm = None
 
     def __enter__(self) -> Recorder:
         return self
@@ -532,4 +422,9 @@ class Recorder:
         return f"Recorder({self.path or self.part_path}, scenario={self.scenario!r})"
 
 
-__all__ = ["Recorder", "RecorderError", "TOPIC_BY_KEY", "reserve_path"]
+def _on_sigterm(_signum: int, _frame: FrameType | None) -> None:
+    raise SessionTerminated("terminated by SIGTERM")
+
+
+__all__ = ["Recorder", "RecorderError", "SessionTerminated", "SessionWriteError",
+           "TOPIC_BY_KEY", "reserve_path"]

@@ -31,8 +31,8 @@ from .mcapfile import (
     record_bytes,
     summary_bytes,
 )
+from .naming import os_error_text, place_unique
 from .scan import ScanResult, scan
-from .writer import place_unique
 
 
 def rebuild(sr: ScanResult, buf: Any, status: str = "recovered") -> bytes:
@@ -170,14 +170,45 @@ def recover(path: str | Path, out: str | Path | None = None, *,
     data = rebuild(sr, buf)
     dest = Path(out) if out is not None else recovered_name(src)
     tmp = dest.with_name(dest.name + f".tmp{os.getpid()}")
-    tmp.write_bytes(data)
-    check, _ = scan(tmp)
-    n_out = sum(len(c.index[ch][0]) for c in check.chunks for ch in c.index)
-    if not check.complete or n_out != n_in:
-        tmp.unlink()
-        raise CorruptLogError(f"recovery of {src} did not verify ({n_out} of {n_in} "
-                              "messages); the input is left untouched")
-    final = place_unique(tmp, dest)
+    try:
+        _write_new(tmp, data)
+        check, _ = scan(tmp)
+        n_out = sum(len(c.index[ch][0]) for c in check.chunks for ch in c.index)
+        if not check.complete or n_out != n_in:
+            raise CorruptLogError(f"recovery of {src} did not verify ({n_out} of {n_in} "
+                                  "messages); the input is left untouched")
+        final = place_unique(tmp, dest)
+    except OSError as exc:
+        raise LogError(f"cannot write {exc.filename or tmp}: {os_error_text(exc)}; "
+                       f"{src} is left untouched (recover it where there is room: "
+                       f"--out DIR/NAME.mcap, {len(data)} bytes)") from None
+    finally:
+        _remove(tmp)
     if not keep and src.name.endswith(".part"):
         src.unlink()
     return final, sr
+
+
+def _write_new(path: Path, data: bytes) -> None:
+    """Write ``data`` to a new file ``path``, flushed (a full disk fails here, not later)."""
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+    try:
+        view = memoryview(data)
+        while view:
+            view = view[os.write(fd, view):]
+        os.fsync(fd)
+    except OSError as exc:
+        exc.filename = str(path)
+        raise
+    finally:
+        os.close(fd)
+
+
+def _remove(path: Path) -> None:
+    """Delete ``path`` if it is still there (nothing half-written is left behind)."""
+    try:
+        path.unlink()
+    except FileNotFoundError:
+        pass
+    except OSError:  # pragma: no cover - a read-only directory never had it
+        pass

@@ -22,6 +22,7 @@ Layout (little-endian)::
     [8:16)   f8 persisted_t session time (s) of the newest record on disk (consumer)
     [16:24)  u64 persisted  count of slots whose records are all on disk (consumer)
     [24:32)  u64 waiting    nonzero while a producer waits for the writer (producer)
+    [32:40)  u64 failed     the errno of the writer's write failure, 0 if none (consumer)
     [64: )   NSLOTS slots of SLOT (256) bytes:
              [0:4) u32 kind   1..len(TOPICS): topic index + 1; TICK; LONG; PART
              [4:8) u32 aux    TICK: bit k set = topic TOPICS[k] present;
@@ -79,6 +80,7 @@ MARGIN = 256  # slots kept free so racing producers never overrun the consumer
 KIND_TICK = 100
 KIND_LONG = 200
 KIND_PART = 201
+KIND_NOP = 202  # a ticket handed out but never written (see Producer.repair)
 LONG_EVENT = 1
 LONG_CLOSE = 2
 
@@ -109,8 +111,10 @@ _U64 = struct.Struct("<Q")
 _PERSISTED = struct.Struct("<dQ")  # persisted_t, persisted at [8:24)
 PERSISTED_OFFSET = 8
 WAITING_OFFSET = 24
+FAILED_OFFSET = 32
 _LONG_HEAD = struct.Struct("<II" + "II" + f"{PAYLOAD - 8}x" + "Q")  # kind aux | sub len | seq
 _PART = struct.Struct("<II" + f"{PAYLOAD}s" + "Q")
+_NOP = struct.Struct("<II" + f"{PAYLOAD}x" + "Q")
 
 
 def ring_size(nslots: int) -> int:
@@ -125,7 +129,8 @@ class Producer:
 
     def __init__(self, buf: Any, nslots: int, *, wait: bool = False,
                  alive: Callable[[], bool] | None = None, max_wait: float = 30.0,
-                 max_lag: float = MAX_LAG_S) -> None:
+                 max_lag: float = MAX_LAG_S,
+                 on_writer_failed: Callable[[int], None] | None = None) -> None:
         self.buf = buf
         self.nslots = nslots
         self.mask = nslots - 1
@@ -137,6 +142,9 @@ class Producer:
         self.alive = alive
         self.max_wait = max_wait
         self.max_lag = max_lag
+        #: called (wait mode) with the errno when the writer reports a write failure;
+        #: meant to raise, so a co-simulation stops instead of running on unrecorded
+        self.on_writer_failed = on_writer_failed
 
     def _refresh(self, t: float | None) -> bool:
         """Re-read the consumer's counts into the limits; True if a record at ``t`` (None:
@@ -144,6 +152,9 @@ class Producer:
         st = self.state
         st[1] = _U64.unpack_from(self.buf, 0)[0] + self.nslots - MARGIN
         if self.wait:
+            failed = _U64.unpack_from(self.buf, FAILED_OFFSET)[0]
+            if failed and self.on_writer_failed is not None:
+                self.on_writer_failed(int(failed))
             pt, persisted = _PERSISTED.unpack_from(self.buf, PERSISTED_OFFSET)
             # all recorded so far is on disk: nothing to lose but what comes now, so the
             # bound starts at this record (a jump in session time is no loss)
@@ -285,6 +296,35 @@ class Producer:
         fn.__doc__ = f"Record one tick of {', '.join(chosen)} ({', '.join(params)})."
         return fn
 
+    def repair(self, grace: float = 0.05) -> int:
+        """Fill the slots of tickets handed out but never written with no-op records, so
+        the consumer can pass them; returns how many were filled.
+
+        An exception raised by a signal handler (Ctrl-C, SIGTERM) between a record's
+        ``next(tickets)`` and its ``pack_into`` leaves such a hole, and the consumer, which
+        takes slots in ticket order, would wait at it forever (the close record behind it
+        never read). Called once recording has stopped, before the close record; a slot
+        another thread is writing right now gets ``grace`` s to complete first.
+        """
+        if self.buf is None:
+            return 0
+        end = next(self.tickets)  # every ticket below this one was handed out
+        self.state[0] = end + 1
+
+        def holes(tickets: list[int]) -> list[int]:
+            return [i for i in tickets
+                    if _U64.unpack_from(self.buf, HEADER + ((i & self.mask) << SLOT_SHIFT)
+                                        + SEQ_OFFSET)[0] != i + 1]
+
+        todo = holes(list(range(_U64.unpack_from(self.buf, 0)[0], end)))
+        if todo:
+            time.sleep(grace)
+            todo = holes(todo)
+        for i in [*todo, end]:
+            _NOP.pack_into(self.buf, HEADER + ((i & self.mask) << SLOT_SHIFT), KIND_NOP, 0,
+                           i + 1)
+        return len(todo)
+
     def long(self, sub: int, data: bytes) -> bool:
         """Record a variable-size blob (an event, the close record); False if dropped."""
         nparts = -(-len(data) // PAYLOAD) if data else 0
@@ -338,6 +378,11 @@ class Consumer:
         count = self.next if all_on_disk else _PERSISTED.unpack_from(
             self.buf, PERSISTED_OFFSET)[1]
         _PERSISTED.pack_into(self.buf, PERSISTED_OFFSET, persisted_t, count)
+
+    def fail(self, errno: int) -> None:
+        """Tell the producers that the writer cannot write (``errno``, nonzero)."""
+        if self.buf is not None:
+            _U64.pack_into(self.buf, FAILED_OFFSET, max(1, errno))
 
     @property
     def producer_waiting(self) -> bool:

@@ -18,11 +18,15 @@ File life cycle: the file is ``NAME.mcap.part`` while recording; every
 ``flush_interval`` seconds (default 0.5 s) the open chunk is closed and written with its
 message indexes and the stream flushed (``os.fsync`` too with ``fsync=True``), so a
 crash loses at most that much. Independently of the wall clock, a chunk is also closed
-once it spans ``SESSION_CHUNK_S`` (1 s) of *session* time or holds ``CHUNK_BYTES``
+once it spans ``SESSION_CHUNK_S`` (0.25 s) of *session* time or holds ``CHUNK_BYTES``
 (256 KiB) of records, so a virtual-clock co-simulation (12 s of session in < 1 s of wall
 time) is cut into many chunks and a truncated file still recovers all but its last
 chunk; :meth:`SessionWriter.finish` writes the ``end`` metadata
 record, the summary, and renames the file to ``NAME.mcap`` (never over an existing file).
+A write failure (disk full, read-only, I/O error) never raises out of the writer: the file
+is cut back to its last complete chunk, later records are counted as lost, the producers
+are told (a virtual-clock recording then stops with :class:`SessionWriteError`) and
+:meth:`SessionWriter.finish` still tries to close the file with status ``error``.
 If the recording process disappears without closing (SIGKILL, crash) the writer process
 notices (its parent changes), drains what was recorded, and finishes the file with status
 ``"aborted"``; if both die, the ``.part`` remains for ``pendhil log recover``.
@@ -53,6 +57,8 @@ from mcap.records import (
     Schema,
 )
 
+from .config import WriterConfig
+from .errors import SessionWriteError
 from .mcapfile import (
     MAGIC,
     MESSAGE_HEAD,
@@ -63,6 +69,7 @@ from .mcapfile import (
     record_bytes,
     summary_bytes,
 )
+from .naming import finalize_name, os_error_text
 from .ring import (
     KIND_TICK,
     LONG_CLOSE,
@@ -85,33 +92,6 @@ PROFILE = "pendhil"
 LIBRARY = "pendhil-recorder"
 
 
-def place_unique(src: Path, dest: Path) -> Path:
-    """Move file ``src`` to ``dest``, or ``<stem>-n.mcap`` if taken; never overwrites."""
-    stem = dest.name[: -len(".mcap")] if dest.name.endswith(".mcap") else dest.name
-    n = 0
-    while True:
-        target = dest if n == 0 else dest.with_name(f"{stem}-{n}.mcap")
-        try:
-            os.link(src, target)  # fails if target exists: no overwrite, no race
-        except FileExistsError:
-            n += 1
-            continue
-        except OSError:  # filesystem without hard links
-            if target.exists():
-                n += 1
-                continue
-            os.rename(src, target)
-            return target
-        os.unlink(src)
-        return target
-
-
-def finalize_name(part: Path) -> Path:
-    """Move ``NAME.mcap.part`` to ``NAME.mcap`` (``NAME-n.mcap`` if taken)."""
-    base = part.name[: -len(".part")] if part.name.endswith(".part") else part.name + ".mcap"
-    return place_unique(part, part.with_name(base))
-
-
 class SessionWriter:
     """Writes one session file; fed by :class:`~pendhil.log.ring.Consumer`.
 
@@ -126,20 +106,36 @@ class SessionWriter:
     written at :meth:`finish`.
     """
 
-    def __init__(self, cfg: dict[str, Any]) -> None:
+    def __init__(self, cfg: WriterConfig) -> None:
+        """Open the reserved ``.part`` and write header, metadata, attachments, schemas and
+        channels. Raises :class:`SessionWriteError` (path and errno) if that fails; the
+        file is then left empty for the recorder to remove."""
         self.cfg = cfg
-        self.part = Path(cfg["part_path"])
-        self.start_ns: int = cfg["start_ns"]
-        self.fsync: bool = cfg.get("fsync", False)
-        self.stream = open(self.part, "r+b")  # noqa: SIM115 (reserved by the recorder)
-        self.stream.truncate(0)
+        self.part = Path(cfg.part_path)
+        self.start_ns: int = cfg.start_ns
+        self.fsync: bool = cfg.fsync
+        #: the first write failure (then nothing more is written; see :meth:`_failed`)
+        self.error: OSError | None = None
+        self.lost = 0  # records received after a failure
         self.pos = 0
+        self._good = 0  # file length up to the last complete chunk and its indexes
+        try:
+            # unbuffered: each write is one system call, and a failed one leaves nothing
+            # queued in a buffer that a later flush would retry
+            self.stream = open(self.part, "r+b", buffering=0)  # noqa: SIM115
+            self.stream.truncate(0)
+            self._head(cfg)
+        except OSError as exc:
+            raise SessionWriteError(f"cannot write {self.part}: {os_error_text(exc)}") \
+                from None
+
+    def _head(self, cfg: WriterConfig) -> None:
         self.summary = SummaryParts()
         self._compressor = _compressor()
         self._write(MAGIC + record_bytes(Header(profile=PROFILE, library=LIBRARY)))
-        for name, record in cfg["metadata"].items():
-            self._metadata(name, record)
-        for name, (media_type, data) in cfg["attachments"].items():
+        for name, record in cfg.metadata.items():
+            self._metadata(name, dict(record))
+        for name, (media_type, data) in cfg.attachments.items():
             off = self.pos
             self._write(record_bytes(Attachment(
                 log_time=self.start_ns, create_time=self.start_ns, name=name,
@@ -170,11 +166,17 @@ class SessionWriter:
         self._chunk_t0 = 0.0  # session time (s) when the open chunk began
         self.close_request: dict[str, Any] | None = None
         self._persisted_t = 0.0
-        self.flush()
+        self._flush_chunk()
+        self._good = self.pos
 
     # ------------------------------------------------------------------ low level
     def _write(self, data: bytes) -> None:
-        self.stream.write(data)
+        view = memoryview(data)
+        while view:  # a raw write may take part of it (a disk filling up)
+            n = self.stream.write(view)
+            if not n:
+                raise OSError(28, os.strerror(28))  # pragma: no cover - write returned 0
+            view = view[n:]
         self.pos += len(data)
 
     def _metadata(self, name: str, record: dict[str, str]) -> None:
@@ -224,6 +226,9 @@ class SessionWriter:
     def _on_piece(self, kinds: np.ndarray, rows: np.ndarray) -> None:
         if len(kinds) == 0:
             return
+        if self.error is not None:  # nothing more goes to a file that cannot be written
+            self.lost += len(kinds)
+            return
         tick = kinds == KIND_TICK
         masks = rows[:, 4:8].copy().view("<u4").reshape(len(kinds)) if tick.any() else None
         present = set(int(k) - 1 for k in np.unique(kinds[~tick]))
@@ -272,7 +277,10 @@ class SessionWriter:
             self.flush()
 
     def on_long(self, sub: int, data: bytes) -> None:
-        if sub == LONG_EVENT:
+        """An event (``foxglove.Log`` message) or the close record."""
+        if sub == LONG_EVENT and self.error is not None:
+            self.lost += 1
+        elif sub == LONG_EVENT:
             ev = json.loads(data)
             lt = int(self._log_times(np.array([float(ev["t"])]))[0])
             msg = {"timestamp": {"sec": lt // 1_000_000_000, "nsec": lt % 1_000_000_000},
@@ -288,14 +296,36 @@ class SessionWriter:
 
     # ------------------------------------------------------------------ chunks
     def flush(self) -> None:
-        """Write the open chunk (if any) with its message indexes; push it to the OS (and
-        the disk with fsync)."""
+        """Write the open chunk (if any) with its message indexes and push it to the OS (and
+        the disk with fsync). A write failure does not raise: it is kept in :attr:`error`,
+        the file is cut back to its last complete chunk, and nothing more is written."""
+        if self.error is not None:
+            return
+        try:
+            self._flush_chunk()
+        except OSError as exc:
+            self._failed(exc)
+            return
+        self._good = self.pos
+
+    def _flush_chunk(self) -> None:
         if self._parts:
             self._write_chunk()
-        self.stream.flush()
         if self.fsync:
             os.fsync(self.stream.fileno())
         self._persisted_t = self.last_t
+
+    def _failed(self, exc: OSError) -> None:
+        """Keep the first failure; cut the file back to what is complete (frees room)."""
+        self.error = exc
+        self.lost += sum(len(p[0]) for pieces in self._index.values() for p in pieces)
+        self._parts, self._index, self._chunk_len = [], {}, 0
+        try:
+            self.stream.truncate(self._good)
+            self.stream.seek(self._good)
+        except OSError:  # pragma: no cover - cannot even truncate: recover reads the rest
+            pass
+        self.pos = self._good
 
     def _write_chunk(self) -> None:
         records = b"".join(self._parts)
@@ -305,7 +335,6 @@ class SessionWriter:
             offs = np.concatenate([p[1] for p in pieces])
             order = np.argsort(lt, kind="stable")
             index[ch] = (lt[order], offs[order])
-            self.summary.add_messages(ch, lt)
         t0 = min(int(v[0][0]) for v in index.values())
         t1 = max(int(v[0][-1]) for v in index.values())
         compression, data = self._compressor(records)
@@ -328,10 +357,18 @@ class SessionWriter:
             chunk_length=chunk_len, message_index_offsets=offsets,
             message_index_length=self.pos - idx_start, compression=compression,
             compressed_size=len(data), uncompressed_size=len(records)))
+        for ch, (lt, _offs) in index.items():  # counted once the chunk is written
+            self.summary.add_messages(ch, lt)
         self._parts = []
         self._index = {}
         self._chunk_len = 0
         self._chunk_t0 = self.last_t
+
+    def _saved_per_topic(self) -> dict[str, int]:
+        """Messages per topic in complete chunks (after a write failure: what was saved)."""
+        if self.error is None:
+            return dict(self.counts)
+        return {self.summary.channels[ch].topic: n for ch, n in self.summary.counts.items()}
 
     @property
     def persisted_t(self) -> float:
@@ -344,24 +381,54 @@ class SessionWriter:
         """True if records are waiting in the open chunk."""
         return bool(self._parts)
 
-    def finish(self, status: str, counts: dict[str, Any], dropped: int) -> Path:
-        """Write the ``end`` record and the summary, rename to ``.mcap``; the final path."""
+    def finish(self, status: str, counts: dict[str, Any], dropped: int) -> dict[str, Any]:
+        """Write the ``end`` record and the summary, rename to ``.mcap``; the report.
+
+        The report (JSON-ready, see :class:`pendhil.log.host.WriterReport`): ``path``,
+        ``complete``, ``error`` (the write failure naming the file and errno, "" if none),
+        ``last_t`` and ``messages`` saved, ``lost``. After a write failure the status is
+        ``error`` with the failure as reason and the end is still tried (cutting the
+        failed chunk freed its room); if that fails too the ``.part`` is cut back to its
+        last complete chunk and stays (``pendhil log recover`` on a disk with room).
+        """
         self.flush()  # the last chunk first, so the end record follows all data
-        self._metadata("end", {
-            "status": status,
-            "counts": json.dumps(counts, default=str),
-            "messages": json.dumps(dict(self.counts)),
-            "dropped": str(dropped),
-            "last_t": repr(self.last_t),
-            "end_ns": str(time.time_ns()),
-        })
-        self._write(record_bytes(DataEnd(data_section_crc=0)))
-        self._write(summary_bytes(self.pos, self.summary))
-        self.stream.flush()
-        if self.fsync:
-            os.fsync(self.stream.fileno())
+        error = ""
+        if self.error is not None:
+            error = f"cannot write {self.part}: {os_error_text(self.error)}"
+            status = "error"
+            counts = {**counts, "reason": error, "records_lost": self.lost}
+        messages = sum(self.summary.counts.values())
+        report = {"complete": False, "error": error, "last_t": self._persisted_t,
+                  "messages": messages, "lost": self.lost, "path": str(self.part)}
+        try:
+            self._metadata("end", {
+                "status": status,
+                "counts": json.dumps(counts, default=str),
+                "messages": json.dumps(self._saved_per_topic()),
+                "dropped": str(dropped),
+                "last_t": repr(self._persisted_t),
+                "end_ns": str(time.time_ns()),
+            })
+            self._write(record_bytes(DataEnd(data_section_crc=0)))
+            self._write(summary_bytes(self.pos, self.summary))
+            if self.fsync:
+                os.fsync(self.stream.fileno())
+        except OSError as exc:
+            if self.error is None:
+                self.error = exc
+                report["error"] = f"cannot write {self.part}: {os_error_text(exc)}"
+            self.stream.truncate(self._good)
+            self.stream.close()
+            return report
         self.stream.close()
-        return finalize_name(self.part)
+        try:
+            report["path"] = str(finalize_name(self.part))
+        except OSError as exc:
+            report["error"] = report["error"] or (
+                f"cannot rename {self.part}: {os_error_text(exc)}")
+            return report
+        report["complete"] = True
+        return report
 
 
 _CDR = np.frombuffer(CDR_HEADER, dtype=np.uint8)
@@ -408,6 +475,8 @@ def run_consumer(writer: SessionWriter, consumer: Consumer, flush_interval: floa
             writer.flush()
             last_flush = now
         consumer.publish(writer.persisted_t, not writer.pending)
+        if writer.error is not None:
+            consumer.fail(writer.error.errno or 1)
         if alive is not None and not alive():
             consumer.drain(limit=consumer.nslots)  # what is there now, once (bounded)
             if writer.close_request is not None:  # it did close, just before going

@@ -1,0 +1,90 @@
+"""The session's metadata records and attachments, as the writer stores them."""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import subprocess
+import time
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from .. import __version__
+from ..jsonout import dumps
+from .errors import RecorderError
+from .schemas import TOPICS
+
+_MEDIA = {".toml": "application/toml", ".json": "application/json", ".txt": "text/plain",
+          ".dbc": "text/plain", ".yaml": "application/yaml", ".yml": "application/yaml",
+          ".csv": "text/csv", ".png": "image/png"}
+#: metadata record names the recorder writes itself
+RESERVED_RECORDS = ("end",)
+
+
+def git_revision(where: str | os.PathLike[str] | None = None) -> str:
+    """The git revision of pendhil's source tree ("" when not a git checkout), with
+    ``-dirty`` appended when files under the package directory (``where``, default the
+    installed ``pendhil`` package) differ from that commit (``git status --porcelain``)."""
+    here = Path(where) if where is not None else Path(__file__).resolve().parent.parent
+    try:
+        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=here, capture_output=True,
+                             text=True, timeout=2.0)
+        if out.returncode != 0:
+            return ""
+        rev = out.stdout.strip()
+        st = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--",
+                             "."], cwd=here, capture_output=True, text=True, timeout=5.0)
+    except (OSError, subprocess.SubprocessError):
+        return ""
+    if st.returncode == 0 and st.stdout.strip():
+        rev += "-dirty"
+    return rev
+
+
+def _stringify(value: Any) -> str:
+    return value if isinstance(value, str) else dumps(value, indent=None)
+
+
+def check_metadata_keys(metadata: Mapping[str, Any]) -> None:
+    """Raise :class:`RecorderError` for a key the recorder reserves (``end``)."""
+    for key in metadata:
+        if key in RESERVED_RECORDS:
+            raise RecorderError(f"metadata key {key!r} is reserved for the end record")
+
+
+def metadata_records(scenario: str, metadata: Mapping[str, Any], clock: str, start_ns: int,
+                     writer: str) -> dict[str, dict[str, str]]:
+    """The MCAP metadata records of a session: ``session`` (pendhil's version, git
+    revision, scenario, clock, start, host, the caller's scalars) and one record per dict
+    value of ``metadata``. Strings verbatim, everything else as JSON (full precision)."""
+    check_metadata_keys(metadata)
+    session: dict[str, str] = {}
+    records: dict[str, dict[str, str]] = {}
+    for key, value in metadata.items():
+        if isinstance(value, Mapping):
+            records[str(key)] = {str(k): _stringify(v) for k, v in value.items()}
+        else:
+            session[str(key)] = _stringify(value)
+    session.update({
+        "pendhil_version": __version__,
+        "git_revision": git_revision(),
+        "scenario": scenario,
+        "clock": clock,
+        "start_ns": str(start_ns),
+        "start_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime(start_ns / 1e9)),
+        "host": platform.node(),
+        "python": platform.python_version(),
+        "topics": json.dumps({s.key: s.topic for s in TOPICS}),
+        "writer": writer,
+    })
+    return {"session": session, **records}
+
+
+def attachment_records(attachments: Mapping[str, bytes | str]
+                       ) -> dict[str, tuple[str, bytes]]:
+    """name → (media type from the suffix, bytes) of the files attached to a session."""
+    return {name: (_MEDIA.get(Path(name).suffix.lower(), "application/octet-stream"),
+                   data.encode() if isinstance(data, str) else bytes(data))
+            for name, data in attachments.items()}
