@@ -118,7 +118,9 @@ class SessionWriter:
         self.error: OSError | None = None
         self.lost = 0  # records received after a failure
         self.pos = 0
+        self._crc = 0  # CRC-32 of the data section written so far (stored in DataEnd)
         self._good = 0  # file length up to the last complete chunk and its indexes
+        self._chunk_counts: list[dict[int, int]] = []  # messages per channel, per chunk
         try:
             # unbuffered: each write is one system call, and a failed one leaves nothing
             # queued in a buffer that a later flush would retry
@@ -178,6 +180,7 @@ class SessionWriter:
                 raise OSError(28, os.strerror(28))  # pragma: no cover - write returned 0
             view = view[n:]
         self.pos += len(data)
+        self._crc = zlib.crc32(data, self._crc)
 
     def _metadata(self, name: str, record: dict[str, str]) -> None:
         off = self.pos
@@ -320,12 +323,36 @@ class SessionWriter:
         self.error = exc
         self.lost += sum(len(p[0]) for pieces in self._index.values() for p in pieces)
         self._parts, self._index, self._chunk_len = [], {}, 0
+        self._cut(self._good)
+
+    def _cut(self, length: int) -> None:
+        """Truncate the file to ``length`` bytes (a record boundary) and go on from there."""
         try:
-            self.stream.truncate(self._good)
-            self.stream.seek(self._good)
+            self.stream.truncate(length)
+            self.stream.seek(0)
+            crc = 0
+            while (block := self.stream.read(min(1 << 20, length - self.stream.tell()))):
+                crc = zlib.crc32(block, crc)
+            self.stream.seek(length)
         except OSError:  # pragma: no cover - cannot even truncate: recover reads the rest
-            pass
-        self.pos = self._good
+            crc = 0
+        self._crc = crc
+        self.pos = self._good = length
+
+    def _drop_last_chunk(self) -> bool:
+        """Cut the newest chunk off the file (room for the end after a write failure);
+        False if there is none left."""
+        if not self.summary.chunk_indexes:
+            return False
+        ci = self.summary.chunk_indexes.pop()
+        for ch, n in self._chunk_counts.pop().items():
+            self.summary.counts[ch] -= n
+            self.lost += n
+        ends = [c.message_end_time for c in self.summary.chunk_indexes]
+        self.summary.t_max = max(ends) if ends else None
+        self._persisted_t = max(0.0, (max(ends) - self.start_ns) / 1e9) if ends else 0.0
+        self._cut(ci.chunk_start_offset)
+        return True
 
     def _write_chunk(self) -> None:
         records = b"".join(self._parts)
@@ -359,6 +386,7 @@ class SessionWriter:
             compressed_size=len(data), uncompressed_size=len(records)))
         for ch, (lt, _offs) in index.items():  # counted once the chunk is written
             self.summary.add_messages(ch, lt)
+        self._chunk_counts.append({ch: len(lt) for ch, (lt, _o) in index.items()})
         self._parts = []
         self._index = {}
         self._chunk_len = 0
@@ -387,48 +415,61 @@ class SessionWriter:
         The report (JSON-ready, see :class:`pendhil.log.host.WriterReport`): ``path``,
         ``complete``, ``error`` (the write failure naming the file and errno, "" if none),
         ``last_t`` and ``messages`` saved, ``lost``. After a write failure the status is
-        ``error`` with the failure as reason and the end is still tried (cutting the
-        failed chunk freed its room); if that fails too the ``.part`` is cut back to its
-        last complete chunk and stays (``pendhil log recover`` on a disk with room).
+        ``error`` with the failure as reason, and the end is still written: if even that
+        does not fit, the newest chunks are cut off (0.25 s of session each) until it does.
+        Only a file that cannot take its end at all stays a ``.part``, cut to its last
+        complete chunk (``pendhil log recover`` on a disk with room).
         """
         self.flush()  # the last chunk first, so the end record follows all data
-        error = ""
-        if self.error is not None:
-            error = f"cannot write {self.part}: {os_error_text(self.error)}"
-            status = "error"
-            counts = {**counts, "reason": error, "records_lost": self.lost}
-        messages = sum(self.summary.counts.values())
-        report = {"complete": False, "error": error, "last_t": self._persisted_t,
-                  "messages": messages, "lost": self.lost, "path": str(self.part)}
-        try:
-            self._metadata("end", {
-                "status": status,
-                "counts": json.dumps(counts, default=str),
-                "messages": json.dumps(self._saved_per_topic()),
-                "dropped": str(dropped),
-                "last_t": repr(self._persisted_t),
-                "end_ns": str(time.time_ns()),
-            })
-            self._write(record_bytes(DataEnd(data_section_crc=0)))
-            self._write(summary_bytes(self.pos, self.summary))
-            if self.fsync:
-                os.fsync(self.stream.fileno())
-        except OSError as exc:
-            if self.error is None:
-                self.error = exc
-                report["error"] = f"cannot write {self.part}: {os_error_text(exc)}"
-            self.stream.truncate(self._good)
-            self.stream.close()
-            return report
+        end_at = len(self.summary.metadata_indexes)
+        while True:
+            try:
+                self._write_end(status, counts, dropped)
+                break
+            except OSError as exc:
+                if self.error is None:
+                    self.error = exc
+                del self.summary.metadata_indexes[end_at:]
+                if not self._drop_last_chunk():
+                    self._cut(self._good)
+                    self.stream.close()
+                    return self._report(False)
         self.stream.close()
         try:
-            report["path"] = str(finalize_name(self.part))
+            return self._report(True, str(finalize_name(self.part)))
         except OSError as exc:
+            report = self._report(False)
             report["error"] = report["error"] or (
                 f"cannot rename {self.part}: {os_error_text(exc)}")
             return report
-        report["complete"] = True
-        return report
+
+    def _write_end(self, status: str, counts: dict[str, Any], dropped: int) -> None:
+        if self.error is not None:
+            status = "error"
+            counts = {**counts, "reason": self._error_text(), "records_lost": self.lost}
+        self._metadata("end", {
+            "status": status,
+            "counts": json.dumps(counts, default=str),
+            "messages": json.dumps(self._saved_per_topic()),
+            "dropped": str(dropped),
+            "last_t": repr(self._persisted_t),
+            "end_ns": str(time.time_ns()),
+        })
+        crc = self._crc
+        self._write(record_bytes(DataEnd(data_section_crc=crc)))
+        self._write(summary_bytes(self.pos, self.summary))
+        if self.fsync:
+            os.fsync(self.stream.fileno())
+
+    def _error_text(self) -> str:
+        if self.error is None:
+            return ""
+        return f"cannot write {self.part}: {os_error_text(self.error)}"
+
+    def _report(self, complete: bool, path: str | None = None) -> dict[str, Any]:
+        return {"complete": complete, "error": self._error_text(),
+                "last_t": self._persisted_t, "messages": sum(self.summary.counts.values()),
+                "lost": self.lost, "path": path or str(self.part)}
 
 
 _CDR = np.frombuffer(CDR_HEADER, dtype=np.uint8)
