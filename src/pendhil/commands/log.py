@@ -7,6 +7,11 @@ Examples::
     pendhil log list --dir runs/ --json
     pendhil log info logs/20261212-120000-paper-fig6.mcap
     pendhil log recover logs/20261212-120000-paper-fig6.mcap.part   # after a crash
+
+A damaged file (a chunk whose CRC does not match or that does not decompress, a data
+section CRC that does not match) shows as ``damaged`` in ``log list``; ``log info`` names
+the damaged chunks and the messages lost and exits 1; ``log recover`` copies every intact
+chunk into ``NAME-recovered.mcap``.
 """
 
 from __future__ import annotations
@@ -63,7 +68,8 @@ def outcome(s: Session) -> str:
 
 def _summary(s: Session) -> dict[str, Any]:
     return {"path": str(s.path), "scenario": s.scenario, "status": s.status,
-            "outcome": outcome(s),
+            "outcome": outcome(s), "damaged": s.damaged,
+            "messages_lost": sum(sum(d["lost"].values()) for d in s.damage),
             "complete": s.complete, "duration": s.duration, "messages": s.message_count,
             "start_utc": s.metadata.get("session", {}).get("start_utc", ""),
             "size_bytes": s.path.stat().st_size}
@@ -84,7 +90,8 @@ def _list(args: argparse.Namespace) -> int:
                          "error": str(exc)})
     cut = [r for r in rows if r["status"] != "unreadable" and not r["complete"]]
     if args.json:
-        print(dumps({"dir": str(d), "sessions": rows, "incomplete": len(cut)}))
+        print(dumps({"dir": str(d), "sessions": rows, "incomplete": len(cut),
+                     "damaged": sum(1 for r in rows if r.get("damaged"))}))
         return 0
     if not rows:
         print(f"no sessions in {d}")
@@ -104,6 +111,11 @@ def _list(args: argparse.Namespace) -> int:
         print(f"{len(cut)} incomplete session(s) (did not close cleanly: a .part left by a "
               "crash or a cut .mcap, read from their data): `pendhil log recover FILE` "
               "rebuilds a complete file", file=sys.stderr)
+    damaged = sum(1 for r in rows if r.get("damaged"))
+    if damaged:
+        print(f"{damaged} damaged session(s) (chunks whose CRC does not match: "
+              "`pendhil log info FILE` names them, `pendhil log recover FILE` copies the "
+              "intact ones)", file=sys.stderr)
     unreadable = sum(1 for r in rows if r["status"] == "unreadable")
     if unreadable:
         print(f"{unreadable} unreadable file(s): not MCAP or damaged beyond reading",
@@ -120,6 +132,8 @@ def _status_cell(r: dict[str, Any]) -> str:
     st = str(r["status"])
     if st == "unreadable":
         return st
+    if r.get("damaged"):
+        return f"damaged ({st}, {r['messages_lost']} lost)"
     if r["complete"]:
         return "no end record" if st == "incomplete" else st
     return st if st == "incomplete" else f"incomplete ({st})"
@@ -134,14 +148,23 @@ def _info(args: argparse.Namespace) -> int:
     doc["attachments"] = {n: {"media_type": s.attachment_media.get(n, ""), "bytes": len(b)}
                           for n, b in s.attachments.items()}
     doc["problems"] = s.problems
+    doc["damage"] = s.damage
+    failed = 1 if s.damaged else 0  # a failed check: part of the file is unreadable
     if args.json:
         print(dumps(doc))
-        return 0
+        return failed
     print(f"{s.path}")
     print(f"  scenario {doc['scenario'] or '-'}, status {doc['status']}, "
           f"{doc['duration']:.3f} s, {doc['messages']} messages, {doc['size_bytes']} bytes")
     for p in s.problems:
         print(f"  problem: {p}")
+    for d in s.damage:
+        lost = ", ".join(f"{n} {k}" for k, n in d["lost"].items()) or "number unknown"
+        print(f"  damaged: chunk at byte {d['offset']}, t = {d['t0']:.3f}…{d['t1']:.3f} s: "
+              f"{d['why']}; lost {lost}")
+    if s.damaged:
+        print(f"  DAMAGED: {len(s.damage)} chunk(s) unreadable, {doc['messages_lost']} "
+              f"messages lost; `pendhil log recover {s.path}` copies the intact ones")
     print("  topics:")
     for n, i in doc["topics"].items():
         print(f"    {n:<18} {i['count']:>8}  {i['schema']} ({i['encoding']})")
@@ -159,7 +182,7 @@ def _info(args: argparse.Namespace) -> int:
         print("  attachments:")
         for n, a in doc["attachments"].items():
             print(f"    {n} ({a['media_type']}, {a['bytes']} bytes)")
-    return 0
+    return failed
 
 
 def _recover(args: argparse.Namespace) -> int:

@@ -111,7 +111,9 @@ def session_metrics(s: Session, theta_fall: float = THETA_FALL) -> dict[str, Any
     problems = list(s.problems)
     out: dict[str, Any] = {
         "session": {
-            "path": str(s.path), "scenario": s.scenario, "status": s.status,
+            "path": str(s.path), "scenario": s.scenario,
+            "status": f"damaged ({s.status})" if s.damaged else s.status,
+            "damage": s.damage,
             "complete": s.complete, "duration": s.duration,
             "messages": {n: i.count for n, i in s.topics.items()},
             "dropped": s.meta("end", "dropped"),

@@ -196,6 +196,29 @@ class Session:
         return (max(e for _s, e in times) - min(s for s, _e in times)) / 1e9
 
     @property
+    def damage(self) -> list[dict[str, Any]]:
+        """The damaged chunks (CRC mismatch, no decompression), each as ``offset`` and
+        ``length`` (bytes), ``why``, ``t0``/``t1`` (the session time it covered, s) and
+        ``lost`` (messages per topic, empty when unknown). Empty for an intact file."""
+        out = []
+        for c in self._sr.damaged:
+            lost: dict[str, int] = {}
+            for ch, n in c.lost.items():
+                chan = self._sr.channels.get(ch)
+                name = chan.topic if chan else f"channel {ch}"
+                lost[name] = lost.get(name, 0) + n
+            out.append({"offset": c.offset, "length": c.length, "why": c.damaged,
+                        "t0": (c.start_time - self.start_ns) / 1e9,
+                        "t1": (c.end_time - self.start_ns) / 1e9, "lost": lost})
+        return out
+
+    @property
+    def damaged(self) -> bool:
+        """True if part of the file is unreadable (damaged chunks, or the data section CRC
+        does not match)."""
+        return bool(self._sr.damaged) or self._sr.data_crc_ok is False
+
+    @property
     def message_count(self) -> int:
         return sum(t.count for t in self.topics.values())
 

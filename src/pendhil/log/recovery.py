@@ -1,4 +1,4 @@
-"""Rebuild a complete MCAP file from a ``.part`` (or any truncated MCAP file).
+"""Rebuild a complete MCAP file from a ``.part`` (or any truncated or damaged MCAP file).
 
 The data section is copied record by record, byte for byte (chunks stay compressed as
 they were, nothing is re-encoded); the cut-off tail — at most the last flush interval of a
@@ -15,6 +15,7 @@ import json
 import os
 import struct
 import time
+import zlib
 from pathlib import Path
 from typing import Any
 
@@ -90,6 +91,16 @@ def rebuild(sr: ScanResult, buf: Any, status: str = "recovered") -> bytes:
             ch, _seq, lt = struct.unpack_from("<HIQ", buf, start + 9)
             parts.add_messages(ch, np.array([lt], dtype=np.uint64))
 
+    if sr.damaged or sr.data_crc_ok is False:
+        data = record_bytes(Metadata(name="recovery", metadata={
+            "recovered_from": sr.path.name,
+            "damaged_chunks": str(len(sr.damaged)),
+            "messages_lost": str(sr.messages_lost),
+            "problems": json.dumps(sr.problems),
+        }))
+        parts.metadata_indexes.append(MetadataIndex(offset=len(out), length=len(data),
+                                                    name="recovery"))
+        out += data
     if not any(m.name == "end" for m in sr.metadata):
         start_ns = _session_start(sr) or parts.t_min or 0
         last_t = (parts.t_max - start_ns) / 1e9 if parts.t_max is not None else 0.0
@@ -106,7 +117,7 @@ def rebuild(sr: ScanResult, buf: Any, status: str = "recovered") -> bytes:
         parts.metadata_indexes.append(MetadataIndex(offset=len(out), length=len(data),
                                                     name="end"))
         out += data
-    out += record_bytes(DataEnd(data_section_crc=0))
+    out += record_bytes(DataEnd(data_section_crc=zlib.crc32(out)))
     out += summary_bytes(len(out), parts)
     return bytes(out)
 
@@ -131,7 +142,8 @@ def _topic_counts(sr: ScanResult, counts: dict[int, int]) -> dict[str, int]:
 
 
 def recovered_name(path: Path) -> Path:
-    """``X.mcap.part`` → ``X.mcap``; any other ``X.mcap`` → ``X-recovered.mcap``."""
+    """``X.mcap.part`` → ``X.mcap``; any other ``X.mcap`` (cut or damaged) →
+    ``X-recovered.mcap``."""
     if path.name.endswith(".mcap.part"):
         return path.with_name(path.name[: -len(".part")])
     stem = path.name[: -len(".mcap")] if path.name.endswith(".mcap") else path.name
@@ -144,7 +156,9 @@ class NothingRecoveredError(CorruptLogError):
 
 def recover(path: str | Path, out: str | Path | None = None, *,
             keep: bool = True) -> tuple[Path, ScanResult]:
-    """Write a complete, readable copy of the truncated MCAP file ``path``.
+    """Write a complete, readable copy of the truncated or damaged MCAP file ``path``: every
+    intact chunk (a damaged one — CRC mismatch, no decompression — is left out, and a
+    ``recovery`` metadata record says what was lost).
 
     The output is ``out`` or :func:`recovered_name` (never overwriting: ``-n`` is added if
     taken). With ``keep=False`` a ``.part`` input is deleted once the copy verified (it
@@ -158,8 +172,8 @@ def recover(path: str | Path, out: str | Path | None = None, *,
     if not src.exists():
         raise LogError(f"no such file: {src}")
     sr, buf = scan(src)
-    if sr.complete:
-        raise LogError(f"{src} is already a complete MCAP file: nothing to recover")
+    if sr.complete and not sr.damaged and sr.data_crc_ok is not False:
+        raise LogError(f"{src} is already a complete, intact MCAP file: nothing to recover")
     if sr.header is None:
         raise CorruptLogError(f"{src} has no complete MCAP header: nothing is recoverable")
     n_in = sum(len(c.index[ch][0]) for c in sr.chunks if c.indexed for ch in c.index)

@@ -16,6 +16,7 @@ import io
 import mmap
 import os
 import struct
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -58,6 +59,12 @@ class ChunkInfo:
     data_length: int
     index: dict[int, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
     indexed: bool = False
+    crc: int = 0  # CRC-32 of the uncompressed records (0: not stored)
+    #: why the chunk is unreadable ("" if it is fine): its CRC does not match, it does not
+    #: decompress; then ``index`` is empty and ``lost`` counts its messages per channel
+    #: (from the file's message index records; empty when those are gone too)
+    damaged: str = ""
+    lost: dict[int, int] = field(default_factory=dict)
 
 
 @dataclass
@@ -78,6 +85,18 @@ class ScanResult:
     complete: bool = False  # DataEnd and footer present
     truncated: bool = False  # the file ends inside a record
     problems: list[str] = field(default_factory=list)
+    #: the data section CRC matched (True), did not (False), or is not stored (None)
+    data_crc_ok: bool | None = None
+
+    @property
+    def damaged(self) -> list[ChunkInfo]:
+        """The chunks whose contents are unreadable (CRC mismatch, no decompression)."""
+        return [c for c in self.chunks if c.damaged]
+
+    @property
+    def messages_lost(self) -> int:
+        """Messages in damaged chunks, as their message indexes count them."""
+        return sum(sum(c.lost.values()) for c in self.damaged)
 
 
 def decompress(compression: str, data: bytes, size: int) -> bytes:
@@ -212,12 +231,14 @@ def scan(path: str | Path, buf: Any = None) -> tuple[ScanResult, Any]:
             elif op == Opcode.ATTACHMENT:
                 sr.attachments.append(Attachment.read(_stream(body)))
             elif op == Opcode.CHUNK:
-                st, et, usize, _crc = struct.unpack_from("<QQQI", buf, off + 9)
+                st, et, usize, crc = struct.unpack_from("<QQQI", buf, off + 9)
                 clen = struct.unpack_from("<I", buf, off + 9 + 28)[0]
                 comp = bytes(buf[off + 9 + 32:off + 9 + 32 + clen]).decode()
                 dlen = struct.unpack_from("<Q", buf, off + 9 + 32 + clen)[0]
+                if off + 9 + 32 + clen + 8 + dlen > end:
+                    raise CorruptLogError("chunk data runs past its record")
                 last_chunk = ChunkInfo(off, end - off, comp, st, et, usize,
-                                       off + 9 + 32 + clen + 8, dlen)
+                                       off + 9 + 32 + clen + 8, dlen, crc=crc)
                 sr.chunks.append(last_chunk)
             elif op == Opcode.MESSAGE_INDEX and last_chunk is not None:
                 ch = struct.unpack_from("<H", buf, off + 9)[0]
@@ -230,6 +251,12 @@ def scan(path: str | Path, buf: Any = None) -> tuple[ScanResult, Any]:
             elif op == Opcode.DATA_END:
                 sr.data_end = end
                 sr.complete = n >= end + 8 and buf[-8:] == MAGIC
+                stored = struct.unpack_from("<I", buf, off + 9)[0] if length >= 4 else 0
+                if stored:  # CRC-32 of every byte before the DataEnd record
+                    sr.data_crc_ok = zlib.crc32(memoryview(buf)[:off]) == stored
+                    if not sr.data_crc_ok:
+                        sr.problems.append("the data section CRC does not match: the file "
+                                           "was damaged after it was written")
                 if sr.complete:
                     _summary_definitions(sr, buf, end)
                 break
@@ -261,29 +288,50 @@ def _summary_definitions(sr: ScanResult, buf: bytes, off: int) -> None:
 
 
 def _finish_indexes(sr: ScanResult, buf: bytes) -> None:
-    """Make sure every chunk has a full message index and its schemas/channels are known.
+    """Make sure every chunk has a full message index and its schemas/channels are known,
+    and find the damaged chunks.
 
-    A chunk is decompressed here only when it must be: its message indexes are missing,
-    or it is the last chunk of a file that did not finish (its indexes may be cut), or its
-    index names channels defined nowhere outside the chunks (then the schema and channel
-    records inside it are parsed). pendhil's own files define all channels up front.
+    When the data section CRC matched, a chunk is decompressed here only when it must be:
+    its message indexes are missing, or its index names channels defined nowhere outside
+    the chunks (then the schema and channel records inside it are parsed). Otherwise (no
+    CRC stored, a mismatch, a file that did not finish) every chunk is decompressed and its
+    CRC checked; a chunk that fails is marked ``damaged`` (its messages counted as lost),
+    and after a mismatch the others are indexed by walking them (the damage may be in a
+    message index record).
     """
+    check = sr.data_crc_ok is not True
     last = sr.chunks[-1] if sr.chunks else None
     for info in sr.chunks:
-        needs_walk = not info.index or (info is last and not sr.complete)
+        needs_walk = not info.index or (info is last and not sr.complete) or \
+            sr.data_crc_ok is False
         needs_defs = not set(info.index) <= set(sr.channels)
-        if not (needs_walk or needs_defs):
+        if not (needs_walk or needs_defs or check):
             info.indexed = True
             continue
         try:
             records = chunk_bytes(buf, info)
-        except Exception as exc:
-            sr.problems.append(f"chunk at byte {info.offset} does not decompress: {exc}")
-            info.index = {}
-            info.indexed = False
+            if len(records) != info.uncompressed_size:
+                raise CorruptLogError(f"{len(records)} bytes instead of "
+                                      f"{info.uncompressed_size}")
+        except Exception as exc:  # noqa: BLE001 - any decompression failure is damage
+            _mark_damaged(sr, info, f"does not decompress ({exc})")
+            continue
+        if info.crc and zlib.crc32(records) != info.crc:
+            _mark_damaged(sr, info, "CRC mismatch")
             continue
         if needs_walk:
             info.index = walk_chunk(records, sr)
-        else:
+        elif needs_defs:
             _chunk_gaps(records, info, sr)
         info.indexed = True
+
+
+def _mark_damaged(sr: ScanResult, info: ChunkInfo, why: str) -> None:
+    info.damaged = why
+    info.lost = {ch: len(lt) for ch, (lt, _o) in info.index.items()}
+    info.index = {}
+    info.indexed = False
+    lost = sum(info.lost.values())
+    sr.problems.append(f"damaged chunk at byte {info.offset} ({info.length} bytes): {why}; "
+                       + (f"{lost} messages lost" if info.lost else
+                          "its messages are lost (their number is unknown)"))
