@@ -312,7 +312,8 @@ def test_ring_wraps_many_times_and_long_events_survive(tmp_path):
 def test_full_ring_drops_and_counts_without_blocking():
     """Ring level: with no consumer, records beyond the free slots are dropped and
     counted; a consumer then gets exactly the first ones, in order."""
-    from pendhil.log.ring import MARGIN, Consumer, Producer, ring_size
+    from pendhil.log.consumer import Consumer
+    from pendhil.log.ring import MARGIN, Producer, ring_size
     from pendhil.log.schemas import TOPICS
 
     buf = memoryview(bytearray(ring_size(1024)))
@@ -521,7 +522,7 @@ def test_run_consumer_polls_between_partial_drains(monkeypatch) -> None:
     writer made the real-time rig thread of the recording process wake late); a full batch
     (a backlog) is drained again at once. The sleeps are counted, not timed (a loaded CI
     machine makes wall-clock bounds flaky)."""
-    from pendhil.log import writer as writer_mod
+    from pendhil.log import drain as writer_mod
 
     sleeps: list[float] = []
     monkeypatch.setattr(writer_mod.time, "sleep", sleeps.append)

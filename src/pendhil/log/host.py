@@ -23,8 +23,9 @@ from pathlib import Path
 from typing import Any
 
 from .config import WriterConfig
+from .consumer import Consumer
 from .errors import RecorderError, SessionWriteError
-from .ring import Consumer, ring_size
+from .ring import ring_size
 
 log = logging.getLogger(__name__)
 
@@ -152,7 +153,8 @@ class ThreadHost:
 
     def start(self, cfg: WriterConfig) -> Any:
         """Start the writer thread; the ring's buffer once the file's head is written."""
-        from .writer import SessionWriter, run_consumer
+        from .drain import run_consumer
+        from .writer import SessionWriter
 
         buf = memoryview(bytearray(ring_size(cfg.nslots)))
         buf[:] = bytes(len(buf))  # fault every page in now, not on the control thread

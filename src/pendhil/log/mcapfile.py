@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import struct
 import zlib
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -140,3 +141,43 @@ def summary_bytes(summary_start: int, parts: SummaryParts) -> bytes:
     footer = record_bytes(Footer(summary_start=summary_start,
                                  summary_offset_start=summary_offset_start, summary_crc=crc))
     return summary + footer + MAGIC
+
+
+def chunk_record(records: bytes, index: dict[int, tuple[np.ndarray, np.ndarray]],
+                compress: Callable[[bytes], tuple[str, bytes]], at: int
+                ) -> tuple[bytes, ChunkIndex]:
+    """A chunk record of the message ``records`` (with their CRC) followed by its message
+    index records, to be written at file offset ``at``; and its chunk index.
+
+    ``index``: per channel, (log times, offsets in ``records``) sorted by log time;
+    ``compress(records)`` gives (compression name, compressed bytes).
+    """
+    t0 = min(int(v[0][0]) for v in index.values())
+    t1 = max(int(v[0][-1]) for v in index.values())
+    compression, data = compress(records)
+    comp = compression.encode()
+    body = (struct.pack("<QQQI", t0, t1, len(records), zlib.crc32(records))
+            + struct.pack("<I", len(comp)) + comp + struct.pack("<Q", len(data)))
+    chunk = struct.pack("<BQ", Opcode.CHUNK, len(body) + len(data)) + body + data
+    idx_start = at + len(chunk)
+    offsets, pos = {}, idx_start
+    for ch, ln in zip(sorted(index), message_index_lengths(index), strict=True):
+        offsets[ch] = pos
+        pos += ln
+    indexes = message_index_bytes(index)
+    return chunk + indexes, ChunkIndex(
+        message_start_time=t0, message_end_time=t1, chunk_start_offset=at,
+        chunk_length=len(chunk), message_index_offsets=offsets,
+        message_index_length=len(indexes), compression=compression,
+        compressed_size=len(data), uncompressed_size=len(records))
+
+
+def zstd_compressor() -> Callable[[bytes], tuple[str, bytes]]:
+    """A function: chunk records → (compression name, compressed bytes); zstd level 3, or
+    uncompressed (name "") without the zstandard package."""
+    try:
+        import zstandard
+    except ImportError:  # pragma: no cover - zstandard comes with mcap
+        return lambda data: ("", data)
+    z = zstandard.ZstdCompressor(level=3)
+    return lambda data: ("zstd", z.compress(data))

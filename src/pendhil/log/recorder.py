@@ -76,12 +76,10 @@ import json
 import logging
 import math
 import os
-import signal
-import threading
 import time
 from collections.abc import Callable, Mapping
 from pathlib import Path
-from types import FrameType, TracebackType
+from types import TracebackType
 from typing import Any
 
 from .config import CLOCKS, ON_FULL, WRITER_KINDS, Clock, OnFull, WriterConfig, WriterKind
@@ -91,6 +89,7 @@ from .metadata import attachment_records, check_metadata_keys, metadata_records
 from .naming import os_error_text, reserve_path
 from .ring import DEFAULT_NSLOTS, LONG_CLOSE, LONG_EVENT, Producer
 from .schemas import LOG_LEVELS, TOPIC_BY_KEY, TOPICS
+from .sigterm import SigtermAsInterrupt
 
 log = logging.getLogger(__name__)
 
@@ -156,7 +155,7 @@ class Recorder:
         self._closed = False
         self._host: ProcessHost | ThreadHost = ProcessHost() if writer == "process" \
             else ThreadHost()
-        self._sigterm_prev: Any = None
+        self._sigterm = SigtermAsInterrupt()
         cfg = WriterConfig(
             part_path=str(part), start_ns=self.start_ns, nslots=nslots,
             flush_interval=float(flush_interval), fsync=bool(fsync),
@@ -182,7 +181,7 @@ class Recorder:
             else:
                 fn = self._producer.writer_for(k)
             setattr(self, spec.key, fn)
-        self._catch_sigterm()
+        self._sigterm.install()
 
     def _start(self, cfg: WriterConfig) -> Any:
         """Start the writer host; a process that cannot start falls back to a thread."""
@@ -206,30 +205,10 @@ class Recorder:
 
     def _writer_failed(self, errno: int) -> None:
         """The writer could not write (virtual clock: the producer calls this and stops)."""
-        self._restore_sigterm()
+        self._sigterm.restore()
         raise SessionWriteError(
             f"cannot write {self.part_path}: "
             f"{os_error_text(OSError(errno, os.strerror(errno)))}")
-
-    def _catch_sigterm(self) -> None:
-        """SIGTERM → :class:`SessionTerminated` in the main thread while recording."""
-        if threading.current_thread() is not threading.main_thread():
-            return
-        try:
-            if signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL:
-                return  # somebody else decides what SIGTERM does
-            self._sigterm_prev = signal.signal(signal.SIGTERM, _on_sigterm)
-        except (ValueError, OSError):  # pragma: no cover - not the main interpreter
-            self._sigterm_prev = None
-
-    def _restore_sigterm(self) -> None:
-        if self._sigterm_prev is not None:
-            try:
-                if signal.getsignal(signal.SIGTERM) is _on_sigterm:
-                    signal.signal(signal.SIGTERM, self._sigterm_prev)
-            except ValueError:  # pragma: no cover - closed from another thread
-                return
-            self._sigterm_prev = None
 
     def tick_writer(self, *keys: str) -> Callable[..., None]:
         """A function that records several topics of one tick in ONE call.
@@ -340,7 +319,7 @@ class Recorder:
                                     f"{self.part_path}")
             return self.path
         self._closed = True
-        self._restore_sigterm()
+        self._sigterm.restore()
         for spec in TOPICS:
             setattr(self, spec.key, _noop)
         holes = self._producer.repair()  # records an exception cut in half
@@ -420,10 +399,6 @@ class Recorder:
 
     def __repr__(self) -> str:
         return f"Recorder({self.path or self.part_path}, scenario={self.scenario!r})"
-
-
-def _on_sigterm(_signum: int, _frame: FrameType | None) -> None:
-    raise SessionTerminated("terminated by SIGTERM")
 
 
 __all__ = ["Recorder", "RecorderError", "SessionTerminated", "SessionWriteError",

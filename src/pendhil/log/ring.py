@@ -62,8 +62,6 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-import numpy as np
-
 from .schemas import TOPIC_BY_KEY, TOPICS
 
 SLOT = 256
@@ -107,8 +105,8 @@ def _tick_offsets() -> dict[str, int]:
 #: Byte offset in the slot of each tick topic's body (without ``t``).
 TICK_OFFSETS: dict[str, int] = _tick_offsets()
 
-_U64 = struct.Struct("<Q")
-_PERSISTED = struct.Struct("<dQ")  # persisted_t, persisted at [8:24)
+U64 = struct.Struct("<Q")
+PERSISTED = struct.Struct("<dQ")  # persisted_t, persisted at [8:24)
 PERSISTED_OFFSET = 8
 WAITING_OFFSET = 24
 FAILED_OFFSET = 32
@@ -150,12 +148,12 @@ class Producer:
         """Re-read the consumer's counts into the limits; True if a record at ``t`` (None:
         no session-time bound) fits in one free slot."""
         st = self.state
-        st[1] = _U64.unpack_from(self.buf, 0)[0] + self.nslots - MARGIN
+        st[1] = U64.unpack_from(self.buf, 0)[0] + self.nslots - MARGIN
         if self.wait:
-            failed = _U64.unpack_from(self.buf, FAILED_OFFSET)[0]
+            failed = U64.unpack_from(self.buf, FAILED_OFFSET)[0]
             if failed and self.on_writer_failed is not None:
                 self.on_writer_failed(int(failed))
-            pt, persisted = _PERSISTED.unpack_from(self.buf, PERSISTED_OFFSET)
+            pt, persisted = PERSISTED.unpack_from(self.buf, PERSISTED_OFFSET)
             # all recorded so far is on disk: nothing to lose but what comes now, so the
             # bound starts at this record (a jump in session time is no loss)
             base = max(pt, t) if persisted >= st[0] and t is not None else pt
@@ -181,7 +179,7 @@ class Producer:
         if not self.wait:
             return st[0] + n <= st[1]
         deadline = time.monotonic() + self.max_wait
-        _U64.pack_into(self.buf, WAITING_OFFSET, 1)  # the writer flushes now
+        U64.pack_into(self.buf, WAITING_OFFSET, 1)  # the writer flushes now
         try:
             while time.monotonic() < deadline and (self.alive is None or self.alive()):
                 time.sleep(0.0002)
@@ -191,7 +189,7 @@ class Producer:
                     return True
         finally:
             if self.buf is not None:
-                _U64.pack_into(self.buf, WAITING_OFFSET, 0)
+                U64.pack_into(self.buf, WAITING_OFFSET, 0)
         return False
 
     def _full_test(self) -> str:
@@ -313,10 +311,10 @@ class Producer:
 
         def holes(tickets: list[int]) -> list[int]:
             return [i for i in tickets
-                    if _U64.unpack_from(self.buf, HEADER + ((i & self.mask) << SLOT_SHIFT)
+                    if U64.unpack_from(self.buf, HEADER + ((i & self.mask) << SLOT_SHIFT)
                                         + SEQ_OFFSET)[0] != i + 1]
 
-        todo = holes(list(range(_U64.unpack_from(self.buf, 0)[0], end)))
+        todo = holes(list(range(U64.unpack_from(self.buf, 0)[0], end)))
         if todo:
             time.sleep(grace)
             todo = holes(todo)
@@ -344,90 +342,3 @@ class Producer:
                             KIND_PART, h & 0xFFFFFFFF, data[k * PAYLOAD:(k + 1) * PAYLOAD],
                             i + 1)
         return True
-
-
-class Consumer:
-    """The reading end: hands complete records to callbacks in ticket order, in batches.
-
-    ``on_batch(kinds, rows)`` gets the fixed records of one drain, topic and tick records,
-    in ticket order: ``kinds`` (the slot's kind per record: topic index + 1, or
-    :data:`KIND_TICK`) and ``rows`` (their slots, an (n, SLOT) uint8 copy) — numpy all the
-    way, so the writer can build the MCAP message records in bulk. ``on_long(sub, data)``
-    gets each reassembled long record.
-    """
-
-    def __init__(self, buf: Any, nslots: int,
-                 on_batch: Callable[[np.ndarray, np.ndarray], None],
-                 on_long: Callable[[int, bytes], None]) -> None:
-        self.buf = buf
-        self.nslots = nslots
-        self.mask = nslots - 1
-        self.next = _U64.unpack_from(buf, 0)[0]
-        self.on_batch = on_batch
-        self.on_long = on_long
-        self._pending: dict[int, list[Any]] = {}
-        self._slots = np.ndarray((nslots, SLOT), dtype=np.uint8, buffer=buf, offset=HEADER)
-        self._seqs = np.ndarray((nslots,), dtype="<u8", buffer=buf,
-                                offset=HEADER + SEQ_OFFSET, strides=(SLOT,))
-
-    def publish(self, persisted_t: float, all_on_disk: bool) -> None:
-        """Tell the producers what is on disk: the newest session time ``persisted_t`` (s)
-        and, when ``all_on_disk``, that every slot consumed so far is."""
-        if self.buf is None:
-            return
-        count = self.next if all_on_disk else _PERSISTED.unpack_from(
-            self.buf, PERSISTED_OFFSET)[1]
-        _PERSISTED.pack_into(self.buf, PERSISTED_OFFSET, persisted_t, count)
-
-    def fail(self, errno: int) -> None:
-        """Tell the producers that the writer cannot write (``errno``, nonzero)."""
-        if self.buf is not None:
-            _U64.pack_into(self.buf, FAILED_OFFSET, max(1, errno))
-
-    @property
-    def producer_waiting(self) -> bool:
-        """True while a producer waits for this consumer to write (see :meth:`Producer.room`)."""
-        return self.buf is not None and _U64.unpack_from(self.buf, WAITING_OFFSET)[0] != 0
-
-    def close(self) -> None:
-        """Drop the views of the shared buffer (so it can be released)."""
-        self._slots = self._seqs = None  # type: ignore[assignment]
-        self.buf = None
-
-    def drain(self, limit: int = 8192) -> int:
-        """Consume up to ``limit`` complete slots; returns how many were consumed."""
-        i = self.next
-        k = np.arange(min(limit, self.nslots), dtype=np.uint64)
-        idx = (k + np.uint64(i)) & np.uint64(self.mask)
-        ready = self._seqs[idx] == k + np.uint64(i + 1)
-        n = len(k) if ready.all() else int(np.argmin(ready))
-        if n == 0:
-            return 0
-        rows = self._slots[idx[:n]]  # a copy: the slots may be reused once released
-        self.next = i + n
-        _U64.pack_into(self.buf, 0, i + n)
-        kinds = rows[:, 0:4].copy().view("<u4").reshape(n)
-        fixed = (kinds <= len(TOPICS)) | (kinds == KIND_TICK)
-        if fixed.all():
-            self.on_batch(kinds, rows)
-            return n
-        self.on_batch(kinds[fixed], rows[fixed])
-        for j in np.flatnonzero(~fixed):
-            self._long_slot(i + int(j), int(kinds[j]), rows[j].tobytes())
-        return n
-
-    def _long_slot(self, ticket: int, kind: int, slot: bytes) -> None:
-        aux = struct.unpack_from("<I", slot, 4)[0]
-        if kind == KIND_LONG:
-            sub, length = struct.unpack_from("<II", slot, 8)
-            if aux == 0:
-                self.on_long(sub, b"")
-            else:
-                self._pending[ticket & 0xFFFFFFFF] = [sub, length, aux, []]
-        elif kind == KIND_PART:
-            p = self._pending.get(aux)
-            if p is not None:
-                p[3].append(slot[8:8 + PAYLOAD])
-                if len(p[3]) == p[2]:
-                    del self._pending[aux]
-                    self.on_long(p[0], b"".join(p[3])[:p[1]])

@@ -1,35 +1,28 @@
-"""The MCAP side of the recorder: drains the ring and writes the session file.
+"""The MCAP side of the recorder: writes the session file from the drained ring.
 
-It runs off the control thread, normally as its own process
-(``python -m pendhil.log.writer_process``, fed through the shared-memory ring of
-:mod:`pendhil.log.ring`): MCAP writing stalls for milliseconds when a chunk is compressed
-and written, and in a thread of the control process it would hold the GIL for up to the
-5 ms switch interval. In its own process it costs the control thread nothing but the ring
-write. A thread host (``writer="thread"``) runs the same code in-process for environments
-that cannot start a process.
+It runs off the control thread, normally in its own process
+(:mod:`pendhil.log.writer_process`, fed through the shared-memory ring of
+:mod:`pendhil.log.ring`): compressing and writing a chunk stalls for milliseconds, and in
+a thread of the control process it would hold the GIL for up to the 5 ms switch interval.
+The mcap library's ``Writer`` costs ~9 µs a message, slower than a co-simulation produces
+them; this writer builds the message records of a whole batch with numpy
+(:mod:`pendhil.log.batch`), ~1 M messages/s.
 
-Throughput: the mcap library's ``Writer`` costs ~9 µs a message — slower than a
-co-simulation produces messages (3–4 per ~4 µs step, from one tick record), so it
-would throttle or drop. This writer builds the message records of a whole drained batch
-with numpy (see :class:`SessionWriter`), tick records split into their topics the same
-way: measured here ~1 M messages/s, so the writer keeps up with any loop we run.
+File life cycle: ``NAME.mcap.part`` while recording. A chunk (zstd, with its CRC and its
+message indexes) is written every ``flush_interval`` s of wall time, every
+``SESSION_CHUNK_S`` (0.25 s) of session time and every ``CHUNK_BYTES`` (256 KiB) of
+records, and at once for a producer waiting on the lag bound; each goes to the OS as one
+``write`` (``os.fsync`` too with ``fsync``), so what is on disk is everything but the open
+chunk. :meth:`SessionWriter.finish` writes the ``end`` metadata record, ``DataEnd`` with
+the data section CRC, the summary, and renames the file to ``NAME.mcap`` (never over an
+existing file). If the recording process disappears without closing, the writer process
+notices, drains what was recorded and finishes the file as ``"aborted"``; if both die, the
+``.part`` remains for ``pendhil log recover``.
 
-File life cycle: the file is ``NAME.mcap.part`` while recording; every
-``flush_interval`` seconds (default 0.5 s) the open chunk is closed and written with its
-message indexes and the stream flushed (``os.fsync`` too with ``fsync=True``), so a
-crash loses at most that much. Independently of the wall clock, a chunk is also closed
-once it spans ``SESSION_CHUNK_S`` (0.25 s) of *session* time or holds ``CHUNK_BYTES``
-(256 KiB) of records, so a virtual-clock co-simulation (12 s of session in < 1 s of wall
-time) is cut into many chunks and a truncated file still recovers all but its last
-chunk; :meth:`SessionWriter.finish` writes the ``end`` metadata
-record, the summary, and renames the file to ``NAME.mcap`` (never over an existing file).
 A write failure (disk full, read-only, I/O error) never raises out of the writer: the file
 is cut back to its last complete chunk, later records are counted as lost, the producers
 are told (a virtual-clock recording then stops with :class:`SessionWriteError`) and
-:meth:`SessionWriter.finish` still tries to close the file with status ``error``.
-If the recording process disappears without closing (SIGKILL, crash) the writer process
-notices (its parent changes), drains what was recorded, and finishes the file with status
-``"aborted"``; if both die, the ``.part`` remains for ``pendhil log recover``.
+:meth:`SessionWriter.finish` still closes the file with status ``error``.
 """
 
 from __future__ import annotations
@@ -49,7 +42,6 @@ from mcap.records import (
     Attachment,
     AttachmentIndex,
     Channel,
-    ChunkIndex,
     DataEnd,
     Header,
     Metadata,
@@ -57,30 +49,22 @@ from mcap.records import (
     Schema,
 )
 
+from .batch import topic_payloads
 from .config import WriterConfig
 from .errors import SessionWriteError
 from .mcapfile import (
     MAGIC,
     MESSAGE_HEAD,
     SummaryParts,
-    message_index_bytes,
-    message_index_lengths,
+    chunk_record,
     message_records,
     record_bytes,
     summary_bytes,
+    zstd_compressor,
 )
 from .naming import finalize_name, os_error_text
-from .ring import (
-    KIND_TICK,
-    LONG_CLOSE,
-    LONG_EVENT,
-    SLOT,
-    TICK_OFFSETS,
-    TICK_OWN_TIME,
-    Consumer,
-)
+from .ring import LONG_CLOSE, LONG_EVENT, SLOT
 from .schemas import (
-    CDR_HEADER,
     EVENTS_TOPIC,
     LOG_LEVELS,
     LOG_SCHEMA_BYTES,
@@ -133,7 +117,7 @@ class SessionWriter:
 
     def _head(self, cfg: WriterConfig) -> None:
         self.summary = SummaryParts()
-        self._compressor = _compressor()
+        self._compressor = zstd_compressor()
         self._write(MAGIC + record_bytes(Header(profile=PROFILE, library=LIBRARY)))
         for name, record in cfg.metadata.items():
             self._metadata(name, dict(record))
@@ -157,9 +141,6 @@ class SessionWriter:
             self.summary.channels[k] = channel
             self._write(record_bytes(schema) + record_bytes(channel))
         self.events_channel = len(defs)
-        self._sizes = [spec.size for spec in TOPICS]
-        self._tick_offsets = [TICK_OFFSETS.get(spec.key, 0) for spec in TOPICS]
-        self._own_time = [spec.key in TICK_OWN_TIME for spec in TOPICS]
         self._parts: list[bytes] = []
         self._chunk_len = 0
         self._index: dict[int, list[tuple[np.ndarray, np.ndarray]]] = {}
@@ -232,41 +213,9 @@ class SessionWriter:
         if self.error is not None:  # nothing more goes to a file that cannot be written
             self.lost += len(kinds)
             return
-        tick = kinds == KIND_TICK
-        masks = rows[:, 4:8].copy().view("<u4").reshape(len(kinds)) if tick.any() else None
-        present = set(int(k) - 1 for k in np.unique(kinds[~tick]))
-        if masks is not None:
-            bits = int(np.bitwise_or.reduce(masks[tick]))
-            present |= {k for k in range(len(TOPICS)) if bits >> k & 1}
-        for k in sorted(present):
-            size = self._sizes[k]
-            if masks is None:
-                from_tick = None
-                sel = rows if len(present) == 1 else rows[kinds == k + 1]
-            else:
-                in_tick = tick & ((masks >> k) & 1).astype(bool)
-                chosen = (kinds == k + 1) | in_tick
-                sel = rows[chosen]
-                from_tick = in_tick[chosen]
-            n = len(sel)
-            payload = np.empty((n, 4 + size), dtype=np.uint8)
-            payload[:, :4] = _CDR
-            if from_tick is None or not from_tick.any():
-                payload[:, 4:] = sel[:, 8:8 + size]
-            else:
-                off = self._tick_offsets[k]
-                tr = sel[from_tick]
-                if self._own_time[k]:  # the topic's region holds its own t
-                    body = tr[:, off:off + size]
-                else:
-                    body = np.empty((len(tr), size), dtype=np.uint8)
-                    body[:, :8] = tr[:, 8:16]
-                    body[:, 8:] = tr[:, off:off + size - 8]
-                if from_tick.all():
-                    payload[:, 4:] = body
-                else:
-                    payload[~from_tick, 4:] = sel[~from_tick, 8:8 + size]
-                    payload[from_tick, 4:] = body
+        for k, payload in topic_payloads(kinds, rows):
+            n = len(payload)
+            size = payload.shape[1] - 4
             t = payload[:, 4:12].copy().view("<f8").reshape(n)
             lt = self._log_times(t)
             tmax = float(np.nanmax(t)) if np.isfinite(t).any() else self.last_t
@@ -355,35 +304,16 @@ class SessionWriter:
         return True
 
     def _write_chunk(self) -> None:
-        records = b"".join(self._parts)
         index: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         for ch, pieces in self._index.items():
             lt = np.concatenate([p[0] for p in pieces])
             offs = np.concatenate([p[1] for p in pieces])
             order = np.argsort(lt, kind="stable")
             index[ch] = (lt[order], offs[order])
-        t0 = min(int(v[0][0]) for v in index.values())
-        t1 = max(int(v[0][-1]) for v in index.values())
-        compression, data = self._compressor(records)
-        head = struct.pack("<QQQI", t0, t1, len(records), zlib.crc32(records))
-        comp = compression.encode()
-        body = head + struct.pack("<I", len(comp)) + comp + struct.pack("<Q", len(data))
-        chunk_start = self.pos
-        self._write(struct.pack("<BQ", Opcode.CHUNK, len(body) + len(data)) + body)
+        data, chunk_index = chunk_record(b"".join(self._parts), index, self._compressor,
+                                         self.pos)
         self._write(data)
-        chunk_len = self.pos - chunk_start
-        idx_start = self.pos
-        lengths = message_index_lengths(index)
-        offsets, at = {}, idx_start
-        for ch, ln in zip(sorted(index), lengths, strict=True):
-            offsets[ch] = at
-            at += ln
-        self._write(message_index_bytes(index))
-        self.summary.chunk_indexes.append(ChunkIndex(
-            message_start_time=t0, message_end_time=t1, chunk_start_offset=chunk_start,
-            chunk_length=chunk_len, message_index_offsets=offsets,
-            message_index_length=self.pos - idx_start, compression=compression,
-            compressed_size=len(data), uncompressed_size=len(records)))
+        self.summary.chunk_indexes.append(chunk_index)
         for ch, (lt, _offs) in index.items():  # counted once the chunk is written
             self.summary.add_messages(ch, lt)
         self._chunk_counts.append({ch: len(lt) for ch, (lt, _o) in index.items()})
@@ -472,7 +402,6 @@ class SessionWriter:
                 "lost": self.lost, "path": path or str(self.part)}
 
 
-_CDR = np.frombuffer(CDR_HEADER, dtype=np.uint8)
 #: a chunk is closed once it spans this much session time (s) — half the producer's lag
 #: bound (``pendhil.log.ring.MAX_LAG_S``), so a virtual-time producer rarely waits …
 SESSION_CHUNK_S = 0.25
@@ -481,53 +410,3 @@ CHUNK_BYTES = 256 * 1024
 #: ring slots per piece of a batch (a slot becomes about its SLOT bytes of messages, so a
 #: piece holds about CHUNK_BYTES)
 _CHUNK_ROWS = CHUNK_BYTES // SLOT
-
-
-def _compressor() -> Any:
-    """(name, compress) for chunks: zstd when available, else none."""
-    try:
-        import zstandard
-    except ImportError:  # pragma: no cover - zstandard comes with mcap
-        return lambda data: ("", data)
-    z = zstandard.ZstdCompressor(level=3)
-    return lambda data: ("zstd", z.compress(data))
-
-
-def run_consumer(writer: SessionWriter, consumer: Consumer, flush_interval: float,
-                 alive: Any = None, poll: float = 0.01) -> tuple[str, dict[str, Any], int]:
-    """Drain until a close record arrives (or ``alive()`` turns False); flush on schedule.
-
-    After every drain the producers learn what is on disk (:meth:`Consumer.publish`); a
-    producer waiting for that (virtual time, see :meth:`pendhil.log.ring.Producer.room`)
-    gets the open chunk flushed at once and no poll sleep. Returns (status, counts,
-    dropped) from the close record, or ``("aborted", {...}, 0)`` when the recording side
-    vanished.
-    """
-    last_flush = time.monotonic()
-    batch = 8192  # Consumer.drain's default limit: a full batch means a backlog
-    while True:
-        n = consumer.drain(batch)
-        if writer.close_request is not None:
-            req = writer.close_request
-            return req.get("status", "ok"), req.get("counts", {}), int(req.get("dropped", 0))
-        now = time.monotonic()
-        waiting = consumer.producer_waiting
-        if now - last_flush >= flush_interval or (waiting and n < batch and writer.pending):
-            writer.flush()
-            last_flush = now
-        consumer.publish(writer.persisted_t, not writer.pending)
-        if writer.error is not None:
-            consumer.fail(writer.error.errno or 1)
-        if alive is not None and not alive():
-            consumer.drain(limit=consumer.nslots)  # what is there now, once (bounded)
-            if writer.close_request is not None:  # it did close, just before going
-                continue
-            return "aborted", {"reason": "the recording process ended without close()"}, 0
-        # sleep unless a backlog is waiting: with the loop recording every ms, a drain
-        # nearly always finds a few new slots, and sleeping only on an empty ring kept this
-        # process draining back to back (a third of a CPU in HIL) — its memory and system
-        # traffic made the real-time rig thread of the recording process wake up to 14 ms
-        # late (stale-sensor trips); one pass per ``poll`` takes the same data in batches.
-        # A waiting producer (virtual time only) is served at once instead.
-        if n < batch:
-            time.sleep(poll if not waiting else 0.0002)

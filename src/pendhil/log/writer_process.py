@@ -24,9 +24,10 @@ import sys
 import time
 
 from .config import WriterConfig
+from .consumer import Consumer
+from .drain import run_consumer
 from .errors import SessionWriteError
-from .ring import Consumer
-from .writer import SessionWriter, run_consumer
+from .writer import SessionWriter
 
 #: s the recording process has to close the session after a SIGTERM reached this one
 TERM_GRACE_S = 10.0
