@@ -9,10 +9,12 @@ mcap library's own reader, chunk by chunk, with its CRC validation.
 from __future__ import annotations
 
 import random
+import struct
 from pathlib import Path
 
 import numpy as np
 import pytest
+from mcap.exceptions import McapError
 from mcap.records import Chunk, Message
 from mcap.stream_reader import CRCValidationError, StreamReader, breakup_chunk
 
@@ -45,17 +47,21 @@ def _flip(path: Path, out: Path, positions: list[int], rnd: random.Random) -> No
 
 def _mcap_intact_messages(path: Path) -> list[tuple[int, int, bytes]]:
     """(channel, log_time, data) of every message in a chunk whose CRC the mcap library
-    validates, in file order."""
+    validates, in file order — up to where its stream reader gives up (a damaged record
+    header: it cannot find the records after it)."""
     out = []
     with open(path, "rb") as fh:
-        for rec in StreamReader(fh, emit_chunks=True).records:
-            if isinstance(rec, Chunk):
-                try:
-                    inner = breakup_chunk(rec, validate_crc=True)
-                except (CRCValidationError, Exception):  # noqa: BLE001 - damaged: skipped
-                    continue
-                out.extend((m.channel_id, m.log_time, m.data) for m in inner
-                           if isinstance(m, Message))
+        try:
+            for rec in StreamReader(fh, emit_chunks=True).records:
+                if isinstance(rec, Chunk):
+                    try:
+                        inner = breakup_chunk(rec, validate_crc=True)
+                    except (CRCValidationError, Exception):  # noqa: BLE001 - damaged
+                        continue
+                    out.extend((m.channel_id, m.log_time, m.data) for m in inner
+                               if isinstance(m, Message))
+        except (McapError, ValueError, struct.error):
+            pass
     return out
 
 
@@ -138,7 +144,10 @@ def test_twenty_bits_anywhere_mid_file_never_pass_as_intact(tmp_path, seed):
         return
     r = open_session(final)
     assert r.complete and not r.damaged
-    assert _pendhil_messages(final) == _mcap_intact_messages(bad)
+    salvaged = _pendhil_messages(final)
+    by_mcap = _mcap_intact_messages(bad)
+    assert salvaged[:len(by_mcap)] == by_mcap  # all that mcap's reader finds intact …
+    assert set(salvaged) <= set(_pendhil_messages(path))  # … and nothing invented
 
 
 def test_intact_file_is_not_recovered_again(tmp_path):

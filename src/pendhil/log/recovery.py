@@ -92,19 +92,16 @@ def rebuild(sr: ScanResult, buf: Any, status: str = "recovered") -> bytes:
             parts.add_messages(ch, np.array([lt], dtype=np.uint64))
 
     if sr.damaged or sr.data_crc_ok is False:
-        data = record_bytes(Metadata(name="recovery", metadata={
+        _append_metadata(out, parts, "recovery", {
             "recovered_from": sr.path.name,
             "damaged_chunks": str(len(sr.damaged)),
             "messages_lost": str(sr.messages_lost),
             "problems": json.dumps(sr.problems),
-        }))
-        parts.metadata_indexes.append(MetadataIndex(offset=len(out), length=len(data),
-                                                    name="recovery"))
-        out += data
+        })
     if not any(m.name == "end" for m in sr.metadata):
         start_ns = _session_start(sr) or parts.t_min or 0
         last_t = (parts.t_max - start_ns) / 1e9 if parts.t_max is not None else 0.0
-        data = record_bytes(Metadata(name="end", metadata={
+        _append_metadata(out, parts, "end", {
             "status": status,
             "counts": "{}",
             "messages": json.dumps(_topic_counts(sr, parts.counts)),
@@ -113,13 +110,18 @@ def rebuild(sr: ScanResult, buf: Any, status: str = "recovered") -> bytes:
             "end_ns": str(time.time_ns()),
             "recovered_from": sr.path.name,
             "recovered_problems": json.dumps(sr.problems),
-        }))
-        parts.metadata_indexes.append(MetadataIndex(offset=len(out), length=len(data),
-                                                    name="end"))
-        out += data
+        })
     out += record_bytes(DataEnd(data_section_crc=zlib.crc32(out)))
     out += summary_bytes(len(out), parts)
     return bytes(out)
+
+
+def _append_metadata(out: bytearray, parts: SummaryParts, name: str,
+                     record: dict[str, str]) -> None:
+    """Append a metadata record to ``out`` and index it in ``parts``."""
+    data = record_bytes(Metadata(name=name, metadata=record))
+    parts.metadata_indexes.append(MetadataIndex(offset=len(out), length=len(data), name=name))
+    out += data
 
 
 def _session_start(sr: ScanResult) -> int | None:
