@@ -155,3 +155,37 @@ def test_intact_file_is_not_recovered_again(tmp_path):
     assert not open_session(path).damaged
     with pytest.raises(LogError, match="already a complete, intact"):
         recover(path)
+
+
+def _mcap_messages_per_chunk(path: Path) -> list[list[tuple[int, int, bytes]]]:
+    with open(path, "rb") as fh:
+        return [[(m.channel_id, m.log_time, m.data)
+                 for m in breakup_chunk(rec, validate_crc=True) if isinstance(m, Message)]
+                for rec in StreamReader(fh, emit_chunks=True).records
+                if isinstance(rec, Chunk)]
+
+
+@pytest.mark.parametrize("field", ["length", "compression"])
+def test_a_damaged_chunk_header_skips_that_chunk_only(tmp_path, field):
+    """A flipped bit in a chunk's record length (or its compression name) used to end the
+    scan there: every chunk after it was lost. Now the scan finds the next chunk (from the
+    summary's chunk index) and recovery keeps all the others — exactly the messages the
+    mcap library reads from the intact file's other chunks."""
+    path = _session(tmp_path)
+    sr, _ = scan(path)
+    j = len(sr.chunks) // 2
+    c = sr.chunks[j]
+    data = bytearray(path.read_bytes())
+    if field == "length":
+        data[c.offset + 1 + 3] ^= 0x40  # the record length, 2^30 bytes more
+    else:
+        data[c.offset + 9 + 32] ^= 0x01  # "zstd" → "{std"
+    bad = tmp_path / "bad" / "hdr.mcap"
+    bad.parent.mkdir()
+    bad.write_bytes(bytes(data))
+    s = open_session(bad)
+    assert s.damaged or s.problems
+    final, _ = recover(bad)
+    per_chunk = _mcap_messages_per_chunk(path)
+    expected = [m for k, msgs in enumerate(per_chunk) if k != j for m in msgs]
+    assert _pendhil_messages(final) == expected

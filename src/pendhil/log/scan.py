@@ -211,6 +211,12 @@ def scan(path: str | Path, buf: Any = None) -> tuple[ScanResult, Any]:
         op, length = _REC.unpack_from(buf, off)
         end = off + 9 + length
         if end > n:
+            nxt = resync(buf, off)
+            if nxt is not None:
+                sr.problems.append(f"damaged record header at byte {off} (its length runs "
+                                   f"past the file): bytes {off}…{nxt} skipped")
+                off = nxt
+                continue
             sr.truncated = True
             sr.problems.append(f"the file ends inside a record (opcode 0x{op:02x}) at byte "
                                f"{off}: cut by a crash or a copy")
@@ -263,11 +269,76 @@ def scan(path: str | Path, buf: Any = None) -> tuple[ScanResult, Any]:
         except Exception as exc:  # a record that does not parse: keep what came before
             sr.records.pop()
             sr.problems.append(f"record 0x{op:02x} at byte {off} does not parse: {exc}")
-            break
+            nxt = resync(buf, off)
+            if nxt is None:
+                break
+            sr.problems.append(f"bytes {off}…{nxt} skipped to the next chunk")
+            off = nxt
+            continue
         off = end
         sr.data_end = end
     _finish_indexes(sr, buf)
     return sr, buf
+
+
+_NEXT_OPS = {Opcode.CHUNK, Opcode.MESSAGE_INDEX, Opcode.METADATA, Opcode.ATTACHMENT,
+             Opcode.DATA_END, Opcode.SCHEMA, Opcode.CHANNEL, Opcode.MESSAGE}
+
+
+def plausible_chunk(buf: Any, pos: int) -> bool:
+    """True if a well-formed chunk record starts at ``pos``: its fields agree with its
+    length, its compression is one MCAP names, and a record follows it. (Its contents
+    are checked later, by CRC.)"""
+    n = len(buf)
+    if pos + 9 + 40 > n or buf[pos] != Opcode.CHUNK:
+        return False
+    _op, length = _REC.unpack_from(buf, pos)
+    end = pos + 9 + length
+    if end > n:
+        return False
+    st, et, _usize, _crc, clen = struct.unpack_from("<QQQII", buf, pos + 9)
+    if clen > 4 or st > et or pos + 9 + 32 + clen + 8 > end:
+        return False
+    if bytes(buf[pos + 41:pos + 41 + clen]) not in (b"", b"zstd", b"lz4"):
+        return False
+    dlen = struct.unpack_from("<Q", buf, pos + 41 + clen)[0]
+    return pos + 41 + clen + 8 + dlen == end and (end == n or buf[end] in _NEXT_OPS)
+
+
+def resync(buf: Any, off: int) -> int | None:
+    """The offset of the first chunk after the damaged record at ``off``: from the summary's
+    chunk indexes when the file has an intact summary, else the first plausible chunk
+    record (:func:`plausible_chunk`) in the bytes after ``off``; None if there is none."""
+    for start in _summary_chunk_offsets(buf):
+        if start > off and plausible_chunk(buf, start):
+            return start
+    data = bytes(buf[off + 1:])
+    at = data.find(bytes([Opcode.CHUNK]))
+    while at >= 0:
+        if plausible_chunk(buf, off + 1 + at):
+            return off + 1 + at
+        at = data.find(bytes([Opcode.CHUNK]), at + 1)
+    return None
+
+
+def _summary_chunk_offsets(buf: Any) -> list[int]:
+    """Chunk offsets listed in the summary section (empty if there is no readable one)."""
+    n = len(buf)
+    foot = n - 8 - 29  # footer record: opcode, length, two u64 and a u32; then the magic
+    if foot < 8 or buf[-8:] != MAGIC or buf[foot] != Opcode.FOOTER:
+        return []
+    start = struct.unpack_from("<Q", buf, foot + 9)[0]
+    out, off = [], start
+    if not 8 <= start < foot:
+        return []
+    while off + 9 <= foot:
+        op, length = _REC.unpack_from(buf, off)
+        if off + 9 + length > foot:
+            break
+        if op == Opcode.CHUNK_INDEX and length >= 32:
+            out.append(struct.unpack_from("<Q", buf, off + 9 + 16)[0])
+        off += 9 + length
+    return sorted(out)
 
 
 def _summary_definitions(sr: ScanResult, buf: bytes, off: int) -> None:
