@@ -38,7 +38,16 @@ Open a file in Foxglove (File → Open local file) to plot any field, or in Pyth
     s.topic("controller", t0=8.0, t1=10.0)     # a time window
     s.events(); s.metadata; s.attachments
 
-``pendhil log list|info|recover`` and ``pendhil analyze`` work on these files.
+``pendhil log list|info|recover`` and ``pendhil analyze`` work on these files (a damaged
+file — a chunk CRC or the data section CRC that does not match — is reported as such and
+``recover`` keeps its intact chunks).
+
+Modules: :mod:`~pendhil.log.recorder` (the API), :mod:`~pendhil.log.host` (where the
+writer runs), :mod:`~pendhil.log.ring` / :mod:`~pendhil.log.consumer` (the shared-memory
+ring), :mod:`~pendhil.log.writer` / :mod:`~pendhil.log.batch` / :mod:`~pendhil.log.drain`
+(the MCAP writer), :mod:`~pendhil.log.scan` / :mod:`~pendhil.log.reader` /
+:mod:`~pendhil.log.recovery` (reading), :mod:`~pendhil.log.naming`,
+:mod:`~pendhil.log.metadata`, :mod:`~pendhil.log.config`.
 """
 
 from .config import Clock, OnFull, WriterKind
