@@ -160,7 +160,9 @@ class Recorder:
             part_path=str(part), start_ns=self.start_ns, nslots=nslots,
             flush_interval=float(flush_interval), fsync=bool(fsync),
             metadata=metadata_records(scenario, metadata, clock, self.start_ns, writer),
-            attachments=attachment_records(attachments))
+            attachments=attachment_records(attachments),
+            # below the real-time loop's priority; a co-simulation waits for its writer
+            nice=10 if clock == "wall" else 0)
         try:
             buf = self._start(cfg)
         except BaseException:
