@@ -209,7 +209,8 @@ def test_context_manager_keeps_data_and_marks_error(tmp_path):
     assert s.status == "error" and len(s.topic("timing")) == 2
     assert "ZeroDivisionError" in s.end["counts"]["reason"]
     assert any(e["level"] == "error" for e in s.events())
-    assert info.value.__notes__ == [f"pendhil: session saved (error): {path}"]
+    (note,) = info.value.__notes__
+    assert note.startswith(f"pendhil: session saved (error): {path} (")
 
 
 def test_context_manager_marks_ctrl_c_interrupted(tmp_path):
@@ -311,7 +312,8 @@ def test_ring_wraps_many_times_and_long_events_survive(tmp_path):
 def test_full_ring_drops_and_counts_without_blocking():
     """Ring level: with no consumer, records beyond the free slots are dropped and
     counted; a consumer then gets exactly the first ones, in order."""
-    from pendhil.log.ring import MARGIN, Consumer, Producer, ring_size
+    from pendhil.log.consumer import Consumer
+    from pendhil.log.ring import MARGIN, Producer, ring_size
     from pendhil.log.schemas import TOPICS
 
     buf = memoryview(bytearray(ring_size(1024)))
@@ -498,7 +500,7 @@ def test_recover_with_nothing_readable_raises_and_writes_nothing(tmp_path):
 def test_git_revision_marks_a_dirty_tree(tmp_path):
     import subprocess
 
-    from pendhil.log.recorder import git_revision
+    from pendhil.log.metadata import git_revision
 
     def git(*a):
         subprocess.run(["git", *a], cwd=tmp_path, check=True, capture_output=True)
@@ -520,13 +522,16 @@ def test_run_consumer_polls_between_partial_drains(monkeypatch) -> None:
     writer made the real-time rig thread of the recording process wake late); a full batch
     (a backlog) is drained again at once. The sleeps are counted, not timed (a loaded CI
     machine makes wall-clock bounds flaky)."""
-    from pendhil.log import writer as writer_mod
+    from pendhil.log import drain as writer_mod
 
     sleeps: list[float] = []
     monkeypatch.setattr(writer_mod.time, "sleep", sleeps.append)
 
     class _Writer:
         close_request: dict[str, object] | None = None
+        persisted_t = 0.0
+        pending = False
+        error = None
 
         def flush(self) -> None:
             pass
@@ -538,6 +543,10 @@ def test_run_consumer_polls_between_partial_drains(monkeypatch) -> None:
 
         class _Consumer:
             nslots = 1 << 15
+            producer_waiting = False
+
+            def publish(self, persisted_t: float, all_on_disk: bool) -> None:
+                pass
 
             def drain(self, limit: int = 8192) -> int:
                 calls.append(limit)

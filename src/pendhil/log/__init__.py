@@ -1,7 +1,6 @@
-"""Session logs: the MCAP recorder, the reader, crash recovery and the metrics.
+"""Session logs: the MCAP recorder, the reader, crash recovery.
 
-``from pendhil.log import Recorder, open_session`` (interfaces.md §3);
-``from pendhil.log.metrics import response_metrics``.
+``from pendhil.log import Recorder, open_session``.
 
 One session = one MCAP file in ``logs/`` (``YYYYmmdd-HHMMSS-<scenario>[-n].mcap``, written
 as ``.mcap.part`` and renamed at the end). Topics (all cdr/ros2msg, fixed size, every
@@ -39,14 +38,33 @@ Open a file in Foxglove (File → Open local file) to plot any field, or in Pyth
     s.topic("controller", t0=8.0, t1=10.0)     # a time window
     s.events(); s.metadata; s.attachments
 
-``pendhil log list|info|recover`` and ``pendhil analyze`` work on these files.
+``pendhil log list|info|recover`` and ``pendhil analyze`` work on these files (a damaged
+file — a chunk CRC or the data section CRC that does not match — is reported as such and
+``recover`` keeps its intact chunks).
+
+Modules: :mod:`~pendhil.log.recorder` (the API), :mod:`~pendhil.log.host` (where the
+writer runs), :mod:`~pendhil.log.ring` / :mod:`~pendhil.log.consumer` (the shared-memory
+ring), :mod:`~pendhil.log.writer` / :mod:`~pendhil.log.batch` / :mod:`~pendhil.log.drain`
+(the MCAP writer), :mod:`~pendhil.log.scan` / :mod:`~pendhil.log.reader` /
+:mod:`~pendhil.log.recovery` (reading), :mod:`~pendhil.log.naming`,
+:mod:`~pendhil.log.metadata`, :mod:`~pendhil.log.config`.
 """
 
-from .errors import CorruptLogError, LogError, MissingTopicError, NotMcapError
+from .config import Clock, OnFull, WriterKind
+from .errors import (
+    CorruptLogError,
+    LogError,
+    MissingTopicError,
+    NotMcapError,
+    RecorderError,
+    SessionTerminated,
+    SessionWriteError,
+)
 from .reader import Session, TopicData, open_session
-from .recorder import Recorder, RecorderError
+from .recorder import Recorder
 from .recovery import NothingRecoveredError, recover
 
-__all__ = ["CorruptLogError", "LogError", "MissingTopicError", "NotMcapError",
-           "NothingRecoveredError", "Recorder", "RecorderError", "Session", "TopicData",
+__all__ = ["Clock", "CorruptLogError", "LogError", "MissingTopicError", "NotMcapError",
+           "NothingRecoveredError", "OnFull", "Recorder", "RecorderError", "Session",
+           "SessionTerminated", "SessionWriteError", "TopicData", "WriterKind",
            "open_session", "recover"]

@@ -1,4 +1,4 @@
-"""Rebuild a complete MCAP file from a ``.part`` (or any truncated MCAP file).
+"""Rebuild a complete MCAP file from a ``.part`` (or any truncated or damaged MCAP file).
 
 The data section is copied record by record, byte for byte (chunks stay compressed as
 they were, nothing is re-encoded); the cut-off tail — at most the last flush interval of a
@@ -15,6 +15,7 @@ import json
 import os
 import struct
 import time
+import zlib
 from pathlib import Path
 from typing import Any
 
@@ -31,8 +32,8 @@ from .mcapfile import (
     record_bytes,
     summary_bytes,
 )
+from .naming import os_error_text, place_unique
 from .scan import ScanResult, scan
-from .writer import place_unique
 
 
 def rebuild(sr: ScanResult, buf: Any, status: str = "recovered") -> bytes:
@@ -90,10 +91,17 @@ def rebuild(sr: ScanResult, buf: Any, status: str = "recovered") -> bytes:
             ch, _seq, lt = struct.unpack_from("<HIQ", buf, start + 9)
             parts.add_messages(ch, np.array([lt], dtype=np.uint64))
 
+    if sr.damaged or sr.data_crc_ok is False:
+        _append_metadata(out, parts, "recovery", {
+            "recovered_from": sr.path.name,
+            "damaged_chunks": str(len(sr.damaged)),
+            "messages_lost": str(sr.messages_lost),
+            "problems": json.dumps(sr.problems),
+        })
     if not any(m.name == "end" for m in sr.metadata):
         start_ns = _session_start(sr) or parts.t_min or 0
         last_t = (parts.t_max - start_ns) / 1e9 if parts.t_max is not None else 0.0
-        data = record_bytes(Metadata(name="end", metadata={
+        _append_metadata(out, parts, "end", {
             "status": status,
             "counts": "{}",
             "messages": json.dumps(_topic_counts(sr, parts.counts)),
@@ -102,13 +110,18 @@ def rebuild(sr: ScanResult, buf: Any, status: str = "recovered") -> bytes:
             "end_ns": str(time.time_ns()),
             "recovered_from": sr.path.name,
             "recovered_problems": json.dumps(sr.problems),
-        }))
-        parts.metadata_indexes.append(MetadataIndex(offset=len(out), length=len(data),
-                                                    name="end"))
-        out += data
-    out += record_bytes(DataEnd(data_section_crc=0))
+        })
+    out += record_bytes(DataEnd(data_section_crc=zlib.crc32(out)))
     out += summary_bytes(len(out), parts)
     return bytes(out)
+
+
+def _append_metadata(out: bytearray, parts: SummaryParts, name: str,
+                     record: dict[str, str]) -> None:
+    """Append a metadata record to ``out`` and index it in ``parts``."""
+    data = record_bytes(Metadata(name=name, metadata=record))
+    parts.metadata_indexes.append(MetadataIndex(offset=len(out), length=len(data), name=name))
+    out += data
 
 
 def _session_start(sr: ScanResult) -> int | None:
@@ -131,7 +144,8 @@ def _topic_counts(sr: ScanResult, counts: dict[int, int]) -> dict[str, int]:
 
 
 def recovered_name(path: Path) -> Path:
-    """``X.mcap.part`` → ``X.mcap``; any other ``X.mcap`` → ``X-recovered.mcap``."""
+    """``X.mcap.part`` → ``X.mcap``; any other ``X.mcap`` (cut or damaged) →
+    ``X-recovered.mcap``."""
     if path.name.endswith(".mcap.part"):
         return path.with_name(path.name[: -len(".part")])
     stem = path.name[: -len(".mcap")] if path.name.endswith(".mcap") else path.name
@@ -144,7 +158,9 @@ class NothingRecoveredError(CorruptLogError):
 
 def recover(path: str | Path, out: str | Path | None = None, *,
             keep: bool = True) -> tuple[Path, ScanResult]:
-    """Write a complete, readable copy of the truncated MCAP file ``path``.
+    """Write a complete, readable copy of the truncated or damaged MCAP file ``path``: every
+    intact chunk (a damaged one — CRC mismatch, no decompression — is left out, and a
+    ``recovery`` metadata record says what was lost).
 
     The output is ``out`` or :func:`recovered_name` (never overwriting: ``-n`` is added if
     taken). With ``keep=False`` a ``.part`` input is deleted once the copy verified (it
@@ -158,8 +174,8 @@ def recover(path: str | Path, out: str | Path | None = None, *,
     if not src.exists():
         raise LogError(f"no such file: {src}")
     sr, buf = scan(src)
-    if sr.complete:
-        raise LogError(f"{src} is already a complete MCAP file: nothing to recover")
+    if sr.complete and not sr.damaged and sr.data_crc_ok is not False:
+        raise LogError(f"{src} is already a complete, intact MCAP file: nothing to recover")
     if sr.header is None:
         raise CorruptLogError(f"{src} has no complete MCAP header: nothing is recoverable")
     n_in = sum(len(c.index[ch][0]) for c in sr.chunks if c.indexed for ch in c.index)
@@ -170,14 +186,45 @@ def recover(path: str | Path, out: str | Path | None = None, *,
     data = rebuild(sr, buf)
     dest = Path(out) if out is not None else recovered_name(src)
     tmp = dest.with_name(dest.name + f".tmp{os.getpid()}")
-    tmp.write_bytes(data)
-    check, _ = scan(tmp)
-    n_out = sum(len(c.index[ch][0]) for c in check.chunks for ch in c.index)
-    if not check.complete or n_out != n_in:
-        tmp.unlink()
-        raise CorruptLogError(f"recovery of {src} did not verify ({n_out} of {n_in} "
-                              "messages); the input is left untouched")
-    final = place_unique(tmp, dest)
+    try:
+        _write_new(tmp, data)
+        check, _ = scan(tmp)
+        n_out = sum(len(c.index[ch][0]) for c in check.chunks for ch in c.index)
+        if not check.complete or n_out != n_in:
+            raise CorruptLogError(f"recovery of {src} did not verify ({n_out} of {n_in} "
+                                  "messages); the input is left untouched")
+        final = place_unique(tmp, dest)
+    except OSError as exc:
+        raise LogError(f"cannot write {exc.filename or tmp}: {os_error_text(exc)}; "
+                       f"{src} is left untouched (recover it where there is room: "
+                       f"--out DIR/NAME.mcap, {len(data)} bytes)") from None
+    finally:
+        _remove(tmp)
     if not keep and src.name.endswith(".part"):
         src.unlink()
     return final, sr
+
+
+def _write_new(path: Path, data: bytes) -> None:
+    """Write ``data`` to a new file ``path``, flushed (a full disk fails here, not later)."""
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+    try:
+        view = memoryview(data)
+        while view:
+            view = view[os.write(fd, view):]
+        os.fsync(fd)
+    except OSError as exc:
+        exc.filename = str(path)
+        raise
+    finally:
+        os.close(fd)
+
+
+def _remove(path: Path) -> None:
+    """Delete ``path`` if it is still there (nothing half-written is left behind)."""
+    try:
+        path.unlink()
+    except FileNotFoundError:
+        pass
+    except OSError:  # pragma: no cover - a read-only directory never had it
+        pass

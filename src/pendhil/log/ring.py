@@ -19,6 +19,10 @@ Two kinds of fixed records
 Layout (little-endian)::
 
     [0:8)    u64 consumed   count of slots the consumer has released (written by it only)
+    [8:16)   f8 persisted_t session time (s) of the newest record on disk (consumer)
+    [16:24)  u64 persisted  count of slots whose records are all on disk (consumer)
+    [24:32)  u64 waiting    nonzero while a producer waits for the writer (producer)
+    [32:40)  u64 failed     the errno of the writer's write failure, 0 if none (consumer)
     [64: )   NSLOTS slots of SLOT (256) bytes:
              [0:4) u32 kind   1..len(TOPICS): topic index + 1; TICK; LONG; PART
              [4:8) u32 aux    TICK: bit k set = topic TOPICS[k] present;
@@ -37,19 +41,26 @@ this relies on; the consumer also only takes a slot whose seq matches exactly.
 A full ring (the consumer seconds behind: dead or stalled) drops the record and counts it,
 so a real-time control thread is never blocked; in virtual time (``wait``) the producer
 waits for the consumer instead, so a co-simulation running faster than the writer loses
-nothing. Long records (events, the close record) are a LONG slot followed by PART slots
-tagged with the LONG's ticket; the consumer reassembles them.
+nothing. In virtual time the producer is also held back in *session time*: a record whose
+``t`` lies more than ``max_lag`` (0.5 s) past the newest record on disk (``persisted_t``)
+waits until the writer has written more (it sets ``waiting``, so the writer flushes at once
+instead of on its schedule). A co-simulation runs many times faster than real time, so a
+ring sized in slots would hold tens of seconds of session that a SIGKILL of the whole
+process group loses; with the lag bound it loses at most ``max_lag`` of session time (the
+writer cuts a chunk every 0.25 s of session, ``pendhil.log.writer``, so it rarely waits).
+
+Long records (events, the close record) are a LONG slot followed by PART slots tagged
+with the LONG's ticket; the consumer reassembles them.
 """
 
 from __future__ import annotations
 
 import itertools
+import math
 import struct
 import time
 from collections.abc import Callable
 from typing import Any
-
-import numpy as np
 
 from .schemas import TOPIC_BY_KEY, TOPICS
 
@@ -58,18 +69,22 @@ SLOT_SHIFT = 8
 HEADER = 64
 PAYLOAD = 240  # bytes [8:248) of a slot
 SEQ_OFFSET = 248
-DEFAULT_NSLOTS = 1 << 15  # 8 MiB: 32 s of co-simulation ticks, ~8 s of HIL (4 slots/ms)
+DEFAULT_NSLOTS = 1 << 15  # 8 MiB: ~8 s of real-time HIL (4 slots/ms) for a stalled writer
+#: in virtual time a record waits while it is more than this (s of session time) past the
+#: newest record on disk: what a SIGKILL of producer and writer together can lose
+MAX_LAG_S = 0.5
 MARGIN = 256  # slots kept free so racing producers never overrun the consumer
 
 KIND_TICK = 100
 KIND_LONG = 200
 KIND_PART = 201
+KIND_NOP = 202  # a ticket handed out but never written (see Producer.repair)
 LONG_EVENT = 1
 LONG_CLOSE = 2
 
 #: Topics a tick record can carry (every fixed topic but the CAN frames, which come several
 #: per tick), in the order of their regions in the slot and of a tick writer's arguments.
-TICK_TOPICS: tuple[str, ...] = tuple(s.key for s in TOPICS if s.key != "can")
+RING_TICK_TOPICS: tuple[str, ...] = tuple(s.key for s in TOPICS if s.key != "can")
 #: Tick topics passed to a tick writer as ONE sequence argument (their fields after ``t``).
 TICK_VECTORS: frozenset[str] = frozenset({"plant", "estimate"})
 #: Tick topics that carry their OWN sample time in the tick (first argument of their part):
@@ -79,7 +94,7 @@ TICK_OWN_TIME: frozenset[str] = frozenset({"measurement"})
 
 def _tick_offsets() -> dict[str, int]:
     off, out = 16, {}
-    for key in TICK_TOPICS:
+    for key in RING_TICK_TOPICS:
         out[key] = off
         # the body without its leading t, unless the topic keeps its own
         off += TOPIC_BY_KEY[key].size - (0 if key in TICK_OWN_TIME else 8)
@@ -90,9 +105,14 @@ def _tick_offsets() -> dict[str, int]:
 #: Byte offset in the slot of each tick topic's body (without ``t``).
 TICK_OFFSETS: dict[str, int] = _tick_offsets()
 
-_U64 = struct.Struct("<Q")
+U64 = struct.Struct("<Q")
+PERSISTED = struct.Struct("<dQ")  # persisted_t, persisted at [8:24)
+PERSISTED_OFFSET = 8
+WAITING_OFFSET = 24
+FAILED_OFFSET = 32
 _LONG_HEAD = struct.Struct("<II" + "II" + f"{PAYLOAD - 8}x" + "Q")  # kind aux | sub len | seq
 _PART = struct.Struct("<II" + f"{PAYLOAD}s" + "Q")
+_NOP = struct.Struct("<II" + f"{PAYLOAD}x" + "Q")
 
 
 def ring_size(nslots: int) -> int:
@@ -106,40 +126,79 @@ class Producer:
     """The writing end: builds one fast closure per topic (see :meth:`writer_for`)."""
 
     def __init__(self, buf: Any, nslots: int, *, wait: bool = False,
-                 alive: Callable[[], bool] | None = None, max_wait: float = 30.0) -> None:
+                 alive: Callable[[], bool] | None = None, max_wait: float = 30.0,
+                 max_lag: float = MAX_LAG_S,
+                 on_writer_failed: Callable[[int], None] | None = None) -> None:
         self.buf = buf
         self.nslots = nslots
         self.mask = nslots - 1
         self.tickets = itertools.count()
-        #: [approximate next ticket, limit (consumed + nslots − MARGIN), dropped]
-        self.state = [0, nslots - MARGIN, 0]
+        #: [approximate next ticket, limit (consumed + nslots − MARGIN), dropped,
+        #:  session-time limit (s; wait mode: newest t on disk + max_lag)]
+        self.state: list[Any] = [0, nslots - MARGIN, 0, -math.inf if wait else math.inf]
         self.wait = wait
         self.alive = alive
         self.max_wait = max_wait
+        self.max_lag = max_lag
+        #: called (wait mode) with the errno when the writer reports a write failure;
+        #: meant to raise, so a co-simulation stops instead of running on unrecorded
+        self.on_writer_failed = on_writer_failed
 
-    def room(self, n: int = 1) -> bool:
-        """Refresh the limit from the consumer's count; True if ``n`` slots are free.
+    def _refresh(self, t: float | None) -> bool:
+        """Re-read the consumer's counts into the limits; True if a record at ``t`` (None:
+        no session-time bound) fits in one free slot."""
+        st = self.state
+        st[1] = U64.unpack_from(self.buf, 0)[0] + self.nslots - MARGIN
+        if self.wait:
+            failed = U64.unpack_from(self.buf, FAILED_OFFSET)[0]
+            if failed and self.on_writer_failed is not None:
+                self.on_writer_failed(int(failed))
+            pt, persisted = PERSISTED.unpack_from(self.buf, PERSISTED_OFFSET)
+            # all recorded so far is on disk: nothing to lose but what comes now, so the
+            # bound starts at this record (a jump in session time is no loss)
+            base = max(pt, t) if persisted >= st[0] and t is not None else pt
+            st[3] = base + self.max_lag
+        return t is None or not t > st[3]
 
-        With ``wait`` (virtual time: no deadline to miss, nothing may be lost) a full ring
-        makes the caller sleep until the consumer frees room, unless the consumer is dead
-        (``alive()`` False) or ``max_wait`` s pass; then the record is dropped.
+    def room(self, n: int = 1, t: float | None = None) -> bool:
+        """Refresh the limits from the consumer's counts; True if ``n`` slots are free (and,
+        in wait mode, a record at session time ``t`` is within ``max_lag`` of the disk).
+
+        With ``wait`` (virtual time: no deadline to miss, nothing may be lost) the caller
+        sleeps until the consumer frees room and has written enough to disk, unless the
+        consumer is dead (``alive()`` False) or ``max_wait`` s pass; then the record is
+        dropped. Without ``wait`` only free slots count and it never sleeps.
         """
         st = self.state
         if self.buf is None:  # closed
             st[1] = -1
             return False
-        st[1] = _U64.unpack_from(self.buf, 0)[0] + self.nslots - MARGIN
-        if st[0] + n <= st[1] or not self.wait:
+        in_time = self._refresh(t)
+        if st[0] + n <= st[1] and in_time:
+            return True
+        if not self.wait:
             return st[0] + n <= st[1]
         deadline = time.monotonic() + self.max_wait
-        while time.monotonic() < deadline and (self.alive is None or self.alive()):
-            time.sleep(0.0005)
-            if self.buf is None:
-                return False
-            st[1] = _U64.unpack_from(self.buf, 0)[0] + self.nslots - MARGIN
-            if st[0] + n <= st[1]:
-                return True
+        U64.pack_into(self.buf, WAITING_OFFSET, 1)  # the writer flushes now
+        try:
+            while time.monotonic() < deadline and (self.alive is None or self.alive()):
+                time.sleep(0.0002)
+                if self.buf is None:
+                    return False
+                if self._refresh(t) and st[0] + n <= st[1]:
+                    return True
+        finally:
+            if self.buf is not None:
+                U64.pack_into(self.buf, WAITING_OFFSET, 0)
         return False
+
+    def _full_test(self) -> str:
+        """The generated closures' test for "drop this record" (``t`` its session time):
+        in wait mode also a ``t`` too far past the disk; without, only a full ring (the
+        real-time path: one comparison)."""
+        if self.wait:
+            return "(st[0] >= st[1] or t > st[3]) and not room(1, t)"
+        return "st[0] >= st[1] and not room()"
 
     def writer_for(self, index: int, params: str | None = None,
                    values: str | None = None) -> Callable[..., None]:
@@ -163,7 +222,7 @@ class Producer:
         }
         src = (
             f"def record({params}):\n"
-            f"    if st[0] >= st[1] and not room():\n"
+            f"    if {self._full_test()}:\n"
             f"        st[2] += 1\n"
             f"        return\n"
             f"    i = next(tickets)\n"
@@ -179,8 +238,8 @@ class Producer:
     def tick_writer(self, keys: tuple[str, ...]) -> Callable[..., None]:
         """A function recording the topics ``keys`` of one tick into ONE slot.
 
-        ``keys`` is a non-empty subset of :data:`TICK_TOPICS` (any order; the function
-        takes them in :data:`TICK_TOPICS` order). Signature: ``(t, <part>, <part>, …)`` where
+        ``keys`` is a non-empty subset of :data:`RING_TICK_TOPICS` (any order; the function
+        takes them in :data:`RING_TICK_TOPICS` order). Signature: ``(t, <part>, <part>, …)`` where
         the plant state and the estimate are each ONE sequence of their fields after ``t``
         (9 and 6 floats: the FMU output tuple, the estimator's list) and every other topic
         contributes its fields one by one (measurement: t_sample, x, theta, F, valid — its
@@ -191,9 +250,9 @@ class Producer:
         """
         unknown = [k for k in keys if k not in TICK_OFFSETS]
         if unknown or not keys:
-            raise ValueError(f"tick topics must be a non-empty subset of {TICK_TOPICS}, "
+            raise ValueError(f"tick topics must be a non-empty subset of {RING_TICK_TOPICS}, "
                              f"not {keys!r}")
-        chosen = [k for k in TICK_TOPICS if k in keys]
+        chosen = [k for k in RING_TICK_TOPICS if k in keys]
         fmt, params, values = ["<II", "d"], ["t"], ["t"]
         at, mask = 16, 0
         for key in chosen:
@@ -222,7 +281,7 @@ class Producer:
         }
         src = (
             f"def record_tick({', '.join(params)}):\n"
-            f"    if st[0] >= st[1] and not room():\n"
+            f"    if {self._full_test()}:\n"
             f"        st[2] += 1\n"
             f"        return\n"
             f"    i = next(tickets)\n"
@@ -234,6 +293,35 @@ class Producer:
         fn: Callable[..., None] = env["record_tick"]
         fn.__doc__ = f"Record one tick of {', '.join(chosen)} ({', '.join(params)})."
         return fn
+
+    def repair(self, grace: float = 0.05) -> int:
+        """Fill the slots of tickets handed out but never written with no-op records, so
+        the consumer can pass them; returns how many were filled.
+
+        An exception raised by a signal handler (Ctrl-C, SIGTERM) between a record's
+        ``next(tickets)`` and its ``pack_into`` leaves such a hole, and the consumer, which
+        takes slots in ticket order, would wait at it forever (the close record behind it
+        never read). Called once recording has stopped, before the close record; a slot
+        another thread is writing right now gets ``grace`` s to complete first.
+        """
+        if self.buf is None:
+            return 0
+        end = next(self.tickets)  # every ticket below this one was handed out
+        self.state[0] = end + 1
+
+        def holes(tickets: list[int]) -> list[int]:
+            return [i for i in tickets
+                    if U64.unpack_from(self.buf, HEADER + ((i & self.mask) << SLOT_SHIFT)
+                                        + SEQ_OFFSET)[0] != i + 1]
+
+        todo = holes(list(range(U64.unpack_from(self.buf, 0)[0], end)))
+        if todo:
+            time.sleep(grace)
+            todo = holes(todo)
+        for i in [*todo, end]:
+            _NOP.pack_into(self.buf, HEADER + ((i & self.mask) << SLOT_SHIFT), KIND_NOP, 0,
+                           i + 1)
+        return len(todo)
 
     def long(self, sub: int, data: bytes) -> bool:
         """Record a variable-size blob (an event, the close record); False if dropped."""
@@ -254,71 +342,3 @@ class Producer:
                             KIND_PART, h & 0xFFFFFFFF, data[k * PAYLOAD:(k + 1) * PAYLOAD],
                             i + 1)
         return True
-
-
-class Consumer:
-    """The reading end: hands complete records to callbacks in ticket order, in batches.
-
-    ``on_batch(kinds, rows)`` gets the fixed records of one drain, topic and tick records,
-    in ticket order: ``kinds`` (the slot's kind per record: topic index + 1, or
-    :data:`KIND_TICK`) and ``rows`` (their slots, an (n, SLOT) uint8 copy) — numpy all the
-    way, so the writer can build the MCAP message records in bulk. ``on_long(sub, data)``
-    gets each reassembled long record.
-    """
-
-    def __init__(self, buf: Any, nslots: int,
-                 on_batch: Callable[[np.ndarray, np.ndarray], None],
-                 on_long: Callable[[int, bytes], None]) -> None:
-        self.buf = buf
-        self.nslots = nslots
-        self.mask = nslots - 1
-        self.next = _U64.unpack_from(buf, 0)[0]
-        self.on_batch = on_batch
-        self.on_long = on_long
-        self._pending: dict[int, list[Any]] = {}
-        self._slots = np.ndarray((nslots, SLOT), dtype=np.uint8, buffer=buf, offset=HEADER)
-        self._seqs = np.ndarray((nslots,), dtype="<u8", buffer=buf,
-                                offset=HEADER + SEQ_OFFSET, strides=(SLOT,))
-
-    def close(self) -> None:
-        """Drop the views of the shared buffer (so it can be released)."""
-        self._slots = self._seqs = None  # type: ignore[assignment]
-        self.buf = None
-
-    def drain(self, limit: int = 8192) -> int:
-        """Consume up to ``limit`` complete slots; returns how many were consumed."""
-        i = self.next
-        k = np.arange(min(limit, self.nslots), dtype=np.uint64)
-        idx = (k + np.uint64(i)) & np.uint64(self.mask)
-        ready = self._seqs[idx] == k + np.uint64(i + 1)
-        n = len(k) if ready.all() else int(np.argmin(ready))
-        if n == 0:
-            return 0
-        rows = self._slots[idx[:n]]  # a copy: the slots may be reused once released
-        self.next = i + n
-        _U64.pack_into(self.buf, 0, i + n)
-        kinds = rows[:, 0:4].copy().view("<u4").reshape(n)
-        fixed = (kinds <= len(TOPICS)) | (kinds == KIND_TICK)
-        if fixed.all():
-            self.on_batch(kinds, rows)
-            return n
-        self.on_batch(kinds[fixed], rows[fixed])
-        for j in np.flatnonzero(~fixed):
-            self._long_slot(i + int(j), int(kinds[j]), rows[j].tobytes())
-        return n
-
-    def _long_slot(self, ticket: int, kind: int, slot: bytes) -> None:
-        aux = struct.unpack_from("<I", slot, 4)[0]
-        if kind == KIND_LONG:
-            sub, length = struct.unpack_from("<II", slot, 8)
-            if aux == 0:
-                self.on_long(sub, b"")
-            else:
-                self._pending[ticket & 0xFFFFFFFF] = [sub, length, aux, []]
-        elif kind == KIND_PART:
-            p = self._pending.get(aux)
-            if p is not None:
-                p[3].append(slot[8:8 + PAYLOAD])
-                if len(p[3]) == p[2]:
-                    del self._pending[aux]
-                    self.on_long(p[0], b"".join(p[3])[:p[1]])

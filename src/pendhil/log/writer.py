@@ -1,31 +1,28 @@
-"""The MCAP side of the recorder: drains the ring and writes the session file.
+"""The MCAP side of the recorder: writes the session file from the drained ring.
 
-It runs off the control thread, normally as its own process
-(``python -m pendhil.log.writer_process``, fed through the shared-memory ring of
-:mod:`pendhil.log.ring`): MCAP writing stalls for milliseconds when a chunk is compressed
-and written, and in a thread of the control process it would hold the GIL for up to the
-5 ms switch interval. In its own process it costs the control thread nothing but the ring
-write. A thread host (``writer="thread"``) runs the same code in-process for environments
-that cannot start a process.
+It runs off the control thread, normally in its own process
+(:mod:`pendhil.log.writer_process`, fed through the shared-memory ring of
+:mod:`pendhil.log.ring`): compressing and writing a chunk stalls for milliseconds, and in
+a thread of the control process it would hold the GIL for up to the 5 ms switch interval.
+The mcap library's ``Writer`` costs ~9 µs a message, slower than a co-simulation produces
+them; this writer builds the message records of a whole batch with numpy
+(:mod:`pendhil.log.batch`), ~1 M messages/s.
 
-Throughput: the mcap library's ``Writer`` costs ~9 µs a message — slower than a
-co-simulation produces messages (3–4 per ~4 µs step, from one tick record), so it
-would throttle or drop. This writer builds the message records of a whole drained batch
-with numpy (see :class:`SessionWriter`), tick records split into their topics the same
-way: measured here ~1 M messages/s, so the writer keeps up with any loop we run.
+File life cycle: ``NAME.mcap.part`` while recording. A chunk (zstd, with its CRC and its
+message indexes) is written every ``flush_interval`` s of wall time, every
+``SESSION_CHUNK_S`` (0.25 s) of session time and every ``CHUNK_BYTES`` (256 KiB) of
+records, and at once for a producer waiting on the lag bound; each goes to the OS as one
+``write`` (``os.fsync`` too with ``fsync``), so what is on disk is everything but the open
+chunk. :meth:`SessionWriter.finish` writes the ``end`` metadata record, ``DataEnd`` with
+the data section CRC, the summary, and renames the file to ``NAME.mcap`` (never over an
+existing file). If the recording process disappears without closing, the writer process
+notices, drains what was recorded and finishes the file as ``"aborted"``; if both die, the
+``.part`` remains for ``pendhil log recover``.
 
-File life cycle: the file is ``NAME.mcap.part`` while recording; every
-``flush_interval`` seconds (default 0.5 s) the open chunk is closed and written with its
-message indexes and the stream flushed (``os.fsync`` too with ``fsync=True``), so a
-crash loses at most that much. Independently of the wall clock, a chunk is also closed
-once it spans ``SESSION_CHUNK_S`` (1 s) of *session* time or holds ``CHUNK_BYTES``
-(256 KiB) of records, so a virtual-clock co-simulation (12 s of session in < 1 s of wall
-time) is cut into many chunks and a truncated file still recovers all but its last
-chunk; :meth:`SessionWriter.finish` writes the ``end`` metadata
-record, the summary, and renames the file to ``NAME.mcap`` (never over an existing file).
-If the recording process disappears without closing (SIGKILL, crash) the writer process
-notices (its parent changes), drains what was recorded, and finishes the file with status
-``"aborted"``; if both die, the ``.part`` remains for ``pendhil log recover``.
+A write failure (disk full, read-only, I/O error) never raises out of the writer: the file
+is cut back to its last complete chunk, later records are counted as lost, the producers
+are told (a virtual-clock recording then stops with :class:`SessionWriteError`) and
+:meth:`SessionWriter.finish` still closes the file with status ``error``.
 """
 
 from __future__ import annotations
@@ -45,7 +42,6 @@ from mcap.records import (
     Attachment,
     AttachmentIndex,
     Channel,
-    ChunkIndex,
     DataEnd,
     Header,
     Metadata,
@@ -53,27 +49,22 @@ from mcap.records import (
     Schema,
 )
 
+from .batch import topic_payloads
+from .config import WriterConfig
+from .errors import SessionWriteError
 from .mcapfile import (
     MAGIC,
     MESSAGE_HEAD,
     SummaryParts,
-    message_index_bytes,
-    message_index_lengths,
+    chunk_record,
     message_records,
     record_bytes,
     summary_bytes,
+    zstd_compressor,
 )
-from .ring import (
-    KIND_TICK,
-    LONG_CLOSE,
-    LONG_EVENT,
-    SLOT,
-    TICK_OFFSETS,
-    TICK_OWN_TIME,
-    Consumer,
-)
+from .naming import finalize_name, os_error_text
+from .ring import LONG_CLOSE, LONG_EVENT, SLOT
 from .schemas import (
-    CDR_HEADER,
     EVENTS_TOPIC,
     LOG_LEVELS,
     LOG_SCHEMA_BYTES,
@@ -83,33 +74,6 @@ from .schemas import (
 
 PROFILE = "pendhil"
 LIBRARY = "pendhil-recorder"
-
-
-def place_unique(src: Path, dest: Path) -> Path:
-    """Move file ``src`` to ``dest``, or ``<stem>-n.mcap`` if taken; never overwrites."""
-    stem = dest.name[: -len(".mcap")] if dest.name.endswith(".mcap") else dest.name
-    n = 0
-    while True:
-        target = dest if n == 0 else dest.with_name(f"{stem}-{n}.mcap")
-        try:
-            os.link(src, target)  # fails if target exists: no overwrite, no race
-        except FileExistsError:
-            n += 1
-            continue
-        except OSError:  # filesystem without hard links
-            if target.exists():
-                n += 1
-                continue
-            os.rename(src, target)
-            return target
-        os.unlink(src)
-        return target
-
-
-def finalize_name(part: Path) -> Path:
-    """Move ``NAME.mcap.part`` to ``NAME.mcap`` (``NAME-n.mcap`` if taken)."""
-    base = part.name[: -len(".part")] if part.name.endswith(".part") else part.name + ".mcap"
-    return place_unique(part, part.with_name(base))
 
 
 class SessionWriter:
@@ -126,20 +90,38 @@ class SessionWriter:
     written at :meth:`finish`.
     """
 
-    def __init__(self, cfg: dict[str, Any]) -> None:
+    def __init__(self, cfg: WriterConfig) -> None:
+        """Open the reserved ``.part`` and write header, metadata, attachments, schemas and
+        channels. Raises :class:`SessionWriteError` (path and errno) if that fails; the
+        file is then left empty for the recorder to remove."""
         self.cfg = cfg
-        self.part = Path(cfg["part_path"])
-        self.start_ns: int = cfg["start_ns"]
-        self.fsync: bool = cfg.get("fsync", False)
-        self.stream = open(self.part, "r+b")  # noqa: SIM115 (reserved by the recorder)
-        self.stream.truncate(0)
+        self.part = Path(cfg.part_path)
+        self.start_ns: int = cfg.start_ns
+        self.fsync: bool = cfg.fsync
+        #: the first write failure (then nothing more is written; see :meth:`_failed`)
+        self.error: OSError | None = None
+        self.lost = 0  # records received after a failure
         self.pos = 0
+        self._crc = 0  # CRC-32 of the data section written so far (stored in DataEnd)
+        self._good = 0  # file length up to the last complete chunk and its indexes
+        self._chunk_counts: list[dict[int, int]] = []  # messages per channel, per chunk
+        try:
+            # unbuffered: each write is one system call, and a failed one leaves nothing
+            # queued in a buffer that a later flush would retry
+            self.stream = open(self.part, "r+b", buffering=0)  # noqa: SIM115
+            self.stream.truncate(0)
+            self._head(cfg)
+        except OSError as exc:
+            raise SessionWriteError(f"cannot write {self.part}: {os_error_text(exc)}") \
+                from None
+
+    def _head(self, cfg: WriterConfig) -> None:
         self.summary = SummaryParts()
-        self._compressor = _compressor()
+        self._compressor = zstd_compressor()
         self._write(MAGIC + record_bytes(Header(profile=PROFILE, library=LIBRARY)))
-        for name, record in cfg["metadata"].items():
-            self._metadata(name, record)
-        for name, (media_type, data) in cfg["attachments"].items():
+        for name, record in cfg.metadata.items():
+            self._metadata(name, dict(record))
+        for name, (media_type, data) in cfg.attachments.items():
             off = self.pos
             self._write(record_bytes(Attachment(
                 log_time=self.start_ns, create_time=self.start_ns, name=name,
@@ -159,9 +141,6 @@ class SessionWriter:
             self.summary.channels[k] = channel
             self._write(record_bytes(schema) + record_bytes(channel))
         self.events_channel = len(defs)
-        self._sizes = [spec.size for spec in TOPICS]
-        self._tick_offsets = [TICK_OFFSETS.get(spec.key, 0) for spec in TOPICS]
-        self._own_time = [spec.key in TICK_OWN_TIME for spec in TOPICS]
         self._parts: list[bytes] = []
         self._chunk_len = 0
         self._index: dict[int, list[tuple[np.ndarray, np.ndarray]]] = {}
@@ -169,12 +148,20 @@ class SessionWriter:
         self.last_t = 0.0
         self._chunk_t0 = 0.0  # session time (s) when the open chunk began
         self.close_request: dict[str, Any] | None = None
-        self.flush()
+        self._persisted_t = 0.0
+        self._flush_chunk()
+        self._good = self.pos
 
     # ------------------------------------------------------------------ low level
     def _write(self, data: bytes) -> None:
-        self.stream.write(data)
+        view = memoryview(data)
+        while view:  # a raw write may take part of it (a disk filling up)
+            n = self.stream.write(view)
+            if not n:
+                raise OSError(28, os.strerror(28))  # pragma: no cover - write returned 0
+            view = view[n:]
         self.pos += len(data)
+        self._crc = zlib.crc32(data, self._crc)
 
     def _metadata(self, name: str, record: dict[str, str]) -> None:
         off = self.pos
@@ -223,41 +210,12 @@ class SessionWriter:
     def _on_piece(self, kinds: np.ndarray, rows: np.ndarray) -> None:
         if len(kinds) == 0:
             return
-        tick = kinds == KIND_TICK
-        masks = rows[:, 4:8].copy().view("<u4").reshape(len(kinds)) if tick.any() else None
-        present = set(int(k) - 1 for k in np.unique(kinds[~tick]))
-        if masks is not None:
-            bits = int(np.bitwise_or.reduce(masks[tick]))
-            present |= {k for k in range(len(TOPICS)) if bits >> k & 1}
-        for k in sorted(present):
-            size = self._sizes[k]
-            if masks is None:
-                from_tick = None
-                sel = rows if len(present) == 1 else rows[kinds == k + 1]
-            else:
-                in_tick = tick & ((masks >> k) & 1).astype(bool)
-                chosen = (kinds == k + 1) | in_tick
-                sel = rows[chosen]
-                from_tick = in_tick[chosen]
-            n = len(sel)
-            payload = np.empty((n, 4 + size), dtype=np.uint8)
-            payload[:, :4] = _CDR
-            if from_tick is None or not from_tick.any():
-                payload[:, 4:] = sel[:, 8:8 + size]
-            else:
-                off = self._tick_offsets[k]
-                tr = sel[from_tick]
-                if self._own_time[k]:  # the topic's region holds its own t
-                    body = tr[:, off:off + size]
-                else:
-                    body = np.empty((len(tr), size), dtype=np.uint8)
-                    body[:, :8] = tr[:, 8:16]
-                    body[:, 8:] = tr[:, off:off + size - 8]
-                if from_tick.all():
-                    payload[:, 4:] = body
-                else:
-                    payload[~from_tick, 4:] = sel[~from_tick, 8:8 + size]
-                    payload[from_tick, 4:] = body
+        if self.error is not None:  # nothing more goes to a file that cannot be written
+            self.lost += len(kinds)
+            return
+        for k, payload in topic_payloads(kinds, rows):
+            n = len(payload)
+            size = payload.shape[1] - 4
             t = payload[:, 4:12].copy().view("<f8").reshape(n)
             lt = self._log_times(t)
             tmax = float(np.nanmax(t)) if np.isfinite(t).any() else self.last_t
@@ -271,7 +229,10 @@ class SessionWriter:
             self.flush()
 
     def on_long(self, sub: int, data: bytes) -> None:
-        if sub == LONG_EVENT:
+        """An event (``foxglove.Log`` message) or the close record."""
+        if sub == LONG_EVENT and self.error is not None:
+            self.lost += 1
+        elif sub == LONG_EVENT:
             ev = json.loads(data)
             lt = int(self._log_times(np.array([float(ev["t"])]))[0])
             msg = {"timestamp": {"sec": lt // 1_000_000_000, "nsec": lt % 1_000_000_000},
@@ -287,117 +248,165 @@ class SessionWriter:
 
     # ------------------------------------------------------------------ chunks
     def flush(self) -> None:
-        """Write the open chunk (if any) with its message indexes; push it to the OS (and
-        the disk with fsync)."""
+        """Write the open chunk (if any) with its message indexes and push it to the OS (and
+        the disk with fsync). A write failure does not raise: it is kept in :attr:`error`,
+        the file is cut back to its last complete chunk, and nothing more is written."""
+        if self.error is not None:
+            return
+        try:
+            self._flush_chunk()
+        except OSError as exc:
+            self._failed(exc)
+            return
+        self._good = self.pos
+
+    def _flush_chunk(self) -> None:
         if self._parts:
             self._write_chunk()
-        self.stream.flush()
         if self.fsync:
             os.fsync(self.stream.fileno())
+        self._persisted_t = self.last_t
+
+    def _failed(self, exc: OSError) -> None:
+        """Keep the first failure; cut the file back to what is complete (frees room)."""
+        self.error = exc
+        self.lost += sum(len(p[0]) for pieces in self._index.values() for p in pieces)
+        self._parts, self._index, self._chunk_len = [], {}, 0
+        self._cut(self._good)
+
+    def _cut(self, length: int) -> None:
+        """Truncate the file to ``length`` bytes (a record boundary) and go on from there."""
+        try:
+            self.stream.truncate(length)
+            self.stream.seek(0)
+            crc = 0
+            while (block := self.stream.read(min(1 << 20, length - self.stream.tell()))):
+                crc = zlib.crc32(block, crc)
+            self.stream.seek(length)
+        except OSError:  # pragma: no cover - cannot even truncate: recover reads the rest
+            crc = 0
+        self._crc = crc
+        self.pos = self._good = length
+
+    def _drop_last_chunk(self) -> bool:
+        """Cut the newest chunk off the file (room for the end after a write failure);
+        False if there is none left."""
+        if not self.summary.chunk_indexes:
+            return False
+        ci = self.summary.chunk_indexes.pop()
+        for ch, n in self._chunk_counts.pop().items():
+            self.summary.counts[ch] -= n
+            self.lost += n
+        ends = [c.message_end_time for c in self.summary.chunk_indexes]
+        self.summary.t_max = max(ends) if ends else None
+        self._persisted_t = max(0.0, (max(ends) - self.start_ns) / 1e9) if ends else 0.0
+        self._cut(ci.chunk_start_offset)
+        return True
 
     def _write_chunk(self) -> None:
-        records = b"".join(self._parts)
         index: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         for ch, pieces in self._index.items():
             lt = np.concatenate([p[0] for p in pieces])
             offs = np.concatenate([p[1] for p in pieces])
             order = np.argsort(lt, kind="stable")
             index[ch] = (lt[order], offs[order])
-            self.summary.add_messages(ch, lt)
-        t0 = min(int(v[0][0]) for v in index.values())
-        t1 = max(int(v[0][-1]) for v in index.values())
-        compression, data = self._compressor(records)
-        head = struct.pack("<QQQI", t0, t1, len(records), zlib.crc32(records))
-        comp = compression.encode()
-        body = head + struct.pack("<I", len(comp)) + comp + struct.pack("<Q", len(data))
-        chunk_start = self.pos
-        self._write(struct.pack("<BQ", Opcode.CHUNK, len(body) + len(data)) + body)
+        data, chunk_index = chunk_record(b"".join(self._parts), index, self._compressor,
+                                         self.pos)
         self._write(data)
-        chunk_len = self.pos - chunk_start
-        idx_start = self.pos
-        lengths = message_index_lengths(index)
-        offsets, at = {}, idx_start
-        for ch, ln in zip(sorted(index), lengths, strict=True):
-            offsets[ch] = at
-            at += ln
-        self._write(message_index_bytes(index))
-        self.summary.chunk_indexes.append(ChunkIndex(
-            message_start_time=t0, message_end_time=t1, chunk_start_offset=chunk_start,
-            chunk_length=chunk_len, message_index_offsets=offsets,
-            message_index_length=self.pos - idx_start, compression=compression,
-            compressed_size=len(data), uncompressed_size=len(records)))
+        self.summary.chunk_indexes.append(chunk_index)
+        for ch, (lt, _offs) in index.items():  # counted once the chunk is written
+            self.summary.add_messages(ch, lt)
+        self._chunk_counts.append({ch: len(lt) for ch, (lt, _o) in index.items()})
         self._parts = []
         self._index = {}
         self._chunk_len = 0
         self._chunk_t0 = self.last_t
 
-    def finish(self, status: str, counts: dict[str, Any], dropped: int) -> Path:
-        """Write the ``end`` record and the summary, rename to ``.mcap``; the final path."""
+    def _saved_per_topic(self) -> dict[str, int]:
+        """Messages per topic in complete chunks (after a write failure: what was saved)."""
+        if self.error is None:
+            return dict(self.counts)
+        return {self.summary.channels[ch].topic: n for ch, n in self.summary.counts.items()}
+
+    @property
+    def persisted_t(self) -> float:
+        """Session time (s) of the newest record written out (pushed to the OS: a SIGKILL
+        of every process keeps it; a power cut needs ``fsync``)."""
+        return self._persisted_t
+
+    @property
+    def pending(self) -> bool:
+        """True if records are waiting in the open chunk."""
+        return bool(self._parts)
+
+    def finish(self, status: str, counts: dict[str, Any], dropped: int) -> dict[str, Any]:
+        """Write the ``end`` record and the summary, rename to ``.mcap``; the report.
+
+        The report (JSON-ready, see :class:`pendhil.log.host.WriterReport`): ``path``,
+        ``complete``, ``error`` (the write failure naming the file and errno, "" if none),
+        ``last_t`` and ``messages`` saved, ``lost``. After a write failure the status is
+        ``error`` with the failure as reason, and the end is still written: if even that
+        does not fit, the newest chunks are cut off (0.25 s of session each) until it does.
+        Only a file that cannot take its end at all stays a ``.part``, cut to its last
+        complete chunk (``pendhil log recover`` on a disk with room).
+        """
         self.flush()  # the last chunk first, so the end record follows all data
+        end_at = len(self.summary.metadata_indexes)
+        while True:
+            try:
+                self._write_end(status, counts, dropped)
+                break
+            except OSError as exc:
+                if self.error is None:
+                    self.error = exc
+                del self.summary.metadata_indexes[end_at:]
+                if not self._drop_last_chunk():
+                    self._cut(self._good)
+                    self.stream.close()
+                    return self._report(False)
+        self.stream.close()
+        try:
+            return self._report(True, str(finalize_name(self.part)))
+        except OSError as exc:
+            report = self._report(False)
+            report["error"] = report["error"] or (
+                f"cannot rename {self.part}: {os_error_text(exc)}")
+            return report
+
+    def _write_end(self, status: str, counts: dict[str, Any], dropped: int) -> None:
+        if self.error is not None:
+            status = "error"
+            counts = {**counts, "reason": self._error_text(), "records_lost": self.lost}
         self._metadata("end", {
             "status": status,
             "counts": json.dumps(counts, default=str),
-            "messages": json.dumps(dict(self.counts)),
+            "messages": json.dumps(self._saved_per_topic()),
             "dropped": str(dropped),
-            "last_t": repr(self.last_t),
+            "last_t": repr(self._persisted_t),
             "end_ns": str(time.time_ns()),
         })
-        self._write(record_bytes(DataEnd(data_section_crc=0)))
+        crc = self._crc
+        self._write(record_bytes(DataEnd(data_section_crc=crc)))
         self._write(summary_bytes(self.pos, self.summary))
-        self.stream.flush()
         if self.fsync:
             os.fsync(self.stream.fileno())
-        self.stream.close()
-        return finalize_name(self.part)
+
+    def _error_text(self) -> str:
+        if self.error is None:
+            return ""
+        return f"cannot write {self.part}: {os_error_text(self.error)}"
+
+    def _report(self, complete: bool, path: str | None = None) -> dict[str, Any]:
+        return {"complete": complete, "error": self._error_text(),
+                "last_t": self._persisted_t, "messages": sum(self.summary.counts.values()),
+                "lost": self.lost, "path": path or str(self.part)}
 
 
-_CDR = np.frombuffer(CDR_HEADER, dtype=np.uint8)
-#: a chunk is closed once it spans this much session time (s) …
-SESSION_CHUNK_S = 1.0
+#: a chunk is closed once it spans this much session time (s) — half the producer's lag
+#: bound (``pendhil.log.ring.MAX_LAG_S``), so a virtual-time producer rarely waits …
+SESSION_CHUNK_S = 0.25
 #: … or holds this many bytes of records (before compression)
 CHUNK_BYTES = 256 * 1024
 #: ring slots per piece of a batch (a slot becomes about its SLOT bytes of messages, so a
 #: piece holds about CHUNK_BYTES)
 _CHUNK_ROWS = CHUNK_BYTES // SLOT
-
-
-def _compressor() -> Any:
-    """(name, compress) for chunks: zstd when available, else none."""
-    try:
-        import zstandard
-    except ImportError:  # pragma: no cover - zstandard comes with mcap
-        return lambda data: ("", data)
-    z = zstandard.ZstdCompressor(level=3)
-    return lambda data: ("zstd", z.compress(data))
-
-
-def run_consumer(writer: SessionWriter, consumer: Consumer, flush_interval: float,
-                 alive: Any = None, poll: float = 0.01) -> tuple[str, dict[str, Any], int]:
-    """Drain until a close record arrives (or ``alive()`` turns False); flush on schedule.
-
-    Returns (status, counts, dropped) from the close record, or ``("aborted", {}, 0)`` when
-    the recording side vanished.
-    """
-    last_flush = time.monotonic()
-    batch = 8192  # Consumer.drain's default limit: a full batch means a backlog
-    while True:
-        n = consumer.drain(batch)
-        if writer.close_request is not None:
-            req = writer.close_request
-            return req.get("status", "ok"), req.get("counts", {}), int(req.get("dropped", 0))
-        now = time.monotonic()
-        if now - last_flush >= flush_interval:
-            writer.flush()
-            last_flush = now
-        if alive is not None and not alive():
-            consumer.drain(limit=consumer.nslots)  # what is there now, once (bounded)
-            if writer.close_request is not None:  # it did close, just before going
-                continue
-            return "aborted", {"reason": "the recording process ended without close()"}, 0
-        # sleep unless a backlog is waiting: with the loop recording every ms, a drain
-        # nearly always finds a few new slots, and sleeping only on an empty ring kept this
-        # process draining back to back (a third of a CPU in HIL) — its memory and system
-        # traffic made the real-time rig thread of the recording process wake up to 14 ms
-        # late (stale-sensor trips); one pass per ``poll`` takes the same data in batches
-        if n < batch:
-            time.sleep(poll)
