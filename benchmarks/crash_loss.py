@@ -54,7 +54,7 @@ sys.exit(cli.main(sys.argv[2:]))
 """
 
 ROOT = Path(__file__).resolve().parents[1]
-DEFAULT_TOML = ROOT / "src" / "pendhil" / "cosim" / "scenarios" / "default.toml"
+DEFAULT_TOML = ROOT / "src" / "pendhil" / "scenario" / "scenarios" / "default.toml"
 
 
 def long_scenario(where: Path, duration: float = 4000.0) -> Path:
