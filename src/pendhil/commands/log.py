@@ -7,6 +7,9 @@ Examples::
     pendhil log list --dir runs/ --json
     pendhil log info logs/20261212-120000-paper-fig6.mcap
     pendhil log recover logs/20261212-120000-paper-fig6.mcap.part   # after a crash
+    pendhil log export FILE --format candump        # the bus for CAN tools (also asc, blf, csv)
+    pendhil log export FILE --format parquet --topic /plant/state   # a topic as a table
+    pendhil log export FILE --format csv --topic all --out DIR      # every numeric topic
 
 A damaged file (a chunk whose CRC does not match or that does not decompress, a data
 section CRC that does not match) shows as ``damaged`` in ``log list``; ``log info`` names
@@ -24,6 +27,8 @@ from typing import Any
 
 from ..jsonout import dumps
 from ..log import LogError, open_session, recover
+from ..log.export import CAN_FORMATS, TABLE_FORMATS, default_path, export_can, \
+    export_table, numeric_topics
 from ..log.reader import Session
 
 
@@ -41,6 +46,22 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     p.add_argument("--out", default=None, help="output path (default: NAME.mcap next to it)")
     p.add_argument("--delete", action="store_true",
                    help="delete the .part once the recovered file verified")
+    p.add_argument("--json", action="store_true", help="one JSON document on stdout")
+    p = sub.add_parser("export", help="the CAN frames for CAN tools (candump, asc, blf, csv) "
+                       "or numeric topics as tables (parquet, csv with --topic)")
+    p.add_argument("file", help="a .mcap (or .mcap.part) session file")
+    p.add_argument("--format", required=True,
+                   choices=sorted(set(CAN_FORMATS) | set(TABLE_FORMATS)),
+                   help="candump|asc|blf|csv: /can/frames through python-can's writers; "
+                   "parquet|csv with --topic: a topic's fields as columns, t in s")
+    p.add_argument("--topic", action="append", default=None,
+                   help="a numeric topic (/plant/state or plant), repeatable, or 'all' "
+                   "(parquet's default: all)")
+    p.add_argument("--out", default=None,
+                   help="output file (a directory when several topics are written); "
+                   "default beside the session, named after it")
+    p.add_argument("--channel", type=int, default=0,
+                   help="CAN channel number written into the frames (default 0)")
     p.add_argument("--json", action="store_true", help="one JSON document on stdout")
 
 
@@ -197,9 +218,43 @@ def _recover(args: argparse.Namespace) -> int:
     return 0
 
 
+def _export(args: argparse.Namespace) -> int:
+    s = open_session(args.file)
+    written: list[dict[str, Any]] = []
+    topics = args.topic
+    if topics is None and args.format == "parquet":
+        topics = ["all"]
+    if topics is None:
+        out = Path(args.out) if args.out else default_path(s, args.format)
+        n = export_can(s, out, args.format, args.channel)
+        written.append({"topic": "/can/frames", "path": str(out), "rows": n})
+    else:
+        names = numeric_topics(s) if "all" in topics else \
+            [Session._topic_name(t) for t in topics]
+        several = len(names) > 1
+        for name in names:
+            if args.out is None:
+                out = default_path(s, args.format, name)
+            elif several:
+                Path(args.out).mkdir(parents=True, exist_ok=True)
+                out = Path(args.out) / default_path(s, args.format, name).name
+            else:
+                out = Path(args.out)
+            n = export_table(s, name, out, args.format)
+            written.append({"topic": name, "path": str(out), "rows": n})
+    if args.json:
+        print(dumps({"input": args.file, "format": args.format, "written": written}))
+    else:
+        for w in written:
+            print(f"{w['topic']}: {w['rows']} rows → {w['path']}")
+    return 1 if s.damaged else 0
+
+
 def run(args: argparse.Namespace) -> int:
     if args.log_command == "list":
         return _list(args)
     if args.log_command == "info":
         return _info(args)
+    if args.log_command == "export":
+        return _export(args)
     return _recover(args)

@@ -1,0 +1,111 @@
+"""`pendhil log export`: the bus through python-can's writers, topics as tables.
+
+The oracle is the other side's own reader: ``can.LogReader`` (python-can) for the CAN
+formats, pyarrow / the csv module for the tables, compared with what ``open_session``
+reads from the MCAP of a real ``hil --lockstep`` session.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import can
+import numpy as np
+import pytest
+
+from pendhil import cli
+from pendhil.log import open_session
+
+
+@pytest.fixture(scope="module")
+def hil_session(tmp_path_factory):
+    d = tmp_path_factory.mktemp("hil")
+    assert cli.main(["hil", "--lockstep", "--duration", "0.15", "--out", str(d)]) == 0
+    (path,) = d.glob("*.mcap")
+    return path
+
+
+def _frames(path):
+    f = open_session(path).topic("can")
+    n = f["dlc"].astype(int)
+    data = [bytes(row[:k]) for row, k in zip(f["data"], n, strict=True)]
+    return f.log_time / 1e9, f["can_id"].astype(int), data, f["rx"].astype(bool)
+
+
+@pytest.mark.parametrize("fmt, suffix", [("candump", ".log"), ("asc", ".asc"),
+                                         ("blf", ".blf"), ("csv", ".csv")])
+def test_can_export_reads_back_with_python_can(hil_session, tmp_path, capsys, fmt, suffix):
+    out = tmp_path / f"bus{suffix}"
+    assert cli.main(["log", "export", str(hil_session), "--format", fmt, "--out", str(out),
+                     "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    ts, ids, data, rx = _frames(hil_session)
+    assert doc["written"] == [{"topic": "/can/frames", "path": str(out), "rows": len(ts)}]
+    got = list(can.LogReader(str(out)))
+    assert len(got) == len(ts) > 300  # 0.15 s at 1 kHz: ~4 frames a cycle, both ways
+    assert [m.arbitration_id for m in got] == list(ids)
+    assert [bytes(m.data) for m in got] == data
+    assert [m.dlc for m in got] == [len(d) for d in data]
+    gt = np.array([m.timestamp for m in got])
+    if fmt == "asc":  # ASC stores time since its first frame (the date goes in a header)
+        assert np.allclose(gt - gt[0], ts - ts[0], rtol=0, atol=1e-6)
+    else:  # Unix seconds: candump µs text, BLF ns, CSV the full float
+        assert np.allclose(gt, ts, rtol=0, atol=1e-6 if fmt == "candump" else 1e-7)
+    if fmt != "csv":  # python-can's CSV has no direction or channel column
+        assert [m.is_rx for m in got] == list(rx)
+        assert rx.any() and not rx.all()
+        want_channel = "can0" if fmt == "candump" else 0
+        assert {m.channel for m in got} == {want_channel}
+
+
+def test_candump_export_is_what_candump_writes(hil_session, tmp_path):
+    """SocketCAN's ``candump -l`` line: "(sec.usec) can0 ID#DATA" — python-can adds R/T."""
+    out = tmp_path / "bus.log"
+    assert cli.main(["log", "export", str(hil_session), "--format", "candump", "--out",
+                     str(out)]) == 0
+    first = out.read_text().splitlines()[0].split()
+    assert first[0].startswith("(") and first[0].endswith(")") and first[1] == "can0"
+    cid, payload = first[2].split("#")
+    assert len(cid) == 3 and int(cid, 16) in (0x100, 0x110, 0x111, 0x120)
+    assert first[3] in ("R", "T")
+
+
+def test_table_export_parquet_and_csv(hil_session, tmp_path, capsys):
+    import pyarrow.parquet as pq
+
+    s = open_session(hil_session)
+    plant = s.topic("/plant/state")
+    pq_out = tmp_path / "plant.parquet"
+    assert cli.main(["log", "export", str(hil_session), "--format", "parquet", "--topic",
+                     "/plant/state", "--out", str(pq_out)]) == 0
+    table = pq.read_table(pq_out)
+    assert table.column_names == ["t", *[f for f in plant.fields if f != "t"], "log_time"]
+    for name in plant.fields:
+        assert np.array_equal(table.column(name).to_numpy(), plant[name])
+    assert np.array_equal(table.column("log_time").to_numpy(), plant.log_time)
+    csv_out = tmp_path / "frames.csv"
+    assert cli.main(["log", "export", str(hil_session), "--format", "csv", "--topic", "can",
+                     "--out", str(csv_out)]) == 0
+    with csv_out.open() as fh:
+        rows = list(csv.DictReader(fh))
+    frames = s.topic("can")
+    assert len(rows) == len(frames)
+    assert [float(r["t"]) for r in rows] == frames["t"].tolist()  # exact: repr round trip
+    assert [int(r["data_3"]) for r in rows] == frames["data"][:, 3].tolist()
+    assert [r["rx"] for r in rows][:4] == [str(int(v)) for v in frames["rx"][:4]]
+    capsys.readouterr()
+    d = tmp_path / "all"
+    assert cli.main(["log", "export", str(hil_session), "--format", "parquet", "--out",
+                     str(d), "--json"]) == 0
+    written = json.loads(capsys.readouterr().out)["written"]
+    assert {w["topic"] for w in written} == {n for n, i in s.topics.items()
+                                             if i.fixed_size and i.count}
+    assert all(pq.read_table(w["path"]).num_rows == w["rows"] for w in written)
+
+
+def test_export_errors_are_named(hil_session, tmp_path, capsys):
+    assert cli.main(["log", "export", str(hil_session), "--format", "parquet", "--topic",
+                     "/nothing", "--out", str(tmp_path / "x.parquet")]) == 2
+    assert "/nothing" in capsys.readouterr().err
+    assert cli.main(["log", "export", str(tmp_path / "gone.mcap"), "--format", "asc"]) == 2
