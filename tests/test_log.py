@@ -26,6 +26,7 @@ from pendhil.log import (
 )
 
 N = 1500
+EST_FIELDS = ("x", "x_dot", "theta", "theta_dot", "force", "force_dot")
 
 
 def _record(tmp_path, writer="process", n=N, seed=1):
@@ -89,7 +90,7 @@ def test_round_trip_every_value(recorded):
     assert np.array_equal(np.column_stack([m["x"], m["theta"], m["force"]]), w["meas"])
     assert np.array_equal(m["valid"], w["valid"])
     e = s.topic("estimate")
-    assert np.array_equal(np.column_stack([e[f"x{k}"] for k in range(1, 7)]), w["est"])
+    assert np.array_equal(np.column_stack([e[f] for f in EST_FIELDS]), w["est"])
     c = s.topic("controller")
     assert np.array_equal(np.column_stack([c["u_req"], c["u_applied"], c["w"]]), w["ctrl"])
     assert np.array_equal(c["flags"], w["flags"])
@@ -151,7 +152,7 @@ def test_independent_decoders(recorded):
             assert schema.encoding == "ros2msg"
         assert all(len(got[t]) == N for t in topics)
         assert [m.valid for m in got["/measurement"]] == list(w["valid"])
-        assert [m.x6 for m in got["/estimate"]] == list(w["est"][:, 5])
+        assert [m.force_dot for m in got["/estimate"]] == list(w["est"][:, 5])
         assert [m.tau_dist for m in got["/disturbance"]] == list(w["dist"][:, 1])
         assert [m.overrun for m in got["/loop/timing"]] == list(w["over"])
         assert [m.latency for m in got["/loop/timing"]] == list(w["timing"][:, 2])
@@ -384,7 +385,7 @@ def test_tick_records_round_trip_and_equal_the_per_topic_records(tmp_path):
     assert np.array_equal(np.column_stack([m["x"], m["theta"], m["force"]]), meas)
     assert np.array_equal(m["valid"], valid)
     e = s.topic("estimate")
-    assert np.array_equal(np.column_stack([e[f"x{j}"] for j in range(1, 7)]), est)
+    assert np.array_equal(np.column_stack([e[f] for f in EST_FIELDS]), est)
     c = s.topic("controller")
     assert np.array_equal(np.column_stack([c["u_req"], c["u_applied"], c["w"]]), ctrl)
     assert np.array_equal(c["flags"], flags)
@@ -408,7 +409,7 @@ def test_tick_records_round_trip_and_equal_the_per_topic_records(tmp_path):
     assert [x.t for x in got["/plant/state"]] == list(t)
     assert [x.friction for x in got["/plant/state"]] == list(plant[:, 8])
     assert [x.valid for x in got["/measurement"]] == list(valid)
-    assert [x.x6 for x in got["/estimate"]] == list(est[:, 5])
+    assert [x.force_dot for x in got["/estimate"]] == list(est[:, 5])
     assert [x.flags for x in got["/controller"]] == [int(f) for f in flags]
     assert [x.tau_dist for x in got["/disturbance"]] == list(dist[:, 1])
     assert [x.overrun for x in got["/loop/timing"]] == list(over)

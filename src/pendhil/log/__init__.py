@@ -12,7 +12,8 @@ topic               schema                            fields
 /plant/state        pendhil_msgs/msg/PlantState       t x x_dot theta theta_dot force
                                                       force_dot p_a p_b friction
 /measurement        pendhil_msgs/msg/Measurement      t x theta force valid
-/estimate           pendhil_msgs/msg/StateEstimate    t x1 … x6 (eq. 22 order)
+/estimate           pendhil_msgs/msg/StateEstimate    t x x_dot theta theta_dot force
+                                                      force_dot (x̂, eq. 22 order)
 /controller         pendhil_msgs/msg/ControllerOutput t u_req u_applied w flags
 /disturbance        pendhil_msgs/msg/Disturbance      t f_dist tau_dist
 /can/frames         pendhil_msgs/msg/CanFrame         t can_id dlc rx cls data[8]

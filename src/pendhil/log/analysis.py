@@ -77,7 +77,8 @@ def state_response(s: Session) -> dict[str, Any]:
         source = "plant"
     elif s.has("estimate"):
         p = s.topic("estimate")
-        X = np.column_stack([p[f"x{k}"] for k in range(1, 7)])
+        X = np.column_stack([p[f] for f in ("x", "x_dot", "theta", "theta_dot", "force",
+                                            "force_dot")])
         source = "estimate"
     else:
         have = ", ".join(n for n, i in s.topics.items() if i.count) or "none"

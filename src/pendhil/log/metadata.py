@@ -14,7 +14,7 @@ from typing import Any
 from .. import __version__
 from ..jsonout import dumps
 from .errors import RecorderError
-from .schemas import TOPICS
+from .schemas import SCHEMA_VERSION, TOPICS
 
 _MEDIA = {".toml": "application/toml", ".json": "application/json", ".txt": "text/plain",
           ".dbc": "text/plain", ".yaml": "application/yaml", ".yml": "application/yaml",
@@ -77,6 +77,7 @@ def metadata_records(scenario: str, metadata: Mapping[str, Any], clock: str, sta
         "host": platform.node(),
         "python": platform.python_version(),
         "topics": json.dumps({s.key: s.topic for s in TOPICS}),
+        "schema_version": str(SCHEMA_VERSION),
         "writer": writer,
     })
     return {"session": session, **records}

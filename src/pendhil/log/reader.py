@@ -14,7 +14,8 @@
 How fields are read: every fixed-size topic (cdr with a ros2msg schema of fixed-size
 primitive fields — all of pendhil's numeric topics) is gathered per chunk with numpy from
 the chunk's message index: offsets → an (n, size) byte matrix → a structured-array view.
-The dtype comes from the schema stored *in the file*, so older files stay readable.
+The dtype comes from the schema stored *in the file*, so older files stay readable; fields
+renamed since (``/estimate``'s x1 … x6, schema version 1) read under today's names.
 
 A ``.part`` file, or a file cut by a crash, is read transparently: the data section is
 scanned record by record (:mod:`pendhil.log.scan`), and everything complete before the cut
@@ -34,7 +35,7 @@ import numpy as np
 
 from .errors import CorruptLogError, LogError, MissingTopicError
 from .scan import MESSAGE_HEAD, ScanResult, chunk_bytes, scan
-from .schemas import EVENTS_TOPIC, LOG_LEVEL_NAMES, TOPIC_BY_KEY, TOPIC_BY_NAME
+from .schemas import EVENTS_TOPIC, LEGACY_FIELDS, LOG_LEVEL_NAMES, TOPIC_BY_KEY, TOPIC_BY_NAME
 
 _ROS_PRIMS = {
     "float64": "<f8", "float32": "<f4", "double": "<f8", "float": "<f4",
@@ -78,6 +79,16 @@ def ros2msg_dtype(text: str) -> np.dtype | None:
     if not names:
         return None
     return np.dtype({"names": names, "formats": formats, "offsets": offsets, "itemsize": off})
+
+
+def _renamed(dt: np.dtype, renames: dict[str, str]) -> np.dtype:
+    """``dt`` with fields renamed (old files' names → today's), same layout."""
+    assert dt.names is not None and dt.fields is not None
+    names = [renames.get(n, n) for n in dt.names]
+    if len(set(names)) != len(names):
+        return dt  # a file that has both spellings: leave it as written
+    return np.dtype({"names": names, "formats": [dt.fields[n][0] for n in dt.names],
+                     "offsets": [dt.fields[n][1] for n in dt.names], "itemsize": dt.itemsize})
 
 
 @dataclass
@@ -158,6 +169,8 @@ class Session:
             if schema is not None and schema.encoding == "ros2msg" and \
                     chan.message_encoding == "cdr":
                 dt = ros2msg_dtype(schema.data.decode(errors="replace"))
+                if dt is not None and chan.topic in LEGACY_FIELDS:
+                    dt = _renamed(dt, LEGACY_FIELDS[chan.topic])
             prev = self.topics.get(chan.topic)
             ids = (prev.channel_ids if prev else ()) + (chan.id,)
             n = (prev.count if prev else 0) + counts.get(chan.id, 0)
@@ -176,6 +189,14 @@ class Session:
     @property
     def scenario(self) -> str:
         return self.metadata.get("session", {}).get("scenario", "")
+
+    @property
+    def schema_version(self) -> int:
+        """The layout version the file was written with (1 for files before the key)."""
+        try:
+            return int(self.metadata.get("session", {}).get("schema_version", "1"))
+        except ValueError:
+            return 1
 
     @property
     def status(self) -> str:
@@ -336,7 +357,8 @@ class Session:
     __getitem__ = topic
 
     def events(self, t0: float | None = None, t1: float | None = None) -> list[dict[str, Any]]:
-        """The ``foxglove.Log`` events: dicts with t (s), level (name), name, message."""
+        """The ``foxglove.Log`` events: dicts with t (s), level (name), name, message,
+        file and line (the source line that recorded it; "" and 0 when not known)."""
         info = self.topics.get(EVENTS_TOPIC)
         if info is None:
             return []
@@ -361,7 +383,8 @@ class Session:
                         continue
                     out.append({"t": t, "level": LOG_LEVEL_NAMES.get(m.get("level"),
                                                                       "unknown"),
-                                "name": m.get("name", ""), "message": m.get("message", "")})
+                                "name": m.get("name", ""), "message": m.get("message", ""),
+                                "file": m.get("file", ""), "line": m.get("line", 0)})
         out.sort(key=lambda e: e["t"])
         return out
 

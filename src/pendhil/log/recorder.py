@@ -7,7 +7,7 @@
         ...  # closed "ok" at the end of the block, "error"/"interrupted" on an exception
     rec.plant(t, x, x_dot, theta, theta_dot, F, F_dot, p_A, p_B, F_fr)
     rec.measurement(t, x, theta, F, valid)
-    rec.estimate(t, x1, x2, x3, x4, x5, x6)
+    rec.estimate(t, x, x_dot, theta, theta_dot, F, F_dot)
     rec.controller(t, u_req, u_applied, w, flags)
     rec.disturbance(t, F_dist, tau_dist)
     rec.can(t, can_id, data, rx, cls)
@@ -76,6 +76,7 @@ import json
 import logging
 import math
 import os
+import sys
 import time
 from collections.abc import Callable, Mapping
 from pathlib import Path
@@ -84,6 +85,7 @@ from typing import Any
 
 from .config import CLOCKS, ON_FULL, WRITER_KINDS, Clock, OnFull, WriterConfig, WriterKind
 from .errors import RecorderError, SessionTerminated, SessionWriteError
+from .events import for_people, source_name
 from .host import ProcessHost, ThreadHost, WriterReport
 from .metadata import attachment_records, check_metadata_keys, metadata_records
 from .naming import os_error_text, reserve_path
@@ -121,9 +123,9 @@ class Recorder:
     def measurement(self, t: float, x: float, theta: float, F: float, valid: bool) -> None:
         """Measured outputs y = [x, θ, F] (eq. 25); valid False for stale/rejected data."""
 
-    def estimate(self, t: float, x1: float, x2: float, x3: float, x4: float, x5: float,
-                 x6: float) -> None:
-        """State estimate x̂ in the order of eq. (22)."""
+    def estimate(self, t: float, x: float, x_dot: float, theta: float, theta_dot: float,
+                 F: float, F_dot: float) -> None:
+        """State estimate x̂ (order of eq. 22), stored under the plant state's names."""
 
     def controller(self, t: float, u_req: float, u_applied: float, w: float,
                    flags: int) -> None:
@@ -287,11 +289,15 @@ class Recorder:
         """Records dropped because the ring was full (the writer fell ~8 s behind)."""
         return int(self._producer.state[2])
 
-    def event(self, t: float, level: str, name: str, message: str) -> None:
+    def event(self, t: float, level: str, name: str, message: str, *,
+              file: str | None = None, line: int | None = None) -> None:
         """A text event (fault, safety action, disturbance…) as a ``foxglove.Log`` message.
 
-        ``level`` is "debug", "info", "warning", "error" or "fatal". Costs a few µs (JSON):
-        meant for events, not for every tick.
+        ``level`` is "debug", "info", "warning", "error" or "fatal"; ``name`` says who
+        (e.g. ``safety.stale``). ``file``/``line`` default to the caller's source line
+        (path from the ``pendhil`` package on). Numbers written with float noise in
+        ``message`` (``1.5030000000000001``) are rounded for people to 6 significant
+        digits (``1.503``). Costs a few µs (JSON): meant for events, not every tick.
         """
         if self._closed:
             return
@@ -300,8 +306,12 @@ class Recorder:
                                 f"not {level!r}")
         if not math.isfinite(t):
             t = self.now() if self.clock == "wall" else 0.0
+        if file is None:
+            caller = sys._getframe(1)
+            file, line = source_name(caller.f_code.co_filename), caller.f_lineno
         data = json.dumps({"t": float(t), "level": level, "name": str(name),
-                           "message": str(message)}).encode()
+                           "message": for_people(str(message)), "file": str(file),
+                           "line": max(0, int(line or 0))}).encode()
         self._producer.long(LONG_EVENT, data)
 
     # ------------------------------------------------------------------ closing
@@ -368,7 +378,8 @@ class Recorder:
             reason = f"{type(exc).__name__}: {exc}"
         try:
             # NaN: now on the wall clock, the session start on the virtual one
-            self.event(math.nan, "error", "recorder", f"session ended early: {reason}")
+            self.event(math.nan, "error", "recorder", f"session ended early: {reason}",
+                       file="", line=0)
             path = self.close(status, {"reason": reason})
         except SessionWriteError as err:
             rep = self.report

@@ -114,10 +114,11 @@ TOPICS: tuple[TopicSpec, ...] = (
               "measured outputs y = [x, theta, F] of eq. (25)",
               {"t": "s", "x": "m", "theta": "rad", "force": "N"}),
     TopicSpec("estimate", "/estimate", "pendhil_msgs/msg/StateEstimate",
-              (("t", _F), ("x1", _F), ("x2", _F), ("x3", _F), ("x4", _F), ("x5", _F),
-               ("x6", _F)),
-              "state estimate in the order of eq. (22): x, x_dot, theta, theta_dot, F, F_dot",
-              {"t": "s"}),
+              (("t", _F), ("x", _F), ("x_dot", _F), ("theta", _F), ("theta_dot", _F),
+               ("force", _F), ("force_dot", _F)),
+              "state estimate x-hat, named like /plant/state (the order of eq. (22))",
+              {"t": "s", "x": "m", "x_dot": "m/s", "theta": "rad", "theta_dot": "rad/s",
+               "force": "N", "force_dot": "N/s"}),
     TopicSpec("controller", "/controller", "pendhil_msgs/msg/ControllerOutput",
               (("t", _F), ("u_req", _F), ("u_applied", _F), ("w", _F), ("flags", "uint32")),
               "u = Kp x + w (V rel. neutral); w the integrator; flags pendhil.loop.FLAG_*",
@@ -138,6 +139,16 @@ TOPICS: tuple[TopicSpec, ...] = (
               {"t": "s", "lateness": "s", "cycle": "s", "latency": "s"}),
 )
 TOPIC_BY_KEY: dict[str, TopicSpec] = {s.key: s for s in TOPICS}
+
+#: the layout version in the ``session`` metadata record (``schema_version``):
+#: 1 (files without the key) named the estimate's fields x1 … x6; 2 names them like
+#: ``/plant/state`` and adds ``/rig/status``
+SCHEMA_VERSION = 2
+#: field renames the reader applies to files written before: topic → {old: new}
+LEGACY_FIELDS: dict[str, dict[str, str]] = {
+    "/estimate": {"x1": "x", "x2": "x_dot", "x3": "theta", "x4": "theta_dot", "x5": "force",
+                  "x6": "force_dot"},
+}
 TOPIC_BY_NAME: dict[str, TopicSpec] = {s.topic: s for s in TOPICS}
 
 EVENTS_TOPIC = "/events"
