@@ -63,6 +63,7 @@ from .mcapfile import (
     zstd_compressor,
 )
 from .naming import finalize_name, os_error_text
+from .rigstatus import RIG_STATUS, RigStatusDecoder
 from .ring import LONG_CLOSE, LONG_EVENT, SLOT
 from .schemas import (
     EVENTS_TOPIC,
@@ -73,6 +74,7 @@ from .schemas import (
 )
 
 PROFILE = "pendhil"
+_CAN_INDEX = [spec.key for spec in TOPICS].index("can")
 LIBRARY = "pendhil-recorder"
 
 
@@ -133,6 +135,8 @@ class SessionWriter:
         defs = [(spec.schema_name, "ros2msg", spec.ros2msg.encode(), spec.topic, "cdr")
                 for spec in TOPICS]
         defs.append((LOG_SCHEMA_NAME, "jsonschema", LOG_SCHEMA_BYTES, EVENTS_TOPIC, "json"))
+        defs.append((RIG_STATUS.schema_name, "ros2msg", RIG_STATUS.ros2msg.encode(),
+                     RIG_STATUS.topic, "cdr"))
         for k, (sname, senc, sdata, topic, menc) in enumerate(defs, start=1):
             schema = Schema(id=k, name=sname, encoding=senc, data=sdata)
             channel = Channel(id=k, topic=topic, message_encoding=menc, schema_id=k,
@@ -140,7 +144,10 @@ class SessionWriter:
             self.summary.schemas[k] = schema
             self.summary.channels[k] = channel
             self._write(record_bytes(schema) + record_bytes(channel))
-        self.events_channel = len(defs)
+        self.events_channel = len(TOPICS) + 1
+        self.status_channel = len(TOPICS) + 2
+        # /rig/status is derived from the received RigStatus frames of a bus session
+        self._status = RigStatusDecoder() if "hil" in cfg.metadata else None
         self._parts: list[bytes] = []
         self._chunk_len = 0
         self._index: dict[int, list[tuple[np.ndarray, np.ndarray]]] = {}
@@ -224,9 +231,22 @@ class SessionWriter:
             self._append(k + 1, lt, message_records(k + 1, lt, payload),
                          MESSAGE_HEAD + 4 + size)
             self.counts[TOPICS[k].topic] += n
+            if self._status is not None and k == _CAN_INDEX:
+                self._rig_status(payload)
         if (self._chunk_len >= CHUNK_BYTES
                 or self.last_t - self._chunk_t0 >= SESSION_CHUNK_S):
             self.flush()
+
+    def _rig_status(self, can_payload: np.ndarray) -> None:
+        assert self._status is not None
+        payload = self._status.payloads(can_payload)
+        if payload is None:
+            return
+        n = len(payload)
+        lt = self._log_times(payload[:, 4:12].copy().view("<f8").reshape(n))
+        self._append(self.status_channel, lt, message_records(self.status_channel, lt, payload),
+                     MESSAGE_HEAD + payload.shape[1])
+        self.counts[RIG_STATUS.topic] += n
 
     def on_long(self, sub: int, data: bytes) -> None:
         """An event (``foxglove.Log`` message) or the close record."""
