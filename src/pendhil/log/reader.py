@@ -253,6 +253,12 @@ class Session:
         except ValueError:
             return raw
 
+    def fields(self, topic: str) -> tuple[str, ...]:
+        """The field names of ``topic``'s schema as stored in the file (also for a topic
+        without messages); empty for a topic without a fixed-size numeric schema."""
+        dt = self._dtypes.get(self._topic_name(topic))
+        return tuple(dt.names or ()) if dt is not None else ()
+
     def has(self, topic: str) -> bool:
         """True if the session has at least one message on ``topic`` (name or key)."""
         info = self.topics.get(self._topic_name(topic))
