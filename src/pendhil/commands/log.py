@@ -10,6 +10,7 @@ Examples::
     pendhil log export FILE --format candump        # the bus for CAN tools (also asc, blf, csv)
     pendhil log export FILE --format parquet --topic /plant/state   # a topic as a table
     pendhil log export FILE --format csv --topic all --out DIR      # every numeric topic
+    pendhil log export FILE --format ros2           # a ROS 2 bag (rosbags, ros2 bag)
 
 A damaged file (a chunk whose CRC does not match or that does not decompress, a data
 section CRC that does not match) shows as ``damaged`` in ``log list``; ``log info`` names
@@ -30,6 +31,7 @@ from ..log import LogError, open_session, recover
 from ..log.export import CAN_FORMATS, TABLE_FORMATS, default_path, export_can, \
     export_table, numeric_topics
 from ..log.reader import Session
+from ..log.ros2 import export_ros2
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -51,9 +53,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                        "or numeric topics as tables (parquet, csv with --topic)")
     p.add_argument("file", help="a .mcap (or .mcap.part) session file")
     p.add_argument("--format", required=True,
-                   choices=sorted(set(CAN_FORMATS) | set(TABLE_FORMATS)),
+                   choices=sorted(set(CAN_FORMATS) | set(TABLE_FORMATS) | {"ros2"}),
                    help="candump|asc|blf|csv: /can/frames through python-can's writers; "
-                   "parquet|csv with --topic: a topic's fields as columns, t in s")
+                   "parquet|csv with --topic: a topic's fields as columns, t in s; "
+                   "ros2: the session as a ROS 2 bag (MCAP profile ros2) for rosbags")
     p.add_argument("--topic", action="append", default=None,
                    help="a numeric topic (/plant/state or plant), repeatable, or 'all' "
                    "(parquet's default: all)")
@@ -224,7 +227,12 @@ def _export(args: argparse.Namespace) -> int:
     topics = args.topic
     if topics is None and args.format == "parquet":
         topics = ["all"]
-    if topics is None:
+    if args.format == "ros2":
+        out = Path(args.out) if args.out else s.path.with_name(
+            s.path.name.removesuffix(".part").removesuffix(".mcap") + ".ros2.mcap")
+        n = export_ros2(s, out)
+        written.append({"topic": "*", "path": str(out), "rows": n})
+    elif topics is None:
         out = Path(args.out) if args.out else default_path(s, args.format)
         n = export_can(s, out, args.format, args.channel)
         written.append({"topic": "/can/frames", "path": str(out), "rows": n})

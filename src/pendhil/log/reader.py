@@ -253,6 +253,15 @@ class Session:
         except ValueError:
             return raw
 
+    def schema_text(self, topic: str) -> str:
+        """The schema of ``topic`` as stored in the file ("" when it has none)."""
+        info = self.topics.get(self._topic_name(topic))
+        if info is None:
+            return ""
+        chan = self._sr.channels[info.channel_ids[0]]
+        schema = self._sr.schemas.get(chan.schema_id)
+        return schema.data.decode(errors="replace") if schema else ""
+
     def fields(self, topic: str) -> tuple[str, ...]:
         """The field names of ``topic``'s schema as stored in the file (also for a topic
         without messages); empty for a topic without a fixed-size numeric schema."""
