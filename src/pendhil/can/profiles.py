@@ -4,10 +4,27 @@ rate, and whether the rig is the in-process VirtualRig or a real node on the wir
 A profile file holds ``name``, ``interface`` (a python-can interface name), ``channel``,
 ``bitrate`` (bit/s, > 0), ``rig`` (``"virtual"`` or ``"external"``) and an optional
 ``[options]`` table passed to ``can.Bus`` unchanged.
+
+Where a run's bus comes from (:func:`resolve_profile`; the command line's
+``--profile/--interface/--channel/--bitrate``, :func:`add_bus_arguments`), each step
+overriding the one before:
+
+1. the shipped ``virtual`` profile (the default: nothing leaves the process);
+2. ``--profile NAME|FILE``: a shipped profile or a .toml file — or ``--profile python-can``
+   (``python-can:SECTION``): python-can's own configuration, :func:`can.util.load_config`,
+   which reads ``can.rc``, then ``CAN_INTERFACE``/``CAN_CHANNEL``/``CAN_BITRATE``, then the
+   ``[default]`` (or ``[SECTION]``) section of ``~/can.conf``, ``/etc/can.conf``,
+   ``~/.can``, ``~/.canrc``; its other keys become the profile's ``options``;
+3. ``--interface``, ``--channel``, ``--bitrate``: each replaces that one value.
+
+python-can's configuration is never used unless asked for: a ``~/.canrc`` written for
+another tool must not send a real rig valve commands. A profile whose interface is not
+``virtual`` drives an external rig (``rig = "external"``) unless its file says otherwise.
 """
 
 from __future__ import annotations
 
+import argparse
 import logging
 import tomllib
 from dataclasses import dataclass, field
@@ -50,6 +67,12 @@ class BusProfile:
         pcan_log = logging.getLogger("can.pcan")
         if self.interface == "pcan":
             pcan_log.addFilter(quiet)
+        # python-can's slcan module warns on import when pyserial is missing, then the
+        # bus fails with "The serial module is not installed": one error says it, with
+        # the extra to install
+        no_serial = _DropMessage("You won't be able to use the slcan can backend")
+        slcan_log = logging.getLogger("can.interfaces.slcan")
+        slcan_log.addFilter(no_serial)
         try:
             return can.Bus(interface=self.interface, channel=chan, **kwargs)
         except (can.CanError, OSError, ImportError, ValueError) as exc:
@@ -65,10 +88,13 @@ class BusProfile:
                                 "python-can's in-process bus)")
             if self.interface == "remote":
                 why += _remote_hint(chan, exc)
+            if self.interface == "slcan" and "serial" in why:
+                why += ' (pyserial: pip install "pendhil[slcan]")'
             raise ProfileError(f"cannot open bus {self.interface}:{chan} of profile "
                                f"{self.name!r}: {why}") from exc
         finally:
             pcan_log.removeFilter(quiet)
+            slcan_log.removeFilter(no_serial)
 
 
 def _remote_hint(channel: str, exc: Exception) -> str:
@@ -132,6 +158,105 @@ def load_profile(name_or_path: str | Path) -> BusProfile:
         raise ProfileError(f"{p}: [options] must be a table")
     return BusProfile(str(data.get("name", p.stem)), str(data["interface"]),
                       str(data["channel"]), bitrate, rig, options, p)
+
+
+#: ``--profile`` value that selects python-can's own configuration
+PYTHON_CAN = "python-can"
+DEFAULT_PROFILE = "virtual"
+_NOT_PASSED = ("interface", "channel", "bitrate", "bustype")
+
+
+def python_can_profile(section: str | None = None,
+                       path: str | Path | None = None) -> BusProfile:
+    """python-can's configuration (:func:`can.util.load_config`, ``section`` the config
+    files' section, default ``[default]``) as a profile. Raises :class:`ProfileError` when it
+    names no interface, an unknown one, or ``udp_multicast``."""
+    from can.util import load_config
+
+    try:
+        cfg = dict(load_config(path=path, context=section))
+    except (can.CanInterfaceNotImplementedError, ValueError) as exc:
+        where = f"section [{section}]" if section else "the [default] section"
+        raise ProfileError(
+            f"python-can's configuration names no usable interface ({exc}): set "
+            f"CAN_INTERFACE/CAN_CHANNEL/CAN_BITRATE or {where} of ~/.canrc") from None
+    interface = str(cfg["interface"])
+    bitrate = cfg.get("bitrate") or 1_000_000
+    channel = cfg.get("channel")
+    options = {k: v for k, v in cfg.items() if k not in _NOT_PASSED and v is not None}
+    return _checked(BusProfile(PYTHON_CAN if section is None else f"{PYTHON_CAN}:{section}",
+                               interface, str(channel if channel is not None else "pendhil"),
+                               bitrate, "virtual" if interface == "virtual" else "external",
+                               options, None), "python-can's configuration")
+
+
+def resolve_profile(profile: str | Path | None = None, *, interface: str | None = None,
+                    channel: str | None = None, bitrate: int | None = None) -> BusProfile:
+    """The bus of a run, by the precedence in the module doc: ``profile`` (a shipped name,
+    a .toml file, ``"python-can"`` or ``"python-can:SECTION"``; default ``virtual``), then
+    each of ``interface``/``channel``/``bitrate`` that is not None replaces its value (a
+    changed interface also sets ``rig``: ``virtual`` for python-can's virtual bus, else
+    ``external``). Raises :class:`ProfileError`."""
+    name = str(profile) if profile is not None else DEFAULT_PROFILE
+    if name == PYTHON_CAN or name.startswith(PYTHON_CAN + ":"):
+        base = python_can_profile(name.partition(":")[2] or None)
+    else:
+        base = load_profile(name)
+    if interface is None and channel is None and bitrate is None:
+        return base
+    rig = base.rig
+    if interface is not None and interface != base.interface:
+        rig = "virtual" if interface == "virtual" else "external"
+    return _checked(BusProfile(base.name, interface or base.interface,
+                               channel if channel is not None else base.channel,
+                               bitrate if bitrate is not None else base.bitrate, rig,
+                               dict(base.options), base.path), "the command line")
+
+
+def _checked(p: BusProfile, where: str) -> BusProfile:
+    if p.interface == "udp_multicast":
+        raise ProfileError(f"{where}: udp_multicast is not allowed (traffic must stay local)")
+    if not isinstance(p.bitrate, int) or isinstance(p.bitrate, bool) or p.bitrate <= 0:
+        raise ProfileError(f"{where}: bitrate must be a positive integer (bit/s), got "
+                           f"{p.bitrate!r}")
+    return p
+
+
+def profile_help() -> str:
+    """The ``--profile`` help text: every shipped profile with its interface, and
+    python-can's configuration."""
+    shipped = []
+    for name in available_profiles():
+        try:
+            p = load_profile(name)
+            shipped.append(f"{name} ({p.interface}:{p.channel})")
+        except ProfileError:
+            shipped.append(name)
+    return (f"bus profile: one shipped in drivers/profiles — {', '.join(shipped)} — or a "
+            f".toml file, or '{PYTHON_CAN}[:SECTION]' for python-can's own configuration "
+            "(can.rc, CAN_INTERFACE/CAN_CHANNEL/CAN_BITRATE, ~/.canrc); default "
+            f"{DEFAULT_PROFILE}")
+
+
+def add_bus_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--profile``, ``--interface``, ``--channel``, ``--bitrate`` (read them back with
+    :func:`profile_from_args`)."""
+    parser.add_argument("--profile", default=None, metavar="NAME|FILE|python-can",
+                        help=profile_help())
+    parser.add_argument("--interface", default=None, metavar="NAME",
+                        help="python-can interface, replacing the profile's (e.g. "
+                        "virtual, socketcan, pcan, slcan)")
+    parser.add_argument("--channel", default=None, metavar="CHANNEL",
+                        help="bus channel, replacing the profile's (e.g. vcan0, "
+                        "PCAN_USBBUS1, /dev/ttyACM0)")
+    parser.add_argument("--bitrate", default=None, type=int, metavar="BIT/S",
+                        help="bit rate in bit/s, replacing the profile's")
+
+
+def profile_from_args(args: argparse.Namespace) -> BusProfile:
+    """The profile the options of :func:`add_bus_arguments` select."""
+    return resolve_profile(args.profile, interface=args.interface, channel=args.channel,
+                           bitrate=args.bitrate)
 
 
 def socketcan_unavailable(channel: str = "vcan0") -> str | None:
