@@ -107,7 +107,7 @@ def test_flipped_bits_in_two_chunks_are_reported_and_the_rest_recovered(tmp_path
     m = session_metrics(s)
     assert m["session"]["status"] == "damaged (ok)"
     assert m["response"] is not None and m["response"]["balanced"] is not None
-    assert cli.main(["analyze", str(bad)]) == 0
+    assert cli.main(["analyze", str(bad)]) == 1  # measured from the intact chunks: a failed check
     err = capsys.readouterr().err
     for j in hit:
         n = sum(len(lt) for lt, _o in sr.chunks[j].index.values())

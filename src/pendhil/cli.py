@@ -1,4 +1,10 @@
-"""The ``pendhil`` command line: one entry point, one module per sub-command."""
+# PYTHON_ARGCOMPLETE_OK
+"""The ``pendhil`` command line: one entry point, one module per sub-command.
+
+Shell completion (``pip install "pendhil[completion]"``, then once
+``eval "$(register-python-argcomplete pendhil)"`` in the shell's rc file) completes
+commands and the options of the command being typed.
+"""
 
 from __future__ import annotations
 
@@ -14,16 +20,45 @@ from .commands import COMMANDS
 from .errors import PendhilError
 
 
+class _VersionAction(argparse.Action):
+    """``--version``: pendhil's version and, in a git checkout, the revision (``-dirty``
+    for changed sources) — asked of git only when the option is used."""
+
+    def __init__(self, option_strings: Sequence[str], dest: str = argparse.SUPPRESS,
+                 default: str = argparse.SUPPRESS, help: str | None = None) -> None:
+        super().__init__(option_strings, dest, nargs=0, default=default, help=help)
+
+    def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace,
+                 values: object, option_string: str | None = None) -> None:
+        print(version_text())
+        parser.exit()
+
+
+def version_text() -> str:
+    """``pendhil X.Y.Z`` plus `` (git REV)`` when the package runs from a git checkout."""
+    from .log.metadata import git_revision
+
+    rev = git_revision()
+    if not rev:
+        return f"pendhil {__version__}"
+    dirty = "-dirty" if rev.endswith("-dirty") else ""
+    return f"pendhil {__version__} (git {rev[:12]}{dirty})"
+
+
 def _build_parser(argv: Sequence[str]) -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="pendhil",
         description="State-PI control of a pneumatic inverted pendulum: design, "
         "FMU co-simulation, CAN hardware-in-the-loop, MCAP session logs.",
     )
-    parser.add_argument("--version", action="version", version=f"pendhil {__version__}")
+    parser.add_argument("--version", action=_VersionAction,
+                        help="show the version (and git revision) and exit")
     parser.add_argument("-v", "--verbose", action="count", default=0,
                         help="more messages on stderr (-v: info, -vv: debug; default: "
                              "warnings and errors)")
+    parser.add_argument("-q", "--quiet", action="store_true",
+                        help="no progress bars and only errors on stderr (progress bars "
+                             "are drawn only on a terminal anyway)")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     wanted = next((a for a in argv if not a.startswith("-")), None)
     for name, (module_name, help_text) in COMMANDS.items():
@@ -75,15 +110,16 @@ class _Formatter(logging.Formatter):
 
 def _configure_logging(verbosity: int) -> None:
     """What the library's loggers (``pendhil.*``, ``logging.getLogger(__name__)``) put on
-    stderr: warnings and errors, ``-v`` info, ``-vv`` debug. The library itself never
-    configures logging (python-can's convention); this is the command line's choice."""
+    stderr: warnings and errors, ``-v`` info, ``-vv`` debug, ``-q`` (verbosity -1) errors.
+    The library itself never configures logging (python-can's convention); this is the
+    command line's choice."""
     log = logging.getLogger("pendhil")
     if not any(isinstance(h, _StderrHandler) for h in log.handlers):
         handler = _StderrHandler()
         handler.setFormatter(_Formatter())
         log.addHandler(handler)
-    log.setLevel(logging.DEBUG if verbosity > 1 else
-                 logging.INFO if verbosity == 1 else logging.WARNING)
+    log.setLevel(logging.DEBUG if verbosity > 1 else logging.INFO if verbosity == 1 else
+                 logging.ERROR if verbosity < 0 else logging.WARNING)
 
 
 def _print_notes(exc: BaseException) -> None:
@@ -92,15 +128,48 @@ def _print_notes(exc: BaseException) -> None:
         print(note, file=sys.stderr)
 
 
+def _autocomplete(parser: argparse.ArgumentParser) -> None:
+    """Answer a shell's completion request (argcomplete; nothing when not installed or
+    when the shell is not asking)."""
+    if "_ARGCOMPLETE" not in os.environ:
+        return
+    try:
+        import argcomplete
+    except ImportError:
+        return
+    argcomplete.autocomplete(parser)
+
+
+def _completion_words() -> list[str]:
+    """The words of the command line being completed (so that the parser has the options
+    of the command typed so far)."""
+    return os.environ.get("COMP_LINE", "").split()[1:] if "_ARGCOMPLETE" in os.environ \
+        else []
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit status (0 ok, 1 failed check, 2 error)."""
     args_list = _join_negative_values(list(sys.argv[1:] if argv is None else argv))
-    parser = _build_parser(args_list)
+    parser = _build_parser(args_list or _completion_words())
+    _autocomplete(parser)
     args = parser.parse_args(args_list)
     if getattr(args, "_run", None) is None:
         parser.print_help()
         return 2
-    _configure_logging(args.verbose)
+    _configure_logging(-1 if args.quiet else args.verbose)
+    before = os.environ.get("TQDM_DISABLE")
+    if args.quiet or not sys.stderr.isatty():  # tqdm reads TQDM_* as its defaults
+        os.environ["TQDM_DISABLE"] = "1"
+    try:
+        return _run(args)
+    finally:
+        if before is None:
+            os.environ.pop("TQDM_DISABLE", None)
+        else:
+            os.environ["TQDM_DISABLE"] = before
+
+
+def _run(args: argparse.Namespace) -> int:
     try:
         return int(args._run(args) or 0)
     except PendhilError as exc:

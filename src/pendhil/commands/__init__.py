@@ -14,5 +14,5 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "export": ("pendhil.commands.export", "the controller as an FMU, the loop as an SSP"),
     "hil": ("pendhil.commands.hil", "the controller over CAN against a (virtual) rig"),
     "analyze": ("pendhil.commands.analyze", "metrics, comparison and plots of sessions"),
-    "log": ("pendhil.commands.log", "session logs: list, info, recover"),
+    "log": ("pendhil.commands.log", "session logs: list, info, recover, export"),
 }

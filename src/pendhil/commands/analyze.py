@@ -252,4 +252,8 @@ def run(args: argparse.Namespace) -> int:
         except LogError as exc:
             raise LogError(f"cannot plot {args.plot}: {exc}") from exc
         print(f"plot: {plot_path}", file=sys.stderr if args.json else sys.stdout)
-    return 2 if errors else 0
+    if errors:
+        return 2
+    # a damaged file (chunks whose CRC fails) was measured from what is intact: a failed
+    # check, as `pendhil log info` says it
+    return 1 if any(s.damaged for s in sessions.values()) else 0

@@ -12,6 +12,8 @@ Examples::
     pendhil log export FILE --format csv --topic all --out DIR      # every numeric topic
     pendhil log export FILE --format ros2           # a ROS 2 bag (rosbags, ros2 bag)
 
+``pendhil log`` alone is ``pendhil log list`` (as ``pendhil fmu`` alone is ``fmu path``).
+
 A damaged file (a chunk whose CRC does not match or that does not decompress, a data
 section CRC that does not match) shows as ``damaged`` in ``log list``; ``log info`` names
 the damaged chunks and the messages lost and exits 1; ``log recover`` copies every intact
@@ -28,14 +30,22 @@ from typing import Any
 
 from ..jsonout import dumps
 from ..log import LogError, open_session, recover
-from ..log.export import CAN_FORMATS, TABLE_FORMATS, default_path, export_can, \
-    export_table, numeric_topics
+from ..log.export import (
+    CAN_FORMATS,
+    TABLE_FORMATS,
+    default_path,
+    export_can,
+    export_table,
+    numeric_topics,
+)
 from ..log.reader import Session
 from ..log.ros2 import export_ros2
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    sub = parser.add_subparsers(dest="log_command", metavar="ACTION", required=True)
+    sub = parser.add_subparsers(dest="log_command", metavar="ACTION")
+    # no action = `list` (as `pendhil fmu` alone is `fmu path`)
+    parser.set_defaults(log_command="list", dir="logs", json=False)
     p = sub.add_parser("list", help="sessions in a directory (default ./logs); "
                        "'incomplete' = did not close cleanly (a .part or a cut .mcap)")
     p.add_argument("--dir", default="logs", help="directory to list (default logs)")
