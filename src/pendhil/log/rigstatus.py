@@ -10,10 +10,13 @@ the channel and no messages.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
+from .mcapfile import message_records
+from .scan import MESSAGE_HEAD
 from .schemas import TOPIC_BY_KEY, TopicSpec
 
 _F = "float64"
@@ -72,3 +75,13 @@ class RigStatusDecoder:
         payload[:, :4] = can_payload[0, :4]
         payload[:, 4:] = out.view(np.uint8).reshape(len(sel), -1)
         return payload
+
+    def records(self, can_payload: np.ndarray, log_times: Callable[[np.ndarray], np.ndarray],
+                channel: int) -> tuple[np.ndarray, bytes, int] | None:
+        """The MCAP message records on ``channel`` for the status frames among
+        ``can_payload``: (log times, records, size of one record), or None."""
+        payload = self.payloads(can_payload)
+        if payload is None:
+            return None
+        lt = log_times(payload[:, 4:12].copy().view("<f8").reshape(len(payload)))
+        return lt, message_records(channel, lt, payload), MESSAGE_HEAD + payload.shape[1]

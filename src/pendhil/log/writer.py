@@ -239,14 +239,10 @@ class SessionWriter:
 
     def _rig_status(self, can_payload: np.ndarray) -> None:
         assert self._status is not None
-        payload = self._status.payloads(can_payload)
-        if payload is None:
-            return
-        n = len(payload)
-        lt = self._log_times(payload[:, 4:12].copy().view("<f8").reshape(n))
-        self._append(self.status_channel, lt, message_records(self.status_channel, lt, payload),
-                     MESSAGE_HEAD + payload.shape[1])
-        self.counts[RIG_STATUS.topic] += n
+        got = self._status.records(can_payload, self._log_times, self.status_channel)
+        if got is not None:
+            self._append(self.status_channel, *got)
+            self.counts[RIG_STATUS.topic] += len(got[0])
 
     def on_long(self, sub: int, data: bytes) -> None:
         """An event (``foxglove.Log`` message) or the close record."""
