@@ -109,3 +109,37 @@ def test_export_errors_are_named(hil_session, tmp_path, capsys):
                      "/nothing", "--out", str(tmp_path / "x.parquet")]) == 2
     assert "/nothing" in capsys.readouterr().err
     assert cli.main(["log", "export", str(tmp_path / "gone.mcap"), "--format", "asc"]) == 2
+
+
+@pytest.mark.parametrize("suffix", [".log", ".asc", ".blf"])
+def test_live_can_log_beside_the_session_equals_its_frames(hil_session, tmp_path, suffix):
+    """``Recorder.create(can_log=…)``: the writer writes every recorded frame live through
+    python-can's writer for the suffix; read back, it is the MCAP's /can/frames."""
+    from pendhil.log import Recorder
+
+    src = open_session(hil_session).topic("can")
+    out = tmp_path / f"live{suffix}"
+    with Recorder.create(tmp_path, scenario="live", can_log=out,
+                         flush_interval=0.05) as rec:
+        for t, cid, n, rx, cls, data in zip(src["t"], src["can_id"], src["dlc"], src["rx"],
+                                            src["cls"], src["data"], strict=True):
+            rec.can(float(t), int(cid), bytes(data[:n]), bool(rx), int(cls))
+    (mcap,) = tmp_path.glob("*.mcap")
+    ts, ids, data, rx = _frames(mcap)
+    got = list(can.LogReader(str(out)))
+    assert [m.arbitration_id for m in got] == list(ids) and len(got) == len(src)
+    assert [bytes(m.data) for m in got] == data
+    assert [m.is_rx for m in got] == list(rx)
+    gt = np.array([m.timestamp for m in got])
+    if suffix == ".asc":
+        assert np.allclose(gt - gt[0], ts - ts[0], rtol=0, atol=1e-6)
+    else:
+        assert np.allclose(gt, ts, rtol=0, atol=1e-6)
+
+
+def test_a_can_log_that_cannot_be_written_is_named(tmp_path):
+    from pendhil.log import Recorder, SessionWriteError
+
+    with pytest.raises(SessionWriteError, match="CAN log"):
+        Recorder.create(tmp_path, scenario="x", can_log=tmp_path / "no" / "dir" / "a.log")
+    assert not list(tmp_path.glob("*.mcap*"))

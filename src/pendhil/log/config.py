@@ -37,3 +37,4 @@ class WriterConfig:
     attachments: Mapping[str, tuple[str, bytes]]
     shm_name: str = ""  # the shared-memory ring (process writer only)
     nice: int = 10  # the writer process's niceness increment
+    can_log: str = ""  # also write /can/frames to this CAN log (pendhil.log.canlog)

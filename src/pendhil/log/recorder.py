@@ -144,7 +144,7 @@ class Recorder:
     def __init__(self, part: Path, *, scenario: str, metadata: Mapping[str, Any],
                  attachments: Mapping[str, bytes | str], clock: Clock, writer: WriterKind,
                  flush_interval: float, fsync: bool, nslots: int,
-                 on_full: OnFull | None = None) -> None:
+                 on_full: OnFull | None = None, can_log: str = "") -> None:
         _check_options(clock, writer, on_full)
         self.part_path = part
         self.path: Path | None = None
@@ -164,7 +164,7 @@ class Recorder:
             metadata=metadata_records(scenario, metadata, clock, self.start_ns, writer),
             attachments=attachment_records(attachments),
             # below the real-time loop's priority; a co-simulation waits for its writer
-            nice=10 if clock == "wall" else 0)
+            nice=10 if clock == "wall" else 0, can_log=can_log)
         try:
             buf = self._start(cfg)
         except BaseException:
@@ -248,7 +248,8 @@ class Recorder:
                attachments: Mapping[str, bytes | str] | None = None, clock: Clock = "virtual",
                writer: WriterKind = "process", flush_interval: float = 0.5,
                fsync: bool = False, nslots: int = DEFAULT_NSLOTS,
-               on_full: OnFull | None = None) -> Recorder:
+               on_full: OnFull | None = None,
+               can_log: str | os.PathLike[str] | None = None) -> Recorder:
         """Start recording a new session into ``out_dir`` (default ``./logs``).
 
         Returns once the writer has written the header, metadata, attachments and schemas
@@ -259,7 +260,8 @@ class Recorder:
         (counted in :attr:`dropped`; the default with the wall clock, where the control
         thread must never block) or ``"wait"`` (the default with the virtual clock: the
         co-simulation waits rather than losing data or running > 0.5 s of session ahead
-        of the disk).
+        of the disk). ``can_log``: also write every CAN frame, live, to this file in the
+        format of its suffix (:mod:`pendhil.log.canlog`).
         """
         _check_options(clock, writer, on_full)
         check_metadata_keys(metadata or {})
@@ -277,7 +279,7 @@ class Recorder:
         return cls(part, scenario=scenario, metadata=metadata or {},
                    attachments=attachments or {}, clock=clock, writer=writer,
                    flush_interval=flush_interval, fsync=fsync, nslots=nslots,
-                   on_full=on_full)
+                   on_full=on_full, can_log=str(can_log) if can_log else "")
 
     # ------------------------------------------------------------------ recording
     def now(self) -> float:

@@ -50,6 +50,7 @@ from mcap.records import (
 )
 
 from .batch import topic_payloads
+from .canlog import CanLogFile
 from .config import WriterConfig
 from .errors import SessionWriteError
 from .mcapfile import (
@@ -148,6 +149,7 @@ class SessionWriter:
         self.status_channel = len(TOPICS) + 2
         # /rig/status is derived from the received RigStatus frames of a bus session
         self._status = RigStatusDecoder() if "hil" in cfg.metadata else None
+        self._can_log = CanLogFile(cfg.can_log) if cfg.can_log else None
         self._parts: list[bytes] = []
         self._chunk_len = 0
         self._index: dict[int, list[tuple[np.ndarray, np.ndarray]]] = {}
@@ -231,8 +233,10 @@ class SessionWriter:
             self._append(k + 1, lt, message_records(k + 1, lt, payload),
                          MESSAGE_HEAD + 4 + size)
             self.counts[TOPICS[k].topic] += n
-            if self._status is not None and k == _CAN_INDEX:
+            if k == _CAN_INDEX and self._status is not None:
                 self._rig_status(payload)
+            if k == _CAN_INDEX and self._can_log is not None:
+                self._can_log.write(payload, lt)
         if (self._chunk_len >= CHUNK_BYTES
                 or self.last_t - self._chunk_t0 >= SESSION_CHUNK_S):
             self.flush()
@@ -367,6 +371,8 @@ class SessionWriter:
         complete chunk (``pendhil log recover`` on a disk with room).
         """
         self.flush()  # the last chunk first, so the end record follows all data
+        if self._can_log is not None:
+            self._can_log.close()
         end_at = len(self.summary.metadata_indexes)
         while True:
             try:
