@@ -66,6 +66,8 @@ def test_new_sessions_carry_the_version_and_the_names(tmp_path):
     assert s.meta("session", "schema_version") == 2
     e = s.topic("estimate")
     assert [float(e[f][0]) for f in EST] == [1.0, 2.0, 3.0, 4.0, 5.0, 6.0]
+    # code written for the old names still reads them (x1 … x6 = today's fields)
+    assert [float(e[f"x{k}"][0]) for k in range(1, 7)] == [1.0, 2.0, 3.0, 4.0, 5.0, 6.0]
 
 
 def test_events_name_their_source_line_and_round_numbers_for_people(tmp_path):

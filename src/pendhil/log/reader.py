@@ -53,9 +53,10 @@ class TopicInfo:
 class TopicData:
     """All (or a window of) one topic's messages: field name → numpy array.
 
-    ``data`` is the structured array, ``log_time`` the MCAP log times (int64 ns) and
-    ``t`` the sample time (the ``t`` field when the schema has one, else log time relative
-    to the session start).
+    Fields renamed since an older layout also answer to their old names
+    (``/estimate``'s ``x1`` … ``x6``). ``data`` is the structured array, ``log_time`` the
+    MCAP log times (int64 ns) and ``t`` the sample time (the ``t`` field when the schema
+    has one, else log time relative to the session start).
     """
 
     def __init__(self, name: str, data: np.ndarray, log_time: np.ndarray, t: np.ndarray):
@@ -74,6 +75,9 @@ class TopicData:
         try:
             return self.data[field]
         except (KeyError, ValueError):
+            alias = LEGACY_FIELDS.get(self.name, {}).get(field)  # x1 … x6 of /estimate
+            if alias is not None and alias in self.fields:
+                return self.data[alias]
             raise MissingTopicError(f"topic {self.name} has no field {field!r} "
                                     f"(fields: {', '.join(self.fields)})") from None
 
