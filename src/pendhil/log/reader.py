@@ -14,7 +14,8 @@
 How fields are read: every fixed-size topic (cdr with a ros2msg schema of fixed-size
 primitive fields — all of pendhil's numeric topics) is gathered per chunk with numpy from
 the chunk's message index: offsets → an (n, size) byte matrix → a structured-array view.
-The dtype comes from the schema stored *in the file*, so older files stay readable.
+The dtype comes from the schema stored *in the file*, so older files stay readable; fields
+renamed since (``/estimate``'s x1 … x6, schema version 1) read under today's names.
 
 A ``.part`` file, or a file cut by a crash, is read transparently: the data section is
 scanned record by record (:mod:`pendhil.log.scan`), and everything complete before the cut
@@ -25,7 +26,6 @@ from __future__ import annotations
 
 import json
 import math
-import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -33,51 +33,9 @@ from typing import Any
 import numpy as np
 
 from .errors import CorruptLogError, LogError, MissingTopicError
+from .ros2msg import renamed, ros2msg_dtype
 from .scan import MESSAGE_HEAD, ScanResult, chunk_bytes, scan
-from .schemas import EVENTS_TOPIC, LOG_LEVEL_NAMES, TOPIC_BY_KEY, TOPIC_BY_NAME
-
-_ROS_PRIMS = {
-    "float64": "<f8", "float32": "<f4", "double": "<f8", "float": "<f4",
-    "int64": "<i8", "uint64": "<u8", "int32": "<i4", "uint32": "<u4",
-    "int16": "<i2", "uint16": "<u2", "int8": "i1", "uint8": "u1", "byte": "u1",
-    "char": "u1", "bool": "?",
-}
-_ALIGN = {"<f8": 8, "<i8": 8, "<u8": 8, "<f4": 4, "<i4": 4, "<u4": 4, "<i2": 2, "<u2": 2}
-
-
-def ros2msg_dtype(text: str) -> np.dtype | None:
-    """numpy dtype of the CDR body of a fixed-size ros2msg schema, or None if not fixed.
-
-    Handles primitive fields and fixed arrays (``uint8[8] data``), CDR alignment (to each
-    field's size, relative to the byte after the 4-byte header); ignores comments and
-    constants. Strings, unbounded arrays and nested types → None (not fixed-size).
-    """
-    names, formats, offsets = [], [], []
-    off = 0
-    for raw in text.split("\n"):
-        if raw.startswith("====") or raw.startswith("MSG:"):
-            break  # dependent definitions start: the main message ended
-        line = raw.split("#", 1)[0].strip()
-        if not line:
-            continue
-        parts = line.split()
-        if len(parts) < 2 or "=" in line:
-            continue  # constant
-        typ, name = parts[0], parts[1]
-        m = re.fullmatch(r"([a-z0-9_]+)(?:\[(\d*)\])?", typ)
-        if not m or m.group(1) not in _ROS_PRIMS or m.group(2) == "":
-            return None
-        base = _ROS_PRIMS[m.group(1)]
-        count = int(m.group(2)) if m.group(2) else 1
-        align = _ALIGN.get(base, 1)
-        off = -(-off // align) * align
-        names.append(name)
-        formats.append((base, (count,)) if m.group(2) else base)
-        offsets.append(off)
-        off += np.dtype(base).itemsize * count
-    if not names:
-        return None
-    return np.dtype({"names": names, "formats": formats, "offsets": offsets, "itemsize": off})
+from .schemas import EVENTS_TOPIC, LEGACY_FIELDS, LOG_LEVEL_NAMES, TOPIC_BY_KEY, TOPIC_BY_NAME
 
 
 @dataclass
@@ -95,9 +53,10 @@ class TopicInfo:
 class TopicData:
     """All (or a window of) one topic's messages: field name → numpy array.
 
-    ``data`` is the structured array, ``log_time`` the MCAP log times (int64 ns) and
-    ``t`` the sample time (the ``t`` field when the schema has one, else log time relative
-    to the session start).
+    Fields renamed since an older layout also answer to their old names
+    (``/estimate``'s ``x1`` … ``x6``). ``data`` is the structured array, ``log_time`` the
+    MCAP log times (int64 ns) and ``t`` the sample time (the ``t`` field when the schema
+    has one, else log time relative to the session start).
     """
 
     def __init__(self, name: str, data: np.ndarray, log_time: np.ndarray, t: np.ndarray):
@@ -116,6 +75,9 @@ class TopicData:
         try:
             return self.data[field]
         except (KeyError, ValueError):
+            alias = LEGACY_FIELDS.get(self.name, {}).get(field)  # x1 … x6 of /estimate
+            if alias is not None and alias in self.fields:
+                return self.data[alias]
             raise MissingTopicError(f"topic {self.name} has no field {field!r} "
                                     f"(fields: {', '.join(self.fields)})") from None
 
@@ -158,6 +120,8 @@ class Session:
             if schema is not None and schema.encoding == "ros2msg" and \
                     chan.message_encoding == "cdr":
                 dt = ros2msg_dtype(schema.data.decode(errors="replace"))
+                if dt is not None and chan.topic in LEGACY_FIELDS:
+                    dt = renamed(dt, LEGACY_FIELDS[chan.topic])
             prev = self.topics.get(chan.topic)
             ids = (prev.channel_ids if prev else ()) + (chan.id,)
             n = (prev.count if prev else 0) + counts.get(chan.id, 0)
@@ -176,6 +140,14 @@ class Session:
     @property
     def scenario(self) -> str:
         return self.metadata.get("session", {}).get("scenario", "")
+
+    @property
+    def schema_version(self) -> int:
+        """The layout version the file was written with (1 for files before the key)."""
+        try:
+            return int(self.metadata.get("session", {}).get("schema_version", "1"))
+        except ValueError:
+            return 1
 
     @property
     def status(self) -> str:
@@ -231,6 +203,21 @@ class Session:
             return json.loads(raw)
         except ValueError:
             return raw
+
+    def schema_text(self, topic: str) -> str:
+        """The schema of ``topic`` as stored in the file ("" when it has none)."""
+        info = self.topics.get(self._topic_name(topic))
+        if info is None:
+            return ""
+        chan = self._sr.channels[info.channel_ids[0]]
+        schema = self._sr.schemas.get(chan.schema_id)
+        return schema.data.decode(errors="replace") if schema else ""
+
+    def fields(self, topic: str) -> tuple[str, ...]:
+        """The field names of ``topic``'s schema as stored in the file (also for a topic
+        without messages); empty for a topic without a fixed-size numeric schema."""
+        dt = self._dtypes.get(self._topic_name(topic))
+        return tuple(dt.names or ()) if dt is not None else ()
 
     def has(self, topic: str) -> bool:
         """True if the session has at least one message on ``topic`` (name or key)."""
@@ -336,7 +323,8 @@ class Session:
     __getitem__ = topic
 
     def events(self, t0: float | None = None, t1: float | None = None) -> list[dict[str, Any]]:
-        """The ``foxglove.Log`` events: dicts with t (s), level (name), name, message."""
+        """The ``foxglove.Log`` events: dicts with t (s), level (name), name, message,
+        file and line (the source line that recorded it; "" and 0 when not known)."""
         info = self.topics.get(EVENTS_TOPIC)
         if info is None:
             return []
@@ -361,7 +349,8 @@ class Session:
                         continue
                     out.append({"t": t, "level": LOG_LEVEL_NAMES.get(m.get("level"),
                                                                       "unknown"),
-                                "name": m.get("name", ""), "message": m.get("message", "")})
+                                "name": m.get("name", ""), "message": m.get("message", ""),
+                                "file": m.get("file", ""), "line": m.get("line", 0)})
         out.sort(key=lambda e: e["t"])
         return out
 
