@@ -78,6 +78,16 @@ class Controller(Protocol):
         ...
 
 
+class ControlBlock(Controller, Protocol):
+    """A :class:`Controller` whose last step's values the co-simulation records: the
+    output u (V), the requested output u_req (V) and the integrator w (V)
+    (``pendhil.control.StatePI``/``StateP``, or the controller FMU driven as a block)."""
+
+    u: float
+    u_req: float
+    w: float
+
+
 class Estimator(Protocol):
     """Reconstructs the six states from a measurement and the last applied input."""
 

@@ -46,6 +46,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="print one JSON document with the metrics on stdout")
     parser.add_argument("--fmu", default=None, metavar="PATH",
                         help="plant FMU to use (default: the built one, or $PENDHIL_FMU)")
+    parser.add_argument("--controller", choices=("python", "fmu"), default="python",
+                        help="the control block: the Python block (default) or the "
+                        "controller FMU exported from each run's own design (StatePIController"
+                        ".fmu, C code; the estimator stays in Python)")
     parser.add_argument("--no-log", action="store_true",
                         help="do not record MCAP sessions (figure and summary only)")
     parser.add_argument("--no-plot", action="store_true", help="do not write the PNG figure")
@@ -105,6 +109,7 @@ def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from ..cosim.master import describe, prepare, run_plan
+    from ..export.fmu_controller import fmu_plan
 
     plan = prepare(scenario, args.fmu)  # every needed variable, every run built, first
     total = scenario.steps * len(scenario.runs)
@@ -112,7 +117,8 @@ def run(args: argparse.Namespace) -> int:
     if not (args.no_log and args.no_plot):
         _check_out_dir(out_dir)
     with tqdm(total=total, file=sys.stderr, unit="step", unit_scale=True,
-              desc=scenario.name, leave=False, mininterval=0.25) as bar:
+              desc=scenario.name, leave=False, mininterval=0.25) as bar, \
+            fmu_plan(plan, args.controller) as plan:
         results = run_plan(plan, out_dir=out_dir, record=not args.no_log,
                            progress=bar.update)
     status = 1 if any(r.status == "error" for r in results) else 0
@@ -123,6 +129,8 @@ def run(args: argparse.Namespace) -> int:
     doc.update(fell_at=first.metrics.get("fell_at"), status=first.status,
                scenario=scenario.name, run=first.label, figure=None, log=first.log_path,
                logs=[r.log_path for r in results], runs=describe(results))
+    if args.controller != "python":
+        doc["controller"] = args.controller
     if not args.json:  # the summary first: a figure that cannot be written loses nothing
         _print_summary(scenario, results)
     from ..errors import PendhilError

@@ -22,6 +22,7 @@ from ..can.contract import wire_resolution
 from ..control import Estimator, StateP, StatePI
 from ..design import DesignError, UnstablePoleWarning, ackermann, statepi_gains
 from ..errors import PendhilError
+from ..loop import ControlBlock
 from ..plant import FRICTION_MODELS, TD_COUPLINGS, linear_model
 from .checks import ScenarioError
 from .spec import Disturbance, RunSpec, Scenario
@@ -205,13 +206,15 @@ def run_metadata(scenario: Scenario, run: RunSpec, gains: dict[str, Any]) -> dic
 class BuiltRun:
     """Everything one run needs, built once (:func:`build_run`).
 
-    ``block`` is stateful: one BuiltRun drives one session.
+    ``block`` is stateful: one BuiltRun drives one session. :func:`build_run` makes it a
+    :class:`~pendhil.control.StatePI` or :class:`~pendhil.control.StateP`; any
+    :class:`~pendhil.loop.ControlBlock` may replace it (``dataclasses.replace``).
     """
 
     scenario: Scenario
     run: RunSpec
     ts: float
-    block: StatePI | StateP
+    block: ControlBlock
     gains: dict[str, Any]
     estimation: EstimatorChoice
     schedule: DisturbanceSchedule
