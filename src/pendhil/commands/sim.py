@@ -46,6 +46,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="print one JSON document with the metrics on stdout")
     parser.add_argument("--fmu", default=None, metavar="PATH",
                         help="plant FMU to use (default: the built one, or $PENDHIL_FMU)")
+    parser.add_argument("--map", default=None, metavar="NAME=VAR[*SCALE][+OFFSET],...",
+                        help="drive any plant FMU: the loop's signal NAME (inputs u, F_dist, "
+                        "tau_dist; outputs x, x_dot, theta, theta_dot, F, F_dot, p_A, p_B, "
+                        "F_fr; SI units) is the FMU's Real VAR as NAME = VAR*SCALE+OFFSET "
+                        "(inputs are sent as (NAME-OFFSET)/SCALE), e.g. "
+                        "u=valve_cmd,theta=pend.phi*0.0174533; unmapped names are looked "
+                        "up as they are; F_dist, tau_dist, p_A, p_B, F_fr may be absent. "
+                        "Parameters the FMU lacks are not written")
     parser.add_argument("--controller", choices=("python", "fmu"), default="python",
                         help="the control block: the Python block (default) or the "
                         "controller FMU exported from each run's own design (StatePIController"
@@ -108,17 +116,20 @@ def run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     from tqdm import tqdm
 
-    from ..cosim.master import describe, prepare, run_plan
+    from ..cosim.master import describe, map_fmu, prepare, run_plan
     from ..export.fmu_controller import fmu_plan
 
-    plan = prepare(scenario, args.fmu)  # every needed variable, every run built, first
+    mapping = getattr(args, "map", None)
+    fmu = args.fmu if mapping is None else map_fmu(args.fmu, mapping)
+    controller = getattr(args, "controller", "python")
+    plan = prepare(scenario, fmu)  # every needed variable, every run built, first
     total = scenario.steps * len(scenario.runs)
     out_dir = Path(args.out) if args.out is not None else Path("logs")
     if not (args.no_log and args.no_plot):
         _check_out_dir(out_dir)
     with tqdm(total=total, file=sys.stderr, unit="step", unit_scale=True,
               desc=scenario.name, leave=False, mininterval=0.25) as bar, \
-            fmu_plan(plan, args.controller) as plan:
+            fmu_plan(plan, controller) as plan:
         results = run_plan(plan, out_dir=out_dir, record=not args.no_log,
                            progress=bar.update)
     status = 1 if any(r.status == "error" for r in results) else 0
@@ -129,8 +140,8 @@ def run(args: argparse.Namespace) -> int:
     doc.update(fell_at=first.metrics.get("fell_at"), status=first.status,
                scenario=scenario.name, run=first.label, figure=None, log=first.log_path,
                logs=[r.log_path for r in results], runs=describe(results))
-    if args.controller != "python":
-        doc["controller"] = args.controller
+    if controller != "python":
+        doc["controller"] = controller
     if not args.json:  # the summary first: a figure that cannot be written loses nothing
         _print_summary(scenario, results)
     from ..errors import PendhilError

@@ -23,13 +23,40 @@ from ..metrics import response_metrics
 from ..scenario import BuiltRun, Scenario, build_runs
 from .plant import INPUTS, OUTPUTS, default_fmu, read_model_description
 from .session import RunResult, simulate
+from .signals import MappedFmu, parse_map
 
 
-def check_fmu(scenario: Scenario, fmu: str | Path | None = None) -> Path:
+def map_fmu(fmu: str | Path | None, mapping: str) -> MappedFmu:
+    """The plant FMU with ``mapping`` (``--map``, :func:`.signals.parse_map`) checked
+    against its model description; raises :class:`.signals.SignalMapError` naming a
+    missing, wrongly typed or wrongly caused variable."""
+    path = Path(fmu) if fmu is not None else default_fmu()
+    return MappedFmu.resolve(path, parse_map(mapping), read_model_description(path))
+
+
+def check_fmu(scenario: Scenario,
+              fmu: str | Path | MappedFmu | None = None) -> Path | MappedFmu:
     """Check before any run that the FMU has every variable the scenario needs.
 
-    Returns the FMU path. Raises :class:`FmuError` naming the first missing variable.
+    Returns the FMU path (a :class:`MappedFmu` as it is: its signals were checked by
+    :func:`map_fmu`; here only that it has the disturbance inputs the scenario's pulses
+    need and the pressures wire sensors measure). Raises :class:`FmuError` naming the
+    first missing variable.
     """
+    if isinstance(fmu, MappedFmu):
+        for run in scenario.runs:
+            lacking = [n for n in ("p_A", "p_B") if n in fmu.missing]
+            if run.sensors.wire and lacking:
+                raise FmuError(f"scenario {scenario.name!r}, run {run.label!r}: the wire "
+                               f"sensors measure F from the chamber pressures; the FMU "
+                               f"{fmu.path.name} has no {' or '.join(lacking)} (--map)")
+            for d in run.disturbances:
+                name = "F_dist" if d.kind == "force" else "tau_dist"
+                if name in fmu.missing:
+                    raise FmuError(f"scenario {scenario.name!r}, run {run.label!r}: a "
+                                   f"{d.kind} pulse needs the input {name!r}, which the FMU "
+                                   f"{fmu.path.name} does not have (--map {name}=VAR)")
+        return fmu
     path = Path(fmu) if fmu is not None else default_fmu()
     if not path.is_file():
         raise FmuError(f"plant FMU not found: {path}")
@@ -49,11 +76,11 @@ class SimPlan:
     """A scenario ready to run: the checked FMU and every run built."""
 
     scenario: Scenario
-    fmu: Path
+    fmu: Path | MappedFmu
     runs: tuple[BuiltRun, ...]
 
 
-def prepare(scenario: Scenario, fmu: str | Path | None = None) -> SimPlan:
+def prepare(scenario: Scenario, fmu: str | Path | MappedFmu | None = None) -> SimPlan:
     """Check the FMU (:func:`check_fmu`) and build every run; raises :class:`FmuError` /
     ``ScenarioError`` naming the problem before anything runs or is written."""
     path = check_fmu(scenario, fmu)

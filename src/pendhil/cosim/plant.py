@@ -16,6 +16,8 @@ from __future__ import annotations
 
 import ctypes
 import functools
+import logging
+import math
 import shutil
 import struct
 from collections import deque
@@ -25,6 +27,9 @@ from typing import Any
 
 from ..fmu import FmuError, fmu_path
 from ..plant import FRICTION_MODELS, TD_COUPLINGS, PendulumParams
+from .signals import MappedFmu, SignalMapError
+
+log = logging.getLogger(__name__)
 
 #: Inputs set every step, in this order.
 INPUTS = ("u", "F_dist", "tau_dist")
@@ -68,14 +73,17 @@ class FmuPlant:
     """The pendulum FMU, initialised and ready to step.
 
     ``params`` (default :class:`PendulumParams`) are written to the FMU's parameters of
-    the same names; ``fmu`` is the .fmu path (default ``pendhil.fmu.fmu_path()``);
+    the same names; ``fmu`` is the .fmu path (default ``pendhil.fmu.fmu_path()``), or a
+    :class:`~.signals.MappedFmu` (any plant FMU, its variables mapped onto the loop's
+    signals with scale and offset; parameters it lacks are not written);
     ``start`` maps state names (``x`` … ``F_dot``) to initial values (the FMU's start
     values otherwise). Raises :class:`FmuError` naming a missing variable before anything
     runs. After a failed FMI call the plant is unusable (``failed`` is True) and every
     further :meth:`step` raises; :meth:`outputs` keeps the last good values.
     """
 
-    def __init__(self, params: PendulumParams | None = None, fmu: str | Path | None = None,
+    def __init__(self, params: PendulumParams | None = None,
+                 fmu: str | Path | MappedFmu | None = None,
                  start: Mapping[str, float] | None = None, *, instance_name: str = "plant",
                  tolerance: float | None = None) -> None:
         import fmpy
@@ -88,7 +96,10 @@ class FmuPlant:
         )
 
         self.params = params if params is not None else PendulumParams()
-        path = Path(fmu) if fmu is not None else default_fmu()
+        #: the signal map (None: the loop's names, SI units)
+        self.mapped = fmu if isinstance(fmu, MappedFmu) else None
+        path = (fmu.path if isinstance(fmu, MappedFmu) else Path(fmu) if fmu is not None
+                else default_fmu())
         if not path.is_file():
             raise FmuError(f"plant FMU not found: {path}")
         self.path = path
@@ -100,7 +111,8 @@ class FmuPlant:
         self.model_description = md
         self._vars = {v.name: v for v in md.modelVariables}
         for name in INPUTS + OUTPUTS:
-            self._var(name)
+            if not self._lacks(name):
+                self._var(name)
         start = dict(start or {})
         for name in start:
             if name not in STATES:
@@ -141,7 +153,7 @@ class FmuPlant:
             self._slave.setupExperiment(tolerance=tolerance, startTime=0.0)
             self._write_parameters()
             for name, value in start.items():
-                self._slave.setReal([self._var(name).valueReference], [float(value)])
+                self._set_start(name, float(value))
             self._slave.enterInitializationMode()
             self._slave.exitInitializationMode()
         except FmuError:
@@ -155,13 +167,39 @@ class FmuPlant:
 
     # ---- set-up helpers ---------------------------------------------------------------
     def _var(self, name: str) -> Any:
-        v = self._vars.get(name)
+        var = self.mapped.var(name) if self.mapped is not None else name
+        v = self._vars.get(var)
         if v is None:
-            raise FmuError(f"the FMU {self.path.name} has no variable {name!r}")
+            raise FmuError(f"the FMU {self.path.name} has no variable {var!r}")
         return v
 
+    def _lacks(self, name: str) -> bool:
+        """An optional loop signal the mapped FMU does not have."""
+        return self.mapped is not None and name in self.mapped.missing
+
+    def _scale(self, name: str) -> tuple[float, float]:
+        """(scale, offset) of loop signal ``name``: loop = fmu × scale + offset."""
+        sig = self.mapped.signals.get(name) if self.mapped is not None else None
+        return (1.0, 0.0) if sig is None else (sig.scale, sig.offset)
+
+    def _set_start(self, name: str, value: float) -> None:
+        """The start value of state ``name`` (loop units), converted to the FMU's."""
+        v = self._var(name)
+        scale, offset = self._scale(name)
+        fmu_value = (value - offset) / scale
+        if self.mapped is not None and v.start is None:
+            if value == 0.0:
+                return  # nothing to set: the FMU starts where it starts
+            raise SignalMapError(f"the FMU {self.path.name}'s {v.name!r} has no start value: "
+                                 f"the initial {name} = {value:g} cannot be set")
+        self._slave.setReal([v.valueReference], [fmu_value])
+
     def _write_parameters(self) -> None:
+        skipped = []
         for name, value in self.params.as_dict().items():
+            if self.mapped is not None and name not in self._vars:
+                skipped.append(name)
+                continue
             v = self._var(name)
             if name in _ENUM_PARAMS:
                 self._slave.setInteger([v.valueReference], [_ENUM_PARAMS[name].index(value)])
@@ -169,6 +207,9 @@ class FmuPlant:
                 self._slave.setInteger([v.valueReference], [int(value)])
             else:
                 self._slave.setReal([v.valueReference], [float(value)])
+        if skipped:
+            log.info("the FMU %s has no parameters %s: not written", self.path.name,
+                     ", ".join(skipped))
 
     def _build_fast_path(self) -> None:
         slave = self._slave
@@ -177,16 +218,31 @@ class FmuPlant:
         self._fn_get = lib.fmi2GetReal
         self._fn_step = lib.fmi2DoStep
         self._comp = ctypes.c_void_p(slave.component)
-        self._vr_in = (ctypes.c_uint * 3)(*(self._var(n).valueReference for n in INPUTS))
-        self._n_in = ctypes.c_size_t(3)
+        sent = [n for n in INPUTS if not self._lacks(n)]
+        self._vr_in = (ctypes.c_uint * len(sent))(*(self._var(n).valueReference for n in sent))
+        self._n_in = ctypes.c_size_t(len(sent))
         self._in = (ctypes.c_double * 3)(0.0, 0.0, 0.0)
+        #: per sent input (index into inputs, scale, offset); None: inputs sent as they are
+        self._in_map: list[tuple[int, float, float]] | None = None
+        self._send = self._in
+        if sent != list(INPUTS) or any(self._scale(n) != (1.0, 0.0) for n in sent):
+            self._in_map = [(INPUTS.index(n), *self._scale(n)) for n in sent]
+            self._send = (ctypes.c_double * len(sent))()
         #: the input values [u, F_dist, tau_dist] the next step sends (what set_input sets;
         #: a rig may write one element, e.g. ``inputs[0] = u``)
         self.inputs = self._in
-        self._vr_out = (ctypes.c_uint * 9)(*(self._var(n).valueReference for n in OUTPUTS))
+        # a lacking optional output reads x's value reference and becomes NaN (0·v + NaN)
+        read = [n if not self._lacks(n) else OUTPUTS[0] for n in OUTPUTS]
+        self._vr_out = (ctypes.c_uint * 9)(*(self._var(n).valueReference for n in read))
         self._n_out = ctypes.c_size_t(9)
         self._out = (ctypes.c_double * 9)()
         self._unpack = struct.Struct(f"{len(OUTPUTS)}d").unpack_from
+        #: per output (scale, offset); None: the outputs are the loop's values
+        self._out_map: list[tuple[float, float]] | None = None
+        if self.mapped is not None:
+            conv = [(0.0, math.nan) if self._lacks(n) else self._scale(n) for n in OUTPUTS]
+            if any(c != (1.0, 0.0) for c in conv):
+                self._out_map = conv
         #: the 9 outputs after the last step (a tuple, in OUTPUTS order)
         self.last: tuple[float, ...] = (0.0,) * len(OUTPUTS)
         self._t = ctypes.c_double(0.0)
@@ -198,7 +254,13 @@ class FmuPlant:
         if status > 1:
             raise FmuError(f"fmi2GetReal failed after initialisation ({_STATUS[status]})"
                            f"{self._last_log()}")
-        self.last = self._unpack(self._out)
+        self.last = self._outputs()
+
+    def _outputs(self) -> tuple[float, ...]:
+        """The outputs just read, in the loop's units."""
+        if self._out_map is None:
+            return self._unpack(self._out)
+        return tuple(v * s + o for v, (s, o) in zip(self._out, self._out_map, strict=True))
 
     def _last_log(self) -> str:
         return f": {self.log[-1]}" if self.log else ""
@@ -226,7 +288,11 @@ class FmuPlant:
         if self.failed:
             raise FmuError("the plant FMU failed earlier and cannot step")
         comp = self._comp
-        status = self._fn_set(comp, self._vr_in, self._n_in, self._in)
+        if self._in_map is not None:
+            inp, send = self._in, self._send
+            for i, (j, s, o) in enumerate(self._in_map):
+                send[i] = (inp[j] - o) / s
+        status = self._fn_set(comp, self._vr_in, self._n_in, self._send)
         if status > 1:
             self._fail("fmi2SetReal", status)
         self._t.value = self._time
@@ -239,7 +305,7 @@ class FmuPlant:
         status = self._fn_get(comp, self._vr_out, self._n_out, self._out)
         if status > 1:
             self._fail("fmi2GetReal", status)
-        self.last = self._unpack(self._out)
+        self.last = self._unpack(self._out) if self._out_map is None else self._outputs()
 
     def _fail(self, fn: str, status: int) -> None:
         self.failed = True

@@ -26,6 +26,7 @@ from ..scenario import BuiltRun
 from ..scenario.build import EDGE_TOLERANCE
 from .plant import OUTPUTS, FmuPlant
 from .rig import FmuRig, QuantisingSensors, WireSensors
+from .signals import MappedFmu
 
 RunStatus = Literal["ok", "fell", "error"]
 
@@ -57,7 +58,7 @@ class SimSession:
     (the plant is closed on exit). ``recorder`` (optional) receives every record and
     event of the run. Raises :class:`FmuError` when the FMU cannot be loaded."""
 
-    def __init__(self, built: BuiltRun, *, fmu: str | Path | None = None,
+    def __init__(self, built: BuiltRun, *, fmu: str | Path | MappedFmu | None = None,
                  recorder: Recorder | None = None) -> None:
         run = built.run
         self.built = built
@@ -176,7 +177,7 @@ class SimSession:
             u_limit=run.u_limit(), status=status, message=message, gains=gains)
 
 
-def simulate(built: BuiltRun, *, fmu: str | Path | None = None,
+def simulate(built: BuiltRun, *, fmu: str | Path | MappedFmu | None = None,
              recorder: Recorder | None = None, progress: Callable[[int], None] | None = None,
              stop_on_fall: bool = True) -> RunResult:
     """Run one built run on the FMU (:class:`SimSession`); raises :class:`FmuError` only
