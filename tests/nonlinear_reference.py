@@ -123,7 +123,8 @@ def evaluate(s: Vector, p: PendulumParams, modes: Modes,
         ddF = min(a_F, 0.0)
     elif modes.force_limit < 0:
         ddF = max(a_F, 0.0)
-    F_a = F + p.T_D * Fd
+    # the force that acts on the slider, limited like F by what the supply can make
+    F_a = min(max(F + p.T_D * Fd, -p.force_limit), p.force_limit)
     F_p = F_a if p.td_coupling == "consistent" else F
     centrifugal = p.m_p * p.L * w * w * sn
     torque = p.m_p * p.g * p.L * sn + tau_dist

@@ -367,16 +367,57 @@ def test_bad_parameter_is_rejected_with_a_message(md, unzipped, kind, values, na
     inst.free()
 
 
-def test_nan_input_is_rejected_and_outputs_stay_finite(md, unzipped):
+def test_nan_input_is_rejected_and_the_instance_is_in_error(md, unzipped):
+    """A refused set leaves the instance in its error state (as the Reference-FMUs do):
+    no further step or read, only fmi2Reset (back to instantiated) or freeing."""
     inst = Instance(md, unzipped)
     inst.init()
     inst.step(u=0.5)
+    assert np.all(np.isfinite(inst.get()))
     with pytest.raises(FMICallException):
         inst.f.setReal([inst.vr["u"]], [float("nan")])
     assert any(s == 3 and "finite" in m for s, m in inst.messages)
-    inst.f.doStep(currentCommunicationPoint=inst.t, communicationStepSize=1e-3)
+    _assert_in_error(inst)
+    inst.free()
+
+
+def _assert_in_error(inst):
+    """Every further call is refused with 'an earlier call failed'; fmi2Reset recovers."""
+    n = len(inst.messages)
+    with pytest.raises(FMICallException):
+        inst.f.doStep(currentCommunicationPoint=inst.t, communicationStepSize=1e-3)
+    with pytest.raises(FMICallException):
+        inst.f.getReal([inst.vr["x"]])
+    with pytest.raises(FMICallException):
+        inst.f.setReal([inst.vr["u"]], [0.1])
+    assert all("an earlier call failed" in m for _, m in inst.messages[n:])
+    assert len(inst.messages) == n + 3
+    inst.f.reset()
+    inst.f.setupExperiment(startTime=0.0)
+    inst.init()
+    inst.t = 0.0
+    inst.step(u=0.1)
     assert np.all(np.isfinite(inst.get()))
-    assert inst.f.getReal([inst.vr["u"]]) == [0.5]  # the last good value is kept
+
+
+@pytest.mark.parametrize("call", ["get-unknown", "set-unknown", "set-fixed", "set-output",
+                                  "get-integer-unknown"])
+def test_failed_get_or_set_moves_to_the_error_state(md, unzipped, call):
+    inst = Instance(md, unzipped)
+    inst.init()
+    inst.step(u=0.2)
+    with pytest.raises(FMICallException):
+        if call == "get-unknown":
+            inst.f.getReal([999])
+        elif call == "set-unknown":
+            inst.f.setReal([999], [1.0])
+        elif call == "set-fixed":  # a fixed parameter after initialisation
+            inst.f.setReal([inst.vr["m_s"]], [1.0])
+        elif call == "set-output":  # a calculated output
+            inst.f.setReal([inst.vr["p_A"]], [1.0])
+        else:
+            inst.f.getInteger([999])
+    _assert_in_error(inst)
     inst.free()
 
 

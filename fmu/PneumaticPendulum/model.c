@@ -14,7 +14,7 @@
  *   thdd = [3g/(4L) sin + 3 tau/(4 m_p L^2) - 3 cos/(4 L M) Q_p] / (1 - 3/4 m_p/M cos^2)
  *   Q_p  = F_p - F_fr + F_dist + m_p L thd^2 sin,   M = m_s + m_p
  *
- * with F_a = F + T_D F_dot in the slider equation and F_p = F (td_coupling "cart", the
+ * with F_a = sat(F + T_D F_dot, +-A_p (p_s - p_0)) in the slider equation and F_p = F (td_coupling "cart", the
  * paper) or F_p = F_a ("consistent").  While the slider is stuck the rail holds xdd = 0
  * and the rod follows its own equation, thdd = 3 (Q_theta - m_p L cos xdd) / (4 m_p L^2),
  * whatever the coupling (otherwise the paper's "cart" convention would let the lead term
@@ -192,7 +192,9 @@ void model_eval(const ModelData *m, const double *s, Eval *e) {
     if (m->force_limit > 0) e->dx[5] = fmin(e->a_F, 0.0);
     if (m->force_limit < 0) e->dx[5] = fmax(e->a_F, 0.0);
 
-    F_a = F + p->T_D * Fd;
+    /* the force that acts on the slider, limited like F by what the supply can make:
+     * at F's own limit F_dot = 0, so F_a is continuous (a kink, no jump, no event) */
+    F_a = clamp(F + p->T_D * Fd, -model_force_limit(p), model_force_limit(p));
     F_p = (p->td_coupling == TD_CONSISTENT) ? F_a : F;
     cent = p->m_p * p->L * w * w * sn;
     Q_th = p->m_p * p->g * p->L * sn + m->tau_dist;

@@ -210,6 +210,14 @@ fmi2Status fmi2Reset(fmi2Component c_) {
 
 /* ---- values ----------------------------------------------------------------------- */
 
+/* a failed get or set (unknown value reference, non-finite value, a variable that cannot
+ * be set now) leaves the instance in its error state, as the Reference-FMUs do: every
+ * later call but fmi2Reset, fmi2FreeInstance and the FMU-state frees is refused */
+static fmi2Status to_error(Instance *c) {
+    c->phase = ST_ERROR;
+    return fmi2Error;
+}
+
 fmi2Status fmi2GetReal(fmi2Component c_, const fmi2ValueReference vr[], size_t nvr,
                        fmi2Real value[]) {
     Instance *c = (Instance *)c_;
@@ -221,13 +229,13 @@ fmi2Status fmi2GetReal(fmi2Component c_, const fmi2ValueReference vr[], size_t n
         if (model_get_real(&c->m, vr[i], &value[i]) != 0) {
             logmsg(c, fmi2Error, "logStatusError", "fmi2GetReal: unknown value reference %u",
                    vr[i]);
-            return fmi2Error;
+            return to_error(c);
         }
         if (!isfinite(value[i])) {
             logmsg(c, fmi2Error, "logStatusError",
                    "fmi2GetReal: value reference %u is not finite", vr[i]);
             value[i] = 0.0;
-            return fmi2Error;
+            return to_error(c);
         }
     }
     return fmi2OK;
@@ -245,7 +253,7 @@ fmi2Status fmi2GetInteger(fmi2Component c_, const fmi2ValueReference vr[], size_
         if (model_get_integer(&c->m, vr[i], &v) != 0) {
             logmsg(c, fmi2Error, "logStatusError",
                    "fmi2GetInteger: unknown value reference %u", vr[i]);
-            return fmi2Error;
+            return to_error(c);
         }
         value[i] = v;
     }
@@ -264,7 +272,7 @@ fmi2Status fmi2GetBoolean(fmi2Component c_, const fmi2ValueReference vr[], size_
         if (model_get_boolean(&c->m, vr[i], &v) != VR_OK) {
             logmsg(c, fmi2Error, "logStatusError",
                    "fmi2GetBoolean: unknown value reference %u", vr[i]);
-            return fmi2Error;
+            return to_error(c);
         }
         value[i] = v ? fmi2True : fmi2False;
     }
@@ -297,7 +305,7 @@ static fmi2Status set_failed(Instance *c, const char *fn, unsigned vr, int rc, d
         logmsg(c, fmi2Error, "logStatusError", "%s: value reference %u %s", fn, vr,
                rc == VR_UNKNOWN ? "is unknown" : "is not settable (calculated)");
     }
-    return fmi2Error;
+    return to_error(c);
 }
 
 #define BEFORE_INIT(c) (((c)->phase & (ST_INSTANTIATED | ST_INIT)) != 0)
