@@ -109,7 +109,96 @@ function(add_fmu name)
   set(${name}_FMU_FILE ${fmu_file} PARENT_SCOPE)
 endfunction()
 
+# FMI 3.0 platform tuple (binaries/<arch>-<os>)
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(aarch64|arm64|ARM64)$")
+  set(FMI3_ARCH aarch64)
+elseif(CMAKE_SIZEOF_VOID_P EQUAL 8)
+  set(FMI3_ARCH x86_64)
+else()
+  set(FMI3_ARCH x86)
+endif()
+if(WIN32)
+  set(FMI3_PLATFORM ${FMI3_ARCH}-windows)
+elseif(APPLE)
+  set(FMI3_PLATFORM ${FMI3_ARCH}-darwin)
+else()
+  set(FMI3_PLATFORM ${FMI3_ARCH}-linux)
+endif()
+set(FMI3_GLUE ${CMAKE_CURRENT_SOURCE_DIR}/src/fmi3.c ${CMAKE_CURRENT_SOURCE_DIR}/src/fmi3_modes.c
+              ${CMAKE_CURRENT_SOURCE_DIR}/src/fmi3_values.c)
+set(FMI3_GLUE_HEADERS ${CMAKE_CURRENT_SOURCE_DIR}/src/fmu_model.h
+                      ${CMAKE_CURRENT_SOURCE_DIR}/src/fmi3_instance.h
+                      ${CMAKE_CURRENT_SOURCE_DIR}/include/fmi3Functions.h
+                      ${CMAKE_CURRENT_SOURCE_DIR}/include/fmi3FunctionTypes.h
+                      ${CMAKE_CURRENT_SOURCE_DIR}/include/fmi3PlatformTypes.h)
+
+# add_fmu3(<ModelIdentifier> SOURCES ... [HEADERS ...] [DOCS ...]), after add_fmu:
+#   the FMI 3.0 twin, fmi3/<ModelIdentifier>.fmu, from the same model files with the FMI 3.0
+#   glue, modelDescription3.xml (as modelDescription.xml) and sources/buildDescription.xml
+#   (both written by fmi3/description.py from the FMI 2.0 description).
+function(add_fmu3 name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;HEADERS;DOCS" ${ARGN})
+  set(dir ${CMAKE_CURRENT_SOURCE_DIR}/${name})
+  set(gen ${CMAKE_CURRENT_BINARY_DIR}/${name}-generated)
+  set(staging ${CMAKE_CURRENT_BINARY_DIR}/${name}-fmi3-staging)
+  set(fmu_file ${CMAKE_CURRENT_BINARY_DIR}/fmi3/${name}.fmu)
+  set(target ${name}_fmi3)
+  set(srcs ${ARG_SOURCES} ${FMI3_GLUE})
+  set(hdrs ${dir}/config.h ${ARG_HEADERS} ${FMI3_GLUE_HEADERS} ${gen}/fmu_guid.h)
+  add_library(${target} SHARED ${srcs} ${hdrs})
+  target_include_directories(${target} PRIVATE ${dir} ${gen} ${CMAKE_CURRENT_SOURCE_DIR}/src
+                                               ${CMAKE_CURRENT_SOURCE_DIR}/include)
+  set_target_properties(${target} PROPERTIES
+    OUTPUT_NAME ${name}
+    PREFIX ""
+    C_STANDARD 99
+    C_STANDARD_REQUIRED ON
+    C_VISIBILITY_PRESET hidden
+    LIBRARY_OUTPUT_DIRECTORY ${staging}/binaries/${FMI3_PLATFORM}
+    RUNTIME_OUTPUT_DIRECTORY ${staging}/binaries/${FMI3_PLATFORM})
+  foreach(cfg Debug Release RelWithDebInfo MinSizeRel)
+    string(TOUPPER ${cfg} CFG)
+    set_target_properties(${target} PROPERTIES
+      LIBRARY_OUTPUT_DIRECTORY_${CFG} ${staging}/binaries/${FMI3_PLATFORM}
+      RUNTIME_OUTPUT_DIRECTORY_${CFG} ${staging}/binaries/${FMI3_PLATFORM})
+  endforeach()
+  if(MSVC)
+    target_compile_options(${target} PRIVATE /W4 /WX /fp:precise)
+    target_compile_definitions(${target} PRIVATE _CRT_SECURE_NO_WARNINGS)
+  else()
+    target_compile_options(${target} PRIVATE -Wall -Wextra -Werror -ffp-contract=off)
+    target_link_libraries(${target} PRIVATE m)
+  endif()
+  set(docs_copy)
+  foreach(doc ${ARG_DOCS})
+    list(APPEND docs_copy COMMAND ${CMAKE_COMMAND} -E copy ${doc} ${staging}/documentation/)
+  endforeach()
+  add_custom_command(OUTPUT ${fmu_file}
+    COMMAND ${CMAKE_COMMAND} -E make_directory ${staging}/sources ${staging}/documentation
+            ${CMAKE_CURRENT_BINARY_DIR}/fmi3
+    COMMAND ${CMAKE_COMMAND} -E copy ${dir}/modelDescription3.xml ${staging}/modelDescription.xml
+    COMMAND ${CMAKE_COMMAND} -E copy ${srcs} ${hdrs} ${dir}/buildDescription.xml
+            ${staging}/sources/
+    ${docs_copy}
+    COMMAND ${CMAKE_COMMAND} -E remove -f ${fmu_file}
+    COMMAND ${CMAKE_COMMAND} -E tar cf ${fmu_file} --format=zip
+            modelDescription.xml binaries sources documentation
+    WORKING_DIRECTORY ${staging}
+    DEPENDS ${target} ${dir}/modelDescription3.xml ${dir}/buildDescription.xml ${srcs} ${hdrs}
+            ${ARG_DOCS}
+    COMMENT "Packing fmi3/${name}.fmu"
+    VERBATIM)
+  add_custom_target(${target}_fmu ALL DEPENDS ${fmu_file})
+  set(${name}_FMU3_FILE ${fmu_file} PARENT_SCOPE)
+endfunction()
+
 add_fmu(PneumaticPendulum
+  SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/PneumaticPendulum/model.c
+          ${CMAKE_CURRENT_SOURCE_DIR}/PneumaticPendulum/solver.c
+          ${CMAKE_CURRENT_SOURCE_DIR}/PneumaticPendulum/variables.c
+  HEADERS ${CMAKE_CURRENT_SOURCE_DIR}/PneumaticPendulum/model.h
+  DOCS ${CMAKE_CURRENT_SOURCE_DIR}/README.md ${CMAKE_CURRENT_SOURCE_DIR}/doc/index.html)
+add_fmu3(PneumaticPendulum
   SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/PneumaticPendulum/model.c
           ${CMAKE_CURRENT_SOURCE_DIR}/PneumaticPendulum/solver.c
           ${CMAKE_CURRENT_SOURCE_DIR}/PneumaticPendulum/variables.c
@@ -124,12 +213,21 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/StatePIController/model.c)
     HEADERS ${CMAKE_CURRENT_SOURCE_DIR}/StatePIController/estimator.h
     DOCS ${CMAKE_CURRENT_SOURCE_DIR}/StatePIController/README.md
          ${CMAKE_CURRENT_SOURCE_DIR}/StatePIController/index.html)
+  add_fmu3(StatePIController
+    SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/StatePIController/model.c
+            ${CMAKE_CURRENT_SOURCE_DIR}/StatePIController/estimator.c
+            ${CMAKE_CURRENT_SOURCE_DIR}/StatePIController/resources.c
+    HEADERS ${CMAKE_CURRENT_SOURCE_DIR}/StatePIController/estimator.h
+    DOCS ${CMAKE_CURRENT_SOURCE_DIR}/StatePIController/README.md
+         ${CMAKE_CURRENT_SOURCE_DIR}/StatePIController/index.html)
 endif()
 
 get_directory_property(_has_parent PARENT_DIRECTORY)
 if(_has_parent)
   set(PENDHIL_FMU_FILE ${PneumaticPendulum_FMU_FILE} PARENT_SCOPE)
   set(PENDHIL_CONTROLLER_FMU_FILE ${StatePIController_FMU_FILE} PARENT_SCOPE)
+  set(PENDHIL_FMU3_FILE ${PneumaticPendulum_FMU3_FILE} PARENT_SCOPE)
+  set(PENDHIL_CONTROLLER_FMU3_FILE ${StatePIController_FMU3_FILE} PARENT_SCOPE)
 endif()
 
 if(PENDHIL_FMU_BENCH AND NOT WIN32)

@@ -37,6 +37,9 @@ ENV_VAR = "PENDHIL_FMU"
 FMU_NAME = "PneumaticPendulum.fmu"
 MODEL_IDENTIFIER = "PneumaticPendulum"
 CONTROLLER_FMU_NAME = "StatePIController.fmu"
+#: the FMI 3.0 twins of both FMUs (the same model.c, the FMI 3.0 glue): in the
+#: ``fmi3/`` folder of the cache and of the installed ``_fmu/``
+FMI3_DIR = "fmi3"
 
 
 class FmuError(PendhilError):
@@ -122,6 +125,33 @@ def locate(*, build_if_missing: bool = True) -> tuple[Path, str]:
             "run `pendhil fmu build` (needs CMake and a C compiler)")
     print(f"pendhil: building {FMU_NAME} from source (first use) …", file=sys.stderr)
     return build(), "built-now"
+
+
+def fmi3_path(name: str = FMU_NAME, *, build_if_missing: bool = True) -> tuple[Path, str]:
+    """The FMI 3.0 twin of the plant (``name`` = :data:`FMU_NAME`) or of the controller
+    template (:data:`CONTROLLER_FMU_NAME`) and the step that found it (``"build"``,
+    ``"package"``, ``"built-now"``): the one :func:`build` wrote to
+    ``cache_dir()/fmi3/``, else the installed ``_fmu/fmi3/``, else built now.
+
+    Raises :class:`FmuError` like :func:`fmu_path` when there is none and none can be built.
+    """
+    if name not in (FMU_NAME, CONTROLLER_FMU_NAME):
+        raise FmuError(f"no FMI 3.0 FMU {name!r} (there are {FMU_NAME}, {CONTROLLER_FMU_NAME})")
+    cached = cache_dir() / FMI3_DIR / name
+    if cached.is_file():
+        return cached, "build"
+    packaged = packaged_fmu(f"{FMI3_DIR}/{name}")
+    if packaged is not None:
+        _warn_if_stale(packaged)
+        return packaged, "package"
+    if not build_if_missing:
+        raise FmuError(f"no FMI 3.0 {name}: not installed with the package and not built; "
+                       "run `pendhil fmu build` (needs CMake and a C compiler)")
+    print("pendhil: building the FMUs (FMI 2.0 and 3.0) from source …", file=sys.stderr)
+    build()
+    if not cached.is_file():
+        raise FmuError(f"the FMU build produced no {FMI3_DIR}/{name}")
+    return cached, "built-now"
 
 
 def controller_template(*, build_if_missing: bool = True) -> Path:
@@ -212,6 +242,13 @@ def build(
         staging = out / (FMU_NAME + ".tmp")
         shutil.copyfile(built, staging)
         os.replace(staging, target)
+        for name in (FMU_NAME, CONTROLLER_FMU_NAME):  # the FMI 3.0 twins
+            twin = Path(tmp) / FMI3_DIR / name
+            if twin.is_file():
+                (out / FMI3_DIR).mkdir(exist_ok=True)
+                staging = out / FMI3_DIR / (name + ".tmp")
+                shutil.copyfile(twin, staging)
+                os.replace(staging, out / FMI3_DIR / name)
         controller = Path(tmp) / CONTROLLER_FMU_NAME
         if controller.is_file():
             staging = out / (CONTROLLER_FMU_NAME + ".tmp")
@@ -227,7 +264,8 @@ def build(
 def clean() -> list[Path]:
     """Remove what :func:`build` wrote to :func:`cache_dir`; returns the removed paths."""
     removed = []
-    for name in (FMU_NAME, CONTROLLER_FMU_NAME, "fmu_bench"):
+    for name in (FMU_NAME, CONTROLLER_FMU_NAME, "fmu_bench", f"{FMI3_DIR}/{FMU_NAME}",
+                 f"{FMI3_DIR}/{CONTROLLER_FMU_NAME}"):
         path = cache_dir() / name
         if path.is_file():
             path.unlink()

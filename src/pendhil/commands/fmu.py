@@ -12,6 +12,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="one JSON document on stdout")
     p.add_argument("--no-build", action="store_true",
                    help="fail instead of building the FMU when none is found")
+    p.add_argument("--fmi", choices=("2", "3"), default="2",
+                   help="FMI version: 2 (default, the FMU pendhil sim uses) or 3 (its FMI 3.0 "
+                   "twin from the same model.c: co-simulation and model exchange)")
+    p.add_argument("--controller", action="store_true",
+                   help="the controller FMU template (StatePIController.fmu) instead of the plant")
     b = sub.add_parser("build", help="rebuild the FMU from its C sources with CMake")
     b.add_argument("--out", metavar="DIR", default=None,
                    help="output directory (default: the cache that `fmu path` uses)")
@@ -31,7 +36,14 @@ def run(args: argparse.Namespace) -> int:
     action = args.action or "path"
     as_json = bool(getattr(args, "json", False))
     if action == "path":
-        path, how = fmu.locate(build_if_missing=not getattr(args, "no_build", False))
+        build_missing = not getattr(args, "no_build", False)
+        name = fmu.CONTROLLER_FMU_NAME if getattr(args, "controller", False) else fmu.FMU_NAME
+        if getattr(args, "fmi", "2") == "3":
+            path, how = fmu.fmi3_path(name, build_if_missing=build_missing)
+        elif name == fmu.CONTROLLER_FMU_NAME:
+            path, how = fmu.controller_template(build_if_missing=build_missing), "template"
+        else:
+            path, how = fmu.locate(build_if_missing=build_missing)
         print(dumps({"path": path, "found_by": how}) if as_json else path)
         return 0
     if action == "build":

@@ -1,0 +1,155 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<!-- generated from modelDescription.xml by fmu/fmi3/description.py: do not edit -->
+<fmiModelDescription fmiVersion="3.0" modelName="PneumaticPendulum" instantiationToken="{6f3c9a52-2b1e-4c61-9d0e-5e7a1c4b8f21}" description="Pneumatically driven inverted pendulum (Wiboonjaroen and Sujitjorn; Zilic, Pavkovic and Zorc 2009): slider with uniform rod, second-order force model with lead, Stribeck friction with stick-slip, end stops, force limit" generationTool="pendhil fmu/ (hand-written C)" version="0.1.0" variableNamingConvention="structured">
+  <ModelExchange modelIdentifier="PneumaticPendulum" canGetAndSetFMUState="true" canSerializeFMUState="true" needsCompletedIntegratorStep="false" />
+  <CoSimulation modelIdentifier="PneumaticPendulum" canHandleVariableCommunicationStepSize="true" canGetAndSetFMUState="true" canSerializeFMUState="true" hasEventMode="false" />
+  <UnitDefinitions>
+    <Unit name="m">
+      <BaseUnit m="1" />
+    </Unit>
+    <Unit name="m/s">
+      <BaseUnit m="1" s="-1" />
+    </Unit>
+    <Unit name="m/s2">
+      <BaseUnit m="1" s="-2" />
+    </Unit>
+    <Unit name="rad">
+      <BaseUnit rad="1" />
+    </Unit>
+    <Unit name="rad/s">
+      <BaseUnit rad="1" s="-1" />
+    </Unit>
+    <Unit name="rad/s2">
+      <BaseUnit rad="1" s="-2" />
+    </Unit>
+    <Unit name="N">
+      <BaseUnit kg="1" m="1" s="-2" />
+    </Unit>
+    <Unit name="N/s">
+      <BaseUnit kg="1" m="1" s="-3" />
+    </Unit>
+    <Unit name="N/s2">
+      <BaseUnit kg="1" m="1" s="-4" />
+    </Unit>
+    <Unit name="V">
+      <BaseUnit kg="1" m="2" s="-3" A="-1" />
+    </Unit>
+    <Unit name="N.m">
+      <BaseUnit kg="1" m="2" s="-2" />
+    </Unit>
+    <Unit name="Pa">
+      <BaseUnit kg="1" m="-1" s="-2" />
+    </Unit>
+    <Unit name="kg">
+      <BaseUnit kg="1" />
+    </Unit>
+    <Unit name="m2">
+      <BaseUnit m="2" />
+    </Unit>
+    <Unit name="m3">
+      <BaseUnit m="3" />
+    </Unit>
+    <Unit name="s">
+      <BaseUnit s="1" />
+    </Unit>
+    <Unit name="N/V">
+      <BaseUnit m="-1" s="1" A="1" />
+    </Unit>
+    <Unit name="N.s/m">
+      <BaseUnit kg="1" s="-1" />
+    </Unit>
+    <Unit name="N.kg.s/V">
+      <BaseUnit kg="1" m="-1" s="2" A="1" />
+    </Unit>
+  </UnitDefinitions>
+  <LogCategories>
+    <Category name="logStatusError" description="errors: bad parameters, bad inputs, wrong calling sequence" />
+    <Category name="logEvents" description="mode switches: stick, slip, end stops, force limit" />
+  </LogCategories>
+  <DefaultExperiment startTime="0" stopTime="3" stepSize="0.001" />
+  <ModelVariables>
+    <Float64 name="time" valueReference="1000000" causality="independent" variability="continuous" unit="s" description="simulation time" />
+    <Float64 name="x" valueReference="0" causality="output" variability="continuous" initial="exact" description="slider position (0 = mid-stroke); its start value is the initial state" unit="m" start="0" nominal="0.25" />
+    <Float64 name="x_dot" valueReference="1" causality="output" variability="continuous" initial="exact" description="slider velocity; its start value is the initial state" unit="m/s" start="0" nominal="0.5" />
+    <Float64 name="theta" valueReference="2" causality="output" variability="continuous" initial="exact" description="pendulum angle from the upright, positive towards +x; its start value is the initial state" unit="rad" start="0" nominal="0.1" />
+    <Float64 name="theta_dot" valueReference="3" causality="output" variability="continuous" initial="exact" description="pendulum angular velocity; its start value is the initial state" unit="rad/s" start="0" nominal="1" />
+    <Float64 name="F" valueReference="4" causality="output" variability="continuous" initial="exact" description="cylinder force A_p (p_A - p_B) (model state x5); its start value is the initial state" unit="N" start="0" nominal="100" />
+    <Float64 name="F_dot" valueReference="5" causality="output" variability="continuous" initial="exact" description="rate of the cylinder force (model state x6); its start value is the initial state" unit="N/s" start="0" nominal="1000" />
+    <Float64 name="der(x)" valueReference="6" causality="local" variability="continuous" initial="calculated" description="time derivative of x" unit="m/s" derivative="0" />
+    <Float64 name="der(x_dot)" valueReference="7" causality="local" variability="continuous" initial="calculated" description="time derivative of x_dot" unit="m/s2" derivative="1" />
+    <Float64 name="der(theta)" valueReference="8" causality="local" variability="continuous" initial="calculated" description="time derivative of theta" unit="rad/s" derivative="2" />
+    <Float64 name="der(theta_dot)" valueReference="9" causality="local" variability="continuous" initial="calculated" description="time derivative of theta_dot" unit="rad/s2" derivative="3" />
+    <Float64 name="der(F)" valueReference="10" causality="local" variability="continuous" initial="calculated" description="time derivative of F" unit="N/s" derivative="4" />
+    <Float64 name="der(F_dot)" valueReference="11" causality="local" variability="continuous" initial="calculated" description="time derivative of F_dot" unit="N/s2" derivative="5" />
+    <Float64 name="u" valueReference="12" causality="input" variability="continuous" description="valve command relative to the valve neutral, limited to +-u_max" unit="V" start="0" />
+    <Float64 name="F_dist" valueReference="13" causality="input" variability="continuous" description="disturbance force on the slider (+x)" unit="N" start="0" />
+    <Float64 name="tau_dist" valueReference="14" causality="input" variability="continuous" description="disturbance torque on the pendulum (positive increases theta)" unit="N.m" start="0" />
+    <Float64 name="p_A" valueReference="15" causality="output" variability="continuous" initial="calculated" description="pressure of chamber A (pushes +x), p_0 ... p_s" unit="Pa" />
+    <Float64 name="p_B" valueReference="16" causality="output" variability="continuous" initial="calculated" description="pressure of chamber B (pushes -x), p_0 ... p_s" unit="Pa" />
+    <Float64 name="F_fr" valueReference="17" causality="output" variability="continuous" initial="calculated" description="friction force on the slider (opposes +x motion)" unit="N" />
+    <Float64 name="m_s" valueReference="20" causality="parameter" variability="fixed" initial="exact" description="slider + piston mass" unit="kg" start="0.91" />
+    <Float64 name="m_p" valueReference="21" causality="parameter" variability="fixed" initial="exact" description="pendulum (uniform rod) mass" unit="kg" start="0.06" />
+    <Float64 name="L" valueReference="22" causality="parameter" variability="fixed" initial="exact" description="pendulum half-length (total length 2L)" unit="m" start="0.2" />
+    <Float64 name="A_p" valueReference="23" causality="parameter" variability="fixed" initial="exact" description="piston cross-section" unit="m2" start="1.8e-4" />
+    <Float64 name="V_0" valueReference="24" causality="parameter" variability="fixed" initial="exact" description="total air volume (documentary: the force model's K_0, Omega_0, zeta, T_D already contain it)" unit="m3" start="9e-5" />
+    <Float64 name="p_s" valueReference="25" causality="parameter" variability="fixed" initial="exact" description="air supply pressure (10 bar)" unit="Pa" start="1e6" />
+    <Float64 name="p_0" valueReference="26" causality="parameter" variability="fixed" initial="exact" description="atmospheric pressure (1 bar)" unit="Pa" start="1e5" />
+    <Float64 name="K_v" valueReference="27" causality="parameter" variability="fixed" initial="exact" description="proportional valve gain parameter (documentary, printed K_p in the paper)" unit="N.kg.s/V" start="3.9e-6" />
+    <Float64 name="K_0" valueReference="28" causality="parameter" variability="fixed" initial="exact" description="applied force model gain" unit="N/V" start="62.1" />
+    <Float64 name="Omega_0" valueReference="29" causality="parameter" variability="fixed" initial="exact" description="applied force model natural frequency" unit="rad/s" start="28" />
+    <Float64 name="zeta" valueReference="30" causality="parameter" variability="fixed" initial="exact" description="applied force model damping ratio" start="0.68" />
+    <Float64 name="T_D" valueReference="31" causality="parameter" variability="fixed" initial="exact" description="applied force model lead time constant" unit="s" start="0.037" />
+    <Float64 name="F_s" valueReference="32" causality="parameter" variability="fixed" initial="exact" description="breakaway (static) friction" unit="N" start="31.2" />
+    <Float64 name="F_c" valueReference="33" causality="parameter" variability="fixed" initial="exact" description="Coulomb friction" unit="N" start="14.5" />
+    <Float64 name="b" valueReference="34" causality="parameter" variability="fixed" initial="exact" description="viscous friction coefficient" unit="N.s/m" start="26" />
+    <Float64 name="delta" valueReference="35" causality="parameter" variability="fixed" initial="exact" description="Stribeck exponent" start="1" />
+    <Float64 name="v_s" valueReference="36" causality="parameter" variability="fixed" initial="exact" description="Stribeck speed" unit="m/s" start="0.02" />
+    <Float64 name="g" valueReference="37" causality="parameter" variability="fixed" initial="exact" description="gravitational acceleration" unit="m/s2" start="9.81" />
+    <Float64 name="stroke" valueReference="38" causality="parameter" variability="fixed" initial="exact" description="half-stroke: end stops at +-stroke" unit="m" start="0.25" />
+    <Float64 name="u_max" valueReference="39" causality="parameter" variability="fixed" initial="exact" description="valve range about its neutral: |u| not above u_max" unit="V" start="5" />
+    <Float64 name="cs_tolerance" valueReference="40" causality="parameter" variability="fixed" initial="exact" description="relative tolerance of the co-simulation solver (Dormand-Prince 5(4) with event location)" start="1e-8" />
+    <Float64 name="x_start" valueReference="41" causality="parameter" variability="fixed" initial="exact" description="initial value of x (the same value as the start value of x: setting either sets both; for masters that set only parameters)" unit="m" start="0" />
+    <Float64 name="x_dot_start" valueReference="42" causality="parameter" variability="fixed" initial="exact" description="initial value of x_dot (the same value as the start value of x_dot: setting either sets both; for masters that set only parameters)" unit="m/s" start="0" />
+    <Float64 name="theta_start" valueReference="43" causality="parameter" variability="fixed" initial="exact" description="initial value of theta (the same value as the start value of theta: setting either sets both; for masters that set only parameters)" unit="rad" start="0" />
+    <Float64 name="theta_dot_start" valueReference="44" causality="parameter" variability="fixed" initial="exact" description="initial value of theta_dot (the same value as the start value of theta_dot: setting either sets both; for masters that set only parameters)" unit="rad/s" start="0" />
+    <Float64 name="F_start" valueReference="45" causality="parameter" variability="fixed" initial="exact" description="initial value of F (the same value as the start value of F: setting either sets both; for masters that set only parameters)" unit="N" start="0" />
+    <Float64 name="F_dot_start" valueReference="46" causality="parameter" variability="fixed" initial="exact" description="initial value of F_dot (the same value as the start value of F_dot: setting either sets both; for masters that set only parameters)" unit="N/s" start="0" />
+    <Int32 name="friction" valueReference="50" causality="parameter" variability="fixed" initial="exact" description="friction model: 0 off, 1 viscous (b x_dot), 2 stribeck (with stick-slip) = index into FRICTION_MODELS" min="0" max="2" start="2" />
+    <Int32 name="td_coupling" valueReference="51" causality="parameter" variability="fixed" initial="exact" description="where F + T_D F_dot acts: 0 cart equation only (paper), 1 cart and pendulum (consistent) = index into TD_COUPLINGS" min="0" max="1" start="0" />
+    <Int32 name="stuck" valueReference="52" causality="local" variability="discrete" initial="calculated" description="1 while the slider is at rest (static friction or end stop)" />
+    <Int32 name="end_stop" valueReference="53" causality="local" variability="discrete" initial="calculated" description="+1 / -1 while resting against the end stop at +stroke / -stroke, else 0" />
+    <Int32 name="force_limited" valueReference="54" causality="local" variability="discrete" initial="calculated" description="+1 / -1 while the force is held at +-A_p (p_s - p_0), else 0" />
+    <Float64 name="event_indicator[1]" valueReference="1000001" causality="local" variability="continuous" initial="calculated" description="event indicator 1 (&gt; 0 while the current modes hold)" />
+    <Float64 name="event_indicator[2]" valueReference="1000002" causality="local" variability="continuous" initial="calculated" description="event indicator 2 (&gt; 0 while the current modes hold)" />
+    <Float64 name="event_indicator[3]" valueReference="1000003" causality="local" variability="continuous" initial="calculated" description="event indicator 3 (&gt; 0 while the current modes hold)" />
+  </ModelVariables>
+  <ModelStructure>
+    <Output valueReference="0" />
+    <Output valueReference="1" />
+    <Output valueReference="2" />
+    <Output valueReference="3" />
+    <Output valueReference="4" />
+    <Output valueReference="5" />
+    <Output valueReference="15" />
+    <Output valueReference="16" />
+    <Output valueReference="17" />
+    <ContinuousStateDerivative valueReference="6" />
+    <ContinuousStateDerivative valueReference="7" />
+    <ContinuousStateDerivative valueReference="8" />
+    <ContinuousStateDerivative valueReference="9" />
+    <ContinuousStateDerivative valueReference="10" />
+    <ContinuousStateDerivative valueReference="11" />
+    <InitialUnknown valueReference="6" />
+    <InitialUnknown valueReference="7" />
+    <InitialUnknown valueReference="8" />
+    <InitialUnknown valueReference="9" />
+    <InitialUnknown valueReference="10" />
+    <InitialUnknown valueReference="11" />
+    <InitialUnknown valueReference="15" />
+    <InitialUnknown valueReference="16" />
+    <InitialUnknown valueReference="17" />
+    <EventIndicator valueReference="1000001" />
+    <EventIndicator valueReference="1000002" />
+    <EventIndicator valueReference="1000003" />
+  </ModelStructure>
+</fmiModelDescription>

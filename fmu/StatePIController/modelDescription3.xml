@@ -1,0 +1,267 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<!-- generated from modelDescription.xml by fmu/fmi3/description.py: do not edit -->
+<fmiModelDescription fmiVersion="3.0" modelName="StatePIController" instantiationToken="{4c718d50-367f-4daf-8212-8a9772e88f44}" description="Discrete state-PI controller of pendhil (pendhil.control.StatePI): u = Kp x + w, w += Ts KI x, output limits, rate limit, anti-windup, fault hold. Template gains 0: export a designed controller with `pendhil export controller`." generationTool="pendhil fmu/ (hand-written C)" version="0.1.0" variableNamingConvention="structured">
+  <CoSimulation modelIdentifier="StatePIController" canHandleVariableCommunicationStepSize="false" canGetAndSetFMUState="true" canSerializeFMUState="true" hasEventMode="false" />
+  <UnitDefinitions>
+    <Unit name="m">
+      <BaseUnit m="1" />
+    </Unit>
+    <Unit name="m/s">
+      <BaseUnit m="1" s="-1" />
+    </Unit>
+    <Unit name="rad">
+      <BaseUnit rad="1" />
+    </Unit>
+    <Unit name="rad/s">
+      <BaseUnit s="-1" rad="1" />
+    </Unit>
+    <Unit name="N">
+      <BaseUnit kg="1" m="1" s="-2" />
+    </Unit>
+    <Unit name="N/s">
+      <BaseUnit kg="1" m="1" s="-3" />
+    </Unit>
+    <Unit name="V">
+      <BaseUnit kg="1" m="2" s="-3" A="-1" />
+    </Unit>
+    <Unit name="V/s">
+      <BaseUnit kg="1" m="2" s="-4" A="-1" />
+    </Unit>
+    <Unit name="s">
+      <BaseUnit s="1" />
+    </Unit>
+    <Unit name="1/s">
+      <BaseUnit s="-1" />
+    </Unit>
+    <Unit name="V/m">
+      <BaseUnit kg="1" m="1" s="-3" A="-1" />
+    </Unit>
+    <Unit name="V.s/m">
+      <BaseUnit kg="1" m="1" s="-2" A="-1" />
+    </Unit>
+    <Unit name="V/rad">
+      <BaseUnit kg="1" m="2" s="-3" A="-1" rad="-1" />
+    </Unit>
+    <Unit name="V.s/rad">
+      <BaseUnit kg="1" m="2" s="-2" A="-1" rad="-1" />
+    </Unit>
+    <Unit name="V/N">
+      <BaseUnit m="1" s="-1" A="-1" />
+    </Unit>
+    <Unit name="V.s/N">
+      <BaseUnit m="1" A="-1" />
+    </Unit>
+    <Unit name="V/(m.s)">
+      <BaseUnit kg="1" m="1" s="-4" A="-1" />
+    </Unit>
+    <Unit name="V/(rad.s)">
+      <BaseUnit kg="1" m="2" s="-4" A="-1" rad="-1" />
+    </Unit>
+    <Unit name="V/(N.s)">
+      <BaseUnit m="1" s="-2" A="-1" />
+    </Unit>
+  </UnitDefinitions>
+  <LogCategories>
+    <Category name="logStatusError" description="errors: bad parameters, wrong communication step, wrong calling sequence" />
+  </LogCategories>
+  <DefaultExperiment startTime="0" stopTime="3" stepSize="0.001" />
+  <ModelVariables>
+    <Float64 name="time" valueReference="1000000" causality="independent" variability="continuous" unit="s" description="simulation time" />
+    <Float64 name="x" valueReference="0" causality="input" variability="continuous" description="plant state x[1]: slider position (0 = mid-stroke) (the plant FMU's output of the same name)" unit="m" start="0" />
+    <Float64 name="x_dot" valueReference="1" causality="input" variability="continuous" description="plant state x[2]: slider velocity (the plant FMU's output of the same name)" unit="m/s" start="0" />
+    <Float64 name="theta" valueReference="2" causality="input" variability="continuous" description="plant state x[3]: pendulum angle from the upright, positive towards +x (the plant FMU's output of the same name)" unit="rad" start="0" />
+    <Float64 name="theta_dot" valueReference="3" causality="input" variability="continuous" description="plant state x[4]: pendulum angular velocity (the plant FMU's output of the same name)" unit="rad/s" start="0" />
+    <Float64 name="F" valueReference="4" causality="input" variability="continuous" description="plant state x[5]: cylinder force A_p (p_A - p_B) (the plant FMU's output of the same name)" unit="N" start="0" />
+    <Float64 name="F_dot" valueReference="5" causality="input" variability="continuous" description="plant state x[6]: rate of the cylinder force (the plant FMU's output of the same name)" unit="N/s" start="0" />
+    <Float64 name="u_applied" valueReference="6" causality="input" variability="continuous" description="actuator value applied for the previous output: read when track is true (tracking anti-windup) and at the first step when bumpless is true" unit="V" start="0" />
+    <Float64 name="u" valueReference="10" causality="output" variability="discrete" initial="calculated" description="valve command u_k relative to the valve neutral: u_req limited to [u_min, u_max], then to the rate limit (the held value while fault)" unit="V" />
+    <Float64 name="u_req" valueReference="11" causality="output" variability="discrete" initial="calculated" description="requested (unlimited) output u_req_k = Kp.x_k + w_k" unit="V" />
+    <Float64 name="w" valueReference="12" causality="output" variability="discrete" initial="calculated" description="integrator state w_{k+1} after the step (V): w_{k+1} = w_k + Ts KI.x_k plus the anti-windup correction" unit="V" />
+    <Float64 name="Kp[1]" valueReference="20" causality="parameter" variability="tunable" initial="exact" description="proportional state gain on x (u = Kp x + KI integral x)" unit="V/m" start="0" />
+    <Float64 name="Kp[2]" valueReference="21" causality="parameter" variability="tunable" initial="exact" description="proportional state gain on x_dot (u = Kp x + KI integral x)" unit="V.s/m" start="0" />
+    <Float64 name="Kp[3]" valueReference="22" causality="parameter" variability="tunable" initial="exact" description="proportional state gain on theta (u = Kp x + KI integral x)" unit="V/rad" start="0" />
+    <Float64 name="Kp[4]" valueReference="23" causality="parameter" variability="tunable" initial="exact" description="proportional state gain on theta_dot (u = Kp x + KI integral x)" unit="V.s/rad" start="0" />
+    <Float64 name="Kp[5]" valueReference="24" causality="parameter" variability="tunable" initial="exact" description="proportional state gain on F (u = Kp x + KI integral x)" unit="V/N" start="0" />
+    <Float64 name="Kp[6]" valueReference="25" causality="parameter" variability="tunable" initial="exact" description="proportional state gain on F_dot (u = Kp x + KI integral x)" unit="V.s/N" start="0" />
+    <Float64 name="KI[1]" valueReference="30" causality="parameter" variability="tunable" initial="exact" description="integral state gain on x" unit="V/(m.s)" start="0" />
+    <Float64 name="KI[2]" valueReference="31" causality="parameter" variability="tunable" initial="exact" description="integral state gain on x_dot" unit="V/m" start="0" />
+    <Float64 name="KI[3]" valueReference="32" causality="parameter" variability="tunable" initial="exact" description="integral state gain on theta" unit="V/(rad.s)" start="0" />
+    <Float64 name="KI[4]" valueReference="33" causality="parameter" variability="tunable" initial="exact" description="integral state gain on theta_dot" unit="V/rad" start="0" />
+    <Float64 name="KI[5]" valueReference="34" causality="parameter" variability="tunable" initial="exact" description="integral state gain on F" unit="V/(N.s)" start="0" />
+    <Float64 name="KI[6]" valueReference="35" causality="parameter" variability="tunable" initial="exact" description="integral state gain on F_dot" unit="V/N" start="0" />
+    <Float64 name="Ts" valueReference="40" causality="parameter" variability="fixed" initial="exact" description="period: every fmi2DoStep must have this communication step" unit="s" start="0.001" />
+    <Float64 name="u_min" valueReference="41" causality="parameter" variability="fixed" initial="exact" description="lower output limit" unit="V" start="-5" />
+    <Float64 name="u_max" valueReference="42" causality="parameter" variability="fixed" initial="exact" description="upper output limit" unit="V" start="5" />
+    <Float64 name="rate_limit" valueReference="43" causality="parameter" variability="fixed" initial="exact" description="largest |du/dt| of the output; 0: no rate limit" unit="V/s" start="0" />
+    <Float64 name="Kb" valueReference="44" causality="parameter" variability="tunable" initial="exact" description="back-calculation / tracking gain" unit="1/s" start="100" />
+    <Float64 name="u_safe" valueReference="45" causality="parameter" variability="fixed" initial="exact" description="safe output (valve neutral 0 V): the output before the first step, after reset, and while fault with on_fault = 1" unit="V" start="0" />
+    <Float64 name="w0" valueReference="46" causality="parameter" variability="fixed" initial="exact" description="initial integrator value" unit="V" start="0" />
+    <Float64 name="w_reset" valueReference="47" causality="parameter" variability="tunable" initial="exact" description="integrator value set by the reset input" unit="V" start="0" />
+    <Boolean name="fault" valueReference="100" causality="input" variability="discrete" description="fault: the step gives the held output (on_fault) and leaves the integrator unchanged" start="false" />
+    <Boolean name="reset" valueReference="101" causality="input" variability="discrete" description="reset before the step: integrator to w_reset, last output to u_safe, flags cleared" start="false" />
+    <Boolean name="track" valueReference="102" causality="input" variability="discrete" description="u_applied holds the actuator value applied for the previous output (tracking anti-windup)" start="false" />
+    <Boolean name="bumpless" valueReference="110" causality="parameter" variability="fixed" initial="exact" description="bumpless start: the first step chooses w so that its output equals u_applied" start="false" />
+    <Boolean name="init_from_first" valueReference="111" causality="parameter" variability="fixed" initial="exact" description="with the estimator: the first valid measurement sets x_hat = Cpinv y" start="true" />
+    <Float64 name="x_hat[1]" valueReference="250" causality="output" variability="discrete" initial="calculated" description="the state x the block fed back in the last step: the input x, or its estimate with the estimator inside" unit="m" />
+    <Float64 name="x_hat[2]" valueReference="251" causality="output" variability="discrete" initial="calculated" description="the state x_dot the block fed back in the last step: the input x_dot, or its estimate with the estimator inside" unit="m/s" />
+    <Float64 name="x_hat[3]" valueReference="252" causality="output" variability="discrete" initial="calculated" description="the state theta the block fed back in the last step: the input theta, or its estimate with the estimator inside" unit="rad" />
+    <Float64 name="x_hat[4]" valueReference="253" causality="output" variability="discrete" initial="calculated" description="the state theta_dot the block fed back in the last step: the input theta_dot, or its estimate with the estimator inside" unit="rad/s" />
+    <Float64 name="x_hat[5]" valueReference="254" causality="output" variability="discrete" initial="calculated" description="the state F the block fed back in the last step: the input F, or its estimate with the estimator inside" unit="N" />
+    <Float64 name="x_hat[6]" valueReference="255" causality="output" variability="discrete" initial="calculated" description="the state F_dot the block fed back in the last step: the input F_dot, or its estimate with the estimator inside" unit="N/s" />
+    <Int32 name="flags" valueReference="200" causality="output" variability="discrete" initial="calculated" description="status bits of the step: 1 saturated, 2 anti-windup acted, 4 held, 8 rate limited (pendhil.loop.FLAG_*)" />
+    <Int32 name="steps" valueReference="201" causality="output" variability="discrete" initial="calculated" description="steps taken since initialisation (held steps included)" />
+    <Int32 name="antiwindup" valueReference="210" causality="parameter" variability="fixed" initial="exact" description="anti-windup: 0 none, 1 clamping (conditional integration), 2 back-calculation (w += Ts Kb (u - u_req)), 3 tracking (the same with u_applied)" start="1" min="0" max="3" />
+    <Int32 name="on_fault" valueReference="211" causality="parameter" variability="fixed" initial="exact" description="output while fault: 0 hold the last output, 1 the safe output u_safe" start="0" min="0" max="1" />
+    <Int32 name="estimator" valueReference="212" causality="parameter" variability="fixed" initial="exact" description="0: the inputs x ... F_dot are the state; 1: the linear observer inside (pendhil.control.Estimator), the inputs x, theta, F are the measurements y and x_dot, theta_dot, F_dot are not used" start="0" min="0" max="1" />
+    <Float64 name="Phi[1,1]" valueReference="300" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)" start="0" />
+    <Float64 name="Phi[1,2]" valueReference="301" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)" start="0" />
+    <Float64 name="Phi[1,3]" valueReference="302" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)" start="0" />
+    <Float64 name="Phi[1,4]" valueReference="303" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)" start="0" />
+    <Float64 name="Phi[1,5]" valueReference="304" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)" start="0" />
+    <Float64 name="Phi[1,6]" valueReference="305" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)" start="0" />
+    <Float64 name="Phi[2,1]" valueReference="306" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)" start="0" />
+    <Float64 name="Phi[2,2]" valueReference="307" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)" start="0" />
+    <Float64 name="Phi[2,3]" valueReference="308" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)" start="0" />
+    <Float64 name="Phi[2,4]" valueReference="309" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)" start="0" />
+    <Float64 name="Phi[2,5]" valueReference="310" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)" start="0" />
+    <Float64 name="Phi[2,6]" valueReference="311" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)" start="0" />
+    <Float64 name="Phi[3,1]" valueReference="312" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)" start="0" />
+    <Float64 name="Phi[3,2]" valueReference="313" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)" start="0" />
+    <Float64 name="Phi[3,3]" valueReference="314" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)" start="0" />
+    <Float64 name="Phi[3,4]" valueReference="315" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)" start="0" />
+    <Float64 name="Phi[3,5]" valueReference="316" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)" start="0" />
+    <Float64 name="Phi[3,6]" valueReference="317" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)" start="0" />
+    <Float64 name="Phi[4,1]" valueReference="318" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)" start="0" />
+    <Float64 name="Phi[4,2]" valueReference="319" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)" start="0" />
+    <Float64 name="Phi[4,3]" valueReference="320" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)" start="0" />
+    <Float64 name="Phi[4,4]" valueReference="321" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)" start="0" />
+    <Float64 name="Phi[4,5]" valueReference="322" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)" start="0" />
+    <Float64 name="Phi[4,6]" valueReference="323" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)" start="0" />
+    <Float64 name="Phi[5,1]" valueReference="324" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)" start="0" />
+    <Float64 name="Phi[5,2]" valueReference="325" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)" start="0" />
+    <Float64 name="Phi[5,3]" valueReference="326" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)" start="0" />
+    <Float64 name="Phi[5,4]" valueReference="327" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)" start="0" />
+    <Float64 name="Phi[5,5]" valueReference="328" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)" start="0" />
+    <Float64 name="Phi[5,6]" valueReference="329" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)" start="0" />
+    <Float64 name="Phi[6,1]" valueReference="330" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)" start="0" />
+    <Float64 name="Phi[6,2]" valueReference="331" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)" start="0" />
+    <Float64 name="Phi[6,3]" valueReference="332" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)" start="0" />
+    <Float64 name="Phi[6,4]" valueReference="333" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)" start="0" />
+    <Float64 name="Phi[6,5]" valueReference="334" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)" start="0" />
+    <Float64 name="Phi[6,6]" valueReference="335" causality="parameter" variability="fixed" initial="exact" description="observer: Phi = (I - M C) Ad (correction step)" start="0" />
+    <Float64 name="Gam[1]" valueReference="340" causality="parameter" variability="fixed" initial="exact" description="observer: Gam = (I - M C) Bd" start="0" />
+    <Float64 name="Gam[2]" valueReference="341" causality="parameter" variability="fixed" initial="exact" description="observer: Gam = (I - M C) Bd" start="0" />
+    <Float64 name="Gam[3]" valueReference="342" causality="parameter" variability="fixed" initial="exact" description="observer: Gam = (I - M C) Bd" start="0" />
+    <Float64 name="Gam[4]" valueReference="343" causality="parameter" variability="fixed" initial="exact" description="observer: Gam = (I - M C) Bd" start="0" />
+    <Float64 name="Gam[5]" valueReference="344" causality="parameter" variability="fixed" initial="exact" description="observer: Gam = (I - M C) Bd" start="0" />
+    <Float64 name="Gam[6]" valueReference="345" causality="parameter" variability="fixed" initial="exact" description="observer: Gam = (I - M C) Bd" start="0" />
+    <Float64 name="M[1,1]" valueReference="350" causality="parameter" variability="fixed" initial="exact" description="observer gain on y = [x, theta, F]" start="0" />
+    <Float64 name="M[1,2]" valueReference="351" causality="parameter" variability="fixed" initial="exact" description="observer gain on y = [x, theta, F]" start="0" />
+    <Float64 name="M[1,3]" valueReference="352" causality="parameter" variability="fixed" initial="exact" description="observer gain on y = [x, theta, F]" start="0" />
+    <Float64 name="M[2,1]" valueReference="353" causality="parameter" variability="fixed" initial="exact" description="observer gain on y = [x, theta, F]" start="0" />
+    <Float64 name="M[2,2]" valueReference="354" causality="parameter" variability="fixed" initial="exact" description="observer gain on y = [x, theta, F]" start="0" />
+    <Float64 name="M[2,3]" valueReference="355" causality="parameter" variability="fixed" initial="exact" description="observer gain on y = [x, theta, F]" start="0" />
+    <Float64 name="M[3,1]" valueReference="356" causality="parameter" variability="fixed" initial="exact" description="observer gain on y = [x, theta, F]" start="0" />
+    <Float64 name="M[3,2]" valueReference="357" causality="parameter" variability="fixed" initial="exact" description="observer gain on y = [x, theta, F]" start="0" />
+    <Float64 name="M[3,3]" valueReference="358" causality="parameter" variability="fixed" initial="exact" description="observer gain on y = [x, theta, F]" start="0" />
+    <Float64 name="M[4,1]" valueReference="359" causality="parameter" variability="fixed" initial="exact" description="observer gain on y = [x, theta, F]" start="0" />
+    <Float64 name="M[4,2]" valueReference="360" causality="parameter" variability="fixed" initial="exact" description="observer gain on y = [x, theta, F]" start="0" />
+    <Float64 name="M[4,3]" valueReference="361" causality="parameter" variability="fixed" initial="exact" description="observer gain on y = [x, theta, F]" start="0" />
+    <Float64 name="M[5,1]" valueReference="362" causality="parameter" variability="fixed" initial="exact" description="observer gain on y = [x, theta, F]" start="0" />
+    <Float64 name="M[5,2]" valueReference="363" causality="parameter" variability="fixed" initial="exact" description="observer gain on y = [x, theta, F]" start="0" />
+    <Float64 name="M[5,3]" valueReference="364" causality="parameter" variability="fixed" initial="exact" description="observer gain on y = [x, theta, F]" start="0" />
+    <Float64 name="M[6,1]" valueReference="365" causality="parameter" variability="fixed" initial="exact" description="observer gain on y = [x, theta, F]" start="0" />
+    <Float64 name="M[6,2]" valueReference="366" causality="parameter" variability="fixed" initial="exact" description="observer gain on y = [x, theta, F]" start="0" />
+    <Float64 name="M[6,3]" valueReference="367" causality="parameter" variability="fixed" initial="exact" description="observer gain on y = [x, theta, F]" start="0" />
+    <Float64 name="Ad[1,1]" valueReference="370" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)" start="0" />
+    <Float64 name="Ad[1,2]" valueReference="371" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)" start="0" />
+    <Float64 name="Ad[1,3]" valueReference="372" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)" start="0" />
+    <Float64 name="Ad[1,4]" valueReference="373" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)" start="0" />
+    <Float64 name="Ad[1,5]" valueReference="374" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)" start="0" />
+    <Float64 name="Ad[1,6]" valueReference="375" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)" start="0" />
+    <Float64 name="Ad[2,1]" valueReference="376" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)" start="0" />
+    <Float64 name="Ad[2,2]" valueReference="377" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)" start="0" />
+    <Float64 name="Ad[2,3]" valueReference="378" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)" start="0" />
+    <Float64 name="Ad[2,4]" valueReference="379" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)" start="0" />
+    <Float64 name="Ad[2,5]" valueReference="380" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)" start="0" />
+    <Float64 name="Ad[2,6]" valueReference="381" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)" start="0" />
+    <Float64 name="Ad[3,1]" valueReference="382" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)" start="0" />
+    <Float64 name="Ad[3,2]" valueReference="383" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)" start="0" />
+    <Float64 name="Ad[3,3]" valueReference="384" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)" start="0" />
+    <Float64 name="Ad[3,4]" valueReference="385" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)" start="0" />
+    <Float64 name="Ad[3,5]" valueReference="386" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)" start="0" />
+    <Float64 name="Ad[3,6]" valueReference="387" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)" start="0" />
+    <Float64 name="Ad[4,1]" valueReference="388" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)" start="0" />
+    <Float64 name="Ad[4,2]" valueReference="389" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)" start="0" />
+    <Float64 name="Ad[4,3]" valueReference="390" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)" start="0" />
+    <Float64 name="Ad[4,4]" valueReference="391" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)" start="0" />
+    <Float64 name="Ad[4,5]" valueReference="392" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)" start="0" />
+    <Float64 name="Ad[4,6]" valueReference="393" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)" start="0" />
+    <Float64 name="Ad[5,1]" valueReference="394" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)" start="0" />
+    <Float64 name="Ad[5,2]" valueReference="395" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)" start="0" />
+    <Float64 name="Ad[5,3]" valueReference="396" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)" start="0" />
+    <Float64 name="Ad[5,4]" valueReference="397" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)" start="0" />
+    <Float64 name="Ad[5,5]" valueReference="398" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)" start="0" />
+    <Float64 name="Ad[5,6]" valueReference="399" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)" start="0" />
+    <Float64 name="Ad[6,1]" valueReference="400" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)" start="0" />
+    <Float64 name="Ad[6,2]" valueReference="401" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)" start="0" />
+    <Float64 name="Ad[6,3]" valueReference="402" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)" start="0" />
+    <Float64 name="Ad[6,4]" valueReference="403" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)" start="0" />
+    <Float64 name="Ad[6,5]" valueReference="404" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)" start="0" />
+    <Float64 name="Ad[6,6]" valueReference="405" causality="parameter" variability="fixed" initial="exact" description="observer: discrete plant matrix (prediction without a valid measurement)" start="0" />
+    <Float64 name="Bd[1]" valueReference="410" causality="parameter" variability="fixed" initial="exact" description="observer: discrete input vector" start="0" />
+    <Float64 name="Bd[2]" valueReference="411" causality="parameter" variability="fixed" initial="exact" description="observer: discrete input vector" start="0" />
+    <Float64 name="Bd[3]" valueReference="412" causality="parameter" variability="fixed" initial="exact" description="observer: discrete input vector" start="0" />
+    <Float64 name="Bd[4]" valueReference="413" causality="parameter" variability="fixed" initial="exact" description="observer: discrete input vector" start="0" />
+    <Float64 name="Bd[5]" valueReference="414" causality="parameter" variability="fixed" initial="exact" description="observer: discrete input vector" start="0" />
+    <Float64 name="Bd[6]" valueReference="415" causality="parameter" variability="fixed" initial="exact" description="observer: discrete input vector" start="0" />
+    <Float64 name="Cpinv[1,1]" valueReference="420" causality="parameter" variability="fixed" initial="exact" description="observer: pinv(C), the first estimate from the first valid y" start="0" />
+    <Float64 name="Cpinv[1,2]" valueReference="421" causality="parameter" variability="fixed" initial="exact" description="observer: pinv(C), the first estimate from the first valid y" start="0" />
+    <Float64 name="Cpinv[1,3]" valueReference="422" causality="parameter" variability="fixed" initial="exact" description="observer: pinv(C), the first estimate from the first valid y" start="0" />
+    <Float64 name="Cpinv[2,1]" valueReference="423" causality="parameter" variability="fixed" initial="exact" description="observer: pinv(C), the first estimate from the first valid y" start="0" />
+    <Float64 name="Cpinv[2,2]" valueReference="424" causality="parameter" variability="fixed" initial="exact" description="observer: pinv(C), the first estimate from the first valid y" start="0" />
+    <Float64 name="Cpinv[2,3]" valueReference="425" causality="parameter" variability="fixed" initial="exact" description="observer: pinv(C), the first estimate from the first valid y" start="0" />
+    <Float64 name="Cpinv[3,1]" valueReference="426" causality="parameter" variability="fixed" initial="exact" description="observer: pinv(C), the first estimate from the first valid y" start="0" />
+    <Float64 name="Cpinv[3,2]" valueReference="427" causality="parameter" variability="fixed" initial="exact" description="observer: pinv(C), the first estimate from the first valid y" start="0" />
+    <Float64 name="Cpinv[3,3]" valueReference="428" causality="parameter" variability="fixed" initial="exact" description="observer: pinv(C), the first estimate from the first valid y" start="0" />
+    <Float64 name="Cpinv[4,1]" valueReference="429" causality="parameter" variability="fixed" initial="exact" description="observer: pinv(C), the first estimate from the first valid y" start="0" />
+    <Float64 name="Cpinv[4,2]" valueReference="430" causality="parameter" variability="fixed" initial="exact" description="observer: pinv(C), the first estimate from the first valid y" start="0" />
+    <Float64 name="Cpinv[4,3]" valueReference="431" causality="parameter" variability="fixed" initial="exact" description="observer: pinv(C), the first estimate from the first valid y" start="0" />
+    <Float64 name="Cpinv[5,1]" valueReference="432" causality="parameter" variability="fixed" initial="exact" description="observer: pinv(C), the first estimate from the first valid y" start="0" />
+    <Float64 name="Cpinv[5,2]" valueReference="433" causality="parameter" variability="fixed" initial="exact" description="observer: pinv(C), the first estimate from the first valid y" start="0" />
+    <Float64 name="Cpinv[5,3]" valueReference="434" causality="parameter" variability="fixed" initial="exact" description="observer: pinv(C), the first estimate from the first valid y" start="0" />
+    <Float64 name="Cpinv[6,1]" valueReference="435" causality="parameter" variability="fixed" initial="exact" description="observer: pinv(C), the first estimate from the first valid y" start="0" />
+    <Float64 name="Cpinv[6,2]" valueReference="436" causality="parameter" variability="fixed" initial="exact" description="observer: pinv(C), the first estimate from the first valid y" start="0" />
+    <Float64 name="Cpinv[6,3]" valueReference="437" causality="parameter" variability="fixed" initial="exact" description="observer: pinv(C), the first estimate from the first valid y" start="0" />
+    <Float64 name="x_hat0[1]" valueReference="440" causality="parameter" variability="fixed" initial="exact" description="observer: initial estimate" start="0" />
+    <Float64 name="x_hat0[2]" valueReference="441" causality="parameter" variability="fixed" initial="exact" description="observer: initial estimate" start="0" />
+    <Float64 name="x_hat0[3]" valueReference="442" causality="parameter" variability="fixed" initial="exact" description="observer: initial estimate" start="0" />
+    <Float64 name="x_hat0[4]" valueReference="443" causality="parameter" variability="fixed" initial="exact" description="observer: initial estimate" start="0" />
+    <Float64 name="x_hat0[5]" valueReference="444" causality="parameter" variability="fixed" initial="exact" description="observer: initial estimate" start="0" />
+    <Float64 name="x_hat0[6]" valueReference="445" causality="parameter" variability="fixed" initial="exact" description="observer: initial estimate" start="0" />
+  </ModelVariables>
+  <ModelStructure>
+    <Output valueReference="10" dependencies="" />
+    <Output valueReference="11" dependencies="" />
+    <Output valueReference="12" dependencies="" />
+    <Output valueReference="200" dependencies="" />
+    <Output valueReference="201" dependencies="" />
+    <Output valueReference="250" dependencies="" />
+    <Output valueReference="251" dependencies="" />
+    <Output valueReference="252" dependencies="" />
+    <Output valueReference="253" dependencies="" />
+    <Output valueReference="254" dependencies="" />
+    <Output valueReference="255" dependencies="" />
+    <InitialUnknown valueReference="10" />
+    <InitialUnknown valueReference="11" />
+    <InitialUnknown valueReference="12" />
+    <InitialUnknown valueReference="200" />
+    <InitialUnknown valueReference="201" />
+    <InitialUnknown valueReference="250" />
+    <InitialUnknown valueReference="251" />
+    <InitialUnknown valueReference="252" />
+    <InitialUnknown valueReference="253" />
+    <InitialUnknown valueReference="254" />
+    <InitialUnknown valueReference="255" />
+  </ModelStructure>
+</fmiModelDescription>
