@@ -165,6 +165,43 @@ class Estimator:
         self._new: list[float] = [0.0] * n
         self._started = False
 
+    # ---- the exact floats update() multiplies with (read-only; the controller FMU's
+    # estimator takes these, so its estimate is bit-identical) -------------------------
+    @property
+    def phi_rows(self) -> tuple[tuple[float, ...], ...]:
+        """Φ = (I − M C) Ad, row by row: x̂ ← Φ x̂ + Γ u + M y (a valid measurement)."""
+        return self._phi
+
+    @property
+    def gamma(self) -> tuple[float, ...]:
+        """Γ = (I − M C) Bd."""
+        return self._gam
+
+    @property
+    def m_rows(self) -> tuple[tuple[float, ...], ...]:
+        """The gain M, row by row."""
+        return self._m
+
+    @property
+    def ad_rows(self) -> tuple[tuple[float, ...], ...]:
+        """Ad row by row: the prediction x̂ ← Ad x̂ + Bd u (no valid measurement)."""
+        return self._adr
+
+    @property
+    def bd(self) -> tuple[float, ...]:
+        """Bd."""
+        return self._bd
+
+    @property
+    def c_pinv_rows(self) -> tuple[tuple[float, ...], ...]:
+        """C⁺ (pseudo-inverse of C) row by row: the first valid y sets x̂ = C⁺ y."""
+        return tuple(tuple(float(v) for v in row) for row in self._cpinv)
+
+    @property
+    def x0(self) -> tuple[float, ...]:
+        """The initial estimate (what :meth:`reset` returns to)."""
+        return tuple(self._x0)
+
     # ---- constructors for the pendulum -----------------------------------------------
     @classmethod
     def kalman(cls, params: PendulumParams | None = None, ts: float = 1e-3, *,

@@ -108,9 +108,8 @@ def estimator_parameters(est: Estimator) -> dict[str, float | int | bool]:
         raise ExportError(f"the FMU's observer has 6 states and y = [x, theta, F]; this one "
                           f"has {est.n} states and {est.C.shape[0]} outputs")
     # the observer's own premultiplied tuples: the exact floats its update() multiplies with
-    rows = {"Phi": est._phi, "M": est._m, "Ad": est._adr,
-            "Cpinv": [[float(v) for v in row] for row in est._cpinv]}
-    vecs = {"Gam": est._gam, "Bd": est._bd, "x_hat0": est._x0}
+    rows = {"Phi": est.phi_rows, "M": est.m_rows, "Ad": est.ad_rows, "Cpinv": est.c_pinv_rows}
+    vecs = {"Gam": est.gamma, "Bd": est.bd, "x_hat0": est.x0}
     params: dict[str, float | int | bool] = {"estimator": 1,
                                              "init_from_first": bool(est.init_from_first)}
     for name, mat in rows.items():
