@@ -766,7 +766,9 @@ def test_realtime_latency_is_nan_without_a_fresh_sample():
         runner.vrig.plant.close()
     inside = [lat for t, lat in rec.timing_rows if 0.203 <= t < 0.4]
     outside = [lat for t, lat in rec.timing_rows if t < 0.19 or t > 0.45]
-    assert len(inside) > 50 and all(math.isnan(v) for v in inside)
+    # how many cycles fall inside the silence depends on the host's load (a loaded host
+    # skips deadlines): a few suffice, and every one of them must carry NaN
+    assert len(inside) >= 3 and all(math.isnan(v) for v in inside)
     # fresh samples outside the silence give finite latencies (how many depends on how
     # busy the host is: a loaded machine leaves cycles without a fresh sample)
     finite = [v for v in outside if math.isfinite(v)]
