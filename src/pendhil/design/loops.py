@@ -79,13 +79,61 @@ def loop_poles(A: FloatArray, b: FloatArray, Kp: FloatArray, KI: FloatArray | No
 
 def pairing(requested: ArrayLike, achieved: ArrayLike) -> NDArray[np.intp]:
     """Index into ``achieved`` of the pole paired with each requested one: the assignment
-    of least total distance |p_req − p_ach| (Hungarian method), a one-to-one pairing."""
-    from scipy.optimize import linear_sum_assignment  # lazy: scipy.optimize costs ~0.3 s
+    of least total distance |p_req − p_ach|, a one-to-one pairing.
 
-    cost = np.abs(np.subtract.outer(np.asarray(requested), np.asarray(achieved)))
+    Up to :data:`_SMALL` poles (every design of a 6-state plant with its integrator) the
+    assignment is found exactly by dynamic programming over subsets, O(n²·2ⁿ); larger
+    problems use scipy's Hungarian method (``linear_sum_assignment``), imported then only:
+    scipy.optimize costs 0.3–0.6 s to import, more than the whole co-simulation.
+    """
+    req = np.asarray(requested)
+    ach = np.asarray(achieved)
+    cost = np.abs(np.subtract.outer(req, ach))
+    n, m = cost.shape
+    if n != m:
+        raise ValueError(f"{n} requested poles but {m} achieved ones")
+    if n <= _SMALL:
+        return np.asarray(_assign_small(cost.tolist()), dtype=np.intp)
+    from scipy.optimize import linear_sum_assignment
+
     rows, cols = linear_sum_assignment(cost)
     out = np.empty(len(rows), dtype=np.intp)
     out[rows] = cols
+    return out
+
+
+#: largest pole count :func:`pairing` assigns without scipy
+_SMALL = 9
+
+
+def _assign_small(cost: list[list[float]]) -> list[int]:
+    """Exact least-cost assignment (row i → column) by DP over the set of used columns:
+    best[mask] is the least cost of giving rows 0…popcount(mask)−1 the columns in mask."""
+    n = len(cost)
+    inf = float("inf")
+    best = [inf] * (1 << n)
+    choice = [-1] * (1 << n)
+    best[0] = 0.0
+    for mask in range(1 << n):
+        if best[mask] == inf:
+            continue
+        row = bin(mask).count("1")
+        if row == n:
+            continue
+        for col in range(n):
+            bit = 1 << col
+            if mask & bit:
+                continue
+            c = best[mask] + cost[row][col]
+            if c < best[mask | bit]:
+                best[mask | bit] = c
+                choice[mask | bit] = col
+    out = [0] * n
+    mask = (1 << n) - 1
+    for row in range(n - 1, -1, -1):
+        col = choice[mask]
+        out[row] = col
+        mask ^= 1 << col
     return out
 
 
