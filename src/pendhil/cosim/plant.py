@@ -132,13 +132,24 @@ class FmuPlant:
         self._unzip = Path(fmpy.extract(str(path)))
         self.failed = False
         self._closed = False
+        self._tolerance = tolerance
         self._slave: Any = None
         try:
             self._slave = FMU2Slave(guid=md.guid, unzipDirectory=str(self._unzip),
                                     modelIdentifier=md.coSimulation.modelIdentifier,
                                     instanceName=instance_name)
             self._slave.instantiate(callbacks=callbacks)
-            self._slave.setupExperiment(tolerance=tolerance, startTime=0.0)
+        except Exception as exc:
+            msg = self._last_log()
+            self._cleanup()
+            raise FmuError(f"instantiating {path.name} failed: {exc}{msg}") from None
+        self._initialise(start)
+
+    def _initialise(self, start: Mapping[str, float]) -> None:
+        """Set up the experiment, write the parameters and start values, initialise and
+        bind the fast step path (the instance must be freshly instantiated or reset)."""
+        try:
+            self._slave.setupExperiment(tolerance=self._tolerance, startTime=0.0)
             self._write_parameters()
             for name, value in start.items():
                 self._slave.setReal([self._var(name).valueReference], [float(value)])
@@ -146,12 +157,39 @@ class FmuPlant:
             self._slave.exitInitializationMode()
         except FmuError:
             self._cleanup()
+            self._closed = True
             raise
         except Exception as exc:
             msg = self._last_log()
             self._cleanup()
-            raise FmuError(f"initialising {path.name} failed: {exc}{msg}") from None
+            self._closed = True
+            raise FmuError(f"initialising {self.path.name} failed: {exc}{msg}") from None
         self._build_fast_path()
+
+    def reset(self, params: PendulumParams | None = None,
+              start: Mapping[str, float] | None = None) -> None:
+        """Start again at t = 0 on the same instance (``fmi2Reset``, then set-up and
+        initialisation as in the constructor) with new ``params`` and ``start`` values:
+        the run that follows is the run a fresh :class:`FmuPlant` of these arguments
+        gives, bit for bit, without loading and instantiating the FMU again. Raises
+        :class:`FmuError` when the FMU refuses (the plant is then closed)."""
+        if self._closed or self._slave is None:
+            raise FmuError("the plant FMU is closed and cannot be reset")
+        start = dict(start or {})
+        for name in start:
+            if name not in STATES:
+                raise FmuError(f"unknown start value {name!r}: the initial state is "
+                               f"given by {STATES}")
+        if params is not None:
+            self.params = params
+        try:
+            self._slave.reset()
+        except Exception as exc:
+            msg = self._last_log()
+            self.close()
+            raise FmuError(f"fmi2Reset of {self.path.name} failed: {exc}{msg}") from None
+        self.failed = False
+        self._initialise(start)
 
     # ---- set-up helpers ---------------------------------------------------------------
     def _var(self, name: str) -> Any:

@@ -11,6 +11,7 @@ then is returned and recorded.
 from __future__ import annotations
 
 import math
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -52,17 +53,52 @@ class RunResult:
     dropped: int = 0
 
 
+class DelayedRig:
+    """A rig whose valve command reaches the plant ``cycles`` periods late: ``write(u_k)``
+    applies u_{k−cycles} (0 V before the first ``cycles`` writes), like a transport delay
+    of whole controller periods; reads and the safe state pass straight through."""
+
+    def __init__(self, rig: FmuRig, cycles: int) -> None:
+        if cycles < 1:
+            raise ValueError(f"a delay line needs at least one cycle, got {cycles}")
+        self.rig = rig
+        self.read = rig.read
+        self.safe = rig.safe
+        applied = getattr(rig, "applied", None)
+        if callable(applied):
+            self.applied = applied
+        self._queue: deque[float] = deque([0.0] * cycles)
+        self._write = rig.write
+
+    def write(self, u: float) -> None:
+        """Queue u; the plant gets the command written ``cycles`` writes ago."""
+        q = self._queue
+        q.append(u)
+        self._write(q.popleft())
+
+
 class SimSession:
     """The FMU plant, its rig and the control loop of one built run; a context manager
-    (the plant is closed on exit). ``recorder`` (optional) receives every record and
-    event of the run. Raises :class:`FmuError` when the FMU cannot be loaded."""
+    (the plant is closed on exit unless it was handed in). ``recorder`` (optional)
+    receives every record and event of the run. ``plant``: an open :class:`FmuPlant` to
+    reuse — it is reset (:meth:`FmuPlant.reset`) to the run's parameters and initial
+    state, which gives the run a fresh instance gives, and stays open. ``delay``: whole
+    periods between the controller's command and the valve (:class:`DelayedRig`).
+    Raises :class:`FmuError` when the FMU cannot be loaded."""
 
     def __init__(self, built: BuiltRun, *, fmu: str | Path | None = None,
-                 recorder: Recorder | None = None) -> None:
+                 recorder: Recorder | None = None, plant: FmuPlant | None = None,
+                 delay: int = 0) -> None:
         run = built.run
         self.built = built
         self.recorder = recorder
-        self.plant = FmuPlant(run.plant, fmu, dict(zip(OUTPUTS[:6], run.x0, strict=True)))
+        start = dict(zip(OUTPUTS[:6], run.x0, strict=True))
+        self._owns_plant = plant is None
+        if plant is None:
+            self.plant = FmuPlant(run.plant, fmu, start)
+        else:
+            plant.reset(run.plant, start)
+            self.plant = plant
         sensors: QuantisingSensors | WireSensors = (
             WireSensors(run.plant) if run.sensors.wire
             else QuantisingSensors(run.sensors.resolution, run.sensors.noise,
@@ -70,7 +106,8 @@ class SimSession:
         est = built.estimator
         self.rig = FmuRig(self.plant, sensors=sensors, full_state=est is None,
                           track_force=run.controller.antiwindup == "tracking")
-        self.loop = ControlLoop(self.rig, built.block, est, recorder)
+        rig: FmuRig | DelayedRig = self.rig if delay == 0 else DelayedRig(self.rig, delay)
+        self.loop = ControlLoop(rig, built.block, est, recorder)
 
     def __enter__(self) -> SimSession:
         return self
@@ -80,8 +117,9 @@ class SimSession:
         self.close()
 
     def close(self) -> None:
-        """Free the FMU instance (idempotent)."""
-        self.plant.close()
+        """Free the FMU instance unless it was handed in (idempotent)."""
+        if self._owns_plant:
+            self.plant.close()
 
     def _disturb(self, k: int, t: float) -> float:
         """Apply (and record) the disturbance inputs at step k; returns the next change."""
@@ -178,8 +216,10 @@ class SimSession:
 
 def simulate(built: BuiltRun, *, fmu: str | Path | None = None,
              recorder: Recorder | None = None, progress: Callable[[int], None] | None = None,
-             stop_on_fall: bool = True) -> RunResult:
-    """Run one built run on the FMU (:class:`SimSession`); raises :class:`FmuError` only
-    before the first step (bad FMU)."""
-    with SimSession(built, fmu=fmu, recorder=recorder) as session:
+             stop_on_fall: bool = True, plant: FmuPlant | None = None,
+             delay: int = 0) -> RunResult:
+    """Run one built run on the FMU (:class:`SimSession`, ``plant`` and ``delay`` as
+    there); raises :class:`FmuError` only before the first step (bad FMU)."""
+    with SimSession(built, fmu=fmu, recorder=recorder, plant=plant,
+                    delay=delay) as session:
         return session.run(progress=progress, stop_on_fall=stop_on_fall)
