@@ -9,7 +9,7 @@ them (:class:`~.session.SimSession`), each into its own MCAP session, and measur
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -21,7 +21,7 @@ from ..log import Recorder
 from ..loop import FLAG_SATURATED
 from ..metrics import response_metrics
 from ..scenario import BuiltRun, Scenario, build_runs
-from .plant import INPUTS, OUTPUTS, default_fmu, read_model_description
+from .plant import INPUTS, OUTPUTS, FmuPlant, default_fmu, read_model_description
 from .session import RunResult, simulate
 
 
@@ -82,17 +82,22 @@ def end_record(res: RunResult) -> dict[str, Any]:
             "fell_at": fell_at}
 
 
-def _run_one(plan: SimPlan, built: BuiltRun, out_dir: str | Path | None, record: bool,
-             progress: Callable[[int], None] | None) -> RunResult:
-    scenario = plan.scenario
+def run_built(scenario: Scenario, built: BuiltRun, *, fmu: str | Path | None = None,
+              out_dir: str | Path | None = None, record: bool = True,
+              progress: Callable[[int], None] | None = None, plant: FmuPlant | None = None,
+              delay: int = 0, metadata: Mapping[str, Any] | None = None) -> RunResult:
+    """One built run of ``scenario``, measured (:func:`run_metrics`) and, with ``record``,
+    recorded into its own MCAP session in ``out_dir`` (``metadata``: extra records).
+    ``plant`` (an open FmuPlant to reuse) and ``delay`` as in :class:`SimSession`."""
     rec = None
     if record:
         rec = Recorder.create(out_dir, scenario=scenario.session_name(built.run),
-                              metadata=built.metadata(),
+                              metadata={**built.metadata(), **(metadata or {})},
                               attachments={"scenario.toml": scenario.source or ""},
                               clock="virtual")
     try:
-        res = simulate(built, fmu=plan.fmu, recorder=rec, progress=progress)
+        res = simulate(built, fmu=fmu, recorder=rec, progress=progress, plant=plant,
+                       delay=delay)
     except BaseException as exc:
         if rec is not None:
             rec.abort(exc)  # keeps what was recorded; the note names the file
@@ -109,7 +114,8 @@ def run_plan(plan: SimPlan, *, out_dir: str | Path | None = None, record: bool =
              progress: Callable[[int], None] | None = None) -> list[RunResult]:
     """Every run of the plan, each recorded into its own MCAP session in ``out_dir``
     (default ``logs/``) unless ``record`` is False."""
-    return [_run_one(plan, built, out_dir, record, progress) for built in plan.runs]
+    return [run_built(plan.scenario, built, fmu=plan.fmu, out_dir=out_dir, record=record,
+                      progress=progress) for built in plan.runs]
 
 
 def run_scenario(scenario: Scenario, *, out_dir: str | Path | None = None,

@@ -1,0 +1,233 @@
+"""The runs of a sweep: grid points × Monte Carlo samples, each a validated scenario.
+
+Run ``index = g · samples + s`` is grid point g (the grid axes' values in row-major order,
+the first axis slowest) with sample s. Sample s draws its random values from
+``numpy.random.SeedSequence(seed, spawn_key=(s,))`` and its sensor-noise seed from the
+same sequence, so every grid point — every design — meets the same draws (common random
+numbers), and the row set depends on nothing but the spec: not on the worker count, the
+executor or the order runs finish in.
+
+A run's values become a scenario table and go through :func:`pendhil.scenario.parse_scenario`,
+so a swept value gets exactly the checks a value in a scenario file gets (errors naming
+the key). With ``design_model = "nominal"`` two scenarios come out per run: the
+*designer's* (the base scenario with the ``[set]`` changes and the design-side values:
+what gains and estimator are computed on) and the *world* (every value: what the FMU,
+the sensors and the disturbances are).
+"""
+
+from __future__ import annotations
+
+import copy
+import itertools
+import json
+import math
+from dataclasses import dataclass, fields
+from typing import Any
+
+import numpy as np
+
+from ..scenario import RunSpec, Scenario, ScenarioError, parse_scenario
+from .spec import CHANNELS, STATE_NAMES, Distribution, SweepError, SweepSpec, is_design_side
+
+
+@dataclass(frozen=True)
+class Row:
+    """One run of the sweep: its index, sample number, noise seed and swept values
+    (``values``: (key, value) in the order of :attr:`SweepSpec.keys`)."""
+
+    index: int
+    sample: int
+    seed: int
+    values: tuple[tuple[str, Any], ...]
+
+    def describe(self) -> str:
+        """``key=value, …`` for messages."""
+        return ", ".join(f"{k}={v!r}" for k, v in self.values)
+
+    def values_json(self) -> str:
+        """The values as JSON (floats round-trip exactly)."""
+        return json.dumps(dict(self.values))
+
+
+@dataclass(frozen=True)
+class Resolved:
+    """A run ready to build: the world's scenario, the designer's, the added delay."""
+
+    row: Row
+    world: Scenario
+    designer: Scenario
+    delay: int
+
+    @property
+    def design(self) -> str:
+        """The design's label: ``ackermann`` for state-P, else the state-PI member."""
+        return design_label(self.designer.runs[0])
+
+
+def design_label(run: RunSpec) -> str:
+    """``ackermann`` for a state-P controller, else the state-PI member (``explicit``
+    for given gains)."""
+    c = run.controller
+    if c.type == "state-p":
+        return "ackermann" if c.K is None else "explicit"
+    return c.member if c.Kp is None else "explicit"
+
+
+def _pole(p: complex) -> Any:
+    return float(p.real) if p.imag == 0 else [float(p.real), float(p.imag)]
+
+
+def _table(obj: Any) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for f in fields(obj):
+        v = getattr(obj, f.name)
+        if v is None or f.name == "wire":
+            continue
+        out[f.name] = [_pole(p) for p in v] if f.name == "poles" else (
+            list(v) if isinstance(v, tuple) else v)
+    return out
+
+
+def base_table(spec: SweepSpec) -> dict[str, Any]:
+    """The sweep's run as a one-run scenario table (every value explicit), before the
+    ``[set]`` changes: parsing it gives the base run back."""
+    sc, run = spec.scenario, spec.run
+    sensors = _table(run.sensors)
+    if run.sensors.wire:
+        sensors = {"resolution": "wire", "seed": run.sensors.seed}
+    return {"name": spec.name, "description": sc.description, "duration": sc.duration,
+            "ts": sc.ts, "plant": run.plant.as_dict(), "initial": {"x0": list(run.x0)},
+            "controller": _table(run.controller), "estimator": _table(run.estimator),
+            "sensors": sensors,
+            "disturbances": [_table(d) for d in run.disturbances],
+            "runs": [{"label": run.label}]}
+
+
+def _vector(d: dict[str, Any], table: str, key: str) -> list[Any]:
+    v = d[table].get(key, [0.0, 0.0, 0.0])
+    return list(v) if not isinstance(v, str) else [0.0, 0.0, 0.0]
+
+
+def get_value(d: dict[str, Any], key: str) -> Any:
+    """The value of a swept ``key`` in a scenario table (for relative distributions)."""
+    parts = key.split(".")
+    if key in ("ts", "duration"):
+        return d[key]
+    if len(parts) == 2 and parts[0] in ("plant", "controller", "estimator"):
+        return d[parts[0]].get(parts[1])
+    if parts[0] == "sensors" and len(parts) == 3:
+        return _vector(d, "sensors", parts[1])[CHANNELS.index(parts[2])]
+    if parts[:2] == ["initial", "x0"] and len(parts) == 3:
+        return d["initial"]["x0"][STATE_NAMES.index(parts[2])]
+    if parts[0] == "disturbances":
+        return d["disturbances"][int(parts[1])].get(parts[2], 0.05)
+    return None
+
+
+def apply_value(d: dict[str, Any], key: str, v: Any) -> None:
+    """Write swept value ``v`` of ``key`` into the scenario table ``d`` (in place);
+    ``delay`` is not a scenario key and is skipped."""
+    parts = key.split(".")
+    if key == "delay":
+        return
+    if key == "design":
+        c = {k: x for k, x in d["controller"].items() if k not in ("Kp", "KI", "K")}
+        if v == "ackermann":
+            if c.get("type", "state-pi") == "state-pi" and len(c.get("poles", ())) == 7:
+                c["poles"] = c["poles"][:6]  # the plant's six; the 7th is the integrator's
+            c["type"] = "state-p"
+        else:
+            c["type"], c["member"] = "state-pi", v
+        d["controller"] = c
+    elif key in ("ts", "duration"):
+        d[key] = v
+    elif len(parts) == 2 and parts[0] in ("plant", "controller", "estimator", "sensors",
+                                          "initial"):
+        d[parts[0]][parts[1]] = v
+    elif parts[0] == "sensors":
+        vec = _vector(d, "sensors", parts[1])
+        vec[CHANNELS.index(parts[2])] = v
+        d["sensors"][parts[1]] = vec
+    elif parts[:2] == ["initial", "x0"]:
+        x0 = list(d["initial"]["x0"])
+        x0[STATE_NAMES.index(parts[2])] = v
+        d["initial"]["x0"] = x0
+    elif parts[0] == "disturbances":
+        d["disturbances"][int(parts[1])][parts[2]] = v
+
+
+def _with_fixed(spec: SweepSpec) -> dict[str, Any]:
+    d = base_table(spec)
+    for k, v in spec.fixed:
+        apply_value(d, k, v)
+    return d
+
+
+def draw(dist: Distribution, rng: np.random.Generator, base: float) -> float:
+    """One value of ``dist`` (relative ones scale ``base``)."""
+    if dist.kind == "uniform":
+        v = float(rng.uniform(dist.a, dist.b))
+    elif dist.kind == "normal":
+        v = float(rng.normal(dist.a, dist.b))
+    else:
+        v = float(math.exp(rng.uniform(math.log(dist.a), math.log(dist.b))))
+    return v * base if dist.relative else v
+
+
+def rows(spec: SweepSpec) -> list[Row]:
+    """Every run of the sweep in index order (see the module doc)."""
+    d = _with_fixed(spec)
+    bases = {a.key: get_value(d, a.key) for a in spec.random}
+    for a in spec.random:
+        if a.dist is not None and a.dist.relative and not isinstance(bases[a.key],
+                                                                     (int, float)):
+            raise SweepError(f"sweep {spec.name!r}: random.{a.key}: rel needs a numeric "
+                             f"base value, the scenario has {bases[a.key]!r}")
+    draws: list[tuple[int, tuple[tuple[str, Any], ...]]] = []
+    for s in range(spec.samples):
+        ss = np.random.SeedSequence(spec.seed, spawn_key=(s,))
+        seed = int(ss.generate_state(1)[0])
+        rng = np.random.default_rng(ss)
+        draws.append((seed, tuple((a.key, draw(a.dist, rng, float(bases[a.key])))
+                                  for a in spec.random if a.dist is not None)))
+    out = []
+    points = list(itertools.product(*(a.values for a in spec.grid)))
+    for g, point in enumerate(points):
+        gv = tuple(zip((a.key for a in spec.grid), point, strict=True))
+        for s, (seed, rv) in enumerate(draws):
+            out.append(Row(g * spec.samples + s, s, seed, gv + rv))
+    return out
+
+
+def resolve(spec: SweepSpec, row: Row) -> Resolved:
+    """The world's and the designer's scenario of ``row``, validated like scenario files;
+    raises :class:`SweepError` naming the run and the key."""
+    base = _with_fixed(spec)
+    world = copy.deepcopy(base)
+    designer = copy.deepcopy(base)
+    delay = 0
+    for k, v in row.values:
+        apply_value(world, k, v)
+        if spec.design_model == "actual" or is_design_side(k):
+            apply_value(designer, k, v)
+        if k == "delay":
+            delay = int(v)
+    for dd in (world, designer):
+        if "seed" in dd["sensors"] or dd["sensors"].get("resolution") != "wire":
+            dd["sensors"]["seed"] = row.seed
+    if spec.design_model == "actual":
+        designer = world
+    name = f"{spec.name}-run{row.index}"
+    try:
+        w = parse_scenario(world, name=name)
+        dsc = w if designer is world else parse_scenario(designer, name=name)
+    except ScenarioError as exc:
+        raise SweepError(f"sweep {spec.name!r} run {row.index} ({row.describe()}): "
+                         f"{exc}") from None
+    return Resolved(row, w, dsc, delay)
+
+
+def check_rows(spec: SweepSpec, all_rows: list[Row]) -> None:
+    """Resolve every run before any runs: the first bad value raises :class:`SweepError`."""
+    for r in all_rows:
+        resolve(spec, r)

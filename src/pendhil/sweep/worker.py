@@ -1,0 +1,172 @@
+"""The run function of a sweep, the same in a process pool and on a Dask worker.
+
+:func:`run_chunk` runs a few rows and returns one result dict each. Per worker process it
+keeps one :class:`~pendhil.cosim.plant.FmuPlant` per FMU file, reset for every run
+(``fmi2Reset``: the run a fresh instance gives, bit for bit), and the designed gains and
+estimators keyed by what they are designed from (the designer's plant, controller or
+estimator spec and Ts), so a design is computed once per worker, not once per run. No
+MCAP session is written unless asked (:func:`execute_row` with ``record``).
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import math
+import time
+from pathlib import Path
+from typing import Any
+
+from ..cosim.master import run_built
+from ..cosim.plant import FmuPlant, default_fmu
+from ..cosim.session import RunResult
+from ..fmu import FmuError
+from ..metrics import response_metrics
+from ..scenario import (
+    BuiltRun,
+    DisturbanceSchedule,
+    EstimatorChoice,
+    ScenarioError,
+    build_controller,
+    build_estimator,
+    metrics_options,
+)
+from .sampling import Resolved, Row, resolve
+from .spec import SweepSpec
+
+_PLANTS: dict[str, FmuPlant] = {}
+_GAINS: dict[Any, tuple[Any, dict[str, Any]]] = {}
+_ESTIMATORS: dict[Any, EstimatorChoice] = {}
+_CACHE_MAX = 256
+
+
+def metric_keys() -> tuple[str, ...]:
+    """The scalar keys of :func:`pendhil.metrics.response_metrics` (the table's metric
+    columns, in its order) and ``saturated_steps``."""
+    t = [0.0, 0.001, 0.002]
+    X = [[0.0] * 6] * 3
+    m = response_metrics(t, X, [0.0, 0.0, 0.0], u_limit=1.0)
+    return tuple(k for k, v in m.items() if isinstance(v, (bool, int, float))) + (
+        "saturated_steps",)
+
+
+def _plant(fmu: str | None) -> FmuPlant | None:
+    key = str(Path(fmu) if fmu is not None else default_fmu())
+    p = _PLANTS.get(key)
+    if p is None or p.failed or getattr(p, "_closed", False):
+        return None
+    return p
+
+
+def _new_plant(fmu: str | None) -> FmuPlant:
+    key = str(Path(fmu) if fmu is not None else default_fmu())
+    old = _PLANTS.pop(key, None)
+    if old is not None:
+        old.close()
+    p = FmuPlant(None, key)
+    _PLANTS[key] = p
+    return p
+
+
+def _cached(cache: dict[Any, Any], key: Any, make: Any) -> Any:
+    v = cache.get(key)
+    if v is None:
+        if len(cache) >= _CACHE_MAX:
+            cache.clear()
+        v = cache[key] = make()
+    return v
+
+
+def build(res: Resolved) -> BuiltRun:
+    """The world's run with the designer's gains and estimator: a fresh block and
+    estimator (copies of cached, never-stepped templates), the world's disturbances,
+    metrics measured against the designer's output limit."""
+    w, d = res.world, res.designer
+    wrun, drun = w.runs[0], d.runs[0]
+    ts = d.ts
+    gkey = (drun.plant, drun.controller, ts)
+    block, gains = _cached(_GAINS, gkey, lambda: build_controller(drun, ts))
+    ekey = (drun.plant, drun.estimator, dataclasses.replace(drun.sensors, seed=0), ts)
+    est = _cached(_ESTIMATORS, ekey, lambda: build_estimator(drun, ts))
+    metrics = metrics_options(wrun)
+    metrics["u_limit"] = drun.u_limit()
+    return BuiltRun(scenario=w, run=wrun, ts=ts, block=copy.deepcopy(block),
+                    gains=gains, estimation=copy.deepcopy(est),
+                    schedule=DisturbanceSchedule(wrun.disturbances), metrics=metrics)
+
+
+def execute_row(spec: SweepSpec, row: Row, *, fmu: str | None = None, record: bool = False,
+                out_dir: str | Path | None = None,
+                reuse: bool = True) -> tuple[Resolved, RunResult]:
+    """Build and run one row: on this worker's reused FMU instance (``reuse``), recorded
+    into an MCAP session with ``record`` (its metadata names the sweep and the row)."""
+    res = resolve(spec, row)
+    return res, execute_resolved(spec, res, fmu=fmu, record=record, out_dir=out_dir,
+                                 reuse=reuse)
+
+
+def execute_resolved(spec: SweepSpec, res: Resolved, *, fmu: str | None = None,
+                     record: bool = False, out_dir: str | Path | None = None,
+                     reuse: bool = True) -> RunResult:
+    """:func:`execute_row` of a resolved row."""
+    row = res.row
+    built = build(res)
+    plant = None
+    if reuse:
+        plant = _plant(fmu) or _new_plant(fmu)
+    meta = {"sweep": {"name": spec.name, "digest": spec.digest(), "run": row.index,
+                      "sample": row.sample, "seed": row.seed, "delay": res.delay,
+                      "values": row.values_json()}}
+    try:
+        out = run_built(res.world, built, fmu=fmu, out_dir=out_dir, record=record,
+                        plant=plant, delay=res.delay, metadata=meta)
+    except FmuError:
+        if plant is None:
+            raise
+        _new_plant(fmu)  # a reset the instance refused: a fresh one, and again
+        out = run_built(res.world, build(res), fmu=fmu, out_dir=out_dir, record=record,
+                        plant=_plant(fmu), delay=res.delay, metadata=meta)
+    return out
+
+
+def result_row(spec: SweepSpec, row: Row, res: Resolved | None, out: RunResult | None,
+               wall: float, error: str = "") -> dict[str, Any]:
+    """One table row: index, sample, seed, design, the swept values, status, message,
+    wall time (s), every scalar metric (NaN / False where the run gave none)."""
+    rec: dict[str, Any] = {"run": row.index, "sample": row.sample, "seed": row.seed,
+                           "design": res.design if res is not None else ""}
+    rec.update(dict(row.values))
+    m = out.metrics if out is not None else {}
+    rec["status"] = out.status if out is not None else "error"
+    rec["message"] = out.message if out is not None else error
+    rec["wall_s"] = wall
+    for k in metric_keys():
+        v = m.get(k)
+        if k == "balanced":
+            v = bool(v) and rec["status"] == "ok"
+        elif k in ("limit_cycle",):
+            v = bool(v)
+        elif k in ("samples", "saturated_steps"):
+            v = int(v) if v is not None else 0
+        else:
+            v = float(v) if isinstance(v, (int, float)) else math.nan
+        rec[k] = v
+    rec["values"] = row.values_json()
+    return rec
+
+
+def run_chunk(spec: SweepSpec, chunk: list[Row], fmu: str | None = None) -> list[dict[str, Any]]:
+    """Run the rows of ``chunk`` in order on this worker (see the module doc); a run whose
+    FMU or design fails is a row with status ``error`` and the message, never an
+    exception."""
+    out = []
+    for row in chunk:
+        t0 = time.perf_counter()
+        res = resolve(spec, row)
+        try:
+            r = execute_resolved(spec, res, fmu=fmu)
+            out.append(result_row(spec, row, res, r, time.perf_counter() - t0))
+        except (FmuError, ScenarioError) as exc:
+            out.append(result_row(spec, row, res, None, time.perf_counter() - t0,
+                                  str(exc)))
+    return out
