@@ -14,4 +14,5 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "hil": ("pendhil.commands.hil", "the controller over CAN against a (virtual) rig"),
     "analyze": ("pendhil.commands.analyze", "metrics, comparison and plots of sessions"),
     "log": ("pendhil.commands.log", "session logs: list, info, recover"),
+    "sweep": ("pendhil.commands.sweep", "robustness sweeps: many varied runs, a table, a figure"),
 }

@@ -11,6 +11,7 @@ MCAP session is written unless asked (:func:`execute_row` with ``record``).
 from __future__ import annotations
 
 import copy
+import functools
 import dataclasses
 import math
 import time
@@ -31,6 +32,7 @@ from ..scenario import (
     build_estimator,
     metrics_options,
 )
+from .results import axis_column
 from .sampling import Resolved, Row, resolve
 from .spec import SweepSpec
 
@@ -40,6 +42,7 @@ _ESTIMATORS: dict[Any, EstimatorChoice] = {}
 _CACHE_MAX = 256
 
 
+@functools.lru_cache(maxsize=1)
 def metric_keys() -> tuple[str, ...]:
     """The scalar keys of :func:`pendhil.metrics.response_metrics` (the table's metric
     columns, in its order) and ``saturated_steps``."""
@@ -135,12 +138,16 @@ def result_row(spec: SweepSpec, row: Row, res: Resolved | None, out: RunResult |
     wall time (s), every scalar metric (NaN / False where the run gave none)."""
     rec: dict[str, Any] = {"run": row.index, "sample": row.sample, "seed": row.seed,
                            "design": res.design if res is not None else ""}
-    rec.update(dict(row.values))
+    keys = metric_keys()
+    for k, v in row.values:
+        col = axis_column(k, keys)
+        if col is not None:
+            rec[col] = v
     m = out.metrics if out is not None else {}
     rec["status"] = out.status if out is not None else "error"
     rec["message"] = out.message if out is not None else error
     rec["wall_s"] = wall
-    for k in metric_keys():
+    for k in keys:
         v = m.get(k)
         if k == "balanced":
             v = bool(v) and rec["status"] == "ok"
