@@ -25,7 +25,7 @@ LAYERS: list[tuple[str, ...]] = [
     ("log", "paper"),                        # session logs; the paper's numbers
     ("scenario",),                           # scenario spec and the one way a run is built
     ("cosim",),                              # the FMU plant and co-simulation sessions
-    ("hil",),                                # the HIL runner and sessions
+    ("hil", "sweep"),                        # the HIL runner and sessions; sweeps
     ("commands",),                           # one module per sub-command
     ("cli",),                                # the command line
     ("__main__",),                           # python -m pendhil

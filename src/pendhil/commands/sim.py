@@ -51,6 +51,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-plot", action="store_true", help="do not write the PNG figure")
     parser.add_argument("--list", action="store_true",
                         help="list the shipped scenarios and exit")
+    parser.add_argument("--from-sweep", default=None, metavar="FILE",
+                        help="run one row of a sweep's results table again (with --row), "
+                        "recorded like any run; the JSON says whether every metric matches")
+    parser.add_argument("--row", type=int, default=None, metavar="N",
+                        help="the run index of the --from-sweep row")
     parser.add_argument("--strict", action="store_true",
                         help="exit status 1 when any run fell (default: 0 — a fall is a "
                         "result, reported in the summary, not an error)")
@@ -101,20 +106,15 @@ def run(args: argparse.Namespace) -> int:
         else:
             _list(names, load_scenario)
         return 0
-    scenario = load_scenario(args.scenario)
-    from tqdm import tqdm
+    from ..cosim.master import describe
 
-    from ..cosim.master import describe, prepare, run_plan
-
-    plan = prepare(scenario, args.fmu)  # every needed variable, every run built, first
-    total = scenario.steps * len(scenario.runs)
     out_dir = Path(args.out) if args.out is not None else Path("logs")
-    if not (args.no_log and args.no_plot):
-        _check_out_dir(out_dir)
-    with tqdm(total=total, file=sys.stderr, unit="step", unit_scale=True,
-              desc=scenario.name, leave=False, mininterval=0.25) as bar:
-        results = run_plan(plan, out_dir=out_dir, record=not args.no_log,
-                           progress=bar.update)
+    replayed: dict[str, Any] | None = None
+    if args.from_sweep is not None or args.row is not None:
+        scenario, results, replayed = _from_sweep(args, out_dir)
+    else:
+        scenario = load_scenario(args.scenario)
+        results = _run_scenario(scenario, args, out_dir)
     status = 1 if any(r.status == "error" for r in results) else 0
     if args.strict and any(r.status == "fell" for r in results):
         status = 1
@@ -123,8 +123,14 @@ def run(args: argparse.Namespace) -> int:
     doc.update(fell_at=first.metrics.get("fell_at"), status=first.status,
                scenario=scenario.name, run=first.label, figure=None, log=first.log_path,
                logs=[r.log_path for r in results], runs=describe(results))
+    if replayed is not None:
+        doc["sweep"] = replayed
     if not args.json:  # the summary first: a figure that cannot be written loses nothing
         _print_summary(scenario, results)
+        if replayed is not None:
+            print(f"sweep row {replayed['row']} of {replayed['file']}: "
+                  + ("every metric matches the table" if replayed["matches"]
+                     else f"differs from the table in {', '.join(replayed['differs'])}"))
     from ..errors import PendhilError
 
     error: PendhilError | None = None
@@ -141,6 +147,41 @@ def run(args: argparse.Namespace) -> int:
     if error is not None:
         raise error
     return status
+
+
+def _run_scenario(scenario: Any, args: argparse.Namespace, out_dir: Path) -> list[Any]:
+    """Every run of the scenario, with a progress bar on stderr."""
+    from tqdm import tqdm
+
+    from ..cosim.master import prepare, run_plan
+
+    plan = prepare(scenario, args.fmu)  # every needed variable, every run built, first
+    total = scenario.steps * len(scenario.runs)
+    if not (args.no_log and args.no_plot):
+        _check_out_dir(out_dir)
+    with tqdm(total=total, file=sys.stderr, unit="step", unit_scale=True,
+              desc=scenario.name, leave=False, mininterval=0.25) as bar:
+        return run_plan(plan, out_dir=out_dir, record=not args.no_log,
+                        progress=bar.update)
+
+
+def _from_sweep(args: argparse.Namespace,
+                out_dir: Path) -> tuple[Any, list[Any], dict[str, Any]]:
+    """Row ``--row`` of the ``--from-sweep`` results run again (``pendhil.sweep``)."""
+    from ..errors import PendhilError
+
+    if args.from_sweep is None or args.row is None:
+        raise PendhilError("--from-sweep FILE and --row N go together")
+    if args.scenario is not None:
+        raise PendhilError("--from-sweep takes its scenario from the results file; "
+                           "drop --scenario")
+    from ..sweep.replay import replay_row
+
+    if not (args.no_log and args.no_plot):
+        _check_out_dir(out_dir)
+    scenario, result, info = replay_row(args.from_sweep, args.row, out_dir=out_dir,
+                                        record=not args.no_log, fmu=args.fmu)
+    return scenario, [result], info
 
 
 def figure_path(scenario_name: str, results: list[Any], out_dir: Path,

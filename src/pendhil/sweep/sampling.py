@@ -218,6 +218,7 @@ def resolve(spec: SweepSpec, row: Row) -> Resolved:
     if spec.design_model == "actual":
         designer = world
     name = f"{spec.name}-run{row.index}"
+    world["name"] = designer["name"] = name
     try:
         w = parse_scenario(world, name=name)
         dsc = w if designer is world else parse_scenario(designer, name=name)

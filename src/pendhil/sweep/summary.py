@@ -85,7 +85,8 @@ def write_figure(table: Any, spec: SweepSpec, path: Path) -> Path:
     random_keys = {a.key for a in spec.random}
     metrics = [m for m in spec.summary.metrics if m in table.column_names]
     ncols = max(len(designs), len(metrics), 1)
-    fig, axs = plt.subplots(2, ncols, figsize=(3.6 * ncols, 6.4), squeeze=False)
+    fig, axs = plt.subplots(2, ncols, figsize=(3.6 * ncols, 6.4), squeeze=False,
+                            layout="constrained")
     design = np.array(table.column("design").to_pylist(), dtype=object)
     bal = np.array(table.column("balanced").to_pylist(), dtype=float)
     cols = [table.column(axis_column(k) or "design").to_pylist() if k else [""] * len(design)
