@@ -183,7 +183,7 @@ def _value(where: str, key: str, kind: str, v: Any) -> Any:
         raise _fail(where, key, f"must be a whole number of cycles >= 0, got {v!r}")
     if kind == "str" and not isinstance(v, str):
         raise _fail(where, key, f"must be a string, got {v!r}")
-    if key == "design" and not (v in ("paper", "min-norm", "ackermann")
+    if key.split(".", 1)[-1] == "design" and not (v in ("paper", "min-norm", "ackermann")
                                 or (v.startswith("integrate:") and v[10:].isdigit())):
         raise _fail(where, key, f"must be paper, min-norm, integrate:N or ackermann, got {v!r}")
     return float(v) if kind == "number" else v
