@@ -69,7 +69,7 @@ def dask_results(spec: SweepSpec, chunks: Sequence[list[Row]], address: str,
         raise SweepError("--scheduler needs Dask distributed: pip install "
                          "'pendhil[dask]'") from None
     try:
-        client = Client(address, timeout=15, set_as_default=False)
+        client = Client(address, timeout=15)
     except (OSError, TimeoutError, ValueError) as exc:
         raise SweepError(f"--scheduler {address}: cannot connect: {exc}") from None
     with client:
