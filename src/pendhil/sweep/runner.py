@@ -13,7 +13,7 @@ from .executors import chunked, dask_results, default_workers, pool_results
 from .results import ResultsWriter, done_runs
 from .sampling import check_rows, rows
 from .spec import SweepError, SweepSpec
-from .worker import metric_keys
+from .worker import metric_keys, warm
 
 log = logging.getLogger(__name__)
 
@@ -69,6 +69,8 @@ def run_sweep(spec: SweepSpec, out_dir: Path, *, workers: int | None = None,
     writer = ResultsWriter(path, spec, metric_keys())
     chunks = chunked(todo, n_workers)
     t0 = time.perf_counter()
+    if scheduler is None:
+        warm(spec, todo)  # the forked workers inherit the designs
     results = (dask_results(spec, chunks, scheduler, fmu) if scheduler is not None
                else pool_results(spec, chunks, n_workers, fmu))
     last_flush = t0

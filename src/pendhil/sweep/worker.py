@@ -98,6 +98,22 @@ def build(res: Resolved) -> BuiltRun:
                     schedule=DisturbanceSchedule(wrun.disturbances), metrics=metrics)
 
 
+def warm(spec: SweepSpec, rows: list[Row]) -> int:
+    """Design every distinct design of ``rows`` into this process's caches (and import
+    what designing needs); a process pool forked afterwards starts with them. Returns the
+    number of distinct designs."""
+    seen: set[Any] = set()
+    for row in rows:
+        res = resolve(spec, row)
+        d = res.designer.runs[0]
+        key = (d.plant, d.controller, d.estimator,
+               dataclasses.replace(d.sensors, seed=0), res.designer.ts)
+        if key not in seen:
+            seen.add(key)
+            build(res)
+    return len(seen)
+
+
 def execute_row(spec: SweepSpec, row: Row, *, fmu: str | None = None, record: bool = False,
                 out_dir: str | Path | None = None,
                 reuse: bool = True) -> tuple[Resolved, RunResult]:

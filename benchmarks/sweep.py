@@ -1,0 +1,164 @@
+"""Sweep throughput: runs per minute and efficiency on the local pool; Dask 2 vs 1 worker.
+
+The sweep: the default scenario with 10 s runs (its Kalman filter on the wire's sensors),
+two designs (integrate:0, ackermann) × Monte Carlo ±20 % on m_s and b, ``--runs`` runs.
+
+- ``closed_loop_us``: median µs per step of ``SimSession.run`` (the closed loop: tick +
+  FMU step + the result arrays, no recording) over rows of the same sweep, run serially
+  in this process on one core; ``bare_fmu_us`` the same FMU stepped with that run's u
+  sequence replayed (set inputs, doStep, read outputs) — the loop's floor;
+- ``pool``: ``run_sweep(workers=2)`` ``--repeats`` times: ``runs_per_min`` and
+  ``efficiency`` = (Σ steps of the rows × closed_loop_us) ÷ (wall × workers), i.e. the
+  share of the workers' time spent in the loop itself (1.0: the sweep machinery —
+  process start, building, metrics, the table — costs nothing). Medians over repeats;
+- ``dask``: a LocalCluster on loopback with 1 worker, then 2 (processes, one thread
+  each): median wall of ``--repeats`` sweeps each, ``speedup`` = wall(1) ÷ wall(2).
+
+The machine may be shared: the load average before and after is recorded beside the
+figures. ``--json`` prints one document.
+
+    .venv/bin/python benchmarks/sweep.py [--runs 120] [--repeats 3] [--no-dask] [--json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+SPEC = """
+name = "bench"
+scenario = "default"
+seed = 1
+samples = {samples}
+[set]
+duration = 10.0
+[grid]
+design = ["integrate:0", "ackermann"]
+[random]
+"plant.m_s" = {{ dist = "uniform", rel = 0.2 }}
+"plant.b" = {{ dist = "uniform", rel = 0.2 }}
+"""
+
+
+def loop_cost(spec: Any, n: int) -> tuple[float, float]:
+    """Median µs per step of the closed loop and of the bare FMU (u replayed), over the
+    first ``n`` rows of each design, serially in this process."""
+    from pendhil.cosim.plant import FmuPlant
+    from pendhil.cosim.session import SimSession
+    from pendhil.sweep import resolve, rows
+    from pendhil.sweep.worker import build
+
+    closed, bare = [], []
+    all_rows = rows(spec)
+    pick = all_rows[:n] + all_rows[spec.samples:spec.samples + n]
+    with FmuPlant() as plant, FmuPlant() as twin:
+        for row in pick:
+            res = resolve(spec, row)
+            built = build(res)
+            session = SimSession(built, plant=plant, delay=res.delay)
+            t0 = time.perf_counter()
+            out = session.run()
+            closed.append((time.perf_counter() - t0) / len(out.t) * 1e6)
+            run = res.world.runs[0]
+            twin.reset(run.plant, dict(zip(("x", "x_dot", "theta", "theta_dot", "F",
+                                            "F_dot"), run.x0, strict=True)))
+            step, inputs, ts = twin.step, twin.inputs, built.ts
+            us = out.u.tolist()
+            t0 = time.perf_counter()
+            for u in us[:-1]:
+                inputs[0] = u
+                step(ts)
+            bare.append((time.perf_counter() - t0) / max(1, len(us) - 1) * 1e6)
+    return statistics.median(closed), statistics.median(bare)
+
+
+def _steps(path: Path) -> int:
+    import pyarrow.parquet as pq
+
+    return int(sum(pq.read_table(path, columns=["samples"]).column("samples").to_pylist()))
+
+
+def pool(spec: Any, repeats: int, workers: int, us: float) -> dict[str, Any]:
+    """``run_sweep`` on a local pool ``repeats`` times; medians of runs/min, efficiency."""
+    from pendhil.sweep import run_sweep
+
+    walls, rpm, eff = [], [], []
+    for _ in range(repeats):
+        with tempfile.TemporaryDirectory() as d:
+            o = run_sweep(spec, Path(d), workers=workers)
+            steps = _steps(o.path)
+        walls.append(o.wall)
+        rpm.append(o.ran / o.wall * 60)
+        eff.append(steps * us * 1e-6 / (o.wall * workers))
+    return {"workers": workers, "wall_s": walls, "runs_per_min": statistics.median(rpm),
+            "efficiency": statistics.median(eff), "efficiency_all": eff}
+
+
+def dask(spec: Any, repeats: int) -> dict[str, Any]:
+    """Median wall of the sweep on a loopback LocalCluster of 1 and of 2 workers."""
+    from distributed import LocalCluster
+
+    from pendhil.sweep import run_sweep
+
+    out: dict[str, Any] = {}
+    for n in (1, 2):
+        walls = []
+        with LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                          host="127.0.0.1", dashboard_address=None) as cluster:
+            for _ in range(repeats):
+                with tempfile.TemporaryDirectory() as d:
+                    o = run_sweep(spec, Path(d), scheduler=cluster.scheduler_address)
+                walls.append(o.wall)
+        out[f"wall_{n}_s"] = walls
+        out[f"median_wall_{n}_s"] = statistics.median(walls)
+    out["speedup"] = out["median_wall_1_s"] / out["median_wall_2_s"]
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--runs", type=int, default=120, help="runs per sweep (even)")
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--no-dask", action="store_true")
+    ap.add_argument("--json", action="store_true")
+    args = ap.parse_args(argv)
+    import logging
+
+    logging.getLogger("distributed").setLevel(logging.ERROR)
+    from pendhil.sweep import sweep_from_text
+
+    spec = sweep_from_text(SPEC.format(samples=max(1, args.runs // 2)), name="bench")
+    load0 = os.getloadavg()
+    us, bare = loop_cost(spec, 3)
+    doc: dict[str, Any] = {"runs": spec.n_runs, "duration_s": 10.0, "ts": 1e-3,
+                           "repeats": args.repeats, "cpu_count": os.cpu_count(),
+                           "load_avg_before": load0, "closed_loop_us": us,
+                           "bare_fmu_us": bare, "closed_over_bare": us / bare}
+    doc["pool"] = pool(spec, args.repeats, args.workers, us)
+    if not args.no_dask:
+        doc["dask"] = dask(spec, args.repeats)
+    doc["load_avg_after"] = os.getloadavg()
+    if args.json:
+        print(json.dumps(doc, indent=2))
+    else:
+        p = doc["pool"]
+        print(f"closed loop {us:.2f} µs/step, bare FMU {bare:.2f} µs/step "
+              f"(ratio {us / bare:.2f})")
+        print(f"pool, {p['workers']} workers: {p['runs_per_min']:.0f} runs/min, "
+              f"efficiency {p['efficiency']:.2f}")
+        if "dask" in doc:
+            print(f"dask LocalCluster: 2 vs 1 worker speed-up {doc['dask']['speedup']:.2f}")
+        print(f"load average {load0} -> {doc['load_avg_after']}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
