@@ -8,11 +8,13 @@ two designs (integrate:0, ackermann) × Monte Carlo ±20 % on m_s and b, ``--run
   in this process on one core; ``bare_fmu_us`` the same FMU stepped with that run's u
   sequence replayed (set inputs, doStep, read outputs) — the loop's floor;
 - ``pool``: ``run_sweep(workers=2)`` ``--repeats`` times: ``runs_per_min`` and
-  ``efficiency`` = (Σ steps of the rows × closed_loop_us) ÷ (wall × workers), i.e. the
-  share of the workers' time spent in the loop itself (1.0: the sweep machinery —
-  process start, building, metrics, the table — costs nothing). Medians over repeats;
-- ``dask``: a LocalCluster on loopback with 1 worker, then 2 (processes, one thread
-  each): median wall of ``--repeats`` sweeps each, ``speedup`` = wall(1) ÷ wall(2).
+  ``efficiency`` = (Σ steps of the rows × the loop's µs/step) ÷ (wall × workers), i.e.
+  the share of the workers' time spent in the loop itself (1.0: the sweep machinery —
+  process start, building, metrics, the table — costs nothing); the µs/step of each
+  repeat is measured just before and just after it (one row per design, serially, one
+  core) so it sees the same load. Medians over repeats;
+- ``dask``: loopback LocalClusters of 1 and of 2 workers (processes, one thread each),
+  sweeps alternating between them; ``speedup`` = median of wall(1) ÷ wall(2).
 
 The machine may be shared: the load average before and after is recorded beside the
 figures. ``--json`` prints one document.
@@ -85,41 +87,50 @@ def _steps(path: Path) -> int:
     return int(sum(pq.read_table(path, columns=["samples"]).column("samples").to_pylist()))
 
 
-def pool(spec: Any, repeats: int, workers: int, us: float) -> dict[str, Any]:
-    """``run_sweep`` on a local pool ``repeats`` times; medians of runs/min, efficiency."""
+def pool(spec: Any, repeats: int, workers: int) -> dict[str, Any]:
+    """``run_sweep`` on a local pool ``repeats`` times, each between two measurements of
+    the loop's µs/step (their mean is that repeat's reference: the load of the moment);
+    medians of runs/min and efficiency over the repeats."""
     from pendhil.sweep import run_sweep
 
-    walls, rpm, eff = [], [], []
+    walls, rpm, eff, ref = [], [], [], []
     for _ in range(repeats):
+        before = loop_cost(spec, 1)[0]
         with tempfile.TemporaryDirectory() as d:
             o = run_sweep(spec, Path(d), workers=workers)
             steps = _steps(o.path)
+        us = 0.5 * (before + loop_cost(spec, 1)[0])
+        ref.append(us)
         walls.append(o.wall)
         rpm.append(o.ran / o.wall * 60)
         eff.append(steps * us * 1e-6 / (o.wall * workers))
-    return {"workers": workers, "wall_s": walls, "runs_per_min": statistics.median(rpm),
-            "efficiency": statistics.median(eff), "efficiency_all": eff}
+    return {"workers": workers, "wall_s": walls, "loop_us": ref,
+            "runs_per_min": statistics.median(rpm), "efficiency": statistics.median(eff),
+            "efficiency_all": eff}
 
 
 def dask(spec: Any, repeats: int) -> dict[str, Any]:
-    """Median wall of the sweep on a loopback LocalCluster of 1 and of 2 workers."""
+    """The sweep on two loopback LocalClusters, of 1 and of 2 workers (processes, one
+    thread each), alternately ``repeats`` times; ``speedup`` is the median of the
+    per-repeat ratios wall(1) / wall(2)."""
     from distributed import LocalCluster
 
     from pendhil.sweep import run_sweep
 
-    out: dict[str, Any] = {}
-    for n in (1, 2):
-        walls = []
-        with LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                          host="127.0.0.1", dashboard_address=None) as cluster:
-            for _ in range(repeats):
+    kw: dict[str, Any] = {"threads_per_worker": 1, "processes": True,
+                          "host": "127.0.0.1", "dashboard_address": None}
+    walls: dict[int, list[float]] = {1: [], 2: []}
+    with LocalCluster(n_workers=1, **kw) as c1, LocalCluster(n_workers=2, **kw) as c2:
+        for _ in range(repeats):
+            for n, c in ((1, c1), (2, c2)):
                 with tempfile.TemporaryDirectory() as d:
-                    o = run_sweep(spec, Path(d), scheduler=cluster.scheduler_address)
-                walls.append(o.wall)
-        out[f"wall_{n}_s"] = walls
-        out[f"median_wall_{n}_s"] = statistics.median(walls)
-    out["speedup"] = out["median_wall_1_s"] / out["median_wall_2_s"]
-    return out
+                    walls[n].append(run_sweep(spec, Path(d),
+                                              scheduler=c.scheduler_address).wall)
+    ratios = [a / b for a, b in zip(walls[1], walls[2], strict=True)]
+    return {"wall_1_s": walls[1], "wall_2_s": walls[2], "ratios": ratios,
+            "median_wall_1_s": statistics.median(walls[1]),
+            "median_wall_2_s": statistics.median(walls[2]),
+            "speedup": statistics.median(ratios)}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -142,7 +153,7 @@ def main(argv: list[str] | None = None) -> int:
                            "repeats": args.repeats, "cpu_count": os.cpu_count(),
                            "load_avg_before": load0, "closed_loop_us": us,
                            "bare_fmu_us": bare, "closed_over_bare": us / bare}
-    doc["pool"] = pool(spec, args.repeats, args.workers, us)
+    doc["pool"] = pool(spec, args.repeats, args.workers)
     if not args.no_dask:
         doc["dask"] = dask(spec, args.repeats)
     doc["load_avg_after"] = os.getloadavg()

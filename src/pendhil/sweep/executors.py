@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import logging
 import os
-from collections.abc import Iterator, Sequence
+from collections.abc import Generator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from typing import Any
 
@@ -36,7 +36,7 @@ def default_workers() -> int:
 
 
 def pool_results(spec: SweepSpec, chunks: Sequence[list[Row]], workers: int,
-                 fmu: str | None = None) -> Iterator[ResultChunk]:
+                 fmu: str | None = None) -> Generator[ResultChunk, None, None]:
     """Run the chunks on a local :class:`ProcessPoolExecutor` of ``workers`` processes,
     at most 2·workers chunks in flight; yields each chunk's rows as it finishes. Closing
     the generator (an interrupted sweep) cancels what has not started."""
@@ -58,7 +58,7 @@ def pool_results(spec: SweepSpec, chunks: Sequence[list[Row]], workers: int,
 
 
 def dask_results(spec: SweepSpec, chunks: Sequence[list[Row]], address: str,
-                 fmu: str | None = None) -> Iterator[ResultChunk]:
+                 fmu: str | None = None) -> Generator[ResultChunk, None, None]:
     """Run the chunks on the Dask distributed cluster whose scheduler is at ``address``
     (``tcp://HOST:PORT``): the spec is scattered to every worker once, each chunk is one
     task; yields each chunk's rows as it finishes. Raises :class:`SweepError` when Dask

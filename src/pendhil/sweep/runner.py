@@ -50,6 +50,8 @@ def run_sweep(spec: SweepSpec, out_dir: Path, *, workers: int | None = None,
     the file before the exception propagates. ``on_start(n)``: the number of runs about
     to execute; ``progress(n)``: n more runs finished.
     """
+    if workers is not None and workers < 1:
+        raise SweepError(f"--workers must be >= 1, got {workers}")
     all_rows = rows(spec)
     check_rows(spec, all_rows)
     path = results_path(spec, out_dir)

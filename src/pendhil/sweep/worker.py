@@ -11,8 +11,8 @@ MCAP session is written unless asked (:func:`execute_row` with ``record``).
 from __future__ import annotations
 
 import copy
-import functools
 import dataclasses
+import functools
 import math
 import time
 from pathlib import Path
