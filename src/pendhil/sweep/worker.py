@@ -10,10 +10,12 @@ MCAP session is written unless asked (:func:`execute_row` with ``record``).
 
 from __future__ import annotations
 
+import atexit
 import copy
 import dataclasses
 import functools
 import math
+import multiprocessing.util
 import time
 from pathlib import Path
 from typing import Any
@@ -61,7 +63,16 @@ def _plant(fmu: str | None) -> FmuPlant | None:
     return p
 
 
+def close_plants() -> None:
+    """Close this process's reused FMU instances (and remove their extracted files)."""
+    while _PLANTS:
+        _PLANTS.popitem()[1].close()
+
+
 def _new_plant(fmu: str | None) -> FmuPlant:
+    if not _PLANTS:  # pool workers leave by os._exit: only multiprocessing's finalizers run
+        atexit.register(close_plants)
+        multiprocessing.util.Finalize(None, close_plants, exitpriority=10)
     key = str(Path(fmu) if fmu is not None else default_fmu())
     old = _PLANTS.pop(key, None)
     if old is not None:
