@@ -12,7 +12,8 @@ two designs (integrate:0, ackermann) × Monte Carlo ±20 % on m_s and b, ``--run
   the share of the workers' time spent in the loop itself (1.0: the sweep machinery —
   process start, building, metrics, the table — costs nothing); the µs/step of each
   repeat is measured just before and just after it (one row per design, serially, one
-  core) so it sees the same load. Medians over repeats;
+  core) so it sees the same load. Medians over repeats; ``pool_1`` the same on one
+  worker (the machinery's own cost, without two workers contending for shared cores);
 - ``dask``: loopback LocalClusters of 1 and of 2 workers (processes, one thread each),
   sweeps alternating between them; ``speedup`` = median of wall(1) ÷ wall(2).
 
@@ -154,6 +155,8 @@ def main(argv: list[str] | None = None) -> int:
                            "load_avg_before": load0, "closed_loop_us": us,
                            "bare_fmu_us": bare, "closed_over_bare": us / bare}
     doc["pool"] = pool(spec, args.repeats, args.workers)
+    if args.workers != 1:  # the machinery's own cost, without contention for the cores
+        doc["pool_1"] = pool(spec, args.repeats, 1)
     if not args.no_dask:
         doc["dask"] = dask(spec, args.repeats)
     doc["load_avg_after"] = os.getloadavg()
