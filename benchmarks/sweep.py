@@ -14,6 +14,8 @@ two designs (integrate:0, ackermann) × Monte Carlo ±20 % on m_s and b, ``--run
   repeat is measured just before and just after it (one row per design, serially, one
   core) so it sees the same load. Medians over repeats; ``pool_1`` the same on one
   worker (the machinery's own cost, without two workers contending for shared cores);
+  ``loop_share`` = Σ of the rows' step-loop wall times measured inside the workers ÷
+  (wall × workers): the same ratio with the loop timed under the sweep's own load;
 - ``dask``: loopback LocalClusters of 1 and of 2 workers (processes, one thread each),
   sweeps alternating between them; ``speedup`` = median of wall(1) ÷ wall(2).
 
@@ -82,10 +84,13 @@ def loop_cost(spec: Any, n: int) -> tuple[float, float]:
     return statistics.median(closed), statistics.median(bare)
 
 
-def _steps(path: Path) -> int:
+def _steps(path: Path) -> tuple[int, float]:
+    """Σ steps of the rows and Σ of their step loops' wall time (s, in the workers)."""
     import pyarrow.parquet as pq
 
-    return int(sum(pq.read_table(path, columns=["samples"]).column("samples").to_pylist()))
+    t = pq.read_table(path, columns=["samples", "loop_s"])
+    return (int(sum(t.column("samples").to_pylist())),
+            float(sum(t.column("loop_s").to_pylist())))
 
 
 def pool(spec: Any, repeats: int, workers: int) -> dict[str, Any]:
@@ -94,20 +99,22 @@ def pool(spec: Any, repeats: int, workers: int) -> dict[str, Any]:
     medians of runs/min and efficiency over the repeats."""
     from pendhil.sweep import run_sweep
 
-    walls, rpm, eff, ref = [], [], [], []
+    walls, rpm, eff, ref, share = [], [], [], [], []
     for _ in range(repeats):
         before = loop_cost(spec, 1)[0]
         with tempfile.TemporaryDirectory() as d:
             o = run_sweep(spec, Path(d), workers=workers)
-            steps = _steps(o.path)
+            steps, loops = _steps(o.path)
         us = 0.5 * (before + loop_cost(spec, 1)[0])
         ref.append(us)
         walls.append(o.wall)
         rpm.append(o.ran / o.wall * 60)
         eff.append(steps * us * 1e-6 / (o.wall * workers))
+        share.append(loops / (o.wall * workers))
     return {"workers": workers, "wall_s": walls, "loop_us": ref,
             "runs_per_min": statistics.median(rpm), "efficiency": statistics.median(eff),
-            "efficiency_all": eff}
+            "efficiency_all": eff, "loop_share": statistics.median(share),
+            "loop_share_all": share}
 
 
 def dask(spec: Any, repeats: int) -> dict[str, Any]:

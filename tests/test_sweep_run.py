@@ -51,6 +51,7 @@ def _rows(path):
     rows = pq.read_table(path).to_pylist()
     for r in rows:
         r.pop("wall_s")
+        r.pop("loop_s")
     return rows
 
 
@@ -89,7 +90,8 @@ def test_table_has_one_row_per_run_with_values_and_metrics(spec, pool1):
     assert table.column("run").to_pylist() == list(range(8))
     cols = set(table.column_names)
     assert {"design", "delay", "plant.m_s", "sensors.noise.theta", "seed", "status",
-            "wall_s", "values"} <= cols
+            "wall_s", "loop_s", "values"} <= cols
+    assert all(0 < r["loop_s"] <= r["wall_s"] for r in table.to_pylist())
     assert set(metric_keys()) <= cols
     rows = table.to_pylist()
     assert [r["design"] for r in rows] == ["integrate:0"] * 4 + ["ackermann"] * 4

@@ -11,6 +11,7 @@ then is returned and recorded.
 from __future__ import annotations
 
 import math
+import time
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -51,6 +52,8 @@ class RunResult:
     log_path: Path | None = None
     gains: dict[str, Any] = field(default_factory=dict)
     dropped: int = 0
+    #: wall time of the step loop alone (s): ticks and FMU steps, not building or arrays
+    loop_s: float = 0.0
 
 
 class DelayedRig:
@@ -166,6 +169,7 @@ class SimSession:
         stop_x = run.plant.stroke - 1e-6  # the end stop (the metrics count it as the fall)
         t_stop: float | None = None
         next_change = 0.0  # the schedule's first change point
+        t_loop = time.perf_counter()
         try:
             for k in range(n_max):
                 t = k * ts
@@ -204,6 +208,7 @@ class SimSession:
             status, message = "error", str(exc)
             if rec is not None:
                 rec.event(plant.time, "error", "fmu", message)
+        loop_s = time.perf_counter() - t_loop
         out = np.array(rows[:n], dtype=float).reshape(-1, len(OUTPUTS))
         t_arr: NDArray[np.float64] = np.arange(n, dtype=np.float64) * ts
         return RunResult(
@@ -211,7 +216,8 @@ class SimSession:
             u_req=np.array(ureq[:n]), w=np.array(ws[:n]),
             flags=np.array(fl[:n], dtype=np.int64), outputs=out,
             xhat=None if xh is None else np.array(xh[:n], dtype=float).reshape(-1, 6),
-            u_limit=run.u_limit(), status=status, message=message, gains=gains)
+            u_limit=run.u_limit(), status=status, message=message, gains=gains,
+            loop_s=loop_s)
 
 
 def simulate(built: BuiltRun, *, fmu: str | Path | None = None,

@@ -22,7 +22,8 @@ from .spec import SweepError, SweepSpec
 
 META_KEY = b"pendhil.sweep"
 #: columns every table has besides the swept keys and the metrics
-FIXED_COLUMNS = ("run", "sample", "seed", "design", "status", "message", "wall_s", "values")
+FIXED_COLUMNS = ("run", "sample", "seed", "design", "status", "message", "wall_s", "loop_s",
+                 "values")
 
 
 def axis_column(key: str, metric_keys: Sequence[str] = ()) -> str | None:
@@ -58,7 +59,8 @@ def spec_metadata(spec: SweepSpec) -> dict[str, Any]:
 
 def schema(spec: SweepSpec, metric_keys: Sequence[str]) -> Any:
     """The table's columns: run, sample, seed, design, each swept key (float64, int64 or
-    string — vectors and poles as JSON text), status, message, wall_s, the metrics
+    string — vectors and poles as JSON text), status, message, wall_s (the row's time in
+    its worker, s), loop_s (of which the step loop), the metrics
     (balanced and limit_cycle bool, samples and saturated_steps int64, others float64),
     values (the row's values as JSON)."""
     pa = _pa()
@@ -76,7 +78,8 @@ def schema(spec: SweepSpec, metric_keys: Sequence[str]) -> Any:
         else:
             typ = pa.string()
         cols.append((col, typ))
-    cols += [("status", pa.string()), ("message", pa.string()), ("wall_s", pa.float64())]
+    cols += [("status", pa.string()), ("message", pa.string()), ("wall_s", pa.float64()),
+             ("loop_s", pa.float64())]
     for k in metric_keys:
         typ = (pa.bool_() if k in ("balanced", "limit_cycle") else
                pa.int64() if k in ("samples", "saturated_steps") else pa.float64())

@@ -174,6 +174,7 @@ def result_row(spec: SweepSpec, row: Row, res: Resolved | None, out: RunResult |
     rec["status"] = out.status if out is not None else "error"
     rec["message"] = out.message if out is not None else error
     rec["wall_s"] = wall
+    rec["loop_s"] = out.loop_s if out is not None else 0.0
     for k in keys:
         v = m.get(k)
         if k == "balanced":
