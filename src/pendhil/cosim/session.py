@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 import time
+from array import array
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -142,19 +143,22 @@ class SimSession:
         number of steps done every 100 steps. Stops when |θ| > THETA_FALL (status
         "fell") unless ``stop_on_fall`` is False.
 
-        The arrays of the result are filled in place per step (pre-sized lists, converted
-        to numpy once at the end; cheaper per step than numpy item assignment).
+        The arrays of the result are filled in place per step (pre-sized lists, and flat
+        ``array('d')`` buffers for the outputs and estimates that numpy then reads without
+        a copy; cheaper per step than numpy item assignment, and no tuple per sample).
         """
         built, rec, plant, loop = self.built, self.recorder, self.plant, self.loop
         run, block, gains, ts = built.run, built.block, built.gains, built.ts
         n_steps = built.scenario.steps
         n_max = n_steps + 1
-        rows: list[Any] = [None] * n_max
+        obuf = array("d")  # the outputs, 9 per sample, appended in place (no tuple kept)
+        oext = obuf.extend
         us = [0.0] * n_max
         ureq = [0.0] * n_max
         ws = [0.0] * n_max
         fl = [0] * n_max
-        xh: list[Any] | None = [None] * n_max if built.estimator is not None else None
+        xbuf = array("d") if built.estimator is not None else None  # 6 per sample
+        xext = xbuf.extend if xbuf is not None else None
         nan6 = (math.nan,) * 6
         n = 0  # samples filled
         status: RunStatus = "ok"
@@ -177,14 +181,14 @@ class SimSession:
                     next_change = self._disturb(k, t)
                 o = plant.last  # the outputs at t: recorded as /plant/state by the tick
                 u = tick(t, o)
-                rows[k] = o
+                oext(o)
                 us[k] = u
                 ureq[k] = block.u_req
                 ws[k] = block.w
                 fl[k] = block.flags
-                if xh is not None:
+                if xext is not None:
                     xv = loop.x
-                    xh[k] = nan6 if xv is None else tuple(xv)
+                    xext(nan6 if xv is None else xv)
                 n = k + 1
                 if t_stop is None and abs(o[0]) >= stop_x:
                     t_stop = t
@@ -209,13 +213,15 @@ class SimSession:
             if rec is not None:
                 rec.event(plant.time, "error", "fmu", message)
         loop_s = time.perf_counter() - t_loop
-        out = np.array(rows[:n], dtype=float).reshape(-1, len(OUTPUTS))
+        out = np.frombuffer(obuf, dtype=np.float64).reshape(-1, len(OUTPUTS))[:n]
+        xhat = (None if xbuf is None
+                else np.frombuffer(xbuf, dtype=np.float64).reshape(-1, 6)[:n])
         t_arr: NDArray[np.float64] = np.arange(n, dtype=np.float64) * ts
         return RunResult(
             label=run.label, t=t_arr, X=out[:, :6].copy(), u=np.array(us[:n]),
             u_req=np.array(ureq[:n]), w=np.array(ws[:n]),
             flags=np.array(fl[:n], dtype=np.int64), outputs=out,
-            xhat=None if xh is None else np.array(xh[:n], dtype=float).reshape(-1, 6),
+            xhat=xhat,
             u_limit=run.u_limit(), status=status, message=message, gains=gains,
             loop_s=loop_s)
 

@@ -23,10 +23,11 @@ log = logging.getLogger(__name__)
 ResultChunk = list[dict[str, Any]]
 
 
-def chunked(rows: Sequence[Row], workers: int, *, most: int = 16) -> list[list[Row]]:
-    """The rows in consecutive chunks of about len/(8·workers), 1 to ``most`` rows each:
-    few enough to amortise a submission, many enough to balance the workers."""
-    size = max(1, min(most, len(rows) // max(1, 8 * workers)))
+def chunked(rows: Sequence[Row], workers: int, *, most: int = 8) -> list[list[Row]]:
+    """The rows in consecutive chunks of about len/(16·workers), 1 to ``most`` rows each:
+    enough rows to amortise a submission (a run is ~0.1 s, a submission ~1 ms), small
+    enough that the last chunks leave no worker idle for long."""
+    size = max(1, min(most, len(rows) // max(1, 16 * workers)))
     return [list(rows[i:i + size]) for i in range(0, len(rows), size)]
 
 
