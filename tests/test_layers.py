@@ -27,7 +27,7 @@ LAYERS: list[tuple[str, ...]] = [
     ("scenario",),                           # scenario spec and the one way a run is built
     ("cosim",),                              # the FMU plant and co-simulation sessions
     ("export",),                             # the controller FMU and the SSP system
-    ("hil",),                                # the HIL runner and sessions
+    ("hil", "sweep"),                        # the HIL runner and sessions; sweeps
     ("commands",),                           # one module per sub-command
     ("cli",),                                # the command line
     ("__main__",),                           # python -m pendhil

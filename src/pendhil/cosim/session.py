@@ -11,6 +11,9 @@ then is returned and recorded.
 from __future__ import annotations
 
 import math
+import time
+from array import array
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -51,19 +54,56 @@ class RunResult:
     log_path: Path | None = None
     gains: dict[str, Any] = field(default_factory=dict)
     dropped: int = 0
+    #: wall time of the step loop alone (s): ticks and FMU steps, not building or arrays
+    loop_s: float = 0.0
+
+
+class DelayedRig:
+    """A rig whose valve command reaches the plant ``cycles`` periods late: ``write(u_k)``
+    applies u_{k−cycles} (0 V before the first ``cycles`` writes), like a transport delay
+    of whole controller periods; reads and the safe state pass straight through."""
+
+    def __init__(self, rig: FmuRig, cycles: int) -> None:
+        if cycles < 1:
+            raise ValueError(f"a delay line needs at least one cycle, got {cycles}")
+        self.rig = rig
+        self.read = rig.read
+        self.safe = rig.safe
+        applied = getattr(rig, "applied", None)
+        if callable(applied):
+            self.applied = applied
+        self._queue: deque[float] = deque([0.0] * cycles)
+        self._write = rig.write
+
+    def write(self, u: float) -> None:
+        """Queue u; the plant gets the command written ``cycles`` writes ago."""
+        q = self._queue
+        q.append(u)
+        self._write(q.popleft())
 
 
 class SimSession:
     """The FMU plant, its rig and the control loop of one built run; a context manager
-    (the plant is closed on exit). ``recorder`` (optional) receives every record and
-    event of the run. Raises :class:`FmuError` when the FMU cannot be loaded."""
+    (the plant is closed on exit unless it was handed in). ``recorder`` (optional)
+    receives every record and event of the run. ``plant``: an open :class:`FmuPlant` to
+    reuse — it is reset (:meth:`FmuPlant.reset`) to the run's parameters and initial
+    state, which gives the run a fresh instance gives, and stays open. ``delay``: whole
+    periods between the controller's command and the valve (:class:`DelayedRig`).
+    Raises :class:`FmuError` when the FMU cannot be loaded."""
 
     def __init__(self, built: BuiltRun, *, fmu: str | Path | MappedFmu | None = None,
-                 recorder: Recorder | None = None) -> None:
+                 recorder: Recorder | None = None, plant: FmuPlant | None = None,
+                 delay: int = 0) -> None:
         run = built.run
         self.built = built
         self.recorder = recorder
-        self.plant = FmuPlant(run.plant, fmu, dict(zip(OUTPUTS[:6], run.x0, strict=True)))
+        start = dict(zip(OUTPUTS[:6], run.x0, strict=True))
+        self._owns_plant = plant is None
+        if plant is None:
+            self.plant = FmuPlant(run.plant, fmu, start)
+        else:
+            plant.reset(run.plant, start)
+            self.plant = plant
         sensors: QuantisingSensors | WireSensors = (
             WireSensors(run.plant) if run.sensors.wire
             else QuantisingSensors(run.sensors.resolution, run.sensors.noise,
@@ -71,7 +111,8 @@ class SimSession:
         est = built.estimator
         self.rig = FmuRig(self.plant, sensors=sensors, full_state=est is None,
                           track_force=run.controller.antiwindup == "tracking")
-        self.loop = ControlLoop(self.rig, built.block, est, recorder)
+        rig: FmuRig | DelayedRig = self.rig if delay == 0 else DelayedRig(self.rig, delay)
+        self.loop = ControlLoop(rig, built.block, est, recorder)
 
     def __enter__(self) -> SimSession:
         return self
@@ -81,8 +122,9 @@ class SimSession:
         self.close()
 
     def close(self) -> None:
-        """Free the FMU instance (idempotent)."""
-        self.plant.close()
+        """Free the FMU instance unless it was handed in (idempotent)."""
+        if self._owns_plant:
+            self.plant.close()
 
     def _disturb(self, k: int, t: float) -> float:
         """Apply (and record) the disturbance inputs at step k; returns the next change."""
@@ -102,19 +144,22 @@ class SimSession:
         number of steps done every 100 steps. Stops when |θ| > THETA_FALL (status
         "fell") unless ``stop_on_fall`` is False.
 
-        The arrays of the result are filled in place per step (pre-sized lists, converted
-        to numpy once at the end; cheaper per step than numpy item assignment).
+        The arrays of the result are filled in place per step (pre-sized lists, and flat
+        ``array('d')`` buffers for the outputs and estimates that numpy then reads without
+        a copy; cheaper per step than numpy item assignment, and no tuple per sample).
         """
         built, rec, plant, loop = self.built, self.recorder, self.plant, self.loop
         run, block, gains, ts = built.run, built.block, built.gains, built.ts
         n_steps = built.scenario.steps
         n_max = n_steps + 1
-        rows: list[Any] = [None] * n_max
+        obuf = array("d")  # the outputs, 9 per sample, appended in place (no tuple kept)
+        oext = obuf.extend
         us = [0.0] * n_max
         ureq = [0.0] * n_max
         ws = [0.0] * n_max
         fl = [0] * n_max
-        xh: list[Any] | None = [None] * n_max if built.estimator is not None else None
+        xbuf = array("d") if built.estimator is not None else None  # 6 per sample
+        xext = xbuf.extend if xbuf is not None else None
         nan6 = (math.nan,) * 6
         n = 0  # samples filled
         status: RunStatus = "ok"
@@ -129,6 +174,7 @@ class SimSession:
         stop_x = run.plant.stroke - 1e-6  # the end stop (the metrics count it as the fall)
         t_stop: float | None = None
         next_change = 0.0  # the schedule's first change point
+        t_loop = time.perf_counter()
         try:
             for k in range(n_max):
                 t = k * ts
@@ -136,14 +182,14 @@ class SimSession:
                     next_change = self._disturb(k, t)
                 o = plant.last  # the outputs at t: recorded as /plant/state by the tick
                 u = tick(t, o)
-                rows[k] = o
+                oext(o)
                 us[k] = u
                 ureq[k] = block.u_req
                 ws[k] = block.w
                 fl[k] = block.flags
-                if xh is not None:
+                if xext is not None:
                     xv = loop.x
-                    xh[k] = nan6 if xv is None else tuple(xv)
+                    xext(nan6 if xv is None else xv)
                 n = k + 1
                 if t_stop is None and abs(o[0]) >= stop_x:
                     t_stop = t
@@ -167,20 +213,26 @@ class SimSession:
             status, message = "error", str(exc)
             if rec is not None:
                 rec.event(plant.time, "error", "fmu", message)
-        out = np.array(rows[:n], dtype=float).reshape(-1, len(OUTPUTS))
+        loop_s = time.perf_counter() - t_loop
+        out = np.frombuffer(obuf, dtype=np.float64).reshape(-1, len(OUTPUTS))[:n]
+        xhat = (None if xbuf is None
+                else np.frombuffer(xbuf, dtype=np.float64).reshape(-1, 6)[:n])
         t_arr: NDArray[np.float64] = np.arange(n, dtype=np.float64) * ts
         return RunResult(
             label=run.label, t=t_arr, X=out[:, :6].copy(), u=np.array(us[:n]),
             u_req=np.array(ureq[:n]), w=np.array(ws[:n]),
             flags=np.array(fl[:n], dtype=np.int64), outputs=out,
-            xhat=None if xh is None else np.array(xh[:n], dtype=float).reshape(-1, 6),
-            u_limit=run.u_limit(), status=status, message=message, gains=gains)
+            xhat=xhat,
+            u_limit=run.u_limit(), status=status, message=message, gains=gains,
+            loop_s=loop_s)
 
 
 def simulate(built: BuiltRun, *, fmu: str | Path | MappedFmu | None = None,
              recorder: Recorder | None = None, progress: Callable[[int], None] | None = None,
-             stop_on_fall: bool = True) -> RunResult:
-    """Run one built run on the FMU (:class:`SimSession`); raises :class:`FmuError` only
-    before the first step (bad FMU)."""
-    with SimSession(built, fmu=fmu, recorder=recorder) as session:
+             stop_on_fall: bool = True, plant: FmuPlant | None = None,
+             delay: int = 0) -> RunResult:
+    """Run one built run on the FMU (:class:`SimSession`, ``plant`` and ``delay`` as
+    there); raises :class:`FmuError` only before the first step (bad FMU)."""
+    with SimSession(built, fmu=fmu, recorder=recorder, plant=plant,
+                    delay=delay) as session:
         return session.run(progress=progress, stop_on_fall=stop_on_fall)
