@@ -21,7 +21,7 @@ LAYERS: list[tuple[str, ...]] = [
     ("loop", "fmu"),                         # the loop protocols; where the FMU is
     ("plant",),                              # plant parameters, the linear model
     ("design", "metrics"),                   # gains and pole checks; array metrics
-    ("control",),                            # blocks and estimators (check poles via design)
+    ("control", "stream"),                   # blocks, estimators; bounded per-cycle records
     ("can", "plots"),                        # the wire contract, codec, rigs; figures
     ("log", "paper"),                        # session logs; the paper's numbers
     ("scenario",),                           # scenario spec and the one way a run is built

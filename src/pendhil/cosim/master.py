@@ -62,7 +62,10 @@ def prepare(scenario: Scenario, fmu: str | Path | None = None) -> SimPlan:
 
 def run_metrics(built: BuiltRun, res: RunResult) -> dict[str, Any]:
     """:func:`pendhil.metrics.response_metrics` of a run with the run's metrics options,
-    plus ``saturated_steps``."""
+    plus ``saturated_steps`` (the streamed metrics of every step for a run longer than its
+    session's ``exact_samples``)."""
+    if res.streamed is not None:  # decimated arrays: the metrics of every step
+        return dict(res.streamed, saturated_steps=res.saturated_steps)
     if len(res.t) < 2:
         return {"balanced": False}
     m = response_metrics(res.t, res.X, res.u, **built.metrics)
@@ -78,7 +81,7 @@ def end_record(res: RunResult) -> dict[str, Any]:
     balanced = bool(m.get("balanced", False)) and res.status == "ok"
     if fell_at is None or (isinstance(fell_at, float) and math.isnan(fell_at)):
         fell_at = None if balanced or res.status != "fell" else float(res.t[-1])
-    return {"steps": len(res.t), "status": res.status, "balanced": balanced,
+    return {"steps": max(len(res.t), res.samples), "status": res.status, "balanced": balanced,
             "fell_at": fell_at}
 
 

@@ -21,9 +21,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..fmu import FmuError
-from ..loop import THETA_FALL, ControlLoop, Recorder
+from ..loop import FLAG_SATURATED, THETA_FALL, ControlLoop, Recorder
 from ..scenario import BuiltRun
 from ..scenario.build import EDGE_TOLERANCE
+from ..stream import EXACT_SAMPLES, BoundedTrace
+from ..stream.trace import CHUNK
 from .plant import OUTPUTS, FmuPlant
 from .rig import FmuRig, QuantisingSensors, WireSensors
 
@@ -32,7 +34,12 @@ RunStatus = Literal["ok", "fell", "error"]
 
 @dataclass
 class RunResult:
-    """Arrays and summary of one run (t has N samples; X is N×6 in eq. 22 order)."""
+    """Arrays and summary of one run (t has N samples; X is N×6 in eq. 22 order).
+
+    A run of more than ``exact_samples`` steps (:class:`SimSession`) keeps evenly
+    decimated arrays (``pendhil.stream.BoundedTrace``): ``samples`` is then larger than
+    ``len(t)``, ``streamed`` holds the run's streamed metrics and ``saturated_steps``
+    counts every step."""
 
     label: str
     t: NDArray[np.float64]
@@ -50,16 +57,23 @@ class RunResult:
     log_path: Path | None = None
     gains: dict[str, Any] = field(default_factory=dict)
     dropped: int = 0
+    samples: int = 0  # steps run (len(t) unless decimated)
+    streamed: dict[str, Any] | None = None  # metrics of every step when decimated
+    saturated_steps: int | None = None  # steps with FLAG_SATURATED, counted streaming
 
 
 class SimSession:
     """The FMU plant, its rig and the control loop of one built run; a context manager
     (the plant is closed on exit). ``recorder`` (optional) receives every record and
-    event of the run. Raises :class:`FmuError` when the FMU cannot be loaded."""
+    event of the run. ``exact_samples``: steps kept exactly in the result's arrays (past
+    it they are decimated and the metrics streamed: memory stays bounded). Raises
+    :class:`FmuError` when the FMU cannot be loaded."""
 
     def __init__(self, built: BuiltRun, *, fmu: str | Path | None = None,
-                 recorder: Recorder | None = None) -> None:
+                 recorder: Recorder | None = None,
+                 exact_samples: int = EXACT_SAMPLES) -> None:
         run = built.run
+        self.exact_samples = exact_samples
         self.built = built
         self.recorder = recorder
         self.plant = FmuPlant(run.plant, fmu, dict(zip(OUTPUTS[:6], run.x0, strict=True)))
@@ -101,19 +115,37 @@ class SimSession:
         number of steps done every 100 steps. Stops when |θ| > THETA_FALL (status
         "fell") unless ``stop_on_fall`` is False.
 
-        The arrays of the result are filled in place per step (pre-sized lists, converted
-        to numpy once at the end; cheaper per step than numpy item assignment).
+        The arrays of the result are filled in place per step (pre-sized lists of
+        ``CHUNK`` steps, cheaper per step than numpy item assignment), each full chunk
+        handed to a :class:`~pendhil.stream.BoundedTrace` (bounded memory).
         """
         built, rec, plant, loop = self.built, self.recorder, self.plant, self.loop
         run, block, gains, ts = built.run, built.block, built.gains, built.ts
         n_steps = built.scenario.steps
         n_max = n_steps + 1
-        rows: list[Any] = [None] * n_max
-        us = [0.0] * n_max
-        ureq = [0.0] * n_max
-        ws = [0.0] * n_max
-        fl = [0] * n_max
-        xh: list[Any] | None = [None] * n_max if built.estimator is not None else None
+        size = min(n_max, CHUNK)
+        rows: list[Any] = [None] * size
+        us = [0.0] * size
+        ureq = [0.0] * size
+        ws = [0.0] * size
+        fl = [0] * size
+        xh: list[Any] | None = [None] * size if built.estimator is not None else None
+        widths = {"t": 0, "outputs": len(OUTPUTS), "u": 0, "u_req": 0, "w": 0, "flags": 0}
+        if xh is not None:
+            widths["xhat"] = 6
+        trace = BoundedTrace(widths, bound=self.exact_samples,
+                             metrics_options=built.metrics, x_column="outputs",
+                             counters={"saturated": _count_saturated})
+        base = 0  # the step of rows[0]
+
+        def flush(m: int) -> None:
+            cols: dict[str, Any] = {
+                "t": (base + np.arange(m, dtype=np.float64)) * ts,
+                "outputs": np.array(rows[:m], dtype=float).reshape(-1, len(OUTPUTS)),
+                "u": us[:m], "u_req": ureq[:m], "w": ws[:m], "flags": fl[:m]}
+            if xh is not None:
+                cols["xhat"] = np.array(xh[:m], dtype=float).reshape(-1, 6)
+            trace.add(cols)
         nan6 = (math.nan,) * 6
         n = 0  # samples filled
         status: RunStatus = "ok"
@@ -130,19 +162,23 @@ class SimSession:
         next_change = 0.0  # the schedule's first change point
         try:
             for k in range(n_max):
+                j = k - base
+                if j == size:
+                    flush(size)
+                    base, j = k, 0
                 t = k * ts
                 if t + EDGE_TOLERANCE >= next_change:
                     next_change = self._disturb(k, t)
                 o = plant.last  # the outputs at t: recorded as /plant/state by the tick
                 u = tick(t, o)
-                rows[k] = o
-                us[k] = u
-                ureq[k] = block.u_req
-                ws[k] = block.w
-                fl[k] = block.flags
+                rows[j] = o
+                us[j] = u
+                ureq[j] = block.u_req
+                ws[j] = block.w
+                fl[j] = block.flags
                 if xh is not None:
                     xv = loop.x
-                    xh[k] = nan6 if xv is None else tuple(xv)
+                    xh[j] = nan6 if xv is None else tuple(xv)
                 n = k + 1
                 if t_stop is None and abs(o[0]) >= stop_x:
                     t_stop = t
@@ -166,20 +202,29 @@ class SimSession:
             status, message = "error", str(exc)
             if rec is not None:
                 rec.event(plant.time, "error", "fmu", message)
-        out = np.array(rows[:n], dtype=float).reshape(-1, len(OUTPUTS))
-        t_arr: NDArray[np.float64] = np.arange(n, dtype=np.float64) * ts
+        flush(n - base)
+        a = trace.arrays()
+        out = a["outputs"].reshape(-1, len(OUTPUTS))
+        t_arr: NDArray[np.float64] = a["t"].reshape(-1)
         return RunResult(
-            label=run.label, t=t_arr, X=out[:, :6].copy(), u=np.array(us[:n]),
-            u_req=np.array(ureq[:n]), w=np.array(ws[:n]),
-            flags=np.array(fl[:n], dtype=np.int64), outputs=out,
-            xhat=None if xh is None else np.array(xh[:n], dtype=float).reshape(-1, 6),
-            u_limit=run.u_limit(), status=status, message=message, gains=gains)
+            label=run.label, t=t_arr, X=out[:, :6].copy(), u=a["u"].reshape(-1),
+            u_req=a["u_req"].reshape(-1), w=a["w"].reshape(-1),
+            flags=a["flags"].reshape(-1).astype(np.int64), outputs=out,
+            xhat=None if xh is None else a["xhat"].reshape(-1, 6),
+            u_limit=run.u_limit(), status=status, message=message, gains=gains,
+            samples=trace.n, streamed=None if trace.exact or trace.n < 2 else trace.metrics(),
+            saturated_steps=trace.counts["saturated"])
+
+
+def _count_saturated(chunk: Any) -> int:
+    return int(np.count_nonzero(np.asarray(chunk["flags"], dtype=np.int64) & FLAG_SATURATED))
 
 
 def simulate(built: BuiltRun, *, fmu: str | Path | None = None,
              recorder: Recorder | None = None, progress: Callable[[int], None] | None = None,
-             stop_on_fall: bool = True) -> RunResult:
+             stop_on_fall: bool = True, exact_samples: int = EXACT_SAMPLES) -> RunResult:
     """Run one built run on the FMU (:class:`SimSession`); raises :class:`FmuError` only
     before the first step (bad FMU)."""
-    with SimSession(built, fmu=fmu, recorder=recorder) as session:
+    with SimSession(built, fmu=fmu, recorder=recorder,
+                    exact_samples=exact_samples) as session:
         return session.run(progress=progress, stop_on_fall=stop_on_fall)

@@ -9,6 +9,7 @@ from typing import Any
 
 from ..can.faults import Fault
 from ..can.virtual_rig import CMD_TIMEOUT
+from ..stream import EXACT_SAMPLES
 
 
 @dataclass(frozen=True)
@@ -21,7 +22,10 @@ class RunnerTiming:
     slice asked for (ns); ``rt_priority``: SCHED_FIFO priority asked for (0: do not ask);
     ``record_every``: hand the CAN frames to the recorder every this many cycles;
     ``rig_lead``: how long (s) before the loop's deadline the virtual rig sends;
-    ``threaded_rx``: a python-can Notifier thread receives instead of the loop's drain.
+    ``threaded_rx``: a python-can Notifier thread receives instead of the loop's drain;
+    ``exact_samples``: cycles kept exactly for the result's arrays, metrics and timing
+    percentiles (past it: decimated arrays, streamed metrics, histogram percentiles —
+    ``pendhil.stream``; memory stays bounded however long the session runs).
     """
 
     margin: float = 1e-4
@@ -31,6 +35,7 @@ class RunnerTiming:
     record_every: int = 1
     rig_lead: float = 0.00015
     threaded_rx: bool = False
+    exact_samples: int = EXACT_SAMPLES
 
 
 @dataclass(frozen=True)

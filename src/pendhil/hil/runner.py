@@ -35,7 +35,8 @@ from ..can.profiles import BusProfile
 from ..can.rig import CanRig
 from ..can.virtual_rig import VirtualRig
 from ..loop import ControlLoop, Measurement, Recorder
-from ..metrics import response_metrics
+from ..stream import BoundedTrace, TimingSamples
+from ..stream.trace import CHUNK
 from .buses import SessionBuses, SessionClock
 from .config import LinkConfig, RunnerTiming
 from .guard import GuardedRig
@@ -115,15 +116,20 @@ class HilRunner:
         self.guarded = GuardedRig(self.can_rig, self.watchdog, self._tripped)
         self.loop = make_loop(self.guarded)
         self.t_safe: float | None = None
-        self.lateness: list[float] = []
-        self.latency: list[float] = []
-        self.cycle_times: list[float] = []
+        # timing (s) and the plant's trace in bounded memory (``pendhil.stream``)
+        bound = timing.exact_samples
+        self.lateness = TimingSamples(bound=bound, thresholds=(1e-3, 3e-3))
+        self.latency = TimingSamples(bound=bound)
+        self.cycle_times = TimingSamples(bound=bound)
+        self.trace = BoundedTrace({"t": 0, "X": 6, "u": 0}, bound=bound,
+                                  metrics_options=self.metrics_options, u_nan_as_zero=True)
         self.overruns = 0
         self.missed = 0  # deadlines skipped after a stall (real time)
         self.first_class: dict[int, float] = {}  # class → first receive time (non-OK)
         self.cycles = 0
         self._k = 0  # next cycle index (runs continue the session clock)
         self._begun = False
+        # the cycles not yet in the trace (at most CHUNK): time, plant truth, valve command
         self.t_hist: list[float] = []
         self.plant_hist: list[tuple[float, ...]] = []
         self.u_hist: list[float] = []
@@ -177,7 +183,7 @@ class HilRunner:
             # a rig thread still stalled has not recorded its lateness yet: how long ago
             # did it last send?
             stall = StallView(
-                worst_lateness=max([*self.lateness[-n:], self._cycle_lateness]),
+                worst_lateness=max([*self.lateness.recent(n), self._cycle_lateness]),
                 skipped=sum(self._missed_recent),
                 rig_late=max(vrig.lateness[-n:], default=0.0) if vrig else 0.0,
                 rig_silent=(time.perf_counter() - vrig.t_sent
@@ -197,6 +203,8 @@ class HilRunner:
         truth = None
         if self.vrig is not None:
             truth = self.vrig.outputs
+            if len(self.t_hist) >= CHUNK:
+                self._flush_hist()
             self.t_hist.append(t)
             self.plant_hist.append(truth)
             if self.recorder is not None and self.disturbance is not None:
@@ -327,16 +335,26 @@ class HilRunner:
             self.buses.close()
 
     # ---- result ----------------------------------------------------------------------
+    def _flush_hist(self) -> None:
+        """Move the complete cycles gathered in the lists into the bounded trace."""
+        m = min(len(self.t_hist), len(self.u_hist))
+        if m == 0:
+            return
+        self.trace.add({"t": self.t_hist[:m],
+                        "X": np.asarray(self.plant_hist[:m], dtype=float)[:, :6],
+                        "u": self.u_hist[:m]})
+        del self.t_hist[:m], self.plant_hist[:m], self.u_hist[:m]
+
     def result(self) -> HilResult:
-        """The result of the whole session so far."""
+        """The result of the whole session so far: metrics of every cycle (exact up to
+        ``timing.exact_samples`` cycles, streamed past it), ``history`` the trace's arrays
+        (every cycle up to the bound, evenly decimated past it)."""
         balanced = False
         metrics: dict[str, Any] = {}
-        if self.plant_hist:
-            t = np.asarray(self.t_hist)
-            X = np.asarray(self.plant_hist, dtype=float)[:, :6]
-            u = np.nan_to_num(np.asarray(self.u_hist, dtype=float))
+        self._flush_hist()
+        if self.trace.n:
             try:
-                metrics = response_metrics(t, X, u[: len(t)], **self.metrics_options)
+                metrics = self.trace.metrics()
                 balanced = bool(metrics.get("balanced", False)) and self.t_safe is None
             except Exception as exc:  # noqa: BLE001 - metrics must not lose the run
                 metrics = {"error": str(exc)}
@@ -344,16 +362,19 @@ class HilRunner:
         frames = {k: counts.pop(k) for k in list(counts) if k not in
                   ("lost", "late", "sent", "send_errors", "bus_errors")}
         # lock-step has no wall-clock timing to speak of: the keys stay, the values are null
-        lat = percentiles_us(() if self.lockstep else self.lateness, ("p50", "p99", "max"))
-        ltc = percentiles_us(() if self.lockstep else self.latency, ("p50", "p99"))
+        lat_keys, ltc_keys = ("p50", "p99", "max"), ("p50", "p99")
+        lat = (percentiles_us((), lat_keys) if self.lockstep
+               else self.lateness.percentiles_us(lat_keys))
+        ltc = (percentiles_us((), ltc_keys) if self.lockstep
+               else self.latency.percentiles_us(ltc_keys))
         extra: dict[str, Any] = {
             "mode": "lockstep" if self.lockstep else "realtime",
             "profile": self.profile.name, "interface": self.profile.interface,
             "cycles": self.cycles, "missed_deadlines": self.missed, "ts": self.ts,
             "link": counts,
             "invalid_since_s": self.invalid_since,
-            "stalls_1ms": sum(1 for v in self.lateness if v > 1e-3),
-            "stalls_3ms": sum(1 for v in self.lateness if v > 3e-3),
+            "stalls_1ms": self.lateness.above[1e-3],
+            "stalls_3ms": self.lateness.above[3e-3],
             "first_seen_s": {FrameClass(c).name.lower(): t
                              for c, t in sorted(self.first_class.items())},
             "rt": None if self.rt is None else {"fifo": self.rt.fifo,
@@ -365,8 +386,8 @@ class HilRunner:
             "metrics": metrics,
         }
         hist: dict[str, Any] = {}
-        if self.plant_hist:
-            hist = {"t": np.asarray(self.t_hist), "X": np.asarray(self.plant_hist)[:, :6],
-                    "u": np.asarray(self.u_hist[: len(self.t_hist)])}
+        if self.trace.n:
+            a = self.trace.arrays()
+            hist = {"t": a["t"], "X": a["X"], "u": a["u"]}
         return HilResult(balanced, lat, ltc, self.overruns, frames,
                          [e.to_dict() for e in self.events], self.t_safe, extra, hist)
