@@ -36,7 +36,6 @@ from ..can.rig import CanRig
 from ..can.virtual_rig import VirtualRig
 from ..loop import ControlLoop, Measurement, Recorder
 from ..stream import BoundedTrace, TimingSamples
-from ..stream.trace import CHUNK
 from .buses import SessionBuses, SessionClock
 from .config import LinkConfig, RunnerTiming
 from .guard import GuardedRig
@@ -46,6 +45,9 @@ from .timing import RealtimeState
 from .watchdog import SafetyEvent, Watchdog, WatchdogConfig
 
 __all__ = ["GuardedRig", "HilRunner", "LinkConfig", "RunnerTiming"]
+
+#: cycles gathered in Python lists (~440 B each) before they join the bounded trace
+HIST_CHUNK = 1024
 
 
 class HilRunner:
@@ -129,7 +131,7 @@ class HilRunner:
         self.cycles = 0
         self._k = 0  # next cycle index (runs continue the session clock)
         self._begun = False
-        # the cycles not yet in the trace (at most CHUNK): time, plant truth, valve command
+        # the cycles not yet in the trace (at most HIST_CHUNK): time, plant truth, command
         self.t_hist: list[float] = []
         self.plant_hist: list[tuple[float, ...]] = []
         self.u_hist: list[float] = []
@@ -203,7 +205,7 @@ class HilRunner:
         truth = None
         if self.vrig is not None:
             truth = self.vrig.outputs
-            if len(self.t_hist) >= CHUNK:
+            if len(self.t_hist) >= HIST_CHUNK:
                 self._flush_hist()
             self.t_hist.append(t)
             self.plant_hist.append(truth)

@@ -4,7 +4,7 @@ Up to ``bound`` samples every value is kept and the percentiles are numpy's of t
 values, as always. Past the bound the values go into a fixed-bin log histogram:
 :data:`HIST_BINS` bins of ratio :data:`HIST_RATIO` = 1.01 from :data:`HIST_LO` = 0.1 µs
 to 10 s (values below, zero or negative, count in the lowest bin; above, in the highest);
-a percentile is then the geometric centre of its bin — within 0.5 % of the exact one
+a percentile is then the geometric centre of its bin — within one bin (1 %) of the exact one
 for values in the range. ``max``, the count and the counts above the ``thresholds``
 stay exact; the last :data:`RECENT` values are kept for diagnoses.
 """
