@@ -31,6 +31,7 @@ import os
 import threading
 import time
 import traceback
+from collections import deque
 from collections.abc import Callable
 from typing import Any
 
@@ -132,7 +133,8 @@ class VirtualRig:
         self.failure: RigFailure | None = None
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
-        self.lateness: list[float] = []
+        #: the real-time thread's recent send lateness (s), bounded: a session runs hours
+        self.lateness: deque[float] = deque(maxlen=64)
         self.rt_priority = 0
         self._thread_init: Callable[[], object] | None = None
         #: real time: when in the cycle (s after the loop's deadline) the rig receives the

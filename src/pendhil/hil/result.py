@@ -25,7 +25,8 @@ class HilResult:
     safety_events: list[dict[str, object]]
     safe_state_reached_s: float | None
     extra: dict[str, Any] = field(default_factory=dict)
-    #: arrays of the run (not in the JSON): t (N), X (N×6 plant truth), u (N, V)
+    #: arrays of the run (not in the JSON): t (N), X (N×6 plant truth), u (N, V) — every
+    #: cycle up to ``RunnerTiming.exact_samples``, evenly decimated past it
     history: dict[str, Any] = field(default_factory=dict, repr=False)
 
     def to_dict(self) -> dict[str, Any]:

@@ -187,7 +187,7 @@ class HilRunner:
             stall = StallView(
                 worst_lateness=max([*self.lateness.recent(n), self._cycle_lateness]),
                 skipped=sum(self._missed_recent),
-                rig_late=max(vrig.lateness[-n:], default=0.0) if vrig else 0.0,
+                rig_late=max(list(vrig.lateness)[-n:], default=0.0) if vrig else 0.0,
                 rig_silent=(time.perf_counter() - vrig.t_sent
                             if vrig is not None and math.isfinite(vrig.t_sent) else 0.0),
                 has_rig=vrig is not None, fifo=self.rt.fifo)
