@@ -12,6 +12,7 @@ stay exact; the last :data:`RECENT` values are kept for diagnoses.
 from __future__ import annotations
 
 import math
+from array import array
 from collections import deque
 from collections.abc import Iterable, Sequence
 
@@ -32,7 +33,7 @@ class TimingSamples:
         self.above = dict.fromkeys(self.thresholds, 0)
         self.count = 0  # finite values
         self.max = -math.inf
-        self._values: list[float] | None = []
+        self._values: array[float] | None = array("d")  # 8 B per value
         self._hist: np.ndarray | None = None
         self._recent: deque[float] = deque(maxlen=RECENT)
 
@@ -69,7 +70,7 @@ class TimingSamples:
 
     def _to_histogram(self) -> None:
         assert self._values is not None
-        a = np.asarray(self._values, dtype=float)
+        a = np.frombuffer(self._values, dtype=float)
         self._hist = np.bincount(_bins(a), minlength=HIST_BINS).astype(np.int64)
         self._values = None
 
@@ -81,7 +82,7 @@ class TimingSamples:
         """Every value while :attr:`exact` (else raises ValueError)."""
         if self._values is None:
             raise ValueError("past the bound only a histogram of the values is kept")
-        return np.asarray(self._values, dtype=float)
+        return np.array(self._values, dtype=float)
 
     def percentiles_us(self, keys: Sequence[str]) -> dict[str, float | None]:
         """``"p50"``, ``"p99"`` … and ``"max"`` in µs (None for every key without a
