@@ -3,11 +3,12 @@
 Up to ``bound`` samples (:data:`EXACT_SAMPLES` = 600 000: 10 min at 1 kHz) every sample
 is kept and the run's metrics are :func:`pendhil.metrics.response_metrics` of the
 arrays, exactly as always. Past the bound the trace keeps every ``stride``-th sample
-(the stride doubles each time the kept samples would exceed the bound, so between
-bound/2 and bound samples spread evenly over the whole run stay, for plots), and the
-metrics are streamed (:class:`~.metrics.StreamingMetrics`, fed every sample, see there
-for what is approximate). Memory: ``bound`` × the columns' widths × 8 bytes at most,
-whatever the length of the run.
+(the stride doubles each time the kept samples would exceed ``keep``, by default
+:data:`DECIMATED_SAMPLES` = 20 000 — between keep/2 and keep samples spread evenly over
+the whole run stay, for plots), and the metrics are streamed
+(:class:`~.metrics.StreamingMetrics`, fed every sample, see there for what is
+approximate). Memory: ``bound`` × the columns' widths × 8 bytes at most (reached at the
+bound), ``keep`` × … after it, whatever the length of the run.
 """
 
 from __future__ import annotations
@@ -22,6 +23,8 @@ from .metrics import StreamingMetrics
 
 #: samples kept exactly (10 min at 1 kHz); past it the trace is decimated, metrics stream
 EXACT_SAMPLES = 600_000
+#: samples a decimated trace keeps at most (for plots of the whole run)
+DECIMATED_SAMPLES = 20_000
 #: samples a producer gathers in Python lists before :meth:`BoundedTrace.add`
 CHUNK = 4096
 
@@ -39,11 +42,13 @@ class BoundedTrace:
     def __init__(self, widths: Mapping[str, int], *, bound: int = EXACT_SAMPLES,
                  metrics_options: Mapping[str, Any] | None = None,
                  u_nan_as_zero: bool = False, x_column: str = "X",
+                 keep: int = DECIMATED_SAMPLES,
                  counters: Mapping[str, Counter] | None = None) -> None:
         if bound < 2:
             raise ValueError(f"bound must be ≥ 2 samples, got {bound}")
         self.widths = dict(widths)
         self.bound = int(bound)
+        self.keep = max(2, min(int(keep), self.bound))
         self.metrics_options = None if metrics_options is None else dict(metrics_options)
         self.u_nan_as_zero = u_nan_as_zero
         self.x_column = x_column
@@ -79,7 +84,7 @@ class BoundedTrace:
             cols = {k: v[keep] for k, v in cols.items()}
         self._chunks.append(cols)
         self._kept += len(cols["_k"])
-        if self._kept > self.bound:
+        if self._kept > (self.bound if self.stream is None else self.keep):
             self._overflow()
 
     def _feed(self, cols: Mapping[str, np.ndarray]) -> None:
@@ -95,7 +100,7 @@ class BoundedTrace:
             self._feed(whole)  # every sample so far (stride 1 until now)
         elif self.stream is None:
             self.stream = StreamingMetrics()  # decimated: no array metrics any more
-        while self._kept > self.bound:
+        while self._kept > self.keep:
             self.stride *= 2
             keep = whole["_k"] % self.stride == 0
             whole = {k: v[keep] for k, v in whole.items()}
