@@ -108,7 +108,7 @@ def measure(mode: str, log: bool, minutes: list[float]) -> dict[str, Any]:
                 "wall_s": round(float(w), 1)} for t, r, k, w in rows]}
     try:
         doc = json.loads(out.decode())
-        m = doc["runs"][0]["metrics"] if "runs" in doc else doc["metrics"]
+        m = doc["metrics"] if "metrics" in doc else doc["runs"][0]["metrics"]
         result["samples"] = m.get("samples")
         result["balanced"] = m.get("balanced")
     except (ValueError, KeyError, IndexError, TypeError):
