@@ -130,22 +130,12 @@ class SimSession:
         ws = [0.0] * size
         fl = [0] * size
         xh: list[Any] | None = [None] * size if built.estimator is not None else None
-        widths = {"t": 0, "outputs": len(OUTPUTS), "u": 0, "u_req": 0, "w": 0, "flags": 0}
-        if xh is not None:
-            widths["xhat"] = 6
-        trace = BoundedTrace(widths, bound=self.exact_samples,
-                             metrics_options=built.metrics, x_column="outputs",
-                             counters={"saturated": _count_saturated})
+        trace = _trace(built, self.exact_samples, xh is not None)
         base = 0  # the step of rows[0]
 
         def flush(m: int) -> None:
-            cols: dict[str, Any] = {
-                "t": (base + np.arange(m, dtype=np.float64)) * ts,
-                "outputs": np.array(rows[:m], dtype=float).reshape(-1, len(OUTPUTS)),
-                "u": us[:m], "u_req": ureq[:m], "w": ws[:m], "flags": fl[:m]}
-            if xh is not None:
-                cols["xhat"] = np.array(xh[:m], dtype=float).reshape(-1, 6)
-            trace.add(cols)
+            _flush(trace, (base + np.arange(m, dtype=np.float64)) * ts,
+                   rows[:m], us[:m], ureq[:m], ws[:m], fl[:m], None if xh is None else xh[:m])
         nan6 = (math.nan,) * 6
         n = 0  # samples filled
         status: RunStatus = "ok"
@@ -218,6 +208,26 @@ class SimSession:
 
 def _count_saturated(chunk: Any) -> int:
     return int(np.count_nonzero(np.asarray(chunk["flags"], dtype=np.int64) & FLAG_SATURATED))
+
+
+def _trace(built: BuiltRun, exact_samples: int, xhat: bool) -> BoundedTrace:
+    """The bounded trace of one run's per-step columns, measured with its options."""
+    widths = {"t": 0, "outputs": len(OUTPUTS), "u": 0, "u_req": 0, "w": 0, "flags": 0}
+    if xhat:
+        widths["xhat"] = 6
+    return BoundedTrace(widths, bound=exact_samples, metrics_options=built.metrics,
+                        x_column="outputs", counters={"saturated": _count_saturated})
+
+
+def _flush(trace: BoundedTrace, t: NDArray[np.float64], rows: list[Any], us: list[float],
+           ureq: list[float], ws: list[float], fl: list[int], xh: list[Any] | None) -> None:
+    """Hand one chunk of steps (the filled part of the per-step lists) to the trace."""
+    cols: dict[str, Any] = {
+        "t": t, "outputs": np.array(rows, dtype=float).reshape(-1, len(OUTPUTS)),
+        "u": us, "u_req": ureq, "w": ws, "flags": fl}
+    if xh is not None:
+        cols["xhat"] = np.array(xh, dtype=float).reshape(-1, 6)
+    trace.add(cols)
 
 
 def simulate(built: BuiltRun, *, fmu: str | Path | None = None,
