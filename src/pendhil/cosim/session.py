@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import math
 import time
-from array import array
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -24,9 +23,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..fmu import FmuError
-from ..loop import THETA_FALL, ControlLoop, Recorder
+from ..loop import FLAG_SATURATED, THETA_FALL, ControlLoop, Recorder
 from ..scenario import BuiltRun
 from ..scenario.build import EDGE_TOLERANCE
+from ..stream import EXACT_SAMPLES, BoundedTrace
+from ..stream.trace import CHUNK
 from .plant import OUTPUTS, FmuPlant
 from .rig import FmuRig, QuantisingSensors, WireSensors
 from .signals import MappedFmu
@@ -36,7 +37,12 @@ RunStatus = Literal["ok", "fell", "error"]
 
 @dataclass
 class RunResult:
-    """Arrays and summary of one run (t has N samples; X is N×6 in eq. 22 order)."""
+    """Arrays and summary of one run (t has N samples; X is N×6 in eq. 22 order).
+
+    A run of more than ``exact_samples`` steps (:class:`SimSession`) keeps evenly
+    decimated arrays (``pendhil.stream.BoundedTrace``): ``samples`` is then larger than
+    ``len(t)``, ``streamed`` holds the run's streamed metrics and ``saturated_steps``
+    counts every step."""
 
     label: str
     t: NDArray[np.float64]
@@ -54,6 +60,9 @@ class RunResult:
     log_path: Path | None = None
     gains: dict[str, Any] = field(default_factory=dict)
     dropped: int = 0
+    samples: int = 0  # steps run (len(t) unless decimated)
+    streamed: dict[str, Any] | None = None  # metrics of every step when decimated
+    saturated_steps: int | None = None  # steps with FLAG_SATURATED, counted streaming
     #: wall time of the step loop alone (s): ticks and FMU steps, not building or arrays
     loop_s: float = 0.0
 
@@ -89,12 +98,15 @@ class SimSession:
     reuse — it is reset (:meth:`FmuPlant.reset`) to the run's parameters and initial
     state, which gives the run a fresh instance gives, and stays open. ``delay``: whole
     periods between the controller's command and the valve (:class:`DelayedRig`).
-    Raises :class:`FmuError` when the FMU cannot be loaded."""
+    ``exact_samples``: steps kept exactly in the result's arrays (past it they are
+    decimated and the metrics streamed: memory stays bounded). Raises :class:`FmuError`
+    when the FMU cannot be loaded."""
 
     def __init__(self, built: BuiltRun, *, fmu: str | Path | MappedFmu | None = None,
                  recorder: Recorder | None = None, plant: FmuPlant | None = None,
-                 delay: int = 0) -> None:
+                 delay: int = 0, exact_samples: int = EXACT_SAMPLES) -> None:
         run = built.run
+        self.exact_samples = exact_samples
         self.built = built
         self.recorder = recorder
         start = dict(zip(OUTPUTS[:6], run.x0, strict=True))
@@ -144,22 +156,27 @@ class SimSession:
         number of steps done every 100 steps. Stops when |θ| > THETA_FALL (status
         "fell") unless ``stop_on_fall`` is False.
 
-        The arrays of the result are filled in place per step (pre-sized lists, and flat
-        ``array('d')`` buffers for the outputs and estimates that numpy then reads without
-        a copy; cheaper per step than numpy item assignment, and no tuple per sample).
+        The arrays of the result are filled in place per step (pre-sized lists of
+        ``CHUNK`` steps, cheaper per step than numpy item assignment), each full chunk
+        handed to a :class:`~pendhil.stream.BoundedTrace` (bounded memory).
         """
         built, rec, plant, loop = self.built, self.recorder, self.plant, self.loop
         run, block, gains, ts = built.run, built.block, built.gains, built.ts
         n_steps = built.scenario.steps
         n_max = n_steps + 1
-        obuf = array("d")  # the outputs, 9 per sample, appended in place (no tuple kept)
-        oext = obuf.extend
-        us = [0.0] * n_max
-        ureq = [0.0] * n_max
-        ws = [0.0] * n_max
-        fl = [0] * n_max
-        xbuf = array("d") if built.estimator is not None else None  # 6 per sample
-        xext = xbuf.extend if xbuf is not None else None
+        size = min(n_max, CHUNK)
+        rows: list[Any] = [None] * size
+        us = [0.0] * size
+        ureq = [0.0] * size
+        ws = [0.0] * size
+        fl = [0] * size
+        xh: list[Any] | None = [None] * size if built.estimator is not None else None
+        trace = _trace(built, self.exact_samples, xh is not None)
+        base = 0  # the step of rows[0]
+
+        def flush(m: int) -> None:
+            _flush(trace, (base + np.arange(m, dtype=np.float64)) * ts,
+                   rows[:m], us[:m], ureq[:m], ws[:m], fl[:m], None if xh is None else xh[:m])
         nan6 = (math.nan,) * 6
         n = 0  # samples filled
         status: RunStatus = "ok"
@@ -177,19 +194,23 @@ class SimSession:
         t_loop = time.perf_counter()
         try:
             for k in range(n_max):
+                j = k - base
+                if j == size:
+                    flush(size)
+                    base, j = k, 0
                 t = k * ts
                 if t + EDGE_TOLERANCE >= next_change:
                     next_change = self._disturb(k, t)
                 o = plant.last  # the outputs at t: recorded as /plant/state by the tick
                 u = tick(t, o)
-                oext(o)
-                us[k] = u
-                ureq[k] = block.u_req
-                ws[k] = block.w
-                fl[k] = block.flags
-                if xext is not None:
+                rows[j] = o
+                us[j] = u
+                ureq[j] = block.u_req
+                ws[j] = block.w
+                fl[j] = block.flags
+                if xh is not None:
                     xv = loop.x
-                    xext(nan6 if xv is None else xv)
+                    xh[j] = nan6 if xv is None else tuple(xv)
                 n = k + 1
                 if t_stop is None and abs(o[0]) >= stop_x:
                     t_stop = t
@@ -214,25 +235,51 @@ class SimSession:
             if rec is not None:
                 rec.event(plant.time, "error", "fmu", message)
         loop_s = time.perf_counter() - t_loop
-        out = np.frombuffer(obuf, dtype=np.float64).reshape(-1, len(OUTPUTS))[:n]
-        xhat = (None if xbuf is None
-                else np.frombuffer(xbuf, dtype=np.float64).reshape(-1, 6)[:n])
-        t_arr: NDArray[np.float64] = np.arange(n, dtype=np.float64) * ts
+        flush(n - base)
+        a = trace.arrays()
+        out = a["outputs"].reshape(-1, len(OUTPUTS))
+        t_arr: NDArray[np.float64] = a["t"].reshape(-1)
         return RunResult(
-            label=run.label, t=t_arr, X=out[:, :6].copy(), u=np.array(us[:n]),
-            u_req=np.array(ureq[:n]), w=np.array(ws[:n]),
-            flags=np.array(fl[:n], dtype=np.int64), outputs=out,
-            xhat=xhat,
+            label=run.label, t=t_arr, X=out[:, :6].copy(), u=a["u"].reshape(-1),
+            u_req=a["u_req"].reshape(-1), w=a["w"].reshape(-1),
+            flags=a["flags"].reshape(-1).astype(np.int64), outputs=out,
+            xhat=None if xh is None else a["xhat"].reshape(-1, 6),
             u_limit=run.u_limit(), status=status, message=message, gains=gains,
-            loop_s=loop_s)
+            samples=trace.n, streamed=None if trace.exact or trace.n < 2 else trace.metrics(),
+            saturated_steps=trace.counts["saturated"], loop_s=loop_s)
+
+
+def _count_saturated(chunk: Any) -> int:
+    return int(np.count_nonzero(np.asarray(chunk["flags"], dtype=np.int64) & FLAG_SATURATED))
+
+
+def _trace(built: BuiltRun, exact_samples: int, xhat: bool) -> BoundedTrace:
+    """The bounded trace of one run's per-step columns, measured with its options."""
+    widths = {"t": 0, "outputs": len(OUTPUTS), "u": 0, "u_req": 0, "w": 0, "flags": 0}
+    if xhat:
+        widths["xhat"] = 6
+    return BoundedTrace(widths, bound=exact_samples, metrics_options=built.metrics,
+                        x_column="outputs", counters={"saturated": _count_saturated})
+
+
+def _flush(trace: BoundedTrace, t: NDArray[np.float64], rows: list[Any], us: list[float],
+           ureq: list[float], ws: list[float], fl: list[int], xh: list[Any] | None) -> None:
+    """Hand one chunk of steps (the filled part of the per-step lists) to the trace."""
+    cols: dict[str, Any] = {
+        "t": t, "outputs": np.array(rows, dtype=float).reshape(-1, len(OUTPUTS)),
+        "u": us, "u_req": ureq, "w": ws, "flags": fl}
+    if xh is not None:
+        cols["xhat"] = np.array(xh, dtype=float).reshape(-1, 6)
+    trace.add(cols)
 
 
 def simulate(built: BuiltRun, *, fmu: str | Path | MappedFmu | None = None,
              recorder: Recorder | None = None, progress: Callable[[int], None] | None = None,
              stop_on_fall: bool = True, plant: FmuPlant | None = None,
-             delay: int = 0) -> RunResult:
-    """Run one built run on the FMU (:class:`SimSession`, ``plant`` and ``delay`` as
-    there); raises :class:`FmuError` only before the first step (bad FMU)."""
-    with SimSession(built, fmu=fmu, recorder=recorder, plant=plant,
-                    delay=delay) as session:
+             delay: int = 0, exact_samples: int = EXACT_SAMPLES) -> RunResult:
+    """Run one built run on the FMU (:class:`SimSession`, ``plant``, ``delay`` and
+    ``exact_samples`` as there); raises :class:`FmuError` only before the first step
+    (bad FMU)."""
+    with SimSession(built, fmu=fmu, recorder=recorder, plant=plant, delay=delay,
+                    exact_samples=exact_samples) as session:
         return session.run(progress=progress, stop_on_fall=stop_on_fall)
