@@ -3,16 +3,17 @@
 from __future__ import annotations
 
 import os
-import re
 import time
 from pathlib import Path
 
+from ..names import numbered, slug
+
 
 def safe_scenario(scenario: str) -> str:
-    """``scenario`` as a file-name part: runs of other characters than ``[A-Za-z0-9_.-]``
-    become ``_``, at most 80 characters, ``session`` if nothing is left."""
-    s = re.sub(r"[^A-Za-z0-9_.-]+", "_", scenario).strip("._") or "session"
-    return s[:80]
+    """``scenario`` as a file-name part (:func:`pendhil.names.slug`: runs of other
+    characters than ``[A-Za-z0-9_.-]`` become ``_``, at most 80 characters, ``session`` if
+    nothing is left)."""
+    return slug(scenario, "session")
 
 
 def reserve_path(out_dir: Path, scenario: str, when: float | None = None) -> Path:
@@ -23,9 +24,7 @@ def reserve_path(out_dir: Path, scenario: str, when: float | None = None) -> Pat
     """
     stamp = time.strftime("%Y%m%d-%H%M%S", time.localtime(when))
     stem = f"{stamp}-{safe_scenario(scenario)}"
-    n = 0
-    while True:
-        name = stem if n == 0 else f"{stem}-{n}"
+    for name in numbered(stem):
         final = out_dir / f"{name}.mcap"
         part = out_dir / f"{name}.mcap.part"
         if not final.exists():
@@ -36,7 +35,7 @@ def reserve_path(out_dir: Path, scenario: str, when: float | None = None) -> Pat
             else:
                 os.close(fd)
                 return part
-        n += 1
+    raise AssertionError("unreachable")  # numbered() never ends
 
 
 def place_unique(src: Path, dest: Path) -> Path:
