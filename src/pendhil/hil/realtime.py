@@ -75,6 +75,7 @@ def run_realtime(runner: HilRunner, n: int) -> None:
                 start = sleep_until(deadline, margin, spin)
                 lateness = start - deadline
                 runner._cycle_lateness = lateness
+                runner.check_rig(k * ts)  # a dead rig thread: safe state in this cycle
                 runner._cycle(k, k * ts, start - t0)
                 end = perf()
                 overrun = end > deadline + ts

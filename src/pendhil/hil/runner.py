@@ -21,6 +21,7 @@ In the safe state the loop still reads and records every cycle and sends one SAF
 from __future__ import annotations
 
 import dataclasses
+import logging
 import math
 import time
 from collections import deque
@@ -45,6 +46,8 @@ from .timing import RealtimeState
 from .watchdog import SafetyEvent, Watchdog, WatchdogConfig
 
 __all__ = ["GuardedRig", "HilRunner", "LinkConfig", "RunnerTiming"]
+
+logger = logging.getLogger(__name__)
 
 
 class HilRunner:
@@ -135,6 +138,8 @@ class HilRunner:
         self._missed_recent: deque[int] = deque(maxlen=8)  # deadlines skipped, last cycles
         self.stopped_controller_at: float | None = None
         self._closed = False
+        self._failure_recorded = False
+        self._unconfirmed: str | None = None  # the last unconfirmed-status text recorded
         if recorder is not None:
             self.attach(recorder)
 
@@ -163,14 +168,24 @@ class HilRunner:
             self.recorder.event(ev.t, "error", f"safety.{ev.reason}", ev.message)
 
     def _diagnose(self, ev: SafetyEvent) -> str:
-        """Why the trip happened, in words: the sensor samples' ages for a stale trip, the
-        heartbeat's for a status timeout and — in real time — whether the host or the
-        process stalled (:func:`~.result.stall_text`)."""
+        """Why the trip happened, in words: a dead rig thread ("rig failure at rig time …",
+        never a host stall), the sensor samples' ages for a stale trip, the heartbeat's for
+        a status timeout and — in real time — whether the host or the process stalled
+        (:func:`~.result.stall_text`)."""
         parts = []
-        if ev.reason == "stale":
-            parts.append(self.can_rig.staleness())
-        elif ev.reason == "status-timeout":
-            parts.append(self.can_rig.status_staleness())
+        failure = self.vrig.failure if self.vrig is not None else None
+        if failure is not None:
+            # the rig node died: that is the cause, whatever the trip (stale, heartbeat,
+            # rig-failure) — not a host stall; its traceback goes into the session's events
+            ev.host_stall = False
+            self._record_rig_failure()
+            text = f"rig failure at rig time {failure.t:.3f} s: {failure.message}"
+            if ev.reason == "rig-failure":
+                return text
+            return "; ".join(p for p in (self._why_stale(ev), text) if p)
+        why = self._why_stale(ev)
+        if why:
+            parts.append(why)
         if not self.lockstep and self.rt is not None:
             n = self.watchdog.config.stale_cycles + 1
             vrig = self.vrig
@@ -187,6 +202,41 @@ class HilRunner:
             if text:
                 parts.append(text)
         return "; ".join(parts)
+
+    def _why_stale(self, ev: SafetyEvent) -> str:
+        if ev.reason == "stale":
+            return self.can_rig.staleness()
+        if ev.reason == "status-timeout":
+            return self.can_rig.status_staleness()
+        return ""
+
+    def _record_rig_failure(self) -> None:
+        """The rig thread's failure (with its traceback) as a session event, once."""
+        failure = self.vrig.failure if self.vrig is not None else None
+        if failure is None or self._failure_recorded:
+            return
+        self._failure_recorded = True
+        if self.recorder is not None:
+            self.recorder.event(**failure.event())
+
+    def check_rig(self, t: float) -> None:
+        """Once per real-time cycle: a dead rig thread (:attr:`VirtualRig.failure`)
+        trips ``rig-failure`` and the loop enters the safe state at once; a RigStatus
+        fault not yet confirmed (:meth:`CanRig.unconfirmed_status`) is recorded as a
+        warning event each time its text changes."""
+        vrig = self.vrig
+        if vrig is not None and vrig.failure is not None and self.watchdog.tripped is None:
+            ev = self.watchdog.trip(t, "rig-failure", "the virtual rig's thread died")
+            if ev is not None:
+                self._tripped(ev)
+                self.loop.enter_safe()
+                if self.t_safe is None:
+                    self.t_safe = self.can_rig.t_send
+        text = self.can_rig.unconfirmed_status()
+        if text != self._unconfirmed:
+            self._unconfirmed = text
+            if text is not None and self.recorder is not None:
+                self.recorder.event(t, "warning", "rig.unconfirmed-status", text)
 
     # ---- one cycle -------------------------------------------------------------------
     def _cycle(self, k: int, t: float, t_start: float) -> None:
@@ -289,6 +339,7 @@ class HilRunner:
         for k in range(self._k, self._k + n):
             t = k * ts
             self.clock.t = t
+            self.check_rig(t)
             self._cycle(k, t, t)
             if vrig is not None:
                 self.clock.t = t + 0.5 * ts  # the rig answers within the cycle
@@ -318,13 +369,17 @@ class HilRunner:
         if self._closed:
             return
         self._closed = True
-        try:
-            if self.vrig is not None:
-                self.vrig.stop()
-            self.can_rig.close()
-            self._close_plant()
-        finally:
-            self.buses.close()
+        steps: list[tuple[str, Callable[[], None]]] = [
+            ("stopping the virtual rig", self.vrig.stop if self.vrig is not None
+             else lambda: None),
+            ("closing the controller's CAN rig", self.can_rig.close),
+            ("closing the rig's plant", self._close_plant),
+            ("shutting down the session's buses", self.buses.close)]
+        for what, step in steps:
+            try:  # every step runs; a failure is logged with its traceback, never lost
+                step()
+            except Exception:
+                logger.exception("HIL runner: %s failed", what)
 
     # ---- result ----------------------------------------------------------------------
     def result(self) -> HilResult:
@@ -361,6 +416,7 @@ class HilRunner:
                                                 "slice_ns": self.rt.slice_ns,
                                                 "timer_slack_ns": self.rt.timer_slack_ns},
             "faults": self.fault_bus.summary() if self.fault_bus is not None else [],
+            "fault_bus": self.fault_bus.stats() if self.fault_bus is not None else None,
             "rig": self.vrig.summary() if self.vrig is not None else None,
             "metrics": metrics,
         }

@@ -9,6 +9,8 @@ Trips (reason strings, also the ``safety_events`` of ``pendhil hil --json``):
   HIL runner sets ``x_limit`` 5 mm inside the plant's end stops when not given);
 * ``non-finite`` — the estimate (or the command) is NaN or infinite;
 * ``send-error`` — ``send_error_streak`` valve frames in a row could not be sent;
+* ``rig-failure`` — the in-process virtual rig's thread died of an exception (the HIL
+  runner's real-time loop checks it once per cycle: :meth:`Watchdog.trip`);
 * ``rig-fault`` — the rig's own report (a safety fault bit or state FAULT in its status
   frame), and ``status-timeout`` — no status frame (the rig's heartbeat) within the
   timeout, both from :meth:`pendhil.can.rig.CanRig.rig_fault`.
@@ -107,6 +109,11 @@ class Watchdog:
         if self.overruns >= self.config.overrun_streak:
             return self._trip(t, "overrun", f"{self.overruns} deadlines missed in a row")
         return None
+
+    def trip(self, t: float, reason: str, message: str) -> SafetyEvent | None:
+        """A trip decided outside the watchdog's own checks (e.g. ``rig-failure``);
+        latched like the others: the trip, or None when already tripped."""
+        return self._trip(t, reason, message)
 
     def _trip(self, t: float, reason: str, message: str) -> SafetyEvent | None:
         if self.tripped is not None:
