@@ -52,6 +52,7 @@ from .listener import (
     RigListener,
     Slot,
 )
+from .lockstep import await_rig_cycle, cycle_stamp_us
 from .node import ARM_FRAMES, RESET_FRAMES
 
 __all__ = ["CONFIRM_FRAMES", "DRIFT", "SAFETY_FAULTS", "CanRig", "FrameStats", "RigListener",
@@ -150,6 +151,12 @@ class CanRig:
         self._status_after = -math.inf  # status frames received before this are ignored
         self._notifier: can.Notifier | None = None
         self._threaded = threaded
+        #: lock-step against a rig in another process: (cycle k, a RigStatus due) whose
+        #: frames :meth:`poll` awaits (:func:`pendhil.can.lockstep.await_rig_cycle`), set
+        #: by the runner before each cycle; None: take what is queued (``settle``)
+        self.expect: tuple[int, bool] | None = None
+        #: the last lock-step wait timed out (the rig is silent): the next waits are short
+        self.rig_silent = False
         #: ages (s) of the encoder and pressure samples at the last :meth:`read`
         self.sample_ages = (math.nan, math.nan)
         self.t_start = clock()
@@ -162,6 +169,12 @@ class CanRig:
         > 0 (an interface that delivers asynchronously, e.g. SocketCAN) first wait up to
         that long for a new Encoder and Pressure frame. Never spins: blocking waits only."""
         if self._threaded:
+            return
+        if self.expect is not None:  # lock-step against a rig in another process
+            k, want_status = self.expect
+            wait = settle if not self.rig_silent else min(settle, self.contract.encoder.cycle_time)
+            self.rig_silent = not await_rig_cycle(
+                self, cycle_stamp_us(k, self.contract.encoder.cycle_time), want_status, wait)
             return
         lst = self.listener
         recv = self.bus.recv

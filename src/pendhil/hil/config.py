@@ -22,6 +22,13 @@ class RunnerTiming:
     ``record_every``: hand the CAN frames to the recorder every this many cycles;
     ``rig_lead``: how long (s) before the loop's deadline the virtual rig sends;
     ``threaded_rx``: a python-can Notifier thread receives instead of the loop's drain.
+
+    ``status_timeout`` (s): a RigStatus (the rig's heartbeat, every 10 ms) older than this
+    trips ``status-timeout`` (None: 3.5 status cycles = 35 ms, right for a real host; an
+    emulated one, e.g. the qemu VM of the vcan tier, needs more). ``lockstep_wait`` (s):
+    lock-step over a bus that delivers asynchronously — how long a cycle waits for the
+    rig's frames (None: 5 ms for the rig thread in this process, 1 s for a rig in another
+    process, where a wait that expires means the rig went silent).
     """
 
     margin: float = 1e-4
@@ -31,6 +38,8 @@ class RunnerTiming:
     record_every: int = 1
     rig_lead: float = 0.00015
     threaded_rx: bool = False
+    status_timeout: float | None = None
+    lockstep_wait: float | None = None
 
 
 @dataclass(frozen=True)

@@ -95,7 +95,12 @@ class HilRunner:
                                        params=params, **dict(link.rig_options))
             # lock-step over an interface that delivers asynchronously (SocketCAN,
             # adapters): wait a little for the other side's frames
-            self.settle = 0.0 if profile.interface == "virtual" or not self.lockstep else 0.005
+            #: the rig is another process (or a real node): lock-step awaits its frames
+            self.external = profile.rig == "external"
+            self.settle = 0.0
+            if self.lockstep and profile.interface != "virtual":
+                wait = timing.lockstep_wait
+                self.settle = wait if wait is not None else (1.0 if self.external else 0.005)
             # real time: drain the bus once per cycle in read() (one bounded pass, receive
             # times from the frames' bus timestamps) — a separate receive thread costs a GIL
             # hand-over per frame, which on a loaded machine made a quarter of the samples
@@ -104,12 +109,14 @@ class HilRunner:
                                   max_age=link.max_age,
                                   threaded=timing.threaded_rx and not self.lockstep,
                                   params=params, settle=self.settle,
+                                  status_max_age=timing.status_timeout,
                                   bus_timestamps=not self.lockstep)
         except BaseException:
             self._close_plant()
             self.buses.close()
             raise
         self.ts = self.can_rig.contract.valve.cycle_time
+        self._status_every = max(1, round(self.can_rig.contract.status.cycle_time / self.ts))
         wcfg = dataclasses.replace(watchdog) if watchdog is not None else WatchdogConfig()
         if wcfg.x_limit is None:
             wcfg.x_limit = getattr(params, "stroke", 0.25) - 0.005
@@ -129,6 +136,7 @@ class HilRunner:
         self._begun = False
         self.t_hist: list[float] = []
         self.plant_hist: list[tuple[float, ...]] = []
+        self.est_hist: list[tuple[float, tuple[float, ...], float]] = []  # (t, x̂, u) external
         self.u_hist: list[float] = []
         self.rt: RealtimeState | None = None
         self.invalid_since: float | None = None  # start of the invalid streak that tripped
@@ -271,6 +279,10 @@ class HilRunner:
         else:
             rig.write(0.0)  # SAFE keep-alive: one frame per cycle
         self.u_hist.append(rig.applied())  # what the valve got (0 when SAFE)
+        if truth is None and loop.x_hat is not None:
+            # no plant truth (the rig is another process or a real node): the metrics are
+            # those of the estimate
+            self.est_hist.append((t, tuple(loop.x_hat), self.u_hist[-1]))
         if rig.safe_latched and self.t_safe is None:
             # the cycle the loop commanded SAFE (when that frame could not be sent, the
             # rig's own command timeout takes the valve to neutral)
@@ -340,6 +352,8 @@ class HilRunner:
             t = k * ts
             self.clock.t = t
             self.check_rig(t)
+            if self.external:  # await the rig's frames of its cycle k
+                self.can_rig.expect = (k, k % self._status_every == 0)
             self._cycle(k, t, t)
             if vrig is not None:
                 self.clock.t = t + 0.5 * ts  # the rig answers within the cycle
@@ -382,6 +396,18 @@ class HilRunner:
                 logger.exception("HIL runner: %s failed", what)
 
     # ---- result ----------------------------------------------------------------------
+    def _estimate_metrics(self) -> tuple[dict[str, Any], bool]:
+        """Metrics of the estimate x̂ (no plant truth: an external rig), balanced as for
+        the plant truth; the command is what the valve was sent."""
+        t = np.asarray([r[0] for r in self.est_hist])
+        X = np.asarray([r[1] for r in self.est_hist], dtype=float)[:, :6]
+        u = np.nan_to_num(np.asarray([r[2] for r in self.est_hist], dtype=float))
+        try:
+            metrics = response_metrics(t, X, u, **self.metrics_options)
+        except Exception as exc:  # noqa: BLE001 - metrics must not lose the run
+            return {"error": str(exc)}, False
+        return metrics, bool(metrics.get("balanced", False)) and self.t_safe is None
+
     def result(self) -> HilResult:
         """The result of the whole session so far."""
         balanced = False
@@ -395,6 +421,8 @@ class HilRunner:
                 balanced = bool(metrics.get("balanced", False)) and self.t_safe is None
             except Exception as exc:  # noqa: BLE001 - metrics must not lose the run
                 metrics = {"error": str(exc)}
+        elif self.est_hist:
+            metrics, balanced = self._estimate_metrics()
         counts = self.can_rig.frame_counts()
         frames = {k: counts.pop(k) for k in list(counts) if k not in
                   ("lost", "late", "sent", "send_errors", "bus_errors")}
@@ -420,6 +448,9 @@ class HilRunner:
             "rig": self.vrig.summary() if self.vrig is not None else None,
             "metrics": metrics,
         }
+        if self.external:
+            extra["rig"] = "external"
+            extra["metrics_source"] = "estimate"
         hist: dict[str, Any] = {}
         if self.plant_hist:
             hist = {"t": np.asarray(self.t_hist), "X": np.asarray(self.plant_hist)[:, :6],
