@@ -112,6 +112,8 @@ class CommandGate:
         self.enable_run = 0
         self.safe_run = 0
         self.reset_edge = False
+        #: the E2E class of the last payload offered (the rig's frame log)
+        self.last_class = FrameClass.OK
         self._last: int | None = None  # counter of the last valid command, None: run broken
         sig = codec.signals
         # the raw limits of the DBC's physical range, per signal
@@ -138,6 +140,7 @@ class CommandGate:
         """Steps 2–4 for one payload of the valve's ID; see the class doc."""
         self.reset_edge = False
         cls, use = self.receiver.classify(data)
+        self.last_class = cls
         if cls in (FrameClass.CRC_ERROR, FrameClass.WRONG_LENGTH):
             self.errors += 1
             self.e2e_error = True

@@ -128,6 +128,11 @@ class VirtualRig:
         self.receive_errors = 0
         self.last_receive_error: BaseException | None = None
         self.last_send_error: BaseException | None = None
+        #: (rig time s, ID, data, rx, class) of every frame received and sent, when a
+        #: list (a rig process's own session log drains it); None: not logged
+        self.frame_log: list[tuple[float, int, bytes, bool, int]] | None = None
+        #: called at the end of every node cycle (both modes; in real time in its thread)
+        self.on_cycle: Callable[[], object] | None = None
         #: set when the real-time thread died of an exception (its traceback within)
         self.failure: RigFailure | None = None
         self._thread: threading.Thread | None = None
@@ -146,44 +151,61 @@ class VirtualRig:
         """Take every frame waiting on the bus through the command gate
         (:class:`~pendhil.can.node.CommandGate`); keep the newest valid command. A bus
         error ends the pass and is counted (``receive_errors``) and logged, never lost."""
-        gate = self.gate
         timeout = settle  # lock-step on an asynchronous interface: wait for the command
         for _ in range(1000):
             try:
                 msg = self.bus.recv(timeout)
                 timeout = 0.0
             except can.CanError as exc:
-                self.receive_errors += 1
-                self.last_receive_error = exc
-                log = logger.warning if self.receive_errors == 1 else logger.debug
-                log("virtual rig: receive error %d: %s", self.receive_errors, exc)
+                self._receive_error(exc)
                 break
             if msg is None:
                 break
-            kind = frame_type_reject(msg)
-            if kind is not None:  # never a DBC frame, whatever its ID says
-                if msg.arbitration_id == self._valve_id:
-                    gate.refuse(kind)  # and the valve's run of commands is broken
-                else:
-                    gate.rejected[kind] += 1
-                continue
-            if msg.arbitration_id != self._valve_id:
-                continue  # other nodes' frames (our own sensor frames are not echoed)
-            cmd = gate.offer(msg.data)
-            self.cmd_errors = gate.errors
-            if gate.e2e_error:
-                self.e2e_error_cycle = True
-                gate.e2e_error = False
-            if cmd is None:
-                continue
-            self.t_last_cmd = self.time
-            self._got_cmd = True
-            if gate.reset_edge and self.valve == VALVE_NEUTRAL and \
-                    self.state in (STATE_FAULT, STATE_SAFE):
-                self.latched.clear()
-                self.resets += 1
-            self.cmd_enable, self.cmd_voltage = cmd.enable, cmd.volts
-            self._armed = gate.armed
+            self.take(msg)
+
+    def _receive_error(self, exc: can.CanError) -> None:
+        self.receive_errors += 1
+        self.last_receive_error = exc
+        log = logger.warning if self.receive_errors == 1 else logger.debug
+        log("virtual rig: receive error %d: %s", self.receive_errors, exc)
+
+    def take(self, msg: can.Message) -> None:
+        """One received frame through the command gate (the newest valid command is kept
+        for this cycle's decision); logged in :attr:`frame_log` when that is a list, with
+        the class the gate's E2E check gave a valve frame (UNKNOWN_ID: not for this node)."""
+        cls = self._gate_frame(msg)
+        if self.frame_log is not None:
+            self.frame_log.append((self.time, msg.arbitration_id, bytes(msg.data), True,
+                                   int(cls)))
+
+    def _gate_frame(self, msg: can.Message) -> FrameClass:
+        gate = self.gate
+        kind = frame_type_reject(msg)
+        valve = msg.arbitration_id == self._valve_id
+        if kind is not None:  # never a DBC frame, whatever its ID says
+            if valve:
+                gate.refuse(kind)  # and the valve's run of commands is broken
+            else:
+                gate.rejected[kind] += 1
+            return FrameClass.UNKNOWN_ID
+        if not valve:
+            return FrameClass.UNKNOWN_ID  # other nodes' frames (ours are not echoed)
+        cmd = gate.offer(msg.data)
+        self.cmd_errors = gate.errors
+        if gate.e2e_error:
+            self.e2e_error_cycle = True
+            gate.e2e_error = False
+        if cmd is None:
+            return gate.last_class
+        self.t_last_cmd = self.time
+        self._got_cmd = True
+        if gate.reset_edge and self.valve == VALVE_NEUTRAL and \
+                self.state in (STATE_FAULT, STATE_SAFE):
+            self.latched.clear()
+            self.resets += 1
+        self.cmd_enable, self.cmd_voltage = cmd.enable, cmd.volts
+        self._armed = gate.armed
+        return gate.last_class
 
     def _decide_valve(self) -> None:
         """The node's state machine (drivers/README.md): FAULT while a fault is latched;
@@ -242,23 +264,39 @@ class VirtualRig:
         # cyclic every 10 ms, and at once when a fault latches (cyclic and spontaneous)
         new_fault = bool(self.latched - self._reported)
         if self.cycles % self.status_every == 0 or new_fault:
-            self._reported = set(self.latched)
-            faults = cond | self.latched
-            if self.e2e_error_cycle:
-                faults.add("CmdE2EError")
-            bits = [1 if n in faults else 0 for n in FAULT_SIGNALS]
-            frames.append((2, self._pack_stat(c[2], self.state, *bits, self.valve,
-                                              min(self.cmd_errors, 255),
-                                              (self.time % 655.36))))
-            c[2] = (c[2] + 1) & 0x0F
-            self.e2e_error_cycle = False
+            frames.append(self._status_frame())
         return frames
+
+    def _status_frame(self) -> tuple[int, bytearray]:
+        """This cycle's RigStatus (state, faults, valve, errors, uptime); its counter
+        advances."""
+        c = self._counters
+        self._reported = set(self.latched)
+        faults = self.conditions | self.latched
+        if self.e2e_error_cycle:
+            faults.add("CmdE2EError")
+        bits = [1 if n in faults else 0 for n in FAULT_SIGNALS]
+        frame = (2, self._pack_stat(c[2], self.state, *bits, self.valve,
+                                    min(self.cmd_errors, 255), (self.time % 655.36)))
+        c[2] = (c[2] + 1) & 0x0F
+        self.e2e_error_cycle = False
+        return frame
+
+    def shut_down(self) -> None:
+        """The node's last act (a rig process told to end): valve neutral, state SAFE
+        (FAULT while a fault is latched), and one final RigStatus saying so."""
+        self.cmd_enable = False
+        self.valve = VALVE_NEUTRAL
+        self.state = STATE_FAULT if self.latched else STATE_SAFE
+        self._send_frames([self._status_frame()])
 
     def _send_frames(self, frames: list[tuple[int, bytearray]]) -> None:
         ids = self._ids
         send = self.bus.send
         for k, data in frames:
             msg = can.Message(arbitration_id=ids[k], data=data, is_extended_id=False)
+            if self.frame_log is not None:
+                self.frame_log.append((self.time, ids[k], bytes(data), False, 0))
             try:
                 send(msg, timeout=0.0005)
                 self.sent += 1
@@ -292,7 +330,10 @@ class VirtualRig:
         self._decide_valve()
         for _ in range(max(1, periods)):
             self._advance()
-        return self._sample()
+        frames = self._sample()
+        if self.on_cycle is not None:
+            self.on_cycle()
+        return frames
 
     def _advance(self) -> None:
         u = self.valve - VALVE_NEUTRAL

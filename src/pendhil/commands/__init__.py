@@ -12,6 +12,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "paper": ("pendhil.commands.paper", "recompute every number and figure of the paper"),
     "fmu": ("pendhil.commands.fmu", "the plant FMU: path, build, clean"),
     "hil": ("pendhil.commands.hil", "the controller over CAN against a (virtual) rig"),
+    "rig": ("pendhil.commands.rig", "the virtual rig node in its own process (plant FMU)"),
     "analyze": ("pendhil.commands.analyze", "metrics, comparison and plots of sessions"),
     "log": ("pendhil.commands.log", "session logs: list, info, recover"),
 }

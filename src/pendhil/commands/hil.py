@@ -32,6 +32,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "KIND [its keys] one of: "
                              f"{keys_help()}. E.g. silence@1.0, drop:encoder@2-4,p=0.3, "
                              "delay:pressure@1,d=0.0025")
+    parser.add_argument("--rig", choices=("internal", "external"), default=None,
+                        help="internal: the virtual rig runs in this process (the default "
+                             "of the in-process virtual profile); external: drive a rig this "
+                             "command did not start (`pendhil rig` in another terminal, or "
+                             "a real node); default: the profile's rig")
+    parser.add_argument("--status-timeout", type=float, default=None, metavar="S",
+                        help="the rig's heartbeat (RigStatus, every 10 ms) older than this "
+                             "trips status-timeout (default 0.035; an emulated host needs "
+                             "more)")
+    parser.add_argument("--lockstep-wait", type=float, default=None, metavar="S",
+                        help="lock-step over a bus between processes: how long a cycle "
+                             "waits for the rig's frames (default 0.005 s for the rig in "
+                             "this process, 1 s for an external one)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the fault injection")
     parser.add_argument("--out", default=None, metavar="DIR",
                         help="directory for the MCAP session (default: logs/)")
@@ -97,6 +110,7 @@ def run(args: argparse.Namespace) -> int:
     from .. import jsonout
     from ..can.busload import bus_load, format_bus_load
     from ..can.profiles import load_profile
+    from ..hil.config import RunnerTiming
     from ..hil.session import SessionConfig, run_session
     from ..hil.spec import parse_fault
 
@@ -114,7 +128,9 @@ def run(args: argparse.Namespace) -> int:
     cfg = SessionConfig(profile=args.profile, scenario=args.scenario, run=args.run,
                         lockstep=args.lockstep,
                         duration=args.duration, faults=faults, out=args.out,
-                        record=not args.no_log, seed=args.seed, fmu=args.fmu)
+                        record=not args.no_log, seed=args.seed, fmu=args.fmu,
+                        rig=args.rig, timing=RunnerTiming(status_timeout=args.status_timeout,
+                                                          lockstep_wait=args.lockstep_wait))
     result, _ = run_session(cfg)
     d = result.to_dict()
     if args.json:

@@ -449,7 +449,7 @@ class HilRunner:
             "metrics": metrics,
         }
         if self.external:
-            extra["rig"] = "external"
+            extra["rig_mode"] = "external"
             extra["metrics_source"] = "estimate"
         hist: dict[str, Any] = {}
         if self.plant_hist:

@@ -12,6 +12,7 @@ scenario's own sensor model is not used: the rig's sensors are the ones on the w
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -129,6 +130,7 @@ def hil_metadata(built: BuiltRun, *, profile: BusProfile, lockstep: bool, durati
                    "channel": profile.channel, "bitrate": profile.bitrate,
                    "mode": "lockstep" if lockstep else "realtime", "duration": duration,
                    "ts": c.valve.cycle_time, "cmd_timeout": cmd_timeout,
+                   "rig": "internal" if profile.rig == "virtual" else "external",
                    "faults": [f.describe() for f in faults]}
     return meta
 
@@ -155,6 +157,9 @@ class SessionConfig:
     #: how the real-time loop keeps its deadlines (SCHED_FIFO priority, slice, margins):
     #: the benchmark's experiments; the defaults otherwise
     timing: RunnerTiming = field(default_factory=RunnerTiming)
+    #: "internal" (the VirtualRig in this process), "external" (a rig this session did
+    #: not start: ``pendhil rig`` or a real node) or None (the profile's ``rig``)
+    rig: str | None = None
 
     def link(self) -> LinkConfig:
         """The runner's link configuration from these options."""
@@ -163,9 +168,25 @@ class SessionConfig:
                           rig_options=dict(self.rig_options))
 
 
+def with_rig(profile: BusProfile, rig: str | None) -> BusProfile:
+    """``profile`` with the rig ``"internal"`` (the VirtualRig thread of this process) or
+    ``"external"`` (a rig on the bus this session did not start); None keeps the
+    profile's. Raises :class:`HilError` for another value, and for an external rig on
+    python-can's in-process ``virtual`` bus, which no other process can reach."""
+    if rig is None:
+        return profile
+    if rig not in ("internal", "external"):
+        raise HilError(f"--rig must be internal or external, got {rig!r}")
+    if rig == "external" and profile.interface == "virtual":
+        raise HilError(f"profile {profile.name!r} is python-can's in-process virtual bus: "
+                       "no rig outside this process can reach it; --rig external needs a "
+                       "bus between processes (vcan0, remote, an adapter)")
+    return dataclasses.replace(profile, rig="virtual" if rig == "internal" else "external")
+
+
 def _prepare(cfg: SessionConfig) -> tuple[BusProfile, WireContract, BuiltRun, float]:
     """Profile, contract, the built run and the duration (s), every check done."""
-    profile: BusProfile = load_profile(cfg.profile)
+    profile: BusProfile = with_rig(load_profile(cfg.profile), cfg.rig)
     scenario = load_scenario(cfg.scenario)
     contract = load_contract()
     ts = contract.valve.cycle_time
@@ -178,6 +199,10 @@ def _prepare(cfg: SessionConfig) -> tuple[BusProfile, WireContract, BuiltRun, fl
     if not duration > 0 or not math.isfinite(duration):
         raise HilError(f"--duration must be > 0 s, got {cfg.duration!r}")
     check_faults_in_run(cfg.faults, duration)
+    for name, v in (("--status-timeout", cfg.timing.status_timeout),
+                    ("--lockstep-wait", cfg.timing.lockstep_wait)):
+        if v is not None and not (v > 0 and math.isfinite(v)):
+            raise HilError(f"{name} must be > 0 s, got {v!r}")
     return profile, contract, build_run(scenario, run, ts=ts, over_can=True), duration
 
 
