@@ -1,0 +1,271 @@
+"""The rig as its own process: ``pendhil rig`` and ``pendhil hil --rig external`` as two
+real processes on a bus between them — the ``remote`` profile (python-can-remote, its
+server started here on 127.0.0.1) on this host, SocketCAN vcan0 in the vcan tier.
+
+* lock-step across processes is deterministic: the rig's recorded plant state equals the
+  in-process lock-step run's exactly, and the direct co-simulation within the lock-step
+  tolerance of tests/test_hil.py, whatever the bus latency;
+* kill the rig → the controller goes safe (stale sensors / heartbeat), recorded;
+* kill the controller → the rig's own command timeout: FAULT (CmdTimeout), valve neutral,
+  in its stdout and its session; a final RigStatus on SIGTERM.
+
+Correctness only: no timing is asserted (the VM of the vcan tier is emulated).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+import uuid
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pendhil.can.contract import STATE_FAULT, load_contract
+from pendhil.can.contract import wire_resolution as _wire_resolution
+from pendhil.can.profiles import socketcan_unavailable
+from pendhil.log import open_session
+from pendhil.plant import PendulumParams
+
+C = load_contract()
+#: lock-step waits generous enough for an emulated host (s): a wait that expires means
+#: the other side is silent, which must never happen by accident in a live run
+WAIT = "5"
+
+#: the viscous state-P scenario of tests/test_hil.py (no stick-slip: runs that differ
+#: only by the wire's quantisation stay close to the co-simulation)
+SCENARIO = """
+name = "rigproc-test"
+description = "state-P (Ackermann, discrete) that balances the FMU from 5 mrad"
+duration = 1.0
+ts = 0.001
+[plant]
+friction = "viscous"
+[initial]
+x0 = [0.0, 0.0, 0.005, 0.0, 0.0, 0.0]
+[controller]
+type = "state-p"
+poles = [-6, -7, -8, -9, -25, -30]
+design = "discrete"
+u_limit = "force"
+[estimator]
+type = "kalman"
+"""
+
+
+@pytest.fixture(scope="module")
+def scenario(tmp_path_factory) -> Path:
+    q = _wire_resolution(PendulumParams().A_p)
+    p = tmp_path_factory.mktemp("rigproc") / "rigproc-test.toml"
+    p.write_text(SCENARIO + f"[sensors]\nresolution = [{q[0]!r}, {q[1]!r}, {q[2]!r}]\n")
+    return p
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def _remote(tmp_path: Path) -> Iterator[Path]:
+    pytest.importorskip("can_remote", reason="python-can-remote is not installed")
+    port = _free_port()
+    log = (tmp_path / "server.log").open("w")
+    server = subprocess.Popen([sys.executable, "-m", "can_remote", "--interface", "virtual",
+                               "--channel", f"rigproc-{uuid.uuid4().hex[:8]}",
+                               "--host", "127.0.0.1", "--port", str(port)],
+                              stdout=log, stderr=subprocess.STDOUT)
+    try:
+        deadline = time.monotonic() + 60
+        while True:
+            assert server.poll() is None, (tmp_path / "server.log").read_text()
+            try:
+                socket.create_connection(("127.0.0.1", port), timeout=1).close()
+                break
+            except OSError:
+                assert time.monotonic() < deadline, "the server never listened"
+                time.sleep(0.1)
+        p = tmp_path / "remote-external.toml"
+        p.write_text(f'name = "remote-external"\ninterface = "remote"\n'
+                     f'channel = "ws://127.0.0.1:{port}/"\nbitrate = 1000000\n'
+                     f'rig = "external"\n[options]\nreceive_own_messages = false\n')
+        yield p
+    finally:
+        server.terminate()
+        server.wait(timeout=30)
+        log.close()
+
+
+@pytest.fixture(params=[pytest.param("remote", id="remote"),
+                        pytest.param("vcan0", id="socketcan-vcan0", marks=pytest.mark.vcan)])
+def bus(request, tmp_path) -> Iterator[Path]:
+    """A profile file of a bus between processes, the rig external."""
+    if request.param == "vcan0":
+        reason = socketcan_unavailable()
+        if reason:
+            pytest.skip(f"socketcan on vcan0 unavailable: {reason}")
+        p = tmp_path / "vcan0-external.toml"
+        p.write_text('name = "vcan0-external"\ninterface = "socketcan"\nchannel = "vcan0"\n'
+                     'bitrate = 1000000\nrig = "external"\n'
+                     '[options]\nreceive_own_messages = false\n')
+        yield p
+    else:
+        yield from _remote(tmp_path)
+
+
+class Proc:
+    """A child ``python -m pendhil …`` with its stdout read line by line."""
+
+    def __init__(self, argv: list[str], out: Path) -> None:
+        self.out = out
+        self.f = out.open("w")
+        self.p = subprocess.Popen([sys.executable, "-m", "pendhil", *argv], stdout=self.f,
+                                  stderr=subprocess.STDOUT, text=True,
+                                  env={**os.environ, "PYTHONUNBUFFERED": "1"})
+
+    def text(self) -> str:
+        return self.out.read_text()
+
+    def wait_for(self, fragment: str, timeout: float = 300) -> None:
+        deadline = time.monotonic() + timeout
+        while fragment not in self.text():
+            assert self.p.poll() is None, f"exited {self.p.returncode}:\n{self.text()}"
+            assert time.monotonic() < deadline, f"no {fragment!r} in:\n{self.text()}"
+            time.sleep(0.05)
+
+    def end(self, sig: int = signal.SIGTERM, timeout: float = 120) -> int:
+        if self.p.poll() is None:
+            self.p.send_signal(sig)
+        try:
+            return self.p.wait(timeout=timeout)
+        finally:
+            self.f.close()
+
+    def kill(self) -> None:
+        if self.p.poll() is None:
+            self.p.kill()
+            self.p.wait()
+        self.f.close()
+
+
+def _rig(bus: Path, scenario: Path, tmp_path: Path, *extra: str) -> Proc:
+    rig = Proc(["rig", "--profile", str(bus), "--scenario", str(scenario), "--out",
+                str(tmp_path / "rig-logs"), "--lockstep-wait", WAIT, *extra],
+               tmp_path / "rig.out")
+    rig.wait_for("rig: ready")
+    return rig
+
+
+def _hil(bus: Path, scenario: Path, tmp_path: Path, *extra: str) -> list[str]:
+    return [sys.executable, "-m", "pendhil", "hil", "--profile", str(bus), "--rig",
+            "external", "--scenario", str(scenario), "--json", "--out",
+            str(tmp_path / "hil-logs"), "--lockstep-wait", WAIT, *extra]
+
+
+def _rig_session(text: str) -> Path:
+    line = [ln for ln in text.splitlines() if "session: " in ln][-1]
+    return Path(line.split("session: ")[-1].strip())
+
+
+def _plant(path: Path) -> np.ndarray:
+    d = open_session(path).topic("/plant/state").data
+    return np.column_stack([d[n] for n in ("t", "x", "x_dot", "theta", "theta_dot",
+                                           "force", "force_dot")])
+
+
+def test_lockstep_across_processes_equals_the_in_process_run(bus, scenario, tmp_path):
+    from pendhil.cosim.session import simulate
+    from pendhil.hil.session import SessionConfig, run_session
+    from pendhil.scenario import build_run, load_scenario
+
+    rig = _rig(bus, scenario, tmp_path, "--lockstep")
+    try:
+        proc = subprocess.run(_hil(bus, scenario, tmp_path, "--lockstep", "--duration",
+                                   "0.5"), capture_output=True, text=True, timeout=1200)
+        assert proc.returncode == 0, proc.stderr
+        assert rig.end() == 0, rig.text()
+    finally:
+        rig.kill()
+    d = json.loads(proc.stdout)
+    assert d["balanced"] and d["safety_events"] == [], d
+    assert d["rig_mode"] == "external" and d["metrics_source"] == "estimate"
+    n = d["cycles"]
+    assert n == 500
+    # the rig's own record of its plant, rig time 0 … n·ts (it runs on after the
+    # controller stopped: only the controlled part is compared)
+    R = _plant(_rig_session(rig.text()))[: n]
+    # the same run with the rig in the controller's process: identical, bit for bit
+    ref, _ = run_session(SessionConfig(scenario=scenario, lockstep=True, record=False,
+                                       duration=0.5))
+    np.testing.assert_array_equal(R[:, 0], ref.history["t"])
+    np.testing.assert_array_equal(R[:, 1:], ref.history["X"])
+    # and the direct co-simulation within the lock-step tolerance of tests/test_hil.py
+    sc = load_scenario(scenario)
+    direct = simulate(build_run(sc, sc.runs[0]), stop_on_fall=False)
+    k = min(len(direct.t), n)
+    assert np.abs(R[:k, 3] - direct.X[:k, 2]).max() < 5e-4
+    assert np.abs(R[:k, 1] - direct.X[:k, 0]).max() < 5e-3
+    text = rig.text()
+    assert "ACTIVE" in text and "ended (SIGTERM)" in text
+
+
+def test_killing_the_rig_sends_the_controller_to_its_safe_state(bus, scenario, tmp_path):
+    rig = _rig(bus, scenario, tmp_path, "--lockstep")
+    hil = subprocess.Popen(_hil(bus, scenario, tmp_path, "--lockstep", "--duration", "3"),
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        rig.wait_for("ACTIVE")
+        time.sleep(0.3)
+        rig.kill()  # SIGKILL: the rig says nothing more
+        out, err = hil.communicate(timeout=1200)
+    finally:
+        rig.kill()
+        if hil.poll() is None:
+            hil.kill()
+            hil.wait()
+    assert hil.returncode == 1, err  # not balanced: it went safe
+    d = json.loads(out)
+    ev = d["safety_events"][0]
+    assert ev["reason"] in ("stale", "status-timeout"), ev
+    assert d["safe_state_reached_s"] is not None
+    events = {e["name"] for e in open_session(d["log"]).events()}
+    assert f"safety.{ev['reason']}" in events and "hil.safe" in events
+
+
+def test_killing_the_controller_sends_the_rig_to_fault_valve_neutral(bus, scenario,
+                                                                      tmp_path):
+    rig = _rig(bus, scenario, tmp_path, "--lockstep")
+    hil = subprocess.Popen(_hil(bus, scenario, tmp_path, "--lockstep", "--duration", "60",
+                                "--no-log"),
+                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        rig.wait_for("ACTIVE")
+        time.sleep(0.3)
+        hil.kill()
+        hil.wait()
+        rig.wait_for("FAULT (CmdTimeout), valve neutral")
+        assert rig.end() == 0
+    finally:
+        hil.kill()
+        rig.kill()
+    text = rig.text()
+    assert "the controller is silent" in text
+    assert "ended (SIGTERM): FAULT, valve neutral" in text
+    s = open_session(_rig_session(text))
+    assert any("FAULT (CmdTimeout)" in e["message"] for e in s.events())
+    # the last frame the rig sent is its final RigStatus: FAULT, CmdTimeout, valve 5 V
+    frames = s.topic("/can/frames").data
+    tx = frames[~frames["rx"].astype(bool)]
+    last = tx[-1]
+    assert int(last["can_id"]) == C.status.frame_id
+    v = C.status.decode(bytes(last["data"][: int(last["dlc"])]))
+    i = C.status.index
+    assert v[i["State"]] == STATE_FAULT and v[i["CmdTimeout"]] == 1
+    assert v[i["ValveApplied"]] == pytest.approx(5.0)
