@@ -133,11 +133,13 @@ class Proc:
     def text(self) -> str:
         return self.out.read_text()
 
-    def wait_for(self, fragment: str, timeout: float = 300) -> None:
+    def wait_for(self, *fragments: str, timeout: float = 300) -> None:
+        """Until one of ``fragments`` is in the output."""
         deadline = time.monotonic() + timeout
-        while fragment not in self.text():
+        fragment = " or ".join(map(repr, fragments))
+        while not any(f in self.text() for f in fragments):
             assert self.p.poll() is None, f"exited {self.p.returncode}:\n{self.text()}"
-            assert time.monotonic() < deadline, f"no {fragment!r} in:\n{self.text()}"
+            assert time.monotonic() < deadline, f"no {fragment} in:\n{self.text()}"
             time.sleep(0.05)
 
     def end(self, sig: int = signal.SIGTERM, timeout: float = 120) -> int:
@@ -269,3 +271,56 @@ def test_killing_the_controller_sends_the_rig_to_fault_valve_neutral(bus, scenar
     i = C.status.index
     assert v[i["State"]] == STATE_FAULT and v[i["CmdTimeout"]] == 1
     assert v[i["ValveApplied"]] == pytest.approx(5.0)
+
+
+# ---- real time, this host only (the vcan tier's VM is emulated: lock-step only there) -----
+@pytest.fixture
+def remote_bus(tmp_path) -> Iterator[Path]:
+    yield from _remote(tmp_path)
+
+
+def test_realtime_controller_killed_rig_times_out_by_itself(remote_bus, scenario,
+                                                            tmp_path):
+    # both sides on their own wall clocks; whatever the controller did before (on a
+    # loaded host it may have gone safe: then it sent SAFE frames), once it is dead the
+    # rig's own 20-cycle timeout latches CmdTimeout
+    rig = _rig(remote_bus, scenario, tmp_path)
+    hil = subprocess.Popen(_hil(remote_bus, scenario, tmp_path, "--duration", "60",
+                                "--no-log"),
+                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        # the first command received: ACTIVE, or SAFE when the controller went safe at
+        # once (real time over this bus rarely holds on a loaded host: drivers/README.md)
+        rig.wait_for("s: ACTIVE", "s: SAFE")
+        time.sleep(0.5)
+        hil.kill()
+        hil.wait()
+        rig.wait_for("FAULT (CmdTimeout), valve neutral")
+        assert rig.end() == 0
+    finally:
+        hil.kill()
+        rig.kill()
+    assert "ended (SIGTERM): FAULT, valve neutral" in rig.text()
+
+
+def test_realtime_rig_killed_controller_goes_safe(remote_bus, scenario, tmp_path):
+    rig = _rig(remote_bus, scenario, tmp_path)
+    hil = subprocess.Popen(_hil(remote_bus, scenario, tmp_path, "--duration", "3"),
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        rig.wait_for("s: ACTIVE", "s: SAFE")
+        time.sleep(0.3)
+        rig.kill()
+        out, err = hil.communicate(timeout=300)
+    finally:
+        rig.kill()
+        if hil.poll() is None:
+            hil.kill()
+            hil.wait()
+    d = json.loads(out)
+    assert not d["balanced"] and d["safe_state_reached_s"] is not None, err
+    # stale sensors or a silent heartbeat — or, on a loaded host, an earlier stall trip:
+    # the controller is safe either way, and the trip is recorded
+    ev = d["safety_events"][0]
+    events = {e["name"] for e in open_session(d["log"]).events()}
+    assert f"safety.{ev['reason']}" in events

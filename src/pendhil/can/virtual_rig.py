@@ -131,6 +131,12 @@ class VirtualRig:
         #: (rig time s, ID, data, rx, class) of every frame received and sent, when a
         #: list (a rig process's own session log drains it); None: not logged
         self.frame_log: list[tuple[float, int, bytes, bool, int]] | None = None
+        #: rig time (s) of the first valid command (None before it)
+        self.t_first_cmd: float | None = None
+        #: hold the plant at its initial state until the first valid command (a rig of
+        #: its own, started before its controller: the pendulum is held upright until
+        #: the controller takes over); the node's clock runs on
+        self.hold_until_command = False
         #: called at the end of every node cycle (both modes; in real time in its thread)
         self.on_cycle: Callable[[], object] | None = None
         #: set when the real-time thread died of an exception (its traceback within)
@@ -198,6 +204,8 @@ class VirtualRig:
         if cmd is None:
             return gate.last_class
         self.t_last_cmd = self.time
+        if self.t_first_cmd is None:
+            self.t_first_cmd = self.time
         self._got_cmd = True
         if gate.reset_edge and self.valve == VALVE_NEUTRAL and \
                 self.state in (STATE_FAULT, STATE_SAFE):
@@ -336,6 +344,11 @@ class VirtualRig:
         return frames
 
     def _advance(self) -> None:
+        if self.hold_until_command and self.t_first_cmd is None:
+            # the pendulum is held at its initial state until a controller takes over
+            self.time = (self.cycles + 1) * self.dt
+            self.cycles += 1
+            return
         u = self.valve - VALVE_NEUTRAL
         if self.disturbance is not None:
             fd, td = self.disturbance(self.time)

@@ -8,7 +8,10 @@ the controller (``pendhil hil --rig external``) meets it as it would a real node
 Two modes:
 
 * **real time** — the node's 1 ms cycle on its own wall clock (the VirtualRig's thread),
-  unsynchronised with the controller, as a real node's timer interrupt is;
+  unsynchronised with the controller, as a real node's timer interrupt is. The pendulum
+  is held at its initial state until the first valid command (an operator holds it
+  upright until the controller takes over); the session's time — of the records and the
+  scenario's disturbances — is counted from that command;
 * **lock-step** — one node cycle per valve command received: the node waits up to
   ``lockstep_wait`` s for the next command, then receives, decides, steps the plant once,
   samples and sends. Until the first command it repeats its power-up sample every
@@ -122,6 +125,12 @@ class RigNode:
         self._last: tuple[int, tuple[str, ...]] | None = None
         self._last_dist: tuple[float, float] | None = None
 
+    def session_time(self, t: float) -> float:
+        """The session time (s) of rig time ``t``: since the first valid command (the
+        controller's time 0; lock-step: rig time itself), 0 before it."""
+        t0 = self.vrig.t_first_cmd if self.vrig is not None else None
+        return 0.0 if t0 is None else max(0.0, t - t0)
+
     def request_stop(self, why: str = "stopped") -> None:
         """End the session at the next chance (signal handlers call this)."""
         self.reason = why
@@ -139,9 +148,11 @@ class RigNode:
         try:
             plant = FmuPlant(run.plant, cfg.fmu, dict(zip(STATES, run.x0, strict=True)))
             sched = built.schedule.at if built.schedule else None
-            vrig = self.vrig = VirtualRig(bus, plant, contract=self.contract,
-                                          params=run.plant, cmd_timeout=cfg.cmd_timeout,
-                                          disturbance=sched, strict_init=cfg.strict_init)
+            vrig = self.vrig = VirtualRig(
+                bus, plant, contract=self.contract, params=run.plant,
+                cmd_timeout=cfg.cmd_timeout, strict_init=cfg.strict_init,
+                disturbance=None if sched is None else lambda t: sched(self.session_time(t)))
+            vrig.hold_until_command = True
             if cfg.record:
                 self.rec = self._recorder()
                 vrig.frame_log = []
@@ -231,7 +242,7 @@ class RigNode:
         t = self.vrig.time if self.vrig is not None else 0.0
         self.say(f"rig t = {t:.3f} s: {text}")
         if self.rec is not None:
-            self.rec.event(t, level, "rig.node", text)
+            self.rec.event(self.session_time(t), level, "rig.node", text)
 
     def _observe(self) -> None:
         """After every node cycle: a state change in words, and the rig-side records."""
@@ -249,7 +260,11 @@ class RigNode:
         rec = self.rec
         if rec is None:
             return
-        t = vrig.time
+        if vrig.t_first_cmd is None and vrig.cycles > 0:  # held, waiting for a controller
+            if vrig.frame_log:
+                vrig.frame_log.clear()
+            return
+        t = self.session_time(vrig.time)
         rec.plant(t, *vrig.outputs)
         rec.controller(max(0.0, t - vrig.dt), vrig.cmd_voltage - VALVE_NEUTRAL,
                        vrig.valve - VALVE_NEUTRAL, 0.0,
@@ -267,7 +282,7 @@ class RigNode:
             return
         log, vrig.frame_log = vrig.frame_log, []
         for t, i, d, rx, cls in log:
-            rec.can(t, i, d, rx, cls)
+            rec.can(self.session_time(t), i, d, rx, cls)
 
     def _recorder(self) -> Recorder:
         cfg, built = self.cfg, self.built
