@@ -709,9 +709,13 @@ def test_short_realtime_run_balances(scenario, profile):
     # loaded 2-core machine can stop the loop for several ms, long enough to lose the
     # pendulum) is repeated once and, if that stalls too, skipped with both reasons — the
     # rule of the fresh-process test below; a fall without a stall always fails.
+    # On vcan0 the heartbeat may be late by more than the real host's 35 ms (the vcan
+    # tier runs in an emulated VM, a frame round trip 3–5 ms and stalls far longer):
+    # the status timeout is RunnerTiming's, relaxed like the stale limit.
+    timing = RunnerTiming(status_timeout=0.5) if profile == "vcan0" else RunnerTiming()
     stalls = []
     for _attempt in range(2):
-        res, _ = _run(scenario, lockstep=False, duration=2.0, profile=profile,
+        res, _ = _run(scenario, lockstep=False, duration=2.0, profile=profile, timing=timing,
                       watchdog=WatchdogConfig(stale_cycles=50, overrun_streak=50))
         assert res.extra["mode"] == "realtime"
         ev = res.safety_events[0] if res.safety_events else None

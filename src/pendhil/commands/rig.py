@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import signal
+import sys
 from typing import Any
 
 
@@ -31,9 +32,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="directory for the rig's MCAP session (default: logs/)")
     parser.add_argument("--no-log", action="store_true", help="do not record a session")
     parser.add_argument("--fmu", default=None, metavar="PATH", help="plant FMU to use")
+    parser.add_argument("--json", action="store_true",
+                        help="the state changes on stderr, the rig's summary as one JSON "
+                             "document on stdout at the end")
 
 
 def run(args: argparse.Namespace) -> int:
+    from .. import jsonout
     from ..hil.rignode import LOCKSTEP_WAIT, RigNode, RigNodeConfig
 
     cfg = RigNodeConfig(profile=args.profile, scenario=args.scenario, run=args.run,
@@ -42,7 +47,8 @@ def run(args: argparse.Namespace) -> int:
                         lockstep_wait=(args.lockstep_wait if args.lockstep_wait is not None
                                        else LOCKSTEP_WAIT),
                         strict_init=args.strict_init)
-    node = RigNode(cfg, say=lambda line: print(line, flush=True))
+    out = sys.stderr if args.json else sys.stdout
+    node = RigNode(cfg, say=lambda line: print(line, file=out, flush=True))
 
     def stop(signum: int, _frame: Any) -> None:
         node.request_stop(signal.Signals(signum).name)
@@ -53,6 +59,9 @@ def run(args: argparse.Namespace) -> int:
     finally:
         for s, h in old.items():
             signal.signal(s, h)
+    if args.json:
+        print(jsonout.dumps(summary), flush=True)
+        return 0 if summary.get("failure") is None else 1
     frames = summary["cmd_frames"]
     print(f"rig: {summary['cycles']} cycles, commands ok {frames.get('ok', 0)}, command "
           f"errors {summary['cmd_errors']}, sent {summary['sent']}"

@@ -46,10 +46,16 @@ from ..cosim.plant import STATES, FmuPlant
 from ..log import Recorder
 from ..loop import FLAG_SAFE
 from ..scenario import BuiltRun, build_run, load_scenario
+from .result import percentiles_us
 from .session import HilError, check_run_fits_wire, hil_metadata, pick_run
+from .timing import realtime_restore, realtime_setup, thread_setup
 
 #: lock-step, before the first command: the power-up sample is sent again this often (s)
 RESEND_INIT = 0.2
+#: real time: the node thread's SCHED_FIFO priority (when permitted; the loop's default
+#: is 50) and the scheduler slice it asks for (ns)
+RT_PRIORITY = 49
+SLICE_NS = 100_000
 #: lock-step: how long (s) the node waits for the next command before it takes the
 #: controller as silent (its default; the VM of the vcan tier may need more)
 LOCKSTEP_WAIT = 1.0
@@ -206,7 +212,12 @@ class RigNode:
             vrig.step(0.0)
 
     def _realtime(self, vrig: VirtualRig) -> None:
-        vrig.start_realtime(time.perf_counter() + 0.002, lead=0.0)
+        # the node's thread as the in-process rig's: SCHED_FIFO one below the loop's
+        # default (when permitted), short timer slack and scheduler slice
+        rt = realtime_setup(RT_PRIORITY, slice_ns=SLICE_NS)
+        vrig.start_realtime(time.perf_counter() + 0.002, lead=0.0,
+                            rt_priority=RT_PRIORITY if rt.fifo else 0,
+                            thread_init=lambda: thread_setup(slice_ns=SLICE_NS))
         try:
             while not self._done(vrig):
                 self.stop_event.wait(0.05)
@@ -215,6 +226,7 @@ class RigNode:
                     break
         finally:
             vrig.stop()
+            realtime_restore()
 
     def _finish(self, vrig: VirtualRig) -> dict[str, Any]:
         vrig.shut_down()
@@ -224,6 +236,10 @@ class RigNode:
         self._drain()
         summary = vrig.summary()
         summary["ended"] = self.reason
+        summary["t_first_command_s"] = vrig.t_first_cmd
+        # real time: how late the node's cycles woke (s → µs), from the first command on
+        n0 = 0 if vrig.t_first_cmd is None else int(round(vrig.t_first_cmd / vrig.dt))
+        summary["lateness_us"] = percentiles_us(vrig.lateness[n0:], ("p50", "p99", "max"))
         if vrig.failure is not None and self.rec is not None:
             self.rec.event(**vrig.failure.event())
         if self.rec is not None:

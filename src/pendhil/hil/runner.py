@@ -448,6 +448,8 @@ class HilRunner:
             "rig": self.vrig.summary() if self.vrig is not None else None,
             "metrics": metrics,
         }
+        if not self.lockstep and self.vrig is not None:  # the rig thread's wake-ups
+            extra["rig_lateness_us"] = percentiles_us(self.vrig.lateness, ("p50", "p99", "max"))
         if self.external:
             extra["rig_mode"] = "external"
             extra["metrics_source"] = "estimate"
