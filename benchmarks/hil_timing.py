@@ -1,6 +1,11 @@
 """Timing of the 1 kHz HIL loop: a real-time run on the virtual bus with logging on.
 
     .venv/bin/python benchmarks/hil_timing.py [--seconds 60] [--scenario NAME|FILE] [--json]
+    .venv/bin/python benchmarks/hil_timing.py --trips [--rig internal|external] [--busy 1]
+
+The second form counts safety trips per 100 s of real-time HIL with the real watchdog,
+the rig in this process or in its own (``pendhil rig`` over the ``remote`` profile), with
+N competing busy loops, and the rig's wake-up lateness (benchmarks/_rig_bench.py).
 
 Reports the loop's lateness against its absolute deadlines (p50/p99/max), the
 sensor-to-command latency (the encoder's sample time, its SampleTime on the loop clock →
@@ -84,8 +89,22 @@ def main(argv: list[str] | None = None) -> int:
                     help="the virtual rig samples this long before the loop's deadline (µs)")
     ap.add_argument("--record-every", type=int, default=1,
                     help="hand CAN frames to the recorder every N cycles (default 1)")
+    ap.add_argument("--rig", choices=("internal", "external"), default="internal",
+                    help="internal: the rig thread in this process (virtual bus); external: "
+                         "`pendhil rig` in its own process over the remote profile (a "
+                         "python-can-remote server started here on 127.0.0.1)")
+    ap.add_argument("--busy", type=int, default=0, metavar="N",
+                    help="N competing busy-loop processes during the run")
+    ap.add_argument("--trips", action="store_true",
+                    help="the real watchdog and rig timeout (pendhil hil's): sessions are "
+                         "repeated until --seconds of session time ran; reports the trips "
+                         "per 100 s (instead of one relaxed session)")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
+    if args.trips or args.rig == "external" or args.busy:
+        from _rig_bench import trips_main
+
+        return trips_main(args)
 
     from pendhil import jsonout
     from pendhil.hil.runner import RunnerTiming

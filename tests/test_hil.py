@@ -712,10 +712,13 @@ def test_short_realtime_run_balances(scenario, profile):
     # On vcan0 the heartbeat may be late by more than the real host's 35 ms (the vcan
     # tier runs in an emulated VM, a frame round trip 3–5 ms and stalls far longer):
     # the status timeout is RunnerTiming's, relaxed like the stale limit.
-    timing = RunnerTiming(status_timeout=0.5) if profile == "vcan0" else RunnerTiming()
+    # The rig's own command timeout likewise (SessionConfig.cmd_timeout; 20 ms default).
+    vm = profile == "vcan0"
+    timing = RunnerTiming(status_timeout=0.5) if vm else RunnerTiming()
     stalls = []
     for _attempt in range(2):
         res, _ = _run(scenario, lockstep=False, duration=2.0, profile=profile, timing=timing,
+                      cmd_timeout=0.5 if vm else 0.020,
                       watchdog=WatchdogConfig(stale_cycles=50, overrun_streak=50))
         assert res.extra["mode"] == "realtime"
         ev = res.safety_events[0] if res.safety_events else None

@@ -128,3 +128,36 @@ def test_the_fault_injectors_own_counters_are_in_the_result():
 
 if __name__ == "__main__":
     pytest.main([__file__])
+
+
+def test_a_rig_that_catches_up_still_sends_one_heartbeat_per_ten_cycles():
+    # a stalled real-time rig thread advances several periods in one node cycle
+    # (step(periods=3)): 30 rig cycles still carry 3 RigStatus frames after the power-up
+    # one — landing on a multiple of 10 is not required (under emulation the old rule
+    # sent none for 500 ms and the controller tripped status-timeout)
+    import uuid
+
+    import can
+
+    from pendhil.can.contract import load_contract
+    from pendhil.can.virtual_rig import VirtualRig
+
+    name = f"hb-{uuid.uuid4().hex[:8]}"
+    ctrl = can.Bus(interface="virtual", channel=name)
+    node = can.Bus(interface="virtual", channel=name)
+    plant = FmuPlant(P)
+    try:
+        rig = VirtualRig(node, plant, params=P)
+        rig.begin()
+        for _ in range(10):
+            rig.step(periods=3)
+        assert rig.cycles == 30
+        status_id = load_contract().status.frame_id
+        ids = []
+        while (msg := ctrl.recv(0)) is not None:
+            ids.append(msg.arbitration_id)
+        assert ids.count(status_id) == 1 + 30 // 10
+    finally:
+        plant.close()
+        node.shutdown()
+        ctrl.shutdown()

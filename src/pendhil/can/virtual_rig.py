@@ -107,6 +107,7 @@ class VirtualRig:
         self._q_pstamp = c.pressure.signals[c.pressure.index["SampleTime"]].scale
         self._ids = (c.encoder.frame_id, c.pressure.frame_id, c.status.frame_id)
         self._counters = [0, 0, 0]
+        self._status_slot = -1  # cycles // status_every of the last RigStatus sent
         self.time = 0.0  # rig time, s (advances dt per cycle)
         self.cycles = 0
         self.state = STATE_INIT
@@ -271,7 +272,11 @@ class VirtualRig:
         c[1] = (c[1] + 1) & 0x0F
         # cyclic every 10 ms, and at once when a fault latches (cyclic and spontaneous)
         new_fault = bool(self.latched - self._reported)
-        if self.cycles % self.status_every == 0 or new_fault:
+        # the heartbeat's slot: a thread that caught up several periods at once crossed
+        # a 10-cycle boundary without landing on it — the status is due all the same
+        slot = self.cycles // self.status_every
+        if slot != self._status_slot or new_fault:
+            self._status_slot = slot
             frames.append(self._status_frame())
         return frames
 
