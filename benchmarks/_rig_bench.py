@@ -17,7 +17,6 @@ from typing import Any
 
 import numpy as np
 
-
 #: at most this many sessions (a trip every few ms would otherwise mean thousands)
 MAX_SESSIONS = 15
 

@@ -29,19 +29,16 @@ from collections.abc import Callable, Mapping
 from types import TracebackType
 from typing import Any
 
-import numpy as np
-
-from ..can.e2e import FrameClass
 from ..can.profiles import BusProfile
 from ..can.rig import CanRig
 from ..can.virtual_rig import VirtualRig
 from ..loop import ControlLoop, Measurement, Recorder
-from ..metrics import response_metrics
 from .buses import SessionBuses, SessionClock
 from .config import LinkConfig, RunnerTiming
 from .guard import GuardedRig
 from .realtime import run_realtime
-from .result import HilResult, StallView, percentiles_us, stall_text
+from .report import session_result
+from .result import HilResult, StallView, stall_text
 from .timing import RealtimeState
 from .watchdog import SafetyEvent, Watchdog, WatchdogConfig
 
@@ -396,66 +393,6 @@ class HilRunner:
                 logger.exception("HIL runner: %s failed", what)
 
     # ---- result ----------------------------------------------------------------------
-    def _estimate_metrics(self) -> tuple[dict[str, Any], bool]:
-        """Metrics of the estimate x̂ (no plant truth: an external rig), balanced as for
-        the plant truth; the command is what the valve was sent."""
-        t = np.asarray([r[0] for r in self.est_hist])
-        X = np.asarray([r[1] for r in self.est_hist], dtype=float)[:, :6]
-        u = np.nan_to_num(np.asarray([r[2] for r in self.est_hist], dtype=float))
-        try:
-            metrics = response_metrics(t, X, u, **self.metrics_options)
-        except Exception as exc:  # noqa: BLE001 - metrics must not lose the run
-            return {"error": str(exc)}, False
-        return metrics, bool(metrics.get("balanced", False)) and self.t_safe is None
-
     def result(self) -> HilResult:
-        """The result of the whole session so far."""
-        balanced = False
-        metrics: dict[str, Any] = {}
-        if self.plant_hist:
-            t = np.asarray(self.t_hist)
-            X = np.asarray(self.plant_hist, dtype=float)[:, :6]
-            u = np.nan_to_num(np.asarray(self.u_hist, dtype=float))
-            try:
-                metrics = response_metrics(t, X, u[: len(t)], **self.metrics_options)
-                balanced = bool(metrics.get("balanced", False)) and self.t_safe is None
-            except Exception as exc:  # noqa: BLE001 - metrics must not lose the run
-                metrics = {"error": str(exc)}
-        elif self.est_hist:
-            metrics, balanced = self._estimate_metrics()
-        counts = self.can_rig.frame_counts()
-        frames = {k: counts.pop(k) for k in list(counts) if k not in
-                  ("lost", "late", "sent", "send_errors", "bus_errors")}
-        # lock-step has no wall-clock timing to speak of: the keys stay, the values are null
-        lat = percentiles_us(() if self.lockstep else self.lateness, ("p50", "p99", "max"))
-        ltc = percentiles_us(() if self.lockstep else self.latency, ("p50", "p99"))
-        extra: dict[str, Any] = {
-            "mode": "lockstep" if self.lockstep else "realtime",
-            "profile": self.profile.name, "interface": self.profile.interface,
-            "cycles": self.cycles, "missed_deadlines": self.missed, "ts": self.ts,
-            "link": counts,
-            "invalid_since_s": self.invalid_since,
-            "stalls_1ms": sum(1 for v in self.lateness if v > 1e-3),
-            "stalls_3ms": sum(1 for v in self.lateness if v > 3e-3),
-            "first_seen_s": {FrameClass(c).name.lower(): t
-                             for c, t in sorted(self.first_class.items())},
-            "rt": None if self.rt is None else {"fifo": self.rt.fifo,
-                                                "reason": self.rt.reason,
-                                                "slice_ns": self.rt.slice_ns,
-                                                "timer_slack_ns": self.rt.timer_slack_ns},
-            "faults": self.fault_bus.summary() if self.fault_bus is not None else [],
-            "fault_bus": self.fault_bus.stats() if self.fault_bus is not None else None,
-            "rig": self.vrig.summary() if self.vrig is not None else None,
-            "metrics": metrics,
-        }
-        if not self.lockstep and self.vrig is not None:  # the rig thread's wake-ups
-            extra["rig_lateness_us"] = percentiles_us(self.vrig.lateness, ("p50", "p99", "max"))
-        if self.external:
-            extra["rig_mode"] = "external"
-            extra["metrics_source"] = "estimate"
-        hist: dict[str, Any] = {}
-        if self.plant_hist:
-            hist = {"t": np.asarray(self.t_hist), "X": np.asarray(self.plant_hist)[:, :6],
-                    "u": np.asarray(self.u_hist[: len(self.t_hist)])}
-        return HilResult(balanced, lat, ltc, self.overruns, frames,
-                         [e.to_dict() for e in self.events], self.t_safe, extra, hist)
+        """The result of the whole session so far (:func:`~.report.session_result`)."""
+        return session_result(self)
