@@ -17,8 +17,9 @@ from typing import Any
 
 import numpy as np
 
-#: at most this many sessions (a trip every few ms would otherwise mean thousands)
-MAX_SESSIONS = 15
+#: each session runs this long (s; after a trip it runs on in the safe state, so the
+#: time to the trip counts as operation, the rest does not)
+SESSION = 10.0
 
 
 def _free_port() -> int:
@@ -85,12 +86,13 @@ def trips_main(args: argparse.Namespace) -> int:
             scenario = str(p)
         srv, prof = _server(tmp) if args.rig == "external" else (None, None)
         try:
-            while total < args.seconds - 1e-9 and len(sessions) < MAX_SESSIONS:
+            while total < args.seconds - 1e-9 and len(sessions) < args.max_sessions:
                 rig = _start_rig(prof, scenario, tmp) if prof is not None else None
                 try:
                     res, _ = run_session(SessionConfig(
                         profile=prof if prof is not None else "virtual", scenario=scenario,
-                        lockstep=False, duration=args.seconds - total, record=False,
+                        lockstep=False, duration=min(SESSION, args.seconds - total),
+                        record=False,
                         rig=args.rig, timing=RunnerTiming(
                             rt_priority=0 if args.no_fifo else 50)))
                 finally:

@@ -99,6 +99,8 @@ def main(argv: list[str] | None = None) -> int:
                     help="the real watchdog and rig timeout (pendhil hil's): sessions are "
                          "repeated until --seconds of session time ran; reports the trips "
                          "per 100 s (instead of one relaxed session)")
+    ap.add_argument("--max-sessions", type=int, default=15,
+                    help="--trips: at most this many 10 s sessions (default 15)")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
     if args.trips or args.rig == "external" or args.busy:
