@@ -324,3 +324,14 @@ def test_realtime_rig_killed_controller_goes_safe(remote_bus, scenario, tmp_path
     ev = d["safety_events"][0]
     events = {e["name"] for e in open_session(d["log"]).events()}
     assert f"safety.{ev['reason']}" in events
+
+
+@pytest.mark.parametrize("argv", [["rig", "--profile", "virtual", "--no-log"],
+                                  ["hil", "--profile", "virtual", "--rig", "external",
+                                   "--lockstep", "--no-log"]])
+def test_the_in_process_bus_is_refused_for_a_rig_in_another_process(argv, capsys):
+    from pendhil.cli import main
+
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert "in-process virtual bus" in err and "vcan0" in err and "remote" in err
