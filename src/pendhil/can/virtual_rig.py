@@ -322,7 +322,10 @@ class VirtualRig:
         self._send_frames(self._sample())
 
     def begin(self) -> None:
-        """Send the first sample (state at rig time 0) before the first command."""
+        """Send the first sample (state at rig time 0) before the first command, with a
+        RigStatus every time (a rig process repeats it for a controller that starts
+        later: that controller's first cycle awaits the status of rig cycle 0)."""
+        self._status_slot = -1
         self._decide_valve()
         self._sample_and_send()
 
