@@ -198,6 +198,10 @@ def test_lockstep_across_processes_equals_the_in_process_run(bus, scenario, tmp_
     d = json.loads(proc.stdout)
     assert d["balanced"] and d["safety_events"] == [], d
     assert d["rig_mode"] == "external" and d["metrics_source"] == "estimate"
+    # every cycle got the rig's frames of its own cycle within the wait (none ran out:
+    # a controller that started after the rig's first power-up sample still found its
+    # RigStatus in a repeated one)
+    assert d["lockstep_waits_expired"] == 0
     n = d["cycles"]
     assert n == 500
     # the rig's own record of its plant, rig time 0 … n·ts (it runs on after the

@@ -157,6 +157,8 @@ class CanRig:
         self.expect: tuple[int, bool] | None = None
         #: the last lock-step wait timed out (the rig is silent): the next waits are short
         self.rig_silent = False
+        #: lock-step waits that ran out (a live run between two processes has none)
+        self.waits_expired = 0
         #: ages (s) of the encoder and pressure samples at the last :meth:`read`
         self.sample_ages = (math.nan, math.nan)
         self.t_start = clock()
@@ -175,6 +177,7 @@ class CanRig:
             wait = settle if not self.rig_silent else min(settle, self.contract.encoder.cycle_time)
             self.rig_silent = not await_rig_cycle(
                 self, cycle_stamp_us(k, self.contract.encoder.cycle_time), want_status, wait)
+            self.waits_expired += self.rig_silent
             return
         lst = self.listener
         recv = self.bus.recv

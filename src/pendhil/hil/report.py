@@ -75,6 +75,7 @@ def session_result(self: HilRunner) -> HilResult:
     if self.external:
         extra["rig_mode"] = "external"
         extra["metrics_source"] = "estimate"
+        extra["lockstep_waits_expired"] = self.can_rig.waits_expired if self.lockstep else None
     hist: dict[str, Any] = {}
     if self.plant_hist:
         hist = {"t": np.asarray(self.t_hist), "X": np.asarray(self.plant_hist)[:, :6],
