@@ -27,17 +27,15 @@ from __future__ import annotations
 
 import logging
 import math
-import os
 import threading
-import time
 import traceback
-from collections import deque
 from collections.abc import Callable
 from typing import Any
 
 import can
 
 from ..plant import PendulumParams
+from ..stream import TimingSamples
 from .contract import (
     FAULT_SIGNALS,
     STATE_ACTIVE,
@@ -50,6 +48,7 @@ from .contract import (
 )
 from .e2e import FrameClass
 from .node import ARM_FRAMES, RESET_FRAMES, CommandGate, RigFailure, frame_type_reject
+from .rig_thread import run_cycles
 from .sensors import Plant, SensorModel
 
 logger = logging.getLogger(__name__)
@@ -108,6 +107,7 @@ class VirtualRig:
         self._q_pstamp = c.pressure.signals[c.pressure.index["SampleTime"]].scale
         self._ids = (c.encoder.frame_id, c.pressure.frame_id, c.status.frame_id)
         self._counters = [0, 0, 0]
+        self._status_slot = -1  # cycles // status_every of the last RigStatus sent
         self.time = 0.0  # rig time, s (advances dt per cycle)
         self.cycles = 0
         self.state = STATE_INIT
@@ -129,12 +129,25 @@ class VirtualRig:
         self.receive_errors = 0
         self.last_receive_error: BaseException | None = None
         self.last_send_error: BaseException | None = None
+        #: (rig time s, ID, data, rx, class) of every frame received and sent, when a
+        #: list (a rig process's own session log drains it); None: not logged
+        self.frame_log: list[tuple[float, int, bytes, bool, int]] | None = None
+        #: rig time (s) of the first valid command (None before it)
+        self.t_first_cmd: float | None = None
+        #: hold the plant at its initial state until the first valid command (a rig of
+        #: its own, started before its controller: the pendulum is held upright until
+        #: the controller takes over); the node's clock runs on
+        self.hold_until_command = False
+        #: called at the end of every node cycle (both modes; in real time in its thread)
+        self.on_cycle: Callable[[], object] | None = None
         #: set when the real-time thread died of an exception (its traceback within)
         self.failure: RigFailure | None = None
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
-        #: the real-time thread's recent send lateness (s), bounded: a session runs hours
-        self.lateness: deque[float] = deque(maxlen=64)
+        #: the real-time thread's send lateness (s): bounded however long the session runs
+        #: (exact up to its bound, a histogram past it; ``recent(n)`` for diagnoses); with
+        #: ``hold_until_command`` counted from the first command on
+        self.lateness = TimingSamples()
         self.rt_priority = 0
         self._thread_init: Callable[[], object] | None = None
         #: real time: when in the cycle (s after the loop's deadline) the rig receives the
@@ -148,44 +161,65 @@ class VirtualRig:
         """Take every frame waiting on the bus through the command gate
         (:class:`~pendhil.can.node.CommandGate`); keep the newest valid command. A bus
         error ends the pass and is counted (``receive_errors``) and logged, never lost."""
-        gate = self.gate
         timeout = settle  # lock-step on an asynchronous interface: wait for the command
         for _ in range(1000):
             try:
                 msg = self.bus.recv(timeout)
                 timeout = 0.0
             except can.CanError as exc:
-                self.receive_errors += 1
-                self.last_receive_error = exc
-                log = logger.warning if self.receive_errors == 1 else logger.debug
-                log("virtual rig: receive error %d: %s", self.receive_errors, exc)
+                self._receive_error(exc)
                 break
             if msg is None:
                 break
-            kind = frame_type_reject(msg)
-            if kind is not None:  # never a DBC frame, whatever its ID says
-                if msg.arbitration_id == self._valve_id:
-                    gate.refuse(kind)  # and the valve's run of commands is broken
-                else:
-                    gate.rejected[kind] += 1
-                continue
-            if msg.arbitration_id != self._valve_id:
-                continue  # other nodes' frames (our own sensor frames are not echoed)
-            cmd = gate.offer(msg.data)
-            self.cmd_errors = gate.errors
-            if gate.e2e_error:
-                self.e2e_error_cycle = True
-                gate.e2e_error = False
-            if cmd is None:
-                continue
-            self.t_last_cmd = self.time
-            self._got_cmd = True
-            if gate.reset_edge and self.valve == VALVE_NEUTRAL and \
-                    self.state in (STATE_FAULT, STATE_SAFE):
-                self.latched.clear()
-                self.resets += 1
-            self.cmd_enable, self.cmd_voltage = cmd.enable, cmd.volts
-            self._armed = gate.armed
+            self.take(msg)
+
+    def _receive_error(self, exc: can.CanError) -> None:
+        self.receive_errors += 1
+        self.last_receive_error = exc
+        log = logger.warning if self.receive_errors == 1 else logger.debug
+        log("virtual rig: receive error %d: %s", self.receive_errors, exc)
+
+    def take(self, msg: can.Message) -> None:
+        """One received frame through the command gate (the newest valid command is kept
+        for this cycle's decision); logged in :attr:`frame_log` when that is a list, with
+        the class the gate's E2E check gave a valve frame (UNKNOWN_ID: not for this node)."""
+        cls = self._gate_frame(msg)
+        if self.frame_log is not None:
+            self.frame_log.append((self.time, msg.arbitration_id, bytes(msg.data), True,
+                                   int(cls)))
+
+    def _gate_frame(self, msg: can.Message) -> FrameClass:
+        gate = self.gate
+        kind = frame_type_reject(msg)
+        valve = msg.arbitration_id == self._valve_id
+        if kind is not None:  # never a DBC frame, whatever its ID says
+            if valve:
+                gate.refuse(kind)  # and the valve's run of commands is broken
+            else:
+                gate.rejected[kind] += 1
+            return FrameClass.UNKNOWN_ID
+        if not valve:
+            return FrameClass.UNKNOWN_ID  # other nodes' frames (ours are not echoed)
+        cmd = gate.offer(msg.data)
+        self.cmd_errors = gate.errors
+        if gate.e2e_error:
+            self.e2e_error_cycle = True
+            gate.e2e_error = False
+        if cmd is None:
+            return gate.last_class
+        self.t_last_cmd = self.time
+        if self.t_first_cmd is None:
+            self.t_first_cmd = self.time
+            if self.hold_until_command:  # the wait for the controller is not lateness
+                self.lateness = TimingSamples()
+        self._got_cmd = True
+        if gate.reset_edge and self.valve == VALVE_NEUTRAL and \
+                self.state in (STATE_FAULT, STATE_SAFE):
+            self.latched.clear()
+            self.resets += 1
+        self.cmd_enable, self.cmd_voltage = cmd.enable, cmd.volts
+        self._armed = gate.armed
+        return gate.last_class
 
     def _decide_valve(self) -> None:
         """The node's state machine (drivers/README.md): FAULT while a fault is latched;
@@ -243,24 +277,44 @@ class VirtualRig:
         c[1] = (c[1] + 1) & 0x0F
         # cyclic every 10 ms, and at once when a fault latches (cyclic and spontaneous)
         new_fault = bool(self.latched - self._reported)
-        if self.cycles % self.status_every == 0 or new_fault:
-            self._reported = set(self.latched)
-            faults = cond | self.latched
-            if self.e2e_error_cycle:
-                faults.add("CmdE2EError")
-            bits = [1 if n in faults else 0 for n in FAULT_SIGNALS]
-            frames.append((2, self._pack_stat(c[2], self.state, *bits, self.valve,
-                                              min(self.cmd_errors, 255),
-                                              (self.time % 655.36))))
-            c[2] = (c[2] + 1) & 0x0F
-            self.e2e_error_cycle = False
+        # the heartbeat's slot: a thread that caught up several periods at once crossed
+        # a 10-cycle boundary without landing on it — the status is due all the same
+        slot = self.cycles // self.status_every
+        if slot != self._status_slot or new_fault:
+            self._status_slot = slot
+            frames.append(self._status_frame())
         return frames
+
+    def _status_frame(self) -> tuple[int, bytearray]:
+        """This cycle's RigStatus (state, faults, valve, errors, uptime); its counter
+        advances."""
+        c = self._counters
+        self._reported = set(self.latched)
+        faults = self.conditions | self.latched
+        if self.e2e_error_cycle:
+            faults.add("CmdE2EError")
+        bits = [1 if n in faults else 0 for n in FAULT_SIGNALS]
+        frame = (2, self._pack_stat(c[2], self.state, *bits, self.valve,
+                                    min(self.cmd_errors, 255), (self.time % 655.36)))
+        c[2] = (c[2] + 1) & 0x0F
+        self.e2e_error_cycle = False
+        return frame
+
+    def shut_down(self) -> None:
+        """The node's last act (a rig process told to end): valve neutral, state SAFE
+        (FAULT while a fault is latched), and one final RigStatus saying so."""
+        self.cmd_enable = False
+        self.valve = VALVE_NEUTRAL
+        self.state = STATE_FAULT if self.latched else STATE_SAFE
+        self._send_frames([self._status_frame()])
 
     def _send_frames(self, frames: list[tuple[int, bytearray]]) -> None:
         ids = self._ids
         send = self.bus.send
         for k, data in frames:
             msg = can.Message(arbitration_id=ids[k], data=data, is_extended_id=False)
+            if self.frame_log is not None:
+                self.frame_log.append((self.time, ids[k], bytes(data), False, 0))
             try:
                 send(msg, timeout=0.0005)
                 self.sent += 1
@@ -274,7 +328,10 @@ class VirtualRig:
         self._send_frames(self._sample())
 
     def begin(self) -> None:
-        """Send the first sample (state at rig time 0) before the first command."""
+        """Send the first sample (state at rig time 0) before the first command, with a
+        RigStatus every time (a rig process repeats it for a controller that starts
+        later: that controller's first cycle awaits the status of rig cycle 0)."""
+        self._status_slot = -1
         self._decide_valve()
         self._sample_and_send()
 
@@ -294,9 +351,17 @@ class VirtualRig:
         self._decide_valve()
         for _ in range(max(1, periods)):
             self._advance()
-        return self._sample()
+        frames = self._sample()
+        if self.on_cycle is not None:
+            self.on_cycle()
+        return frames
 
     def _advance(self) -> None:
+        if self.hold_until_command and self.t_first_cmd is None:
+            # the pendulum is held at its initial state until a controller takes over
+            self.time = (self.cycles + 1) * self.dt
+            self.cycles += 1
+            return
         u = self.valve - VALVE_NEUTRAL
         if self.disturbance is not None:
             fd, td = self.disturbance(self.time)
@@ -339,45 +404,7 @@ class VirtualRig:
                          self.time, self.failure.message, self.failure.traceback)
 
     def _cycles(self, t0: float, lead: float, k0: int) -> None:
-        if self._thread_init is not None:
-            self._thread_init()
-        if self.rt_priority:
-            try:  # like the rig's firmware: its cycle is not preempted by ordinary work
-                os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(self.rt_priority))
-            except (AttributeError, OSError):
-                pass
-        dt = self.dt
-        k = k0
-        perf = time.perf_counter
-        sleep = time.sleep
-        compute_at = self.compute_at
-        # Two phases per cycle, so that the rig's Python work never overlaps the loop's
-        # (one GIL: a thread that wakes while the other runs waits for it, and every
-        # hand-over costs a wake-up — 40–60 µs here):
-        # 1. at t0 + (k−1)·dt + compute_at (the loop's command for cycle k−1 is out):
-        #    receive, decide the valve, advance the plant to k·dt, sample and pack —
-        #    what lock-step does at t + 0.5·ts;
-        # 2. at t0 + k·dt − lead: send the packed frames (the sample time of the wire).
-        while not self._stop.is_set():
-            t_compute = t0 + (k - 1) * dt + compute_at
-            delay = t_compute - perf()
-            if delay > 0:
-                sleep(delay)
-            now = perf()
-            behind = max(0, int((now - t_compute) / dt))  # periods missed: catch up
-            frames = self._compute(0.0, 1 + behind)
-            k += behind
-            deadline = t0 + k * dt - lead
-            delay = deadline - perf()
-            if delay > 0:
-                sleep(delay)
-            # how late this cycle ran: the later of its two phases (a stall in the first
-            # shows there — the plant catches up and the send deadline moves on)
-            late = perf() - deadline
-            self.lateness.append(late if late > now - t_compute else now - t_compute)
-            self._send_frames(frames)
-            self.t_sent = perf()
-            k += 1
+        run_cycles(self, t0, lead, k0)
 
     def alive(self) -> bool:
         """The real-time thread runs (False in lock-step, after :meth:`stop`, and after it

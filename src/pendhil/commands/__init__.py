@@ -13,6 +13,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "fmu": ("pendhil.commands.fmu", "the plant FMU: path, build, clean"),
     "export": ("pendhil.commands.export", "the controller as an FMU, the loop as an SSP"),
     "hil": ("pendhil.commands.hil", "the controller over CAN against a (virtual) rig"),
+    "rig": ("pendhil.commands.rig", "the virtual rig node in its own process (plant FMU)"),
     "analyze": ("pendhil.commands.analyze", "metrics, comparison and plots of sessions"),
     "log": ("pendhil.commands.log", "session logs: list, info, recover, export"),
     "sweep": ("pendhil.commands.sweep", "robustness sweeps: many varied runs, a table, a figure"),

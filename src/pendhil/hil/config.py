@@ -26,6 +26,13 @@ class RunnerTiming:
     ``exact_samples``: cycles kept exactly for the result's arrays, metrics and timing
     percentiles (past it: decimated arrays, streamed metrics, histogram percentiles —
     ``pendhil.stream``; memory stays bounded however long the session runs).
+
+    ``status_timeout`` (s): a RigStatus (the rig's heartbeat, every 10 ms) older than this
+    trips ``status-timeout`` (None: 3.5 status cycles = 35 ms, right for a real host; an
+    emulated one, e.g. the qemu VM of the vcan tier, needs more). ``lockstep_wait`` (s):
+    lock-step over a bus that delivers asynchronously — how long a cycle waits for the
+    rig's frames (None: 5 ms for the rig thread in this process, 1 s for a rig in another
+    process, where a wait that expires means the rig went silent).
     """
 
     margin: float = 1e-4
@@ -36,6 +43,8 @@ class RunnerTiming:
     rig_lead: float = 0.00015
     threaded_rx: bool = False
     exact_samples: int = EXACT_SAMPLES
+    status_timeout: float | None = None
+    lockstep_wait: float | None = None
 
 
 @dataclass(frozen=True)

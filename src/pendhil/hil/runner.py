@@ -21,6 +21,7 @@ In the safe state the loop still reads and records every cycle and sends one SAF
 from __future__ import annotations
 
 import dataclasses
+import logging
 import math
 import time
 from collections import deque
@@ -30,7 +31,6 @@ from typing import Any
 
 import numpy as np
 
-from ..can.e2e import FrameClass
 from ..can.profiles import BusProfile
 from ..can.rig import CanRig
 from ..can.virtual_rig import VirtualRig
@@ -40,7 +40,8 @@ from .buses import SessionBuses, SessionClock
 from .config import LinkConfig, RunnerTiming
 from .guard import GuardedRig
 from .realtime import run_realtime
-from .result import HilResult, StallView, percentiles_us, stall_text
+from .report import session_result
+from .result import HilResult, StallView, stall_text
 from .timing import RealtimeState
 from .watchdog import SafetyEvent, Watchdog, WatchdogConfig
 
@@ -48,6 +49,8 @@ __all__ = ["GuardedRig", "HilRunner", "LinkConfig", "RunnerTiming"]
 
 #: cycles gathered in Python lists (~440 B each) before they join the bounded trace
 HIST_CHUNK = 1024
+
+logger = logging.getLogger(__name__)
 
 
 class HilRunner:
@@ -95,7 +98,12 @@ class HilRunner:
                                        params=params, **dict(link.rig_options))
             # lock-step over an interface that delivers asynchronously (SocketCAN,
             # adapters): wait a little for the other side's frames
-            self.settle = 0.0 if profile.interface == "virtual" or not self.lockstep else 0.005
+            #: the rig is another process (or a real node): lock-step awaits its frames
+            self.external = profile.rig == "external"
+            self.settle = 0.0
+            if self.lockstep and profile.interface != "virtual":
+                wait = timing.lockstep_wait
+                self.settle = wait if wait is not None else (1.0 if self.external else 0.005)
             # real time: drain the bus once per cycle in read() (one bounded pass, receive
             # times from the frames' bus timestamps) — a separate receive thread costs a GIL
             # hand-over per frame, which on a loaded machine made a quarter of the samples
@@ -104,12 +112,14 @@ class HilRunner:
                                   max_age=link.max_age,
                                   threaded=timing.threaded_rx and not self.lockstep,
                                   params=params, settle=self.settle,
+                                  status_max_age=timing.status_timeout,
                                   bus_timestamps=not self.lockstep)
         except BaseException:
             self._close_plant()
             self.buses.close()
             raise
         self.ts = self.can_rig.contract.valve.cycle_time
+        self._status_every = max(1, round(self.can_rig.contract.status.cycle_time / self.ts))
         wcfg = dataclasses.replace(watchdog) if watchdog is not None else WatchdogConfig()
         if wcfg.x_limit is None:
             wcfg.x_limit = getattr(params, "stroke", 0.25) - 0.005
@@ -134,6 +144,7 @@ class HilRunner:
         # the cycles not yet in the trace (at most HIST_CHUNK): time, plant truth, command
         self.t_hist: list[float] = []
         self.plant_hist: list[tuple[float, ...]] = []
+        self.est_hist: list[tuple[float, tuple[float, ...], float]] = []  # (t, x̂, u) external
         self.u_hist: list[float] = []
         self.rt: RealtimeState | None = None
         self.invalid_since: float | None = None  # start of the invalid streak that tripped
@@ -143,6 +154,8 @@ class HilRunner:
         self._missed_recent: deque[int] = deque(maxlen=8)  # deadlines skipped, last cycles
         self.stopped_controller_at: float | None = None
         self._closed = False
+        self._failure_recorded = False
+        self._unconfirmed: str | None = None  # the last unconfirmed-status text recorded
         if recorder is not None:
             self.attach(recorder)
 
@@ -171,14 +184,24 @@ class HilRunner:
             self.recorder.event(ev.t, "error", f"safety.{ev.reason}", ev.message)
 
     def _diagnose(self, ev: SafetyEvent) -> str:
-        """Why the trip happened, in words: the sensor samples' ages for a stale trip, the
-        heartbeat's for a status timeout and — in real time — whether the host or the
-        process stalled (:func:`~.result.stall_text`)."""
+        """Why the trip happened, in words: a dead rig thread ("rig failure at rig time …",
+        never a host stall), the sensor samples' ages for a stale trip, the heartbeat's for
+        a status timeout and — in real time — whether the host or the process stalled
+        (:func:`~.result.stall_text`)."""
         parts = []
-        if ev.reason == "stale":
-            parts.append(self.can_rig.staleness())
-        elif ev.reason == "status-timeout":
-            parts.append(self.can_rig.status_staleness())
+        failure = self.vrig.failure if self.vrig is not None else None
+        if failure is not None:
+            # the rig node died: that is the cause, whatever the trip (stale, heartbeat,
+            # rig-failure) — not a host stall; its traceback goes into the session's events
+            ev.host_stall = False
+            self._record_rig_failure()
+            text = f"rig failure at rig time {failure.t:.3f} s: {failure.message}"
+            if ev.reason == "rig-failure":
+                return text
+            return "; ".join(p for p in (self._why_stale(ev), text) if p)
+        why = self._why_stale(ev)
+        if why:
+            parts.append(why)
         if not self.lockstep and self.rt is not None:
             n = self.watchdog.config.stale_cycles + 1
             vrig = self.vrig
@@ -187,7 +210,7 @@ class HilRunner:
             stall = StallView(
                 worst_lateness=max([*self.lateness.recent(n), self._cycle_lateness]),
                 skipped=sum(self._missed_recent),
-                rig_late=max(list(vrig.lateness)[-n:], default=0.0) if vrig else 0.0,
+                rig_late=max(vrig.lateness.recent(n), default=0.0) if vrig else 0.0,
                 rig_silent=(time.perf_counter() - vrig.t_sent
                             if vrig is not None and math.isfinite(vrig.t_sent) else 0.0),
                 has_rig=vrig is not None, fifo=self.rt.fifo)
@@ -195,6 +218,41 @@ class HilRunner:
             if text:
                 parts.append(text)
         return "; ".join(parts)
+
+    def _why_stale(self, ev: SafetyEvent) -> str:
+        if ev.reason == "stale":
+            return self.can_rig.staleness()
+        if ev.reason == "status-timeout":
+            return self.can_rig.status_staleness()
+        return ""
+
+    def _record_rig_failure(self) -> None:
+        """The rig thread's failure (with its traceback) as a session event, once."""
+        failure = self.vrig.failure if self.vrig is not None else None
+        if failure is None or self._failure_recorded:
+            return
+        self._failure_recorded = True
+        if self.recorder is not None:
+            self.recorder.event(**failure.event())
+
+    def check_rig(self, t: float) -> None:
+        """Once per real-time cycle: a dead rig thread (:attr:`VirtualRig.failure`)
+        trips ``rig-failure`` and the loop enters the safe state at once; a RigStatus
+        fault not yet confirmed (:meth:`CanRig.unconfirmed_status`) is recorded as a
+        warning event each time its text changes."""
+        vrig = self.vrig
+        if vrig is not None and vrig.failure is not None and self.watchdog.tripped is None:
+            ev = self.watchdog.trip(t, "rig-failure", "the virtual rig's thread died")
+            if ev is not None:
+                self._tripped(ev)
+                self.loop.enter_safe()
+                if self.t_safe is None:
+                    self.t_safe = self.can_rig.t_send
+        text = self.can_rig.unconfirmed_status()
+        if text != self._unconfirmed:
+            self._unconfirmed = text
+            if text is not None and self.recorder is not None:
+                self.recorder.event(t, "warning", "rig.unconfirmed-status", text)
 
     # ---- one cycle -------------------------------------------------------------------
     def _cycle(self, k: int, t: float, t_start: float) -> None:
@@ -231,6 +289,12 @@ class HilRunner:
         else:
             rig.write(0.0)  # SAFE keep-alive: one frame per cycle
         self.u_hist.append(rig.applied())  # what the valve got (0 when SAFE)
+        if truth is None and loop.x_hat is not None:
+            # no plant truth (the rig is another process or a real node): the metrics are
+            # those of the estimate
+            self.est_hist.append((t, tuple(loop.x_hat), self.u_hist[-1]))
+        if truth is None and len(self.u_hist) > 1:  # no trace to join: keep the last only
+            del self.u_hist[:-1]
         if rig.safe_latched and self.t_safe is None:
             # the cycle the loop commanded SAFE (when that frame could not be sent, the
             # rig's own command timeout takes the valve to neutral)
@@ -299,6 +363,9 @@ class HilRunner:
         for k in range(self._k, self._k + n):
             t = k * ts
             self.clock.t = t
+            self.check_rig(t)
+            if self.external:  # await the rig's frames of its cycle k
+                self.can_rig.expect = (k, k % self._status_every == 0)
             self._cycle(k, t, t)
             if vrig is not None:
                 self.clock.t = t + 0.5 * ts  # the rig answers within the cycle
@@ -328,13 +395,17 @@ class HilRunner:
         if self._closed:
             return
         self._closed = True
-        try:
-            if self.vrig is not None:
-                self.vrig.stop()
-            self.can_rig.close()
-            self._close_plant()
-        finally:
-            self.buses.close()
+        steps: list[tuple[str, Callable[[], None]]] = [
+            ("stopping the virtual rig", self.vrig.stop if self.vrig is not None
+             else lambda: None),
+            ("closing the controller's CAN rig", self.can_rig.close),
+            ("closing the rig's plant", self._close_plant),
+            ("shutting down the session's buses", self.buses.close)]
+        for what, step in steps:
+            try:  # every step runs; a failure is logged with its traceback, never lost
+                step()
+            except Exception:
+                logger.exception("HIL runner: %s failed", what)
 
     # ---- result ----------------------------------------------------------------------
     def _flush_hist(self) -> None:
@@ -348,48 +419,5 @@ class HilRunner:
         del self.t_hist[:m], self.plant_hist[:m], self.u_hist[:m]
 
     def result(self) -> HilResult:
-        """The result of the whole session so far: metrics of every cycle (exact up to
-        ``timing.exact_samples`` cycles, streamed past it), ``history`` the trace's arrays
-        (every cycle up to the bound, evenly decimated past it)."""
-        balanced = False
-        metrics: dict[str, Any] = {}
-        self._flush_hist()
-        if self.trace.n:
-            try:
-                metrics = self.trace.metrics()
-                balanced = bool(metrics.get("balanced", False)) and self.t_safe is None
-            except Exception as exc:  # noqa: BLE001 - metrics must not lose the run
-                metrics = {"error": str(exc)}
-        counts = self.can_rig.frame_counts()
-        frames = {k: counts.pop(k) for k in list(counts) if k not in
-                  ("lost", "late", "sent", "send_errors", "bus_errors")}
-        # lock-step has no wall-clock timing to speak of: the keys stay, the values are null
-        lat_keys, ltc_keys = ("p50", "p99", "max"), ("p50", "p99")
-        lat = (percentiles_us((), lat_keys) if self.lockstep
-               else self.lateness.percentiles_us(lat_keys))
-        ltc = (percentiles_us((), ltc_keys) if self.lockstep
-               else self.latency.percentiles_us(ltc_keys))
-        extra: dict[str, Any] = {
-            "mode": "lockstep" if self.lockstep else "realtime",
-            "profile": self.profile.name, "interface": self.profile.interface,
-            "cycles": self.cycles, "missed_deadlines": self.missed, "ts": self.ts,
-            "link": counts,
-            "invalid_since_s": self.invalid_since,
-            "stalls_1ms": self.lateness.above[1e-3],
-            "stalls_3ms": self.lateness.above[3e-3],
-            "first_seen_s": {FrameClass(c).name.lower(): t
-                             for c, t in sorted(self.first_class.items())},
-            "rt": None if self.rt is None else {"fifo": self.rt.fifo,
-                                                "reason": self.rt.reason,
-                                                "slice_ns": self.rt.slice_ns,
-                                                "timer_slack_ns": self.rt.timer_slack_ns},
-            "faults": self.fault_bus.summary() if self.fault_bus is not None else [],
-            "rig": self.vrig.summary() if self.vrig is not None else None,
-            "metrics": metrics,
-        }
-        hist: dict[str, Any] = {}
-        if self.trace.n:
-            a = self.trace.arrays()
-            hist = {"t": a["t"], "X": a["X"], "u": a["u"]}
-        return HilResult(balanced, lat, ltc, self.overruns, frames,
-                         [e.to_dict() for e in self.events], self.t_safe, extra, hist)
+        """The result of the whole session so far (:func:`~.report.session_result`)."""
+        return session_result(self)
