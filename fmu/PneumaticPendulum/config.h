@@ -4,7 +4,7 @@
  * model of Zilic, Pavkovic & Zorc 2009).  The equations are derived in fmu/README.md.
  *
  * The value references below are the valueReference attributes of modelDescription.xml:
- * keep the two in step (tests/test_fmu.py checks every name against its reference).
+ * keep the two in step (tests/fmu/test_fmu.py checks every name against its reference).
  */
 #ifndef PENDHIL_CONFIG_H
 #define PENDHIL_CONFIG_H

@@ -6,7 +6,7 @@
  *   u_req_k = Kp.x_k + w_k,   u_k = shape(u_req_k),   w_{k+1} = w_k + Ts KI.x_k (+ anti-windup)
  *
  * The value references below are the valueReference attributes of modelDescription.xml
- * (tests/test_controller_fmu.py checks every name against its reference).
+ * (tests/export/test_controller_fmu.py checks every name against its reference).
  */
 #ifndef PENDHIL_CONFIG_H
 #define PENDHIL_CONFIG_H

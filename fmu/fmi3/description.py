@@ -7,7 +7,7 @@ modelDescription.xml: the same variables, value references, start values and uni
 The FMI 3.0 glue (src/fmi3.c) adds two kinds of variables that FMI 3.0 asks for and
 FMI 2.0 does not have: the independent variable ``time`` (value reference TIME_VR) and,
 for model exchange, one variable per event indicator (INDICATOR_VR + i). Needs only the
-Python standard library; tests/test_fmi3.py checks the written files are up to date.
+Python standard library; tests/fmu/test_fmi3.py checks the written files are up to date.
 """
 
 from __future__ import annotations

@@ -6,7 +6,7 @@ such as the alive counter and the flags). From that it compiles one ``struct.Str
 for the whole payload and, per signal, where its raw value sits; scale and offset come
 from the DBC. Anything the fast path cannot express raises :class:`DbcLayoutError`, so
 the DBC stays the single source of truth: change a signal there and the codec follows or
-refuses, never silently disagrees. ``tests/test_dbc_codec.py`` compares it with cantools
+refuses, never silently disagrees. ``tests/can/test_dbc_codec.py`` compares it with cantools
 over the full range of every signal.
 
 Physical → raw rounds to the nearest integer (Python ``round``, like cantools) and

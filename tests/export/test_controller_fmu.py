@@ -19,7 +19,7 @@ from pendhil.control import StatePI
 from pendhil.export.fmu_block import ControllerFmu, ControllerFmuError
 from pendhil.fmu import controller_template
 
-CONFIG = Path(__file__).resolve().parents[1] / "fmu" / "StatePIController" / "config.h"
+CONFIG = Path(__file__).resolve().parents[2] / "fmu" / "StatePIController" / "config.h"
 ANTIWINDUP = ("none", "clamping", "back-calculation", "tracking")
 N_STEPS = 10_000
 #: a discrete design of the default scenario (gains with all 17 digits)

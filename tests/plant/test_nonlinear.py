@@ -161,7 +161,7 @@ def test_reference_stuck_rod_is_a_pendulum_on_a_fixed_pivot():
     assert e.dx[3] == pytest.approx(0.75 * p.g / p.L * math.sin(0.3), rel=1e-14)
 
 
-def _print_agreement():  # pragma: no cover - `python tests/test_nonlinear.py` for the report
+def _print_agreement():  # pragma: no cover - `python tests/plant/test_nonlinear.py` for the report
     t = np.arange(0.0, T_END + 1e-9, 1e-3)
     ref = nl.simulate(X0, t, PendulumParams(), _profile, breaks=BREAKS)
     for h in (2.5e-4, 1e-3, 1e-2):

@@ -16,7 +16,7 @@ import pytest
 from pendhil import cli
 from pendhil.can.profiles import socketcan_unavailable
 
-SETUP_VCAN = Path(__file__).parents[1] / "drivers" / "setup-vcan.sh"
+SETUP_VCAN = Path(__file__).parents[2] / "drivers" / "setup-vcan.sh"
 
 
 def test_vcan_profile_on_a_kernel_without_socketcan_says_so(capsys):

@@ -30,7 +30,7 @@ import pytest
 from pendhil import cli
 from pendhil.log import LogError, open_session
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
 import crash_loss  # noqa: E402  (the kill-and-recover harness, shared with the benchmark)
 
 N_TICKS = 300

@@ -4,7 +4,7 @@ server started here on 127.0.0.1) on this host, SocketCAN vcan0 in the vcan tier
 
 * lock-step across processes is deterministic: the rig's recorded plant state equals the
   in-process lock-step run's exactly, and the direct co-simulation within the lock-step
-  tolerance of tests/test_hil.py, whatever the bus latency;
+  tolerance of tests/hil/test_hil.py, whatever the bus latency;
 * kill the rig → the controller goes safe (stale sensors / heartbeat), recorded;
 * kill the controller → the rig's own command timeout: FAULT (CmdTimeout), valve neutral,
   in its stdout and its session; a final RigStatus on SIGTERM.
@@ -39,7 +39,7 @@ C = load_contract()
 #: the other side is silent, which must never happen by accident in a live run
 WAIT = "5"
 
-#: the viscous state-P scenario of tests/test_hil.py (no stick-slip: runs that differ
+#: the viscous state-P scenario of tests/hil/test_hil.py (no stick-slip: runs that differ
 #: only by the wire's quantisation stay close to the co-simulation)
 SCENARIO = """
 name = "rigproc-test"
@@ -212,7 +212,7 @@ def test_lockstep_across_processes_equals_the_in_process_run(bus, scenario, tmp_
                                        duration=0.5))
     np.testing.assert_array_equal(R[:, 0], ref.history["t"])
     np.testing.assert_array_equal(R[:, 1:], ref.history["X"])
-    # and the direct co-simulation within the lock-step tolerance of tests/test_hil.py
+    # and the direct co-simulation within the lock-step tolerance of tests/hil/test_hil.py
     sc = load_scenario(scenario)
     direct = simulate(build_run(sc, sc.runs[0]), stop_on_fall=False)
     k = min(len(direct.t), n)

@@ -18,7 +18,7 @@ from pendhil import cli
 from pendhil.log import open_session
 from pendhil.log.schemas import LOG_SCHEMA_NAME
 
-LAYOUT = Path(__file__).resolve().parent.parent / "logs" / "foxglove-layout.json"
+LAYOUT = Path(__file__).resolve().parents[2] / "logs" / "foxglove-layout.json"
 #: topics only a session over the bus has
 BUS_ONLY = {"/loop/timing", "/can/frames", "/rig/status"}
 

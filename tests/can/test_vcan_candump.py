@@ -31,7 +31,7 @@ from pendhil.can.profiles import socketcan_unavailable
 
 pytestmark = pytest.mark.vcan
 
-DBC = Path(__file__).parents[1] / "drivers" / "pendulum.dbc"
+DBC = Path(__file__).parents[2] / "drivers" / "pendulum.dbc"
 #: frames the test itself sends to mark the start and the end of the run in candump's
 #: output (IDs the DBC does not use)
 MARK_START, MARK_END = 0x7F0, 0x7F1

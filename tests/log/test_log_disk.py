@@ -25,13 +25,13 @@ import pytest
 
 from pendhil.log import Recorder, SessionWriteError, open_session
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
 import crash_loss  # noqa: E402  (long_scenario: the default scenario, 4000 s)
 
 if sys.platform != "linux":  # pragma: no cover
     pytestmark = pytest.mark.skip("RLIMIT_FSIZE and mount semantics of Linux")
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 LIMIT = 12_000_000  # bytes a file may have in the "full disk" child
 LIMITED = """
 import resource, signal, sys

@@ -51,7 +51,7 @@ def pythonfmu_plant(tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("pythonfmu")
     exe = shutil.which("pythonfmu", path=str(Path(sys.executable).parent))
     assert exe is not None
-    subprocess.run([exe, "build", "-f", str(HERE / "data" / "pythonfmu_plant.py"), "-d",
+    subprocess.run([exe, "build", "-f", str(HERE.parent / "data" / "pythonfmu_plant.py"), "-d",
                     str(out)], check=True, capture_output=True)
     return out / "LinearPendulum.fmu"
 

@@ -35,7 +35,7 @@ from pendhil.plant import (
 INPUTS = ("u", "F_dist", "tau_dist")
 OUTPUTS = ("x", "x_dot", "theta", "theta_dot", "F", "F_dot", "p_A", "p_B", "F_fr")
 STATES = OUTPUTS[:6]
-HEADER = Path(__file__).resolve().parents[1] / "fmu" / "PneumaticPendulum" / "config.h"
+HEADER = Path(__file__).resolve().parents[2] / "fmu" / "PneumaticPendulum" / "config.h"
 
 _libc = ctypes.CDLL(None)
 _libc.calloc.restype = ctypes.c_void_p

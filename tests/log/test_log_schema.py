@@ -80,7 +80,7 @@ def test_events_name_their_source_line_and_round_numbers_for_people(tmp_path):
     assert evs[0]["message"] == "safe state since 1.503 s: stale"
     assert 0.1 + 1.403 == 1.5030000000000001  # the float noise the rounding removes
     assert evs[0]["name"] == "hil.safe"
-    assert evs[0]["file"].endswith("tests/test_log_schema.py") and evs[0]["line"] == line
+    assert evs[0]["file"].endswith("tests/log/test_log_schema.py") and evs[0]["line"] == line
     assert (evs[1]["file"], evs[1]["line"]) == ("somewhere.c", 12)
     with f.open("rb") as fh:  # the stored foxglove.Log message itself
         msgs = [json.loads(m.data) for _s, c, m in make_reader(fh).iter_messages()

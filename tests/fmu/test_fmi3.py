@@ -20,7 +20,7 @@ from fmpy.validation import validate_fmu
 
 from pendhil.fmu import CONTROLLER_FMU_NAME, FMU_NAME, controller_template, fmi3_path, fmu_path
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 STATES = ["x", "x_dot", "theta", "theta_dot", "F", "F_dot"]
 
 

@@ -500,7 +500,7 @@ def test_hil_session_metadata_is_complete(tmp_path):
     d = json.loads(out)
     assert rc == 0 and d["balanced"]
     meta, att = _metadata_and_attachments(d["log"])
-    src = (Path(__file__).parents[1] / "src/pendhil/scenario/scenarios/default.toml")
+    src = (Path(__file__).parents[2] / "src/pendhil/scenario/scenarios/default.toml")
     toml = tomllib.loads(src.read_text())
     assert att["scenario.toml"] == src.read_bytes()
     assert att["pendulum.dbc"] == C.path.read_bytes()
@@ -536,7 +536,7 @@ def test_hil_session_metadata_is_complete(tmp_path):
     assert e["type"] == "kalman" and e["resolution"] == pytest.approx(wire, rel=1e-12)
     np.testing.assert_allclose(np.array(e["M"]), kal.M, rtol=1e-9, atol=0)
     # the bus profile
-    prof = tomllib.loads((Path(__file__).parents[1] / "drivers/profiles/virtual.toml")
+    prof = tomllib.loads((Path(__file__).parents[2] / "drivers/profiles/virtual.toml")
                          .read_text())
     assert {k: meta["hil"][k] for k in ("profile", "interface", "bitrate", "mode")} == {
         "profile": prof["name"], "interface": prof["interface"], "bitrate": prof["bitrate"],
