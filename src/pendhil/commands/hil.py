@@ -10,9 +10,21 @@ from ..hil.spec import keys_help
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--profile", default="virtual", metavar="virtual|vcan0|FILE",
-                        help="bus profile: a shipped one (drivers/profiles) or a .toml file "
-                             "(default: virtual)")
+    from ..can.profiles import profile_help
+
+    parser.add_argument("--profile", default="virtual", metavar="NAME|FILE|python-can",
+                        help=profile_help())
+    parser.add_argument("--interface", default=None, metavar="NAME",
+                        help="python-can interface, replacing the profile's (e.g. "
+                        "virtual, socketcan, pcan, slcan)")
+    parser.add_argument("--channel", default=None, metavar="CHANNEL",
+                        help="bus channel, replacing the profile's (e.g. vcan0)")
+    parser.add_argument("--bitrate", default=None, type=int, metavar="BIT/S",
+                        help="bit rate in bit/s, replacing the profile's")
+    parser.add_argument("--can-log", default=None, metavar="PATH",
+                        help="also write every frame to PATH in the format its suffix "
+                             "names (.log candump, .asc, .blf, .csv: python-can's writers), "
+                             "beside the MCAP session")
     parser.add_argument("--lockstep", action="store_true",
                         help="deterministic lock-step (the rig answers within the cycle; "
                              "faster than real time); default: real time at 1 kHz")
@@ -109,12 +121,16 @@ def _summary(d: dict[str, Any]) -> str:
 def run(args: argparse.Namespace) -> int:
     from .. import jsonout
     from ..can.busload import bus_load, format_bus_load
-    from ..can.profiles import load_profile
+    from ..can.profiles import resolve_profile
     from ..hil.config import RunnerTiming
-    from ..hil.session import SessionConfig, run_session
+    from ..hil.session import HilError, SessionConfig, run_session
     from ..hil.spec import parse_fault
 
-    profile = load_profile(args.profile)
+    profile = resolve_profile(args.profile, interface=args.interface, channel=args.channel,
+                              bitrate=args.bitrate)
+    if args.can_log is not None and args.no_log:
+        raise HilError("--can-log is written by the session's writer: it needs the session "
+                       "(drop --no-log)")
     if args.check:
         report = bus_load(profile.bitrate)
         if args.json:
@@ -125,7 +141,8 @@ def run(args: argparse.Namespace) -> int:
             print(format_bus_load(report))
         return 0 if report["ok"] else 1
     faults = [parse_fault(s) for s in args.fault]
-    cfg = SessionConfig(profile=args.profile, scenario=args.scenario, run=args.run,
+    cfg = SessionConfig(profile=profile, scenario=args.scenario, run=args.run,
+                        can_log=args.can_log,
                         lockstep=args.lockstep,
                         duration=args.duration, faults=faults, out=args.out,
                         record=not args.no_log, seed=args.seed, fmu=args.fmu,

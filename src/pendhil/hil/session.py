@@ -139,7 +139,9 @@ def hil_metadata(built: BuiltRun, *, profile: BusProfile, lockstep: bool, durati
 class SessionConfig:
     """Everything ``pendhil hil`` takes."""
 
-    profile: str | Path = "virtual"
+    #: a shipped profile's name, a .toml file, or a resolved :class:`BusProfile` (what
+    #: ``--profile`` with ``--interface/--channel/--bitrate`` selects)
+    profile: str | Path | BusProfile = "virtual"
     scenario: str | Path | None = None
     run: str | None = None  # the label of the scenario's run (None: the first)
     lockstep: bool = False
@@ -160,6 +162,10 @@ class SessionConfig:
     #: "internal" (the VirtualRig in this process), "external" (a rig this session did
     #: not start: ``pendhil rig`` or a real node) or None (the profile's ``rig``)
     rig: str | None = None
+    #: a CAN log of every frame beside the session, in the format its suffix names
+    #: (python-can's writers: .log candump, .asc, .blf, .csv), written by the session's
+    #: writer off the control loop; needs ``record``
+    can_log: str | Path | None = None
 
     def link(self) -> LinkConfig:
         """The runner's link configuration from these options."""
@@ -186,7 +192,8 @@ def with_rig(profile: BusProfile, rig: str | None) -> BusProfile:
 
 def _prepare(cfg: SessionConfig) -> tuple[BusProfile, WireContract, BuiltRun, float]:
     """Profile, contract, the built run and the duration (s), every check done."""
-    profile: BusProfile = with_rig(load_profile(cfg.profile), cfg.rig)
+    base = cfg.profile if isinstance(cfg.profile, BusProfile) else load_profile(cfg.profile)
+    profile: BusProfile = with_rig(base, cfg.rig)
     scenario = load_scenario(cfg.scenario)
     contract = load_contract()
     ts = contract.valve.cycle_time
@@ -220,7 +227,8 @@ def _recorder(cfg: SessionConfig, profile: BusProfile, contract: WireContract,
                         faults=cfg.faults, cmd_timeout=cfg.cmd_timeout)
     rec = Recorder.create(
         cfg.out, scenario=f"hil-{scenario.session_name(built.run)}", metadata=meta,
-        attachments=attachments, clock="virtual" if cfg.lockstep else "wall")
+        attachments=attachments, clock="virtual" if cfg.lockstep else "wall",
+        can_log=cfg.can_log)
     rec.event(0.0, "info", "hil.start",
               f"{'lock-step' if cfg.lockstep else 'real time'} on {profile.name} "
               f"({profile.interface}:{profile.channel}), {duration:g} s, faults: "
