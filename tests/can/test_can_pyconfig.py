@@ -6,9 +6,9 @@ from __future__ import annotations
 import argparse
 import importlib.util
 
+import can
 import pytest
 
-import can
 from pendhil.can.contract import drivers_dir
 from pendhil.can.profiles import (
     ProfileError,

@@ -11,11 +11,11 @@ import math
 import time
 import uuid
 
+import can
 import cantools
 import pytest
 from cantools.autosar.end_to_end import compute_profile2_crc
 
-import can
 from pendhil.can.contract import load_contract
 from pendhil.can.e2e import FrameClass
 from pendhil.can.faults import Fault, FaultBus

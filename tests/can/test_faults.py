@@ -9,10 +9,10 @@ from __future__ import annotations
 
 import uuid
 
+import can
 import pytest
 from cantools.autosar.end_to_end import compute_profile2_crc
 
-import can
 from pendhil.can import e2e
 from pendhil.can.contract import load_contract
 from pendhil.can.faults import KINDS, Fault, FaultBus

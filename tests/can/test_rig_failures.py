@@ -7,9 +7,9 @@ import logging
 import time
 import uuid
 
+import can
 import pytest
 
-import can
 from pendhil.can.contract import load_contract
 from pendhil.can.faults import Fault, FaultBus
 from pendhil.can.virtual_rig import VirtualRig

@@ -10,9 +10,9 @@ from __future__ import annotations
 import random
 import uuid
 
+import can
 import pytest
 
-import can
 from pendhil.can.contract import (
     STATE_ACTIVE,
     STATE_FAULT,

@@ -23,10 +23,10 @@ import threading
 import time
 from pathlib import Path
 
+import can
 import cantools
 import pytest
 
-import can
 from pendhil.can.profiles import socketcan_unavailable
 
 pytestmark = pytest.mark.vcan

@@ -19,9 +19,9 @@ import uuid
 from collections.abc import Iterator
 from pathlib import Path
 
+import can
 import pytest
 
-import can
 from pendhil.can.profiles import ProfileError, load_profile
 
 pytest.importorskip("can_remote", reason="python-can-remote is not installed")

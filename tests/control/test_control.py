@@ -6,11 +6,11 @@ from __future__ import annotations
 import math
 import tracemalloc
 
+import control as ct
 import numpy as np
 import pytest
 from scipy.signal import place_poles
 
-import control as ct
 from pendhil.control import ControlConfigError, StateP, StatePI, discretize
 from pendhil.loop import FLAG_ANTIWINDUP, FLAG_HELD, FLAG_RATE_LIMITED, FLAG_SATURATED
 from pendhil.plant import linear_model

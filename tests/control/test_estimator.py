@@ -5,11 +5,11 @@ from __future__ import annotations
 
 import math
 
+import control as ct
 import numpy as np
 import pytest
 from scipy.signal import place_poles
 
-import control as ct
 from pendhil.control import DEFAULT_RESOLUTION, ControlConfigError, Estimator, discretize
 from pendhil.loop import Measurement
 from pendhil.plant import linear_model

@@ -129,6 +129,7 @@ def test_controller_death_rig_times_out_to_neutral(scenario, profile):
 def _rig_on_a_bus():
     """A VirtualRig (viscous FMU at rest) and the controller's end of its virtual bus."""
     import can
+
     from pendhil.can.virtual_rig import VirtualRig
     from pendhil.cosim.plant import FmuPlant
     from pendhil.plant import PendulumParams

@@ -138,6 +138,7 @@ def test_a_rig_that_catches_up_still_sends_one_heartbeat_per_ten_cycles():
     import uuid
 
     import can
+
     from pendhil.can.contract import load_contract
     from pendhil.can.virtual_rig import VirtualRig
 

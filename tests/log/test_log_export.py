@@ -10,10 +10,10 @@ from __future__ import annotations
 import csv
 import json
 
+import can
 import numpy as np
 import pytest
 
-import can
 from pendhil import cli
 from pendhil.log import open_session
 
