@@ -41,6 +41,38 @@ set(FMI_GLUE_HEADERS ${CMAKE_CURRENT_SOURCE_DIR}/src/fmu_model.h
 #   builds <ModelIdentifier>.fmu from fmu/<ModelIdentifier>/ and the glue; the GUID is read
 #   from that directory's modelDescription.xml (its only written copy) into fmu_guid.h.
 #   Sets <ModelIdentifier>_FMU_FILE (and in the parent scope, if any).
+# The shared library of one FMU (FMI 2.0 or 3.0 glue alike): target, its file name (the
+# model identifier), the model's folder, the generated-header folder, the binaries folder
+# of the staged FMU, then the sources and headers.
+function(fmu_library target output model_dir gen_dir bin_dir)
+  add_library(${target} SHARED ${ARGN})
+  target_include_directories(${target} PRIVATE ${model_dir} ${gen_dir}
+                             ${CMAKE_CURRENT_SOURCE_DIR}/src ${CMAKE_CURRENT_SOURCE_DIR}/include)
+  set_target_properties(${target} PROPERTIES
+    OUTPUT_NAME ${output}
+    PREFIX ""
+    C_STANDARD 99
+    C_STANDARD_REQUIRED ON
+    C_VISIBILITY_PRESET hidden
+    LIBRARY_OUTPUT_DIRECTORY ${bin_dir}
+    RUNTIME_OUTPUT_DIRECTORY ${bin_dir})
+  foreach(cfg Debug Release RelWithDebInfo MinSizeRel)
+    string(TOUPPER ${cfg} CFG)
+    set_target_properties(${target} PROPERTIES
+      LIBRARY_OUTPUT_DIRECTORY_${CFG} ${bin_dir}
+      RUNTIME_OUTPUT_DIRECTORY_${CFG} ${bin_dir})
+  endforeach()
+  if(MSVC)
+    target_compile_options(${target} PRIVATE /W4 /WX /fp:precise)
+    target_compile_definitions(${target} PRIVATE _CRT_SECURE_NO_WARNINGS)
+  else()
+    # -ffp-contract=off: no fused multiply-add, so a*b + c rounds twice as in Python
+    # (the controller is bit-identical to pendhil.control.StatePI only without FMA).
+    target_compile_options(${target} PRIVATE -Wall -Wextra -Werror -ffp-contract=off)
+    target_link_libraries(${target} PRIVATE m)
+  endif()
+endfunction()
+
 function(add_fmu name)
   cmake_parse_arguments(ARG "" "" "SOURCES;HEADERS;DOCS" ${ARGN})
   set(dir ${CMAKE_CURRENT_SOURCE_DIR}/${name})
@@ -61,31 +93,8 @@ function(add_fmu name)
 
   set(srcs ${ARG_SOURCES} ${FMI_GLUE})
   set(hdrs ${dir}/config.h ${ARG_HEADERS} ${FMI_GLUE_HEADERS} ${gen}/fmu_guid.h)
-  add_library(${name} SHARED ${srcs} ${hdrs})
-  target_include_directories(${name} PRIVATE ${dir} ${gen} ${CMAKE_CURRENT_SOURCE_DIR}/src
-                                             ${CMAKE_CURRENT_SOURCE_DIR}/include)
-  set_target_properties(${name} PROPERTIES
-    PREFIX ""
-    C_STANDARD 99
-    C_STANDARD_REQUIRED ON
-    C_VISIBILITY_PRESET hidden
-    LIBRARY_OUTPUT_DIRECTORY ${staging}/binaries/${FMI_PLATFORM}
-    RUNTIME_OUTPUT_DIRECTORY ${staging}/binaries/${FMI_PLATFORM})
-  foreach(cfg Debug Release RelWithDebInfo MinSizeRel)
-    string(TOUPPER ${cfg} CFG)
-    set_target_properties(${name} PROPERTIES
-      LIBRARY_OUTPUT_DIRECTORY_${CFG} ${staging}/binaries/${FMI_PLATFORM}
-      RUNTIME_OUTPUT_DIRECTORY_${CFG} ${staging}/binaries/${FMI_PLATFORM})
-  endforeach()
-  if(MSVC)
-    target_compile_options(${name} PRIVATE /W4 /WX /fp:precise)
-    target_compile_definitions(${name} PRIVATE _CRT_SECURE_NO_WARNINGS)
-  else()
-    # -ffp-contract=off: no fused multiply-add, so a*b + c rounds twice as in Python
-    # (the controller is bit-identical to pendhil.control.StatePI only without FMA).
-    target_compile_options(${name} PRIVATE -Wall -Wextra -Werror -ffp-contract=off)
-    target_link_libraries(${name} PRIVATE m)
-  endif()
+  fmu_library(${name} ${name} ${dir} ${gen} ${staging}/binaries/${FMI_PLATFORM}
+              ${srcs} ${hdrs})
 
   set(docs_copy)
   foreach(doc ${ARG_DOCS})
@@ -145,30 +154,8 @@ function(add_fmu3 name)
   set(target ${name}_fmi3)
   set(srcs ${ARG_SOURCES} ${FMI3_GLUE})
   set(hdrs ${dir}/config.h ${ARG_HEADERS} ${FMI3_GLUE_HEADERS} ${gen}/fmu_guid.h)
-  add_library(${target} SHARED ${srcs} ${hdrs})
-  target_include_directories(${target} PRIVATE ${dir} ${gen} ${CMAKE_CURRENT_SOURCE_DIR}/src
-                                               ${CMAKE_CURRENT_SOURCE_DIR}/include)
-  set_target_properties(${target} PROPERTIES
-    OUTPUT_NAME ${name}
-    PREFIX ""
-    C_STANDARD 99
-    C_STANDARD_REQUIRED ON
-    C_VISIBILITY_PRESET hidden
-    LIBRARY_OUTPUT_DIRECTORY ${staging}/binaries/${FMI3_PLATFORM}
-    RUNTIME_OUTPUT_DIRECTORY ${staging}/binaries/${FMI3_PLATFORM})
-  foreach(cfg Debug Release RelWithDebInfo MinSizeRel)
-    string(TOUPPER ${cfg} CFG)
-    set_target_properties(${target} PROPERTIES
-      LIBRARY_OUTPUT_DIRECTORY_${CFG} ${staging}/binaries/${FMI3_PLATFORM}
-      RUNTIME_OUTPUT_DIRECTORY_${CFG} ${staging}/binaries/${FMI3_PLATFORM})
-  endforeach()
-  if(MSVC)
-    target_compile_options(${target} PRIVATE /W4 /WX /fp:precise)
-    target_compile_definitions(${target} PRIVATE _CRT_SECURE_NO_WARNINGS)
-  else()
-    target_compile_options(${target} PRIVATE -Wall -Wextra -Werror -ffp-contract=off)
-    target_link_libraries(${target} PRIVATE m)
-  endif()
+  fmu_library(${target} ${name} ${dir} ${gen} ${staging}/binaries/${FMI3_PLATFORM}
+              ${srcs} ${hdrs})
   set(docs_copy)
   foreach(doc ${ARG_DOCS})
     list(APPEND docs_copy COMMAND ${CMAKE_COMMAND} -E copy ${doc} ${staging}/documentation/)
