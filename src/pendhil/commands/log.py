@@ -38,6 +38,7 @@ from ..log.export import (
     export_table,
     numeric_topics,
 )
+from ..log.livelock import is_live
 from ..log.reader import Session
 from ..log.ros2 import export_ros2
 
@@ -104,7 +105,8 @@ def _summary(s: Session) -> dict[str, Any]:
             "messages_lost": sum(sum(d["lost"].values()) for d in s.damage),
             "complete": s.complete, "duration": s.duration, "messages": s.message_count,
             "start_utc": s.metadata.get("session", {}).get("start_utc", ""),
-            "size_bytes": s.path.stat().st_size}
+            "size_bytes": s.path.stat().st_size,
+            "recording": s.path.name.endswith(".part") and is_live(s.path)}
 
 
 def _list(args: argparse.Namespace) -> int:
@@ -120,7 +122,8 @@ def _list(args: argparse.Namespace) -> int:
             rows.append({"path": str(f), "scenario": "", "status": "unreadable",
                          "outcome": "-", "complete": False, "duration": None, "messages": 0,
                          "error": str(exc)})
-    cut = [r for r in rows if r["status"] != "unreadable" and not r["complete"]]
+    cut = [r for r in rows if r["status"] != "unreadable" and not r["complete"]
+           and not r.get("recording")]
     if args.json:
         print(dumps({"dir": str(d), "sessions": rows, "incomplete": len(cut),
                      "damaged": sum(1 for r in rows if r.get("damaged"))}))
@@ -164,6 +167,8 @@ def _status_cell(r: dict[str, Any]) -> str:
     st = str(r["status"])
     if st == "unreadable":
         return st
+    if r.get("recording"):  # its writer holds the lock (pendhil.log.livelock)
+        return "recording"
     if r.get("damaged"):
         return f"damaged ({st}, {r['messages_lost']} lost)"
     if r["complete"]:

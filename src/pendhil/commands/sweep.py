@@ -8,8 +8,17 @@ figure ``<out>/<name>.png`` (balanced fraction per design over the spec's two su
 axes, metric distributions). ``--json`` prints counts and the balanced fraction per
 design. A progress bar (runs/s, ETA) shows on a terminal unless ``--quiet``.
 
+Bounded by the machine: local workers are min(``--workers``, runs, CPUs) (a capped request
+is noted on stderr); a sweep of more than ``--max-runs`` runs (default 100000) is refused
+before a row is built, naming the count; ``--dry-run`` prints the count and the estimated
+time (one run measured here) and writes nothing. One sweep at a time writes into an
+``--out`` directory (a second gets an error at once). With ``--scheduler``, a Dask
+scheduler must connect and answer within 10 s.
+
 Exit status: 0 when the sweep ran (falls and FMU errors of single runs are results, in
-the table), 2 on bad input.
+the table), 2 on bad input (or a results file that cannot be written), 130 on Ctrl-C or
+SIGTERM (the workers are ended and the finished runs merged into the table: ``--resume``
+runs the rest).
 """
 
 from __future__ import annotations
@@ -34,6 +43,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                        "needs pendhil[dask])")
     parser.add_argument("--resume", action="store_true",
                         help="keep the existing results and run only the missing runs")
+    parser.add_argument("--max-runs", type=int, default=None, metavar="N",
+                        help="refuse a sweep of more than N runs (default: "
+                        "100000); the count is checked before anything is built")
+    parser.add_argument("--dry-run", action="store_true",
+                        help="print the run count and the estimated time (a few runs measured "
+                        "here) and exit; nothing is written")
     parser.add_argument("--fmu", default=None, metavar="PATH", help="plant FMU to use")
     parser.add_argument("--no-plot", action="store_true", help="do not write the figure")
     parser.add_argument("--json", action="store_true",
@@ -47,6 +62,7 @@ def run(args: argparse.Namespace) -> int:
     from ..jsonout import dumps
     from ..sweep import load_sweep, run_sweep, shipped_sweeps
     from ..sweep.results import read_table
+    from ..sweep.runner import DEFAULT_MAX_RUNS
     from ..sweep.spec import SweepError
     from ..sweep.summary import summarize, write_figure
 
@@ -61,6 +77,9 @@ def run(args: argparse.Namespace) -> int:
     if args.spec is None:
         raise SweepError("give a sweep spec (a shipped name, see --list, or a .toml path)")
     spec = load_sweep(args.spec)
+    max_runs = DEFAULT_MAX_RUNS if args.max_runs is None else args.max_runs
+    if args.dry_run:
+        return _dry_run(args, spec, max_runs)
     bar: Any = None
     show = not args.quiet and sys.stderr.isatty()
 
@@ -75,7 +94,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         outcome = run_sweep(spec, Path(args.out), workers=args.workers,
                             scheduler=args.scheduler, resume=args.resume, fmu=args.fmu,
-                            on_start=start,
+                            max_runs=max_runs, on_start=start,
                             progress=(lambda n: bar.update(n)) if show else None)
     finally:
         if bar is not None:
@@ -100,3 +119,41 @@ def run(args: argparse.Namespace) -> int:
     if doc["figure"] is not None:
         print(f"figure: {doc['figure']}")
     return 0
+
+
+def _dry_run(args: argparse.Namespace, spec: Any, max_runs: int) -> int:
+    """``--dry-run``: the count, the measured per-run time, the estimate; 0, or 2 when
+    the count is over ``--max-runs`` (the sweep would be refused)."""
+    from ..jsonout import dumps
+    from ..sweep.runner import PROBE_RUNS, dry_run
+    from ..sweep.spec import SweepError
+
+    d = dry_run(spec, Path(args.out), workers=args.workers, scheduler=args.scheduler,
+                resume=args.resume, fmu=args.fmu, max_runs=max_runs)
+    if args.json:
+        print(dumps({"sweep": spec.name, "runs": d.total, "todo": d.todo,
+                     "executor": d.executor, "workers": d.workers,
+                     "per_run_s": d.per_run_s, "estimate_s": d.estimate_s,
+                     "max_runs": max_runs, "over_max_runs": d.over_limit}))
+    else:
+        who = (f"{d.workers} worker(s)" if d.executor == "pool"
+               else "one Dask worker (divide by the cluster's workers)")
+        print(f"sweep {spec.name}: {d.total} run(s), {d.todo} to do; a run takes "
+              f"{d.per_run_s:.3f} s here (mean of {min(PROBE_RUNS, d.total)} measured); "
+              f"estimated "
+              f"{_duration(d.estimate_s)} on {who}")
+    if d.over_limit:
+        raise SweepError(f"sweep {spec.name!r}: {d.total} runs is more than --max-runs "
+                         f"{max_runs}: the sweep would be refused")
+    return 0
+
+
+def _duration(s: float) -> str:
+    """``42.0 s``, ``12.5 min``, ``3.2 h``, ``4.1 days``."""
+    if s < 120:
+        return f"{s:.1f} s"
+    if s < 7200:
+        return f"{s / 60:.1f} min"
+    if s < 172800:
+        return f"{s / 3600:.1f} h"
+    return f"{s / 86400:.1f} days"

@@ -24,6 +24,7 @@ from mcap.opcode import Opcode
 from mcap.records import AttachmentIndex, ChunkIndex, DataEnd, Metadata, MetadataIndex
 
 from .errors import CorruptLogError, LogError
+from .livelock import lock_for_reading
 from .mcapfile import (
     MAGIC,
     SummaryParts,
@@ -33,7 +34,7 @@ from .mcapfile import (
     summary_bytes,
 )
 from .naming import os_error_text, place_unique
-from .scan import ScanResult, scan
+from .scan import ScanResult, map_fd, open_regular, scan
 
 
 def rebuild(sr: ScanResult, buf: Any, status: str = "recovered") -> bytes:
@@ -164,7 +165,10 @@ def recover(path: str | Path, out: str | Path | None = None, *,
 
     The output is ``out`` or :func:`recovered_name` (never overwriting: ``-n`` is added if
     taken). With ``keep=False`` a ``.part`` input is deleted once the copy verified (it
-    reopens and holds every message that was readable in the input). Returns the output
+    reopens and holds every message that was readable in the input). Only a regular
+    file is read, and a session still being recorded is refused
+    (:class:`~pendhil.log.livelock.LiveSessionError`: its writer holds the
+    ``.part``'s lock), with or without ``keep``. Returns the output
     path and the scan of the input (its ``problems`` say what was cut).
 
     Raises :class:`NothingRecoveredError` (a :class:`CorruptLogError`), writing nothing,
@@ -173,7 +177,17 @@ def recover(path: str | Path, out: str | Path | None = None, *,
     src = Path(path)
     if not src.exists():
         raise LogError(f"no such file: {src}")
-    sr, buf = scan(src)
+    fd = open_regular(src)  # a FIFO or a device is refused here, never waited on
+    try:
+        lock_for_reading(fd, src)  # a session still being recorded is refused
+        return _recover_locked(src, out, keep, map_fd(fd, src))
+    finally:
+        os.close(fd)  # releases the shared lock (after any deletion)
+
+
+def _recover_locked(src: Path, out: str | Path | None, keep: bool,
+                    buf: Any) -> tuple[Path, ScanResult]:
+    sr, buf = scan(src, buf)
     if sr.complete and not sr.damaged and sr.data_crc_ok is not False:
         raise LogError(f"{src} is already a complete, intact MCAP file: nothing to recover")
     if sr.header is None:

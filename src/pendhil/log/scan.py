@@ -15,6 +15,7 @@ from __future__ import annotations
 import io
 import mmap
 import os
+import stat
 import struct
 import zlib
 from dataclasses import dataclass, field
@@ -176,14 +177,50 @@ def _chunk_gaps(records: bytes, info: ChunkInfo, sr: ScanResult) -> None:
             off += 9 + length
 
 
-def map_file(p: Path) -> Any:
-    """The file's contents, memory-mapped read-only (pages are read only when touched), or
-    bytes for an empty file."""
+def open_regular(p: Path) -> int:
+    """A read-only descriptor of ``p`` if it is a regular file, else :class:`NotMcapError`
+    naming what it is. Opened non-blocking (a FIFO would block the open until a writer
+    came; a device would stream for ever), then checked with ``fstat`` on the descriptor
+    itself, so what is checked is what is read."""
     try:
-        with open(p, "rb") as fh:
-            if os.fstat(fh.fileno()).st_size == 0:
-                return b""
-            return mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ)
+        fd = os.open(p, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_NOCTTY", 0))
+    except OSError as exc:
+        raise NotMcapError(f"cannot read {p}: {exc}") from exc
+    mode = os.fstat(fd).st_mode
+    if not stat.S_ISREG(mode):
+        os.close(fd)
+        raise NotMcapError(f"{p} is not a regular file ({file_kind(mode)}): not a session")
+    os.set_blocking(fd, True)
+    return fd
+
+
+def file_kind(mode: int) -> str:
+    """``a directory``, ``a FIFO (named pipe)``, ``a socket``, ``a character device`` …"""
+    for test, name in ((stat.S_ISDIR, "a directory"), (stat.S_ISFIFO, "a FIFO (named pipe)"),
+                       (stat.S_ISSOCK, "a socket"), (stat.S_ISCHR, "a character device"),
+                       (stat.S_ISBLK, "a block device")):
+        if test(mode):
+            return name
+    return "not a regular file"
+
+
+def map_file(p: Path) -> Any:
+    """The contents of regular file ``p``, memory-mapped read-only (pages are read only
+    when touched), or bytes for an empty file; :class:`NotMcapError` for anything else."""
+    fd = open_regular(p)
+    try:
+        return map_fd(fd, p)
+    finally:
+        os.close(fd)
+
+
+def map_fd(fd: int, p: Path) -> Any:
+    """The contents of the regular file open at ``fd`` (see :func:`map_file`); the map
+    stays valid after ``fd`` is closed."""
+    try:
+        if os.fstat(fd).st_size == 0:
+            return b""
+        return mmap.mmap(fd, 0, access=mmap.ACCESS_READ)
     except (OSError, ValueError) as exc:
         raise NotMcapError(f"cannot read {p}: {exc}") from exc
 

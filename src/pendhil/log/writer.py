@@ -53,6 +53,7 @@ from .batch import topic_payloads
 from .canlog import CanLogFile
 from .config import WriterConfig
 from .errors import SessionWriteError
+from .livelock import lock_for_writing
 from .mcapfile import (
     MAGIC,
     MESSAGE_HEAD,
@@ -112,6 +113,8 @@ class SessionWriter:
             # unbuffered: each write is one system call, and a failed one leaves nothing
             # queued in a buffer that a later flush would retry
             self.stream = open(self.part, "r+b", buffering=0)  # noqa: SIM115
+            # the live session's lock, held until the stream closes (pendhil.log.livelock)
+            lock_for_writing(self.stream.fileno())
             self.stream.truncate(0)
             self._head(cfg)
         except OSError as exc:
@@ -386,14 +389,15 @@ class SessionWriter:
                     self._cut(self._good)
                     self.stream.close()
                     return self._report(False)
-        self.stream.close()
-        try:
+        try:  # renamed while still open: the lock covers the file until it is a .mcap
             return self._report(True, str(finalize_name(self.part)))
         except OSError as exc:
             report = self._report(False)
             report["error"] = report["error"] or (
                 f"cannot rename {self.part}: {os_error_text(exc)}")
             return report
+        finally:
+            self.stream.close()
 
     def _write_end(self, status: str, counts: dict[str, Any], dropped: int) -> None:
         if self.error is not None:

@@ -10,8 +10,10 @@ from __future__ import annotations
 
 import logging
 import os
+import signal
 from collections.abc import Generator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
 from .sampling import Row
@@ -32,47 +34,134 @@ def chunked(rows: Sequence[Row], workers: int, *, most: int = 8) -> list[list[Ro
 
 
 def default_workers() -> int:
-    """``os.cpu_count()`` (1 when unknown)."""
-    return os.cpu_count() or 1
+    """The CPUs this process may run on (``os.sched_getaffinity``; ``os.cpu_count``
+    elsewhere; 1 when unknown)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
+def worker_count(requested: int | None, runs: int) -> int:
+    """How many local workers a sweep of ``runs`` runs starts: min(requested, runs, CPUs),
+    at least 1 (the default ``requested``: the CPUs). More processes than CPUs only
+    time-slice (and each holds an FMU instance); more than runs sit idle. A capped
+    request is logged (a warning: the note the user sees)."""
+    cpus = default_workers()
+    want = cpus if requested is None else requested
+    n = max(1, min(want, runs, cpus))
+    if requested is not None and n < requested:
+        log.warning("--workers %d capped at %d (%d run(s) to do, %d CPU(s))", requested, n,
+                    runs, cpus)
+    return n
+
+
+def _worker_signals() -> None:
+    """Pool worker start: SIGTERM kills (the parent ends its workers that way) and Ctrl-C
+    is the parent's to handle (it reaches the whole process group)."""
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _stop_workers(ex: ProcessPoolExecutor, grace: float = 5.0) -> None:
+    """End the pool's worker processes now (an interrupted sweep): SIGTERM, then SIGKILL
+    after ``grace`` s; nothing is left running."""
+    procs = list((getattr(ex, "_processes", None) or {}).values())
+    for p in procs:
+        if p.is_alive():
+            p.terminate()
+    for p in procs:
+        p.join(grace)
+        if p.is_alive():  # pragma: no cover - SIGTERM is not caught in a worker
+            p.kill()
+            p.join()
 
 
 def pool_results(spec: SweepSpec, chunks: Sequence[list[Row]], workers: int,
                  fmu: str | None = None) -> Generator[ResultChunk, None, None]:
     """Run the chunks on a local :class:`ProcessPoolExecutor` of ``workers`` processes,
     at most 2·workers chunks in flight; yields each chunk's rows as it finishes. Closing
-    the generator (an interrupted sweep) cancels what has not started."""
+    the generator early (an interrupted sweep) cancels what has not started and ends the
+    worker processes (the runs in flight are lost; every finished row was yielded). A
+    worker that dies is a :class:`SweepError`."""
     if workers < 1:
         raise SweepError(f"--workers must be >= 1, got {workers}")
     todo = list(chunks)
-    with ProcessPoolExecutor(max_workers=workers) as ex:
-        pending: set[Future[ResultChunk]] = set()
-        try:
-            while todo or pending:
-                while todo and len(pending) < 2 * workers:
-                    pending.add(ex.submit(run_chunk, spec, todo.pop(0), fmu))
-                done, pending = wait(pending, return_when=FIRST_COMPLETED)
-                for f in done:
-                    yield f.result()
-        finally:
-            for f in pending:
-                f.cancel()
+    ex = ProcessPoolExecutor(max_workers=workers, initializer=_worker_signals)
+    pending: set[Future[ResultChunk]] = set()
+    finished = False
+    try:
+        while todo or pending:
+            while todo and len(pending) < 2 * workers:
+                pending.add(ex.submit(run_chunk, spec, todo.pop(0), fmu))
+            done, pending = wait(pending, return_when=FIRST_COMPLETED)
+            for f in done:
+                try:
+                    rows = f.result()
+                except BrokenProcessPool as exc:
+                    raise SweepError(f"a sweep worker process died ({exc}); the runs "
+                                     "finished so far are kept (--resume)") from None
+                yield rows
+        finished = True
+    finally:
+        for f in pending:
+            f.cancel()
+        if not finished:
+            _stop_workers(ex)
+        ex.shutdown(wait=True, cancel_futures=True)
+
+
+#: s a Dask scheduler has to accept the connection and answer the handshake
+DASK_TIMEOUT_S = 10.0
+
+
+def _probe_dask(address: str, timeout: float) -> None:
+    """Connect to ``address`` and complete Dask's handshake within ``timeout`` s, else
+    :class:`SweepError` naming what happened. (distributed's own connect bounds the TCP
+    connect but waits for the handshake forever — a silent service hangs it — and reads
+    a non-Dask reply as a frame length: 'Unable to allocate 3.07 EiB'.)"""
+    import asyncio
+
+    from distributed.comm import connect
+
+    async def attempt() -> None:
+        comm = await asyncio.wait_for(connect(address, timeout=timeout), timeout)
+        await comm.close()
+
+    try:
+        asyncio.run(attempt())
+    except TimeoutError:
+        raise SweepError(f"--scheduler {address}: no Dask scheduler answered within "
+                         f"{timeout:g} s (connect and handshake)") from None
+    except OSError as exc:
+        raise SweepError(f"--scheduler {address}: cannot connect: {exc}") from None
+    except (ValueError, TypeError) as exc:
+        raise SweepError(f"--scheduler {address}: not a Dask scheduler address "
+                         f"(tcp://HOST:PORT): {exc}") from None
+    except Exception as exc:  # noqa: BLE001 - whatever a foreign service's reply causes
+        raise SweepError(f"--scheduler {address}: the service there is not a Dask "
+                         f"scheduler (its reply failed the handshake: "
+                         f"{type(exc).__name__}: {str(exc)[:120]})") from None
 
 
 def dask_results(spec: SweepSpec, chunks: Sequence[list[Row]], address: str,
-                 fmu: str | None = None) -> Generator[ResultChunk, None, None]:
+                 fmu: str | None = None, *,
+                 timeout: float = DASK_TIMEOUT_S) -> Generator[ResultChunk, None, None]:
     """Run the chunks on the Dask distributed cluster whose scheduler is at ``address``
     (``tcp://HOST:PORT``): the spec is scattered to every worker once, each chunk is one
     task; yields each chunk's rows as it finishes. Raises :class:`SweepError` when Dask
-    is not installed or the scheduler cannot be reached."""
+    is not installed, or no Dask scheduler answers at ``address`` within ``timeout`` s."""
     try:
         from distributed import Client, as_completed
     except ImportError:
         raise SweepError("--scheduler needs Dask distributed: pip install "
                          "'pendhil[dask]'") from None
+    _probe_dask(address, timeout)
     try:
-        client = Client(address, timeout=15)
-    except (OSError, TimeoutError, ValueError) as exc:
-        raise SweepError(f"--scheduler {address}: cannot connect: {exc}") from None
+        client = Client(address, timeout=timeout)
+    except Exception as exc:  # noqa: BLE001 - connect, handshake, identity: all named
+        raise SweepError(f"--scheduler {address}: cannot connect: "
+                         f"{type(exc).__name__}: {str(exc)[:160]}") from None
     with client:
         log.info("dask: %d worker(s) at %s", len(client.scheduler_info()["workers"]),
                  address)

@@ -7,10 +7,11 @@ from typing import Any
 
 from ..cosim.session import RunResult
 from ..scenario import Scenario
+from .columns import metric_keys
 from .results import read_metadata, read_table, row_dict, same_value
 from .sampling import rows
 from .spec import SweepError, sweep_from_text
-from .worker import execute_row, metric_keys
+from .worker import execute_row
 
 
 def replay_row(path: str | Path, run: int, *, out_dir: str | Path | None = None,

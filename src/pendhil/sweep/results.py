@@ -18,6 +18,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from ..log.naming import os_error_text
 from .spec import SweepError, SweepSpec
 
 META_KEY = b"pendhil.sweep"
@@ -107,7 +108,13 @@ class ResultsWriter:
         self.schema = schema(spec, metric_keys)
         self.batch = batch
         self._rows: list[dict[str, Any]] = []
-        self.parts.mkdir(parents=True, exist_ok=True)
+        #: the first write failure (a SweepError naming the file); nothing is written after
+        self.error: SweepError | None = None
+        self.written = 0  # rows in the part files of this writer
+        try:
+            self.parts.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise _write_error(self.parts, exc, "") from None
         self._n = len(list(self.parts.glob("part-*.parquet")))
 
     def add(self, rows: Sequence[dict[str, Any]]) -> None:
@@ -118,6 +125,8 @@ class ResultsWriter:
 
     def flush(self) -> None:
         """Write the queued rows as one more part file (nothing when none is queued)."""
+        if self.error is not None:
+            raise self.error
         if not self._rows:
             return
         pa, pq = _pa(), _pq()
@@ -125,10 +134,21 @@ class ResultsWriter:
                 for f in self.schema}
         table = pa.Table.from_pydict(cols, schema=self.schema)
         tmp = self.parts / f".part-{self._n:05d}.tmp"
-        pq.write_table(table, tmp)
-        tmp.rename(self.parts / f"part-{self._n:05d}.parquet")  # complete or absent
+        try:
+            pq.write_table(table, tmp)
+            tmp.rename(self.parts / f"part-{self._n:05d}.parquet")  # complete or absent
+        except OSError as exc:
+            _remove(tmp)
+            self.error = _write_error(tmp, exc, self._saved())
+            raise self.error from None
         self._n += 1
+        self.written += len(self._rows)
         self._rows.clear()
+
+    def _saved(self) -> str:
+        return (f"; the {self.written} row(s) written before are kept in {self.parts} "
+                "(pendhil sweep --resume merges them, on a disk with room)"
+                if self.written else "")
 
     def finish(self) -> Path:
         """Flush, merge the earlier result and every part into the one file (sorted by
@@ -140,10 +160,29 @@ class ResultsWriter:
                  else self.schema.empty_table())
         table = _dedupe(table.sort_by("run"))
         tmp = self.path.with_suffix(".parquet.tmp")
-        pq.write_table(table, tmp)
-        tmp.replace(self.path)
+        try:
+            pq.write_table(table, tmp)
+            tmp.replace(self.path)
+        except OSError as exc:
+            _remove(tmp)
+            self.error = _write_error(tmp, exc, self._saved() or (
+                f"; the finished rows are kept in {self.parts}" if self.parts.exists()
+                else ""))
+            raise self.error from None
         shutil.rmtree(self.parts, ignore_errors=True)
         return self.path
+
+
+def _write_error(path: Path, exc: OSError, saved: str) -> SweepError:
+    """The one-line error of a results file that cannot be written."""
+    return SweepError(f"cannot write the sweep results {path}: {os_error_text(exc)}{saved}")
+
+
+def _remove(path: Path) -> None:
+    try:
+        path.unlink()
+    except OSError:
+        pass
 
 
 def _dedupe(table: Any) -> Any:
@@ -168,8 +207,21 @@ def read_metadata(path: Path) -> dict[str, Any]:
     if META_KEY not in meta:
         raise SweepError(f"{path} is not a pendhil sweep result (no {META_KEY.decode()} "
                          "metadata)")
-    out: dict[str, Any] = json.loads(meta[META_KEY])
-    return out
+    try:
+        out = json.loads(meta[META_KEY])
+    except (ValueError, UnicodeDecodeError) as exc:
+        raise SweepError(f"{path}: its {META_KEY.decode()} metadata is corrupt (not JSON: "
+                         f"{exc})") from None
+    bad = ([k for k in _META_TEXT if not isinstance(out.get(k), str)]
+           if isinstance(out, dict) else ["the record itself (not a JSON object)"])
+    if bad:
+        raise SweepError(f"{path}: its {META_KEY.decode()} metadata is corrupt "
+                         f"({', '.join(bad)} missing or not text)")
+    return dict(out)
+
+
+#: the text fields of a results file's ``pendhil.sweep`` record that rebuild its spec
+_META_TEXT = ("name", "digest", "spec", "scenario")
 
 
 def done_runs(path: Path, spec: SweepSpec) -> set[int]:
@@ -184,7 +236,11 @@ def done_runs(path: Path, spec: SweepSpec) -> set[int]:
             raise SweepError(f"--resume: {f} was written by another sweep spec or scenario "
                              f"({meta.get('name')!r}, digest {meta.get('digest')}; this "
                              f"spec: {spec.digest()})")
-        done.update(_pq().read_table(f, columns=["run"]).column("run").to_pylist())
+        try:
+            runs = _pq().read_table(f, columns=["run"]).column("run").to_pylist()
+        except (OSError, ValueError, KeyError) as exc:
+            raise SweepError(f"--resume: cannot read the runs of {f}: {exc}") from None
+        done.update(runs)
     return done
 
 

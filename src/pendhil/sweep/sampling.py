@@ -174,8 +174,8 @@ def draw(dist: Distribution, rng: np.random.Generator, base: float) -> float:
     return v * base if dist.relative else v
 
 
-def rows(spec: SweepSpec) -> list[Row]:
-    """Every run of the sweep in index order (see the module doc)."""
+def _bases(spec: SweepSpec) -> dict[str, Any]:
+    """The base values of the random axes (what a relative distribution scales)."""
     d = _with_fixed(spec)
     bases = {a.key: get_value(d, a.key) for a in spec.random}
     for a in spec.random:
@@ -183,13 +183,23 @@ def rows(spec: SweepSpec) -> list[Row]:
                                                                      (int, float)):
             raise SweepError(f"sweep {spec.name!r}: random.{a.key}: rel needs a numeric "
                              f"base value, the scenario has {bases[a.key]!r}")
-    draws: list[tuple[int, tuple[tuple[str, Any], ...]]] = []
-    for s in range(spec.samples):
-        ss = np.random.SeedSequence(spec.seed, spawn_key=(s,))
-        seed = int(ss.generate_state(1)[0])
-        rng = np.random.default_rng(ss)
-        draws.append((seed, tuple((a.key, draw(a.dist, rng, float(bases[a.key])))
-                                  for a in spec.random if a.dist is not None)))
+    return bases
+
+
+def _sample(spec: SweepSpec, bases: dict[str, Any],
+            s: int) -> tuple[int, tuple[tuple[str, Any], ...]]:
+    """Sample ``s``: its noise seed and its random values (see the module doc)."""
+    ss = np.random.SeedSequence(spec.seed, spawn_key=(s,))
+    seed = int(ss.generate_state(1)[0])
+    rng = np.random.default_rng(ss)
+    return seed, tuple((a.key, draw(a.dist, rng, float(bases[a.key])))
+                       for a in spec.random if a.dist is not None)
+
+
+def rows(spec: SweepSpec) -> list[Row]:
+    """Every run of the sweep in index order (see the module doc)."""
+    bases = _bases(spec)
+    draws = [_sample(spec, bases, s) for s in range(spec.samples)]
     out = []
     points = list(itertools.product(*(a.values for a in spec.grid)))
     for g, point in enumerate(points):
@@ -197,6 +207,20 @@ def rows(spec: SweepSpec) -> list[Row]:
         for s, (seed, rv) in enumerate(draws):
             out.append(Row(g * spec.samples + s, s, seed, gv + rv))
     return out
+
+
+def row_at(spec: SweepSpec, index: int) -> Row:
+    """Run ``index`` alone, equal to ``rows(spec)[index]`` without building the others
+    (for a dry run's probe and a replay, whatever the sweep's size)."""
+    if not 0 <= index < spec.n_runs:
+        raise SweepError(f"sweep {spec.name!r}: no run {index} (runs 0..{spec.n_runs - 1})")
+    g, s = divmod(index, spec.samples)
+    point = []
+    for a in reversed(spec.grid):  # row-major: the last axis fastest
+        g, i = divmod(g, len(a.values))
+        point.append((a.key, a.values[i]))
+    seed, rv = _sample(spec, _bases(spec), s)
+    return Row(index, s, seed, tuple(reversed(point)) + rv)
 
 
 def resolve(spec: SweepSpec, row: Row) -> Resolved:

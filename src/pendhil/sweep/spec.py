@@ -51,6 +51,7 @@ from ..errors import PendhilError
 from ..plant import PendulumParams
 from ..scenario import RunSpec, Scenario, ScenarioError, load_scenario, parse_scenario
 from ..scenario.spec import ControllerSpec, EstimatorSpec
+from .columns import TIMING_COLUMNS, metric_keys
 
 DistKind = Literal["uniform", "normal", "log-uniform"]
 DIST_KINDS: tuple[str, ...] = ("uniform", "normal", "log-uniform")
@@ -244,6 +245,11 @@ def _summary(where: str, t: Any, keys: tuple[str, ...]) -> SummarySpec:
     metrics = t.get("metrics", list(SummarySpec.metrics))
     if not isinstance(metrics, list) or not all(isinstance(m, str) for m in metrics):
         raise _fail(where, "summary.metrics", f"must be a list of metric names, got {metrics!r}")
+    known = metric_keys() + TIMING_COLUMNS
+    unknown = [m for m in metrics if m not in known]
+    if unknown:
+        raise _fail(where, "summary.metrics", f"unknown metric(s) {', '.join(unknown)} "
+                    f"(known: {', '.join(known)})")
     return SummarySpec(tuple(axes), bins, tuple(metrics))
 
 
@@ -308,6 +314,11 @@ def parse_sweep(data: Mapping[str, Any], *, name: str, source: str = "",
         tabs[t] = data.get(t, {})
         if not isinstance(tabs[t], Mapping):
             raise _fail(where, t, "must be a table")
+    for t in ("grid", "random"):
+        both = [k for k in tabs[t] if k in tabs["set"]]
+        if both:
+            raise _fail(where, f"{t}.{both[0]}", f"is also set in [set] (a key is either "
+                        f"fixed or swept): {', '.join(both)}")
     fixed = tuple((k, _value(where, f"set.{k}", check_key(where, k, n_dist), v))
                   for k, v in tabs["set"].items())
     grid = []

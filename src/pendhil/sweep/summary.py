@@ -14,8 +14,9 @@ from typing import Any
 
 import numpy as np
 
+from ..log.naming import os_error_text
 from .results import axis_column
-from .spec import SweepSpec
+from .spec import SweepError, SweepSpec
 
 
 def _designs(table: Any) -> list[str]:
@@ -142,7 +143,16 @@ def write_figure(table: Any, spec: SweepSpec, path: Path) -> Path:
         if j == 0:
             ax.legend(fontsize=7)
     fig.suptitle(f"sweep {spec.name}: {len(design)} runs", fontsize=10)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fig.savefig(path, dpi=90)
+    except OSError as exc:
+        try:
+            path.unlink()  # no half-written figure
+        except OSError:
+            pass
+        raise SweepError(f"cannot write the sweep figure {path}: {os_error_text(exc)} "
+                         "(the results table is written)") from None
+    finally:
+        plt.close(fig)
     return path

@@ -13,7 +13,6 @@ from __future__ import annotations
 import atexit
 import copy
 import dataclasses
-import functools
 import math
 import multiprocessing.util
 import time
@@ -24,7 +23,6 @@ from ..cosim.master import run_built
 from ..cosim.plant import FmuPlant, default_fmu
 from ..cosim.session import RunResult
 from ..fmu import FmuError
-from ..metrics import response_metrics
 from ..scenario import (
     BuiltRun,
     DisturbanceSchedule,
@@ -34,6 +32,7 @@ from ..scenario import (
     build_estimator,
     metrics_options,
 )
+from .columns import metric_keys
 from .results import axis_column
 from .sampling import Resolved, Row, resolve
 from .spec import SweepSpec
@@ -42,17 +41,6 @@ _PLANTS: dict[str, FmuPlant] = {}
 _GAINS: dict[Any, tuple[Any, dict[str, Any]]] = {}
 _ESTIMATORS: dict[Any, EstimatorChoice] = {}
 _CACHE_MAX = 256
-
-
-@functools.lru_cache(maxsize=1)
-def metric_keys() -> tuple[str, ...]:
-    """The scalar keys of :func:`pendhil.metrics.response_metrics` (the table's metric
-    columns, in its order) and ``saturated_steps``."""
-    t = [0.0, 0.001, 0.002]
-    X = [[0.0] * 6] * 3
-    m = response_metrics(t, X, [0.0, 0.0, 0.0], u_limit=1.0)
-    return tuple(k for k, v in m.items() if isinstance(v, (bool, int, float))) + (
-        "saturated_steps",)
 
 
 def _plant(fmu: str | None) -> FmuPlant | None:
