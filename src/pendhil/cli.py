@@ -9,6 +9,7 @@ commands and the options of the command being typed.
 from __future__ import annotations
 
 import argparse
+import codecs
 import importlib
 import logging
 import os
@@ -147,8 +148,47 @@ def _completion_words() -> list[str]:
         else []
 
 
+#: what the output uses beyond ASCII, spelled in ASCII for a stream that cannot encode it
+_ASCII = {"θ": "theta", "Θ": "Theta", "ω": "omega", "Ω": "Omega", "ζ": "zeta", "µ": "u",
+          "μ": "mu", "τ": "tau", "Δ": "Delta", "δ": "delta", "σ": "sigma", "π": "pi",
+          "λ": "lambda", "ρ": "rho", "α": "alpha", "β": "beta", "φ": "phi", "κ": "kappa",
+          "±": "+/-", "×": "x", "·": "*", "≈": "~", "≤": "<=", "≥": ">=", "≠": "!=",
+          "−": "-", "–": "-", "—": "--", "…": "...", "→": "->", "←": "<-", "⇄": "<->",
+          "²": "^2", "³": "^3", "°": "deg", "√": "sqrt", "∫": "int ", "‖": "||",
+          "\u2018": "'", "\u2019": "'", "\u201c": '"', "\u201d": '"', "\u1e8b": "x_dot",
+          "\u0307": "_dot", "\u0302": "_hat"}  # combining dot / hat: θ̇ → theta_dot, x̂ → x_hat
+
+
+def _ascii_fallback(exc: UnicodeError) -> tuple[str, int]:
+    """Codec error handler ``pendhil-ascii``: the ASCII spelling of a known symbol
+    (θ → theta, ± → +/-), else a backslash escape (``\\u2603``)."""
+    if not isinstance(exc, UnicodeEncodeError):
+        raise exc
+    text = exc.object[exc.start:exc.end]
+    return "".join(_ASCII.get(c) or c.encode("ascii", "backslashreplace").decode()
+                   for c in text), exc.end
+
+
+codecs.register_error("pendhil-ascii", _ascii_fallback)
+
+
+def _ascii_safe_streams() -> None:
+    """A stdout or stderr whose encoding cannot encode UTF-8 (``PYTHONIOENCODING=ascii``,
+    a latin-1 terminal) gets the ``pendhil-ascii`` error handler: every message still
+    prints, symbols in ASCII, never a UnicodeEncodeError."""
+    for stream in (sys.stdout, sys.stderr):
+        enc = (getattr(stream, "encoding", None) or "").lower().replace("_", "-")
+        if enc.startswith("utf") or not hasattr(stream, "reconfigure"):
+            continue
+        try:
+            stream.reconfigure(errors="pendhil-ascii")
+        except (ValueError, OSError):  # pragma: no cover - a closed or odd stream
+            pass
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit status (0 ok, 1 failed check, 2 error)."""
+    _ascii_safe_streams()
     args_list = _join_negative_values(list(sys.argv[1:] if argv is None else argv))
     parser = _build_parser(args_list or _completion_words())
     _autocomplete(parser)

@@ -1,4 +1,7 @@
-"""Session file names: ``YYYYmmdd-HHMMSS-<scenario>[-n].mcap``, never overwriting a file."""
+"""Session file names: ``YYYYmmdd-HHMMSS-<scenario>[-n].mcap``, never overwriting a file.
+
+Session files are created with mode 0o666 less the user's umask (0644 under umask 022,
+0664 under 002), like any file a command writes."""
 
 from __future__ import annotations
 
@@ -29,7 +32,7 @@ def reserve_path(out_dir: Path, scenario: str, when: float | None = None) -> Pat
         part = out_dir / f"{name}.mcap.part"
         if not final.exists():
             try:
-                fd = os.open(part, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+                fd = os.open(part, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o666)
             except FileExistsError:
                 pass
             else:

@@ -221,7 +221,7 @@ def _recover_locked(src: Path, out: str | Path | None, keep: bool,
 
 def _write_new(path: Path, data: bytes) -> None:
     """Write ``data`` to a new file ``path``, flushed (a full disk fails here, not later)."""
-    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
     try:
         view = memoryview(data)
         while view:

@@ -105,6 +105,7 @@ class SessionWriter:
         #: the first write failure (then nothing more is written; see :meth:`_failed`)
         self.error: OSError | None = None
         self.lost = 0  # records received after a failure
+        self._can_log: CanLogFile | None = None
         self.pos = 0
         self._crc = 0  # CRC-32 of the data section written so far (stored in DataEnd)
         self._good = 0  # file length up to the last complete chunk and its indexes
@@ -403,6 +404,8 @@ class SessionWriter:
         if self.error is not None:
             status = "error"
             counts = {**counts, "reason": self._error_text(), "records_lost": self.lost}
+        elif self._can_log is not None and self._can_log.error:
+            counts = {**counts, "can_log_error": self._can_log.error}
         self._metadata("end", {
             "status": status,
             "counts": json.dumps(counts, default=str),
@@ -418,9 +421,11 @@ class SessionWriter:
             os.fsync(self.stream.fileno())
 
     def _error_text(self) -> str:
+        can_error = self._can_log.error if self._can_log is not None else ""
         if self.error is None:
-            return ""
-        return f"cannot write {self.part}: {os_error_text(self.error)}"
+            return can_error
+        text = f"cannot write {self.part}: {os_error_text(self.error)}"
+        return f"{text}; {can_error}" if can_error else text
 
     def _report(self, complete: bool, path: str | None = None) -> dict[str, Any]:
         return {"complete": complete, "error": self._error_text(),
