@@ -42,11 +42,16 @@ A scenario file (the shipped ones are in ``scenarios/*.toml`` next to this modul
 
 Every key is checked: an unknown key, a wrong type or a value out of range raises
 :class:`ScenarioError` naming the key (``controller.antiwindup`` …) before anything runs.
+Ranges: ``initial.x0`` within the stroke (|x| ≤ ``plant.stroke``), |θ| ≤ π, |F| ≤ the
+force limit A_p (p_s − p_0); each ``sensors.resolution`` / ``sensors.noise`` channel at
+most the channel's span (2·stroke m, 2π rad, 2·force limit N); the initial rates, the
+estimator's process noises and disturbance amplitudes at most ``SANITY_BOUND`` (1e6 SI).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -248,7 +253,8 @@ def _estimator(where: str, t: Mapping[str, Any]) -> EstimatorSpec:
         kw["poles"] = poles(where, p + "poles", t["poles"])
     for k in ("force_noise", "torque_noise", "actuator_noise"):
         if k in t:
-            kw[k] = number(where, p + k, t[k], nonneg=True)
+            kw[k] = _bounded(where, p + k, number(where, p + k, t[k], nonneg=True),
+                             SANITY_BOUND, "a standard deviation, SI; it is squared")
     return EstimatorSpec(**kw)
 
 
@@ -269,6 +275,11 @@ def _sensors(where: str, t: Mapping[str, Any], plant: PendulumParams) -> SensorS
         kw["resolution"] = numbers(where, p + "resolution", t["resolution"], 3, nonneg=True)
     if "noise" in t:
         kw["noise"] = numbers(where, p + "noise", t["noise"], 3, nonneg=True)
+    for k in ("resolution", "noise"):
+        if k in kw and not kw.get("wire"):
+            for i, (v, (b, why)) in enumerate(zip(kw[k], _channel_bounds(plant),
+                                                  strict=True)):
+                _bounded(where, f"{p}{k}[{i}]", v, b, why)
     if "seed" in t:
         s = t["seed"]
         if isinstance(s, bool) or not isinstance(s, int):
@@ -293,11 +304,40 @@ def _plant(where: str, t: Mapping[str, Any], base: PendulumParams) -> PendulumPa
         raise fail(where, "plant", str(exc)) from None
 
 
-def _initial(where: str, t: Mapping[str, Any]) -> tuple[float, ...]:
+#: the magnitude bound (SI) of values that have no physical bound of their own: initial
+#: rates, process noises, disturbance amplitudes. Far beyond the rig (its slider moves at
+#: most a few m/s, its force is ≈ 162 N); it keeps their squares (variances, energies) far
+#: from float overflow, so 1e308 is a named error, not an OverflowError mid-run.
+SANITY_BOUND = 1e6
+
+
+def _bounded(where: str, key: str, v: float, bound: float, why: str) -> float:
+    """``v`` if ``|v| <= bound``, else :class:`ScenarioError` naming the key and range."""
+    if abs(v) > bound:
+        raise fail(where, key, f"{v!r} is out of range: |value| <= {bound:.6g} ({why})")
+    return v
+
+
+def _channel_bounds(plant: PendulumParams) -> tuple[tuple[float, str], ...]:
+    """The span of each measured channel y = [x, θ, F]: a quantisation step or a noise
+    beyond it measures nothing (m, rad, N)."""
+    return ((2 * plant.stroke, "the stroke's span, 2 x plant.stroke, m"),
+            (2 * math.pi, "a full turn, rad"),
+            (2 * plant.force_limit, "the force's span, 2 x A_p (p_s - p_0), N"))
+
+
+def _initial(where: str, t: Mapping[str, Any], plant: PendulumParams) -> tuple[float, ...]:
     check_keys(where, "initial.", t, ("x0",))
     if "x0" not in t:
         return (0.0,) * 6
-    return numbers(where, "initial.x0", t["x0"], 6)
+    x0 = numbers(where, "initial.x0", t["x0"], 6)
+    bounds = ((plant.stroke, "the slider within the stroke, plant.stroke, m"),
+              (SANITY_BOUND, "m/s"), (math.pi, "rad, half a turn"), (SANITY_BOUND, "rad/s"),
+              (plant.force_limit, "the cylinder's force limit A_p (p_s - p_0), N"),
+              (SANITY_BOUND, "N/s"))
+    for i, (v, (b, why)) in enumerate(zip(x0, bounds, strict=True)):
+        _bounded(where, f"initial.x0[{i}]", v, b, why)
+    return x0
 
 
 def _disturbances(where: str, v: Any, duration: float) -> tuple[Disturbance, ...]:
@@ -316,7 +356,9 @@ def _disturbances(where: str, v: Any, duration: float) -> tuple[Disturbance, ...
                       choice(where, p + "kind", d["kind"], DISTURBANCE_KINDS)),
             t=number(where, p + "t", d["t"], nonneg=True),
             duration=number(where, p + "duration", d.get("duration", 0.05), positive=True),
-            amplitude=number(where, p + "amplitude", d["amplitude"]))
+            amplitude=_bounded(where, p + "amplitude",
+                               number(where, p + "amplitude", d["amplitude"]),
+                               SANITY_BOUND, "N or N*m"))
         if dist.t >= duration:
             raise fail(where, p + "t", f"{dist.t} s is not inside the run (duration "
                         f"{duration} s)")
@@ -369,7 +411,7 @@ def parse_scenario(data: Mapping[str, Any], *, name: str, source: str = "",
              for k in tables}
         rwhere = where if len(runs_raw) == 1 else f"{where} run {label!r}"
         plant = _plant(rwhere, t["plant"], PendulumParams())
-        x0 = _initial(rwhere, t["initial"])
+        x0 = _initial(rwhere, t["initial"], plant)
         runs.append(RunSpec(
             label=label, plant=plant,
             x0=(x0[0], x0[1], x0[2], x0[3], x0[4], x0[5]),
