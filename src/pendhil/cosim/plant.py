@@ -27,6 +27,7 @@ from typing import Any
 
 from ..fmu import FmuError, fmu_path
 from ..plant import FRICTION_MODELS, TD_COUPLINGS, PendulumParams
+from .archive import check_archive
 from .signals import MappedFmu, SignalMapError
 
 log = logging.getLogger(__name__)
@@ -58,11 +59,13 @@ def _model_description(path: str, mtime_ns: int, size: int) -> Any:
 def read_model_description(path: Path) -> Any:
     """The FMU's parsed ``modelDescription.xml`` (fmpy's object), read once per file
     version (cached on path, modification time and size). Raises :class:`FmuError` for a
-    missing or unreadable FMU."""
+    missing or unreadable FMU, or one with an unsafe archive entry
+    (:func:`pendhil.cosim.archive.check_archive`)."""
     try:
         st = path.stat()
     except OSError:
         raise FmuError(f"plant FMU not found: {path}") from None
+    check_archive(path)  # entries that would land outside its directory: refused by name
     try:
         return _model_description(str(path), st.st_mtime_ns, st.st_size)
     except Exception as exc:
