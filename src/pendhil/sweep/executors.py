@@ -121,8 +121,20 @@ def _probe_dask(address: str, timeout: float) -> None:
     connect but waits for the handshake forever — a silent service hangs it — and reads
     a non-Dask reply as a frame length: 'Unable to allocate 3.07 EiB'.)"""
     import asyncio
+    import socket
+    from urllib.parse import urlsplit
 
     from distributed.comm import connect
+
+    url = urlsplit(address if "://" in address else f"tcp://{address}")
+    if url.scheme == "tcp" and url.hostname and url.port:
+        try:  # nothing listening is said at once (distributed retries until its timeout)
+            socket.create_connection((url.hostname, url.port), timeout=timeout).close()
+        except ConnectionRefusedError:
+            raise SweepError(f"--scheduler {address}: nothing listens there (connection "
+                             "refused)") from None
+        except OSError as exc:
+            raise SweepError(f"--scheduler {address}: cannot connect: {exc}") from None
 
     async def attempt() -> None:
         comm = await asyncio.wait_for(connect(address, timeout=timeout), timeout)
@@ -144,15 +156,12 @@ def _probe_dask(address: str, timeout: float) -> None:
                          f"{type(exc).__name__}: {str(exc)[:120]})") from None
 
 
-def dask_results(spec: SweepSpec, chunks: Sequence[list[Row]], address: str,
-                 fmu: str | None = None, *,
-                 timeout: float = DASK_TIMEOUT_S) -> Generator[ResultChunk, None, None]:
-    """Run the chunks on the Dask distributed cluster whose scheduler is at ``address``
-    (``tcp://HOST:PORT``): the spec is scattered to every worker once, each chunk is one
-    task; yields each chunk's rows as it finishes. Raises :class:`SweepError` when Dask
-    is not installed, or no Dask scheduler answers at ``address`` within ``timeout`` s."""
+def connect_dask(address: str, timeout: float = DASK_TIMEOUT_S) -> Any:
+    """A ``distributed.Client`` of the scheduler at ``address`` (``tcp://HOST:PORT``).
+    Raises :class:`SweepError` when Dask is not installed, or no Dask scheduler answers
+    at ``address`` within ``timeout`` s (connect and handshake)."""
     try:
-        from distributed import Client, as_completed
+        from distributed import Client
     except ImportError:
         raise SweepError("--scheduler needs Dask distributed: pip install "
                          "'pendhil[dask]'") from None
@@ -162,9 +171,18 @@ def dask_results(spec: SweepSpec, chunks: Sequence[list[Row]], address: str,
     except Exception as exc:  # noqa: BLE001 - connect, handshake, identity: all named
         raise SweepError(f"--scheduler {address}: cannot connect: "
                          f"{type(exc).__name__}: {str(exc)[:160]}") from None
+    log.info("dask: %d worker(s) at %s", len(client.scheduler_info()["workers"]), address)
+    return client
+
+
+def dask_results(spec: SweepSpec, chunks: Sequence[list[Row]], client: Any,
+                 fmu: str | None = None) -> Generator[ResultChunk, None, None]:
+    """Run the chunks on the Dask cluster of ``client`` (:func:`connect_dask`; closed at
+    the end): the spec is scattered to every worker once, each chunk is one task; yields
+    each chunk's rows as it finishes."""
+    from distributed import as_completed
+
     with client:
-        log.info("dask: %d worker(s) at %s", len(client.scheduler_info()["workers"]),
-                 address)
         spec_f = client.scatter(spec, broadcast=True)
         futures = [client.submit(run_chunk, spec_f, c, fmu, pure=False) for c in chunks]
         try:

@@ -152,12 +152,15 @@ class ResultsWriter:
 
     def finish(self) -> Path:
         """Flush, merge the earlier result and every part into the one file (sorted by
-        run index, one row per index), remove the parts; returns the file."""
+        run index, one row per index), remove the parts; returns the file (not written
+        when there is nothing at all to merge)."""
         self.flush()
         pa, pq = _pa(), _pq()
         tables = [t.cast(self.schema) for t in _tables(self.path, self.parts)]
-        table = (pa.concat_tables(tables) if tables
-                 else self.schema.empty_table())
+        if not tables:  # nothing finished (a sweep stopped before its first batch)
+            shutil.rmtree(self.parts, ignore_errors=True)
+            return self.path
+        table = pa.concat_tables(tables)
         table = _dedupe(table.sort_by("run"))
         tmp = self.path.with_suffix(".parquet.tmp")
         try:

@@ -13,7 +13,7 @@ from ..log.naming import os_error_text
 from ..log.sigterm import SigtermAsInterrupt
 from ..names import slug
 from .columns import metric_keys
-from .executors import chunked, dask_results, pool_results, worker_count
+from .executors import chunked, connect_dask, dask_results, pool_results, worker_count
 from .lock import OutputLock
 from .results import ResultsWriter, done_runs
 from .sampling import Row, check_rows, resolve, row_at, rows
@@ -180,7 +180,14 @@ def _run_locked(spec: SweepSpec, out_dir: Path, path: Path, all_rows: list[Row],
     done = done_runs(path, spec) if resume else set()
     todo = [r for r in all_rows if r.index not in done]
     n_workers = worker_count(workers, len(todo)) if scheduler is None else 0
-    writer = ResultsWriter(path, spec, metric_keys())
+    # connected before anything is written: an unreachable scheduler leaves nothing
+    client = connect_dask(scheduler) if scheduler is not None else None
+    try:
+        writer = ResultsWriter(path, spec, metric_keys())
+    except SweepError:
+        if client is not None:
+            client.close()
+        raise
     if on_start is not None:
         on_start(len(todo))
     chunks = chunked(todo, max(1, n_workers))
@@ -191,7 +198,7 @@ def _run_locked(spec: SweepSpec, out_dir: Path, path: Path, all_rows: list[Row],
     try:
         if scheduler is None:
             warm(spec, todo)  # the forked workers inherit the designs
-        results = (dask_results(spec, chunks, scheduler, fmu) if scheduler is not None
+        results = (dask_results(spec, chunks, client, fmu) if client is not None
                    else pool_results(spec, chunks, n_workers, fmu))
         last_flush = t0
         try:
@@ -235,5 +242,8 @@ def _finish_after(writer: ResultsWriter, exc: BaseException, finished: int, todo
         return
     what = ("terminated by SIGTERM" if isinstance(exc, SessionTerminated) else
             "interrupted" if isinstance(exc, KeyboardInterrupt) else "stopped")
+    if not path.exists():
+        exc.add_note(f"pendhil: sweep {what} before its first run finished: nothing written")
+        return
     exc.add_note(f"pendhil: sweep {what}: {finished} of {todo} run(s) finished and saved "
                  f"in {path} (pendhil sweep --resume runs the rest)")

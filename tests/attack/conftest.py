@@ -1,0 +1,93 @@
+"""The attack tier: every bad input and fault of issue 21 (Sweeps, Files, Tracebacks),
+replayed through the real command line in a subprocess, asserting the right answer:
+the exit code, ONE ``pendhil: error:`` line naming the problem (never a traceback), and
+nothing recorded lost.
+
+A full or read-only disk is a real one: a tiny tmpfs mounted for the test (root with
+``mount``; otherwise those tests skip, saying so).
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+import uuid
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+@dataclass
+class Result:
+    rc: int
+    out: str
+    err: str
+
+    @property
+    def errors(self) -> list[str]:
+        return [ln for ln in self.err.replace("\r", "\n").splitlines()
+                if ln.startswith("pendhil: error:")]
+
+    def one_error(self, *words: str) -> str:
+        """The one error line, which names every word; no traceback anywhere."""
+        assert "Traceback" not in self.err and "Traceback" not in self.out, self.err
+        assert len(self.errors) == 1, self.err
+        for w in words:
+            assert w in self.errors[0], (w, self.errors[0])
+        return self.errors[0]
+
+
+def env(**extra: str) -> dict[str, str]:
+    e = dict(os.environ)
+    e["PYTHONPATH"] = str(ROOT / "src")
+    e.update(extra)
+    return e
+
+
+def cli_cmd(*args: str) -> list[str]:
+    return [sys.executable, "-m", "pendhil", *args]
+
+
+@pytest.fixture
+def pendhil() -> Callable[..., Result]:
+    """``pendhil(*args, timeout=60, env=None, umask=None)``: the CLI in a subprocess."""
+
+    def run(*args: str, timeout: float = 120, extra_env: dict[str, str] | None = None,
+            umask: int | None = None, cwd: Path | None = None) -> Result:
+        pre = (lambda: os.umask(umask)) if umask is not None else None
+        p = subprocess.run(cli_cmd(*args), capture_output=True, text=True, timeout=timeout,
+                           env=env(**(extra_env or {})), preexec_fn=pre, cwd=cwd,
+                           errors="replace")
+        return Result(p.returncode, p.stdout, p.stderr)
+
+    return run
+
+
+@pytest.fixture
+def tiny_fs(tmp_path: Path) -> Iterator[Callable[..., Path]]:
+    """``tiny_fs(size="64k", ro=False)``: a fresh tmpfs of that size (a real ENOSPC when
+    it fills, EROFS when read-only), unmounted at the end."""
+    if os.geteuid() != 0 or shutil.which("mount") is None:
+        pytest.skip("a real full/read-only disk needs root and mount (a tmpfs)")
+    mounted: list[Path] = []
+
+    def make(size: str = "64k", ro: bool = False) -> Path:
+        d = tmp_path / f"fs-{uuid.uuid4().hex[:6]}"
+        d.mkdir()
+        if subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs",
+                           str(d)]).returncode:
+            pytest.skip("cannot mount a tmpfs here")
+        mounted.append(d)
+        if ro:
+            subprocess.run(["mount", "-o", "remount,ro", str(d)], check=True)
+        return d
+
+    yield make
+    for d in reversed(mounted):
+        subprocess.run(["umount", "-l", str(d)], check=False)
