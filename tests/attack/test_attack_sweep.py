@@ -15,7 +15,7 @@ from pathlib import Path
 import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
-from conftest import cli_cmd, env
+from attack_cli import cli_cmd, env
 
 BASE = """
 scenario = "default"

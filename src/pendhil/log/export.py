@@ -28,6 +28,7 @@ session clock, ``log_time`` the MCAP log time (Unix ns).
 
 from __future__ import annotations
 
+import contextlib
 import csv
 from collections.abc import Iterator
 from pathlib import Path
@@ -37,6 +38,7 @@ import can
 import numpy as np
 
 from .errors import LogError
+from .naming import os_error_text
 from .reader import Session, TopicData
 from .schemas import TOPIC_BY_KEY
 
@@ -85,17 +87,34 @@ def export_can(s: Session, path: str | Path, fmt: str, channel: int = 0) -> int:
                        "co-simulation session has no bus)")
     cls = CAN_FORMATS[fmt][0]
     n = 0
-    try:
+    with written(path):
         writer = cls(str(path))
-    except OSError as exc:
-        raise LogError(f"cannot write {path}: {exc}") from exc
-    try:
-        for msg in can_messages(s, channel):
-            writer.on_message_received(msg)
-            n += 1
-    finally:
-        writer.stop()
+        try:
+            for msg in can_messages(s, channel):
+                writer.on_message_received(msg)
+                n += 1
+        finally:
+            try:
+                writer.stop()
+            except OSError:
+                pass  # the write that failed is the error reported
     return n
+
+
+@contextlib.contextmanager
+def written(path: str | Path) -> Iterator[None]:
+    """Around writing the new file ``path``: an ``OSError`` (full disk, read-only, I/O)
+    removes what was half written and becomes one :class:`LogError` naming the file and
+    the errno (the session it came from is untouched)."""
+    try:
+        yield
+    except OSError as exc:
+        try:
+            Path(path).unlink()
+        except OSError:
+            pass
+        raise LogError(f"cannot write {path}: {os_error_text(exc)}; nothing written "
+                       "(the session is untouched)") from None
 
 
 def numeric_topics(s: Session) -> list[str]:
@@ -125,13 +144,11 @@ def export_table(s: Session, topic: str, path: str | Path, fmt: str) -> int:
     if fmt not in TABLE_FORMATS:
         raise LogError(f"a topic exports as {' or '.join(TABLE_FORMATS)}, not {fmt!r}")
     cols = table_columns(s.topic(topic))
-    try:
+    with written(path):
         if fmt == "parquet":
             _write_parquet(cols, Path(path))
         else:
             _write_csv(cols, Path(path))
-    except OSError as exc:
-        raise LogError(f"cannot write {path}: {exc}") from exc
     return len(cols["t"])
 
 

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 from mcap.writer import CompressionType, Writer
 
-from .errors import LogError
+from .export import written
 from .reader import Session
 from .schemas import CDR_HEADER, EVENTS_TOPIC
 
@@ -70,12 +70,13 @@ def log_cdr(lt: int, level: str, name: str, message: str, file: str, line: int) 
 
 def export_ros2(s: Session, path: str | Path) -> int:
     """Write ``s`` as a ros2-profile MCAP at ``path``; returns the messages written."""
-    try:
-        fh = open(path, "wb")  # noqa: SIM115 - closed below
-    except OSError as exc:
-        raise LogError(f"cannot write {path}: {exc}") from exc
+    with written(path):
+        return _write_ros2(s, path)
+
+
+def _write_ros2(s: Session, path: str | Path) -> int:
     n = 0
-    with fh:
+    with open(path, "wb") as fh:
         w = Writer(fh, compression=CompressionType.ZSTD)
         w.start(profile="ros2", library="pendhil log export")
         for name, record in s.metadata.items():
