@@ -16,6 +16,7 @@ from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wai
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
+from .lock import drop_inherited
 from .sampling import Row
 from .spec import SweepError, SweepSpec
 from .worker import run_chunk
@@ -57,10 +58,12 @@ def worker_count(requested: int | None, runs: int) -> int:
 
 
 def _worker_signals() -> None:
-    """Pool worker start: SIGTERM kills (the parent ends its workers that way) and Ctrl-C
-    is the parent's to handle (it reaches the whole process group)."""
+    """Pool worker start: SIGTERM kills (the parent ends its workers that way), Ctrl-C
+    is the parent's to handle (it reaches the whole process group), and the parent's
+    ``--out`` lock is not held by the worker (it ends with the parent)."""
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    drop_inherited()  # the --out lock is the parent's alone
 
 
 def _stop_workers(ex: ProcessPoolExecutor, grace: float = 5.0) -> None:

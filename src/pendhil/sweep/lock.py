@@ -18,6 +18,21 @@ from types import TracebackType
 from ..log.naming import os_error_text
 from .spec import SweepError
 
+#: descriptors of the locks this process holds (a forked worker closes its copies:
+#: :func:`drop_inherited`)
+_HELD: set[int] = set()
+
+
+def drop_inherited() -> None:
+    """In a forked child: close the inherited copies of the parent's lock descriptors, so
+    the lock ends with the parent even if this child outlives it (a ``flock`` lasts while
+    any descriptor of it is open)."""
+    while _HELD:
+        try:
+            os.close(_HELD.pop())
+        except OSError:
+            pass
+
 
 class OutputLock:
     """``with OutputLock(out_dir):`` holds the directory's lock (the directory exists)."""
@@ -44,10 +59,12 @@ class OutputLock:
             raise SweepError(f"--out {self.out_dir}: cannot lock the directory: "
                              f"{os_error_text(exc)}") from None
         self._fd = fd
+        _HELD.add(fd)
         return self
 
     def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
                  tb: TracebackType | None) -> None:
         if self._fd is not None:
+            _HELD.discard(self._fd)
             os.close(self._fd)  # releases the lock
             self._fd = None

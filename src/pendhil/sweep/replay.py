@@ -9,7 +9,7 @@ from ..cosim.session import RunResult
 from ..scenario import Scenario
 from .columns import metric_keys
 from .results import read_metadata, read_table, row_dict, same_value
-from .sampling import rows
+from .sampling import row_at
 from .spec import SweepError, sweep_from_text
 from .worker import execute_row
 
@@ -33,10 +33,9 @@ def replay_row(path: str | Path, run: int, *, out_dir: str | Path | None = None,
         raise SweepError(f"--from-sweep {p}: the stored spec does not rebuild its digest")
     table = read_table(p)
     stored = row_dict(table, run)
-    all_rows = rows(spec)
-    if not 0 <= run < len(all_rows):
-        raise SweepError(f"--row {run}: the sweep has runs 0..{len(all_rows) - 1}")
-    row = all_rows[run]
+    if not 0 <= run < spec.n_runs:
+        raise SweepError(f"--row {run}: the sweep has runs 0..{spec.n_runs - 1}")
+    row = row_at(spec, run)  # that row alone, whatever the sweep's size
     if row.values_json() != stored["values"]:
         raise SweepError(f"--row {run}: the rebuilt values {row.values_json()} differ "
                          f"from the table's {stored['values']}")
