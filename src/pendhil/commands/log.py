@@ -54,7 +54,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     p = sub.add_parser("info", help="topics, metadata, attachments of one session")
     p.add_argument("file", help="a .mcap (or .mcap.part) session file")
     p.add_argument("--json", action="store_true", help="one JSON document on stdout")
-    p = sub.add_parser("recover", help="rebuild a readable .mcap from a .part (or cut file)")
+    p = sub.add_parser("recover", help="rebuild a readable .mcap from a .part (or cut file); "
+                       "a session still being recorded (its writer holds the .part's lock) "
+                       "is refused")
     p.add_argument("file", help="the .mcap.part (or truncated .mcap) file")
     p.add_argument("--out", default=None, help="output path (default: NAME.mcap next to it)")
     p.add_argument("--delete", action="store_true",

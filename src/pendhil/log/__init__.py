@@ -41,7 +41,9 @@ Open a file in Foxglove (File → Open local file) to plot any field, or in Pyth
 
 ``pendhil log list|info|recover`` and ``pendhil analyze`` work on these files (a damaged
 file — a chunk CRC or the data section CRC that does not match — is reported as such and
-``recover`` keeps its intact chunks).
+``recover`` keeps its intact chunks). Only regular files are opened as sessions (a FIFO or
+device named ``x.mcap`` is refused, never waited on); a ``.part`` being recorded is locked
+by its writer and ``recover`` refuses it (:mod:`~pendhil.log.livelock`).
 
 Modules: :mod:`~pendhil.log.recorder` (the API), :mod:`~pendhil.log.host` (where the
 writer runs), :mod:`~pendhil.log.ring` / :mod:`~pendhil.log.consumer` (the shared-memory
