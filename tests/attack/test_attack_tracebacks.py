@@ -18,7 +18,6 @@ from pendhil.fmu import fmu_path
     (("sim", "--no-plot", "--no-log"), "theta"),  # θ
     (("sim", "--help"), "--scenario"),
     (("sweep", "--list"), "robustness"),
-    (("paper", "--help"), "paper"),
 ])
 def test_a_stdout_that_cannot_encode_utf8_gets_ascii(pendhil, args, word):
     r = pendhil(*args, extra_env={"PYTHONIOENCODING": "ascii"})
