@@ -58,6 +58,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="the control block: the Python block (default) or the "
                         "controller FMU exported from each run's own design (StatePIController"
                         ".fmu, C code; the estimator stays in Python)")
+    parser.add_argument("--loop", choices=("native", "python"), default="native",
+                        help="who steps the loop: the C loop (default; the same numbers as "
+                        "the Python loop, bit for bit) or the Python reference loop")
     parser.add_argument("--no-log", action="store_true",
                         help="do not record MCAP sessions (figure and summary only)")
     parser.add_argument("--no-plot", action="store_true", help="do not write the PNG figure")
@@ -181,7 +184,7 @@ def _run_scenario(scenario: Any, args: argparse.Namespace, out_dir: Path) -> lis
               desc=scenario.name, leave=False, mininterval=0.25) as bar, \
             fmu_plan(plan, getattr(args, "controller", "python")) as plan:
         return run_plan(plan, out_dir=out_dir, record=not args.no_log,
-                        progress=bar.update)
+                        progress=bar.update, loop=getattr(args, "loop", "native"))
 
 
 def _from_sweep(args: argparse.Namespace,

@@ -22,7 +22,7 @@ from ..loop import FLAG_SATURATED
 from ..metrics import response_metrics
 from ..scenario import BuiltRun, Scenario, build_runs
 from .plant import INPUTS, OUTPUTS, FmuPlant, default_fmu, read_model_description
-from .session import RunResult, simulate
+from .session import DEFAULT_LOOP, LoopKind, RunResult, simulate
 from .signals import MappedFmu, parse_map
 
 
@@ -115,10 +115,12 @@ def end_record(res: RunResult) -> dict[str, Any]:
 def run_built(scenario: Scenario, built: BuiltRun, *, fmu: str | Path | MappedFmu | None = None,
               out_dir: str | Path | None = None, record: bool = True,
               progress: Callable[[int], None] | None = None, plant: FmuPlant | None = None,
-              delay: int = 0, metadata: Mapping[str, Any] | None = None) -> RunResult:
+              delay: int = 0, metadata: Mapping[str, Any] | None = None,
+              loop: LoopKind = DEFAULT_LOOP) -> RunResult:
     """One built run of ``scenario``, measured (:func:`run_metrics`) and, with ``record``,
     recorded into its own MCAP session in ``out_dir`` (``metadata``: extra records).
-    ``plant`` (an open FmuPlant to reuse) and ``delay`` as in :class:`SimSession`."""
+    ``plant`` (an open FmuPlant to reuse) and ``delay`` as in :class:`SimSession`, ``loop``
+    (native or python) as in :meth:`SimSession.run`."""
     rec = None
     if record:
         rec = Recorder.create(out_dir, scenario=scenario.session_name(built.run),
@@ -127,7 +129,7 @@ def run_built(scenario: Scenario, built: BuiltRun, *, fmu: str | Path | MappedFm
                               clock="virtual")
     try:
         res = simulate(built, fmu=fmu, recorder=rec, progress=progress, plant=plant,
-                       delay=delay)
+                       delay=delay, loop=loop)
     except BaseException as exc:
         if rec is not None:
             rec.abort(exc)  # keeps what was recorded; the note names the file
@@ -141,11 +143,12 @@ def run_built(scenario: Scenario, built: BuiltRun, *, fmu: str | Path | MappedFm
 
 
 def run_plan(plan: SimPlan, *, out_dir: str | Path | None = None, record: bool = True,
-             progress: Callable[[int], None] | None = None) -> list[RunResult]:
+             progress: Callable[[int], None] | None = None,
+             loop: LoopKind = DEFAULT_LOOP) -> list[RunResult]:
     """Every run of the plan, each recorded into its own MCAP session in ``out_dir``
-    (default ``logs/``) unless ``record`` is False."""
+    (default ``logs/``) unless ``record`` is False; ``loop`` as in :func:`run_built`."""
     return [run_built(plan.scenario, built, fmu=plan.fmu, out_dir=out_dir, record=record,
-                      progress=progress) for built in plan.runs]
+                      progress=progress, loop=loop) for built in plan.runs]
 
 
 def run_scenario(scenario: Scenario, *, out_dir: str | Path | None = None,

@@ -7,7 +7,7 @@ controller decodes from CAN (the virtual rig's own quantiser,
 :class:`pendhil.can.virtual_rig.SensorModel`, on the DBC's scales: x and θ rounded to the
 encoder counts, F = A_p (p_A − p_B) from the two quantised pressures — the same numbers
 ``pendhil hil`` sees), or :class:`QuantisingSensors`, a generic quantiser with Gaussian noise
-for what-if studies (user-given steps on x, θ and F directly). The
+for what-if studies (user-given steps on x, θ and F directly; the noise drawn in numpy). The
 Measurement is the rig's own, updated in place by every read (no allocation per step):
 copy it (``dataclasses.replace``) to keep one. ``write(u)`` sets the FMU's valve input for
 the next step; the disturbance inputs set by :meth:`FmuRig.disturb` stay as they are.
@@ -19,9 +19,11 @@ that is ±u_force_limit, else u clamped to the valve range.
 from __future__ import annotations
 
 import math
-import random
 from collections.abc import Callable, Sequence
 from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
 
 from ..can.virtual_rig import SensorModel as WireQuantiser
 from ..loop import Measurement
@@ -31,8 +33,15 @@ from .plant import FmuPlant
 class QuantisingSensors:
     """y = q·round((v + n)/q) per channel: q the quantisation step (0: none), n ~ N(0, σ²).
 
-    Plain Python floats and ``random.Random`` (seeded): about a microsecond per read.
+    The noise is drawn in numpy: row k of ``σ · standard_normal((·, 3))`` of
+    ``numpy.random.default_rng(seed)`` belongs to read k (x, θ, F; a channel with σ = 0
+    uses none of its column), drawn in blocks. Every loop takes its rows from the same
+    stream (:meth:`noise_rows`), so the python and the native loop measure the same
+    numbers; a draw of n rows at once equals n draws of one row.
     """
+
+    #: rows drawn at once for the per-read path
+    BLOCK = 4096
 
     def __init__(self, resolution: Sequence[float] = (0.0, 0.0, 0.0),
                  noise: Sequence[float] = (0.0, 0.0, 0.0), seed: int | None = 1) -> None:
@@ -41,21 +50,36 @@ class QuantisingSensors:
         if len(self.resolution) != 3 or len(self.noise) != 3:
             raise ValueError("the sensor model needs 3 resolutions and 3 noise levels "
                              "(x, theta, F)")
-        self._rng = random.Random(seed)
-        self.active = any(self.resolution) or any(self.noise)
+        self._rng = np.random.default_rng(seed)
+        self._sigma = np.array(self.noise, dtype=float)
+        self.noisy = any(s > 0.0 for s in self.noise)
+        self._rows: list[list[float]] = []
+        self._pos = 0
+        self.active = any(self.resolution) or self.noisy
 
-    def _one(self, v: float, q: float, s: float) -> float:
-        if s > 0.0:
-            v += self._rng.gauss(0.0, s)
-        if q > 0.0:
-            v = q * round(v / q)
-        return v
+    def noise_rows(self, n: int) -> NDArray[np.float64]:
+        """The next ``n`` rows of noise (n × 3, σ·N(0, 1)), consumed from the stream."""
+        return self._sigma * self._rng.standard_normal((n, 3))
+
+    def _next_noise(self) -> list[float]:
+        if self._pos == len(self._rows):
+            self._rows = self.noise_rows(self.BLOCK).tolist()
+            self._pos = 0
+        row = self._rows[self._pos]
+        self._pos += 1
+        return row
 
     def measure(self, x: float, theta: float, F: float) -> tuple[float, float, float]:
-        """The measured (x, θ, F)."""
+        """The measured (x, θ, F) (one row of noise when any σ > 0)."""
         q, s = self.resolution, self.noise
-        return (self._one(x, q[0], s[0]), self._one(theta, q[1], s[1]),
-                self._one(F, q[2], s[2]))
+        v = [x, theta, F]
+        n = self._next_noise() if self.noisy else None
+        for c in range(3):
+            if n is not None and s[c] > 0.0:
+                v[c] += n[c]
+            if q[c] > 0.0:
+                v[c] = q[c] * round(v[c] / q[c])
+        return v[0], v[1], v[2]
 
     def measure_outputs(self, o: Sequence[float]) -> tuple[float, float, float]:
         """The measured (x, θ, F) from the 9 FMU outputs."""

@@ -10,6 +10,7 @@ then is returned and recorded.
 
 from __future__ import annotations
 
+import logging
 import math
 import time
 from collections import deque
@@ -33,6 +34,12 @@ from .rig import FmuRig, QuantisingSensors, WireSensors
 from .signals import MappedFmu
 
 RunStatus = Literal["ok", "fell", "error"]
+#: Which loop steps a run: the C loop (:mod:`.native`) or the Python reference.
+LoopKind = Literal["native", "python"]
+LOOPS: tuple[LoopKind, ...] = ("native", "python")
+DEFAULT_LOOP: LoopKind = "native"
+
+log = logging.getLogger(__name__)
 
 
 @dataclass
@@ -150,16 +157,32 @@ class SimSession:
         return sched.next_change(t)
 
     def run(self, *, progress: Callable[[int], None] | None = None,
-            stop_on_fall: bool = True) -> RunResult:
+            stop_on_fall: bool = True, loop: LoopKind = DEFAULT_LOOP) -> RunResult:
         """Run the scenario's duration; never raises for an FMU failure during the run
         (status "error", the message names it). ``progress(n)`` is called with the
         number of steps done every 100 steps. Stops when |θ| > THETA_FALL (status
-        "fell") unless ``stop_on_fall`` is False.
+        "fell") unless ``stop_on_fall`` is False. ``loop``: ``"native"`` runs the steps
+        in the C loop (:mod:`.native`; the same numbers, bit for bit) where the run
+        allows it (:func:`.native.unsupported`, else in Python), ``"python"`` below.
 
         The arrays of the result are filled in place per step (pre-sized lists of
         ``CHUNK`` steps, cheaper per step than numpy item assignment), each full chunk
         handed to a :class:`~pendhil.stream.BoundedTrace` (bounded memory).
         """
+        if loop not in LOOPS:
+            raise ValueError(f"loop must be one of {LOOPS}, got {loop!r}")
+        if loop == "native":
+            from . import native
+
+            why = native.unsupported(self)
+            if why is None:
+                return native.run_native(self, progress=progress, stop_on_fall=stop_on_fall)
+            log.info("run %r in the Python loop: %s", self.built.run.label, why)
+        return self._run_python(progress, stop_on_fall)
+
+    def _run_python(self, progress: Callable[[int], None] | None,
+                    stop_on_fall: bool) -> RunResult:
+        """The Python loop (the reference): :meth:`ControlLoop.tick` and the FMU step."""
         built, rec, plant, loop = self.built, self.recorder, self.plant, self.loop
         run, block, gains, ts = built.run, built.block, built.gains, built.ts
         n_steps = built.scenario.steps
@@ -236,17 +259,24 @@ class SimSession:
                 rec.event(plant.time, "error", "fmu", message)
         loop_s = time.perf_counter() - t_loop
         flush(n - base)
-        a = trace.arrays()
-        out = a["outputs"].reshape(-1, len(OUTPUTS))
-        t_arr: NDArray[np.float64] = a["t"].reshape(-1)
-        return RunResult(
-            label=run.label, t=t_arr, X=out[:, :6].copy(), u=a["u"].reshape(-1),
-            u_req=a["u_req"].reshape(-1), w=a["w"].reshape(-1),
-            flags=a["flags"].reshape(-1).astype(np.int64), outputs=out,
-            xhat=None if xh is None else a["xhat"].reshape(-1, 6),
-            u_limit=run.u_limit(), status=status, message=message, gains=gains,
-            samples=trace.n, streamed=None if trace.exact or trace.n < 2 else trace.metrics(),
-            saturated_steps=trace.counts["saturated"], loop_s=loop_s)
+        return _result(built, trace, status, message, loop_s)
+
+
+def _result(built: BuiltRun, trace: BoundedTrace, status: RunStatus, message: str,
+            loop_s: float) -> RunResult:
+    """The RunResult of a run whose every step is in ``trace`` (either loop)."""
+    run, gains = built.run, built.gains
+    a = trace.arrays()
+    out = a["outputs"].reshape(-1, len(OUTPUTS))
+    t_arr: NDArray[np.float64] = a["t"].reshape(-1)
+    return RunResult(
+        label=run.label, t=t_arr, X=out[:, :6].copy(), u=a["u"].reshape(-1),
+        u_req=a["u_req"].reshape(-1), w=a["w"].reshape(-1),
+        flags=a["flags"].reshape(-1).astype(np.int64), outputs=out,
+        xhat=None if "xhat" not in a else a["xhat"].reshape(-1, 6),
+        u_limit=run.u_limit(), status=status, message=message, gains=gains,
+        samples=trace.n, streamed=None if trace.exact or trace.n < 2 else trace.metrics(),
+        saturated_steps=trace.counts["saturated"], loop_s=loop_s)
 
 
 def _count_saturated(chunk: Any) -> int:
@@ -276,10 +306,11 @@ def _flush(trace: BoundedTrace, t: NDArray[np.float64], rows: list[Any], us: lis
 def simulate(built: BuiltRun, *, fmu: str | Path | MappedFmu | None = None,
              recorder: Recorder | None = None, progress: Callable[[int], None] | None = None,
              stop_on_fall: bool = True, plant: FmuPlant | None = None,
-             delay: int = 0, exact_samples: int = EXACT_SAMPLES) -> RunResult:
+             delay: int = 0, exact_samples: int = EXACT_SAMPLES,
+             loop: LoopKind = DEFAULT_LOOP) -> RunResult:
     """Run one built run on the FMU (:class:`SimSession`, ``plant``, ``delay`` and
-    ``exact_samples`` as there); raises :class:`FmuError` only before the first step
-    (bad FMU)."""
+    ``exact_samples`` as there; ``loop`` as in :meth:`SimSession.run`); raises
+    :class:`FmuError` only before the first step (bad FMU)."""
     with SimSession(built, fmu=fmu, recorder=recorder, plant=plant, delay=delay,
                     exact_samples=exact_samples) as session:
-        return session.run(progress=progress, stop_on_fall=stop_on_fall)
+        return session.run(progress=progress, stop_on_fall=stop_on_fall, loop=loop)

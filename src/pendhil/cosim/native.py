@@ -1,0 +1,586 @@
+"""The closed loop at native speed: one :class:`~.session.SimSession` run in C.
+
+``libpendhil_loop`` (``native/loop.c``, built by CMake beside the FMUs) runs N periods per
+call: the plant FMU through its FMI 2.0 co-simulation functions (the instance fmpy
+loaded, any FMI 2.0 CS FMU — value references and a ``--map``'s scale/offset resolved by
+name in :class:`~.plant.FmuPlant`), the control block (state-PI / state-P in C, or the
+controller FMU through its FMI functions), the estimator, the sensors (exact, quantiser
+with noise drawn in numpy, or the wire's counts), the delay line and the disturbance
+schedule, writing every per-step value into numpy arrays that the run's
+:class:`~pendhil.stream.BoundedTrace` keeps as they are. Its arithmetic is the Python
+loop's, operation for operation (no fused multiply-add): :func:`run_native` gives the
+:class:`~.session.RunResult` the Python loop gives, bit for bit.
+
+Where the library comes from (:func:`library_path`): the copy built into the cache
+(``$XDG_CACHE_HOME/pendhil/<version>/native/``, rebuilt when ``native/`` in a source
+checkout is newer), else the one installed with the package (``pendhil/_native/``), else
+built now from the sources with CMake. A run the C loop cannot drive (a block other than
+``StatePI``/``StateP``/the controller FMU, an estimator of other than 6 states, a
+set-point) runs in Python: :func:`unsupported` says why.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import functools
+import logging
+import math
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from ..fmu import FmuError, cache_dir
+from ..loop import THETA_FALL, Measurement, _tick_emitter
+from ..stream.trace import CHUNK
+from .plant import _STATUS, INPUTS, OUTPUTS
+from .rig import QuantisingSensors, WireSensors
+
+if TYPE_CHECKING:
+    from .session import RunResult, RunStatus, SimSession
+
+log = logging.getLogger(__name__)
+
+LIB_NAME = {"win32": "pendhil_loop.dll", "darwin": "libpendhil_loop.dylib"}.get(
+    sys.platform, "libpendhil_loop.so")
+LAYOUT_VERSION = 1
+
+# pl_run's return values (native/loop.h)
+PL_CHUNK, PL_DONE, PL_FELL, PL_ERROR, PL_DISTURB, PL_ENDSTOP = range(6)
+_CALLS = {1: "fmi2SetReal", 2: "fmi2DoStep", 3: "fmi2GetReal", 4: "the controller FMU"}
+
+_d, _i, _p = ctypes.c_double, ctypes.c_int64, ctypes.c_void_p
+
+
+class NativeLoopError(FmuError):
+    """The native loop library cannot be found, built or loaded."""
+
+
+class PlLoop(ctypes.Structure):
+    """``pl_loop`` of ``native/loop.h``, field for field (the order is the contract)."""
+
+    _fields_ = [
+        ("comp", _p), ("set_real", _p), ("do_step", _p), ("get_real", _p),
+        ("vr_in", _p), ("in_index", _p), ("in_scale", _p), ("in_offset", _p),
+        ("vr_out", _p), ("out_scale", _p), ("out_offset", _p),
+        ("n_in", _i), ("in_mapped", _i), ("out_mapped", _i),
+        ("inputs", _d * 3), ("last", _d * 9), ("t_fmu", _d), ("fmu_steps", _i),
+        ("fmi_call", _i), ("fmi_status", _i),
+        ("ts", _d), ("k", _i), ("n_steps", _i), ("fall", _d), ("stop_x", _d),
+        ("k_stop", _i), ("stop_events", _i), ("resume", _i),
+        ("sensor_kind", _i), ("q", _d * 3), ("sigma", _d * 3), ("noise", _p),
+        ("noise_rows", _i), ("noise_pos", _i),
+        ("w_offset", _d * 4), ("w_scale", _d * 4), ("w_min", _d * 4), ("w_max", _d * 4),
+        ("w_mult", _d * 4), ("A_p", _d), ("full_state", _i),
+        ("est_kind", _i), ("est_p", _i), ("est_started", _i), ("est_init_first", _i),
+        ("phi", _d * 36), ("gam", _d * 6), ("m", _d * 18), ("ad", _d * 36), ("bd", _d * 6),
+        ("cpinv", _d * 18), ("xhat", _d * 6),
+        ("ctrl_kind", _i), ("aw_mode", _i), ("on_fault_safe", _i),
+        ("c_flags", _i), ("c_k", _i), ("c_tracked", _i),
+        ("kp", _d * 6), ("tki", _d * 6),
+        ("tkb", _d), ("du", _d), ("u_min", _d), ("u_max", _d), ("u_safe", _d),
+        ("c_u", _d), ("c_ureq", _d), ("c_w", _d),
+        ("c_comp", _p), ("c_set_real", _p), ("c_set_bool", _p), ("c_do_step", _p),
+        ("c_get_real", _p), ("c_get_int", _p), ("c_vr", _p), ("c_t", _d),
+        ("c_x", _d * 6), ("c_uapplied", _d), ("c_track", _i), ("c_reset", _i),
+        ("loop_u", _d), ("rig_u", _d), ("held_ticks", _i), ("track_force", _i),
+        ("f_max", _d), ("u_force", _d), ("u_valve", _d),
+        ("delay", _i), ("queue", _p), ("qpos", _i),
+        ("edges", _p), ("dvalues", _p), ("n_edges", _i), ("next_change", _d),
+        ("edge_tol", _d),
+        ("row", _i), ("cap", _i), ("o_outputs", _p), ("o_u", _p), ("o_ureq", _p),
+        ("o_w", _p), ("o_flags", _p), ("o_xhat", _p),
+        ("o_tm", _p), ("o_meas", _p), ("o_valid", _p), ("o_xraw", _p), ("o_uapplied", _p),
+    ]
+
+
+# ---- the library -------------------------------------------------------------------------
+def _source_dir() -> Path | None:
+    """``native/`` of a source checkout, else the sources installed with the package."""
+    repo = Path(__file__).resolve().parents[3] / "native"
+    if (repo / "loop.c").is_file() and (repo / "CMakeLists.txt").is_file():
+        return repo
+    here = Path(__file__).resolve().parents[1] / "_native" / "source"
+    return here if (here / "loop.c").is_file() else None
+
+
+def _packaged() -> Path | None:
+    here = Path(__file__).resolve().parents[1] / "_native" / LIB_NAME
+    if here.is_file():
+        return here
+    try:
+        import pendhil._native as pkg  # namespace package of the installed files
+
+        for entry in getattr(pkg, "__path__", []):
+            path = Path(entry) / LIB_NAME
+            if path.is_file():
+                return path
+    except ImportError:
+        pass
+    return None
+
+
+def _newest_source(src: Path) -> float:
+    return max((f.stat().st_mtime for f in (src / "loop.c", src / "loop.h",
+                                            src / "CMakeLists.txt") if f.is_file()),
+               default=0.0)
+
+
+def build(out_dir: str | os.PathLike[str] | None = None, *, source: Path | None = None,
+          floor: bool = False) -> Path:
+    """Build ``libpendhil_loop`` with CMake into ``out_dir`` (default the cache's
+    ``native/``), replaced atomically; ``floor`` also builds the benchmark's C driver
+    ``pendhil_floor``. Raises :class:`NativeLoopError` with CMake's output on failure."""
+    src = source if source is not None else _source_dir()
+    if src is None:
+        raise NativeLoopError("the native loop's C sources are not available (native/)")
+    out = Path(out_dir) if out_dir is not None else cache_dir() / "native"
+    out.mkdir(parents=True, exist_ok=True)
+    cmake = shutil.which("cmake")
+    if cmake is None:
+        raise NativeLoopError("cmake not found on PATH: the native loop needs CMake and a C "
+                              "compiler (or run with --loop python)")
+    with tempfile.TemporaryDirectory(prefix="pendhil-native-build-", dir=out) as tmp:
+        cmds = [[cmake, "-S", str(src), "-B", tmp, "-DCMAKE_BUILD_TYPE=Release",
+                 f"-DPENDHIL_FLOOR={'ON' if floor else 'OFF'}"],
+                [cmake, "--build", tmp, "--config", "Release"]]
+        for cmd in cmds:
+            proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
+            if proc.returncode != 0:
+                raise NativeLoopError(f"native loop build failed ({' '.join(cmd)}):\n"
+                                      f"{proc.stdout[-4000:]}{proc.stderr[-4000:]}")
+        built = next(Path(tmp).rglob(LIB_NAME), None)
+        if built is None:
+            raise NativeLoopError(f"the native loop build produced no {LIB_NAME}")
+        staging = out / (LIB_NAME + ".tmp")
+        shutil.copyfile(built, staging)
+        os.replace(staging, out / LIB_NAME)
+        if floor:
+            driver = next(Path(tmp).rglob("pendhil_floor"), None)
+            if driver is not None:
+                shutil.copy2(driver, out / "pendhil_floor")
+    return out / LIB_NAME
+
+
+def library_path() -> Path:
+    """The library in use (see the module doc); builds it when there is none, or when the
+    cached one is older than a source checkout's ``native/``."""
+    cached = cache_dir() / "native" / LIB_NAME
+    src = _source_dir()
+    repo = Path(__file__).resolve().parents[3] / "native"
+    if cached.is_file() and not (src == repo and _newest_source(repo) > cached.stat().st_mtime):
+        return cached
+    packaged = _packaged()
+    if packaged is not None and src != repo:
+        return packaged
+    return build()
+
+
+@functools.cache
+def library() -> ctypes.CDLL:
+    """``libpendhil_loop``, loaded once; raises :class:`NativeLoopError`."""
+    path = library_path()
+    try:
+        lib = ctypes.CDLL(str(path))
+    except OSError as exc:
+        raise NativeLoopError(f"cannot load the native loop {path}: {exc}") from None
+    lib.pl_layout_version.restype = ctypes.c_int64
+    lib.pl_sizeof.restype = ctypes.c_int64
+    lib.pl_run.restype = ctypes.c_int64
+    lib.pl_run.argtypes = [ctypes.POINTER(PlLoop)]
+    if lib.pl_layout_version() != LAYOUT_VERSION or lib.pl_sizeof() != ctypes.sizeof(PlLoop):
+        raise NativeLoopError(f"{path} does not match this pendhil (layout "
+                              f"{lib.pl_layout_version()}, {lib.pl_sizeof()} bytes); "
+                              "rebuild it (delete it to have it rebuilt)")
+    return lib
+
+
+# ---- what runs natively ------------------------------------------------------------------
+def unsupported(session: SimSession) -> str | None:
+    """Why this session's run cannot run in the native loop (None: it can)."""
+    from ..control import StateP, StatePI
+
+    loop, built = session.loop, session.built
+    block = loop.controller
+    fmu_block = type(block).__name__ == "FmuBlock"
+    if not (isinstance(block, (StatePI, StateP)) or fmu_block):
+        return f"the control block {type(block).__name__} has no native twin"
+    if not fmu_block and getattr(block, "n", 0) != 6:
+        return "the control block does not have 6 states"
+    if loop.ref is not None:
+        return "a state set-point"
+    est = built.estimator
+    if est is not None and (est.n != 6 or not 1 <= est.C.shape[0] <= 3):
+        return "the estimator does not have 6 states and at most 3 outputs"
+    if type(loop.estimator) is not type(est) and loop.estimator is not est:
+        return "the loop's estimator is not the run's"
+    return None
+
+
+def _ptr(a: np.ndarray) -> int:
+    return int(a.ctypes.data)
+
+
+def _fn(f: Any) -> int:
+    return int(ctypes.cast(f, ctypes.c_void_p).value or 0)
+
+
+class NativeRun:
+    """The C loop set up for one session (the session's plant, rig, block, estimator)."""
+
+    def __init__(self, session: SimSession, *, stop_on_fall: bool, record: bool) -> None:
+        self.session = session
+        built, plant, rig = session.built, session.plant, session.rig
+        run = built.run
+        s = self.s = PlLoop()
+        keep: list[Any] = []  # arrays whose addresses the struct holds
+        self._keep = keep
+
+        def arr(values: Any, dtype: Any = np.float64) -> int:
+            a = np.ascontiguousarray(values, dtype=dtype)
+            keep.append(a)
+            return _ptr(a)
+
+        # the plant: its fast path's function pointers, value references, conversions
+        s.comp = plant._comp.value
+        s.set_real, s.do_step, s.get_real = (_fn(plant._fn_set), _fn(plant._fn_step),
+                                             _fn(plant._fn_get))
+        s.vr_in = ctypes.cast(plant._vr_in, ctypes.c_void_p).value
+        s.n_in = plant._n_in.value
+        if plant._in_map is not None:
+            s.in_mapped = 1
+            s.in_index = arr([j for j, _, _ in plant._in_map], np.int64)
+            s.in_scale = arr([sc for _, sc, _ in plant._in_map])
+            s.in_offset = arr([of for _, _, of in plant._in_map])
+        s.vr_out = ctypes.cast(plant._vr_out, ctypes.c_void_p).value
+        if plant._out_map is not None:
+            s.out_mapped = 1
+            s.out_scale = arr([sc for sc, _ in plant._out_map])
+            s.out_offset = arr([of for _, of in plant._out_map])
+        for i in range(3):
+            s.inputs[i] = plant.inputs[i]
+        for i, v in enumerate(plant.last):
+            s.last[i] = v
+        s.t_fmu = plant._time
+        s.fmu_steps = plant.steps
+        # timing and stops
+        s.ts = built.ts
+        s.n_steps = built.scenario.steps
+        s.fall = THETA_FALL if stop_on_fall else math.inf
+        s.stop_x = run.plant.stroke - 1e-6
+        s.k_stop = -1
+        s.stop_events = 1 if record else 0
+        # sensors
+        sensors = rig.sensors
+        self.quantiser: QuantisingSensors | None = None
+        if sensors is None:
+            s.sensor_kind = 0
+        elif isinstance(sensors, QuantisingSensors):
+            s.sensor_kind = 1
+            self.quantiser = sensors if sensors.noisy else None
+            for c in range(3):
+                s.q[c] = sensors.resolution[c]
+                s.sigma[c] = sensors.noise[c]
+        elif isinstance(sensors, WireSensors):
+            s.sensor_kind = 2
+            q = sensors._q
+            e, p = q._enc, q._pres
+            for c, (frame, name, mult) in enumerate(
+                    ((e, "Position", q.q_x), (e, "Angle", q.q_theta),
+                     (p, "PressureA", q.q_p), (p, "PressureB", q.q_p))):
+                sig = frame.signals[frame.index[name]]
+                s.w_offset[c], s.w_scale[c] = sig.offset, sig.scale
+                s.w_min[c], s.w_max[c], s.w_mult[c] = sig.raw_min, sig.raw_max, mult
+            s.A_p = sensors._A_p
+        else:  # unsupported() keeps other sensors in Python
+            raise NativeLoopError(f"no native twin of the sensors {type(sensors).__name__}")
+        s.full_state = 1 if rig.full_state else 0
+        # estimator
+        est = built.estimator
+        if est is not None:
+            s.est_kind = 1
+            p_out = est.C.shape[0]
+            s.est_p = p_out
+            s.est_started = 1 if est._started else 0
+            s.est_init_first = 1 if est.init_from_first else 0
+            flat = [v for row in est.phi_rows for v in row]
+            for i, v in enumerate(flat):
+                s.phi[i] = v
+            for i, v in enumerate(v for row in est.m_rows for v in row):
+                s.m[i] = v
+            for i, v in enumerate(v for row in est.ad_rows for v in row):
+                s.ad[i] = v
+            for i, v in enumerate(v for row in est.c_pinv_rows for v in row):
+                s.cpinv[i] = v
+            for i in range(6):
+                s.gam[i] = est.gamma[i]
+                s.bd[i] = est.bd[i]
+                s.xhat[i] = est.xhat[i]
+        # controller
+        self._setup_block(session.loop.controller, arr)
+        # the loop and rig
+        loop = session.loop
+        s.loop_u = loop.u
+        s.rig_u = rig.u
+        s.held_ticks = loop.held_ticks
+        if callable(getattr(rig, "applied", None)):
+            s.track_force = 1
+            s.f_max, s.u_force, s.u_valve = rig._f_max, rig._u_force, rig._u_max
+        delayed = loop.rig is not rig
+        if delayed:
+            queue = np.array(list(loop.rig._queue),  # type: ignore[attr-defined]
+                             dtype=np.float64)
+            keep.append(queue)
+            s.delay = len(queue)
+            s.queue = _ptr(queue)
+        # disturbances
+        sched = built.schedule
+        s.n_edges = len(sched.edges)
+        s.edges = arr(sched.edges)
+        s.dvalues = arr([v for pair in sched.values for v in pair])
+        s.next_change = 0.0
+        from ..scenario.build import EDGE_TOLERANCE
+
+        s.edge_tol = EDGE_TOLERANCE
+        self.record = record
+        self.xhat = est is not None
+        self._run = library().pl_run
+        self._ref = ctypes.byref(s)
+
+    def _setup_block(self, block: Any, arr: Callable[..., int]) -> None:
+        s = self.s
+        if type(block).__name__ == "FmuBlock":
+            f = block.fmu
+            slave = f._f
+            lib = ctypes.CDLL(slave.dll._name, handle=slave.dll._handle)
+            s.ctrl_kind = 3
+            s.c_comp = slave.component
+            s.c_set_real, s.c_set_bool = _fn(lib.fmi2SetReal), _fn(lib.fmi2SetBoolean)
+            s.c_do_step, s.c_get_real = _fn(lib.fmi2DoStep), _fn(lib.fmi2GetReal)
+            s.c_get_int = _fn(lib.fmi2GetInteger)
+            self._ctrl_lib = lib
+            names = ("x", "x_dot", "theta", "theta_dot", "F", "F_dot", "u_applied",
+                     "fault", "reset", "track", "u", "u_req", "w", "flags", "steps")
+            s.c_vr = arr([f.vr[n] for n in names], np.uint32)
+            s.c_t = f.t
+            for i in range(6):
+                s.c_x[i] = block._x[i]
+            s.c_uapplied = block._u_applied
+            s.c_track, s.c_reset = int(block._track), int(block._reset)
+            s.aw_mode = 3 if block._tracking else 0
+            s.ts = f.ts if f.ts == self.session.built.ts else self.session.built.ts
+        else:
+            from ..control import StatePI
+
+            pi = isinstance(block, StatePI)
+            s.ctrl_kind = 1 if pi else 2
+            gains = block._tki if pi else ()
+            for i in range(6):
+                s.kp[i] = block.Kp[i] if pi else block._negk[i]
+                s.tki[i] = gains[i] if pi else 0.0
+            s.aw_mode = block._mode if pi else 0
+            s.tkb = block._tkb if pi else 0.0
+            s.c_tracked = 1 if pi and block._tracked else 0
+            s.du = block._du
+            s.u_min, s.u_max, s.u_safe = block.u_min, block.u_max, block.u_safe
+            s.on_fault_safe = 1 if block.on_fault == "safe" else 0
+        s.c_u, s.c_ureq, s.c_w = block.u, block.u_req, block.w
+        s.c_flags, s.c_k = block.flags, block.k
+
+    # ---- running ------------------------------------------------------------------------
+    def _chunk(self, size: int) -> dict[str, np.ndarray]:
+        """Fresh arrays for the next ``size`` steps (the trace keeps them as they are)."""
+        s = self.s
+        c: dict[str, np.ndarray] = {
+            "outputs": np.empty((size, 9)), "u": np.empty(size), "u_req": np.empty(size),
+            "w": np.empty(size), "flags": np.empty(size, dtype=np.int64)}
+        if self.xhat:
+            c["xhat"] = np.empty((size, 6))
+        s.o_outputs, s.o_u, s.o_ureq, s.o_w = (_ptr(c["outputs"]), _ptr(c["u"]),
+                                               _ptr(c["u_req"]), _ptr(c["w"]))
+        s.o_flags = _ptr(c["flags"])
+        s.o_xhat = _ptr(c["xhat"]) if self.xhat else None
+        if self.record:
+            c["tm"], c["meas"] = np.empty(size), np.empty((size, 3))
+            c["valid"], c["u_applied"] = np.empty(size, dtype=np.int64), np.empty(size)
+            s.o_tm, s.o_meas, s.o_valid = _ptr(c["tm"]), _ptr(c["meas"]), _ptr(c["valid"])
+            s.o_uapplied = _ptr(c["u_applied"])
+            if self.xhat:
+                c["xraw"] = np.empty((size, 6))
+                s.o_xraw = _ptr(c["xraw"])
+        s.row, s.cap = 0, size
+        if self.quantiser is not None:
+            noise = self.quantiser.noise_rows(size)
+            c["_noise"] = noise
+            s.noise, s.noise_rows, s.noise_pos = _ptr(noise), size, 0
+        return c
+
+    def run(self, progress: Callable[[int], None] | None) -> RunResult:
+        """The run to its end (steps, fall or FMU error): the session's RunResult."""
+        from .session import _result, _trace
+
+        session = self.session
+        built, rec, s = session.built, session.recorder, self.s
+        ts, n_max = built.ts, built.scenario.steps + 1
+        trace = _trace(built, session.exact_samples, self.xhat)
+        emit = _tick_emitter(rec) if rec is not None else None
+        m = Measurement(0.0, 0.0, 0.0, 0.0)
+        status: RunStatus = "ok"
+        message = ""
+        run = built.run
+        if rec is not None:
+            g = built.gains
+            rec.event(0.0, "info", "start", f"run {run.label!r}: {g['type']} "
+                      f"({g.get('member', g.get('source'))}), ts={ts}, "
+                      f"{built.scenario.steps} steps")
+        reported_stop = False
+        base = 0
+        t_loop = time.perf_counter()
+        while True:
+            size = min(n_max - base, CHUNK)
+            c = self._chunk(size)
+            emitted = 0
+            while True:
+                reason = self._run(self._ref)
+                if emit is not None:
+                    stop = s.k_stop if s.k_stop >= 0 and not reported_stop else -1
+                    upto = stop - base + 1 if stop >= base else s.row
+                    self._emit(emit, m, c, base, emitted, upto)
+                    emitted = upto
+                    if stop >= 0:
+                        reported_stop = True
+                        rec.event(stop * ts, "warning", "end-stop",  # type: ignore[union-attr]
+                                  f"slider at the end stop, x = {c['outputs'][stop - base, 0]:g} m")
+                    self._emit(emit, m, c, base, emitted, s.row)
+                    emitted = s.row
+                if reason == PL_DISTURB:
+                    t = s.k * ts
+                    F_d, tau_d = s.inputs[1], s.inputs[2]
+                    rec.disturbance(t, F_d, tau_d)  # type: ignore[union-attr]
+                    if s.k > 0:
+                        rec.event(t, "info", "disturbance",  # type: ignore[union-attr]
+                                  f"F_dist={F_d:g} N, tau_dist={tau_d:g} N·m")
+                    continue
+                if reason == PL_ENDSTOP:
+                    continue
+                break
+            if progress is not None:  # per 100 steps ticked, as the Python loop reports
+                done = base + s.row
+                progress((done // 100 - base // 100) * 100)
+            n_rows = s.row
+            self._flush(trace, c, base, n_rows, ts)
+            if reason == PL_CHUNK:
+                base += n_rows
+                continue
+            k_last = s.k - 1
+            if reason == PL_FELL:
+                status = "fell"
+                message = f"|theta| > {THETA_FALL} rad at t = {k_last * ts:.3f} s"
+                if s.k_stop >= 0:
+                    message = f"slider at the end stop at t = {s.k_stop * ts:.3f} s; " + message
+                if rec is not None:
+                    rec.event(k_last * ts, "warning", "fell", message)
+            elif reason == PL_ERROR:
+                status, message = "error", self._error_text()
+                if rec is not None:
+                    rec.event(s.t_fmu, "error", "fmu", message)
+            break
+        loop_s = time.perf_counter() - t_loop
+        self._write_back(failed=reason == PL_ERROR)
+        return _result(built, trace, status, message, loop_s)
+
+    def _emit(self, emit: Any, m: Measurement, c: dict[str, np.ndarray], base: int,
+              a: int, b: int) -> None:
+        """Record rows a … b−1 of the chunk, one tick each (the Python loop's records)."""
+        if b <= a:
+            return
+        ts = self.session.built.ts
+        outs = c["outputs"][a:b].tolist()
+        tm, meas, valid = c["tm"][a:b].tolist(), c["meas"][a:b].tolist(), c["valid"][a:b]
+        ureq, uap, w = c["u_req"][a:b].tolist(), c["u_applied"][a:b].tolist(), c["w"][a:b]
+        flags = c["flags"][a:b].tolist()
+        xraw = c["xraw"][a:b].tolist() if "xraw" in c else None
+        wl, vl = w.tolist(), valid.tolist()
+        for i in range(b - a):
+            m.t = tm[i]
+            m.x, m.theta, m.F = meas[i]
+            m.valid = bool(vl[i])
+            emit((base + a + i) * ts, tuple(outs[i]), m,
+                 None if xraw is None else xraw[i], ureq[i], uap[i], wl[i], flags[i])
+
+    def _flush(self, trace: Any, c: dict[str, np.ndarray], base: int, n: int,
+               ts: float) -> None:
+        if n == 0:
+            return
+        cols: dict[str, Any] = {
+            "t": (base + np.arange(n, dtype=np.float64)) * ts,
+            "outputs": c["outputs"][:n], "u": c["u"][:n], "u_req": c["u_req"][:n],
+            "w": c["w"][:n], "flags": c["flags"][:n]}
+        if self.xhat:
+            cols["xhat"] = c["xhat"][:n]
+        trace.add(cols)
+
+    def _error_text(self) -> str:
+        s = self.s
+        st = int(s.fmi_status)
+        label = _STATUS[st] if 0 <= st < len(_STATUS) else str(st)
+        call = _CALLS.get(int(s.fmi_call), "an FMI call")
+        if s.fmi_call == 4:
+            block: Any = self.session.loop.controller
+            msgs = block.fmu.messages
+            detail = msgs[-1] if msgs else label
+            return f"controller FMU at t={s.c_t}: {detail}"
+        plant = self.session.plant
+        return f"{call} returned {label} at t = {s.t_fmu:.6f} s{plant._last_log()}"
+
+    def _write_back(self, failed: bool) -> None:
+        """The Python objects as the Python loop leaves them (plant, rig, block, estimator)."""
+        s, session = self.s, self.session
+        plant, rig, loop = session.plant, session.rig, session.loop
+        plant.last = tuple(s.last)
+        plant._time = s.t_fmu
+        plant.steps = s.fmu_steps
+        plant.failed = plant.failed or failed
+        for i in range(3):
+            plant.inputs[i] = s.inputs[i]
+        rig.u = s.rig_u
+        rig.F_dist, rig.tau_dist = s.inputs[1], s.inputs[2]
+        loop.u = s.loop_u
+        loop.held_ticks = s.held_ticks
+        block: Any = loop.controller
+        block.u, block.u_req, block.w = s.c_u, s.c_ureq, s.c_w
+        block.flags, block.k = int(s.c_flags), int(s.c_k)
+        if type(block).__name__ == "FmuBlock":
+            block.fmu.t = s.c_t
+            block._x = tuple(s.c_x)
+            block._u_applied, block._track = s.c_uapplied, bool(s.c_track)
+            block._reset = bool(s.c_reset)
+        elif hasattr(block, "_tracked"):
+            block._tracked = bool(s.c_tracked)
+        est = session.built.estimator
+        if est is not None:
+            est.xhat[:] = list(s.xhat)
+            est._started = bool(s.est_started)
+        if s.delay:  # the delay line, oldest first
+            q = loop.rig._queue  # type: ignore[attr-defined]
+            line = np.ctypeslib.as_array((ctypes.c_double * int(s.delay)).from_address(
+                int(s.queue))).tolist()
+            q.clear()
+            q.extend(line[int(s.qpos):] + line[:int(s.qpos)])
+
+def run_native(session: SimSession, *, progress: Callable[[int], None] | None = None,
+               stop_on_fall: bool = True) -> RunResult:
+    """One session's run in the C loop (the RunResult the Python loop gives)."""
+    nat = NativeRun(session, stop_on_fall=stop_on_fall, record=session.recorder is not None)
+    return nat.run(progress)
+
+
+__all__ = ["INPUTS", "OUTPUTS", "NativeLoopError", "NativeRun", "build", "library",
+           "library_path", "run_native", "unsupported"]
