@@ -25,8 +25,9 @@
 int64_t pl_layout_version(void) { return PL_LAYOUT_VERSION; }
 int64_t pl_sizeof(void) { return (int64_t)sizeof(pl_loop); }
 
-/* Python's round(v) (half to even) in the default rounding mode */
-static double round_even(double v) { return nearbyint(v); }
+/* Python's round(v) (half to even, in the default rounding mode) as the float of the
+ * int it returns: an int has no sign of zero, so -0.0 becomes +0.0 (x + 0.0) */
+static double round_even(double v) { return nearbyint(v) + 0.0; }
 
 /* ---- disturbance schedule: bisect_right(edges, t + tol) ---- */
 static int64_t edges_upto(const pl_loop *s, double x) {

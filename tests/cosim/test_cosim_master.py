@@ -117,7 +117,8 @@ def test_fmu_failure_mid_run_stops_cleanly_and_keeps_the_record(tmp_path, monkey
 
     monkeypatch.setattr(FmuPlant, "step", failing_step)
     sc = _scenario()
-    (res,) = master.run_scenario(sc, out_dir=tmp_path)
+    # the Python loop steps through FmuPlant.step (the native loop: test_native_loop.py)
+    (res,) = master.run_scenario(sc, out_dir=tmp_path, loop="python")
     assert res.status == "error" and "injected" in res.message
     assert len(res.t) == 301 and np.all(np.isfinite(res.X))
     assert res.log_path is not None and res.log_path.exists()

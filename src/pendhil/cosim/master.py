@@ -153,10 +153,11 @@ def run_plan(plan: SimPlan, *, out_dir: str | Path | None = None, record: bool =
 
 def run_scenario(scenario: Scenario, *, out_dir: str | Path | None = None,
                  fmu: str | Path | None = None, record: bool = True,
-                 progress: Callable[[int], None] | None = None) -> list[RunResult]:
+                 progress: Callable[[int], None] | None = None,
+                 loop: LoopKind = DEFAULT_LOOP) -> list[RunResult]:
     """:func:`prepare` then :func:`run_plan`."""
     return run_plan(prepare(scenario, fmu), out_dir=out_dir, record=record,
-                    progress=progress)
+                    progress=progress, loop=loop)
 
 
 def describe(results: Sequence[RunResult]) -> list[dict[str, Any]]:

@@ -448,6 +448,8 @@ class NativeRun:
             c = self._chunk(size)
             emitted = 0
             while True:
+                if progress is not None:  # pause every 100 steps, as the Python loop reports
+                    s.cap = min(size, ((base + s.row) // 100 + 1) * 100 - base)
                 reason = self._run(self._ref)
                 if emit is not None:
                     stop = s.k_stop if s.k_stop >= 0 and not reported_stop else -1
@@ -468,12 +470,12 @@ class NativeRun:
                         rec.event(t, "info", "disturbance",  # type: ignore[union-attr]
                                   f"F_dist={F_d:g} N, tau_dist={tau_d:g} N·m")
                     continue
-                if reason == PL_ENDSTOP:
+                if reason in (PL_CHUNK, PL_ENDSTOP) and progress is not None \
+                        and (base + s.row) % 100 == 0:  # step k, k % 100 == 99, was stepped
+                    progress(100)
+                if reason == PL_ENDSTOP or (reason == PL_CHUNK and s.row < size):
                     continue
                 break
-            if progress is not None:  # per 100 steps ticked, as the Python loop reports
-                done = base + s.row
-                progress((done // 100 - base // 100) * 100)
             n_rows = s.row
             self._flush(trace, c, base, n_rows, ts)
             if reason == PL_CHUNK:

@@ -22,7 +22,7 @@ from typing import Any
 
 from ..cosim.master import run_built
 from ..cosim.plant import FmuPlant, default_fmu
-from ..cosim.session import RunResult
+from ..cosim.session import DEFAULT_LOOP, LoopKind, RunResult
 from ..fmu import FmuError
 from ..metrics import response_metrics
 from ..scenario import (
@@ -127,17 +127,18 @@ def warm(spec: SweepSpec, rows: list[Row]) -> int:
 
 def execute_row(spec: SweepSpec, row: Row, *, fmu: str | None = None, record: bool = False,
                 out_dir: str | Path | None = None,
-                reuse: bool = True) -> tuple[Resolved, RunResult]:
+                reuse: bool = True, loop: LoopKind = DEFAULT_LOOP) -> tuple[Resolved, RunResult]:
     """Build and run one row: on this worker's reused FMU instance (``reuse``), recorded
-    into an MCAP session with ``record`` (its metadata names the sweep and the row)."""
+    into an MCAP session with ``record`` (its metadata names the sweep and the row);
+    ``loop``: the native or the Python loop (the same numbers)."""
     res = resolve(spec, row)
     return res, execute_resolved(spec, res, fmu=fmu, record=record, out_dir=out_dir,
-                                 reuse=reuse)
+                                 reuse=reuse, loop=loop)
 
 
 def execute_resolved(spec: SweepSpec, res: Resolved, *, fmu: str | None = None,
                      record: bool = False, out_dir: str | Path | None = None,
-                     reuse: bool = True) -> RunResult:
+                     reuse: bool = True, loop: LoopKind = DEFAULT_LOOP) -> RunResult:
     """:func:`execute_row` of a resolved row."""
     row = res.row
     built = build(res)
@@ -149,13 +150,13 @@ def execute_resolved(spec: SweepSpec, res: Resolved, *, fmu: str | None = None,
                       "values": row.values_json()}}
     try:
         out = run_built(res.world, built, fmu=fmu, out_dir=out_dir, record=record,
-                        plant=plant, delay=res.delay, metadata=meta)
+                        plant=plant, delay=res.delay, metadata=meta, loop=loop)
     except FmuError:
         if plant is None:
             raise
         _new_plant(fmu)  # a reset the instance refused: a fresh one, and again
         out = run_built(res.world, build(res), fmu=fmu, out_dir=out_dir, record=record,
-                        plant=_plant(fmu), delay=res.delay, metadata=meta)
+                        plant=_plant(fmu), delay=res.delay, metadata=meta, loop=loop)
     return out
 
 
