@@ -219,8 +219,16 @@ def unsupported(session: SimSession) -> str | None:
     est = built.estimator
     if est is not None and (est.n != 6 or not 1 <= est.C.shape[0] <= 3):
         return "the estimator does not have 6 states and at most 3 outputs"
-    if type(loop.estimator) is not type(est) and loop.estimator is not est:
+    if loop.estimator is not est:
         return "the loop's estimator is not the run's"
+    sensors = session.rig.sensors
+    if sensors is not None and not isinstance(sensors, (QuantisingSensors, WireSensors)):
+        return f"the sensors {type(sensors).__name__} have no native twin"
+    from .session import DelayedRig
+
+    if loop.rig is not session.rig and not (isinstance(loop.rig, DelayedRig)
+                                            and loop.rig.rig is session.rig):
+        return "the loop drives another rig than the session's"
     return None
 
 
