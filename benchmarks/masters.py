@@ -16,10 +16,13 @@ The loop: the ``default`` scenario's plant FMU and its state-PI design at Ts = 1
                   getReal/setReal/doStep per step
 
 The pendhil rows time the step loop alone (``RunResult.loop_s``: ticks and FMU steps, not
-building or metrics); the others time ``step`` calls after initialisation. Each figure is
-the median over ``--repeats`` of the mean µs per step; ``ratio`` is to the floor measured in
-the same run. Ecos and libcosim exchange values in Jacobi order (the controller's u acts one
-period later); the cost per step is what is compared. ``--json`` prints one document.
+building or metrics); the others time ``step`` calls after initialisation. Each master is
+timed ``--repeats`` times (mean µs per step of a whole run, wall clock): ``best`` is the
+fastest repeat, the least disturbed by other processes on a shared machine (there the
+wall time of a run includes the time it waits for a core), ``median`` the median; the
+ratio to the floor and the targets use ``best`` of both. Ecos and libcosim exchange values
+in Jacobi order (the controller's u acts one period later); the cost per step is what is
+compared. ``--json`` prints one document.
 
     .venv/bin/python benchmarks/masters.py [--steps 10000] [--repeats 5] [--json]
 """
@@ -44,8 +47,8 @@ from typing import Any
 STATES = ("x", "x_dot", "theta", "theta_dot", "F", "F_dot")
 
 
-def _median(fn: Callable[[], float], repeats: int) -> float:
-    return statistics.median(fn() for _ in range(repeats))
+def _samples(fn: Callable[[], float], repeats: int) -> list[float]:
+    return [fn() for _ in range(repeats)]
 
 
 def _pendhil(steps: int, loop: str, controller: str) -> Callable[[], float]:
@@ -202,6 +205,7 @@ def main(argv: list[str] | None = None) -> int:
     from pendhil.export.ssp import export_system
 
     rows: dict[str, float | str] = {}
+    best: dict[str, float] = {}
     with tempfile.TemporaryDirectory(prefix="pendhil-masters-") as tmp:
         ssp, _ = export_system("default", None, Path(tmp) / "default.ssp")
         parts = _ssp_parts(ssp, Path(tmp) / "ssp")
@@ -219,32 +223,35 @@ def main(argv: list[str] | None = None) -> int:
             try:
                 fn = make()
                 fn()  # warm-up: loads, extraction, first-call costs
-                rows[name] = _median(fn, args.repeats)
+                got = _samples(fn, args.repeats)
+                rows[name] = statistics.median(got)
+                best[name] = min(got)
             except Exception as exc:  # a master that is not installed here
                 rows[name] = f"unavailable: {type(exc).__name__}: {exc}"
-    floor = rows.get("floor")
+    floor = best.get("floor")
     doc: dict[str, Any] = {
         "steps": args.steps, "repeats": args.repeats,
         "load_average": list(os.getloadavg()),
         "us_per_step": rows,
-        "ratio_to_floor": {k: v / floor for k, v in rows.items()
-                           if isinstance(v, float) and isinstance(floor, float)},
+        "best_us_per_step": best,
+        "ratio_to_floor": {k: v / floor for k, v in best.items() if floor},
     }
-    if isinstance(floor, float) and isinstance(rows.get("native"), float):
-        nat = float(rows["native"])
+    if floor and "native" in best:
+        nat = best["native"]
         doc["targets"] = {"native_le_3x_floor": nat <= 3.0 * floor}
-        if isinstance(rows.get("ecos"), float):
-            doc["targets"]["native_3x_faster_than_ecos"] = 3.0 * nat <= float(rows["ecos"])
+        if "ecos" in best:
+            doc["targets"]["native_3x_faster_than_ecos"] = 3.0 * nat <= best["ecos"]
     if args.json:
         print(json.dumps(doc, indent=2))
         return 0
     print(f"{args.steps} steps of 1 ms, median of {args.repeats}; load average "
           + " ".join(f"{v:.2f}" for v in doc["load_average"]))
-    print(f"{'master':<12} {'µs/step':>9} {'× floor':>8}")
+    print(f"{'master':<12} {'best µs':>9} {'median µs':>10} {'× floor':>8}")
     for name, v in rows.items():
         if isinstance(v, float):
             r = doc["ratio_to_floor"].get(name)
-            print(f"{name:<12} {v:>9.3f} {'' if r is None else f'{r:>8.1f}'}")
+            print(f"{name:<12} {best[name]:>9.3f} {v:>10.3f} "
+                  f"{'' if r is None else f'{r:>8.1f}'}")
         else:
             print(f"{name:<12} {v}")
     for k, ok in doc.get("targets", {}).items():
