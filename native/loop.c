@@ -155,13 +155,13 @@ static int fmu_period(pl_loop *s, const double *x, int fault, double *u_out) {
     bools[2] = (int)s->c_track;
     st = s->c_set_real(s->c_comp, vr, 7, in);
     if (st <= 1) st = s->c_set_bool(s->c_comp, vr + 7, 3, bools);
-    if (st <= 1) st = s->c_do_step(s->c_comp, s->c_t, s->ts, 1);
+    if (st <= 1) st = s->c_do_step(s->c_comp, s->c_t, s->c_ts, 1);
     if (st > 1) {
         s->fmi_call = PL_CALL_CTRL;
         s->fmi_status = st;
         return PL_ERROR;
     }
-    s->c_t += s->ts;
+    s->c_t += s->c_ts;
     s->c_get_real(s->c_comp, vr + 10, 3, out);
     s->c_get_int(s->c_comp, vr + 13, 2, ints);
     s->c_track = s->c_reset = 0;

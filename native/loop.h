@@ -11,7 +11,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
-#define PL_LAYOUT_VERSION 1
+#define PL_LAYOUT_VERSION 2
 
 /* pl_run's return values (why the call stopped) */
 #define PL_CHUNK 0   /* the output arrays are full (cap rows written) */
@@ -105,7 +105,8 @@ typedef struct pl_loop {
     pl_get_real c_get_real;
     pl_get_int c_get_int;
     const unsigned int *c_vr; /* 7 real inputs, 3 booleans, 3 real outputs, 2 integer outputs */
-    double c_t;
+    double c_t;          /* the controller FMU's time and step */
+    double c_ts;
     double c_x[6];        /* the last finite state handed to the FMU */
     double c_uapplied;
     int64_t c_track, c_reset;

@@ -50,7 +50,7 @@ log = logging.getLogger(__name__)
 
 LIB_NAME = {"win32": "pendhil_loop.dll", "darwin": "libpendhil_loop.dylib"}.get(
     sys.platform, "libpendhil_loop.so")
-LAYOUT_VERSION = 1
+LAYOUT_VERSION = 2
 
 # pl_run's return values (native/loop.h)
 PL_CHUNK, PL_DONE, PL_FELL, PL_ERROR, PL_DISTURB, PL_ENDSTOP = range(6)
@@ -88,7 +88,7 @@ class PlLoop(ctypes.Structure):
         ("tkb", _d), ("du", _d), ("u_min", _d), ("u_max", _d), ("u_safe", _d),
         ("c_u", _d), ("c_ureq", _d), ("c_w", _d),
         ("c_comp", _p), ("c_set_real", _p), ("c_set_bool", _p), ("c_do_step", _p),
-        ("c_get_real", _p), ("c_get_int", _p), ("c_vr", _p), ("c_t", _d),
+        ("c_get_real", _p), ("c_get_int", _p), ("c_vr", _p), ("c_t", _d), ("c_ts", _d),
         ("c_x", _d * 6), ("c_uapplied", _d), ("c_track", _i), ("c_reset", _i),
         ("loop_u", _d), ("rig_u", _d), ("held_ticks", _i), ("track_force", _i),
         ("f_max", _d), ("u_force", _d), ("u_valve", _d),
@@ -383,7 +383,7 @@ class NativeRun:
             s.c_uapplied = block._u_applied
             s.c_track, s.c_reset = int(block._track), int(block._reset)
             s.aw_mode = 3 if block._tracking else 0
-            s.ts = f.ts if f.ts == self.session.built.ts else self.session.built.ts
+            s.c_ts = f.ts
         else:
             from ..control import StatePI
 
