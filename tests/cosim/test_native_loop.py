@@ -224,3 +224,20 @@ def test_sweep_rows_are_the_same_with_either_loop() -> None:
     for row in rows(spec):
         (_, a), (_, b) = (execute_row(spec, row, loop=loop) for loop in ("python", "native"))
         assert_same(a, b)
+
+
+def test_without_the_library_the_python_loop_runs(monkeypatch: pytest.MonkeyPatch,
+                                                  caplog: pytest.LogCaptureFixture) -> None:
+    """A machine with neither a packaged library nor a compiler: a warning, the same run."""
+    from pendhil.cosim import native
+
+    def missing() -> None:
+        raise native.NativeLoopError("cmake not found on PATH")
+
+    built = prepare(load_scenario("friction")).runs[0]
+    ref = simulate(built, loop="native")
+    monkeypatch.setattr(native, "library", missing)
+    with caplog.at_level("WARNING"):
+        got = simulate(prepare(load_scenario("friction")).runs[0], loop="native")
+    assert "native loop is unavailable" in caplog.text
+    assert_same(ref, got)

@@ -176,8 +176,16 @@ class SimSession:
 
             why = native.unsupported(self)
             if why is None:
-                return native.run_native(self, progress=progress, stop_on_fall=stop_on_fall)
-            log.info("run %r in the Python loop: %s", self.built.run.label, why)
+                try:
+                    native.library()
+                except native.NativeLoopError as exc:  # no compiler, no packaged library
+                    log.warning("the native loop is unavailable, the Python loop runs "
+                                "(the same numbers, slower): %s", exc)
+                else:
+                    return native.run_native(self, progress=progress,
+                                             stop_on_fall=stop_on_fall)
+            else:
+                log.info("run %r in the Python loop: %s", self.built.run.label, why)
         return self._run_python(progress, stop_on_fall)
 
     def _run_python(self, progress: Callable[[int], None] | None,
