@@ -297,8 +297,9 @@ int64_t pl_run(pl_loop *s) {
             y[1] = o[2];
             y[2] = o[4];
         } else if (s->sensor_kind == 1) {
-            const double *n = s->noise + 3 * s->noise_pos;
-            s->noise_pos += 1;
+            static const double quiet[3] = {0.0, 0.0, 0.0};
+            const double *n = quiet; /* no sigma > 0: no noise drawn */
+            if (s->noise && s->noise_pos < s->noise_rows) n = s->noise + 3 * s->noise_pos++;
             y[0] = quantise(s, o[0], 0, n);
             y[1] = quantise(s, o[2], 1, n);
             y[2] = quantise(s, o[4], 2, n);
