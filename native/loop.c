@@ -9,6 +9,7 @@
  *   or a controller FMU through its FMI 2.0 calls),
  *   write u through the delay line, tracking with the force-limited command,
  *   the end stop and the fall checks, then one fmi2DoStep of the plant with u held.
+ * The state x is the first six outputs (pendhil.cosim.plant.STATES = OUTPUTS[:6]).
  * Sums are written left to right as the Python expressions are, and the library is built
  * without fused multiply-add (-ffp-contract=off): the same IEEE operations in the same
  * order give the same bits.
@@ -227,7 +228,7 @@ static const double *estimate(pl_loop *s, const double *y, int valid, double u_p
 
 /* ---- the plant step (cosim/plant.py FmuPlant.step) ---- */
 static int plant_step(pl_loop *s) {
-    double send[3], out[9];
+    double send[3], out[PL_MAX_OUT];
     const double *src = s->inputs;
     int st, i;
     if (s->in_mapped) {
@@ -251,22 +252,22 @@ static int plant_step(pl_loop *s) {
     }
     s->t_fmu += s->ts;
     s->fmu_steps += 1;
-    st = s->get_real(s->comp, s->vr_out, 9, out);
+    st = s->get_real(s->comp, s->vr_out, (size_t)s->n_out, out);
     if (st > 1) {
         s->fmi_call = PL_CALL_GET_REAL;
         s->fmi_status = st;
         return PL_ERROR;
     }
     if (s->out_mapped)
-        for (i = 0; i < 9; i++) s->last[i] = out[i] * s->out_scale[i] + s->out_offset[i];
+        for (i = 0; i < s->n_out; i++) s->last[i] = out[i] * s->out_scale[i] + s->out_offset[i];
     else
-        for (i = 0; i < 9; i++) s->last[i] = out[i];
+        for (i = 0; i < s->n_out; i++) s->last[i] = out[i];
     return 0;
 }
 
 /* the command the actuator delivers (cosim/rig.py FmuRig._applied) */
 static double applied(const pl_loop *s) {
-    double u = s->rig_u, m, F = s->last[4];
+    double u = s->rig_u, m, F = s->last[s->iF];
     m = u < s->u_valve ? u : s->u_valve;    /* min(u_max, u) */
     u = m > -s->u_valve ? m : -s->u_valve;  /* max(-u_max, ·) */
     if (F >= s->f_max && u > s->u_force) return s->u_force;
@@ -293,20 +294,20 @@ int64_t pl_run(pl_loop *s) {
         s->resume = 0;
         /* read */
         if (s->sensor_kind == 0) {
-            y[0] = o[0];
-            y[1] = o[2];
-            y[2] = o[4];
+            y[0] = o[s->ix];
+            y[1] = o[s->itheta];
+            y[2] = o[s->iF];
         } else if (s->sensor_kind == 1) {
             static const double quiet[3] = {0.0, 0.0, 0.0};
             const double *n = quiet; /* no sigma > 0: no noise drawn */
             if (s->noise && s->noise_pos < s->noise_rows) n = s->noise + 3 * s->noise_pos++;
-            y[0] = quantise(s, o[0], 0, n);
-            y[1] = quantise(s, o[2], 1, n);
-            y[2] = quantise(s, o[4], 2, n);
+            y[0] = quantise(s, o[s->ix], 0, n);
+            y[1] = quantise(s, o[s->itheta], 1, n);
+            y[2] = quantise(s, o[s->iF], 2, n);
         } else {
-            double pa = wire(s, o[6], 2), pb = wire(s, o[7], 3);
-            y[0] = wire(s, o[0], 0);
-            y[1] = wire(s, o[2], 1);
+            double pa = wire(s, o[s->ipA], 2), pb = wire(s, o[s->ipB], 3);
+            y[0] = wire(s, o[s->ix], 0);
+            y[1] = wire(s, o[s->itheta], 1);
             y[2] = s->A_p * (pa - pb);
         }
         valid = isfinite(y[0] + y[1] + y[2]);
@@ -357,7 +358,7 @@ int64_t pl_run(pl_loop *s) {
             u_applied = u;
         }
         /* record */
-        for (c = 0; c < 9; c++) s->o_outputs[9 * r + c] = o[c];
+        for (c = 0; c < s->n_out; c++) s->o_outputs[s->n_out * r + c] = o[c];
         s->o_u[r] = u;
         s->o_ureq[r] = s->c_ureq;
         s->o_w[r] = s->c_w;
@@ -369,11 +370,11 @@ int64_t pl_run(pl_loop *s) {
         if (s->o_uapplied) s->o_uapplied[r] = u_applied;
         s->row = r + 1;
         s->k = k + 1;
-        if (s->k_stop < 0 && fabs(o[0]) >= s->stop_x) {
+        if (s->k_stop < 0 && fabs(o[s->ix]) >= s->stop_x) {
             s->k_stop = k;
             endstop = 1;
         }
-        if (fabs(o[2]) > s->fall) return PL_FELL;
+        if (fabs(o[s->itheta]) > s->fall) return PL_FELL;
         if (k == s->n_steps) return PL_DONE;
         if (plant_step(s)) return PL_ERROR;
         if (endstop && s->stop_events) return PL_ENDSTOP;

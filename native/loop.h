@@ -11,7 +11,8 @@
 #include <stddef.h>
 #include <stdint.h>
 
-#define PL_LAYOUT_VERSION 2
+#define PL_LAYOUT_VERSION 3
+#define PL_MAX_OUT 32 /* outputs read per step at most */
 
 /* pl_run's return values (why the call stopped) */
 #define PL_CHUNK 0   /* the output arrays are full (cap rows written) */
@@ -43,14 +44,16 @@ typedef struct pl_loop {
     const int64_t *in_index;   /* per sent input: its index in inputs[] (u, F_dist, tau_dist) */
     const double *in_scale;    /* per sent input: sent = (inputs[j] - offset) / scale */
     const double *in_offset;
-    const unsigned int *vr_out; /* 9 value references (x … F_fr), resolved by name */
+    const unsigned int *vr_out; /* n_out value references (OUTPUTS), resolved by name */
     const double *out_scale;    /* per output: loop = fmu * scale + offset */
     const double *out_offset;
     int64_t n_in;
     int64_t in_mapped;  /* 0: inputs sent as they are (n_in == 3) */
     int64_t out_mapped; /* 0: outputs are the loop's values */
     double inputs[3];   /* u, F_dist, tau_dist held over the next step */
-    double last[9];     /* the outputs after the last step (loop units) */
+    int64_t n_out;      /* outputs read per step (pendhil.cosim.plant.OUTPUTS) */
+    int64_t ix, itheta, iF, ipA, ipB; /* where x, theta, F, p_A, p_B are among them */
+    double last[PL_MAX_OUT]; /* the outputs after the last step (loop units) */
     double t_fmu;       /* the FMU's time: the sum of the steps taken */
     int64_t fmu_steps;
     int64_t fmi_call;   /* after PL_ERROR: which call (PL_CALL_*) */
@@ -130,7 +133,7 @@ typedef struct pl_loop {
 
     /* ---- output arrays: rows row … cap-1 are written ---- */
     int64_t row, cap;
-    double *o_outputs;    /* cap x 9 */
+    double *o_outputs;    /* cap x n_out */
     double *o_u, *o_ureq, *o_w;
     int64_t *o_flags;
     double *o_xhat;       /* cap x 6 (the state the controller used, NaN when held) or NULL */

@@ -50,7 +50,8 @@ log = logging.getLogger(__name__)
 
 LIB_NAME = {"win32": "pendhil_loop.dll", "darwin": "libpendhil_loop.dylib"}.get(
     sys.platform, "libpendhil_loop.so")
-LAYOUT_VERSION = 2
+LAYOUT_VERSION = 3
+MAX_OUT = 32  # PL_MAX_OUT
 
 # pl_run's return values (native/loop.h)
 PL_CHUNK, PL_DONE, PL_FELL, PL_ERROR, PL_DISTURB, PL_ENDSTOP = range(6)
@@ -71,7 +72,8 @@ class PlLoop(ctypes.Structure):
         ("vr_in", _p), ("in_index", _p), ("in_scale", _p), ("in_offset", _p),
         ("vr_out", _p), ("out_scale", _p), ("out_offset", _p),
         ("n_in", _i), ("in_mapped", _i), ("out_mapped", _i),
-        ("inputs", _d * 3), ("last", _d * 9), ("t_fmu", _d), ("fmu_steps", _i),
+        ("inputs", _d * 3), ("n_out", _i), ("ix", _i), ("itheta", _i), ("iF", _i),
+        ("ipA", _i), ("ipB", _i), ("last", _d * MAX_OUT), ("t_fmu", _d), ("fmu_steps", _i),
         ("fmi_call", _i), ("fmi_status", _i),
         ("ts", _d), ("k", _i), ("n_steps", _i), ("fall", _d), ("stop_x", _d),
         ("k_stop", _i), ("stop_events", _i), ("resume", _i),
@@ -221,6 +223,8 @@ def unsupported(session: SimSession) -> str | None:
         return "the estimator does not have 6 states and at most 3 outputs"
     if loop.estimator is not est:
         return "the loop's estimator is not the run's"
+    if len(OUTPUTS) > MAX_OUT or session.plant._n_out.value != len(OUTPUTS):
+        return f"the plant reads {session.plant._n_out.value} outputs (at most {MAX_OUT})"
     sensors = session.rig.sensors
     if sensors is not None and not isinstance(sensors, (QuantisingSensors, WireSensors)):
         return f"the sensors {type(sensors).__name__} have no native twin"
@@ -274,6 +278,13 @@ class NativeRun:
             s.out_offset = arr([of for _, of in plant._out_map])
         for i in range(3):
             s.inputs[i] = plant.inputs[i]
+        n_out = len(OUTPUTS)
+        if n_out > MAX_OUT or plant._n_out.value != n_out:
+            raise NativeLoopError(f"the native loop reads at most {MAX_OUT} outputs, "
+                                  f"the plant {plant._n_out.value}")
+        s.n_out = n_out
+        s.ix, s.itheta, s.iF, s.ipA, s.ipB = (OUTPUTS.index(n) for n in
+                                              ("x", "theta", "F", "p_A", "p_B"))
         for i, v in enumerate(plant.last):
             s.last[i] = v
         s.t_fmu = plant._time
@@ -407,7 +418,8 @@ class NativeRun:
         """Fresh arrays for the next ``size`` steps (the trace keeps them as they are)."""
         s = self.s
         c: dict[str, np.ndarray] = {
-            "outputs": np.empty((size, 9)), "u": np.empty(size), "u_req": np.empty(size),
+            "outputs": np.empty((size, len(OUTPUTS))), "u": np.empty(size),
+            "u_req": np.empty(size),
             "w": np.empty(size), "flags": np.empty(size, dtype=np.int64)}
         if self.xhat:
             c["xhat"] = np.empty((size, 6))
@@ -554,7 +566,7 @@ class NativeRun:
         """The Python objects as the Python loop leaves them (plant, rig, block, estimator)."""
         s, session = self.s, self.session
         plant, rig, loop = session.plant, session.rig, session.loop
-        plant.last = tuple(s.last)
+        plant.last = tuple(s.last[:len(OUTPUTS)])
         plant._time = s.t_fmu
         plant.steps = s.fmu_steps
         plant.failed = plant.failed or failed
