@@ -17,7 +17,6 @@ from typing import Any
 import numpy as np
 
 from ..fmu import FmuError
-from ..log import Recorder
 from ..loop import FLAG_SATURATED
 from ..metrics import response_metrics
 from ..scenario import BuiltRun, Scenario, build_runs
@@ -123,6 +122,8 @@ def run_built(scenario: Scenario, built: BuiltRun, *, fmu: str | Path | MappedFm
     (native or python) as in :meth:`SimSession.run`."""
     rec = None
     if record:
+        from ..log import Recorder  # the MCAP machinery only when recording (start-up)
+
         rec = Recorder.create(out_dir, scenario=scenario.session_name(built.run),
                               metadata={**built.metadata(), **(metadata or {})},
                               attachments={"scenario.toml": scenario.source or ""},
