@@ -11,6 +11,14 @@ schedule, writing every per-step value into numpy arrays that the run's
 loop's, operation for operation (no fused multiply-add): :func:`run_native` gives the
 :class:`~.session.RunResult` the Python loop gives, bit for bit.
 
+Where numpy could differ in the last bit: the Python loop's only numpy operation per step
+is the estimator's first-sample initialisation x̂ = C⁺ y (a matrix-vector product, BLAS);
+for the pendulum's C (rows selecting x, θ, F) C⁺ is exactly 0 and 1, one non-zero product
+per row, so every summation order gives the same bits (the C loop sums in index order).
+Everything else per step is plain float arithmetic, written out left to right on both
+sides. One behaviour differs: a non-finite output makes Python's ``round()`` raise in the
+quantisers, where the C loop measures NaN and holds.
+
 Where the library comes from (:func:`library_path`): the copy built into the cache
 (``$XDG_CACHE_HOME/pendhil/<version>/native/``, rebuilt when ``native/`` in a source
 checkout is newer), else the one installed with the package (``pendhil/_native/``), else
@@ -40,7 +48,7 @@ import numpy as np
 from ..fmu import FmuError, cache_dir
 from ..loop import THETA_FALL, Measurement, _tick_emitter
 from ..stream.trace import CHUNK
-from .plant import _STATUS, INPUTS, OUTPUTS
+from .plant import _STATUS, OUTPUTS
 from .rig import QuantisingSensors, WireSensors
 
 if TYPE_CHECKING:
@@ -604,5 +612,5 @@ def run_native(session: SimSession, *, progress: Callable[[int], None] | None = 
     return nat.run(progress)
 
 
-__all__ = ["INPUTS", "OUTPUTS", "NativeLoopError", "NativeRun", "build", "library",
+__all__ = ["NativeLoopError", "NativeRun", "build", "library",
            "library_path", "run_native", "unsupported"]
