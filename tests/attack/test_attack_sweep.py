@@ -98,8 +98,13 @@ def _alive(pid: int) -> bool:
     return not (stat.exists() and stat.read_text().split()[2] == "Z")
 
 
+LONG_RUNS = 2000
+
+
 def _start_long_sweep(tmp_path: Path, out: Path, name: str = "long"):
-    p = spec(tmp_path, name, samples=600, duration=2.0)
+    # more work than a SIGTERM sent at the first written batch can miss (the native loop
+    # finished 600 two-second runs before a loaded host signalled), small enough to resume
+    p = spec(tmp_path, name, samples=LONG_RUNS, duration=20.0)
     proc = subprocess.Popen(cli_cmd("sweep", str(p), "--out", str(out), "--workers", "2",
                                     "--no-plot"), env=env(), stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
@@ -126,14 +131,14 @@ def test_sigterm_merges_the_parts_ends_the_workers_and_exits_130(pendhil, tmp_pa
     time.sleep(0.2)
     assert not [w for w in workers if _alive(w)], "a pool worker outlived the sweep"
     table = pq.read_table(out / "long.parquet")
-    assert 0 < table.num_rows < 600
+    assert 0 < table.num_rows < LONG_RUNS
     assert not (out / "long.parts").exists()  # merged
     r = pendhil("sweep", str(p), "--out", str(out), "--resume", "--json", "--no-plot",
                 timeout=300)
     assert r.rc == 0, r.err
-    assert json.loads(r.out)["runs"] == 600
+    assert json.loads(r.out)["runs"] == LONG_RUNS
     runs = pq.read_table(out / "long.parquet").column("run").to_pylist()
-    assert runs == list(range(600))  # nothing lost, nothing twice
+    assert runs == list(range(LONG_RUNS))  # nothing lost, nothing twice
 
 
 @pytest.mark.slow

@@ -107,11 +107,13 @@ def pool_results(spec: SweepSpec, chunks: Sequence[list[Row]], workers: int,
                 yield rows
         finished = True
     finally:
-        for f in pending:
-            f.cancel()
+        # an interrupted sweep ends the workers without cancelling the futures first: the
+        # pool's manager thread then marks every pending future broken; a future cancelled
+        # before that makes the manager thread itself fail with InvalidStateError (CPython
+        # 3.11's ProcessPoolExecutor.terminate_broken), a traceback on stderr
         if not finished:
             _stop_workers(ex)
-        ex.shutdown(wait=True, cancel_futures=True)
+        ex.shutdown(wait=True)
 
 
 #: s a Dask scheduler has to accept the connection and answer the handshake
