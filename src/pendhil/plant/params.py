@@ -21,6 +21,10 @@ FRICTION_MODELS = ("off", "viscous", "stribeck")
 #: "cart" as in the paper's eq. (23)/(24) (cart equation only), "consistent" in both
 #: the cart and the pendulum equations (the force really applied to the slider).
 TD_COUPLINGS = ("cart", "consistent")
+#: The actuator in front of the mechanics (FMU Integer parameter ``actuator``, 0 / 1):
+#: "paper", the third-order linear force model of eq. (22); "pneumatic", two chambers
+#: filled and emptied through a proportional valve (docs/pneumatic-model.md).
+ACTUATORS = ("paper", "pneumatic")
 
 
 class ParameterError(PendhilError, ValueError):
@@ -59,7 +63,33 @@ class PendulumParams:
     u_max        valve range about its neutral: |u| ≤ u_max, V           5.0 (0–10 V valve,
                  5 V neutral, Festo MPYE type)
     friction     "stribeck" (default, with stick-slip), "viscous" (b·ẋ only) or "off"
-    td_coupling  "cart" (paper) or "consistent" (see TD_COUPLINGS)
+    td_coupling  "cart" (paper) or "consistent" (see TD_COUPLINGS); no effect with the
+                 pneumatic actuator (its force acts on slider and rod alike)
+    actuator     "paper" (eq. 22, default) or "pneumatic" (see ACTUATORS)
+
+    The pneumatic actuator (docs/pneumatic-model.md; used only with actuator =
+    "pneumatic"; with the paper set p_s, p_0, A_p and stroke above are its supply,
+    exhaust, piston and half stroke):
+
+    V_dead     dead volume of each chamber, m³                 5e-6 (assumption: ports +
+               ≈ 0.4 m of 4 mm tubing)
+    T_s        supply air temperature, K                        293.15 (ISO 6358's T0)
+    C_valve    ISO 6358 sonic conductance of one fully open     2.75e-8 (Festo
+               metering edge, m³/(s·Pa)                         MPYE-5-1/8-HF, 700 l/min
+               ANR at 7.013 → 6.013 bar abs with b_cr 0.3:
+               C = q_n/(60000·p1·φ(p2/p1)) = 2.7502e-8)
+    b_cr       critical pressure ratio, in (0, 1)               0.3 (assumption: not
+               published for the MPYE)
+    r_lam      ratio above which the flow is linear in (1 − r), 0.995 (assumption)
+               in (b_cr, 1)
+    leak       leakage conductance of every edge at null, as    0.002 (assumption)
+               a fraction of C_valve, ≥ 0
+    omega_v    spool natural frequency, rad/s                   2π·100 (assumption, the
+               MPYE's ≈ 100 Hz corner)
+    zeta_v     spool damping ratio                              0.7 (assumption)
+    n_poly     polytropic exponent of the chambers, [1, 1.4]    1.2 (Richer & Hurmuzlu)
+    p_A_start, initial chamber pressures, Pa abs; 0 = the       0 (the equilibrium)
+    p_B_start  valve-at-null equilibrium, else in [p_0, p_s]
     """
 
     m_s: float = 0.91
@@ -84,11 +114,24 @@ class PendulumParams:
     u_max: float = 5.0
     friction: str = "stribeck"
     td_coupling: str = "cart"
+    actuator: str = "paper"
+    V_dead: float = 5e-6
+    T_s: float = 293.15
+    C_valve: float = 2.75e-8
+    b_cr: float = 0.3
+    r_lam: float = 0.995
+    leak: float = 0.002
+    omega_v: float = 2.0 * math.pi * 100.0
+    zeta_v: float = 0.7
+    n_poly: float = 1.2
+    p_A_start: float = 0.0
+    p_B_start: float = 0.0
 
     def __post_init__(self) -> None:
         positive = ("m_s", "m_p", "L", "A_p", "V_0", "p_s", "p_0", "K_0", "Omega_0", "zeta",
-                    "delta", "v_s", "g", "stroke", "u_max")
-        nonnegative = ("K_v", "T_D", "F_s", "F_c", "b")
+                    "delta", "v_s", "g", "stroke", "u_max", "V_dead", "T_s", "C_valve",
+                    "omega_v", "zeta_v")
+        nonnegative = ("K_v", "T_D", "F_s", "F_c", "b", "leak", "p_A_start", "p_B_start")
         for name in positive + nonnegative:
             value = getattr(self, name)
             if not isinstance(value, (int, float)) or isinstance(value, bool):
@@ -114,6 +157,30 @@ class PendulumParams:
         if self.td_coupling not in TD_COUPLINGS:
             raise ParameterError(
                 f"td_coupling must be one of {TD_COUPLINGS}, got {self.td_coupling!r}")
+        if self.actuator not in ACTUATORS:
+            raise ParameterError(
+                f"actuator must be one of {ACTUATORS}, got {self.actuator!r}")
+        for name in ("b_cr", "r_lam", "n_poly"):
+            value = getattr(self, name)
+            if not isinstance(value, (int, float)) or isinstance(value, bool) \
+                    or not math.isfinite(value):
+                raise ParameterError(f"{name} must be a finite number, got {value!r}")
+        if not 0.0 < self.b_cr < 1.0:
+            raise ParameterError(
+                f"critical pressure ratio b_cr must lie in (0, 1), got {self.b_cr!r}")
+        if not self.b_cr < self.r_lam < 1.0:
+            raise ParameterError(
+                f"laminar-tail ratio r_lam must lie in (b_cr, 1) = ({self.b_cr!r}, 1), got "
+                f"{self.r_lam!r}")
+        if not 1.0 <= self.n_poly <= 1.4:
+            raise ParameterError(
+                f"polytropic exponent n_poly must lie in [1, 1.4], got {self.n_poly!r}")
+        for name in ("p_A_start", "p_B_start"):
+            value = getattr(self, name)
+            if value != 0.0 and not self.p_0 <= value <= self.p_s:
+                raise ParameterError(
+                    f"{name}={value!r} Pa must be 0 (the valve-at-null equilibrium) or lie "
+                    f"in [p_0, p_s] = [{self.p_0!r}, {self.p_s!r}] Pa")
 
     # ---- derived values -------------------------------------------------------------
     @property
@@ -151,7 +218,7 @@ class PendulumParams:
 
 
 #: The parameters that hold text (all others are numbers in SI units).
-TEXT_PARAMETERS = ("friction", "td_coupling")
+TEXT_PARAMETERS = ("friction", "td_coupling", "actuator")
 
 
 def params_from_mapping(data: Mapping[str, Any], where: str = "plant parameters"

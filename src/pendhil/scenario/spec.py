@@ -54,7 +54,7 @@ from typing import Any, Literal, cast, get_args
 
 from ..can.contract import wire_resolution
 from ..control import ANTIWINDUP_MODES, DEFAULT_KB, FAULT_OUTPUTS
-from ..plant import ParameterError, PendulumParams
+from ..plant import TEXT_PARAMETERS, ParameterError, PendulumParams
 from .checks import (
     check_keys,
     choice,
@@ -281,7 +281,7 @@ def _plant(where: str, t: Mapping[str, Any], base: PendulumParams) -> PendulumPa
     check_keys(where, "plant.", t, _PLANT_KEYS)
     kw: dict[str, Any] = {}
     for k, v in t.items():
-        if k in ("friction", "td_coupling"):
+        if k in TEXT_PARAMETERS:
             if not isinstance(v, str):
                 raise fail(where, f"plant.{k}", f"must be a string, got {v!r}")
             kw[k] = v

@@ -48,7 +48,7 @@ from pathlib import Path
 from typing import Any, Literal, cast
 
 from ..errors import PendhilError
-from ..plant import PendulumParams
+from ..plant import TEXT_PARAMETERS, PendulumParams
 from ..scenario import RunSpec, Scenario, ScenarioError, load_scenario, parse_scenario
 from ..scenario.spec import ControllerSpec, EstimatorSpec
 
@@ -154,7 +154,7 @@ def check_key(where: str, key: str, n_dist: int) -> str:
     if key in ("ts", "duration"):
         return "number"
     if head == "plant" and len(parts) == 2 and parts[1] in plant:
-        return "str" if parts[1] in ("friction", "td_coupling") else "number"
+        return "str" if parts[1] in TEXT_PARAMETERS else "number"
     if head in ("controller", "estimator") and len(parts) == 2:
         cls = ControllerSpec if head == "controller" else EstimatorSpec
         if parts[1] in {f.name for f in fields(cls)}:
