@@ -19,6 +19,10 @@
  * and the rod follows its own equation, thdd = 3 (Q_theta - m_p L cos xdd) / (4 m_p L^2),
  * whatever the coupling (otherwise the paper's "cart" convention would let the lead term
  * tip the rod on a slider that does not move).
+ *
+ * actuator = 1 (pneumatic, docs/pneumatic-model.md): F_a = A_p (p_A - p_B) from the
+ * chamber states, F_p = F_a; a second-order valve spool, ISO 6358 edge flows with a
+ * linear laminar tail, polytropic chambers whose volumes change with x.
  */
 #include "model.h"
 
@@ -54,8 +58,91 @@ void model_set_defaults(ModelData *m) {
     p->cs_tolerance = 1e-8;
     p->friction = FRICTION_STRIBECK;
     p->td_coupling = TD_CART;
+    p->actuator = ACT_PAPER;
+    p->V_dead = 5e-6;
+    p->T_s = 293.15;
+    p->C_valve = 2.75e-8;
+    p->b_cr = 0.3;
+    p->r_lam = 0.995;
+    p->leak = 0.002;
+    p->omega_v = 628.3185307179586;
+    p->zeta_v = 0.7;
+    p->n_poly = 1.2;
+    p->p_A_start = 0.0;
+    p->p_B_start = 0.0;
     m->dir = 1;
     m->h_last = 1e-3;
+    model_pressure_start(m);
+}
+
+/* ---- pneumatic actuator: valve edges and chambers (docs/pneumatic-model.md) ---------- */
+
+#define GAS_R 287.058   /* J/(kg K) */
+#define RHO_0 1.185     /* kg/m3, ISO 6358 reference density */
+#define T_REF 293.15    /* K, ISO 6358 reference temperature */
+
+/* ISO 6358 flow function of the pressure ratio r = p_d / p_u (0 <= r <= 1) */
+static double flow_phi(const Params *p, double r) {
+    double q;
+    if (r <= p->b_cr) return 1.0;
+    if (r <= p->r_lam) {
+        q = (r - p->b_cr) / (1.0 - p->b_cr);
+        return sqrt(1.0 - q * q);
+    }
+    q = (p->r_lam - p->b_cr) / (1.0 - p->b_cr);
+    return sqrt(1.0 - q * q) * (1.0 - r) / (1.0 - p->r_lam);
+}
+
+/* mass flow (kg/s) through an edge of sonic conductance C from p_u to p_d, signed:
+ * m(C, p_u, p_d) = -m(C, p_d, p_u) */
+double model_edge_flow(const Params *p, double C, double p_u, double p_d) {
+    if (p_u < p_d) return -model_edge_flow(p, C, p_d, p_u);
+    if (!(p_u > 0.0) || C == 0.0) return 0.0;
+    return C * RHO_0 * p_u * sqrt(T_REF / p->T_s) * flow_phi(p, p_d / p_u);
+}
+
+/* the chamber pressure p* at which the two equal edges P->chamber and chamber->E carry the
+ * same flow (valve at null); independent of the conductance, so also the leak -> 0 limit */
+double model_null_pressure(const Params *p) {
+    double lo = p->p_0, hi = p->p_s;
+    int it;
+    if (!(hi > lo)) return 0.5 * (lo + hi);
+    for (it = 0; it < 200 && hi - lo > 1e-12 * hi; it++) {
+        double mid = 0.5 * (lo + hi);
+        double net = model_edge_flow(p, 1.0, p->p_s, mid) - model_edge_flow(p, 1.0, mid, p->p_0);
+        if (net > 0.0) lo = mid; else hi = mid;
+    }
+    return 0.5 * (lo + hi);
+}
+
+void model_pressure_start(ModelData *m) {
+    const Params *p = &m->p;
+    double eq = (p->p_A_start == 0.0 || p->p_B_start == 0.0) ? model_null_pressure(p) : 0.0;
+    m->s[IX_PA] = p->p_A_start != 0.0 ? p->p_A_start : eq;
+    m->s[IX_PA + 1] = p->p_B_start != 0.0 ? p->p_B_start : eq;
+}
+
+/* the pneumatic actuator's derivatives ds[6..9] for state s; returns F_a */
+static double pneumatic_eval(const ModelData *m, const double *s, double *ds) {
+    const Params *p = &m->p;
+    const double x = s[0], v = s[1], pA = s[IX_PA], pB = s[IX_PA + 1];
+    const double sp = s[IX_PA + 2], spd = s[IX_PA + 3];
+    const double s_ref = clamp(m->u, -p->u_max, p->u_max) / p->u_max;
+    const double sg = clamp(sp, -1.0, 1.0), Cl = p->leak * p->C_valve;
+    const double C_open = p->C_valve * fmax(sg, 0.0), C_close = p->C_valve * fmax(-sg, 0.0);
+    const double V_A = p->V_dead + p->A_p * (p->stroke + x);
+    const double V_B = p->V_dead + p->A_p * (p->stroke - x);
+    const double nRT = p->n_poly * GAS_R * p->T_s;
+    /* P->A and B->E open with sigma > 0; P->B and A->E with sigma < 0 */
+    const double mA = model_edge_flow(p, C_open + Cl, p->p_s, pA)
+                      - model_edge_flow(p, C_close + Cl, pA, p->p_0);
+    const double mB = model_edge_flow(p, C_close + Cl, p->p_s, pB)
+                      - model_edge_flow(p, C_open + Cl, pB, p->p_0);
+    ds[IX_PA] = (nRT * mA - p->n_poly * pA * p->A_p * v) / V_A;
+    ds[IX_PA + 1] = (nRT * mB + p->n_poly * pB * p->A_p * v) / V_B;
+    ds[IX_PA + 2] = spd;
+    ds[IX_PA + 3] = p->omega_v * p->omega_v * (s_ref - sp) - 2.0 * p->zeta_v * p->omega_v * spd;
+    return p->A_p * (pA - pB);
 }
 
 double model_force_limit(const Params *p) { return p->A_p * (p->p_s - p->p_0); }
@@ -83,6 +170,36 @@ const char *model_check(const ModelData *m, char *buf, size_t len) {
             return buf;
         }
     }
+    {   /* the pneumatic actuator's parameters (checked in both actuators) */
+        struct { const char *name; double v, lo, hi; int lo_open, hi_open; } r[] = {
+            {"V_dead", p->V_dead, 0.0, INFINITY, 1, 1},
+            {"T_s", p->T_s, 0.0, INFINITY, 1, 1},
+            {"C_valve", p->C_valve, 0.0, INFINITY, 1, 1},
+            {"b_cr", p->b_cr, 0.0, 1.0, 1, 1},
+            {"r_lam", p->r_lam, p->b_cr, 1.0, 1, 1},
+            {"leak", p->leak, 0.0, INFINITY, 0, 1},
+            {"omega_v", p->omega_v, 0.0, INFINITY, 1, 1},
+            {"zeta_v", p->zeta_v, 0.0, INFINITY, 1, 1},
+            {"n_poly", p->n_poly, 1.0, 1.4, 0, 0},
+            {"p_A_start", p->p_A_start, 0.0, INFINITY, 0, 1},
+            {"p_B_start", p->p_B_start, 0.0, INFINITY, 0, 1},
+        };
+        for (i = 0; i < sizeof(r) / sizeof(r[0]); i++) {
+            int ok = isfinite(r[i].v) && (r[i].lo_open ? r[i].v > r[i].lo : r[i].v >= r[i].lo)
+                     && (r[i].hi_open ? r[i].v < r[i].hi : r[i].v <= r[i].hi);
+            if (!ok) {
+                snprintf(buf, len, "parameter %s must lie in %s%g, %g%s, got %g", r[i].name,
+                         r[i].lo_open ? "(" : "[", r[i].lo, r[i].hi, r[i].hi_open ? ")" : "]",
+                         r[i].v);
+                return buf;
+            }
+        }
+    }
+    if (p->actuator != ACT_PAPER && p->actuator != ACT_PNEUMATIC) {
+        snprintf(buf, len, "parameter actuator must be 0 (paper) or 1 (pneumatic), got %d",
+                 p->actuator);
+        return buf;
+    }
     if (!(p->cs_tolerance < 0.1)) {
         snprintf(buf, len, "parameter cs_tolerance must be < 0.1, got %g", p->cs_tolerance);
         return buf;
@@ -108,7 +225,8 @@ const char *model_check(const ModelData *m, char *buf, size_t len) {
         return buf;
     }
     {
-        static const char *names[NX] = {"x", "x_dot", "theta", "theta_dot", "F", "F_dot"};
+        static const char *names[NX] = {"x", "x_dot", "theta", "theta_dot", "F", "F_dot",
+                                        "p_chamber_A", "p_chamber_B", "spool", "spool_dot"};
         for (i = 0; i < NX; i++) {
             if (!isfinite(m->s[i])) {
                 snprintf(buf, len, "start value of %s must be finite, got %g", names[i],
@@ -122,7 +240,7 @@ const char *model_check(const ModelData *m, char *buf, size_t len) {
                  p->stroke);
         return buf;
     }
-    if (fabs(m->s[4]) > model_force_limit(p)) {
+    if (p->actuator == ACT_PAPER && fabs(m->s[4]) > model_force_limit(p)) {
         snprintf(buf, len, "start value F=%g N exceeds the force limit A_p (p_s - p_0) = %g N",
                  m->s[4], model_force_limit(p));
         return buf;
@@ -136,11 +254,21 @@ const char *model_check(const ModelData *m, char *buf, size_t len) {
 }
 
 void model_pressures(const ModelData *m, double *p_A, double *p_B) {
-    /* symmetric chambers: mean pressure (p_s + p_0)/2, difference F / A_p */
     const Params *p = &m->p;
-    double mean = 0.5 * (p->p_s + p->p_0), half = 0.5 * m->s[4] / p->A_p;
-    *p_A = clamp(mean + half, p->p_0, p->p_s);
-    *p_B = clamp(mean - half, p->p_0, p->p_s);
+    if (p->actuator == ACT_PNEUMATIC) {
+        *p_A = m->s[IX_PA];
+        *p_B = m->s[IX_PA + 1];
+    } else { /* symmetric chambers about (p_s + p_0)/2 that make the acting force F_a */
+        double mean = 0.5 * (p->p_s + p->p_0), half = 0.5 * model_acting_force(m, m->s) / p->A_p;
+        *p_A = clamp(mean + half, p->p_0, p->p_s);
+        *p_B = clamp(mean - half, p->p_0, p->p_s);
+    }
+}
+
+double model_acting_force(const ModelData *m, const double *s) {
+    const Params *p = &m->p;
+    if (p->actuator == ACT_PNEUMATIC) return p->A_p * (s[IX_PA] - s[IX_PA + 1]);
+    return clamp(s[4] + p->T_D * s[5], -model_force_limit(p), model_force_limit(p));
 }
 
 /* Kinetic friction while sliding (Stribeck curve, or viscous, or none). */
@@ -185,17 +313,27 @@ void model_eval(const ModelData *m, const double *s, Eval *e) {
     const double ue = clamp(m->u, -p->u_max, p->u_max);
     double F_a, F_p, cent, Q_th, m_eff, R;
 
-    /* force model: F'' = -W0^2 F - 2 zeta W0 F' + K0 W0^2 u, held at +-F_max */
-    e->a_F = -W2 * F - 2.0 * p->zeta * p->Omega_0 * Fd + p->K_0 * W2 * ue;
-    e->dx[4] = Fd;
-    e->dx[5] = e->a_F;
-    if (m->force_limit > 0) e->dx[5] = fmin(e->a_F, 0.0);
-    if (m->force_limit < 0) e->dx[5] = fmax(e->a_F, 0.0);
+    if (p->actuator == ACT_PNEUMATIC) {
+        e->a_F = 0.0;
+        e->dx[4] = 0.0;
+        e->dx[5] = 0.0;
+        F_a = pneumatic_eval(m, s, e->dx);
+        F_p = F_a;
+    } else {
+        /* force model: F'' = -W0^2 F - 2 zeta W0 F' + K0 W0^2 u, held at +-F_max */
+        e->a_F = -W2 * F - 2.0 * p->zeta * p->Omega_0 * Fd + p->K_0 * W2 * ue;
+        e->dx[4] = Fd;
+        e->dx[5] = e->a_F;
+        if (m->force_limit > 0) e->dx[5] = fmin(e->a_F, 0.0);
+        if (m->force_limit < 0) e->dx[5] = fmax(e->a_F, 0.0);
+        e->dx[IX_PA] = e->dx[IX_PA + 1] = e->dx[IX_PA + 2] = e->dx[IX_PA + 3] = 0.0;
 
-    /* the force that acts on the slider, limited like F by what the supply can make:
-     * at F's own limit F_dot = 0, so F_a is continuous (a kink, no jump, no event) */
-    F_a = clamp(F + p->T_D * Fd, -model_force_limit(p), model_force_limit(p));
-    F_p = (p->td_coupling == TD_CONSISTENT) ? F_a : F;
+        /* the force that acts on the slider, limited like F by what the supply can make:
+         * at F's own limit F_dot = 0, so F_a is continuous (a kink, no jump, no event) */
+        F_a = clamp(F + p->T_D * Fd, -model_force_limit(p), model_force_limit(p));
+        F_p = (p->td_coupling == TD_CONSISTENT) ? F_a : F;
+    }
+    e->F_a = F_a;
     cent = p->m_p * p->L * w * w * sn;
     Q_th = p->m_p * p->g * p->L * sn + m->tau_dist;
     e->N_x = F_a + m->F_dist + cent - 0.75 * cs * Q_th / p->L;
@@ -242,8 +380,9 @@ void model_indicators(const ModelData *m, const double *s, double z[NZ]) {
     }
     /* z1: end stops */
     z[1] = m->end_stop ? 1.0 : p->stroke - fabs(s[0]);
-    /* z2: force limit */
-    if (m->force_limit) z[2] = m->force_limit * e.a_F;
+    /* z2: force limit (the paper actuator's only) */
+    if (p->actuator == ACT_PNEUMATIC) z[2] = 1.0;
+    else if (m->force_limit) z[2] = m->force_limit * e.a_F;
     else z[2] = model_force_limit(p) - fabs(s[4]);
 }
 
@@ -265,12 +404,15 @@ void model_init_modes(ModelData *m) {
     } else if (s[1] == 0.0 && p->friction == FRICTION_STRIBECK) {
         m->stuck = 1;
     }
-    if (fabs(s[4]) >= model_force_limit(p)) {
+    if (p->actuator == ACT_PAPER && fabs(s[4]) >= model_force_limit(p)) {
         int side = s[4] > 0.0 ? 1 : -1;
         s[4] = side * model_force_limit(p);
         if (side * s[5] > 0.0) s[5] = 0.0;
         m->force_limit = side;
     }
+    model_pressure_start(m);
+    s[IX_PA + 2] = s[IX_PA + 3] = 0.0; /* the spool at rest at null */
+    m->initialised = 1;
     model_update(m, 0);
 }
 
@@ -325,7 +467,9 @@ int model_update(ModelData *m, unsigned forced) {
                 changed = (m->dir != d0 || v0 != 0.0);
             }
         }
-        if (!m->force_limit && ((forced & EV_FORCE) || fabs(s[4]) >= F_max)) {
+        if (p->actuator == ACT_PNEUMATIC) {
+            /* no force limit: the pressures are bounded by the flows */
+        } else if (!m->force_limit && ((forced & EV_FORCE) || fabs(s[4]) >= F_max)) {
             int side = s[4] > 0.0 ? 1 : -1;
             s[4] = side * F_max;
             if (side * s[5] > 0.0) s[5] = 0.0;
@@ -343,4 +487,15 @@ int model_update(ModelData *m, unsigned forced) {
         changed_any = 1;
     }
     return changed_any;
+}
+
+int model_active_states(const ModelData *m) {
+    return m->p.actuator == ACT_PNEUMATIC ? NX_MECH + 4 : NX_MECH + 2;
+}
+
+const ModelData *model_effective(const ModelData *m, ModelData *tmp) {
+    if (m->initialised) return m;
+    *tmp = *m;
+    model_init_modes(tmp);
+    return tmp;
 }

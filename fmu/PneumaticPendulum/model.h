@@ -12,11 +12,26 @@ typedef struct {
     double F_fr;   /* friction force (N, opposes positive motion) */
     double F_wall; /* end-stop reaction (N) */
     double a_F;    /* unconstrained d2F/dt2 of the force model (N/s2) */
+    double F_a;    /* force of the cylinder on the slider (N) */
 } Eval;
 
 /* Derived quantities */
 double model_force_limit(const Params *p);
+/* the chamber pressures p_A, p_B (outputs, both actuators) */
 void model_pressures(const ModelData *m, double *p_A, double *p_B);
+/* the force the cylinder exerts on the slider at state s */
+double model_acting_force(const ModelData *m, const double *s);
+/* ISO 6358 mass flow through an edge (signed, kg/s) and the valve-at-null pressure */
+double model_edge_flow(const Params *p, double C, double p_u, double p_d);
+double model_null_pressure(const Params *p);
+/* the chamber pressure states from p_A_start, p_B_start (0: the valve-at-null pressure) */
+void model_pressure_start(ModelData *m);
+/* number of states the current actuator integrates (the solver's error norm) */
+int model_active_states(const ModelData *m);
+/* m itself once initialised; before (Initialization Mode) a copy in tmp with the modes
+ * and start values model_init_modes gives, so derivatives, outputs and indicators read in
+ * Initialization Mode equal those right after it */
+const ModelData *model_effective(const ModelData *m, ModelData *tmp);
 /* Right-hand side for state s with the modes of m. */
 void model_eval(const ModelData *m, const double *s, Eval *e);
 /* Event indicators (> 0 while the current modes are valid). */

@@ -1,6 +1,6 @@
 <?xml version="1.0" encoding="UTF-8"?>
 <!-- generated from modelDescription.xml by fmu/fmi3/description.py: do not edit -->
-<fmiModelDescription fmiVersion="3.0" modelName="PneumaticPendulum" instantiationToken="{6f3c9a52-2b1e-4c61-9d0e-5e7a1c4b8f21}" description="Pneumatically driven inverted pendulum (Wiboonjaroen and Sujitjorn; Zilic, Pavkovic and Zorc 2009): slider with uniform rod, second-order force model with lead, Stribeck friction with stick-slip, end stops, force limit" generationTool="pendhil fmu/ (hand-written C)" version="0.1.0" variableNamingConvention="structured">
+<fmiModelDescription fmiVersion="3.0" modelName="PneumaticPendulum" instantiationToken="{6f3c9a52-2b1e-4c61-9d0e-5e7a1c4b8f21}" description="Pneumatically driven inverted pendulum (Wiboonjaroen and Sujitjorn; Zilic, Pavkovic and Zorc 2009): slider with uniform rod, Stribeck friction with stick-slip, end stops; actuator 0: the paper's second-order force model with lead and force limit, actuator 1: two polytropic chambers behind a proportional 5/3 valve (ISO 6358 flows)" generationTool="pendhil fmu/ (hand-written C)" version="0.1.0" variableNamingConvention="structured">
   <ModelExchange modelIdentifier="PneumaticPendulum" canGetAndSetFMUState="true" canSerializeFMUState="true" needsCompletedIntegratorStep="false" />
   <CoSimulation modelIdentifier="PneumaticPendulum" canHandleVariableCommunicationStepSize="true" canGetAndSetFMUState="true" canSerializeFMUState="true" hasEventMode="false" />
   <UnitDefinitions>
@@ -43,6 +43,21 @@
     <Unit name="kg">
       <BaseUnit kg="1" />
     </Unit>
+    <Unit name="Pa/s">
+      <BaseUnit kg="1" m="-1" s="-3" />
+    </Unit>
+    <Unit name="1/s">
+      <BaseUnit s="-1" />
+    </Unit>
+    <Unit name="1/s2">
+      <BaseUnit s="-2" />
+    </Unit>
+    <Unit name="K">
+      <BaseUnit K="1" />
+    </Unit>
+    <Unit name="m3/(s.Pa)">
+      <BaseUnit kg="-1" m="4" s="1" />
+    </Unit>
     <Unit name="m2">
       <BaseUnit m="2" />
     </Unit>
@@ -69,12 +84,12 @@
   <DefaultExperiment startTime="0" stopTime="3" stepSize="0.001" />
   <ModelVariables>
     <Float64 name="time" valueReference="1000000" causality="independent" variability="continuous" unit="s" description="simulation time" />
-    <Float64 name="x" valueReference="0" causality="output" variability="continuous" initial="exact" description="slider position (0 = mid-stroke); its start value is the initial state" unit="m" start="0" nominal="0.25" />
-    <Float64 name="x_dot" valueReference="1" causality="output" variability="continuous" initial="exact" description="slider velocity; its start value is the initial state" unit="m/s" start="0" nominal="0.5" />
+    <Float64 name="x" valueReference="0" causality="output" variability="continuous" initial="exact" description="slider position (0 = mid-stroke); its start value is the initial state" unit="m" start="0" nominal="0.25" reinit="true" />
+    <Float64 name="x_dot" valueReference="1" causality="output" variability="continuous" initial="exact" description="slider velocity; its start value is the initial state" unit="m/s" start="0" nominal="0.5" reinit="true" />
     <Float64 name="theta" valueReference="2" causality="output" variability="continuous" initial="exact" description="pendulum angle from the upright, positive towards +x; its start value is the initial state" unit="rad" start="0" nominal="0.1" />
-    <Float64 name="theta_dot" valueReference="3" causality="output" variability="continuous" initial="exact" description="pendulum angular velocity; its start value is the initial state" unit="rad/s" start="0" nominal="1" />
-    <Float64 name="F" valueReference="4" causality="output" variability="continuous" initial="exact" description="cylinder force A_p (p_A - p_B) (model state x5); its start value is the initial state" unit="N" start="0" nominal="100" />
-    <Float64 name="F_dot" valueReference="5" causality="output" variability="continuous" initial="exact" description="rate of the cylinder force (model state x6); its start value is the initial state" unit="N/s" start="0" nominal="1000" />
+    <Float64 name="theta_dot" valueReference="3" causality="output" variability="continuous" initial="exact" description="pendulum angular velocity; its start value is the initial state" unit="rad/s" start="0" nominal="1" reinit="true" />
+    <Float64 name="F" valueReference="4" causality="output" variability="continuous" initial="exact" description="paper actuator: force of the third-order force model (model state x5; held with actuator = 1); its start value is the initial state" unit="N" start="0" nominal="100" reinit="true" />
+    <Float64 name="F_dot" valueReference="5" causality="output" variability="continuous" initial="exact" description="paper actuator: rate of F (model state x6; held with actuator = 1); its start value is the initial state" unit="N/s" start="0" nominal="1000" reinit="true" />
     <Float64 name="der(x)" valueReference="6" causality="local" variability="continuous" initial="calculated" description="time derivative of x" unit="m/s" derivative="0" />
     <Float64 name="der(x_dot)" valueReference="7" causality="local" variability="continuous" initial="calculated" description="time derivative of x_dot" unit="m/s2" derivative="1" />
     <Float64 name="der(theta)" valueReference="8" causality="local" variability="continuous" initial="calculated" description="time derivative of theta" unit="rad/s" derivative="2" />
@@ -84,8 +99,8 @@
     <Float64 name="u" valueReference="12" causality="input" variability="continuous" description="valve command relative to the valve neutral, limited to +-u_max" unit="V" start="0" />
     <Float64 name="F_dist" valueReference="13" causality="input" variability="continuous" description="disturbance force on the slider (+x)" unit="N" start="0" />
     <Float64 name="tau_dist" valueReference="14" causality="input" variability="continuous" description="disturbance torque on the pendulum (positive increases theta)" unit="N.m" start="0" />
-    <Float64 name="p_A" valueReference="15" causality="output" variability="continuous" initial="calculated" description="pressure of chamber A (pushes +x), p_0 ... p_s" unit="Pa" />
-    <Float64 name="p_B" valueReference="16" causality="output" variability="continuous" initial="calculated" description="pressure of chamber B (pushes -x), p_0 ... p_s" unit="Pa" />
+    <Float64 name="p_A" valueReference="15" causality="output" variability="continuous" initial="calculated" description="absolute pressure of chamber A (pushes +x): actuator 1 the chamber state, actuator 0 (p_s + p_0)/2 + F_a/(2 A_p), so that A_p (p_A - p_B) = F_a" unit="Pa" />
+    <Float64 name="p_B" valueReference="16" causality="output" variability="continuous" initial="calculated" description="absolute pressure of chamber B (pushes -x): actuator 1 the chamber state, actuator 0 (p_s + p_0)/2 - F_a/(2 A_p)" unit="Pa" />
     <Float64 name="F_fr" valueReference="17" causality="output" variability="continuous" initial="calculated" description="friction force on the slider (opposes +x motion)" unit="N" />
     <Float64 name="m_s" valueReference="20" causality="parameter" variability="fixed" initial="exact" description="slider + piston mass" unit="kg" start="0.91" />
     <Float64 name="m_p" valueReference="21" causality="parameter" variability="fixed" initial="exact" description="pendulum (uniform rod) mass" unit="kg" start="0.06" />
@@ -119,6 +134,27 @@
     <Int32 name="stuck" valueReference="52" causality="local" variability="discrete" initial="calculated" description="1 while the slider is at rest (static friction or end stop)" />
     <Int32 name="end_stop" valueReference="53" causality="local" variability="discrete" initial="calculated" description="+1 / -1 while resting against the end stop at +stroke / -stroke, else 0" />
     <Int32 name="force_limited" valueReference="54" causality="local" variability="discrete" initial="calculated" description="+1 / -1 while the force is held at +-A_p (p_s - p_0), else 0" />
+    <Float64 name="p_chamber_A" valueReference="60" causality="local" variability="continuous" initial="calculated" description="pneumatic actuator: absolute pressure of chamber A (state; starts at p_A_start, or the valve-at-null pressure if that is 0; held with actuator = 0)" unit="Pa" nominal="1e5" />
+    <Float64 name="p_chamber_B" valueReference="61" causality="local" variability="continuous" initial="calculated" description="pneumatic actuator: absolute pressure of chamber B (state; starts at p_B_start, or the valve-at-null pressure if that is 0; held with actuator = 0)" unit="Pa" nominal="1e5" />
+    <Float64 name="spool" valueReference="62" causality="local" variability="continuous" initial="calculated" description="pneumatic actuator: valve spool position, normalised (|spool| = 1 fully open, &gt; 0 opens P-A and B-E; state, starts at rest at 0)" nominal="1" />
+    <Float64 name="spool_dot" valueReference="63" causality="local" variability="continuous" initial="calculated" description="pneumatic actuator: spool velocity (state, starts at 0)" unit="1/s" nominal="100" />
+    <Float64 name="der(p_chamber_A)" valueReference="64" causality="local" variability="continuous" initial="calculated" description="time derivative of p_chamber_A" unit="Pa/s" derivative="60" />
+    <Float64 name="der(p_chamber_B)" valueReference="65" causality="local" variability="continuous" initial="calculated" description="time derivative of p_chamber_B" unit="Pa/s" derivative="61" />
+    <Float64 name="der(spool)" valueReference="66" causality="local" variability="continuous" initial="calculated" description="time derivative of spool" unit="1/s" derivative="62" />
+    <Float64 name="der(spool_dot)" valueReference="67" causality="local" variability="continuous" initial="calculated" description="time derivative of spool_dot" unit="1/s2" derivative="63" />
+    <Float64 name="F_a" valueReference="70" causality="output" variability="continuous" initial="calculated" description="force of the cylinder on the slider: actuator 0 sat(F + T_D F_dot, +-A_p (p_s - p_0)), actuator 1 A_p (p_A - p_B)" unit="N" />
+    <Float64 name="V_dead" valueReference="80" causality="parameter" variability="fixed" initial="exact" description="pneumatic: dead volume of each chamber (ports, fittings, tubing), &gt; 0" unit="m3" start="5e-6" />
+    <Float64 name="T_s" valueReference="81" causality="parameter" variability="fixed" initial="exact" description="pneumatic: supply air temperature (also the upstream temperature of every edge), &gt; 0" unit="K" start="293.15" />
+    <Float64 name="C_valve" valueReference="82" causality="parameter" variability="fixed" initial="exact" description="pneumatic: ISO 6358 sonic conductance of one fully open metering edge, &gt; 0" unit="m3/(s.Pa)" start="2.75e-8" />
+    <Float64 name="b_cr" valueReference="83" causality="parameter" variability="fixed" initial="exact" description="pneumatic: ISO 6358 critical pressure ratio, in (0, 1)" start="0.3" />
+    <Float64 name="r_lam" valueReference="84" causality="parameter" variability="fixed" initial="exact" description="pneumatic: pressure ratio above which the flow is linear in the pressure drop (laminar tail), in (b_cr, 1)" start="0.995" />
+    <Float64 name="leak" valueReference="85" causality="parameter" variability="fixed" initial="exact" description="pneumatic: leakage conductance of every metering edge as a fraction of C_valve, &gt;= 0" start="0.002" />
+    <Float64 name="omega_v" valueReference="86" causality="parameter" variability="fixed" initial="exact" description="pneumatic: natural frequency of the valve spool, &gt; 0" unit="rad/s" start="628.3185307179586" />
+    <Float64 name="zeta_v" valueReference="87" causality="parameter" variability="fixed" initial="exact" description="pneumatic: damping ratio of the valve spool, &gt; 0" start="0.7" />
+    <Float64 name="n_poly" valueReference="88" causality="parameter" variability="fixed" initial="exact" description="pneumatic: polytropic exponent of the chambers, in [1, 1.4]" start="1.2" />
+    <Float64 name="p_A_start" valueReference="89" causality="parameter" variability="fixed" initial="exact" description="pneumatic: initial absolute pressure of chamber A; 0 = the valve-at-null equilibrium pressure" unit="Pa" start="0" />
+    <Float64 name="p_B_start" valueReference="90" causality="parameter" variability="fixed" initial="exact" description="pneumatic: initial absolute pressure of chamber B; 0 = the valve-at-null equilibrium pressure" unit="Pa" start="0" />
+    <Int32 name="actuator" valueReference="100" causality="parameter" variability="fixed" initial="exact" description="actuator model: 0 paper (third-order force model, eq. 22), 1 pneumatic (chambers and valve, docs/pneumatic-model.md)" min="0" max="1" start="0" />
     <Float64 name="event_indicator[1]" valueReference="1000001" causality="local" variability="continuous" initial="calculated" description="event indicator 1 (&gt; 0 while the current modes hold)" />
     <Float64 name="event_indicator[2]" valueReference="1000002" causality="local" variability="continuous" initial="calculated" description="event indicator 2 (&gt; 0 while the current modes hold)" />
     <Float64 name="event_indicator[3]" valueReference="1000003" causality="local" variability="continuous" initial="calculated" description="event indicator 3 (&gt; 0 while the current modes hold)" />
@@ -133,12 +169,17 @@
     <Output valueReference="15" />
     <Output valueReference="16" />
     <Output valueReference="17" />
+    <Output valueReference="70" />
     <ContinuousStateDerivative valueReference="6" />
     <ContinuousStateDerivative valueReference="7" />
     <ContinuousStateDerivative valueReference="8" />
     <ContinuousStateDerivative valueReference="9" />
     <ContinuousStateDerivative valueReference="10" />
     <ContinuousStateDerivative valueReference="11" />
+    <ContinuousStateDerivative valueReference="64" />
+    <ContinuousStateDerivative valueReference="65" />
+    <ContinuousStateDerivative valueReference="66" />
+    <ContinuousStateDerivative valueReference="67" />
     <InitialUnknown valueReference="6" />
     <InitialUnknown valueReference="7" />
     <InitialUnknown valueReference="8" />
@@ -148,6 +189,15 @@
     <InitialUnknown valueReference="15" />
     <InitialUnknown valueReference="16" />
     <InitialUnknown valueReference="17" />
+    <InitialUnknown valueReference="60" />
+    <InitialUnknown valueReference="61" />
+    <InitialUnknown valueReference="62" />
+    <InitialUnknown valueReference="63" />
+    <InitialUnknown valueReference="64" />
+    <InitialUnknown valueReference="65" />
+    <InitialUnknown valueReference="66" />
+    <InitialUnknown valueReference="67" />
+    <InitialUnknown valueReference="70" />
     <EventIndicator valueReference="1000001" />
     <EventIndicator valueReference="1000002" />
     <EventIndicator valueReference="1000003" />

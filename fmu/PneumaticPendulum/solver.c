@@ -51,7 +51,7 @@ static double dopri_step(const ModelData *m, const double *y0, const double *f0,
         double sc = rtol * model_nominals[i] + rtol * fmax(fabs(y0[i]), fabs(y1[i]));
         err += (d / sc) * (d / sc);
     }
-    return sqrt(err / NX);
+    return sqrt(err / model_active_states(m)); /* inactive states add exactly 0 */
 }
 
 static void hermite(const double *y0, const double *f0, const double *y1, const double *f1,

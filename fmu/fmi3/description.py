@@ -33,6 +33,13 @@ def _indent(elem: ET.Element, level: int = 0) -> None:
         elem.tail = pad
 
 
+def _reinit_names(md2: ET.Element) -> set[str]:
+    """The states the FMU resets at events (FMI 3.0 ``reinit="true"``), named in the FMI 2.0
+    file as ``<VendorAnnotations><Tool name="pendhil"><fmi3 reinit="x x_dot …"/>``."""
+    el = md2.find("VendorAnnotations/Tool[@name='pendhil']/fmi3")
+    return set(el.get("reinit", "").split()) if el is not None else set()
+
+
 def convert(md2: ET.Element) -> tuple[ET.Element, ET.Element]:
     """(FMI 3.0 modelDescription, buildDescription) for an FMI 2.0 modelDescription."""
     svs = md2.find("ModelVariables")
@@ -67,11 +74,14 @@ def convert(md2: ET.Element) -> tuple[ET.Element, ET.Element]:
     ET.SubElement(mv, "Float64", {"name": "time", "valueReference": str(TIME_VR),
                                   "causality": "independent", "variability": "continuous",
                                   "unit": "s", "description": "simulation time"})
+    reinit = _reinit_names(md2)
     for sv in variables:
         typed = next(iter(sv))
         attrs = {k: v for k, v in sv.attrib.items()}
         for k, v in typed.attrib.items():
             attrs[k] = vr_of_index[int(v)] if k == "derivative" else v  # type: ignore[assignment]
+        if sv.get("name") in reinit:
+            attrs["reinit"] = "true"
         ET.SubElement(mv, TYPES[typed.tag], attrs)
     for i in range(n_z):
         ET.SubElement(mv, "Float64", {

@@ -33,8 +33,11 @@ from pendhil.plant import (
 )
 
 INPUTS = ("u", "F_dist", "tau_dist")
-OUTPUTS = ("x", "x_dot", "theta", "theta_dot", "F", "F_dot", "p_A", "p_B", "F_fr")
+OUTPUTS = ("x", "x_dot", "theta", "theta_dot", "F", "F_dot", "p_A", "p_B", "F_fr", "F_a")
 STATES = OUTPUTS[:6]
+#: the pneumatic actuator's states, after the six above in the FMU's state vector
+PNEU_STATES = ("p_chamber_A", "p_chamber_B", "spool", "spool_dot")
+NX = len(STATES) + len(PNEU_STATES)
 HEADER = Path(__file__).resolve().parents[2] / "fmu" / "PneumaticPendulum" / "config.h"
 
 _libc = ctypes.CDLL(None)
@@ -110,6 +113,12 @@ class Instance:
         self.f.freeInstance()
 
 
+def _states(f) -> list[float]:
+    x = (ctypes.c_double * NX)()
+    f.getContinuousStates(x, NX)
+    return list(x)
+
+
 def params_of(p: PendulumParams) -> dict[str, float | int]:
     d: dict[str, float | int] = {k: v for k, v in p.as_dict().items() if isinstance(v, float)}
     d["friction"] = FRICTION_MODELS.index(p.friction)
@@ -134,7 +143,8 @@ def test_fmu_validates_and_documents_every_variable(fmu, md):
         assert by_name[name].unit, name
     assert [v.name for v in md.modelVariables if v.causality == "input"] == list(INPUTS)
     assert [o.variable.name for o in md.outputs] == list(OUTPUTS)
-    assert [d.variable.name for d in md.derivatives] == [f"der({s})" for s in STATES]
+    assert [d.variable.name for d in md.derivatives] == [f"der({s})" for s in
+                                                          (*STATES, *PNEU_STATES)]
     assert {u.name for u in md.unitDefinitions} >= {"m", "rad", "N", "V", "Pa", "N.m"}
 
 
@@ -217,11 +227,14 @@ def test_me_jacobian_at_origin_is_eq24(md, unzipped, coupling):
 
     def rhs(x, u):
         f.setReal([inst.vr["u"]], [u])
-        f.setContinuousStates((ctypes.c_double * 6)(*x), 6)
-        dx = (ctypes.c_double * 6)()
-        f.getDerivatives(dx, 6)
-        return np.array(dx)
+        full = np.r_[x, x0[6:]]  # the pneumatic states are held with actuator = 0
+        f.setContinuousStates((ctypes.c_double * NX)(*full), NX)
+        dx = (ctypes.c_double * NX)()
+        f.getDerivatives(dx, NX)
+        assert np.all(np.array(dx)[6:] == 0.0)
+        return np.array(dx)[:6]
 
+    x0 = np.array(_states(f))
     h = 1e-6
     J = np.column_stack([(rhs(h * e, 0.0) - rhs(-h * e, 0.0)) / (2 * h) for e in np.eye(6)])
     dB = (rhs(np.zeros(6), 1e-3) - rhs(np.zeros(6), -1e-3)) / 2e-3
@@ -307,7 +320,11 @@ def test_force_limit_and_pressures_bounded(md, unzipped):
     assert np.max(F) == pytest.approx(p.force_limit, rel=1e-9)
     assert np.min(F) == pytest.approx(-p.force_limit, rel=1e-9)
     assert np.all((pA >= p.p_0) & (pA <= p.p_s) & (pB >= p.p_0) & (pB <= p.p_s))
-    np.testing.assert_allclose(p.A_p * (pA - pB), F, atol=1e-9)
+    # the pressures make the acting force F_a = sat(F + T_D·Ḟ), not the state F
+    F_a = np.clip(F + p.T_D * out[:, 5], -p.force_limit, p.force_limit)
+    np.testing.assert_allclose(out[:, 9], F_a, rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(p.A_p * (pA - pB), F_a, atol=1e-9)
+    assert np.max(np.abs(F_a - F)) > 10.0  # where the two differ, the pressures follow F_a
     inst.free()
 
 

@@ -58,10 +58,11 @@ def test_state_nominals_of_the_xml_are_the_ones_the_fmu_returns(plant):
     f.setupExperiment(startTime=0.0)
     f.enterInitializationMode()
     f.exitInitializationMode()
-    got = (ctypes.c_double * 6)()
-    f.getNominalsOfContinuousStates(got, 6)
+    got = (ctypes.c_double * 10)()
+    f.getNominalsOfContinuousStates(got, 10)
     states = [d.variable.derivative for d in md.derivatives]
-    assert [float(s.nominal) for s in states] == list(got) == [0.25, 0.5, 0.1, 1.0, 100.0, 1000.0]
+    assert [float(s.nominal) for s in states] == list(got) == [0.25, 0.5, 0.1, 1.0, 100.0, 1000.0,
+                                                               1e5, 1e5, 1.0, 100.0]
     f.terminate()
     f.freeInstance()
 
@@ -76,8 +77,10 @@ def _event_messages(md, unzipped, categories):
     f.exitInitializationMode()
     # the slider rests (static friction); a force of 100 N > F_s breaks it away: the
     # event iteration switches the mode and logs it
-    x = (ctypes.c_double * 6)(0.0, 0.0, 0.0, 0.0, 100.0, 0.0)
-    f.setContinuousStates(x, 6)
+    x = (ctypes.c_double * 10)()
+    f.getContinuousStates(x, 10)
+    x[4] = 100.0
+    f.setContinuousStates(x, 10)
     f.newDiscreteStates()
     f.terminate()
     f.freeInstance()
