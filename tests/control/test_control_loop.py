@@ -10,7 +10,7 @@ import pytest
 
 from pendhil.control import Estimator, StatePI, discretize
 from pendhil.loop import FLAG_HELD, FLAG_SAFE, ControlLoop, Measurement
-from pendhil.plant import linear_model
+from pendhil.plant import PendulumParams, linear_model
 
 TS = 1e-3
 
@@ -30,7 +30,9 @@ class LinearRig:
 
     def read(self):
         x = self.x
-        return Measurement(self.k * TS, x[0], x[2], x[4], self.k not in self.invalid_at,
+        # the pressure sensors measure the acting force F_a = F + T_D·Ḟ
+        F_a = x[4] + PendulumParams().T_D * x[5]
+        return Measurement(self.k * TS, x[0], x[2], F_a, self.k not in self.invalid_at,
                            tuple(float(v) for v in x))
 
     def write(self, u):

@@ -12,9 +12,10 @@ from scipy.signal import place_poles
 
 from pendhil.control import DEFAULT_RESOLUTION, ControlConfigError, Estimator, discretize
 from pendhil.loop import Measurement
-from pendhil.plant import linear_model
+from pendhil.plant import PendulumParams, linear_model
 
 TS = 1e-3
+T_D = PendulumParams().T_D
 
 
 def test_discretize_matches_python_control_zoh():
@@ -61,8 +62,9 @@ def test_estimate_converges_on_quantised_noisy_measurements():
     u = 0.0
     errs = []
     for k in range(1500):
-        y = [_quantise(x[i] + rng.normal(0, s), q)
-             for i, s, q in zip((0, 2, 4), noise, DEFAULT_RESOLUTION, strict=True)]
+        meas = (x[0], x[2], x[4] + T_D * x[5])  # the pressures measure F_a = F + T_D·Ḟ
+        y = [_quantise(v + rng.normal(0, s), q)
+             for v, s, q in zip(meas, noise, DEFAULT_RESOLUTION, strict=True)]
         xh = np.array(est.update(Measurement(k * TS, *y), u))
         errs.append(xh - x)
         u = float(-K @ x) + 0.01 * math.sin(2 * math.pi * 3 * k * TS)

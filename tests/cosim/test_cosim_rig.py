@@ -94,7 +94,7 @@ def test_wire_sensors_decode_like_the_dbc():
                                       "PressureBValid": 1, "SupplyValid": 1,
                                       "PressureA": pa, "PressureB": pb, "Supply": p.p_s,
                                       "SampleTime": 0}, strict=False))
-        mx, mth, mF = w.measure_outputs(o)
+        mx, mth, mF = w.measure_outputs(o, float("nan"))  # F from the pressures
         assert mx == pytest.approx(de["Position"], abs=1e-12)
         assert mth == pytest.approx(de["Angle"], abs=1e-12)
         assert mF == pytest.approx(p.A_p * (dp["PressureA"] - dp["PressureB"]), abs=1e-9)

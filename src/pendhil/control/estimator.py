@@ -1,4 +1,9 @@
-"""Discrete state estimator: the six states from the measured y = [x, θ, F] (eq. 25).
+"""Discrete state estimator: the six states from the measured y = [x, θ, F_a].
+
+The measured force is what a rig's two pressure sensors give, F_a = A_p (p_A − p_B): the
+force that acts on the slider, F + T_D·Ḟ in the linear model of eq. (24) (not the state F
+of eq. 25). So the output matrix (:func:`measurement_matrix`) has the rows
+[1 0 0 0 0 0], [0 0 1 0 0 0] and [0 0 0 0 1 T_D].
 
 Current-form observer on the ZOH discretisation (Ad, Bd) of the linear model (eq. 24)::
 
@@ -56,6 +61,15 @@ def discretize(A: ArrayLike, B: ArrayLike, ts: float
     big[:n, n:] = B
     e = expm(big * ts)
     return e[:n, :n], e[:n, n:]
+
+
+def measurement_matrix(params: PendulumParams) -> NDArray[np.float64]:
+    """The 3×6 output matrix of y = [x, θ, F_a] on the states of eq. (24): the force row
+    is [0 0 0 0 1 T_D] (F_a = F + T_D·Ḟ, what the chamber pressures measure)."""
+    C = np.zeros((3, 6))
+    C[0, 0] = C[1, 2] = C[2, 4] = 1.0
+    C[2, 5] = params.T_D
+    return C
 
 
 class EstimatorPoleError(ControlConfigError):
@@ -125,11 +139,14 @@ class Estimator:
     (x, θ, F) of the :class:`Measurement`) and the gain ``M`` (n×p) define it; use the
     :meth:`kalman` or :meth:`luenberger` constructors for the pendulum. With
     ``init_from_first`` the first valid measurement sets the measured states directly
-    (x̂ = C⁺ y) instead of correcting from x̂ = x0.
+    (x̂ = C_init⁺ y, C_init defaulting to C) instead of correcting from x̂ = x0; the
+    pendulum's constructors take C_init = the selection of x, θ, F, so the first F_a
+    sets F̂ with Ḟ̂ = 0 (a plant at rest, where F_a = F).
     """
 
     def __init__(self, Ad: ArrayLike, Bd: ArrayLike, C: ArrayLike, M: ArrayLike, *,
-                 x0: Sequence[float] | None = None, init_from_first: bool = True) -> None:
+                 x0: Sequence[float] | None = None, init_from_first: bool = True,
+                 C_init: ArrayLike | None = None) -> None:
         Ad = np.asarray(Ad, dtype=float)
         n = Ad.shape[0]
         Bd = np.asarray(Bd, dtype=float).reshape(n)
@@ -154,7 +171,7 @@ class Estimator:
         self._m = tuple(tuple(float(v) for v in row) for row in M)
         self._adr = tuple(tuple(float(v) for v in row) for row in Ad)
         self._bd = tuple(float(v) for v in Bd)
-        self._cpinv = np.linalg.pinv(C)
+        self._cpinv = np.linalg.pinv(C if C_init is None else np.asarray(C_init, dtype=float))
         # the pendulum (6 states, 3 outputs): one flat row per state, unrolled in update()
         self._fast = n == 6 and C.shape[0] == 3
         self._rows6 = tuple((g, *mi, *row) for g, mi, row in
@@ -194,7 +211,7 @@ class Estimator:
 
     @property
     def c_pinv_rows(self) -> tuple[tuple[float, ...], ...]:
-        """C⁺ (pseudo-inverse of C) row by row: the first valid y sets x̂ = C⁺ y."""
+        """C_init⁺ (pseudo-inverse) row by row: the first valid y sets x̂ = C_init⁺ y."""
         return tuple(tuple(float(v) for v in row) for row in self._cpinv)
 
     @property
@@ -227,7 +244,8 @@ class Estimator:
         res = _noise_triple("resolution", resolution)
         sig = _noise_triple("noise", noise)
         p = params if params is not None else PendulumParams()
-        A, B, C = linear_model(p)
+        A, B, _ = linear_model(p)
+        C = measurement_matrix(p)
         Ad, Bd = discretize(A, B, _ts(ts))
         den = 4.0 * p.m_s + p.m_p
         g_force = np.array([0, 4.0 / den, 0, -3.0 / (p.L * den), 0, 0])
@@ -244,7 +262,7 @@ class Estimator:
         R = np.diag([q * q / 12.0 + s * s + 1e-18 for q, s in zip(res, sig, strict=True)])
         P = solve_discrete_are(Ad.T, C.T, Q, R)  # a-priori covariance
         M = P @ C.T @ np.linalg.inv(C @ P @ C.T + R)
-        est = cls(Ad, Bd, C, M, x0=x0)
+        est = cls(Ad, Bd, C, M, x0=x0, C_init=linear_model(p)[2])
         est.Q, est.R = Q, R
         return est
 
@@ -263,7 +281,8 @@ class Estimator:
 
         t = _ts(ts)
         p = params if params is not None else PendulumParams()
-        A, B, C = linear_model(p)
+        A, B, _ = linear_model(p)
+        C = measurement_matrix(p)
         pl = _pole_array(poles)
         try:
             pl = check_poles(pl, A.shape[0], what="estimator")
@@ -281,7 +300,7 @@ class Estimator:
             raise EstimatorPoleError(
                 f"estimator poles {_poles_text(pl)}: scipy's place_poles failed: {exc}") from None
         M = res.gain_matrix.T
-        est = cls(Ad, Bd, C, M, x0=x0)
+        est = cls(Ad, Bd, C, M, x0=x0, C_init=linear_model(p)[2])
         got = np.log(est.error_poles.astype(complex)) / t
         miss = max(float(np.min(np.abs(got - q))) / abs(q) for q in pl)
         if miss > 1e-3:

@@ -2,9 +2,12 @@
 
 ``read()`` gives the FMU's outputs after the last step as a :class:`Measurement`: the
 measured y = [x, θ, F] through the sensor model and, with ``full_state``, the true six
-states (the paper's assumption). Two sensor models: :class:`WireSensors`, exactly what the
-controller decodes from CAN (the virtual rig's own quantiser,
-:class:`pendhil.can.virtual_rig.SensorModel`, on the DBC's scales: x and θ rounded to the
+states (the paper's assumption). The measured force is the force that acts on the slider,
+F_a = A_p (p_A − p_B) from the FMU's chamber pressures (the FMU's ``F_a`` output: the
+paper actuator's pressures are consistent with it, the pneumatic ones are its states), so
+a rig's two pressure sensors and the generic quantiser measure the same F_a. Two sensor
+models: :class:`WireSensors`, exactly what the controller decodes from CAN (the virtual
+rig's own quantiser, :class:`pendhil.can.virtual_rig.SensorModel`, on the DBC's scales: x and θ rounded to the
 encoder counts, F = A_p (p_A − p_B) from the two quantised pressures — the same numbers
 ``pendhil hil`` sees), or :class:`QuantisingSensors`, a generic quantiser with Gaussian noise
 for what-if studies (user-given steps on x, θ and F directly). The
@@ -57,9 +60,9 @@ class QuantisingSensors:
         return (self._one(x, q[0], s[0]), self._one(theta, q[1], s[1]),
                 self._one(F, q[2], s[2]))
 
-    def measure_outputs(self, o: Sequence[float]) -> tuple[float, float, float]:
-        """The measured (x, θ, F) from the 9 FMU outputs."""
-        return self.measure(o[0], o[2], o[4])
+    def measure_outputs(self, o: Sequence[float], F: float) -> tuple[float, float, float]:
+        """The measured (x, θ, F) from the 9 FMU outputs and the acting force F (N)."""
+        return self.measure(o[0], o[2], F)
 
 
 class WireSensors:
@@ -74,8 +77,10 @@ class WireSensors:
         self._q = WireQuantiser(params=params)
         self._A_p = float(params.A_p)
 
-    def measure_outputs(self, o: Sequence[float]) -> tuple[float, float, float]:
-        """The measured (x, θ, F) from the 9 FMU outputs."""
+    def measure_outputs(self, o: Sequence[float], F: float) -> tuple[float, float, float]:
+        """The measured (x, θ, F) from the 9 FMU outputs (F from the quantised pressures;
+        the acting force ``F`` itself is not used)."""
+        del F
         x, th, pa, pb, _ = self._q.counts(o)  # type: ignore[arg-type]
         return x, th, self._A_p * (pa - pb)
 
@@ -99,6 +104,9 @@ class FmuRig:
         self._u_max = p.u_max
         if track_force:
             self.applied = self._applied
+        #: the acting force is A_p (p_A − p_B) from the chamber pressures (the FMU's F_a,
+        #: equal by construction in both actuators); an FMU without pressures: its F
+        self._A_p = p.A_p if plant.has("p_A") and plant.has("p_B") else None
         self._m = Measurement(plant.time, 0.0, 0.0, 0.0, False, None)
         self._inputs = plant.inputs
 
@@ -109,12 +117,14 @@ class FmuRig:
         o = plant.last
         m = self._m
         m.t = plant._time
+        a = self._A_p
+        F_a = o[4] if a is None else a * (o[6] - o[7])
         if self.sensors is None:
             x = m.x = o[0]
             th = m.theta = o[2]
-            F = m.F = o[4]
+            F = m.F = F_a
         else:
-            x, th, F = self.sensors.measure_outputs(o)
+            x, th, F = self.sensors.measure_outputs(o, F_a)
             m.x = x
             m.theta = th
             m.F = F

@@ -35,6 +35,7 @@ the design uses.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -174,19 +175,18 @@ def slider_derivatives(state: ArrayLike, u: float, p: PendulumParams) -> Vector:
     return np.array([v, ddx, dpa, dpb, sd, sdd])
 
 
-def _jacobian(f: object, x0: Vector, u0: float, scales: Vector
-              ) -> tuple[Vector, Vector]:
+def _jacobian(f: Callable[[Vector, float], Vector], x0: Vector, u0: float,
+              scales: Vector) -> tuple[Vector, Vector]:
     """Central-difference (A, B) of f(x, u) about (x0, u0), step 1e-6 × scale."""
-    fn = f  # type: ignore[assignment]
     n = x0.size
     A = np.zeros((n, n))
     for j in range(n):
         h = 1e-6 * scales[j]
         e = np.zeros(n)
         e[j] = h
-        A[:, j] = (fn(x0 + e, u0) - fn(x0 - e, u0)) / (2.0 * h)  # type: ignore[operator]
+        A[:, j] = (f(x0 + e, u0) - f(x0 - e, u0)) / (2.0 * h)
     hu = 1e-6
-    B = ((fn(x0, u0 + hu) - fn(x0, u0 - hu)) / (2.0 * hu)).reshape(n, 1)  # type: ignore[operator]
+    B = ((f(x0, u0 + hu) - f(x0, u0 - hu)) / (2.0 * hu)).reshape(n, 1)
     return A, B
 
 

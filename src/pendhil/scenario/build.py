@@ -23,7 +23,14 @@ from ..control import Estimator, StateP, StatePI
 from ..design import DesignError, UnstablePoleWarning, ackermann, statepi_gains
 from ..errors import PendhilError
 from ..loop import ControlBlock
-from ..plant import FRICTION_MODELS, TD_COUPLINGS, linear_model
+from ..plant import (
+    ACTUATORS,
+    FRICTION_MODELS,
+    TD_COUPLINGS,
+    PendulumParams,
+    equivalent_params,
+    linear_model,
+)
 from .checks import ScenarioError
 from .spec import Disturbance, RunSpec, Scenario
 
@@ -88,6 +95,23 @@ def metrics_options(run: RunSpec) -> MetricsOptions:
             "x_stroke": run.plant.stroke}
 
 
+def design_params(run: RunSpec) -> PendulumParams:
+    """The plant parameters whose eq. (24) the run's gains and estimator are designed on.
+
+    ``controller.model = "plant"`` (default): the plant in use — for the paper actuator
+    its own parameters, for the pneumatic one the paper's form fitted to its mid-stroke
+    linearisation (:func:`pendhil.plant.equivalent_params`: K_0, Omega_0, zeta, T_D and
+    the consistent coupling). ``"paper"``: the run's paper-actuator parameters as given
+    (the appendix's K_0, Omega_0, zeta, T_D), whatever the actuator — the paper's own
+    design. Raises :class:`ScenarioError` naming the run if the linearisation fails."""
+    if run.controller.model == "paper":
+        return run.plant
+    try:
+        return equivalent_params(run.plant)
+    except PendhilError as exc:
+        raise ScenarioError(f"run {run.label!r}: linearising the plant: {exc}") from None
+
+
 def build_controller(run: RunSpec, ts: float) -> tuple[StatePI | StateP, dict[str, Any]]:
     """The control block of a run and a description of its gains (for logs and JSON).
 
@@ -97,11 +121,16 @@ def build_controller(run: RunSpec, ts: float) -> tuple[StatePI | StateP, dict[st
     naming the run for a design that fails or places an unstable pole.
     """
     c = run.controller
-    A, B, _ = linear_model(run.plant)
+    dp = design_params(run)
+    A, B, _ = linear_model(dp)
     lim = run.u_limit()
     dts = ts if c.design == "discrete" else None
     info: dict[str, Any] = {"type": c.type, "design": c.design, "u_limit": lim,
-                            "antiwindup": c.antiwindup if c.type == "state-pi" else "none"}
+                            "antiwindup": c.antiwindup if c.type == "state-pi" else "none",
+                            "model": c.model,
+                            "model_params": {k: float(getattr(dp, k)) for k in
+                                             ("K_0", "Omega_0", "zeta", "T_D")},
+                            "model_td_coupling": dp.td_coupling}
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("error", UnstablePoleWarning)
@@ -155,14 +184,24 @@ def build_estimator(run: RunSpec, ts: float, *, over_can: bool = False) -> Estim
     model, or Luenberger. Over CAN only y = [x, θ, F] is measured, so a scenario whose
     estimator is ``none`` (the full-state assumption) — or a Kalman filter without a
     sensor model — runs with the steady-state Kalman filter for the wire's resolutions.
-    Raises :class:`ScenarioError` naming the run when the estimator cannot be designed.
+    The estimator is designed on the same model as the gains (:func:`design_params`).
+    Raises :class:`ScenarioError` naming the run when the estimator cannot be designed,
+    and for ``none`` on the pneumatic actuator in co-simulation: its "true state" has no
+    F, Ḟ (the pneumatic FMU holds them; the paper's force states exist only in the
+    linear model), so the loop must estimate them from y = [x, θ, F_a].
     """
     e, s = run.estimator, run.sensors
+    if e.type == "none" and not over_can and run.plant.actuator == "pneumatic":
+        raise ScenarioError(
+            f"run {run.label!r}: estimator.type = 'none' (the true state) needs the force "
+            "states F, Ḟ, which the pneumatic actuator does not have; use 'kalman' or "
+            "'luenberger' (they estimate the paper's F, Ḟ from y = [x, θ, F_a])")
+    dp = design_params(run)
     try:
         if over_can and not (e.type == "luenberger"
                              or (e.type == "kalman" and any(s.resolution))):
             wire = wire_resolution(run.plant.A_p)
-            kalman = Estimator.kalman(run.plant, ts, force_noise=e.force_noise,
+            kalman = Estimator.kalman(dp, ts, force_noise=e.force_noise,
                                       torque_noise=e.torque_noise,
                                       actuator_noise=e.actuator_noise,
                                       resolution=wire, noise=s.noise)
@@ -172,12 +211,12 @@ def build_estimator(run: RunSpec, ts: float, *, over_can: bool = False) -> Estim
         if e.type == "none":
             return EstimatorChoice(None, tuple(s.resolution), e.type)
         if e.type == "kalman":
-            est = Estimator.kalman(run.plant, ts, force_noise=e.force_noise,
+            est = Estimator.kalman(dp, ts, force_noise=e.force_noise,
                                    torque_noise=e.torque_noise,
                                    actuator_noise=e.actuator_noise,
                                    resolution=s.resolution, noise=s.noise)
         else:
-            est = Estimator.luenberger(run.plant, ts, poles=e.poles)
+            est = Estimator.luenberger(dp, ts, poles=e.poles)
     except ScenarioError:
         raise
     except PendhilError as exc:
@@ -192,6 +231,7 @@ def run_metadata(scenario: Scenario, run: RunSpec, gains: dict[str, Any]) -> dic
     plant = run.plant.as_dict()
     plant["friction_index"] = FRICTION_MODELS.index(run.plant.friction)
     plant["td_coupling_index"] = TD_COUPLINGS.index(run.plant.td_coupling)
+    plant["actuator_index"] = ACTUATORS.index(run.plant.actuator)
     return {"scenario": {"name": scenario.name, "description": scenario.description,
                          "duration": scenario.duration, "ts": scenario.ts,
                          "run": run.label, "x0": list(run.x0)},

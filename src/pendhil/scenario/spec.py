@@ -8,6 +8,8 @@ A scenario file (the shipped ones are in ``scenarios/*.toml`` next to this modul
     ts = 0.001                     # s, the controller period (and FMU step)
 
     [plant]                        # PendulumParams overrides (SI), e.g. friction = "viscous"
+    # set = "zagreb-fsb"           # start from a parameter set (pendhil.plant.sets)
+    # actuator = "pneumatic"       # "paper" (eq. 22) | "pneumatic" (docs/pneumatic-model.md)
     [initial]
     x0 = [0, 0, 0.01, 0, 0, 0]     # eq. (22) order: x, ẋ, θ, θ̇, F, Ḟ
     [controller]
@@ -15,6 +17,9 @@ A scenario file (the shipped ones are in ``scenarios/*.toml`` next to this modul
     poles = ["-3+2j", "-3-2j", "-1+1.5j", "-1-1.5j", -5, -5, -20]  # n+1 (state-pi) or n
     member = "paper"               # "paper" | "integrate:N" | "min-norm"
     design = "discrete"            # "discrete" (ZOH at ts) | "continuous" (gains of the paper)
+    model = "plant"                # design (and estimator) model: "plant" (the plant in use:
+                                   # the pneumatic actuator's linearisation in the paper's
+                                   # form) | "paper" (the paper's eq. 24 as given)
     Kp = [...]; KI = [...]; K = [...]   # explicit gains instead of a design (optional)
     u_limit = "force"              # "valve" (±u_max) | "force" (±u_force_limit) | a number (V)
     antiwindup = "clamping"        # none | clamping | back-calculation | tracking
@@ -54,7 +59,7 @@ from typing import Any, Literal, cast, get_args
 
 from ..can.contract import wire_resolution
 from ..control import ANTIWINDUP_MODES, DEFAULT_KB, FAULT_OUTPUTS
-from ..plant import TEXT_PARAMETERS, ParameterError, PendulumParams
+from ..plant import PARAMETER_SETS, TEXT_PARAMETERS, ParameterError, PendulumParams
 from .checks import (
     check_keys,
     choice,
@@ -69,6 +74,7 @@ ControllerType = Literal["state-pi", "state-p"]
 EstimatorType = Literal["none", "kalman", "luenberger"]
 DisturbanceKind = Literal["torque", "force"]
 DesignKind = Literal["discrete", "continuous"]
+DesignModel = Literal["plant", "paper"]
 #: the anti-windup modes of :class:`pendhil.control.StatePI` (``ANTIWINDUP_MODES``)
 AntiWindupMode = Literal["none", "clamping", "back-calculation", "tracking"]
 #: what a block outputs on a fault input (``pendhil.control.FAULT_OUTPUTS``)
@@ -78,6 +84,7 @@ CONTROLLER_TYPES: tuple[str, ...] = get_args(ControllerType)
 ESTIMATOR_TYPES: tuple[str, ...] = get_args(EstimatorType)
 DISTURBANCE_KINDS: tuple[str, ...] = get_args(DisturbanceKind)
 DESIGNS: tuple[str, ...] = get_args(DesignKind)
+DESIGN_MODELS: tuple[str, ...] = get_args(DesignModel)
 
 
 @dataclass(frozen=True)
@@ -88,6 +95,7 @@ class ControllerSpec:
     poles: tuple[complex, ...] = (-3 + 2j, -3 - 2j, -1 + 1.5j, -1 - 1.5j, -5, -5, -20)
     member: str = "paper"
     design: DesignKind = "discrete"
+    model: DesignModel = "plant"
     Kp: tuple[float, ...] | None = None
     KI: tuple[float, ...] | None = None
     K: tuple[float, ...] | None = None
@@ -183,7 +191,7 @@ class Scenario:
 _CONTROLLER_KEYS = tuple(f.name for f in dataclasses.fields(ControllerSpec))
 _ESTIMATOR_KEYS = tuple(f.name for f in dataclasses.fields(EstimatorSpec))
 _SENSOR_KEYS = tuple(f.name for f in dataclasses.fields(SensorSpec) if f.name != "wire")
-_PLANT_KEYS = tuple(f.name for f in dataclasses.fields(PendulumParams))
+_PLANT_KEYS = ("set", *(f.name for f in dataclasses.fields(PendulumParams)))
 _TOP_KEYS = ("name", "description", "duration", "ts", "plant", "initial", "controller",
              "estimator", "sensors", "disturbances", "runs")
 _RUN_KEYS = ("label", "plant", "initial", "controller", "estimator", "sensors",
@@ -208,6 +216,8 @@ def _controller(where: str, t: Mapping[str, Any]) -> ControllerSpec:
         kw["member"] = m
     if "design" in t:
         kw["design"] = choice(where, p + "design", t["design"], DESIGNS)
+    if "model" in t:
+        kw["model"] = choice(where, p + "model", t["model"], DESIGN_MODELS)
     for g in ("Kp", "KI", "K"):
         if g in t:
             kw[g] = numbers(where, p + g, t[g], 6)
@@ -279,8 +289,15 @@ def _sensors(where: str, t: Mapping[str, Any], plant: PendulumParams) -> SensorS
 
 def _plant(where: str, t: Mapping[str, Any], base: PendulumParams) -> PendulumParams:
     check_keys(where, "plant.", t, _PLANT_KEYS)
+    if "set" in t:
+        if not isinstance(t["set"], str) or t["set"] not in PARAMETER_SETS:
+            raise fail(where, "plant.set", f"must be one of {tuple(PARAMETER_SETS)}, got "
+                       f"{t['set']!r}")
+        base = PARAMETER_SETS[t["set"]]
     kw: dict[str, Any] = {}
     for k, v in t.items():
+        if k == "set":
+            continue
         if k in TEXT_PARAMETERS:
             if not isinstance(v, str):
                 raise fail(where, f"plant.{k}", f"must be a string, got {v!r}")
