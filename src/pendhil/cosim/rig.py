@@ -7,16 +7,17 @@ F_a = A_p (p_A − p_B) from the FMU's chamber pressures (the FMU's ``F_a`` outp
 paper actuator's pressures are consistent with it, the pneumatic ones are its states), so
 a rig's two pressure sensors and the generic quantiser measure the same F_a. Two sensor
 models: :class:`WireSensors`, exactly what the controller decodes from CAN (the virtual
-rig's own quantiser, :class:`pendhil.can.virtual_rig.SensorModel`, on the DBC's scales:
-x and θ rounded to the encoder counts, F = A_p (p_A − p_B) from the two quantised
-pressures — the same numbers ``pendhil hil`` sees), or :class:`QuantisingSensors`, a
-generic quantiser with Gaussian noise for what-if studies (user-given steps on x, θ and
-F_a directly). The Measurement is the rig's own, updated in place by every read (no
-allocation per step): copy it (``dataclasses.replace``) to keep one. ``write(u)`` sets
-the FMU's valve input for the next step; the disturbance inputs set by
-:meth:`FmuRig.disturb` stay as they are. ``applied()`` (only with ``track_force``) reports the command the actuator really
-delivers: while the cylinder force sits at its limit ±A_p(p_s − p_0) and u pushes beyond,
-that is ±u_force_limit, else u clamped to the valve range.
+rig's own quantiser, :class:`pendhil.can.virtual_rig.SensorModel`, on the DBC's scales: x
+and θ rounded to the encoder counts, F = A_p (p_A − p_B) from the two quantised pressures
+— the same numbers ``pendhil hil`` sees), or :class:`QuantisingSensors`, a generic
+quantiser with Gaussian noise for what-if studies (user-given steps on x, θ and F_a
+directly). The Measurement is the rig's own, updated in place by every read (no allocation
+per step): copy it (``dataclasses.replace``) to keep one. ``write(u)`` sets the FMU's
+valve input for the next step; the disturbance inputs set by :meth:`FmuRig.disturb` stay
+as they are. ``applied()`` (only with ``track_force``) reports the command the actuator
+really delivers: while the cylinder force sits at its limit ±A_p(p_s − p_0) and u pushes
+beyond, that is ±u_force_limit, else u clamped to the valve range (the pneumatic actuator
+has no such limit: its held F stays 0).
 """
 
 from __future__ import annotations
