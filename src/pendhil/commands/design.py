@@ -8,6 +8,14 @@ Examples::
     pendhil design --ts 0.001                        # discrete, 1 kHz block
     pendhil design --method ackermann                # u = −K x, the paper's six poles
     pendhil design --plant my_plant.toml             # A, B (and optional poles) from a file
+    pendhil design --actuator pneumatic              # eq. (24) from the pneumatic actuator
+    pendhil design --actuator pneumatic --set zagreb-fsb --at 0.1 --member integrate:0
+
+With ``--actuator pneumatic`` the pendulum's actuator is the two-chamber model of
+docs/pneumatic-model.md (parameter set ``--set``, default ``paper``), linearised at
+mid-stroke (or ``--at X`` m); the equivalent K0, Ω0, ζ, T_D (the doc's closed forms and a
+fit of the linearised F_a/u over 0.1–316 rad/s) are reported beside the paper's, and the
+gains are designed on eq. (24) built from the fit.
 """
 
 from __future__ import annotations
@@ -27,10 +35,54 @@ from ..design.errors import (
     UncontrollableError,
     UnstablePoleWarning,
 )
-from ..design.examples import PLANTS, load_plant
+from ..design.examples import PLANTS, load_plant, pneumatic_pendulum
 from ..design.loops import pairing
 from ..design.statepi import MEMBERS_HELP
 from ..jsonout import dumps
+from ..plant import ACTUATORS, PARAMETER_SETS, PaperForm, PendulumParams, parameter_set
+
+_FORM_KEYS = ("K_0", "Omega_0", "zeta", "T_D")
+
+
+def _pneumatic(args: argparse.Namespace) -> tuple[Any, dict[str, Any] | None]:
+    """The plant of ``--plant`` (with ``--actuator pneumatic``: eq. 24 of the linearised
+    pneumatic pendulum) and the actuator's report (None for the paper actuator)."""
+    if args.actuator == "paper":
+        for flag, v in (("--set", args.set), ("--at", args.at)):
+            if v is not None:
+                raise DesignError(f"{flag} needs --actuator pneumatic")
+        return load_plant(args.plant), None
+    if args.plant != "pendulum":
+        raise DesignError(f"--actuator pneumatic linearises the pendulum: it needs "
+                          f"--plant pendulum, got {args.plant!r}")
+    name = args.set if args.set is not None else "paper"
+    params = parameter_set(name)
+    at = 0.0 if args.at is None else args.at
+    plant, closed, fit = pneumatic_pendulum(params, at)
+    paper = PendulumParams()
+
+    def form(f: PaperForm) -> dict[str, float]:
+        return {k: v for k, v in f.as_dict().items() if v == v}  # NaN: not given
+
+    return plant, {"actuator": "pneumatic", "set": name, "at": at,
+                   "paper": {k: getattr(paper, k) for k in _FORM_KEYS},
+                   "closed_form": form(closed), "fit": form(fit), "design_on": "fit"}
+
+
+def _actuator_lines(rep: dict[str, Any]) -> list[str]:
+    heads = ("K0 N/V", "Ω0 rad/s", "ζ", "T_D s")
+    out = [f"pneumatic actuator, set {rep['set']!r}, linearised at x = {rep['at']:g} m "
+           f"(null pressure p_e = {rep['fit']['p_e'] / 1e5:.4g} bar abs); the paper's form:",
+           f"{'':>12}" + "".join(f"{h:>12}" for h in heads) + f"{'max |err|':>12}"]
+    for label, key in (("paper", "paper"), ("closed form", "closed_form"), ("fit", "fit")):
+        row = rep[key]
+        err = f"{row['max_rel_error']:12.3g}" if "max_rel_error" in row else f"{'':>12}"
+        out.append(f"{label:>12}" + "".join(f"{row[k]:12.5g}" for k in _FORM_KEYS) + err)
+    c = rep["closed_form"]
+    out.append(f"closed form from a = {c['a']:.4g} 1/s, k_h = {c['k_h']:.4g} N/m, "
+               f"G_u = {c['G_u']:.4g} N/(V·s); max |err|: F_a/u of the form against the "
+               "linearised actuator + slider, 0.1–316 rad/s; gains designed on the fit")
+    return out
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -53,6 +105,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--allow-inaccurate", action="store_true",
                         help="warn instead of failing when the achieved poles miss the "
                         "requested ones beyond the tolerance (an unstable loop always fails)")
+    parser.add_argument("--actuator", choices=ACTUATORS, default="paper",
+                        help="the pendulum's actuator: paper (eq. 22, default) or pneumatic "
+                        "(linearised, the paper's form fitted to it)")
+    parser.add_argument("--set", default=None, metavar="NAME",
+                        help=f"pneumatic parameter set: {', '.join(PARAMETER_SETS)} "
+                        "(default paper; needs --actuator pneumatic)")
+    parser.add_argument("--at", type=float, default=None, metavar="X",
+                        help="slider position of the linearisation, m (default 0, "
+                        "mid-stroke; needs --actuator pneumatic)")
     parser.add_argument("--json", action="store_true", help="one JSON document on stdout")
 
 
@@ -162,7 +223,7 @@ def _designed(fn: Callable[..., _T], *args: Any, **kw: Any) -> _T:
 
 
 def run(args: argparse.Namespace) -> int:
-    plant = load_plant(args.plant)
+    plant, actuator = _pneumatic(args)
     n = plant.A.shape[0]
     if args.poles is not None:
         poles = parse_poles(args.poles)
@@ -179,9 +240,13 @@ def run(args: argparse.Namespace) -> int:
         diag = a.to_dict()
         doc: dict[str, Any] = {
             "plant": plant.name, "method": "ackermann", "convention": "u = -K x", **diag}
+        if actuator is not None:
+            doc["actuator"] = actuator
         if args.json:
             print(dumps(doc))
             return 0
+        for line in _actuator_lines(actuator) if actuator is not None else []:
+            print(line)
         print(_header("Ackermann", plant, diag["poles_requested"], default, args.ts)
               + "; u = −K x")
         print("K  = [" + ", ".join(repr(float(v)) for v in K) + "]")
@@ -204,9 +269,13 @@ def run(args: argparse.Namespace) -> int:
         doc = {"plant": plant.name, "method": "statepi",
                "convention": "u = Kp x + KI int(x); w' = KI x, u = Kp x + w"}
         doc.update(r.to_dict())
+        if actuator is not None:
+            doc["actuator"] = actuator
         print(dumps(doc))
         return 0
     out = sys.stdout
+    for line in _actuator_lines(actuator) if actuator is not None else []:
+        print(line, file=out)
     print(_header(f"State-PI (Theorem 1, member {r.member})", plant, r.poles_requested,
                   default, r.ts) + "; u = Kp x + KI ∫x", file=out)
     print("Kp = [" + ", ".join(repr(float(v)) for v in r.Kp) + "]", file=out)

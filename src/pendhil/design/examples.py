@@ -13,7 +13,14 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..plant import PendulumParams, linear_model, params_from_mapping
+from ..plant import (
+    PaperForm,
+    PendulumParams,
+    closed_form,
+    fitted_form,
+    linear_model,
+    params_from_mapping,
+)
 from ..plant.params import value_kind
 
 #: The paper's six pendulum poles (Section V) before the added integrator pole.
@@ -53,6 +60,23 @@ def pendulum(params: PendulumParams | None = None, added_pole: float = -20.0) ->
     A, B, _ = linear_model(params)
     return Plant("pendulum", A, B, (*PENDULUM_POLES, complex(added_pole)),
                  "pneumatic inverted pendulum, eq. (24)")
+
+
+def pneumatic_pendulum(params: PendulumParams, at: float = 0.0,
+                       added_pole: float = -20.0) -> tuple[Plant, PaperForm, PaperForm]:
+    """The pendulum on the pneumatic actuator as eq. (24) sees it: the actuator linearised
+    at slider position ``at`` (m) and fitted to the paper's form
+    (:func:`pendhil.plant.fitted_form`; the consistent coupling), with the paper's poles.
+    Returns (plant, the doc's closed forms, the fit): the design uses the fit."""
+    closed = closed_form(params, at)
+    fit = fitted_form(params, at)
+    eq = params.replace(K_0=fit.K_0, Omega_0=fit.Omega_0, zeta=fit.zeta, T_D=fit.T_D,
+                        td_coupling="consistent")
+    A, B, _ = linear_model(eq)
+    plant = Plant("pendulum", A, B, (*PENDULUM_POLES, complex(added_pole)),
+                  f"pneumatic inverted pendulum, eq. (24) from the pneumatic actuator "
+                  f"linearised at x = {at:g} m (fitted K0, Ω0, ζ, T_D; consistent coupling)")
+    return plant, closed, fit
 
 
 PLANTS = {"pendulum": pendulum, "example1": example1, "example2": example2}

@@ -126,11 +126,11 @@ def build_controller(run: RunSpec, ts: float) -> tuple[StatePI | StateP, dict[st
     lim = run.u_limit()
     dts = ts if c.design == "discrete" else None
     info: dict[str, Any] = {"type": c.type, "design": c.design, "u_limit": lim,
-                            "antiwindup": c.antiwindup if c.type == "state-pi" else "none",
-                            "model": c.model,
-                            "model_params": {k: float(getattr(dp, k)) for k in
-                                             ("K_0", "Omega_0", "zeta", "T_D")},
-                            "model_td_coupling": dp.td_coupling}
+                            "antiwindup": c.antiwindup if c.type == "state-pi" else "none"}
+    if run.plant.actuator == "pneumatic":  # the design model is not the plant: say which
+        info.update(model=c.model, model_td_coupling=dp.td_coupling,
+                    model_params={k: float(getattr(dp, k))
+                                  for k in ("K_0", "Omega_0", "zeta", "T_D")})
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("error", UnstablePoleWarning)
