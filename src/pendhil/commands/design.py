@@ -14,7 +14,7 @@ Examples::
 With ``--actuator pneumatic`` the pendulum's actuator is the two-chamber model of
 docs/pneumatic-model.md (parameter set ``--set``, default ``paper``), linearised at
 mid-stroke (or ``--at X`` m); the equivalent K0, Ω0, ζ, T_D (the doc's closed forms and a
-fit of the linearised F_a/u over 0.1–316 rad/s) are reported beside the paper's, and the
+fit of the linearised F_a/u over 0.1–100 rad/s, the loop's band) are reported beside the paper's, and the
 gains are designed on eq. (24) built from the fit.
 """
 
@@ -40,6 +40,7 @@ from ..design.loops import pairing
 from ..design.statepi import MEMBERS_HELP
 from ..jsonout import dumps
 from ..plant import ACTUATORS, PARAMETER_SETS, PaperForm, PendulumParams, parameter_set
+from ..plant.pneumatic import FIT_BAND
 
 _FORM_KEYS = ("K_0", "Omega_0", "zeta", "T_D")
 
@@ -81,7 +82,8 @@ def _actuator_lines(rep: dict[str, Any]) -> list[str]:
     c = rep["closed_form"]
     out.append(f"closed form from a = {c['a']:.4g} 1/s, k_h = {c['k_h']:.4g} N/m, "
                f"G_u = {c['G_u']:.4g} N/(V·s); max |err|: F_a/u of the form against the "
-               "linearised actuator + slider, 0.1–316 rad/s; gains designed on the fit")
+               f"linearised actuator + slider, {FIT_BAND[0]:g}–{FIT_BAND[1]:g} rad/s; gains "
+               "designed on the fit")
     return out
 
 

@@ -27,8 +27,8 @@ linearise to δṁ = K_q·u − K_c·δp, and with the slider m ẍ = F_a − b 
 (:func:`closed_form`; V = V_dead + A_p·stroke at mid-stroke; away from it the
 chambers differ and the form holds only approximately: 1/V is replaced by the mean of
 1/V_A and 1/V_B). :func:`fitted_form` fits the same four numbers to the frequency
-response of the numerically linearised actuator + slider (spool lag included), 0.1 to
-316 rad/s. :func:`equivalent_params` gives the :class:`PendulumParams` whose eq. (24)
+response of the numerically linearised actuator + slider (spool lag included) over
+:data:`FIT_BAND` (0.1 to 100 rad/s). :func:`equivalent_params` gives the :class:`PendulumParams` whose eq. (24)
 the design uses.
 """
 
@@ -51,8 +51,11 @@ T0 = 293.15
 
 STATE_NAMES = ("x", "x_dot", "theta", "theta_dot", "p_A", "p_B", "s", "s_dot")
 STATE_UNITS = ("m", "m/s", "rad", "rad/s", "Pa", "Pa", "1", "1/s")
-#: The frequency band (rad/s) of the fit and of the paper's eq. (24) comparison.
-FIT_BAND = (0.1, 316.0)
+#: The frequency band (rad/s) of the fit and of its reported error: the loop's band (the
+#: designs' fastest pole is −50 rad/s). Above it the 100 Hz spool's phase lag dominates,
+#: which the paper's second-order form cannot follow: fitted up to 316 rad/s the fit
+#: trades the physical lead T_D = m/b for that lag (T_D → 0 with large dead volumes).
+FIT_BAND = (0.1, 100.0)
 
 Vector = NDArray[np.float64]
 
