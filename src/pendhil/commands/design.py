@@ -14,8 +14,8 @@ Examples::
 With ``--actuator pneumatic`` the pendulum's actuator is the two-chamber model of
 docs/pneumatic-model.md (parameter set ``--set``, default ``paper``), linearised at
 mid-stroke (or ``--at X`` m); the equivalent K0, Ω0, ζ, T_D (the doc's closed forms and a
-fit of the linearised F_a/u over 0.1–100 rad/s, the loop's band) are reported beside the paper's, and the
-gains are designed on eq. (24) built from the fit.
+fit of the linearised F_a/u over 0.1–100 rad/s, the loop's band) are reported beside the
+paper's, and the gains are designed on eq. (24) built from the fit.
 """
 
 from __future__ import annotations

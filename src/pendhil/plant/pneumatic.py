@@ -28,8 +28,8 @@ linearise to δṁ = K_q·u − K_c·δp, and with the slider m ẍ = F_a − b 
 chambers differ and the form holds only approximately: 1/V is replaced by the mean of
 1/V_A and 1/V_B). :func:`fitted_form` fits the same four numbers to the frequency
 response of the numerically linearised actuator + slider (spool lag included) over
-:data:`FIT_BAND` (0.1 to 100 rad/s). :func:`equivalent_params` gives the :class:`PendulumParams` whose eq. (24)
-the design uses.
+:data:`FIT_BAND` (0.1 to 100 rad/s). :func:`equivalent_params` gives the
+:class:`PendulumParams` whose eq. (24) the design uses.
 """
 
 from __future__ import annotations
