@@ -26,7 +26,7 @@ from pathlib import Path
 from typing import Any
 
 from ..fmu import FmuError, fmu_path
-from ..plant import ACTUATORS, FRICTION_MODELS, TD_COUPLINGS, PendulumParams
+from ..plant import ENUM_PARAMETERS, PendulumParams
 from .signals import MappedFmu, SignalMapError
 
 log = logging.getLogger(__name__)
@@ -38,9 +38,7 @@ OUTPUTS = ("x", "x_dot", "theta", "theta_dot", "F", "F_dot", "p_A", "p_B", "F_fr
 #: The six states of eq. (22): their start values are the initial state.
 STATES = OUTPUTS[:6]
 #: Integer parameters given as an index into these name tuples.
-_ENUM_PARAMS: dict[str, tuple[str, ...]] = {"friction": FRICTION_MODELS,
-                                            "td_coupling": TD_COUPLINGS,
-                                            "actuator": ACTUATORS}
+_ENUM_PARAMS = ENUM_PARAMETERS
 _STATUS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
 
 

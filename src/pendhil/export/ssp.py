@@ -23,7 +23,7 @@ import zipfile
 from pathlib import Path
 from typing import Any
 
-from ..plant import FRICTION_MODELS, TD_COUPLINGS, PendulumParams
+from ..plant import ENUM_PARAMETERS, PendulumParams
 from .controller import _fmt, design_of, scenario_run, write_controller_fmu
 
 SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
@@ -32,7 +32,7 @@ SSV = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
 OSP = "http://opensimulationplatform.com/SSP/OSPAnnotations"
 STATES = ("x", "x_dot", "theta", "theta_dot", "F", "F_dot")
 _UNITS = dict(zip(STATES, ("m", "m/s", "rad", "rad/s", "N", "N/s"), strict=True))
-_ENUMS = {"friction": FRICTION_MODELS, "td_coupling": TD_COUPLINGS}
+_ENUMS = ENUM_PARAMETERS
 
 for _prefix, _uri in (("ssd", SSD), ("ssc", SSC), ("ssv", SSV), ("osp", OSP)):
     ET.register_namespace(_prefix, _uri)

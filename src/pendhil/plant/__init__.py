@@ -4,6 +4,7 @@ model (eqs. 24–25) and the pneumatic actuator's numpy model (docs/pneumatic-mo
 from .linear import OUTPUT_NAMES, STATE_NAMES, STATE_UNITS, linear_model
 from .params import (
     ACTUATORS,
+    ENUM_PARAMETERS,
     FRICTION_MODELS,
     TD_COUPLINGS,
     TEXT_PARAMETERS,
@@ -16,6 +17,7 @@ from .sets import PARAMETER_SETS, SOURCES, parameter_set
 
 __all__ = [
     "ACTUATORS",
+    "ENUM_PARAMETERS",
     "FRICTION_MODELS",
     "OUTPUT_NAMES",
     "PARAMETER_SETS",

@@ -25,6 +25,10 @@ TD_COUPLINGS = ("cart", "consistent")
 #: "paper", the third-order linear force model of eq. (22); "pneumatic", two chambers
 #: filled and emptied through a proportional valve (docs/pneumatic-model.md).
 ACTUATORS = ("paper", "pneumatic")
+#: The text parameters that are Integer parameters of the plant FMU: name → the values in
+#: the order of their integer codes (0, 1, …).
+ENUM_PARAMETERS: dict[str, tuple[str, ...]] = {
+    "friction": FRICTION_MODELS, "td_coupling": TD_COUPLINGS, "actuator": ACTUATORS}
 
 
 class ParameterError(PendhilError, ValueError):
