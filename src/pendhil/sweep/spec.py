@@ -29,12 +29,12 @@ Keys: ``design`` (``paper``, ``min-norm``, ``integrate:N``: state-PI members; ``
 state-P at the first six poles), ``delay``, ``ts``, ``duration``, ``plant.<any
 PendulumParams field>`` (also ``plant.actuator`` = ``"paper"`` | ``"pneumatic"`` and the
 pneumatic actuator's ``plant.V_dead``, ``plant.C_valve``, …), ``controller.<key>``,
-``estimator.<key>``, ``sensors.noise`` / ``sensors.resolution`` (or one channel: ``.x``, ``.theta``, ``.F``), ``initial.x0`` (or one
-state: ``.x``, ``.x_dot``, ``.theta``, ``.theta_dot``, ``.F``, ``.F_dot``),
-``disturbances.<i>.<t|duration|amplitude|kind>``. ``design``, ``controller.*``,
-``estimator.*`` and ``ts`` are the designer's choices; every other key is the world the
-design meets. Everything is checked before anything runs; errors name the key
-(:class:`SweepError`).
+``estimator.<key>``, ``sensors.noise`` / ``sensors.resolution`` (or one channel: ``.x``,
+``.theta``, ``.F``), ``initial.x0`` (or one state: ``.x``, ``.x_dot``, ``.theta``,
+``.theta_dot``, ``.F``, ``.F_dot``), ``disturbances.<i>.<t|duration|amplitude|kind>``.
+``design``, ``controller.*``, ``estimator.*`` and ``ts`` are the designer's choices; every
+other key is the world the design meets. Everything is checked before anything runs; errors
+name the key (:class:`SweepError`).
 """
 
 from __future__ import annotations
