@@ -19,6 +19,8 @@ pneumatic-held-5V  the same with the valve fully open (the stiffest steady state
 pneumatic-held-5V-small-dead  the same with V_dead = 5e-7 m³ (λ ≈ 1.6e5 1/s)
 pneumatic-square ±5 V square wave of 0.4 s: full strokes, stop to stop
 
+and each of them again with ``cs_solver = 1`` (the Rosenbrock solver, suffix " ros").
+
     .venv/bin/python benchmarks/pneumatic_step.py [--steps 2000] [--repeats 5] [--json]
 """
 
@@ -60,6 +62,9 @@ CASES = (
     Case("pneumatic-square", lambda t: 5.0 if (t % 0.4) < 0.2 else -5.0, {"theta": 0.0},
          {"actuator": 1}),
 )
+#: the same cases with the Rosenbrock solver (cs_solver = 1)
+CASES = CASES + tuple(Case(f"{c.name} ros", c.drive, c.start, {**c.params, "cs_solver": 1})
+                      for c in CASES)
 
 
 def bench_case(fmu: str, unzipped: str, case: Case, steps: int,

@@ -49,7 +49,7 @@ typedef enum {
     vr_V_dead = 80, vr_T_s, vr_C_valve, vr_b_cr, vr_r_lam, vr_leak, vr_omega_v, vr_zeta_v,
     vr_n_poly, vr_p_A_start, vr_p_B_start,
     /* Integer */
-    vr_actuator = 100
+    vr_actuator = 100, vr_cs_solver
 } ValueReference;
 
 #define VR_FIRST_REAL_PARAM vr_m_s
@@ -62,6 +62,8 @@ enum { FRICTION_OFF = 0, FRICTION_VISCOUS = 1, FRICTION_STRIBECK = 2 };
 enum { TD_CART = 0, TD_CONSISTENT = 1 };
 /* the FMU's `actuator` parameter (docs/pneumatic-model.md) */
 enum { ACT_PAPER = 0, ACT_PNEUMATIC = 1 };
+/* the co-simulation solver (`cs_solver`, solver.c) */
+enum { CS_DOPRI = 0, CS_ROSENBROCK = 1 };
 
 /* event indicator bits (model_update's `forced` argument) */
 enum { EV_SLIDER = 1u, EV_STOP = 2u, EV_FORCE = 4u };
@@ -72,7 +74,7 @@ typedef struct {
     /* pneumatic actuator */
     double V_dead, T_s, C_valve, b_cr, r_lam, leak, omega_v, zeta_v, n_poly, p_A_start,
         p_B_start;
-    int friction, td_coupling, actuator;
+    int friction, td_coupling, actuator, cs_solver;
 } Params;
 
 typedef struct {

@@ -59,6 +59,7 @@ void model_set_defaults(ModelData *m) {
     p->friction = FRICTION_STRIBECK;
     p->td_coupling = TD_CART;
     p->actuator = ACT_PAPER;
+    p->cs_solver = CS_DOPRI;
     p->V_dead = 5e-6;
     p->T_s = 293.15;
     p->C_valve = 2.75e-8;
@@ -194,6 +195,11 @@ const char *model_check(const ModelData *m, char *buf, size_t len) {
                 return buf;
             }
         }
+    }
+    if (p->cs_solver != CS_DOPRI && p->cs_solver != CS_ROSENBROCK) {
+        snprintf(buf, len, "parameter cs_solver must be 0 (Dormand-Prince) or 1 (Rosenbrock), "
+                 "got %d", p->cs_solver);
+        return buf;
     }
     if (p->actuator != ACT_PAPER && p->actuator != ACT_PNEUMATIC) {
         snprintf(buf, len, "parameter actuator must be 0 (paper) or 1 (pneumatic), got %d",

@@ -117,6 +117,7 @@
     <!-- 69 --><ScalarVariable name="p_A_start" valueReference="89" causality="parameter" variability="fixed" initial="exact" description="pneumatic: initial absolute pressure of chamber A; 0 = the valve-at-null equilibrium pressure"><Real unit="Pa" start="0"/></ScalarVariable>
     <!-- 70 --><ScalarVariable name="p_B_start" valueReference="90" causality="parameter" variability="fixed" initial="exact" description="pneumatic: initial absolute pressure of chamber B; 0 = the valve-at-null equilibrium pressure"><Real unit="Pa" start="0"/></ScalarVariable>
     <!-- 71 --><ScalarVariable name="actuator" valueReference="100" causality="parameter" variability="fixed" initial="exact" description="actuator model: 0 paper (third-order force model, eq. 22), 1 pneumatic (chambers and valve, docs/pneumatic-model.md)"><Integer min="0" max="1" start="0"/></ScalarVariable>
+    <!-- 72 --><ScalarVariable name="cs_solver" valueReference="101" causality="parameter" variability="fixed" initial="exact" description="co-simulation solver: 0 Dormand-Prince 5(4), 1 Rosenbrock 4(3) with a finite-difference Jacobian (for stiff chambers: small dead volumes, wide-open edges); both with event location"><Integer min="0" max="1" start="0"/></ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>

@@ -1,6 +1,9 @@
 /* Internal solver of the co-simulation interface.
  *
- * Dormand-Prince 5(4) with error control (rtol = cs_tolerance, atol = rtol x nominal) and
+ * cs_solver = 0 (default): Dormand-Prince 5(4); cs_solver = 1: the linearly implicit
+ * Rosenbrock method of Shampine (1982, the 4(3) pair of Numerical Recipes' `stiff`) with a
+ * forward-difference Jacobian, for stiff chambers (small dead volumes, wide-open edges).
+ * Both with error control (rtol = cs_tolerance, atol = rtol x nominal) and
  * state-event location: when an event indicator changes sign in an accepted step, the root
  * is located on the cubic Hermite interpolant (Illinois method), the step is redone to the
  * event time, the mode switch is applied (model_update) and integration resumes.  Inputs
@@ -54,6 +57,144 @@ static double dopri_step(const ModelData *m, const double *y0, const double *f0,
     return sqrt(err / model_active_states(m)); /* inactive states add exactly 0 */
 }
 
+/* ---- Rosenbrock 4(3) (Shampine 1982; Press et al., Numerical Recipes, `stiff`) ------- */
+
+typedef struct {
+    int have;          /* J below belongs to y */
+    double y[NX];
+    double J[NX][NX];  /* d f / d y at y, forward differences */
+} Jac;
+
+static void jacobian(const ModelData *m, const double *y0, const double *f0, Jac *jc) {
+    double yt[NX];
+    Eval e;
+    int i, j;
+    if (jc->have && memcmp(jc->y, y0, sizeof jc->y) == 0) return;
+    memcpy(yt, y0, sizeof yt);
+    for (j = 0; j < NX; j++) {
+        double d = 1.4901161193847656e-08 * fmax(fabs(y0[j]), model_nominals[j]);
+        yt[j] = y0[j] + d;
+        d = yt[j] - y0[j]; /* the increment actually represented */
+        model_eval(m, yt, &e);
+        for (i = 0; i < NX; i++) jc->J[i][j] = (e.dx[i] - f0[i]) / d;
+        yt[j] = y0[j];
+    }
+    memcpy(jc->y, y0, sizeof jc->y);
+    jc->have = 1;
+}
+
+/* LU decomposition with partial pivoting in place; 0 if singular */
+static int lu_factor(double a[NX][NX], int piv[NX]) {
+    int i, j, k;
+    for (k = 0; k < NX; k++) {
+        int p = k;
+        double big = fabs(a[k][k]);
+        for (i = k + 1; i < NX; i++)
+            if (fabs(a[i][k]) > big) { big = fabs(a[i][k]); p = i; }
+        if (!(big > 0.0)) return 0;
+        piv[k] = p;
+        if (p != k)
+            for (j = 0; j < NX; j++) { double tmp = a[k][j]; a[k][j] = a[p][j]; a[p][j] = tmp; }
+        for (i = k + 1; i < NX; i++) {
+            double l = a[i][k] / a[k][k];
+            a[i][k] = l;
+            for (j = k + 1; j < NX; j++) a[i][j] -= l * a[k][j];
+        }
+    }
+    return 1;
+}
+
+static void lu_solve(double a[NX][NX], const int piv[NX], double *b) {
+    int i, j;
+    for (i = 0; i < NX; i++) {
+        double tmp = b[piv[i]];
+        b[piv[i]] = b[i];
+        b[i] = tmp;
+        for (j = 0; j < i; j++) b[i] -= a[i][j] * b[j];
+    }
+    for (i = NX - 1; i >= 0; i--) {
+        for (j = i + 1; j < NX; j++) b[i] -= a[i][j] * b[j];
+        b[i] /= a[i][i];
+    }
+}
+
+/* States the current mode holds: f_i = 0 at y0 and ∂f_i/∂y_j = 0 for every j not held
+ * (the slider's x, x_dot while stuck; the other actuator's states; F, F_dot at the force
+ * limit). Their stage increments are exactly 0; the pivoted LU solve would leave
+ * round-off there (a stuck slider creeping by 1e-16 m), so they are zeroed. */
+static void held_states(const Jac *jc, const double *f0, int held[NX]) {
+    int i, j, changed = 1;
+    for (i = 0; i < NX; i++) held[i] = 0;
+    while (changed) {
+        changed = 0;
+        for (i = 0; i < NX; i++) {
+            int free_dep = 0;
+            if (held[i] || f0[i] != 0.0) continue;
+            for (j = 0; j < NX && !free_dep; j++) free_dep = !held[j] && jc->J[i][j] != 0.0;
+            if (!free_dep) { held[i] = 1; changed = 1; }
+        }
+    }
+}
+
+static void zero_held(const int held[NX], double *g) {
+    int i;
+    for (i = 0; i < NX; i++) if (held[i]) g[i] = 0.0;
+}
+
+/* one Rosenbrock step (inputs held: the system is autonomous over the step) */
+static double ros_step(const ModelData *m, Jac *jc, const double *y0, const double *f0,
+                       double h, double *y1, double *f1) {
+    static const double gam = 0.5, a21 = 2.0, a31 = 48.0 / 25, a32 = 6.0 / 25, c21 = -8.0,
+                        c31 = 372.0 / 25, c32 = 12.0 / 5, c41 = -112.0 / 125,
+                        c42 = -54.0 / 125, c43 = -2.0 / 5, b1 = 19.0 / 9, b2 = 0.5,
+                        b3 = 25.0 / 108, b4 = 125.0 / 108, e1 = 17.0 / 54, e2 = 7.0 / 36,
+                        e3 = 0.0, e4 = 125.0 / 108;
+    double a[NX][NX], g1[NX], g2[NX], g3[NX], g4[NX], yt[NX], err = 0.0;
+    int piv[NX], held[NX], i, j;
+    Eval e;
+    const double rtol = m->p.cs_tolerance;
+    jacobian(m, y0, f0, jc);
+    held_states(jc, f0, held);
+    for (i = 0; i < NX; i++) {
+        for (j = 0; j < NX; j++) a[i][j] = -jc->J[i][j];
+        a[i][i] += 1.0 / (gam * h);
+    }
+    if (!lu_factor(a, piv)) return INFINITY;
+    for (i = 0; i < NX; i++) g1[i] = f0[i];
+    lu_solve(a, piv, g1);
+    zero_held(held, g1);
+    for (i = 0; i < NX; i++) yt[i] = y0[i] + a21 * g1[i];
+    model_eval(m, yt, &e);
+    for (i = 0; i < NX; i++) g2[i] = e.dx[i] + c21 * g1[i] / h;
+    lu_solve(a, piv, g2);
+    zero_held(held, g2);
+    for (i = 0; i < NX; i++) yt[i] = y0[i] + a31 * g1[i] + a32 * g2[i];
+    model_eval(m, yt, &e);
+    for (i = 0; i < NX; i++) g3[i] = e.dx[i] + (c31 * g1[i] + c32 * g2[i]) / h;
+    lu_solve(a, piv, g3);
+    zero_held(held, g3);
+    for (i = 0; i < NX; i++) g4[i] = e.dx[i] + (c41 * g1[i] + c42 * g2[i] + c43 * g3[i]) / h;
+    lu_solve(a, piv, g4);
+    zero_held(held, g4);
+    for (i = 0; i < NX; i++)
+        y1[i] = y0[i] + b1 * g1[i] + b2 * g2[i] + b3 * g3[i] + b4 * g4[i];
+    model_eval(m, y1, &e);
+    memcpy(f1, e.dx, sizeof e.dx);
+    for (i = 0; i < NX; i++) {
+        double d = e1 * g1[i] + e2 * g2[i] + e3 * g3[i] + e4 * g4[i];
+        double sc = rtol * model_nominals[i] + rtol * fmax(fabs(y0[i]), fabs(y1[i]));
+        err += (d / sc) * (d / sc);
+    }
+    return sqrt(err / model_active_states(m));
+}
+
+/* one step of the selected method */
+static double take_step(const ModelData *m, Jac *jc, const double *y0, const double *f0,
+                        double h, double *y1, double *f1) {
+    if (m->p.cs_solver == CS_ROSENBROCK) return ros_step(m, jc, y0, f0, h, y1, f1);
+    return dopri_step(m, y0, f0, h, y1, f1);
+}
+
 static void hermite(const double *y0, const double *f0, const double *y1, const double *f1,
                     double h, double th, double *y) {
     const double h00 = (1 + 2 * th) * (1 - th) * (1 - th), h10 = th * (1 - th) * (1 - th);
@@ -89,24 +230,24 @@ static double locate(const ModelData *m, int k, const double *y0, const double *
  * Hermite root is only third-order accurate, which matters where the Stribeck curve makes
  * the velocity change fast).  Leaves y1, f1 at the returned step length, on the far side
  * of the root (z_k <= 0) when that was reached. */
-static double refine(const ModelData *m, int k, const double *y0, const double *f0, double hs,
-                     double th, double *y1, double *f1) {
+static double refine(const ModelData *m, Jac *jc, int k, const double *y0, const double *f0,
+                     double hs, double th, double *y1, double *f1) {
     double z[NZ], ha = th * hs, za, hb, zb, best_h = hs;
     int it, have_after = 0;
     double ya[NX], fa[NX];
-    dopri_step(m, y0, f0, ha, y1, f1);
+    take_step(m, jc, y0, f0, ha, y1, f1);
     model_indicators(m, y1, z);
     za = z[k];
     if (za <= 0.0) { best_h = ha; have_after = 1; memcpy(ya, y1, sizeof ya); memcpy(fa, f1, sizeof fa); }
     hb = ha * (1.0 - 1e-7);
-    dopri_step(m, y0, f0, hb, y1, f1);
+    take_step(m, jc, y0, f0, hb, y1, f1);
     model_indicators(m, y1, z);
     zb = z[k];
     for (it = 0; it < 6 && zb != za; it++) {
         double hn = hb - zb * (hb - ha) / (zb - za);
         if (!(hn > 0.0) || hn > hs) break;
         ha = hb; za = zb; hb = hn;
-        dopri_step(m, y0, f0, hb, y1, f1);
+        take_step(m, jc, y0, f0, hb, y1, f1);
         model_indicators(m, y1, z);
         zb = z[k];
         if (zb <= 0.0 && (!have_after || hb < best_h)) {
@@ -120,7 +261,7 @@ static double refine(const ModelData *m, int k, const double *y0, const double *
     /* still a hair before the root: creep past it (bounded), else take hb (forced) */
     for (it = 0; it < 8 && zb > 0.0 && hb < hs; it++) {
         hb = fmin(hs, hb + fmax(1e-14, 1e-12 * hb) * (double)(1 << (2 * it)));
-        dopri_step(m, y0, f0, hb, y1, f1);
+        take_step(m, jc, y0, f0, hb, y1, f1);
         model_indicators(m, y1, z);
         zb = z[k];
     }
@@ -134,7 +275,11 @@ int model_do_step(ModelData *m, double H, char *msg, size_t len) {
     const double h_min = 1e-14 * fmax(1.0, fabs(t_end));
     Eval e;
     int steps = 0, i, stalls = 0;
+    Jac jc;
+    /* step-size exponent: 1/(order of the error estimate) */
+    const double expo = m->p.cs_solver == CS_ROSENBROCK ? 0.25 : 0.2;
 
+    jc.have = 0;
     model_update(m, 0); /* inputs may have changed the valid modes */
     memcpy(y, m->s, sizeof y);
     model_eval(m, y, &e);
@@ -148,10 +293,10 @@ int model_do_step(ModelData *m, double H, char *msg, size_t len) {
             snprintf(msg, len, "internal solver: too many steps at t=%g s", t);
             return -1;
         }
-        err = dopri_step(m, y, f, hs, y1, f1);
+        err = take_step(m, &jc, y, f, hs, y1, f1);
         if (!(err <= 1.0)) {
             if (!isfinite(err)) err = 1e10;
-            h = hs * fmax(0.1, 0.9 * pow(err, -0.2));
+            h = hs * fmax(0.1, 0.9 * pow(err, -expo));
             if (h < h_min) {
                 snprintf(msg, len, "internal solver: step size underflow at t=%g s", t);
                 return -1;
@@ -166,7 +311,7 @@ int model_do_step(ModelData *m, double H, char *msg, size_t len) {
             }
         }
         if (k >= 0) {
-            double he = refine(m, k, y, f, hs, th_min, y1, f1);
+            double he = refine(m, &jc, k, y, f, hs, th_min, y1, f1);
             if (he <= h_min) {
                 if (++stalls > 100) {
                     snprintf(msg, len, "internal solver: events chatter at t=%.17g s "
@@ -179,6 +324,7 @@ int model_do_step(ModelData *m, double H, char *msg, size_t len) {
             t += he;
             memcpy(m->s, y1, sizeof y);
             model_update(m, 1u << k);
+            jc.have = 0; /* the modes changed: a new right-hand side */
             memcpy(y, m->s, sizeof y);
             model_eval(m, y, &e);
             memcpy(f, e.dx, sizeof f);
@@ -190,7 +336,7 @@ int model_do_step(ModelData *m, double H, char *msg, size_t len) {
         memcpy(f, f1, sizeof f);
         memcpy(z, z1, sizeof z);
         if (hs == h) /* adapt only if the step was not cut short by the step end */
-            h = hs * fmin(5.0, fmax(0.2, 0.9 * pow(fmax(err, 1e-10), -0.2)));
+            h = hs * fmin(5.0, fmax(0.2, 0.9 * pow(fmax(err, 1e-10), -expo)));
     }
     memcpy(m->s, y, sizeof y);
     m->time = t_end;

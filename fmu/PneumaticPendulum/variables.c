@@ -206,6 +206,7 @@ int model_get_integer(const ModelData *m0, unsigned vr, int *value) {
     case vr_friction: *value = m->p.friction; return VR_OK;
     case vr_td_coupling: *value = m->p.td_coupling; return VR_OK;
     case vr_actuator: *value = m->p.actuator; return VR_OK;
+    case vr_cs_solver: *value = m->p.cs_solver; return VR_OK;
     case vr_stuck: *value = m->stuck; return VR_OK;
     case vr_end_stop: *value = m->end_stop; return VR_OK;
     case vr_force_limited: *value = m->force_limit; return VR_OK;
@@ -214,12 +215,14 @@ int model_get_integer(const ModelData *m0, unsigned vr, int *value) {
 }
 
 int model_set_integer(ModelData *m, unsigned vr, int value, int running) {
-    if (running && (vr == vr_friction || vr == vr_td_coupling || vr == vr_actuator))
+    if (running && (vr == vr_friction || vr == vr_td_coupling || vr == vr_actuator
+                    || vr == vr_cs_solver))
         return VR_FIXED;
     switch (vr) {
     case vr_friction: m->p.friction = value; return VR_OK;
     case vr_td_coupling: m->p.td_coupling = value; return VR_OK;
     case vr_actuator: m->p.actuator = value; return VR_OK;
+    case vr_cs_solver: m->p.cs_solver = value; return VR_OK;
     case vr_stuck: case vr_end_stop: case vr_force_limited: return VR_CALCULATED;
     default: return VR_UNKNOWN;
     }

@@ -277,3 +277,48 @@ def test_fmi3_marks_the_states_reset_at_events_with_reinit(fmu3):
     state_vrs = {v.get("derivative") for v in root.iter("Float64") if v.get("derivative")}
     vr_of = {v.get("name"): v.get("valueReference") for v in root.iter("Float64")}
     assert {vr_of[n] for n in reinit} <= state_vrs
+
+
+# ---- the Rosenbrock co-simulation solver ------------------------------------------
+
+
+@pytest.mark.parametrize("actuator", [0, 1])
+def test_rosenbrock_solver_agrees_with_dormand_prince_through_events(fmu2, actuator):
+    """cs_solver = 1 through stick-slip, a reversal and the stops (the events located the
+    same way): the two solvers agree to their tolerance."""
+    kw = dict(fmi_type="CoSimulation", stop_time=0.7, output_interval=1e-3, step_size=1e-3,
+              input=INPUT, output=["x", "x_dot", "theta", "p_A", "p_B"])
+    sv = {"actuator": actuator, "theta": 0.004, "cs_tolerance": 1e-10}
+    r0 = fmpy.simulate_fmu(fmu2, start_values=sv, **kw)
+    r1 = fmpy.simulate_fmu(fmu2, start_values={**sv, "cs_solver": 1}, **kw)
+    for name, tol in (("x", 1e-7), ("x_dot", 1e-5), ("theta", 1e-6), ("p_A", 1.0),
+                      ("p_B", 1.0)):
+        assert float(np.max(np.abs(r0[name] - r1[name]))) < tol, name
+    assert float(np.max(np.abs(r0["x"]))) == pytest.approx(0.25, rel=1e-9)  # a stop
+
+
+def test_bad_cs_solver_is_an_fmi_error_naming_it(md2, unzipped2):
+    inst = _Logged(md2, unzipped2)
+    inst.set({"cs_solver": 2})
+    inst.f.enterInitializationMode()
+    with pytest.raises(FMICallException):
+        inst.f.exitInitializationMode()
+    assert any("cs_solver" in m for m in inst.messages), inst.messages
+    inst.f.freeInstance()
+
+
+@pytest.mark.parametrize("actuator", [0, 1])
+def test_rosenbrock_keeps_held_states_exactly(fmu2, actuator):
+    """A stuck slider does not creep and the other actuator's states do not move, bit for
+    bit, with the implicit solver too (its pivoted solve would leave 1e-16 m of drift)."""
+    names = ["x", "x_dot", "F", "F_dot", "p_chamber_A", "p_chamber_B", "spool"]
+    r = fmpy.simulate_fmu(fmu2, fmi_type="CoSimulation", stop_time=0.1, step_size=1e-3,
+                          output_interval=1e-3, output=names,
+                          start_values={"actuator": actuator, "cs_solver": 1, "u": 0.05,
+                                        "theta": 0.01})
+    held = ["x", "x_dot"] + (["F", "F_dot"] if actuator else ["p_chamber_A", "p_chamber_B",
+                                                               "spool"])
+    for n in held:
+        assert np.all(r[n] == r[n][0]), n
+    moving = "p_chamber_A" if actuator else "F"
+    assert float(np.ptp(r[moving])) > 0.0  # the actuator itself worked

@@ -492,14 +492,17 @@ def reference_run() -> np.ndarray:
     return np.array(ref)
 
 
-@pytest.mark.parametrize("h", [2.5e-4, 1e-3, 1e-2])
-def test_cs_follows_an_independent_integration_of_the_docs_equations(md, unzipped, h):
+@pytest.mark.parametrize(("h", "solver"), [(2.5e-4, 0), (1e-3, 0), (1e-2, 0), (1e-3, 1),
+                                         (1e-2, 1)])
+def test_cs_follows_an_independent_integration_of_the_docs_equations(md, unzipped, h,
+                                                                      solver):
     """Viscous friction, the rod falling, the valve worked both ways: every state within
     1e-6 of its nominal scale at every 10 ms (the FMU at cs_tolerance 1e-10; at its
-    default 1e-8 the falling rod amplifies the solver error to ≈ 2e-6)."""
+    default 1e-8 the falling rod amplifies the solver error to ≈ 2e-6), with either
+    co-simulation solver (0 Dormand–Prince, 1 Rosenbrock)."""
     u_of = u_held
     ref = list(reference_run())
-    plant = Plant(md, unzipped, friction=1, theta=0.01, cs_tolerance=1e-10)
+    plant = Plant(md, unzipped, friction=1, theta=0.01, cs_tolerance=1e-10, cs_solver=solver)
     got = [plant.get("x", "x_dot", "theta", "theta_dot", "p_A", "p_B", "spool", "spool_dot")]
     per = round(0.01 / h)
     for k in range(30):
