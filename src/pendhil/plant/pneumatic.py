@@ -34,6 +34,7 @@ response of the numerically linearised actuator + slider (spool lag included) ov
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -359,11 +360,12 @@ def fitted_form(p: PendulumParams, x: float = 0.0) -> PaperForm:
                      _error(K0, W0, ze, TD, A, B, C))
 
 
+@functools.lru_cache(maxsize=256)
 def equivalent_params(p: PendulumParams, x: float = 0.0) -> PendulumParams:
     """The plant as the design sees it: ``p`` with K_0, Omega_0, zeta, T_D of the paper's
     form fitted to the pneumatic actuator at x (:func:`fitted_form`) and the consistent
     coupling (the pneumatic force acts on slider and rod alike). ``p`` unchanged for the
-    paper actuator."""
+    paper actuator. Cached (the fit costs ≈ 0.1 s; a run's gains and estimator both ask)."""
     if p.actuator != "pneumatic":
         return p
     f = fitted_form(p, x)
