@@ -14,8 +14,9 @@ from scipy.integrate import solve_ivp
 from pendhil.can.contract import load_contract
 from pendhil.cli import main
 from pendhil.cosim import FmuPlant
+from pendhil.cosim.rig import FmuRig, QuantisingSensors
 from pendhil.log.reader import open_session
-from pendhil.plant import PendulumParams
+from pendhil.plant import PARAMETER_SETS, PendulumParams
 from pendhil.plant import pneumatic as pn
 
 DT = 1e-3
@@ -99,3 +100,28 @@ def test_hil_lockstep_carries_the_chamber_pressures(tmp_path, capsys) -> None:
     # valve-at-null equilibrium (7.57 bar), not at the mean (p_s + p_0)/2 = 5.5 bar
     assert plant["p_a"][0] == pytest.approx(pn.null_pressure(PendulumParams()), rel=1e-9)
     assert np.ptp(plant["p_a"]) > 1e3
+
+
+def test_generic_sensors_measure_the_acting_force() -> None:
+    """The generic quantiser's F channel is F_a (the FMU's output), not the state F."""
+    p = PendulumParams()
+    with FmuPlant(p) as fmu:
+        rig = FmuRig(fmu, sensors=QuantisingSensors((0.0, 0.0, 1e-3)))
+        rig.write(1.0)
+        worst_lead = 0.0
+        for _ in range(50):
+            fmu.step(DT)
+            m = rig.read()
+            assert m.F == pytest.approx(fmu.get("F_a"), abs=1e-3)
+            worst_lead = max(worst_lead, abs(fmu.get("F_a") - fmu.outputs()[4]))
+        assert worst_lead > 1.0  # N: the lead T_D·Ḟ is there to be missed
+
+
+@pytest.mark.parametrize("name", list(PARAMETER_SETS))
+def test_wire_pressure_range_covers_the_sets(name: str) -> None:
+    """The DBC's PressureA/B carry p_0 … the virtual rig's over-pressure trip 1.05 p_s."""
+    p = PARAMETER_SETS[name]
+    c = load_contract()
+    for sig in ("PressureA", "PressureB"):
+        plan = c.pressure.signals[c.pressure.index[sig]]
+        assert plan.minimum <= p.p_0 and plan.maximum >= 1.05 * p.p_s
