@@ -8,6 +8,7 @@
    The paper design is the same gains everywhere (the `pneumatic-paper-gains` scenario's,
    designed on the appendix's eq. 24, cart coupling); ours is designed from the plant in
    use (the `pneumatic` scenario's settings; on the paper actuator eq. 24 of that plant).
+   The pneumatic rows: the paper parameter set, and the published Zagreb-FSB rig's set.
    Both from θ0 = 0.01 rad with the `pneumatic` scenario's 3 mN·m torque pulse at 4 s,
    8 s. Figure: docs/pneumatic-study.png.
 2. The sweeps sweeps/pneumatic.toml (design on the nominal plant) and
@@ -66,7 +67,9 @@ def cases() -> list[tuple[str, str, dict[str, Any]]]:
                               {"actuator": "paper", "td_coupling": "cart"}),
                              ("paper actuator, consistent coupling",
                               {"actuator": "paper", "td_coupling": "consistent"}),
-                             ("pneumatic actuator", {"actuator": "pneumatic"})):
+                             ("pneumatic actuator", {"actuator": "pneumatic"}),
+                             ("pneumatic actuator, zagreb-fsb set",
+                              {"set": "zagreb-fsb", "actuator": "pneumatic"})):
             t = {**table, "plant": {**table["plant"], **plant}, "controller": ctl,
                  "duration": ours["duration"], "disturbances": ours["disturbances"]}
             out.append((design, label, t))
