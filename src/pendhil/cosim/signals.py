@@ -13,9 +13,12 @@ Example, an FMU in degrees with a valve command in percent of ±5 V::
 A name not in the map is looked up under its own name. Required: the input ``u`` and the
 six states ``x, x_dot, theta, theta_dot, F, F_dot``; optional: the inputs ``F_dist``,
 ``tau_dist`` (needed only by a scenario with pulses of that kind) and the outputs
-``p_A, p_B, F_fr`` (recorded as NaN when the FMU has none). Every mapped variable must be
-a Real of the right causality (``input`` for inputs, ``output`` for outputs): a missing,
-wrongly typed or wrongly caused variable is a :class:`SignalMapError` naming it.
+``p_A, p_B, F_fr`` (recorded as NaN when the FMU has none). With both pressures the loop
+measures the force as A_p (p_A − p_B), the acting force F_a a rig's two pressure sensors
+give (the pendulum FMU's own ``F_a`` output equals it); without them as ``F``. Every mapped
+variable must be a Real of the right causality (``input`` for inputs, ``output`` for
+outputs): a missing, wrongly typed or wrongly caused variable is a :class:`SignalMapError`
+naming it.
 """
 
 from __future__ import annotations
