@@ -18,6 +18,8 @@ pneumatic-held-5V  the same with the valve fully open (the stiffest steady state
                  dead volume exhausting through a fully open edge, λ ≈ 1.6e4 1/s)
 pneumatic-held-5V-small-dead  the same with V_dead = 5e-7 m³ (λ ≈ 1.6e5 1/s)
 pneumatic-square ±5 V square wave of 0.4 s: full strokes, stop to stop
+pneumatic-random  random levels in ±5 V held 20 ms each (seeded), stick-slip and the stops
+pneumatic-random-small-dead  the same with V_dead = 5e-7 m³
 
 and each of them again with ``cs_solver = 1`` (the Rosenbrock solver, suffix " ros").
 
@@ -60,6 +62,19 @@ CASES = (
     Case("pneumatic-held-5V-small-dead", lambda t: 5.0, {"theta": 0.0, "V_dead": 5e-7},
          {"actuator": 1}),
     Case("pneumatic-square", lambda t: 5.0 if (t % 0.4) < 0.2 else -5.0, {"theta": 0.0},
+         {"actuator": 1}),
+)
+def _random_levels(seed: int) -> Callable[[float], float]:
+    import random
+
+    gen = random.Random(seed)
+    levels = [gen.uniform(-5.0, 5.0) for _ in range(1000)]
+    return lambda t: levels[int(t / 0.02) % len(levels)]
+
+
+CASES = CASES + (
+    Case("pneumatic-random", _random_levels(1), {"theta": 0.01}, {"actuator": 1}),
+    Case("pneumatic-random-small-dead", _random_levels(1), {"theta": 0.01, "V_dead": 5e-7},
          {"actuator": 1}),
 )
 #: the same cases with the Rosenbrock solver (cs_solver = 1)
