@@ -292,18 +292,20 @@ int64_t pl_run(pl_loop *s) {
             }
         }
         s->resume = 0;
-        /* read */
+        /* read: the measured force is the acting force A_p (p_A - p_B) where the plant
+         * has chamber pressures (A_p > 0), else its force output (FmuRig.read) */
         if (s->sensor_kind == 0) {
             y[0] = o[s->ix];
             y[1] = o[s->itheta];
-            y[2] = o[s->iF];
+            y[2] = s->A_p > 0.0 ? s->A_p * (o[s->ipA] - o[s->ipB]) : o[s->iF];
         } else if (s->sensor_kind == 1) {
             static const double quiet[3] = {0.0, 0.0, 0.0};
             const double *n = quiet; /* no sigma > 0: no noise drawn */
             if (s->noise && s->noise_pos < s->noise_rows) n = s->noise + 3 * s->noise_pos++;
             y[0] = quantise(s, o[s->ix], 0, n);
             y[1] = quantise(s, o[s->itheta], 1, n);
-            y[2] = quantise(s, o[s->iF], 2, n);
+            y[2] = quantise(s, s->A_p > 0.0 ? s->A_p * (o[s->ipA] - o[s->ipB]) : o[s->iF],
+                            2, n);
         } else {
             double pa = wire(s, o[s->ipA], 2), pb = wire(s, o[s->ipB], 3);
             y[0] = wire(s, o[s->ix], 0);

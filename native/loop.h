@@ -81,7 +81,7 @@ typedef struct pl_loop {
     double w_min[4];      /* saturated at the raw range */
     double w_max[4];
     double w_mult[4];     /* value = raw * mult */
-    double A_p;           /* wire: F = A_p (p_A - p_B) */
+    double A_p;           /* F = A_p (p_A - p_B) from the pressures; 0: the F output */
     int64_t full_state;   /* the controller gets the true state (no estimator) */
 
     /* ---- estimator (current-form linear observer, 6 states, p <= 3 outputs) ---- */
