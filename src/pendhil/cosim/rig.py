@@ -11,13 +11,13 @@ rig's own quantiser, :class:`pendhil.can.virtual_rig.SensorModel`, on the DBC's 
 and θ rounded to the encoder counts, F = A_p (p_A − p_B) from the two quantised pressures
 — the same numbers ``pendhil hil`` sees), or :class:`QuantisingSensors`, a generic
 quantiser with Gaussian noise for what-if studies (user-given steps on x, θ and F_a
-directly; the noise drawn in numpy). The Measurement is the rig's own, updated in place
-by every read (no allocation per step): copy it (``dataclasses.replace``) to keep one. ``write(u)`` sets the FMU's
-valve input for the next step; the disturbance inputs set by :meth:`FmuRig.disturb` stay
-as they are. ``applied()`` (only with ``track_force``) reports the command the actuator
-really delivers: while the cylinder force sits at its limit ±A_p(p_s − p_0) and u pushes
-beyond, that is ±u_force_limit, else u clamped to the valve range (the pneumatic actuator
-has no such limit: its held F stays 0).
+directly; the noise drawn in numpy). The Measurement is the rig's own, updated in place by
+every read (no allocation per step): copy it (``dataclasses.replace``) to keep one.
+``write(u)`` sets the FMU's valve input for the next step; the disturbance inputs set by
+:meth:`FmuRig.disturb` stay as they are. ``applied()`` (only with ``track_force``) reports
+the command the actuator really delivers: while the cylinder force sits at its limit
+±A_p(p_s − p_0) and u pushes beyond, that is ±u_force_limit, else u clamped to the valve
+range (the pneumatic actuator has no such limit: its held F stays 0).
 """
 
 from __future__ import annotations
