@@ -53,7 +53,8 @@ def eig(M: FloatArray) -> ComplexArray:
 
 def s_equivalent(z: ComplexArray, ts: float) -> ComplexArray:
     """log(z)/ts (rad/s): Re < 0 exactly when |z| < 1."""
-    return np.log(np.maximum(np.abs(z), 1e-300)) / ts + 1j * np.angle(z) / ts
+    s = np.log(np.maximum(np.abs(z), 1e-300)) / ts + 1j * np.angle(z) / ts
+    return np.asarray(s, dtype=np.complex128)  # the value is complex already; typed so
 
 
 def loop_matrix(A: FloatArray, b: FloatArray, Kp: FloatArray, KI: FloatArray | None,
