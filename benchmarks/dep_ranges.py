@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import re
 import shlex
 import subprocess
@@ -84,7 +85,13 @@ def variant(name: str, work: Path, pytest_args: list[str]) -> dict[str, object]:
                 f"print(json.dumps({{n: m.version(n) for n in {names}}}))"])
     res["versions"] = json.loads(proc.stdout)
     t0 = time.monotonic()
-    proc = run([py, "-m", "pytest", "-q", "-p", "no:cacheprovider", *pytest_args], cwd=src)
+    # a machine of its own: no FMU cached by another checkout (XDG_CACHE_HOME, see
+    # pendhil.fmu) and no OPENBLAS_CORETYPE/NPY_DISABLE_CPU_FEATURES of the caller's
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("OPENBLAS_CORETYPE", "NPY_DISABLE_CPU_FEATURES", "PYTHONPATH")}
+    env["XDG_CACHE_HOME"] = str(work / f"cache-{name}")
+    proc = subprocess.run([py, "-m", "pytest", "-q", "-p", "no:cacheprovider", *pytest_args],
+                          cwd=src, env=env, capture_output=True, text=True, check=False)
     res["tests_s"] = round(time.monotonic() - t0, 1)
     lines = [ln for ln in proc.stdout.splitlines() if ln.strip()]
     summary = next((ln for ln in reversed(lines) if re.search(r"\d+ (passed|failed)", ln)),
