@@ -38,7 +38,10 @@ def test_rebuilt_fmu_wins_over_the_installed_one(no_override):
     assert fmu.locate(build_if_missing=False) == (packaged, "package")
     cached = fmu.cache_dir() / fmu.FMU_NAME
     cached.parent.mkdir(parents=True)
-    shutil.copyfile(packaged, cached)
+    shutil.copyfile(packaged, cached)  # without a build key: not trusted
+    assert fmu.locate(build_if_missing=False) == (packaged, "package")
+    src = fmu.source_dir()
+    fmu._write_key(cached, fmu.source_key(src), "Release", src)  # as `fmu build` does
     assert fmu.locate() == (cached, "build")
     assert fmu.clean() == [cached]
     assert fmu.locate()[1] == "package"
