@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -182,7 +183,10 @@ def test_ackermann_json_carries_diagnostics_checked_against_an_oracle(capsys):
 def test_paper_member_p_only_zero_cluster_is_named(capsys):
     assert main(["design"]) == 0
     line = next(ln for ln in capsys.readouterr().out.splitlines() if "P-only" in ln)
-    assert "5 poles at 0 (numerically within 0.03" in line and "NOT stable" in line
+    # the radius of a 5-fold root scattered by rounding is ~ε^(1/5) of the loop's scale:
+    # 0.026 to 0.03 depending on the BLAS kernel (OPENBLAS_CORETYPE)
+    radius = re.search(r"5 poles at 0 \(numerically within ([0-9.e-]+)", line)
+    assert radius and 0.001 < float(radius[1]) < 0.1 and "NOT stable" in line, line
     assert main(["design", "--member", "integrate:0"]) == 0
     line = next(ln for ln in capsys.readouterr().out.splitlines() if "P-only" in ln)
     assert "at 0" not in line and "stable; poles" in line
