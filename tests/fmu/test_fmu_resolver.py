@@ -88,7 +88,9 @@ def test_a_new_file_in_a_model_folder_changes_the_key(sources: Path) -> None:
     assert fmu.source_key(sources, "Debug") != fmu.source_key(sources, "Release")
 
 
-def test_a_cached_fmu_without_key_is_not_trusted(sources: Path, tmp_path: Path) -> None:
+def test_a_cached_fmu_without_key_is_not_trusted(sources: Path,
+                                                 monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(fmu, "packaged_fmu", lambda name=fmu.FMU_NAME: None)  # cache only
     cached = fmu.cache_dir() / fmu.FMU_NAME
     cached.parent.mkdir(parents=True)
     cached.write_bytes(b"an FMU from before build keys")
