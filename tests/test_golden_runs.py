@@ -264,8 +264,25 @@ def run_case(argv: list[str], pins: Pins | None = None) -> tuple[int, Any]:
     return rc, json.loads(out.getvalue())
 
 
+#: metrics that are numpy reductions over a whole run (sums of |e|, e², u²; mean and
+#: standard deviation): numpy's summation order is its own and changed between versions
+#: (numpy 1.26 vs 2.x: 1 ulp measured, benchmarks/dep_ranges.py), so these compare to
+#: REDUCTION_ULPS units in the last place; everything else exactly
+REDUCTIONS = frozenset({"iae_theta", "ise_theta", "iae_x", "ise_x", "control_effort",
+                        "rms_u", "rms_du", "u_std"})
+REDUCTION_ULPS = 4
+
+
+def _close_in_ulps(a: Any, b: Any) -> bool:
+    if type(a) is not float or type(b) is not float or not (math.isfinite(a)
+                                                            and math.isfinite(b)):
+        return False
+    return abs(a - b) <= REDUCTION_ULPS * math.ulp(max(abs(a), abs(b)))
+
+
 def diff(a: Any, b: Any, path: str = "") -> list[str]:
-    """Every place where two JSON documents differ (exact, floats included)."""
+    """Every place where two JSON documents differ (exact, floats included; the metrics
+    of :data:`REDUCTIONS` to :data:`REDUCTION_ULPS` ulps)."""
     if isinstance(a, dict) and isinstance(b, dict):
         out: list[str] = []
         for k in sorted(set(a) | set(b)):
@@ -279,7 +296,18 @@ def diff(a: Any, b: Any, path: str = "") -> list[str]:
             return [f"{path}: length {len(a)} != {len(b)}"]
         return [d for i, (x, y) in enumerate(zip(a, b, strict=True))
                 for d in diff(x, y, f"{path}[{i}]")]
-    return [] if (a == b and type(a) is type(b)) else [f"{path}: {a!r} != {b!r}"]
+    if a == b and type(a) is type(b):
+        return []
+    if path.rsplit("/", 1)[-1] in REDUCTIONS and _close_in_ulps(a, b):
+        return []
+    return [f"{path}: {a!r} != {b!r}"]
+
+
+def test_reductions_compare_to_a_few_ulps_and_nothing_else() -> None:
+    x = 0.1872656016232248
+    assert diff({"iae_x": x}, {"iae_x": math.nextafter(x, 1.0)}) == []
+    assert diff({"iae_x": x}, {"iae_x": x * (1 + 1e-14)}) != []
+    assert diff({"max_abs_x": x}, {"max_abs_x": math.nextafter(x, 1.0)}) != []
 
 
 def load_pins(case: str) -> list[dict[str, Any]]:

@@ -179,7 +179,7 @@ def test_statepi_gains_without_the_report_needs_far_fewer_eigen_solves(monkeypat
     (["--poles=-1e-12,-1.1e-12,-1.2e-12,-1.3e-12,-1.4e-12,-1.5e-12,-1.6e-12"],
      "UNSTABLE loop", "-1.1e-12 →"),
     (["--member", "integrate:0", "--poles=-1000,-1100,-1200,-1300,-1400,-1500,-1600",
-      "--allow-inaccurate"], "UNSTABLE loop", "-1000 →"),
+      "--allow-inaccurate"], "UNSTABLE loop", " → "),  # which pole goes depends on rounding
     (["--poles=-300,-310,-320,-330,-340,-350,-360"], "misses its requested poles", "-330 →"),
     (["--poles=-300,-310,-320,-330,-340,-350,-360", "--ts", "0.001"],
      "misses its requested poles", " → "),
