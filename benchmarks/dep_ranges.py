@@ -8,9 +8,10 @@ environment exactly as README.md's Quick start does (``pip install ".[test]"``):
   uv would pick); the test extra resolves around them;
 * ``newest`` — no constraint: what a user gets today.
 
-Then it runs the suite in each (default ``-m "not vcan"``: the vcan tier needs a SocketCAN
-kernel or the VM, .ci/vcan-tier) and prints, per variant, the versions installed and
-pytest's summary line. Takes a while (two CMake builds, two suites): run it with ``nice``.
+Then it runs README.md's test command in each (``python -m pytest``; the tests marked
+``vcan`` skip, saying why, without a SocketCAN vcan0 — .ci/vcan-tier runs them) and
+prints, per variant, the versions installed and pytest's summary line. Takes a while (two
+CMake builds, two suites): run it with ``nice``.
 
     python benchmarks/dep_ranges.py [--variant lowest|newest] [--pytest-args ARGS] [--json]
 """
@@ -105,8 +106,8 @@ def variant(name: str, work: Path, pytest_args: list[str]) -> dict[str, object]:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--variant", choices=["lowest", "newest"], action="append")
-    ap.add_argument("--pytest-args", default='-m "not vcan"',
-                    help='arguments for pytest (default: -m "not vcan")')
+    ap.add_argument("--pytest-args", default="",
+                    help='more arguments for pytest (default none: the README\'s command)')
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
     results = []
@@ -120,7 +121,8 @@ def main() -> int:
                     print(r["error"])
                     continue
                 print("   " + ", ".join(f"{k} {v}" for k, v in r["versions"].items()))
-                print(f"   pytest {args.pytest_args}: {r['summary']} ({r['tests_s']} s)")
+                print(f"   python -m pytest {args.pytest_args}: {r['summary']} "
+                      f"({r['tests_s']} s)")
                 for line in r["failed"]:
                     print("   " + line)
             sys.stdout.flush()
