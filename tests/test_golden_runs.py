@@ -13,11 +13,13 @@ tolerance (:data:`RTOL`). What is exact and what is not, and why: tests/golden/R
 
 Regenerate deliberately (a change of behaviour, say which one in the commit)::
 
-    python tests/test_golden_runs.py --regenerate [--dry-run] [CASE ...]
+    python tests/test_golden_runs.py --regenerate [--dry-run] [--repin] [CASE ...]
 
 It keeps every pinned value whose inputs are unchanged and whose fresh value is within
 tolerance (so another machine moves nothing), re-records the others, reruns the cases and
-prints which numbers moved (``--dry-run``: print only, write nothing).
+prints which numbers moved (``--dry-run``: print only, write nothing). ``--repin`` takes
+every pinned value fresh: for a deliberate change of a design's numerics smaller than
+its tolerance (which the comparison cannot tell from another machine's rounding).
 """
 
 from __future__ import annotations
@@ -67,6 +69,13 @@ RTOL: dict[str, float] = {"statepi": 1e-10, "ackermann": 1e-10, "kalman": 1e-6,
 #: ~√(ε·κ) between kernels (measured 8.7e-6 relative to the largest |pole|), far more
 #: than its gains
 RTOL_POLES = 1e-4
+#: estimator quantities with a tolerance of their own (the others: RTOL of the kind).
+#: Q, R and C are our own element-wise arithmetic: exact. Ad, Bd (expm) measured
+#: 1.1e-24, C⁺ (SVD of a selection matrix) 0, Γ = (I − MC)Bd 4.0e-14, the error poles
+#: 4.4e-10 (eigenvalues of the non-normal Φ).
+RTOL_QUANTITY: dict[str, float] = {
+    "Q": 0.0, "R": 0.0, "C": 0.0, "Ad": 1e-13, "_adr": 1e-13, "Bd": 1e-13, "_bd": 1e-13,
+    "_cpinv": 1e-13, "_gam": 1e-11, "error_poles": 1e-7}
 #: the fields of a StatePIResult that the run and its JSON read (the others stay fresh)
 STATEPI_FIELDS = ("Kp", "KI", "poles_achieved", "z_poles_achieved", "p_only_stable")
 
@@ -148,8 +157,11 @@ def deviation(recorded: Any, fresh: Any) -> float:
 
 
 def tolerance(kind: str, name: str, value: Any) -> float:
+    """The relative tolerance of the pinned quantity ``name`` of a ``kind`` call."""
+    if kind in ("kalman", "luenberger") and name in RTOL_QUANTITY:
+        return RTOL_QUANTITY[name]
     a = _floats(value)
-    if a is not None and a.ndim == 1 and np.iscomplexobj(a) and kind in ("statepi",):
+    if kind == "statepi" and a is not None and a.ndim == 1 and np.iscomplexobj(a):
         return RTOL_POLES
     return RTOL[kind]
 
@@ -174,8 +186,9 @@ class Pins:
     """
 
     def __init__(self, recorded: list[dict[str, Any]] | None, *,
-                 keep_within_tolerance: bool = False) -> None:
+                 keep_within_tolerance: bool = False, repin: bool = False) -> None:
         self.recorded = recorded
+        self.repin = repin
         self.refresh = keep_within_tolerance
         self.used: list[dict[str, Any]] = []
         self.problems: list[str] = []
@@ -205,7 +218,11 @@ class Pins:
                     dev, tol = deviation(old[n], fresh[n]), tolerance(kind, n, old[n])
                     if dev > tol:
                         beyond.append(f"{n} moved by {dev:.3g} relative (tolerance {tol:g})")
-                if beyond and self.refresh:
+                if self.repin and any(deviation(old[n], fresh[n]) > 0 for n in fresh):
+                    self.moved += [f"{where}: {n} re-pinned, moved by "
+                                   f"{deviation(old[n], fresh[n]):.3g} relative"
+                                   for n in sorted(fresh) if deviation(old[n], fresh[n]) > 0]
+                elif beyond and self.refresh:
                     self.moved += [f"{where}: {b}" for b in beyond]
                 else:
                     self.problems += [f"{where}: {b}" for b in beyond]
@@ -370,15 +387,16 @@ def scenario_build_scenario(case: str) -> Any:
 
 
 # ---- deliberate regeneration ------------------------------------------------------
-def regenerate(cases: list[str], *, write: bool) -> int:
-    """Rerun ``cases`` keeping the pins that still hold, print what moved, write the files
-    (unless not ``write``). Returns the number of cases whose files changed."""
+def regenerate(cases: list[str], *, write: bool, repin: bool = False) -> int:
+    """Rerun ``cases`` keeping the pins that still hold (``repin``: none, every pinned
+    result taken fresh), print what moved, write the files (unless not ``write``).
+    Returns the number of cases whose files changed."""
     changed = 0
     for case in cases:
         doc_path, pin_path = GOLDEN / f"{case}.json", PINS / f"{case}.json"
         old_pins = load_pins(case) if pin_path.is_file() else None
         old_doc = json.loads(doc_path.read_text()) if doc_path.is_file() else None
-        p = Pins(old_pins, keep_within_tolerance=True)
+        p = Pins(old_pins, keep_within_tolerance=True, repin=repin)
         _, doc = run_case(CASES[case], p)
         moved_doc = diff(old_doc, doc) if old_doc is not None else ["(new case)"]
         if not p.moved and not moved_doc and old_pins == p.used:
@@ -399,9 +417,10 @@ def regenerate(cases: list[str], *, write: bool) -> int:
 if __name__ == "__main__":
     args = sys.argv[1:]
     if "--regenerate" not in args:
-        sys.exit("usage: python tests/test_golden_runs.py --regenerate [--dry-run] [CASE ...]")
+        sys.exit("usage: python tests/test_golden_runs.py --regenerate [--dry-run] [--repin] "
+                 "[CASE ...]")
     names = [a for a in args if not a.startswith("--")] or list(CASES)
     unknown = [n for n in names if n not in CASES]
     if unknown:
         sys.exit(f"unknown case(s) {unknown}; there are {sorted(CASES)}")
-    regenerate(names, write="--dry-run" not in args)
+    regenerate(names, write="--dry-run" not in args, repin="--repin" in args)
