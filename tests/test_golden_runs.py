@@ -45,16 +45,24 @@ GOLDEN = Path(__file__).resolve().parent / "golden"
 PINS = GOLDEN / "pins"
 
 SIM_SCENARIOS = ["default", "friction", "measured-output", "paper-fig6", "paper-fig7",
-                 "paper-fig8", "saturation"]
+                 "paper-fig8", "saturation", "pneumatic", "pneumatic-paper-gains"]
 CASES: dict[str, list[str]] = {
     **{f"sim-{s}": ["sim", "--scenario", s, "--json", "--no-log", "--no-plot"]
        for s in SIM_SCENARIOS},
     **{f"hil-{s}": ["hil", "--lockstep", "--json", "--no-log", "--scenario", s]
-       for s in ("default", "measured-output", "friction")},
+       for s in ("default", "measured-output", "friction", "pneumatic")},
     "hil-default-faults": ["hil", "--lockstep", "--json", "--no-log", "--fault",
                            "drop:encoder@2-4,p=0.3", "delay:pressure@1,d=0.0025",
                            "--seed", "3"],
 }
+
+#: the pneumatic actuator's paper form (K_0, Omega_0, zeta, T_D), a least-squares fit of
+#: its linearised frequency response (LAPACK inside scipy's least_squares and the
+#: complex solves): measured 7.3e-8 relative over the Haswell, Sandybridge, SkylakeX and
+#: Prescott kernels (the fit's optimum is flat), a margin of 140 like the others
+PNEUMATIC_RTOL = 1e-5
+#: the fields of the fitted plant that the design and the run's JSON read
+PNEUMATIC_FIELDS = ("K_0", "Omega_0", "zeta", "T_D")
 
 #: Relative tolerance of each pinned kind, norm-wise: ‖fresh − recorded‖∞ ≤ RTOL·‖recorded‖∞
 #: per quantity (an eigenvalue set: each recorded value to its nearest fresh one, relative
@@ -64,18 +72,19 @@ CASES: dict[str, list[str]] = {
 #: (the Riccati solution), the Luenberger gain 5.2e-9 (place_poles iterates); the
 #: tolerances leave a margin of 50 to 140 over it for other LAPACKs (MKL, Apple, ARM).
 RTOL: dict[str, float] = {"statepi": 1e-10, "ackermann": 1e-10, "kalman": 1e-6,
-                          "luenberger": 1e-6}
+                          "luenberger": 1e-6, "pneumatic": PNEUMATIC_RTOL}
 #: the achieved pole sets of a design: repeated poles split like √ε, so they move by
 #: ~√(ε·κ) between kernels (measured 8.7e-6 relative to the largest |pole|), far more
 #: than its gains
 RTOL_POLES = 1e-4
 #: estimator quantities with a tolerance of their own (the others: RTOL of the kind).
 #: Q, R and C are our own element-wise arithmetic: exact. Ad, Bd (expm) measured
-#: 1.1e-24, C⁺ (SVD of a selection matrix) 0, Γ = (I − MC)Bd 4.0e-14, the error poles
-#: 4.4e-10 (eigenvalues of the non-normal Φ).
+#: 1.1e-24, C⁺ (SVD of a selection matrix) 0, Γ = (I − MC)Bd 3.3e-11 (it inherits the
+#: spread of the gain M: 4.0e-14 before the force row became [0 0 0 0 1 T_D], the acting
+#: force), the error poles 4.4e-10 (eigenvalues of the non-normal Φ).
 RTOL_QUANTITY: dict[str, float] = {
     "Q": 0.0, "R": 0.0, "C": 0.0, "Ad": 1e-13, "_adr": 1e-13, "Bd": 1e-13, "_bd": 1e-13,
-    "_cpinv": 1e-13, "_gam": 1e-11, "error_poles": 1e-7}
+    "_cpinv": 1e-13, "_gam": 1e-8, "error_poles": 1e-7}
 #: the fields of a StatePIResult that the run and its JSON read (the others stay fresh)
 STATEPI_FIELDS = ("Kp", "KI", "poles_achieved", "z_poles_achieved", "p_only_stable")
 
@@ -174,8 +183,9 @@ def _estimator_state(est: Estimator) -> dict[str, Any]:
 
 
 class Pins:
-    """Patch the four LAPACK/BLAS entry points of a run (``statepi_gains``, ``ackermann``,
-    ``Estimator.kalman``, ``Estimator.luenberger``) for the time of a ``with`` block.
+    """Patch the five LAPACK/BLAS entry points of a run (``equivalent_params``,
+    ``statepi_gains``, ``ackermann``, ``Estimator.kalman``, ``Estimator.luenberger``) for
+    the time of a ``with`` block.
 
     Every call computes the fresh result, then (``recorded`` given) the k-th call of the
     case takes the k-th recorded outputs, provided its kind and inputs are identical.
@@ -237,6 +247,7 @@ class Pins:
     @contextlib.contextmanager
     def active(self) -> Iterator[Pins]:
         real_statepi, real_ackermann = scenario_build.statepi_gains, scenario_build.ackermann
+        real_equivalent = scenario_build.equivalent_params.__wrapped__  # past its cache
         real_kalman, real_luenberger = Estimator.kalman, Estimator.luenberger
 
         def statepi(A: Any, B: Any, poles: Any, **kw: Any) -> Any:
@@ -248,6 +259,14 @@ class Pins:
         def ackermann(A: Any, B: Any, poles: Any, **kw: Any) -> Any:
             K = real_ackermann(A, B, poles, **kw)
             return self._pin("ackermann", {"A": A, "B": B, "poles": poles, **kw}, {"K": K})["K"]
+
+        def equivalent(p: Any, x: float = 0.0) -> Any:
+            res = real_equivalent(p, x)
+            if p.actuator != "pneumatic":
+                return res
+            fresh = {f: getattr(res, f) for f in PNEUMATIC_FIELDS}
+            got = self._pin("pneumatic", {"plant": p, "x": x}, fresh)
+            return res.replace(**got)
 
         def estimator(kind: str, real: Callable[..., Estimator]) -> Any:
             def make(cls: type[Estimator], *args: Any, **kw: Any) -> Estimator:
@@ -261,6 +280,7 @@ class Pins:
         with pytest.MonkeyPatch.context() as mp:
             mp.setattr(scenario_build, "statepi_gains", statepi)
             mp.setattr(scenario_build, "ackermann", ackermann)
+            mp.setattr(scenario_build, "equivalent_params", equivalent)
             mp.setattr(Estimator, "kalman", estimator("kalman", real_kalman))
             mp.setattr(Estimator, "luenberger", estimator("luenberger", real_luenberger))
             yield self
