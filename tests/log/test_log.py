@@ -29,6 +29,20 @@ N = 1500
 EST_FIELDS = ("x", "x_dot", "theta", "theta_dot", "force", "force_dot")
 
 
+def as_steps(t: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """What the session stores for a step topic recorded at ``t`` with ``values`` (rows):
+    before each change, the value held until then at the change's time
+    (pendhil.log.steps; the session's last sample time here is ``t[-1]``)."""
+    want_t, want = [t[0]], [values[0]]
+    for k in range(1, len(t)):
+        if not np.array_equal(values[k], values[k - 1]):
+            want_t.append(t[k])
+            want.append(values[k - 1])
+        want_t.append(t[k])
+        want.append(values[k])
+    return np.array(want_t), np.array(want)
+
+
 def _record(tmp_path, writer="process", n=N, seed=1):
     """Record n ticks of random values on every topic; return (path, what was written)."""
     rng = np.random.default_rng(seed)
@@ -95,7 +109,9 @@ def test_round_trip_every_value(recorded):
     assert np.array_equal(np.column_stack([c["u_req"], c["u_applied"], c["w"]]), w["ctrl"])
     assert np.array_equal(c["flags"], w["flags"])
     d = s.topic("disturbance")
-    assert np.array_equal(np.column_stack([d["f_dist"], d["tau_dist"]]), w["dist"])
+    want_t, want = as_steps(w["t"], w["dist"])
+    assert np.array_equal(np.column_stack([d["f_dist"], d["tau_dist"]]), want)
+    assert np.array_equal(d.t, want_t)
     f = s.topic("can")
     assert np.array_equal(f["can_id"], w["can_id"])
     assert [bytes(row[:n]) for row, n in zip(f["data"], f["dlc"], strict=True)] == \
@@ -143,17 +159,19 @@ def test_independent_decoders(recorded):
     with open(path, "rb") as fh:
         r = make_reader(fh, decoder_factories=[DecoderFactory()], validate_crcs=True)
         summary = r.get_summary()
-        assert summary is not None and summary.statistics.message_count == 7 * N + 3
+        n_dist = len(as_steps(w["t"], w["dist"])[0])
+        assert summary is not None and summary.statistics.message_count == 6 * N + n_dist + 3
         got = {}
         topics = ["/plant/state", "/measurement", "/estimate", "/controller", "/disturbance",
                   "/can/frames", "/loop/timing"]
         for schema, channel, _msg, dec in r.iter_decoded_messages(topics=topics):
             got.setdefault(channel.topic, []).append(dec)
             assert schema.encoding == "ros2msg"
-        assert all(len(got[t]) == N for t in topics)
+        assert all(len(got[t]) == (n_dist if t == "/disturbance" else N) for t in topics)
         assert [m.valid for m in got["/measurement"]] == list(w["valid"])
         assert [m.force_dot for m in got["/estimate"]] == list(w["est"][:, 5])
-        assert [m.tau_dist for m in got["/disturbance"]] == list(w["dist"][:, 1])
+        assert [m.tau_dist for m in got["/disturbance"]] == list(
+            as_steps(w["t"], w["dist"])[1][:, 1])
         assert [m.overrun for m in got["/loop/timing"]] == list(w["over"])
         assert [m.latency for m in got["/loop/timing"]] == list(w["timing"][:, 2])
         p = got["/plant/state"]
@@ -375,7 +393,8 @@ def test_tick_records_round_trip_and_equal_the_per_topic_records(tmp_path):
                 rec.timing(tk, *tim[k], bool(over[k]))
         paths[mode] = rec.close("ok")
     s = open_session(paths["tick"])
-    assert s.end["dropped"] == 0 and s.message_count == 6 * n
+    dist_t, dist_steps = as_steps(t, dist)
+    assert s.end["dropped"] == 0 and s.message_count == 5 * n + len(dist_t)
     p = s.topic("plant")
     assert np.array_equal(p["t"], t)
     assert np.array_equal(np.column_stack([p[f] for f in p.fields[1:]]), plant)
@@ -390,7 +409,8 @@ def test_tick_records_round_trip_and_equal_the_per_topic_records(tmp_path):
     assert np.array_equal(np.column_stack([c["u_req"], c["u_applied"], c["w"]]), ctrl)
     assert np.array_equal(c["flags"], flags)
     d = s.topic("disturbance")
-    assert np.array_equal(np.column_stack([d["f_dist"], d["tau_dist"]]), dist)
+    assert np.array_equal(np.column_stack([d["f_dist"], d["tau_dist"]]), dist_steps)
+    assert np.array_equal(d.t, dist_t)
     tm = s.topic("timing")
     assert np.array_equal(np.column_stack([tm["lateness"], tm["cycle"], tm["latency"]]), tim)
     assert np.array_equal(tm["overrun"], over) and np.array_equal(tm.log_time, p.log_time)
@@ -411,7 +431,7 @@ def test_tick_records_round_trip_and_equal_the_per_topic_records(tmp_path):
     assert [x.valid for x in got["/measurement"]] == list(valid)
     assert [x.force_dot for x in got["/estimate"]] == list(est[:, 5])
     assert [x.flags for x in got["/controller"]] == [int(f) for f in flags]
-    assert [x.tau_dist for x in got["/disturbance"]] == list(dist[:, 1])
+    assert [x.tau_dist for x in got["/disturbance"]] == list(dist_steps[:, 1])
     assert [x.overrun for x in got["/loop/timing"]] == list(over)
 
 

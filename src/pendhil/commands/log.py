@@ -38,6 +38,8 @@ from ..log.export import (
     export_table,
     numeric_topics,
 )
+from ..log.export import written as export_written
+from ..log.layout import layout_text, session_layout
 from ..log.livelock import is_live
 from ..log.reader import Session
 from ..log.ros2 import export_ros2
@@ -66,16 +68,20 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                        "or numeric topics as tables (parquet, csv with --topic)")
     p.add_argument("file", help="a .mcap (or .mcap.part) session file")
     p.add_argument("--format", required=True,
-                   choices=sorted(set(CAN_FORMATS) | set(TABLE_FORMATS) | {"ros2"}),
+                   choices=sorted(set(CAN_FORMATS) | set(TABLE_FORMATS)
+                                  | {"ros2", "foxglove"}),
                    help="candump|asc|blf|csv: /can/frames through python-can's writers; "
                    "parquet|csv with --topic: a topic's fields as columns, t in s; "
-                   "ros2: the session as a ROS 2 bag (MCAP profile ros2) for rosbags")
+                   "ros2: the session as a ROS 2 bag (MCAP profile ros2) for rosbags; "
+                   "foxglove: the session's Foxglove/Lichtblick layout (its u limit, "
+                   "stroke and disturbances)")
     p.add_argument("--topic", action="append", default=None,
                    help="a numeric topic (/plant/state or plant), repeatable, or 'all' "
                    "(parquet's default: all)")
     p.add_argument("--out", default=None,
-                   help="output file (a directory when several topics are written); "
-                   "default beside the session, named after it")
+                   help="output file, or a directory (an existing one, or a path ending in "
+                   "'/', or whenever several topics are written): the default name "
+                   "inside it; default beside the session, named after it")
     p.add_argument("--channel", type=int, default=0,
                    help="CAN channel number written into the frames (default 0)")
     p.add_argument("--json", action="store_true", help="one JSON document on stdout")
@@ -238,33 +244,45 @@ def _recover(args: argparse.Namespace) -> int:
     return 0
 
 
+def _out_path(out: str | None, default: Path, *, directory: bool = False) -> Path:
+    """Where one export goes: ``default`` (beside the session) without ``--out``; inside
+    ``--out`` under the default name when it is a directory (it exists as one, ends in a
+    path separator, or ``directory``: several files are written); else ``--out`` itself."""
+    if out is None:
+        return default
+    p = Path(out)
+    if directory or p.is_dir() or out.endswith(("/", "\\")):
+        p.mkdir(parents=True, exist_ok=True)
+        return p / default.name
+    return p
+
+
 def _export(args: argparse.Namespace) -> int:
     s = open_session(args.file)
     written: list[dict[str, Any]] = []
     topics = args.topic
+    stem = s.path.name.removesuffix(".part").removesuffix(".mcap")
     if topics is None and args.format == "parquet":
         topics = ["all"]
     if args.format == "ros2":
-        out = Path(args.out) if args.out else s.path.with_name(
-            s.path.name.removesuffix(".part").removesuffix(".mcap") + ".ros2.mcap")
+        out = _out_path(args.out, s.path.with_name(stem + ".ros2.mcap"))
         n = export_ros2(s, out)
         written.append({"topic": "*", "path": str(out), "rows": n})
+    elif args.format == "foxglove":
+        out = _out_path(args.out, s.path.with_name(stem + ".foxglove-layout.json"))
+        with export_written(out):
+            out.write_text(layout_text(session_layout(s)), encoding="utf-8")
+        written.append({"topic": "layout", "path": str(out), "rows": 1})
     elif topics is None:
-        out = Path(args.out) if args.out else default_path(s, args.format)
+        out = _out_path(args.out, default_path(s, args.format))
         n = export_can(s, out, args.format, args.channel)
         written.append({"topic": "/can/frames", "path": str(out), "rows": n})
     else:
         names = numeric_topics(s) if "all" in topics else \
             [Session._topic_name(t) for t in topics]
-        several = len(names) > 1
         for name in names:
-            if args.out is None:
-                out = default_path(s, args.format, name)
-            elif several:
-                Path(args.out).mkdir(parents=True, exist_ok=True)
-                out = Path(args.out) / default_path(s, args.format, name).name
-            else:
-                out = Path(args.out)
+            out = _out_path(args.out, default_path(s, args.format, name),
+                            directory=len(names) > 1)
             n = export_table(s, name, out, args.format)
             written.append({"topic": name, "path": str(out), "rows": n})
     if args.json:

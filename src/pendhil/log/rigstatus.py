@@ -17,7 +17,7 @@ import numpy as np
 
 from .mcapfile import message_records
 from .scan import MESSAGE_HEAD
-from .schemas import TOPIC_BY_KEY, TopicSpec
+from .schemas import CLS_CONSTANTS, TOPIC_BY_KEY, TopicSpec
 
 _F = "float64"
 #: (our field, the DBC's RigStatus signal) for the decoded signals
@@ -35,7 +35,9 @@ RIG_STATUS = TopicSpec(
      ("cmd_e2e_error", "bool"), ("sensor_fault", "bool")),
     "the rig's RigStatus frames as the controller received and used them; state 0 INIT, "
     "1 SAFE, 2 ACTIVE, 3 FAULT; cls the frame's E2E class",
-    {"t": "s", "valve_applied": "V", "uptime": "s"})
+    {"t": "s", "valve_applied": "V", "uptime": "s"},
+    {"state": (("STATE_INIT", 0), ("STATE_SAFE", 1), ("STATE_ACTIVE", 2), ("STATE_FAULT", 3)),
+     "cls": CLS_CONSTANTS})
 _CAN = TOPIC_BY_KEY["can"].dtype
 
 

@@ -37,6 +37,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..loop import FLAG_ANTIWINDUP, FLAG_HELD, FLAG_RATE_LIMITED, FLAG_SATURATED, FLAG_SAFE
+
 #: ros2msg primitive → (struct code, numpy dtype, size)
 _PRIMS: dict[str, tuple[str, str, int]] = {
     "float64": ("d", "<f8", 8),
@@ -59,6 +61,11 @@ class TopicSpec:
     fields: tuple[tuple[str, str], ...]  # (name, ros2 type); "uint8[8]" for fixed arrays
     doc: str
     units: dict[str, str] = field(default_factory=dict)
+    #: ros2msg constants per field: field → ((NAME, value), …), written right before the
+    #: field with its type, the block Foxglove and Lichtblick read as that field's enum
+    #: (``enumValuesByDatatypeAndField``): the StateTransitions and Raw Messages panels then
+    #: show ``STATE_ACTIVE (2)`` for ``state 2``
+    constants: dict[str, tuple[tuple[str, int], ...]] = field(default_factory=dict)
 
     @property
     def struct_fmt(self) -> str:
@@ -88,6 +95,7 @@ class TopicSpec:
         """The ros2msg schema text (with the field comments)."""
         lines = [f"# {self.schema_name}: {self.doc}"]
         for name, typ in self.fields:
+            lines += [f"{typ} {c}={v}" for c, v in self.constants.get(name, ())]
             unit = self.units.get(name)
             lines.append(f"{typ} {name}" + (f"  # {unit}" if unit else ""))
         return "\n".join(lines) + "\n"
@@ -101,6 +109,17 @@ def _split(typ: str) -> tuple[str, int]:
 
 
 _F = "float64"
+#: the controller's flag bits (:mod:`pendhil.loop`), as ros2msg constants of /controller
+FLAG_CONSTANTS: tuple[tuple[str, int], ...] = (
+    ("FLAG_SATURATED", FLAG_SATURATED), ("FLAG_ANTIWINDUP", FLAG_ANTIWINDUP),
+    ("FLAG_HELD", FLAG_HELD), ("FLAG_RATE_LIMITED", FLAG_RATE_LIMITED),
+    ("FLAG_SAFE", FLAG_SAFE))
+#: a received frame's E2E class (``pendhil.can.e2e.FrameClass``; the tests check the
+#: values), as ros2msg constants of /can/frames and /rig/status
+CLS_CONSTANTS: tuple[tuple[str, int], ...] = tuple(
+    (f"CLS_{name}", k) for k, name in enumerate(
+        ("OK", "REPEATED", "WRONG_SEQUENCE", "CRC_ERROR", "WRONG_LENGTH", "UNKNOWN_ID",
+         "OUT_OF_ORDER")))
 TOPICS: tuple[TopicSpec, ...] = (
     TopicSpec("plant", "/plant/state", "pendhil_msgs/msg/PlantState",
               (("t", _F), ("x", _F), ("x_dot", _F), ("theta", _F), ("theta_dot", _F),
@@ -122,7 +141,8 @@ TOPICS: tuple[TopicSpec, ...] = (
     TopicSpec("controller", "/controller", "pendhil_msgs/msg/ControllerOutput",
               (("t", _F), ("u_req", _F), ("u_applied", _F), ("w", _F), ("flags", "uint32")),
               "u = Kp x + w (V rel. neutral); w the integrator; flags pendhil.loop.FLAG_*",
-              {"t": "s", "u_req": "V", "u_applied": "V", "w": "V"}),
+              {"t": "s", "u_req": "V", "u_applied": "V", "w": "V"},
+              {"flags": FLAG_CONSTANTS}),
     TopicSpec("disturbance", "/disturbance", "pendhil_msgs/msg/Disturbance",
               (("t", _F), ("f_dist", _F), ("tau_dist", _F)),
               "external disturbance inputs: force F_dist and torque tau_dist",
@@ -131,7 +151,7 @@ TOPICS: tuple[TopicSpec, ...] = (
               (("t", _F), ("can_id", "uint32"), ("dlc", "uint8"), ("rx", "bool"),
                ("cls", "uint8"), ("data", "uint8[8]")),
               "raw CAN frame; rx true = received, false = sent; cls: classification",
-              {"t": "s"}),
+              {"t": "s"}, {"cls": CLS_CONSTANTS}),
     TopicSpec("timing", "/loop/timing", "pendhil_msgs/msg/LoopTiming",
               (("t", _F), ("lateness", _F), ("cycle", _F), ("latency", _F),
                ("overrun", "bool")),

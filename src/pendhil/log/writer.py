@@ -66,6 +66,7 @@ from .mcapfile import (
 )
 from .naming import finalize_name, os_error_text
 from .rigstatus import RIG_STATUS, RigStatusDecoder
+from .steps import STEP_TOPICS, StepHold
 from .ring import LONG_CLOSE, LONG_EVENT, SLOT
 from .schemas import (
     EVENTS_TOPIC,
@@ -77,6 +78,8 @@ from .schemas import (
 
 PROFILE = "pendhil"
 _CAN_INDEX = [spec.key for spec in TOPICS].index("can")
+#: topic index → its step hold (piecewise-constant topics, :mod:`pendhil.log.steps`)
+_STEP_INDEXES = tuple(k for k, spec in enumerate(TOPICS) if spec.key in STEP_TOPICS)
 LIBRARY = "pendhil-recorder"
 
 
@@ -154,6 +157,7 @@ class SessionWriter:
         # /rig/status is derived from the received RigStatus frames of a bus session
         self._status = RigStatusDecoder() if "hil" in cfg.metadata else None
         self._can_log = CanLogFile(cfg.can_log) if cfg.can_log else None
+        self._steps = {k: StepHold() for k in _STEP_INDEXES}
         self._parts: list[bytes] = []
         self._chunk_len = 0
         self._index: dict[int, list[tuple[np.ndarray, np.ndarray]]] = {}
@@ -227,6 +231,9 @@ class SessionWriter:
             self.lost += len(kinds)
             return
         for k, payload in topic_payloads(kinds, rows):
+            hold = self._steps.get(k)
+            if hold is not None:
+                payload = hold.expand(payload)
             n = len(payload)
             size = payload.shape[1] - 4
             t = payload[:, 4:12].copy().view("<f8").reshape(n)
@@ -244,6 +251,18 @@ class SessionWriter:
         if (self._chunk_len >= CHUNK_BYTES
                 or self.last_t - self._chunk_t0 >= SESSION_CHUNK_S):
             self.flush()
+
+    def _hold_steps(self) -> None:
+        """The step topics' last values at the session's last sample time."""
+        if self.error is not None:
+            return
+        for k, hold in self._steps.items():
+            row = hold.final(self.last_t)
+            if row is not None:
+                lt = self._log_times(np.array([self.last_t]))
+                self._append(k + 1, lt, message_records(k + 1, lt, row),
+                             MESSAGE_HEAD + row.shape[1])
+                self.counts[TOPICS[k].topic] += 1
 
     def _rig_status(self, can_payload: np.ndarray) -> None:
         assert self._status is not None
@@ -374,6 +393,7 @@ class SessionWriter:
         Only a file that cannot take its end at all stays a ``.part``, cut to its last
         complete chunk (``pendhil log recover`` on a disk with room).
         """
+        self._hold_steps()
         self.flush()  # the last chunk first, so the end record follows all data
         if self._can_log is not None:
             self._can_log.close()
