@@ -29,7 +29,6 @@ session clock, ``log_time`` the MCAP log time (Unix ns).
 from __future__ import annotations
 
 import contextlib
-import csv
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -123,48 +122,26 @@ def numeric_topics(s: Session) -> list[str]:
 
 
 def table_columns(td: TopicData) -> dict[str, np.ndarray]:
-    """Column name → 1-D array: ``t`` (s), every field by name (fixed arrays split into
-    ``name_0`` … ``name_{n-1}``), and ``log_time`` (Unix ns)."""
-    cols: dict[str, np.ndarray] = {"t": np.asarray(td.t, dtype=np.float64)}
-    for name in td.fields:
-        if name == "t":
-            continue
-        a = np.asarray(td.data[name])
-        if a.ndim == 2:
-            for k in range(a.shape[1]):
-                cols[f"{name}_{k}"] = np.ascontiguousarray(a[:, k])
-        else:
-            cols[name] = np.ascontiguousarray(a)
-    cols["log_time"] = np.asarray(td.log_time, dtype=np.int64)
-    return cols
+    """Column name → 1-D array (:meth:`TopicData.columns`)."""
+    return td.columns()
 
 
 def export_table(s: Session, topic: str, path: str | Path, fmt: str) -> int:
-    """Write one numeric topic as a table (``parquet`` or ``csv``); returns the rows."""
+    """Write one topic, ``/events`` or the whole-session table (``session``) as a table
+    (``parquet`` or ``csv``) with its units and the session's metadata
+    (:mod:`pendhil.log.tables`); returns the rows."""
+    from .tables import csvw_path, topic_table, write_table
+
     if fmt not in TABLE_FORMATS:
         raise LogError(f"a topic exports as {' or '.join(TABLE_FORMATS)}, not {fmt!r}")
-    cols = table_columns(s.topic(topic))
-    with written(path):
-        if fmt == "parquet":
-            _write_parquet(cols, Path(path))
-        else:
-            _write_csv(cols, Path(path))
-    return len(cols["t"])
-
-
-def _write_parquet(cols: dict[str, np.ndarray], path: Path) -> None:
-    import pyarrow as pa
-    import pyarrow.parquet as pq
-
-    pq.write_table(pa.table({k: pa.array(v) for k, v in cols.items()}), path)
-
-
-def _write_csv(cols: dict[str, np.ndarray], path: Path) -> None:
-    names = list(cols)
-    with path.open("w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(names)
-        # repr of a Python float is the shortest text that reads back to the same double
-        rows = zip(*(cols[n].tolist() for n in names), strict=True)
-        for row in rows:
-            w.writerow([int(v) if isinstance(v, bool) else v for v in row])
+    table = topic_table(s, topic)
+    p = Path(path)
+    try:
+        with written(path):
+            write_table(table, p, fmt)
+    except LogError:
+        if fmt == "csv":  # the sidecar goes with its table
+            with contextlib.suppress(OSError):
+                csvw_path(p).unlink()
+        raise
+    return len(table)

@@ -59,11 +59,39 @@ class TopicData:
     has one, else log time relative to the session start).
     """
 
-    def __init__(self, name: str, data: np.ndarray, log_time: np.ndarray, t: np.ndarray):
+    def __init__(self, name: str, data: np.ndarray, log_time: np.ndarray, t: np.ndarray,
+                 seq: np.ndarray | None = None):
         self.name = name
         self.data = data
         self.log_time = log_time
         self.t = t
+        #: each message's position in the file (recording order: 0, 1, … for the first,
+        #: second, … message recorded on the topic), whatever the log-time order
+        self.seq = np.arange(len(data), dtype=np.int64) if seq is None else seq
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """Column name → 1-D array: ``t`` (s), every field by name (a fixed array such as
+        ``/can/frames``' ``data[8]`` split into ``data_0`` … ``data_7``) and ``log_time``
+        (Unix ns): what pandas, polars and pyarrow take as a table."""
+        cols: dict[str, np.ndarray] = {"t": np.asarray(self.t, dtype=np.float64)}
+        for name in self.fields:
+            if name == "t":
+                continue
+            a = np.asarray(self.data[name])
+            if a.ndim == 2:
+                for k in range(a.shape[1]):
+                    cols[f"{name}_{k}"] = np.ascontiguousarray(a[:, k])
+            else:
+                cols[name] = np.ascontiguousarray(a)
+        cols["log_time"] = np.asarray(self.log_time, dtype=np.int64)
+        return cols
+
+    def to_pandas(self) -> Any:
+        """The topic as a ``pandas.DataFrame`` of :meth:`columns` (pandas imported here;
+        it is not a dependency of pendhil)."""
+        import pandas as pd
+
+        return pd.DataFrame(self.columns())
 
     @property
     def fields(self) -> tuple[str, ...]:
@@ -269,13 +297,14 @@ class Session:
                 lt = np.zeros(0, dtype=np.int64)
                 data = np.zeros(0, dtype=dt)
             order = np.argsort(lt, kind="stable")
+            seq = None
             if len(order) and np.any(order != np.arange(len(order))):
-                lt, data = lt[order], data[order]
+                lt, data, seq = lt[order], data[order], order.astype(np.int64)
             if dt.names and "t" in dt.names and dt["t"] == np.dtype("<f8"):
                 t = np.ascontiguousarray(data["t"])
             else:
                 t = (lt - self.start_ns) / 1e9
-            self._cache[name] = TopicData(name, data, lt, t)
+            self._cache[name] = TopicData(name, data, lt, t, seq)
 
     def _gather(self, records: np.ndarray, offs: np.ndarray, name: str) -> np.ndarray:
         dt = self._dtypes[name]
@@ -305,9 +334,7 @@ class Session:
         name = self._topic_name(topic)
         info = self.topics.get(name)
         if info is None or info.count == 0:
-            have = ", ".join(f"{n} ({i.count})" for n, i in self.topics.items() if i.count)
-            raise MissingTopicError(f"{self.path.name} has no messages on {name}"
-                                    f" (topics with messages: {have or 'none'})")
+            raise MissingTopicError(self._missing(name, info is None))
         if not info.fixed_size:
             raise LogError(f"{name} has no fixed-size cdr schema ({info.schema_name}, "
                            f"{info.message_encoding}): no array view")
@@ -318,9 +345,27 @@ class Session:
         lo = -math.inf if t0 is None else t0
         hi = math.inf if t1 is None else t1
         sel = (td.t >= lo) & (td.t <= hi)
-        return TopicData(name, td.data[sel], td.log_time[sel], td.t[sel])
+        return TopicData(name, td.data[sel], td.log_time[sel], td.t[sel], td.seq[sel])
 
     __getitem__ = topic
+
+    def _missing(self, name: str, unknown: bool) -> str:
+        """The error text for a topic that is not in the file or has no messages: the
+        topics the session has (with their message counts and the Recorder keys that name
+        them), and the closest names."""
+        import difflib
+
+        keys = {spec.topic: key for key, spec in TOPIC_BY_KEY.items()}
+        have = ", ".join(f"{n} ({i.count}{', key ' + keys[n] if n in keys else ''})"
+                         for n, i in self.topics.items())
+        if not unknown:
+            return (f"{self.path.name} has no messages on {name} (its topics: "
+                    f"{have or 'none'})")
+        names = list(self.topics) + list(keys.values())
+        close = [n for n in self.topics if name.strip("/") and name.strip("/") in n]
+        close += [n for n in difflib.get_close_matches(name, names, n=3) if n not in close]
+        hint = f"; did you mean {' or '.join(close)}?" if close else ""
+        return f"{self.path.name} has no topic {name!r}{hint} (its topics: {have or 'none'})"
 
     def events(self, t0: float | None = None, t1: float | None = None) -> list[dict[str, Any]]:
         """The ``foxglove.Log`` events: dicts with t (s), level (name), name, message,

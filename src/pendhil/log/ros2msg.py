@@ -58,3 +58,20 @@ def renamed(dt: np.dtype, renames: dict[str, str]) -> np.dtype:
         return dt  # a file that has both spellings: leave it as written
     return np.dtype({"names": names, "formats": [dt.fields[n][0] for n in dt.names],
                      "offsets": [dt.fields[n][1] for n in dt.names], "itemsize": dt.itemsize})
+
+
+def ros2msg_units(text: str) -> dict[str, str]:
+    """field → unit from the comments of a ros2msg schema (``float64 x  # m``, how
+    :attr:`pendhil.log.schemas.TopicSpec.ros2msg` writes them); fields without one are
+    left out. Only the main message is read; constants are skipped."""
+    out: dict[str, str] = {}
+    for raw in text.split("\n"):
+        if raw.startswith("====") or raw.startswith("MSG:"):
+            break
+        if "#" not in raw:
+            continue
+        decl, comment = raw.split("#", 1)
+        parts = decl.split()
+        if len(parts) == 2 and "=" not in decl and comment.strip():
+            out[parts[1]] = comment.strip()
+    return out

@@ -37,7 +37,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..loop import FLAG_ANTIWINDUP, FLAG_HELD, FLAG_RATE_LIMITED, FLAG_SATURATED, FLAG_SAFE
+from ..loop import FLAG_ANTIWINDUP, FLAG_HELD, FLAG_RATE_LIMITED, FLAG_SAFE, FLAG_SATURATED
 
 #: ros2msg primitive → (struct code, numpy dtype, size)
 _PRIMS: dict[str, tuple[str, str, int]] = {

@@ -66,7 +66,6 @@ from .mcapfile import (
 )
 from .naming import finalize_name, os_error_text
 from .rigstatus import RIG_STATUS, RigStatusDecoder
-from .steps import STEP_TOPICS, StepHold
 from .ring import LONG_CLOSE, LONG_EVENT, SLOT
 from .schemas import (
     EVENTS_TOPIC,
@@ -75,6 +74,7 @@ from .schemas import (
     LOG_SCHEMA_NAME,
     TOPICS,
 )
+from .steps import STEP_TOPICS, StepHold
 
 PROFILE = "pendhil"
 _CAN_INDEX = [spec.key for spec in TOPICS].index("can")
