@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import pytest
 
 from pendhil import cli
@@ -28,13 +30,14 @@ def test_rosbags_refuses_the_native_file(session):
 
 
 def test_rosbags_reads_every_message_of_the_ros2_export(session, tmp_path):
-    out = tmp_path / "bag.mcap"
+    out = tmp_path / "bag"
     assert cli.main(["log", "export", str(session), "--format", "ros2", "--out",
                      str(out)]) == 0
     s = open_session(session)
     with AnyReader([out]) as r:
         conns = {c.topic: c for c in r.connections}
-        assert {t for t, i in s.topics.items() if i.count} == set(conns)
+        assert {t for t, i in s.topics.items() if i.count} | {"/from_can_bus",
+                                                             "/to_can_bus"} == set(conns)
         assert conns["/events"].msgtype == "rcl_interfaces/msg/Log"
         for topic in ("/plant/state", "/estimate", "/can/frames", "/rig/status"):
             td = s.topic(topic)
@@ -58,3 +61,41 @@ def test_rosbags_reads_every_message_of_the_ros2_export(session, tmp_path):
     assert [m.level for _t, m in events] == [levels[e["level"]] for e in want]
     assert any(m.level == 40 and m.name.startswith("safety.") for _t, m in events)
     assert [t for t, _m in events] == [s.start_ns + round(e["t"] * 1e9) for e in want]
+
+
+def test_the_bag_is_a_rosbag2_directory_with_the_session(session, tmp_path):
+    """rosbags' writer made it: metadata.yaml lists every topic with its type, hash and
+    count; custom_data keeps the metadata records and the attachments; the bus is also
+    can_msgs/msg/Frame on ros2_socketcan's topics, frame for frame."""
+    import yaml
+
+    out = tmp_path / "bag"
+    assert cli.main(["log", "export", str(session), "--format", "ros2", "--out",
+                     str(out)]) == 0
+    s = open_session(session)
+    info = yaml.safe_load((out / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert info["storage_identifier"] == "mcap" and info["version"] == 9
+    counts = {t["topic_metadata"]["name"]: (t["topic_metadata"]["type"], t["message_count"])
+              for t in info["topics_with_message_count"]}
+    for topic, ti in s.topics.items():
+        if ti.count and ti.fixed_size:
+            assert counts[topic] == (ti.schema_name, ti.count)
+    custom = info["custom_data"]
+    assert json.loads(custom["pendhil.controller"]) == s.metadata["controller"]
+    for name, data in s.attachments.items():
+        assert custom[f"attachment:{name}"].encode() == data
+    f = s.topic("can")
+    with AnyReader([out]) as r:
+        conns = {c.topic: c for c in r.connections}
+        assert conns["/from_can_bus"].msgtype == "can_msgs/msg/Frame"
+        rx = [r.deserialize(raw, c.msgtype)
+              for c, _t, raw in r.messages(connections=[conns["/from_can_bus"]])]
+        tx = [r.deserialize(raw, c.msgtype)
+              for c, _t, raw in r.messages(connections=[conns["/to_can_bus"]])]
+    assert len(rx) + len(tx) == len(f)
+    sel = f["rx"].astype(bool)
+    assert [m.id for m in rx] == f["can_id"][sel].tolist()
+    assert [bytes(m.data[:m.dlc]) for m in tx] == [
+        bytes(d[:n]) for d, n in zip(f["data"][~sel], f["dlc"][~sel], strict=True)]
+    stamps = [m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec for m in rx]
+    assert stamps == f.log_time[sel].tolist()

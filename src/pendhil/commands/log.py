@@ -265,7 +265,7 @@ def _export(args: argparse.Namespace) -> int:
     if topics is None and args.format == "parquet":
         topics = ["all"]
     if args.format == "ros2":
-        out = _out_path(args.out, s.path.with_name(stem + ".ros2.mcap"))
+        out = _out_path(args.out, s.path.with_name(stem + ".ros2"))
         n = export_ros2(s, out)
         written.append({"topic": "*", "path": str(out), "rows": n})
     elif args.format == "foxglove":

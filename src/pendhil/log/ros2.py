@@ -1,25 +1,46 @@
-"""A session as a ROS 2 bag (MCAP, profile ``ros2``) that ROS 2 tools read.
+"""A session as a ROS 2 bag (rosbag2, MCAP storage) that ROS 2 tools read.
 
 pendhil's own files use profile ``pendhil`` and events as JSON (``foxglove.Log``,
 ``jsonschema``): right for Foxglove and our reader, refused by ROS 2 readers (``rosbags``:
 "Profile is not ros2"; a json channel has no ROS 2 message type). ``export_ros2`` writes
-the same session as a bag those tools accept: header profile ``ros2``; every numeric
-topic unchanged (already CDR with ``ros2msg`` schemas, written from the arrays the reader
-gathers); ``/events`` as ``rcl_interfaces/msg/Log`` (CDR; levels DEBUG 10 … FATAL 50;
-``function`` empty); each channel with the ``offered_qos_profiles`` metadata rosbag2
-writes (reliable, volatile, keep-last 10); the metadata records copied. Written with
-mcap's own writer (zstd chunks).
+the same session as a rosbag2 bag *directory* through rosbags' own writer
+(``rosbags.rosbag2.Writer``, storage ``mcap``, bag version 9): ``BAG/metadata.yaml``
+(topics, types, their RIHS01 type hashes, message counts, start and duration, QoS) and
+``BAG/BAG.mcap``, which ``ros2 bag info|play BAG`` and ``rosbags`` open. In it:
+
+- every numeric topic unchanged (already CDR with ``ros2msg`` schemas, written from the
+  arrays the reader gathers), with the schema text as the session stores it (units in
+  comments, the enum constants right before their field); the types are the
+  ``pendhil_msgs`` interface package (``ros2/pendhil_msgs``, :mod:`pendhil.log.ros2pkg`);
+- ``/events`` as ``rcl_interfaces/msg/Log`` (CDR; levels DEBUG 10 … FATAL 50;
+  ``function`` empty);
+- the bus also as ``can_msgs/msg/Frame`` (ros2_socketcan's topics: ``/from_can_bus`` the
+  frames the controller received, ``/to_can_bus`` those it sent; ``header.stamp`` the
+  frame's log time, ``header.frame_id`` ``can0``), for tools that know that message;
+- the session's metadata records and attachments in ``metadata.yaml``'s ``custom_data``
+  (rosbag2's only place for them): ``pendhil.<record>`` = the record as JSON,
+  ``attachment:<name>`` = a text attachment (the scenario TOML, the DBC) verbatim,
+  ``attachment-base64:<name>`` = any other one in base64.
+
+Why no ``std_msgs/Header`` in pendhil's own types: it holds a string (``frame_id``), so
+the messages would no longer have one fixed size, which the reader's array gathering and
+the ring's fixed slots rely on; the sample time is ``t`` (s, session clock) and the log
+time the stamp (Unix ns), which ``header.stamp`` would only repeat.
 """
 
 from __future__ import annotations
 
+import base64
+import json
+import shutil
 import struct
 from pathlib import Path
+from typing import Any
 
 import numpy as np
-from mcap.writer import CompressionType, Writer
 
-from .export import written
+from .errors import LogError
+from .naming import os_error_text
 from .reader import Session
 from .schemas import CDR_HEADER, EVENTS_TOPIC
 
@@ -43,11 +64,6 @@ uint32 nanosec
 """
 #: pendhil's level names → rcl_interfaces/msg/Log levels
 RCL_LEVELS = {"unknown": 0, "debug": 10, "info": 20, "warning": 30, "error": 40, "fatal": 50}
-QOS = ("- history: 3\n  depth: 0\n  reliability: 1\n  durability: 2\n"
-       "  deadline:\n    sec: 2147483647\n    nsec: 4294967295\n"
-       "  lifespan:\n    sec: 2147483647\n    nsec: 4294967295\n  liveliness: 1\n"
-       "  liveliness_lease_duration:\n    sec: 2147483647\n    nsec: 4294967295\n"
-       "  avoid_ros_namespace_conventions: false\n")
 
 
 def _cdr_string(out: bytearray, text: str) -> None:
@@ -69,37 +85,98 @@ def log_cdr(lt: int, level: str, name: str, message: str, file: str, line: int) 
 
 
 def export_ros2(s: Session, path: str | Path) -> int:
-    """Write ``s`` as a ros2-profile MCAP at ``path``; returns the messages written."""
-    with written(path):
-        return _write_ros2(s, path)
+    """Write ``s`` as a rosbag2 bag directory at ``path`` (which must not exist); returns
+    the messages written. A failure to write removes what was half written."""
+    out = Path(path)
+    if out.exists():
+        raise LogError(f"{out} exists: a ROS 2 bag is a new directory (give another --out)")
+    try:
+        return _write_ros2(s, out)
+    except OSError as exc:
+        shutil.rmtree(out, ignore_errors=True)
+        raise LogError(f"cannot write {out}: {os_error_text(exc)}; nothing written "
+                       "(the session is untouched)") from None
 
 
-def _write_ros2(s: Session, path: str | Path) -> int:
+def _typestore() -> Any:
+    from rosbags.typesys import Stores, get_typestore, get_types_from_msg
+
+    ts = get_typestore(Stores.ROS2_HUMBLE)  # std_msgs, builtin_interfaces, rcl_interfaces
+    ts.register(get_types_from_msg(CAN_FRAME_MSGDEF, CAN_FRAME_TYPE))
+    return ts
+
+
+def _write_ros2(s: Session, path: Path) -> int:
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import get_types_from_msg
+
+    ts = _typestore()
     n = 0
-    with open(path, "wb") as fh:
-        w = Writer(fh, compression=CompressionType.ZSTD)
-        w.start(profile="ros2", library="pendhil log export")
+    w = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
+    w.open()
+    try:
         for name, record in s.metadata.items():
-            w.add_metadata(name, dict(record))
+            w.set_custom_data(f"pendhil.{name}", json.dumps(record))
+        for name, data in s.attachments.items():
+            try:
+                w.set_custom_data(f"attachment:{name}", data.decode("utf-8"))
+            except UnicodeDecodeError:
+                w.set_custom_data(f"attachment-base64:{name}",
+                                  base64.b64encode(data).decode())
         for topic, info in s.topics.items():
             if not info.fixed_size or info.count == 0:
                 continue
-            sid = w.register_schema(info.schema_name, "ros2msg", s.schema_text(topic).encode())
-            cid = w.register_channel(topic, "cdr", sid, {"offered_qos_profiles": QOS})
+            text = s.schema_text(topic)
+            ts.register(get_types_from_msg(text, info.schema_name))
+            conn = w.add_connection(topic, info.schema_name, msgdef=text,
+                                    rihs01=ts.hash_rihs01(info.schema_name))
             td = s.topic(topic)
             body = np.ascontiguousarray(td.data).view(np.uint8).reshape(len(td), -1)
             for k in range(len(td)):
-                lt = int(td.log_time[k])
-                w.add_message(cid, lt, CDR_HEADER + body[k].tobytes(), lt)
+                w.write(conn, int(td.log_time[k]), CDR_HEADER + body[k].tobytes())
             n += len(td)
         events = s.events()
         if events:
-            sid = w.register_schema(LOG_TYPE, "ros2msg", LOG_MSGDEF.encode())
-            cid = w.register_channel(EVENTS_TOPIC, "cdr", sid, {"offered_qos_profiles": QOS})
+            conn = w.add_connection(EVENTS_TOPIC, LOG_TYPE, typestore=ts)
             for ev in events:
                 lt = s.start_ns + round(ev["t"] * 1e9)
-                w.add_message(cid, lt, log_cdr(lt, ev["level"], ev["name"], ev["message"],
-                                               ev["file"], ev["line"]), lt)
+                w.write(conn, lt, log_cdr(lt, ev["level"], ev["name"], ev["message"],
+                                          ev["file"], ev["line"]))
             n += len(events)
-        w.finish()
+        if s.has("can"):
+            n += _write_can_frames(s, w, ts)
+    finally:
+        w.close()
     return n
+
+
+#: can_msgs/msg/Frame (ros2_socketcan's message)
+CAN_FRAME_TYPE = "can_msgs/msg/Frame"
+CAN_FRAME_MSGDEF = """std_msgs/Header header
+uint32 id
+bool is_rtr
+bool is_extended
+bool is_error
+uint8 dlc
+uint8[8] data
+"""
+#: ros2_socketcan's topics: received from the bus / to be sent to it (controller's view)
+CAN_RX_TOPIC, CAN_TX_TOPIC = "/from_can_bus", "/to_can_bus"
+
+
+def _write_can_frames(s: Session, w: Any, ts: Any) -> int:
+    f = s.topic("can")
+    Frame = ts.types[CAN_FRAME_TYPE]
+    Header = ts.types["std_msgs/msg/Header"]
+    Time = ts.types["builtin_interfaces/msg/Time"]
+    conns = {True: w.add_connection(CAN_RX_TOPIC, CAN_FRAME_TYPE, typestore=ts),
+             False: w.add_connection(CAN_TX_TOPIC, CAN_FRAME_TYPE, typestore=ts)}
+    for k in range(len(f)):
+        lt = int(f.log_time[k])
+        cid = int(f["can_id"][k])
+        msg = Frame(header=Header(stamp=Time(sec=lt // 1_000_000_000,
+                                             nanosec=lt % 1_000_000_000), frame_id="can0"),
+                    id=cid, is_rtr=False, is_extended=cid > 0x7FF, is_error=False,
+                    dlc=int(f["dlc"][k]), data=np.array(f["data"][k], dtype=np.uint8))
+        w.write(conns[bool(f["rx"][k])], lt, ts.serialize_cdr(msg, CAN_FRAME_TYPE))
+    return len(f)
