@@ -99,7 +99,7 @@ def export_ros2(s: Session, path: str | Path) -> int:
 
 
 def _typestore() -> Any:
-    from rosbags.typesys import Stores, get_typestore, get_types_from_msg
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
     ts = get_typestore(Stores.ROS2_HUMBLE)  # std_msgs, builtin_interfaces, rcl_interfaces
     ts.register(get_types_from_msg(CAN_FRAME_MSGDEF, CAN_FRAME_TYPE))
