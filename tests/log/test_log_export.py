@@ -33,9 +33,18 @@ def _frames(path):
     return f.log_time / 1e9, f["can_id"].astype(int), data, f["rx"].astype(bool)
 
 
-@pytest.mark.parametrize("fmt, suffix", [("candump", ".log"), ("asc", ".asc"),
-                                         ("blf", ".blf"), ("csv", ".csv")])
+CAN_CASES = [("candump", ".log"), ("asc", ".asc"), ("blf", ".blf"), ("csv", ".csv"),
+             ("trc", ".trc"), ("mf4", ".mf4")]
+
+
+def _needs(fmt):
+    if fmt == "mf4":
+        pytest.importorskip("asammdf")  # python-can's MF4 reader and writer need it
+
+
+@pytest.mark.parametrize("fmt, suffix", CAN_CASES)
 def test_can_export_reads_back_with_python_can(hil_session, tmp_path, capsys, fmt, suffix):
+    _needs(fmt)
     out = tmp_path / f"bus{suffix}"
     assert cli.main(["log", "export", str(hil_session), "--format", fmt, "--out", str(out),
                      "--json"]) == 0
@@ -48,15 +57,66 @@ def test_can_export_reads_back_with_python_can(hil_session, tmp_path, capsys, fm
     assert [bytes(m.data) for m in got] == data
     assert [m.dlc for m in got] == [len(d) for d in data]
     gt = np.array([m.timestamp for m in got])
-    if fmt == "asc":  # ASC stores time since its first frame (the date goes in a header)
+    if fmt in ("asc", "trc"):  # time since the first frame (the start in a header)
         assert np.allclose(gt - gt[0], ts - ts[0], rtol=0, atol=1e-6)
-    else:  # Unix seconds: candump µs text, BLF ns, CSV the full float
-        assert np.allclose(gt, ts, rtol=0, atol=1e-6 if fmt == "candump" else 1e-7)
-    if fmt != "csv":  # python-can's CSV has no direction or channel column
+    else:  # Unix seconds: candump µs text, BLF ns, CSV the full float, MF4 its start + s
+        assert np.allclose(gt, ts, rtol=0, atol=1e-6 if fmt in ("candump", "mf4") else 1e-7)
+    if fmt not in ("csv",):  # python-can's CSV has no direction or channel column
         assert [m.is_rx for m in got] == list(rx)
         assert rx.any() and not rx.all()
+    if fmt in ("candump", "asc", "blf"):
         want_channel = "can0" if fmt == "candump" else 0
         assert {m.channel for m in got} == {want_channel}
+
+
+def test_asc_date_is_the_session_start(hil_session, tmp_path):
+    """The ASC ``date`` header (and the trigger block) say when the session started, not
+    when it was exported."""
+    from datetime import datetime
+
+    s = open_session(hil_session)
+    out = tmp_path / "bus.asc"
+    assert cli.main(["log", "export", str(hil_session), "--format", "asc", "--out",
+                     str(out)]) == 0
+    first = out.read_text().splitlines()[0]
+    assert first.startswith("date ")
+    when = datetime.strptime(first[5:], "%a %b %d %H:%M:%S.%f %Y")
+    assert abs(when.timestamp() - s.start_ns / 1e9) < 1e-3
+
+
+@pytest.mark.parametrize("fmt, suffix", CAN_CASES)
+def test_live_can_log_reads_back_frame_for_frame(tmp_path, fmt, suffix):
+    """``hil --can-log PATH``: the live log of each accepted suffix holds the session's
+    frames, read back by python-can's reader for it."""
+    _needs(fmt)
+    log = tmp_path / f"live{suffix}"
+    assert cli.main(["hil", "--lockstep", "--duration", "0.05", "--out", str(tmp_path),
+                     "--can-log", str(log)]) == 0
+    (session,) = tmp_path.glob("*.mcap")
+    ts, ids, data, rx = _frames(session)
+    got = list(can.LogReader(str(log)))
+    assert [m.arbitration_id for m in got] == list(ids)
+    assert [bytes(m.data) for m in got] == data
+    if fmt != "csv":
+        assert [m.is_rx for m in got] == list(rx)
+    if fmt == "asc":
+        from datetime import datetime
+
+        first = log.read_text().splitlines()[0]
+        when = datetime.strptime(first[5:], "%a %b %d %H:%M:%S.%f %Y")
+        assert abs(when.timestamp() - open_session(session).start_ns / 1e9) < 1e-3
+
+
+@pytest.mark.parametrize("suffix", [".db", ".txt", ".log.gz", ".bin"])
+def test_a_can_log_suffix_that_does_not_round_trip_is_refused(tmp_path, capsys, suffix):
+    """python-can writes .db (it dropped frames: 1503 of 1550) and .txt (no reader); they
+    are refused by name before the session starts, with the formats accepted."""
+    log = tmp_path / f"live{suffix}"
+    assert cli.main(["hil", "--lockstep", "--duration", "0.05", "--out", str(tmp_path / "s"),
+                     "--can-log", str(log)]) == 2
+    err = capsys.readouterr().err
+    assert str(log) in err and ".asc" in err and ".trc" in err
+    assert not log.exists() and not list((tmp_path / "s").glob("*.mcap*"))
 
 
 def test_candump_export_is_what_candump_writes(hil_session, tmp_path):

@@ -64,13 +64,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     p.add_argument("--delete", action="store_true",
                    help="delete the .part once the recovered file verified")
     p.add_argument("--json", action="store_true", help="one JSON document on stdout")
-    p = sub.add_parser("export", help="the CAN frames for CAN tools (candump, asc, blf, csv) "
+    p = sub.add_parser("export", help="the CAN frames for CAN tools (candump, asc, blf, csv, "
+                       "trc, mf4) "
                        "or numeric topics as tables (parquet, csv with --topic)")
     p.add_argument("file", help="a .mcap (or .mcap.part) session file")
     p.add_argument("--format", required=True,
                    choices=sorted(set(CAN_FORMATS) | set(TABLE_FORMATS)
                                   | {"ros2", "foxglove"}),
-                   help="candump|asc|blf|csv: /can/frames through python-can's writers; "
+                   help="candump|asc|blf|csv|trc|mf4: /can/frames through python-can's "
+                   "writers (mf4 needs asammdf); "
                    "parquet|csv with --topic: a topic's fields as columns, t in s; "
                    "ros2: the session as a ROS 2 bag (MCAP profile ros2) for rosbags; "
                    "foxglove: the session's Foxglove/Lichtblick layout (its u limit, "
@@ -82,9 +84,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                    help="output file, or a directory (an existing one, or a path ending in "
                    "'/', or whenever several topics are written): the default name "
                    "inside it; default beside the session, named after it")
-    p.add_argument("--channel", type=int, default=0,
-                   help="CAN channel number written into the frames (default 0)")
+    p.add_argument("--channel", type=_channel, default=None,
+                   help="CAN channel written into the frames: a number or an interface "
+                   "name (default: the session's bus channel, e.g. vcan0; candump writes "
+                   "the name, asc/blf/trc its number)")
     p.add_argument("--json", action="store_true", help="one JSON document on stdout")
+
+
+def _channel(text: str) -> int | str:
+    """--channel: a number, or an interface name such as vcan0."""
+    return int(text) if text.isdigit() else text
 
 
 def outcome(s: Session) -> str:

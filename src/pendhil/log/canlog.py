@@ -2,20 +2,26 @@
 
 With ``Recorder.create(..., can_log=PATH)`` the MCAP writer (in its own process, off the
 control loop) also hands every ``/can/frames`` message to python-can's writer for PATH's
-suffix (``can.Logger``: ``.log`` candump, ``.asc``, ``.blf``, ``.csv``, ``.trc`` …),
-as the writer receives them: timestamp = the frame's log time (Unix s), ``is_rx`` = received
-by the controller, channel 0. The file is flushed with each batch and closed at the end
-(a killed session leaves what was flushed; ``pendhil log export`` rebuilds it from the
-MCAP). A CAN log that cannot be written (full disk) is closed where it stands and named in
-the session's report (:class:`SessionWriteError` at close), the MCAP session is finished.
+suffix (``can.Logger``; the suffixes of :func:`writable_suffixes`, those that read back
+frame for frame), as the writer receives them: timestamp = the frame's log time (Unix s),
+``is_rx`` = received by the controller, channel = :func:`bus_channel` (candump writes the
+name, ASC/BLF/TRC its number), an ASC file's ``date`` header the session start. The file
+is flushed with each batch and closed at the end (a killed session leaves what was
+flushed; ``pendhil log export`` rebuilds it from the MCAP). A CAN log that cannot be
+written (full disk) is closed where it stands and named in the session's report
+(:class:`SessionWriteError` at close), the MCAP session is finished.
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from datetime import datetime
+from pathlib import Path
 from typing import Any
 
 import can
 import numpy as np
+from can.util import channel2int
 
 from .errors import SessionWriteError
 from .naming import os_error_text
@@ -24,19 +30,72 @@ from .schemas import TOPIC_BY_KEY
 _CAN = TOPIC_BY_KEY["can"].dtype
 
 
-def writable_suffixes() -> list[str]:
-    """The CAN log suffixes python-can can write here (``.mf4`` only with asammdf)."""
+def have_asammdf() -> bool:
     try:
-        from can.io.logger import MESSAGE_WRITERS
-    except ImportError:  # pragma: no cover - python-can moved it
-        return [".asc", ".blf", ".csv", ".log", ".trc"]
-    out = sorted(MESSAGE_WRITERS)
-    if ".mf4" in out:
-        try:
-            import asammdf  # noqa: F401
-        except ImportError:
-            out.remove(".mf4")
-    return out
+        import asammdf  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def writable_suffixes() -> list[str]:
+    """The CAN log suffixes written here: python-can's formats that its own readers read
+    back frame for frame (timestamp, ID, data; direction where the format has one) —
+    ``.asc``, ``.blf``, ``.csv``, ``.log`` (candump), ``.trc`` (PEAK), ``.mf4`` (ASAM MDF,
+    only with asammdf installed); ``tests/log/test_log_export.py`` checks each. Not
+    python-can's ``.db`` (its SQLite writer drops frames still queued when it stops: 1503
+    of 1550 kept), ``.txt`` (a printout, no reader) or ``.gz`` variants (untested here)."""
+    out = [".asc", ".blf", ".csv", ".log", ".trc"]
+    if have_asammdf():
+        out.append(".mf4")
+    return sorted(out)
+
+
+def check_suffix(path: str) -> None:
+    """Raise :class:`SessionWriteError` unless ``path``'s suffix is one written here."""
+    suffix = Path(path).suffix.lower()
+    if suffix in writable_suffixes():
+        return
+    formats = ", ".join(writable_suffixes())
+    if suffix == ".mf4":
+        raise SessionWriteError(
+            f"cannot write the CAN log {path}: its format needs a package that is not "
+            f"installed (asammdf: pip install asammdf); formats written here: {formats}")
+    raise SessionWriteError(
+        f"cannot write the CAN log {path}: {suffix or 'no suffix'} is not a format that "
+        f"reads back frame for frame; formats written here: {formats}")
+
+
+def bus_channel(metadata: Mapping[str, Mapping[str, str]]) -> int | str:
+    """The channel a session's frames carry in a CAN log: its bus channel (the ``hil``
+    record's ``channel``) when that names a numbered interface (``vcan0``, ``can1``,
+    ``PCAN_USBBUS1``: python-can's ``channel2int`` finds a number), else 0 (the virtual
+    bus's ``pendhil``, a co-simulation): candump then writes ``can0``."""
+    channel = metadata.get("hil", {}).get("channel", "")
+    return channel if channel and channel2int(channel) is not None else 0
+
+
+def set_asc_date(writer: Any, start_ns: int) -> None:
+    """Make an :class:`can.io.ASCWriter`'s ``date`` header the session start (python-can
+    writes the time the file was opened). The header line keeps its length (the format
+    has fixed-width fields), so it is rewritten in place; a stream that cannot seek keeps
+    python-can's."""
+    if not isinstance(writer, can.io.ASCWriter):
+        return
+    fh = writer.file
+    new = f"date {writer._format_header_datetime(datetime.fromtimestamp(start_ns / 1e9))}\n"
+    try:
+        pos = fh.tell()
+        fh.seek(0)
+        old = fh.readline() if fh.readable() else None
+        if old is not None and len(old) != len(new):
+            fh.seek(pos)
+            return
+        fh.seek(0)
+        fh.write(new)
+        fh.seek(pos)
+    except (OSError, ValueError):
+        return
 
 
 class CanLogFile:
@@ -47,11 +106,12 @@ class CanLogFile:
     the command ends with one ``pendhil: error:`` line), and the MCAP session goes on.
     """
 
-    def __init__(self, path: str, channel: int = 0) -> None:
+    def __init__(self, path: str, channel: int | str = 0, start_ns: int | None = None) -> None:
         self.path = path
         self.channel = channel
         #: the first write failure ("" while none)
         self.error = ""
+        check_suffix(path)
         try:
             self._writer: Any = can.Logger(path)
         except (NotImplementedError, ImportError) as exc:
@@ -66,6 +126,8 @@ class CanLogFile:
         except OSError as exc:
             raise SessionWriteError(f"cannot write the CAN log {path}: "
                                     f"{os_error_text(exc)}") from None
+        if start_ns is not None:
+            set_asc_date(self._writer, start_ns)
 
     def write(self, payload: np.ndarray, log_time: np.ndarray) -> None:
         """The frames of ``payload`` (``(n, 4 + size)`` CDR rows) at ``log_time`` (ns)."""

@@ -36,6 +36,7 @@ from typing import Any
 import can
 import numpy as np
 
+from .canlog import bus_channel, have_asammdf, set_asc_date
 from .errors import LogError
 from .naming import os_error_text
 from .reader import Session, TopicData
@@ -47,12 +48,14 @@ CAN_FORMATS: dict[str, tuple[type[Any], str]] = {
     "asc": (can.io.ASCWriter, ".asc"),
     "blf": (can.io.BLFWriter, ".blf"),
     "csv": (can.io.CSVWriter, ".csv"),
+    "trc": (can.io.TRCWriter, ".trc"),
+    "mf4": (can.io.MF4Writer, ".mf4"),  # needs asammdf (named when it is missing)
 }
 TABLE_FORMATS = ("parquet", "csv")
 CAN_TOPIC = TOPIC_BY_KEY["can"].topic
 
 
-def can_messages(s: Session, channel: int = 0) -> Iterator[can.Message]:
+def can_messages(s: Session, channel: int | str = 0) -> Iterator[can.Message]:
     """The session's ``/can/frames`` as python-can messages, in log-time order:
     timestamp = log time (Unix s), 11-bit or 29-bit ID by value, data cut to the DLC,
     ``is_rx`` = the recorded direction, ``channel`` as given."""
@@ -76,9 +79,17 @@ def default_path(s: Session, fmt: str, topic: str | None = None) -> Path:
     return s.path.with_name(f"{stem}.{slug}.{fmt}")
 
 
-def export_can(s: Session, path: str | Path, fmt: str, channel: int = 0) -> int:
+def export_can(s: Session, path: str | Path, fmt: str,
+               channel: int | str | None = None) -> int:
     """Write the session's CAN frames to ``path`` in ``fmt`` (a key of ``CAN_FORMATS``)
-    with python-can's writer for it; returns the number of frames written."""
+    with python-can's writer for it; returns the number of frames written. ``channel``
+    (default: the session's bus channel) goes into every frame; an ASC file's ``date``
+    header is the session start."""
+    if channel is None:
+        channel = bus_channel(s.metadata)
+    if fmt == "mf4" and not have_asammdf():
+        raise LogError(f"cannot write {path}: the mf4 format (ASAM MDF) needs asammdf, "
+                       "which is not installed (pip install asammdf)")
     if fmt not in CAN_FORMATS:
         raise LogError(f"unknown CAN log format {fmt!r} (one of {', '.join(CAN_FORMATS)})")
     if not s.has("can"):
@@ -88,6 +99,7 @@ def export_can(s: Session, path: str | Path, fmt: str, channel: int = 0) -> int:
     n = 0
     with written(path):
         writer = cls(str(path))
+        set_asc_date(writer, s.start_ns)
         try:
             for msg in can_messages(s, channel):
                 writer.on_message_received(msg)

@@ -50,7 +50,7 @@ from mcap.records import (
 )
 
 from .batch import topic_payloads
-from .canlog import CanLogFile
+from .canlog import CanLogFile, bus_channel
 from .config import WriterConfig
 from .errors import SessionWriteError
 from .livelock import lock_for_writing
@@ -156,7 +156,8 @@ class SessionWriter:
         self.status_channel = len(TOPICS) + 2
         # /rig/status is derived from the received RigStatus frames of a bus session
         self._status = RigStatusDecoder() if "hil" in cfg.metadata else None
-        self._can_log = CanLogFile(cfg.can_log) if cfg.can_log else None
+        self._can_log = CanLogFile(cfg.can_log, bus_channel(cfg.metadata),
+                                   cfg.start_ns) if cfg.can_log else None
         self._steps = {k: StepHold() for k in _STEP_INDEXES}
         self._parts: list[bytes] = []
         self._chunk_len = 0
