@@ -46,11 +46,58 @@ def version_text() -> str:
     return f"pendhil {__version__} (git {rev[:12]}{dirty})"
 
 
+EXAMPLES = """examples:
+  pendhil sim                                   # the default scenario on the plant FMU
+  pendhil sim --scenario paper-fig6 --json      # a shipped scenario, one JSON document
+  pendhil hil --lockstep --duration 2           # over CAN against the virtual rig
+  pendhil design --method ackermann             # the paper's gains, u = -K x
+  pendhil analyze logs/FILE.mcap --plot out.png # metrics and a figure of a session
+  pendhil log list                              # the sessions in ./logs (or: log list DIR)
+  pendhil log export logs/FILE.mcap --format parquet --topic session --out tables/
+  pendhil sweep sweeps/robustness.toml --out results/
+  pendhil COMMAND --help                        # a command's options and examples
+
+-v/-q go before or after the command: pendhil -v sim, pendhil sim -vv.
+"""
+
+
+def _examples(doc: str | None) -> str | None:
+    """The ``Examples::`` block of a command module's docstring, for its --help."""
+    if not doc or "Examples::" not in doc:
+        return None
+    lines: list[str] = []
+    for line in doc.split("Examples::", 1)[1].split("\n")[1:]:
+        if line and not line.startswith(" "):
+            break
+        lines.append(line)
+    text = "\n".join(lines).strip("\n")
+    return "examples:\n" + text + "\n" if text else None
+
+
+def _verbosity_flags(parser: argparse.ArgumentParser) -> None:
+    """-v/-q on a command's parser (and its actions' parsers), so they may follow the
+    command; they add to the ones before it (SUPPRESS: absent unless given)."""
+    have = {o for a in parser._actions for o in a.option_strings}
+    if "-v" not in have:
+        parser.add_argument("-v", action="count", dest="sub_verbose",
+                            default=argparse.SUPPRESS,
+                            help="more messages on stderr (as before the command)")
+    if "-q" not in have:
+        parser.add_argument("-q", action="store_true", dest="sub_quiet",
+                            default=argparse.SUPPRESS,
+                            help="only errors on stderr (as before the command)")
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for sub in action.choices.values():
+                _verbosity_flags(sub)
+
+
 def _build_parser(argv: Sequence[str]) -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="pendhil",
         description="State-PI control of a pneumatic inverted pendulum: design, "
         "FMU co-simulation, CAN hardware-in-the-loop, MCAP session logs.",
+        epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("--version", action=_VersionAction,
                         help="show the version (and git revision) and exit")
@@ -63,11 +110,14 @@ def _build_parser(argv: Sequence[str]) -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     wanted = next((a for a in argv if not a.startswith("-")), None)
     for name, (module_name, help_text) in COMMANDS.items():
-        p = sub.add_parser(name, help=help_text, description=help_text)
+        p = sub.add_parser(name, help=help_text, description=help_text,
+                           formatter_class=argparse.RawDescriptionHelpFormatter)
         if name == wanted:  # import only the module of the command being run
             module = importlib.import_module(module_name)
             module.add_arguments(p)
+            p.epilog = _examples(module.__doc__)
             p.set_defaults(_run=module.run)
+            _verbosity_flags(p)
     return parser
 
 
@@ -138,7 +188,70 @@ def _autocomplete(parser: argparse.ArgumentParser) -> None:
         import argcomplete
     except ImportError:
         return
+    _attach_completers(parser)
     argcomplete.autocomplete(parser)
+
+
+def _complete_sessions(prefix: str, **_kw: object) -> list[str]:
+    """Session files (``*.mcap``, ``*.mcap.part``) and directories under ``prefix``."""
+    import glob
+
+    out = []
+    for p in glob.glob(os.path.expanduser(prefix) + "*"):
+        if os.path.isdir(p):
+            out.append(p + "/")
+        elif p.endswith((".mcap", ".mcap.part")):
+            out.append(p)
+    return out
+
+
+def _complete_scenarios(prefix: str, **_kw: object) -> list[str]:
+    """Shipped scenario names, and ``*.toml`` files and directories under ``prefix``."""
+    import glob
+
+    from .scenario.load import shipped_scenarios
+
+    out = [n for n in shipped_scenarios() if n.startswith(prefix)]
+    for p in glob.glob(os.path.expanduser(prefix) + "*"):
+        if os.path.isdir(p):
+            out.append(p + "/")
+        elif p.endswith(".toml"):
+            out.append(p)
+    return out
+
+
+def _complete_profiles(prefix: str, **_kw: object) -> list[str]:
+    """Bus profile names (``drivers/profiles``) and python-can's own configuration."""
+    from .can.profiles import PYTHON_CAN, available_profiles
+
+    return [n for n in [*available_profiles(), PYTHON_CAN] if n.startswith(prefix)]
+
+
+def _complete_faults(prefix: str, **_kw: object) -> list[str]:
+    """Fault kinds, as the start of a ``KIND[:FRAME]@T…`` spec."""
+    from .can.faults import KINDS
+
+    return [k for k in KINDS if k.startswith(prefix)]
+
+
+#: option string (or positional dest) → its completer
+_COMPLETERS = {"--scenario": _complete_scenarios, "--profile": _complete_profiles,
+               "--fault": _complete_faults, "--compare": _complete_sessions,
+               "file": _complete_sessions}
+
+
+def _attach_completers(parser: argparse.ArgumentParser) -> None:
+    """argcomplete completers on the options that take profiles, scenarios, fault kinds
+    and session files, in every (sub-)parser."""
+    for action in parser._actions:
+        keys = action.option_strings or [action.dest]
+        for key in keys:
+            fn = _COMPLETERS.get(key)
+            if fn is not None:
+                action.completer = fn  # type: ignore[attr-defined]
+        if isinstance(action, argparse._SubParsersAction):
+            for sub in action.choices.values():
+                _attach_completers(sub)
 
 
 def _completion_words() -> list[str]:
@@ -196,9 +309,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     if getattr(args, "_run", None) is None:
         parser.print_help()
         return 2
-    _configure_logging(-1 if args.quiet else args.verbose)
+    quiet = args.quiet or getattr(args, "sub_quiet", False)
+    verbosity = -1 if quiet else args.verbose + getattr(args, "sub_verbose", 0)
+    _configure_logging(verbosity)
+    log = logging.getLogger("pendhil.cli")
+    log.debug("pendhil %s, Python %s, %s", __version__, sys.version.split()[0],
+              sys.executable)
+    log.debug("command %s: %s", args.command, {k: v for k, v in vars(args).items()
+                                                if not k.startswith("_")})
     before = os.environ.get("TQDM_DISABLE")
-    if args.quiet or not sys.stderr.isatty():  # tqdm reads TQDM_* as its defaults
+    if quiet or not sys.stderr.isatty():  # tqdm reads TQDM_* as its defaults
         os.environ["TQDM_DISABLE"] = "1"
     try:
         return _run(args)

@@ -4,13 +4,16 @@ Examples::
 
     pendhil log list                      # sessions in ./logs: scenario, duration, status,
                                           # outcome (balanced / fell)
-    pendhil log list --dir runs/ --json
+    pendhil log list runs/ --json         # another directory (also --dir runs/)
     pendhil log info logs/20261212-120000-paper-fig6.mcap
     pendhil log recover logs/20261212-120000-paper-fig6.mcap.part   # after a crash
-    pendhil log export FILE --format candump        # the bus for CAN tools (also asc, blf, csv)
+    pendhil log export FILE --format candump        # the bus for CAN tools (also asc, blf,
+                                                    # csv, trc, mf4)
     pendhil log export FILE --format parquet --topic /plant/state   # a topic as a table
-    pendhil log export FILE --format csv --topic all --out DIR      # every numeric topic
-    pendhil log export FILE --format ros2           # a ROS 2 bag (rosbags, ros2 bag)
+    pendhil log export FILE --format parquet --topic session        # one row per tick
+    pendhil log export FILE --format csv --topic all --out DIR/     # every numeric topic
+    pendhil log export FILE --format ros2           # a ROS 2 bag directory (ros2 bag)
+    pendhil log export FILE --format foxglove       # the session's Foxglove layout
 
 ``pendhil log`` alone is ``pendhil log list`` (as ``pendhil fmu`` alone is ``fmu path``).
 
@@ -51,6 +54,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.set_defaults(log_command="list", dir="logs", json=False)
     p = sub.add_parser("list", help="sessions in a directory (default ./logs); "
                        "'incomplete' = did not close cleanly (a .part or a cut .mcap)")
+    p.add_argument("dir_arg", nargs="?", default=None, metavar="DIR",
+                   help="directory to list (default logs; the same as --dir)")
     p.add_argument("--dir", default="logs", help="directory to list (default logs)")
     p.add_argument("--json", action="store_true", help="one JSON document on stdout")
     p = sub.add_parser("info", help="topics, metadata, attachments of one session")
@@ -78,8 +83,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                    "foxglove: the session's Foxglove/Lichtblick layout (its u limit, "
                    "stroke and disturbances)")
     p.add_argument("--topic", action="append", default=None,
-                   help="a numeric topic (/plant/state or plant), repeatable, or 'all' "
-                   "(parquet's default: all)")
+                   help="a numeric topic (/plant/state or plant), /events, 'session' (one "
+                   "row per control tick, keyed by cycle), repeatable, or 'all' (every "
+                   "numeric topic; parquet's default)")
     p.add_argument("--out", default=None,
                    help="output file, or a directory (an existing one, or a path ending in "
                    "'/', or whenever several topics are written): the default name "
@@ -127,7 +133,7 @@ def _summary(s: Session) -> dict[str, Any]:
 
 
 def _list(args: argparse.Namespace) -> int:
-    d = Path(args.dir)
+    d = Path(getattr(args, "dir_arg", None) or args.dir)
     if not d.is_dir():
         raise LogError(f"no such directory: {d}")
     files = sorted(list(d.glob("*.mcap")) + list(d.glob("*.mcap.part")))

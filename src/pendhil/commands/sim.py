@@ -74,11 +74,23 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _fmt(v: Any) -> str:
+    """A summary cell: yes/no, 4 significant digits, "—" for no value (None or NaN: a
+    run that starts fallen has no response to measure)."""
+    if v is None:
+        return "—"
     if isinstance(v, bool):
         return "yes" if v else "no"
     if isinstance(v, float):
         return "—" if v != v else f"{v:.4g}"
     return str(v)
+
+
+def _cell(r: Any, key: str) -> str:
+    """The summary cell of metric ``key`` for run ``r``: a run that ended in an error was
+    not seen to the end, so whether it balanced is unknown ("—", never "yes")."""
+    if key == "balanced" and r.status == "error":
+        return "—"
+    return _fmt(r.metrics.get(key))
 
 
 def _list(names: list[str], load: Any) -> None:
@@ -246,8 +258,7 @@ def _print_summary(scenario: Any, results: list[Any]) -> None:
     print(f"scenario {scenario.name}: {scenario.duration:g} s at ts = {scenario.ts:g} s, "
           f"{len(results)} run(s)")
     header = ["run", "status", *SUMMARY_KEYS]
-    rows = [[r.label, r.status, *(_fmt(r.metrics.get(k)) for k in SUMMARY_KEYS)]
-            for r in results]
+    rows = [[r.label, r.status, *(_cell(r, k) for k in SUMMARY_KEYS)] for r in results]
     widths = [max(len(h), *(len(row[i]) for row in rows)) for i, h in enumerate(header)]
     print("  ".join(h.ljust(w) for h, w in zip(header, widths, strict=True)))
     for row in rows:

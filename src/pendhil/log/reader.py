@@ -25,6 +25,7 @@ is available; ``complete`` is False and ``problems`` says what was wrong.
 from __future__ import annotations
 
 import json
+import logging
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -36,6 +37,8 @@ from .errors import CorruptLogError, LogError, MissingTopicError
 from .ros2msg import renamed, ros2msg_dtype
 from .scan import MESSAGE_HEAD, ScanResult, chunk_bytes, scan
 from .schemas import EVENTS_TOPIC, LEGACY_FIELDS, LOG_LEVEL_NAMES, TOPIC_BY_KEY, TOPIC_BY_NAME
+
+log = logging.getLogger(__name__)
 
 
 @dataclass
@@ -416,7 +419,11 @@ def open_session(path: str | Path) -> Session:
     if p.is_dir():
         raise LogError(f"{p} is a directory, not a session file")
     sr, buf = scan(p)
-    return Session(sr, buf)
+    s = Session(sr, buf)
+    log.debug("opened %s: %d bytes, %d chunks, %d messages, %s, status %s", p, len(buf),
+              len(sr.chunks), s.message_count, "complete" if s.complete else "incomplete",
+              s.status)
+    return s
 
 
 __all__ = ["Session", "TopicData", "TopicInfo", "open_session", "ros2msg_dtype",

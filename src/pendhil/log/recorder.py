@@ -276,10 +276,14 @@ class Recorder:
             where = exc.filename or d
             raise SessionWriteError(f"cannot create a session file in {d}: "
                                     f"{os_error_text(exc)}: {where}") from None
-        return cls(part, scenario=scenario, metadata=metadata or {},
-                   attachments=attachments or {}, clock=clock, writer=writer,
-                   flush_interval=flush_interval, fsync=fsync, nslots=nslots,
-                   on_full=on_full, can_log=str(can_log) if can_log else "")
+        rec = cls(part, scenario=scenario, metadata=metadata or {},
+                  attachments=attachments or {}, clock=clock, writer=writer,
+                  flush_interval=flush_interval, fsync=fsync, nslots=nslots,
+                  on_full=on_full, can_log=str(can_log) if can_log else "")
+        log.debug("recording %s (clock %s, writer %s, %d ring slots, flush every %g s%s)",
+                  part, clock, writer, nslots, flush_interval,
+                  f", CAN log {can_log}" if can_log else "")
+        return rec
 
     # ------------------------------------------------------------------ recording
     def now(self) -> float:
