@@ -127,3 +127,17 @@ def test_an_error_run_is_never_balanced_yes():
     assert _cell(r, "balanced") == "—"
     r.status = "ok"
     assert _cell(r, "balanced") == "yes"
+
+
+def test_the_readme_sweep_spec_is_a_valid_spec(tmp_path):
+    """The README's sweep spec example parses (every key checked by pendhil.sweep)."""
+    import re
+
+    from pendhil.sweep.spec import load_sweep
+
+    text = (ROOT / "README.md").read_text()
+    spec = re.search(r"```toml\n(name = \"robustness\".*?)```", text, re.S)
+    assert spec is not None
+    path = tmp_path / "readme.toml"
+    path.write_text(spec.group(1))
+    assert load_sweep(path).name == "robustness"
