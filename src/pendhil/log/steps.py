@@ -10,7 +10,8 @@ stores each such topic as a *step* (:class:`StepHold`):
   message with the new value, both at t (the same ``t`` and log time, in that order), so
   a line plot draws a vertical edge at t;
 - when the session ends, one message with the last value at the session's last sample
-  time, so the plot reaches the end of the run.
+  time, so the plot reaches the end of the run (a session cut by a crash and rebuilt by
+  ``pendhil log recover`` ends at its last recorded change instead).
 
 A recorded message whose values equal the held ones is kept as recorded (no extra
 sample). The inserted messages carry exactly the held values (bit for bit); readers that
