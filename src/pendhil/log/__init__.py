@@ -15,7 +15,7 @@ topic               schema                            fields
 /estimate           pendhil_msgs/msg/StateEstimate    t x x_dot theta theta_dot force
                                                       force_dot (x̂, eq. 22 order)
 /controller         pendhil_msgs/msg/ControllerOutput t u_req u_applied w flags
-/disturbance        pendhil_msgs/msg/Disturbance      t f_dist tau_dist
+/disturbance        pendhil_msgs/msg/Disturbance      t f_dist tau_dist (stored as steps)
 /can/frames         pendhil_msgs/msg/CanFrame         t can_id dlc rx cls data[8]
 /loop/timing        pendhil_msgs/msg/LoopTiming       t lateness cycle latency overrun
 /events             foxglove.Log (json)               timestamp level message name file line
@@ -49,8 +49,12 @@ Modules: :mod:`~pendhil.log.recorder` (the API), :mod:`~pendhil.log.host` (where
 writer runs), :mod:`~pendhil.log.ring` / :mod:`~pendhil.log.consumer` (the shared-memory
 ring), :mod:`~pendhil.log.writer` / :mod:`~pendhil.log.batch` / :mod:`~pendhil.log.drain`
 (the MCAP writer), :mod:`~pendhil.log.scan` / :mod:`~pendhil.log.reader` /
-:mod:`~pendhil.log.recovery` (reading), :mod:`~pendhil.log.naming`,
-:mod:`~pendhil.log.metadata`, :mod:`~pendhil.log.config`.
+:mod:`~pendhil.log.recovery` (reading), :mod:`~pendhil.log.steps` (piecewise-constant
+topics as steps), :mod:`~pendhil.log.naming`, :mod:`~pendhil.log.metadata`,
+:mod:`~pendhil.log.config`; for other tools :mod:`~pendhil.log.export` (CAN formats),
+:mod:`~pendhil.log.tables` (Parquet/CSV with units, metadata, the cycle key),
+:mod:`~pendhil.log.ros2` (a rosbag2 bag), :mod:`~pendhil.log.ros2pkg` (the
+``pendhil_msgs`` package), :mod:`~pendhil.log.layout` (the session's Foxglove layout).
 """
 
 from .config import Clock, OnFull, WriterKind
