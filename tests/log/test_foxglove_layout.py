@@ -51,6 +51,13 @@ ST_OPTIONAL = {"xAxisMaxValue", "xAxisMinValue", "xAxisRange", "showPoints", *TI
 ST_PATH_REQUIRED = {"value", "timestampMethod"}
 ST_PATH_OPTIONAL = {"color", "label", "enabled"}
 TIMESTAMP_METHODS = {"receiveTime", "headerStamp"}  # util/time.ts TimestampMethod
+# Log/index.tsx Config {searchTerms, minLogLevel, topicToRender?} (panelType "RosOut");
+# RawMessages/types.ts RawMessagesPanelConfig {diffEnabled, diffMethod, diffTopicPath,
+# expansion?, showFullMessageForDiff, topicPath} (fontSize?: newer Foxglove, Lichtblick)
+LOG_REQUIRED, LOG_OPTIONAL = {"searchTerms", "minLogLevel"}, {"topicToRender"}
+RAW_REQUIRED = {"diffEnabled", "diffMethod", "diffTopicPath", "showFullMessageForDiff",
+                "topicPath"}
+RAW_OPTIONAL = {"expansion", "fontSize"}
 
 
 def _tree_panels(node):
@@ -143,6 +150,11 @@ def test_layout_is_a_foxglove_layout():
             for p in cfg["paths"]:
                 _check_keys(p, ST_PATH_REQUIRED, ST_PATH_OPTIONAL, pid)
                 assert p["timestampMethod"] in TIMESTAMP_METHODS
+        elif pid.startswith("RosOut!"):
+            _check_keys(cfg, LOG_REQUIRED, LOG_OPTIONAL, pid)
+        elif pid.startswith("RawMessages!"):
+            _check_keys(cfg, RAW_REQUIRED, RAW_OPTIONAL, pid)
+            assert cfg["diffMethod"] in ("custom", "previous message")
         if pid.startswith(("Plot!", "StateTransitions!")):
             # Foxglove reads foxglovePanelTitle, Lichtblick lichtblickPanelTitle
             assert cfg["foxglovePanelTitle"] == cfg["lichtblickPanelTitle"] != ""

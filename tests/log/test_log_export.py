@@ -203,3 +203,19 @@ def test_a_can_log_that_cannot_be_written_is_named(tmp_path):
     with pytest.raises(SessionWriteError, match="CAN log"):
         Recorder.create(tmp_path, scenario="x", can_log=tmp_path / "no" / "dir" / "a.log")
     assert not list(tmp_path.glob("*.mcap*"))
+
+
+def test_a_numbered_channel_reaches_each_format(hil_session, tmp_path):
+    """--channel can1 (what a session on can1 gets by default): candump writes the name,
+    ASC and BLF the number (python-can's channel2int), each read back by python-can."""
+    from pendhil.log.canlog import bus_channel
+
+    assert bus_channel({"hil": {"channel": "vcan1"}}) == "vcan1"
+    assert bus_channel({"hil": {"channel": "pendhil"}}) == 0  # the virtual bus: no number
+    assert bus_channel({}) == 0
+    for fmt, suffix, want in (("candump", ".log", "can1"), ("asc", ".asc", 1),
+                              ("blf", ".blf", 1)):
+        out = tmp_path / f"bus{suffix}"
+        assert cli.main(["log", "export", str(hil_session), "--format", fmt, "--out",
+                         str(out), "--channel", "can1"]) == 0
+        assert {m.channel for m in can.LogReader(str(out))} == {want}, fmt
