@@ -5,6 +5,7 @@
 drives. fmpy is imported only when a plant is created.
 """
 
-from .plant import INPUTS, OUTPUTS, STATES, FmuError, FmuPlant
+from ..fmu import FmuError
+from .plant import INPUTS, OUTPUTS, STATES, FmuPlant
 
 __all__ = ["INPUTS", "OUTPUTS", "STATES", "FmuError", "FmuPlant"]

@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..can.virtual_rig import SensorModel as WireQuantiser
+from ..can.sensors import SensorModel as WireQuantiser
 from ..loop import Measurement
 from .plant import FmuPlant
 
@@ -63,7 +63,8 @@ class QuantisingSensors:
 
     def noise_rows(self, n: int) -> NDArray[np.float64]:
         """The next ``n`` rows of noise (n × 3, σ·N(0, 1)), consumed from the stream."""
-        return self._sigma * self._rng.standard_normal((n, 3))
+        rows: NDArray[np.float64] = self._sigma * self._rng.standard_normal((n, 3))
+        return rows
 
     def _next_noise(self) -> list[float]:
         if self._pos == len(self._rows):

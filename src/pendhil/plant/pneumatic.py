@@ -279,7 +279,8 @@ class PaperForm:
 def _form_response(K0: float, W0: float, z: float, TD: float, w: Vector
                    ) -> NDArray[np.complex128]:
     s = 1j * w
-    return K0 * W0**2 * (TD * s + 1.0) / (s * s + 2.0 * z * W0 * s + W0**2)
+    g: NDArray[np.complex128] = K0 * W0**2 * (TD * s + 1.0) / (s * s + 2.0 * z * W0 * s + W0**2)
+    return g
 
 
 def _band() -> Vector:

@@ -26,7 +26,8 @@ _NB = int(math.ceil(math.log(1e6 / BIN_LO) / _LOG_R)) + 1
 
 
 def _bins(a: np.ndarray) -> np.ndarray:
-    return np.minimum((np.log(a / BIN_LO) / _LOG_R).astype(np.int64), _NB - 1)
+    bins: np.ndarray = np.minimum((np.log(a / BIN_LO) / _LOG_R).astype(np.int64), _NB - 1)
+    return bins
 
 
 class StreamSettle:

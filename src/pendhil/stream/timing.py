@@ -112,7 +112,8 @@ class TimingSamples:
 def _bins(a: np.ndarray) -> np.ndarray:
     with np.errstate(divide="ignore", invalid="ignore"):
         b = np.floor(np.log(np.maximum(a, HIST_LO) / HIST_LO) / math.log(HIST_RATIO))
-    return np.clip(b, 0, HIST_BINS - 1).astype(np.int64)
+    bins: np.ndarray = np.clip(b, 0, HIST_BINS - 1).astype(np.int64)
+    return bins
 
 
 def _bin(v: float) -> int:

@@ -129,7 +129,7 @@ def _probe_dask(address: str, timeout: float) -> None:
     import socket
     from urllib.parse import urlsplit
 
-    from distributed.comm import connect
+    from distributed.comm.core import connect
 
     url = urlsplit(address if "://" in address else f"tcp://{address}")
     if url.scheme == "tcp" and url.hostname and url.port:
