@@ -21,6 +21,15 @@
 #define IX_PA 6  /* index of p_chamber_A in s (then p_chamber_B, spool, spool_dot) */
 #define NZ 3 /* event indicators */
 
+/* Value references come in blocks, each starting at a fixed base (the numbers users and
+ * logs have seen) and closed by an end marker VR_END_<block> = one past its last member,
+ * which the compiler keeps right as members are added.  VR_BLOCK_FITS below refuses to
+ * compile a block that has grown into the next one's base (C would otherwise give two
+ * variables the same value reference without a word).  Free slots today: 2 after the
+ * outputs, 3 after the real parameters, 5 after the integers, 2 after the pneumatic
+ * states, 9 after F_a, 9 after the pneumatic parameters.  A full block continues in a new
+ * block at a new base above the last one (with its own end marker and check), never by
+ * moving existing references. */
 typedef enum {
     /* Real: states (outputs, start values = initial state) */
     vr_x = 0, vr_x_dot, vr_theta, vr_theta_dot, vr_F, vr_F_dot,
@@ -30,6 +39,7 @@ typedef enum {
     vr_u, vr_F_dist, vr_tau_dist,
     /* Real: further outputs */
     vr_p_A, vr_p_B, vr_F_fr,
+    VR_END_OUTPUTS,
     /* Real: parameters, named like pendhil.plant.PendulumParams */
     vr_m_s = 20, vr_m_p, vr_L, vr_A_p, vr_V_0, vr_p_s, vr_p_0, vr_K_v, vr_K_0, vr_Omega_0,
     vr_zeta, vr_T_D, vr_F_s, vr_F_c, vr_b, vr_delta, vr_v_s, vr_g, vr_stroke, vr_u_max,
@@ -38,24 +48,43 @@ typedef enum {
      * e.g. libcosim from SSP); before initialisation each is the same value as the start
      * value of its state (setting either sets both) */
     vr_x_start, vr_x_dot_start, vr_theta_start, vr_theta_dot_start, vr_F_start, vr_F_dot_start,
+    VR_END_REAL_PARAMS,
     /* Integer */
     vr_friction = 50, vr_td_coupling, vr_stuck, vr_end_stop, vr_force_limited,
+    VR_END_INTEGERS,
     /* Real: the pneumatic actuator's states s[6..9] and their derivatives */
     vr_p_chamber_A = 60, vr_p_chamber_B, vr_spool, vr_spool_dot,
     vr_der_p_chamber_A, vr_der_p_chamber_B, vr_der_spool, vr_der_spool_dot,
+    VR_END_PNEU_STATES,
     /* Real: further output */
     vr_F_a = 70,
+    VR_END_FORCE,
     /* Real: parameters of the pneumatic actuator (docs/pneumatic-model.md) */
     vr_V_dead = 80, vr_T_s, vr_C_valve, vr_b_cr, vr_r_lam, vr_leak, vr_omega_v, vr_zeta_v,
     vr_n_poly, vr_p_A_start, vr_p_B_start,
+    VR_END_PNEU_PARAMS,
     /* Integer */
-    vr_actuator = 100, vr_cs_solver
+    vr_actuator = 100, vr_cs_solver,
+    VR_END_MODES
 } ValueReference;
 
+/* compiles only while block `end` stays below the base `next` of the block after it (an
+ * array of negative size otherwise: C99 has no _Static_assert) */
+#define VR_BLOCK_FITS(name, end, next) typedef char vr_block_fits_##name[(end) <= (next) ? 1 : -1]
+VR_BLOCK_FITS(outputs, VR_END_OUTPUTS, vr_m_s);
+VR_BLOCK_FITS(real_params, VR_END_REAL_PARAMS, vr_friction);
+VR_BLOCK_FITS(integers, VR_END_INTEGERS, vr_p_chamber_A);
+VR_BLOCK_FITS(pneu_states, VR_END_PNEU_STATES, vr_F_a);
+VR_BLOCK_FITS(force, VR_END_FORCE, vr_V_dead);
+VR_BLOCK_FITS(pneu_params, VR_END_PNEU_PARAMS, vr_actuator);
+/* the initial-state parameters x_start ... F_dot_start mirror the states x ... F_dot one
+ * to one (variables.c indexes s_start by them); a new real parameter goes after them */
+VR_BLOCK_FITS(start_values, vr_F_dot_start - vr_x_start, vr_F_dot - vr_x);
+VR_BLOCK_FITS(start_values_all, vr_F_dot - vr_x, vr_F_dot_start - vr_x_start);
+
+/* the ranges of settable real parameters (fixed once the FMU runs): first ... end − 1 */
 #define VR_FIRST_REAL_PARAM vr_m_s
-#define VR_LAST_REAL_PARAM vr_F_dot_start
 #define VR_FIRST_PNEU_PARAM vr_V_dead
-#define VR_LAST_PNEU_PARAM vr_p_B_start
 
 /* index into FRICTION_MODELS / TD_COUPLINGS of src/pendhil/plant/params.py */
 enum { FRICTION_OFF = 0, FRICTION_VISCOUS = 1, FRICTION_STRIBECK = 2 };

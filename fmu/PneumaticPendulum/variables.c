@@ -154,8 +154,8 @@ int model_set_real(ModelData *m, unsigned vr, double value, int running) {
     if (is_input(vr) && !isfinite(value)) return VR_NOT_FINITE;
     if (running && !is_input(vr)) {
         if (is_calculated(vr)) return VR_CALCULATED;
-        if (vr <= vr_F_dot || (vr >= VR_FIRST_REAL_PARAM && vr <= VR_LAST_REAL_PARAM)
-            || (vr >= VR_FIRST_PNEU_PARAM && vr <= VR_LAST_PNEU_PARAM))
+        if (vr <= vr_F_dot || (vr >= VR_FIRST_REAL_PARAM && vr < VR_END_REAL_PARAMS)
+            || (vr >= VR_FIRST_PNEU_PARAM && vr < VR_END_PNEU_PARAMS))
             return VR_FIXED;
         if (state_index(vr) >= 0) return VR_CALCULATED;
         return VR_UNKNOWN;
@@ -165,7 +165,7 @@ int model_set_real(ModelData *m, unsigned vr, double value, int running) {
         m->s[vr - vr_x_start] = m->s_start[vr - vr_x_start] = value;
         return VR_OK;
     }
-    if (vr >= VR_FIRST_PNEU_PARAM && vr <= VR_LAST_PNEU_PARAM) return set_pneumatic(m, vr, value);
+    if (vr >= VR_FIRST_PNEU_PARAM && vr < VR_END_PNEU_PARAMS) return set_pneumatic(m, vr, value);
     k = state_index(vr);
     if (k >= 0) return VR_CALCULATED; /* chamber and spool states start from parameters */
     switch (vr) {
