@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<!-- Keep in step with the ValueReference enum of config.h (tests/test_fmu.py checks it); the guid is written only here (CMake generates fmu_guid.h from it). -->
+<!-- Keep in step with the ValueReference enum of config.h (tests/fmu/test_fmu.py checks it); the guid is written only here (CMake generates fmu_guid.h from it). -->
 <fmiModelDescription fmiVersion="2.0" modelName="PneumaticPendulum"
   guid="{6f3c9a52-2b1e-4c61-9d0e-5e7a1c4b8f21}"
   description="Pneumatically driven inverted pendulum (Wiboonjaroen and Sujitjorn; Zilic, Pavkovic and Zorc 2009): slider with uniform rod, Stribeck friction with stick-slip, end stops; actuator 0: the paper's second-order force model with lead and force limit, actuator 1: two polytropic chambers behind a proportional 5/3 valve (ISO 6358 flows)"

@@ -45,7 +45,6 @@ from .errors import PendhilError
 
 ENV_VAR = "PENDHIL_FMU"
 FMU_NAME = "PneumaticPendulum.fmu"
-MODEL_IDENTIFIER = "PneumaticPendulum"
 CONTROLLER_FMU_NAME = "StatePIController.fmu"
 #: the FMI 3.0 twins of both FMUs (the same model.c, the FMI 3.0 glue): in the
 #: ``fmi3/`` folder of the cache and of the installed ``_fmu/``

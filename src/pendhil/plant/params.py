@@ -201,16 +201,6 @@ class PendulumParams:
         """
         return self.force_limit / self.K_0
 
-    @property
-    def rod_inertia_com(self) -> float:
-        """Moment of inertia of the uniform rod about its centre, m_p (2L)²/12, kg·m²."""
-        return self.m_p * self.L**2 / 3.0
-
-    @property
-    def total_mass(self) -> float:
-        """m_s + m_p, kg."""
-        return self.m_s + self.m_p
-
     def replace(self, **changes: Any) -> PendulumParams:
         """A copy with some values changed (validated like the constructor)."""
         return dataclasses.replace(self, **changes)

@@ -74,11 +74,6 @@ class DisturbanceSchedule:
         i = bisect.bisect_right(self.edges, t + EDGE_TOLERANCE)
         return self.edges[i] if i < len(self.edges) else math.inf
 
-    @property
-    def start_times(self) -> list[float]:
-        """The pulses' start times (s), the metrics' ``disturbance_times``."""
-        return [d.t for d in self.pulses]
-
 
 class MetricsOptions(TypedDict):
     """Keyword arguments of :func:`pendhil.metrics.response_metrics` for one run."""
