@@ -98,8 +98,6 @@ ALLOWED: set[tuple[str, str]] = {
     ("cosim/rig.py", "_time"),
     # the SSP writer formats numbers with the controller FMU writer's private formatter
     ("export/ssp.py", "_fmt"),
-    # the streamed metrics reuse metrics.py's NaN-safe max
-    ("stream/metrics.py", "_nanmax"),
     # the sweep worker asks FmuPlant (cosim/plant.py) whether it is closed
     ("sweep/worker.py", "_closed"),
 }

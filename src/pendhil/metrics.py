@@ -184,8 +184,10 @@ def settling(t: np.ndarray, s: np.ndarray, tol: float,
             "band": band, "residual": resid}
 
 
-def _nanmax(values: Sequence[float]) -> float:
-    vals = [v for v in values]
+def max_or_nan(values: Sequence[float]) -> float:
+    """The largest of ``values``; NaN when there are none or any is NaN (a segment that
+    never settled makes the worst case unknown, not the largest of the rest)."""
+    vals = list(values)
     if not vals:
         return math.nan
     if any(math.isnan(v) for v in vals):
@@ -283,10 +285,10 @@ def response_metrics(
         "max_abs_theta": float(np.nanmax(np.abs(theta))),
         "max_abs_x": float(np.nanmax(np.abs(x))),
         "max_abs_u": float(np.nanmax(np.abs(u))) if finite.any() else math.nan,
-        "settling_time": _nanmax([s["theta"]["settling_time"] for s in segments]),
-        "overshoot": _nanmax([s["theta"]["overshoot"] for s in segments]),
-        "settling_time_x": _nanmax([s["x"]["settling_time"] for s in segments]),
-        "overshoot_x": _nanmax([s["x"]["overshoot"] for s in segments]),
+        "settling_time": max_or_nan([s["theta"]["settling_time"] for s in segments]),
+        "overshoot": max_or_nan([s["theta"]["overshoot"] for s in segments]),
+        "settling_time_x": max_or_nan([s["x"]["settling_time"] for s in segments]),
+        "overshoot_x": max_or_nan([s["x"]["overshoot"] for s in segments]),
         "residual_x": tail_m["residual_x"],
         "x_amplitude": tail_m["x_amplitude"],
         "theta_amplitude": tail_m["theta_amplitude"],

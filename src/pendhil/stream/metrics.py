@@ -36,7 +36,7 @@ from ..metrics import (
     U_SAT_TOL,
     X_TOL,
     MetricsInputError,
-    _nanmax,
+    max_or_nan,
     tail_metrics,
 )
 from .settle import StreamSettle
@@ -237,10 +237,10 @@ class StreamingMetrics:
             "balanced": not fell, "fell_at": self.fell_at,
             "max_abs_theta": self.max_th, "max_abs_x": self.max_x,
             "max_abs_u": self.max_u,
-            "settling_time": _nanmax([s["theta"]["settling_time"] for s in segments]),
-            "overshoot": _nanmax([s["theta"]["overshoot"] for s in segments]),
-            "settling_time_x": _nanmax([s["x"]["settling_time"] for s in segments]),
-            "overshoot_x": _nanmax([s["x"]["overshoot"] for s in segments]),
+            "settling_time": max_or_nan([s["theta"]["settling_time"] for s in segments]),
+            "overshoot": max_or_nan([s["theta"]["overshoot"] for s in segments]),
+            "settling_time_x": max_or_nan([s["x"]["settling_time"] for s in segments]),
+            "overshoot_x": max_or_nan([s["x"]["overshoot"] for s in segments]),
             "residual_x": tail_m["residual_x"], "x_amplitude": tail_m["x_amplitude"],
             "theta_amplitude": tail_m["theta_amplitude"],
             "limit_cycle": tail_m["limit_cycle"],
