@@ -58,7 +58,7 @@ ALLOWED: set[tuple[str, str]] = {
     # the state-PI block's and the controller FMU's internal state (control/blocks.py,
     # export/fmu_controller.py, export/fmu_block.py), the estimator's start latch
     # (control/estimator.py), the session's trace/queue/result (cosim/session.py), the
-    # loop's tick emitter and track flag (loop.py)
+    # loop's track flag (loop.py)
     ("cosim/native.py", "_A_p"),
     ("cosim/native.py", "_STATUS"),
     ("cosim/native.py", "_comp"),
@@ -80,7 +80,6 @@ ALLOWED: set[tuple[str, str]] = {
     ("cosim/native.py", "_reset"),
     ("cosim/native.py", "_result"),
     ("cosim/native.py", "_started"),
-    ("cosim/native.py", "_tick_emitter"),
     ("cosim/native.py", "_time"),
     ("cosim/native.py", "_tkb"),
     ("cosim/native.py", "_tki"),

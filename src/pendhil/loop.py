@@ -133,11 +133,11 @@ class Recorder(Protocol):
 LOOP_TICK_TOPICS = ("plant", "measurement", "estimate", "controller")
 
 #: ``emit(t, truth, m, x, u_req, u_applied, w, flags)``: one tick's records
-_Emit = Callable[[float, Sequence[float] | None, Measurement, Sequence[float] | None,
+TickEmit = Callable[[float, Sequence[float] | None, Measurement, Sequence[float] | None,
                   float, float, float, int], None]
 
 
-def _tick_emitter(recorder: Recorder) -> _Emit:
+def tick_emitter(recorder: Recorder) -> TickEmit:
     """How the loop records a tick with ``recorder``, decided once: through its
     ``tick_writer`` (one call per tick, one writer per shape of tick) or one call per
     topic. The measurement carries its own sample time ``m.t`` (NaN — nothing ever
@@ -266,7 +266,7 @@ class ControlLoop:
     @recorder.setter
     def recorder(self, recorder: Recorder | None) -> None:
         self._rec = recorder
-        self._emit: _Emit | None = None if recorder is None else _tick_emitter(recorder)
+        self._emit: TickEmit | None = None if recorder is None else tick_emitter(recorder)
 
     def tick(self, t: float, truth: Sequence[float] | None = None) -> float:
         """One period at loop time t (s): returns the command written (V).

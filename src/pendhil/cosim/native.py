@@ -46,7 +46,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..fmu import FmuError, cache_dir
-from ..loop import THETA_FALL, Measurement, _tick_emitter
+from ..loop import THETA_FALL, Measurement, tick_emitter
 from ..stream.trace import CHUNK
 from .plant import _STATUS, OUTPUTS
 from .rig import QuantisingSensors, WireSensors
@@ -461,7 +461,7 @@ class NativeRun:
         built, rec, s = session.built, session.recorder, self.s
         ts, n_max = built.ts, built.scenario.steps + 1
         trace = _trace(built, session.exact_samples, self.xhat)
-        emit = _tick_emitter(rec) if rec is not None else None
+        emit = tick_emitter(rec) if rec is not None else None
         m = Measurement(0.0, 0.0, 0.0, 0.0)
         status: RunStatus = "ok"
         message = ""
