@@ -32,10 +32,18 @@ endif()
 set(FMI_GLUE ${CMAKE_CURRENT_SOURCE_DIR}/src/fmi2.c ${CMAKE_CURRENT_SOURCE_DIR}/src/fmi2_modes.c
              ${CMAKE_CURRENT_SOURCE_DIR}/src/fmi2_state.c)
 set(FMI_GLUE_HEADERS ${CMAKE_CURRENT_SOURCE_DIR}/src/fmu_model.h
+                     ${CMAKE_CURRENT_SOURCE_DIR}/src/fmu_resources.h
                      ${CMAKE_CURRENT_SOURCE_DIR}/src/fmi2_instance.h
                      ${CMAKE_CURRENT_SOURCE_DIR}/include/fmi2Functions.h
                      ${CMAKE_CURRENT_SOURCE_DIR}/include/fmi2FunctionTypes.h
                      ${CMAKE_CURRENT_SOURCE_DIR}/include/fmi2TypesPlatform.h)
+
+# Every FMU ships resources/start_values.txt (src/fmu_resources.h): the built ones with no
+# entries (their compiled defaults are the XML's start values), exports with their values.
+set(START_VALUES_TEMPLATE ${CMAKE_CURRENT_BINARY_DIR}/start_values.txt)
+file(WRITE ${START_VALUES_TEMPLATE}
+     "# start values that differ from the compiled defaults (none: the XML's start values)\n"
+     "# one per line: R|I|B <valueReference> <value> [name] (see sources/fmu_resources.h)\n")
 
 # add_fmu(<ModelIdentifier> SOURCES <model .c files> [HEADERS ...] [DOCS ...])
 #   builds <ModelIdentifier>.fmu from fmu/<ModelIdentifier>/ and the glue; the GUID is read
@@ -71,6 +79,7 @@ function(fmu_library target output model_dir gen_dir bin_dir)
     target_compile_options(${target} PRIVATE -Wall -Wextra -Werror -ffp-contract=off)
     target_link_libraries(${target} PRIVATE m)
   endif()
+  target_link_libraries(${target} PRIVATE ${CMAKE_DL_LIBS}) # dladdr: resources beside the library
 endfunction()
 
 function(add_fmu name)
@@ -104,14 +113,17 @@ function(add_fmu name)
   # then zip the .fmu (rebuilt when any changes).
   add_custom_command(OUTPUT ${fmu_file}
     COMMAND ${CMAKE_COMMAND} -E make_directory ${staging}/sources ${staging}/documentation
+            ${staging}/resources
+    COMMAND ${CMAKE_COMMAND} -E copy ${START_VALUES_TEMPLATE} ${staging}/resources/
     COMMAND ${CMAKE_COMMAND} -E copy ${dir}/modelDescription.xml ${staging}/modelDescription.xml
     COMMAND ${CMAKE_COMMAND} -E copy ${srcs} ${hdrs} ${staging}/sources/
     ${docs_copy}
     COMMAND ${CMAKE_COMMAND} -E remove -f ${fmu_file}
     COMMAND ${CMAKE_COMMAND} -E tar cf ${fmu_file} --format=zip
-            modelDescription.xml binaries sources documentation
+            modelDescription.xml binaries sources documentation resources
     WORKING_DIRECTORY ${staging}
     DEPENDS ${name} ${dir}/modelDescription.xml ${srcs} ${hdrs} ${ARG_DOCS}
+            ${START_VALUES_TEMPLATE}
     COMMENT "Packing ${name}.fmu"
     VERBATIM)
   add_custom_target(${name}_fmu ALL DEPENDS ${fmu_file})
@@ -136,6 +148,7 @@ endif()
 set(FMI3_GLUE ${CMAKE_CURRENT_SOURCE_DIR}/src/fmi3.c ${CMAKE_CURRENT_SOURCE_DIR}/src/fmi3_modes.c
               ${CMAKE_CURRENT_SOURCE_DIR}/src/fmi3_values.c)
 set(FMI3_GLUE_HEADERS ${CMAKE_CURRENT_SOURCE_DIR}/src/fmu_model.h
+                      ${CMAKE_CURRENT_SOURCE_DIR}/src/fmu_resources.h
                       ${CMAKE_CURRENT_SOURCE_DIR}/src/fmi3_instance.h
                       ${CMAKE_CURRENT_SOURCE_DIR}/include/fmi3Functions.h
                       ${CMAKE_CURRENT_SOURCE_DIR}/include/fmi3FunctionTypes.h
@@ -162,17 +175,18 @@ function(add_fmu3 name)
   endforeach()
   add_custom_command(OUTPUT ${fmu_file}
     COMMAND ${CMAKE_COMMAND} -E make_directory ${staging}/sources ${staging}/documentation
-            ${CMAKE_CURRENT_BINARY_DIR}/fmi3
+            ${staging}/resources ${CMAKE_CURRENT_BINARY_DIR}/fmi3
+    COMMAND ${CMAKE_COMMAND} -E copy ${START_VALUES_TEMPLATE} ${staging}/resources/
     COMMAND ${CMAKE_COMMAND} -E copy ${dir}/modelDescription3.xml ${staging}/modelDescription.xml
     COMMAND ${CMAKE_COMMAND} -E copy ${srcs} ${hdrs} ${dir}/buildDescription.xml
             ${staging}/sources/
     ${docs_copy}
     COMMAND ${CMAKE_COMMAND} -E remove -f ${fmu_file}
     COMMAND ${CMAKE_COMMAND} -E tar cf ${fmu_file} --format=zip
-            modelDescription.xml binaries sources documentation
+            modelDescription.xml binaries sources documentation resources
     WORKING_DIRECTORY ${staging}
     DEPENDS ${target} ${dir}/modelDescription3.xml ${dir}/buildDescription.xml ${srcs} ${hdrs}
-            ${ARG_DOCS}
+            ${ARG_DOCS} ${START_VALUES_TEMPLATE}
     COMMENT "Packing fmi3/${name}.fmu"
     VERBATIM)
   add_custom_target(${target}_fmu ALL DEPENDS ${fmu_file})
@@ -196,14 +210,12 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/StatePIController/model.c)
   add_fmu(StatePIController
     SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/StatePIController/model.c
             ${CMAKE_CURRENT_SOURCE_DIR}/StatePIController/estimator.c
-            ${CMAKE_CURRENT_SOURCE_DIR}/StatePIController/resources.c
     HEADERS ${CMAKE_CURRENT_SOURCE_DIR}/StatePIController/estimator.h
     DOCS ${CMAKE_CURRENT_SOURCE_DIR}/StatePIController/README.md
          ${CMAKE_CURRENT_SOURCE_DIR}/StatePIController/index.html)
   add_fmu3(StatePIController
     SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/StatePIController/model.c
             ${CMAKE_CURRENT_SOURCE_DIR}/StatePIController/estimator.c
-            ${CMAKE_CURRENT_SOURCE_DIR}/StatePIController/resources.c
     HEADERS ${CMAKE_CURRENT_SOURCE_DIR}/StatePIController/estimator.h
     DOCS ${CMAKE_CURRENT_SOURCE_DIR}/StatePIController/README.md
          ${CMAKE_CURRENT_SOURCE_DIR}/StatePIController/index.html)

@@ -7,6 +7,8 @@
       <SourceFile name="solver.c" />
       <SourceFile name="variables.c" />
       <SourceFile name="fmi3.c" />
+      <SourceFile name="fmi3_modes.c" />
+      <SourceFile name="fmi3_values.c" />
     </SourceFileSet>
   </BuildConfiguration>
 </fmiBuildDescription>

@@ -5,8 +5,9 @@
     <SourceFileSet language="C99" compilerOptions="-ffp-contract=off">
       <SourceFile name="model.c" />
       <SourceFile name="estimator.c" />
-      <SourceFile name="resources.c" />
       <SourceFile name="fmi3.c" />
+      <SourceFile name="fmi3_modes.c" />
+      <SourceFile name="fmi3_values.c" />
     </SourceFileSet>
   </BuildConfiguration>
 </fmiBuildDescription>

@@ -13,7 +13,8 @@
  *               u_applied), w chosen so that the first output equals u_applied
  *   4. step:    if the `fault` input is true, StatePI.hold(), else StatePI.step(x)
  *
- * Start values may come from resources/start_values.txt (resources.c).
+ * A designed controller's start values (gains, limits, observer) come from
+ * resources/start_values.txt, which the glue applies at instantiation (fmu_resources.h).
  */
 #include <math.h>
 #include <stdio.h>
@@ -24,7 +25,7 @@
 
 void model_set_defaults(ModelData *m) {
     memset(m, 0, sizeof *m);
-    /* the gains of a designed controller come from resources/start_values.txt */
+    /* zero gains: a designed controller's come from resources/start_values.txt */
     m->Ts = 0.001;
     m->u_min = -5.0;
     m->u_max = 5.0;
@@ -33,6 +34,12 @@ void model_set_defaults(ModelData *m) {
     m->antiwindup = AW_CLAMPING;
     m->on_fault = FAULT_HOLD;
     m->init_from_first = 1;
+}
+
+/* nothing beyond start_values.txt, which the glue has applied */
+int model_load_resources(ModelData *m, const char *resource_dir, char *msg, size_t len) {
+    (void)m; (void)resource_dir; (void)msg; (void)len;
+    return 0;
 }
 
 /* ---- checks and initialisation ---------------------------------------------------- */

@@ -5,7 +5,7 @@
   description="Discrete state-PI controller of pendhil (pendhil.control.StatePI): u = Kp x + w, w += Ts KI x, output limits, rate limit, anti-windup, fault hold. Template gains 0: export a designed controller with `pendhil export controller`."
   generationTool="pendhil fmu/ (hand-written C)" version="0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="StatePIController" canHandleVariableCommunicationStepSize="false" canGetAndSetFMUstate="true" canSerializeFMUstate="true">
-    <SourceFiles><File name="model.c"/><File name="estimator.c"/><File name="resources.c"/><File name="fmi2.c"/><File name="fmi2_modes.c"/><File name="fmi2_state.c"/></SourceFiles>
+    <SourceFiles><File name="model.c"/><File name="estimator.c"/><File name="fmi2.c"/><File name="fmi2_modes.c"/><File name="fmi2_state.c"/></SourceFiles>
   </CoSimulation>
   <UnitDefinitions>
     <Unit name="m"><BaseUnit m="1"/></Unit>

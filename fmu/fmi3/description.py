@@ -19,7 +19,7 @@ from pathlib import Path
 TIME_VR = 1000000  # src/fmi3.c: FMI3_TIME_VR
 INDICATOR_VR = 1000001  # src/fmi3.c: FMI3_INDICATOR_VR (+ i)
 TYPES = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean"}
-GLUE = ("fmi3.c",)
+GLUE = ("fmi3.c", "fmi3_modes.c", "fmi3_values.c")  # src/: every .c of the FMI 3.0 glue
 
 
 def _indent(elem: ET.Element, level: int = 0) -> None:

@@ -5,6 +5,9 @@
  * never returns NaN.  A model without HAS_MODEL_EXCHANGE is a co-simulation-only FMU:
  * its model-exchange functions report an error.
  */
+#if !defined(_WIN32) && !defined(_GNU_SOURCE)
+#define _GNU_SOURCE /* dladdr (fmu_resources.h) */
+#endif
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -12,10 +15,11 @@
 
 #include "fmi2Functions.h"
 #include "fmi2_instance.h"
+#include "fmu_resources.h"
 
 void logmsg(Instance *c, fmi2Status status, const char *category, const char *fmt,
                    ...) {
-    char buf[512], *p;
+    char buf[1024], *p;
     va_list ap;
     if (!c || !c->cb.logger) return;
     if (status == fmi2OK && !(c->log_mask & log_bit(category))) return;
@@ -82,35 +86,13 @@ fmi2Status fmi2SetDebugLogging(fmi2Component c_, fmi2Boolean loggingOn, size_t n
     return fmi2OK;
 }
 
-/* the local directory of a file: URI (file:///a/b, file:/a/b, file://localhost/a/b),
- * percent-decoded; NULL for none or another scheme */
-static const char *resource_dir(const char *uri, char *buf, size_t len) {
-    const char *p;
-    size_t n = 0;
-    if (!uri || strncmp(uri, "file:", 5) != 0) return NULL;
-    p = uri + 5;
-    if (strncmp(p, "//localhost/", 12) == 0) p += 11;
-    else if (strncmp(p, "///", 3) == 0) p += 2;
-    else if (strncmp(p, "//", 2) == 0) return NULL; /* a remote host */
-    for (; *p && n + 1 < len; p++) {
-        unsigned v;
-        if (*p == '%' && p[1] && p[2] && sscanf(p + 1, "%2x", &v) == 1) {
-            buf[n++] = (char)v;
-            p += 2;
-        } else {
-            buf[n++] = *p;
-        }
-    }
-    buf[n] = '\0';
-    return buf;
-}
-
 fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String guid,
                               fmi2String resourceLocation,
                               const fmi2CallbackFunctions *functions, fmi2Boolean visible,
                               fmi2Boolean loggingOn) {
     Instance *c;
-    char dir[1024], msg[256];
+    char dir[1024], lib[1024], msg[1400];
+    const char *res;
     (void)visible;
     if (!functions || !functions->allocateMemory || !functions->freeMemory) return NULL;
     if (!HAS_MODEL_EXCHANGE && fmuType != fmi2CoSimulation) {
@@ -138,8 +120,8 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     c->log_mask = loggingOn ? ALL_LOG_CATEGORIES : 0u;
     snprintf(c->name, sizeof c->name, "%s", instanceName ? instanceName : MODEL_IDENTIFIER);
     model_set_defaults(&c->m);
-    if (model_load_resources(&c->m, resource_dir(resourceLocation, dir, sizeof dir), msg,
-                             sizeof msg) != 0) {
+    res = fmu_load_start_values(&c->m, resourceLocation, dir, lib, sizeof dir, msg, sizeof msg);
+    if (!res || model_load_resources(&c->m, res, msg, sizeof msg) != 0) {
         logmsg(c, fmi2Error, "logStatusError", "fmi2Instantiate: %s", msg);
         functions->freeMemory(c);
         return NULL;

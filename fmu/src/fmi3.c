@@ -3,6 +3,9 @@
  * (fmu_model.h), so one model.c builds both FMUs. Holds no model knowledge; values are
  * in fmi3_values.c. Scheduled execution, clocks, directional derivatives and the
  * co-simulation event mode are not provided (each returns fmi3Error with a message). */
+#if !defined(_WIN32) && !defined(_GNU_SOURCE)
+#define _GNU_SOURCE /* dladdr (fmu_resources.h) */
+#endif
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -10,6 +13,7 @@
 #include <string.h>
 
 #include "fmi3_instance.h"
+#include "fmu_resources.h"
 
 static const char *const log_categories[] = LOG_CATEGORIES;
 #define N_LOG_CATEGORIES (sizeof log_categories / sizeof log_categories[0])
@@ -23,7 +27,7 @@ unsigned log_bit3(const char *category) {
 }
 
 void log3(Instance3 *c, fmi3Status status, const char *category, const char *fmt, ...) {
-    char buf[512];
+    char buf[1024];
     va_list ap;
     if (!c || !c->logger) return;
     if (status == fmi3OK && !(c->log_mask & log_bit3(category))) return;
@@ -70,13 +74,14 @@ fmi3Status fmi3SetDebugLogging(fmi3Instance c_, fmi3Boolean loggingOn, size_t n,
     return fmi3OK;
 }
 
-/* resourcePath is a native directory path (with a trailing separator) in FMI 3.0 */
+/* resourcePath is a native directory path (with a trailing separator) in FMI 3.0;
+ * fmu_resources.h finds the start values there or beside the library */
 static fmi3Instance instantiate(fmi3String name, fmi3String token, fmi3String resources,
                                 fmi3Boolean loggingOn, int me, fmi3InstanceEnvironment env,
                                 fmi3LogMessageCallback logger) {
     Instance3 *c;
-    char dir[1024], msg[256];
-    size_t n;
+    char dir[1024], lib[1024], msg[1400];
+    const char *res;
     if (!token || strcmp(token, MODEL_GUID) != 0) {
         if (logger) {
             char buf[256];
@@ -94,12 +99,8 @@ static fmi3Instance instantiate(fmi3String name, fmi3String token, fmi3String re
     c->log_mask = loggingOn ? ALL_LOG_CATEGORIES : 0u;
     snprintf(c->name, sizeof c->name, "%s", name ? name : MODEL_IDENTIFIER);
     model_set_defaults(&c->m);
-    if (resources) {
-        snprintf(dir, sizeof dir, "%s", resources);
-        n = strlen(dir);
-        while (n > 1 && (dir[n - 1] == '/' || dir[n - 1] == '\\')) dir[--n] = '\0';
-    }
-    if (model_load_resources(&c->m, resources ? dir : NULL, msg, sizeof msg) != 0) {
+    res = fmu_load_start_values(&c->m, resources, dir, lib, sizeof dir, msg, sizeof msg);
+    if (!res || model_load_resources(&c->m, res, msg, sizeof msg) != 0) {
         log3(c, fmi3Error, "logStatusError", "fmi3Instantiate: %s", msg);
         free(c);
         return NULL;

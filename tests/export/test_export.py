@@ -70,7 +70,7 @@ def test_the_design_is_recorded_in_the_model_description(tmp_path):
     start = {v.name: v.start for v in md.modelVariables if v.start is not None}
     for i, kp in enumerate(record["Kp"]):
         assert float(start[f"Kp[{i + 1}]"]) == kp  # %.17g: the same double
-        assert f"Kp[{i + 1}] {kp:.17g}" in lines
+        assert f"R {20 + i} {kp:.17g} Kp[{i + 1}]" in lines  # config.h: vr_Kp1 = 20
 
 
 def test_unknown_run_names_the_runs():

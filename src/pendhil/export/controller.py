@@ -15,16 +15,13 @@ import dataclasses
 import json
 import logging
 import os
-import shutil
-import tempfile
-import xml.etree.ElementTree as ET
-import zipfile
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
 
 from ..control import Estimator, StateP, StatePI
 from ..control.blocks import ANTIWINDUP_MODES
-from ..errors import PendhilError
+from . import start_values
+from .output import ExportError, atomic_output, output_path
 
 if TYPE_CHECKING:
     from ..scenario import RunSpec, Scenario
@@ -32,11 +29,8 @@ if TYPE_CHECKING:
 log = logging.getLogger(__name__)
 
 FMU_FILE = "StatePIController.fmu"
-START_VALUES = "resources/start_values.txt"
-
-
-class ExportError(PendhilError):
-    """The requested export cannot be made (the message names the reason)."""
+START_VALUES = start_values.FILE
+__all__ = ["ExportError"]  # raised here, defined in .output
 
 
 @dataclasses.dataclass(frozen=True)
@@ -49,12 +43,7 @@ class ControllerDesign:
     record: dict[str, Any]
 
 
-def _fmt(value: float | int | bool) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, int):
-        return str(value)
-    return f"{value:.17g}"  # printf %.17g: parses back to the same double
+_fmt = start_values.fmt
 
 
 def controller_parameters(block: StatePI | StateP) -> dict[str, float | int | bool]:
@@ -167,60 +156,37 @@ def _description(record: dict[str, Any]) -> str:
     return "; ".join(parts)
 
 
-def model_description(template_xml: bytes, design: ControllerDesign) -> bytes:
-    """The template's modelDescription.xml with the design's start values and description."""
-    root = ET.fromstring(template_xml)
-    root.set("description", _description(design.record))
-    found = set()
-    for sv in root.iter("ScalarVariable"):
-        name = sv.get("name")
-        if name in design.parameters:
-            typed = next(iter(sv))
-            typed.set("start", _fmt(design.parameters[name]))
-            found.add(name)
-    missing = set(design.parameters) - found
-    if missing:
-        raise ExportError(f"the controller FMU template has no variables {sorted(missing)}")
-    return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+def controller_template(fmi: int = 2) -> Path:
+    """The controller FMU template (zero gains) of FMI version ``fmi`` (2 or 3)."""
+    from ..fmu import CONTROLLER_FMU_NAME, controller_template, fmi3_path
+
+    if fmi == 2:
+        return controller_template()
+    if fmi == 3:
+        return fmi3_path(CONTROLLER_FMU_NAME)[0]
+    raise ExportError(f"--fmi must be 2 or 3, got {fmi!r}")
 
 
 def write_controller_fmu(design: ControllerDesign, out: str | os.PathLike[str],
-                         template: str | os.PathLike[str] | None = None) -> Path:
-    """Write the designed FMU to ``out`` (a file path, or a directory for
-    ``StatePIController.fmu``); replaced atomically. Returns its path."""
-    from ..fmu import controller_template
-
-    src = Path(template) if template is not None else controller_template()
-    target = Path(out)
-    if target.is_dir() or not target.suffix:
-        target.mkdir(parents=True, exist_ok=True)
-        target = target / FMU_FILE
-    target.parent.mkdir(parents=True, exist_ok=True)
-    lines = ["# start values of the exported design (read by the FMU at fmi2Instantiate)"]
-    lines += [f"{k} {_fmt(v)}" for k, v in design.parameters.items()]
-    fd, tmp = tempfile.mkstemp(prefix=".export-", suffix=".fmu", dir=target.parent)
-    os.close(fd)
-    try:
-        with zipfile.ZipFile(src) as zin, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
-            for item in zin.infolist():
-                data = zin.read(item.filename)
-                if item.filename == "modelDescription.xml":
-                    data = model_description(data, design)
-                elif item.filename.startswith("resources/"):
-                    continue
-                z.writestr(item, data)
-            z.writestr(START_VALUES, "\n".join(lines) + "\n")
-            z.writestr("documentation/design.json",
-                       json.dumps(design.record, indent=2, default=str) + "\n")
-        shutil.move(tmp, target)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+                         template: str | os.PathLike[str] | None = None, *,
+                         fmi: int = 2, force: bool = False) -> Path:
+    """Write the designed FMU (FMI ``fmi``, from ``template`` if given) to ``out`` (a file
+    path, or a directory for ``StatePIController.fmu``: :func:`.output.output_path`;
+    an existing file only with ``force``); written whole or not at all. Returns its path."""
+    src = Path(template) if template is not None else controller_template(fmi)
+    target = output_path(out, FMU_FILE, force=force)
+    record = json.dumps(design.record, indent=2, default=str) + "\n"
+    with atomic_output(target) as tmp:
+        start_values.write_fmu(src, tmp, design.parameters,
+                               description=_description(design.record),
+                               extra={"documentation/design.json": record.encode()})
     log.info("wrote %s", target)
     return target
 
 
 def export_controller(scenario: str | None = None, run: str | None = None,
-                      out: str | os.PathLike[str] = ".", estimator: str | None = None) -> Path:
+                      out: str | os.PathLike[str] = ".", estimator: str | None = None, *,
+                      fmi: int = 2, force: bool = False) -> Path:
     """Design the run's controller and write ``StatePIController.fmu`` (see module doc)."""
-    return write_controller_fmu(design_of(scenario, run, estimator), out)
+    return write_controller_fmu(design_of(scenario, run, estimator), out, fmi=fmi,
+                                force=force)

@@ -111,7 +111,7 @@ def system_structure(name: str, ts: float, stop_time: float) -> bytes:
         ET.SubElement(u, f"{{{SSC}}}BaseUnit", base)
     exp = ET.SubElement(root, f"{{{SSD}}}DefaultExperiment", startTime="0",
                         stopTime=_fmt(stop_time))
-    ann = ET.SubElement(ET.SubElement(exp, f"{{{SSC}}}Annotations"), f"{{{SSC}}}Annotation",
+    ann = ET.SubElement(ET.SubElement(exp, f"{{{SSD}}}Annotations"), f"{{{SSC}}}Annotation",
                         type="com.opensimulationplatform")
     algo = ET.SubElement(ann, f"{{{OSP}}}Algorithm")
     ET.SubElement(algo, f"{{{OSP}}}FixedStepAlgorithm", baseStepSize=_fmt(ts))
