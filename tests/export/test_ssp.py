@@ -1,34 +1,47 @@
-"""``pendhil export system``: the SSP archive's structure, and two masters that are not
-pendhil — libcosim (libcosimpy) and Ecos (ecospy, needs Debian's libtbb12) — running it
-against a pure-Python loop of the same system (pendhil.control.StatePI + the plant FMU
-through fmpy).
+"""``pendhil export system``: the SSP archive validates against the official SSP 1.0 and
+FMI schemas, and four masters that are not pendhil — fmpy's SSP simulator, libcosim
+(libcosimpy), Ecos (ecospy, needs Debian's libtbb12) — run it like a pure-Python loop of
+the same system (pendhil.control.StatePI [+ Estimator] and the plant FMU through fmpy).
 
 libcosim's fixed-step algorithm steps all slaves over [t_k, t_k+1] in parallel with the
 inputs transferred at t_k (Jacobi): the controller sees x_k and computes u_k, but the plant
 integrates [t_k, t_k+1] with u_{k-1}, the controller output transferred at t_k. pendhil's
 own loop is sequential (Gauss-Seidel: u_k acts on [t_k, t_k+1]). So libcosim's loop has
 one period more delay; the reference loop here uses the same (Jacobi) order and must
-agree to 1e-9. The Gauss-Seidel loop differs by the effect of that one-step delay.
+agree to 1e-9. The Gauss-Seidel loop differs by the effect of that one-step delay. Ecos
+steps in the same order. fmpy's ``simulate_ssp`` does too, except that every connector
+starts at 0 (its first controller step sees x = 0, not the plant's x0) and it ignores the
+SSD's parameter bindings and default experiment: the run's values reach it as the start
+values of both FMUs in the archive (their XML and resources/start_values.txt).
 
 Not bit-identical: libcosim hands the FMUs t_k = k·Ts converted from integer nanoseconds,
 FmuPlant the running sum of Ts; the plant's adaptive solver ends its last internal step
 at t_k + Ts, so the two differ at round-off level (measured ≤ 1e-12 in θ and x, ≤ 1e-10 in u
-with Stribeck stick-slip). Ecos steps in the same Jacobi order and hands the FMUs the
-running sum of its step as time, like FmuPlant: its loop equals the reference exactly.
+with Stribeck stick-slip). Ecos and fmpy hand the FMUs the running sum of the step, like
+FmuPlant: their loops equal the reference exactly.
+
+libcosim is run in a subprocess: before the SSD put its step annotation where the SSP
+schema wants it, ``CosimExecution.from_ssp_file`` without a step size crashed the process.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import json
+import subprocess
+import sys
 import xml.etree.ElementTree as ET
 import zipfile
 
 import pytest
+from official_schemas import assert_ssp_valid
 
 from pendhil.cosim.plant import FmuPlant
 from pendhil.export.controller import scenario_run
-from pendhil.export.ssp import PARAMETER_SET, SSD, SSV, STATES, export_system
+from pendhil.export.ssp import MEASURED, PARAMETER_SET, SSD, SSV, STATES, export_system
 from pendhil.fmu import fmu_path
-from pendhil.scenario import build_controller
+from pendhil.loop import Measurement
+from pendhil.scenario import build_controller, build_estimator
 
 N_STEPS = 3000
 
@@ -52,30 +65,55 @@ def test_archive_holds_the_system_both_fmus_and_parameter_sets(tmp_path):
         ("controller", "u", "plant", "u")}
     params = {p.get("name"): p[0].get("value") for p in plant_ssv.iter(f"{{{SSV}}}Parameter")}
     assert float(params["theta_start"]) == 0.05 and params["friction"] == "1"
-    assert doc["run"] == "clamping" and doc["ts"] == 0.001
+    assert doc["run"] == "clamping" and doc["ts"] == 0.001 and doc["estimator"] == "none"
+    assert set(doc["not_included"]) == {"sensor model"}  # this run has no disturbances
 
 
-def _libcosim_run(ssp: str, ts: float, n: int) -> list[tuple[float, float, float]]:
-    cosim = pytest.importorskip("libcosimpy.CosimExecution")
-    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
-    from libcosimpy.CosimObserver import CosimObserver
+@pytest.mark.parametrize("fmi", [2, 3])
+@pytest.mark.parametrize(("scenario", "label"), [("saturation", "clamping"),
+                                                 ("default", None)])  # kalman inside
+def test_every_archive_validates_against_the_official_schemas(tmp_path, fmi, scenario, label):
+    path, doc = export_system(scenario, label, tmp_path / "p.ssp", fmi=fmi)
+    assert assert_ssp_valid(path, tmp_path) == [f"{fmi}.0"] * 2
+    assert doc["fmi"] == fmi
 
-    log_output_level(CosimLogLevel.WARNING)
 
-    ex = cosim.CosimExecution.from_ssp_file(ssp, step_size=round(ts * 1e9))
-    obs = CosimObserver.create_last_value()
-    ex.add_observer(obs)
-    plant = ex.slave_index_from_instance_name("plant")
-    ctl = ex.slave_index_from_instance_name("controller")
-    pv = {v.name.decode(): v.reference for v in ex.slave_variables(plant)}
-    cv = {v.name.decode(): v.reference for v in ex.slave_variables(ctl)}
-    out = []
-    for _ in range(n):
-        assert ex.step(1)
-        theta, x = obs.last_real_values(plant, [pv["theta"], pv["x"]])
-        (u,) = obs.last_real_values(ctl, [cv["u"]])
-        out.append((theta, x, u))
-    return out
+# ---- the masters ---------------------------------------------------------------------
+
+_LIBCOSIM = """
+import json, sys
+from libcosimpy.CosimExecution import CosimExecution
+from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+from libcosimpy.CosimObserver import CosimObserver
+log_output_level(CosimLogLevel.WARNING)
+ssp, n, step = sys.argv[1], int(sys.argv[2]), sys.argv[3]
+ex = (CosimExecution.from_ssp_file(ssp, step_size=int(step)) if step
+      else CosimExecution.from_ssp_file(ssp))
+obs = CosimObserver.create_last_value()
+ex.add_observer(obs)
+plant = ex.slave_index_from_instance_name("plant")
+ctl = ex.slave_index_from_instance_name("controller")
+pv = {v.name.decode(): v.reference for v in ex.slave_variables(plant)}
+cv = {v.name.decode(): v.reference for v in ex.slave_variables(ctl)}
+out = []
+for _ in range(n):
+    assert ex.step(1)
+    theta, x = obs.last_real_values(plant, [pv["theta"], pv["x"]])
+    (u,) = obs.last_real_values(ctl, [cv["u"]])
+    out.append((theta, x, u))
+print("RESULT " + json.dumps(out))
+"""
+
+
+def _libcosim_run(ssp: str, ts: float, n: int, *, step: bool = True
+                  ) -> list[tuple[float, float, float]]:
+    pytest.importorskip("libcosimpy.CosimExecution")
+    proc = subprocess.run([sys.executable, "-c", _LIBCOSIM, ssp, str(n),
+                           str(round(ts * 1e9)) if step else ""],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, f"libcosim died (status {proc.returncode}): {proc.stderr[-2000:]}"
+    line = next(s for s in proc.stdout.splitlines() if s.startswith("RESULT "))
+    return [tuple(r) for r in json.loads(line[7:])]
 
 
 def _ecos_run(ssp: str, ts: float, n: int) -> list[tuple[float, float, float]]:
@@ -97,14 +135,33 @@ def _ecos_run(ssp: str, ts: float, n: int) -> list[tuple[float, float, float]]:
     return out
 
 
-def _python_run(scenario: str, label: str, n: int, *, jacobi: bool):
+def _fmpy_run(ssp: str, ts: float, n: int) -> list[tuple[float, float, float]]:
+    from fmpy.ssp.simulation import simulate_ssp
+
+    # no parameter_set: the bindings are ignored, the FMUs' start values hold the run
+    r = simulate_ssp(ssp, stop_time=(n - 0.5) * ts, step_size=ts)
+    assert len(r) == n
+    return list(zip(r["plant.theta"], r["plant.x"], r["controller.u"], strict=True))
+
+
+def _python_run(scenario: str, label: str | None, n: int, *, jacobi: bool,
+                estimator: str | None = None, zero_start: bool = False):
+    """The loop in Python: Jacobi (u_{k-1} on [t_k, t_k+1]) or sequential order; with
+    ``estimator`` the observer of the run's settings of that kind on y = [x, θ, F] and the
+    block's previous output; ``zero_start``: the controller's first input is 0 (fmpy)."""
     sc, run = scenario_run(scenario, label)
     block, _ = build_controller(run, sc.ts)
+    est = None
+    if estimator is not None:
+        spec = dataclasses.replace(run.estimator, type=estimator)
+        est = build_estimator(dataclasses.replace(run, estimator=spec), sc.ts).estimator
     out = []
     with FmuPlant(run.plant, fmu_path(), start=dict(zip(STATES, run.x0, strict=True))) as p:
-        x = run.x0
+        x = (0.0,) * 6 if zero_start else run.x0
         u_prev = block.u  # the controller's output before its first step (u_safe)
-        for _ in range(n):
+        for k in range(n):
+            if est is not None:
+                x = est.update(Measurement(k * sc.ts, x[0], x[2], x[4], valid=True), u_prev)
             u = block.step(x)
             p.set_input(u_prev if jacobi else u)
             p.step(sc.ts)
@@ -114,21 +171,69 @@ def _python_run(scenario: str, label: str, n: int, *, jacobi: bool):
     return out
 
 
+def _worst(got, ref) -> list[float]:
+    return [max(abs(g[i] - r[i]) for g, r in zip(got, ref, strict=True)) for i in range(3)]
+
+
+MASTERS = {"libcosim": _libcosim_run, "ecos": _ecos_run, "fmpy": _fmpy_run}
+
+
 @pytest.mark.parametrize(("scenario", "label"), [
     ("saturation", "clamping"),  # θ0 = 0.05 rad: the output saturates
     ("saturation", "back-calculation"),
     ("friction", "state-pi"),  # Stribeck friction, stick-slip events in the plant
 ])
-@pytest.mark.parametrize("master", ["libcosim", "ecos"])
+@pytest.mark.parametrize("master", list(MASTERS))
 def test_master_runs_the_ssp_like_the_python_loop(tmp_path, scenario, label, master):
     path, doc = export_system(scenario, label, tmp_path / "pendulum.ssp")
-    run = _libcosim_run if master == "libcosim" else _ecos_run
-    got = run(str(path), doc["ts"], N_STEPS)
-    ref = _python_run(scenario, label, N_STEPS, jacobi=True)
-    worst = [max(abs(g[i] - r[i]) for g, r in zip(got, ref, strict=True)) for i in range(3)]
+    got = MASTERS[master](str(path), doc["ts"], N_STEPS)
+    ref = _python_run(scenario, label, N_STEPS, jacobi=True, zero_start=master == "fmpy")
+    worst = _worst(got, ref)
     assert max(worst) <= 1e-9, f"max |{master} - python| (theta, x, u) = {worst}"
     # the loop really moved: not a trivially quiet run
     assert max(abs(r[2]) for r in ref) > 0.01
     # and the sequential order is a different (one period less delayed) loop
     seq = _python_run(scenario, label, N_STEPS, jacobi=False)
     assert max(abs(s[2] - r[2]) for s, r in zip(seq, ref, strict=True)) > 1e-6
+
+
+def test_libcosim_takes_the_step_size_from_the_ssd(tmp_path):
+    """No explicit step size: libcosim reads the OSP FixedStepAlgorithm annotation of the
+    DefaultExperiment (a crash before the fix), and runs the same loop as with one."""
+    path, doc = export_system("saturation", "back-calculation", tmp_path / "pendulum.ssp")
+    got = _libcosim_run(str(path), doc["ts"], 500, step=False)
+    ref = _libcosim_run(str(path), doc["ts"], 500, step=True)
+    assert got == ref
+
+
+@pytest.mark.parametrize("master", list(MASTERS))
+def test_the_scenario_loop_with_its_estimator_inside_balances(tmp_path, master):
+    """The default scenario exports with its Kalman filter inside the controller FMU (y =
+    [x, θ, F] fed back): each master equals the Python loop with the same estimator, and
+    balances like `pendhil sim`'s sequential loop (settled; the Jacobi delay moves the
+    peak by less than 10 %)."""
+    path, doc = export_system("default", None, tmp_path / "pendulum.ssp")
+    assert doc["estimator"] == "kalman" and doc["fed_back"] == list(MEASURED)
+    n = 4000
+    got = MASTERS[master](str(path), doc["ts"], n)
+    ref = _python_run("default", None, n, jacobi=True, estimator="kalman",
+                      zero_start=master == "fmpy")
+    worst = _worst(got, ref)
+    assert max(worst) <= 1e-9, f"max |{master} - python| (theta, x, u) = {worst}"
+    seq = _python_run("default", None, n, jacobi=False, estimator="kalman")
+    peak, peak_seq = (max(abs(r[0]) for r in rows) for rows in (got, seq))
+    # fmpy's first y = 0 starts the filter at x̂ = 0 (init_from_first), far from x0: the
+    # first swing is larger (measured 0.0308 rad against 0.0145), then it settles too
+    assert abs(peak - peak_seq) <= (1.2 if master == "fmpy" else 0.1) * peak_seq, (
+        peak, peak_seq)
+    assert max(abs(r[0]) for r in got[-1000:]) < 1e-3  # settled over the last second
+
+
+@pytest.mark.parametrize(("scenario", "label"), [("saturation", "back-calculation"),
+                                                 ("default", None)])
+def test_ecos_runs_the_fmi3_system_like_the_fmi2_one(tmp_path, scenario, label):
+    """The FMI 3.0 archive (both FMUs FMI 3.0): Ecos's loop equals the FMI 2.0 one
+    exactly (libcosimpy 0.0.6 loads no FMI 3.0 FMU, fmpy's simulate_ssp only FMI 1/2)."""
+    p2, doc = export_system(scenario, label, tmp_path / "p2.ssp", fmi=2)
+    p3, _ = export_system(scenario, label, tmp_path / "p3.ssp", fmi=3)
+    assert _ecos_run(str(p3), doc["ts"], N_STEPS) == _ecos_run(str(p2), doc["ts"], N_STEPS)

@@ -3,8 +3,11 @@
 Examples::
 
     pendhil export controller               # default scenario, first run: ./StatePIController.fmu
-    pendhil export controller --scenario saturation --run tracking --out build/
-    pendhil export system --scenario default --out pendulum.ssp
+    pendhil export controller --scenario saturation --run tracking --out build/ --fmi 3
+    pendhil export system --scenario default --out pendulum.ssp --force
+
+``--out`` is a file, or a directory (an existing one, or a path ending in ``/``) for the
+default file name; an existing file is replaced only with ``--force``.
 """
 
 from __future__ import annotations
@@ -12,28 +15,33 @@ from __future__ import annotations
 import argparse
 
 
+def _common(p: argparse.ArgumentParser, default_out: str, out_help: str) -> None:
+    p.add_argument("--scenario", default=None, metavar="NAME|FILE",
+                   help="shipped scenario name or .toml file (default: the default scenario)")
+    p.add_argument("--run", default=None, metavar="LABEL",
+                   help="the run to export (default: the first run)")
+    p.add_argument("--fmi", type=int, choices=(2, 3), default=2,
+                   help="FMI version of the FMU(s): 2 (default) or 3")
+    p.add_argument("--out", default=default_out, metavar="DIR|FILE", help=out_help)
+    p.add_argument("--force", action="store_true", help="overwrite an existing file")
+    p.add_argument("--json", action="store_true", help="one JSON document on stdout")
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Sub-actions ``controller`` and ``system``."""
     sub = parser.add_subparsers(dest="what", metavar="WHAT", required=True)
     c = sub.add_parser("controller", help="StatePIController.fmu with a scenario's design")
-    c.add_argument("--scenario", default=None, metavar="NAME|FILE",
-                   help="shipped scenario name or .toml file (default: the default scenario)")
-    c.add_argument("--run", default=None, metavar="LABEL",
-                   help="the run whose controller to export (default: the first run)")
+    _common(c, ".", "output directory (for StatePIController.fmu) or .fmu path (default .)")
     c.add_argument("--estimator", choices=("kalman", "luenberger"), default=None,
                    help="put the observer inside the FMU (with the run's estimator settings): "
                    "its inputs x, theta, F are then the measurements y")
-    c.add_argument("--out", default=".", metavar="DIR|FILE",
-                   help="output directory (for StatePIController.fmu) or .fmu path (default .)")
-    c.add_argument("--json", action="store_true", help="one JSON document on stdout")
     s = sub.add_parser("system", help="SSP 1.0 archive: controller + plant FMUs connected")
-    s.add_argument("--scenario", default=None, metavar="NAME|FILE",
-                   help="shipped scenario name or .toml file (default: the default scenario)")
-    s.add_argument("--run", default=None, metavar="LABEL",
-                   help="the run to export (default: the first run)")
-    s.add_argument("--out", default="pendulum.ssp", metavar="FILE",
-                   help="the .ssp archive to write (default pendulum.ssp)")
-    s.add_argument("--json", action="store_true", help="one JSON document on stdout")
+    _common(s, "pendulum.ssp", "the .ssp archive to write, or a directory for pendulum.ssp "
+            "(default pendulum.ssp)")
+    s.add_argument("--estimator", choices=("run", "kalman", "luenberger", "none"),
+                   default="run",
+                   help="the observer inside the controller FMU: the run's own (default; "
+                   "none if it has none), kalman, luenberger, or none (six states fed back)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -44,12 +52,13 @@ def run(args: argparse.Namespace) -> int:
         from ..export.controller import design_of, write_controller_fmu
 
         design = design_of(args.scenario, args.run, args.estimator)
-        path = write_controller_fmu(design, args.out)
+        path = write_controller_fmu(design, args.out, fmi=args.fmi, force=args.force)
         doc = {"path": path, "scenario": design.record["scenario"],
-               "run": design.record["run"], "parameters": design.parameters}
+               "run": design.record["run"], "fmi": args.fmi, "parameters": design.parameters}
     else:
         from ..export.ssp import export_system
 
-        path, doc = export_system(args.scenario, args.run, args.out)
+        path, doc = export_system(args.scenario, args.run, args.out, estimator=args.estimator,
+                                  fmi=args.fmi, force=args.force)
     print(dumps(doc) if args.json else path)
     return 0

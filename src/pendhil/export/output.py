@@ -2,7 +2,7 @@
 lands whole or leaves nothing behind.
 
 ``--out`` names a file, or a directory for the default file name: an existing directory,
-a path ending in a separator (``build/`` is created) or a name without a suffix. An
+a path ending in a separator (``build/`` is created) or a new name without a suffix. An
 existing file is replaced only with ``force`` (``--force``); an existing path that is not
 a regular file (a device such as ``/dev/full``, a FIFO) is never written. The archive is
 written to a temporary file beside the target and moved onto it when complete, so a full
@@ -32,7 +32,8 @@ def output_path(out: str | os.PathLike[str], default_name: str, *, force: bool) 
     if not raw:
         raise ExportError("--out is empty: give a file or a directory")
     path = Path(raw).expanduser()
-    as_dir = raw.endswith(("/", os.sep)) or path.is_dir() or not path.suffix
+    as_dir = (raw.endswith(("/", os.sep)) or path.is_dir()
+              or (not path.suffix and not os.path.lexists(path)))
     if as_dir:
         if path.exists() and not path.is_dir():
             raise ExportError(f"--out {raw}: exists and is not a directory")

@@ -1,22 +1,26 @@
 """``pendhil export system``: the closed loop of one scenario run as an SSP 1.0 archive.
 
-The archive holds ``SystemStructure.ssd`` (two components, connected: the plant's six
-state outputs to the controller's inputs of the same names, the controller's ``u`` to
-the plant's ``u``), both FMUs under ``resources/`` and their parameter values as SSV files
-(``resources/plant.ssv``: the run's PendulumParams and initial state x0 as the plant's
-``x_start`` … ``F_dot_start`` parameters;
-``resources/controller.ssv``: the designed block's values, the same as the exported FMU's
-start values). A fixed-step annotation for OSP/libcosim gives the base step Ts.
+The archive holds ``SystemStructure.ssd`` (two components, connected: the plant's state
+outputs to the controller's inputs of the same names — all six, or with the estimator
+inside the controller the measured three, x, theta and F — and the controller's ``u`` to
+the plant's ``u``), both FMUs under ``resources/`` (FMI 2.0, or with ``fmi=3`` their FMI
+3.0 twins) and their parameter values as SSV files (``resources/plant.ssv``: the run's
+PendulumParams and initial state x0 as the plant's ``x_start`` … ``F_dot_start``
+parameters; ``resources/controller.ssv``: the designed block's values). The same values
+are the start values of both FMUs in the archive (their XML and their
+``resources/start_values.txt``, :mod:`.start_values`), so a master that ignores parameter
+bindings (fmpy's ``simulate_ssp``) runs the same loop. A fixed-step annotation for
+OSP/libcosim in ``DefaultExperiment`` gives the base step Ts.
 
-What the system does *not* hold: the scenario's disturbance pulses, sensor models and
-estimator (the controller feeds back the plant's true state), so it is the ideal-sensor
-loop of the run.
+What the system does *not* hold, and why (also in the summary's ``not_included``): the
+scenario's disturbance pulses and its sensor model (quantisation, noise) — each would be
+an FMU of its own between the plant and the controller, not built yet — so the estimator,
+when inside, sees the plant's exact x, theta and F.
 """
 
 from __future__ import annotations
 
 import os
-import shutil
 import tempfile
 import xml.etree.ElementTree as ET
 import zipfile
@@ -24,13 +28,19 @@ from pathlib import Path
 from typing import Any
 
 from ..plant import FRICTION_MODELS, TD_COUPLINGS, PendulumParams
+from . import start_values
+from .check import check_fmu
 from .controller import _fmt, design_of, scenario_run, write_controller_fmu
+from .output import ExportError, atomic_output, output_path
 
 SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
 SSV = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
 OSP = "http://opensimulationplatform.com/SSP/OSPAnnotations"
 STATES = ("x", "x_dot", "theta", "theta_dot", "F", "F_dot")
+#: what the controller reads with the estimator inside: the measurements y
+MEASURED = ("x", "theta", "F")
+SSP_FILE = "pendulum.ssp"
 _UNITS = dict(zip(STATES, ("m", "m/s", "rad", "rad/s", "N", "N/s"), strict=True))
 _ENUMS = {"friction": FRICTION_MODELS, "td_coupling": TD_COUPLINGS}
 
@@ -51,6 +61,14 @@ def plant_parameters(params: PendulumParams,
     # apply parameter sets to parameters and inputs only
     values.update({f"{name}_start": float(v) for name, v in zip(STATES, x0, strict=True)})
     return values
+
+
+def plant_start_values(params: PendulumParams,
+                       x0: tuple[float, ...]) -> dict[str, float | int | bool]:
+    """:func:`plant_parameters` plus the states' own start values (the same x0): what the
+    plant FMU in the archive starts with, so its XML declares both the same."""
+    return {**plant_parameters(params, x0),
+            **{name: float(v) for name, v in zip(STATES, x0, strict=True)}}
 
 
 #: the name of both parameter sets: Ecos applies a named set to every component at
@@ -83,8 +101,10 @@ def _component(elements: ET.Element, name: str, source: str,
     ET.SubElement(bindings, f"{{{SSD}}}ParameterBinding", source=ssv_file)
 
 
-def system_structure(name: str, ts: float, stop_time: float) -> bytes:
-    """SystemStructure.ssd of the loop (see the module docstring)."""
+def system_structure(name: str, ts: float, stop_time: float,
+                     fed_back: tuple[str, ...] = STATES) -> bytes:
+    """SystemStructure.ssd of the loop (see the module docstring); ``fed_back``: the plant
+    outputs the controller reads."""
     root = ET.Element(f"{{{SSD}}}SystemStructureDescription", version="1.0", name=name,
                       generationTool="pendhil export system")
     system = ET.SubElement(root, f"{{{SSD}}}System", name=name)
@@ -93,10 +113,10 @@ def system_structure(name: str, ts: float, stop_time: float) -> bytes:
                [("u", "input", "V")] + [(s, "output", _UNITS[s]) for s in STATES],
                "resources/plant.ssv")
     _component(elements, "controller", "resources/StatePIController.fmu",
-               [(s, "input", _UNITS[s]) for s in STATES] + [("u", "output", "V")],
+               [(s, "input", _UNITS[s]) for s in fed_back] + [("u", "output", "V")],
                "resources/controller.ssv")
     connections = ET.SubElement(system, f"{{{SSD}}}Connections")
-    for s in STATES:
+    for s in fed_back:
         ET.SubElement(connections, f"{{{SSD}}}Connection", startElement="plant",
                       startConnector=s, endElement="controller", endConnector=s)
     ET.SubElement(connections, f"{{{SSD}}}Connection", startElement="controller",
@@ -118,35 +138,71 @@ def system_structure(name: str, ts: float, stop_time: float) -> bytes:
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
 
 
-def export_system(scenario_name: str | None, run_label: str | None,
-                  out: str | os.PathLike[str]) -> tuple[Path, dict[str, Any]]:
-    """Write the SSP archive of one run (default: the first) to ``out``; returns its path
-    and a summary (scenario, run, Ts, stop time, what is left out)."""
-    from ..fmu import fmu_path
+#: the parts of a scenario's loop the archive leaves out, and why
+NOT_INCLUDED = {
+    "disturbances": "the disturbance schedule is not an FMU yet (the pulses are not applied)",
+    "sensor model": "quantisation and noise are not an FMU yet: the controller sees the "
+                    "plant's exact outputs",
+}
 
+
+def _plant_fmu(fmi: int) -> tuple[Path, str]:
+    """The plant FMU to pack and where it came from ("env": ``$PENDHIL_FMU``)."""
+    from ..fmu import FMU_NAME, fmi3_path, locate
+
+    if fmi == 3:
+        return fmi3_path(FMU_NAME)
+    return locate()
+
+
+def export_system(scenario_name: str | None, run_label: str | None,
+                  out: str | os.PathLike[str] = SSP_FILE, *,
+                  estimator: str | None = "run", fmi: int = 2,
+                  force: bool = False) -> tuple[Path, dict[str, Any]]:
+    """Write the SSP archive of one run (default: the first) to ``out`` (a file, or a
+    directory for ``pendulum.ssp``; an existing file only with ``force``); returns its
+    path and a summary (scenario, run, Ts, stop time, estimator, what is left out).
+
+    ``estimator``: "run" (default) puts the run's own estimator, if it has one, inside
+    the controller FMU; "kalman" or "luenberger" that one; "none" or None feeds back the
+    plant's six states. ``fmi``: 2 or 3, the FMI version of both FMUs.
+    """
+    if fmi not in (2, 3):
+        raise ExportError(f"--fmi must be 2 or 3, got {fmi!r}")
     scenario, run = scenario_run(scenario_name, run_label)
-    design = design_of(scenario_name, run.label)
-    target = Path(out)
-    target.parent.mkdir(parents=True, exist_ok=True)
+    kind = run.estimator.type if estimator == "run" else estimator
+    kind = None if kind in (None, "none") else kind
+    design = design_of(scenario_name, run.label, kind)
+    fed_back = MEASURED if kind is not None else STATES
+    plant, found = _plant_fmu(fmi)
+    plant_values = plant_start_values(run.plant, run.x0)
+    what = (f"the plant FMU ($PENDHIL_FMU={os.environ.get('PENDHIL_FMU')})"
+            if found == "env" else "the plant FMU")
+    check_fmu(plant, ["u", *STATES, *plant_values], what=what)
+    target = output_path(out, SSP_FILE, force=force)
+    notes = []
     with tempfile.TemporaryDirectory(prefix="pendhil-ssp-") as tmp:
-        ctl = write_controller_fmu(design, Path(tmp) / "StatePIController.fmu")
-        fd, part = tempfile.mkstemp(prefix=".export-", suffix=".ssp", dir=target.parent)
-        os.close(fd)
-        try:
-            with zipfile.ZipFile(part, "w", zipfile.ZIP_DEFLATED) as z:
-                z.writestr("SystemStructure.ssd",
-                           system_structure(scenario.name, scenario.ts, scenario.duration))
-                z.write(ctl, "resources/StatePIController.fmu")
-                z.write(fmu_path(), "resources/PneumaticPendulum.fmu")
-                z.writestr("resources/plant.ssv",
-                           ssv(plant_parameters(run.plant, run.x0)))
-                z.writestr("resources/controller.ssv", ssv(design.parameters))
-            shutil.move(part, target)
-        finally:
-            if os.path.exists(part):
-                os.unlink(part)
-    left_out = [k for k, present in (("disturbances", bool(run.disturbances)),
-                                     ("estimator", run.estimator.type != "none")) if present]
+        ctl = write_controller_fmu(design, Path(tmp) / "StatePIController.fmu", fmi=fmi)
+        packed = plant
+        if start_values.is_ours(plant):
+            packed = Path(tmp) / "PneumaticPendulum.fmu"
+            start_values.write_fmu(plant, packed, plant_values)
+        else:
+            notes.append(f"{plant} is not built on pendhil's glue: packed unchanged, the "
+                         "run's plant values only in resources/plant.ssv")
+        with atomic_output(target) as part, zipfile.ZipFile(part, "w",
+                                                            zipfile.ZIP_DEFLATED) as z:
+            z.writestr("SystemStructure.ssd",
+                       system_structure(scenario.name, scenario.ts, scenario.duration,
+                                        fed_back))
+            z.write(ctl, "resources/StatePIController.fmu")
+            z.write(packed, "resources/PneumaticPendulum.fmu")
+            z.writestr("resources/plant.ssv", ssv(plant_parameters(run.plant, run.x0)))
+            z.writestr("resources/controller.ssv", ssv(design.parameters))
+    left_out = {"sensor model": NOT_INCLUDED["sensor model"]}
+    if run.disturbances:
+        left_out["disturbances"] = NOT_INCLUDED["disturbances"]
     return target, {"path": target, "scenario": scenario.name, "run": run.label,
-                    "ts": scenario.ts, "stop_time": scenario.duration,
-                    "not_included": left_out + ["sensor model"]}
+                    "ts": scenario.ts, "stop_time": scenario.duration, "fmi": fmi,
+                    "estimator": kind or "none", "fed_back": list(fed_back),
+                    "not_included": left_out, "notes": notes}
