@@ -25,13 +25,16 @@ import tempfile
 import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ..plant import FRICTION_MODELS, TD_COUPLINGS, PendulumParams
 from . import start_values
 from .check import check_fmu
-from .controller import _fmt, design_of, scenario_run, write_controller_fmu
+from .controller import ControllerDesign, _fmt, design_of, scenario_run, write_controller_fmu
 from .output import ExportError, atomic_output, output_path
+
+if TYPE_CHECKING:
+    from ..scenario import RunSpec, Scenario
 
 SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
@@ -155,6 +158,35 @@ def _plant_fmu(fmi: int) -> tuple[Path, str]:
     return locate()
 
 
+def _pack(target: Path, scenario: Scenario, run: RunSpec, design: ControllerDesign,
+          fed_back: tuple[str, ...],
+          plant: Path, plant_values: dict[str, float | int | bool], fmi: int,
+          notes: list[str]) -> None:
+    """Write the archive (see :func:`export_system`)."""
+    with tempfile.TemporaryDirectory(prefix="pendhil-ssp-") as tmp:
+        try:
+            ctl = write_controller_fmu(design, Path(tmp) / "StatePIController.fmu", fmi=fmi)
+        except ExportError as exc:
+            raise ExportError(f"cannot write {target}: its temporary controller FMU: {exc}"
+                              ) from None
+        packed = plant
+        if start_values.is_ours(plant):
+            packed = Path(tmp) / "PneumaticPendulum.fmu"
+            start_values.write_fmu(plant, packed, plant_values)
+        else:
+            notes.append(f"{plant} is not built on pendhil's glue: packed unchanged, the "
+                         "run's plant values only in resources/plant.ssv")
+        with atomic_output(target) as part, zipfile.ZipFile(part, "w",
+                                                            zipfile.ZIP_DEFLATED) as z:
+            z.writestr("SystemStructure.ssd",
+                       system_structure(scenario.name, scenario.ts, scenario.duration,
+                                        fed_back))
+            z.write(ctl, "resources/StatePIController.fmu")
+            z.write(packed, "resources/PneumaticPendulum.fmu")
+            z.writestr("resources/plant.ssv", ssv(plant_parameters(run.plant, run.x0)))
+            z.writestr("resources/controller.ssv", ssv(design.parameters))
+
+
 def export_system(scenario_name: str | None, run_label: str | None,
                   out: str | os.PathLike[str] = SSP_FILE, *,
                   estimator: str | None = "run", fmi: int = 2,
@@ -180,25 +212,12 @@ def export_system(scenario_name: str | None, run_label: str | None,
             if found == "env" else "the plant FMU")
     check_fmu(plant, ["u", *STATES, *plant_values], what=what)
     target = output_path(out, SSP_FILE, force=force)
-    notes = []
-    with tempfile.TemporaryDirectory(prefix="pendhil-ssp-") as tmp:
-        ctl = write_controller_fmu(design, Path(tmp) / "StatePIController.fmu", fmi=fmi)
-        packed = plant
-        if start_values.is_ours(plant):
-            packed = Path(tmp) / "PneumaticPendulum.fmu"
-            start_values.write_fmu(plant, packed, plant_values)
-        else:
-            notes.append(f"{plant} is not built on pendhil's glue: packed unchanged, the "
-                         "run's plant values only in resources/plant.ssv")
-        with atomic_output(target) as part, zipfile.ZipFile(part, "w",
-                                                            zipfile.ZIP_DEFLATED) as z:
-            z.writestr("SystemStructure.ssd",
-                       system_structure(scenario.name, scenario.ts, scenario.duration,
-                                        fed_back))
-            z.write(ctl, "resources/StatePIController.fmu")
-            z.write(packed, "resources/PneumaticPendulum.fmu")
-            z.writestr("resources/plant.ssv", ssv(plant_parameters(run.plant, run.x0)))
-            z.writestr("resources/controller.ssv", ssv(design.parameters))
+    notes: list[str] = []
+    try:
+        _pack(target, scenario, run, design, fed_back, plant, plant_values, fmi, notes)
+    except OSError as exc:  # the temporary FMUs (the archive itself: atomic_output)
+        raise ExportError(f"cannot write {target}: {exc.strerror or exc}; "
+                          "nothing written") from None
     left_out = {"sensor model": NOT_INCLUDED["sensor model"]}
     if run.disturbances:
         left_out["disturbances"] = NOT_INCLUDED["disturbances"]
