@@ -1,0 +1,93 @@
+"""A tool that recompiles our FMUs from their ``sources/`` gets the same FMU: fmpy's
+``create_cmake_project`` (FMI 2.0: the SourceFiles of modelDescription.xml; FMI 3.0:
+sources/buildDescription.xml, which once listed only fmi3.c and so gave a library without
+58 of its 75 functions) writes a CMake project, CMake builds it, and the rebuilt library
+exports the same functions and gives the same outputs as the shipped one over a run
+(exactly: same sources, same compiler; fmpy's project passes no -ffp-contract=off, which
+changes nothing on x86-64 without -mfma)."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+from pathlib import Path
+
+import fmpy
+import numpy as np
+import pytest
+from fmpy.util import create_cmake_project
+
+from pendhil.export.controller import design_of, write_controller_fmu
+from pendhil.fmu import FMU_NAME, fmi3_path, fmu_path
+
+pytestmark = pytest.mark.skipif(shutil.which("cmake") is None, reason="needs CMake")
+
+
+def _rebuild(fmu: Path, work: Path) -> Path:
+    project = work / "project"
+    project.mkdir()
+    create_cmake_project(str(fmu), str(project))
+    for cmd in (["cmake", "-S", str(project), "-B", str(project / "build"),
+                 "-DCMAKE_BUILD_TYPE=Release"], ["cmake", "--build", str(project / "build")]):
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+        assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    md = fmpy.read_model_description(str(fmu))
+    rebuilt = project / f"{md.modelName}.fmu"
+    assert rebuilt.is_file()
+    return rebuilt
+
+
+def _exports(fmu: Path, work: Path) -> set[str]:
+    unz = Path(fmpy.extract(str(fmu), unzipdir=str(work)))
+    (lib,) = [p for p in (unz / "binaries").rglob("*") if p.suffix in (".so", ".dylib", ".dll")]
+    out = subprocess.run(["nm", "-D", "--defined-only", str(lib)], capture_output=True,
+                         text=True, check=True).stdout
+    # the FMI functions (fmpy's project does not hide the internal ones as ours does)
+    return {name for name in (line.split()[-1] for line in out.splitlines() if " T " in line)
+            if name.startswith(("fmi2", "fmi3"))}
+
+
+def _plant_run(fmu: Path) -> np.ndarray:
+    t = np.arange(0.0, 1.0, 0.01)
+    u = np.array(list(zip(t, 0.8 * np.sin(7.0 * t), strict=True)),
+                 dtype=[("time", float), ("u", float)])
+    return fmpy.simulate_fmu(str(fmu), fmi_type="CoSimulation", stop_time=1.0,
+                             output_interval=1e-3, input=u,
+                             start_values={"theta": 0.01, "friction": 2})
+
+
+def _controller_run(fmu: Path) -> np.ndarray:
+    t = np.arange(0.0, 0.5, 0.001)
+    names = ("x", "x_dot", "theta", "theta_dot", "F", "F_dot")
+    cols = [0.05 * np.sin(3 * t), 0.15 * np.cos(3 * t), 0.02 * np.sin(11 * t),
+            0.22 * np.cos(11 * t), 30 * np.sin(5 * t), 150 * np.cos(5 * t)]
+    x = np.array(list(zip(t, *cols, strict=True)),
+                 dtype=[("time", float)] + [(n, float) for n in names])
+    return fmpy.simulate_fmu(str(fmu), stop_time=0.5, output_interval=1e-3, input=x,
+                             output=["u", "u_req", "w", "flags"])
+
+
+def _fmus(tmp: Path) -> dict[str, tuple[Path, object]]:
+    design = design_of("saturation", "back-calculation")
+    return {
+        "plant-fmi2": (fmu_path(), _plant_run),
+        "plant-fmi3": (fmi3_path(FMU_NAME)[0], _plant_run),
+        "controller-fmi2": (write_controller_fmu(design, tmp / "c2.fmu"), _controller_run),
+        "controller-fmi3": (write_controller_fmu(design, tmp / "c3.fmu", fmi=3),
+                            _controller_run),
+    }
+
+
+@pytest.mark.parametrize("which", ["plant-fmi2", "plant-fmi3", "controller-fmi2",
+                                   "controller-fmi3"])
+def test_the_fmu_rebuilt_from_its_sources_is_the_shipped_one(tmp_path, which):
+    shipped, run = _fmus(tmp_path)[which]
+    rebuilt = _rebuild(Path(shipped), tmp_path)
+    if shutil.which("nm"):
+        assert _exports(rebuilt, tmp_path / "r") == _exports(Path(shipped), tmp_path / "s")
+    a, b = run(Path(shipped)), run(rebuilt)  # type: ignore[operator]
+    assert a.dtype.names == b.dtype.names and len(a) == len(b) > 400
+    for name in a.dtype.names:
+        assert np.array_equal(a[name], b[name]), name
+    moving = [n for n in a.dtype.names if n != "time" and np.ptp(a[n]) > 0]
+    assert len(moving) >= 3  # a run that exercises the model, not a constant
