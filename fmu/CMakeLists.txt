@@ -33,6 +33,7 @@ set(FMI_GLUE ${CMAKE_CURRENT_SOURCE_DIR}/src/fmi2.c ${CMAKE_CURRENT_SOURCE_DIR}/
              ${CMAKE_CURRENT_SOURCE_DIR}/src/fmi2_state.c)
 set(FMI_GLUE_HEADERS ${CMAKE_CURRENT_SOURCE_DIR}/src/fmu_model.h
                      ${CMAKE_CURRENT_SOURCE_DIR}/src/fmu_resources.h
+                     ${CMAKE_CURRENT_SOURCE_DIR}/src/fmu_snapshot.h
                      ${CMAKE_CURRENT_SOURCE_DIR}/src/fmi2_instance.h
                      ${CMAKE_CURRENT_SOURCE_DIR}/include/fmi2Functions.h
                      ${CMAKE_CURRENT_SOURCE_DIR}/include/fmi2FunctionTypes.h
@@ -149,6 +150,7 @@ set(FMI3_GLUE ${CMAKE_CURRENT_SOURCE_DIR}/src/fmi3.c ${CMAKE_CURRENT_SOURCE_DIR}
               ${CMAKE_CURRENT_SOURCE_DIR}/src/fmi3_values.c)
 set(FMI3_GLUE_HEADERS ${CMAKE_CURRENT_SOURCE_DIR}/src/fmu_model.h
                       ${CMAKE_CURRENT_SOURCE_DIR}/src/fmu_resources.h
+                      ${CMAKE_CURRENT_SOURCE_DIR}/src/fmu_snapshot.h
                       ${CMAKE_CURRENT_SOURCE_DIR}/src/fmi3_instance.h
                       ${CMAKE_CURRENT_SOURCE_DIR}/include/fmi3Functions.h
                       ${CMAKE_CURRENT_SOURCE_DIR}/include/fmi3FunctionTypes.h

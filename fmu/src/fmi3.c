@@ -8,12 +8,14 @@
 #endif
 #include <math.h>
 #include <stdarg.h>
+#include <stddef.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "fmi3_instance.h"
 #include "fmu_resources.h"
+#include "fmu_snapshot.h"
 
 static const char *const log_categories[] = LOG_CATEGORIES;
 #define N_LOG_CATEGORIES (sizeof log_categories / sizeof log_categories[0])
@@ -216,6 +218,7 @@ fmi3Status fmi3Reset(fmi3Instance c_) {
 
 typedef struct {
     unsigned magic, size;
+    unsigned long long sum; /* serialized states: fmu_fnv1a with sum = 0 (fmu_snapshot.h) */
     ModelData m;
     Phase3 phase;
 } Snapshot3;
@@ -231,6 +234,7 @@ fmi3Status fmi3GetFMUState(fmi3Instance c_, fmi3FMUState *state) {
         return fail3(c, "fmi3GetFMUState: %s", "out of memory");
     s->magic = SNAP3_MAGIC;
     s->size = (unsigned)sizeof(Snapshot3);
+    s->sum = 0;
     s->m = c->m;
     s->phase = c->phase;
     *state = s;
@@ -240,7 +244,9 @@ fmi3Status fmi3GetFMUState(fmi3Instance c_, fmi3FMUState *state) {
 fmi3Status fmi3SetFMUState(fmi3Instance c_, fmi3FMUState state) {
     Instance3 *c = (Instance3 *)c_;
     const Snapshot3 *s = (const Snapshot3 *)state;
-    if (bad3(c, "fmi3SetFMUState", ANY3 & ~S3_ERROR)) return fmi3Error;
+    /* allowed after an error too: restoring an earlier state is how a master rolls back
+     * and retries (a state is never taken in the error state) */
+    if (bad3(c, "fmi3SetFMUState", ANY3)) return fmi3Error;
     if (!s || s->magic != SNAP3_MAGIC || s->size != sizeof(Snapshot3))
         return fail3(c, "fmi3SetFMUState: %s", "not a state of this FMU");
     c->m = s->m;
@@ -270,6 +276,12 @@ fmi3Status fmi3SerializeFMUState(fmi3Instance c_, fmi3FMUState state, fmi3Byte b
     if (!c || !state || !bytes || size < sizeof(Snapshot3))
         return fail3(c, "fmi3SerializeFMUState: %s", "bad argument");
     memcpy(bytes, state, sizeof(Snapshot3));
+    {
+        unsigned long long sum = 0;
+        memcpy(bytes + offsetof(Snapshot3, sum), &sum, sizeof sum);
+        sum = fmu_fnv1a(bytes, sizeof(Snapshot3));
+        memcpy(bytes + offsetof(Snapshot3, sum), &sum, sizeof sum);
+    }
     return fmi3OK;
 }
 
@@ -282,6 +294,13 @@ fmi3Status fmi3DeserializeFMUState(fmi3Instance c_, const fmi3Byte bytes[], size
     memcpy(&s, bytes, sizeof s);
     if (s.magic != SNAP3_MAGIC || s.size != sizeof(Snapshot3))
         return fail3(c, "fmi3DeserializeFMUState: %s", "not a state of this FMU build");
+    {
+        unsigned long long sum = s.sum;
+        s.sum = 0;
+        if (fmu_fnv1a(&s, sizeof s) != sum)
+            return fail3(c, "fmi3DeserializeFMUState: %s",
+                         "checksum mismatch (the serialized bytes were changed)");
+    }
     if (!*state && !(*state = calloc(1, sizeof(Snapshot3))))
         return fail3(c, "fmi3DeserializeFMUState: %s", "out of memory");
     memcpy(*state, &s, sizeof s);
