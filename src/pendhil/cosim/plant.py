@@ -1,7 +1,8 @@
 """The plant FMU in co-simulation: fmpy loads it, the step calls the binary directly.
 
 :class:`FmuPlant` lets fmpy read the model description, extract, instantiate and
-initialise the FMU (FMI 2.0 co-simulation), then steps it by calling ``fmi2SetReal``,
+initialise the FMU (FMI 2.0 co-simulation; FMI 3.0 through :mod:`.fmi3`), then steps it
+by calling ``fmi2SetReal``,
 ``fmi2DoStep`` and ``fmi2GetReal`` of the loaded shared library through fresh ctypes
 function pointers without ``argtypes``, with value-reference and value arrays built once
 (3.6 µs per step against 13.8 µs through fmpy's ``FMU2Slave`` methods,
@@ -27,6 +28,7 @@ from typing import Any
 
 from ..fmu import FmuError, fmu_path
 from ..plant import FRICTION_MODELS, TD_COUPLINGS, PendulumParams
+from .fmi3 import Fmi3Slave
 from .signals import MappedFmu, SignalMapError
 
 log = logging.getLogger(__name__)
@@ -106,8 +108,8 @@ class FmuPlant:
         md = read_model_description(path)
         if md.coSimulation is None:
             raise FmuError(f"{path} does not support co-simulation (FMI 2.0 CS needed)")
-        if md.fmiVersion != "2.0":
-            raise FmuError(f"{path} is FMI {md.fmiVersion}; FMI 2.0 is needed")
+        if md.fmiVersion not in ("2.0", "3.0"):
+            raise FmuError(f"{path} is FMI {md.fmiVersion}; FMI 2.0 or 3.0 is needed")
         self.model_description = md
         self._vars = {v.name: v for v in md.modelVariables}
         for name in INPUTS + OUTPUTS:
@@ -147,10 +149,14 @@ class FmuPlant:
         self._tolerance = tolerance
         self._slave: Any = None
         try:
-            self._slave = FMU2Slave(guid=md.guid, unzipDirectory=str(self._unzip),
-                                    modelIdentifier=md.coSimulation.modelIdentifier,
-                                    instanceName=instance_name)
-            self._slave.instantiate(callbacks=callbacks)
+            if md.fmiVersion == "3.0":  # the FMI 3.0 calls behind FMI 2.0 names (.fmi3)
+                self._slave = Fmi3Slave(md, str(self._unzip), instance_name, self.log.append)
+                self._slave.instantiate()
+            else:
+                self._slave = FMU2Slave(guid=md.guid, unzipDirectory=str(self._unzip),
+                                        modelIdentifier=md.coSimulation.modelIdentifier,
+                                        instanceName=instance_name)
+                self._slave.instantiate(callbacks=callbacks)
         except Exception as exc:
             msg = self._last_log()
             self._cleanup()
@@ -241,7 +247,7 @@ class FmuPlant:
             v = self._var(name)
             if name in _ENUM_PARAMS:
                 self._slave.setInteger([v.valueReference], [_ENUM_PARAMS[name].index(value)])
-            elif v.type == "Integer":
+            elif v.type in ("Integer", "Int32"):
                 self._slave.setInteger([v.valueReference], [int(value)])
             else:
                 self._slave.setReal([v.valueReference], [float(value)])
@@ -251,10 +257,13 @@ class FmuPlant:
 
     def _build_fast_path(self) -> None:
         slave = self._slave
-        lib = ctypes.CDLL(slave.dll._name, handle=slave.dll._handle)  # fresh pointers
-        self._fn_set = lib.fmi2SetReal
-        self._fn_get = lib.fmi2GetReal
-        self._fn_step = lib.fmi2DoStep
+        if isinstance(slave, Fmi3Slave):
+            self._fn_set, self._fn_get, self._fn_step = slave.fast_calls()
+        else:
+            lib = ctypes.CDLL(slave.dll._name, handle=slave.dll._handle)  # fresh pointers
+            self._fn_set = lib.fmi2SetReal
+            self._fn_get = lib.fmi2GetReal
+            self._fn_step = lib.fmi2DoStep
         self._comp = ctypes.c_void_p(slave.component)
         sent = [n for n in INPUTS if not self._lacks(n)]
         self._vr_in = (ctypes.c_uint * len(sent))(*(self._var(n).valueReference for n in sent))
@@ -362,7 +371,7 @@ class FmuPlant:
     def get(self, name: str) -> float:
         """Value of any Real or Integer variable by name (through fmpy; not per step)."""
         v = self._var(name)
-        if v.type == "Real":
+        if v.type in ("Real", "Float64"):
             return float(self._slave.getReal([v.valueReference])[0])
         return float(self._slave.getInteger([v.valueReference])[0])
 
