@@ -4,7 +4,7 @@
  * no fused multiply-add (-ffp-contract=off) and no -ffast-math every output is
  * bit-identical: the dot products are summed left to right, Ts.KI, Ts.Kb and the rate
  * step Ts.rate_limit are premultiplied, and the bumpless start sums exactly (fsum below,
- * as math.fsum).  One fmi2DoStep of Ts is one period of the block:
+ * as math.fsum).  One doStep (fmi2DoStep, fmi3DoStep) of Ts is one period of the block:
  *
  *   1. track:   if the `track` input is true and a step was taken before, the previous
  *               output is corrected with u_applied (StatePI.track; tracking mode only)
@@ -222,7 +222,7 @@ static int initialize(ModelData *m, const double *x, double u_now) {
 int model_do_step(ModelData *m, double h, char *msg, size_t len) {
     if (fabs(h - m->Ts) > 1e-9 * m->Ts) {
         snprintf(msg, len, "communication step %.17g s differs from the controller period "
-                 "Ts = %.17g s: one fmi2DoStep is one period of the discrete block", h, m->Ts);
+                 "Ts = %.17g s: one doStep is one period of the discrete block", h, m->Ts);
         return -1;
     }
     if (m->track && m->started) track(m, m->u_applied);
@@ -289,6 +289,8 @@ int model_set_real(ModelData *m, unsigned vr, double value, int running) {
     if (kind == 3) return VR_CALCULATED;
     if (running && kind == 2) return VR_FIXED;
     if (!isfinite(value) && (kind == 0 || running)) return VR_NOT_FINITE;
+    /* a tuned Kb is checked as model_check checks it at initialisation */
+    if (running && vr == vr_Kb && !(value > 0.0)) return VR_OUT_OF_RANGE;
     *p = value;
     if (running && kind == 1) derive(m); /* a tuned gain acts from the next step */
     return VR_OK;

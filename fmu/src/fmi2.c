@@ -278,6 +278,10 @@ static fmi2Status set_failed(Instance *c, const char *fn, unsigned vr, int rc, d
         logmsg(c, fmi2Error, "logStatusError",
                "%s: input (value reference %u) must be finite, got %g", fn, vr, v);
         break;
+    case VR_OUT_OF_RANGE:
+        logmsg(c, fmi2Error, "logStatusError",
+               "%s: value reference %u: %g is outside the parameter's allowed range", fn, vr, v);
+        break;
     case VR_FIXED:
         logmsg(c, fmi2Error, "logStatusError",
                "%s: value reference %u can only be set before initialisation ends "

@@ -141,16 +141,19 @@ fmi2Status fmi2DoStep(fmi2Component c_, fmi2Real t, fmi2Real h, fmi2Boolean noSe
     (void)noSetPrior;
     if (bad(c, "fmi2DoStep", ST_STEP)) return fmi2Error;
     if (!(h > 0.0) || !isfinite(h)) {
+        c->phase = ST_ERROR; /* every refused step locks, like a failed one */
         logmsg(c, fmi2Error, "logStatusError", "fmi2DoStep: step size %g must be > 0", h);
         return fmi2Error;
     }
     if (fabs(t - c->m.time) > 1e-9 * fmax(1.0, fabs(t))) {
+        c->phase = ST_ERROR; /* every refused step locks, like a failed one */
         logmsg(c, fmi2Error, "logStatusError",
                "fmi2DoStep: communication point %.17g differs from the FMU time %.17g", t,
                c->m.time);
         return fmi2Error;
     }
     if (c->stop_defined && t + h > c->stop_time + 1e-9 * fmax(1.0, fabs(c->stop_time))) {
+        c->phase = ST_ERROR; /* every refused step locks, like a failed one */
         logmsg(c, fmi2Error, "logStatusError",
                "fmi2DoStep: the step to %.17g s passes the stop time %.17g s of "
                "fmi2SetupExperiment", t + h, c->stop_time);

@@ -144,16 +144,19 @@ fmi3Status fmi3DoStep(fmi3Instance c_, fmi3Float64 t, fmi3Float64 h, fmi3Boolean
     if (earlyReturn) *earlyReturn = fmi3False;
     if (lastSuccessfulTime) *lastSuccessfulTime = c->m.time;
     if (!(h > 0.0) || !isfinite(h)) {
+        c->phase = S3_ERROR; /* every refused step locks, like a failed one */
         log3(c, fmi3Error, "logStatusError", "fmi3DoStep: step size %g must be > 0", h);
         return fmi3Error;
     }
     if (fabs(t - c->m.time) > 1e-9 * fmax(1.0, fabs(t))) {
+        c->phase = S3_ERROR; /* every refused step locks, like a failed one */
         log3(c, fmi3Error, "logStatusError",
              "fmi3DoStep: communication point %.17g differs from the FMU time %.17g", t,
              c->m.time);
         return fmi3Error;
     }
     if (c->stop_defined && t + h > c->stop_time + 1e-9 * fmax(1.0, fabs(c->stop_time))) {
+        c->phase = S3_ERROR; /* every refused step locks, like a failed one */
         log3(c, fmi3Error, "logStatusError",
              "fmi3DoStep: the step to %.17g s passes the stop time %.17g s", t + h,
              c->stop_time);

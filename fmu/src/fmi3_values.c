@@ -96,6 +96,9 @@ static fmi3Status set_failed3(Instance3 *c, const char *fn, unsigned vr, int rc,
     if (rc == VR_NOT_FINITE)
         log3(c, fmi3Error, "logStatusError", "%s: value reference %u must be finite, got %g",
              fn, vr, v);
+    else if (rc == VR_OUT_OF_RANGE)
+        log3(c, fmi3Error, "logStatusError",
+             "%s: value reference %u: %g is outside the parameter's allowed range", fn, vr, v);
     else if (rc == VR_FIXED)
         log3(c, fmi3Error, "logStatusError",
              "%s: value reference %u can only be set before initialisation ends", fn, vr);

@@ -25,7 +25,8 @@ enum {
     VR_UNKNOWN = -1,    /* no variable of this type has this value reference */
     VR_CALCULATED = -2, /* the variable is computed by the model, not settable */
     VR_FIXED = -3,      /* settable only before initialisation ends */
-    VR_NOT_FINITE = -4  /* the variable must be finite */
+    VR_NOT_FINITE = -4, /* the variable must be finite */
+    VR_OUT_OF_RANGE = -5 /* a tuned parameter outside the range model_check allows */
 };
 
 /* Start values: every variable to the start value its modelDescription.xml gives. */

@@ -113,7 +113,8 @@ def test_a_step_past_the_stop_time_is_refused(plant):
     with pytest.raises(FMICallException):
         f.doStep(0.002, 0.001)
     assert any("passes the stop time" in m for _, m in messages)
-    f.terminate()
+    with pytest.raises(FMICallException):  # the refusal locked the instance (Error state)
+        f.terminate()
     f.freeInstance()
 
 
