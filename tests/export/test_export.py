@@ -86,3 +86,36 @@ def test_cli_writes_the_fmu_and_reports_errors(tmp_path):
     assert (tmp_path / "StatePIController.fmu").is_file() and doc["run"] == "clamping"
     bad = subprocess.run([*cmd[:7], "--run", "nope"], capture_output=True, text=True)
     assert bad.returncode == 2 and "pendhil: error:" in bad.stderr and "no run" in bad.stderr
+
+
+def test_fmi3_export_is_the_fmi2_export(tmp_path):
+    """``export controller --fmi 3``: valid against the FMI 3.0 and buildDescription XSDs,
+    the same start values (XML and resources/start_values.txt) and the same outputs as the
+    FMI 2.0 export over a run (which is the Python block bit for bit, above)."""
+    import numpy as np
+    from official_schemas import assert_fmu_file_valid
+
+    cmd = [sys.executable, "-m", "pendhil", "export", "controller", "--scenario",
+           "saturation", "--run", "back-calculation", "--json"]
+    for fmi in (2, 3):
+        out = subprocess.run([*cmd, "--fmi", str(fmi), "--out", str(tmp_path / f"c{fmi}.fmu")],
+                             capture_output=True, text=True, check=True).stdout
+        assert json.loads(out)["fmi"] == fmi
+    c2, c3 = tmp_path / "c2.fmu", tmp_path / "c3.fmu"
+    assert assert_fmu_file_valid(c3) == "3.0" and assert_fmu_file_valid(c2) == "2.0"
+    s2, s3 = ({v.name: v.start for v in fmpy.read_model_description(str(c)).modelVariables
+               if v.start is not None} for c in (c2, c3))
+    assert {k: s3[k] for k in s2} == s2
+    with zipfile.ZipFile(c2) as z2, zipfile.ZipFile(c3) as z3:
+        assert z2.read("resources/start_values.txt") == z3.read("resources/start_values.txt")
+    rng = random.Random(5)
+    t = np.arange(0.0, 1.0, 1e-3)
+    names = ("x", "x_dot", "theta", "theta_dot", "F", "F_dot")
+    rows = [(tk, *(rng.gauss(0.0, s) for s in SCALE)) for tk in t]
+    x = np.array(rows, dtype=[("time", float)] + [(n, float) for n in names])
+    kw = {"stop_time": 1.0, "output_interval": 1e-3, "input": x,
+          "output": ["u", "u_req", "w", "flags"]}
+    r2, r3 = fmpy.simulate_fmu(str(c2), **kw), fmpy.simulate_fmu(str(c3), **kw)
+    for name in kw["output"]:
+        assert np.array_equal(r2[name], r3[name]), name
+    assert np.ptp(r2["u"]) > 1.0 and np.any(r2["flags"] & 1)  # moving, saturating
