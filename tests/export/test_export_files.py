@@ -6,6 +6,8 @@ command line in a subprocess."""
 
 from __future__ import annotations
 
+import io
+import json
 import os
 import resource
 import signal
@@ -130,3 +132,20 @@ def test_a_full_disk_is_one_error_line_and_leaves_nothing(tmp_path, what, limit)
     _one_error(_pendhil(*what, "--out", str(out), preexec=small_files),
                "cannot write", str(out), "nothing written")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_system_cli_takes_fmi_and_estimator(tmp_path):
+    out = tmp_path / "p.ssp"
+    proc = _pendhil("system", "--scenario", "measured-output", "--run", "luenberger",
+                    "--fmi", "3", "--estimator", "kalman", "--out", str(out), "--json")
+    assert proc.returncode == 0, proc.stderr
+    doc = json.loads(proc.stdout)
+    assert (doc["fmi"], doc["estimator"], doc["fed_back"]) == (3, "kalman", ["x", "theta", "F"])
+    assert set(doc["not_included"]) == {"sensor model", "disturbances"}
+    with zipfile.ZipFile(out) as z, \
+            zipfile.ZipFile(io.BytesIO(z.read("resources/StatePIController.fmu"))) as c:
+        assert b'fmiVersion="3.0"' in c.read("modelDescription.xml")
+        # the observer is on: Int32 estimator (config.h: vr_estimator = 212) = 1
+        assert "I 212 1 estimator" in c.read("resources/start_values.txt").decode()
+    proc = _pendhil("system", "--fmi", "4", "--out", str(tmp_path / "q.ssp"))
+    assert proc.returncode == 2 and "--fmi" in proc.stderr

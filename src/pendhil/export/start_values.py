@@ -96,8 +96,9 @@ def write_fmu(src: str | os.PathLike[str], dst: Path,
     """Copy the FMU ``src`` to ``dst`` with ``values`` as its start values (XML and
     resources/start_values.txt) and the ``extra`` files added."""
     if not is_ours(src):
-        raise ExportError(f"{src} has no {FILE}: not built on pendhil's FMI glue, so its "
-                          "binary would not run the start values its XML declares")
+        raise ExportError(f"{src} has no {FILE}: built before pendhil's FMI glue kept its "
+                          "start values there (run `pendhil fmu build`), or not on that glue; "
+                          "its binary would not run the start values its XML declares")
     with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w", zipfile.ZIP_DEFLATED) as z:
         xml = zin.read("modelDescription.xml")
         md, text = apply(xml, values, description)
