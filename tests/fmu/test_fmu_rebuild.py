@@ -91,3 +91,26 @@ def test_the_fmu_rebuilt_from_its_sources_is_the_shipped_one(tmp_path, which):
         assert np.array_equal(a[name], b[name]), name
     moving = [n for n in a.dtype.names if n != "time" and np.ptp(a[n]) > 0]
     assert len(moving) >= 3  # a run that exercises the model, not a constant
+
+
+def test_the_build_descriptions_name_every_glue_file():
+    """The source lists that recompiling tools read name every .c file of the glue they
+    need (the rebuild above shows it compiles; this shows which list to fix): FMI 3.0's
+    from fmu/fmi3/description.py's GLUE, FMI 2.0's in each modelDescription.xml."""
+    import importlib.util
+    import xml.etree.ElementTree as ET
+
+    fmu = Path(__file__).resolve().parents[2] / "fmu"
+    spec = importlib.util.spec_from_file_location("description", fmu / "fmi3" / "description.py")
+    assert spec is not None and spec.loader is not None
+    desc = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(desc)
+    assert set(desc.GLUE) == {p.name for p in (fmu / "src").glob("fmi3*.c")}
+    fmi2 = {p.name for p in (fmu / "src").glob("fmi2*.c")}
+    for model in ("PneumaticPendulum", "StatePIController"):
+        root = ET.parse(fmu / model / "modelDescription.xml").getroot()
+        for kind in root.findall("*/SourceFiles/.."):
+            names = {f.get("name") for f in kind.iter("File")}
+            assert fmi2 <= names, (model, kind.tag, fmi2 - names)
+        build = ET.parse(fmu / model / "buildDescription.xml").getroot()
+        assert set(desc.GLUE) <= {f.get("name") for f in build.iter("SourceFile")}, model
