@@ -70,6 +70,10 @@ static const char *fmu_resource_path(const char *loc, char *buf, size_t len) {
     return buf;
 }
 
+/* an object of this library, whose address names the library (a data address: MSVC
+ * warns on casting a function pointer to a data pointer) */
+static const char fmu_library_anchor = 0;
+
 /* resources/ of the unpacked FMU this library was loaded from
  * (<fmu>/binaries/<platform>/<lib> -> <fmu>/resources); NULL if unknown */
 static const char *fmu_library_resources(char *buf, size_t len) {
@@ -79,13 +83,13 @@ static const char *fmu_library_resources(char *buf, size_t len) {
     HMODULE h = NULL;
     if (!GetModuleHandleExA(GET_MODULE_HANDLE_EX_FLAG_FROM_ADDRESS |
                                 GET_MODULE_HANDLE_EX_FLAG_UNCHANGED_REFCOUNT,
-                            (LPCSTR)(void *)&fmu_library_resources, &h))
+                            (LPCSTR)&fmu_library_anchor, &h))
         return NULL;
     if (GetModuleFileNameA(h, buf, (DWORD)len) == 0) return NULL;
     buf[len - 1] = '\0';
 #else
     Dl_info info;
-    if (!dladdr((void *)&fmu_library_resources, &info) || !info.dli_fname) return NULL;
+    if (!dladdr((const void *)&fmu_library_anchor, &info) || !info.dli_fname) return NULL;
     snprintf(buf, len, "%s", info.dli_fname);
 #endif
     for (i = 0; i < 3; i++) { /* the file, <platform>, binaries */
