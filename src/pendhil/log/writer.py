@@ -53,6 +53,7 @@ from .batch import topic_payloads
 from .canlog import CanLogFile
 from .config import WriterConfig
 from .errors import SessionWriteError
+from .livelock import lock_for_writing
 from .mcapfile import (
     MAGIC,
     MESSAGE_HEAD,
@@ -104,6 +105,7 @@ class SessionWriter:
         #: the first write failure (then nothing more is written; see :meth:`_failed`)
         self.error: OSError | None = None
         self.lost = 0  # records received after a failure
+        self._can_log: CanLogFile | None = None
         self.pos = 0
         self._crc = 0  # CRC-32 of the data section written so far (stored in DataEnd)
         self._good = 0  # file length up to the last complete chunk and its indexes
@@ -112,6 +114,8 @@ class SessionWriter:
             # unbuffered: each write is one system call, and a failed one leaves nothing
             # queued in a buffer that a later flush would retry
             self.stream = open(self.part, "r+b", buffering=0)  # noqa: SIM115
+            # the live session's lock, held until the stream closes (pendhil.log.livelock)
+            lock_for_writing(self.stream.fileno())
             self.stream.truncate(0)
             self._head(cfg)
         except OSError as exc:
@@ -386,19 +390,22 @@ class SessionWriter:
                     self._cut(self._good)
                     self.stream.close()
                     return self._report(False)
-        self.stream.close()
-        try:
+        try:  # renamed while still open: the lock covers the file until it is a .mcap
             return self._report(True, str(finalize_name(self.part)))
         except OSError as exc:
             report = self._report(False)
             report["error"] = report["error"] or (
                 f"cannot rename {self.part}: {os_error_text(exc)}")
             return report
+        finally:
+            self.stream.close()
 
     def _write_end(self, status: str, counts: dict[str, Any], dropped: int) -> None:
         if self.error is not None:
             status = "error"
             counts = {**counts, "reason": self._error_text(), "records_lost": self.lost}
+        elif self._can_log is not None and self._can_log.error:
+            counts = {**counts, "can_log_error": self._can_log.error}
         self._metadata("end", {
             "status": status,
             "counts": json.dumps(counts, default=str),
@@ -414,9 +421,11 @@ class SessionWriter:
             os.fsync(self.stream.fileno())
 
     def _error_text(self) -> str:
+        can_error = self._can_log.error if self._can_log is not None else ""
         if self.error is None:
-            return ""
-        return f"cannot write {self.part}: {os_error_text(self.error)}"
+            return can_error
+        text = f"cannot write {self.part}: {os_error_text(self.error)}"
+        return f"{text}; {can_error}" if can_error else text
 
     def _report(self, complete: bool, path: str | None = None) -> dict[str, Any]:
         return {"complete": complete, "error": self._error_text(),
