@@ -140,7 +140,8 @@ def test_system_cli_takes_fmi_and_estimator(tmp_path):
                     "--fmi", "3", "--estimator", "kalman", "--out", str(out), "--json")
     assert proc.returncode == 0, proc.stderr
     doc = json.loads(proc.stdout)
-    assert (doc["fmi"], doc["estimator"], doc["fed_back"]) == (3, "kalman", ["x", "theta", "F"])
+    assert (doc["fmi"], doc["estimator"]) == (3, "kalman")
+    assert doc["fed_back"] == [["x", "x"], ["theta", "theta"], ["F_a", "F"]]
     assert set(doc["not_included"]) == {"sensor model", "disturbances"}
     with zipfile.ZipFile(out) as z, \
             zipfile.ZipFile(io.BytesIO(z.read("resources/StatePIController.fmu"))) as c:

@@ -160,8 +160,9 @@ def _python_run(scenario: str, label: str | None, n: int, *, jacobi: bool,
         x = (0.0,) * 6 if zero_start else run.x0
         u_prev = block.u  # the controller's output before its first step (u_safe)
         for k in range(n):
-            if est is not None:
-                x = est.update(Measurement(k * sc.ts, x[0], x[2], x[4], valid=True), u_prev)
+            if est is not None:  # y = [x, θ, F_a]: the plant's F_a output, as connected
+                f_a = 0.0 if zero_start and k == 0 else p.get("F_a")
+                x = est.update(Measurement(k * sc.ts, x[0], x[2], f_a, valid=True), u_prev)
             u = block.step(x)
             p.set_input(u_prev if jacobi else u)
             p.step(sc.ts)
@@ -213,7 +214,7 @@ def test_the_scenario_loop_with_its_estimator_inside_balances(tmp_path, master):
     balances like `pendhil sim`'s sequential loop (settled; the Jacobi delay moves the
     peak by less than 10 %)."""
     path, doc = export_system("default", None, tmp_path / "pendulum.ssp")
-    assert doc["estimator"] == "kalman" and doc["fed_back"] == list(MEASURED)
+    assert doc["estimator"] == "kalman" and doc["fed_back"] == [list(p) for p in MEASURED]
     n = 4000
     got = MASTERS[master](str(path), doc["ts"], n)
     ref = _python_run("default", None, n, jacobi=True, estimator="kalman",
@@ -223,7 +224,7 @@ def test_the_scenario_loop_with_its_estimator_inside_balances(tmp_path, master):
     seq = _python_run("default", None, n, jacobi=False, estimator="kalman")
     peak, peak_seq = (max(abs(r[0]) for r in rows) for rows in (got, seq))
     # fmpy's first y = 0 starts the filter at x̂ = 0 (init_from_first), far from x0: the
-    # first swing is larger (measured 0.0308 rad against 0.0145), then it settles too
+    # first swing is larger (measured 0.0307 rad against 0.0145), then it settles too
     assert abs(peak - peak_seq) <= (1.2 if master == "fmpy" else 0.1) * peak_seq, (
         peak, peak_seq)
     assert max(abs(r[0]) for r in got[-1000:]) < 1e-3  # settled over the last second

@@ -308,6 +308,9 @@ class NativeRun:
         s.stop_events = 1 if record else 0
         # sensors
         sensors = rig.sensors
+        # the acting force F_a = A_p (p_A − p_B) from the chamber pressures (FmuRig.read),
+        # else the force output itself: A_p = 0 tells the C loop which
+        s.A_p = rig._A_p if rig._A_p is not None else 0.0
         self.quantiser: QuantisingSensors | None = None
         if sensors is None:
             s.sensor_kind = 0

@@ -2,7 +2,8 @@
 
 The archive holds ``SystemStructure.ssd`` (two components, connected: the plant's state
 outputs to the controller's inputs of the same names — all six, or with the estimator
-inside the controller the measured three, x, theta and F — and the controller's ``u`` to
+inside the controller the measured three, x, theta and the acting force F_a (into its
+input F), as pendhil's loop measures them — and the controller's ``u`` to
 the plant's ``u``), both FMUs under ``resources/`` (FMI 2.0, or with ``fmi=3`` their FMI
 3.0 twins) and their parameter values as SSV files (``resources/plant.ssv``: the run's
 PendulumParams and initial state x0 as the plant's ``x_start`` … ``F_dot_start``
@@ -27,7 +28,7 @@ import zipfile
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from ..plant import FRICTION_MODELS, TD_COUPLINGS, PendulumParams
+from ..plant import ENUM_PARAMETERS, PendulumParams
 from . import start_values
 from .check import check_fmu
 from .controller import ControllerDesign, _fmt, design_of, scenario_run, write_controller_fmu
@@ -41,11 +42,16 @@ SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
 SSV = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
 OSP = "http://opensimulationplatform.com/SSP/OSPAnnotations"
 STATES = ("x", "x_dot", "theta", "theta_dot", "F", "F_dot")
-#: what the controller reads with the estimator inside: the measurements y
-MEASURED = ("x", "theta", "F")
+#: (plant output, controller input) with the estimator inside: the measurements y =
+#: [x, θ, F_a], the force that acts on the slider (what pendhil's FmuRig measures,
+#: A_p (p_A − p_B)), into the controller's inputs x, theta, F
+MEASURED = (("x", "x"), ("theta", "theta"), ("F_a", "F"))
+#: without it: the six states of the plant into the inputs of the same names
+FULL_STATE = tuple((s, s) for s in STATES)
 SSP_FILE = "pendulum.ssp"
-_UNITS = dict(zip(STATES, ("m", "m/s", "rad", "rad/s", "N", "N/s"), strict=True))
-_ENUMS = {"friction": FRICTION_MODELS, "td_coupling": TD_COUPLINGS}
+_UNITS = {**dict(zip(STATES, ("m", "m/s", "rad", "rad/s", "N", "N/s"), strict=True)),
+          "F_a": "N"}
+_ENUMS = ENUM_PARAMETERS
 
 for _prefix, _uri in (("ssd", SSD), ("ssc", SSC), ("ssv", SSV), ("osp", OSP)):
     ET.register_namespace(_prefix, _uri)
@@ -105,23 +111,24 @@ def _component(elements: ET.Element, name: str, source: str,
 
 
 def system_structure(name: str, ts: float, stop_time: float,
-                     fed_back: tuple[str, ...] = STATES) -> bytes:
-    """SystemStructure.ssd of the loop (see the module docstring); ``fed_back``: the plant
-    outputs the controller reads."""
+                     fed_back: tuple[tuple[str, str], ...] = FULL_STATE) -> bytes:
+    """SystemStructure.ssd of the loop (see the module docstring); ``fed_back``: (plant
+    output, controller input) pairs."""
     root = ET.Element(f"{{{SSD}}}SystemStructureDescription", version="1.0", name=name,
                       generationTool="pendhil export system")
     system = ET.SubElement(root, f"{{{SSD}}}System", name=name)
     elements = ET.SubElement(system, f"{{{SSD}}}Elements")
     _component(elements, "plant", "resources/PneumaticPendulum.fmu",
-               [("u", "input", "V")] + [(s, "output", _UNITS[s]) for s in STATES],
+               [("u", "input", "V")] + [(s, "output", _UNITS[s]) for s in STATES]
+               + [(o, "output", _UNITS[o]) for o, _ in fed_back if o not in STATES],
                "resources/plant.ssv")
     _component(elements, "controller", "resources/StatePIController.fmu",
-               [(s, "input", _UNITS[s]) for s in fed_back] + [("u", "output", "V")],
+               [(i, "input", _UNITS[i]) for _, i in fed_back] + [("u", "output", "V")],
                "resources/controller.ssv")
     connections = ET.SubElement(system, f"{{{SSD}}}Connections")
-    for s in fed_back:
+    for o, i in fed_back:
         ET.SubElement(connections, f"{{{SSD}}}Connection", startElement="plant",
-                      startConnector=s, endElement="controller", endConnector=s)
+                      startConnector=o, endElement="controller", endConnector=i)
     ET.SubElement(connections, f"{{{SSD}}}Connection", startElement="controller",
                   startConnector="u", endElement="plant", endConnector="u")
     units = ET.SubElement(root, f"{{{SSD}}}Units")
@@ -159,7 +166,7 @@ def _plant_fmu(fmi: int) -> tuple[Path, str]:
 
 
 def _pack(target: Path, scenario: Scenario, run: RunSpec, design: ControllerDesign,
-          fed_back: tuple[str, ...],
+          fed_back: tuple[tuple[str, str], ...],
           plant: Path, plant_values: dict[str, float | int | bool], fmi: int,
           notes: list[str]) -> None:
     """Write the archive (see :func:`export_system`)."""
@@ -205,12 +212,12 @@ def export_system(scenario_name: str | None, run_label: str | None,
     kind = run.estimator.type if estimator == "run" else estimator
     kind = None if kind in (None, "none") else kind
     design = design_of(scenario_name, run.label, kind)
-    fed_back = MEASURED if kind is not None else STATES
+    fed_back = MEASURED if kind is not None else FULL_STATE
     plant, found = _plant_fmu(fmi)
     plant_values = plant_start_values(run.plant, run.x0)
     what = (f"the plant FMU ($PENDHIL_FMU={os.environ.get('PENDHIL_FMU')})"
             if found == "env" else "the plant FMU")
-    check_fmu(plant, ["u", *STATES, *plant_values], what=what)
+    check_fmu(plant, ["u", *STATES, *(o for o, _ in fed_back), *plant_values], what=what)
     target = output_path(out, SSP_FILE, force=force)
     notes: list[str] = []
     try:
@@ -223,5 +230,5 @@ def export_system(scenario_name: str | None, run_label: str | None,
         left_out["disturbances"] = NOT_INCLUDED["disturbances"]
     return target, {"path": target, "scenario": scenario.name, "run": run.label,
                     "ts": scenario.ts, "stop_time": scenario.duration, "fmi": fmi,
-                    "estimator": kind or "none", "fed_back": list(fed_back),
+                    "estimator": kind or "none", "fed_back": [list(p) for p in fed_back],
                     "not_included": left_out, "notes": notes}

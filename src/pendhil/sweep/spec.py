@@ -27,13 +27,14 @@ A sweep file (the shipped ones are in ``sweeps/*.toml`` next to this module)::
 
 Keys: ``design`` (``paper``, ``min-norm``, ``integrate:N``: state-PI members; ``ackermann``:
 state-P at the first six poles), ``delay``, ``ts``, ``duration``, ``plant.<any
-PendulumParams field>``, ``controller.<key>``, ``estimator.<key>``, ``sensors.noise`` /
-``sensors.resolution`` (or one channel: ``.x``, ``.theta``, ``.F``), ``initial.x0`` (or one
-state: ``.x``, ``.x_dot``, ``.theta``, ``.theta_dot``, ``.F``, ``.F_dot``),
-``disturbances.<i>.<t|duration|amplitude|kind>``. ``design``, ``controller.*``,
-``estimator.*`` and ``ts`` are the designer's choices; every other key is the world the
-design meets. Everything is checked before anything runs; errors name the key
-(:class:`SweepError`).
+PendulumParams field>`` (also ``plant.actuator`` = ``"paper"`` | ``"pneumatic"`` and the
+pneumatic actuator's ``plant.V_dead``, ``plant.C_valve``, …), ``controller.<key>``,
+``estimator.<key>``, ``sensors.noise`` / ``sensors.resolution`` (or one channel: ``.x``,
+``.theta``, ``.F``), ``initial.x0`` (or one state: ``.x``, ``.x_dot``, ``.theta``,
+``.theta_dot``, ``.F``, ``.F_dot``), ``disturbances.<i>.<t|duration|amplitude|kind>``.
+``design``, ``controller.*``, ``estimator.*`` and ``ts`` are the designer's choices; every
+other key is the world the design meets. Everything is checked before anything runs; errors
+name the key (:class:`SweepError`).
 """
 
 from __future__ import annotations
@@ -48,7 +49,7 @@ from pathlib import Path
 from typing import Any, Literal, cast
 
 from ..errors import PendhilError
-from ..plant import PendulumParams
+from ..plant import TEXT_PARAMETERS, PendulumParams
 from ..scenario import RunSpec, Scenario, ScenarioError, load_scenario, parse_scenario
 from ..scenario.spec import ControllerSpec, EstimatorSpec
 from .columns import TIMING_COLUMNS, metric_keys
@@ -155,7 +156,7 @@ def check_key(where: str, key: str, n_dist: int) -> str:
     if key in ("ts", "duration"):
         return "number"
     if head == "plant" and len(parts) == 2 and parts[1] in plant:
-        return "str" if parts[1] in ("friction", "td_coupling") else "number"
+        return "str" if parts[1] in TEXT_PARAMETERS else "number"
     if head in ("controller", "estimator") and len(parts) == 2:
         cls = ControllerSpec if head == "controller" else EstimatorSpec
         if parts[1] in {f.name for f in fields(cls)}:
