@@ -4,13 +4,16 @@ Examples::
 
     pendhil log list                      # sessions in ./logs: scenario, duration, status,
                                           # outcome (balanced / fell)
-    pendhil log list --dir runs/ --json
+    pendhil log list runs/ --json         # another directory (also --dir runs/)
     pendhil log info logs/20261212-120000-paper-fig6.mcap
     pendhil log recover logs/20261212-120000-paper-fig6.mcap.part   # after a crash
-    pendhil log export FILE --format candump        # the bus for CAN tools (also asc, blf, csv)
+    pendhil log export FILE --format candump        # the bus for CAN tools (also asc, blf,
+                                                    # csv, trc, mf4)
     pendhil log export FILE --format parquet --topic /plant/state   # a topic as a table
-    pendhil log export FILE --format csv --topic all --out DIR      # every numeric topic
-    pendhil log export FILE --format ros2           # a ROS 2 bag (rosbags, ros2 bag)
+    pendhil log export FILE --format parquet --topic session        # one row per tick
+    pendhil log export FILE --format csv --topic all --out DIR/     # every numeric topic
+    pendhil log export FILE --format ros2           # a ROS 2 bag directory (ros2 bag)
+    pendhil log export FILE --format foxglove       # the session's Foxglove layout
 
 ``pendhil log`` alone is ``pendhil log list`` (as ``pendhil fmu`` alone is ``fmu path``).
 
@@ -38,6 +41,8 @@ from ..log.export import (
     export_table,
     numeric_topics,
 )
+from ..log.export import written as export_written
+from ..log.layout import layout_text, session_layout
 from ..log.livelock import is_live
 from ..log.reader import Session
 from ..log.ros2 import export_ros2
@@ -49,6 +54,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.set_defaults(log_command="list", dir="logs", json=False)
     p = sub.add_parser("list", help="sessions in a directory (default ./logs); "
                        "'incomplete' = did not close cleanly (a .part or a cut .mcap)")
+    p.add_argument("dir_arg", nargs="?", default=None, metavar="DIR",
+                   help="directory to list (default logs; the same as --dir)")
     p.add_argument("--dir", default="logs", help="directory to list (default logs)")
     p.add_argument("--json", action="store_true", help="one JSON document on stdout")
     p = sub.add_parser("info", help="topics, metadata, attachments of one session")
@@ -62,23 +69,37 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     p.add_argument("--delete", action="store_true",
                    help="delete the .part once the recovered file verified")
     p.add_argument("--json", action="store_true", help="one JSON document on stdout")
-    p = sub.add_parser("export", help="the CAN frames for CAN tools (candump, asc, blf, csv) "
+    p = sub.add_parser("export", help="the CAN frames for CAN tools (candump, asc, blf, csv, "
+                       "trc, mf4) "
                        "or numeric topics as tables (parquet, csv with --topic)")
     p.add_argument("file", help="a .mcap (or .mcap.part) session file")
     p.add_argument("--format", required=True,
-                   choices=sorted(set(CAN_FORMATS) | set(TABLE_FORMATS) | {"ros2"}),
-                   help="candump|asc|blf|csv: /can/frames through python-can's writers; "
+                   choices=sorted(set(CAN_FORMATS) | set(TABLE_FORMATS)
+                                  | {"ros2", "foxglove"}),
+                   help="candump|asc|blf|csv|trc|mf4: /can/frames through python-can's "
+                   "writers (mf4 needs asammdf); "
                    "parquet|csv with --topic: a topic's fields as columns, t in s; "
-                   "ros2: the session as a ROS 2 bag (MCAP profile ros2) for rosbags")
+                   "ros2: the session as a ROS 2 bag (MCAP profile ros2) for rosbags; "
+                   "foxglove: the session's Foxglove/Lichtblick layout (its u limit, "
+                   "stroke and disturbances)")
     p.add_argument("--topic", action="append", default=None,
-                   help="a numeric topic (/plant/state or plant), repeatable, or 'all' "
-                   "(parquet's default: all)")
+                   help="a numeric topic (/plant/state or plant), /events, 'session' (one "
+                   "row per control tick, keyed by cycle), repeatable, or 'all' (every "
+                   "numeric topic; parquet's default)")
     p.add_argument("--out", default=None,
-                   help="output file (a directory when several topics are written); "
-                   "default beside the session, named after it")
-    p.add_argument("--channel", type=int, default=0,
-                   help="CAN channel number written into the frames (default 0)")
+                   help="output file, or a directory (an existing one, or a path ending in "
+                   "'/', or whenever several topics are written): the default name "
+                   "inside it; default beside the session, named after it")
+    p.add_argument("--channel", type=_channel, default=None,
+                   help="CAN channel written into the frames: a number or an interface "
+                   "name (default: the session's bus channel, e.g. vcan0; candump writes "
+                   "the name, asc/blf/trc its number)")
     p.add_argument("--json", action="store_true", help="one JSON document on stdout")
+
+
+def _channel(text: str) -> int | str:
+    """--channel: a number, or an interface name such as vcan0."""
+    return int(text) if text.isdigit() else text
 
 
 def outcome(s: Session) -> str:
@@ -112,7 +133,7 @@ def _summary(s: Session) -> dict[str, Any]:
 
 
 def _list(args: argparse.Namespace) -> int:
-    d = Path(args.dir)
+    d = Path(getattr(args, "dir_arg", None) or args.dir)
     if not d.is_dir():
         raise LogError(f"no such directory: {d}")
     files = sorted(list(d.glob("*.mcap")) + list(d.glob("*.mcap.part")))
@@ -238,33 +259,45 @@ def _recover(args: argparse.Namespace) -> int:
     return 0
 
 
+def _out_path(out: str | None, default: Path, *, directory: bool = False) -> Path:
+    """Where one export goes: ``default`` (beside the session) without ``--out``; inside
+    ``--out`` under the default name when it is a directory (it exists as one, ends in a
+    path separator, or ``directory``: several files are written); else ``--out`` itself."""
+    if out is None:
+        return default
+    p = Path(out)
+    if directory or p.is_dir() or out.endswith(("/", "\\")):
+        p.mkdir(parents=True, exist_ok=True)
+        return p / default.name
+    return p
+
+
 def _export(args: argparse.Namespace) -> int:
     s = open_session(args.file)
     written: list[dict[str, Any]] = []
     topics = args.topic
+    stem = s.path.name.removesuffix(".part").removesuffix(".mcap")
     if topics is None and args.format == "parquet":
         topics = ["all"]
     if args.format == "ros2":
-        out = Path(args.out) if args.out else s.path.with_name(
-            s.path.name.removesuffix(".part").removesuffix(".mcap") + ".ros2.mcap")
+        out = _out_path(args.out, s.path.with_name(stem + ".ros2"))
         n = export_ros2(s, out)
         written.append({"topic": "*", "path": str(out), "rows": n})
+    elif args.format == "foxglove":
+        out = _out_path(args.out, s.path.with_name(stem + ".foxglove-layout.json"))
+        with export_written(out):
+            out.write_text(layout_text(session_layout(s)), encoding="utf-8")
+        written.append({"topic": "layout", "path": str(out), "rows": 1})
     elif topics is None:
-        out = Path(args.out) if args.out else default_path(s, args.format)
+        out = _out_path(args.out, default_path(s, args.format))
         n = export_can(s, out, args.format, args.channel)
         written.append({"topic": "/can/frames", "path": str(out), "rows": n})
     else:
         names = numeric_topics(s) if "all" in topics else \
             [Session._topic_name(t) for t in topics]
-        several = len(names) > 1
         for name in names:
-            if args.out is None:
-                out = default_path(s, args.format, name)
-            elif several:
-                Path(args.out).mkdir(parents=True, exist_ok=True)
-                out = Path(args.out) / default_path(s, args.format, name).name
-            else:
-                out = Path(args.out)
+            out = _out_path(args.out, default_path(s, args.format, name),
+                            directory=len(names) > 1)
             n = export_table(s, name, out, args.format)
             written.append({"topic": name, "path": str(out), "rows": n})
     if args.json:

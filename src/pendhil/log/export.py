@@ -29,7 +29,6 @@ session clock, ``log_time`` the MCAP log time (Unix ns).
 from __future__ import annotations
 
 import contextlib
-import csv
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -37,6 +36,7 @@ from typing import Any
 import can
 import numpy as np
 
+from .canlog import bus_channel, have_asammdf, set_asc_date
 from .errors import LogError
 from .naming import os_error_text
 from .reader import Session, TopicData
@@ -48,12 +48,14 @@ CAN_FORMATS: dict[str, tuple[type[Any], str]] = {
     "asc": (can.io.ASCWriter, ".asc"),
     "blf": (can.io.BLFWriter, ".blf"),
     "csv": (can.io.CSVWriter, ".csv"),
+    "trc": (can.io.TRCWriter, ".trc"),
+    "mf4": (can.io.MF4Writer, ".mf4"),  # needs asammdf (named when it is missing)
 }
 TABLE_FORMATS = ("parquet", "csv")
 CAN_TOPIC = TOPIC_BY_KEY["can"].topic
 
 
-def can_messages(s: Session, channel: int = 0) -> Iterator[can.Message]:
+def can_messages(s: Session, channel: int | str = 0) -> Iterator[can.Message]:
     """The session's ``/can/frames`` as python-can messages, in log-time order:
     timestamp = log time (Unix s), 11-bit or 29-bit ID by value, data cut to the DLC,
     ``is_rx`` = the recorded direction, ``channel`` as given."""
@@ -77,9 +79,17 @@ def default_path(s: Session, fmt: str, topic: str | None = None) -> Path:
     return s.path.with_name(f"{stem}.{slug}.{fmt}")
 
 
-def export_can(s: Session, path: str | Path, fmt: str, channel: int = 0) -> int:
+def export_can(s: Session, path: str | Path, fmt: str,
+               channel: int | str | None = None) -> int:
     """Write the session's CAN frames to ``path`` in ``fmt`` (a key of ``CAN_FORMATS``)
-    with python-can's writer for it; returns the number of frames written."""
+    with python-can's writer for it; returns the number of frames written. ``channel``
+    (default: the session's bus channel) goes into every frame; an ASC file's ``date``
+    header is the session start."""
+    if channel is None:
+        channel = bus_channel(s.metadata)
+    if fmt == "mf4" and not have_asammdf():
+        raise LogError(f"cannot write {path}: the mf4 format (ASAM MDF) needs asammdf, "
+                       "which is not installed (pip install asammdf)")
     if fmt not in CAN_FORMATS:
         raise LogError(f"unknown CAN log format {fmt!r} (one of {', '.join(CAN_FORMATS)})")
     if not s.has("can"):
@@ -89,6 +99,7 @@ def export_can(s: Session, path: str | Path, fmt: str, channel: int = 0) -> int:
     n = 0
     with written(path):
         writer = cls(str(path))
+        set_asc_date(writer, s.start_ns)
         try:
             for msg in can_messages(s, channel):
                 writer.on_message_received(msg)
@@ -123,48 +134,26 @@ def numeric_topics(s: Session) -> list[str]:
 
 
 def table_columns(td: TopicData) -> dict[str, np.ndarray]:
-    """Column name → 1-D array: ``t`` (s), every field by name (fixed arrays split into
-    ``name_0`` … ``name_{n-1}``), and ``log_time`` (Unix ns)."""
-    cols: dict[str, np.ndarray] = {"t": np.asarray(td.t, dtype=np.float64)}
-    for name in td.fields:
-        if name == "t":
-            continue
-        a = np.asarray(td.data[name])
-        if a.ndim == 2:
-            for k in range(a.shape[1]):
-                cols[f"{name}_{k}"] = np.ascontiguousarray(a[:, k])
-        else:
-            cols[name] = np.ascontiguousarray(a)
-    cols["log_time"] = np.asarray(td.log_time, dtype=np.int64)
-    return cols
+    """Column name → 1-D array (:meth:`TopicData.columns`)."""
+    return td.columns()
 
 
 def export_table(s: Session, topic: str, path: str | Path, fmt: str) -> int:
-    """Write one numeric topic as a table (``parquet`` or ``csv``); returns the rows."""
+    """Write one topic, ``/events`` or the whole-session table (``session``) as a table
+    (``parquet`` or ``csv``) with its units and the session's metadata
+    (:mod:`pendhil.log.tables`); returns the rows."""
+    from .tables import csvw_path, topic_table, write_table
+
     if fmt not in TABLE_FORMATS:
         raise LogError(f"a topic exports as {' or '.join(TABLE_FORMATS)}, not {fmt!r}")
-    cols = table_columns(s.topic(topic))
-    with written(path):
-        if fmt == "parquet":
-            _write_parquet(cols, Path(path))
-        else:
-            _write_csv(cols, Path(path))
-    return len(cols["t"])
-
-
-def _write_parquet(cols: dict[str, np.ndarray], path: Path) -> None:
-    import pyarrow as pa
-    import pyarrow.parquet as pq
-
-    pq.write_table(pa.table({k: pa.array(v) for k, v in cols.items()}), path)
-
-
-def _write_csv(cols: dict[str, np.ndarray], path: Path) -> None:
-    names = list(cols)
-    with path.open("w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(names)
-        # repr of a Python float is the shortest text that reads back to the same double
-        rows = zip(*(cols[n].tolist() for n in names), strict=True)
-        for row in rows:
-            w.writerow([int(v) if isinstance(v, bool) else v for v in row])
+    table = topic_table(s, topic)
+    p = Path(path)
+    try:
+        with written(path):
+            write_table(table, p, fmt)
+    except LogError:
+        if fmt == "csv":  # the sidecar goes with its table
+            with contextlib.suppress(OSError):
+                csvw_path(p).unlink()
+        raise
+    return len(table)
