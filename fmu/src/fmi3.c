@@ -3,13 +3,19 @@
  * (fmu_model.h), so one model.c builds both FMUs. Holds no model knowledge; values are
  * in fmi3_values.c. Scheduled execution, clocks, directional derivatives and the
  * co-simulation event mode are not provided (each returns fmi3Error with a message). */
+#if !defined(_WIN32) && !defined(_GNU_SOURCE)
+#define _GNU_SOURCE /* dladdr (fmu_resources.h) */
+#endif
 #include <math.h>
 #include <stdarg.h>
+#include <stddef.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "fmi3_instance.h"
+#include "fmu_resources.h"
+#include "fmu_snapshot.h"
 
 static const char *const log_categories[] = LOG_CATEGORIES;
 #define N_LOG_CATEGORIES (sizeof log_categories / sizeof log_categories[0])
@@ -23,7 +29,7 @@ unsigned log_bit3(const char *category) {
 }
 
 void log3(Instance3 *c, fmi3Status status, const char *category, const char *fmt, ...) {
-    char buf[512];
+    char buf[1024];
     va_list ap;
     if (!c || !c->logger) return;
     if (status == fmi3OK && !(c->log_mask & log_bit3(category))) return;
@@ -70,13 +76,14 @@ fmi3Status fmi3SetDebugLogging(fmi3Instance c_, fmi3Boolean loggingOn, size_t n,
     return fmi3OK;
 }
 
-/* resourcePath is a native directory path (with a trailing separator) in FMI 3.0 */
+/* resourcePath is a native directory path (with a trailing separator) in FMI 3.0;
+ * fmu_resources.h finds the start values there or beside the library */
 static fmi3Instance instantiate(fmi3String name, fmi3String token, fmi3String resources,
                                 fmi3Boolean loggingOn, int me, fmi3InstanceEnvironment env,
                                 fmi3LogMessageCallback logger) {
     Instance3 *c;
-    char dir[1024], msg[256];
-    size_t n;
+    char dir[1024], lib[1024], msg[1400];
+    const char *res;
     if (!token || strcmp(token, MODEL_GUID) != 0) {
         if (logger) {
             char buf[256];
@@ -94,12 +101,8 @@ static fmi3Instance instantiate(fmi3String name, fmi3String token, fmi3String re
     c->log_mask = loggingOn ? ALL_LOG_CATEGORIES : 0u;
     snprintf(c->name, sizeof c->name, "%s", name ? name : MODEL_IDENTIFIER);
     model_set_defaults(&c->m);
-    if (resources) {
-        snprintf(dir, sizeof dir, "%s", resources);
-        n = strlen(dir);
-        while (n > 1 && (dir[n - 1] == '/' || dir[n - 1] == '\\')) dir[--n] = '\0';
-    }
-    if (model_load_resources(&c->m, resources ? dir : NULL, msg, sizeof msg) != 0) {
+    res = fmu_load_start_values(&c->m, resources, dir, lib, sizeof dir, msg, sizeof msg);
+    if (!res || model_load_resources(&c->m, res, msg, sizeof msg) != 0) {
         log3(c, fmi3Error, "logStatusError", "fmi3Instantiate: %s", msg);
         free(c);
         return NULL;
@@ -215,6 +218,7 @@ fmi3Status fmi3Reset(fmi3Instance c_) {
 
 typedef struct {
     unsigned magic, size;
+    unsigned long long sum; /* serialized states: fmu_fnv1a with sum = 0 (fmu_snapshot.h) */
     ModelData m;
     Phase3 phase;
 } Snapshot3;
@@ -230,6 +234,7 @@ fmi3Status fmi3GetFMUState(fmi3Instance c_, fmi3FMUState *state) {
         return fail3(c, "fmi3GetFMUState: %s", "out of memory");
     s->magic = SNAP3_MAGIC;
     s->size = (unsigned)sizeof(Snapshot3);
+    s->sum = 0;
     s->m = c->m;
     s->phase = c->phase;
     *state = s;
@@ -239,7 +244,9 @@ fmi3Status fmi3GetFMUState(fmi3Instance c_, fmi3FMUState *state) {
 fmi3Status fmi3SetFMUState(fmi3Instance c_, fmi3FMUState state) {
     Instance3 *c = (Instance3 *)c_;
     const Snapshot3 *s = (const Snapshot3 *)state;
-    if (bad3(c, "fmi3SetFMUState", ANY3 & ~S3_ERROR)) return fmi3Error;
+    /* allowed after an error too: restoring an earlier state is how a master rolls back
+     * and retries (a state is never taken in the error state) */
+    if (bad3(c, "fmi3SetFMUState", ANY3)) return fmi3Error;
     if (!s || s->magic != SNAP3_MAGIC || s->size != sizeof(Snapshot3))
         return fail3(c, "fmi3SetFMUState: %s", "not a state of this FMU");
     c->m = s->m;
@@ -269,6 +276,12 @@ fmi3Status fmi3SerializeFMUState(fmi3Instance c_, fmi3FMUState state, fmi3Byte b
     if (!c || !state || !bytes || size < sizeof(Snapshot3))
         return fail3(c, "fmi3SerializeFMUState: %s", "bad argument");
     memcpy(bytes, state, sizeof(Snapshot3));
+    {
+        unsigned long long sum = 0;
+        memcpy(bytes + offsetof(Snapshot3, sum), &sum, sizeof sum);
+        sum = fmu_fnv1a(bytes, sizeof(Snapshot3));
+        memcpy(bytes + offsetof(Snapshot3, sum), &sum, sizeof sum);
+    }
     return fmi3OK;
 }
 
@@ -281,6 +294,13 @@ fmi3Status fmi3DeserializeFMUState(fmi3Instance c_, const fmi3Byte bytes[], size
     memcpy(&s, bytes, sizeof s);
     if (s.magic != SNAP3_MAGIC || s.size != sizeof(Snapshot3))
         return fail3(c, "fmi3DeserializeFMUState: %s", "not a state of this FMU build");
+    {
+        unsigned long long sum = s.sum;
+        s.sum = 0;
+        if (fmu_fnv1a(&s, sizeof s) != sum)
+            return fail3(c, "fmi3DeserializeFMUState: %s",
+                         "checksum mismatch (the serialized bytes were changed)");
+    }
     if (!*state && !(*state = calloc(1, sizeof(Snapshot3))))
         return fail3(c, "fmi3DeserializeFMUState: %s", "out of memory");
     memcpy(*state, &s, sizeof s);

@@ -231,6 +231,8 @@ def unsupported(session: SimSession) -> str | None:
         return "the estimator does not have 6 states and at most 3 outputs"
     if loop.estimator is not est:
         return "the loop's estimator is not the run's"
+    if session.plant.model_description.fmiVersion != "2.0":
+        return "an FMI 3.0 plant (the C loop calls the FMI 2.0 functions)"
     if len(OUTPUTS) > MAX_OUT or session.plant._n_out.value != len(OUTPUTS):
         return f"the plant reads {session.plant._n_out.value} outputs (at most {MAX_OUT})"
     sensors = session.rig.sensors
