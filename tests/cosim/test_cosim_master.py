@@ -90,7 +90,9 @@ def test_run_scenario_records_a_session(tmp_path):
     n = sc.steps + 1
     assert counts["/plant/state"] == n and counts["/controller"] == n
     assert counts["/measurement"] == n
-    assert counts["/disturbance"] == 3  # start, pulse on, pulse off
+    # stored as steps (pendhil.log.steps): the start value, at each of the two changes the
+    # value that held until then and the new one, and the last value again at the end
+    assert counts["/disturbance"] == 1 + 2 * 2 + 1
     assert "scenario.toml" in attachments
     assert res.metrics["balanced"] is True
     assert res.metrics["max_abs_u"] == pytest.approx(np.max(np.abs(res.u)))
