@@ -114,3 +114,42 @@ def test_parameters_reach_the_fmu():
     with FmuPlant(PendulumParams(stroke=0.4, friction="off")) as plant:
         assert plant.get("stroke") == 0.4
         assert plant.get("friction") == 0.0
+
+
+_LATE_LOGGER = """
+import gc, fmpy
+from fmpy.fmi2 import FMU2Slave
+from pendhil.cosim.plant import FmuPlant
+from pendhil.fmu import fmu_path
+from pendhil.plant import PendulumParams
+path = str(fmu_path())
+p = FmuPlant(PendulumParams(), fmu=path)
+p.close()
+del p
+gc.collect()
+md = fmpy.read_model_description(path)
+s = FMU2Slave(guid=md.guid, unzipDirectory=fmpy.extract(path),
+              modelIdentifier=md.coSimulation.modelIdentifier, instanceName="later")
+s.instantiate(loggingOn=True)  # fmpy's own callbacks, through its logger proxy
+s.setupExperiment(startTime=0)
+s.setReal([next(v.valueReference for v in md.modelVariables if v.name == "V_dead")], [-1.0])
+s.enterInitializationMode()
+try:
+    s.exitInitializationMode()  # refused: the FMU logs why
+except Exception as exc:
+    print("refused:", type(exc).__name__)
+"""
+
+
+def test_a_later_fmu_logs_safely_after_a_plant_closed():
+    """fmpy's logger proxy keeps the last logger it was given in one process-wide pointer;
+    a closed FmuPlant's logger must stay callable (it crashed the process with SIGILL when
+    the next FMU logged, before the callback was kept alive)."""
+    import os
+    import subprocess
+    import sys
+
+    r = subprocess.run([sys.executable, "-c", _LATE_LOGGER], capture_output=True, text=True,
+                       timeout=120, env=os.environ.copy())
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert "refused: FMICallException" in r.stdout

@@ -21,6 +21,7 @@ import logging
 import math
 import shutil
 import struct
+import weakref
 from collections import deque
 from collections.abc import Mapping
 from pathlib import Path
@@ -33,6 +34,10 @@ from .fmi3 import Fmi3Slave
 from .signals import MappedFmu, SignalMapError
 
 log = logging.getLogger(__name__)
+
+#: every FMU logger callback handed to fmpy's process-wide logger proxy (see FmuPlant);
+#: a few hundred bytes each, one per plant instantiated
+_KEEP_ALIVE: list[Any] = []
 
 #: Inputs set every step, in this order.
 INPUTS = ("u", "F_dist", "tau_dist")
@@ -126,15 +131,21 @@ class FmuPlant:
         #: messages the FMU logged (newest last), kept for error reports
         self.log: deque[str] = deque(maxlen=50)
 
+        log_ref = weakref.ref(self.log)
+
         def _logger(env: Any, instance: bytes, status: int, category: bytes,
                     message: bytes) -> None:
+            messages = log_ref()
+            if messages is None:  # this plant is gone: a late message has nowhere to go
+                return
             label = _STATUS[status] if 0 <= status < len(_STATUS) else str(status)
-            self.log.append(f"[{label}] {message.decode('utf-8', 'replace')}")
+            messages.append(f"[{label}] {message.decode('utf-8', 'replace')}")
 
         from fmpy import calloc, free
 
+        logger_fn = fmi2CallbackLoggerTYPE(_logger)
         callbacks = fmi2CallbackFunctions()
-        callbacks.logger = fmi2CallbackLoggerTYPE(_logger)
+        callbacks.logger = logger_fn
         callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
         callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
         try:
@@ -144,6 +155,10 @@ class FmuPlant:
         except Exception:  # the proxy only formats variadic messages
             pass
         self._callbacks = callbacks  # keep the C callbacks alive
+        # fmpy's logger proxy keeps the last logger it was given in one process-wide
+        # pointer, which outlives this plant: the C function must stay callable after close
+        # (else a later FMU logging through the proxy calls freed memory)
+        _KEEP_ALIVE.append(logger_fn)
 
         self._unzip = Path(fmpy.extract(str(path)))
         self.failed = False
