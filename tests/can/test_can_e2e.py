@@ -73,7 +73,7 @@ def test_every_single_byte_corruption_is_detected():
 
 
 def _frames(codec, counters):
-    return [codec.pack_values(c, 1, 0, 5.0) for c in counters]
+    return [codec.pack_values(c, 1, 0, 5.0, 0) for c in counters]
 
 
 def test_receiver_classifies_counter_deltas():
@@ -120,7 +120,7 @@ def test_receiver_window_tells_late_from_lost(seq, lost, late):
 def test_receiver_length_and_crc():
     v = CONTRACT.valve
     rx = E2EReceiver(v.data_ids, v.length)
-    good = v.pack_values(0, 1, 0, 5.0)
+    good = v.pack_values(0, 1, 0, 5.0, 0)
     assert rx.classify(good[:3]) == (FrameClass.WRONG_LENGTH, False)
     assert rx.classify(bytes(good) + b"\0") == (FrameClass.WRONG_LENGTH, False)
     bad = bytearray(good)

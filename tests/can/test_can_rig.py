@@ -22,10 +22,13 @@ from pendhil.can.faults import Fault, FaultBus
 from pendhil.can.node import ARM_FRAMES, RESET_FRAMES
 from pendhil.can.profiles import socketcan_unavailable
 from pendhil.can.rig import CanRig
+from pendhil.can.secoc import load_key, published_key_file
 from pendhil.plant import PendulumParams
 
 CONTRACT = load_contract()
 DB = cantools.database.load_file(str(CONTRACT.path))
+
+KEY = load_key(published_key_file())
 
 
 
@@ -96,7 +99,7 @@ class Clock:
 
 
 def _rig(pair, clock, **kw):
-    return CanRig(pair.ctrl, clock=clock, settle=pair.settle, **kw)
+    return CanRig(pair.ctrl, clock=clock, settle=pair.settle, **kw, key=KEY)
 
 
 def test_read_gives_si_values_from_the_frames(pair):
@@ -210,6 +213,8 @@ def test_repeated_frames_do_not_refresh_the_sample(pair):
 
 def _recv_valve(pair):
     msg = pair.rig.recv(1.0)
+    if msg is not None and msg.arbitration_id == CONTRACT.sync.frame_id:
+        msg = pair.rig.recv(1.0)  # the session's FreshnessSync comes first
     assert msg is not None and msg.arbitration_id == CONTRACT.valve.frame_id
     return DB.decode_message(msg.arbitration_id, msg.data, decode_choices=False), msg
 
@@ -257,7 +262,7 @@ def test_safe_latches_and_restart_is_explicit(pair):
 def test_send_errors_are_counted_not_raised(pair):
     clock = Clock()
     bus = FaultBus(pair.ctrl, [Fault("send-error", "valve", 0.0, 0.0025)], clock=clock)
-    rig = CanRig(bus, clock=clock, settle=pair.settle)
+    rig = CanRig(bus, clock=clock, settle=pair.settle, key=KEY)
     for k in range(4):
         clock.t = k * 0.001
         rig.write(0.5)
@@ -305,7 +310,7 @@ class _FlakyBus(can.BusABC):
 
 def test_listener_thread_survives_bus_errors(pair):
     flaky = _FlakyBus(pair.ctrl)
-    rig = CanRig(flaky, threaded=True)
+    rig = CanRig(flaky, threaded=True, key=KEY)
     try:
         for k in range(20):
             _send(pair.rig, "Encoder", ENC, k & 15)
@@ -337,7 +342,7 @@ def test_virtual_rig_stamps_both_sensor_frames_with_one_clock_reading():
     ctrl = can.Bus(interface="virtual", channel=ch)
     plant = FmuPlant()
     try:
-        vr = VirtualRig(rig_bus, plant)
+        vr = VirtualRig(rig_bus, plant, key=KEY)
         vr.begin()
         for _ in range(300):  # 300 ms: the µs stamp wraps 4 times
             vr.step()

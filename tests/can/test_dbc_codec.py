@@ -12,6 +12,8 @@ from pendhil.can.contract import load_contract
 
 CONTRACT = load_contract()
 ROLES = list(CONTRACT.frames)
+#: every frame of the DBC: the four roles and the freshness sync of the authentication
+FRAMES = {**CONTRACT.frames, "sync": CONTRACT.sync}
 
 
 def _raw_range(sig) -> range:
@@ -23,7 +25,7 @@ def _raw_range(sig) -> range:
 def test_dbc_has_the_contracted_frames():
     db = CONTRACT.db
     names = {m.name for m in db.messages}
-    assert names == {"ValveCmd", "Encoder", "Pressure", "RigStatus"}
+    assert names == {"ValveCmd", "FreshnessSync", "Encoder", "Pressure", "RigStatus"}
     valve = db.get_message_by_name("ValveCmd")
     assert valve.senders == ["Controller"] and valve.cycle_time == 1
     v = valve.get_signal_by_name("Voltage")
@@ -32,23 +34,33 @@ def test_dbc_has_the_contracted_frames():
     assert v.scale * round(5.0 / v.scale) == pytest.approx(5.0, abs=0)
     assert db.get_message_by_name("RigStatus").cycle_time == 10
     for m in db.messages:
+        if m.name == "FreshnessSync":  # on event, its MAC protects it (no E2E)
+            assert [s.name for s in m.signals] == ["Epoch", "Mac"] and m.length == 8
+            continue
         assert m.cycle_time, m.name
         assert m.signals[0].name == "CRC" and m.signals[1].name == "Counter"
+    # classic 8-byte frames only, the valve command's MAC in its last 4 bytes
+    assert all(m.length <= 8 for m in db.messages)
+    mac = valve.get_signal_by_name("Mac")
+    assert (valve.length, mac.start, mac.length) == (8, 32, 32)
     # the encoder resolutions the comments document
     enc = db.get_message_by_name("Encoder")
     assert enc.get_signal_by_name("Position").scale == 1e-5
     assert enc.get_signal_by_name("Angle").scale == pytest.approx(2 * 3.141592653589793 / 40000)
 
 
-@pytest.mark.parametrize("role", ROLES)
+@pytest.mark.parametrize("role", list(FRAMES))
 def test_decode_matches_cantools_over_every_signal_range(role):
-    codec = CONTRACT.frames[role]
+    codec = FRAMES[role]
     msg = CONTRACT.db.get_message_by_frame_id(codec.frame_id)
     rng = random.Random(1)
     for k, sig in enumerate(msg.signals):
         full = _raw_range(sig)
-        # every raw value of 1..8-bit signals, every 3rd (plus both ends) of 16-bit ones
-        values = list(full) if sig.length <= 8 else list(full[::3]) + [full[-1]]
+        # every raw value of 1..8-bit signals, every 3rd (plus both ends) of 16-bit ones,
+        # 5000 spread over a 32-bit one (plus both ends)
+        values = (list(full) if sig.length <= 8 else
+                  list(full[::3]) + [full[-1]] if sig.length <= 16 else
+                  list(full[::len(full) // 5000]) + [full[-1]])
         for raw in values:
             raws = [rng.choice(_raw_range(s)) for s in msg.signals]
             raws[k] = raw
@@ -90,8 +102,8 @@ def test_encode_matches_cantools(role):
 
 def test_encode_saturates_instead_of_wrapping():
     v = CONTRACT.valve
-    hi = v.decode(v.pack_values(0, 1, 0, 1e6))[v.index["Voltage"]]
-    lo = v.decode(v.pack_values(0, 1, 0, -3.0))[v.index["Voltage"]]
+    hi = v.decode(v.pack_values(0, 1, 0, 1e6, 0))[v.index["Voltage"]]
+    lo = v.decode(v.pack_values(0, 1, 0, -3.0, 0))[v.index["Voltage"]]
     assert lo == 0.0 and hi == pytest.approx(65535 * 0.0002)
 
 

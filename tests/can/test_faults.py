@@ -131,10 +131,10 @@ def test_corrupt_breaks_the_crc(buses):
 def test_dlc_changes_the_length(buses):
     assert {len(m.data) for _, m in _through(buses, [Fault("dlc", None, 0.0)], n=3)} == {7}
     def valve(k):
-        return can.Message(arbitration_id=VALVE.frame_id, data=VALVE.pack_values(k, 1, 0, 5.0),
+        return can.Message(arbitration_id=VALVE.frame_id, data=VALVE.pack_values(k, 1, 0, 5.0, 0),
                            is_extended_id=False)
     out = _through(buses, [Fault("dlc", "valve", 0.0, None, {"extend": 1})], n=3, frame=valve)
-    assert {len(m.data) for _, m in out} == {5}
+    assert {len(m.data) for _, m in out} == {7}  # the 8-byte valve frame is cut too
     # an 8-byte frame cannot grow (classical CAN): it is cut instead
     assert {len(m.data) for _, m in _through(buses, [Fault("dlc", None, 0.0, None,
                                                            {"extend": 1})], n=3)} == {7}
@@ -161,7 +161,7 @@ def test_send_error_and_tx_faults(buses):
     results = []
     for k in range(5):
         clock.t = k * 0.001
-        msg = can.Message(arbitration_id=VALVE.frame_id, data=VALVE.pack_values(k, 1, 0, 5.0),
+        msg = can.Message(arbitration_id=VALVE.frame_id, data=VALVE.pack_values(k, 1, 0, 5.0, 0),
                           is_extended_id=False)
         try:
             fb.send(msg)
@@ -179,7 +179,7 @@ def test_rx_faults_do_not_touch_tx_and_vice_versa(buses):
     rig, ctrl = buses
     clock = Clock()
     fb = FaultBus(ctrl, [Fault("silence", None, 0.0)], clock=clock)
-    fb.send(can.Message(arbitration_id=VALVE.frame_id, data=VALVE.pack_values(0, 1, 0, 5.0),
+    fb.send(can.Message(arbitration_id=VALVE.frame_id, data=VALVE.pack_values(0, 1, 0, 5.0, 0),
                         is_extended_id=False))
     assert rig.recv(0.1) is not None
     rig.send(_enc(0))
@@ -227,7 +227,7 @@ BAD_VALUES = [
     ("corrupt@1,byte=nan", "byte=nan is not a finite number"),
     ("corrupt@1,mask=1e999", "mask=inf is not a finite number"),
     ("corrupt@1,byte=99", "byte=99 outside 0..7"),
-    ("corrupt:valve@1,byte=5", "byte=5 is beyond the 4-byte frame"),
+    ("corrupt:valve@1,byte=8", "byte=8 outside 0..7"),  # every frame has 8 bytes now
     ("corrupt@1,mask=0", "mask=0x0 outside 0x1..0xff"),
     ("flood@1,id=nan", "id=nan is not a finite number"),
     ("flood@1,id=-1", "id=-1 outside 0x0..0x7ff"),

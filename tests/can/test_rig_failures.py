@@ -12,11 +12,14 @@ import pytest
 
 from pendhil.can.contract import load_contract
 from pendhil.can.faults import Fault, FaultBus
+from pendhil.can.secoc import load_key, published_key_file
 from pendhil.can.virtual_rig import VirtualRig
 from pendhil.cosim.plant import FmuPlant
 from pendhil.plant import PendulumParams
 
 C = load_contract()
+
+KEY = load_key(published_key_file())
 
 
 def _pair() -> tuple[can.BusABC, can.BusABC]:
@@ -35,7 +38,7 @@ def test_an_exception_in_the_rig_thread_is_kept_with_its_traceback(caplog):
             raise IndexError("disturbance table has no entry past 5 ms")
         return 0.0, 0.0
 
-    rig = VirtualRig(node, plant, params=p, disturbance=disturbance_table_ends)
+    rig = VirtualRig(node, plant, params=p, disturbance=disturbance_table_ends, key=KEY)
     try:
         with caplog.at_level(logging.ERROR, logger="pendhil.can.virtual_rig"):
             rig.start_realtime(time.perf_counter())
@@ -65,7 +68,7 @@ def test_receive_and_send_errors_of_the_rig_are_counted_and_logged(caplog):
     ctrl, node = _pair()
     p = PendulumParams(friction="viscous")
     plant = FmuPlant(p)
-    rig = VirtualRig(node, plant, params=p)
+    rig = VirtualRig(node, plant, params=p, key=KEY)
     try:
         rig.begin()
         node.shutdown()  # the node's interface went away

@@ -22,6 +22,7 @@ from pendhil.can.contract import (
 )
 from pendhil.can.e2e import protect
 from pendhil.can.node import ARM_FRAMES, RESET_FRAMES
+from pendhil.can.secoc import CommandSigner, load_key, published_key_file
 from pendhil.can.virtual_rig import VirtualRig
 from pendhil.cosim.plant import FmuPlant
 from pendhil.plant import PendulumParams
@@ -29,6 +30,7 @@ from pendhil.plant import PendulumParams
 C = load_contract()
 V = C.valve
 V_LO, V_HI = C.signal_range("valve", "Voltage")  # 0 … 10 V from the DBC
+KEY = load_key(published_key_file())
 
 
 class Link:
@@ -40,16 +42,28 @@ class Link:
         self.node = can.Bus(interface="virtual", channel=name)
         p = PendulumParams(friction="viscous")
         self.plant = FmuPlant(p)
-        self.rig = VirtualRig(self.node, self.plant, params=p, **rig_options)
+        self.rig = VirtualRig(self.node, self.plant, params=p, key=KEY, **rig_options)
         self.counter = 0
+        # the controller's key holder: the freshness epoch first (as CanRig does)
+        self.signer = CommandSigner(KEY, V, C.sync)
+        self.ctrl.send(can.Message(arbitration_id=C.sync.frame_id,
+                                   data=self.signer.sync(0), is_extended_id=False))
         self.rig.begin()
+
+    def sign(self, data: bytearray) -> bytearray:
+        """MAC and CRC for the counter in ``data`` (the freshness counter follows it: a
+        repeat reuses the last one, a skip skips as many)."""
+        sg, c = self.signer, data[1] & 0x0F
+        d = (c - sg.m) % 16
+        sg.m = sg.m - 1 if d == 15 else sg.m + d
+        return sg.sign(data)
 
     def command(self, enable: int, volts: float = VALVE_NEUTRAL, reset: int = 0,
                 step: bool = True, counter: int | None = None) -> None:
         """One valid valve frame with the next counter (or ``counter``), then a cycle."""
         c = self.counter if counter is None else counter
         self.counter = (c + 1) & 0x0F
-        self.send(V.pack_values(c, enable, reset, volts))
+        self.send(self.sign(V.pack_values(c, enable, reset, volts, 0)))
         if step:
             self.rig.step()
 
@@ -61,12 +75,11 @@ class Link:
     def raw_frame(self, voltage_raw: int, enable: int = 1, reset: int = 0,
                   extra_bits: int = 0) -> bytearray:
         """A ValveCmd with a raw Voltage (any 16-bit value), E2E-protected with the next
-        counter: a frame that passes CRC and counter."""
-        data = bytearray(V.pack_raw([0, 0, enable, reset, voltage_raw]))
+        counter: a frame that passes CRC, counter and MAC."""
+        data = bytearray(V.pack_raw([0, self.counter, enable, reset, voltage_raw, 0]))
         data[1] |= extra_bits
-        protect(data, self.counter, V.data_ids)
         self.counter = (self.counter + 1) & 0x0F
-        return data
+        return self.sign(data)
 
     def close(self) -> None:
         self.plant.close()
@@ -130,7 +143,7 @@ def test_wrong_frame_types_are_never_taken_as_valve_commands(link, flags, kind, 
     before = link.rig.valve
     # a perfect ENABLE command for 7 V with the next counter, in the wrong kind of frame
     for _ in range(ARM_FRAMES + 1):
-        link.send(V.pack_values(link.counter, 1, 0, 7.0), **flags)
+        link.send(link.sign(V.pack_values(link.counter, 1, 0, 7.0, 0)), **flags)
         link.counter = (link.counter + 1) & 0x0F
         link.rig.step()
     assert link.rig.valve == before and link.rig.valve != pytest.approx(7.0)
@@ -221,11 +234,12 @@ def _random_frame(rng: random.Random) -> can.Message:
     """A random frame: mostly the valve's ID, also any 11- or 29-bit ID, now and then a
     remote, error or FD frame, random length and bytes. One in eight gets the CRC right
     for whatever counter it carries (a random frame passes CRC-8 once in 256 times; the
-    higher rate makes the flood's lucky frames plentiful)."""
+    higher rate makes the flood's lucky frames plentiful) — none has the key, so none
+    passes the MAC."""
     r = rng.random()
     ext = r > 0.9
     fid = V.frame_id if r < 0.75 else rng.randrange(1 << (29 if ext else 11))
-    n = 4 if rng.random() < 0.8 else rng.randrange(9)
+    n = V.length if rng.random() < 0.8 else rng.randrange(9)
     data = bytearray(rng.randbytes(n))
     if n == V.length and rng.random() < 0.125:
         protect(data, data[1] & 0x0F, V.data_ids)
@@ -255,17 +269,25 @@ def test_random_flood_never_enables_clears_or_leaves_the_range(case):
             lk.rig.step()
             rig = lk.rig
             assert V_LO <= rig.valve <= V_HI, rig.valve
+            # a lucky frame fails its MAC: the node latches CmdAuthError (FAULT)
             if case == "safe":
-                assert rig.state == STATE_SAFE and rig.valve == VALVE_NEUTRAL
+                assert rig.state in (STATE_SAFE, STATE_FAULT)
+                assert rig.valve == VALVE_NEUTRAL
             elif case == "fault":
                 assert rig.state == STATE_FAULT and "CmdTimeout" in rig.latched
             elif case == "strict-init":
-                # (a lucky frame starts the node's command timeout: FAULT is fine)
                 assert rig.state != STATE_ACTIVE, rig.state
                 assert rig.valve == VALVE_NEUTRAL
+            elif case == "active":
+                assert rig.valve in (pytest.approx(5.3), VALVE_NEUTRAL)
+                if rig.state == STATE_FAULT:
+                    assert "CmdAuthError" in rig.latched or "SecondSender" in rig.latched
         assert lk.rig.resets == 0
-        # the flood did carry frames that passed CRC and counter (else it proves nothing)
+        assert lk.rig.state == STATE_FAULT and "CmdAuthError" in lk.rig.latched
+        # the flood did carry frames that passed CRC and counter (else it proves nothing),
+        # each of them refused by its MAC
         assert lk.rig.rx_counts[0] - accepted_before > 50
+        assert lk.rig.gate.rejected["auth"] > 50
         assert sum(lk.rig.gate.rejected.values()) > 1000
     finally:
         lk.close()
@@ -280,7 +302,7 @@ def test_flood_frame_mix_is_what_it_claims():
              "error": sum(m.is_error_frame for m in frames),
              "fd": sum(m.is_fd for m in frames)}
     assert all(v > 20 for v in kinds.values()), kinds
-    ok = sum(1 for m in frames if m.arbitration_id == V.frame_id and len(m.data) == 4
+    ok = sum(1 for m in frames if m.arbitration_id == V.frame_id and len(m.data) == V.length
              and not m.is_extended_id and m.data[0] == protect(bytearray(m.data),
                                                                m.data[1] & 15,
                                                                V.data_ids)[0])

@@ -23,6 +23,7 @@ import can
 import pytest
 
 from pendhil.can.profiles import ProfileError, load_profile
+from pendhil.can.secoc import published_key_file
 
 pytest.importorskip("can_remote", reason="python-can-remote is not installed")
 
@@ -75,7 +76,9 @@ def remote_profile(tmp_path) -> Iterator[Path]:
         p = tmp_path / "remote-test.toml"
         p.write_text(f'name = "remote-test"\ninterface = "remote"\n'
                      f'channel = "ws://127.0.0.1:{port}/"\nbitrate = 1000000\n'
-                     f'rig = "virtual"\n[options]\nreceive_own_messages = false\n')
+                     f'rig = "virtual"\n'
+                     f'key_file = "{published_key_file()}"\n'
+                     '[options]\nreceive_own_messages = false\n')
         yield p
     finally:
         server.terminate()

@@ -23,11 +23,14 @@ from pendhil import cli
 from pendhil.can.contract import STATE_FAULT, STATE_SAFE, load_contract
 from pendhil.can.contract import wire_resolution as _wire_resolution
 from pendhil.can.profiles import socketcan_unavailable
+from pendhil.can.secoc import CommandSigner, load_key, published_key_file
 from pendhil.hil.runner import LinkConfig, RunnerTiming
 from pendhil.hil.session import SessionConfig, run_session
 from pendhil.hil.spec import parse_fault
 from pendhil.hil.watchdog import WatchdogConfig
 from pendhil.plant import PendulumParams
+
+KEY = load_key(published_key_file())
 
 
 def wire_resolution(p=None):
@@ -138,13 +141,19 @@ def _rig_on_a_bus():
     name = f"rigtest-{id(p)}"
     ctrl = can.Bus(interface="virtual", channel=name)
     node = can.Bus(interface="virtual", channel=name)
-    return VirtualRig(node, FmuPlant(p), params=p), ctrl, node
+    rig = VirtualRig(node, FmuPlant(p), params=p, key=KEY)
+    ctrl.send(can.Message(arbitration_id=C.sync.frame_id, data=_SIGNER.sync(0),
+                          is_extended_id=False))
+    return rig, ctrl, node
+
+
+_SIGNER = CommandSigner(KEY, C.valve, C.sync)
 
 
 def _command(ctrl, counter, volts=5.1):
     import can
 
-    data = C.valve.pack_values(counter & 0x0F, 1, 0, volts)
+    data = _SIGNER.sign(C.valve.pack_values(counter & 0x0F, 1, 0, volts, 0))
     ctrl.send(can.Message(arbitration_id=C.valve.frame_id, data=data, is_extended_id=False))
 
 
@@ -432,7 +441,7 @@ def test_cli_json_keys_and_log(scenario, tmp_path):
     assert set(d["lateness_us"]) == {"p50", "p99", "max"}
     assert set(d["latency_us"]) == {"p50", "p99"}
     assert set(d["frames"]) == {"ok", "repeated", "wrong_sequence", "crc_error",
-                                "wrong_length", "unknown_id", "out_of_order"}
+                                "wrong_length", "unknown_id", "out_of_order", "auth_error"}
     assert d["safety_events"][0]["reason"] == "stale"
     # the first corrupted pressure frame is the one polled at 0.5 s; the sample before it
     # is 1.0 ms old then (valid, max_age 1.5 ms), stale from 0.501 s; three stale cycles
@@ -673,7 +682,8 @@ def test_cli_check_bus_load(tmp_path):
     nominal = sum(bits(c.length, False) / c.cycle_time for c in C.frames.values()) / 1e6
     worst = sum(bits(c.length, True) / c.cycle_time for c in C.frames.values()) / 1e6
     assert d["load"] == pytest.approx(nominal) and d["load_worst"] == pytest.approx(worst)
-    assert 0.30 < d["load"] < 0.32 and 0.37 < d["load_worst"] < 0.39
+    # the valve command is 8 bytes since it carries its MAC: 34.4 % / 41.9 %
+    assert 0.34 < d["load"] < 0.35 and 0.41 < d["load_worst"] < 0.42
     slow = tmp_path / "slow.toml"
     slow.write_text('interface = "virtual"\nchannel = "x"\nbitrate = 500000\n')
     rc, out = _cli(["hil", "--check", "--profile", str(slow)])

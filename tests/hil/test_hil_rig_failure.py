@@ -12,6 +12,7 @@ import pytest
 
 from pendhil.can.contract import wire_resolution
 from pendhil.can.profiles import load_profile
+from pendhil.can.secoc import load_key, published_key_file
 from pendhil.control import Estimator, StateP
 from pendhil.cosim.plant import FmuPlant
 from pendhil.design import ackermann
@@ -23,6 +24,8 @@ from pendhil.plant import PendulumParams, linear_model
 
 TS = 1e-3
 P = PendulumParams(friction="viscous")
+
+KEY = load_key(published_key_file())
 
 
 class Events:
@@ -147,7 +150,7 @@ def test_a_rig_that_catches_up_still_sends_one_heartbeat_per_ten_cycles():
     node = can.Bus(interface="virtual", channel=name)
     plant = FmuPlant(P)
     try:
-        rig = VirtualRig(node, plant, params=P)
+        rig = VirtualRig(node, plant, params=P, key=KEY)
         rig.begin()
         for _ in range(10):
             rig.step(periods=3)

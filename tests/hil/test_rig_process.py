@@ -31,6 +31,7 @@ import pytest
 from pendhil.can.contract import STATE_FAULT, load_contract
 from pendhil.can.contract import wire_resolution as _wire_resolution
 from pendhil.can.profiles import socketcan_unavailable
+from pendhil.can.secoc import published_key_file
 from pendhil.log import open_session
 from pendhil.plant import PendulumParams
 
@@ -95,7 +96,8 @@ def _remote(tmp_path: Path) -> Iterator[Path]:
         p = tmp_path / "remote-external.toml"
         p.write_text(f'name = "remote-external"\ninterface = "remote"\n'
                      f'channel = "ws://127.0.0.1:{port}/"\nbitrate = 1000000\n'
-                     f'rig = "external"\n[options]\nreceive_own_messages = false\n')
+                     f'rig = "external"\nkey_file = "{published_key_file()}"\n'
+                     '[options]\nreceive_own_messages = false\n')
         yield p
     finally:
         server.terminate()
@@ -113,7 +115,7 @@ def bus(request, tmp_path) -> Iterator[Path]:
             pytest.skip(f"socketcan on vcan0 unavailable: {reason}")
         p = tmp_path / "vcan0-external.toml"
         p.write_text('name = "vcan0-external"\ninterface = "socketcan"\nchannel = "vcan0"\n'
-                     'bitrate = 1000000\nrig = "external"\n'
+                     f'bitrate = 1000000\nrig = "external"\nkey_file = "{published_key_file()}"\n'
                      '[options]\nreceive_own_messages = false\n')
         yield p
     else:

@@ -33,7 +33,10 @@ ROLES = {"valve": "ValveCmd", "encoder": "Encoder", "pressure": "Pressure",
 
 #: Bits of RigStatus' faults, by signal name (also the order of :attr:`RigFaults`).
 FAULT_SIGNALS = ("EndStopNeg", "EndStopPos", "OverPressure", "CmdTimeout", "CmdE2EError",
-                 "SensorFault")
+                 "SensorFault", "CmdAuthError", "SecondSender")
+#: The frame that carries the freshness epoch of the authenticated commands
+#: (:mod:`pendhil.can.secoc`); not E2E protected (its MAC is).
+SYNC_FRAME = "FreshnessSync"
 #: RigStatus.State values.
 STATE_INIT, STATE_SAFE, STATE_ACTIVE, STATE_FAULT = 0, 1, 2, 3
 
@@ -69,6 +72,8 @@ class WireContract:
     encoder: FrameCodec
     pressure: FrameCodec
     status: FrameCodec
+    #: ``FreshnessSync`` (controller → rig): the epoch of the commands' freshness value
+    sync: FrameCodec
 
     @property
     def frames(self) -> dict[str, FrameCodec]:
@@ -106,11 +111,38 @@ def _attr(msg: Any, db: Any, name: str) -> Any:
     return None if d is None else d.default_value
 
 
-def _codec(db: Any, name: str) -> FrameCodec:
+def _message(db: Any, name: str) -> Any:
     try:
-        msg = db.get_message_by_name(name)
+        return db.get_message_by_name(name)
     except KeyError:
         raise DbcLayoutError(f"the DBC has no message {name!r}") from None
+
+
+def _check_mac(msg: Any, db: Any, start: int) -> None:
+    """The SecOC layout :mod:`pendhil.can.secoc` implements: a 32-bit ``Mac`` at ``start``
+    to the frame's end, SecOCAuthInfoTruncLength 32."""
+    try:
+        mac = msg.get_signal_by_name("Mac")
+    except KeyError:
+        raise DbcLayoutError(f"{msg.name}: no Mac signal (authenticated frame)") from None
+    if (mac.start, mac.length, msg.length) != (start, 32, 8) or \
+            _attr(msg, db, "SecOCAuthInfoTruncLength") != 32:
+        raise DbcLayoutError(f"{msg.name}: the Mac must be 32 bits at bit {start} of an "
+                             "8-byte frame with SecOCAuthInfoTruncLength 32")
+
+
+def _sync_codec(db: Any) -> FrameCodec:
+    msg = _message(db, SYNC_FRAME)
+    names = [s.name for s in msg.signals]
+    if names != ["Epoch", "Mac"] or msg.get_signal_by_name("Epoch").start != 0 or \
+            msg.get_signal_by_name("Epoch").length != 32:
+        raise DbcLayoutError(f"{SYNC_FRAME}: expected Epoch (bits 0-31) and Mac (32-63)")
+    _check_mac(msg, db, 32)
+    return FrameCodec(msg, (), 0, 0.0)
+
+
+def _codec(db: Any, name: str) -> FrameCodec:
+    msg = _message(db, name)
     ids_text = _attr(msg, db, "E2EDataIDList") or ""
     try:
         data_ids = [int(v, 0) for v in str(ids_text).replace(",", " ").split()]
@@ -130,6 +162,11 @@ def _codec(db: Any, name: str) -> FrameCodec:
     if not cycle:
         raise DbcLayoutError(f"{name}: no GenMsgCycleTime")
     max_delta = int(_attr(msg, db, "E2EMaxDeltaCounter") or 3)
+    if name == ROLES["valve"]:
+        _check_mac(msg, db, 32)
+        if _attr(msg, db, "SecOCFreshnessValueTruncLength") != 4:
+            raise DbcLayoutError(f"{name}: the truncated freshness value is the 4-bit E2E "
+                                 "Counter (SecOCFreshnessValueTruncLength 4)")
     return FrameCodec(msg, data_ids, max_delta, cycle / 1000.0)
 
 
@@ -145,7 +182,10 @@ def load_contract(path: str | os.PathLike[str] | None = None) -> WireContract:
         db = cantools.database.load_file(str(p), strict=True)
     except Exception as exc:  # cantools raises many types on a bad file
         raise DbcLayoutError(f"cannot load {p}: {exc}") from exc
-    return WireContract(db, p, *(_codec(db, ROLES[r]) for r in ROLES))
+    return WireContract(db, p, valve=_codec(db, ROLES["valve"]),
+                        encoder=_codec(db, ROLES["encoder"]),
+                        pressure=_codec(db, ROLES["pressure"]),
+                        status=_codec(db, ROLES["status"]), sync=_sync_codec(db))
 
 
 def u_to_voltage(u: float) -> float:

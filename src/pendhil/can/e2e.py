@@ -87,6 +87,9 @@ class FrameClass(IntEnum):
     WRONG_LENGTH = 4  #: DLC differs from the DBC
     UNKNOWN_ID = 5  #: arbitration ID not in the DBC
     OUT_OF_ORDER = 6  #: intact, a frame a counter jump skipped, arriving late (reordered)
+    #: intact, but its MAC or freshness failed (a forged or replayed command, or a frame
+    #: of another sender; :mod:`pendhil.can.secoc`) — set by the authenticating receiver
+    AUTH_ERROR = 7
 
 
 #: The classes whose data the receiver uses (the newest intact sample).

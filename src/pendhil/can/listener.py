@@ -36,7 +36,8 @@ _STAMP_WRAP = 65536e-6  # SampleTime wraps every 65.536 ms
 
 #: Fault bits of the rig status that put the controller in its safe state (CmdE2EError is
 #: diagnostics: the rig keeps the last valid command until its own timeout).
-SAFETY_FAULTS = ("EndStopNeg", "EndStopPos", "OverPressure", "CmdTimeout", "SensorFault")
+SAFETY_FAULTS = ("EndStopNeg", "EndStopPos", "OverPressure", "CmdTimeout", "SensorFault",
+                 "CmdAuthError", "SecondSender")
 #: Consecutive frames of one ID (counters +1, each accepted) that make a piece of evidence
 #: — a fault in RigStatus, a frame held back, a lower transit baseline — confirmed.
 CONFIRM_FRAMES = 2
@@ -107,6 +108,12 @@ class RigListener(can.Listener):
         self._below: dict[int, tuple[int, float]] = {}
         self._late_run: dict[int, int] = {}
         self._status_id = contract.status.frame_id
+        #: the IDs only this controller sends (valve, sync); such a frame received from
+        #: the bus (``is_rx``; our own echo is not) is another sender's:
+        #: (receive time, ID, data) of the first few, in :attr:`foreign`
+        self._own_ids = frozenset((contract.valve.frame_id, contract.sync.frame_id))
+        self.foreign: list[tuple[float, int, bytes]] = []
+        self.foreign_count = 0
         si = contract.status.index
         self._unsafe_ix = (si["State"], tuple(si[n] for n in SAFETY_FAULTS))
         #: RigStatus frames in a row (counters +1) that each report a safety fault or state
@@ -130,7 +137,15 @@ class RigListener(can.Listener):
         fid = msg.arbitration_id
         data = msg.data
         codec = self._codecs.get(fid)
-        if codec is None or msg.is_extended_id or msg.is_remote_frame or \
+        if fid in self._own_ids and not msg.is_extended_id:
+            if not msg.is_rx:  # our own frame echoed (receive_own_messages): not logged
+                return
+            self.foreign_count += 1
+            if len(self.foreign) < 16:
+                self.foreign.append((t, fid, bytes(data)))
+            cls = FrameClass.AUTH_ERROR
+            self.unknown.counts[cls] += 1
+        elif codec is None or msg.is_extended_id or msg.is_remote_frame or \
                 msg.is_error_frame or msg.is_fd:
             cls = FrameClass.UNKNOWN_ID
             self.unknown.counts[cls] += 1
@@ -154,6 +169,17 @@ class RigListener(can.Listener):
                 self._status_counter = None
         if self.keep_log:  # (a frame longer than 8 bytes is logged by its first 8)
             self.log.append((t, fid, bytes(data[:8]), int(cls)))
+
+    def forget(self) -> None:
+        """Forget every sample, the transit baselines and the status evidence (the session
+        clock is about to start again: times taken on the old one mean nothing)."""
+        self.slots = dict.fromkeys(self._codecs)
+        self._transit_base.clear()
+        self._transit_t.clear()
+        self._below.clear()
+        self._late_run.clear()
+        self.status_run = 0
+        self._status_counter = None
 
     def _transit_excess(self, fid: int, t: float, stamp: float, quantum: float = 0.0
                         ) -> float:

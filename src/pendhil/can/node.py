@@ -10,11 +10,16 @@ node's state machine"):
    are never a DBC frame, whatever their ID and payload: counted in :attr:`rejected` and
    dropped before the E2E check (they do not disturb its counter).
 2. **E2E.** Length, CRC and counter (:class:`~pendhil.can.e2e.E2EReceiver`).
-3. **Plausibility.** Every signal's raw value must lie inside the DBC's ``[min|max]``
+3. **Authentication** (:class:`~pendhil.can.secoc.CommandVerifier`): the frame's MAC
+   verifies under the key for the rebuilt freshness value (epoch of the last accepted
+   ``FreshnessSync``, message counter above the last accepted one). A forged or replayed
+   frame is refused and counted (``auth`` in :attr:`rejected`, the kind in
+   ``verifier.refused``) and :attr:`auth_error` set: the node latches CmdAuthError.
+4. **Plausibility.** Every signal's raw value must lie inside the DBC's ``[min|max]``
    (e.g. Voltage 0 … 10 V: raw 0 … 50000; raw 65535 = 13.1 V is refused, never clamped)
    and the bits the DBC assigns to no signal must be 0. A refused frame counts as a
    rejected command (``out_of_range`` / ``reserved_bits``).
-4. **Sequences.** A frame that passed 1–3 is a *valid* command. Valid commands whose
+5. **Sequences.** A frame that passed 1–4 is a *valid* command. Valid commands whose
    counter advanced by exactly 1 over the previous valid one, with no rejected frame of
    the valve's ID between them, form a run. Leaving SAFE needs :data:`ARM_FRAMES` such
    frames in a row, each with Enable = 1 (:attr:`enable_run`); a FaultReset counts only
@@ -37,6 +42,7 @@ import can
 from .codec import FrameCodec
 from .contract import VALVE_NEUTRAL
 from .e2e import ACCEPTED, FrameClass
+from .secoc import CommandVerifier
 
 #: Valid ENABLE commands in a row (counters +1 each) the node needs to leave SAFE.
 ARM_FRAMES = 3
@@ -44,8 +50,8 @@ ARM_FRAMES = 3
 RESET_FRAMES = 3
 
 #: Why a frame was refused before or after the E2E check (keys of :attr:`rejected`).
-REJECT_KINDS = ("extended_id", "remote_frame", "error_frame", "fd_frame", "out_of_range",
-                "reserved_bits")
+REJECT_KINDS = ("extended_id", "remote_frame", "error_frame", "fd_frame", "auth",
+                "out_of_range", "reserved_bits")
 
 
 @dataclass(frozen=True, slots=True)
@@ -89,8 +95,9 @@ def frame_type_reject(msg: can.Message) -> str | None:
 
 
 class CommandGate:
-    """Steps 2–4 of the module doc for the valve frame ``codec`` (step 1:
-    :func:`frame_type_reject`, counted by :meth:`refuse`).
+    """Steps 2–5 of the module doc for the valve frame ``codec`` (step 1:
+    :func:`frame_type_reject`, counted by :meth:`refuse`); ``verifier`` authenticates
+    (step 3) and takes the ``FreshnessSync`` frames (:meth:`offer_sync`).
 
     :meth:`offer` takes the payload of one frame of the valve's ID and returns the
     :class:`Command` when it is valid (else None); after it, :attr:`enable_run` is the
@@ -98,9 +105,13 @@ class CommandGate:
     says whether this frame was an accepted FaultReset edge.
     """
 
-    def __init__(self, codec: FrameCodec, arm_frames: int = ARM_FRAMES,
-                 reset_frames: int = RESET_FRAMES) -> None:
+    def __init__(self, codec: FrameCodec, verifier: CommandVerifier,
+                 arm_frames: int = ARM_FRAMES, reset_frames: int = RESET_FRAMES) -> None:
         self.codec = codec
+        self.verifier = verifier
+        #: the last frame offered failed authentication (forged or replayed): the node
+        #: latches CmdAuthError (cleared by the node when it has latched it)
+        self.auth_error = False
         self.arm_frames = max(1, int(arm_frames))
         self.reset_frames = max(1, int(reset_frames))
         self.receiver = codec.receiver()
@@ -136,8 +147,21 @@ class CommandGate:
         self._last = None
         self.enable_run = self.safe_run = 0
 
+    def offer_sync(self, data: bytes | bytearray) -> bool:
+        """One ``FreshnessSync`` payload: True when accepted (a new epoch: the E2E state
+        starts again, the runs are broken); a refused one sets :attr:`auth_error`."""
+        if self.verifier.sync(data) is not None:
+            self.auth_error = True
+            self.errors += 1
+            self.refuse("auth")
+            return False
+        self.receiver.resync()
+        self._last = None
+        self.enable_run = self.safe_run = 0
+        return True
+
     def offer(self, data: bytes | bytearray) -> Command | None:
-        """Steps 2–4 for one payload of the valve's ID; see the class doc."""
+        """Steps 2–5 for one payload of the valve's ID; see the class doc."""
         self.reset_edge = False
         cls, use = self.receiver.classify(data)
         self.last_class = cls
@@ -147,6 +171,12 @@ class CommandGate:
         if not use or cls not in ACCEPTED:
             self._last = None
             self.enable_run = self.safe_run = 0
+            return None
+        if self.verifier.verify(data) is not None:
+            self.last_class = FrameClass.AUTH_ERROR
+            self.auth_error = True
+            self.errors += 1
+            self.refuse("auth")
             return None
         raw = self.codec.unpack_raw(data)
         kind = None

@@ -2,7 +2,10 @@
 rate, and whether the rig is the in-process VirtualRig or a real node on the wire.
 
 A profile file holds ``name``, ``interface`` (a python-can interface name), ``channel``,
-``bitrate`` (bit/s, > 0), ``rig`` (``"virtual"`` or ``"external"``) and an optional
+``bitrate`` (bit/s, > 0), ``rig`` (``"virtual"`` or ``"external"``), ``key_file`` (the
+file of the AES-128 key that authenticates the valve commands, relative to the profile's
+directory; :mod:`pendhil.can.secoc` — the shipped simulated profiles name the published
+test key, the adapter profiles name none: a real rig's key is the user's) and an optional
 ``[options]`` table passed to ``can.Bus`` unchanged.
 
 Where a run's bus comes from (:func:`resolve_profile`; the command line's
@@ -52,6 +55,24 @@ class BusProfile:
     rig: str = "virtual"
     options: dict[str, Any] = field(default_factory=dict)
     path: Path | None = None
+    #: the key file of the authenticated commands (absolute, or None: none named)
+    key_file: Path | None = None
+
+    def key(self) -> bytes:
+        """The AES-128 key of the authenticated commands, from :attr:`key_file`. Raises
+        :class:`~pendhil.can.secoc.KeyFileError` when none is named, the file is bad, or
+        it is the published test key on a bus that can reach hardware."""
+        from .secoc import KeyFileError, check_key_use, load_key
+
+        if self.key_file is None:
+            raise KeyFileError(
+                f"bus profile {self.name!r} names no key_file: the valve commands are "
+                "authenticated (AES-CMAC, drivers/README.md); put the rig's 16-byte key as "
+                "32 hex digits in a file only you can read and give it as key_file in the "
+                "profile or with --key-file PATH")
+        key = load_key(self.key_file)
+        check_key_use(key, self.interface, self.channel, f"bus profile {self.name!r}")
+        return key
 
     def open(self, channel: str | None = None) -> can.BusABC:
         """A new bus on this profile (``channel`` overrides, e.g. a per-session virtual
@@ -75,6 +96,12 @@ class BusProfile:
         slcan_log.addFilter(no_serial)
         try:
             return can.Bus(interface=self.interface, channel=chan, **kwargs)
+        except TypeError as exc:  # the interface needs (or refuses) keyword arguments
+            raise ProfileError(
+                f"cannot open bus {self.interface}:{chan} of profile {self.name!r}: the "
+                f"interface's arguments do not fit ({exc}); give them in the profile's "
+                "[options] table or with --bus-kwargs KEY=VALUE,... (e.g. socketcand needs "
+                "host=127.0.0.1,port=29536)") from None
         except (can.CanError, OSError, ImportError, ValueError) as exc:
             why = str(exc)
             if self.interface == "socketcan":
@@ -136,7 +163,7 @@ def load_profile(name_or_path: str | Path) -> BusProfile:
         data = tomllib.loads(p.read_text())
     except (OSError, tomllib.TOMLDecodeError) as exc:
         raise ProfileError(f"cannot read bus profile {p}: {exc}") from exc
-    known = {"name", "interface", "channel", "bitrate", "rig", "options"}
+    known = {"name", "interface", "channel", "bitrate", "rig", "options", "key_file"}
     unknown = set(data) - known
     if unknown:
         raise ProfileError(f"{p}: unknown key(s) {', '.join(sorted(unknown))}; "
@@ -156,8 +183,12 @@ def load_profile(name_or_path: str | Path) -> BusProfile:
     options = data.get("options", {})
     if not isinstance(options, dict):
         raise ProfileError(f"{p}: [options] must be a table")
+    key_file = data.get("key_file")
+    if key_file is not None and not isinstance(key_file, str):
+        raise ProfileError(f"{p}: key_file must be a path (a string), got {key_file!r}")
     return BusProfile(str(data.get("name", p.stem)), str(data["interface"]),
-                      str(data["channel"]), bitrate, rig, options, p)
+                      str(data["channel"]), bitrate, rig, options, p,
+                      None if key_file is None else (p.parent / key_file).resolve())
 
 
 #: ``--profile`` value that selects python-can's own configuration
@@ -191,17 +222,26 @@ def python_can_profile(section: str | None = None,
 
 
 def resolve_profile(profile: str | Path | None = None, *, interface: str | None = None,
-                    channel: str | None = None, bitrate: int | None = None) -> BusProfile:
+                    channel: str | None = None, bitrate: int | None = None,
+                    key_file: str | Path | None = None,
+                    bus_kwargs: dict[str, Any] | None = None) -> BusProfile:
     """The bus of a run, by the precedence in the module doc: ``profile`` (a shipped name,
     a .toml file, ``"python-can"`` or ``"python-can:SECTION"``; default ``virtual``), then
     each of ``interface``/``channel``/``bitrate`` that is not None replaces its value (a
     changed interface also sets ``rig``: ``virtual`` for python-can's virtual bus, else
-    ``external``). Raises :class:`ProfileError`."""
+    ``external``); ``key_file`` replaces the profile's key file, ``bus_kwargs`` are added
+    to its ``options``. Raises :class:`ProfileError`."""
     name = str(profile) if profile is not None else DEFAULT_PROFILE
     if name == PYTHON_CAN or name.startswith(PYTHON_CAN + ":"):
         base = python_can_profile(name.partition(":")[2] or None)
     else:
         base = load_profile(name)
+    if key_file is not None or bus_kwargs:
+        import dataclasses
+
+        base = dataclasses.replace(
+            base, key_file=Path(key_file).resolve() if key_file is not None else base.key_file,
+            options={**base.options, **(bus_kwargs or {})})
     if interface is None and channel is None and bitrate is None:
         return base
     rig = base.rig
@@ -210,7 +250,8 @@ def resolve_profile(profile: str | Path | None = None, *, interface: str | None 
     return _checked(BusProfile(base.name, interface or base.interface,
                                channel if channel is not None else base.channel,
                                bitrate if bitrate is not None else base.bitrate, rig,
-                               dict(base.options), base.path), "the command line")
+                               dict(base.options), base.path, base.key_file),
+                    "the command line")
 
 
 def _checked(p: BusProfile, where: str) -> BusProfile:
@@ -256,7 +297,34 @@ def add_bus_arguments(parser: argparse.ArgumentParser) -> None:
 def profile_from_args(args: argparse.Namespace) -> BusProfile:
     """The profile the options of :func:`add_bus_arguments` select."""
     return resolve_profile(args.profile, interface=args.interface, channel=args.channel,
-                           bitrate=args.bitrate)
+                           bitrate=args.bitrate, key_file=getattr(args, "key_file", None),
+                           bus_kwargs=getattr(args, "bus_kwargs", None))
+
+
+def parse_bus_kwargs(text: str) -> dict[str, Any]:
+    """``KEY=VALUE,...`` (as python-can's tools take ``--bus-kwargs``) → keyword arguments
+    of ``can.Bus``: a value is an int, a float, true/false, or else a string. Raises
+    :class:`ProfileError` for an item without ``=`` or an empty key."""
+    out: dict[str, Any] = {}
+    for item in filter(None, (i.strip() for i in text.split(","))):
+        key, eq, value = item.partition("=")
+        key = key.strip()
+        if not eq or not key.isidentifier():
+            raise ProfileError(f"--bus-kwargs: {item!r} is not KEY=VALUE (KEY a Python "
+                               "identifier)")
+        out[key] = _kwarg_value(value.strip())
+    return out
+
+
+def _kwarg_value(v: str) -> Any:
+    if v.lower() in ("true", "false"):
+        return v.lower() == "true"
+    for conv in (int, float):
+        try:
+            return conv(v)
+        except ValueError:
+            pass
+    return v
 
 
 def socketcan_unavailable(channel: str = "vcan0") -> str | None:

@@ -8,8 +8,10 @@ hands the bus's queue to the listener itself (``recv(0)`` until empty — one bo
 per cycle, never a spin); in real time the receive times then come from the frames' bus
 timestamps (``bus_timestamps=True``).
 
-Send side: :meth:`CanRig.write` sends exactly one valve frame per call and advances the
-alive counter there — the loop is the only source of commands, so when the controller
+Send side: :meth:`CanRig.write` sends exactly one valve frame per call, authenticated
+(:class:`~pendhil.can.secoc.CommandSigner`: a ``FreshnessSync`` before the first frame and
+in every :meth:`CanRig.restart`, then a truncated AES-CMAC in every ValveCmd), and advances
+the alive counter there — the loop is the only source of commands, so when the controller
 dies the frames stop and the rig's own command timeout takes the valve to neutral. No
 ``send_periodic`` anywhere.
 
@@ -54,6 +56,7 @@ from .listener import (
 )
 from .lockstep import await_rig_cycle, cycle_stamp_us
 from .node import ARM_FRAMES, RESET_FRAMES
+from .secoc import CommandSigner
 
 __all__ = ["CONFIRM_FRAMES", "DRIFT", "SAFETY_FAULTS", "CanRig", "FrameStats", "RigListener",
            "RigStatus", "Slot"]
@@ -81,14 +84,21 @@ class CanRig:
     python-can ``Notifier`` thread (real time) instead of draining in :meth:`read`;
     ``rt_priority`` > 0 asks SCHED_FIFO for that thread (ignored when not permitted).
     ``bus_timestamps``: receive times from the frames' own (wall-clock) timestamps — use
-    it when draining in :meth:`read` on the wall clock, so ages stay true.
+    it when draining in :meth:`read` on the wall clock, so ages stay true. ``key``: the
+    16-byte AES-128 key the commands are authenticated with (the bus profile's key file,
+    :mod:`pendhil.can.secoc`).
+
+    Second sender: a frame of the valve's (or the sync's) ID that this controller did not
+    send — on the bus it is received (``is_rx``), an echo of our own is not — is evidence
+    of another node commanding the rig; :meth:`rig_fault` then reports
+    ``"second-sender"`` (:meth:`second_sender` has the frame).
     """
 
     def __init__(self, bus: can.BusABC, *, contract: WireContract | None = None,
                  clock: Callable[[], float] | None = None, max_age: float | None = None,
                  status_max_age: float | None = None, params: PendulumParams | None = None,
                  threaded: bool = False, rt_priority: int = 0, settle: float = 0.0,
-                 bus_timestamps: bool = False) -> None:
+                 bus_timestamps: bool = False, key: bytes) -> None:
         self.bus = bus
         self.contract = contract or load_contract()
         if clock is None:
@@ -132,6 +142,8 @@ class CanRig:
         self._is = (s["State"], tuple(s[n] for n in FAULT_SIGNALS), s["ValveApplied"],
                     s["CmdErrors"])
         self._valve_id = c.valve.frame_id
+        self._sync_id = c.sync.frame_id
+        self._signer = CommandSigner(key, c.valve, c.sync)
         self._pack_valve = c.valve.pack_values
         self._vq = c.valve.signals[c.valve.index["Voltage"]].scale
         self.counter = 0
@@ -263,7 +275,10 @@ class CanRig:
         FAULT reported by :data:`~pendhil.can.listener.CONFIRM_FRAMES` consecutive
         RigStatus frames (counters +1; one frame alone proves nothing — see
         :meth:`unconfirmed_status`), or a heartbeat older than ``status_max_age``
-        (``"status-timeout"``)."""
+        (``"status-timeout"``), or valve frames this controller did not send
+        (``"second-sender"``, :meth:`second_sender`)."""
+        if self.listener.foreign:
+            return "second-sender"
         st = self.status()
         now = self.clock()
         if st is None:
@@ -300,8 +315,11 @@ class CanRig:
             enable, volts = 1, u_to_voltage(u)
         reset = 1 if (self._reset_next and not enable) else 0
         self._reset_next = False
-        data = self._pack_valve(self.counter, enable, reset, volts)
-        self.counter = (self.counter + 1) & 0x0F
+        signer = self._signer
+        if signer.epoch is None:
+            self._send_sync()
+        data = signer.sign(self._pack_valve(self.counter, enable, reset, volts, 0))
+        self.counter = signer.counter
         msg = can.Message(arbitration_id=self._valve_id, data=data, is_extended_id=False)
         try:
             self.bus.send(msg, timeout=0.0005)
@@ -329,6 +347,43 @@ class CanRig:
         if self.listener.keep_log:
             self.tx_log.append((t, self._valve_id, bytes(data), int(FrameClass.OK)))
 
+    def _send_sync(self) -> None:
+        """A new freshness epoch (``FreshnessSync``): before the first command and in
+        every restart. A failed send is counted like a valve frame's; the next
+        :meth:`write` tries again."""
+        data = self._signer.sync(self.counter)
+        msg = can.Message(arbitration_id=self._sync_id, data=data, is_extended_id=False)
+        try:
+            self.bus.send(msg, timeout=0.0005)
+        except can.CanError as exc:
+            self.send_errors += 1
+            self.send_error_streak += 1
+            self.last_send_error = exc
+            self._signer.epoch = None
+            return
+        if self.listener.keep_log:
+            self.tx_log.append((self.clock(), self._sync_id, bytes(data), int(FrameClass.OK)))
+
+    def expect_arming(self) -> None:
+        """The rig is SAFE (found so at the start): it obeys ENABLE only from the
+        ARM_FRAMES-th in a row on, which :meth:`applied` reports from now on."""
+        self._rig_armed = False
+        self._enable_run = 0
+
+    def rebase(self) -> None:
+        """The session clock starts (again) now: forget the samples, heartbeats and
+        transit baselines taken on the clock before (e.g. while the controller looked at
+        an external rig's state before its first cycle)."""
+        self.listener.forget()
+        self.t_start = self.clock()
+        self._status_after = -math.inf
+
+    def second_sender(self) -> tuple[float, int, bytes] | None:
+        """The first frame of our own IDs (valve, sync) this controller did not send:
+        (receive time s, ID, data), or None."""
+        f = self.listener.foreign
+        return f[0] if f else None
+
     def applied(self) -> float:
         """The command the valve gets for the last frame sent (V relative to neutral,
         after clamping to the valve range and the frame's 200 µV quantisation; 0 for the
@@ -351,6 +406,7 @@ class CanRig:
         :meth:`write` (the rig obeys from the ARM_FRAMES-th on); the rig status is
         forgotten until the next heartbeat."""
         self.safe_latched = True
+        self._send_sync()  # a new epoch: the rig's freshness and E2E state start again
         for _ in range(RESET_FRAMES):
             self.write(0.0)
         self._reset_next = True

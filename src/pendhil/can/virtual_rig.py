@@ -49,6 +49,7 @@ from .contract import (
 from .e2e import FrameClass
 from .node import ARM_FRAMES, RESET_FRAMES, CommandGate, RigFailure, frame_type_reject
 from .rig_thread import run_cycles
+from .secoc import CommandVerifier
 from .sensors import Plant, SensorModel
 
 logger = logging.getLogger(__name__)
@@ -57,6 +58,11 @@ logger = logging.getLogger(__name__)
 #: neutral, CmdTimeout latched. Counted in rig cycles (``round(CMD_TIMEOUT / dt)``). Why
 #: 20 ms: drivers/README.md ("Own command timeout").
 CMD_TIMEOUT = 0.020
+#: Second-sender check: valve frames beyond one per node cycle the node tolerates in a
+#: burst (a token bucket: one token per cycle run, at most this many saved; a jittery
+#: controller puts two frames into one cycle and none into the next). A frame that finds
+#: the bucket empty latches SecondSender.
+CMD_BURST = 6
 
 
 class VirtualRig:
@@ -71,6 +77,10 @@ class VirtualRig:
     that must precede a FaultReset edge (:mod:`pendhil.can.node`). ``strict_init``: also
     the first ENABLE after power-up (INIT) needs ``arm_frames`` (default False: INIT
     obeys the first valid ENABLE, so a session's first command acts in its first cycle).
+    ``key``: the 16-byte AES-128 key of the authenticated commands
+    (:mod:`pendhil.can.secoc`; from the bus profile's key file); ``epoch_floor``: the
+    lowest freshness epoch accepted (default: the wall clock's tick at construction —
+    the node's power-up).
     """
 
     def __init__(self, bus: can.BusABC, plant: Plant, *, contract: WireContract | None = None,
@@ -78,7 +88,8 @@ class VirtualRig:
                  p_over: float | None = None, end_margin: float = 0.002,
                  disturbance: Callable[[float], tuple[float, float]] | None = None,
                  arm_frames: int = ARM_FRAMES, reset_frames: int = RESET_FRAMES,
-                 strict_init: bool = False) -> None:
+                 strict_init: bool = False, key: bytes, epoch_floor: int | None = None
+                 ) -> None:
         self.bus = bus
         self.plant = plant
         self.contract = c = contract or load_contract()
@@ -96,7 +107,15 @@ class VirtualRig:
         self.disturbance = disturbance
         self.sensors = SensorModel(c, self.params)
         #: the node's command gate: frame types, E2E, DBC ranges, arming and reset runs
-        self.gate = CommandGate(c.valve, arm_frames, reset_frames)
+        self.gate = CommandGate(c.valve, CommandVerifier(key, c.valve, c.sync, epoch_floor),
+                                arm_frames, reset_frames)
+        self._sync_id = c.sync.frame_id
+        #: second-sender check (:data:`CMD_BURST`): tokens left, the last valve payload
+        #: (an exact duplicate — a link repeating a frame — is no second sender) and the
+        #: evidence that latched SecondSender / CmdAuthError: (rig time s, ID, data, why)
+        self._cmd_tokens = float(CMD_BURST)
+        self._last_valve = b""
+        self.evidence: list[tuple[float, int, bytes, str]] = []
         self.strict_init = strict_init
         self._armed = False
         self._valve_id = c.valve.frame_id
@@ -188,20 +207,52 @@ class VirtualRig:
             self.frame_log.append((self.time, msg.arbitration_id, bytes(msg.data), True,
                                    int(cls)))
 
+    def _latch(self, fault: str, msg: can.Message, why: str) -> None:
+        """Latch a bus-trust fault (CmdAuthError, SecondSender) with its evidence."""
+        if fault not in self.latched:
+            self.evidence.append((self.time, msg.arbitration_id, bytes(msg.data), why))
+            logger.warning("virtual rig: %s at rig time %.3f s: %s (ID 0x%03X, data %s)",
+                           fault, self.time, why, msg.arbitration_id, bytes(msg.data).hex())
+        self.latched.add(fault)
+        self.cmd_enable = False
+
     def _gate_frame(self, msg: can.Message) -> FrameClass:
         gate = self.gate
         kind = frame_type_reject(msg)
-        valve = msg.arbitration_id == self._valve_id
+        fid = msg.arbitration_id
+        valve = fid == self._valve_id
         if kind is not None:  # never a DBC frame, whatever its ID says
             if valve:
                 gate.refuse(kind)  # and the valve's run of commands is broken
             else:
                 gate.rejected[kind] += 1
             return FrameClass.UNKNOWN_ID
+        if fid in self._ids and msg.is_rx:  # our own IDs, not sent by us: a second sender
+            self._latch("SecondSender", msg, "a frame of the rig's own ID that the rig did "
+                        "not send")
+            return FrameClass.UNKNOWN_ID
+        if fid == self._sync_id:
+            if gate.offer_sync(msg.data):
+                return FrameClass.OK
+            self.cmd_errors = gate.errors
+            gate.auth_error = False
+            self._latch("CmdAuthError", msg, f"FreshnessSync refused: {_last_refusal(gate)}")
+            return FrameClass.AUTH_ERROR
         if not valve:
             return FrameClass.UNKNOWN_ID  # other nodes' frames (ours are not echoed)
+        data = bytes(msg.data)
+        if len(data) == self.contract.valve.length and data != self._last_valve:
+            self._last_valve = data
+            self._cmd_tokens -= 1.0
+            if self._cmd_tokens < 0.0:
+                self._cmd_tokens = 0.0
+                self._latch("SecondSender", msg, "more valve commands than one per rig "
+                            f"cycle (beyond a burst of {CMD_BURST})")
         cmd = gate.offer(msg.data)
         self.cmd_errors = gate.errors
+        if gate.auth_error:
+            gate.auth_error = False
+            self._latch("CmdAuthError", msg, f"ValveCmd refused: {_last_refusal(gate)}")
         if gate.e2e_error:
             self.e2e_error_cycle = True
             gate.e2e_error = False
@@ -234,7 +285,9 @@ class VirtualRig:
         elif self.t_last_cmd is not None:
             self.missed_cmd_cycles += 1
         self._got_cmd = False
-        if self.t_last_cmd is not None and self.missed_cmd_cycles > self.timeout_cycles:
+        # only while it obeys ENABLE: a controller that said SAFE and left is no fault
+        if self.t_last_cmd is not None and self.cmd_enable and \
+                self.missed_cmd_cycles > self.timeout_cycles:
             if "CmdTimeout" not in self.latched:
                 self.t_timeout = self.time
             self.latched.add("CmdTimeout")
@@ -347,7 +400,11 @@ class VirtualRig:
     def _compute(self, settle: float = 0.0, periods: int = 1) -> list[tuple[int, bytearray]]:
         """The work of one node cycle: receive, decide the valve (the command timeout
         counts this one cycle), advance the plant ``periods`` cycles, sample and pack."""
+        # one token per period this cycle covers (a stalled thread's backlog included),
+        # at most CMD_BURST saved for the next
+        self._cmd_tokens += max(1, periods)
         self._receive(settle)
+        self._cmd_tokens = min(float(CMD_BURST), self._cmd_tokens)
         self._decide_valve()
         for _ in range(max(1, periods)):
             self._advance()
@@ -427,6 +484,25 @@ class VirtualRig:
                 "cmd_timeout_s": self.t_timeout,
                 "cmd_frames": {c.name.lower(): self.rx_counts[c] for c in FrameClass},
                 "cmd_errors": self.cmd_errors, "cmd_rejected": dict(self.gate.rejected),
+                "cmd_auth_refused": dict(self.gate.verifier.refused),
+                "freshness_syncs": self.gate.verifier.syncs,
+                "evidence": [{"t": t, "id": i, "data": d.hex(), "why": w}
+                             for t, i, d, w in self.evidence],
                 "fault_resets": self.resets, "receive_errors": self.receive_errors,
                 "sent": self.sent, "send_errors": self.send_errors,
                 "failure": None if self.failure is None else self.failure.message}
+
+
+_REFUSALS = {"no_sync": "a command before any FreshnessSync (no valid freshness)",
+             "bad_mac": "its MAC does not verify for the expected freshness (forged or "
+                        "replayed)",
+             "stale_sync": "its epoch is not newer than the last accepted one or the "
+                           "rig's power-up (a replayed sync)",
+             "bad_sync_mac": "its MAC does not verify (forged)",
+             "sync_length": "wrong length"}
+
+
+def _last_refusal(gate: CommandGate) -> str:
+    """Why the verifier refused the last frame, in words."""
+    kind = gate.verifier.last_refusal
+    return _REFUSALS.get(kind or "", str(kind))

@@ -21,6 +21,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="bus channel, replacing the profile's (e.g. vcan0)")
     parser.add_argument("--bitrate", default=None, type=int, metavar="BIT/S",
                         help="bit rate in bit/s, replacing the profile's")
+    parser.add_argument("--key-file", default=None, metavar="PATH",
+                        help="the AES-128 key (32 hex digits) that authenticates the valve "
+                             "commands, replacing the profile's key_file")
+    parser.add_argument("--bus-kwargs", default=None, metavar="KEY=VALUE,...",
+                        help="further keyword arguments of can.Bus, added to the profile's "
+                             "[options] (e.g. host=127.0.0.1,port=29536 for socketcand)")
+    parser.add_argument("--reset-rig", action="store_true",
+                        help="an external rig found in FAULT gets the reset handshake "
+                             "whatever it latched (by default only a lone CmdTimeout is "
+                             "reset; any other fault is an error)")
     parser.add_argument("--can-log", default=None, metavar="PATH",
                         help="also write every frame to PATH in the format its suffix "
                              "names (.log candump, .asc, .blf, .csv: python-can's writers), "
@@ -106,6 +116,9 @@ def _summary(d: dict[str, Any]) -> str:
                      f"valid sensor data ({since:.3f} s)" if since is not None else "")
             lines.append(f"  safe state (valve neutral, SAFE sent) at {t_safe:.3f} s{after}; "
                          "the controller is held until an explicit restart")
+    ended = d.get("ended")
+    if ended:
+        lines.append(f"  ENDED EARLY ({ended['reason']}): {ended['message']}")
     rig = d.get("rig")
     if rig:
         from ..can.contract import load_contract
@@ -121,13 +134,15 @@ def _summary(d: dict[str, Any]) -> str:
 def run(args: argparse.Namespace) -> int:
     from .. import jsonout
     from ..can.busload import bus_load, format_bus_load
-    from ..can.profiles import resolve_profile
+    from ..can.profiles import parse_bus_kwargs, resolve_profile
     from ..hil.config import RunnerTiming
     from ..hil.session import HilError, SessionConfig, run_session
     from ..hil.spec import parse_fault
 
     profile = resolve_profile(args.profile, interface=args.interface, channel=args.channel,
-                              bitrate=args.bitrate)
+                              bitrate=args.bitrate, key_file=args.key_file,
+                              bus_kwargs=(parse_bus_kwargs(args.bus_kwargs)
+                                          if args.bus_kwargs is not None else None))
     if args.can_log is not None and args.no_log:
         raise HilError("--can-log is written by the session's writer: it needs the session "
                        "(drop --no-log)")
@@ -146,8 +161,9 @@ def run(args: argparse.Namespace) -> int:
                         lockstep=args.lockstep,
                         duration=args.duration, faults=faults, out=args.out,
                         record=not args.no_log, seed=args.seed, fmu=args.fmu,
-                        rig=args.rig, timing=RunnerTiming(status_timeout=args.status_timeout,
-                                                          lockstep_wait=args.lockstep_wait))
+                        rig=args.rig, reset_rig=args.reset_rig,
+                        timing=RunnerTiming(status_timeout=args.status_timeout,
+                                            lockstep_wait=args.lockstep_wait))
     result, _ = run_session(cfg)
     d = result.to_dict()
     if args.json:

@@ -13,6 +13,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="bus profile: one that crosses processes (vcan0, remote, an "
                              "adapter), shipped (drivers/profiles) or a .toml file "
                              "(default: remote)")
+    parser.add_argument("--key-file", default=None, metavar="PATH",
+                        help="the AES-128 key (32 hex digits) the node authenticates "
+                             "commands with, replacing the profile's key_file")
+    parser.add_argument("--bus-kwargs", default=None, metavar="KEY=VALUE,...",
+                        help="further keyword arguments of can.Bus, added to the profile's "
+                             "[options]")
     parser.add_argument("--scenario", default=None, metavar="NAME",
                         help="scenario whose plant, initial state and disturbances the rig "
                              "runs (as for pendhil hil; default: default)")
@@ -39,9 +45,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from .. import jsonout
+    from ..can.profiles import parse_bus_kwargs, resolve_profile
     from ..hil.rignode import LOCKSTEP_WAIT, RigNode, RigNodeConfig
 
-    cfg = RigNodeConfig(profile=args.profile, scenario=args.scenario, run=args.run,
+    profile = resolve_profile(args.profile, key_file=args.key_file,
+                              bus_kwargs=(parse_bus_kwargs(args.bus_kwargs)
+                                          if args.bus_kwargs is not None else None))
+    cfg = RigNodeConfig(profile=profile, scenario=args.scenario, run=args.run,
                         lockstep=args.lockstep, duration=args.duration, out=args.out,
                         record=not args.no_log, fmu=args.fmu,
                         lockstep_wait=(args.lockstep_wait if args.lockstep_wait is not None
@@ -51,7 +61,7 @@ def run(args: argparse.Namespace) -> int:
     node = RigNode(cfg, say=lambda line: print(line, file=out, flush=True))
 
     def stop(signum: int, _frame: Any) -> None:
-        node.request_stop(signal.Signals(signum).name)
+        node.request_stop(signal.Signals(signum).name, signalled=True)
 
     old = {s: signal.signal(s, stop) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
@@ -61,9 +71,15 @@ def run(args: argparse.Namespace) -> int:
             signal.signal(s, h)
     if args.json:
         print(jsonout.dumps(summary), flush=True)
-        return 0 if summary.get("failure") is None else 1
-    frames = summary["cmd_frames"]
-    print(f"rig: {summary['cycles']} cycles, commands ok {frames.get('ok', 0)}, command "
-          f"errors {summary['cmd_errors']}, sent {summary['sent']}"
-          + (f"; session: {summary['log']}" if summary.get("log") else ""), flush=True)
+    else:
+        frames = summary["cmd_frames"]
+        print(f"rig: {summary['cycles']} cycles, commands ok {frames.get('ok', 0)}, command "
+              f"errors {summary['cmd_errors']}, sent {summary['sent']}"
+              + (f"; session: {summary['log']}" if summary.get("log") else ""), flush=True)
+    if node.signalled is not None:  # Ctrl-C / SIGTERM: like every other command
+        print(f"pendhil: interrupted ({node.signalled}); the rig ended cleanly (valve "
+              "neutral, final RigStatus sent)"
+              + (f"; session saved: {summary['log']}" if summary.get("log") else ""),
+              file=sys.stderr, flush=True)
+        return 130
     return 0 if summary.get("failure") is None else 1

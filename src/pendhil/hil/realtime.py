@@ -100,6 +100,9 @@ def run_realtime(runner: HilRunner, n: int) -> None:
                 if k % record_every == 0:
                     runner._record_frames()
                 runner.cycles += 1
+                if runner.should_end(k * ts):
+                    k += 1
+                    break
                 # deadlines already past are missed, not run back to back on old data
                 missed = int((perf() - t0) / ts) - k
                 k += 1 + max(0, missed)

@@ -65,7 +65,8 @@ class RigNodeConfig:
     """Everything ``pendhil rig`` takes; ``duration`` in s of rig time (None: until
     stopped)."""
 
-    profile: str | Path = "remote"
+    #: a shipped profile's name, a .toml file, or a resolved :class:`BusProfile`
+    profile: str | Path | BusProfile = "remote"
     scenario: str | Path | None = None
     run: str | None = None
     lockstep: bool = False
@@ -106,7 +107,8 @@ class RigNode:
                  ) -> None:
         self.cfg = cfg
         self.say = say
-        self.profile: BusProfile = load_profile(cfg.profile)
+        self.profile: BusProfile = (cfg.profile if isinstance(cfg.profile, BusProfile)
+                                    else load_profile(cfg.profile))
         if self.profile.interface == "virtual":
             raise HilError(
                 f"profile {self.profile.name!r} is python-can's in-process virtual bus: a rig "
@@ -116,6 +118,7 @@ class RigNode:
             raise HilError(f"the lock-step wait must be > 0 s, got {cfg.lockstep_wait!r}")
         if cfg.duration is not None and not (cfg.duration > 0 and math.isfinite(cfg.duration)):
             raise HilError(f"--duration must be > 0 s, got {cfg.duration!r}")
+        self.key = self.profile.key()
         scenario = load_scenario(cfg.scenario)
         contract = load_contract()
         self.contract = contract
@@ -125,6 +128,8 @@ class RigNode:
                                          over_can=True)
         self.stop_event = threading.Event()
         self.reason = "duration reached"
+        #: the signal's name when a signal ended the session (the command exits 130)
+        self.signalled: str | None = None
         self.rec: Recorder | None = None
         self.vrig: VirtualRig | None = None
         self._last: tuple[int, tuple[str, ...]] | None = None
@@ -136,9 +141,11 @@ class RigNode:
         t0 = self.vrig.t_first_cmd if self.vrig is not None else None
         return 0.0 if t0 is None else max(0.0, t - t0)
 
-    def request_stop(self, why: str = "stopped") -> None:
-        """End the session at the next chance (signal handlers call this)."""
+    def request_stop(self, why: str = "stopped", signalled: bool = False) -> None:
+        """End the session at the next chance (signal handlers call this, ``signalled``)."""
         self.reason = why
+        if signalled:
+            self.signalled = why
         self.stop_event.set()
 
     # ---- the session -------------------------------------------------------------------
@@ -155,7 +162,7 @@ class RigNode:
             sched = built.schedule.at if built.schedule else None
             vrig = self.vrig = VirtualRig(
                 bus, plant, contract=self.contract, params=run.plant,
-                cmd_timeout=cfg.cmd_timeout, strict_init=cfg.strict_init,
+                cmd_timeout=cfg.cmd_timeout, strict_init=cfg.strict_init, key=self.key,
                 disturbance=None if sched is None else lambda t: sched(self.session_time(t)))
             vrig.hold_until_command = True
             if cfg.record:
@@ -194,6 +201,7 @@ class RigNode:
 
     def _lockstep(self, vrig: VirtualRig) -> None:
         got_first = silent = False
+        announced = -1  # the freshness sync count (controller session) last announced
         while not self._done(vrig):
             wait = (RESEND_INIT if not got_first else vrig.dt if silent
                     else self.cfg.lockstep_wait)
@@ -204,9 +212,15 @@ class RigNode:
                     self._drain()
                     continue
                 got_first = True
-            if not got and not silent:
-                self._note("warning", f"no command for {wait:g} s: the controller is "
-                           "silent; the node counts its own 1 ms cycles")
+            syncs = vrig.gate.verifier.syncs
+            if not got and not silent and announced != syncs:
+                # once per controller session (a stray frame after it went silent does
+                # not announce it again), with the rig time of its last command
+                announced = syncs
+                last = vrig.t_last_cmd if vrig.t_last_cmd is not None else vrig.time
+                self._note("warning", f"no command since rig t = {last:.3f} s (waited "
+                           f"{wait:g} s): the controller is silent; the node counts its "
+                           "own 1 ms cycles")
             silent = not got
             vrig.step(0.0)
 
@@ -268,9 +282,14 @@ class RigNode:
             self._last = key
             valve = ("valve neutral" if vrig.state != STATE_ACTIVE
                      else f"valve {vrig.valve:.3f} V")
+            why = ""
+            if vrig.evidence and ({"CmdAuthError", "SecondSender"} & set(faults)):
+                t_e, i_e, d_e, w_e = vrig.evidence[-1]
+                why = (f"; evidence: {w_e} — ID 0x{i_e:03X} data {d_e.hex()} at rig t = "
+                       f"{t_e:.3f} s")
             self._note("warning" if faults else "info",
                        f"{self._state_name(vrig.state)}"
-                       f"{' (' + ', '.join(faults) + ')' if faults else ''}, {valve}")
+                       f"{' (' + ', '.join(faults) + ')' if faults else ''}, {valve}{why}")
         rec = self.rec
         if rec is None:
             return

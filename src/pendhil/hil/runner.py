@@ -39,6 +39,7 @@ from ..stream import BoundedTrace, TimingSamples
 from .buses import SessionBuses, SessionClock
 from .config import LinkConfig, RunnerTiming
 from .guard import GuardedRig
+from .lifecycle import RIG_SILENT, prepare_external_rig
 from .realtime import run_realtime
 from .report import session_result
 from .result import HilResult, StallView, stall_text
@@ -87,6 +88,7 @@ class HilRunner:
         self._last_dist: tuple[float, float] | None = None
         if profile.rig == "virtual" and make_plant is None:
             raise ValueError("a virtual rig needs make_plant")
+        key = profile.key()  # before any bus opens: a profile without a key fails first
         self.buses = SessionBuses(profile, faults=link.faults, clock=self.clock,
                                   seed=link.seed, rig_side=profile.rig == "virtual")
         self.fault_bus = self.buses.fault_bus
@@ -95,7 +97,7 @@ class HilRunner:
             if make_plant is not None and self.buses.rig is not None:
                 self.vrig = VirtualRig(self.buses.rig, make_plant(),
                                        cmd_timeout=link.cmd_timeout, disturbance=disturbance,
-                                       params=params, **dict(link.rig_options))
+                                       params=params, key=key, **dict(link.rig_options))
             # lock-step over an interface that delivers asynchronously (SocketCAN,
             # adapters): wait a little for the other side's frames
             #: the rig is another process (or a real node): lock-step awaits its frames
@@ -113,7 +115,7 @@ class HilRunner:
                                   threaded=timing.threaded_rx and not self.lockstep,
                                   params=params, settle=self.settle,
                                   status_max_age=timing.status_timeout,
-                                  bus_timestamps=not self.lockstep)
+                                  bus_timestamps=not self.lockstep, key=key)
         except BaseException:
             self._close_plant()
             self.buses.close()
@@ -156,6 +158,12 @@ class HilRunner:
         self._closed = False
         self._failure_recorded = False
         self._unconfirmed: str | None = None  # the last unconfirmed-status text recorded
+        #: an external rig in FAULT gets the reset handshake whatever it latched (else
+        #: only a lone CmdTimeout: :mod:`.lifecycle`)
+        self.reset_rig = False
+        self._prepared = False
+        #: the run ended before its duration: (session time s, reason, message)
+        self.ended: tuple[float, str, str] | None = None
         if recorder is not None:
             self.attach(recorder)
 
@@ -224,6 +232,11 @@ class HilRunner:
             return self.can_rig.staleness()
         if ev.reason == "status-timeout":
             return self.can_rig.status_staleness()
+        if ev.reason == "second-sender":
+            f = self.can_rig.second_sender()
+            if f is not None:
+                return (f"first at t = {f[0]:.4f} s, ID 0x{f[1]:03X}, data {f[2].hex()} "
+                        f"({self.can_rig.listener.foreign_count} such frames so far)")
         return ""
 
     def _record_rig_failure(self) -> None:
@@ -341,6 +354,8 @@ class HilRunner:
         of the whole session so far."""
         self.stopped_controller_at = kill_controller_at
         n = int(round(duration / self.ts))
+        if self.external and not self.lockstep and not self._prepared:
+            self._prepare_external()
         try:
             if self.lockstep:
                 self._run_lockstep(n)
@@ -350,6 +365,35 @@ class HilRunner:
             if self.vrig is not None:
                 self.vrig.stop()
         return self.result()
+
+    def _prepare_external(self) -> None:
+        """Before the first cycle against an external rig: its state, the reset handshake
+        when due (:func:`~.lifecycle.prepare_external_rig`), then the session clock from
+        zero."""
+        self._prepared = True
+        self.clock.t0 = time.perf_counter()  # the wall clock while we listen
+        try:
+            note = prepare_external_rig(self.can_rig, reset=self.reset_rig)
+        finally:
+            self.clock.t0 = None
+            self.clock.t = 0.0
+            self.can_rig.rebase()
+        if note is not None and self.recorder is not None:
+            self.recorder.event(0.0, "info", "rig.lifecycle", note)
+
+    def should_end(self, t: float) -> bool:
+        """A run against an external rig ends when the rig went silent (status timeout):
+        nothing can come back without a restart, and a dead rig must not keep the
+        command running to its duration."""
+        ev = self.watchdog.tripped
+        if self.external and ev is not None and ev.reason == "status-timeout":
+            if self.ended is None:
+                self.ended = (t, RIG_SILENT, f"ended at t = {t:.3f} s: the rig went silent "
+                              f"({ev.message})")
+                if self.recorder is not None:
+                    self.recorder.event(t, "error", "hil.ended", self.ended[2])
+            return True
+        return False
 
     def _begin(self) -> None:
         if not self._begun and self.vrig is not None:
@@ -372,6 +416,9 @@ class HilRunner:
                 vrig.step(self.settle)
             self._record_frames()
             self.cycles += 1
+            if self.should_end(t):
+                self._k = k + 1
+                return
         self._k += n
 
     def _run_realtime(self, n: int) -> None:
@@ -389,13 +436,24 @@ class HilRunner:
         if callable(close):
             close()
 
+    def _leave_safe(self) -> None:
+        """The end of the session: one SAFE frame (valve neutral) unless the loop is
+        already sending them — the rig is left SAFE, not ACTIVE until its timeout."""
+        rig = self.can_rig
+        if not rig.safe_latched:
+            rig.safe()
+        else:
+            rig.write(0.0)
+        self._record_frames()
+
     def close(self) -> None:
-        """Stop the threads, close the rig's plant and shut the buses down, in the
-        reverse order of opening (idempotent)."""
+        """Send SAFE, stop the threads, close the rig's plant and shut the buses down, in
+        the reverse order of opening (idempotent)."""
         if self._closed:
             return
         self._closed = True
         steps: list[tuple[str, Callable[[], None]]] = [
+            ("sending SAFE at the end of the session", self._leave_safe),
             ("stopping the virtual rig", self.vrig.stop if self.vrig is not None
              else lambda: None),
             ("closing the controller's CAN rig", self.can_rig.close),
@@ -419,5 +477,10 @@ class HilRunner:
         del self.t_hist[:m], self.plant_hist[:m], self.u_hist[:m]
 
     def result(self) -> HilResult:
-        """The result of the whole session so far (:func:`~.report.session_result`)."""
-        return session_result(self)
+        """The result of the whole session so far (:func:`~.report.session_result`), with
+        ``ended`` when the run stopped before its duration (a silent external rig)."""
+        r = session_result(self)
+        if self.ended is not None:
+            r.extra["ended"] = {"t": self.ended[0], "reason": self.ended[1],
+                                "message": self.ended[2]}
+        return r

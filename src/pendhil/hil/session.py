@@ -166,6 +166,9 @@ class SessionConfig:
     #: (python-can's writers: .log candump, .asc, .blf, .csv), written by the session's
     #: writer off the control loop; needs ``record``
     can_log: str | Path | None = None
+    #: an external rig found in FAULT gets the reset handshake whatever it latched
+    #: (:mod:`pendhil.hil.lifecycle`; else only a lone CmdTimeout)
+    reset_rig: bool = False
 
     def link(self) -> LinkConfig:
         """The runner's link configuration from these options."""
@@ -256,6 +259,7 @@ def run_session(cfg: SessionConfig) -> tuple[HilResult, Path | None]:
                    link=cfg.link(), timing=cfg.timing, watchdog=cfg.watchdog,
                    disturbance=built.schedule.at if built.schedule else None,
                    metrics_options=built.metrics) as runner:
+        runner.reset_rig = cfg.reset_rig
         rec = None
         try:
             if cfg.record:

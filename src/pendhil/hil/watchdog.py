@@ -13,7 +13,8 @@ Trips (reason strings, also the ``safety_events`` of ``pendhil hil --json``):
   runner's real-time loop checks it once per cycle: :meth:`Watchdog.trip`);
 * ``rig-fault`` — the rig's own report (a safety fault bit or state FAULT in its status
   frame), and ``status-timeout`` — no status frame (the rig's heartbeat) within the
-  timeout, both from :meth:`pendhil.can.rig.CanRig.rig_fault`.
+  timeout, and ``second-sender`` — a frame of the controller's own IDs it did not send —
+  all from :meth:`pendhil.can.rig.CanRig.rig_fault`.
 
 After a trip the loop stays safe (valve neutral, SAFE frames, controller held) until an
 explicit restart; the watchdog never clears itself.
@@ -83,6 +84,10 @@ class Watchdog:
         if rig_fault == "status-timeout":  # the rig reported nothing: it went silent
             return self._trip(t, rig_fault, "no RigStatus frame (the rig's heartbeat) "
                               "arrived within the status timeout")
+        if rig_fault == "second-sender":
+            return self._trip(t, rig_fault, "a frame of this controller's own ID (ValveCmd "
+                              "or FreshnessSync) that it did not send: a second sender on "
+                              "the bus")
         if rig_fault is not None:
             return self._trip(t, rig_fault.split(":")[0], f"rig reports {rig_fault}")
         if m.valid and abs(m.theta) > c.theta_limit:
