@@ -311,7 +311,7 @@ def test_the_rig_sees_more_commands_than_one_per_period():
             lab.command(1, 5.1)
         copy = CommandSigner(KEY, V, C.sync)
         copy.epoch, copy.m = lab.signer.epoch, lab.signer.m
-        for _ in range(20):  # two keyed streams: each cycle one genuine, one copy-signed
+        for _ in range(60):  # two keyed streams: each cycle one genuine, one copy-signed
             data = copy.sign(V.pack_values(copy.counter, 1, 0, 6.0, 0))
             lab.inject(data)
             lab.command(1, 5.1)

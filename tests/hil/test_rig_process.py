@@ -194,7 +194,10 @@ def test_lockstep_across_processes_equals_the_in_process_run(bus, scenario, tmp_
         proc = subprocess.run(_hil(bus, scenario, tmp_path, "--lockstep", "--duration",
                                    "0.5"), capture_output=True, text=True, timeout=1200)
         assert proc.returncode == 0, proc.stderr
-        assert rig.end() == 0, rig.text()
+        # the controller's last act was SAFE: the rig is left SAFE, no CmdTimeout later
+        rig.wait_for("SAFE, valve neutral")
+        time.sleep(0.2)
+        assert rig.end() == 130, rig.text()
     finally:
         rig.kill()
     d = json.loads(proc.stdout)
@@ -221,7 +224,7 @@ def test_lockstep_across_processes_equals_the_in_process_run(bus, scenario, tmp_
     assert np.abs(R[:k, 3] - direct.X[:k, 2]).max() < 5e-4
     assert np.abs(R[:k, 1] - direct.X[:k, 0]).max() < 5e-3
     text = rig.text()
-    assert "ACTIVE" in text and "ended (SIGTERM)" in text
+    assert "ACTIVE" in text and "ended (SIGTERM): SAFE" in text and "CmdTimeout" not in text
 
 
 def test_killing_the_rig_sends_the_controller_to_its_safe_state(bus, scenario, tmp_path):
@@ -259,12 +262,13 @@ def test_killing_the_controller_sends_the_rig_to_fault_valve_neutral(bus, scenar
         hil.kill()
         hil.wait()
         rig.wait_for("FAULT (CmdTimeout), valve neutral")
-        assert rig.end() == 0
+        assert rig.end() == 130  # SIGTERM, like every other command
     finally:
         hil.kill()
         rig.kill()
     text = rig.text()
-    assert "the controller is silent" in text
+    assert text.count("the controller is silent") == 1  # once, with its last command's time
+    assert "no command since rig t = " in text
     assert "ended (SIGTERM): FAULT, valve neutral" in text
     s = open_session(_rig_session(text))
     assert any("FAULT (CmdTimeout)" in e["message"] for e in s.events())
@@ -287,9 +291,9 @@ def remote_bus(tmp_path) -> Iterator[Path]:
 
 def test_realtime_controller_killed_rig_times_out_by_itself(remote_bus, scenario,
                                                             tmp_path):
-    # both sides on their own wall clocks; whatever the controller did before (on a
-    # loaded host it may have gone safe: then it sent SAFE frames), once it is dead the
-    # rig's own 20-cycle timeout latches CmdTimeout
+    # both sides on their own wall clocks; a controller that dies while the rig obeys its
+    # ENABLE commands leaves it to its own 20-cycle timeout (CmdTimeout); one that had gone
+    # safe (a loaded host: then it sent SAFE frames) leaves it SAFE — no fault to latch
     rig = _rig(remote_bus, scenario, tmp_path)
     hil = subprocess.Popen(_hil(remote_bus, scenario, tmp_path, "--duration", "60",
                                 "--no-log"),
@@ -301,23 +305,33 @@ def test_realtime_controller_killed_rig_times_out_by_itself(remote_bus, scenario
         time.sleep(0.5)
         hil.kill()
         hil.wait()
-        rig.wait_for("FAULT (CmdTimeout), valve neutral")
-        assert rig.end() == 0
+        states = [ln for ln in rig.text().splitlines() if ": ACTIVE" in ln or ": SAFE" in ln]
+        if ": ACTIVE" in states[-1]:
+            rig.wait_for("FAULT (CmdTimeout), valve neutral")
+            final = "FAULT"
+        else:
+            time.sleep(0.5)
+            final = "SAFE"
+        assert rig.end() == 130
     finally:
         hil.kill()
         rig.kill()
-    assert "ended (SIGTERM): FAULT, valve neutral" in rig.text()
+    assert f"ended (SIGTERM): {final}, valve neutral" in rig.text()
 
 
 def test_realtime_rig_killed_controller_goes_safe(remote_bus, scenario, tmp_path):
+    # issue 21: after the rig was SIGKILLed, `hil --duration 60` ran on for 56.7 s; now
+    # the run ends once the rig's heartbeat is older than the status timeout
     rig = _rig(remote_bus, scenario, tmp_path)
-    hil = subprocess.Popen(_hil(remote_bus, scenario, tmp_path, "--duration", "3"),
+    hil = subprocess.Popen(_hil(remote_bus, scenario, tmp_path, "--duration", "60"),
                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         rig.wait_for("s: ACTIVE", "s: SAFE")
         time.sleep(0.3)
         rig.kill()
+        t_kill = time.monotonic()
         out, err = hil.communicate(timeout=300)
+        after_kill = time.monotonic() - t_kill
     finally:
         rig.kill()
         if hil.poll() is None:
@@ -325,6 +339,11 @@ def test_realtime_rig_killed_controller_goes_safe(remote_bus, scenario, tmp_path
             hil.wait()
     d = json.loads(out)
     assert not d["balanced"] and d["safe_state_reached_s"] is not None, err
+    assert d["ended"]["reason"] == "rig-silent", d.get("ended")
+    assert "the rig went silent" in d["ended"]["message"]
+    # the process ends within seconds (its session closed and written), not 60 s
+    assert after_kill < 15, after_kill
+    assert d["ended"]["t"] < 20
     # stale sensors or a silent heartbeat — or, on a loaded host, an earlier stall trip:
     # the controller is safe either way, and the trip is recorded
     ev = d["safety_events"][0]
@@ -341,3 +360,83 @@ def test_the_in_process_bus_is_refused_for_a_rig_in_another_process(argv, capsys
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert "in-process virtual bus" in err and "vcan0" in err and "remote" in err
+
+
+# ---- the rig's lifecycle between sessions (real time, remote) ------------------------------
+def _controller(bus: Path):
+    """A CanRig of this test process on the profile's bus (a controller that sends a few
+    commands and then disappears)."""
+    from pendhil.can.profiles import load_profile
+    from pendhil.can.rig import CanRig
+
+    profile = load_profile(bus)
+    b = profile.open()
+    return b, CanRig(b, key=profile.key())
+
+
+def _hil_run(bus: Path, scenario: Path, tmp_path: Path, *extra: str
+             ) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(_hil(bus, scenario, tmp_path, "--duration", "0.3", *extra),
+                          capture_output=True, text=True, timeout=300)
+
+
+def _events(d: dict) -> list[dict]:
+    return open_session(d["log"]).events()
+
+
+def test_a_faulted_rig_gets_the_reset_handshake_or_a_named_error(remote_bus, scenario,
+                                                                 tmp_path):
+    from pendhil.can.e2e import protect
+
+    rig = _rig(remote_bus, scenario, tmp_path)
+    try:
+        # a controller that enables the rig and dies: CmdTimeout (FAULT)
+        b, ctl = _controller(remote_bus)
+        try:
+            for _ in range(5):
+                ctl.write(0.0)
+                time.sleep(0.001)
+        finally:
+            b.shutdown()
+        rig.wait_for("FAULT (CmdTimeout), valve neutral")
+        # the next session resets a lone CmdTimeout by default and runs
+        first = _hil_run(remote_bus, scenario, tmp_path)
+        assert first.returncode in (0, 1), first.stderr
+        d = json.loads(first.stdout)
+        assert not any(ev["reason"] == "rig-fault" and ev["t"] < 0.01
+                       for ev in d["safety_events"]), d["safety_events"]
+        notes = [e["message"] for e in _events(d) if e["name"] == "rig.lifecycle"]
+        assert notes and "reset handshake" in notes[0] and "CmdTimeout" in notes[0]
+        rig.wait_for("s: SAFE, valve neutral")
+        # that session ended with SAFE: the next one finds the rig SAFE, not FAULT
+        second = _hil_run(remote_bus, scenario, tmp_path)
+        assert second.returncode in (0, 1), second.stderr
+        d2 = json.loads(second.stdout)
+        notes = [e["message"] for e in _events(d2) if e["name"] == "rig.lifecycle"]
+        assert notes and "the rig is SAFE" in notes[0], notes
+        # forged frames (no key) latch CmdAuthError: not reset without --reset-rig (three
+        # counters in step: the rig's E2E check takes the second or third, the MAC fails)
+        import can
+
+        b, _ = _controller(remote_bus)
+        try:
+            for k in range(3):
+                data = protect(C.valve.pack_values(k, 1, 0, 9.0, 0), k, C.valve.data_ids)
+                b.send(can.Message(arbitration_id=C.valve.frame_id, data=data,
+                                   is_extended_id=False))
+                time.sleep(0.002)
+        finally:
+            b.shutdown()
+        rig.wait_for("CmdAuthError", timeout=30)
+        assert "evidence: " in rig.text()
+        refused = _hil_run(remote_bus, scenario, tmp_path)
+        assert refused.returncode == 2, refused.stderr
+        assert "pendhil: error: the rig is in FAULT (CmdAuthError)" in refused.stderr
+        assert "--reset-rig" in refused.stderr and "Traceback" not in refused.stderr
+        reset = _hil_run(remote_bus, scenario, tmp_path, "--reset-rig")
+        assert reset.returncode in (0, 1), reset.stderr
+        d3 = json.loads(reset.stdout)
+        notes = [e["message"] for e in _events(d3) if e["name"] == "rig.lifecycle"]
+        assert notes and "CmdAuthError" in notes[0] and "reset handshake" in notes[0]
+    finally:
+        assert rig.end() == 130

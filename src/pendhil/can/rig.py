@@ -294,6 +294,12 @@ class CanRig:
             return "rig-fault:state"
         return None
 
+    def heartbeat_lost(self) -> bool:
+        """No RigStatus within ``status_max_age`` (since the start, or since the last)."""
+        st = self.status()
+        last = self.t_start if st is None else st.t_rx
+        return self.clock() - last > self.status_max_age
+
     def status_staleness(self) -> str:
         """How old the heartbeat is, in words (:func:`pendhil.can.diagnosis.status_staleness`)."""
         return diagnosis.status_staleness(self)

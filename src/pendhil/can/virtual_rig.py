@@ -59,10 +59,13 @@ logger = logging.getLogger(__name__)
 #: 20 ms: drivers/README.md ("Own command timeout").
 CMD_TIMEOUT = 0.020
 #: Second-sender check: valve frames beyond one per node cycle the node tolerates in a
-#: burst (a token bucket: one token per cycle run, at most this many saved; a jittery
-#: controller puts two frames into one cycle and none into the next). A frame that finds
-#: the bucket empty latches SecondSender.
-CMD_BURST = 6
+#: burst (a token bucket: one token per cycle run, at most this many saved). A link
+#: between processes (the remote bridge on a loaded host) delivers a controller's frames
+#: in bursts after a stall of its own; a stall longer than the command timeout (20
+#: cycles) has latched CmdTimeout anyway, so 25 tolerates every burst a live link gives
+#: and still catches a second stream within 25 ms. A frame that finds the bucket empty
+#: latches SecondSender.
+CMD_BURST = 25
 
 
 class VirtualRig:

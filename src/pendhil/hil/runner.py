@@ -382,18 +382,21 @@ class HilRunner:
             self.recorder.event(0.0, "info", "rig.lifecycle", note)
 
     def should_end(self, t: float) -> bool:
-        """A run against an external rig ends when the rig went silent (status timeout):
-        nothing can come back without a restart, and a dead rig must not keep the
-        command running to its duration."""
-        ev = self.watchdog.tripped
-        if self.external and ev is not None and ev.reason == "status-timeout":
-            if self.ended is None:
-                self.ended = (t, RIG_SILENT, f"ended at t = {t:.3f} s: the rig went silent "
-                              f"({ev.message})")
-                if self.recorder is not None:
-                    self.recorder.event(t, "error", "hil.ended", self.ended[2])
-            return True
-        return False
+        """A run against an external rig ends once it is in the safe state and the rig's
+        heartbeat is older than the status timeout (whichever trip came first — stale
+        sensors usually): nothing comes back without a restart, and a dead rig must not
+        keep the command running to its duration."""
+        if not self.external or self.watchdog.tripped is None:
+            return False
+        if self.ended is None:
+            if not self.can_rig.heartbeat_lost():
+                return False
+            self.ended = (t, RIG_SILENT, f"the rig went silent: {self.can_rig.status_staleness()}"
+                          f"; the run ended at t = {t:.3f} s instead of running on in the "
+                          "safe state")
+            if self.recorder is not None:
+                self.recorder.event(t, "error", "hil.ended", self.ended[2])
+        return True
 
     def _begin(self) -> None:
         if not self._begun and self.vrig is not None:
