@@ -199,3 +199,16 @@ def test_an_interface_that_needs_keyword_arguments_is_a_named_error(capsys, tmp_
     err = capsys.readouterr().err
     assert rc == 2 and "pendhil: error:" in err and "Traceback" not in err
     assert "--bus-kwargs" in err and "host" in err
+
+
+def test_the_readmes_worked_example():
+    # drivers/README.md, "E2E protection": the test key, epoch 0x12345678, M = 0 and 1
+    s = CommandSigner(KEY, V, C.sync)
+    s.epoch, s.m = 0x12345678, 0
+    assert s.sign(V.pack_values(0, 1, 0, 5.0, 0)).hex(" ") == "9b 10 a8 61 bf 4d 3c b1"
+    assert s.sign(V.pack_values(1, 1, 0, 6.25, 0)).hex(" ") == "f4 11 12 7a a1 ad c1 7f"
+    # the CRC over bytes 1..7 and DataIDList[0] = 0x10, by cantools' own profile-2 CRC
+    from cantools.autosar.end_to_end import compute_profile2_crc
+
+    data = bytes.fromhex("9b10a861bf4d3cb1")
+    assert compute_profile2_crc(data, V.data_ids[0]) == 0x9B
