@@ -225,8 +225,12 @@ def _lockstep_runner(scenario: str = "default"):
                      metrics_options=built.metrics)
 
 
-def test_third_client_injecting_the_next_counter_at_9_volts_in_a_lockstep_run():
+def test_third_client_injecting_the_next_counter_at_9_volts_in_a_lockstep_run(tmp_path):
+    from pendhil.log import Recorder, open_session
+
     runner = _lockstep_runner()
+    rec = Recorder.create(tmp_path, scenario="attack", metadata={}, clock="virtual")
+    runner.attach(rec)
     attacker = can.Bus(interface="virtual", channel=runner.buses.control.channel_id)
     seen: dict[str, int] = {"last": -1, "sent": 0}
     applied: list[tuple[float, float]] = []  # (rig time, valve V) after every cycle
@@ -252,6 +256,7 @@ def test_third_client_injecting_the_next_counter_at_9_volts_in_a_lockstep_run():
     finally:
         runner.close()
         attacker.shutdown()
+    path = rec.close(status="ok")
     assert seen["sent"] > 100
     assert not d["balanced"]  # never BALANCED with a foreign sender on the bus
     reasons = [ev["reason"] for ev in d["safety_events"]]
@@ -267,6 +272,14 @@ def test_third_client_injecting_the_next_counter_at_9_volts_in_a_lockstep_run():
     assert rig["evidence"] and rig["evidence"][0]["id"] == V.frame_id
     assert all(v < 9.0 for _, v in applied)
     assert all(v == VALVE_NEUTRAL for t, v in applied if t >= 1.0025)
+    # both ends' evidence is in the session: the controller's trip with the foreign frame,
+    # the rig's refusal with its frame
+    events = [(e["name"], e["message"]) for e in open_session(path).events()]
+    assert any(n == f"safety.{ev['reason']}" for n, _ in events)
+    evidence = [m for n, m in events if n == "rig.evidence"]
+    assert evidence and "MAC" in evidence[0] and "data " in evidence[0], evidence
+    # the second stream then also emptied the rig's command budget: SecondSender
+    assert any("more valve commands than one per rig cycle" in m for m in evidence)
     assert rig["valve_applied"] == VALVE_NEUTRAL
 
 

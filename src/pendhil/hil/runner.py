@@ -162,6 +162,7 @@ class HilRunner:
         #: only a lone CmdTimeout: :mod:`.lifecycle`)
         self.reset_rig = False
         self._prepared = False
+        self._evidence_recorded = 0  # the in-process rig's evidence entries recorded
         #: the run ended before its duration: (session time s, reason, message)
         self.ended: tuple[float, str, str] | None = None
         if recorder is not None:
@@ -261,6 +262,14 @@ class HilRunner:
                 self.loop.enter_safe()
                 if self.t_safe is None:
                     self.t_safe = self.can_rig.t_send
+        if vrig is not None and len(vrig.evidence) > self._evidence_recorded:
+            # the rig node latched CmdAuthError / SecondSender: its evidence, once each
+            for t_e, fid, data, why in vrig.evidence[self._evidence_recorded:]:
+                if self.recorder is not None:
+                    self.recorder.event(t, "error", "rig.evidence",
+                                        f"rig t = {t_e:.3f} s: {why} (ID 0x{fid:03X}, data "
+                                        f"{data.hex()})")
+            self._evidence_recorded = len(vrig.evidence)
         text = self.can_rig.unconfirmed_status()
         if text != self._unconfirmed:
             self._unconfirmed = text
