@@ -212,3 +212,17 @@ def test_the_readmes_worked_example():
 
     data = bytes.fromhex("9b10a861bf4d3cb1")
     assert compute_profile2_crc(data, V.data_ids[0]) == 0x9B
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["--profile", "pcan-usb"], "names no key_file"),  # a real rig's profile: no default
+    (["--interface", "pcan", "--channel", "PCAN_USBBUS1"], "published"),  # the test key
+])
+def test_no_key_or_the_test_key_on_a_real_bus_stops_before_the_bus_opens(argv, words,
+                                                                           capsys):
+    from pendhil.cli import main
+
+    rc = main(["hil", *argv, "--no-log", "--duration", "0.1"])
+    err = capsys.readouterr().err
+    assert rc == 2 and "pendhil: error: " in err and words in err, err
+    assert "cannot open bus" not in err and "Traceback" not in err
