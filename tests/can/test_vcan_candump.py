@@ -100,6 +100,7 @@ def test_candump_sees_the_dbc_frames_at_their_cycle_times_from_another_process()
     db = cantools.database.load_file(str(DBC))
     by_id = {m.frame_id: m for m in db.messages}
     valve = db.get_message_by_name("ValveCmd").frame_id
+    sync = db.get_message_by_name("FreshnessSync").frame_id
     dump = Candump()
     mark = can.Bus(interface="socketcan", channel="vcan0")
     try:
@@ -126,7 +127,13 @@ def test_candump_sees_the_dbc_frames_at_their_cycle_times_from_another_process()
         at[frame_id].append(cycle)
         cycle += frame_id == valve
     n_cycles = round(0.5 / run["ts"])
-    assert len(at[valve]) == n_cycles
+    # one valve frame per cycle, and the session's last word: one SAFE frame at its end
+    assert len(at[valve]) == n_cycles + 1
+    last_valve = [d for i, d in frames if i == valve][-1]
+    assert int(last_valve[2:4], 16) & 0x10 == 0  # Enable = 0
+    # the freshness epoch once, before the first command (on event: no cycle time)
+    assert at.pop(sync) == [0] and frames.index(next(f for f in frames if f[0] == sync)) < \
+        frames.index(next(f for f in frames if f[0] == valve))
     for frame_id, cycles in at.items():
         msg = by_id[frame_id]
         period = msg.cycle_time / ts_ms          # GenMsgCycleTime in control cycles
