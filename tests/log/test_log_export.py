@@ -219,3 +219,29 @@ def test_a_numbered_channel_reaches_each_format(hil_session, tmp_path):
         assert cli.main(["log", "export", str(hil_session), "--format", fmt, "--out",
                          str(out), "--channel", "can1"]) == 0
         assert {m.channel for m in can.LogReader(str(out))} == {want}, fmt
+
+
+@pytest.mark.parametrize("ms", [0, 5, 42, 999])
+def test_asc_header_times_have_three_digit_milliseconds(tmp_path, ms):
+    """python-can writes an ASC header's milliseconds unpadded (5 ms as ``.5``, which
+    every reader takes for 500 ms); the date line and the Triggerblock line say the
+    session start to the millisecond, and the file reads back frame for frame."""
+    from datetime import datetime
+
+    from pendhil.log.canlog import set_asc_date
+
+    start = datetime(2026, 12, 24, 1, 2, 3, ms * 1000)
+    ns = int(start.timestamp()) * 10**9 + ms * 10**6
+    path = tmp_path / "bus.asc"
+    w = can.ASCWriter(str(path))
+    set_asc_date(w, ns)
+    w.on_message_received(can.Message(timestamp=ns / 1e9, arbitration_id=0x100,
+                                      data=b"\x01\x02", is_extended_id=False))
+    w.stop()
+    lines = path.read_text().splitlines()
+    fmt = "%a %b %d %H:%M:%S.%f %Y"
+    assert datetime.strptime(lines[0][5:], fmt) == start
+    trigger = next(x for x in lines if x.startswith("Begin Triggerblock "))
+    assert datetime.strptime(trigger[len("Begin Triggerblock "):], fmt) == start
+    got = list(can.LogReader(str(path)))
+    assert len(got) == 1 and got[0].arbitration_id == 0x100 and bytes(got[0].data) == b"\x01\x02"

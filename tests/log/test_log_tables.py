@@ -61,8 +61,12 @@ def test_the_cycle_joins_measurement_and_controller_as_on_the_bus(session, tmp_p
         if rx and cid == enc.frame_id:
             last_x = enc.decode(data[:8], decode_choices=False)["Position"]
         elif not rx and cid == valve.frame_id:
-            v = valve.decode(data[:4], decode_choices=False)["Voltage"]
-            sent.append((last_x, v))
+            d = valve.decode(data[:valve.length], decode_choices=False)
+            sent.append((last_x, d["Voltage"], d["Enable"]))
+    # the controller ends every session with one SAFE command (Enable 0, neutral) after
+    # its last tick
+    assert sent[-1][2] == 0 and sent[-1][1] == pytest.approx(VALVE_NEUTRAL)
+    sent = [(x, v) for x, v, _enable in sent[:-1]]
     assert len(sent) == len(table)
     bus_x = np.array([np.nan if x is None else x for x, _v in sent])
     bus_u = np.array([v for _x, v in sent]) - VALVE_NEUTRAL

@@ -122,6 +122,10 @@ def test_hil_lockstep_streamed_metrics_equal_the_arrays_metrics() -> None:
 
 
 def test_sim_memory_does_not_grow_with_the_run_length() -> None:
+    # one run first, unmeasured: one-time allocations (lazy imports, caches, the native
+    # library's first chunk arrays) fall into whichever run comes first otherwise (the
+    # 32 s run peaked 1.4 MB above the 8 s one in a full-suite run, never when alone)
+    _sim(8.0, BOUND)
     p1, r1 = _peak(lambda: _sim(8.0, BOUND))
     p4, r4 = _peak(lambda: _sim(32.0, BOUND))
     assert r4.samples == 32001 and len(r4.t) <= BOUND and len(r1.t) <= BOUND

@@ -75,25 +75,34 @@ def bus_channel(metadata: Mapping[str, Mapping[str, str]]) -> int | str:
     return channel if channel and channel2int(channel) is not None else 0
 
 
+def asc_datetime(dt: datetime) -> str:
+    """An ASC header time, ``Thu Dec 24 01:56:49.005 2026``: milliseconds always three
+    digits (python-can writes them unpadded, so 5 ms reads back as .5 s)."""
+    return f"{dt.strftime('%a %b %d %H:%M:%S')}.{dt.microsecond // 1000:03d} {dt.year}"
+
+
+#: the header python-can's ASCWriter writes when it opens a file (after its date line)
+_ASC_HEADER_REST = "base hex  timestamps absolute\ninternal events logged\n"
+
+
 def set_asc_date(writer: Any, start_ns: int) -> None:
-    """Make an :class:`can.io.ASCWriter`'s ``date`` header the session start (python-can
-    writes the time the file was opened). The header line keeps its length (the format
-    has fixed-width fields), so it is rewritten in place; a stream that cannot seek keeps
-    python-can's."""
+    """Make a just-opened :class:`can.io.ASCWriter`'s ``date`` header the session start
+    (python-can writes the time the file was opened) and its ``Begin Triggerblock`` time
+    three-digit milliseconds (:func:`asc_datetime`). The header is rewritten whole; a
+    stream that cannot seek, or one that holds more than the header, keeps python-can's."""
     if not isinstance(writer, can.io.ASCWriter):
         return
+    writer._format_header_datetime = asc_datetime  # the Triggerblock line too
     fh = writer.file
-    new = f"date {writer._format_header_datetime(datetime.fromtimestamp(start_ns / 1e9))}\n"
+    head = f"date {asc_datetime(datetime.fromtimestamp(start_ns / 1e9))}\n{_ASC_HEADER_REST}"
     try:
-        pos = fh.tell()
+        fh.flush()
+        written = fh.tell()
+        if not fh.seekable() or written == 0 or written > len(head) + 8:
+            return  # not python-can's fresh header (its date differs by ≤ 2 characters)
         fh.seek(0)
-        old = fh.readline() if fh.readable() else None
-        if old is not None and len(old) != len(new):
-            fh.seek(pos)
-            return
-        fh.seek(0)
-        fh.write(new)
-        fh.seek(pos)
+        fh.truncate()
+        fh.write(head)
     except (OSError, ValueError):
         return
 
