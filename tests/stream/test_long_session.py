@@ -122,14 +122,15 @@ def test_hil_lockstep_streamed_metrics_equal_the_arrays_metrics() -> None:
 
 
 def test_sim_memory_does_not_grow_with_the_run_length() -> None:
-    # one run first, unmeasured: one-time allocations (lazy imports, caches, the native
-    # library's first chunk arrays) fall into whichever run comes first otherwise (the
-    # 32 s run peaked 1.4 MB above the 8 s one in a full-suite run, never when alone)
+    # one run first, unmeasured: one-time allocations (lazy imports, caches) fall into
+    # whichever run comes first otherwise. Then 32 s against 128 s: both are past the
+    # fixed-size buffers (the native loop's 4096-step chunk arrays, the trace's exact
+    # window), which an 8 s run does not fill (it peaked 1.4 MB lower than 32 s).
     _sim(8.0, BOUND)
-    p1, r1 = _peak(lambda: _sim(8.0, BOUND))
-    p4, r4 = _peak(lambda: _sim(32.0, BOUND))
-    assert r4.samples == 32001 and len(r4.t) <= BOUND and len(r1.t) <= BOUND
-    # the old code held ~700 B per step: 24 000 more steps would be ~17 MB more
+    p1, r1 = _peak(lambda: _sim(32.0, BOUND))
+    p4, r4 = _peak(lambda: _sim(128.0, BOUND))
+    assert r4.samples == 128001 and len(r4.t) <= BOUND and len(r1.t) <= BOUND
+    # the old code held ~700 B per step: 96 000 more steps would be ~67 MB more
     assert p4 - p1 < 1_000_000, (p1, p4)
 
 
