@@ -1,9 +1,10 @@
 /* PneumaticPendulum: what the generic FMI glue needs to know of this model.
  *
  * States s = [x, x_dot, theta, theta_dot, F, F_dot, p_chamber_A, p_chamber_B, spool,
- * spool_dot]: the mechanics, the paper actuator's force model (eq. 22 of Wiboonjaroen &
+ * spool_dot, coupling_offset, coupling_slip_velocity]: the mechanics, the paper actuator's force model (eq. 22 of Wiboonjaroen &
  * Sujitjorn; model of Zilic, Pavkovic & Zorc 2009) and the pneumatic actuator's chambers
- * and valve spool (docs/pneumatic-model.md).  Both actuators have every state; the
+ * and valve spool (docs/pneumatic-model.md), the piston's offset from the slider and its
+ * relative velocity while the magnetic coupling slips (both 0 while it holds).  Both actuators have every state; the
  * other actuator's states have derivative 0.  The equations are derived in fmu/README.md.
  *
  * The value references below are the valueReference attributes of modelDescription.xml:
@@ -16,10 +17,11 @@
 #define HAS_MODEL_EXCHANGE 1
 /* the LogCategories of modelDescription.xml */
 #define LOG_CATEGORIES {"logStatusError", "logEvents"}
-#define NX 10 /* continuous states */
+#define NX 12 /* continuous states */
 #define NX_MECH 4 /* x, x_dot, theta, theta_dot */
 #define IX_PA 6  /* index of p_chamber_A in s (then p_chamber_B, spool, spool_dot) */
-#define NZ 3 /* event indicators */
+#define IX_CPL 10 /* index of coupling_offset in s (then coupling_slip_velocity) */
+#define NZ 4 /* event indicators */
 
 /* Value references come in blocks, each starting at a fixed base (the numbers users and
  * logs have seen) and closed by an end marker VR_END_<block> = one past its last member,
@@ -27,7 +29,8 @@
  * compile a block that has grown into the next one's base (C would otherwise give two
  * variables the same value reference without a word).  Free slots today: 2 after the
  * outputs, 3 after the real parameters, 5 after the integers, 2 after the pneumatic
- * states, 9 after F_a, 9 after the pneumatic parameters.  A full block continues in a new
+ * states, 9 after F_a, 7 after the pneumatic parameters, 7 after the modes, 5 after the
+ * coupling (base 110).  A full block continues in a new
  * block at a new base above the last one (with its own end marker and check), never by
  * moving existing references. */
 typedef enum {
@@ -62,10 +65,18 @@ typedef enum {
     /* Real: parameters of the pneumatic actuator (docs/pneumatic-model.md) */
     vr_V_dead = 80, vr_T_s, vr_C_valve, vr_b_cr, vr_r_lam, vr_leak, vr_omega_v, vr_zeta_v,
     vr_n_poly, vr_p_A_start, vr_p_B_start,
+    /* the rodless cylinder's magnetic coupling (docs/pneumatic-model.md) */
+    vr_F_hold, vr_m_piston,
     VR_END_PNEU_PARAMS,
     /* Integer */
     vr_actuator = 100, vr_cs_solver,
-    VR_END_MODES
+    /* Integer (local): +1 / -1 while the magnetic coupling slips, else 0 */
+    vr_decoupled,
+    VR_END_MODES,
+    /* Real: the magnetic coupling's states s[10..11], their derivatives, its force */
+    vr_coupling_offset = 110, vr_coupling_slip_velocity,
+    vr_der_coupling_offset, vr_der_coupling_slip_velocity, vr_F_coupling,
+    VR_END_COUPLING
 } ValueReference;
 
 /* compiles only while block `end` stays below the base `next` of the block after it (an
@@ -77,6 +88,7 @@ VR_BLOCK_FITS(integers, VR_END_INTEGERS, vr_p_chamber_A);
 VR_BLOCK_FITS(pneu_states, VR_END_PNEU_STATES, vr_F_a);
 VR_BLOCK_FITS(force, VR_END_FORCE, vr_V_dead);
 VR_BLOCK_FITS(pneu_params, VR_END_PNEU_PARAMS, vr_actuator);
+VR_BLOCK_FITS(modes, VR_END_MODES, vr_coupling_offset);
 /* the initial-state parameters x_start ... F_dot_start mirror the states x ... F_dot one
  * to one (variables.c indexes s_start by them); a new real parameter goes after them */
 VR_BLOCK_FITS(start_values, vr_F_dot_start - vr_x_start, vr_F_dot - vr_x);
@@ -95,7 +107,7 @@ enum { ACT_PAPER = 0, ACT_PNEUMATIC = 1 };
 enum { CS_DOPRI = 0, CS_ROSENBROCK = 1 };
 
 /* event indicator bits (model_update's `forced` argument) */
-enum { EV_SLIDER = 1u, EV_STOP = 2u, EV_FORCE = 4u };
+enum { EV_SLIDER = 1u, EV_STOP = 2u, EV_FORCE = 4u, EV_COUPLING = 8u };
 
 typedef struct {
     double m_s, m_p, L, A_p, V_0, p_s, p_0, K_v, K_0, Omega_0, zeta, T_D, F_s, F_c, b,
@@ -103,6 +115,8 @@ typedef struct {
     /* pneumatic actuator */
     double V_dead, T_s, C_valve, b_cr, r_lam, leak, omega_v, zeta_v, n_poly, p_A_start,
         p_B_start;
+    /* magnetic coupling: holding force (0 = rigid) and the piston's share of m_s */
+    double F_hold, m_piston;
     int friction, td_coupling, actuator, cs_solver;
 } Params;
 
@@ -117,6 +131,8 @@ typedef struct {
     int dir;          /* sliding direction (+1/-1) while not stuck (Stribeck friction) */
     int end_stop;     /* +1 / -1: resting against the end stop at +stroke / -stroke */
     int force_limit;  /* +1 / -1: cylinder force held at +F_max / -F_max */
+    int slip;         /* +1 / -1: the magnetic coupling slips, piston faster / slower than
+                       * the slider (coupling_slip_velocity > 0 / < 0); 0: it holds */
     double h_last;    /* last internal step of the co-simulation solver, s */
     int initialised;  /* 1 once model_init_modes has run (the modes above are valid) */
 } ModelData;

@@ -23,6 +23,15 @@
  * actuator = 1 (pneumatic, docs/pneumatic-model.md): F_a = A_p (p_A - p_B) from the
  * chamber states, F_p = F_a; a second-order valve spool, ISO 6358 edge flows with a
  * linear laminar tail, polytropic chambers whose volumes change with x.
+ *
+ * F_hold > 0 (both actuators): the rodless cylinder's piston (mass m_piston, part of m_s)
+ * drives the slider through a magnetic coupling that holds while the force it transmits,
+ * F_k = F_a - m_piston xdd, stays below F_hold, and slips above it: while slipping it
+ * transmits F_k = slip F_hold (a force-limited coupling), the slider (mass m_s - m_piston)
+ * moves under F_k in place of F_a, the piston under F_a - F_k, and the two re-couple when
+ * their relative velocity crosses zero with |F_k| < F_hold (else slip on the other way).
+ * The chambers see the piston: x_piston = x + coupling_offset.  F_hold = 0: rigid, the
+ * equations above unchanged to the bit (the coupling's states stay exactly 0).
  */
 #include "model.h"
 
@@ -71,6 +80,8 @@ void model_set_defaults(ModelData *m) {
     p->n_poly = 1.2;
     p->p_A_start = 0.0;
     p->p_B_start = 0.0;
+    p->F_hold = 0.0;
+    p->m_piston = 0.05;
     m->dir = 1;
     m->h_last = 1e-3;
     model_pressure_start(m);
@@ -126,7 +137,10 @@ void model_pressure_start(ModelData *m) {
 /* the pneumatic actuator's derivatives ds[6..9] for state s; returns F_a */
 static double pneumatic_eval(const ModelData *m, const double *s, double *ds) {
     const Params *p = &m->p;
-    const double x = s[0], v = s[1], pA = s[IX_PA], pB = s[IX_PA + 1];
+    /* the chambers follow the piston: x + coupling_offset, x_dot + its slip velocity (both
+     * exactly 0 while the coupling holds, so x and v themselves) */
+    const double x = s[0] + s[IX_CPL], v = s[1] + s[IX_CPL + 1];
+    const double pA = s[IX_PA], pB = s[IX_PA + 1];
     const double sp = s[IX_PA + 2], spd = s[IX_PA + 3];
     const double s_ref = clamp(m->u, -p->u_max, p->u_max) / p->u_max;
     const double sg = clamp(sp, -1.0, 1.0), Cl = p->leak * p->C_valve;
@@ -184,6 +198,8 @@ const char *model_check(const ModelData *m, char *buf, size_t len) {
             {"n_poly", p->n_poly, 1.0, 1.4, 0, 0},
             {"p_A_start", p->p_A_start, 0.0, INFINITY, 0, 1},
             {"p_B_start", p->p_B_start, 0.0, INFINITY, 0, 1},
+            {"F_hold", p->F_hold, 0.0, INFINITY, 0, 1},
+            {"m_piston", p->m_piston, 0.0, INFINITY, 1, 1},
         };
         for (i = 0; i < sizeof(r) / sizeof(r[0]); i++) {
             int ok = isfinite(r[i].v) && (r[i].lo_open ? r[i].v > r[i].lo : r[i].v >= r[i].lo)
@@ -204,6 +220,11 @@ const char *model_check(const ModelData *m, char *buf, size_t len) {
     if (p->actuator != ACT_PAPER && p->actuator != ACT_PNEUMATIC) {
         snprintf(buf, len, "parameter actuator must be 0 (paper) or 1 (pneumatic), got %d",
                  p->actuator);
+        return buf;
+    }
+    if (p->F_hold > 0.0 && !(p->m_piston < p->m_s)) {
+        snprintf(buf, len, "piston mass m_piston=%g kg must be less than the moving mass "
+                 "m_s=%g kg it is part of (F_hold > 0)", p->m_piston, p->m_s);
         return buf;
     }
     if (!(p->cs_tolerance < 0.1)) {
@@ -232,7 +253,8 @@ const char *model_check(const ModelData *m, char *buf, size_t len) {
     }
     {
         static const char *names[NX] = {"x", "x_dot", "theta", "theta_dot", "F", "F_dot",
-                                        "p_chamber_A", "p_chamber_B", "spool", "spool_dot"};
+                                        "p_chamber_A", "p_chamber_B", "spool", "spool_dot",
+                                        "coupling_offset", "coupling_slip_velocity"};
         for (i = 0; i < NX; i++) {
             if (!isfinite(m->s[i])) {
                 snprintf(buf, len, "start value of %s must be finite, got %g", names[i],
@@ -314,7 +336,9 @@ static int leave_dir(const ModelData *m, double N_x) {
 void model_eval(const ModelData *m, const double *s, Eval *e) {
     const Params *p = &m->p;
     const double v = s[1], th = s[2], w = s[3], F = s[4], Fd = s[5];
-    const double sn = sin(th), cs = cos(th), M = p->m_s + p->m_p;
+    /* while the coupling slips the slider is m_s - m_piston, driven by F_k = slip F_hold */
+    const double m_sl = m->slip ? p->m_s - p->m_piston : p->m_s;
+    const double sn = sin(th), cs = cos(th), M = m_sl + p->m_p;
     const double W2 = p->Omega_0 * p->Omega_0;
     const double ue = clamp(m->u, -p->u_max, p->u_max);
     double F_a, F_p, cent, Q_th, m_eff, R;
@@ -340,10 +364,11 @@ void model_eval(const ModelData *m, const double *s, Eval *e) {
         F_p = (p->td_coupling == TD_CONSISTENT) ? F_a : F;
     }
     e->F_a = F_a;
+    if (m->slip) F_a = F_p = m->slip * p->F_hold; /* what reaches the slider */
     cent = p->m_p * p->L * w * w * sn;
     Q_th = p->m_p * p->g * p->L * sn + m->tau_dist;
     e->N_x = F_a + m->F_dist + cent - 0.75 * cs * Q_th / p->L;
-    m_eff = p->m_s + p->m_p * (1.0 - 0.75 * cs * cs);
+    m_eff = m_sl + p->m_p * (1.0 - 0.75 * cs * cs);
 
     if (m->stuck) {
         double lo, hi;
@@ -361,6 +386,14 @@ void model_eval(const ModelData *m, const double *s, Eval *e) {
     e->dx[0] = v;
     e->dx[1] = (e->N_x - R) / m_eff;
     e->dx[2] = w;
+    if (m->slip) { /* the piston: m_piston (xdd + slip_velocity_dot) = F_a - F_k */
+        e->F_k = F_a;
+        e->dx[IX_CPL] = s[IX_CPL + 1];
+        e->dx[IX_CPL + 1] = (e->F_a - e->F_k) / p->m_piston - e->dx[1];
+    } else {
+        e->F_k = p->F_hold > 0.0 ? F_a - p->m_piston * e->dx[1] : F_a;
+        e->dx[IX_CPL] = e->dx[IX_CPL + 1] = 0.0;
+    }
     if (m->stuck) { /* the rod on a (nearly) held pivot: its own Lagrange equation */
         e->dx[3] = 0.75 * (Q_th - p->m_p * p->L * cs * e->dx[1]) / (p->m_p * p->L * p->L);
         return;
@@ -390,6 +423,10 @@ void model_indicators(const ModelData *m, const double *s, double z[NZ]) {
     if (p->actuator == ACT_PNEUMATIC) z[2] = 1.0;
     else if (m->force_limit) z[2] = m->force_limit * e.a_F;
     else z[2] = model_force_limit(p) - fabs(s[4]);
+    /* z3: magnetic coupling holds (force below F_hold) / slips (relative velocity) */
+    if (!(p->F_hold > 0.0)) z[3] = 1.0;
+    else if (m->slip) z[3] = m->slip * s[IX_CPL + 1];
+    else z[3] = p->F_hold - fabs(e.F_k);
 }
 
 void model_init_modes(ModelData *m) {
@@ -398,6 +435,8 @@ void model_init_modes(ModelData *m) {
     m->stuck = 0;
     m->end_stop = 0;
     m->force_limit = 0;
+    m->slip = 0;
+    s[IX_CPL] = s[IX_CPL + 1] = 0.0; /* the piston starts coupled, centred on the slider */
     m->dir = s[1] >= 0.0 ? 1 : -1;
     if (fabs(s[0]) >= p->stroke) { /* starting against a stop */
         int side = s[0] > 0.0 ? 1 : -1;
@@ -426,7 +465,7 @@ int model_update(ModelData *m, unsigned forced) {
     const Params *p = &m->p;
     double *s = m->s;
     const double F_max = model_force_limit(p);
-    int iter, changed_any = 0, released = 0;
+    int iter, changed_any = 0, released = 0, slipped = 0;
     for (iter = 0; iter < 10; iter++) {
         int changed = 0;
         Eval e;
@@ -441,6 +480,7 @@ int model_update(ModelData *m, unsigned forced) {
                 (s[1] == 0.0 && !released && leave_dir(&at, e.N_x) == 0)) {
                 s[0] = side * p->stroke;
                 s[3] += 0.75 * cos(s[2]) / p->L * s[1];
+                if (m->slip) s[IX_CPL + 1] += s[1]; /* a slipping piston keeps its speed */
                 s[1] = 0.0;
                 m->stuck = 1;
                 m->end_stop = side;
@@ -487,6 +527,26 @@ int model_update(ModelData *m, unsigned forced) {
             m->force_limit = 0;
             s[4] *= (1.0 - 1e-12);
             changed = 1;
+        }
+        if (p->F_hold > 0.0) { /* the magnetic coupling */
+            model_eval(m, s, &e);
+            if (!m->slip && ((forced & EV_COUPLING) || fabs(e.F_k) >= p->F_hold)) {
+                m->slip = e.F_k >= 0.0 ? 1 : -1; /* the piston pulls away in F_k's direction */
+                slipped = 1; /* do not re-couple in this event iteration */
+                changed = 1;
+            } else if (m->slip && !slipped
+                       && ((forced & EV_COUPLING) || m->slip * s[IX_CPL + 1] <= 0.0)) {
+                /* relative velocity zero: hold again, or slip on the other way */
+                ModelData held = *m;
+                int s0 = m->slip;
+                double w0 = s[IX_CPL + 1];
+                s[IX_CPL + 1] = 0.0;
+                held.slip = 0;
+                model_eval(&held, s, &e);
+                if (fabs(e.F_k) < p->F_hold) m->slip = 0;
+                else m->slip = e.F_k >= 0.0 ? 1 : -1;
+                changed = (m->slip != s0 || w0 != 0.0);
+            }
         }
         forced = 0;
         if (!changed) break;

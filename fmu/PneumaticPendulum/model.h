@@ -12,7 +12,8 @@ typedef struct {
     double F_fr;   /* friction force (N, opposes positive motion) */
     double F_wall; /* end-stop reaction (N) */
     double a_F;    /* unconstrained d2F/dt2 of the force model (N/s2) */
-    double F_a;    /* force of the cylinder on the slider (N) */
+    double F_a;    /* force of the air on the piston, A_p (p_A - p_B) or the paper's (N) */
+    double F_k;    /* force the magnetic coupling transmits to the slider (N; F_a if rigid) */
 } Eval;
 
 /* Derived quantities */

@@ -3,7 +3,7 @@
 <fmiModelDescription fmiVersion="2.0" modelName="PneumaticPendulum"
   guid="{6f3c9a52-2b1e-4c61-9d0e-5e7a1c4b8f21}"
   description="Pneumatically driven inverted pendulum (Wiboonjaroen and Sujitjorn; Zilic, Pavkovic and Zorc 2009): slider with uniform rod, Stribeck friction with stick-slip, end stops; actuator 0: the paper's second-order force model with lead and force limit, actuator 1: two polytropic chambers behind a proportional 5/3 valve (ISO 6358 flows)"
-  generationTool="pendhil fmu/ (hand-written C)" version="0.1.0" variableNamingConvention="structured" numberOfEventIndicators="3">
+  generationTool="pendhil fmu/ (hand-written C)" version="0.1.0" variableNamingConvention="structured" numberOfEventIndicators="4">
   <ModelExchange modelIdentifier="PneumaticPendulum" canGetAndSetFMUstate="true" canSerializeFMUstate="true" completedIntegratorStepNotNeeded="true">
     <SourceFiles><File name="model.c"/><File name="solver.c"/><File name="variables.c"/><File name="fmi2.c"/><File name="fmi2_modes.c"/><File name="fmi2_state.c"/></SourceFiles>
   </ModelExchange>
@@ -43,7 +43,7 @@
   <DefaultExperiment startTime="0" stopTime="3" stepSize="0.001"/>
   <VendorAnnotations>
     <!-- read by fmu/fmi3/description.py: the states the FMU resets at events get reinit="true" in FMI 3.0 -->
-    <Tool name="pendhil"><fmi3 reinit="x x_dot theta_dot F F_dot"/></Tool>
+    <Tool name="pendhil"><fmi3 reinit="x x_dot theta_dot F F_dot coupling_slip_velocity"/></Tool>
   </VendorAnnotations>
   <ModelVariables>
     <!-- 1 --><ScalarVariable name="x" valueReference="0" causality="output" variability="continuous" initial="exact" description="slider position (0 = mid-stroke); its start value is the initial state"><Real unit="m" start="0" nominal="0.25"/></ScalarVariable>
@@ -118,6 +118,14 @@
     <!-- 70 --><ScalarVariable name="p_B_start" valueReference="90" causality="parameter" variability="fixed" initial="exact" description="pneumatic: initial absolute pressure of chamber B; 0 = the valve-at-null equilibrium pressure"><Real unit="Pa" start="0"/></ScalarVariable>
     <!-- 71 --><ScalarVariable name="actuator" valueReference="100" causality="parameter" variability="fixed" initial="exact" description="actuator model: 0 paper (third-order force model, eq. 22), 1 pneumatic (chambers and valve, docs/pneumatic-model.md)"><Integer min="0" max="1" start="0"/></ScalarVariable>
     <!-- 72 --><ScalarVariable name="cs_solver" valueReference="101" causality="parameter" variability="fixed" initial="exact" description="co-simulation solver: 0 Dormand-Prince 5(4), 1 Rosenbrock 4(3) with a finite-difference Jacobian (for stiff chambers: small dead volumes, wide-open edges); both with event location"><Integer min="0" max="1" start="0"/></ScalarVariable>
+    <!-- 73 --><ScalarVariable name="coupling_offset" valueReference="110" causality="local" variability="continuous" initial="calculated" description="magnetic coupling: the piston's position minus the slider's, x_piston - x (state; starts at 0, changes only while the coupling slips; the chambers see x + coupling_offset)"><Real unit="m" nominal="1e-3"/></ScalarVariable>
+    <!-- 74 --><ScalarVariable name="coupling_slip_velocity" valueReference="111" causality="local" variability="continuous" initial="calculated" description="magnetic coupling: the piston's velocity minus the slider's (state; 0 while the coupling holds)"><Real unit="m/s" nominal="0.1"/></ScalarVariable>
+    <!-- 75 --><ScalarVariable name="der(coupling_offset)" valueReference="112" causality="local" variability="continuous" initial="calculated" description="time derivative of coupling_offset"><Real unit="m/s" derivative="73"/></ScalarVariable>
+    <!-- 76 --><ScalarVariable name="der(coupling_slip_velocity)" valueReference="113" causality="local" variability="continuous" initial="calculated" description="time derivative of coupling_slip_velocity"><Real unit="m/s2" derivative="74"/></ScalarVariable>
+    <!-- 77 --><ScalarVariable name="F_coupling" valueReference="114" causality="local" variability="continuous" initial="calculated" description="force the magnetic coupling transmits from the piston to the slider: F_a - m_piston x_ddot while it holds (F_a if F_hold = 0), +-F_hold while it slips"><Real unit="N"/></ScalarVariable>
+    <!-- 78 --><ScalarVariable name="F_hold" valueReference="91" causality="parameter" variability="fixed" initial="exact" description="magnetic coupling of a rodless cylinder: holding force, &gt;= 0; 0 = rigid (no decoupling)"><Real unit="N" start="0"/></ScalarVariable>
+    <!-- 79 --><ScalarVariable name="m_piston" valueReference="92" causality="parameter" variability="fixed" initial="exact" description="magnetic coupling: mass of the piston (with its magnets), part of m_s; &gt; 0 and &lt; m_s when F_hold &gt; 0"><Real unit="kg" start="0.05"/></ScalarVariable>
+    <!-- 80 --><ScalarVariable name="decoupled" valueReference="102" causality="local" variability="discrete" initial="calculated" description="+1 / -1 while the magnetic coupling slips with the piston moving faster / slower than the slider, else 0"><Integer /></ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
@@ -143,6 +151,8 @@
       <Unknown index="56"/>
       <Unknown index="57"/>
       <Unknown index="58"/>
+      <Unknown index="75"/>
+      <Unknown index="76"/>
     </Derivatives>
     <InitialUnknowns>
       <Unknown index="7"/>
@@ -163,6 +173,10 @@
       <Unknown index="57"/>
       <Unknown index="58"/>
       <Unknown index="59"/>
+      <Unknown index="73"/>
+      <Unknown index="74"/>
+      <Unknown index="75"/>
+      <Unknown index="76"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

@@ -156,9 +156,18 @@
     <Float64 name="p_B_start" valueReference="90" causality="parameter" variability="fixed" initial="exact" description="pneumatic: initial absolute pressure of chamber B; 0 = the valve-at-null equilibrium pressure" unit="Pa" start="0" />
     <Int32 name="actuator" valueReference="100" causality="parameter" variability="fixed" initial="exact" description="actuator model: 0 paper (third-order force model, eq. 22), 1 pneumatic (chambers and valve, docs/pneumatic-model.md)" min="0" max="1" start="0" />
     <Int32 name="cs_solver" valueReference="101" causality="parameter" variability="fixed" initial="exact" description="co-simulation solver: 0 Dormand-Prince 5(4), 1 Rosenbrock 4(3) with a finite-difference Jacobian (for stiff chambers: small dead volumes, wide-open edges); both with event location" min="0" max="1" start="0" />
+    <Float64 name="coupling_offset" valueReference="110" causality="local" variability="continuous" initial="calculated" description="magnetic coupling: the piston's position minus the slider's, x_piston - x (state; starts at 0, changes only while the coupling slips; the chambers see x + coupling_offset)" unit="m" nominal="1e-3" />
+    <Float64 name="coupling_slip_velocity" valueReference="111" causality="local" variability="continuous" initial="calculated" description="magnetic coupling: the piston's velocity minus the slider's (state; 0 while the coupling holds)" unit="m/s" nominal="0.1" reinit="true" />
+    <Float64 name="der(coupling_offset)" valueReference="112" causality="local" variability="continuous" initial="calculated" description="time derivative of coupling_offset" unit="m/s" derivative="110" />
+    <Float64 name="der(coupling_slip_velocity)" valueReference="113" causality="local" variability="continuous" initial="calculated" description="time derivative of coupling_slip_velocity" unit="m/s2" derivative="111" />
+    <Float64 name="F_coupling" valueReference="114" causality="local" variability="continuous" initial="calculated" description="force the magnetic coupling transmits from the piston to the slider: F_a - m_piston x_ddot while it holds (F_a if F_hold = 0), +-F_hold while it slips" unit="N" />
+    <Float64 name="F_hold" valueReference="91" causality="parameter" variability="fixed" initial="exact" description="magnetic coupling of a rodless cylinder: holding force, &gt;= 0; 0 = rigid (no decoupling)" unit="N" start="0" />
+    <Float64 name="m_piston" valueReference="92" causality="parameter" variability="fixed" initial="exact" description="magnetic coupling: mass of the piston (with its magnets), part of m_s; &gt; 0 and &lt; m_s when F_hold &gt; 0" unit="kg" start="0.05" />
+    <Int32 name="decoupled" valueReference="102" causality="local" variability="discrete" initial="calculated" description="+1 / -1 while the magnetic coupling slips with the piston moving faster / slower than the slider, else 0" />
     <Float64 name="event_indicator[1]" valueReference="1000001" causality="local" variability="continuous" initial="calculated" description="event indicator 1 (&gt; 0 while the current modes hold)" />
     <Float64 name="event_indicator[2]" valueReference="1000002" causality="local" variability="continuous" initial="calculated" description="event indicator 2 (&gt; 0 while the current modes hold)" />
     <Float64 name="event_indicator[3]" valueReference="1000003" causality="local" variability="continuous" initial="calculated" description="event indicator 3 (&gt; 0 while the current modes hold)" />
+    <Float64 name="event_indicator[4]" valueReference="1000004" causality="local" variability="continuous" initial="calculated" description="event indicator 4 (&gt; 0 while the current modes hold)" />
   </ModelVariables>
   <ModelStructure>
     <Output valueReference="0" />
@@ -181,6 +190,8 @@
     <ContinuousStateDerivative valueReference="65" />
     <ContinuousStateDerivative valueReference="66" />
     <ContinuousStateDerivative valueReference="67" />
+    <ContinuousStateDerivative valueReference="112" />
+    <ContinuousStateDerivative valueReference="113" />
     <InitialUnknown valueReference="6" />
     <InitialUnknown valueReference="7" />
     <InitialUnknown valueReference="8" />
@@ -199,8 +210,13 @@
     <InitialUnknown valueReference="66" />
     <InitialUnknown valueReference="67" />
     <InitialUnknown valueReference="70" />
+    <InitialUnknown valueReference="110" />
+    <InitialUnknown valueReference="111" />
+    <InitialUnknown valueReference="112" />
+    <InitialUnknown valueReference="113" />
     <EventIndicator valueReference="1000001" />
     <EventIndicator valueReference="1000002" />
     <EventIndicator valueReference="1000003" />
+    <EventIndicator valueReference="1000004" />
   </ModelStructure>
 </fmiModelDescription>

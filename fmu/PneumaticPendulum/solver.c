@@ -347,5 +347,12 @@ int model_do_step(ModelData *m, double H, char *msg, size_t len) {
             return -1;
         }
     }
+    if (m->slip && fabs(m->s[0] + m->s[IX_CPL]) > m->p.stroke) {
+        /* the head stop of a decoupled piston is not modelled (docs/pneumatic-model.md) */
+        snprintf(msg, len, "the decoupled piston reached the cylinder head at t=%g s "
+                 "(x + coupling_offset = %g m, stroke +-%g m): not modelled", t,
+                 m->s[0] + m->s[IX_CPL], m->p.stroke);
+        return -1;
+    }
     return 0;
 }

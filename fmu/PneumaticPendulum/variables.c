@@ -6,7 +6,8 @@
 #include <stdio.h>
 
 /* nominal magnitudes of s (also the co-simulation solver's absolute error scale) */
-const double model_nominals[NX] = {0.25, 0.5, 0.1, 1.0, 100.0, 1000.0, 1e5, 1e5, 1.0, 100.0};
+const double model_nominals[NX] = {0.25, 0.5, 0.1, 1.0, 100.0, 1000.0, 1e5, 1e5, 1.0, 100.0,
+                                  1e-3, 0.1};
 
 int model_load_resources(ModelData *m, const char *resource_dir, char *msg, size_t len) {
     (void)m; (void)resource_dir; (void)msg; (void)len;
@@ -31,8 +32,8 @@ void model_get_indicators(const ModelData *m0, double z[NZ]) {
 int model_event_update(ModelData *m) { return model_update(m, 0); }
 
 void model_describe_modes(const ModelData *m, char *buf, size_t len) {
-    snprintf(buf, len, "t=%g: stuck=%d end_stop=%d force_limited=%d", m->time, m->stuck,
-             m->end_stop, m->force_limit);
+    snprintf(buf, len, "t=%g: stuck=%d end_stop=%d force_limited=%d decoupled=%d", m->time,
+             m->stuck, m->end_stop, m->force_limit, m->slip);
 }
 
 int model_get_boolean(const ModelData *m, unsigned vr, int *value) {
@@ -49,6 +50,8 @@ int model_set_boolean(ModelData *m, unsigned vr, int value, int running) {
 static int state_index(unsigned vr) {
     if (vr <= vr_F_dot) return (int)vr;
     if (vr >= vr_p_chamber_A && vr <= vr_spool_dot) return IX_PA + (int)(vr - vr_p_chamber_A);
+    if (vr == vr_coupling_offset || vr == vr_coupling_slip_velocity)
+        return IX_CPL + (int)(vr - vr_coupling_offset);
     return -1;
 }
 
@@ -57,11 +60,14 @@ static int derivative_index(unsigned vr) {
     if (vr >= vr_der_x && vr <= vr_der_F_dot) return (int)(vr - vr_der_x);
     if (vr >= vr_der_p_chamber_A && vr <= vr_der_spool_dot)
         return IX_PA + (int)(vr - vr_der_p_chamber_A);
+    if (vr == vr_der_coupling_offset || vr == vr_der_coupling_slip_velocity)
+        return IX_CPL + (int)(vr - vr_der_coupling_offset);
     return -1;
 }
 
 static int is_calculated(unsigned vr) {
-    return derivative_index(vr) >= 0 || (vr >= vr_p_A && vr <= vr_F_fr) || vr == vr_F_a;
+    return derivative_index(vr) >= 0 || (vr >= vr_p_A && vr <= vr_F_fr) || vr == vr_F_a
+           || vr == vr_F_coupling;
 }
 
 int model_get_real(const ModelData *m0, unsigned vr, double *value) {
@@ -89,6 +95,9 @@ int model_get_real(const ModelData *m0, unsigned vr, double *value) {
     case vr_p_B: { double a, b; model_pressures(m, &a, &b); *value = b; return VR_OK; }
     case vr_F_fr: { Eval e; model_eval(m, m->s, &e); *value = e.F_fr; return VR_OK; }
     case vr_F_a: *value = model_acting_force(m, m->s); return VR_OK;
+    case vr_F_coupling: { Eval e; model_eval(m, m->s, &e); *value = e.F_k; return VR_OK; }
+    case vr_F_hold: *value = p->F_hold; return VR_OK;
+    case vr_m_piston: *value = p->m_piston; return VR_OK;
     case vr_V_dead: *value = p->V_dead; return VR_OK;
     case vr_T_s: *value = p->T_s; return VR_OK;
     case vr_C_valve: *value = p->C_valve; return VR_OK;
@@ -140,6 +149,8 @@ static int set_pneumatic(ModelData *m, unsigned vr, double value) {
     case vr_omega_v: p->omega_v = value; return VR_OK;
     case vr_zeta_v: p->zeta_v = value; return VR_OK;
     case vr_n_poly: p->n_poly = value; return VR_OK;
+    case vr_F_hold: p->F_hold = value; return VR_OK;
+    case vr_m_piston: p->m_piston = value; return VR_OK;
     case vr_p_A_start: p->p_A_start = value; break;
     case vr_p_B_start: p->p_B_start = value; break;
     default: return VR_UNKNOWN;
@@ -210,6 +221,7 @@ int model_get_integer(const ModelData *m0, unsigned vr, int *value) {
     case vr_stuck: *value = m->stuck; return VR_OK;
     case vr_end_stop: *value = m->end_stop; return VR_OK;
     case vr_force_limited: *value = m->force_limit; return VR_OK;
+    case vr_decoupled: *value = m->slip; return VR_OK;
     default: return VR_UNKNOWN;
     }
 }
@@ -223,7 +235,8 @@ int model_set_integer(ModelData *m, unsigned vr, int value, int running) {
     case vr_td_coupling: m->p.td_coupling = value; return VR_OK;
     case vr_actuator: m->p.actuator = value; return VR_OK;
     case vr_cs_solver: m->p.cs_solver = value; return VR_OK;
-    case vr_stuck: case vr_end_stop: case vr_force_limited: return VR_CALCULATED;
+    case vr_stuck: case vr_end_stop: case vr_force_limited: case vr_decoupled:
+        return VR_CALCULATED;
     default: return VR_UNKNOWN;
     }
 }

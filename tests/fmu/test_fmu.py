@@ -37,7 +37,9 @@ OUTPUTS = ("x", "x_dot", "theta", "theta_dot", "F", "F_dot", "p_A", "p_B", "F_fr
 STATES = OUTPUTS[:6]
 #: the pneumatic actuator's states, after the six above in the FMU's state vector
 PNEU_STATES = ("p_chamber_A", "p_chamber_B", "spool", "spool_dot")
-NX = len(STATES) + len(PNEU_STATES)
+#: the magnetic coupling's states (docs/pneumatic-model.md), last
+COUPLING_STATES = ("coupling_offset", "coupling_slip_velocity")
+NX = len(STATES) + len(PNEU_STATES) + len(COUPLING_STATES)
 HEADER = Path(__file__).resolve().parents[2] / "fmu" / "PneumaticPendulum" / "config.h"
 
 _libc = ctypes.CDLL(None)
@@ -135,7 +137,7 @@ def test_fmu_validates_and_documents_every_variable(fmu, md):
     assert md.coSimulation.modelIdentifier == md.modelExchange.modelIdentifier \
         == "PneumaticPendulum"
     assert md.coSimulation.canGetAndSetFMUstate and md.coSimulation.canSerializeFMUstate
-    assert md.numberOfEventIndicators == 3
+    assert md.numberOfEventIndicators == 4
     by_name = {v.name: v for v in md.modelVariables}
     for v in md.modelVariables:
         assert v.description, v.name
@@ -144,7 +146,8 @@ def test_fmu_validates_and_documents_every_variable(fmu, md):
     assert [v.name for v in md.modelVariables if v.causality == "input"] == list(INPUTS)
     assert [o.variable.name for o in md.outputs] == list(OUTPUTS)
     assert [d.variable.name for d in md.derivatives] == [f"der({s})" for s in
-                                                          (*STATES, *PNEU_STATES)]
+                                                          (*STATES, *PNEU_STATES,
+                                                           *COUPLING_STATES)]
     assert {u.name for u in md.unitDefinitions} >= {"m", "rad", "N", "V", "Pa", "N.m"}
 
 

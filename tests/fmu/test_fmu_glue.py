@@ -58,11 +58,11 @@ def test_state_nominals_of_the_xml_are_the_ones_the_fmu_returns(plant):
     f.setupExperiment(startTime=0.0)
     f.enterInitializationMode()
     f.exitInitializationMode()
-    got = (ctypes.c_double * 10)()
-    f.getNominalsOfContinuousStates(got, 10)
+    got = (ctypes.c_double * 12)()
+    f.getNominalsOfContinuousStates(got, 12)
     states = [d.variable.derivative for d in md.derivatives]
     assert [float(s.nominal) for s in states] == list(got) == [0.25, 0.5, 0.1, 1.0, 100.0, 1000.0,
-                                                               1e5, 1e5, 1.0, 100.0]
+                                                               1e5, 1e5, 1.0, 100.0, 1e-3, 0.1]
     f.terminate()
     f.freeInstance()
 
@@ -77,10 +77,10 @@ def _event_messages(md, unzipped, categories):
     f.exitInitializationMode()
     # the slider rests (static friction); a force of 100 N > F_s breaks it away: the
     # event iteration switches the mode and logs it
-    x = (ctypes.c_double * 10)()
-    f.getContinuousStates(x, 10)
+    x = (ctypes.c_double * 12)()
+    f.getContinuousStates(x, 12)
     x[4] = 100.0
-    f.setContinuousStates(x, 10)
+    f.setContinuousStates(x, 12)
     f.newDiscreteStates()
     f.terminate()
     f.freeInstance()

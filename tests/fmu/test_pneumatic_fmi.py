@@ -224,18 +224,18 @@ def test_initialization_mode_shows_the_modes_the_fmu_starts_in(md2, unzipped2, a
     names = ["der(x_dot)", "der(theta_dot)", "F_fr", "F_a", "p_A", "p_chamber_A",
              "der(p_chamber_A)", "der(spool_dot)"]
     vrs = [inst.vr[n] for n in names]
-    z = (ctypes.c_double * 3)()
-    x = (ctypes.c_double * 10)()
+    z = (ctypes.c_double * 4)()
+    x = (ctypes.c_double * 12)()
     inst.f.enterInitializationMode()
     during = inst.f.getReal(vrs)
-    inst.f.getEventIndicators(z, 3)
+    inst.f.getEventIndicators(z, 4)
     z_during = list(z)
-    inst.f.getContinuousStates(x, 10)
+    inst.f.getContinuousStates(x, 12)
     x_during = list(x)
     inst.f.exitInitializationMode()
     after = inst.f.getReal(vrs)
-    inst.f.getEventIndicators(z, 3)
-    inst.f.getContinuousStates(x, 10)
+    inst.f.getEventIndicators(z, 4)
+    inst.f.getContinuousStates(x, 12)
     assert during == after
     assert z_during == list(z)
     assert x_during == list(x)
@@ -253,14 +253,14 @@ def test_fmi3_initialization_mode_matches_too(fmu3):
     f.instantiate()
     f.setFloat64([vr["theta"]], [0.01])
     names = [vr[n] for n in ("der(x_dot)", "F_fr", "p_B")]
-    z = (ctypes.c_double * 3)()
+    z = (ctypes.c_double * 4)()
     f.enterInitializationMode()
     during = f.getFloat64(names)
-    f.getEventIndicators(z, 3)
+    f.getEventIndicators(z, 4)
     z_during = list(z)
     f.exitInitializationMode()
     assert during == f.getFloat64(names)
-    f.getEventIndicators(z, 3)
+    f.getEventIndicators(z, 4)
     assert z_during == list(z)
     assert during[0] == 0.0
     f.terminate()
@@ -271,8 +271,9 @@ def test_fmi3_marks_the_states_reset_at_events_with_reinit(fmu3):
     with zipfile.ZipFile(fmu3) as z:
         root = ET.fromstring(z.read("modelDescription.xml"))
     reinit = {v.get("name") for v in root.iter("Float64") if v.get("reinit") == "true"}
-    # stick / stop: x_dot := 0, x := ±stroke, θ̇ jumps at an impact; force limit: F, Ḟ
-    assert reinit == {"x", "x_dot", "theta_dot", "F", "F_dot"}
+    # stick / stop: x_dot := 0, x := ±stroke, θ̇ jumps at an impact; force limit: F, Ḟ;
+    # the magnetic coupling re-couples: its slip velocity := 0
+    assert reinit == {"x", "x_dot", "theta_dot", "F", "F_dot", "coupling_slip_velocity"}
     # FMI 3.0 allows reinit on continuous-time states only: each is some derivative's state
     state_vrs = {v.get("derivative") for v in root.iter("Float64") if v.get("derivative")}
     vr_of = {v.get("name"): v.get("valueReference") for v in root.iter("Float64")}

@@ -24,9 +24,10 @@ from scipy.optimize import brentq
 from pendhil.fmu import fmu_path
 
 R_GAS, RHO0, T0 = 287.058, 1.185, 293.15
-NX = 10
+NX = 12
 STATE_NAMES = ("x", "x_dot", "theta", "theta_dot", "F", "F_dot",
-               "p_chamber_A", "p_chamber_B", "spool", "spool_dot")
+               "p_chamber_A", "p_chamber_B", "spool", "spool_dot",
+               "coupling_offset", "coupling_slip_velocity")
 IX, IV, IPA, IPB, IS = 0, 1, 6, 7, 8
 #: the doc's defaults (and the paper's A_p, stroke, p_s, p_0, u_max, m_s, b)
 DOC = dict(A_p=1.8e-4, stroke=0.25, p_s=10e5, p_0=1e5, u_max=5.0, m_s=0.91, m_p=0.06, b=26.0,
