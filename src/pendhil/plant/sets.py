@@ -12,9 +12,11 @@ Festo MPYE-5-1/8-HF valve; V_dead, b_cr, leak, spool: assumptions) for what it d
 ``zagreb-fsb``: the published lab rig of this kind (University of Zagreb, FSB; DESIGN.md
 §7): SMC CDY1S15H-500 rodless cylinder (bore 15 mm, 0.5 m stroke), Festo
 MPYE-5-1/8-HF-010-B valve (700 l/min), 6 bar working pressure, slider 1.5 kg, pendulum
-0.06 kg with its centre of mass at 0.18 m. The magnet coupling's holding force (SMC CY1B
-table, bore 15: 137 N) is recorded in :data:`MAGNET_HOLDING_FORCE` but not modelled (the
-plant FMU has no such limit). Friction and the paper actuator's K0, Ω0, ζ, T_D are not
+0.06 kg with its centre of mass at 0.18 m. Its magnetic coupling (SMC CY1B table, bore 15:
+holding force 137 N) is :data:`COUPLINGS`\ ``["zagreb-fsb"]``, a
+:class:`~pendhil.plant.coupling.MagneticCoupling` for the plant FMU's ``F_hold`` and
+``m_piston`` (kept beside the :class:`PendulumParams`, whose fields are the scenario's
+``[plant]`` keys: a scenario runs the rigid coupling). Friction and the paper actuator's K0, Ω0, ζ, T_D are not
 published for this rig: the paper's values, marked as assumptions.
 """
 
@@ -23,12 +25,12 @@ from __future__ import annotations
 import math
 from types import MappingProxyType
 
+from .coupling import MagneticCoupling
 from .params import ParameterError, PendulumParams
 
 _PISTON_15MM = math.pi * 0.015**2 / 4.0  # 1.767e-4 m²
 
-#: Holding force of the Zagreb rig's magnetic coupling (SMC CY1B, bore 15), N. Not used:
-#: the plant has no decoupling limit.
+#: Holding force of the Zagreb rig's magnetic coupling (SMC CY1B, bore 15), N.
 MAGNET_HOLDING_FORCE = 137.0
 
 _PAPER = PendulumParams(actuator="pneumatic")
@@ -37,6 +39,16 @@ _ZAGREB = _PAPER.replace(
     m_s=1.5, m_p=0.06, L=0.18)
 
 PARAMETER_SETS = MappingProxyType({"paper": _PAPER, "zagreb-fsb": _ZAGREB})
+
+#: The magnetic coupling of the sets whose cylinder is a rodless one with a published
+#: holding force (the paper's rig names none: rigid).
+COUPLINGS = MappingProxyType({"zagreb-fsb": MagneticCoupling(F_hold=MAGNET_HOLDING_FORCE,
+                                                             m_piston=0.05)})
+COUPLING_SOURCES = MappingProxyType({"zagreb-fsb": MappingProxyType({
+    "F_hold": "SMC CY1B series catalogue, holding force table: bore 15 mm → 137 N",
+    "m_piston": "assumption: piston with its magnet rings for a 15 mm bore, ≈ 50 g "
+                "(not published)",
+})})
 
 _ACTUATOR_SOURCES = {
     "V_dead": "assumption: ports + ≈ 0.4 m of 4 mm tubing per chamber",
