@@ -16,7 +16,7 @@
 #define MODEL_IDENTIFIER "PneumaticPendulum"
 #define HAS_MODEL_EXCHANGE 1
 /* the LogCategories of modelDescription.xml */
-#define LOG_CATEGORIES {"logStatusError", "logEvents"}
+#define LOG_CATEGORIES {"logStatusError", "logStatusWarning", "logEvents"}
 #define NX 12 /* continuous states */
 #define NX_MECH 4 /* x, x_dot, theta, theta_dot */
 #define IX_PA 6  /* index of p_chamber_A in s (then p_chamber_B, spool, spool_dot) */
@@ -97,6 +97,13 @@ VR_BLOCK_FITS(start_values_all, vr_F_dot - vr_x, vr_F_dot_start - vr_x_start);
 /* the ranges of settable real parameters (fixed once the FMU runs): first ... end − 1 */
 #define VR_FIRST_REAL_PARAM vr_m_s
 #define VR_FIRST_PNEU_PARAM vr_V_dead
+
+/* Inputs beyond these bounds are clamped to them with a warning (fmu/README.md, Interface):
+ * |u| <= INPUT_BOUND_U u_max, |F_dist| <= INPUT_BOUND_F_DIST N, |tau_dist| <=
+ * INPUT_BOUND_TAU_DIST N m */
+#define INPUT_BOUND_U 100.0
+#define INPUT_BOUND_F_DIST 1e5
+#define INPUT_BOUND_TAU_DIST 1e4
 
 /* index into FRICTION_MODELS / TD_COUPLINGS of src/pendhil/plant/params.py */
 enum { FRICTION_OFF = 0, FRICTION_VISCOUS = 1, FRICTION_STRIBECK = 2 };

@@ -38,6 +38,7 @@
   </UnitDefinitions>
   <LogCategories>
     <Category name="logStatusError" description="errors: bad parameters, bad inputs, wrong calling sequence"/>
+    <Category name="logStatusWarning" description="warnings: an input beyond its documented bound, clamped to it"/>
     <Category name="logEvents" description="mode switches: stick, slip, end stops, force limit"/>
   </LogCategories>
   <DefaultExperiment startTime="0" stopTime="3" stepSize="0.001"/>

@@ -136,6 +136,17 @@ int model_get_real(const ModelData *m0, unsigned vr, double *value) {
 
 static int is_input(unsigned vr) { return vr == vr_u || vr == vr_F_dist || vr == vr_tau_dist; }
 
+/* an input, clamped to +-bound (a value beyond it is a unit or wiring error, not a
+ * command: the glue logs a warning); u beyond u_max itself is clipped by the valve */
+static int set_input(double *to, double value, double bound) {
+    if (fabs(value) > bound) {
+        *to = copysign(bound, value);
+        return VR_CLAMPED;
+    }
+    *to = value;
+    return VR_OK;
+}
+
 /* the pressure states follow the parameters they start from until initialisation */
 static int set_pneumatic(ModelData *m, unsigned vr, double value) {
     Params *p = &m->p;
@@ -180,9 +191,9 @@ int model_set_real(ModelData *m, unsigned vr, double value, int running) {
     k = state_index(vr);
     if (k >= 0) return VR_CALCULATED; /* chamber and spool states start from parameters */
     switch (vr) {
-    case vr_u: m->u = value; return VR_OK;
-    case vr_F_dist: m->F_dist = value; return VR_OK;
-    case vr_tau_dist: m->tau_dist = value; return VR_OK;
+    case vr_u: return set_input(&m->u, value, INPUT_BOUND_U * p->u_max);
+    case vr_F_dist: return set_input(&m->F_dist, value, INPUT_BOUND_F_DIST);
+    case vr_tau_dist: return set_input(&m->tau_dist, value, INPUT_BOUND_TAU_DIST);
     case vr_m_s: p->m_s = value; return VR_OK;
     case vr_m_p: p->m_p = value; return VR_OK;
     case vr_L: p->L = value; return VR_OK;

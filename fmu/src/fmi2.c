@@ -300,13 +300,23 @@ fmi2Status fmi2SetReal(fmi2Component c_, const fmi2ValueReference vr[], size_t n
                        const fmi2Real value[]) {
     Instance *c = (Instance *)c_;
     size_t i;
+    fmi2Status status = fmi2OK;
     if (bad(c, "fmi2SetReal", ST_INSTANTIATED | ST_INIT | RUNNING)) return fmi2Error;
     if (nvr > 0 && (!vr || !value)) return fail(c, "fmi2SetReal: %s", "NULL argument");
     for (i = 0; i < nvr; i++) {
         int rc = model_set_real(&c->m, vr[i], value[i], !BEFORE_INIT(c));
-        if (rc != VR_OK) return set_failed(c, "fmi2SetReal", vr[i], rc, value[i]);
+        if (rc == VR_CLAMPED) {
+            double held = value[i];
+            model_get_real(&c->m, vr[i], &held);
+            logmsg(c, fmi2Warning, "logStatusWarning",
+                   "fmi2SetReal: input (value reference %u) %g is beyond its documented "
+                   "bound: clamped to %g", vr[i], value[i], held);
+            status = fmi2Warning;
+        } else if (rc != VR_OK) {
+            return set_failed(c, "fmi2SetReal", vr[i], rc, value[i]);
+        }
     }
-    return fmi2OK;
+    return status;
 }
 
 fmi2Status fmi2SetInteger(fmi2Component c_, const fmi2ValueReference vr[], size_t nvr,

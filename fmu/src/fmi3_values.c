@@ -112,14 +112,24 @@ fmi3Status fmi3SetFloat64(fmi3Instance c_, const fmi3ValueReference vr[], size_t
                           const fmi3Float64 values[], size_t nValues) {
     Instance3 *c = (Instance3 *)c_;
     size_t i;
+    fmi3Status status = fmi3OK;
     if (bad3(c, "fmi3SetFloat64", SET_OK)) return fmi3Error;
     if (nvr > 0 && (!vr || !values || nValues < nvr))
         return fail3(c, "fmi3SetFloat64: %s", "NULL argument or too few values");
     for (i = 0; i < nvr; i++) {
         int rc = model_set_real(&c->m, vr[i], values[i], !BEFORE_INIT3(c));
-        if (rc != VR_OK) return set_failed3(c, "fmi3SetFloat64", vr[i], rc, values[i]);
+        if (rc == VR_CLAMPED) {
+            double held = values[i];
+            model_get_real(&c->m, vr[i], &held);
+            log3(c, fmi3Warning, "logStatusWarning",
+                 "fmi3SetFloat64: input (value reference %u) %g is beyond its documented "
+                 "bound: clamped to %g", vr[i], values[i], held);
+            status = fmi3Warning;
+        } else if (rc != VR_OK) {
+            return set_failed3(c, "fmi3SetFloat64", vr[i], rc, values[i]);
+        }
     }
-    return fmi3OK;
+    return status;
 }
 
 fmi3Status fmi3SetInt32(fmi3Instance c_, const fmi3ValueReference vr[], size_t nvr,

@@ -26,7 +26,8 @@ enum {
     VR_CALCULATED = -2, /* the variable is computed by the model, not settable */
     VR_FIXED = -3,      /* settable only before initialisation ends */
     VR_NOT_FINITE = -4, /* the variable must be finite */
-    VR_OUT_OF_RANGE = -5 /* a tuned parameter outside the range model_check allows */
+    VR_OUT_OF_RANGE = -5, /* a tuned parameter outside the range model_check allows */
+    VR_CLAMPED = 1      /* set, but clamped to the input's documented bound (a warning) */
 };
 
 /* Start values: every variable to the start value its modelDescription.xml gives. */
