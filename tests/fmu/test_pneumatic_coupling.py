@@ -12,7 +12,6 @@ import fmpy
 import numpy as np
 import pytest
 from fmpy.fmi2 import FMU2Slave
-
 from test_pneumatic_fmi import _Logged
 
 from pendhil.fmu import fmu_path

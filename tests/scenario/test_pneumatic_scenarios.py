@@ -111,3 +111,44 @@ def test_design_command_bad_input(argv, msg, capsys) -> None:
     assert main(["design", *argv]) == 2
     err = capsys.readouterr().err
     assert err.startswith("pendhil: error:") and msg in err
+
+
+def test_controller_at_designs_from_the_plant_linearised_there() -> None:
+    """controller.at = 0.15 m: the gains and the estimator are designed on the paper's
+    form fitted to the pneumatic plant's linearisation at x = 0.15 m (stiffer there:
+    the chambers differ), not at mid-stroke."""
+    sc = parse({**PNEU, "controller": {"member": "integrate:0", "at": 0.15}}, name="t")
+    run = sc.runs[0]
+    built = build_run(sc, run)
+    fit = fitted_form(run.plant, 0.15)
+    assert fit.Omega_0 > fitted_form(run.plant).Omega_0
+    eq = run.plant.replace(K_0=fit.K_0, Omega_0=fit.Omega_0, zeta=fit.zeta, T_D=fit.T_D,
+                           td_coupling="consistent")
+    A, B, _ = linear_model(eq)
+    want = statepi_gains(A, B, np.array(run.controller.poles), member="integrate:0",
+                         ts=sc.ts)
+    assert built.gains["Kp"] == pytest.approx(list(want.Kp), rel=1e-12)
+    assert built.gains["at"] == 0.15
+    assert built.gains["model_params"]["Omega_0"] == fit.Omega_0
+    est = built.estimator
+    assert est is not None and list(est.C[2]) == [0, 0, 0, 0, 1, fit.T_D]
+    msc = parse({**PNEU, "controller": {"member": "integrate:0"}}, name="m")
+    mid = build_run(msc, msc.runs[0])
+    assert "at" not in mid.gains and mid.gains["Kp"] != built.gains["Kp"]
+
+
+@pytest.mark.parametrize("controller, plant, msg", [
+    ({"at": 0.25}, {}, r"controller\.at: .*inside the stroke"),
+    ({"at": -0.3}, {}, r"controller\.at: .*inside the stroke"),
+    ({"at": 0.5}, {"stroke": 1.0, "V_0": 1.8e-4}, None),
+    ({"at": "mid"}, {}, r"controller\.at"),
+    ({"at": 0.1}, {"actuator": "paper"}, r"controller\.at: .*pneumatic"),
+    ({"at": 0.1, "model": "paper"}, {}, r"controller\.at: .*pneumatic"),
+])
+def test_controller_at_is_checked(controller, plant, msg) -> None:
+    data = {**PNEU, "plant": {**PNEU["plant"], **plant}, "controller": controller}
+    if msg is None:
+        assert parse(data, name="t").runs[0].controller.at == 0.5
+        return
+    with pytest.raises(ScenarioError, match=msg):
+        parse(data, name="t")

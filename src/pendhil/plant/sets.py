@@ -1,4 +1,4 @@
-"""Parameter sets of the pneumatic pendulum, each value with its source.
+r"""Parameter sets of the pneumatic pendulum, each value with its source.
 
 ``PARAMETER_SETS[name]`` is a :class:`PendulumParams` with the pneumatic actuator;
 ``SOURCES[name][field]`` says where each value that differs from the defaults comes
@@ -16,8 +16,8 @@ MPYE-5-1/8-HF-010-B valve (700 l/min), 6 bar working pressure, slider 1.5 kg, pe
 holding force 137 N) is :data:`COUPLINGS`\ ``["zagreb-fsb"]``, a
 :class:`~pendhil.plant.coupling.MagneticCoupling` for the plant FMU's ``F_hold`` and
 ``m_piston`` (kept beside the :class:`PendulumParams`, whose fields are the scenario's
-``[plant]`` keys: a scenario runs the rigid coupling). Friction and the paper actuator's K0, Ω0, ζ, T_D are not
-published for this rig: the paper's values, marked as assumptions.
+``[plant]`` keys: a scenario runs the rigid coupling). Friction and the paper actuator's
+K0, Ω0, ζ, T_D are not published for this rig: the paper's values, marked as assumptions.
 """
 
 from __future__ import annotations

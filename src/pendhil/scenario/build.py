@@ -94,15 +94,16 @@ def design_params(run: RunSpec) -> PendulumParams:
     """The plant parameters whose eq. (24) the run's gains and estimator are designed on.
 
     ``controller.model = "plant"`` (default): the plant in use — for the paper actuator
-    its own parameters, for the pneumatic one the paper's form fitted to its mid-stroke
-    linearisation (:func:`pendhil.plant.equivalent_params`: K_0, Omega_0, zeta, T_D and
-    the consistent coupling). ``"paper"``: the run's paper-actuator parameters as given
-    (the appendix's K_0, Omega_0, zeta, T_D), whatever the actuator — the paper's own
-    design. Raises :class:`ScenarioError` naming the run if the linearisation fails."""
+    its own parameters, for the pneumatic one the paper's form fitted to its linearisation
+    at ``controller.at`` (m, default 0: mid-stroke; :func:`pendhil.plant.equivalent_params`:
+    K_0, Omega_0, zeta, T_D and the consistent coupling). ``"paper"``: the run's
+    paper-actuator parameters as given (the appendix's K_0, Omega_0, zeta, T_D), whatever
+    the actuator — the paper's own design. Raises :class:`ScenarioError` naming the run
+    if the linearisation fails."""
     if run.controller.model == "paper":
         return run.plant
     try:
-        return equivalent_params(run.plant)
+        return equivalent_params(run.plant, run.controller.at)
     except PendhilError as exc:
         raise ScenarioError(f"run {run.label!r}: linearising the plant: {exc}") from None
 
@@ -126,6 +127,8 @@ def build_controller(run: RunSpec, ts: float) -> tuple[StatePI | StateP, dict[st
         info.update(model=c.model, model_td_coupling=dp.td_coupling,
                     model_params={k: float(getattr(dp, k))
                                   for k in ("K_0", "Omega_0", "zeta", "T_D")})
+        if c.at != 0.0:  # linearised away from mid-stroke
+            info["at"] = c.at
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("error", UnstablePoleWarning)

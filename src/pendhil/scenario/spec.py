@@ -20,6 +20,8 @@ A scenario file (the shipped ones are in ``scenarios/*.toml`` next to this modul
     model = "plant"                # design (and estimator) model: "plant" (the plant in use:
                                    # the pneumatic actuator's linearisation in the paper's
                                    # form) | "paper" (the paper's eq. 24 as given)
+    at = 0.0                       # m: where model = "plant" linearises the pneumatic
+                                   # actuator (inside the stroke; 0 = mid-stroke)
     Kp = [...]; KI = [...]; K = [...]   # explicit gains instead of a design (optional)
     u_limit = "force"              # "valve" (±u_max) | "force" (±u_force_limit) | a number (V)
     antiwindup = "clamping"        # none | clamping | back-calculation | tracking
@@ -101,6 +103,7 @@ class ControllerSpec:
     member: str = "paper"
     design: DesignKind = "discrete"
     model: DesignModel = "plant"
+    at: float = 0.0
     Kp: tuple[float, ...] | None = None
     KI: tuple[float, ...] | None = None
     K: tuple[float, ...] | None = None
@@ -203,7 +206,7 @@ _RUN_KEYS = ("label", "plant", "initial", "controller", "estimator", "sensors",
              "disturbances")
 
 
-def _controller(where: str, t: Mapping[str, Any]) -> ControllerSpec:
+def _controller(where: str, t: Mapping[str, Any], plant: PendulumParams) -> ControllerSpec:
     p = "controller."
     check_keys(where, p, t, _CONTROLLER_KEYS)
     kw: dict[str, Any] = {}
@@ -223,6 +226,8 @@ def _controller(where: str, t: Mapping[str, Any]) -> ControllerSpec:
         kw["design"] = choice(where, p + "design", t["design"], DESIGNS)
     if "model" in t:
         kw["model"] = choice(where, p + "model", t["model"], DESIGN_MODELS)
+    if "at" in t:
+        kw["at"] = number(where, p + "at", t["at"])
     for g in ("Kp", "KI", "K"):
         if g in t:
             kw[g] = numbers(where, p + g, t[g], 6)
@@ -243,6 +248,13 @@ def _controller(where: str, t: Mapping[str, Any]) -> ControllerSpec:
     if "on_fault" in t:
         kw["on_fault"] = choice(where, p + "on_fault", t["on_fault"], FAULT_OUTPUTS)
     spec = ControllerSpec(**kw)
+    if spec.at != 0.0 and (plant.actuator != "pneumatic" or spec.model != "plant"):
+        raise fail(where, p + "at", "an operating point is for designing from the pneumatic "
+                   "plant (plant.actuator = 'pneumatic', controller.model = 'plant'): the "
+                   "paper's model is linear")
+    if abs(spec.at) >= plant.stroke:
+        raise fail(where, p + "at", f"the operating point {spec.at!r} m must lie inside the "
+                   f"stroke, |at| < plant.stroke = {plant.stroke!r} m")
     if ("Kp" in kw) != ("KI" in kw):
         raise fail(where, p + ("KI" if "Kp" in kw else "Kp"),
                     "explicit state-PI gains need both Kp and KI")
@@ -432,7 +444,7 @@ def parse_scenario(data: Mapping[str, Any], *, name: str, source: str = "",
         runs.append(RunSpec(
             label=label, plant=plant,
             x0=(x0[0], x0[1], x0[2], x0[3], x0[4], x0[5]),
-            controller=_controller(rwhere, t["controller"]),
+            controller=_controller(rwhere, t["controller"], plant),
             estimator=_estimator(rwhere, t["estimator"]),
             sensors=_sensors(rwhere, t["sensors"], plant),
             disturbances=_disturbances(rwhere, r.get("disturbances", base_dist), duration)))

@@ -88,7 +88,9 @@ def build(res: Resolved) -> BuiltRun:
     ts = d.ts
     gkey = (drun.plant, drun.controller, ts)
     block, gains = _cached(_GAINS, gkey, lambda: build_controller(drun, ts))
-    ekey = (drun.plant, drun.estimator, dataclasses.replace(drun.sensors, seed=0), ts)
+    # the estimator is designed on design_params(drun): controller.model and .at choose it
+    ekey = (drun.plant, drun.controller.model, drun.controller.at, drun.estimator,
+            dataclasses.replace(drun.sensors, seed=0), ts)
     est = _cached(_ESTIMATORS, ekey, lambda: build_estimator(drun, ts))
     metrics = metrics_options(wrun)
     metrics["u_limit"] = drun.u_limit()
