@@ -21,7 +21,8 @@ pneumatic-square ±5 V square wave of 0.4 s: full strokes, stop to stop
 pneumatic-random  random levels in ±5 V held 20 ms each (seeded), stick-slip and the stops
 pneumatic-random-small-dead  the same with V_dead = 5e-7 m³
 
-and each of them again with ``cs_solver = 1`` (the Rosenbrock solver, suffix " ros").
+and each of them again with ``cs_solver = 1`` (the Rosenbrock solver, suffix " ros") and
+``cs_solver = 2`` (the automatic choice, suffix " auto").
 
     .venv/bin/python benchmarks/pneumatic_step.py [--steps 2000] [--repeats 5] [--json]
 """
@@ -77,9 +78,9 @@ CASES = CASES + (
     Case("pneumatic-random-small-dead", _random_levels(1), {"theta": 0.01, "V_dead": 5e-7},
          {"actuator": 1}),
 )
-#: the same cases with the Rosenbrock solver (cs_solver = 1)
-CASES = CASES + tuple(Case(f"{c.name} ros", c.drive, c.start, {**c.params, "cs_solver": 1})
-                      for c in CASES)
+#: the same cases with the Rosenbrock solver (cs_solver = 1) and the automatic choice (2)
+CASES = CASES + tuple(Case(f"{c.name} {tag}", c.drive, c.start, {**c.params, "cs_solver": k})
+                      for tag, k in (("ros", 1), ("auto", 2)) for c in CASES)
 
 
 def bench_case(fmu: str, unzipped: str, case: Case, steps: int,

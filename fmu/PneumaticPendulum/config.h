@@ -111,7 +111,7 @@ enum { TD_CART = 0, TD_CONSISTENT = 1 };
 /* the FMU's `actuator` parameter (docs/pneumatic-model.md) */
 enum { ACT_PAPER = 0, ACT_PNEUMATIC = 1 };
 /* the co-simulation solver (`cs_solver`, solver.c) */
-enum { CS_DOPRI = 0, CS_ROSENBROCK = 1 };
+enum { CS_DOPRI = 0, CS_ROSENBROCK = 1, CS_AUTO = 2 };
 
 /* event indicator bits (model_update's `forced` argument) */
 enum { EV_SLIDER = 1u, EV_STOP = 2u, EV_FORCE = 4u, EV_COUPLING = 8u };
@@ -141,6 +141,8 @@ typedef struct {
     int slip;         /* +1 / -1: the magnetic coupling slips, piston faster / slower than
                        * the slider (coupling_slip_velocity > 0 / < 0); 0: it holds */
     double h_last;    /* last internal step of the co-simulation solver, s */
+    int auto_ros;     /* cs_solver = 2: 1 while Rosenbrock runs (chosen per doStep) */
+    int auto_stiff;   /* cs_solver = 2: consecutive doSteps Dormand-Prince found stiff */
     int initialised;  /* 1 once model_init_modes has run (the modes above are valid) */
 } ModelData;
 

@@ -212,9 +212,9 @@ const char *model_check(const ModelData *m, char *buf, size_t len) {
             }
         }
     }
-    if (p->cs_solver != CS_DOPRI && p->cs_solver != CS_ROSENBROCK) {
-        snprintf(buf, len, "parameter cs_solver must be 0 (Dormand-Prince) or 1 (Rosenbrock), "
-                 "got %d", p->cs_solver);
+    if (p->cs_solver != CS_DOPRI && p->cs_solver != CS_ROSENBROCK && p->cs_solver != CS_AUTO) {
+        snprintf(buf, len, "parameter cs_solver must be 0 (Dormand-Prince), 1 (Rosenbrock) or "
+                 "2 (automatic), got %d", p->cs_solver);
         return buf;
     }
     if (p->actuator != ACT_PAPER && p->actuator != ACT_PNEUMATIC) {

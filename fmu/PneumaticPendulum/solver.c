@@ -16,9 +16,11 @@
 #include <stdio.h>
 #include <string.h>
 
-/* one Dormand-Prince step; f0 = f(y0); returns the scaled error norm, fills y1, f1 */
+/* one Dormand-Prince step; f0 = f(y0); returns the scaled error norm, fills y1, f1 and
+ * *hlamb, Hairer's estimate of h |lambda| (|f(y1) - f(y6)| / |y1 - y6| h, y6 the last
+ * stage's point: Hairer & Wanner, Solving ODE II, IV.2; the stability boundary is 3.3) */
 static double dopri_step(const ModelData *m, const double *y0, const double *f0, double h,
-                         double *y1, double *f1) {
+                         double *y1, double *f1, double *hlamb) {
     static const double a21 = 1.0 / 5, a31 = 3.0 / 40, a32 = 9.0 / 40, a41 = 44.0 / 45,
                         a42 = -56.0 / 15, a43 = 32.0 / 9, a51 = 19372.0 / 6561,
                         a52 = -25360.0 / 2187, a53 = 64448.0 / 6561, a54 = -212.0 / 729,
@@ -28,7 +30,7 @@ static double dopri_step(const ModelData *m, const double *y0, const double *f0,
                         b6 = 11.0 / 84, e1 = 71.0 / 57600, e3 = -71.0 / 16695,
                         e4 = 71.0 / 1920, e5 = -17253.0 / 339200, e6 = 22.0 / 525,
                         e7 = -1.0 / 40;
-    double k2[NX], k3[NX], k4[NX], k5[NX], k6[NX], yt[NX], err = 0.0;
+    double k2[NX], k3[NX], k4[NX], k5[NX], k6[NX], yt[NX], err = 0.0, num = 0.0, den = 0.0;
     Eval e;
     int i;
     const double rtol = m->p.cs_tolerance;
@@ -48,6 +50,13 @@ static double dopri_step(const ModelData *m, const double *y0, const double *f0,
     for (i = 0; i < NX; i++)
         y1[i] = y0[i] + h * (b1 * f0[i] + b3 * k3[i] + b4 * k4[i] + b5 * k5[i] + b6 * k6[i]);
     model_eval(m, y1, &e); memcpy(f1, e.dx, sizeof e.dx);
+    if (hlamb) {
+        for (i = 0; i < NX; i++) {
+            num += (f1[i] - k6[i]) * (f1[i] - k6[i]);
+            den += (y1[i] - yt[i]) * (y1[i] - yt[i]);
+        }
+        *hlamb = den > 0.0 ? h * sqrt(num / den) : 0.0;
+    }
     for (i = 0; i < NX; i++) {
         double d = h * (e1 * f0[i] + e3 * k3[i] + e4 * k4[i] + e5 * k5[i] + e6 * k6[i]
                         + e7 * f1[i]);
@@ -188,11 +197,48 @@ static double ros_step(const ModelData *m, Jac *jc, const double *y0, const doub
     return sqrt(err / model_active_states(m));
 }
 
-/* one step of the selected method */
+/* the method this doStep uses: cs_solver, or for cs_solver = 2 the one chosen for it */
+static int use_ros(const ModelData *m) {
+    return m->p.cs_solver == CS_ROSENBROCK || (m->p.cs_solver == CS_AUTO && m->auto_ros);
+}
+
+/* one step of the selected method (*hlamb: Dormand-Prince's stiffness estimate, or 0) */
+static double take_step_l(const ModelData *m, Jac *jc, const double *y0, const double *f0,
+                          double h, double *y1, double *f1, double *hlamb) {
+    if (hlamb) *hlamb = 0.0;
+    if (use_ros(m)) return ros_step(m, jc, y0, f0, h, y1, f1);
+    return dopri_step(m, y0, f0, h, y1, f1, hlamb);
+}
+
 static double take_step(const ModelData *m, Jac *jc, const double *y0, const double *f0,
                         double h, double *y1, double *f1) {
-    if (m->p.cs_solver == CS_ROSENBROCK) return ros_step(m, jc, y0, f0, h, y1, f1);
-    return dopri_step(m, y0, f0, h, y1, f1);
+    return take_step_l(m, jc, y0, f0, h, y1, f1, NULL);
+}
+
+/* cs_solver = 2: more accepted Rosenbrock steps than this in one doStep hand it back */
+#define AUTO_MAX_ROS_STEPS 10
+
+/* the spectral radius of the Jacobian jc (power iteration on |J^k v|^(1/k): also for
+ * complex pairs), over the states the mode does not hold; 0 if J is nilpotent there */
+static double spectral_radius(const Jac *jc, const double *f0) {
+    double v[NX], w[NX], prod = 1.0, nrm;
+    int held[NX], i, j, k;
+    const int K = 8; /* within a factor NX^(1/K) < 1.4: enough against a margin of 3.3 */
+    held_states(jc, f0, held);
+    for (i = 0; i < NX; i++) v[i] = held[i] ? 0.0 : 1.0 + 0.1 * i;
+    for (k = 0; k < K; k++) {
+        nrm = 0.0;
+        for (i = 0; i < NX; i++) {
+            w[i] = 0.0;
+            if (!held[i])
+                for (j = 0; j < NX; j++) if (!held[j]) w[i] += jc->J[i][j] * v[j];
+            nrm = fmax(nrm, fabs(w[i]));
+        }
+        if (!(nrm > 0.0) || !isfinite(nrm)) return nrm > 0.0 ? INFINITY : 0.0;
+        prod *= nrm;
+        for (i = 0; i < NX; i++) v[i] = w[i] / nrm;
+    }
+    return pow(prod, 1.0 / K);
 }
 
 static void hermite(const double *y0, const double *f0, const double *y1, const double *f1,
@@ -274,10 +320,11 @@ int model_do_step(ModelData *m, double H, char *msg, size_t len) {
     double y[NX], f[NX], y1[NX], f1[NX], z[NZ], z1[NZ];
     const double h_min = 1e-14 * fmax(1.0, fabs(t_end));
     Eval e;
-    int steps = 0, i, stalls = 0;
+    int steps = 0, i, stalls = 0, accepted = 0, stiff = 0;
     Jac jc;
     /* step-size exponent: 1/(order of the error estimate) */
-    const double expo = m->p.cs_solver == CS_ROSENBROCK ? 0.25 : 0.2;
+    const double expo = use_ros(m) ? 0.25 : 0.2;
+    double hlamb = 0.0; /* stays 0 unless cs_solver = 2 runs Dormand-Prince */
 
     jc.have = 0;
     model_update(m, 0); /* inputs may have changed the valid modes */
@@ -293,7 +340,8 @@ int model_do_step(ModelData *m, double H, char *msg, size_t len) {
             snprintf(msg, len, "internal solver: too many steps at t=%g s", t);
             return -1;
         }
-        err = take_step(m, &jc, y, f, hs, y1, f1);
+        err = take_step_l(m, &jc, y, f, hs, y1, f1,
+                          m->p.cs_solver == CS_AUTO ? &hlamb : NULL);
         if (!(err <= 1.0)) {
             if (!isfinite(err)) err = 1e10;
             h = hs * fmax(0.1, 0.9 * pow(err, -expo));
@@ -332,6 +380,8 @@ int model_do_step(ModelData *m, double H, char *msg, size_t len) {
             continue;
         }
         t += hs;
+        accepted++;
+        if (hlamb > 3.25) stiff++; /* Dormand-Prince at its stability boundary */
         memcpy(y, y1, sizeof y);
         memcpy(f, f1, sizeof f);
         memcpy(z, z1, sizeof z);
@@ -341,6 +391,24 @@ int model_do_step(ModelData *m, double H, char *msg, size_t len) {
     memcpy(m->s, y, sizeof y);
     m->time = t_end;
     m->h_last = fmax(h, 1e-9);
+    if (m->p.cs_solver == CS_AUTO) {
+        /* the next doStep's method: Rosenbrock once Dormand-Prince spent this one mostly
+         * at its stability boundary (at least 3 such steps, two doSteps in a row: a stiff chamber, not a
+         * transient); back to Dormand-Prince once its stability step 3.3/rho(J) would
+         * allow the step Rosenbrock takes (the chambers are no longer stiff) */
+        if (!m->auto_ros) {
+            m->auto_stiff = (stiff >= 3 && 2 * stiff >= accepted) ? m->auto_stiff + 1 : 0;
+            if (m->auto_stiff >= 2) m->auto_ros = 1;
+        } else if (!jc.have || accepted > AUTO_MAX_ROS_STEPS) {
+            /* no Jacobian (events all the way), or Rosenbrock stepping finely (accuracy,
+             * not stability, limits the step): let Dormand-Prince try */
+            m->auto_ros = 0;
+        } else {
+            double rho = spectral_radius(&jc, f);
+            if (rho * fmin(m->h_last, H) < 3.3) m->auto_ros = 0;
+        }
+        if (!m->auto_ros && m->auto_stiff >= 2) m->auto_stiff = 0;
+    }
     for (i = 0; i < NX; i++) {
         if (!isfinite(m->s[i])) {
             snprintf(msg, len, "internal solver: state %d became non-finite at t=%g s", i, t);

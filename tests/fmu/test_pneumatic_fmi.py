@@ -300,7 +300,7 @@ def test_rosenbrock_solver_agrees_with_dormand_prince_through_events(fmu2, actua
 
 def test_bad_cs_solver_is_an_fmi_error_naming_it(md2, unzipped2):
     inst = _Logged(md2, unzipped2)
-    inst.set({"cs_solver": 2})
+    inst.set({"cs_solver": 3})
     inst.f.enterInitializationMode()
     with pytest.raises(FMICallException):
         inst.f.exitInitializationMode()
