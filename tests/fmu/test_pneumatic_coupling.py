@@ -174,3 +174,50 @@ def test_coupling_parameters_outside_physics_are_fmi_errors(md, unzipped, values
         inst.f.exitInitializationMode()
     assert any(match in m for m in inst.messages), inst.messages
     inst.f.freeInstance()
+
+
+def _pulse_table() -> np.ndarray:
+    t = np.array([0.0, 0.02, 0.02, 0.025, 0.025, 0.2])
+    f = np.array([0.0, 0.0, -1000.0, -1000.0, 0.0, 0.0])
+    return np.array(list(zip(t, f, strict=True)), dtype=[("time", float), ("F_dist", float)])
+
+
+COUPLED_OUT = ["x", "x_dot", "p_chamber_A", "coupling_offset", "coupling_slip_velocity",
+               "F_coupling", "decoupled"]
+PULSE_START = {"actuator": 1, "friction": 0, "leak": 0.0, "x_dot": 0.3, "F_hold": 137.0,
+               "m_piston": 0.3}
+
+
+@pytest.mark.parametrize("kind", ["CoSimulation", "ModelExchange"])
+def test_fmi3_equals_fmi2_through_a_slip(kind):
+    from pendhil.fmu import FMU_NAME, fmi3_path
+
+    kw = dict(fmi_type=kind, stop_time=0.2, output_interval=1e-4, input=_pulse_table(),
+              output=COUPLED_OUT, start_values=PULSE_START)
+    if kind == "ModelExchange":
+        kw["relative_tolerance"] = 1e-9
+    else:
+        kw["step_size"] = 1e-4
+    r2 = fmpy.simulate_fmu(str(fmu_path()), **kw)
+    r3 = fmpy.simulate_fmu(str(fmi3_path(FMU_NAME)[0]), **kw)
+    for n in COUPLED_OUT:
+        assert np.array_equal(r2[n], r3[n]), n
+    assert set(np.unique(r2["decoupled"])) >= {0, 1}  # it slipped
+    assert float(np.max(r2["coupling_offset"])) > 1e-3
+
+
+def test_model_exchange_slips_as_co_simulation_does():
+    """fmpy's CVode through the FMU's events (indicator 4, the re-coupling's w := 0)
+    against the internal solver: the slip and its offset agree."""
+    kw = dict(stop_time=0.2, output_interval=1e-4, input=_pulse_table(),
+              output=COUPLED_OUT, start_values=PULSE_START)
+    cs = fmpy.simulate_fmu(str(fmu_path()), fmi_type="CoSimulation", step_size=1e-4, **kw)
+    me = fmpy.simulate_fmu(str(fmu_path()), fmi_type="ModelExchange",
+                           relative_tolerance=1e-10, **kw)
+    t_cs, t_me = cs["time"], me["time"]
+    x_me = np.interp(t_cs, t_me, me["x"])
+    d_me = np.interp(t_cs, t_me, me["coupling_offset"])
+    assert np.max(np.abs(x_me - cs["x"])) < 1e-7  # measured 2.7e-9 m
+    assert np.max(np.abs(d_me - cs["coupling_offset"])) < 1e-7  # measured 1.2e-9 m
+    assert set(np.unique(me["decoupled"])) == {-1, 0, 1}  # slips both ways
+    assert float(np.max(cs["coupling_offset"])) > 1e-3
