@@ -10,8 +10,10 @@ project(pendhil LANGUAGES C)
 
 add_subdirectory(fmu)
 
-install(FILES ${PENDHIL_FMU_FILE} ${PENDHIL_CONTROLLER_FMU_FILE} DESTINATION pendhil/_fmu)
-install(FILES ${PENDHIL_FMU3_FILE} ${PENDHIL_CONTROLLER_FMU3_FILE} DESTINATION pendhil/_fmu/fmi3)
+install(FILES ${PENDHIL_FMU_FILE} ${PENDHIL_CONTROLLER_FMU_FILE} ${PENDHIL_DISTURBANCE_FMU_FILE}
+        DESTINATION pendhil/_fmu)
+install(FILES ${PENDHIL_FMU3_FILE} ${PENDHIL_CONTROLLER_FMU3_FILE}
+        ${PENDHIL_DISTURBANCE_FMU3_FILE} DESTINATION pendhil/_fmu/fmi3)
 install(FILES fmu/CMakeLists.txt fmu/README.md DESTINATION pendhil/_fmu/source)
 install(DIRECTORY fmu/src fmu/include fmu/bench fmu/doc fmu/fmi3 fmu/PneumaticPendulum
         DESTINATION pendhil/_fmu/source)

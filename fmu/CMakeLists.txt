@@ -4,6 +4,7 @@
 #
 #   PneumaticPendulum.fmu   the plant (Model Exchange + Co-Simulation)
 #   StatePIController.fmu   the discrete state-PI block (Co-Simulation)
+#   DisturbanceSchedule.fmu a scenario's disturbance pulses as outputs (Co-Simulation)
 #
 #   cmake -S fmu -B build/fmu -DCMAKE_BUILD_TYPE=Release
 #   cmake --build build/fmu            # -> build/fmu/PneumaticPendulum.fmu, StatePIController.fmu
@@ -223,12 +224,21 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/StatePIController/model.c)
          ${CMAKE_CURRENT_SOURCE_DIR}/StatePIController/index.html)
 endif()
 
+add_fmu(DisturbanceSchedule
+  SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/DisturbanceSchedule/model.c
+  DOCS ${CMAKE_CURRENT_SOURCE_DIR}/README.md)
+add_fmu3(DisturbanceSchedule
+  SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/DisturbanceSchedule/model.c
+  DOCS ${CMAKE_CURRENT_SOURCE_DIR}/README.md)
+
 get_directory_property(_has_parent PARENT_DIRECTORY)
 if(_has_parent)
   set(PENDHIL_FMU_FILE ${PneumaticPendulum_FMU_FILE} PARENT_SCOPE)
   set(PENDHIL_CONTROLLER_FMU_FILE ${StatePIController_FMU_FILE} PARENT_SCOPE)
   set(PENDHIL_FMU3_FILE ${PneumaticPendulum_FMU3_FILE} PARENT_SCOPE)
   set(PENDHIL_CONTROLLER_FMU3_FILE ${StatePIController_FMU3_FILE} PARENT_SCOPE)
+  set(PENDHIL_DISTURBANCE_FMU_FILE ${DisturbanceSchedule_FMU_FILE} PARENT_SCOPE)
+  set(PENDHIL_DISTURBANCE_FMU3_FILE ${DisturbanceSchedule_FMU3_FILE} PARENT_SCOPE)
 endif()
 
 if(PENDHIL_FMU_BENCH AND NOT WIN32)

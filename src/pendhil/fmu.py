@@ -1,12 +1,15 @@
 """Where the FMUs are, and how to (re)build them from source: the plant
-``PneumaticPendulum.fmu`` and the controller template ``StatePIController.fmu`` (zero
-gains; ``pendhil export controller`` writes a designed copy), each as FMI 2.0 and as its
-FMI 3.0 twin (``fmi3/``), all four from one CMake build of ``fmu/``.
+``PneumaticPendulum.fmu``, the controller template ``StatePIController.fmu`` (zero
+gains; ``pendhil export controller`` writes a designed copy) and the disturbance schedule
+template ``DisturbanceSchedule.fmu`` (no pulse; ``pendhil export system`` writes a
+scenario's), each as FMI 2.0 and as its FMI 3.0 twin (``fmi3/``), all six from one CMake
+build of ``fmu/``.
 
-One resolver, :func:`resolve`, finds each of the four; the first that applies wins:
+One resolver, :func:`resolve`, finds each of the six; the first that applies wins:
 
 1. Its environment variable — ``PENDHIL_FMU``, ``PENDHIL_FMU3`` (plant, FMI 2.0 / 3.0),
-   ``PENDHIL_CONTROLLER_FMU``, ``PENDHIL_CONTROLLER_FMU3`` (controller template): an
+   ``PENDHIL_CONTROLLER_FMU``, ``PENDHIL_CONTROLLER_FMU3`` (controller template),
+   ``PENDHIL_DISTURBANCE_FMU``, ``PENDHIL_DISTURBANCE_FMU3`` (schedule template): an
    explicit path, used as it is; it must name an existing file.
 2. The FMU written by :func:`build` (``pendhil fmu build``) to
    ``$XDG_CACHE_HOME/pendhil/<version>/`` (``~/.cache/pendhil/<version>/`` when
@@ -46,6 +49,9 @@ from .errors import PendhilError
 ENV_VAR = "PENDHIL_FMU"
 FMU_NAME = "PneumaticPendulum.fmu"
 CONTROLLER_FMU_NAME = "StatePIController.fmu"
+#: a scenario's disturbance schedule (piecewise-constant F_dist, tau_dist; template: no
+#: change point, ``pendhil export system`` writes a scenario's table into its start values)
+DISTURBANCE_FMU_NAME = "DisturbanceSchedule.fmu"
 #: the FMI 3.0 twins of both FMUs (the same model.c, the FMI 3.0 glue): in the
 #: ``fmi3/`` folder of the cache and of the installed ``_fmu/``
 FMI3_DIR = "fmi3"
@@ -53,7 +59,9 @@ FMI3_DIR = "fmi3"
 ENV_VARS: dict[tuple[str, int], str] = {
     (FMU_NAME, 2): ENV_VAR, (FMU_NAME, 3): "PENDHIL_FMU3",
     (CONTROLLER_FMU_NAME, 2): "PENDHIL_CONTROLLER_FMU",
-    (CONTROLLER_FMU_NAME, 3): "PENDHIL_CONTROLLER_FMU3"}
+    (CONTROLLER_FMU_NAME, 3): "PENDHIL_CONTROLLER_FMU3",
+    (DISTURBANCE_FMU_NAME, 2): "PENDHIL_DISTURBANCE_FMU",
+    (DISTURBANCE_FMU_NAME, 3): "PENDHIL_DISTURBANCE_FMU3"}
 #: the build type of the installed FMUs and of a default :func:`build`
 DEFAULT_BUILD_TYPE = "Release"
 #: bump when the key's recipe changes (every older key then reads as stale)
@@ -182,8 +190,8 @@ def resolve(name: str = FMU_NAME, fmi: int = 2, *, build_if_missing: bool = True
     sources, no CMake, a failed build).
     """
     if (name, fmi) not in ENV_VARS:
-        raise FmuError(f"no FMI {fmi} FMU {name!r} (there are {FMU_NAME} and "
-                       f"{CONTROLLER_FMU_NAME}, FMI 2 and 3)")
+        raise FmuError(f"no FMI {fmi} FMU {name!r} (there are {FMU_NAME}, "
+                       f"{CONTROLLER_FMU_NAME} and {DISTURBANCE_FMU_NAME}, FMI 2 and 3)")
     var = ENV_VARS[(name, fmi)]
     env = os.environ.get(var)
     if env:
@@ -244,6 +252,12 @@ def fmi3_path(name: str = FMU_NAME, *, build_if_missing: bool = True) -> tuple[P
     return resolve(name, 3, build_if_missing=build_if_missing)
 
 
+def disturbance_template(fmi: int = 2, *, build_if_missing: bool = True) -> Path:
+    """Path of the disturbance schedule template ``DisturbanceSchedule.fmu`` (FMI ``fmi``,
+    no change point): :func:`resolve` for :data:`DISTURBANCE_FMU_NAME`."""
+    return resolve(DISTURBANCE_FMU_NAME, fmi, build_if_missing=build_if_missing)[0]
+
+
 def controller_template(*, build_if_missing: bool = True) -> Path:
     """Path of the controller FMU template ``StatePIController.fmu`` (FMI 2.0, zero
     gains): :func:`resolve` for :data:`CONTROLLER_FMU_NAME`."""
@@ -251,8 +265,7 @@ def controller_template(*, build_if_missing: bool = True) -> Path:
 
 
 #: what one build writes, relative to its output folder
-_BUILT = (FMU_NAME, CONTROLLER_FMU_NAME, f"{FMI3_DIR}/{FMU_NAME}",
-          f"{FMI3_DIR}/{CONTROLLER_FMU_NAME}")
+_BUILT = tuple(name if fmi == 2 else f"{FMI3_DIR}/{name}" for name, fmi in ENV_VARS)
 
 
 def _cmake() -> str:

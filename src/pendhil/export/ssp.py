@@ -13,10 +13,16 @@ are the start values of both FMUs in the archive (their XML and their
 bindings (fmpy's ``simulate_ssp``) runs the same loop. A fixed-step annotation for
 OSP/libcosim in ``DefaultExperiment`` gives the base step Ts.
 
+A run with disturbance pulses gets a third component, ``disturbance``
+(``resources/DisturbanceSchedule.fmu``, :func:`disturbance_table`): the run's schedule as
+piecewise-constant outputs ``F_dist``, ``tau_dist`` connected to the plant's inputs of
+the same names, sampled at k·Ts as pendhil's loop samples it. Its outputs at t_k are the
+schedule's value at t_k, so a Jacobi master hands the plant the same disturbance over
+[t_k, t_k+1] as pendhil's loop (no extra delay: the schedule depends on time only).
+
 What the system does *not* hold, and why (also in the summary's ``not_included``): the
-scenario's disturbance pulses and its sensor model (quantisation, noise) — each would be
-an FMU of its own between the plant and the controller, not built yet — so the estimator,
-when inside, sees the plant's exact x, theta and F.
+sensor model (quantisation, noise), so the estimator, when inside, sees the plant's exact
+x, theta and F.
 """
 
 from __future__ import annotations
@@ -98,6 +104,30 @@ def ssv(values: dict[str, float | int | bool], name: str = PARAMETER_SET) -> byt
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
 
 
+#: the schedule's outputs, each into the plant's input of the same name
+DISTURBANCES = ("F_dist", "tau_dist")
+_UNITS.update({"F_dist": "N", "tau_dist": "N.m"})
+#: the change points DisturbanceSchedule.fmu holds (its config.h N_EDGES)
+MAX_EDGES = 32
+
+
+def disturbance_table(run: RunSpec, ts: float) -> dict[str, float | int | bool]:
+    """The start values of DisturbanceSchedule.fmu for the run's pulses: its change points
+    (``pendhil.scenario.build.DisturbanceSchedule``: 0 and every pulse's start and end,
+    the sums of the pulses on from there) and the sample period ``Ts`` = ts."""
+    from ..scenario.build import DisturbanceSchedule
+
+    sched = DisturbanceSchedule(run.disturbances)
+    if len(sched.edges) > MAX_EDGES:
+        raise ExportError(f"run {run.label!r}: {len(sched.edges)} disturbance change points, "
+                          f"DisturbanceSchedule.fmu holds {MAX_EDGES}; nothing written")
+    values: dict[str, float | int | bool] = {"Ts": float(ts), "n": len(sched.edges)}
+    for i, (edge, (f, tau)) in enumerate(zip(sched.edges, sched.values, strict=True), 1):
+        values.update({f"t_edge[{i}]": float(edge), f"F_value[{i}]": float(f),
+                       f"tau_value[{i}]": float(tau)})
+    return values
+
+
 def _component(elements: ET.Element, name: str, source: str,
                connectors: list[tuple[str, str, str]], ssv_file: str) -> None:
     c = ET.SubElement(elements, f"{{{SSD}}}Component", name=name,
@@ -111,31 +141,42 @@ def _component(elements: ET.Element, name: str, source: str,
 
 
 def system_structure(name: str, ts: float, stop_time: float,
-                     fed_back: tuple[tuple[str, str], ...] = FULL_STATE) -> bytes:
+                     fed_back: tuple[tuple[str, str], ...] = FULL_STATE, *,
+                     disturbance: bool = False) -> bytes:
     """SystemStructure.ssd of the loop (see the module docstring); ``fed_back``: (plant
-    output, controller input) pairs."""
+    output, controller input) pairs; ``disturbance``: with the schedule component."""
     root = ET.Element(f"{{{SSD}}}SystemStructureDescription", version="1.0", name=name,
                       generationTool="pendhil export system")
     system = ET.SubElement(root, f"{{{SSD}}}System", name=name)
     elements = ET.SubElement(system, f"{{{SSD}}}Elements")
     _component(elements, "plant", "resources/PneumaticPendulum.fmu",
-               [("u", "input", "V")] + [(s, "output", _UNITS[s]) for s in STATES]
+               [("u", "input", "V")]
+               + [(d, "input", _UNITS[d]) for d in DISTURBANCES if disturbance]
+               + [(s, "output", _UNITS[s]) for s in STATES]
                + [(o, "output", _UNITS[o]) for o, _ in fed_back if o not in STATES],
                "resources/plant.ssv")
     _component(elements, "controller", "resources/StatePIController.fmu",
                [(i, "input", _UNITS[i]) for _, i in fed_back] + [("u", "output", "V")],
                "resources/controller.ssv")
+    if disturbance:
+        _component(elements, "disturbance", "resources/DisturbanceSchedule.fmu",
+                   [(d, "output", _UNITS[d]) for d in DISTURBANCES],
+                   "resources/disturbance.ssv")
     connections = ET.SubElement(system, f"{{{SSD}}}Connections")
     for o, i in fed_back:
         ET.SubElement(connections, f"{{{SSD}}}Connection", startElement="plant",
                       startConnector=o, endElement="controller", endConnector=i)
     ET.SubElement(connections, f"{{{SSD}}}Connection", startElement="controller",
                   startConnector="u", endElement="plant", endConnector="u")
+    for d in DISTURBANCES if disturbance else ():
+        ET.SubElement(connections, f"{{{SSD}}}Connection", startElement="disturbance",
+                      startConnector=d, endElement="plant", endConnector=d)
     units = ET.SubElement(root, f"{{{SSD}}}Units")
     for unit, base in (("m", {"m": "1"}), ("m/s", {"m": "1", "s": "-1"}),
                        ("rad", {"rad": "1"}), ("rad/s", {"rad": "1", "s": "-1"}),
                        ("N", {"kg": "1", "m": "1", "s": "-2"}),
                        ("N/s", {"kg": "1", "m": "1", "s": "-3"}),
+                       ("N.m", {"kg": "1", "m": "2", "s": "-2"}),
                        ("V", {"kg": "1", "m": "2", "s": "-3", "A": "-1"})):
         u = ET.SubElement(units, f"{{{SSC}}}Unit", name=unit)
         ET.SubElement(u, f"{{{SSC}}}BaseUnit", base)
@@ -150,7 +191,6 @@ def system_structure(name: str, ts: float, stop_time: float,
 
 #: the parts of a scenario's loop the archive leaves out, and why
 NOT_INCLUDED = {
-    "disturbances": "the disturbance schedule is not an FMU yet (the pulses are not applied)",
     "sensor model": "quantisation and noise are not an FMU yet: the controller sees the "
                     "plant's exact outputs",
 }
@@ -187,11 +227,19 @@ def _pack(target: Path, scenario: Scenario, run: RunSpec, design: ControllerDesi
                                                             zipfile.ZIP_DEFLATED) as z:
             z.writestr("SystemStructure.ssd",
                        system_structure(scenario.name, scenario.ts, scenario.duration,
-                                        fed_back))
+                                        fed_back, disturbance=bool(run.disturbances)))
             z.write(ctl, "resources/StatePIController.fmu")
             z.write(packed, "resources/PneumaticPendulum.fmu")
             z.writestr("resources/plant.ssv", ssv(plant_parameters(run.plant, run.x0)))
             z.writestr("resources/controller.ssv", ssv(design.parameters))
+            if run.disturbances:
+                from ..fmu import disturbance_template
+
+                table = disturbance_table(run, scenario.ts)
+                sched = Path(tmp) / "DisturbanceSchedule.fmu"
+                start_values.write_fmu(disturbance_template(fmi), sched, table)
+                z.write(sched, "resources/DisturbanceSchedule.fmu")
+                z.writestr("resources/disturbance.ssv", ssv(table))
 
 
 def export_system(scenario_name: str | None, run_label: str | None,
@@ -217,7 +265,8 @@ def export_system(scenario_name: str | None, run_label: str | None,
     plant_values = plant_start_values(run.plant, run.x0)
     what = (f"the plant FMU ($PENDHIL_FMU={os.environ.get('PENDHIL_FMU')})"
             if found == "env" else "the plant FMU")
-    check_fmu(plant, ["u", *STATES, *(o for o, _ in fed_back), *plant_values], what=what)
+    needed = ["u", *STATES, *(o for o, _ in fed_back), *plant_values]
+    check_fmu(plant, needed + (list(DISTURBANCES) if run.disturbances else []), what=what)
     target = output_path(out, SSP_FILE, force=force)
     notes: list[str] = []
     try:
@@ -226,9 +275,8 @@ def export_system(scenario_name: str | None, run_label: str | None,
         raise ExportError(f"cannot write {target}: {exc.strerror or exc}; "
                           "nothing written") from None
     left_out = {"sensor model": NOT_INCLUDED["sensor model"]}
-    if run.disturbances:
-        left_out["disturbances"] = NOT_INCLUDED["disturbances"]
     return target, {"path": target, "scenario": scenario.name, "run": run.label,
                     "ts": scenario.ts, "stop_time": scenario.duration, "fmi": fmi,
                     "estimator": kind or "none", "fed_back": [list(p) for p in fed_back],
+                    "disturbance": bool(run.disturbances),
                     "not_included": left_out, "notes": notes}
