@@ -24,6 +24,8 @@ typedef enum {
     /* Real inputs: the plant state x = [x, x_dot, theta, theta_dot, F, F_dot], then the
      * actuator value applied for the previous output (tracking, bumpless start) */
     vr_x = 0, vr_x_dot, vr_theta, vr_theta_dot, vr_F, vr_F_dot, vr_u_applied,
+    /* Real inputs of the wire sensor model (sensors = 1): the chamber pressures */
+    vr_p_A, vr_p_B,
     /* Real outputs */
     vr_u = 10, vr_u_req, vr_w,
     /* Real parameters: gains (tunable), then the block's configuration */
@@ -37,7 +39,7 @@ typedef enum {
     /* Integer outputs */
     vr_flags = 200, vr_steps,
     /* Integer parameters */
-    vr_antiwindup = 210, vr_on_fault, vr_estimator,
+    vr_antiwindup = 210, vr_on_fault, vr_estimator, vr_sensors,
     /* Real outputs: the state the block used (the estimate with the estimator inside) */
     vr_x_hat1 = 250, /* x_hat[1..6] = 250..255 */
     /* Real parameters of the linear observer (pendhil.control.Estimator), row-major:
@@ -48,13 +50,18 @@ typedef enum {
     vr_Ad11 = 370,    /* Ad[i,j]    = 370 + 6 (i-1) + (j-1) */
     vr_Bd1 = 410,     /* Bd[i]      = 410 + (i-1) */
     vr_Cpinv11 = 420, /* Cpinv[i,j] = 420 + 3 (i-1) + (j-1) */
-    vr_x_hat0_1 = 440 /* x_hat0[i]  = 440 + (i-1) */
+    vr_x_hat0_1 = 440, /* x_hat0[i]  = 440 + (i-1) */
+    /* Real parameters of the sensor model (estimator.c, estimator_measure) */
+    vr_q_x = 460, vr_q_theta, vr_q_F, vr_q_p, vr_A_p, vr_count_min, vr_count_max,
+    vr_p_count_max
 } ValueReference;
 
 /* anti-windup modes: index into pendhil.control.blocks.ANTIWINDUP_MODES */
 enum { AW_NONE = 0, AW_CLAMPING = 1, AW_BACK_CALCULATION = 2, AW_TRACKING = 3 };
 /* fault outputs: index into pendhil.control.blocks.FAULT_OUTPUTS */
 enum { FAULT_HOLD = 0, FAULT_SAFE = 1 };
+/* sensor models: how the observer's y = [x, theta, F] is measured from the inputs */
+enum { SENSORS_EXACT = 0, SENSORS_WIRE = 1, SENSORS_STEPS = 2 };
 /* status bits of the flags output (pendhil.loop.FLAG_*) */
 enum { FLAG_SATURATED = 1, FLAG_ANTIWINDUP = 2, FLAG_HELD = 4, FLAG_RATE_LIMITED = 8 };
 
@@ -65,8 +72,10 @@ typedef struct {
     int estimator;       /* 0: the inputs are the states; 1: x, theta, F are y, observed */
     int init_from_first; /* the first valid y sets x_hat = Cpinv y */
     double Phi[NS * NS], Gam[NS], M[NS * NY], Ad[NS * NS], Bd[NS], Cpinv[NS * NY], x_hat0[NS];
+    int sensors; /* SENSORS_*: y exact, as the wire quantises it, or rounded to steps */
+    double q_x, q_theta, q_F, q_p, A_p, count_min, count_max, p_count_max;
     /* inputs */
-    double x[NS], u_applied;
+    double x[NS], u_applied, p_A, p_B;
     int fault, reset, track;
     /* outputs and state */
     double u, u_req, w;

@@ -34,6 +34,14 @@ void model_set_defaults(ModelData *m) {
     m->antiwindup = AW_CLAMPING;
     m->on_fault = FAULT_HOLD;
     m->init_from_first = 1;
+    /* the wire's resolutions (drivers/pendulum.dbc): used only with sensors = 1 or 2 */
+    m->q_x = 1e-5;
+    m->q_theta = 0.00015707963267948965;
+    m->q_p = 20.0;
+    m->A_p = 1.8e-4;
+    m->count_min = -32768.0;
+    m->count_max = 32767.0;
+    m->p_count_max = 65535.0;
 }
 
 /* nothing beyond start_values.txt, which the glue has applied */
@@ -74,6 +82,25 @@ const char *model_check(const ModelData *m, char *buf, size_t len) {
     else if (m->estimator != 0 && m->estimator != 1)
         snprintf(buf, len, "estimator must be 0 (the inputs are the states) or 1 (observer "
                  "on y = [x, theta, F]), got %d", m->estimator);
+    else if (m->sensors < SENSORS_EXACT || m->sensors > SENSORS_STEPS)
+        snprintf(buf, len, "sensors must be 0 (exact), 1 (wire) or 2 (steps), got %d",
+                 m->sensors);
+    else if (m->sensors != SENSORS_EXACT && !m->estimator)
+        snprintf(buf, len, "sensors = %d measures y for the observer: it needs estimator = 1",
+                 m->sensors);
+    else if (m->sensors == SENSORS_WIRE
+             && !(m->q_x > 0.0 && m->q_theta > 0.0 && m->q_p > 0.0 && isfinite(m->q_x)
+                  && isfinite(m->q_theta) && isfinite(m->q_p) && isfinite(m->A_p)
+                  && m->A_p > 0.0 && m->count_min < m->count_max && isfinite(m->count_min)
+                  && isfinite(m->count_max) && m->p_count_max > 0.0
+                  && isfinite(m->p_count_max)))
+        snprintf(buf, len, "the wire sensor model needs q_x, q_theta, q_p, A_p > 0 and count "
+                 "ranges count_min < count_max, p_count_max > 0, all finite");
+    else if (m->sensors == SENSORS_STEPS
+             && !(m->q_x >= 0.0 && m->q_theta >= 0.0 && m->q_F >= 0.0 && isfinite(m->q_x)
+                  && isfinite(m->q_theta) && isfinite(m->q_F)))
+        snprintf(buf, len, "the step sensor model needs q_x, q_theta, q_F >= 0 (0: none), "
+                 "finite");
     else
         return NULL;
     return buf;
@@ -253,7 +280,10 @@ int model_do_step(ModelData *m, double h, char *msg, size_t len) {
 
 static double *real_ref(ModelData *m, unsigned vr, int *kind) {
     /* kind: 0 input, 1 tunable parameter, 2 fixed parameter, 3 output */
-    if (vr <= vr_u_applied) { *kind = 0; return vr == vr_u_applied ? &m->u_applied : &m->x[vr]; }
+    if (vr < vr_u_applied) { *kind = 0; return &m->x[vr]; }
+    if (vr == vr_u_applied) { *kind = 0; return &m->u_applied; }
+    if (vr == vr_p_A) { *kind = 0; return &m->p_A; }
+    if (vr == vr_p_B) { *kind = 0; return &m->p_B; }
     if (vr >= vr_Kp1 && vr < vr_Kp1 + NS) { *kind = 1; return &m->Kp[vr - vr_Kp1]; }
     if (vr >= vr_KI1 && vr < vr_KI1 + NS) { *kind = 1; return &m->KI[vr - vr_KI1]; }
     if (vr >= vr_x_hat1 && vr < vr_x_hat1 + NS) { *kind = 3; return &m->x_hat[vr - vr_x_hat1]; }
@@ -303,6 +333,7 @@ int model_get_integer(const ModelData *m, unsigned vr, int *value) {
     case vr_antiwindup: *value = m->antiwindup; return VR_OK;
     case vr_on_fault: *value = m->on_fault; return VR_OK;
     case vr_estimator: *value = m->estimator; return VR_OK;
+    case vr_sensors: *value = m->sensors; return VR_OK;
     default: return VR_UNKNOWN;
     }
 }
@@ -310,7 +341,8 @@ int model_get_integer(const ModelData *m, unsigned vr, int *value) {
 int model_set_integer(ModelData *m, unsigned vr, int value, int running) {
     int *p = vr == vr_antiwindup ? &m->antiwindup
              : vr == vr_on_fault ? &m->on_fault
-             : vr == vr_estimator ? &m->estimator : NULL;
+             : vr == vr_estimator ? &m->estimator
+             : vr == vr_sensors ? &m->sensors : NULL;
     if (vr == vr_flags || vr == vr_steps) return VR_CALCULATED;
     if (!p) return VR_UNKNOWN;
     if (running) return VR_FIXED;

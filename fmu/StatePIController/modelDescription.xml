@@ -26,6 +26,9 @@
     <Unit name="V.s/N"><BaseUnit m="1" A="-1"/></Unit>
     <Unit name="V/(m.s)"><BaseUnit kg="1" m="1" s="-4" A="-1"/></Unit>
     <Unit name="V/(rad.s)"><BaseUnit kg="1" m="2" s="-4" A="-1" rad="-1"/></Unit>
+    <Unit name="1"/>
+    <Unit name="Pa"><BaseUnit kg="1" m="-1" s="-2"/></Unit>
+    <Unit name="m2"><BaseUnit m="2"/></Unit>
     <Unit name="V/(N.s)"><BaseUnit m="1" s="-2" A="-1"/></Unit>
   </UnitDefinitions>
   <LogCategories>
@@ -205,6 +208,17 @@
     <!-- 170 --><ScalarVariable name="x_hat0[4]" valueReference="443" causality="parameter" variability="fixed" initial="exact" description="observer: initial estimate"><Real start="0"/></ScalarVariable>
     <!-- 171 --><ScalarVariable name="x_hat0[5]" valueReference="444" causality="parameter" variability="fixed" initial="exact" description="observer: initial estimate"><Real start="0"/></ScalarVariable>
     <!-- 172 --><ScalarVariable name="x_hat0[6]" valueReference="445" causality="parameter" variability="fixed" initial="exact" description="observer: initial estimate"><Real start="0"/></ScalarVariable>
+    <!-- 173 --><ScalarVariable name="p_A" valueReference="7" causality="input" variability="continuous" description="chamber A pressure, absolute (the plant FMU's output of the same name): with sensors = 1 the measured force is A_p (p_A - p_B) from its pressure counts"><Real unit="Pa" start="0"/></ScalarVariable>
+    <!-- 174 --><ScalarVariable name="p_B" valueReference="8" causality="input" variability="continuous" description="chamber B pressure, absolute (the plant FMU's output of the same name), see p_A"><Real unit="Pa" start="0"/></ScalarVariable>
+    <!-- 175 --><ScalarVariable name="sensors" valueReference="213" causality="parameter" variability="fixed" initial="exact" description="how the observer measures y = [x, theta, F] from the inputs: 0 exact; 1 the wire (pendhil.cosim.rig.WireSensors: x, theta rounded to encoder counts q_x, q_theta and saturated at [count_min, count_max], F = A_p (p_A - p_B) from pressure counts q_p in [0, p_count_max]); 2 rounded to steps q_x, q_theta, q_F (pendhil.cosim.rig.QuantisingSensors without noise; 0: none). 1 and 2 need estimator = 1"><Integer start="0" min="0" max="2"/></ScalarVariable>
+    <!-- 176 --><ScalarVariable name="q_x" valueReference="460" causality="parameter" variability="fixed" initial="exact" description="sensor model: position resolution (the DBC's Position scale)"><Real unit="m" start="1e-05"/></ScalarVariable>
+    <!-- 177 --><ScalarVariable name="q_theta" valueReference="461" causality="parameter" variability="fixed" initial="exact" description="sensor model: angle resolution (the DBC's Angle scale)"><Real unit="rad" start="0.00015707963267948965"/></ScalarVariable>
+    <!-- 178 --><ScalarVariable name="q_F" valueReference="462" causality="parameter" variability="fixed" initial="exact" description="sensor model (sensors = 2): force step (0: none)"><Real unit="N" start="0"/></ScalarVariable>
+    <!-- 179 --><ScalarVariable name="q_p" valueReference="463" causality="parameter" variability="fixed" initial="exact" description="sensor model (sensors = 1): pressure resolution (the DBC's PressureA/B scale)"><Real unit="Pa" start="20"/></ScalarVariable>
+    <!-- 180 --><ScalarVariable name="A_p" valueReference="464" causality="parameter" variability="fixed" initial="exact" description="sensor model (sensors = 1): piston area of F = A_p (p_A - p_B)"><Real unit="m2" start="0.00018"/></ScalarVariable>
+    <!-- 181 --><ScalarVariable name="count_min" valueReference="465" causality="parameter" variability="fixed" initial="exact" description="sensor model (sensors = 1): lowest encoder count of x and theta (the DBC's raw minimum)"><Real unit="1" start="-32768"/></ScalarVariable>
+    <!-- 182 --><ScalarVariable name="count_max" valueReference="466" causality="parameter" variability="fixed" initial="exact" description="sensor model (sensors = 1): highest encoder count of x and theta (the DBC's raw maximum)"><Real unit="1" start="32767"/></ScalarVariable>
+    <!-- 183 --><ScalarVariable name="p_count_max" valueReference="467" causality="parameter" variability="fixed" initial="exact" description="sensor model (sensors = 1): highest pressure count (the lowest is 0)"><Real unit="1" start="65535"/></ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>

@@ -141,12 +141,16 @@ def test_system_cli_takes_fmi_and_estimator(tmp_path):
     assert proc.returncode == 0, proc.stderr
     doc = json.loads(proc.stdout)
     assert (doc["fmi"], doc["estimator"]) == (3, "kalman")
-    assert doc["fed_back"] == [["x", "x"], ["theta", "theta"], ["F_a", "F"]]
-    assert set(doc["not_included"]) == {"sensor model", "disturbances"}
+    # the wire's quantiser inside: the chamber pressures fed back too
+    assert doc["fed_back"] == [["x", "x"], ["theta", "theta"], ["F_a", "F"],
+                               ["p_A", "p_A"], ["p_B", "p_B"]]
+    assert doc["not_included"] == {} and doc["disturbance"]
     with zipfile.ZipFile(out) as z, \
             zipfile.ZipFile(io.BytesIO(z.read("resources/StatePIController.fmu"))) as c:
         assert b'fmiVersion="3.0"' in c.read("modelDescription.xml")
         # the observer is on: Int32 estimator (config.h: vr_estimator = 212) = 1
-        assert "I 212 1 estimator" in c.read("resources/start_values.txt").decode()
+        text = c.read("resources/start_values.txt").decode()
+        assert "I 212 1 estimator" in text
+        assert "I 213 1 sensors" in text  # config.h: vr_sensors = 213, 1 = the wire
     proc = _pendhil("system", "--fmi", "4", "--out", str(tmp_path / "q.ssp"))
     assert proc.returncode == 2 and "--fmi" in proc.stderr

@@ -37,11 +37,22 @@ import pytest
 from official_schemas import assert_ssp_valid
 
 from pendhil.cosim.plant import FmuPlant
+from pendhil.cosim.rig import WireSensors
+from pendhil.export import start_values
 from pendhil.export.controller import scenario_run
-from pendhil.export.ssp import MEASURED, PARAMETER_SET, SSD, SSV, STATES, export_system
+from pendhil.export.ssp import (
+    MEASURED,
+    PARAMETER_SET,
+    PRESSURES,
+    SSD,
+    SSV,
+    STATES,
+    export_system,
+)
 from pendhil.fmu import fmu_path
 from pendhil.loop import Measurement
 from pendhil.scenario import build_controller, build_estimator
+from pendhil.scenario.build import DisturbanceSchedule
 
 N_STEPS = 3000
 
@@ -66,7 +77,7 @@ def test_archive_holds_the_system_both_fmus_and_parameter_sets(tmp_path):
     params = {p.get("name"): p[0].get("value") for p in plant_ssv.iter(f"{{{SSV}}}Parameter")}
     assert float(params["theta_start"]) == 0.05 and params["friction"] == "1"
     assert doc["run"] == "clamping" and doc["ts"] == 0.001 and doc["estimator"] == "none"
-    assert set(doc["not_included"]) == {"sensor model"}  # this run has no disturbances
+    assert doc["not_included"] == {} and not doc["disturbance"]  # no sensors, no pulses
 
 
 @pytest.mark.parametrize("fmi", [2, 3])
@@ -74,7 +85,8 @@ def test_archive_holds_the_system_both_fmus_and_parameter_sets(tmp_path):
                                                  ("default", None)])  # kalman inside
 def test_every_archive_validates_against_the_official_schemas(tmp_path, fmi, scenario, label):
     path, doc = export_system(scenario, label, tmp_path / "p.ssp", fmi=fmi)
-    assert assert_ssp_valid(path, tmp_path) == [f"{fmi}.0"] * 2
+    # plant, controller and, with pulses (default), the disturbance schedule
+    assert assert_ssp_valid(path, tmp_path) == [f"{fmi}.0"] * (3 if doc["disturbance"] else 2)
     assert doc["fmi"] == fmi
 
 
@@ -207,27 +219,86 @@ def test_libcosim_takes_the_step_size_from_the_ssd(tmp_path):
     assert got == ref
 
 
+def _scenario_loop(scenario: str, n: int, *, jacobi: bool, zero_start: bool = False):
+    """The scenario's whole loop in Python, as ``pendhil sim`` runs it: the run's estimator
+    on y measured by the wire's quantiser (WireSensors on the plant's outputs), the
+    disturbance schedule sampled at k·Ts (DisturbanceSchedule.at), Jacobi or sequential
+    order (sequential: the numbers of ``pendhil sim``); ``zero_start``: the first y is
+    measured from all-zero outputs (fmpy's connectors start at 0)."""
+    sc, run = scenario_run(scenario, None)
+    block, _ = build_controller(run, sc.ts)
+    est = build_estimator(run, sc.ts).estimator
+    assert est is not None and run.sensors.wire and run.disturbances
+    sched = DisturbanceSchedule(run.disturbances)
+    wire = WireSensors(run.plant)
+    out = []
+    with FmuPlant(run.plant, fmu_path(), start=dict(zip(STATES, run.x0, strict=True))) as p:
+        u_prev = block.u
+        for k in range(n):
+            o = p.outputs()
+            y = wire.measure_outputs((0.0,) * len(o) if zero_start and k == 0 else o, 0.0)
+            x = est.update(Measurement(k * sc.ts, *y, valid=True), u_prev)
+            u = block.step(x)
+            p.set_input(u_prev if jacobi else u, *sched.at(k * sc.ts))
+            p.step(sc.ts)
+            s = p.state()
+            u_prev = u
+            out.append((s[2], s[0], u))
+    return out
+
+
+#: max |master − Jacobi loop| (θ rad, x m, u V) over the default scenario's 8 s. Ecos and
+#: fmpy hand the FMUs the same times as FmuPlant: equal. libcosim's integer-nanosecond
+#: times move the plant by ~1e-15, which the wire's quantiser turns into an encoder count
+#: now and then (measured 2.6e-4 rad, 1.1e-4 m, 0.036 V at the worst step)
+DEFAULT_BOUNDS = {"ecos": (0.0, 0.0, 0.0), "fmpy": (0.0, 0.0, 0.0),
+                  "libcosim": (1e-3, 5e-4, 0.1)}
+
+
 @pytest.mark.parametrize("master", list(MASTERS))
-def test_the_scenario_loop_with_its_estimator_inside_balances(tmp_path, master):
-    """The default scenario exports with its Kalman filter inside the controller FMU (y =
-    [x, θ, F] fed back): each master equals the Python loop with the same estimator, and
-    balances like `pendhil sim`'s sequential loop (settled; the Jacobi delay moves the
-    peak by less than 10 %)."""
+def test_the_default_scenario_is_its_loop_in_every_master(tmp_path, master):
+    """``export system --scenario default`` is that scenario's loop: Kalman filter and the
+    wire's quantiser inside the controller FMU (the plant's x, θ, p_A, p_B into it), the
+    torque pulse at 4 s from DisturbanceSchedule.fmu into the plant. Each master equals the
+    Python loop of the same (Jacobi) order within DEFAULT_BOUNDS and balances like
+    ``pendhil sim --scenario default`` (the sequential loop): the pulse's peak θ within 1 %
+    (measured 0.0139443 against 0.0138962 rad), settled at the end."""
     path, doc = export_system("default", None, tmp_path / "pendulum.ssp")
-    assert doc["estimator"] == "kalman" and doc["fed_back"] == [list(p) for p in MEASURED]
-    n = 4000
+    assert doc["estimator"] == "kalman" and doc["disturbance"] and doc["not_included"] == {}
+    assert doc["fed_back"] == [list(p) for p in MEASURED + PRESSURES]
+    n = 8000
     got = MASTERS[master](str(path), doc["ts"], n)
-    ref = _python_run("default", None, n, jacobi=True, estimator="kalman",
-                      zero_start=master == "fmpy")
+    ref = _scenario_loop("default", n, jacobi=True, zero_start=master == "fmpy")
     worst = _worst(got, ref)
-    assert max(worst) <= 1e-9, f"max |{master} - python| (theta, x, u) = {worst}"
-    seq = _python_run("default", None, n, jacobi=False, estimator="kalman")
-    peak, peak_seq = (max(abs(r[0]) for r in rows) for rows in (got, seq))
-    # fmpy's first y = 0 starts the filter at x̂ = 0 (init_from_first), far from x0: the
-    # first swing is larger (measured 0.0307 rad against 0.0145), then it settles too
-    assert abs(peak - peak_seq) <= (1.2 if master == "fmpy" else 0.1) * peak_seq, (
-        peak, peak_seq)
+    assert all(w <= b for w, b in zip(worst, DEFAULT_BOUNDS[master], strict=True)), (
+        f"max |{master} - python| (theta, x, u) = {worst}")
+    seq = _scenario_loop("default", n, jacobi=False)
+    pulse = int(4.0 / doc["ts"])
+    peak, peak_seq = (max(abs(r[0]) for r in rows[pulse:]) for rows in (got, seq))
+    assert abs(peak - peak_seq) <= 0.01 * peak_seq, (peak, peak_seq)
+    assert peak > 0.01  # the pulse really arrived: without it θ stays below 1e-3 rad
     assert max(abs(r[0]) for r in got[-1000:]) < 1e-3  # settled over the last second
+
+
+def test_without_its_pulse_the_default_loop_stays_quiet(tmp_path):
+    """The schedule FMU is what moves the pendulum at 4 s: the same archive with the
+    schedule's table emptied (n = 0) stays settled in Ecos after 4 s."""
+    path, doc = export_system("default", None, tmp_path / "pendulum.ssp")
+    quiet = tmp_path / "quiet.ssp"
+    with zipfile.ZipFile(path) as z, zipfile.ZipFile(quiet, "w") as out:
+        for item in z.namelist():
+            data = z.read(item)
+            if item == "resources/DisturbanceSchedule.fmu":
+                src, dst = tmp_path / "d.fmu", tmp_path / "d0.fmu"
+                src.write_bytes(data)
+                start_values.write_fmu(src, dst, {"n": 0})
+                data = dst.read_bytes()
+            elif item == "resources/disturbance.ssv":
+                data = data.replace(b'name="n"><ssv:Integer value="3" />',
+                                    b'name="n"><ssv:Integer value="0" />')
+            out.writestr(item, data)
+    got = _ecos_run(str(quiet), doc["ts"], 6000)
+    assert max(abs(r[0]) for r in got[4000:]) < 1e-3
 
 
 @pytest.mark.parametrize(("scenario", "label"), [("saturation", "back-calculation"),

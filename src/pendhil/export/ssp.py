@@ -20,13 +20,25 @@ the same names, sampled at k·Ts as pendhil's loop samples it. Its outputs at t_
 schedule's value at t_k, so a Jacobi master hands the plant the same disturbance over
 [t_k, t_k+1] as pendhil's loop (no extra delay: the schedule depends on time only).
 
-What the system does *not* hold, and why (also in the summary's ``not_included``): the
-sensor model (quantisation, noise), so the estimator, when inside, sees the plant's exact
-x, theta and F.
+With the estimator inside, the run's sensor model is inside the controller FMU too
+(:func:`sensor_parameters`, the FMU's ``sensors`` parameter): the wire's quantiser
+(``pendhil.cosim.rig.WireSensors``: x and θ to encoder counts, F = A_p (p_A − p_B) from
+two pressure counts, the plant's ``p_A``, ``p_B`` connected to the controller's inputs of
+the same names) or a noiseless step quantiser on x, θ, F_a. A separate sensor FMU between
+plant and controller would add one period of delay in a Jacobi master; inside the
+controller it measures the same y at t_k that pendhil's loop measures.
+
+What the system does *not* hold, and why (also in the summary's ``not_included``): sensor
+noise (pendhil draws it from numpy's generator stream, ``default_rng(seed)``; a C FMU
+would have to reimplement numpy's PCG64 and its Gaussian sampler to reproduce a run's
+numbers, and a different stream would be a different run) — such a run is exported
+without noise, said so; and without the estimator, the sensor model (the six states are
+fed back exactly, as pendhil's full-state loop does).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import tempfile
 import xml.etree.ElementTree as ET
@@ -104,6 +116,46 @@ def ssv(values: dict[str, float | int | bool], name: str = PARAMETER_SET) -> byt
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
 
 
+#: the pressures the wire sensor model reads, plant output -> controller input
+PRESSURES = (("p_A", "p_A"), ("p_B", "p_B"))
+_UNITS.update({"p_A": "Pa", "p_B": "Pa"})
+
+
+def sensor_parameters(run: RunSpec) -> tuple[dict[str, float | int | bool], str | None]:
+    """The controller FMU's sensor-model start values for the run (estimator inside) and
+    what of the run's sensor model is left out (None: nothing)."""
+    spec = run.sensors
+    if spec.wire:
+        from ..can.contract import load_contract
+        from ..can.sensors import SensorModel
+
+        q = SensorModel(params=run.plant)
+        c = load_contract()
+        enc, pres = c.encoder, c.pressure
+        pos, ang = (enc.signals[enc.index[n]] for n in ("Position", "Angle"))
+        pa, pb = (pres.signals[pres.index[n]] for n in ("PressureA", "PressureB"))
+        if not (pos.raw_min == ang.raw_min and pos.raw_max == ang.raw_max
+                and pa.raw_min == pb.raw_min == 0 and pa.raw_max == pb.raw_max
+                and pos.offset == ang.offset == pa.offset == pb.offset == 0.0
+                and q.q_p == pb.scale):
+            raise ExportError("the DBC's encoder or pressure signals differ from the wire "
+                              "model of the controller FMU (equal ranges, no offset); "
+                              "nothing written")
+        return ({"sensors": 1, "q_x": q.q_x, "q_theta": q.q_theta, "q_p": q.q_p,
+                 "A_p": float(run.plant.A_p), "count_min": float(pos.raw_min),
+                 "count_max": float(pos.raw_max), "p_count_max": float(pa.raw_max)}, None)
+    left_out = None
+    if any(s > 0.0 for s in spec.noise):
+        left_out = ("sensor noise is not reproduced: pendhil draws it from numpy's "
+                    "generator stream (default_rng(seed)), which a C FMU would have to "
+                    "reimplement to give the run's numbers; the system is exported without "
+                    "noise")
+    if not any(spec.resolution):
+        return {}, left_out
+    qx, qth, qf = (float(v) for v in spec.resolution)
+    return {"sensors": 2, "q_x": qx, "q_theta": qth, "q_F": qf}, left_out
+
+
 #: the schedule's outputs, each into the plant's input of the same name
 DISTURBANCES = ("F_dist", "tau_dist")
 _UNITS.update({"F_dist": "N", "tau_dist": "N.m"})
@@ -177,6 +229,7 @@ def system_structure(name: str, ts: float, stop_time: float,
                        ("N", {"kg": "1", "m": "1", "s": "-2"}),
                        ("N/s", {"kg": "1", "m": "1", "s": "-3"}),
                        ("N.m", {"kg": "1", "m": "2", "s": "-2"}),
+                       ("Pa", {"kg": "1", "m": "-1", "s": "-2"}),
                        ("V", {"kg": "1", "m": "2", "s": "-3", "A": "-1"})):
         u = ET.SubElement(units, f"{{{SSC}}}Unit", name=unit)
         ET.SubElement(u, f"{{{SSC}}}BaseUnit", base)
@@ -191,8 +244,8 @@ def system_structure(name: str, ts: float, stop_time: float,
 
 #: the parts of a scenario's loop the archive leaves out, and why
 NOT_INCLUDED = {
-    "sensor model": "quantisation and noise are not an FMU yet: the controller sees the "
-                    "plant's exact outputs",
+    "sensor model": "without the estimator the six states are fed back exactly (pendhil's "
+                    "full-state loop)",
 }
 
 
@@ -261,6 +314,19 @@ def export_system(scenario_name: str | None, run_label: str | None,
     kind = None if kind in (None, "none") else kind
     design = design_of(scenario_name, run.label, kind)
     fed_back = MEASURED if kind is not None else FULL_STATE
+    left_out: dict[str, str] = {}
+    if kind is not None:
+        sensor_values, noise = sensor_parameters(run)
+        if noise is not None:
+            left_out["sensor noise"] = noise
+        if sensor_values:
+            design = dataclasses.replace(
+                design, parameters={**design.parameters, **sensor_values},
+                record={**design.record, "sensors": sensor_values})
+        if sensor_values.get("sensors") == 1:
+            fed_back = MEASURED + PRESSURES
+    elif run.sensors.wire or any(run.sensors.resolution) or any(run.sensors.noise):
+        left_out["sensor model"] = NOT_INCLUDED["sensor model"]
     plant, found = _plant_fmu(fmi)
     plant_values = plant_start_values(run.plant, run.x0)
     what = (f"the plant FMU ($PENDHIL_FMU={os.environ.get('PENDHIL_FMU')})"
@@ -274,7 +340,6 @@ def export_system(scenario_name: str | None, run_label: str | None,
     except OSError as exc:  # the temporary FMUs (the archive itself: atomic_output)
         raise ExportError(f"cannot write {target}: {exc.strerror or exc}; "
                           "nothing written") from None
-    left_out = {"sensor model": NOT_INCLUDED["sensor model"]}
     return target, {"path": target, "scenario": scenario.name, "run": run.label,
                     "ts": scenario.ts, "stop_time": scenario.duration, "fmi": fmi,
                     "estimator": kind or "none", "fed_back": [list(p) for p in fed_back],
