@@ -47,6 +47,8 @@ from pendhil.export.ssp import (
     SSD,
     SSV,
     STATES,
+    SYSTEM_INPUTS,
+    SYSTEM_OUTPUTS,
     export_system,
 )
 from pendhil.fmu import fmu_path
@@ -309,3 +311,55 @@ def test_ecos_runs_the_fmi3_system_like_the_fmi2_one(tmp_path, scenario, label):
     p2, doc = export_system(scenario, label, tmp_path / "p2.ssp", fmi=2)
     p3, _ = export_system(scenario, label, tmp_path / "p3.ssp", fmi=3)
     assert _ecos_run(str(p3), doc["ts"], N_STEPS) == _ecos_run(str(p2), doc["ts"], N_STEPS)
+
+
+# ---- --system-connectors: the loop as a block of a bigger system ----------------------
+
+
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_system_connectors_are_valid_ssp(tmp_path, fmi):
+    path, doc = export_system("default", None, tmp_path / "ext.ssp", fmi=fmi,
+                              system_connectors=True)
+    assert assert_ssp_valid(path, tmp_path) == [f"{fmi}.0"] * 2  # no schedule component
+    assert doc["system_connectors"] and not doc["disturbance"]
+    assert "disturbances" in doc["not_included"]
+    with zipfile.ZipFile(path) as z:
+        ssd = ET.fromstring(z.read("SystemStructure.ssd"))
+    system = ssd.find(f"{{{SSD}}}System")
+    own = {(c.get("name"), c.get("kind")) for c in system.find(f"{{{SSD}}}Connectors")}
+    assert own == {(n, "input") for n, _, _ in SYSTEM_INPUTS} | {
+        (n, "output") for n, _, _ in SYSTEM_OUTPUTS}
+    assert {"fault", "reset", "track", "u_applied", "F_dist", "tau_dist"} <= {
+        n for n, k in own if k == "input"}
+
+
+def test_fmpy_runs_the_block_driven_from_outside_like_the_flat_loop(tmp_path):
+    """The block's disturbance inputs driven by fmpy's ``input`` with the scenario's
+    schedule give exactly the flat archive's run (whose DisturbanceSchedule.fmu drives the
+    plant); the system's outputs are the components'. fmpy applies the connections after
+    each step, so the input function is read one step ahead (t + Ts) to reach the plant
+    over the same interval as the schedule FMU's output at t + Ts."""
+    from fmpy.ssp.simulation import simulate_ssp
+
+    flat, doc = export_system("default", None, tmp_path / "flat.ssp")
+    ext, _ = export_system("default", None, tmp_path / "ext.ssp", system_connectors=True)
+    _, run = scenario_run("default", None)
+    sched = DisturbanceSchedule(run.disturbances)
+    ts, n = doc["ts"], 4500
+    a = simulate_ssp(str(flat), stop_time=(n - 0.5) * ts, step_size=ts)
+    b = simulate_ssp(str(ext), stop_time=(n - 0.5) * ts, step_size=ts,
+                     input={"F_dist": lambda t: sched.at(t + ts)[0],
+                            "tau_dist": lambda t: sched.at(t + ts)[1]})
+    for name in ("plant.theta", "plant.x", "controller.u"):
+        assert list(a[name]) == list(b[name]), name
+    assert list(b["theta"]) == list(b["plant.theta"]) and list(b["u"]) == list(b["controller.u"])
+    assert max(abs(v) for v in b["theta"][4000:]) > 0.01  # the pulse came from outside
+
+
+def test_system_connectors_cli(tmp_path):
+    out = tmp_path / "ext.ssp"
+    proc = subprocess.run([sys.executable, "-m", "pendhil", "export", "system",
+                           "--system-connectors", "--out", str(out), "--json"],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads(proc.stdout)["system_connectors"] is True

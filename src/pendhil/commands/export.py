@@ -42,6 +42,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                    default="run",
                    help="the observer inside the controller FMU: the run's own (default; "
                    "none if it has none), kalman, luenberger, or none (six states fed back)")
+    s.add_argument("--system-connectors", action="store_true",
+                   help="give the system connectors of its own (disturbance inputs, the "
+                   "controller's fault/reset/track/u_applied, the plant's states and u as "
+                   "outputs) so that it is a block of a bigger system; the disturbances then "
+                   "come from outside. Valid SSP 1.0 and run by fmpy, refused by libcosim "
+                   "0.0.6 and Ecos 0.7.2")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -59,6 +65,7 @@ def run(args: argparse.Namespace) -> int:
         from ..export.ssp import export_system
 
         path, doc = export_system(args.scenario, args.run, args.out, estimator=args.estimator,
-                                  fmi=args.fmi, force=args.force)
+                                  fmi=args.fmi, force=args.force,
+                                  system_connectors=args.system_connectors)
     print(dumps(doc) if args.json else path)
     return 0

@@ -180,35 +180,68 @@ def disturbance_table(run: RunSpec, ts: float) -> dict[str, float | int | bool]:
     return values
 
 
+#: ``--system-connectors``: the system's own inputs (name, unit or "" for Boolean, the
+#: component they drive) and outputs (name, unit, the component they come from), so that
+#: the loop is a block of a bigger system. The controller's Boolean inputs and u_applied,
+#: the plant's disturbance inputs (then the enclosing system is their source: no schedule
+#: component), the plant's states and acting force, the controller's output.
+SYSTEM_INPUTS = (("F_dist", "N", "plant"), ("tau_dist", "N.m", "plant"),
+                 ("fault", "", "controller"), ("reset", "", "controller"),
+                 ("track", "", "controller"), ("u_applied", "V", "controller"))
+SYSTEM_OUTPUTS = (*((s, _UNITS[s], "plant") for s in STATES), ("F_a", "N", "plant"),
+                  ("u", "V", "controller"))
+
+
+def _connectors(parent: ET.Element, connectors: list[tuple[str, str, str]]) -> None:
+    conns = ET.SubElement(parent, f"{{{SSD}}}Connectors")
+    for cname, kind, unit in connectors:
+        conn = ET.SubElement(conns, f"{{{SSD}}}Connector", name=cname, kind=kind)
+        if unit:
+            ET.SubElement(conn, f"{{{SSC}}}Real", unit=unit)
+        else:
+            ET.SubElement(conn, f"{{{SSC}}}Boolean")
+
+
 def _component(elements: ET.Element, name: str, source: str,
                connectors: list[tuple[str, str, str]], ssv_file: str) -> None:
     c = ET.SubElement(elements, f"{{{SSD}}}Component", name=name,
                       type="application/x-fmu-sharedlibrary", source=source)
-    conns = ET.SubElement(c, f"{{{SSD}}}Connectors")
-    for cname, kind, unit in connectors:
-        conn = ET.SubElement(conns, f"{{{SSD}}}Connector", name=cname, kind=kind)
-        ET.SubElement(conn, f"{{{SSC}}}Real", unit=unit)
+    _connectors(c, connectors)
     bindings = ET.SubElement(c, f"{{{SSD}}}ParameterBindings")
     ET.SubElement(bindings, f"{{{SSD}}}ParameterBinding", source=ssv_file)
 
 
 def system_structure(name: str, ts: float, stop_time: float,
                      fed_back: tuple[tuple[str, str], ...] = FULL_STATE, *,
-                     disturbance: bool = False) -> bytes:
+                     disturbance: bool = False, system_connectors: bool = False) -> bytes:
     """SystemStructure.ssd of the loop (see the module docstring); ``fed_back``: (plant
-    output, controller input) pairs; ``disturbance``: with the schedule component."""
+    output, controller input) pairs; ``disturbance``: with the schedule component;
+    ``system_connectors``: the system's own connectors :data:`SYSTEM_INPUTS` and
+    :data:`SYSTEM_OUTPUTS`, connected (excludes ``disturbance``)."""
+    if disturbance and system_connectors:
+        raise ValueError("the disturbance inputs come from the schedule or from the "
+                         "system's connectors, not both")
+    ext_in = {c: [(n, "input", u) for n, u, e in SYSTEM_INPUTS if e == c]
+              for c in ("plant", "controller")} if system_connectors else {}
     root = ET.Element(f"{{{SSD}}}SystemStructureDescription", version="1.0", name=name,
                       generationTool="pendhil export system")
     system = ET.SubElement(root, f"{{{SSD}}}System", name=name)
+    if system_connectors:
+        _connectors(system, [(n, "input", u) for n, u, _ in SYSTEM_INPUTS]
+                    + [(n, "output", u) for n, u, _ in SYSTEM_OUTPUTS])
     elements = ET.SubElement(system, f"{{{SSD}}}Elements")
     _component(elements, "plant", "resources/PneumaticPendulum.fmu",
                [("u", "input", "V")]
                + [(d, "input", _UNITS[d]) for d in DISTURBANCES if disturbance]
+               + ext_in.get("plant", [])
                + [(s, "output", _UNITS[s]) for s in STATES]
-               + [(o, "output", _UNITS[o]) for o, _ in fed_back if o not in STATES],
+               + [(o, "output", _UNITS[o]) for o, _ in fed_back if o not in STATES]
+               + ([("F_a", "output", "N")] if system_connectors
+                  and "F_a" not in (o for o, _ in fed_back) else []),
                "resources/plant.ssv")
     _component(elements, "controller", "resources/StatePIController.fmu",
-               [(i, "input", _UNITS[i]) for _, i in fed_back] + [("u", "output", "V")],
+               [(i, "input", _UNITS[i]) for _, i in fed_back] + ext_in.get("controller", [])
+               + [("u", "output", "V")],
                "resources/controller.ssv")
     if disturbance:
         _component(elements, "disturbance", "resources/DisturbanceSchedule.fmu",
@@ -223,6 +256,13 @@ def system_structure(name: str, ts: float, stop_time: float,
     for d in DISTURBANCES if disturbance else ():
         ET.SubElement(connections, f"{{{SSD}}}Connection", startElement="disturbance",
                       startConnector=d, endElement="plant", endConnector=d)
+    if system_connectors:  # no startElement / endElement: the system's own connector
+        for n, _, element in SYSTEM_INPUTS:
+            ET.SubElement(connections, f"{{{SSD}}}Connection", startConnector=n,
+                          endElement=element, endConnector=n)
+        for n, _, element in SYSTEM_OUTPUTS:
+            ET.SubElement(connections, f"{{{SSD}}}Connection", startElement=element,
+                          startConnector=n, endConnector=n)
     units = ET.SubElement(root, f"{{{SSD}}}Units")
     for unit, base in (("m", {"m": "1"}), ("m/s", {"m": "1", "s": "-1"}),
                        ("rad", {"rad": "1"}), ("rad/s", {"rad": "1", "s": "-1"}),
@@ -261,8 +301,9 @@ def _plant_fmu(fmi: int) -> tuple[Path, str]:
 def _pack(target: Path, scenario: Scenario, run: RunSpec, design: ControllerDesign,
           fed_back: tuple[tuple[str, str], ...],
           plant: Path, plant_values: dict[str, float | int | bool], fmi: int,
-          notes: list[str]) -> None:
+          notes: list[str], system_connectors: bool = False) -> None:
     """Write the archive (see :func:`export_system`)."""
+    schedule = bool(run.disturbances) and not system_connectors
     with tempfile.TemporaryDirectory(prefix="pendhil-ssp-") as tmp:
         try:
             ctl = write_controller_fmu(design, Path(tmp) / "StatePIController.fmu", fmi=fmi)
@@ -280,12 +321,13 @@ def _pack(target: Path, scenario: Scenario, run: RunSpec, design: ControllerDesi
                                                             zipfile.ZIP_DEFLATED) as z:
             z.writestr("SystemStructure.ssd",
                        system_structure(scenario.name, scenario.ts, scenario.duration,
-                                        fed_back, disturbance=bool(run.disturbances)))
+                                        fed_back, disturbance=schedule,
+                                        system_connectors=system_connectors))
             z.write(ctl, "resources/StatePIController.fmu")
             z.write(packed, "resources/PneumaticPendulum.fmu")
             z.writestr("resources/plant.ssv", ssv(plant_parameters(run.plant, run.x0)))
             z.writestr("resources/controller.ssv", ssv(design.parameters))
-            if run.disturbances:
+            if schedule:
                 from ..fmu import disturbance_template
 
                 table = disturbance_table(run, scenario.ts)
@@ -298,7 +340,8 @@ def _pack(target: Path, scenario: Scenario, run: RunSpec, design: ControllerDesi
 def export_system(scenario_name: str | None, run_label: str | None,
                   out: str | os.PathLike[str] = SSP_FILE, *,
                   estimator: str | None = "run", fmi: int = 2,
-                  force: bool = False) -> tuple[Path, dict[str, Any]]:
+                  force: bool = False, system_connectors: bool = False
+                  ) -> tuple[Path, dict[str, Any]]:
     """Write the SSP archive of one run (default: the first) to ``out`` (a file, or a
     directory for ``pendulum.ssp``; an existing file only with ``force``); returns its
     path and a summary (scenario, run, Ts, stop time, estimator, what is left out).
@@ -306,6 +349,10 @@ def export_system(scenario_name: str | None, run_label: str | None,
     ``estimator``: "run" (default) puts the run's own estimator, if it has one, inside
     the controller FMU; "kalman" or "luenberger" that one; "none" or None feeds back the
     plant's six states. ``fmi``: 2 or 3, the FMI version of both FMUs.
+    ``system_connectors``: the system gets connectors of its own (:data:`SYSTEM_INPUTS`,
+    :data:`SYSTEM_OUTPUTS`) so that it is a block of a bigger one; its disturbance inputs
+    then come from outside (no schedule component). Valid SSP 1.0, run by fmpy; libcosim
+    0.0.6 and Ecos 0.7.2 refuse such an SSD (fmu/README.md), hence an option.
     """
     if fmi not in (2, 3):
         raise ExportError(f"--fmi must be 2 or 3, got {fmi!r}")
@@ -332,16 +379,26 @@ def export_system(scenario_name: str | None, run_label: str | None,
     what = (f"the plant FMU ($PENDHIL_FMU={os.environ.get('PENDHIL_FMU')})"
             if found == "env" else "the plant FMU")
     needed = ["u", *STATES, *(o for o, _ in fed_back), *plant_values]
-    check_fmu(plant, needed + (list(DISTURBANCES) if run.disturbances else []), what=what)
+    if run.disturbances or system_connectors:
+        needed += DISTURBANCES
+    if system_connectors:
+        needed.append("F_a")
+    check_fmu(plant, needed, what=what)
+    if system_connectors and run.disturbances:
+        left_out["disturbances"] = ("the system's inputs F_dist and tau_dist drive the "
+                                    "plant (--system-connectors): the enclosing system is "
+                                    "their source, the run's schedule is not in the archive")
     target = output_path(out, SSP_FILE, force=force)
     notes: list[str] = []
     try:
-        _pack(target, scenario, run, design, fed_back, plant, plant_values, fmi, notes)
+        _pack(target, scenario, run, design, fed_back, plant, plant_values, fmi, notes,
+              system_connectors)
     except OSError as exc:  # the temporary FMUs (the archive itself: atomic_output)
         raise ExportError(f"cannot write {target}: {exc.strerror or exc}; "
                           "nothing written") from None
     return target, {"path": target, "scenario": scenario.name, "run": run.label,
                     "ts": scenario.ts, "stop_time": scenario.duration, "fmi": fmi,
                     "estimator": kind or "none", "fed_back": [list(p) for p in fed_back],
-                    "disturbance": bool(run.disturbances),
+                    "disturbance": bool(run.disturbances) and not system_connectors,
+                    "system_connectors": system_connectors,
                     "not_included": left_out, "notes": notes}
