@@ -62,7 +62,7 @@ def assert_fmu_file_valid(path: str | Path, what: str = "FMU") -> str:
 
 
 def assert_ssp_valid(path: str | Path, tmp_dir: Path) -> list[str]:
-    """The SSP archive: its .ssd and every .ssv against the SSP 1.0 XSDs, fmpy's reader
+    """The SSP archive: its .ssd and every .ssv and .ssb against the SSP 1.0 XSDs, fmpy's reader
     with validate=True, and every FMU inside like :func:`assert_fmu_file_valid`; returns
     the FMI versions of the FMUs inside."""
     from fmpy.ssp.ssd import read_ssd
@@ -74,6 +74,9 @@ def assert_ssp_valid(path: str | Path, tmp_dir: Path) -> list[str]:
         for name in z.namelist():
             if name.endswith(".ssv"):
                 assert_valid(z.read(name), SSP_SCHEMAS / "SystemStructureParameterValues.xsd",
+                             name)
+            elif name.endswith(".ssb"):
+                assert_valid(z.read(name), SSP_SCHEMAS / "SystemStructureSignalDictionary.xsd",
                              name)
             elif name.endswith(".fmu"):
                 inner = tmp_dir / Path(name).name

@@ -67,7 +67,7 @@ def test_archive_holds_the_system_both_fmus_and_parameter_sets(tmp_path):
         plant_ssv = ET.fromstring(z.read("resources/plant.ssv"))
     assert {"SystemStructure.ssd", "resources/StatePIController.fmu",
             "resources/PneumaticPendulum.fmu", "resources/plant.ssv",
-            "resources/controller.ssv"} <= names
+            "resources/controller.ssv", "resources/signals.ssb"} <= names
     assert ssd.get("version") == "1.0"
     comps = {c.get("name"): c.get("source") for c in ssd.iter(f"{{{SSD}}}Component")}
     assert comps == {"plant": "resources/PneumaticPendulum.fmu",

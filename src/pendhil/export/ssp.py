@@ -58,6 +58,7 @@ if TYPE_CHECKING:
 SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
 SSV = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
+SSB = "http://ssp-standard.org/SSP1/SystemStructureSignalDictionary"
 OSP = "http://opensimulationplatform.com/SSP/OSPAnnotations"
 STATES = ("x", "x_dot", "theta", "theta_dot", "F", "F_dot")
 #: (plant output, controller input) with the estimator inside: the measurements y =
@@ -67,11 +68,11 @@ MEASURED = (("x", "x"), ("theta", "theta"), ("F_a", "F"))
 #: without it: the six states of the plant into the inputs of the same names
 FULL_STATE = tuple((s, s) for s in STATES)
 SSP_FILE = "pendulum.ssp"
-_UNITS = {**dict(zip(STATES, ("m", "m/s", "rad", "rad/s", "N", "N/s"), strict=True)),
+_UNITS = {**dict(zip(STATES, ("m", "m/s", "rad", "rad/s", "N", "N/s"), strict=True)), "u": "V",
           "F_a": "N"}
 _ENUMS = ENUM_PARAMETERS
 
-for _prefix, _uri in (("ssd", SSD), ("ssc", SSC), ("ssv", SSV), ("osp", OSP)):
+for _prefix, _uri in (("ssd", SSD), ("ssc", SSC), ("ssv", SSV), ("ssb", SSB), ("osp", OSP)):
     ET.register_namespace(_prefix, _uri)
 
 
@@ -192,6 +193,56 @@ SYSTEM_OUTPUTS = (*((s, _UNITS[s], "plant") for s in STATES), ("F_a", "N", "plan
                   ("u", "V", "controller"))
 
 
+#: the signal dictionary of the archive, ``resources/signals.ssb``
+SIGNALS_FILE = "resources/signals.ssb"
+#: what each signal of the loop is (the dictionary's descriptions; units in _UNITS)
+SIGNALS = {
+    "u": "valve command relative to its neutral, V (controller output, plant input)",
+    "x": "slider position from mid-stroke, +x, m", "x_dot": "slider velocity, m/s",
+    "theta": "pendulum angle from the upright, positive leaning towards +x, rad",
+    "theta_dot": "pendulum angular velocity, rad/s", "F": "actuator force state, N",
+    "F_dot": "actuator force rate, N/s",
+    "F_a": "force the cylinder exerts on the slider, A_p (p_A - p_B), N",
+    "p_A": "chamber A pressure, absolute, Pa", "p_B": "chamber B pressure, absolute, Pa",
+    "F_dist": "disturbance force on the slider, +x, N",
+    "tau_dist": "disturbance torque on the pendulum, +theta, N.m",
+}
+_BASE_UNITS = (("m", {"m": "1"}), ("m/s", {"m": "1", "s": "-1"}),
+               ("rad", {"rad": "1"}), ("rad/s", {"rad": "1", "s": "-1"}),
+               ("N", {"kg": "1", "m": "1", "s": "-2"}),
+               ("N/s", {"kg": "1", "m": "1", "s": "-3"}),
+               ("N.m", {"kg": "1", "m": "2", "s": "-2"}),
+               ("Pa", {"kg": "1", "m": "-1", "s": "-2"}),
+               ("V", {"kg": "1", "m": "2", "s": "-3", "A": "-1"}))
+
+
+def _units(parent: ET.Element, tag: str, used: set[str]) -> None:
+    units = ET.SubElement(parent, tag)
+    for unit, base in _BASE_UNITS:
+        if unit in used:
+            u = ET.SubElement(units, f"{{{SSC}}}Unit", name=unit)
+            ET.SubElement(u, f"{{{SSC}}}BaseUnit", base)
+
+
+def signal_dictionary(names: list[str]) -> bytes:
+    """An SSP 1.0 signal dictionary (SSB) of the loop's signals ``names``: each with its
+    unit and what it is (:data:`SIGNALS`). fmpy, libcosim 0.0.6 and Ecos 0.7.2 run an
+    SSD that declares it (measured)."""
+    root = ET.Element(f"{{{SSB}}}SignalDictionary", version="1.0")
+    for name in names:
+        e = ET.SubElement(root, f"{{{SSB}}}DictionaryEntry", name=name,
+                          description=SIGNALS[name])
+        ET.SubElement(e, f"{{{SSC}}}Real", unit=_UNITS[name])
+    _units(root, f"{{{SSB}}}Units", {_UNITS[n] for n in names})
+    return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+
+
+def loop_signals(fed_back: tuple[tuple[str, str], ...], *, disturbance: bool) -> list[str]:
+    """The signals the system connects, for :func:`signal_dictionary`."""
+    names = ["u", *(o for o, _ in fed_back), *(DISTURBANCES if disturbance else ())]
+    return [n for n in SIGNALS if n in names]
+
+
 def _connectors(parent: ET.Element, connectors: list[tuple[str, str, str]]) -> None:
     conns = ET.SubElement(parent, f"{{{SSD}}}Connectors")
     for cname, kind, unit in connectors:
@@ -263,16 +314,10 @@ def system_structure(name: str, ts: float, stop_time: float,
         for n, _, element in SYSTEM_OUTPUTS:
             ET.SubElement(connections, f"{{{SSD}}}Connection", startElement=element,
                           startConnector=n, endConnector=n)
-    units = ET.SubElement(root, f"{{{SSD}}}Units")
-    for unit, base in (("m", {"m": "1"}), ("m/s", {"m": "1", "s": "-1"}),
-                       ("rad", {"rad": "1"}), ("rad/s", {"rad": "1", "s": "-1"}),
-                       ("N", {"kg": "1", "m": "1", "s": "-2"}),
-                       ("N/s", {"kg": "1", "m": "1", "s": "-3"}),
-                       ("N.m", {"kg": "1", "m": "2", "s": "-2"}),
-                       ("Pa", {"kg": "1", "m": "-1", "s": "-2"}),
-                       ("V", {"kg": "1", "m": "2", "s": "-3", "A": "-1"})):
-        u = ET.SubElement(units, f"{{{SSC}}}Unit", name=unit)
-        ET.SubElement(u, f"{{{SSC}}}BaseUnit", base)
+    dictionaries = ET.SubElement(system, f"{{{SSD}}}SignalDictionaries")
+    ET.SubElement(dictionaries, f"{{{SSD}}}SignalDictionary", name="loop",
+                  type="application/x-ssp-signal-dictionary", source=SIGNALS_FILE)
+    _units(root, f"{{{SSD}}}Units", {u for u, _ in _BASE_UNITS})
     exp = ET.SubElement(root, f"{{{SSD}}}DefaultExperiment", startTime="0",
                         stopTime=_fmt(stop_time))
     ann = ET.SubElement(ET.SubElement(exp, f"{{{SSD}}}Annotations"), f"{{{SSC}}}Annotation",
@@ -327,6 +372,8 @@ def _pack(target: Path, scenario: Scenario, run: RunSpec, design: ControllerDesi
             z.write(packed, "resources/PneumaticPendulum.fmu")
             z.writestr("resources/plant.ssv", ssv(plant_parameters(run.plant, run.x0)))
             z.writestr("resources/controller.ssv", ssv(design.parameters))
+            z.writestr(SIGNALS_FILE, signal_dictionary(loop_signals(fed_back,
+                                                                    disturbance=schedule)))
             if schedule:
                 from ..fmu import disturbance_template
 
