@@ -14,7 +14,7 @@
 #define MODEL_IDENTIFIER "StatePIController"
 #define HAS_MODEL_EXCHANGE 0
 /* the LogCategories of modelDescription.xml */
-#define LOG_CATEGORIES {"logStatusError"}
+#define LOG_CATEGORIES {"logStatusError", "logStatusWarning"}
 #define NX 0
 #define NZ 0
 #define NS 6 /* states of the plant the block feeds back */

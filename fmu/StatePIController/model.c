@@ -13,6 +13,11 @@
  *               u_applied), w chosen so that the first output equals u_applied
  *   4. step:    if the `fault` input is true, StatePI.hold(), else StatePI.step(x)
  *
+ * Inputs: a non-finite one is refused by fmi2SetReal/fmi3SetFloat64 (Error, logged); a
+ * finite one so large that Kp.x or Ts.KI.x overflows (1e308) holds the output like
+ * StatePI.step and the step returns Warning with a logStatusWarning message naming the
+ * state (it was held with status OK and nothing logged before).
+ *
  * A designed controller's start values (gains, limits, observer) come from
  * resources/start_values.txt, which the glue applies at instantiation (fmu_resources.h).
  */
@@ -191,7 +196,8 @@ static double shape(ModelData *m, double u_req) {
     return u;
 }
 
-static void step(ModelData *m, const double *x) {
+/* one period of StatePI.step; 1 if the sums overflowed and the output is held, else 0 */
+static int step(ModelData *m, const double *x) {
     const double *a = m->Kp, *b = m->tki;
     const double p = a[0] * x[0] + a[1] * x[1] + a[2] * x[2] + a[3] * x[3] + a[4] * x[4]
                      + a[5] * x[5];
@@ -200,7 +206,7 @@ static void step(ModelData *m, const double *x) {
     double w, u_req, u;
     if (!isfinite(p + i)) { /* an overflow of either sum holds */
         hold(m);
-        return;
+        return 1;
     }
     w = m->w;
     u_req = p + w;
@@ -209,7 +215,7 @@ static void step(ModelData *m, const double *x) {
         m->u_req = m->u = u_req;
         m->w = w + i;
         m->steps++;
-        return;
+        return 0;
     }
     u = shape(m, u_req);
     if (m->antiwindup == AW_NONE || u == u_req) {
@@ -222,6 +228,7 @@ static void step(ModelData *m, const double *x) {
         m->flags |= FLAG_ANTIWINDUP;
     }
     m->steps++;
+    return 0;
 }
 
 static void track(ModelData *m, double u_applied) {
@@ -247,6 +254,7 @@ static int initialize(ModelData *m, const double *x, double u_now) {
 }
 
 int model_do_step(ModelData *m, double h, char *msg, size_t len) {
+    int overflow = 0;
     if (fabs(h - m->Ts) > 1e-9 * m->Ts) {
         snprintf(msg, len, "communication step %.17g s differs from the controller period "
                  "Ts = %.17g s: one doStep is one period of the discrete block", h, m->Ts);
@@ -269,10 +277,17 @@ int model_do_step(ModelData *m, double h, char *msg, size_t len) {
         return -1;
     }
     if (m->fault) hold(m);
-    else step(m, m->x_hat);
+    else overflow = step(m, m->x_hat);
     m->u_prev = m->u;
     m->started = 1;
     m->time += h;
+    if (overflow) { /* absurd inputs (or an estimate driven by them): said, not silent */
+        snprintf(msg, len, "Kp.x or Ts.KI.x overflows for the %s [%g, %g, %g, %g, %g, %g]: "
+                 "the output is held at u = %g (flags: held)",
+                 m->estimator ? "estimate x_hat" : "input state x", m->x_hat[0], m->x_hat[1],
+                 m->x_hat[2], m->x_hat[3], m->x_hat[4], m->x_hat[5], m->u);
+        return 1;
+    }
     return 0;
 }
 

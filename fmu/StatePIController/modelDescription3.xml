@@ -70,6 +70,7 @@
   </UnitDefinitions>
   <LogCategories>
     <Category name="logStatusError" description="errors: bad parameters, wrong communication step, wrong calling sequence" />
+    <Category name="logStatusWarning" description="warnings: a step held because Kp.x or Ts.KI.x overflowed (absurd inputs)" />
   </LogCategories>
   <DefaultExperiment startTime="0" stopTime="3" stepSize="0.001" />
   <ModelVariables>

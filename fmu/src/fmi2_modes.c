@@ -138,6 +138,7 @@ fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c_, const fmi2ValueReferen
 fmi2Status fmi2DoStep(fmi2Component c_, fmi2Real t, fmi2Real h, fmi2Boolean noSetPrior) {
     Instance *c = (Instance *)c_;
     char msg[256];
+    int rc;
     (void)noSetPrior;
     if (bad(c, "fmi2DoStep", ST_STEP)) return fmi2Error;
     if (!(h > 0.0) || !isfinite(h)) {
@@ -160,9 +161,14 @@ fmi2Status fmi2DoStep(fmi2Component c_, fmi2Real t, fmi2Real h, fmi2Boolean noSe
         return fmi2Error;
     }
     c->m.time = t;
-    if (model_do_step(&c->m, h, msg, sizeof msg) != 0) {
+    rc = model_do_step(&c->m, h, msg, sizeof msg);
+    if (rc < 0) {
         c->phase = ST_ERROR;
         return fail(c, "fmi2DoStep: %s", msg);
+    }
+    if (rc > 0) { /* the step was taken, but something in it deserves a warning */
+        logmsg(c, fmi2Warning, "logStatusWarning", "fmi2DoStep: %s", msg);
+        return fmi2Warning;
     }
     return fmi2OK;
 }

@@ -137,6 +137,7 @@ fmi3Status fmi3DoStep(fmi3Instance c_, fmi3Float64 t, fmi3Float64 h, fmi3Boolean
                       fmi3Boolean *earlyReturn, fmi3Float64 *lastSuccessfulTime) {
     Instance3 *c = (Instance3 *)c_;
     char msg[256];
+    int rc;
     (void)noSetPrior;
     if (bad3(c, "fmi3DoStep", S3_STEP)) return fmi3Error;
     if (eventHandlingNeeded) *eventHandlingNeeded = fmi3False;
@@ -163,11 +164,16 @@ fmi3Status fmi3DoStep(fmi3Instance c_, fmi3Float64 t, fmi3Float64 h, fmi3Boolean
         return fmi3Error;
     }
     c->m.time = t;
-    if (model_do_step(&c->m, h, msg, sizeof msg) != 0) {
+    rc = model_do_step(&c->m, h, msg, sizeof msg);
+    if (rc < 0) {
         c->phase = S3_ERROR;
         return fail3(c, "fmi3DoStep: %s", msg);
     }
     if (lastSuccessfulTime) *lastSuccessfulTime = c->m.time;
+    if (rc > 0) { /* the step was taken, but something in it deserves a warning */
+        log3(c, fmi3Warning, "logStatusWarning", "fmi3DoStep: %s", msg);
+        return fmi3Warning;
+    }
     return fmi3OK;
 }
 

@@ -39,8 +39,9 @@ int model_load_resources(ModelData *m, const char *resource_dir, char *msg, size
 const char *model_check(const ModelData *m, char *buf, size_t len);
 /* fmi2ExitInitializationMode, after a successful model_check. */
 void model_init_modes(ModelData *m);
-/* Co-simulation: advance m from m->time by h seconds, inputs held. 0 on success, else
- * a message in msg. */
+/* Co-simulation: advance m from m->time by h seconds, inputs held. 0 on success; < 0 on
+ * failure (the glue returns Error), > 0 when the step was taken but deserves a warning
+ * (the glue returns Warning and logs it as logStatusWarning); a message in msg for both. */
 int model_do_step(ModelData *m, double h, char *msg, size_t len);
 
 /* Value access; `running` is nonzero after initialisation (VR_* results). */

@@ -252,3 +252,47 @@ def test_fmu_state_restores_the_block_exactly(template):
         again = [(fmu.period(x), fmu.w, fmu.flags) for x in xs[100:]]
         f.freeFMUstate(state)
     assert again == first
+
+
+@pytest.mark.parametrize("estimator", [False, True])
+def test_an_absurd_input_is_held_with_a_warning_not_silently(template, estimator):
+    """x = 1e308 overflows Kp.x: the FMU holds its output like StatePI.step does and the
+    step returns fmi2Warning with a logged message naming the state (was: status OK,
+    nothing logged); the next sane input steps normally again, without a warning."""
+    params = _fmu_params({}, 1e-3)
+    if estimator:  # the observer passes the absurd y into its estimate
+        params.update({"estimator": 1, "init_from_first": True, "Cpinv[1,1]": 1.0})
+    block = StatePI(KP, KI, 1e-3)
+    with ControllerFmu(template, params) as fmu:
+        x = [0.01, 0.0, 0.02, 0.0, 0.0, 0.0]
+        if not estimator:
+            assert fmu.period(x) == block.step(x) and fmu.warnings == 0
+        u = fmu.period([1e308, 0.0, 0.0, 0.0, 0.0, 0.0])
+        assert fmu.warnings == 1 and fmu.flags & 4  # FLAG_HELD
+        assert "overflows" in fmu.messages[-1] and "held" in fmu.messages[-1]
+        assert ("estimate" if estimator else "input state") in fmu.messages[-1]
+        if not estimator:
+            assert u == block.step([1e308, 0.0, 0.0, 0.0, 0.0, 0.0])  # the block's hold
+            assert fmu.period(x) == block.step(x) and fmu.warnings == 1
+
+
+@pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
+def test_a_non_finite_input_is_an_error_with_a_message(template, bad):
+    with ControllerFmu(template, _fmu_params({}, 1e-3)) as fmu:
+        with pytest.raises(ControllerFmuError, match="must be finite"):
+            fmu.period([0.0, 0.0, bad, 0.0, 0.0, 0.0])
+
+
+def test_an_fmu_with_an_unsafe_entry_is_refused_before_extraction(tmp_path, template):
+    """``sim --controller fmu`` checks the archive's entry names as the plant's loader does
+    (pendhil.cosim.archive): nothing of it is unpacked."""
+    import zipfile
+
+    bad = tmp_path / "evil.fmu"
+    with zipfile.ZipFile(template) as src, zipfile.ZipFile(bad, "w") as dst:
+        for item in src.namelist():
+            dst.writestr(item, src.read(item))
+        dst.writestr("../escaped.txt", "x")
+    with pytest.raises(ControllerFmuError, match="escaped.txt"):
+        ControllerFmu(bad)
+    assert not (tmp_path.parent / "escaped.txt").exists()

@@ -4,7 +4,15 @@
 :meth:`ControllerFmu.period` is one ``fmi2DoStep`` of Ts with the inputs of that period
 (state x, fault, reset, track with u_applied), after which ``u``, ``u_req``, ``w``,
 ``flags`` and ``steps`` hold the FMU's outputs. The value arrays are allocated once, so a
-period costs a few ctypes calls.
+period costs a few ctypes calls. The archive's entry names are checked before anything is
+extracted (:func:`pendhil.cosim.archive.check_archive`, as for the plant): an FMU whose
+entries would land outside the unpack directory is refused with a
+:class:`ControllerFmuError`. It is unpacked into a private temporary directory (mode 0700,
+files by the umask) that :meth:`ControllerFmu.close` removes.
+
+A step whose sums overflow (absurd inputs such as 1e308) returns fmi2Warning with a
+logged message; :attr:`ControllerFmu.warnings` counts them (the last message is in
+:attr:`ControllerFmu.messages`).
 """
 
 from __future__ import annotations
@@ -47,7 +55,14 @@ class ControllerFmu:
             fmi2CallbackLoggerTYPE,
         )
 
+        from ..cosim.archive import check_archive
+        from ..fmu import FmuError
+
         self.messages: list[str] = []
+        try:  # entries that would land outside the unpack directory: refused by name
+            check_archive(Path(fmu))
+        except FmuError as exc:
+            raise ControllerFmuError(f"controller FMU: {exc}") from None
         md = fmpy.read_model_description(str(fmu))
         self._dir = fmpy.extract(str(fmu))
         self.vr = {v.name: v.valueReference for v in md.modelVariables}
@@ -66,6 +81,8 @@ class ControllerFmu:
         cb.freeMemory = fmi2CallbackFreeMemoryTYPE(_LIBC.free)
         self._callbacks = cb  # kept alive as long as the instance
         self._closed = False
+        #: the steps that returned fmi2Warning (their messages are in ``messages``)
+        self.warnings = 0
         self._f.instantiate(callbacks=cb)
         self._f.setupExperiment(startTime=start_time)
         for name, value in (params or {}).items():
@@ -114,7 +131,8 @@ class ControllerFmu:
         try:
             f.fmi2SetReal(c, self._vr_in, 7, v)
             f.fmi2SetBoolean(c, self._vr_bool, 3, b)
-            f.fmi2DoStep(c, self.t, self.ts, 1)
+            if f.fmi2DoStep(c, self.t, self.ts, 1) == 1:  # fmi2Warning: logged
+                self.warnings += 1
         except Exception as exc:  # fmpy raises FMICallException on fmi2Error
             detail = self.messages[-1] if self.messages else str(exc)
             raise ControllerFmuError(f"controller FMU at t={self.t}: {detail}") from None
