@@ -76,6 +76,12 @@ for _prefix, _uri in (("ssd", SSD), ("ssc", SSC), ("ssv", SSV), ("ssb", SSB), ("
     ET.register_namespace(_prefix, _uri)
 
 
+def _xml(root: ET.Element) -> bytes:
+    """The document of ``root``, UTF-8 with its XML declaration."""
+    data: bytes = ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+    return data
+
+
 def plant_parameters(params: PendulumParams,
                      x0: tuple[float, ...]) -> dict[str, float | int | bool]:
     """The plant FMU's parameter and start values for ``params`` and initial state x0."""
@@ -114,7 +120,7 @@ def ssv(values: dict[str, float | int | bool], name: str = PARAMETER_SET) -> byt
         kind = ("Boolean" if isinstance(value, bool) else
                 "Integer" if isinstance(value, int) else "Real")
         ET.SubElement(p, f"{{{SSV}}}{kind}", value=_fmt(value))
-    return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+    return _xml(root)
 
 
 #: the pressures the wire sensor model reads, plant output -> controller input
@@ -234,7 +240,7 @@ def signal_dictionary(names: list[str]) -> bytes:
                           description=SIGNALS[name])
         ET.SubElement(e, f"{{{SSC}}}Real", unit=_UNITS[name])
     _units(root, f"{{{SSB}}}Units", {_UNITS[n] for n in names})
-    return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+    return _xml(root)
 
 
 def loop_signals(fed_back: tuple[tuple[str, str], ...], *, disturbance: bool) -> list[str]:
@@ -324,7 +330,7 @@ def system_structure(name: str, ts: float, stop_time: float,
                         type="com.opensimulationplatform")
     algo = ET.SubElement(ann, f"{{{OSP}}}Algorithm")
     ET.SubElement(algo, f"{{{OSP}}}FixedStepAlgorithm", baseStepSize=_fmt(ts))
-    return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+    return _xml(root)
 
 
 #: the parts of a scenario's loop the archive leaves out, and why
