@@ -75,6 +75,38 @@ def test_files_get_the_users_umask(tmp_path):
     assert stat.S_IMODE((tmp_path / "p.ssp").stat().st_mode) == 0o644
 
 
+def _entry_modes(data: bytes) -> dict[str, int]:
+    """name -> permission bits of every file entry of a ZIP archive, nested FMUs too."""
+    modes = {}
+    with zipfile.ZipFile(io.BytesIO(data)) as z:
+        for info in z.infolist():
+            if info.is_dir():
+                continue
+            modes[info.filename] = stat.S_IMODE(info.external_attr >> 16)
+            if info.filename.endswith(".fmu"):
+                modes.update({f"{info.filename}!{k}": v
+                              for k, v in _entry_modes(z.read(info.filename)).items()})
+    return modes
+
+
+def test_the_archives_entries_get_the_users_umask(tmp_path):
+    """Every entry pendhil writes into an archive (the SSD, SSVs, SSB, each FMU's
+    start_values.txt and design.json) is recorded with 0o666 & ~umask, as the archive
+    itself: zipfile's default of 0600 would survive an unzip (it did before). Under umask
+    027: 0640 (libraries keep their 0755 from the build)."""
+    out = tmp_path / "p.ssp"
+    proc = _pendhil("system", "--scenario", "default", "--out", str(out),
+                    preexec=lambda: os.umask(0o027))
+    assert proc.returncode == 0, proc.stderr
+    modes = _entry_modes(out.read_bytes())
+    written = {n: m for n, m in modes.items()
+               if n.endswith((".ssd", ".ssv", ".ssb", "start_values.txt", "design.json"))}
+    # the SSD, three SSVs, the SSB; start_values.txt of three FMUs; the design record
+    assert len(written) == 9 and set(written.values()) == {0o640}, written
+    outer = {n: m for n, m in modes.items() if "!" not in n}  # the packed FMUs too
+    assert set(outer.values()) == {0o640}, outer
+
+
 @pytest.mark.parametrize("garbage", ["text", "zip", "controller"])
 def test_a_foreign_plant_fmu_is_checked_before_it_is_packed(tmp_path, garbage):
     fake = tmp_path / "fake.fmu"

@@ -14,7 +14,10 @@ from __future__ import annotations
 
 import contextlib
 import os
+import stat
 import tempfile
+import time
+import zipfile
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -51,6 +54,16 @@ def _umask() -> int:
     mask = os.umask(0o022)
     os.umask(mask)
     return mask
+
+
+def write_entry(z: zipfile.ZipFile, name: str, data: bytes | str) -> None:
+    """Add ``data`` to the archive ``z`` as the entry ``name``, recorded as a regular file
+    with the user's umask (0o666 & ~umask), like every file pendhil writes: zipfile's
+    ``writestr(name, …)`` records 0600, which an unzip of the archive would keep."""
+    info = zipfile.ZipInfo(name, date_time=time.localtime(time.time())[:6])
+    info.compress_type = z.compression
+    info.external_attr = (stat.S_IFREG | (0o666 & ~_umask())) << 16
+    z.writestr(info, data)
 
 
 @contextlib.contextmanager

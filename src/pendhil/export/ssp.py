@@ -50,7 +50,7 @@ from ..plant import ENUM_PARAMETERS, PendulumParams
 from . import start_values
 from .check import check_fmu
 from .controller import ControllerDesign, _fmt, design_of, scenario_run, write_controller_fmu
-from .output import ExportError, atomic_output, output_path
+from .output import ExportError, atomic_output, output_path, write_entry
 
 if TYPE_CHECKING:
     from ..scenario import RunSpec, Scenario
@@ -370,15 +370,15 @@ def _pack(target: Path, scenario: Scenario, run: RunSpec, design: ControllerDesi
                          "run's plant values only in resources/plant.ssv")
         with atomic_output(target) as part, zipfile.ZipFile(part, "w",
                                                             zipfile.ZIP_DEFLATED) as z:
-            z.writestr("SystemStructure.ssd",
+            write_entry(z, "SystemStructure.ssd",
                        system_structure(scenario.name, scenario.ts, scenario.duration,
                                         fed_back, disturbance=schedule,
                                         system_connectors=system_connectors))
             z.write(ctl, "resources/StatePIController.fmu")
             z.write(packed, "resources/PneumaticPendulum.fmu")
-            z.writestr("resources/plant.ssv", ssv(plant_parameters(run.plant, run.x0)))
-            z.writestr("resources/controller.ssv", ssv(design.parameters))
-            z.writestr(SIGNALS_FILE, signal_dictionary(loop_signals(fed_back,
+            write_entry(z, "resources/plant.ssv", ssv(plant_parameters(run.plant, run.x0)))
+            write_entry(z, "resources/controller.ssv", ssv(design.parameters))
+            write_entry(z, SIGNALS_FILE, signal_dictionary(loop_signals(fed_back,
                                                                     disturbance=schedule)))
             if schedule:
                 from ..fmu import disturbance_template
@@ -387,7 +387,7 @@ def _pack(target: Path, scenario: Scenario, run: RunSpec, design: ControllerDesi
                 sched = Path(tmp) / "DisturbanceSchedule.fmu"
                 start_values.write_fmu(disturbance_template(fmi), sched, table)
                 z.write(sched, "resources/DisturbanceSchedule.fmu")
-                z.writestr("resources/disturbance.ssv", ssv(table))
+                write_entry(z, "resources/disturbance.ssv", ssv(table))
 
 
 def export_system(scenario_name: str | None, run_label: str | None,

@@ -14,7 +14,7 @@ import zipfile
 from pathlib import Path
 from typing import NamedTuple
 
-from .output import ExportError
+from .output import ExportError, write_entry
 
 FILE = "resources/start_values.txt"
 #: FMI 2.0 ScalarVariable child / FMI 3.0 variable element -> the file's type letter
@@ -107,9 +107,9 @@ def write_fmu(src: str | os.PathLike[str], dst: Path,
                 continue
             data = md if item.filename == "modelDescription.xml" else zin.read(item.filename)
             z.writestr(item, data)
-        z.writestr(FILE, text)
+        write_entry(z, FILE, text)
         for name, data in (extra or {}).items():
-            z.writestr(name, data)
+            write_entry(z, name, data)
 
 
 def read(fmu: str | os.PathLike[str]) -> str:
