@@ -22,6 +22,7 @@ from pendhil.scenario.build import DisturbanceSchedule
 from pendhil.scenario.spec import Disturbance
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "export"))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 from official_schemas import assert_fmu_file_valid  # noqa: E402
 
 CONFIG = Path(__file__).resolve().parents[2] / "fmu" / "DisturbanceSchedule" / "config.h"
@@ -90,3 +91,70 @@ def test_value_references_match_the_c_enum():
     for name, base in (("t_edge", 100), ("F_value", 200), ("tau_value", 300)):
         assert int(enum[name]) == base
         assert [refs[f"{name}[{i}]"] for i in range(1, 33)] == list(range(base, base + 32))
+
+
+def test_fmi3_description_is_generated_from_the_fmi2_one(tmp_path):
+    import importlib.util
+    import shutil
+
+    repo = Path(__file__).resolve().parents[2]
+    spec = importlib.util.spec_from_file_location("description",
+                                                  repo / "fmu" / "fmi3" / "description.py")
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    src = repo / "fmu" / "DisturbanceSchedule"
+    shutil.copy(src / "modelDescription.xml", tmp_path / "modelDescription.xml")
+    mod.write(tmp_path)
+    for name in ("modelDescription3.xml", "buildDescription.xml"):
+        assert (tmp_path / name).read_text() == (src / name).read_text(), \
+            "run: python fmu/fmi3/description.py fmu/DisturbanceSchedule"
+
+
+def test_the_exported_schedule_starts_at_its_xml_start_values(tmp_path):
+    """An importer that ignores parameter bindings (and sets no start values) still runs
+    the run's schedule: the binary of the schedule in ``export system``'s archive starts
+    at the table its XML declares (start values in resources/start_values.txt)."""
+    from fmpy.fmi2 import FMU2Slave
+
+    _, run = scenario_run("default", None)
+    fmu = tmp_path / "sched.fmu"
+    table = disturbance_table(run, TS)
+    start_values.write_fmu(disturbance_template(2), fmu, table)
+    md = fmpy.read_model_description(str(fmu))
+    unzipped = fmpy.extract(str(fmu))
+    slave = FMU2Slave(guid=md.guid, unzipDirectory=unzipped,
+                      modelIdentifier=md.coSimulation.modelIdentifier, instanceName="s")
+    slave.instantiate()
+    try:
+        for v in md.modelVariables:
+            if v.start is None:
+                continue
+            if v.type == "Real":
+                assert slave.getReal([v.valueReference])[0] == float(v.start), v.name
+            else:
+                assert slave.getInteger([v.valueReference])[0] == int(v.start), v.name
+        assert slave.getInteger([20])[0] == table["n"] == 3
+        assert slave.getReal([300, 301, 302]) == [0.0, 0.003, 0.0]  # the 4 s pulse
+    finally:
+        slave.freeInstance()
+
+
+@pytest.mark.skipif(__import__("shutil").which("cmake") is None, reason="needs CMake")
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_a_rebuild_from_its_sources_is_the_same_fmu(tmp_path, fmi):
+    """fmpy's create_cmake_project recompiles the exported schedule from its sources/
+    (FMI 2.0: SourceFiles, FMI 3.0: buildDescription.xml); the rebuilt FMU exports the
+    same FMI functions and gives the same outputs (tests/fmu/test_fmu_rebuild.py's tools)."""
+    from test_fmu_rebuild import _exports, _rebuild
+
+    _, run = scenario_run("default", None)
+    shipped = tmp_path / "sched.fmu"
+    start_values.write_fmu(disturbance_template(fmi), shipped, disturbance_table(run, TS))
+    rebuilt = _rebuild(shipped, tmp_path)
+    (tmp_path / "a").mkdir()
+    (tmp_path / "b").mkdir()
+    assert _exports(rebuilt, tmp_path / "a") == _exports(shipped, tmp_path / "b")
+    got, want = _run(rebuilt, 4100), _run(shipped, 4100)
+    assert all((g == w).all() for g, w in zip(got, want, strict=True))
+    assert want[2].max() == 0.003  # the pulse is in both
