@@ -1,17 +1,19 @@
 """``pendhil export system``: the closed loop of one scenario run as an SSP 1.0 archive.
 
-The archive holds ``SystemStructure.ssd`` (two components, connected: the plant's state
-outputs to the controller's inputs of the same names — all six, or with the estimator
-inside the controller the measured three, x, theta and the acting force F_a (into its
-input F), as pendhil's loop measures them — and the controller's ``u`` to
-the plant's ``u``), both FMUs under ``resources/`` (FMI 2.0, or with ``fmi=3`` their FMI
-3.0 twins) and their parameter values as SSV files (``resources/plant.ssv``: the run's
-PendulumParams and initial state x0 as the plant's ``x_start`` … ``F_dot_start``
-parameters; ``resources/controller.ssv``: the designed block's values). The same values
-are the start values of both FMUs in the archive (their XML and their
+The archive holds ``SystemStructure.ssd`` (plant and controller, connected: the plant's
+state outputs to the controller's inputs of the same names — all six, or with the
+estimator inside the controller the measured three, x, theta and the acting force F_a
+(into its input F), plus p_A and p_B with the wire's quantiser, as pendhil's loop measures
+them — and the controller's ``u`` to the plant's ``u``), the FMUs under ``resources/``
+(FMI 2.0, or with ``fmi=3`` their FMI 3.0 twins), their parameter values as SSV files
+(``resources/plant.ssv``: the run's PendulumParams and initial state x0 as the plant's
+``x_start`` … ``F_dot_start`` parameters; ``resources/controller.ssv``: the designed
+block's values) and a signal dictionary of the loop's signals (``resources/signals.ssb``).
+The same values are the start values of every FMU in the archive (their XML and their
 ``resources/start_values.txt``, :mod:`.start_values`), so a master that ignores parameter
 bindings (fmpy's ``simulate_ssp``) runs the same loop. A fixed-step annotation for
-OSP/libcosim in ``DefaultExperiment`` gives the base step Ts.
+OSP/libcosim in ``DefaultExperiment`` gives the base step Ts. With ``system_connectors``
+the system has connectors of its own (:data:`SYSTEM_INPUTS`, :data:`SYSTEM_OUTPUTS`).
 
 A run with disturbance pulses gets a third component, ``disturbance``
 (``resources/DisturbanceSchedule.fmu``, :func:`disturbance_table`): the run's schedule as
