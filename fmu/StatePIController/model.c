@@ -13,6 +13,11 @@
  *               u_applied), w chosen so that the first output equals u_applied
  *   4. step:    if the `fault` input is true, StatePI.hold(), else StatePI.step(x)
  *
+ * Inputs: a non-finite one is refused by fmi2SetReal/fmi3SetFloat64 (Error, logged); a
+ * finite one so large that Kp.x or Ts.KI.x overflows (1e308) holds the output like
+ * StatePI.step and the step returns Warning with a logStatusWarning message naming the
+ * state (it was held with status OK and nothing logged before).
+ *
  * A designed controller's start values (gains, limits, observer) come from
  * resources/start_values.txt, which the glue applies at instantiation (fmu_resources.h).
  */
@@ -34,6 +39,14 @@ void model_set_defaults(ModelData *m) {
     m->antiwindup = AW_CLAMPING;
     m->on_fault = FAULT_HOLD;
     m->init_from_first = 1;
+    /* the wire's resolutions (drivers/pendulum.dbc): used only with sensors = 1 or 2 */
+    m->q_x = 1e-5;
+    m->q_theta = 0.00015707963267948965;
+    m->q_p = 20.0;
+    m->A_p = 1.8e-4;
+    m->count_min = -32768.0;
+    m->count_max = 32767.0;
+    m->p_count_max = 65535.0;
 }
 
 /* nothing beyond start_values.txt, which the glue has applied */
@@ -74,6 +87,25 @@ const char *model_check(const ModelData *m, char *buf, size_t len) {
     else if (m->estimator != 0 && m->estimator != 1)
         snprintf(buf, len, "estimator must be 0 (the inputs are the states) or 1 (observer "
                  "on y = [x, theta, F]), got %d", m->estimator);
+    else if (m->sensors < SENSORS_EXACT || m->sensors > SENSORS_STEPS)
+        snprintf(buf, len, "sensors must be 0 (exact), 1 (wire) or 2 (steps), got %d",
+                 m->sensors);
+    else if (m->sensors != SENSORS_EXACT && !m->estimator)
+        snprintf(buf, len, "sensors = %d measures y for the observer: it needs estimator = 1",
+                 m->sensors);
+    else if (m->sensors == SENSORS_WIRE
+             && !(m->q_x > 0.0 && m->q_theta > 0.0 && m->q_p > 0.0 && isfinite(m->q_x)
+                  && isfinite(m->q_theta) && isfinite(m->q_p) && isfinite(m->A_p)
+                  && m->A_p > 0.0 && m->count_min < m->count_max && isfinite(m->count_min)
+                  && isfinite(m->count_max) && m->p_count_max > 0.0
+                  && isfinite(m->p_count_max)))
+        snprintf(buf, len, "the wire sensor model needs q_x, q_theta, q_p, A_p > 0 and count "
+                 "ranges count_min < count_max, p_count_max > 0, all finite");
+    else if (m->sensors == SENSORS_STEPS
+             && !(m->q_x >= 0.0 && m->q_theta >= 0.0 && m->q_F >= 0.0 && isfinite(m->q_x)
+                  && isfinite(m->q_theta) && isfinite(m->q_F)))
+        snprintf(buf, len, "the step sensor model needs q_x, q_theta, q_F >= 0 (0: none), "
+                 "finite");
     else
         return NULL;
     return buf;
@@ -164,7 +196,8 @@ static double shape(ModelData *m, double u_req) {
     return u;
 }
 
-static void step(ModelData *m, const double *x) {
+/* one period of StatePI.step; 1 if the sums overflowed and the output is held, else 0 */
+static int step(ModelData *m, const double *x) {
     const double *a = m->Kp, *b = m->tki;
     const double p = a[0] * x[0] + a[1] * x[1] + a[2] * x[2] + a[3] * x[3] + a[4] * x[4]
                      + a[5] * x[5];
@@ -173,7 +206,7 @@ static void step(ModelData *m, const double *x) {
     double w, u_req, u;
     if (!isfinite(p + i)) { /* an overflow of either sum holds */
         hold(m);
-        return;
+        return 1;
     }
     w = m->w;
     u_req = p + w;
@@ -182,7 +215,7 @@ static void step(ModelData *m, const double *x) {
         m->u_req = m->u = u_req;
         m->w = w + i;
         m->steps++;
-        return;
+        return 0;
     }
     u = shape(m, u_req);
     if (m->antiwindup == AW_NONE || u == u_req) {
@@ -195,6 +228,7 @@ static void step(ModelData *m, const double *x) {
         m->flags |= FLAG_ANTIWINDUP;
     }
     m->steps++;
+    return 0;
 }
 
 static void track(ModelData *m, double u_applied) {
@@ -220,6 +254,7 @@ static int initialize(ModelData *m, const double *x, double u_now) {
 }
 
 int model_do_step(ModelData *m, double h, char *msg, size_t len) {
+    int overflow = 0;
     if (fabs(h - m->Ts) > 1e-9 * m->Ts) {
         snprintf(msg, len, "communication step %.17g s differs from the controller period "
                  "Ts = %.17g s: one doStep is one period of the discrete block", h, m->Ts);
@@ -242,10 +277,17 @@ int model_do_step(ModelData *m, double h, char *msg, size_t len) {
         return -1;
     }
     if (m->fault) hold(m);
-    else step(m, m->x_hat);
+    else overflow = step(m, m->x_hat);
     m->u_prev = m->u;
     m->started = 1;
     m->time += h;
+    if (overflow) { /* absurd inputs (or an estimate driven by them): said, not silent */
+        snprintf(msg, len, "Kp.x or Ts.KI.x overflows for the %s [%g, %g, %g, %g, %g, %g]: "
+                 "the output is held at u = %g (flags: held)",
+                 m->estimator ? "estimate x_hat" : "input state x", m->x_hat[0], m->x_hat[1],
+                 m->x_hat[2], m->x_hat[3], m->x_hat[4], m->x_hat[5], m->u);
+        return 1;
+    }
     return 0;
 }
 
@@ -253,7 +295,10 @@ int model_do_step(ModelData *m, double h, char *msg, size_t len) {
 
 static double *real_ref(ModelData *m, unsigned vr, int *kind) {
     /* kind: 0 input, 1 tunable parameter, 2 fixed parameter, 3 output */
-    if (vr <= vr_u_applied) { *kind = 0; return vr == vr_u_applied ? &m->u_applied : &m->x[vr]; }
+    if (vr < vr_u_applied) { *kind = 0; return &m->x[vr]; }
+    if (vr == vr_u_applied) { *kind = 0; return &m->u_applied; }
+    if (vr == vr_p_A) { *kind = 0; return &m->p_A; }
+    if (vr == vr_p_B) { *kind = 0; return &m->p_B; }
     if (vr >= vr_Kp1 && vr < vr_Kp1 + NS) { *kind = 1; return &m->Kp[vr - vr_Kp1]; }
     if (vr >= vr_KI1 && vr < vr_KI1 + NS) { *kind = 1; return &m->KI[vr - vr_KI1]; }
     if (vr >= vr_x_hat1 && vr < vr_x_hat1 + NS) { *kind = 3; return &m->x_hat[vr - vr_x_hat1]; }
@@ -303,6 +348,7 @@ int model_get_integer(const ModelData *m, unsigned vr, int *value) {
     case vr_antiwindup: *value = m->antiwindup; return VR_OK;
     case vr_on_fault: *value = m->on_fault; return VR_OK;
     case vr_estimator: *value = m->estimator; return VR_OK;
+    case vr_sensors: *value = m->sensors; return VR_OK;
     default: return VR_UNKNOWN;
     }
 }
@@ -310,7 +356,8 @@ int model_get_integer(const ModelData *m, unsigned vr, int *value) {
 int model_set_integer(ModelData *m, unsigned vr, int value, int running) {
     int *p = vr == vr_antiwindup ? &m->antiwindup
              : vr == vr_on_fault ? &m->on_fault
-             : vr == vr_estimator ? &m->estimator : NULL;
+             : vr == vr_estimator ? &m->estimator
+             : vr == vr_sensors ? &m->sensors : NULL;
     if (vr == vr_flags || vr == vr_steps) return VR_CALCULATED;
     if (!p) return VR_UNKNOWN;
     if (running) return VR_FIXED;

@@ -1,26 +1,46 @@
 """``pendhil export system``: the closed loop of one scenario run as an SSP 1.0 archive.
 
-The archive holds ``SystemStructure.ssd`` (two components, connected: the plant's state
-outputs to the controller's inputs of the same names — all six, or with the estimator
-inside the controller the measured three, x, theta and the acting force F_a (into its
-input F), as pendhil's loop measures them — and the controller's ``u`` to
-the plant's ``u``), both FMUs under ``resources/`` (FMI 2.0, or with ``fmi=3`` their FMI
-3.0 twins) and their parameter values as SSV files (``resources/plant.ssv``: the run's
-PendulumParams and initial state x0 as the plant's ``x_start`` … ``F_dot_start``
-parameters; ``resources/controller.ssv``: the designed block's values). The same values
-are the start values of both FMUs in the archive (their XML and their
+The archive holds ``SystemStructure.ssd`` (plant and controller, connected: the plant's
+state outputs to the controller's inputs of the same names — all six, or with the
+estimator inside the controller the measured three, x, theta and the acting force F_a
+(into its input F), plus p_A and p_B with the wire's quantiser, as pendhil's loop measures
+them — and the controller's ``u`` to the plant's ``u``), the FMUs under ``resources/``
+(FMI 2.0, or with ``fmi=3`` their FMI 3.0 twins), their parameter values as SSV files
+(``resources/plant.ssv``: the run's PendulumParams and initial state x0 as the plant's
+``x_start`` … ``F_dot_start`` parameters; ``resources/controller.ssv``: the designed
+block's values) and a signal dictionary of the loop's signals (``resources/signals.ssb``).
+The same values are the start values of every FMU in the archive (their XML and their
 ``resources/start_values.txt``, :mod:`.start_values`), so a master that ignores parameter
 bindings (fmpy's ``simulate_ssp``) runs the same loop. A fixed-step annotation for
-OSP/libcosim in ``DefaultExperiment`` gives the base step Ts.
+OSP/libcosim in ``DefaultExperiment`` gives the base step Ts. With ``system_connectors``
+the system has connectors of its own (:data:`SYSTEM_INPUTS`, :data:`SYSTEM_OUTPUTS`).
 
-What the system does *not* hold, and why (also in the summary's ``not_included``): the
-scenario's disturbance pulses and its sensor model (quantisation, noise) — each would be
-an FMU of its own between the plant and the controller, not built yet — so the estimator,
-when inside, sees the plant's exact x, theta and F.
+A run with disturbance pulses gets a third component, ``disturbance``
+(``resources/DisturbanceSchedule.fmu``, :func:`disturbance_table`): the run's schedule as
+piecewise-constant outputs ``F_dist``, ``tau_dist`` connected to the plant's inputs of
+the same names, sampled at k·Ts as pendhil's loop samples it. Its outputs at t_k are the
+schedule's value at t_k, so a Jacobi master hands the plant the same disturbance over
+[t_k, t_k+1] as pendhil's loop (no extra delay: the schedule depends on time only).
+
+With the estimator inside, the run's sensor model is inside the controller FMU too
+(:func:`sensor_parameters`, the FMU's ``sensors`` parameter): the wire's quantiser
+(``pendhil.cosim.rig.WireSensors``: x and θ to encoder counts, F = A_p (p_A − p_B) from
+two pressure counts, the plant's ``p_A``, ``p_B`` connected to the controller's inputs of
+the same names) or a noiseless step quantiser on x, θ, F_a. A separate sensor FMU between
+plant and controller would add one period of delay in a Jacobi master; inside the
+controller it measures the same y at t_k that pendhil's loop measures.
+
+What the system does *not* hold, and why (also in the summary's ``not_included``): sensor
+noise (pendhil draws it from numpy's generator stream, ``default_rng(seed)``; a C FMU
+would have to reimplement numpy's PCG64 and its Gaussian sampler to reproduce a run's
+numbers, and a different stream would be a different run) — such a run is exported
+without noise, said so; and without the estimator, the sensor model (the six states are
+fed back exactly, as pendhil's full-state loop does).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import tempfile
 import xml.etree.ElementTree as ET
@@ -32,7 +52,7 @@ from ..plant import ENUM_PARAMETERS, PendulumParams
 from . import start_values
 from .check import check_fmu
 from .controller import ControllerDesign, _fmt, design_of, scenario_run, write_controller_fmu
-from .output import ExportError, atomic_output, output_path
+from .output import ExportError, atomic_output, output_path, write_entry
 
 if TYPE_CHECKING:
     from ..scenario import RunSpec, Scenario
@@ -40,6 +60,7 @@ if TYPE_CHECKING:
 SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
 SSV = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
+SSB = "http://ssp-standard.org/SSP1/SystemStructureSignalDictionary"
 OSP = "http://opensimulationplatform.com/SSP/OSPAnnotations"
 STATES = ("x", "x_dot", "theta", "theta_dot", "F", "F_dot")
 #: (plant output, controller input) with the estimator inside: the measurements y =
@@ -49,12 +70,18 @@ MEASURED = (("x", "x"), ("theta", "theta"), ("F_a", "F"))
 #: without it: the six states of the plant into the inputs of the same names
 FULL_STATE = tuple((s, s) for s in STATES)
 SSP_FILE = "pendulum.ssp"
-_UNITS = {**dict(zip(STATES, ("m", "m/s", "rad", "rad/s", "N", "N/s"), strict=True)),
+_UNITS = {**dict(zip(STATES, ("m", "m/s", "rad", "rad/s", "N", "N/s"), strict=True)), "u": "V",
           "F_a": "N"}
 _ENUMS = ENUM_PARAMETERS
 
-for _prefix, _uri in (("ssd", SSD), ("ssc", SSC), ("ssv", SSV), ("osp", OSP)):
+for _prefix, _uri in (("ssd", SSD), ("ssc", SSC), ("ssv", SSV), ("ssb", SSB), ("osp", OSP)):
     ET.register_namespace(_prefix, _uri)
+
+
+def _xml(root: ET.Element) -> bytes:
+    """The document of ``root``, UTF-8 with its XML declaration."""
+    data: bytes = ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+    return data
 
 
 def plant_parameters(params: PendulumParams,
@@ -95,64 +122,223 @@ def ssv(values: dict[str, float | int | bool], name: str = PARAMETER_SET) -> byt
         kind = ("Boolean" if isinstance(value, bool) else
                 "Integer" if isinstance(value, int) else "Real")
         ET.SubElement(p, f"{{{SSV}}}{kind}", value=_fmt(value))
-    return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+    return _xml(root)
+
+
+#: the pressures the wire sensor model reads, plant output -> controller input
+PRESSURES = (("p_A", "p_A"), ("p_B", "p_B"))
+_UNITS.update({"p_A": "Pa", "p_B": "Pa"})
+
+
+def sensor_parameters(run: RunSpec) -> tuple[dict[str, float | int | bool], str | None]:
+    """The controller FMU's sensor-model start values for the run (estimator inside) and
+    what of the run's sensor model is left out (None: nothing)."""
+    spec = run.sensors
+    if spec.wire:
+        from ..can.contract import load_contract
+        from ..can.sensors import SensorModel
+
+        q = SensorModel(params=run.plant)
+        c = load_contract()
+        enc, pres = c.encoder, c.pressure
+        pos, ang = (enc.signals[enc.index[n]] for n in ("Position", "Angle"))
+        pa, pb = (pres.signals[pres.index[n]] for n in ("PressureA", "PressureB"))
+        if not (pos.raw_min == ang.raw_min and pos.raw_max == ang.raw_max
+                and pa.raw_min == pb.raw_min == 0 and pa.raw_max == pb.raw_max
+                and pos.offset == ang.offset == pa.offset == pb.offset == 0.0
+                and q.q_p == pb.scale):
+            raise ExportError("the DBC's encoder or pressure signals differ from the wire "
+                              "model of the controller FMU (equal ranges, no offset); "
+                              "nothing written")
+        return ({"sensors": 1, "q_x": q.q_x, "q_theta": q.q_theta, "q_p": q.q_p,
+                 "A_p": float(run.plant.A_p), "count_min": float(pos.raw_min),
+                 "count_max": float(pos.raw_max), "p_count_max": float(pa.raw_max)}, None)
+    left_out = None
+    if any(s > 0.0 for s in spec.noise):
+        left_out = ("sensor noise is not reproduced: pendhil draws it from numpy's "
+                    "generator stream (default_rng(seed)), which a C FMU would have to "
+                    "reimplement to give the run's numbers; the system is exported without "
+                    "noise")
+    if not any(spec.resolution):
+        return {}, left_out
+    qx, qth, qf = (float(v) for v in spec.resolution)
+    return {"sensors": 2, "q_x": qx, "q_theta": qth, "q_F": qf}, left_out
+
+
+#: the schedule's outputs, each into the plant's input of the same name
+DISTURBANCES = ("F_dist", "tau_dist")
+_UNITS.update({"F_dist": "N", "tau_dist": "N.m"})
+#: the change points DisturbanceSchedule.fmu holds (its config.h N_EDGES)
+MAX_EDGES = 32
+
+
+def disturbance_table(run: RunSpec, ts: float) -> dict[str, float | int | bool]:
+    """The start values of DisturbanceSchedule.fmu for the run's pulses: its change points
+    (``pendhil.scenario.build.DisturbanceSchedule``: 0 and every pulse's start and end,
+    the sums of the pulses on from there) and the sample period ``Ts`` = ts."""
+    from ..scenario.build import DisturbanceSchedule
+
+    sched = DisturbanceSchedule(run.disturbances)
+    if len(sched.edges) > MAX_EDGES:
+        raise ExportError(f"run {run.label!r}: {len(sched.edges)} disturbance change points, "
+                          f"DisturbanceSchedule.fmu holds {MAX_EDGES}; nothing written")
+    values: dict[str, float | int | bool] = {"Ts": float(ts), "n": len(sched.edges)}
+    for i, (edge, (f, tau)) in enumerate(zip(sched.edges, sched.values, strict=True), 1):
+        values.update({f"t_edge[{i}]": float(edge), f"F_value[{i}]": float(f),
+                       f"tau_value[{i}]": float(tau)})
+    return values
+
+
+#: ``--system-connectors``: the system's own inputs (name, unit or "" for Boolean, the
+#: component they drive) and outputs (name, unit, the component they come from), so that
+#: the loop is a block of a bigger system. The controller's Boolean inputs and u_applied,
+#: the plant's disturbance inputs (then the enclosing system is their source: no schedule
+#: component), the plant's states and acting force, the controller's output.
+SYSTEM_INPUTS = (("F_dist", "N", "plant"), ("tau_dist", "N.m", "plant"),
+                 ("fault", "", "controller"), ("reset", "", "controller"),
+                 ("track", "", "controller"), ("u_applied", "V", "controller"))
+SYSTEM_OUTPUTS = (*((s, _UNITS[s], "plant") for s in STATES), ("F_a", "N", "plant"),
+                  ("u", "V", "controller"))
+
+
+#: the signal dictionary of the archive, ``resources/signals.ssb``
+SIGNALS_FILE = "resources/signals.ssb"
+#: what each signal of the loop is (the dictionary's descriptions; units in _UNITS)
+SIGNALS = {
+    "u": "valve command relative to its neutral, V (controller output, plant input)",
+    "x": "slider position from mid-stroke, +x, m", "x_dot": "slider velocity, m/s",
+    "theta": "pendulum angle from the upright, positive leaning towards +x, rad",
+    "theta_dot": "pendulum angular velocity, rad/s", "F": "actuator force state, N",
+    "F_dot": "actuator force rate, N/s",
+    "F_a": "force the cylinder exerts on the slider, A_p (p_A - p_B), N",
+    "p_A": "chamber A pressure, absolute, Pa", "p_B": "chamber B pressure, absolute, Pa",
+    "F_dist": "disturbance force on the slider, +x, N",
+    "tau_dist": "disturbance torque on the pendulum, +theta, N.m",
+}
+_BASE_UNITS = (("m", {"m": "1"}), ("m/s", {"m": "1", "s": "-1"}),
+               ("rad", {"rad": "1"}), ("rad/s", {"rad": "1", "s": "-1"}),
+               ("N", {"kg": "1", "m": "1", "s": "-2"}),
+               ("N/s", {"kg": "1", "m": "1", "s": "-3"}),
+               ("N.m", {"kg": "1", "m": "2", "s": "-2"}),
+               ("Pa", {"kg": "1", "m": "-1", "s": "-2"}),
+               ("V", {"kg": "1", "m": "2", "s": "-3", "A": "-1"}))
+
+
+def _units(parent: ET.Element, tag: str, used: set[str]) -> None:
+    units = ET.SubElement(parent, tag)
+    for unit, base in _BASE_UNITS:
+        if unit in used:
+            u = ET.SubElement(units, f"{{{SSC}}}Unit", name=unit)
+            ET.SubElement(u, f"{{{SSC}}}BaseUnit", base)
+
+
+def signal_dictionary(names: list[str]) -> bytes:
+    """An SSP 1.0 signal dictionary (SSB) of the loop's signals ``names``: each with its
+    unit and what it is (:data:`SIGNALS`). fmpy, libcosim 0.0.6 and Ecos 0.7.2 run an
+    SSD that declares it (measured)."""
+    root = ET.Element(f"{{{SSB}}}SignalDictionary", version="1.0")
+    for name in names:
+        e = ET.SubElement(root, f"{{{SSB}}}DictionaryEntry", name=name,
+                          description=SIGNALS[name])
+        ET.SubElement(e, f"{{{SSC}}}Real", unit=_UNITS[name])
+    _units(root, f"{{{SSB}}}Units", {_UNITS[n] for n in names})
+    return _xml(root)
+
+
+def loop_signals(fed_back: tuple[tuple[str, str], ...], *, disturbance: bool) -> list[str]:
+    """The signals the system connects, for :func:`signal_dictionary`."""
+    names = ["u", *(o for o, _ in fed_back), *(DISTURBANCES if disturbance else ())]
+    return [n for n in SIGNALS if n in names]
+
+
+def _connectors(parent: ET.Element, connectors: list[tuple[str, str, str]]) -> None:
+    conns = ET.SubElement(parent, f"{{{SSD}}}Connectors")
+    for cname, kind, unit in connectors:
+        conn = ET.SubElement(conns, f"{{{SSD}}}Connector", name=cname, kind=kind)
+        if unit:
+            ET.SubElement(conn, f"{{{SSC}}}Real", unit=unit)
+        else:
+            ET.SubElement(conn, f"{{{SSC}}}Boolean")
 
 
 def _component(elements: ET.Element, name: str, source: str,
                connectors: list[tuple[str, str, str]], ssv_file: str) -> None:
     c = ET.SubElement(elements, f"{{{SSD}}}Component", name=name,
                       type="application/x-fmu-sharedlibrary", source=source)
-    conns = ET.SubElement(c, f"{{{SSD}}}Connectors")
-    for cname, kind, unit in connectors:
-        conn = ET.SubElement(conns, f"{{{SSD}}}Connector", name=cname, kind=kind)
-        ET.SubElement(conn, f"{{{SSC}}}Real", unit=unit)
+    _connectors(c, connectors)
     bindings = ET.SubElement(c, f"{{{SSD}}}ParameterBindings")
     ET.SubElement(bindings, f"{{{SSD}}}ParameterBinding", source=ssv_file)
 
 
 def system_structure(name: str, ts: float, stop_time: float,
-                     fed_back: tuple[tuple[str, str], ...] = FULL_STATE) -> bytes:
+                     fed_back: tuple[tuple[str, str], ...] = FULL_STATE, *,
+                     disturbance: bool = False, system_connectors: bool = False) -> bytes:
     """SystemStructure.ssd of the loop (see the module docstring); ``fed_back``: (plant
-    output, controller input) pairs."""
+    output, controller input) pairs; ``disturbance``: with the schedule component;
+    ``system_connectors``: the system's own connectors :data:`SYSTEM_INPUTS` and
+    :data:`SYSTEM_OUTPUTS`, connected (excludes ``disturbance``)."""
+    if disturbance and system_connectors:
+        raise ValueError("the disturbance inputs come from the schedule or from the "
+                         "system's connectors, not both")
+    ext_in = {c: [(n, "input", u) for n, u, e in SYSTEM_INPUTS if e == c]
+              for c in ("plant", "controller")} if system_connectors else {}
     root = ET.Element(f"{{{SSD}}}SystemStructureDescription", version="1.0", name=name,
                       generationTool="pendhil export system")
     system = ET.SubElement(root, f"{{{SSD}}}System", name=name)
+    if system_connectors:
+        _connectors(system, [(n, "input", u) for n, u, _ in SYSTEM_INPUTS]
+                    + [(n, "output", u) for n, u, _ in SYSTEM_OUTPUTS])
     elements = ET.SubElement(system, f"{{{SSD}}}Elements")
     _component(elements, "plant", "resources/PneumaticPendulum.fmu",
-               [("u", "input", "V")] + [(s, "output", _UNITS[s]) for s in STATES]
-               + [(o, "output", _UNITS[o]) for o, _ in fed_back if o not in STATES],
+               [("u", "input", "V")]
+               + [(d, "input", _UNITS[d]) for d in DISTURBANCES if disturbance]
+               + ext_in.get("plant", [])
+               + [(s, "output", _UNITS[s]) for s in STATES]
+               + [(o, "output", _UNITS[o]) for o, _ in fed_back if o not in STATES]
+               + ([("F_a", "output", "N")] if system_connectors
+                  and "F_a" not in (o for o, _ in fed_back) else []),
                "resources/plant.ssv")
     _component(elements, "controller", "resources/StatePIController.fmu",
-               [(i, "input", _UNITS[i]) for _, i in fed_back] + [("u", "output", "V")],
+               [(i, "input", _UNITS[i]) for _, i in fed_back] + ext_in.get("controller", [])
+               + [("u", "output", "V")],
                "resources/controller.ssv")
+    if disturbance:
+        _component(elements, "disturbance", "resources/DisturbanceSchedule.fmu",
+                   [(d, "output", _UNITS[d]) for d in DISTURBANCES],
+                   "resources/disturbance.ssv")
     connections = ET.SubElement(system, f"{{{SSD}}}Connections")
     for o, i in fed_back:
         ET.SubElement(connections, f"{{{SSD}}}Connection", startElement="plant",
                       startConnector=o, endElement="controller", endConnector=i)
     ET.SubElement(connections, f"{{{SSD}}}Connection", startElement="controller",
                   startConnector="u", endElement="plant", endConnector="u")
-    units = ET.SubElement(root, f"{{{SSD}}}Units")
-    for unit, base in (("m", {"m": "1"}), ("m/s", {"m": "1", "s": "-1"}),
-                       ("rad", {"rad": "1"}), ("rad/s", {"rad": "1", "s": "-1"}),
-                       ("N", {"kg": "1", "m": "1", "s": "-2"}),
-                       ("N/s", {"kg": "1", "m": "1", "s": "-3"}),
-                       ("V", {"kg": "1", "m": "2", "s": "-3", "A": "-1"})):
-        u = ET.SubElement(units, f"{{{SSC}}}Unit", name=unit)
-        ET.SubElement(u, f"{{{SSC}}}BaseUnit", base)
+    for d in DISTURBANCES if disturbance else ():
+        ET.SubElement(connections, f"{{{SSD}}}Connection", startElement="disturbance",
+                      startConnector=d, endElement="plant", endConnector=d)
+    if system_connectors:  # no startElement / endElement: the system's own connector
+        for n, _, element in SYSTEM_INPUTS:
+            ET.SubElement(connections, f"{{{SSD}}}Connection", startConnector=n,
+                          endElement=element, endConnector=n)
+        for n, _, element in SYSTEM_OUTPUTS:
+            ET.SubElement(connections, f"{{{SSD}}}Connection", startElement=element,
+                          startConnector=n, endConnector=n)
+    dictionaries = ET.SubElement(system, f"{{{SSD}}}SignalDictionaries")
+    ET.SubElement(dictionaries, f"{{{SSD}}}SignalDictionary", name="loop",
+                  type="application/x-ssp-signal-dictionary", source=SIGNALS_FILE)
+    _units(root, f"{{{SSD}}}Units", {u for u, _ in _BASE_UNITS})
     exp = ET.SubElement(root, f"{{{SSD}}}DefaultExperiment", startTime="0",
                         stopTime=_fmt(stop_time))
     ann = ET.SubElement(ET.SubElement(exp, f"{{{SSD}}}Annotations"), f"{{{SSC}}}Annotation",
                         type="com.opensimulationplatform")
     algo = ET.SubElement(ann, f"{{{OSP}}}Algorithm")
     ET.SubElement(algo, f"{{{OSP}}}FixedStepAlgorithm", baseStepSize=_fmt(ts))
-    return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+    return _xml(root)
 
 
 #: the parts of a scenario's loop the archive leaves out, and why
 NOT_INCLUDED = {
-    "disturbances": "the disturbance schedule is not an FMU yet (the pulses are not applied)",
-    "sensor model": "quantisation and noise are not an FMU yet: the controller sees the "
-                    "plant's exact outputs",
+    "sensor model": "without the estimator the six states are fed back exactly (pendhil's "
+                    "full-state loop)",
 }
 
 
@@ -168,8 +354,9 @@ def _plant_fmu(fmi: int) -> tuple[Path, str]:
 def _pack(target: Path, scenario: Scenario, run: RunSpec, design: ControllerDesign,
           fed_back: tuple[tuple[str, str], ...],
           plant: Path, plant_values: dict[str, float | int | bool], fmi: int,
-          notes: list[str]) -> None:
+          notes: list[str], system_connectors: bool = False) -> None:
     """Write the archive (see :func:`export_system`)."""
+    schedule = bool(run.disturbances) and not system_connectors
     with tempfile.TemporaryDirectory(prefix="pendhil-ssp-") as tmp:
         try:
             ctl = write_controller_fmu(design, Path(tmp) / "StatePIController.fmu", fmi=fmi)
@@ -185,19 +372,31 @@ def _pack(target: Path, scenario: Scenario, run: RunSpec, design: ControllerDesi
                          "run's plant values only in resources/plant.ssv")
         with atomic_output(target) as part, zipfile.ZipFile(part, "w",
                                                             zipfile.ZIP_DEFLATED) as z:
-            z.writestr("SystemStructure.ssd",
+            write_entry(z, "SystemStructure.ssd",
                        system_structure(scenario.name, scenario.ts, scenario.duration,
-                                        fed_back))
+                                        fed_back, disturbance=schedule,
+                                        system_connectors=system_connectors))
             z.write(ctl, "resources/StatePIController.fmu")
             z.write(packed, "resources/PneumaticPendulum.fmu")
-            z.writestr("resources/plant.ssv", ssv(plant_parameters(run.plant, run.x0)))
-            z.writestr("resources/controller.ssv", ssv(design.parameters))
+            write_entry(z, "resources/plant.ssv", ssv(plant_parameters(run.plant, run.x0)))
+            write_entry(z, "resources/controller.ssv", ssv(design.parameters))
+            write_entry(z, SIGNALS_FILE, signal_dictionary(loop_signals(fed_back,
+                                                                    disturbance=schedule)))
+            if schedule:
+                from ..fmu import disturbance_template
+
+                table = disturbance_table(run, scenario.ts)
+                sched = Path(tmp) / "DisturbanceSchedule.fmu"
+                start_values.write_fmu(disturbance_template(fmi), sched, table)
+                z.write(sched, "resources/DisturbanceSchedule.fmu")
+                write_entry(z, "resources/disturbance.ssv", ssv(table))
 
 
 def export_system(scenario_name: str | None, run_label: str | None,
                   out: str | os.PathLike[str] = SSP_FILE, *,
                   estimator: str | None = "run", fmi: int = 2,
-                  force: bool = False) -> tuple[Path, dict[str, Any]]:
+                  force: bool = False, system_connectors: bool = False
+                  ) -> tuple[Path, dict[str, Any]]:
     """Write the SSP archive of one run (default: the first) to ``out`` (a file, or a
     directory for ``pendulum.ssp``; an existing file only with ``force``); returns its
     path and a summary (scenario, run, Ts, stop time, estimator, what is left out).
@@ -205,6 +404,10 @@ def export_system(scenario_name: str | None, run_label: str | None,
     ``estimator``: "run" (default) puts the run's own estimator, if it has one, inside
     the controller FMU; "kalman" or "luenberger" that one; "none" or None feeds back the
     plant's six states. ``fmi``: 2 or 3, the FMI version of both FMUs.
+    ``system_connectors``: the system gets connectors of its own (:data:`SYSTEM_INPUTS`,
+    :data:`SYSTEM_OUTPUTS`) so that it is a block of a bigger one; its disturbance inputs
+    then come from outside (no schedule component). Valid SSP 1.0, run by fmpy; libcosim
+    0.0.6 and Ecos 0.7.2 refuse such an SSD (fmu/README.md), hence an option.
     """
     if fmi not in (2, 3):
         raise ExportError(f"--fmi must be 2 or 3, got {fmi!r}")
@@ -213,22 +416,44 @@ def export_system(scenario_name: str | None, run_label: str | None,
     kind = None if kind in (None, "none") else kind
     design = design_of(scenario_name, run.label, kind)
     fed_back = MEASURED if kind is not None else FULL_STATE
+    left_out: dict[str, str] = {}
+    if kind is not None:
+        sensor_values, noise = sensor_parameters(run)
+        if noise is not None:
+            left_out["sensor noise"] = noise
+        if sensor_values:
+            design = dataclasses.replace(
+                design, parameters={**design.parameters, **sensor_values},
+                record={**design.record, "sensors": sensor_values})
+        if sensor_values.get("sensors") == 1:
+            fed_back = MEASURED + PRESSURES
+    elif run.sensors.wire or any(run.sensors.resolution) or any(run.sensors.noise):
+        left_out["sensor model"] = NOT_INCLUDED["sensor model"]
     plant, found = _plant_fmu(fmi)
     plant_values = plant_start_values(run.plant, run.x0)
     what = (f"the plant FMU ($PENDHIL_FMU={os.environ.get('PENDHIL_FMU')})"
             if found == "env" else "the plant FMU")
-    check_fmu(plant, ["u", *STATES, *(o for o, _ in fed_back), *plant_values], what=what)
+    needed = ["u", *STATES, *(o for o, _ in fed_back), *plant_values]
+    if run.disturbances or system_connectors:
+        needed += DISTURBANCES
+    if system_connectors:
+        needed.append("F_a")
+    check_fmu(plant, needed, what=what)
+    if system_connectors and run.disturbances:
+        left_out["disturbances"] = ("the system's inputs F_dist and tau_dist drive the "
+                                    "plant (--system-connectors): the enclosing system is "
+                                    "their source, the run's schedule is not in the archive")
     target = output_path(out, SSP_FILE, force=force)
     notes: list[str] = []
     try:
-        _pack(target, scenario, run, design, fed_back, plant, plant_values, fmi, notes)
+        _pack(target, scenario, run, design, fed_back, plant, plant_values, fmi, notes,
+              system_connectors)
     except OSError as exc:  # the temporary FMUs (the archive itself: atomic_output)
         raise ExportError(f"cannot write {target}: {exc.strerror or exc}; "
                           "nothing written") from None
-    left_out = {"sensor model": NOT_INCLUDED["sensor model"]}
-    if run.disturbances:
-        left_out["disturbances"] = NOT_INCLUDED["disturbances"]
     return target, {"path": target, "scenario": scenario.name, "run": run.label,
                     "ts": scenario.ts, "stop_time": scenario.duration, "fmi": fmi,
                     "estimator": kind or "none", "fed_back": [list(p) for p in fed_back],
+                    "disturbance": bool(run.disturbances) and not system_connectors,
+                    "system_connectors": system_connectors,
                     "not_included": left_out, "notes": notes}
