@@ -92,7 +92,8 @@ def set_asc_date(writer: Any, start_ns: int) -> None:
     stream that cannot seek, or one that holds more than the header, keeps python-can's."""
     if not isinstance(writer, can.io.ASCWriter):
         return
-    writer._format_header_datetime = asc_datetime  # the Triggerblock line too
+    # the Triggerblock line too (python-can formats it with the same method)
+    writer._format_header_datetime = asc_datetime  # type: ignore[method-assign]
     fh = writer.file
     head = f"date {asc_datetime(datetime.fromtimestamp(start_ns / 1e9))}\n{_ASC_HEADER_REST}"
     try:
