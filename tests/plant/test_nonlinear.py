@@ -1,4 +1,4 @@
-"""The numpy reference of the nonlinear plant (tests/nonlinear_reference.py) against
+"""The numpy reference of the nonlinear plant (tests/helpers/nonlinear_reference.py) against
 independent answers (eq. 24, conservation laws), and the FMU against the reference
 (CS at several step sizes, ME through fmpy's CVode), including a stick-slip episode."""
 
@@ -10,7 +10,7 @@ import fmpy
 import numpy as np
 import pytest
 
-import nonlinear_reference as nl
+from helpers import nonlinear_reference as nl
 from pendhil.fmu import fmu_path
 from pendhil.plant import TD_COUPLINGS, PendulumParams, linear_model
 
