@@ -1,7 +1,8 @@
 """The attack tier: every bad input and fault of issue 21 (Sweeps, Files, Tracebacks),
 replayed through the real command line in a subprocess, asserting the right answer:
 the exit code, ONE ``pendhil: error:`` line naming the problem (never a traceback), and
-nothing recorded lost.
+nothing recorded lost. The ``pendhil`` fixture (the CLI in a subprocess) is
+tests/conftest.py's.
 
 A full or read-only disk is a real one: a tiny tmpfs mounted for the test (root with
 ``mount``; otherwise those tests skip, saying so).
@@ -17,22 +18,6 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import pytest
-from attack_cli import Result, cli_cmd, env
-
-
-@pytest.fixture
-def pendhil() -> Callable[..., Result]:
-    """``pendhil(*args, timeout=60, env=None, umask=None)``: the CLI in a subprocess."""
-
-    def run(*args: str, timeout: float = 120, extra_env: dict[str, str] | None = None,
-            umask: int | None = None, cwd: Path | None = None) -> Result:
-        pre = (lambda: os.umask(umask)) if umask is not None else None
-        p = subprocess.run(cli_cmd(*args), capture_output=True, text=True, timeout=timeout,
-                           env=env(**(extra_env or {})), preexec_fn=pre, cwd=cwd,
-                           errors="replace")
-        return Result(p.returncode, p.stdout, p.stderr)
-
-    return run
 
 
 @pytest.fixture

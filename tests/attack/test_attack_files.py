@@ -12,8 +12,8 @@ import sys
 from pathlib import Path
 
 import pytest
-from attack_cli import env
 
+from helpers.cli import cli_env
 from pendhil.log import open_session
 
 LIVE = """
@@ -32,7 +32,7 @@ print(rec.close(), flush=True)
 
 
 def test_log_recover_refuses_a_session_still_being_recorded(pendhil, tmp_path):
-    proc = subprocess.Popen([sys.executable, "-c", LIVE, str(tmp_path)], env=env(),
+    proc = subprocess.Popen([sys.executable, "-c", LIVE, str(tmp_path)], env=cli_env(),
                             stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
     try:
         assert proc.stdout is not None and proc.stdin is not None

@@ -15,7 +15,9 @@ from pathlib import Path
 import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
-from attack_cli import cli_cmd, env
+
+from helpers.cli import cli_cmd, cli_env
+from helpers.ports import free_port
 
 BASE = """
 scenario = "default"
@@ -106,7 +108,7 @@ def _start_long_sweep(tmp_path: Path, out: Path, name: str = "long"):
     # finished 600 two-second runs before a loaded host signalled), small enough to resume
     p = spec(tmp_path, name, samples=LONG_RUNS, duration=20.0)
     proc = subprocess.Popen(cli_cmd("sweep", str(p), "--out", str(out), "--workers", "2",
-                                    "--no-plot"), env=env(), stdout=subprocess.PIPE,
+                                    "--no-plot"), env=cli_env(), stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
     parts = out / f"{name}.parts"
     deadline = time.monotonic() + 120
@@ -187,10 +189,7 @@ def test_scheduler_that_is_not_dask_ends_quickly_with_a_named_error(pendhil, tmp
                                                                      service):
     pytest.importorskip("distributed")
     if service == "closed":
-        s = socket.socket()
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
-        s.close()  # nothing listens there now
+        port = free_port()  # nothing listens there
         srv = None
     else:
         srv, port = _silent_server(None if service == "silent" else
