@@ -17,7 +17,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 from mcap.reader import make_reader
-from mcap_ros2.decoder import DecoderFactory
 
 from pendhil import cli
 from pendhil.can.contract import STATE_FAULT, STATE_SAFE, load_contract
@@ -40,35 +39,10 @@ def wire_resolution(p=None):
 TS = 1e-3
 C = load_contract()
 
-#: A state feedback that balances the FMU without saturating (viscous friction: no
-#: stick-slip, so two runs that differ only by sensor quantisation stay close).
-SCENARIO = """
-name = "hil-test"
-description = "state-P (Ackermann, discrete) that balances the FMU from 5 mrad; HIL tests"
-duration = 2.0
-ts = 0.001
-[plant]
-friction = "viscous"
-[initial]
-x0 = [0.0, 0.0, 0.005, 0.0, 0.0, 0.0]
-[controller]
-type = "state-p"
-poles = [-6, -7, -8, -9, -25, -30]
-design = "discrete"
-u_limit = "force"
-[estimator]
-type = "kalman"
-"""
-
-
 @pytest.fixture(scope="module")
-def scenario(tmp_path_factory) -> Path:
-    q = wire_resolution()
-    p = tmp_path_factory.mktemp("hil") / "hil-test.toml"
-    p.write_text(SCENARIO + f"[sensors]\nresolution = [{q[0]!r}, {q[1]!r}, {q[2]!r}]\n")
-    return p
-
-
+def scenario(hil_scenario_file) -> Path:
+    """The HIL test scenario (tests/helpers/scenarios.py), 2 s, wire-quantised sensors."""
+    return hil_scenario_file("hil-test", duration=2.0)
 
 
 @pytest.fixture(params=[pytest.param("virtual", id="virtual"),
@@ -431,6 +405,7 @@ def test_cli_fault_takes_several_specs_and_repeats(scenario):
 
 
 def test_cli_json_keys_and_log(scenario, tmp_path):
+    DecoderFactory = pytest.importorskip("mcap_ros2.decoder").DecoderFactory  # the oracle
     rc, out = _cli(["hil", "--lockstep", "--duration", "0.7", "--scenario", str(scenario),
                     "--fault", "corrupt:pressure@0.5-0.6", "--out", str(tmp_path), "--json"])
     d = json.loads(out)

@@ -17,92 +17,39 @@ from __future__ import annotations
 import json
 import os
 import signal
-import socket
 import subprocess
 import sys
 import time
-import uuid
 from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from helpers.remote_bus import RemoteServer
 from pendhil.can.contract import STATE_FAULT, load_contract
-from pendhil.can.contract import wire_resolution as _wire_resolution
 from pendhil.can.profiles import socketcan_unavailable
 from pendhil.can.secoc import published_key_file
 from pendhil.log import open_session
-from pendhil.plant import PendulumParams
 
 C = load_contract()
 #: lock-step waits generous enough for an emulated host (s): a wait that expires means
 #: the other side is silent, which must never happen by accident in a live run
 WAIT = "5"
 
-#: the viscous state-P scenario of tests/hil/test_hil.py (no stick-slip: runs that differ
-#: only by the wire's quantisation stay close to the co-simulation)
-SCENARIO = """
-name = "rigproc-test"
-description = "state-P (Ackermann, discrete) that balances the FMU from 5 mrad"
-duration = 1.0
-ts = 0.001
-[plant]
-friction = "viscous"
-[initial]
-x0 = [0.0, 0.0, 0.005, 0.0, 0.0, 0.0]
-[controller]
-type = "state-p"
-poles = [-6, -7, -8, -9, -25, -30]
-design = "discrete"
-u_limit = "force"
-[estimator]
-type = "kalman"
-"""
-
 
 @pytest.fixture(scope="module")
-def scenario(tmp_path_factory) -> Path:
-    q = _wire_resolution(PendulumParams().A_p)
-    p = tmp_path_factory.mktemp("rigproc") / "rigproc-test.toml"
-    p.write_text(SCENARIO + f"[sensors]\nresolution = [{q[0]!r}, {q[1]!r}, {q[2]!r}]\n")
-    return p
+def scenario(hil_scenario_file) -> Path:
+    """The HIL test scenario of tests/hil/test_hil.py (tests/helpers/scenarios.py), 1 s:
+    no stick-slip, so runs that differ only by the wire's quantisation stay close to the
+    co-simulation."""
+    return hil_scenario_file("rigproc-test", duration=1.0)
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
-def _remote(tmp_path: Path) -> Iterator[Path]:
-    pytest.importorskip("can_remote", reason="python-can-remote is not installed")
-    port = _free_port()
-    log = (tmp_path / "server.log").open("w")
-    server = subprocess.Popen([sys.executable, "-m", "can_remote", "--interface", "virtual",
-                               "--channel", f"rigproc-{uuid.uuid4().hex[:8]}",
-                               "--host", "127.0.0.1", "--port", str(port)],
-                              stdout=log, stderr=subprocess.STDOUT)
-    try:
-        deadline = time.monotonic() + 60
-        while True:
-            assert server.poll() is None, (tmp_path / "server.log").read_text()
-            try:
-                socket.create_connection(("127.0.0.1", port), timeout=1).close()
-                break
-            except OSError:
-                assert time.monotonic() < deadline, "the server never listened"
-                time.sleep(0.1)
-        p = tmp_path / "remote-external.toml"
-        p.write_text(f'name = "remote-external"\ninterface = "remote"\n'
-                     f'channel = "ws://127.0.0.1:{port}/"\nbitrate = 1000000\n'
-                     f'rig = "external"\nkey_file = "{published_key_file()}"\n'
-                     '[options]\nreceive_own_messages = false\n')
-        yield p
-    finally:
-        server.terminate()
-        server.wait(timeout=30)
-        log.close()
+def _remote(server: RemoteServer, tmp_path: Path) -> Path:
+    """A profile of ``server``, the rig external."""
+    return server.profile(tmp_path / "remote-external.toml", name="remote-external",
+                          rig="external", key_file=published_key_file())
 
 
 @pytest.fixture(params=[pytest.param("remote", id="remote"),
@@ -119,7 +66,7 @@ def bus(request, tmp_path) -> Iterator[Path]:
                      '[options]\nreceive_own_messages = false\n')
         yield p
     else:
-        yield from _remote(tmp_path)
+        yield _remote(request.getfixturevalue("remote_server"), tmp_path)
 
 
 class Proc:
@@ -285,8 +232,8 @@ def test_killing_the_controller_sends_the_rig_to_fault_valve_neutral(bus, scenar
 
 # ---- real time, this host only (the vcan tier's VM is emulated: lock-step only there) -----
 @pytest.fixture
-def remote_bus(tmp_path) -> Iterator[Path]:
-    yield from _remote(tmp_path)
+def remote_bus(remote_server, tmp_path) -> Path:
+    return _remote(remote_server, tmp_path)
 
 
 def test_realtime_controller_killed_rig_times_out_by_itself(remote_bus, scenario,
