@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import random
 
-import crccheck
 import pytest
 from cantools.autosar.end_to_end import check_profile2_crc, compute_profile2_crc
 from cantools.database.can.formats.arxml.end_to_end_properties import AutosarEnd2EndProperties
@@ -20,8 +19,9 @@ CONTRACT = load_contract()
 def test_crc8h2f_check_value():
     # AUTOSAR SWS CRC Library: CRC8H2F check value of "123456789" is 0xDF
     assert e2e.crc8h2f(b"123456789") == 0xDF
+    crc = pytest.importorskip("crccheck.crc")  # the independent CRC-8 oracle
     data = bytes(range(40))
-    assert e2e.crc8h2f(data) == crccheck.crc.Crc8Autosar().calc(data)
+    assert e2e.crc8h2f(data) == crc.Crc8Autosar().calc(data)
 
 
 @pytest.mark.parametrize("role", list(CONTRACT.frames))

@@ -11,21 +11,16 @@ frame counts follow from the DBC's cycle times (2 sensor frames a cycle, RigStat
 from __future__ import annotations
 
 import json
-import socket
 import subprocess
 import sys
-import time
-import uuid
-from collections.abc import Iterator
 from pathlib import Path
 
 import can
 import pytest
 
+from helpers.ports import free_port
 from pendhil.can.profiles import ProfileError, load_profile
 from pendhil.can.secoc import published_key_file
-
-pytest.importorskip("can_remote", reason="python-can-remote is not installed")
 
 #: the child: opens the profile's bus, says "ready", answers every frame with ID + 1 and
 #: the payload reversed until frame 0x7FF, then exits 0
@@ -47,43 +42,12 @@ bus.shutdown()
 """
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
 @pytest.fixture
-def remote_profile(tmp_path) -> Iterator[Path]:
+def remote_profile(remote_server, tmp_path) -> Path:
     """A profile file for a python-can-remote server started here on 127.0.0.1 (a free
     port, a python-can virtual bus private to this test); the server is ended after."""
-    port = _free_port()
-    log = (tmp_path / "server.log").open("w")
-    server = subprocess.Popen([sys.executable, "-m", "can_remote", "--interface", "virtual",
-                               "--channel", f"test-{uuid.uuid4().hex[:8]}",
-                               "--host", "127.0.0.1", "--port", str(port)],
-                              stdout=log, stderr=subprocess.STDOUT)
-    try:
-        deadline = time.monotonic() + 60
-        while True:
-            assert server.poll() is None, (tmp_path / "server.log").read_text()
-            try:
-                socket.create_connection(("127.0.0.1", port), timeout=1).close()
-                break
-            except OSError:
-                assert time.monotonic() < deadline, "the server never listened"
-                time.sleep(0.1)
-        p = tmp_path / "remote-test.toml"
-        p.write_text(f'name = "remote-test"\ninterface = "remote"\n'
-                     f'channel = "ws://127.0.0.1:{port}/"\nbitrate = 1000000\n'
-                     f'rig = "virtual"\n'
-                     f'key_file = "{published_key_file()}"\n'
-                     '[options]\nreceive_own_messages = false\n')
-        yield p
-    finally:
-        server.terminate()
-        server.wait(timeout=30)
-        log.close()
+    return remote_server.profile(tmp_path / "remote-test.toml", name="remote-test",
+                                 rig="virtual", key_file=published_key_file())
 
 
 def test_two_processes_exchange_frames_in_order_through_the_server(remote_profile):
@@ -131,7 +95,8 @@ def test_lockstep_loop_over_the_remote_bus(remote_profile):
 
 
 def test_remote_profile_without_a_server_says_how_to_start_it(tmp_path):
-    port = _free_port()  # nothing listens there
+    pytest.importorskip("can_remote", reason="python-can-remote is not installed")
+    port = free_port()  # nothing listens there
     p = tmp_path / "remote-none.toml"
     p.write_text(f'interface = "remote"\nchannel = "ws://127.0.0.1:{port}/"\n'
                  f'bitrate = 1000000\n')
