@@ -12,7 +12,6 @@ import pytest
 from mcap.reader import make_reader
 from mcap.records import Message
 from mcap.stream_reader import StreamReader
-from mcap_ros2.decoder import DecoderFactory
 
 from pendhil.log import (
     LogError,
@@ -151,6 +150,7 @@ def test_time_window(recorded):
 def test_independent_decoders(recorded):
     """mcap's own reader + mcap-ros2-support decode our cdr messages; events are JSON
     with the exact foxglove.Log fields."""
+    DecoderFactory = pytest.importorskip("mcap_ros2.decoder").DecoderFactory  # the oracle
     path, w = recorded
     with open(path, "rb") as fh:  # every record parses, chunk and summary CRCs hold
         kinds = {type(r).__name__ for r in StreamReader(fh, validate_crcs=True).records}
@@ -364,6 +364,7 @@ def test_tick_records_round_trip_and_equal_the_per_topic_records(tmp_path):
     """ONE tick-writer call per tick (all six tick topics) gives every value written, the
     same bytes as the per-topic methods, and decodes with mcap-ros2-support; topic and
     tick records of one topic mixed in a session keep their order."""
+    DecoderFactory = pytest.importorskip("mcap_ros2.decoder").DecoderFactory  # the oracle
     rng = np.random.default_rng(7)
     n = 2500
     plant, meas, est = rng.normal(size=(n, 9)), rng.normal(size=(n, 3)), rng.normal(size=(n, 6))

@@ -8,7 +8,7 @@ the recovered session holds exactly ticks 0 … N−1, nothing missing, nothing 
 
 Virtual clock: a real long ``pendhil sim`` / ``pendhil hil --lockstep`` whose recorder
 reports each recorded tick's session time into a shared file
-(``benchmarks/crash_loss.py``) is killed with its whole process group (the command and
+(``tests/helpers/crash.py``) is killed with its whole process group (the command and
 its writer process) at several moments; ``pendhil log recover`` must give back all but
 the last ≤ 1 s of session time the child had recorded, without a gap. No assertion on
 how fast anything runs.
@@ -27,11 +27,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from helpers import crash  # the kill-and-recover harness, shared with the benchmark
 from pendhil import cli
 from pendhil.log import LogError, open_session
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
-import crash_loss  # noqa: E402  (the kill-and-recover harness, shared with the benchmark)
 
 N_TICKS = 300
 
@@ -166,7 +164,7 @@ def test_killing_the_group_of_a_long_session_loses_at_most_1s_of_session(
     recovered file ends ≤ 1 s of session time before the last tick the child had recorded
     (the writer used to lag a ring of ~32 s of co-simulation behind), and has no gap."""
     for delay in delays:
-        r = crash_loss.kill_once(mode, tmp_path, delay)
+        r = crash.kill_once(mode, tmp_path, delay)
         assert r["ticks"] > 0
         assert r["recovered_t"] <= r["produced_t"] + 1e-9, r
         assert r["loss_s"] <= 1.0, r

@@ -23,15 +23,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from helpers.cli import cli_cmd, cli_env, run_cli
+from helpers.scenarios import long_scenario  # the default scenario, 4000 s
 from pendhil.log import Recorder, SessionWriteError, open_session
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
-import crash_loss  # noqa: E402  (long_scenario: the default scenario, 4000 s)
 
 if sys.platform != "linux":  # pragma: no cover
     pytestmark = pytest.mark.skip("RLIMIT_FSIZE and mount semantics of Linux")
 
-ROOT = Path(__file__).resolve().parents[2]
 LIMIT = 12_000_000  # bytes a file may have in the "full disk" child
 LIMITED = """
 import resource, signal, sys
@@ -44,9 +42,8 @@ sys.exit(cli.main(sys.argv[2:]))
 
 
 def _pendhil_limited(limit: int, *args: str) -> subprocess.CompletedProcess[str]:
-    env = dict(os.environ, PYTHONPATH=str(ROOT / "src"))
     return subprocess.run([sys.executable, "-c", LIMITED, str(limit), *args],
-                          capture_output=True, text=True, env=env, timeout=300)
+                          capture_output=True, text=True, env=cli_env(), timeout=300)
 
 
 def _error_lines(stderr: str) -> list[str]:
@@ -57,7 +54,7 @@ def _error_lines(stderr: str) -> list[str]:
 def test_full_disk_in_sim_is_one_error_and_the_file_keeps_what_was_saved(tmp_path):
     """The co-simulation stops at the failure with one error naming the file and EFBIG;
     the session is closed with status 'error' and holds a gap-free prefix of the run."""
-    scenario = crash_loss.long_scenario(tmp_path)
+    scenario = long_scenario(tmp_path)
     out = tmp_path / "logs"
     # above the 8 MiB shared-memory ring (a file too: RLIMIT_FSIZE applies to it)
     r = _pendhil_limited(LIMIT, "sim", "--scenario", str(scenario), "--out", str(out),
@@ -141,13 +138,11 @@ def test_read_only_directory_every_command_one_error_no_debris(read_only_dir, tm
     before = sorted(p.name for p in d.iterdir())
     with pytest.raises(SessionWriteError, match=r"cannot create a session file in .*Errno"):
         Recorder.create(d, scenario="ro")
-    env = dict(os.environ, PYTHONPATH=str(ROOT / "src"))
     cmds = [["hil", "--lockstep", "--duration", "0.2", "--out", str(d)]]
     if os.geteuid() == 0:
         cmds.append(["log", "recover", str(part)])
     for cmd in cmds:
-        r = subprocess.run([sys.executable, "-m", "pendhil", *cmd], capture_output=True,
-                           text=True, env=env, timeout=300)
+        r = run_cli(*cmd)
         assert r.returncode == 2, (cmd, r.stderr)
         assert "Traceback" not in r.stderr
         (err,) = _error_lines(r.stderr)
@@ -156,18 +151,17 @@ def test_read_only_directory_every_command_one_error_no_debris(read_only_dir, tm
 
 
 def _sim_child(out: Path, scenario: Path) -> subprocess.Popen[str]:
-    env = dict(os.environ, PYTHONPATH=str(ROOT / "src"))
-    return subprocess.Popen([sys.executable, "-m", "pendhil", "sim", "--scenario",
-                             str(scenario), "--out", str(out), "--no-plot"],
+    return subprocess.Popen(cli_cmd("sim", "--scenario", str(scenario), "--out", str(out),
+                                    "--no-plot"),
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True, env=env)
+                            start_new_session=True, env=cli_env())
 
 
 @pytest.mark.parametrize("target", ["group", "command"])
 def test_sigterm_ends_a_session_like_ctrl_c(tmp_path, target):
     """SIGTERM to the process group (as a service manager sends it) or to the command
     alone: status 'interrupted' with the reason, the path printed, exit 130."""
-    scenario = crash_loss.long_scenario(tmp_path)
+    scenario = long_scenario(tmp_path)
     out = tmp_path / "logs"
     proc = _sim_child(out, scenario)
     try:

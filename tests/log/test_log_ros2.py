@@ -9,8 +9,11 @@ import pytest
 from pendhil import cli
 from pendhil.log import open_session
 
-rosbags = pytest.importorskip("rosbags")  # the test extra installs it
-from rosbags.highlevel import AnyReader, AnyReaderError  # noqa: E402
+
+def _rosbags():
+    """rosbags.highlevel, ROS 2 tooling's reader (the oracle; the test extra installs it):
+    a test without it skips."""
+    return pytest.importorskip("rosbags.highlevel")
 
 
 @pytest.fixture(scope="module")
@@ -24,17 +27,19 @@ def session(tmp_path_factory):
 
 def test_rosbags_refuses_the_native_file(session):
     """Why the export exists: the native profile is "pendhil" with JSON events."""
-    with pytest.raises(AnyReaderError, match="Profile is not ros2"):
-        with AnyReader([session]):
+    rb = _rosbags()
+    with pytest.raises(rb.AnyReaderError, match="Profile is not ros2"):
+        with rb.AnyReader([session]):
             pass
 
 
 def test_rosbags_reads_every_message_of_the_ros2_export(session, tmp_path):
+    rb = _rosbags()
     out = tmp_path / "bag"
     assert cli.main(["log", "export", str(session), "--format", "ros2", "--out",
                      str(out)]) == 0
     s = open_session(session)
-    with AnyReader([out]) as r:
+    with rb.AnyReader([out]) as r:
         conns = {c.topic: c for c in r.connections}
         assert {t for t, i in s.topics.items() if i.count} | {"/from_can_bus",
                                                              "/to_can_bus"} == set(conns)
@@ -67,6 +72,7 @@ def test_the_bag_is_a_rosbag2_directory_with_the_session(session, tmp_path):
     """rosbags' writer made it: metadata.yaml lists every topic with its type, hash and
     count; custom_data keeps the metadata records and the attachments; the bus is also
     can_msgs/msg/Frame on ros2_socketcan's topics, frame for frame."""
+    rb = _rosbags()
     import yaml
 
     out = tmp_path / "bag"
@@ -85,7 +91,7 @@ def test_the_bag_is_a_rosbag2_directory_with_the_session(session, tmp_path):
     for name, data in s.attachments.items():
         assert custom[f"attachment:{name}"].encode() == data
     f = s.topic("can")
-    with AnyReader([out]) as r:
+    with rb.AnyReader([out]) as r:
         conns = {c.topic: c for c in r.connections}
         assert conns["/from_can_bus"].msgtype == "can_msgs/msg/Frame"
         rx = [r.deserialize(raw, c.msgtype)

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import cantools
 import numpy as np
+import pyarrow.parquet as pq
 import pytest
 
 from pendhil import cli
@@ -24,9 +25,6 @@ from pendhil.log.errors import MissingTopicError
 from pendhil.log.schemas import TOPIC_BY_KEY
 
 DBC = Path(__file__).parents[2] / "drivers" / "pendulum.dbc"
-pd = pytest.importorskip("pandas")
-pa = pytest.importorskip("pyarrow")
-pq = pytest.importorskip("pyarrow.parquet")
 
 
 @pytest.fixture(scope="module")
@@ -45,6 +43,7 @@ def _export(s, tmp_path, topic, fmt="parquet"):
 
 
 def test_the_cycle_joins_measurement_and_controller_as_on_the_bus(session, tmp_path):
+    pd = pytest.importorskip("pandas")  # a reader users reach for
     s = session
     m, c = s.topic("measurement"), s.topic("controller")
     assert np.any(m.t != c.t)  # real time: the sample time is not the tick's
@@ -105,6 +104,7 @@ def test_parquet_carries_units_and_the_session(session, tmp_path):
 
 
 def test_csv_has_a_csvw_sidecar(session, tmp_path):
+    pd = pytest.importorskip("pandas")  # a reader users reach for
     s = session
     path = _export(s, tmp_path, "/controller", "csv")
     side = json.loads(path.with_name(path.name + "-metadata.json").read_text())
@@ -119,6 +119,7 @@ def test_csv_has_a_csvw_sidecar(session, tmp_path):
 
 
 def test_events_export(session, tmp_path):
+    pd = pytest.importorskip("pandas")  # a reader users reach for
     s = session
     for fmt in ("parquet", "csv"):
         path = _export(s, tmp_path, "/events", fmt)
@@ -130,6 +131,7 @@ def test_events_export(session, tmp_path):
 
 
 def test_can_frames_go_into_pandas(session):
+    pytest.importorskip("pandas")
     f = session.topic("can")
     df = f.to_pandas()
     assert len(df) == len(f)
