@@ -6,7 +6,6 @@ from __future__ import annotations
 import math
 import tracemalloc
 
-import control as ct
 import numpy as np
 import pytest
 from scipy.signal import place_poles
@@ -94,6 +93,7 @@ def test_unsaturated_statepi_equals_hand_built_closed_loop():
 
 
 def test_unsaturated_statepi_equals_python_control_closed_loop():
+    ct = pytest.importorskip("control")  # python-control, the oracle
     Ad, Bd = _plant()
     plant = ct.ss(Ad, Bd, np.eye(6), np.zeros((6, 1)), dt=TS)
     ctrl = ct.ss([[1.0]], TS * KI_[None, :], [[1.0]], KP[None, :], dt=TS)

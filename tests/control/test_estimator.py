@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import math
 
-import control as ct
 import numpy as np
 import pytest
 from scipy.signal import place_poles
@@ -19,6 +18,7 @@ T_D = PendulumParams().T_D
 
 
 def test_discretize_matches_python_control_zoh():
+    ct = pytest.importorskip("control")  # python-control, the oracle
     A, B, _ = linear_model()
     Ad, Bd = discretize(A, B, TS)
     sysd = ct.c2d(ct.ss(A, B, np.eye(6), 0), TS, method="zoh")
@@ -27,6 +27,7 @@ def test_discretize_matches_python_control_zoh():
 
 
 def test_kalman_gain_matches_python_control_dlqe():
+    ct = pytest.importorskip("control")  # python-control, the oracle
     est = Estimator.kalman(ts=TS, noise=(1e-5, 1e-4, 0.5))
     # python-control gives the predictor gain L = Ad M of x̂[k+1|k]
     L, _, _ = ct.dlqe(est.Ad, np.eye(6), est.C, est.Q, est.R)
