@@ -6,7 +6,6 @@ stiffness and gain fitted to the paper (DESIGN.md §7)."""
 
 import math
 
-import control
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
@@ -71,6 +70,7 @@ def test_null_equilibrium_is_the_analytic_root():
 
 
 def test_closed_forms_equal_the_numerical_jacobian_with_a_fast_spool():
+    control = pytest.importorskip("control")  # python-control, the oracle
     fast = PNEU.replace(omega_v=1e6)
     c = closed_form(fast)
     assert c.max_rel_error < 2e-3
@@ -153,6 +153,7 @@ def _realise(a, k_h, G_u, base):
 
 
 def test_fitted_to_the_paper_x_and_theta_match_eq_24_within_2_percent():
+    control = pytest.importorskip("control")  # python-control, the oracle
     paper = PendulumParams(td_coupling="consistent", friction="viscous")
     m = paper.m_s + paper.m_p
     # DESIGN §7's fit: T_D = m/b; a, k_h, G_u from 2ζΩ0, Ω0² and K0
