@@ -5,16 +5,11 @@ bit (same model.c), so every number of ``pendhil sim --json`` is the same."""
 from __future__ import annotations
 
 import json
-import os
-import subprocess
-import sys
-from pathlib import Path
 
+from helpers.cli import run_cli
 from pendhil.cosim.plant import FmuPlant
 from pendhil.fmu import FMU_NAME, fmi3_path, fmu_path
 from pendhil.plant import PendulumParams
-
-SRC = str(Path(__file__).resolve().parents[2] / "src")
 
 
 def test_fmi3_plant_steps_like_the_fmi2_one():
@@ -40,10 +35,8 @@ def test_fmi3_plant_steps_like_the_fmi2_one():
 
 
 def _sim(*args: str) -> dict:
-    env = {**os.environ, "PYTHONPATH": SRC}
-    out = subprocess.run([sys.executable, "-m", "pendhil", "sim", "--json", "--no-log",
-                          "--no-plot", *args], capture_output=True, text=True, env=env,
-                         check=True, timeout=600).stdout
+    out = run_cli("sim", "--json", "--no-log", "--no-plot", *args, check=True,
+                  timeout=600).stdout
     return json.loads(out)
 
 

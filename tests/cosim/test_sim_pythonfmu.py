@@ -18,11 +18,9 @@ import numpy as np
 import pytest
 import scipy.linalg as sla
 
-pytest.importorskip("pythonfmu")
-
-from pendhil.cosim.master import map_fmu, prepare, run_plan  # noqa: E402
-from pendhil.plant import PendulumParams, linear_model  # noqa: E402
-from pendhil.scenario import build_controller, load_scenario  # noqa: E402
+from pendhil.cosim.master import map_fmu, prepare, run_plan
+from pendhil.plant import PendulumParams, linear_model
+from pendhil.scenario import build_controller, load_scenario
 
 HERE = Path(__file__).resolve().parent
 DEG = math.pi / 180.0
@@ -48,6 +46,7 @@ design = "discrete"
 
 @pytest.fixture(scope="module")
 def pythonfmu_plant(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    pytest.importorskip("pythonfmu")  # the other tool that builds the FMU
     out = tmp_path_factory.mktemp("pythonfmu")
     exe = shutil.which("pythonfmu", path=str(Path(sys.executable).parent))
     assert exe is not None
