@@ -7,14 +7,13 @@ from __future__ import annotations
 import json
 import random
 import struct
-import subprocess
-import sys
 import zipfile
 
 import fmpy
 import pytest
 from fmpy.validation import validate_fmu
 
+from helpers.cli import run_cli
 from pendhil.export.controller import ExportError, design_of, write_controller_fmu
 from pendhil.export.fmu_block import ControllerFmu
 from pendhil.scenario import build_controller, load_scenario
@@ -79,12 +78,12 @@ def test_unknown_run_names_the_runs():
 
 
 def test_cli_writes_the_fmu_and_reports_errors(tmp_path):
-    cmd = [sys.executable, "-m", "pendhil", "export", "controller", "--scenario",
-           "saturation", "--run", "clamping", "--out", str(tmp_path), "--json"]
-    out = subprocess.run(cmd, capture_output=True, text=True, check=True).stdout
+    cmd = ["export", "controller", "--scenario", "saturation", "--run", "clamping",
+           "--out", str(tmp_path), "--json"]
+    out = run_cli(*cmd, check=True).stdout
     doc = json.loads(out)
     assert (tmp_path / "StatePIController.fmu").is_file() and doc["run"] == "clamping"
-    bad = subprocess.run([*cmd[:7], "--run", "nope"], capture_output=True, text=True)
+    bad = run_cli(*cmd[:4], "--run", "nope")
     assert bad.returncode == 2 and "pendhil: error:" in bad.stderr and "no run" in bad.stderr
 
 
@@ -95,11 +94,11 @@ def test_fmi3_export_is_the_fmi2_export(tmp_path):
     import numpy as np
     from official_schemas import assert_fmu_file_valid
 
-    cmd = [sys.executable, "-m", "pendhil", "export", "controller", "--scenario",
-           "saturation", "--run", "back-calculation", "--json"]
+    cmd = ["export", "controller", "--scenario", "saturation", "--run", "back-calculation",
+           "--json"]
     for fmi in (2, 3):
-        out = subprocess.run([*cmd, "--fmi", str(fmi), "--out", str(tmp_path / f"c{fmi}.fmu")],
-                             capture_output=True, text=True, check=True).stdout
+        out = run_cli(*cmd, "--fmi", str(fmi), "--out", str(tmp_path / f"c{fmi}.fmu"),
+                      check=True).stdout
         assert json.loads(out)["fmi"] == fmi
     c2, c3 = tmp_path / "c2.fmu", tmp_path / "c3.fmu"
     assert assert_fmu_file_valid(c3) == "3.0" and assert_fmu_file_valid(c2) == "2.0"

@@ -12,23 +12,18 @@ import os
 import resource
 import signal
 import stat
-import subprocess
-import sys
 import zipfile
 from pathlib import Path
 
 import pytest
 
+from helpers.cli import run_cli
 from pendhil.fmu import controller_template
-
-SRC = str(Path(__file__).resolve().parents[2] / "src")
 
 
 def _pendhil(*args: str, env: dict[str, str] | None = None, preexec=None, cwd=None):
-    e = {**os.environ, "PYTHONPATH": SRC, **(env or {})}
-    return subprocess.run([sys.executable, "-m", "pendhil", "export", *args],
-                          capture_output=True, text=True, env=e, preexec_fn=preexec,
-                          cwd=cwd, timeout=300)
+    """``pendhil export ARGS`` in a subprocess."""
+    return run_cli("export", *args, env=env, preexec_fn=preexec, cwd=cwd)
 
 
 def _one_error(proc, *words: str) -> str:
