@@ -38,25 +38,20 @@ def test_unknown_value_is_a_usage_error(capsys):
 # ---- conventions: version, quiet, completion, actions -------------------------------------
 import os  # noqa: E402
 import subprocess  # noqa: E402
-import sys  # noqa: E402
 from importlib import resources  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import pytest  # noqa: E402
 
+from helpers.cli import run_cli  # noqa: E402
+
 ROOT = Path(__file__).resolve().parent.parent
-
-
-def _pendhil(*argv, env=None, **kw):
-    e = dict(os.environ, PYTHONPATH=str(ROOT / "src"), **(env or {}))
-    return subprocess.run([sys.executable, "-m", "pendhil", *argv], capture_output=True,
-                          text=True, env=e, timeout=300, **kw)
 
 
 def test_version_names_the_git_revision():
     rev = subprocess.run(["git", "rev-parse", "HEAD"], cwd=ROOT, capture_output=True,
                          text=True)
-    r = _pendhil("--version")
+    r = run_cli("--version")
     assert r.returncode == 0 and r.stdout.startswith("pendhil ")
     if rev.returncode == 0:  # a checkout: the revision is in it
         assert f"(git {rev.stdout.strip()[:12]}" in r.stdout
@@ -79,7 +74,7 @@ def test_no_progress_bar_off_a_terminal_and_none_with_quiet(tmp_path):
     short.write_text(text.replace("duration = 8.0", "duration = 0.3", 1).replace(
         "t = 4.0", "t = 0.1", 1))
     for extra in ((), ("--quiet",)):
-        r = _pendhil(*extra, "sim", "--scenario", str(short), "--no-log", "--no-plot")
+        r = run_cli(*extra, "sim", "--scenario", str(short), "--no-log", "--no-plot")
         assert r.returncode == 0, r.stderr
         assert "step/s" not in r.stderr and "\r" not in r.stderr, r.stderr  # no tqdm bar
 
@@ -91,7 +86,7 @@ def test_shell_completion_completes_commands_and_options(tmp_path):
                        ("pendhil hil --prof", "--profile")):
         env = {"_ARGCOMPLETE": "1", "_ARGCOMPLETE_IFS": "\n", "COMP_LINE": line,
                "COMP_POINT": str(len(line)), "_ARGCOMPLETE_STDOUT_FILENAME": str(out)}
-        r = _pendhil(env=env)
+        r = run_cli(env=env)
         assert r.returncode == 0, r.stderr
         got = [w.strip() for w in out.read_text().split("\n")]
         assert want in got, (line, got)

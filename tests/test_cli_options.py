@@ -4,23 +4,15 @@ cells for a run with nothing to measure."""
 
 from __future__ import annotations
 
-import os
-import subprocess
-import sys
 from importlib import resources
 from pathlib import Path
 
 import pytest
 
+from helpers.cli import run_cli
 from pendhil.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def _pendhil(*argv, env=None):
-    e = dict(os.environ, PYTHONPATH=str(ROOT / "src"), **(env or {}))
-    return subprocess.run([sys.executable, "-m", "pendhil", *argv], capture_output=True,
-                          text=True, env=e, timeout=300)
 
 
 @pytest.fixture(scope="module")
@@ -69,9 +61,9 @@ def test_log_export_out_dir(sessions, tmp_path, capsys):
 
 
 def test_help_has_examples():
-    r = _pendhil("--help")
+    r = run_cli("--help")
     assert r.returncode == 0 and "examples:" in r.stdout and "pendhil sim" in r.stdout
-    r = _pendhil("log", "--help")
+    r = run_cli("log", "--help")
     assert "examples:" in r.stdout and "pendhil log export FILE --format" in r.stdout
 
 
@@ -90,7 +82,7 @@ def test_completers(sessions, tmp_path, line, want):
     out = tmp_path / "completions"
     env = {"_ARGCOMPLETE": "1", "_ARGCOMPLETE_IFS": "\n", "COMP_LINE": line,
            "COMP_POINT": str(len(line)), "_ARGCOMPLETE_STDOUT_FILENAME": str(out)}
-    r = _pendhil(env=env)
+    r = run_cli(env=env)
     assert r.returncode == 0, r.stderr
     got = [w.strip() for w in out.read_text().split("\n") if w.strip()]
     assert any(want in g for g in got), (line, got)
