@@ -6,48 +6,21 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import socket
 import subprocess
 import sys
 import tempfile
-import time
-import uuid
+from contextlib import ExitStack
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from helpers.remote_bus import remote_server  # noqa: E402
+
 #: each session runs this long (s; after a trip it runs on in the safe state, so the
 #: time to the trip counts as operation, the rest does not)
 SESSION = 10.0
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
-def _server(tmp: Path) -> tuple[subprocess.Popen[bytes], Path]:
-    port = _free_port()
-    srv = subprocess.Popen([sys.executable, "-m", "can_remote", "--interface", "virtual",
-                            "--channel", f"bench-{uuid.uuid4().hex[:8]}", "--host",
-                            "127.0.0.1", "--port", str(port)],
-                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    deadline = time.monotonic() + 60
-    while True:
-        try:
-            socket.create_connection(("127.0.0.1", port), timeout=1).close()
-            break
-        except OSError:
-            if time.monotonic() > deadline:
-                raise RuntimeError("the python-can-remote server never listened") from None
-            time.sleep(0.1)
-    prof = tmp / "remote-external.toml"
-    prof.write_text(f'name = "remote-external"\ninterface = "remote"\nchannel = '
-                    f'"ws://127.0.0.1:{port}/"\nbitrate = 1000000\nrig = "external"\n'
-                    '[options]\nreceive_own_messages = false\n')
-    return srv, prof
 
 
 def _start_rig(prof: Path, scenario: str, tmp: Path) -> subprocess.Popen[str]:
@@ -66,6 +39,7 @@ def _start_rig(prof: Path, scenario: str, tmp: Path) -> subprocess.Popen[str]:
 
 def trips_main(args: argparse.Namespace) -> int:
     from pendhil import jsonout
+    from pendhil.can.secoc import published_key_file
     from pendhil.hil.runner import RunnerTiming
     from pendhil.hil.session import SessionConfig, run_session
 
@@ -75,7 +49,7 @@ def trips_main(args: argparse.Namespace) -> int:
     rig_late: list[dict[str, Any]] = []
     load = [os.getloadavg()[0]]
     total = 0.0
-    with tempfile.TemporaryDirectory() as tmpd:
+    with tempfile.TemporaryDirectory() as tmpd, ExitStack() as servers:
         tmp = Path(tmpd)
         scenario = args.scenario
         if scenario is None:
@@ -84,7 +58,11 @@ def trips_main(args: argparse.Namespace) -> int:
             p = tmp / "hil-benchmark.toml"
             p.write_text(FALLBACK_SCENARIO)
             scenario = str(p)
-        srv, prof = _server(tmp) if args.rig == "external" else (None, None)
+        prof = None
+        if args.rig == "external":
+            prof = servers.enter_context(remote_server()).profile(
+                tmp / "remote-external.toml", name="remote-external", rig="external",
+                key_file=published_key_file())
         try:
             while total < args.seconds - 1e-9 and len(sessions) < args.max_sessions:
                 rig = _start_rig(prof, scenario, tmp) if prof is not None else None
@@ -112,9 +90,6 @@ def trips_main(args: argparse.Namespace) -> int:
                     "lateness_us": d["lateness_us"], "latency_us": d["latency_us"]})
                 load.append(os.getloadavg()[0])
         finally:
-            if srv is not None:
-                srv.terminate()
-                srv.wait()
             for b in busy:
                 b.kill()
                 b.wait()

@@ -26,21 +26,23 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import socket
 import subprocess
 import sys
 import tempfile
 import threading
 import time
 import uuid
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from collections.abc import Callable
 from pathlib import Path
 
 import can
 import numpy as np
 
 from pendhil.can.profiles import socketcan_unavailable
+from pendhil.can.secoc import published_key_file
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from helpers.remote_bus import remote_server  # noqa: E402  (python-can-remote, 127.0.0.1)
 
 WARMUP = 100
 #: the echo process: answers every frame with ID + 1 until ID 0x7FF
@@ -56,39 +58,6 @@ while True:
                          is_extended_id=False))
 bus.shutdown()
 """
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
-@contextmanager
-def remote_server() -> Iterator[str]:
-    """A python-can-remote server on 127.0.0.1 (free port, private virtual channel);
-    yields its ws:// channel and ends it afterwards."""
-    port = _free_port()
-    proc = subprocess.Popen([sys.executable, "-m", "can_remote", "--interface", "virtual",
-                             "--channel", f"bench-{uuid.uuid4().hex[:8]}",
-                             "--host", "127.0.0.1", "--port", str(port)],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    try:
-        deadline = time.monotonic() + 60
-        while True:
-            if proc.poll() is not None:
-                raise SystemExit(f"the python-can-remote server exited {proc.returncode}")
-            try:
-                socket.create_connection(("127.0.0.1", port), timeout=1).close()
-                break
-            except OSError:
-                if time.monotonic() > deadline:
-                    raise SystemExit("the python-can-remote server never listened") from None
-                time.sleep(0.1)
-        yield f"ws://127.0.0.1:{port}/"
-    finally:
-        proc.terminate()
-        proc.wait(timeout=30)
 
 
 def _ping(bus: can.BusABC, frames: int) -> list[float]:
@@ -150,8 +119,8 @@ def rtt_virtual(frames: int) -> list[float]:
 
 
 def rtt_remote(frames: int) -> list[float]:
-    with remote_server() as url:
-        return _echo_process("remote", url, frames)
+    with remote_server() as server:
+        return _echo_process("remote", server.channel, frames)
 
 
 def rtt_vcan0(frames: int) -> list[float]:
@@ -167,10 +136,9 @@ def stats(rtt: list[float]) -> dict[str, float]:
 def hil_over_remote(seconds: float) -> dict[str, object]:
     """A real-time ``pendhil hil`` over a fresh remote server: balanced, first trip,
     lateness and latency (µs) as ``pendhil hil --json`` reports them."""
-    with remote_server() as url, tempfile.TemporaryDirectory() as tmp:
-        prof = Path(tmp) / "remote-bench.toml"
-        prof.write_text(f'interface = "remote"\nchannel = "{url}"\nbitrate = 1000000\n'
-                        'rig = "virtual"\n[options]\nreceive_own_messages = false\n')
+    with remote_server() as server, tempfile.TemporaryDirectory() as tmp:
+        prof = server.profile(Path(tmp) / "remote-bench.toml", name="remote-bench",
+                              rig="virtual", key_file=published_key_file())
         proc = subprocess.run([sys.executable, "-m", "pendhil", "hil", "--profile",
                                str(prof), "--duration", str(seconds), "--no-log", "--json"],
                               capture_output=True, text=True, timeout=seconds + 300)

@@ -1,9 +1,10 @@
 """Session time lost when the whole process group of a recording session is SIGKILLed.
 
-A child runs the real command (``pendhil sim`` of a long co-simulation, or
+The harness is tests/helpers/crash.py (tests/log/test_log_crash.py asserts one kill per
+mode with it). A child runs the real command (``pendhil sim`` of a long co-simulation, or
 ``pendhil hil --lockstep`` of a long lock-step session), its recorder's tick writer wrapped
 so that after each recorded tick the child writes that tick's session time into a shared
-8-byte file (``mmap``): what the child had *produced*. The parent kills the child's whole
+16-byte file (``mmap``): what the child had *produced*. The parent kills the child's whole
 process group (the command and its MCAP writer process) with SIGKILL after a random
 delay, runs ``pendhil log recover`` on the ``.mcap.part`` and compares the last
 ``/controller`` sample time it recovered with what the child had produced:
@@ -18,109 +19,18 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import random
-import signal
-import struct
-import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-#: the child: report each recorded tick's t in an mmap'd file, then run the CLI
-CHILD = """
-import mmap, struct, sys
-f = open(sys.argv[1], "r+b")
-mm = mmap.mmap(f.fileno(), 16)
-pack = struct.Struct("<dQ").pack_into
-import pendhil.log
-Recorder = pendhil.log.Recorder
-orig = Recorder.tick_writer
-def tick_writer(self, *keys):
-    fn = orig(self, *keys)
-    n = [0]
-    def record(t, *args):
-        fn(t, *args)
-        n[0] += 1
-        pack(mm, 0, t, n[0])
-    return record
-Recorder.tick_writer = tick_writer
-from pendhil import cli
-sys.exit(cli.main(sys.argv[2:]))
-"""
-
 ROOT = Path(__file__).resolve().parents[1]
-DEFAULT_TOML = ROOT / "src" / "pendhil" / "scenario" / "scenarios" / "default.toml"
-
-
-def long_scenario(where: Path, duration: float = 4000.0) -> Path:
-    """The default scenario with a ``duration`` (s) long enough never to end by itself."""
-    text = DEFAULT_TOML.read_text()
-    lines = [f"duration = {duration!r}" if ln.startswith("duration =") else ln
-             for ln in text.splitlines()]
-    path = where / "long.toml"
-    path.write_text("\n".join(lines) + "\n")
-    return path
-
-
-def command(mode: str, scenario: Path, out: Path) -> list[str]:
-    """The pendhil command line of a long session of ``mode`` ("sim" or "hil")."""
-    if mode == "sim":
-        return ["sim", "--scenario", str(scenario), "--out", str(out), "--no-plot"]
-    return ["hil", "--lockstep", "--scenario", str(scenario), "--out", str(out)]
-
-
-def read_progress(path: Path) -> tuple[float, int]:
-    """(session time of the last tick the child recorded, number of ticks recorded)."""
-    t, n = struct.unpack("<dQ", path.read_bytes()[:16])
-    return t, n
-
-
-def kill_once(mode: str, work: Path, delay: float, timeout: float = 120.0) -> dict[str, Any]:
-    """Run one long session, SIGKILL its process group once ``delay`` s (wall) after its
-    first tick, recover the ``.part``; the produced and recovered session times (s)."""
-    out = work / f"{mode}-{time.monotonic_ns()}"
-    out.mkdir()
-    prog = out / "progress.bin"
-    prog.write_bytes(bytes(16))
-    scenario = long_scenario(out)
-    env = dict(os.environ, PYTHONPATH=str(ROOT / "src"))
-    proc = subprocess.Popen([sys.executable, "-c", CHILD, str(prog),
-                             *command(mode, scenario, out)],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                            start_new_session=True, env=env)
-    try:
-        deadline = time.monotonic() + timeout
-        while read_progress(prog)[1] == 0:
-            if proc.poll() is not None or time.monotonic() > deadline:
-                raise RuntimeError(f"the child never recorded a tick: "
-                                   f"{proc.stderr.read().decode() if proc.stderr else ''}")
-            time.sleep(0.01)
-        time.sleep(delay)
-        os.killpg(proc.pid, signal.SIGKILL)
-        proc.wait()
-    finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
-    produced, ticks = read_progress(prog)
-    parts = list(out.glob("*.mcap.part"))
-    if len(parts) != 1:
-        raise RuntimeError(f"expected one .mcap.part in {out}, found {parts}")
-    rc = subprocess.run([sys.executable, "-m", "pendhil", "log", "recover", str(parts[0])],
-                        capture_output=True, text=True, env=env)
-    if rc.returncode != 0:
-        raise RuntimeError(f"pendhil log recover failed: {rc.stderr}")
-    from pendhil.log import open_session
-
-    (final,) = out.glob("*.mcap")
-    recovered = float(open_session(final).topic("controller")["t"][-1])
-    return {"mode": mode, "out": str(out), "delay_s": delay, "produced_t": produced, "ticks": ticks,
-            "recovered_t": recovered, "loss_s": produced - recovered}
+sys.path.insert(0, str(ROOT / "src"))
+sys.path.insert(0, str(ROOT / "tests"))  # the harness is the crash test's (tests/helpers)
+from helpers.crash import kill_once  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -130,7 +40,6 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
-    sys.path.insert(0, str(ROOT / "src"))
     rnd = random.Random(args.seed)
     modes = ("sim", "hil") if args.mode == "both" else (args.mode,)
     report: dict[str, Any] = {}

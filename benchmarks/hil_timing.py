@@ -35,26 +35,13 @@ import tempfile
 import time
 from pathlib import Path
 
-#: The scenario timed when --scenario is not given: a state-P loop that balances the FMU
-#: over the bus without saturating for the whole run, so the figures measure timing, not
-#: control (``--scenario default`` times the shipped main job instead).
-FALLBACK_SCENARIO = """
-name = "hil-benchmark"
-description = "state-P (discrete Ackermann) balancing the FMU from 5 mrad"
-duration = 60.0
-ts = 0.001
-[plant]
-friction = "viscous"
-[initial]
-x0 = [0.0, 0.0, 0.005, 0.0, 0.0, 0.0]
-[controller]
-type = "state-p"
-poles = [-6, -7, -8, -9, -25, -30]
-design = "discrete"
-u_limit = "force"
-[estimator]
-type = "kalman"
-"""
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from helpers.scenarios import hil_scenario_text  # noqa: E402  (the HIL test scenario)
+
+#: The scenario timed when --scenario is not given: the HIL tests' state-P loop that
+#: balances the FMU over the bus without saturating for the whole run, so the figures
+#: measure timing, not control (``--scenario default`` times the shipped main job instead).
+FALLBACK_SCENARIO = hil_scenario_text("hil-benchmark", 60.0, wire_sensors=False)
 
 
 def _steal_ms() -> float | None:

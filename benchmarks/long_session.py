@@ -62,16 +62,8 @@ sys.exit(cli.main(sys.argv[3:]))
 """
 
 ROOT = Path(__file__).resolve().parents[1]
-DEFAULT_TOML = ROOT / "src" / "pendhil" / "scenario" / "scenarios" / "default.toml"
-
-
-def long_scenario(where: Path, duration: float) -> Path:
-    """The default scenario lasting ``duration`` s."""
-    lines = [f"duration = {duration!r}" if ln.startswith("duration =") else ln
-             for ln in DEFAULT_TOML.read_text().splitlines()]
-    path = where / "long.toml"
-    path.write_text("\n".join(lines) + "\n")
-    return path
+sys.path.insert(0, str(ROOT / "tests"))  # the default scenario made long: tests/helpers
+from helpers.scenarios import long_scenario  # noqa: E402
 
 
 def command(mode: str, scenario: Path, out: Path, log: bool, duration: float) -> list[str]:
