@@ -15,14 +15,13 @@ frame it copies).
 
 from __future__ import annotations
 
-import subprocess
-import sys
 import uuid
 from pathlib import Path
 
 import can
 import pytest
 
+from helpers.cli import run_cli
 from pendhil.can.contract import (
     STATE_ACTIVE,
     STATE_FAULT,
@@ -151,9 +150,8 @@ def _record_session(tmp_path: Path) -> Path:
     """A genuine 1.1 s lock-step session's bus, recorded by `pendhil hil --can-log` in its
     own process (an attacker's logger sees the same frames)."""
     log = tmp_path / "recorded.log"
-    cmd = [sys.executable, "-m", "pendhil", "hil", "--lockstep", "--duration", "1.1",
-           "--out", str(tmp_path), "--can-log", str(log), "--json"]
-    done = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    done = run_cli("hil", "--lockstep", "--duration", "1.1", "--out", str(tmp_path),
+                   "--can-log", str(log), "--json")
     assert done.returncode in (0, 1), done.stderr
     assert log.is_file()
     return log
