@@ -18,7 +18,6 @@ import queue
 import re
 import shutil
 import subprocess
-import sys
 import threading
 import time
 from pathlib import Path
@@ -27,6 +26,7 @@ import can
 import cantools
 import pytest
 
+from helpers.cli import run_cli
 from pendhil.can.profiles import socketcan_unavailable
 
 pytestmark = pytest.mark.vcan
@@ -106,9 +106,8 @@ def test_candump_sees_the_dbc_frames_at_their_cycle_times_from_another_process()
     try:
         dump.wait_for(mark, MARK_START)   # candump is listening
         dump.seen.clear()
-        proc = subprocess.run([sys.executable, "-m", "pendhil", "hil", "--profile", "vcan0",
-                               "--lockstep", "--duration", "0.5", "--no-log", "--json"],
-                              capture_output=True, text=True, timeout=900)
+        proc = run_cli("hil", "--profile", "vcan0", "--lockstep", "--duration", "0.5",
+                       "--no-log", "--json", timeout=900)
         assert proc.returncode == 0, proc.stderr
         dump.wait_for(mark, MARK_END)     # everything the run sent has been printed
     finally:

@@ -18,6 +18,7 @@ from pathlib import Path
 import can
 import pytest
 
+from helpers.cli import run_cli
 from helpers.ports import free_port
 from pendhil.can.profiles import ProfileError, load_profile
 from pendhil.can.secoc import published_key_file
@@ -78,9 +79,8 @@ def test_two_processes_exchange_frames_in_order_through_the_server(remote_profil
 def test_lockstep_loop_over_the_remote_bus(remote_profile):
     # the loop and the VirtualRig are two websocket clients: every frame crosses the
     # server's process; lock-step waits for the other side's frames
-    proc = subprocess.run([sys.executable, "-m", "pendhil", "hil", "--profile",
-                           str(remote_profile), "--lockstep", "--duration", "0.5",
-                           "--no-log", "--json"], capture_output=True, text=True, timeout=600)
+    proc = run_cli("hil", "--profile", str(remote_profile), "--lockstep", "--duration", "0.5",
+                   "--no-log", "--json", timeout=600)
     assert proc.returncode == 0, proc.stderr
     run = json.loads(proc.stdout)
     assert run["balanced"] and run["safety_events"] == [], run
