@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 from mcap.reader import make_reader
 
+from helpers.cli import run_cli
 from pendhil import cli
 from pendhil.can.contract import STATE_FAULT, STATE_SAFE, load_contract
 from pendhil.can.contract import wire_resolution as _wire_resolution
@@ -778,14 +779,11 @@ def _hil_in_a_fresh_process(out: Path) -> tuple[dict, np.ndarray]:
     """``pendhil hil --duration 6 --json --out OUT`` exactly as a user runs it, in its own
     interpreter (not this test process, whose earlier tests leave threads, child
     processes and a large heap behind); returns the JSON and the recorded plant state."""
-    import subprocess
-    import sys
 
     from pendhil.log import open_session
 
-    proc = subprocess.run([sys.executable, "-m", "pendhil", "hil", "--duration",
-                           str(RT_SECONDS), "--json", "--out", str(out)],
-                          capture_output=True, text=True, timeout=120)
+    proc = run_cli("hil", "--duration", str(RT_SECONDS), "--json", "--out", str(out),
+                   timeout=120)
     assert proc.returncode in (0, 1), proc.stderr  # 1: not balanced (judged below)
     d = json.loads(proc.stdout)
     plant = open_session(d["log"]).topic("/plant/state").data

@@ -15,10 +15,8 @@ Correctness only: no timing is asserted (the VM of the vcan tier is emulated).
 from __future__ import annotations
 
 import json
-import os
 import signal
 import subprocess
-import sys
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -26,6 +24,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from helpers.cli import cli_cmd, cli_env
 from helpers.remote_bus import RemoteServer
 from pendhil.can.contract import STATE_FAULT, load_contract
 from pendhil.can.profiles import socketcan_unavailable
@@ -75,9 +74,9 @@ class Proc:
     def __init__(self, argv: list[str], out: Path) -> None:
         self.out = out
         self.f = out.open("w")
-        self.p = subprocess.Popen([sys.executable, "-m", "pendhil", *argv], stdout=self.f,
+        self.p = subprocess.Popen(cli_cmd(*argv), stdout=self.f,
                                   stderr=subprocess.STDOUT, text=True,
-                                  env={**os.environ, "PYTHONUNBUFFERED": "1"})
+                                  env=cli_env(PYTHONUNBUFFERED="1"))
 
     def text(self) -> str:
         return self.out.read_text()
@@ -115,9 +114,9 @@ def _rig(bus: Path, scenario: Path, tmp_path: Path, *extra: str) -> Proc:
 
 
 def _hil(bus: Path, scenario: Path, tmp_path: Path, *extra: str) -> list[str]:
-    return [sys.executable, "-m", "pendhil", "hil", "--profile", str(bus), "--rig",
-            "external", "--scenario", str(scenario), "--json", "--out",
-            str(tmp_path / "hil-logs"), "--lockstep-wait", WAIT, *extra]
+    return cli_cmd("hil", "--profile", str(bus), "--rig", "external", "--scenario",
+                   str(scenario), "--json", "--out", str(tmp_path / "hil-logs"),
+                   "--lockstep-wait", WAIT, *extra)
 
 
 def _rig_session(text: str) -> Path:
