@@ -17,8 +17,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 from mcap.reader import make_reader
-from mcap_ros2.decoder import DecoderFactory
 
+from helpers.cli import run_cli
 from pendhil import cli
 from pendhil.can.contract import STATE_FAULT, STATE_SAFE, load_contract
 from pendhil.can.contract import wire_resolution as _wire_resolution
@@ -40,35 +40,10 @@ def wire_resolution(p=None):
 TS = 1e-3
 C = load_contract()
 
-#: A state feedback that balances the FMU without saturating (viscous friction: no
-#: stick-slip, so two runs that differ only by sensor quantisation stay close).
-SCENARIO = """
-name = "hil-test"
-description = "state-P (Ackermann, discrete) that balances the FMU from 5 mrad; HIL tests"
-duration = 2.0
-ts = 0.001
-[plant]
-friction = "viscous"
-[initial]
-x0 = [0.0, 0.0, 0.005, 0.0, 0.0, 0.0]
-[controller]
-type = "state-p"
-poles = [-6, -7, -8, -9, -25, -30]
-design = "discrete"
-u_limit = "force"
-[estimator]
-type = "kalman"
-"""
-
-
 @pytest.fixture(scope="module")
-def scenario(tmp_path_factory) -> Path:
-    q = wire_resolution()
-    p = tmp_path_factory.mktemp("hil") / "hil-test.toml"
-    p.write_text(SCENARIO + f"[sensors]\nresolution = [{q[0]!r}, {q[1]!r}, {q[2]!r}]\n")
-    return p
-
-
+def scenario(hil_scenario_file) -> Path:
+    """The HIL test scenario (tests/helpers/scenarios.py), 2 s, wire-quantised sensors."""
+    return hil_scenario_file("hil-test", duration=2.0)
 
 
 @pytest.fixture(params=[pytest.param("virtual", id="virtual"),
@@ -431,6 +406,7 @@ def test_cli_fault_takes_several_specs_and_repeats(scenario):
 
 
 def test_cli_json_keys_and_log(scenario, tmp_path):
+    DecoderFactory = pytest.importorskip("mcap_ros2.decoder").DecoderFactory  # the oracle
     rc, out = _cli(["hil", "--lockstep", "--duration", "0.7", "--scenario", str(scenario),
                     "--fault", "corrupt:pressure@0.5-0.6", "--out", str(tmp_path), "--json"])
     d = json.loads(out)
@@ -803,14 +779,11 @@ def _hil_in_a_fresh_process(out: Path) -> tuple[dict, np.ndarray]:
     """``pendhil hil --duration 6 --json --out OUT`` exactly as a user runs it, in its own
     interpreter (not this test process, whose earlier tests leave threads, child
     processes and a large heap behind); returns the JSON and the recorded plant state."""
-    import subprocess
-    import sys
 
     from pendhil.log import open_session
 
-    proc = subprocess.run([sys.executable, "-m", "pendhil", "hil", "--duration",
-                           str(RT_SECONDS), "--json", "--out", str(out)],
-                          capture_output=True, text=True, timeout=120)
+    proc = run_cli("hil", "--duration", str(RT_SECONDS), "--json", "--out", str(out),
+                   timeout=120)
     assert proc.returncode in (0, 1), proc.stderr  # 1: not balanced (judged below)
     d = json.loads(proc.stdout)
     plant = open_session(d["log"]).topic("/plant/state").data
