@@ -42,15 +42,6 @@ ALLOWED: set[tuple[str, str]] = {
     ("hil/realtime.py", "_tripped"),
     # session_result(self: HilRunner) is HilRunner's method in another file
     ("hil/report.py", "_flush_hist"),
-    # the rig node hands the VirtualRig's receive error back through its private handler
-    ("hil/rignode.py", "_receive_error"),
-    # run_cycles(self: VirtualRig) is VirtualRig's thread body in another file
-    ("can/rig_thread.py", "_compute"),
-    ("can/rig_thread.py", "_send_frames"),
-    ("can/rig_thread.py", "_stop"),
-    ("can/rig_thread.py", "_thread_init"),
-    # the controller side imports the listener's stamp wrap (a DBC value written by hand)
-    ("can/rig.py", "_STAMP_WRAP"),
     # `log` sub-command names topics through Session's private static helper
     ("commands/log.py", "_topic_name"),
     # the native loop takes over the python loop's parts from their insides: FmuPlant's

@@ -76,6 +76,20 @@ class WireContract:
     sync: FrameCodec
 
     @property
+    def stamp_wrap_counts(self) -> int:
+        """Raw counts after which the Encoder's ``SampleTime`` wraps (2^bits of the
+        signal in the DBC: 65536)."""
+        p = self.encoder.signals[self.encoder.index["SampleTime"]]
+        return p.mask + 1
+
+    @property
+    def stamp_wrap(self) -> float:
+        """Seconds after which the Encoder's ``SampleTime`` wraps (its counts × the DBC's
+        scale: 65.536 ms); the Pressure frame's coarser stamp wraps with it."""
+        p = self.encoder.signals[self.encoder.index["SampleTime"]]
+        return (p.mask + 1) * p.scale
+
+    @property
     def frames(self) -> dict[str, FrameCodec]:
         """Role → codec (``valve``, ``encoder``, ``pressure``, ``status``)."""
         return {"valve": self.valve, "encoder": self.encoder, "pressure": self.pressure,

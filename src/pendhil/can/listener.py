@@ -32,7 +32,6 @@ from .e2e import E2EReceiver, FrameClass
 
 #: How fast the sender's and our clocks may drift apart before it looks like delay (s/s).
 DRIFT = 1e-3
-_STAMP_WRAP = 65536e-6  # SampleTime wraps every 65.536 ms
 
 #: Fault bits of the rig status that put the controller in its safe state (CmdE2EError is
 #: diagnostics: the rig keeps the last valid command until its own timeout).
@@ -76,6 +75,8 @@ class RigListener(can.Listener):
 
     def __init__(self, contract: WireContract, clock: Callable[[], float]) -> None:
         self.contract = contract
+        #: s after which SampleTime wraps (from the DBC: 65.536 ms)
+        self.stamp_wrap = contract.stamp_wrap
         self.clock = clock
         self._codecs = {c.frame_id: c for c in
                         (contract.encoder, contract.pressure, contract.status)}
@@ -193,7 +194,8 @@ class RigListener(can.Listener):
         stamp (``quantum``: the Pressure frame's 256 µs) jitters d by up to one quantum, so
         only the excess beyond one quantum counts (a delay is seen up to one quantum short).
         """
-        d = (t - stamp) % _STAMP_WRAP
+        wrap = self.stamp_wrap
+        d = (t - stamp) % wrap
         last = self._transit_t.get(fid)
         base = self._transit_base.get(fid)
         if base is None or last is None:
@@ -216,7 +218,7 @@ class RigListener(can.Listener):
         self._transit_base[fid] = base
         self._transit_t[fid] = t
         excess = d - base - quantum
-        if excess > 0.5 * _STAMP_WRAP or excess < 0.0:
+        if excess > 0.5 * wrap or excess < 0.0:
             excess = 0.0
         if excess > 0.0005:
             self.late += 1

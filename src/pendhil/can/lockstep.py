@@ -24,26 +24,25 @@ from typing import TYPE_CHECKING
 import can
 
 if TYPE_CHECKING:
-    from .rig import CanRig
+    from .contract import WireContract
+    from .listener import RigListener
 
-#: µs stamps wrap at 2^16 (the Encoder's SampleTime)
-_WRAP_US = 65536
-
-
-def cycle_stamp_us(k: int, ts: float) -> int:
-    """The Encoder ``SampleTime`` (µs mod 65536) of the rig's cycle ``k`` at period ``ts``
-    (s): what the rig puts on its sample at rig time k·ts."""
-    return round(k * ts * 1e6) % _WRAP_US
+def cycle_stamp_us(k: int, ts: float, wrap: int) -> int:
+    """The Encoder ``SampleTime`` (µs mod ``wrap``: the contract's
+    :attr:`~.contract.WireContract.stamp_wrap_counts`, 65536) of the rig's cycle ``k`` at
+    period ``ts`` (s): what the rig puts on its sample at rig time k·ts."""
+    return round(k * ts * 1e6) % wrap
 
 
-def await_rig_cycle(rig: CanRig, stamp_us: int, want_status: bool, timeout: float) -> bool:
-    """Hand every frame to ``rig``'s listener until the Encoder stamped ``stamp_us``, a
-    Pressure frame after it and (``want_status``) a RigStatus after it have arrived, or
-    ``timeout`` s passed; then take what else is queued. Returns True when all arrived
-    (False: the rig is silent or late beyond ``timeout``)."""
-    lst = rig.listener
-    recv = rig.bus.recv
-    c = rig.contract
+def await_rig_cycle(bus: can.BusABC, listener: RigListener, contract: WireContract,
+                    stamp_us: int, want_status: bool, timeout: float) -> bool:
+    """Hand every frame received on ``bus`` to ``listener`` until the Encoder stamped
+    ``stamp_us``, a Pressure frame after it and (``want_status``) a RigStatus after it
+    have arrived, or ``timeout`` s passed; then take what else is queued. Returns True
+    when all arrived (False: the rig is silent or late beyond ``timeout``)."""
+    lst = listener
+    recv = bus.recv
+    c = contract
     enc_id, pres_id, stat_id = c.encoder.frame_id, c.pressure.frame_id, c.status.frame_id
     i_stamp = c.encoder.index["SampleTime"]
     unpack = c.encoder.unpack_raw

@@ -46,7 +46,6 @@ from .contract import (
 )
 from .e2e import FrameClass
 from .listener import (
-    _STAMP_WRAP,
     CONFIRM_FRAMES,
     DRIFT,
     SAFETY_FAULTS,
@@ -188,7 +187,9 @@ class CanRig:
             k, want_status = self.expect
             wait = settle if not self.rig_silent else min(settle, self.contract.encoder.cycle_time)
             self.rig_silent = not await_rig_cycle(
-                self, cycle_stamp_us(k, self.contract.encoder.cycle_time), want_status, wait)
+                self.bus, self.listener, self.contract,
+                cycle_stamp_us(k, self.contract.encoder.cycle_time,
+                               self.contract.stamp_wrap_counts), want_status, wait)
             self.waits_expired += self.rig_silent
             return
         lst = self.listener
@@ -242,8 +243,9 @@ class CanRig:
             # how much older the pressure sample is than the encoder sample (rig clock):
             # catches a pressure frame held back by a constant delay, which its own
             # arrival stamps cannot tell from the link's usual transit time
-            lag = (ev[pair[0]] - pv[pair[1]]) % _STAMP_WRAP - pair[2]
-            if 0.0 < lag < 0.5 * _STAMP_WRAP and enc.t_sample - lag < t_pres:
+            wrap = self.listener.stamp_wrap
+            lag = (ev[pair[0]] - pv[pair[1]]) % wrap - pair[2]
+            if 0.0 < lag < 0.5 * wrap and enc.t_sample - lag < t_pres:
                 t_pres = enc.t_sample - lag
         t_old = enc.t_sample if enc.t_sample < t_pres else t_pres
         self.sample_ages = (now - enc.t_sample, now - t_pres)

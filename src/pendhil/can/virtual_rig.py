@@ -27,7 +27,9 @@ from __future__ import annotations
 
 import logging
 import math
+import os
 import threading
+import time
 import traceback
 from collections.abc import Callable
 from typing import Any
@@ -48,7 +50,6 @@ from .contract import (
 )
 from .e2e import FrameClass
 from .node import ARM_FRAMES, RESET_FRAMES, CommandGate, RigFailure, frame_type_reject
-from .rig_thread import run_cycles
 from .secoc import CommandVerifier
 from .sensors import Plant, SensorModel
 
@@ -127,6 +128,7 @@ class VirtualRig:
         self._pack_stat = c.status.pack_values
         # the pressure frame's SampleTime: the high byte of the encoder's µs stamp
         self._q_pstamp = c.pressure.signals[c.pressure.index["SampleTime"]].scale
+        self._stamp_counts = c.stamp_wrap_counts  # the Encoder SampleTime wraps (DBC)
         self._ids = (c.encoder.frame_id, c.pressure.frame_id, c.status.frame_id)
         self._counters = [0, 0, 0]
         self._status_slot = -1  # cycles // status_every of the last RigStatus sent
@@ -189,13 +191,15 @@ class VirtualRig:
                 msg = self.bus.recv(timeout)
                 timeout = 0.0
             except can.CanError as exc:
-                self._receive_error(exc)
+                self.receive_error(exc)
                 break
             if msg is None:
                 break
             self.take(msg)
 
-    def _receive_error(self, exc: can.CanError) -> None:
+    def receive_error(self, exc: can.CanError) -> None:
+        """A receive on the rig's bus failed (here or in a caller that receives for the
+        rig, :func:`await_command`, the rig node): counted and kept, never lost."""
         self.receive_errors += 1
         self.last_receive_error = exc
         log = logger.warning if self.receive_errors == 1 else logger.debug
@@ -324,7 +328,7 @@ class VirtualRig:
         if not all(math.isfinite(v) for v in out[:8]):
             self.latched.add("SensorFault")
         self.conditions = cond
-        stamp_us = round(self.time * 1e6) % 65536
+        stamp_us = round(self.time * 1e6) % self._stamp_counts
         c = self._counters
         frames = [(0, self._pack_enc(c[0], 1, 1, x, th, stamp_us * 1e-6)),
                   (1, self._pack_pres(c[1], 1, 1, 1, pa, pb, ps,
@@ -464,7 +468,47 @@ class VirtualRig:
                          self.time, self.failure.message, self.failure.traceback)
 
     def _cycles(self, t0: float, lead: float, k0: int) -> None:
-        run_cycles(self, t0, lead, k0)
+        """The real-time thread's cycles on the wall clock, two phases each, missed
+        periods caught up, until it is stopped (see :meth:`start_realtime`)."""
+        if self._thread_init is not None:
+            self._thread_init()
+        if self.rt_priority:
+            try:  # like the rig's firmware: its cycle is not preempted by ordinary work
+                os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(self.rt_priority))
+            except (AttributeError, OSError):
+                pass
+        dt = self.dt
+        k = k0
+        perf = time.perf_counter
+        sleep = time.sleep
+        compute_at = self.compute_at
+        # Two phases per cycle, so that the rig's Python work never overlaps the loop's
+        # (one GIL: a thread that wakes while the other runs waits for it, and every
+        # hand-over costs a wake-up — 40–60 µs here):
+        # 1. at t0 + (k−1)·dt + compute_at (the loop's command for cycle k−1 is out):
+        #    receive, decide the valve, advance the plant to k·dt, sample and pack —
+        #    what lock-step does at t + 0.5·ts;
+        # 2. at t0 + k·dt − lead: send the packed frames (the sample time of the wire).
+        while not self._stop.is_set():
+            t_compute = t0 + (k - 1) * dt + compute_at
+            delay = t_compute - perf()
+            if delay > 0:
+                sleep(delay)
+            now = perf()
+            behind = max(0, int((now - t_compute) / dt))  # periods missed: catch up
+            frames = self._compute(0.0, 1 + behind)
+            k += behind
+            deadline = t0 + k * dt - lead
+            delay = deadline - perf()
+            if delay > 0:
+                sleep(delay)
+            # how late this cycle ran: the later of its two phases (a stall in the first
+            # shows there — the plant catches up and the send deadline moves on)
+            late = perf() - deadline
+            self.lateness.append(late if late > now - t_compute else now - t_compute)
+            self._send_frames(frames)
+            self.t_sent = perf()
+            k += 1
 
     def alive(self) -> bool:
         """The real-time thread runs (False in lock-step, after :meth:`stop`, and after it

@@ -91,7 +91,7 @@ def await_command(rig: VirtualRig, wait: float) -> bool:
         try:
             msg = rig.bus.recv(remaining)
         except can.CanError as exc:
-            rig._receive_error(exc)
+            rig.receive_error(exc)
             return False
         if msg is None:
             return False
