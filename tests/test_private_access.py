@@ -30,18 +30,6 @@ SRC = Path(__file__).resolve().parents[1] / "src" / "pendhil"
 #: (the HIL runtime and the rigs rebuilt around narrow interfaces). Delete an entry when
 #: its reach is gone; never add one: give the owner a public member instead.
 ALLOWED: set[tuple[str, str]] = {
-    # the wall-clock scheduler drives HilRunner (hil/runner.py) through its cycle state
-    # instead of a public cycle(k, t)
-    ("hil/realtime.py", "_begin"),
-    ("hil/realtime.py", "_cycle"),
-    ("hil/realtime.py", "_cycle_lateness"),
-    ("hil/realtime.py", "_k"),
-    ("hil/realtime.py", "_missed_recent"),
-    ("hil/realtime.py", "_predict_through"),
-    ("hil/realtime.py", "_record_frames"),
-    ("hil/realtime.py", "_tripped"),
-    # session_result(self: HilRunner) is HilRunner's method in another file
-    ("hil/report.py", "_flush_hist"),
     # `log` sub-command names topics through Session's private static helper
     ("commands/log.py", "_topic_name"),
     # the native loop takes over the python loop's parts from their insides: FmuPlant's

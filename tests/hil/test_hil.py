@@ -870,14 +870,14 @@ def test_ctrl_c_in_hil_keeps_the_session_as_interrupted(scenario, tmp_path, caps
     from pendhil.hil.runner import HilRunner
     from pendhil.log import open_session
 
-    real = HilRunner._cycle
+    real = HilRunner.cycle
 
-    def cycle(self, k, t, t_start):
+    def cycle(self, k, t):
         if k == 300:
             raise KeyboardInterrupt
-        return real(self, k, t, t_start)
+        return real(self, k, t)
 
-    monkeypatch.setattr(HilRunner, "_cycle", cycle)
+    monkeypatch.setattr(HilRunner, "cycle", cycle)
     rc = cli.main(["hil", "--lockstep", "--duration", "1", "--scenario", str(scenario),
                    "--out", str(tmp_path)])
     assert rc == 130

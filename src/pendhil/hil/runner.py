@@ -24,7 +24,6 @@ import dataclasses
 import logging
 import math
 import time
-from collections import deque
 from collections.abc import Callable, Mapping
 from types import TracebackType
 from typing import Any
@@ -35,14 +34,16 @@ from ..can.profiles import BusProfile
 from ..can.rig import CanRig
 from ..can.virtual_rig import VirtualRig
 from ..loop import ControlLoop, Measurement, Recorder
-from ..stream import BoundedTrace, TimingSamples
+from ..stream import BoundedTrace
 from .buses import SessionBuses, SessionClock
 from .config import LinkConfig, RunnerTiming
 from .guard import GuardedRig
 from .lifecycle import RIG_SILENT, prepare_external_rig
 from .realtime import run_realtime
-from .report import session_result
+from .report import SessionFacts, session_result
 from .result import HilResult, StallView, stall_text
+from .schedule import run_lockstep
+from .stats import CycleStats
 from .timing import RealtimeState
 from .watchdog import SafetyEvent, Watchdog, WatchdogConfig
 
@@ -132,16 +133,12 @@ class HilRunner:
         self.t_safe: float | None = None
         # timing (s) and the plant's trace in bounded memory (``pendhil.stream``)
         bound = timing.exact_samples
-        self.lateness = TimingSamples(bound=bound, thresholds=(1e-3, 3e-3))
-        self.latency = TimingSamples(bound=bound)
-        self.cycle_times = TimingSamples(bound=bound)
+        #: the session's counters: the schedulers' timing and the runner's own
+        self.stats = CycleStats.bounded(bound)
         self.trace = BoundedTrace({"t": 0, "X": 6, "u": 0}, bound=bound,
                                   metrics_options=self.metrics_options, u_nan_as_zero=True)
-        self.overruns = 0
-        self.missed = 0  # deadlines skipped after a stall (real time)
-        self.first_class: dict[int, float] = {}  # class → first receive time (non-OK)
-        self.cycles = 0
-        self._k = 0  # next cycle index (runs continue the session clock)
+        #: the next cycle's index (a second run continues the session clock)
+        self.next_k = 0
         self._begun = False
         # the cycles not yet in the trace (at most HIST_CHUNK): time, plant truth, command
         self.t_hist: list[float] = []
@@ -152,8 +149,6 @@ class HilRunner:
         self.invalid_since: float | None = None  # start of the invalid streak that tripped
         self.cycle_latency = math.nan  # this cycle's sensor-to-command latency (s) or NaN
         self._last_t_sample = math.nan
-        self._cycle_lateness = 0.0  # lateness of the cycle being run (real time), s
-        self._missed_recent: deque[int] = deque(maxlen=8)  # deadlines skipped, last cycles
         self.stopped_controller_at: float | None = None
         self._closed = False
         self._failure_recorded = False
@@ -183,6 +178,8 @@ class HilRunner:
 
     # ---- events ----------------------------------------------------------------------
     def _tripped(self, ev: SafetyEvent) -> None:
+        """A watchdog trip: diagnosed, kept and recorded (the caller enters the safe
+        state)."""
         detail = self._diagnose(ev)
         if detail:
             ev.message = f"{ev.message}: {detail}"
@@ -217,8 +214,9 @@ class HilRunner:
             # a rig thread still stalled has not recorded its lateness yet: how long ago
             # did it last send?
             stall = StallView(
-                worst_lateness=max([*self.lateness.recent(n), self._cycle_lateness]),
-                skipped=sum(self._missed_recent),
+                worst_lateness=max([*self.stats.lateness.recent(n),
+                                    self.stats.current_lateness]),
+                skipped=sum(self.stats.missed_recent),
                 rig_late=max(vrig.lateness.recent(n), default=0.0) if vrig else 0.0,
                 rig_silent=(time.perf_counter() - vrig.t_sent
                             if vrig is not None and math.isfinite(vrig.t_sent) else 0.0),
@@ -277,7 +275,26 @@ class HilRunner:
                 self.recorder.event(t, "warning", "rig.unconfirmed-status", text)
 
     # ---- one cycle -------------------------------------------------------------------
-    def _cycle(self, k: int, t: float, t_start: float) -> None:
+    def cycle(self, k: int, t: float) -> None:
+        """Cycle ``k`` at session time ``t`` (s), as the schedulers call it
+        (:mod:`.schedule`): the rig's health (:meth:`check_rig`), then the control cycle;
+        in lock-step also the session clock, the rig's frames awaited (external rig) and
+        the in-process rig's answer within the cycle."""
+        if not self.lockstep:
+            self.check_rig(t)
+            self._control(t)
+            return
+        self.clock.t = t
+        self.check_rig(t)
+        if self.external:  # await the rig's frames of its cycle k
+            self.can_rig.expect = (k, k % self._status_every == 0)
+        self._control(t)
+        if self.vrig is not None:
+            self.clock.t = t + 0.5 * self.ts  # the rig answers within the cycle
+            self.vrig.step(self.settle)
+        self._record_frames()
+
+    def _control(self, t: float) -> None:
         loop = self.loop
         rig = self.can_rig
         self.guarded.t = t
@@ -329,10 +346,10 @@ class HilRunner:
             # repeated sample's age is not latency)
             if m.t != self._last_t_sample:
                 self.cycle_latency = rig.t_send - m.t
-                self.latency.append(self.cycle_latency)
+                self.stats.latency.append(self.cycle_latency)
             self._last_t_sample = m.t
 
-    def _predict_through(self, missed: int) -> None:
+    def skipped(self, missed: int) -> None:
         """Deadlines skipped after a stall: the valve kept the last command meanwhile, so
         the estimator predicts through each skipped period with it (no measurement) —
         otherwise the next tick's estimate would be ``missed`` periods behind the plant.
@@ -348,7 +365,7 @@ class HilRunner:
     def _record_frames(self) -> None:
         rec = self.recorder
         frames = self.can_rig.drain_log()
-        first = self.first_class
+        first = self.stats.first_class
         for t, i, d, c, rx in frames:
             if rx and c and c not in first:
                 first[c] = t
@@ -367,9 +384,9 @@ class HilRunner:
             self._prepare_external()
         try:
             if self.lockstep:
-                self._run_lockstep(n)
+                self.next_k = run_lockstep(self, self.next_k, n)
             else:
-                self._run_realtime(n)
+                self.next_k = run_realtime(self, self.next_k, n)
         finally:
             if self.vrig is not None:
                 self.vrig.stop()
@@ -407,34 +424,53 @@ class HilRunner:
                 self.recorder.event(t, "error", "hil.ended", self.ended[2])
         return True
 
-    def _begin(self) -> None:
+    def begin(self) -> None:
+        """Before the first cycle of a run: the in-process rig's first frames (once)."""
         if not self._begun and self.vrig is not None:
             self.vrig.begin()
         self._begun = True
 
-    def _run_lockstep(self, n: int) -> None:
-        ts = self.ts
-        vrig = self.vrig
-        self._begin()
-        for k in range(self._k, self._k + n):
-            t = k * ts
-            self.clock.t = t
-            self.check_rig(t)
-            if self.external:  # await the rig's frames of its cycle k
-                self.can_rig.expect = (k, k % self._status_every == 0)
-            self._cycle(k, t, t)
-            if vrig is not None:
-                self.clock.t = t + 0.5 * ts  # the rig answers within the cycle
-                vrig.step(self.settle)
-            self._record_frames()
-            self.cycles += 1
-            if self.should_end(t):
-                self._k = k + 1
-                return
-        self._k += n
+    # ---- the real-time scheduler's calls (:class:`~.realtime.RealtimeCycled`) --------
+    def enter_realtime(self, rt: RealtimeState) -> None:
+        """The scheduling this run got: a receive thread (``threaded_rx`` only) one step
+        below the loop; without one the listener runs in the loop's own thread and must
+        not lower it."""
+        self.rt = rt
+        if rt.fifo and self.can_rig.threaded:
+            self.can_rig.listener.rt_priority = self.timing.rt_priority - 1
 
-    def _run_realtime(self, n: int) -> None:
-        run_realtime(self, n)
+    def start_clock(self, t0: float, k0: int, thread_init: Callable[[], None]) -> None:
+        """Session time 0 at ``perf_counter() == t0``; the in-process rig's thread starts
+        on it, one priority step below the loop, its first cycle after ``k0``."""
+        self.clock.t0 = t0
+        if self.vrig is not None:
+            tm = self.timing
+            fifo = self.rt is not None and self.rt.fifo
+            self.vrig.start_realtime(t0, tm.rig_lead, tm.rt_priority - 1 if fifo else 0,
+                                     k0=k0 + 1, thread_init=thread_init)
+
+    def after_cycle(self, k: int, t: float, lateness: float, cycle_time: float,
+                    overrun: bool) -> None:
+        """A real-time cycle's timing: the overrun streak watchdog (a trip sends SAFE
+        now), the timing record, and every ``timing.record_every`` cycles the CAN frames
+        (~4 a cycle, ≈ 10 µs, after the command is out; in bursts of 16 cycles ~50 frames
+        put 30–50 µs into one cycle)."""
+        ev = self.watchdog.check_overrun(t, overrun)
+        if ev is not None:
+            self._tripped(ev)
+            self.loop.enter_safe()  # sends SAFE now
+            if self.t_safe is None:
+                self.t_safe = self.can_rig.t_send
+        if self.recorder is not None:
+            self.recorder.timing(t, lateness,
+                                 cycle_time if math.isfinite(cycle_time) else 0.0,
+                                 self.cycle_latency, overrun)
+        if k % max(1, int(self.timing.record_every)) == 0:
+            self._record_frames()
+
+    def finish(self) -> None:
+        """After a real-time run's last cycle: the frames not yet recorded."""
+        self._record_frames()
 
     def restart(self) -> None:
         """The explicit restart after a fault: rig faults reset, watchdog and controller
@@ -489,9 +525,24 @@ class HilRunner:
         del self.t_hist[:m], self.plant_hist[:m], self.u_hist[:m]
 
     def result(self) -> HilResult:
-        """The result of the whole session so far (:func:`~.report.session_result`), with
+        """The result of the whole session so far (:func:`~.report.session_result` of the
+        counters and the session's facts), with
         ``ended`` when the run stopped before its duration (a silent external rig)."""
-        r = session_result(self)
+        self._flush_hist()
+        fb, vrig = self.fault_bus, self.vrig
+        facts = SessionFacts(
+            lockstep=self.lockstep, external=self.external, profile=self.profile.name,
+            interface=self.profile.interface, ts=self.ts,
+            metrics_options=self.metrics_options, trace=self.trace, est_hist=self.est_hist,
+            t_safe=self.t_safe, invalid_since=self.invalid_since, events=self.events,
+            rt=self.rt, frame_counts=self.can_rig.frame_counts(),
+            faults=fb.summary() if fb is not None else None,
+            fault_bus=fb.stats() if fb is not None else None,
+            rig=vrig.summary() if vrig is not None else None,
+            rig_lateness_us=(vrig.lateness.percentiles_us(("p50", "p99", "max"))
+                             if vrig is not None and not self.lockstep else None),
+            waits_expired=self.can_rig.waits_expired)
+        r = session_result(self.stats, facts)
         if self.ended is not None:
             r.extra["ended"] = {"t": self.ended[0], "reason": self.ended[1],
                                 "message": self.ended[2]}
