@@ -9,13 +9,15 @@ the valve commands) and inside its time window
 ``corrupt`` byte choice) comes from one seeded ``random.Random``: the same seed and the
 same traffic give the same faults.
 
-Kinds (:data:`KINDS`): ``drop`` (each frame with probability p), ``burst`` (n frames in a
-row, again after ``every`` passed), ``delay`` (d seconds late), ``duplicate``, ``reorder``
-(swap pairs), ``corrupt`` (XOR one byte with mask), ``dlc`` (cut or ``extend`` the
-payload by a byte), ``stuck-counter`` (alive counter frozen, CRC valid), ``flood`` (n
-unknown-ID frames with each frame), ``silence``, ``send-error`` (``send`` raises
-``can.CanOperationError``). Their keys — type, range, unit, default — are the one table
-:data:`KEYS`.
+Kinds (:data:`REGISTRY`, one :class:`FaultKind` each: name, keys, direction, apply):
+``drop`` (each frame with probability p), ``burst`` (n frames in a row, again after
+``every`` passed), ``delay`` (d seconds late), ``duplicate``, ``reorder`` (swap pairs),
+``corrupt`` (XOR one byte with mask), ``dlc`` (cut or ``extend`` the payload by a byte),
+``stuck-counter`` (alive counter frozen, CRC valid), ``flood`` (n unknown-ID frames with
+each frame), ``silence``, ``send-error`` (``send`` raises ``can.CanOperationError``). A
+kind is named once, in its :func:`fault_kind` registration; :data:`KINDS` (the names) and
+:data:`KEYS` (their keys — type, range, unit, default) are read from the registry, so a
+kind without its strategy cannot exist. ARCHITECTURE.md walks through adding one.
 """
 
 from __future__ import annotations
@@ -27,19 +29,16 @@ import random
 from collections import deque
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Literal
 
 import can
 
 from ..errors import PendhilError
 from . import e2e
+from .codec import FrameCodec
 from .contract import ROLES, WireContract, load_contract
 
 logger = logging.getLogger(__name__)
-
-KINDS = ("drop", "burst", "delay", "duplicate", "reorder", "corrupt", "dlc", "stuck-counter",
-         "flood", "silence", "send-error")
-
 
 class FaultParamError(PendhilError):
     """A fault parameter outside its type or range (the message names key and range)."""
@@ -81,29 +80,6 @@ class FaultKey:
         return f"{self._fmt(self.lo)}..{hi}" + (f" {self.unit}" if self.unit else "")
 
 
-#: The parameters of each kind: the ONE table the injection (its defaults), the SPEC
-#: parser (the keys it accepts, their types and ranges, checked before a run) and
-#: ``pendhil hil --help`` (the listing) read. ``corrupt byte`` is further checked against
-#: the DLC of the frames it acts on, ``flood id`` against the DBC's IDs.
-KEYS: dict[str, tuple[FaultKey, ...]] = {
-    "drop": (FaultKey("p", "probability per frame", 0.5, float, 0.0, 1.0),),
-    "burst": (FaultKey("n", "frames dropped in a row", 5, int, 1, 1_000_000),
-              FaultKey("every", "frames passed between bursts (0: one burst only)", 0, int,
-                       0, 1_000_000_000)),
-    "delay": (FaultKey("d", "seconds late", 0.002, float, 0.0, 60.0, "s"),),
-    "duplicate": (),
-    "reorder": (),
-    "corrupt": (FaultKey("byte", "byte index, random when absent", None, int, 0, 7),
-                FaultKey("mask", "XOR mask", 0x5A, int, 1, 0xFF, hex=True)),
-    "dlc": (FaultKey("extend", "add a byte instead of cutting one when 1", 0, int, 0, 1),),
-    "stuck-counter": (),
-    "flood": (FaultKey("n", "unknown-ID frames per frame", 4, int, 1, 64),
-              FaultKey("id", "their 11-bit CAN ID, not one of the DBC's", 0x7FF, int, 0,
-                       0x7FF, hex=True)),
-    "silence": (),
-    "send-error": (),
-}
-_DEFAULTS = {(k, fk.key): fk.default for k, keys in KEYS.items() for fk in keys}
 
 
 @dataclass
@@ -122,10 +98,10 @@ class Fault:
         return t >= self.start and (self.end is None or t < self.end)
 
     def get(self, key: str) -> float:
-        """The parameter ``key`` as given, else its default from :data:`KEYS`."""
+        """The parameter ``key`` as given, else its kind's default (:data:`REGISTRY`)."""
         if key in self.params:
             return float(self.params[key])
-        default = _DEFAULTS[(self.kind, key)]
+        default = REGISTRY[self.kind].default(key)
         if default is None:
             raise KeyError(f"{self.kind}: {key} has no default")
         return float(default)
@@ -134,16 +110,16 @@ class Fault:
         """Raise :class:`FaultParamError` unless kind, frame, window and every parameter
         are within :data:`KEYS` (types, ranges; ``corrupt byte`` below the DLC of every
         frame it acts on, ``flood id`` not an ID of the DBC)."""
-        if self.kind not in KINDS:
+        if self.kind not in REGISTRY:
             raise FaultParamError(f"unknown fault kind {self.kind!r}; one of "
-                                  f"{', '.join(KINDS)}")
+                                  f"{', '.join(REGISTRY)}")
         if self.frame is not None and self.frame not in ROLES:
             raise FaultParamError(f"unknown frame {self.frame!r}; one of {', '.join(ROLES)}")
         if not math.isfinite(self.start) or self.start < 0 or (
                 self.end is not None and not (math.isfinite(self.end) and self.end > self.start)):
             raise FaultParamError(f"{self.describe()}: the window must be finite seconds, "
                                   "0 <= START < END")
-        keys = {fk.key: fk for fk in KEYS[self.kind]}
+        keys = {fk.key: fk for fk in REGISTRY[self.kind].keys}
         for key, value in self.params.items():
             fk = keys.get(key)
             if fk is None:
@@ -171,6 +147,203 @@ class Fault:
         return f"{self.kind}{':' + self.frame if self.frame else ''}@{win}{extra}"
 
 
+# ---- the kinds: one registration each (name, meaning, keys, direction, apply) ----------
+
+#: the frames a kind acts on when its fault names none: ``"rx"`` every frame the rig sends
+#: (received at the controller's end), ``"tx"`` the controller's valve commands
+Direction = Literal["rx", "tx"]
+#: what a kind makes of one frame: (release time s on the session clock, frame) each
+Released = list[tuple[float, can.Message]]
+
+
+@dataclass
+class FaultContext:
+    """What a kind's ``apply`` may use besides the frame: the bus's seeded random source
+    (the same seed and traffic give the same faults), the DBC codecs by ID, and the state
+    a fault keeps across frames (by ``id(fault)``; ``held``: a frame held back, released
+    by the bus when the fault's window closes)."""
+
+    rng: random.Random
+    codecs: dict[int, FrameCodec]
+    held: dict[int, can.Message] = field(default_factory=dict)
+    state: dict[tuple[int, Any], Any] = field(default_factory=dict)
+
+
+#: ``apply(ctx, fault, release, frame)``: the frames to deliver instead of ``frame`` (due
+#: at ``release`` s), counting in ``fault.hits`` the frames it acted on
+Apply = Callable[[FaultContext, "Fault", float, can.Message], Released]
+
+
+@dataclass(frozen=True)
+class FaultKind:
+    """One fault kind: its ``name`` (the SPEC's KIND), what it does, its parameters
+    (:class:`FaultKey`, the one table the injection, the SPEC parser and ``--help``
+    read), its :data:`Direction` and its strategy ``apply``. ``refuses_send``: the send
+    itself fails (``can.CanOperationError``; nothing goes out) — ``apply`` is then not
+    reached for that frame."""
+
+    name: str
+    meaning: str
+    keys: tuple[FaultKey, ...]
+    direction: Direction
+    apply: Apply
+    refuses_send: bool = False
+
+    def default(self, key: str) -> float | None:
+        """The default of parameter ``key`` (None: none). KeyError for an unknown key."""
+        for fk in self.keys:
+            if fk.key == key:
+                return fk.default
+        raise KeyError(f"{self.name} has no key {key!r}")
+
+
+#: name → kind, in registration order (the order of ``--help`` and the completions)
+REGISTRY: dict[str, FaultKind] = {}
+
+
+def fault_kind(name: str, meaning: str, *keys: FaultKey, direction: Direction = "rx",
+               refuses_send: bool = False) -> Callable[[Apply], Apply]:
+    """Register the decorated ``apply`` as the strategy of kind ``name`` (named here
+    only). ``corrupt byte`` is further checked against the DLC of the frames it acts on
+    and ``flood id`` against the DBC's IDs (:meth:`Fault.check`)."""
+    def register(apply: Apply) -> Apply:
+        if name in REGISTRY:
+            raise ValueError(f"fault kind {name!r} registered twice")
+        REGISTRY[name] = FaultKind(name, meaning, tuple(keys), direction, apply,
+                                   refuses_send)
+        return apply
+    return register
+
+
+@fault_kind("drop", "drop each frame with probability p",
+            FaultKey("p", "probability per frame", 0.5, float, 0.0, 1.0))
+def _drop(ctx: FaultContext, f: Fault, rel: float, m: can.Message) -> Released:
+    if ctx.rng.random() < f.get("p"):
+        f.hits += 1
+        return []
+    return [(rel, m)]
+
+
+@fault_kind("burst", "drop n frames in a row, again after every frames passed",
+            FaultKey("n", "frames dropped in a row", 5, int, 1, 1_000_000),
+            FaultKey("every", "frames passed between bursts (0: one burst only)", 0, int,
+                     0, 1_000_000_000))
+def _burst(ctx: FaultContext, f: Fault, rel: float, m: can.Message) -> Released:
+    key = (id(f), "left")
+    left = ctx.state.get(key)
+    if left is None:
+        left = int(f.get("n"))
+    if left > 0:
+        ctx.state[key] = left - 1
+        f.hits += 1
+        return []
+    every = int(f.get("every"))
+    if every > 0:
+        gap = ctx.state.get((id(f), "gap"), 0) + 1
+        if gap >= every:
+            ctx.state[key] = int(f.get("n"))
+            gap = 0
+        ctx.state[(id(f), "gap")] = gap
+    return [(rel, m)]
+
+
+@fault_kind("delay", "deliver each frame d seconds late",
+            FaultKey("d", "seconds late", 0.002, float, 0.0, 60.0, "s"))
+def _delay(ctx: FaultContext, f: Fault, rel: float, m: can.Message) -> Released:
+    f.hits += 1
+    return [(rel + f.get("d"), m)]
+
+
+@fault_kind("duplicate", "deliver each frame twice")
+def _duplicate(ctx: FaultContext, f: Fault, rel: float, m: can.Message) -> Released:
+    f.hits += 1
+    return [(rel, _copy(m)), (rel, m)]
+
+
+@fault_kind("reorder", "swap each pair of frames")
+def _reorder(ctx: FaultContext, f: Fault, rel: float, m: can.Message) -> Released:
+    held = ctx.held.pop(id(f), None)
+    if held is None:
+        ctx.held[id(f)] = m
+        f.hits += 1
+        return []
+    return [(rel, m), (rel, held)]
+
+
+@fault_kind("corrupt", "XOR one byte of each frame with mask",
+            FaultKey("byte", "byte index, random when absent", None, int, 0, 7),
+            FaultKey("mask", "XOR mask", 0x5A, int, 1, 0xFF, hex=True))
+def _corrupt(ctx: FaultContext, f: Fault, rel: float, m: can.Message) -> Released:
+    m = _copy(m)
+    data = bytearray(m.data)
+    if data:
+        i = int(f.get("byte")) if "byte" in f.params else ctx.rng.randrange(len(data))
+        if i < len(data):  # (a frame the dlc fault cut short: unharmed)
+            data[i] ^= int(f.get("mask"))
+            m.data = data
+            f.hits += 1
+    return [(rel, m)]
+
+
+@fault_kind("dlc", "cut the payload by a byte (or extend it)",
+            FaultKey("extend", "add a byte instead of cutting one when 1", 0, int, 0, 1))
+def _dlc(ctx: FaultContext, f: Fault, rel: float, m: can.Message) -> Released:
+    m = _copy(m)
+    data = bytearray(m.data)
+    # classical CAN carries at most 8 bytes: an 8-byte frame is cut instead
+    grow = f.get("extend") and len(data) < 8
+    m.data = data + b"\0" if grow else data[:-1]
+    m.dlc = len(m.data)
+    f.hits += 1
+    return [(rel, m)]
+
+
+@fault_kind("stuck-counter", "freeze the E2E alive counter (CRC still valid)")
+def _stuck_counter(ctx: FaultContext, f: Fault, rel: float, m: can.Message) -> Released:
+    codec = ctx.codecs.get(m.arbitration_id)
+    if codec is not None and len(m.data) == codec.length:
+        sk = (id(f), m.arbitration_id)
+        if sk not in ctx.state:
+            ctx.state[sk] = m.data[1] & 0x0F
+        m = _copy(m)
+        data = bytearray(m.data)
+        e2e.protect(data, ctx.state[sk], codec.data_ids)
+        m.data = data
+        f.hits += 1
+    return [(rel, m)]
+
+
+@fault_kind("flood", "n unknown-ID frames with each frame",
+            FaultKey("n", "unknown-ID frames per frame", 4, int, 1, 64),
+            FaultKey("id", "their 11-bit CAN ID, not one of the DBC's", 0x7FF, int, 0,
+                     0x7FF, hex=True))
+def _flood(ctx: FaultContext, f: Fault, rel: float, m: can.Message) -> Released:
+    n = int(f.get("n"))
+    fid = int(f.get("id"))
+    out: Released = [(rel, can.Message(arbitration_id=fid, data=bytes(8),
+                                       is_extended_id=False)) for _ in range(n)]
+    f.hits += n
+    return [*out, (rel, m)]
+
+
+@fault_kind("silence", "swallow every frame")
+def _silence(ctx: FaultContext, f: Fault, rel: float, m: can.Message) -> Released:
+    f.hits += 1
+    return []
+
+
+@fault_kind("send-error", "the controller's send raises can.CanOperationError",
+            direction="tx", refuses_send=True)
+def _send_error(ctx: FaultContext, f: Fault, rel: float, m: can.Message) -> Released:
+    return [(rel, m)]  # (not reached: the send refuses before any kind applies)
+
+
+#: the kinds' names, in registration order
+KINDS: tuple[str, ...] = tuple(REGISTRY)
+#: the parameters of each kind, from the registry
+KEYS: dict[str, tuple[FaultKey, ...]] = {k.name: k.keys for k in REGISTRY.values()}
+
+
 class FaultBus(can.BusABC):
     """Wraps ``inner``; applies ``faults`` to what passes. Timing of the wrapper itself
     is negligible against a 1 ms cycle (no threads; delayed frames wait in a heap and are
@@ -186,15 +359,13 @@ class FaultBus(can.BusABC):
         self.rng = random.Random(seed)
         self.contract = contract or load_contract()
         self._ids = {r: c.frame_id for r, c in self.contract.frames.items()}
-        self._codec_by_id = self.contract.by_id
+        #: the kinds' random source, codecs and state across frames
+        self._ctx = FaultContext(self.rng, self.contract.by_id)
+        self._held = self._ctx.held  # reorder: one frame held per fault
         self._ready: deque[can.Message] = deque()
         self._delayed: list[tuple[float, int, can.Message]] = []  # received, held back
         self._delayed_tx: list[tuple[float, int, can.Message]] = []  # sent, held back
         self._seq = 0
-        self._held: dict[int, can.Message] = {}  # reorder: one frame held per fault
-        self._burst: dict[int, int] = {}  # burst: frames left to drop per fault
-        self._burst_gap: dict[int, int] = {}
-        self._stuck: dict[tuple[int, int], int] = {}  # stuck counter value per (fault, id)
         self.channel_info = f"faults({getattr(inner, 'channel_info', '?')})"
         #: delayed frames the inner bus refused when they were due (lost, logged)
         self.delayed_send_errors = 0
@@ -214,8 +385,8 @@ class FaultBus(can.BusABC):
         for f in self.faults:
             if not f.active(t):
                 continue
-            if f.frame is None:  # "all": every frame of the rig; send-error: our commands
-                if (direction == "tx") != (f.kind == "send-error"):
+            if f.frame is None:  # every frame of the kind's direction (FaultKind.direction)
+                if REGISTRY[f.kind].direction != direction:
                     continue
             elif self._ids[f.frame] != fid:
                 continue
@@ -223,88 +394,16 @@ class FaultBus(can.BusABC):
         return out
 
     # ---- the fault actions ----------------------------------------------------------
-    def _mangle(self, msg: can.Message, faults: list[Fault], t: float) -> list[tuple[float,
-                                                                                   can.Message]]:
-        """Apply faults to one frame: a list of (release time, frame) to deliver."""
-        out = [(t, msg)]
+    def _mangle(self, msg: can.Message, faults: list[Fault], t: float) -> Released:
+        """Apply faults to one frame, in their order, each kind's strategy to what the
+        ones before it delivered: a list of (release time, frame) to deliver."""
+        out: Released = [(t, msg)]
+        ctx = self._ctx
         for f in faults:
-            k = f.kind
-            key = id(f)
-            new: list[tuple[float, can.Message]] = []
+            apply = REGISTRY[f.kind].apply
+            new: Released = []
             for rel, m in out:
-                if k == "silence":
-                    f.hits += 1
-                    continue
-                if k == "drop":
-                    if self.rng.random() < f.get("p"):
-                        f.hits += 1
-                        continue
-                elif k == "burst":
-                    left = self._burst.get(key)
-                    if left is None:
-                        left = int(f.get("n"))
-                    if left > 0:
-                        self._burst[key] = left - 1
-                        f.hits += 1
-                        continue
-                    every = int(f.get("every"))
-                    if every > 0:
-                        gap = self._burst_gap.get(key, 0) + 1
-                        if gap >= every:
-                            self._burst[key] = int(f.get("n"))
-                            gap = 0
-                        self._burst_gap[key] = gap
-                elif k == "delay":
-                    f.hits += 1
-                    rel = rel + f.get("d")
-                elif k == "duplicate":
-                    f.hits += 1
-                    new.append((rel, _copy(m)))
-                elif k == "reorder":
-                    held = self._held.pop(key, None)
-                    if held is None:
-                        self._held[key] = m
-                        f.hits += 1
-                        continue
-                    new.append((rel, m))
-                    m = held
-                elif k == "corrupt":
-                    m = _copy(m)
-                    data = bytearray(m.data)
-                    if data:
-                        i = int(f.get("byte")) if "byte" in f.params else \
-                            self.rng.randrange(len(data))
-                        if i < len(data):  # (a frame the dlc fault cut short: unharmed)
-                            data[i] ^= int(f.get("mask"))
-                            m.data = data
-                            f.hits += 1
-                elif k == "dlc":
-                    m = _copy(m)
-                    data = bytearray(m.data)
-                    # classical CAN carries at most 8 bytes: an 8-byte frame is cut instead
-                    grow = f.get("extend") and len(data) < 8
-                    m.data = data + b"\0" if grow else data[:-1]
-                    m.dlc = len(m.data)
-                    f.hits += 1
-                elif k == "stuck-counter":
-                    codec = self._codec_by_id.get(m.arbitration_id)
-                    if codec is not None and len(m.data) == codec.length:
-                        sk = (key, m.arbitration_id)
-                        if sk not in self._stuck:
-                            self._stuck[sk] = m.data[1] & 0x0F
-                        m = _copy(m)
-                        data = bytearray(m.data)
-                        e2e.protect(data, self._stuck[sk], codec.data_ids)
-                        m.data = data
-                        f.hits += 1
-                elif k == "flood":
-                    n = int(f.get("n"))
-                    fid = int(f.get("id"))
-                    for _ in range(n):
-                        new.append((rel, can.Message(arbitration_id=fid, data=bytes(8),
-                                                     is_extended_id=False)))
-                    f.hits += n
-                new.append((rel, m))
+                new.extend(apply(ctx, f, rel, m))
             out = new
         return out
 
@@ -312,10 +411,10 @@ class FaultBus(can.BusABC):
     def send(self, msg: can.Message, timeout: float | None = None) -> None:
         t = self.clock()
         faults = self._applicable(msg, t, "tx")
-        if any(f.kind == "send-error" for f in faults):
-            for f in faults:
-                if f.kind == "send-error":
-                    f.hits += 1
+        refusing = [f for f in faults if REGISTRY[f.kind].refuses_send]
+        if refusing:
+            for f in refusing:
+                f.hits += 1
             raise can.CanOperationError("injected send error")
         for rel, m in self._mangle(msg, faults, t):
             if rel > t:  # a delayed command: handed over by a later send or recv
@@ -329,7 +428,7 @@ class FaultBus(can.BusABC):
         t = self.clock()
         if self._held:  # a reorder window closed with a frame held back: deliver it late
             for f in self.faults:
-                if f.kind == "reorder" and not f.active(t) and id(f) in self._held:
+                if not f.active(t) and id(f) in self._held:
                     self._ready.append(self._held.pop(id(f)))
         self._release(t)
         if self._ready:
