@@ -288,11 +288,11 @@ def test_a_second_controller_with_the_key_ends_both_in_the_safe_state():
     # has the key, so its frames authenticate — the second-sender checks catch it: its
     # sync moves the epoch on (the first controller's frames then fail the MAC) and the
     # first controller sees valve frames it did not send.
-    from pendhil.can.rig import CanRig
+    from pendhil.can.controller_node import ControllerNode
 
     runner = _lockstep_runner()
     intruder_bus = can.Bus(interface="virtual", channel=runner.buses.control.channel_id)
-    intruder = CanRig(intruder_bus, key=KEY)
+    intruder = ControllerNode(intruder_bus, key=KEY)
     vrig = runner.vrig
     assert vrig is not None
 

@@ -1,4 +1,4 @@
-"""CanRig over a real python-can bus: classification, SI values, staleness, valve frames.
+"""ControllerNode over a real python-can bus: classification, SI values, staleness, valve frames.
 
 Written once, run on every interface: python-can ``virtual`` here, SocketCAN ``vcan0``
 where it exists (skipped with the reason otherwise). The frames the "rig" sends are built
@@ -17,11 +17,11 @@ import pytest
 from cantools.autosar.end_to_end import compute_profile2_crc
 
 from pendhil.can.contract import load_contract
+from pendhil.can.controller_node import ControllerNode
 from pendhil.can.e2e import FrameClass
 from pendhil.can.faults import Fault, FaultBus
 from pendhil.can.node import ARM_FRAMES, RESET_FRAMES
 from pendhil.can.profiles import socketcan_unavailable
-from pendhil.can.rig import CanRig
 from pendhil.can.secoc import load_key, published_key_file
 from pendhil.plant import PendulumParams
 
@@ -99,7 +99,7 @@ class Clock:
 
 
 def _rig(pair, clock, **kw):
-    return CanRig(pair.ctrl, clock=clock, settle=pair.settle, **kw, key=KEY)
+    return ControllerNode(pair.ctrl, clock=clock, settle=pair.settle, **kw, key=KEY)
 
 
 def test_read_gives_si_values_from_the_frames(pair):
@@ -262,7 +262,7 @@ def test_safe_latches_and_restart_is_explicit(pair):
 def test_send_errors_are_counted_not_raised(pair):
     clock = Clock()
     bus = FaultBus(pair.ctrl, [Fault("send-error", "valve", 0.0, 0.0025)], clock=clock)
-    rig = CanRig(bus, clock=clock, settle=pair.settle, key=KEY)
+    rig = ControllerNode(bus, clock=clock, settle=pair.settle, key=KEY)
     for k in range(4):
         clock.t = k * 0.001
         rig.write(0.5)
@@ -310,7 +310,7 @@ class _FlakyBus(can.BusABC):
 
 def test_listener_thread_survives_bus_errors(pair):
     flaky = _FlakyBus(pair.ctrl)
-    rig = CanRig(flaky, threaded=True, key=KEY)
+    rig = ControllerNode(flaky, threaded=True, key=KEY)
     try:
         for k in range(20):
             _send(pair.rig, "Encoder", ENC, k & 15)

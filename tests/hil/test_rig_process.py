@@ -366,12 +366,12 @@ def test_the_in_process_bus_is_refused_for_a_rig_in_another_process(argv, capsys
 def _controller(bus: Path):
     """A CanRig of this test process on the profile's bus (a controller that sends a few
     commands and then disappears)."""
+    from pendhil.can.controller_node import ControllerNode
     from pendhil.can.profiles import load_profile
-    from pendhil.can.rig import CanRig
 
     profile = load_profile(bus)
     b = profile.open()
-    return b, CanRig(b, key=profile.key())
+    return b, ControllerNode(b, key=profile.key())
 
 
 def _hil_run(bus: Path, scenario: Path, tmp_path: Path, *extra: str

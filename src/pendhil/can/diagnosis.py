@@ -16,12 +16,12 @@ from .e2e import FrameClass
 from .listener import CONFIRM_FRAMES, SAFETY_FAULTS
 
 if TYPE_CHECKING:
-    from .rig import CanRig
+    from .controller_node import ControllerNode
 
 
-def staleness(rig: CanRig) -> str:
+def staleness(rig: ControllerNode) -> str:
     """Why the measurement is (or is not) stale: the age of each sensor sample at the
-    last :meth:`CanRig.read` against ``max_age``, whether a frame was held back on the way
+    last :meth:`ControllerNode.read` against ``max_age``, whether a frame was held back on the way
     (confirmed or not), and the last frame rejected per sensor frame."""
     now = rig.clock()
     parts = []
@@ -50,7 +50,7 @@ def staleness(rig: CanRig) -> str:
     return "; ".join(parts) + f" (limit {rig.max_age * 1e3:.1f} ms)"
 
 
-def sensor_flags(rig: CanRig, name: str, values: tuple[float, ...]) -> str:
+def sensor_flags(rig: ControllerNode, name: str, values: tuple[float, ...]) -> str:
     """What in a sensor sample itself makes it invalid ('' when nothing): a valid bit the
     rig cleared, or a saturated encoder position."""
     c = rig.contract
@@ -67,7 +67,7 @@ def sensor_flags(rig: CanRig, name: str, values: tuple[float, ...]) -> str:
     return "".join(f", {t}" for t in out)
 
 
-def status_staleness(rig: CanRig) -> str:
+def status_staleness(rig: ControllerNode) -> str:
     """How long ago the last rig status frame (the heartbeat) arrived against
     ``status_max_age`` (the text of a ``status-timeout`` trip)."""
     st = rig.status()
@@ -79,10 +79,10 @@ def status_staleness(rig: CanRig) -> str:
     return f"last RigStatus frame {(now - st.t_rx) * 1e3:.1f} ms ago {limit}"
 
 
-def unconfirmed_status(rig: CanRig) -> str | None:
+def unconfirmed_status(rig: ControllerNode) -> str | None:
     """A fault that the newest RigStatus reports but fewer than CONFIRM_FRAMES status
     frames in a row confirmed, in words ("unconfirmed: …"); None when there is none
-    (no fault, or confirmed: then :meth:`CanRig.rig_fault` returns it)."""
+    (no fault, or confirmed: then :meth:`ControllerNode.rig_fault` returns it)."""
     st = rig.status()
     run = rig.listener.status_run
     if st is None or run == 0 or run >= CONFIRM_FRAMES:

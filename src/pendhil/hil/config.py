@@ -51,7 +51,7 @@ class RunnerTiming:
 class LinkConfig:
     """The link between loop and rig: ``lockstep`` (deterministic, the rig answers within
     the cycle) or real time; injected ``faults`` (seeded by ``seed``); ``max_age`` (s) the
-    oldest sample the CanRig accepts (None: its default); the rig's own command timeout
+    oldest sample the ControllerNode accepts (None: its default); the rig's own command timeout
     ``cmd_timeout`` (s); ``rig_options``: further keyword arguments of the VirtualRig."""
 
     lockstep: bool = False

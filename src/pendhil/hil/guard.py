@@ -1,19 +1,19 @@
-"""The CanRig as the HIL loop sees it: every measurement checked by the watchdog first."""
+"""The ControllerNode as the HIL loop sees it: every measurement checked by the watchdog first."""
 
 from __future__ import annotations
 
 from collections.abc import Callable
 
-from ..can.rig import CanRig
+from ..can.controller_node import ControllerNode
 from ..loop import Measurement
 from .watchdog import SafetyEvent, Watchdog
 
 
 class GuardedRig:
-    """The CanRig as the loop sees it: :meth:`read` runs the watchdog's checks on each
+    """The ControllerNode as the loop sees it: :meth:`read` runs the watchdog's checks on each
     measurement and latches the safe state at once, so the same tick's write is SAFE."""
 
-    def __init__(self, rig: CanRig, watchdog: Watchdog, on_trip: Callable[[SafetyEvent],
+    def __init__(self, rig: ControllerNode, watchdog: Watchdog, on_trip: Callable[[SafetyEvent],
                                                                         None]) -> None:
         self.rig = rig
         self.watchdog = watchdog

@@ -3,8 +3,8 @@ reset handshake, and the end of a run (drivers/README.md, "The rig's lifecycle")
 
 * **Start** (:func:`prepare_external_rig`): the controller first listens for the rig's
   heartbeat (up to :data:`STATUS_WAIT` s). A rig in SAFE needs the arming run (the first
-  ``ARM_FRAMES − 1`` commands are not applied, and :meth:`CanRig.applied` says so). A rig
-  in FAULT gets the reset handshake (:meth:`CanRig.restart`: a new freshness epoch, 3 SAFE
+  ``ARM_FRAMES − 1`` commands are not applied, and :meth:`ControllerNode.applied` says so). A rig
+  in FAULT gets the reset handshake (:meth:`ControllerNode.restart`: a new freshness epoch, 3 SAFE
   frames, the FaultReset edge) when that is safe by default — the only latched fault is
   ``CmdTimeout`` (the previous controller went away; the valve is neutral, nothing on the
   rig is wrong) — or when the user asked with ``--reset-rig``; any other latched fault
@@ -24,7 +24,7 @@ from __future__ import annotations
 import time
 
 from ..can.contract import STATE_FAULT, STATE_SAFE
-from ..can.rig import CanRig, RigStatus
+from ..can.controller_node import ControllerNode, RigStatus
 from ..errors import PendhilError
 
 #: How long (s) the controller listens for the rig's heartbeat before its first command.
@@ -41,7 +41,7 @@ class RigStateError(PendhilError):
     """The external rig is in a state the controller may not start from."""
 
 
-def await_status(rig: CanRig, wait: float, *, confirmed: bool = True) -> RigStatus | None:
+def await_status(rig: ControllerNode, wait: float, *, confirmed: bool = True) -> RigStatus | None:
     """Poll the bus until a RigStatus arrived (``confirmed``: two consecutive ones, or
     one that reports no fault) or ``wait`` s passed; the newest status or None."""
     deadline = time.perf_counter() + wait
@@ -56,7 +56,8 @@ def await_status(rig: CanRig, wait: float, *, confirmed: bool = True) -> RigStat
         time.sleep(0.002)
 
 
-def prepare_external_rig(rig: CanRig, *, reset: bool, wait: float = STATUS_WAIT) -> str | None:
+def prepare_external_rig(rig: ControllerNode, *, reset: bool,
+                         wait: float = STATUS_WAIT) -> str | None:
     """What the controller does before its first command to an external rig (module
     doc); returns a sentence for the session's events (None: nothing to say — no
     heartbeat yet, the status timeout will tell). Raises :class:`RigStateError`."""

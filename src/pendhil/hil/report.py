@@ -25,7 +25,8 @@ class SessionFacts:
 
     ``trace``: the plant truth (every cycle, flushed); ``est_hist``: (t s, x̂, u V) per
     cycle when there is no plant truth (an external rig); ``frame_counts``: the
-    controller side's link and frame counts (:meth:`~pendhil.can.rig.CanRig.frame_counts`);
+    controller side's link and frame counts
+    (:meth:`~pendhil.can.controller_node.ControllerNode.frame_counts`);
     ``faults``/``fault_bus``: the fault injector's summary and stats (None: no injector);
     ``rig``/``rig_lateness_us``: the in-process rig's summary and, in real time, its
     thread's wake-up lateness percentiles (None: no in-process rig); ``waits_expired``:

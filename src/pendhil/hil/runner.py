@@ -1,4 +1,4 @@
-"""The 1 kHz hardware-in-the-loop runner: ControlLoop over a CanRig, watchdog, timing, log.
+"""The 1 kHz hardware-in-the-loop runner: ControlLoop over a ControllerNode, watchdog, timing, log.
 
 One cycle (period ``ts``, the valve frame's cycle time in the DBC):
 
@@ -30,8 +30,8 @@ from typing import Any
 
 import numpy as np
 
+from ..can.controller_node import ControllerNode
 from ..can.profiles import BusProfile
-from ..can.rig import CanRig
 from ..can.virtual_rig import VirtualRig
 from ..loop import ControlLoop, Measurement, Recorder
 from ..stream import BoundedTrace
@@ -56,7 +56,7 @@ logger = logging.getLogger(__name__)
 
 
 class HilRunner:
-    """Owns one HIL session: buses, CanRig, optional VirtualRig, loop, watchdog, log; a
+    """Owns one HIL session: buses, ControllerNode, optional VirtualRig, loop, watchdog, log; a
     context manager (:meth:`close` on exit).
 
     ``make_plant()`` returns a fresh plant (``pendhil.cosim.FmuPlant``) for the virtual
@@ -111,7 +111,7 @@ class HilRunner:
             # times from the frames' bus timestamps) — a separate receive thread costs a GIL
             # hand-over per frame, which on a loaded machine made a quarter of the samples
             # miss their cycle; ``threaded_rx`` restores the python-can Notifier thread
-            self.can_rig = CanRig(self.buses.control, clock=self.clock,
+            self.can_rig = ControllerNode(self.buses.control, clock=self.clock,
                                   max_age=link.max_age,
                                   threaded=timing.threaded_rx and not self.lockstep,
                                   params=params, settle=self.settle,
@@ -250,7 +250,7 @@ class HilRunner:
     def check_rig(self, t: float) -> None:
         """Once per real-time cycle: a dead rig thread (:attr:`VirtualRig.failure`)
         trips ``rig-failure`` and the loop enters the safe state at once; a RigStatus
-        fault not yet confirmed (:meth:`CanRig.unconfirmed_status`) is recorded as a
+        fault not yet confirmed (:meth:`ControllerNode.unconfirmed_status`) is recorded as a
         warning event each time its text changes."""
         vrig = self.vrig
         if vrig is not None and vrig.failure is not None and self.watchdog.tripped is None:

@@ -14,7 +14,7 @@ Trips (reason strings, also the ``safety_events`` of ``pendhil hil --json``):
 * ``rig-fault`` — the rig's own report (a safety fault bit or state FAULT in its status
   frame), and ``status-timeout`` — no status frame (the rig's heartbeat) within the
   timeout, and ``second-sender`` — a frame of the controller's own IDs it did not send —
-  all from :meth:`pendhil.can.rig.CanRig.rig_fault`.
+  all from :meth:`pendhil.can.controller_node.ControllerNode.rig_fault`.
 
 After a trip the loop stays safe (valve neutral, SAFE frames, controller held) until an
 explicit restart; the watchdog never clears itself.

@@ -1,16 +1,17 @@
-"""``CanRig``: the control loop's rig over any ``can.BusABC`` (the controller node).
+"""``ControllerNode``: the control loop's rig over any ``can.BusABC`` — the controller's
+side of the bus (the rig's side is :class:`~.virtual_rig.VirtualRig`, or a real rig node).
 
 Receive side: :class:`~pendhil.can.listener.RigListener` (classification, the newest
 sample per frame, its sample time reconstructed from SampleTime, evidence over consecutive
 frames); a python-can ``Notifier`` thread may run it (``threaded=True``). Without the
-thread (the default, lock-step and the HIL runner's real time) :meth:`CanRig.read`
+thread (the default, lock-step and the HIL runner's real time) :meth:`ControllerNode.read`
 hands the bus's queue to the listener itself (``recv(0)`` until empty — one bounded pass
 per cycle, never a spin); in real time the receive times then come from the frames' bus
 timestamps (``bus_timestamps=True``).
 
-Send side: :meth:`CanRig.write` sends exactly one valve frame per call, authenticated
+Send side: :meth:`ControllerNode.write` sends exactly one valve frame per call, authenticated
 (:class:`~pendhil.can.secoc.CommandSigner`: a ``FreshnessSync`` before the first frame and
-in every :meth:`CanRig.restart`, then a truncated AES-CMAC in every ValveCmd), and advances
+in every :meth:`ControllerNode.restart`, then a truncated AES-CMAC in every ValveCmd), and advances
 the alive counter there — the loop is the only source of commands, so when the controller
 dies the frames stop and the rig's own command timeout takes the valve to neutral. No
 ``send_periodic`` anywhere.
@@ -57,7 +58,8 @@ from .lockstep import await_rig_cycle, cycle_stamp_us
 from .node import ARM_FRAMES, RESET_FRAMES
 from .secoc import CommandSigner
 
-__all__ = ["CONFIRM_FRAMES", "DRIFT", "SAFETY_FAULTS", "CanRig", "FrameStats", "RigListener",
+__all__ = ["CONFIRM_FRAMES", "DRIFT", "SAFETY_FAULTS", "CanRig", "ControllerNode", "FrameStats",
+           "RigListener",
            "RigStatus", "Slot"]
 
 
@@ -72,7 +74,7 @@ class RigStatus:
     t_rx: float
 
 
-class CanRig:
+class ControllerNode:
     """``loop.Rig`` over a python-can bus: valve frames out, sensor frames in.
 
     ``clock`` is the session clock (s): wall time since start in real time, the virtual
@@ -460,3 +462,6 @@ class CanRig:
             self._notifier = None
 
 
+#: deprecated: the name of :class:`ControllerNode` before it said which side it is on
+#: (``pendhil.can.CanRig`` in older scripts); use ControllerNode
+CanRig = ControllerNode
