@@ -65,7 +65,7 @@ def codec_and_crc(repeat: int, n: int = 20000) -> dict[str, float]:
     msg = cantools.database.load_file(str(dbc_path())).get_message_by_name("Encoder")
     values = {s.name: 0 for s in msg.signals}
     values.update(Position=0.0123, Angle=0.01, PositionValid=1, AngleValid=1,
-                  SampleTime=0.001234)
+                  Encoder_SampleTime=0.001234)
     after = [values[s.name] for s in msg.signals][2:]  # the signals after CRC, Counter
     data = bytes(codec.pack_values(3, *after))
     return {

@@ -73,7 +73,7 @@ def _e2e(name: str, values: dict, counter: int) -> bytes:
     msg = DB.get_message_by_name(name)
     codec = CONTRACT.by_id[msg.frame_id]
     data = bytearray(msg.encode({**{s.name: 0 for s in msg.signals}, **values,
-                                 "Counter": counter, "CRC": 0}))
+                                 f"{name}_Counter": counter, f"{name}_CRC": 0}))
     data[0] = compute_profile2_crc(bytes(data), codec.data_ids[counter])
     return bytes(data)
 
@@ -128,9 +128,9 @@ def test_measurement_time_is_the_encoders_sample_time(pair):
     def frames(k, stamp_ms, counter, which=("Encoder", "Pressure")):
         stamp = stamp_ms * 1e-3
         if "Encoder" in which:
-            _send(pair.rig, "Encoder", {**ENC, "SampleTime": stamp}, counter)
+            _send(pair.rig, "Encoder", {**ENC, "Encoder_SampleTime": stamp}, counter)
         if "Pressure" in which:
-            _send(pair.rig, "Pressure", {**PRES, "SampleTime": (round(stamp * 1e6) >> 8)
+            _send(pair.rig, "Pressure", {**PRES, "Pressure_SampleTime": (round(stamp * 1e6) >> 8)
                                          * 256e-6}, counter)
         time.sleep(pair.settle)
         clock.t = k * 1e-3
@@ -224,7 +224,7 @@ def test_write_sends_one_protected_frame_per_call(pair):
     for k, u in enumerate([0.0, 1.2345, -6.0, 7.0]):
         rig.write(u)
         sig, msg = _recv_valve(pair)
-        assert sig["Counter"] == k
+        assert sig["ValveCmd_Counter"] == k
         assert msg.data[0] == compute_profile2_crc(bytes(msg.data),
                                                    CONTRACT.valve.data_ids[k])
         assert sig["Enable"] == 1
@@ -333,8 +333,8 @@ def test_virtual_rig_stamps_both_sensor_frames_with_one_clock_reading():
     from pendhil.can.virtual_rig import VirtualRig
     from pendhil.cosim.plant import FmuPlant
 
-    enc_sig = DB.get_message_by_name("Encoder").get_signal_by_name("SampleTime")
-    pres_sig = DB.get_message_by_name("Pressure").get_signal_by_name("SampleTime")
+    enc_sig = DB.get_message_by_name("Encoder").get_signal_by_name("Encoder_SampleTime")
+    pres_sig = DB.get_message_by_name("Pressure").get_signal_by_name("Pressure_SampleTime")
     assert enc_sig.scale * 2 ** enc_sig.length == pytest.approx(pres_sig.scale
                                                                  * 2 ** pres_sig.length)
     ch = f"stamps-{uuid.uuid4().hex[:8]}"
@@ -359,8 +359,8 @@ def test_virtual_rig_stamps_both_sensor_frames_with_one_clock_reading():
             if m.arbitration_id == 0x111]
     assert len(enc) == len(pres) == 301
     for k, (e, p) in enumerate(zip(enc, pres, strict=True)):
-        assert e["SampleTime"] == (k * 1000) % 65536  # rig time k ms in µs, wrapped
-        assert p["SampleTime"] == e["SampleTime"] >> 8
+        assert e["Encoder_SampleTime"] == (k * 1000) % 65536  # rig time k ms in µs, wrapped
+        assert p["Pressure_SampleTime"] == e["Encoder_SampleTime"] >> 8
 
 
 def test_a_saturated_position_is_not_a_measurement(pair):
@@ -407,7 +407,7 @@ def test_one_forged_rig_status_is_no_diagnosis(pair):
 
 
 def _enc_at(pair, counter, stamp):
-    _send(pair.rig, "Encoder", {**ENC, "SampleTime": stamp}, counter)
+    _send(pair.rig, "Encoder", {**ENC, "Encoder_SampleTime": stamp}, counter)
 
 
 def test_one_forged_sample_time_neither_moves_the_baseline_nor_is_held_back(pair):
@@ -421,7 +421,7 @@ def test_one_forged_sample_time_neither_moves_the_baseline_nor_is_held_back(pair
         us = round((clock.t + stamp_offset) * 1e6) % 65536
         _enc_at(pair, k & 15, us * 1e-6)
         us_p = round(clock.t * 1e6) % 65536  # the pressure frames stay genuine
-        _send(pair.rig, "Pressure", {**PRES, "SampleTime": (us_p >> 8) * 256e-6}, k & 15)
+        _send(pair.rig, "Pressure", {**PRES, "Pressure_SampleTime": (us_p >> 8) * 256e-6}, k & 15)
         rig.read()
         k += 1
 

@@ -35,13 +35,14 @@ def test_dbc_has_the_contracted_frames():
     assert db.get_message_by_name("RigStatus").cycle_time == 10
     for m in db.messages:
         if m.name == "FreshnessSync":  # on event, its MAC protects it (no E2E)
-            assert [s.name for s in m.signals] == ["Epoch", "Mac"] and m.length == 8
+            assert [s.name for s in m.signals] == ["Epoch", "FreshnessSync_Mac"] and \
+                m.length == 8
             continue
         assert m.cycle_time, m.name
-        assert m.signals[0].name == "CRC" and m.signals[1].name == "Counter"
+        assert m.signals[0].name == f"{m.name}_CRC" and m.signals[1].name == f"{m.name}_Counter"
     # classic 8-byte frames only, the valve command's MAC in its last 4 bytes
     assert all(m.length <= 8 for m in db.messages)
-    mac = valve.get_signal_by_name("Mac")
+    mac = valve.get_signal_by_name("ValveCmd_Mac")
     assert (valve.length, mac.start, mac.length) == (8, 32, 32)
     # the encoder resolutions the comments document
     enc = db.get_message_by_name("Encoder")
@@ -95,7 +96,7 @@ def test_encode_matches_cantools(role):
         ref = msg.encode(phys, strict=True)
         assert bytes(codec.encode(phys)) == ref
         # the positional hot-path packer gives the same bytes once CRC/counter are applied
-        counter = int(phys["Counter"])
+        counter = int(phys[f"{msg.name}_Counter"])
         fast = codec.pack_values(counter, *[phys[s.name] for s in msg.signals[2:]])
         assert bytes(fast[1:]) == ref[1:]
 
@@ -122,9 +123,11 @@ def test_every_crc_counter_and_valid_bit_is_commented():
     db = cantools.database.load_file(str(CONTRACT.path), strict=True)
     for msg in db.messages:
         for sig in msg.signals:
-            if sig.name in ("CRC", "Counter") or sig.name.endswith("Valid"):
+            if sig.name in (f"{msg.name}_CRC", f"{msg.name}_Counter") or \
+                    sig.name.endswith("Valid"):
                 assert sig.comment and len(sig.comment) > 30, (msg.name, sig.name)
-    assert "CRC8H2F" in db.get_message_by_name("Encoder").get_signal_by_name("CRC").comment
+    assert "CRC8H2F" in db.get_message_by_name("Encoder").get_signal_by_name(
+        "Encoder_CRC").comment
 
 
 def test_every_range_is_whole_counts():

@@ -64,7 +64,7 @@ def test_a_signed_frame_is_what_the_dbc_and_the_readme_say():
     assert e2e.check(data, V.data_ids)
     db = cantools.database.load_file(str(C.path))
     sig = db.decode_message(V.frame_id, bytes(data), decode_choices=False)
-    assert sig["Mac"] == int.from_bytes(data[4:8], "little") and sig["Enable"] == 1
+    assert sig["ValveCmd_Mac"] == int.from_bytes(data[4:8], "little") and sig["Enable"] == 1
     sync_sig = db.decode_message(C.sync.frame_id, bytes(sync))
     assert sync_sig["Epoch"] == s.epoch
     assert v.verify(data) is None and v.last_m == 0

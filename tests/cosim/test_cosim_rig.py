@@ -87,13 +87,14 @@ def test_wire_sensors_decode_like_the_dbc():
         x, th = rng.uniform(-0.25, 0.25), rng.uniform(-0.6, 0.6)
         pa, pb = rng.uniform(p.p_0, p.p_s), rng.uniform(p.p_0, p.p_s)
         o = (x, 0.0, th, 0.0, p.A_p * (pa - pb), 0.0, pa, pb, 0.0)
-        de = enc.decode(enc.encode({"CRC": 0, "Counter": 0, "PositionValid": 1,
-                                    "AngleValid": 1, "Position": x, "Angle": th,
-                                    "SampleTime": 0}, strict=False))
-        dp = pres.decode(pres.encode({"CRC": 0, "Counter": 0, "PressureAValid": 1,
-                                      "PressureBValid": 1, "SupplyValid": 1,
-                                      "PressureA": pa, "PressureB": pb, "Supply": p.p_s,
-                                      "SampleTime": 0}, strict=False))
+        de = enc.decode(enc.encode({"Encoder_CRC": 0, "Encoder_Counter": 0,
+                                    "PositionValid": 1, "AngleValid": 1, "Position": x,
+                                    "Angle": th, "Encoder_SampleTime": 0}, strict=False))
+        dp = pres.decode(pres.encode({"Pressure_CRC": 0, "Pressure_Counter": 0,
+                                      "PressureAValid": 1, "PressureBValid": 1,
+                                      "SupplyValid": 1, "PressureA": pa, "PressureB": pb,
+                                      "Supply": p.p_s, "Pressure_SampleTime": 0},
+                                     strict=False))
         mx, mth, mF = w.measure_outputs(o, float("nan"))  # F from the pressures
         assert mx == pytest.approx(de["Position"], abs=1e-12)
         assert mth == pytest.approx(de["Angle"], abs=1e-12)

@@ -54,6 +54,19 @@ class SignalPlan:
     maximum: float = math.inf
 
 
+#: The protection and timing signals every frame of its kind carries, by role → the
+#: suffix of their DBC name, ``<Message>_<suffix>`` (``ValveCmd_CRC``, ``Encoder_SampleTime``:
+#: unique across the DBC, so that tools keyed by signal name alone — SYM, ARXML, MDF
+#: channels — keep them apart).
+SIGNAL_ROLES = {"crc": "CRC", "counter": "Counter", "stamp": "SampleTime", "mac": "Mac"}
+
+
+def role_signal(message: str, role: str) -> str:
+    """The DBC name of ``message``'s signal with ``role`` (:data:`SIGNAL_ROLES`), e.g.
+    ``("Encoder", "stamp")`` → ``"Encoder_SampleTime"``."""
+    return f"{message}_{SIGNAL_ROLES[role]}"
+
+
 class FrameCodec:
     """Encode/decode one frame of the DBC with one ``struct`` call plus bit arithmetic.
 
@@ -143,6 +156,9 @@ class FrameCodec:
         self.signals: tuple[SignalPlan, ...] = tuple(plans)
         self.names = tuple(p.name for p in plans)
         self.index = {p.name: i for i, p in enumerate(plans)}
+        #: role (:data:`SIGNAL_ROLES`) → index of the frame's signal with that role
+        self.roles = {r: self.index[role_signal(self.name, r)] for r in SIGNAL_ROLES
+                      if role_signal(self.name, r) in self.index}
         self._fast_decode = self._compile_decode()
         self._fast_pack = self._compile_pack()
 

@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import PendhilError
-from .codec import DbcLayoutError, FrameCodec
+from .codec import DbcLayoutError, FrameCodec, role_signal
 
 #: Valve neutral (V): the valve is closed in its centre position, no net flow.
 VALVE_NEUTRAL = 5.0
@@ -79,14 +79,14 @@ class WireContract:
     def stamp_wrap_counts(self) -> int:
         """Raw counts after which the Encoder's ``SampleTime`` wraps (2^bits of the
         signal in the DBC: 65536)."""
-        p = self.encoder.signals[self.encoder.index["SampleTime"]]
+        p = self.encoder.signals[self.encoder.roles["stamp"]]
         return p.mask + 1
 
     @property
     def stamp_wrap(self) -> float:
         """Seconds after which the Encoder's ``SampleTime`` wraps (its counts × the DBC's
         scale: 65.536 ms); the Pressure frame's coarser stamp wraps with it."""
-        p = self.encoder.signals[self.encoder.index["SampleTime"]]
+        p = self.encoder.signals[self.encoder.roles["stamp"]]
         return (p.mask + 1) * p.scale
 
     @property
@@ -136,21 +136,24 @@ def _check_mac(msg: Any, db: Any, start: int) -> None:
     """The SecOC layout :mod:`pendhil.can.secoc` implements: a 32-bit ``Mac`` at ``start``
     to the frame's end, SecOCAuthInfoTruncLength 32."""
     try:
-        mac = msg.get_signal_by_name("Mac")
+        mac = msg.get_signal_by_name(role_signal(msg.name, "mac"))
     except KeyError:
-        raise DbcLayoutError(f"{msg.name}: no Mac signal (authenticated frame)") from None
+        raise DbcLayoutError(f"{msg.name}: no {role_signal(msg.name, 'mac')} signal "
+                             "(authenticated frame)") from None
     if (mac.start, mac.length, msg.length) != (start, 32, 8) or \
             _attr(msg, db, "SecOCAuthInfoTruncLength") != 32:
-        raise DbcLayoutError(f"{msg.name}: the Mac must be 32 bits at bit {start} of an "
+        raise DbcLayoutError(f"{msg.name}: {mac.name} must be 32 bits at bit {start} of an "
                              "8-byte frame with SecOCAuthInfoTruncLength 32")
 
 
 def _sync_codec(db: Any) -> FrameCodec:
     msg = _message(db, SYNC_FRAME)
     names = [s.name for s in msg.signals]
-    if names != ["Epoch", "Mac"] or msg.get_signal_by_name("Epoch").start != 0 or \
-            msg.get_signal_by_name("Epoch").length != 32:
-        raise DbcLayoutError(f"{SYNC_FRAME}: expected Epoch (bits 0-31) and Mac (32-63)")
+    epoch = msg.get_signal_by_name("Epoch") if "Epoch" in names else None
+    if names != ["Epoch", role_signal(SYNC_FRAME, "mac")] or epoch is None or \
+            epoch.start != 0 or epoch.length != 32:
+        raise DbcLayoutError(f"{SYNC_FRAME}: expected Epoch (bits 0-31) and "
+                             f"{role_signal(SYNC_FRAME, 'mac')} (32-63)")
     _check_mac(msg, db, 32)
     return FrameCodec(msg, (), 0, 0.0)
 
@@ -168,10 +171,12 @@ def _codec(db: Any, name: str) -> FrameCodec:
     if (_attr(msg, db, "E2EProfile") or "") != "P02":
         raise DbcLayoutError(f"{name}: E2EProfile must be P02")
     names = [s.name for s in msg.signals]
-    if names[:2] != ["CRC", "Counter"] or msg.get_signal_by_name("CRC").start != 0 or \
-            msg.get_signal_by_name("Counter").start != 8 or \
-            msg.get_signal_by_name("Counter").length != 4:
-        raise DbcLayoutError(f"{name}: profile 2 needs CRC at bit 0 and Counter at bits 8-11")
+    crc, counter = role_signal(name, "crc"), role_signal(name, "counter")
+    if names[:2] != [crc, counter] or msg.get_signal_by_name(crc).start != 0 or \
+            msg.get_signal_by_name(counter).start != 8 or \
+            msg.get_signal_by_name(counter).length != 4:
+        raise DbcLayoutError(f"{name}: profile 2 needs {crc} at bit 0 and {counter} at "
+                             "bits 8-11")
     cycle = msg.cycle_time
     if not cycle:
         raise DbcLayoutError(f"{name}: no GenMsgCycleTime")

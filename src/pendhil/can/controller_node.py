@@ -125,9 +125,9 @@ class ControllerNode:
         e, p, s = c.encoder.index, c.pressure.index, c.status.index
         # pairing: the Pressure frame's SampleTime is the high byte of the Encoder's of the
         # same rig cycle; (encoder index, pressure index, pressure stamp resolution)
-        self._pair = ((e["SampleTime"], p["SampleTime"],
-                       c.pressure.signals[p["SampleTime"]].scale)
-                      if "SampleTime" in e and "SampleTime" in p else None)
+        er, pr = c.encoder.roles, c.pressure.roles
+        self._pair = ((er["stamp"], pr["stamp"], c.pressure.signals[pr["stamp"]].scale)
+                      if "stamp" in er and "stamp" in pr else None)
         self._ix = (e["Position"], e["Angle"], e["PositionValid"], e["AngleValid"])
         # a position at (or one count inside) the ends of the signal's range is the encoder
         # saturated — the slider may be anywhere beyond — not a measurement: x must lie

@@ -100,8 +100,8 @@ class RigListener(can.Listener):
         #: frame ID → (receive time, class) of the last frame not used (diagnostics)
         self.last_rejected: dict[int, tuple[float, int]] = {}
         #: frame ID → (index of its SampleTime signal, the stamp's resolution in s)
-        self._stamp = {i: (c.index["SampleTime"], c.signals[c.index["SampleTime"]].scale)
-                       for i, c in self._codecs.items() if "SampleTime" in c.index}
+        self._stamp = {i: (c.roles["stamp"], c.signals[c.roles["stamp"]].scale)
+                       for i, c in self._codecs.items() if "stamp" in c.roles}
         self._transit_base: dict[int, float] = {}
         self._transit_t: dict[int, float] = {}
         #: per ID: (frames in a row below the baseline, the highest of their d) — the

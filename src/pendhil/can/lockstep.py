@@ -44,7 +44,7 @@ def await_rig_cycle(bus: can.BusABC, listener: RigListener, contract: WireContra
     recv = bus.recv
     c = contract
     enc_id, pres_id, stat_id = c.encoder.frame_id, c.pressure.frame_id, c.status.frame_id
-    i_stamp = c.encoder.index["SampleTime"]
+    i_stamp = c.encoder.roles["stamp"]
     unpack = c.encoder.unpack_raw
     n_enc = c.encoder.length
     need_enc, need_pres, need_stat = True, True, want_status

@@ -127,7 +127,7 @@ class VirtualRig:
         self._pack_pres = c.pressure.pack_values
         self._pack_stat = c.status.pack_values
         # the pressure frame's SampleTime: the high byte of the encoder's µs stamp
-        self._q_pstamp = c.pressure.signals[c.pressure.index["SampleTime"]].scale
+        self._q_pstamp = c.pressure.signals[c.pressure.roles["stamp"]].scale
         self._stamp_counts = c.stamp_wrap_counts  # the Encoder SampleTime wraps (DBC)
         self._ids = (c.encoder.frame_id, c.pressure.frame_id, c.status.frame_id)
         self._counters = [0, 0, 0]
