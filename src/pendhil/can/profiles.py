@@ -263,9 +263,9 @@ def _checked(p: BusProfile, where: str) -> BusProfile:
     return p
 
 
-def profile_help() -> str:
+def profile_help(default: str = DEFAULT_PROFILE) -> str:
     """The ``--profile`` help text: every shipped profile with its interface, and
-    python-can's configuration."""
+    python-can's configuration; ``default`` the command's own."""
     shipped = []
     for name in available_profiles():
         try:
@@ -276,14 +276,18 @@ def profile_help() -> str:
     return (f"bus profile: one shipped in drivers/profiles — {', '.join(shipped)} — or a "
             f".toml file, or '{PYTHON_CAN}[:SECTION]' for python-can's own configuration "
             "(can.rc, CAN_INTERFACE/CAN_CHANNEL/CAN_BITRATE, ~/.canrc); default "
-            f"{DEFAULT_PROFILE}")
+            f"{default}")
 
 
-def add_bus_arguments(parser: argparse.ArgumentParser) -> None:
-    """``--profile``, ``--interface``, ``--channel``, ``--bitrate`` (read them back with
-    :func:`profile_from_args`)."""
-    parser.add_argument("--profile", default=None, metavar="NAME|FILE|python-can",
-                        help=profile_help())
+def add_bus_arguments(parser: argparse.ArgumentParser, *,
+                      default: str = DEFAULT_PROFILE, key_help: str = "") -> None:
+    """The bus options every command that opens a bus takes (drivers/README.md):
+    ``--profile`` (``default``: the command's), ``--interface``, ``--channel``,
+    ``--bitrate``, ``--key-file`` (``key_help``: what the key authenticates),
+    ``--bus-kwargs`` and ``--can-log``; read them back with :func:`profile_from_args`
+    (``--can-log``: ``args.can_log``)."""
+    parser.add_argument("--profile", default=default, metavar="NAME|FILE|python-can",
+                        help=profile_help(default))
     parser.add_argument("--interface", default=None, metavar="NAME",
                         help="python-can interface, replacing the profile's (e.g. "
                         "virtual, socketcan, pcan, slcan)")
@@ -292,13 +296,25 @@ def add_bus_arguments(parser: argparse.ArgumentParser) -> None:
                         "PCAN_USBBUS1, /dev/ttyACM0)")
     parser.add_argument("--bitrate", default=None, type=int, metavar="BIT/S",
                         help="bit rate in bit/s, replacing the profile's")
+    parser.add_argument("--key-file", default=None, metavar="PATH",
+                        help=f"the AES-128 key (32 hex digits) {key_help or 'of the bus'}, "
+                             "replacing the profile's key_file")
+    parser.add_argument("--bus-kwargs", default=None, metavar="KEY=VALUE,...",
+                        help="further keyword arguments of can.Bus, added to the profile's "
+                             "[options] (e.g. host=127.0.0.1,port=29536 for socketcand)")
+    parser.add_argument("--can-log", default=None, metavar="PATH",
+                        help="also write every frame to PATH in the format its suffix "
+                             "names (.log candump, .asc, .blf, .csv: python-can's writers), "
+                             "beside the MCAP session")
 
 
 def profile_from_args(args: argparse.Namespace) -> BusProfile:
     """The profile the options of :func:`add_bus_arguments` select."""
+    kwargs = getattr(args, "bus_kwargs", None)
     return resolve_profile(args.profile, interface=args.interface, channel=args.channel,
                            bitrate=args.bitrate, key_file=getattr(args, "key_file", None),
-                           bus_kwargs=getattr(args, "bus_kwargs", None))
+                           bus_kwargs=(parse_bus_kwargs(kwargs) if isinstance(kwargs, str)
+                                       else kwargs))
 
 
 def parse_bus_kwargs(text: str) -> dict[str, Any]:

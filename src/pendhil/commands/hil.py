@@ -10,31 +10,13 @@ from ..hil.spec import keys_help
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from ..can.profiles import profile_help
+    from ..can.profiles import add_bus_arguments
 
-    parser.add_argument("--profile", default="virtual", metavar="NAME|FILE|python-can",
-                        help=profile_help())
-    parser.add_argument("--interface", default=None, metavar="NAME",
-                        help="python-can interface, replacing the profile's (e.g. "
-                        "virtual, socketcan, pcan, slcan)")
-    parser.add_argument("--channel", default=None, metavar="CHANNEL",
-                        help="bus channel, replacing the profile's (e.g. vcan0)")
-    parser.add_argument("--bitrate", default=None, type=int, metavar="BIT/S",
-                        help="bit rate in bit/s, replacing the profile's")
-    parser.add_argument("--key-file", default=None, metavar="PATH",
-                        help="the AES-128 key (32 hex digits) that authenticates the valve "
-                             "commands, replacing the profile's key_file")
-    parser.add_argument("--bus-kwargs", default=None, metavar="KEY=VALUE,...",
-                        help="further keyword arguments of can.Bus, added to the profile's "
-                             "[options] (e.g. host=127.0.0.1,port=29536 for socketcand)")
+    add_bus_arguments(parser, key_help="that authenticates the valve commands")
     parser.add_argument("--reset-rig", action="store_true",
                         help="an external rig found in FAULT gets the reset handshake "
                              "whatever it latched (by default only a lone CmdTimeout is "
                              "reset; any other fault is an error)")
-    parser.add_argument("--can-log", default=None, metavar="PATH",
-                        help="also write every frame to PATH in the format its suffix "
-                             "names (.log candump, .asc, .blf, .csv: python-can's writers), "
-                             "beside the MCAP session")
     parser.add_argument("--lockstep", action="store_true",
                         help="deterministic lock-step (the rig answers within the cycle; "
                              "faster than real time); default: real time at 1 kHz")
@@ -134,15 +116,12 @@ def _summary(d: dict[str, Any]) -> str:
 def run(args: argparse.Namespace) -> int:
     from .. import jsonout
     from ..can.busload import bus_load, format_bus_load
-    from ..can.profiles import parse_bus_kwargs, resolve_profile
+    from ..can.profiles import profile_from_args
     from ..hil.config import RunnerTiming
     from ..hil.session import HilError, SessionConfig, run_session
     from ..hil.spec import parse_fault
 
-    profile = resolve_profile(args.profile, interface=args.interface, channel=args.channel,
-                              bitrate=args.bitrate, key_file=args.key_file,
-                              bus_kwargs=(parse_bus_kwargs(args.bus_kwargs)
-                                          if args.bus_kwargs is not None else None))
+    profile = profile_from_args(args)
     if args.can_log is not None and args.no_log:
         raise HilError("--can-log is written by the session's writer: it needs the session "
                        "(drop --no-log)")

@@ -9,16 +9,12 @@ from typing import Any
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--profile", default="remote", metavar="remote|vcan0|FILE",
-                        help="bus profile: one that crosses processes (vcan0, remote, an "
-                             "adapter), shipped (drivers/profiles) or a .toml file "
-                             "(default: remote)")
-    parser.add_argument("--key-file", default=None, metavar="PATH",
-                        help="the AES-128 key (32 hex digits) the node authenticates "
-                             "commands with, replacing the profile's key_file")
-    parser.add_argument("--bus-kwargs", default=None, metavar="KEY=VALUE,...",
-                        help="further keyword arguments of can.Bus, added to the profile's "
-                             "[options]")
+    from ..can.profiles import add_bus_arguments
+
+    # the bus options of every command (drivers/README.md); the rig's default is a bus
+    # that crosses processes
+    add_bus_arguments(parser, default="remote",
+                      key_help="the node authenticates commands with")
     parser.add_argument("--scenario", default=None, metavar="NAME",
                         help="scenario whose plant, initial state and disturbances the rig "
                              "runs (as for pendhil hil; default: default)")
@@ -45,13 +41,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from .. import jsonout
-    from ..can.profiles import parse_bus_kwargs, resolve_profile
+    from ..can.profiles import profile_from_args
     from ..hil.rignode import LOCKSTEP_WAIT, RigNode, RigNodeConfig
+    from ..hil.session import HilError
 
-    profile = resolve_profile(args.profile, key_file=args.key_file,
-                              bus_kwargs=(parse_bus_kwargs(args.bus_kwargs)
-                                          if args.bus_kwargs is not None else None))
+    profile = profile_from_args(args)
+    if args.can_log is not None and args.no_log:
+        raise HilError("--can-log is written by the rig's session writer: it needs the "
+                       "session (drop --no-log)")
     cfg = RigNodeConfig(profile=profile, scenario=args.scenario, run=args.run,
+                        can_log=args.can_log,
                         lockstep=args.lockstep, duration=args.duration, out=args.out,
                         record=not args.no_log, fmu=args.fmu,
                         lockstep_wait=(args.lockstep_wait if args.lockstep_wait is not None

@@ -77,6 +77,8 @@ class RigNodeConfig:
     cmd_timeout: float = CMD_TIMEOUT
     lockstep_wait: float = LOCKSTEP_WAIT
     strict_init: bool = False
+    #: also write every frame, live, to this file (python-can's writer for its suffix)
+    can_log: str | Path | None = None
 
 
 def await_command(rig: VirtualRig, wait: float) -> bool:
@@ -332,4 +334,5 @@ class RigNode:
             attachments["profile.toml"] = self.profile.path.read_bytes()
         return Recorder.create(cfg.out, scenario=f"rig-{built.scenario.session_name(built.run)}",
                                metadata=meta, attachments=attachments,
-                               clock="virtual" if cfg.lockstep else "wall")
+                               clock="virtual" if cfg.lockstep else "wall",
+                               can_log=cfg.can_log)
