@@ -18,9 +18,9 @@ from __future__ import annotations
 
 import math
 import struct
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast
 
 from ..errors import PendhilError
 from . import e2e
@@ -163,7 +163,7 @@ class FrameCodec:
         self._fast_pack = self._compile_pack()
 
     # ---- compiled hot path -----------------------------------------------------------
-    def _compile_decode(self) -> Any:
+    def _compile_decode(self) -> Callable[[bytes | bytearray], tuple[float, ...]]:
         """``decode`` as one generated expression: one unpack, shifts, multiply-adds."""
         terms = []
         for p in self.signals:
@@ -173,9 +173,9 @@ class FrameCodec:
             ", ".join(terms) + ",)\n"
         ns: dict[str, Any] = {"_unpack": self._struct.unpack}
         exec(compile(src, f"<codec {self.name} decode>", "exec"), ns)  # noqa: S102
-        return ns["decode"]
+        return cast("Callable[[bytes | bytearray], tuple[float, ...]]", ns["decode"])
 
-    def _compile_pack(self) -> Any:
+    def _compile_pack(self) -> Callable[..., bytearray]:
         """``pack_values``: physical values after CRC and Counter, positional, DBC order."""
         args = [f"a{i}" for i in range(2, len(self.signals))]
         body = []
@@ -200,7 +200,7 @@ class FrameCodec:
         ns: dict[str, Any] = {"_pack": self._struct.pack, "_crc": e2e.profile2_crc,
                               "_ids": self.data_ids}
         exec(compile(src, f"<codec {self.name} pack>", "exec"), ns)  # noqa: S102
-        return ns["pack_values"]
+        return cast("Callable[..., bytearray]", ns["pack_values"])
 
     def pack_values(self, counter: int, *values: float) -> bytearray:
         """E2E-protected payload from the physical values of every signal after CRC and
