@@ -160,3 +160,23 @@ def test_cantools_checks_our_crcs_once_given_the_data_ids():
             assert check_profile2_crc(bytes(payload), msg) is True
             payload[2] ^= 1
             assert check_profile2_crc(bytes(payload), msg) is False
+
+
+def test_a_packer_by_signal_name_gives_the_dbc_order_packers_bytes():
+    import random
+
+    rng = random.Random(5)
+    for codec in (CONTRACT.valve, CONTRACT.encoder, CONTRACT.pressure, CONTRACT.status):
+        names = list(codec.names[2:])
+        shuffled = rng.sample(names, len(names))
+        values = {n: rng.uniform(0.0, 1.0) for n in names}
+        by_name = codec.packer(*shuffled)(7, *[values[n] for n in shuffled])
+        assert bytes(by_name) == bytes(codec.pack_values(7, *[values[n] for n in names]))
+
+
+def test_a_packer_refuses_names_the_dbc_does_not_have_or_leaves_out():
+    enc = CONTRACT.encoder
+    with pytest.raises(DbcLayoutError, match="unknown \\['SampleTime'\\]"):
+        enc.packer("PositionValid", "AngleValid", "Position", "Angle", "SampleTime")
+    with pytest.raises(DbcLayoutError, match="missing \\['Angle'\\]"):
+        enc.packer("PositionValid", "AngleValid", "Position", "Encoder_SampleTime")

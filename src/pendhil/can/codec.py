@@ -175,9 +175,11 @@ class FrameCodec:
         exec(compile(src, f"<codec {self.name} decode>", "exec"), ns)  # noqa: S102
         return cast("Callable[[bytes | bytearray], tuple[float, ...]]", ns["decode"])
 
-    def _compile_pack(self) -> Callable[..., bytearray]:
-        """``pack_values``: physical values after CRC and Counter, positional, DBC order."""
-        args = [f"a{i}" for i in range(2, len(self.signals))]
+    def _compile_pack(self, order: Sequence[int] | None = None) -> Callable[..., bytearray]:
+        """``pack_values``: physical values of the signals after CRC and Counter, as
+        positional arguments in ``order`` (signal indices; None: DBC order)."""
+        order = list(range(2, len(self.signals))) if order is None else list(order)
+        args = [f"a{i}" for i in order]
         body = []
         slots: dict[int, list[str]] = {}
         for i, p in enumerate(self.signals):
@@ -201,6 +203,21 @@ class FrameCodec:
                               "_ids": self.data_ids}
         exec(compile(src, f"<codec {self.name} pack>", "exec"), ns)  # noqa: S102
         return cast("Callable[..., bytearray]", ns["pack_values"])
+
+    def packer(self, *names: str) -> Callable[..., bytearray]:
+        """A hot-path encoder taking the physical values of the signals ``names`` — every
+        signal after CRC and Counter, each once, in the order the caller names them:
+        ``packer("Enable", "FaultReset", "Voltage", "ValveCmd_Mac")(counter, 1, 0, 5.0,
+        0)`` — so a call site says which value is which signal and a DBC whose signals
+        moved or were renamed fails here (:class:`DbcLayoutError`), not on the wire."""
+        want = set(self.names[2:])
+        unknown = [n for n in names if n not in want]
+        if unknown or len(set(names)) != len(names) or set(names) != want:
+            missing = sorted(want - set(names))
+            raise DbcLayoutError(f"{self.name}: a packer needs each of {sorted(want)} once"
+                                 + (f"; unknown {unknown}" if unknown else "")
+                                 + (f"; missing {missing}" if missing else ""))
+        return self._compile_pack([self.index[n] for n in names])
 
     def pack_values(self, counter: int, *values: float) -> bytearray:
         """E2E-protected payload from the physical values of every signal after CRC and

@@ -37,6 +37,7 @@ import can
 from ..loop import Measurement
 from ..plant import PendulumParams
 from . import diagnosis
+from .codec import role_signal
 from .contract import (
     FAULT_SIGNALS,
     STATE_FAULT,
@@ -145,7 +146,8 @@ class ControllerNode:
         self._valve_id = c.valve.frame_id
         self._sync_id = c.sync.frame_id
         self._signer = CommandSigner(key, c.valve, c.sync)
-        self._pack_valve = c.valve.pack_values
+        self._pack_valve = c.valve.packer("Enable", "FaultReset", "Voltage",
+                                          role_signal("ValveCmd", "mac"))
         self._vq = c.valve.signals[c.valve.index["Voltage"]].scale
         self.counter = 0
         self.safe_latched = False

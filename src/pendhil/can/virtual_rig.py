@@ -38,6 +38,7 @@ import can
 
 from ..plant import PendulumParams
 from ..stream import TimingSamples
+from .codec import role_signal
 from .contract import (
     FAULT_SIGNALS,
     STATE_ACTIVE,
@@ -123,9 +124,14 @@ class VirtualRig:
         self.strict_init = strict_init
         self._armed = False
         self._valve_id = c.valve.frame_id
-        self._pack_enc = c.encoder.pack_values
-        self._pack_pres = c.pressure.pack_values
-        self._pack_stat = c.status.pack_values
+        # the frames' encoders, by signal name (the order of the calls below)
+        self._pack_enc = c.encoder.packer("PositionValid", "AngleValid", "Position", "Angle",
+                                          role_signal("Encoder", "stamp"))
+        self._pack_pres = c.pressure.packer("PressureAValid", "PressureBValid", "SupplyValid",
+                                            "PressureA", "PressureB", "Supply",
+                                            role_signal("Pressure", "stamp"))
+        self._pack_stat = c.status.packer("State", *FAULT_SIGNALS, "ValveApplied",
+                                          "CmdErrors", "Uptime")
         # the pressure frame's SampleTime: the high byte of the encoder's µs stamp
         self._q_pstamp = c.pressure.signals[c.pressure.roles["stamp"]].scale
         self._stamp_counts = c.stamp_wrap_counts  # the Encoder SampleTime wraps (DBC)
