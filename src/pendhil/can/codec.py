@@ -18,9 +18,9 @@ from __future__ import annotations
 
 import math
 import struct
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast
 
 from ..errors import PendhilError
 from . import e2e
@@ -52,6 +52,19 @@ class SignalPlan:
     #: bits can hold (a sender saturates beyond it, so a value at a limit is not a reading)
     minimum: float = -math.inf
     maximum: float = math.inf
+
+
+#: The protection and timing signals every frame of its kind carries, by role → the
+#: suffix of their DBC name, ``<Message>_<suffix>`` (``ValveCmd_CRC``, ``Encoder_SampleTime``:
+#: unique across the DBC, so that tools keyed by signal name alone — SYM, ARXML, MDF
+#: channels — keep them apart).
+SIGNAL_ROLES = {"crc": "CRC", "counter": "Counter", "stamp": "SampleTime", "mac": "Mac"}
+
+
+def role_signal(message: str, role: str) -> str:
+    """The DBC name of ``message``'s signal with ``role`` (:data:`SIGNAL_ROLES`), e.g.
+    ``("Encoder", "stamp")`` → ``"Encoder_SampleTime"``."""
+    return f"{message}_{SIGNAL_ROLES[role]}"
 
 
 class FrameCodec:
@@ -143,11 +156,14 @@ class FrameCodec:
         self.signals: tuple[SignalPlan, ...] = tuple(plans)
         self.names = tuple(p.name for p in plans)
         self.index = {p.name: i for i, p in enumerate(plans)}
+        #: role (:data:`SIGNAL_ROLES`) → index of the frame's signal with that role
+        self.roles = {r: self.index[role_signal(self.name, r)] for r in SIGNAL_ROLES
+                      if role_signal(self.name, r) in self.index}
         self._fast_decode = self._compile_decode()
         self._fast_pack = self._compile_pack()
 
     # ---- compiled hot path -----------------------------------------------------------
-    def _compile_decode(self) -> Any:
+    def _compile_decode(self) -> Callable[[bytes | bytearray], tuple[float, ...]]:
         """``decode`` as one generated expression: one unpack, shifts, multiply-adds."""
         terms = []
         for p in self.signals:
@@ -157,11 +173,13 @@ class FrameCodec:
             ", ".join(terms) + ",)\n"
         ns: dict[str, Any] = {"_unpack": self._struct.unpack}
         exec(compile(src, f"<codec {self.name} decode>", "exec"), ns)  # noqa: S102
-        return ns["decode"]
+        return cast("Callable[[bytes | bytearray], tuple[float, ...]]", ns["decode"])
 
-    def _compile_pack(self) -> Any:
-        """``pack_values``: physical values after CRC and Counter, positional, DBC order."""
-        args = [f"a{i}" for i in range(2, len(self.signals))]
+    def _compile_pack(self, order: Sequence[int] | None = None) -> Callable[..., bytearray]:
+        """``pack_values``: physical values of the signals after CRC and Counter, as
+        positional arguments in ``order`` (signal indices; None: DBC order)."""
+        order = list(range(2, len(self.signals))) if order is None else list(order)
+        args = [f"a{i}" for i in order]
         body = []
         slots: dict[int, list[str]] = {}
         for i, p in enumerate(self.signals):
@@ -184,7 +202,22 @@ class FrameCodec:
         ns: dict[str, Any] = {"_pack": self._struct.pack, "_crc": e2e.profile2_crc,
                               "_ids": self.data_ids}
         exec(compile(src, f"<codec {self.name} pack>", "exec"), ns)  # noqa: S102
-        return ns["pack_values"]
+        return cast("Callable[..., bytearray]", ns["pack_values"])
+
+    def packer(self, *names: str) -> Callable[..., bytearray]:
+        """A hot-path encoder taking the physical values of the signals ``names`` — every
+        signal after CRC and Counter, each once, in the order the caller names them:
+        ``packer("Enable", "FaultReset", "Voltage", "ValveCmd_Mac")(counter, 1, 0, 5.0,
+        0)`` — so a call site says which value is which signal and a DBC whose signals
+        moved or were renamed fails here (:class:`DbcLayoutError`), not on the wire."""
+        want = set(self.names[2:])
+        unknown = [n for n in names if n not in want]
+        if unknown or len(set(names)) != len(names) or set(names) != want:
+            missing = sorted(want - set(names))
+            raise DbcLayoutError(f"{self.name}: a packer needs each of {sorted(want)} once"
+                                 + (f"; unknown {unknown}" if unknown else "")
+                                 + (f"; missing {missing}" if missing else ""))
+        return self._compile_pack([self.index[n] for n in names])
 
     def pack_values(self, counter: int, *values: float) -> bytearray:
         """E2E-protected payload from the physical values of every signal after CRC and

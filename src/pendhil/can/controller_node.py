@@ -1,16 +1,17 @@
-"""``CanRig``: the control loop's rig over any ``can.BusABC`` (the controller node).
+"""``ControllerNode``: the control loop's rig over any ``can.BusABC`` — the controller's
+side of the bus (the rig's side is :class:`~.virtual_rig.VirtualRig`, or a real rig node).
 
 Receive side: :class:`~pendhil.can.listener.RigListener` (classification, the newest
 sample per frame, its sample time reconstructed from SampleTime, evidence over consecutive
 frames); a python-can ``Notifier`` thread may run it (``threaded=True``). Without the
-thread (the default, lock-step and the HIL runner's real time) :meth:`CanRig.read`
+thread (the default, lock-step and the HIL runner's real time) :meth:`ControllerNode.read`
 hands the bus's queue to the listener itself (``recv(0)`` until empty — one bounded pass
 per cycle, never a spin); in real time the receive times then come from the frames' bus
 timestamps (``bus_timestamps=True``).
 
-Send side: :meth:`CanRig.write` sends exactly one valve frame per call, authenticated
+Send side: :meth:`ControllerNode.write` sends exactly one valve frame per call, authenticated
 (:class:`~pendhil.can.secoc.CommandSigner`: a ``FreshnessSync`` before the first frame and
-in every :meth:`CanRig.restart`, then a truncated AES-CMAC in every ValveCmd), and advances
+in every :meth:`ControllerNode.restart`, then a truncated AES-CMAC in every ValveCmd), and advances
 the alive counter there — the loop is the only source of commands, so when the controller
 dies the frames stop and the rig's own command timeout takes the valve to neutral. No
 ``send_periodic`` anywhere.
@@ -36,6 +37,7 @@ import can
 from ..loop import Measurement
 from ..plant import PendulumParams
 from . import diagnosis
+from .codec import role_signal
 from .contract import (
     FAULT_SIGNALS,
     STATE_FAULT,
@@ -46,7 +48,6 @@ from .contract import (
 )
 from .e2e import FrameClass
 from .listener import (
-    _STAMP_WRAP,
     CONFIRM_FRAMES,
     DRIFT,
     SAFETY_FAULTS,
@@ -58,7 +59,8 @@ from .lockstep import await_rig_cycle, cycle_stamp_us
 from .node import ARM_FRAMES, RESET_FRAMES
 from .secoc import CommandSigner
 
-__all__ = ["CONFIRM_FRAMES", "DRIFT", "SAFETY_FAULTS", "CanRig", "FrameStats", "RigListener",
+__all__ = ["CONFIRM_FRAMES", "DRIFT", "SAFETY_FAULTS", "CanRig", "ControllerNode", "FrameStats",
+           "RigListener",
            "RigStatus", "Slot"]
 
 
@@ -73,7 +75,7 @@ class RigStatus:
     t_rx: float
 
 
-class CanRig:
+class ControllerNode:
     """``loop.Rig`` over a python-can bus: valve frames out, sensor frames in.
 
     ``clock`` is the session clock (s): wall time since start in real time, the virtual
@@ -124,9 +126,9 @@ class CanRig:
         e, p, s = c.encoder.index, c.pressure.index, c.status.index
         # pairing: the Pressure frame's SampleTime is the high byte of the Encoder's of the
         # same rig cycle; (encoder index, pressure index, pressure stamp resolution)
-        self._pair = ((e["SampleTime"], p["SampleTime"],
-                       c.pressure.signals[p["SampleTime"]].scale)
-                      if "SampleTime" in e and "SampleTime" in p else None)
+        er, pr = c.encoder.roles, c.pressure.roles
+        self._pair = ((er["stamp"], pr["stamp"], c.pressure.signals[pr["stamp"]].scale)
+                      if "stamp" in er and "stamp" in pr else None)
         self._ix = (e["Position"], e["Angle"], e["PositionValid"], e["AngleValid"])
         # a position at (or one count inside) the ends of the signal's range is the encoder
         # saturated — the slider may be anywhere beyond — not a measurement: x must lie
@@ -144,7 +146,8 @@ class CanRig:
         self._valve_id = c.valve.frame_id
         self._sync_id = c.sync.frame_id
         self._signer = CommandSigner(key, c.valve, c.sync)
-        self._pack_valve = c.valve.pack_values
+        self._pack_valve = c.valve.packer("Enable", "FaultReset", "Voltage",
+                                          role_signal("ValveCmd", "mac"))
         self._vq = c.valve.signals[c.valve.index["Voltage"]].scale
         self.counter = 0
         self.safe_latched = False
@@ -188,7 +191,9 @@ class CanRig:
             k, want_status = self.expect
             wait = settle if not self.rig_silent else min(settle, self.contract.encoder.cycle_time)
             self.rig_silent = not await_rig_cycle(
-                self, cycle_stamp_us(k, self.contract.encoder.cycle_time), want_status, wait)
+                self.bus, self.listener, self.contract,
+                cycle_stamp_us(k, self.contract.encoder.cycle_time,
+                               self.contract.stamp_wrap_counts), want_status, wait)
             self.waits_expired += self.rig_silent
             return
         lst = self.listener
@@ -242,8 +247,9 @@ class CanRig:
             # how much older the pressure sample is than the encoder sample (rig clock):
             # catches a pressure frame held back by a constant delay, which its own
             # arrival stamps cannot tell from the link's usual transit time
-            lag = (ev[pair[0]] - pv[pair[1]]) % _STAMP_WRAP - pair[2]
-            if 0.0 < lag < 0.5 * _STAMP_WRAP and enc.t_sample - lag < t_pres:
+            wrap = self.listener.stamp_wrap
+            lag = (ev[pair[0]] - pv[pair[1]]) % wrap - pair[2]
+            if 0.0 < lag < 0.5 * wrap and enc.t_sample - lag < t_pres:
                 t_pres = enc.t_sample - lag
         t_old = enc.t_sample if enc.t_sample < t_pres else t_pres
         self.sample_ages = (now - enc.t_sample, now - t_pres)
@@ -458,3 +464,6 @@ class CanRig:
             self._notifier = None
 
 
+#: deprecated: the name of :class:`ControllerNode` before it said which side it is on
+#: (``pendhil.can.CanRig`` in older scripts); use ControllerNode
+CanRig = ControllerNode
