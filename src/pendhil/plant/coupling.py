@@ -30,7 +30,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .params import ParameterError, PendulumParams
-from .pneumatic import Vector, _actuator, _friction
+from .pneumatic import Vector, actuator_derivatives, smooth_friction
 
 #: The coupling's states, after :data:`pendhil.plant.pneumatic.STATE_NAMES`.
 COUPLING_STATE_NAMES = ("coupling_offset", "coupling_slip_velocity")
@@ -72,11 +72,11 @@ def derivatives(state: ArrayLike, u: float, p: PendulumParams, c: MagneticCoupli
     if slip not in (-1, 0, 1):
         raise ValueError(f"slip must be -1, 0 or +1, got {slip!r}")
     x, v, th, w, pa, pb, s, sd, d, wr = (float(q) for q in np.asarray(state, dtype=float))
-    dpa, dpb, sdd = _actuator(x + d, v + wr, pa, pb, s, sd, u, p)
+    dpa, dpb, sdd = actuator_derivatives(x + d, v + wr, pa, pb, s, sd, u, p)
     fa = p.A_p * (pa - pb)
     fk = slip * c.F_hold if slip else fa
     m_sl = p.m_s - c.m_piston if slip else p.m_s
-    fr = _friction(v, p)
+    fr = smooth_friction(v, p)
     sn, cs = math.sin(th), math.cos(th)
     M = m_sl + p.m_p
     cent = p.m_p * p.L * w * w * sn

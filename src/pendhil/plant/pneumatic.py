@@ -120,9 +120,10 @@ def acting_force(state: ArrayLike, p: PendulumParams) -> float:
     return float(p.A_p * (s[4] - s[5]))
 
 
-def _actuator(x: float, v: float, pa: float, pb: float, s: float, sd: float, u: float,
-              p: PendulumParams) -> tuple[float, float, float]:
-    """(ṗ_A, ṗ_B, s̈) of the valve and chambers."""
+def actuator_derivatives(x: float, v: float, pa: float, pb: float, s: float, sd: float,
+                         u: float, p: PendulumParams) -> tuple[float, float, float]:
+    """(ṗ_A, ṗ_B, s̈) of the valve and chambers (Pa/s, Pa/s, 1/s²) at piston position x
+    (m) and speed v (m/s), chamber pressures pa, pb (Pa), spool s, ṡ and command u (V)."""
     s_ref = min(max(u, -p.u_max), p.u_max) / p.u_max
     sdd = p.omega_v**2 * (s_ref - s) - 2.0 * p.zeta_v * p.omega_v * sd
     sig = min(max(s, -1.0), 1.0)
@@ -138,7 +139,7 @@ def _actuator(x: float, v: float, pa: float, pb: float, s: float, sd: float, u: 
     return dpa, dpb, sdd
 
 
-def _friction(v: float, p: PendulumParams) -> float:
+def smooth_friction(v: float, p: PendulumParams) -> float:
     """The sliding friction force (opposes +x motion), N: the smooth branch."""
     if p.friction == "off":
         return 0.0
@@ -155,9 +156,9 @@ def derivatives(state: ArrayLike, u: float, p: PendulumParams, *, F_dist: float 
     Lagrange equations of the uniform rod on the slider with the consistent coupling,
     Q_x = A_p (p_A − p_B) − F_fr + F_dist."""
     x, v, th, w, pa, pb, s, sd = (float(c) for c in np.asarray(state, dtype=float))
-    dpa, dpb, sdd = _actuator(x, v, pa, pb, s, sd, u, p)
+    dpa, dpb, sdd = actuator_derivatives(x, v, pa, pb, s, sd, u, p)
     fa = p.A_p * (pa - pb)
-    fr = _friction(v, p)
+    fr = smooth_friction(v, p)
     sn, cs = math.sin(th), math.cos(th)
     M = p.m_s + p.m_p
     cent = p.m_p * p.L * w * w * sn
@@ -174,7 +175,7 @@ def slider_derivatives(state: ArrayLike, u: float, p: PendulumParams) -> Vector:
     """d/dt of [x, ẋ, p_A, p_B, s, ṡ] for the actuator driving the slider alone,
     (m_s + m_p) ẍ = F_a − b ẋ: the plant of the paper's force model."""
     x, v, pa, pb, s, sd = (float(c) for c in np.asarray(state, dtype=float))
-    dpa, dpb, sdd = _actuator(x, v, pa, pb, s, sd, u, p)
+    dpa, dpb, sdd = actuator_derivatives(x, v, pa, pb, s, sd, u, p)
     ddx = (p.A_p * (pa - pb) - p.b * v) / (p.m_s + p.m_p)
     return np.array([v, ddx, dpa, dpb, sd, sdd])
 
