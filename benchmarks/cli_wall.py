@@ -9,8 +9,10 @@ the median wall time over ``--repeats`` fresh processes of:
 (full)   ``pendhil sim``: the same with its MCAP session and its figure (into a temporary
          directory), the README's main job.
 
-Also the user CPU time of each (``resource.getrusage`` of the children), which a loaded
-machine inflates less than the wall time. ``--json`` prints one document.
+Also the user+system CPU time of each (``resource.getrusage`` of the children), which a
+loaded machine inflates less than the wall time, and the ratios bare ÷ floor and
+full ÷ floor of both medians (issue 19's start-up target: bare within 4× of the floor).
+``--json`` prints one document.
 
     .venv/bin/python benchmarks/cli_wall.py [--repeats 5] [--scenario default] [--json]
 """
@@ -74,12 +76,19 @@ def main() -> None:
         **{f"{k}_wall_s": statistics.median(w for w, _ in v) for k, v in samples.items()},
         **{f"{k}_cpu_s": statistics.median(c for _, c in v) for k, v in samples.items()},
     }
+    for k in ("bare", "full"):
+        for what in ("wall", "cpu"):
+            doc[f"{k}_over_floor_{what}"] = doc[f"{k}_{what}_s"] / doc[f"floor_{what}_s"]
+    doc["load_1min_after"] = os.getloadavg()[0]
     if args.json:
         print(json.dumps(doc, indent=2))
         return
     for k in cmds:
-        print(f"{k:6s} wall {doc[f'{k}_wall_s']:.3f} s  cpu {doc[f'{k}_cpu_s']:.3f} s")
-    print(f"(median of {args.repeats}; load {doc['load_1min']:.2f} on {doc['cores']} cores)")
+        ratio = "" if k == "floor" else (f"  (× floor: wall {doc[f'{k}_over_floor_wall']:.2f}, "
+                                         f"cpu {doc[f'{k}_over_floor_cpu']:.2f})")
+        print(f"{k:6s} wall {doc[f'{k}_wall_s']:.3f} s  cpu {doc[f'{k}_cpu_s']:.3f} s{ratio}")
+    print(f"(median of {args.repeats}; load {doc['load_1min']:.2f} -> "
+          f"{doc['load_1min_after']:.2f} on {doc['cores']} cores)")
 
 
 if __name__ == "__main__":

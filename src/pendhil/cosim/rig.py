@@ -24,13 +24,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 from numpy.typing import NDArray
 
 from ..can.sensors import SensorModel as WireQuantiser
 from ..loop import Measurement
+from ..scenario.wire import wire_frames
 from .plant import FmuPlant
 
 
@@ -100,7 +101,7 @@ class WireSensors:
     active = True
 
     def __init__(self, params: Any) -> None:
-        self._q = WireQuantiser(params=params)
+        self._q = WireQuantiser(contract=cast(Any, wire_frames()), params=params)
         self._A_p = float(params.A_p)
 
     def measure_outputs(self, o: Sequence[float], F: float) -> tuple[float, float, float]:

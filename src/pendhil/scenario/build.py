@@ -18,7 +18,6 @@ from typing import Any, TypedDict
 
 import numpy as np
 
-from ..can.contract import wire_resolution
 from ..control import Estimator, StateP, StatePI
 from ..design import DesignError, UnstablePoleWarning, ackermann, statepi_gains
 from ..errors import PendhilError
@@ -33,6 +32,7 @@ from ..plant import (
 )
 from .checks import ScenarioError
 from .spec import Disturbance, RunSpec, Scenario
+from .wire import wire_resolution
 
 #: Times closer than this (s) count as the same instant when a disturbance edge is
 #: compared with a sample time k·ts (which carries rounding of k·ts).

@@ -62,7 +62,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal, cast, get_args
 
-from ..can.contract import wire_resolution
 from ..control import ANTIWINDUP_MODES, DEFAULT_KB, FAULT_OUTPUTS
 from ..plant import PARAMETER_SETS, TEXT_PARAMETERS, ParameterError, PendulumParams
 from .checks import (
@@ -74,6 +73,7 @@ from .checks import (
     poles,
     table,
 )
+from .wire import wire_resolution
 
 ControllerType = Literal["state-pi", "state-p"]
 EstimatorType = Literal["none", "kalman", "luenberger"]
