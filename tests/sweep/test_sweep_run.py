@@ -171,3 +171,25 @@ def test_cli_json_summary_and_figure(tmp_path, capsys):
     assert doc["status"]["ok"] + doc["status"]["fell"] == 4
     png = tmp_path / "tiny.png"
     assert doc["figure"].endswith("tiny.png") and png.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_cli_loop_python_gives_the_native_table(spec, pool1, tmp_path, capsys,
+                                                monkeypatch):
+    """``--loop python``: every run in the Python reference loop (the C loop is made to
+    fail; the forked pool worker inherits that), the native table bit for bit (the pool1
+    fixture ran the default, native loop)."""
+    from pendhil.cosim import native
+
+    def refuse(*_a, **_k):
+        raise AssertionError("the native loop ran under --loop python")
+
+    monkeypatch.setattr(native, "run_native", refuse)
+    p = tmp_path / "tiny.toml"
+    p.write_text(SPEC)
+    assert main(["sweep", str(p), "--out", str(tmp_path), "--workers", "1", "--json",
+                 "--quiet", "--no-plot", "--loop", "python"]) == 0
+    capsys.readouterr()
+    _same(_rows(pool1.path), _rows(tmp_path / "tiny.parquet"))
+    with pytest.raises(SystemExit) as exc:
+        main(["sweep", str(p), "--loop", "fortran"])
+    assert exc.value.code == 2

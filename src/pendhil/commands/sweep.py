@@ -50,6 +50,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="print the run count and the estimated time (a few runs measured "
                         "here) and exit; nothing is written")
     parser.add_argument("--fmu", default=None, metavar="PATH", help="plant FMU to use")
+    parser.add_argument("--loop", choices=("native", "python"), default="native",
+                        help="who steps each run's loop: the C loop (default; the same "
+                        "numbers as the Python loop, bit for bit) or the Python reference "
+                        "loop")
     parser.add_argument("--no-plot", action="store_true", help="do not write the figure")
     parser.add_argument("--json", action="store_true",
                         help="print counts and the balanced fraction per design as JSON")
@@ -94,7 +98,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         outcome = run_sweep(spec, Path(args.out), workers=args.workers,
                             scheduler=args.scheduler, resume=args.resume, fmu=args.fmu,
-                            max_runs=max_runs, on_start=start,
+                            max_runs=max_runs, on_start=start, loop=args.loop,
                             progress=(lambda n: bar.update(n)) if show else None)
     finally:
         if bar is not None:
@@ -129,7 +133,7 @@ def _dry_run(args: argparse.Namespace, spec: Any, max_runs: int) -> int:
     from ..sweep.spec import SweepError
 
     d = dry_run(spec, Path(args.out), workers=args.workers, scheduler=args.scheduler,
-                resume=args.resume, fmu=args.fmu, max_runs=max_runs)
+                resume=args.resume, fmu=args.fmu, max_runs=max_runs, loop=args.loop)
     if args.json:
         print(dumps({"sweep": spec.name, "runs": d.total, "todo": d.todo,
                      "executor": d.executor, "workers": d.workers,

@@ -16,6 +16,7 @@ from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wai
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
+from ..cosim.session import DEFAULT_LOOP, LoopKind
 from .lock import drop_inherited
 from .sampling import Row
 from .spec import SweepError, SweepSpec
@@ -81,7 +82,8 @@ def _stop_workers(ex: ProcessPoolExecutor, grace: float = 5.0) -> None:
 
 
 def pool_results(spec: SweepSpec, chunks: Sequence[list[Row]], workers: int,
-                 fmu: str | None = None) -> Generator[ResultChunk, None, None]:
+                 fmu: str | None = None, loop: LoopKind = DEFAULT_LOOP
+                 ) -> Generator[ResultChunk, None, None]:
     """Run the chunks on a local :class:`ProcessPoolExecutor` of ``workers`` processes,
     at most 2·workers chunks in flight; yields each chunk's rows as it finishes. Closing
     the generator early (an interrupted sweep) cancels what has not started and ends the
@@ -96,7 +98,7 @@ def pool_results(spec: SweepSpec, chunks: Sequence[list[Row]], workers: int,
     try:
         while todo or pending:
             while todo and len(pending) < 2 * workers:
-                pending.add(ex.submit(run_chunk, spec, todo.pop(0), fmu))
+                pending.add(ex.submit(run_chunk, spec, todo.pop(0), fmu, loop))
             done, pending = wait(pending, return_when=FIRST_COMPLETED)
             for f in done:
                 try:
@@ -181,7 +183,8 @@ def connect_dask(address: str, timeout: float = DASK_TIMEOUT_S) -> Any:
 
 
 def dask_results(spec: SweepSpec, chunks: Sequence[list[Row]], client: Any,
-                 fmu: str | None = None) -> Generator[ResultChunk, None, None]:
+                 fmu: str | None = None, loop: LoopKind = DEFAULT_LOOP
+                 ) -> Generator[ResultChunk, None, None]:
     """Run the chunks on the Dask cluster of ``client`` (:func:`connect_dask`; closed at
     the end): the spec is scattered to every worker once, each chunk is one task; yields
     each chunk's rows as it finishes."""
@@ -189,7 +192,7 @@ def dask_results(spec: SweepSpec, chunks: Sequence[list[Row]], client: Any,
 
     with client:
         spec_f = client.scatter(spec, broadcast=True)
-        futures = [client.submit(run_chunk, spec_f, c, fmu, pure=False) for c in chunks]
+        futures = [client.submit(run_chunk, spec_f, c, fmu, loop, pure=False) for c in chunks]
         try:
             for f in as_completed(futures):
                 yield f.result()

@@ -8,6 +8,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from ..cosim.session import DEFAULT_LOOP, LoopKind
 from ..log.errors import SessionTerminated
 from ..log.naming import os_error_text
 from ..log.sigterm import SigtermAsInterrupt
@@ -96,7 +97,7 @@ class DryRun:
 
 def dry_run(spec: SweepSpec, out_dir: Path, *, workers: int | None = None,
             scheduler: str | None = None, resume: bool = False, fmu: str | None = None,
-            max_runs: int = DEFAULT_MAX_RUNS) -> DryRun:
+            max_runs: int = DEFAULT_MAX_RUNS, loop: LoopKind = DEFAULT_LOOP) -> DryRun:
     """Count the runs and estimate the time without running the sweep or writing a file.
 
     The per-run figure is measured in this process: the mean time of up to
@@ -122,7 +123,7 @@ def dry_run(spec: SweepSpec, out_dir: Path, *, workers: int | None = None,
     probes = [row_at(spec, i * total // k) for i in range(k)]
     for r in probes:
         resolve(spec, r)
-    times = [float(run_chunk(spec, [r, r], fmu)[-1]["wall_s"]) for r in probes]
+    times = [float(run_chunk(spec, [r, r], fmu, loop)[-1]["wall_s"]) for r in probes]
     per_run = sum(times) / len(times)
     n_workers = 1 if scheduler is not None else worker_count(workers, todo)
     return DryRun(total=total, todo=todo, workers=n_workers,
@@ -135,8 +136,10 @@ def run_sweep(spec: SweepSpec, out_dir: Path, *, workers: int | None = None,
               scheduler: str | None = None, resume: bool = False, fmu: str | None = None,
               max_runs: int = DEFAULT_MAX_RUNS,
               progress: Callable[[int], None] | None = None,
-              on_start: Callable[[int], None] | None = None) -> SweepOutcome:
-    """Run the sweep into ``<out_dir>/<name>.parquet``.
+              on_start: Callable[[int], None] | None = None,
+              loop: LoopKind = DEFAULT_LOOP) -> SweepOutcome:
+    """Run the sweep into ``<out_dir>/<name>.parquet``; every run in ``loop`` (the native
+    C loop, default, or the Python reference loop: the same numbers).
 
     The run count is checked against ``max_runs`` first; every run is resolved (and so
     validated) and the output places checked before the first starts. Without ``resume``
@@ -165,13 +168,14 @@ def run_sweep(spec: SweepSpec, out_dir: Path, *, workers: int | None = None,
     with OutputLock(out_dir):
         return _run_locked(spec, out_dir, path, all_rows, workers=workers,
                            scheduler=scheduler, resume=resume, fmu=fmu, progress=progress,
-                           on_start=on_start)
+                           on_start=on_start, loop=loop)
 
 
 def _run_locked(spec: SweepSpec, out_dir: Path, path: Path, all_rows: list[Row], *,
                 workers: int | None, scheduler: str | None, resume: bool, fmu: str | None,
                 progress: Callable[[int], None] | None,
-                on_start: Callable[[int], None] | None) -> SweepOutcome:
+                on_start: Callable[[int], None] | None,
+                loop: LoopKind = DEFAULT_LOOP) -> SweepOutcome:
     parts = path.with_suffix(".parts")
     check_out(out_dir, path)  # again, now that no other sweep can be making them
     if not resume and (path.exists() or parts.exists()):
@@ -198,8 +202,8 @@ def _run_locked(spec: SweepSpec, out_dir: Path, path: Path, all_rows: list[Row],
     try:
         if scheduler is None:
             warm(spec, todo)  # the forked workers inherit the designs
-        results = (dask_results(spec, chunks, client, fmu) if client is not None
-                   else pool_results(spec, chunks, n_workers, fmu))
+        results = (dask_results(spec, chunks, client, fmu, loop) if client is not None
+                   else pool_results(spec, chunks, n_workers, fmu, loop))
         last_flush = t0
         try:
             for chunk in results:

@@ -179,16 +179,17 @@ def result_row(spec: SweepSpec, row: Row, res: Resolved | None, out: RunResult |
     return rec
 
 
-def run_chunk(spec: SweepSpec, chunk: list[Row], fmu: str | None = None) -> list[dict[str, Any]]:
-    """Run the rows of ``chunk`` in order on this worker (see the module doc); a run whose
-    FMU or design fails is a row with status ``error`` and the message, never an
-    exception."""
+def run_chunk(spec: SweepSpec, chunk: list[Row], fmu: str | None = None,
+              loop: LoopKind = DEFAULT_LOOP) -> list[dict[str, Any]]:
+    """Run the rows of ``chunk`` in order on this worker (see the module doc) in the
+    ``loop`` (native or the Python reference: the same numbers); a run whose FMU or
+    design fails is a row with status ``error`` and the message, never an exception."""
     out = []
     for row in chunk:
         t0 = time.perf_counter()
         res = resolve(spec, row)
         try:
-            r = execute_resolved(spec, res, fmu=fmu)
+            r = execute_resolved(spec, res, fmu=fmu, loop=loop)
             out.append(result_row(spec, row, res, r, time.perf_counter() - t0))
         except (FmuError, ScenarioError) as exc:
             out.append(result_row(spec, row, res, None, time.perf_counter() - t0,
