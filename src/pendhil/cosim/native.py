@@ -476,8 +476,11 @@ class NativeRun:
         reported_stop = False
         base = 0
         t_loop = time.perf_counter()
+        # a run the trace keeps whole is one chunk: its arrays are the result's and the
+        # metrics', no concatenation (longer runs: CHUNK steps at a time, bounded memory)
+        whole = n_max <= session.exact_samples
         while True:
-            size = min(n_max - base, CHUNK)
+            size = n_max if whole else min(n_max - base, CHUNK)
             c = self._chunk(size)
             emitted = 0
             while True:

@@ -256,18 +256,30 @@ class FmuPlant:
         self._slave.setReal([v.valueReference], [fmu_value])
 
     def _write_parameters(self) -> None:
+        """Every parameter the FMU has, in two calls (all Real, then all Integer values,
+        each in the parameters' order; the FMU takes them before initialisation, so the
+        calls' split does not matter, and a reset costs two calls, not one per value)."""
         skipped = []
+        reals: tuple[list[int], list[float]] = ([], [])
+        ints: tuple[list[int], list[int]] = ([], [])
         for name, value in self.params.as_dict().items():
             if self.mapped is not None and name not in self._vars:
                 skipped.append(name)
                 continue
             v = self._var(name)
             if name in _ENUM_PARAMS:
-                self._slave.setInteger([v.valueReference], [_ENUM_PARAMS[name].index(value)])
+                ints[0].append(v.valueReference)
+                ints[1].append(_ENUM_PARAMS[name].index(value))
             elif v.type in ("Integer", "Int32"):
-                self._slave.setInteger([v.valueReference], [int(value)])
+                ints[0].append(v.valueReference)
+                ints[1].append(int(value))
             else:
-                self._slave.setReal([v.valueReference], [float(value)])
+                reals[0].append(v.valueReference)
+                reals[1].append(float(value))
+        if reals[0]:
+            self._slave.setReal(*reals)
+        if ints[0]:
+            self._slave.setInteger(*ints)
         if skipped:
             log.info("the FMU %s has no parameters %s: not written", self.path.name,
                      ", ".join(skipped))

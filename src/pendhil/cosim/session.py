@@ -272,15 +272,16 @@ class SimSession:
 
 def _result(built: BuiltRun, trace: BoundedTrace, status: RunStatus, message: str,
             loop_s: float) -> RunResult:
-    """The RunResult of a run whose every step is in ``trace`` (either loop)."""
+    """The RunResult of a run whose every step is in ``trace`` (either loop): views of
+    the trace's arrays, no copies (``X`` is the first six columns of ``outputs``)."""
     run, gains = built.run, built.gains
     a = trace.arrays()
     out = a["outputs"].reshape(-1, len(OUTPUTS))
     t_arr: NDArray[np.float64] = a["t"].reshape(-1)
     return RunResult(
-        label=run.label, t=t_arr, X=out[:, :6].copy(), u=a["u"].reshape(-1),
+        label=run.label, t=t_arr, X=out[:, :6], u=a["u"].reshape(-1),
         u_req=a["u_req"].reshape(-1), w=a["w"].reshape(-1),
-        flags=a["flags"].reshape(-1).astype(np.int64), outputs=out,
+        flags=a["flags"].reshape(-1).astype(np.int64, copy=False), outputs=out,
         xhat=None if "xhat" not in a else a["xhat"].reshape(-1, 6),
         u_limit=run.u_limit(), status=status, message=message, gains=gains,
         samples=trace.n, streamed=None if trace.exact or trace.n < 2 else trace.metrics(),

@@ -57,8 +57,16 @@ class WireFrames:
 
 
 def _key(path: Path) -> tuple[str, int, int]:
-    st = path.stat()
-    return str(path.resolve()), st.st_mtime_ns, st.st_size
+    st = os.stat(path)  # one system call: a sweep asks for every run's world and design
+    return os.path.abspath(path), st.st_mtime_ns, st.st_size
+
+
+@functools.lru_cache(maxsize=8)
+def _default_path(env_dbc: str | None, env_drivers: str | None) -> Path:
+    """:func:`dbc_path` for these values of ``$PENDHIL_DBC`` and ``$PENDHIL_DRIVERS``
+    (finding the shipped drivers resolves paths: ≈ 0.4 ms a call)."""
+    del env_dbc, env_drivers  # the cache key: dbc_path reads them itself
+    return dbc_path()
 
 
 def _snapshot(contract: Any, key: tuple[str, int, int]) -> dict[str, Any]:
@@ -133,7 +141,8 @@ def wire_frames(path: str | os.PathLike[str] | None = None) -> WireFrames:
     """The sensor frames of the DBC at ``path`` (default :func:`dbc_path`), from the
     snapshot cache when the file is unchanged, else loaded (and checked) with cantools.
     Raises what :func:`~pendhil.can.contract.load_contract` raises for a bad file."""
-    p = Path(path) if path is not None else dbc_path()
+    p = Path(path) if path is not None else _default_path(
+        os.environ.get("PENDHIL_DBC"), os.environ.get("PENDHIL_DRIVERS"))
     try:
         key = _key(p)
     except OSError:

@@ -18,6 +18,7 @@ the sensors and the disturbances are).
 from __future__ import annotations
 
 import copy
+import dataclasses
 import itertools
 import json
 import math
@@ -223,29 +224,67 @@ def row_at(spec: SweepSpec, index: int) -> Row:
     return Row(index, s, seed, tuple(reversed(point)) + rv)
 
 
+#: per sweep spec (by identity; the entry holds the spec, so its id is not reused): the
+#: table with the fixed values, and the designer's parsed scenarios by design input
+_PER_SPEC: dict[int, tuple[SweepSpec, dict[str, Any], dict[Any, Scenario]]] = {}
+_PER_SPEC_MAX = 8
+_DESIGNERS_MAX = 256
+
+
+def _spec_cache(spec: SweepSpec) -> tuple[dict[str, Any], dict[Any, Scenario]]:
+    hit = _PER_SPEC.get(id(spec))
+    if hit is None or hit[0] is not spec:
+        if len(_PER_SPEC) >= _PER_SPEC_MAX:
+            _PER_SPEC.clear()
+        hit = _PER_SPEC[id(spec)] = (spec, _with_fixed(spec), {})
+    return hit[1], hit[2]
+
+
+def _seeded(d: dict[str, Any]) -> bool:
+    return "seed" in d["sensors"] or d["sensors"].get("resolution") != "wire"
+
+
 def resolve(spec: SweepSpec, row: Row) -> Resolved:
     """The world's and the designer's scenario of ``row``, validated like scenario files;
-    raises :class:`SweepError` naming the run and the key."""
-    base = _with_fixed(spec)
+    raises :class:`SweepError` naming the run and the key.
+
+    The designer's scenario depends only on the row's design-side values (and the noise
+    seed where its sensors take one): it is parsed once per distinct design input and
+    given the row's name (a sweep of many samples of few designs parses it a few times,
+    not once per run)."""
+    base, designers = _spec_cache(spec)
     world = copy.deepcopy(base)
-    designer = copy.deepcopy(base)
     delay = 0
+    design_values = []
     for k, v in row.values:
         apply_value(world, k, v)
         if spec.design_model == "actual" or is_design_side(k):
-            apply_value(designer, k, v)
+            design_values.append((k, v))
         if k == "delay":
             delay = int(v)
-    for dd in (world, designer):
-        if "seed" in dd["sensors"] or dd["sensors"].get("resolution") != "wire":
-            dd["sensors"]["seed"] = row.seed
-    if spec.design_model == "actual":
-        designer = world
+    if _seeded(world):
+        world["sensors"]["seed"] = row.seed
     name = f"{spec.name}-run{row.index}"
-    world["name"] = designer["name"] = name
+    world["name"] = name
     try:
         w = parse_scenario(world, name=name)
-        dsc = w if designer is world else parse_scenario(designer, name=name)
+        if spec.design_model == "actual":
+            dsc = w
+        else:
+            key = (tuple(design_values), row.seed if _seeded(base) else None)
+            cached = designers.get(key)
+            if cached is None:
+                designer = copy.deepcopy(base)
+                for k, v in design_values:
+                    apply_value(designer, k, v)
+                if _seeded(designer):
+                    designer["sensors"]["seed"] = row.seed
+                designer["name"] = name
+                cached = parse_scenario(designer, name=name)
+                if len(designers) >= _DESIGNERS_MAX:
+                    designers.clear()
+                designers[key] = cached
+            dsc = cached if cached.name == name else dataclasses.replace(cached, name=name)
     except ScenarioError as exc:
         raise SweepError(f"sweep {spec.name!r} run {row.index} ({row.describe()}): "
                          f"{exc}") from None

@@ -13,11 +13,14 @@ from __future__ import annotations
 import atexit
 import copy
 import dataclasses
+import functools
 import math
 import multiprocessing.util
 import time
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from ..cosim.master import run_built
 from ..cosim.plant import FmuPlant, default_fmu
@@ -43,8 +46,16 @@ _ESTIMATORS: dict[Any, EstimatorChoice] = {}
 _CACHE_MAX = 256
 
 
+@functools.lru_cache(maxsize=8)
+def _plant_key(fmu: str | None) -> str:
+    """The FMU file of ``fmu`` (None: the default plant FMU), found once per worker
+    process: finding the default one checks it against the C sources (hashing them,
+    ≈ 10 ms), more than a run's loop costs."""
+    return str(Path(fmu) if fmu is not None else default_fmu())
+
+
 def _plant(fmu: str | None) -> FmuPlant | None:
-    key = str(Path(fmu) if fmu is not None else default_fmu())
+    key = _plant_key(fmu)
     p = _PLANTS.get(key)
     if p is None or p.failed or getattr(p, "_closed", False):
         return None
@@ -61,7 +72,7 @@ def _new_plant(fmu: str | None) -> FmuPlant:
     if not _PLANTS:  # pool workers leave by os._exit: only multiprocessing's finalizers run
         atexit.register(close_plants)
         multiprocessing.util.Finalize(None, close_plants, exitpriority=10)
-    key = str(Path(fmu) if fmu is not None else default_fmu())
+    key = _plant_key(fmu)
     old = _PLANTS.pop(key, None)
     if old is not None:
         old.close()
@@ -79,6 +90,35 @@ def _cached(cache: dict[Any, Any], key: Any, make: Any) -> Any:
     return v
 
 
+_IMMUTABLE = (int, float, complex, str, bytes, bool, type(None), tuple, frozenset)
+
+
+def _frozen(template: Any) -> Any:
+    """``template`` with its numpy arrays made read-only: the copies :func:`_fresh` makes
+    share them, so nothing may write into them (an attempt raises, never leaks state
+    between runs)."""
+    for v in vars(template).values():
+        if isinstance(v, np.ndarray):
+            v.setflags(write=False)
+    return template
+
+
+def _fresh(template: Any) -> Any:
+    """A copy of a never-stepped block or estimator whose per-step state is its own, at a
+    tenth of ``copy.deepcopy``'s cost: a shallow copy whose lists are copied (the
+    estimator's x̂ and scratch lists; the blocks hold scalars and tuples); the read-only
+    arrays (:func:`_frozen`) are shared. Anything else mutable: ``copy.deepcopy``."""
+    new = copy.copy(template)
+    state = vars(new)
+    for k, v in state.items():
+        if isinstance(v, list) and all(isinstance(e, _IMMUTABLE) for e in v):
+            state[k] = list(v)
+        elif not (isinstance(v, _IMMUTABLE) or (isinstance(v, np.ndarray)
+                                                 and not v.flags.writeable)):
+            return copy.deepcopy(template)
+    return new
+
+
 def build(res: Resolved) -> BuiltRun:
     """The world's run with the designer's gains and estimator: a fresh block and
     estimator (copies of cached, never-stepped templates), the world's disturbances,
@@ -87,14 +127,28 @@ def build(res: Resolved) -> BuiltRun:
     wrun, drun = w.runs[0], d.runs[0]
     ts = d.ts
     gkey = (drun.plant, drun.controller, ts)
-    block, gains = _cached(_GAINS, gkey, lambda: build_controller(drun, ts))
+    block, gains = _cached(_GAINS, gkey, lambda: _design_block(drun, ts))
     ekey = (drun.plant, drun.estimator, dataclasses.replace(drun.sensors, seed=0), ts)
-    est = _cached(_ESTIMATORS, ekey, lambda: build_estimator(drun, ts))
+    est = _cached(_ESTIMATORS, ekey, lambda: _design_estimator(drun, ts))
     metrics = metrics_options(wrun)
     metrics["u_limit"] = drun.u_limit()
-    return BuiltRun(scenario=w, run=wrun, ts=ts, block=copy.deepcopy(block),
-                    gains=gains, estimation=copy.deepcopy(est),
+    fresh_est = est if est.estimator is None else dataclasses.replace(
+        est, estimator=_fresh(est.estimator))
+    return BuiltRun(scenario=w, run=wrun, ts=ts, block=_fresh(block),
+                    gains=gains, estimation=fresh_est,
                     schedule=DisturbanceSchedule(wrun.disturbances), metrics=metrics)
+
+
+def _design_block(run: Any, ts: float) -> tuple[Any, dict[str, Any]]:
+    block, gains = build_controller(run, ts)
+    return _frozen(block), gains
+
+
+def _design_estimator(run: Any, ts: float) -> EstimatorChoice:
+    est = build_estimator(run, ts)
+    if est.estimator is not None:
+        _frozen(est.estimator)
+    return est
 
 
 def warm(spec: SweepSpec, rows: list[Row]) -> int:
