@@ -252,14 +252,11 @@ def resolve(spec: SweepSpec, row: Row) -> Resolved:
     seed where its sensors take one): it is parsed once per distinct design input and
     given the row's name (a sweep of many samples of few designs parses it a few times,
     not once per run)."""
-    base, designers = _spec_cache(spec)
+    base, _ = _spec_cache(spec)
     world = copy.deepcopy(base)
     delay = 0
-    design_values = []
     for k, v in row.values:
         apply_value(world, k, v)
-        if spec.design_model == "actual" or is_design_side(k):
-            design_values.append((k, v))
         if k == "delay":
             delay = int(v)
     if _seeded(world):
@@ -268,27 +265,46 @@ def resolve(spec: SweepSpec, row: Row) -> Resolved:
     world["name"] = name
     try:
         w = parse_scenario(world, name=name)
-        if spec.design_model == "actual":
-            dsc = w
-        else:
-            key = (tuple(design_values), row.seed if _seeded(base) else None)
-            cached = designers.get(key)
-            if cached is None:
-                designer = copy.deepcopy(base)
-                for k, v in design_values:
-                    apply_value(designer, k, v)
-                if _seeded(designer):
-                    designer["sensors"]["seed"] = row.seed
-                designer["name"] = name
-                cached = parse_scenario(designer, name=name)
-                if len(designers) >= _DESIGNERS_MAX:
-                    designers.clear()
-                designers[key] = cached
-            dsc = cached if cached.name == name else dataclasses.replace(cached, name=name)
     except ScenarioError as exc:
         raise SweepError(f"sweep {spec.name!r} run {row.index} ({row.describe()}): "
                          f"{exc}") from None
-    return Resolved(row, w, dsc, delay)
+    return Resolved(row, w, w if spec.design_model == "actual" else designer(spec, row),
+                    delay)
+
+
+def designer(spec: SweepSpec, row: Row) -> Scenario:
+    """The designer's scenario of ``row`` when the sweep designs on the nominal model
+    (``design_model = "nominal"``): the base with the row's design-side values, parsed
+    once per distinct design input (see :func:`resolve`), with the row's name and noise
+    seed (which only labels the designer's sensors: nothing is designed from it);
+    raises :class:`SweepError`."""
+    base, designers = _spec_cache(spec)
+    values = tuple((k, v) for k, v in row.values if is_design_side(k))
+    name = f"{spec.name}-run{row.index}"
+    cached = designers.get(values)
+    if cached is None:
+        d = copy.deepcopy(base)
+        for k, v in values:
+            apply_value(d, k, v)
+        if _seeded(d):
+            d["sensors"]["seed"] = row.seed
+        d["name"] = name
+        try:
+            cached = parse_scenario(d, name=name)
+        except ScenarioError as exc:
+            raise SweepError(f"sweep {spec.name!r} run {row.index} ({row.describe()}): "
+                             f"{exc}") from None
+        if len(designers) >= _DESIGNERS_MAX:
+            designers.clear()
+        designers[values] = cached
+    if cached.name == name:
+        return cached
+    runs = cached.runs
+    if _seeded(base):
+        runs = tuple(dataclasses.replace(r, sensors=dataclasses.replace(r.sensors,
+                                                                        seed=row.seed))
+                     for r in runs)
+    return dataclasses.replace(cached, name=name, runs=runs)
 
 
 def check_rows(spec: SweepSpec, all_rows: list[Row]) -> None:

@@ -37,7 +37,7 @@ from ..scenario import (
 )
 from .columns import metric_keys
 from .results import axis_column
-from .sampling import Resolved, Row, resolve
+from .sampling import Resolved, Row, designer, resolve
 from .spec import SweepSpec
 
 _PLANTS: dict[str, FmuPlant] = {}
@@ -126,10 +126,7 @@ def build(res: Resolved) -> BuiltRun:
     w, d = res.world, res.designer
     wrun, drun = w.runs[0], d.runs[0]
     ts = d.ts
-    gkey = (drun.plant, drun.controller, ts)
-    block, gains = _cached(_GAINS, gkey, lambda: _design_block(drun, ts))
-    ekey = (drun.plant, drun.estimator, dataclasses.replace(drun.sensors, seed=0), ts)
-    est = _cached(_ESTIMATORS, ekey, lambda: _design_estimator(drun, ts))
+    (block, gains), est = _design(drun, ts)
     metrics = metrics_options(wrun)
     metrics["u_limit"] = drun.u_limit()
     fresh_est = est if est.estimator is None else dataclasses.replace(
@@ -157,14 +154,24 @@ def warm(spec: SweepSpec, rows: list[Row]) -> int:
     number of distinct designs."""
     seen: set[Any] = set()
     for row in rows:
-        res = resolve(spec, row)
-        d = res.designer.runs[0]
+        dsc = designer(spec, row) if spec.design_model != "actual" else None
+        if dsc is None:  # designed on each row's world: resolve it
+            dsc = resolve(spec, row).designer
+        d = dsc.runs[0]
         key = (d.plant, d.controller, d.estimator,
-               dataclasses.replace(d.sensors, seed=0), res.designer.ts)
+               dataclasses.replace(d.sensors, seed=0), dsc.ts)
         if key not in seen:
             seen.add(key)
-            build(res)
+            _design(d, dsc.ts)
     return len(seen)
+
+
+def _design(d: Any, ts: float) -> tuple[tuple[Any, dict[str, Any]], EstimatorChoice]:
+    """The cached (block, gains) and estimator of the designer's run ``d`` at ``ts``."""
+    gkey = (d.plant, d.controller, ts)
+    ekey = (d.plant, d.estimator, dataclasses.replace(d.sensors, seed=0), ts)
+    return (_cached(_GAINS, gkey, lambda: _design_block(d, ts)),
+            _cached(_ESTIMATORS, ekey, lambda: _design_estimator(d, ts)))
 
 
 def execute_row(spec: SweepSpec, row: Row, *, fmu: str | None = None, record: bool = False,
