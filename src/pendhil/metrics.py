@@ -120,17 +120,19 @@ class MetricsInputError(PendhilError, ValueError):
     """The arrays handed to a metric do not have the shapes or values it needs."""
 
 
-def _trapz(y: np.ndarray, t: np.ndarray) -> float:
+def _trapz(y: np.ndarray, t: np.ndarray, dt: np.ndarray | None = None) -> float:
+    """∫ y dt by the trapezoidal rule; ``dt``: ``np.diff(t)`` when the caller has it."""
     if len(t) < 2:
         return 0.0
-    return float(np.sum(0.5 * (y[1:] + y[:-1]) * np.diff(t)))
+    return float(np.sum(0.5 * (y[1:] + y[:-1]) * (np.diff(t) if dt is None else dt)))
 
 
-def _hold_dt(t: np.ndarray) -> np.ndarray:
-    """Zero-order-hold duration of each sample (the last one repeats the previous step)."""
+def _hold_dt(t: np.ndarray, dt: np.ndarray | None = None) -> np.ndarray:
+    """Zero-order-hold duration of each sample (the last one repeats the previous step);
+    ``dt``: ``np.diff(t)`` when the caller has it."""
     if len(t) < 2:
         return np.zeros(len(t))
-    d = np.diff(t)
+    d = np.diff(t) if dt is None else dt
     return np.append(d, d[-1])
 
 
@@ -239,13 +241,15 @@ def response_metrics(
         raise MetricsInputError(f"u has {len(u)} samples, t has {n}")
     if n == 0:
         raise MetricsInputError("no samples: the response is empty")
-    if n > 1 and not np.all(np.diff(t) > 0):
+    dt = np.diff(t)  # once: the checks, the hold times and every integral use it
+    if n > 1 and not np.all(dt > 0):
         raise MetricsInputError("t must be strictly increasing")
     x, theta = X[:, 0], X[:, 2]
+    abs_x, abs_theta = np.abs(x), np.abs(theta)
 
-    bad = np.abs(theta) > theta_fall
+    bad = abs_theta > theta_fall
     if x_stroke is not None:
-        bad |= np.abs(x) >= x_stroke - STROKE_TOL
+        bad |= abs_x >= x_stroke - STROKE_TOL
     bad |= ~np.all(np.isfinite(X[:, :6] if X.shape[1] >= 6 else X), axis=1)
     fell = bool(bad.any())
     fell_at = float(t[int(np.argmax(bad))]) if fell else math.nan
@@ -269,21 +273,21 @@ def response_metrics(
         segments.append(seg)
 
     finite = np.isfinite(u)
-    hold = _hold_dt(t)
+    hold = _hold_dt(t, dt)
     if u_limit is not None:
         sat = finite & (np.abs(u) >= abs(u_limit) - U_SAT_TOL)
         time_sat = float(np.sum(hold[sat]))
     else:
         time_sat = 0.0
     duration = float(t[-1] - t[0])
-    effort = _trapz(u * u, t)
+    effort = _trapz(u * u, t, dt)
     du = np.diff(u[finite]) if finite.any() else np.zeros(0)
     tail_m = tail_metrics(t, x, theta)
     return {
         "balanced": not fell,
         "fell_at": fell_at,
-        "max_abs_theta": float(np.nanmax(np.abs(theta))),
-        "max_abs_x": float(np.nanmax(np.abs(x))),
+        "max_abs_theta": float(np.nanmax(abs_theta)),
+        "max_abs_x": float(np.nanmax(abs_x)),
         "max_abs_u": float(np.nanmax(np.abs(u))) if finite.any() else math.nan,
         "settling_time": max_or_nan([s["theta"]["settling_time"] for s in segments]),
         "overshoot": max_or_nan([s["theta"]["overshoot"] for s in segments]),
@@ -294,10 +298,10 @@ def response_metrics(
         "theta_amplitude": tail_m["theta_amplitude"],
         "limit_cycle": tail_m["limit_cycle"],
         "limit_cycle_period": tail_m["limit_cycle_period"],
-        "iae_theta": _trapz(np.abs(theta), t),
-        "ise_theta": _trapz(theta * theta, t),
-        "iae_x": _trapz(np.abs(x), t),
-        "ise_x": _trapz(x * x, t),
+        "iae_theta": _trapz(abs_theta, t, dt),
+        "ise_theta": _trapz(theta * theta, t, dt),
+        "iae_x": _trapz(abs_x, t, dt),
+        "ise_x": _trapz(x * x, t, dt),
         "control_effort": effort,
         "rms_u": math.sqrt(effort / duration) if duration > 0 else math.nan,
         "rms_du": float(np.sqrt(np.mean(du * du))) if len(du) else math.nan,
