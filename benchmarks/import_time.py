@@ -7,16 +7,29 @@ pendhil from another source tree (e.g. an older commit exported with ``git archi
 instead of the installed one.
 
     .venv/bin/python benchmarks/import_time.py [--runs 7] [--src DIR] [--json]
+
+``--sim``: instead, the start-up of ``pendhil sim --no-log --no-plot`` against the floor
+``python -c "import numpy"`` (issue 19: within 4×), each under ``-X importtime`` in
+``--runs`` fresh processes, interleaved: the median wall and CPU (user+system) time of
+each, their ratios, and the median import time (µs, cumulative, as ``-X importtime``
+counts it: its own overhead included) of every top-level package the sim imports,
+largest first — which imports the start-up spends its time on. The installed pendhil
+(``PYTHONPATH`` decides which source tree).
+
+    .venv/bin/python benchmarks/import_time.py --sim [--runs 7] [--top 12] [--json]
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import re
+import resource
 import statistics
 import subprocess
 import sys
+import time
 
 _CODE = """
 import sys
@@ -44,12 +57,76 @@ def one_run(src: str) -> tuple[int, bool, bool]:
     return total, sig == "1", opt == "1"
 
 
+def _timed(cmd: list[str]) -> tuple[float, float, str]:
+    """(wall s, user+sys CPU s, stderr) of one run of ``cmd``, which must exit 0."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.perf_counter()
+    proc = subprocess.run(cmd, capture_output=True, text=True, check=True)
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime), \
+        proc.stderr
+
+
+def _top_level(stderr: str) -> dict[str, int]:
+    """Cumulative µs of each top-level import (indent 0 of ``-X importtime``), summed per
+    top-level package."""
+    out: dict[str, int] = {}
+    for line in stderr.splitlines():
+        m = re.match(r"import time:\s*\d+\s*\|\s*(\d+)\s*\|( *)(\S+)$", line)
+        if m and len(m.group(2)) <= 1:
+            pkg = m.group(3).split(".")[0]
+            out[pkg] = out.get(pkg, 0) + int(m.group(1))
+    return out
+
+
+def sim_startup(runs: int, top: int) -> dict[str, object]:
+    """See ``--sim`` in the module doc."""
+    cmds = {"floor": [sys.executable, "-X", "importtime", "-c", "import numpy"],
+            "sim": [sys.executable, "-X", "importtime", "-m", "pendhil", "sim", "--no-log",
+                    "--no-plot"]}
+    _timed(cmds["sim"])  # the bytecode and page caches, the wire snapshot, the FMU build
+    load0 = os.getloadavg()[0]
+    got: dict[str, list[tuple[float, float, dict[str, int]]]] = {k: [] for k in cmds}
+    for _ in range(runs):
+        for k, cmd in cmds.items():
+            wall, cpu, err = _timed(cmd)
+            got[k].append((wall, cpu, _top_level(err)))
+    doc: dict[str, object] = {"runs": runs, "load_1min_before": load0,
+                              "load_1min_after": os.getloadavg()[0]}
+    for k, v in got.items():
+        doc[f"{k}_wall_s"] = statistics.median(w for w, _, _ in v)
+        doc[f"{k}_cpu_s"] = statistics.median(c for _, c, _ in v)
+    doc["ratio_wall"] = float(doc["sim_wall_s"]) / float(doc["floor_wall_s"])  # type: ignore[arg-type]
+    doc["ratio_cpu"] = float(doc["sim_cpu_s"]) / float(doc["floor_cpu_s"])  # type: ignore[arg-type]
+    pkgs = {p for _, _, t in got["sim"] for p in t}
+    imports = {p: statistics.median(t.get(p, 0) for _, _, t in got["sim"]) for p in pkgs}
+    doc["imports_us"] = dict(sorted(imports.items(), key=lambda kv: -kv[1])[:top])
+    return doc
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=7)
     ap.add_argument("--src", default="", help="import pendhil from this source directory")
+    ap.add_argument("--sim", action="store_true",
+                    help="the start-up of `pendhil sim --no-log --no-plot` vs import numpy")
+    ap.add_argument("--top", type=int, default=12)
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
+    if args.sim:
+        doc = sim_startup(args.runs, args.top)
+        if args.json:
+            print(json.dumps(doc, indent=2))
+            return
+        print(f"pendhil sim --no-log --no-plot: wall {doc['sim_wall_s']:.3f} s, cpu "
+              f"{doc['sim_cpu_s']:.3f} s; import numpy: wall {doc['floor_wall_s']:.3f} s, "
+              f"cpu {doc['floor_cpu_s']:.3f} s; ratio wall {doc['ratio_wall']:.2f}, cpu "
+              f"{doc['ratio_cpu']:.2f} (medians of {args.runs}, -X importtime on; load "
+              f"{doc['load_1min_before']:.2f} -> {doc['load_1min_after']:.2f})")
+        for pkg, us in doc["imports_us"].items():  # type: ignore[attr-defined]
+            print(f"  {pkg:24s} {us / 1e3:8.1f} ms")
+        return
     runs = [one_run(args.src) for _ in range(args.runs)]
     doc = {"median_us": statistics.median(r[0] for r in runs),
            "min_us": min(r[0] for r in runs), "runs": args.runs,

@@ -16,6 +16,11 @@ two designs (integrate:0, ackermann) × Monte Carlo ±20 % on m_s and b, ``--run
   worker (the machinery's own cost, without two workers contending for shared cores);
   ``loop_share`` = Σ of the rows' step-loop wall times measured inside the workers ÷
   (wall × workers): the same ratio with the loop timed under the sweep's own load;
+  ``cpu_ms_per_run``: the CPU time (user+system) the sweep's processes spent per run —
+  the pool's workers (``RUSAGE_CHILDREN`` once they are joined) and this process (the
+  table) — and ``cpu_runs_per_min`` = workers × 60 s ÷ that: the throughput of
+  ``workers`` cores that were the sweep's alone, which a shared machine's wall-clock
+  figure cannot show (it is not a measured wall-clock rate);
 - ``dask``: loopback LocalClusters of 1 and of 2 workers (processes, one thread each),
   sweeps alternating between them; ``speedup`` = median of wall(1) ÷ wall(2).
 
@@ -97,14 +102,23 @@ def pool(spec: Any, repeats: int, workers: int) -> dict[str, Any]:
     """``run_sweep`` on a local pool ``repeats`` times, each between two measurements of
     the loop's µs/step (their mean is that repeat's reference: the load of the moment);
     medians of runs/min and efficiency over the repeats."""
+    import resource
+
     from pendhil.sweep import run_sweep
 
-    walls, rpm, eff, ref, share = [], [], [], [], []
+    def cpu(who: int) -> float:
+        r = resource.getrusage(who)
+        return r.ru_utime + r.ru_stime
+
+    walls, rpm, eff, ref, share, cpu_ms = [], [], [], [], [], []
     for _ in range(repeats):
         before = loop_cost(spec, 1)[0]
         with tempfile.TemporaryDirectory() as d:
+            c0 = cpu(resource.RUSAGE_CHILDREN) + cpu(resource.RUSAGE_SELF)
             o = run_sweep(spec, Path(d), workers=workers)
+            c1 = cpu(resource.RUSAGE_CHILDREN) + cpu(resource.RUSAGE_SELF)
             steps, loops = _steps(o.path)
+        cpu_ms.append((c1 - c0) / o.ran * 1e3)
         us = 0.5 * (before + loop_cost(spec, 1)[0])
         ref.append(us)
         walls.append(o.wall)
@@ -114,7 +128,9 @@ def pool(spec: Any, repeats: int, workers: int) -> dict[str, Any]:
     return {"workers": workers, "wall_s": walls, "loop_us": ref,
             "runs_per_min": statistics.median(rpm), "efficiency": statistics.median(eff),
             "efficiency_all": eff, "loop_share": statistics.median(share),
-            "loop_share_all": share}
+            "loop_share_all": share, "cpu_ms_per_run": statistics.median(cpu_ms),
+            "cpu_ms_per_run_all": cpu_ms,
+            "cpu_runs_per_min": workers * 60e3 / statistics.median(cpu_ms)}
 
 
 def dask(spec: Any, repeats: int) -> dict[str, Any]:
@@ -173,10 +189,19 @@ def main(argv: list[str] | None = None) -> int:
         p = doc["pool"]
         print(f"closed loop {us:.2f} µs/step, bare FMU {bare:.2f} µs/step "
               f"(ratio {us / bare:.2f})")
-        print(f"pool, {p['workers']} workers: {p['runs_per_min']:.0f} runs/min, "
-              f"efficiency {p['efficiency']:.2f}")
+        for key in ("pool", "pool_1"):
+            if key in doc:
+                p = doc[key]
+                print(f"pool, {p['workers']} worker(s): {p['runs_per_min']:.0f} runs/min, "
+                      f"efficiency {p['efficiency']:.2f}, loop share {p['loop_share']:.2f} "
+                      f"(medians of {args.repeats}; walls "
+                      f"{', '.join(f'{w:.2f}' for w in p['wall_s'])} s); CPU "
+                      f"{p['cpu_ms_per_run']:.2f} ms per run: {p['cpu_runs_per_min']:.0f} "
+                      f"runs/min on {p['workers']} core(s) of its own")
         if "dask" in doc:
-            print(f"dask LocalCluster: 2 vs 1 worker speed-up {doc['dask']['speedup']:.2f}")
+            d = doc["dask"]
+            print(f"dask LocalCluster: 2 vs 1 worker speed-up {d['speedup']:.2f} (median wall "
+                  f"{d['median_wall_1_s']:.2f} s vs {d['median_wall_2_s']:.2f} s)")
         print(f"load average {load0} -> {doc['load_avg_after']}")
     return 0
 

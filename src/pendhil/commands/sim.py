@@ -181,20 +181,27 @@ def run(args: argparse.Namespace) -> int:
 
 def _run_scenario(scenario: Any, args: argparse.Namespace, out_dir: Path) -> list[Any]:
     """Every run of the scenario, with a progress bar on stderr."""
+    import contextlib
+
     from tqdm import tqdm
 
     from ..cosim.master import map_fmu, prepare, run_plan
-    from ..export.fmu_controller import fmu_plan
 
     mapping = getattr(args, "map", None)
     fmu = args.fmu if mapping is None else map_fmu(args.fmu, mapping)
     plan = prepare(scenario, fmu)  # every needed variable, every run built, first
+    controller = getattr(args, "controller", "python")
+    planned: Any = contextlib.nullcontext(plan)
+    if controller != "python":  # the export machinery only when a controller FMU runs
+        from ..export.fmu_controller import fmu_plan
+
+        planned = fmu_plan(plan, controller)
     total = scenario.steps * len(scenario.runs)
     if not (args.no_log and args.no_plot):
         _check_out_dir(out_dir)
     with tqdm(total=total, file=sys.stderr, unit="step", unit_scale=True,
               desc=scenario.name, leave=False, mininterval=0.25) as bar, \
-            fmu_plan(plan, getattr(args, "controller", "python")) as plan:
+            planned as plan:
         return run_plan(plan, out_dir=out_dir, record=not args.no_log,
                         progress=bar.update, loop=getattr(args, "loop", "native"))
 
