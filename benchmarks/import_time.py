@@ -69,14 +69,27 @@ def _timed(cmd: list[str]) -> tuple[float, float, str]:
 
 
 def _top_level(stderr: str) -> dict[str, int]:
-    """Cumulative µs of each top-level import (indent 0 of ``-X importtime``), summed per
-    top-level package."""
-    out: dict[str, int] = {}
+    """µs per top-level package, each import counted once: for a package that pendhil
+    (or the interpreter's start) imports, the cumulative time of those imports
+    (everything it pulls in, e.g. numpy.testing under scipy); for ``pendhil``, the self
+    time of its own modules."""
+    lines = []
     for line in stderr.splitlines():
-        m = re.match(r"import time:\s*\d+\s*\|\s*(\d+)\s*\|( *)(\S+)$", line)
-        if m and len(m.group(2)) <= 1:
-            pkg = m.group(3).split(".")[0]
-            out[pkg] = out.get(pkg, 0) + int(m.group(1))
+        m = re.match(r"import time:\s*(\d+)\s*\|\s*(\d+)\s*\|( *)(\S+)$", line)
+        if m:
+            lines.append((int(m.group(1)), int(m.group(2)), len(m.group(3)),
+                          m.group(4).split(".")[0]))
+    out: dict[str, int] = {}
+    stack: list[tuple[int, str]] = []  # the parents: a child is printed before them
+    for own, cum, depth, pkg in reversed(lines):
+        while stack and stack[-1][0] >= depth:
+            stack.pop()
+        parent = stack[-1][1] if stack else None
+        stack.append((depth, pkg))
+        if pkg == "pendhil":
+            out[pkg] = out.get(pkg, 0) + own
+        elif parent in (None, "pendhil"):
+            out[pkg] = out.get(pkg, 0) + cum
     return out
 
 
