@@ -14,12 +14,13 @@ install(FILES ${PENDHIL_FMU_FILE} ${PENDHIL_CONTROLLER_FMU_FILE} ${PENDHIL_DISTU
         DESTINATION pendhil/_fmu)
 install(FILES ${PENDHIL_FMU3_FILE} ${PENDHIL_CONTROLLER_FMU3_FILE}
         ${PENDHIL_DISTURBANCE_FMU3_FILE} DESTINATION pendhil/_fmu/fmi3)
-install(FILES fmu/CMakeLists.txt fmu/README.md DESTINATION pendhil/_fmu/source)
-install(DIRECTORY fmu/src fmu/include fmu/bench fmu/doc fmu/fmi3 fmu/PneumaticPendulum
-        DESTINATION pendhil/_fmu/source)
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/fmu/StatePIController/model.c)
-  install(DIRECTORY fmu/StatePIController DESTINATION pendhil/_fmu/source)
-endif()
+# the whole fmu/ tree as the installed FMUs' source copy (their build key hashes it, and
+# the resolver rebuilds from it): every model folder, whatever its name, without build
+# output — the same files pendhil.fmu's key reads (_SKIP_DIRS, _SKIP_SUFFIXES)
+install(DIRECTORY fmu/ DESTINATION pendhil/_fmu/source
+        REGEX "/(build|cmake-build|__pycache__|\\.)[^/]*/" EXCLUDE
+        REGEX "/\\.[^/]*$" EXCLUDE
+        REGEX "\\.(fmu|o|obj|so|dll|dylib|a|zip|pyc|key|tmp)$" EXCLUDE)
 
 # The native closed loop (native/, libpendhil_loop) beside the FMUs: pendhil/_native/,
 # with its sources so an installed package can rebuild it (pendhil.cosim.native).
