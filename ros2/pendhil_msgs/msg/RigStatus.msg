@@ -16,6 +16,7 @@ uint8 CLS_CRC_ERROR=3
 uint8 CLS_WRONG_LENGTH=4
 uint8 CLS_UNKNOWN_ID=5
 uint8 CLS_OUT_OF_ORDER=6
+uint8 CLS_AUTH_ERROR=7
 uint8 cls
 bool end_stop_neg
 bool end_stop_pos

@@ -119,7 +119,7 @@ FLAG_CONSTANTS: tuple[tuple[str, int], ...] = (
 CLS_CONSTANTS: tuple[tuple[str, int], ...] = tuple(
     (f"CLS_{name}", k) for k, name in enumerate(
         ("OK", "REPEATED", "WRONG_SEQUENCE", "CRC_ERROR", "WRONG_LENGTH", "UNKNOWN_ID",
-         "OUT_OF_ORDER")))
+         "OUT_OF_ORDER", "AUTH_ERROR")))
 TOPICS: tuple[TopicSpec, ...] = (
     TopicSpec("plant", "/plant/state", "pendhil_msgs/msg/PlantState",
               (("t", _F), ("x", _F), ("x_dot", _F), ("theta", _F), ("theta_dot", _F),
