@@ -96,7 +96,7 @@ def _ours(d: Path, ticks: int) -> Path:
 def _theirs(path: Path, ticks: int) -> None:
     from mcap.writer import CompressionType, Writer
 
-    from pendhil.log.schemas import CDR_HEADER, TOPIC_BY_KEY
+    from pendhil.log.topics import CDR_HEADER, TOPIC_BY_KEY
 
     specs = [TOPIC_BY_KEY[k] for k in ("plant", "measurement", "estimate", "controller")]
     with path.open("wb") as fh:

@@ -37,7 +37,7 @@ class _VersionAction(argparse.Action):
 
 def version_text() -> str:
     """``pendhil X.Y.Z`` plus `` (git REV)`` when the package runs from a git checkout."""
-    from .log.metadata import git_revision
+    from .log.record.metadata import git_revision
 
     rev = git_revision()
     if not rev:

@@ -90,7 +90,7 @@ def test_run_scenario_records_a_session(tmp_path):
     n = sc.steps + 1
     assert counts["/plant/state"] == n and counts["/controller"] == n
     assert counts["/measurement"] == n
-    # stored as steps (pendhil.log.steps): the start value, at each of the two changes the
+    # stored as steps (pendhil.log.record.steps): the start value, at each of the two changes the
     # value that held until then and the new one, and the last value again at the end
     assert counts["/disturbance"] == 1 + 2 * 2 + 1
     assert "scenario.toml" in attachments

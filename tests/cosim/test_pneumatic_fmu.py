@@ -15,7 +15,7 @@ from pendhil.can.contract import load_contract
 from pendhil.cli import main
 from pendhil.cosim import FmuPlant
 from pendhil.cosim.rig import FmuRig, QuantisingSensors
-from pendhil.log.reader import open_session
+from pendhil.log.mcap.reader import open_session
 from pendhil.plant import PARAMETER_SETS, PendulumParams
 from pendhil.plant import pneumatic as pn
 

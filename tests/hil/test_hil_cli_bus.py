@@ -12,7 +12,7 @@ import pytest
 
 from pendhil.cli import main
 from pendhil.log import open_session
-from pendhil.log.export import can_messages
+from pendhil.log.export.canfiles import can_messages
 
 
 def _hil(argv: list[str]) -> tuple[int, str, str]:

@@ -24,8 +24,8 @@ from pendhil import cli
 from pendhil.can.contract import STATE_ACTIVE, STATE_FAULT, STATE_INIT, STATE_SAFE
 from pendhil.can.e2e import FrameClass
 from pendhil.log import open_session
-from pendhil.log.layout import TITLE_KEYS, layout_text, session_layout
-from pendhil.log.schemas import LOG_SCHEMA_NAME
+from pendhil.log.export.layout import TITLE_KEYS, layout_text, session_layout
+from pendhil.log.topics import LOG_SCHEMA_NAME
 
 LAYOUT = Path(__file__).resolve().parents[2] / "logs" / "foxglove-layout.json"
 #: topics only a session over the bus has

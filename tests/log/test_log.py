@@ -32,7 +32,7 @@ EST_FIELDS = ("x", "x_dot", "theta", "theta_dot", "force", "force_dot")
 def as_steps(t: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """What the session stores for a step topic recorded at ``t`` with ``values`` (rows):
     before each change, the value held until then at the change's time
-    (pendhil.log.steps; the session's last sample time here is ``t[-1]``)."""
+    (pendhil.log.record.steps; the session's last sample time here is ``t[-1]``)."""
     want_t, want = [t[0]], [values[0]]
     for k in range(1, len(t)):
         if not np.array_equal(values[k], values[k - 1]):
@@ -331,9 +331,9 @@ def test_ring_wraps_many_times_and_long_events_survive(tmp_path):
 def test_full_ring_drops_and_counts_without_blocking():
     """Ring level: with no consumer, records beyond the free slots are dropped and
     counted; a consumer then gets exactly the first ones, in order."""
-    from pendhil.log.consumer import Consumer
-    from pendhil.log.ring import MARGIN, Producer, ring_size
-    from pendhil.log.schemas import TOPICS
+    from pendhil.log.record.consumer import Consumer
+    from pendhil.log.record.ring import MARGIN, Producer, ring_size
+    from pendhil.log.topics import TOPICS
 
     buf = memoryview(bytearray(ring_size(1024)))
     prod = Producer(buf, 1024)  # drop mode
@@ -505,7 +505,7 @@ def test_recover_with_nothing_readable_raises_and_writes_nothing(tmp_path):
     with Recorder.create(tmp_path, scenario="empty", clock="virtual") as rec:
         rec.plant(0.0, *([1.0] * 9))
         path = rec.close("ok", {})
-    from pendhil.log.scan import scan
+    from pendhil.log.mcap.scan import scan
 
     data = path.read_bytes()
     sr, _ = scan(path)
@@ -521,7 +521,7 @@ def test_recover_with_nothing_readable_raises_and_writes_nothing(tmp_path):
 def test_git_revision_marks_a_dirty_tree(tmp_path):
     import subprocess
 
-    from pendhil.log.metadata import git_revision
+    from pendhil.log.record.metadata import git_revision
 
     def git(*a):
         subprocess.run(["git", *a], cwd=tmp_path, check=True, capture_output=True)
@@ -543,7 +543,7 @@ def test_run_consumer_polls_between_partial_drains(monkeypatch) -> None:
     writer made the real-time rig thread of the recording process wake late); a full batch
     (a backlog) is drained again at once. The sleeps are counted, not timed (a loaded CI
     machine makes wall-clock bounds flaky)."""
-    from pendhil.log import drain as writer_mod
+    from pendhil.log.record import drain as writer_mod
 
     sleeps: list[float] = []
     monkeypatch.setattr(writer_mod.time, "sleep", sleeps.append)

@@ -20,8 +20,8 @@ from mcap.stream_reader import CRCValidationError, StreamReader, breakup_chunk
 
 from pendhil import cli
 from pendhil.log import LogError, Recorder, open_session, recover
-from pendhil.log.analysis import session_metrics
-from pendhil.log.scan import scan
+from pendhil.log.analysis.summary import session_metrics
+from pendhil.log.mcap.scan import scan
 
 
 def _session(tmp_path: Path) -> Path:

@@ -208,7 +208,7 @@ def test_a_can_log_that_cannot_be_written_is_named(tmp_path):
 def test_a_numbered_channel_reaches_each_format(hil_session, tmp_path):
     """--channel can1 (what a session on can1 gets by default): candump writes the name,
     ASC and BLF the number (python-can's channel2int), each read back by python-can."""
-    from pendhil.log.canlog import bus_channel
+    from pendhil.log.export.canlog import bus_channel
 
     assert bus_channel({"hil": {"channel": "vcan1"}}) == "vcan1"
     assert bus_channel({"hil": {"channel": "pendhil"}}) == 0  # the virtual bus: no number

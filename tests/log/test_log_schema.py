@@ -13,8 +13,8 @@ from mcap.writer import Writer
 
 from pendhil import cli
 from pendhil.log import Recorder, open_session
-from pendhil.log.events import for_people
-from pendhil.log.schemas import SCHEMA_VERSION
+from pendhil.log.record.events import for_people
+from pendhil.log.topics import SCHEMA_VERSION
 
 EST = ("x", "x_dot", "theta", "theta_dot", "force", "force_dot")
 #: the /estimate schema of layout version 1, as those files carry it

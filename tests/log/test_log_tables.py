@@ -21,7 +21,7 @@ from pendhil import cli
 from pendhil.can.contract import VALVE_NEUTRAL
 from pendhil.log import open_session
 from pendhil.log.errors import MissingTopicError
-from pendhil.log.schemas import TOPIC_BY_KEY
+from pendhil.log.topics import TOPIC_BY_KEY
 
 DBC = Path(__file__).parents[2] / "drivers" / "pendulum.dbc"
 pd = pytest.importorskip("pandas")

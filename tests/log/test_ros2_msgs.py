@@ -1,6 +1,6 @@
 """ros2/pendhil_msgs: the interface package, generated from the log schemas and matching.
 
-The folder equals what ``python -m pendhil.log.ros2pkg`` generates (re-run it after a
+The folder equals what ``python -m pendhil.log.export.ros2pkg`` generates (re-run it after a
 schema change); rosbags' own .msg parser reads every file to the fields the reader's
 dtypes have; the schemas a recorded session stores are these files, byte for byte.
 """
@@ -15,8 +15,8 @@ import pytest
 
 from pendhil import cli
 from pendhil.log import open_session
-from pendhil.log.ros2msg import ros2msg_dtype
-from pendhil.log.ros2pkg import PACKAGE, message_specs, package_files
+from pendhil.log.export.ros2pkg import PACKAGE, message_specs, package_files
+from pendhil.log.mcap.ros2msg import ros2msg_dtype
 
 ROOT = Path(__file__).resolve().parents[2] / "ros2" / PACKAGE
 

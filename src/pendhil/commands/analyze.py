@@ -7,7 +7,7 @@ Examples::
     pendhil analyze sim.mcap --compare hil.mcap --json
 
 Every metric is defined in :mod:`pendhil.metrics` (response) and
-:mod:`pendhil.log.analysis` (session: timing, CAN, events). ``--json`` prints one document
+:mod:`pendhil.log.analysis.summary` (session: timing, CAN, events). ``--json`` prints one document
 keyed by session path.
 
 A session that cannot be read (not MCAP, missing …) among several is reported with status
@@ -32,8 +32,8 @@ from typing import Any
 from ..errors import PendhilError
 from ..jsonout import dumps
 from ..log import LogError, open_session
-from ..log.analysis import session_metrics, state_response
-from ..log.reader import Session
+from ..log.analysis.summary import session_metrics, state_response
+from ..log.mcap.reader import Session
 from ..loop import THETA_FALL
 
 #: (label, group, key, unit, scale): the rows of the summary table

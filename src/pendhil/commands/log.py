@@ -33,7 +33,7 @@ from typing import Any
 
 from ..jsonout import dumps
 from ..log import LogError, open_session, recover
-from ..log.export import (
+from ..log.export.canfiles import (
     CAN_FORMATS,
     TABLE_FORMATS,
     default_path,
@@ -41,11 +41,11 @@ from ..log.export import (
     export_table,
     numeric_topics,
 )
-from ..log.export import written as export_written
-from ..log.layout import layout_text, session_layout
-from ..log.livelock import is_live
-from ..log.reader import Session
-from ..log.ros2 import export_ros2
+from ..log.export.canfiles import written as export_written
+from ..log.export.layout import layout_text, session_layout
+from ..log.export.ros2 import export_ros2
+from ..log.mcap.reader import Session
+from ..log.record.livelock import is_live
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -190,7 +190,7 @@ def _status_cell(r: dict[str, Any]) -> str:
     st = str(r["status"])
     if st == "unreadable":
         return st
-    if r.get("recording"):  # its writer holds the lock (pendhil.log.livelock)
+    if r.get("recording"):  # its writer holds the lock (pendhil.log.record.livelock)
         return "recording"
     if r.get("damaged"):
         return f"damaged ({st}, {r['messages_lost']} lost)"

@@ -43,21 +43,26 @@ Open a file in Foxglove (File → Open local file) to plot any field, or in Pyth
 file — a chunk CRC or the data section CRC that does not match — is reported as such and
 ``recover`` keeps its intact chunks). Only regular files are opened as sessions (a FIFO or
 device named ``x.mcap`` is refused, never waited on); a ``.part`` being recorded is locked
-by its writer and ``recover`` refuses it (:mod:`~pendhil.log.livelock`).
+by its writer and ``recover`` refuses it (:mod:`~pendhil.log.record.livelock`).
 
-Modules: :mod:`~pendhil.log.recorder` (the API), :mod:`~pendhil.log.host` (where the
-writer runs), :mod:`~pendhil.log.ring` / :mod:`~pendhil.log.consumer` (the shared-memory
-ring), :mod:`~pendhil.log.writer` / :mod:`~pendhil.log.batch` / :mod:`~pendhil.log.drain`
-(the MCAP writer), :mod:`~pendhil.log.scan` / :mod:`~pendhil.log.reader` /
-:mod:`~pendhil.log.recovery` (reading), :mod:`~pendhil.log.steps` (piecewise-constant
-topics as steps), :mod:`~pendhil.log.naming`, :mod:`~pendhil.log.metadata`,
-:mod:`~pendhil.log.config`; for other tools :mod:`~pendhil.log.export` (CAN formats),
-:mod:`~pendhil.log.tables` (Parquet/CSV with units, metadata, the cycle key),
-:mod:`~pendhil.log.ros2` (a rosbag2 bag), :mod:`~pendhil.log.ros2pkg` (the
-``pendhil_msgs`` package), :mod:`~pendhil.log.layout` (the session's Foxglove layout).
+Packages, by job (each imports only the shared modules and the packages above it):
+
+- :mod:`~pendhil.log.topics` — THE topic table: every topic of a session (the recorded
+  ones and the derived ``/rig/status``), its schema, units, whether it rides in the
+  per-tick ring record, whether it is stored as steps. :mod:`~pendhil.log.errors`,
+  :mod:`~pendhil.log.naming` (file names) are shared too.
+- :mod:`~pendhil.log.mcap` — the MCAP format: record building and the summary
+  (``records``), the scanner, the reader (:func:`open_session`), crash recovery, ros2msg
+  schema parsing.
+- :mod:`~pendhil.log.record` — the recording transport: the :class:`Recorder` API, the
+  shared-memory ring, the writer (process or thread) that drains it into MCAP, SIGTERM
+  handling, the live lock, metadata and events.
+- :mod:`~pendhil.log.export` — other tools' formats: CAN logs (live and exported),
+  Parquet/CSV tables, a rosbag2 bag, the ``pendhil_msgs`` package, the Foxglove layout.
+- :mod:`~pendhil.log.analysis` — what a session means: the metrics summary of
+  ``pendhil analyze`` and the decoding of the rig's status frames (``/rig/status``).
 """
 
-from .config import Clock, OnFull, WriterKind
 from .errors import (
     CorruptLogError,
     LogError,
@@ -67,9 +72,10 @@ from .errors import (
     SessionTerminated,
     SessionWriteError,
 )
-from .reader import Session, TopicData, open_session
-from .recorder import Recorder
-from .recovery import NothingRecoveredError, recover
+from .mcap.reader import Session, TopicData, open_session
+from .mcap.recovery import NothingRecoveredError, recover
+from .record.config import Clock, OnFull, WriterKind
+from .record.recorder import Recorder
 
 __all__ = ["Clock", "CorruptLogError", "LogError", "MissingTopicError", "NotMcapError",
            "NothingRecoveredError", "OnFull", "Recorder", "RecorderError", "Session",

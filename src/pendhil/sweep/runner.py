@@ -10,7 +10,7 @@ from pathlib import Path
 
 from ..log.errors import SessionTerminated
 from ..log.naming import os_error_text
-from ..log.sigterm import SigtermAsInterrupt
+from ..log.record.sigterm import SigtermAsInterrupt
 from ..names import slug
 from .columns import metric_keys
 from .executors import chunked, connect_dask, dask_results, pool_results, worker_count

@@ -14,7 +14,7 @@ Clock = Literal["virtual", "wall"]
 WriterKind = Literal["process", "thread"]
 #: What a record does when the writer is behind: ``"drop"`` it (counted; a real-time loop
 #: never blocks) or ``"wait"`` for the writer (virtual time: nothing is lost, and the
-#: un-persisted span stays under ``pendhil.log.ring.MAX_LAG_S`` of session time).
+#: un-persisted span stays under ``pendhil.log.record.ring.MAX_LAG_S`` of session time).
 OnFull = Literal["drop", "wait"]
 
 CLOCKS: tuple[str, ...] = get_args(Clock)
@@ -37,4 +37,4 @@ class WriterConfig:
     attachments: Mapping[str, tuple[str, bytes]]
     shm_name: str = ""  # the shared-memory ring (process writer only)
     nice: int = 10  # the writer process's niceness increment
-    can_log: str = ""  # also write /can/frames to this CAN log (pendhil.log.canlog)
+    can_log: str = ""  # also write /can/frames to this CAN log (pendhil.log.export.canlog)

@@ -13,7 +13,7 @@ import re
 from pathlib import Path
 
 _LONG_NUMBER = re.compile(r"(?<![\w.])[-+]?\d+\.\d{7,}(?:[eE][-+]?\d+)?(?![\w.])")
-_PACKAGE_ROOT = Path(__file__).resolve().parent.parent.parent
+_PACKAGE_ROOT = Path(__file__).resolve().parents[3]  # src/
 
 
 def _short(m: re.Match[str]) -> str:

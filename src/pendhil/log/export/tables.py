@@ -43,10 +43,10 @@ from typing import Any
 
 import numpy as np
 
-from .errors import LogError
-from .reader import Session, TopicData
-from .ros2msg import ros2msg_units
-from .schemas import EVENTS_TOPIC, TOPIC_BY_KEY
+from ..errors import LogError
+from ..mcap.reader import Session, TopicData
+from ..mcap.ros2msg import ros2msg_units
+from ..topics import EVENTS_TOPIC, TOPIC_BY_KEY
 
 #: the loop's per-tick topics: one message each per control tick (the ``cycle`` key)
 CYCLE_TOPICS = ("measurement", "estimate", "controller")

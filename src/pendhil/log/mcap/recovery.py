@@ -23,9 +23,10 @@ import numpy as np
 from mcap.opcode import Opcode
 from mcap.records import AttachmentIndex, ChunkIndex, DataEnd, Metadata, MetadataIndex
 
-from .errors import CorruptLogError, LogError
-from .livelock import lock_for_reading
-from .mcapfile import (
+from ..errors import CorruptLogError, LogError
+from ..naming import os_error_text, place_unique
+from ..record.livelock import lock_for_reading
+from .records import (
     MAGIC,
     SummaryParts,
     message_index_bytes,
@@ -33,7 +34,6 @@ from .mcapfile import (
     record_bytes,
     summary_bytes,
 )
-from .naming import os_error_text, place_unique
 from .scan import ScanResult, map_fd, open_regular, scan
 
 
@@ -167,7 +167,7 @@ def recover(path: str | Path, out: str | Path | None = None, *,
     taken). With ``keep=False`` a ``.part`` input is deleted once the copy verified (it
     reopens and holds every message that was readable in the input). Only a regular
     file is read, and a session still being recorded is refused
-    (:class:`~pendhil.log.livelock.LiveSessionError`: its writer holds the
+    (:class:`~pendhil.log.record.livelock.LiveSessionError`: its writer holds the
     ``.part``'s lock), with or without ``keep``. Returns the output
     path and the scan of the input (its ``problems`` say what was cut).
 

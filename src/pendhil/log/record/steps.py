@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
-#: the topics stored as steps (their keys in :data:`pendhil.log.schemas.TOPIC_BY_KEY`)
+#: the topics stored as steps (their keys in :data:`pendhil.log.topics.TOPIC_BY_KEY`)
 STEP_TOPICS = ("disturbance",)
 
 

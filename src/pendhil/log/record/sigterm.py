@@ -14,7 +14,7 @@ import threading
 from types import FrameType
 from typing import Any
 
-from .errors import SessionTerminated
+from ..errors import SessionTerminated
 
 
 def _raise(_signum: int, _frame: FrameType | None) -> None:

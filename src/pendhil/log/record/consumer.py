@@ -1,4 +1,4 @@
-"""The reading end of the record ring (:mod:`pendhil.log.ring`): the writer's side."""
+"""The reading end of the record ring (:mod:`pendhil.log.record.ring`): the writer's side."""
 
 from __future__ import annotations
 
@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from ..topics import TOPICS
 from .ring import (
     FAILED_OFFSET,
     HEADER,
@@ -22,7 +23,6 @@ from .ring import (
     U64,
     WAITING_OFFSET,
 )
-from .schemas import TOPICS
 
 
 class Consumer:

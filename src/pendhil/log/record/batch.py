@@ -1,7 +1,7 @@
 """Ring slots → CDR message payloads per topic, with numpy (no loop over messages).
 
 A drained batch of fixed records (topic records and tick records, see
-:mod:`pendhil.log.ring`) becomes, per topic present, one ``(n, 4 + size)`` byte matrix of
+:mod:`pendhil.log.record.ring`) becomes, per topic present, one ``(n, 4 + size)`` byte matrix of
 CDR payloads in ticket order: a topic record's body as it is, a tick record's region of
 that topic with the tick's ``t`` in front (or the region's own ``t`` for the topics of
 ``TICK_OWN_TIME``) — byte for byte what the topic record of the same values gives.
@@ -13,8 +13,8 @@ from collections.abc import Iterator
 
 import numpy as np
 
+from ..topics import CDR_HEADER, TOPICS
 from .ring import KIND_TICK, TICK_OFFSETS, TICK_OWN_TIME
-from .schemas import CDR_HEADER, TOPICS
 
 _CDR = np.frombuffer(CDR_HEADER, dtype=np.uint8)
 _SIZES = [spec.size for spec in TOPICS]

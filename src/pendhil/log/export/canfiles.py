@@ -36,11 +36,11 @@ from typing import Any
 import can
 import numpy as np
 
+from ..errors import LogError
+from ..mcap.reader import Session, TopicData
+from ..naming import os_error_text
+from ..topics import TOPIC_BY_KEY
 from .canlog import bus_channel, have_asammdf, set_asc_date
-from .errors import LogError
-from .naming import os_error_text
-from .reader import Session, TopicData
-from .schemas import TOPIC_BY_KEY
 
 #: format → (python-can writer class, file suffix)
 CAN_FORMATS: dict[str, tuple[type[Any], str]] = {
@@ -141,7 +141,7 @@ def table_columns(td: TopicData) -> dict[str, np.ndarray]:
 def export_table(s: Session, topic: str, path: str | Path, fmt: str) -> int:
     """Write one topic, ``/events`` or the whole-session table (``session``) as a table
     (``parquet`` or ``csv``) with its units and the session's metadata
-    (:mod:`pendhil.log.tables`); returns the rows."""
+    (:mod:`pendhil.log.export.tables`); returns the rows."""
     from .tables import csvw_path, topic_table, write_table
 
     if fmt not in TABLE_FORMATS:

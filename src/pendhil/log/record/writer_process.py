@@ -1,10 +1,10 @@
-"""Entry point of the MCAP writer process: ``python -m pendhil.log.writer_process``.
+"""Entry point of the MCAP writer process: ``python -m pendhil.log.record.writer_process``.
 
-Started by :class:`pendhil.log.host.ProcessHost`: reads the
-:class:`~pendhil.log.config.WriterConfig` (pickled) on stdin, attaches the shared-memory
+Started by :class:`pendhil.log.record.host.ProcessHost`: reads the
+:class:`~pendhil.log.record.config.WriterConfig` (pickled) on stdin, attaches the shared-memory
 ring, prints ``READY`` once the file's header, metadata, attachments and schemas are
 written (or one JSON line ``{"error": …}`` if that failed), drains the ring into
-:class:`~pendhil.log.writer.SessionWriter` until the close record arrives (or the recording
+:class:`~pendhil.log.record.writer.SessionWriter` until the close record arrives (or the recording
 process disappears) and prints its report (final path, what was saved, the write failure
 if any) as one JSON line.
 
@@ -23,10 +23,10 @@ import signal
 import sys
 import time
 
+from ..errors import SessionWriteError
 from .config import WriterConfig
 from .consumer import Consumer
 from .drain import run_consumer
-from .errors import SessionWriteError
 from .writer import SessionWriter
 
 #: s the recording process has to close the session after a SIGTERM reached this one

@@ -21,14 +21,14 @@
 
 Cost on the control thread
     Each hot-path call is one ``struct.pack_into`` into a shared-memory ring
-    (:mod:`pendhil.log.ring`) — ~0.5 µs in a hot loop, ~1.4 µs right after the loop's
+    (:mod:`pendhil.log.record.ring`) — ~0.5 µs in a hot loop, ~1.4 µs right after the loop's
     sleep (cold caches), no lock, no system call, never blocking in real time. Most of
     that is per call, not per value, so the fixed-size topics of one control tick go
     through ONE call of a *tick writer* (:meth:`Recorder.tick_writer`): one slot, one
     ``pack_into``; the writer splits it into the same topics and messages, byte for byte
     what the per-topic methods give. :class:`pendhil.loop.ControlLoop` records that way. The MCAP
     work (record building, zstd chunks, file writes) happens in a separate writer
-    *process* (:mod:`pendhil.log.writer`) that shares no GIL with the control loop; that is
+    *process* (:mod:`pendhil.log.record.writer`) that shares no GIL with the control loop; that is
     why a process rather than a thread: a writer thread would hold the GIL for up to the
     5 ms switch interval and stall the 1 kHz loop. ``benchmarks/log_cost.py`` measures it.
     ``writer="thread"`` runs the same writer in a thread of this process (no process start,
@@ -38,7 +38,7 @@ Time
     ``t`` is seconds on the session clock: simulated time with ``clock="virtual"``, wall
     time since :meth:`Recorder.create` with ``clock="wall"`` (:meth:`now` gives it). Each
     message stores ``t`` and log_time = start_ns + round(t·1e9) (see
-    :mod:`pendhil.log.schemas`). ``t`` must be finite.
+    :mod:`pendhil.log.topics`). ``t`` must be finite.
 
 Metadata
     ``metadata`` values that are dicts become MCAP metadata records of that name (e.g.
@@ -49,10 +49,10 @@ Metadata
     message counts per topic and the number of records dropped.
 
 Crash safety
-    See :mod:`pendhil.log.writer`: ``NAME.mcap.part`` flushed every ``flush_interval``
+    See :mod:`pendhil.log.record.writer`: ``NAME.mcap.part`` flushed every ``flush_interval``
     (0.5 s) and every 0.25 s of session time, renamed at close; with the virtual clock a
     record waits while it is more than 0.5 s of session past what is on disk
-    (:mod:`pendhil.log.ring`), so a SIGKILL of the recording process and its writer loses
+    (:mod:`pendhil.log.record.ring`), so a SIGKILL of the recording process and its writer loses
     ≤ 0.5 s of session time however fast the co-simulation runs. ``pendhil log recover``
     and :func:`pendhil.log.open_session` read a ``.part``. Names are
     ``YYYYmmdd-HHMMSS-<scenario>[-n].mcap`` (:mod:`pendhil.log.naming`) and never
@@ -83,14 +83,14 @@ from pathlib import Path
 from types import TracebackType
 from typing import Any
 
+from ..errors import RecorderError, SessionTerminated, SessionWriteError
+from ..naming import os_error_text, reserve_path
+from ..topics import LOG_LEVELS, TOPIC_BY_KEY, TOPICS
 from .config import CLOCKS, ON_FULL, WRITER_KINDS, Clock, OnFull, WriterConfig, WriterKind
-from .errors import RecorderError, SessionTerminated, SessionWriteError
 from .events import for_people, source_name
 from .host import ProcessHost, ThreadHost, WriterReport
 from .metadata import attachment_records, check_metadata_keys, metadata_records
-from .naming import os_error_text, reserve_path
 from .ring import DEFAULT_NSLOTS, LONG_CLOSE, LONG_EVENT, Producer
-from .schemas import LOG_LEVELS, TOPIC_BY_KEY, TOPICS
 from .sigterm import SigtermAsInterrupt
 
 log = logging.getLogger(__name__)
@@ -261,7 +261,7 @@ class Recorder:
         thread must never block) or ``"wait"`` (the default with the virtual clock: the
         co-simulation waits rather than losing data or running > 0.5 s of session ahead
         of the disk). ``can_log``: also write every CAN frame, live, to this file in the
-        format of its suffix (:mod:`pendhil.log.canlog`).
+        format of its suffix (:mod:`pendhil.log.export.canlog`).
         """
         _check_options(clock, writer, on_full)
         check_metadata_keys(metadata or {})

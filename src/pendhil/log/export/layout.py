@@ -16,7 +16,7 @@ What comes from the session:
 - the x lines: the end stops at ±``plant.stroke`` (m);
 - the disturbance plot: the ``/disturbance`` fields the session actually moves
   (``f_dist`` in N, ``tau_dist`` in N·m; a scenario without disturbances plots both at 0).
-  The topic is stored as steps (:mod:`pendhil.log.steps`), so the plot shows a pulse as it
+  The topic is stored as steps (:mod:`pendhil.log.record.steps`), so the plot shows a pulse as it
   acted.
 
 States by name: the StateTransitions panel shows ``/rig/status.state`` (the schema's
@@ -31,7 +31,7 @@ import json
 import math
 from typing import Any
 
-from .reader import Session
+from ..mcap.reader import Session
 
 TITLE_KEYS = ("foxglovePanelTitle", "lichtblickPanelTitle")
 DISTURBANCES = (("f_dist", "F_dist [N]"), ("tau_dist", "tau_dist [N*m]"))

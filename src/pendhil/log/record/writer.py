@@ -1,12 +1,12 @@
 """The MCAP side of the recorder: writes the session file from the drained ring.
 
 It runs off the control thread, normally in its own process
-(:mod:`pendhil.log.writer_process`, fed through the shared-memory ring of
-:mod:`pendhil.log.ring`): compressing and writing a chunk stalls for milliseconds, and in
+(:mod:`pendhil.log.record.writer_process`, fed through the shared-memory ring of
+:mod:`pendhil.log.record.ring`): compressing and writing a chunk stalls for milliseconds, and in
 a thread of the control process it would hold the GIL for up to the 5 ms switch interval.
 The mcap library's ``Writer`` costs ~9 µs a message, slower than a co-simulation produces
 them; this writer builds the message records of a whole batch with numpy
-(:mod:`pendhil.log.batch`), ~1 M messages/s.
+(:mod:`pendhil.log.record.batch`), ~1 M messages/s.
 
 File life cycle: ``NAME.mcap.part`` while recording. A chunk (zstd, with its CRC and its
 message indexes) is written every ``flush_interval`` s of wall time, every
@@ -49,12 +49,10 @@ from mcap.records import (
     Schema,
 )
 
-from .batch import topic_payloads
-from .canlog import CanLogFile, bus_channel
-from .config import WriterConfig
-from .errors import SessionWriteError
-from .livelock import lock_for_writing
-from .mcapfile import (
+from ..analysis.rigstatus import RIG_STATUS, RigStatusDecoder
+from ..errors import SessionWriteError
+from ..export.canlog import CanLogFile, bus_channel
+from ..mcap.records import (
     MAGIC,
     MESSAGE_HEAD,
     SummaryParts,
@@ -64,36 +62,38 @@ from .mcapfile import (
     summary_bytes,
     zstd_compressor,
 )
-from .naming import finalize_name, os_error_text
-from .rigstatus import RIG_STATUS, RigStatusDecoder
-from .ring import LONG_CLOSE, LONG_EVENT, SLOT
-from .schemas import (
+from ..naming import finalize_name, os_error_text
+from ..topics import (
     EVENTS_TOPIC,
     LOG_LEVELS,
     LOG_SCHEMA_BYTES,
     LOG_SCHEMA_NAME,
     TOPICS,
 )
+from .batch import topic_payloads
+from .config import WriterConfig
+from .livelock import lock_for_writing
+from .ring import LONG_CLOSE, LONG_EVENT, SLOT
 from .steps import STEP_TOPICS, StepHold
 
 PROFILE = "pendhil"
 _CAN_INDEX = [spec.key for spec in TOPICS].index("can")
-#: topic index → its step hold (piecewise-constant topics, :mod:`pendhil.log.steps`)
+#: topic index → its step hold (piecewise-constant topics, :mod:`pendhil.log.record.steps`)
 _STEP_INDEXES = tuple(k for k, spec in enumerate(TOPICS) if spec.key in STEP_TOPICS)
 LIBRARY = "pendhil-recorder"
 
 
 class SessionWriter:
-    """Writes one session file; fed by :class:`~pendhil.log.ring.Consumer`.
+    """Writes one session file; fed by :class:`~pendhil.log.record.ring.Consumer`.
 
     A streaming MCAP writer built for throughput (the mcap library's ``Writer`` costs ~9 µs
     a message, slower than a co-simulation produces them): the fixed-size messages of a
     drained batch become MCAP message records in bulk with numpy
-    (:func:`~pendhil.log.mcapfile.message_records`), one array operation per topic, and
+    (:func:`~pendhil.log.mcap.records.message_records`), one array operation per topic, and
     their message index entries are collected as arrays. Header, metadata, attachments,
     schemas and channels are top-level records at the start of the data section (so a cut
     file still has them); each flush writes one zstd chunk and its message indexes; the
-    summary (shared with the recovery, :func:`~pendhil.log.mcapfile.summary_bytes`) is
+    summary (shared with the recovery, :func:`~pendhil.log.mcap.records.summary_bytes`) is
     written at :meth:`finish`.
     """
 
@@ -117,7 +117,7 @@ class SessionWriter:
             # unbuffered: each write is one system call, and a failed one leaves nothing
             # queued in a buffer that a later flush would retry
             self.stream = open(self.part, "r+b", buffering=0)  # noqa: SIM115
-            # the live session's lock, held until the stream closes (pendhil.log.livelock)
+            # the live session's lock, held until the stream closes (pendhil.log.record.livelock)
             lock_for_writing(self.stream.fileno())
             self.stream.truncate(0)
             self._head(cfg)
@@ -386,7 +386,7 @@ class SessionWriter:
     def finish(self, status: str, counts: dict[str, Any], dropped: int) -> dict[str, Any]:
         """Write the ``end`` record and the summary, rename to ``.mcap``; the report.
 
-        The report (JSON-ready, see :class:`pendhil.log.host.WriterReport`): ``path``,
+        The report (JSON-ready, see :class:`pendhil.log.record.host.WriterReport`): ``path``,
         ``complete``, ``error`` (the write failure naming the file and errno, "" if none),
         ``last_t`` and ``messages`` saved, ``lost``. After a write failure the status is
         ``error`` with the failure as reason, and the end is still written: if even that
@@ -455,7 +455,7 @@ class SessionWriter:
 
 
 #: a chunk is closed once it spans this much session time (s) — half the producer's lag
-#: bound (``pendhil.log.ring.MAX_LAG_S``), so a virtual-time producer rarely waits …
+#: bound (``pendhil.log.record.ring.MAX_LAG_S``), so a virtual-time producer rarely waits …
 SESSION_CHUNK_S = 0.25
 #: … or holds this many bytes of records (before compression)
 CHUNK_BYTES = 256 * 1024

@@ -29,10 +29,10 @@ from typing import Any
 
 import numpy as np
 
-from ..loop import FLAG_SATURATED, THETA_FALL
-from ..metrics import percentiles, response_metrics
-from .errors import LogError, MissingTopicError
-from .reader import Session
+from ...loop import FLAG_SATURATED, THETA_FALL
+from ...metrics import percentiles, response_metrics
+from ..errors import LogError, MissingTopicError
+from ..mcap.reader import Session
 
 
 def _hold(t_src: np.ndarray, v: np.ndarray, t: np.ndarray) -> np.ndarray:
@@ -156,7 +156,7 @@ def session_metrics(s: Session, theta_fall: float = THETA_FALL) -> dict[str, Any
         cf = s.topic("can")
         rx = cf["rx"].astype(bool)
         cls = cf["cls"].astype(int)
-        from ..can.e2e import FrameClass  # the names of the recorded ``cls`` codes
+        from ...can.e2e import FrameClass  # the names of the recorded ``cls`` codes
 
         names = {int(c): c.name.lower() for c in FrameClass}  # as ``pendhil hil`` prints
         per: dict[str, dict[str, int]] = {}

@@ -11,7 +11,7 @@ the same session as a rosbag2 bag *directory* through rosbags' own writer
 - every numeric topic unchanged (already CDR with ``ros2msg`` schemas, written from the
   arrays the reader gathers), with the schema text as the session stores it (units in
   comments, the enum constants right before their field); the types are the
-  ``pendhil_msgs`` interface package (``ros2/pendhil_msgs``, :mod:`pendhil.log.ros2pkg`);
+  ``pendhil_msgs`` interface package (``ros2/pendhil_msgs``, :mod:`pendhil.log.export.ros2pkg`);
 - ``/events`` as ``rcl_interfaces/msg/Log`` (CDR; levels DEBUG 10 … FATAL 50;
   ``function`` empty);
 - the bus also as ``can_msgs/msg/Frame`` (ros2_socketcan's topics: ``/from_can_bus`` the
@@ -39,10 +39,10 @@ from typing import Any
 
 import numpy as np
 
-from .errors import LogError
-from .naming import os_error_text
-from .reader import Session
-from .schemas import CDR_HEADER, EVENTS_TOPIC
+from ..errors import LogError
+from ..mcap.reader import Session
+from ..naming import os_error_text
+from ..topics import CDR_HEADER, EVENTS_TOPIC
 
 LOG_TYPE = "rcl_interfaces/msg/Log"
 LOG_MSGDEF = """byte DEBUG=10

@@ -11,10 +11,10 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from .. import __version__
-from ..jsonout import dumps
-from .errors import RecorderError
-from .schemas import SCHEMA_VERSION, TOPICS
+from ... import __version__
+from ...jsonout import dumps
+from ..errors import RecorderError
+from ..topics import SCHEMA_VERSION, TOPICS
 
 _MEDIA = {".toml": "application/toml", ".json": "application/json", ".txt": "text/plain",
           ".dbc": "text/plain", ".yaml": "application/yaml", ".yml": "application/yaml",
@@ -27,7 +27,7 @@ def git_revision(where: str | os.PathLike[str] | None = None) -> str:
     """The git revision of pendhil's source tree ("" when not a git checkout), with
     ``-dirty`` appended when files under the package directory (``where``, default the
     installed ``pendhil`` package) differ from that commit (``git status --porcelain``)."""
-    here = Path(where) if where is not None else Path(__file__).resolve().parent.parent
+    here = Path(where) if where is not None else Path(__file__).resolve().parents[2]
     try:
         out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=here, capture_output=True,
                              text=True, timeout=2.0)

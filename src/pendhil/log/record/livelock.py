@@ -1,6 +1,6 @@
 """A session being recorded is locked: its writer holds ``flock(LOCK_EX)`` on the ``.part``.
 
-The MCAP writer (in its process or thread, :class:`pendhil.log.writer.SessionWriter`)
+The MCAP writer (in its process or thread, :class:`pendhil.log.record.writer.SessionWriter`)
 takes an exclusive ``fcntl.flock`` on the ``NAME.mcap.part`` it writes, from the moment it
 opens it until it closes it (renamed to ``NAME.mcap``). The kernel drops the lock when the
 writer's descriptor closes, however the writer ends — a ``.part`` left by a crash (both
@@ -17,7 +17,7 @@ import fcntl
 import os
 from pathlib import Path
 
-from .errors import LogError
+from ..errors import LogError
 
 
 class LiveSessionError(LogError):

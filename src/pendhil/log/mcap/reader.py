@@ -18,7 +18,7 @@ The dtype comes from the schema stored *in the file*, so older files stay readab
 renamed since (``/estimate``'s x1 … x6, schema version 1) read under today's names.
 
 A ``.part`` file, or a file cut by a crash, is read transparently: the data section is
-scanned record by record (:mod:`pendhil.log.scan`), and everything complete before the cut
+scanned record by record (:mod:`pendhil.log.mcap.scan`), and everything complete before the cut
 is available; ``complete`` is False and ``problems`` says what was wrong.
 """
 
@@ -33,10 +33,10 @@ from typing import Any
 
 import numpy as np
 
-from .errors import CorruptLogError, LogError, MissingTopicError
+from ..errors import CorruptLogError, LogError, MissingTopicError
+from ..topics import EVENTS_TOPIC, LEGACY_FIELDS, LOG_LEVEL_NAMES, TOPIC_BY_KEY, TOPIC_BY_NAME
 from .ros2msg import renamed, ros2msg_dtype
 from .scan import MESSAGE_HEAD, ScanResult, chunk_bytes, scan
-from .schemas import EVENTS_TOPIC, LEGACY_FIELDS, LOG_LEVEL_NAMES, TOPIC_BY_KEY, TOPIC_BY_NAME
 
 log = logging.getLogger(__name__)
 

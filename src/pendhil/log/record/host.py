@@ -1,6 +1,6 @@
 """Where the MCAP writer runs: its own process (the default) or a thread.
 
-Both hosts take a :class:`~pendhil.log.config.WriterConfig`, give the recorder the ring's
+Both hosts take a :class:`~pendhil.log.record.config.WriterConfig`, give the recorder the ring's
 buffer once the writer has written the file's header, metadata, attachments and schemas,
 say whether the writer is alive, and at the end return the writer's report
 (:class:`WriterReport`): where the file is, whether it could be closed, and what was
@@ -22,9 +22,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from ..errors import RecorderError, SessionWriteError
 from .config import WriterConfig
 from .consumer import Consumer
-from .errors import RecorderError, SessionWriteError
 from .ring import ring_size
 
 log = logging.getLogger(__name__)
@@ -54,7 +54,7 @@ class WriterReport:
 
 
 class ProcessHost:
-    """The writer in ``python -m pendhil.log.writer_process``, fed through shared memory."""
+    """The writer in ``python -m pendhil.log.record.writer_process``, fed through shared memory."""
 
     kind = "process"
 
@@ -72,11 +72,11 @@ class ProcessHost:
         self._shm.buf[:] = bytes(len(self._shm.buf))
         cfg = dataclasses.replace(cfg, shm_name=self._shm.name)
         env = dict(os.environ)
-        src = str(Path(__file__).resolve().parents[2])
+        src = str(Path(__file__).resolve().parents[3])  # src/
         env["PYTHONPATH"] = src + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH")
                                    else "")
         self._proc = subprocess.Popen(
-            [sys.executable, "-m", "pendhil.log.writer_process"], stdin=subprocess.PIPE,
+            [sys.executable, "-m", "pendhil.log.record.writer_process"], stdin=subprocess.PIPE,
             stdout=subprocess.PIPE, env=env, start_new_session=False)
         assert self._proc.stdin is not None and self._proc.stdout is not None
         try:

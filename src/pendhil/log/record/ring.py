@@ -47,7 +47,7 @@ waits until the writer has written more (it sets ``waiting``, so the writer flus
 instead of on its schedule). A co-simulation runs many times faster than real time, so a
 ring sized in slots would hold tens of seconds of session that a SIGKILL of the whole
 process group loses; with the lag bound it loses at most ``max_lag`` of session time (the
-writer cuts a chunk every 0.25 s of session, ``pendhil.log.writer``, so it rarely waits).
+writer cuts a chunk every 0.25 s of session, ``pendhil.log.record.writer``, so it rarely waits).
 
 Long records (events, the close record) are a LONG slot followed by PART slots tagged
 with the LONG's ticket; the consumer reassembles them.
@@ -62,7 +62,7 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-from .schemas import TOPIC_BY_KEY, TOPICS
+from ..topics import TOPIC_BY_KEY, TOPICS
 
 SLOT = 256
 SLOT_SHIFT = 8
@@ -230,7 +230,7 @@ class Producer:
             f"    pack(buf, {HEADER} + ((i & mask) << {SLOT_SHIFT}), {index + 1}, 0, "
             f"{values}, i + 1)\n"
         )
-        exec(compile(src, f"<pendhil.log.ring:{spec.key}>", "exec"), env)
+        exec(compile(src, f"<pendhil.log.record.ring:{spec.key}>", "exec"), env)
         fn: Callable[..., None] = env["record"]
         fn.__doc__ = f"Record one {spec.schema_name} message ({params})."
         return fn
@@ -289,7 +289,7 @@ class Producer:
             f"    pack(buf, {HEADER} + ((i & mask) << {SLOT_SHIFT}), {KIND_TICK}, {mask}, "
             f"{', '.join(values)}, i + 1)\n"
         )
-        exec(compile(src, f"<pendhil.log.ring:tick:{'+'.join(chosen)}>", "exec"), env)
+        exec(compile(src, f"<pendhil.log.record.ring:tick:{'+'.join(chosen)}>", "exec"), env)
         fn: Callable[..., None] = env["record_tick"]
         fn.__doc__ = f"Record one tick of {', '.join(chosen)} ({', '.join(params)})."
         return fn

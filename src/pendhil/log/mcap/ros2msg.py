@@ -62,7 +62,7 @@ def renamed(dt: np.dtype, renames: dict[str, str]) -> np.dtype:
 
 def ros2msg_units(text: str) -> dict[str, str]:
     """field → unit from the comments of a ros2msg schema (``float64 x  # m``, how
-    :attr:`pendhil.log.schemas.TopicSpec.ros2msg` writes them); fields without one are
+    :attr:`pendhil.log.topics.TopicSpec.ros2msg` writes them); fields without one are
     left out. Only the main message is read; constants are skipped."""
     out: dict[str, str] = {}
     for raw in text.split("\n"):

@@ -23,9 +23,9 @@ import can
 import numpy as np
 from can.util import channel2int
 
-from .errors import SessionWriteError
-from .naming import os_error_text
-from .schemas import TOPIC_BY_KEY
+from ..errors import SessionWriteError
+from ..naming import os_error_text
+from ..topics import TOPIC_BY_KEY
 
 _CAN = TOPIC_BY_KEY["can"].dtype
 

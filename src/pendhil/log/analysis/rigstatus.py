@@ -15,9 +15,9 @@ from typing import Any
 
 import numpy as np
 
-from .mcapfile import message_records
-from .scan import MESSAGE_HEAD
-from .schemas import CLS_CONSTANTS, TOPIC_BY_KEY, TopicSpec
+from ..mcap.records import message_records
+from ..mcap.scan import MESSAGE_HEAD
+from ..topics import CLS_CONSTANTS, TOPIC_BY_KEY, TopicSpec
 
 _F = "float64"
 #: (our field, the DBC's RigStatus signal) for the decoded signals
@@ -45,8 +45,8 @@ class RigStatusDecoder:
     """Turns the CDR payloads of ``/can/frames`` into ``/rig/status`` payloads."""
 
     def __init__(self) -> None:
-        from ..can.contract import load_contract
-        from ..can.e2e import ACCEPTED
+        from ...can.contract import load_contract
+        from ...can.e2e import ACCEPTED
 
         codec = load_contract().status
         self._codec: Any = codec

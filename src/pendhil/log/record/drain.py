@@ -20,7 +20,7 @@ def run_consumer(writer: SessionWriter, consumer: Consumer, flush_interval: floa
     """Drain until a close record arrives (or ``alive()`` turns False); flush on schedule.
 
     After every drain the producers learn what is on disk (:meth:`Consumer.publish`); a
-    producer waiting for that (virtual time, see :meth:`pendhil.log.ring.Producer.room`)
+    producer waiting for that (virtual time, see :meth:`pendhil.log.record.ring.Producer.room`)
     gets the open chunk flushed at once, and for ``FAST_POLL_HOLD_S`` after a wait the
     loop polls every ``FAST_POLL_S`` instead of every ``poll`` (a co-simulation produces
     the 0.5 s of session it may run ahead in ~10 ms: a 10 ms poll would halve its speed).

@@ -33,8 +33,8 @@ from mcap.records import (
     Schema,
 )
 
-from .errors import CorruptLogError, NotMcapError
-from .mcapfile import MAGIC, MESSAGE_HEAD
+from ..errors import CorruptLogError, NotMcapError
+from .records import MAGIC, MESSAGE_HEAD
 
 _REC = struct.Struct("<BQ")
 
