@@ -34,6 +34,7 @@ from __future__ import annotations
 import json
 import struct
 from dataclasses import dataclass, field
+from typing import Any, Literal
 
 import numpy as np
 
@@ -66,6 +67,22 @@ class TopicSpec:
     #: (``enumValuesByDatatypeAndField``): the StateTransitions and Raw Messages panels then
     #: show ``STATE_ACTIVE (2)`` for ``state 2``
     constants: dict[str, tuple[tuple[str, int], ...]] = field(default_factory=dict)
+    #: how the topic rides in the ring's per-tick record (one slot for everything one
+    #: control tick records, :meth:`pendhil.log.Recorder.tick_writer`): "" not at all (it
+    #: gets its own slots), "fields" its fields after ``t`` one by one, "vector" its fields
+    #: after ``t`` as ONE sequence argument, "own_time" its fields one by one INCLUDING its
+    #: own sample time (a HIL measurement is sampled by the rig before the tick reads it).
+    #: The tick record must fit one ring slot: :data:`TICK_TOPICS` together
+    tick: Literal["", "fields", "vector", "own_time"] = ""
+    #: stored as steps (a piecewise-constant input recorded at its changes,
+    #: :mod:`pendhil.log.record.steps`)
+    steps: bool = False
+    #: a derived topic: the writer decodes it from this recorded topic (key), never
+    #: recorded through the ring; its decoder is ``pendhil.log.analysis.DECODERS[key]``
+    derived_from: str = ""
+    #: a derived topic exists in the sessions whose metadata has this record (e.g.
+    #: ``hil``: a bus session); "" = in every session
+    derived_when: str = ""
 
     @property
     def struct_fmt(self) -> str:
@@ -120,6 +137,9 @@ CLS_CONSTANTS: tuple[tuple[str, int], ...] = tuple(
     (f"CLS_{name}", k) for k, name in enumerate(
         ("OK", "REPEATED", "WRONG_SEQUENCE", "CRC_ERROR", "WRONG_LENGTH", "UNKNOWN_ID",
          "OUT_OF_ORDER", "AUTH_ERROR")))
+#: THE topic table: every numeric topic of a session, in channel order. The recorded ones
+#: first (their index + 1 is their ring record kind), then the derived ones (the writer
+#: decodes them; their channels follow /events). A new topic is one entry here.
 TOPICS: tuple[TopicSpec, ...] = (
     TopicSpec("plant", "/plant/state", "pendhil_msgs/msg/PlantState",
               (("t", _F), ("x", _F), ("x_dot", _F), ("theta", _F), ("theta_dot", _F),
@@ -127,26 +147,26 @@ TOPICS: tuple[TopicSpec, ...] = (
               "true plant state (co-simulation / virtual rig); force F, friction F_fr",
               {"t": "s", "x": "m", "x_dot": "m/s", "theta": "rad", "theta_dot": "rad/s",
                "force": "N", "force_dot": "N/s", "p_a": "Pa", "p_b": "Pa",
-               "friction": "N"}),
+               "friction": "N"}, tick="vector"),
     TopicSpec("measurement", "/measurement", "pendhil_msgs/msg/Measurement",
               (("t", _F), ("x", _F), ("theta", _F), ("force", _F), ("valid", "bool")),
               "measured outputs y = [x, theta, F] of eq. (25)",
-              {"t": "s", "x": "m", "theta": "rad", "force": "N"}),
+              {"t": "s", "x": "m", "theta": "rad", "force": "N"}, tick="own_time"),
     TopicSpec("estimate", "/estimate", "pendhil_msgs/msg/StateEstimate",
               (("t", _F), ("x", _F), ("x_dot", _F), ("theta", _F), ("theta_dot", _F),
                ("force", _F), ("force_dot", _F)),
               "state estimate x-hat, named like /plant/state (the order of eq. (22))",
               {"t": "s", "x": "m", "x_dot": "m/s", "theta": "rad", "theta_dot": "rad/s",
-               "force": "N", "force_dot": "N/s"}),
+               "force": "N", "force_dot": "N/s"}, tick="vector"),
     TopicSpec("controller", "/controller", "pendhil_msgs/msg/ControllerOutput",
               (("t", _F), ("u_req", _F), ("u_applied", _F), ("w", _F), ("flags", "uint32")),
               "u = Kp x + w (V rel. neutral); w the integrator; flags pendhil.loop.FLAG_*",
               {"t": "s", "u_req": "V", "u_applied": "V", "w": "V"},
-              {"flags": FLAG_CONSTANTS}),
+              {"flags": FLAG_CONSTANTS}, tick="fields"),
     TopicSpec("disturbance", "/disturbance", "pendhil_msgs/msg/Disturbance",
               (("t", _F), ("f_dist", _F), ("tau_dist", _F)),
               "external disturbance inputs: force F_dist and torque tau_dist",
-              {"t": "s", "f_dist": "N", "tau_dist": "N*m"}),
+              {"t": "s", "f_dist": "N", "tau_dist": "N*m"}, tick="fields", steps=True),
     TopicSpec("can", "/can/frames", "pendhil_msgs/msg/CanFrame",
               (("t", _F), ("can_id", "uint32"), ("dlc", "uint8"), ("rx", "bool"),
                ("cls", "uint8"), ("data", "uint8[8]")),
@@ -156,8 +176,26 @@ TOPICS: tuple[TopicSpec, ...] = (
               (("t", _F), ("lateness", _F), ("cycle", _F), ("latency", _F),
                ("overrun", "bool")),
               "loop timing: lateness of the tick, cycle period, sensor-to-actuator latency",
-              {"t": "s", "lateness": "s", "cycle": "s", "latency": "s"}),
+              {"t": "s", "lateness": "s", "cycle": "s", "latency": "s"}, tick="fields"),
+    TopicSpec("rig_status", "/rig/status", "pendhil_msgs/msg/RigStatus",
+              (("t", _F), ("valve_applied", _F), ("uptime", _F), ("cmd_errors", "uint32"),
+               ("state", "uint8"), ("counter", "uint8"), ("cls", "uint8"),
+               ("end_stop_neg", "bool"), ("end_stop_pos", "bool"), ("over_pressure", "bool"),
+               ("cmd_timeout", "bool"), ("cmd_e2e_error", "bool"), ("sensor_fault", "bool")),
+              "the rig's RigStatus frames as the controller received and used them; state 0 "
+              "INIT, 1 SAFE, 2 ACTIVE, 3 FAULT; cls the frame's E2E class",
+              {"t": "s", "valve_applied": "V", "uptime": "s"},
+              {"state": (("STATE_INIT", 0), ("STATE_SAFE", 1), ("STATE_ACTIVE", 2),
+                         ("STATE_FAULT", 3)),
+               "cls": CLS_CONSTANTS}, derived_from="can", derived_when="hil"),
 )
+#: the topics recorded through the ring (a prefix of TOPICS: index + 1 = ring record kind)
+RECORDED: tuple[TopicSpec, ...] = tuple(s for s in TOPICS if not s.derived_from)
+#: the topics the writer derives from recorded ones (channels after /events)
+DERIVED: tuple[TopicSpec, ...] = tuple(s for s in TOPICS if s.derived_from)
+#: the topics of the per-tick ring record, in the order of their regions in the slot and
+#: of a tick writer's arguments
+TICK_TOPICS: tuple[TopicSpec, ...] = tuple(s for s in RECORDED if s.tick)
 TOPIC_BY_KEY: dict[str, TopicSpec] = {s.key: s for s in TOPICS}
 
 #: the layout version in the ``session`` metadata record (``schema_version``):
@@ -176,7 +214,7 @@ LOG_SCHEMA_NAME = "foxglove.Log"
 LOG_LEVELS = {"unknown": 0, "debug": 1, "info": 2, "warning": 3, "error": 4, "fatal": 5}
 LOG_LEVEL_NAMES = {v: k for k, v in LOG_LEVELS.items()}
 
-LOG_JSONSCHEMA: dict = {
+LOG_JSONSCHEMA: dict[str, Any] = {
     "title": "foxglove.Log",
     "description": "A log message",
     "type": "object",
@@ -200,5 +238,62 @@ LOG_JSONSCHEMA: dict = {
 }
 LOG_SCHEMA_BYTES = json.dumps(LOG_JSONSCHEMA, indent=None).encode()
 
-#: largest CDR body of a fixed topic (the ring's slot payload must hold it)
-MAX_BODY = max(s.size for s in TOPICS)
+
+
+class TopicTableError(ValueError):
+    """The topic table is inconsistent (raised when :mod:`pendhil.log` is imported)."""
+
+
+def check_table(topics: tuple[TopicSpec, ...] = TOPICS, payload: int = 240) -> None:
+    """Raise :class:`TopicTableError`, naming the topic, for an entry that cannot work:
+    a duplicate key or topic name, a recorded topic after a derived one, a derived topic
+    whose source is missing, a body larger than a ring slot's ``payload``, or a tick record
+    (:data:`TICK_TOPICS` together, see :func:`tick_layout`) larger than one slot."""
+    keys = [s.key for s in topics]
+    names = [s.topic for s in topics]
+    for what, seq in (("key", keys), ("topic", names)):
+        dup = sorted({x for x in seq if seq.count(x) > 1})
+        if dup:
+            raise TopicTableError(f"topic table: duplicate {what} {dup[0]!r}")
+    seen_derived = False
+    for s in topics:
+        if s.fields[:1] != (("t", "float64"),):
+            raise TopicTableError(f"topic {s.topic}: the first field must be float64 t")
+        if s.derived_from:
+            seen_derived = True
+            src = next((x for x in topics if x.key == s.derived_from), None)
+            if src is None or src.derived_from:
+                raise TopicTableError(f"topic {s.topic}: derived from {s.derived_from!r}, "
+                                      "which is not a recorded topic")
+            if s.tick:
+                raise TopicTableError(f"topic {s.topic}: a derived topic is not recorded, "
+                                      "so it cannot ride in the tick record")
+        elif seen_derived:
+            raise TopicTableError(f"topic {s.topic}: recorded topics come before the "
+                                  "derived ones (their index is their ring record kind)")
+        if not s.derived_from and s.size > payload:
+            raise TopicTableError(f"topic {s.topic}: its body ({s.size} bytes) does not fit "
+                                  f"a ring slot ({payload} bytes)")
+    tick_layout(tuple(s for s in topics if s.tick and not s.derived_from), payload)
+
+
+def tick_layout(tick_topics: tuple[TopicSpec, ...] = TICK_TOPICS,
+                payload: int = 240) -> dict[str, int]:
+    """Byte offset in a ring slot of each tick topic's region (its body without ``t``,
+    unless ``tick == "own_time"``), after the 8-byte slot head and the tick's f8 ``t``.
+
+    Raises :class:`TopicTableError` naming the first topic that does not fit one slot
+    (its ``payload`` bytes; the ring's slot is 256 bytes with its 8-byte head and seq)."""
+    off, out = 16, {}
+    for s in tick_topics:
+        out[s.key] = off
+        off += s.size - (0 if s.tick == "own_time" else 8)
+        if off > 8 + payload:
+            raise TopicTableError(
+                f"topic {s.topic} does not fit in the tick record: the tick topics up to it "
+                f"take {off - 8} of a slot's {payload} bytes; give it tick=\"\" (its own "
+                "slots) or move a tick topic out")
+    return out
+
+
+check_table()

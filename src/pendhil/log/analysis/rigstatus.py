@@ -15,11 +15,9 @@ from typing import Any
 
 import numpy as np
 
-from ..mcap.records import message_records
-from ..mcap.scan import MESSAGE_HEAD
-from ..topics import CLS_CONSTANTS, TOPIC_BY_KEY, TopicSpec
+from ..mcap.records import MESSAGE_HEAD, message_records
+from ..topics import TOPIC_BY_KEY
 
-_F = "float64"
 #: (our field, the DBC's RigStatus signal) for the decoded signals
 SIGNALS: tuple[tuple[str, str], ...] = (
     ("valve_applied", "ValveApplied"), ("uptime", "Uptime"), ("cmd_errors", "CmdErrors"),
@@ -27,22 +25,15 @@ SIGNALS: tuple[tuple[str, str], ...] = (
     ("over_pressure", "OverPressure"), ("cmd_timeout", "CmdTimeout"),
     ("cmd_e2e_error", "CmdE2EError"), ("sensor_fault", "SensorFault"),
 )
-RIG_STATUS = TopicSpec(
-    "rig_status", "/rig/status", "pendhil_msgs/msg/RigStatus",
-    (("t", _F), ("valve_applied", _F), ("uptime", _F), ("cmd_errors", "uint32"),
-     ("state", "uint8"), ("counter", "uint8"), ("cls", "uint8"), ("end_stop_neg", "bool"),
-     ("end_stop_pos", "bool"), ("over_pressure", "bool"), ("cmd_timeout", "bool"),
-     ("cmd_e2e_error", "bool"), ("sensor_fault", "bool")),
-    "the rig's RigStatus frames as the controller received and used them; state 0 INIT, "
-    "1 SAFE, 2 ACTIVE, 3 FAULT; cls the frame's E2E class",
-    {"t": "s", "valve_applied": "V", "uptime": "s"},
-    {"state": (("STATE_INIT", 0), ("STATE_SAFE", 1), ("STATE_ACTIVE", 2), ("STATE_FAULT", 3)),
-     "cls": CLS_CONSTANTS})
+#: the topic (its entry in :data:`pendhil.log.topics.TOPICS`: derived from ``can`` in the
+#: sessions with a ``hil`` metadata record)
+RIG_STATUS = TOPIC_BY_KEY["rig_status"]
 _CAN = TOPIC_BY_KEY["can"].dtype
 
 
 class RigStatusDecoder:
-    """Turns the CDR payloads of ``/can/frames`` into ``/rig/status`` payloads."""
+    """Turns the CDR payloads of ``/can/frames`` into ``/rig/status`` payloads (a
+    :class:`pendhil.log.analysis.TopicDecoder`)."""
 
     def __init__(self) -> None:
         from ...can.contract import load_contract

@@ -35,6 +35,10 @@ from ..mcap.reader import Session
 
 TITLE_KEYS = ("foxglovePanelTitle", "lichtblickPanelTitle")
 DISTURBANCES = (("f_dist", "F_dist [N]"), ("tau_dist", "tau_dist [N*m]"))
+#: topics of :data:`pendhil.log.topics.TOPICS` the layout has no panel for → why (none
+#: today: every topic is shown; tests/log/test_topic_table.py holds a new topic to a panel
+#: or an entry here)
+UNPLOTTED: dict[str, str] = {}
 
 
 def _path(value: str, label: str) -> dict[str, Any]:

@@ -20,7 +20,6 @@ import sys
 from pathlib import Path
 
 from ... import __version__
-from ..analysis.rigstatus import RIG_STATUS
 from ..topics import TOPICS, TopicSpec
 
 PACKAGE = "pendhil_msgs"
@@ -34,7 +33,7 @@ _DESCRIPTION = ("The message types of pendhil's MCAP sessions (plant state, meas
 
 def message_specs() -> tuple[TopicSpec, ...]:
     """Every topic whose type the package defines (the numeric topics and /rig/status)."""
-    return (*TOPICS, RIG_STATUS)
+    return TOPICS
 
 
 def _type(spec: TopicSpec) -> str:

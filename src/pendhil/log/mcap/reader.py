@@ -35,8 +35,9 @@ import numpy as np
 
 from ..errors import CorruptLogError, LogError, MissingTopicError
 from ..topics import EVENTS_TOPIC, LEGACY_FIELDS, LOG_LEVEL_NAMES, TOPIC_BY_KEY, TOPIC_BY_NAME
+from .records import MESSAGE_HEAD
 from .ros2msg import renamed, ros2msg_dtype
-from .scan import MESSAGE_HEAD, ScanResult, chunk_bytes, scan
+from .scan import ScanResult, chunk_bytes, scan
 
 log = logging.getLogger(__name__)
 
@@ -326,7 +327,8 @@ class Session:
         if np.any(enc != 1):
             raise CorruptLogError(f"{self.path}: {name} is not little-endian CDR")
         idx = (offs[:, None] + (MESSAGE_HEAD + 4)) + np.arange(size)
-        return records[idx].reshape(-1).view(dt)
+        out: np.ndarray = records[idx].reshape(-1).view(dt)
+        return out
 
     def topic(self, topic: str, t0: float | None = None, t1: float | None = None) -> TopicData:
         """The messages of ``topic`` (name like "/plant/state" or Recorder key "plant"),

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import struct
 import zlib
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -38,7 +38,13 @@ def record_bytes(rec: McapRecord) -> bytes:
     """The bytes of one record (opcode, length, body)."""
     rb = RecordBuilder()
     rec.write(rb)
-    return rb.end()
+    return _end(rb)
+
+
+def _end(rb: RecordBuilder) -> bytes:
+    """The builder's bytes (mcap's ``RecordBuilder.end`` is unannotated)."""
+    out: bytes = rb.end()  # type: ignore[no-untyped-call]
+    return out
 
 
 def message_dtype(payload_size: int) -> np.dtype:
@@ -110,7 +116,7 @@ def summary_bytes(summary_start: int, parts: SummaryParts) -> bytes:
     sb = RecordBuilder()
     offsets: list[SummaryOffset] = []
 
-    def group(opcode: int, records: list) -> None:
+    def group(opcode: int, records: Sequence[McapRecord]) -> None:
         g0 = sb.count
         for r in records:
             r.write(sb)
@@ -134,7 +140,7 @@ def summary_bytes(summary_start: int, parts: SummaryParts) -> bytes:
     summary_offset_start = summary_start + sb.count
     for so in offsets:
         so.write(sb)
-    summary = sb.end()
+    summary = _end(sb)
     crc = zlib.crc32(summary)
     crc = zlib.crc32(struct.pack("<BQQQ", Opcode.FOOTER, 20, summary_start,
                                  summary_offset_start), crc)

@@ -13,13 +13,13 @@ from collections.abc import Iterator
 
 import numpy as np
 
-from ..topics import CDR_HEADER, TOPICS
+from ..topics import CDR_HEADER, RECORDED
 from .ring import KIND_TICK, TICK_OFFSETS, TICK_OWN_TIME
 
 _CDR = np.frombuffer(CDR_HEADER, dtype=np.uint8)
-_SIZES = [spec.size for spec in TOPICS]
-_TICK_OFFSETS = [TICK_OFFSETS.get(spec.key, 0) for spec in TOPICS]
-_OWN_TIME = [spec.key in TICK_OWN_TIME for spec in TOPICS]
+_SIZES = [spec.size for spec in RECORDED]
+_TICK_OFFSETS = [TICK_OFFSETS.get(spec.key, 0) for spec in RECORDED]
+_OWN_TIME = [spec.key in TICK_OWN_TIME for spec in RECORDED]
 
 
 def topic_payloads(kinds: np.ndarray, rows: np.ndarray) -> Iterator[tuple[int, np.ndarray]]:
@@ -31,7 +31,7 @@ def topic_payloads(kinds: np.ndarray, rows: np.ndarray) -> Iterator[tuple[int, n
     present = set(int(k) - 1 for k in np.unique(kinds[~tick]))
     if masks is not None:
         bits = int(np.bitwise_or.reduce(masks[tick]))
-        present |= {k for k in range(len(TOPICS)) if bits >> k & 1}
+        present |= {k for k in range(len(RECORDED)) if bits >> k & 1}
     for k in sorted(present):
         size = _SIZES[k]
         if masks is None:

@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from ..topics import TOPICS
+from ..topics import RECORDED
 from .ring import (
     FAILED_OFFSET,
     HEADER,
@@ -86,7 +86,7 @@ class Consumer:
         self.next = i + n
         U64.pack_into(self.buf, 0, i + n)
         kinds = rows[:, 0:4].copy().view("<u4").reshape(n)
-        fixed = (kinds <= len(TOPICS)) | (kinds == KIND_TICK)
+        fixed = (kinds <= len(RECORDED)) | (kinds == KIND_TICK)
         if fixed.all():
             self.on_batch(kinds, rows)
             return n

@@ -14,7 +14,7 @@ from typing import Any
 from ... import __version__
 from ...jsonout import dumps
 from ..errors import RecorderError
-from ..topics import SCHEMA_VERSION, TOPICS
+from ..topics import RECORDED, SCHEMA_VERSION
 
 _MEDIA = {".toml": "application/toml", ".json": "application/json", ".txt": "text/plain",
           ".dbc": "text/plain", ".yaml": "application/yaml", ".yml": "application/yaml",
@@ -76,7 +76,7 @@ def metadata_records(scenario: str, metadata: Mapping[str, Any], clock: str, sta
         "start_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime(start_ns / 1e9)),
         "host": platform.node(),
         "python": platform.python_version(),
-        "topics": json.dumps({s.key: s.topic for s in TOPICS}),
+        "topics": json.dumps({s.key: s.topic for s in RECORDED}),
         "schema_version": str(SCHEMA_VERSION),
         "writer": writer,
     })

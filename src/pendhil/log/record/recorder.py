@@ -72,6 +72,7 @@ Failures
 
 from __future__ import annotations
 
+import inspect
 import json
 import logging
 import math
@@ -85,7 +86,7 @@ from typing import Any
 
 from ..errors import RecorderError, SessionTerminated, SessionWriteError
 from ..naming import os_error_text, reserve_path
-from ..topics import LOG_LEVELS, TOPIC_BY_KEY, TOPICS
+from ..topics import LOG_LEVELS, RECORDED, TOPIC_BY_KEY, TopicTableError
 from .config import CLOCKS, ON_FULL, WRITER_KINDS, Clock, OnFull, WriterConfig, WriterKind
 from .events import for_people, source_name
 from .host import ProcessHost, ThreadHost, WriterReport
@@ -113,8 +114,11 @@ class Recorder:
     """Records one session; build it with :meth:`create`. Thread-safe hot path; a context
     manager (closes ``ok``, or :meth:`abort` with the exception that ended the block)."""
 
-    # hot-path methods are replaced per instance by generated closures (see __init__); the
-    # definitions below document the signatures and are what runs after close (no-ops).
+    # One typed method per recorded topic of pendhil.log.topics.TOPICS, its parameters
+    # the topic's fields in order (the CAN frame's dlc is len(data)): mypy checks callers
+    # against these. Each is replaced per instance by a closure the ring generates with
+    # exactly these parameters (see __init__ and METHOD_PARAMS, checked at import and by
+    # tests/log/test_topic_table.py); the bodies below are what runs after close.
 
     def plant(self, t: float, x: float, x_dot: float, theta: float, theta_dot: float,
               F: float, F_dot: float, p_A: float, p_B: float, F_fr: float) -> None:
@@ -178,12 +182,10 @@ class Recorder:
         self._producer = Producer(buf, nslots, wait=wait, alive=self._host.alive,
                                   on_writer_failed=self._writer_failed)
         self._tick_writers: dict[tuple[str, ...], Any] = {}
-        for k, spec in enumerate(TOPICS):
-            if spec.key == "can":
-                fn = self._producer.writer_for(k, "t, can_id, data, rx, cls",
-                                               "t, can_id, len(data), rx, cls, bytes(data)")
-            else:
-                fn = self._producer.writer_for(k)
+        for k, spec in enumerate(RECORDED):
+            # the typed method's own parameters, so the closure has its exact signature
+            params = ", ".join(METHOD_PARAMS[spec.key])
+            fn = self._producer.writer_for(k, params, _VALUES.get(spec.key, params))
             setattr(self, spec.key, fn)
         self._sigterm.install()
 
@@ -338,7 +340,7 @@ class Recorder:
             return self.path
         self._closed = True
         self._sigterm.restore()
-        for spec in TOPICS:
+        for spec in RECORDED:
             setattr(self, spec.key, _noop)
         holes = self._producer.repair()  # records an exception cut in half
         if holes:
@@ -418,6 +420,34 @@ class Recorder:
 
     def __repr__(self) -> str:
         return f"Recorder({self.path or self.part_path}, scenario={self.scenario!r})"
+
+
+
+#: the CDR values a method's arguments become, where they are not the arguments themselves
+_VALUES: dict[str, str] = {"can": "t, can_id, len(data), rx, cls, bytes(data)"}
+
+
+def _method_params() -> dict[str, tuple[str, ...]]:
+    """Each recorded topic's typed :class:`Recorder` method → its parameters (no self);
+    :class:`~pendhil.log.topics.TopicTableError` naming the topic when a topic has no
+    method or its method does not take the topic's fields."""
+    out: dict[str, tuple[str, ...]] = {}
+    for spec in RECORDED:
+        method = getattr(Recorder, spec.key, None)
+        if not callable(method):
+            raise TopicTableError(f"topic {spec.topic}: Recorder has no typed method "
+                                  f"{spec.key}(t, …) to record it")
+        params = tuple(inspect.signature(method).parameters)[1:]
+        want = len(spec.fields) - (1 if spec.key in _VALUES else 0)
+        if len(params) != want or params[:1] != ("t",):
+            raise TopicTableError(f"topic {spec.topic}: Recorder.{spec.key} takes "
+                                  f"{params}, not its {want} fields (t first)")
+        out[spec.key] = params
+    return out
+
+
+#: topic key → the parameters of its typed recording method (and of the closure)
+METHOD_PARAMS: dict[str, tuple[str, ...]] = _method_params()
 
 
 __all__ = ["Recorder", "RecorderError", "SessionTerminated", "SessionWriteError",

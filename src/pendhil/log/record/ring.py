@@ -62,7 +62,7 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-from ..topics import TOPIC_BY_KEY, TOPICS
+from ..topics import TICK_TOPICS, TOPIC_BY_KEY, TOPICS, tick_layout
 
 SLOT = 256
 SLOT_SHIFT = 8
@@ -82,28 +82,18 @@ KIND_NOP = 202  # a ticket handed out but never written (see Producer.repair)
 LONG_EVENT = 1
 LONG_CLOSE = 2
 
-#: Topics a tick record can carry (every fixed topic but the CAN frames, which come several
-#: per tick), in the order of their regions in the slot and of a tick writer's arguments.
-RING_TICK_TOPICS: tuple[str, ...] = tuple(s.key for s in TOPICS if s.key != "can")
+#: Topics a tick record can carry (``TopicSpec.tick`` set in :data:`pendhil.log.topics.TOPICS`;
+#: not the CAN frames, which come several per tick), in the order of their regions in the
+#: slot and of a tick writer's arguments.
+RING_TICK_TOPICS: tuple[str, ...] = tuple(s.key for s in TICK_TOPICS)
 #: Tick topics passed to a tick writer as ONE sequence argument (their fields after ``t``).
-TICK_VECTORS: frozenset[str] = frozenset({"plant", "estimate"})
+TICK_VECTORS: frozenset[str] = frozenset(s.key for s in TICK_TOPICS if s.tick == "vector")
 #: Tick topics that carry their OWN sample time in the tick (first argument of their part):
 #: a HIL measurement was sampled by the rig before the tick that reads it.
-TICK_OWN_TIME: frozenset[str] = frozenset({"measurement"})
-
-
-def _tick_offsets() -> dict[str, int]:
-    off, out = 16, {}
-    for key in RING_TICK_TOPICS:
-        out[key] = off
-        # the body without its leading t, unless the topic keeps its own
-        off += TOPIC_BY_KEY[key].size - (0 if key in TICK_OWN_TIME else 8)
-    assert off <= SEQ_OFFSET, "the tick layout must fit in one slot"
-    return out
-
-
-#: Byte offset in the slot of each tick topic's body (without ``t``).
-TICK_OFFSETS: dict[str, int] = _tick_offsets()
+TICK_OWN_TIME: frozenset[str] = frozenset(s.key for s in TICK_TOPICS if s.tick == "own_time")
+#: Byte offset in the slot of each tick topic's body (without ``t``), checked to fit one
+#: slot when the table is imported (the error names the topic that does not).
+TICK_OFFSETS: dict[str, int] = tick_layout(TICK_TOPICS, PAYLOAD)
 
 U64 = struct.Struct("<Q")
 PERSISTED = struct.Struct("<dQ")  # persisted_t, persisted at [8:24)
@@ -177,7 +167,7 @@ class Producer:
         if st[0] + n <= st[1] and in_time:
             return True
         if not self.wait:
-            return st[0] + n <= st[1]
+            return bool(st[0] + n <= st[1])
         deadline = time.monotonic() + self.max_wait
         U64.pack_into(self.buf, WAITING_OFFSET, 1)  # the writer flushes now
         try:

@@ -22,9 +22,6 @@ from __future__ import annotations
 
 import numpy as np
 
-#: the topics stored as steps (their keys in :data:`pendhil.log.topics.TOPIC_BY_KEY`)
-STEP_TOPICS = ("disturbance",)
-
 
 class StepHold:
     """The held value of one step topic across the writer's batches."""

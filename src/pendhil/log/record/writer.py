@@ -49,7 +49,7 @@ from mcap.records import (
     Schema,
 )
 
-from ..analysis.rigstatus import RIG_STATUS, RigStatusDecoder
+from ..analysis import DECODERS, TopicDecoder
 from ..errors import SessionWriteError
 from ..export.canlog import CanLogFile, bus_channel
 from ..mcap.records import (
@@ -64,22 +64,25 @@ from ..mcap.records import (
 )
 from ..naming import finalize_name, os_error_text
 from ..topics import (
+    DERIVED,
     EVENTS_TOPIC,
     LOG_LEVELS,
     LOG_SCHEMA_BYTES,
     LOG_SCHEMA_NAME,
-    TOPICS,
+    RECORDED,
+    TOPIC_BY_KEY,
+    TopicSpec,
 )
 from .batch import topic_payloads
 from .config import WriterConfig
 from .livelock import lock_for_writing
 from .ring import LONG_CLOSE, LONG_EVENT, SLOT
-from .steps import STEP_TOPICS, StepHold
+from .steps import StepHold
 
 PROFILE = "pendhil"
-_CAN_INDEX = [spec.key for spec in TOPICS].index("can")
+_CAN_INDEX = RECORDED.index(TOPIC_BY_KEY["can"])
 #: topic index → its step hold (piecewise-constant topics, :mod:`pendhil.log.record.steps`)
-_STEP_INDEXES = tuple(k for k, spec in enumerate(TOPICS) if spec.key in STEP_TOPICS)
+_STEP_INDEXES = tuple(k for k, spec in enumerate(RECORDED) if spec.steps)
 LIBRARY = "pendhil-recorder"
 
 
@@ -140,11 +143,12 @@ class SessionWriter:
                 offset=off, length=self.pos - off, log_time=self.start_ns,
                 create_time=self.start_ns, data_size=len(data), name=name,
                 media_type=media_type))
+        # channels: the recorded topics (id = ring record kind), /events, the derived ones
         defs = [(spec.schema_name, "ros2msg", spec.ros2msg.encode(), spec.topic, "cdr")
-                for spec in TOPICS]
+                for spec in RECORDED]
         defs.append((LOG_SCHEMA_NAME, "jsonschema", LOG_SCHEMA_BYTES, EVENTS_TOPIC, "json"))
-        defs.append((RIG_STATUS.schema_name, "ros2msg", RIG_STATUS.ros2msg.encode(),
-                     RIG_STATUS.topic, "cdr"))
+        defs += [(spec.schema_name, "ros2msg", spec.ros2msg.encode(), spec.topic, "cdr")
+                 for spec in DERIVED]
         for k, (sname, senc, sdata, topic, menc) in enumerate(defs, start=1):
             schema = Schema(id=k, name=sname, encoding=senc, data=sdata)
             channel = Channel(id=k, topic=topic, message_encoding=menc, schema_id=k,
@@ -152,10 +156,15 @@ class SessionWriter:
             self.summary.schemas[k] = schema
             self.summary.channels[k] = channel
             self._write(record_bytes(schema) + record_bytes(channel))
-        self.events_channel = len(TOPICS) + 1
-        self.status_channel = len(TOPICS) + 2
-        # /rig/status is derived from the received RigStatus frames of a bus session
-        self._status = RigStatusDecoder() if "hil" in cfg.metadata else None
+        self.events_channel = len(RECORDED) + 1
+        #: source topic index → [(derived topic, its channel, its decoder)]: the derived
+        #: topics this session has (``TopicSpec.derived_when`` in its metadata)
+        self._derived: dict[int, list[tuple[TopicSpec, int, TopicDecoder]]] = {}
+        for j, spec in enumerate(DERIVED):
+            if not spec.derived_when or spec.derived_when in cfg.metadata:
+                src = RECORDED.index(TOPIC_BY_KEY[spec.derived_from])
+                self._derived.setdefault(src, []).append(
+                    (spec, self.events_channel + 1 + j, DECODERS[spec.key]()))
         self._can_log = CanLogFile(cfg.can_log, bus_channel(cfg.metadata),
                                    cfg.start_ns) if cfg.can_log else None
         self._steps = {k: StepHold() for k in _STEP_INDEXES}
@@ -197,7 +206,9 @@ class SessionWriter:
     def _log_times(self, t: np.ndarray) -> np.ndarray:
         ns = np.round(t * 1e9)
         ns[~np.isfinite(ns)] = 0.0  # a NaN/inf sample time keeps the message at start
-        return (np.int64(self.start_ns) + ns.astype(np.int64)).clip(0).astype(np.uint64)
+        out: np.ndarray = (np.int64(self.start_ns) + ns.astype(np.int64)).clip(0) \
+            .astype(np.uint64)
+        return out
 
     # ------------------------------------------------------------------ feeding
     def on_batch(self, kinds: np.ndarray, rows: np.ndarray) -> None:
@@ -244,9 +255,9 @@ class SessionWriter:
                 self.last_t = tmax
             self._append(k + 1, lt, message_records(k + 1, lt, payload),
                          MESSAGE_HEAD + 4 + size)
-            self.counts[TOPICS[k].topic] += n
-            if k == _CAN_INDEX and self._status is not None:
-                self._rig_status(payload)
+            self.counts[RECORDED[k].topic] += n
+            for spec, channel, decoder in self._derived.get(k, ()):
+                self._derive(spec, channel, decoder, payload)
             if k == _CAN_INDEX and self._can_log is not None:
                 self._can_log.write(payload, lt)
         if (self._chunk_len >= CHUNK_BYTES
@@ -263,14 +274,14 @@ class SessionWriter:
                 lt = self._log_times(np.array([self.last_t]))
                 self._append(k + 1, lt, message_records(k + 1, lt, row),
                              MESSAGE_HEAD + row.shape[1])
-                self.counts[TOPICS[k].topic] += 1
+                self.counts[RECORDED[k].topic] += 1
 
-    def _rig_status(self, can_payload: np.ndarray) -> None:
-        assert self._status is not None
-        got = self._status.records(can_payload, self._log_times, self.status_channel)
+    def _derive(self, spec: TopicSpec, channel: int, decoder: TopicDecoder,
+                payload: np.ndarray) -> None:
+        got = decoder.records(payload, self._log_times, channel)
         if got is not None:
-            self._append(self.status_channel, *got)
-            self.counts[RIG_STATUS.topic] += len(got[0])
+            self._append(channel, *got)
+            self.counts[spec.topic] += len(got[0])
 
     def on_long(self, sub: int, data: bytes) -> None:
         """An event (``foxglove.Log`` message) or the close record."""
