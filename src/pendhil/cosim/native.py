@@ -46,7 +46,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..fmu import FmuError, cache_dir
-from ..loop import THETA_FALL, Measurement, tick_emitter
+from ..loop import LOOP_TICK_TOPICS, THETA_FALL, Measurement, tick_emitter
 from ..stream.trace import CHUNK
 from .plant import _STATUS, OUTPUTS
 from .rig import QuantisingSensors, WireSensors
@@ -533,10 +533,26 @@ class NativeRun:
 
     def _emit(self, emit: Any, m: Measurement, c: dict[str, np.ndarray], base: int,
               a: int, b: int) -> None:
-        """Record rows a … b−1 of the chunk, one tick each (the Python loop's records)."""
+        """Record rows a … b−1 of the chunk: the Python loop's records of those ticks, in
+        bulk from the chunk's arrays when the recorder takes them (``tick_rows``: the same
+        slots, byte for byte), else one tick at a time."""
         if b <= a:
             return
         ts = self.session.built.ts
+        bulk = getattr(self.session.recorder, "tick_rows", None)
+        if callable(bulk):
+            t = (base + np.arange(a, b, dtype=np.int64)) * ts  # = (base + a + i) * ts
+            tm = c["tm"][a:b]
+            parts = {"plant": (c["outputs"][a:b],),
+                     # its own sample time; NaN (nothing arrived yet) is the tick's
+                     "measurement": (np.where(tm == tm, tm, t), c["meas"][a:b],
+                                     c["valid"][a:b]),
+                     "controller": (c["u_req"][a:b], c["u_applied"][a:b], c["w"][a:b],
+                                    c["flags"][a:b])}
+            if "xraw" in c:
+                parts["estimate"] = (c["xraw"][a:b],)
+            bulk(tuple(k for k in LOOP_TICK_TOPICS if k in parts), t, parts)
+            return
         outs = c["outputs"][a:b].tolist()
         tm, meas, valid = c["tm"][a:b].tolist(), c["meas"][a:b].tolist(), c["valid"][a:b]
         ureq, uap, w = c["u_req"][a:b].tolist(), c["u_applied"][a:b].tolist(), c["w"][a:b]

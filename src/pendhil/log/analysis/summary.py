@@ -4,7 +4,7 @@
 
 - ``session``: path, scenario, status (end record; "incomplete" for a ``.part``),
   complete, duration (s), messages per topic, problems (what could not be read).
-- ``response``: :func:`pendhil.log.metrics.response_metrics` of the true plant state
+- ``response``: :func:`pendhil.metrics.response_metrics` of the true plant state
   (``/plant/state``, co-simulation) or, when the session has none (HIL), of the estimate
   (``/estimate``); ``state_source`` says which. u is the *applied* command
   (``/controller.u_applied``) held from its sample (zero-order hold) onto the state's

@@ -79,10 +79,13 @@ import math
 import os
 import sys
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from types import TracebackType
 from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
 
 from ..errors import RecorderError, SessionTerminated, SessionWriteError
 from ..naming import os_error_text, reserve_path
@@ -242,6 +245,25 @@ class Recorder:
                 raise RecorderError(str(exc)) from None
             self._tick_writers[key] = fn
         return fn
+
+    def tick_rows(self, keys: Sequence[str], t: NDArray[np.float64],
+                  parts: Mapping[str, Sequence[NDArray[Any]]]) -> None:
+        """Record ``len(t)`` ticks of the topics ``keys`` at once from arrays: exactly the
+        records ``len(t)`` calls of :meth:`tick_writer`'s function would give (the same
+        ring slots, byte for byte), at a fraction of their cost — the bulk path of a loop
+        that keeps its ticks in arrays (:mod:`pendhil.cosim.native`).
+
+        ``t``: the tick times (s); ``parts[key]``: the topic's values after ``t`` as
+        columns of ``len(t)`` rows in field order (the measurement's own sample time
+        first), a 2-D column standing for that many fields (the plant's 9 outputs, the
+        estimate's 6). After :meth:`close` it records nothing.
+        """
+        if self._closed:
+            return
+        try:
+            self._producer.tick_rows(tuple(keys), np.asarray(t, dtype=np.float64), parts)
+        except (ValueError, KeyError) as exc:
+            raise RecorderError(f"tick_rows: {exc}") from None
 
     # ------------------------------------------------------------------ construction
     @classmethod

@@ -59,8 +59,10 @@ import itertools
 import math
 import struct
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
+
+import numpy as np
 
 from ..topics import TICK_TOPICS, TOPIC_BY_KEY, TOPICS, tick_layout
 
@@ -283,6 +285,101 @@ class Producer:
         fn: Callable[..., None] = env["record_tick"]
         fn.__doc__ = f"Record one tick of {', '.join(chosen)} ({', '.join(params)})."
         return fn
+
+    def tick_rows(self, keys: tuple[str, ...], t: np.ndarray,
+                  parts: Mapping[str, Sequence[np.ndarray]]) -> None:
+        """Record ``len(t)`` ticks of the topics ``keys`` at once: the slots
+        :meth:`tick_writer` would pack for the same values, byte for byte, built with numpy.
+
+        ``parts[key]`` holds the topic's values after ``t`` (its own sample time first for
+        ``own_time`` topics) as columns of ``len(t)`` rows, in field order; a 2-D column
+        ``(n, k)`` stands for ``k`` consecutive fields (the plant's output block). Numbers
+        are converted as ``struct`` converts them (float64, uint32, bool = nonzero).
+        Written in pieces of ≤ 256 slots and ≤ ``max_lag`` / 2 of session time, each one
+        checked for room like one record (wait mode waits; otherwise a full ring drops the
+        piece and counts it); each slot's seq is written after all its other bytes.
+        """
+        n = len(t)
+        if n == 0:
+            return
+        dtype, mask = self._tick_dtype(keys)
+        rows = np.zeros(n, dtype=dtype)
+        rows["kind"] = KIND_TICK
+        rows["aux"] = mask
+        rows["t"] = t
+        for key in RING_TICK_TOPICS:
+            if key not in keys:
+                continue
+            spec = TOPIC_BY_KEY[key]
+            names = [nm for nm, _ in spec.fields[0 if key in TICK_OWN_TIME else 1:]]
+            j = 0
+            for col in parts[key]:
+                block = col.reshape(n, -1)
+                for c in range(block.shape[1]):
+                    rows[f"{key}.{names[j]}"] = block[:, c]
+                    j += 1
+            if j != len(names):
+                raise ValueError(f"{key}: {j} values per tick, not its {len(names)} fields")
+        raw = rows.view(np.uint8).reshape(n, SLOT)
+        st, tt = self.state, np.asarray(t, dtype=np.float64)
+        step = 256
+        a = 0
+        while a < n:
+            b = min(n, a + step)
+            # a piece spans at most half the session-time bound (else it could never fit)
+            b = a + max(1, int(np.searchsorted(tt[a:b], tt[a] + self.max_lag / 2,
+                                               side="right")))
+            k = b - a
+            t_last = float(tt[b - 1])
+            if self.wait:
+                full = (st[0] + k > st[1] or t_last > st[3]) and not self.room(k, t_last)
+            else:
+                full = st[0] + k > st[1] and not self.room(k)
+            if full:
+                st[2] += k
+                a = b
+                continue
+            tickets = np.fromiter((next(self.tickets) for _ in range(k)), np.uint64, k)
+            st[0] = int(tickets[-1]) + 1
+            piece = raw[a:b].copy()
+            piece[:, SEQ_OFFSET:] = (tickets + np.uint64(1)).view(np.uint8).reshape(k, 8)
+            ring = np.frombuffer(self.buf, dtype=np.uint8, count=self.nslots * SLOT,
+                                 offset=HEADER).reshape(self.nslots, SLOT)
+            idx = (tickets & np.uint64(self.mask)).astype(np.intp)
+            ring[idx, :SEQ_OFFSET] = piece[:, :SEQ_OFFSET]
+            ring[idx, SEQ_OFFSET:] = piece[:, SEQ_OFFSET:]  # complete: seq last
+            del ring
+            a = b
+
+    def _tick_dtype(self, keys: tuple[str, ...]) -> tuple[np.dtype[np.void], int]:
+        """The numpy layout of a tick slot of ``keys`` (what :meth:`tick_writer` packs)
+        and its topic mask."""
+        unknown = [k for k in keys if k not in TICK_OFFSETS]
+        if unknown or not keys:
+            raise ValueError(f"tick topics must be a non-empty subset of {RING_TICK_TOPICS}, "
+                             f"not {keys!r}")
+        names, offsets = ["kind", "aux", "t"], [0, 4, 8]
+        formats: list[Any] = ["<u4", "<u4", "<f8"]
+        mask = 0
+        for key in RING_TICK_TOPICS:
+            if key not in keys:
+                continue
+            spec = TOPIC_BY_KEY[key]
+            mask |= 1 << TOPICS.index(spec)
+            off = TICK_OFFSETS[key]
+            body = spec.dtype
+            fields = body.fields
+            assert fields is not None and body.names is not None
+            for nm in body.names[0 if key in TICK_OWN_TIME else 1:]:
+                ftype, foff = fields[nm][0], int(fields[nm][1])
+                names.append(f"{key}.{nm}")
+                formats.append(ftype)
+                offsets.append(off + foff - (0 if key in TICK_OWN_TIME else 8))
+        names.append("seq")
+        formats.append("<u8")
+        offsets.append(SEQ_OFFSET)
+        return np.dtype({"names": names, "formats": formats, "offsets": offsets,
+                         "itemsize": SLOT}), mask
 
     def repair(self, grace: float = 0.05) -> int:
         """Fill the slots of tickets handed out but never written with no-op records, so

@@ -87,7 +87,7 @@ LIBRARY = "pendhil-recorder"
 
 
 class SessionWriter:
-    """Writes one session file; fed by :class:`~pendhil.log.record.ring.Consumer`.
+    """Writes one session file; fed by :class:`~pendhil.log.record.consumer.Consumer`.
 
     A streaming MCAP writer built for throughput (the mcap library's ``Writer`` costs ~9 µs
     a message, slower than a co-simulation produces them): the fixed-size messages of a
