@@ -32,12 +32,26 @@ mb_per_min, messages, dropped, loop_lateness_us {p50, p99, max}, writer, wait (`
 ``plain`` one time.sleep, the default; ``hil`` the HIL runner's own deadline wait — on a
 loaded machine its sleep(0) polls hand the core to other processes right before the tick,
 so the caches are colder and the figures worse; on a quiet one it keeps the core busy).
+
+``--sim`` instead measures what recording costs a co-simulation: the wall time of the
+``pendhil sim`` command (a fresh interpreter each time, as a user runs it) recorded and
+with ``--no-log``, alternating, ``--repeats`` times each, for the default scenario (8 s)
+and the same with ``duration = 60``; it reports the medians and the overhead
+(recorded / unrecorded − 1), of wall time and of CPU time (the command and its writer
+process: what the machine spends, less bent by other load than wall time). The native loop hands its chunks of ticks to
+``Recorder.tick_rows`` in bulk (issue 19's bound: ≤ 10 %).
+
+    .venv/bin/python benchmarks/log_cost.py --sim --repeats 5
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import resource
 import shutil
+import statistics
+import subprocess
 import sys
 import tempfile
 import time
@@ -226,6 +240,49 @@ def run(seconds: float, writer: str, out: Path, nslots: int | None = None,
     }
 
 
+ROOT = Path(__file__).resolve().parents[1]
+DEFAULT_TOML = ROOT / "src" / "pendhil" / "scenario" / "scenarios" / "default.toml"
+
+
+def _sim_wall(scenario: Path, out: Path, record: bool) -> tuple[float, float]:
+    """Wall time and CPU time (s; user + system of the command and its writer process)
+    of one ``pendhil sim`` command on ``scenario``."""
+    env = dict(os.environ, PYTHONPATH=str(ROOT / "src"))
+    cmd = [sys.executable, "-m", "pendhil", "sim", "--scenario", str(scenario), "--out",
+           str(out), "--no-plot", *([] if record else ["--no-log"])]
+    r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.perf_counter()
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, env=env)
+    wall = time.perf_counter() - t0
+    r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return wall, (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
+
+
+def sim_cost(repeats: int, tmp: Path) -> dict[str, dict[str, float]]:
+    """Median wall times of ``pendhil sim`` recorded and not, default scenario and 60 s."""
+    long = tmp / "sixty.toml"
+    long.write_text("\n".join("duration = 60.0" if ln.startswith("duration =") else ln
+                              for ln in DEFAULT_TOML.read_text().splitlines()) + "\n")
+    out: dict[str, dict[str, float]] = {}
+    for name, scenario in (("default", DEFAULT_TOML), ("60s", long)):
+        walls: dict[bool, list[float]] = {True: [], False: []}
+        cpus: dict[bool, list[float]] = {True: [], False: []}
+        _sim_wall(scenario, tmp / "warm", True)  # the FMU build and caches, not timed
+        for _ in range(repeats):
+            for record in (False, True):
+                wall, cpu = _sim_wall(scenario, tmp / name, record)
+                walls[record].append(wall)
+                cpus[record].append(cpu)
+        rec, plain = statistics.median(walls[True]), statistics.median(walls[False])
+        crec, cplain = statistics.median(cpus[True]), statistics.median(cpus[False])
+        out[name] = {"recorded_s": rec, "unrecorded_s": plain,
+                     "overhead": rec / plain - 1.0, "repeats": repeats,
+                     "recorded_all_s": walls[True], "unrecorded_all_s": walls[False],
+                     "recorded_cpu_s": crec, "unrecorded_cpu_s": cplain,
+                     "cpu_overhead": crec / cplain - 1.0}
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--seconds", type=float, default=60.0, help="recording length (60 s)")
@@ -245,7 +302,26 @@ def main(argv: list[str] | None = None) -> int:
                     "the earlier figures) or the HIL runner's sleep_until (sleeps, polls with "
                     "sleep(0), spins the last 20 us)")
     ap.add_argument("--json", action="store_true", help="one JSON document on stdout")
+    ap.add_argument("--sim", action="store_true",
+                    help="measure `pendhil sim` recorded against --no-log instead")
+    ap.add_argument("--repeats", type=int, default=3, help="--sim: runs of each (3)")
     args = ap.parse_args(argv)
+    if args.sim:
+        tmp = Path(tempfile.mkdtemp(prefix="pendhil-simcost-"))
+        try:
+            res = sim_cost(args.repeats, tmp)
+        finally:
+            shutil.rmtree(tmp, ignore_errors=True)
+        if args.json:
+            print(dumps(res))
+        else:
+            for name, r in res.items():
+                print(f"{name}: recorded {r['recorded_s']:.2f} s, --no-log "
+                      f"{r['unrecorded_s']:.2f} s (medians of {r['repeats']}): overhead "
+                      f"{100 * r['overhead']:+.1f} %; CPU {r['recorded_cpu_s']:.2f} s "
+                      f"against {r['unrecorded_cpu_s']:.2f} s "
+                      f"({100 * r['cpu_overhead']:+.1f} %)")
+        return 0
     wait = _waiter(args.wait)
     base = floor(args.baseline, wait) if args.baseline > 0 else None
     tmp = Path(args.keep) if args.keep else Path(tempfile.mkdtemp(prefix="pendhil-logcost-"))

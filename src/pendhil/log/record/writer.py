@@ -34,7 +34,7 @@ import time
 import zlib
 from collections import Counter
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from mcap.opcode import Opcode
@@ -51,7 +51,6 @@ from mcap.records import (
 
 from ..analysis import DECODERS, TopicDecoder
 from ..errors import SessionWriteError
-from ..export.canlog import CanLogFile, bus_channel
 from ..mcap.records import (
     MAGIC,
     MESSAGE_HEAD,
@@ -78,6 +77,9 @@ from .config import WriterConfig
 from .livelock import lock_for_writing
 from .ring import LONG_CLOSE, LONG_EVENT, SLOT
 from .steps import StepHold
+
+if TYPE_CHECKING:
+    from ..export.canlog import CanLogFile
 
 PROFILE = "pendhil"
 _CAN_INDEX = RECORDED.index(TOPIC_BY_KEY["can"])
@@ -165,8 +167,12 @@ class SessionWriter:
                 src = RECORDED.index(TOPIC_BY_KEY[spec.derived_from])
                 self._derived.setdefault(src, []).append(
                     (spec, self.events_channel + 1 + j, DECODERS[spec.key]()))
-        self._can_log = CanLogFile(cfg.can_log, bus_channel(cfg.metadata),
-                                   cfg.start_ns) if cfg.can_log else None
+        if cfg.can_log:
+            # python-can (and asammdf, pandas under it) only for a session that writes a
+            # CAN log: importing it took 2.5 s of the writer process's 3 s start
+            from ..export.canlog import CanLogFile, bus_channel
+
+            self._can_log = CanLogFile(cfg.can_log, bus_channel(cfg.metadata), cfg.start_ns)
         self._steps = {k: StepHold() for k in _STEP_INDEXES}
         self._parts: list[bytes] = []
         self._chunk_len = 0
