@@ -38,8 +38,9 @@ so the caches are colder and the figures worse; on a quiet one it keeps the core
 with ``--no-log``, alternating, ``--repeats`` times each, for the default scenario (8 s)
 and the same with ``duration = 60``; it reports the medians and the overhead
 (recorded / unrecorded − 1), of wall time and of CPU time (the command and its writer
-process: what the machine spends, less bent by other load than wall time). The native loop hands its chunks of ticks to
-``Recorder.tick_rows`` in bulk (issue 19's bound: ≤ 10 %).
+process: what the machine spends, less bent by other load than wall time). The native
+loop hands its chunks of ticks to ``Recorder.tick_rows`` in bulk (issue 19's bound:
+≤ 10 %).
 
     .venv/bin/python benchmarks/log_cost.py --sim --repeats 5
 """
