@@ -49,6 +49,17 @@ def tick_writer(self, *keys):
         pack(mm, 0, t, n[0])
     return record
 Recorder.tick_writer = tick_writer
+# the native loop records in bulk: progress after each piece reaches the ring
+from pendhil.log.record.ring import Producer
+put = Producer.put_slots
+done = [0]
+def put_slots(self, slots, t):
+    ok = put(self, slots, t)
+    if ok and len(slots) and int(slots[0, 0]) == 100:  # tick records
+        done[0] += len(slots)
+        pack(mm, 0, t, done[0])
+    return ok
+Producer.put_slots = put_slots
 from pendhil import cli
 sys.exit(cli.main(sys.argv[2:]))
 """

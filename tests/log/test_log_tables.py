@@ -61,7 +61,7 @@ def test_the_cycle_joins_measurement_and_controller_as_on_the_bus(session, tmp_p
         if rx and cid == enc.frame_id:
             last_x = enc.decode(data[:8], decode_choices=False)["Position"]
         elif not rx and cid == valve.frame_id:
-            v = valve.decode(data[:4], decode_choices=False)["Voltage"]
+            v = valve.decode(data[:valve.length], decode_choices=False)["Voltage"]
             sent.append((last_x, v))
     assert len(sent) == len(table)
     bus_x = np.array([np.nan if x is None else x for x, _v in sent])

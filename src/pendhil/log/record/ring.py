@@ -76,6 +76,9 @@ DEFAULT_NSLOTS = 1 << 15  # 8 MiB: ~8 s of real-time HIL (4 slots/ms) for a stal
 #: newest record on disk: what a SIGKILL of producer and writer together can lose
 MAX_LAG_S = 0.5
 MARGIN = 256  # slots kept free so racing producers never overrun the consumer
+#: slots per piece of :meth:`Producer.tick_rows` (64 ticks: what a crash of the bulk path
+#: can leave half-written is as small as the per-tick path's records, in session time)
+TICK_ROWS_PIECE = 64
 
 KIND_TICK = 100
 KIND_LONG = 200
@@ -295,9 +298,10 @@ class Producer:
         ``own_time`` topics) as columns of ``len(t)`` rows, in field order; a 2-D column
         ``(n, k)`` stands for ``k`` consecutive fields (the plant's output block). Numbers
         are converted as ``struct`` converts them (float64, uint32, bool = nonzero).
-        Written in pieces of ≤ 256 slots and ≤ ``max_lag`` / 2 of session time, each one
-        checked for room like one record (wait mode waits; otherwise a full ring drops the
-        piece and counts it); each slot's seq is written after all its other bytes.
+        Written in pieces (:meth:`put_slots`) of ≤ :data:`TICK_ROWS_PIECE` slots and
+        ≤ ``max_lag`` / 2 of session time, each one checked for room like one record
+        (wait mode waits; otherwise a full ring drops the piece and counts it); each
+        slot's seq is written after all its other bytes.
         """
         n = len(t)
         if n == 0:
@@ -321,35 +325,40 @@ class Producer:
             if j != len(names):
                 raise ValueError(f"{key}: {j} values per tick, not its {len(names)} fields")
         raw = rows.view(np.uint8).reshape(n, SLOT)
-        st, tt = self.state, np.asarray(t, dtype=np.float64)
-        step = 256
+        tt = np.asarray(t, dtype=np.float64)
         a = 0
         while a < n:
-            b = min(n, a + step)
+            b = min(n, a + TICK_ROWS_PIECE)
             # a piece spans at most half the session-time bound (else it could never fit)
             b = a + max(1, int(np.searchsorted(tt[a:b], tt[a] + self.max_lag / 2,
                                                side="right")))
-            k = b - a
-            t_last = float(tt[b - 1])
-            if self.wait:
-                full = (st[0] + k > st[1] or t_last > st[3]) and not self.room(k, t_last)
-            else:
-                full = st[0] + k > st[1] and not self.room(k)
-            if full:
-                st[2] += k
-                a = b
-                continue
-            tickets = np.fromiter((next(self.tickets) for _ in range(k)), np.uint64, k)
-            st[0] = int(tickets[-1]) + 1
-            piece = raw[a:b].copy()
-            piece[:, SEQ_OFFSET:] = (tickets + np.uint64(1)).view(np.uint8).reshape(k, 8)
-            ring = np.frombuffer(self.buf, dtype=np.uint8, count=self.nslots * SLOT,
-                                 offset=HEADER).reshape(self.nslots, SLOT)
-            idx = (tickets & np.uint64(self.mask)).astype(np.intp)
-            ring[idx, :SEQ_OFFSET] = piece[:, :SEQ_OFFSET]
-            ring[idx, SEQ_OFFSET:] = piece[:, SEQ_OFFSET:]  # complete: seq last
-            del ring
+            self.put_slots(raw[a:b], float(tt[b - 1]))
             a = b
+
+    def put_slots(self, slots: np.ndarray, t: float) -> bool:
+        """Write complete slots ``(k, SLOT)`` uint8 (their seq bytes are filled in here)
+        whose newest session time is ``t``, checked for room like one record; False if
+        they were dropped (and counted)."""
+        k = len(slots)
+        st = self.state
+        if self.wait:
+            full = (st[0] + k > st[1] or t > st[3]) and not self.room(k, t)
+        else:
+            full = st[0] + k > st[1] and not self.room(k)
+        if full:
+            st[2] += k
+            return False
+        tickets = np.fromiter((next(self.tickets) for _ in range(k)), np.uint64, k)
+        st[0] = int(tickets[-1]) + 1
+        piece = slots.copy()
+        piece[:, SEQ_OFFSET:] = (tickets + np.uint64(1)).view(np.uint8).reshape(k, 8)
+        ring = np.frombuffer(self.buf, dtype=np.uint8, count=self.nslots * SLOT,
+                             offset=HEADER).reshape(self.nslots, SLOT)
+        idx = (tickets & np.uint64(self.mask)).astype(np.intp)
+        ring[idx, :SEQ_OFFSET] = piece[:, :SEQ_OFFSET]
+        ring[idx, SEQ_OFFSET:] = piece[:, SEQ_OFFSET:]  # complete: seq last
+        del ring
+        return True
 
     def _tick_dtype(self, keys: tuple[str, ...]) -> tuple[np.dtype[np.void], int]:
         """The numpy layout of a tick slot of ``keys`` (what :meth:`tick_writer` packs)
