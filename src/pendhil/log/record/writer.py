@@ -1,0 +1,481 @@
+"""The MCAP side of the recorder: writes the session file from the drained ring.
+
+It runs off the control thread, normally in its own process
+(:mod:`pendhil.log.record.writer_process`, fed through the shared-memory ring of
+:mod:`pendhil.log.record.ring`): compressing and writing a chunk stalls for milliseconds, and in
+a thread of the control process it would hold the GIL for up to the 5 ms switch interval.
+The mcap library's ``Writer`` costs ~9 µs a message, slower than a co-simulation produces
+them; this writer builds the message records of a whole batch with numpy
+(:mod:`pendhil.log.record.batch`), ~1 M messages/s.
+
+File life cycle: ``NAME.mcap.part`` while recording. A chunk (zstd, with its CRC and its
+message indexes) is written every ``flush_interval`` s of wall time, every
+``SESSION_CHUNK_S`` (0.25 s) of session time and every ``CHUNK_BYTES`` (256 KiB) of
+records, and at once for a producer waiting on the lag bound; each goes to the OS as one
+``write`` (``os.fsync`` too with ``fsync``), so what is on disk is everything but the open
+chunk. :meth:`SessionWriter.finish` writes the ``end`` metadata record, ``DataEnd`` with
+the data section CRC, the summary, and renames the file to ``NAME.mcap`` (never over an
+existing file). If the recording process disappears without closing, the writer process
+notices, drains what was recorded and finishes the file as ``"aborted"``; if both die, the
+``.part`` remains for ``pendhil log recover``.
+
+A write failure (disk full, read-only, I/O error) never raises out of the writer: the file
+is cut back to its last complete chunk, later records are counted as lost, the producers
+are told (a virtual-clock recording then stops with :class:`SessionWriteError`) and
+:meth:`SessionWriter.finish` still closes the file with status ``error``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import struct
+import time
+import zlib
+from collections import Counter
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from mcap.opcode import Opcode
+from mcap.records import (
+    Attachment,
+    AttachmentIndex,
+    Channel,
+    DataEnd,
+    Header,
+    Metadata,
+    MetadataIndex,
+    Schema,
+)
+
+from ..analysis import DECODERS, TopicDecoder
+from ..errors import SessionWriteError
+from ..mcap.records import (
+    MAGIC,
+    MESSAGE_HEAD,
+    SummaryParts,
+    chunk_record,
+    message_records,
+    record_bytes,
+    summary_bytes,
+    zstd_compressor,
+)
+from ..naming import finalize_name, os_error_text
+from ..topics import (
+    DERIVED,
+    EVENTS_TOPIC,
+    LOG_LEVELS,
+    LOG_SCHEMA_BYTES,
+    LOG_SCHEMA_NAME,
+    RECORDED,
+    TOPIC_BY_KEY,
+    TopicSpec,
+)
+from .batch import topic_payloads
+from .config import WriterConfig
+from .livelock import lock_for_writing
+from .ring import LONG_CLOSE, LONG_EVENT, SLOT
+from .steps import StepHold
+
+if TYPE_CHECKING:
+    from ..export.canlog import CanLogFile
+
+PROFILE = "pendhil"
+_CAN_INDEX = RECORDED.index(TOPIC_BY_KEY["can"])
+#: topic index → its step hold (piecewise-constant topics, :mod:`pendhil.log.record.steps`)
+_STEP_INDEXES = tuple(k for k, spec in enumerate(RECORDED) if spec.steps)
+LIBRARY = "pendhil-recorder"
+
+
+class SessionWriter:
+    """Writes one session file; fed by :class:`~pendhil.log.record.consumer.Consumer`.
+
+    A streaming MCAP writer built for throughput (the mcap library's ``Writer`` costs ~9 µs
+    a message, slower than a co-simulation produces them): the fixed-size messages of a
+    drained batch become MCAP message records in bulk with numpy
+    (:func:`~pendhil.log.mcap.records.message_records`), one array operation per topic, and
+    their message index entries are collected as arrays. Header, metadata, attachments,
+    schemas and channels are top-level records at the start of the data section (so a cut
+    file still has them); each flush writes one zstd chunk and its message indexes; the
+    summary (shared with the recovery, :func:`~pendhil.log.mcap.records.summary_bytes`) is
+    written at :meth:`finish`.
+    """
+
+    def __init__(self, cfg: WriterConfig) -> None:
+        """Open the reserved ``.part`` and write header, metadata, attachments, schemas and
+        channels. Raises :class:`SessionWriteError` (path and errno) if that fails; the
+        file is then left empty for the recorder to remove."""
+        self.cfg = cfg
+        self.part = Path(cfg.part_path)
+        self.start_ns: int = cfg.start_ns
+        self.fsync: bool = cfg.fsync
+        #: the first write failure (then nothing more is written; see :meth:`_failed`)
+        self.error: OSError | None = None
+        self.lost = 0  # records received after a failure
+        self._can_log: CanLogFile | None = None
+        self.pos = 0
+        self._crc = 0  # CRC-32 of the data section written so far (stored in DataEnd)
+        self._good = 0  # file length up to the last complete chunk and its indexes
+        self._chunk_counts: list[dict[int, int]] = []  # messages per channel, per chunk
+        try:
+            # unbuffered: each write is one system call, and a failed one leaves nothing
+            # queued in a buffer that a later flush would retry
+            self.stream = open(self.part, "r+b", buffering=0)  # noqa: SIM115
+            # the live session's lock, held until the stream closes (pendhil.log.record.livelock)
+            lock_for_writing(self.stream.fileno())
+            self.stream.truncate(0)
+            self._head(cfg)
+        except OSError as exc:
+            raise SessionWriteError(f"cannot write {self.part}: {os_error_text(exc)}") \
+                from None
+
+    def _head(self, cfg: WriterConfig) -> None:
+        self.summary = SummaryParts()
+        self._compressor = zstd_compressor()
+        self._write(MAGIC + record_bytes(Header(profile=PROFILE, library=LIBRARY)))
+        for name, record in cfg.metadata.items():
+            self._metadata(name, dict(record))
+        for name, (media_type, data) in cfg.attachments.items():
+            off = self.pos
+            self._write(record_bytes(Attachment(
+                log_time=self.start_ns, create_time=self.start_ns, name=name,
+                media_type=media_type, data=data)))
+            self.summary.attachment_indexes.append(AttachmentIndex(
+                offset=off, length=self.pos - off, log_time=self.start_ns,
+                create_time=self.start_ns, data_size=len(data), name=name,
+                media_type=media_type))
+        # channels: the recorded topics (id = ring record kind), /events, the derived ones
+        defs = [(spec.schema_name, "ros2msg", spec.ros2msg.encode(), spec.topic, "cdr")
+                for spec in RECORDED]
+        defs.append((LOG_SCHEMA_NAME, "jsonschema", LOG_SCHEMA_BYTES, EVENTS_TOPIC, "json"))
+        defs += [(spec.schema_name, "ros2msg", spec.ros2msg.encode(), spec.topic, "cdr")
+                 for spec in DERIVED]
+        for k, (sname, senc, sdata, topic, menc) in enumerate(defs, start=1):
+            schema = Schema(id=k, name=sname, encoding=senc, data=sdata)
+            channel = Channel(id=k, topic=topic, message_encoding=menc, schema_id=k,
+                              metadata={})
+            self.summary.schemas[k] = schema
+            self.summary.channels[k] = channel
+            self._write(record_bytes(schema) + record_bytes(channel))
+        self.events_channel = len(RECORDED) + 1
+        #: source topic index → [(derived topic, its channel, its decoder)]: the derived
+        #: topics this session has (``TopicSpec.derived_when`` in its metadata)
+        self._derived: dict[int, list[tuple[TopicSpec, int, TopicDecoder]]] = {}
+        for j, spec in enumerate(DERIVED):
+            if not spec.derived_when or spec.derived_when in cfg.metadata:
+                src = RECORDED.index(TOPIC_BY_KEY[spec.derived_from])
+                self._derived.setdefault(src, []).append(
+                    (spec, self.events_channel + 1 + j, DECODERS[spec.key]()))
+        if cfg.can_log:
+            # python-can (and asammdf, pandas under it) only for a session that writes a
+            # CAN log: importing it took 2.5 s of the writer process's 3 s start
+            from ..export.canlog import CanLogFile, bus_channel
+
+            self._can_log = CanLogFile(cfg.can_log, bus_channel(cfg.metadata), cfg.start_ns)
+        self._steps = {k: StepHold() for k in _STEP_INDEXES}
+        self._parts: list[bytes] = []
+        self._chunk_len = 0
+        self._index: dict[int, list[tuple[np.ndarray, np.ndarray]]] = {}
+        self.counts: Counter[str] = Counter()
+        self.last_t = 0.0
+        self._chunk_t0 = 0.0  # session time (s) when the open chunk began
+        self.close_request: dict[str, Any] | None = None
+        self._persisted_t = 0.0
+        self._flush_chunk()
+        self._good = self.pos
+
+    # ------------------------------------------------------------------ low level
+    def _write(self, data: bytes) -> None:
+        view = memoryview(data)
+        while view:  # a raw write may take part of it (a disk filling up)
+            n = self.stream.write(view)
+            if not n:
+                raise OSError(28, os.strerror(28))  # pragma: no cover - write returned 0
+            view = view[n:]
+        self.pos += len(data)
+        self._crc = zlib.crc32(data, self._crc)
+
+    def _metadata(self, name: str, record: dict[str, str]) -> None:
+        off = self.pos
+        self._write(record_bytes(Metadata(name=name, metadata=record)))
+        self.summary.metadata_indexes.append(MetadataIndex(offset=off, length=self.pos - off,
+                                                           name=name))
+
+    def _append(self, channel: int, log_time: np.ndarray, records: bytes, size: int) -> None:
+        n = len(log_time)
+        offs = self._chunk_len + np.arange(n, dtype=np.int64) * size
+        self._index.setdefault(channel, []).append((log_time, offs))
+        self._parts.append(records)
+        self._chunk_len += len(records)
+
+    def _log_times(self, t: np.ndarray) -> np.ndarray:
+        ns = np.round(t * 1e9)
+        ns[~np.isfinite(ns)] = 0.0  # a NaN/inf sample time keeps the message at start
+        out: np.ndarray = (np.int64(self.start_ns) + ns.astype(np.int64)).clip(0) \
+            .astype(np.uint64)
+        return out
+
+    # ------------------------------------------------------------------ feeding
+    def on_batch(self, kinds: np.ndarray, rows: np.ndarray) -> None:
+        """Fixed records in ticket order: ``kinds`` the slot kinds (topic index + 1, or
+        ``KIND_TICK``), ``rows`` their ring slots.
+
+        A tick record becomes one message on each topic its mask names, with exactly the
+        CDR body a topic record of the same values gives (t from the tick — the topic's own
+        for those of ``TICK_OWN_TIME`` — the fields from the topic's region); a topic's
+        messages keep their ticket order.
+
+        The chunk bounds hold whatever the batch size: a writer that fell behind drains
+        many seconds of session at once, so the batch is cut where its sample time
+        reaches ``SESSION_CHUNK_S`` past the open chunk's start and into pieces of at most
+        ``CHUNK_BYTES`` of slots, and the chunk is closed between the pieces.
+        """
+        start = 0
+        n = len(kinds)
+        while start < n:
+            stop = min(n, start + _CHUNK_ROWS)
+            t = rows[start:stop, 8:16].copy().view("<f8").reshape(stop - start)
+            over = np.flatnonzero(t >= self._chunk_t0 + SESSION_CHUNK_S)
+            if len(over):
+                stop = start + int(over[0]) + 1  # the crossing record closes the chunk
+            self._on_piece(kinds[start:stop], rows[start:stop])
+            start = stop
+
+    def _on_piece(self, kinds: np.ndarray, rows: np.ndarray) -> None:
+        if len(kinds) == 0:
+            return
+        if self.error is not None:  # nothing more goes to a file that cannot be written
+            self.lost += len(kinds)
+            return
+        for k, payload in topic_payloads(kinds, rows):
+            hold = self._steps.get(k)
+            if hold is not None:
+                payload = hold.expand(payload)
+            n = len(payload)
+            size = payload.shape[1] - 4
+            t = payload[:, 4:12].copy().view("<f8").reshape(n)
+            lt = self._log_times(t)
+            tmax = float(np.nanmax(t)) if np.isfinite(t).any() else self.last_t
+            if tmax > self.last_t:
+                self.last_t = tmax
+            self._append(k + 1, lt, message_records(k + 1, lt, payload),
+                         MESSAGE_HEAD + 4 + size)
+            self.counts[RECORDED[k].topic] += n
+            for spec, channel, decoder in self._derived.get(k, ()):
+                self._derive(spec, channel, decoder, payload)
+            if k == _CAN_INDEX and self._can_log is not None:
+                self._can_log.write(payload, lt)
+        if (self._chunk_len >= CHUNK_BYTES
+                or self.last_t - self._chunk_t0 >= SESSION_CHUNK_S):
+            self.flush()
+
+    def _hold_steps(self) -> None:
+        """The step topics' last values at the session's last sample time."""
+        if self.error is not None:
+            return
+        for k, hold in self._steps.items():
+            row = hold.final(self.last_t)
+            if row is not None:
+                lt = self._log_times(np.array([self.last_t]))
+                self._append(k + 1, lt, message_records(k + 1, lt, row),
+                             MESSAGE_HEAD + row.shape[1])
+                self.counts[RECORDED[k].topic] += 1
+
+    def _derive(self, spec: TopicSpec, channel: int, decoder: TopicDecoder,
+                payload: np.ndarray) -> None:
+        got = decoder.records(payload, self._log_times, channel)
+        if got is not None:
+            self._append(channel, *got)
+            self.counts[spec.topic] += len(got[0])
+
+    def on_long(self, sub: int, data: bytes) -> None:
+        """An event (``foxglove.Log`` message) or the close record."""
+        if sub == LONG_EVENT and self.error is not None:
+            self.lost += 1
+        elif sub == LONG_EVENT:
+            ev = json.loads(data)
+            lt = int(self._log_times(np.array([float(ev["t"])]))[0])
+            msg = {"timestamp": {"sec": lt // 1_000_000_000, "nsec": lt % 1_000_000_000},
+                   "level": LOG_LEVELS.get(ev["level"], 0), "message": ev["message"],
+                   "name": ev["name"], "file": ev.get("file", ""), "line": ev.get("line", 0)}
+            payload = json.dumps(msg).encode()
+            rec = struct.pack("<BQHIQQ", Opcode.MESSAGE, MESSAGE_HEAD - 9 + len(payload),
+                              self.events_channel, 0, lt, lt) + payload
+            self._append(self.events_channel, np.array([lt], dtype=np.uint64), rec, len(rec))
+            self.counts[EVENTS_TOPIC] += 1
+        elif sub == LONG_CLOSE:
+            self.close_request = json.loads(data)
+
+    # ------------------------------------------------------------------ chunks
+    def flush(self) -> None:
+        """Write the open chunk (if any) with its message indexes and push it to the OS (and
+        the disk with fsync). A write failure does not raise: it is kept in :attr:`error`,
+        the file is cut back to its last complete chunk, and nothing more is written."""
+        if self.error is not None:
+            return
+        try:
+            self._flush_chunk()
+        except OSError as exc:
+            self._failed(exc)
+            return
+        self._good = self.pos
+
+    def _flush_chunk(self) -> None:
+        if self._parts:
+            self._write_chunk()
+        if self.fsync:
+            os.fsync(self.stream.fileno())
+        self._persisted_t = self.last_t
+
+    def _failed(self, exc: OSError) -> None:
+        """Keep the first failure; cut the file back to what is complete (frees room)."""
+        self.error = exc
+        self.lost += sum(len(p[0]) for pieces in self._index.values() for p in pieces)
+        self._parts, self._index, self._chunk_len = [], {}, 0
+        self._cut(self._good)
+
+    def _cut(self, length: int) -> None:
+        """Truncate the file to ``length`` bytes (a record boundary) and go on from there."""
+        try:
+            self.stream.truncate(length)
+            self.stream.seek(0)
+            crc = 0
+            while (block := self.stream.read(min(1 << 20, length - self.stream.tell()))):
+                crc = zlib.crc32(block, crc)
+            self.stream.seek(length)
+        except OSError:  # pragma: no cover - cannot even truncate: recover reads the rest
+            crc = 0
+        self._crc = crc
+        self.pos = self._good = length
+
+    def _drop_last_chunk(self) -> bool:
+        """Cut the newest chunk off the file (room for the end after a write failure);
+        False if there is none left."""
+        if not self.summary.chunk_indexes:
+            return False
+        ci = self.summary.chunk_indexes.pop()
+        for ch, n in self._chunk_counts.pop().items():
+            self.summary.counts[ch] -= n
+            self.lost += n
+        ends = [c.message_end_time for c in self.summary.chunk_indexes]
+        self.summary.t_max = max(ends) if ends else None
+        self._persisted_t = max(0.0, (max(ends) - self.start_ns) / 1e9) if ends else 0.0
+        self._cut(ci.chunk_start_offset)
+        return True
+
+    def _write_chunk(self) -> None:
+        index: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        for ch, pieces in self._index.items():
+            lt = np.concatenate([p[0] for p in pieces])
+            offs = np.concatenate([p[1] for p in pieces])
+            order = np.argsort(lt, kind="stable")
+            index[ch] = (lt[order], offs[order])
+        data, chunk_index = chunk_record(b"".join(self._parts), index, self._compressor,
+                                         self.pos)
+        self._write(data)
+        self.summary.chunk_indexes.append(chunk_index)
+        for ch, (lt, _offs) in index.items():  # counted once the chunk is written
+            self.summary.add_messages(ch, lt)
+        self._chunk_counts.append({ch: len(lt) for ch, (lt, _o) in index.items()})
+        self._parts = []
+        self._index = {}
+        self._chunk_len = 0
+        self._chunk_t0 = self.last_t
+
+    def _saved_per_topic(self) -> dict[str, int]:
+        """Messages per topic in complete chunks (after a write failure: what was saved)."""
+        if self.error is None:
+            return dict(self.counts)
+        return {self.summary.channels[ch].topic: n for ch, n in self.summary.counts.items()}
+
+    @property
+    def persisted_t(self) -> float:
+        """Session time (s) of the newest record written out (pushed to the OS: a SIGKILL
+        of every process keeps it; a power cut needs ``fsync``)."""
+        return self._persisted_t
+
+    @property
+    def pending(self) -> bool:
+        """True if records are waiting in the open chunk."""
+        return bool(self._parts)
+
+    def finish(self, status: str, counts: dict[str, Any], dropped: int) -> dict[str, Any]:
+        """Write the ``end`` record and the summary, rename to ``.mcap``; the report.
+
+        The report (JSON-ready, see :class:`pendhil.log.record.host.WriterReport`): ``path``,
+        ``complete``, ``error`` (the write failure naming the file and errno, "" if none),
+        ``last_t`` and ``messages`` saved, ``lost``. After a write failure the status is
+        ``error`` with the failure as reason, and the end is still written: if even that
+        does not fit, the newest chunks are cut off (0.25 s of session each) until it does.
+        Only a file that cannot take its end at all stays a ``.part``, cut to its last
+        complete chunk (``pendhil log recover`` on a disk with room).
+        """
+        self._hold_steps()
+        self.flush()  # the last chunk first, so the end record follows all data
+        if self._can_log is not None:
+            self._can_log.close()
+        end_at = len(self.summary.metadata_indexes)
+        while True:
+            try:
+                self._write_end(status, counts, dropped)
+                break
+            except OSError as exc:
+                if self.error is None:
+                    self.error = exc
+                del self.summary.metadata_indexes[end_at:]
+                if not self._drop_last_chunk():
+                    self._cut(self._good)
+                    self.stream.close()
+                    return self._report(False)
+        try:  # renamed while still open: the lock covers the file until it is a .mcap
+            return self._report(True, str(finalize_name(self.part)))
+        except OSError as exc:
+            report = self._report(False)
+            report["error"] = report["error"] or (
+                f"cannot rename {self.part}: {os_error_text(exc)}")
+            return report
+        finally:
+            self.stream.close()
+
+    def _write_end(self, status: str, counts: dict[str, Any], dropped: int) -> None:
+        if self.error is not None:
+            status = "error"
+            counts = {**counts, "reason": self._error_text(), "records_lost": self.lost}
+        elif self._can_log is not None and self._can_log.error:
+            counts = {**counts, "can_log_error": self._can_log.error}
+        self._metadata("end", {
+            "status": status,
+            "counts": json.dumps(counts, default=str),
+            "messages": json.dumps(self._saved_per_topic()),
+            "dropped": str(dropped),
+            "last_t": repr(self._persisted_t),
+            "end_ns": str(time.time_ns()),
+        })
+        crc = self._crc
+        self._write(record_bytes(DataEnd(data_section_crc=crc)))
+        self._write(summary_bytes(self.pos, self.summary))
+        if self.fsync:
+            os.fsync(self.stream.fileno())
+
+    def _error_text(self) -> str:
+        can_error = self._can_log.error if self._can_log is not None else ""
+        if self.error is None:
+            return can_error
+        text = f"cannot write {self.part}: {os_error_text(self.error)}"
+        return f"{text}; {can_error}" if can_error else text
+
+    def _report(self, complete: bool, path: str | None = None) -> dict[str, Any]:
+        return {"complete": complete, "error": self._error_text(),
+                "last_t": self._persisted_t, "messages": sum(self.summary.counts.values()),
+                "lost": self.lost, "path": path or str(self.part)}
+
+
+#: a chunk is closed once it spans this much session time (s) — half the producer's lag
+#: bound (``pendhil.log.record.ring.MAX_LAG_S``), so a virtual-time producer rarely waits …
+SESSION_CHUNK_S = 0.25
+#: … or holds this many bytes of records (before compression)
+CHUNK_BYTES = 256 * 1024
+#: ring slots per piece of a batch (a slot becomes about its SLOT bytes of messages, so a
+#: piece holds about CHUNK_BYTES)
+_CHUNK_ROWS = CHUNK_BYTES // SLOT
