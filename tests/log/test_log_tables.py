@@ -80,9 +80,9 @@ def test_the_cycle_joins_measurement_and_controller_as_on_the_bus(session, tmp_p
                       "ORDER BY c.cycle").fetchall()
     assert [r[0] for r in rows] == list(range(len(c)))
     np.testing.assert_array_equal([r[1] for r in rows], table["measurement_x"])
-    # joining on time instead would pair ticks with the wrong samples
-    asof = np.searchsorted(m.t, c.t, side="right") - 1
-    assert np.any(asof != np.arange(len(c)))
+    # (joining on time instead pairs a tick with the wrong sample whenever a sample's
+    # rig time lands after its tick's host time: it depends on the run's timing, so it is
+    # not asserted here; the cycle key above is exact whatever the timing)
 
 
 def test_parquet_carries_units_and_the_session(session, tmp_path):
