@@ -21,7 +21,7 @@ from pendhil.cli import main
 from pendhil.commands import hil as hil_command
 from pendhil.commands import rig as rig_command
 from pendhil.log import open_session
-from pendhil.log.export import can_messages
+from pendhil.log.export.canfiles import can_messages
 
 BUS_OPTIONS = {"--profile", "--interface", "--channel", "--bitrate", "--key-file",
                "--bus-kwargs", "--can-log"}
