@@ -53,16 +53,26 @@ from . import start_values
 from .check import check_fmu
 from .controller import ControllerDesign, _fmt, design_of, scenario_run, write_controller_fmu
 from .output import ExportError, atomic_output, output_path, write_entry
+from .ssb import (
+    BASE_UNITS,
+    DISTURBANCES,
+    SIGNALS_FILE,
+    SSB,
+    SSC,
+    STATES,
+    UNITS,
+    loop_signals,
+    signal_dictionary,
+    unit_definitions,
+    xml_bytes,
+)
 
 if TYPE_CHECKING:
     from ..scenario import RunSpec, Scenario
 
 SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
-SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
 SSV = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
-SSB = "http://ssp-standard.org/SSP1/SystemStructureSignalDictionary"
 OSP = "http://opensimulationplatform.com/SSP/OSPAnnotations"
-STATES = ("x", "x_dot", "theta", "theta_dot", "F", "F_dot")
 #: (plant output, controller input) with the estimator inside: the measurements y =
 #: [x, θ, F_a], the force that acts on the slider (what pendhil's FmuRig measures,
 #: A_p (p_A − p_B)), into the controller's inputs x, theta, F
@@ -70,18 +80,10 @@ MEASURED = (("x", "x"), ("theta", "theta"), ("F_a", "F"))
 #: without it: the six states of the plant into the inputs of the same names
 FULL_STATE = tuple((s, s) for s in STATES)
 SSP_FILE = "pendulum.ssp"
-_UNITS = {**dict(zip(STATES, ("m", "m/s", "rad", "rad/s", "N", "N/s"), strict=True)), "u": "V",
-          "F_a": "N"}
 _ENUMS = ENUM_PARAMETERS
 
 for _prefix, _uri in (("ssd", SSD), ("ssc", SSC), ("ssv", SSV), ("ssb", SSB), ("osp", OSP)):
     ET.register_namespace(_prefix, _uri)
-
-
-def _xml(root: ET.Element) -> bytes:
-    """The document of ``root``, UTF-8 with its XML declaration."""
-    data: bytes = ET.tostring(root, encoding="UTF-8", xml_declaration=True)
-    return data
 
 
 def plant_parameters(params: PendulumParams,
@@ -122,12 +124,11 @@ def ssv(values: dict[str, float | int | bool], name: str = PARAMETER_SET) -> byt
         kind = ("Boolean" if isinstance(value, bool) else
                 "Integer" if isinstance(value, int) else "Real")
         ET.SubElement(p, f"{{{SSV}}}{kind}", value=_fmt(value))
-    return _xml(root)
+    return xml_bytes(root)
 
 
 #: the pressures the wire sensor model reads, plant output -> controller input
 PRESSURES = (("p_A", "p_A"), ("p_B", "p_B"))
-_UNITS.update({"p_A": "Pa", "p_B": "Pa"})
 
 
 def sensor_parameters(run: RunSpec) -> tuple[dict[str, float | int | bool], str | None]:
@@ -165,9 +166,6 @@ def sensor_parameters(run: RunSpec) -> tuple[dict[str, float | int | bool], str 
     return {"sensors": 2, "q_x": qx, "q_theta": qth, "q_F": qf}, left_out
 
 
-#: the schedule's outputs, each into the plant's input of the same name
-DISTURBANCES = ("F_dist", "tau_dist")
-_UNITS.update({"F_dist": "N", "tau_dist": "N.m"})
 #: the change points DisturbanceSchedule.fmu holds (its config.h N_EDGES)
 MAX_EDGES = 32
 
@@ -197,58 +195,8 @@ def disturbance_table(run: RunSpec, ts: float) -> dict[str, float | int | bool]:
 SYSTEM_INPUTS = (("F_dist", "N", "plant"), ("tau_dist", "N.m", "plant"),
                  ("fault", "", "controller"), ("reset", "", "controller"),
                  ("track", "", "controller"), ("u_applied", "V", "controller"))
-SYSTEM_OUTPUTS = (*((s, _UNITS[s], "plant") for s in STATES), ("F_a", "N", "plant"),
+SYSTEM_OUTPUTS = (*((s, UNITS[s], "plant") for s in STATES), ("F_a", "N", "plant"),
                   ("u", "V", "controller"))
-
-
-#: the signal dictionary of the archive, ``resources/signals.ssb``
-SIGNALS_FILE = "resources/signals.ssb"
-#: what each signal of the loop is (the dictionary's descriptions; units in _UNITS)
-SIGNALS = {
-    "u": "valve command relative to its neutral, V (controller output, plant input)",
-    "x": "slider position from mid-stroke, +x, m", "x_dot": "slider velocity, m/s",
-    "theta": "pendulum angle from the upright, positive leaning towards +x, rad",
-    "theta_dot": "pendulum angular velocity, rad/s", "F": "actuator force state, N",
-    "F_dot": "actuator force rate, N/s",
-    "F_a": "force the cylinder exerts on the slider, A_p (p_A - p_B), N",
-    "p_A": "chamber A pressure, absolute, Pa", "p_B": "chamber B pressure, absolute, Pa",
-    "F_dist": "disturbance force on the slider, +x, N",
-    "tau_dist": "disturbance torque on the pendulum, +theta, N.m",
-}
-_BASE_UNITS = (("m", {"m": "1"}), ("m/s", {"m": "1", "s": "-1"}),
-               ("rad", {"rad": "1"}), ("rad/s", {"rad": "1", "s": "-1"}),
-               ("N", {"kg": "1", "m": "1", "s": "-2"}),
-               ("N/s", {"kg": "1", "m": "1", "s": "-3"}),
-               ("N.m", {"kg": "1", "m": "2", "s": "-2"}),
-               ("Pa", {"kg": "1", "m": "-1", "s": "-2"}),
-               ("V", {"kg": "1", "m": "2", "s": "-3", "A": "-1"}))
-
-
-def _units(parent: ET.Element, tag: str, used: set[str]) -> None:
-    units = ET.SubElement(parent, tag)
-    for unit, base in _BASE_UNITS:
-        if unit in used:
-            u = ET.SubElement(units, f"{{{SSC}}}Unit", name=unit)
-            ET.SubElement(u, f"{{{SSC}}}BaseUnit", base)
-
-
-def signal_dictionary(names: list[str]) -> bytes:
-    """An SSP 1.0 signal dictionary (SSB) of the loop's signals ``names``: each with its
-    unit and what it is (:data:`SIGNALS`). fmpy, libcosim 0.0.6 and Ecos 0.7.2 run an
-    SSD that declares it (measured)."""
-    root = ET.Element(f"{{{SSB}}}SignalDictionary", version="1.0")
-    for name in names:
-        e = ET.SubElement(root, f"{{{SSB}}}DictionaryEntry", name=name,
-                          description=SIGNALS[name])
-        ET.SubElement(e, f"{{{SSC}}}Real", unit=_UNITS[name])
-    _units(root, f"{{{SSB}}}Units", {_UNITS[n] for n in names})
-    return _xml(root)
-
-
-def loop_signals(fed_back: tuple[tuple[str, str], ...], *, disturbance: bool) -> list[str]:
-    """The signals the system connects, for :func:`signal_dictionary`."""
-    names = ["u", *(o for o, _ in fed_back), *(DISTURBANCES if disturbance else ())]
-    return [n for n in SIGNALS if n in names]
 
 
 def _connectors(parent: ET.Element, connectors: list[tuple[str, str, str]]) -> None:
@@ -291,20 +239,20 @@ def system_structure(name: str, ts: float, stop_time: float,
     elements = ET.SubElement(system, f"{{{SSD}}}Elements")
     _component(elements, "plant", "resources/PneumaticPendulum.fmu",
                [("u", "input", "V")]
-               + [(d, "input", _UNITS[d]) for d in DISTURBANCES if disturbance]
+               + [(d, "input", UNITS[d]) for d in DISTURBANCES if disturbance]
                + ext_in.get("plant", [])
-               + [(s, "output", _UNITS[s]) for s in STATES]
-               + [(o, "output", _UNITS[o]) for o, _ in fed_back if o not in STATES]
+               + [(s, "output", UNITS[s]) for s in STATES]
+               + [(o, "output", UNITS[o]) for o, _ in fed_back if o not in STATES]
                + ([("F_a", "output", "N")] if system_connectors
                   and "F_a" not in (o for o, _ in fed_back) else []),
                "resources/plant.ssv")
     _component(elements, "controller", "resources/StatePIController.fmu",
-               [(i, "input", _UNITS[i]) for _, i in fed_back] + ext_in.get("controller", [])
+               [(i, "input", UNITS[i]) for _, i in fed_back] + ext_in.get("controller", [])
                + [("u", "output", "V")],
                "resources/controller.ssv")
     if disturbance:
         _component(elements, "disturbance", "resources/DisturbanceSchedule.fmu",
-                   [(d, "output", _UNITS[d]) for d in DISTURBANCES],
+                   [(d, "output", UNITS[d]) for d in DISTURBANCES],
                    "resources/disturbance.ssv")
     connections = ET.SubElement(system, f"{{{SSD}}}Connections")
     for o, i in fed_back:
@@ -325,14 +273,14 @@ def system_structure(name: str, ts: float, stop_time: float,
     dictionaries = ET.SubElement(system, f"{{{SSD}}}SignalDictionaries")
     ET.SubElement(dictionaries, f"{{{SSD}}}SignalDictionary", name="loop",
                   type="application/x-ssp-signal-dictionary", source=SIGNALS_FILE)
-    _units(root, f"{{{SSD}}}Units", {u for u, _ in _BASE_UNITS})
+    unit_definitions(root, f"{{{SSD}}}Units", {u for u, _ in BASE_UNITS})
     exp = ET.SubElement(root, f"{{{SSD}}}DefaultExperiment", startTime="0",
                         stopTime=_fmt(stop_time))
     ann = ET.SubElement(ET.SubElement(exp, f"{{{SSD}}}Annotations"), f"{{{SSC}}}Annotation",
                         type="com.opensimulationplatform")
     algo = ET.SubElement(ann, f"{{{OSP}}}Algorithm")
     ET.SubElement(algo, f"{{{OSP}}}FixedStepAlgorithm", baseStepSize=_fmt(ts))
-    return _xml(root)
+    return xml_bytes(root)
 
 
 #: the parts of a scenario's loop the archive leaves out, and why
