@@ -19,231 +19,40 @@ Everything else per step is plain float arithmetic, written out left to right on
 sides. One behaviour differs: a non-finite output makes Python's ``round()`` raise in the
 quantisers, where the C loop measures NaN and holds.
 
-Where the library comes from (:func:`library_path`): the copy built into the cache
-(``$XDG_CACHE_HOME/pendhil/<version>/native/``, rebuilt when ``native/`` in a source
-checkout is newer), else the one installed with the package (``pendhil/_native/``), else
-built now from the sources with CMake. A run the C loop cannot drive (a block other than
-``StatePI``/``StateP``/the controller FMU, an estimator of other than 6 states, a
-set-point) runs in Python: :func:`unsupported` says why.
+Where the library comes from, and which runs it can drive (:func:`unsupported` says why
+not: those run in Python), is :mod:`pendhil.cosim.native_lib`.
 """
 
 from __future__ import annotations
 
 import ctypes
-import functools
-import logging
 import math
-import os
-import shutil
-import subprocess
-import sys
-import tempfile
 import time
 from collections.abc import Callable
-from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ..fmu import FmuError, cache_dir
 from ..loop import LOOP_TICK_TOPICS, THETA_FALL, Measurement, tick_emitter
 from ..stream.trace import CHUNK
+from .native_lib import (
+    MAX_OUT,
+    NativeLoopError,
+    PlLoop,
+    build,
+    library,
+    library_path,
+    unsupported,
+)
 from .plant import _STATUS, OUTPUTS
 from .rig import QuantisingSensors, WireSensors
 
 if TYPE_CHECKING:
     from .session import RunResult, RunStatus, SimSession
 
-log = logging.getLogger(__name__)
-
-LIB_NAME = {"win32": "pendhil_loop.dll", "darwin": "libpendhil_loop.dylib"}.get(
-    sys.platform, "libpendhil_loop.so")
-LAYOUT_VERSION = 3
-MAX_OUT = 32  # PL_MAX_OUT
-
 # pl_run's return values (native/loop.h)
 PL_CHUNK, PL_DONE, PL_FELL, PL_ERROR, PL_DISTURB, PL_ENDSTOP = range(6)
 _CALLS = {1: "fmi2SetReal", 2: "fmi2DoStep", 3: "fmi2GetReal", 4: "the controller FMU"}
-
-_d, _i, _p = ctypes.c_double, ctypes.c_int64, ctypes.c_void_p
-
-
-class NativeLoopError(FmuError):
-    """The native loop library cannot be found, built or loaded."""
-
-
-class PlLoop(ctypes.Structure):
-    """``pl_loop`` of ``native/loop.h``, field for field (the order is the contract)."""
-
-    _fields_ = [
-        ("comp", _p), ("set_real", _p), ("do_step", _p), ("get_real", _p),
-        ("vr_in", _p), ("in_index", _p), ("in_scale", _p), ("in_offset", _p),
-        ("vr_out", _p), ("out_scale", _p), ("out_offset", _p),
-        ("n_in", _i), ("in_mapped", _i), ("out_mapped", _i),
-        ("inputs", _d * 3), ("n_out", _i), ("ix", _i), ("itheta", _i), ("iF", _i),
-        ("ipA", _i), ("ipB", _i), ("last", _d * MAX_OUT), ("t_fmu", _d), ("fmu_steps", _i),
-        ("fmi_call", _i), ("fmi_status", _i),
-        ("ts", _d), ("k", _i), ("n_steps", _i), ("fall", _d), ("stop_x", _d),
-        ("k_stop", _i), ("stop_events", _i), ("resume", _i),
-        ("sensor_kind", _i), ("q", _d * 3), ("sigma", _d * 3), ("noise", _p),
-        ("noise_rows", _i), ("noise_pos", _i),
-        ("w_offset", _d * 4), ("w_scale", _d * 4), ("w_min", _d * 4), ("w_max", _d * 4),
-        ("w_mult", _d * 4), ("A_p", _d), ("full_state", _i),
-        ("est_kind", _i), ("est_p", _i), ("est_started", _i), ("est_init_first", _i),
-        ("phi", _d * 36), ("gam", _d * 6), ("m", _d * 18), ("ad", _d * 36), ("bd", _d * 6),
-        ("cpinv", _d * 18), ("xhat", _d * 6),
-        ("ctrl_kind", _i), ("aw_mode", _i), ("on_fault_safe", _i),
-        ("c_flags", _i), ("c_k", _i), ("c_tracked", _i),
-        ("kp", _d * 6), ("tki", _d * 6),
-        ("tkb", _d), ("du", _d), ("u_min", _d), ("u_max", _d), ("u_safe", _d),
-        ("c_u", _d), ("c_ureq", _d), ("c_w", _d),
-        ("c_comp", _p), ("c_set_real", _p), ("c_set_bool", _p), ("c_do_step", _p),
-        ("c_get_real", _p), ("c_get_int", _p), ("c_vr", _p), ("c_t", _d), ("c_ts", _d),
-        ("c_x", _d * 6), ("c_uapplied", _d), ("c_track", _i), ("c_reset", _i),
-        ("loop_u", _d), ("rig_u", _d), ("held_ticks", _i), ("track_force", _i),
-        ("f_max", _d), ("u_force", _d), ("u_valve", _d),
-        ("delay", _i), ("queue", _p), ("qpos", _i),
-        ("edges", _p), ("dvalues", _p), ("n_edges", _i), ("next_change", _d),
-        ("edge_tol", _d),
-        ("row", _i), ("cap", _i), ("o_outputs", _p), ("o_u", _p), ("o_ureq", _p),
-        ("o_w", _p), ("o_flags", _p), ("o_xhat", _p),
-        ("o_tm", _p), ("o_meas", _p), ("o_valid", _p), ("o_xraw", _p), ("o_uapplied", _p),
-    ]
-
-
-# ---- the library -------------------------------------------------------------------------
-def _source_dir() -> Path | None:
-    """``native/`` of a source checkout, else the sources installed with the package."""
-    repo = Path(__file__).resolve().parents[3] / "native"
-    if (repo / "loop.c").is_file() and (repo / "CMakeLists.txt").is_file():
-        return repo
-    here = Path(__file__).resolve().parents[1] / "_native" / "source"
-    return here if (here / "loop.c").is_file() else None
-
-
-def _packaged() -> Path | None:
-    here = Path(__file__).resolve().parents[1] / "_native" / LIB_NAME
-    if here.is_file():
-        return here
-    try:
-        import pendhil._native as pkg  # namespace package of the installed files
-
-        for entry in getattr(pkg, "__path__", []):
-            path = Path(entry) / LIB_NAME
-            if path.is_file():
-                return path
-    except ImportError:
-        pass
-    return None
-
-
-def _newest_source(src: Path) -> float:
-    return max((f.stat().st_mtime for f in (src / "loop.c", src / "loop.h",
-                                            src / "CMakeLists.txt") if f.is_file()),
-               default=0.0)
-
-
-def build(out_dir: str | os.PathLike[str] | None = None, *, source: Path | None = None,
-          floor: bool = False) -> Path:
-    """Build ``libpendhil_loop`` with CMake into ``out_dir`` (default the cache's
-    ``native/``), replaced atomically; ``floor`` also builds the benchmark's C driver
-    ``pendhil_floor``. Raises :class:`NativeLoopError` with CMake's output on failure."""
-    src = source if source is not None else _source_dir()
-    if src is None:
-        raise NativeLoopError("the native loop's C sources are not available (native/)")
-    out = Path(out_dir) if out_dir is not None else cache_dir() / "native"
-    out.mkdir(parents=True, exist_ok=True)
-    cmake = shutil.which("cmake")
-    if cmake is None:
-        raise NativeLoopError("cmake not found on PATH: the native loop needs CMake and a C "
-                              "compiler (or run with --loop python)")
-    with tempfile.TemporaryDirectory(prefix="pendhil-native-build-", dir=out) as tmp:
-        cmds = [[cmake, "-S", str(src), "-B", tmp, "-DCMAKE_BUILD_TYPE=Release",
-                 f"-DPENDHIL_FLOOR={'ON' if floor else 'OFF'}"],
-                [cmake, "--build", tmp, "--config", "Release"]]
-        for cmd in cmds:
-            proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
-            if proc.returncode != 0:
-                raise NativeLoopError(f"native loop build failed ({' '.join(cmd)}):\n"
-                                      f"{proc.stdout[-4000:]}{proc.stderr[-4000:]}")
-        built = next(Path(tmp).rglob(LIB_NAME), None)
-        if built is None:
-            raise NativeLoopError(f"the native loop build produced no {LIB_NAME}")
-        staging = out / (LIB_NAME + ".tmp")
-        shutil.copyfile(built, staging)
-        os.replace(staging, out / LIB_NAME)
-        if floor:
-            driver = next(Path(tmp).rglob("pendhil_floor"), None)
-            if driver is not None:
-                shutil.copy2(driver, out / "pendhil_floor")
-    return out / LIB_NAME
-
-
-def library_path() -> Path:
-    """The library in use (see the module doc); builds it when there is none, or when the
-    cached one is older than a source checkout's ``native/``."""
-    cached = cache_dir() / "native" / LIB_NAME
-    src = _source_dir()
-    repo = Path(__file__).resolve().parents[3] / "native"
-    if cached.is_file() and not (src == repo and _newest_source(repo) > cached.stat().st_mtime):
-        return cached
-    packaged = _packaged()
-    if packaged is not None and src != repo:
-        return packaged
-    return build()
-
-
-@functools.cache
-def library() -> ctypes.CDLL:
-    """``libpendhil_loop``, loaded once; raises :class:`NativeLoopError`."""
-    path = library_path()
-    try:
-        lib = ctypes.CDLL(str(path))
-    except OSError as exc:
-        raise NativeLoopError(f"cannot load the native loop {path}: {exc}") from None
-    lib.pl_layout_version.restype = ctypes.c_int64
-    lib.pl_sizeof.restype = ctypes.c_int64
-    lib.pl_run.restype = ctypes.c_int64
-    lib.pl_run.argtypes = [ctypes.POINTER(PlLoop)]
-    if lib.pl_layout_version() != LAYOUT_VERSION or lib.pl_sizeof() != ctypes.sizeof(PlLoop):
-        raise NativeLoopError(f"{path} does not match this pendhil (layout "
-                              f"{lib.pl_layout_version()}, {lib.pl_sizeof()} bytes); "
-                              "rebuild it (delete it to have it rebuilt)")
-    return lib
-
-
-# ---- what runs natively ------------------------------------------------------------------
-def unsupported(session: SimSession) -> str | None:
-    """Why this session's run cannot run in the native loop (None: it can)."""
-    from ..control import StateP, StatePI
-
-    loop, built = session.loop, session.built
-    block = loop.controller
-    fmu_block = type(block).__name__ == "FmuBlock"
-    if not (isinstance(block, (StatePI, StateP)) or fmu_block):
-        return f"the control block {type(block).__name__} has no native twin"
-    if not fmu_block and getattr(block, "n", 0) != 6:
-        return "the control block does not have 6 states"
-    if loop.ref is not None:
-        return "a state set-point"
-    est = built.estimator
-    if est is not None and (est.n != 6 or not 1 <= est.C.shape[0] <= 3):
-        return "the estimator does not have 6 states and at most 3 outputs"
-    if loop.estimator is not est:
-        return "the loop's estimator is not the run's"
-    if session.plant.model_description.fmiVersion != "2.0":
-        return "an FMI 3.0 plant (the C loop calls the FMI 2.0 functions)"
-    if len(OUTPUTS) > MAX_OUT or session.plant._n_out.value != len(OUTPUTS):
-        return f"the plant reads {session.plant._n_out.value} outputs (at most {MAX_OUT})"
-    sensors = session.rig.sensors
-    if sensors is not None and not isinstance(sensors, (QuantisingSensors, WireSensors)):
-        return f"the sensors {type(sensors).__name__} have no native twin"
-    from .session import DelayedRig
-
-    if loop.rig is not session.rig and not (isinstance(loop.rig, DelayedRig)
-                                            and loop.rig.rig is session.rig):
-        return "the loop drives another rig than the session's"
-    return None
 
 
 def _ptr(a: np.ndarray) -> int:

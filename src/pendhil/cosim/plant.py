@@ -408,6 +408,11 @@ class FmuPlant:
         """Whether the FMU has a variable of this name."""
         return name in self._vars
 
+    @property
+    def output_count(self) -> int:
+        """How many outputs a step reads (:data:`OUTPUTS`, the fast path's array)."""
+        return int(self._n_out.value)
+
     # ---- life cycle -------------------------------------------------------------------
     def close(self) -> None:
         """Terminate and free the instance, remove the extracted files (idempotent)."""
