@@ -47,10 +47,13 @@ file(WRITE ${START_VALUES_TEMPLATE}
      "# start values that differ from the compiled defaults (none: the XML's start values)\n"
      "# one per line: R|I|B <valueReference> <value> [name] (see sources/fmu_resources.h)\n")
 
-# add_fmu(<ModelIdentifier> SOURCES <model .c files> [HEADERS ...] [DOCS ...])
-#   builds <ModelIdentifier>.fmu from fmu/<ModelIdentifier>/ and the glue; the GUID is read
-#   from that directory's modelDescription.xml (its only written copy) into fmu_guid.h.
-#   Sets <ModelIdentifier>_FMU_FILE (and in the parent scope, if any).
+# add_fmu(<ModelIdentifier> SOURCES <model .c files> [HEADERS ...] [DOCS ...]) — the one
+#   function per FMU, at the end of this file: both FMI versions from the same model files
+#   (fmu2_package, then fmu3_package, which reads the GUID header the first one wrote).
+#
+# fmu2_package: builds <ModelIdentifier>.fmu from fmu/<ModelIdentifier>/ and the glue; the
+#   GUID is read from that directory's modelDescription.xml (its only written copy) into
+#   fmu_guid.h. Sets <ModelIdentifier>_FMU_FILE in the caller's scope.
 # The shared library of one FMU (FMI 2.0 or 3.0 glue alike): target, its file name (the
 # model identifier), the model's folder, the generated-header folder, the binaries folder
 # of the staged FMU, then the sources and headers.
@@ -84,7 +87,7 @@ function(fmu_library target output model_dir gen_dir bin_dir)
   target_link_libraries(${target} PRIVATE ${CMAKE_DL_LIBS}) # dladdr: resources beside the library
 endfunction()
 
-function(add_fmu name)
+function(fmu2_package name)
   cmake_parse_arguments(ARG "" "" "SOURCES;HEADERS;DOCS" ${ARGN})
   set(dir ${CMAKE_CURRENT_SOURCE_DIR}/${name})
   set(gen ${CMAKE_CURRENT_BINARY_DIR}/${name}-generated)
@@ -157,11 +160,11 @@ set(FMI3_GLUE_HEADERS ${CMAKE_CURRENT_SOURCE_DIR}/src/fmu_model.h
                       ${CMAKE_CURRENT_SOURCE_DIR}/include/fmi3FunctionTypes.h
                       ${CMAKE_CURRENT_SOURCE_DIR}/include/fmi3PlatformTypes.h)
 
-# add_fmu3(<ModelIdentifier> SOURCES ... [HEADERS ...] [DOCS ...]), after add_fmu:
+# fmu3_package(<ModelIdentifier> SOURCES ... [HEADERS ...] [DOCS ...]), after fmu2_package:
 #   the FMI 3.0 twin, fmi3/<ModelIdentifier>.fmu, from the same model files with the FMI 3.0
 #   glue, modelDescription3.xml (as modelDescription.xml) and sources/buildDescription.xml
 #   (both written by fmi3/description.py from the FMI 2.0 description).
-function(add_fmu3 name)
+function(fmu3_package name)
   cmake_parse_arguments(ARG "" "" "SOURCES;HEADERS;DOCS" ${ARGN})
   set(dir ${CMAKE_CURRENT_SOURCE_DIR}/${name})
   set(gen ${CMAKE_CURRENT_BINARY_DIR}/${name}-generated)
@@ -196,13 +199,16 @@ function(add_fmu3 name)
   set(${name}_FMU3_FILE ${fmu_file} PARENT_SCOPE)
 endfunction()
 
+# the one function per FMU: FMI 2.0 and FMI 3.0 from one list of model files.
+# Sets <ModelIdentifier>_FMU_FILE and <ModelIdentifier>_FMU3_FILE.
+function(add_fmu name)
+  fmu2_package(${name} ${ARGN})
+  fmu3_package(${name} ${ARGN})
+  set(${name}_FMU_FILE ${${name}_FMU_FILE} PARENT_SCOPE)
+  set(${name}_FMU3_FILE ${${name}_FMU3_FILE} PARENT_SCOPE)
+endfunction()
+
 add_fmu(PneumaticPendulum
-  SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/PneumaticPendulum/model.c
-          ${CMAKE_CURRENT_SOURCE_DIR}/PneumaticPendulum/solver.c
-          ${CMAKE_CURRENT_SOURCE_DIR}/PneumaticPendulum/variables.c
-  HEADERS ${CMAKE_CURRENT_SOURCE_DIR}/PneumaticPendulum/model.h
-  DOCS ${CMAKE_CURRENT_SOURCE_DIR}/README.md ${CMAKE_CURRENT_SOURCE_DIR}/doc/index.html)
-add_fmu3(PneumaticPendulum
   SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/PneumaticPendulum/model.c
           ${CMAKE_CURRENT_SOURCE_DIR}/PneumaticPendulum/solver.c
           ${CMAKE_CURRENT_SOURCE_DIR}/PneumaticPendulum/variables.c
@@ -216,18 +222,9 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/StatePIController/model.c)
     HEADERS ${CMAKE_CURRENT_SOURCE_DIR}/StatePIController/estimator.h
     DOCS ${CMAKE_CURRENT_SOURCE_DIR}/StatePIController/README.md
          ${CMAKE_CURRENT_SOURCE_DIR}/StatePIController/index.html)
-  add_fmu3(StatePIController
-    SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/StatePIController/model.c
-            ${CMAKE_CURRENT_SOURCE_DIR}/StatePIController/estimator.c
-    HEADERS ${CMAKE_CURRENT_SOURCE_DIR}/StatePIController/estimator.h
-    DOCS ${CMAKE_CURRENT_SOURCE_DIR}/StatePIController/README.md
-         ${CMAKE_CURRENT_SOURCE_DIR}/StatePIController/index.html)
 endif()
 
 add_fmu(DisturbanceSchedule
-  SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/DisturbanceSchedule/model.c
-  DOCS ${CMAKE_CURRENT_SOURCE_DIR}/README.md)
-add_fmu3(DisturbanceSchedule
   SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/DisturbanceSchedule/model.c
   DOCS ${CMAKE_CURRENT_SOURCE_DIR}/README.md)
 

@@ -1,8 +1,9 @@
 """``StatePIController.fmu`` with a scenario's design: gains as start values, design in the
 description.
 
-:func:`export_controller` builds the run's control block exactly as ``pendhil sim`` does
-(:func:`controller_parameters` reads every number from that block) and writes a copy of
+:func:`design_of` builds the run's control block exactly as ``pendhil sim`` does
+(:func:`controller_parameters` reads every number from that block) and
+:func:`write_controller_fmu` writes a copy of
 the controller FMU template (:func:`pendhil.fmu.controller_template`) whose
 ``modelDescription.xml`` start values and ``resources/start_values.txt`` are the block's
 values printed with ``%.17g`` (they parse back to the same doubles), so the FMU runs the
@@ -183,10 +184,3 @@ def write_controller_fmu(design: ControllerDesign, out: str | os.PathLike[str],
     log.info("wrote %s", target)
     return target
 
-
-def export_controller(scenario: str | None = None, run: str | None = None,
-                      out: str | os.PathLike[str] = ".", estimator: str | None = None, *,
-                      fmi: int = 2, force: bool = False) -> Path:
-    """Design the run's controller and write ``StatePIController.fmu`` (see module doc)."""
-    return write_controller_fmu(design_of(scenario, run, estimator), out, fmi=fmi,
-                                force=force)
