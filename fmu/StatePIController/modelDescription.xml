@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<!-- Keep in step with the ValueReference enum of config.h (tests/test_controller_fmu.py checks it); the guid is written only here (CMake generates fmu_guid.h from it). `pendhil export controller` rewrites the start values and the description with the design. -->
+<!-- Keep in step with the ValueReference enum of config.h (tests/export/test_controller_fmu.py checks it); the guid is written only here (CMake generates fmu_guid.h from it). `pendhil export controller` rewrites the start values and the description with the design. -->
 <fmiModelDescription fmiVersion="2.0" modelName="StatePIController"
   guid="{4c718d50-367f-4daf-8212-8a9772e88f44}"
   description="Discrete state-PI controller of pendhil (pendhil.control.StatePI): u = Kp x + w, w += Ts KI x, output limits, rate limit, anti-windup, fault hold. Template gains 0: export a designed controller with `pendhil export controller`."

@@ -1,6 +1,6 @@
 """Pure-numpy reference of the plant FMU's nonlinear model (fmu/README.md), for tests.
 
-The same right-hand side as ``fmu/src/model.c``, written again in Python from the
+The same right-hand side as ``fmu/PneumaticPendulum/model.c``, written again in Python from the
 equations (not translated line by line), and integrated with scipy's ``solve_ivp`` with
 the same hybrid modes (stick / slip, end stops, force limit) switched at located events.
 It is slow and exists to check the FMU; simulations use the FMU.
