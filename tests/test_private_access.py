@@ -4,7 +4,8 @@ Every module under ``src/pendhil`` is read from its syntax tree. A private name 
 with a single leading underscore (``_k``; dunder names such as ``__class__`` are not
 private). A module *owns* the private names it defines: module-level functions, classes
 and assignments, the methods and class attributes of its classes, and every
-``self._x = …`` / ``cls._x = …`` its methods assign. A *reach* is
+``self._x = …`` / ``cls._x = …`` its methods assign (also within a tuple target:
+``self._a, self._b = …``). A *reach* is
 
 - ``from pendhil.x import _name`` (relative or absolute), or
 - ``obj._name`` / ``getattr(obj, "_name")`` where ``obj`` is not ``self`` or ``cls``, the
@@ -14,9 +15,9 @@ Without type inference a name owned by both modules is taken as the module's own
 reach can hide behind it; it cannot be invented), and a private of a foreign library
 (``sys._getframe``) is not this test's business.
 
-Known reaches are the debt listed in :data:`ALLOWED` (issue 23 rebuilds these classes
-around narrow interfaces): the test fails on a reach not in the list and on an entry that
-no longer reaches (delete it: the list shows what is left).
+:data:`ALLOWED` lists known reaches as debt; it is empty (issue 23 rebuilt the classes
+around narrow interfaces) and stays so: the test fails on a reach not in the list and on
+an entry that no longer reaches.
 """
 
 from __future__ import annotations
@@ -26,59 +27,12 @@ from pathlib import Path
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "pendhil"
 
-#: (file relative to src/pendhil, private name) of every known reach: the debt of issue 23
-#: (the HIL runtime and the rigs rebuilt around narrow interfaces). Delete an entry when
-#: its reach is gone; never add one: give the owner a public member instead.
-ALLOWED: set[tuple[str, str]] = {
-    # `log` sub-command names topics through Session's private static helper
-    ("commands/log.py", "_topic_name"),
-    # the native loop takes over the python loop's parts from their insides: FmuPlant's
-    # ctypes handles, maps and clock (cosim/plant.py), FmuRig's force model (cosim/rig.py),
-    # the state-PI block's and the controller FMU's internal state (control/blocks.py,
-    # export/fmu_controller.py, export/fmu_block.py), the estimator's start latch
-    # (control/estimator.py), the session's trace/queue/result (cosim/session.py), the
-    # loop's track flag (loop.py)
-    ("cosim/native.py", "_A_p"),
-    ("cosim/native.py", "_STATUS"),
-    ("cosim/native.py", "_comp"),
-    ("cosim/native.py", "_du"),
-    ("cosim/native.py", "_f"),
-    ("cosim/native.py", "_f_max"),
-    ("cosim/native.py", "_fn_get"),
-    ("cosim/native.py", "_fn_set"),
-    ("cosim/native.py", "_fn_step"),
-    ("cosim/native.py", "_in_map"),
-    ("cosim/native.py", "_last_log"),
-    ("cosim/native.py", "_mode"),
-    ("cosim/native.py", "_n_in"),
-    ("cosim/native.py", "_n_out"),
-    ("cosim/native.py", "_negk"),
-    ("cosim/native.py", "_out_map"),
-    ("cosim/native.py", "_q"),
-    ("cosim/native.py", "_queue"),
-    ("cosim/native.py", "_reset"),
-    ("cosim/native.py", "_result"),
-    ("cosim/native.py", "_started"),
-    ("cosim/native.py", "_time"),
-    ("cosim/native.py", "_tkb"),
-    ("cosim/native.py", "_tki"),
-    ("cosim/native.py", "_trace"),
-    ("cosim/native.py", "_track"),
-    ("cosim/native.py", "_tracked"),
-    ("cosim/native.py", "_tracking"),
-    ("cosim/native.py", "_u_applied"),
-    ("cosim/native.py", "_u_force"),
-    ("cosim/native.py", "_u_max"),
-    ("cosim/native.py", "_vr_in"),
-    ("cosim/native.py", "_vr_out"),
-    ("cosim/native.py", "_x"),
-    # FmuRig reads FmuPlant's clock (cosim/plant.py)
-    ("cosim/rig.py", "_time"),
-    # the SSP writer formats numbers with the controller FMU writer's private formatter
-    ("export/ssp.py", "_fmt"),
-    # the sweep worker asks FmuPlant (cosim/plant.py) whether it is closed
-    ("sweep/worker.py", "_closed"),
-}
+#: (file relative to src/pendhil, private name) of every known reach. Empty since issue 23
+#: gave the owners narrow public interfaces (the native loop's hand-over: FmuPlant.step_path
+#: / stepped, FmuRig.force, WireSensors.channels, the blocks' and the estimator's snapshot
+#: / restore and law, FmuBlock.state / resume, ControllerFmu.calls, SimSession.new_trace /
+#: result, DelayedRig.pending). Never add one: give the owner a public member instead.
+ALLOWED: set[tuple[str, str]] = set()
 
 
 def _private(name: str) -> bool:
@@ -115,12 +69,19 @@ def _owned(tree: ast.Module) -> set[str]:
                     owned.add(item.name)
                 for t in targets(item):
                     owned.update(names(t))
+    def attributes(t: ast.expr) -> list[ast.Attribute]:  # self._a, self._b = … too
+        if isinstance(t, ast.Tuple | ast.List):
+            return [a for e in t.elts for a in attributes(e)]
+        if isinstance(t, ast.Starred):
+            return attributes(t.value)
+        return [t] if isinstance(t, ast.Attribute) else []
+
     for method, me in _methods(tree):  # self._x = … / cls._x = … in a method
         for node in ast.walk(method):
             for t in targets(node):
-                if (isinstance(t, ast.Attribute) and isinstance(t.value, ast.Name)
-                        and t.value.id == me):
-                    owned.add(t.attr)
+                for a in attributes(t):
+                    if isinstance(a.value, ast.Name) and a.value.id == me:
+                        owned.add(a.attr)
     return {n for n in owned if _private(n)}
 
 
@@ -212,6 +173,7 @@ def test_a_planted_reach_is_found(tmp_path: Path) -> None:
             "    _slots_used = 0\n"
             "    def __init__(self):\n"
             "        self._k = 0\n"
+            "        self._enc, [self._pres, *self._rest] = 1, [2, 3]\n"
             "    def _cycle(self):\n"
             "        self._k += 1\n"
             "        return self._helper_of_self()\n"
@@ -225,6 +187,8 @@ def test_a_planted_reach_is_found(tmp_path: Path) -> None:
             "    return getattr(r, '_k'), n\n"
             "def result(self: Runner):\n"  # a method in another file, not a method
             "    return self._k\n"
+            "def frames(r: Runner):\n"  # privates assigned as a tuple are owned too
+            "    return r._enc, r._pres, r._rest\n"
         ),
     })
     assert reaches(root) == {
@@ -233,6 +197,9 @@ def test_a_planted_reach_is_found(tmp_path: Path) -> None:
         ("sub/driver.py", "_cycle"): [4],
         ("sub/driver.py", "_k"): [5, 6, 8],
         ("sub/driver.py", "_slots_used"): [5],
+        ("sub/driver.py", "_enc"): [10],
+        ("sub/driver.py", "_pres"): [10],
+        ("sub/driver.py", "_rest"): [10],
     }
 
 

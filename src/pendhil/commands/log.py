@@ -46,6 +46,7 @@ from ..log.export.layout import layout_text, session_layout
 from ..log.export.ros2 import export_ros2
 from ..log.mcap.reader import Session
 from ..log.record.livelock import is_live
+from ..log.topics import topic_name
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -294,7 +295,7 @@ def _export(args: argparse.Namespace) -> int:
         written.append({"topic": "/can/frames", "path": str(out), "rows": n})
     else:
         names = numeric_topics(s) if "all" in topics else \
-            [Session._topic_name(t) for t in topics]
+            [topic_name(t) for t in topics]
         for name in names:
             out = _out_path(args.out, default_path(s, args.format, name),
                             directory=len(names) > 1)

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
 from typing import Any, Literal, get_args
 
 from ..errors import PendhilError
@@ -48,6 +49,41 @@ _INF = math.inf
 
 class ControlConfigError(PendhilError, ValueError):
     """A control block was configured with a meaningless value (named in the message)."""
+
+
+@dataclass(frozen=True)
+class StepLaw:
+    """The exact floats a block's :meth:`~StatePI.step` computes with (read-only; a twin of
+    the block, such as the native loop, that computes with these gives its u bit for bit).
+
+    ``gain``: the row multiplying e = x − r into u_req (V per state unit): Kp for
+    :class:`StatePI`, −K for :class:`StateP`. ``ts_ki``: Ts·KI, the integrator's increment
+    per unit of e (V per state unit; zeros for StateP). ``ts_kb``: Ts·Kb (dimensionless;
+    0 for StateP). ``antiwindup``: the mode the step applies (one of
+    :data:`ANTIWINDUP_MODES`). ``du``: the largest change of u per step, V (rate_limit·Ts;
+    inf without a rate limit)."""
+
+    gain: tuple[float, ...]
+    ts_ki: tuple[float, ...]
+    ts_kb: float
+    antiwindup: AntiWindup
+    du: float
+
+
+@dataclass(frozen=True)
+class BlockState:
+    """Everything a block carries from one step to the next: the integrator ``w`` (V; 0
+    for :class:`StateP`), the last output ``u`` and request ``u_req`` (V), the last step's
+    ``flags`` (``pendhil.loop.FLAG_*``), the steps taken ``k``, and ``tracked``: whether
+    :meth:`StatePI.track` has corrected w for the last output already (a second call in
+    the same period does nothing; always False for StateP)."""
+
+    w: float
+    u: float
+    u_req: float
+    flags: int
+    k: int
+    tracked: bool = False
 
 
 def _as_gains(name: str, values: Any) -> tuple[float, ...]:
@@ -204,6 +240,11 @@ class StatePI(_OutputStage):
         #: integrator state w_k (V)
         self.w = float(w0)
 
+    @property
+    def law(self) -> StepLaw:
+        """The floats :meth:`step` computes with (see :class:`StepLaw`)."""
+        return StepLaw(self.Kp, self._tki, self._tkb, ANTIWINDUP_MODES[self._mode], self._du)
+
     def step(self, x: Sequence[float], ref: Sequence[float] | None = None) -> float:
         """u_k for the state x_k (and set-point r_k); advances w to w_{k+1}.
 
@@ -298,14 +339,16 @@ class StatePI(_OutputStage):
         self.flags = 0
         return w
 
-    def snapshot(self) -> tuple[float, float, float, int, int]:
-        """The block's whole mutable state (w, u, u_req, flags, k) for :meth:`restore`."""
-        return (self.w, self.u, self.u_req, self.flags, self.k)
+    def snapshot(self) -> BlockState:
+        """The block's whole mutable state, for :meth:`restore`."""
+        return BlockState(self.w, self.u, self.u_req, self.flags, self.k, self._tracked)
 
-    def restore(self, snap: tuple[float, float, float, int, int]) -> None:
-        """Return to a state taken by :meth:`snapshot`."""
-        self.w, self.u, self.u_req, self.flags, self.k = snap
-        self._tracked = False
+    def restore(self, state: BlockState) -> None:
+        """Continue from ``state`` (:meth:`snapshot`, or where a twin of this block left
+        it, such as the native loop): the steps that follow are the ones that followed the
+        snapshot, bit for bit."""
+        self.w, self.u, self.u_req = state.w, state.u, state.u_req
+        self.flags, self.k, self._tracked = state.flags, state.k, state.tracked
 
 
 class StateP(_OutputStage):
@@ -333,6 +376,11 @@ class StateP(_OutputStage):
         self.K = k
         self._negk = tuple(-v for v in k)
         self.w = 0.0
+
+    @property
+    def law(self) -> StepLaw:
+        """The floats :meth:`step` computes with (see :class:`StepLaw`)."""
+        return StepLaw(self._negk, (0.0,) * self.n, 0.0, "none", self._du)
 
     def step(self, x: Sequence[float], ref: Sequence[float] | None = None) -> float:
         """u_k = shape(−K·(x_k − r_k)); a non-finite state gives :meth:`hold`."""
@@ -369,10 +417,11 @@ class StateP(_OutputStage):
         self.flags = 0
         return 0.0
 
-    def snapshot(self) -> tuple[float, float, float, int, int]:
-        """(w=0, u, u_req, flags, k) for :meth:`restore`."""
-        return (0.0, self.u, self.u_req, self.flags, self.k)
+    def snapshot(self) -> BlockState:
+        """The block's whole mutable state (w = 0, not tracked), for :meth:`restore`."""
+        return BlockState(0.0, self.u, self.u_req, self.flags, self.k)
 
-    def restore(self, snap: tuple[float, float, float, int, int]) -> None:
-        """Return to a state taken by :meth:`snapshot`."""
-        _, self.u, self.u_req, self.flags, self.k = snap
+    def restore(self, state: BlockState) -> None:
+        """Continue from ``state`` (``w`` and ``tracked`` do not apply: there is no
+        integrator)."""
+        self.u, self.u_req, self.flags, self.k = state.u, state.u_req, state.flags, state.k

@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -129,6 +130,17 @@ def _check_multiplicity(p: NDArray[np.complex128], outputs: int) -> None:
                 f"estimator pole {z:.6g} is repeated {count} times; with {outputs} measured "
                 f"outputs a pole can be placed at most {outputs} times — spread them out "
                 f"(poles {_poles_text(p)})")
+
+
+@dataclass(frozen=True)
+class EstimatorState:
+    """Everything an :class:`Estimator` carries from one update to the next: ``xhat`` the
+    estimate x̂ (eq. 22 order, SI units), ``started`` whether it has taken a valid
+    measurement since its start or :meth:`Estimator.reset` (with ``init_from_first`` the
+    first one sets x̂ = C_init⁺ y instead of correcting)."""
+
+    xhat: tuple[float, ...]
+    started: bool
 
 
 class Estimator:
@@ -316,6 +328,21 @@ class Estimator:
             self._x0 = [float(v) for v in x0]
         self.xhat[:] = self._x0
         self._started = False
+
+    def snapshot(self) -> EstimatorState:
+        """The estimator's whole mutable state, for :meth:`restore`."""
+        return EstimatorState(tuple(self.xhat), self._started)
+
+    def restore(self, state: EstimatorState) -> None:
+        """Continue from ``state`` (:meth:`snapshot`, or where a twin of this estimator
+        left it, such as the native loop): the updates that follow are the ones that
+        followed the snapshot, bit for bit. ``xhat`` is written into the estimator's own
+        list. Raises :class:`ControlConfigError` for a state of another length."""
+        if len(state.xhat) != self.n:
+            raise ControlConfigError(f"an estimator state of {len(state.xhat)} values, "
+                                     f"the estimator has {self.n}")
+        self.xhat[:] = state.xhat
+        self._started = state.started
 
     def update(self, m: Measurement, u_prev: float) -> Sequence[float]:
         """x̂_k from y_k = (m.x, m.theta, m.F) and the input u_{k−1} applied since the last

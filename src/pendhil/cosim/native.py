@@ -26,6 +26,7 @@ not: those run in Python), is :mod:`pendhil.cosim.native_lib`.
 from __future__ import annotations
 
 import ctypes
+import dataclasses
 import math
 import time
 from collections.abc import Callable
@@ -35,6 +36,7 @@ import numpy as np
 
 from ..loop import LOOP_TICK_TOPICS, THETA_FALL, Measurement, tick_emitter
 from ..stream.trace import CHUNK
+from .fmi2 import call_error, status_name
 from .native_lib import (
     MAX_OUT,
     NativeLoopError,
@@ -44,7 +46,7 @@ from .native_lib import (
     library_path,
     unsupported,
 )
-from .plant import _STATUS, OUTPUTS
+from .plant import OUTPUTS
 from .rig import QuantisingSensors, WireSensors
 
 if TYPE_CHECKING:
@@ -57,10 +59,6 @@ _CALLS = {1: "fmi2SetReal", 2: "fmi2DoStep", 3: "fmi2GetReal", 4: "the controlle
 
 def _ptr(a: np.ndarray) -> int:
     return int(a.ctypes.data)
-
-
-def _fn(f: Any) -> int:
-    return int(ctypes.cast(f, ctypes.c_void_p).value or 0)
 
 
 class NativeRun:
@@ -80,33 +78,34 @@ class NativeRun:
             return _ptr(a)
 
         # the plant: its fast path's function pointers, value references, conversions
-        s.comp = plant._comp.value
-        s.set_real, s.do_step, s.get_real = (_fn(plant._fn_set), _fn(plant._fn_step),
-                                             _fn(plant._fn_get))
-        s.vr_in = ctypes.cast(plant._vr_in, ctypes.c_void_p).value
-        s.n_in = plant._n_in.value
-        if plant._in_map is not None:
+        path = plant.step_path()
+        s.comp = path.calls.component
+        s.set_real, s.do_step, s.get_real = (path.calls.set_real, path.calls.do_step,
+                                             path.calls.get_real)
+        s.vr_in = arr(path.vr_in, np.uint32)
+        s.n_in = len(path.vr_in)
+        if path.in_map is not None:
             s.in_mapped = 1
-            s.in_index = arr([j for j, _, _ in plant._in_map], np.int64)
-            s.in_scale = arr([sc for _, sc, _ in plant._in_map])
-            s.in_offset = arr([of for _, _, of in plant._in_map])
-        s.vr_out = ctypes.cast(plant._vr_out, ctypes.c_void_p).value
-        if plant._out_map is not None:
+            s.in_index = arr([j for j, _, _ in path.in_map], np.int64)
+            s.in_scale = arr([sc for _, sc, _ in path.in_map])
+            s.in_offset = arr([of for _, _, of in path.in_map])
+        s.vr_out = arr(path.vr_out, np.uint32)
+        if path.out_map is not None:
             s.out_mapped = 1
-            s.out_scale = arr([sc for sc, _ in plant._out_map])
-            s.out_offset = arr([of for _, of in plant._out_map])
+            s.out_scale = arr([sc for sc, _ in path.out_map])
+            s.out_offset = arr([of for _, of in path.out_map])
         for i in range(3):
             s.inputs[i] = plant.inputs[i]
         n_out = len(OUTPUTS)
-        if n_out > MAX_OUT or plant._n_out.value != n_out:
+        if n_out > MAX_OUT or len(path.vr_out) != n_out:
             raise NativeLoopError(f"the native loop reads at most {MAX_OUT} outputs, "
-                                  f"the plant {plant._n_out.value}")
+                                  f"the plant {len(path.vr_out)}")
         s.n_out = n_out
         s.ix, s.itheta, s.iF, s.ipA, s.ipB = (OUTPUTS.index(n) for n in
                                               ("x", "theta", "F", "p_A", "p_B"))
         for i, v in enumerate(plant.last):
             s.last[i] = v
-        s.t_fmu = plant._time
+        s.t_fmu = plant.time
         s.fmu_steps = plant.steps
         # timing and stops
         s.ts = built.ts
@@ -119,7 +118,8 @@ class NativeRun:
         sensors = rig.sensors
         # the acting force F_a = A_p (p_A − p_B) from the chamber pressures (FmuRig.read),
         # else the force output itself: A_p = 0 tells the C loop which
-        s.A_p = rig._A_p if rig._A_p is not None else 0.0
+        force = rig.force
+        s.A_p = force.A_p if force.A_p is not None else 0.0
         self.quantiser: QuantisingSensors | None = None
         if sensors is None:
             s.sensor_kind = 0
@@ -131,15 +131,10 @@ class NativeRun:
                 s.sigma[c] = sensors.noise[c]
         elif isinstance(sensors, WireSensors):
             s.sensor_kind = 2
-            q = sensors._q
-            e, p = q._enc, q._pres
-            for c, (frame, name, mult) in enumerate(
-                    ((e, "Position", q.q_x), (e, "Angle", q.q_theta),
-                     (p, "PressureA", q.q_p), (p, "PressureB", q.q_p))):
-                sig = frame.signals[frame.index[name]]
-                s.w_offset[c], s.w_scale[c] = sig.offset, sig.scale
-                s.w_min[c], s.w_max[c], s.w_mult[c] = sig.raw_min, sig.raw_max, mult
-            s.A_p = sensors._A_p
+            for c, ch in enumerate(sensors.channels()):
+                s.w_offset[c], s.w_scale[c] = ch.offset, ch.scale
+                s.w_min[c], s.w_max[c], s.w_mult[c] = ch.raw_min, ch.raw_max, ch.step
+            s.A_p = sensors.A_p
         else:  # unsupported() keeps other sensors in Python
             raise NativeLoopError(f"no native twin of the sensors {type(sensors).__name__}")
         s.full_state = 1 if rig.full_state else 0
@@ -149,7 +144,8 @@ class NativeRun:
             s.est_kind = 1
             p_out = est.C.shape[0]
             s.est_p = p_out
-            s.est_started = 1 if est._started else 0
+            state = est.snapshot()
+            s.est_started = 1 if state.started else 0
             s.est_init_first = 1 if est.init_from_first else 0
             flat = [v for row in est.phi_rows for v in row]
             for i, v in enumerate(flat):
@@ -163,7 +159,7 @@ class NativeRun:
             for i in range(6):
                 s.gam[i] = est.gamma[i]
                 s.bd[i] = est.bd[i]
-                s.xhat[i] = est.xhat[i]
+                s.xhat[i] = state.xhat[i]
         # controller
         self._setup_block(session.loop.controller, arr)
         # the loop and rig
@@ -173,11 +169,12 @@ class NativeRun:
         s.held_ticks = loop.held_ticks
         if callable(getattr(rig, "applied", None)):
             s.track_force = 1
-            s.f_max, s.u_force, s.u_valve = rig._f_max, rig._u_force, rig._u_max
-        delayed = loop.rig is not rig
-        if delayed:
-            queue = np.array(list(loop.rig._queue),  # type: ignore[attr-defined]
-                             dtype=np.float64)
+            s.f_max, s.u_force, s.u_valve = force.f_max, force.u_force, force.u_max
+        from .session import DelayedRig
+
+        self.delay_line = loop.rig if isinstance(loop.rig, DelayedRig) else None
+        if self.delay_line is not None:
+            queue = np.array(self.delay_line.pending, dtype=np.float64)
             keep.append(queue)
             s.delay = len(queue)
             s.queue = _ptr(queue)
@@ -199,37 +196,35 @@ class NativeRun:
         s = self.s
         if type(block).__name__ == "FmuBlock":
             f = block.fmu
-            slave = f._f
-            lib = ctypes.CDLL(slave.dll._name, handle=slave.dll._handle)
+            calls = f.calls()
             s.ctrl_kind = 3
-            s.c_comp = slave.component
-            s.c_set_real, s.c_set_bool = _fn(lib.fmi2SetReal), _fn(lib.fmi2SetBoolean)
-            s.c_do_step, s.c_get_real = _fn(lib.fmi2DoStep), _fn(lib.fmi2GetReal)
-            s.c_get_int = _fn(lib.fmi2GetInteger)
-            self._ctrl_lib = lib
+            s.c_comp = calls.component
+            s.c_set_real, s.c_set_bool = calls.set_real, calls.set_boolean
+            s.c_do_step, s.c_get_real = calls.do_step, calls.get_real
+            s.c_get_int = calls.get_integer
             names = ("x", "x_dot", "theta", "theta_dot", "F", "F_dot", "u_applied",
                      "fault", "reset", "track", "u", "u_req", "w", "flags", "steps")
             s.c_vr = arr([f.vr[n] for n in names], np.uint32)
             s.c_t = f.t
+            fs = block.state()
             for i in range(6):
-                s.c_x[i] = block._x[i]
-            s.c_uapplied = block._u_applied
-            s.c_track, s.c_reset = int(block._track), int(block._reset)
-            s.aw_mode = 3 if block._tracking else 0
+                s.c_x[i] = fs.x[i]
+            s.c_uapplied = fs.u_applied
+            s.c_track, s.c_reset = int(fs.track), int(fs.reset)
+            s.aw_mode = 3 if block.tracking else 0
             s.c_ts = f.ts
         else:
-            from ..control import StatePI
+            from ..control.blocks import ANTIWINDUP_MODES, StatePI
 
-            pi = isinstance(block, StatePI)
-            s.ctrl_kind = 1 if pi else 2
-            gains = block._tki if pi else ()
+            s.ctrl_kind = 1 if isinstance(block, StatePI) else 2
+            law, state = block.law, block.snapshot()
             for i in range(6):
-                s.kp[i] = block.Kp[i] if pi else block._negk[i]
-                s.tki[i] = gains[i] if pi else 0.0
-            s.aw_mode = block._mode if pi else 0
-            s.tkb = block._tkb if pi else 0.0
-            s.c_tracked = 1 if pi and block._tracked else 0
-            s.du = block._du
+                s.kp[i] = law.gain[i]
+                s.tki[i] = law.ts_ki[i]
+            s.aw_mode = ANTIWINDUP_MODES.index(law.antiwindup)
+            s.tkb = law.ts_kb
+            s.c_tracked = 1 if state.tracked else 0
+            s.du = law.du
             s.u_min, s.u_max, s.u_safe = block.u_min, block.u_max, block.u_safe
             s.on_fault_safe = 1 if block.on_fault == "safe" else 0
         s.c_u, s.c_ureq, s.c_w = block.u, block.u_req, block.w
@@ -266,12 +261,10 @@ class NativeRun:
 
     def run(self, progress: Callable[[int], None] | None) -> RunResult:
         """The run to its end (steps, fall or FMU error): the session's RunResult."""
-        from .session import _result, _trace
-
         session = self.session
         built, rec, s = session.built, session.recorder, self.s
         ts, n_max = built.ts, built.scenario.steps + 1
-        trace = _trace(built, session.exact_samples, self.xhat)
+        trace = session.new_trace()
         emit = tick_emitter(rec) if rec is not None else None
         m = Measurement(0.0, 0.0, 0.0, 0.0)
         status: RunStatus = "ok"
@@ -341,7 +334,7 @@ class NativeRun:
             break
         loop_s = time.perf_counter() - t_loop
         self._write_back(failed=reason == PL_ERROR)
-        return _result(built, trace, status, message, loop_s)
+        return session.result(trace, status, message, loop_s)
 
     def _emit(self, emit: Any, m: Measurement, c: dict[str, np.ndarray], base: int,
               a: int, b: int) -> None:
@@ -393,24 +386,19 @@ class NativeRun:
     def _error_text(self) -> str:
         s = self.s
         st = int(s.fmi_status)
-        label = _STATUS[st] if 0 <= st < len(_STATUS) else str(st)
         call = _CALLS.get(int(s.fmi_call), "an FMI call")
         if s.fmi_call == 4:
             block: Any = self.session.loop.controller
             msgs = block.fmu.messages
-            detail = msgs[-1] if msgs else label
+            detail = msgs[-1] if msgs else status_name(st)
             return f"controller FMU at t={s.c_t}: {detail}"
-        plant = self.session.plant
-        return f"{call} returned {label} at t = {s.t_fmu:.6f} s{plant._last_log()}"
+        return call_error(call, st, s.t_fmu, self.session.plant.log)
 
     def _write_back(self, failed: bool) -> None:
         """The Python objects as the Python loop leaves them (plant, rig, block, estimator)."""
         s, session = self.s, self.session
         plant, rig, loop = session.plant, session.rig, session.loop
-        plant.last = tuple(s.last[:len(OUTPUTS)])
-        plant._time = s.t_fmu
-        plant.steps = s.fmu_steps
-        plant.failed = plant.failed or failed
+        plant.stepped(s.t_fmu, s.fmu_steps, tuple(s.last[:len(OUTPUTS)]), failed=failed)
         for i in range(3):
             plant.inputs[i] = s.inputs[i]
         rig.u = s.rig_u
@@ -418,25 +406,25 @@ class NativeRun:
         loop.u = s.loop_u
         loop.held_ticks = s.held_ticks
         block: Any = loop.controller
-        block.u, block.u_req, block.w = s.c_u, s.c_ureq, s.c_w
-        block.flags, block.k = int(s.c_flags), int(s.c_k)
-        if type(block).__name__ == "FmuBlock":
+        flags, k = int(s.c_flags), int(s.c_k)
+        if type(block).__name__ == "FmuBlock":  # (export is above cosim: no import)
             block.fmu.t = s.c_t
-            block._x = tuple(s.c_x)
-            block._u_applied, block._track = s.c_uapplied, bool(s.c_track)
-            block._reset = bool(s.c_reset)
-        elif hasattr(block, "_tracked"):
-            block._tracked = bool(s.c_tracked)
+            block.resume(dataclasses.replace(
+                block.state(), x=tuple(s.c_x), u_applied=s.c_uapplied, track=bool(s.c_track),
+                reset=bool(s.c_reset), u=s.c_u, u_req=s.c_ureq, w=s.c_w, flags=flags, k=k))
+        else:
+            from ..control.blocks import BlockState
+
+            block.restore(BlockState(s.c_w, s.c_u, s.c_ureq, flags, k, bool(s.c_tracked)))
         est = session.built.estimator
         if est is not None:
-            est.xhat[:] = list(s.xhat)
-            est._started = bool(s.est_started)
-        if s.delay:  # the delay line, oldest first
-            q = loop.rig._queue  # type: ignore[attr-defined]
+            from ..control.estimator import EstimatorState
+
+            est.restore(EstimatorState(tuple(s.xhat), bool(s.est_started)))
+        if self.delay_line is not None:  # the C loop's ring from qpos on is oldest first
             line = np.ctypeslib.as_array((ctypes.c_double * int(s.delay)).from_address(
                 int(s.queue))).tolist()
-            q.clear()
-            q.extend(line[int(s.qpos):] + line[:int(s.qpos)])
+            self.delay_line.pending = line[int(s.qpos):] + line[:int(s.qpos)]
 
 def run_native(session: SimSession, *, progress: Callable[[int], None] | None = None,
                stop_on_fall: bool = True) -> RunResult:

@@ -21,7 +21,6 @@ import logging
 import math
 import shutil
 import struct
-import weakref
 from collections import deque
 from collections.abc import Mapping
 from pathlib import Path
@@ -30,14 +29,18 @@ from typing import Any
 from ..fmu import FmuError, fmu_path
 from ..plant import ENUM_PARAMETERS, PendulumParams
 from .archive import check_archive
+from .fmi2 import (
+    StepPath,
+    call_error,
+    fmi2_calls,
+    fmi2_library,
+    logging_callbacks,
+    status_name,
+)
 from .fmi3 import Fmi3Slave
 from .signals import MappedFmu, SignalMapError
 
 log = logging.getLogger(__name__)
-
-#: every FMU logger callback handed to fmpy's process-wide logger proxy (see FmuPlant);
-#: a few hundred bytes each, one per plant instantiated
-_KEEP_ALIVE: list[Any] = []
 
 #: Inputs set every step, in this order.
 INPUTS = ("u", "F_dist", "tau_dist")
@@ -47,7 +50,6 @@ OUTPUTS = ("x", "x_dot", "theta", "theta_dot", "F", "F_dot", "p_A", "p_B", "F_fr
 STATES = OUTPUTS[:6]
 #: Integer parameters given as an index into these name tuples.
 _ENUM_PARAMS = ENUM_PARAMETERS
-_STATUS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
 
 
 def default_fmu() -> Path:
@@ -96,13 +98,7 @@ class FmuPlant:
                  start: Mapping[str, float] | None = None, *, instance_name: str = "plant",
                  tolerance: float | None = None) -> None:
         import fmpy
-        from fmpy.fmi2 import (
-            FMU2Slave,
-            fmi2CallbackAllocateMemoryTYPE,
-            fmi2CallbackFreeMemoryTYPE,
-            fmi2CallbackFunctions,
-            fmi2CallbackLoggerTYPE,
-        )
+        from fmpy.fmi2 import FMU2Slave
 
         self.params = params if params is not None else PendulumParams()
         #: the signal map (None: the loop's names, SI units)
@@ -131,34 +127,7 @@ class FmuPlant:
         #: messages the FMU logged (newest last), kept for error reports
         self.log: deque[str] = deque(maxlen=50)
 
-        log_ref = weakref.ref(self.log)
-
-        def _logger(env: Any, instance: bytes, status: int, category: bytes,
-                    message: bytes) -> None:
-            messages = log_ref()
-            if messages is None:  # this plant is gone: a late message has nowhere to go
-                return
-            label = _STATUS[status] if 0 <= status < len(_STATUS) else str(status)
-            messages.append(f"[{label}] {message.decode('utf-8', 'replace')}")
-
-        from fmpy import calloc, free
-
-        logger_fn = fmi2CallbackLoggerTYPE(_logger)
-        callbacks = fmi2CallbackFunctions()
-        callbacks.logger = logger_fn
-        callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        try:
-            from fmpy.logging import addLoggerProxy
-
-            addLoggerProxy(ctypes.byref(callbacks))
-        except Exception:  # the proxy only formats variadic messages
-            pass
-        self._callbacks = callbacks  # keep the C callbacks alive
-        # fmpy's logger proxy keeps the last logger it was given in one process-wide
-        # pointer, which outlives this plant: the C function must stay callable after close
-        # (else a later FMU logging through the proxy calls freed memory)
-        _KEEP_ALIVE.append(logger_fn)
+        callbacks = self._callbacks = logging_callbacks(self.log)  # kept alive
 
         self._unzip = Path(fmpy.extract(str(path)))
         self.failed = False
@@ -289,7 +258,7 @@ class FmuPlant:
         if isinstance(slave, Fmi3Slave):
             self._fn_set, self._fn_get, self._fn_step = slave.fast_calls()
         else:
-            lib = ctypes.CDLL(slave.dll._name, handle=slave.dll._handle)  # fresh pointers
+            lib = fmi2_library(slave)  # fresh pointers
             self._fn_set = lib.fmi2SetReal
             self._fn_get = lib.fmi2GetReal
             self._fn_step = lib.fmi2DoStep
@@ -328,7 +297,7 @@ class FmuPlant:
         self.steps = 0
         status = self._fn_get(self._comp, self._vr_out, self._n_out, self._out)
         if status > 1:
-            raise FmuError(f"fmi2GetReal failed after initialisation ({_STATUS[status]})"
+            raise FmuError(f"fmi2GetReal failed after initialisation ({status_name(status)})"
                            f"{self._last_log()}")
         self.last = self._outputs()
 
@@ -385,8 +354,7 @@ class FmuPlant:
 
     def _fail(self, fn: str, status: int) -> None:
         self.failed = True
-        label = _STATUS[status] if 0 <= status < len(_STATUS) else str(status)
-        raise FmuError(f"{fn} returned {label} at t = {self._time:.6f} s{self._last_log()}")
+        raise FmuError(call_error(fn, status, self._time, self.log))
 
     def outputs(self) -> tuple[float, ...]:
         """The 9 outputs of the last step, in the order of :data:`OUTPUTS`."""
@@ -413,7 +381,38 @@ class FmuPlant:
         """How many outputs a step reads (:data:`OUTPUTS`, the fast path's array)."""
         return int(self._n_out.value)
 
+    # ---- stepped by another caller (the native loop) -------------------------------------
+    def step_path(self) -> StepPath:
+        """What :meth:`step` calls, for a caller that steps this instance itself (FMI 2.0
+        only; valid while the plant is open). Raises :class:`FmuError` for an FMI 3.0
+        plant (its step goes through Python wrappers, not C functions) or a closed one."""
+        if self._closed or self._slave is None or isinstance(self._slave, Fmi3Slave):
+            raise FmuError(f"{self.path.name}: no FMI 2.0 step path (FMI 3.0 or closed)")
+        return StepPath(fmi2_calls(self._slave), tuple(self._vr_in),
+                        None if self._in_map is None else tuple(self._in_map),
+                        tuple(self._vr_out),
+                        None if self._out_map is None else tuple(self._out_map))
+
+    def stepped(self, time: float, steps: int, outputs: tuple[float, ...], *,
+                failed: bool) -> None:
+        """Take over after another caller stepped this instance through
+        :meth:`step_path`: the FMU's time (s), the steps taken since initialisation, the
+        outputs read after the last good step (loop units, :data:`OUTPUTS` order).
+        ``failed``: one of its calls failed, which leaves the plant failed as a failing
+        :meth:`step` does (until :meth:`reset`). The next :meth:`step` continues from there."""
+        if len(outputs) != len(OUTPUTS):
+            raise ValueError(f"{len(outputs)} outputs, the plant has {len(OUTPUTS)}")
+        self._time = time
+        self.steps = steps
+        self.last = outputs
+        self.failed = self.failed or failed
+
     # ---- life cycle -------------------------------------------------------------------
+    @property
+    def closed(self) -> bool:
+        """Whether the instance is gone (:meth:`close`, or a failed initialisation)."""
+        return self._closed
+
     def close(self) -> None:
         """Terminate and free the instance, remove the extracted files (idempotent)."""
         if self._closed:

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from typing import Any, cast
 
 import numpy as np
@@ -92,6 +93,20 @@ class QuantisingSensors:
         return self.measure(o[0], o[2], F)
 
 
+@dataclass(frozen=True)
+class WireChannel:
+    """One sensor signal on the wire: the value the controller decodes from v (SI) is
+    clamp(round((v − offset) / scale), raw_min, raw_max) · step — round half to even,
+    as Python's ``round`` (the DBC signal's scale and offset; ``step`` the signal scale
+    :class:`~pendhil.can.sensors.SensorModel` multiplies the counts by)."""
+
+    offset: float
+    scale: float
+    raw_min: int
+    raw_max: int
+    step: float
+
+
 class WireSensors:
     """y = [x, θ, F] as the controller decodes it from the bus: the virtual rig's sensor
     quantiser on the DBC (one implementation, :class:`pendhil.can.virtual_rig.SensorModel`)
@@ -101,15 +116,45 @@ class WireSensors:
     active = True
 
     def __init__(self, params: Any) -> None:
-        self._q = WireQuantiser(contract=cast(Any, wire_frames()), params=params)
-        self._A_p = float(params.A_p)
+        self._frames = wire_frames()
+        self._q = WireQuantiser(contract=cast(Any, self._frames), params=params)
+        #: the piston area A_p, m²: the measured F = A_p (p_A − p_B) (N, pressures in Pa)
+        self.A_p = float(params.A_p)
 
     def measure_outputs(self, o: Sequence[float], F: float) -> tuple[float, float, float]:
         """The measured (x, θ, F) from the 9 FMU outputs (F from the quantised pressures;
         the acting force ``F`` itself is not used)."""
         del F
         x, th, pa, pb, _ = self._q.counts(o)  # type: ignore[arg-type]
-        return x, th, self._A_p * (pa - pb)
+        return x, th, self.A_p * (pa - pb)
+
+    def channels(self) -> tuple[WireChannel, WireChannel, WireChannel, WireChannel]:
+        """The channels :meth:`measure_outputs` quantises, in its order: x (m), θ (rad),
+        p_A and p_B (Pa) — the numbers a twin of this sensor model computes with."""
+        q, e, p = self._q, self._frames.encoder, self._frames.pressure
+
+        def channel(frame: Any, name: str, step: float) -> WireChannel:
+            sig = frame.signals[frame.index[name]]
+            return WireChannel(sig.offset, sig.scale, sig.raw_min, sig.raw_max, step)
+
+        return (channel(e, "Position", q.q_x), channel(e, "Angle", q.q_theta),
+                channel(p, "PressureA", q.q_p), channel(p, "PressureB", q.q_p))
+
+
+@dataclass(frozen=True)
+class ForceModel:
+    """How :class:`FmuRig` measures the acting force and reports the applied command.
+
+    ``A_p`` (m²): the acting force is F_a = A_p (p_A − p_B) (N, from the FMU's chamber
+    pressures in Pa); None: F_a is the FMU's force output F (an FMU without pressures).
+    ``applied()`` (``track_force`` only) clamps u to ±``u_max`` (V, the valve range) and
+    gives ±``u_force`` (V, the force-limited command) while |F| ≥ ``f_max`` (N, the force
+    limit less 1e−9 of it) and u pushes further out."""
+
+    A_p: float | None
+    f_max: float
+    u_force: float
+    u_max: float
 
 
 class FmuRig:
@@ -126,14 +171,16 @@ class FmuRig:
         self.tau_dist = 0.0
         self.safe_state = False
         p = plant.params
-        self._f_max = p.force_limit * (1.0 - 1e-9)
-        self._u_force = p.u_force_limit
-        self._u_max = p.u_max
-        if track_force:
-            self.applied = self._applied
         #: the acting force is A_p (p_A − p_B) from the chamber pressures (the FMU's F_a,
         #: equal by construction in both actuators); an FMU without pressures: its F
-        self._A_p = p.A_p if plant.has("p_A") and plant.has("p_B") else None
+        self.force = ForceModel(A_p=p.A_p if plant.has("p_A") and plant.has("p_B") else None,
+                                f_max=p.force_limit * (1.0 - 1e-9), u_force=p.u_force_limit,
+                                u_max=p.u_max)
+        # the per-step paths read them as plain attributes
+        self._A_p, self._f_max = self.force.A_p, self.force.f_max
+        self._u_force, self._u_max = self.force.u_force, self.force.u_max
+        if track_force:
+            self.applied = self._applied
         self._m = Measurement(plant.time, 0.0, 0.0, 0.0, False, None)
         self._inputs = plant.inputs
 
@@ -143,7 +190,7 @@ class FmuRig:
         plant = self.plant
         o = plant.last
         m = self._m
-        m.t = plant._time
+        m.t = plant.time
         a = self._A_p
         F_a = o[4] if a is None else a * (o[6] - o[7])
         if self.sensors is None:

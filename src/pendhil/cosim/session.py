@@ -14,7 +14,7 @@ import logging
 import math
 import time
 from collections import deque
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import TracebackType
@@ -96,6 +96,21 @@ class DelayedRig:
         q = self._queue
         q.append(u)
         self._write(q.popleft())
+
+    @property
+    def pending(self) -> tuple[float, ...]:
+        """The ``cycles`` commands (V) written but not yet applied, oldest first: the next
+        :meth:`write` applies the first. Settable (the same number of commands), for a
+        driver that ran the delay line itself (the native loop)."""
+        return tuple(self._queue)
+
+    @pending.setter
+    def pending(self, commands: Sequence[float]) -> None:
+        if len(commands) != len(self._queue):
+            raise ValueError(f"the delay line holds {len(self._queue)} commands, "
+                             f"got {len(commands)}")
+        self._queue.clear()
+        self._queue.extend(float(u) for u in commands)
 
 
 class SimSession:
@@ -202,7 +217,7 @@ class SimSession:
         ws = [0.0] * size
         fl = [0] * size
         xh: list[Any] | None = [None] * size if built.estimator is not None else None
-        trace = _trace(built, self.exact_samples, xh is not None)
+        trace = self.new_trace()
         base = 0  # the step of rows[0]
 
         def flush(m: int) -> None:
@@ -267,38 +282,42 @@ class SimSession:
                 rec.event(plant.time, "error", "fmu", message)
         loop_s = time.perf_counter() - t_loop
         flush(n - base)
-        return _result(built, trace, status, message, loop_s)
+        return self.result(trace, status, message, loop_s)
 
+    # ---- what either loop fills and returns ---------------------------------------------
+    def new_trace(self) -> BoundedTrace:
+        """An empty bounded trace of this run's per-step columns: ``t`` (s), ``outputs``
+        (the 9 FMU outputs, :data:`OUTPUTS` order), ``u``, ``u_req``, ``w`` (V),
+        ``flags`` and, with an estimator, ``xhat`` (6 states); exact up to
+        ``exact_samples`` steps, measured with the run's metric options."""
+        widths = {"t": 0, "outputs": len(OUTPUTS), "u": 0, "u_req": 0, "w": 0, "flags": 0}
+        if self.built.estimator is not None:
+            widths["xhat"] = 6
+        return BoundedTrace(widths, bound=self.exact_samples,
+                            metrics_options=self.built.metrics, x_column="outputs",
+                            counters={"saturated": _count_saturated})
 
-def _result(built: BuiltRun, trace: BoundedTrace, status: RunStatus, message: str,
-            loop_s: float) -> RunResult:
-    """The RunResult of a run whose every step is in ``trace`` (either loop): views of
-    the trace's arrays, no copies (``X`` is the first six columns of ``outputs``)."""
-    run, gains = built.run, built.gains
-    a = trace.arrays()
-    out = a["outputs"].reshape(-1, len(OUTPUTS))
-    t_arr: NDArray[np.float64] = a["t"].reshape(-1)
-    return RunResult(
-        label=run.label, t=t_arr, X=out[:, :6], u=a["u"].reshape(-1),
-        u_req=a["u_req"].reshape(-1), w=a["w"].reshape(-1),
-        flags=a["flags"].reshape(-1).astype(np.int64, copy=False), outputs=out,
-        xhat=None if "xhat" not in a else a["xhat"].reshape(-1, 6),
-        u_limit=run.u_limit(), status=status, message=message, gains=gains,
-        samples=trace.n, streamed=None if trace.exact or trace.n < 2 else trace.metrics(),
-        saturated_steps=trace.counts["saturated"], loop_s=loop_s)
+    def result(self, trace: BoundedTrace, status: RunStatus, message: str,
+               loop_s: float) -> RunResult:
+        """The RunResult of this run whose every step is in ``trace`` (:meth:`new_trace`,
+        filled by either loop); ``loop_s`` the step loop's wall time (s). Its arrays are
+        views of the trace's, no copies (``X`` is the first six columns of ``outputs``)."""
+        run, gains = self.built.run, self.built.gains
+        a = trace.arrays()
+        out = a["outputs"].reshape(-1, len(OUTPUTS))
+        t_arr: NDArray[np.float64] = a["t"].reshape(-1)
+        return RunResult(
+            label=run.label, t=t_arr, X=out[:, :6], u=a["u"].reshape(-1),
+            u_req=a["u_req"].reshape(-1), w=a["w"].reshape(-1),
+            flags=a["flags"].reshape(-1).astype(np.int64, copy=False), outputs=out,
+            xhat=None if "xhat" not in a else a["xhat"].reshape(-1, 6),
+            u_limit=run.u_limit(), status=status, message=message, gains=gains,
+            samples=trace.n, streamed=None if trace.exact or trace.n < 2 else trace.metrics(),
+            saturated_steps=trace.counts["saturated"], loop_s=loop_s)
 
 
 def _count_saturated(chunk: Any) -> int:
     return int(np.count_nonzero(np.asarray(chunk["flags"], dtype=np.int64) & FLAG_SATURATED))
-
-
-def _trace(built: BuiltRun, exact_samples: int, xhat: bool) -> BoundedTrace:
-    """The bounded trace of one run's per-step columns, measured with its options."""
-    widths = {"t": 0, "outputs": len(OUTPUTS), "u": 0, "u_req": 0, "w": 0, "flags": 0}
-    if xhat:
-        widths["xhat"] = 6
-    return BoundedTrace(widths, bound=exact_samples, metrics_options=built.metrics,
-                        x_column="outputs", counters={"saturated": _count_saturated})
 
 
 def _flush(trace: BoundedTrace, t: NDArray[np.float64], rows: list[Any], us: list[float],

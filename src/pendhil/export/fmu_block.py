@@ -22,8 +22,12 @@ import shutil
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from types import TracebackType
+from typing import TYPE_CHECKING
 
 from ..errors import PendhilError
+
+if TYPE_CHECKING:
+    from ..cosim.fmi2 import Fmi2Calls
 
 STATE_INPUTS = ("x", "x_dot", "theta", "theta_dot", "F", "F_dot")
 
@@ -138,6 +142,14 @@ class ControllerFmu:
             raise ControllerFmuError(f"controller FMU at t={self.t}: {detail}") from None
         self.t += self.ts
         return self._read()
+
+    def calls(self) -> Fmi2Calls:
+        """The instance and its FMI 2.0 functions, for a caller that steps it itself (the
+        native loop; valid until :meth:`close`). Such a caller advances :attr:`t` with
+        its steps; :meth:`period` and it must not step the instance at the same time."""
+        from ..cosim.fmi2 import fmi2_calls
+
+        return fmi2_calls(self._f)
 
     def _read(self) -> float:
         f = self._f

@@ -24,6 +24,7 @@ import math
 import os
 import tempfile
 from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -39,6 +40,26 @@ from .controller import (
 from .fmu_block import ControllerFmu
 
 _TRACKING = 3  # the FMU's antiwindup index of "tracking"
+
+
+@dataclass(frozen=True)
+class FmuBlockState:
+    """The Python side of an :class:`FmuBlock` between two periods: what the next
+    ``fmi2DoStep`` is handed — ``x`` the last finite state (stepped again with ``fault``
+    on a held period), ``u_applied`` (V) with ``track`` (tracking pending), ``reset``
+    (a reset pending) — and what the last one gave: ``u``, ``u_req``, ``w`` (V),
+    ``flags``, the periods ``k``. The FMU instance's own state (its integrator, its time
+    ``fmu.t``) is the instance's, not in here."""
+
+    x: tuple[float, ...]
+    u_applied: float
+    track: bool
+    reset: bool
+    u: float
+    u_req: float
+    w: float
+    flags: int
+    k: int
 
 
 class FmuBlock:
@@ -58,6 +79,26 @@ class FmuBlock:
         self._reset = False
         self.u, self.u_req, self.w, self.flags = fmu.u, fmu.u_req, fmu.w, fmu.flags
         self.k = 0
+
+    @property
+    def tracking(self) -> bool:
+        """Whether the FMU runs tracking anti-windup (else :meth:`track` does nothing)."""
+        return self._tracking
+
+    def state(self) -> FmuBlockState:
+        """The block's side of its state (:class:`FmuBlockState`), for :meth:`resume`."""
+        return FmuBlockState(tuple(self._x), self._u_applied, self._track, self._reset,
+                             self.u, self.u_req, self.w, self.flags, self.k)
+
+    def resume(self, state: FmuBlockState) -> None:
+        """Continue from ``state`` after another caller stepped this block's FMU instance
+        itself (the native loop, through ``fmu.calls()``): the instance is where that
+        caller left it, the next period is the one that caller would step. This does not
+        roll the FMU back: it is a hand-over, not a snapshot."""
+        self._x, self._u_applied = state.x, state.u_applied
+        self._track, self._reset = state.track, state.reset
+        self.u, self.u_req, self.w, self.flags, self.k = (state.u, state.u_req, state.w,
+                                                          state.flags, state.k)
 
     def _period(self, x: Sequence[float], fault: bool) -> float:
         f = self.fmu

@@ -51,7 +51,7 @@ from typing import TYPE_CHECKING, Any
 from ..plant import ENUM_PARAMETERS, PendulumParams
 from . import start_values
 from .check import check_fmu
-from .controller import ControllerDesign, _fmt, design_of, scenario_run, write_controller_fmu
+from .controller import ControllerDesign, design_of, scenario_run, write_controller_fmu
 from .output import ExportError, atomic_output, output_path, write_entry
 from .ssb import (
     BASE_UNITS,
@@ -123,7 +123,7 @@ def ssv(values: dict[str, float | int | bool], name: str = PARAMETER_SET) -> byt
         p = ET.SubElement(params, f"{{{SSV}}}Parameter", name=key)
         kind = ("Boolean" if isinstance(value, bool) else
                 "Integer" if isinstance(value, int) else "Real")
-        ET.SubElement(p, f"{{{SSV}}}{kind}", value=_fmt(value))
+        ET.SubElement(p, f"{{{SSV}}}{kind}", value=start_values.fmt(value))
     return xml_bytes(root)
 
 
@@ -275,11 +275,11 @@ def system_structure(name: str, ts: float, stop_time: float,
                   type="application/x-ssp-signal-dictionary", source=SIGNALS_FILE)
     unit_definitions(root, f"{{{SSD}}}Units", {u for u, _ in BASE_UNITS})
     exp = ET.SubElement(root, f"{{{SSD}}}DefaultExperiment", startTime="0",
-                        stopTime=_fmt(stop_time))
+                        stopTime=start_values.fmt(stop_time))
     ann = ET.SubElement(ET.SubElement(exp, f"{{{SSD}}}Annotations"), f"{{{SSC}}}Annotation",
                         type="com.opensimulationplatform")
     algo = ET.SubElement(ann, f"{{{OSP}}}Algorithm")
-    ET.SubElement(algo, f"{{{OSP}}}FixedStepAlgorithm", baseStepSize=_fmt(ts))
+    ET.SubElement(algo, f"{{{OSP}}}FixedStepAlgorithm", baseStepSize=start_values.fmt(ts))
     return xml_bytes(root)
 
 

@@ -209,6 +209,14 @@ LEGACY_FIELDS: dict[str, dict[str, str]] = {
 }
 TOPIC_BY_NAME: dict[str, TopicSpec] = {s.topic: s for s in TOPICS}
 
+
+def topic_name(topic: str) -> str:
+    """The MCAP topic of a topic given by key (``"plant"`` → ``"/plant/state"``); any
+    other string (a topic name, or one the table does not know) as it is."""
+    spec = TOPIC_BY_KEY.get(topic)
+    return spec.topic if spec else topic
+
+
 EVENTS_TOPIC = "/events"
 LOG_SCHEMA_NAME = "foxglove.Log"
 LOG_LEVELS = {"unknown": 0, "debug": 1, "info": 2, "warning": 3, "error": 4, "fatal": 5}

@@ -57,7 +57,7 @@ def _plant_key(fmu: str | None) -> str:
 def _plant(fmu: str | None) -> FmuPlant | None:
     key = _plant_key(fmu)
     p = _PLANTS.get(key)
-    if p is None or p.failed or getattr(p, "_closed", False):
+    if p is None or p.failed or p.closed:
         return None
     return p
 

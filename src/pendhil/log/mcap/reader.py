@@ -34,7 +34,14 @@ from typing import Any
 import numpy as np
 
 from ..errors import CorruptLogError, LogError, MissingTopicError
-from ..topics import EVENTS_TOPIC, LEGACY_FIELDS, LOG_LEVEL_NAMES, TOPIC_BY_KEY, TOPIC_BY_NAME
+from ..topics import (
+    EVENTS_TOPIC,
+    LEGACY_FIELDS,
+    LOG_LEVEL_NAMES,
+    TOPIC_BY_KEY,
+    TOPIC_BY_NAME,
+    topic_name,
+)
 from .records import MESSAGE_HEAD
 from .ros2msg import renamed, ros2msg_dtype
 from .scan import ScanResult, chunk_bytes, scan
@@ -238,7 +245,7 @@ class Session:
 
     def schema_text(self, topic: str) -> str:
         """The schema of ``topic`` as stored in the file ("" when it has none)."""
-        info = self.topics.get(self._topic_name(topic))
+        info = self.topics.get(topic_name(topic))
         if info is None:
             return ""
         chan = self._sr.channels[info.channel_ids[0]]
@@ -248,23 +255,18 @@ class Session:
     def fields(self, topic: str) -> tuple[str, ...]:
         """The field names of ``topic``'s schema as stored in the file (also for a topic
         without messages); empty for a topic without a fixed-size numeric schema."""
-        dt = self._dtypes.get(self._topic_name(topic))
+        dt = self._dtypes.get(topic_name(topic))
         return tuple(dt.names or ()) if dt is not None else ()
 
     def has(self, topic: str) -> bool:
         """True if the session has at least one message on ``topic`` (name or key)."""
-        info = self.topics.get(self._topic_name(topic))
+        info = self.topics.get(topic_name(topic))
         return info is not None and info.count > 0
 
     # ----------------------------------------------------------------- data
-    @staticmethod
-    def _topic_name(topic: str) -> str:
-        spec = TOPIC_BY_KEY.get(topic)
-        return spec.topic if spec else topic
-
     def load(self, topics: list[str] | None = None) -> None:
         """Read every fixed-size topic in ``topics`` (default all) in one pass over chunks."""
-        names = [self._topic_name(t) for t in (topics or list(self.topics))]
+        names = [topic_name(t) for t in (topics or list(self.topics))]
         want = [n for n in names if n not in self._cache and self._dtypes.get(n) is not None]
         if not want:
             return
@@ -336,7 +338,7 @@ class Session:
 
         Raises :class:`MissingTopicError` naming the topics that exist when it has none.
         """
-        name = self._topic_name(topic)
+        name = topic_name(topic)
         info = self.topics.get(name)
         if info is None or info.count == 0:
             raise MissingTopicError(self._missing(name, info is None))
