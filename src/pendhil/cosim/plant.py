@@ -7,7 +7,8 @@ by calling ``fmi2SetReal``,
 function pointers without ``argtypes``, with value-reference and value arrays built once
 (3.6 µs per step against 13.8 µs through fmpy's ``FMU2Slave`` methods,
 ``benchmarks/cosim_step.py``).
-Used by the co-simulation master (:mod:`.master`) and by the CAN VirtualRig.
+Used by the co-simulation master (:mod:`.master`) and by the CAN VirtualRig; the native
+loop steps the instance itself from :meth:`FmuPlant.step_path`, then :meth:`FmuPlant.stepped`.
 
 Units are SI as in :class:`pendhil.plant.PendulumParams`; inputs ``u`` (V relative to the
 valve neutral), ``F_dist`` (N on the slider), ``tau_dist`` (N·m on the pendulum).
