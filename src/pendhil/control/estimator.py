@@ -20,7 +20,8 @@ e_k = (I − M C) Ad e_{k−1}. The gain M comes from
 * :meth:`Estimator.luenberger` — placement of the eigenvalues of (I − M C) Ad, given as
   continuous poles p (z = e^{p·Ts}).
 
-The design uses numpy/scipy once; :meth:`Estimator.update` runs on plain floats with
+The design uses numpy/scipy once (and is cached, :mod:`pendhil.designcache`: the same
+matrices, bit for bit, without scipy); :meth:`Estimator.update` runs on plain floats with
 precomputed Φ = (I − M C) Ad, Γ = (I − M C) Bd: x̂_k = Φ x̂_{k−1} + Γ u_{k−1} + M y_k.
 An invalid measurement (``m.valid`` False) or a non-finite y gives the prediction only.
 """
@@ -29,17 +30,24 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.linalg import expm, solve_discrete_are
 
 from ..design.discrete import check_ts
 from ..design.errors import UnstablePoleError
 from ..design.poles import check_poles
+from ..designcache import cached
 from ..loop import Measurement
 from ..plant import PendulumParams, linear_model
 from .blocks import ControlConfigError
+
+#: The source the cached designs depend on (:mod:`pendhil.designcache`): this module, the
+#: design package (ts and pole checks) and the plant package (the linear model).
+DESIGN_CODE = (Path(__file__), Path(__file__).parents[1] / "design",
+               Path(__file__).parents[1] / "plant")
 
 #: Generic sensor resolutions (quantisation steps, SI) for an estimator built without
 #: any: a 10 µm linear encoder on the slider, a 2^14-count rotary encoder on the pendulum
@@ -53,6 +61,8 @@ DEFAULT_RESOLUTION = (1e-5, 2.0 * math.pi / 16384, 1.8e-4 * 10e5 / 4096 * math.s
 def discretize(A: ArrayLike, B: ArrayLike, ts: float
                ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Zero-order-hold (Ad, Bd) of ẋ = A x + B u at period ts (matrix exponential)."""
+    from scipy.linalg import expm  # lazy: scipy.linalg costs ≈ 0.1 s to import
+
     A = np.asarray(A, dtype=float)
     B = np.asarray(B, dtype=float).reshape(A.shape[0], -1)
     n, m = B.shape
@@ -129,6 +139,53 @@ def _check_multiplicity(p: NDArray[np.complex128], outputs: int) -> None:
                 f"estimator pole {z:.6g} is repeated {count} times; with {outputs} measured "
                 f"outputs a pole can be placed at most {outputs} times — spread them out "
                 f"(poles {_poles_text(p)})")
+
+
+def _kalman_design(p: PendulumParams, ts: float, t: float, noises: tuple[float, ...],
+                   res: Sequence[float], sig: Sequence[float]) -> dict[str, Any]:
+    """The matrices of :meth:`Estimator.kalman` (its docstring): Ad, Bd, C, the gain M,
+    C_init, Q and R; ``t`` is ``ts`` checked."""
+    from scipy.linalg import solve_discrete_are  # lazy: scipy.linalg costs ≈ 0.1 s
+
+    force_noise, torque_noise, actuator_noise, state_noise = noises
+    A, B, _ = linear_model(p)
+    C = measurement_matrix(p)
+    Ad, Bd = discretize(A, B, t)
+    den = 4.0 * p.m_s + p.m_p
+    g_force = np.array([0, 4.0 / den, 0, -3.0 / (p.L * den), 0, 0])
+    # torque τ on the pendulum (linearised Lagrange equations of the uniform rod on the
+    # free slider): ẍ gains −3τ/(L (4 m_s + m_p)), θ̈ gains
+    # 3τ (m_s + m_p) / (m_p L² (4 m_s + m_p)).
+    g_torque = np.array([0, -3.0 / (p.L * den), 0,
+                         3.0 * (p.m_s + p.m_p) / (p.m_p * p.L**2 * den), 0, 0])
+    g_act = np.array([0, 0, 0, 0, 0, 1.0])
+    Q = (np.outer(g_force, g_force) * force_noise**2
+         + np.outer(g_torque, g_torque) * torque_noise**2
+         + np.outer(g_act, g_act) * actuator_noise**2) * ts
+    Q += np.eye(6) * state_noise
+    R = np.diag([q * q / 12.0 + s * s + 1e-18 for q, s in zip(res, sig, strict=True)])
+    P = solve_discrete_are(Ad.T, C.T, Q, R)  # a-priori covariance
+    M = P @ C.T @ np.linalg.inv(C @ P @ C.T + R)
+    return {"Ad": Ad, "Bd": Bd, "C": C, "M": M, "C_init": linear_model(p)[2], "Q": Q, "R": R}
+
+
+def _luenberger_design(p: PendulumParams, t: float, pl: NDArray[np.complex128]
+                       ) -> dict[str, Any]:
+    """The matrices of :meth:`Estimator.luenberger` (its docstring) for checked poles
+    ``pl`` at the checked period ``t``: Ad, Bd, C, the gain M, C_init."""
+    from scipy.signal import place_poles  # lazy: scipy.signal costs ~0.4 s to import
+
+    A, B, _ = linear_model(p)
+    C = measurement_matrix(p)
+    Ad, Bd = discretize(A, B, t)
+    zp = np.exp(pl * t)
+    # eig((I − M C) Ad) = eig(Ad − M (C Ad)) = eig(Ad^T − (C Ad)^T M^T)
+    try:
+        res = place_poles(Ad.T, (C @ Ad).T, zp)
+    except (ValueError, np.linalg.LinAlgError) as exc:
+        raise EstimatorPoleError(
+            f"estimator poles {_poles_text(pl)}: scipy's place_poles failed: {exc}") from None
+    return {"Ad": Ad, "Bd": Bd, "C": C, "M": res.gain_matrix.T, "C_init": linear_model(p)[2]}
 
 
 class Estimator:
@@ -244,26 +301,13 @@ class Estimator:
         res = _noise_triple("resolution", resolution)
         sig = _noise_triple("noise", noise)
         p = params if params is not None else PendulumParams()
-        A, B, _ = linear_model(p)
-        C = measurement_matrix(p)
-        Ad, Bd = discretize(A, B, _ts(ts))
-        den = 4.0 * p.m_s + p.m_p
-        g_force = np.array([0, 4.0 / den, 0, -3.0 / (p.L * den), 0, 0])
-        # torque τ on the pendulum (linearised Lagrange equations of the uniform rod on
-        # the free slider): ẍ gains −3τ/(L (4 m_s + m_p)), θ̈ gains
-        # 3τ (m_s + m_p) / (m_p L² (4 m_s + m_p)).
-        g_torque = np.array([0, -3.0 / (p.L * den), 0,
-                             3.0 * (p.m_s + p.m_p) / (p.m_p * p.L**2 * den), 0, 0])
-        g_act = np.array([0, 0, 0, 0, 0, 1.0])
-        Q = (np.outer(g_force, g_force) * force_noise**2
-             + np.outer(g_torque, g_torque) * torque_noise**2
-             + np.outer(g_act, g_act) * actuator_noise**2) * ts
-        Q += np.eye(6) * state_noise
-        R = np.diag([q * q / 12.0 + s * s + 1e-18 for q, s in zip(res, sig, strict=True)])
-        P = solve_discrete_are(Ad.T, C.T, Q, R)  # a-priori covariance
-        M = P @ C.T @ np.linalg.inv(C @ P @ C.T + R)
-        est = cls(Ad, Bd, C, M, x0=x0, C_init=linear_model(p)[2])
-        est.Q, est.R = Q, R
+        t = _ts(ts)
+        noises = (force_noise, torque_noise, actuator_noise, state_noise)
+        m = cached("kalman", {"params": p, "ts": ts, "noises": noises, "resolution": res,
+                              "noise": sig},
+                   lambda: _kalman_design(p, ts, t, noises, res, sig), code=DESIGN_CODE)
+        est = cls(m["Ad"], m["Bd"], m["C"], m["M"], x0=x0, C_init=m["C_init"])
+        est.Q, est.R = m["Q"], m["R"]
         return est
 
     @classmethod
@@ -277,8 +321,6 @@ class Estimator:
         subclasses for bad poles (PoleCountError, PoleConjugateError, UnstablePoleError)
         and :class:`EstimatorPoleError` for repeated ones or a failed placement.
         """
-        from scipy.signal import place_poles  # lazy: scipy.signal costs ~0.4 s to import
-
         t = _ts(ts)
         p = params if params is not None else PendulumParams()
         A, B, _ = linear_model(p)
@@ -291,16 +333,9 @@ class Estimator:
                 f"estimator poles {_poles_text(pl)} must all have Re < 0: the estimation "
                 "error would grow") from None
         _check_multiplicity(pl, C.shape[0])
-        Ad, Bd = discretize(A, B, t)
-        zp = np.exp(pl * t)
-        # eig((I − M C) Ad) = eig(Ad − M (C Ad)) = eig(Ad^T − (C Ad)^T M^T)
-        try:
-            res = place_poles(Ad.T, (C @ Ad).T, zp)
-        except (ValueError, np.linalg.LinAlgError) as exc:
-            raise EstimatorPoleError(
-                f"estimator poles {_poles_text(pl)}: scipy's place_poles failed: {exc}") from None
-        M = res.gain_matrix.T
-        est = cls(Ad, Bd, C, M, x0=x0, C_init=linear_model(p)[2])
+        m = cached("luenberger", {"params": p, "ts": t, "poles": pl},
+                   lambda: _luenberger_design(p, t, pl), code=DESIGN_CODE)
+        est = cls(m["Ad"], m["Bd"], m["C"], m["M"], x0=x0, C_init=m["C_init"])
         got = np.log(est.error_poles.astype(complex)) / t
         miss = max(float(np.min(np.abs(got - q))) / abs(q) for q in pl)
         if miss > 1e-3:

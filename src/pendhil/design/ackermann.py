@@ -15,9 +15,9 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import scipy.linalg as sla
 from numpy.typing import ArrayLike, NDArray
 
+from ..designcache import cached
 from .accuracy import PoleAccuracy, assess, check_loop
 from .canonical import (
     CONTROLLABILITY_MARGIN,
@@ -32,6 +32,7 @@ from .discrete import delta_model, delta_poles, zoh
 from .loops import eig, loop_poles, match_poles
 from .poles import check_poles, desired_polynomial, poly_error
 from .sensitivity import DECIMALS, PERTURBATIONS, sensitivity_report
+from .statepi import DESIGN_CODE
 
 FloatArray = NDArray[np.float64]
 ComplexArray = NDArray[np.complex128]
@@ -108,11 +109,28 @@ def ackermann_design(
     :func:`~.statepi.statepi_gains`: the loop is stable when the requested poles are, and
     its poles are within the tolerance of :mod:`.accuracy`. Raises the same named
     :class:`~.errors.DesignError` subclasses (UnstableDesignError, InaccurateDesignError
-    — a warning with ``allow_inaccurate`` — among them).
+    — a warning with ``allow_inaccurate`` — among them). Cached like
+    :func:`~.statepi.statepi_gains` (:mod:`pendhil.designcache`).
     """
     A_, b = as_system(A, B)
     n = b.size
     p = check_poles(np.asarray(poles), n, allow_unstable=allow_unstable)
+
+    def design() -> AckermannResult:
+        return _design(A_, b, p, ts, margin, allow_inaccurate, sensitivity, decimals,
+                       perturbations)
+
+    if sensitivity or allow_inaccurate:
+        return design()
+    return cached("ackermann", {"A": A_, "b": b, "poles": p, "ts": ts, "margin": margin},
+                  design, code=DESIGN_CODE, types=(AckermannResult, PoleAccuracy))
+
+
+def _design(A_: FloatArray, b: FloatArray, p: ComplexArray, ts: float | None, margin: float,
+            allow_inaccurate: bool, sensitivity: bool, decimals: tuple[int, ...],
+            perturbations: tuple[float, ...]) -> AckermannResult:
+    """:func:`ackermann_design` on checked inputs (its docstring)."""
+    n = b.size
     if ts is None:
         Ao, bo, mu = A_, b, p
     else:
@@ -124,6 +142,8 @@ def ackermann_design(
     a = characteristic_polynomial(As)
     al = desired_polynomial(mu / w)
     G = frobenius_inverse_basis(As, bs, a)
+    import scipy.linalg as sla  # lazy: scipy.linalg costs ≈ 0.1 s to import
+
     K = np.asarray(sla.solve(G.T, al[:n] - a[:n]), dtype=float)
     achieved = loop_poles(A_, b, -K, None, ts)
     accuracy = assess(A_, b, -K, None, ts, p, achieved)

@@ -15,7 +15,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg as sla
 from numpy.typing import ArrayLike, NDArray
 
 from .errors import NotSingleInputError, ShapeError, UncontrollableError
@@ -152,6 +151,8 @@ class Frobenius:
 
 def frobenius(A: ArrayLike, B: ArrayLike, margin: float = CONTROLLABILITY_MARGIN) -> Frobenius:
     """The transformation T and the canonical form (eqs. 9–13) of a controllable (A, B)."""
+    import scipy.linalg as sla  # lazy: scipy.linalg costs ≈ 0.1 s to import
+
     A_, b = as_system(A, B)
     check_controllable(A_, b, margin)
     n = b.size

@@ -10,7 +10,6 @@ z-domain (Ad, Bd) does not: its controllability matrix is near-singular for smal
 from __future__ import annotations
 
 import numpy as np
-import scipy.linalg as sla
 from numpy.typing import NDArray
 
 from .errors import DesignError
@@ -49,6 +48,8 @@ def delta_poles(poles: NDArray[np.complex128], ts: float) -> NDArray[np.complex1
 
 
 def _expm_and_integral(A: FloatArray, ts: float) -> tuple[FloatArray, FloatArray]:
+    import scipy.linalg as sla  # lazy: scipy.linalg costs ≈ 0.1 s to import
+
     n = A.shape[0]
     M = np.zeros((2 * n, 2 * n))
     M[:n, :n] = A * ts

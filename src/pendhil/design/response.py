@@ -13,7 +13,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg as sla
 from numpy.typing import ArrayLike, NDArray
 
 from .canonical import as_system
@@ -38,6 +37,8 @@ def _simulate(M: FloatArray, Bd: FloatArray, z0: FloatArray, t_end: float, dt: f
               jumps: Sequence[tuple[float, int, float]],
               input_disturbance: tuple[float, float] | None) -> tuple[FloatArray, FloatArray]:
     """Exact samples of z' = M z (+ Bd·d after t_d) on the grid k·dt, with jumps."""
+    import scipy.linalg as sla  # lazy: scipy.linalg costs ≈ 0.1 s to import
+
     m = M.shape[0]
     steps = int(round(t_end / dt))
     # one exponential of [[M, Bd], [0, 0]] gives the step map and the input integral

@@ -28,12 +28,13 @@ ZOH plant has z-poles e^(p·ts).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
-import scipy.linalg as sla
 from numpy.typing import ArrayLike, NDArray
 
+from ..designcache import cached
 from .accuracy import PoleAccuracy, assess, check_loop
 from .canonical import (
     CONTROLLABILITY_MARGIN,
@@ -59,6 +60,9 @@ from .sensitivity import DECIMALS, PERTURBATIONS, sensitivity_report
 
 FloatArray = NDArray[np.float64]
 ComplexArray = NDArray[np.complex128]
+
+#: The source the cached designs depend on (:mod:`pendhil.designcache`): this package.
+DESIGN_CODE = (Path(__file__).parent,)
 
 MEMBERS_HELP = '"paper" (eq. 19), "integrate:N" (KI ∝ e_N, 0-based state index), "min-norm"'
 
@@ -147,6 +151,8 @@ def _solve_linear(
     L is the linear part of eq. (21): L0 = −k̄1, Lj = −k̃j − k̄(j+1), Ln = −k̃n, with
     k̃ = Kp_s G and k̄ = KI_s G. ``kt_fixed`` are the paper member's k̃1…k̃(n−1).
     """
+    import scipy.linalg as sla  # lazy: scipy.linalg costs ≈ 0.1 s to import
+
     n = G.shape[0]
     if kind == "paper":  # eq. (19): k̃j fixed, the rest follows
         kt = np.r_[kt_fixed, -rhs[n]]
@@ -276,11 +282,30 @@ def statepi_gains(
     :func:`.canonical.check_controllable`), DesignError for an unknown member,
     UnstableDesignError (the returned loop is unstable), InaccurateDesignError (the poles
     are missed; with ``allow_inaccurate`` an InaccurateDesignWarning instead).
+
+    A design without ``sensitivity`` and ``allow_inaccurate`` (which warns) is cached
+    (:mod:`pendhil.designcache`: the same result, bit for bit, without LAPACK).
     """
     A_, b = as_system(A, B)
     n = b.size
     p = check_poles(np.asarray(poles), n + 1, allow_unstable=allow_unstable)
     parse_member(member, n)
+
+    def design() -> StatePIResult:
+        return _design(A_, b, p, member, ts, margin, allow_inaccurate,
+                       sensitivity, decimals, perturbations)
+
+    if sensitivity or allow_inaccurate:
+        return design()
+    return cached("statepi", {"A": A_, "b": b, "poles": p, "member": member, "ts": ts,
+                              "margin": margin}, design,
+                  code=DESIGN_CODE, types=(StatePIResult, PoleAccuracy))
+
+
+def _design(A_: FloatArray, b: FloatArray, p: ComplexArray, member: str, ts: float | None,
+            margin: float, allow_inaccurate: bool, sensitivity: bool,
+            decimals: tuple[int, ...], perturbations: tuple[float, ...]) -> StatePIResult:
+    """:func:`statepi_gains` on checked inputs (its docstring)."""
     if ts is None:
         Ao, bo, mu = A_, b, p
     else:
