@@ -11,12 +11,13 @@ of the code that computes it (every ``.py`` file the caller names), pendhil's ve
 numpy's version and git revision, scipy's ``version.py`` (read, not imported), Python's
 version and the machine. Value: the result as a tree (dataclasses, dicts, tuples, lists,
 Python scalars, numpy scalars and arrays), every number stored by its bytes, so a result
-read back is the computed one bit for bit (dtype, shape and memory order included). A
+read back is the computed one bit for bit (dtype, shape, C or Fortran order kept). A
 miss computes, writes (a temporary file renamed into place: readers never see half a
 file) and returns the result as read back from its encoding — the same objects a hit
-returns. A file that is unreadable, truncated, corrupt (its payload digest), of another
-format or for another key is ignored and replaced. The directory keeps at most
-:data:`MAX_FILES` entries (the oldest go first); deleting it is always safe.
+returns; a computation that warns is not stored. A file that is unreadable, truncated,
+corrupt (its payload digest), of another format or for another key is ignored and
+replaced. The directory keeps at most :data:`MAX_FILES` entries (the oldest go first);
+deleting it is always safe.
 
 Memory first: a process keeps the encoded entries it read or wrote (at most
 :data:`MEMORY_ENTRIES`), so repeated designs (a sweep worker) touch the disk once.
@@ -36,6 +37,7 @@ import os
 import struct
 import sys
 import tempfile
+import warnings
 from collections import OrderedDict
 from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
@@ -277,12 +279,19 @@ def _remember(digest: str, entry: tuple[bytes, bytes]) -> None:
         _memory.popitem(last=False)
 
 
+def forget() -> None:
+    """Empty this process's memory of entries (the files stay)."""
+    _memory.clear()
+
+
 def cached(kind: str, inputs: Mapping[str, Any], compute: Callable[[], T], *,
            code: Iterable[str | Path], types: Iterable[type] = ()) -> T:
     """``compute()``'s result for ``inputs``, from memory, from the disk, or computed now
     (and stored). ``kind`` names the design (a file-name prefix), ``code`` the source
     files or folders that compute it, ``types`` the dataclasses the result may contain.
-    What ``compute`` raises propagates and nothing is stored."""
+    What ``compute`` raises propagates and nothing is stored; a result whose computation
+    warned is returned as computed (the warnings passed on) and not stored, so the warning
+    comes again next time."""
     if not enabled():
         return compute()
     digest = key(kind, inputs, code)
@@ -302,7 +311,13 @@ def cached(kind: str, inputs: Mapping[str, Any], compute: Callable[[], T], *,
             else:
                 _remember(digest, got)
                 return value  # type: ignore[no-any-return]
-        tree, payload = encode(compute())
+        with warnings.catch_warnings(record=True) as caught:
+            value = compute()
+        for w in caught:  # shown as if not caught; a design that warns is not stored
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno, source=w.source)
+        if caught:
+            return value
+        tree, payload = encode(value)
         _write(file, _pack(digest, tree, payload))
         hit = (tree, payload)
         _remember(digest, hit)
@@ -310,4 +325,4 @@ def cached(kind: str, inputs: Mapping[str, Any], compute: Callable[[], T], *,
 
 
 __all__ = ["MAX_FILES", "MEMORY_ENTRIES", "NO_CACHE_ENV", "cached", "decode", "directory",
-           "enabled", "encode", "key", "prune"]
+           "enabled", "encode", "forget", "key", "prune"]
