@@ -31,7 +31,7 @@ from ..plant import (
     linear_model,
 )
 from .checks import ScenarioError
-from .spec import Disturbance, RunSpec, Scenario
+from .runspec import Disturbance, RunSpec, Scenario
 from .wire import wire_resolution
 
 #: Times closer than this (s) count as the same instant when a disturbance edge is

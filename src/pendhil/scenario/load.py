@@ -8,7 +8,8 @@ from importlib import resources
 from pathlib import Path
 
 from .checks import ScenarioError
-from .spec import Scenario, parse_scenario
+from .runspec import Scenario
+from .spec import parse_scenario
 
 #: The scenario ``pendhil sim`` runs without ``--scenario``.
 DEFAULT_SCENARIO = "default"
