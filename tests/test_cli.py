@@ -43,7 +43,7 @@ from pathlib import Path  # noqa: E402
 
 import pytest  # noqa: E402
 
-from helpers.cli import run_cli  # noqa: E402
+from helpers.cli import cli_cmd, cli_env, run_cli  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -77,6 +77,44 @@ def test_no_progress_bar_off_a_terminal_and_none_with_quiet(tmp_path):
         r = run_cli(*extra, "sim", "--scenario", str(short), "--no-log", "--no-plot")
         assert r.returncode == 0, r.stderr
         assert "step/s" not in r.stderr and "\r" not in r.stderr, r.stderr  # no tqdm bar
+
+
+def test_a_progress_bar_on_a_terminal(tmp_path):
+    """On a terminal stderr the run shows tqdm's bar (off one it imports no tqdm at all:
+    tests/test_designcache.py)."""
+    import fcntl
+    import pty
+    import struct
+    import termios
+
+    text = (resources.files("pendhil.scenario") / "scenarios" / "default.toml").read_text()
+    short = tmp_path / "short.toml"
+    short.write_text(text.replace("duration = 8.0", "duration = 0.3", 1).replace(
+        "t = 4.0", "t = 0.1", 1))
+    leader, follower = pty.openpty()
+    # 24 rows, 100 columns: a terminal of no width gets an empty bar
+    fcntl.ioctl(follower, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 100, 0, 0))
+    try:
+        r = subprocess.run(cli_cmd("sim", "--scenario", str(short), "--no-log", "--no-plot"),
+                           stdout=subprocess.PIPE, stderr=follower, env=cli_env(),
+                           timeout=300, check=False)
+        os.close(follower)
+        follower = -1
+        seen = b""
+        while True:
+            try:
+                chunk = os.read(leader, 65536)
+            except OSError:  # the terminal closed
+                break
+            if not chunk:
+                break
+            seen += chunk
+    finally:
+        os.close(leader)
+        if follower >= 0:
+            os.close(follower)
+    assert r.returncode == 0
+    assert b"default:   0%|" in seen and b"/300 [" in seen and b"step/s]" in seen, seen
 
 
 def test_shell_completion_completes_commands_and_options(tmp_path):

@@ -225,21 +225,22 @@ def _cache_without_designs(tmp_path: Path) -> Path:
 _SIM = ("import sys\n"
         "from pendhil.cli import main\n"
         "rc = main(['sim', '--json', '--no-log', '--no-plot'])\n"
-        "print(json.dumps({'scipy': 'scipy' in sys.modules}), file=sys.stderr)\n")
+        "print(json.dumps([m in sys.modules for m in ('scipy', 'tqdm')]), file=sys.stderr)\n")
 
 
-def _sim(home: Path, **env: str) -> tuple[Any, bool]:
-    """(the JSON of `pendhil sim --json --no-log --no-plot`, whether it imported scipy)."""
+def _sim(home: Path, **env: str) -> tuple[Any, list[bool]]:
+    """(the JSON of `pendhil sim --json --no-log --no-plot`, whether it imported scipy,
+    whether tqdm — off a terminal there is no progress bar to show)."""
     run_env = {**os.environ, "PYTHONPATH": str(SRC), "XDG_CACHE_HOME": str(home)}
     run_env.pop(designcache.NO_CACHE_ENV, None)
     run_env.update(env)
     p = subprocess.run([sys.executable, "-c", "import json\n" + _SIM], env=run_env,
                        capture_output=True, text=True, timeout=300, check=True)
-    return json.loads(p.stdout), json.loads(p.stderr.strip().splitlines()[-1])["scipy"]
+    return json.loads(p.stdout), json.loads(p.stderr.strip().splitlines()[-1])
 
 
 @pytest.mark.slow
-def test_a_warm_sim_gives_the_cold_runs_json_without_scipy(tmp_path: Path) -> None:
+def test_a_warm_sim_gives_the_cold_runs_json_without_scipy_or_tqdm(tmp_path: Path) -> None:
     home = _cache_without_designs(tmp_path)
     designs = home / cache_dir().relative_to(cache_dir().parents[1]) / "designs"
     off, off_scipy = _sim(home, **{designcache.NO_CACHE_ENV: "1"})
@@ -247,6 +248,7 @@ def test_a_warm_sim_gives_the_cold_runs_json_without_scipy(tmp_path: Path) -> No
     cold, cold_scipy = _sim(home)
     assert sorted(p.name.split("-")[0] for p in designs.iterdir()) == ["kalman", "statepi"]
     warm, warm_scipy = _sim(home)
-    assert (off_scipy, cold_scipy, warm_scipy) == (True, True, False)
+    assert (off_scipy, cold_scipy, warm_scipy) == ([True, False], [True, False],
+                                                   [False, False])
     assert off == cold == warm
     assert off["runs"][0]["status"] == "ok"

@@ -166,12 +166,11 @@ def test_list_wraps_descriptions_at_word_boundaries(capsys):
 def test_ctrl_c_keeps_the_recorded_session_and_names_it(tmp_path, capsys, monkeypatch):
     """Ctrl-C in the middle of a run: exit 130, the session up to the interrupt is saved
     as a complete file with status "interrupted" and the reason, and stderr names it."""
-    import tqdm
-
+    from pendhil.commands.sim import StepCount
     from pendhil.log import open_session
 
     calls = {"n": 0}
-    real_update = tqdm.tqdm.update
+    real_update = StepCount.update  # the progress off a terminal (pytest's stderr)
 
     def update(self, n=1):
         calls["n"] += 1
@@ -179,7 +178,7 @@ def test_ctrl_c_keeps_the_recorded_session_and_names_it(tmp_path, capsys, monkey
             raise KeyboardInterrupt
         return real_update(self, n)
 
-    monkeypatch.setattr(tqdm.tqdm, "update", update)
+    monkeypatch.setattr(StepCount, "update", update)
     rc = main(["sim", "--out", str(tmp_path), "--no-plot"])
     assert rc == 130
     err = capsys.readouterr().err

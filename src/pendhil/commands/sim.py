@@ -179,11 +179,40 @@ def run(args: argparse.Namespace) -> int:
     return status
 
 
-def _run_scenario(scenario: Any, args: argparse.Namespace, out_dir: Path) -> list[Any]:
-    """Every run of the scenario, with a progress bar on stderr."""
-    import contextlib
+class StepCount:
+    """A run's progress counted, not shown: what stands in for tqdm's bar off a terminal
+    and with ``--quiet`` (where the CLI disables tqdm anyway), so that tqdm, ≈ 10 ms to
+    import, is imported only to show a bar. ``n`` steps so far."""
 
+    def __init__(self) -> None:
+        self.n = 0
+
+    def update(self, n: int = 1) -> None:
+        """n more steps done."""
+        self.n += n
+
+    def __enter__(self) -> StepCount:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        return None
+
+
+def _progress(total: int, desc: str, args: argparse.Namespace) -> Any:
+    """tqdm's bar on stderr when it is a terminal (and not ``--quiet``), else a
+    :class:`StepCount`; either is a context manager with ``update(n)``."""
+    if getattr(args, "quiet", False) or getattr(args, "sub_quiet", False) or \
+            not sys.stderr.isatty():
+        return StepCount()
     from tqdm import tqdm
+
+    return tqdm(total=total, file=sys.stderr, unit="step", unit_scale=True, desc=desc,
+                leave=False, mininterval=0.25)
+
+
+def _run_scenario(scenario: Any, args: argparse.Namespace, out_dir: Path) -> list[Any]:
+    """Every run of the scenario, with a progress bar on stderr (a terminal's)."""
+    import contextlib
 
     from ..cosim.master import map_fmu, prepare, run_plan
 
@@ -199,9 +228,7 @@ def _run_scenario(scenario: Any, args: argparse.Namespace, out_dir: Path) -> lis
     total = scenario.steps * len(scenario.runs)
     if not (args.no_log and args.no_plot):
         _check_out_dir(out_dir)
-    with tqdm(total=total, file=sys.stderr, unit="step", unit_scale=True,
-              desc=scenario.name, leave=False, mininterval=0.25) as bar, \
-            planned as plan:
+    with _progress(total, scenario.name, args) as bar, planned as plan:
         return run_plan(plan, out_dir=out_dir, record=not args.no_log,
                         progress=bar.update, loop=getattr(args, "loop", "native"))
 
