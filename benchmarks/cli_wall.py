@@ -14,7 +14,13 @@ loaded machine inflates less than the wall time, and the ratios bare ÷ floor an
 full ÷ floor of both medians (issue 19's start-up target: bare within 4× of the floor).
 ``--json`` prints one document.
 
+``--compare DIR``: also (before) the bare run of the pendhil in the source tree DIR (e.g. an
+older commit exported with ``git archive``), interleaved with the others; then the bare
+runs of both trees start alike, ``python -c`` importing ``pendhil.cli`` from its src/ with
+the editable install's import hook removed (instead of the console script).
+
     .venv/bin/python benchmarks/cli_wall.py [--repeats 5] [--scenario default] [--json]
+                                            [--compare DIR]
 """
 
 from __future__ import annotations
@@ -37,6 +43,23 @@ def _pendhil() -> list[str]:
     return [str(exe)] if exe.is_file() else [sys.executable, "-m", "pendhil"]
 
 
+_LAUNCH = """
+import sys
+sys.meta_path[:] = [f for f in sys.meta_path if 'editable' not in repr(f).lower()
+                    and 'skbc' not in repr(f).lower()]
+sys.path.insert(0, {src!r})
+from pendhil.cli import main
+import pendhil
+assert pendhil.__file__.startswith({src!r}), pendhil.__file__
+sys.exit(main(sys.argv[1:]))
+"""
+
+
+def _from_tree(src: Path) -> list[str]:
+    """The command line of ``pendhil`` imported from the source tree ``src`` (its src/)."""
+    return [sys.executable, "-c", _LAUNCH.format(src=str(src.resolve() / "src"))]
+
+
 def _time(cmd: list[str]) -> tuple[float, float]:
     """(wall s, user+sys CPU s) of one run of cmd, which must exit 0."""
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -53,15 +76,22 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--scenario", default="default")
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--compare", type=Path, metavar="DIR",
+                    help="also the bare run of the pendhil source tree DIR (before)")
     args = ap.parse_args()
     out = tempfile.mkdtemp(prefix="pendhil-cli-wall-")
+    me = _from_tree(Path(__file__).resolve().parents[1]) if args.compare else _pendhil()
+    bare = ["sim", "--scenario", args.scenario, "--no-log", "--no-plot"]
     cmds = {
         "floor": [sys.executable, "-c", "import numpy"],
-        "bare": [*_pendhil(), "sim", "--scenario", args.scenario, "--no-log", "--no-plot"],
-        "full": [*_pendhil(), "sim", "--scenario", args.scenario, "--out", out],
+        **({"before": [*_from_tree(args.compare), *bare]} if args.compare else {}),
+        "bare": [*me, *bare],
+        "full": [*me, "sim", "--scenario", args.scenario, "--out", out],
     }
+    load0 = os.getloadavg()[0]
     try:
-        _time(cmds["bare"])  # warm the page cache and Python's bytecode cache
+        for cmd in cmds.values():  # the page cache, Python's bytecode cache, each tree's
+            _time(cmd)             # FMUs and designs
         samples: dict[str, list[tuple[float, float]]] = {k: [] for k in cmds}
         for _ in range(args.repeats):
             for name, cmd in cmds.items():
@@ -72,11 +102,14 @@ def main() -> None:
         "repeats": args.repeats,
         "scenario": args.scenario,
         "cores": os.cpu_count(),
-        "load_1min": os.getloadavg()[0],
+        "load_1min": load0,
         **{f"{k}_wall_s": statistics.median(w for w, _ in v) for k, v in samples.items()},
         **{f"{k}_cpu_s": statistics.median(c for _, c in v) for k, v in samples.items()},
     }
-    for k in ("bare", "full"):
+    doc["bytecode_written"] = not sys.flags.dont_write_bytecode
+    if args.compare:
+        doc["before_tree"] = str(args.compare)
+    for k in [k for k in cmds if k != "floor"]:
         for what in ("wall", "cpu"):
             doc[f"{k}_over_floor_{what}"] = doc[f"{k}_{what}_s"] / doc[f"floor_{what}_s"]
     doc["load_1min_after"] = os.getloadavg()[0]
@@ -88,7 +121,8 @@ def main() -> None:
                                          f"cpu {doc[f'{k}_over_floor_cpu']:.2f})")
         print(f"{k:6s} wall {doc[f'{k}_wall_s']:.3f} s  cpu {doc[f'{k}_cpu_s']:.3f} s{ratio}")
     print(f"(median of {args.repeats}; load {doc['load_1min']:.2f} -> "
-          f"{doc['load_1min_after']:.2f} on {doc['cores']} cores)")
+          f"{doc['load_1min_after']:.2f} on {doc['cores']} cores; bytecode "
+          f"{'written' if doc['bytecode_written'] else 'not written (PYTHONDONTWRITEBYTECODE)'})")
 
 
 if __name__ == "__main__":

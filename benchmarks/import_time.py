@@ -14,9 +14,11 @@ instead of the installed one.
 each, their ratios, and the median import time (µs, cumulative, as ``-X importtime``
 counts it: its own overhead included) of every top-level package the sim imports,
 largest first — which imports the start-up spends its time on. The installed pendhil
-(``PYTHONPATH`` decides which source tree).
+(``PYTHONPATH`` decides which source tree), or with ``--src DIR`` the one of that source
+directory (``pendhil.cli`` imported from it by ``python -c``, the editable install's import
+hook removed).
 
-    .venv/bin/python benchmarks/import_time.py --sim [--runs 7] [--top 12] [--json]
+    .venv/bin/python benchmarks/import_time.py --sim [--runs 7] [--top 12] [--json] [--src DIR]
 """
 
 from __future__ import annotations
@@ -93,10 +95,24 @@ def _top_level(stderr: str) -> dict[str, int]:
     return out
 
 
-def sim_startup(runs: int, top: int) -> dict[str, object]:
+_LAUNCH = """
+import sys
+sys.meta_path[:] = [f for f in sys.meta_path if 'editable' not in repr(f).lower()
+                    and 'skbc' not in repr(f).lower()]
+sys.path.insert(0, {src!r})
+from pendhil.cli import main
+import pendhil
+assert pendhil.__file__.startswith({src!r}), pendhil.__file__
+sys.exit(main(sys.argv[1:]))
+"""
+
+
+def sim_startup(runs: int, top: int, src: str = "") -> dict[str, object]:
     """See ``--sim`` in the module doc."""
+    start = (["-c", _LAUNCH.format(src=os.path.abspath(src))] if src
+             else ["-m", "pendhil"])
     cmds = {"floor": [sys.executable, "-X", "importtime", "-c", "import numpy"],
-            "sim": [sys.executable, "-X", "importtime", "-m", "pendhil", "sim", "--no-log",
+            "sim": [sys.executable, "-X", "importtime", *start, "sim", "--no-log",
                     "--no-plot"]}
     _timed(cmds["sim"])  # the bytecode and page caches, the wire snapshot, the FMU build
     load0 = os.getloadavg()[0]
@@ -106,7 +122,8 @@ def sim_startup(runs: int, top: int) -> dict[str, object]:
             wall, cpu, err = _timed(cmd)
             got[k].append((wall, cpu, _top_level(err)))
     doc: dict[str, object] = {"runs": runs, "load_1min_before": load0,
-                              "load_1min_after": os.getloadavg()[0]}
+                              "load_1min_after": os.getloadavg()[0], "src": src or "installed",
+                              "bytecode_written": not sys.flags.dont_write_bytecode}
     for k, v in got.items():
         doc[f"{k}_wall_s"] = statistics.median(w for w, _, _ in v)
         doc[f"{k}_cpu_s"] = statistics.median(c for _, c, _ in v)
@@ -128,7 +145,7 @@ def main() -> None:
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
     if args.sim:
-        doc = sim_startup(args.runs, args.top)
+        doc = sim_startup(args.runs, args.top, args.src)
         if args.json:
             print(json.dumps(doc, indent=2))
             return
@@ -136,7 +153,8 @@ def main() -> None:
               f"{doc['sim_cpu_s']:.3f} s; import numpy: wall {doc['floor_wall_s']:.3f} s, "
               f"cpu {doc['floor_cpu_s']:.3f} s; ratio wall {doc['ratio_wall']:.2f}, cpu "
               f"{doc['ratio_cpu']:.2f} (medians of {args.runs}, -X importtime on; load "
-              f"{doc['load_1min_before']:.2f} -> {doc['load_1min_after']:.2f})")
+              f"{doc['load_1min_before']:.2f} -> {doc['load_1min_after']:.2f}; "
+              f"{doc['src']}; bytecode {'written' if doc['bytecode_written'] else 'not written'})")
         for pkg, us in doc["imports_us"].items():  # type: ignore[attr-defined]
             print(f"  {pkg:24s} {us / 1e3:8.1f} ms")
         return
