@@ -37,6 +37,7 @@ import os
 import struct
 import sys
 import tempfile
+import threading
 import warnings
 from collections import OrderedDict
 from collections.abc import Callable, Iterable, Mapping
@@ -61,6 +62,7 @@ PRUNE_EVERY = 100
 MAGIC = b"PENDHIL-DESIGN-CACHE 1\n"
 
 _memory: OrderedDict[str, tuple[bytes, bytes]] = OrderedDict()
+_memory_lock = threading.Lock()
 _writes = 0
 
 
@@ -273,15 +275,17 @@ def prune(folder: Path, keep: int = MAX_FILES) -> int:
 
 
 def _remember(digest: str, entry: tuple[bytes, bytes]) -> None:
-    _memory[digest] = entry
-    _memory.move_to_end(digest)
-    while len(_memory) > MEMORY_ENTRIES:
-        _memory.popitem(last=False)
+    with _memory_lock:
+        _memory[digest] = entry
+        _memory.move_to_end(digest)
+        while len(_memory) > MEMORY_ENTRIES:
+            _memory.popitem(last=False)
 
 
 def forget() -> None:
     """Empty this process's memory of entries (the files stay)."""
-    _memory.clear()
+    with _memory_lock:
+        _memory.clear()
 
 
 def cached(kind: str, inputs: Mapping[str, Any], compute: Callable[[], T], *,
