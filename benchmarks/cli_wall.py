@@ -26,6 +26,7 @@ the editable install's import hook removed (instead of the console script).
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import json
 import os
 import resource
@@ -58,6 +59,13 @@ sys.exit(main(sys.argv[1:]))
 def _from_tree(src: Path) -> list[str]:
     """The command line of ``pendhil`` imported from the source tree ``src`` (its src/)."""
     return [sys.executable, "-c", _LAUNCH.format(src=str(src.resolve() / "src"))]
+
+
+def _pyc_present(tree: Path) -> bool:
+    """Whether the tree's ``pendhil/cli.py`` has its bytecode cached (where a process that
+    may not write bytecode, PYTHONDONTWRITEBYTECODE, still reads it)."""
+    return Path(importlib.util.cache_from_source(str(tree / "src" / "pendhil" / "cli.py"))
+                ).is_file()
 
 
 def _time(cmd: list[str]) -> tuple[float, float]:
@@ -107,6 +115,7 @@ def main() -> None:
         **{f"{k}_cpu_s": statistics.median(c for _, c in v) for k, v in samples.items()},
     }
     doc["bytecode_written"] = not sys.flags.dont_write_bytecode
+    doc["pyc_present"] = _pyc_present(Path(__file__).resolve().parents[1])
     if args.compare:
         doc["before_tree"] = str(args.compare)
     for k in [k for k in cmds if k != "floor"]:
@@ -122,7 +131,8 @@ def main() -> None:
         print(f"{k:6s} wall {doc[f'{k}_wall_s']:.3f} s  cpu {doc[f'{k}_cpu_s']:.3f} s{ratio}")
     print(f"(median of {args.repeats}; load {doc['load_1min']:.2f} -> "
           f"{doc['load_1min_after']:.2f} on {doc['cores']} cores; bytecode "
-          f"{'written' if doc['bytecode_written'] else 'not written (PYTHONDONTWRITEBYTECODE)'})")
+          f"{'written' if doc['bytecode_written'] else 'not written (PYTHONDONTWRITEBYTECODE)'}"
+          f", {'present' if doc['pyc_present'] else 'absent'})")
 
 
 if __name__ == "__main__":

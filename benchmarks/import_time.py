@@ -107,6 +107,23 @@ sys.exit(main(sys.argv[1:]))
 """
 
 
+def _pyc_present(src: str) -> bool:
+    """Whether pendhil's ``cli.py`` (of ``src``, else of the package found) has its bytecode
+    cached: a process that may not write bytecode (PYTHONDONTWRITEBYTECODE) still reads
+    it, else it compiles every module on every start."""
+    import importlib.util
+    from pathlib import Path
+
+    if src:
+        cli = Path(src) / "pendhil" / "cli.py"
+    else:
+        spec = importlib.util.find_spec("pendhil")
+        if spec is None or spec.origin is None:
+            return False
+        cli = Path(spec.origin).with_name("cli.py")
+    return Path(importlib.util.cache_from_source(str(cli))).is_file()
+
+
 def sim_startup(runs: int, top: int, src: str = "") -> dict[str, object]:
     """See ``--sim`` in the module doc."""
     start = (["-c", _LAUNCH.format(src=os.path.abspath(src))] if src
@@ -123,7 +140,8 @@ def sim_startup(runs: int, top: int, src: str = "") -> dict[str, object]:
             got[k].append((wall, cpu, _top_level(err)))
     doc: dict[str, object] = {"runs": runs, "load_1min_before": load0,
                               "load_1min_after": os.getloadavg()[0], "src": src or "installed",
-                              "bytecode_written": not sys.flags.dont_write_bytecode}
+                              "bytecode_written": not sys.flags.dont_write_bytecode,
+                              "pyc_present": _pyc_present(src)}
     for k, v in got.items():
         doc[f"{k}_wall_s"] = statistics.median(w for w, _, _ in v)
         doc[f"{k}_cpu_s"] = statistics.median(c for _, c, _ in v)
@@ -154,7 +172,8 @@ def main() -> None:
               f"cpu {doc['floor_cpu_s']:.3f} s; ratio wall {doc['ratio_wall']:.2f}, cpu "
               f"{doc['ratio_cpu']:.2f} (medians of {args.runs}, -X importtime on; load "
               f"{doc['load_1min_before']:.2f} -> {doc['load_1min_after']:.2f}; "
-              f"{doc['src']}; bytecode {'written' if doc['bytecode_written'] else 'not written'})")
+              f"{doc['src']}; bytecode {'written' if doc['bytecode_written'] else 'not written'}, "
+              f"{'present' if doc['pyc_present'] else 'absent'})")
         for pkg, us in doc["imports_us"].items():  # type: ignore[attr-defined]
             print(f"  {pkg:24s} {us / 1e3:8.1f} ms")
         return
