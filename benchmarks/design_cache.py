@@ -8,7 +8,10 @@ computed  the cache off (``PENDHIL_NO_CACHE=1``): the LAPACK work itself;
 memory    a hit in the process's memory (what a sweep worker's repeated design costs);
 disk      a hit from the file (the memory emptied first: a warm ``pendhil sim``);
 miss      new inputs each time (Ts moved by one ulp): computed, written, read back —
-          what a sweep of distinct designs pays; ``miss − computed`` is the cache's cost.
+          what a sweep of distinct designs pays;
+overhead  the same miss with the design's result at hand (``designcache.cached`` with a
+          function returning it): the key, the failed read, the encoding, the write and
+          the read-back — the cache's own cost of a miss, without the design's noise.
 
 The files go to a temporary ``XDG_CACHE_HOME`` (removed after).
 
@@ -48,7 +51,7 @@ def main() -> None:
     os.environ.pop("PENDHIL_NO_CACHE", None)
     from pendhil import designcache
     from pendhil.control import Estimator
-    from pendhil.design import statepi_gains
+    from pendhil.design import PoleAccuracy, statepi_gains
     from pendhil.plant import PendulumParams, linear_model
 
     plant = PendulumParams(friction="viscous", td_coupling="consistent")
@@ -80,6 +83,18 @@ def main() -> None:
                 ts[0] = float(np.nextafter(ts[0], 1.0))
                 d(ts[0])
             doc[f"{name}_miss_ms"] = _best(miss, args.repeats)
+            value = design()  # its result, stored again under new keys
+            stored = value if name == "statepi" else {
+                "Ad": value.Ad, "Bd": value.Bd, "C": value.C, "M": value.M,
+                "C_init": value.C, "Q": value.Q, "R": value.R}
+            types = (type(value), PoleAccuracy) if name == "statepi" else ()
+
+            def overhead(v: Any = stored, kind: str = name, t: Any = types) -> None:
+                ts[0] = float(np.nextafter(ts[0], 1.0))
+                designcache.cached(f"bench-{kind}", {"plant": plant, "ts": ts[0]},
+                                   lambda: v, code=[os.path.dirname(designcache.__file__)],
+                                   types=t)
+            doc[f"{name}_overhead_ms"] = _best(overhead, args.repeats)
     finally:
         shutil.rmtree(home, ignore_errors=True)
     doc["load_1min_after"] = os.getloadavg()[0]
@@ -89,7 +104,8 @@ def main() -> None:
     for name in ("statepi", "kalman"):
         print(f"{name:8s} computed {doc[f'{name}_computed_ms']:.3f} ms  memory "
               f"{doc[f'{name}_memory_ms']:.3f} ms  disk {doc[f'{name}_disk_ms']:.3f} ms  "
-              f"miss {doc[f'{name}_miss_ms']:.3f} ms")
+              f"miss {doc[f'{name}_miss_ms']:.3f} ms  overhead "
+              f"{doc[f'{name}_overhead_ms']:.3f} ms")
     print(f"(best of {args.repeats}, CPU time; load {doc['load_1min']:.2f} -> "
           f"{doc['load_1min_after']:.2f})")
 
