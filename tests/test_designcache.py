@@ -175,6 +175,22 @@ def test_the_key_follows_inputs_code_and_kind(tmp_path: Path) -> None:
     assert designcache.key("statepi", {"ts": 1e-3}, [other]) != base
 
 
+def test_the_key_follows_the_kernel_choice() -> None:
+    """A variable that picks other BLAS or SIMD kernels (other last bits) is another key."""
+    code = "from pendhil import designcache; print(designcache.key('k', {'x': 1.0}, []))"
+
+    def key(**env: str) -> str:
+        e = {k: v for k, v in os.environ.items() if k not in designcache.KERNEL_ENV}
+        return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                              check=True, env={**e, "PYTHONPATH": str(SRC), **env}
+                              ).stdout.strip()
+
+    plain = key()
+    assert len(plain) == 64 and key() == plain
+    assert key(OPENBLAS_CORETYPE="Prescott") != plain
+    assert key(NPY_DISABLE_CPU_FEATURES="AVX512F") != plain
+
+
 def test_a_design_that_warns_is_not_stored(cache: Path) -> None:
     def noisy() -> dict[str, Any]:
         warnings.warn("ill-conditioned", RuntimeWarning, stacklevel=1)

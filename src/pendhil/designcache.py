@@ -9,7 +9,9 @@ scipy (≈ 0.1 s of a ``pendhil sim``'s start-up).
 Key: the SHA-256 of the kind, the design's inputs (numbers by their IEEE bytes), the source
 of the code that computes it (every ``.py`` file the caller names), pendhil's version,
 numpy's version and git revision, scipy's ``version.py`` (read, not imported), Python's
-version and the machine. Value: the result as a tree (dataclasses, dicts, tuples, lists,
+version, the machine and its processor (a cache shared by hosts with other CPU kernels does
+not hand one host's last bits to another) and the variables that choose the kernels
+(:data:`KERNEL_ENV`). Value: the result as a tree (dataclasses, dicts, tuples, lists,
 Python scalars, numpy scalars and arrays), every number stored by its bytes, so a result
 read back is the computed one bit for bit (dtype, shape, C or Fortran order kept). A
 miss computes, writes (a temporary file renamed into place: readers never see half a
@@ -176,10 +178,35 @@ def _source_digest(paths: tuple[str, ...]) -> str:
     return h.hexdigest()
 
 
+#: Environment variables that choose the BLAS/LAPACK kernels or numpy's SIMD loops, whose
+#: last bits differ (tests/golden/README.md): part of the key.
+KERNEL_ENV = ("OPENBLAS_CORETYPE", "NPY_DISABLE_CPU_FEATURES", "NPY_ENABLE_CPU_FEATURES",
+              "MKL_CBWR", "MKL_ENABLE_INSTRUCTIONS")
+
+
+def _cpu() -> str:
+    """The first processor's identity and feature flags (Linux's /proc/cpuinfo; "" where
+    there is none): OpenBLAS and numpy pick their kernels by them."""
+    keep = ("vendor_id", "cpu family", "model", "model name", "flags", "CPU implementer",
+            "CPU part", "Features")
+    lines = []
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8", errors="replace") as fh:
+            for line in fh:
+                if not line.strip():
+                    break
+                if line.split(":", 1)[0].strip() in keep:
+                    lines.append(line.strip())
+    except OSError:
+        pass
+    return "\n".join(lines)
+
+
 @functools.lru_cache(maxsize=1)
 def _environment() -> str:
     """pendhil's, numpy's, scipy's (its version.py, scipy not imported) and Python's
-    versions and the machine."""
+    versions, the machine and its processor, and the kernel-choosing variables
+    (:data:`KERNEL_ENV`)."""
     scipy_version = b""
     spec = importlib.util.find_spec("scipy")
     if spec is not None and spec.submodule_search_locations:
@@ -191,7 +218,8 @@ def _environment() -> str:
     machine = os.uname().machine if hasattr(os, "uname") else ""
     return json.dumps([__version__, np.__version__, np.version.git_revision,
                        hashlib.sha256(scipy_version).hexdigest(), sys.version, sys.platform,
-                       machine, sys.byteorder])
+                       machine, sys.byteorder, _cpu(),
+                       [os.environ.get(v) for v in KERNEL_ENV]])
 
 
 def key(kind: str, inputs: Mapping[str, Any], code: Iterable[str | Path]) -> str:
