@@ -203,6 +203,13 @@ def test_a_design_that_warns_is_not_stored(cache: Path) -> None:
     assert not cache.exists() or not list(cache.iterdir())
 
 
+def test_what_cannot_be_encoded_is_computed_and_not_stored(cache: Path) -> None:
+    box = object()
+    assert designcache.cached("odd", {"x": box}, lambda: 1.5, code=[]) == 1.5  # inputs
+    assert designcache.cached("odd", {}, lambda: box, code=[]) is box  # result
+    assert not cache.exists() or not list(cache.iterdir())
+
+
 def test_errors_are_not_stored(cache: Path) -> None:
     def fails() -> Any:
         raise ValueError("no design")

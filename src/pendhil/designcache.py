@@ -323,10 +323,14 @@ def cached(kind: str, inputs: Mapping[str, Any], compute: Callable[[], T], *,
     files or folders that compute it, ``types`` the dataclasses the result may contain.
     What ``compute`` raises propagates and nothing is stored; a result whose computation
     warned is returned as computed (the warnings passed on) and not stored, so the warning
-    comes again next time."""
+    comes again next time; so is one (or one for inputs) that :func:`encode` cannot
+    encode."""
     if not enabled():
         return compute()
-    digest = key(kind, inputs, code)
+    try:
+        digest = key(kind, inputs, code)
+    except TypeError:  # an input that has no exact encoding: not cached
+        return compute()
     types = tuple(types)
     hit = _memory.get(digest)
     if hit is None:
@@ -349,7 +353,10 @@ def cached(kind: str, inputs: Mapping[str, Any], compute: Callable[[], T], *,
             warnings.warn_explicit(w.message, w.category, w.filename, w.lineno, source=w.source)
         if caught:
             return value
-        tree, payload = encode(value)
+        try:
+            tree, payload = encode(value)
+        except TypeError:  # a result that has no exact encoding: not cached
+            return value
         _write(file, _pack(digest, tree, payload))
         hit = (tree, payload)
         _remember(digest, hit)
