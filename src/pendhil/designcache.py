@@ -18,8 +18,8 @@ miss computes, writes (a temporary file renamed into place: readers never see ha
 file) and returns the result as read back from its encoding — the same objects a hit
 returns; a computation that warns is not stored. A file that is unreadable, truncated,
 corrupt (its payload digest), of another format or for another key is ignored and
-replaced. The directory keeps at most :data:`MAX_FILES` entries (the oldest go first);
-deleting it is always safe.
+replaced. The directory keeps at most :data:`MAX_FILES` entries (the least recently
+used go first); deleting it is always safe.
 
 Memory first: a process keeps the encoded entries it read or wrote (at most
 :data:`MEMORY_ENTRIES`), so repeated designs (a sweep worker) touch the disk once.
@@ -56,8 +56,9 @@ T = TypeVar("T")
 NO_CACHE_ENV = "PENDHIL_NO_CACHE"
 #: Entries kept in memory per process.
 MEMORY_ENTRIES = 64
-#: Files kept on disk; beyond it the oldest half is removed (checked on the first write of
-#: a process and every PRUNE_EVERY writes after).
+#: Files kept on disk; beyond it the least recently used (by mtime: a hit touches its file)
+#: are removed down to half (checked on the first write of a process and every
+#: PRUNE_EVERY writes after).
 MAX_FILES = 2000
 PRUNE_EVERY = 100
 #: The first bytes of every file (the format's version is in it).
@@ -346,6 +347,10 @@ def cached(kind: str, inputs: Mapping[str, Any], compute: Callable[[], T], *,
                 got = None  # a file of another layout of the tree: recompute
             else:
                 _remember(digest, got)
+                try:  # used now: the last to be pruned
+                    os.utime(file)
+                except OSError:
+                    pass
                 return value  # type: ignore[no-any-return]
         with warnings.catch_warnings(record=True) as caught:
             value = compute()
