@@ -89,6 +89,59 @@ def loop_cost(spec: Any, n: int) -> tuple[float, float]:
     return statistics.median(closed), statistics.median(bare)
 
 
+def breakdown(spec: Any, n: int) -> dict[str, Any]:
+    """µs per run of each phase of a worker's runs, ``n`` rows (half of each design) run
+    here serially in chunks as a one-worker pool gets them, after a first chunk has loaded
+    the FMU instance and the designs: the worker's phases (``PHASES`` of
+    pendhil.sweep.worker, timed inside ``run_chunk``), ``ipc`` (the pool's pickling of each
+    task and of its result rows, both ways, per run), ``table`` (the parent's
+    ResultsWriter: rows queued, part files, the final merge, per run) and ``other`` (the
+    chunks' wall time not in a phase); ``loop_fraction`` = loop ÷ the sum of all."""
+    import pickle
+    from multiprocessing.reduction import ForkingPickler
+
+    from pendhil.sweep import rows
+    from pendhil.sweep.columns import metric_keys
+    from pendhil.sweep.executors import chunked
+    from pendhil.sweep.results import ResultsWriter
+    from pendhil.sweep.worker import PhaseClock, run_chunk, warm
+
+    all_rows = rows(spec)
+    half = max(1, n // 2)
+    pick = all_rows[:half] + all_rows[spec.samples:spec.samples + half]
+    warm(spec, pick)
+    run_chunk(spec, pick[:2])  # the FMU instance, the imports
+    clock = PhaseClock()
+    chunks = chunked(pick, 1)
+    t0 = time.perf_counter()
+    results = [run_chunk(spec, c, clock=clock) for c in chunks]
+    wall = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    for c, r in zip(chunks, results, strict=True):
+        pickle.loads(ForkingPickler.dumps((run_chunk, (spec.digest(), c, None, "native"))))
+        pickle.loads(ForkingPickler.dumps(r))
+    ipc = time.perf_counter() - t0
+    with tempfile.TemporaryDirectory() as d:
+        warm_writer = ResultsWriter(Path(d) / "warm.parquet", spec, metric_keys())
+        warm_writer.add(results[0])
+        warm_writer.finish()  # the imports, pyarrow's first use
+        t0 = time.perf_counter()
+        writer = ResultsWriter(Path(d) / "bench.parquet", spec, metric_keys())
+        for r in results:
+            writer.add(r)
+        writer.finish()
+        table = time.perf_counter() - t0
+    us = clock.us_per_run()
+    runs = clock.runs
+    us["other"] = max(0.0, wall / runs * 1e6 - sum(us.values()))
+    us["ipc"] = ipc / runs * 1e6
+    us["table"] = table / runs * 1e6
+    total = sum(us.values())
+    return {"runs": runs, "chunks": len(chunks), "us_per_run": us, "total_us": total,
+            "share": {k: v / total for k, v in us.items()},
+            "loop_fraction": us["loop"] / total}
+
+
 def _steps(path: Path) -> tuple[int, float]:
     """Σ steps of the rows and Σ of their step loops' wall time (s, in the workers)."""
     import pyarrow.parquet as pq
@@ -164,6 +217,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--no-dask", action="store_true")
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--breakdown", action="store_true",
+                    help="only the per-run breakdown of a worker's time (µs per phase)")
     args = ap.parse_args(argv)
     import logging
 
@@ -172,6 +227,11 @@ def main(argv: list[str] | None = None) -> int:
 
     spec = sweep_from_text(SPEC.format(samples=max(1, args.runs // 2)), name="bench")
     load0 = os.getloadavg()
+    if args.breakdown:
+        doc0 = {"load_avg_before": load0, "breakdown": breakdown(spec, spec.n_runs),
+                "load_avg_after": os.getloadavg()}
+        print(json.dumps(doc0, indent=2) if args.json else _breakdown_text(doc0))
+        return 0
     us, bare = loop_cost(spec, 3)
     doc: dict[str, Any] = {"runs": spec.n_runs, "duration_s": 10.0, "ts": 1e-3,
                            "repeats": args.repeats, "cpu_count": os.cpu_count(),
@@ -180,6 +240,11 @@ def main(argv: list[str] | None = None) -> int:
     doc["pool"] = pool(spec, args.repeats, args.workers)
     if args.workers != 1:  # the machinery's own cost, without contention for the cores
         doc["pool_1"] = pool(spec, args.repeats, 1)
+    if "pool_1" in doc:  # classic parallel efficiency: speed-up ÷ workers
+        speedup = doc["pool"]["runs_per_min"] / doc["pool_1"]["runs_per_min"]
+        doc["speedup"] = speedup
+        doc["parallel_efficiency"] = speedup / args.workers
+    doc["breakdown"] = breakdown(spec, min(spec.n_runs, 400))
     if not args.no_dask:
         doc["dask"] = dask(spec, args.repeats)
     doc["load_avg_after"] = os.getloadavg()
@@ -198,12 +263,23 @@ def main(argv: list[str] | None = None) -> int:
                       f"{', '.join(f'{w:.2f}' for w in p['wall_s'])} s); CPU "
                       f"{p['cpu_ms_per_run']:.2f} ms per run: {p['cpu_runs_per_min']:.0f} "
                       f"runs/min on {p['workers']} core(s) of its own")
+        if "speedup" in doc:
+            print(f"speed-up {args.workers} workers vs 1: {doc['speedup']:.2f}, parallel "
+                  f"efficiency (speed-up ÷ workers) {doc['parallel_efficiency']:.2f}")
+        print(_breakdown_text(doc))
         if "dask" in doc:
             d = doc["dask"]
             print(f"dask LocalCluster: 2 vs 1 worker speed-up {d['speedup']:.2f} (median wall "
                   f"{d['median_wall_1_s']:.2f} s vs {d['median_wall_2_s']:.2f} s)")
         print(f"load average {load0} -> {doc['load_avg_after']}")
     return 0
+
+
+def _breakdown_text(doc: dict[str, Any]) -> str:
+    b = doc["breakdown"]
+    parts = ", ".join(f"{k} {v:.0f}" for k, v in b["us_per_run"].items())
+    return (f"one worker's run, µs per run ({b['runs']} runs in {b['chunks']} chunks): "
+            f"{parts}; total {b['total_us']:.0f}, loop {b['loop_fraction']:.1%} of it")
 
 
 if __name__ == "__main__":

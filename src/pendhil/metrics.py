@@ -250,7 +250,8 @@ def response_metrics(
     bad = abs_theta > theta_fall
     if x_stroke is not None:
         bad |= abs_x >= x_stroke - STROKE_TOL
-    bad |= ~np.all(np.isfinite(X[:, :6] if X.shape[1] >= 6 else X), axis=1)
+    for j in range(min(6, X.shape[1])):  # a row with a non-finite state; column by
+        bad |= ~np.isfinite(X[:, j])      # column: a reduction over 6-wide rows is slow
     fell = bool(bad.any())
     fell_at = float(t[int(np.argmax(bad))]) if fell else math.nan
 

@@ -20,17 +20,19 @@ from ..cosim.session import DEFAULT_LOOP, LoopKind
 from .lock import drop_inherited
 from .sampling import Row
 from .spec import SweepError, SweepSpec
-from .worker import run_chunk
+from .worker import install, run_chunk
 
 log = logging.getLogger(__name__)
 
 ResultChunk = list[dict[str, Any]]
 
 
-def chunked(rows: Sequence[Row], workers: int, *, most: int = 8) -> list[list[Row]]:
+def chunked(rows: Sequence[Row], workers: int, *, most: int = 64) -> list[list[Row]]:
     """The rows in consecutive chunks of about len/(16·workers), 1 to ``most`` rows each:
-    enough rows to amortise a submission (a run is ~0.1 s, a submission ~1 ms), small
-    enough that the last chunks leave no worker idle for long."""
+    enough rows to amortise a submission (a ten-second run is ~5 ms in the native loop; a
+    pool submission ~0.1 ms, a Dask task ~1-2 ms of the scheduler's and the worker's),
+    small enough that the last chunks leave no worker idle for long (16 per worker) and
+    that progress and an interrupted sweep's saved rows stay fine-grained (``most``)."""
     size = max(1, min(most, len(rows) // max(1, 16 * workers)))
     return [list(rows[i:i + size]) for i in range(0, len(rows), size)]
 
@@ -58,13 +60,15 @@ def worker_count(requested: int | None, runs: int) -> int:
     return n
 
 
-def _worker_signals() -> None:
+def _worker_start(spec: SweepSpec) -> None:
     """Pool worker start: SIGTERM kills (the parent ends its workers that way), Ctrl-C
-    is the parent's to handle (it reaches the whole process group), and the parent's
-    ``--out`` lock is not held by the worker (it ends with the parent)."""
+    is the parent's to handle (it reaches the whole process group), the parent's
+    ``--out`` lock is not held by the worker (it ends with the parent), and the spec is
+    installed (:func:`~pendhil.sweep.worker.install`: chunks name it by its digest)."""
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     drop_inherited()  # the --out lock is the parent's alone
+    install(spec)
 
 
 def _stop_workers(ex: ProcessPoolExecutor, grace: float = 5.0) -> None:
@@ -92,13 +96,15 @@ def pool_results(spec: SweepSpec, chunks: Sequence[list[Row]], workers: int,
     if workers < 1:
         raise SweepError(f"--workers must be >= 1, got {workers}")
     todo = list(chunks)
-    ex = ProcessPoolExecutor(max_workers=workers, initializer=_worker_signals)
+    ex = ProcessPoolExecutor(max_workers=workers, initializer=_worker_start,
+                             initargs=(spec,))
+    key = spec.digest()
     pending: set[Future[ResultChunk]] = set()
     finished = False
     try:
         while todo or pending:
             while todo and len(pending) < 2 * workers:
-                pending.add(ex.submit(run_chunk, spec, todo.pop(0), fmu, loop))
+                pending.add(ex.submit(run_chunk, key, todo.pop(0), fmu, loop))
             done, pending = wait(pending, return_when=FIRST_COMPLETED)
             for f in done:
                 try:
@@ -180,6 +186,12 @@ def connect_dask(address: str, timeout: float = DASK_TIMEOUT_S) -> Any:
                          f"{type(exc).__name__}: {str(exc)[:160]}") from None
     log.info("dask: %d worker(s) at %s", len(client.scheduler_info()["workers"]), address)
     return client
+
+
+def dask_workers(client: Any) -> int:
+    """The workers of the Dask cluster of ``client`` (at least 1: what the chunks are
+    sized for)."""
+    return max(1, len(client.scheduler_info().get("workers", {})))
 
 
 def dask_results(spec: SweepSpec, chunks: Sequence[list[Row]], client: Any,

@@ -90,11 +90,12 @@ def schema(spec: SweepSpec, metric_keys: Sequence[str]) -> Any:
     return pa.schema(cols, metadata=meta)
 
 
-def _cell(v: Any, typ: Any) -> Any:
-    pa = _pa()
-    if typ == pa.string() and not isinstance(v, str):
-        return json.dumps(v)
-    return v
+def _column(rows: Sequence[dict[str, Any]], name: str, text: bool) -> list[Any]:
+    """Column ``name`` of the rows; a text column's non-text values as JSON."""
+    col = [r.get(name) for r in rows]
+    if text:
+        return [v if isinstance(v, str) else json.dumps(v) for v in col]
+    return col
 
 
 class ResultsWriter:
@@ -102,12 +103,18 @@ class ResultsWriter:
     :meth:`flush`) and merges everything into ``<out>/<name>.parquet`` (:meth:`finish`)."""
 
     def __init__(self, path: Path, spec: SweepSpec, metric_keys: Sequence[str], *,
-                 batch: int = 64) -> None:
+                 batch: int = 1024) -> None:
         self.path = path
         self.parts = path.with_suffix(".parts")
         self.schema = schema(spec, metric_keys)
         self.batch = batch
         self._rows: list[dict[str, Any]] = []
+        #: the part files this writer wrote, as written (the merge need not read them back)
+        self._mine: dict[Path, Any] = {}
+        pa = _pa()
+        self._text = {f.name: f.type == pa.string() for f in self.schema}
+        _pq()  # the writing and the merge's sort (pyarrow.compute), imported before any run
+        import pyarrow.compute  # noqa: F401
         #: the first write failure (a SweepError naming the file); nothing is written after
         self.error: SweepError | None = None
         self.written = 0  # rows in the part files of this writer
@@ -130,17 +137,18 @@ class ResultsWriter:
         if not self._rows:
             return
         pa, pq = _pa(), _pq()
-        cols = {f.name: [_cell(r.get(f.name), f.type) for r in self._rows]
-                for f in self.schema}
+        cols = {k: _column(self._rows, k, text) for k, text in self._text.items()}
         table = pa.Table.from_pydict(cols, schema=self.schema)
         tmp = self.parts / f".part-{self._n:05d}.tmp"
         try:
             pq.write_table(table, tmp)
-            tmp.rename(self.parts / f"part-{self._n:05d}.parquet")  # complete or absent
+            part = self.parts / f"part-{self._n:05d}.parquet"
+            tmp.rename(part)  # complete or absent
         except OSError as exc:
             _remove(tmp)
             self.error = _write_error(tmp, exc, self._saved())
             raise self.error from None
+        self._mine[part] = table
         self._n += 1
         self.written += len(self._rows)
         self._rows.clear()
@@ -156,7 +164,7 @@ class ResultsWriter:
         when there is nothing at all to merge)."""
         self.flush()
         pa, pq = _pa(), _pq()
-        tables = [t.cast(self.schema) for t in _tables(self.path, self.parts)]
+        tables = [t.cast(self.schema) for t in _tables(self.path, self.parts, self._mine)]
         if not tables:  # nothing finished (a sweep stopped before its first batch)
             shutil.rmtree(self.parts, ignore_errors=True)
             return self.path
@@ -194,10 +202,13 @@ def _dedupe(table: Any) -> Any:
     return table if len(keep) == len(runs) else table.take(keep)
 
 
-def _tables(path: Path, parts: Path) -> list[Any]:
+def _tables(path: Path, parts: Path, known: dict[Path, Any] | None = None) -> list[Any]:
+    """The tables of the result file and of every part file (``known``: parts already in
+    memory, as written)."""
     pq = _pq()
+    known = known or {}
     files = ([path] if path.is_file() else []) + sorted(parts.glob("part-*.parquet"))
-    return [pq.read_table(f) for f in files]
+    return [known[f] if f in known else pq.read_table(f) for f in files]
 
 
 def read_metadata(path: Path) -> dict[str, Any]:

@@ -14,7 +14,14 @@ from ..log.naming import os_error_text
 from ..log.record.sigterm import SigtermAsInterrupt
 from ..names import slug
 from .columns import metric_keys
-from .executors import chunked, connect_dask, dask_results, pool_results, worker_count
+from .executors import (
+    chunked,
+    connect_dask,
+    dask_results,
+    dask_workers,
+    pool_results,
+    worker_count,
+)
 from .lock import OutputLock
 from .results import ResultsWriter, done_runs
 from .sampling import Row, check_rows, resolve, row_at, rows
@@ -194,7 +201,7 @@ def _run_locked(spec: SweepSpec, out_dir: Path, path: Path, all_rows: list[Row],
         raise
     if on_start is not None:
         on_start(len(todo))
-    chunks = chunked(todo, max(1, n_workers))
+    chunks = chunked(todo, max(1, n_workers) if client is None else dask_workers(client))
     sigterm = SigtermAsInterrupt()  # SIGTERM ends the sweep as Ctrl-C does
     sigterm.install()
     t0 = time.perf_counter()

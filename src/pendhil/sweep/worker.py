@@ -22,9 +22,9 @@ from typing import Any
 
 import numpy as np
 
-from ..cosim.master import run_built
+from ..cosim.master import run_built, run_metrics
 from ..cosim.plant import FmuPlant, default_fmu
-from ..cosim.session import DEFAULT_LOOP, LoopKind, RunResult
+from ..cosim.session import DEFAULT_LOOP, LoopKind, RunResult, SimSession
 from ..fmu import FmuError
 from ..scenario import (
     BuiltRun,
@@ -38,12 +38,35 @@ from ..scenario import (
 from .columns import metric_keys
 from .results import axis_column
 from .sampling import Resolved, Row, designer, resolve
-from .spec import SweepSpec
+from .spec import SweepError, SweepSpec
 
 _PLANTS: dict[str, FmuPlant] = {}
 _GAINS: dict[Any, tuple[Any, dict[str, Any]]] = {}
 _ESTIMATORS: dict[Any, EstimatorChoice] = {}
 _CACHE_MAX = 256
+_SPECS: dict[str, SweepSpec] = {}
+
+#: a sweep worker's phases of one run, in order: the row's scenarios (``resolve``), the
+#: run built from the cached design (``build``), the FMU reset with the run's parameters
+#: and the rig (``reset``), the loop's own set-up and result arrays (``loop_setup``), the
+#: step loop itself (``loop``), the metrics (``metrics``), the table row (``row``)
+PHASES = ("resolve", "build", "reset", "loop_setup", "loop", "metrics", "row")
+
+
+@dataclasses.dataclass
+class PhaseClock:
+    """Seconds spent in each of :data:`PHASES` over ``runs`` runs (perf_counter)."""
+
+    seconds: dict[str, float] = dataclasses.field(
+        default_factory=lambda: dict.fromkeys(PHASES, 0.0))
+    runs: int = 0
+
+    def add(self, phase: str, s: float) -> None:
+        self.seconds[phase] += s
+
+    def us_per_run(self) -> dict[str, float]:
+        """µs per run of each phase."""
+        return {k: v / max(1, self.runs) * 1e6 for k, v in self.seconds.items()}
 
 
 @functools.lru_cache(maxsize=8)
@@ -189,25 +212,51 @@ def execute_row(spec: SweepSpec, row: Row, *, fmu: str | None = None, record: bo
 
 def execute_resolved(spec: SweepSpec, res: Resolved, *, fmu: str | None = None,
                      record: bool = False, out_dir: str | Path | None = None,
-                     reuse: bool = True, loop: LoopKind = DEFAULT_LOOP) -> RunResult:
-    """:func:`execute_row` of a resolved row."""
+                     reuse: bool = True, loop: LoopKind = DEFAULT_LOOP,
+                     clock: PhaseClock | None = None) -> RunResult:
+    """:func:`execute_row` of a resolved row; ``clock`` (a sweep's unrecorded runs on the
+    reused instance) adds each phase's time to it."""
+    if reuse and not record:
+        try:
+            return _run_phases(res, fmu, loop, clock)
+        except FmuError:
+            _new_plant(fmu)  # a reset the instance refused: a fresh one, and again
+            return _run_phases(res, fmu, loop, clock)
     row = res.row
-    built = build(res)
-    plant = None
-    if reuse:
-        plant = _plant(fmu) or _new_plant(fmu)
     meta = {"sweep": {"name": spec.name, "digest": spec.digest(), "run": row.index,
                       "sample": row.sample, "seed": row.seed, "delay": res.delay,
                       "values": row.values_json()}}
+    plant = (_plant(fmu) or _new_plant(fmu)) if reuse else None
     try:
-        out = run_built(res.world, built, fmu=fmu, out_dir=out_dir, record=record,
-                        plant=plant, delay=res.delay, metadata=meta, loop=loop)
+        return run_built(res.world, build(res), fmu=fmu, out_dir=out_dir, record=record,
+                         plant=plant, delay=res.delay, metadata=meta, loop=loop)
     except FmuError:
         if plant is None:
             raise
         _new_plant(fmu)  # a reset the instance refused: a fresh one, and again
-        out = run_built(res.world, build(res), fmu=fmu, out_dir=out_dir, record=record,
-                        plant=_plant(fmu), delay=res.delay, metadata=meta, loop=loop)
+        return run_built(res.world, build(res), fmu=fmu, out_dir=out_dir, record=record,
+                         plant=_plant(fmu), delay=res.delay, metadata=meta, loop=loop)
+
+
+def _run_phases(res: Resolved, fmu: str | None, loop: LoopKind,
+                clock: PhaseClock | None) -> RunResult:
+    """An unrecorded run on this worker's reused FMU instance, phase by phase (what
+    :func:`~pendhil.cosim.master.run_built` does without a recorder: the same numbers)."""
+    t0 = time.perf_counter()
+    built = build(res)
+    plant = _plant(fmu) or _new_plant(fmu)
+    t1 = time.perf_counter()
+    session = SimSession(built, plant=plant, delay=res.delay)  # fmi2Reset, parameters
+    t2 = time.perf_counter()
+    out = session.run(loop=loop)
+    t3 = time.perf_counter()
+    out.metrics = run_metrics(built, out)
+    if clock is not None:
+        clock.add("build", t1 - t0)
+        clock.add("reset", t2 - t1)
+        clock.add("loop_setup", t3 - t2 - out.loop_s)
+        clock.add("loop", out.loop_s)
+        clock.add("metrics", time.perf_counter() - t3)
     return out
 
 
@@ -242,19 +291,48 @@ def result_row(spec: SweepSpec, row: Row, res: Resolved | None, out: RunResult |
     return rec
 
 
-def run_chunk(spec: SweepSpec, chunk: list[Row], fmu: str | None = None,
-              loop: LoopKind = DEFAULT_LOOP) -> list[dict[str, Any]]:
+def install(spec: SweepSpec) -> str:
+    """Keep ``spec`` in this worker process under its digest (a pool worker's start): a
+    chunk then names it (:func:`run_chunk`) instead of carrying it, so the spec is not
+    pickled per chunk and this process's per-spec caches stay warm. Returns the digest."""
+    key = spec.digest()
+    _SPECS[key] = spec
+    return key
+
+
+def _installed(spec: SweepSpec | str) -> SweepSpec:
+    if not isinstance(spec, str):
+        return spec
+    try:
+        return _SPECS[spec]
+    except KeyError:
+        raise SweepError(f"no sweep spec {spec} is installed in this worker") from None
+
+
+def run_chunk(spec: SweepSpec | str, chunk: list[Row], fmu: str | None = None,
+              loop: LoopKind = DEFAULT_LOOP,
+              clock: PhaseClock | None = None) -> list[dict[str, Any]]:
     """Run the rows of ``chunk`` in order on this worker (see the module doc) in the
     ``loop`` (native or the Python reference: the same numbers); a run whose FMU or
-    design fails is a row with status ``error`` and the message, never an exception."""
+    design fails is a row with status ``error`` and the message, never an exception.
+    ``spec``: the spec, or the digest of one :func:`install` ed here; ``clock``: adds
+    each phase's time (:data:`PHASES`) to it."""
+    spec = _installed(spec)
     out = []
     for row in chunk:
         t0 = time.perf_counter()
         res = resolve(spec, row)
+        t1 = time.perf_counter()
         try:
-            r = execute_resolved(spec, res, fmu=fmu, loop=loop)
-            out.append(result_row(spec, row, res, r, time.perf_counter() - t0))
+            r = execute_resolved(spec, res, fmu=fmu, loop=loop, clock=clock)
         except (FmuError, ScenarioError) as exc:
-            out.append(result_row(spec, row, res, None, time.perf_counter() - t0,
-                                  str(exc)))
+            r, error = None, str(exc)
+        else:
+            error = ""
+        t2 = time.perf_counter()
+        out.append(result_row(spec, row, res, r, t2 - t0, error))
+        if clock is not None:
+            clock.add("resolve", t1 - t0)
+            clock.add("row", time.perf_counter() - t2)
+            clock.runs += 1
     return out
