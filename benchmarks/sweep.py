@@ -96,12 +96,15 @@ def breakdown(spec: Any, n: int) -> dict[str, Any]:
     pendhil.sweep.worker, timed inside ``run_chunk``), ``ipc`` (the pool's pickling of each
     task and of its result rows, both ways, per run), ``table`` (the parent's
     ResultsWriter: rows queued, part files, the final merge, per run) and ``other`` (the
-    chunks' wall time not in a phase); ``loop_fraction`` = loop ÷ the sum of all."""
+    chunks' wall time not in a phase); ``loop_fraction`` = loop ÷ the sum of all. The rows
+    are checked first, as ``run_sweep`` checks them before its pool forks (the workers
+    inherit the resolved rows: ``resolve`` is then a look-up)."""
     import pickle
     from multiprocessing.reduction import ForkingPickler
 
     from pendhil.sweep import rows
     from pendhil.sweep.columns import metric_keys
+    from pendhil.sweep.sampling import check_rows
     from pendhil.sweep.executors import chunked
     from pendhil.sweep.results import ResultsWriter
     from pendhil.sweep.worker import PhaseClock, run_chunk, warm
@@ -109,6 +112,7 @@ def breakdown(spec: Any, n: int) -> dict[str, Any]:
     all_rows = rows(spec)
     half = max(1, n // 2)
     pick = all_rows[:half] + all_rows[spec.samples:spec.samples + half]
+    check_rows(spec, all_rows)  # as run_sweep does before its pool starts
     warm(spec, pick)
     run_chunk(spec, pick[:2])  # the FMU instance, the imports
     clock = PhaseClock()

@@ -225,19 +225,39 @@ def row_at(spec: SweepSpec, index: int) -> Row:
 
 
 #: per sweep spec (by identity; the entry holds the spec, so its id is not reused): the
-#: table with the fixed values, and the designer's parsed scenarios by design input
-_PER_SPEC: dict[int, tuple[SweepSpec, dict[str, Any], dict[Any, Scenario]]] = {}
+#: table with the fixed values, the designer's parsed scenarios by design input, and the
+#: rows :func:`check_rows` resolved, by run index
+_PER_SPEC: dict[int, tuple[SweepSpec, dict[str, Any], dict[Any, Scenario],
+                           dict[int, Resolved]]] = {}
 _PER_SPEC_MAX = 8
 _DESIGNERS_MAX = 256
+#: :func:`check_rows` keeps the rows it resolved for sweeps of up to this many runs
+#: (≈ 2.5 kB a row): a process pool forked afterwards inherits them, so its workers do
+#: not parse a row's scenario a second time
+RESOLVED_MAX = 20_000
 
 
-def _spec_cache(spec: SweepSpec) -> tuple[dict[str, Any], dict[Any, Scenario]]:
+def _spec_cache(spec: SweepSpec) -> tuple[dict[str, Any], dict[Any, Scenario],
+                                          dict[int, Resolved]]:
     hit = _PER_SPEC.get(id(spec))
     if hit is None or hit[0] is not spec:
         if len(_PER_SPEC) >= _PER_SPEC_MAX:
             _PER_SPEC.clear()
-        hit = _PER_SPEC[id(spec)] = (spec, _with_fixed(spec), {})
-    return hit[1], hit[2]
+        hit = _PER_SPEC[id(spec)] = (spec, _with_fixed(spec), {}, {})
+    return hit[1], hit[2], hit[3]
+
+
+def _copy_table(v: Any) -> Any:
+    """A copy of a scenario table (dicts and lists of scalars, as TOML gives them) whose
+    every dict and list is its own; ``copy.deepcopy`` for anything else (a sixth of its
+    cost on a scenario table)."""
+    if isinstance(v, dict):
+        return {k: _copy_table(x) for k, x in v.items()}
+    if isinstance(v, list):
+        return [_copy_table(x) for x in v]
+    if isinstance(v, (str, int, float, bool)) or v is None:
+        return v
+    return copy.deepcopy(v)
 
 
 def _seeded(d: dict[str, Any]) -> bool:
@@ -251,9 +271,13 @@ def resolve(spec: SweepSpec, row: Row) -> Resolved:
     The designer's scenario depends only on the row's design-side values (and the noise
     seed where its sensors take one): it is parsed once per distinct design input and
     given the row's name (a sweep of many samples of few designs parses it a few times,
-    not once per run)."""
-    base, _ = _spec_cache(spec)
-    world = copy.deepcopy(base)
+    not once per run). A row :func:`check_rows` resolved in this process (or in the
+    parent a pool worker was forked from) is not resolved again."""
+    base, _, done = _spec_cache(spec)
+    hit = done.get(row.index)
+    if hit is not None and hit.row == row:
+        return hit
+    world = _copy_table(base)
     delay = 0
     for k, v in row.values:
         apply_value(world, k, v)
@@ -278,12 +302,12 @@ def designer(spec: SweepSpec, row: Row) -> Scenario:
     once per distinct design input (see :func:`resolve`), with the row's name and noise
     seed (which only labels the designer's sensors: nothing is designed from it);
     raises :class:`SweepError`."""
-    base, designers = _spec_cache(spec)
+    base, designers, _ = _spec_cache(spec)
     values = tuple((k, v) for k, v in row.values if is_design_side(k))
     name = f"{spec.name}-run{row.index}"
     cached = designers.get(values)
     if cached is None:
-        d = copy.deepcopy(base)
+        d = _copy_table(base)
         for k, v in values:
             apply_value(d, k, v)
         if _seeded(d):
@@ -308,6 +332,11 @@ def designer(spec: SweepSpec, row: Row) -> Scenario:
 
 
 def check_rows(spec: SweepSpec, all_rows: list[Row]) -> None:
-    """Resolve every run before any runs: the first bad value raises :class:`SweepError`."""
+    """Resolve every run before any runs: the first bad value raises :class:`SweepError`.
+    The resolved rows are kept (up to :data:`RESOLVED_MAX` runs): see :func:`resolve`."""
+    keep = len(all_rows) <= RESOLVED_MAX
+    done = _spec_cache(spec)[2]
     for r in all_rows:
-        resolve(spec, r)
+        res = resolve(spec, r)
+        if keep:
+            done[r.index] = res
