@@ -104,9 +104,9 @@ def breakdown(spec: Any, n: int) -> dict[str, Any]:
 
     from pendhil.sweep import rows
     from pendhil.sweep.columns import metric_keys
-    from pendhil.sweep.sampling import check_rows
     from pendhil.sweep.executors import chunked
     from pendhil.sweep.results import ResultsWriter
+    from pendhil.sweep.sampling import check_rows
     from pendhil.sweep.worker import PhaseClock, run_chunk, warm
 
     all_rows = rows(spec)

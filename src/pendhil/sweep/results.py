@@ -103,7 +103,7 @@ class ResultsWriter:
     :meth:`flush`) and merges everything into ``<out>/<name>.parquet`` (:meth:`finish`)."""
 
     def __init__(self, path: Path, spec: SweepSpec, metric_keys: Sequence[str], *,
-                 batch: int = 1024) -> None:
+                 batch: int = 64) -> None:
         self.path = path
         self.parts = path.with_suffix(".parts")
         self.schema = schema(spec, metric_keys)
