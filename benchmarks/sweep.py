@@ -21,6 +21,15 @@ two designs (integrate:0, ackermann) × Monte Carlo ±20 % on m_s and b, ``--run
   table) — and ``cpu_runs_per_min`` = workers × 60 s ÷ that: the throughput of
   ``workers`` cores that were the sweep's alone, which a shared machine's wall-clock
   figure cannot show (it is not a measured wall-clock rate);
+- ``speedup`` = runs/min of ``pool`` ÷ runs/min of ``pool_1`` and ``parallel_efficiency``
+  = speedup ÷ workers: the classic parallel efficiency (1.0: two workers do twice the
+  runs of one), beside the loop-time ``efficiency`` above (which also charges the sweep
+  machinery of a single worker);
+- ``breakdown``: where one worker's time per run goes, µs per run by phase (row
+  resolved, run built from the cached design, FMU reset with the run's parameters, the
+  loop's set-up and result arrays, the step loop, metrics, table row, the pool's pickling
+  both ways, the parent's table) over up to 400 rows run serially here (``--breakdown``:
+  only this, over ``--runs`` rows);
 - ``dask``: loopback LocalClusters of 1 and of 2 workers (processes, one thread each),
   sweeps alternating between them; ``speedup`` = median of wall(1) ÷ wall(2).
 
@@ -28,6 +37,7 @@ The machine may be shared: the load average before and after is recorded beside 
 figures. ``--json`` prints one document.
 
     .venv/bin/python benchmarks/sweep.py [--runs 120] [--repeats 3] [--no-dask] [--json]
+                                         [--breakdown]
 """
 
 from __future__ import annotations
