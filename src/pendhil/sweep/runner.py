@@ -26,7 +26,7 @@ from .lock import OutputLock
 from .results import ResultsWriter, done_runs
 from .sampling import Row, check_rows, resolve, row_at, rows
 from .spec import SweepError, SweepSpec
-from .worker import warm
+from .worker import warm, warm_plant
 
 log = logging.getLogger(__name__)
 
@@ -208,7 +208,8 @@ def _run_locked(spec: SweepSpec, out_dir: Path, path: Path, all_rows: list[Row],
     finished = 0
     try:
         if scheduler is None:
-            warm(spec, todo)  # the forked workers inherit the designs
+            warm(spec, todo)  # the forked workers inherit the designs …
+            warm_plant(fmu, loop)  # … and the FMU's description, the loop's library
         results = (dask_results(spec, chunks, client, fmu, loop) if client is not None
                    else pool_results(spec, chunks, n_workers, fmu, loop))
         last_flush = t0

@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from ..cosim.master import run_built, run_metrics
-from ..cosim.plant import FmuPlant, default_fmu
+from ..cosim.plant import FmuPlant, default_fmu, read_model_description
 from ..cosim.session import DEFAULT_LOOP, LoopKind, RunResult, SimSession
 from ..fmu import FmuError
 from ..scenario import (
@@ -187,6 +187,24 @@ def warm(spec: SweepSpec, rows: list[Row]) -> int:
             seen.add(key)
             _design(d, dsc.ts)
     return len(seen)
+
+
+def warm_plant(fmu: str | None = None, loop: LoopKind = DEFAULT_LOOP) -> None:
+    """Load here what a worker's first run loads (a pool forked afterwards inherits it, so
+    no worker spends its start on it): the FMU file found (the default one checked
+    against its sources), its model description parsed, fmpy's FMI 2.0 layer imported,
+    the native loop's library loaded. A failure is left to the runs to report (each a row
+    with status ``error``)."""
+    try:
+        read_model_description(Path(_plant_key(fmu)))
+        import fmpy.fmi2  # noqa: F401
+
+        if loop == "native":
+            from ..cosim.native import library
+
+            library()
+    except (FmuError, OSError):
+        pass
 
 
 def _design(d: Any, ts: float) -> tuple[tuple[Any, dict[str, Any]], EstimatorChoice]:
