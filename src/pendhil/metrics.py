@@ -160,7 +160,8 @@ def settling(t: np.ndarray, s: np.ndarray, tol: float,
         tail[-1] = True
     s_f = float(np.mean(s[tail])) if reference is None else float(reference)
     e = s - s_f
-    k_pk = int(np.argmax(np.abs(e)))
+    abs_e = np.abs(e)
+    k_pk = int(np.argmax(abs_e))
     e_pk = float(e[k_pk])
     d = abs(e_pk)
     resid = float(np.sqrt(np.mean(e[tail] ** 2)))
@@ -170,7 +171,7 @@ def settling(t: np.ndarray, s: np.ndarray, tol: float,
     elif NOISE_K * resid > NOISE_CAP * d:
         ts = math.nan
     else:
-        out = np.flatnonzero(np.abs(e) > band)
+        out = np.flatnonzero(abs_e > band)
         last = int(out[-1])  # not empty: |e_pk| = d > band, since band ≤ max(0.1 d, tol)
         first_tail = int(np.argmax(tail))
         if last >= first_tail or last + 1 >= n:
@@ -260,13 +261,15 @@ def response_metrics(
     segments: list[dict[str, Any]] = []
     for k, s0 in enumerate(starts):
         s1 = starts[k + 1] if k + 1 < len(starts) else math.inf
-        sel = (t >= s0) & (t < s1) if math.isfinite(s1) else (t >= s0)
-        if not sel.any():
+        # s0 <= t < s1: a slice, t being strictly increasing (checked above)
+        i0 = int(np.searchsorted(t, s0, side="left"))
+        i1 = int(np.searchsorted(t, s1, side="left")) if math.isfinite(s1) else n
+        if i1 <= i0:
             continue
-        ts_ = t[sel]
+        ts_ = t[i0:i1]
         seg: dict[str, Any] = {"start": s0, "end": float(ts_[-1]),
-               "theta": settling(ts_, theta[sel], THETA_TOL, reference),
-               "x": settling(ts_, x[sel], X_TOL, reference)}
+               "theta": settling(ts_, theta[i0:i1], THETA_TOL, reference),
+               "x": settling(ts_, x[i0:i1], X_TOL, reference)}
         if fell:
             for key in ("theta", "x"):
                 seg[key]["settling_time"] = math.nan
@@ -274,22 +277,25 @@ def response_metrics(
         segments.append(seg)
 
     finite = np.isfinite(u)
+    abs_u = np.abs(u)
     hold = _hold_dt(t, dt)
     if u_limit is not None:
-        sat = finite & (np.abs(u) >= abs(u_limit) - U_SAT_TOL)
+        sat = finite & (abs_u >= abs(u_limit) - U_SAT_TOL)
         time_sat = float(np.sum(hold[sat]))
     else:
         time_sat = 0.0
     duration = float(t[-1] - t[0])
     effort = _trapz(u * u, t, dt)
     du = np.diff(u[finite]) if finite.any() else np.zeros(0)
-    tail_m = tail_metrics(t, x, theta)
+    # the samples tail_metrics keeps (t >= t[-1] - TAIL_WINDOW) are a slice of sorted t
+    i_tail = int(np.searchsorted(t, t[-1] - TAIL_WINDOW, side="left"))
+    tail_m = tail_metrics(t[i_tail:], x[i_tail:], theta[i_tail:])
     return {
         "balanced": not fell,
         "fell_at": fell_at,
         "max_abs_theta": float(np.nanmax(abs_theta)),
         "max_abs_x": float(np.nanmax(abs_x)),
-        "max_abs_u": float(np.nanmax(np.abs(u))) if finite.any() else math.nan,
+        "max_abs_u": float(np.nanmax(abs_u)) if finite.any() else math.nan,
         "settling_time": max_or_nan([s["theta"]["settling_time"] for s in segments]),
         "overshoot": max_or_nan([s["theta"]["overshoot"] for s in segments]),
         "settling_time_x": max_or_nan([s["x"]["settling_time"] for s in segments]),
