@@ -1,13 +1,17 @@
 """A sweep worker's per-run set-up cut without changing a row: the phases it times add up
 to the rows' own times, a chunk that names an installed spec by its digest gives the rows
 a chunk carrying the spec gives, a row resolved once by ``check_rows`` is the scenario a
-fresh parse gives, and the chunks cover every row once, in order, sized for the
-workers."""
+fresh parse gives, the chunks cover every row once, in order, sized for the workers, and
+a tuned worker's malloc reuses a run's pages."""
 
 from __future__ import annotations
 
 import copy
 import math
+import os
+import platform
+import subprocess
+import sys
 
 import pytest
 
@@ -117,3 +121,33 @@ def test_chunks_cover_every_row_once_in_order(n, workers, size):
     assert [x for c in chunks for x in c] == items
     assert all(len(c) == size for c in chunks[:-1])
     assert not chunks or 1 <= len(chunks[-1]) <= size
+
+
+_FAULTS = """
+import resource, sys
+import numpy as np
+from pendhil.sweep.worker import tune_malloc
+tuned = tune_malloc() if sys.argv[1] == "tune" else None
+for _ in range(20):  # settle
+    np.ones((10001, 9)).sum()
+f0 = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+for _ in range(200):  # a run's outputs, allocated, written and freed
+    np.ones((10001, 9)).sum()
+print(tuned, resource.getrusage(resource.RUSAGE_SELF).ru_minflt - f0)
+"""
+
+
+@pytest.mark.skipif(platform.libc_ver()[0] != "glibc", reason="mallopt is glibc's")
+def test_tuned_malloc_reuses_a_runs_pages_under_dasks_trim_threshold(tmp_path):
+    """Under Dask's MALLOC_TRIM_THRESHOLD_=65536 every 720 kB array is mapped afresh (its
+    176 pages faulted in again); tuned, the same pages are reused."""
+    env = {**os.environ, "MALLOC_TRIM_THRESHOLD_": "65536"}
+    faults = {}
+    for mode in ("plain", "tune"):
+        p = subprocess.run([sys.executable, "-c", _FAULTS, mode], capture_output=True,
+                           text=True, env=env, timeout=120, check=True)
+        tuned, n = p.stdout.split()
+        faults[mode] = int(n)
+        assert tuned == ("True" if mode == "tune" else "None")
+    assert faults["plain"] > 200 * 100  # ≥ 100 of the 176 pages, every time
+    assert faults["tune"] < 200 * 5

@@ -20,7 +20,7 @@ from ..cosim.session import DEFAULT_LOOP, LoopKind
 from .lock import drop_inherited
 from .sampling import Row
 from .spec import SweepError, SweepSpec
-from .worker import install, run_chunk
+from .worker import install, run_chunk, tune_malloc
 
 log = logging.getLogger(__name__)
 
@@ -63,12 +63,14 @@ def worker_count(requested: int | None, runs: int) -> int:
 def _worker_start(spec: SweepSpec) -> None:
     """Pool worker start: SIGTERM kills (the parent ends its workers that way), Ctrl-C
     is the parent's to handle (it reaches the whole process group), the parent's
-    ``--out`` lock is not held by the worker (it ends with the parent), and the spec is
-    installed (:func:`~pendhil.sweep.worker.install`: chunks name it by its digest)."""
+    ``--out`` lock is not held by the worker (it ends with the parent), the spec is
+    installed (:func:`~pendhil.sweep.worker.install`: chunks name it by its digest) and
+    malloc tuned (:func:`~pendhil.sweep.worker.tune_malloc`)."""
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     drop_inherited()  # the --out lock is the parent's alone
     install(spec)
+    tune_malloc()
 
 
 def _stop_workers(ex: ProcessPoolExecutor, grace: float = 5.0) -> None:
@@ -198,11 +200,13 @@ def dask_results(spec: SweepSpec, chunks: Sequence[list[Row]], client: Any,
                  fmu: str | None = None, loop: LoopKind = DEFAULT_LOOP
                  ) -> Generator[ResultChunk, None, None]:
     """Run the chunks on the Dask cluster of ``client`` (:func:`connect_dask`; closed at
-    the end): the spec is scattered to every worker once, each chunk is one task; yields
-    each chunk's rows as it finishes."""
+    the end): the spec is scattered to every worker once and every worker's malloc tuned
+    (:func:`~pendhil.sweep.worker.tune_malloc`), each chunk is one task; yields each
+    chunk's rows as it finishes."""
     from distributed import as_completed
 
     with client:
+        client.run(tune_malloc)
         spec_f = client.scatter(spec, broadcast=True)
         futures = [client.submit(run_chunk, spec_f, c, fmu, loop, pure=False) for c in chunks]
         try:

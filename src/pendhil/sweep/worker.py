@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import atexit
 import copy
+import ctypes
 import dataclasses
 import functools
 import math
@@ -187,6 +188,30 @@ def warm(spec: SweepSpec, rows: list[Row]) -> int:
             seen.add(key)
             _design(d, dsc.ts)
     return len(seen)
+
+
+#: bytes: freed memory a sweep worker's malloc (glibc) keeps, and the allocation size
+#: below which it serves from its heap, rather than giving memory back to the system at
+#: once: a run's arrays (a ten-second run's outputs: 10 001 × 9 doubles, 720 kB) then
+#: reuse the same pages instead of being mapped and page-faulted afresh every run. Dask
+#: starts its workers with MALLOC_TRIM_THRESHOLD_=65536 (which also fixes the mapping
+#: threshold at 128 kB): a run there cost ~1 ms more CPU (5.9 vs 4.9 ms) before this.
+MALLOC_KEEP = 32 * 2**20
+
+_M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3  # glibc's mallopt parameters
+
+
+def tune_malloc() -> bool:
+    """Set this process's malloc to keep :data:`MALLOC_KEEP` bytes (a sweep worker's
+    start: the pool's initializer, every Dask worker once per sweep); True when set,
+    False where the C library has no ``mallopt`` (not glibc: nothing changes)."""
+    try:
+        mallopt = ctypes.CDLL(None).mallopt
+    except (OSError, AttributeError):
+        return False
+    mallopt.argtypes = [ctypes.c_int, ctypes.c_int]
+    return bool(mallopt(_M_TRIM_THRESHOLD, MALLOC_KEEP)) and bool(
+        mallopt(_M_MMAP_THRESHOLD, MALLOC_KEEP))
 
 
 def warm_plant(fmu: str | None = None, loop: LoopKind = DEFAULT_LOOP) -> None:
