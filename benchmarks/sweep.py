@@ -31,7 +31,8 @@ two designs (integrate:0, ackermann) × Monte Carlo ±20 % on m_s and b, ``--run
   both ways, the parent's table) over up to 400 rows run serially here (``--breakdown``:
   only this, over ``--runs`` rows);
 - ``dask``: loopback LocalClusters of 1 and of 2 workers (processes, one thread each),
-  sweeps alternating between them; ``speedup`` = median of wall(1) ÷ wall(2).
+  one at a time, each warmed by a sweep of a few runs before its measured one, sweeps
+  alternating between them; ``speedup`` = median of wall(1) ÷ wall(2).
 
 The machine may be shared: the load average before and after is recorded beside the
 figures. ``--json`` prints one document.
@@ -201,22 +202,28 @@ def pool(spec: Any, repeats: int, workers: int) -> dict[str, Any]:
 
 
 def dask(spec: Any, repeats: int) -> dict[str, Any]:
-    """The sweep on two loopback LocalClusters, of 1 and of 2 workers (processes, one
-    thread each), alternately ``repeats`` times; ``speedup`` is the median of the
-    per-repeat ratios wall(1) / wall(2)."""
+    """The sweep on loopback LocalClusters of 1 and of 2 workers (processes, one thread
+    each), alternately ``repeats`` times; ``speedup`` is the median of the per-repeat
+    ratios wall(1) / wall(2). One cluster at a time: each is started, warmed by a sweep of
+    a few runs (the workers' imports, FMU instance and designs, as in a cluster's steady
+    state) and closed after its measured sweep, so no idle cluster's scheduler (in this
+    process) and workers take CPU from the measured one."""
     from distributed import LocalCluster
 
-    from pendhil.sweep import run_sweep
+    from pendhil.sweep import run_sweep, sweep_from_text
 
     kw: dict[str, Any] = {"threads_per_worker": 1, "processes": True,
                           "host": "127.0.0.1", "dashboard_address": None}
+    few = sweep_from_text(SPEC.format(samples=4), name="bench")
     walls: dict[int, list[float]] = {1: [], 2: []}
-    with LocalCluster(n_workers=1, **kw) as c1, LocalCluster(n_workers=2, **kw) as c2:
-        for _ in range(repeats):
-            for n, c in ((1, c1), (2, c2)):
-                with tempfile.TemporaryDirectory() as d:
-                    walls[n].append(run_sweep(spec, Path(d),
-                                              scheduler=c.scheduler_address).wall)
+    for _ in range(repeats):
+        for n in (1, 2):
+            with LocalCluster(n_workers=n, **kw) as c:
+                for sweep, keep in ((few, False), (spec, True)):
+                    with tempfile.TemporaryDirectory() as d:
+                        wall = run_sweep(sweep, Path(d), scheduler=c.scheduler_address).wall
+                    if keep:
+                        walls[n].append(wall)
     ratios = [a / b for a, b in zip(walls[1], walls[2], strict=True)]
     return {"wall_1_s": walls[1], "wall_2_s": walls[2], "ratios": ratios,
             "median_wall_1_s": statistics.median(walls[1]),
