@@ -92,6 +92,10 @@ def test_a_row_checked_once_is_the_scenario_a_fresh_parse_gives(spec):
     res = resolve(spec, other)
     assert res is not kept
     assert res.world.runs[0].plant.m_s == pytest.approx(kept.world.runs[0].plant.m_s * 1.1)
+    # checking another sweep lets this one's rows go (one sweep's rows are kept at a time)
+    check_rows(fresh_spec, rows(fresh_spec))
+    assert resolve(spec, all_rows[4]) is not kept
+    assert resolve(fresh_spec, all_rows[4]) is resolve(fresh_spec, all_rows[4])
 
 
 def test_a_copied_scenario_table_equals_deepcopy_and_shares_nothing(spec):

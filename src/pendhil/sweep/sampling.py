@@ -232,8 +232,8 @@ _PER_SPEC: dict[int, tuple[SweepSpec, dict[str, Any], dict[Any, Scenario],
 _PER_SPEC_MAX = 8
 _DESIGNERS_MAX = 256
 #: :func:`check_rows` keeps the rows it resolved for sweeps of up to this many runs
-#: (≈ 2.5 kB a row): a process pool forked afterwards inherits them, so its workers do
-#: not parse a row's scenario a second time
+#: (≈ 2.5 kB a row), of the last sweep it checked only: a process pool forked afterwards
+#: inherits them, so its workers do not parse a row's scenario a second time
 RESOLVED_MAX = 20_000
 
 
@@ -336,6 +336,9 @@ def check_rows(spec: SweepSpec, all_rows: list[Row]) -> None:
     The resolved rows are kept (up to :data:`RESOLVED_MAX` runs): see :func:`resolve`."""
     keep = len(all_rows) <= RESOLVED_MAX
     done = _spec_cache(spec)[2]
+    for other in _PER_SPEC.values():  # one sweep's rows are kept at a time
+        if other[0] is not spec:
+            other[3].clear()
     for r in all_rows:
         res = resolve(spec, r)
         if keep:
