@@ -21,7 +21,7 @@ two designs (integrate:0, ackermann) × Monte Carlo ±20 % on m_s and b, ``--run
   table) — and ``cpu_runs_per_min`` = workers × 60 s ÷ that: the throughput of
   ``workers`` cores that were the sweep's alone, which a shared machine's wall-clock
   figure cannot show (it is not a measured wall-clock rate);
-- ``speedup`` = runs/min of ``pool`` ÷ runs/min of ``pool_1`` and ``parallel_efficiency``
+- ``pool_speedup`` = runs/min of ``pool`` ÷ runs/min of ``pool_1`` and ``parallel_efficiency``
   = speedup ÷ workers: the classic parallel efficiency (1.0: two workers do twice the
   runs of one), beside the loop-time ``efficiency`` above (which also charges the sweep
   machinery of a single worker);
@@ -263,7 +263,7 @@ def main(argv: list[str] | None = None) -> int:
         doc["pool_1"] = pool(spec, args.repeats, 1)
     if "pool_1" in doc:  # classic parallel efficiency: speed-up ÷ workers
         speedup = doc["pool"]["runs_per_min"] / doc["pool_1"]["runs_per_min"]
-        doc["speedup"] = speedup
+        doc["pool_speedup"] = speedup
         doc["parallel_efficiency"] = speedup / args.workers
     doc["breakdown"] = breakdown(spec, min(spec.n_runs, 400))
     if not args.no_dask:
@@ -284,8 +284,8 @@ def main(argv: list[str] | None = None) -> int:
                       f"{', '.join(f'{w:.2f}' for w in p['wall_s'])} s); CPU "
                       f"{p['cpu_ms_per_run']:.2f} ms per run: {p['cpu_runs_per_min']:.0f} "
                       f"runs/min on {p['workers']} core(s) of its own")
-        if "speedup" in doc:
-            print(f"speed-up {args.workers} workers vs 1: {doc['speedup']:.2f}, parallel "
+        if "pool_speedup" in doc:
+            print(f"speed-up {args.workers} workers vs 1: {doc['pool_speedup']:.2f}, parallel "
                   f"efficiency (speed-up ÷ workers) {doc['parallel_efficiency']:.2f}")
         print(_breakdown_text(doc))
         if "dask" in doc:
