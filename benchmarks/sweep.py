@@ -21,13 +21,24 @@ two designs (integrate:0, ackermann) × Monte Carlo ±20 % on m_s and b, ``--run
   table) — and ``cpu_runs_per_min`` = workers × 60 s ÷ that: the throughput of
   ``workers`` cores that were the sweep's alone, which a shared machine's wall-clock
   figure cannot show (it is not a measured wall-clock rate);
+- ``pool_speedup`` = runs/min of ``pool`` ÷ runs/min of ``pool_1`` and ``parallel_efficiency``
+  = speedup ÷ workers: the classic parallel efficiency (1.0: two workers do twice the
+  runs of one), beside the loop-time ``efficiency`` above (which also charges the sweep
+  machinery of a single worker);
+- ``breakdown``: where one worker's time per run goes, µs per run by phase (row
+  resolved, run built from the cached design, FMU reset with the run's parameters, the
+  loop's set-up and result arrays, the step loop, metrics, table row, the pool's pickling
+  both ways, the parent's table) over up to 400 rows run serially here (``--breakdown``:
+  only this, over ``--runs`` rows);
 - ``dask``: loopback LocalClusters of 1 and of 2 workers (processes, one thread each),
-  sweeps alternating between them; ``speedup`` = median of wall(1) ÷ wall(2).
+  one at a time, each warmed by a sweep of a few runs before its measured one, sweeps
+  alternating between them; ``speedup`` = median of wall(1) ÷ wall(2).
 
 The machine may be shared: the load average before and after is recorded beside the
 figures. ``--json`` prints one document.
 
     .venv/bin/python benchmarks/sweep.py [--runs 120] [--repeats 3] [--no-dask] [--json]
+                                         [--breakdown]
 """
 
 from __future__ import annotations
@@ -89,6 +100,63 @@ def loop_cost(spec: Any, n: int) -> tuple[float, float]:
     return statistics.median(closed), statistics.median(bare)
 
 
+def breakdown(spec: Any, n: int) -> dict[str, Any]:
+    """µs per run of each phase of a worker's runs, ``n`` rows (half of each design) run
+    here serially in chunks as a one-worker pool gets them, after a first chunk has loaded
+    the FMU instance and the designs: the worker's phases (``PHASES`` of
+    pendhil.sweep.worker, timed inside ``run_chunk``), ``ipc`` (the pool's pickling of each
+    task and of its result rows, both ways, per run), ``table`` (the parent's
+    ResultsWriter: rows queued, part files, the final merge, per run) and ``other`` (the
+    chunks' wall time not in a phase); ``loop_fraction`` = loop ÷ the sum of all. The rows
+    are checked first, as ``run_sweep`` checks them before its pool forks (the workers
+    inherit the resolved rows: ``resolve`` is then a look-up)."""
+    import pickle
+    from multiprocessing.reduction import ForkingPickler
+
+    from pendhil.sweep import rows
+    from pendhil.sweep.columns import metric_keys
+    from pendhil.sweep.executors import chunked
+    from pendhil.sweep.results import ResultsWriter
+    from pendhil.sweep.sampling import check_rows
+    from pendhil.sweep.worker import PhaseClock, run_chunk, warm
+
+    all_rows = rows(spec)
+    half = max(1, n // 2)
+    pick = all_rows[:half] + all_rows[spec.samples:spec.samples + half]
+    check_rows(spec, all_rows)  # as run_sweep does before its pool starts
+    warm(spec, pick)
+    run_chunk(spec, pick[:2])  # the FMU instance, the imports
+    clock = PhaseClock()
+    chunks = chunked(pick, 1)
+    t0 = time.perf_counter()
+    results = [run_chunk(spec, c, clock=clock) for c in chunks]
+    wall = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    for c, r in zip(chunks, results, strict=True):
+        pickle.loads(ForkingPickler.dumps((run_chunk, (spec.digest(), c, None, "native"))))
+        pickle.loads(ForkingPickler.dumps(r))
+    ipc = time.perf_counter() - t0
+    with tempfile.TemporaryDirectory() as d:
+        warm_writer = ResultsWriter(Path(d) / "warm.parquet", spec, metric_keys())
+        warm_writer.add(results[0])
+        warm_writer.finish()  # the imports, pyarrow's first use
+        t0 = time.perf_counter()
+        writer = ResultsWriter(Path(d) / "bench.parquet", spec, metric_keys())
+        for r in results:
+            writer.add(r)
+        writer.finish()
+        table = time.perf_counter() - t0
+    us = clock.us_per_run()
+    runs = clock.runs
+    us["other"] = max(0.0, wall / runs * 1e6 - sum(us.values()))
+    us["ipc"] = ipc / runs * 1e6
+    us["table"] = table / runs * 1e6
+    total = sum(us.values())
+    return {"runs": runs, "chunks": len(chunks), "us_per_run": us, "total_us": total,
+            "share": {k: v / total for k, v in us.items()},
+            "loop_fraction": us["loop"] / total}
+
+
 def _steps(path: Path) -> tuple[int, float]:
     """Σ steps of the rows and Σ of their step loops' wall time (s, in the workers)."""
     import pyarrow.parquet as pq
@@ -134,22 +202,28 @@ def pool(spec: Any, repeats: int, workers: int) -> dict[str, Any]:
 
 
 def dask(spec: Any, repeats: int) -> dict[str, Any]:
-    """The sweep on two loopback LocalClusters, of 1 and of 2 workers (processes, one
-    thread each), alternately ``repeats`` times; ``speedup`` is the median of the
-    per-repeat ratios wall(1) / wall(2)."""
+    """The sweep on loopback LocalClusters of 1 and of 2 workers (processes, one thread
+    each), alternately ``repeats`` times; ``speedup`` is the median of the per-repeat
+    ratios wall(1) / wall(2). One cluster at a time: each is started, warmed by a sweep of
+    a few runs (the workers' imports, FMU instance and designs, as in a cluster's steady
+    state) and closed after its measured sweep, so no idle cluster's scheduler (in this
+    process) and workers take CPU from the measured one."""
     from distributed import LocalCluster
 
-    from pendhil.sweep import run_sweep
+    from pendhil.sweep import run_sweep, sweep_from_text
 
     kw: dict[str, Any] = {"threads_per_worker": 1, "processes": True,
                           "host": "127.0.0.1", "dashboard_address": None}
+    few = sweep_from_text(SPEC.format(samples=4), name="bench")
     walls: dict[int, list[float]] = {1: [], 2: []}
-    with LocalCluster(n_workers=1, **kw) as c1, LocalCluster(n_workers=2, **kw) as c2:
-        for _ in range(repeats):
-            for n, c in ((1, c1), (2, c2)):
-                with tempfile.TemporaryDirectory() as d:
-                    walls[n].append(run_sweep(spec, Path(d),
-                                              scheduler=c.scheduler_address).wall)
+    for _ in range(repeats):
+        for n in (1, 2):
+            with LocalCluster(n_workers=n, **kw) as c:
+                for sweep, keep in ((few, False), (spec, True)):
+                    with tempfile.TemporaryDirectory() as d:
+                        wall = run_sweep(sweep, Path(d), scheduler=c.scheduler_address).wall
+                    if keep:
+                        walls[n].append(wall)
     ratios = [a / b for a, b in zip(walls[1], walls[2], strict=True)]
     return {"wall_1_s": walls[1], "wall_2_s": walls[2], "ratios": ratios,
             "median_wall_1_s": statistics.median(walls[1]),
@@ -164,6 +238,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--no-dask", action="store_true")
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--breakdown", action="store_true",
+                    help="only the per-run breakdown of a worker's time (µs per phase)")
     args = ap.parse_args(argv)
     import logging
 
@@ -172,6 +248,11 @@ def main(argv: list[str] | None = None) -> int:
 
     spec = sweep_from_text(SPEC.format(samples=max(1, args.runs // 2)), name="bench")
     load0 = os.getloadavg()
+    if args.breakdown:
+        doc0 = {"load_avg_before": load0, "breakdown": breakdown(spec, spec.n_runs),
+                "load_avg_after": os.getloadavg()}
+        print(json.dumps(doc0, indent=2) if args.json else _breakdown_text(doc0))
+        return 0
     us, bare = loop_cost(spec, 3)
     doc: dict[str, Any] = {"runs": spec.n_runs, "duration_s": 10.0, "ts": 1e-3,
                            "repeats": args.repeats, "cpu_count": os.cpu_count(),
@@ -180,6 +261,11 @@ def main(argv: list[str] | None = None) -> int:
     doc["pool"] = pool(spec, args.repeats, args.workers)
     if args.workers != 1:  # the machinery's own cost, without contention for the cores
         doc["pool_1"] = pool(spec, args.repeats, 1)
+    if "pool_1" in doc:  # classic parallel efficiency: speed-up ÷ workers
+        speedup = doc["pool"]["runs_per_min"] / doc["pool_1"]["runs_per_min"]
+        doc["pool_speedup"] = speedup
+        doc["parallel_efficiency"] = speedup / args.workers
+    doc["breakdown"] = breakdown(spec, min(spec.n_runs, 400))
     if not args.no_dask:
         doc["dask"] = dask(spec, args.repeats)
     doc["load_avg_after"] = os.getloadavg()
@@ -198,12 +284,23 @@ def main(argv: list[str] | None = None) -> int:
                       f"{', '.join(f'{w:.2f}' for w in p['wall_s'])} s); CPU "
                       f"{p['cpu_ms_per_run']:.2f} ms per run: {p['cpu_runs_per_min']:.0f} "
                       f"runs/min on {p['workers']} core(s) of its own")
+        if "pool_speedup" in doc:
+            print(f"speed-up {args.workers} workers vs 1: {doc['pool_speedup']:.2f}, parallel "
+                  f"efficiency (speed-up ÷ workers) {doc['parallel_efficiency']:.2f}")
+        print(_breakdown_text(doc))
         if "dask" in doc:
             d = doc["dask"]
             print(f"dask LocalCluster: 2 vs 1 worker speed-up {d['speedup']:.2f} (median wall "
                   f"{d['median_wall_1_s']:.2f} s vs {d['median_wall_2_s']:.2f} s)")
         print(f"load average {load0} -> {doc['load_avg_after']}")
     return 0
+
+
+def _breakdown_text(doc: dict[str, Any]) -> str:
+    b = doc["breakdown"]
+    parts = ", ".join(f"{k} {v:.0f}" for k, v in b["us_per_run"].items())
+    return (f"one worker's run, µs per run ({b['runs']} runs in {b['chunks']} chunks): "
+            f"{parts}; total {b['total_us']:.0f}, loop {b['loop_fraction']:.1%} of it")
 
 
 if __name__ == "__main__":

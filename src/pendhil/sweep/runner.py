@@ -14,12 +14,19 @@ from ..log.naming import os_error_text
 from ..log.record.sigterm import SigtermAsInterrupt
 from ..names import slug
 from .columns import metric_keys
-from .executors import chunked, connect_dask, dask_results, pool_results, worker_count
+from .executors import (
+    chunked,
+    connect_dask,
+    dask_results,
+    dask_workers,
+    pool_results,
+    worker_count,
+)
 from .lock import OutputLock
 from .results import ResultsWriter, done_runs
 from .sampling import Row, check_rows, resolve, row_at, rows
 from .spec import SweepError, SweepSpec
-from .worker import warm
+from .worker import warm, warm_plant
 
 log = logging.getLogger(__name__)
 
@@ -194,14 +201,15 @@ def _run_locked(spec: SweepSpec, out_dir: Path, path: Path, all_rows: list[Row],
         raise
     if on_start is not None:
         on_start(len(todo))
-    chunks = chunked(todo, max(1, n_workers))
+    chunks = chunked(todo, max(1, n_workers) if client is None else dask_workers(client))
     sigterm = SigtermAsInterrupt()  # SIGTERM ends the sweep as Ctrl-C does
     sigterm.install()
     t0 = time.perf_counter()
     finished = 0
     try:
         if scheduler is None:
-            warm(spec, todo)  # the forked workers inherit the designs
+            warm(spec, todo)  # the forked workers inherit the designs …
+            warm_plant(fmu, loop)  # … and the FMU's description, the loop's library
         results = (dask_results(spec, chunks, client, fmu, loop) if client is not None
                    else pool_results(spec, chunks, n_workers, fmu, loop))
         last_flush = t0
