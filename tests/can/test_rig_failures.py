@@ -40,15 +40,15 @@ def test_an_exception_in_the_rig_thread_is_kept_with_its_traceback(caplog):
 
     rig = VirtualRig(node, plant, params=p, disturbance=disturbance_table_ends, key=KEY)
     try:
-        with caplog.at_level(logging.ERROR, logger="pendhil.can.virtual_rig"):
-            rig.start_realtime(time.perf_counter())
+        with caplog.at_level(logging.ERROR, logger="pendhil.can.rig_thread"):
+            rig.realtime.start(time.perf_counter())
             for _ in range(400):  # the thread dies within its first cycles
-                if rig.failure is not None:
+                if rig.realtime.failure is not None:
                     break
                 time.sleep(0.005)
-            rig.stop()
-        f = rig.failure
-        assert f is not None and not rig.alive()
+            rig.realtime.stop()
+        f = rig.realtime.failure
+        assert f is not None and not rig.realtime.alive()
         assert f.message == "IndexError: disturbance table has no entry past 5 ms"
         assert "disturbance_table_ends" in f.traceback and "Traceback" in f.traceback
         assert f.t == pytest.approx(0.005, abs=0.0015)
@@ -58,7 +58,7 @@ def test_an_exception_in_the_rig_thread_is_kept_with_its_traceback(caplog):
         assert rig.summary()["failure"] == f.message
         assert any("virtual rig thread failed" in r.message for r in caplog.records)
     finally:
-        rig.stop()  # (before the plant goes: never step a closed FMU)
+        rig.realtime.stop()  # (before the plant goes: never step a closed FMU)
         plant.close()
         ctrl.shutdown()
         node.shutdown()
@@ -72,7 +72,7 @@ def test_receive_and_send_errors_of_the_rig_are_counted_and_logged(caplog):
     try:
         rig.begin()
         node.shutdown()  # the node's interface went away
-        with caplog.at_level(logging.WARNING, logger="pendhil.can.virtual_rig"):
+        with caplog.at_level(logging.WARNING, logger="pendhil.can.rig_thread"):
             rig.step()
             rig.step()
         s = rig.summary()

@@ -58,6 +58,7 @@ from .listener import (
 from .lockstep import await_rig_cycle, cycle_stamp_us
 from .node import ARM_FRAMES, RESET_FRAMES
 from .secoc import CommandSigner
+from .sensor_decode import SensorDecoder
 
 __all__ = ["CONFIRM_FRAMES", "DRIFT", "SAFETY_FAULTS", "CanRig", "ControllerNode", "FrameStats",
            "RigListener",
@@ -110,10 +111,13 @@ class ControllerNode:
                 return time.perf_counter() - t0
         self.clock = clock
         c = self.contract
-        self.max_age = max_age if max_age is not None else 1.5 * c.encoder.cycle_time
+        #: the sensor frames' decoder (staleness: ``max_age``; ``sample_ages`` of the last
+        #: read; the signal indices, the valid position range)
+        self.decoder = SensorDecoder(c, (params or PendulumParams()).A_p,
+                                     max_age if max_age is not None
+                                     else 1.5 * c.encoder.cycle_time)
         self.status_max_age = (status_max_age if status_max_age is not None
                                else 3.5 * c.status.cycle_time)
-        self.A_p = (params or PendulumParams()).A_p
         self.listener = RigListener(c, clock)
         self.settle = settle
         #: frames are received by a python-can Notifier thread (else in read(), by the loop)
@@ -123,24 +127,7 @@ class ControllerNode:
         self._enc_id = c.encoder.frame_id
         self._pres_id = c.pressure.frame_id
         self._stat_id = c.status.frame_id
-        e, p, s = c.encoder.index, c.pressure.index, c.status.index
-        # pairing: the Pressure frame's SampleTime is the high byte of the Encoder's of the
-        # same rig cycle; (encoder index, pressure index, pressure stamp resolution)
-        er, pr = c.encoder.roles, c.pressure.roles
-        self._pair = ((er["stamp"], pr["stamp"], c.pressure.signals[pr["stamp"]].scale)
-                      if "stamp" in er and "stamp" in pr else None)
-        self._ix = (e["Position"], e["Angle"], e["PositionValid"], e["AngleValid"])
-        # a position at (or one count inside) the ends of the signal's range is the encoder
-        # saturated — the slider may be anywhere beyond — not a measurement: x must lie
-        # strictly between these (half a count of margin against float round-off)
-        x_lo, x_hi = c.signal_range("encoder", "Position")
-        q_x = c.encoder.signals[e["Position"]].scale
-        self._x_valid = (x_lo + 1.5 * q_x, x_hi - 1.5 * q_x)
-        #: x strictly inside this is a measurement (m), for the diagnostics
-        self.x_valid = self._x_valid
-        self._ip = (p["PressureA"], p["PressureB"], p["PressureAValid"], p["PressureBValid"])
-        #: signal indices (Encoder: x, θ, valid bits; Pressure: p_A, p_B, valid bits)
-        self.sensor_index = (self._ix, self._ip)
+        s = c.status.index
         self._is = (s["State"], tuple(s[n] for n in FAULT_SIGNALS), s["ValveApplied"],
                     s["CmdErrors"])
         self._valve_id = c.valve.frame_id
@@ -174,8 +161,6 @@ class ControllerNode:
         self.rig_silent = False
         #: lock-step waits that ran out (a live run between two processes has none)
         self.waits_expired = 0
-        #: ages (s) of the encoder and pressure samples at the last :meth:`read`
-        self.sample_ages = (math.nan, math.nan)
         self.t_start = clock()
         if threaded:
             self._notifier = can.Notifier(bus, [self.listener], timeout=0.05)
@@ -232,34 +217,9 @@ class ControllerNode:
         sensor frame used. Before the first encoder and pressure frames: ``t`` is the
         read time, ``t_rx`` NaN, ``valid`` False."""
         self.poll(self.settle)
-        now = self.clock()
         slots = self.listener.slots
-        enc = slots[self._enc_id]
-        pres = slots[self._pres_id]
-        ix, ip = self._ix, self._ip
-        if enc is None or pres is None:
-            return Measurement(now, math.nan, math.nan, math.nan, False, None, math.nan)
-        ev, pv = enc.values, pres.values
-        t_rx = enc.t_rx if enc.t_rx > pres.t_rx else pres.t_rx
-        t_pres = pres.t_sample
-        pair = self._pair
-        if pair is not None:
-            # how much older the pressure sample is than the encoder sample (rig clock):
-            # catches a pressure frame held back by a constant delay, which its own
-            # arrival stamps cannot tell from the link's usual transit time
-            wrap = self.listener.stamp_wrap
-            lag = (ev[pair[0]] - pv[pair[1]]) % wrap - pair[2]
-            if 0.0 < lag < 0.5 * wrap and enc.t_sample - lag < t_pres:
-                t_pres = enc.t_sample - lag
-        t_old = enc.t_sample if enc.t_sample < t_pres else t_pres
-        self.sample_ages = (now - enc.t_sample, now - t_pres)
-        x = ev[ix[0]]
-        x_lo, x_hi = self._x_valid
-        valid = (now - t_old <= self.max_age and ev[ix[2]] == 1.0 and ev[ix[3]] == 1.0
-                 and pv[ip[2]] == 1.0 and pv[ip[3]] == 1.0 and x_lo < x < x_hi)
-        F = self.A_p * (pv[ip[0]] - pv[ip[1]])
-        # t: when the encoder sampled (its SampleTime on our clock), t_rx: newest arrival
-        return Measurement(enc.t_sample, x, ev[ix[1]], F, valid, None, t_rx)
+        return self.decoder.decode(slots[self._enc_id], slots[self._pres_id], self.clock(),
+                                   self.listener.stamp_wrap)
 
     def staleness(self) -> str:
         """Why the measurement is (or is not) stale, in words

@@ -27,7 +27,7 @@ def staleness(rig: ControllerNode) -> str:
     parts = []
     names = (("encoder", rig.contract.encoder.frame_id),
              ("pressure", rig.contract.pressure.frame_id))
-    for (name, fid), age in zip(names, rig.sample_ages, strict=True):
+    for (name, fid), age in zip(names, rig.decoder.sample_ages, strict=True):
         slot = rig.listener.slots[fid]
         if slot is None:
             parts.append(f"no valid {name} frame yet")
@@ -47,19 +47,19 @@ def staleness(rig: ControllerNode) -> str:
             txt += (f", last frame rejected as {FrameClass(rej[1]).name.lower()} "
                     f"{(now - rej[0]) * 1e3:.1f} ms ago")
         parts.append(txt)
-    return "; ".join(parts) + f" (limit {rig.max_age * 1e3:.1f} ms)"
+    return "; ".join(parts) + f" (limit {rig.decoder.max_age * 1e3:.1f} ms)"
 
 
 def sensor_flags(rig: ControllerNode, name: str, values: tuple[float, ...]) -> str:
     """What in a sensor sample itself makes it invalid ('' when nothing): a valid bit the
     rig cleared, or a saturated encoder position."""
     c = rig.contract
-    ix, ip = rig.sensor_index
+    ix, ip = rig.decoder.sensor_index
     codec, bits = (c.encoder, ix[2:]) if name == "encoder" else (c.pressure, ip[2:])
     out = [f"{codec.names[i]} = 0" for i in bits if values[i] != 1.0]
     if name == "encoder":
         x = values[ix[0]]
-        lo, hi = rig.x_valid
+        lo, hi = rig.decoder.x_valid
         if not lo < x < hi:
             r_lo, r_hi = c.signal_range("encoder", "Position")
             out.append(f"position {x:+.5f} m at the end of the encoder's range "

@@ -188,6 +188,14 @@ class CommandSigner:
 
 #: Why a frame was refused by the authentication (keys of :attr:`CommandVerifier.refused`).
 AUTH_KINDS = ("no_sync", "bad_mac", "stale_sync", "bad_sync_mac", "sync_length")
+#: each refusal kind in words (the evidence of a latched CmdAuthError)
+REFUSAL_TEXT = {"no_sync": "a command before any FreshnessSync (no valid freshness)",
+                "bad_mac": "its MAC does not verify for the expected freshness (forged or "
+                           "replayed)",
+                "stale_sync": "its epoch is not newer than the last accepted one or the "
+                              "rig's power-up (a replayed sync)",
+                "bad_sync_mac": "its MAC does not verify (forged)",
+                "sync_length": "wrong length"}
 
 
 class CommandVerifier:
@@ -209,6 +217,11 @@ class CommandVerifier:
         #: the kind of the last refusal (None before any)
         self.last_refusal: str | None = None
         self.syncs = 0
+
+    def last_refusal_text(self) -> str:
+        """Why the last frame was refused, in words (:data:`REFUSAL_TEXT`)."""
+        kind = self.last_refusal
+        return REFUSAL_TEXT.get(kind or "", str(kind))
 
     def sync(self, data: bytes | bytearray) -> str | None:
         """Take one FreshnessSync payload: None when accepted, else the refusal kind."""

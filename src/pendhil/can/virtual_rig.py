@@ -18,26 +18,22 @@ firmware of a real rig does:
    faults (end stops, over-pressure, command timeout, E2E errors).
 
 Timing modes: :meth:`step` for **lock-step** (deterministic, the caller advances the rig
-once per loop tick) and :meth:`start_realtime` for **real time** (a thread on the wall
-clock, two phases per cycle, catching up missed periods; an exception ends the thread and
-is kept in :attr:`VirtualRig.failure` with its traceback).
+once per loop tick) and :attr:`VirtualRig.realtime` for **real time**
+(:class:`~.rig_thread.RigThread`: a thread on the wall clock, two phases per cycle,
+catching up missed periods; an exception ends the thread and is kept in its ``failure``
+with its traceback).
 """
 
 from __future__ import annotations
 
 import logging
 import math
-import os
-import threading
-import time
-import traceback
 from collections.abc import Callable
 from typing import Any
 
 import can
 
 from ..plant import PendulumParams
-from ..stream import TimingSamples
 from .codec import role_signal
 from .contract import (
     FAULT_SIGNALS,
@@ -50,7 +46,8 @@ from .contract import (
     load_contract,
 )
 from .e2e import FrameClass
-from .node import ARM_FRAMES, RESET_FRAMES, CommandGate, RigFailure, frame_type_reject
+from .node import ARM_FRAMES, RESET_FRAMES, CommandGate, frame_type_reject
+from .rig_thread import RigThread
 from .secoc import CommandVerifier
 from .sensors import Plant, SensorModel
 
@@ -170,21 +167,9 @@ class VirtualRig:
         self.hold_until_command = False
         #: called at the end of every node cycle (both modes; in real time in its thread)
         self.on_cycle: Callable[[], object] | None = None
-        #: set when the real-time thread died of an exception (its traceback within)
-        self.failure: RigFailure | None = None
-        self._thread: threading.Thread | None = None
-        self._stop = threading.Event()
-        #: the real-time thread's send lateness (s): bounded however long the session runs
-        #: (exact up to its bound, a histogram past it; ``recent(n)`` for diagnoses); with
-        #: ``hold_until_command`` counted from the first command on
-        self.lateness = TimingSamples()
-        self.rt_priority = 0
-        self._thread_init: Callable[[], object] | None = None
-        #: real time: when in the cycle (s after the loop's deadline) the rig receives the
-        #: command and advances the plant; the frames go out ``lead`` before the next one
-        self.compute_at = 0.5 * self.dt
-        #: real time: ``time.perf_counter()`` when the thread last sent its frames
-        self.t_sent = math.nan
+        #: the real-time cycles (:class:`~.rig_thread.RigThread`: start, stop, lateness
+        #: — with ``hold_until_command`` counted from the first command on — and failure)
+        self.realtime: RigThread[list[tuple[int, bytearray]]] = RigThread(self)
 
     # ---- one cycle -------------------------------------------------------------------
     def _receive(self, settle: float = 0.0) -> None:
@@ -249,7 +234,8 @@ class VirtualRig:
                 return FrameClass.OK
             self.cmd_errors = gate.errors
             gate.auth_error = False
-            self._latch("CmdAuthError", msg, f"FreshnessSync refused: {_last_refusal(gate)}")
+            self._latch("CmdAuthError", msg,
+                        f"FreshnessSync refused: {gate.verifier.last_refusal_text()}")
             return FrameClass.AUTH_ERROR
         if not valve:
             return FrameClass.UNKNOWN_ID  # other nodes' frames (ours are not echoed)
@@ -265,7 +251,8 @@ class VirtualRig:
         self.cmd_errors = gate.errors
         if gate.auth_error:
             gate.auth_error = False
-            self._latch("CmdAuthError", msg, f"ValveCmd refused: {_last_refusal(gate)}")
+            self._latch("CmdAuthError", msg,
+                        f"ValveCmd refused: {gate.verifier.last_refusal_text()}")
         if gate.e2e_error:
             self.e2e_error_cycle = True
             gate.e2e_error = False
@@ -275,7 +262,7 @@ class VirtualRig:
         if self.t_first_cmd is None:
             self.t_first_cmd = self.time
             if self.hold_until_command:  # the wait for the controller is not lateness
-                self.lateness = TimingSamples()
+                self.realtime.forget_lateness()
         self._got_cmd = True
         if gate.reset_edge and self.valve == VALVE_NEUTRAL and \
                 self.state in (STATE_FAULT, STATE_SAFE):
@@ -372,9 +359,11 @@ class VirtualRig:
         self.cmd_enable = False
         self.valve = VALVE_NEUTRAL
         self.state = STATE_FAULT if self.latched else STATE_SAFE
-        self._send_frames([self._status_frame()])
+        self.send_frames([self._status_frame()])
 
-    def _send_frames(self, frames: list[tuple[int, bytearray]]) -> None:
+    def send_frames(self, frames: list[tuple[int, bytearray]]) -> None:
+        """Send packed frames ((frame index, payload) of :meth:`compute`); a send error
+        is counted (``send_errors``) and logged, never raised."""
         ids = self._ids
         send = self.bus.send
         for k, data in frames:
@@ -390,8 +379,6 @@ class VirtualRig:
                 log = logger.warning if self.send_errors == 1 else logger.debug
                 log("virtual rig: send error %d: %s", self.send_errors, exc)
 
-    def _sample_and_send(self) -> None:
-        self._send_frames(self._sample())
 
     def begin(self) -> None:
         """Send the first sample (state at rig time 0) before the first command, with a
@@ -399,7 +386,7 @@ class VirtualRig:
         later: that controller's first cycle awaits the status of rig cycle 0)."""
         self._status_slot = -1
         self._decide_valve()
-        self._sample_and_send()
+        self.send_frames(self._sample())
 
     def step(self, settle: float = 0.0, periods: int = 1) -> None:
         """One rig cycle (lock-step): receive commands (waiting up to ``settle`` s for
@@ -408,9 +395,9 @@ class VirtualRig:
         stalled — the plant catches up with the held valve, the node ran one cycle),
         sample and send. Guarantees the feedback of the command received in this call is
         on the bus when it returns."""
-        self._send_frames(self._compute(settle, periods))
+        self.send_frames(self.compute(settle, periods))
 
-    def _compute(self, settle: float = 0.0, periods: int = 1) -> list[tuple[int, bytearray]]:
+    def compute(self, settle: float = 0.0, periods: int = 1) -> list[tuple[int, bytearray]]:
         """The work of one node cycle: receive, decide the valve (the command timeout
         counts this one cycle), advance the plant ``periods`` cycles, sample and pack."""
         # one token per period this cycle covers (a stalled thread's backlog included),
@@ -443,92 +430,6 @@ class VirtualRig:
         self.cycles += 1
         self.outputs = tuple(self.plant.outputs())
 
-    # ---- real time -------------------------------------------------------------------
-    def start_realtime(self, t0: float, lead: float = 0.0003, rt_priority: int = 0,
-                       k0: int = 1, thread_init: Callable[[], object] | None = None) -> None:
-        """Run cycles in a thread on the wall clock (``time.perf_counter`` seconds): cycle k
-        receives, advances the plant and packs at ``t0 + (k−1)·dt + compute_at`` and sends
-        at ``t0 + k·dt − lead``, so the samples reach the controller ``lead`` before its
-        own deadline ``t0 + k·dt`` and the rig's work stays out of the loop's. Missed
-        periods are caught up (the plant advances with wall time; only the newest sample is
-        sent). ``rt_priority`` > 0 asks for
-        SCHED_FIFO for the thread (ignored when not permitted); ``k0`` is the first cycle
-        index (a continued session); ``thread_init()`` runs first in the new thread (the HIL
-        runner's timer slack and scheduler slice, :func:`pendhil.hil.timing.thread_setup`)."""
-        self.rt_priority = rt_priority
-        self._thread_init = thread_init
-        self._stop.clear()
-        self._thread = threading.Thread(target=self._run, args=(t0, lead, k0), daemon=True,
-                                        name="pendhil-virtual-rig")
-        self._thread.start()
-
-    def _run(self, t0: float, lead: float, k0: int) -> None:
-        """The thread's body: the cycles of :meth:`_cycles`; an exception ends them and is
-        kept with its traceback in :attr:`failure` (and logged), never lost."""
-        try:
-            self._cycles(t0, lead, k0)
-        except BaseException as exc:  # the thread's last word: keep it for the runner
-            self.failure = RigFailure(self.time, f"{type(exc).__name__}: {exc}",
-                                      traceback.format_exc(), exc)
-            logger.error("virtual rig thread failed at rig time %.3f s: %s\n%s",
-                         self.time, self.failure.message, self.failure.traceback)
-
-    def _cycles(self, t0: float, lead: float, k0: int) -> None:
-        """The real-time thread's cycles on the wall clock, two phases each, missed
-        periods caught up, until it is stopped (see :meth:`start_realtime`)."""
-        if self._thread_init is not None:
-            self._thread_init()
-        if self.rt_priority:
-            try:  # like the rig's firmware: its cycle is not preempted by ordinary work
-                os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(self.rt_priority))
-            except (AttributeError, OSError):
-                pass
-        dt = self.dt
-        k = k0
-        perf = time.perf_counter
-        sleep = time.sleep
-        compute_at = self.compute_at
-        # Two phases per cycle, so that the rig's Python work never overlaps the loop's
-        # (one GIL: a thread that wakes while the other runs waits for it, and every
-        # hand-over costs a wake-up — 40–60 µs here):
-        # 1. at t0 + (k−1)·dt + compute_at (the loop's command for cycle k−1 is out):
-        #    receive, decide the valve, advance the plant to k·dt, sample and pack —
-        #    what lock-step does at t + 0.5·ts;
-        # 2. at t0 + k·dt − lead: send the packed frames (the sample time of the wire).
-        while not self._stop.is_set():
-            t_compute = t0 + (k - 1) * dt + compute_at
-            delay = t_compute - perf()
-            if delay > 0:
-                sleep(delay)
-            now = perf()
-            behind = max(0, int((now - t_compute) / dt))  # periods missed: catch up
-            frames = self._compute(0.0, 1 + behind)
-            k += behind
-            deadline = t0 + k * dt - lead
-            delay = deadline - perf()
-            if delay > 0:
-                sleep(delay)
-            # how late this cycle ran: the later of its two phases (a stall in the first
-            # shows there — the plant catches up and the send deadline moves on)
-            late = perf() - deadline
-            self.lateness.append(late if late > now - t_compute else now - t_compute)
-            self._send_frames(frames)
-            self.t_sent = perf()
-            k += 1
-
-    def alive(self) -> bool:
-        """The real-time thread runs (False in lock-step, after :meth:`stop`, and after it
-        died: then :attr:`failure` says why)."""
-        return self._thread is not None and self._thread.is_alive()
-
-    def stop(self) -> None:
-        """Stop the real-time thread (no-op in lock-step); its failure, if any, stays in
-        :attr:`failure`."""
-        self._stop.set()
-        if self._thread is not None:
-            self._thread.join(timeout=2.0)
-            self._thread = None
-
     def summary(self) -> dict[str, Any]:
         """Rig-side counters: cycles, command classes, state, faults."""
         return {"cycles": self.cycles, "state": self.state, "faults": sorted(self.latched |
@@ -543,19 +444,6 @@ class VirtualRig:
                              for t, i, d, w in self.evidence],
                 "fault_resets": self.resets, "receive_errors": self.receive_errors,
                 "sent": self.sent, "send_errors": self.send_errors,
-                "failure": None if self.failure is None else self.failure.message}
+                "failure": None if self.realtime.failure is None
+                else self.realtime.failure.message}
 
-
-_REFUSALS = {"no_sync": "a command before any FreshnessSync (no valid freshness)",
-             "bad_mac": "its MAC does not verify for the expected freshness (forged or "
-                        "replayed)",
-             "stale_sync": "its epoch is not newer than the last accepted one or the "
-                           "rig's power-up (a replayed sync)",
-             "bad_sync_mac": "its MAC does not verify (forged)",
-             "sync_length": "wrong length"}
-
-
-def _last_refusal(gate: CommandGate) -> str:
-    """Why the verifier refused the last frame, in words."""
-    kind = gate.verifier.last_refusal
-    return _REFUSALS.get(kind or "", str(kind))

@@ -230,17 +230,17 @@ class RigNode:
         # the node's thread as the in-process rig's: SCHED_FIFO one below the loop's
         # default (when permitted), short timer slack and scheduler slice
         rt = realtime_setup(RT_PRIORITY, slice_ns=SLICE_NS)
-        vrig.start_realtime(time.perf_counter() + 0.002, lead=0.0,
+        vrig.realtime.start(time.perf_counter() + 0.002, lead=0.0,
                             rt_priority=RT_PRIORITY if rt.fifo else 0,
                             thread_init=lambda: thread_setup(slice_ns=SLICE_NS))
         try:
             while not self._done(vrig):
                 self.stop_event.wait(0.05)
-                if vrig.failure is not None:
-                    self.reason = f"rig failure: {vrig.failure.message}"
+                if vrig.realtime.failure is not None:
+                    self.reason = f"rig failure: {vrig.realtime.failure.message}"
                     break
         finally:
-            vrig.stop()
+            vrig.realtime.stop()
             realtime_restore()
 
     def _finish(self, vrig: VirtualRig) -> dict[str, Any]:
@@ -253,11 +253,11 @@ class RigNode:
         summary["ended"] = self.reason
         summary["t_first_command_s"] = vrig.t_first_cmd
         # real time: how late the node's cycles woke (s → µs), from the first command on
-        summary["lateness_us"] = vrig.lateness.percentiles_us(("p50", "p99", "max"))
-        if vrig.failure is not None and self.rec is not None:
-            self.rec.event(**vrig.failure.event())
+        summary["lateness_us"] = vrig.realtime.lateness.percentiles_us(("p50", "p99", "max"))
+        if vrig.realtime.failure is not None and self.rec is not None:
+            self.rec.event(**vrig.realtime.failure.event())
         if self.rec is not None:
-            path = self.rec.close(status="ok" if vrig.failure is None else "error",
+            path = self.rec.close(status="ok" if vrig.realtime.failure is None else "error",
                                   counts={"cycles": vrig.cycles, "sent": vrig.sent,
                                           "cmd_frames": summary["cmd_frames"]})
             summary["log"] = str(path)

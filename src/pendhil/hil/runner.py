@@ -28,8 +28,6 @@ from collections.abc import Callable, Mapping
 from types import TracebackType
 from typing import Any
 
-import numpy as np
-
 from ..can.controller_node import ControllerNode
 from ..can.profiles import BusProfile
 from ..can.virtual_rig import VirtualRig
@@ -38,19 +36,18 @@ from ..stream import BoundedTrace
 from .buses import SessionBuses, SessionClock
 from .config import LinkConfig, RunnerTiming
 from .guard import GuardedRig
+from .health import SafetyLog
+from .history import CycleHistory
 from .lifecycle import RIG_SILENT, prepare_external_rig
 from .realtime import run_realtime
 from .report import SessionFacts, session_result
-from .result import HilResult, StallView, stall_text
+from .result import HilResult
 from .schedule import run_lockstep
 from .stats import CycleStats
 from .timing import RealtimeState
-from .watchdog import SafetyEvent, Watchdog, WatchdogConfig
+from .watchdog import Watchdog, WatchdogConfig
 
 __all__ = ["GuardedRig", "HilRunner", "LinkConfig", "RunnerTiming"]
-
-#: cycles gathered in Python lists (~440 B each) before they join the bounded trace
-HIST_CHUNK = 1024
 
 logger = logging.getLogger(__name__)
 
@@ -111,53 +108,48 @@ class HilRunner:
             # times from the frames' bus timestamps) — a separate receive thread costs a GIL
             # hand-over per frame, which on a loaded machine made a quarter of the samples
             # miss their cycle; ``threaded_rx`` restores the python-can Notifier thread
-            self.can_rig = ControllerNode(self.buses.control, clock=self.clock,
-                                  max_age=link.max_age,
-                                  threaded=timing.threaded_rx and not self.lockstep,
-                                  params=params, settle=self.settle,
-                                  status_max_age=timing.status_timeout,
-                                  bus_timestamps=not self.lockstep, key=key)
+            #: the controller's side of the bus (the loop's rig)
+            self.controller_node = ControllerNode(
+                self.buses.control, clock=self.clock, max_age=link.max_age,
+                threaded=timing.threaded_rx and not self.lockstep, params=params,
+                settle=self.settle, status_max_age=timing.status_timeout,
+                bus_timestamps=not self.lockstep, key=key)
         except BaseException:
             self._close_plant()
             self.buses.close()
             raise
-        self.ts = self.can_rig.contract.valve.cycle_time
-        self._status_every = max(1, round(self.can_rig.contract.status.cycle_time / self.ts))
+        self.ts = self.controller_node.contract.valve.cycle_time
+        self._status_every = max(1, round(self.controller_node.contract.status.cycle_time
+                                          / self.ts))
         wcfg = dataclasses.replace(watchdog) if watchdog is not None else WatchdogConfig()
         if wcfg.x_limit is None:
             wcfg.x_limit = getattr(params, "stroke", 0.25) - 0.005
         self.watchdog = Watchdog(wcfg)
-        self.events: list[SafetyEvent] = []
-        self.guarded = GuardedRig(self.can_rig, self.watchdog, self._tripped)
+        #: the session's counters: the schedulers' timing and the runner's own
+        self.stats = CycleStats.bounded(timing.exact_samples)
+        #: the trips (diagnosed, kept, recorded) and the rig's health
+        self.safety = SafetyLog(self.controller_node, self.watchdog, self.vrig, self.stats,
+                                self.ts, self.lockstep)
+        self.guarded = GuardedRig(self.controller_node, self.watchdog, self.safety.tripped)
         self.loop = make_loop(self.guarded)
         self.t_safe: float | None = None
-        # timing (s) and the plant's trace in bounded memory (``pendhil.stream``)
-        bound = timing.exact_samples
-        #: the session's counters: the schedulers' timing and the runner's own
-        self.stats = CycleStats.bounded(bound)
-        self.trace = BoundedTrace({"t": 0, "X": 6, "u": 0}, bound=bound,
-                                  metrics_options=self.metrics_options, u_nan_as_zero=True)
+        #: the plant's trace in bounded memory (``pendhil.stream``) and the cycles not
+        #: yet in it
+        self.history = CycleHistory(BoundedTrace(
+            {"t": 0, "X": 6, "u": 0}, bound=timing.exact_samples,
+            metrics_options=self.metrics_options, u_nan_as_zero=True))
         #: the next cycle's index (a second run continues the session clock)
         self.next_k = 0
         self._begun = False
-        # the cycles not yet in the trace (at most HIST_CHUNK): time, plant truth, command
-        self.t_hist: list[float] = []
-        self.plant_hist: list[tuple[float, ...]] = []
-        self.est_hist: list[tuple[float, tuple[float, ...], float]] = []  # (t, x̂, u) external
-        self.u_hist: list[float] = []
         self.rt: RealtimeState | None = None
-        self.invalid_since: float | None = None  # start of the invalid streak that tripped
         self.cycle_latency = math.nan  # this cycle's sensor-to-command latency (s) or NaN
         self._last_t_sample = math.nan
         self.stopped_controller_at: float | None = None
         self._closed = False
-        self._failure_recorded = False
-        self._unconfirmed: str | None = None  # the last unconfirmed-status text recorded
         #: an external rig in FAULT gets the reset handshake whatever it latched (else
         #: only a lone CmdTimeout: :mod:`.lifecycle`)
         self.reset_rig = False
         self._prepared = False
-        self._evidence_recorded = 0  # the in-process rig's evidence entries recorded
         #: the run ended before its duration: (session time s, reason, message)
         self.ended: tuple[float, str, str] | None = None
         if recorder is not None:
@@ -168,6 +160,7 @@ class HilRunner:
         disturbances and events, and the loop's ticks)."""
         self.recorder = recorder
         self.loop.recorder = recorder
+        self.safety.recorder = recorder
 
     def __enter__(self) -> HilRunner:
         return self
@@ -176,103 +169,13 @@ class HilRunner:
                  tb: TracebackType | None) -> None:
         self.close()
 
-    # ---- events ----------------------------------------------------------------------
-    def _tripped(self, ev: SafetyEvent) -> None:
-        """A watchdog trip: diagnosed, kept and recorded (the caller enters the safe
-        state)."""
-        detail = self._diagnose(ev)
-        if detail:
-            ev.message = f"{ev.message}: {detail}"
-        self.events.append(ev)
-        if self.watchdog.first_invalid_t is not None:
-            self.invalid_since = self.watchdog.first_invalid_t
-        if self.recorder is not None:
-            self.recorder.event(ev.t, "error", f"safety.{ev.reason}", ev.message)
-
-    def _diagnose(self, ev: SafetyEvent) -> str:
-        """Why the trip happened, in words: a dead rig thread ("rig failure at rig time …",
-        never a host stall), the sensor samples' ages for a stale trip, the heartbeat's for
-        a status timeout and — in real time — whether the host or the process stalled
-        (:func:`~.result.stall_text`)."""
-        parts = []
-        failure = self.vrig.failure if self.vrig is not None else None
-        if failure is not None:
-            # the rig node died: that is the cause, whatever the trip (stale, heartbeat,
-            # rig-failure) — not a host stall; its traceback goes into the session's events
-            ev.host_stall = False
-            self._record_rig_failure()
-            text = f"rig failure at rig time {failure.t:.3f} s: {failure.message}"
-            if ev.reason == "rig-failure":
-                return text
-            return "; ".join(p for p in (self._why_stale(ev), text) if p)
-        why = self._why_stale(ev)
-        if why:
-            parts.append(why)
-        if not self.lockstep and self.rt is not None:
-            n = self.watchdog.config.stale_cycles + 1
-            vrig = self.vrig
-            # a rig thread still stalled has not recorded its lateness yet: how long ago
-            # did it last send?
-            stall = StallView(
-                worst_lateness=max([*self.stats.lateness.recent(n),
-                                    self.stats.current_lateness]),
-                skipped=sum(self.stats.missed_recent),
-                rig_late=max(vrig.lateness.recent(n), default=0.0) if vrig else 0.0,
-                rig_silent=(time.perf_counter() - vrig.t_sent
-                            if vrig is not None and math.isfinite(vrig.t_sent) else 0.0),
-                has_rig=vrig is not None, fifo=self.rt.fifo)
-            text = stall_text(ev, stall, self.ts)
-            if text:
-                parts.append(text)
-        return "; ".join(parts)
-
-    def _why_stale(self, ev: SafetyEvent) -> str:
-        if ev.reason == "stale":
-            return self.can_rig.staleness()
-        if ev.reason == "status-timeout":
-            return self.can_rig.status_staleness()
-        if ev.reason == "second-sender":
-            f = self.can_rig.second_sender()
-            if f is not None:
-                return (f"first at t = {f[0]:.4f} s, ID 0x{f[1]:03X}, data {f[2].hex()} "
-                        f"({self.can_rig.listener.foreign_count} such frames so far)")
-        return ""
-
-    def _record_rig_failure(self) -> None:
-        """The rig thread's failure (with its traceback) as a session event, once."""
-        failure = self.vrig.failure if self.vrig is not None else None
-        if failure is None or self._failure_recorded:
-            return
-        self._failure_recorded = True
-        if self.recorder is not None:
-            self.recorder.event(**failure.event())
-
     def check_rig(self, t: float) -> None:
-        """Once per real-time cycle: a dead rig thread (:attr:`VirtualRig.failure`)
-        trips ``rig-failure`` and the loop enters the safe state at once; a RigStatus
-        fault not yet confirmed (:meth:`ControllerNode.unconfirmed_status`) is recorded as a
-        warning event each time its text changes."""
-        vrig = self.vrig
-        if vrig is not None and vrig.failure is not None and self.watchdog.tripped is None:
-            ev = self.watchdog.trip(t, "rig-failure", "the virtual rig's thread died")
-            if ev is not None:
-                self._tripped(ev)
-                self.loop.enter_safe()
-                if self.t_safe is None:
-                    self.t_safe = self.can_rig.t_send
-        if vrig is not None and len(vrig.evidence) > self._evidence_recorded:
-            # the rig node latched CmdAuthError / SecondSender: its evidence, once each
-            for t_e, fid, data, why in vrig.evidence[self._evidence_recorded:]:
-                if self.recorder is not None:
-                    self.recorder.event(t, "error", "rig.evidence",
-                                        f"rig t = {t_e:.3f} s: {why} (ID 0x{fid:03X}, data "
-                                        f"{data.hex()})")
-            self._evidence_recorded = len(vrig.evidence)
-        text = self.can_rig.unconfirmed_status()
-        if text != self._unconfirmed:
-            self._unconfirmed = text
-            if text is not None and self.recorder is not None:
-                self.recorder.event(t, "warning", "rig.unconfirmed-status", text)
+        """Once per cycle: the rig's health (:meth:`~.health.SafetyLog.check_rig`); a dead
+        rig thread trips ``rig-failure`` and the loop enters the safe state at once."""
+        if self.safety.check_rig(t):
+            self.loop.enter_safe()
+            if self.t_safe is None:
+                self.t_safe = self.controller_node.t_send
 
     # ---- one cycle -------------------------------------------------------------------
     def cycle(self, k: int, t: float) -> None:
@@ -287,7 +190,7 @@ class HilRunner:
         self.clock.t = t
         self.check_rig(t)
         if self.external:  # await the rig's frames of its cycle k
-            self.can_rig.expect = (k, k % self._status_every == 0)
+            self.controller_node.expect = (k, k % self._status_every == 0)
         self._control(t)
         if self.vrig is not None:
             self.clock.t = t + 0.5 * self.ts  # the rig answers within the cycle
@@ -296,16 +199,13 @@ class HilRunner:
 
     def _control(self, t: float) -> None:
         loop = self.loop
-        rig = self.can_rig
+        rig = self.controller_node
         self.guarded.t = t
         was_safe = loop.in_safe
         truth = None
         if self.vrig is not None:
             truth = self.vrig.outputs
-            if len(self.t_hist) >= HIST_CHUNK:
-                self._flush_hist()
-            self.t_hist.append(t)
-            self.plant_hist.append(truth)
+            self.history.truth(t, truth)
             if self.recorder is not None and self.disturbance is not None:
                 dist = self.disturbance(t)
                 if dist != self._last_dist:
@@ -316,24 +216,23 @@ class HilRunner:
             rig.poll()  # the controller died: nothing is sent any more
             if truth is not None and self.recorder is not None:
                 self.recorder.plant(t, *truth)
-            self.u_hist.append(math.nan)
+            self.history.command(math.nan, has_truth=truth is not None)
             return
         u = loop.tick(t, truth)  # the plant truth is recorded in the tick's one record
         if not was_safe:
             ev = self.watchdog.check_estimate(t, loop.x_hat, u)
             if ev is not None:
-                self._tripped(ev)
+                self.safety.tripped(ev)
             if self.watchdog.tripped is not None:
                 loop.enter_safe()  # a SAFE frame now unless read() already latched it
         else:
             rig.write(0.0)  # SAFE keep-alive: one frame per cycle
-        self.u_hist.append(rig.applied())  # what the valve got (0 when SAFE)
+        applied = rig.applied()  # what the valve got (0 when SAFE)
+        self.history.command(applied, has_truth=truth is not None)
         if truth is None and loop.x_hat is not None:
             # no plant truth (the rig is another process or a real node): the metrics are
             # those of the estimate
-            self.est_hist.append((t, tuple(loop.x_hat), self.u_hist[-1]))
-        if truth is None and len(self.u_hist) > 1:  # no trace to join: keep the last only
-            del self.u_hist[:-1]
+            self.history.estimate(t, loop.x_hat, applied)
         if rig.safe_latched and self.t_safe is None:
             # the cycle the loop commanded SAFE (when that frame could not be sent, the
             # rig's own command timeout takes the valve to neutral)
@@ -364,7 +263,7 @@ class HilRunner:
 
     def _record_frames(self) -> None:
         rec = self.recorder
-        frames = self.can_rig.drain_log()
+        frames = self.controller_node.drain_log()
         first = self.stats.first_class
         for t, i, d, c, rx in frames:
             if rx and c and c not in first:
@@ -389,7 +288,7 @@ class HilRunner:
                 self.next_k = run_realtime(self, self.next_k, n)
         finally:
             if self.vrig is not None:
-                self.vrig.stop()
+                self.vrig.realtime.stop()
         return self.result()
 
     def _prepare_external(self) -> None:
@@ -399,11 +298,11 @@ class HilRunner:
         self._prepared = True
         self.clock.t0 = time.perf_counter()  # the wall clock while we listen
         try:
-            note = prepare_external_rig(self.can_rig, reset=self.reset_rig)
+            note = prepare_external_rig(self.controller_node, reset=self.reset_rig)
         finally:
             self.clock.t0 = None
             self.clock.t = 0.0
-            self.can_rig.rebase()
+            self.controller_node.rebase()
         if note is not None and self.recorder is not None:
             self.recorder.event(0.0, "info", "rig.lifecycle", note)
 
@@ -415,9 +314,10 @@ class HilRunner:
         if not self.external or self.watchdog.tripped is None:
             return False
         if self.ended is None:
-            if not self.can_rig.heartbeat_lost():
+            if not self.controller_node.heartbeat_lost():
                 return False
-            self.ended = (t, RIG_SILENT, f"the rig went silent: {self.can_rig.status_staleness()}"
+            why = self.controller_node.status_staleness()
+            self.ended = (t, RIG_SILENT, f"the rig went silent: {why}"
                           f"; the run ended at t = {t:.3f} s instead of running on in the "
                           "safe state")
             if self.recorder is not None:
@@ -436,8 +336,9 @@ class HilRunner:
         below the loop; without one the listener runs in the loop's own thread and must
         not lower it."""
         self.rt = rt
-        if rt.fifo and self.can_rig.threaded:
-            self.can_rig.listener.rt_priority = self.timing.rt_priority - 1
+        self.safety.rt = rt
+        if rt.fifo and self.controller_node.threaded:
+            self.controller_node.listener.rt_priority = self.timing.rt_priority - 1
 
     def start_clock(self, t0: float, k0: int, thread_init: Callable[[], None]) -> None:
         """Session time 0 at ``perf_counter() == t0``; the in-process rig's thread starts
@@ -446,7 +347,7 @@ class HilRunner:
         if self.vrig is not None:
             tm = self.timing
             fifo = self.rt is not None and self.rt.fifo
-            self.vrig.start_realtime(t0, tm.rig_lead, tm.rt_priority - 1 if fifo else 0,
+            self.vrig.realtime.start(t0, tm.rig_lead, tm.rt_priority - 1 if fifo else 0,
                                      k0=k0 + 1, thread_init=thread_init)
 
     def after_cycle(self, k: int, t: float, lateness: float, cycle_time: float,
@@ -457,10 +358,10 @@ class HilRunner:
         put 30–50 µs into one cycle)."""
         ev = self.watchdog.check_overrun(t, overrun)
         if ev is not None:
-            self._tripped(ev)
+            self.safety.tripped(ev)
             self.loop.enter_safe()  # sends SAFE now
             if self.t_safe is None:
-                self.t_safe = self.can_rig.t_send
+                self.t_safe = self.controller_node.t_send
         if self.recorder is not None:
             self.recorder.timing(t, lateness,
                                  cycle_time if math.isfinite(cycle_time) else 0.0,
@@ -475,7 +376,7 @@ class HilRunner:
     def restart(self) -> None:
         """The explicit restart after a fault: rig faults reset, watchdog and controller
         cleared, control resumes with the next cycle."""
-        self.can_rig.restart()
+        self.controller_node.restart()
         self.watchdog.reset()
         self.loop.leave_safe()
 
@@ -487,7 +388,7 @@ class HilRunner:
     def _leave_safe(self) -> None:
         """The end of the session: one SAFE frame (valve neutral) unless the loop is
         already sending them — the rig is left SAFE, not ACTIVE until its timeout."""
-        rig = self.can_rig
+        rig = self.controller_node
         if not rig.safe_latched:
             rig.safe()
         else:
@@ -502,9 +403,9 @@ class HilRunner:
         self._closed = True
         steps: list[tuple[str, Callable[[], None]]] = [
             ("sending SAFE at the end of the session", self._leave_safe),
-            ("stopping the virtual rig", self.vrig.stop if self.vrig is not None
+            ("stopping the virtual rig", self.vrig.realtime.stop if self.vrig is not None
              else lambda: None),
-            ("closing the controller's CAN rig", self.can_rig.close),
+            ("closing the controller's CAN rig", self.controller_node.close),
             ("closing the rig's plant", self._close_plant),
             ("shutting down the session's buses", self.buses.close)]
         for what, step in steps:
@@ -514,34 +415,26 @@ class HilRunner:
                 logger.exception("HIL runner: %s failed", what)
 
     # ---- result ----------------------------------------------------------------------
-    def _flush_hist(self) -> None:
-        """Move the complete cycles gathered in the lists into the bounded trace."""
-        m = min(len(self.t_hist), len(self.u_hist))
-        if m == 0:
-            return
-        self.trace.add({"t": self.t_hist[:m],
-                        "X": np.asarray(self.plant_hist[:m], dtype=float)[:, :6],
-                        "u": self.u_hist[:m]})
-        del self.t_hist[:m], self.plant_hist[:m], self.u_hist[:m]
-
     def result(self) -> HilResult:
         """The result of the whole session so far (:func:`~.report.session_result` of the
         counters and the session's facts), with
         ``ended`` when the run stopped before its duration (a silent external rig)."""
-        self._flush_hist()
+        self.history.flush()
         fb, vrig = self.fault_bus, self.vrig
         facts = SessionFacts(
             lockstep=self.lockstep, external=self.external, profile=self.profile.name,
             interface=self.profile.interface, ts=self.ts,
-            metrics_options=self.metrics_options, trace=self.trace, est_hist=self.est_hist,
-            t_safe=self.t_safe, invalid_since=self.invalid_since, events=self.events,
-            rt=self.rt, frame_counts=self.can_rig.frame_counts(),
+            metrics_options=self.metrics_options, trace=self.history.trace,
+            est_hist=self.history.est,
+            t_safe=self.t_safe, invalid_since=self.safety.invalid_since,
+            events=self.safety.events,
+            rt=self.rt, frame_counts=self.controller_node.frame_counts(),
             faults=fb.summary() if fb is not None else None,
             fault_bus=fb.stats() if fb is not None else None,
             rig=vrig.summary() if vrig is not None else None,
-            rig_lateness_us=(vrig.lateness.percentiles_us(("p50", "p99", "max"))
+            rig_lateness_us=(vrig.realtime.lateness.percentiles_us(("p50", "p99", "max"))
                              if vrig is not None and not self.lockstep else None),
-            waits_expired=self.can_rig.waits_expired)
+            waits_expired=self.controller_node.waits_expired)
         r = session_result(self.stats, facts)
         if self.ended is not None:
             r.extra["ended"] = {"t": self.ended[0], "reason": self.ended[1],

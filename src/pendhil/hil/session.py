@@ -276,8 +276,8 @@ def run_session(cfg: SessionConfig) -> tuple[HilResult, Path | None]:
             raise
     path = None
     if rec is not None:
-        if runner.events:
-            ev = runner.events[0]
+        if runner.safety.events:
+            ev = runner.safety.events[0]
             rec.event(ev.t, "warning", "hil.safe",
                       f"safe state since {result.safe_state_reached_s} s: {ev.reason}")
         path = rec.close(status="ok", counts={
