@@ -55,6 +55,151 @@ def _steal_ms() -> float | None:
         return None
 
 
+class LatencyProbe:
+    """``--breakdown``: perf_counter stamps at every hand-over of one sample on its way from
+    the rig's thread to the valve frame, per loop cycle, installed around the real methods
+    for the run (class attributes; :meth:`remove` puts them back). Each wrapper costs
+    ~1 µs, so the instrumented run's latency is a few µs above an uninstrumented one."""
+
+    #: the stages in order: (name, from stamp, to stamp)
+    STAGES = (("rig thread wake (send − scheduled send)", "sched", "rig_send"),
+              ("rig send → encoder frame on the bus", "rig_send", "enc_bus"),
+              ("frame waits on the bus (→ loop cycle start)", "enc_bus", "cycle"),
+              ("cycle start → drain (rig check, history, tick)", "cycle", "poll0"),
+              ("drain: recv + E2E + decode (listener)", "poll0", "poll1"),
+              ("measurement decode (SensorDecoder)", "poll1", "read1"),
+              ("watchdog + estimator + controller", "read1", "write0"),
+              ("encode + AES-CMAC sign", "write0", "sign1"),
+              ("valve frame onto the bus (send)", "sign1", "valve_bus"),
+              ("sent → t_send stamped", "valve_bus", "t_send"))
+
+    def __init__(self) -> None:
+        import can
+        from can.interfaces.virtual import VirtualBus
+
+        from pendhil.can.contract import load_contract
+        from pendhil.can.controller_node import ControllerNode
+        from pendhil.can.secoc import CommandSigner
+        from pendhil.can.virtual_rig import VirtualRig
+        from pendhil.hil.runner import HilRunner
+
+        c = load_contract()
+        enc_id, valve_id = c.encoder.frame_id, c.valve.frame_id
+        perf = time.perf_counter
+        self.rig_send: dict[int, float] = {}  # rig cycle → send_frames entered
+        self.enc_bus: dict[int, float] = {}  # rig cycle → encoder frame on the bus
+        self.rows: list[dict[str, float]] = []
+        self.ts = c.valve.cycle_time
+        cur: dict[str, float] = {}
+        rig_k = [0]
+        undo: list[tuple[type, str, object]] = []
+        probe = self
+
+        def wrap(cls: type, name: str, make):  # type: ignore[no-untyped-def]
+            orig = getattr(cls, name)
+            undo.append((cls, name, orig))
+            setattr(cls, name, make(orig))
+
+        def send_frames(orig):  # type: ignore[no-untyped-def]
+            def w(self, frames):  # type: ignore[no-untyped-def]
+                k = self.cycles
+                rig_k[0] = k
+                probe.rig_send[k] = perf()
+                return orig(self, frames)
+            return w
+
+        def bus_send(orig):  # type: ignore[no-untyped-def]
+            def w(self, msg: can.Message, timeout=None):  # type: ignore[no-untyped-def]
+                r = orig(self, msg, timeout)
+                if msg.arbitration_id == enc_id:
+                    probe.enc_bus[rig_k[0]] = perf()
+                elif msg.arbitration_id == valve_id:
+                    cur.setdefault("valve_bus", perf())
+                return r
+            return w
+
+        def stamp(tag: str, at_end: bool):  # type: ignore[no-untyped-def]
+            def make(orig):  # type: ignore[no-untyped-def]
+                def w(self, *a, **kw):  # type: ignore[no-untyped-def]
+                    if not at_end:
+                        cur.setdefault(tag, perf())
+                    r = orig(self, *a, **kw)
+                    if at_end:
+                        cur.setdefault(tag, perf())
+                    return r
+                return w
+            return make
+
+        def cycle(orig):  # type: ignore[no-untyped-def]
+            def w(self, k, t):  # type: ignore[no-untyped-def]
+                cur.clear()
+                cur["cycle"] = perf()
+                orig(self, k, t)
+                lat = self.cycle_latency
+                m = self.loop.measurement
+                if lat == lat and m is not None and self.clock.t0 is not None:
+                    row = dict(cur)
+                    row["t0"] = self.clock.t0
+                    row["k"] = k
+                    row["m_t"] = m.t
+                    row["latency"] = lat
+                    row["t_send"] = self.clock.t0 + self.controller_node.t_send
+                    probe.rows.append(row)
+            return w
+
+        wrap(VirtualRig, "send_frames", send_frames)
+        wrap(VirtualBus, "send", bus_send)
+        wrap(ControllerNode, "poll", stamp("poll0", False))
+        wrap(ControllerNode, "read", stamp("read1", True))
+        wrap(ControllerNode, "write", stamp("write0", False))
+        wrap(CommandSigner, "sign", stamp("sign1", True))
+        wrap(HilRunner, "cycle", cycle)
+        # the drain's end: the listener's last frame of the cycle (stamped after each)
+        from pendhil.can.listener import RigListener
+        orig_rx = RigListener.on_message_received
+        undo.append((RigListener, "on_message_received", orig_rx))
+
+        def on_rx(self, msg):  # type: ignore[no-untyped-def]
+            orig_rx(self, msg)
+            cur["poll1"] = perf()
+        RigListener.on_message_received = on_rx  # type: ignore[method-assign]
+        self._undo = undo
+
+    def remove(self) -> None:
+        for cls, name, orig in reversed(self._undo):
+            setattr(cls, name, orig)
+
+    def table(self, lead: float) -> list[tuple[str, float, float]]:
+        """(stage, p50 µs, p99 µs) per stage, then the total and the reported latency."""
+        import numpy as np
+
+        ts = self.ts
+        cols: dict[str, list[float]] = {name: [] for name, _, _ in self.STAGES}
+        total: list[float] = []
+        lat: list[float] = []
+        for r in self.rows:
+            # the sample this cycle used: its rig cycle from its SampleTime on our clock
+            ks = round((r["m_t"] + lead) / ts)
+            if ks not in self.rig_send or ks not in self.enc_bus or "valve_bus" not in r:
+                continue
+            r = dict(r, sched=r["t0"] + ks * ts - lead, rig_send=self.rig_send[ks],
+                     enc_bus=self.enc_bus[ks])
+            if any(k not in r for _, a, b in self.STAGES for k in (a, b)):
+                continue
+            for name, a, b in self.STAGES:
+                cols[name].append(r[b] - r[a])
+            total.append(r["t_send"] - r["sched"])
+            lat.append(r["latency"])
+        out = [(n, float(np.percentile(v, 50)) * 1e6, float(np.percentile(v, 99)) * 1e6)
+               for n, v in cols.items() if v]
+        out.append(("total: scheduled rig send → t_send",
+                    float(np.percentile(total, 50)) * 1e6, float(np.percentile(total, 99)) * 1e6))
+        out.append(("reported latency (t_send − SampleTime)",
+                    float(np.percentile(lat, 50)) * 1e6, float(np.percentile(lat, 99)) * 1e6))
+        out.append(("cycles in the table", float(len(lat)), float(len(self.rows))))
+        return out
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--seconds", type=float, default=60.0, help="run length (default 60)")
@@ -88,6 +233,10 @@ def main(argv: list[str] | None = None) -> int:
                          "per 100 s (instead of one relaxed session)")
     ap.add_argument("--max-sessions", type=int, default=15,
                     help="--trips: at most this many 10 s sessions (default 15)")
+    ap.add_argument("--breakdown", action="store_true",
+                    help="stamp every hand-over of a sample (rig thread → bus → loop → "
+                         "decode → estimator/controller → sign → send) and print p50/p99 "
+                         "per stage (adds ~1 µs per stamp)")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
     if args.trips or args.rig == "external" or args.busy:
@@ -109,17 +258,22 @@ def main(argv: list[str] | None = None) -> int:
         load_before = os.getloadavg()[0]
         steal0 = _steal_ms()
         ru0 = resource.getrusage(resource.RUSAGE_SELF)
+        timing = RunnerTiming(
+            rt_priority=0 if args.no_fifo else 50, slice_ns=int(args.slice_us * 1000),
+            margin=args.margin_us * 1e-6, spin=args.spin_us * 1e-6,
+            record_every=args.record_every,
+            **({} if args.rig_lead_us is None else {"rig_lead": args.rig_lead_us * 1e-6}))
+        probe = LatencyProbe() if args.breakdown else None
         cpu0, wall0 = time.process_time(), time.perf_counter()
-        result, _ = run_session(SessionConfig(
-            scenario=scenario, lockstep=False, duration=args.seconds, out=tmp,
-            record=not args.no_log,
-            watchdog=WatchdogConfig(stale_cycles=1000, overrun_streak=1000),
-            cmd_timeout=args.cmd_timeout,
-            timing=RunnerTiming(
-                rt_priority=0 if args.no_fifo else 50, slice_ns=int(args.slice_us * 1000),
-                margin=args.margin_us * 1e-6, spin=args.spin_us * 1e-6,
-                record_every=args.record_every,
-                **({} if args.rig_lead_us is None else {"rig_lead": args.rig_lead_us * 1e-6}))))
+        try:
+            result, _ = run_session(SessionConfig(
+                scenario=scenario, lockstep=False, duration=args.seconds, out=tmp,
+                record=not args.no_log,
+                watchdog=WatchdogConfig(stale_cycles=1000, overrun_streak=1000),
+                cmd_timeout=args.cmd_timeout, timing=timing))
+        finally:
+            if probe is not None:
+                probe.remove()
         cpu = (time.process_time() - cpu0) / (time.perf_counter() - wall0) * 100.0
         load_after = os.getloadavg()[0]
         ru1 = resource.getrusage(resource.RUSAGE_SELF)
@@ -141,6 +295,9 @@ def main(argv: list[str] | None = None) -> int:
                      "rig_lead_us": args.rig_lead_us,
                      "fifo_requested": not args.no_fifo, "log": not args.no_log}
     d.pop("log", None)
+    if probe is not None:
+        d["breakdown_us"] = [{"stage": n, "p50": p50, "p99": p99}
+                             for n, p50, p99 in probe.table(timing.rig_lead)]
     if args.json:
         print(jsonout.dumps(d))
         return 0
@@ -163,6 +320,8 @@ def main(argv: list[str] | None = None) -> int:
     pr = d["process"]
     print(f"  major page faults {pr['major_faults']}, involuntary context switches "
           f"{pr['involuntary_switches']}, hypervisor steal {pr['steal_ms']} ms")
+    for row in d.get("breakdown_us", []):
+        print(f"  {row['stage']:<48} p50 {row['p50']:8.1f}   p99 {row['p99']:8.1f}")
     return 0
 
 

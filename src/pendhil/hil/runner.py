@@ -44,7 +44,7 @@ from .report import SessionFacts, session_result
 from .result import HilResult
 from .schedule import run_lockstep
 from .stats import CycleStats
-from .timing import RealtimeState
+from .timing import RealtimeState, sleep_until
 from .watchdog import Watchdog, WatchdogConfig
 
 __all__ = ["GuardedRig", "HilRunner", "LinkConfig", "RunnerTiming"]
@@ -325,10 +325,11 @@ class HilRunner:
         return True
 
     def begin(self) -> None:
-        """Before the first cycle of a run: the in-process rig's first frames (once)."""
-        if not self._begun and self.vrig is not None:
+        """Before the first cycle of a run: the in-process rig's first frames (once; in
+        real time :meth:`start_clock` sends them, on the rig's schedule)."""
+        if not self._begun and self.vrig is not None and self.lockstep:
             self.vrig.begin()
-        self._begun = True
+            self._begun = True
 
     # ---- the real-time scheduler's calls (:class:`~.realtime.RealtimeCycled`) --------
     def enter_realtime(self, rt: RealtimeState) -> None:
@@ -346,6 +347,15 @@ class HilRunner:
         self.clock.t0 = t0
         if self.vrig is not None:
             tm = self.timing
+            if not self._begun:
+                # the first sample goes out when the rig's thread would send it, ``lead``
+                # before the first deadline: sent earlier, its SampleTime would set the
+                # listener's transit baseline that much too low, and every sample of the
+                # next ~0.4 s would look older than it is (their ages and the latency too
+                # high by up to the difference, shrinking by DRIFT)
+                sleep_until(t0 + k0 * self.ts - tm.rig_lead, tm.margin, tm.spin)
+                self.vrig.begin()
+                self._begun = True
             fifo = self.rt is not None and self.rt.fifo
             self.vrig.realtime.start(t0, tm.rig_lead, tm.rt_priority - 1 if fifo else 0,
                                      k0=k0 + 1, thread_init=thread_init)
