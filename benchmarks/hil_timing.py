@@ -143,11 +143,15 @@ class LatencyProbe:
                     row["k"] = k
                     row["m_t"] = m.t
                     row["latency"] = lat
-                    row["t_send"] = self.clock.t0 + self.controller_node.t_send
+                    node = getattr(self, "controller_node", None) or self.can_rig
+                    row["t_send"] = self.clock.t0 + node.t_send
                     probe.rows.append(row)
             return w
 
-        wrap(VirtualRig, "send_frames", send_frames)
+        # (``_send_frames`` before the rig's real-time thread had its own driver: the
+        # probe times older trees too, for a before/after in one run)
+        wrap(VirtualRig, "send_frames" if hasattr(VirtualRig, "send_frames")
+             else "_send_frames", send_frames)
         wrap(VirtualBus, "send", bus_send)
         wrap(ControllerNode, "poll", stamp("poll0", False))
         wrap(ControllerNode, "read", stamp("read1", True))
