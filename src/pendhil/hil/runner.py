@@ -348,11 +348,9 @@ class HilRunner:
         if self.vrig is not None:
             tm = self.timing
             if not self._begun:
-                # the first sample goes out when the rig's thread would send it, ``lead``
-                # before the first deadline: sent earlier, its SampleTime would set the
-                # listener's transit baseline that much too low, and every sample of the
-                # next ~0.4 s would look older than it is (their ages and the latency too
-                # high by up to the difference, shrinking by DRIFT)
+                # the first sample goes out on the rig's schedule, ``lead`` before the
+                # first deadline: sent earlier, it set the listener's transit baseline too
+                # low and for ~0.4 s samples looked older (docs/hil-latency.md)
                 sleep_until(t0 + k0 * self.ts - tm.rig_lead, tm.margin, tm.spin)
                 self.vrig.begin()
                 self._begun = True
