@@ -44,17 +44,17 @@ def tick_writer(self, *keys):
         pack(mm, 0, t, n[0])
     return record
 Recorder.tick_writer = tick_writer
-# the native loop records in bulk: progress after each piece reaches the ring
-from pendhil.log.record.ring import Producer
-put = Producer.put_slots
+# the native loop records in bulk: its ticks count as produced once they are handed to
+# the recorder, BEFORE it records them (the inline writer of a co-simulation writes chunks
+# during the call; the process writer's ring gets them in pieces)
+rows = Recorder.tick_rows
 done = [0]
-def put_slots(self, slots, t):
-    ok = put(self, slots, t)
-    if ok and len(slots) and int(slots[0, 0]) == 100:  # tick records
-        done[0] += len(slots)
-        pack(mm, 0, t, done[0])
-    return ok
-Producer.put_slots = put_slots
+def tick_rows(self, keys, t, parts):
+    if len(t):
+        done[0] += len(t)
+        pack(mm, 0, float(t[-1]), done[0])
+    rows(self, keys, t, parts)
+Recorder.tick_rows = tick_rows
 from pendhil import cli
 sys.exit(cli.main(sys.argv[2:]))
 """

@@ -127,7 +127,7 @@ def run_built(scenario: Scenario, built: BuiltRun, *, fmu: str | Path | MappedFm
         rec = Recorder.create(out_dir, scenario=scenario.session_name(built.run),
                               metadata={**built.metadata(), **(metadata or {})},
                               attachments={"scenario.toml": scenario.source or ""},
-                              clock="virtual")
+                              clock="virtual", writer="inline")  # no deadline: in-process
     try:
         res = simulate(built, fmu=fmu, recorder=rec, progress=progress, plant=plant,
                        delay=delay, loop=loop)

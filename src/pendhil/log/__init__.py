@@ -63,6 +63,8 @@ Packages, by job (each imports only the shared modules and the packages above it
   ``pendhil analyze`` and the decoding of the rig's status frames (``/rig/status``).
 """
 
+from typing import TYPE_CHECKING, Any
+
 from .errors import (
     CorruptLogError,
     LogError,
@@ -72,10 +74,27 @@ from .errors import (
     SessionTerminated,
     SessionWriteError,
 )
-from .mcap.reader import Session, TopicData, open_session
-from .mcap.recovery import NothingRecoveredError, recover
 from .record.config import Clock, OnFull, WriterKind
 from .record.recorder import Recorder
+
+if TYPE_CHECKING:
+    from .mcap.reader import Session, TopicData, open_session
+    from .mcap.recovery import NothingRecoveredError, recover
+
+#: the reading side, imported on first use: a co-simulation that records never reads, and
+#: the reader and the recovery took half of the recorder's import time (~15 ms)
+_LAZY = {"Session": "reader", "TopicData": "reader", "open_session": "reader",
+         "NothingRecoveredError": "recovery", "recover": "recovery"}
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        import importlib
+
+        value = getattr(importlib.import_module(f".mcap.{_LAZY[name]}", __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 __all__ = ["Clock", "CorruptLogError", "LogError", "MissingTopicError", "NotMcapError",
            "NothingRecoveredError", "OnFull", "Recorder", "RecorderError", "Session",

@@ -9,12 +9,14 @@ that topic with the tick's ``t`` in front (or the region's own ``t`` for the top
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping, Sequence
+from functools import cache
+from typing import Any
 
 import numpy as np
 
-from ..topics import CDR_HEADER, RECORDED
-from .ring import KIND_TICK, TICK_OFFSETS, TICK_OWN_TIME
+from ..topics import CDR_HEADER, RECORDED, TOPIC_BY_KEY
+from .ring import KIND_TICK, RING_TICK_TOPICS, TICK_OFFSETS, TICK_OWN_TIME
 
 _CDR = np.frombuffer(CDR_HEADER, dtype=np.uint8)
 _SIZES = [spec.size for spec in RECORDED]
@@ -65,3 +67,54 @@ def _tick_bodies(tr: np.ndarray, k: int) -> np.ndarray:
     body[:, :8] = tr[:, 8:16]
     body[:, 8:] = tr[:, off:off + size - 8]
     return body
+
+
+@cache
+def _payload_dtype(k: int) -> np.dtype[np.void]:
+    """Topic ``k``'s payload as one packed record: the CDR header, then its fields."""
+    body = RECORDED[k].dtype
+    assert body.names is not None and body.fields is not None
+    return np.dtype({"names": ["_cdr", *body.names],
+                     "formats": ["V4", *(body.fields[n][0] for n in body.names)],
+                     "offsets": [0, *(4 + int(body.fields[n][1]) for n in body.names)],
+                     "itemsize": 4 + body.itemsize})
+
+
+def tick_payloads(keys: Sequence[str], t: np.ndarray, parts: Mapping[str, Sequence[Any]]
+                  ) -> list[tuple[int, np.ndarray]]:
+    """``(topic index, payloads)`` of ``len(t)`` ticks of the tick topics ``keys``, built
+    from columns as :meth:`pendhil.log.record.ring.Producer.tick_rows` takes them (its
+    arguments, its conversions): byte for byte what :func:`topic_payloads` gives for the
+    tick records that call packs, without the ring slots in between (the inline writer's
+    bulk path). Raises ValueError for topics that cannot ride in a tick and for a topic
+    given another number of values than its fields."""
+    unknown = [k for k in keys if k not in TICK_OFFSETS]
+    if unknown or not keys:
+        raise ValueError(f"tick topics must be a non-empty subset of {RING_TICK_TOPICS}, "
+                         f"not {tuple(keys)!r}")
+    n = len(t)
+    out = []
+    for key in RING_TICK_TOPICS:
+        if key not in keys:
+            continue
+        spec = TOPIC_BY_KEY[key]
+        k = RECORDED.index(spec)
+        rec = np.empty(n, dtype=_payload_dtype(k))
+        raw = rec.view(np.uint8).reshape(n, 4 + spec.size)
+        raw[:, :4] = _CDR
+        names = [nm for nm, _ in spec.fields]
+        j = 0 if key in TICK_OWN_TIME else 1
+        if j:
+            rec["t"] = t
+        for col in parts[key]:
+            block = np.asarray(col).reshape(n, -1)
+            for c in range(block.shape[1]):
+                if j < len(names):
+                    rec[names[j]] = block[:, c]
+                j += 1
+        if j != len(names):
+            own = 0 if key in TICK_OWN_TIME else 1
+            raise ValueError(f"{key}: {j - own} values per tick, not its "
+                             f"{len(names) - own} fields")
+        out.append((k, raw))
+    return out

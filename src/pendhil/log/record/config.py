@@ -9,9 +9,12 @@ from typing import Literal, get_args
 #: ``"virtual"``: ``t`` is simulated time (co-simulation, lock-step HIL); ``"wall"``: wall
 #: time since the session started (real-time HIL).
 Clock = Literal["virtual", "wall"]
-#: Where the MCAP writer runs: its own process (no GIL shared with the control loop) or a
-#: thread of the recording process (where starting a process is not possible).
-WriterKind = Literal["process", "thread"]
+#: Where the MCAP writer runs: its own process (no GIL shared with the control loop), a
+#: thread of the recording process (where starting a process is not possible), or
+#: ``"inline"``: the recording thread itself, synchronously, as the ring fills or reaches
+#: the session-time lag bound (virtual clock only: a co-simulation, which has no deadline
+#: and gains nothing from a second interpreter; :mod:`pendhil.log.record.inline`).
+WriterKind = Literal["process", "thread", "inline"]
 #: What a record does when the writer is behind: ``"drop"`` it (counted; a real-time loop
 #: never blocks) or ``"wait"`` for the writer (virtual time: nothing is lost, and the
 #: un-persisted span stays under ``pendhil.log.record.ring.MAX_LAG_S`` of session time).

@@ -29,16 +29,20 @@ def git_revision(where: str | os.PathLike[str] | None = None) -> str:
     installed ``pendhil`` package) differ from that commit (``git status --porcelain``)."""
     here = Path(where) if where is not None else Path(__file__).resolve().parents[2]
     try:
-        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=here, capture_output=True,
-                             text=True, timeout=2.0)
-        if out.returncode != 0:
-            return ""
-        rev = out.stdout.strip()
-        st = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--",
-                             "."], cwd=here, capture_output=True, text=True, timeout=5.0)
+        # one git call for both (the commit in its "# branch.oid" header line): a
+        # session's start used to wait for two
+        st = subprocess.run(["git", "status", "--porcelain=v2", "--branch",
+                             "--untracked-files=no", "--", "."], cwd=here,
+                            capture_output=True, text=True, timeout=5.0)
     except (OSError, subprocess.SubprocessError):
         return ""
-    if st.returncode == 0 and st.stdout.strip():
+    if st.returncode != 0:
+        return ""
+    lines = st.stdout.splitlines()
+    rev = next((ln.split()[2] for ln in lines if ln.startswith("# branch.oid ")), "")
+    if rev == "(initial)" or not rev:  # no commit yet
+        return ""
+    if any(not ln.startswith("#") for ln in lines if ln.strip()):
         rev += "-dirty"
     return rev
 

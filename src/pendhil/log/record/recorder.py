@@ -72,7 +72,6 @@ Failures
 
 from __future__ import annotations
 
-import inspect
 import json
 import logging
 import math
@@ -89,15 +88,20 @@ from numpy.typing import NDArray
 
 from ..errors import RecorderError, SessionTerminated, SessionWriteError
 from ..naming import os_error_text, reserve_path
-from ..topics import LOG_LEVELS, RECORDED, TOPIC_BY_KEY, TopicTableError
+from ..topics import LOG_LEVELS, RECORDED, TOPIC_BY_KEY
 from .config import CLOCKS, ON_FULL, WRITER_KINDS, Clock, OnFull, WriterConfig, WriterKind
 from .events import for_people, source_name
 from .host import ProcessHost, ThreadHost, WriterReport
+from .inline import InlineHost
 from .metadata import attachment_records, check_metadata_keys, metadata_records
+from .methods import METHOD_PARAMS, VALUES, TopicMethods
 from .ring import DEFAULT_NSLOTS, LONG_CLOSE, LONG_EVENT, Producer
 from .sigterm import SigtermAsInterrupt
 
 log = logging.getLogger(__name__)
+
+_HOSTS: dict[str, type[ProcessHost | ThreadHost | InlineHost]] = {
+    "process": ProcessHost, "thread": ThreadHost, "inline": InlineHost}
 
 
 def _noop(*_args: Any) -> None:
@@ -108,45 +112,17 @@ def _check_options(clock: str, writer: str, on_full: str | None) -> None:
     if clock not in CLOCKS:
         raise RecorderError(f"clock must be 'virtual' or 'wall', not {clock!r}")
     if writer not in WRITER_KINDS:
-        raise RecorderError(f"writer must be 'process' or 'thread', not {writer!r}")
+        raise RecorderError(f"writer must be 'process', 'thread' or 'inline', not {writer!r}")
     if on_full is not None and on_full not in ON_FULL:
         raise RecorderError(f"on_full must be 'drop' or 'wait', not {on_full!r}")
+    if writer == "inline" and (clock == "wall" or on_full == "drop"):
+        raise RecorderError("writer 'inline' writes in the recording thread, for the virtual "
+                            "clock only (it never drops: a real-time loop would stall)")
 
 
-class Recorder:
+class Recorder(TopicMethods):
     """Records one session; build it with :meth:`create`. Thread-safe hot path; a context
     manager (closes ``ok``, or :meth:`abort` with the exception that ended the block)."""
-
-    # One typed method per recorded topic of pendhil.log.topics.TOPICS, its parameters
-    # the topic's fields in order (the CAN frame's dlc is len(data)): mypy checks callers
-    # against these. Each is replaced per instance by a closure the ring generates with
-    # exactly these parameters (see __init__ and METHOD_PARAMS, checked at import and by
-    # tests/log/test_topic_table.py); the bodies below are what runs after close.
-
-    def plant(self, t: float, x: float, x_dot: float, theta: float, theta_dot: float,
-              F: float, F_dot: float, p_A: float, p_B: float, F_fr: float) -> None:
-        """True plant state (SI; pressures in Pa, F_fr the friction force)."""
-
-    def measurement(self, t: float, x: float, theta: float, F: float, valid: bool) -> None:
-        """Measured outputs y = [x, θ, F] (eq. 25); valid False for stale/rejected data."""
-
-    def estimate(self, t: float, x: float, x_dot: float, theta: float, theta_dot: float,
-                 F: float, F_dot: float) -> None:
-        """State estimate x̂ (order of eq. 22), stored under the plant state's names."""
-
-    def controller(self, t: float, u_req: float, u_applied: float, w: float,
-                   flags: int) -> None:
-        """Requested and applied u (V), integrator w (V), flags (pendhil.loop.FLAG_*)."""
-
-    def disturbance(self, t: float, F_dist: float, tau_dist: float) -> None:
-        """External disturbance force (N) and torque (N·m)."""
-
-    def can(self, t: float, can_id: int, data: bytes, rx: bool, cls: int) -> None:
-        """A raw classic CAN frame (≤ 8 data bytes); rx True = received; cls its class."""
-
-    def timing(self, t: float, lateness: float, cycle: float, latency: float,
-               overrun: bool) -> None:
-        """Loop timing in seconds; overrun True when the tick missed its deadline."""
 
     def __init__(self, part: Path, *, scenario: str, metadata: Mapping[str, Any],
                  attachments: Mapping[str, bytes | str], clock: Clock, writer: WriterKind,
@@ -162,8 +138,7 @@ class Recorder:
         self.report: WriterReport | None = None
         self._t0 = time.monotonic()
         self._closed = False
-        self._host: ProcessHost | ThreadHost = ProcessHost() if writer == "process" \
-            else ThreadHost()
+        self._host: ProcessHost | ThreadHost | InlineHost = _HOSTS[writer]()
         self._sigterm = SigtermAsInterrupt()
         cfg = WriterConfig(
             part_path=str(part), start_ns=self.start_ns, nslots=nslots,
@@ -182,13 +157,15 @@ class Recorder:
                 pass
             raise
         wait = on_full == "wait" or (on_full is None and clock == "virtual")
-        self._producer = Producer(buf, nslots, wait=wait, alive=self._host.alive,
-                                  on_writer_failed=self._writer_failed)
+        self._producer = self._host.producer(buf, self._writer_failed) \
+            if isinstance(self._host, InlineHost) else \
+            Producer(buf, nslots, wait=wait, alive=self._host.alive,
+                     on_writer_failed=self._writer_failed)
         self._tick_writers: dict[tuple[str, ...], Any] = {}
         for k, spec in enumerate(RECORDED):
             # the typed method's own parameters, so the closure has its exact signature
             params = ", ".join(METHOD_PARAMS[spec.key])
-            fn = self._producer.writer_for(k, params, _VALUES.get(spec.key, params))
+            fn = self._producer.writer_for(k, params, VALUES.get(spec.key, params))
             setattr(self, spec.key, fn)
         self._sigterm.install()
 
@@ -445,32 +422,6 @@ class Recorder:
 
 
 
-#: the CDR values a method's arguments become, where they are not the arguments themselves
-_VALUES: dict[str, str] = {"can": "t, can_id, len(data), rx, cls, bytes(data)"}
 
-
-def _method_params() -> dict[str, tuple[str, ...]]:
-    """Each recorded topic's typed :class:`Recorder` method → its parameters (no self);
-    :class:`~pendhil.log.topics.TopicTableError` naming the topic when a topic has no
-    method or its method does not take the topic's fields."""
-    out: dict[str, tuple[str, ...]] = {}
-    for spec in RECORDED:
-        method = getattr(Recorder, spec.key, None)
-        if not callable(method):
-            raise TopicTableError(f"topic {spec.topic}: Recorder has no typed method "
-                                  f"{spec.key}(t, …) to record it")
-        params = tuple(inspect.signature(method).parameters)[1:]
-        want = len(spec.fields) - (1 if spec.key in _VALUES else 0)
-        if len(params) != want or params[:1] != ("t",):
-            raise TopicTableError(f"topic {spec.topic}: Recorder.{spec.key} takes "
-                                  f"{params}, not its {want} fields (t first)")
-        out[spec.key] = params
-    return out
-
-
-#: topic key → the parameters of its typed recording method (and of the closure)
-METHOD_PARAMS: dict[str, tuple[str, ...]] = _method_params()
-
-
-__all__ = ["Recorder", "RecorderError", "SessionTerminated", "SessionWriteError",
+__all__ = ["METHOD_PARAMS", "Recorder", "RecorderError", "SessionTerminated", "SessionWriteError",
            "TOPIC_BY_KEY", "reserve_path"]

@@ -138,6 +138,7 @@ class Producer:
         #: called (wait mode) with the errno when the writer reports a write failure;
         #: meant to raise, so a co-simulation stops instead of running on unrecorded
         self.on_writer_failed = on_writer_failed
+        self._dtypes: dict[tuple[str, ...], tuple[np.dtype[np.void], int]] = {}
 
     def _refresh(self, t: float | None) -> bool:
         """Re-read the consumer's counts into the limits; True if a record at ``t`` (None:
@@ -306,7 +307,8 @@ class Producer:
         n = len(t)
         if n == 0:
             return
-        dtype, mask = self._tick_dtype(keys)
+        dtype, mask = self._dtypes.get(keys) or self._dtypes.setdefault(
+            keys, self._tick_dtype(keys))
         rows = np.zeros(n, dtype=dtype)
         rows["kind"] = KIND_TICK
         rows["aux"] = mask

@@ -34,6 +34,7 @@ import time
 import zlib
 from collections import Counter
 from pathlib import Path
+from collections.abc import Iterable, Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -242,13 +243,30 @@ class SessionWriter:
             self._on_piece(kinds[start:stop], rows[start:stop])
             start = stop
 
+    def on_ticks(self, t: np.ndarray, payloads: Sequence[tuple[int, np.ndarray]]) -> None:
+        """``len(t)`` ticks at times ``t`` given as the CDR payloads of their topics
+        (``(topic index, (len(t), 4 + size) uint8)``, :func:`~.batch.tick_payloads`): the
+        messages :meth:`on_batch` writes for the tick records of the same values, the
+        chunks cut the same way (the inline writer's bulk path)."""
+        start, n = 0, len(t)
+        while start < n:
+            stop = min(n, start + _CHUNK_ROWS)
+            over = np.flatnonzero(t[start:stop] >= self._chunk_t0 + SESSION_CHUNK_S)
+            if len(over):
+                stop = start + int(over[0]) + 1  # the crossing tick closes the chunk
+            self._on_payloads([(k, p[start:stop]) for k, p in payloads], stop - start)
+            start = stop
+
     def _on_piece(self, kinds: np.ndarray, rows: np.ndarray) -> None:
-        if len(kinds) == 0:
-            return
+        if len(kinds):
+            self._on_payloads(topic_payloads(kinds, rows), len(kinds))
+
+    def _on_payloads(self, payloads: Iterable[tuple[int, np.ndarray]], records: int) -> None:
+        """Each topic's payloads (in ticket order) of ``records`` ring records."""
         if self.error is not None:  # nothing more goes to a file that cannot be written
-            self.lost += len(kinds)
+            self.lost += records
             return
-        for k, payload in topic_payloads(kinds, rows):
+        for k, payload in payloads:
             hold = self._steps.get(k)
             if hold is not None:
                 payload = hold.expand(payload)
@@ -394,6 +412,12 @@ class SessionWriter:
         """Session time (s) of the newest record written out (pushed to the OS: a SIGKILL
         of every process keeps it; a power cut needs ``fsync``)."""
         return self._persisted_t
+
+    @property
+    def chunk_end_t(self) -> float:
+        """Session time (s) at which the open chunk is closed (a record at or past it
+        closes it)."""
+        return self._chunk_t0 + SESSION_CHUNK_S
 
     @property
     def pending(self) -> bool:

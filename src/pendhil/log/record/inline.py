@@ -1,0 +1,231 @@
+"""The writer in the recording thread itself: the fast path of a virtual-clock session.
+
+A co-simulation has no deadline to miss, so nothing is gained by handing its records to a
+writer process (:class:`~pendhil.log.record.host.ProcessHost`) — and a lot is spent:
+starting that interpreter and its imports, the shared memory and its resource tracker,
+the producer's 0.2 ms sleeps while the writer catches up, and the writer's own polling
+(see ``benchmarks/log_cost.py --sim``). :class:`InlineHost` keeps the same records, the
+same ring layout and the same :class:`~pendhil.log.record.writer.SessionWriter`, so the
+file is the one the process writer writes (same topics, schemas, channels, metadata,
+attachments, summary, statistics, chunk indexes, end record), but it drains the ring
+*synchronously*: when a record finds the ring full or more than ``max_lag`` (0.5 s) of
+session time past what is on disk, :class:`InlineProducer` writes everything recorded so
+far into the ``.part`` (one zstd chunk per 0.25 s of session) before it records. So a
+SIGKILL loses at most ``max_lag`` of session time, as with the writer process, and a
+write failure (disk full, read-only) raises :class:`~pendhil.log.errors.SessionWriteError`
+at the next record, the file closed with what was saved.
+
+Ctrl-C and SIGTERM are held back (``pthread_sigmask``) while a chunk is being written, so
+an interrupt never leaves a chunk half-written: it is raised right after, and the
+recorder closes the session as ``interrupted`` as before.
+
+Only for the virtual clock (:class:`~pendhil.log.Recorder` refuses it with
+``clock="wall"``): a real-time loop would stall for the milliseconds a chunk takes.
+"""
+
+from __future__ import annotations
+
+import math
+import signal
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .batch import tick_payloads
+from .config import WriterConfig
+from .consumer import Consumer
+from .host import WriterReport
+from .ring import MAX_LAG_S, Producer, ring_size
+from .writer import SessionWriter
+
+#: ring slots of the inline writer: what a record waits behind at most before the ring is
+#: drained (a co-simulation at 1 kHz reaches the 0.5 s lag bound after ~500 slots first)
+INLINE_NSLOTS = 1 << 12
+
+#: ticks gathered at most before they go to the writer (also bounded by the open chunk's
+#: end in session time, which comes first at 1 kHz)
+INLINE_ROWS = 1024
+
+_SIGNALS = {signal.SIGINT, signal.SIGTERM}
+
+
+@contextmanager
+def _signals_held() -> Iterator[None]:
+    """Ctrl-C and SIGTERM wait until the block is done (then their handlers run)."""
+    mask = getattr(signal, "pthread_sigmask", None)
+    if mask is None:  # pragma: no cover - not POSIX
+        yield
+        return
+    old = mask(signal.SIG_BLOCK, _SIGNALS)
+    try:
+        yield
+    finally:
+        mask(signal.SIG_SETMASK, old)
+
+
+class InlineProducer(Producer):
+    """The ring's writing end in wait mode whose wait is the writing itself: a record that
+    finds no room (ring full, or past the session-time lag bound) first has the host drain
+    the ring into the file, then records."""
+
+    def __init__(self, buf: Any, nslots: int, host: InlineHost,
+                 on_writer_failed: Callable[[int], None], max_lag: float = MAX_LAG_S) -> None:
+        super().__init__(buf, nslots, wait=True, max_lag=max_lag,
+                         on_writer_failed=on_writer_failed)
+        self._serve = host.serve
+        self._take = host.take
+
+    def tick_rows(self, keys: tuple[str, ...], t: np.ndarray,
+                  parts: Mapping[str, Sequence[np.ndarray]]) -> None:
+        """The ticks straight into the file's chunks (:func:`~.batch.tick_payloads`, no
+        ring slots): the messages the ring's tick records give, behind every record the
+        ring holds; raises (``on_writer_failed``) once the file could not be written."""
+        if len(t) and self.buf is not None:
+            self._take(t, tick_payloads(keys, t, parts))
+            self._refresh(None)  # what is on disk now (a write failure raises here)
+
+    def room(self, n: int = 1, t: float | None = None) -> bool:
+        """True once ``n`` slots are free and a record at session time ``t`` is within
+        ``max_lag`` of the disk, after writing out what is recorded if needed; raises
+        (``on_writer_failed``) once the file could not be written."""
+        st = self.state
+        if self.buf is None:  # closed
+            st[1] = -1
+            return False
+        if self._refresh(t) and st[0] + n <= st[1]:
+            return True
+        # the chunks the drained records close (every 0.25 s of session) usually move the
+        # disk far enough; the open one is written out only when they do not
+        self._serve(False)
+        if self._refresh(t) and st[0] + n <= st[1]:
+            return True
+        self._serve(True)
+        return bool(self._refresh(t) and st[0] + n <= st[1])
+
+
+class InlineHost:
+    """The :class:`SessionWriter` fed from a ring in this process's memory, drained by the
+    recording thread itself (see the module docstring)."""
+
+    kind = "inline"
+
+    def __init__(self) -> None:
+        self._writer: SessionWriter | None = None
+        self._consumer: Consumer | None = None
+        self._report: WriterReport | None = None
+        self._producer: InlineProducer | None = None
+        #: ticks handed over and not yet in the writer: (t, payloads) per call, their
+        #: topics, their number
+        self._ticks: list[tuple[np.ndarray, list[tuple[int, np.ndarray]]]] = []
+        self._keys: tuple[int, ...] = ()
+        self._rows = 0
+
+    def start(self, cfg: WriterConfig) -> Any:
+        """Write the file's head (raises SessionWriteError); the ring's buffer."""
+        nslots = min(cfg.nslots, INLINE_NSLOTS)
+        buf = memoryview(bytearray(ring_size(nslots)))
+        self._writer = SessionWriter(cfg)
+        self._consumer = Consumer(buf, nslots, self._writer.on_batch, self._writer.on_long)
+        return buf
+
+    def producer(self, buf: Any, on_writer_failed: Callable[[int], None]) -> InlineProducer:
+        """The producer of the ring :meth:`start` returned."""
+        assert self._consumer is not None
+        self._producer = InlineProducer(buf, self._consumer.nslots, self, on_writer_failed)
+        return self._producer
+
+    def take(self, t: np.ndarray, payloads: list[tuple[int, np.ndarray]]) -> None:
+        """Ticks as their topics' payloads, after the records waiting in the ring (each
+        topic's messages stay in recording order). They are gathered until they reach
+        the open chunk's end (0.25 s of session) or ``INLINE_ROWS``, then go to
+        :meth:`SessionWriter.on_ticks` at once: the writer's work per call, not per tick,
+        is what costs (a native loop with a progress bar hands over 100 ticks a time)."""
+        c, w = self._consumer, self._writer
+        if c is None or w is None or c.buf is None:
+            return
+        if self._producer is not None and c.next < self._producer.state[0]:
+            self.serve(False)  # the ring's records first (and what is gathered before)
+        keys = tuple(k for k, _p in payloads)
+        if self._rows and keys != self._keys:
+            self._push()
+        self._keys = keys
+        self._ticks.append((t, payloads))
+        self._rows += len(t)
+        if t[-1] >= w.chunk_end_t or self._rows >= INLINE_ROWS:
+            self._push(w.chunk_end_t)
+
+    def _push(self, upto: float = math.inf) -> None:
+        """The gathered ticks into the file's chunks: those up to the first at or past
+        ``upto`` (the open chunk's end: they close it), all by default."""
+        c, w = self._consumer, self._writer
+        if not self._rows or c is None or w is None:
+            return
+        ticks, self._ticks, self._rows = self._ticks, [], 0
+        if len(ticks) == 1:
+            t, payloads = ticks[0]
+        else:
+            t = np.concatenate([tk[0] for tk in ticks])
+            payloads = [(k, np.concatenate([tk[1][j][1] for tk in ticks]))
+                        for j, (k, _p) in enumerate(ticks[0][1])]
+        over = np.flatnonzero(t >= upto)
+        if len(over) and over[0] + 1 < len(t):  # the rest stays for the next chunk
+            cut = int(over[0]) + 1
+            self._ticks = [(t[cut:], [(k, p[cut:]) for k, p in payloads])]
+            self._rows = len(t) - cut
+            t, payloads = t[:cut], [(k, p[:cut]) for k, p in payloads]
+        with _signals_held():
+            w.on_ticks(t, payloads)
+            c.publish(w.persisted_t, not w.pending)
+            if w.error is not None:
+                c.fail(w.error.errno or 1)
+
+    def serve(self, flush: bool = True) -> None:
+        """Drain every complete record into the file (which writes the chunks they
+        complete), with ``flush`` also the open chunk, and tell the producer what is on
+        disk (after a write failure: that it failed)."""
+        c, w = self._consumer, self._writer
+        if c is None or w is None or c.buf is None:
+            return
+        self._push()
+        with _signals_held():
+            while c.drain(c.nslots):
+                pass
+            if flush:
+                w.flush()
+            c.publish(w.persisted_t, not w.pending)
+            if w.error is not None:
+                c.fail(w.error.errno or 1)
+
+    def alive(self) -> bool:
+        """True until the file is finished."""
+        return self._writer is not None and self._report is None
+
+    def wait(self, timeout: float, part: Path) -> WriterReport:
+        """Write the rest, the end record and the summary (the close record is in the
+        ring); the writer's report. ``timeout`` is not needed: nothing runs elsewhere."""
+        assert self._writer is not None
+        if self._report is None:
+            w = self._writer
+            with _signals_held():
+                self.serve()
+                req = w.close_request or {"status": "aborted",
+                                          "counts": {"reason": "closed without its record"}}
+                self._report = WriterReport.from_json(w.finish(
+                    req.get("status", "ok"), req.get("counts", {}),
+                    int(req.get("dropped", 0))))
+        return self._report
+
+    def release(self, producer: Any = None) -> None:
+        """Drop the ring (the producer's closures then drop their records); a file never
+        finished (a failure before its end) is closed as it is, for ``pendhil log
+        recover``."""
+        if producer is not None:
+            producer.buf = None
+            producer.state[1] = -1
+        if self._consumer is not None:
+            self._consumer.close()
+        if self._writer is not None and self._report is None:
+            self._writer.stream.close()
