@@ -31,10 +31,9 @@ import json
 import os
 import struct
 import time
-import zlib
 from collections import Counter
-from pathlib import Path
 from collections.abc import Iterable, Sequence
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -45,22 +44,16 @@ from mcap.records import (
     Channel,
     DataEnd,
     Header,
-    Metadata,
-    MetadataIndex,
     Schema,
 )
 
-from ..analysis import DECODERS, TopicDecoder
 from ..errors import SessionWriteError
 from ..mcap.records import (
     MAGIC,
     MESSAGE_HEAD,
-    SummaryParts,
-    chunk_record,
     message_records,
     record_bytes,
     summary_bytes,
-    zstd_compressor,
 )
 from ..naming import finalize_name, os_error_text
 from ..topics import (
@@ -74,12 +67,13 @@ from ..topics import (
     TopicSpec,
 )
 from .batch import topic_payloads
+from .chunkfile import CHUNK_BYTES, SESSION_CHUNK_S, ChunkFile
 from .config import WriterConfig
-from .livelock import lock_for_writing
 from .ring import LONG_CLOSE, LONG_EVENT, SLOT
 from .steps import StepHold
 
 if TYPE_CHECKING:
+    from ..analysis import TopicDecoder
     from ..export.canlog import CanLogFile
 
 PROFILE = "pendhil"
@@ -89,7 +83,7 @@ _STEP_INDEXES = tuple(k for k, spec in enumerate(RECORDED) if spec.steps)
 LIBRARY = "pendhil-recorder"
 
 
-class SessionWriter:
+class SessionWriter(ChunkFile):
     """Writes one session file; fed by :class:`~pendhil.log.record.consumer.Consumer`.
 
     A streaming MCAP writer built for throughput (the mcap library's ``Writer`` costs ~9 µs
@@ -108,32 +102,15 @@ class SessionWriter:
         channels. Raises :class:`SessionWriteError` (path and errno) if that fails; the
         file is then left empty for the recorder to remove."""
         self.cfg = cfg
-        self.part = Path(cfg.part_path)
-        self.start_ns: int = cfg.start_ns
-        self.fsync: bool = cfg.fsync
-        #: the first write failure (then nothing more is written; see :meth:`_failed`)
-        self.error: OSError | None = None
-        self.lost = 0  # records received after a failure
         self._can_log: CanLogFile | None = None
-        self.pos = 0
-        self._crc = 0  # CRC-32 of the data section written so far (stored in DataEnd)
-        self._good = 0  # file length up to the last complete chunk and its indexes
-        self._chunk_counts: list[dict[int, int]] = []  # messages per channel, per chunk
         try:
-            # unbuffered: each write is one system call, and a failed one leaves nothing
-            # queued in a buffer that a later flush would retry
-            self.stream = open(self.part, "r+b", buffering=0)  # noqa: SIM115
-            # the live session's lock, held until the stream closes (pendhil.log.record.livelock)
-            lock_for_writing(self.stream.fileno())
-            self.stream.truncate(0)
+            super().__init__(Path(cfg.part_path), cfg.start_ns, cfg.fsync)
             self._head(cfg)
         except OSError as exc:
-            raise SessionWriteError(f"cannot write {self.part}: {os_error_text(exc)}") \
+            raise SessionWriteError(f"cannot write {cfg.part_path}: {os_error_text(exc)}") \
                 from None
 
     def _head(self, cfg: WriterConfig) -> None:
-        self.summary = SummaryParts()
-        self._compressor = zstd_compressor()
         self._write(MAGIC + record_bytes(Header(profile=PROFILE, library=LIBRARY)))
         for name, record in cfg.metadata.items():
             self._metadata(name, dict(record))
@@ -165,6 +142,8 @@ class SessionWriter:
         self._derived: dict[int, list[tuple[TopicSpec, int, TopicDecoder]]] = {}
         for j, spec in enumerate(DERIVED):
             if not spec.derived_when or spec.derived_when in cfg.metadata:
+                from ..analysis import DECODERS  # only for a session that has one
+
                 src = RECORDED.index(TOPIC_BY_KEY[spec.derived_from])
                 self._derived.setdefault(src, []).append(
                     (spec, self.events_channel + 1 + j, DECODERS[spec.key]()))
@@ -175,40 +154,10 @@ class SessionWriter:
 
             self._can_log = CanLogFile(cfg.can_log, bus_channel(cfg.metadata), cfg.start_ns)
         self._steps = {k: StepHold() for k in _STEP_INDEXES}
-        self._parts: list[bytes] = []
-        self._chunk_len = 0
-        self._index: dict[int, list[tuple[np.ndarray, np.ndarray]]] = {}
         self.counts: Counter[str] = Counter()
-        self.last_t = 0.0
-        self._chunk_t0 = 0.0  # session time (s) when the open chunk began
         self.close_request: dict[str, Any] | None = None
-        self._persisted_t = 0.0
         self._flush_chunk()
         self._good = self.pos
-
-    # ------------------------------------------------------------------ low level
-    def _write(self, data: bytes) -> None:
-        view = memoryview(data)
-        while view:  # a raw write may take part of it (a disk filling up)
-            n = self.stream.write(view)
-            if not n:
-                raise OSError(28, os.strerror(28))  # pragma: no cover - write returned 0
-            view = view[n:]
-        self.pos += len(data)
-        self._crc = zlib.crc32(data, self._crc)
-
-    def _metadata(self, name: str, record: dict[str, str]) -> None:
-        off = self.pos
-        self._write(record_bytes(Metadata(name=name, metadata=record)))
-        self.summary.metadata_indexes.append(MetadataIndex(offset=off, length=self.pos - off,
-                                                           name=name))
-
-    def _append(self, channel: int, log_time: np.ndarray, records: bytes, size: int) -> None:
-        n = len(log_time)
-        offs = self._chunk_len + np.arange(n, dtype=np.int64) * size
-        self._index.setdefault(channel, []).append((log_time, offs))
-        self._parts.append(records)
-        self._chunk_len += len(records)
 
     def _log_times(self, t: np.ndarray) -> np.ndarray:
         ns = np.round(t * 1e9)
@@ -325,104 +274,12 @@ class SessionWriter:
         elif sub == LONG_CLOSE:
             self.close_request = json.loads(data)
 
-    # ------------------------------------------------------------------ chunks
-    def flush(self) -> None:
-        """Write the open chunk (if any) with its message indexes and push it to the OS (and
-        the disk with fsync). A write failure does not raise: it is kept in :attr:`error`,
-        the file is cut back to its last complete chunk, and nothing more is written."""
-        if self.error is not None:
-            return
-        try:
-            self._flush_chunk()
-        except OSError as exc:
-            self._failed(exc)
-            return
-        self._good = self.pos
-
-    def _flush_chunk(self) -> None:
-        if self._parts:
-            self._write_chunk()
-        if self.fsync:
-            os.fsync(self.stream.fileno())
-        self._persisted_t = self.last_t
-
-    def _failed(self, exc: OSError) -> None:
-        """Keep the first failure; cut the file back to what is complete (frees room)."""
-        self.error = exc
-        self.lost += sum(len(p[0]) for pieces in self._index.values() for p in pieces)
-        self._parts, self._index, self._chunk_len = [], {}, 0
-        self._cut(self._good)
-
-    def _cut(self, length: int) -> None:
-        """Truncate the file to ``length`` bytes (a record boundary) and go on from there."""
-        try:
-            self.stream.truncate(length)
-            self.stream.seek(0)
-            crc = 0
-            while (block := self.stream.read(min(1 << 20, length - self.stream.tell()))):
-                crc = zlib.crc32(block, crc)
-            self.stream.seek(length)
-        except OSError:  # pragma: no cover - cannot even truncate: recover reads the rest
-            crc = 0
-        self._crc = crc
-        self.pos = self._good = length
-
-    def _drop_last_chunk(self) -> bool:
-        """Cut the newest chunk off the file (room for the end after a write failure);
-        False if there is none left."""
-        if not self.summary.chunk_indexes:
-            return False
-        ci = self.summary.chunk_indexes.pop()
-        for ch, n in self._chunk_counts.pop().items():
-            self.summary.counts[ch] -= n
-            self.lost += n
-        ends = [c.message_end_time for c in self.summary.chunk_indexes]
-        self.summary.t_max = max(ends) if ends else None
-        self._persisted_t = max(0.0, (max(ends) - self.start_ns) / 1e9) if ends else 0.0
-        self._cut(ci.chunk_start_offset)
-        return True
-
-    def _write_chunk(self) -> None:
-        index: dict[int, tuple[np.ndarray, np.ndarray]] = {}
-        for ch, pieces in self._index.items():
-            lt = np.concatenate([p[0] for p in pieces])
-            offs = np.concatenate([p[1] for p in pieces])
-            order = np.argsort(lt, kind="stable")
-            index[ch] = (lt[order], offs[order])
-        data, chunk_index = chunk_record(b"".join(self._parts), index, self._compressor,
-                                         self.pos)
-        self._write(data)
-        self.summary.chunk_indexes.append(chunk_index)
-        for ch, (lt, _offs) in index.items():  # counted once the chunk is written
-            self.summary.add_messages(ch, lt)
-        self._chunk_counts.append({ch: len(lt) for ch, (lt, _o) in index.items()})
-        self._parts = []
-        self._index = {}
-        self._chunk_len = 0
-        self._chunk_t0 = self.last_t
-
+    # ------------------------------------------------------------------ the end
     def _saved_per_topic(self) -> dict[str, int]:
         """Messages per topic in complete chunks (after a write failure: what was saved)."""
         if self.error is None:
             return dict(self.counts)
         return {self.summary.channels[ch].topic: n for ch, n in self.summary.counts.items()}
-
-    @property
-    def persisted_t(self) -> float:
-        """Session time (s) of the newest record written out (pushed to the OS: a SIGKILL
-        of every process keeps it; a power cut needs ``fsync``)."""
-        return self._persisted_t
-
-    @property
-    def chunk_end_t(self) -> float:
-        """Session time (s) at which the open chunk is closed (a record at or past it
-        closes it)."""
-        return self._chunk_t0 + SESSION_CHUNK_S
-
-    @property
-    def pending(self) -> bool:
-        """True if records are waiting in the open chunk."""
-        return bool(self._parts)
 
     def finish(self, status: str, counts: dict[str, Any], dropped: int) -> dict[str, Any]:
         """Write the ``end`` record and the summary, rename to ``.mcap``; the report.
@@ -495,11 +352,9 @@ class SessionWriter:
                 "lost": self.lost, "path": path or str(self.part)}
 
 
-#: a chunk is closed once it spans this much session time (s) — half the producer's lag
-#: bound (``pendhil.log.record.ring.MAX_LAG_S``), so a virtual-time producer rarely waits …
-SESSION_CHUNK_S = 0.25
-#: … or holds this many bytes of records (before compression)
-CHUNK_BYTES = 256 * 1024
+
 #: ring slots per piece of a batch (a slot becomes about its SLOT bytes of messages, so a
 #: piece holds about CHUNK_BYTES)
 _CHUNK_ROWS = CHUNK_BYTES // SLOT
+
+__all__ = ["CHUNK_BYTES", "SESSION_CHUNK_S", "SessionWriter"]
