@@ -276,10 +276,13 @@ class SessionWriter(ChunkFile):
 
     # ------------------------------------------------------------------ the end
     def _saved_per_topic(self) -> dict[str, int]:
-        """Messages per topic in complete chunks (after a write failure: what was saved)."""
+        """Messages per topic in complete chunks (after a write failure: what was saved),
+        in channel order."""
+        channels = [self.summary.channels[ch].topic for ch in sorted(self.summary.channels)]
         if self.error is None:
-            return dict(self.counts)
-        return {self.summary.channels[ch].topic: n for ch, n in self.summary.counts.items()}
+            return {topic: self.counts[topic] for topic in channels if topic in self.counts}
+        return {self.summary.channels[ch].topic: self.summary.counts[ch]
+                for ch in sorted(self.summary.counts)}
 
     def finish(self, status: str, counts: dict[str, Any], dropped: int) -> dict[str, Any]:
         """Write the ``end`` record and the summary, rename to ``.mcap``; the report.

@@ -1,0 +1,220 @@
+"""The inline writer (a virtual-clock session written by the recording thread itself, the
+co-simulation's fast path) gives what the writer process gives: the same run recorded
+both ways, every message decoded by the mcap library's reader and mcap-ros2-support (the
+oracles, not pendhil's reader), the same schemas, channels, metadata, attachments and
+statistics; tick rows become byte for byte the messages the ring's tick records give; an
+interrupt never cuts a chunk in half."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import tomllib
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+
+from helpers.scenarios import DEFAULT_TOML
+from pendhil.cosim.master import end_record, prepare
+from pendhil.cosim.session import simulate
+from pendhil.log import Recorder, RecorderError, open_session
+from pendhil.log.record.batch import tick_payloads, topic_payloads
+from pendhil.log.record.ring import Producer, ring_size
+from pendhil.log.record.writer import SessionWriter
+from pendhil.log.topics import TOPIC_BY_KEY
+from pendhil.scenario import parse_scenario
+
+TICK_KEYS = ("plant", "measurement", "estimate", "controller")
+
+
+def _scenario(duration: float) -> Any:
+    """The shipped default scenario (its torque pulse at 4 s, stored as steps) cut short."""
+    doc = tomllib.loads(DEFAULT_TOML.read_text())
+    doc["duration"] = duration
+    return parse_scenario(doc, name="default")
+
+
+def _record(out: Path, writer: str, loop: str, progress: bool) -> Path:
+    """One run of the scenario recorded with ``writer``, as cosim.master records it."""
+    sc = _scenario(4.3)
+    (built,) = prepare(sc).runs
+    rec = Recorder.create(out, scenario=sc.session_name(built.run),
+                          metadata=built.metadata(),
+                          attachments={"scenario.toml": sc.source or ""}, clock="virtual",
+                          writer=writer)  # type: ignore[arg-type]
+    res = simulate(built, recorder=rec, loop=loop,  # type: ignore[arg-type]
+                   progress=(lambda _n: None) if progress else None)
+    assert res.status == "ok"
+    return rec.close("ok", end_record(res))
+
+
+def _decoded(path: Path) -> dict[str, Any]:
+    """Everything a reader gets from the file, through mcap's reader and mcap-ros2-support:
+    per topic the (log_time − session start, fields) of each message in file order, the
+    schemas and channels, metadata, attachments and statistics."""
+    DecoderFactory = pytest.importorskip("mcap_ros2.decoder").DecoderFactory  # the oracle
+    out: dict[str, Any] = {"messages": {}}
+    decoders: dict[int, Any]
+    with open(path, "rb") as fh:
+        r = make_reader(fh, decoder_factories=[DecoderFactory()], validate_crcs=True)
+        meta = {m.name: dict(m.metadata) for m in r.iter_metadata()}
+        start = int(meta["session"]["start_ns"])
+        factory, decoders = DecoderFactory(), {}
+        for schema, channel, msg in r.iter_messages(log_time_order=False):
+            if channel.message_encoding == "json":
+                doc = json.loads(msg.data)
+                doc["timestamp"] = (doc["timestamp"]["sec"] * 10**9
+                                    + doc["timestamp"]["nsec"] - start)
+                fields: Any = doc
+            else:
+                if channel.id not in decoders:
+                    decoders[channel.id] = factory.decoder_for(channel.message_encoding,
+                                                               schema)
+                dec = decoders[channel.id](msg.data)
+                names = [n for n, _ in TOPIC_BY_KEY_BY_TOPIC[channel.topic].fields]
+                fields = tuple(_plain(getattr(dec, n)) for n in names)
+            out["messages"].setdefault(channel.topic, []).append(
+                (msg.log_time - start, msg.publish_time - msg.log_time, fields))
+        summary = r.get_summary()
+        assert summary is not None and summary.statistics is not None
+        st = summary.statistics
+        out["statistics"] = (st.message_count, dict(st.channel_message_counts),
+                             st.message_start_time - start, st.message_end_time - start,
+                             st.channel_count, st.schema_count, st.attachment_count,
+                             st.metadata_count)
+        assert st.chunk_count == len(summary.chunk_indexes) > 0
+        out["channels"] = sorted((c.id, c.topic, c.message_encoding, c.schema_id)
+                                 for c in summary.channels.values())
+        out["schemas"] = sorted((s.id, s.name, s.encoding, s.data)
+                                for s in summary.schemas.values())
+        out["attachments"] = [(a.name, a.media_type, a.data, a.log_time - start)
+                              for a in r.iter_attachments()]
+    for name, drop in (("session", ("start_ns", "start_utc", "writer")), ("end", ("end_ns",))):
+        for key in drop:
+            meta[name].pop(key)
+    out["metadata"] = meta
+    return out
+
+
+def _plain(v: Any) -> Any:
+    return list(v) if isinstance(v, (list, tuple, bytes, np.ndarray)) else v
+
+
+TOPIC_BY_KEY_BY_TOPIC = {spec.topic: spec for spec in TOPIC_BY_KEY.values()}
+
+
+@pytest.mark.parametrize(("loop", "progress"), [("native", True), ("native", False),
+                                                ("python", False)])
+def test_inline_writer_gives_what_the_writer_process_gives(tmp_path, loop, progress):
+    """Native loop with a progress bar (tick rows 100 at a time), without (whole chunks
+    of the C loop), the Python loop (its tick writer, one record a tick): the same
+    messages (topic, log time, every field), events, steps of the torque pulse, schemas,
+    channels, metadata, attachments and statistics, CRCs valid."""
+    a = _decoded(_record(tmp_path / "process", "process", loop, progress))
+    b = _decoded(_record(tmp_path / "inline", "inline", loop, progress))
+    assert set(a["messages"]) == {"/plant/state", "/measurement", "/estimate",
+                                  "/controller", "/disturbance", "/events"}
+    assert len(a["messages"]["/plant/state"]) == 4301
+    assert len(a["messages"]["/disturbance"]) == 6  # start, 2 × 2 at the pulse's edges, end
+    for topic in a["messages"]:
+        assert a["messages"][topic] == b["messages"][topic], topic
+    for key in ("statistics", "channels", "schemas", "attachments", "metadata"):
+        assert a[key] == b[key], key
+
+
+def _columns(n: int, rng: np.random.Generator) -> tuple[np.ndarray, dict[str, tuple]]:
+    t = np.arange(n) * 1e-3
+    tm = np.where(rng.random(n) < 0.1, t, t - 2e-4)
+    return t, {"plant": (rng.normal(size=(n, 9)),),
+               "measurement": (tm, rng.normal(size=(n, 3)), rng.integers(0, 3, n)),
+               "estimate": (rng.normal(size=(n, 6)),),
+               "controller": (rng.normal(size=n), rng.normal(size=n), rng.normal(size=n),
+                              rng.integers(0, 32, n))}
+
+
+@pytest.mark.parametrize("keys", [TICK_KEYS, ("plant", "measurement", "controller")])
+def test_tick_payloads_are_the_ring_records_payloads(keys):
+    """The inline path's payloads, built from the columns, equal byte for byte those the
+    writer takes out of the tick records Producer.tick_rows packs for the same columns
+    (the valid flag 2 is True, as struct packs it)."""
+    n = 700
+    t, parts = _columns(n, np.random.default_rng(3))
+    parts = {k: parts[k] for k in keys}
+    ring = bytearray(ring_size(1 << 10))
+    Producer(ring, 1 << 10).tick_rows(keys, t, parts)
+    slots = np.frombuffer(bytes(ring), dtype=np.uint8, offset=64).reshape(-1, 256)[:n]
+    kinds = slots[:, 0:4].copy().view("<u4").reshape(n)
+    want = dict(topic_payloads(kinds, slots))
+    got = dict(tick_payloads(keys, t, parts))
+    assert sorted(got) == sorted(want)
+    for k in want:
+        assert np.array_equal(got[k], want[k]), k
+
+
+def test_tick_payloads_refuse_what_the_ring_refuses():
+    with pytest.raises(ValueError, match="non-empty subset"):
+        tick_payloads(("can",), np.zeros(2), {})
+    with pytest.raises(ValueError, match="controller: 3 values per tick, not its 4"):
+        tick_payloads(("controller",), np.zeros(2), {"controller": (np.zeros((2, 3)),)})
+
+
+def test_inline_writer_is_for_the_virtual_clock_only(tmp_path):
+    for kw in ({"clock": "wall"}, {"clock": "virtual", "on_full": "drop"}):
+        with pytest.raises(RecorderError, match="virtual clock only"):
+            Recorder.create(tmp_path, writer="inline", **kw)  # type: ignore[arg-type]
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_inline_writer_keeps_the_lag_bound_on_disk(tmp_path):
+    """What is not yet in the .part is never more than 0.5 s of session (the bound a
+    SIGKILL may lose), whether ticks come in bulk or one record at a time."""
+    rec = Recorder.create(tmp_path, scenario="lag", writer="inline")
+    n = 3000
+    t, parts = _columns(n, np.random.default_rng(5))
+    part = rec.part_path
+    for a in range(0, n, 100):
+        rec.tick_rows(TICK_KEYS, t[a:a + 100], {k: tuple(c[a:a + 100] for c in v)
+                                                for k, v in parts.items()})
+        rec.controller(t[a + 99], 0.0, 0.0, 0.0, 0)
+        saved = open_session(part).topics["/plant/state"].count  # messages on disk
+        assert t[a + 99] - (t[saved - 1] if saved else 0.0) <= 0.5
+    path = rec.close()
+    s = open_session(path)
+    assert np.array_equal(s.topic("plant")["t"], t)
+    assert len(s.topic("controller")) == n + n // 100
+
+
+def test_an_interrupt_waits_until_the_chunk_is_written(tmp_path, monkeypatch):
+    """Ctrl-C arriving while a chunk is being written is raised once it is complete; the
+    session then closes 'interrupted' with every tick handed over before, CRCs valid."""
+    real = SessionWriter._write_chunk
+    sent: list[int] = []
+
+    def write_chunk(self: SessionWriter) -> None:
+        if not sent:
+            sent.append(1)
+            os.kill(os.getpid(), signal.SIGINT)  # arrives in the middle of the write
+        real(self)
+
+    monkeypatch.setattr(SessionWriter, "_write_chunk", write_chunk)
+    rec = Recorder.create(tmp_path, scenario="ctrl-c", writer="inline")
+    t, parts = _columns(1000, np.random.default_rng(9))
+    done = 0
+    with pytest.raises(KeyboardInterrupt) as info:
+        for a in range(0, 1000, 100):
+            rec.tick_rows(TICK_KEYS, t[a:a + 100], {k: tuple(c[a:a + 100] for c in v)
+                                                    for k, v in parts.items()})
+            done = a + 100
+    assert sent and done < 1000
+    path = rec.abort(info.value)
+    assert path is not None
+    s = open_session(path)
+    assert s.complete and s.status == "interrupted"
+    got = s.topic("plant")["t"]
+    assert len(got) >= done and np.array_equal(got, t[:len(got)])
+    with open(path, "rb") as fh:
+        assert sum(1 for _ in make_reader(fh, validate_crcs=True).iter_messages()) > 0
