@@ -1,50 +1,207 @@
 """Pieces of the MCAP file format that the session writer and the recovery share.
 
-Records are built with the mcap library's record classes (``mcap.records``), except the
-two that are written in bulk and must be fast: message records of fixed-size topics
-(built with numpy, see :func:`message_records`) and message index records
-(:func:`message_index_bytes`). :func:`summary_bytes` writes the summary section, the
-footer and the closing magic from the indexes the caller collected.
+The records they write are built here with ``struct`` (:class:`Header` … :class:`DataEnd`,
+named and laid out as the MCAP specification and the mcap library's ``mcap.records``
+name them; ``tests/log/test_mcap_records.py`` checks every one against that library's
+bytes): the library's record classes are dataclasses whose import took 10–14 ms, a tenth
+of what a recorded co-simulation may cost (``benchmarks/log_cost.py --sim``). The two
+written in bulk are built with numpy: message records of fixed-size topics
+(:func:`message_records`) and message index records (:func:`message_index_bytes`).
+:func:`summary_bytes` writes the summary section, the footer and the closing magic from the
+indexes the caller collected.
 """
 
 from __future__ import annotations
 
 import struct
 import zlib
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
-from mcap.data_stream import RecordBuilder
-from mcap.opcode import Opcode
-from mcap.records import (
-    AttachmentIndex,
-    Channel,
-    ChunkIndex,
-    Footer,
-    McapRecord,
-    MetadataIndex,
-    Schema,
-    Statistics,
-    SummaryOffset,
-)
 
 MAGIC = b"\x89MCAP0\r\n"
 #: opcode(1) length(8) channel(2) sequence(4) log_time(8) publish_time(8)
 MESSAGE_HEAD = 31
 
+# opcodes (MCAP specification; mcap.opcode.Opcode)
+OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE = 0x01, 0x02, 0x03, 0x04, 0x05
+OP_CHUNK, OP_MESSAGE_INDEX, OP_CHUNK_INDEX, OP_ATTACHMENT = 0x06, 0x07, 0x08, 0x09
+OP_ATTACHMENT_INDEX, OP_STATISTICS, OP_METADATA = 0x0A, 0x0B, 0x0C
+OP_METADATA_INDEX, OP_SUMMARY_OFFSET, OP_DATA_END = 0x0D, 0x0E, 0x0F
 
-def record_bytes(rec: McapRecord) -> bytes:
+
+def _record(op: int, body: bytes) -> bytes:
+    return struct.pack("<BQ", op, len(body)) + body
+
+
+def _str(value: str) -> bytes:
+    b = value.encode()
+    return struct.pack("<I", len(b)) + b
+
+
+def _str_map(m: Mapping[str, str]) -> bytes:
+    body = b"".join(_str(k) + _str(v) for k, v in m.items())
+    return struct.pack("<I", len(body)) + body
+
+
+def _u16_u64_map(m: Mapping[int, int]) -> bytes:
+    return struct.pack("<I", 10 * len(m)) + b"".join(struct.pack("<HQ", k, v)
+                                                      for k, v in m.items())
+
+
+class Header(NamedTuple):
+    profile: str
+    library: str
+
+    def encode(self) -> bytes:
+        return _record(OP_HEADER, _str(self.profile) + _str(self.library))
+
+
+class Footer(NamedTuple):
+    summary_start: int
+    summary_offset_start: int
+    summary_crc: int
+
+    def encode(self) -> bytes:
+        return _record(OP_FOOTER, struct.pack("<QQI", self.summary_start,
+                                              self.summary_offset_start, self.summary_crc))
+
+
+class Schema(NamedTuple):
+    id: int
+    name: str
+    encoding: str
+    data: bytes
+
+    def encode(self) -> bytes:
+        return _record(OP_SCHEMA, struct.pack("<H", self.id) + _str(self.name)
+                       + _str(self.encoding) + struct.pack("<I", len(self.data)) + self.data)
+
+
+class Channel(NamedTuple):
+    id: int
+    topic: str
+    message_encoding: str
+    schema_id: int
+    metadata: Mapping[str, str]
+
+    def encode(self) -> bytes:
+        return _record(OP_CHANNEL, struct.pack("<HH", self.id, self.schema_id)
+                       + _str(self.topic) + _str(self.message_encoding)
+                       + _str_map(self.metadata))
+
+
+class ChunkIndex(NamedTuple):
+    message_start_time: int
+    message_end_time: int
+    chunk_start_offset: int
+    chunk_length: int
+    message_index_offsets: Mapping[int, int]
+    message_index_length: int
+    compression: str
+    compressed_size: int
+    uncompressed_size: int
+
+    def encode(self) -> bytes:
+        return _record(OP_CHUNK_INDEX, struct.pack(
+            "<QQQQ", self.message_start_time, self.message_end_time,
+            self.chunk_start_offset, self.chunk_length)
+            + _u16_u64_map(self.message_index_offsets)
+            + struct.pack("<Q", self.message_index_length) + _str(self.compression)
+            + struct.pack("<QQ", self.compressed_size, self.uncompressed_size))
+
+
+class Attachment(NamedTuple):
+    log_time: int
+    create_time: int
+    name: str
+    media_type: str
+    data: bytes
+
+    def encode(self) -> bytes:
+        body = (struct.pack("<QQ", self.log_time, self.create_time) + _str(self.name)
+                + _str(self.media_type) + struct.pack("<Q", len(self.data)) + self.data)
+        return _record(OP_ATTACHMENT, body + struct.pack("<I", zlib.crc32(body)))
+
+
+class AttachmentIndex(NamedTuple):
+    offset: int
+    length: int
+    log_time: int
+    create_time: int
+    data_size: int
+    name: str
+    media_type: str
+
+    def encode(self) -> bytes:
+        return _record(OP_ATTACHMENT_INDEX, struct.pack(
+            "<QQQQQ", self.offset, self.length, self.log_time, self.create_time,
+            self.data_size) + _str(self.name) + _str(self.media_type))
+
+
+class Statistics(NamedTuple):
+    message_count: int
+    schema_count: int
+    channel_count: int
+    attachment_count: int
+    metadata_count: int
+    chunk_count: int
+    message_start_time: int
+    message_end_time: int
+    channel_message_counts: Mapping[int, int]
+
+    def encode(self) -> bytes:
+        return _record(OP_STATISTICS, struct.pack(
+            "<QHIIIIQQ", self.message_count, self.schema_count, self.channel_count,
+            self.attachment_count, self.metadata_count, self.chunk_count,
+            self.message_start_time, self.message_end_time)
+            + _u16_u64_map(self.channel_message_counts))
+
+
+class Metadata(NamedTuple):
+    name: str
+    metadata: Mapping[str, str]
+
+    def encode(self) -> bytes:
+        return _record(OP_METADATA, _str(self.name) + _str_map(self.metadata))
+
+
+class MetadataIndex(NamedTuple):
+    offset: int
+    length: int
+    name: str
+
+    def encode(self) -> bytes:
+        return _record(OP_METADATA_INDEX, struct.pack("<QQ", self.offset, self.length)
+                       + _str(self.name))
+
+
+class SummaryOffset(NamedTuple):
+    group_opcode: int
+    group_start: int
+    group_length: int
+
+    def encode(self) -> bytes:
+        return _record(OP_SUMMARY_OFFSET, struct.pack("<BQQ", self.group_opcode,
+                                                      self.group_start, self.group_length))
+
+
+class DataEnd(NamedTuple):
+    data_section_crc: int
+
+    def encode(self) -> bytes:
+        return _record(OP_DATA_END, struct.pack("<I", self.data_section_crc))
+
+
+Record = (Header | Footer | Schema | Channel | ChunkIndex | Attachment | AttachmentIndex
+          | Statistics | Metadata | MetadataIndex | SummaryOffset | DataEnd)
+
+
+def record_bytes(rec: Record) -> bytes:
     """The bytes of one record (opcode, length, body)."""
-    rb = RecordBuilder()
-    rec.write(rb)
-    return _end(rb)
-
-
-def _end(rb: RecordBuilder) -> bytes:
-    """The builder's bytes (mcap's ``RecordBuilder.end`` is unannotated)."""
-    out: bytes = rb.end()  # type: ignore[no-untyped-call]
-    return out
+    return rec.encode()
 
 
 def message_dtype(payload_size: int) -> np.dtype:
@@ -60,7 +217,7 @@ def message_records(channel: int, log_time: np.ndarray, payload: np.ndarray) -> 
     """
     n, size = payload.shape
     recs = np.empty(n, dtype=message_dtype(size))
-    recs["op"] = Opcode.MESSAGE
+    recs["op"] = OP_MESSAGE
     recs["len"] = MESSAGE_HEAD - 9 + size
     recs["ch"] = channel
     recs["seq"] = 0
@@ -79,7 +236,7 @@ def message_index_bytes(index: dict[int, tuple[np.ndarray, np.ndarray]]) -> byte
         pairs[:, 0] = lt
         pairs[:, 1] = offs
         body = pairs.tobytes()
-        out.append(struct.pack("<BQHI", Opcode.MESSAGE_INDEX, 6 + len(body), ch, len(body)))
+        out.append(struct.pack("<BQHI", OP_MESSAGE_INDEX, 6 + len(body), ch, len(body)))
         out.append(body)
     return b"".join(out)
 
@@ -113,19 +270,21 @@ class SummaryParts:
 
 def summary_bytes(summary_start: int, parts: SummaryParts) -> bytes:
     """Summary section + footer + magic for a file whose DataEnd ends at ``summary_start``."""
-    sb = RecordBuilder()
+    out: list[bytes] = []
     offsets: list[SummaryOffset] = []
+    at = 0
 
-    def group(opcode: int, records: Sequence[McapRecord]) -> None:
-        g0 = sb.count
-        for r in records:
-            r.write(sb)
-        if sb.count > g0:
-            offsets.append(SummaryOffset(group_opcode=opcode, group_start=summary_start + g0,
-                                         group_length=sb.count - g0))
+    def group(opcode: int, records: Sequence[Record]) -> None:
+        nonlocal at
+        data = b"".join(r.encode() for r in records)
+        if data:
+            offsets.append(SummaryOffset(group_opcode=opcode, group_start=summary_start + at,
+                                         group_length=len(data)))
+            out.append(data)
+            at += len(data)
 
-    group(Opcode.SCHEMA, [parts.schemas[k] for k in sorted(parts.schemas)])
-    group(Opcode.CHANNEL, [parts.channels[k] for k in sorted(parts.channels)])
+    group(OP_SCHEMA, [parts.schemas[k] for k in sorted(parts.schemas)])
+    group(OP_CHANNEL, [parts.channels[k] for k in sorted(parts.channels)])
     stats = Statistics(
         attachment_count=len(parts.attachment_indexes), channel_count=len(parts.channels),
         channel_message_counts=dict(sorted(parts.counts.items())),
@@ -133,19 +292,17 @@ def summary_bytes(summary_start: int, parts: SummaryParts) -> bytes:
         metadata_count=len(parts.metadata_indexes),
         message_start_time=parts.t_min or 0, message_end_time=parts.t_max or 0,
         schema_count=len(parts.schemas))
-    group(Opcode.STATISTICS, [stats])
-    group(Opcode.CHUNK_INDEX, parts.chunk_indexes)
-    group(Opcode.ATTACHMENT_INDEX, parts.attachment_indexes)
-    group(Opcode.METADATA_INDEX, parts.metadata_indexes)
-    summary_offset_start = summary_start + sb.count
-    for so in offsets:
-        so.write(sb)
-    summary = _end(sb)
+    group(OP_STATISTICS, [stats])
+    group(OP_CHUNK_INDEX, parts.chunk_indexes)
+    group(OP_ATTACHMENT_INDEX, parts.attachment_indexes)
+    group(OP_METADATA_INDEX, parts.metadata_indexes)
+    summary_offset_start = summary_start + at
+    summary = b"".join(out) + b"".join(so.encode() for so in offsets)
     crc = zlib.crc32(summary)
-    crc = zlib.crc32(struct.pack("<BQQQ", Opcode.FOOTER, 20, summary_start,
+    crc = zlib.crc32(struct.pack("<BQQQ", OP_FOOTER, 20, summary_start,
                                  summary_offset_start), crc)
-    footer = record_bytes(Footer(summary_start=summary_start,
-                                 summary_offset_start=summary_offset_start, summary_crc=crc))
+    footer = Footer(summary_start=summary_start, summary_offset_start=summary_offset_start,
+                    summary_crc=crc).encode()
     return summary + footer + MAGIC
 
 
@@ -164,7 +321,7 @@ def chunk_record(records: bytes, index: dict[int, tuple[np.ndarray, np.ndarray]]
     comp = compression.encode()
     body = (struct.pack("<QQQI", t0, t1, len(records), zlib.crc32(records))
             + struct.pack("<I", len(comp)) + comp + struct.pack("<Q", len(data)))
-    chunk = struct.pack("<BQ", Opcode.CHUNK, len(body) + len(data)) + body + data
+    chunk = struct.pack("<BQ", OP_CHUNK, len(body) + len(data)) + body + data
     idx_start = at + len(chunk)
     offsets, pos = {}, idx_start
     for ch, ln in zip(sorted(index), message_index_lengths(index), strict=True):

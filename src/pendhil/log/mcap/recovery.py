@@ -21,13 +21,19 @@ from typing import Any
 
 import numpy as np
 from mcap.opcode import Opcode
-from mcap.records import AttachmentIndex, ChunkIndex, DataEnd, Metadata, MetadataIndex
 
 from ..errors import CorruptLogError, LogError
 from ..naming import os_error_text, place_unique
 from ..record.livelock import lock_for_reading
 from .records import (
     MAGIC,
+    AttachmentIndex,
+    Channel,
+    ChunkIndex,
+    DataEnd,
+    Metadata,
+    MetadataIndex,
+    Schema,
     SummaryParts,
     message_index_bytes,
     message_index_lengths,
@@ -45,7 +51,10 @@ def rebuild(sr: ScanResult, buf: Any, status: str = "recovered") -> bytes:
     last chunk's; rebuilding all of them is one code path and cheap).
     """
     out = bytearray(MAGIC)
-    parts = SummaryParts(schemas=dict(sr.schemas), channels=dict(sr.channels))
+    parts = SummaryParts(
+        schemas={k: Schema(s.id, s.name, s.encoding, s.data) for k, s in sr.schemas.items()},
+        channels={k: Channel(c.id, c.topic, c.message_encoding, c.schema_id, c.metadata)
+                  for k, c in sr.channels.items()})
     chunk_by_offset = {c.offset: c for c in sr.chunks}
     att_iter = iter(sr.attachments)
     meta_iter = iter(sr.metadata)

@@ -18,9 +18,15 @@ import zlib
 from pathlib import Path
 
 import numpy as np
-from mcap.records import Metadata, MetadataIndex
 
-from ..mcap.records import SummaryParts, chunk_record, record_bytes, zstd_compressor
+from ..mcap.records import (
+    Metadata,
+    MetadataIndex,
+    SummaryParts,
+    chunk_record,
+    record_bytes,
+    zstd_compressor,
+)
 from .livelock import lock_for_writing
 
 #: a chunk is closed once it spans this much session time (s) — half the producer's lag

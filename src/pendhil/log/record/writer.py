@@ -37,20 +37,18 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from mcap.opcode import Opcode
-from mcap.records import (
+
+from ..errors import SessionWriteError
+from ..mcap.records import (
+    MAGIC,
+    MESSAGE_HEAD,
+    OP_MESSAGE,
     Attachment,
     AttachmentIndex,
     Channel,
     DataEnd,
     Header,
     Schema,
-)
-
-from ..errors import SessionWriteError
-from ..mcap.records import (
-    MAGIC,
-    MESSAGE_HEAD,
     message_records,
     record_bytes,
     summary_bytes,
@@ -267,7 +265,7 @@ class SessionWriter(ChunkFile):
                    "level": LOG_LEVELS.get(ev["level"], 0), "message": ev["message"],
                    "name": ev["name"], "file": ev.get("file", ""), "line": ev.get("line", 0)}
             payload = json.dumps(msg).encode()
-            rec = struct.pack("<BQHIQQ", Opcode.MESSAGE, MESSAGE_HEAD - 9 + len(payload),
+            rec = struct.pack("<BQHIQQ", OP_MESSAGE, MESSAGE_HEAD - 9 + len(payload),
                               self.events_channel, 0, lt, lt) + payload
             self._append(self.events_channel, np.array([lt], dtype=np.uint64), rec, len(rec))
             self.counts[EVENTS_TOPIC] += 1
