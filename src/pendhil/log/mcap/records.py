@@ -336,11 +336,15 @@ def chunk_record(records: bytes, index: dict[int, tuple[np.ndarray, np.ndarray]]
 
 
 def zstd_compressor() -> Callable[[bytes], tuple[str, bytes]]:
-    """A function: chunk records → (compression name, compressed bytes); zstd level 3, or
-    uncompressed (name "") without the zstandard package."""
+    """A function: chunk records → (compression name, compressed bytes); zstd level 1, or
+    uncompressed (name "") without the zstandard package.
+
+    Level 1, not zstd's default 3: the 33 chunks of the default scenario's 8 s (2.76 MB of
+    records) took 4.6 ms instead of 6.3 ms for 1.49 MB instead of 1.42 MB (lz4: 2.6 ms,
+    1.78 MB; zstd −1: 3.6 ms, 1.54 MB), measured on this project's 2-core machine."""
     try:
         import zstandard
     except ImportError:  # pragma: no cover - zstandard comes with mcap
         return lambda data: ("", data)
-    z = zstandard.ZstdCompressor(level=3)
+    z = zstandard.ZstdCompressor(level=1)
     return lambda data: ("zstd", z.compress(data))

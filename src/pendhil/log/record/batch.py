@@ -70,14 +70,20 @@ def _tick_bodies(tr: np.ndarray, k: int) -> np.ndarray:
 
 
 @cache
-def _payload_dtype(k: int) -> np.dtype[np.void]:
-    """Topic ``k``'s payload as one packed record: the CDR header, then its fields."""
-    body = RECORDED[k].dtype
+def _layout(key: str) -> tuple[int, np.dtype[np.void], tuple[str, ...], tuple[bool, ...],
+                               tuple[int, ...]]:
+    """Tick topic ``key``: its topic index, its payload as one packed record (the CDR
+    header, then its fields), its field names, which are float64, their offsets."""
+    spec = TOPIC_BY_KEY[key]
+    body = spec.dtype
     assert body.names is not None and body.fields is not None
-    return np.dtype({"names": ["_cdr", *body.names],
-                     "formats": ["V4", *(body.fields[n][0] for n in body.names)],
-                     "offsets": [0, *(4 + int(body.fields[n][1]) for n in body.names)],
-                     "itemsize": 4 + body.itemsize})
+    dtype = np.dtype({"names": ["_cdr", *body.names],
+                      "formats": ["V4", *(body.fields[n][0] for n in body.names)],
+                      "offsets": [0, *(4 + int(body.fields[n][1]) for n in body.names)],
+                      "itemsize": 4 + body.itemsize})
+    return (RECORDED.index(spec), dtype, tuple(body.names),
+            tuple(body.fields[n][0] == np.float64 for n in body.names),
+            tuple(4 + int(body.fields[n][1]) for n in body.names))
 
 
 def tick_payloads(keys: Sequence[str], t: np.ndarray, parts: Mapping[str, Sequence[Any]]
@@ -97,23 +103,29 @@ def tick_payloads(keys: Sequence[str], t: np.ndarray, parts: Mapping[str, Sequen
     for key in RING_TICK_TOPICS:
         if key not in keys:
             continue
-        spec = TOPIC_BY_KEY[key]
-        k = RECORDED.index(spec)
-        rec = np.empty(n, dtype=_payload_dtype(k))
-        raw = rec.view(np.uint8).reshape(n, 4 + spec.size)
+        k, dtype, names, floats, offsets = _layout(key)
+        rec = np.empty(n, dtype=dtype)
+        raw = rec.view(np.uint8).reshape(n, dtype.itemsize)
         raw[:, :4] = _CDR
-        names = [nm for nm, _ in spec.fields]
-        j = 0 if key in TICK_OWN_TIME else 1
-        if j:
+        own = 0 if key in TICK_OWN_TIME else 1
+        j = own
+        if own:
             rec["t"] = t
         for col in parts[key]:
             block = np.asarray(col).reshape(n, -1)
-            for c in range(block.shape[1]):
+            w = block.shape[1]
+            if w > 1 and block.dtype == np.float64 and all(floats[j:j + w]) \
+                    and j + w <= len(names):
+                # float64 fields lie packed one after the other: one copy for the block
+                raw[:, offsets[j]:offsets[j] + 8 * w] = \
+                    np.ascontiguousarray(block).view(np.uint8)
+                j += w
+                continue
+            for c in range(w):
                 if j < len(names):
                     rec[names[j]] = block[:, c]
                 j += 1
         if j != len(names):
-            own = 0 if key in TICK_OWN_TIME else 1
             raise ValueError(f"{key}: {j - own} values per tick, not its "
                              f"{len(names) - own} fields")
         out.append((k, raw))
