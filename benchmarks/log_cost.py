@@ -34,15 +34,21 @@ loaded machine its sleep(0) polls hand the core to other processes right before 
 so the caches are colder and the figures worse; on a quiet one it keeps the core busy).
 
 ``--sim`` instead measures what recording costs a co-simulation: the wall time of the
-``pendhil sim`` command (a fresh interpreter each time, as a user runs it) recorded and
-with ``--no-log``, alternating, ``--repeats`` times each, for the default scenario (8 s)
-and the same with ``duration = 60``; it reports the medians and the overhead
-(recorded / unrecorded − 1), of wall time and of CPU time (the command and its writer
-process: what the machine spends, less bent by other load than wall time). The native
-loop hands its chunks of ticks to ``Recorder.tick_rows`` in bulk (issue 19's bound:
-≤ 10 %).
+``pendhil sim`` command (a fresh interpreter each time, as a user runs it, its bytecode
+cached as an installed package's is: a warm-up run fills a private ``PYTHONPYCACHEPREFIX``
+even where ``PYTHONDONTWRITEBYTECODE`` is set) recorded and with ``--no-log``,
+alternating, ``--repeats`` times each, for the default scenario (8 s) and the same with
+``duration = 60``; it reports the medians and the overhead (recorded / unrecorded − 1), of
+wall time and of CPU time (the command and any writer process: what the machine spends,
+less bent by other load than wall time), and the load average before and after. A
+co-simulation records through the inline writer (``pendhil.log.record.inline``: no
+writer process; the native loop hands its ticks to ``Recorder.tick_rows`` in bulk; issue
+19's bound: ≤ 10 %). ``--against DIR`` runs another checkout's tree (e.g. a ``git
+archive`` of main) in the same loop, alternating with this one: before and after in ONE
+run. Each tree's command must import its own ``src/`` (checked: an editable install of
+another tree in the interpreter takes ``pendhil`` from there whatever PYTHONPATH says).
 
-    .venv/bin/python benchmarks/log_cost.py --sim --repeats 5
+    .venv/bin/python benchmarks/log_cost.py --sim --repeats 5 [--against /tmp/main-tree]
 """
 
 from __future__ import annotations
@@ -57,6 +63,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -245,10 +252,22 @@ ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_TOML = ROOT / "src" / "pendhil" / "scenario" / "scenarios" / "default.toml"
 
 
-def _sim_wall(scenario: Path, out: Path, record: bool) -> tuple[float, float]:
-    """Wall time and CPU time (s; user + system of the command and its writer process)
-    of one ``pendhil sim`` command on ``scenario``."""
-    env = dict(os.environ, PYTHONPATH=str(ROOT / "src"))
+def _sim_env(root: Path, pycache: Path) -> dict[str, str]:
+    """The environment of ``root``'s ``pendhil sim``: its src/ first, bytecode cached."""
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    env.update(PYTHONPATH=str(root / "src"), PYTHONPYCACHEPREFIX=str(pycache))
+    where = subprocess.run([sys.executable, "-c", "import pendhil; print(pendhil.__file__)"],
+                           env=env, capture_output=True, text=True, check=True).stdout
+    if not Path(where.strip()).resolve().is_relative_to((root / "src").resolve()):
+        raise SystemExit(f"log_cost: with PYTHONPATH={root / 'src'} this interpreter imports "
+                         f"pendhil from {where.strip()} (an editable install?), not {root}")
+    return env
+
+
+def _sim_wall(scenario: Path, out: Path, record: bool, env: dict[str, str]
+              ) -> tuple[float, float]:
+    """Wall time and CPU time (s; user + system of the command and its writer process, if
+    any) of one ``pendhil sim`` command on ``scenario``."""
     cmd = [sys.executable, "-m", "pendhil", "sim", "--scenario", str(scenario), "--out",
            str(out), "--no-plot", *([] if record else ["--no-log"])]
     r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -259,28 +278,40 @@ def _sim_wall(scenario: Path, out: Path, record: bool) -> tuple[float, float]:
     return wall, (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
 
 
-def sim_cost(repeats: int, tmp: Path) -> dict[str, dict[str, float]]:
-    """Median wall times of ``pendhil sim`` recorded and not, default scenario and 60 s."""
+def sim_cost(repeats: int, tmp: Path, against: Path | None = None) -> dict[str, Any]:
+    """Median wall and CPU times of ``pendhil sim`` recorded and not, default scenario and
+    60 s, for this tree (``now``) and, with ``against``, that one (``against``) in the same
+    loop."""
     long = tmp / "sixty.toml"
     long.write_text("\n".join("duration = 60.0" if ln.startswith("duration =") else ln
                               for ln in DEFAULT_TOML.read_text().splitlines()) + "\n")
-    out: dict[str, dict[str, float]] = {}
+    trees = {"now": ROOT, **({"against": against.resolve()} if against else {})}
+    envs = {name: _sim_env(root, tmp / f"pycache-{name}") for name, root in trees.items()}
+    out: dict[str, Any] = {"loadavg_before": list(os.getloadavg())}
     for name, scenario in (("default", DEFAULT_TOML), ("60s", long)):
-        walls: dict[bool, list[float]] = {True: [], False: []}
-        cpus: dict[bool, list[float]] = {True: [], False: []}
-        _sim_wall(scenario, tmp / "warm", True)  # the FMU build and caches, not timed
+        walls = {(tree, rec): [] for tree in trees for rec in (True, False)}
+        cpus: dict[tuple[str, bool], list[float]] = {k: [] for k in walls}
+        for tree in trees:  # the FMU build, the caches and the bytecode, not timed
+            _sim_wall(scenario, tmp / "warm", True, envs[tree])
         for _ in range(repeats):
-            for record in (False, True):
-                wall, cpu = _sim_wall(scenario, tmp / name, record)
-                walls[record].append(wall)
-                cpus[record].append(cpu)
-        rec, plain = statistics.median(walls[True]), statistics.median(walls[False])
-        crec, cplain = statistics.median(cpus[True]), statistics.median(cpus[False])
-        out[name] = {"recorded_s": rec, "unrecorded_s": plain,
-                     "overhead": rec / plain - 1.0, "repeats": repeats,
-                     "recorded_all_s": walls[True], "unrecorded_all_s": walls[False],
-                     "recorded_cpu_s": crec, "unrecorded_cpu_s": cplain,
-                     "cpu_overhead": crec / cplain - 1.0}
+            for tree in trees:
+                for record in (False, True):
+                    wall, cpu = _sim_wall(scenario, tmp / name, record, envs[tree])
+                    walls[(tree, record)].append(wall)
+                    cpus[(tree, record)].append(cpu)
+        for tree in trees:
+            rec = statistics.median(walls[(tree, True)])
+            plain = statistics.median(walls[(tree, False)])
+            crec = statistics.median(cpus[(tree, True)])
+            cplain = statistics.median(cpus[(tree, False)])
+            key = name if tree == "now" else f"{name} (against)"
+            out[key] = {"recorded_s": rec, "unrecorded_s": plain,
+                        "overhead": rec / plain - 1.0, "repeats": repeats,
+                        "recorded_all_s": walls[(tree, True)],
+                        "unrecorded_all_s": walls[(tree, False)],
+                        "recorded_cpu_s": crec, "unrecorded_cpu_s": cplain,
+                        "cpu_overhead": crec / cplain - 1.0, "tree": str(trees[tree])}
+    out["loadavg_after"] = list(os.getloadavg())
     return out
 
 
@@ -306,22 +337,28 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--sim", action="store_true",
                     help="measure `pendhil sim` recorded against --no-log instead")
     ap.add_argument("--repeats", type=int, default=3, help="--sim: runs of each (3)")
+    ap.add_argument("--against", type=Path, default=None, metavar="DIR",
+                    help="--sim: also run the checkout in DIR (its src/), alternating")
     args = ap.parse_args(argv)
     if args.sim:
         tmp = Path(tempfile.mkdtemp(prefix="pendhil-simcost-"))
         try:
-            res = sim_cost(args.repeats, tmp)
+            res = sim_cost(args.repeats, tmp, args.against)
         finally:
             shutil.rmtree(tmp, ignore_errors=True)
         if args.json:
             print(dumps(res))
         else:
+            print("load average before {:.2f} {:.2f} {:.2f}".format(*res["loadavg_before"]))
             for name, r in res.items():
+                if not isinstance(r, dict):
+                    continue
                 print(f"{name}: recorded {r['recorded_s']:.2f} s, --no-log "
                       f"{r['unrecorded_s']:.2f} s (medians of {r['repeats']}): overhead "
                       f"{100 * r['overhead']:+.1f} %; CPU {r['recorded_cpu_s']:.2f} s "
                       f"against {r['unrecorded_cpu_s']:.2f} s "
                       f"({100 * r['cpu_overhead']:+.1f} %)")
+            print("load average after {:.2f} {:.2f} {:.2f}".format(*res["loadavg_after"]))
         return 0
     wait = _waiter(args.wait)
     base = floor(args.baseline, wait) if args.baseline > 0 else None

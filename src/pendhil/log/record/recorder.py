@@ -34,6 +34,16 @@ Cost on the control thread
     ``writer="thread"`` runs the same writer in a thread of this process (no process start,
     but GIL stalls), e.g. where starting a process is not possible.
 
+Co-simulation: ``writer="inline"``
+    A virtual-clock session with no deadline (``pendhil sim``, the sweeps: what
+    :mod:`pendhil.cosim.master` records) gains nothing from a second interpreter and pays
+    for it: its start-up, imports, shared memory and polling made a recorded default
+    scenario cost +76 % wall time. The inline writer (:mod:`pendhil.log.record.inline`)
+    writes the same file from the recording thread itself, as the ring fills or reaches
+    the lag bound; :meth:`tick_rows` goes straight into the chunks, one batch per 0.25 s
+    of session. Only with ``clock="virtual"`` (refused with the wall clock: a chunk takes
+    milliseconds). ``benchmarks/log_cost.py --sim`` measures it.
+
 Time
     ``t`` is seconds on the session clock: simulated time with ``clock="virtual"``, wall
     time since :meth:`Recorder.create` with ``clock="wall"`` (:meth:`now` gives it). Each
@@ -52,8 +62,9 @@ Crash safety
     See :mod:`pendhil.log.record.writer`: ``NAME.mcap.part`` flushed every ``flush_interval``
     (0.5 s) and every 0.25 s of session time, renamed at close; with the virtual clock a
     record waits while it is more than 0.5 s of session past what is on disk
-    (:mod:`pendhil.log.record.ring`), so a SIGKILL of the recording process and its writer loses
-    ≤ 0.5 s of session time however fast the co-simulation runs. ``pendhil log recover``
+    (:mod:`pendhil.log.record.ring`; the inline writer writes out what is recorded before
+    such a record), so a SIGKILL of the recording process and its writer loses ≤ 0.5 s of
+    session time however fast the co-simulation runs. ``pendhil log recover``
     and :func:`pendhil.log.open_session` read a ``.part``. Names are
     ``YYYYmmdd-HHMMSS-<scenario>[-n].mcap`` (:mod:`pendhil.log.naming`) and never
     overwrite an existing file.

@@ -6,7 +6,10 @@ It runs off the control thread, normally in its own process
 a thread of the control process it would hold the GIL for up to the 5 ms switch interval.
 The mcap library's ``Writer`` costs ~9 µs a message, slower than a co-simulation produces
 them; this writer builds the message records of a whole batch with numpy
-(:mod:`pendhil.log.record.batch`), ~1 M messages/s.
+(:mod:`pendhil.log.record.batch`), ~1 M messages/s. A co-simulation feeds the same writer
+from its own thread (:mod:`pendhil.log.record.inline`; :meth:`SessionWriter.on_ticks`
+takes its ticks as payloads, no ring slots). The file itself — records, chunks, what a
+write failure keeps — is :class:`~pendhil.log.record.chunkfile.ChunkFile`.
 
 File life cycle: ``NAME.mcap.part`` while recording. A chunk (zstd, with its CRC and its
 message indexes) is written every ``flush_interval`` s of wall time, every
