@@ -218,3 +218,28 @@ def test_an_interrupt_waits_until_the_chunk_is_written(tmp_path, monkeypatch):
     assert len(got) >= done and np.array_equal(got, t[:len(got)])
     with open(path, "rb") as fh:
         assert sum(1 for _ in make_reader(fh, validate_crcs=True).iter_messages()) > 0
+
+
+def test_a_session_never_closed_is_finished_at_exit(tmp_path):
+    """As the writer process finishes a session whose recording process ended without
+    close(), the inline writer finishes it at interpreter exit: status 'aborted', every
+    tick recorded."""
+    import subprocess
+    import sys
+
+    from helpers.cli import cli_env
+
+    child = ("import sys, numpy as np\n"
+             "from pendhil.log import Recorder\n"
+             "rec = Recorder.create(sys.argv[1], scenario='left', writer='inline')\n"
+             "t = np.arange(1000) * 1e-3\n"
+             "rec.tick_rows(('controller',), t, {'controller': (t, t, t, np.zeros(1000))})\n"
+             "rec.event(0.5, 'info', 'x', 'y')\n")
+    subprocess.run([sys.executable, "-c", child, str(tmp_path)], check=True, env=cli_env(),
+                   timeout=60)
+    (path,) = tmp_path.glob("*.mcap")
+    assert not list(tmp_path.glob("*.part"))
+    s = open_session(path)
+    assert s.complete and s.status == "aborted"
+    assert "without close()" in s.end["counts"]["reason"]
+    assert len(s.topic("controller")) == 1000 and len(s.events()) == 1

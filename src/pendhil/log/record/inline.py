@@ -25,6 +25,7 @@ Only for the virtual clock (:class:`~pendhil.log.Recorder` refuses it with
 
 from __future__ import annotations
 
+import atexit
 import math
 import signal
 from collections.abc import Callable, Iterator, Mapping, Sequence
@@ -129,7 +130,17 @@ class InlineHost:
         buf = memoryview(bytearray(ring_size(nslots)))
         self._writer = SessionWriter(cfg)
         self._consumer = Consumer(buf, nslots, self._writer.on_batch, self._writer.on_long)
+        # what the writer process does when its recording process ends without close()
+        atexit.register(self._at_exit)
         return buf
+
+    def _at_exit(self) -> None:
+        """At interpreter exit, a session never closed is finished as ``aborted``."""
+        if self._writer is not None and self._report is None and self._consumer is not None \
+                and self._consumer.buf is not None:
+            self._writer.close_request = {"status": "aborted", "counts": {
+                "reason": "the recording process ended without close()"}}
+            self.wait(0.0, self._writer.part)
 
     def producer(self, buf: Any, on_writer_failed: Callable[[int], None]) -> InlineProducer:
         """The producer of the ring :meth:`start` returned."""
@@ -216,6 +227,7 @@ class InlineHost:
                 self._report = WriterReport.from_json(w.finish(
                     req.get("status", "ok"), req.get("counts", {}),
                     int(req.get("dropped", 0))))
+            atexit.unregister(self._at_exit)
         return self._report
 
     def release(self, producer: Any = None) -> None:
@@ -229,3 +241,4 @@ class InlineHost:
             self._consumer.close()
         if self._writer is not None and self._report is None:
             self._writer.stream.close()
+        atexit.unregister(self._at_exit)
