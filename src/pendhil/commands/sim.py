@@ -187,6 +187,10 @@ def _run_scenario(scenario: Any, args: argparse.Namespace, out_dir: Path) -> lis
 
     from ..cosim.master import map_fmu, prepare, run_plan
 
+    if not args.no_log:  # the sessions' git revision, asked while the runs are built
+        from ..log.record.metadata import prefetch_git_revision
+
+        prefetch_git_revision()
     mapping = getattr(args, "map", None)
     fmu = args.fmu if mapping is None else map_fmu(args.fmu, mapping)
     plan = prepare(scenario, fmu)  # every needed variable, every run built, first

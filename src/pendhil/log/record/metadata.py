@@ -23,22 +23,51 @@ _MEDIA = {".toml": "application/toml", ".json": "application/json", ".txt": "tex
 RESERVED_RECORDS = ("end",)
 
 
+#: one git call for both (the commit in its "# branch.oid" header line, a changed file
+#: in any other line): a session's start used to wait for two
+_GIT_STATUS = ["git", "status", "--porcelain=v2", "--branch", "--untracked-files=no",
+               "--", "."]
+#: git queries started ahead (:func:`prefetch_git_revision`), by directory
+_PENDING: dict[Path, subprocess.Popen[str]] = {}
+
+
+def _package_dir(where: str | os.PathLike[str] | None) -> Path:
+    return Path(where) if where is not None else Path(__file__).resolve().parents[2]
+
+
+def prefetch_git_revision(where: str | os.PathLike[str] | None = None) -> None:
+    """Start the git query of :func:`git_revision` now, in a child process, so that a
+    session created later takes its answer without waiting for it (a co-simulation
+    prepares its run meanwhile: the query took 3–9 ms of wall time)."""
+    here = _package_dir(where)
+    if here not in _PENDING:
+        try:
+            _PENDING[here] = subprocess.Popen(_GIT_STATUS, cwd=here, text=True,
+                                              stdout=subprocess.PIPE,
+                                              stderr=subprocess.DEVNULL)
+        except OSError:
+            pass
+
+
 def git_revision(where: str | os.PathLike[str] | None = None) -> str:
     """The git revision of pendhil's source tree ("" when not a git checkout), with
     ``-dirty`` appended when files under the package directory (``where``, default the
-    installed ``pendhil`` package) differ from that commit (``git status --porcelain``)."""
-    here = Path(where) if where is not None else Path(__file__).resolve().parents[2]
+    installed ``pendhil`` package) differ from that commit (``git status --porcelain``);
+    the answer of a :func:`prefetch_git_revision` for it, if one was started."""
+    here = _package_dir(where)
+    prefetch_git_revision(here)
+    proc = _PENDING.pop(here, None)
+    if proc is None:  # git cannot be started
+        return ""
     try:
-        # one git call for both (the commit in its "# branch.oid" header line): a
-        # session's start used to wait for two
-        st = subprocess.run(["git", "status", "--porcelain=v2", "--branch",
-                             "--untracked-files=no", "--", "."], cwd=here,
-                            capture_output=True, text=True, timeout=5.0)
-    except (OSError, subprocess.SubprocessError):
+        out, _ = proc.communicate(timeout=5.0)
+    except subprocess.SubprocessError:
+        proc.kill()
+        proc.communicate()
         return ""
-    if st.returncode != 0:
+    if proc.returncode != 0:
         return ""
-    lines = st.stdout.splitlines()
+    lines = out.splitlines()
     rev = next((ln.split()[2] for ln in lines if ln.startswith("# branch.oid ")), "")
     if rev == "(initial)" or not rev:  # no commit yet
         return ""
