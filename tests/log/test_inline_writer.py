@@ -169,23 +169,26 @@ def test_inline_writer_is_for_the_virtual_clock_only(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
-def test_inline_writer_keeps_the_lag_bound_on_disk(tmp_path):
+@pytest.mark.parametrize("per_call", [100, 3000])
+def test_inline_writer_keeps_the_lag_bound_on_disk(tmp_path, per_call):
     """What is not yet in the .part is never more than 0.5 s of session (the bound a
-    SIGKILL may lose), whether ticks come in bulk or one record at a time."""
+    SIGKILL may lose), whether ticks come 100 a call (the native loop with a progress
+    bar), 3 s of them in one call (without), or one record at a time."""
     rec = Recorder.create(tmp_path, scenario="lag", writer="inline")
     n = 3000
     t, parts = _columns(n, np.random.default_rng(5))
     part = rec.part_path
-    for a in range(0, n, 100):
-        rec.tick_rows(TICK_KEYS, t[a:a + 100], {k: tuple(c[a:a + 100] for c in v)
-                                                for k, v in parts.items()})
-        rec.controller(t[a + 99], 0.0, 0.0, 0.0, 0)
+    for a in range(0, n, per_call):
+        b = a + per_call
+        rec.tick_rows(TICK_KEYS, t[a:b], {k: tuple(c[a:b] for c in v)
+                                          for k, v in parts.items()})
+        rec.controller(t[b - 1], 0.0, 0.0, 0.0, 0)
         saved = open_session(part).topics["/plant/state"].count  # messages on disk
-        assert t[a + 99] - (t[saved - 1] if saved else 0.0) <= 0.5
+        assert t[b - 1] - (t[saved - 1] if saved else 0.0) <= 0.5
     path = rec.close()
     s = open_session(path)
     assert np.array_equal(s.topic("plant")["t"], t)
-    assert len(s.topic("controller")) == n + n // 100
+    assert len(s.topic("controller")) == n + n // per_call
 
 
 def test_an_interrupt_waits_until_the_chunk_is_written(tmp_path, monkeypatch):

@@ -36,6 +36,7 @@ from typing import Any
 import numpy as np
 
 from .batch import tick_payloads
+from .chunkfile import SESSION_CHUNK_S
 from .config import WriterConfig
 from .consumer import Consumer
 from .host import WriterReport
@@ -182,7 +183,10 @@ class InlineHost:
             payloads = [(k, np.concatenate([tk[1][j][1] for tk in ticks]))
                         for j, (k, _p) in enumerate(ticks[0][1])]
         over = np.flatnonzero(t >= upto)
-        if len(over) and over[0] + 1 < len(t):  # the rest stays for the next chunk
+        # the ticks after the one that closes the open chunk stay for the next chunk,
+        # unless they reach its end too (a call of many ticks: all go, chunk by chunk)
+        if len(over) and over[0] + 1 < len(t) \
+                and t[-1] < t[over[0]] + SESSION_CHUNK_S:
             cut = int(over[0]) + 1
             self._ticks = [(t[cut:], [(k, p[cut:]) for k, p in payloads])]
             self._rows = len(t) - cut
