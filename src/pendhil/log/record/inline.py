@@ -28,6 +28,7 @@ from __future__ import annotations
 import atexit
 import math
 import signal
+import threading
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from pathlib import Path
@@ -55,17 +56,19 @@ _SIGNALS = {signal.SIGINT, signal.SIGTERM}
 
 
 @contextmanager
-def _signals_held() -> Iterator[None]:
-    """Ctrl-C and SIGTERM wait until the block is done (then their handlers run)."""
+def _signals_held(lock: threading.RLock) -> Iterator[None]:
+    """The writer's ``lock`` held (one thread writes at a time), and Ctrl-C and SIGTERM
+    waiting until the block is done (then their handlers run)."""
     mask = getattr(signal, "pthread_sigmask", None)
-    if mask is None:  # pragma: no cover - not POSIX
-        yield
-        return
-    old = mask(signal.SIG_BLOCK, _SIGNALS)
-    try:
-        yield
-    finally:
-        mask(signal.SIG_SETMASK, old)
+    with lock:
+        if mask is None:  # pragma: no cover - not POSIX
+            yield
+            return
+        old = mask(signal.SIG_BLOCK, _SIGNALS)
+        try:
+            yield
+        finally:
+            mask(signal.SIG_SETMASK, old)
 
 
 class InlineProducer(Producer):
@@ -124,6 +127,8 @@ class InlineHost:
         self._ticks: list[tuple[np.ndarray, list[tuple[int, np.ndarray]]]] = []
         self._keys: tuple[int, ...] = ()
         self._rows = 0
+        #: one thread writes at a time (several may record: the ring takes their records)
+        self._lock = threading.RLock()
 
     def start(self, cfg: WriterConfig) -> Any:
         """Write the file's head (raises SessionWriteError); the ring's buffer."""
@@ -158,16 +163,17 @@ class InlineHost:
         c, w = self._consumer, self._writer
         if c is None or w is None or c.buf is None:
             return
-        if self._producer is not None and c.next < self._producer.state[0]:
-            self.serve(False)  # the ring's records first (and what is gathered before)
-        keys = tuple(k for k, _p in payloads)
-        if self._rows and keys != self._keys:
-            self._push()
-        self._keys = keys
-        self._ticks.append((t, payloads))
-        self._rows += len(t)
-        if t[-1] >= w.chunk_end_t or self._rows >= INLINE_ROWS:
-            self._push(w.chunk_end_t)
+        with self._lock:
+            if self._producer is not None and c.next < self._producer.state[0]:
+                self.serve(False)  # the ring's records first (and what is gathered)
+            keys = tuple(k for k, _p in payloads)
+            if self._rows and keys != self._keys:
+                self._push()
+            self._keys = keys
+            self._ticks.append((t, payloads))
+            self._rows += len(t)
+            if t[-1] >= w.chunk_end_t or self._rows >= INLINE_ROWS:
+                self._push(w.chunk_end_t)
 
     def _push(self, upto: float = math.inf) -> None:
         """The gathered ticks into the file's chunks: those up to the first at or past
@@ -191,7 +197,7 @@ class InlineHost:
             self._ticks = [(t[cut:], [(k, p[cut:]) for k, p in payloads])]
             self._rows = len(t) - cut
             t, payloads = t[:cut], [(k, p[:cut]) for k, p in payloads]
-        with _signals_held():
+        with _signals_held(self._lock):
             w.on_ticks(t, payloads)
             c.publish(w.persisted_t, not w.pending)
             if w.error is not None:
@@ -204,8 +210,8 @@ class InlineHost:
         c, w = self._consumer, self._writer
         if c is None or w is None or c.buf is None:
             return
-        self._push()
-        with _signals_held():
+        with _signals_held(self._lock):
+            self._push()
             while c.drain(c.nslots):
                 pass
             if flush:
@@ -224,7 +230,7 @@ class InlineHost:
         assert self._writer is not None
         if self._report is None:
             w = self._writer
-            with _signals_held():
+            with _signals_held(self._lock):
                 self.serve()
                 req = w.close_request or {"status": "aborted",
                                           "counts": {"reason": "closed without its record"}}
