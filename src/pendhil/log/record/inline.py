@@ -10,10 +10,15 @@ file is the one the process writer writes (same topics, schemas, channels, metad
 attachments, summary, statistics, chunk indexes, end record), but it drains the ring
 *synchronously*: when a record finds the ring full or more than ``max_lag`` (0.5 s) of
 session time past what is on disk, :class:`InlineProducer` writes everything recorded so
-far into the ``.part`` (one zstd chunk per 0.25 s of session) before it records. So a
-SIGKILL loses at most ``max_lag`` of session time, as with the writer process, and a
-write failure (disk full, read-only) raises :class:`~pendhil.log.errors.SessionWriteError`
-at the next record, the file closed with what was saved.
+far into the ``.part`` (one zstd chunk per 0.25 s of session) before it records. The
+bulk path, :meth:`Recorder.tick_rows <pendhil.log.Recorder.tick_rows>` (the native loop),
+skips the ring: its columns become the topics' payloads at once
+(:func:`~pendhil.log.record.batch.tick_payloads`, byte for byte what the ring's tick
+records give), gathered until they close the open chunk, then written. So a SIGKILL loses
+at most ``max_lag`` of session time, as with the writer process (measured:
+``benchmarks/crash_loss.py --mode sim``), and a write failure (disk full, read-only)
+raises :class:`~pendhil.log.errors.SessionWriteError` at the next record, the file closed
+with what was saved. A session never closed is finished as ``aborted`` at interpreter exit.
 
 Ctrl-C and SIGTERM are held back (``pthread_sigmask``) while a chunk is being written, so
 an interrupt never leaves a chunk half-written: it is raised right after, and the
