@@ -4,9 +4,10 @@ many kills).
 
 A child runs the real command (``pendhil sim`` of a long co-simulation, or
 ``pendhil hil --lockstep`` of a long lock-step session), its recorder's tick writer wrapped
-so that after each recorded tick the child writes that tick's session time into a shared
+so that after each recorded tick (the native loop's bulk ``Recorder.tick_rows``: as
+its ticks are handed over) the child writes that tick's session time into a shared
 16-byte file (``mmap``): what the child had *produced*. The parent kills the child's whole
-process group (the command and its MCAP writer process) with SIGKILL, runs
+process group (the command and, in lock-step HIL, its MCAP writer process) with SIGKILL, runs
 ``pendhil log recover`` on the ``.mcap.part`` and compares the last ``/controller`` sample
 time it recovered with what the child had produced: loss = produced − recovered (s of
 session time).
