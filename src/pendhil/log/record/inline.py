@@ -168,7 +168,7 @@ class InlineHost:
         c, w = self._consumer, self._writer
         if c is None or w is None or c.buf is None:
             return
-        with self._lock:
+        with _signals_held(self._lock):  # an interrupt here must not lose gathered ticks
             if self._producer is not None and c.next < self._producer.state[0]:
                 self.serve(False)  # the ring's records first (and what is gathered)
             keys = tuple(k for k, _p in payloads)
@@ -186,23 +186,23 @@ class InlineHost:
         c, w = self._consumer, self._writer
         if not self._rows or c is None or w is None:
             return
-        ticks, self._ticks, self._rows = self._ticks, [], 0
-        if len(ticks) == 1:
-            t, payloads = ticks[0]
-        else:
-            t = np.concatenate([tk[0] for tk in ticks])
-            payloads = [(k, np.concatenate([tk[1][j][1] for tk in ticks]))
-                        for j, (k, _p) in enumerate(ticks[0][1])]
-        over = np.flatnonzero(t >= upto)
-        # the ticks after the one that closes the open chunk stay for the next chunk,
-        # unless they reach its end too (a call of many ticks: all go, chunk by chunk)
-        if len(over) and over[0] + 1 < len(t) \
-                and t[-1] < t[over[0]] + SESSION_CHUNK_S:
-            cut = int(over[0]) + 1
-            self._ticks = [(t[cut:], [(k, p[cut:]) for k, p in payloads])]
-            self._rows = len(t) - cut
-            t, payloads = t[:cut], [(k, p[:cut]) for k, p in payloads]
         with _signals_held(self._lock):
+            ticks, self._ticks, self._rows = self._ticks, [], 0
+            if len(ticks) == 1:
+                t, payloads = ticks[0]
+            else:
+                t = np.concatenate([tk[0] for tk in ticks])
+                payloads = [(k, np.concatenate([tk[1][j][1] for tk in ticks]))
+                            for j, (k, _p) in enumerate(ticks[0][1])]
+            over = np.flatnonzero(t >= upto)
+            # the ticks after the one that closes the open chunk stay for the next chunk,
+            # unless they reach its end too (a call of many ticks: all go, chunk by chunk)
+            if len(over) and over[0] + 1 < len(t) \
+                    and t[-1] < t[over[0]] + SESSION_CHUNK_S:
+                cut = int(over[0]) + 1
+                self._ticks = [(t[cut:], [(k, p[cut:]) for k, p in payloads])]
+                self._rows = len(t) - cut
+                t, payloads = t[:cut], [(k, p[:cut]) for k, p in payloads]
             w.on_ticks(t, payloads)
             c.publish(w.persisted_t, not w.pending)
             if w.error is not None:
