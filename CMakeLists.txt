@@ -26,4 +26,5 @@ install(DIRECTORY fmu/ DESTINATION pendhil/_fmu/source
 # with its sources so an installed package can rebuild it (pendhil.cosim.native).
 add_subdirectory(native)
 install(TARGETS pendhil_loop LIBRARY DESTINATION pendhil/_native RUNTIME DESTINATION pendhil/_native)
-install(FILES native/CMakeLists.txt native/loop.c native/loop.h DESTINATION pendhil/_native/source)
+install(FILES native/CMakeLists.txt native/loop.c native/loop.h native/floor.c
+        DESTINATION pendhil/_native/source)
