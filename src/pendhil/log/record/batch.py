@@ -30,7 +30,9 @@ def topic_payloads(kinds: np.ndarray, rows: np.ndarray) -> Iterator[tuple[int, n
     ``(n, 4 + size)`` uint8: the CDR header and the message body, in ticket order."""
     tick = kinds == KIND_TICK
     masks = rows[:, 4:8].copy().view("<u4").reshape(len(kinds)) if tick.any() else None
-    present = set(int(k) - 1 for k in np.unique(kinds[~tick]))
+    # the kinds present (small non-negative ints): a bincount, not np.unique, which
+    # imports numpy.ma (≈ 7 ms of a recorded co-simulation's start)
+    present = {int(k) - 1 for k in np.flatnonzero(np.bincount(kinds[~tick].astype(np.intp)))}
     if masks is not None:
         bits = int(np.bitwise_or.reduce(masks[tick]))
         present |= {k for k in range(len(RECORDED)) if bits >> k & 1}
