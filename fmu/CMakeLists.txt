@@ -210,6 +210,7 @@ endfunction()
 
 add_fmu(PneumaticPendulum
   SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/PneumaticPendulum/model.c
+          ${CMAKE_CURRENT_SOURCE_DIR}/PneumaticPendulum/check.c
           ${CMAKE_CURRENT_SOURCE_DIR}/PneumaticPendulum/solver.c
           ${CMAKE_CURRENT_SOURCE_DIR}/PneumaticPendulum/variables.c
   HEADERS ${CMAKE_CURRENT_SOURCE_DIR}/PneumaticPendulum/model.h

@@ -4,6 +4,7 @@
   <BuildConfiguration modelIdentifier="PneumaticPendulum">
     <SourceFileSet language="C99" compilerOptions="-ffp-contract=off">
       <SourceFile name="model.c" />
+      <SourceFile name="check.c" />
       <SourceFile name="solver.c" />
       <SourceFile name="variables.c" />
       <SourceFile name="fmi3.c" />
