@@ -6,147 +6,34 @@ of the doc (a, k_h, G_u: the zero at −b/m and the pole pair), the gas-spring f
 the chamber identity d(pV) = n R T_s ṁ dt − (n − 1) p dV integrated along a run, and the
 choked meter-out speed C ρ0 R T0 / A whatever the supply and the load.
 
-The flow model below is written here from the doc's equations, independently of model.c.
+The flow model (tests/helpers/pneumatic_doc.py) is written from the doc's equations,
+independently of model.c; whole trajectories: test_pneumatic_trajectory.py.
 """
 
 from __future__ import annotations
 
-import ctypes
-import functools
 import math
 
-import fmpy
 import numpy as np
 import pytest
-from fmpy.fmi2 import FMU2Model, FMU2Slave
 from scipy.optimize import brentq
 
-from pendhil.fmu import fmu_path
-
-R_GAS, RHO0, T0 = 287.058, 1.185, 293.15
-NX = 12
-STATE_NAMES = ("x", "x_dot", "theta", "theta_dot", "F", "F_dot",
-               "p_chamber_A", "p_chamber_B", "spool", "spool_dot",
-               "coupling_offset", "coupling_slip_velocity")
-IX, IV, IPA, IPB, IS = 0, 1, 6, 7, 8
-#: the doc's defaults (and the paper's A_p, stroke, p_s, p_0, u_max, m_s, b)
-DOC = dict(A_p=1.8e-4, stroke=0.25, p_s=10e5, p_0=1e5, u_max=5.0, m_s=0.91, m_p=0.06, b=26.0,
-           V_dead=5e-6, T_s=293.15, C_valve=2.75e-8, b_cr=0.3, r_lam=0.995, leak=0.002,
-           n_poly=1.2)
-
-
-# ---- the doc's flow model, written independently -----------------------------------
-
-
-def phi(r: float, b: float = DOC["b_cr"], r_lam: float = DOC["r_lam"]) -> float:
-    if r <= b:
-        return 1.0
-    if r <= r_lam:
-        return math.sqrt(1.0 - ((r - b) / (1.0 - b)) ** 2)
-    return phi(r_lam, b, r_lam) * (1.0 - r) / (1.0 - r_lam)
-
-
-def dphi(r: float, b: float = DOC["b_cr"], r_lam: float = DOC["r_lam"]) -> float:
-    if r <= b:
-        return 0.0
-    if r <= r_lam:
-        q = (r - b) / (1.0 - b)
-        return -q / ((1.0 - b) * math.sqrt(1.0 - q * q))
-    return -phi(r_lam, b, r_lam) / (1.0 - r_lam)
-
-
-def mdot(c: float, p_u: float, p_d: float, t_s: float = DOC["T_s"]) -> float:
-    """ISO 6358 mass flow, signed (kg/s)."""
-    if p_u < p_d:
-        return -mdot(c, p_d, p_u, t_s)
-    return c * RHO0 * p_u * math.sqrt(T0 / t_s) * phi(p_d / p_u)
-
-
-def mdot_partials(c: float, p_u: float, p_d: float) -> tuple[float, float]:
-    """(∂ṁ/∂p_u, ∂ṁ/∂p_d) for p_u > p_d."""
-    k, r = c * RHO0 * math.sqrt(T0 / DOC["T_s"]), p_d / p_u
-    return k * (phi(r) - r * dphi(r)), k * dphi(r)
-
-
-def null_pressure(p_s: float = DOC["p_s"], p_0: float = DOC["p_0"]) -> float:
-    return brentq(lambda p: mdot(1.0, p_s, p) - mdot(1.0, p, p_0), p_0, p_s, xtol=1e-9)
-
-
-# ---- driving the FMU -----------------------------------------------------------------
-
-
-@pytest.fixture(scope="module")
-def fmu() -> str:
-    return str(fmu_path())
-
-
-@pytest.fixture(scope="module")
-def md(fmu):
-    return fmpy.read_model_description(fmu)
-
-
-@pytest.fixture(scope="module")
-def unzipped(fmu):
-    return fmpy.extract(fmu)
-
-
-class Plant:
-    """One instance (CS or ME) of the plant with actuator = 1."""
-
-    def __init__(self, md, unzipped, kind: str = "cs", **values: float) -> None:
-        self.vr = {v.name: v.valueReference for v in md.modelVariables}
-        types = {v.name: v.type for v in md.modelVariables}
-        cls = FMU2Slave if kind == "cs" else FMU2Model
-        self.f = cls(guid=md.guid, unzipDirectory=unzipped,
-                     modelIdentifier="PneumaticPendulum", instanceName=f"pneu-{kind}")
-        self.f.instantiate()
-        self.f.setupExperiment(startTime=0.0)
-        values = {"actuator": 1, **values}
-        for name, value in values.items():
-            if types[name] == "Integer":
-                self.f.setInteger([self.vr[name]], [int(value)])
-            else:
-                self.f.setReal([self.vr[name]], [float(value)])
-        self.f.enterInitializationMode()
-        self.f.exitInitializationMode()
-        if kind == "me":
-            self.f.enterContinuousTimeMode()
-        self.t = 0.0
-
-    def get(self, *names: str) -> np.ndarray:
-        return np.array(self.f.getReal([self.vr[n] for n in names]))
-
-    def step(self, h: float, u: float = 0.0, F_dist: float = 0.0) -> None:
-        self.f.setReal([self.vr["u"], self.vr["F_dist"]], [u, F_dist])
-        self.f.doStep(currentCommunicationPoint=self.t, communicationStepSize=h)
-        self.t += h
-
-    # model exchange
-    def states(self) -> np.ndarray:
-        x = (ctypes.c_double * NX)()
-        self.f.getContinuousStates(x, NX)
-        return np.array(x)
-
-    def rhs(self, x: np.ndarray, u: float = 0.0) -> np.ndarray:
-        self.f.setReal([self.vr["u"]], [u])
-        self.f.setContinuousStates((ctypes.c_double * NX)(*x), NX)
-        dx = (ctypes.c_double * NX)()
-        self.f.getDerivatives(dx, NX)
-        return np.array(dx)
-
-    def jacobian(self, x0: np.ndarray) -> np.ndarray:
-        cols = []
-        for i in range(NX):
-            h = 1e-7 * max(1.0, abs(x0[i]))
-            e = np.zeros(NX)
-            e[i] = h
-            cols.append((self.rhs(x0 + e) - self.rhs(x0 - e)) / (2 * h))
-        self.f.setContinuousStates((ctypes.c_double * NX)(*x0), NX)
-        return np.column_stack(cols)
-
-    def free(self) -> None:
-        self.f.freeInstance()
-
+from helpers.pneumatic_doc import (
+    DOC,
+    IPA,
+    IPB,
+    IS,
+    IV,
+    IX,
+    R_GAS,
+    RHO0,
+    T0,
+    Plant,
+    mdot,
+    mdot_partials,
+    null_pressure,
+    phi,
+)
 
 # ---- start pressures -----------------------------------------------------------------
 
@@ -437,99 +324,3 @@ def test_choked_meter_out_speed_is_set_by_the_valve_alone(md, unzipped, p_s, F_d
     plant.free()
 
 
-# ---- whole trajectories: an independent integration of the doc's equations ---------
-
-
-def doc_rhs(t: float, y: np.ndarray, u_of, p: dict) -> np.ndarray:
-    """The doc's pneumatic actuator with the Lagrange mechanics (consistent coupling),
-    viscous friction, no stops reached: y = [x, ẋ, θ, θ̇, p_A, p_B, s, ṡ]."""
-    x, v, th, w, p_a, p_b, sp, spd = y
-    A, n, rts, c, leak = p["A_p"], p["n_poly"], R_GAS * p["T_s"], p["C_valve"], p["leak"]
-    s_ref = max(-p["u_max"], min(p["u_max"], u_of(t))) / p["u_max"]
-    sig = max(-1.0, min(1.0, sp))
-    op, cl = c * max(sig, 0) + leak * c, c * max(-sig, 0) + leak * c
-    m_a = mdot(op, p["p_s"], p_a) - mdot(cl, p_a, p["p_0"])
-    m_b = mdot(cl, p["p_s"], p_b) - mdot(op, p_b, p["p_0"])
-    v_a = p["V_dead"] + A * (p["stroke"] + x)
-    v_b = p["V_dead"] + A * (p["stroke"] - x)
-    f_a = A * (p_a - p_b)
-    # M ẍ + m_p L cosθ θ̈ = F_a − b ẋ + m_p L θ̇² sinθ;  m_p L cosθ ẍ + 4/3 m_p L² θ̈ = m_p g L sinθ
-    m_s, m_p, L = p["m_s"], p["m_p"], p["L"]
-    mass = np.array([[m_s + m_p, m_p * L * math.cos(th)],
-                     [m_p * L * math.cos(th), 4 / 3 * m_p * L * L]])
-    rhs = np.array([f_a - p["b"] * v + m_p * L * w * w * math.sin(th),
-                    m_p * p["g"] * L * math.sin(th)])
-    acc, alpha = np.linalg.solve(mass, rhs)
-    w_v = p["omega_v"]
-    return np.array([v, acc, w, alpha, (n * rts * m_a - n * p_a * A * v) / v_a,
-                     (n * rts * m_b + n * p_b * A * v) / v_b, spd,
-                     w_v * w_v * (s_ref - sp) - 2 * p["zeta_v"] * w_v * spd])
-
-
-P_TRAJ = dict(DOC, L=0.2, g=9.81, omega_v=2 * math.pi * 100, zeta_v=0.7)
-
-
-def u_held(t: float) -> float:
-    """0.05 V + a 5 Hz sine of 0.3 V, held per 10 ms (a multiple of every step used)."""
-    k = math.floor(t / 0.01 + 1e-9)
-    return 0.05 + 0.3 * math.sin(2 * math.pi * 5 * k * 0.01)
-
-
-@functools.cache
-def reference_run() -> np.ndarray:
-    """scipy Radau on the doc's equations over 0.3 s, sampled every 10 ms."""
-    from scipy.integrate import solve_ivp
-
-    p_star = null_pressure()
-    y = np.array([0.0, 0.0, 0.01, 0.0, p_star, p_star, 0.0, 0.0])
-    ref = [y]
-    for k in range(30):  # the input held over each 10 ms, as the FMU holds it
-        u_k = u_held(k * 0.01)
-        sol = solve_ivp(doc_rhs, (k * 0.01, (k + 1) * 0.01), y, args=(lambda t, u=u_k: u, P_TRAJ),
-                        method="Radau", rtol=1e-11, atol=[1e-12, 1e-11, 1e-12, 1e-11, 1e-5,
-                                                          1e-5, 1e-12, 1e-9])
-        y = sol.y[:, -1]
-        ref.append(y)
-    return np.array(ref)
-
-
-@pytest.mark.parametrize(("h", "solver"), [(2.5e-4, 0), (1e-3, 0), (1e-2, 0), (1e-3, 1),
-                                         (1e-2, 1)])
-def test_cs_follows_an_independent_integration_of_the_docs_equations(md, unzipped, h,
-                                                                      solver):
-    """Viscous friction, the rod falling, the valve worked both ways: every state within
-    1e-6 of its nominal scale at every 10 ms (the FMU at cs_tolerance 1e-10; at its
-    default 1e-8 the falling rod amplifies the solver error to ≈ 2e-6), with either
-    co-simulation solver (0 Dormand–Prince, 1 Rosenbrock)."""
-    u_of = u_held
-    ref = list(reference_run())
-    plant = Plant(md, unzipped, friction=1, theta=0.01, cs_tolerance=1e-10, cs_solver=solver)
-    got = [plant.get("x", "x_dot", "theta", "theta_dot", "p_A", "p_B", "spool", "spool_dot")]
-    per = round(0.01 / h)
-    for k in range(30):
-        for _ in range(per):
-            plant.step(h, u_of(k * 0.01))
-        got.append(plant.get("x", "x_dot", "theta", "theta_dot", "p_A", "p_B", "spool",
-                             "spool_dot"))
-    ref_a, got_a = np.array(ref), np.array(got)
-    assert np.ptp(ref_a[:, 0]) > 0.01 and np.ptp(ref_a[:, 4]) > 1e5  # it moved, it worked
-    assert np.max(np.abs(ref_a[:, 0])) < DOC["stroke"]  # no stop: the reference has none
-    scale = np.array([0.25, 0.5, 0.1, 1.0, 1e5, 1e5, 1.0, 100.0])
-    err = np.max(np.abs(got_a - ref_a), axis=0) / scale
-    assert np.all(err < 1e-6), dict(zip(STATE_NAMES[:4] + STATE_NAMES[6:], err, strict=True))
-    plant.free()
-
-
-def test_model_exchange_agrees_with_co_simulation(fmu):
-    sig = np.array([(0.0, 0.3), (0.1, 0.3), (0.1, -0.5), (0.3, -0.5)],
-                   dtype=[("time", float), ("u", float)])
-    names = ["x", "x_dot", "theta", "p_A", "p_B"]
-    kw = dict(stop_time=0.3, output_interval=1e-3, input=sig, output=names,
-              start_values={"actuator": 1, "theta": 0.01})
-    cs = fmpy.simulate_fmu(fmu, fmi_type="CoSimulation", **kw)
-    me = fmpy.simulate_fmu(fmu, fmi_type="ModelExchange", relative_tolerance=1e-10, **kw)
-    keep = np.r_[me["time"][1:] != me["time"][:-1], True]  # drop pre-event samples
-    for name, tol in zip(names, (1e-7, 1e-5, 1e-6, 1.0, 1.0), strict=True):
-        me_n = np.interp(cs["time"], me["time"][keep], me[name][keep])
-        assert np.max(np.abs(cs[name] - me_n)) < tol, name
-    assert np.ptp(cs["x"]) > 0.01
