@@ -117,14 +117,22 @@ def test_a_copied_scenario_table_equals_deepcopy_and_shares_nothing(spec):
     assert not ids & {id(x) for x in containers(c)}
 
 
-@pytest.mark.parametrize("n, workers, size", [(1000, 2, 31), (1000, 1, 62), (100_000, 2, 64),
-                                              (10, 2, 1), (0, 2, 1)])
-def test_chunks_cover_every_row_once_in_order(n, workers, size):
+@pytest.mark.parametrize("n, workers", [(1000, 2), (1000, 1), (100_000, 2), (10, 2), (1, 3),
+                                        (0, 2)])
+def test_chunks_cover_every_row_once_in_order_shrinking_to_single_rows(n, workers):
     items = list(range(n))
     chunks = chunked(items, workers)
     assert [x for c in chunks for x in c] == items
-    assert all(len(c) == size for c in chunks[:-1])
-    assert not chunks or 1 <= len(chunks[-1]) <= size
+    sizes = [len(c) for c in chunks]
+    assert all(1 <= s <= 64 for s in sizes)
+    assert sizes == sorted(sizes, reverse=True)  # guided: never a larger chunk later
+    if n:
+        assert sizes[0] == max(1, min(64, n // (4 * workers)))
+        # the tail: the last rows one a chunk, so no worker waits on a long last chunk
+        tail = min(n, 4 * workers - 1)
+        assert sizes[-tail:] == [1] * tail
+    if n == 1000 and workers == 2:
+        assert len(chunks) < 64  # still few submissions: ~1/20 of the rows
 
 
 _FAULTS = """

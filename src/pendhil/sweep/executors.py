@@ -28,13 +28,22 @@ ResultChunk = list[dict[str, Any]]
 
 
 def chunked(rows: Sequence[Row], workers: int, *, most: int = 64) -> list[list[Row]]:
-    """The rows in consecutive chunks of about len/(16·workers), 1 to ``most`` rows each:
-    enough rows to amortise a submission (a ten-second run is ~5 ms in the native loop; a
-    pool submission ~0.1 ms, a Dask task ~1-2 ms of the scheduler's and the worker's),
-    small enough that the last chunks leave no worker idle for long (16 per worker) and
-    that progress and an interrupted sweep's saved rows stay fine-grained (``most``)."""
-    size = max(1, min(most, len(rows) // max(1, 16 * workers)))
-    return [list(rows[i:i + size]) for i in range(0, len(rows), size)]
+    """The rows in consecutive chunks, in order, each of ⌊remaining/(4·workers)⌋ rows
+    (1 to ``most``): guided self-scheduling. The first chunks are large enough to amortise
+    a submission (a ten-second run is ~5 ms in the native loop; a pool submission ~0.1 ms,
+    a Dask task ~1-2 ms of the scheduler's and the worker's), the sizes shrink as the rows
+    run out and the last 4·workers − 1 rows go one a chunk, so no worker is left running a
+    long last chunk while the others wait (with equal chunks of len/(16·workers) that tail
+    was up to a whole chunk, ~0.15 s of a 1000-run sweep on two workers); ``most`` keeps
+    progress and an interrupted sweep's saved rows fine-grained."""
+    per = 4 * max(1, workers)
+    out: list[list[Row]] = []
+    i, n = 0, len(rows)
+    while i < n:
+        size = max(1, min(most, (n - i) // per))
+        out.append(list(rows[i:i + size]))
+        i += size
+    return out
 
 
 def default_workers() -> int:
