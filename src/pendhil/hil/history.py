@@ -14,17 +14,18 @@ HIST_CHUNK = 1024
 
 
 class CycleHistory:
-    """The cycles not yet in ``trace`` (at most :data:`HIST_CHUNK`): session time (s),
-    plant truth (the FMU's outputs), the command the valve got (V relative to neutral,
-    NaN when nothing was sent); and, with no plant truth (an external rig), the estimate
-    per cycle in ``est`` — (t s, x̂, u V), the metrics' source then."""
+    """The cycles not yet in ``trace`` (at most :data:`HIST_CHUNK`): session time (s), the
+    state — the plant truth (the FMU's outputs) when the rig runs in this process, else
+    the estimate x̂ (an external rig or a real node: the metrics' source then) — and the
+    command the valve got (V relative to neutral, NaN when nothing was sent). Either way
+    the cycles end in the one bounded trace a co-simulation keeps too
+    (:class:`pendhil.stream.BoundedTrace`), so a session's memory stays bounded."""
 
     def __init__(self, trace: BoundedTrace) -> None:
         self.trace = trace
         self.t: list[float] = []
         self.plant: list[tuple[float, ...]] = []
         self.u: list[float] = []
-        self.est: list[tuple[float, tuple[float, ...], float]] = []
 
     def truth(self, t: float, outputs: tuple[float, ...]) -> None:
         """This cycle's time and plant truth (a full chunk moves into the trace first)."""
@@ -34,16 +35,19 @@ class CycleHistory:
         self.plant.append(outputs)
 
     def command(self, u: float, *, has_truth: bool) -> None:
-        """This cycle's command; without plant truth nothing joins it, so only the last
-        is kept."""
-        self.u.append(u)
-        if not has_truth and len(self.u) > 1:
-            del self.u[:-1]
+        """This cycle's command, after its :meth:`truth`; without plant truth the command
+        joins the cycle's :meth:`estimate` instead."""
+        if has_truth:
+            self.u.append(u)
 
     def estimate(self, t: float, x_hat: Sequence[float], u: float) -> None:
         """This cycle's estimate and command (no plant truth: the rig is another process
         or a real node)."""
-        self.est.append((t, tuple(x_hat), u))
+        if len(self.t) >= HIST_CHUNK:
+            self.flush()
+        self.t.append(t)
+        self.plant.append(tuple(x_hat))
+        self.u.append(u)
 
     def flush(self) -> None:
         """Move the complete cycles gathered in the lists into the bounded trace."""

@@ -8,10 +8,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-import numpy as np
-
 from ..can.e2e import FrameClass
-from ..metrics import response_metrics
 from ..stream import BoundedTrace
 from .result import HilResult, percentiles_us
 from .stats import CycleStats
@@ -23,8 +20,8 @@ from .watchdog import SafetyEvent
 class SessionFacts:
     """What the result says beyond the counters, as the runner hands it over.
 
-    ``trace``: the plant truth (every cycle, flushed); ``est_hist``: (t s, x̂, u V) per
-    cycle when there is no plant truth (an external rig); ``frame_counts``: the
+    ``trace``: every cycle, flushed — the plant truth, or the estimate x̂ when there is
+    no plant truth (an external rig: ``external``); ``frame_counts``: the
     controller side's link and frame counts
     (:meth:`~pendhil.can.controller_node.ControllerNode.frame_counts`);
     ``faults``/``fault_bus``: the fault injector's summary and stats (None: no injector);
@@ -39,7 +36,6 @@ class SessionFacts:
     ts: float
     metrics_options: Mapping[str, Any]
     trace: BoundedTrace
-    est_hist: Sequence[tuple[float, tuple[float, ...], float]]
     t_safe: float | None
     invalid_since: float | None
     events: Sequence[SafetyEvent]
@@ -52,34 +48,22 @@ class SessionFacts:
     waits_expired: int
 
 
-def _estimate_metrics(f: SessionFacts) -> tuple[dict[str, Any], bool]:
-    """Metrics of the estimate x̂ (no plant truth: an external rig), balanced as for
-    the plant truth; the command is what the valve was sent."""
-    t = np.asarray([r[0] for r in f.est_hist])
-    X = np.asarray([r[1] for r in f.est_hist], dtype=float)[:, :6]
-    u = np.nan_to_num(np.asarray([r[2] for r in f.est_hist], dtype=float))
-    try:
-        metrics = response_metrics(t, X, u, **f.metrics_options)
-    except Exception as exc:  # noqa: BLE001 - metrics must not lose the run
-        return {"error": str(exc)}, False
-    return metrics, bool(metrics.get("balanced", False)) and f.t_safe is None
-
-
 def session_result(stats: CycleStats, f: SessionFacts) -> HilResult:
     """The result of the whole session so far: metrics of the plant truth (exact up to
     ``timing.exact_samples`` cycles, streamed past it; with an external rig, of the
     estimate, kept whole), link and frame counts, timing percentiles (real
-    time), the rig's and the fault injector's counters, the history arrays."""
+    time), the rig's and the fault injector's counters, the history arrays (the plant
+    truth's, or with an external rig the estimate's)."""
     balanced = False
     metrics: dict[str, Any] = {}
-    if f.trace.n:  # exact up to timing.exact_samples cycles, streamed past it
+    # the plant truth's or (external rig) the estimate's: exact up to
+    # timing.exact_samples cycles, streamed past it
+    if f.trace.n:
         try:
             metrics = f.trace.metrics()
             balanced = bool(metrics.get("balanced", False)) and f.t_safe is None
         except Exception as exc:  # noqa: BLE001 - metrics must not lose the run
             metrics = {"error": str(exc)}
-    elif f.est_hist:
-        metrics, balanced = _estimate_metrics(f)
     counts = dict(f.frame_counts)
     frames = {k: counts.pop(k) for k in list(counts) if k not in
               ("lost", "late", "sent", "send_errors", "bus_errors")}

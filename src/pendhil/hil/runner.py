@@ -133,8 +133,8 @@ class HilRunner:
         self.guarded = GuardedRig(self.controller_node, self.watchdog, self.safety.tripped)
         self.loop = make_loop(self.guarded)
         self.t_safe: float | None = None
-        #: the plant's trace in bounded memory (``pendhil.stream``) and the cycles not
-        #: yet in it
+        #: the session's trace in bounded memory (``pendhil.stream``: the plant truth, or
+        #: the estimate with an external rig) and the cycles not yet in it
         self.history = CycleHistory(BoundedTrace(
             {"t": 0, "X": 6, "u": 0}, bound=timing.exact_samples,
             metrics_options=self.metrics_options, u_nan_as_zero=True))
@@ -433,7 +433,6 @@ class HilRunner:
             lockstep=self.lockstep, external=self.external, profile=self.profile.name,
             interface=self.profile.interface, ts=self.ts,
             metrics_options=self.metrics_options, trace=self.history.trace,
-            est_hist=self.history.est,
             t_safe=self.t_safe, invalid_since=self.safety.invalid_since,
             events=self.safety.events,
             rt=self.rt, frame_counts=self.controller_node.frame_counts(),
