@@ -38,27 +38,19 @@ import tempfile
 import time
 from pathlib import Path
 
+from _tree import LAUNCH
+
 
 def _pendhil() -> list[str]:
     exe = Path(sys.executable).with_name("pendhil")
     return [str(exe)] if exe.is_file() else [sys.executable, "-m", "pendhil"]
 
 
-_LAUNCH = """
-import sys
-sys.meta_path[:] = [f for f in sys.meta_path if 'editable' not in repr(f).lower()
-                    and 'skbc' not in repr(f).lower()]
-sys.path.insert(0, {src!r})
-from pendhil.cli import main
-import pendhil
-assert pendhil.__file__.startswith({src!r}), pendhil.__file__
-sys.exit(main(sys.argv[1:]))
-"""
 
 
 def _from_tree(src: Path) -> list[str]:
     """The command line of ``pendhil`` imported from the source tree ``src`` (its src/)."""
-    return [sys.executable, "-c", _LAUNCH.format(src=str(src.resolve() / "src"))]
+    return [sys.executable, "-c", LAUNCH.format(src=str(src.resolve() / "src"))]
 
 
 def _pyc_present(tree: Path) -> bool:

@@ -33,6 +33,8 @@ import subprocess
 import sys
 import time
 
+from _tree import LAUNCH
+
 _CODE = """
 import sys
 src = {src!r}
@@ -95,16 +97,6 @@ def _top_level(stderr: str) -> dict[str, int]:
     return out
 
 
-_LAUNCH = """
-import sys
-sys.meta_path[:] = [f for f in sys.meta_path if 'editable' not in repr(f).lower()
-                    and 'skbc' not in repr(f).lower()]
-sys.path.insert(0, {src!r})
-from pendhil.cli import main
-import pendhil
-assert pendhil.__file__.startswith({src!r}), pendhil.__file__
-sys.exit(main(sys.argv[1:]))
-"""
 
 
 def _pyc_present(src: str) -> bool:
@@ -126,7 +118,7 @@ def _pyc_present(src: str) -> bool:
 
 def sim_startup(runs: int, top: int, src: str = "") -> dict[str, object]:
     """See ``--sim`` in the module doc."""
-    start = (["-c", _LAUNCH.format(src=os.path.abspath(src))] if src
+    start = (["-c", LAUNCH.format(src=os.path.abspath(src))] if src
              else ["-m", "pendhil"])
     cmds = {"floor": [sys.executable, "-X", "importtime", "-c", "import numpy"],
             "sim": [sys.executable, "-X", "importtime", *start, "sim", "--no-log",
