@@ -11,15 +11,13 @@ import numpy as np
 import pytest
 
 from helpers.cli import run_cli
-from helpers.hil_session import TS, wire_resolution
+from helpers.hil_session import realtime_timing_rows
 from helpers.hil_session import run_lockstep as _run
 from pendhil import cli
 from pendhil.can.contract import load_contract
 from pendhil.can.secoc import load_key, published_key_file
-from pendhil.hil.runner import LinkConfig, RunnerTiming
-from pendhil.hil.spec import parse_fault
+from pendhil.hil.runner import RunnerTiming
 from pendhil.hil.watchdog import WatchdogConfig
-from pendhil.plant import PendulumParams
 
 KEY = load_key(published_key_file())
 
@@ -60,45 +58,9 @@ def test_realtime_latency_is_nan_without_a_fresh_sample():
     # 0.6 s on the wall clock; the encoder frames stop for 0.2 s (stale, watchdog relaxed):
     # the timing record of each cycle without fresh valid data carries latency NaN — never
     # the last latency repeated. No timing values are asserted.
-    from pendhil.can.profiles import load_profile
-    from pendhil.control import Estimator, StateP
-    from pendhil.cosim.plant import FmuPlant
-    from pendhil.design import ackermann
-    from pendhil.hil.runner import HilRunner
-    from pendhil.loop import ControlLoop
-    from pendhil.plant import linear_model
-
-    class Rec:  # records the timing topic, ignores the rest
-        def __init__(self):
-            self.timing_rows = []
-
-        def timing(self, t, lateness, cycle, latency, overrun):
-            self.timing_rows.append((t, latency))
-
-        def __getattr__(self, name):
-            if name == "tick_writer":
-                raise AttributeError(name)
-            return lambda *a, **k: None
-
-    p = PendulumParams(friction="viscous")
-    A, B, _ = linear_model(p)
-    K = ackermann(A, B, [-6, -7, -8, -9, -25, -30], ts=TS)
-    est = Estimator.kalman(p, TS, resolution=wire_resolution(p))
-    rec = Rec()
-    runner = HilRunner(load_profile("virtual"),
-                       lambda rig: ControlLoop(rig, StateP(K, TS, u_min=-2.6, u_max=2.6), est,
-                                               rec),
-                       link=LinkConfig(faults=[parse_fault("silence:encoder@0.2-0.4")]),
-                       params=p, recorder=rec, timing=RunnerTiming(rt_priority=0),
-                       watchdog=WatchdogConfig(stale_cycles=10_000, overrun_streak=10_000),
-                       make_plant=lambda: FmuPlant(p, start={"theta": 0.002}))
-    try:
-        runner.run(0.6)
-    finally:
-        runner.close()
-        runner.vrig.plant.close()
-    inside = [lat for t, lat in rec.timing_rows if 0.203 <= t < 0.4]
-    outside = [lat for t, lat in rec.timing_rows if t < 0.19 or t > 0.45]
+    rows = realtime_timing_rows(0.6, faults=("silence:encoder@0.2-0.4",))
+    inside = [lat for t, lat in rows if 0.203 <= t < 0.4]
+    outside = [lat for t, lat in rows if t < 0.19 or t > 0.45]
     # how many cycles fall inside the silence depends on the host's load (a loaded host
     # skips deadlines): a few suffice, and every one of them must carry NaN
     assert len(inside) >= 3 and all(math.isnan(v) for v in inside)
