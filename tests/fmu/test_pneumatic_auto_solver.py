@@ -13,8 +13,8 @@ import fmpy
 import numpy as np
 import pytest
 from fmpy.fmi2 import FMU2Slave
-from test_pneumatic_fmi import _Logged
 
+from helpers.plant_instance import Instance
 from pendhil.fmu import fmu_path
 
 NAMES = ("x", "x_dot", "theta", "p_chamber_A", "p_chamber_B")
@@ -75,10 +75,10 @@ def test_the_automatic_choice_agrees_with_both_solvers(md, unzipped, case):
 
 
 def test_a_solver_index_outside_the_three_is_an_error(md, unzipped):
-    inst = _Logged(md, unzipped)
+    inst = Instance(md, unzipped)
     inst.set({"cs_solver": 3})
     inst.f.enterInitializationMode()
     with pytest.raises(fmpy.fmi1.FMICallException):
         inst.f.exitInitializationMode()
-    assert any("cs_solver" in m and "2 (automatic)" in m for m in inst.messages)
+    assert any("cs_solver" in m and "2 (automatic)" in m for m in inst.texts)
     inst.f.freeInstance()

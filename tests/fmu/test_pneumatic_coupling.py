@@ -11,9 +11,9 @@ from __future__ import annotations
 import fmpy
 import numpy as np
 import pytest
-from fmpy.fmi2 import FMU2Slave
-from test_pneumatic_fmi import _Logged
 
+from helpers.plant_instance import Instance
+from helpers.pneumatic_doc import Plant
 from pendhil.fmu import fmu_path
 from pendhil.plant import PendulumParams
 from pendhil.plant import coupling as cp
@@ -21,51 +21,6 @@ from pendhil.plant.sets import COUPLINGS
 
 STATES = ("x", "x_dot", "theta", "theta_dot", "p_chamber_A", "p_chamber_B", "spool",
           "spool_dot", "coupling_offset", "coupling_slip_velocity")
-
-
-@pytest.fixture(scope="module")
-def md():
-    return fmpy.read_model_description(str(fmu_path()))
-
-
-@pytest.fixture(scope="module")
-def unzipped():
-    return fmpy.extract(str(fmu_path()))
-
-
-class Plant:
-    """A co-simulation instance with the pneumatic actuator and the given values."""
-
-    def __init__(self, md, unzipped, **values: float) -> None:
-        self.vr = {v.name: v.valueReference for v in md.modelVariables}
-        types = {v.name: v.type for v in md.modelVariables}
-        self.f = FMU2Slave(guid=md.guid, unzipDirectory=unzipped,
-                           modelIdentifier="PneumaticPendulum", instanceName="coupling")
-        self.f.instantiate()
-        self.f.setupExperiment(startTime=0.0)
-        for name, value in {"actuator": 1, **values}.items():
-            if types[name] == "Integer":
-                self.f.setInteger([self.vr[name]], [int(value)])
-            else:
-                self.f.setReal([self.vr[name]], [float(value)])
-        self.f.enterInitializationMode()
-        self.f.exitInitializationMode()
-        self.t = 0.0
-
-    def get(self, *names: str) -> np.ndarray:
-        return np.array(self.f.getReal([self.vr[n] for n in names]))
-
-    def decoupled(self) -> int:
-        return self.f.getInteger([self.vr["decoupled"]])[0]
-
-    def step(self, h: float, u: float = 0.0, F_dist: float = 0.0) -> None:
-        self.f.setReal([self.vr["u"], self.vr["F_dist"]], [u, F_dist])
-        self.f.doStep(currentCommunicationPoint=self.t, communicationStepSize=h)
-        self.t += h
-
-    def close(self) -> None:
-        self.f.terminate()
-        self.f.freeInstance()
 
 
 def test_a_coupling_that_never_slips_changes_nothing_to_the_bit(md, unzipped):
@@ -167,12 +122,12 @@ def test_the_slipping_fmu_has_the_numpy_models_derivatives(md, unzipped):
     ({"m_piston": 0.0}, "m_piston"),
 ])
 def test_coupling_parameters_outside_physics_are_fmi_errors(md, unzipped, values, match):
-    inst = _Logged(md, unzipped)
+    inst = Instance(md, unzipped)
     inst.set(values)
     inst.f.enterInitializationMode()
     with pytest.raises(fmpy.fmi1.FMICallException):
         inst.f.exitInitializationMode()
-    assert any(match in m for m in inst.messages), inst.messages
+    assert any(match in m for m in inst.texts), inst.texts
     inst.f.freeInstance()
 
 

@@ -15,17 +15,10 @@ import fmpy
 import numpy as np
 import pytest
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import (
-    FMU2Model,
-    FMU2Slave,
-    fmi2CallbackAllocateMemoryTYPE,
-    fmi2CallbackFreeMemoryTYPE,
-    fmi2CallbackFunctions,
-    fmi2CallbackLoggerTYPE,
-)
 from fmpy.fmi3 import FMU3Model
 from fmpy.validation import validate_fmu
 
+from helpers.plant_instance import Instance
 from pendhil.fmu import FMU_NAME, fmi3_path, fmu_path
 
 OUT = ["x", "x_dot", "theta", "theta_dot", "p_A", "p_B", "F_a", "F_fr", "spool",
@@ -140,34 +133,6 @@ def test_ecos_runs_the_pneumatic_plant_like_fmpy(fmu2):
 # ---- bad parameters -------------------------------------------------------------------
 
 
-class _Logged:
-    def __init__(self, md, unzipped, kind="cs"):
-        self.messages: list[str] = []
-        cls = FMU2Slave if kind == "cs" else FMU2Model
-        self.vr = {v.name: v.valueReference for v in md.modelVariables}
-        self.types = {v.name: v.type for v in md.modelVariables}
-        self.f = cls(guid=md.guid, unzipDirectory=unzipped,
-                     modelIdentifier="PneumaticPendulum", instanceName="bad")
-
-        def log(env, name, status, category, message):
-            self.messages.append(message.decode())
-
-        cb = fmi2CallbackFunctions()
-        cb.logger = fmi2CallbackLoggerTYPE(log)
-        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(_libc.calloc)
-        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(_libc.free)
-        self._cb = cb
-        self.f.instantiate(callbacks=cb)
-        self.f.setupExperiment(startTime=0.0)
-
-    def set(self, values):
-        for name, value in values.items():
-            if self.types[name] == "Integer":
-                self.f.setInteger([self.vr[name]], [int(value)])
-            else:
-                self.f.setReal([self.vr[name]], [float(value)])
-
-
 @pytest.fixture(scope="module")
 def md2(fmu2):
     return fmpy.read_model_description(fmu2)
@@ -191,18 +156,18 @@ def unzipped2(fmu2):
 @pytest.mark.parametrize("actuator", [0, 1])
 def test_bad_pneumatic_parameter_is_an_fmi_error_naming_it(md2, unzipped2, values, named,
                                                            actuator):
-    inst = _Logged(md2, unzipped2)
+    inst = Instance(md2, unzipped2)
     inst.set({"actuator": actuator, **values})
     inst.f.enterInitializationMode()
     with pytest.raises(FMICallException):
         inst.f.exitInitializationMode()
-    assert any(named in m for m in inst.messages), inst.messages
+    assert any(named in m for m in inst.texts), inst.texts
     inst.f.freeInstance()
 
 
 def test_actuator_and_pneumatic_parameters_are_fixed_after_initialisation(md2, unzipped2):
     for name, value in (("actuator", 0), ("V_dead", 1e-5)):
-        inst = _Logged(md2, unzipped2)
+        inst = Instance(md2, unzipped2)
         inst.set({"actuator": 1})
         inst.f.enterInitializationMode()
         inst.f.exitInitializationMode()
@@ -219,7 +184,7 @@ def test_initialization_mode_shows_the_modes_the_fmu_starts_in(md2, unzipped2, a
     """Stribeck friction, the slider at rest with a tilted rod: in Initialization Mode the
     slider is already stuck (der(x_dot) = 0, F_fr the holding force, indicator 1 the
     margin to breakaway), exactly as right after exitInitializationMode."""
-    inst = _Logged(md2, unzipped2, "me")
+    inst = Instance(md2, unzipped2, "me")
     inst.set({"actuator": actuator, "theta": 0.01})
     names = ["der(x_dot)", "der(theta_dot)", "F_fr", "F_a", "p_A", "p_chamber_A",
              "der(p_chamber_A)", "der(spool_dot)"]
@@ -299,12 +264,12 @@ def test_rosenbrock_solver_agrees_with_dormand_prince_through_events(fmu2, actua
 
 
 def test_bad_cs_solver_is_an_fmi_error_naming_it(md2, unzipped2):
-    inst = _Logged(md2, unzipped2)
+    inst = Instance(md2, unzipped2)
     inst.set({"cs_solver": 3})
     inst.f.enterInitializationMode()
     with pytest.raises(FMICallException):
         inst.f.exitInitializationMode()
-    assert any("cs_solver" in m for m in inst.messages), inst.messages
+    assert any("cs_solver" in m for m in inst.texts), inst.texts
     inst.f.freeInstance()
 
 

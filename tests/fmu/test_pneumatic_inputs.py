@@ -12,8 +12,8 @@ import fmpy
 import numpy as np
 import pytest
 from fmpy.fmi3 import FMU3Slave
-from test_pneumatic_fmi import _Logged
 
+from helpers.plant_instance import Instance
 from pendhil.fmu import FMU_NAME, fmi3_path, fmu_path
 
 BOUNDS = {"u": 100.0 * 5.0, "F_dist": 1e5, "tau_dist": 1e4}
@@ -29,15 +29,15 @@ def unzipped():
     return fmpy.extract(str(fmu_path()))
 
 
-def _set_raw(inst: _Logged, name: str, value: float) -> int:
+def _set_raw(inst: Instance, name: str, value: float) -> int:
     """fmi2SetReal's own status (fmpy raises on errors only)."""
     vr = (ctypes.c_uint * 1)(inst.vr[name])
     val = (ctypes.c_double * 1)(value)
     return inst.f.fmi2SetReal(inst.f.component, vr, 1, val)
 
 
-def _running(md, unzipped) -> _Logged:
-    inst = _Logged(md, unzipped)
+def _running(md, unzipped) -> Instance:
+    inst = Instance(md, unzipped)
     inst.set({"actuator": 1, "friction": 1})
     inst.f.enterInitializationMode()
     inst.f.exitInitializationMode()
@@ -51,13 +51,13 @@ def test_an_absurd_input_is_clamped_with_a_warning(md, unzipped, name, sign):
     assert _set_raw(inst, name, sign * 1e308) == 1  # fmi2Warning
     assert inst.f.getReal([inst.vr[name]]) == [sign * BOUNDS[name]]
     assert any("beyond its documented bound" in m and f"{inst.vr[name]}" in m
-               for m in inst.messages), inst.messages
+               for m in inst.texts), inst.texts
     inst.f.doStep(currentCommunicationPoint=0.0, communicationStepSize=1e-3)
     assert all(math.isfinite(v) for v in inst.f.getReal([inst.vr["x"], inst.vr["theta"]]))
     # at the bound itself: accepted as it is, no warning
-    n = len(inst.messages)
+    n = len(inst.texts)
     assert _set_raw(inst, name, sign * BOUNDS[name]) == 0
-    assert len(inst.messages) == n
+    assert len(inst.texts) == n
     inst.f.freeInstance()
 
 
@@ -66,7 +66,7 @@ def test_a_non_finite_input_is_an_error_naming_it(md, unzipped, value):
     inst = _running(md, unzipped)
     with pytest.raises(fmpy.fmi1.FMICallException, match="status 3"):  # fmi2Error
         _set_raw(inst, "F_dist", value)
-    assert any("must be finite" in m and str(inst.vr["F_dist"]) in m for m in inst.messages)
+    assert any("must be finite" in m and str(inst.vr["F_dist"]) in m for m in inst.texts)
     inst.f.freeInstance()
 
 

@@ -43,6 +43,7 @@ class Instance:
     """One FMU instance (CS or ME) with a logger that keeps the messages."""
 
     def __init__(self, md, unzipped, kind="cs", params=None, start=None):
+        #: every message the FMU logged, (status, text)
         self.messages: list[tuple[int, str]] = []
         self.vr = {v.name: v.valueReference for v in md.modelVariables}
         self.types = {v.name: v.type for v in md.modelVariables}
@@ -63,6 +64,11 @@ class Instance:
         self.set(params or {})
         self.set(start or {})
         self.t = 0.0
+
+    @property
+    def texts(self) -> list[str]:
+        """The logged messages' texts, in order."""
+        return [m for _, m in self.messages]
 
     def set(self, values):
         for name, value in values.items():

@@ -115,7 +115,16 @@ class Plant:
         self.f.setContinuousStates((ctypes.c_double * NX)(*x0), NX)
         return np.column_stack(cols)
 
+    def decoupled(self) -> int:
+        """1 while the magnetic coupling slips (docs/pneumatic-model.md), else 0."""
+        return self.f.getInteger([self.vr["decoupled"]])[0]
+
     def free(self) -> None:
+        self.f.freeInstance()
+
+    def close(self) -> None:
+        """Terminate, then free the instance."""
+        self.f.terminate()
         self.f.freeInstance()
 
 
