@@ -1,9 +1,12 @@
-"""What the test modules import: never benchmarks/, never an optional package at module
-level.
+"""What the test modules import: never benchmarks/, never another test module, never an
+optional package at module level.
 
 * A test imports what it shares with a benchmark from ``tests/helpers`` (or ``pendhil``):
   no test module puts ``benchmarks/`` on ``sys.path`` or imports a module named like one
   of benchmarks/.
+* What two test modules share lives in ``tests/helpers`` (or a ``conftest.py``): no test
+  module imports a ``test_*`` module (importing one runs its module level and ties two
+  tests' files together).
 * The optional packages — the ``test`` extra of pyproject.toml minus the dependencies and
   the tools (pytest, ruff, mypy) — are independent oracles some tests use. A test module
   imports one inside the test or fixture that needs it, with ``pytest.importorskip``: a
@@ -99,6 +102,8 @@ def problems(source: str, optional: set[str], benchmark_modules: set[str]) -> li
             for n in names:
                 if n.split(".")[0] in benchmark_modules:
                     found.append(f"{node.lineno}: imports the benchmark module {n}")
+                elif n.split(".")[-1].startswith("test_"):
+                    found.append(f"{node.lineno}: imports the test module {n}")
         if _is_sys_path_call(node) and any(
                 isinstance(c, ast.Constant) and c.value == "benchmarks"
                 for c in ast.walk(node)):
@@ -131,7 +136,7 @@ def test_the_optional_packages_are_known():
     assert not {"pytest", "numpy", "fmpy", "pyarrow", "can", "mcap"} & optional_modules()
 
 
-def test_no_test_module_imports_benchmarks_or_an_optional_package_at_module_level():
+def test_no_test_module_imports_benchmarks_a_test_module_or_an_optional_package_early():
     optional = optional_modules()
     bench = {p.stem for p in BENCHMARKS.glob("*.py")}
     bad = {str(p.relative_to(ROOT)): found for p in _test_sources()
@@ -154,12 +159,14 @@ except ImportError:
     AnyReader = None
 sys.path.insert(0, str(Path(__file__).parents[2] / "benchmarks"))
 import crash_loss
+from test_fmu import Instance
 
 
 def test_fine():
     ct = pytest.importorskip("control")
     import rosbags
+    from fmu.test_fmu_rebuild import rebuild
 '''
     found = problems(planted, {"control", "pandas", "rosbags"}, {"crash_loss"})
     lines = sorted(int(f.split(":")[0]) for f in found)
-    assert lines == [5, 8, 10, 13, 14], found
+    assert lines == [5, 8, 10, 13, 14, 15, 21], found

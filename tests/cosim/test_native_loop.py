@@ -18,8 +18,8 @@ from typing import Any
 
 import numpy as np
 import pytest
-from test_sim_fmu_map import MAP, RENAME, renamed_copy
 
+from helpers.renamed_fmu import MAP, RENAME, renamed_copy
 from pendhil.cli import main
 from pendhil.cosim.master import map_fmu, prepare, run_built
 from pendhil.cosim.native import unsupported

@@ -146,7 +146,8 @@ def test_a_rebuild_from_its_sources_is_the_same_fmu(tmp_path, fmi):
     """fmpy's create_cmake_project recompiles the exported schedule from its sources/
     (FMI 2.0: SourceFiles, FMI 3.0: buildDescription.xml); the rebuilt FMU exports the
     same FMI functions and gives the same outputs (tests/fmu/test_fmu_rebuild.py's tools)."""
-    from test_fmu_rebuild import _exports, _rebuild
+    from helpers.fmu_rebuild import exports as _exports
+    from helpers.fmu_rebuild import rebuild as _rebuild
 
     _, run = scenario_run("default", None)
     shipped = tmp_path / "sched.fmu"

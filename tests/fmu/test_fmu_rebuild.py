@@ -9,42 +9,18 @@ changes nothing on x86-64 without -mfma)."""
 from __future__ import annotations
 
 import shutil
-import subprocess
 from pathlib import Path
 
 import fmpy
 import numpy as np
 import pytest
-from fmpy.util import create_cmake_project
 
+from helpers.fmu_rebuild import exports as _exports
+from helpers.fmu_rebuild import rebuild as _rebuild
 from pendhil.export.controller import design_of, write_controller_fmu
 from pendhil.fmu import FMU_NAME, fmi3_path, fmu_path
 
 pytestmark = pytest.mark.skipif(shutil.which("cmake") is None, reason="needs CMake")
-
-
-def _rebuild(fmu: Path, work: Path) -> Path:
-    project = work / "project"
-    project.mkdir()
-    create_cmake_project(str(fmu), str(project))
-    for cmd in (["cmake", "-S", str(project), "-B", str(project / "build"),
-                 "-DCMAKE_BUILD_TYPE=Release"], ["cmake", "--build", str(project / "build")]):
-        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
-        assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
-    md = fmpy.read_model_description(str(fmu))
-    rebuilt = project / f"{md.modelName}.fmu"
-    assert rebuilt.is_file()
-    return rebuilt
-
-
-def _exports(fmu: Path, work: Path) -> set[str]:
-    unz = Path(fmpy.extract(str(fmu), unzipdir=str(work)))
-    (lib,) = [p for p in (unz / "binaries").rglob("*") if p.suffix in (".so", ".dylib", ".dll")]
-    out = subprocess.run(["nm", "-D", "--defined-only", str(lib)], capture_output=True,
-                         text=True, check=True).stdout
-    # the FMI functions (fmpy's project does not hide the internal ones as ours does)
-    return {name for name in (line.split()[-1] for line in out.splitlines() if " T " in line)
-            if name.startswith(("fmi2", "fmi3"))}
 
 
 def _plant_run(fmu: Path) -> np.ndarray:
