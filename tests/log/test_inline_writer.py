@@ -22,8 +22,10 @@ from helpers.scenarios import DEFAULT_TOML
 from pendhil.cosim.master import end_record, prepare
 from pendhil.cosim.session import simulate
 from pendhil.log import Recorder, RecorderError, open_session
-from pendhil.log.record.batch import tick_payloads, topic_payloads
+from pendhil.log.mcap.records import message_records
+from pendhil.log.record.batch import topic_payloads
 from pendhil.log.record.ring import Producer, ring_size
+from pendhil.log.record.tickblock import TickBlock, log_times
 from pendhil.log.record.writer import SessionWriter
 from pendhil.log.topics import TOPIC_BY_KEY
 from pendhil.scenario import parse_scenario
@@ -136,30 +138,73 @@ def _columns(n: int, rng: np.random.Generator) -> tuple[np.ndarray, dict[str, tu
                               rng.integers(0, 32, n))}
 
 
-@pytest.mark.parametrize("keys", [TICK_KEYS, ("plant", "measurement", "controller")])
-def test_tick_payloads_are_the_ring_records_payloads(keys):
-    """The inline path's payloads, built from the columns, equal byte for byte those the
-    writer takes out of the tick records Producer.tick_rows packs for the same columns
-    (the valid flag 2 is True, as struct packs it)."""
-    n = 700
+@pytest.mark.parametrize("keys", [TICK_KEYS, ("plant", "measurement", "controller"),
+                                  ("measurement",), ("timing", "controller")])
+def test_tick_block_records_are_the_ring_records_messages(keys):
+    """The inline path's message records, built in place from the columns (in pieces of
+    several calls, sealed twice), equal byte for byte those the writer builds from the
+    tick records Producer.tick_rows packs for the same columns (the valid flag 2 is True
+    and the overrun 3 too, as struct packs them), log times included (the measurement's
+    from its own sample time, a NaN one at the session start)."""
+    n, start = 700, 1_700_000_000_123_456_789
     t, parts = _columns(n, np.random.default_rng(3))
+    parts["measurement"][0][5] = np.nan
+    parts["timing"] = (np.full(n, 1e-5), np.full(n, 1e-3), np.full(n, 2e-4),
+                       np.arange(n) % 4)
     parts = {k: parts[k] for k in keys}
     ring = bytearray(ring_size(1 << 10))
     Producer(ring, 1 << 10).tick_rows(keys, t, parts)
     slots = np.frombuffer(bytes(ring), dtype=np.uint8, offset=64).reshape(-1, 256)[:n]
     kinds = slots[:, 0:4].copy().view("<u4").reshape(n)
-    want = dict(topic_payloads(kinds, slots))
-    got = dict(tick_payloads(keys, t, parts))
+    want = {}
+    for k, payload in topic_payloads(kinds, slots):
+        lt = log_times(start, payload[:, 4:12].copy().view("<f8").reshape(n))
+        want[k + 1] = (lt, message_records(k + 1, lt, payload))
+    block = TickBlock(keys, start, 1 << 20)
+    got: dict[int, list] = {}
+    for a, b in ((0, 100), (100, 101), (101, 450), (450, n)):
+        block.fill(t, parts, a, b)
+        if b in (101, n):
+            pieces, newest = block.seal()
+            for ch, lt, data, size in pieces:
+                assert size * len(lt) == len(data)
+                got.setdefault(ch, []).append((lt.copy(), bytes(data)))
+    assert newest == t[-1] or keys == ("measurement",)
     assert sorted(got) == sorted(want)
-    for k in want:
-        assert np.array_equal(got[k], want[k]), k
+    for ch, (lt, records) in want.items():
+        assert np.array_equal(np.concatenate([p[0] for p in got[ch]]), lt), ch
+        assert b"".join(p[1] for p in got[ch]) == records, ch
 
 
-def test_tick_payloads_refuse_what_the_ring_refuses():
+def test_tick_block_refuses_what_the_ring_refuses():
     with pytest.raises(ValueError, match="non-empty subset"):
-        tick_payloads(("can",), np.zeros(2), {})
+        TickBlock(("can",), 0, 1 << 16)
+    block = TickBlock(("controller",), 0, 1 << 16)
     with pytest.raises(ValueError, match="controller: 3 values per tick, not its 4"):
-        tick_payloads(("controller",), np.zeros(2), {"controller": (np.zeros((2, 3)),)})
+        block.fill(np.zeros(2), {"controller": (np.zeros((2, 3)),)}, 0, 2)
+    with pytest.raises(ValueError, match="a column of 3 rows, not 2"):
+        block.fill(np.zeros(2), {"controller": (np.zeros((3, 4)),)}, 0, 2)
+    assert block.rows == 0  # nothing half-filled counts
+
+
+def test_tick_rows_of_a_step_topic_go_through_the_ring(tmp_path):
+    """A tick topic stored as steps (the disturbance) in tick rows: the inline writer
+    takes them through the ring's tick records, so its steps are what the writer process
+    stores."""
+    t = np.arange(600) * 1e-3
+    f = np.where((t >= 0.2) & (t < 0.25), 3.0, 0.0)
+    cols = {"controller": (t, t, t, np.zeros(600)), "disturbance": (f, np.zeros(600))}
+    out = {}
+    for writer in ("process", "inline"):
+        rec = Recorder.create(tmp_path / writer, scenario="steps", writer=writer)
+        for a in range(0, 600, 100):
+            rec.tick_rows(("controller", "disturbance"), t[a:a + 100],
+                          {k: tuple(c[a:a + 100] for c in v) for k, v in cols.items()})
+        out[writer] = _decoded(rec.close())
+    # every recorded value kept, the held one inserted before each of the 2 changes
+    assert len(out["inline"]["messages"]["/disturbance"]) == 602
+    assert out["inline"]["messages"] == out["process"]["messages"]
+    assert out["inline"]["statistics"] == out["process"]["statistics"]
 
 
 def test_inline_writer_is_for_the_virtual_clock_only(tmp_path):

@@ -54,7 +54,7 @@ class ChunkFile:
         self._chunk_counts: list[dict[int, int]] = []  # messages per channel, per chunk
         self.summary = SummaryParts()
         self._compressor = zstd_compressor()
-        self._parts: list[bytes] = []
+        self._parts: list[bytes | memoryview] = []
         self._chunk_len = 0
         self._index: dict[int, list[tuple[np.ndarray, np.ndarray]]] = {}
         self.last_t = 0.0  # session time (s) of the newest record
@@ -83,7 +83,8 @@ class ChunkFile:
         self.summary.metadata_indexes.append(MetadataIndex(offset=off, length=self.pos - off,
                                                            name=name))
 
-    def _append(self, channel: int, log_time: np.ndarray, records: bytes, size: int) -> None:
+    def _append(self, channel: int, log_time: np.ndarray, records: bytes | memoryview,
+                size: int) -> None:
         n = len(log_time)
         offs = self._chunk_len + np.arange(n, dtype=np.int64) * size
         self._index.setdefault(channel, []).append((log_time, offs))

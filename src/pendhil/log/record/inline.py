@@ -12,9 +12,9 @@ attachments, summary, statistics, chunk indexes, end record), but it drains the 
 session time past what is on disk, :class:`InlineProducer` writes everything recorded so
 far into the ``.part`` (one zstd chunk per 0.25 s of session) before it records. The
 bulk path, :meth:`Recorder.tick_rows <pendhil.log.Recorder.tick_rows>` (the native loop),
-skips the ring: its columns become the topics' payloads at once
-(:func:`~pendhil.log.record.batch.tick_payloads`, byte for byte what the ring's tick
-records give), gathered until they close the open chunk, then written. So a SIGKILL loses
+skips the ring: its columns are written straight into the open chunk's message records
+(:class:`~pendhil.log.record.tickblock.TickBlock`, byte for byte the messages the ring's
+tick records give), and each chunk they complete is written at once. So a SIGKILL loses
 at most ``max_lag`` of session time, as with the writer process (measured:
 ``benchmarks/crash_loss.py --mode sim``), and a write failure (disk full, read-only)
 raises :class:`~pendhil.log.errors.SessionWriteError` at the next record, the file closed
@@ -31,7 +31,6 @@ Only for the virtual clock (:class:`~pendhil.log.Recorder` refuses it with
 from __future__ import annotations
 
 import atexit
-import math
 import signal
 import threading
 from collections.abc import Callable, Iterator, Mapping, Sequence
@@ -41,8 +40,7 @@ from typing import Any
 
 import numpy as np
 
-from .batch import tick_payloads
-from .chunkfile import SESSION_CHUNK_S
+from ..topics import RECORDED
 from .config import WriterConfig
 from .consumer import Consumer
 from .host import WriterReport
@@ -53,9 +51,8 @@ from .writer import SessionWriter
 #: drained (a co-simulation at 1 kHz reaches the 0.5 s lag bound after ~500 slots first)
 INLINE_NSLOTS = 1 << 12
 
-#: ticks gathered at most before they go to the writer (also bounded by the open chunk's
-#: end in session time, which comes first at 1 kHz)
-INLINE_ROWS = 1024
+#: the tick topics stored as steps: their tick rows go through the ring (:mod:`.steps`)
+_STEP_KEYS = frozenset(spec.key for spec in RECORDED if spec.steps)
 
 _SIGNALS = {signal.SIGINT, signal.SIGTERM}
 
@@ -90,12 +87,18 @@ class InlineProducer(Producer):
 
     def tick_rows(self, keys: tuple[str, ...], t: np.ndarray,
                   parts: Mapping[str, Sequence[np.ndarray]]) -> None:
-        """The ticks straight into the file's chunks (:func:`~.batch.tick_payloads`, no
-        ring slots): the messages the ring's tick records give, behind every record the
-        ring holds; raises (``on_writer_failed``) once the file could not be written."""
-        if len(t) and self.buf is not None:
-            self._take(t, tick_payloads(keys, t, parts))
-            self._refresh(None)  # what is on disk now (a write failure raises here)
+        """The ticks straight into the file's chunks as message records
+        (:meth:`SessionWriter.put_ticks`, no ring slots): the messages the ring's tick
+        records give, behind every record the ring holds; raises (``on_writer_failed``)
+        once the file could not be written. A step topic among ``keys`` (stored as its
+        steps, :mod:`.steps`) goes through the ring's tick records instead."""
+        if not len(t) or self.buf is None:
+            return
+        if _STEP_KEYS.intersection(keys):
+            super().tick_rows(keys, t, parts)
+            return
+        self._take(keys, t, parts)
+        self._refresh(None)  # what is on disk now (a write failure raises here)
 
     def room(self, n: int = 1, t: float | None = None) -> bool:
         """True once ``n`` slots are free and a record at session time ``t`` is within
@@ -127,11 +130,6 @@ class InlineHost:
         self._consumer: Consumer | None = None
         self._report: WriterReport | None = None
         self._producer: InlineProducer | None = None
-        #: ticks handed over and not yet in the writer: (t, payloads) per call, their
-        #: topics, their number
-        self._ticks: list[tuple[np.ndarray, list[tuple[int, np.ndarray]]]] = []
-        self._keys: tuple[int, ...] = ()
-        self._rows = 0
         #: one thread writes at a time (several may record: the ring takes their records)
         self._lock = threading.RLock()
 
@@ -159,54 +157,34 @@ class InlineHost:
         self._producer = InlineProducer(buf, self._consumer.nslots, self, on_writer_failed)
         return self._producer
 
-    def take(self, t: np.ndarray, payloads: list[tuple[int, np.ndarray]]) -> None:
-        """Ticks as their topics' payloads, after the records waiting in the ring (each
-        topic's messages stay in recording order). They are gathered until they reach
-        the open chunk's end (0.25 s of session) or ``INLINE_ROWS``, then go to
-        :meth:`SessionWriter.on_ticks` at once: the writer's work per call, not per tick,
-        is what costs (a native loop with a progress bar hands over 100 ticks a time)."""
+    def take(self, keys: tuple[str, ...], t: np.ndarray,
+             parts: Mapping[str, Sequence[np.ndarray]]) -> None:
+        """Ticks of the tick topics ``keys`` (no step topic) into the open chunk, after
+        the records waiting in the ring (each topic's messages stay in recording order);
+        each chunk they complete (0.25 s of session) is written at once. Ctrl-C and
+        SIGTERM wait only while a chunk is written: a tick counts once all its fields
+        are in (:meth:`TickBlock.fill <.tickblock.TickBlock.fill>`), so an interrupt
+        between leaves no half record."""
         c, w = self._consumer, self._writer
         if c is None or w is None or c.buf is None:
             return
-        with _signals_held(self._lock):  # an interrupt here must not lose gathered ticks
+        with self._lock:
             if self._producer is not None and c.next < self._producer.state[0]:
-                self.serve(False)  # the ring's records first (and what is gathered)
-            keys = tuple(k for k, _p in payloads)
-            if self._rows and keys != self._keys:
-                self._push()
-            self._keys = keys
-            self._ticks.append((t, payloads))
-            self._rows += len(t)
-            if t[-1] >= w.chunk_end_t or self._rows >= INLINE_ROWS:
-                self._push(w.chunk_end_t)
+                self.serve(False)  # the ring's records first
+            a, n = 0, len(t)
+            while a < n:
+                a = w.put_ticks(keys, t, parts, a)
+                if w.chunk_due:
+                    with _signals_held(self._lock):
+                        w.flush()
+                        self._published(c, w)
 
-    def _push(self, upto: float = math.inf) -> None:
-        """The gathered ticks into the file's chunks: those up to the first at or past
-        ``upto`` (the open chunk's end: they close it), all by default."""
-        c, w = self._consumer, self._writer
-        if not self._rows or c is None or w is None:
-            return
-        with _signals_held(self._lock):
-            ticks, self._ticks, self._rows = self._ticks, [], 0
-            if len(ticks) == 1:
-                t, payloads = ticks[0]
-            else:
-                t = np.concatenate([tk[0] for tk in ticks])
-                payloads = [(k, np.concatenate([tk[1][j][1] for tk in ticks]))
-                            for j, (k, _p) in enumerate(ticks[0][1])]
-            over = np.flatnonzero(t >= upto)
-            # the ticks after the one that closes the open chunk stay for the next chunk,
-            # unless they reach its end too (a call of many ticks: all go, chunk by chunk)
-            if len(over) and over[0] + 1 < len(t) \
-                    and t[-1] < t[over[0]] + SESSION_CHUNK_S:
-                cut = int(over[0]) + 1
-                self._ticks = [(t[cut:], [(k, p[cut:]) for k, p in payloads])]
-                self._rows = len(t) - cut
-                t, payloads = t[:cut], [(k, p[:cut]) for k, p in payloads]
-            w.on_ticks(t, payloads)
-            c.publish(w.persisted_t, not w.pending)
-            if w.error is not None:
-                c.fail(w.error.errno or 1)
+    @staticmethod
+    def _published(c: Consumer, w: SessionWriter) -> None:
+        """Tell the producer what is on disk (after a write failure: that it failed)."""
+        c.publish(w.persisted_t, not w.pending)
+        if w.error is not None:
+            c.fail(w.error.errno or 1)
 
     def serve(self, flush: bool = True) -> None:
         """Drain every complete record into the file (which writes the chunks they
@@ -216,14 +194,11 @@ class InlineHost:
         if c is None or w is None or c.buf is None:
             return
         with _signals_held(self._lock):
-            self._push()
             while c.drain(c.nslots):
                 pass
             if flush:
                 w.flush()
-            c.publish(w.persisted_t, not w.pending)
-            if w.error is not None:
-                c.fail(w.error.errno or 1)
+            self._published(c, w)
 
     def alive(self) -> bool:
         """True until the file is finished."""

@@ -7,8 +7,9 @@ a thread of the control process it would hold the GIL for up to the 5 ms switch 
 The mcap library's ``Writer`` costs ~9 µs a message, slower than a co-simulation produces
 them; this writer builds the message records of a whole batch with numpy
 (:mod:`pendhil.log.record.batch`), ~1 M messages/s. A co-simulation feeds the same writer
-from its own thread (:mod:`pendhil.log.record.inline`; :meth:`SessionWriter.on_ticks`
-takes its ticks as payloads, no ring slots). The file itself — records, chunks, what a
+from its own thread (:mod:`pendhil.log.record.inline`; :meth:`SessionWriter.put_ticks`
+builds its ticks' message records in place, :mod:`pendhil.log.record.tickblock`: no ring
+slots, no payloads in between). The file itself — records, chunks, what a
 write failure keeps — is :class:`~pendhil.log.record.chunkfile.ChunkFile`.
 
 File life cycle: ``NAME.mcap.part`` while recording. A chunk (zstd, with its CRC and its
@@ -35,7 +36,7 @@ import os
 import struct
 import time
 from collections import Counter
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -72,6 +73,7 @@ from .chunkfile import CHUNK_BYTES, SESSION_CHUNK_S, ChunkFile
 from .config import WriterConfig
 from .ring import LONG_CLOSE, LONG_EVENT, SLOT
 from .steps import StepHold
+from .tickblock import TickBlock, log_times
 
 if TYPE_CHECKING:
     from ..analysis import TopicDecoder
@@ -104,6 +106,10 @@ class SessionWriter(ChunkFile):
         file is then left empty for the recorder to remove."""
         self.cfg = cfg
         self._can_log: CanLogFile | None = None
+        #: the tick blocks by topic set (:meth:`put_ticks`), the one in use
+        self._blocks: dict[tuple[str, ...], TickBlock] = {}
+        self._block: TickBlock | None = None
+        self._tick_cut = False  # the open chunk's crossing tick is in its block
         try:
             super().__init__(Path(cfg.part_path), cfg.start_ns, cfg.fsync)
             self._head(cfg)
@@ -161,11 +167,7 @@ class SessionWriter(ChunkFile):
         self._good = self.pos
 
     def _log_times(self, t: np.ndarray) -> np.ndarray:
-        ns = np.round(t * 1e9)
-        ns[~np.isfinite(ns)] = 0.0  # a NaN/inf sample time keeps the message at start
-        out: np.ndarray = (np.int64(self.start_ns) + ns.astype(np.int64)).clip(0) \
-            .astype(np.uint64)
-        return out
+        return log_times(self.start_ns, t)
 
     # ------------------------------------------------------------------ feeding
     def on_batch(self, kinds: np.ndarray, rows: np.ndarray) -> None:
@@ -193,19 +195,79 @@ class SessionWriter(ChunkFile):
             self._on_piece(kinds[start:stop], rows[start:stop])
             start = stop
 
-    def on_ticks(self, t: np.ndarray, payloads: Sequence[tuple[int, np.ndarray]]) -> None:
-        """``len(t)`` ticks at times ``t`` given as the CDR payloads of their topics
-        (``(topic index, (len(t), 4 + size) uint8)``, :func:`~.batch.tick_payloads`): the
-        messages :meth:`on_batch` writes for the tick records of the same values, the
-        chunks cut the same way (the inline writer's bulk path)."""
-        start, n = 0, len(t)
-        while start < n:
-            stop = min(n, start + _CHUNK_ROWS)
-            over = np.flatnonzero(t[start:stop] >= self._chunk_t0 + SESSION_CHUNK_S)
-            if len(over):
-                stop = start + int(over[0]) + 1  # the crossing tick closes the chunk
-            self._on_payloads([(k, p[start:stop]) for k, p in payloads], stop - start)
-            start = stop
+    def put_ticks(self, keys: tuple[str, ...], t: np.ndarray,
+                  parts: Mapping[str, Sequence[Any]], a: int = 0) -> int:
+        """Ticks ``a …`` of a :meth:`Recorder.tick_rows <pendhil.log.Recorder.tick_rows>`
+        call (``keys`` tick topics without steps, at times ``t``, columns ``parts``) into
+        the open chunk, built in place (:class:`~.tickblock.TickBlock`): the messages
+        :meth:`on_batch` writes for the ring's tick records of the same values. Stops
+        after the tick that closes the open chunk (the first at or past its end in
+        session time, or the one that fills :data:`CHUNK_BYTES`); returns where. The
+        caller writes the chunk (:meth:`flush`) once :attr:`chunk_due`."""
+        n = len(t)
+        if self.error is not None:  # nothing more goes to a file that cannot be written
+            self.lost += n - a
+            return n
+        blk = self._block
+        if blk is None or blk.keys != keys:
+            self._seal_ticks()
+            blk = self._blocks.get(keys)
+            if blk is None:
+                blk = self._blocks[keys] = TickBlock(keys, self.start_ns, CHUNK_BYTES)
+            self._block = blk
+        if blk.rows >= blk.capacity:  # pragma: no cover - the caller flushes when due
+            self.flush()
+        b = min(n, a + blk.capacity - blk.rows)
+        over = np.flatnonzero(t[a:b] >= self._chunk_t0 + SESSION_CHUNK_S)
+        if len(over):
+            b = a + int(over[0]) + 1  # the crossing tick closes the chunk
+            self._tick_cut = True
+        blk.fill(t, parts, a, b)
+        return b
+
+    @property
+    def chunk_due(self) -> bool:
+        """True once the open chunk spans ``SESSION_CHUNK_S`` of session (its crossing
+        tick is in) or holds ``CHUNK_BYTES`` of records (or its tick block is full)."""
+        blk = self._block
+        extra = blk.pending_bytes if blk is not None else 0
+        if not (extra or self._parts):
+            return False
+        return (self._tick_cut or self._chunk_len + extra >= CHUNK_BYTES
+                or self.last_t - self._chunk_t0 >= SESSION_CHUNK_S
+                or (blk is not None and blk.rows >= blk.capacity))
+
+    def _seal_ticks(self) -> None:
+        """The tick block's rows filled since into the open chunk (before any other
+        record goes there: each topic keeps its recording order)."""
+        blk = self._block
+        if blk is not None and blk.rows > blk.sealed:
+            pieces, newest = blk.seal()
+            for ch, lt, data, size in pieces:
+                super()._append(ch, lt, data, size)
+                self.counts[RECORDED[ch - 1].topic] += len(lt)
+            if newest > self.last_t:
+                self.last_t = newest
+
+    def _append(self, channel: int, log_time: np.ndarray, records: bytes | memoryview,
+                size: int) -> None:
+        self._seal_ticks()
+        super()._append(channel, log_time, records, size)
+
+    def _flush_chunk(self) -> None:
+        self._seal_ticks()
+        try:
+            super()._flush_chunk()
+        finally:  # written or dropped: the blocks' buffers are free again
+            self._tick_cut = False
+            for blk in self._blocks.values():
+                blk.reset()
+
+    @property
+    def pending(self) -> bool:
+        """True if records are waiting in the open chunk."""
+        blk = self._block
+        return bool(self._parts) or (blk is not None and blk.rows > blk.sealed)
 
     def _on_piece(self, kinds: np.ndarray, rows: np.ndarray) -> None:
         if len(kinds):
@@ -234,8 +296,7 @@ class SessionWriter(ChunkFile):
                 self._derive(spec, channel, decoder, payload)
             if k == _CAN_INDEX and self._can_log is not None:
                 self._can_log.write(payload, lt)
-        if (self._chunk_len >= CHUNK_BYTES
-                or self.last_t - self._chunk_t0 >= SESSION_CHUNK_S):
+        if self.chunk_due:
             self.flush()
 
     def _hold_steps(self) -> None:
