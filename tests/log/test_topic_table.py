@@ -4,7 +4,6 @@ with it, and an entry that cannot work fails with an error that names its topic.
 
 from __future__ import annotations
 
-import dataclasses
 import inspect
 import re
 from pathlib import Path
@@ -104,7 +103,7 @@ def test_a_tick_topic_that_does_not_fit_names_itself() -> None:
     with pytest.raises(TopicTableError, match="/test/big"):
         check_table((*RECORDED, big, *DERIVED))
     # the same topic with its own slots is fine
-    check_table((*RECORDED, dataclasses.replace(big, tick=""), *DERIVED))
+    check_table((*RECORDED, big._replace(tick=""), *DERIVED))
 
 
 @pytest.mark.parametrize(("table", "match"), [

@@ -33,8 +33,7 @@ from __future__ import annotations
 
 import json
 import struct
-from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import Any, Literal, NamedTuple
 
 import numpy as np
 
@@ -52,21 +51,22 @@ _PRIMS: dict[str, tuple[str, str, int]] = {
 CDR_HEADER = b"\x00\x01\x00\x00"  # CDR_LE encapsulation, options 0
 
 
-@dataclass(frozen=True)
-class TopicSpec:
-    """One fixed-size numeric topic: MCAP topic name, ros2msg schema, field layout."""
+class TopicSpec(NamedTuple):
+    """One fixed-size numeric topic: MCAP topic name, ros2msg schema, field layout (a
+    named tuple: a frozen dataclass took ~0.35 ms to define, at every recorder's import;
+    the dict defaults are shared and never changed)."""
 
     key: str  # the Recorder method that writes it
     topic: str
     schema_name: str
     fields: tuple[tuple[str, str], ...]  # (name, ros2 type); "uint8[8]" for fixed arrays
     doc: str
-    units: dict[str, str] = field(default_factory=dict)
+    units: dict[str, str] = {}  # shared, never changed
     #: ros2msg constants per field: field → ((NAME, value), …), written right before the
     #: field with its type, the block Foxglove and Lichtblick read as that field's enum
     #: (``enumValuesByDatatypeAndField``): the StateTransitions and Raw Messages panels then
     #: show ``STATE_ACTIVE (2)`` for ``state 2``
-    constants: dict[str, tuple[tuple[str, int], ...]] = field(default_factory=dict)
+    constants: dict[str, tuple[tuple[str, int], ...]] = {}  # shared, never changed
     #: how the topic rides in the ring's per-tick record (one slot for everything one
     #: control tick records, :meth:`pendhil.log.Recorder.tick_writer`): "" not at all (it
     #: gets its own slots), "fields" its fields after ``t`` one by one, "vector" its fields

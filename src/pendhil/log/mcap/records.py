@@ -4,7 +4,10 @@ The records they write are built here with ``struct`` (:class:`Header` … :clas
 named and laid out as the MCAP specification and the mcap library's ``mcap.records``
 name them; ``tests/log/test_mcap_records.py`` checks every one against that library's
 bytes): the library's record classes are dataclasses whose import took 10–14 ms, a tenth
-of what a recorded co-simulation may cost (``benchmarks/log_cost.py --sim``). The two
+of what a recorded co-simulation may cost (``benchmarks/log_cost.py --sim``). They are
+plain classes with ``__slots__``, not named tuples or dataclasses, for the same reason:
+defining twelve named tuples and a dataclass took ~0.8 ms of every recorder's import.
+The two
 written in bulk are built with numpy: message records of fixed-size topics
 (:func:`message_records`) and message index records (:func:`message_index_bytes`).
 :func:`summary_bytes` writes the summary section, the footer and the closing magic from the
@@ -16,8 +19,6 @@ from __future__ import annotations
 import struct
 import zlib
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
-from typing import NamedTuple
 
 import numpy as np
 
@@ -51,41 +52,55 @@ def _u16_u64_map(m: Mapping[int, int]) -> bytes:
                                                       for k, v in m.items())
 
 
-class Header(NamedTuple):
-    profile: str
-    library: str
+class Header:
+    __slots__ = ("profile", "library")
+
+    def __init__(self, profile: str, library: str) -> None:
+        self.profile = profile
+        self.library = library
 
     def encode(self) -> bytes:
         return _record(OP_HEADER, _str(self.profile) + _str(self.library))
 
 
-class Footer(NamedTuple):
-    summary_start: int
-    summary_offset_start: int
-    summary_crc: int
+class Footer:
+    __slots__ = ("summary_start", "summary_offset_start", "summary_crc")
+
+    def __init__(self, summary_start: int, summary_offset_start: int,
+                 summary_crc: int) -> None:
+        self.summary_start = summary_start
+        self.summary_offset_start = summary_offset_start
+        self.summary_crc = summary_crc
 
     def encode(self) -> bytes:
         return _record(OP_FOOTER, struct.pack("<QQI", self.summary_start,
                                               self.summary_offset_start, self.summary_crc))
 
 
-class Schema(NamedTuple):
-    id: int
-    name: str
-    encoding: str
-    data: bytes
+class Schema:
+    __slots__ = ("id", "name", "encoding", "data")
+
+    def __init__(self, id: int, name: str, encoding: str, data: bytes) -> None:
+        self.id = id
+        self.name = name
+        self.encoding = encoding
+        self.data = data
 
     def encode(self) -> bytes:
         return _record(OP_SCHEMA, struct.pack("<H", self.id) + _str(self.name)
                        + _str(self.encoding) + struct.pack("<I", len(self.data)) + self.data)
 
 
-class Channel(NamedTuple):
-    id: int
-    topic: str
-    message_encoding: str
-    schema_id: int
-    metadata: Mapping[str, str]
+class Channel:
+    __slots__ = ("id", "topic", "message_encoding", "schema_id", "metadata")
+
+    def __init__(self, id: int, topic: str, message_encoding: str, schema_id: int,
+                 metadata: Mapping[str, str]) -> None:
+        self.id = id
+        self.topic = topic
+        self.message_encoding = message_encoding
+        self.schema_id = schema_id
+        self.metadata = metadata
 
     def encode(self) -> bytes:
         return _record(OP_CHANNEL, struct.pack("<HH", self.id, self.schema_id)
@@ -93,16 +108,24 @@ class Channel(NamedTuple):
                        + _str_map(self.metadata))
 
 
-class ChunkIndex(NamedTuple):
-    message_start_time: int
-    message_end_time: int
-    chunk_start_offset: int
-    chunk_length: int
-    message_index_offsets: Mapping[int, int]
-    message_index_length: int
-    compression: str
-    compressed_size: int
-    uncompressed_size: int
+class ChunkIndex:
+    __slots__ = ("message_start_time", "message_end_time", "chunk_start_offset",
+                 "chunk_length", "message_index_offsets", "message_index_length",
+                 "compression", "compressed_size", "uncompressed_size")
+
+    def __init__(self, message_start_time: int, message_end_time: int,
+                 chunk_start_offset: int, chunk_length: int,
+                 message_index_offsets: Mapping[int, int], message_index_length: int,
+                 compression: str, compressed_size: int, uncompressed_size: int) -> None:
+        self.message_start_time = message_start_time
+        self.message_end_time = message_end_time
+        self.chunk_start_offset = chunk_start_offset
+        self.chunk_length = chunk_length
+        self.message_index_offsets = message_index_offsets
+        self.message_index_length = message_index_length
+        self.compression = compression
+        self.compressed_size = compressed_size
+        self.uncompressed_size = uncompressed_size
 
     def encode(self) -> bytes:
         return _record(OP_CHUNK_INDEX, struct.pack(
@@ -113,12 +136,16 @@ class ChunkIndex(NamedTuple):
             + struct.pack("<QQ", self.compressed_size, self.uncompressed_size))
 
 
-class Attachment(NamedTuple):
-    log_time: int
-    create_time: int
-    name: str
-    media_type: str
-    data: bytes
+class Attachment:
+    __slots__ = ("log_time", "create_time", "name", "media_type", "data")
+
+    def __init__(self, log_time: int, create_time: int, name: str, media_type: str,
+                 data: bytes) -> None:
+        self.log_time = log_time
+        self.create_time = create_time
+        self.name = name
+        self.media_type = media_type
+        self.data = data
 
     def encode(self) -> bytes:
         body = (struct.pack("<QQ", self.log_time, self.create_time) + _str(self.name)
@@ -126,14 +153,19 @@ class Attachment(NamedTuple):
         return _record(OP_ATTACHMENT, body + struct.pack("<I", zlib.crc32(body)))
 
 
-class AttachmentIndex(NamedTuple):
-    offset: int
-    length: int
-    log_time: int
-    create_time: int
-    data_size: int
-    name: str
-    media_type: str
+class AttachmentIndex:
+    __slots__ = ("offset", "length", "log_time", "create_time", "data_size", "name",
+                 "media_type")
+
+    def __init__(self, offset: int, length: int, log_time: int, create_time: int,
+                 data_size: int, name: str, media_type: str) -> None:
+        self.offset = offset
+        self.length = length
+        self.log_time = log_time
+        self.create_time = create_time
+        self.data_size = data_size
+        self.name = name
+        self.media_type = media_type
 
     def encode(self) -> bytes:
         return _record(OP_ATTACHMENT_INDEX, struct.pack(
@@ -141,16 +173,24 @@ class AttachmentIndex(NamedTuple):
             self.data_size) + _str(self.name) + _str(self.media_type))
 
 
-class Statistics(NamedTuple):
-    message_count: int
-    schema_count: int
-    channel_count: int
-    attachment_count: int
-    metadata_count: int
-    chunk_count: int
-    message_start_time: int
-    message_end_time: int
-    channel_message_counts: Mapping[int, int]
+class Statistics:
+    __slots__ = ("message_count", "schema_count", "channel_count", "attachment_count",
+                 "metadata_count", "chunk_count", "message_start_time", "message_end_time",
+                 "channel_message_counts")
+
+    def __init__(self, message_count: int, schema_count: int, channel_count: int,
+                 attachment_count: int, metadata_count: int, chunk_count: int,
+                 message_start_time: int, message_end_time: int,
+                 channel_message_counts: Mapping[int, int]) -> None:
+        self.message_count = message_count
+        self.schema_count = schema_count
+        self.channel_count = channel_count
+        self.attachment_count = attachment_count
+        self.metadata_count = metadata_count
+        self.chunk_count = chunk_count
+        self.message_start_time = message_start_time
+        self.message_end_time = message_end_time
+        self.channel_message_counts = channel_message_counts
 
     def encode(self) -> bytes:
         return _record(OP_STATISTICS, struct.pack(
@@ -160,36 +200,48 @@ class Statistics(NamedTuple):
             + _u16_u64_map(self.channel_message_counts))
 
 
-class Metadata(NamedTuple):
-    name: str
-    metadata: Mapping[str, str]
+class Metadata:
+    __slots__ = ("name", "metadata")
+
+    def __init__(self, name: str, metadata: Mapping[str, str]) -> None:
+        self.name = name
+        self.metadata = metadata
 
     def encode(self) -> bytes:
         return _record(OP_METADATA, _str(self.name) + _str_map(self.metadata))
 
 
-class MetadataIndex(NamedTuple):
-    offset: int
-    length: int
-    name: str
+class MetadataIndex:
+    __slots__ = ("offset", "length", "name")
+
+    def __init__(self, offset: int, length: int, name: str) -> None:
+        self.offset = offset
+        self.length = length
+        self.name = name
 
     def encode(self) -> bytes:
         return _record(OP_METADATA_INDEX, struct.pack("<QQ", self.offset, self.length)
                        + _str(self.name))
 
 
-class SummaryOffset(NamedTuple):
-    group_opcode: int
-    group_start: int
-    group_length: int
+class SummaryOffset:
+    __slots__ = ("group_opcode", "group_start", "group_length")
+
+    def __init__(self, group_opcode: int, group_start: int, group_length: int) -> None:
+        self.group_opcode = group_opcode
+        self.group_start = group_start
+        self.group_length = group_length
 
     def encode(self) -> bytes:
         return _record(OP_SUMMARY_OFFSET, struct.pack("<BQQ", self.group_opcode,
                                                       self.group_start, self.group_length))
 
 
-class DataEnd(NamedTuple):
-    data_section_crc: int
+class DataEnd:
+    __slots__ = ("data_section_crc",)
+
+    def __init__(self, data_section_crc: int) -> None:
+        self.data_section_crc = data_section_crc
 
     def encode(self) -> bytes:
         return _record(OP_DATA_END, struct.pack("<I", self.data_section_crc))
@@ -246,24 +298,28 @@ def message_index_lengths(index: dict[int, tuple[np.ndarray, np.ndarray]]) -> li
     return [15 + 16 * len(index[ch][0]) for ch in sorted(index)]
 
 
-@dataclass
 class SummaryParts:
     """What a summary section lists, collected while the data section was written."""
 
-    schemas: dict[int, Schema] = field(default_factory=dict)
-    channels: dict[int, Channel] = field(default_factory=dict)
-    chunk_indexes: list[ChunkIndex] = field(default_factory=list)
-    metadata_indexes: list[MetadataIndex] = field(default_factory=list)
-    attachment_indexes: list[AttachmentIndex] = field(default_factory=list)
-    counts: dict[int, int] = field(default_factory=dict)
-    t_min: int | None = None
-    t_max: int | None = None
+    def __init__(self, schemas: dict[int, Schema] | None = None,
+                 channels: dict[int, Channel] | None = None) -> None:
+        self.schemas: dict[int, Schema] = {} if schemas is None else schemas
+        self.channels: dict[int, Channel] = {} if channels is None else channels
+        self.chunk_indexes: list[ChunkIndex] = []
+        self.metadata_indexes: list[MetadataIndex] = []
+        self.attachment_indexes: list[AttachmentIndex] = []
+        self.counts: dict[int, int] = {}
+        self.t_min: int | None = None
+        self.t_max: int | None = None
 
     def add_messages(self, channel: int, log_times: np.ndarray) -> None:
-        if len(log_times) == 0:
-            return
-        self.counts[channel] = self.counts.get(channel, 0) + len(log_times)
-        lo, hi = int(np.min(log_times)), int(np.max(log_times))
+        if len(log_times):
+            self.add_sorted(channel, len(log_times), int(np.min(log_times)),
+                            int(np.max(log_times)))
+
+    def add_sorted(self, channel: int, n: int, lo: int, hi: int) -> None:
+        """``n`` messages on ``channel`` with log times from ``lo`` to ``hi``."""
+        self.counts[channel] = self.counts.get(channel, 0) + n
         self.t_min = lo if self.t_min is None else min(self.t_min, lo)
         self.t_max = hi if self.t_max is None else max(self.t_max, hi)
 
@@ -335,16 +391,18 @@ def chunk_record(records: bytes, index: dict[int, tuple[np.ndarray, np.ndarray]]
         compressed_size=len(data), uncompressed_size=len(records))
 
 
-def zstd_compressor() -> Callable[[bytes], tuple[str, bytes]]:
-    """A function: chunk records → (compression name, compressed bytes); zstd level 1, or
+def zstd_compressor(level: int = 1) -> Callable[[bytes], tuple[str, bytes]]:
+    """A function: chunk records → (compression name, compressed bytes); zstd at
+    ``level`` (negative levels are zstd's fast ones: any zstd reader reads them), or
     uncompressed (name "") without the zstandard package.
 
-    Level 1, not zstd's default 3: the 33 chunks of the default scenario's 8 s (2.76 MB of
-    records) took 4.6 ms instead of 6.3 ms for 1.49 MB instead of 1.42 MB (lz4: 2.6 ms,
-    1.78 MB; zstd −1: 3.6 ms, 1.54 MB), measured on this project's 2-core machine."""
+    The 33 chunks of the default scenario's 8 s (2.76 MB of records), measured on this
+    project's 2-core machine: level 3 (zstd's default) 5.5 ms for 1.43 MB, level 1
+    4.2 ms for 1.49 MB, level −1 3.2 ms for 1.54 MB, level −3 2.4 ms for 1.62 MB,
+    level −5 2.1 ms for 1.78 MB (lz4: 2.4 ms, 1.78 MB)."""
     try:
         import zstandard
     except ImportError:  # pragma: no cover - zstandard comes with mcap
         return lambda data: ("", data)
-    z = zstandard.ZstdCompressor(level=1)
+    z = zstandard.ZstdCompressor(level=level)
     return lambda data: ("zstd", z.compress(data))

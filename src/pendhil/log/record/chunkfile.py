@@ -34,14 +34,18 @@ from .livelock import lock_for_writing
 SESSION_CHUNK_S = 0.25
 #: … or holds this many bytes of records (before compression)
 CHUNK_BYTES = 256 * 1024
+#: the zstd level of the writer process's chunks (see
+#: :func:`~pendhil.log.mcap.records.zstd_compressor`; the inline writer's is its own)
+ZSTD_LEVEL = 1
 
 
 class ChunkFile:
     """The ``.part`` being written (see the module docstring)."""
 
-    def __init__(self, part: Path, start_ns: int, fsync: bool) -> None:
+    def __init__(self, part: Path, start_ns: int, fsync: bool,
+                 zstd_level: int = ZSTD_LEVEL) -> None:
         """Open the reserved ``part`` (empty) and lock it as the live session; raises
-        OSError."""
+        OSError. Chunks are compressed with zstd at ``zstd_level``."""
         self.part = part
         self.start_ns = start_ns  # log_time = start_ns + t·1e9
         self.fsync = fsync
@@ -53,7 +57,7 @@ class ChunkFile:
         self._good = 0  # file length up to the last complete chunk and its indexes
         self._chunk_counts: list[dict[int, int]] = []  # messages per channel, per chunk
         self.summary = SummaryParts()
-        self._compressor = zstd_compressor()
+        self._compressor = zstd_compressor(zstd_level)
         self._parts: list[bytes | memoryview] = []
         self._chunk_len = 0
         self._index: dict[int, list[tuple[np.ndarray, np.ndarray]]] = {}
@@ -150,16 +154,21 @@ class ChunkFile:
     def _write_chunk(self) -> None:
         index: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         for ch, pieces in self._index.items():
-            lt = np.concatenate([p[0] for p in pieces])
-            offs = np.concatenate([p[1] for p in pieces])
-            order = np.argsort(lt, kind="stable")
-            index[ch] = (lt[order], offs[order])
+            if len(pieces) == 1:
+                lt, offs = pieces[0]
+            else:
+                lt = np.concatenate([p[0] for p in pieces])
+                offs = np.concatenate([p[1] for p in pieces])
+            if len(lt) > 1 and not (lt[1:] >= lt[:-1]).all():
+                order = np.argsort(lt, kind="stable")
+                lt, offs = lt[order], offs[order]
+            index[ch] = (lt, offs)
         data, chunk_index = chunk_record(b"".join(self._parts), index, self._compressor,
                                          self.pos)
         self._write(data)
         self.summary.chunk_indexes.append(chunk_index)
         for ch, (lt, _offs) in index.items():  # counted once the chunk is written
-            self.summary.add_messages(ch, lt)
+            self.summary.add_sorted(ch, len(lt), int(lt[0]), int(lt[-1]))
         self._chunk_counts.append({ch: len(lt) for ch, (lt, _o) in index.items()})
         self._parts = []
         self._index = {}

@@ -1,10 +1,15 @@
-"""What the recorder hands to its writer: the options' types and the writer configuration."""
+"""What the recorder hands to its writer — the options' types and the writer
+configuration — and what the writer reports back.
+
+Named tuples, not dataclasses: a frozen dataclass took ~0.3 ms to define, part of what
+importing the recorder costs every recorded co-simulation (``benchmarks/log_cost.py
+--sim``)."""
 
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
-from typing import Literal, get_args
+from pathlib import Path
+from typing import Any, Literal, NamedTuple, get_args
 
 #: ``"virtual"``: ``t`` is simulated time (co-simulation, lock-step HIL); ``"wall"``: wall
 #: time since the session started (real-time HIL).
@@ -25,8 +30,7 @@ WRITER_KINDS: tuple[str, ...] = get_args(WriterKind)
 ON_FULL: tuple[str, ...] = get_args(OnFull)
 
 
-@dataclass(frozen=True)
-class WriterConfig:
+class WriterConfig(NamedTuple):
     """Everything the writer needs to write one session file (pickled to the writer
     process). ``metadata``: MCAP metadata records by name (string values); ``attachments``:
     name → (media type, bytes)."""
@@ -41,3 +45,26 @@ class WriterConfig:
     shm_name: str = ""  # the shared-memory ring (process writer only)
     nice: int = 10  # the writer process's niceness increment
     can_log: str = ""  # also write /can/frames to this CAN log (pendhil.log.export.canlog)
+
+
+class WriterReport(NamedTuple):
+    """What the writer reports when it ends (see :meth:`SessionWriter.finish
+    <pendhil.log.record.writer.SessionWriter.finish>`)."""
+
+    path: Path  # the final .mcap, or the .part when it could not be closed
+    complete: bool  # summary written and renamed: a complete MCAP file
+    error: str = ""  # the write failure ("" when none): path, errno and its text
+    last_t: float = 0.0  # session time (s) of the newest record saved
+    messages: int = 0  # messages saved
+    lost: int = 0  # records received after a write failure and not saved
+
+    @classmethod
+    def from_json(cls, doc: dict[str, Any]) -> WriterReport:
+        """The report from the writer's one JSON line."""
+        return cls(path=Path(doc["path"]), complete=bool(doc.get("complete", True)),
+                   error=str(doc.get("error", "")), last_t=float(doc.get("last_t", 0.0)),
+                   messages=int(doc.get("messages", 0)), lost=int(doc.get("lost", 0)))
+
+    def saved(self) -> str:
+        """``PATH (12.250 s of session, 49012 messages)``: what a reader will find."""
+        return f"{self.path} ({self.last_t:.3f} s of session, {self.messages} messages)"

@@ -10,7 +10,6 @@ file and the errno — one line, never a traceback of the writer.
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import logging
 import os
@@ -18,39 +17,15 @@ import pickle
 import subprocess
 import sys
 import threading
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from ..errors import RecorderError, SessionWriteError
-from .config import WriterConfig
+from .config import WriterConfig, WriterReport
 from .consumer import Consumer
 from .ring import ring_size
 
 log = logging.getLogger(__name__)
-
-
-@dataclass(frozen=True)
-class WriterReport:
-    """What the writer reports when it ends (see :meth:`SessionWriter.finish`)."""
-
-    path: Path  # the final .mcap, or the .part when it could not be closed
-    complete: bool  # summary written and renamed: a complete MCAP file
-    error: str = ""  # the write failure ("" when none): path, errno and its text
-    last_t: float = 0.0  # session time (s) of the newest record saved
-    messages: int = 0  # messages saved
-    lost: int = 0  # records received after a write failure and not saved
-
-    @classmethod
-    def from_json(cls, doc: dict[str, Any]) -> WriterReport:
-        """The report from the writer's one JSON line."""
-        return cls(path=Path(doc["path"]), complete=bool(doc.get("complete", True)),
-                   error=str(doc.get("error", "")), last_t=float(doc.get("last_t", 0.0)),
-                   messages=int(doc.get("messages", 0)), lost=int(doc.get("lost", 0)))
-
-    def saved(self) -> str:
-        """``PATH (12.250 s of session, 49012 messages)``: what a reader will find."""
-        return f"{self.path} ({self.last_t:.3f} s of session, {self.messages} messages)"
 
 
 class ProcessHost:
@@ -70,7 +45,7 @@ class ProcessHost:
         self._shm = shared_memory.SharedMemory(create=True, size=ring_size(cfg.nslots))
         # touch every page now: a first-touch page fault (~µs) must not hit the control thread
         self._shm.buf[:] = bytes(len(self._shm.buf))
-        cfg = dataclasses.replace(cfg, shm_name=self._shm.name)
+        cfg = cfg._replace(shm_name=self._shm.name)
         env = dict(os.environ)
         src = str(Path(__file__).resolve().parents[3])  # src/
         env["PYTHONPATH"] = src + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH")

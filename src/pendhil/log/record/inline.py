@@ -41,15 +41,19 @@ from typing import Any
 import numpy as np
 
 from ..topics import RECORDED
-from .config import WriterConfig
+from .config import WriterConfig, WriterReport
 from .consumer import Consumer
-from .host import WriterReport
 from .ring import MAX_LAG_S, Producer, ring_size
 from .writer import SessionWriter
 
 #: ring slots of the inline writer: what a record waits behind at most before the ring is
 #: drained (a co-simulation at 1 kHz reaches the 0.5 s lag bound after ~500 slots first)
 INLINE_NSLOTS = 1 << 12
+
+#: the zstd level of the inline writer's chunks: it compresses in the recording thread,
+#: where level 1 (the writer process's) took 4.2 ms of the default scenario's ~0.2 s and
+#: −3 takes 2.4 ms, for chunks 9 % larger (:func:`~pendhil.log.mcap.records.zstd_compressor`)
+INLINE_ZSTD_LEVEL = -3
 
 #: the tick topics stored as steps: their tick rows go through the ring (:mod:`.steps`)
 _STEP_KEYS = frozenset(spec.key for spec in RECORDED if spec.steps)
@@ -137,7 +141,7 @@ class InlineHost:
         """Write the file's head (raises SessionWriteError); the ring's buffer."""
         nslots = min(cfg.nslots, INLINE_NSLOTS)
         buf = memoryview(bytearray(ring_size(nslots)))
-        self._writer = SessionWriter(cfg)
+        self._writer = SessionWriter(cfg, zstd_level=INLINE_ZSTD_LEVEL)
         self._consumer = Consumer(buf, nslots, self._writer.on_batch, self._writer.on_long)
         # what the writer process does when its recording process ends without close()
         atexit.register(self._at_exit)

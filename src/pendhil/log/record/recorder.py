@@ -92,7 +92,7 @@ import time
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from types import TracebackType
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -100,19 +100,37 @@ from numpy.typing import NDArray
 from ..errors import RecorderError, SessionTerminated, SessionWriteError
 from ..naming import os_error_text, reserve_path
 from ..topics import LOG_LEVELS, RECORDED, TOPIC_BY_KEY
-from .config import CLOCKS, ON_FULL, WRITER_KINDS, Clock, OnFull, WriterConfig, WriterKind
+from .config import (
+    CLOCKS,
+    ON_FULL,
+    WRITER_KINDS,
+    Clock,
+    OnFull,
+    WriterConfig,
+    WriterKind,
+    WriterReport,
+)
 from .events import for_people, source_name
-from .host import ProcessHost, ThreadHost, WriterReport
 from .inline import InlineHost
 from .metadata import attachment_records, check_metadata_keys, metadata_records
 from .methods import METHOD_PARAMS, VALUES, TopicMethods
 from .ring import DEFAULT_NSLOTS, LONG_CLOSE, LONG_EVENT, Producer
 from .sigterm import SigtermAsInterrupt
 
+if TYPE_CHECKING:
+    from .host import ProcessHost, ThreadHost
+
 log = logging.getLogger(__name__)
 
-_HOSTS: dict[str, type[ProcessHost | ThreadHost | InlineHost]] = {
-    "process": ProcessHost, "thread": ThreadHost, "inline": InlineHost}
+
+def _new_host(writer: str) -> ProcessHost | ThreadHost | InlineHost:
+    """The writer host of kind ``writer``; the process and thread hosts are imported
+    only for a session that uses them (a co-simulation writes inline)."""
+    if writer == "inline":
+        return InlineHost()
+    from .host import ProcessHost, ThreadHost
+
+    return ProcessHost() if writer == "process" else ThreadHost()
 
 
 def _noop(*_args: Any) -> None:
@@ -149,7 +167,7 @@ class Recorder(TopicMethods):
         self.report: WriterReport | None = None
         self._t0 = time.monotonic()
         self._closed = False
-        self._host: ProcessHost | ThreadHost | InlineHost = _HOSTS[writer]()
+        self._host: ProcessHost | ThreadHost | InlineHost = _new_host(writer)
         self._sigterm = SigtermAsInterrupt()
         cfg = WriterConfig(
             part_path=str(part), start_ns=self.start_ns, nslots=nslots,
@@ -187,7 +205,7 @@ class Recorder(TopicMethods):
         except SessionWriteError:
             raise
         except (OSError, RecorderError) as exc:
-            if not isinstance(self._host, ProcessHost):
+            if self._host.kind != "process":
                 raise
             # e.g. no usable interpreter to start: record anyway, in a thread
             log.warning("MCAP writer process unavailable (%s); writing from a thread of "
@@ -195,9 +213,8 @@ class Recorder(TopicMethods):
             self._host.release()
             session = dict(cfg.metadata["session"])
             session["writer"] = f"thread (process failed: {exc})"
-            cfg = WriterConfig(**{**cfg.__dict__,
-                                  "metadata": {**cfg.metadata, "session": session}})
-            self._host = ThreadHost()
+            cfg = cfg._replace(metadata={**cfg.metadata, "session": session})
+            self._host = _new_host("thread")
             return self._host.start(cfg)
 
     def _writer_failed(self, errno: int) -> None:

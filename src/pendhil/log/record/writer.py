@@ -69,7 +69,7 @@ from ..topics import (
     TopicSpec,
 )
 from .batch import topic_payloads
-from .chunkfile import CHUNK_BYTES, SESSION_CHUNK_S, ChunkFile
+from .chunkfile import CHUNK_BYTES, SESSION_CHUNK_S, ZSTD_LEVEL, ChunkFile
 from .config import WriterConfig
 from .ring import LONG_CLOSE, LONG_EVENT, SLOT
 from .steps import StepHold
@@ -100,10 +100,11 @@ class SessionWriter(ChunkFile):
     written at :meth:`finish`.
     """
 
-    def __init__(self, cfg: WriterConfig) -> None:
+    def __init__(self, cfg: WriterConfig, zstd_level: int = ZSTD_LEVEL) -> None:
         """Open the reserved ``.part`` and write header, metadata, attachments, schemas and
-        channels. Raises :class:`SessionWriteError` (path and errno) if that fails; the
-        file is then left empty for the recorder to remove."""
+        channels (chunks: zstd at ``zstd_level``). Raises :class:`SessionWriteError` (path
+        and errno) if that fails; the file is then left empty for the recorder to
+        remove."""
         self.cfg = cfg
         self._can_log: CanLogFile | None = None
         #: the tick blocks by topic set (:meth:`put_ticks`), the one in use
@@ -111,7 +112,7 @@ class SessionWriter(ChunkFile):
         self._block: TickBlock | None = None
         self._tick_cut = False  # the open chunk's crossing tick is in its block
         try:
-            super().__init__(Path(cfg.part_path), cfg.start_ns, cfg.fsync)
+            super().__init__(Path(cfg.part_path), cfg.start_ns, cfg.fsync, zstd_level)
             self._head(cfg)
         except OSError as exc:
             raise SessionWriteError(f"cannot write {cfg.part_path}: {os_error_text(exc)}") \
@@ -349,7 +350,7 @@ class SessionWriter(ChunkFile):
     def finish(self, status: str, counts: dict[str, Any], dropped: int) -> dict[str, Any]:
         """Write the ``end`` record and the summary, rename to ``.mcap``; the report.
 
-        The report (JSON-ready, see :class:`pendhil.log.record.host.WriterReport`): ``path``,
+        The report (JSON-ready, see :class:`pendhil.log.record.config.WriterReport`): ``path``,
         ``complete``, ``error`` (the write failure naming the file and errno, "" if none),
         ``last_t`` and ``messages`` saved, ``lost``. After a write failure the status is
         ``error`` with the failure as reason, and the end is still written: if even that
