@@ -44,11 +44,13 @@ from ..topics import RECORDED
 from .config import WriterConfig, WriterReport
 from .consumer import Consumer
 from .ring import MAX_LAG_S, Producer, ring_size
+from .tickblock import check_tick_keys
 from .writer import SessionWriter
 
 #: ring slots of the inline writer: what a record waits behind at most before the ring is
-#: drained (a co-simulation at 1 kHz reaches the 0.5 s lag bound after ~500 slots first)
-INLINE_NSLOTS = 1 << 12
+#: drained (a co-simulation at 1 kHz reaches the 0.5 s lag bound after ~500 slots first;
+#: 256 KiB: zeroing the 1 MiB of 4096 slots took 0.3 ms of every session's start)
+INLINE_NSLOTS = 1 << 10
 
 #: the zstd level of the inline writer's chunks: it compresses in the recording thread,
 #: where level 1 (the writer process's) took 4.2 ms of the default scenario's ~0.2 s and
@@ -103,6 +105,21 @@ class InlineProducer(Producer):
             return
         self._take(keys, t, parts)
         self._refresh(None)  # what is on disk now (a write failure raises here)
+
+    def tick_writer(self, keys: tuple[str, ...]) -> Callable[..., None]:
+        """:meth:`Producer.tick_writer`'s function (ValueError for keys it refuses, at
+        once), generated on its first call: a native co-simulation asks for its loop's
+        tick writers (~0.1 ms each to generate) and then records in bulk instead."""
+        check_tick_keys(keys)
+        fn: Callable[..., None] | None = None
+
+        def record_tick(*args: Any) -> None:
+            nonlocal fn
+            if fn is None:
+                fn = Producer.tick_writer(self, keys)
+            fn(*args)
+
+        return record_tick
 
     def room(self, n: int = 1, t: float | None = None) -> bool:
         """True once ``n`` slots are free and a record at session time ``t`` is within

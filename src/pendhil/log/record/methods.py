@@ -13,8 +13,6 @@ without its method, or with other parameters, is a
 
 from __future__ import annotations
 
-import inspect
-
 from ..topics import RECORDED, TopicTableError
 
 
@@ -61,7 +59,8 @@ def _method_params() -> dict[str, tuple[str, ...]]:
         if not callable(method):
             raise TopicTableError(f"topic {spec.topic}: Recorder has no typed method "
                                   f"{spec.key}(t, …) to record it")
-        params = tuple(inspect.signature(method).parameters)[1:]
+        code = method.__code__  # its parameters in order (inspect.signature: 7× slower)
+        params = code.co_varnames[1:code.co_argcount]
         want = len(spec.fields) - (1 if spec.key in VALUES else 0)
         if len(params) != want or params[:1] != ("t",):
             raise TopicTableError(f"topic {spec.topic}: Recorder.{spec.key} takes "

@@ -191,10 +191,12 @@ class Recorder(TopicMethods):
             Producer(buf, nslots, wait=wait, alive=self._host.alive,
                      on_writer_failed=self._writer_failed)
         self._tick_writers: dict[tuple[str, ...], Any] = {}
-        for k, spec in enumerate(RECORDED):
-            # the typed method's own parameters, so the closure has its exact signature
-            params = ", ".join(METHOD_PARAMS[spec.key])
-            fn = self._producer.writer_for(k, params, VALUES.get(spec.key, params))
+        # the typed methods' own parameters, so each closure has its exact signature
+        params = [", ".join(METHOD_PARAMS[spec.key]) for spec in RECORDED]
+        fns = self._producer.writers_for([(k, p, VALUES.get(spec.key, p))
+                                          for k, (spec, p) in enumerate(zip(RECORDED, params,
+                                                                            strict=True))])
+        for spec, fn in zip(RECORDED, fns, strict=True):
             setattr(self, spec.key, fn)
         self._sigterm.install()
 

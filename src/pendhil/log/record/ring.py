@@ -206,30 +206,43 @@ class Producer:
         one comparison, one ticket and one ``pack_into``. A record that finds the ring full
         is dropped and counted in ``state[2]``.
         """
-        spec = TOPICS[index]
-        names = ", ".join(n for n, _ in spec.fields)
-        params = params or names
-        values = values or names
-        pad = PAYLOAD - spec.size
-        env = {
-            "pack": struct.Struct("<II" + spec.struct_fmt + f"{pad}x" + "Q").pack_into,
+        return self.writers_for([(index, params, values)])[0]
+
+    def writers_for(self, specs: Sequence[tuple[int, str | None, str | None]]
+                    ) -> list[Callable[..., None]]:
+        """:meth:`writer_for` of each ``(index, params, values)``, generated at once (one
+        ``compile`` for all took half the time of one each)."""
+        env: dict[str, Any] = {
             "buf": self.buf, "mask": self.mask, "tickets": self.tickets,
             "st": self.state, "room": self.room, "next": next, "len": len, "bytes": bytes,
         }
-        src = (
-            f"def record({params}):\n"
-            f"    if {self._full_test()}:\n"
-            f"        st[2] += 1\n"
-            f"        return\n"
-            f"    i = next(tickets)\n"
-            f"    st[0] = i + 1\n"
-            f"    pack(buf, {HEADER} + ((i & mask) << {SLOT_SHIFT}), {index + 1}, 0, "
-            f"{values}, i + 1)\n"
-        )
-        exec(compile(src, f"<pendhil.log.record.ring:{spec.key}>", "exec"), env)
-        fn: Callable[..., None] = env["record"]
-        fn.__doc__ = f"Record one {spec.schema_name} message ({params})."
-        return fn
+        src, docs = [], []
+        for j, (index, params, values) in enumerate(specs):
+            spec = TOPICS[index]
+            names = ", ".join(n for n, _ in spec.fields)
+            params = params or names
+            values = values or names
+            pad = PAYLOAD - spec.size
+            env[f"pack{j}"] = struct.Struct("<II" + spec.struct_fmt + f"{pad}x" + "Q").pack_into
+            src.append(
+                f"def record{j}({params}):\n"
+                f"    if {self._full_test()}:\n"
+                f"        st[2] += 1\n"
+                f"        return\n"
+                f"    i = next(tickets)\n"
+                f"    st[0] = i + 1\n"
+                f"    pack{j}(buf, {HEADER} + ((i & mask) << {SLOT_SHIFT}), {index + 1}, 0, "
+                f"{values}, i + 1)\n")
+            docs.append(f"Record one {spec.schema_name} message ({params}).")
+        keys = "+".join(TOPICS[index].key for index, _p, _v in specs)
+        exec(compile("".join(src), f"<pendhil.log.record.ring:{keys}>", "exec"), env)
+        out: list[Callable[..., None]] = []
+        for j, doc in enumerate(docs):
+            fn = env[f"record{j}"]
+            fn.__name__ = fn.__qualname__ = "record"
+            fn.__doc__ = doc
+            out.append(fn)
+        return out
 
     def tick_writer(self, keys: tuple[str, ...]) -> Callable[..., None]:
         """A function recording the topics ``keys`` of one tick into ONE slot.

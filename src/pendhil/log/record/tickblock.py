@@ -36,12 +36,19 @@ _LOG_TIME_AT = 15
 
 
 def log_times(start_ns: int, t: np.ndarray) -> np.ndarray:
-    """MCAP log times (uint64 ns) of sample times ``t`` (s): ``start_ns + round(t·1e9)``;
-    a NaN/inf sample time keeps its message at the session start, none before 0."""
-    ns = np.round(t * 1e9)
-    ns[~np.isfinite(ns)] = 0.0
-    out: np.ndarray = (np.int64(start_ns) + ns.astype(np.int64)).clip(0).astype(np.uint64)
-    return out
+    """MCAP log times (uint64 ns) of sample times ``t`` (s): ``start_ns + round(t·1e9)``
+    (half to even); a NaN/inf sample time keeps its message at the session start, none
+    before 0."""
+    ns = np.multiply(t, 1e9)
+    np.rint(ns, out=ns)
+    finite = np.isfinite(ns)
+    if not finite.all():
+        ns[~finite] = 0.0
+    out = ns.astype(np.int64)
+    out += start_ns
+    np.maximum(out, 0, out=out)
+    ns_u64: np.ndarray = out.view(np.uint64)
+    return ns_u64
 
 
 def check_tick_keys(keys: Sequence[str]) -> None:
