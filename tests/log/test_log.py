@@ -338,7 +338,7 @@ def test_full_ring_drops_and_counts_without_blocking():
     buf = memoryview(bytearray(ring_size(1024)))
     prod = Producer(buf, 1024)  # drop mode
     k_timing = next(i for i, s in enumerate(TOPICS) if s.key == "timing")
-    timing = prod.writer_for(k_timing)
+    (timing,) = prod.writers_for([(k_timing, None, None)])
     for k in range(2000):
         timing(float(k), 0.0, 0.0, 0.0, False)
     kept = 1024 - MARGIN

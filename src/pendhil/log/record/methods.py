@@ -4,7 +4,7 @@
 with one parameter per field of its topic in table order (``t`` first; the CAN frame's
 dlc is ``len(data)``): mypy checks callers against these. Each is replaced per recorder
 by a closure the ring generates with exactly these parameters
-(:meth:`pendhil.log.record.ring.Producer.writer_for`); the bodies below are what runs
+(:meth:`pendhil.log.record.ring.Producer.writers_for`); the bodies below are what runs
 after close. :data:`METHOD_PARAMS` is checked against the table at import (a topic
 without its method, or with other parameters, is a
 :class:`~pendhil.log.topics.TopicTableError` naming it) and by

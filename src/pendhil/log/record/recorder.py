@@ -100,16 +100,7 @@ from numpy.typing import NDArray
 from ..errors import RecorderError, SessionTerminated, SessionWriteError
 from ..naming import os_error_text, reserve_path
 from ..topics import LOG_LEVELS, RECORDED, TOPIC_BY_KEY
-from .config import (
-    CLOCKS,
-    ON_FULL,
-    WRITER_KINDS,
-    Clock,
-    OnFull,
-    WriterConfig,
-    WriterKind,
-    WriterReport,
-)
+from .config import CLOCKS, ON_FULL, WRITER_KINDS, Clock, OnFull, WriterConfig, WriterKind
 from .events import for_people, source_name
 from .inline import InlineHost
 from .metadata import attachment_records, check_metadata_keys, metadata_records
@@ -118,6 +109,7 @@ from .ring import DEFAULT_NSLOTS, LONG_CLOSE, LONG_EVENT, Producer
 from .sigterm import SigtermAsInterrupt
 
 if TYPE_CHECKING:
+    from .config import WriterReport
     from .host import ProcessHost, ThreadHost
 
 log = logging.getLogger(__name__)
@@ -449,8 +441,6 @@ class Recorder(TopicMethods):
 
     def __repr__(self) -> str:
         return f"Recorder({self.path or self.part_path}, scenario={self.scenario!r})"
-
-
 
 
 __all__ = ["METHOD_PARAMS", "Recorder", "RecorderError", "SessionTerminated", "SessionWriteError",

@@ -7,7 +7,7 @@ so it never holds the control process's GIL) polls the ring every 10 ms and take
 complete slots at once with numpy.
 
 Two kinds of fixed records
-    *Topic records* (:meth:`Producer.writer_for`): one message of one topic, its CDR body
+    *Topic records* (:meth:`Producer.writers_for`): one message of one topic, its CDR body
     in the payload. *Tick records* (:meth:`Producer.tick_writer`): everything one control
     tick produces — any of plant state, measurement, estimate, controller output,
     disturbance and loop timing at one sample time ``t`` — in ONE slot with ONE
@@ -118,7 +118,7 @@ def ring_size(nslots: int) -> int:
 
 
 class Producer:
-    """The writing end: builds one fast closure per topic (see :meth:`writer_for`)."""
+    """The writing end: builds one fast closure per topic (see :meth:`writers_for`)."""
 
     def __init__(self, buf: Any, nslots: int, *, wait: bool = False,
                  alive: Callable[[], bool] | None = None, max_wait: float = 30.0,
@@ -196,22 +196,18 @@ class Producer:
             return "(st[0] >= st[1] or t > st[3]) and not room(1, t)"
         return "st[0] >= st[1] and not room()"
 
-    def writer_for(self, index: int, params: str | None = None,
-                   values: str | None = None) -> Callable[..., None]:
-        """A function with signature ``(params)`` that records topic ``TOPICS[index]``.
+    def writers_for(self, specs: Sequence[tuple[int, str | None, str | None]]
+                    ) -> list[Callable[..., None]]:
+        """Per ``(index, params, values)``: a function with signature ``(params)`` that
+        records topic ``TOPICS[index]``, all generated with one ``compile`` (half the
+        time of one each).
 
         ``params`` is the parameter list (default: the topic's field names) and ``values``
         the expression list packed into the CDR body, in field order (default: the same
-        names). The function is generated with exact arity (no ``*args`` tuple): its cost is
-        one comparison, one ticket and one ``pack_into``. A record that finds the ring full
-        is dropped and counted in ``state[2]``.
+        names). Each function is generated with exact arity (no ``*args`` tuple): its cost
+        is one comparison, one ticket and one ``pack_into``. A record that finds the ring
+        full is dropped and counted in ``state[2]``.
         """
-        return self.writers_for([(index, params, values)])[0]
-
-    def writers_for(self, specs: Sequence[tuple[int, str | None, str | None]]
-                    ) -> list[Callable[..., None]]:
-        """:meth:`writer_for` of each ``(index, params, values)``, generated at once (one
-        ``compile`` for all took half the time of one each)."""
         env: dict[str, Any] = {
             "buf": self.buf, "mask": self.mask, "tickets": self.tickets,
             "st": self.state, "room": self.room, "next": next, "len": len, "bytes": bytes,
@@ -236,13 +232,9 @@ class Producer:
             docs.append(f"Record one {spec.schema_name} message ({params}).")
         keys = "+".join(TOPICS[index].key for index, _p, _v in specs)
         exec(compile("".join(src), f"<pendhil.log.record.ring:{keys}>", "exec"), env)
-        out: list[Callable[..., None]] = []
         for j, doc in enumerate(docs):
-            fn = env[f"record{j}"]
-            fn.__name__ = fn.__qualname__ = "record"
-            fn.__doc__ = doc
-            out.append(fn)
-        return out
+            env[f"record{j}"].__doc__ = doc
+        return [env[f"record{j}"] for j in range(len(docs))]
 
     def tick_writer(self, keys: tuple[str, ...]) -> Callable[..., None]:
         """A function recording the topics ``keys`` of one tick into ONE slot.
