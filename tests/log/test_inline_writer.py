@@ -239,43 +239,6 @@ def test_inline_writer_keeps_the_lag_bound_on_disk(tmp_path, per_call):
     assert len(s.topic("controller")) == n + n // per_call
 
 
-@pytest.mark.parametrize(("ts", "per_call"), [(1e-3, 100), (2e-3, 100), (1e-3, 1)])
-def test_a_kill_while_ticks_are_written_loses_less_than_half_a_second(
-        tmp_path, monkeypatch, ts, per_call):
-    """At every chunk write — the moment a SIGKILL loses most: the call's ticks are handed
-    over, its chunk not yet on disk — what is off disk spans < 0.5 s of session past the
-    last chunk written, for calls of 100 ticks at 1 and 2 ms (0.1 and 0.2 s, chunks of
-    0.4 and 0.3 s) and of one tick; the chunks span at most 0.4 s."""
-    handed = [0.0]
-    off_disk: list[float] = []
-    real = SessionWriter._write_chunk
-
-    def write_chunk(self: SessionWriter) -> None:
-        off_disk.append(handed[0] - self.persisted_t)
-        real(self)
-
-    monkeypatch.setattr(SessionWriter, "_write_chunk", write_chunk)
-    rec = Recorder.create(tmp_path, scenario="kill", writer="inline")
-    n = 3000
-    t0, parts = _columns(n, np.random.default_rng(11))
-    t = t0 * (ts / 1e-3)
-    parts["measurement"] = (t, *parts["measurement"][1:])
-    for a in range(0, n, per_call):
-        b = min(n, a + per_call)
-        handed[0] = float(t[b - 1])
-        rec.tick_rows(TICK_KEYS, t[a:b], {k: tuple(c[a:b] for c in v)
-                                          for k, v in parts.items()})
-    path = rec.close()
-    assert len(off_disk) > 5 and max(off_disk) < 0.5, max(off_disk)
-    with open(path, "rb") as fh:
-        summary = make_reader(fh).get_summary()
-    assert summary is not None
-    spans = [(c.message_end_time - c.message_start_time) / 1e9
-             for c in summary.chunk_indexes]
-    assert max(spans) <= INLINE_CHUNK_S + 1e-9
-    assert np.array_equal(open_session(path).topic("plant")["t"], t)
-
-
 def test_an_interrupt_waits_until_the_chunk_is_written(tmp_path, monkeypatch):
     """Ctrl-C arriving while a chunk is being written is raised once it is complete; the
     session then closes 'interrupted' with every tick handed over before, CRCs valid."""

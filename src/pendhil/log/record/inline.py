@@ -42,7 +42,6 @@ from typing import Any
 import numpy as np
 
 from ..topics import RECORDED
-from .chunkfile import SESSION_CHUNK_S
 from .config import WriterConfig, WriterReport
 from .consumer import Consumer
 from .ring import MAX_LAG_S, Producer, ring_size
@@ -59,16 +58,12 @@ INLINE_NSLOTS = 1 << 10
 #: −3 takes 2.4 ms, for chunks 9 % larger (:func:`~pendhil.log.mcap.records.zstd_compressor`)
 INLINE_ZSTD_LEVEL = -3
 
-#: session time (s) a chunk of the inline writer spans at most: fewer chunks than the
-#: writer process's 0.25 s (each costs ~0.1 ms beyond its compression) …
+#: session time (s) a chunk of the inline writer spans: fewer chunks than the writer
+#: process's 0.25 s (each costs ~0.1 ms beyond its compression), still inside the 0.5 s a
+#: SIGKILL may lose: once a ``tick_rows`` call returns, what is not on disk is < 0.4 s of
+#: session; while one runs, its own ticks too (the native loop hands over 100 ticks a
+#: call, 0.1 s at 1 kHz, with the progress bar the CLI always has)
 INLINE_CHUNK_S = 0.4
-#: … and at least; a ``tick_rows`` call's chunks span ``MAX_LAG_S`` less the call's own
-#: span (its ticks and one step), within these two: a SIGKILL while the call runs (its
-#: ticks handed over, those past the last written chunk lost) then loses less than
-#: ``MAX_LAG_S`` (0.5 s) of session for calls up to 0.25 s (the native loop hands over 100
-#: ticks a call with the progress bar the CLI always has: 0.1 s at 1 kHz); once it
-#: returned, less than a chunk
-INLINE_CHUNK_MIN_S = SESSION_CHUNK_S
 
 #: the tick topics stored as steps: their tick rows go through the ring (:mod:`.steps`)
 _STEP_KEYS = frozenset(spec.key for spec in RECORDED if spec.steps)
@@ -196,24 +191,19 @@ class InlineHost:
              parts: Mapping[str, Sequence[np.ndarray]]) -> None:
         """Ticks of the tick topics ``keys`` (no step topic) into the open chunk, after
         the records waiting in the ring (each topic's messages stay in recording order);
-        each chunk they complete (:data:`INLINE_CHUNK_S`) is written at once. Ctrl-C and
+        each chunk they complete (0.4 s of session) is written at once. Ctrl-C and
         SIGTERM wait only while a chunk is written: a tick counts once all its fields
         are in (:meth:`TickBlock.fill <.tickblock.TickBlock.fill>`), so an interrupt
         between leaves no half record."""
         c, w = self._consumer, self._writer
         if c is None or w is None or c.buf is None:
             return
-        n = len(t)
-        # the call's span and one tick's step: what it adds past the open chunk at most
-        span = float(t[-1] - t[0]) * n / (n - 1) if n > 1 else 0.0
-        chunk_s = min(INLINE_CHUNK_S, MAX_LAG_S - span) if span >= 0.0 else 0.0
-        chunk_s = max(INLINE_CHUNK_MIN_S, chunk_s)  # NaN, or t not ascending: the least
         with self._lock:
             if self._producer is not None and c.next < self._producer.state[0]:
                 self.serve(False)  # the ring's records first
-            a = 0
+            a, n = 0, len(t)
             while a < n:
-                a = w.put_ticks(keys, t, parts, a, chunk_s)
+                a = w.put_ticks(keys, t, parts, a)
                 if w.chunk_due:
                     with _signals_held(self._lock):
                         w.flush()

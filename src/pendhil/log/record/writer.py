@@ -199,16 +199,14 @@ class SessionWriter(ChunkFile):
             start = stop
 
     def put_ticks(self, keys: tuple[str, ...], t: np.ndarray,
-                  parts: Mapping[str, Sequence[Any]], a: int = 0,
-                  chunk_s: float | None = None) -> int:
+                  parts: Mapping[str, Sequence[Any]], a: int = 0) -> int:
         """Ticks ``a …`` of a :meth:`Recorder.tick_rows <pendhil.log.Recorder.tick_rows>`
         call (``keys`` tick topics without steps, at times ``t``, columns ``parts``) into
         the open chunk, built in place (:class:`~.tickblock.TickBlock`): the messages
         :meth:`on_batch` writes for the ring's tick records of the same values. Stops
-        after the tick that closes the open chunk (the first at or past ``chunk_s``,
-        default :attr:`chunk_s`, of session past its start, or the one that fills
-        :data:`CHUNK_BYTES`); returns where. The caller writes the chunk (:meth:`flush`)
-        once :attr:`chunk_due`."""
+        after the tick that closes the open chunk (the first at or past its end in
+        session time, or the one that fills :data:`CHUNK_BYTES`); returns where. The
+        caller writes the chunk (:meth:`flush`) once :attr:`chunk_due`."""
         n = len(t)
         if self.error is not None:  # nothing more goes to a file that cannot be written
             self.lost += n - a
@@ -223,8 +221,7 @@ class SessionWriter(ChunkFile):
         if blk.rows >= blk.capacity:  # pragma: no cover - the caller flushes when due
             self.flush()
         b = min(n, a + blk.capacity - blk.rows)
-        span = self.chunk_s if chunk_s is None else chunk_s
-        over = np.flatnonzero(t[a:b] >= self._chunk_t0 + span)
+        over = np.flatnonzero(t[a:b] >= self._chunk_t0 + self.chunk_s)
         if len(over):
             b = a + int(over[0]) + 1  # the crossing tick closes the chunk
             self._tick_cut = True
