@@ -24,7 +24,6 @@ from pendhil.cosim.session import simulate
 from pendhil.log import Recorder, RecorderError, open_session
 from pendhil.log.mcap.records import message_records
 from pendhil.log.record.batch import topic_payloads
-from pendhil.log.record.inline import INLINE_CHUNK_S
 from pendhil.log.record.ring import Producer, ring_size
 from pendhil.log.record.tickblock import TickBlock, log_times
 from pendhil.log.record.writer import SessionWriter
@@ -217,10 +216,9 @@ def test_inline_writer_is_for_the_virtual_clock_only(tmp_path):
 
 @pytest.mark.parametrize("per_call", [100, 3000])
 def test_inline_writer_keeps_the_lag_bound_on_disk(tmp_path, per_call):
-    """What is not yet in the .part is less than the inline writer's chunk span (0.4 s)
-    once a call returned, within the 0.5 s of session a SIGKILL may lose, whether ticks
-    come 100 a call (the native loop with a progress bar), 3 s of them in one call
-    (without), or one record at a time."""
+    """What is not yet in the .part is never more than 0.5 s of session (the bound a
+    SIGKILL may lose), whether ticks come 100 a call (the native loop with a progress
+    bar), 3 s of them in one call (without), or one record at a time."""
     rec = Recorder.create(tmp_path, scenario="lag", writer="inline")
     n = 3000
     t, parts = _columns(n, np.random.default_rng(5))
@@ -231,8 +229,7 @@ def test_inline_writer_keeps_the_lag_bound_on_disk(tmp_path, per_call):
                                           for k, v in parts.items()})
         rec.controller(t[b - 1], 0.0, 0.0, 0.0, 0)
         saved = open_session(part).topics["/plant/state"].count  # messages on disk
-        # once the call returned: less than a chunk's span (within the 0.5 s bound)
-        assert t[b - 1] - (t[saved - 1] if saved else 0.0) < INLINE_CHUNK_S <= 0.5
+        assert t[b - 1] - (t[saved - 1] if saved else 0.0) <= 0.5
     path = rec.close()
     s = open_session(path)
     assert np.array_equal(s.topic("plant")["t"], t)

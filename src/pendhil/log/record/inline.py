@@ -10,10 +10,9 @@ file is the one the process writer writes (same topics, schemas, channels, metad
 attachments, summary, statistics, chunk indexes, end record), but it drains the ring
 *synchronously*: when a record finds the ring full or more than ``max_lag`` (0.5 s) of
 session time past what is on disk, :class:`InlineProducer` writes everything recorded so
-far into the ``.part`` (one zstd chunk per 0.4 s of session, :data:`INLINE_CHUNK_S`)
-before it records. The bulk path, :meth:`Recorder.tick_rows
-<pendhil.log.Recorder.tick_rows>` (the native loop), skips the ring: its columns are
-written straight into the open chunk's message records
+far into the ``.part`` (one zstd chunk per 0.25 s of session) before it records. The
+bulk path, :meth:`Recorder.tick_rows <pendhil.log.Recorder.tick_rows>` (the native loop),
+skips the ring: its columns are written straight into the open chunk's message records
 (:class:`~pendhil.log.record.tickblock.TickBlock`, byte for byte the messages the ring's
 tick records give), and each chunk they complete is written at once. So a SIGKILL loses
 at most ``max_lag`` of session time, as with the writer process (measured:
@@ -57,13 +56,6 @@ INLINE_NSLOTS = 1 << 10
 #: where level 1 (the writer process's) took 4.2 ms of the default scenario's ~0.2 s and
 #: −3 takes 2.4 ms, for chunks 9 % larger (:func:`~pendhil.log.mcap.records.zstd_compressor`)
 INLINE_ZSTD_LEVEL = -3
-
-#: session time (s) a chunk of the inline writer spans: fewer chunks than the writer
-#: process's 0.25 s (each costs ~0.1 ms beyond its compression), still inside the 0.5 s a
-#: SIGKILL may lose: once a ``tick_rows`` call returns, what is not on disk is < 0.4 s of
-#: session; while one runs, its own ticks too (the native loop hands over 100 ticks a
-#: call, 0.1 s at 1 kHz, with the progress bar the CLI always has)
-INLINE_CHUNK_S = 0.4
 
 #: the tick topics stored as steps: their tick rows go through the ring (:mod:`.steps`)
 _STEP_KEYS = frozenset(spec.key for spec in RECORDED if spec.steps)
@@ -139,7 +131,7 @@ class InlineProducer(Producer):
             return False
         if self._refresh(t) and st[0] + n <= st[1]:
             return True
-        # the chunks the drained records close (every 0.4 s of session) usually move the
+        # the chunks the drained records close (every 0.25 s of session) usually move the
         # disk far enough; the open one is written out only when they do not
         self._serve(False)
         if self._refresh(t) and st[0] + n <= st[1]:
@@ -166,8 +158,7 @@ class InlineHost:
         """Write the file's head (raises SessionWriteError); the ring's buffer."""
         nslots = min(cfg.nslots, INLINE_NSLOTS)
         buf = memoryview(bytearray(ring_size(nslots)))
-        self._writer = SessionWriter(cfg, zstd_level=INLINE_ZSTD_LEVEL,
-                                     chunk_s=INLINE_CHUNK_S)
+        self._writer = SessionWriter(cfg, zstd_level=INLINE_ZSTD_LEVEL)
         self._consumer = Consumer(buf, nslots, self._writer.on_batch, self._writer.on_long)
         # what the writer process does when its recording process ends without close()
         atexit.register(self._at_exit)
@@ -191,7 +182,7 @@ class InlineHost:
              parts: Mapping[str, Sequence[np.ndarray]]) -> None:
         """Ticks of the tick topics ``keys`` (no step topic) into the open chunk, after
         the records waiting in the ring (each topic's messages stay in recording order);
-        each chunk they complete (0.4 s of session) is written at once. Ctrl-C and
+        each chunk they complete (0.25 s of session) is written at once. Ctrl-C and
         SIGTERM wait only while a chunk is written: a tick counts once all its fields
         are in (:meth:`TickBlock.fill <.tickblock.TickBlock.fill>`), so an interrupt
         between leaves no half record."""
