@@ -24,6 +24,7 @@ from pendhil.cosim.session import simulate
 from pendhil.log import Recorder, RecorderError, open_session
 from pendhil.log.mcap.records import message_records
 from pendhil.log.record.batch import topic_payloads
+from pendhil.log.record.chunkfile import SESSION_CHUNK_S
 from pendhil.log.record.ring import Producer, ring_size
 from pendhil.log.record.tickblock import TickBlock, log_times
 from pendhil.log.record.writer import SessionWriter
@@ -176,6 +177,18 @@ def test_tick_block_records_are_the_ring_records_messages(keys):
         assert b"".join(p[1] for p in got[ch]) == records, ch
 
 
+@pytest.mark.parametrize("start", [0, 1_700_000_000_123_456_789])
+def test_log_times_are_start_plus_the_rounded_ns(start):
+    """log_time = start + round(t·1e9) (half to even, as Python's round), computed here
+    with Python integers; NaN and ±inf at the session start, nothing before 0."""
+    rng = np.random.default_rng(2)
+    t = np.concatenate([rng.uniform(-5, 5, 50), [0.5e-9, 1.5e-9, -2.5e-9, 1e-3 * 7],
+                        [np.nan, np.inf, -np.inf, -1e10]])
+    want = [start if not np.isfinite(v) else max(0, start + round(float(v) * 1e9)) for v in t]
+    assert log_times(start, t).tolist() == want
+    assert log_times(start, t[:54]).tolist() == want[:54]  # all finite
+
+
 def test_tick_block_refuses_what_the_ring_refuses():
     with pytest.raises(ValueError, match="non-empty subset"):
         TickBlock(("can",), 0, 1 << 16)
@@ -234,6 +247,43 @@ def test_inline_writer_keeps_the_lag_bound_on_disk(tmp_path, per_call):
     s = open_session(path)
     assert np.array_equal(s.topic("plant")["t"], t)
     assert len(s.topic("controller")) == n + n // per_call
+
+
+@pytest.mark.parametrize(("ts", "per_call"), [(1e-3, 100), (2e-3, 100), (1e-3, 1)])
+def test_a_kill_while_ticks_are_written_loses_less_than_half_a_second(
+        tmp_path, monkeypatch, ts, per_call):
+    """At every chunk write — the moment a SIGKILL loses most: the call's ticks are handed
+    over, its chunk not yet on disk — what is off disk spans < 0.5 s of session past the
+    last chunk written (a chunk, 0.25 s, and the call), for calls of 100 ticks at 1 and
+    2 ms (0.1 and 0.2 s) and of one tick; no chunk spans more than 0.25 s."""
+    handed = [0.0]
+    off_disk: list[float] = []
+    real = SessionWriter._write_chunk
+
+    def write_chunk(self: SessionWriter) -> None:
+        off_disk.append(handed[0] - self.persisted_t)
+        real(self)
+
+    monkeypatch.setattr(SessionWriter, "_write_chunk", write_chunk)
+    rec = Recorder.create(tmp_path, scenario="kill", writer="inline")
+    n = 3000
+    t0, parts = _columns(n, np.random.default_rng(11))
+    t = t0 * (ts / 1e-3)
+    parts["measurement"] = (t, *parts["measurement"][1:])
+    for a in range(0, n, per_call):
+        b = min(n, a + per_call)
+        handed[0] = float(t[b - 1])
+        rec.tick_rows(TICK_KEYS, t[a:b], {k: tuple(c[a:b] for c in v)
+                                          for k, v in parts.items()})
+    path = rec.close()
+    assert len(off_disk) > 5 and max(off_disk) < 0.5, max(off_disk)
+    with open(path, "rb") as fh:
+        summary = make_reader(fh).get_summary()
+    assert summary is not None
+    spans = [(c.message_end_time - c.message_start_time) / 1e9
+             for c in summary.chunk_indexes]
+    assert max(spans) <= SESSION_CHUNK_S + 1e-9
+    assert np.array_equal(open_session(path).topic("plant")["t"], t)
 
 
 def test_an_interrupt_waits_until_the_chunk_is_written(tmp_path, monkeypatch):

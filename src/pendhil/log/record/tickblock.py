@@ -39,16 +39,25 @@ def log_times(start_ns: int, t: np.ndarray) -> np.ndarray:
     """MCAP log times (uint64 ns) of sample times ``t`` (s): ``start_ns + round(t·1e9)``
     (half to even); a NaN/inf sample time keeps its message at the session start, none
     before 0."""
+    return _times(start_ns, t)[0]
+
+
+def _times(start_ns: int, t: np.ndarray) -> tuple[np.ndarray, float]:
+    """:func:`log_times` of ``t`` (not empty) and its newest finite value (−inf if none)."""
+    lo, hi = float(t.min()), float(t.max())
+    plain = -9e9 < lo and hi < 9e9  # finite, and in ns within int64
     ns = np.multiply(t, 1e9)
     np.rint(ns, out=ns)
-    finite = np.isfinite(ns)
-    if not finite.all():
-        ns[~finite] = 0.0
+    if not plain:
+        ns[~np.isfinite(ns)] = 0.0
+        np.clip(ns, -9e18, 9e18, out=ns)
+        hi = float(np.max(t, initial=-np.inf, where=np.isfinite(t)))
     out = ns.astype(np.int64)
     out += start_ns
-    np.maximum(out, 0, out=out)
+    if not (plain and lo * 1e9 + start_ns > 1e9):  # else none can be before 0
+        np.maximum(out, 0, out=out)
     ns_u64: np.ndarray = out.view(np.uint64)
-    return ns_u64
+    return ns_u64, hi
 
 
 def check_tick_keys(keys: Sequence[str]) -> None:
@@ -191,16 +200,14 @@ class TickBlock:
         self.sealed = r
         if r == s:
             return [], -np.inf
-        tick = None if self._tick_t is None else self._tick_t[s:r]
-        lt = None if tick is None else log_times(self.start_ns, tick)
-        newest = -np.inf if tick is None else _newest(tick)
+        lt, newest = (None, -np.inf) if self._tick_t is None else \
+            _times(self.start_ns, self._tick_t[s:r])
         out = []
         for tp in self.topics:
             mine = lt
             if tp.own or mine is None:  # its own sample time: its own log time
-                own_t = tp.t[s:r]
-                mine = log_times(self.start_ns, own_t)
-                newest = max(newest, _newest(own_t))
+                mine, own_newest = _times(self.start_ns, tp.t[s:r])
+                newest = max(newest, own_newest)
             tp.times[s:r] = mine[:, None]
             out.append((tp.channel, mine, tp.raw[s:r].data.cast("B"), tp.raw.shape[1]))
         return out, newest
@@ -209,7 +216,3 @@ class TickBlock:
         """Start over (the chunk holding the sealed rows is written or dropped)."""
         self.rows = self.sealed = 0
 
-
-def _newest(t: np.ndarray) -> float:
-    """The largest finite value of ``t`` (−inf if none)."""
-    return float(np.max(t, initial=-np.inf, where=np.isfinite(t)))

@@ -100,10 +100,9 @@ class SessionWriter(ChunkFile):
     written at :meth:`finish`.
     """
 
-    def __init__(self, cfg: WriterConfig, zstd_level: int = ZSTD_LEVEL,
-                 chunk_s: float = SESSION_CHUNK_S) -> None:
+    def __init__(self, cfg: WriterConfig, zstd_level: int = ZSTD_LEVEL) -> None:
         """Open the reserved ``.part`` and write header, metadata, attachments, schemas and
-        channels (chunks: zstd at ``zstd_level``, each ``chunk_s`` of session). Raises
+        channels (chunks: zstd at ``zstd_level``). Raises
         :class:`SessionWriteError` (path and errno) if that fails; the file is then left
         empty for the recorder to remove."""
         self.cfg = cfg
@@ -113,8 +112,7 @@ class SessionWriter(ChunkFile):
         self._block: TickBlock | None = None
         self._tick_cut = False  # the open chunk's crossing tick is in its block
         try:
-            super().__init__(Path(cfg.part_path), cfg.start_ns, cfg.fsync, zstd_level,
-                             chunk_s)
+            super().__init__(Path(cfg.part_path), cfg.start_ns, cfg.fsync, zstd_level)
             self._head(cfg)
         except OSError as exc:
             raise SessionWriteError(f"cannot write {cfg.part_path}: {os_error_text(exc)}") \
@@ -184,7 +182,7 @@ class SessionWriter(ChunkFile):
 
         The chunk bounds hold whatever the batch size: a writer that fell behind drains
         many seconds of session at once, so the batch is cut where its sample time
-        reaches ``chunk_s`` past the open chunk's start and into pieces of at most
+        reaches ``SESSION_CHUNK_S`` past the open chunk's start and into pieces of at most
         ``CHUNK_BYTES`` of slots, and the chunk is closed between the pieces.
         """
         start = 0
@@ -192,7 +190,7 @@ class SessionWriter(ChunkFile):
         while start < n:
             stop = min(n, start + _CHUNK_ROWS)
             t = rows[start:stop, 8:16].copy().view("<f8").reshape(stop - start)
-            over = np.flatnonzero(t >= self._chunk_t0 + self.chunk_s)
+            over = np.flatnonzero(t >= self._chunk_t0 + SESSION_CHUNK_S)
             if len(over):
                 stop = start + int(over[0]) + 1  # the crossing record closes the chunk
             self._on_piece(kinds[start:stop], rows[start:stop])
@@ -221,7 +219,7 @@ class SessionWriter(ChunkFile):
         if blk.rows >= blk.capacity:  # pragma: no cover - the caller flushes when due
             self.flush()
         b = min(n, a + blk.capacity - blk.rows)
-        over = np.flatnonzero(t[a:b] >= self._chunk_t0 + self.chunk_s)
+        over = np.flatnonzero(t[a:b] >= self._chunk_t0 + SESSION_CHUNK_S)
         if len(over):
             b = a + int(over[0]) + 1  # the crossing tick closes the chunk
             self._tick_cut = True
@@ -230,14 +228,14 @@ class SessionWriter(ChunkFile):
 
     @property
     def chunk_due(self) -> bool:
-        """True once the open chunk spans ``chunk_s`` of session (its crossing
+        """True once the open chunk spans ``SESSION_CHUNK_S`` of session (its crossing
         tick is in) or holds ``CHUNK_BYTES`` of records (or its tick block is full)."""
         blk = self._block
         extra = blk.pending_bytes if blk is not None else 0
         if not (extra or self._parts):
             return False
         return (self._tick_cut or self._chunk_len + extra >= CHUNK_BYTES
-                or self.last_t - self._chunk_t0 >= self.chunk_s
+                or self.last_t - self._chunk_t0 >= SESSION_CHUNK_S
                 or (blk is not None and blk.rows >= blk.capacity))
 
     def _seal_ticks(self) -> None:
