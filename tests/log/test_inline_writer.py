@@ -22,8 +22,11 @@ from helpers.scenarios import DEFAULT_TOML
 from pendhil.cosim.master import end_record, prepare
 from pendhil.cosim.session import simulate
 from pendhil.log import Recorder, RecorderError, open_session
-from pendhil.log.record.batch import tick_payloads, topic_payloads
+from pendhil.log.mcap.records import message_records
+from pendhil.log.record.batch import topic_payloads
+from pendhil.log.record.chunkfile import SESSION_CHUNK_S
 from pendhil.log.record.ring import Producer, ring_size
+from pendhil.log.record.tickblock import TickBlock, log_times
 from pendhil.log.record.writer import SessionWriter
 from pendhil.log.topics import TOPIC_BY_KEY
 from pendhil.scenario import parse_scenario
@@ -136,30 +139,85 @@ def _columns(n: int, rng: np.random.Generator) -> tuple[np.ndarray, dict[str, tu
                               rng.integers(0, 32, n))}
 
 
-@pytest.mark.parametrize("keys", [TICK_KEYS, ("plant", "measurement", "controller")])
-def test_tick_payloads_are_the_ring_records_payloads(keys):
-    """The inline path's payloads, built from the columns, equal byte for byte those the
-    writer takes out of the tick records Producer.tick_rows packs for the same columns
-    (the valid flag 2 is True, as struct packs it)."""
-    n = 700
+@pytest.mark.parametrize("keys", [TICK_KEYS, ("plant", "measurement", "controller"),
+                                  ("measurement",), ("timing", "controller")])
+def test_tick_block_records_are_the_ring_records_messages(keys):
+    """The inline path's message records, built in place from the columns (in pieces of
+    several calls, sealed twice), equal byte for byte those the writer builds from the
+    tick records Producer.tick_rows packs for the same columns (the valid flag 2 is True
+    and the overrun 3 too, as struct packs them), log times included (the measurement's
+    from its own sample time, a NaN one at the session start)."""
+    n, start = 700, 1_700_000_000_123_456_789
     t, parts = _columns(n, np.random.default_rng(3))
+    parts["measurement"][0][5] = np.nan
+    parts["timing"] = (np.full(n, 1e-5), np.full(n, 1e-3), np.full(n, 2e-4),
+                       np.arange(n) % 4)
     parts = {k: parts[k] for k in keys}
     ring = bytearray(ring_size(1 << 10))
     Producer(ring, 1 << 10).tick_rows(keys, t, parts)
     slots = np.frombuffer(bytes(ring), dtype=np.uint8, offset=64).reshape(-1, 256)[:n]
     kinds = slots[:, 0:4].copy().view("<u4").reshape(n)
-    want = dict(topic_payloads(kinds, slots))
-    got = dict(tick_payloads(keys, t, parts))
+    want = {}
+    for k, payload in topic_payloads(kinds, slots):
+        lt = log_times(start, payload[:, 4:12].copy().view("<f8").reshape(n))
+        want[k + 1] = (lt, message_records(k + 1, lt, payload))
+    block = TickBlock(keys, start, 1 << 20)
+    got: dict[int, list] = {}
+    for a, b in ((0, 100), (100, 101), (101, 450), (450, n)):
+        block.fill(t, parts, a, b)
+        if b in (101, n):
+            pieces, newest = block.seal()
+            for ch, lt, data, size in pieces:
+                assert size * len(lt) == len(data)
+                got.setdefault(ch, []).append((lt.copy(), bytes(data)))
+    assert newest == t[-1] or keys == ("measurement",)
     assert sorted(got) == sorted(want)
-    for k in want:
-        assert np.array_equal(got[k], want[k]), k
+    for ch, (lt, records) in want.items():
+        assert np.array_equal(np.concatenate([p[0] for p in got[ch]]), lt), ch
+        assert b"".join(p[1] for p in got[ch]) == records, ch
 
 
-def test_tick_payloads_refuse_what_the_ring_refuses():
+@pytest.mark.parametrize("start", [0, 1_700_000_000_123_456_789])
+def test_log_times_are_start_plus_the_rounded_ns(start):
+    """log_time = start + round(t·1e9) (half to even, as Python's round), computed here
+    with Python integers; NaN and ±inf at the session start, nothing before 0."""
+    rng = np.random.default_rng(2)
+    t = np.concatenate([rng.uniform(-5, 5, 50), [0.5e-9, 1.5e-9, -2.5e-9, 1e-3 * 7],
+                        [np.nan, np.inf, -np.inf, -1e10]])
+    want = [start if not np.isfinite(v) else max(0, start + round(float(v) * 1e9)) for v in t]
+    assert log_times(start, t).tolist() == want
+    assert log_times(start, t[:54]).tolist() == want[:54]  # all finite
+
+
+def test_tick_block_refuses_what_the_ring_refuses():
     with pytest.raises(ValueError, match="non-empty subset"):
-        tick_payloads(("can",), np.zeros(2), {})
+        TickBlock(("can",), 0, 1 << 16)
+    block = TickBlock(("controller",), 0, 1 << 16)
     with pytest.raises(ValueError, match="controller: 3 values per tick, not its 4"):
-        tick_payloads(("controller",), np.zeros(2), {"controller": (np.zeros((2, 3)),)})
+        block.fill(np.zeros(2), {"controller": (np.zeros((2, 3)),)}, 0, 2)
+    with pytest.raises(ValueError, match="a column of 3 rows, not 2"):
+        block.fill(np.zeros(2), {"controller": (np.zeros((3, 4)),)}, 0, 2)
+    assert block.rows == 0  # nothing half-filled counts
+
+
+def test_tick_rows_of_a_step_topic_go_through_the_ring(tmp_path):
+    """A tick topic stored as steps (the disturbance) in tick rows: the inline writer
+    takes them through the ring's tick records, so its steps are what the writer process
+    stores."""
+    t = np.arange(600) * 1e-3
+    f = np.where((t >= 0.2) & (t < 0.25), 3.0, 0.0)
+    cols = {"controller": (t, t, t, np.zeros(600)), "disturbance": (f, np.zeros(600))}
+    out = {}
+    for writer in ("process", "inline"):
+        rec = Recorder.create(tmp_path / writer, scenario="steps", writer=writer)
+        for a in range(0, 600, 100):
+            rec.tick_rows(("controller", "disturbance"), t[a:a + 100],
+                          {k: tuple(c[a:a + 100] for c in v) for k, v in cols.items()})
+        out[writer] = _decoded(rec.close())
+    # every recorded value kept, the held one inserted before each of the 2 changes
+    assert len(out["inline"]["messages"]["/disturbance"]) == 602
+    assert out["inline"]["messages"] == out["process"]["messages"]
+    assert out["inline"]["statistics"] == out["process"]["statistics"]
 
 
 def test_inline_writer_is_for_the_virtual_clock_only(tmp_path):
@@ -189,6 +247,43 @@ def test_inline_writer_keeps_the_lag_bound_on_disk(tmp_path, per_call):
     s = open_session(path)
     assert np.array_equal(s.topic("plant")["t"], t)
     assert len(s.topic("controller")) == n + n // per_call
+
+
+@pytest.mark.parametrize(("ts", "per_call"), [(1e-3, 100), (2e-3, 100), (1e-3, 1)])
+def test_a_kill_while_ticks_are_written_loses_less_than_half_a_second(
+        tmp_path, monkeypatch, ts, per_call):
+    """At every chunk write — the moment a SIGKILL loses most: the call's ticks are handed
+    over, its chunk not yet on disk — what is off disk spans < 0.5 s of session past the
+    last chunk written (a chunk, 0.25 s, and the call), for calls of 100 ticks at 1 and
+    2 ms (0.1 and 0.2 s) and of one tick; no chunk spans more than 0.25 s."""
+    handed = [0.0]
+    off_disk: list[float] = []
+    real = SessionWriter._write_chunk
+
+    def write_chunk(self: SessionWriter) -> None:
+        off_disk.append(handed[0] - self.persisted_t)
+        real(self)
+
+    monkeypatch.setattr(SessionWriter, "_write_chunk", write_chunk)
+    rec = Recorder.create(tmp_path, scenario="kill", writer="inline")
+    n = 3000
+    t0, parts = _columns(n, np.random.default_rng(11))
+    t = t0 * (ts / 1e-3)
+    parts["measurement"] = (t, *parts["measurement"][1:])
+    for a in range(0, n, per_call):
+        b = min(n, a + per_call)
+        handed[0] = float(t[b - 1])
+        rec.tick_rows(TICK_KEYS, t[a:b], {k: tuple(c[a:b] for c in v)
+                                          for k, v in parts.items()})
+    path = rec.close()
+    assert len(off_disk) > 5 and max(off_disk) < 0.5, max(off_disk)
+    with open(path, "rb") as fh:
+        summary = make_reader(fh).get_summary()
+    assert summary is not None
+    spans = [(c.message_end_time - c.message_start_time) / 1e9
+             for c in summary.chunk_indexes]
+    assert max(spans) <= SESSION_CHUNK_S + 1e-9
+    assert np.array_equal(open_session(path).topic("plant")["t"], t)
 
 
 def test_an_interrupt_waits_until_the_chunk_is_written(tmp_path, monkeypatch):

@@ -4,7 +4,7 @@
 with one parameter per field of its topic in table order (``t`` first; the CAN frame's
 dlc is ``len(data)``): mypy checks callers against these. Each is replaced per recorder
 by a closure the ring generates with exactly these parameters
-(:meth:`pendhil.log.record.ring.Producer.writer_for`); the bodies below are what runs
+(:meth:`pendhil.log.record.ring.Producer.writers_for`); the bodies below are what runs
 after close. :data:`METHOD_PARAMS` is checked against the table at import (a topic
 without its method, or with other parameters, is a
 :class:`~pendhil.log.topics.TopicTableError` naming it) and by
@@ -12,8 +12,6 @@ without its method, or with other parameters, is a
 """
 
 from __future__ import annotations
-
-import inspect
 
 from ..topics import RECORDED, TopicTableError
 
@@ -61,7 +59,8 @@ def _method_params() -> dict[str, tuple[str, ...]]:
         if not callable(method):
             raise TopicTableError(f"topic {spec.topic}: Recorder has no typed method "
                                   f"{spec.key}(t, …) to record it")
-        params = tuple(inspect.signature(method).parameters)[1:]
+        code = method.__code__  # its parameters in order (inspect.signature: 7× slower)
+        params = code.co_varnames[1:code.co_argcount]
         want = len(spec.fields) - (1 if spec.key in VALUES else 0)
         if len(params) != want or params[:1] != ("t",):
             raise TopicTableError(f"topic {spec.topic}: Recorder.{spec.key} takes "
