@@ -20,6 +20,7 @@ import numpy as np
 import pytest
 
 from helpers.renamed_fmu import MAP, RENAME, renamed_copy
+from helpers.scenarios import TINY_SWEEP
 from pendhil.cli import main
 from pendhil.cosim.master import map_fmu, prepare, run_built
 from pendhil.cosim.native import unsupported
@@ -27,24 +28,6 @@ from pendhil.cosim.session import RunResult, SimSession, simulate
 from pendhil.export.fmu_controller import fmu_plan
 from pendhil.log import open_session
 from pendhil.scenario import load_scenario, shipped_scenarios
-
-#: a tiny sweep of short runs (the one of tests/sweep/test_sweep_run.py)
-SWEEP = """
-name = "tiny"
-scenario = "default"
-seed = 11
-samples = 2
-[set]
-duration = 0.6
-"disturbances.0.t" = 0.3
-"sensors.resolution" = [1e-5, 1.6e-4, 5e-3]
-[grid]
-design = ["integrate:0", "ackermann"]
-delay = [0, 1]
-[random]
-"plant.m_s" = { dist = "uniform", rel = 0.2 }
-"sensors.noise.theta" = { dist = "log-uniform", low = 1e-5, high = 1e-3 }
-"""
 
 ARRAYS = ("t", "X", "u", "u_req", "w", "flags", "outputs", "xhat")
 
@@ -220,7 +203,7 @@ def test_sweep_rows_are_the_same_with_either_loop() -> None:
     from pendhil.sweep.spec import sweep_from_text
     from pendhil.sweep.worker import execute_row
 
-    spec = sweep_from_text(SWEEP, name="tiny")
+    spec = sweep_from_text(TINY_SWEEP, name="tiny")
     for row in rows(spec):
         (_, a), (_, b) = (execute_row(spec, row, loop=loop) for loop in ("python", "native"))
         assert_same(a, b)

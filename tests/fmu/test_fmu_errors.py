@@ -14,25 +14,11 @@ import pytest
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (
     FMU2Slave,
-    fmi2CallbackAllocateMemoryTYPE,
-    fmi2CallbackFreeMemoryTYPE,
-    fmi2CallbackFunctions,
-    fmi2CallbackLoggerTYPE,
 )
 from fmpy.fmi3 import FMU3Slave
 
+from helpers.plant_instance import silent_callbacks
 from pendhil.fmu import CONTROLLER_FMU_NAME, FMU_NAME, controller_template, fmi3_path, fmu_path
-
-
-def _callbacks() -> fmi2CallbackFunctions:
-    """Callbacks of our own, without fmpy's logger proxy: the proxy keeps one global
-    target, which an FmuPlant of an earlier test may have pointed at a logger that is gone
-    (a crash the first time an FMU logs through fmpy's default callbacks)."""
-    cb = fmi2CallbackFunctions()
-    cb.logger = fmi2CallbackLoggerTYPE(lambda env, name, status, category, message: None)
-    cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(fmpy.calloc)
-    cb.freeMemory = fmi2CallbackFreeMemoryTYPE(fmpy.free)
-    return cb
 
 
 def _open(which: str, fmi: int, stop: float | None = None):
@@ -46,7 +32,7 @@ def _open(which: str, fmi: int, stop: float | None = None):
     f = cls(guid=md.guid, unzipDirectory=unz, modelIdentifier=md.coSimulation.modelIdentifier,
             instanceName="err")
     if fmi == 2:
-        f._test_callbacks = _callbacks()  # kept alive with the instance
+        f._test_callbacks = silent_callbacks()  # kept alive with the instance
         f.instantiate(callbacks=f._test_callbacks)
     else:
         f.instantiate()

@@ -15,19 +15,8 @@ import pytest
 from fmpy.fmi2 import FMU2Slave
 
 from helpers.plant_instance import Instance
-from pendhil.fmu import fmu_path
 
 NAMES = ("x", "x_dot", "theta", "p_chamber_A", "p_chamber_B")
-
-
-@pytest.fixture(scope="module")
-def md():
-    return fmpy.read_model_description(str(fmu_path()))
-
-
-@pytest.fixture(scope="module")
-def unzipped():
-    return fmpy.extract(str(fmu_path()))
 
 
 def _run(md, unzipped, solver: int, drive, steps: int, **values: float) -> np.ndarray:

@@ -14,19 +14,9 @@ import pytest
 from fmpy.fmi3 import FMU3Slave
 
 from helpers.plant_instance import Instance
-from pendhil.fmu import FMU_NAME, fmi3_path, fmu_path
+from pendhil.fmu import FMU_NAME, fmi3_path
 
 BOUNDS = {"u": 100.0 * 5.0, "F_dist": 1e5, "tau_dist": 1e4}
-
-
-@pytest.fixture(scope="module")
-def md():
-    return fmpy.read_model_description(str(fmu_path()))
-
-
-@pytest.fixture(scope="module")
-def unzipped():
-    return fmpy.extract(str(fmu_path()))
 
 
 def _set_raw(inst: Instance, name: str, value: float) -> int:

@@ -7,6 +7,7 @@ from __future__ import annotations
 import ctypes
 from pathlib import Path
 
+import fmpy
 import numpy as np
 from fmpy.fmi2 import (
     FMU2Model,
@@ -110,3 +111,13 @@ def params_of(p: PendulumParams) -> dict[str, float | int]:
     return d
 
 
+def silent_callbacks() -> fmi2CallbackFunctions:
+    """Callbacks of our own, without fmpy's logger proxy: the proxy keeps one global
+    target, which an FmuPlant of an earlier test may have pointed at a logger that is gone
+    (a crash the first time an FMU logs through fmpy's default callbacks). Keep them alive
+    as long as the instance."""
+    cb = fmi2CallbackFunctions()
+    cb.logger = fmi2CallbackLoggerTYPE(lambda env, name, status, category, message: None)
+    cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(fmpy.calloc)
+    cb.freeMemory = fmi2CallbackFreeMemoryTYPE(fmpy.free)
+    return cb

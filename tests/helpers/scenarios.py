@@ -60,3 +60,24 @@ def long_scenario(where: Path, duration: float = 4000.0) -> Path:
     path = where / "long.toml"
     path.write_text("\n".join(lines) + "\n")
     return path
+
+
+#: a tiny sweep of short runs of the default scenario (8 rows: a grid of design × delay, two
+#: random samples of the slider's mass and the angle noise), shared by the sweep and
+#: native-loop tests
+TINY_SWEEP = """
+name = "tiny"
+scenario = "default"
+seed = 11
+samples = 2
+[set]
+duration = 0.6
+"disturbances.0.t" = 0.3
+"sensors.resolution" = [1e-5, 1.6e-4, 5e-3]
+[grid]
+design = ["integrate:0", "ackermann"]
+delay = [0, 1]
+[random]
+"plant.m_s" = { dist = "uniform", rel = 0.2 }
+"sensors.noise.theta" = { dist = "log-uniform", low = 1e-5, high = 1e-3 }
+"""

@@ -10,6 +10,7 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
+from helpers.scenarios import TINY_SWEEP
 from pendhil.cli import main
 from pendhil.cosim.plant import FmuPlant
 from pendhil.cosim.session import simulate
@@ -21,22 +22,7 @@ from pendhil.sweep.spec import sweep_from_text
 from pendhil.sweep.summary import summarize
 from pendhil.sweep.worker import metric_keys
 
-SPEC = """
-name = "tiny"
-scenario = "default"
-seed = 11
-samples = 2
-[set]
-duration = 0.6
-"disturbances.0.t" = 0.3
-"sensors.resolution" = [1e-5, 1.6e-4, 5e-3]
-[grid]
-design = ["integrate:0", "ackermann"]
-delay = [0, 1]
-[random]
-"plant.m_s" = { dist = "uniform", rel = 0.2 }
-"sensors.noise.theta" = { dist = "log-uniform", low = 1e-5, high = 1e-3 }
-[summary]
+SPEC = TINY_SWEEP + """[summary]
 axes = ["delay", "plant.m_s"]
 bins = 2
 """
