@@ -33,6 +33,7 @@ can be found at all the FMU cannot be checked: it is used with a :class:`StaleFm
 from __future__ import annotations
 
 import hashlib
+import importlib
 import importlib.resources
 import json
 import os
@@ -127,18 +128,35 @@ def recorded_key(fmu: Path) -> tuple[str, str] | None:
         return None
 
 
+def installed_file(package: str, *parts: str) -> Path | None:
+    """The file ``parts`` of pendhil's installed data directory ``package`` (``_fmu``,
+    ``_native``), or None: beside this module, else where ``importlib.resources`` finds
+    it, else in any directory of the namespace package ``pendhil.<package>`` (editable
+    installs keep CMake-installed files outside src/)."""
+    here = Path(__file__).resolve().parent.joinpath(package, *parts)
+    if here.is_file():
+        return here
+    try:
+        candidate = importlib.resources.files("pendhil").joinpath(package, *parts)
+        if candidate.is_file():
+            return Path(str(candidate))
+    except (ModuleNotFoundError, FileNotFoundError, NotADirectoryError, TypeError):
+        pass
+    try:
+        pkg = importlib.import_module(f"pendhil.{package}")
+    except ImportError:
+        return None
+    for entry in getattr(pkg, "__path__", []):
+        path = Path(entry).joinpath(*parts)
+        if path.is_file():
+            return path
+    return None
+
+
 def _installed_source() -> Path | None:
     """The source copy installed with the package (``pendhil/_fmu/source``), or None."""
-    try:
-        import pendhil._fmu as fmu_pkg  # namespace package of the installed data files
-
-        for entry in getattr(fmu_pkg, "__path__", []):
-            src = Path(entry) / "source"
-            if (src / "CMakeLists.txt").is_file():
-                return src
-    except ImportError:
-        pass
-    return None
+    cmake = installed_file("_fmu", "source", "CMakeLists.txt")
+    return None if cmake is None else cmake.parent
 
 
 def cache_dir() -> Path:
@@ -149,25 +167,7 @@ def cache_dir() -> Path:
 
 def packaged_fmu(name: str = FMU_NAME) -> Path | None:
     """The FMU ``name`` installed inside the package by ``pip install``, or None."""
-    here = Path(__file__).resolve().parent / "_fmu" / name
-    if here.is_file():
-        return here
-    try:  # editable installs keep CMake-installed files outside src/
-        candidate = importlib.resources.files("pendhil").joinpath("_fmu", name)
-        if candidate.is_file():
-            return Path(str(candidate))
-    except (ModuleNotFoundError, FileNotFoundError, NotADirectoryError, TypeError):
-        pass
-    try:
-        import pendhil._fmu as fmu_pkg  # namespace package of the installed data files
-
-        for entry in getattr(fmu_pkg, "__path__", []):
-            path = Path(entry) / name
-            if path.is_file():
-                return path
-    except ImportError:
-        pass
-    return None
+    return installed_file("_fmu", *Path(name).parts)
 
 
 def source_dir() -> Path | None:

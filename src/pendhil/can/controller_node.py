@@ -292,13 +292,7 @@ class ControllerNode:
             self._send_sync()
         data = signer.sign(self._pack_valve(self.counter, enable, reset, volts, 0))
         self.counter = signer.counter
-        msg = can.Message(arbitration_id=self._valve_id, data=data, is_extended_id=False)
-        try:
-            self.bus.send(msg, timeout=0.0005)
-        except can.CanError as exc:
-            self.send_errors += 1
-            self.send_error_streak += 1
-            self.last_send_error = exc
+        if not self._send(self._valve_id, data):
             self._enable_run = 0  # the rig sees a counter gap: its run starts again
             return
         # the rig node's arming rule (drivers/README.md): after a SAFE frame it obeys
@@ -319,18 +313,25 @@ class ControllerNode:
         if self.listener.keep_log:
             self.tx_log.append((t, self._valve_id, bytes(data), int(FrameClass.OK)))
 
-    def _send_sync(self) -> None:
-        """A new freshness epoch (``FreshnessSync``): before the first command and in
-        every restart. A failed send is counted like a valve frame's; the next
-        :meth:`write` tries again."""
-        data = self._signer.sync(self.counter)
-        msg = can.Message(arbitration_id=self._sync_id, data=data, is_extended_id=False)
+    def _send(self, arbitration_id: int, data: bytes | bytearray) -> bool:
+        """Send one frame (0.5 ms at most); False after a failed send, which is counted
+        (``send_errors``, ``send_error_streak``, ``last_send_error``)."""
+        msg = can.Message(arbitration_id=arbitration_id, data=data, is_extended_id=False)
         try:
             self.bus.send(msg, timeout=0.0005)
         except can.CanError as exc:
             self.send_errors += 1
             self.send_error_streak += 1
             self.last_send_error = exc
+            return False
+        return True
+
+    def _send_sync(self) -> None:
+        """A new freshness epoch (``FreshnessSync``): before the first command and in
+        every restart. A failed send is counted like a valve frame's; the next
+        :meth:`write` tries again."""
+        data = self._signer.sync(self.counter)
+        if not self._send(self._sync_id, data):
             self._signer.epoch = None
             return
         if self.listener.keep_log:

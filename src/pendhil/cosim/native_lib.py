@@ -24,7 +24,7 @@ import tempfile
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from ..fmu import FmuError, cache_dir
+from ..fmu import FmuError, cache_dir, installed_file
 from .plant import OUTPUTS
 from .rig import QuantisingSensors, WireSensors
 
@@ -96,19 +96,7 @@ def _source_dir() -> Path | None:
 
 
 def _packaged() -> Path | None:
-    here = Path(__file__).resolve().parents[1] / "_native" / LIB_NAME
-    if here.is_file():
-        return here
-    try:
-        import pendhil._native as pkg  # namespace package of the installed files
-
-        for entry in getattr(pkg, "__path__", []):
-            path = Path(entry) / LIB_NAME
-            if path.is_file():
-                return path
-    except ImportError:
-        pass
-    return None
+    return installed_file("_native", LIB_NAME)
 
 
 def _newest_source(src: Path) -> float:
