@@ -32,16 +32,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-
-
-def _per_call_us(fn: Callable[[], Any], n: int, repeat: int) -> float:
-    runs = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        for _ in range(n):
-            fn()
-        runs.append((time.perf_counter() - t0) / n * 1e6)
-    return statistics.median(runs)
+from _timing import per_call_us
 
 
 def _seconds(fn: Callable[[], Any], repeat: int) -> float:
@@ -69,13 +60,13 @@ def codec_and_crc(repeat: int, n: int = 20000) -> dict[str, float]:
     after = [values[s.name] for s in msg.signals][2:]  # the signals after CRC, Counter
     data = bytes(codec.pack_values(3, *after))
     return {
-        "codec_encode_us": _per_call_us(lambda: codec.pack_values(3, *after), n, repeat),
-        "cantools_encode_us": _per_call_us(lambda: msg.encode(values), n, repeat),
-        "codec_decode_us": _per_call_us(lambda: codec.decode(data), n, repeat),
-        "cantools_decode_us": _per_call_us(lambda: msg.decode(data), n, repeat),
-        "crc_us": _per_call_us(lambda: profile2_crc(data, 0x23), n, repeat),
-        "cantools_crc_us": _per_call_us(lambda: compute_profile2_crc(data, 0x23), n, repeat),
-        "crccheck_crc_us": _per_call_us(lambda: Crc8Autosar.calc(data[1:] + b"\x23"), n,
+        "codec_encode_us": per_call_us(lambda: codec.pack_values(3, *after), n, repeat),
+        "cantools_encode_us": per_call_us(lambda: msg.encode(values), n, repeat),
+        "codec_decode_us": per_call_us(lambda: codec.decode(data), n, repeat),
+        "cantools_decode_us": per_call_us(lambda: msg.decode(data), n, repeat),
+        "crc_us": per_call_us(lambda: profile2_crc(data, 0x23), n, repeat),
+        "cantools_crc_us": per_call_us(lambda: compute_profile2_crc(data, 0x23), n, repeat),
+        "crccheck_crc_us": per_call_us(lambda: Crc8Autosar.calc(data[1:] + b"\x23"), n,
                                         repeat),
     }
 

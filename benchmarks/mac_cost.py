@@ -23,21 +23,10 @@ import argparse
 import json
 import os
 import platform
-import statistics
 import sys
-import time
-from collections.abc import Callable
 from typing import Any
 
-
-def _per_call_us(fn: Callable[[], Any], n: int, repeat: int) -> float:
-    runs = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        for _ in range(n):
-            fn()
-        runs.append((time.perf_counter() - t0) / n * 1e6)
-    return statistics.median(runs)
+from _timing import per_call_us
 
 
 def measure(n: int, repeat: int) -> dict[str, Any]:
@@ -65,7 +54,7 @@ def measure(n: int, repeat: int) -> dict[str, Any]:
         return signer.sign(next(raw))
 
     # frames for the verifier, signed in advance (one per call, in order)
-    sign_us = _per_call_us(sign, n, repeat)
+    sign_us = per_call_us(sign, n, repeat)
     signer2 = CommandSigner(key, v, c.sync)
     verifier.sync(signer2.sync(0))
     frames = [signer2.sign(pack(k & 15, 1, 0, 5.5, 0)) for k in range(total)]
@@ -86,11 +75,11 @@ def measure(n: int, repeat: int) -> dict[str, Any]:
     mac = Mac(key)
     msg = bytes(13)
     out = {
-        "pack_us": _per_call_us(lambda: pack(3, 1, 0, 5.5, 0), n, repeat),
+        "pack_us": per_call_us(lambda: pack(3, 1, 0, 5.5, 0), n, repeat),
         "sign_us": sign_us,
-        "verify_us": _per_call_us(verify, n, repeat),
-        "verify_forged_us": _per_call_us(verify_forged, n, repeat),
-        "cmac_us": _per_call_us(lambda: mac.tag(msg), n, repeat),
+        "verify_us": per_call_us(verify, n, repeat),
+        "verify_forged_us": per_call_us(verify_forged, n, repeat),
+        "cmac_us": per_call_us(lambda: mac.tag(msg), n, repeat),
     }
     out["sign_plus_verify_us"] = out["sign_us"] + out["verify_us"]
     return out
