@@ -264,6 +264,21 @@ def _seeded(d: dict[str, Any]) -> bool:
     return "seed" in d["sensors"] or d["sensors"].get("resolution") != "wire"
 
 
+def _parse_row(spec: SweepSpec, row: Row, table: dict[str, Any]) -> Scenario:
+    """``table`` (a copy of the base with the row's values) named for the run and, where
+    its sensors take one, given the row's noise seed, parsed; raises :class:`SweepError`
+    naming the run."""
+    if _seeded(table):
+        table["sensors"]["seed"] = row.seed
+    name = f"{spec.name}-run{row.index}"
+    table["name"] = name
+    try:
+        return parse_scenario(table, name=name)
+    except ScenarioError as exc:
+        raise SweepError(f"sweep {spec.name!r} run {row.index} ({row.describe()}): "
+                         f"{exc}") from None
+
+
 def resolve(spec: SweepSpec, row: Row) -> Resolved:
     """The world's and the designer's scenario of ``row``, validated like scenario files;
     raises :class:`SweepError` naming the run and the key.
@@ -283,15 +298,7 @@ def resolve(spec: SweepSpec, row: Row) -> Resolved:
         apply_value(world, k, v)
         if k == "delay":
             delay = int(v)
-    if _seeded(world):
-        world["sensors"]["seed"] = row.seed
-    name = f"{spec.name}-run{row.index}"
-    world["name"] = name
-    try:
-        w = parse_scenario(world, name=name)
-    except ScenarioError as exc:
-        raise SweepError(f"sweep {spec.name!r} run {row.index} ({row.describe()}): "
-                         f"{exc}") from None
+    w = _parse_row(spec, row, world)
     return Resolved(row, w, w if spec.design_model == "actual" else designer(spec, row),
                     delay)
 
@@ -310,14 +317,7 @@ def designer(spec: SweepSpec, row: Row) -> Scenario:
         d = _copy_table(base)
         for k, v in values:
             apply_value(d, k, v)
-        if _seeded(d):
-            d["sensors"]["seed"] = row.seed
-        d["name"] = name
-        try:
-            cached = parse_scenario(d, name=name)
-        except ScenarioError as exc:
-            raise SweepError(f"sweep {spec.name!r} run {row.index} ({row.describe()}): "
-                             f"{exc}") from None
+        cached = _parse_row(spec, row, d)
         if len(designers) >= _DESIGNERS_MAX:
             designers.clear()
         designers[values] = cached
