@@ -16,7 +16,7 @@ import sys
 import pytest
 
 from pendhil.sweep import resolve, rows
-from pendhil.sweep.executors import chunked
+from pendhil.sweep.executors import DASK_CHUNKS, chunked
 from pendhil.sweep.sampling import Row, _copy_table, _with_fixed, check_rows
 from pendhil.sweep.spec import SweepError, sweep_from_text
 from pendhil.sweep.worker import PHASES, PhaseClock, install, run_chunk
@@ -117,22 +117,25 @@ def test_a_copied_scenario_table_equals_deepcopy_and_shares_nothing(spec):
     assert not ids & {id(x) for x in containers(c)}
 
 
+@pytest.mark.parametrize("sizing", [{}, DASK_CHUNKS], ids=["pool", "dask"])
 @pytest.mark.parametrize("n, workers", [(1000, 2), (1000, 1), (100_000, 2), (10, 2), (1, 3),
                                         (0, 2)])
-def test_chunks_cover_every_row_once_in_order_shrinking_to_single_rows(n, workers):
+def test_chunks_cover_every_row_once_in_order_shrinking_to_single_rows(n, workers, sizing):
+    per, most = sizing.get("per_worker", 4), sizing.get("most", 64)
     items = list(range(n))
-    chunks = chunked(items, workers)
+    chunks = chunked(items, workers, **sizing)
     assert [x for c in chunks for x in c] == items
     sizes = [len(c) for c in chunks]
-    assert all(1 <= s <= 64 for s in sizes)
+    assert all(1 <= s <= most for s in sizes)
     assert sizes == sorted(sizes, reverse=True)  # guided: never a larger chunk later
     if n:
-        assert sizes[0] == max(1, min(64, n // (4 * workers)))
+        assert sizes[0] == max(1, min(most, n // (per * workers)))
         # the tail: the last rows one a chunk, so no worker waits on a long last chunk
-        tail = min(n, 4 * workers - 1)
+        tail = min(n, per * workers - 1)
         assert sizes[-tail:] == [1] * tail
     if n == 1000 and workers == 2:
-        assert len(chunks) < 64  # still few submissions: ~1/20 of the rows
+        # still few submissions: ~1/20 of the rows on the pool, ~1/40 on Dask
+        assert len(chunks) < (64 if not sizing else 32)
 
 
 _FAULTS = """

@@ -27,16 +27,17 @@ log = logging.getLogger(__name__)
 ResultChunk = list[dict[str, Any]]
 
 
-def chunked(rows: Sequence[Row], workers: int, *, most: int = 64) -> list[list[Row]]:
-    """The rows in consecutive chunks, in order, each of ⌊remaining/(4·workers)⌋ rows
-    (1 to ``most``): guided self-scheduling. The first chunks are large enough to amortise
-    a submission (a ten-second run is ~5 ms in the native loop; a pool submission ~0.1 ms,
-    a Dask task ~1-2 ms of the scheduler's and the worker's), the sizes shrink as the rows
-    run out and the last 4·workers − 1 rows go one a chunk, so no worker is left running a
-    long last chunk while the others wait (with equal chunks of len/(16·workers) that tail
-    was up to a whole chunk, ~0.15 s of a 1000-run sweep on two workers); ``most`` keeps
-    progress and an interrupted sweep's saved rows fine-grained."""
-    per = 4 * max(1, workers)
+def chunked(rows: Sequence[Row], workers: int, *, per_worker: int = 4,
+            most: int = 64) -> list[list[Row]]:
+    """The rows in consecutive chunks, in order, each of ⌊remaining/(per_worker·workers)⌋
+    rows (1 to ``most``): guided self-scheduling. The first chunks are large enough to
+    amortise a submission (a ten-second run is ~5 ms in the native loop; a pool submission
+    ~0.1 ms), the sizes shrink as the rows run out and the last per_worker·workers − 1
+    rows go one a chunk, so no worker is left running a long last chunk while the others
+    wait (with equal chunks of len/(16·workers) that tail was up to a whole chunk, ~0.15 s
+    of a 1000-run sweep on two workers); ``most`` keeps progress and an interrupted
+    sweep's saved rows fine-grained. A Dask task costs far more: :data:`DASK_CHUNKS`."""
+    per = per_worker * max(1, workers)
     out: list[list[Row]] = []
     i, n = 0, len(rows)
     while i < n:
@@ -44,6 +45,18 @@ def chunked(rows: Sequence[Row], workers: int, *, most: int = 64) -> list[list[R
         out.append(list(rows[i:i + size]))
         i += size
     return out
+
+
+#: :func:`chunked`'s sizing on a Dask cluster: ⌊remaining/(2·workers)⌋ rows, up to 256 (a
+#: chunk ≤ ~1.3 s of native-loop runs). Each Dask task costs ~2 ms of CPU in the client
+#: and the scheduler (and on a LocalCluster its nannies) — the process that, on a machine
+#: of as many cores as workers, competes with the workers for them; the pool's sizing
+#: (4·workers, up to 64: 51 tasks for 1000 runs on 2 workers, 26 on 1) made the 2-worker
+#: sweep pay twice the 1-worker sweep's overhead. Measured (``benchmarks/sweep.py``, 1000
+#: runs, 2 cores, quiet): 2 vs 1 worker 1.77-1.84 with the pool's sizing, 1.82-1.94 with
+#: this (25 and 13 tasks); ⌊remaining/workers⌋ (12 tasks on 1) gave 1.75-1.83 (its last
+#: chunks too long: a worker waits).
+DASK_CHUNKS: dict[str, int] = {"per_worker": 2, "most": 256}
 
 
 def default_workers() -> int:

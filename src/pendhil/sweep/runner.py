@@ -15,6 +15,7 @@ from ..log.record.sigterm import SigtermAsInterrupt
 from ..names import slug
 from .columns import metric_keys
 from .executors import (
+    DASK_CHUNKS,
     chunked,
     connect_dask,
     dask_results,
@@ -201,7 +202,8 @@ def _run_locked(spec: SweepSpec, out_dir: Path, path: Path, all_rows: list[Row],
         raise
     if on_start is not None:
         on_start(len(todo))
-    chunks = chunked(todo, max(1, n_workers) if client is None else dask_workers(client))
+    chunks = (chunked(todo, max(1, n_workers)) if client is None
+              else chunked(todo, dask_workers(client), **DASK_CHUNKS))
     sigterm = SigtermAsInterrupt()  # SIGTERM ends the sweep as Ctrl-C does
     sigterm.install()
     t0 = time.perf_counter()
