@@ -287,27 +287,42 @@ def test_a_kill_while_ticks_are_written_loses_less_than_half_a_second(
 
 
 def test_an_interrupt_waits_until_the_chunk_is_written(tmp_path, monkeypatch):
-    """Ctrl-C arriving while a chunk is being written is raised once it is complete; the
-    session then closes 'interrupted' with every tick handed over before, CRCs valid."""
+    """Ctrl-C arriving while a chunk is being written is raised once it is complete, even
+    with another thread in the process that takes the signal (as OpenBLAS's do: masking
+    it in the writing thread alone let it through mid-write); the session then closes
+    'interrupted' with every tick handed over before, CRCs valid."""
+    import threading
+
     real = SessionWriter._write_chunk
     sent: list[int] = []
+    written: list[int] = []
+    bystander_stop = threading.Event()
+    bystander = threading.Thread(target=bystander_stop.wait, daemon=True)
+    bystander.start()  # the signal is not blocked in it
 
     def write_chunk(self: SessionWriter) -> None:
-        if not sent:
+        first = not sent
+        if first:
             sent.append(1)
             os.kill(os.getpid(), signal.SIGINT)  # arrives in the middle of the write
         real(self)
+        if first:
+            written.append(1)  # not reached if the interrupt cut the write short
 
     monkeypatch.setattr(SessionWriter, "_write_chunk", write_chunk)
     rec = Recorder.create(tmp_path, scenario="ctrl-c", writer="inline")
     t, parts = _columns(1000, np.random.default_rng(9))
     done = 0
-    with pytest.raises(KeyboardInterrupt) as info:
-        for a in range(0, 1000, 100):
-            rec.tick_rows(TICK_KEYS, t[a:a + 100], {k: tuple(c[a:a + 100] for c in v)
-                                                    for k, v in parts.items()})
-            done = a + 100
-    assert sent and done < 1000
+    try:
+        with pytest.raises(KeyboardInterrupt) as info:
+            for a in range(0, 1000, 100):
+                rec.tick_rows(TICK_KEYS, t[a:a + 100], {k: tuple(c[a:a + 100] for c in v)
+                                                        for k, v in parts.items()})
+                done = a + 100
+    finally:
+        bystander_stop.set()
+        bystander.join()
+    assert sent and written and done < 1000
     path = rec.abort(info.value)
     assert path is not None
     s = open_session(path)

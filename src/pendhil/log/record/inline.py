@@ -20,7 +20,7 @@ at most ``max_lag`` of session time, as with the writer process (measured:
 raises :class:`~pendhil.log.errors.SessionWriteError` at the next record, the file closed
 with what was saved. A session never closed is finished as ``aborted`` at interpreter exit.
 
-Ctrl-C and SIGTERM are held back (``pthread_sigmask``) while a chunk is being written, so
+Ctrl-C and SIGTERM are held back (their handlers deferred) while a chunk is being written, so
 an interrupt never leaves a chunk half-written: it is raised right after, and the
 recorder closes the session as ``interrupted`` as before.
 
@@ -66,17 +66,32 @@ _SIGNALS = {signal.SIGINT, signal.SIGTERM}
 @contextmanager
 def _signals_held(lock: threading.RLock) -> Iterator[None]:
     """The writer's ``lock`` held (one thread writes at a time), and Ctrl-C and SIGTERM
-    waiting until the block is done (then their handlers run)."""
-    mask = getattr(signal, "pthread_sigmask", None)
+    waiting until the block is done (then their handlers run).
+
+    The handlers are swapped, not the signals masked: Python runs a handler in the main
+    thread whichever thread the signal reached, so ``pthread_sigmask`` in this thread
+    alone let a KeyboardInterrupt through as soon as any other thread (OpenBLAS's) took
+    the signal — in the middle of a chunk's write. Off the main thread no handler can
+    interrupt the block; a handler not set from Python (``signal.getsignal`` gives None)
+    is left as it is."""
     with lock:
-        if mask is None:  # pragma: no cover - not POSIX
+        if threading.current_thread() is not threading.main_thread():
             yield
             return
-        old = mask(signal.SIG_BLOCK, _SIGNALS)
+        previous = [(s, signal.getsignal(s)) for s in _SIGNALS]
+        if any(h is None for _s, h in previous):  # pragma: no cover - set from C
+            yield
+            return
+        caught: list[int] = []
+        for s in _SIGNALS:
+            signal.signal(s, lambda n, _frame: caught.append(n))
         try:
             yield
         finally:
-            mask(signal.SIG_SETMASK, old)
+            for s, h in previous:
+                signal.signal(s, h)
+            for n in caught:  # now to their own handlers
+                signal.raise_signal(n)
 
 
 class InlineProducer(Producer):
