@@ -256,6 +256,33 @@ def test_git_revision_marks_a_dirty_tree(tmp_path):
     assert git_revision(tmp_path.parent / "nonexistent-dir") == ""
 
 
+def test_an_installed_package_has_no_git_revision_even_inside_a_checkout(tmp_path,
+                                                                        monkeypatch):
+    """A virtual environment inside some project's git checkout: the pendhil installed
+    there is not that project's commit, and no git is run for it."""
+    import subprocess
+
+    from pendhil.log.record import metadata
+
+    def git(*a):
+        subprocess.run(["git", *a], cwd=tmp_path, check=True, capture_output=True)
+
+    pkg = tmp_path / ".venv" / "lib" / "python3.11" / "site-packages" / "pendhil"
+    pkg.mkdir(parents=True)
+    git("init", "-q")
+    (tmp_path / "f.py").write_text("a = 1\n")
+    git("add", "f.py")
+    git("-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qm", "x")
+    assert len(metadata.git_revision(tmp_path)) == 40  # the project's own checkout
+
+    def no_git(*a, **k):
+        raise AssertionError("git started for an installed package")
+
+    monkeypatch.setattr(metadata.subprocess, "Popen", no_git)
+    metadata.prefetch_git_revision(pkg)
+    assert metadata.git_revision(pkg) == ""
+
+
 def test_run_consumer_polls_between_partial_drains(monkeypatch) -> None:
     """A drain that finds only a few slots (the HIL loop records every ms) is followed by
     a ``poll`` sleep: the writer takes batches instead of draining back to back (a busy

@@ -35,11 +35,22 @@ def _package_dir(where: str | os.PathLike[str] | None) -> Path:
     return Path(where) if where is not None else Path(__file__).resolve().parents[2]
 
 
+def installed(package_dir: Path) -> bool:
+    """True when ``package_dir`` lies in an installed environment's ``site-packages`` (or
+    Debian's ``dist-packages``): an installed pendhil has no git revision of its own —
+    a virtual environment inside some project's checkout would otherwise be given that
+    project's commit (and ``-dirty`` state) as pendhil's."""
+    return any(part in ("site-packages", "dist-packages") for part in package_dir.parts)
+
+
 def prefetch_git_revision(where: str | os.PathLike[str] | None = None) -> None:
     """Start the git query of :func:`git_revision` now, in a child process, so that a
     session created later takes its answer without waiting for it (a co-simulation
-    prepares its run meanwhile: the query took 3–9 ms of wall time)."""
+    prepares its run meanwhile: the query took 3–9 ms of wall time). Nothing for an
+    installed package (:func:`installed`)."""
     here = _package_dir(where)
+    if installed(here):
+        return
     if here not in _PENDING:
         try:
             _PENDING[here] = subprocess.Popen(_GIT_STATUS, cwd=here, text=True,
@@ -53,8 +64,11 @@ def git_revision(where: str | os.PathLike[str] | None = None) -> str:
     """The git revision of pendhil's source tree ("" when not a git checkout), with
     ``-dirty`` appended when files under the package directory (``where``, default the
     installed ``pendhil`` package) differ from that commit (``git status --porcelain``);
-    the answer of a :func:`prefetch_git_revision` for it, if one was started."""
+    the answer of a :func:`prefetch_git_revision` for it, if one was started; "" for an
+    installed package (:func:`installed`: it is not a checkout, whatever encloses it)."""
     here = _package_dir(where)
+    if installed(here):
+        return ""
     prefetch_git_revision(here)
     proc = _PENDING.pop(here, None)
     if proc is None:  # git cannot be started
