@@ -38,6 +38,7 @@ def test_unknown_value_is_a_usage_error(capsys):
 # ---- conventions: version, quiet, completion, actions -------------------------------------
 import os  # noqa: E402
 import subprocess  # noqa: E402
+import sys  # noqa: E402
 from importlib import resources  # noqa: E402
 from pathlib import Path  # noqa: E402
 
@@ -128,3 +129,33 @@ def test_shell_completion_completes_commands_and_options(tmp_path):
         assert r.returncode == 0, r.stderr
         got = [w.strip() for w in out.read_text().split("\n")]
         assert want in got, (line, got)
+
+
+@pytest.mark.parametrize("user", [None, "2"])
+def test_a_command_runs_blas_on_one_thread_unless_the_user_chose(user):
+    """``pendhil`` sets OPENBLAS_NUM_THREADS=1 before numpy starts (its threads cost every
+    command ~0.1 s of CPU for matrices OpenBLAS never splits); a value the user set stays,
+    and a program that imported numpy first keeps its threads."""
+    code = ("import os, sys\n"
+            "from pendhil.cli import main\n"
+            "main(['sim', '--list'])\n"
+            "import numpy as np\n"
+            "np.linalg.solve(np.eye(3), np.ones(3))\n"
+            "print(os.environ.get('OPENBLAS_NUM_THREADS'), len(os.listdir('/proc/self/task')))\n")
+    env = cli_env()
+    env.pop("OPENBLAS_NUM_THREADS", None)
+    if user is not None:
+        env["OPENBLAS_NUM_THREADS"] = user
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                       env=env, timeout=120)
+    assert r.returncode == 0, r.stderr
+    value, threads = r.stdout.split()[-2:]
+    assert value == (user or "1")
+    if user is None and os.path.isdir("/proc/self/task"):
+        assert threads == "1"  # no BLAS threads beside the main one
+    first = subprocess.run([sys.executable, "-c", "import numpy, os\n"
+                            "from pendhil.cli import _single_threaded_blas\n"
+                            "_single_threaded_blas()\n"
+                            "print(os.environ.get('OPENBLAS_NUM_THREADS'))"],
+                           capture_output=True, text=True, env=env, timeout=120)
+    assert first.stdout.strip() == (user or "None")

@@ -299,8 +299,27 @@ def _ascii_safe_streams() -> None:
             pass
 
 
+#: what BLAS threads cost a ``pendhil`` command that starts numpy: OpenBLAS starts one
+#: thread per core at import and they spin after each call, ~0.1 s of CPU and 10-15 ms of
+#: wall time per command on this project's 2-core machine (``pendhil sim --no-log
+#: --no-plot``: 0.15 s wall / 0.24 s CPU against 0.14 s / 0.13 s), for matrices of at most
+#: a dozen rows, which OpenBLAS never splits across threads anyway; sweep workers are one
+#: per core already. A value the user set is kept.
+BLAS_THREADS = {"OPENBLAS_NUM_THREADS": "1"}
+
+
+def _single_threaded_blas() -> None:
+    """:data:`BLAS_THREADS` as the environment's defaults, if numpy is not imported yet
+    (then they could not take effect; and a program that imports pendhil.cli keeps its
+    own)."""
+    if "numpy" not in sys.modules:
+        for k, v in BLAS_THREADS.items():
+            os.environ.setdefault(k, v)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit status (0 ok, 1 failed check, 2 error)."""
+    _single_threaded_blas()
     _ascii_safe_streams()
     args_list = _join_negative_values(list(sys.argv[1:] if argv is None else argv))
     parser = _build_parser(args_list or _completion_words())
