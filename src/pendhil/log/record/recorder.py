@@ -141,6 +141,31 @@ def _check_options(clock: str, writer: str, on_full: str | None) -> None:
                             "clock only (it never drops: a real-time loop would stall)")
 
 
+class _FirstCall:
+    """A virtual-clock recorder's topic method ``key`` until its first call, which
+    generates it (:meth:`Recorder._make_writers`) and records through it; its signature
+    is the declared method's (:class:`~pendhil.log.record.methods.TopicMethods`), as the
+    generated one's is."""
+
+    __slots__ = ("_key", "_rec")
+
+    def __init__(self, rec: Recorder, key: str) -> None:
+        self._rec, self._key = rec, key
+
+    def __call__(self, *args: Any) -> None:
+        rec, key = self._rec, self._key
+        if getattr(rec, key) is self:
+            rec._make_writers((key,))
+        getattr(rec, key)(*args)
+
+    @property
+    def __signature__(self) -> Any:
+        import inspect
+
+        sig = inspect.signature(getattr(TopicMethods, self._key))
+        return sig.replace(parameters=list(sig.parameters.values())[1:])
+
+
 class Recorder(TopicMethods):
     """Records one session; build it with :meth:`create`. Thread-safe hot path; a context
     manager (closes ``ok``, or :meth:`abort` with the exception that ended the block)."""
@@ -183,14 +208,26 @@ class Recorder(TopicMethods):
             Producer(buf, nslots, wait=wait, alive=self._host.alive,
                      on_writer_failed=self._writer_failed)
         self._tick_writers: dict[tuple[str, ...], Any] = {}
-        # the typed methods' own parameters, so each closure has its exact signature
-        params = [", ".join(METHOD_PARAMS[spec.key]) for spec in RECORDED]
-        fns = self._producer.writers_for([(k, p, VALUES.get(spec.key, p))
-                                          for k, (spec, p) in enumerate(zip(RECORDED, params,
-                                                                            strict=True))])
-        for spec, fn in zip(RECORDED, fns, strict=True):
-            setattr(self, spec.key, fn)
+        # a virtual-clock session's topic methods are generated on their first call, each
+        # alone (the seven in one compile took ~0.4 ms of a session's start, and a native
+        # co-simulation records in bulk: it calls one); a real-time loop's all now, in one
+        # compile, so that no tick pays for one
+        if clock == "wall":
+            self._make_writers(tuple(spec.key for spec in RECORDED))
+        else:
+            for spec in RECORDED:
+                setattr(self, spec.key, _FirstCall(self, spec.key))
         self._sigterm.install()
+
+    def _make_writers(self, keys: tuple[str, ...]) -> None:
+        """The typed topic methods ``keys`` as the ring's closures, each with its method's
+        exact signature (:meth:`~pendhil.log.record.ring.Producer.writers_for`)."""
+        specs = [(k, spec) for k, spec in enumerate(RECORDED) if spec.key in keys]
+        fns = self._producer.writers_for([
+            (k, p, VALUES.get(spec.key, p))
+            for k, spec in specs for p in (", ".join(METHOD_PARAMS[spec.key]),)])
+        for (_k, spec), fn in zip(specs, fns, strict=True):
+            setattr(self, spec.key, fn)
 
     def _start(self, cfg: WriterConfig) -> Any:
         """Start the writer host; a process that cannot start falls back to a thread."""
