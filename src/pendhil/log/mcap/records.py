@@ -364,9 +364,11 @@ def summary_bytes(summary_start: int, parts: SummaryParts) -> bytes:
 
 def chunk_record(records: bytes, index: dict[int, tuple[np.ndarray, np.ndarray]],
                 compress: Callable[[bytes], tuple[str, bytes]], at: int
-                ) -> tuple[bytes, ChunkIndex]:
+                ) -> tuple[tuple[bytes, bytes, bytes], ChunkIndex]:
     """A chunk record of the message ``records`` (with their CRC) followed by its message
-    index records, to be written at file offset ``at``; and its chunk index.
+    index records, to be written at file offset ``at`` — as three pieces written in order
+    (the chunk record's head, its compressed records, the message indexes: no copy of
+    the compressed bytes to join them) —; and its chunk index.
 
     ``index``: per channel, (log times, offsets in ``records``) sorted by log time;
     ``compress(records)`` gives (compression name, compressed bytes).
@@ -377,16 +379,16 @@ def chunk_record(records: bytes, index: dict[int, tuple[np.ndarray, np.ndarray]]
     comp = compression.encode()
     body = (struct.pack("<QQQI", t0, t1, len(records), zlib.crc32(records))
             + struct.pack("<I", len(comp)) + comp + struct.pack("<Q", len(data)))
-    chunk = struct.pack("<BQ", OP_CHUNK, len(body) + len(data)) + body + data
-    idx_start = at + len(chunk)
-    offsets, pos = {}, idx_start
+    head = struct.pack("<BQ", OP_CHUNK, len(body) + len(data)) + body
+    chunk_length = len(head) + len(data)
+    offsets, pos = {}, at + chunk_length
     for ch, ln in zip(sorted(index), message_index_lengths(index), strict=True):
         offsets[ch] = pos
         pos += ln
     indexes = message_index_bytes(index)
-    return chunk + indexes, ChunkIndex(
+    return (head, data, indexes), ChunkIndex(
         message_start_time=t0, message_end_time=t1, chunk_start_offset=at,
-        chunk_length=len(chunk), message_index_offsets=offsets,
+        chunk_length=chunk_length, message_index_offsets=offsets,
         message_index_length=len(indexes), compression=compression,
         compressed_size=len(data), uncompressed_size=len(records))
 

@@ -66,6 +66,7 @@ class ChunkFile:
         self.last_t = 0.0  # session time (s) of the newest record
         self._chunk_t0 = 0.0  # session time (s) when the open chunk began
         self._persisted_t = 0.0
+        self._held: list[bytes] | None = None  # records collected by _hold
         # unbuffered: each write is one system call, and a failed one leaves nothing
         # queued in a buffer that a later flush would retry
         self.stream = open(self.part, "r+b", buffering=0)  # noqa: SIM115
@@ -74,14 +75,46 @@ class ChunkFile:
         self.stream.truncate(0)
 
     def _write(self, data: bytes) -> None:
-        view = memoryview(data)
-        while view:  # a raw write may take part of it (a disk filling up)
-            n = self.stream.write(view)
-            if not n:
-                raise OSError(28, os.strerror(28))  # pragma: no cover - write returned 0
-            view = view[n:]
-        self.pos += len(data)
-        self._crc = zlib.crc32(data, self._crc)
+        if self._held is not None:  # (:meth:`_hold`)
+            self._held.append(data)
+            self.pos += len(data)
+            self._crc = zlib.crc32(data, self._crc)
+            return
+        self._write_pieces((data,))
+
+    def _hold(self) -> None:
+        """Collect the records written from now on (their offsets as if written) until
+        :meth:`_release` writes them in one system call: the file's head, its end."""
+        self._held = []
+
+    def _release(self) -> None:
+        """Write what :meth:`_hold` collected (raises OSError as :meth:`_write` does; the
+        caller cuts the file back, which also sets ``pos`` and the CRC)."""
+        held, self._held = self._held, None
+        if held:
+            self._put(tuple(held))
+
+    def _write_pieces(self, pieces: tuple[bytes, ...]) -> None:
+        """``pieces`` one after the other, in one system call where the OS takes them
+        whole (``os.writev``)."""
+        self._put(pieces)
+        self.pos += sum(len(p) for p in pieces)
+        for p in pieces:
+            self._crc = zlib.crc32(p, self._crc)
+
+    def _put(self, pieces: tuple[bytes, ...]) -> None:
+        """Write ``pieces`` to the stream (nothing counted): ``os.writev``, what a partial
+        write left as :meth:`_write` writes it; raises OSError."""
+        writev = getattr(os, "writev", None)
+        n = writev(self.stream.fileno(), pieces) if writev is not None else 0
+        total = sum(len(p) for p in pieces)
+        if n < total:  # a disk filling up (or no writev): the rest as it takes it
+            view = memoryview(b"".join(pieces) if len(pieces) > 1 else pieces[0])[n:]
+            while view:
+                k = self.stream.write(view)
+                if not k:
+                    raise OSError(28, os.strerror(28))  # pragma: no cover - wrote nothing
+                view = view[k:]
 
     def _metadata(self, name: str, record: dict[str, str]) -> None:
         off = self.pos
@@ -165,9 +198,9 @@ class ChunkFile:
                 order = np.argsort(lt, kind="stable")
                 lt, offs = lt[order], offs[order]
             index[ch] = (lt, offs)
-        data, chunk_index = chunk_record(b"".join(self._parts), index, self._compressor,
-                                         self.pos)
-        self._write(data)
+        record, chunk_index = chunk_record(b"".join(self._parts), index, self._compressor,
+                                           self.pos)
+        self._write_pieces(record)
         self.summary.chunk_indexes.append(chunk_index)
         for ch, (lt, _offs) in index.items():  # counted once the chunk is written
             self.summary.add_sorted(ch, len(lt), int(lt[0]), int(lt[-1]))

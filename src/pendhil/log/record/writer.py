@@ -119,6 +119,7 @@ class SessionWriter(ChunkFile):
                 from None
 
     def _head(self, cfg: WriterConfig) -> None:
+        self._hold()  # the head's records in one write
         self._write(MAGIC + record_bytes(Header(profile=PROFILE, library=LIBRARY)))
         for name, record in cfg.metadata.items():
             self._metadata(name, dict(record))
@@ -164,6 +165,7 @@ class SessionWriter(ChunkFile):
         self._steps = {k: StepHold() for k in _STEP_INDEXES}
         self.counts: Counter[str] = Counter()
         self.close_request: dict[str, Any] | None = None
+        self._release()
         self._flush_chunk()
         self._good = self.pos
 
@@ -386,6 +388,7 @@ class SessionWriter(ChunkFile):
             self.stream.close()
 
     def _write_end(self, status: str, counts: dict[str, Any], dropped: int) -> None:
+        self._hold()  # the end, DataEnd and the summary in one write
         if self.error is not None:
             status = "error"
             counts = {**counts, "reason": self._error_text(), "records_lost": self.lost}
@@ -402,6 +405,7 @@ class SessionWriter(ChunkFile):
         crc = self._crc
         self._write(record_bytes(DataEnd(data_section_crc=crc)))
         self._write(summary_bytes(self.pos, self.summary))
+        self._release()
         if self.fsync:
             os.fsync(self.stream.fileno())
 
