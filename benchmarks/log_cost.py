@@ -45,10 +45,14 @@ co-simulation records through the inline writer (``pendhil.log.record.inline``: 
 writer process; the native loop hands its ticks to ``Recorder.tick_rows`` in bulk; issue
 19's bound: ≤ 10 %). ``--against DIR`` runs another checkout's tree (e.g. a ``git
 archive`` of main) in the same loop, alternating with this one: before and after in ONE
-run. Each tree's command must import its own ``src/`` (checked: an editable install of
-another tree in the interpreter takes ``pendhil`` from there whatever PYTHONPATH says).
+run. ``--installed`` runs the pendhil installed in this interpreter instead of this tree
+(what a user runs: no git query, which only a checkout's sessions make), ``--plot`` adds
+the default scenario with its figure (``default+figure``: the README's main job). Each
+tree's command must import its own ``src/`` (checked: an editable install of another tree
+in the interpreter takes ``pendhil`` from there whatever PYTHONPATH says).
 
     .venv/bin/python benchmarks/log_cost.py --sim --repeats 5 [--against /tmp/main-tree]
+    .venv/bin/python benchmarks/log_cost.py --sim --repeats 15 --installed --plot
 """
 
 from __future__ import annotations
@@ -252,24 +256,34 @@ ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_TOML = ROOT / "src" / "pendhil" / "scenario" / "scenarios" / "default.toml"
 
 
-def _sim_env(root: Path, pycache: Path) -> dict[str, str]:
-    """The environment of ``root``'s ``pendhil sim``: its src/ first, bytecode cached."""
-    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
-    env.update(PYTHONPATH=str(root / "src"), PYTHONPYCACHEPREFIX=str(pycache))
+def _sim_env(root: Path | None, pycache: Path) -> dict[str, str]:
+    """The environment of ``root``'s ``pendhil sim``: its src/ first, bytecode cached;
+    ``root`` None: the pendhil installed in this interpreter (as a user runs it; checked:
+    from a site-packages)."""
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("PYTHONDONTWRITEBYTECODE", "PYTHONPATH")}
+    env.update(PYTHONPYCACHEPREFIX=str(pycache))
+    if root is not None:
+        env.update(PYTHONPATH=str(root / "src"))
     where = subprocess.run([sys.executable, "-c", "import pendhil; print(pendhil.__file__)"],
                            env=env, capture_output=True, text=True, check=True).stdout
+    if root is None:
+        if "site-packages" not in Path(where.strip()).parts:
+            raise SystemExit(f"log_cost: --installed, but this interpreter imports pendhil "
+                             f"from {where.strip()}, not an installed package")
+        return env
     if not Path(where.strip()).resolve().is_relative_to((root / "src").resolve()):
         raise SystemExit(f"log_cost: with PYTHONPATH={root / 'src'} this interpreter imports "
                          f"pendhil from {where.strip()} (an editable install?), not {root}")
     return env
 
 
-def _sim_wall(scenario: Path, out: Path, record: bool, env: dict[str, str]
-              ) -> tuple[float, float]:
+def _sim_wall(scenario: Path, out: Path, record: bool, env: dict[str, str],
+              plot: bool = False) -> tuple[float, float]:
     """Wall time and CPU time (s; user + system of the command and its writer process, if
-    any) of one ``pendhil sim`` command on ``scenario``."""
+    any) of one ``pendhil sim`` command on ``scenario`` (``--no-plot`` unless ``plot``)."""
     cmd = [sys.executable, "-m", "pendhil", "sim", "--scenario", str(scenario), "--out",
-           str(out), "--no-plot", *([] if record else ["--no-log"])]
+           str(out), *([] if plot else ["--no-plot"]), *([] if record else ["--no-log"])]
     r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, env=env)
@@ -278,25 +292,32 @@ def _sim_wall(scenario: Path, out: Path, record: bool, env: dict[str, str]
     return wall, (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
 
 
-def sim_cost(repeats: int, tmp: Path, against: Path | None = None) -> dict[str, Any]:
-    """Median wall and CPU times of ``pendhil sim`` recorded and not, default scenario and
-    60 s, for this tree (``now``) and, with ``against``, that one (``against``) in the same
-    loop."""
+def sim_cost(repeats: int, tmp: Path, against: Path | None = None,
+             installed: bool = False, plot: bool = False) -> dict[str, Any]:
+    """Median wall and CPU times of ``pendhil sim --no-plot`` recorded and not, default
+    scenario and 60 s, for this tree (``now``; ``installed``: the pendhil installed in
+    this interpreter) and, with ``against``, that one (``against``) in the same loop;
+    ``plot``: also the default scenario with its figure (``default+figure``: the README's
+    main job)."""
     long = tmp / "sixty.toml"
     long.write_text("\n".join("duration = 60.0" if ln.startswith("duration =") else ln
                               for ln in DEFAULT_TOML.read_text().splitlines()) + "\n")
-    trees = {"now": ROOT, **({"against": against.resolve()} if against else {})}
+    trees: dict[str, Path | None] = {"now": None if installed else ROOT,
+                                     **({"against": against.resolve()} if against else {})}
     envs = {name: _sim_env(root, tmp / f"pycache-{name}") for name, root in trees.items()}
-    out: dict[str, Any] = {"loadavg_before": list(os.getloadavg())}
-    for name, scenario in (("default", DEFAULT_TOML), ("60s", long)):
+    out: dict[str, Any] = {"loadavg_before": list(os.getloadavg()), "installed": installed}
+    cases = [("default", DEFAULT_TOML, False), ("60s", long, False)]
+    if plot:
+        cases.insert(1, ("default+figure", DEFAULT_TOML, True))
+    for name, scenario, figure in cases:
         walls = {(tree, rec): [] for tree in trees for rec in (True, False)}
         cpus: dict[tuple[str, bool], list[float]] = {k: [] for k in walls}
         for tree in trees:  # the FMU build, the caches and the bytecode, not timed
-            _sim_wall(scenario, tmp / "warm", True, envs[tree])
+            _sim_wall(scenario, tmp / "warm", True, envs[tree], figure)
         for _ in range(repeats):
             for tree in trees:
                 for record in (False, True):
-                    wall, cpu = _sim_wall(scenario, tmp / name, record, envs[tree])
+                    wall, cpu = _sim_wall(scenario, tmp / name, record, envs[tree], figure)
                     walls[(tree, record)].append(wall)
                     cpus[(tree, record)].append(cpu)
         for tree in trees:
@@ -310,7 +331,8 @@ def sim_cost(repeats: int, tmp: Path, against: Path | None = None) -> dict[str, 
                         "recorded_all_s": walls[(tree, True)],
                         "unrecorded_all_s": walls[(tree, False)],
                         "recorded_cpu_s": crec, "unrecorded_cpu_s": cplain,
-                        "cpu_overhead": crec / cplain - 1.0, "tree": str(trees[tree])}
+                        "cpu_overhead": crec / cplain - 1.0,
+                        "tree": str(trees[tree] or "installed")}
     out["loadavg_after"] = list(os.getloadavg())
     return out
 
@@ -339,11 +361,17 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repeats", type=int, default=3, help="--sim: runs of each (3)")
     ap.add_argument("--against", type=Path, default=None, metavar="DIR",
                     help="--sim: also run the checkout in DIR (its src/), alternating")
+    ap.add_argument("--installed", action="store_true",
+                    help="--sim: run the pendhil installed in this interpreter (as a user "
+                    "runs it), not this tree's src/")
+    ap.add_argument("--plot", action="store_true",
+                    help="--sim: also the default scenario with its figure (the README's "
+                    "main job)")
     args = ap.parse_args(argv)
     if args.sim:
         tmp = Path(tempfile.mkdtemp(prefix="pendhil-simcost-"))
         try:
-            res = sim_cost(args.repeats, tmp, args.against)
+            res = sim_cost(args.repeats, tmp, args.against, args.installed, args.plot)
         finally:
             shutil.rmtree(tmp, ignore_errors=True)
         if args.json:
