@@ -123,15 +123,23 @@ def _ecos(ssp: Path, steps: int) -> Callable[[], float]:
     from pendhil.export.ssp import PARAMETER_SET
 
     def once() -> float:
-        sim = EcosSimulation(ssp_path=str(ssp), step_size=1e-3)
-        try:
-            sim.init(parameter_set=PARAMETER_SET)
-            t0 = time.perf_counter()
-            sim.step(steps)
-            dt = time.perf_counter() - t0
-            sim.terminate()
-        finally:
-            sim.free()
+        # Ecos unpacks the SSP into $TMPDIR/ecos_ssp_<uuid> and never removes it
+        before = os.environ.get("TMPDIR")
+        with tempfile.TemporaryDirectory(prefix="pendhil-ecos-") as scratch:
+            os.environ["TMPDIR"] = scratch
+            sim = EcosSimulation(ssp_path=str(ssp), step_size=1e-3)
+            try:
+                sim.init(parameter_set=PARAMETER_SET)
+                t0 = time.perf_counter()
+                sim.step(steps)
+                dt = time.perf_counter() - t0
+                sim.terminate()
+            finally:
+                sim.free()
+                if before is None:
+                    os.environ.pop("TMPDIR", None)
+                else:
+                    os.environ["TMPDIR"] = before
         return dt / steps * 1e6
     return once
 

@@ -36,6 +36,7 @@ import zipfile
 import pytest
 from official_schemas import assert_ssp_valid
 
+from helpers.ecos import ecos_scratch
 from pendhil.cosim.plant import FmuPlant
 from pendhil.cosim.rig import WireSensors
 from pendhil.export import start_values
@@ -135,17 +136,18 @@ def _ecos_run(ssp: str, ts: float, n: int) -> list[tuple[float, float, float]]:
         from ecospy import EcosSimulation
     except (ImportError, OSError) as exc:  # OSError: libtbb12 missing
         pytest.skip(f"ecospy unavailable: {exc}")
-    sim = EcosSimulation(ssp_path=ssp, step_size=ts)
-    try:
-        sim.init(parameter_set=PARAMETER_SET)
-        out = []
-        for _ in range(n):
-            sim.step()
-            out.append((sim.get_real("plant::theta"), sim.get_real("plant::x"),
-                        sim.get_real("controller::u")))
-        sim.terminate()
-    finally:
-        sim.free()
+    with ecos_scratch():
+        sim = EcosSimulation(ssp_path=ssp, step_size=ts)
+        try:
+            sim.init(parameter_set=PARAMETER_SET)
+            out = []
+            for _ in range(n):
+                sim.step()
+                out.append((sim.get_real("plant::theta"), sim.get_real("plant::x"),
+                            sim.get_real("controller::u")))
+            sim.terminate()
+        finally:
+            sim.free()
     return out
 
 
