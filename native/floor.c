@@ -16,7 +16,7 @@
 #include <string.h>
 #include <time.h>
 
-#include "../fmu/include/fmi2Functions.h"
+#include "fmi2Functions.h" /* fmu/include/ (CMakeLists.txt) */
 
 typedef struct {
     void *lib;
