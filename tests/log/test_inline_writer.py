@@ -356,3 +356,16 @@ def test_a_session_never_closed_is_finished_at_exit(tmp_path):
     assert s.complete and s.status == "aborted"
     assert "without close()" in s.end["counts"]["reason"]
     assert len(s.topic("controller")) == 1000 and len(s.events()) == 1
+
+
+def test_the_signal_handlers_are_back_after_the_session(tmp_path):
+    """The inline writer stands in for the Ctrl-C and SIGTERM handlers while a session
+    writes (to hold them back during a chunk's write) and puts back what was there."""
+    before = (signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM))
+    rec = Recorder.create(tmp_path, scenario="handlers", writer="inline")
+    t, parts = _columns(1000, np.random.default_rng(3))
+    rec.tick_rows(TICK_KEYS, t, parts)  # chunks written: the handlers stood in
+    during = signal.getsignal(signal.SIGINT)
+    rec.close()
+    assert during is not before[0]
+    assert (signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)) == before

@@ -63,35 +63,79 @@ _STEP_KEYS = frozenset(spec.key for spec in RECORDED if spec.steps)
 _SIGNALS = {signal.SIGINT, signal.SIGTERM}
 
 
-@contextmanager
-def _signals_held(lock: threading.RLock) -> Iterator[None]:
-    """The writer's ``lock`` held (one thread writes at a time), and Ctrl-C and SIGTERM
-    waiting until the block is done (then their handlers run).
+class _SignalGate:
+    """Ctrl-C and SIGTERM held back while a chunk is written, then handed to the handlers
+    they would have reached (see :meth:`held`).
 
-    The handlers are swapped, not the signals masked: Python runs a handler in the main
-    thread whichever thread the signal reached, so ``pthread_sigmask`` in this thread
-    alone let a KeyboardInterrupt through as soon as any other thread (OpenBLAS's) took
-    the signal — in the middle of a chunk's write. Off the main thread no handler can
-    interrupt the block; a handler not set from Python (``signal.getsignal`` gives None)
-    is left as it is."""
-    with lock:
-        if threading.current_thread() is not threading.main_thread():
-            yield
-            return
-        previous = [(s, signal.getsignal(s)) for s in _SIGNALS]
-        if any(h is None for _s, h in previous):  # pragma: no cover - set from C
-            yield
-            return
-        caught: list[int] = []
-        for s in _SIGNALS:
-            signal.signal(s, lambda n, _frame: caught.append(n))
-        try:
-            yield
-        finally:
-            for s, h in previous:
-                signal.signal(s, h)
-            for n in caught:  # now to their own handlers
-                signal.raise_signal(n)
+    It stands in for those handlers from the first hold on (installed then, in the main
+    thread, over whatever the recorder and the program set up by then) until
+    :meth:`remove`; a handler set meanwhile by someone else replaces it and is left alone.
+    Not the signals masked: Python runs a handler in the main thread whichever thread the
+    signal reached, so ``pthread_sigmask`` in the writing thread alone let a
+    KeyboardInterrupt through as soon as any other thread (OpenBLAS's) took the signal —
+    in the middle of a chunk's write. Not the handlers swapped at every hold either: that
+    took ~1.2 ms of a default co-simulation's recording (34 chunks)."""
+
+    def __init__(self) -> None:
+        self.holding = False
+        self._caught: list[int] = []
+        self._saved: dict[int, Any] = {}
+        self._handler = self._on_signal  # one bound method: what is installed
+        self._state = "new"  # "new", "on" (installed), "off" (cannot or removed)
+
+    def _on_signal(self, signum: int, frame: Any) -> None:
+        if self.holding:
+            self._caught.append(signum)
+        else:
+            self._forward(signum, frame)
+
+    def _forward(self, signum: int, frame: Any) -> None:
+        """What the signal would have done without the gate."""
+        prev = self._saved.get(signum, signal.SIG_DFL)
+        if callable(prev):
+            prev(signum, frame)
+        elif prev == signal.SIG_DFL:  # the default action (SIGTERM: the process ends)
+            signal.signal(signum, signal.SIG_DFL)
+            signal.raise_signal(signum)
+
+    def _install(self) -> bool:
+        if self._state == "new":
+            self._state = "off"
+            if threading.current_thread() is not threading.main_thread():
+                return False  # no handler can interrupt this thread
+            saved: dict[int, Any] = {int(s): signal.getsignal(s) for s in _SIGNALS}
+            if any(h is None for h in saved.values()):  # pragma: no cover - set from C
+                return False
+            self._saved = saved
+            for s in _SIGNALS:
+                signal.signal(s, self._handler)
+            self._state = "on"
+        return self._state == "on"
+
+    @contextmanager
+    def held(self, lock: threading.RLock) -> Iterator[None]:
+        """``lock`` held (one thread writes at a time), and Ctrl-C and SIGTERM waiting
+        until the block is done (then they reach their handlers)."""
+        with lock:
+            if not self._install() or self.holding:
+                yield
+                return
+            self.holding = True
+            try:
+                yield
+            finally:
+                self.holding = False
+                caught, self._caught = self._caught, []
+                for n in caught:
+                    self._forward(n, None)
+
+    def remove(self) -> None:
+        """The handlers back as they were (where the gate still stands in for them)."""
+        if self._state == "on" and threading.current_thread() is threading.main_thread():
+            for s, prev in self._saved.items():
+                if signal.getsignal(s) == self._handler:
+                    signal.signal(s, prev)
+        self._state = "off"
 
 
 class InlineProducer(Producer):
@@ -168,6 +212,7 @@ class InlineHost:
         self._producer: InlineProducer | None = None
         #: one thread writes at a time (several may record: the ring takes their records)
         self._lock = threading.RLock()
+        self._gate = _SignalGate()
 
     def start(self, cfg: WriterConfig) -> Any:
         """Write the file's head (raises SessionWriteError); the ring's buffer."""
@@ -211,7 +256,7 @@ class InlineHost:
             while a < n:
                 a = w.put_ticks(keys, t, parts, a)
                 if w.chunk_due:
-                    with _signals_held(self._lock):
+                    with self._gate.held(self._lock):
                         w.flush()
                         self._published(c, w)
 
@@ -229,7 +274,7 @@ class InlineHost:
         c, w = self._consumer, self._writer
         if c is None or w is None or c.buf is None:
             return
-        with _signals_held(self._lock):
+        with self._gate.held(self._lock):
             while c.drain(c.nslots):
                 pass
             if flush:
@@ -246,13 +291,16 @@ class InlineHost:
         assert self._writer is not None
         if self._report is None:
             w = self._writer
-            with _signals_held(self._lock):
-                self.serve()
-                req = w.close_request or {"status": "aborted",
-                                          "counts": {"reason": "closed without its record"}}
-                self._report = WriterReport.from_json(w.finish(
-                    req.get("status", "ok"), req.get("counts", {}),
-                    int(req.get("dropped", 0))))
+            try:
+                with self._gate.held(self._lock):
+                    self.serve()
+                    req = w.close_request or {
+                        "status": "aborted", "counts": {"reason": "closed without its record"}}
+                    self._report = WriterReport.from_json(w.finish(
+                        req.get("status", "ok"), req.get("counts", {}),
+                        int(req.get("dropped", 0))))
+            finally:
+                self._gate.remove()
             atexit.unregister(self._at_exit)
         return self._report
 
@@ -267,4 +315,5 @@ class InlineHost:
             self._consumer.close()
         if self._writer is not None and self._report is None:
             self._writer.stream.close()
+        self._gate.remove()
         atexit.unregister(self._at_exit)
