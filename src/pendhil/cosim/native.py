@@ -34,7 +34,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ..loop import LOOP_TICK_TOPICS, THETA_FALL, Measurement, tick_emitter
+from ..loop import THETA_FALL
 from ..stream.trace import CHUNK
 from .fmi2 import call_error, status_name
 from .native_lib import (
@@ -46,6 +46,7 @@ from .native_lib import (
     library_path,
     unsupported,
 )
+from .native_ticks import TickHandover
 from .plant import OUTPUTS
 from .rig import QuantisingSensors, WireSensors
 
@@ -59,6 +60,8 @@ _CALLS = {1: "fmi2SetReal", 2: "fmi2DoStep", 3: "fmi2GetReal", 4: "the controlle
 
 def _ptr(a: np.ndarray) -> int:
     return int(a.ctypes.data)
+
+
 
 
 class NativeRun:
@@ -265,8 +268,7 @@ class NativeRun:
         built, rec, s = session.built, session.recorder, self.s
         ts, n_max = built.ts, built.scenario.steps + 1
         trace = session.new_trace()
-        emit = tick_emitter(rec) if rec is not None else None
-        m = Measurement(0.0, 0.0, 0.0, 0.0)
+        ticks = TickHandover(rec, ts) if rec is not None else None
         status: RunStatus = "ok"
         message = ""
         run = built.run
@@ -284,36 +286,42 @@ class NativeRun:
         while True:
             size = n_max if whole else min(n_max - base, CHUNK)
             c = self._chunk(size)
-            emitted = 0
-            while True:
-                if progress is not None:  # pause every 100 steps, as the Python loop reports
-                    s.cap = min(size, ((base + s.row) // 100 + 1) * 100 - base)
-                reason = self._run(self._ref)
-                if emit is not None:
-                    stop = s.k_stop if s.k_stop >= 0 and not reported_stop else -1
-                    upto = stop - base + 1 if stop >= base else s.row
-                    self._emit(emit, m, c, base, emitted, upto)
-                    emitted = upto
-                    if stop >= 0:
-                        reported_stop = True
-                        rec.event(stop * ts, "warning", "end-stop",  # type: ignore[union-attr]
-                                  f"slider at the end stop, x = {c['outputs'][stop - base, 0]:g} m")
-                    self._emit(emit, m, c, base, emitted, s.row)
-                    emitted = s.row
-                if reason == PL_DISTURB:
-                    t = s.k * ts
-                    F_d, tau_d = s.inputs[1], s.inputs[2]
-                    rec.disturbance(t, F_d, tau_d)  # type: ignore[union-attr]
-                    if s.k > 0:
-                        rec.event(t, "info", "disturbance",  # type: ignore[union-attr]
-                                  f"F_dist={F_d:g} N, tau_dist={tau_d:g} N·m")
-                    continue
-                if reason in (PL_CHUNK, PL_ENDSTOP) and progress is not None \
-                        and (base + s.row) % 100 == 0:  # step k, k % 100 == 99, was stepped
-                    progress(100)
-                if reason == PL_ENDSTOP or (reason == PL_CHUNK and s.row < size):
-                    continue
-                break
+            if ticks is not None:
+                ticks.start(c, base)
+            try:
+                while True:
+                    cap = size
+                    if progress is not None:  # pause every 100 steps, as the Python loop reports
+                        cap = min(cap, ((base + s.row) // 100 + 1) * 100 - base)
+                    s.cap = ticks.cap(cap) if ticks is not None else cap
+                    reason = self._run(self._ref)
+                    if ticks is not None:
+                        stop = s.k_stop if s.k_stop >= 0 and not reported_stop else -1
+                        if stop >= 0:  # the ticks up to the end stop, then its event
+                            ticks.rows(stop - base + 1 if stop >= base else s.row)
+                            reported_stop = True
+                            x_stop = c["outputs"][stop - base, 0]
+                            rec.event(stop * ts, "warning", "end-stop",  # type: ignore[union-attr]
+                                      f"slider at the end stop, x = {x_stop:g} m")
+                        ticks.paused(s.row, reason == PL_CHUNK and s.row < size)
+                    if reason == PL_DISTURB:
+                        t = s.k * ts
+                        F_d, tau_d = s.inputs[1], s.inputs[2]
+                        rec.disturbance(t, F_d, tau_d)  # type: ignore[union-attr]
+                        if s.k > 0:
+                            rec.event(t, "info", "disturbance",  # type: ignore[union-attr]
+                                      f"F_dist={F_d:g} N, tau_dist={tau_d:g} N·m")
+                        continue
+                    if reason in (PL_CHUNK, PL_ENDSTOP) and progress is not None \
+                            and (base + s.row) % 100 == 0:  # step k, k % 100 == 99, was stepped
+                        progress(100)
+                    if reason == PL_ENDSTOP or (reason == PL_CHUNK and s.row < size):
+                        continue
+                    break
+            except BaseException:  # an interrupt: what was computed is recorded first
+                if ticks is not None:
+                    ticks.rows(s.row)
+                raise
             n_rows = s.row
             self._flush(trace, c, base, n_rows, ts)
             if reason == PL_CHUNK:
@@ -335,41 +343,6 @@ class NativeRun:
         loop_s = time.perf_counter() - t_loop
         self._write_back(failed=reason == PL_ERROR)
         return session.result(trace, status, message, loop_s)
-
-    def _emit(self, emit: Any, m: Measurement, c: dict[str, np.ndarray], base: int,
-              a: int, b: int) -> None:
-        """Record rows a … b−1 of the chunk: the Python loop's records of those ticks, in
-        bulk from the chunk's arrays when the recorder takes them (``tick_rows``: the same
-        slots, byte for byte), else one tick at a time."""
-        if b <= a:
-            return
-        ts = self.session.built.ts
-        bulk = getattr(self.session.recorder, "tick_rows", None)
-        if callable(bulk):
-            t = (base + np.arange(a, b, dtype=np.int64)) * ts  # = (base + a + i) * ts
-            tm = c["tm"][a:b]
-            parts = {"plant": (c["outputs"][a:b],),
-                     # its own sample time; NaN (nothing arrived yet) is the tick's
-                     "measurement": (np.where(tm == tm, tm, t), c["meas"][a:b],
-                                     c["valid"][a:b]),
-                     "controller": (c["u_req"][a:b], c["u_applied"][a:b], c["w"][a:b],
-                                    c["flags"][a:b])}
-            if "xraw" in c:
-                parts["estimate"] = (c["xraw"][a:b],)
-            bulk(tuple(k for k in LOOP_TICK_TOPICS if k in parts), t, parts)
-            return
-        outs = c["outputs"][a:b].tolist()
-        tm, meas, valid = c["tm"][a:b].tolist(), c["meas"][a:b].tolist(), c["valid"][a:b]
-        ureq, uap, w = c["u_req"][a:b].tolist(), c["u_applied"][a:b].tolist(), c["w"][a:b]
-        flags = c["flags"][a:b].tolist()
-        xraw = c["xraw"][a:b].tolist() if "xraw" in c else None
-        wl, vl = w.tolist(), valid.tolist()
-        for i in range(b - a):
-            m.t = tm[i]
-            m.x, m.theta, m.F = meas[i]
-            m.valid = bool(vl[i])
-            emit((base + a + i) * ts, tuple(outs[i]), m,
-                 None if xraw is None else xraw[i], ureq[i], uap[i], wl[i], flags[i])
 
     def _flush(self, trace: Any, c: dict[str, np.ndarray], base: int, n: int,
                ts: float) -> None:

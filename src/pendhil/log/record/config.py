@@ -30,6 +30,22 @@ WRITER_KINDS: tuple[str, ...] = get_args(WriterKind)
 ON_FULL: tuple[str, ...] = get_args(OnFull)
 
 
+def check_options(clock: str, writer: str, on_full: str | None) -> None:
+    """:class:`~pendhil.log.errors.RecorderError` naming a bad clock, writer or on_full
+    (or the inline writer asked for the wall clock or for dropping)."""
+    from ..errors import RecorderError
+
+    if clock not in CLOCKS:
+        raise RecorderError(f"clock must be 'virtual' or 'wall', not {clock!r}")
+    if writer not in WRITER_KINDS:
+        raise RecorderError(f"writer must be 'process', 'thread' or 'inline', not {writer!r}")
+    if on_full is not None and on_full not in ON_FULL:
+        raise RecorderError(f"on_full must be 'drop' or 'wait', not {on_full!r}")
+    if writer == "inline" and (clock == "wall" or on_full == "drop"):
+        raise RecorderError("writer 'inline' writes in the recording thread, for the virtual "
+                            "clock only (it never drops: a real-time loop would stall)")
+
+
 class WriterConfig(NamedTuple):
     """Everything the writer needs to write one session file (pickled to the writer
     process). ``metadata``: MCAP metadata records by name (string values); ``attachments``:

@@ -281,6 +281,11 @@ class InlineHost:
                 w.flush()
             self._published(c, w)
 
+    def chunk_end_t(self) -> float | None:
+        """Session time (s) at which the open chunk is closed; None once finished."""
+        w = self._writer
+        return None if w is None or self._report is not None else w.chunk_end_t
+
     def alive(self) -> bool:
         """True until the file is finished."""
         return self._writer is not None and self._report is None

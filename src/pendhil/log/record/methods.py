@@ -13,6 +13,9 @@ without its method, or with other parameters, is a
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import Any
+
 from ..topics import RECORDED, TopicTableError
 
 
@@ -43,6 +46,32 @@ class TopicMethods:
     def timing(self, t: float, lateness: float, cycle: float, latency: float,
                overrun: bool) -> None:
         """Loop timing in seconds; overrun True when the tick missed its deadline."""
+
+
+class FirstCall:
+    """A topic method ``key`` of ``rec`` until its first call, which has ``make((key,))``
+    generate it (an attribute of ``rec`` then) and records through it: a virtual-clock
+    :class:`~pendhil.log.Recorder` generates each only when it is used. Its signature is
+    the declared method's (:class:`TopicMethods`), as the generated one's is."""
+
+    __slots__ = ("_key", "_make", "_rec")
+
+    def __init__(self, rec: object, key: str,
+                 make: Callable[[tuple[str, ...]], None]) -> None:
+        self._rec, self._key, self._make = rec, key, make
+
+    def __call__(self, *args: Any) -> None:
+        rec, key = self._rec, self._key
+        if getattr(rec, key) is self:
+            self._make((key,))
+        getattr(rec, key)(*args)
+
+    @property
+    def __signature__(self) -> Any:
+        import inspect
+
+        sig = inspect.signature(getattr(TopicMethods, self._key))
+        return sig.replace(parameters=list(sig.parameters.values())[1:])
 
 
 #: the CDR values a method's arguments become, where they are not the arguments themselves

@@ -30,25 +30,21 @@ Cost on the control thread
     work (record building, zstd chunks, file writes) happens in a separate writer
     *process* (:mod:`pendhil.log.record.writer`) that shares no GIL with the control loop; that is
     why a process rather than a thread: a writer thread would hold the GIL for up to the
-    5 ms switch interval and stall the 1 kHz loop. ``benchmarks/log_cost.py`` measures it.
-    ``writer="thread"`` runs the same writer in a thread of this process (no process start,
-    but GIL stalls), e.g. where starting a process is not possible.
+    5 ms switch interval and stall the 1 kHz loop (``benchmarks/log_cost.py``).
+    ``writer="thread"``: the same writer in a thread, where a process cannot start.
 
 Co-simulation: ``writer="inline"``
-    A virtual-clock session with no deadline (``pendhil sim``, the sweeps: what
-    :mod:`pendhil.cosim.master` records) gains nothing from a second interpreter and pays
-    for it: its start-up, imports, shared memory and polling made a recorded default
-    scenario cost +76 % wall time. The inline writer (:mod:`pendhil.log.record.inline`)
-    writes the same file from the recording thread itself, as the ring fills or reaches
-    the lag bound; :meth:`tick_rows` goes straight into the chunks, one batch per 0.25 s
-    of session. Only with ``clock="virtual"`` (refused with the wall clock: a chunk takes
-    milliseconds). ``benchmarks/log_cost.py --sim`` measures it.
+    A virtual-clock session with no deadline (what :mod:`pendhil.cosim.master` records)
+    gains nothing from a second interpreter (its start made a recorded default scenario
+    cost +76 % wall time). The inline writer (:mod:`pendhil.log.record.inline`) writes
+    the same file from the recording thread; :meth:`tick_rows` goes straight into the
+    chunks (:meth:`next_chunk_t`: where the open one ends). Virtual clock only.
 
 Time
     ``t`` is seconds on the session clock: simulated time with ``clock="virtual"``, wall
-    time since :meth:`Recorder.create` with ``clock="wall"`` (:meth:`now` gives it). Each
-    message stores ``t`` and log_time = start_ns + round(t·1e9) (see
-    :mod:`pendhil.log.topics`). ``t`` must be finite.
+    time since :meth:`Recorder.create` with ``clock="wall"`` (:meth:`now`). Each message
+    stores ``t`` and log_time = start_ns + round(t·1e9) (:mod:`pendhil.log.topics`).
+    ``t`` must be finite.
 
 Metadata
     ``metadata`` values that are dicts become MCAP metadata records of that name (e.g.
@@ -76,9 +72,8 @@ Failures
     :meth:`Recorder.close` with the wall clock (a real-time loop is never stopped by its
     log); the file is then closed with what was saved (status ``error``) when there is
     room for its end, else cut back to its last complete chunk. SIGTERM ends a recording
-    like Ctrl-C: :class:`SessionTerminated` (a ``KeyboardInterrupt``) is raised in the main
-    thread while a recorder created there is open, and :meth:`abort` saves the session as
-    ``interrupted``.
+    like Ctrl-C (:class:`SessionTerminated`, a ``KeyboardInterrupt``, in the main thread
+    while a recorder created there is open); :meth:`abort` saves it as ``interrupted``.
 """
 
 from __future__ import annotations
@@ -100,11 +95,11 @@ from numpy.typing import NDArray
 from ..errors import RecorderError, SessionTerminated, SessionWriteError
 from ..naming import os_error_text, reserve_path
 from ..topics import LOG_LEVELS, RECORDED, TOPIC_BY_KEY
-from .config import CLOCKS, ON_FULL, WRITER_KINDS, Clock, OnFull, WriterConfig, WriterKind
+from .config import Clock, OnFull, WriterConfig, WriterKind, check_options
 from .events import for_people, source_name
 from .inline import InlineHost
 from .metadata import attachment_records, check_metadata_keys, metadata_records
-from .methods import METHOD_PARAMS, VALUES, TopicMethods
+from .methods import METHOD_PARAMS, VALUES, FirstCall, TopicMethods
 from .ring import DEFAULT_NSLOTS, LONG_CLOSE, LONG_EVENT, Producer
 from .sigterm import SigtermAsInterrupt
 
@@ -129,43 +124,6 @@ def _noop(*_args: Any) -> None:
     return None
 
 
-def _check_options(clock: str, writer: str, on_full: str | None) -> None:
-    if clock not in CLOCKS:
-        raise RecorderError(f"clock must be 'virtual' or 'wall', not {clock!r}")
-    if writer not in WRITER_KINDS:
-        raise RecorderError(f"writer must be 'process', 'thread' or 'inline', not {writer!r}")
-    if on_full is not None and on_full not in ON_FULL:
-        raise RecorderError(f"on_full must be 'drop' or 'wait', not {on_full!r}")
-    if writer == "inline" and (clock == "wall" or on_full == "drop"):
-        raise RecorderError("writer 'inline' writes in the recording thread, for the virtual "
-                            "clock only (it never drops: a real-time loop would stall)")
-
-
-class _FirstCall:
-    """A virtual-clock recorder's topic method ``key`` until its first call, which
-    generates it (:meth:`Recorder._make_writers`) and records through it; its signature
-    is the declared method's (:class:`~pendhil.log.record.methods.TopicMethods`), as the
-    generated one's is."""
-
-    __slots__ = ("_key", "_rec")
-
-    def __init__(self, rec: Recorder, key: str) -> None:
-        self._rec, self._key = rec, key
-
-    def __call__(self, *args: Any) -> None:
-        rec, key = self._rec, self._key
-        if getattr(rec, key) is self:
-            rec._make_writers((key,))
-        getattr(rec, key)(*args)
-
-    @property
-    def __signature__(self) -> Any:
-        import inspect
-
-        sig = inspect.signature(getattr(TopicMethods, self._key))
-        return sig.replace(parameters=list(sig.parameters.values())[1:])
-
-
 class Recorder(TopicMethods):
     """Records one session; build it with :meth:`create`. Thread-safe hot path; a context
     manager (closes ``ok``, or :meth:`abort` with the exception that ended the block)."""
@@ -174,7 +132,7 @@ class Recorder(TopicMethods):
                  attachments: Mapping[str, bytes | str], clock: Clock, writer: WriterKind,
                  flush_interval: float, fsync: bool, nslots: int,
                  on_full: OnFull | None = None, can_log: str = "") -> None:
-        _check_options(clock, writer, on_full)
+        check_options(clock, writer, on_full)
         self.part_path = part
         self.path: Path | None = None
         self.scenario = scenario
@@ -216,7 +174,7 @@ class Recorder(TopicMethods):
             self._make_writers(tuple(spec.key for spec in RECORDED))
         else:
             for spec in RECORDED:
-                setattr(self, spec.key, _FirstCall(self, spec.key))
+                setattr(self, spec.key, FirstCall(self, spec.key, self._make_writers))
         self._sigterm.install()
 
     def _make_writers(self, keys: tuple[str, ...]) -> None:
@@ -301,6 +259,15 @@ class Recorder(TopicMethods):
         except (ValueError, KeyError) as exc:
             raise RecorderError(f"tick_rows: {exc}") from None
 
+    def next_chunk_t(self) -> float | None:
+        """Session time (s) at which the writer closes its open chunk, for a loop that
+        hands its ticks over in bulk (:meth:`tick_rows`): ticks up to the first at or past
+        it go into that chunk in one piece. None where chunks follow the wall clock (the
+        writer process and thread) or the session is closed."""
+        host = self._host
+        return None if self._closed or not isinstance(host, InlineHost) else \
+            host.chunk_end_t()
+
     # ------------------------------------------------------------------ construction
     @classmethod
     def create(cls, out_dir: str | os.PathLike[str] | None = None, *, scenario: str = "session",
@@ -323,7 +290,7 @@ class Recorder(TopicMethods):
         of the disk). ``can_log``: also write every CAN frame, live, to this file in the
         format of its suffix (:mod:`pendhil.log.export.canlog`).
         """
-        _check_options(clock, writer, on_full)
+        check_options(clock, writer, on_full)
         check_metadata_keys(metadata or {})
         d = Path("logs") if out_dir is None else Path(out_dir)
         if not 0.01 <= flush_interval <= 1.0:
@@ -471,10 +438,7 @@ class Recorder(TopicMethods):
     def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
                  tb: TracebackType | None) -> None:
         if not self._closed:
-            if exc is None:
-                self.close("ok")
-            else:
-                self.abort(exc)
+            self.close("ok") if exc is None else self.abort(exc)
 
     def __repr__(self) -> str:
         return f"Recorder({self.path or self.part_path}, scenario={self.scenario!r})"
