@@ -36,7 +36,7 @@ import zipfile
 import pytest
 from official_schemas import assert_ssp_valid
 
-from helpers.ecos import ecos_scratch
+from helpers.ecos import ecos_steps
 from pendhil.cosim.plant import FmuPlant
 from pendhil.cosim.rig import WireSensors
 from pendhil.export import start_values
@@ -131,24 +131,13 @@ def _libcosim_run(ssp: str, ts: float, n: int, *, step: bool = True
     return [tuple(r) for r in json.loads(line[7:])]
 
 
-def _ecos_run(ssp: str, ts: float, n: int) -> list[tuple[float, float, float]]:
+def _ecos_run(ssp: str, ts: float, n: int) -> list[tuple[float, ...]]:
     try:
         from ecospy import EcosSimulation
     except (ImportError, OSError) as exc:  # OSError: libtbb12 missing
         pytest.skip(f"ecospy unavailable: {exc}")
-    with ecos_scratch():
-        sim = EcosSimulation(ssp_path=ssp, step_size=ts)
-        try:
-            sim.init(parameter_set=PARAMETER_SET)
-            out = []
-            for _ in range(n):
-                sim.step()
-                out.append((sim.get_real("plant::theta"), sim.get_real("plant::x"),
-                            sim.get_real("controller::u")))
-            sim.terminate()
-        finally:
-            sim.free()
-    return out
+    return ecos_steps(lambda: EcosSimulation(ssp_path=ssp, step_size=ts), PARAMETER_SET, n,
+                      ("plant::theta", "plant::x", "controller::u"))
 
 
 def _fmpy_run(ssp: str, ts: float, n: int) -> list[tuple[float, float, float]]:

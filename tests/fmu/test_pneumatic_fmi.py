@@ -18,7 +18,7 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi3 import FMU3Model
 from fmpy.validation import validate_fmu
 
-from helpers.ecos import ecos_scratch
+from helpers.ecos import ecos_steps
 from helpers.plant_instance import Instance
 from pendhil.fmu import FMU_NAME, fmi3_path, fmu_path
 
@@ -115,19 +115,13 @@ def test_ecos_runs_the_pneumatic_plant_like_fmpy(fmu2):
     structure.add_model("plant", fmu2)
     structure.add_parameter_set("pneumatic", {"plant::actuator": 1, "plant::u": 0.8,
                                               "plant::theta": 0.01})
-    with ecos_scratch():
-        sim = EcosSimulation(structure=structure, step_size=1e-3)
-        try:
-            sim.init(parameter_set="pneumatic")
-            assert sim.get_integer("plant::actuator") == 1
-            got = []
-            for _ in range(n):
-                sim.step()
-                got.append((sim.get_real("plant::x"), sim.get_real("plant::theta"),
-                            sim.get_real("plant::p_A")))
-            sim.terminate()
-        finally:
-            sim.free()
+
+    def actuator_set(sim):
+        assert sim.get_integer("plant::actuator") == 1
+
+    got = ecos_steps(lambda: EcosSimulation(structure=structure, step_size=1e-3),
+                     "pneumatic", n, ("plant::x", "plant::theta", "plant::p_A"),
+                     check=actuator_set)
     np.testing.assert_allclose(np.array(got), _fmpy_reference(fmu2, n), rtol=1e-12,
                                atol=1e-15)
 

@@ -6,8 +6,9 @@ from __future__ import annotations
 
 import os
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
+from typing import Any
 
 
 @contextmanager
@@ -24,3 +25,25 @@ def ecos_scratch() -> Iterator[str]:
                 os.environ.pop("TMPDIR", None)
             else:
                 os.environ["TMPDIR"] = before
+
+
+def ecos_steps(make: Callable[[], Any], parameter_set: str, n: int,
+               names: Sequence[str], check: Callable[[Any], None] | None = None
+               ) -> list[tuple[float, ...]]:
+    """``n`` steps of the Ecos simulation ``make()`` builds (inside :func:`ecos_scratch`),
+    initialised with ``parameter_set`` (then ``check(sim)``), the reals ``names`` after
+    each; terminated and freed."""
+    with ecos_scratch():
+        sim = make()
+        try:
+            sim.init(parameter_set=parameter_set)
+            if check is not None:
+                check(sim)
+            out = []
+            for _ in range(n):
+                sim.step()
+                out.append(tuple(sim.get_real(name) for name in names))
+            sim.terminate()
+        finally:
+            sim.free()
+    return out
