@@ -159,3 +159,26 @@ def test_a_command_runs_blas_on_one_thread_unless_the_user_chose(user):
                             "print(os.environ.get('OPENBLAS_NUM_THREADS'))"],
                            capture_output=True, text=True, env=env, timeout=120)
     assert first.stdout.strip() == (user or "None")
+
+
+def test_the_program_freezes_the_collector_at_its_end_and_main_does_not():
+    """``pendhil`` (the console script and ``python -m pendhil``: ``cli.entry``) freezes
+    the garbage collector once the command is done, so the interpreter's teardown skips
+    collecting what the command made; ``main()``, which tests and programs call, leaves
+    the collector alone. The program's output is complete either way."""
+    import gc
+
+    before = gc.get_freeze_count()
+    assert main(["sim", "--list"]) == 0
+    assert gc.get_freeze_count() == before
+    code = ("import gc, sys\n"
+            "from pendhil.cli import entry\n"
+            "sys.argv = ['pendhil', 'sim', '--list', '--json']\n"
+            "rc = entry()\n"
+            "print(rc, gc.get_freeze_count() > 0)\n")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                       env=cli_env(), timeout=120)
+    assert r.returncode == 0, r.stderr
+    *doc, last = r.stdout.strip().splitlines()
+    assert last == "0 True"
+    assert "default" in json.loads("\n".join(doc))["scenarios"]
