@@ -3,6 +3,8 @@ directory (each once per module)."""
 
 from __future__ import annotations
 
+import shutil
+
 import fmpy
 import pytest
 
@@ -21,4 +23,6 @@ def md(fmu):
 
 @pytest.fixture(scope="module")
 def unzipped(fmu):
-    return fmpy.extract(fmu)
+    d = fmpy.extract(fmu)
+    yield d
+    shutil.rmtree(d, ignore_errors=True)  # fmpy.extract's temporary folder

@@ -17,7 +17,7 @@ from fmpy.fmi2 import (
 )
 from fmpy.fmi3 import FMU3Slave
 
-from helpers.plant_instance import silent_callbacks
+from helpers.plant_instance import callbacks
 from pendhil.fmu import CONTROLLER_FMU_NAME, FMU_NAME, controller_template, fmi3_path, fmu_path
 
 
@@ -32,7 +32,7 @@ def _open(which: str, fmi: int, stop: float | None = None):
     f = cls(guid=md.guid, unzipDirectory=unz, modelIdentifier=md.coSimulation.modelIdentifier,
             instanceName="err")
     if fmi == 2:
-        f._test_callbacks = silent_callbacks()  # kept alive with the instance
+        f._test_callbacks = callbacks()  # kept alive with the instance
         f.instantiate(callbacks=f._test_callbacks)
     else:
         f.instantiate()

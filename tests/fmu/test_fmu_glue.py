@@ -14,18 +14,10 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (
     FMU2Model,
     FMU2Slave,
-    fmi2CallbackAllocateMemoryTYPE,
-    fmi2CallbackFreeMemoryTYPE,
-    fmi2CallbackFunctions,
-    fmi2CallbackLoggerTYPE,
 )
 
+from helpers.plant_instance import callbacks
 from pendhil.fmu import controller_template, fmu_path
-
-_libc = ctypes.CDLL(None)
-_libc.calloc.restype = ctypes.c_void_p
-_libc.calloc.argtypes = [ctypes.c_size_t, ctypes.c_size_t]
-_libc.free.argtypes = [ctypes.c_void_p]
 
 
 @pytest.fixture()
@@ -41,10 +33,7 @@ def _instance(cls, md, unzipped, messages):
     def log(env, name, status, category, message):
         messages.append((category.decode(), message.decode()))
 
-    cb = fmi2CallbackFunctions()
-    cb.logger = fmi2CallbackLoggerTYPE(log)
-    cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(_libc.calloc)
-    cb.freeMemory = fmi2CallbackFreeMemoryTYPE(_libc.free)
+    cb = callbacks(log)
     f = cls(guid=md.guid, unzipDirectory=unzipped,
             modelIdentifier="PneumaticPendulum", instanceName="glue")
     f.instantiate(callbacks=cb)
@@ -130,10 +119,7 @@ def test_controller_is_co_simulation_only():
     def log(env, name, status, category, message):
         messages.append((category.decode(), message.decode()))
 
-    cb = fmi2CallbackFunctions()
-    cb.logger = fmi2CallbackLoggerTYPE(log)
-    cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(_libc.calloc)
-    cb.freeMemory = fmi2CallbackFreeMemoryTYPE(_libc.free)
+    cb = callbacks(log)
     try:
         f = FMU2Model(guid=md.guid, unzipDirectory=unzipped,
                       modelIdentifier="StatePIController", instanceName="me")

@@ -16,7 +16,7 @@ from fmpy.fmi2 import (
 )
 from fmpy.fmi3 import FMU3Slave, fmi3Byte, fmi3FMUState
 
-from helpers.plant_instance import silent_callbacks
+from helpers.plant_instance import callbacks
 from pendhil.fmu import FMU_NAME, fmi3_path, fmu_path
 
 
@@ -29,7 +29,7 @@ def plant(request):
     f = cls(guid=md.guid, unzipDirectory=unzipped, modelIdentifier="PneumaticPendulum",
             instanceName="state")
     if request.param == 2:
-        f._test_callbacks = silent_callbacks()  # kept alive with the instance
+        f._test_callbacks = callbacks()  # kept alive with the instance
         f.instantiate(callbacks=f._test_callbacks)
     else:
         f.instantiate()

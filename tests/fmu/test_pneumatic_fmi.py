@@ -8,6 +8,7 @@ FMI 3.0 marks the states reset at events with reinit)."""
 from __future__ import annotations
 
 import ctypes
+import shutil
 import xml.etree.ElementTree as ET
 import zipfile
 
@@ -28,11 +29,6 @@ INPUT = np.array(
     [(0.0, 0.8, 0.0), (0.1, 0.8, 0.0), (0.1, -0.3, 0.0), (0.25, -0.3, 0.0),
      (0.25, 3.0, 5.0), (0.45, 3.0, 5.0), (0.45, -5.0, 0.0), (0.7, -5.0, 0.0)],
     dtype=[("time", float), ("u", float), ("F_dist", float)])
-
-_libc = ctypes.CDLL(None)
-_libc.calloc.restype = ctypes.c_void_p
-_libc.calloc.argtypes = [ctypes.c_size_t, ctypes.c_size_t]
-_libc.free.argtypes = [ctypes.c_void_p]
 
 
 @pytest.fixture(scope="module")
@@ -136,7 +132,9 @@ def md2(fmu2):
 
 @pytest.fixture(scope="module")
 def unzipped2(fmu2):
-    return fmpy.extract(fmu2)
+    d = fmpy.extract(fmu2)
+    yield d
+    shutil.rmtree(d, ignore_errors=True)  # fmpy.extract's temporary folder
 
 
 @pytest.mark.parametrize(("values", "named"), [

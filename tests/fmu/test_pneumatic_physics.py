@@ -29,6 +29,7 @@ from helpers.pneumatic_doc import (
     RHO0,
     T0,
     Plant,
+    chamber_flows,
     mdot,
     mdot_partials,
     null_pressure,
@@ -232,17 +233,12 @@ def test_chamber_identity_holds_along_a_driven_run(md, unzipped):
     """d(p V) = n R T_s ṁ dt − (n − 1) p dV for each chamber, integrated (trapezoid) over a
     run with flow and motion; ṁ from the doc's flow model of the FMU's p and spool."""
     plant = Plant(md, unzipped, friction=1, theta=0.01)
-    A, n, rts, c, leak = DOC["A_p"], DOC["n_poly"], R_GAS * DOC["T_s"], DOC["C_valve"], DOC["leak"]
+    A, n, rts = DOC["A_p"], DOC["n_poly"], R_GAS * DOC["T_s"]
     h = 2e-5
     rows = []
     for k in range(5000):  # 0.1 s of a 0.3 V sine at 20 Hz
         x, v, p_a, p_b, sg = plant.get("x", "x_dot", "p_A", "p_B", "spool")
-        sig = max(-1.0, min(1.0, sg))
-        op, cl = c * max(sig, 0) + leak * c, c * max(-sig, 0) + leak * c
-        m_a = mdot(op, DOC["p_s"], p_a) - mdot(cl, p_a, DOC["p_0"])
-        m_b = mdot(cl, DOC["p_s"], p_b) - mdot(op, p_b, DOC["p_0"])
-        v_a = DOC["V_dead"] + A * (DOC["stroke"] + x)
-        v_b = DOC["V_dead"] + A * (DOC["stroke"] - x)
+        m_a, m_b, v_a, v_b = chamber_flows(DOC, sg, p_a, p_b, x)
         rows.append((p_a * v_a, p_b * v_b, m_a, m_b, p_a * A * v, -p_b * A * v))
         plant.step(h, 0.3 * math.sin(2 * math.pi * 20 * k * h))
     r = np.array(rows)

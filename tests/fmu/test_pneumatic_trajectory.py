@@ -15,7 +15,7 @@ from helpers.pneumatic_doc import (
     R_GAS,
     STATE_NAMES,
     Plant,
-    mdot,
+    chamber_flows,
     null_pressure,
 )
 
@@ -26,14 +26,9 @@ def doc_rhs(t: float, y: np.ndarray, u_of, p: dict) -> np.ndarray:
     """The doc's pneumatic actuator with the Lagrange mechanics (consistent coupling),
     viscous friction, no stops reached: y = [x, ẋ, θ, θ̇, p_A, p_B, s, ṡ]."""
     x, v, th, w, p_a, p_b, sp, spd = y
-    A, n, rts, c, leak = p["A_p"], p["n_poly"], R_GAS * p["T_s"], p["C_valve"], p["leak"]
+    A, n, rts = p["A_p"], p["n_poly"], R_GAS * p["T_s"]
     s_ref = max(-p["u_max"], min(p["u_max"], u_of(t))) / p["u_max"]
-    sig = max(-1.0, min(1.0, sp))
-    op, cl = c * max(sig, 0) + leak * c, c * max(-sig, 0) + leak * c
-    m_a = mdot(op, p["p_s"], p_a) - mdot(cl, p_a, p["p_0"])
-    m_b = mdot(cl, p["p_s"], p_b) - mdot(op, p_b, p["p_0"])
-    v_a = p["V_dead"] + A * (p["stroke"] + x)
-    v_b = p["V_dead"] + A * (p["stroke"] - x)
+    m_a, m_b, v_a, v_b = chamber_flows(p, sp, p_a, p_b, x)
     f_a = A * (p_a - p_b)
     # M ẍ + m_p L cosθ θ̈ = F_a − b ẋ + m_p L θ̇² sinθ;  m_p L cosθ ẍ + 4/3 m_p L² θ̈ = m_p g L sinθ
     m_s, m_p, L = p["m_s"], p["m_p"], p["L"]

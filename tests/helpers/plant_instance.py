@@ -34,10 +34,6 @@ COUPLING_STATES = ("coupling_offset", "coupling_slip_velocity")
 NX = len(STATES) + len(PNEU_STATES) + len(COUPLING_STATES)
 HEADER = Path(__file__).resolve().parents[2] / "fmu" / "PneumaticPendulum" / "config.h"
 
-_libc = ctypes.CDLL(None)
-_libc.calloc.restype = ctypes.c_void_p
-_libc.calloc.argtypes = [ctypes.c_size_t, ctypes.c_size_t]
-_libc.free.argtypes = [ctypes.c_void_p]
 
 
 class Instance:
@@ -55,10 +51,7 @@ class Instance:
         def log(env, name, status, category, message):
             self.messages.append((status, message.decode()))
 
-        cb = fmi2CallbackFunctions()
-        cb.logger = fmi2CallbackLoggerTYPE(log)
-        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(_libc.calloc)
-        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(_libc.free)
+        cb = callbacks(log)
         self._cb = cb
         self.f.instantiate(callbacks=cb)
         self.f.setupExperiment(startTime=0.0)
@@ -111,13 +104,15 @@ def params_of(p: PendulumParams) -> dict[str, float | int]:
     return d
 
 
-def silent_callbacks() -> fmi2CallbackFunctions:
-    """Callbacks of our own, without fmpy's logger proxy: the proxy keeps one global
-    target, which an FmuPlant of an earlier test may have pointed at a logger that is gone
-    (a crash the first time an FMU logs through fmpy's default callbacks). Keep them alive
-    as long as the instance."""
+def callbacks(log=None) -> fmi2CallbackFunctions:
+    """FMI 2.0 callbacks of our own: ``log(env, name, status, category, message)`` as the
+    logger (none given: silent), fmpy's calloc and free (libc's). Without fmpy's logger
+    proxy: the proxy keeps one global target, which an FmuPlant of an earlier test may
+    have pointed at a logger that is gone (a crash the first time an FMU logs through
+    fmpy's default callbacks). Keep them alive as long as the instance."""
     cb = fmi2CallbackFunctions()
-    cb.logger = fmi2CallbackLoggerTYPE(lambda env, name, status, category, message: None)
+    cb.logger = fmi2CallbackLoggerTYPE(
+        log or (lambda env, name, status, category, message: None))
     cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(fmpy.calloc)
     cb.freeMemory = fmi2CallbackFreeMemoryTYPE(fmpy.free)
     return cb

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import ctypes
 import math
+from collections.abc import Mapping
 
 import numpy as np
 from fmpy.fmi2 import FMU2Model, FMU2Slave
@@ -49,6 +50,22 @@ def mdot(c: float, p_u: float, p_d: float, t_s: float = DOC["T_s"]) -> float:
     if p_u < p_d:
         return -mdot(c, p_d, p_u, t_s)
     return c * RHO0 * p_u * math.sqrt(T0 / t_s) * phi(p_d / p_u)
+
+
+def chamber_flows(p: Mapping[str, float], spool: float, p_a: float, p_b: float, x: float
+                  ) -> tuple[float, float, float, float]:
+    """The doc's valve and chambers with the parameters ``p``: the net mass flows into A
+    and B (kg/s) at spool position ``spool`` (clipped to ±1, every edge open by ``leak``
+    of ``C_valve``), chamber pressures ``p_a``, ``p_b`` and slider position ``x``, and the
+    chamber volumes (m³): (ṁ_A, ṁ_B, V_A, V_B)."""
+    c, leak = p["C_valve"], p["leak"]
+    sig = max(-1.0, min(1.0, spool))
+    op, cl = c * max(sig, 0) + leak * c, c * max(-sig, 0) + leak * c
+    m_a = mdot(op, p["p_s"], p_a) - mdot(cl, p_a, p["p_0"])
+    m_b = mdot(cl, p["p_s"], p_b) - mdot(op, p_b, p["p_0"])
+    v_a = p["V_dead"] + p["A_p"] * (p["stroke"] + x)
+    v_b = p["V_dead"] + p["A_p"] * (p["stroke"] - x)
+    return m_a, m_b, v_a, v_b
 
 
 def mdot_partials(c: float, p_u: float, p_d: float) -> tuple[float, float]:
