@@ -3,11 +3,10 @@ directory (each once per module)."""
 
 from __future__ import annotations
 
-import shutil
-
 import fmpy
 import pytest
 
+from helpers.plant_instance import extracted
 from pendhil.fmu import fmu_path
 
 
@@ -23,6 +22,4 @@ def md(fmu):
 
 @pytest.fixture(scope="module")
 def unzipped(fmu):
-    d = fmpy.extract(fmu)
-    yield d
-    shutil.rmtree(d, ignore_errors=True)  # fmpy.extract's temporary folder
+    yield from extracted(fmu)

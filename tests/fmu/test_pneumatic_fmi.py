@@ -8,7 +8,6 @@ FMI 3.0 marks the states reset at events with reinit)."""
 from __future__ import annotations
 
 import ctypes
-import shutil
 import xml.etree.ElementTree as ET
 import zipfile
 
@@ -20,7 +19,7 @@ from fmpy.fmi3 import FMU3Model
 from fmpy.validation import validate_fmu
 
 from helpers.ecos import ecos_steps
-from helpers.plant_instance import Instance
+from helpers.plant_instance import Instance, extracted
 from pendhil.fmu import FMU_NAME, fmi3_path, fmu_path
 
 OUT = ["x", "x_dot", "theta", "theta_dot", "p_A", "p_B", "F_a", "F_fr", "spool",
@@ -132,9 +131,7 @@ def md2(fmu2):
 
 @pytest.fixture(scope="module")
 def unzipped2(fmu2):
-    d = fmpy.extract(fmu2)
-    yield d
-    shutil.rmtree(d, ignore_errors=True)  # fmpy.extract's temporary folder
+    yield from extracted(fmu2)
 
 
 @pytest.mark.parametrize(("values", "named"), [

@@ -5,6 +5,8 @@ PendulumParams as FMU parameters."""
 from __future__ import annotations
 
 import ctypes
+import shutil
+from collections.abc import Iterator
 from pathlib import Path
 
 import fmpy
@@ -102,6 +104,13 @@ def params_of(p: PendulumParams) -> dict[str, float | int]:
     d["friction"] = FRICTION_MODELS.index(p.friction)
     d["td_coupling"] = TD_COUPLINGS.index(p.td_coupling)
     return d
+
+
+def extracted(fmu: str) -> Iterator[str]:
+    """A fixture's body: the folder ``fmpy.extract`` unpacks ``fmu`` into, removed after."""
+    d = fmpy.extract(fmu)
+    yield d
+    shutil.rmtree(d, ignore_errors=True)
 
 
 def callbacks(log=None) -> fmi2CallbackFunctions:
