@@ -62,8 +62,6 @@ def _ptr(a: np.ndarray) -> int:
     return int(a.ctypes.data)
 
 
-
-
 class NativeRun:
     """The C loop set up for one session (the session's plant, rig, block, estimator)."""
 
