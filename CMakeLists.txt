@@ -27,4 +27,5 @@ install(DIRECTORY fmu/ DESTINATION pendhil/_fmu/source
 add_subdirectory(native)
 install(TARGETS pendhil_loop LIBRARY DESTINATION pendhil/_native RUNTIME DESTINATION pendhil/_native)
 install(FILES native/CMakeLists.txt native/loop.c native/loop.h native/floor.c
+              native/chunkwriter.c native/chunkwriter.h
         DESTINATION pendhil/_native/source)

@@ -8,7 +8,8 @@
 cmake_minimum_required(VERSION 3.16)
 project(PendhilNative LANGUAGES C)
 
-add_library(pendhil_loop SHARED ${CMAKE_CURRENT_SOURCE_DIR}/loop.c ${CMAKE_CURRENT_SOURCE_DIR}/loop.h)
+add_library(pendhil_loop SHARED ${CMAKE_CURRENT_SOURCE_DIR}/loop.c ${CMAKE_CURRENT_SOURCE_DIR}/loop.h
+            ${CMAKE_CURRENT_SOURCE_DIR}/chunkwriter.c ${CMAKE_CURRENT_SOURCE_DIR}/chunkwriter.h)
 set_target_properties(pendhil_loop PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON)
 if(MSVC)
   target_compile_options(pendhil_loop PRIVATE /W4 /fp:precise)
@@ -20,6 +21,10 @@ else()
                          -fno-fast-math)
   target_link_libraries(pendhil_loop PRIVATE m)
 endif()
+# the session recorder's chunk writer thread (chunkwriter.c): pthreads, and dlopen for the
+# system's libzstd and libz (loaded at run time: nothing of theirs is needed to build)
+find_package(Threads REQUIRED)
+target_link_libraries(pendhil_loop PRIVATE Threads::Threads ${CMAKE_DL_LIBS})
 
 option(PENDHIL_FLOOR "build the C floor driver of benchmarks/masters.py (floor)" OFF)
 if(PENDHIL_FLOOR AND NOT WIN32)

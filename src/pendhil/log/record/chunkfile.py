@@ -9,24 +9,36 @@ raises out of :meth:`~ChunkFile.flush`: it is kept in :attr:`~ChunkFile.error`, 
 is cut back to its last complete chunk, and nothing more is written.
 :class:`~pendhil.log.record.writer.SessionWriter` builds on it what goes into a session
 (head, topics, events, the end).
+
+With ``background`` (the inline writer of a co-simulation) a complete chunk is compressed
+and written by a thread of pendhil's native library
+(:class:`~pendhil.log.record.chunkthread.ChunkThread`) while the recording goes on: one
+chunk at a time, its result collected before the next is submitted and before anything
+else is written, read back or cut, so the file is the same; a failure of that write is
+handled as one here is, at the flush or the poll that collects it.
 """
 
 from __future__ import annotations
 
 import os
 import zlib
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 
 from ..mcap.records import (
+    ChunkIndex,
     Metadata,
     MetadataIndex,
     SummaryParts,
     chunk_record,
+    message_index_bytes,
+    message_index_lengths,
     record_bytes,
     zstd_compressor,
 )
+from .chunkthread import ChunkThread
 from .livelock import lock_for_writing
 
 #: a chunk is closed once it spans this much session time (s) — half the producer's lag
@@ -45,9 +57,10 @@ class ChunkFile:
     """The ``.part`` being written (see the module docstring)."""
 
     def __init__(self, part: Path, start_ns: int, fsync: bool,
-                 zstd_level: int = ZSTD_LEVEL) -> None:
+                 zstd_level: int = ZSTD_LEVEL, background: bool = False) -> None:
         """Open the reserved ``part`` (empty) and lock it as the live session; raises
-        OSError. Chunks are compressed with zstd at ``zstd_level``."""
+        OSError. Chunks are compressed with zstd at ``zstd_level``; with ``background``
+        by the chunk writer thread where it can be had (:attr:`background`)."""
         self.part = part
         self.start_ns = start_ns  # log_time = start_ns + t·1e9
         self.fsync = fsync
@@ -59,7 +72,10 @@ class ChunkFile:
         self._good = 0  # file length up to the last complete chunk and its indexes
         self._chunk_counts: list[dict[int, int]] = []  # messages per channel, per chunk
         self.summary = SummaryParts()
-        self._compressor = zstd_compressor(zstd_level)
+        self._zstd_level = zstd_level
+        #: made for the first chunk this thread compresses (none with the writer thread:
+        #: zstandard's import and its context took ~0.5 ms of a session's start)
+        self._compressor: Callable[[bytes], tuple[str, bytes]] | None = None
         self._parts: list[bytes | memoryview] = []
         self._chunk_len = 0
         self._index: dict[int, list[tuple[np.ndarray, np.ndarray]]] = {}
@@ -73,8 +89,19 @@ class ChunkFile:
         # the live session's lock, held until the stream closes (pendhil.log.record.livelock)
         lock_for_writing(self.stream.fileno())
         self.stream.truncate(0)
+        self._thread = ChunkThread.open(self.stream.fileno(), zstd_level, fsync) \
+            if background else None
+        #: the chunk in flight: (its messages per channel, chunk index without the sizes,
+        #: the session time it persists)
+        self._job: tuple[dict[int, tuple[int, int, int]], ChunkIndex, float] | None = None
+
+    @property
+    def background(self) -> bool:
+        """True when chunks are written by the chunk writer thread."""
+        return self._thread is not None
 
     def _write(self, data: bytes) -> None:
+        self._collect(True)
         if self._held is not None:  # (:meth:`_hold`)
             self._held.append(data)
             self.pos += len(data)
@@ -85,6 +112,7 @@ class ChunkFile:
     def _hold(self) -> None:
         """Collect the records written from now on (their offsets as if written) until
         :meth:`_release` writes them in one system call: the file's head, its end."""
+        self._collect(True)
         self._held = []
 
     def _release(self) -> None:
@@ -97,6 +125,7 @@ class ChunkFile:
     def _write_pieces(self, pieces: tuple[bytes, ...]) -> None:
         """``pieces`` one after the other, in one system call where the OS takes them
         whole (``os.writev``)."""
+        self._collect(True)
         self._put(pieces)
         self.pos += sum(len(p) for p in pieces)
         for p in pieces:
@@ -146,9 +175,69 @@ class ChunkFile:
     def _flush_chunk(self) -> None:
         if self._parts:
             self._write_chunk()
+        if self._job is not None:  # on disk once the thread has written it
+            self._job = (self._job[0], self._job[1], self.last_t)
+            return
         if self.fsync:
             os.fsync(self.stream.fileno())
         self._persisted_t = self.last_t
+
+    def _collect(self, block: bool) -> None:
+        """The chunk in flight, once written (waiting for it with ``block``), counted as
+        one written here is; raises OSError if its write failed (its messages then
+        count as lost; the caller cuts the file back, see :meth:`_failed`)."""
+        job = self._job
+        if job is None or self._thread is None:
+            return
+        got = self._thread.result(block)
+        if got is None:
+            return
+        self._job = None
+        counts, ci, persist_t = job
+        if got.errno:
+            self.lost += sum(n for n, _t0, _t1 in counts.values())
+            raise OSError(got.errno, os.strerror(got.errno))
+        ci.chunk_length = got.written - ci.message_index_length
+        ci.compressed_size = got.compressed
+        pos = ci.chunk_start_offset + ci.chunk_length
+        offsets = {}
+        for ch, ln in zip(sorted(counts), ci.message_index_offsets.values(), strict=True):
+            offsets[ch] = pos
+            pos += ln
+        ci.message_index_offsets = offsets
+        self.pos, self._crc = pos, got.crc
+        self._good = pos
+        self._chunk_written(ci, counts)
+        self._persisted_t = persist_t
+
+    def _poll(self) -> None:
+        """Collect the chunk in flight if it is written (a failure: :meth:`_failed`)."""
+        if self._job is not None:
+            try:
+                self._collect(False)
+            except OSError as exc:
+                self._failed(exc)
+
+    def settle(self) -> None:
+        """Wait for the chunk in flight (a failure: :meth:`_failed`, as in :meth:`flush`)."""
+        if self._job is not None:
+            try:
+                self._collect(True)
+            except OSError as exc:
+                self._failed(exc)
+
+    @property
+    def writing(self) -> bool:
+        """True while the chunk writer thread writes a chunk (polled)."""
+        self._poll()
+        return self._job is not None
+
+    def close_stream(self) -> None:
+        """Close the file (after the chunk in flight, and the chunk writer thread)."""
+        self.settle()
+        if self._thread is not None:
+            self._thread.close()
+        self.stream.close()
 
     def _failed(self, exc: OSError) -> None:
         """Keep the first failure; cut the file back to what is complete (frees room)."""
@@ -159,6 +248,10 @@ class ChunkFile:
 
     def _cut(self, length: int) -> None:
         """Truncate the file to ``length`` bytes (a record boundary) and go on from there."""
+        if self._job is not None and self._thread is not None:  # cut off too: lost
+            self._thread.result(True)
+            self.lost += sum(n for n, _t0, _t1 in self._job[0].values())
+            self._job = None
         try:
             self.stream.truncate(length)
             self.stream.seek(0)
@@ -174,6 +267,7 @@ class ChunkFile:
     def _drop_last_chunk(self) -> bool:
         """Cut the newest chunk off the file (room for the end after a write failure);
         False if there is none left."""
+        self.settle()
         if not self.summary.chunk_indexes:
             return False
         ci = self.summary.chunk_indexes.pop()
@@ -198,22 +292,53 @@ class ChunkFile:
                 order = np.argsort(lt, kind="stable")
                 lt, offs = lt[order], offs[order]
             index[ch] = (lt, offs)
-        record, chunk_index = chunk_record(b"".join(self._parts), index, self._compressor,
-                                           self.pos)
-        self._write_pieces(record)
-        self.summary.chunk_indexes.append(chunk_index)
-        for ch, (lt, _offs) in index.items():  # counted once the chunk is written
-            self.summary.add_sorted(ch, len(lt), int(lt[0]), int(lt[-1]))
-        self._chunk_counts.append({ch: len(lt) for ch, (lt, _o) in index.items()})
+        records = b"".join(self._parts)
+        counts = {ch: (len(lt), int(lt[0]), int(lt[-1])) for ch, (lt, _o) in index.items()}
+        if self._thread is not None:
+            self._submit(records, index, counts)
+        else:
+            if self._compressor is None:
+                self._compressor = zstd_compressor(self._zstd_level)
+            record, chunk_index = chunk_record(records, index, self._compressor, self.pos)
+            self._write_pieces(record)
+            self._chunk_written(chunk_index, counts)
         self._parts = []
         self._index = {}
         self._chunk_len = 0
         self._chunk_t0 = self.last_t
 
+    def _submit(self, records: bytes, index: dict[int, tuple[np.ndarray, np.ndarray]],
+                counts: dict[int, tuple[int, int, int]]) -> None:
+        """The chunk of ``records`` to the chunk writer thread, after the one in flight
+        (raises OSError if that one failed: nothing is submitted then)."""
+        assert self._thread is not None
+        self._collect(True)
+        indexes = message_index_bytes(index)
+        t0 = min(c[1] for c in counts.values())
+        t1 = max(c[2] for c in counts.values())
+        # the sizes and offsets follow from the compressed size (:meth:`_collect`)
+        ci = ChunkIndex(
+            message_start_time=t0, message_end_time=t1, chunk_start_offset=self.pos,
+            chunk_length=0, message_index_offsets=dict(zip(
+                sorted(index), message_index_lengths(index), strict=True)),
+            message_index_length=len(indexes), compression="zstd", compressed_size=0,
+            uncompressed_size=len(records))
+        self._thread.submit(records, indexes, t0, t1, self._crc)
+        self._job = (counts, ci, self._persisted_t)
+
+    def _chunk_written(self, ci: ChunkIndex, counts: dict[int, tuple[int, int, int]]) -> None:
+        """Count a chunk written: its index, its messages (n, first, last log time) per
+        channel."""
+        self.summary.chunk_indexes.append(ci)
+        for ch, (n, t0, t1) in counts.items():
+            self.summary.add_sorted(ch, n, t0, t1)
+        self._chunk_counts.append({ch: c[0] for ch, c in counts.items()})
+
     @property
     def persisted_t(self) -> float:
         """Session time (s) of the newest record written out (pushed to the OS: a SIGKILL
         of every process keeps it; a power cut needs ``fsync``)."""
+        self._poll()
         return self._persisted_t
 
     @property
@@ -224,5 +349,5 @@ class ChunkFile:
 
     @property
     def pending(self) -> bool:
-        """True if records are waiting in the open chunk."""
-        return bool(self._parts)
+        """True if records are waiting in the open chunk or being written."""
+        return bool(self._parts) or self.writing

@@ -218,7 +218,7 @@ class InlineHost:
         """Write the file's head (raises SessionWriteError); the ring's buffer."""
         nslots = min(cfg.nslots, INLINE_NSLOTS)
         buf = memoryview(bytearray(ring_size(nslots)))
-        self._writer = SessionWriter(cfg, zstd_level=INLINE_ZSTD_LEVEL)
+        self._writer = SessionWriter(cfg, zstd_level=INLINE_ZSTD_LEVEL, background=True)
         self._consumer = Consumer(buf, nslots, self._writer.on_batch, self._writer.on_long)
         # what the writer process does when its recording process ends without close()
         atexit.register(self._at_exit)
@@ -252,6 +252,11 @@ class InlineHost:
         with self._lock:
             if self._producer is not None and c.next < self._producer.state[0]:
                 self.serve(False)  # the ring's records first
+            if w.writing and float(t[-1]) - w.persisted_t > MAX_LAG_S:
+                w.settle()  # the chunk in flight on disk before more than the bound is off
+            if w.error is not None:  # the chunk in flight failed (seen now): stop here
+                self._published(c, w)
+                return
             a, n = 0, len(t)
             while a < n:
                 a = w.put_ticks(keys, t, parts, a)
@@ -279,6 +284,7 @@ class InlineHost:
                 pass
             if flush:
                 w.flush()
+                w.settle()  # everything on disk: the producer waits for this
             self._published(c, w)
 
     def chunk_end_t(self) -> float | None:
@@ -319,6 +325,6 @@ class InlineHost:
         if self._consumer is not None:
             self._consumer.close()
         if self._writer is not None and self._report is None:
-            self._writer.stream.close()
+            self._writer.close_stream()
         self._gate.remove()
         atexit.unregister(self._at_exit)

@@ -100,9 +100,11 @@ class SessionWriter(ChunkFile):
     written at :meth:`finish`.
     """
 
-    def __init__(self, cfg: WriterConfig, zstd_level: int = ZSTD_LEVEL) -> None:
+    def __init__(self, cfg: WriterConfig, zstd_level: int = ZSTD_LEVEL,
+                 background: bool = False) -> None:
         """Open the reserved ``.part`` and write header, metadata, attachments, schemas and
-        channels (chunks: zstd at ``zstd_level``). Raises
+        channels (chunks: zstd at ``zstd_level``, on the chunk writer thread with
+        ``background``, :class:`~pendhil.log.record.chunkfile.ChunkFile`). Raises
         :class:`SessionWriteError` (path and errno) if that fails; the file is then left
         empty for the recorder to remove."""
         self.cfg = cfg
@@ -112,7 +114,8 @@ class SessionWriter(ChunkFile):
         self._block: TickBlock | None = None
         self._tick_cut = False  # the open chunk's crossing tick is in its block
         try:
-            super().__init__(Path(cfg.part_path), cfg.start_ns, cfg.fsync, zstd_level)
+            super().__init__(Path(cfg.part_path), cfg.start_ns, cfg.fsync, zstd_level,
+                             background)
             self._head(cfg)
         except OSError as exc:
             raise SessionWriteError(f"cannot write {cfg.part_path}: {os_error_text(exc)}") \
@@ -268,9 +271,10 @@ class SessionWriter(ChunkFile):
 
     @property
     def pending(self) -> bool:
-        """True if records are waiting in the open chunk."""
+        """True if records are waiting in the open chunk or being written."""
         blk = self._block
-        return bool(self._parts) or (blk is not None and blk.rows > blk.sealed)
+        return bool(self._parts) or (blk is not None and blk.rows > blk.sealed) \
+            or self.writing
 
     def _on_piece(self, kinds: np.ndarray, rows: np.ndarray) -> None:
         if len(kinds):
@@ -362,6 +366,7 @@ class SessionWriter(ChunkFile):
         """
         self._hold_steps()
         self.flush()  # the last chunk first, so the end record follows all data
+        self.settle()
         if self._can_log is not None:
             self._can_log.close()
         end_at = len(self.summary.metadata_indexes)
@@ -375,7 +380,7 @@ class SessionWriter(ChunkFile):
                 del self.summary.metadata_indexes[end_at:]
                 if not self._drop_last_chunk():
                     self._cut(self._good)
-                    self.stream.close()
+                    self.close_stream()
                     return self._report(False)
         try:  # renamed while still open: the lock covers the file until it is a .mcap
             return self._report(True, str(finalize_name(self.part)))
@@ -385,7 +390,7 @@ class SessionWriter(ChunkFile):
                 f"cannot rename {self.part}: {os_error_text(exc)}")
             return report
         finally:
-            self.stream.close()
+            self.close_stream()
 
     def _write_end(self, status: str, counts: dict[str, Any], dropped: int) -> None:
         self._hold()  # the end, DataEnd and the summary in one write

@@ -1,0 +1,132 @@
+"""The chunk writer thread: a chunk compressed and written on another core.
+
+The inline writer of a co-simulation (:mod:`pendhil.log.record.inline`) records, compresses
+and writes in the recording thread; on two cores the second sits idle meanwhile. Here a
+thread of pendhil's native library (``native/chunkwriter.c``, in ``libpendhil_loop``: no
+Python and no GIL in it, every signal blocked) takes each complete chunk — the CRC-32 of
+its records, zstd, the chunk record, one ``writev`` with its message indexes, the data
+section's CRC carried on — while the recording thread goes on with the next.
+:class:`~pendhil.log.record.chunkfile.ChunkFile` keeps at most one chunk in flight and
+collects its result before it submits another or writes anything itself, so the file is
+the one it writes alone (the chunk record laid out as :func:`~pendhil.log.mcap.records.
+chunk_record` lays it out; only zstd's bytes may differ, the system's libzstd against the
+zstandard package's) and what a SIGKILL loses stays within the lag bound: the open chunk
+and the one in flight, 0.25 s of session each.
+
+:meth:`ChunkThread.open` gives None where the library, the system's ``libzstd``/``libz``
+or a thread cannot be had (Windows, a build without them): the recording thread then
+writes the chunks itself, as before.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import os
+from typing import Any
+
+#: chunkwriter.h's PCW_VERSION this module speaks
+VERSION = 1
+
+
+class ChunkResult:
+    """What writing one chunk gave: ``errno`` 0 or the failure's errno; the bytes written
+    (chunk record and message indexes); the compressed records' size; the data section's
+    CRC-32 after them. (A plain class: a named tuple cost ~0.1 ms to define.)"""
+
+    __slots__ = ("errno", "written", "compressed", "crc")
+
+    def __init__(self, errno: int, written: int, compressed: int, crc: int) -> None:
+        self.errno = errno
+        self.written = written
+        self.compressed = compressed
+        self.crc = crc
+
+
+_lib: Any = None  # the loaded library with its prototypes, False if it cannot be had
+
+
+def _library() -> Any:
+    """``libpendhil_loop`` with the writer's prototypes, or None."""
+    global _lib
+    if _lib is None:
+        _lib = False
+        try:
+            from ...cosim.native_lib import library
+
+            lib = library()
+            if lib.pcw_version() == VERSION:
+                lib.pcw_open.restype = ctypes.c_void_p
+                lib.pcw_open.argtypes = [ctypes.c_int, ctypes.c_int, ctypes.c_int]
+                lib.pcw_submit.restype = ctypes.c_int
+                lib.pcw_submit.argtypes = [ctypes.c_void_p, ctypes.c_char_p, ctypes.c_uint64,
+                                           ctypes.c_char_p, ctypes.c_uint64, ctypes.c_uint64,
+                                           ctypes.c_uint64, ctypes.c_uint32]
+                lib.pcw_result.restype = ctypes.c_int
+                lib.pcw_result.argtypes = [ctypes.c_void_p, ctypes.c_int,
+                                           ctypes.POINTER(ctypes.c_uint64)]
+                lib.pcw_close.restype = None
+                lib.pcw_close.argtypes = [ctypes.c_void_p]
+                _lib = lib
+        except Exception:  # noqa: BLE001 - no native library (not built, cannot build, old)
+            _lib = False
+    return _lib or None
+
+
+class ChunkThread:
+    """One file's chunk writer thread (see the module docstring). Not thread-safe: the
+    file's writer (which holds its lock) is its only user."""
+
+    def __init__(self, lib: Any, handle: int) -> None:
+        self._lib = lib
+        self._pcw: int | None = handle
+        self._out = (ctypes.c_uint64 * 4)()
+        self._keep: tuple[bytes, bytes] | None = None  # the job's buffers, kept alive
+        self._pid = os.getpid()
+
+    @classmethod
+    def open(cls, fd: int, level: int, fsync: bool) -> ChunkThread | None:
+        """A writer thread for file descriptor ``fd`` (zstd at ``level``, ``fsync`` after
+        each chunk), or None where it cannot be had."""
+        lib = _library()
+        if lib is None:
+            return None
+        handle = lib.pcw_open(fd, level, int(fsync))
+        return cls(lib, handle) if handle else None
+
+    @property
+    def busy(self) -> bool:
+        """True while a submitted chunk's result is not collected."""
+        return self._keep is not None
+
+    def submit(self, records: bytes, indexes: bytes, t0: int, t1: int, crc: int) -> None:
+        """Start writing one chunk: its message ``records``, the message ``indexes`` that
+        follow it, its first and last log time ``t0``, ``t1`` and the data section's CRC
+        so far. RuntimeError if the last one was not collected (:meth:`result`)."""
+        if self._pcw is None or self._keep is not None or os.getpid() != self._pid:
+            raise RuntimeError("the chunk writer thread is busy, closed or of another process")
+        if self._lib.pcw_submit(self._pcw, records, len(records), indexes, len(indexes),
+                                t0, t1, crc) != 0:  # pragma: no cover - busy is checked above
+            raise RuntimeError("the chunk writer thread is busy")
+        self._keep = (records, indexes)
+
+    def result(self, block: bool = True) -> ChunkResult | None:
+        """The submitted chunk's result once written (waiting for it with ``block``, the
+        GIL released); None while it is not (or when nothing was submitted)."""
+        if self._keep is None or self._pcw is None:
+            return None
+        if os.getpid() != self._pid:  # a forked child: the thread is the parent's
+            self._keep = None
+            return ChunkResult(5, 0, 0, 0)  # EIO
+        got = self._lib.pcw_result(self._pcw, int(block), self._out)
+        if got != 1:
+            return None
+        self._keep = None
+        return ChunkResult(*(int(v) for v in self._out))
+
+    def close(self) -> None:
+        """Wait for a chunk in flight (its result is dropped: collect it first) and end the
+        thread; the file descriptor stays open."""
+        pcw, self._pcw = self._pcw, None
+        if pcw is not None and os.getpid() == self._pid:
+            self._lib.pcw_close(pcw)
+        self._keep = None

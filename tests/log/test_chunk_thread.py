@@ -1,0 +1,139 @@
+"""The chunk writer thread (``native/chunkwriter.c``, pendhil.log.record.chunkthread): an
+inline session's chunks are compressed and written by it, and the file is the one the
+recording thread writes alone — every message the same through the mcap library's reader
+with its CRC checks, the same chunks, and a data-section CRC that zlib recomputes from the
+file's bytes; a failed write comes back as its errno."""
+
+from __future__ import annotations
+
+import ctypes.util
+import errno
+import os
+import struct
+import zlib
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+
+from pendhil.log import Recorder
+from pendhil.log.record.chunkthread import ChunkThread
+
+pytestmark = pytest.mark.skipif(
+    os.name != "posix" or not ctypes.util.find_library("zstd"),
+    reason="the writer thread loads the system's libzstd (POSIX)")
+
+TICK_KEYS = ("plant", "measurement", "estimate", "controller")
+
+
+def _ticks(n: int) -> tuple[np.ndarray, dict[str, tuple[np.ndarray, ...]]]:
+    rng = np.random.default_rng(3)
+    t = np.arange(n) * 1e-3
+    return t, {"plant": (rng.normal(size=(n, 9)),),
+               "measurement": (t, rng.normal(size=(n, 3)), rng.random(n) > 0.1),
+               "estimate": (rng.normal(size=(n, 6)),),
+               "controller": (rng.normal(size=n), rng.normal(size=n), rng.normal(size=n),
+                              rng.integers(0, 8, n).astype(np.uint32))}
+
+
+def _record(out: Path, n: int = 2600, per_call: int = 250) -> Path:
+    """n ticks handed over as the native loop hands them, a few events between."""
+    rec = Recorder.create(out, scenario="thread", clock="virtual", writer="inline")
+    t, parts = _ticks(n)
+    for a in range(0, n, per_call):
+        b = min(n, a + per_call)
+        rec.tick_rows(TICK_KEYS, t[a:b], {k: tuple(c[a:b] for c in v)
+                                          for k, v in parts.items()})
+        rec.event(float(t[b - 1]), "info", "test", f"ticks up to {b}")
+    return rec.close()
+
+
+def _read(path: Path) -> dict[str, Any]:
+    """What the mcap library reads (CRCs checked), times relative to the first chunk."""
+    with open(path, "rb") as fh:
+        reader = make_reader(fh, validate_crcs=True)
+        summary = reader.get_summary()
+        assert summary is not None
+        t0 = min(c.message_start_time for c in summary.chunk_indexes)
+        messages = [(ch.topic, m.log_time - t0, m.data if ch.topic != "/events" else b"")
+                    for _s, ch, m in reader.iter_messages(log_time_order=False)]
+        chunks = [(c.message_start_time - t0, c.message_end_time - t0, c.uncompressed_size,
+                   c.compression, sorted(c.message_index_offsets))
+                  for c in summary.chunk_indexes]
+        counts = dict(summary.statistics.channel_message_counts)
+    return {"messages": messages, "chunks": chunks, "counts": counts}
+
+
+def _data_section_crc(path: Path) -> tuple[int, int]:
+    """(the DataEnd record's CRC, zlib's CRC-32 of every byte before DataEnd)."""
+    data = path.read_bytes()
+    summary_start = struct.unpack_from("<Q", data, len(data) - 8 - 29 + 9)[0]
+    data_end = data[summary_start - 13:summary_start]
+    assert data_end[0] == 0x0F  # DataEnd: opcode, length 4, crc
+    return struct.unpack_from("<I", data_end, 9)[0], zlib.crc32(data[:summary_start - 13])
+
+
+def test_an_inline_session_is_written_by_the_chunk_thread(tmp_path, monkeypatch):
+    submitted: list[int] = []
+    real = ChunkThread.submit
+
+    def submit(self: ChunkThread, records: bytes, *args: Any) -> None:
+        submitted.append(len(records))
+        real(self, records, *args)
+
+    monkeypatch.setattr(ChunkThread, "submit", submit)
+    path = _record(tmp_path)
+    got = _read(path)
+    assert len(submitted) == len(got["chunks"]) >= 10
+    assert submitted == [c[2] for c in got["chunks"]]  # every chunk, its records whole
+
+
+def test_the_thread_writes_the_file_the_recording_thread_writes(tmp_path, monkeypatch):
+    threaded = _record(tmp_path / "thread")
+    monkeypatch.setattr(ChunkThread, "open", classmethod(lambda cls, *a: None))
+    alone = _record(tmp_path / "alone")
+    a, b = _read(threaded), _read(alone)
+    assert a["messages"] == b["messages"] and len(a["messages"]) == 4 * 2600 + 11
+    assert a["chunks"] == b["chunks"]
+    assert a["counts"] == b["counts"]
+    for path in (threaded, alone):
+        stored, recomputed = _data_section_crc(path)
+        assert stored == recomputed != 0
+
+
+def test_a_failed_write_comes_back_as_its_errno(tmp_path):
+    part = tmp_path / "x.bin"
+    part.write_bytes(b"")
+    fd = os.open(part, os.O_RDONLY)  # writes fail with EBADF
+    try:
+        th = ChunkThread.open(fd, -3, False)
+        assert th is not None
+        th.submit(b"records" * 100, b"", 1, 2, 0)
+        with pytest.raises(RuntimeError, match="busy"):
+            th.submit(b"more", b"", 1, 2, 0)
+        got = th.result(block=True)
+        assert got is not None and got.errno == errno.EBADF
+        assert th.result(block=True) is None  # collected: nothing in flight
+        th.close()
+        with pytest.raises(RuntimeError, match="closed"):
+            th.submit(b"records", b"", 1, 2, 0)
+    finally:
+        os.close(fd)
+    assert part.read_bytes() == b""
+
+
+def test_the_thread_writes_a_chunk_record_the_mcap_reader_takes(tmp_path):
+    """One chunk written by the thread alone, after a file head: the mcap reader finds its
+    records (decompressed, CRC checked) and the chunk's declared sizes."""
+    path = _record(tmp_path, n=300, per_call=300)
+    with open(path, "rb") as fh:
+        summary = make_reader(fh, validate_crcs=True).get_summary()
+    assert summary is not None
+    data = path.read_bytes()
+    for ci in summary.chunk_indexes:
+        head = data[ci.chunk_start_offset:ci.chunk_start_offset + 9]
+        assert head[0] == 0x06
+        assert struct.unpack_from("<Q", head, 1)[0] + 9 == ci.chunk_length
+        assert ci.compression == "zstd" and 0 < ci.compressed_size < ci.uncompressed_size
