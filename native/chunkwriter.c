@@ -35,6 +35,7 @@ void pcw_close(pcw *w) { (void)w; }
 
 #include <dlfcn.h>
 #include <pthread.h>
+#include <semaphore.h>
 #include <signal.h>
 #include <sys/uio.h>
 #include <unistd.h>
@@ -49,7 +50,6 @@ typedef unsigned long (*crc32_fn)(unsigned long, const unsigned char *, unsigned
 
 #define HEAD_LEN 53 /* opcode, length, times, size, crc, "zstd", records length */
 
-enum { IDLE, QUEUED, BUSY, DONE, STOP };
 
 /* the libraries' functions, loaded once per process (never unloaded: a session's end
  * does not pay for unmapping them) */
@@ -75,9 +75,12 @@ struct pcw {
     uint8_t *dst;
     size_t dst_cap;
     pthread_t thread;
-    pthread_mutex_t mu;
-    pthread_cond_t cv;
-    int state;
+    /* semaphores, not a mutex: the caller never waits on a lock that a preempted writer
+     * thread holds (on a loaded 2-core machine that cost milliseconds per chunk) */
+    sem_t ready; /* a job (or stop) for the thread */
+    sem_t done;  /* the job is written */
+    int busy;    /* a job submitted and not collected (the caller's side only) */
+    int stop;    /* set before the last post of ready */
     /* the job */
     const uint8_t *records, *indexes;
     uint64_t records_len, indexes_len, t0, t1;
@@ -171,22 +174,21 @@ static void run_job(pcw *w) {
     out[PCW_CRC] = crc_of(w, crc, w->indexes, w->indexes_len);
 }
 
+static void sem_take(sem_t *s) {
+    while (sem_wait(s) != 0 && errno == EINTR) {
+    }
+}
+
 static void *worker(void *arg) {
     pcw *w = arg;
-    pthread_mutex_lock(&w->mu);
     for (;;) {
-        while (w->state != QUEUED && w->state != STOP) pthread_cond_wait(&w->cv, &w->mu);
-        if (w->state == STOP) break; /* pcw_close let go of w: it is this thread's */
-        w->state = BUSY;
-        pthread_mutex_unlock(&w->mu);
+        sem_take(&w->ready);
+        if (w->stop) break; /* pcw_close let go of w: it is this thread's */
         run_job(w);
-        pthread_mutex_lock(&w->mu);
-        w->state = DONE;
-        pthread_cond_broadcast(&w->cv);
+        sem_post(&w->done);
     }
-    pthread_mutex_unlock(&w->mu);
-    pthread_cond_destroy(&w->cv);
-    pthread_mutex_destroy(&w->mu);
+    sem_destroy(&w->ready);
+    sem_destroy(&w->done);
     release(w);
     return NULL;
 }
@@ -250,9 +252,15 @@ pcw *pcw_open(int fd, int level, int fsync) {
         release(w);
         return NULL;
     }
-    pthread_mutex_init(&w->mu, NULL);
-    pthread_cond_init(&w->cv, NULL);
-    w->state = IDLE;
+    if (sem_init(&w->ready, 0, 0) != 0) { /* (macOS has no unnamed semaphores) */
+        release(w);
+        return NULL;
+    }
+    if (sem_init(&w->done, 0, 0) != 0) {
+        sem_destroy(&w->ready);
+        release(w);
+        return NULL;
+    }
     /* the thread starts with every signal blocked: a signal reaches the recording thread,
      * and a write here is never cut short by one */
     sigset_t all, old;
@@ -261,8 +269,8 @@ pcw *pcw_open(int fd, int level, int fsync) {
     int rc = pthread_create(&w->thread, NULL, worker, w);
     pthread_sigmask(SIG_SETMASK, &old, NULL);
     if (rc != 0) {
-        pthread_cond_destroy(&w->cv);
-        pthread_mutex_destroy(&w->mu);
+        sem_destroy(&w->ready);
+        sem_destroy(&w->done);
         release(w);
         return NULL;
     }
@@ -271,11 +279,7 @@ pcw *pcw_open(int fd, int level, int fsync) {
 
 int pcw_submit(pcw *w, const uint8_t *records, uint64_t records_len, const uint8_t *indexes,
                uint64_t indexes_len, uint64_t t0, uint64_t t1, uint32_t crc) {
-    pthread_mutex_lock(&w->mu);
-    if (w->state != IDLE) {
-        pthread_mutex_unlock(&w->mu);
-        return -1;
-    }
+    if (w->busy) return -1;
     w->records = records;
     w->records_len = records_len;
     w->indexes = indexes;
@@ -283,38 +287,33 @@ int pcw_submit(pcw *w, const uint8_t *records, uint64_t records_len, const uint8
     w->t0 = t0;
     w->t1 = t1;
     w->crc_in = crc;
-    w->state = QUEUED;
-    pthread_cond_broadcast(&w->cv);
-    pthread_mutex_unlock(&w->mu);
+    w->busy = 1;
+    sem_post(&w->ready);
     return 0;
 }
 
 int pcw_result(pcw *w, int block, uint64_t *out) {
-    pthread_mutex_lock(&w->mu);
-    if (w->state == IDLE) {
-        pthread_mutex_unlock(&w->mu);
-        return -1;
+    if (!w->busy) return -1;
+    if (block) {
+        sem_take(&w->done);
+    } else {
+        while (sem_trywait(&w->done) != 0) {
+            if (errno != EINTR) return 0; /* EAGAIN: still writing */
+        }
     }
-    while (block && w->state != DONE) pthread_cond_wait(&w->cv, &w->mu);
-    int done = w->state == DONE;
-    if (done) {
-        memcpy(out, w->result, sizeof(w->result));
-        w->state = IDLE;
-    }
-    pthread_mutex_unlock(&w->mu);
-    return done;
+    memcpy(out, w->result, sizeof(w->result));
+    w->busy = 0;
+    return 1;
 }
 
 /* The thread is told to stop and left to end (detached), freeing the writer itself:
  * joining it waited for its wake-up, 0.05-4 ms on this project's VM at a session's end. */
 void pcw_close(pcw *w) {
     if (!w) return;
-    pthread_mutex_lock(&w->mu);
-    while (w->state == QUEUED || w->state == BUSY) pthread_cond_wait(&w->cv, &w->mu);
+    if (w->busy) sem_take(&w->done); /* the job in flight first (its result dropped) */
     pthread_t thread = w->thread;
-    w->state = STOP;
-    pthread_cond_broadcast(&w->cv);
-    pthread_mutex_unlock(&w->mu); /* w is the thread's from here on */
+    w->stop = 1;
+    sem_post(&w->ready); /* w is the thread's from here on */
     pthread_detach(thread);
 }
 #endif

@@ -4,7 +4,8 @@
  * One job at a time: the caller submits a chunk's message records and its message index
  * records, goes on recording the next chunk, and collects the job's result before it
  * submits another or writes anything itself. The thread never touches Python: it takes
- * no GIL, and every signal is blocked in it (they reach the recording thread).
+ * no GIL, and every signal is blocked in it (they reach the recording thread). One
+ * caller at a time (pendhil calls it under the session writer's lock).
  */
 #ifndef PENDHIL_CHUNKWRITER_H
 #define PENDHIL_CHUNKWRITER_H

@@ -103,7 +103,7 @@ def test_a_tick_topic_that_does_not_fit_names_itself() -> None:
     with pytest.raises(TopicTableError, match="/test/big"):
         check_table((*RECORDED, big, *DERIVED))
     # the same topic with its own slots is fine
-    check_table((*RECORDED, big._replace(tick=""), *DERIVED))
+    check_table((*RECORDED, big.replace(tick=""), *DERIVED))
 
 
 @pytest.mark.parametrize(("table", "match"), [

@@ -33,7 +33,7 @@ from __future__ import annotations
 
 import json
 import struct
-from typing import Any, Literal, NamedTuple
+from typing import Any, Literal
 
 import numpy as np
 
@@ -51,38 +51,61 @@ _PRIMS: dict[str, tuple[str, str, int]] = {
 CDR_HEADER = b"\x00\x01\x00\x00"  # CDR_LE encapsulation, options 0
 
 
-class TopicSpec(NamedTuple):
-    """One fixed-size numeric topic: MCAP topic name, ros2msg schema, field layout (a
-    named tuple: a frozen dataclass took ~0.35 ms to define, at every recorder's import;
-    the dict defaults are shared and never changed)."""
+_NO_UNITS: dict[str, str] = {}  # shared, never changed
+_NO_CONSTANTS: dict[str, tuple[tuple[str, int], ...]] = {}  # shared, never changed
 
-    key: str  # the Recorder method that writes it
-    topic: str
-    schema_name: str
-    fields: tuple[tuple[str, str], ...]  # (name, ros2 type); "uint8[8]" for fixed arrays
-    doc: str
-    units: dict[str, str] = {}  # shared, never changed
-    #: ros2msg constants per field: field → ((NAME, value), …), written right before the
-    #: field with its type, the block Foxglove and Lichtblick read as that field's enum
-    #: (``enumValuesByDatatypeAndField``): the StateTransitions and Raw Messages panels then
-    #: show ``STATE_ACTIVE (2)`` for ``state 2``
-    constants: dict[str, tuple[tuple[str, int], ...]] = {}  # shared, never changed
-    #: how the topic rides in the ring's per-tick record (one slot for everything one
-    #: control tick records, :meth:`pendhil.log.Recorder.tick_writer`): "" not at all (it
-    #: gets its own slots), "fields" its fields after ``t`` one by one, "vector" its fields
-    #: after ``t`` as ONE sequence argument, "own_time" its fields one by one INCLUDING its
-    #: own sample time (a HIL measurement is sampled by the rig before the tick reads it).
-    #: The tick record must fit one ring slot: :data:`TICK_TOPICS` together
-    tick: Literal["", "fields", "vector", "own_time"] = ""
-    #: stored as steps (a piecewise-constant input recorded at its changes,
-    #: :mod:`pendhil.log.record.steps`)
-    steps: bool = False
-    #: a derived topic: the writer decodes it from this recorded topic (key), never
-    #: recorded through the ring; its decoder is ``pendhil.log.analysis.DECODERS[key]``
-    derived_from: str = ""
-    #: a derived topic exists in the sessions whose metadata has this record (e.g.
-    #: ``hil``: a bus session); "" = in every session
-    derived_when: str = ""
+
+class TopicSpec:
+    """One fixed-size numeric topic: MCAP topic name, ros2msg schema, field layout. A
+    plain class with ``__slots__``, fixed once made (a frozen dataclass took ~0.35 ms to
+    define at every recorder's import, a named tuple ~0.14 ms).
+
+    ``key`` the Recorder method that writes it; ``fields`` (name, ros2 type), "uint8[8]"
+    for fixed arrays; ``units`` field → unit. ``constants``: ros2msg constants per field,
+    field → ((NAME, value), …), written right before the field with its type, the block
+    Foxglove and Lichtblick read as that field's enum (``enumValuesByDatatypeAndField``):
+    the StateTransitions and Raw Messages panels then show ``STATE_ACTIVE (2)`` for
+    ``state 2``. ``tick``: how the topic rides in the ring's per-tick record (one slot for
+    everything one control tick records, :meth:`pendhil.log.Recorder.tick_writer`): ""
+    not at all (it gets its own slots), "fields" its fields after ``t`` one by one,
+    "vector" its fields after ``t`` as ONE sequence argument, "own_time" its fields one by
+    one INCLUDING its own sample time (a HIL measurement is sampled by the rig before the
+    tick reads it); the tick record must fit one ring slot: :data:`TICK_TOPICS` together.
+    ``steps``: stored as steps (a piecewise-constant input recorded at its changes,
+    :mod:`pendhil.log.record.steps`). ``derived_from``: a derived topic, which the writer
+    decodes from this recorded topic (key), never recorded through the ring; its decoder
+    is ``pendhil.log.analysis.DECODERS[key]``. ``derived_when``: a derived topic exists in
+    the sessions whose metadata has this record (e.g. ``hil``: a bus session); "" = in
+    every session.
+    """
+
+    __slots__ = ("key", "topic", "schema_name", "fields", "doc", "units", "constants",
+                 "tick", "steps", "derived_from", "derived_when")
+
+    def __init__(self, key: str, topic: str, schema_name: str,
+                 fields: tuple[tuple[str, str], ...], doc: str,
+                 units: dict[str, str] = _NO_UNITS,
+                 constants: dict[str, tuple[tuple[str, int], ...]] = _NO_CONSTANTS,
+                 tick: Literal["", "fields", "vector", "own_time"] = "",
+                 steps: bool = False, derived_from: str = "", derived_when: str = "") -> None:
+        self.key = key
+        self.topic = topic
+        self.schema_name = schema_name
+        self.fields = fields
+        self.doc = doc
+        self.units = units
+        self.constants = constants
+        self.tick = tick
+        self.steps = steps
+        self.derived_from = derived_from
+        self.derived_when = derived_when
+
+    def replace(self, **changes: Any) -> TopicSpec:
+        """A copy with ``changes`` (field → value)."""
+        return TopicSpec(**{**{n: getattr(self, n) for n in self.__slots__}, **changes})
+
+    def __repr__(self) -> str:
+        return f"TopicSpec({self.key!r}, {self.topic!r})"
 
     @property
     def struct_fmt(self) -> str:

@@ -1,15 +1,15 @@
 """What the recorder hands to its writer — the options' types and the writer
 configuration — and what the writer reports back.
 
-Named tuples, not dataclasses: a frozen dataclass took ~0.3 ms to define, part of what
-importing the recorder costs every recorded co-simulation (``benchmarks/log_cost.py
---sim``)."""
+Plain classes with ``__slots__``, neither dataclasses nor named tuples: a frozen dataclass
+took ~0.3 ms to define and a named tuple ~0.14 ms, part of what importing the recorder
+costs every recorded co-simulation (``benchmarks/log_cost.py --sim``)."""
 
 from __future__ import annotations
 
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, Literal, NamedTuple, get_args
+from typing import Any, Literal, get_args
 
 #: ``"virtual"``: ``t`` is simulated time (co-simulation, lock-step HIL); ``"wall"``: wall
 #: time since the session started (real-time HIL).
@@ -46,33 +46,75 @@ def check_options(clock: str, writer: str, on_full: str | None) -> None:
                             "clock only (it never drops: a real-time loop would stall)")
 
 
-class WriterConfig(NamedTuple):
+class _Record:
+    """Fields by name (``__slots__``), compared and shown by their values."""
+
+    __slots__: tuple[str, ...] = ()
+
+    def _values(self) -> tuple[Any, ...]:
+        return tuple(getattr(self, name) for name in self.__slots__)
+
+    def __eq__(self, other: object) -> bool:
+        return type(other) is type(self) and self._values() == other._values()
+
+    __hash__ = None  # type: ignore[assignment]  # (mappings inside)
+
+    def __repr__(self) -> str:
+        fields = ", ".join(f"{n}={getattr(self, n)!r}" for n in self.__slots__)
+        return f"{type(self).__name__}({fields})"
+
+
+class WriterConfig(_Record):
     """Everything the writer needs to write one session file (pickled to the writer
     process). ``metadata``: MCAP metadata records by name (string values); ``attachments``:
-    name → (media type, bytes)."""
+    name → (media type, bytes); ``start_ns`` the session start, ns since the epoch
+    (log_time = start_ns + t·1e9); ``nslots`` ring slots (a power of two);
+    ``flush_interval`` s of wall time between flushes; ``fsync`` also ``os.fsync`` at
+    every flush; ``shm_name`` the shared-memory ring (process writer only); ``nice`` the
+    writer process's niceness increment; ``can_log`` also write /can/frames to this CAN
+    log (pendhil.log.export.canlog)."""
 
-    part_path: str
-    start_ns: int  # session start, ns since the epoch (log_time = start_ns + t·1e9)
-    nslots: int  # ring slots (power of two)
-    flush_interval: float  # s of wall time between flushes
-    fsync: bool  # also os.fsync at every flush
-    metadata: Mapping[str, Mapping[str, str]]
-    attachments: Mapping[str, tuple[str, bytes]]
-    shm_name: str = ""  # the shared-memory ring (process writer only)
-    nice: int = 10  # the writer process's niceness increment
-    can_log: str = ""  # also write /can/frames to this CAN log (pendhil.log.export.canlog)
+    __slots__ = ("part_path", "start_ns", "nslots", "flush_interval", "fsync", "metadata",
+                 "attachments", "shm_name", "nice", "can_log")
+
+    def __init__(self, part_path: str, start_ns: int, nslots: int, flush_interval: float,
+                 fsync: bool, metadata: Mapping[str, Mapping[str, str]],
+                 attachments: Mapping[str, tuple[str, bytes]], shm_name: str = "",
+                 nice: int = 10, can_log: str = "") -> None:
+        self.part_path = part_path
+        self.start_ns = start_ns
+        self.nslots = nslots
+        self.flush_interval = flush_interval
+        self.fsync = fsync
+        self.metadata = metadata
+        self.attachments = attachments
+        self.shm_name = shm_name
+        self.nice = nice
+        self.can_log = can_log
+
+    def replace(self, **changes: Any) -> WriterConfig:
+        """A copy with ``changes`` (field → value)."""
+        return WriterConfig(**{**{n: getattr(self, n) for n in self.__slots__}, **changes})
 
 
-class WriterReport(NamedTuple):
+class WriterReport(_Record):
     """What the writer reports when it ends (see :meth:`SessionWriter.finish
-    <pendhil.log.record.writer.SessionWriter.finish>`)."""
+    <pendhil.log.record.writer.SessionWriter.finish>`): ``path`` the final .mcap, or the
+    .part when it could not be closed; ``complete`` summary written and renamed (a
+    complete MCAP file); ``error`` the write failure ("" when none: path, errno and its
+    text); ``last_t`` session time (s) of the newest record saved; ``messages`` saved;
+    ``lost`` records received after a write failure and not saved."""
 
-    path: Path  # the final .mcap, or the .part when it could not be closed
-    complete: bool  # summary written and renamed: a complete MCAP file
-    error: str = ""  # the write failure ("" when none): path, errno and its text
-    last_t: float = 0.0  # session time (s) of the newest record saved
-    messages: int = 0  # messages saved
-    lost: int = 0  # records received after a write failure and not saved
+    __slots__ = ("path", "complete", "error", "last_t", "messages", "lost")
+
+    def __init__(self, path: Path, complete: bool, error: str = "", last_t: float = 0.0,
+                 messages: int = 0, lost: int = 0) -> None:
+        self.path = path
+        self.complete = complete
+        self.error = error
+        self.last_t = last_t
+        self.messages = messages
+        self.lost = lost
 
     @classmethod
     def from_json(cls, doc: dict[str, Any]) -> WriterReport:

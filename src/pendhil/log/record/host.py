@@ -45,7 +45,7 @@ class ProcessHost:
         self._shm = shared_memory.SharedMemory(create=True, size=ring_size(cfg.nslots))
         # touch every page now: a first-touch page fault (~µs) must not hit the control thread
         self._shm.buf[:] = bytes(len(self._shm.buf))
-        cfg = cfg._replace(shm_name=self._shm.name)
+        cfg = cfg.replace(shm_name=self._shm.name)
         env = dict(os.environ)
         src = str(Path(__file__).resolve().parents[3])  # src/
         env["PYTHONPATH"] = src + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH")

@@ -202,7 +202,7 @@ class Recorder(TopicMethods):
             self._host.release()
             session = dict(cfg.metadata["session"])
             session["writer"] = f"thread (process failed: {exc})"
-            cfg = cfg._replace(metadata={**cfg.metadata, "session": session})
+            cfg = cfg.replace(metadata={**cfg.metadata, "session": session})
             self._host = _new_host("thread")
             return self._host.start(cfg)
 
