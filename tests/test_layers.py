@@ -19,7 +19,7 @@ SRC = Path(__file__).resolve().parents[1] / "src" / "pendhil"
 LAYERS: list[tuple[str, ...]] = [
     ("errors", "jsonout", "names", "_fmu"),  # leaves
     ("loop", "fmu"),                         # the loop protocols; where the FMU is
-    ("designcache",),                        # design results cached on disk, exact
+    ("designcache", "clib"),                 # design results cached on disk; the C library
     ("plant",),                              # plant parameters, the linear model
     ("design", "metrics"),                   # gains and pole checks; array metrics
     ("control", "stream"),                   # blocks, estimators; bounded per-cycle records

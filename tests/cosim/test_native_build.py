@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from pendhil.cosim import native_lib
+from pendhil import clib
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -37,7 +37,7 @@ def _installed_layout(tmp: Path) -> Path:
 def test_the_floor_driver_builds_from_the_installed_sources(tmp_path):
     src = _installed_layout(tmp_path)
     out = tmp_path / "out"
-    lib = native_lib.build(out, source=src, floor=True)
+    lib = clib.build(out, source=src, floor=True)
     assert lib.is_file()
     driver = out / "pendhil_floor"
     assert driver.is_file() and os.access(driver, os.X_OK)

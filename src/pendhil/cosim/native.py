@@ -34,18 +34,11 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ..clib import NativeLoopError, build, library_path
 from ..loop import THETA_FALL
 from ..stream.trace import CHUNK
 from .fmi2 import call_error, status_name
-from .native_lib import (
-    MAX_OUT,
-    NativeLoopError,
-    PlLoop,
-    build,
-    library,
-    library_path,
-    unsupported,
-)
+from .native_lib import MAX_OUT, PlLoop, library, unsupported
 from .native_ticks import TickHandover
 from .plant import OUTPUTS
 from .rig import QuantisingSensors, WireSensors

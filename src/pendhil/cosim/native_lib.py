@@ -1,14 +1,11 @@
-"""``libpendhil_loop``: where the native loop's library is, how it is built, which runs
-it can drive, and the ``pl_loop`` structure it is handed (the ctypes twin of
-``native/loop.h``). The run itself is :mod:`pendhil.cosim.native`, which re-exports these
-names.
+"""The native loop in ``libpendhil_loop``: its prototypes, which runs it can drive, and the
+``pl_loop`` structure it is handed (the ctypes twin of ``native/loop.h``). The run itself
+is :mod:`pendhil.cosim.native`, which re-exports these names; where the library is and how
+it is built is :mod:`pendhil.clib` (re-exported here too).
 
-Where the library comes from (:func:`library_path`): the copy built into the cache
-(``$XDG_CACHE_HOME/pendhil/<version>/native/``, rebuilt when ``native/`` in a source
-checkout is newer), else the one installed with the package (``pendhil/_native/``), else
-built now from the sources with CMake. A run the C loop cannot drive (a block other than
-``StatePI``/``StateP``/the controller FMU, an estimator of other than 6 states, a
-set-point) runs in Python: :func:`unsupported` says why.
+A run the C loop cannot drive (a block other than ``StatePI``/``StateP``/the controller
+FMU, an estimator of other than 6 states, a set-point) runs in Python: :func:`unsupported`
+says why.
 """
 
 from __future__ import annotations
@@ -16,15 +13,9 @@ from __future__ import annotations
 import ctypes
 import functools
 import logging
-import os
-import shutil
-import subprocess
-import sys
-import tempfile
-from pathlib import Path
 from typing import TYPE_CHECKING
 
-from ..fmu import FmuError, cache_dir, installed_file
+from ..clib import NativeLoopError, library_path, load
 from .plant import OUTPUTS
 from .rig import QuantisingSensors, WireSensors
 
@@ -34,16 +25,10 @@ if TYPE_CHECKING:
 
 log = logging.getLogger(__name__)
 
-LIB_NAME = {"win32": "pendhil_loop.dll", "darwin": "libpendhil_loop.dylib"}.get(
-    sys.platform, "libpendhil_loop.so")
 LAYOUT_VERSION = 3
 MAX_OUT = 32  # PL_MAX_OUT
 
 _d, _i, _p = ctypes.c_double, ctypes.c_int64, ctypes.c_void_p
-
-
-class NativeLoopError(FmuError):
-    """The native loop library cannot be found, built or loaded."""
 
 
 class PlLoop(ctypes.Structure):
@@ -85,90 +70,16 @@ class PlLoop(ctypes.Structure):
     ]
 
 
-# ---- the library -------------------------------------------------------------------------
-def _source_dir() -> Path | None:
-    """``native/`` of a source checkout, else the sources installed with the package."""
-    repo = Path(__file__).resolve().parents[3] / "native"
-    if (repo / "loop.c").is_file() and (repo / "CMakeLists.txt").is_file():
-        return repo
-    here = Path(__file__).resolve().parents[1] / "_native" / "source"
-    return here if (here / "loop.c").is_file() else None
-
-
-def _packaged() -> Path | None:
-    return installed_file("_native", LIB_NAME)
-
-
-def _newest_source(src: Path) -> float:
-    return max((f.stat().st_mtime for f in (src / "loop.c", src / "loop.h",
-                                            src / "CMakeLists.txt") if f.is_file()),
-               default=0.0)
-
-
-def build(out_dir: str | os.PathLike[str] | None = None, *, source: Path | None = None,
-          floor: bool = False) -> Path:
-    """Build ``libpendhil_loop`` with CMake into ``out_dir`` (default the cache's
-    ``native/``), replaced atomically; ``floor`` also builds the benchmark's C driver
-    ``pendhil_floor``. Raises :class:`NativeLoopError` with CMake's output on failure."""
-    src = source if source is not None else _source_dir()
-    if src is None:
-        raise NativeLoopError("the native loop's C sources are not available (native/)")
-    out = Path(out_dir) if out_dir is not None else cache_dir() / "native"
-    out.mkdir(parents=True, exist_ok=True)
-    cmake = shutil.which("cmake")
-    if cmake is None:
-        raise NativeLoopError("cmake not found on PATH: the native loop needs CMake and a C "
-                              "compiler (or run with --loop python)")
-    with tempfile.TemporaryDirectory(prefix="pendhil-native-build-", dir=out) as tmp:
-        cmds = [[cmake, "-S", str(src), "-B", tmp, "-DCMAKE_BUILD_TYPE=Release",
-                 f"-DPENDHIL_FLOOR={'ON' if floor else 'OFF'}"],
-                [cmake, "--build", tmp, "--config", "Release"]]
-        for cmd in cmds:
-            proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
-            if proc.returncode != 0:
-                raise NativeLoopError(f"native loop build failed ({' '.join(cmd)}):\n"
-                                      f"{proc.stdout[-4000:]}{proc.stderr[-4000:]}")
-        built = next(Path(tmp).rglob(LIB_NAME), None)
-        if built is None:
-            raise NativeLoopError(f"the native loop build produced no {LIB_NAME}")
-        staging = out / (LIB_NAME + ".tmp")
-        shutil.copyfile(built, staging)
-        os.replace(staging, out / LIB_NAME)
-        if floor:
-            driver = next(Path(tmp).rglob("pendhil_floor"), None)
-            if driver is not None:
-                shutil.copy2(driver, out / "pendhil_floor")
-    return out / LIB_NAME
-
-
-def library_path() -> Path:
-    """The library in use (see the module doc); builds it when there is none, or when the
-    cached one is older than a source checkout's ``native/``."""
-    cached = cache_dir() / "native" / LIB_NAME
-    src = _source_dir()
-    repo = Path(__file__).resolve().parents[3] / "native"
-    if cached.is_file() and not (src == repo and _newest_source(repo) > cached.stat().st_mtime):
-        return cached
-    packaged = _packaged()
-    if packaged is not None and src != repo:
-        return packaged
-    return build()
-
-
 @functools.cache
 def library() -> ctypes.CDLL:
     """``libpendhil_loop``, loaded once; raises :class:`NativeLoopError`."""
-    path = library_path()
-    try:
-        lib = ctypes.CDLL(str(path))
-    except OSError as exc:
-        raise NativeLoopError(f"cannot load the native loop {path}: {exc}") from None
+    lib = load()
     lib.pl_layout_version.restype = ctypes.c_int64
     lib.pl_sizeof.restype = ctypes.c_int64
     lib.pl_run.restype = ctypes.c_int64
     lib.pl_run.argtypes = [ctypes.POINTER(PlLoop)]
     if lib.pl_layout_version() != LAYOUT_VERSION or lib.pl_sizeof() != ctypes.sizeof(PlLoop):
-        raise NativeLoopError(f"{path} does not match this pendhil (layout "
+        raise NativeLoopError(f"{library_path()} does not match this pendhil (layout "
                               f"{lib.pl_layout_version()}, {lib.pl_sizeof()} bytes); "
                               "rebuild it (delete it to have it rebuilt)")
     return lib

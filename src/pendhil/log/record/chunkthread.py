@@ -51,9 +51,9 @@ def _library() -> Any:
     if _lib is None:
         _lib = False
         try:
-            from ...cosim.native_lib import library
+            from ...clib import load
 
-            lib = library()
+            lib = load()
             if lib.pcw_version() == VERSION:
                 lib.pcw_open.restype = ctypes.c_void_p
                 lib.pcw_open.argtypes = [ctypes.c_int, ctypes.c_int, ctypes.c_int]
