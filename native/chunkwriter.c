@@ -14,6 +14,9 @@
  *   uncompressed_size u64, uncompressed_crc u32, compression string ("zstd"),
  *   records (u64 length + bytes); every integer little-endian.
  */
+#if defined(__linux__) && !defined(_GNU_SOURCE)
+#define _GNU_SOURCE /* SCHED_BATCH */
+#endif
 #include "chunkwriter.h"
 
 #include <errno.h>
@@ -35,9 +38,11 @@ void pcw_close(pcw *w) { (void)w; }
 
 #include <dlfcn.h>
 #include <pthread.h>
+#include <sched.h>
 #include <semaphore.h>
 #include <signal.h>
 #include <sys/uio.h>
+#include <time.h>
 #include <unistd.h>
 
 /* the zstd and zlib functions used: their stable ABI (zstd.h, zlib.h) */
@@ -75,12 +80,20 @@ struct pcw {
     uint8_t *dst;
     size_t dst_cap;
     pthread_t thread;
-    /* semaphores, not a mutex: the caller never waits on a lock that a preempted writer
-     * thread holds (on a loaded 2-core machine that cost milliseconds per chunk) */
-    sem_t ready; /* a job (or stop) for the thread */
-    sem_t done;  /* the job is written */
-    int busy;    /* a job submitted and not collected (the caller's side only) */
-    int stop;    /* set before the last post of ready */
+    /* Hand-over (see pcw_result): three counters (atomic) and two semaphores. A job is
+     * run by whoever claims it first: the thread, or the caller when it needs the
+     * result and the thread has not begun (its core asleep, or the scheduler keeping it
+     * on the caller's core: then the caller writes the chunk itself, as it would without
+     * the thread). A post nobody waited for leaves a semaphore counted: the waits
+     * re-check their counter, so it costs one turn. */
+    uint64_t posted;   /* jobs submitted (the caller writes it) */
+    uint64_t claimed;  /* jobs begun, by the thread or the caller (compare-and-swap) */
+    uint64_t finished; /* jobs written */
+    int caller_cpu;    /* the caller's core at the last submit (-1: unknown) */
+    int stop;          /* set before the last post of ready */
+    sem_t ready;       /* posted moved (or stop) */
+    sem_t done;        /* finished moved (by the thread) */
+    int busy;          /* a job submitted and not collected (the caller's side only) */
     /* the job */
     const uint8_t *records, *indexes;
     uint64_t records_len, indexes_len, t0, t1;
@@ -179,12 +192,90 @@ static void sem_take(sem_t *s) {
     }
 }
 
+/* the thread waits this long awake for the next job (a halted core took longer to wake
+ * than a job takes), but only on another core than the caller's */
+#define WORKER_SPIN_NS 400000L
+/* the caller this long for a job the thread is writing, before it sleeps */
+#define CALLER_SPIN_NS 50000L
+
+static void cpu_relax(void) {
+#if defined(__x86_64__) || defined(__i386__)
+    __builtin_ia32_pause();
+#elif defined(__aarch64__)
+    __asm__ __volatile__("yield");
+#endif
+}
+
+static int64_t now_ns(void) {
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (int64_t)ts.tv_sec * 1000000000L + ts.tv_nsec;
+}
+
+static uint64_t load(const uint64_t *v) { return __atomic_load_n(v, __ATOMIC_ACQUIRE); }
+
+static int this_cpu(void) {
+#if defined(__linux__)
+    return sched_getcpu();
+#else
+    return -1;
+#endif
+}
+
+/* until *counter differs from old (or *stop): awake for spin_ns (not on the core
+ * `avoid_cpu`, where spinning would take the time of the thread it waits for), then
+ * asleep on sem */
+static void await_change(const uint64_t *counter, uint64_t old, const int *stop, sem_t *sem,
+                         long spin_ns, const int *avoid_cpu) {
+    int64_t end = now_ns() + spin_ns;
+    for (int k = 0; load(counter) == old && !__atomic_load_n(stop, __ATOMIC_ACQUIRE); k++) {
+        cpu_relax();
+        if ((k & 63) == 63) {
+            int avoid = __atomic_load_n(avoid_cpu, __ATOMIC_RELAXED);
+            if (now_ns() > end || (avoid >= 0 && this_cpu() == avoid)) break;
+        }
+    }
+    while (load(counter) == old && !__atomic_load_n(stop, __ATOMIC_ACQUIRE)) sem_take(sem);
+}
+
+/* claim job n (from n - 1 claimed): 1 if this side runs it */
+static int claim(pcw *w, uint64_t n) {
+    uint64_t expect = n - 1;
+    return __atomic_compare_exchange_n(&w->claimed, &expect, n, 0, __ATOMIC_ACQ_REL,
+                                       __ATOMIC_ACQUIRE);
+}
+
 static void *worker(void *arg) {
     pcw *w = arg;
+#ifdef SCHED_BATCH
+    /* never preempt the recording thread when woken: a SCHED_OTHER thread woken by
+     * sem_post ran on the poster's core ahead of it (the recording thread then waited
+     * the whole compression out inside sem_post: the default run's ticks took 9.2 ms
+     * against 8.7 ms writing them itself); a batch thread goes to the idle core */
+    struct sched_param sp;
+    memset(&sp, 0, sizeof sp);
+    pthread_setschedparam(pthread_self(), SCHED_BATCH, &sp);
+#endif
+    uint64_t seen = 0;
+#if defined(__linux__)
+    /* off the caller's core where there is another (a scheduler packing threads onto
+     * few cores, as this project's VM does, kept the thread behind the caller) */
+    int home = __atomic_load_n(&w->caller_cpu, __ATOMIC_RELAXED);
+    cpu_set_t set;
+    if (home >= 0 && pthread_getaffinity_np(pthread_self(), sizeof set, &set) == 0 &&
+        CPU_ISSET(home, &set) && CPU_COUNT(&set) > 1) {
+        CPU_CLR(home, &set);
+        pthread_setaffinity_np(pthread_self(), sizeof set, &set);
+    }
+#endif
     for (;;) {
-        sem_take(&w->ready);
-        if (w->stop) break; /* pcw_close let go of w: it is this thread's */
+        await_change(&w->posted, seen, &w->stop, &w->ready, WORKER_SPIN_NS, &w->caller_cpu);
+        if (__atomic_load_n(&w->stop, __ATOMIC_ACQUIRE)) break; /* w is this thread's */
+        seen = load(&w->posted);
+        if (!claim(w, seen)) continue; /* the caller took it */
         run_job(w);
+        w->result[PCW_BY_THREAD] = 1;
+        __atomic_store_n(&w->finished, seen, __ATOMIC_RELEASE);
         sem_post(&w->done);
     }
     sem_destroy(&w->ready);
@@ -240,6 +331,7 @@ pcw *pcw_open(int fd, int level, int fsync) {
     pcw *w = calloc(1, sizeof *w);
     if (!w) return NULL;
     w->fd = fd;
+    w->caller_cpu = this_cpu();
     w->level = level;
     w->fsync = fsync;
     w->zfree = libs.zfree;
@@ -288,17 +380,22 @@ int pcw_submit(pcw *w, const uint8_t *records, uint64_t records_len, const uint8
     w->t1 = t1;
     w->crc_in = crc;
     w->busy = 1;
+    __atomic_store_n(&w->caller_cpu, this_cpu(), __ATOMIC_RELAXED);
+    __atomic_store_n(&w->posted, w->posted + 1, __ATOMIC_RELEASE);
     sem_post(&w->ready);
     return 0;
 }
 
 int pcw_result(pcw *w, int block, uint64_t *out) {
     if (!w->busy) return -1;
-    if (block) {
-        sem_take(&w->done);
-    } else {
-        while (sem_trywait(&w->done) != 0) {
-            if (errno != EINTR) return 0; /* EAGAIN: still writing */
+    if (load(&w->finished) != w->posted) {
+        if (!block) return 0; /* still writing */
+        if (claim(w, w->posted)) { /* not begun: written here, now */
+            run_job(w);
+            __atomic_store_n(&w->finished, w->posted, __ATOMIC_RELEASE);
+        } else {
+            static const int never = 0, any = -1;
+            await_change(&w->finished, w->posted - 1, &never, &w->done, CALLER_SPIN_NS, &any);
         }
     }
     memcpy(out, w->result, sizeof(w->result));
@@ -310,9 +407,10 @@ int pcw_result(pcw *w, int block, uint64_t *out) {
  * joining it waited for its wake-up, 0.05-4 ms on this project's VM at a session's end. */
 void pcw_close(pcw *w) {
     if (!w) return;
-    if (w->busy) sem_take(&w->done); /* the job in flight first (its result dropped) */
+    uint64_t out[PCW_RESULT_LEN];
+    pcw_result(w, 1, out); /* the job in flight first (its result dropped) */
     pthread_t thread = w->thread;
-    w->stop = 1;
+    __atomic_store_n(&w->stop, 1, __ATOMIC_RELEASE);
     sem_post(&w->ready); /* w is the thread's from here on */
     pthread_detach(thread);
 }

@@ -12,14 +12,15 @@
 
 #include <stdint.h>
 
-#define PCW_VERSION 1
+#define PCW_VERSION 2
 
 /* pcw_result's fields (uint64 each) */
 #define PCW_ERRNO 0      /* 0, or the errno of the failed write (or ENOMEM, EIO) */
 #define PCW_WRITTEN 1    /* bytes written: the chunk record and its message indexes */
 #define PCW_COMPRESSED 2 /* bytes of the compressed records */
 #define PCW_CRC 3        /* the data section's CRC-32 after the job's bytes */
-#define PCW_RESULT_LEN 4
+#define PCW_BY_THREAD 4  /* 1: written by the thread, 0: by the caller (pcw_result) */
+#define PCW_RESULT_LEN 5
 
 typedef struct pcw pcw;
 
@@ -35,7 +36,8 @@ int pcw_submit(pcw *w, const uint8_t *records, uint64_t records_len, const uint8
                uint64_t indexes_len, uint64_t t0, uint64_t t1, uint32_t crc);
 /* The submitted job's result into out[PCW_RESULT_LEN]: 1 when collected (the writer is
  * free again), 0 when it is still being written (block == 0 only), -1 when no job was
- * submitted. With block != 0 it waits for the job. */
+ * submitted. With block != 0 it waits for the job, or writes it itself if the thread
+ * has not begun it. */
 int pcw_result(pcw *w, int block, uint64_t *out);
 /* Wait for a job in flight, then stop the thread: it frees the writer as it ends (w is
  * not to be used again); the fd stays open and is not touched again. */

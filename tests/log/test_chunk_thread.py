@@ -10,6 +10,7 @@ import ctypes.util
 import errno
 import os
 import struct
+import time
 import zlib
 from pathlib import Path
 from typing import Any
@@ -59,11 +60,12 @@ def _read(path: Path) -> dict[str, Any]:
         t0 = min(c.message_start_time for c in summary.chunk_indexes)
         messages = [(ch.topic, m.log_time - t0, m.data if ch.topic != "/events" else b"")
                     for _s, ch, m in reader.iter_messages(log_time_order=False)]
-        chunks = [(c.message_start_time - t0, c.message_end_time - t0, c.uncompressed_size,
-                   c.compression, sorted(c.message_index_offsets))
-                  for c in summary.chunk_indexes]
+        # (the events' JSON holds the wall-clock start: their size may differ by a digit)
+        chunks = [(c.message_start_time - t0, c.message_end_time - t0, c.compression,
+                   sorted(c.message_index_offsets)) for c in summary.chunk_indexes]
+        sizes = [c.uncompressed_size for c in summary.chunk_indexes]
         counts = dict(summary.statistics.channel_message_counts)
-    return {"messages": messages, "chunks": chunks, "counts": counts}
+    return {"messages": messages, "chunks": chunks, "counts": counts, "sizes": sizes}
 
 
 def _data_section_crc(path: Path) -> tuple[int, int]:
@@ -87,7 +89,7 @@ def test_an_inline_session_is_written_by_the_chunk_thread(tmp_path, monkeypatch)
     path = _record(tmp_path)
     got = _read(path)
     assert len(submitted) == len(got["chunks"]) >= 10
-    assert submitted == [c[2] for c in got["chunks"]]  # every chunk, its records whole
+    assert submitted == got["sizes"]  # every chunk, its records whole
 
 
 def test_the_thread_writes_the_file_the_recording_thread_writes(tmp_path, monkeypatch):
@@ -137,3 +139,50 @@ def test_the_thread_writes_a_chunk_record_the_mcap_reader_takes(tmp_path):
         assert head[0] == 0x06
         assert struct.unpack_from("<Q", head, 1)[0] + 9 == ci.chunk_length
         assert ci.compression == "zstd" and 0 < ci.compressed_size < ci.uncompressed_size
+
+
+def test_every_chunk_is_written_once_whoever_writes_it(tmp_path):
+    """Jobs collected at once (the caller then often writes them itself, the thread not
+    having begun) and jobs left to the thread: each chunk is in the file once, in order,
+    its records what zstd decompresses and its CRC zlib's; the data CRC carried on."""
+    import zstandard
+
+    rng = np.random.default_rng(7)
+    path = tmp_path / "chunks.bin"
+    path.write_bytes(b"")
+    fd = os.open(path, os.O_WRONLY)
+    payloads = [rng.integers(0, 4, size=int(rng.integers(1, 4000)), dtype=np.uint8).tobytes()
+                for _ in range(300)]
+    crc = 0
+    try:
+        th = ChunkThread.open(fd, -3, False)
+        assert th is not None
+        for k, records in enumerate(payloads):
+            th.submit(records, b"idx%d" % k, k, k + 1, crc)
+            got = None
+            if k % 3 == 2:  # left to the thread (a poll never writes it here)
+                end = time.monotonic() + 5.0
+                while (got := th.result(block=False)) is None and time.monotonic() < end:
+                    pass
+                assert got is None or got.by_thread
+            got = got or th.result(block=True)
+            assert got.errno == 0
+            crc = got.crc
+        th.close()
+    finally:
+        os.close(fd)
+    data = path.read_bytes()
+    assert crc == zlib.crc32(data)
+    pos = 0
+    dctx = zstandard.ZstdDecompressor()
+    for k, records in enumerate(payloads):
+        assert data[pos] == 0x06
+        t0, t1, size, rcrc = struct.unpack_from("<QQQI", data, pos + 9)
+        clen = struct.unpack_from("<Q", data, pos + 45)[0]
+        assert (t0, t1, size, rcrc) == (k, k + 1, len(records), zlib.crc32(records))
+        assert dctx.decompress(data[pos + 53:pos + 53 + clen]) == records
+        pos += 53 + clen
+        idx = b"idx%d" % k
+        assert data[pos:pos + len(idx)] == idx
+        pos += len(idx)
+    assert pos == len(data)

@@ -25,21 +25,25 @@ import os
 from typing import Any
 
 #: chunkwriter.h's PCW_VERSION this module speaks
-VERSION = 1
+VERSION = 2
 
 
 class ChunkResult:
     """What writing one chunk gave: ``errno`` 0 or the failure's errno; the bytes written
     (chunk record and message indexes); the compressed records' size; the data section's
-    CRC-32 after them. (A plain class: a named tuple cost ~0.1 ms to define.)"""
+    CRC-32 after them; ``by_thread`` True when the thread wrote it, False when the caller
+    did (it needed the result before the thread had begun). (A plain class: a named tuple
+    cost ~0.1 ms to define.)"""
 
-    __slots__ = ("errno", "written", "compressed", "crc")
+    __slots__ = ("errno", "written", "compressed", "crc", "by_thread")
 
-    def __init__(self, errno: int, written: int, compressed: int, crc: int) -> None:
+    def __init__(self, errno: int, written: int, compressed: int, crc: int,
+                 by_thread: int = 0) -> None:
         self.errno = errno
         self.written = written
         self.compressed = compressed
         self.crc = crc
+        self.by_thread = bool(by_thread)
 
 
 _lib: Any = None  # the loaded library with its prototypes, False if it cannot be had
@@ -79,7 +83,7 @@ class ChunkThread:
     def __init__(self, lib: Any, handle: int) -> None:
         self._lib = lib
         self._pcw: int | None = handle
-        self._out = (ctypes.c_uint64 * 4)()
+        self._out = (ctypes.c_uint64 * 5)()
         self._keep: tuple[bytes, bytes] | None = None  # the job's buffers, kept alive
         self._pid = os.getpid()
 
@@ -110,8 +114,9 @@ class ChunkThread:
         self._keep = (records, indexes)
 
     def result(self, block: bool = True) -> ChunkResult | None:
-        """The submitted chunk's result once written (waiting for it with ``block``, the
-        GIL released); None while it is not (or when nothing was submitted)."""
+        """The submitted chunk's result once written (with ``block`` waiting for it, the GIL
+        released, or writing it here if the thread has not begun it); None while it is not
+        (or when nothing was submitted)."""
         if self._keep is None or self._pcw is None:
             return None
         if os.getpid() != self._pid:  # a forked child: the thread is the parent's
