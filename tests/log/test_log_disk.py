@@ -187,6 +187,34 @@ def test_sigterm_ends_a_session_like_ctrl_c(tmp_path, target):
     assert s.end["counts"]["reason"] == "terminated by SIGTERM"
 
 
+def test_sigterm_at_any_moment_of_the_chunk_writing_closes_the_session(tmp_path):
+    """SIGTERMs landing at scattered moments of a co-simulation whose chunks the writer
+    thread compresses (a signal between the thread's answer and its bookkeeping once left
+    the session unclosable, 1 in 15): every session is closed, status 'interrupted'."""
+    scenario = long_scenario(tmp_path)
+    rng = np.random.default_rng(19)
+    for k in range(8):
+        out = tmp_path / f"logs{k}"
+        proc = _sim_child(out, scenario)
+        try:
+            size = int(rng.integers(100_000, 2_000_000))
+            deadline = time.monotonic() + 120
+            while time.monotonic() < deadline:
+                parts = list(out.glob("*.mcap.part"))
+                if parts and parts[0].stat().st_size > size:
+                    break
+                time.sleep(0.002)
+            os.kill(proc.pid, signal.SIGTERM)
+            _, err = proc.communicate(timeout=120)
+        finally:
+            if proc.poll() is None:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait()
+        assert proc.returncode == 130, err
+        (final,) = out.glob("*.mcap")
+        assert open_session(final).status == "interrupted", err
+
+
 def test_a_record_cut_in_half_does_not_hang_the_close(tmp_path):
     """A ticket taken but its slot never written (a signal's exception between the two)
     used to leave the writer waiting at it forever, the close record behind it unread."""

@@ -228,9 +228,15 @@ class ChunkFile:
 
     @property
     def writing(self) -> bool:
-        """True while the chunk writer thread writes a chunk (polled)."""
-        self._poll()
+        """True while a chunk is with the chunk writer thread (not collected: no poll)."""
         return self._job is not None
+
+    def keep_lag(self, t: float, bound: float) -> None:
+        """Collect the chunk in flight (waiting for it) unless records up to session time
+        ``t`` leave at most ``bound`` s of session off disk: the lag bound, the chunk in
+        flight counted as off disk until collected."""
+        if self._job is not None and t - self._persisted_t > bound:
+            self.settle()
 
     def close_stream(self) -> None:
         """Close the file (after the chunk in flight, and the chunk writer thread)."""
@@ -349,5 +355,6 @@ class ChunkFile:
 
     @property
     def pending(self) -> bool:
-        """True if records are waiting in the open chunk or being written."""
-        return bool(self._parts) or self.writing
+        """True if records are waiting in the open chunk or being written (a chunk not
+        yet collected from the writer thread counts)."""
+        return bool(self._parts) or self._job is not None

@@ -243,20 +243,22 @@ class InlineHost:
         """Ticks of the tick topics ``keys`` (no step topic) into the open chunk, after
         the records waiting in the ring (each topic's messages stay in recording order);
         each chunk they complete (0.25 s of session) is written at once. Ctrl-C and
-        SIGTERM wait only while a chunk is written: a tick counts once all its fields
-        are in (:meth:`TickBlock.fill <.tickblock.TickBlock.fill>`), so an interrupt
-        between leaves no half record."""
+        SIGTERM wait only while a chunk is written or collected from the writer thread
+        (an exception between the thread's answer and its bookkeeping would lose the
+        chunk's index): a tick counts once all its fields are in (:meth:`TickBlock.fill
+        <.tickblock.TickBlock.fill>`), so an interrupt between leaves no half record."""
         c, w = self._consumer, self._writer
         if c is None or w is None or c.buf is None:
             return
         with self._lock:
             if self._producer is not None and c.next < self._producer.state[0]:
                 self.serve(False)  # the ring's records first
-            if w.writing and float(t[-1]) - w.persisted_t > MAX_LAG_S:
-                w.settle()  # the chunk in flight on disk before more than the bound is off
-            if w.error is not None:  # the chunk in flight failed (seen now): stop here
-                self._published(c, w)
-                return
+            if w.writing:
+                with self._gate.held(self._lock):
+                    w.keep_lag(float(t[-1]), MAX_LAG_S)  # the chunk in flight, if need be
+                    if w.error is not None:  # it failed (seen now): stop here
+                        self._published(c, w)
+                        return
             a, n = 0, len(t)
             while a < n:
                 a = w.put_ticks(keys, t, parts, a)
