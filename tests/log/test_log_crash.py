@@ -157,7 +157,8 @@ def test_ctrl_c_of_the_group_does_not_kill_the_writer(tmp_path):
     _check(final)
 
 
-@pytest.mark.parametrize(("mode", "delays"), [("sim", (0.5, 2.0, 4.0)), ("hil", (1.0,))])
+# (the 4000 s co-simulation now ends ~4 s after its first tick: the kills come before)
+@pytest.mark.parametrize(("mode", "delays"), [("sim", (0.5, 1.5, 2.5)), ("hil", (1.0,))])
 def test_killing_the_group_of_a_long_session_loses_at_most_1s_of_session(
         tmp_path, mode, delays):
     """SIGKILL of a long virtual-clock session and its writer at several moments: the
