@@ -282,8 +282,11 @@ class InlineHost:
         if c is None or w is None or c.buf is None:
             return
         with self._gate.held(self._lock):
-            while c.drain(c.nslots):
-                pass
+            p = self._producer
+            while True:  # no more slots looked at than tickets were handed out
+                todo = c.nslots if p is None else min(c.nslots, p.state[0] - c.next)
+                if todo <= 0 or not c.drain(todo):
+                    break
             if flush:
                 w.flush()
                 w.settle()  # everything on disk: the producer waits for this
