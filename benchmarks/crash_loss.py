@@ -46,7 +46,10 @@ def main(argv: list[str] | None = None) -> int:
     report: dict[str, Any] = {}
     with tempfile.TemporaryDirectory(prefix="pendhil-crash-") as tmp:
         for mode in modes:
-            runs = [kill_once(mode, Path(tmp), rnd.uniform(1.0, 6.0))
+            # the long co-simulation (4000 s of session) ends ~4 s after its first tick
+            # since the writer thread compresses its chunks: its kills come before
+            hi = 3.0 if mode == "sim" else 6.0
+            runs = [kill_once(mode, Path(tmp), rnd.uniform(0.5 if mode == "sim" else 1.0, hi))
                     for _ in range(args.kills)]
             loss = np.array([r["loss_s"] for r in runs])
             report[mode] = {"kills": len(runs), "loss_median_s": float(np.median(loss)),
