@@ -157,27 +157,34 @@ def _sim_child(out: Path, scenario: Path) -> subprocess.Popen[str]:
                             start_new_session=True, env=cli_env())
 
 
-@pytest.mark.parametrize("target", ["group", "command"])
-def test_sigterm_ends_a_session_like_ctrl_c(tmp_path, target):
-    """SIGTERM to the process group (as a service manager sends it) or to the command
-    alone: status 'interrupted' with the reason, the path printed, exit 130."""
-    scenario = long_scenario(tmp_path)
-    out = tmp_path / "logs"
+def _sigterm_sim(out: Path, scenario: Path, size: int, group: bool = False,
+                 poll: float = 0.05) -> tuple[int, str]:
+    """A long co-simulation into ``out``, sent SIGTERM (its process group's with
+    ``group``) once its session file holds ``size`` bytes; (exit status, stderr)."""
     proc = _sim_child(out, scenario)
     try:
         deadline = time.monotonic() + 120
         while time.monotonic() < deadline:  # until the writer has put ticks on disk
             parts = list(out.glob("*.mcap.part"))
-            if parts and parts[0].stat().st_size > 200_000:
+            if parts and parts[0].stat().st_size > size:
                 break
-            time.sleep(0.05)
-        (os.killpg if target == "group" else os.kill)(proc.pid, signal.SIGTERM)
+            time.sleep(poll)
+        (os.killpg if group else os.kill)(proc.pid, signal.SIGTERM)
         _, err = proc.communicate(timeout=120)
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait()
-    assert proc.returncode == 130, err
+    return proc.returncode, err
+
+
+@pytest.mark.parametrize("target", ["group", "command"])
+def test_sigterm_ends_a_session_like_ctrl_c(tmp_path, target):
+    """SIGTERM to the process group (as a service manager sends it) or to the command
+    alone: status 'interrupted' with the reason, the path printed, exit 130."""
+    out = tmp_path / "logs"
+    rc, err = _sigterm_sim(out, long_scenario(tmp_path), 200_000, group=target == "group")
+    assert rc == 130, err
     assert "Traceback" not in err
     (final,) = out.glob("*.mcap")
     assert not list(out.glob("*.part"))
@@ -195,22 +202,9 @@ def test_sigterm_at_any_moment_of_the_chunk_writing_closes_the_session(tmp_path)
     rng = np.random.default_rng(19)
     for k in range(8):
         out = tmp_path / f"logs{k}"
-        proc = _sim_child(out, scenario)
-        try:
-            size = int(rng.integers(100_000, 2_000_000))
-            deadline = time.monotonic() + 120
-            while time.monotonic() < deadline:
-                parts = list(out.glob("*.mcap.part"))
-                if parts and parts[0].stat().st_size > size:
-                    break
-                time.sleep(0.002)
-            os.kill(proc.pid, signal.SIGTERM)
-            _, err = proc.communicate(timeout=120)
-        finally:
-            if proc.poll() is None:
-                os.killpg(proc.pid, signal.SIGKILL)
-                proc.wait()
-        assert proc.returncode == 130, err
+        rc, err = _sigterm_sim(out, scenario, int(rng.integers(100_000, 2_000_000)),
+                               poll=0.002)
+        assert rc == 130, err
         (final,) = out.glob("*.mcap")
         assert open_session(final).status == "interrupted", err
 

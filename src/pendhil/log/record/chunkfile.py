@@ -210,21 +210,18 @@ class ChunkFile:
         self._chunk_written(ci, counts)
         self._persisted_t = persist_t
 
-    def _poll(self) -> None:
-        """Collect the chunk in flight if it is written (a failure: :meth:`_failed`)."""
+    def _poll(self, block: bool = False) -> None:
+        """Collect the chunk in flight if it is written, with ``block`` waiting for it (a
+        failure: :meth:`_failed`, as in :meth:`flush`)."""
         if self._job is not None:
             try:
-                self._collect(False)
+                self._collect(block)
             except OSError as exc:
                 self._failed(exc)
 
     def settle(self) -> None:
         """Wait for the chunk in flight (a failure: :meth:`_failed`, as in :meth:`flush`)."""
-        if self._job is not None:
-            try:
-                self._collect(True)
-            except OSError as exc:
-                self._failed(exc)
+        self._poll(True)
 
     @property
     def writing(self) -> bool:
