@@ -12,7 +12,11 @@
  * The chunk record is laid out as the MCAP specification's Chunk (opcode 0x06):
  *   opcode u8, length u64, message_start_time u64, message_end_time u64,
  *   uncompressed_size u64, uncompressed_crc u32, compression string ("zstd"),
- *   records (u64 length + bytes); every integer little-endian.
+ *   records (u64 length + bytes); every integer little-endian. Its MessageIndex records
+ * (opcode 0x07: channel u16, then (log_time u64, offset u64) pairs, u32-length-prefixed)
+ * follow it, one per channel in ascending channel order, each sorted by log time (a
+ * stable sort: equal times keep the records' order), built here from the Message records
+ * (opcode 0x05: channel at +9, log_time at +15) of the chunk.
  */
 #if defined(__linux__) && !defined(_GNU_SOURCE)
 #define _GNU_SOURCE /* SCHED_BATCH */
@@ -27,9 +31,8 @@
 /* no writer thread on Windows: the recording thread writes (pcw_open gives NULL) */
 int pcw_version(void) { return PCW_VERSION; }
 pcw *pcw_open(int fd, int level, int fsync) { (void)fd; (void)level; (void)fsync; return NULL; }
-int pcw_submit(pcw *w, const uint8_t *r, uint64_t rl, const uint8_t *i, uint64_t il,
-               uint64_t t0, uint64_t t1, uint32_t crc) {
-    (void)w; (void)r; (void)rl; (void)i; (void)il; (void)t0; (void)t1; (void)crc;
+int pcw_submit(pcw *w, const uint8_t *r, uint64_t rl, uint32_t crc) {
+    (void)w; (void)r; (void)rl; (void)crc;
     return -1;
 }
 int pcw_result(pcw *w, int block, uint64_t *out) { (void)w; (void)block; (void)out; return -1; }
@@ -54,6 +57,11 @@ typedef unsigned (*zstd_iserror_fn)(size_t);
 typedef unsigned long (*crc32_fn)(unsigned long, const unsigned char *, unsigned int);
 
 #define HEAD_LEN 53 /* opcode, length, times, size, crc, "zstd", records length */
+#define MAX_CHANNELS 256 /* distinct channels in one chunk */
+
+typedef struct {
+    uint64_t t, off;
+} entry; /* one message: log time, offset in the records */
 
 
 /* the libraries' functions, loaded once per process (never unloaded: a session's end
@@ -79,6 +87,10 @@ struct pcw {
     crc32_fn crc32;
     uint8_t *dst;
     size_t dst_cap;
+    entry *ent, *tmp; /* the messages by channel, and the merge sort's room */
+    size_t ent_cap;
+    uint8_t *idx; /* the MessageIndex records */
+    size_t idx_cap;
     pthread_t thread;
     /* Hand-over (see pcw_result): three counters (atomic) and two semaphores. A job is
      * run by whoever claims it first: the thread, or the caller when it needs the
@@ -95,8 +107,8 @@ struct pcw {
     sem_t done;        /* finished moved (by the thread) */
     int busy;          /* a job submitted and not collected (the caller's side only) */
     /* the job */
-    const uint8_t *records, *indexes;
-    uint64_t records_len, indexes_len, t0, t1;
+    const uint8_t *records;
+    uint64_t records_len;
     uint32_t crc_in;
     uint64_t result[PCW_RESULT_LEN];
 };
@@ -146,9 +158,124 @@ static int write_all(int fd, struct iovec *iov, int n) {
     return 0;
 }
 
+static uint64_t get_u64(const uint8_t *p) {
+    uint64_t v = 0;
+    for (int i = 7; i >= 0; i--) v = (v << 8) | p[i];
+    return v;
+}
+
+static int grow(void **buf, size_t *cap, size_t need, size_t size) {
+    if (need <= *cap) return 0;
+    void *p = realloc(*buf, need * size);
+    if (!p) return ENOMEM;
+    *buf = p;
+    *cap = need;
+    return 0;
+}
+
+/* a stable sort of n entries by time (bottom-up merge through tmp); where they end */
+static entry *sort_by_time(entry *a, entry *tmp, size_t n) {
+    for (size_t width = 1; width < n; width *= 2) {
+        for (size_t lo = 0; lo < n; lo += 2 * width) {
+            size_t mid = lo + width < n ? lo + width : n;
+            size_t hi = lo + 2 * width < n ? lo + 2 * width : n;
+            size_t i = lo, j = mid, k = lo;
+            while (i < mid && j < hi) tmp[k++] = a[j].t < a[i].t ? a[j++] : a[i++];
+            while (i < mid) tmp[k++] = a[i++];
+            while (j < hi) tmp[k++] = a[j++];
+        }
+        entry *x = a;
+        a = tmp;
+        tmp = x;
+    }
+    return a;
+}
+
+/* The chunk's MessageIndex records into w->idx (*idx_len bytes), its first and last log
+ * time (0, 0 without messages); 0, EINVAL for records that are not whole MCAP records,
+ * or ENOMEM. */
+static int build_index(pcw *w, uint64_t *t0, uint64_t *t1, size_t *idx_len) {
+    const uint8_t *r = w->records;
+    uint64_t len = w->records_len, pos = 0;
+    uint16_t ch[MAX_CHANNELS];
+    size_t count[MAX_CHANNELS], first[MAX_CHANNELS], nch = 0, n = 0;
+    while (pos < len) { /* pass 1: the channels (sorted) and their counts */
+        if (len - pos < 9) return EINVAL;
+        uint64_t rl = get_u64(r + pos + 1);
+        if (rl > len - pos - 9) return EINVAL;
+        if (r[pos] == 0x05) {
+            if (rl < 22) return EINVAL;
+            uint16_t c = (uint16_t)(r[pos + 9] | (r[pos + 10] << 8));
+            size_t k = 0;
+            while (k < nch && ch[k] < c) k++;
+            if (k == nch || ch[k] != c) {
+                if (nch == MAX_CHANNELS) return EINVAL;
+                memmove(ch + k + 1, ch + k, (nch - k) * sizeof ch[0]);
+                memmove(count + k + 1, count + k, (nch - k) * sizeof count[0]);
+                ch[k] = c;
+                count[k] = 0;
+                nch++;
+            }
+            count[k]++;
+            n++;
+        }
+        pos += 9 + rl;
+    }
+    if (grow((void **)&w->ent, &w->ent_cap, n, sizeof(entry))) return ENOMEM;
+    size_t tcap = w->ent_cap;
+    entry *tmp = realloc(w->tmp, (tcap ? tcap : 1) * sizeof(entry));
+    if (!tmp) return ENOMEM;
+    w->tmp = tmp;
+    size_t need = 0, fill[MAX_CHANNELS];
+    for (size_t k = 0; k < nch; k++) {
+        first[k] = fill[k] = need ? fill[k - 1] + count[k - 1] : 0;
+        need += 15 + 16 * count[k];
+    }
+    if (grow((void **)&w->idx, &w->idx_cap, need ? need : 1, 1)) return ENOMEM;
+    uint64_t lo = UINT64_MAX, hi = 0;
+    for (pos = 0; pos < len; pos += 9 + get_u64(r + pos + 1)) { /* pass 2: the entries */
+        if (r[pos] != 0x05) continue;
+        uint16_t c = (uint16_t)(r[pos + 9] | (r[pos + 10] << 8));
+        size_t k = 0;
+        while (ch[k] != c) k++;
+        uint64_t t = get_u64(r + pos + 15);
+        w->ent[fill[k]++] = (entry){t, pos};
+        if (t < lo) lo = t;
+        if (t > hi) hi = t;
+    }
+    uint8_t *o = w->idx;
+    for (size_t k = 0; k < nch; k++) {
+        entry *e = w->ent + first[k];
+        size_t m = count[k], sorted = 1;
+        for (size_t i = 1; i < m && sorted; i++) sorted = e[i - 1].t <= e[i].t;
+        if (!sorted) e = sort_by_time(e, w->tmp + first[k], m);
+        o[0] = 0x07;
+        put_u64(o + 1, 6 + 16 * (uint64_t)m);
+        o[9] = (uint8_t)ch[k];
+        o[10] = (uint8_t)(ch[k] >> 8);
+        put_u32(o + 11, (uint32_t)(16 * m));
+        o += 15;
+        for (size_t i = 0; i < m; i++, o += 16) {
+            put_u64(o, e[i].t);
+            put_u64(o + 8, e[i].off);
+        }
+    }
+    *t0 = n ? lo : 0;
+    *t1 = n ? hi : 0;
+    *idx_len = need;
+    return 0;
+}
+
 static void run_job(pcw *w) {
     uint64_t *out = w->result;
     memset(out, 0, sizeof(w->result));
+    uint64_t t0, t1;
+    size_t idx_len;
+    int bad = build_index(w, &t0, &t1, &idx_len);
+    if (bad) {
+        out[PCW_ERRNO] = (uint64_t)bad;
+        return;
+    }
     size_t need = w->bound((size_t)w->records_len);
     if (need > w->dst_cap) {
         uint8_t *dst = realloc(w->dst, need);
@@ -168,23 +295,25 @@ static void run_job(pcw *w) {
     uint8_t head[HEAD_LEN];
     head[0] = 0x06;
     put_u64(head + 1, (uint64_t)(HEAD_LEN - 9) + clen);
-    put_u64(head + 9, w->t0);
-    put_u64(head + 17, w->t1);
+    put_u64(head + 9, t0);
+    put_u64(head + 17, t1);
     put_u64(head + 25, w->records_len);
     put_u32(head + 33, crc_of(w, 0, w->records, w->records_len));
     put_u32(head + 37, 4);
     memcpy(head + 41, "zstd", 4);
     put_u64(head + 45, clen);
-    struct iovec iov[3] = {{head, HEAD_LEN}, {w->dst, clen},
-                           {(void *)w->indexes, (size_t)w->indexes_len}};
-    int err = write_all(w->fd, iov, w->indexes_len ? 3 : 2);
+    struct iovec iov[3] = {{head, HEAD_LEN}, {w->dst, clen}, {w->idx, idx_len}};
+    int err = write_all(w->fd, iov, idx_len ? 3 : 2);
     if (!err && w->fsync && fsync(w->fd) != 0) err = errno ? errno : EIO;
     out[PCW_ERRNO] = (uint64_t)err;
-    out[PCW_WRITTEN] = HEAD_LEN + clen + w->indexes_len;
+    out[PCW_WRITTEN] = HEAD_LEN + clen + idx_len;
     out[PCW_COMPRESSED] = clen;
     uint32_t crc = crc_of(w, w->crc_in, head, HEAD_LEN);
     crc = crc_of(w, crc, w->dst, clen);
-    out[PCW_CRC] = crc_of(w, crc, w->indexes, w->indexes_len);
+    out[PCW_CRC] = crc_of(w, crc, w->idx, idx_len);
+    out[PCW_T0] = t0;
+    out[PCW_T1] = t1;
+    out[PCW_INDEX_LEN] = idx_len;
 }
 
 static void sem_take(sem_t *s) {
@@ -321,6 +450,9 @@ static void load_libs(void) {
 
 static void release(pcw *w) {
     if (w->cctx) w->zfree(w->cctx);
+    free(w->ent);
+    free(w->tmp);
+    free(w->idx);
     free(w->dst);
     free(w);
 }
@@ -369,15 +501,10 @@ pcw *pcw_open(int fd, int level, int fsync) {
     return w;
 }
 
-int pcw_submit(pcw *w, const uint8_t *records, uint64_t records_len, const uint8_t *indexes,
-               uint64_t indexes_len, uint64_t t0, uint64_t t1, uint32_t crc) {
+int pcw_submit(pcw *w, const uint8_t *records, uint64_t records_len, uint32_t crc) {
     if (w->busy) return -1;
     w->records = records;
     w->records_len = records_len;
-    w->indexes = indexes;
-    w->indexes_len = indexes_len;
-    w->t0 = t0;
-    w->t1 = t1;
     w->crc_in = crc;
     w->busy = 1;
     __atomic_store_n(&w->caller_cpu, this_cpu(), __ATOMIC_RELAXED);

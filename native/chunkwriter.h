@@ -1,8 +1,8 @@
 /* pendhil's chunk writer thread: an MCAP chunk compressed, checked and written off the
  * recording thread (see chunkwriter.c; src/pendhil/log/record/chunkthread.py loads it).
  *
- * One job at a time: the caller submits a chunk's message records and its message index
- * records, goes on recording the next chunk, and collects the job's result before it
+ * One job at a time: the caller submits a chunk's message records (the thread builds
+ * their message index records), goes on recording the next chunk, and collects the job's result before it
  * submits another or writes anything itself. The thread never touches Python: it takes
  * no GIL, and every signal is blocked in it (they reach the recording thread). One
  * caller at a time (pendhil calls it under the session writer's lock).
@@ -12,7 +12,7 @@
 
 #include <stdint.h>
 
-#define PCW_VERSION 2
+#define PCW_VERSION 3
 
 /* pcw_result's fields (uint64 each) */
 #define PCW_ERRNO 0      /* 0, or the errno of the failed write (or ENOMEM, EIO) */
@@ -20,7 +20,10 @@
 #define PCW_COMPRESSED 2 /* bytes of the compressed records */
 #define PCW_CRC 3        /* the data section's CRC-32 after the job's bytes */
 #define PCW_BY_THREAD 4  /* 1: written by the thread, 0: by the caller (pcw_result) */
-#define PCW_RESULT_LEN 5
+#define PCW_T0 5         /* the chunk's first log time (0 without messages) */
+#define PCW_T1 6         /* its last log time */
+#define PCW_INDEX_LEN 7  /* bytes of its MessageIndex records (in PCW_WRITTEN) */
+#define PCW_RESULT_LEN 8
 
 typedef struct pcw pcw;
 
@@ -28,12 +31,12 @@ int pcw_version(void);
 /* A writer of file descriptor fd at zstd level `level` (fsync != 0: fsync after each
  * chunk); NULL when the system's libzstd or libz cannot be loaded or no thread starts. */
 pcw *pcw_open(int fd, int level, int fsync);
-/* Start writing one chunk: its records (MCAP message records, uncompressed), the message
- * index records that follow it, the chunk's first and last log time, and the data
- * section's CRC-32 so far. Both buffers must stay as they are until the job's result is
- * collected. 0, or -1 when a job is still uncollected (nothing started). */
-int pcw_submit(pcw *w, const uint8_t *records, uint64_t records_len, const uint8_t *indexes,
-               uint64_t indexes_len, uint64_t t0, uint64_t t1, uint32_t crc);
+/* Start writing one chunk: its records (whole MCAP records, uncompressed; the Message
+ * records among them are indexed) and the data section's CRC-32 so far. The buffer must
+ * stay as it is until the job's result is collected. 0, or -1 when a job is still
+ * uncollected (nothing started). Records that are not whole MCAP records fail the job
+ * with EINVAL, nothing written. */
+int pcw_submit(pcw *w, const uint8_t *records, uint64_t records_len, uint32_t crc);
 /* The submitted job's result into out[PCW_RESULT_LEN]: 1 when collected (the writer is
  * free again), 0 when it is still being written (block == 0 only), -1 when no job was
  * submitted. With block != 0 it waits for the job, or writes it itself if the thread

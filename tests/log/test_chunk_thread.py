@@ -65,7 +65,24 @@ def _read(path: Path) -> dict[str, Any]:
                    sorted(c.message_index_offsets)) for c in summary.chunk_indexes]
         sizes = [c.uncompressed_size for c in summary.chunk_indexes]
         counts = dict(summary.statistics.channel_message_counts)
-    return {"messages": messages, "chunks": chunks, "counts": counts, "sizes": sizes}
+    data = path.read_bytes()
+    import zstandard
+
+    indexes = []  # per MessageIndex record: channel, its log times − t0 (checked below)
+    for c in summary.chunk_indexes:
+        at = c.chunk_start_offset
+        clen = struct.unpack_from("<Q", data, at + 45)[0]
+        records = zstandard.ZstdDecompressor().decompress(data[at + 53:at + 53 + clen])
+        for ch, at in sorted(c.message_index_offsets.items()):
+            op, _length, got_ch, n = struct.unpack_from("<BQHI", data, at)
+            assert (op, got_ch) == (0x07, ch)
+            pairs = np.frombuffer(data, "<u8", n // 8, at + 15).reshape(-1, 2)
+            assert (np.diff(pairs[:, 0].astype(np.int64)) >= 0).all()  # sorted by time
+            for t, off in pairs.tolist():  # each entry is its message's
+                assert struct.unpack_from("<BQHIQ", records, off)[::2] == (0x05, ch, t)
+            indexes.append((ch, (pairs[:, 0] - t0).tolist()))
+    return {"messages": messages, "chunks": chunks, "counts": counts, "sizes": sizes,
+            "indexes": indexes}
 
 
 def _data_section_crc(path: Path) -> tuple[int, int]:
@@ -100,6 +117,10 @@ def test_the_thread_writes_the_file_the_recording_thread_writes(tmp_path, monkey
     assert a["messages"] == b["messages"] and len(a["messages"]) == 4 * 2600 + 11
     assert a["chunks"] == b["chunks"]
     assert a["counts"] == b["counts"]
+    # the thread's message indexes (built in C) list what the recording thread's (numpy)
+    # list, each entry its own message (checked in _read; the offsets themselves differ
+    # behind an event: its JSON's length follows the wall-clock start)
+    assert a["indexes"] == b["indexes"]
     for path in (threaded, alone):
         stored, recomputed = _data_section_crc(path)
         assert stored == recomputed != 0
@@ -112,15 +133,16 @@ def test_a_failed_write_comes_back_as_its_errno(tmp_path):
     try:
         th = ChunkThread.open(fd, -3, False)
         assert th is not None
-        th.submit(b"records" * 100, b"", 1, 2, 0)
+        records, _index = _messages(np.random.default_rng(2), 50)
+        th.submit(records, 0)
         with pytest.raises(RuntimeError, match="busy"):
-            th.submit(b"more", b"", 1, 2, 0)
+            th.submit(records, 0)
         got = th.result(block=True)
         assert got is not None and got.errno == errno.EBADF
         assert th.result(block=True) is None  # collected: nothing in flight
         th.close()
         with pytest.raises(RuntimeError, match="closed"):
-            th.submit(b"records", b"", 1, 2, 0)
+            th.submit(records, 0)
     finally:
         os.close(fd)
     assert part.read_bytes() == b""
@@ -141,24 +163,45 @@ def test_the_thread_writes_a_chunk_record_the_mcap_reader_takes(tmp_path):
         assert ci.compression == "zstd" and 0 < ci.compressed_size < ci.uncompressed_size
 
 
+def _messages(rng: np.random.Generator, n: int) -> tuple[bytes, bytes]:
+    """n MCAP Message records on channels 1-3 (log times partly out of order, some
+    equal) and the MessageIndex records MCAP asks for: per channel in ascending order,
+    (log time, offset) sorted by log time, equal times in record order."""
+    out, at, by_ch = [], 0, {}
+    for _ in range(n):
+        ch = int(rng.integers(1, 4))
+        t = int(rng.integers(0, 50)) * 1000
+        data = rng.integers(0, 256, size=int(rng.integers(0, 40)), dtype=np.uint8).tobytes()
+        rec = struct.pack("<BQHIQQ", 0x05, 22 + len(data), ch, 0, t, t) + data
+        by_ch.setdefault(ch, []).append((t, at))
+        out.append(rec)
+        at += len(rec)
+    index = b""
+    for ch in sorted(by_ch):
+        pairs = sorted(by_ch[ch], key=lambda p: p[0])  # stable: equal times keep order
+        body = b"".join(struct.pack("<QQ", t, off) for t, off in pairs)
+        index += struct.pack("<BQHI", 0x07, 6 + len(body), ch, len(body)) + body
+    return b"".join(out), index
+
+
 def test_every_chunk_is_written_once_whoever_writes_it(tmp_path):
     """Jobs collected at once (the caller then often writes them itself, the thread not
     having begun) and jobs left to the thread: each chunk is in the file once, in order,
-    its records what zstd decompresses and its CRC zlib's; the data CRC carried on."""
+    its records what zstd decompresses, its CRC zlib's, its message indexes those MCAP
+    asks for (built here in Python); the data CRC carried on."""
     import zstandard
 
     rng = np.random.default_rng(7)
     path = tmp_path / "chunks.bin"
     path.write_bytes(b"")
     fd = os.open(path, os.O_WRONLY)
-    payloads = [rng.integers(0, 4, size=int(rng.integers(1, 4000)), dtype=np.uint8).tobytes()
-                for _ in range(300)]
+    jobs = [_messages(rng, int(rng.integers(1, 120))) for _ in range(300)]
     crc = 0
     try:
         th = ChunkThread.open(fd, -3, False)
         assert th is not None
-        for k, records in enumerate(payloads):
-            th.submit(records, b"idx%d" % k, k, k + 1, crc)
+        for k, (records, index) in enumerate(jobs):
+            th.submit(records, crc)
             got = None
             if k % 3 == 2:  # left to the thread (a poll never writes it here)
                 end = time.monotonic() + 5.0
@@ -166,7 +209,7 @@ def test_every_chunk_is_written_once_whoever_writes_it(tmp_path):
                     pass
                 assert got is None or got.by_thread
             got = got or th.result(block=True)
-            assert got.errno == 0
+            assert got.errno == 0 and got.index_len == len(index)
             crc = got.crc
         th.close()
     finally:
@@ -175,14 +218,42 @@ def test_every_chunk_is_written_once_whoever_writes_it(tmp_path):
     assert crc == zlib.crc32(data)
     pos = 0
     dctx = zstandard.ZstdDecompressor()
-    for k, records in enumerate(payloads):
+    for records, index in jobs:
+        times = [struct.unpack_from("<Q", records, off + 15)[0]
+                 for off in _record_offsets(records)]
         assert data[pos] == 0x06
         t0, t1, size, rcrc = struct.unpack_from("<QQQI", data, pos + 9)
         clen = struct.unpack_from("<Q", data, pos + 45)[0]
-        assert (t0, t1, size, rcrc) == (k, k + 1, len(records), zlib.crc32(records))
+        assert (t0, t1, size, rcrc) == (min(times), max(times), len(records),
+                                        zlib.crc32(records))
         assert dctx.decompress(data[pos + 53:pos + 53 + clen]) == records
         pos += 53 + clen
-        idx = b"idx%d" % k
-        assert data[pos:pos + len(idx)] == idx
-        pos += len(idx)
+        assert data[pos:pos + len(index)] == index
+        pos += len(index)
     assert pos == len(data)
+
+
+def _record_offsets(records: bytes) -> list[int]:
+    out, pos = [], 0
+    while pos < len(records):
+        out.append(pos)
+        pos += 9 + struct.unpack_from("<Q", records, pos + 1)[0]
+    return out
+
+
+def test_records_that_are_not_whole_mcap_records_fail_the_chunk(tmp_path):
+    path = tmp_path / "x.bin"
+    path.write_bytes(b"")
+    fd = os.open(path, os.O_WRONLY)
+    try:
+        th = ChunkThread.open(fd, -3, False)
+        assert th is not None
+        good, _index = _messages(np.random.default_rng(1), 5)
+        for bad in (good[:-1], good + b"\x05", b"\x05" + struct.pack("<Q", 3) + b"abc"):
+            th.submit(bad, 0)
+            got = th.result(block=True)
+            assert got is not None and got.errno == errno.EINVAL
+        th.close()
+    finally:
+        os.close(fd)
+    assert path.read_bytes() == b""

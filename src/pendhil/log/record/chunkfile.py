@@ -33,8 +33,6 @@ from ..mcap.records import (
     MetadataIndex,
     SummaryParts,
     chunk_record,
-    message_index_bytes,
-    message_index_lengths,
     record_bytes,
     zstd_compressor,
 )
@@ -79,6 +77,8 @@ class ChunkFile:
         self._parts: list[bytes | memoryview] = []
         self._chunk_len = 0
         self._index: dict[int, list[tuple[np.ndarray, np.ndarray]]] = {}
+        #: with the writer thread, which indexes the chunk itself: messages per channel
+        self._counts: dict[int, int] = {}
         self.last_t = 0.0  # session time (s) of the newest record
         self._chunk_t0 = 0.0  # session time (s) when the open chunk began
         self._persisted_t = 0.0
@@ -154,8 +154,11 @@ class ChunkFile:
     def _append(self, channel: int, log_time: np.ndarray, records: bytes | memoryview,
                 size: int) -> None:
         n = len(log_time)
-        offs = self._chunk_len + np.arange(n, dtype=np.int64) * size
-        self._index.setdefault(channel, []).append((log_time, offs))
+        if self._thread is not None:
+            self._counts[channel] = self._counts.get(channel, 0) + n
+        else:
+            offs = self._chunk_len + np.arange(n, dtype=np.int64) * size
+            self._index.setdefault(channel, []).append((log_time, offs))
         self._parts.append(records)
         self._chunk_len += len(records)
 
@@ -197,17 +200,21 @@ class ChunkFile:
         if got.errno:
             self.lost += sum(n for n, _t0, _t1 in counts.values())
             raise OSError(got.errno, os.strerror(got.errno))
+        if got.index_len != ci.message_index_length:  # pragma: no cover - a bug: say so
+            raise OSError(5, f"the writer thread indexed {got.index_len} bytes of message "
+                          f"indexes, not {ci.message_index_length}")
         ci.chunk_length = got.written - ci.message_index_length
         ci.compressed_size = got.compressed
+        ci.message_start_time, ci.message_end_time = got.t0, got.t1
         pos = ci.chunk_start_offset + ci.chunk_length
         offsets = {}
-        for ch, ln in zip(sorted(counts), ci.message_index_offsets.values(), strict=True):
+        for ch, ln in ci.message_index_offsets.items():  # (by channel, as written)
             offsets[ch] = pos
             pos += ln
         ci.message_index_offsets = offsets
         self.pos, self._crc = pos, got.crc
         self._good = pos
-        self._chunk_written(ci, counts)
+        self._chunk_written(ci, {ch: (c[0], got.t0, got.t1) for ch, c in counts.items()})
         self._persisted_t = persist_t
 
     def _poll(self, block: bool = False) -> None:
@@ -245,8 +252,9 @@ class ChunkFile:
     def _failed(self, exc: OSError) -> None:
         """Keep the first failure; cut the file back to what is complete (frees room)."""
         self.error = exc
-        self.lost += sum(len(p[0]) for pieces in self._index.values() for p in pieces)
-        self._parts, self._index, self._chunk_len = [], {}, 0
+        self.lost += sum(len(p[0]) for pieces in self._index.values() for p in pieces) \
+            + sum(self._counts.values())
+        self._parts, self._index, self._counts, self._chunk_len = [], {}, {}, 0
         self._cut(self._good)
 
     def _cut(self, length: int) -> None:
@@ -284,50 +292,48 @@ class ChunkFile:
         return True
 
     def _write_chunk(self) -> None:
-        index: dict[int, tuple[np.ndarray, np.ndarray]] = {}
-        for ch, pieces in self._index.items():
-            if len(pieces) == 1:
-                lt, offs = pieces[0]
-            else:
-                lt = np.concatenate([p[0] for p in pieces])
-                offs = np.concatenate([p[1] for p in pieces])
-            if len(lt) > 1 and not (lt[1:] >= lt[:-1]).all():
-                order = np.argsort(lt, kind="stable")
-                lt, offs = lt[order], offs[order]
-            index[ch] = (lt, offs)
-        records = b"".join(self._parts)
-        counts = {ch: (len(lt), int(lt[0]), int(lt[-1])) for ch, (lt, _o) in index.items()}
         if self._thread is not None:
-            self._submit(records, index, counts)
+            self._submit(b"".join(self._parts))
         else:
+            index: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+            for ch, pieces in self._index.items():
+                if len(pieces) == 1:
+                    lt, offs = pieces[0]
+                else:
+                    lt = np.concatenate([p[0] for p in pieces])
+                    offs = np.concatenate([p[1] for p in pieces])
+                if len(lt) > 1 and not (lt[1:] >= lt[:-1]).all():
+                    order = np.argsort(lt, kind="stable")
+                    lt, offs = lt[order], offs[order]
+                index[ch] = (lt, offs)
+            records = b"".join(self._parts)
             if self._compressor is None:
                 self._compressor = zstd_compressor(self._zstd_level)
             record, chunk_index = chunk_record(records, index, self._compressor, self.pos)
             self._write_pieces(record)
-            self._chunk_written(chunk_index, counts)
+            self._chunk_written(chunk_index, {
+                ch: (len(lt), int(lt[0]), int(lt[-1])) for ch, (lt, _o) in index.items()})
         self._parts = []
         self._index = {}
+        self._counts = {}
         self._chunk_len = 0
         self._chunk_t0 = self.last_t
 
-    def _submit(self, records: bytes, index: dict[int, tuple[np.ndarray, np.ndarray]],
-                counts: dict[int, tuple[int, int, int]]) -> None:
-        """The chunk of ``records`` to the chunk writer thread, after the one in flight
-        (raises OSError if that one failed: nothing is submitted then)."""
+    def _submit(self, records: bytes) -> None:
+        """The chunk of ``records`` to the chunk writer thread, which indexes it, after the
+        one in flight (raises OSError if that one failed: nothing is submitted then)."""
         assert self._thread is not None
         self._collect(True)
-        indexes = message_index_bytes(index)
-        t0 = min(c[1] for c in counts.values())
-        t1 = max(c[2] for c in counts.values())
-        # the sizes and offsets follow from the compressed size (:meth:`_collect`)
+        counts = dict(sorted(self._counts.items()))
+        # times, sizes and offsets follow from the thread's answer (:meth:`_collect`)
+        lengths = {ch: 15 + 16 * n for ch, n in counts.items()}
         ci = ChunkIndex(
-            message_start_time=t0, message_end_time=t1, chunk_start_offset=self.pos,
-            chunk_length=0, message_index_offsets=dict(zip(
-                sorted(index), message_index_lengths(index), strict=True)),
-            message_index_length=len(indexes), compression="zstd", compressed_size=0,
+            message_start_time=0, message_end_time=0, chunk_start_offset=self.pos,
+            chunk_length=0, message_index_offsets=lengths,
+            message_index_length=sum(lengths.values()), compression="zstd", compressed_size=0,
             uncompressed_size=len(records))
-        self._thread.submit(records, indexes, t0, t1, self._crc)
-        self._job = (counts, ci, self._persisted_t)
+        self._thread.submit(records, self._crc)
+        self._job = ({ch: (n, 0, 0) for ch, n in counts.items()}, ci, self._persisted_t)
 
     def _chunk_written(self, ci: ChunkIndex, counts: dict[int, tuple[int, int, int]]) -> None:
         """Count a chunk written: its index, its messages (n, first, last log time) per

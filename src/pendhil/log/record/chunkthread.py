@@ -25,25 +25,30 @@ import os
 from typing import Any
 
 #: chunkwriter.h's PCW_VERSION this module speaks
-VERSION = 2
+VERSION = 3
 
 
 class ChunkResult:
     """What writing one chunk gave: ``errno`` 0 or the failure's errno; the bytes written
     (chunk record and message indexes); the compressed records' size; the data section's
     CRC-32 after them; ``by_thread`` True when the thread wrote it, False when the caller
-    did (it needed the result before the thread had begun). (A plain class: a named tuple
-    cost ~0.1 ms to define.)"""
+    did (it needed the result before the thread had begun); the chunk's first and last
+    log time ``t0``, ``t1``; ``index_len`` the bytes of its message index records. (A
+    plain class: a named tuple cost ~0.1 ms to define.)"""
 
-    __slots__ = ("errno", "written", "compressed", "crc", "by_thread")
+    __slots__ = ("errno", "written", "compressed", "crc", "by_thread", "t0", "t1",
+                 "index_len")
 
-    def __init__(self, errno: int, written: int, compressed: int, crc: int,
-                 by_thread: int = 0) -> None:
+    def __init__(self, errno: int, written: int = 0, compressed: int = 0, crc: int = 0,
+                 by_thread: int = 0, t0: int = 0, t1: int = 0, index_len: int = 0) -> None:
         self.errno = errno
         self.written = written
         self.compressed = compressed
         self.crc = crc
         self.by_thread = bool(by_thread)
+        self.t0 = t0
+        self.t1 = t1
+        self.index_len = index_len
 
 
 _lib: Any = None  # the loaded library with its prototypes, False if it cannot be had
@@ -63,8 +68,7 @@ def _library() -> Any:
                 lib.pcw_open.argtypes = [ctypes.c_int, ctypes.c_int, ctypes.c_int]
                 lib.pcw_submit.restype = ctypes.c_int
                 lib.pcw_submit.argtypes = [ctypes.c_void_p, ctypes.c_char_p, ctypes.c_uint64,
-                                           ctypes.c_char_p, ctypes.c_uint64, ctypes.c_uint64,
-                                           ctypes.c_uint64, ctypes.c_uint32]
+                                           ctypes.c_uint32]
                 lib.pcw_result.restype = ctypes.c_int
                 lib.pcw_result.argtypes = [ctypes.c_void_p, ctypes.c_int,
                                            ctypes.POINTER(ctypes.c_uint64)]
@@ -83,8 +87,8 @@ class ChunkThread:
     def __init__(self, lib: Any, handle: int) -> None:
         self._lib = lib
         self._pcw: int | None = handle
-        self._out = (ctypes.c_uint64 * 5)()
-        self._keep: tuple[bytes, bytes] | None = None  # the job's buffers, kept alive
+        self._out = (ctypes.c_uint64 * 8)()
+        self._keep: bytes | None = None  # the job's records, kept alive
         self._pid = os.getpid()
 
     @classmethod
@@ -102,16 +106,18 @@ class ChunkThread:
         """True while a submitted chunk's result is not collected."""
         return self._keep is not None
 
-    def submit(self, records: bytes, indexes: bytes, t0: int, t1: int, crc: int) -> None:
-        """Start writing one chunk: its message ``records``, the message ``indexes`` that
-        follow it, its first and last log time ``t0``, ``t1`` and the data section's CRC
-        so far. RuntimeError if the last one was not collected (:meth:`result`)."""
+    def submit(self, records: bytes, crc: int) -> None:
+        """Start writing one chunk of whole MCAP ``records`` (the thread builds the
+        message index records of the Message records among them, per channel, sorted by
+        log time) after the data section's CRC so far. RuntimeError if the last one was
+        not collected (:meth:`result`); a job of records that are not whole MCAP records
+        fails with EINVAL, nothing written."""
         if self._pcw is None or self._keep is not None or os.getpid() != self._pid:
             raise RuntimeError("the chunk writer thread is busy, closed or of another process")
-        if self._lib.pcw_submit(self._pcw, records, len(records), indexes, len(indexes),
-                                t0, t1, crc) != 0:  # pragma: no cover - busy is checked above
+        if self._lib.pcw_submit(self._pcw, records, len(records),
+                                crc) != 0:  # pragma: no cover - busy is checked above
             raise RuntimeError("the chunk writer thread is busy")
-        self._keep = (records, indexes)
+        self._keep = records
 
     def result(self, block: bool = True) -> ChunkResult | None:
         """The submitted chunk's result once written (with ``block`` waiting for it, the GIL
@@ -121,7 +127,7 @@ class ChunkThread:
             return None
         if os.getpid() != self._pid:  # a forked child: the thread is the parent's
             self._keep = None
-            return ChunkResult(5, 0, 0, 0)  # EIO
+            return ChunkResult(5)  # EIO
         got = self._lib.pcw_result(self._pcw, int(block), self._out)
         if got != 1:
             return None
