@@ -17,6 +17,12 @@
  * follow it, one per channel in ascending channel order, each sorted by log time (a
  * stable sort: equal times keep the records' order), built here from the Message records
  * (opcode 0x05: channel at +9, log_time at +15) of the chunk.
+ *
+ * On the channels the caller names (a cdr message whose body starts with its sample time
+ * t, float64, at +35) the thread also sets each message's log_time and publish_time from
+ * t, as pendhil.log.record.tickblock.log_times does: start_ns + round(t * 1e9), half to
+ * even, a NaN or infinite t at the session start, clipped to +-9e18 ns, none before 0. It
+ * works on its own copy of the records: the caller's stay as they are.
  */
 #if defined(__linux__) && !defined(_GNU_SOURCE)
 #define _GNU_SOURCE /* SCHED_BATCH */
@@ -24,6 +30,7 @@
 #include "chunkwriter.h"
 
 #include <errno.h>
+#include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -31,8 +38,8 @@
 /* no writer thread on Windows: the recording thread writes (pcw_open gives NULL) */
 int pcw_version(void) { return PCW_VERSION; }
 pcw *pcw_open(int fd, int level, int fsync) { (void)fd; (void)level; (void)fsync; return NULL; }
-int pcw_submit(pcw *w, const uint8_t *r, uint64_t rl, uint32_t crc) {
-    (void)w; (void)r; (void)rl; (void)crc;
+int pcw_submit(pcw *w, const uint8_t *r, uint64_t rl, uint32_t crc, int64_t s, uint64_t m) {
+    (void)w; (void)r; (void)rl; (void)crc; (void)s; (void)m;
     return -1;
 }
 int pcw_result(pcw *w, int block, uint64_t *out) { (void)w; (void)block; (void)out; return -1; }
@@ -91,6 +98,8 @@ struct pcw {
     size_t ent_cap;
     uint8_t *idx; /* the MessageIndex records */
     size_t idx_cap;
+    uint8_t *rec; /* the job's records, its log times set (the caller's are left alone) */
+    size_t rec_cap;
     pthread_t thread;
     /* Hand-over (see pcw_result): three counters (atomic) and two semaphores. A job is
      * run by whoever claims it first: the thread, or the caller when it needs the
@@ -110,6 +119,8 @@ struct pcw {
     const uint8_t *records;
     uint64_t records_len;
     uint32_t crc_in;
+    int64_t start_ns;
+    uint64_t time_channels; /* bit c: set channel c's log times from t */
     uint64_t result[PCW_RESULT_LEN];
 };
 
@@ -191,11 +202,42 @@ static entry *sort_by_time(entry *a, entry *tmp, size_t n) {
     return a;
 }
 
+/* log_time = publish_time = start_ns + round(t * 1e9) of each message on the named
+ * channels, in w->rec (a copy of the records, whole records already checked) */
+static void set_times(pcw *w) {
+    uint8_t *r = w->rec;
+    uint64_t len = w->records_len;
+    for (uint64_t pos = 0; pos < len; pos += 9 + get_u64(r + pos + 1)) {
+        if (r[pos] != 0x05 || get_u64(r + pos + 1) < 22 + 4 + 8) continue;
+        uint16_t c = (uint16_t)(r[pos + 9] | (r[pos + 10] << 8));
+        if (c >= 64 || !((w->time_channels >> c) & 1)) continue;
+        uint64_t bits = get_u64(r + pos + 35);
+        double t;
+        memcpy(&t, &bits, sizeof t);
+        double ns = t * 1e9;
+        if (!isfinite(ns)) ns = 0.0;
+        ns = nearbyint(ns);
+        if (ns > 9e18) ns = 9e18;
+        if (ns < -9e18) ns = -9e18;
+        /* the sum as numpy's int64 takes it (wrapping past 2^63), then none below 0 */
+        int64_t v = (int64_t)((uint64_t)(int64_t)ns + (uint64_t)w->start_ns);
+        if (v < 0) v = 0;
+        put_u64(r + pos + 15, (uint64_t)v);
+        put_u64(r + pos + 23, (uint64_t)v);
+    }
+}
+
 /* The chunk's MessageIndex records into w->idx (*idx_len bytes), its first and last log
  * time (0, 0 without messages); 0, EINVAL for records that are not whole MCAP records,
  * or ENOMEM. */
 static int build_index(pcw *w, uint64_t *t0, uint64_t *t1, size_t *idx_len) {
     const uint8_t *r = w->records;
+    if (w->time_channels) { /* its own copy: the log times are set in it */
+        if (grow((void **)&w->rec, &w->rec_cap, w->records_len ? w->records_len : 1, 1))
+            return ENOMEM;
+        memcpy(w->rec, w->records, w->records_len);
+        r = w->rec;
+    }
     uint64_t len = w->records_len, pos = 0;
     uint16_t ch[MAX_CHANNELS];
     size_t count[MAX_CHANNELS], first[MAX_CHANNELS], nch = 0, n = 0;
@@ -221,6 +263,7 @@ static int build_index(pcw *w, uint64_t *t0, uint64_t *t1, size_t *idx_len) {
         }
         pos += 9 + rl;
     }
+    if (w->time_channels) set_times(w);
     if (grow((void **)&w->ent, &w->ent_cap, n, sizeof(entry))) return ENOMEM;
     size_t tcap = w->ent_cap;
     entry *tmp = realloc(w->tmp, (tcap ? tcap : 1) * sizeof(entry));
@@ -276,6 +319,7 @@ static void run_job(pcw *w) {
         out[PCW_ERRNO] = (uint64_t)bad;
         return;
     }
+    const uint8_t *records = w->time_channels ? w->rec : w->records;
     size_t need = w->bound((size_t)w->records_len);
     if (need > w->dst_cap) {
         uint8_t *dst = realloc(w->dst, need);
@@ -286,8 +330,8 @@ static void run_job(pcw *w) {
         w->dst = dst;
         w->dst_cap = need;
     }
-    size_t clen = w->compress(w->cctx, w->dst, w->dst_cap, w->records,
-                              (size_t)w->records_len, w->level);
+    size_t clen = w->compress(w->cctx, w->dst, w->dst_cap, records, (size_t)w->records_len,
+                              w->level);
     if (w->iserror(clen)) {
         out[PCW_ERRNO] = EIO;
         return;
@@ -298,7 +342,7 @@ static void run_job(pcw *w) {
     put_u64(head + 9, t0);
     put_u64(head + 17, t1);
     put_u64(head + 25, w->records_len);
-    put_u32(head + 33, crc_of(w, 0, w->records, w->records_len));
+    put_u32(head + 33, crc_of(w, 0, records, w->records_len));
     put_u32(head + 37, 4);
     memcpy(head + 41, "zstd", 4);
     put_u64(head + 45, clen);
@@ -453,6 +497,7 @@ static void release(pcw *w) {
     free(w->ent);
     free(w->tmp);
     free(w->idx);
+    free(w->rec);
     free(w->dst);
     free(w);
 }
@@ -501,11 +546,14 @@ pcw *pcw_open(int fd, int level, int fsync) {
     return w;
 }
 
-int pcw_submit(pcw *w, const uint8_t *records, uint64_t records_len, uint32_t crc) {
+int pcw_submit(pcw *w, const uint8_t *records, uint64_t records_len, uint32_t crc,
+               int64_t start_ns, uint64_t time_channels) {
     if (w->busy) return -1;
     w->records = records;
     w->records_len = records_len;
     w->crc_in = crc;
+    w->start_ns = start_ns;
+    w->time_channels = time_channels;
     w->busy = 1;
     __atomic_store_n(&w->caller_cpu, this_cpu(), __ATOMIC_RELAXED);
     __atomic_store_n(&w->posted, w->posted + 1, __ATOMIC_RELEASE);

@@ -12,7 +12,7 @@
 
 #include <stdint.h>
 
-#define PCW_VERSION 3
+#define PCW_VERSION 4
 
 /* pcw_result's fields (uint64 each) */
 #define PCW_ERRNO 0      /* 0, or the errno of the failed write (or ENOMEM, EIO) */
@@ -32,11 +32,14 @@ int pcw_version(void);
  * chunk); NULL when the system's libzstd or libz cannot be loaded or no thread starts. */
 pcw *pcw_open(int fd, int level, int fsync);
 /* Start writing one chunk: its records (whole MCAP records, uncompressed; the Message
- * records among them are indexed) and the data section's CRC-32 so far. The buffer must
- * stay as it is until the job's result is collected. 0, or -1 when a job is still
- * uncollected (nothing started). Records that are not whole MCAP records fail the job
- * with EINVAL, nothing written. */
-int pcw_submit(pcw *w, const uint8_t *records, uint64_t records_len, uint32_t crc);
+ * records among them are indexed) and the data section's CRC-32 so far; the messages on
+ * the channels of `time_channels` (bit c: channel c < 64) get their log and publish time
+ * from their sample time t (see chunkwriter.c), start_ns the session start. The buffer
+ * must stay as it is until the job's result is collected (it is not written to). 0, or
+ * -1 when a job is still uncollected (nothing started). Records that are not whole MCAP
+ * records fail the job with EINVAL, nothing written. */
+int pcw_submit(pcw *w, const uint8_t *records, uint64_t records_len, uint32_t crc,
+               int64_t start_ns, uint64_t time_channels);
 /* The submitted job's result into out[PCW_RESULT_LEN]: 1 when collected (the writer is
  * free again), 0 when it is still being written (block == 0 only), -1 when no job was
  * submitted. With block != 0 it waits for the job, or writes it itself if the thread

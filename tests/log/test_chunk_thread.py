@@ -257,3 +257,44 @@ def test_records_that_are_not_whole_mcap_records_fail_the_chunk(tmp_path):
     finally:
         os.close(fd)
     assert path.read_bytes() == b""
+
+
+@pytest.mark.parametrize("start_ns", [1_766_000_000_123_456_789, 0, 5])
+def test_the_thread_sets_log_times_as_log_times_does(tmp_path, start_ns):
+    """Messages on the named channels get log = publish time from their sample time t
+    exactly as pendhil's log_times gives them (half to even, NaN and ±inf at the start,
+    clipped, none before 0, numpy's int64 wrap past 2^63); other channels and the
+    caller's buffer keep what they hold."""
+    import zstandard
+
+    from pendhil.log.record.tickblock import log_times
+
+    ts = np.array([0.0, 1e-3, 1.5e-9, 2.5e-9, -2.5e-9, 0.25, 7.999, -1e-3, -7.0, np.nan,
+                   np.inf, -np.inf, 1e10, -1e10, 9.2e9, 3e-10, 123456.789012345678])
+    records = b"".join(
+        struct.pack("<BQHIQQ", 0x05, 22 + 4 + 16, ch, 0, 77, 77) + b"\x00\x01\x00\x00"
+        + struct.pack("<dd", t, 1.0)
+        for t in ts for ch in (1, 2))  # channel 1 named, channel 2 not
+    original = bytes(records)
+    path = tmp_path / "t.bin"
+    path.write_bytes(b"")
+    fd = os.open(path, os.O_WRONLY)
+    try:
+        th = ChunkThread.open(fd, -3, False)
+        assert th is not None
+        th.submit(records, 0, start_ns, 1 << 1)
+        got = th.result(block=True)
+        assert got is not None and got.errno == 0
+        th.close()
+    finally:
+        os.close(fd)
+    assert records == original
+    data = path.read_bytes()
+    clen = struct.unpack_from("<Q", data, 45)[0]
+    out = zstandard.ZstdDecompressor().decompress(data[53:53 + clen])
+    size = 9 + 22 + 4 + 16
+    times = np.frombuffer(out, np.uint8).reshape(-1, size)[:, 15:31].copy().view("<u8")
+    expect = log_times(start_ns, ts)
+    assert np.array_equal(times[0::2, 0], expect) and np.array_equal(times[0::2, 1], expect)
+    assert (times[1::2] == 77).all()
+    assert (got.t0, got.t1) == (min(int(expect.min()), 77), max(int(expect.max()), 77))

@@ -79,6 +79,9 @@ class ChunkFile:
         self._index: dict[int, list[tuple[np.ndarray, np.ndarray]]] = {}
         #: with the writer thread, which indexes the chunk itself: messages per channel
         self._counts: dict[int, int] = {}
+        #: channels (bit mask, < 64) whose messages the writer thread gives their log
+        #: times from their sample time (cdr bodies starting with t; set by the session)
+        self.time_channels = 0
         self.last_t = 0.0  # session time (s) of the newest record
         self._chunk_t0 = 0.0  # session time (s) when the open chunk began
         self._persisted_t = 0.0
@@ -237,9 +240,9 @@ class ChunkFile:
 
     def keep_lag(self, t: float, bound: float) -> None:
         """Collect the chunk in flight (waiting for it) unless records up to session time
-        ``t`` leave at most ``bound`` s of session off disk: the lag bound, the chunk in
+        ``t`` leave less than ``bound`` s of session off disk: the lag bound, the chunk in
         flight counted as off disk until collected."""
-        if self._job is not None and t - self._persisted_t > bound:
+        if self._job is not None and t - self._persisted_t >= bound:
             self.settle()
 
     def close_stream(self) -> None:
@@ -332,7 +335,7 @@ class ChunkFile:
             chunk_length=0, message_index_offsets=lengths,
             message_index_length=sum(lengths.values()), compression="zstd", compressed_size=0,
             uncompressed_size=len(records))
-        self._thread.submit(records, self._crc)
+        self._thread.submit(records, self._crc, self.start_ns, self.time_channels)
         self._job = ({ch: (n, 0, 0) for ch, n in counts.items()}, ci, self._persisted_t)
 
     def _chunk_written(self, ci: ChunkIndex, counts: dict[int, tuple[int, int, int]]) -> None:

@@ -25,7 +25,7 @@ import os
 from typing import Any
 
 #: chunkwriter.h's PCW_VERSION this module speaks
-VERSION = 3
+VERSION = 4
 
 
 class ChunkResult:
@@ -68,7 +68,7 @@ def _library() -> Any:
                 lib.pcw_open.argtypes = [ctypes.c_int, ctypes.c_int, ctypes.c_int]
                 lib.pcw_submit.restype = ctypes.c_int
                 lib.pcw_submit.argtypes = [ctypes.c_void_p, ctypes.c_char_p, ctypes.c_uint64,
-                                           ctypes.c_uint32]
+                                           ctypes.c_uint32, ctypes.c_int64, ctypes.c_uint64]
                 lib.pcw_result.restype = ctypes.c_int
                 lib.pcw_result.argtypes = [ctypes.c_void_p, ctypes.c_int,
                                            ctypes.POINTER(ctypes.c_uint64)]
@@ -106,16 +106,21 @@ class ChunkThread:
         """True while a submitted chunk's result is not collected."""
         return self._keep is not None
 
-    def submit(self, records: bytes, crc: int) -> None:
+    def submit(self, records: bytes, crc: int, start_ns: int = 0,
+               time_channels: int = 0) -> None:
         """Start writing one chunk of whole MCAP ``records`` (the thread builds the
         message index records of the Message records among them, per channel, sorted by
-        log time) after the data section's CRC so far. RuntimeError if the last one was
-        not collected (:meth:`result`); a job of records that are not whole MCAP records
-        fails with EINVAL, nothing written."""
+        log time) after the data section's CRC so far. The messages on the channels of
+        the bit mask ``time_channels`` (channels below 64, cdr bodies that start with
+        their float64 sample time ``t``) are written with log and publish time
+        ``start_ns + round(t·1e9)`` as :func:`~pendhil.log.record.tickblock.log_times`
+        gives them, whatever the records hold there (``records`` itself is not changed).
+        RuntimeError if the last one was not collected (:meth:`result`); a job of records
+        that are not whole MCAP records fails with EINVAL, nothing written."""
         if self._pcw is None or self._keep is not None or os.getpid() != self._pid:
             raise RuntimeError("the chunk writer thread is busy, closed or of another process")
-        if self._lib.pcw_submit(self._pcw, records, len(records),
-                                crc) != 0:  # pragma: no cover - busy is checked above
+        if self._lib.pcw_submit(self._pcw, records, len(records), crc, start_ns,
+                                time_channels) != 0:  # pragma: no cover - checked above
             raise RuntimeError("the chunk writer thread is busy")
         self._keep = records
 

@@ -129,12 +129,16 @@ class _Topic:
 class TickBlock:
     """The open chunk's messages of one set of tick topics (see the module docstring)."""
 
-    def __init__(self, keys: Sequence[str], start_ns: int, capacity_bytes: int) -> None:
+    def __init__(self, keys: Sequence[str], start_ns: int, capacity_bytes: int,
+                 times: bool = True) -> None:
         """Record arrays for the tick topics ``keys`` (ValueError for others), holding at
-        most ``capacity_bytes`` of records (at least one tick)."""
+        most ``capacity_bytes`` of records (at least one tick). ``times`` False: the log
+        times are left to the chunk writer thread, which sets them from ``t``
+        (:mod:`pendhil.log.record.chunkthread`), and :meth:`seal` does not."""
         check_tick_keys(keys)
         self.keys = tuple(keys)
         self.start_ns = start_ns
+        self.times = times
         chosen = [k for k in RING_TICK_TOPICS if k in keys]
         #: bytes of records per tick
         self.tick_bytes = sum(record_layout(k)[1] for k in chosen)
@@ -200,6 +204,8 @@ class TickBlock:
         self.sealed = r
         if r == s:
             return [], -np.inf
+        if not self.times:  # (the "log times": their sample times, as many)
+            return self._seal_untimed(s, r)
         lt, newest = (None, -np.inf) if self._tick_t is None else \
             _times(self.start_ns, self._tick_t[s:r])
         out = []
@@ -210,6 +216,20 @@ class TickBlock:
                 newest = max(newest, own_newest)
             tp.times[s:r] = mine[:, None]
             out.append((tp.channel, mine, tp.raw[s:r].data.cast("B"), tp.raw.shape[1]))
+        return out, newest
+
+    def _seal_untimed(self, s: int, r: int
+                      ) -> tuple[list[tuple[int, np.ndarray, memoryview, int]], float]:
+        """:meth:`seal` without log times: per topic its sample times stand for them."""
+        out, newest = [], -np.inf
+        for tp in self.topics:
+            t = tp.t[s:r]
+            if tp.own or tp.t is self._tick_t:
+                hi = float(t.max())
+                if not -np.inf < hi < np.inf:
+                    hi = float(np.max(t, initial=-np.inf, where=np.isfinite(t)))
+                newest = max(newest, hi)
+            out.append((tp.channel, t, tp.raw[s:r].data.cast("B"), tp.raw.shape[1]))
         return out, newest
 
     def reset(self) -> None:

@@ -168,6 +168,9 @@ class SessionWriter(ChunkFile):
         self._steps = {k: StepHold() for k in _STEP_INDEXES}
         self.counts: Counter[str] = Counter()
         self.close_request: dict[str, Any] | None = None
+        if self.background:  # the thread sets the log times of every cdr message
+            self.time_channels = sum(1 << ch for ch, c in self.summary.channels.items()
+                                     if c.message_encoding == "cdr" and ch < 64)
         self._release()
         self._flush_chunk()
         self._good = self.pos
@@ -219,7 +222,8 @@ class SessionWriter(ChunkFile):
             self._seal_ticks()
             blk = self._blocks.get(keys)
             if blk is None:
-                blk = self._blocks[keys] = TickBlock(keys, self.start_ns, CHUNK_BYTES)
+                blk = self._blocks[keys] = TickBlock(keys, self.start_ns, CHUNK_BYTES,
+                                                     times=not self.time_channels)
             self._block = blk
         if blk.rows >= blk.capacity:  # pragma: no cover - the caller flushes when due
             self.flush()
