@@ -10,8 +10,8 @@ section's CRC carried on — while the recording thread goes on with the next.
 collects its result before it submits another or writes anything itself, so the file is
 the one it writes alone (the chunk record laid out as :func:`~pendhil.log.mcap.records.
 chunk_record` lays it out; only zstd's bytes may differ, the system's libzstd against the
-zstandard package's) and what a SIGKILL loses stays within the lag bound: the open chunk
-and the one in flight, 0.25 s of session each.
+zstandard package's) and what a SIGKILL loses stays near the lag bound: the chunk being
+handed over and the one in flight, 0.25 s of session and the tick that closes it each.
 
 :meth:`ChunkThread.open` gives None where the library, the system's ``libzstd``/``libz``
 or a thread cannot be had (Windows, a build without them): the recording thread then

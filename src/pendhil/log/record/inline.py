@@ -14,9 +14,11 @@ far into the ``.part`` (one zstd chunk per 0.25 s of session) before it records.
 bulk path, :meth:`Recorder.tick_rows <pendhil.log.Recorder.tick_rows>` (the native loop),
 skips the ring: its columns are written straight into the open chunk's message records
 (:class:`~pendhil.log.record.tickblock.TickBlock`, byte for byte the messages the ring's
-tick records give), and each chunk they complete is written at once. So a SIGKILL loses
-at most ``max_lag`` of session time, as with the writer process (measured:
-``benchmarks/crash_loss.py --mode sim``), and a write failure (disk full, read-only)
+tick records give), and each chunk they complete is written at once (by the chunk writer
+thread where it can be had, :mod:`.chunkthread`). So a SIGKILL loses about ``max_lag`` of
+session time at most — the chunk being handed over and the one in flight, 0.25 s and the
+tick that closes it each (measured: ``benchmarks/crash_loss.py --mode sim``, max 0.502 s)
+—, and a write failure (disk full, read-only)
 raises :class:`~pendhil.log.errors.SessionWriteError` at the next record, the file closed
 with what was saved. A session never closed is finished as ``aborted`` at interpreter exit.
 
