@@ -12,6 +12,8 @@ import os
 import struct
 import time
 import zlib
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -27,6 +29,20 @@ pytestmark = pytest.mark.skipif(
     reason="the writer thread loads the system's libzstd (POSIX)")
 
 TICK_KEYS = ("plant", "measurement", "estimate", "controller")
+
+
+@contextmanager
+def _thread(path: Path, flags: int = os.O_WRONLY) -> Iterator[ChunkThread]:
+    """A writer thread for the file ``path`` (made empty, opened with ``flags``)."""
+    path.write_bytes(b"")
+    fd = os.open(path, flags)
+    try:
+        th = ChunkThread.open(fd, -3, False)
+        assert th is not None
+        yield th
+        th.close()
+    finally:
+        os.close(fd)
 
 
 def _ticks(n: int) -> tuple[np.ndarray, dict[str, tuple[np.ndarray, ...]]]:
@@ -128,11 +144,7 @@ def test_the_thread_writes_the_file_the_recording_thread_writes(tmp_path, monkey
 
 def test_a_failed_write_comes_back_as_its_errno(tmp_path):
     part = tmp_path / "x.bin"
-    part.write_bytes(b"")
-    fd = os.open(part, os.O_RDONLY)  # writes fail with EBADF
-    try:
-        th = ChunkThread.open(fd, -3, False)
-        assert th is not None
+    with _thread(part, os.O_RDONLY) as th:  # writes fail with EBADF
         records, _index = _messages(np.random.default_rng(2), 50)
         th.submit(records, 0)
         with pytest.raises(RuntimeError, match="busy"):
@@ -143,8 +155,6 @@ def test_a_failed_write_comes_back_as_its_errno(tmp_path):
         th.close()
         with pytest.raises(RuntimeError, match="closed"):
             th.submit(records, 0)
-    finally:
-        os.close(fd)
     assert part.read_bytes() == b""
 
 
@@ -193,13 +203,9 @@ def test_every_chunk_is_written_once_whoever_writes_it(tmp_path):
 
     rng = np.random.default_rng(7)
     path = tmp_path / "chunks.bin"
-    path.write_bytes(b"")
-    fd = os.open(path, os.O_WRONLY)
     jobs = [_messages(rng, int(rng.integers(1, 120))) for _ in range(300)]
     crc = 0
-    try:
-        th = ChunkThread.open(fd, -3, False)
-        assert th is not None
+    with _thread(path) as th:
         for k, (records, index) in enumerate(jobs):
             th.submit(records, crc)
             got = None
@@ -211,9 +217,6 @@ def test_every_chunk_is_written_once_whoever_writes_it(tmp_path):
             got = got or th.result(block=True)
             assert got.errno == 0 and got.index_len == len(index)
             crc = got.crc
-        th.close()
-    finally:
-        os.close(fd)
     data = path.read_bytes()
     assert crc == zlib.crc32(data)
     pos = 0
@@ -243,19 +246,12 @@ def _record_offsets(records: bytes) -> list[int]:
 
 def test_records_that_are_not_whole_mcap_records_fail_the_chunk(tmp_path):
     path = tmp_path / "x.bin"
-    path.write_bytes(b"")
-    fd = os.open(path, os.O_WRONLY)
-    try:
-        th = ChunkThread.open(fd, -3, False)
-        assert th is not None
+    with _thread(path) as th:
         good, _index = _messages(np.random.default_rng(1), 5)
         for bad in (good[:-1], good + b"\x05", b"\x05" + struct.pack("<Q", 3) + b"abc"):
             th.submit(bad, 0)
             got = th.result(block=True)
             assert got is not None and got.errno == errno.EINVAL
-        th.close()
-    finally:
-        os.close(fd)
     assert path.read_bytes() == b""
 
 
@@ -277,17 +273,10 @@ def test_the_thread_sets_log_times_as_log_times_does(tmp_path, start_ns):
         for t in ts for ch in (1, 2))  # channel 1 named, channel 2 not
     original = bytes(records)
     path = tmp_path / "t.bin"
-    path.write_bytes(b"")
-    fd = os.open(path, os.O_WRONLY)
-    try:
-        th = ChunkThread.open(fd, -3, False)
-        assert th is not None
+    with _thread(path) as th:
         th.submit(records, 0, start_ns, 1 << 1)
         got = th.result(block=True)
         assert got is not None and got.errno == 0
-        th.close()
-    finally:
-        os.close(fd)
     assert records == original
     data = path.read_bytes()
     clen = struct.unpack_from("<Q", data, 45)[0]
