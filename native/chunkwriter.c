@@ -87,14 +87,9 @@ static struct {
 struct pcw {
     int fd, level, fsync;
     void *cctx;
-    zstd_free_fn zfree;
-    zstd_compress_fn compress;
-    zstd_bound_fn bound;
-    zstd_iserror_fn iserror;
-    crc32_fn crc32;
     uint8_t *dst;
     size_t dst_cap;
-    entry *ent, *tmp; /* the messages by channel, and the merge sort's room */
+    entry *ent; /* the messages by channel, then as many for the merge sort's room */
     size_t ent_cap;
     uint8_t *idx; /* the MessageIndex records */
     size_t idx_cap;
@@ -137,10 +132,10 @@ static void put_u32(uint8_t *p, uint32_t v) {
 }
 
 /* CRC-32 of a buffer of any length (zlib's crc32 takes an unsigned int length) */
-static uint32_t crc_of(const pcw *w, uint32_t crc, const uint8_t *p, uint64_t n) {
+static uint32_t crc_of(uint32_t crc, const uint8_t *p, uint64_t n) {
     while (n) {
         unsigned int k = n > (1u << 30) ? (1u << 30) : (unsigned int)n;
-        crc = (uint32_t)w->crc32(crc, p, k);
+        crc = (uint32_t)libs.crc32(crc, p, k);
         p += k;
         n -= k;
     }
@@ -264,11 +259,8 @@ static int build_index(pcw *w, uint64_t *t0, uint64_t *t1, size_t *idx_len) {
         pos += 9 + rl;
     }
     if (w->time_channels) set_times(w);
-    if (grow((void **)&w->ent, &w->ent_cap, n, sizeof(entry))) return ENOMEM;
-    size_t tcap = w->ent_cap;
-    entry *tmp = realloc(w->tmp, (tcap ? tcap : 1) * sizeof(entry));
-    if (!tmp) return ENOMEM;
-    w->tmp = tmp;
+    if (grow((void **)&w->ent, &w->ent_cap, n ? 2 * n : 1, sizeof(entry))) return ENOMEM;
+    entry *tmp = w->ent + n;
     size_t need = 0, fill[MAX_CHANNELS];
     for (size_t k = 0; k < nch; k++) {
         first[k] = fill[k] = need ? fill[k - 1] + count[k - 1] : 0;
@@ -291,7 +283,7 @@ static int build_index(pcw *w, uint64_t *t0, uint64_t *t1, size_t *idx_len) {
         entry *e = w->ent + first[k];
         size_t m = count[k], sorted = 1;
         for (size_t i = 1; i < m && sorted; i++) sorted = e[i - 1].t <= e[i].t;
-        if (!sorted) e = sort_by_time(e, w->tmp + first[k], m);
+        if (!sorted) e = sort_by_time(e, tmp + first[k], m);
         o[0] = 0x07;
         put_u64(o + 1, 6 + 16 * (uint64_t)m);
         o[9] = (uint8_t)ch[k];
@@ -320,7 +312,7 @@ static void run_job(pcw *w) {
         return;
     }
     const uint8_t *records = w->time_channels ? w->rec : w->records;
-    size_t need = w->bound((size_t)w->records_len);
+    size_t need = libs.bound((size_t)w->records_len);
     if (need > w->dst_cap) {
         uint8_t *dst = realloc(w->dst, need);
         if (!dst) {
@@ -330,9 +322,9 @@ static void run_job(pcw *w) {
         w->dst = dst;
         w->dst_cap = need;
     }
-    size_t clen = w->compress(w->cctx, w->dst, w->dst_cap, records, (size_t)w->records_len,
-                              w->level);
-    if (w->iserror(clen)) {
+    size_t clen = libs.compress(w->cctx, w->dst, w->dst_cap, records, (size_t)w->records_len,
+                                w->level);
+    if (libs.iserror(clen)) {
         out[PCW_ERRNO] = EIO;
         return;
     }
@@ -342,7 +334,7 @@ static void run_job(pcw *w) {
     put_u64(head + 9, t0);
     put_u64(head + 17, t1);
     put_u64(head + 25, w->records_len);
-    put_u32(head + 33, crc_of(w, 0, records, w->records_len));
+    put_u32(head + 33, crc_of(0, records, w->records_len));
     put_u32(head + 37, 4);
     memcpy(head + 41, "zstd", 4);
     put_u64(head + 45, clen);
@@ -352,9 +344,9 @@ static void run_job(pcw *w) {
     out[PCW_ERRNO] = (uint64_t)err;
     out[PCW_WRITTEN] = HEAD_LEN + clen + idx_len;
     out[PCW_COMPRESSED] = clen;
-    uint32_t crc = crc_of(w, w->crc_in, head, HEAD_LEN);
-    crc = crc_of(w, crc, w->dst, clen);
-    out[PCW_CRC] = crc_of(w, crc, w->idx, idx_len);
+    uint32_t crc = crc_of(w->crc_in, head, HEAD_LEN);
+    crc = crc_of(crc, w->dst, clen);
+    out[PCW_CRC] = crc_of(crc, w->idx, idx_len);
     out[PCW_T0] = t0;
     out[PCW_T1] = t1;
     out[PCW_INDEX_LEN] = idx_len;
@@ -424,7 +416,8 @@ static void *worker(void *arg) {
     /* never preempt the recording thread when woken: a SCHED_OTHER thread woken by
      * sem_post ran on the poster's core ahead of it (the recording thread then waited
      * the whole compression out inside sem_post: the default run's ticks took 9.2 ms
-     * against 8.7 ms writing them itself); a batch thread goes to the idle core */
+     * against 8.7 ms writing them itself); a batch thread waits its turn (and the
+     * affinity below keeps it off that core) */
     struct sched_param sp;
     memset(&sp, 0, sizeof sp);
     pthread_setschedparam(pthread_self(), SCHED_BATCH, &sp);
@@ -493,9 +486,8 @@ static void load_libs(void) {
 }
 
 static void release(pcw *w) {
-    if (w->cctx) w->zfree(w->cctx);
+    if (w->cctx) libs.zfree(w->cctx);
     free(w->ent);
-    free(w->tmp);
     free(w->idx);
     free(w->rec);
     free(w->dst);
@@ -511,11 +503,6 @@ pcw *pcw_open(int fd, int level, int fsync) {
     w->caller_cpu = this_cpu();
     w->level = level;
     w->fsync = fsync;
-    w->zfree = libs.zfree;
-    w->compress = libs.compress;
-    w->bound = libs.bound;
-    w->iserror = libs.iserror;
-    w->crc32 = libs.crc32;
     w->cctx = libs.create();
     if (!w->cctx) {
         release(w);

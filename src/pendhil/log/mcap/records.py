@@ -293,9 +293,14 @@ def message_index_bytes(index: dict[int, tuple[np.ndarray, np.ndarray]]) -> byte
     return b"".join(out)
 
 
+def message_index_size(n: int) -> int:
+    """Byte length of a MessageIndex record of ``n`` messages."""
+    return 15 + 16 * n
+
+
 def message_index_lengths(index: dict[int, tuple[np.ndarray, np.ndarray]]) -> list[int]:
     """Byte length of each record :func:`message_index_bytes` writes (same order)."""
-    return [15 + 16 * len(index[ch][0]) for ch in sorted(index)]
+    return [message_index_size(len(index[ch][0])) for ch in sorted(index)]
 
 
 class SummaryParts:

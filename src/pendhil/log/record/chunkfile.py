@@ -33,6 +33,7 @@ from ..mcap.records import (
     MetadataIndex,
     SummaryParts,
     chunk_record,
+    message_index_size,
     record_bytes,
     zstd_compressor,
 )
@@ -96,7 +97,7 @@ class ChunkFile:
             if background else None
         #: the chunk in flight: (its messages per channel, chunk index without the sizes,
         #: the session time it persists)
-        self._job: tuple[dict[int, tuple[int, int, int]], ChunkIndex, float] | None = None
+        self._job: tuple[dict[int, int], ChunkIndex, float] | None = None
 
     @property
     def background(self) -> bool:
@@ -201,7 +202,7 @@ class ChunkFile:
         self._job = None
         counts, ci, persist_t = job
         if got.errno:
-            self.lost += sum(n for n, _t0, _t1 in counts.values())
+            self.lost += sum(counts.values())
             raise OSError(got.errno, os.strerror(got.errno))
         if got.index_len != ci.message_index_length:  # pragma: no cover - a bug: say so
             raise OSError(5, f"the writer thread indexed {got.index_len} bytes of message "
@@ -217,7 +218,7 @@ class ChunkFile:
         ci.message_index_offsets = offsets
         self.pos, self._crc = pos, got.crc
         self._good = pos
-        self._chunk_written(ci, {ch: (c[0], got.t0, got.t1) for ch, c in counts.items()})
+        self._chunk_written(ci, {ch: (n, got.t0, got.t1) for ch, n in counts.items()})
         self._persisted_t = persist_t
 
     def _poll(self, block: bool = False) -> None:
@@ -264,7 +265,7 @@ class ChunkFile:
         """Truncate the file to ``length`` bytes (a record boundary) and go on from there."""
         if self._job is not None and self._thread is not None:  # cut off too: lost
             self._thread.result(True)
-            self.lost += sum(n for n, _t0, _t1 in self._job[0].values())
+            self.lost += sum(self._job[0].values())
             self._job = None
         try:
             self.stream.truncate(length)
@@ -329,14 +330,14 @@ class ChunkFile:
         self._collect(True)
         counts = dict(sorted(self._counts.items()))
         # times, sizes and offsets follow from the thread's answer (:meth:`_collect`)
-        lengths = {ch: 15 + 16 * n for ch, n in counts.items()}
+        lengths = {ch: message_index_size(n) for ch, n in counts.items()}
         ci = ChunkIndex(
             message_start_time=0, message_end_time=0, chunk_start_offset=self.pos,
             chunk_length=0, message_index_offsets=lengths,
             message_index_length=sum(lengths.values()), compression="zstd", compressed_size=0,
             uncompressed_size=len(records))
         self._thread.submit(records, self._crc, self.start_ns, self.time_channels)
-        self._job = ({ch: (n, 0, 0) for ch, n in counts.items()}, ci, self._persisted_t)
+        self._job = (counts, ci, self._persisted_t)
 
     def _chunk_written(self, ci: ChunkIndex, counts: dict[int, tuple[int, int, int]]) -> None:
         """Count a chunk written: its index, its messages (n, first, last log time) per

@@ -21,6 +21,7 @@ writes the chunks itself, as before.
 from __future__ import annotations
 
 import ctypes
+import functools
 import os
 from typing import Any
 
@@ -51,33 +52,27 @@ class ChunkResult:
         self.index_len = index_len
 
 
-_lib: Any = None  # the loaded library with its prototypes, False if it cannot be had
-
-
+@functools.cache
 def _library() -> Any:
-    """``libpendhil_loop`` with the writer's prototypes, or None."""
-    global _lib
-    if _lib is None:
-        _lib = False
-        try:
-            from ...clib import load
+    """``libpendhil_loop`` with the writer's prototypes, or None (once per process)."""
+    try:
+        from ...clib import load
 
-            lib = load()
-            if lib.pcw_version() == VERSION:
-                lib.pcw_open.restype = ctypes.c_void_p
-                lib.pcw_open.argtypes = [ctypes.c_int, ctypes.c_int, ctypes.c_int]
-                lib.pcw_submit.restype = ctypes.c_int
-                lib.pcw_submit.argtypes = [ctypes.c_void_p, ctypes.c_char_p, ctypes.c_uint64,
-                                           ctypes.c_uint32, ctypes.c_int64, ctypes.c_uint64]
-                lib.pcw_result.restype = ctypes.c_int
-                lib.pcw_result.argtypes = [ctypes.c_void_p, ctypes.c_int,
-                                           ctypes.POINTER(ctypes.c_uint64)]
-                lib.pcw_close.restype = None
-                lib.pcw_close.argtypes = [ctypes.c_void_p]
-                _lib = lib
-        except Exception:  # noqa: BLE001 - no native library (not built, cannot build, old)
-            _lib = False
-    return _lib or None
+        lib = load()
+        if lib.pcw_version() != VERSION:
+            return None
+    except Exception:  # noqa: BLE001 - no native library (not built, cannot build, old)
+        return None
+    lib.pcw_open.restype = ctypes.c_void_p
+    lib.pcw_open.argtypes = [ctypes.c_int, ctypes.c_int, ctypes.c_int]
+    lib.pcw_submit.restype = ctypes.c_int
+    lib.pcw_submit.argtypes = [ctypes.c_void_p, ctypes.c_char_p, ctypes.c_uint64,
+                               ctypes.c_uint32, ctypes.c_int64, ctypes.c_uint64]
+    lib.pcw_result.restype = ctypes.c_int
+    lib.pcw_result.argtypes = [ctypes.c_void_p, ctypes.c_int, ctypes.POINTER(ctypes.c_uint64)]
+    lib.pcw_close.restype = None
+    lib.pcw_close.argtypes = [ctypes.c_void_p]
+    return lib
 
 
 class ChunkThread:

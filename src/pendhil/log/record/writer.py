@@ -277,8 +277,7 @@ class SessionWriter(ChunkFile):
     def pending(self) -> bool:
         """True if records are waiting in the open chunk or being written."""
         blk = self._block
-        return bool(self._parts) or (blk is not None and blk.rows > blk.sealed) \
-            or self.writing
+        return super().pending or (blk is not None and blk.rows > blk.sealed)
 
     def _on_piece(self, kinds: np.ndarray, rows: np.ndarray) -> None:
         if len(kinds):
